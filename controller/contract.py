@@ -1,0 +1,82 @@
+"""The one contract every controller keeps: update(t, state, reference_preview) -> Command."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """Measured vehicle state.
+
+    World frame: x, y horizontal, z up. Body frame: x forward, y left, z up (FLU).
+    Euler angles are ZYX (yaw psi, pitch theta, roll phi). Arrays have shape (3,).
+    """
+
+    position_m: np.ndarray
+    velocity_m_s: np.ndarray
+    euler_rad: np.ndarray
+    """(phi, theta, psi)."""
+    body_rates_rad_s: np.ndarray
+    """(p, q, r) about body x, y, z."""
+
+    @classmethod
+    def hover_at(cls, position_m: np.ndarray, yaw_rad: float = 0.0) -> VehicleState:
+        """At rest, level, at the given world position and yaw."""
+        zero = np.zeros(3)
+        return cls(np.asarray(position_m, float).copy(), zero.copy(),
+                   np.array([0.0, 0.0, yaw_rad]), zero.copy())
+
+
+@dataclass(frozen=True, slots=True)
+class ReferencePreview:
+    """Reference for the next N control steps, row 0 being the current step.
+
+    Shapes: time_s (N,), position_m / velocity_m_s / acceleration_m_s2 (N, 3) in the world
+    frame, yaw_rad and yaw_rate_rad_s (N,). This is exactly what the MAVLink setpoint stream
+    (SET_POSITION_TARGET_LOCAL_NED) carries, so in-process and UDP runs see the same thing.
+    """
+
+    time_s: np.ndarray
+    position_m: np.ndarray
+    velocity_m_s: np.ndarray
+    acceleration_m_s2: np.ndarray
+    yaw_rad: np.ndarray
+    yaw_rate_rad_s: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.time_s)
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """A controller's output for one step.
+
+    thrust_torque: (4,) array U1 [N] total thrust along body z, U2, U3, U4 [N·m] torques about
+    body x, y, z. Diagnostics: alpha is the MPC fusion weight (NaN when not applicable),
+    mpc_triggered whether the MPC QP was solved this step, mpc_solve_ms the solve time, gains
+    the position-loop (Kp, Ki, Kd) in use (NaN when not applicable).
+    """
+
+    thrust_torque: np.ndarray
+    alpha: float = math.nan
+    mpc_triggered: bool = False
+    mpc_solve_ms: float = 0.0
+    gains: tuple[float, float, float] = field(default=(math.nan, math.nan, math.nan))
+
+
+class Controller(Protocol):
+    """What every controller provides. `preview_steps` rows of reference are passed each step."""
+
+    name: str
+    preview_steps: int
+
+    def reset(self) -> None:
+        """Forget all internal state (integrators, stored MPC sequence, counters)."""
+
+    def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
+        """Command for time t_s [s] given the measured state and the reference preview."""

@@ -1,0 +1,43 @@
+/* Quadrotor model configuration: identifier, GUID, value references, model data.
+ * The value references here are the single source of truth shared with modelDescription.xml;
+ * tests/fmu checks the two against each other. */
+#ifndef QUADROTOR_CONFIG_H
+#define QUADROTOR_CONFIG_H
+
+#define MODEL_IDENTIFIER Quadrotor
+#define MODEL_GUID "{e49de107-8399-47d5-9c54-0278fb6a733d}"
+
+#define N_ROTORS 4
+#define N_RIGID_STATES 12 /* x y z vx vy vz phi theta psi p q r */
+#define N_STATES (N_RIGID_STATES + N_ROTORS) /* plus the four rotor thrusts (motor lag) */
+
+typedef enum {
+    /* inputs */
+    vr_f1 = 0, vr_f2, vr_f3, vr_f4, vr_Fx, vr_Fy, vr_Fz,
+    /* parameters */
+    vr_m, vr_g, vr_Ixx, vr_Iyy, vr_Izz, vr_l, vr_k_m, vr_f_max, vr_tau_motor, vr_h_internal,
+    /* initial state (parameters) */
+    vr_x0, vr_y0, vr_z0, vr_vx0, vr_vy0, vr_vz0, vr_phi0, vr_theta0, vr_psi0, vr_p0, vr_q0, vr_r0,
+    /* outputs */
+    vr_x, vr_y, vr_z, vr_vx, vr_vy, vr_vz, vr_phi, vr_theta, vr_psi,
+    vr_phi_dot, vr_theta_dot, vr_psi_dot, vr_p, vr_q, vr_r,
+    vr_qw, vr_qx, vr_qy, vr_qz, vr_U1, vr_U2, vr_U3, vr_U4, vr_ax, vr_ay, vr_az,
+    N_VARIABLES
+} ValueReference;
+
+#define FIRST_INPUT vr_f1
+#define FIRST_PARAMETER vr_m
+#define FIRST_INITIAL vr_x0
+#define FIRST_OUTPUT vr_x
+
+typedef struct {
+    double m, g, Ixx, Iyy, Izz, l, k_m, f_max, tau_motor, h_internal;
+    double initial[N_RIGID_STATES];    /* x0 .. r0 */
+    double rotor_command[N_ROTORS];    /* f1..f4 as set [N] */
+    double external_force[3];          /* Fx, Fy, Fz world frame [N] */
+    double s[N_STATES];                /* integrated state; s[12..15] rotor thrusts when tau_motor > 0 */
+    double outputs[N_VARIABLES - FIRST_OUTPUT];
+    unsigned long long steps;          /* internal steps taken: t = startTime + steps * h_internal */
+} ModelData;
+
+#endif

@@ -1,0 +1,366 @@
+/* FMI 2.0 Co-Simulation boilerplate: argument and state checks, then calls into the model hooks of
+ * model.h. Nothing here knows the physics; a model never rewrites this file. */
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "model.h"
+
+#define MESSAGE_CAPACITY 1024
+
+void logMessage(ModelInstance *comp, fmi2Status status, const char *category, const char *format, ...) {
+    char message[MESSAGE_CAPACITY];
+    va_list args;
+    if (comp == NULL || comp->functions == NULL || comp->functions->logger == NULL) return;
+    if (!comp->loggingOn && status < fmi2Error) return;
+    va_start(args, format);
+    vsnprintf(message, sizeof(message), format, args);
+    va_end(args);
+    comp->functions->logger(comp->functions->componentEnvironment, comp->instanceName, status, category,
+                            "%s", message);
+}
+
+static bool invalidState(ModelInstance *comp, const char *function, unsigned allowed) {
+    if (comp == NULL) return true;
+    if (((1u << comp->state) & allowed) == 0u) {
+        logMessage(comp, fmi2Error, "logStatusError", "%s must not be called in state %d", function,
+                   (int)comp->state);
+        return true;
+    }
+    return false;
+}
+
+#define MASK(s) (1u << (s))
+#define ANY_STATE (MASK(ModelStateInstantiated) | MASK(ModelStateInitializationMode) | \
+                   MASK(ModelStateStepComplete) | MASK(ModelStateTerminated) | MASK(ModelStateError))
+#define SETUP_STATES (MASK(ModelStateInstantiated) | MASK(ModelStateInitializationMode))
+#define RUN_STATES (SETUP_STATES | MASK(ModelStateStepComplete) | MASK(ModelStateTerminated) | \
+                    MASK(ModelStateError))
+
+static fmi2Status fail(ModelInstance *comp, fmi2Status status) {
+    if (status >= fmi2Error) comp->state = ModelStateError;
+    return status;
+}
+
+static fmi2Status noSuchVariable(ModelInstance *comp, const char *function, size_t nvr,
+                                 const fmi2ValueReference vr[]) {
+    logMessage(comp, fmi2Error, "logStatusError", "%s: the model has no variable of this type%s%u",
+               function, nvr > 0 ? ", value reference " : "", nvr > 0 ? (unsigned)vr[0] : 0u);
+    return fail(comp, fmi2Error);
+}
+
+static fmi2Status notSupported(ModelInstance *comp, const char *function) {
+    logMessage(comp, fmi2Error, "logStatusError", "%s is not supported by this FMU", function);
+    return fail(comp, fmi2Error);
+}
+
+/* ---- Inquire version numbers and set debug logging ---- */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[]) {
+    ModelInstance *comp = (ModelInstance *)c;
+    (void)nCategories;
+    (void)categories;
+    if (invalidState(comp, "fmi2SetDebugLogging", ANY_STATE)) return fmi2Error;
+    comp->loggingOn = loggingOn ? true : false;
+    return fmi2OK;
+}
+
+/* ---- Creation and destruction ---- */
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    ModelInstance *comp;
+    (void)fmuResourceLocation;
+    (void)visible;
+    if (functions == NULL || functions->allocateMemory == NULL || functions->freeMemory == NULL) return NULL;
+    if (instanceName == NULL || instanceName[0] == '\0') instanceName = "instance";
+    if (fmuType != fmi2CoSimulation || fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0) {
+        if (functions->logger != NULL) {
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                              fmuType != fmi2CoSimulation ? "only Co-Simulation is supported"
+                                                          : "wrong GUID %s, expected %s",
+                              fmuGUID == NULL ? "(null)" : fmuGUID, MODEL_GUID);
+        }
+        return NULL;
+    }
+    comp = (ModelInstance *)functions->allocateMemory(1, sizeof(ModelInstance));
+    if (comp == NULL) return NULL;
+    comp->instanceName = (char *)functions->allocateMemory(1 + strlen(instanceName), sizeof(char));
+    if (comp->instanceName == NULL) {
+        functions->freeMemory(comp);
+        return NULL;
+    }
+    strcpy(comp->instanceName, instanceName);
+    comp->functions = functions;
+    comp->loggingOn = loggingOn ? true : false;
+    comp->state = ModelStateInstantiated;
+    comp->startTime = 0.0;
+    setStartValues(comp);
+    return comp;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    ModelInstance *comp = (ModelInstance *)c;
+    if (comp == NULL) return;
+    comp->functions->freeMemory(comp->instanceName);
+    comp->functions->freeMemory(comp);
+}
+
+/* ---- Initialisation, termination, reset ---- */
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    ModelInstance *comp = (ModelInstance *)c;
+    (void)toleranceDefined;
+    (void)tolerance;
+    (void)stopTimeDefined;
+    (void)stopTime;
+    if (invalidState(comp, "fmi2SetupExperiment", MASK(ModelStateInstantiated))) return fmi2Error;
+    comp->startTime = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    ModelInstance *comp = (ModelInstance *)c;
+    if (invalidState(comp, "fmi2EnterInitializationMode", MASK(ModelStateInstantiated))) return fmi2Error;
+    comp->state = ModelStateInitializationMode;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    ModelInstance *comp = (ModelInstance *)c;
+    fmi2Status status;
+    if (invalidState(comp, "fmi2ExitInitializationMode", MASK(ModelStateInitializationMode))) return fmi2Error;
+    status = initializeModel(comp);
+    if (status >= fmi2Error) return fail(comp, status);
+    comp->state = ModelStateStepComplete;
+    return status;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    ModelInstance *comp = (ModelInstance *)c;
+    if (invalidState(comp, "fmi2Terminate", MASK(ModelStateStepComplete) | MASK(ModelStateError)))
+        return fmi2Error;
+    comp->state = ModelStateTerminated;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    ModelInstance *comp = (ModelInstance *)c;
+    if (invalidState(comp, "fmi2Reset", ANY_STATE)) return fmi2Error;
+    comp->state = ModelStateInstantiated;
+    comp->startTime = 0.0;
+    setStartValues(comp);
+    return fmi2OK;
+}
+
+/* ---- Getting and setting variable values ---- */
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    ModelInstance *comp = (ModelInstance *)c;
+    size_t i;
+    if (invalidState(comp, "fmi2GetReal", RUN_STATES)) return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL)) {
+        logMessage(comp, fmi2Error, "logStatusError", "fmi2GetReal: vr or value is NULL");
+        return fail(comp, fmi2Error);
+    }
+    for (i = 0; i < nvr; i++) {
+        fmi2Status status = getFloat64(comp, vr[i], &value[i]);
+        if (status >= fmi2Error) return fail(comp, status);
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    ModelInstance *comp = (ModelInstance *)c;
+    size_t i;
+    if (invalidState(comp, "fmi2SetReal", SETUP_STATES | MASK(ModelStateStepComplete))) return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL)) {
+        logMessage(comp, fmi2Error, "logStatusError", "fmi2SetReal: vr or value is NULL");
+        return fail(comp, fmi2Error);
+    }
+    for (i = 0; i < nvr; i++) {
+        fmi2Status status = setFloat64(comp, vr[i], value[i]);
+        if (status >= fmi2Error) return fail(comp, status);
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    (void)value;
+    return noSuchVariable((ModelInstance *)c, "fmi2GetInteger", nvr, vr);
+}
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    (void)value;
+    return noSuchVariable((ModelInstance *)c, "fmi2GetBoolean", nvr, vr);
+}
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    (void)value;
+    return noSuchVariable((ModelInstance *)c, "fmi2GetString", nvr, vr);
+}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    (void)value;
+    return noSuchVariable((ModelInstance *)c, "fmi2SetInteger", nvr, vr);
+}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    (void)value;
+    return noSuchVariable((ModelInstance *)c, "fmi2SetBoolean", nvr, vr);
+}
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    (void)value;
+    return noSuchVariable((ModelInstance *)c, "fmi2SetString", nvr, vr);
+}
+
+/* ---- FMU state, directional derivatives: not supported (capability flags say so) ---- */
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    (void)FMUstate;
+    return notSupported((ModelInstance *)c, "fmi2GetFMUstate");
+}
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    (void)FMUstate;
+    return notSupported((ModelInstance *)c, "fmi2SetFMUstate");
+}
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    (void)FMUstate;
+    return notSupported((ModelInstance *)c, "fmi2FreeFMUstate");
+}
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    (void)FMUstate;
+    (void)size;
+    return notSupported((ModelInstance *)c, "fmi2SerializedFMUstateSize");
+}
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    (void)FMUstate;
+    (void)serializedState;
+    (void)size;
+    return notSupported((ModelInstance *)c, "fmi2SerializeFMUstate");
+}
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate) {
+    (void)serializedState;
+    (void)size;
+    (void)FMUstate;
+    return notSupported((ModelInstance *)c, "fmi2DeSerializeFMUstate");
+}
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    (void)vUnknown_ref;
+    (void)nUnknown;
+    (void)vKnown_ref;
+    (void)nKnown;
+    (void)dvKnown;
+    (void)dvUnknown;
+    return notSupported((ModelInstance *)c, "fmi2GetDirectionalDerivative");
+}
+
+/* ---- Co-Simulation ---- */
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
+    return notSupported((ModelInstance *)c, "fmi2SetRealInputDerivatives");
+}
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
+    return notSupported((ModelInstance *)c, "fmi2GetRealOutputDerivatives");
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorCurrentPoint) {
+    ModelInstance *comp = (ModelInstance *)c;
+    fmi2Status status;
+    (void)noSetFMUStatePriorCurrentPoint;
+    if (invalidState(comp, "fmi2DoStep", MASK(ModelStateStepComplete))) return fmi2Error;
+    if (!(communicationStepSize > 0.0)) {
+        logMessage(comp, fmi2Error, "logStatusError", "communicationStepSize must be > 0, got %.17g",
+                   communicationStepSize);
+        return fail(comp, fmi2Error);
+    }
+    status = doModelStep(comp, currentCommunicationPoint, communicationStepSize);
+    return fail(comp, status);
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) { return notSupported((ModelInstance *)c, "fmi2CancelStep"); }
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    (void)s;
+    (void)value;
+    return notSupported((ModelInstance *)c, "fmi2GetStatus");
+}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    ModelInstance *comp = (ModelInstance *)c;
+    if (comp != NULL && s == fmi2LastSuccessfulTime && value != NULL) {
+        *value = modelTime(comp);
+        return fmi2OK;
+    }
+    return notSupported(comp, "fmi2GetRealStatus");
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    (void)s;
+    (void)value;
+    return notSupported((ModelInstance *)c, "fmi2GetIntegerStatus");
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    (void)s;
+    (void)value;
+    return notSupported((ModelInstance *)c, "fmi2GetBooleanStatus");
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    (void)s;
+    (void)value;
+    return notSupported((ModelInstance *)c, "fmi2GetStringStatus");
+}
+
+/* ---- Model Exchange functions: present so the library links as FMI 2.0, but CS only ---- */
+fmi2Status fmi2EnterEventMode(fmi2Component c) { return notSupported((ModelInstance *)c, "fmi2EnterEventMode"); }
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
+    (void)eventInfo;
+    return notSupported((ModelInstance *)c, "fmi2NewDiscreteStates");
+}
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    return notSupported((ModelInstance *)c, "fmi2EnterContinuousTimeMode");
+}
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    (void)enterEventMode;
+    (void)terminateSimulation;
+    return notSupported((ModelInstance *)c, "fmi2CompletedIntegratorStep");
+}
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    (void)time;
+    return notSupported((ModelInstance *)c, "fmi2SetTime");
+}
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    (void)x;
+    (void)nx;
+    return notSupported((ModelInstance *)c, "fmi2SetContinuousStates");
+}
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    (void)derivatives;
+    (void)nx;
+    return notSupported((ModelInstance *)c, "fmi2GetDerivatives");
+}
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    (void)eventIndicators;
+    (void)ni;
+    return notSupported((ModelInstance *)c, "fmi2GetEventIndicators");
+}
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    (void)x;
+    (void)nx;
+    return notSupported((ModelInstance *)c, "fmi2GetContinuousStates");
+}
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    (void)x_nominal;
+    (void)nx;
+    return notSupported((ModelInstance *)c, "fmi2GetNominalsOfContinuousStates");
+}

@@ -1,0 +1,221 @@
+"""A thin, fast Python API over one instance of the Quadrotor FMU (fmpy's FMU2Slave underneath)."""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference
+from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
+from fmpy.logging import addLoggerProxy
+
+from quadcosim.controller.contract import VehicleState
+from quadcosim.fmu.build import MODEL_IDENTIFIER, ensure_fmu
+from quadcosim.fmu.variables import FmuVariables, read_variables
+from quadcosim.vehicle import VehicleParams
+
+INPUT_NAMES = ("f1", "f2", "f3", "f4", "Fx", "Fy", "Fz")
+INITIAL_STATE_NAMES = ("x0", "y0", "z0", "vx0", "vy0", "vz0", "phi0", "theta0", "psi0", "p0", "q0", "r0")
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+FMI2_WARNING = 1
+LOG_CAPACITY = 64
+DEFAULT_INTEGRATION_STEP_S = 0.001
+DEFAULT_COMMUNICATION_STEP_S = 0.010
+
+
+class PlantError(RuntimeError):
+    """An FMI call returned Discard, Error or Fatal; carries the function, status and FMU log."""
+
+    def __init__(self, function: str, status: int, time_s: float, messages: list[str]) -> None:
+        self.function = function
+        self.status = status
+        self.time_s = time_s
+        self.messages = messages
+        name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        detail = messages[-1] if messages else "no message logged"
+        super().__init__(f"{function} returned fmi2{name} at t = {time_s:.6g} s: {detail}")
+
+
+class Plant:
+    """One Quadrotor FMU instance stepped at a fixed communication step.
+
+    Frames: world x, y horizontal, z up; body FLU; ZYX Euler angles (see the FMU's readme).
+    Create, then `open()` (extracts and loads the FMU), `reset(initial_state)`, then `step()`.
+    """
+
+    def __init__(self, params: VehicleParams | None = None, *, fmu_path: Path | str | None = None,
+                 step_s: float = DEFAULT_COMMUNICATION_STEP_S,
+                 integration_step_s: float = DEFAULT_INTEGRATION_STEP_S,
+                 instance_name: str = "quadrotor") -> None:
+        if not step_s > 0.0:
+            raise ValueError(f"step_s must be > 0, got {step_s!r}")
+        self.params = params or VehicleParams()
+        self.fmu_path = Path(fmu_path) if fmu_path is not None else None
+        self.step_s = step_s
+        self.integration_step_s = integration_step_s
+        self.instance_name = instance_name
+        self.log: deque[str] = deque(maxlen=LOG_CAPACITY)
+        self._slave: FMU2Slave | None = None
+        self._unzip_dir: str | None = None
+        self._initialized = False
+        self._steps = 0
+        self._start_time_s = 0.0
+
+    # ---- life cycle -------------------------------------------------------------------------
+    def open(self) -> Plant:
+        """Extract and load the FMU (building it first if needed) and instantiate it."""
+        if self._slave is not None:
+            return self
+        fmu_path = self.fmu_path or ensure_fmu()
+        self.variables: FmuVariables = read_variables(Path(fmu_path))
+        self._unzip_dir = extract(str(fmu_path))
+        self._slave = FMU2Slave(guid=self.variables.guid, unzipDirectory=self._unzip_dir,
+                                modelIdentifier=MODEL_IDENTIFIER, instanceName=self.instance_name)
+        self._callbacks = self._make_callbacks()
+        self._slave.instantiate(callbacks=self._callbacks, loggingOn=False)
+        self._prepare_buffers()
+        return self
+
+    def close(self) -> None:
+        """Free the instance and delete the extracted files; safe to call twice."""
+        if self._slave is not None:
+            self._slave.freeInstance()
+            self._slave = None
+        if self._unzip_dir is not None:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            self._unzip_dir = None
+
+    def __enter__(self) -> Plant:
+        return self.open()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def reset(self, initial: VehicleState | None = None, start_time_s: float = 0.0) -> VehicleState:
+        """(Re)initialise with the parameters and an initial state (default: at rest at the origin)."""
+        slave = self._require_open()
+        if self._initialized:
+            self._check("fmi2Reset", slave.dll.fmi2Reset(slave.component))
+        initial = initial or VehicleState.hover_at(np.zeros(3))
+        values = {**self.params.fmu_parameters(), "h_internal": self.integration_step_s,
+                  **dict(zip(INITIAL_STATE_NAMES, _state_vector(initial), strict=True))}
+        self._set_by_name(values)
+        self._check("fmi2SetupExperiment",
+                    slave.dll.fmi2SetupExperiment(slave.component, 0, 0.0, start_time_s, 0, 0.0))
+        self._check("fmi2EnterInitializationMode", slave.dll.fmi2EnterInitializationMode(slave.component))
+        self._check("fmi2ExitInitializationMode", slave.dll.fmi2ExitInitializationMode(slave.component))
+        self._initialized = True
+        self._steps = 0
+        self._start_time_s = start_time_s
+        self._read_outputs()
+        return self.state()
+
+    # ---- stepping ---------------------------------------------------------------------------
+    def step(self, rotor_thrusts_n: np.ndarray, external_force_n: np.ndarray | None = None) -> VehicleState:
+        """Apply f1..f4 [N] and the world-frame force [N] (held over the step), advance one step."""
+        self.step_outputs(rotor_thrusts_n, external_force_n)
+        return self.state()
+
+    def step_outputs(self, rotor_thrusts_n: np.ndarray,
+                     external_force_n: np.ndarray | None = None) -> np.ndarray:
+        """As step(), returning the raw output vector (view, order `output_names`); cheapest path."""
+        inputs = self._input_view
+        inputs[:4] = rotor_thrusts_n
+        inputs[4:] = 0.0 if external_force_n is None else external_force_n
+        component = self._component
+        status = self._set_real(component, self._input_refs, 7, self._input_buffer)
+        if status:
+            self._check("fmi2SetReal", status)
+        t = self._start_time_s + self._steps * self.step_s
+        status = self._do_step(component, t, self.step_s, 1)
+        if status:
+            self._check("fmi2DoStep", status)
+        self._steps += 1
+        status = self._get_real(component, self._output_refs, self._n_outputs, self._output_buffer)
+        if status:
+            self._check("fmi2GetReal", status)
+        return self._output_view
+
+    # ---- reading ----------------------------------------------------------------------------
+    @property
+    def time_s(self) -> float:
+        return self._start_time_s + self._steps * self.step_s
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(self.variables.outputs)
+
+    def outputs(self) -> np.ndarray:
+        """Copy of all outputs at the current communication point, in `output_names` order."""
+        return self._output_view.copy()
+
+    def get(self, name: str) -> float:
+        """Any variable (input, parameter or output) by its FMU name."""
+        slave = self._require_open()
+        ref = (fmi2ValueReference * 1)(self.variables.reference(name))
+        value = (fmi2Real * 1)()
+        self._check("fmi2GetReal", slave.dll.fmi2GetReal(slave.component, ref, 1, value))
+        return float(value[0])
+
+    def state(self) -> VehicleState:
+        """The current state as the controller contract's VehicleState."""
+        out = self._output_view.copy()
+        i = self._state_index
+        return VehicleState(out[i[0]:i[0] + 3], out[i[1]:i[1] + 3], out[i[2]:i[2] + 3], out[i[3]:i[3] + 3])
+
+    # ---- internals --------------------------------------------------------------------------
+    def _require_open(self) -> FMU2Slave:
+        if self._slave is None:
+            raise RuntimeError("Plant is not open; call open() first")
+        return self._slave
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        def log_message(_env: object, _name: bytes, status: int, _category: bytes, message: bytes) -> None:
+            self.log.append(message.decode("utf-8", "replace"))
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(log_message)
+        callbacks.allocateMemory = _fmpy_callbacks.allocateMemory
+        callbacks.freeMemory = _fmpy_callbacks.freeMemory
+        addLoggerProxy(ctypes.byref(callbacks))
+        return callbacks
+
+    def _prepare_buffers(self) -> None:
+        slave = self._slave
+        assert slave is not None
+        names = self.output_names
+        self._n_outputs = len(names)
+        self._input_refs = (fmi2ValueReference * 7)(*(self.variables.inputs[n] for n in INPUT_NAMES))
+        self._output_refs = (fmi2ValueReference * self._n_outputs)(*self.variables.outputs.values())
+        self._input_buffer = (fmi2Real * 7)()
+        self._output_buffer = (fmi2Real * self._n_outputs)()
+        self._input_view = np.ctypeslib.as_array(self._input_buffer)
+        self._output_view = np.ctypeslib.as_array(self._output_buffer)
+        self._state_index = tuple(names.index(n) for n in ("x", "vx", "phi", "p"))
+        self._component = slave.component
+        self._set_real = slave.dll.fmi2SetReal
+        self._do_step = slave.dll.fmi2DoStep
+        self._get_real = slave.dll.fmi2GetReal
+
+    def _read_outputs(self) -> None:
+        self._check("fmi2GetReal",
+                    self._get_real(self._component, self._output_refs, self._n_outputs, self._output_buffer))
+
+    def _set_by_name(self, values: dict[str, float]) -> None:
+        slave = self._require_open()
+        refs = (fmi2ValueReference * len(values))(*(self.variables.reference(n) for n in values))
+        buffer = (fmi2Real * len(values))(*values.values())
+        self._check("fmi2SetReal", slave.dll.fmi2SetReal(slave.component, refs, len(values), buffer))
+
+    def _check(self, function: str, status: int) -> None:
+        if status > FMI2_WARNING:
+            raise PlantError(function, status, self.time_s, list(self.log))
+
+
+def _state_vector(state: VehicleState) -> np.ndarray:
+    """x0..r0 in the FMU's order: position, velocity, Euler angles, body rates."""
+    return np.concatenate([state.position_m, state.velocity_m_s, state.euler_rad, state.body_rates_rad_s])

@@ -1,0 +1,41 @@
+"""Value references of the FMU, read from its modelDescription.xml (never duplicated by hand)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from fmpy import read_model_description
+
+
+@dataclass(frozen=True)
+class FmuVariables:
+    """Name -> value reference maps by causality, and the GUID."""
+
+    guid: str
+    inputs: dict[str, int]
+    parameters: dict[str, int]
+    outputs: dict[str, int]
+
+    @property
+    def all(self) -> dict[str, int]:
+        return {**self.inputs, **self.parameters, **self.outputs}
+
+    def reference(self, name: str) -> int:
+        """Value reference of a variable; KeyError naming the variable and listing the known ones."""
+        try:
+            return self.all[name]
+        except KeyError:
+            raise KeyError(f"the FMU has no variable {name!r}; known: {', '.join(self.all)}") from None
+
+
+@lru_cache(maxsize=8)
+def read_variables(fmu_or_xml: Path) -> FmuVariables:
+    """Variables of an .fmu file (or of a bare modelDescription.xml)."""
+    description = read_model_description(str(fmu_or_xml))
+    groups: dict[str, dict[str, int]] = {"input": {}, "parameter": {}, "output": {}}
+    for variable in description.modelVariables:
+        if variable.causality in groups:
+            groups[variable.causality][variable.name] = variable.valueReference
+    return FmuVariables(description.guid, groups["input"], groups["parameter"], groups["output"])

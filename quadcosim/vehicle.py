@@ -1,0 +1,75 @@
+"""Physical parameters of the quadrotor: the one typed place every part reads them from."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+# Thrust-to-weight ratio that sets the default rotor limit: 4 * f_max = 2 * m * g.
+DEFAULT_THRUST_TO_WEIGHT = 2.0
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Rigid-body and rotor parameters (defaults from the paper, SPEC §2).
+
+    Frames: world x, y horizontal, z up; body x forward, y left, z up (FLU).
+    Rotor layout ("+"): rotor 1 on +x (front), 2 on +y (left), 3 on -x (back),
+    4 on -y (right); rotors 1 and 3 spin clockwise seen from above, 2 and 4
+    counter-clockwise (see fmu/c/Quadrotor/readme.md).
+    """
+
+    mass_kg: float = 1.400
+    gravity_m_s2: float = 9.810
+    ixx_kg_m2: float = 0.023
+    iyy_kg_m2: float = 0.023
+    izz_kg_m2: float = 0.046
+    arm_length_m: float = 0.225
+    torque_coeff_m: float = 0.016
+    """Rotor reaction torque per unit thrust (yaw), N·m per N."""
+    max_rotor_thrust_n: float = 1.400 * 9.810 * DEFAULT_THRUST_TO_WEIGHT / 4.0
+    motor_time_constant_s: float = 0.0
+    """First-order motor lag; 0 means the commanded (clamped) thrust is applied at once."""
+
+    def __post_init__(self) -> None:
+        for name in ("mass_kg", "gravity_m_s2", "ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2",
+                     "arm_length_m", "torque_coeff_m", "max_rotor_thrust_n"):
+            value = getattr(self, name)
+            if not value > 0.0:
+                raise ValueError(f"VehicleParams.{name} must be > 0, got {value!r}")
+        if not self.motor_time_constant_s >= 0.0:
+            raise ValueError(
+                f"VehicleParams.motor_time_constant_s must be >= 0, got {self.motor_time_constant_s!r}"
+            )
+
+    @property
+    def hover_thrust_n(self) -> float:
+        """Total thrust U1 that balances gravity, N."""
+        return self.mass_kg * self.gravity_m_s2
+
+    def fmu_parameters(self) -> dict[str, float]:
+        """The FMU's parameter names (SPEC §2) mapped to these values."""
+        return {
+            "m": self.mass_kg,
+            "g": self.gravity_m_s2,
+            "Ixx": self.ixx_kg_m2,
+            "Iyy": self.iyy_kg_m2,
+            "Izz": self.izz_kg_m2,
+            "l": self.arm_length_m,
+            "k_m": self.torque_coeff_m,
+            "f_max": self.max_rotor_thrust_n,
+            "tau_motor": self.motor_time_constant_s,
+        }
+
+    def scaled(self, mass_scale: float = 1.0, inertia_scale: float = 1.0) -> VehicleParams:
+        """A copy with mass and all three inertias scaled (model-mismatch studies)."""
+        return replace(
+            self,
+            mass_kg=self.mass_kg * mass_scale,
+            ixx_kg_m2=self.ixx_kg_m2 * inertia_scale,
+            iyy_kg_m2=self.iyy_kg_m2 * inertia_scale,
+            izz_kg_m2=self.izz_kg_m2 * inertia_scale,
+        )
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
