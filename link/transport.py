@@ -28,6 +28,8 @@ class Transport(Protocol):
     """One implementation per way of reaching the controller: inproc, lockstep, realtime."""
 
     name: str
+    preview_steps: int
+    """Reference rows the controller needs each step (current step first)."""
 
     def start(self) -> None:
         """Open sockets / start processes. Never done in __init__."""

@@ -1,0 +1,28 @@
+"""Build any of the four controllers by name."""
+
+from __future__ import annotations
+
+from quadcosim.controller.cascade import CascadeController
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.contract import Controller
+from quadcosim.controller.fuzzy_table import FuzzyTable
+from quadcosim.controller.mpc_controller import MpcController
+from quadcosim.controller.parallel import ParallelController
+from quadcosim.controller.pid_controller import PidController
+
+CONTROLLER_NAMES = ("pid", "mpc", "cascade", "parallel")
+
+
+def make_controller(name: str, config: ControllerConfig | None = None) -> Controller:
+    """A fresh controller: 'pid' (A), 'mpc' (B), 'cascade' (C) or 'parallel' (D)."""
+    config = config or ControllerConfig()
+    if name not in CONTROLLER_NAMES:
+        raise ValueError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLER_NAMES)}")
+    if name == "mpc":
+        return MpcController(config)
+    if name == "cascade":
+        return CascadeController(config)
+    fuzzy = FuzzyTable.load_or_build() if config.fuzzy_adaptive or name == "parallel" else None
+    if name == "pid":
+        return PidController(config, fuzzy if config.fuzzy_adaptive else None)
+    return ParallelController(config, fuzzy)

@@ -1,0 +1,93 @@
+"""The MPC's prediction model: the quadrotor linearised about hover, discretised with ZOH.
+
+State (paper eq. 1), world frame z up, ZYX Euler angles:
+    x = [x, vx, y, vy, z, vz, phi, phi_dot, theta, theta_dot, psi, psi_dot]      (12,)
+Input (deviation from hover): du = [U1 - m g, U2, U3, U4]                         (4,)
+About hover at yaw 0: x_dd = g theta, y_dd = -g phi, z_dd = du1 / m,
+phi_dd = U2 / Ixx, theta_dd = U3 / Iyy, psi_dd = U4 / Izz.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from quadcosim.controller.contract import ReferencePreview, VehicleState
+from quadcosim.vehicle import VehicleParams
+
+STATE_NAMES = ("x", "vx", "y", "vy", "z", "vz", "phi", "phi_dot", "theta", "theta_dot", "psi", "psi_dot")
+N_STATES = 12
+N_INPUTS = 4
+POSITION_ROWS = (0, 2, 4)
+VELOCITY_ROWS = (1, 3, 5)
+ANGLE_ROWS = (6, 8, 10)
+ANGLE_RATE_ROWS = (7, 9, 11)
+
+
+def hover_model(params: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous-time (A_c, B_c) of the hover linearisation, shapes (12, 12) and (12, 4)."""
+    a = np.zeros((N_STATES, N_STATES))
+    for pos, vel in zip(POSITION_ROWS, VELOCITY_ROWS, strict=True):
+        a[pos, vel] = 1.0
+    for angle, rate in zip(ANGLE_ROWS, ANGLE_RATE_ROWS, strict=True):
+        a[angle, rate] = 1.0
+    a[1, 8] = params.gravity_m_s2     # x_dd = g theta
+    a[3, 6] = -params.gravity_m_s2    # y_dd = -g phi
+    b = np.zeros((N_STATES, N_INPUTS))
+    b[5, 0] = 1.0 / params.mass_kg
+    b[7, 1] = 1.0 / params.ixx_kg_m2
+    b[9, 2] = 1.0 / params.iyy_kg_m2
+    b[11, 3] = 1.0 / params.izz_kg_m2
+    return a, b
+
+
+def discretize_zoh(a_c: np.ndarray, b_c: np.ndarray, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation (A, B) for sample time ts_s [s]."""
+    n, m = b_c.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n] = a_c
+    block[:n, n:] = b_c
+    phi = expm(block * ts_s)
+    return phi[:n, :n], phi[:n, n:]
+
+
+def euler_rates(euler_rad: np.ndarray, body_rates_rad_s: np.ndarray) -> tuple[float, float, float]:
+    """ZYX Euler angle rates (phi_dot, theta_dot, psi_dot) [rad/s] from body rates (p, q, r)."""
+    phi, theta = float(euler_rad[0]), float(euler_rad[1])
+    p, q, r = (float(v) for v in body_rates_rad_s)
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    q_sin_r_cos = q * sphi + r * cphi
+    return (p + q_sin_r_cos * math.tan(theta), q * cphi - r * sphi, q_sin_r_cos / math.cos(theta))
+
+
+def state_vector(state: VehicleState) -> np.ndarray:
+    """The 12-state vector of a measured state, in STATE_NAMES order."""
+    pos, vel, ang = state.position_m, state.velocity_m_s, state.euler_rad
+    rates = euler_rates(ang, state.body_rates_rad_s)
+    return np.array([pos[0], vel[0], pos[1], vel[1], pos[2], vel[2],
+                     ang[0], rates[0], ang[1], rates[1], ang[2], rates[2]])
+
+
+def reference_states(preview: ReferencePreview, gravity_m_s2: float, ts_s: float) -> np.ndarray:
+    """Full 12-state reference (N, 12) for the preview rows, consistent with the linear model.
+
+    Position and velocity come from the trajectory; roll and pitch are the tilts that produce the
+    reference acceleration in the hover model (theta = a_x / g, phi = -a_y / g), yaw from the
+    reference; angle rates are their finite differences over the preview (spacing ts_s).
+    """
+    rows = len(preview)
+    ref = np.empty((rows, N_STATES))
+    ref[:, POSITION_ROWS] = preview.position_m
+    ref[:, VELOCITY_ROWS] = preview.velocity_m_s
+    ref[:, 6] = -preview.acceleration_m_s2[:, 1] / gravity_m_s2
+    ref[:, 8] = preview.acceleration_m_s2[:, 0] / gravity_m_s2
+    ref[:, 10] = preview.yaw_rad
+    if rows > 1:
+        ref[:, 7] = np.gradient(ref[:, 6], ts_s)
+        ref[:, 9] = np.gradient(ref[:, 8], ts_s)
+    else:
+        ref[:, 7] = ref[:, 9] = 0.0
+    ref[:, 11] = preview.yaw_rate_rad_s
+    return ref

@@ -1,0 +1,45 @@
+"""Controller B: pure MPC, solved every step, tracking the full reference state."""
+
+from __future__ import annotations
+
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
+from quadcosim.controller.linear_model import reference_states, state_vector
+from quadcosim.controller.mpc import LinearMpc, MpcPlan
+from quadcosim.controller.mpc_models import full_model
+
+
+class MpcChannel:
+    """The full-state MPC as a channel: plans for a state and reference, remembering its last input."""
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.config = config
+        self.mpc = LinearMpc(full_model(config), config.mpc)
+        self.last_input = self.mpc.equilibrium_input.copy()
+
+    def reset(self) -> None:
+        self.last_input = self.mpc.equilibrium_input.copy()
+
+    def plan(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> MpcPlan:
+        """Solve the QP for this step (increments relative to the channel's last input)."""
+        ref = reference_states(reference, self.config.vehicle.gravity_m_s2, self.config.control_period_s)
+        plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s)
+        self.last_input = plan.inputs[0]
+        return plan
+
+
+class MpcController:
+    """Pure MPC (B)."""
+
+    name = "mpc"
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.preview_steps = config.preview_steps
+        self.channel = MpcChannel(config)
+
+    def reset(self) -> None:
+        self.channel.reset()
+
+    def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
+        plan = self.channel.plan(t_s, state, reference)
+        return Command(plan.inputs[0].copy(), mpc_triggered=True, mpc_solve_ms=plan.solve_ms)

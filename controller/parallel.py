@@ -1,0 +1,54 @@
+"""Controller D: parallel cooperative PID-MPC, u = alpha u_mpc + (1 - alpha) u_pid (paper eq. 2).
+
+The MPC channel is event-triggered (event_trigger.py); alpha and the PID gain increments come
+from the fuzzy module; the PID channel is controller A's PID, fed the same state and reference.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
+from quadcosim.controller.event_trigger import EventTrigger
+from quadcosim.controller.fuzzy_table import FuzzyTable
+from quadcosim.controller.mpc_controller import MpcChannel
+from quadcosim.controller.pid_controller import PidController
+
+
+class ParallelController:
+    """Parallel cooperative PID-MPC (D)."""
+
+    name = "parallel"
+
+    def __init__(self, config: ControllerConfig, fuzzy: FuzzyTable) -> None:
+        self.preview_steps = config.preview_steps
+        self.pid = PidController(config, fuzzy)
+        self.mpc = MpcChannel(config)
+        self.trigger = EventTrigger(config.trigger, config.mpc.control_horizon_steps)
+
+    def reset(self) -> None:
+        self.pid.reset()
+        self.mpc.reset()
+        self.trigger.reset()
+
+    def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
+        u_pid = self.pid.thrust_torque(t_s, state, reference)
+        error = reference.position_m[0] - state.position_m
+        triggered = self.trigger.should_solve(state.position_m, math.sqrt(float(error @ error)))
+        solve_ms = 0.0
+        if triggered:
+            start = time.perf_counter_ns()
+            plan = self.mpc.plan(t_s, state, reference)
+            u_mpc = self.trigger.store(plan)
+            solve_ms = plan.solve_ms if plan.solve_ms > 0 else (time.perf_counter_ns() - start) * 1e-6
+        else:
+            u_mpc = self.trigger.replay()
+            self.mpc.last_input = u_mpc
+        alpha = self.pid.position.fusion_weight(state, reference)
+        u = alpha * u_mpc + (1.0 - alpha) * u_pid
+        return Command(np.asarray(u), alpha=alpha, mpc_triggered=triggered, mpc_solve_ms=solve_ms,
+                       gains=self.pid.position.mean_gains())

@@ -1,0 +1,44 @@
+"""Controller A: pure PID — fuzzy-adaptive position PID, thrust/attitude inversion, attitude loop."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadcosim.controller.attitude import AttitudeLoop, thrust_and_attitude
+from quadcosim.controller.clock import StepClock
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
+from quadcosim.controller.fuzzy_table import FuzzyTable
+from quadcosim.controller.position_loop import PositionLoop
+
+
+class PidController:
+    """Pure PID (A). `fuzzy=None` keeps the gains at K0 (a fixed-gain PID)."""
+
+    name = "pid"
+
+    def __init__(self, config: ControllerConfig, fuzzy: FuzzyTable | None) -> None:
+        self.config = config
+        self.preview_steps = config.preview_steps
+        self.position = PositionLoop(config, fuzzy)
+        self.attitude = AttitudeLoop(config.attitude, config.vehicle)
+        self.clock = StepClock(config.control_period_s)
+
+    def reset(self) -> None:
+        self.position.reset()
+        self.clock.reset()
+
+    def thrust_torque(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> np.ndarray:
+        """U1..U4 of the PID channel for this step (advances the PID's clock and integrators)."""
+        dt = self.clock.advance(t_s)
+        accel = self.position.acceleration(state, reference, dt)
+        yaw = float(reference.yaw_rad[0])
+        thrust, roll, pitch = thrust_and_attitude(accel, yaw, state.euler_rad, self.config.vehicle,
+                                                  self.config.position_pid.max_tilt_rad)
+        torques = self.attitude.torques((roll, pitch, yaw), state.euler_rad, state.body_rates_rad_s,
+                                        (0.0, 0.0, float(reference.yaw_rate_rad_s[0])))
+        return np.array([thrust, torques[0], torques[1], torques[2]])
+
+    def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
+        u = self.thrust_torque(t_s, state, reference)
+        return Command(u, gains=self.position.mean_gains())

@@ -1,0 +1,399 @@
+"""Scenario files: the typed Scenario and its TOML loader (schema in docs/scenarios.md).
+
+A scenario file (TOML) has these keys; all quantities in SI units named by the suffix::
+
+    description      = "text"           # optional
+    duration_s       = 20.0             # required, > 0, a whole number of control periods
+    control_period_s = 0.01             # required, > 0
+    seed             = 0                # optional int >= 0 (default 0): seeds random disturbances
+
+    [trajectory]                        # required; kind = "lissajous" | "circle" | "hover"
+    kind = "lissajous"                  # p_i = center + amplitude·sin(angular_rate·t + phase)
+    center_m, amplitude_m, angular_rate_rad_s, phase_rad = [x, y, z]   (defaults: the figure-8)
+    yaw_rad = 0.0                       # all kinds
+    # kind = "circle": radius_m, angular_rate_rad_s (numbers), center_m; kind = "hover": position_m
+
+    [[disturbance]]                     # optional, any number; forces add up
+    kind = "pulse"                      # force_n = [3] N, start_s, duration_s  (all required)
+    kind = "constant"                   # force_n = [3] N  (required)
+    kind = "dryden"                     # std_n (number or [3], default 0.5), airspeed_m_s
+                                        # (default 2.0), scale_length_m = [3] or altitude_m
+                                        # (default 1.0; MIL-F-8785C low-altitude lengths)
+
+    [plant]                             # optional: the simulated vehicle only
+    mass_scale, inertia_scale           # > 0, multiply VehicleParams() mass / all three inertias
+    <any VehicleParams field> = value   # e.g. mass_kg = 1.68 (not together with mass_scale, nor
+                                        # ixx/iyy/izz_kg_m2 with inertia_scale)
+
+    [initial_state]                     # optional; default at rest, level, at the reference's
+    position_m, velocity_m_s, euler_rad, body_rates_rad_s = [3]      # first point and yaw
+
+The controllers' nominal model is always ``VehicleParams()``. The i-th Dryden disturbance is
+seeded with ``(seed, i)``. Every problem (TOML syntax, missing file, unknown or missing key, wrong
+type, value out of range) raises one ``ScenarioError`` whose message is a single line naming the
+file, the key (dotted, e.g. ``disturbance[1].std_n``) and the value.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+
+from quadcosim.controller.contract import VehicleState
+from quadcosim.scenarios.dryden import DrydenForce, DrydenSpec
+from quadcosim.scenarios.trajectory import Hover, Lissajous, Trajectory
+from quadcosim.scenarios.wind import ConstantForce, ForceSum, PulseForce
+from quadcosim.vehicle import VehicleParams
+
+__all__ = ["PAPER_SCENARIOS", "InitialCondition", "PlantOverrides", "Scenario", "ScenarioError",
+           "list_scenarios", "load_scenario", "scenario_from_toml"]
+
+PACKAGE = "quadcosim.scenarios"
+PAPER_SCENARIOS = ("figure8", "pulse-wind", "continuous-wind", "mismatch")
+STEP_MULTIPLE_TOLERANCE = 1e-9
+"""Relative slack allowed between duration_s and steps · control_period_s."""
+INERTIA_FIELDS = ("ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2")
+
+_MISSING = object()
+
+Disturbance = PulseForce | ConstantForce | DrydenSpec
+
+
+class ScenarioError(ValueError):
+    """A scenario cannot be loaded or is invalid; the message is one line naming file and key."""
+
+
+@dataclass(frozen=True)
+class PlantOverrides:
+    """How the simulated vehicle differs from VehicleParams(): field values, then scales."""
+
+    values: tuple[tuple[str, float], ...] = ()
+    mass_scale: float = 1.0
+    inertia_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        names = dict(self.values)
+        for name in names:
+            if name not in VehicleParams.field_names():
+                raise ValueError(f"{name} is not a VehicleParams field, got {name!r}")
+        for name in ("mass_scale", "inertia_scale"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be > 0, got {value!r}")
+        if self.mass_scale != 1.0 and "mass_kg" in names:
+            raise ValueError(f"mass_scale cannot be combined with mass_kg, got {self.mass_scale!r}")
+        if self.inertia_scale != 1.0 and any(n in names for n in INERTIA_FIELDS):
+            raise ValueError("inertia_scale cannot be combined with ixx/iyy/izz_kg_m2, "
+                             f"got {self.inertia_scale!r}")
+
+    def apply(self, base: VehicleParams | None = None) -> VehicleParams:
+        """`base` (default VehicleParams()) with the values set, then mass and inertia scaled."""
+        params = replace(base or VehicleParams(), **dict(self.values))
+        return params.scaled(self.mass_scale, self.inertia_scale)
+
+
+@dataclass(frozen=True)
+class InitialCondition:
+    """Initial vehicle state; None position/attitude: at the reference's first point, level."""
+
+    position_m: tuple[float, float, float] | None = None
+    velocity_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    euler_rad: tuple[float, float, float] | None = None
+    body_rates_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def state(self, trajectory: Trajectory) -> VehicleState:
+        """The VehicleState to start from, filling defaults from trajectory.sample(0)."""
+        start = trajectory.sample(0.0)
+        position = start.position_m if self.position_m is None else self.position_m
+        euler = (0.0, 0.0, start.yaw_rad) if self.euler_rad is None else self.euler_rad
+        return VehicleState(*(np.array(v, dtype=float) for v in
+                              (position, self.velocity_m_s, euler, self.body_rates_rad_s)))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment: reference, timing, disturbances, plant and initial state (see module doc)."""
+
+    name: str
+    duration_s: float
+    control_period_s: float
+    trajectory: Lissajous | Hover = field(default_factory=Lissajous)
+    disturbances: tuple[Disturbance, ...] = ()
+    plant: PlantOverrides = field(default_factory=PlantOverrides)
+    initial: InitialCondition = field(default_factory=InitialCondition)
+    seed: int = 0
+    description: str = ""
+    source: str = "<scenario>"
+
+    def __post_init__(self) -> None:
+        def fail(key: str, rule: str, value: object) -> None:
+            raise ScenarioError(f"{self.source}: {key} {rule}, got {value!r}")
+
+        for key in ("duration_s", "control_period_s"):
+            value = getattr(self, key)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
+                fail(key, "must be > 0", value)
+        steps = round(self.duration_s / self.control_period_s)
+        if steps < 1 or abs(steps * self.control_period_s - self.duration_s) > \
+                STEP_MULTIPLE_TOLERANCE * self.duration_s:
+            fail("duration_s", f"must be a whole multiple of control_period_s = "
+                 f"{self.control_period_s!r}", self.duration_s)
+        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
+            fail("seed", "must be an integer >= 0", self.seed)
+
+    @property
+    def steps(self) -> int:
+        """Number of control steps, duration_s / control_period_s."""
+        return round(self.duration_s / self.control_period_s)
+
+    @property
+    def pulse_onset_s(self) -> float | None:
+        """Start of the earliest pulse disturbance [s], None without pulses (for the metrics)."""
+        starts = [d.start_s for d in self.disturbances if isinstance(d, PulseForce)]
+        return min(starts) if starts else None
+
+    def build_trajectory(self) -> Trajectory:
+        """The reference trajectory (immutable, so it can be shared)."""
+        return self.trajectory
+
+    def build_wind(self) -> ForceSum:
+        """A fresh wind model: the sum of the disturbances (Dryden i seeded with (seed, i))."""
+        models = [DrydenForce(d, self.control_period_s, (self.seed, i), self.steps + 1)
+                  if isinstance(d, DrydenSpec) else d for i, d in enumerate(self.disturbances)]
+        return ForceSum(tuple(models))
+
+    def plant_params(self) -> VehicleParams:
+        """Parameters of the simulated vehicle (the FMU)."""
+        return self.plant.apply()
+
+    def nominal_params(self) -> VehicleParams:
+        """Parameters the controllers are designed with: always VehicleParams()."""
+        return VehicleParams()
+
+    def initial_state(self) -> VehicleState:
+        """Vehicle state at t = 0."""
+        return self.initial.state(self.trajectory)
+
+    def with_duration(self, duration_s: float) -> Scenario:
+        """A copy lasting duration_s [s] (a whole number of control periods)."""
+        return replace(self, duration_s=duration_s)
+
+    def with_seed(self, seed: int) -> Scenario:
+        """A copy whose random disturbances use `seed`."""
+        return replace(self, seed=seed)
+
+
+def list_scenarios() -> tuple[str, ...]:
+    """Names of the shipped scenario files, sorted."""
+    files = resources.files(PACKAGE).iterdir()
+    return tuple(sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml")))
+
+
+def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
+    """A shipped scenario by bare name (e.g. "pulse-wind"), or a TOML file by path.
+
+    Anything with a path separator or a .toml suffix, or a PathLike, is a path.
+    """
+    text = os.fspath(name_or_path)
+    if isinstance(name_or_path, os.PathLike) or "/" in text or os.sep in text \
+            or text.endswith(".toml"):
+        source, name = text, Path(text).stem
+        try:
+            data = Path(text).read_bytes()
+        except FileNotFoundError:
+            raise ScenarioError(f"{source}: no such scenario file") from None
+        except OSError as exc:
+            raise ScenarioError(f"{source}: cannot read the file ({exc.strerror})") from None
+    else:
+        resource = resources.files(PACKAGE).joinpath(f"{text}.toml")
+        if not text or not resource.is_file():
+            raise ScenarioError(f"unknown scenario {text!r}: expected one of "
+                                f"{', '.join(list_scenarios())} or a path to a .toml file")
+        source, name, data = str(resource), text, resource.read_bytes()
+    try:
+        return scenario_from_toml(data.decode("utf-8"), source=source, name=name)
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{source}: not UTF-8 ({exc.reason} at byte {exc.start})") from None
+
+
+def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scenario") -> Scenario:
+    """Parse scenario TOML text; `source` names it in error messages."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+    return _scenario(_Table(data, source), name)
+
+
+def _scenario(top: _Table, name: str) -> Scenario:
+    top.allow("description", "duration_s", "control_period_s", "seed", "trajectory",
+              "disturbance", "plant", "initial_state")
+    plant, initial = top.table("plant"), top.table("initial_state")
+    return Scenario(
+        name=name,
+        duration_s=top.number("duration_s"),
+        control_period_s=top.number("control_period_s"),
+        seed=top.integer("seed", 0),
+        description=top.string("description", ""),
+        trajectory=_trajectory(top.table("trajectory", required=True)),
+        disturbances=tuple(_disturbance(t) for t in top.tables("disturbance")),
+        plant=_plant(plant) if plant else PlantOverrides(),
+        initial=_initial(initial) if initial else InitialCondition(),
+        source=top.source,
+    )
+
+
+def _trajectory(table: _Table) -> Lissajous | Hover:
+    kind = table.choice("kind", ("lissajous", "circle", "hover"))
+    if kind == "lissajous":
+        keys = ("center_m", "amplitude_m", "angular_rate_rad_s", "phase_rad")
+        table.allow("kind", "yaw_rad", *keys)
+        default = Lissajous()
+        values = {k: table.vector(k, getattr(default, k)) for k in keys}
+        return table.build(Lissajous, yaw_rad=table.number("yaw_rad", 0.0), **values)
+    if kind == "circle":
+        table.allow("kind", "radius_m", "angular_rate_rad_s", "center_m", "yaw_rad")
+        return table.build(Lissajous.circle, radius_m=table.number("radius_m", 2.0),
+                           angular_rate_rad_s=table.number("angular_rate_rad_s", 0.5),
+                           center_m=table.vector("center_m", (0.0, 0.0, 1.0)),
+                           yaw_rad=table.number("yaw_rad", 0.0))
+    table.allow("kind", "position_m", "yaw_rad")
+    return table.build(Hover, position_m=table.vector("position_m", Hover().position_m),
+                       yaw_rad=table.number("yaw_rad", 0.0))
+
+
+def _disturbance(table: _Table) -> Disturbance:
+    kind = table.choice("kind", ("pulse", "constant", "dryden"))
+    if kind == "pulse":
+        table.allow("kind", "force_n", "start_s", "duration_s")
+        return table.build(PulseForce, amplitude_n=table.vector("force_n"),
+                           start_s=table.number("start_s"), duration_s=table.number("duration_s"))
+    if kind == "constant":
+        table.allow("kind", "force_n")
+        return table.build(ConstantForce, bias_n=table.vector("force_n"))
+    table.allow("kind", "std_n", "airspeed_m_s", "scale_length_m", "altitude_m")
+    std, airspeed = table.number_or_vector("std_n", 0.5), table.number("airspeed_m_s", 2.0)
+    if "scale_length_m" in table.data:
+        table.exclusive("scale_length_m", "altitude_m")
+        return table.build(DrydenSpec, std_n=std, airspeed_m_s=airspeed,
+                           scale_length_m=table.vector("scale_length_m"))
+    return table.build(DrydenSpec.at_altitude, std_n=std, airspeed_m_s=airspeed,
+                       altitude_m=table.number("altitude_m", 1.0))
+
+
+def _plant(table: _Table) -> PlantOverrides:
+    table.allow("mass_scale", "inertia_scale", *VehicleParams.field_names())
+    values = tuple((k, table.number(k)) for k in table.data if k in VehicleParams.field_names())
+    overrides = table.build(PlantOverrides, values=values,
+                            mass_scale=table.number("mass_scale", 1.0),
+                            inertia_scale=table.number("inertia_scale", 1.0))
+    table.build(overrides.apply)  # VehicleParams' own range checks, reported with the key
+    return overrides
+
+
+def _initial(table: _Table) -> InitialCondition:
+    keys = ("position_m", "velocity_m_s", "euler_rad", "body_rates_rad_s")
+    table.allow(*keys)
+    return InitialCondition(**{k: table.vector(k) for k in keys if k in table.data})
+
+
+class _Table:
+    """A TOML table being read: typed getters raising ScenarioError that name file, key, value."""
+
+    def __init__(self, data: dict[str, Any], source: str, path: str = "") -> None:
+        self.data, self.source, self.path = data, source, path
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def fail(self, name: str, rule: str, value: object) -> NoReturn:
+        raise ScenarioError(f"{self.source}: {self.key(name)} {rule}, got {value!r}")
+
+    def allow(self, *names: str) -> None:
+        for name, value in self.data.items():
+            if name not in names:
+                raise ScenarioError(f"{self.source}: unknown key {self.key(name)} = {value!r} "
+                                    f"(known keys: {', '.join(names)})")
+
+    def exclusive(self, first: str, second: str) -> None:
+        if first in self.data and second in self.data:
+            self.fail(second, f"cannot be given together with {first}", self.data[second])
+
+    def _raw(self, name: str, default: object) -> object:
+        if name in self.data:
+            return self.data[name]
+        if default is _MISSING:
+            raise ScenarioError(f"{self.source}: {self.key(name)} is required but missing")
+        return default
+
+    def number(self, name: str, default: object = _MISSING) -> float:
+        value = self._raw(name, default)
+        if not _is_number(value):
+            self.fail(name, "must be a finite number", value)
+        return float(value)
+
+    def integer(self, name: str, default: object = _MISSING) -> int:
+        value = self._raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(name, "must be an integer", value)
+        return value
+
+    def string(self, name: str, default: object = _MISSING) -> str:
+        value = self._raw(name, default)
+        if not isinstance(value, str):
+            self.fail(name, "must be a string", value)
+        return value
+
+    def vector(self, name: str, default: object = _MISSING) -> tuple[float, float, float]:
+        value = self._raw(name, default)
+        if not (isinstance(value, list | tuple) and len(value) == 3
+                and all(_is_number(v) for v in value)):
+            self.fail(name, "must be a list of 3 finite numbers", value)
+        return tuple(float(v) for v in value)
+
+    def number_or_vector(self, name: str, default: object = _MISSING) -> float | tuple:
+        value = self._raw(name, default)
+        return self.vector(name) if isinstance(value, list) else self.number(name, default)
+
+    def choice(self, name: str, options: tuple[str, ...]) -> str:
+        value = self.string(name)
+        if value not in options:
+            self.fail(name, f"must be one of {', '.join(options)}", value)
+        return value
+
+    def table(self, name: str, required: bool = False) -> _Table | None:
+        value = self._raw(name, _MISSING if required else None)
+        if value is None:
+            return None
+        if not isinstance(value, dict):
+            self.fail(name, "must be a table", value)
+        return _Table(value, self.source, self.key(name))
+
+    def tables(self, name: str) -> list[_Table]:
+        value = self._raw(name, [])
+        if not (isinstance(value, list) and all(isinstance(v, dict) for v in value)):
+            self.fail(name, "must be an array of tables ([[disturbance]])", value)
+        return [_Table(v, self.source, f"{self.key(name)}[{i}]") for i, v in enumerate(value)]
+
+    def build(self, factory: Callable[..., Any], **kwargs: Any) -> Any:
+        """factory(**kwargs), its ValueError ("<field> must ...") re-raised with file and key."""
+        try:
+            return factory(**kwargs)
+        except ScenarioError:
+            raise
+        except ValueError as exc:
+            message = str(exc).removeprefix("VehicleParams.")
+            raise ScenarioError(f"{self.source}: {self.key(message)}") from None
+
+
+def _is_number(value: object) -> bool:
+    """A finite TOML int or float (booleans are not numbers here)."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
