@@ -55,14 +55,17 @@ class AttitudeLoop:
 
     def torques(self, angles_des_rad: tuple[float, float, float], euler_rad: np.ndarray,
                 body_rates_rad_s: np.ndarray,
-                rates_des_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> np.ndarray:
-        """U2, U3, U4 for desired (phi, theta, psi) and optional desired Euler rates."""
+                rates_des_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                accel_ff_rad_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+        """U2, U3, U4 for desired (phi, theta, psi), optional desired Euler rates [rad/s] and
+        angular-acceleration feed-forward [rad/s^2]."""
         rates = euler_rates(euler_rad, body_rates_rad_s)
         out = np.empty(3)
         for axis in range(3):
             error = angles_des_rad[axis] - float(euler_rad[axis])
             if axis == 2:
                 error = wrap_angle(error)
-            accel = self.kp[axis] * error + self.kd[axis] * (rates_des_rad_s[axis] - rates[axis])
+            accel = (self.kp[axis] * error + self.kd[axis] * (rates_des_rad_s[axis] - rates[axis])
+                     + accel_ff_rad_s2[axis])
             out[axis] = self.inertia[axis] * accel
         return out

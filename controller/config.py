@@ -19,7 +19,7 @@ class PositionPidGains:
     kp_1_s2: float = 4.500
     ki_1_s3: float = 0.800
     kd_1_s: float = 2.100
-    integral_limit_m_s2: float = 2.0
+    integral_limit_m_s2: float = 4.0
     """Anti-windup: |Ki * integral| is clamped to this acceleration."""
     max_tilt_rad: float = 0.6
     """Desired roll/pitch are limited to this tilt (~34 deg)."""
@@ -27,6 +27,9 @@ class PositionPidGains:
     """|desired vertical acceleration| limit."""
     acceleration_feedforward: bool = True
     """Add the reference acceleration to the PID's desired acceleration (as PX4's position loop)."""
+    attitude_feedforward: bool = True
+    """Feed the roll/pitch rate and acceleration the reference needs (from its jerk and snap)
+    forward through the attitude loop, so the attitude lag does not become tracking error."""
 
 
 @dataclass(frozen=True)

@@ -35,9 +35,23 @@ class PidController:
         yaw = float(reference.yaw_rad[0])
         thrust, roll, pitch = thrust_and_attitude(accel, yaw, state.euler_rad, self.config.vehicle,
                                                   self.config.position_pid.max_tilt_rad)
+        rates_ff, accel_ff = self._attitude_feedforward(reference)
         torques = self.attitude.torques((roll, pitch, yaw), state.euler_rad, state.body_rates_rad_s,
-                                        (0.0, 0.0, float(reference.yaw_rate_rad_s[0])))
+                                        rates_ff, accel_ff)
         return np.array([thrust, torques[0], torques[1], torques[2]])
+
+    def _attitude_feedforward(self, reference: ReferencePreview) -> tuple[tuple[float, float, float],
+                                                                          tuple[float, float, float]]:
+        """Roll/pitch rate and acceleration the reference needs (hover model: phi = -a_y/g,
+        theta = a_x/g), from jerk and snap by one-sided differences over preview rows 0..2."""
+        if not self.config.position_pid.attitude_feedforward or len(reference) < 3:
+            return (0.0, 0.0, float(reference.yaw_rate_rad_s[0])), (0.0, 0.0, 0.0)
+        a0, a1, a2 = reference.acceleration_m_s2[:3]
+        ts, g = self.config.control_period_s, self.config.vehicle.gravity_m_s2
+        jerk = (-3.0 * a0 + 4.0 * a1 - a2) / (2.0 * ts)
+        snap = (a0 - 2.0 * a1 + a2) / (ts * ts)
+        return ((-float(jerk[1]) / g, float(jerk[0]) / g, float(reference.yaw_rate_rad_s[0])),
+                (-float(snap[1]) / g, float(snap[0]) / g, 0.0))
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         u = self.thrust_torque(t_s, state, reference)

@@ -1,0 +1,235 @@
+"""Real-time lookup table of the fuzzy system: a grid precomputed with scikit-fuzzy, interpolated.
+
+Why not a uniform bilinear grid: the Mamdani centroid bends sharply just past every set peak
+(a rule whose output set lies far from the current centroid starts firing), and it has kinks
+along the diagonals of every (e set, edot set) block (where min(mu_e, mu_edot) switches operand).
+A uniform 121x121 bilinear grid is still 1.7 % of span off near the peaks. So the grid is
+graded, with nodes clustered toward the set peaks (grid_nodes), and each cell is split into two
+triangles along the diagonal parallel to the kink line through it, with linear interpolation on
+each triangle: continuous, exact at nodes, and kinks on cell edges. The default 73x73 grid
+stays within ~0.55 % of each output's span of scikit-fuzzy (checked at 4,500 points, 3,000 of
+them next to set peaks). Inputs outside [-1, 1] are clipped to the grid.
+
+Cached on disk as `fuzzy_table_<hash>.npz` in quadcosim.cache.cache_dir(), the hash covering the
+whole FuzzyConfig (rule tables and grid included), the scikit-fuzzy version and
+TABLE_FORMAT_VERSION, so any change rebuilds it; an unreadable or inconsistent cache file is
+rebuilt and replaced. `lookup` is pure Python (a few µs) and never calls scikit-fuzzy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import tempfile
+import zipfile
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+from quadcosim.controller.fuzzy import (
+    NORMALISED_LIMIT,
+    OUTPUT_LABELS,
+    SET_NAMES,
+    FuzzyConfig,
+    FuzzyGains,
+    build_control_system,
+    evaluate_reference,
+)
+
+from quadcosim.cache import cache_dir as default_cache_dir
+
+TABLE_FORMAT_VERSION = 1
+"""Bump when the file layout or the way the grid is computed changes."""
+CACHE_PREFIX = "fuzzy_table_"
+HASH_CHARS = 16
+_LOAD_ERRORS = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile)
+_N_OUT = len(OUTPUT_LABELS)
+
+
+def cache_key(config: FuzzyConfig) -> str:
+    """Canonical JSON of everything the table depends on."""
+    return json.dumps({"format_version": TABLE_FORMAT_VERSION,
+                       "scikit_fuzzy": version("scikit-fuzzy"),
+                       "config": dataclasses.asdict(config)}, sort_keys=True)
+
+
+def cache_path(config: FuzzyConfig, cache_dir: Path | str | None = None) -> Path:
+    """Cache file for `config` in `cache_dir` (default: quadcosim.cache.cache_dir())."""
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    digest = hashlib.sha256(cache_key(config).encode()).hexdigest()[:HASH_CHARS]
+    return folder / f"{CACHE_PREFIX}{digest}.npz"
+
+
+def grid_nodes(config: FuzzyConfig) -> np.ndarray:
+    """Grid nodes on [-1, 1] for either normalised input, shape (6*m + 1,), m cells per interval.
+
+    Between neighbouring set peaks (spacing 1/3) the nodes are graded geometrically toward both
+    peaks: local position tau*expm1(2*k/m * log1p(0.5/tau)) for k = 0..m/2, mirrored, with
+    tau = config.table_grading. Set peaks and interval midpoints are nodes.
+    """
+    m, tau = config.table_cells_per_interval, config.table_grading
+    k = np.arange(m // 2 + 1) / m
+    half = tau * np.expm1(2.0 * k * np.log1p(0.5 / tau))
+    half[-1] = 0.5
+    local = np.concatenate([half, 1.0 - half[-2::-1]])
+    intervals = len(SET_NAMES) - 1
+    spacing = 2.0 * NORMALISED_LIMIT / intervals
+    inner = [-NORMALISED_LIMIT + (b + local[:-1]) * spacing for b in range(intervals)]
+    return np.concatenate([*inner, [NORMALISED_LIMIT]])
+
+
+def _anti_diagonal_cells(config: FuzzyConfig, cells_per_axis: int) -> np.ndarray:
+    """(cells, cells) bool: split the cell along its anti-diagonal (else its main diagonal).
+
+    Inside each (e set, edot set) block the kinks lie on the block's two diagonals; a cell is
+    split along the one it is nearer to, so the kink lines run along cell diagonals.
+    """
+    m = config.table_cells_per_interval
+    p = (np.arange(cells_per_axis) % m)[:, None]
+    q = (np.arange(cells_per_axis) % m)[None, :]
+    return np.abs(p - q) > np.abs(p + q - (m - 1))
+
+
+def _triangle_coefficients(values: np.ndarray, anti: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell and output (a, b, c) of value = a + b*fe + c*fd on the cell's two triangles.
+
+    fe, fd in [0, 1] locate the point in the cell. Main-diagonal split: first triangle fe >= fd.
+    Anti-diagonal split: first triangle fe + fd <= 1. Shapes (4, cells, cells, 3) each.
+    """
+    v00, v10 = values[:, :-1, :-1], values[:, 1:, :-1]
+    v01, v11 = values[:, :-1, 1:], values[:, 1:, 1:]
+    main_first = np.stack([v00, v10 - v00, v11 - v10], axis=-1)
+    main_second = np.stack([v00, v11 - v01, v01 - v00], axis=-1)
+    anti_first = np.stack([v00, v10 - v00, v01 - v00], axis=-1)
+    anti_second = np.stack([v10 + v01 - v11, v11 - v01, v11 - v10], axis=-1)
+    flag = anti[None, :, :, None]
+    return np.where(flag, anti_first, main_first), np.where(flag, anti_second, main_second)
+
+
+class FuzzyTable:
+    """Interpolated (delta_kp, delta_ki, delta_kd, alpha) at normalised (e_n, edot_n)."""
+
+    def __init__(self, config: FuzzyConfig, values: np.ndarray, source: str = "built") -> None:
+        """values: (4, n, n) outputs (OUTPUT_LABELS order) at grid_nodes(config) [i_e, i_edot]."""
+        nodes = grid_nodes(config)
+        n = len(nodes)
+        values = np.asarray(values, dtype=float)
+        if values.shape != (_N_OUT, n, n) or not np.isfinite(values).all():
+            raise ValueError(f"FuzzyTable values must be finite with shape {(_N_OUT, n, n)}, "
+                             f"got shape {values.shape}")
+        self.config = config
+        self.values = values
+        self.nodes = nodes
+        self.source = source
+        """'built' (computed with scikit-fuzzy) or 'cache' (read from a cache file)."""
+        cells = n - 1
+        self._anti = _anti_diagonal_cells(config, cells)
+        first, second = _triangle_coefficients(values, self._anti)
+        first = first.transpose(1, 2, 0, 3).reshape(cells * cells, 3 * _N_OUT).tolist()
+        second = second.transpose(1, 2, 0, 3).reshape(cells * cells, 3 * _N_OUT).tolist()
+        self._cells = [(bool(a), tuple(f), tuple(s)) for a, f, s
+                       in zip(self._anti.ravel().tolist(), first, second, strict=True)]
+        self._n_cells = cells
+        self._node_list = nodes.tolist()
+        self._inv_width = (1.0 / np.diff(nodes)).tolist()
+        # Buckets narrower than the narrowest cell: a bucket's cell is its left edge's or next.
+        self._bucket_per_unit = math.ceil(1.0 / float(np.diff(nodes).min()))
+        buckets = int(2 * NORMALISED_LIMIT * self._bucket_per_unit) + 1
+        edges = -NORMALISED_LIMIT + np.arange(buckets) / self._bucket_per_unit
+        first_cell = np.searchsorted(nodes, edges, side="right") - 1
+        self._bucket_cell = np.clip(first_cell, 0, cells - 1).tolist()
+
+    @classmethod
+    def build(cls, config: FuzzyConfig) -> FuzzyTable:
+        """Evaluate the scikit-fuzzy system at every grid node (about 1.5 ms per node)."""
+        nodes = grid_nodes(config)
+        e, edot = np.meshgrid(nodes, nodes, indexing="ij")
+        gains = evaluate_reference(build_control_system(config), e, edot)
+        return cls(config, np.stack(gains), source="built")
+
+    @classmethod
+    def load(cls, path: Path | str, config: FuzzyConfig) -> FuzzyTable:
+        """Read a cache file; ValueError/OSError if it is unreadable or not built from `config`."""
+        with np.load(path, allow_pickle=False) as data:
+            stored_key = str(data["key"])
+            values = data["values"]
+        if stored_key != cache_key(config):
+            raise ValueError(f"fuzzy table cache {path} was built from another configuration")
+        return cls(config, values, source="cache")
+
+    def save(self, path: Path | str) -> None:
+        """Write atomically (temporary file in the same folder, then rename)."""
+        path = Path(path)
+        handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+        try:
+            with os.fdopen(handle, "wb") as stream:
+                np.savez(stream, values=self.values, key=np.array(cache_key(self.config)))
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+
+    @classmethod
+    def load_or_build(cls, config: FuzzyConfig | None = None,
+                      cache_dir: Path | str | None = None) -> FuzzyTable:
+        """The table for `config` (default FuzzyConfig()): from the cache, else built and cached."""
+        config = FuzzyConfig() if config is None else config
+        path = cache_path(config, cache_dir)
+        if path.exists():
+            try:
+                return cls.load(path, config)
+            except _LOAD_ERRORS:
+                pass  # corrupt or foreign file: rebuilt and overwritten below
+        table = cls.build(config)
+        table.save(path)
+        return table
+
+    def _cell(self, x: float) -> tuple[int, float]:
+        """(cell index, position in the cell in [0, 1]) of a clipped normalised input."""
+        c = self._bucket_cell[int((x + NORMALISED_LIMIT) * self._bucket_per_unit)]
+        if x > self._node_list[c + 1]:
+            c += 1
+        return c, (x - self._node_list[c]) * self._inv_width[c]
+
+    def lookup(self, e_n: float, edot_n: float) -> FuzzyGains:
+        """(delta_kp, delta_ki, delta_kd, alpha) at normalised inputs, clipped to [-1, 1].
+
+        Pure Python, a few µs. NaN raises ValueError naming the input.
+        """
+        if e_n != e_n:
+            raise ValueError(f"fuzzy input e_n is NaN, got {e_n!r}")
+        if edot_n != edot_n:
+            raise ValueError(f"fuzzy input edot_n is NaN, got {edot_n!r}")
+        lim = NORMALISED_LIMIT
+        i, fx = self._cell(-lim if e_n < -lim else (lim if e_n > lim else e_n))
+        j, fy = self._cell(-lim if edot_n < -lim else (lim if edot_n > lim else edot_n))
+        anti, first, second = self._cells[i * self._n_cells + j]
+        use_first = (fx + fy <= 1.0) if anti else (fx >= fy)
+        a0, b0, c0, a1, b1, c1, a2, b2, c2, a3, b3, c3 = first if use_first else second
+        return FuzzyGains(a0 + b0 * fx + c0 * fy, a1 + b1 * fx + c1 * fy,
+                          a2 + b2 * fx + c2 * fy, a3 + b3 * fx + c3 * fy)
+
+    def lookup_many(self, e_n: np.ndarray, edot_n: np.ndarray) -> FuzzyGains:
+        """Vectorised lookup: broadcastable arrays in, arrays of the broadcast shape out."""
+        e_arr, edot_arr = np.broadcast_arrays(np.asarray(e_n, float), np.asarray(edot_n, float))
+        for name, arr in (("e_n", e_arr), ("edot_n", edot_arr)):
+            if np.isnan(arr).any():
+                raise ValueError(f"fuzzy input {name} contains NaN")
+        nodes, last = self.nodes, self._n_cells - 1
+        x = np.clip(e_arr, -NORMALISED_LIMIT, NORMALISED_LIMIT)
+        y = np.clip(edot_arr, -NORMALISED_LIMIT, NORMALISED_LIMIT)
+        i = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, last)
+        j = np.clip(np.searchsorted(nodes, y, side="right") - 1, 0, last)
+        fx = (x - nodes[i]) / (nodes[i + 1] - nodes[i])
+        fy = (y - nodes[j]) / (nodes[j + 1] - nodes[j])
+        v = self.values
+        v00, v10, v01, v11 = v[:, i, j], v[:, i + 1, j], v[:, i, j + 1], v[:, i + 1, j + 1]
+        anti = self._anti[i, j]
+        main = np.where(fx >= fy, v00 + (v10 - v00) * fx + (v11 - v10) * fy,
+                        v00 + (v11 - v01) * fx + (v01 - v00) * fy)
+        skew = np.where(fx + fy <= 1.0, v00 + (v10 - v00) * fx + (v01 - v00) * fy,
+                        v10 + v01 - v11 + (v11 - v01) * fx + (v11 - v10) * fy)
+        return FuzzyGains(*np.where(anti, skew, main))

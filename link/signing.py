@@ -1,0 +1,63 @@
+"""MAVLink 2 message signing: the shared key file and the signing settings of one endpoint."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+SIGNING_KEY_BYTES = 32
+SIGNING_EPOCH_UNIX_S = 1_420_070_400
+"""MAVLink signing timestamps count 10 µs units since 2015-01-01T00:00:00Z."""
+SIGNING_TICKS_PER_S = 100_000
+MAX_LINK_ID = 255
+
+
+def load_signing_key(path: str | Path) -> bytes:
+    """The 32-byte secret key stored raw in `path` (e.g. `head -c 32 /dev/urandom > key`)."""
+    path = Path(path)
+    try:
+        key = path.read_bytes()
+    except FileNotFoundError:
+        raise ValueError(f"signing key file {str(path)!r} does not exist") from None
+    except OSError as err:
+        raise ValueError(f"signing key file {str(path)!r} cannot be read: {err}") from None
+    if len(key) != SIGNING_KEY_BYTES:
+        raise ValueError(f"signing key file {str(path)!r} holds {len(key)} bytes; "
+                         f"a MAVLink 2 key is exactly {SIGNING_KEY_BYTES} bytes")
+    return key
+
+
+def signing_timestamp_now(unix_time_s: float | None = None) -> int:
+    """Current MAVLink signing timestamp (10 µs units since 2015-01-01)."""
+    now = time.time() if unix_time_s is None else unix_time_s
+    return int(max(now - SIGNING_EPOCH_UNIX_S, 0.0) * SIGNING_TICKS_PER_S)
+
+
+@dataclass(frozen=True, slots=True)
+class SigningConfig:
+    """How an endpoint signs: secret key (32 bytes), its outgoing link_id, and the start timestamp.
+
+    With signing on, every outgoing packet is signed and every incoming packet must carry a valid
+    signature with a timestamp newer than the last one seen on its (link, system, component)
+    stream; unsigned packets are rejected (no allow-unsigned exceptions).
+    """
+
+    secret_key: bytes
+    link_id: int = 0
+    initial_timestamp: int | None = None
+    """10 µs units since 2015-01-01; None = now."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.secret_key, bytes) or len(self.secret_key) != SIGNING_KEY_BYTES:
+            size = len(self.secret_key) if isinstance(self.secret_key, bytes) else "non-bytes"
+            raise ValueError(f"SigningConfig.secret_key must be {SIGNING_KEY_BYTES} bytes, "
+                             f"got {size}")
+        if not 0 <= self.link_id <= MAX_LINK_ID:
+            raise ValueError(f"SigningConfig.link_id must be in [0, {MAX_LINK_ID}], "
+                             f"got {self.link_id}")
+
+    @classmethod
+    def from_key_file(cls, path: str | Path, link_id: int = 0) -> SigningConfig:
+        """Signing with the key stored in `path` (see load_signing_key)."""
+        return cls(load_signing_key(path), link_id)
