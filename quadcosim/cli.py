@@ -43,6 +43,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = commands.add_parser("demo", help="build the FMU and fly an open-loop hover and climb")
     demo.set_defaults(handler=_cmd_demo)
+
+    from quadcosim.link.commands import add_commands as add_link_commands
+
+    add_link_commands(commands)
     return parser
 
 
