@@ -32,6 +32,12 @@ Design decisions:
   when large, and alpha can never leave the paper's 0.3-0.8 band.
 - Every set of every output must appear in its rule table (checked): an unused set has no
   effect in Mamdani inference, and scikit-fuzzy 0.5.0 fails on one when evaluating arrays.
+
+scikit-fuzzy 0.5.0 notes: ControlSystemSimulation takes numpy arrays (rules vectorised, the
+defuzzification loops per point): ~1.5 ms per point against ~40-55 ms for one scalar compute().
+Building the ControlSystem takes ~1 s (its addrule is quadratic in the rule count). With
+numpy >= 2.4 its compute() raises a DeprecationWarning (np.maximum with a positional `out`),
+silenced around that one call. The real-time path uses fuzzy_table.FuzzyTable instead.
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ import numpy as np
 
 if TYPE_CHECKING:  # skfuzzy is imported lazily: ~1 s and matplotlib, not needed with a cached table
     from skfuzzy.control import ControlSystem
+    from skfuzzy.control.fuzzyvariable import FuzzyVariable
 
 SET_NAMES = ("NB", "NM", "NS", "ZO", "PS", "PM", "PB")
 """Fuzzy set names, lowest to highest, for every input and output (alpha: NB = lowest weight)."""
@@ -138,15 +145,20 @@ class FuzzyConfig:
     alpha_rules: RuleTable = ALPHA_RULES
 
     def __post_init__(self) -> None:
+        for label in OUTPUT_LABELS:  # lists are accepted; stored as tuples (hashable, frozen)
+            object.__setattr__(self, f"{label}_range", tuple(getattr(self, f"{label}_range")))
+            object.__setattr__(self, f"{label}_rules",
+                               tuple(tuple(row) for row in getattr(self, f"{label}_rules")))
         for name in ("error_scale_m", "error_rate_scale_m_s"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"FuzzyConfig.{name} must be a finite number > 0, got {value!r}")
         for label in OUTPUT_LABELS:
-            low, high = self.output_range(label)
-            if not (math.isfinite(low) and math.isfinite(high) and low < high):
-                raise ValueError(f"FuzzyConfig.{label}_range must be finite (low < high), "
-                                 f"got {(low, high)!r}")
+            bounds = getattr(self, f"{label}_range")
+            if not (len(bounds) == 2 and all(math.isfinite(b) for b in bounds)
+                    and bounds[0] < bounds[1]):
+                raise ValueError(f"FuzzyConfig.{label}_range must be finite (low, high) with "
+                                 f"low < high, got {bounds!r}")
             _check_rule_table(label, self.rules(label))
         n = self.universe_points
         if not isinstance(n, int) or n < 13 or (n - 1) % 6:
@@ -172,8 +184,10 @@ class FuzzyConfig:
 
     def normalise(self, error_m: float, error_rate_m_s: float) -> tuple[float, float]:
         """(e_n, edot_n) from a physical error [m] and rate [m/s], clipped to [-1, 1]."""
-        _require_not_nan("error_m", error_m)
-        _require_not_nan("error_rate_m_s", error_rate_m_s)
+        if error_m != error_m:
+            raise ValueError(f"fuzzy input error_m is NaN, got {error_m!r}")
+        if error_rate_m_s != error_rate_m_s:
+            raise ValueError(f"fuzzy input error_rate_m_s is NaN, got {error_rate_m_s!r}")
         lim = NORMALISED_LIMIT
         e_n = min(lim, max(-lim, error_m / self.error_scale_m))
         edot_n = min(lim, max(-lim, error_rate_m_s / self.error_rate_scale_m_s))
@@ -200,12 +214,12 @@ def _check_rule_table(label: str, table: RuleTable) -> None:
         raise ValueError(f"FuzzyConfig.{label}_rules uses no rule for set(s) {unused}")
 
 
-def _require_not_nan(name: str, value: float | np.ndarray) -> None:
+def _require_not_nan(name: str, value: np.ndarray) -> None:
     if np.isnan(value).any():
-        raise ValueError(f"fuzzy input {name} is NaN, got {value!r}")
+        raise ValueError(f"fuzzy input {name} contains NaN")
 
 
-def _triangular_sets(variable, low: float, high: float) -> None:
+def _triangular_sets(variable: FuzzyVariable, low: float, high: float) -> None:
     """Seven evenly spaced triangular sets on [low, high]; the edge ones are half triangles."""
     from skfuzzy import trimf
 

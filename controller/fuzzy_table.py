@@ -3,7 +3,8 @@
 Why not a uniform bilinear grid: the Mamdani centroid bends sharply just past every set peak
 (a rule whose output set lies far from the current centroid starts firing), and it has kinks
 along the diagonals of every (e set, edot set) block (where min(mu_e, mu_edot) switches operand).
-A uniform 121x121 bilinear grid is still 1.7 % of span off near the peaks. So the grid is
+A uniform bilinear grid is 3.8 % of span off at 61x61 and still 0.8 % at 121x121 (measured at
+1,500 random points; 121x121 takes ~25 s to build). So the grid is
 graded, with nodes clustered toward the set peaks (grid_nodes), and each cell is split into two
 triangles along the diagonal parallel to the kink line through it, with linear interpolation on
 each triangle: continuous, exact at nodes, and kinks on cell edges. The default 73x73 grid
@@ -29,6 +30,8 @@ from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
+
+from quadcosim.cache import cache_dir as default_cache_dir
 from quadcosim.controller.fuzzy import (
     NORMALISED_LIMIT,
     OUTPUT_LABELS,
@@ -38,8 +41,6 @@ from quadcosim.controller.fuzzy import (
     build_control_system,
     evaluate_reference,
 )
-
-from quadcosim.cache import cache_dir as default_cache_dir
 
 TABLE_FORMAT_VERSION = 1
 """Bump when the file layout or the way the grid is computed changes."""
@@ -153,9 +154,13 @@ class FuzzyTable:
     @classmethod
     def load(cls, path: Path | str, config: FuzzyConfig) -> FuzzyTable:
         """Read a cache file; ValueError/OSError if it is unreadable or not built from `config`."""
-        with np.load(path, allow_pickle=False) as data:
-            stored_key = str(data["key"])
-            values = data["values"]
+        with open(path, "rb") as stream:
+            data = np.load(stream, allow_pickle=False)
+            if not isinstance(data, np.lib.npyio.NpzFile):
+                raise ValueError(f"fuzzy table cache {path} is not an .npz archive")
+            with data:
+                stored_key = str(data["key"])
+                values = data["values"]
         if stored_key != cache_key(config):
             raise ValueError(f"fuzzy table cache {path} was built from another configuration")
         return cls(config, values, source="cache")

@@ -5,10 +5,10 @@ rotors 1 and 3 spin clockwise seen from above (reaction torque +k_m f about body
 counter-clockwise (-k_m f). Hence
     U1 = f1 + f2 + f3 + f4,   U2 = l (f2 - f4),   U3 = l (f3 - f1),   U4 = k_m (f1 - f2 + f3 - f4).
 
-Saturation priority (each rotor must stay in [0, f_max]): total thrust first, then roll and
-pitch, then yaw. U1 is clipped to [0, 4 f_max]; U2 and U3 are each clipped to what the remaining
-margin T/4 allows; U4 is clipped to the range the four rotors still leave. Within the limits the
-mixing is exact.
+When every rotor thrust of the exact inverse lies in [0, f_max], it is returned unchanged.
+Otherwise saturation keeps, in this order of priority, the total thrust, then roll and pitch, then
+yaw: U1 is clipped to [0, 4 f_max]; U2 and U3 are each clipped to what the margin
+min(U1/4, f_max - U1/4) allows with no yaw; U4 is clipped to the range the four rotors still leave.
 """
 
 from __future__ import annotations
@@ -29,6 +29,9 @@ class Mixer:
     def rotor_thrusts(self, thrust_torque: np.ndarray) -> np.ndarray:
         """Rotor thrusts (4,) [N] in [0, f_max] for the requested U (4,), saturated by priority."""
         f_max = self.max_rotor_thrust_n
+        exact = self._exact(thrust_torque)
+        if min(exact) >= 0.0 and max(exact) <= f_max:
+            return np.array(exact)
         total = min(max(float(thrust_torque[0]), 0.0), 4.0 * f_max)
         quarter = total / 4.0
         margin = min(quarter, f_max - quarter)
@@ -47,6 +50,14 @@ class Mixer:
         f2 = quarter - yaw / 4.0 + roll / 2.0
         f4 = quarter - yaw / 4.0 - roll / 2.0
         return np.array([f1, f2, f3, f4])
+
+    def _exact(self, thrust_torque: np.ndarray) -> tuple[float, float, float, float]:
+        quarter = float(thrust_torque[0]) / 4.0
+        roll = float(thrust_torque[1]) / self.arm_length_m
+        pitch = float(thrust_torque[2]) / self.arm_length_m
+        yaw = float(thrust_torque[3]) / self.torque_coeff_m
+        return (quarter + yaw / 4.0 - pitch / 2.0, quarter - yaw / 4.0 + roll / 2.0,
+                quarter + yaw / 4.0 + pitch / 2.0, quarter - yaw / 4.0 - roll / 2.0)
 
     def thrust_torque(self, rotor_thrusts_n: np.ndarray) -> np.ndarray:
         """The forward mixing U1..U4 (4,) for rotor thrusts f1..f4 (4,) [N] (as the plant does)."""

@@ -135,7 +135,8 @@ class LinearMpc:
         self._solver.setup(sparse.csc_matrix(np.triu(self.hessian)), np.zeros(self.hessian.shape[0]),
                            sparse.csc_matrix(self.constraint), lower, upper,
                            verbose=False, warm_starting=True, polishing=False,
-                           eps_abs=s.eps_abs, eps_rel=s.eps_rel, max_iter=s.max_iter)
+                           eps_abs=s.eps_abs, eps_rel=s.eps_rel, max_iter=s.max_iter,
+                           check_termination=s.check_termination)
 
     # ---- per step --------------------------------------------------------------------------
     def _bounds(self, u_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -101,7 +101,9 @@ class Plant:
         if self._initialized:
             self._check("fmi2Reset", slave.dll.fmi2Reset(slave.component))
         initial = initial or VehicleState.hover_at(np.zeros(3))
+        hover_rotor_n = self.params.hover_thrust_n / 4.0  # motor-lag states start at hover thrust
         values = {**self.params.fmu_parameters(), "h_internal": self.integration_step_s,
+                  **{name: hover_rotor_n for name in INPUT_NAMES[:4]},
                   **dict(zip(INITIAL_STATE_NAMES, _state_vector(initial), strict=True))}
         self._set_by_name(values)
         self._check("fmi2SetupExperiment",

@@ -1,0 +1,194 @@
+"""The fuzzy lookup table: agreement with scikit-fuzzy, clipping, input checks, the disk cache."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from quadcosim.cache import CACHE_ENV_VAR
+from quadcosim.controller import fuzzy_table
+from quadcosim.controller.fuzzy import (
+    OUTPUT_LABELS,
+    FuzzyConfig,
+    build_control_system,
+    evaluate_reference,
+)
+from quadcosim.controller.fuzzy_table import FuzzyTable, cache_path, grid_nodes
+
+SMALL = FuzzyConfig(universe_points=61, table_cells_per_interval=2)
+"""A coarse grid that builds in a fraction of a second, for the cache tests."""
+
+
+@pytest.fixture(scope="module")
+def cache_folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("fuzzy_cache")
+
+
+@pytest.fixture(scope="module")
+def table(cache_folder):
+    return FuzzyTable.load_or_build(FuzzyConfig(), cache_dir=cache_folder)
+
+
+@pytest.fixture(scope="module")
+def system():
+    return build_control_system(FuzzyConfig())
+
+
+@pytest.fixture(scope="module")
+def small_table():
+    return FuzzyTable.build(SMALL)
+
+
+@pytest.fixture(scope="module")
+def small_cache_bytes(small_table, tmp_path_factory):
+    """A valid cache file of SMALL, as bytes."""
+    path = cache_path(SMALL, tmp_path_factory.mktemp("small_cache"))
+    small_table.save(path)
+    return path.read_bytes()
+
+
+def _assert_within_one_percent_of_span(table, system, e_n, edot_n):
+    got = table.lookup_many(e_n, edot_n)
+    want = evaluate_reference(system, e_n, edot_n)
+    for label in OUTPUT_LABELS:
+        low, high = table.config.output_range(label)
+        error = np.abs(getattr(got, label) - getattr(want, label)).max()
+        assert error <= 0.01 * (high - low), f"{label}: {error:.4g}"
+
+
+def test_table_matches_skfuzzy_at_500_random_points(table, system):
+    e_n, edot_n = np.random.default_rng(2024).uniform(-1.0, 1.0, (2, 500))
+    _assert_within_one_percent_of_span(table, system, e_n, edot_n)
+
+
+def test_table_matches_skfuzzy_next_to_set_peaks_where_the_surface_bends_most(table, system):
+    rng = np.random.default_rng(7)
+    near_peak = np.clip(rng.choice(np.arange(-3, 4) / 3.0, 150) + rng.uniform(-0.03, 0.03, 150),
+                        -1.0, 1.0)
+    anywhere = rng.uniform(-1.0, 1.0, 150)
+    _assert_within_one_percent_of_span(table, system, np.concatenate([near_peak, anywhere]),
+                                       np.concatenate([anywhere, near_peak]))
+
+
+def test_scalar_lookup_equals_vectorised_lookup_and_returns_floats(table):
+    e_n, edot_n = np.random.default_rng(8).uniform(-1.2, 1.2, (2, 300))
+    many = np.array(table.lookup_many(e_n, edot_n))
+    scalar = np.array([table.lookup(float(a), float(b)) for a, b in zip(e_n, edot_n, strict=True)])
+    np.testing.assert_allclose(scalar.T, many, rtol=0.0, atol=1e-12)
+    assert all(type(value) is float for value in table.lookup(0.3, -0.7))
+
+
+def test_table_is_exact_at_its_nodes(table):
+    e, edot = np.meshgrid(table.nodes, table.nodes, indexing="ij")
+    np.testing.assert_allclose(np.array(table.lookup_many(e, edot)), table.values, atol=1e-12)
+    for i, j in [(0, 0), (5, 40), (36, 36), (72, 1), (17, 55)]:
+        got = table.lookup(float(table.nodes[i]), float(table.nodes[j]))
+        np.testing.assert_allclose(got, table.values[:, i, j], atol=1e-12)
+
+
+def test_grid_nodes_contain_the_set_peaks_and_cluster_toward_them():
+    nodes = grid_nodes(FuzzyConfig())
+    assert len(nodes) == 6 * FuzzyConfig().table_cells_per_interval + 1
+    assert np.all(np.diff(nodes) > 0.0)
+    for peak in np.arange(-3, 4) / 3.0:
+        assert np.min(np.abs(nodes - peak)) < 1e-12
+    widths = np.diff(nodes)
+    assert widths[0] < 0.5 * widths.mean() < widths[len(widths) // 12]
+
+
+def test_out_of_range_inputs_are_clipped(table):
+    assert table.lookup(5.0, -7.0) == table.lookup(1.0, -1.0)
+    assert table.lookup(-math.inf, math.inf) == table.lookup(-1.0, 1.0)
+    outside = np.array(table.lookup_many([5.0, -3.0], [0.2, -9.0]))
+    np.testing.assert_array_equal(outside, np.array(table.lookup_many([1.0, -1.0], [0.2, -1.0])))
+
+
+@pytest.mark.parametrize(("e_n", "edot_n", "name"), [(math.nan, 0.0, "e_n"),
+                                                     (0.0, math.nan, "edot_n")])
+def test_nan_input_raises_naming_it(table, e_n, edot_n, name):
+    with pytest.raises(ValueError, match=rf"\b{name}\b"):
+        table.lookup(e_n, edot_n)
+    with pytest.raises(ValueError, match=rf"\b{name}\b"):
+        table.lookup_many(np.array([0.0, e_n]), np.array([0.0, edot_n]))
+
+
+def _no_skfuzzy(*args, **kwargs):
+    raise AssertionError("scikit-fuzzy was called")
+
+
+def test_second_load_reads_the_cache_file_without_rebuilding(table, cache_folder, monkeypatch):
+    path = cache_path(FuzzyConfig(), cache_folder)
+    assert table.source == "built"
+    assert path.is_file()
+    written_ns = path.stat().st_mtime_ns
+    monkeypatch.setattr(fuzzy_table, "build_control_system", _no_skfuzzy)
+    monkeypatch.setattr(fuzzy_table, "evaluate_reference", _no_skfuzzy)
+    again = FuzzyTable.load_or_build(FuzzyConfig(), cache_dir=cache_folder)
+    assert again.source == "cache"
+    assert path.stat().st_mtime_ns == written_ns
+    np.testing.assert_array_equal(again.values, table.values)
+    assert again.lookup(0.37, -0.61) == table.lookup(0.37, -0.61)
+
+
+def _with_rule(table, i, j, name):
+    rows = [list(row) for row in table]
+    rows[i][j] = name
+    return tuple(tuple(row) for row in rows)
+
+
+def test_any_change_to_the_config_gives_another_cache_file(tmp_path):
+    base = cache_path(FuzzyConfig(), tmp_path)
+    assert cache_path(FuzzyConfig(), tmp_path) == base
+    changed = [
+        dataclasses.replace(FuzzyConfig(),
+                            delta_kp_rules=_with_rule(FuzzyConfig().delta_kp_rules, 3, 3, "PS")),
+        dataclasses.replace(FuzzyConfig(),
+                            alpha_rules=_with_rule(FuzzyConfig().alpha_rules, 0, 0, "PM")),
+        dataclasses.replace(FuzzyConfig(), table_grading=0.1),
+        dataclasses.replace(FuzzyConfig(), error_scale_m=0.25),
+    ]
+    names = {cache_path(config, tmp_path).name for config in changed}
+    assert len(names) == len(changed)
+    assert base.name not in names
+
+
+def test_a_changed_rule_is_built_not_read_from_the_old_file(tmp_path, small_cache_bytes):
+    cache_path(SMALL, tmp_path).write_bytes(small_cache_bytes)
+    assert FuzzyTable.load_or_build(SMALL, cache_dir=tmp_path).source == "cache"
+    kp_rules = _with_rule(SMALL.delta_kp_rules, 3, 3, "PB")
+    table = FuzzyTable.load_or_build(dataclasses.replace(SMALL, delta_kp_rules=kp_rules),
+                                     cache_dir=tmp_path)
+    assert table.source == "built"
+    assert table.lookup(0.0, 0.0).delta_kp > 0.5
+    assert len(list(tmp_path.glob("fuzzy_table_*.npz"))) == 2
+
+
+@pytest.mark.parametrize("damage", ["empty", "garbage", "truncated", "other_config"])
+def test_a_corrupt_cache_file_is_rebuilt(tmp_path, small_table, small_cache_bytes, damage):
+    path = cache_path(SMALL, tmp_path)
+    if damage == "other_config":  # a valid file, but its stored key is another config's
+        other = dataclasses.replace(SMALL, error_scale_m=0.5)
+        FuzzyTable(other, small_table.values).save(path)
+    else:
+        path.write_bytes({"empty": b"", "garbage": b"this is not an npz file",
+                          "truncated": small_cache_bytes[: len(small_cache_bytes) // 2]}[damage])
+    table = FuzzyTable.load_or_build(SMALL, cache_dir=tmp_path)
+    assert table.source == "built"
+    np.testing.assert_array_equal(table.values, small_table.values)
+    reread = FuzzyTable.load_or_build(SMALL, cache_dir=tmp_path)
+    assert reread.source == "cache"
+    np.testing.assert_array_equal(reread.values, small_table.values)
+
+
+def test_cache_folder_follows_the_environment_variable(tmp_path, monkeypatch, small_cache_bytes):
+    monkeypatch.setenv(CACHE_ENV_VAR, str(tmp_path))
+    assert cache_path(SMALL).parent == tmp_path
+    (tmp_path / cache_path(SMALL).name).write_bytes(small_cache_bytes)
+    assert FuzzyTable.load_or_build(SMALL).source == "cache"
+
+
+@pytest.mark.parametrize("values", [np.zeros((4, 5, 5)), np.full((4, 13, 13), math.nan)])
+def test_table_rejects_values_of_the_wrong_shape_or_not_finite(values):
+    with pytest.raises(ValueError, match="FuzzyTable values"):
+        FuzzyTable(SMALL, values)

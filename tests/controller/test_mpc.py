@@ -1,0 +1,116 @@
+"""The MPC QP: OSQP against an independent solver (quadprog), constraints, unconstrained optimum."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import quadprog
+
+from quadcosim.controller.config import ControllerConfig, MpcSettings
+from quadcosim.controller.linear_model import N_STATES
+from quadcosim.controller.mpc import LinearMpc, MpcSolveError
+from quadcosim.controller.mpc_models import full_model, rotor_from_input
+
+TIGHT = dict(eps_abs=1e-9, eps_rel=1e-9, max_iter=200_000)
+
+
+def make_mpc(**settings) -> tuple[LinearMpc, ControllerConfig]:
+    config = ControllerConfig(mpc=MpcSettings(**settings))
+    return LinearMpc(full_model(config), config.mpc), config
+
+
+def random_problem(rng: np.random.Generator, scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A state near hover, a last input near hover, a reference near the origin."""
+    x0 = rng.normal(size=N_STATES) * scale
+    u_prev = np.array([1.4 * 9.81, 0.0, 0.0, 0.0]) + rng.normal(size=4) * np.array([1.0, 0.05, 0.05, 0.01])
+    reference = np.zeros((21, N_STATES))
+    reference[:, 0] = rng.normal() * scale
+    reference[:, 2] = rng.normal() * scale
+    reference[:, 4] = 1.0 + rng.normal() * scale
+    x0[4] += 1.0
+    return x0, u_prev, reference
+
+
+def solve_with_quadprog(mpc: LinearMpc, x0, u_prev, reference) -> np.ndarray:
+    qp = mpc.qp(x0, u_prev, reference)
+    constraints = np.vstack([qp.constraint, -qp.constraint]).T
+    bounds = np.concatenate([qp.lower, -qp.upper])
+    return quadprog.solve_qp(qp.hessian, -qp.gradient, constraints, bounds)[0]
+
+
+@pytest.mark.parametrize("scale", [0.01, 0.1, 0.5])
+def test_osqp_equals_quadprog_on_random_states(scale: float) -> None:
+    mpc, _ = make_mpc(**TIGHT)
+    rng = np.random.default_rng(int(scale * 1000))
+    for _ in range(20):
+        x0, u_prev, reference = random_problem(rng, scale)
+        plan = mpc.solve(x0, u_prev, reference)
+        expected = mpc.plan_from(solve_with_quadprog(mpc, x0, u_prev, reference), x0, u_prev)
+        np.testing.assert_allclose(plan.inputs, expected.inputs, atol=1e-4, rtol=0)
+
+
+def test_rotor_limits_are_respected_when_active() -> None:
+    mpc, config = make_mpc(**TIGHT)
+    x0 = np.zeros(N_STATES)
+    reference = np.zeros((21, N_STATES))
+    reference[:, 4] = 5.0           # 5 m climb: saturates the rotors
+    reference[:, 0] = 3.0           # and 3 m sideways
+    plan = mpc.solve(x0, mpc.equilibrium_input, reference)
+    rotors = plan.inputs @ rotor_from_input(config.vehicle).T
+    f_max = config.vehicle.max_rotor_thrust_n
+    assert rotors.max() == pytest.approx(f_max, abs=1e-5)     # a limit is active ...
+    assert rotors.min() >= -1e-6 and rotors.max() <= f_max + 1e-6   # ... and none is exceeded
+
+
+def test_unconstrained_solution_matches_the_analytic_optimum() -> None:
+    mpc, _ = make_mpc(**TIGHT)
+    rng = np.random.default_rng(3)
+    x0, u_prev, reference = random_problem(rng, 0.005)
+    qp = mpc.qp(x0, u_prev, reference)
+    z_star = np.linalg.solve(qp.hessian, -qp.gradient)
+    assert np.all(qp.constraint @ z_star > qp.lower) and np.all(qp.constraint @ z_star < qp.upper)
+    plan = mpc.solve(x0, u_prev, reference)
+    np.testing.assert_allclose(plan.inputs, mpc.plan_from(z_star, x0, u_prev).inputs, atol=1e-6)
+
+
+def test_prediction_matches_stepping_the_model() -> None:
+    mpc, _ = make_mpc()
+    rng = np.random.default_rng(5)
+    x0, u_prev, reference = random_problem(rng, 0.05)
+    plan = mpc.solve(x0, u_prev, reference)
+    x = x0.copy()
+    model = mpc.model
+    for k in range(mpc.horizon):
+        u = plan.inputs[min(k, mpc.control_horizon - 1)]
+        x = model.a @ x + model.b @ (u - model.equilibrium_input)
+        np.testing.assert_allclose(plan.predicted[k], x, atol=1e-9)
+
+
+def test_zero_error_at_hover_gives_hover_input() -> None:
+    mpc, _ = make_mpc(**TIGHT)
+    x0 = np.zeros(N_STATES)
+    x0[4] = 1.0
+    reference = np.zeros((21, N_STATES))
+    reference[:, 4] = 1.0
+    plan = mpc.solve(x0, mpc.equilibrium_input, reference)
+    np.testing.assert_allclose(plan.inputs, np.tile(mpc.equilibrium_input, (10, 1)), atol=1e-6)
+
+
+def test_wrong_reference_shape_is_rejected() -> None:
+    mpc, _ = make_mpc()
+    with pytest.raises(ValueError, match=r"reference must have shape \(21, 12\)"):
+        mpc.solve(np.zeros(N_STATES), mpc.equilibrium_input, np.zeros((20, N_STATES)))
+
+
+def test_unsolved_qp_raises_with_context() -> None:
+    mpc, _ = make_mpc(max_iter=1)
+    x0, u_prev, reference = random_problem(np.random.default_rng(1), 0.3)
+    with pytest.raises(MpcSolveError, match=r"OSQP status .* at t = 1\.250 s"):
+        mpc.solve(x0, u_prev, reference, t_s=1.25)
+
+
+def test_settings_reject_control_horizon_longer_than_prediction() -> None:
+    with pytest.raises(ValueError, match="control_horizon_steps"):
+        dataclasses.replace(MpcSettings(), control_horizon_steps=30)

@@ -1,0 +1,47 @@
+"""Small helpers of the FMU tests: run a Plant over an input sequence, build initial states."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadcosim.controller.contract import VehicleState
+from quadcosim.fmu.plant import Plant
+
+
+@dataclass(frozen=True)
+class PlantRun:
+    """Outputs of a Plant at the communication points t_0..t_N, by FMU output name."""
+
+    names: tuple[str, ...]
+    values: np.ndarray
+    """(N+1, n_outputs): row 0 right after reset, row k after step k."""
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.values[:, self.names.index(name)]
+
+    def columns(self, *names: str) -> np.ndarray:
+        """(N+1, len(names)) stacked outputs."""
+        return np.stack([self[name] for name in names], axis=1)
+
+
+def run_plant(plant: Plant, commands_n: np.ndarray,
+              external_force_n: np.ndarray | None = None) -> PlantRun:
+    """Step an already reset plant once per row of commands_n (N, 4) [N] (and forces (N, 3) [N])."""
+    rows = [plant.outputs()]
+    for k, command in enumerate(np.asarray(commands_n, float)):
+        force = None if external_force_n is None else external_force_n[k]
+        rows.append(plant.step_outputs(command, force).copy())
+    return PlantRun(plant.output_names, np.array(rows))
+
+
+def state_from_vector(initial: np.ndarray) -> VehicleState:
+    """VehicleState from the FMU's initial-state order x0..r0 (12,)."""
+    initial = np.asarray(initial, float)
+    return VehicleState(*(initial[i:i + 3].copy() for i in (0, 3, 6, 9)))
+
+
+def constant_commands(thrusts_n: np.ndarray | list[float], steps: int) -> np.ndarray:
+    """The same rotor commands (4,) [N] repeated for `steps` steps: (steps, 4)."""
+    return np.tile(np.asarray(thrusts_n, float), (steps, 1))

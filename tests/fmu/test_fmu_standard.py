@@ -1,0 +1,159 @@
+"""The FMU as an FMI 2.0 importer sees it: validation, fmpy CLI and API, archive, sources."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+from fmpy.util import read_csv
+from fmpy.validation import validate_fmu
+
+from quadcosim.fmu.build import COMPILE_FLAGS, MODEL_IDENTIFIER, ensure_fmu, source_root
+
+CONFIG_H = source_root() / MODEL_IDENTIFIER / "config.h"
+HOVER_THRUST_N = 1.400 * 9.810 / 4.0
+GRAVITY_M_S2 = 9.810
+MASS_KG = 1.400
+EXPORTED_FUNCTIONS = ("fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal",
+                      "fmi2FreeInstance")
+HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "model.h", "config.h")
+STRICT_FLAGS = ("-std=c99", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra",
+                "-Wpedantic", "-Werror")
+
+
+def test_validate_fmu_finds_no_problems(fmu_path: Path) -> None:
+    assert validate_fmu(str(fmu_path)) == []
+
+
+def test_ensure_fmu_reuses_the_cached_build(fmu_path: Path) -> None:
+    modified_ns = fmu_path.stat().st_mtime_ns
+    assert ensure_fmu() == fmu_path
+    assert fmu_path.stat().st_mtime_ns == modified_ns
+
+
+def _fmpy_commands() -> list[object]:
+    """`python -m fmpy` and, when installed next to the interpreter, the `fmpy` entry point."""
+    commands = [pytest.param([sys.executable, "-m", "fmpy"], id="python-m-fmpy")]
+    entry_point = Path(sys.executable).with_name("fmpy")
+    if entry_point.exists():
+        commands.append(pytest.param([str(entry_point)], id="fmpy-entry-point"))
+    return commands
+
+
+@pytest.mark.parametrize("command", _fmpy_commands())
+def test_fmpy_cli_simulates_hover(fmu_path: Path, tmp_path: Path, command: list[str]) -> None:
+    out = tmp_path / "out.csv"
+    arguments = ["simulate", str(fmu_path), "--stop-time", "1", "--output-file", str(out)]
+    result = subprocess.run([*command, *arguments], capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
+    trajectory = read_csv(out)
+    assert trajectory["time"][-1] == pytest.approx(1.0)
+    assert len(trajectory) > 10
+    for name in ("x", "y", "z", "vz", "phi", "theta", "psi"):
+        np.testing.assert_array_equal(trajectory[name], 0.0, err_msg=name)
+    np.testing.assert_allclose(trajectory["U1"], MASS_KG * GRAVITY_M_S2, rtol=1e-15)
+
+
+def test_simulate_fmu_applies_an_input_signal(fmu_path: Path) -> None:
+    """Climb at 1.1 x hover thrust for 0.5 s, then hover thrust: z is piecewise analytic."""
+    climb_n, switch_s, stop_s = 1.1 * HOVER_THRUST_N, 0.5, 1.0
+    names = ("time", "f1", "f2", "f3", "f4")
+    rows = [(0.0, *[climb_n] * 4), (switch_s, *[climb_n] * 4), (switch_s, *[HOVER_THRUST_N] * 4),
+            (stop_s, *[HOVER_THRUST_N] * 4)]
+    signal = np.array(rows, dtype=[(n, np.float64) for n in names])
+    result = simulate_fmu(str(fmu_path), stop_time=stop_s, output_interval=0.01, input=signal,
+                          output=["z", "vz", "U1"])
+    accel = 4.0 * climb_n / MASS_KG - GRAVITY_M_S2
+    t = result["time"]
+    z_expected = np.where(t <= switch_s, 0.5 * accel * t**2,
+                          0.5 * accel * switch_s**2 + accel * switch_s * (t - switch_s))
+    np.testing.assert_allclose(result["z"], z_expected, atol=1e-9)
+    assert result["vz"][-1] == pytest.approx(accel * switch_s, rel=1e-9)
+    assert result["U1"][-1] == pytest.approx(4.0 * HOVER_THRUST_N, rel=1e-15)
+
+
+def test_archive_holds_description_binary_and_sources(fmu_path: Path) -> None:
+    names = set(zipfile.ZipFile(fmu_path).namelist())
+    assert "modelDescription.xml" in names
+    assert f"binaries/linux64/{MODEL_IDENTIFIER}.so" in names
+    sources = {n.removeprefix("sources/") for n in names if n.startswith("sources/")}
+    description = read_model_description(str(fmu_path))
+    c_units = description.buildConfigurations[0].sourceFileSets[0].sourceFiles
+    assert set(c_units) <= sources
+    assert set(HEADERS) <= sources
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None or shutil.which("nm") is None,
+                    reason="needs gcc and nm")
+def test_shipped_sources_alone_build_a_working_binary(fmu_path: Path, tmp_path: Path) -> None:
+    """Compile sources/ alone with all warnings as errors; load it in place of the binary."""
+    unzipped = Path(extract(str(fmu_path), unzipdir=str(tmp_path / "fmu")))
+    sources = unzipped / "sources"
+    description = read_model_description(str(fmu_path))
+    c_units = description.buildConfigurations[0].sourceFileSets[0].sourceFiles
+    binary = tmp_path / f"{MODEL_IDENTIFIER}.so"
+    assert set(STRICT_FLAGS) <= set(COMPILE_FLAGS)  # the build uses them too
+    command = ["gcc", *STRICT_FLAGS, f"-I{sources}", *(str(sources / u) for u in c_units),
+               "-o", str(binary), "-lm"]
+    compiled = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert compiled.returncode == 0, compiled.stderr
+    symbols = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True,
+                             text=True, check=True).stdout
+    exported = {line.split()[-1] for line in symbols.splitlines() if line.strip()}
+    assert set(EXPORTED_FUNCTIONS) <= exported
+    assert "setStartValues" not in exported  # model hooks stay hidden
+    shutil.copy(binary, unzipped / "binaries" / "linux64" / binary.name)
+    result = simulate_fmu(str(unzipped), stop_time=0.5, output=["z", "U1"])
+    np.testing.assert_array_equal(result["z"], 0.0)
+    np.testing.assert_allclose(result["U1"], MASS_KG * GRAVITY_M_S2, rtol=1e-15)
+
+
+def _c_value_references() -> list[str]:
+    """Enumerator names of config.h's ValueReference enum, without the vr_ prefix, in order."""
+    text = re.sub(r"/\*.*?\*/", "", CONFIG_H.read_text(), flags=re.DOTALL)
+    body = re.search(r"typedef\s+enum\s*\{(.*?)\}\s*ValueReference\s*;", text, flags=re.DOTALL)
+    assert body is not None, "no ValueReference enum in config.h"
+    items = [item.strip() for item in body.group(1).split(",") if item.strip()]
+    assert items[-1] == "N_VARIABLES"
+    assert items[0].replace(" ", "") == "vr_f1=0"
+    names = [items[0].split("=")[0].strip(), *items[1:-1]]
+    for name in names:
+        assert re.fullmatch(r"vr_\w+", name), f"unexpected enumerator {name!r}"
+    return [name.removeprefix("vr_") for name in names]
+
+
+def test_value_references_equal_the_c_enum(fmu_path: Path) -> None:
+    description = read_model_description(str(fmu_path))
+    from_xml = {v.name: v.valueReference for v in description.modelVariables}
+    from_c = {name: index for index, name in enumerate(_c_value_references())}
+    assert from_xml == from_c
+
+
+def test_guid_equals_the_c_guid(fmu_path: Path) -> None:
+    match = re.search(r'#define\s+MODEL_GUID\s+"([^"]+)"', CONFIG_H.read_text())
+    assert match is not None
+    assert read_model_description(str(fmu_path)).guid == match.group(1)
+
+
+def test_xml_start_values_are_what_the_instance_reports(fmu_path: Path, tmp_path: Path) -> None:
+    description = read_model_description(str(fmu_path))
+    unzipped = extract(str(fmu_path), unzipdir=str(tmp_path / "fmu"))
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=unzipped,
+                      modelIdentifier=MODEL_IDENTIFIER, instanceName="start-values")
+    slave.instantiate()
+    try:
+        with_start = [v for v in description.modelVariables if v.start is not None]
+        assert {v.causality for v in with_start} == {"input", "parameter"}
+        reported = slave.getReal([v.valueReference for v in with_start])
+        for variable, value in zip(with_start, reported, strict=True):
+            assert value == float(variable.start), variable.name
+    finally:
+        slave.freeInstance()
