@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
 
-@dataclass(frozen=True, slots=True)
-class VehicleState:
+class VehicleState(NamedTuple):
     """Measured vehicle state.
 
     World frame: x, y horizontal, z up. Body frame: x forward, y left, z up (FLU).
     Euler angles are ZYX (yaw psi, pitch theta, roll phi). Arrays have shape (3,).
+    (A NamedTuple rather than a frozen dataclass: the plant makes one every step, and a tuple is
+    built in a fifth of the time.)
     """
 
     position_m: np.ndarray

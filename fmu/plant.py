@@ -129,15 +129,15 @@ class Plant:
         inputs[:4] = rotor_thrusts_n
         inputs[4:] = 0.0 if external_force_n is None else external_force_n
         component = self._component
-        status = self._set_real(component, self._input_refs, 7, self._input_buffer)
+        status = self._set_real(component, self._input_refs, self._n_inputs_c, self._input_buffer)
         if status:
             self._check("fmi2SetReal", status)
-        t = self._start_time_s + self._steps * self.step_s
-        status = self._do_step(component, t, self.step_s, 1)
+        t = ctypes.c_double(self._start_time_s + self._steps * self.step_s)
+        status = self._do_step(component, t, self._step_c, self._true_c)
         if status:
             self._check("fmi2DoStep", status)
         self._steps += 1
-        status = self._get_real(component, self._output_refs, self._n_outputs, self._output_buffer)
+        status = self._get_real(component, self._output_refs, self._n_outputs_c, self._output_buffer)
         if status:
             self._check("fmi2GetReal", status)
         return self._output_view
@@ -198,14 +198,23 @@ class Plant:
         self._input_view = np.ctypeslib.as_array(self._input_buffer)
         self._output_view = np.ctypeslib.as_array(self._output_buffer)
         self._state_index = tuple(names.index(n) for n in ("x", "vx", "phi", "p"))
-        self._component = slave.component
-        self._set_real = slave.dll.fmi2SetReal
-        self._do_step = slave.dll.fmi2DoStep
-        self._get_real = slave.dll.fmi2GetReal
+        # Per-step calls go through prototypes without argtypes, with every argument already a
+        # ctypes object: ctypes then skips its per-argument conversion (~1 us of 4 per step).
+        library = ctypes.CDLL(slave.dll._name)
+        self._set_real, self._do_step, self._get_real = (
+            library.fmi2SetReal, library.fmi2DoStep, library.fmi2GetReal)
+        for function in (self._set_real, self._do_step, self._get_real):
+            function.restype = ctypes.c_int
+        self._library = library
+        self._component = ctypes.c_void_p(slave.component)
+        self._n_inputs_c = ctypes.c_size_t(len(INPUT_NAMES))
+        self._n_outputs_c = ctypes.c_size_t(self._n_outputs)
+        self._step_c = ctypes.c_double(self.step_s)
+        self._true_c = ctypes.c_int(1)
 
     def _read_outputs(self) -> None:
-        self._check("fmi2GetReal",
-                    self._get_real(self._component, self._output_refs, self._n_outputs, self._output_buffer))
+        self._check("fmi2GetReal", self._get_real(self._component, self._output_refs,
+                                                  self._n_outputs_c, self._output_buffer))
 
     def _set_by_name(self, values: dict[str, float]) -> None:
         slave = self._require_open()

@@ -24,9 +24,15 @@ def fly(scenario_name: str, controller: str, duration_s: float | None = None,
     return simulate(scenario, InProcessTransport(make_controller(controller, config), Mixer(config.vehicle)))
 
 
-@pytest.fixture(scope="module", params=CONTROLLER_NAMES)
-def figure8(request: pytest.FixtureRequest) -> tuple[str, FlightRecord]:
-    return request.param, fly("figure8", request.param)
+@pytest.fixture(scope="module")
+def figure8_flights() -> dict[str, FlightRecord]:
+    """The nominal 20 s figure-8 of each controller, flown once for the module."""
+    return {name: fly("figure8", name) for name in CONTROLLER_NAMES}
+
+
+@pytest.fixture(params=CONTROLLER_NAMES)
+def figure8(request: pytest.FixtureRequest, figure8_flights) -> tuple[str, FlightRecord]:
+    return request.param, figure8_flights[request.param]
 
 
 @pytest.mark.parametrize("controller", CONTROLLER_NAMES)
@@ -50,10 +56,8 @@ def test_two_identical_runs_are_identical(figure8: tuple[str, FlightRecord]) -> 
     np.testing.assert_array_equal(again.thrust_torque, record.thrust_torque)
 
 
-def test_parallel_reports_alpha_and_triggers(figure8: tuple[str, FlightRecord]) -> None:
-    controller, record = figure8
-    if controller != "parallel":
-        pytest.skip("parallel only")
+def test_parallel_reports_alpha_and_triggers(figure8_flights: dict[str, FlightRecord]) -> None:
+    record = figure8_flights["parallel"]
     assert np.all((record.alpha >= 0.3) & (record.alpha <= 0.8))
     assert 0 < record.mpc_triggered.sum() < record.completed_steps
     assert np.all(record.mpc_solve_ms[~record.mpc_triggered] == 0.0)
