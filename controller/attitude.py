@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -11,7 +12,7 @@ from quadcosim.controller.linear_model import euler_rates
 from quadcosim.vehicle import VehicleParams
 
 
-def thrust_and_attitude(accel_m_s2: np.ndarray, yaw_rad: float, euler_rad: np.ndarray,
+def thrust_and_attitude(accel_m_s2: Sequence[float], yaw_rad: float, euler_rad: np.ndarray,
                         params: VehicleParams, max_tilt_rad: float) -> tuple[float, float, float]:
     """Total thrust U1 [N] and desired roll, pitch [rad] that produce a world acceleration.
 
@@ -31,10 +32,10 @@ def thrust_and_attitude(accel_m_s2: np.ndarray, yaw_rad: float, euler_rad: np.nd
     norm = math.sqrt(tx * tx + ty * ty + tz * tz)
     roll = math.asin(max(-1.0, min(1.0, (tx * spsi - ty * cpsi) / norm)))
     pitch = math.atan2(tx * cpsi + ty * spsi, tz)
-    phi, theta, psi = (float(v) for v in euler_rad)
-    b3 = (math.cos(phi) * math.sin(theta) * math.cos(psi) + math.sin(phi) * math.sin(psi),
-          math.cos(phi) * math.sin(theta) * math.sin(psi) - math.sin(phi) * math.cos(psi),
-          math.cos(phi) * math.cos(theta))
+    phi, theta, psi = euler_rad.tolist()
+    cphi, sphi, cth, sth = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    cpsi_now, spsi_now = math.cos(psi), math.sin(psi)
+    b3 = (cphi * sth * cpsi_now + sphi * spsi_now, cphi * sth * spsi_now - sphi * cpsi_now, cphi * cth)
     thrust = max(0.0, tx * b3[0] + ty * b3[1] + tz * b3[2])
     return thrust, roll, pitch
 
@@ -48,24 +49,25 @@ class AttitudeLoop:
     """PD on ZYX Euler angles (derivative on the measured angle rates) -> torques U2..U4 [N m]."""
 
     def __init__(self, gains: AttitudeGains, params: VehicleParams) -> None:
-        self.inertia = np.array([params.ixx_kg_m2, params.iyy_kg_m2, params.izz_kg_m2])
-        wn = np.asarray(gains.natural_frequency_rad_s, float)
-        self.kp = wn**2
-        self.kd = 2.0 * np.asarray(gains.damping_ratio, float) * wn
+        self.inertia = (params.ixx_kg_m2, params.iyy_kg_m2, params.izz_kg_m2)
+        wn = gains.natural_frequency_rad_s
+        self.kp = tuple(w * w for w in wn)
+        self.kd = tuple(2.0 * zeta * w for zeta, w in zip(gains.damping_ratio, wn, strict=True))
 
     def torques(self, angles_des_rad: tuple[float, float, float], euler_rad: np.ndarray,
                 body_rates_rad_s: np.ndarray,
                 rates_des_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                accel_ff_rad_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+                accel_ff_rad_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> list[float]:
         """U2, U3, U4 for desired (phi, theta, psi), optional desired Euler rates [rad/s] and
         angular-acceleration feed-forward [rad/s^2]."""
         rates = euler_rates(euler_rad, body_rates_rad_s)
-        out = np.empty(3)
+        angles = euler_rad.tolist()
+        out = []
         for axis in range(3):
-            error = angles_des_rad[axis] - float(euler_rad[axis])
+            error = angles_des_rad[axis] - angles[axis]
             if axis == 2:
                 error = wrap_angle(error)
             accel = (self.kp[axis] * error + self.kd[axis] * (rates_des_rad_s[axis] - rates[axis])
                      + accel_ff_rad_s2[axis])
-            out[axis] = self.inertia[axis] * accel
+            out.append(self.inertia[axis] * accel)
         return out

@@ -43,9 +43,9 @@ class EventTrigger:
         """|p_k - p_hat(k | j)| for the stored plan at its current age (inf without a plan)."""
         if self.plan is None or self.age_steps < 1:
             return math.inf
-        predicted = self.plan.predicted[self.age_steps - 1, POSITION_ROWS]
-        diff = position_m - predicted
-        return math.sqrt(float(diff @ diff))
+        px, py, pz = self._predicted_positions[self.age_steps - 1]
+        x, y, z = position_m.tolist()
+        return math.sqrt((x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2)
 
     def should_solve(self, position_m: np.ndarray, tracking_error_m: float) -> bool:
         """Whether step k needs a new solve (call once per step, before `store` or `replay`)."""
@@ -57,6 +57,7 @@ class EventTrigger:
     def store(self, plan: MpcPlan) -> np.ndarray:
         """Keep a fresh plan (solved this step) and return its first input."""
         self.plan = plan
+        self._predicted_positions = plan.predicted[:, list(POSITION_ROWS)].tolist()
         self.age_steps = 1
         self.solves += 1
         return plan.inputs[0]

@@ -55,8 +55,8 @@ def discretize_zoh(a_c: np.ndarray, b_c: np.ndarray, ts_s: float) -> tuple[np.nd
 
 def euler_rates(euler_rad: np.ndarray, body_rates_rad_s: np.ndarray) -> tuple[float, float, float]:
     """ZYX Euler angle rates (phi_dot, theta_dot, psi_dot) [rad/s] from body rates (p, q, r)."""
-    phi, theta = float(euler_rad[0]), float(euler_rad[1])
-    p, q, r = (float(v) for v in body_rates_rad_s)
+    phi, theta = euler_rad.tolist()[:2]
+    p, q, r = body_rates_rad_s.tolist()
     sphi, cphi = math.sin(phi), math.cos(phi)
     q_sin_r_cos = q * sphi + r * cphi
     return (p + q_sin_r_cos * math.tan(theta), q * cphi - r * sphi, q_sin_r_cos / math.cos(theta))
@@ -79,15 +79,22 @@ def reference_states(preview: ReferencePreview, gravity_m_s2: float, ts_s: float
     """
     rows = len(preview)
     ref = np.empty((rows, N_STATES))
-    ref[:, POSITION_ROWS] = preview.position_m
-    ref[:, VELOCITY_ROWS] = preview.velocity_m_s
+    ref[:, 0:6:2] = preview.position_m      # POSITION_ROWS, as a slice (no fancy indexing)
+    ref[:, 1:6:2] = preview.velocity_m_s    # VELOCITY_ROWS
     ref[:, 6] = -preview.acceleration_m_s2[:, 1] / gravity_m_s2
     ref[:, 8] = preview.acceleration_m_s2[:, 0] / gravity_m_s2
     ref[:, 10] = preview.yaw_rad
-    if rows > 1:
-        ref[:, 7] = np.gradient(ref[:, 6], ts_s)
-        ref[:, 9] = np.gradient(ref[:, 8], ts_s)
-    else:
-        ref[:, 7] = ref[:, 9] = 0.0
+    for angle, rate in ((6, 7), (8, 9)):
+        _derivative(ref[:, angle], ts_s, out=ref[:, rate])
     ref[:, 11] = preview.yaw_rate_rad_s
     return ref
+
+
+def _derivative(values: np.ndarray, step_s: float, out: np.ndarray) -> None:
+    """Second-order finite difference (central inside, one-sided at the ends), like np.gradient."""
+    if len(values) < 2:
+        out[:] = 0.0
+        return
+    out[1:-1] = (values[2:] - values[:-2]) / (2.0 * step_s)
+    out[0] = (values[1] - values[0]) / step_s
+    out[-1] = (values[-1] - values[-2]) / step_s

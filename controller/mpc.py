@@ -1,13 +1,15 @@
-"""Linear MPC on OSQP: condensed QP in the input increments, built once, vectors updated per step.
+"""Linear MPC on OSQP: condensed QP, built once; per step only the linear cost q is updated.
 
-Decision vector (n = m * Nc, m inputs):
-    z = [dU_0(u_1..u_m), dU_1(u_1..u_m), ..., dU_{Nc-1}(u_1..u_m)]
-where U_k = U_{k-1} + dU_k for k < Nc and U_k = U_{Nc-1} afterwards (absolute inputs).
-Cost over the prediction horizon Np (states x_1..x_Np):
+Decision vector (n = m * Nc, m inputs), the absolute inputs of the control horizon:
+    z = [U_0(u_1..u_m), U_1(u_1..u_m), ..., U_{Nc-1}(u_1..u_m)]
+held after it: U_k = U_{Nc-1} for Nc <= k < Np. Cost over the prediction horizon Np (x_1..x_Np):
     sum_k (x_k - r_k)' Q (x_k - r_k) + (x_Np - r_Np)' P (x_Np - r_Np) + sum_j dU_j' R dU_j
-with the terminal weight P from the discrete Riccati equation. Constraints: lower <= G U_k <= upper
-for k = 0..Nc-1 (for the full model: every rotor thrust in [0, f_max]).
-OSQP form: minimise 1/2 z' H z + q' z subject to l <= C z <= u; H and C never change.
+with the input increments dU_0 = U_0 - U_prev (the last applied input), dU_j = U_j - U_{j-1}, and
+the terminal weight P from the discrete Riccati equation. Constraints: lower <= G U_k <= upper for
+k = 0..Nc-1 (for the full model: every rotor thrust in [0, f_max]).
+OSQP form: minimise 1/2 z' H z + q' z subject to l <= C z <= u; H, C, l and u never change
+(absolute inputs rather than increments as variables: constant, block-diagonal constraints and a
+better conditioned H; the cost is the same).
 """
 
 from __future__ import annotations
@@ -94,89 +96,89 @@ class LinearMpc:
 
     # ---- construction ----------------------------------------------------------------------
     def _build_prediction(self) -> None:
-        """X = free_x @ x0 + free_u @ (u_prev - U_eq) + lifted @ z, X = [x_1; ...; x_Np]."""
+        """X = free_x @ x0 + offset + lifted @ z, X = [x_1; ...; x_Np]."""
         a, b = self.model.a, self.model.b
         n, m, np_, nc = self.n_states, self.n_inputs, self.horizon, self.control_horizon
         powers = [np.eye(n)]
         for _ in range(np_):
             powers.append(a @ powers[-1])
-        gamma = np.zeros((np_ * n, np_ * m))          # x_k from du_0..du_{k-1}
+        gamma = np.zeros((np_ * n, np_ * m))          # x_k from du_0..du_{k-1}, du = U - U_eq
         for k in range(1, np_ + 1):
             for i in range(k):
                 gamma[(k - 1) * n:k * n, i * m:(i + 1) * m] = powers[k - 1 - i] @ b
-        hold = np.zeros((np_ * m, nc * m))            # du_i = du_prev + sum_{j <= min(i, Nc-1)} dU_j
+        hold = np.zeros((np_ * m, nc * m))            # U_i = z_{min(i, Nc-1)}
         for i in range(np_):
-            for j in range(min(i, nc - 1) + 1):
-                hold[i * m:(i + 1) * m, j * m:(j + 1) * m] = np.eye(m)
+            j = min(i, nc - 1)
+            hold[i * m:(i + 1) * m, j * m:(j + 1) * m] = np.eye(m)
         self.free_x = np.vstack(powers[1:])
-        self.free_u = gamma @ np.tile(np.eye(m), (np_, 1))
+        self.offset = -gamma @ np.tile(self.model.equilibrium_input, np_)
         self.lifted = gamma @ hold
 
     def _build_cost(self) -> None:
+        nc, m = self.control_horizon, self.n_inputs
         weights = [self.model.q_stage] * self.horizon
         weights[-1] = self.model.q_stage + self.model.terminal
         q_bar = scipy.linalg.block_diag(*weights)
-        r_bar = np.kron(np.eye(self.control_horizon), np.diag(self.model.r_increment))
-        hessian = 2.0 * (self.lifted.T @ q_bar @ self.lifted + r_bar)
+        r_bar = np.kron(np.eye(nc), np.diag(self.model.r_increment))
+        difference = np.eye(nc * m) - np.eye(nc * m, k=-m)     # dU = difference @ z - first @ U_prev
+        first = np.zeros((nc * m, m))
+        first[:m] = np.eye(m)
+        hessian = 2.0 * (self.lifted.T @ q_bar @ self.lifted + difference.T @ r_bar @ difference)
         self.hessian = 0.5 * (hessian + hessian.T)
-        self._gradient_map = 2.0 * self.lifted.T @ q_bar        # q = map @ (free - ref)
+        self._gradient_map = 2.0 * self.lifted.T @ q_bar        # q = map @ (free - ref) + ...
         self._gradient_x = self._gradient_map @ self.free_x
-        self._gradient_u = self._gradient_map @ self.free_u
+        self._gradient_const = self._gradient_map @ self.offset
+        self._gradient_u = -2.0 * difference.T @ r_bar @ first
 
     def _build_constraints(self) -> None:
-        nc, m = self.control_horizon, self.n_inputs
-        cumulative = np.kron(np.tril(np.ones((nc, nc))), np.eye(m))
-        self.constraint = np.kron(np.eye(nc), self.model.constraint) @ cumulative
+        nc = self.control_horizon
+        self.constraint = np.kron(np.eye(nc), self.model.constraint)
+        self.lower = np.tile(self.model.lower, nc)
+        self.upper = np.tile(self.model.upper, nc)
 
     def _setup_solver(self) -> None:
         s = self.settings
         self._solver = osqp.OSQP()
-        lower, upper = self._bounds(self.model.equilibrium_input)
         self._solver.setup(sparse.csc_matrix(np.triu(self.hessian)), np.zeros(self.hessian.shape[0]),
-                           sparse.csc_matrix(self.constraint), lower, upper,
+                           sparse.csc_matrix(self.constraint), self.lower, self.upper,
                            verbose=False, warm_starting=True, polishing=False,
                            eps_abs=s.eps_abs, eps_rel=s.eps_rel, max_iter=s.max_iter,
                            check_termination=s.check_termination)
 
     # ---- per step --------------------------------------------------------------------------
-    def _bounds(self, u_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        offset = self.model.constraint @ u_prev
-        return (np.tile(self.model.lower - offset, self.control_horizon),
-                np.tile(self.model.upper - offset, self.control_horizon))
-
     def _gradient(self, x0: np.ndarray, u_prev: np.ndarray, reference: np.ndarray) -> np.ndarray:
         expected = (self.horizon + 1, self.n_states)
         if reference.shape != expected:
             raise ValueError(f"reference must have shape {expected}, got {reference.shape}")
-        du_prev = u_prev - self.model.equilibrium_input
-        return (self._gradient_x @ x0 + self._gradient_u @ du_prev
+        return (self._gradient_x @ x0 + self._gradient_const + self._gradient_u @ u_prev
                 - self._gradient_map @ reference[1:].ravel())
 
     def qp(self, x0: np.ndarray, u_prev: np.ndarray, reference: np.ndarray) -> QpMatrices:
         """The QP for state x0 (n,), last applied U u_prev (m,), reference rows (Np+1, n)."""
-        lower, upper = self._bounds(u_prev)
         return QpMatrices(self.hessian, self._gradient(x0, u_prev, reference), self.constraint,
-                          lower, upper)
+                          self.lower, self.upper)
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, reference: np.ndarray,
-              t_s: float = float("nan")) -> MpcPlan:
-        """Solve for the input sequence; MpcSolveError if OSQP does not reach 'solved'."""
-        gradient = self._gradient(x0, u_prev, reference)
-        lower, upper = self._bounds(u_prev)
-        self._solver.update(q=gradient, l=lower, u=upper)
+              t_s: float = float("nan"), predict: bool = True) -> MpcPlan:
+        """Solve for the input sequence; MpcSolveError if OSQP does not reach 'solved'.
+
+        predict=False leaves MpcPlan.predicted empty (saves the prediction when it is not used).
+        """
+        self._solver.update(q=self._gradient(x0, u_prev, reference))
         start_ns = time.perf_counter_ns()
         result = self._solver.solve(raise_error=False)
         solve_ms = (time.perf_counter_ns() - start_ns) * 1e-6
         if result.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
             raise MpcSolveError(f"OSQP status '{result.info.status}' after {result.info.iter} iterations "
                                 f"at t = {t_s:.3f} s, state {np.array2string(x0, precision=3)}")
-        return self.plan_from(result.x, x0, u_prev, solve_ms, result.info.iter)
+        if not predict:
+            inputs = result.x.reshape(self.control_horizon, self.n_inputs).copy()
+            return MpcPlan(inputs, np.empty((0, self.n_states)), solve_ms, result.info.iter)
+        return self.plan_from(result.x, x0, solve_ms, result.info.iter)
 
-    def plan_from(self, z: np.ndarray, x0: np.ndarray, u_prev: np.ndarray,
-                  solve_ms: float = 0.0, iterations: int = 0) -> MpcPlan:
-        """The plan implied by a decision vector z."""
-        increments = z.reshape(self.control_horizon, self.n_inputs)
-        inputs = u_prev + np.cumsum(increments, axis=0)
-        predicted = (self.free_x @ x0 + self.free_u @ (u_prev - self.model.equilibrium_input)
-                     + self.lifted @ z)
+    def plan_from(self, z: np.ndarray, x0: np.ndarray, solve_ms: float = 0.0,
+                  iterations: int = 0) -> MpcPlan:
+        """The plan implied by a decision vector z from state x0."""
+        inputs = z.reshape(self.control_horizon, self.n_inputs).copy()
+        predicted = self.free_x @ x0 + self.offset + self.lifted @ z
         return MpcPlan(inputs, predicted.reshape(self.horizon, self.n_states), solve_ms, iterations)

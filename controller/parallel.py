@@ -7,7 +7,6 @@ from the fuzzy module; the PID channel is controller A's PID, fed the same state
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
@@ -37,18 +36,18 @@ class ParallelController:
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         u_pid = self.pid.thrust_torque(t_s, state, reference)
-        error = reference.position_m[0] - state.position_m
-        triggered = self.trigger.should_solve(state.position_m, math.sqrt(float(error @ error)))
+        error = self.pid.position.last_error
+        tracking_error = math.sqrt(error[0] * error[0] + error[1] * error[1] + error[2] * error[2])
+        triggered = self.trigger.should_solve(state.position_m, tracking_error)
         solve_ms = 0.0
         if triggered:
-            start = time.perf_counter_ns()
             plan = self.mpc.plan(t_s, state, reference)
             u_mpc = self.trigger.store(plan)
-            solve_ms = plan.solve_ms if plan.solve_ms > 0 else (time.perf_counter_ns() - start) * 1e-6
+            solve_ms = plan.solve_ms
         else:
             u_mpc = self.trigger.replay()
             self.mpc.last_input = u_mpc
-        alpha = self.pid.position.fusion_weight(state, reference)
+        alpha = self.pid.position.fusion_weight()
         u = alpha * u_mpc + (1.0 - alpha) * u_pid
         return Command(np.asarray(u), alpha=alpha, mpc_triggered=triggered, mpc_solve_ms=solve_ms,
                        gains=self.pid.position.mean_gains())

@@ -1,41 +1,61 @@
-"""A vector PID with anti-windup and derivative on measurement, explicit dt, no hidden clock."""
+"""A PID on n axes with anti-windup and derivative on measurement, explicit dt, no hidden clock."""
 
 from __future__ import annotations
 
-import numpy as np
+import math
+from collections.abc import Sequence
 
 
 class Pid:
-    """PID on n axes: out = kp*e + ki*I + kd*e_rate, clamped to +-output_limit.
+    """out_i = kp_i e_i + ki_i I_i + kd_i e_rate_i per axis, clamped to +-output_limit_i.
 
     `error_rate` is passed in (reference rate minus the *measured* rate), never obtained by
     differencing the error, so a setpoint step gives no derivative kick. Anti-windup: the integral
     term ki*I is clamped to +-integral_limit, and the integral does not grow while the output is
-    saturated in the direction of the error (conditional integration).
+    saturated in the direction of the error (conditional integration). Plain floats: this runs
+    every control step on three axes, where numpy's per-call overhead would dominate.
     """
 
-    def __init__(self, n_axes: int, integral_limit: float | np.ndarray,
-                 output_limit: float | np.ndarray = np.inf) -> None:
-        self.integral_limit = np.broadcast_to(np.asarray(integral_limit, float), (n_axes,)).copy()
-        self.output_limit = np.broadcast_to(np.asarray(output_limit, float), (n_axes,)).copy()
-        self.integral = np.zeros(n_axes)
+    def __init__(self, n_axes: int, integral_limit: float | Sequence[float],
+                 output_limit: float | Sequence[float] = math.inf) -> None:
+        self.n_axes = n_axes
+        self.integral_limit = _per_axis(integral_limit, n_axes)
+        self.output_limit = _per_axis(output_limit, n_axes)
+        self.integral = [0.0] * n_axes
 
     def reset(self) -> None:
-        self.integral[:] = 0.0
+        self.integral = [0.0] * self.n_axes
 
-    def update(self, error: np.ndarray, error_rate: np.ndarray, dt_s: float,
-               kp: np.ndarray | float, ki: np.ndarray | float, kd: np.ndarray | float) -> np.ndarray:
-        """Output for one step of length dt_s [s] > 0 with the given (possibly adapted) gains."""
+    def update(self, error: Sequence[float], error_rate: Sequence[float], dt_s: float,
+               kp: float | Sequence[float], ki: float | Sequence[float],
+               kd: float | Sequence[float]) -> list[float]:
+        """Outputs for one step of length dt_s [s] > 0 with the given (possibly adapted) gains."""
         if not dt_s > 0.0:
             raise ValueError(f"Pid.update: dt_s must be > 0, got {dt_s!r}")
-        candidate = self.integral + error * dt_s
-        ki_arr = np.broadcast_to(np.asarray(ki, float), candidate.shape)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            bound = np.where(ki_arr > 0.0, self.integral_limit / ki_arr, np.inf)
-        candidate = np.clip(candidate, -bound, bound)
-        unclamped = kp * error + ki_arr * candidate + kd * error_rate
-        saturated = np.abs(unclamped) > self.output_limit
-        winding = saturated & (np.sign(unclamped) == np.sign(error))
-        self.integral = np.where(winding, self.integral, candidate)
-        output = kp * error + ki_arr * self.integral + kd * error_rate
-        return np.clip(output, -self.output_limit, self.output_limit)
+        n = self.n_axes
+        kp_, ki_, kd_ = _per_axis(kp, n), _per_axis(ki, n), _per_axis(kd, n)
+        out = []
+        for i in range(n):
+            e, limit = float(error[i]), self.output_limit[i]
+            candidate = self.integral[i] + e * dt_s
+            if ki_[i] > 0.0:
+                bound = self.integral_limit[i] / ki_[i]
+                candidate = min(max(candidate, -bound), bound)
+            unclamped = kp_[i] * e + ki_[i] * candidate + kd_[i] * float(error_rate[i])
+            winding = abs(unclamped) > limit and (unclamped > 0.0) == (e > 0.0) and e != 0.0
+            if not winding:
+                self.integral[i] = candidate
+            value = kp_[i] * e + ki_[i] * self.integral[i] + kd_[i] * float(error_rate[i])
+            out.append(min(max(value, -limit), limit))
+        return out
+
+
+def _per_axis(value: float | Sequence[float], n_axes: int) -> list[float]:
+    if isinstance(value, list) and len(value) == n_axes:
+        return value
+    if isinstance(value, int | float):
+        return [float(value)] * n_axes
+    values = [float(v) for v in value]
+    if len(values) != n_axes:
+        raise ValueError(f"expected {n_axes} per-axis values, got {len(values)}")
+    return values

@@ -46,12 +46,12 @@ class PidController:
         theta = a_x/g), from jerk and snap by one-sided differences over preview rows 0..2."""
         if not self.config.position_pid.attitude_feedforward or len(reference) < 3:
             return (0.0, 0.0, float(reference.yaw_rate_rad_s[0])), (0.0, 0.0, 0.0)
-        a0, a1, a2 = reference.acceleration_m_s2[:3]
+        a0, a1, a2 = reference.acceleration_m_s2[:3].tolist()
         ts, g = self.config.control_period_s, self.config.vehicle.gravity_m_s2
-        jerk = (-3.0 * a0 + 4.0 * a1 - a2) / (2.0 * ts)
-        snap = (a0 - 2.0 * a1 + a2) / (ts * ts)
-        return ((-float(jerk[1]) / g, float(jerk[0]) / g, float(reference.yaw_rate_rad_s[0])),
-                (-float(snap[1]) / g, float(snap[0]) / g, 0.0))
+        jerk_x, jerk_y = ((-3.0 * a0[i] + 4.0 * a1[i] - a2[i]) / (2.0 * ts) for i in (0, 1))
+        snap_x, snap_y = ((a0[i] - 2.0 * a1[i] + a2[i]) / (ts * ts) for i in (0, 1))
+        return ((-jerk_y / g, jerk_x / g, float(reference.yaw_rate_rad_s[0])),
+                (-snap_y / g, snap_x / g, 0.0))
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         u = self.thrust_torque(t_s, state, reference)

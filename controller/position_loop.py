@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.contract import ReferencePreview, VehicleState
-from quadcosim.controller.fuzzy import FuzzyConfig
 from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.pid import Pid
 
@@ -16,8 +13,9 @@ from quadcosim.controller.pid import Pid
 class PositionLoop:
     """a_des = a_ff + Kp e + Ki int(e) + Kd (v_ref - v), per world axis, K = K0 + dK(e, e_dot).
 
-    e = p_ref - p [m]. The fuzzy table gives dK per axis from (e_i, e_dot_i); `fusion_weight`
-    gives alpha from the error norm and its rate. Without a table the gains stay at K0.
+    e = p_ref - p [m], e_dot = v_ref - v [m/s]. The fuzzy table gives dK per axis from the
+    normalised (e_i, e_dot_i); `fusion_weight` gives alpha from |e| and d|e|/dt. Without a table
+    the gains stay at K0. Floats, not numpy: this runs every step on three axes.
     """
 
     def __init__(self, config: ControllerConfig, fuzzy: FuzzyTable | None) -> None:
@@ -25,52 +23,57 @@ class PositionLoop:
         self.k0 = (gains.kp_1_s2, gains.ki_1_s3, gains.kd_1_s)
         self.feedforward = gains.acceleration_feedforward
         self.fuzzy = fuzzy
-        self.fuzzy_config: FuzzyConfig | None = fuzzy.config if fuzzy is not None else None
-        limits = np.array([np.inf, np.inf, gains.max_vertical_accel_m_s2])
-        self.pid = Pid(3, gains.integral_limit_m_s2, limits)
-        self.gains = np.tile(np.array(self.k0)[:, None], (1, 3))   # rows kp, ki, kd; columns x, y, z
+        if fuzzy is not None:
+            self._inv_error_scale = 1.0 / fuzzy.config.error_scale_m
+            self._inv_rate_scale = 1.0 / fuzzy.config.error_rate_scale_m_s
+        self.pid = Pid(3, gains.integral_limit_m_s2, (math.inf, math.inf, gains.max_vertical_accel_m_s2))
+        self.reset()
 
     def reset(self) -> None:
         self.pid.reset()
-        self.gains = np.tile(np.array(self.k0)[:, None], (1, 3))
+        self.kp, self.ki, self.kd = ([k] * 3 for k in self.k0)
+        self.last_error = [0.0, 0.0, 0.0]
+        self.last_error_rate = [0.0, 0.0, 0.0]
 
-    def errors(self, state: VehicleState, reference: ReferencePreview) -> tuple[np.ndarray, np.ndarray]:
-        """Position error and its rate (3,) at the current step [m], [m/s]."""
-        return (reference.position_m[0] - state.position_m,
-                reference.velocity_m_s[0] - state.velocity_m_s)
-
-    def acceleration(self, state: VehicleState, reference: ReferencePreview, dt_s: float) -> np.ndarray:
-        """Desired world acceleration (3,) [m/s^2] for this step."""
-        error, error_rate = self.errors(state, reference)
+    def acceleration(self, state: VehicleState, reference: ReferencePreview, dt_s: float) -> list[float]:
+        """Desired world acceleration [m/s^2] (x, y, z) for this step; records the errors."""
+        ref_p, ref_v = reference.position_m[0].tolist(), reference.velocity_m_s[0].tolist()
+        p, v = state.position_m.tolist(), state.velocity_m_s.tolist()
+        error = [ref_p[0] - p[0], ref_p[1] - p[1], ref_p[2] - p[2]]
+        error_rate = [ref_v[0] - v[0], ref_v[1] - v[1], ref_v[2] - v[2]]
+        self.last_error, self.last_error_rate = error, error_rate
         if self.fuzzy is not None:
             self._adapt_gains(error, error_rate)
-        kp, ki, kd = self.gains
-        accel = self.pid.update(error, error_rate, dt_s, kp, ki, kd)
+        accel = self.pid.update(error, error_rate, dt_s, self.kp, self.ki, self.kd)
         if self.feedforward:
-            accel = accel + reference.acceleration_m_s2[0]
+            a_ref = reference.acceleration_m_s2[0].tolist()
+            accel = [accel[0] + a_ref[0], accel[1] + a_ref[1], accel[2] + a_ref[2]]
         return accel
 
-    def _adapt_gains(self, error: np.ndarray, error_rate: np.ndarray) -> None:
-        assert self.fuzzy is not None and self.fuzzy_config is not None
-        k0p, k0i, k0d = self.k0
-        for axis in range(3):
-            e_n, edot_n = self.fuzzy_config.normalise(float(error[axis]), float(error_rate[axis]))
-            d = self.fuzzy.lookup(e_n, edot_n)
-            self.gains[0, axis] = k0p + d.delta_kp
-            self.gains[1, axis] = k0i + d.delta_ki
-            self.gains[2, axis] = k0d + d.delta_kd
+    def _normalised(self, error_m: float, rate_m_s: float) -> tuple[float, float]:
+        e_n = error_m * self._inv_error_scale
+        edot_n = rate_m_s * self._inv_rate_scale
+        return min(max(e_n, -1.0), 1.0), min(max(edot_n, -1.0), 1.0)
 
-    def fusion_weight(self, state: VehicleState, reference: ReferencePreview) -> float:
-        """alpha in [0, 1] from the error norm |e| and d|e|/dt (fuzzy table required)."""
-        if self.fuzzy is None or self.fuzzy_config is None:
+    def _adapt_gains(self, error: list[float], error_rate: list[float]) -> None:
+        assert self.fuzzy is not None
+        k0p, k0i, k0d = self.k0
+        lookup = self.fuzzy.lookup
+        for axis in range(3):
+            d = lookup(*self._normalised(error[axis], error_rate[axis]))
+            self.kp[axis] = k0p + d.delta_kp
+            self.ki[axis] = k0i + d.delta_ki
+            self.kd[axis] = k0d + d.delta_kd
+
+    def fusion_weight(self) -> float:
+        """alpha in [0, 1] from |e| and d|e|/dt of the last step (fuzzy table required)."""
+        if self.fuzzy is None:
             raise ValueError("fusion_weight needs the fuzzy table")
-        error, error_rate = self.errors(state, reference)
-        norm = math.sqrt(float(error @ error))
-        norm_rate = float(error @ error_rate) / norm if norm > 0.0 else 0.0
-        e_n, edot_n = self.fuzzy_config.normalise(norm, norm_rate)
-        return float(self.fuzzy.lookup(e_n, edot_n).alpha)
+        e, rate = self.last_error, self.last_error_rate
+        norm = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        norm_rate = (e[0] * rate[0] + e[1] * rate[1] + e[2] * rate[2]) / norm if norm > 0.0 else 0.0
+        return float(self.fuzzy.lookup(*self._normalised(norm, norm_rate)).alpha)
 
     def mean_gains(self) -> tuple[float, float, float]:
         """(Kp, Ki, Kd) averaged over the three axes, for diagnostics."""
-        kp, ki, kd = self.gains.mean(axis=1)
-        return float(kp), float(ki), float(kd)
+        return sum(self.kp) / 3.0, sum(self.ki) / 3.0, sum(self.kd) / 3.0

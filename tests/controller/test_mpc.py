@@ -47,7 +47,7 @@ def test_osqp_equals_quadprog_on_random_states(scale: float) -> None:
     for _ in range(20):
         x0, u_prev, reference = random_problem(rng, scale)
         plan = mpc.solve(x0, u_prev, reference)
-        expected = mpc.plan_from(solve_with_quadprog(mpc, x0, u_prev, reference), x0, u_prev)
+        expected = mpc.plan_from(solve_with_quadprog(mpc, x0, u_prev, reference), x0)
         np.testing.assert_allclose(plan.inputs, expected.inputs, atol=1e-4, rtol=0)
 
 
@@ -72,7 +72,7 @@ def test_unconstrained_solution_matches_the_analytic_optimum() -> None:
     z_star = np.linalg.solve(qp.hessian, -qp.gradient)
     assert np.all(qp.constraint @ z_star > qp.lower) and np.all(qp.constraint @ z_star < qp.upper)
     plan = mpc.solve(x0, u_prev, reference)
-    np.testing.assert_allclose(plan.inputs, mpc.plan_from(z_star, x0, u_prev).inputs, atol=1e-6)
+    np.testing.assert_allclose(plan.inputs, mpc.plan_from(z_star, x0).inputs, atol=1e-6)
 
 
 def test_prediction_matches_stepping_the_model() -> None:
