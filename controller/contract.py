@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -53,9 +53,8 @@ class ReferencePreview:
         return len(self.time_s)
 
 
-@dataclass(frozen=True, slots=True)
-class Command:
-    """A controller's output for one step.
+class Command(NamedTuple):
+    """A controller's output for one step (a NamedTuple: one is made every step).
 
     thrust_torque: (4,) array U1 [N] total thrust along body z, U2, U3, U4 [N·m] torques about
     body x, y, z. Diagnostics: alpha is the MPC fusion weight (NaN when not applicable),
@@ -67,7 +66,7 @@ class Command:
     alpha: float = math.nan
     mpc_triggered: bool = False
     mpc_solve_ms: float = 0.0
-    gains: tuple[float, float, float] = field(default=(math.nan, math.nan, math.nan))
+    gains: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 class Controller(Protocol):
