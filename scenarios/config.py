@@ -39,16 +39,15 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, NoReturn
 
 import numpy as np
 
 from quadcosim.controller.contract import VehicleState
 from quadcosim.scenarios.dryden import DrydenForce, DrydenSpec
+from quadcosim.scenarios.toml_table import ScenarioError, TomlTable
 from quadcosim.scenarios.trajectory import Hover, Lissajous, Trajectory
 from quadcosim.scenarios.wind import ConstantForce, ForceSum, PulseForce
 from quadcosim.vehicle import VehicleParams
@@ -62,13 +61,10 @@ STEP_MULTIPLE_TOLERANCE = 1e-9
 """Relative slack allowed between duration_s and steps · control_period_s."""
 INERTIA_FIELDS = ("ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2")
 
-_MISSING = object()
 
 Disturbance = PulseForce | ConstantForce | DrydenSpec
 
 
-class ScenarioError(ValueError):
-    """A scenario cannot be loaded or is invalid; the message is one line naming file and key."""
 
 
 @dataclass(frozen=True)
@@ -230,10 +226,10 @@ def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scen
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
-    return _scenario(_Table(data, source), name)
+    return _scenario(TomlTable(data, source), name)
 
 
-def _scenario(top: _Table, name: str) -> Scenario:
+def _scenario(top: TomlTable, name: str) -> Scenario:
     top.allow("description", "duration_s", "control_period_s", "seed", "trajectory",
               "disturbance", "plant", "initial_state")
     plant, initial = top.table("plant"), top.table("initial_state")
@@ -251,7 +247,7 @@ def _scenario(top: _Table, name: str) -> Scenario:
     )
 
 
-def _trajectory(table: _Table) -> Lissajous | Hover:
+def _trajectory(table: TomlTable) -> Lissajous | Hover:
     kind = table.choice("kind", ("lissajous", "circle", "hover"))
     if kind == "lissajous":
         keys = ("center_m", "amplitude_m", "angular_rate_rad_s", "phase_rad")
@@ -270,7 +266,7 @@ def _trajectory(table: _Table) -> Lissajous | Hover:
                        yaw_rad=table.number("yaw_rad", 0.0))
 
 
-def _disturbance(table: _Table) -> Disturbance:
+def _disturbance(table: TomlTable) -> Disturbance:
     kind = table.choice("kind", ("pulse", "constant", "dryden"))
     if kind == "pulse":
         table.allow("kind", "force_n", "start_s", "duration_s")
@@ -289,7 +285,7 @@ def _disturbance(table: _Table) -> Disturbance:
                        altitude_m=table.number("altitude_m", 1.0))
 
 
-def _plant(table: _Table) -> PlantOverrides:
+def _plant(table: TomlTable) -> PlantOverrides:
     table.allow("mass_scale", "inertia_scale", *VehicleParams.field_names())
     values = tuple((k, table.number(k)) for k in table.data if k in VehicleParams.field_names())
     overrides = table.build(PlantOverrides, values=values,
@@ -299,101 +295,7 @@ def _plant(table: _Table) -> PlantOverrides:
     return overrides
 
 
-def _initial(table: _Table) -> InitialCondition:
+def _initial(table: TomlTable) -> InitialCondition:
     keys = ("position_m", "velocity_m_s", "euler_rad", "body_rates_rad_s")
     table.allow(*keys)
     return InitialCondition(**{k: table.vector(k) for k in keys if k in table.data})
-
-
-class _Table:
-    """A TOML table being read: typed getters raising ScenarioError that name file, key, value."""
-
-    def __init__(self, data: dict[str, Any], source: str, path: str = "") -> None:
-        self.data, self.source, self.path = data, source, path
-
-    def key(self, name: str) -> str:
-        return f"{self.path}.{name}" if self.path else name
-
-    def fail(self, name: str, rule: str, value: object) -> NoReturn:
-        raise ScenarioError(f"{self.source}: {self.key(name)} {rule}, got {value!r}")
-
-    def allow(self, *names: str) -> None:
-        for name, value in self.data.items():
-            if name not in names:
-                raise ScenarioError(f"{self.source}: unknown key {self.key(name)} = {value!r} "
-                                    f"(known keys: {', '.join(names)})")
-
-    def exclusive(self, first: str, second: str) -> None:
-        if first in self.data and second in self.data:
-            self.fail(second, f"cannot be given together with {first}", self.data[second])
-
-    def _raw(self, name: str, default: object) -> object:
-        if name in self.data:
-            return self.data[name]
-        if default is _MISSING:
-            raise ScenarioError(f"{self.source}: {self.key(name)} is required but missing")
-        return default
-
-    def number(self, name: str, default: object = _MISSING) -> float:
-        value = self._raw(name, default)
-        if not _is_number(value):
-            self.fail(name, "must be a finite number", value)
-        return float(value)
-
-    def integer(self, name: str, default: object = _MISSING) -> int:
-        value = self._raw(name, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            self.fail(name, "must be an integer", value)
-        return value
-
-    def string(self, name: str, default: object = _MISSING) -> str:
-        value = self._raw(name, default)
-        if not isinstance(value, str):
-            self.fail(name, "must be a string", value)
-        return value
-
-    def vector(self, name: str, default: object = _MISSING) -> tuple[float, float, float]:
-        value = self._raw(name, default)
-        if not (isinstance(value, list | tuple) and len(value) == 3
-                and all(_is_number(v) for v in value)):
-            self.fail(name, "must be a list of 3 finite numbers", value)
-        return tuple(float(v) for v in value)
-
-    def number_or_vector(self, name: str, default: object = _MISSING) -> float | tuple:
-        value = self._raw(name, default)
-        return self.vector(name) if isinstance(value, list) else self.number(name, default)
-
-    def choice(self, name: str, options: tuple[str, ...]) -> str:
-        value = self.string(name)
-        if value not in options:
-            self.fail(name, f"must be one of {', '.join(options)}", value)
-        return value
-
-    def table(self, name: str, required: bool = False) -> _Table | None:
-        value = self._raw(name, _MISSING if required else None)
-        if value is None:
-            return None
-        if not isinstance(value, dict):
-            self.fail(name, "must be a table", value)
-        return _Table(value, self.source, self.key(name))
-
-    def tables(self, name: str) -> list[_Table]:
-        value = self._raw(name, [])
-        if not (isinstance(value, list) and all(isinstance(v, dict) for v in value)):
-            self.fail(name, "must be an array of tables ([[disturbance]])", value)
-        return [_Table(v, self.source, f"{self.key(name)}[{i}]") for i, v in enumerate(value)]
-
-    def build(self, factory: Callable[..., Any], **kwargs: Any) -> Any:
-        """factory(**kwargs), its ValueError ("<field> must ...") re-raised with file and key."""
-        try:
-            return factory(**kwargs)
-        except ScenarioError:
-            raise
-        except ValueError as exc:
-            message = str(exc).removeprefix("VehicleParams.")
-            raise ScenarioError(f"{self.source}: {self.key(message)}") from None
-
-
-def _is_number(value: object) -> bool:
-    """A finite TOML int or float (booleans are not numbers here)."""
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
