@@ -6,8 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy.util import read_csv, validate_result
-
-from quadcosim.fmu.make_reference import (
+from make_reference import (
     REFERENCE_OUTPUTS,
     REFERENCE_STEP_S,
     REFERENCE_STOP_S,
@@ -16,6 +15,7 @@ from quadcosim.fmu.make_reference import (
     simulate_reference_run,
     write_reference,
 )
+
 from quadcosim.vehicle import VehicleParams
 
 STRICT_ATOL = 1e-6  # [m], [rad], [N]

@@ -7,17 +7,17 @@ frequency and phase, and a world-frame external force Fx, Fy, Fz [N], sampled at
 communication point and held over the step (fmpy applies an input table row at t_k for the step
 from t_k). Default parameters, initial state at rest at the origin.
 
-Regenerate (needs the source checkout, for tests/): `python -m quadcosim.fmu.make_reference`.
+Regenerate from the source checkout: `python tests/fmu/make_reference.py` (writes the CSV into
+fmu/c/Quadrotor/ of the checkout).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
+import reference_model
 from fmpy import simulate_fmu
 from fmpy.util import write_csv
 
@@ -37,11 +37,12 @@ ROTOR_PHASE_RAD = (0.0, 0.8, 2.1, 3.5)
 FORCE_AMPLITUDE_N = (0.5, -0.4, 0.3)
 FORCE_FREQUENCY_HZ = (0.5, 0.8, 1.2)
 FORCE_PHASE_RAD = (0.4, 0.0, 1.5)
-REFERENCE_MODEL_FILE = Path("tests") / "fmu" / "reference_model.py"
+CHECKOUT_CSV = (Path(__file__).resolve().parents[2] / "fmu" / "c" / MODEL_IDENTIFIER
+                / f"{MODEL_IDENTIFIER}_ref.csv")
 
 
 def reference_csv_path() -> Path:
-    """Where the reference CSV lives: next to the model's sources."""
+    """The reference CSV shipped with the installed package, next to the model's sources."""
     return source_root() / MODEL_IDENTIFIER / f"{MODEL_IDENTIFIER}_ref.csv"
 
 
@@ -75,7 +76,7 @@ def simulate_reference_run(fmu_path: Path | str,
 def model_reference(params: VehicleParams | None = None) -> np.ndarray:
     """The reference result from the scipy model: structured array (time, REFERENCE_OUTPUTS)."""
     params = params or VehicleParams()
-    model = _load_reference_model()
+    model = reference_model
     table = reference_input(params)
     inputs = np.stack([table[name] for name in INPUT_NAMES], axis=1)
     run = model.simulate(params, np.zeros(N_RIGID_STATES), inputs[:-1, :4], inputs[:-1, 4:],
@@ -90,28 +91,15 @@ def model_reference(params: VehicleParams | None = None) -> np.ndarray:
 
 def write_reference(path: Path | str | None = None) -> Path:
     """Compute the reference with the scipy model and write it as an fmpy/FMI cross-check CSV."""
-    path = Path(path) if path is not None else reference_csv_path()
+    path = Path(path) if path is not None else CHECKOUT_CSV
     write_csv(str(path), model_reference())
     return path
-
-
-def _load_reference_model() -> ModuleType:
-    """tests/fmu/reference_model.py of the source checkout this package is installed from."""
-    file = Path(__file__).resolve().parents[1] / REFERENCE_MODEL_FILE
-    if not file.is_file():
-        raise FileNotFoundError(f"the reference model {file} is missing: regenerating the "
-                                "reference CSV needs the quadcosim source checkout")
-    spec = importlib.util.spec_from_file_location("quadcosim_fmu_reference_model", file)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=None,
-                        help=f"CSV path (default: {reference_csv_path()})")
+                        help=f"CSV path (default: {CHECKOUT_CSV})")
     args = parser.parse_args(argv)
     print(write_reference(args.out))
     return 0
