@@ -1,0 +1,143 @@
+"""A run's files: result.json (SPEC §6 shape) and trajectory.csv (one row per control step).
+
+result.json keys, always all of them, in this order: scenario, controller, transport, metrics
+(every name of METRIC_NAMES), version, seed, status, duration_s, steps. NaN ("not applicable",
+e.g. the MPC solve time of the PID) is written as JSON null, so the file is standard JSON.
+
+trajectory.csv: a header row of TRAJECTORY_COLUMNS (units in the names, `_n_m` is N·m), then one
+row per completed control step k at t_k = k·Ts: the measured state at t_k, the reference at t_k,
+the command and wind force applied over [t_k, t_k+1) and the controller diagnostics. World frame
+z up, ZYX Euler angles, body rates about body x, y, z (FLU). `mpc_triggered` is 0 or 1; columns
+that do not apply to a controller (alpha and the gains of the MPC) hold `nan`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadcosim.scenarios.flight import FlightRecord
+from quadcosim.scenarios.metrics import METRIC_NAMES
+
+RESULT_KEYS = ("scenario", "controller", "transport", "metrics", "version", "seed", "status",
+               "duration_s", "steps")
+"""The keys of result.json and of each summary.json run, in this order."""
+
+RESULT_FILE, TRAJECTORY_FILE = "result.json", "trajectory.csv"
+FLOAT_FORMAT = "%.10g"
+
+COLUMN_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("time_s", ("time_s",)),
+    ("position_m", ("x_m", "y_m", "z_m")),
+    ("velocity_m_s", ("vx_m_s", "vy_m_s", "vz_m_s")),
+    ("euler_rad", ("phi_rad", "theta_rad", "psi_rad")),
+    ("body_rates_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
+    ("reference_m", ("x_ref_m", "y_ref_m", "z_ref_m")),
+    ("reference_velocity_m_s", ("vx_ref_m_s", "vy_ref_m_s", "vz_ref_m_s")),
+    ("thrust_torque", ("U1_n", "U2_n_m", "U3_n_m", "U4_n_m")),
+    ("rotor_thrusts_n", ("f1_n", "f2_n", "f3_n", "f4_n")),
+    ("wind_force_n", ("wind_x_n", "wind_y_n", "wind_z_n")),
+    ("alpha", ("alpha",)),
+    ("mpc_triggered", ("mpc_triggered",)),
+    ("mpc_solve_ms", ("mpc_solve_ms",)),
+    ("controller_ms", ("controller_ms",)),
+    ("gains", ("kp_1_s2", "ki_1_s3", "kd_1_s")),
+)
+"""FlightRecord array -> its CSV columns (2-D arrays: one column per array column)."""
+
+TRAJECTORY_COLUMNS = tuple(name for _, names in COLUMN_GROUPS for name in names)
+"""The header of trajectory.csv."""
+
+
+def json_safe(value: Any) -> Any:
+    """`value` with every non-finite float (NaN, ±inf) replaced by None, recursively."""
+    if isinstance(value, dict):
+        return {key: json_safe(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(item) for item in value]
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer | np.bool_):
+        return value.item()
+    return value
+
+
+def write_json(data: Any, path: Path) -> Path:
+    """Write `data` as strict JSON (NaN -> null), indented, UTF-8; returns the path."""
+    text = json.dumps(json_safe(data), indent=2, allow_nan=False)
+    path.write_text(text + "\n", encoding="utf-8")
+    return path
+
+
+def result_document(*, scenario: str, controller: str, transport: str,
+                    metrics: dict[str, float], version: str, seed: int, status: str,
+                    duration_s: float, steps: int) -> dict[str, Any]:
+    """The result.json object with RESULT_KEYS in order; metrics in METRIC_NAMES order."""
+    missing = [name for name in METRIC_NAMES if name not in metrics]
+    if missing:
+        raise ValueError(f"metrics is missing {', '.join(missing)}")
+    return {"scenario": scenario, "controller": controller, "transport": transport,
+            "metrics": {name: float(metrics[name]) for name in METRIC_NAMES},
+            "version": version, "seed": int(seed), "status": status,
+            "duration_s": float(duration_s), "steps": int(steps)}
+
+
+def read_result_json(path: Path) -> dict[str, Any]:
+    """A result.json back as a dict (null metrics become NaN); ValueError if keys are missing."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    missing = [key for key in RESULT_KEYS if key not in data]
+    if missing:
+        raise ValueError(f"{path}: missing keys {', '.join(missing)}")
+    data["metrics"] = {k: math.nan if v is None else v for k, v in data["metrics"].items()}
+    return data
+
+
+def trajectory_table(record: FlightRecord) -> np.ndarray:
+    """The record's completed steps as a (N, len(TRAJECTORY_COLUMNS)) float array."""
+    n = record.completed_steps
+    parts = [np.asarray(getattr(record, attr)[:n], dtype=float).reshape(n, len(names))
+             for attr, names in COLUMN_GROUPS]
+    return np.hstack(parts) if parts else np.empty((n, 0))
+
+
+def write_trajectory_csv(record: FlightRecord, path: Path) -> Path:
+    """Write trajectory.csv (header TRAJECTORY_COLUMNS, one row per completed step)."""
+    table = trajectory_table(record)
+    formats = ["%d" if name == "mpc_triggered" else FLOAT_FORMAT for name in TRAJECTORY_COLUMNS]
+    np.savetxt(path, table, fmt=formats, delimiter=",", header=",".join(TRAJECTORY_COLUMNS),
+               comments="")
+    return path
+
+
+def read_trajectory_csv(path: Path) -> FlightRecord:
+    """A trajectory.csv back as a FlightRecord (status "read from <path>", wall_s 0).
+
+    Raises ValueError naming the file if the header is not TRAJECTORY_COLUMNS.
+    """
+    path = Path(path)
+    lines = path.read_text(encoding="utf-8").splitlines()
+    header = tuple(lines[0].strip().split(",")) if lines else ()
+    if header != TRAJECTORY_COLUMNS:
+        unexpected = [name for name in header if name not in TRAJECTORY_COLUMNS]
+        raise ValueError(f"{path}: header is not a quadcosim trajectory "
+                         f"(unexpected columns {unexpected or 'none'}, "
+                         f"{len(header)} columns, expected {len(TRAJECTORY_COLUMNS)})")
+    rows = [line for line in lines[1:] if line.strip()]
+    table = (np.loadtxt(rows, delimiter=",", ndmin=2) if rows
+             else np.empty((0, len(TRAJECTORY_COLUMNS))))
+    record = FlightRecord(len(table))
+    column = 0
+    for attr, names in COLUMN_GROUPS:
+        block = table[:, column:column + len(names)]
+        column += len(names)
+        target = getattr(record, attr)
+        if attr == "mpc_triggered":
+            record.mpc_triggered = block[:, 0] != 0.0
+        else:
+            target[...] = block.reshape(target.shape)
+    record.completed_steps, record.status = len(table), f"read from {path}"
+    return record
