@@ -1,13 +1,12 @@
-"""Event-triggered MPC: re-solve only when the plan no longer fits, else replay it shifted.
+"""Event-triggered MPC: re-solve only when the tracking error says so, else replay the plan shifted.
 
-Rule (docs/controllers.md), at step k with the last solve at step j and its plan:
+Rule (docs/controllers.md), at step k with the last solve at step j:
     solve  <=>  no plan yet
-            or  k - j >= Nc                                   (stored sequence exhausted)
-            or  |p_k - p_hat(k | j)| > sigma * |e_k| + delta  (plan deviation too large)
-where p_k is the measured position, p_hat(k | j) the position the plan predicted for step k,
-e_k = p_ref,k - p_k the tracking error, delta = 0.050 m the static part and sigma = 0.150 the
-dynamic (relative) part of the threshold (the mixed absolute/relative trigger of
-event-triggered control). Otherwise the MPC output is the stored input U_{k-j} of the plan.
+            or  k - j >= Nc                          (stored sequence exhausted)
+            or  |e_k| > delta + sigma * |e_j|        (tracking error above the threshold)
+where e = p_ref - p is the 3-D position tracking error, delta = 0.050 m the static part of the
+threshold and sigma = 0.150 its dynamic part, which scales with the error the current plan was
+solved at. Otherwise the MPC output is the stored input U_{k-j} of the plan.
 """
 
 from __future__ import annotations
@@ -17,7 +16,6 @@ import math
 import numpy as np
 
 from quadcosim.controller.config import EventTriggerSettings
-from quadcosim.controller.linear_model import POSITION_ROWS
 from quadcosim.controller.mpc import MpcPlan
 
 
@@ -33,32 +31,26 @@ class EventTrigger:
     def reset(self) -> None:
         self.plan: MpcPlan | None = None
         self.age_steps = 0
+        self.error_at_solve_m = math.inf
         self.solves = 0
         self.steps = 0
 
-    def threshold_m(self, tracking_error_m: float) -> float:
-        return self.sigma * tracking_error_m + self.delta_m
+    def threshold_m(self) -> float:
+        """delta + sigma * |e_j| [m] for the stored plan."""
+        return self.delta_m + self.sigma * self.error_at_solve_m
 
-    def deviation_m(self, position_m: np.ndarray) -> float:
-        """|p_k - p_hat(k | j)| for the stored plan at its current age (inf without a plan)."""
-        if self.plan is None or self.age_steps < 1:
-            return math.inf
-        px, py, pz = self._predicted_positions[self.age_steps - 1]
-        x, y, z = position_m.tolist()
-        return math.sqrt((x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2)
-
-    def should_solve(self, position_m: np.ndarray, tracking_error_m: float) -> bool:
+    def should_solve(self, tracking_error_m: float) -> bool:
         """Whether step k needs a new solve (call once per step, before `store` or `replay`)."""
         self.steps += 1
         if self.plan is None or self.age_steps >= self.control_horizon:
             return True
-        return self.deviation_m(position_m) > self.threshold_m(tracking_error_m)
+        return tracking_error_m > self.threshold_m()
 
-    def store(self, plan: MpcPlan) -> np.ndarray:
-        """Keep a fresh plan (solved this step) and return its first input."""
+    def store(self, plan: MpcPlan, tracking_error_m: float) -> np.ndarray:
+        """Keep a plan solved this step at tracking error |e_k| [m]; returns its first input."""
         self.plan = plan
-        self._predicted_positions = plan.predicted[:, list(POSITION_ROWS)].tolist()
         self.age_steps = 1
+        self.error_at_solve_m = tracking_error_m
         self.solves += 1
         return plan.inputs[0]
 

@@ -38,11 +38,11 @@ class ParallelController:
         u_pid = self.pid.thrust_torque(t_s, state, reference)
         error = self.pid.position.last_error
         tracking_error = math.sqrt(error[0] * error[0] + error[1] * error[1] + error[2] * error[2])
-        triggered = self.trigger.should_solve(state.position_m, tracking_error)
+        triggered = self.trigger.should_solve(tracking_error)
         solve_ms = 0.0
         if triggered:
-            plan = self.mpc.plan(t_s, state, reference)
-            u_mpc = self.trigger.store(plan)
+            plan = self.mpc.plan(t_s, state, reference, predict=False)
+            u_mpc = self.trigger.store(plan, tracking_error)
             solve_ms = plan.solve_ms
         else:
             u_mpc = self.trigger.replay()
