@@ -40,11 +40,19 @@ SETPOINT_TYPE_MASK = 0
 ARMED_MODE = mav.MAV_MODE_FLAG_SAFETY_ARMED | mav.MAV_MODE_FLAG_GUIDED_ENABLED
 HIL_MODE = mav.MAV_MODE_FLAG_HIL_ENABLED
 
+_UNKNOWN_COVARIANCE = (math.nan,) + (0.0,) * (ODOMETRY_COVARIANCE_LEN - 1)
+"""ODOMETRY covariances: first element NaN (unknown), the rest 0; built once, shared."""
+_HALF_SQRT2 = math.sqrt(0.5)
+_MIN_QUATERNION_NORM = 1e-6
+_UNUSED_CONTROLS = (0.0,) * (HIL_CONTROL_CHANNELS - ROTOR_COUNT)
+
 INTERNALS_NAME = "QCS_CTRL"
 INTERNALS_ARRAY_ID = 1
 INTERNALS_LAYOUT = ("alpha", "mpc_triggered", "mpc_solve_ms", "controller_ms",
                     "kp", "ki", "kd", "u1_n", "u2_nm", "u3_nm", "u4_nm")
 """DEBUG_FLOAT_ARRAY.data[i] carries INTERNALS_LAYOUT[i] (NaN = not applicable); the rest is 0."""
+_INTERNALS_NAME_BYTES = INTERNALS_NAME.encode()
+_DEBUG_PADDING = (0.0,) * (DEBUG_ARRAY_LEN - len(INTERNALS_LAYOUT))
 
 
 class LinkDecodeError(ValueError):
@@ -83,38 +91,77 @@ class Odometry:
 
 
 def odometry_message(time_us: int, state: VehicleState) -> mav.MAVLink_odometry_message:
-    """ODOMETRY: pose in MAV_FRAME_LOCAL_NED, velocity and rates in MAV_FRAME_BODY_FRD."""
-    ned = frames.state_to_ned(state)
-    velocity_frd = frames.world_to_body(ned.quaternion, ned.velocity_m_s)
-    _check_f32("ODOMETRY", np.concatenate([ned.position_m, velocity_frd, ned.body_rates_rad_s]))
-    unknown_covariance = [math.nan] + [0.0] * (ODOMETRY_COVARIANCE_LEN - 1)
+    """ODOMETRY: pose in MAV_FRAME_LOCAL_NED, velocity and rates in MAV_FRAME_BODY_FRD.
+
+    Scalar math (this runs once per step on the hot path); it equals the frames-module
+    composition state_to_ned + world_to_body to rounding (checked by the tests).
+    """
+    x, y, z = state.position_m.tolist()
+    vx, vy, vz = state.velocity_m_s.tolist()
+    phi, theta, psi = state.euler_rad.tolist()
+    p, q, r = state.body_rates_rad_s.tolist()
+    cr, sr = math.cos(phi), math.sin(phi)
+    cp, sp = math.cos(theta), math.sin(theta)
+    cy, sy = math.cos(psi), math.sin(psi)
+    # body FLU velocity R^T v (R = Rz(psi) Ry(theta) Rx(phi)), then FLU -> FRD
+    forward = cy * cp * vx + sy * cp * vy - sp * vz
+    left = (cy * sp * sr - sy * cr) * vx + (sy * sp * sr + cy * cr) * vy + cp * sr * vz
+    up = (cy * sp * cr + sy * sr) * vx + (sy * sp * cr - cy * sr) * vy + cp * cr * vz
+    wire = (y, x, -z, forward, -left, -up, p, -q, -r)
+    _check_f32_scalars("ODOMETRY", wire)
     return mav.MAVLink_odometry_message(
         _uint("time_us", time_us, 2**64 - 1), mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD,
-        *ned.position_m.tolist(), ned.quaternion.tolist(), *velocity_frd.tolist(),
-        *ned.body_rates_rad_s.tolist(), unknown_covariance, unknown_covariance,
-        0, ODOMETRY_ESTIMATOR, ODOMETRY_QUALITY_PERCENT)
+        y, x, -z, _quaternion_ned_frd(phi, theta, psi), forward, -left, -up, p, -q, -r,
+        _UNKNOWN_COVARIANCE, _UNKNOWN_COVARIANCE, 0, ODOMETRY_ESTIMATOR,
+        ODOMETRY_QUALITY_PERCENT)
+
+
+def _quaternion_ned_frd(phi: float, theta: float, psi: float) -> list[float]:
+    """q_ned_frd = Q_NED_ENU * q_enu_flu(phi, theta, psi) * Q_FLU_FRD with w >= 0 (closed form)."""
+    c1, s1 = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    c2, s2 = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    c3, s3 = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    w = c1 * c2 * c3 + s1 * s2 * s3
+    x = s1 * c2 * c3 - c1 * s2 * s3
+    y = c1 * s2 * c3 + s1 * c2 * s3
+    z = c1 * c2 * s3 - s1 * s2 * c3
+    # the product expands to -(w+z, x+y, x-y, w-z) / sqrt(2); pick the sign with w >= 0
+    sign = -_HALF_SQRT2 if w + z < 0.0 else _HALF_SQRT2
+    return [sign * (w + z), sign * (x + y), sign * (x - y), sign * (w - z)]
 
 
 def odometry_from_message(msg: mav.MAVLink_odometry_message) -> Odometry:
     """Odometry from ODOMETRY; velocity may be in BODY_FRD (our default) or LOCAL_NED."""
     if msg.frame_id != mav.MAV_FRAME_LOCAL_NED:
         raise LinkDecodeError(f"ODOMETRY.frame_id must be MAV_FRAME_LOCAL_NED, got {msg.frame_id}")
-    values = np.array([msg.x, msg.y, msg.z, *msg.q, msg.vx, msg.vy, msg.vz,
-                       msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float)
-    if not np.all(np.isfinite(values)):
-        raise LinkDecodeError(f"ODOMETRY has non-finite fields: {values.tolist()}")
-    try:
-        quaternion = frames.normalized_quaternion(values[3:7])
-    except ValueError as err:
-        raise LinkDecodeError(f"ODOMETRY.q: {err}") from None
-    velocity = values[7:10]
-    if msg.child_frame_id == mav.MAV_FRAME_BODY_FRD:
-        velocity = frames.body_to_world(quaternion, velocity)
+    values = (msg.x, msg.y, msg.z, *msg.q, msg.vx, msg.vy, msg.vz,
+              msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+    if not all(math.isfinite(v) for v in values):
+        raise LinkDecodeError(f"ODOMETRY has non-finite fields: {list(values)}")
+    north, east, down, w, x, y, z, u, v, d, p, q, r = values
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if norm < _MIN_QUATERNION_NORM:
+        raise LinkDecodeError(f"ODOMETRY.q: quaternion must be finite and non-zero, got "
+                              f"{list(msg.q)}")
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    if msg.child_frame_id == mav.MAV_FRAME_BODY_FRD:  # R(q) v: body FRD -> local NED
+        xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
+        wx, wy, wz = w * x, w * y, w * z
+        u, v, d = ((1.0 - 2.0 * (yy + zz)) * u + 2.0 * (xy - wz) * v + 2.0 * (xz + wy) * d,
+                   2.0 * (xy + wz) * u + (1.0 - 2.0 * (xx + zz)) * v + 2.0 * (yz - wx) * d,
+                   2.0 * (xz - wy) * u + 2.0 * (yz + wx) * v + (1.0 - 2.0 * (xx + yy)) * d)
     elif msg.child_frame_id != mav.MAV_FRAME_LOCAL_NED:
         raise LinkDecodeError("ODOMETRY.child_frame_id must be MAV_FRAME_BODY_FRD or "
                               f"MAV_FRAME_LOCAL_NED, got {msg.child_frame_id}")
-    ned = frames.NedState(values[0:3], velocity, quaternion, values[10:13])
-    return Odometry(int(msg.time_usec), frames.ned_to_state(ned))
+    # q_enu_flu = Q_NED_ENU * q_ned_frd * Q_FLU_FRD, up to sign (Euler angles do not see it)
+    qw, qx, qy, qz = w + z, x + y, x - y, w - z
+    half_norm2 = 0.5 * (qw * qw + qx * qx + qy * qy + qz * qz)  # = 1 up to rounding
+    phi = math.atan2(qw * qx + qy * qz, half_norm2 - (qx * qx + qy * qy))
+    theta = math.asin(min(max((qw * qy - qz * qx) / half_norm2, -1.0), 1.0))
+    psi = math.atan2(qw * qz + qx * qy, half_norm2 - (qy * qy + qz * qz))
+    state = VehicleState(np.array([east, north, -down]), np.array([v, u, -d]),
+                         np.array([phi, theta, psi]), np.array([p, -q, -r]))
+    return Odometry(int(msg.time_usec), state)
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,16 +184,16 @@ def setpoint_message(setpoint: Setpoint, target: Identity
                      ) -> mav.MAVLink_set_position_target_local_ned_message:
     """SET_POSITION_TARGET_LOCAL_NED for one row; time_boot_ms = the time the row is for."""
     time_ms = round(seconds_to_us(setpoint.time_s) / (US_PER_S / MS_PER_S))
-    position, velocity, acceleration = (frames.enu_to_ned(v) for v in (
-        setpoint.position_m, setpoint.velocity_m_s, setpoint.acceleration_m_s2))
+    x, y, z = setpoint.position_m.tolist()
+    vx, vy, vz = setpoint.velocity_m_s.tolist()
+    ax, ay, az = setpoint.acceleration_m_s2.tolist()
     yaw = frames.yaw_enu_to_ned(setpoint.yaw_rad)
     yaw_rate = -float(setpoint.yaw_rate_rad_s)
-    _check_f32("SET_POSITION_TARGET_LOCAL_NED",
-               np.concatenate([position, velocity, acceleration, [yaw, yaw_rate]]))
+    wire = (y, x, -z, vy, vx, -vz, ay, ax, -az, yaw, yaw_rate)  # ENU -> NED
+    _check_f32_scalars("SET_POSITION_TARGET_LOCAL_NED", wire)
     return mav.MAVLink_set_position_target_local_ned_message(
         _uint("time_boot_ms", time_ms, UINT32_MAX), target.system_id, target.component_id,
-        mav.MAV_FRAME_LOCAL_NED, SETPOINT_TYPE_MASK, *position.tolist(), *velocity.tolist(),
-        *acceleration.tolist(), yaw, yaw_rate)
+        mav.MAV_FRAME_LOCAL_NED, SETPOINT_TYPE_MASK, *wire)
 
 
 _IGNORE_BITS = (
@@ -167,25 +214,23 @@ def setpoint_from_message(msg: mav.MAVLink_set_position_target_local_ned_message
     if msg.coordinate_frame != mav.MAV_FRAME_LOCAL_NED:
         raise LinkDecodeError("SET_POSITION_TARGET_LOCAL_NED.coordinate_frame must be "
                               f"MAV_FRAME_LOCAL_NED, got {msg.coordinate_frame}")
-    if msg.type_mask & mav.POSITION_TARGET_TYPEMASK_FORCE_SET:
+    mask = msg.type_mask
+    if mask & mav.POSITION_TARGET_TYPEMASK_FORCE_SET:
         raise LinkDecodeError("SET_POSITION_TARGET_LOCAL_NED: force setpoints (type_mask bit 10) "
-                              f"are not supported, type_mask = {msg.type_mask}")
-    value = {}
-    for bit, name in _IGNORE_BITS:
-        field = float(getattr(msg, name))
-        if msg.type_mask & bit:
-            field = math.nan
-        elif not math.isfinite(field):
-            raise LinkDecodeError(f"SET_POSITION_TARGET_LOCAL_NED.{name} is {field}")
-        value[name] = field
-    return Setpoint(
-        time_s=msg.time_boot_ms / MS_PER_S,
-        position_m=frames.ned_to_enu([value["x"], value["y"], value["z"]]),
-        velocity_m_s=frames.ned_to_enu([value["vx"], value["vy"], value["vz"]]),
-        acceleration_m_s2=frames.ned_to_enu([value["afx"], value["afy"], value["afz"]]),
-        yaw_rad=frames.yaw_ned_to_enu(value["yaw"]),
-        yaw_rate_rad_s=-value["yaw_rate"],
-    )
+                              f"are not supported, type_mask = {mask}")
+    fields = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.afx, msg.afy, msg.afz, msg.yaw,
+              msg.yaw_rate)
+    if mask:
+        fields = tuple(math.nan if mask & bit else v
+                       for (bit, _), v in zip(_IGNORE_BITS, fields, strict=True))
+    for (bit, name), value in zip(_IGNORE_BITS, fields, strict=True):
+        if not (mask & bit or math.isfinite(value)):
+            raise LinkDecodeError(f"SET_POSITION_TARGET_LOCAL_NED.{name} is {value}")
+    n, e, d, vn, ve, vd, an, ae, ad, yaw, yaw_rate = fields
+    return Setpoint(time_s=msg.time_boot_ms / MS_PER_S, position_m=np.array([e, n, -d]),
+                    velocity_m_s=np.array([ve, vn, -vd]),
+                    acceleration_m_s2=np.array([ae, an, -ad]),
+                    yaw_rad=frames.yaw_ned_to_enu(yaw), yaw_rate_rad_s=-yaw_rate)
 
 
 def setpoints_from_preview(preview: ReferencePreview) -> list[Setpoint]:
@@ -235,27 +280,28 @@ def rotor_thrusts(fractions: np.ndarray, max_rotor_thrust_n: float) -> np.ndarra
 
 def actuator_message(controls: ActuatorControls) -> mav.MAVLink_hil_actuator_controls_message:
     """HIL_ACTUATOR_CONTROLS; ValueError unless the fractions are finite and within [0, 1]."""
-    fractions = np.asarray(controls.rotor_fractions, dtype=float)
-    if fractions.shape != (ROTOR_COUNT,) or not np.all(np.isfinite(fractions)):
-        raise ValueError(f"rotor_fractions must be 4 finite values, got {fractions.tolist()}")
-    if np.any(fractions < -FRACTION_TOLERANCE) or np.any(fractions > 1.0 + FRACTION_TOLERANCE):
-        raise ValueError(f"rotor_fractions must lie in [0, 1], got {fractions.tolist()}")
-    channels = np.zeros(HIL_CONTROL_CHANNELS)
-    channels[:ROTOR_COUNT] = np.clip(fractions, 0.0, 1.0)
+    array = np.asarray(controls.rotor_fractions, dtype=float)
+    fractions = array.tolist()
+    if array.shape != (ROTOR_COUNT,) or not all(math.isfinite(f) for f in fractions):
+        raise ValueError(f"rotor_fractions must be 4 finite values, got {fractions}")
+    if not all(-FRACTION_TOLERANCE <= f <= 1.0 + FRACTION_TOLERANCE for f in fractions):
+        raise ValueError(f"rotor_fractions must lie in [0, 1], got {fractions}")
+    channels = [min(max(f, 0.0), 1.0) for f in fractions]
+    channels.extend(_UNUSED_CONTROLS)
     mode = HIL_MODE | (ARMED_MODE if controls.armed else 0)
     flags = mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if controls.lockstep else 0
     return mav.MAVLink_hil_actuator_controls_message(
-        _uint("time_us", controls.time_us, 2**64 - 1), channels.tolist(), mode, flags)
+        _uint("time_us", controls.time_us, 2**64 - 1), channels, mode, flags)
 
 
 def actuator_from_message(msg: mav.MAVLink_hil_actuator_controls_message) -> ActuatorControls:
     """ActuatorControls from HIL_ACTUATOR_CONTROLS; LinkDecodeError if a fraction is bad."""
-    fractions = np.array(msg.controls[:ROTOR_COUNT], dtype=float)
-    if not np.all(np.isfinite(fractions)) or np.any(fractions < 0.0) or np.any(fractions > 1.0):
+    fractions = [float(f) for f in msg.controls[:ROTOR_COUNT]]
+    if not all(0.0 <= f <= 1.0 for f in fractions):  # NaN fails the comparison too
         raise LinkDecodeError(
-            f"HIL_ACTUATOR_CONTROLS.controls[0..3] must lie in [0, 1], got {fractions.tolist()}")
+            f"HIL_ACTUATOR_CONTROLS.controls[0..3] must lie in [0, 1], got {fractions}")
     return ActuatorControls(
-        time_us=int(msg.time_usec), rotor_fractions=fractions,
+        time_us=int(msg.time_usec), rotor_fractions=np.array(fractions),
         lockstep=bool(msg.flags & mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP),
         armed=bool(msg.mode & mav.MAV_MODE_FLAG_SAFETY_ARMED))
 
@@ -269,20 +315,30 @@ class ControllerInternals:
     controller_ms: float
 
 
+class _InternalsMessage(mav.MAVLink_debug_float_array_message):
+    """DEBUG_FLOAT_ARRAY that cuts MAVLink 2's trailing zero bytes with bytes.rstrip before
+    pymavlink's _pack (whose byte-by-byte loop over the 47 unused floats costs ~8 µs); the
+    packet bytes are the same (checked by the tests)."""
+
+    def pack(self, mav_link: mav.MAVLink, force_mavlink1: bool = False) -> bytes:
+        payload = self.unpacker.pack(self.time_usec, self.array_id, self._name_raw, *self.data)
+        if not force_mavlink1:
+            payload = payload.rstrip(b"\0") or payload[:1]
+        return self._pack(mav_link, self.crc_extra, payload, force_mavlink1=force_mavlink1)
+
+
 def internals_message(internals: ControllerInternals) -> mav.MAVLink_debug_float_array_message:
     """DEBUG_FLOAT_ARRAY named INTERNALS_NAME, array_id INTERNALS_ARRAY_ID, INTERNALS_LAYOUT."""
     c = internals.command
-    values = np.array([c.alpha, 1.0 if c.mpc_triggered else 0.0, c.mpc_solve_ms,
-                       internals.controller_ms, *c.gains, *np.asarray(c.thrust_torque)],
-                      dtype=float)
-    if values.shape != (len(INTERNALS_LAYOUT),):
-        raise ValueError(f"internals need {len(INTERNALS_LAYOUT)} values, got {values.tolist()}")
-    _check_f32("DEBUG_FLOAT_ARRAY", values[~np.isnan(values)])
-    data = np.zeros(DEBUG_ARRAY_LEN)
-    data[:len(values)] = values
-    return mav.MAVLink_debug_float_array_message(
-        _uint("time_us", internals.time_us, 2**64 - 1), INTERNALS_NAME.encode(),
-        INTERNALS_ARRAY_ID, data.tolist())
+    values = [float(c.alpha), 1.0 if c.mpc_triggered else 0.0, float(c.mpc_solve_ms),
+              float(internals.controller_ms), *(float(g) for g in c.gains),
+              *np.asarray(c.thrust_torque, dtype=float).tolist()]
+    if len(values) != len(INTERNALS_LAYOUT):
+        raise ValueError(f"internals need {len(INTERNALS_LAYOUT)} values, got {values}")
+    _check_f32_scalars("DEBUG_FLOAT_ARRAY", [v for v in values if v == v])  # NaN allowed
+    values.extend(_DEBUG_PADDING)
+    return _InternalsMessage(_uint("time_us", internals.time_us, 2**64 - 1),
+                             _INTERNALS_NAME_BYTES, INTERNALS_ARRAY_ID, values)
 
 
 def internals_from_message(msg: mav.MAVLink_debug_float_array_message) -> ControllerInternals:
@@ -291,12 +347,11 @@ def internals_from_message(msg: mav.MAVLink_debug_float_array_message) -> Contro
     if name != INTERNALS_NAME or msg.array_id != INTERNALS_ARRAY_ID:
         raise LinkDecodeError(f"DEBUG_FLOAT_ARRAY must be name {INTERNALS_NAME!r} array_id "
                               f"{INTERNALS_ARRAY_ID}, got {name!r} {msg.array_id}")
-    v = dict(zip(INTERNALS_LAYOUT, (float(x) for x in msg.data), strict=False))
-    command = Command(
-        thrust_torque=np.array([v["u1_n"], v["u2_nm"], v["u3_nm"], v["u4_nm"]]),
-        alpha=v["alpha"], mpc_triggered=v["mpc_triggered"] > 0.5,
-        mpc_solve_ms=v["mpc_solve_ms"], gains=(v["kp"], v["ki"], v["kd"]))
-    return ControllerInternals(int(msg.time_usec), command, v["controller_ms"])
+    (alpha, triggered, solve_ms, controller_ms, kp, ki, kd,
+     u1, u2, u3, u4) = (float(x) for x in msg.data[:len(INTERNALS_LAYOUT)])
+    command = Command(thrust_torque=np.array([u1, u2, u3, u4]), alpha=alpha,
+                      mpc_triggered=triggered > 0.5, mpc_solve_ms=solve_ms, gains=(kp, ki, kd))
+    return ControllerInternals(int(msg.time_usec), command, controller_ms)
 
 
 def _uint(name: str, value: int, maximum: int) -> int:
@@ -307,7 +362,7 @@ def _uint(name: str, value: int, maximum: int) -> int:
     return int(value)
 
 
-def _check_f32(message: str, values: np.ndarray) -> None:
+def _check_f32_scalars(message: str, values: Sequence[float]) -> None:
     """ValueError unless every value is finite and fits a float32 wire field."""
-    if not np.all(np.isfinite(values)) or np.any(np.abs(values) > FLOAT32_MAX):
-        raise ValueError(f"{message}: fields must be finite float32 values, got {values.tolist()}")
+    if not all(abs(v) <= FLOAT32_MAX for v in values):  # NaN fails the comparison too
+        raise ValueError(f"{message}: fields must be finite float32 values, got {list(values)}")

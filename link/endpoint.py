@@ -18,11 +18,14 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.link import codec, housekeeping
 from quadcosim.link.codec import Identity, LinkDecodeError
+from quadcosim.link.mavlink_fast import fast_decode
 from quadcosim.link.signing import SigningConfig, signing_timestamp_now
 
 MAX_DATAGRAM_BYTES = 4096
 """Longer datagrams are dropped unparsed (one MAVLink 2 packet is at most 280 bytes)."""
 _SIGNATURE_LINK_ID_OFFSET = -13
+_CRC_BYTES = 2
+_V2_MIN_PACKET_BYTES = mav.HEADER_LEN_V2 + _CRC_BYTES
 
 LinkItem = (codec.Odometry | codec.Setpoint | codec.ActuatorControls | codec.ControllerInternals
             | housekeeping.Heartbeat | housekeeping.Timesync)
@@ -44,6 +47,17 @@ def decode_message(msg: mav.MAVLink_message) -> LinkItem:
     if decoder is None:
         raise LinkDecodeError(f"{msg.get_type()} is not a quadcosim link message")
     return decoder(msg)
+
+
+def _is_one_whole_v2_packet(data: bytes) -> bool:
+    """True when data holds one complete MAVLink 2 packet with valid flags and nothing else."""
+    if len(data) < _V2_MIN_PACKET_BYTES or data[0] != mav.PROTOCOL_MARKER_V2:
+        return False
+    incompat_flags = data[2]
+    if incompat_flags & ~mav.MAVLINK_IFLAG_SIGNED:
+        return False  # the robust path reports the bad flags
+    signature = mav.MAVLINK_SIGNATURE_BLOCK_LEN if incompat_flags else 0
+    return len(data) == data[1] + mav.HEADER_LEN_V2 + _CRC_BYTES + signature
 
 
 class PacketRecorder(Protocol):
@@ -83,12 +97,21 @@ class LinkCounters:
 
 
 class _MAVLinkParser(mav.MAVLink):
-    """pymavlink's MAVLink with one fix to signature checking.
+    """pymavlink's MAVLink with one fix to signature checking (and a faster decode of valid
+    unsigned packets, link/mavlink_fast.py).
 
     pymavlink stores a packet's signing timestamp for its stream before it compares the
     signature, so a single forged packet with a far-future timestamp would make every later
     genuine packet look like a replay. Here a failed check leaves the stream timestamp alone.
     """
+
+    def decode(self, msgbuf: bytearray) -> mav.MAVLink_message:
+        """pymavlink's decode, through mavlink_fast for valid unsigned packets when not signing."""
+        if self.signing.secret_key is None:
+            msg = fast_decode(msgbuf)
+            if msg is not None:
+                return msg
+        return super().decode(msgbuf)
 
     def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:
         key = (msgbuf[_SIGNATURE_LINK_ID_OFFSET], srcSystem, srcComponent)
@@ -148,6 +171,9 @@ class MavlinkEndpoint:
             self.counters.oversized += 1
             return []
         accepted: list[mav.MAVLink_message] = []
+        if _is_one_whole_v2_packet(datagram):
+            self._screen(self._decode_packet(datagram), accepted)
+            return accepted
         data = bytes(datagram)
         counted_truncation = False
         while data:
@@ -172,6 +198,18 @@ class MavlinkEndpoint:
             except LinkDecodeError:
                 self.counters.invalid_content += 1
         return items
+
+    def _decode_packet(self, packet: bytes) -> mav.MAVLink_message:
+        """The fast path for a datagram that is exactly one MAVLink 2 packet (the usual case):
+        pymavlink's decode (CRC, signature, payload) without its byte-stream state machine;
+        a failure becomes BAD_DATA exactly as robust parsing would report it."""
+        buffer = bytearray(packet)
+        try:
+            return self._mav.decode(buffer)
+        except mav.MAVError as error:
+            return mav.MAVLink_bad_data(buffer, error.message)
+        except (struct.error, ValueError, IndexError, TypeError) as error:
+            return mav.MAVLink_bad_data(buffer, f"malformed: {error}")
 
     def _feed(self, data: bytes) -> list[mav.MAVLink_message]:
         try:

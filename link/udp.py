@@ -8,6 +8,8 @@ reads at most max_count datagrams per call. Nothing is queued in Python.
 from __future__ import annotations
 
 import math
+import os
+import select
 import socket
 import time
 from dataclasses import dataclass
@@ -16,6 +18,8 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_RCVBUF_BYTES = 256 * 1024
 DEFAULT_MAX_DATAGRAM_BYTES = 4096
 MAX_PORT = 65535
+POLL_BATCH = 64
+"""poll_from() reads at most this many datagrams looking for an acceptable one."""
 
 Address = tuple[str, int]
 
@@ -155,6 +159,48 @@ class UdpSocket:
                     return data, sender[:2]
         finally:
             sock.setblocking(False)
+
+    def poll_from(self) -> tuple[bytes, Address] | None:
+        """The next acceptable datagram already waiting and its sender, or None; never blocks.
+
+        The hot-path receive: no timeout bookkeeping, at most POLL_BATCH reads per call.
+        """
+        sock = self._open_socket()
+        for _ in range(POLL_BATCH):
+            try:
+                data, sender = sock.recvfrom(self.max_datagram_bytes + 1)
+            except BlockingIOError:
+                return None
+            except ConnectionError:  # ICMP error from an earlier send
+                self.counters.receive_errors += 1
+                continue
+            if self._accept(data, sender[:2]):
+                return data, sender[:2]
+        return None
+
+    def wait_from(self, timeout_s: float, spin_s: float = 0.0) -> tuple[bytes, Address] | None:
+        """The next acceptable datagram within timeout_s: busy-poll for up to spin_s first
+        (a wake-up from a blocking wait costs tens of µs), then block for the rest.
+
+        The busy-poll yields the CPU between polls (sched_yield), so on a loaded machine it
+        does not take the core from the process it is waiting for.
+        """
+        if not (math.isfinite(timeout_s) and timeout_s >= 0.0):
+            raise ValueError(f"timeout_s must be finite and >= 0, got {timeout_s!r}")
+        now = time.perf_counter()
+        deadline = now + timeout_s
+        spin_end = now + min(max(spin_s, 0.0), timeout_s)
+        while True:
+            received = self.poll_from()
+            if received is not None:
+                return received
+            now = time.perf_counter()
+            if now >= deadline:
+                return None
+            if now >= spin_end:
+                select.select([self._open_socket()], [], [], deadline - now)
+            else:
+                os.sched_yield()
 
     def recv(self, timeout_s: float) -> bytes | None:
         """The next acceptable datagram, waiting at most timeout_s; None on timeout."""

@@ -1,0 +1,186 @@
+"""Lockstep over real UDP with a real controller process: equality, tlog, errors, intruders."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+
+from quadcosim.link import codec
+from quadcosim.link.factory import TransportOptions, make_transport
+from quadcosim.link.spawn import controller_command
+from quadcosim.link.timing import LinkTiming
+from quadcosim.link.udp import format_address
+from quadcosim.scenarios.config import load_scenario
+from quadcosim.scenarios.metrics import rmse_composite_m
+from quadcosim.scenarios.run import controller_config
+from quadcosim.scenarios.simulate import FlightAborted, simulate
+
+CONTROLLER = "parallel"
+DURATION_S = 1.5
+INTRUDER = Path(__file__).with_name("intruder.py")
+
+
+def _scenario():
+    return load_scenario("figure8").with_duration(DURATION_S)
+
+
+def _fly(kind="lockstep", progress=None, **options):
+    scenario = _scenario()
+    transport = make_transport(kind, CONTROLLER, controller_config(scenario),
+                               TransportOptions(**options))
+    record = simulate(scenario, transport, progress=progress)
+    return record, transport
+
+
+def _rmse(record):
+    return rmse_composite_m(record.position_m - record.reference_m)
+
+
+class _Intruder:
+    """Starts tests/link/intruder.py against both sides once the flight is under way."""
+
+    def __init__(self, mode):
+        self.mode, self.transport, self.process = mode, None, None
+
+    def __call__(self, step, steps):
+        if self.process is None and step == 1:
+            targets = [format_address(self.transport.link.address),
+                       format_address(self.transport.link.peer)]
+            self.process = subprocess.Popen([sys.executable, str(INTRUDER), self.mode, *targets],
+                                            stdout=subprocess.PIPE, text=True)
+            assert self.process.stdout.readline().strip() == "intruding"  # then fly on
+
+    def stop(self):
+        if self.process is not None:
+            self.process.kill()
+            self.process.wait()
+            self.process.stdout.close()
+
+
+def _fly_with_intruder(mode, **options):
+    scenario = _scenario()
+    transport = make_transport("lockstep", CONTROLLER, controller_config(scenario),
+                               TransportOptions(**options))
+    intruder = _Intruder(mode)
+    intruder.transport = transport
+    try:
+        record = simulate(scenario, transport, progress=intruder)
+    finally:
+        intruder.stop()
+    assert intruder.process is not None
+    return record, transport
+
+
+@pytest.fixture(scope="module")
+def clean_run(tmp_path_factory):
+    tlog = tmp_path_factory.mktemp("lockstep") / "run.tlog"
+    record, transport = _fly(tlog_path=tlog)
+    return record, transport, tlog
+
+
+def test_lockstep_equals_inproc_and_repeats_exactly(clean_run):
+    record, transport, _ = clean_run
+    inproc, _ = _fly("inproc")
+    assert record.status == "completed" and record.completed_steps == inproc.completed_steps
+    assert abs(_rmse(record) - _rmse(inproc)) < 1e-4
+    assert np.max(np.abs(record.position_m - inproc.position_m)) < 1e-4
+    again, _ = _fly()
+    np.testing.assert_array_equal(again.position_m, record.position_m)
+    np.testing.assert_array_equal(again.rotor_thrusts_n, record.rotor_thrusts_n)
+    report = transport.report()
+    assert report["answered_steps"] == record.completed_steps and report["packets"]["lost"] == 0
+    # the controller's internals reached the record through DEBUG_FLOAT_ARRAY
+    np.testing.assert_allclose(record.alpha, inproc.alpha, atol=1e-4)
+    np.testing.assert_array_equal(record.mpc_triggered, inproc.mpc_triggered)
+    assert np.all(record.controller_ms > 0.0)
+
+
+def test_tlog_holds_every_step_read_back_with_pymavlink(clean_run):
+    record, _, tlog = clean_run
+    log = mavutil.mavlink_connection(str(tlog))
+    seen = {"ODOMETRY": set(), "HIL_ACTUATOR_CONTROLS": set(), "DEBUG_FLOAT_ARRAY": set()}
+    while (msg := log.recv_match(type=list(seen))) is not None:
+        seen[msg.get_type()].add(msg.time_usec)
+    log.close()
+    steps = {codec.seconds_to_us(t) for t in record.time_s}
+    for name, times in seen.items():
+        assert steps <= times, name
+
+
+def test_flood_from_a_third_process_changes_nothing(clean_run):
+    reference, _, _ = clean_run
+    record, transport = _fly_with_intruder("flood")
+    np.testing.assert_array_equal(record.position_m, reference.position_m)
+    report = transport.report()
+    sim_dropped = report["link_counters"]
+    assert sim_dropped["malformed"] + sim_dropped["truncated"] + sim_dropped["bad_crc"] > 0
+    controller = report["controller_process"]
+    assert controller["returncode"] == 0  # it was alive until close() stopped it
+    # a spawned controller talks to one fixed address: the flood is dropped by its socket
+    assert controller["summary"]["udp"]["foreign_address"] > 0
+
+
+def test_signing_rejects_a_rogue_and_changes_nothing(clean_run, tmp_path):
+    reference, _, _ = clean_run
+    key = tmp_path / "link.key"
+    key.write_bytes(bytes(range(32)))
+    record, transport = _fly_with_intruder("rogue", signing_key=key)
+    np.testing.assert_array_equal(record.position_m, reference.position_m)
+    report = transport.report()
+    sim = report["link_counters"]
+    assert sim["unsigned_rejected"] > 0 and sim["bad_signature"] > 0
+    assert report["unexpected_answers"] == 0
+    assert report["controller_process"]["summary"]["udp"]["foreign_address"] > 0
+
+
+def test_killed_controller_ends_with_an_error_naming_the_step():
+    transport_box = []
+
+    def kill_at_30(step, steps):
+        if step == 30:
+            transport_box[0].child.process.kill()
+
+    scenario = _scenario()
+    timing = LinkTiming(answer_timeout_s=0.05, max_resends=3)
+    transport = make_transport("lockstep", CONTROLLER, controller_config(scenario),
+                               TransportOptions(timing=timing))
+    transport_box.append(transport)
+    with pytest.raises(FlightAborted, match=r"step 30 \(t = 0\.300 s\)") as aborted:
+        simulate(scenario, transport, progress=kill_at_30)
+    assert aborted.value.record.completed_steps == 30
+    assert "exited" in str(aborted.value)
+    assert [e.kind for e in transport.stats.events].count("failsafe") == 1
+    assert transport.stats.resends == 3
+
+
+def test_controller_restarted_mid_flight_resumes():
+    scenario = _scenario()
+    timing = LinkTiming(answer_timeout_s=0.1, max_resends=100)
+    transport = make_transport("lockstep", CONTROLLER, controller_config(scenario),
+                               TransportOptions(timing=timing))
+    replacement = []
+
+    def restart_at_40(step, steps):
+        if step == 40:
+            transport.child.process.kill()
+            transport.child.process.wait()
+            argv = controller_command(["--controller", CONTROLLER, "--connect",
+                                       format_address(transport.link.address),
+                                       "--exit-with-parent", "--lockstep"])
+            replacement.append(subprocess.Popen(argv, stdout=subprocess.DEVNULL,
+                                                stderr=subprocess.DEVNULL))
+
+    try:
+        record = simulate(scenario, transport, progress=restart_at_40)
+    finally:
+        for process in replacement:
+            process.kill()
+            process.wait()
+    assert record.status == "completed"
+    peers = [e for e in transport.stats.events if e.kind == "peer"]
+    assert len(peers) == 2 and "was" in peers[1].message and peers[1].step == 40
+    assert transport.stats.resends >= 1
+    assert np.max(np.abs(record.position_m - record.reference_m)) < 0.5
