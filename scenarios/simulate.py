@@ -45,7 +45,8 @@ def simulate(scenario: Scenario, transport: Transport, *, fmu_path: Path | None 
     """Fly the scenario with the controller behind `transport`; returns the flight record.
 
     The plant starts in the scenario's initial state (default: at rest at the reference's first
-    point). On a transport or plant error the flight stops: FlightAborted carries the record of
+    point). `wall_s` counts the flight itself, from after transport.start() (which may spawn the
+    controller process) to the last step. On a transport or plant error the flight stops: FlightAborted carries the record of
     the completed steps and the reason, so nothing already flown is lost.
     """
     steps, ts = scenario.steps, scenario.control_period_s
@@ -54,10 +55,10 @@ def simulate(scenario: Scenario, transport: Transport, *, fmu_path: Path | None 
     wind = scenario.build_wind()
     record = FlightRecord(steps)
     plant = Plant(scenario.plant_params(), fmu_path=fmu_path, step_s=ts)
-    wall_start = time.perf_counter()
     with plant:
         state = plant.reset(scenario.initial_state())
-        transport.start()
+        transport.start()   # may spawn a controller process: not part of the flight's wall time
+        wall_start = time.perf_counter()
         try:
             for k in range(steps):
                 t = k * ts
