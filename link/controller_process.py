@@ -170,8 +170,8 @@ class ControllerProcess:
             self.handler_errors += 1
             LOG.error("error handling %s: %r", type(item).__name__, error)
             return
-        for msg in replies:  # actuators first: the simulator decodes them meanwhile
-            self.socket.send(self.endpoint.encode(msg))
+        if replies:  # one datagram, actuators first: one send here, one wake-up over there
+            self.socket.send(b"".join(self.endpoint.encode(msg) for msg in replies))
 
     def summary(self) -> dict:
         """Counters of every layer, for the log line printed at exit."""

@@ -49,15 +49,24 @@ def decode_message(msg: mav.MAVLink_message) -> LinkItem:
     return decoder(msg)
 
 
-def _is_one_whole_v2_packet(data: bytes) -> bool:
-    """True when data holds one complete MAVLink 2 packet with valid flags and nothing else."""
-    if len(data) < _V2_MIN_PACKET_BYTES or data[0] != mav.PROTOCOL_MARKER_V2:
-        return False
-    incompat_flags = data[2]
-    if incompat_flags & ~mav.MAVLINK_IFLAG_SIGNED:
-        return False  # the robust path reports the bad flags
-    signature = mav.MAVLINK_SIGNATURE_BLOCK_LEN if incompat_flags else 0
-    return len(data) == data[1] + mav.HEADER_LEN_V2 + _CRC_BYTES + signature
+def _whole_v2_packet_bounds(data: bytes) -> list[tuple[int, int]] | None:
+    """(start, end) of each packet when data is one or more complete MAVLink 2 packets with valid
+    flags back to back and nothing else (a sender may batch messages in a datagram); else None."""
+    bounds = []
+    start, size = 0, len(data)
+    while start < size:
+        if size - start < _V2_MIN_PACKET_BYTES or data[start] != mav.PROTOCOL_MARKER_V2:
+            return None
+        incompat_flags = data[start + 2]
+        if incompat_flags & ~mav.MAVLINK_IFLAG_SIGNED:
+            return None  # the robust path reports the bad flags
+        signature = mav.MAVLINK_SIGNATURE_BLOCK_LEN if incompat_flags else 0
+        end = start + data[start + 1] + mav.HEADER_LEN_V2 + _CRC_BYTES + signature
+        if end > size:
+            return None
+        bounds.append((start, end))
+        start = end
+    return bounds or None
 
 
 class PacketRecorder(Protocol):
@@ -171,8 +180,10 @@ class MavlinkEndpoint:
             self.counters.oversized += 1
             return []
         accepted: list[mav.MAVLink_message] = []
-        if _is_one_whole_v2_packet(datagram):
-            self._screen(self._decode_packet(datagram), accepted)
+        bounds = _whole_v2_packet_bounds(datagram)
+        if bounds is not None:
+            for start, end in bounds:
+                self._screen(self._decode_packet(datagram[start:end]), accepted)
             return accepted
         data = bytes(datagram)
         counted_truncation = False
@@ -200,7 +211,7 @@ class MavlinkEndpoint:
         return items
 
     def _decode_packet(self, packet: bytes) -> mav.MAVLink_message:
-        """The fast path for a datagram that is exactly one MAVLink 2 packet (the usual case):
+        """The fast path for a complete MAVLink 2 packet (a datagram holds whole packets):
         pymavlink's decode (CRC, signature, payload) without its byte-stream state machine;
         a failure becomes BAD_DATA exactly as robust parsing would report it."""
         buffer = bytearray(packet)

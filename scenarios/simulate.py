@@ -46,7 +46,7 @@ def simulate(scenario: Scenario, transport: Transport, *, fmu_path: Path | None 
 
     The plant starts in the scenario's initial state (default: at rest at the reference's first
     point). `wall_s` counts the flight itself, from after transport.start() (which may spawn the
-    controller process) to the last step. On a transport or plant error the flight stops: FlightAborted carries the record of
+    controller process) to the last step, before transport.close(). On a transport or plant error the flight stops: FlightAborted carries the record of
     the completed steps and the reason, so nothing already flown is lost.
     """
     steps, ts = scenario.steps, scenario.control_period_s
@@ -70,14 +70,15 @@ def simulate(scenario: Scenario, transport: Transport, *, fmu_path: Path | None 
                 record.completed_steps = k + 1
                 if progress is not None:
                     progress(k + 1, steps)
+            record.wall_s = time.perf_counter() - wall_start
             record.status = "completed"
         except Exception as error:
-            record.status = f"aborted at step {record.completed_steps} (t = {record.completed_steps * ts:.2f} s): {error}"
             record.wall_s = time.perf_counter() - wall_start
+            record.status = (f"aborted at step {record.completed_steps} "
+                             f"(t = {record.completed_steps * ts:.2f} s): {error}")
             raise FlightAborted(record.status, record.truncated()) from error
         finally:
-            transport.close()
-    record.wall_s = time.perf_counter() - wall_start
+            transport.close()   # stopping a controller process is not part of the flight either
     return record
 
 

@@ -47,9 +47,20 @@ def test_fast_path_equals_the_robust_parser(monkeypatch):
     datagrams = _datagrams(random.Random(1))
     fast = _screen_all(datagrams)
     with monkeypatch.context() as patch:
-        patch.setattr(endpoint, "_is_one_whole_v2_packet", lambda data: False)
+        patch.setattr(endpoint, "_whole_v2_packet_bounds", lambda data: None)
         robust = _screen_all(datagrams)
     assert fast == robust
     counters = fast[1]
     assert counters["packets_accepted"] > 0 and counters["bad_signature"] > 0
     assert counters["unsigned_rejected"] > 0 and counters["bad_crc"] + counters["malformed"] > 0
+
+
+def test_batched_datagrams_parse_like_their_packets_one_by_one():
+    """A datagram of several whole packets (as the controller batches its answer) gives the same
+    messages and counters as those packets sent one per datagram (valid, bad CRC, forged)."""
+    packets = [p for p in _datagrams(random.Random(2)) if endpoint._whole_v2_packet_bounds(p)]
+    assert len(packets) > 30
+    batched = [b"".join(packets[i:i + 3]) for i in range(0, len(packets), 3)]
+    one_by_one = _screen_all(packets)
+    flat = [sum(_screen_all(batched)[0], []), _screen_all(batched)[1]]
+    assert flat == [sum(one_by_one[0], []), one_by_one[1]]
