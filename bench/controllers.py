@@ -24,20 +24,33 @@ from quadcosim.scenarios.metrics import compute_metrics
 from quadcosim.scenarios.simulate import simulate
 
 RESULTS = Path(__file__).parent / "results" / "controllers.json"
-COLUMNS = (("rmse_m", "RMSE m", "{:.4f}"), ("rmse_settled_m", "settled m", "{:.4f}"),
-           ("mpc_trigger_rate", "trigger", "{:.3f}"), ("mpc_solve_ms_mean", "solve mean ms", "{:.4f}"),
-           ("mpc_solve_ms_p99", "solve p99 ms", "{:.4f}"), ("mpc_solve_ms_max", "solve max ms", "{:.3f}"),
-           ("controller_ms_per_step", "ctrl ms/step", "{:.4f}"), ("wall_s", "wall s", "{:.3f}"),
-           ("realtime_factor", "x real time", "{:.0f}"))
+COLUMNS = (
+    ("rmse_m", "RMSE m", "{:.4f}"),
+    ("rmse_settled_m", "settled m", "{:.4f}"),
+    ("mpc_trigger_rate", "trigger", "{:.3f}"),
+    ("mpc_solve_ms_mean", "solve mean ms", "{:.4f}"),
+    ("mpc_solve_ms_p99", "solve p99 ms", "{:.4f}"),
+    ("mpc_solve_ms_max", "solve max ms", "{:.3f}"),
+    ("controller_ms_per_step", "ctrl ms/step", "{:.4f}"),
+    ("wall_s", "wall s", "{:.3f}"),
+    ("realtime_factor", "x real time", "{:.0f}"),
+)
 
 
 def fly(scenario_name: str, controller: str) -> dict[str, float]:
     scenario = load_scenario(scenario_name)
     record = simulate(scenario, make_transport("inproc", controller, ControllerConfig()))
-    metrics = compute_metrics(record.time_s, record.position_m, record.reference_m,
-                              mpc_triggered=record.mpc_triggered, mpc_solve_ms=record.mpc_solve_ms,
-                              controller_ms=record.controller_ms, wall_s=record.wall_s,
-                              duration_s=scenario.duration_s, pulse_onset_s=scenario.pulse_onset_s)
+    metrics = compute_metrics(
+        record.time_s,
+        record.position_m,
+        record.reference_m,
+        mpc_triggered=record.mpc_triggered,
+        mpc_solve_ms=record.mpc_solve_ms,
+        controller_ms=record.controller_ms,
+        wall_s=record.wall_s,
+        duration_s=scenario.duration_s,
+        pulse_onset_s=scenario.pulse_onset_s,
+    )
     solves = record.mpc_solve_ms[record.mpc_triggered]
     metrics["mpc_solve_ms_p99"] = float(np.percentile(solves, 99)) if solves.size else float("nan")
     return metrics
@@ -48,23 +61,35 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--scenario", default="figure8")
     args = parser.parse_args()
-    for name in CONTROLLER_NAMES:      # warm-up: fuzzy table load, FMU build, imports
+    for name in CONTROLLER_NAMES:  # warm-up: fuzzy table load, FMU build, imports
         fly(args.scenario, name)
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in CONTROLLER_NAMES}
     for _ in range(args.rounds):
         for name in CONTROLLER_NAMES:
             runs[name].append(fly(args.scenario, name))
-    table = {name: {key: float(np.median([r[key] for r in rounds])) for key in rounds[0]}
-             for name, rounds in runs.items()}
+    table = {
+        name: {key: float(np.median([r[key] for r in rounds])) for key in rounds[0]}
+        for name, rounds in runs.items()
+    }
     print(f"{args.scenario}, {args.rounds} rounds, medians")
     print(f"{'controller':10s} " + " ".join(f"{label:>13s}" for _, label, _ in COLUMNS))
     for name, row in table.items():
         print(f"{name:10s} " + " ".join(f"{fmt.format(row[key]):>13s}" for key, _, fmt in COLUMNS))
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({"command": " ".join(["python", "bench/controllers.py", *sys.argv[1:]]),
-                                   "machine": platform.platform(), "python": platform.python_version(),
-                                   "scenario": args.scenario, "rounds": args.rounds,
-                                   "controllers": table}, indent=2) + "\n")
+    RESULTS.write_text(
+        json.dumps(
+            {
+                "command": " ".join(["python", "bench/controllers.py", *sys.argv[1:]]),
+                "machine": platform.platform(),
+                "python": platform.python_version(),
+                "scenario": args.scenario,
+                "rounds": args.rounds,
+                "controllers": table,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
     print(f"wrote {RESULTS}")
 
 

@@ -41,11 +41,14 @@ class FmpySlave:
         description = read_model_description(str(fmu))
         refs = {v.name: v.valueReference for v in description.modelVariables}
         self.inputs = [refs[n] for n in INPUT_NAMES]
-        self.outputs = [v.valueReference for v in description.modelVariables if v.causality == "output"]
+        self.outputs = [
+            v.valueReference for v in description.modelVariables if v.causality == "output"
+        ]
         self.values = [HOVER_ROTOR_N] * 4 + [0.0] * 3
         self.unzip = extract(str(fmu))
-        self.slave = FMU2Slave(guid=description.guid, unzipDirectory=self.unzip,
-                               modelIdentifier=MODEL_IDENTIFIER)
+        self.slave = FMU2Slave(
+            guid=description.guid, unzipDirectory=self.unzip, modelIdentifier=MODEL_IDENTIFIER
+        )
         self.slave.instantiate()
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
@@ -90,8 +93,13 @@ def interleaved(paths: dict[str, Callable[[], None]], steps: int, rounds: int) -
                 t0 = clock()
                 fn()
                 singles[label].append((clock() - t0) / 1e3)
-    return {label: {"median_us": float(np.median(batches[label])),
-                    "p99_us": float(np.percentile(singles[label], 99))} for label in paths}
+    return {
+        label: {
+            "median_us": float(np.median(batches[label])),
+            "p99_us": float(np.percentile(singles[label], 99)),
+        }
+        for label in paths
+    }
 
 
 def bench_c(fmu: Path, steps: int) -> dict[str, dict[str, float]]:
@@ -101,16 +109,36 @@ def bench_c(fmu: Path, steps: int) -> dict[str, dict[str, float]]:
             archive.extractall(tmp)
         binary = Path(tmp) / "binaries" / "linux64" / f"{MODEL_IDENTIFIER}.so"
         harness = Path(tmp) / "harness"
-        subprocess.run(["cc", "-O2", "-std=c99", "-D_POSIX_C_SOURCE=199309L",
-                        f"-I{source_root() / 'include'}", str(Path(__file__).parent / "plant_harness.c"),
-                        "-o", str(harness), "-ldl"], check=True)
+        subprocess.run(
+            [
+                "cc",
+                "-O2",
+                "-std=c99",
+                "-D_POSIX_C_SOURCE=199309L",
+                f"-I{source_root() / 'include'}",
+                str(Path(__file__).parent / "plant_harness.c"),
+                "-o",
+                str(harness),
+                "-ldl",
+            ],
+            check=True,
+        )
         guid = read_model_description(str(fmu)).guid
-        runs = [subprocess.run([str(harness), str(binary), guid, str(steps), str(STEP_S), str(H_INTERNAL_S)],
-                               capture_output=True, text=True, check=True).stdout.split() for _ in range(5)]
+        runs = [
+            subprocess.run(
+                [str(harness), str(binary), guid, str(steps), str(STEP_S), str(H_INTERNAL_S)],
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout.split()
+            for _ in range(5)
+        ]
     comm = [float(r[0]) / 1e3 for r in runs]
     rk4 = [float(r[1]) / 1e3 for r in runs]
-    return {"C fmi2SetReal/DoStep/GetReal (10 RK4 steps)": {"median_us": float(np.median(comm))},
-            "C one RK4 step (h = 1 ms), amortised": {"median_us": float(np.median(rk4))}}
+    return {
+        "C fmi2SetReal/DoStep/GetReal (10 RK4 steps)": {"median_us": float(np.median(comm))},
+        "C one RK4 step (h = 1 ms), amortised": {"median_us": float(np.median(rk4))},
+    }
 
 
 def main() -> None:
@@ -125,12 +153,16 @@ def main() -> None:
     plant_b.reset()
     public, raw = FmpySlave(fmu), FmpySlave(fmu)
     try:
-        rows = interleaved({
-            "wrapper Plant.step -> VehicleState": lambda: plant_a.step(f, wind),
-            "wrapper Plant.step_outputs -> array": lambda: plant_b.step_outputs(f, wind),
-            "fmpy public setReal/doStep/getReal": public.public_step,
-            "fmpy ctypes functions, preallocated arrays": raw.ctypes_step,
-        }, args.steps, args.rounds)
+        rows = interleaved(
+            {
+                "wrapper Plant.step -> VehicleState": lambda: plant_a.step(f, wind),
+                "wrapper Plant.step_outputs -> array": lambda: plant_b.step_outputs(f, wind),
+                "fmpy public setReal/doStep/getReal": public.public_step,
+                "fmpy ctypes functions, preallocated arrays": raw.ctypes_step,
+            },
+            args.steps,
+            args.rounds,
+        )
     finally:
         for closeable in (plant_a, plant_b, public, raw):
             closeable.close()
@@ -140,10 +172,22 @@ def main() -> None:
         p99 = f"{row['p99_us']:8.2f}" if "p99_us" in row else f"{'-':>8s}"
         print(f"{label:48s} {row['median_us']:10.2f} {p99}")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({"command": " ".join(["python", "bench/plant.py", *sys.argv[1:]]),
-                                   "machine": platform.platform(), "python": platform.python_version(),
-                                   "steps": args.steps, "rounds": args.rounds, "step_s": STEP_S,
-                                   "h_internal_s": H_INTERNAL_S, "rows": rows}, indent=2) + "\n")
+    RESULTS.write_text(
+        json.dumps(
+            {
+                "command": " ".join(["python", "bench/plant.py", *sys.argv[1:]]),
+                "machine": platform.platform(),
+                "python": platform.python_version(),
+                "steps": args.steps,
+                "rounds": args.rounds,
+                "step_s": STEP_S,
+                "h_internal_s": H_INTERNAL_S,
+                "rows": rows,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
     print(f"wrote {RESULTS}")
 
 

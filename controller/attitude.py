@@ -12,8 +12,13 @@ from quadcosim.controller.linear_model import euler_rates
 from quadcosim.vehicle import VehicleParams
 
 
-def thrust_and_attitude(accel_m_s2: Sequence[float], yaw_rad: float, euler_rad: np.ndarray,
-                        params: VehicleParams, max_tilt_rad: float) -> tuple[float, float, float]:
+def thrust_and_attitude(
+    accel_m_s2: Sequence[float],
+    yaw_rad: float,
+    euler_rad: np.ndarray,
+    params: VehicleParams,
+    max_tilt_rad: float,
+) -> tuple[float, float, float]:
     """Total thrust U1 [N] and desired roll, pitch [rad] that produce a world acceleration.
 
     The thrust vector T = m (a + g e_z) fixes the desired body z axis; roll and pitch follow for
@@ -35,7 +40,11 @@ def thrust_and_attitude(accel_m_s2: Sequence[float], yaw_rad: float, euler_rad: 
     phi, theta, psi = euler_rad.tolist()
     cphi, sphi, cth, sth = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
     cpsi_now, spsi_now = math.cos(psi), math.sin(psi)
-    b3 = (cphi * sth * cpsi_now + sphi * spsi_now, cphi * sth * spsi_now - sphi * cpsi_now, cphi * cth)
+    b3 = (
+        cphi * sth * cpsi_now + sphi * spsi_now,
+        cphi * sth * spsi_now - sphi * cpsi_now,
+        cphi * cth,
+    )
     thrust = max(0.0, tx * b3[0] + ty * b3[1] + tz * b3[2])
     return thrust, roll, pitch
 
@@ -54,10 +63,14 @@ class AttitudeLoop:
         self.kp = tuple(w * w for w in wn)
         self.kd = tuple(2.0 * zeta * w for zeta, w in zip(gains.damping_ratio, wn, strict=True))
 
-    def torques(self, angles_des_rad: tuple[float, float, float], euler_rad: np.ndarray,
-                body_rates_rad_s: np.ndarray,
-                rates_des_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                accel_ff_rad_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> list[float]:
+    def torques(
+        self,
+        angles_des_rad: tuple[float, float, float],
+        euler_rad: np.ndarray,
+        body_rates_rad_s: np.ndarray,
+        rates_des_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        accel_ff_rad_s2: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> list[float]:
         """U2, U3, U4 for desired (phi, theta, psi), optional desired Euler rates [rad/s] and
         angular-acceleration feed-forward [rad/s^2]."""
         rates = euler_rates(euler_rad, body_rates_rad_s)
@@ -67,7 +80,10 @@ class AttitudeLoop:
             error = angles_des_rad[axis] - angles[axis]
             if axis == 2:
                 error = wrap_angle(error)
-            accel = (self.kp[axis] * error + self.kd[axis] * (rates_des_rad_s[axis] - rates[axis])
-                     + accel_ff_rad_s2[axis])
+            accel = (
+                self.kp[axis] * error
+                + self.kd[axis] * (rates_des_rad_s[axis] - rates[axis])
+                + accel_ff_rad_s2[axis]
+            )
             out.append(self.inertia[axis] * accel)
         return out

@@ -35,7 +35,9 @@ class CascadeController:
         self.last_input = self.mpc.equilibrium_input.copy()
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
-        ref = reference_states(reference, self.config.vehicle.gravity_m_s2, self.config.control_period_s)
+        ref = reference_states(
+            reference, self.config.vehicle.gravity_m_s2, self.config.control_period_s
+        )
         plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s, predict=False)
         self.last_input = plan.inputs[0]
         thrust, roll, pitch, yaw = (float(v) for v in plan.inputs[0])

@@ -19,7 +19,8 @@ class StepClock:
         """dt [s] since the previous call; ValueError when time does not move forward."""
         dt = self.nominal_period_s if self._last_s != self._last_s else t_s - self._last_s
         if not dt > 0.0:
-            raise ValueError(f"controller called with t = {t_s!r} s after t = {self._last_s!r} s: "
-                             "dt must be > 0")
+            raise ValueError(
+                f"controller called with t = {t_s!r} s after t = {self._last_s!r} s: dt must be > 0"
+            )
         self._last_s = t_s
         return dt

@@ -44,11 +44,11 @@ class AttitudeGains:
 class MpcSettings:
     """Linear MPC about hover (SPEC §3) plus the weights the paper leaves open."""
 
-    horizon_steps: int = 20                       # Np
-    control_horizon_steps: int = 10               # Nc
-    q_position: tuple[float, float, float] = (10.0, 10.0, 15.0)   # paper: x, y, z
-    q_angle: tuple[float, float, float] = (1.0, 1.0, 2.0)         # paper: phi, theta, psi
-    q_velocity: tuple[float, float, float] = (1.0, 1.0, 1.0)      # ours
+    horizon_steps: int = 20  # Np
+    control_horizon_steps: int = 10  # Nc
+    q_position: tuple[float, float, float] = (10.0, 10.0, 15.0)  # paper: x, y, z
+    q_angle: tuple[float, float, float] = (1.0, 1.0, 2.0)  # paper: phi, theta, psi
+    q_velocity: tuple[float, float, float] = (1.0, 1.0, 1.0)  # ours
     q_angle_rate: tuple[float, float, float] = (0.05, 0.05, 0.05)  # ours
     r_increment: tuple[float, float, float, float] = (0.1, 0.1, 0.1, 0.1)  # paper, on delta U
     terminal_cost: bool = True
@@ -66,8 +66,10 @@ class MpcSettings:
 
     def __post_init__(self) -> None:
         if not 1 <= self.control_horizon_steps <= self.horizon_steps:
-            raise ValueError("MpcSettings: need 1 <= control_horizon_steps <= horizon_steps, got "
-                             f"Nc={self.control_horizon_steps}, Np={self.horizon_steps}")
+            raise ValueError(
+                "MpcSettings: need 1 <= control_horizon_steps <= horizon_steps, got "
+                f"Nc={self.control_horizon_steps}, Np={self.horizon_steps}"
+            )
 
 
 @dataclass(frozen=True)
@@ -93,7 +95,9 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         if not self.control_period_s > 0.0:
-            raise ValueError(f"ControllerConfig.control_period_s must be > 0, got {self.control_period_s!r}")
+            raise ValueError(
+                f"ControllerConfig.control_period_s must be > 0, got {self.control_period_s!r}"
+            )
 
     @property
     def preview_steps(self) -> int:

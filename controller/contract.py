@@ -29,8 +29,12 @@ class VehicleState(NamedTuple):
     def hover_at(cls, position_m: np.ndarray, yaw_rad: float = 0.0) -> VehicleState:
         """At rest, level, at the given world position and yaw."""
         zero = np.zeros(3)
-        return cls(np.asarray(position_m, float).copy(), zero.copy(),
-                   np.array([0.0, 0.0, yaw_rad]), zero.copy())
+        return cls(
+            np.asarray(position_m, float).copy(),
+            zero.copy(),
+            np.array([0.0, 0.0, yaw_rad]),
+            zero.copy(),
+        )
 
 
 @dataclass(frozen=True, slots=True)

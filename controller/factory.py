@@ -17,7 +17,9 @@ def make_controller(name: str, config: ControllerConfig | None = None) -> Contro
     """A fresh controller: 'pid' (A), 'mpc' (B), 'cascade' (C) or 'parallel' (D)."""
     config = config or ControllerConfig()
     if name not in CONTROLLER_NAMES:
-        raise ValueError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLER_NAMES)}")
+        raise ValueError(
+            f"unknown controller {name!r}; choose one of {', '.join(CONTROLLER_NAMES)}"
+        )
     if name == "mpc":
         return MpcController(config)
     if name == "cascade":

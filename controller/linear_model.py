@@ -17,7 +17,20 @@ from scipy.linalg import expm
 from quadcosim.controller.contract import ReferencePreview, VehicleState
 from quadcosim.vehicle import VehicleParams
 
-STATE_NAMES = ("x", "vx", "y", "vy", "z", "vz", "phi", "phi_dot", "theta", "theta_dot", "psi", "psi_dot")
+STATE_NAMES = (
+    "x",
+    "vx",
+    "y",
+    "vy",
+    "z",
+    "vz",
+    "phi",
+    "phi_dot",
+    "theta",
+    "theta_dot",
+    "psi",
+    "psi_dot",
+)
 N_STATES = 12
 N_INPUTS = 4
 POSITION_ROWS = (0, 2, 4)
@@ -33,8 +46,8 @@ def hover_model(params: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
         a[pos, vel] = 1.0
     for angle, rate in zip(ANGLE_ROWS, ANGLE_RATE_ROWS, strict=True):
         a[angle, rate] = 1.0
-    a[1, 8] = params.gravity_m_s2     # x_dd = g theta
-    a[3, 6] = -params.gravity_m_s2    # y_dd = -g phi
+    a[1, 8] = params.gravity_m_s2  # x_dd = g theta
+    a[3, 6] = -params.gravity_m_s2  # y_dd = -g phi
     b = np.zeros((N_STATES, N_INPUTS))
     b[5, 0] = 1.0 / params.mass_kg
     b[7, 1] = 1.0 / params.ixx_kg_m2
@@ -66,8 +79,22 @@ def state_vector(state: VehicleState) -> np.ndarray:
     """The 12-state vector of a measured state, in STATE_NAMES order."""
     pos, vel, ang = state.position_m, state.velocity_m_s, state.euler_rad
     rates = euler_rates(ang, state.body_rates_rad_s)
-    return np.array([pos[0], vel[0], pos[1], vel[1], pos[2], vel[2],
-                     ang[0], rates[0], ang[1], rates[1], ang[2], rates[2]])
+    return np.array(
+        [
+            pos[0],
+            vel[0],
+            pos[1],
+            vel[1],
+            pos[2],
+            vel[2],
+            ang[0],
+            rates[0],
+            ang[1],
+            rates[1],
+            ang[2],
+            rates[2],
+        ]
+    )
 
 
 def reference_states(preview: ReferencePreview, gravity_m_s2: float, ts_s: float) -> np.ndarray:
@@ -79,8 +106,8 @@ def reference_states(preview: ReferencePreview, gravity_m_s2: float, ts_s: float
     """
     rows = len(preview)
     ref = np.empty((rows, N_STATES))
-    ref[:, 0:6:2] = preview.position_m      # POSITION_ROWS, as a slice (no fancy indexing)
-    ref[:, 1:6:2] = preview.velocity_m_s    # VELOCITY_ROWS
+    ref[:, 0:6:2] = preview.position_m  # POSITION_ROWS, as a slice (no fancy indexing)
+    ref[:, 1:6:2] = preview.velocity_m_s  # VELOCITY_ROWS
     ref[:, 6] = -preview.acceleration_m_s2[:, 1] / gravity_m_s2
     ref[:, 8] = preview.acceleration_m_s2[:, 0] / gravity_m_s2
     ref[:, 10] = preview.yaw_rad

@@ -56,18 +56,24 @@ class Mixer:
         roll = float(thrust_torque[1]) / self.arm_length_m
         pitch = float(thrust_torque[2]) / self.arm_length_m
         yaw = float(thrust_torque[3]) / self.torque_coeff_m
-        return (quarter + yaw / 4.0 - pitch / 2.0, quarter - yaw / 4.0 + roll / 2.0,
-                quarter + yaw / 4.0 + pitch / 2.0, quarter - yaw / 4.0 - roll / 2.0)
+        return (
+            quarter + yaw / 4.0 - pitch / 2.0,
+            quarter - yaw / 4.0 + roll / 2.0,
+            quarter + yaw / 4.0 + pitch / 2.0,
+            quarter - yaw / 4.0 - roll / 2.0,
+        )
 
     def thrust_torque(self, rotor_thrusts_n: np.ndarray) -> np.ndarray:
         """The forward mixing U1..U4 (4,) for rotor thrusts f1..f4 (4,) [N] (as the plant does)."""
         f1, f2, f3, f4 = (float(v) for v in rotor_thrusts_n)
-        return np.array([
-            f1 + f2 + f3 + f4,
-            self.arm_length_m * (f2 - f4),
-            self.arm_length_m * (f3 - f1),
-            self.torque_coeff_m * (f1 - f2 + f3 - f4),
-        ])
+        return np.array(
+            [
+                f1 + f2 + f3 + f4,
+                self.arm_length_m * (f2 - f4),
+                self.arm_length_m * (f3 - f1),
+                self.torque_coeff_m * (f1 - f2 + f3 - f4),
+            ]
+        )
 
 
 def _clip(value: float, bound: float) -> float:

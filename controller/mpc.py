@@ -102,14 +102,14 @@ class LinearMpc:
         powers = [np.eye(n)]
         for _ in range(np_):
             powers.append(a @ powers[-1])
-        gamma = np.zeros((np_ * n, np_ * m))          # x_k from du_0..du_{k-1}, du = U - U_eq
+        gamma = np.zeros((np_ * n, np_ * m))  # x_k from du_0..du_{k-1}, du = U - U_eq
         for k in range(1, np_ + 1):
             for i in range(k):
-                gamma[(k - 1) * n:k * n, i * m:(i + 1) * m] = powers[k - 1 - i] @ b
-        hold = np.zeros((np_ * m, nc * m))            # U_i = z_{min(i, Nc-1)}
+                gamma[(k - 1) * n : k * n, i * m : (i + 1) * m] = powers[k - 1 - i] @ b
+        hold = np.zeros((np_ * m, nc * m))  # U_i = z_{min(i, Nc-1)}
         for i in range(np_):
             j = min(i, nc - 1)
-            hold[i * m:(i + 1) * m, j * m:(j + 1) * m] = np.eye(m)
+            hold[i * m : (i + 1) * m, j * m : (j + 1) * m] = np.eye(m)
         self.free_x = np.vstack(powers[1:])
         self.offset = -gamma @ np.tile(self.model.equilibrium_input, np_)
         self.lifted = gamma @ hold
@@ -120,12 +120,12 @@ class LinearMpc:
         weights[-1] = self.model.q_stage + self.model.terminal
         q_bar = scipy.linalg.block_diag(*weights)
         r_bar = np.kron(np.eye(nc), np.diag(self.model.r_increment))
-        difference = np.eye(nc * m) - np.eye(nc * m, k=-m)     # dU = difference @ z - first @ U_prev
+        difference = np.eye(nc * m) - np.eye(nc * m, k=-m)  # dU = difference @ z - first @ U_prev
         first = np.zeros((nc * m, m))
         first[:m] = np.eye(m)
         hessian = 2.0 * (self.lifted.T @ q_bar @ self.lifted + difference.T @ r_bar @ difference)
         self.hessian = 0.5 * (hessian + hessian.T)
-        self._gradient_map = 2.0 * self.lifted.T @ q_bar        # q = map @ (free - ref) + ...
+        self._gradient_map = 2.0 * self.lifted.T @ q_bar  # q = map @ (free - ref) + ...
         self._gradient_x = self._gradient_map @ self.free_x
         self._gradient_const = self._gradient_map @ self.offset
         self._gradient_u = -2.0 * difference.T @ r_bar @ first
@@ -139,27 +139,51 @@ class LinearMpc:
     def _setup_solver(self) -> None:
         s = self.settings
         self._solver = osqp.OSQP()
-        self._solver.setup(sparse.csc_matrix(np.triu(self.hessian)), np.zeros(self.hessian.shape[0]),
-                           sparse.csc_matrix(self.constraint), self.lower, self.upper,
-                           verbose=False, warm_starting=True, polishing=False,
-                           eps_abs=s.eps_abs, eps_rel=s.eps_rel, max_iter=s.max_iter,
-                           check_termination=s.check_termination)
+        self._solver.setup(
+            sparse.csc_matrix(np.triu(self.hessian)),
+            np.zeros(self.hessian.shape[0]),
+            sparse.csc_matrix(self.constraint),
+            self.lower,
+            self.upper,
+            verbose=False,
+            warm_starting=True,
+            polishing=False,
+            eps_abs=s.eps_abs,
+            eps_rel=s.eps_rel,
+            max_iter=s.max_iter,
+            check_termination=s.check_termination,
+        )
 
     # ---- per step --------------------------------------------------------------------------
     def _gradient(self, x0: np.ndarray, u_prev: np.ndarray, reference: np.ndarray) -> np.ndarray:
         expected = (self.horizon + 1, self.n_states)
         if reference.shape != expected:
             raise ValueError(f"reference must have shape {expected}, got {reference.shape}")
-        return (self._gradient_x @ x0 + self._gradient_const + self._gradient_u @ u_prev
-                - self._gradient_map @ reference[1:].ravel())
+        return (
+            self._gradient_x @ x0
+            + self._gradient_const
+            + self._gradient_u @ u_prev
+            - self._gradient_map @ reference[1:].ravel()
+        )
 
     def qp(self, x0: np.ndarray, u_prev: np.ndarray, reference: np.ndarray) -> QpMatrices:
         """The QP for state x0 (n,), last applied U u_prev (m,), reference rows (Np+1, n)."""
-        return QpMatrices(self.hessian, self._gradient(x0, u_prev, reference), self.constraint,
-                          self.lower, self.upper)
+        return QpMatrices(
+            self.hessian,
+            self._gradient(x0, u_prev, reference),
+            self.constraint,
+            self.lower,
+            self.upper,
+        )
 
-    def solve(self, x0: np.ndarray, u_prev: np.ndarray, reference: np.ndarray,
-              t_s: float = float("nan"), predict: bool = True) -> MpcPlan:
+    def solve(
+        self,
+        x0: np.ndarray,
+        u_prev: np.ndarray,
+        reference: np.ndarray,
+        t_s: float = float("nan"),
+        predict: bool = True,
+    ) -> MpcPlan:
         """Solve for the input sequence; MpcSolveError if OSQP does not reach 'solved'.
 
         predict=False leaves MpcPlan.predicted empty (saves the prediction when it is not used).
@@ -169,15 +193,18 @@ class LinearMpc:
         result = self._solver.solve(raise_error=False)
         solve_ms = (time.perf_counter_ns() - start_ns) * 1e-6
         if result.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
-            raise MpcSolveError(f"OSQP status '{result.info.status}' after {result.info.iter} iterations "
-                                f"at t = {t_s:.3f} s, state {np.array2string(x0, precision=3)}")
+            raise MpcSolveError(
+                f"OSQP status '{result.info.status}' after {result.info.iter} iterations "
+                f"at t = {t_s:.3f} s, state {np.array2string(x0, precision=3)}"
+            )
         if not predict:
             inputs = result.x.reshape(self.control_horizon, self.n_inputs).copy()
             return MpcPlan(inputs, np.empty((0, self.n_states)), solve_ms, result.info.iter)
         return self.plan_from(result.x, x0, solve_ms, result.info.iter)
 
-    def plan_from(self, z: np.ndarray, x0: np.ndarray, solve_ms: float = 0.0,
-                  iterations: int = 0) -> MpcPlan:
+    def plan_from(
+        self, z: np.ndarray, x0: np.ndarray, solve_ms: float = 0.0, iterations: int = 0
+    ) -> MpcPlan:
         """The plan implied by a decision vector z from state x0."""
         inputs = z.reshape(self.control_horizon, self.n_inputs).copy()
         predicted = self.free_x @ x0 + self.offset + self.lifted @ z

@@ -10,7 +10,7 @@ from quadcosim.controller.mpc_models import full_model
 
 
 class MpcChannel:
-    """The full-state MPC as a channel: plans for a state and reference, remembering its last input."""
+    """The full-state MPC as a channel: plans for a state and reference, keeps its last input."""
 
     def __init__(self, config: ControllerConfig) -> None:
         self.config = config
@@ -20,10 +20,13 @@ class MpcChannel:
     def reset(self) -> None:
         self.last_input = self.mpc.equilibrium_input.copy()
 
-    def plan(self, t_s: float, state: VehicleState, reference: ReferencePreview,
-             predict: bool = True) -> MpcPlan:
+    def plan(
+        self, t_s: float, state: VehicleState, reference: ReferencePreview, predict: bool = True
+    ) -> MpcPlan:
         """Solve the QP for this step (increments relative to the channel's last input)."""
-        ref = reference_states(reference, self.config.vehicle.gravity_m_s2, self.config.control_period_s)
+        ref = reference_states(
+            reference, self.config.vehicle.gravity_m_s2, self.config.control_period_s
+        )
         plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s, predict)
         self.last_input = plan.inputs[0]
         return plan

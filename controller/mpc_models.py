@@ -7,16 +7,22 @@ import numpy as np
 
 from quadcosim.controller.attitude import AttitudeLoop
 from quadcosim.controller.config import ControllerConfig, MpcSettings
-from quadcosim.controller.linear_model import ANGLE_RATE_ROWS, ANGLE_ROWS, discretize_zoh, hover_model
+from quadcosim.controller.linear_model import (
+    ANGLE_RATE_ROWS,
+    ANGLE_ROWS,
+    discretize_zoh,
+    hover_model,
+)
 from quadcosim.controller.mpc import MpcModel, riccati_terminal
 from quadcosim.vehicle import VehicleParams
 
 
-
 def rotor_from_input(vehicle: VehicleParams) -> np.ndarray:
     """(4, 4) matrix giving rotor thrusts f1..f4 from U1..U4 (inverse of the plant's mixing)."""
-    l, k = vehicle.arm_length_m, vehicle.torque_coeff_m
-    mixing = np.array([[1, 1, 1, 1], [0, l, 0, -l], [-l, 0, l, 0], [k, -k, k, -k]], dtype=float)
+    arm, k = vehicle.arm_length_m, vehicle.torque_coeff_m
+    mixing = np.array(
+        [[1, 1, 1, 1], [0, arm, 0, -arm], [-arm, 0, arm, 0], [k, -k, k, -k]], dtype=float
+    )
     return np.linalg.inv(mixing)
 
 
@@ -25,11 +31,22 @@ def full_model(config: ControllerConfig) -> MpcModel:
     vehicle, settings = config.vehicle, config.mpc
     a, b = discretize_zoh(*hover_model(vehicle), config.control_period_s)
     q = _state_weight(settings)
-    terminal = (riccati_terminal(a, b, q, np.diag(settings.r_terminal)) if settings.terminal_cost
-                else np.zeros_like(q))
-    return MpcModel(a, b, q, terminal, np.asarray(settings.r_increment, float),
-                    np.array([vehicle.hover_thrust_n, 0.0, 0.0, 0.0]), rotor_from_input(vehicle),
-                    np.zeros(4), np.full(4, vehicle.max_rotor_thrust_n))
+    terminal = (
+        riccati_terminal(a, b, q, np.diag(settings.r_terminal))
+        if settings.terminal_cost
+        else np.zeros_like(q)
+    )
+    return MpcModel(
+        a,
+        b,
+        q,
+        terminal,
+        np.asarray(settings.r_increment, float),
+        np.array([vehicle.hover_thrust_n, 0.0, 0.0, 0.0]),
+        rotor_from_input(vehicle),
+        np.zeros(4),
+        np.full(4, vehicle.max_rotor_thrust_n),
+    )
 
 
 def cascade_model(config: ControllerConfig) -> MpcModel:
@@ -56,13 +73,23 @@ def cascade_model(config: ControllerConfig) -> MpcModel:
     b_closed = np.hstack([b_thrust, b_torque @ gain_cmd])
     q = _state_weight(settings)
     r_terminal = np.diag([settings.r_terminal[0], *([settings.r_terminal_angle] * 3)])
-    terminal = (riccati_terminal(a_closed, b_closed, q, r_terminal) if settings.terminal_cost
-                else np.zeros_like(q))
+    terminal = (
+        riccati_terminal(a_closed, b_closed, q, r_terminal)
+        if settings.terminal_cost
+        else np.zeros_like(q)
+    )
     tilt = config.position_pid.max_tilt_rad
-    return MpcModel(a_closed, b_closed, q, terminal, np.asarray(settings.r_increment, float),
-                    np.array([vehicle.hover_thrust_n, 0.0, 0.0, 0.0]), np.eye(4),
-                    np.array([0.0, -tilt, -tilt, -np.inf]),
-                    np.array([4.0 * vehicle.max_rotor_thrust_n, tilt, tilt, np.inf]))
+    return MpcModel(
+        a_closed,
+        b_closed,
+        q,
+        terminal,
+        np.asarray(settings.r_increment, float),
+        np.array([vehicle.hover_thrust_n, 0.0, 0.0, 0.0]),
+        np.eye(4),
+        np.array([0.0, -tilt, -tilt, -np.inf]),
+        np.array([4.0 * vehicle.max_rotor_thrust_n, tilt, tilt, np.inf]),
+    )
 
 
 def _state_weight(settings: MpcSettings) -> np.ndarray:

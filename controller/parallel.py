@@ -49,5 +49,10 @@ class ParallelController:
             self.mpc.last_input = u_mpc
         alpha = self.pid.position.fusion_weight()
         u = alpha * u_mpc + (1.0 - alpha) * u_pid
-        return Command(np.asarray(u), alpha=alpha, mpc_triggered=triggered, mpc_solve_ms=solve_ms,
-                       gains=self.pid.position.mean_gains())
+        return Command(
+            np.asarray(u),
+            alpha=alpha,
+            mpc_triggered=triggered,
+            mpc_solve_ms=solve_ms,
+            gains=self.pid.position.mean_gains(),
+        )

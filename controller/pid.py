@@ -16,8 +16,12 @@ class Pid:
     every control step on three axes, where numpy's per-call overhead would dominate.
     """
 
-    def __init__(self, n_axes: int, integral_limit: float | Sequence[float],
-                 output_limit: float | Sequence[float] = math.inf) -> None:
+    def __init__(
+        self,
+        n_axes: int,
+        integral_limit: float | Sequence[float],
+        output_limit: float | Sequence[float] = math.inf,
+    ) -> None:
         self.n_axes = n_axes
         self.integral_limit = _per_axis(integral_limit, n_axes)
         self.output_limit = _per_axis(output_limit, n_axes)
@@ -26,9 +30,15 @@ class Pid:
     def reset(self) -> None:
         self.integral = [0.0] * self.n_axes
 
-    def update(self, error: Sequence[float], error_rate: Sequence[float], dt_s: float,
-               kp: float | Sequence[float], ki: float | Sequence[float],
-               kd: float | Sequence[float]) -> list[float]:
+    def update(
+        self,
+        error: Sequence[float],
+        error_rate: Sequence[float],
+        dt_s: float,
+        kp: float | Sequence[float],
+        ki: float | Sequence[float],
+        kd: float | Sequence[float],
+    ) -> list[float]:
         """Outputs for one step of length dt_s [s] > 0 with the given (possibly adapted) gains."""
         if not dt_s > 0.0:
             raise ValueError(f"Pid.update: dt_s must be > 0, got {dt_s!r}")

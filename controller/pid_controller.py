@@ -1,4 +1,4 @@
-"""Controller A: pure PID — fuzzy-adaptive position PID, thrust/attitude inversion, attitude loop."""
+"""Controller A: pure PID — fuzzy-adaptive position PID, thrust/attitude inversion, attitude PD."""
 
 from __future__ import annotations
 
@@ -28,20 +28,25 @@ class PidController:
         self.position.reset()
         self.clock.reset()
 
-    def thrust_torque(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> np.ndarray:
+    def thrust_torque(
+        self, t_s: float, state: VehicleState, reference: ReferencePreview
+    ) -> np.ndarray:
         """U1..U4 of the PID channel for this step (advances the PID's clock and integrators)."""
         dt = self.clock.advance(t_s)
         accel = self.position.acceleration(state, reference, dt)
         yaw = float(reference.yaw_rad[0])
-        thrust, roll, pitch = thrust_and_attitude(accel, yaw, state.euler_rad, self.config.vehicle,
-                                                  self.config.position_pid.max_tilt_rad)
+        thrust, roll, pitch = thrust_and_attitude(
+            accel, yaw, state.euler_rad, self.config.vehicle, self.config.position_pid.max_tilt_rad
+        )
         rates_ff, accel_ff = self._attitude_feedforward(reference)
-        torques = self.attitude.torques((roll, pitch, yaw), state.euler_rad, state.body_rates_rad_s,
-                                        rates_ff, accel_ff)
+        torques = self.attitude.torques(
+            (roll, pitch, yaw), state.euler_rad, state.body_rates_rad_s, rates_ff, accel_ff
+        )
         return np.array([thrust, torques[0], torques[1], torques[2]])
 
-    def _attitude_feedforward(self, reference: ReferencePreview) -> tuple[tuple[float, float, float],
-                                                                          tuple[float, float, float]]:
+    def _attitude_feedforward(
+        self, reference: ReferencePreview
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """Roll/pitch rate and acceleration the reference needs (hover model: phi = -a_y/g,
         theta = a_x/g), from jerk and snap by one-sided differences over preview rows 0..2."""
         if not self.config.position_pid.attitude_feedforward or len(reference) < 3:
@@ -50,8 +55,10 @@ class PidController:
         ts, g = self.config.control_period_s, self.config.vehicle.gravity_m_s2
         jerk_x, jerk_y = ((-3.0 * a0[i] + 4.0 * a1[i] - a2[i]) / (2.0 * ts) for i in (0, 1))
         snap_x, snap_y = ((a0[i] - 2.0 * a1[i] + a2[i]) / (ts * ts) for i in (0, 1))
-        return ((-jerk_y / g, jerk_x / g, float(reference.yaw_rate_rad_s[0])),
-                (-snap_y / g, snap_x / g, 0.0))
+        return (
+            (-jerk_y / g, jerk_x / g, float(reference.yaw_rate_rad_s[0])),
+            (-snap_y / g, snap_x / g, 0.0),
+        )
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         u = self.thrust_torque(t_s, state, reference)

@@ -1,4 +1,4 @@
-"""The position PID with fuzzy-adaptive gains: desired world acceleration from the tracking error."""
+"""Fuzzy-adaptive position PID: the desired world acceleration from the tracking error."""
 
 from __future__ import annotations
 
@@ -26,7 +26,9 @@ class PositionLoop:
         if fuzzy is not None:
             self._inv_error_scale = 1.0 / fuzzy.config.error_scale_m
             self._inv_rate_scale = 1.0 / fuzzy.config.error_rate_scale_m_s
-        self.pid = Pid(3, gains.integral_limit_m_s2, (math.inf, math.inf, gains.max_vertical_accel_m_s2))
+        self.pid = Pid(
+            3, gains.integral_limit_m_s2, (math.inf, math.inf, gains.max_vertical_accel_m_s2)
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -35,7 +37,9 @@ class PositionLoop:
         self.last_error = [0.0, 0.0, 0.0]
         self.last_error_rate = [0.0, 0.0, 0.0]
 
-    def acceleration(self, state: VehicleState, reference: ReferencePreview, dt_s: float) -> list[float]:
+    def acceleration(
+        self, state: VehicleState, reference: ReferencePreview, dt_s: float
+    ) -> list[float]:
         """Desired world acceleration [m/s^2] (x, y, z) for this step; records the errors."""
         ref_p, ref_v = reference.position_m[0].tolist(), reference.velocity_m_s[0].tolist()
         p, v = state.position_m.tolist(), state.velocity_m_s.tolist()

@@ -34,8 +34,12 @@ def source_root() -> Path:
 def source_files() -> list[Path]:
     """Every file the FMU is built from, in a fixed order."""
     root = source_root()
-    files = [p for group in SOURCE_GROUPS for p in sorted((root / group).iterdir())
-             if p.suffix in (".c", ".h", ".xml")]
+    files = [
+        p
+        for group in SOURCE_GROUPS
+        for p in sorted((root / group).iterdir())
+        if p.suffix in (".c", ".h", ".xml")
+    ]
     return files
 
 
@@ -71,13 +75,21 @@ def compile_binary(out_dir: Path) -> Path:
     folder, suffix = _platform()
     root = source_root()
     binary = out_dir / f"{MODEL_IDENTIFIER}{suffix}"
-    command = [*_compiler(), *COMPILE_FLAGS,
-               *(f"-I{root / group}" for group in SOURCE_GROUPS),
-               *(str(_unit_path(root, unit)) for unit in C_UNITS), "-o", str(binary), "-lm"]
+    command = [
+        *_compiler(),
+        *COMPILE_FLAGS,
+        *(f"-I{root / group}" for group in SOURCE_GROUPS),
+        *(str(_unit_path(root, unit)) for unit in C_UNITS),
+        "-o",
+        str(binary),
+        "-lm",
+    ]
     try:
         result = subprocess.run(command, capture_output=True, text=True, check=False)
     except FileNotFoundError as error:
-        raise FmuBuildError(f"C compiler not found ({command[0]}); install gcc or set CC") from error
+        raise FmuBuildError(
+            f"C compiler not found ({command[0]}); install gcc or set CC"
+        ) from error
     if result.returncode != 0:
         raise FmuBuildError(f"compiling the FMU failed: {shlex.join(command)}\n{result.stderr}")
     return binary

@@ -9,7 +9,13 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
 from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
 from fmpy.logging import addLoggerProxy
 
@@ -19,7 +25,20 @@ from quadcosim.fmu.variables import FmuVariables, read_variables
 from quadcosim.vehicle import VehicleParams
 
 INPUT_NAMES = ("f1", "f2", "f3", "f4", "Fx", "Fy", "Fz")
-INITIAL_STATE_NAMES = ("x0", "y0", "z0", "vx0", "vy0", "vz0", "phi0", "theta0", "psi0", "p0", "q0", "r0")
+INITIAL_STATE_NAMES = (
+    "x0",
+    "y0",
+    "z0",
+    "vx0",
+    "vy0",
+    "vz0",
+    "phi0",
+    "theta0",
+    "psi0",
+    "p0",
+    "q0",
+    "r0",
+)
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FMI2_WARNING = 1
 LOG_CAPACITY = 64
@@ -47,10 +66,15 @@ class Plant:
     Create, then `open()` (extracts and loads the FMU), `reset(initial_state)`, then `step()`.
     """
 
-    def __init__(self, params: VehicleParams | None = None, *, fmu_path: Path | str | None = None,
-                 step_s: float = DEFAULT_COMMUNICATION_STEP_S,
-                 integration_step_s: float = DEFAULT_INTEGRATION_STEP_S,
-                 instance_name: str = "quadrotor") -> None:
+    def __init__(
+        self,
+        params: VehicleParams | None = None,
+        *,
+        fmu_path: Path | str | None = None,
+        step_s: float = DEFAULT_COMMUNICATION_STEP_S,
+        integration_step_s: float = DEFAULT_INTEGRATION_STEP_S,
+        instance_name: str = "quadrotor",
+    ) -> None:
         if not step_s > 0.0:
             raise ValueError(f"step_s must be > 0, got {step_s!r}")
         self.params = params or VehicleParams()
@@ -73,8 +97,12 @@ class Plant:
         fmu_path = self.fmu_path or ensure_fmu()
         self.variables: FmuVariables = read_variables(Path(fmu_path))
         self._unzip_dir = extract(str(fmu_path))
-        self._slave = FMU2Slave(guid=self.variables.guid, unzipDirectory=self._unzip_dir,
-                                modelIdentifier=MODEL_IDENTIFIER, instanceName=self.instance_name)
+        self._slave = FMU2Slave(
+            guid=self.variables.guid,
+            unzipDirectory=self._unzip_dir,
+            modelIdentifier=MODEL_IDENTIFIER,
+            instanceName=self.instance_name,
+        )
         self._callbacks = self._make_callbacks()
         self._slave.instantiate(callbacks=self._callbacks, loggingOn=False)
         self._prepare_buffers()
@@ -96,20 +124,29 @@ class Plant:
         self.close()
 
     def reset(self, initial: VehicleState | None = None, start_time_s: float = 0.0) -> VehicleState:
-        """(Re)initialise with the parameters and an initial state (default: at rest at the origin)."""
+        """(Re)initialise with the parameters and an initial state (default: at rest, origin)."""
         slave = self._require_open()
         if self._initialized:
             self._check("fmi2Reset", slave.dll.fmi2Reset(slave.component))
         initial = initial or VehicleState.hover_at(np.zeros(3))
         hover_rotor_n = self.params.hover_thrust_n / 4.0  # motor-lag states start at hover thrust
-        values = {**self.params.fmu_parameters(), "h_internal": self.integration_step_s,
-                  **{name: hover_rotor_n for name in INPUT_NAMES[:4]},
-                  **dict(zip(INITIAL_STATE_NAMES, _state_vector(initial), strict=True))}
+        values = {
+            **self.params.fmu_parameters(),
+            "h_internal": self.integration_step_s,
+            **{name: hover_rotor_n for name in INPUT_NAMES[:4]},
+            **dict(zip(INITIAL_STATE_NAMES, _state_vector(initial), strict=True)),
+        }
         self._set_by_name(values)
-        self._check("fmi2SetupExperiment",
-                    slave.dll.fmi2SetupExperiment(slave.component, 0, 0.0, start_time_s, 0, 0.0))
-        self._check("fmi2EnterInitializationMode", slave.dll.fmi2EnterInitializationMode(slave.component))
-        self._check("fmi2ExitInitializationMode", slave.dll.fmi2ExitInitializationMode(slave.component))
+        self._check(
+            "fmi2SetupExperiment",
+            slave.dll.fmi2SetupExperiment(slave.component, 0, 0.0, start_time_s, 0, 0.0),
+        )
+        self._check(
+            "fmi2EnterInitializationMode", slave.dll.fmi2EnterInitializationMode(slave.component)
+        )
+        self._check(
+            "fmi2ExitInitializationMode", slave.dll.fmi2ExitInitializationMode(slave.component)
+        )
         self._initialized = True
         self._steps = 0
         self._start_time_s = start_time_s
@@ -117,14 +154,17 @@ class Plant:
         return self.state()
 
     # ---- stepping ---------------------------------------------------------------------------
-    def step(self, rotor_thrusts_n: np.ndarray, external_force_n: np.ndarray | None = None) -> VehicleState:
+    def step(
+        self, rotor_thrusts_n: np.ndarray, external_force_n: np.ndarray | None = None
+    ) -> VehicleState:
         """Apply f1..f4 [N] and the world-frame force [N] (held over the step), advance one step."""
         self.step_outputs(rotor_thrusts_n, external_force_n)
         return self.state()
 
-    def step_outputs(self, rotor_thrusts_n: np.ndarray,
-                     external_force_n: np.ndarray | None = None) -> np.ndarray:
-        """As step(), returning the raw output vector (view, order `output_names`); cheapest path."""
+    def step_outputs(
+        self, rotor_thrusts_n: np.ndarray, external_force_n: np.ndarray | None = None
+    ) -> np.ndarray:
+        """As step(), returning the raw output vector (a view, `output_names` order); cheapest."""
         inputs = self._input_view
         inputs[:4] = rotor_thrusts_n
         inputs[4:] = 0.0 if external_force_n is None else external_force_n
@@ -137,7 +177,9 @@ class Plant:
         if status:
             self._check("fmi2DoStep", status)
         self._steps += 1
-        status = self._get_real(component, self._output_refs, self._n_outputs_c, self._output_buffer)
+        status = self._get_real(
+            component, self._output_refs, self._n_outputs_c, self._output_buffer
+        )
         if status:
             self._check("fmi2GetReal", status)
         return self._output_view
@@ -167,7 +209,9 @@ class Plant:
         """The current state as the controller contract's VehicleState."""
         out = self._output_view.copy()
         i = self._state_index
-        return VehicleState(out[i[0]:i[0] + 3], out[i[1]:i[1] + 3], out[i[2]:i[2] + 3], out[i[3]:i[3] + 3])
+        return VehicleState(
+            out[i[0] : i[0] + 3], out[i[1] : i[1] + 3], out[i[2] : i[2] + 3], out[i[3] : i[3] + 3]
+        )
 
     # ---- internals --------------------------------------------------------------------------
     def _require_open(self) -> FMU2Slave:
@@ -176,7 +220,9 @@ class Plant:
         return self._slave
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
-        def log_message(_env: object, _name: bytes, status: int, _category: bytes, message: bytes) -> None:
+        def log_message(
+            _env: object, _name: bytes, status: int, _category: bytes, message: bytes
+        ) -> None:
             self.log.append(message.decode("utf-8", "replace"))
 
         callbacks = fmi2CallbackFunctions()
@@ -191,7 +237,9 @@ class Plant:
         assert slave is not None
         names = self.output_names
         self._n_outputs = len(names)
-        self._input_refs = (fmi2ValueReference * 7)(*(self.variables.inputs[n] for n in INPUT_NAMES))
+        self._input_refs = (fmi2ValueReference * 7)(
+            *(self.variables.inputs[n] for n in INPUT_NAMES)
+        )
         self._output_refs = (fmi2ValueReference * self._n_outputs)(*self.variables.outputs.values())
         self._input_buffer = (fmi2Real * 7)()
         self._output_buffer = (fmi2Real * self._n_outputs)()
@@ -202,7 +250,10 @@ class Plant:
         # ctypes object: ctypes then skips its per-argument conversion (~1 us of 4 per step).
         library = ctypes.CDLL(slave.dll._name)
         self._set_real, self._do_step, self._get_real = (
-            library.fmi2SetReal, library.fmi2DoStep, library.fmi2GetReal)
+            library.fmi2SetReal,
+            library.fmi2DoStep,
+            library.fmi2GetReal,
+        )
         for function in (self._set_real, self._do_step, self._get_real):
             function.restype = ctypes.c_int
         self._library = library
@@ -213,14 +264,20 @@ class Plant:
         self._true_c = ctypes.c_int(1)
 
     def _read_outputs(self) -> None:
-        self._check("fmi2GetReal", self._get_real(self._component, self._output_refs,
-                                                  self._n_outputs_c, self._output_buffer))
+        self._check(
+            "fmi2GetReal",
+            self._get_real(
+                self._component, self._output_refs, self._n_outputs_c, self._output_buffer
+            ),
+        )
 
     def _set_by_name(self, values: dict[str, float]) -> None:
         slave = self._require_open()
         refs = (fmi2ValueReference * len(values))(*(self.variables.reference(n) for n in values))
         buffer = (fmi2Real * len(values))(*values.values())
-        self._check("fmi2SetReal", slave.dll.fmi2SetReal(slave.component, refs, len(values), buffer))
+        self._check(
+            "fmi2SetReal", slave.dll.fmi2SetReal(slave.component, refs, len(values), buffer)
+        )
 
     def _check(self, function: str, status: int) -> None:
         if status > FMI2_WARNING:
@@ -229,4 +286,6 @@ class Plant:
 
 def _state_vector(state: VehicleState) -> np.ndarray:
     """x0..r0 in the FMU's order: position, velocity, Euler angles, body rates."""
-    return np.concatenate([state.position_m, state.velocity_m_s, state.euler_rad, state.body_rates_rad_s])
+    return np.concatenate(
+        [state.position_m, state.velocity_m_s, state.euler_rad, state.body_rates_rad_s]
+    )

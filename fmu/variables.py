@@ -23,11 +23,13 @@ class FmuVariables:
         return {**self.inputs, **self.parameters, **self.outputs}
 
     def reference(self, name: str) -> int:
-        """Value reference of a variable; KeyError naming the variable and listing the known ones."""
+        """Value reference of a variable; KeyError naming it and listing the known ones."""
         try:
             return self.all[name]
         except KeyError:
-            raise KeyError(f"the FMU has no variable {name!r}; known: {', '.join(self.all)}") from None
+            raise KeyError(
+                f"the FMU has no variable {name!r}; known: {', '.join(self.all)}"
+            ) from None
 
 
 @lru_cache(maxsize=8)

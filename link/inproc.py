@@ -24,8 +24,9 @@ class InProcessTransport:
     def start(self) -> None:
         self.controller.reset()
 
-    def exchange(self, step: int, t_s: float, state: VehicleState,
-                 preview: ReferencePreview) -> ActuatorOutput:
+    def exchange(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> ActuatorOutput:
         start_ns = time.perf_counter_ns()
         command = self.controller.update(t_s, state, preview)
         rotor_thrusts = self.mixer.rotor_thrusts(command.thrust_torque)

@@ -34,8 +34,9 @@ class Transport(Protocol):
     def start(self) -> None:
         """Open sockets / start processes. Never done in __init__."""
 
-    def exchange(self, step: int, t_s: float, state: VehicleState,
-                 preview: ReferencePreview) -> ActuatorOutput:
+    def exchange(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> ActuatorOutput:
         """Deliver the state of step `step` (time t_s [s]) and return the command to apply."""
 
     def close(self) -> None:

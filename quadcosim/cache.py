@@ -9,7 +9,8 @@ CACHE_ENV_VAR = "QUADCOSIM_CACHE_DIR"
 
 
 def cache_dir() -> Path:
-    """The cache folder: $QUADCOSIM_CACHE_DIR, else $XDG_CACHE_HOME/quadcosim, else ~/.cache/quadcosim.
+    """The cache folder: $QUADCOSIM_CACHE_DIR, else $XDG_CACHE_HOME/quadcosim, else
+    ~/.cache/quadcosim.
 
     Created if missing. Entries are named by a hash of what they were built from, so a stale
     entry is never reused and deleting the folder is always safe.

@@ -45,8 +45,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     options = transport_options(args.transport, out, args.signing_key)
     bar = ProgressBar(1)
     try:
-        result = run_flight(scenario, args.controller, transport=args.transport, options=options,
-                            progress=bar.flight(f"{scenario.name}/{args.controller}"))
+        result = run_flight(
+            scenario,
+            args.controller,
+            transport=args.transport,
+            options=options,
+            progress=bar.flight(f"{scenario.name}/{args.controller}"),
+        )
     finally:
         bar.close()
     print(format_run(result, write_run(result, out)))
@@ -58,16 +63,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     from quadcosim.scenarios.compare import format_main_table, run_compare, write_compare
 
-    comparison = run_compare(args.scenarios.split(","), args.controllers.split(","),
-                             duration_s=args.duration)
+    comparison = run_compare(
+        args.scenarios.split(","), args.controllers.split(","), duration_s=args.duration
+    )
     written = write_compare(comparison, Path(args.out))
     print(format_main_table(comparison))
-    print(f"wrote {', '.join(str(p) for p in written)} and one folder per flight under "
-          f"{Path(args.out) / 'runs'}")
+    print(
+        f"wrote {', '.join(str(p) for p in written)} and one folder per flight under "
+        f"{Path(args.out) / 'runs'}"
+    )
     aborted = comparison.aborted()
     if aborted:
-        raise RuntimeError(f"{len(aborted)} of {len(comparison.runs)} flights aborted, first "
-                           f"{aborted[0].scenario}/{aborted[0].controller}: {aborted[0].status}")
+        raise RuntimeError(
+            f"{len(aborted)} of {len(comparison.runs)} flights aborted, first "
+            f"{aborted[0].scenario}/{aborted[0].controller}: {aborted[0].status}"
+        )
     return 0
 
 
@@ -78,23 +88,42 @@ def _add_run_commands(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser("run", help="fly one scenario with one controller, write its results")
     run.add_argument("--scenario", required=True, help="a shipped scenario name or a .toml path")
     run.add_argument("--controller", required=True, help=f"one of {', '.join(CONTROLLER_NAMES)}")
-    run.add_argument("--transport", default="inproc",
-                     help="inproc | lockstep | realtime (default: %(default)s)")
-    run.add_argument("--duration", type=float, metavar="SECONDS",
-                     help="fly this long instead of the scenario's duration_s")
+    run.add_argument(
+        "--transport", default="inproc", help="inproc | lockstep | realtime (default: %(default)s)"
+    )
+    run.add_argument(
+        "--duration",
+        type=float,
+        metavar="SECONDS",
+        help="fly this long instead of the scenario's duration_s",
+    )
     run.add_argument("--seed", type=int, metavar="N", help="seed of the random disturbances")
-    run.add_argument("--signing-key", type=Path, metavar="FILE",
-                     help="MAVLink 2 signing key file (UDP transports)")
+    run.add_argument(
+        "--signing-key",
+        type=Path,
+        metavar="FILE",
+        help="MAVLink 2 signing key file (UDP transports)",
+    )
     run.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
     run.set_defaults(handler=_cmd_run)
 
     compare = commands.add_parser("compare", help="every controller on every paper scenario")
-    compare.add_argument("--duration", type=float, metavar="SECONDS",
-                         help="shorten every flight to this (default: 20 s as in the paper)")
-    compare.add_argument("--controllers", default=",".join(CONTROLLER_NAMES),
-                         help="comma-separated (default: %(default)s)")
-    compare.add_argument("--scenarios", default=",".join(PAPER_SCENARIOS),
-                         help="comma-separated names or .toml paths (default: %(default)s)")
+    compare.add_argument(
+        "--duration",
+        type=float,
+        metavar="SECONDS",
+        help="shorten every flight to this (default: 20 s as in the paper)",
+    )
+    compare.add_argument(
+        "--controllers",
+        default=",".join(CONTROLLER_NAMES),
+        help="comma-separated (default: %(default)s)",
+    )
+    compare.add_argument(
+        "--scenarios",
+        default=",".join(PAPER_SCENARIOS),
+        help="comma-separated names or .toml paths (default: %(default)s)",
+    )
     compare.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
     compare.set_defaults(handler=_cmd_compare)
 
@@ -106,10 +135,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     fmu = commands.add_parser("fmu", help="the plant FMU")
     fmu_commands = fmu.add_subparsers(dest="fmu_command", required=True, metavar="SUBCOMMAND")
-    build = fmu_commands.add_parser("build",
-                                    help="compile the Quadrotor FMU with the system C compiler")
-    build.add_argument("--out", default="Quadrotor.fmu",
-                       help="output .fmu path (default: %(default)s)")
+    build = fmu_commands.add_parser(
+        "build", help="compile the Quadrotor FMU with the system C compiler"
+    )
+    build.add_argument(
+        "--out", default="Quadrotor.fmu", help="output .fmu path (default: %(default)s)"
+    )
     build.set_defaults(handler=_cmd_fmu_build)
 
     demo = commands.add_parser("demo", help="build the FMU and fly an open-loop hover and climb")

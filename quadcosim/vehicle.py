@@ -31,14 +31,23 @@ class VehicleParams:
     """First-order motor lag; 0 means the commanded (clamped) thrust is applied at once."""
 
     def __post_init__(self) -> None:
-        for name in ("mass_kg", "gravity_m_s2", "ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2",
-                     "arm_length_m", "torque_coeff_m", "max_rotor_thrust_n"):
+        for name in (
+            "mass_kg",
+            "gravity_m_s2",
+            "ixx_kg_m2",
+            "iyy_kg_m2",
+            "izz_kg_m2",
+            "arm_length_m",
+            "torque_coeff_m",
+            "max_rotor_thrust_n",
+        ):
             value = getattr(self, name)
             if not value > 0.0:
                 raise ValueError(f"VehicleParams.{name} must be > 0, got {value!r}")
         if not self.motor_time_constant_s >= 0.0:
             raise ValueError(
-                f"VehicleParams.motor_time_constant_s must be >= 0, got {self.motor_time_constant_s!r}"
+                "VehicleParams.motor_time_constant_s must be >= 0, "
+                f"got {self.motor_time_constant_s!r}"
             )
 
     @property

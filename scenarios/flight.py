@@ -43,8 +43,16 @@ class FlightRecord:
         n = self.steps
         for name in ("time_s", "alpha", "mpc_solve_ms", "controller_ms"):
             setattr(self, name, np.full(n, np.nan))
-        for name in ("position_m", "velocity_m_s", "euler_rad", "body_rates_rad_s", "reference_m",
-                     "reference_velocity_m_s", "wind_force_n", "gains"):
+        for name in (
+            "position_m",
+            "velocity_m_s",
+            "euler_rad",
+            "body_rates_rad_s",
+            "reference_m",
+            "reference_velocity_m_s",
+            "wind_force_n",
+            "gains",
+        ):
             setattr(self, name, np.full((n, 3), np.nan))
         self.thrust_torque = np.full((n, 4), np.nan)
         self.rotor_thrusts_n = np.full((n, 4), np.nan)
@@ -61,6 +69,20 @@ class FlightRecord:
 
     @staticmethod
     def array_names() -> tuple[str, ...]:
-        return ("time_s", "position_m", "velocity_m_s", "euler_rad", "body_rates_rad_s",
-                "reference_m", "reference_velocity_m_s", "wind_force_n", "thrust_torque",
-                "rotor_thrusts_n", "alpha", "mpc_triggered", "mpc_solve_ms", "controller_ms", "gains")
+        return (
+            "time_s",
+            "position_m",
+            "velocity_m_s",
+            "euler_rad",
+            "body_rates_rad_s",
+            "reference_m",
+            "reference_velocity_m_s",
+            "wind_force_n",
+            "thrust_torque",
+            "rotor_thrusts_n",
+            "alpha",
+            "mpc_triggered",
+            "mpc_solve_ms",
+            "controller_ms",
+            "gains",
+        )

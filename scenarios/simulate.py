@@ -1,4 +1,4 @@
-"""The simulation loop: drive the plant FMU at the control period, ask the controller via a transport."""
+"""The simulation loop: the plant FMU stepped each period, asking the controller via a transport."""
 
 from __future__ import annotations
 
@@ -27,27 +27,39 @@ class FlightAborted(RuntimeError):
 
 
 def reference_table(scenario: Scenario, rows: int) -> ReferencePreview:
-    """The scenario's reference at t = k Ts for k = 0..steps + rows - 1 (computed once per flight)."""
-    return preview(scenario.build_trajectory(), 0.0, scenario.steps + rows,
-                   scenario.control_period_s)
+    """The scenario's reference at t = k Ts, k = 0..steps + rows - 1 (computed once per flight)."""
+    return preview(
+        scenario.build_trajectory(), 0.0, scenario.steps + rows, scenario.control_period_s
+    )
 
 
 def preview_at(table: ReferencePreview, step: int, rows: int) -> ReferencePreview:
     """Rows step..step+rows-1 of a reference table (views, no copy)."""
     end = step + rows
-    return ReferencePreview(table.time_s[step:end], table.position_m[step:end],
-                            table.velocity_m_s[step:end], table.acceleration_m_s2[step:end],
-                            table.yaw_rad[step:end], table.yaw_rate_rad_s[step:end])
+    return ReferencePreview(
+        table.time_s[step:end],
+        table.position_m[step:end],
+        table.velocity_m_s[step:end],
+        table.acceleration_m_s2[step:end],
+        table.yaw_rad[step:end],
+        table.yaw_rate_rad_s[step:end],
+    )
 
 
-def simulate(scenario: Scenario, transport: Transport, *, fmu_path: Path | None = None,
-             progress: ProgressCallback | None = None) -> FlightRecord:
+def simulate(
+    scenario: Scenario,
+    transport: Transport,
+    *,
+    fmu_path: Path | None = None,
+    progress: ProgressCallback | None = None,
+) -> FlightRecord:
     """Fly the scenario with the controller behind `transport`; returns the flight record.
 
     The plant starts in the scenario's initial state (default: at rest at the reference's first
     point). `wall_s` counts the flight itself, from after transport.start() (which may spawn the
-    controller process) to the last step, before transport.close(). On a transport or plant error the flight stops: FlightAborted carries the record of
-    the completed steps and the reason, so nothing already flown is lost.
+    controller process) to the last step, before transport.close(). On a transport or plant
+    error the flight stops: FlightAborted carries the record of the completed steps and the
+    reason, so nothing already flown is lost.
     """
     steps, ts = scenario.steps, scenario.control_period_s
     rows = transport.preview_steps
@@ -57,7 +69,7 @@ def simulate(scenario: Scenario, transport: Transport, *, fmu_path: Path | None 
     plant = Plant(scenario.plant_params(), fmu_path=fmu_path, step_s=ts)
     with plant:
         state = plant.reset(scenario.initial_state())
-        transport.start()   # may spawn a controller process: not part of the flight's wall time
+        transport.start()  # may spawn a controller process: not part of the flight's wall time
         wall_start = time.perf_counter()
         try:
             for k in range(steps):
@@ -74,16 +86,25 @@ def simulate(scenario: Scenario, transport: Transport, *, fmu_path: Path | None 
             record.status = "completed"
         except Exception as error:
             record.wall_s = time.perf_counter() - wall_start
-            record.status = (f"aborted at step {record.completed_steps} "
-                             f"(t = {record.completed_steps * ts:.2f} s): {error}")
+            record.status = (
+                f"aborted at step {record.completed_steps} "
+                f"(t = {record.completed_steps * ts:.2f} s): {error}"
+            )
             raise FlightAborted(record.status, record.truncated()) from error
         finally:
-            transport.close()   # stopping a controller process is not part of the flight either
+            transport.close()  # stopping a controller process is not part of the flight either
     return record
 
 
-def _record_step(record: FlightRecord, k: int, t: float, state, reference: ReferencePreview,
-                 output, force: np.ndarray) -> None:
+def _record_step(
+    record: FlightRecord,
+    k: int,
+    t: float,
+    state,
+    reference: ReferencePreview,
+    output,
+    force: np.ndarray,
+) -> None:
     command = output.command
     record.time_s[k] = t
     record.position_m[k] = state.position_m

@@ -15,13 +15,19 @@ from quadcosim.scenarios.metrics import rmse_composite_m
 from quadcosim.scenarios.simulate import simulate
 
 
-def fly(scenario_name: str, controller: str, duration_s: float | None = None,
-        config: ControllerConfig | None = None) -> FlightRecord:
+def fly(
+    scenario_name: str,
+    controller: str,
+    duration_s: float | None = None,
+    config: ControllerConfig | None = None,
+) -> FlightRecord:
     scenario = load_scenario(scenario_name)
     if duration_s is not None:
         scenario = scenario.with_duration(duration_s)
     config = config or ControllerConfig()
-    return simulate(scenario, InProcessTransport(make_controller(controller, config), Mixer(config.vehicle)))
+    return simulate(
+        scenario, InProcessTransport(make_controller(controller, config), Mixer(config.vehicle))
+    )
 
 
 @pytest.fixture(scope="module")

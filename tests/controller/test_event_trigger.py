@@ -34,7 +34,7 @@ def test_replays_the_stored_sequence_shifted_then_resolves_when_exhausted() -> N
     for k in range(1, NC):
         assert not t.should_solve(0.0)
         np.testing.assert_array_equal(t.replay(), stored.inputs[k])
-    assert t.should_solve(0.0)                     # sequence of Nc inputs used up
+    assert t.should_solve(0.0)  # sequence of Nc inputs used up
     assert t.solves == 1 and t.steps == NC + 1
 
 
@@ -53,9 +53,9 @@ def test_threshold_follows_the_error_of_the_last_solve() -> None:
     t.should_solve(0.4)
     t.store(plan(), 0.4)
     assert t.threshold_m() == pytest.approx(0.05 + 0.15 * 0.4)
-    assert not t.should_solve(0.10)       # below 0.11 m
+    assert not t.should_solve(0.10)  # below 0.11 m
     t.replay()
-    assert t.should_solve(0.12)           # above it
+    assert t.should_solve(0.12)  # above it
     t.store(plan(), 0.12)
     assert t.threshold_m() == pytest.approx(0.05 + 0.15 * 0.12)
 

@@ -1,4 +1,4 @@
-"""The mixer is the exact inverse of the plant FMU's mixing; saturation keeps thrust, then roll/pitch."""
+"""The mixer inverts the plant FMU's mixing exactly; saturation keeps thrust, then roll/pitch."""
 
 from __future__ import annotations
 
@@ -35,28 +35,30 @@ def test_mixer_then_fmu_mixing_is_identity() -> None:
 def test_mixer_inverse_matches_the_matrix_inverse() -> None:
     rng = np.random.default_rng(1)
     for u in feasible_inputs(rng, 50):
-        np.testing.assert_allclose(Mixer(PARAMS).rotor_thrusts(u), rotor_from_input(PARAMS) @ u, atol=1e-12)
+        np.testing.assert_allclose(
+            Mixer(PARAMS).rotor_thrusts(u), rotor_from_input(PARAMS) @ u, atol=1e-12
+        )
 
 
 def test_yaw_gives_way_first() -> None:
     mixer = Mixer(PARAMS)
     hover = PARAMS.hover_thrust_n
-    requested = np.array([hover, 0.3, 0.0, 1.0])          # yaw torque far beyond what is left
+    requested = np.array([hover, 0.3, 0.0, 1.0])  # yaw torque far beyond what is left
     f = mixer.rotor_thrusts(requested)
     achieved = mixer.thrust_torque(f)
     assert np.all(f >= -1e-12) and np.all(f <= PARAMS.max_rotor_thrust_n + 1e-12)
-    assert achieved[0] == pytest.approx(hover)             # thrust kept
-    assert achieved[1] == pytest.approx(0.3)               # roll kept
-    assert 0.0 < achieved[3] < 1.0                         # yaw reduced to what fits
+    assert achieved[0] == pytest.approx(hover)  # thrust kept
+    assert achieved[1] == pytest.approx(0.3)  # roll kept
+    assert 0.0 < achieved[3] < 1.0  # yaw reduced to what fits
 
 
 def test_roll_and_pitch_are_clipped_before_thrust() -> None:
     mixer = Mixer(PARAMS)
     hover = PARAMS.hover_thrust_n
-    f = mixer.rotor_thrusts(np.array([hover, 5.0, -5.0, 0.0]))   # impossible torques
+    f = mixer.rotor_thrusts(np.array([hover, 5.0, -5.0, 0.0]))  # impossible torques
     achieved = mixer.thrust_torque(f)
     assert achieved[0] == pytest.approx(hover)
-    assert achieved[1] > 0 and achieved[2] < 0                   # same signs, smaller
+    assert achieved[1] > 0 and achieved[2] < 0  # same signs, smaller
     assert np.all(f >= -1e-12) and np.all(f <= PARAMS.max_rotor_thrust_n + 1e-12)
 
 

@@ -21,10 +21,14 @@ def make_mpc(**settings) -> tuple[LinearMpc, ControllerConfig]:
     return LinearMpc(full_model(config), config.mpc), config
 
 
-def random_problem(rng: np.random.Generator, scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def random_problem(
+    rng: np.random.Generator, scale: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A state near hover, a last input near hover, a reference near the origin."""
     x0 = rng.normal(size=N_STATES) * scale
-    u_prev = np.array([1.4 * 9.81, 0.0, 0.0, 0.0]) + rng.normal(size=4) * np.array([1.0, 0.05, 0.05, 0.01])
+    u_prev = np.array([1.4 * 9.81, 0.0, 0.0, 0.0]) + rng.normal(size=4) * np.array(
+        [1.0, 0.05, 0.05, 0.01]
+    )
     reference = np.zeros((21, N_STATES))
     reference[:, 0] = rng.normal() * scale
     reference[:, 2] = rng.normal() * scale
@@ -55,13 +59,13 @@ def test_rotor_limits_are_respected_when_active() -> None:
     mpc, config = make_mpc(**TIGHT)
     x0 = np.zeros(N_STATES)
     reference = np.zeros((21, N_STATES))
-    reference[:, 4] = 5.0           # 5 m climb: saturates the rotors
-    reference[:, 0] = 3.0           # and 3 m sideways
+    reference[:, 4] = 5.0  # 5 m climb: saturates the rotors
+    reference[:, 0] = 3.0  # and 3 m sideways
     plan = mpc.solve(x0, mpc.equilibrium_input, reference)
     rotors = plan.inputs @ rotor_from_input(config.vehicle).T
     f_max = config.vehicle.max_rotor_thrust_n
-    assert rotors.max() == pytest.approx(f_max, abs=1e-5)     # a limit is active ...
-    assert rotors.min() >= -1e-6 and rotors.max() <= f_max + 1e-6   # ... and none is exceeded
+    assert rotors.max() == pytest.approx(f_max, abs=1e-5)  # a limit is active ...
+    assert rotors.min() >= -1e-6 and rotors.max() <= f_max + 1e-6  # ... and none is exceeded
 
 
 def test_unconstrained_solution_matches_the_analytic_optimum() -> None:
