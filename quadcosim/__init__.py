@@ -13,5 +13,5 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 # sys.path (`python -m quadcosim.cli` there), this folder shadows the installed package, so the
 # checkout's root joins the package path and the subpackages resolve to the same sources.
 _CHECKOUT = Path(__file__).resolve().parent.parent
-if (_CHECKOUT / "pyproject.toml").is_file() and (_CHECKOUT / "controller" / "contract.py").is_file():
+if (_CHECKOUT / "pyproject.toml").is_file() and (_CHECKOUT / "controller").is_dir():
     __path__.append(str(_CHECKOUT))
