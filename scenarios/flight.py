@@ -40,49 +40,39 @@ class FlightRecord:
     wall_s: float = 0.0
 
     def __post_init__(self) -> None:
-        n = self.steps
-        for name in ("time_s", "alpha", "mpc_solve_ms", "controller_ms"):
-            setattr(self, name, np.full(n, np.nan))
-        for name in (
-            "position_m",
-            "velocity_m_s",
-            "euler_rad",
-            "body_rates_rad_s",
-            "reference_m",
-            "reference_velocity_m_s",
-            "wind_force_n",
-            "gains",
-        ):
-            setattr(self, name, np.full((n, 3), np.nan))
-        self.thrust_torque = np.full((n, 4), np.nan)
-        self.rotor_thrusts_n = np.full((n, 4), np.nan)
-        self.mpc_triggered = np.zeros(n, dtype=bool)
+        for name, (columns, fill) in ARRAY_LAYOUT.items():
+            shape = (self.steps,) if columns == 1 else (self.steps, columns)
+            setattr(self, name, np.full(shape, fill))
 
     def truncated(self) -> FlightRecord:
         """A copy holding only the completed steps."""
         n = self.completed_steps
         out = FlightRecord(n)
-        for name in self.array_names():
+        for name in ARRAY_LAYOUT:
             setattr(out, name, getattr(self, name)[:n].copy())
         out.completed_steps, out.status, out.wall_s = n, self.status, self.wall_s
         return out
 
     @staticmethod
     def array_names() -> tuple[str, ...]:
-        return (
-            "time_s",
-            "position_m",
-            "velocity_m_s",
-            "euler_rad",
-            "body_rates_rad_s",
-            "reference_m",
-            "reference_velocity_m_s",
-            "wind_force_n",
-            "thrust_torque",
-            "rotor_thrusts_n",
-            "alpha",
-            "mpc_triggered",
-            "mpc_solve_ms",
-            "controller_ms",
-            "gains",
-        )
+        return tuple(ARRAY_LAYOUT)
+
+
+ARRAY_LAYOUT: dict[str, tuple[int, object]] = {
+    "time_s": (1, np.nan),
+    "position_m": (3, np.nan),
+    "velocity_m_s": (3, np.nan),
+    "euler_rad": (3, np.nan),
+    "body_rates_rad_s": (3, np.nan),
+    "reference_m": (3, np.nan),
+    "reference_velocity_m_s": (3, np.nan),
+    "wind_force_n": (3, np.nan),
+    "thrust_torque": (4, np.nan),
+    "rotor_thrusts_n": (4, np.nan),
+    "alpha": (1, np.nan),
+    "mpc_triggered": (1, False),
+    "mpc_solve_ms": (1, np.nan),
+    "controller_ms": (1, np.nan),
+    "gains": (3, np.nan),
+}
+"""Per-step arrays of a FlightRecord: columns per step and initial fill (False: a bool array)."""
