@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.event_trigger import EventTrigger
@@ -50,7 +48,7 @@ class ParallelController:
         alpha = self.pid.position.fusion_weight()
         u = alpha * u_mpc + (1.0 - alpha) * u_pid
         return Command(
-            np.asarray(u),
+            u,
             alpha=alpha,
             mpc_triggered=triggered,
             mpc_solve_ms=solve_ms,
