@@ -16,12 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import CONTROLLER_NAMES
-from quadcosim.link.factory import make_transport
 from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.metrics import compute_metrics
-from quadcosim.scenarios.simulate import simulate
+from quadcosim.scenarios.run import run_flight
 
 RESULTS = Path(__file__).parent / "results" / "controllers.json"
 COLUMNS = (
@@ -38,19 +35,9 @@ COLUMNS = (
 
 
 def fly(scenario_name: str, controller: str) -> dict[str, float]:
-    scenario = load_scenario(scenario_name)
-    record = simulate(scenario, make_transport("inproc", controller, ControllerConfig()))
-    metrics = compute_metrics(
-        record.time_s,
-        record.position_m,
-        record.reference_m,
-        mpc_triggered=record.mpc_triggered,
-        mpc_solve_ms=record.mpc_solve_ms,
-        controller_ms=record.controller_ms,
-        wall_s=record.wall_s,
-        duration_s=scenario.duration_s,
-        pulse_onset_s=scenario.pulse_onset_s,
-    )
+    result = run_flight(load_scenario(scenario_name), controller)
+    metrics = dict(result.metrics)
+    record = result.record
     solves = record.mpc_solve_ms[record.mpc_triggered]
     metrics["mpc_solve_ms_p99"] = float(np.percentile(solves, 99)) if solves.size else float("nan")
     return metrics

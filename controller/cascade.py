@@ -38,7 +38,7 @@ class CascadeController:
         ref = reference_states(
             reference, self.config.vehicle.gravity_m_s2, self.config.control_period_s
         )
-        plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s, predict=False)
+        plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s)
         self.last_input = plan.inputs[0]
         thrust, roll, pitch, yaw = (float(v) for v in plan.inputs[0])
         torques = self.attitude.torques((roll, pitch, yaw), state.euler_rad, state.body_rates_rad_s)

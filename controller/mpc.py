@@ -56,11 +56,10 @@ def riccati_terminal(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray)
 
 @dataclass(frozen=True, slots=True)
 class MpcPlan:
-    """One MPC solution: inputs (Nc, m) absolute U sequence, predicted (Np, n) states x_1..x_Np,
-    solve_ms OSQP's solve time [ms], iterations."""
+    """One MPC solution: inputs (Nc, m) absolute U sequence, solve_ms OSQP's solve time [ms],
+    iterations. `LinearMpc.predict` gives the states the plan leads to."""
 
     inputs: np.ndarray
-    predicted: np.ndarray
     solve_ms: float
     iterations: int
 
@@ -182,12 +181,8 @@ class LinearMpc:
         u_prev: np.ndarray,
         reference: np.ndarray,
         t_s: float = float("nan"),
-        predict: bool = True,
     ) -> MpcPlan:
-        """Solve for the input sequence; MpcSolveError if OSQP does not reach 'solved'.
-
-        predict=False leaves MpcPlan.predicted empty (saves the prediction when it is not used).
-        """
+        """Solve for the input sequence; MpcSolveError if OSQP does not reach 'solved'."""
         self._solver.update(q=self._gradient(x0, u_prev, reference))
         start_ns = time.perf_counter_ns()
         result = self._solver.solve(raise_error=False)
@@ -197,15 +192,13 @@ class LinearMpc:
                 f"OSQP status '{result.info.status}' after {result.info.iter} iterations "
                 f"at t = {t_s:.3f} s, state {np.array2string(x0, precision=3)}"
             )
-        if not predict:
-            inputs = result.x.reshape(self.control_horizon, self.n_inputs).copy()
-            return MpcPlan(inputs, np.empty((0, self.n_states)), solve_ms, result.info.iter)
-        return self.plan_from(result.x, x0, solve_ms, result.info.iter)
+        return MpcPlan(self.inputs_from(result.x), solve_ms, result.info.iter)
 
-    def plan_from(
-        self, z: np.ndarray, x0: np.ndarray, solve_ms: float = 0.0, iterations: int = 0
-    ) -> MpcPlan:
-        """The plan implied by a decision vector z from state x0."""
-        inputs = z.reshape(self.control_horizon, self.n_inputs).copy()
-        predicted = self.free_x @ x0 + self.offset + self.lifted @ z
-        return MpcPlan(inputs, predicted.reshape(self.horizon, self.n_states), solve_ms, iterations)
+    def inputs_from(self, z: np.ndarray) -> np.ndarray:
+        """The (Nc, m) input sequence of a decision vector z (a copy)."""
+        return z.reshape(self.control_horizon, self.n_inputs).copy()
+
+    def predict(self, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        """States x_1..x_Np (Np, n) the model predicts from x0 under an (Nc, m) input sequence."""
+        predicted = self.free_x @ x0 + self.offset + self.lifted @ inputs.ravel()
+        return predicted.reshape(self.horizon, self.n_states)

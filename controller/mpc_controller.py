@@ -20,14 +20,12 @@ class MpcChannel:
     def reset(self) -> None:
         self.last_input = self.mpc.equilibrium_input.copy()
 
-    def plan(
-        self, t_s: float, state: VehicleState, reference: ReferencePreview, predict: bool = True
-    ) -> MpcPlan:
+    def plan(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> MpcPlan:
         """Solve the QP for this step (increments relative to the channel's last input)."""
         ref = reference_states(
             reference, self.config.vehicle.gravity_m_s2, self.config.control_period_s
         )
-        plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s, predict)
+        plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s)
         self.last_input = plan.inputs[0]
         return plan
 
@@ -45,5 +43,5 @@ class MpcController:
         self.channel.reset()
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
-        plan = self.channel.plan(t_s, state, reference, predict=False)
+        plan = self.channel.plan(t_s, state, reference)
         return Command(plan.inputs[0].copy(), mpc_triggered=True, mpc_solve_ms=plan.solve_ms)

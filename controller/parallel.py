@@ -39,7 +39,7 @@ class ParallelController:
         triggered = self.trigger.should_solve(tracking_error)
         solve_ms = 0.0
         if triggered:
-            plan = self.mpc.plan(t_s, state, reference, predict=False)
+            plan = self.mpc.plan(t_s, state, reference)
             u_mpc = self.trigger.store(plan, tracking_error)
             solve_ms = plan.solve_ms
         else:

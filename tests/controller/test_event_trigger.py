@@ -15,7 +15,7 @@ DELTA_M, SIGMA = 0.05, 0.15
 
 def plan() -> MpcPlan:
     inputs = np.arange(NC * 4, dtype=float).reshape(NC, 4)
-    return MpcPlan(inputs, np.zeros((0, 12)), 0.01, 3)
+    return MpcPlan(inputs, 0.01, 3)
 
 
 def trigger() -> EventTrigger:

@@ -51,8 +51,8 @@ def test_osqp_equals_quadprog_on_random_states(scale: float) -> None:
     for _ in range(20):
         x0, u_prev, reference = random_problem(rng, scale)
         plan = mpc.solve(x0, u_prev, reference)
-        expected = mpc.plan_from(solve_with_quadprog(mpc, x0, u_prev, reference), x0)
-        np.testing.assert_allclose(plan.inputs, expected.inputs, atol=1e-4, rtol=0)
+        expected = mpc.inputs_from(solve_with_quadprog(mpc, x0, u_prev, reference))
+        np.testing.assert_allclose(plan.inputs, expected, atol=1e-4, rtol=0)
 
 
 def test_rotor_limits_are_respected_when_active() -> None:
@@ -76,7 +76,7 @@ def test_unconstrained_solution_matches_the_analytic_optimum() -> None:
     z_star = np.linalg.solve(qp.hessian, -qp.gradient)
     assert np.all(qp.constraint @ z_star > qp.lower) and np.all(qp.constraint @ z_star < qp.upper)
     plan = mpc.solve(x0, u_prev, reference)
-    np.testing.assert_allclose(plan.inputs, mpc.plan_from(z_star, x0).inputs, atol=1e-6)
+    np.testing.assert_allclose(plan.inputs, mpc.inputs_from(z_star), atol=1e-6)
 
 
 def test_prediction_matches_stepping_the_model() -> None:
@@ -84,12 +84,13 @@ def test_prediction_matches_stepping_the_model() -> None:
     rng = np.random.default_rng(5)
     x0, u_prev, reference = random_problem(rng, 0.05)
     plan = mpc.solve(x0, u_prev, reference)
+    predicted = mpc.predict(x0, plan.inputs)
     x = x0.copy()
     model = mpc.model
     for k in range(mpc.horizon):
         u = plan.inputs[min(k, mpc.control_horizon - 1)]
         x = model.a @ x + model.b @ (u - model.equilibrium_input)
-        np.testing.assert_allclose(plan.predicted[k], x, atol=1e-9)
+        np.testing.assert_allclose(predicted[k], x, atol=1e-9)
 
 
 def test_zero_error_at_hover_gives_hover_input() -> None:
