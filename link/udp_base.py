@@ -268,6 +268,12 @@ class UdpTransportBase:
             self.stats.internals_missing += 1
         return ActuatorOutput(thrusts, Command(self.mixer.thrust_torque(thrusts)), controller_ms)
 
+    def child_exit_detail(self) -> str:
+        """'; the controller process exited with code N' when the spawned child died, else ''."""
+        if self.child is not None and not self.child.alive():
+            return f"; the controller process exited with code {self.child.returncode()}"
+        return ""
+
     # -- report ------------------------------------------------------------------------------
     @property
     def lost_steps(self) -> int:

@@ -89,9 +89,7 @@ class LockstepTransport(UdpTransportBase):
 
     def _lost(self, step: int, t_s: float, sends: int, waited_s: float) -> LinkLostError:
         peer = format_address(self.link.peer) if self.link.peer else "(unknown)"
-        detail = ""
-        if self.child is not None and not self.child.alive():
-            detail = f"; the controller process exited with code {self.child.returncode()}"
+        detail = self.child_exit_detail()
         message = (f"{self.name}: no HIL_ACTUATOR_CONTROLS for step {step} (t = {t_s:.3f} s) "
                    f"from the controller at {peer} after {sends} sends over {waited_s:.2f} s"
                    f"{detail}")
@@ -184,9 +182,7 @@ class RealtimeTransport(LockstepTransport):
 
     def _abort(self, step: int, t_s: float, now_ns: int) -> LinkLostError:
         silent_s = (now_ns - self.newest_arrival_ns) / NS_PER_S
-        detail = ""
-        if self.child is not None and not self.child.alive():
-            detail = f"; the controller process exited with code {self.child.returncode()}"
+        detail = self.child_exit_detail()
         message = (f"{self.name}: controller link lost at step {step} (t = {t_s:.3f} s): no "
                    f"answer for {silent_s:.2f} s, failsafe since step {self._failsafe_step}"
                    f"{detail}")
