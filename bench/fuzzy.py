@@ -44,8 +44,11 @@ def skfuzzy_compute_ms(system, points: np.ndarray) -> float:
     simulation = ControlSystemSimulation(system)
     total = 0.0
     with warnings.catch_warnings():  # skfuzzy 0.5.0 vs numpy >= 2.4, see controller/fuzzy.py
-        warnings.filterwarnings("ignore", message="Passing more than 2 positional arguments",
-                                category=DeprecationWarning)
+        warnings.filterwarnings(
+            "ignore",
+            message="Passing more than 2 positional arguments",
+            category=DeprecationWarning,
+        )
         for e_n, edot_n in points:
             simulation.input["e"] = float(e_n)
             simulation.input["edot"] = float(edot_n)
@@ -67,15 +70,17 @@ def lookup_us(table: FuzzyTable, points: np.ndarray, calls: int) -> float:
     return (time.perf_counter() - start) / (rounds * len(inputs)) * 1e6
 
 
-def max_error_fraction(table: FuzzyTable, system, e_n: np.ndarray,
-                       edot_n: np.ndarray) -> dict[str, float]:
+def max_error_fraction(
+    table: FuzzyTable, system, e_n: np.ndarray, edot_n: np.ndarray
+) -> dict[str, float]:
     """Largest |table - scikit-fuzzy| per output, as a fraction of the output's span."""
     got, want = table.lookup_many(e_n, edot_n), evaluate_reference(system, e_n, edot_n)
     errors = {}
     for label in OUTPUT_LABELS:
         low, high = table.config.output_range(label)
-        errors[label] = float(np.abs(getattr(got, label) - getattr(want, label)).max()
-                              / (high - low))
+        errors[label] = float(
+            np.abs(getattr(got, label) - getattr(want, label)).max() / (high - low)
+        )
     return errors
 
 
@@ -84,8 +89,10 @@ def near_peak_points(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.n
     near = np.clip(rng.choice(np.arange(-3, 4) / 3.0, n) + rng.uniform(-0.03, 0.03, n), -1, 1)
     anywhere = rng.uniform(-1.0, 1.0, n)
     half = n // 2
-    return (np.concatenate([near[:half], anywhere[half:]]),
-            np.concatenate([anywhere[:half], near[half:]]))
+    return (
+        np.concatenate([near[:half], anywhere[half:]]),
+        np.concatenate([anywhere[:half], near[half:]]),
+    )
 
 
 def run() -> dict:
@@ -109,17 +116,20 @@ def run() -> dict:
         "table_points_per_axis": len(table.nodes),
         "skfuzzy_compute_ms_per_call": compute_ms,
         "skfuzzy_vectorised_ms_per_point": reference_s / REFERENCE_POINTS * 1e3,
-        "table_lookup_us_per_call": lookup_us(table, rng.uniform(-1.1, 1.1, (1000, 2)),
-                                              LOOKUP_CALLS),
+        "table_lookup_us_per_call": lookup_us(
+            table, rng.uniform(-1.1, 1.1, (1000, 2)), LOOKUP_CALLS
+        ),
         "table_lookup_many_us_per_point": many_s / LOOKUP_MANY_POINTS * 1e6,
         "control_system_build_s": system_s,
         "table_build_s": build_s,
         "table_load_from_cache_s": load_s,
         "table_file_bytes": file_bytes,
         "max_error_fraction_of_span_random_500": max_error_fraction(
-            table, system, *np.random.default_rng(SEED).uniform(-1, 1, (2, 500))),
+            table, system, *np.random.default_rng(SEED).uniform(-1, 1, (2, 500))
+        ),
         "max_error_fraction_of_span_near_peaks_500": max_error_fraction(
-            table, system, *near_peak_points(rng, 500)),
+            table, system, *near_peak_points(rng, 500)
+        ),
     }
 
 
@@ -130,12 +140,16 @@ def print_table(result: dict) -> None:
         ("table lookup()", f"{result['table_lookup_us_per_call']:.2f} µs/call"),
         ("table lookup_many()", f"{result['table_lookup_many_us_per_point']:.3f} µs/point"),
         ("control system build", f"{result['control_system_build_s']:.2f} s"),
-        (f"table build ({result['table_points_per_axis']}² nodes)",
-         f"{result['table_build_s']:.2f} s"),
+        (
+            f"table build ({result['table_points_per_axis']}² nodes)",
+            f"{result['table_build_s']:.2f} s",
+        ),
         ("table load from cache", f"{result['table_load_from_cache_s'] * 1e3:.0f} ms"),
     ]
-    for key in ("max_error_fraction_of_span_random_500",
-                "max_error_fraction_of_span_near_peaks_500"):
+    for key in (
+        "max_error_fraction_of_span_random_500",
+        "max_error_fraction_of_span_near_peaks_500",
+    ):
         worst = max(result[key].values())
         rows.append((key.replace("_", " "), f"{worst * 100:.2f} % of span"))
     width = max(len(name) for name, _ in rows)

@@ -41,17 +41,32 @@ def fly(kind: str, controller: str, scenario) -> dict:
     record = simulate(scenario, transport, progress=lambda k, n: marks.append(time.perf_counter()))
     loop_s = marks[-1] - marks[0]
     flown_s = (len(marks) - 1) * scenario.control_period_s
-    out = {"kind": kind, "status": record.status, "steps": record.completed_steps,
-           "rmse_m": rmse_composite_m(record.position_m - record.reference_m),
-           "loop_s": loop_s, "realtime_factor": flown_s / loop_s,
-           "startup_s": marks[0] - start, "position_m": record.position_m,
-           "controller_ms_per_step": float(np.nanmean(record.controller_ms)),
-           "controller_ms_p99": float(np.nanpercentile(record.controller_ms, 99))}
+    out = {
+        "kind": kind,
+        "status": record.status,
+        "steps": record.completed_steps,
+        "rmse_m": rmse_composite_m(record.position_m - record.reference_m),
+        "loop_s": loop_s,
+        "realtime_factor": flown_s / loop_s,
+        "startup_s": marks[0] - start,
+        "position_m": record.position_m,
+        "controller_ms_per_step": float(np.nanmean(record.controller_ms)),
+        "controller_ms_p99": float(np.nanpercentile(record.controller_ms, 99)),
+    }
     if kind != "inproc":
         report = transport.report()
-        out["report"] = {key: report[key] for key in (
-            "state_to_actuator_latency_ms", "tick_jitter_ms", "timesync_rtt_ms",
-            "clock_offset_ms", "deadline_misses", "packets", "internals_missing")}
+        out["report"] = {
+            key: report[key]
+            for key in (
+                "state_to_actuator_latency_ms",
+                "tick_jitter_ms",
+                "timesync_rtt_ms",
+                "clock_offset_ms",
+                "deadline_misses",
+                "packets",
+                "internals_missing",
+            )
+        }
     return out
 
 
@@ -64,14 +79,22 @@ def speed(controller: str, rounds: int) -> dict:
             runs[kind].append(fly(kind, controller, scenario))
     table = {}
     for kind, flights in runs.items():
-        table[kind] = {key: float(np.median([f[key] for f in flights]))
-                       for key in ("realtime_factor", "loop_s", "startup_s", "rmse_m",
-                                   "controller_ms_per_step")}
+        table[kind] = {
+            key: float(np.median([f[key] for f in flights]))
+            for key in (
+                "realtime_factor",
+                "loop_s",
+                "startup_s",
+                "rmse_m",
+                "controller_ms_per_step",
+            )
+        }
         table[kind]["realtime_factors"] = [f["realtime_factor"] for f in flights]
     lockstep = runs["lockstep"][-1]
     table["lockstep"]["latency_ms"] = lockstep["report"]["state_to_actuator_latency_ms"]
-    table["lockstep"]["max_position_difference_m"] = float(np.max(np.abs(
-        lockstep["position_m"] - runs["inproc"][-1]["position_m"])))
+    table["lockstep"]["max_position_difference_m"] = float(
+        np.max(np.abs(lockstep["position_m"] - runs["inproc"][-1]["position_m"]))
+    )
     table["lockstep"]["rmse_difference_m"] = abs(lockstep["rmse_m"] - runs["inproc"][-1]["rmse_m"])
     return table
 
@@ -81,9 +104,16 @@ def latency(controller: str, steps: int) -> list[dict]:
     for rate in RATES_HZ:
         scenario = scenario_at_rate(load_scenario("figure8").with_duration(steps / rate), rate)
         flight = fly("realtime", controller, scenario)
-        rows.append({"rate_hz": rate, "steps": flight["steps"], "status": flight["status"],
-                     "rmse_m": flight["rmse_m"], "controller_ms_p99": flight["controller_ms_p99"],
-                     **flight["report"]})
+        rows.append(
+            {
+                "rate_hz": rate,
+                "steps": flight["steps"],
+                "status": flight["status"],
+                "rmse_m": flight["rmse_m"],
+                "controller_ms_p99": flight["controller_ms_p99"],
+                **flight["report"],
+            }
+        )
     return rows
 
 
@@ -97,31 +127,47 @@ def main() -> None:
     rows = latency(args.controller, args.steps)
 
     print(f"figure8 20 s, {args.controller}, {args.rounds} rounds, medians")
-    print(f"{'transport':10s} {'x real time':>11s} {'loop s':>8s} {'startup s':>9s} "
-          f"{'RMSE m':>8s} {'ctrl ms':>8s}")
+    print(
+        f"{'transport':10s} {'x real time':>11s} {'loop s':>8s} {'startup s':>9s} "
+        f"{'RMSE m':>8s} {'ctrl ms':>8s}"
+    )
     for kind, row in table.items():
-        print(f"{kind:10s} {row['realtime_factor']:11.1f} {row['loop_s']:8.3f} "
-              f"{row['startup_s']:9.3f} {row['rmse_m']:8.5f} {row['controller_ms_per_step']:8.4f}")
+        print(
+            f"{kind:10s} {row['realtime_factor']:11.1f} {row['loop_s']:8.3f} "
+            f"{row['startup_s']:9.3f} {row['rmse_m']:8.5f} {row['controller_ms_per_step']:8.4f}"
+        )
     lock = table["lockstep"]
-    print(f"lockstep vs inproc: |RMSE diff| {lock['rmse_difference_m']:.2e} m, max position "
-          f"diff {lock['max_position_difference_m']:.2e} m; lockstep latency p50 "
-          f"{lock['latency_ms']['p50']:.3f} p99 {lock['latency_ms']['p99']:.3f} ms")
+    print(
+        f"lockstep vs inproc: |RMSE diff| {lock['rmse_difference_m']:.2e} m, max position "
+        f"diff {lock['max_position_difference_m']:.2e} m; lockstep latency p50 "
+        f"{lock['latency_ms']['p50']:.3f} p99 {lock['latency_ms']['p99']:.3f} ms"
+    )
     print(f"\nreal time, {args.controller}, {args.steps} steps per rate")
-    print(f"{'rate Hz':>8s} {'p50 ms':>8s} {'p95 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} "
-          f"{'misses':>7s} {'jitter p99 ms':>13s} {'RTT p50 ms':>10s} {'lost':>5s} "
-          f"{'ctrl p99 ms':>11s}")
+    print(
+        f"{'rate Hz':>8s} {'p50 ms':>8s} {'p95 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} "
+        f"{'misses':>7s} {'jitter p99 ms':>13s} {'RTT p50 ms':>10s} {'lost':>5s} "
+        f"{'ctrl p99 ms':>11s}"
+    )
     for row in rows:
         lat = row["state_to_actuator_latency_ms"]
-        print(f"{row['rate_hz']:8.0f} {lat['p50']:8.3f} {lat['p95']:8.3f} {lat['p99']:8.3f} "
-              f"{lat['max']:8.3f} {row['deadline_misses']:7d} "
-              f"{row['tick_jitter_ms']['p99']:13.3f} {row['timesync_rtt_ms']['p50']:10.3f} "
-              f"{row['packets']['lost']:5d} {row['controller_ms_p99']:11.3f}")
+        print(
+            f"{row['rate_hz']:8.0f} {lat['p50']:8.3f} {lat['p95']:8.3f} {lat['p99']:8.3f} "
+            f"{lat['max']:8.3f} {row['deadline_misses']:7d} "
+            f"{row['tick_jitter_ms']['p99']:13.3f} {row['timesync_rtt_ms']['p50']:10.3f} "
+            f"{row['packets']['lost']:5d} {row['controller_ms_p99']:11.3f}"
+        )
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    meta = {"python": platform.python_version(), "machine": platform.machine(),
-            "cpus": os.cpu_count(), "load_average": os.getloadavg(), "rounds": args.rounds,
-            "controller": args.controller}
-    RESULTS.write_text(json.dumps({"meta": meta, "speed": table, "realtime": rows}, indent=1)
-                       + "\n")
+    meta = {
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+        "load_average": os.getloadavg(),
+        "rounds": args.rounds,
+        "controller": args.controller,
+    }
+    RESULTS.write_text(
+        json.dumps({"meta": meta, "speed": table, "realtime": rows}, indent=1) + "\n"
+    )
     print(f"\nwrote {RESULTS}")
 
 

@@ -147,31 +147,39 @@ class FuzzyConfig:
     def __post_init__(self) -> None:
         for label in OUTPUT_LABELS:  # lists are accepted; stored as tuples (hashable, frozen)
             object.__setattr__(self, f"{label}_range", tuple(getattr(self, f"{label}_range")))
-            object.__setattr__(self, f"{label}_rules",
-                               tuple(tuple(row) for row in getattr(self, f"{label}_rules")))
+            object.__setattr__(
+                self, f"{label}_rules", tuple(tuple(row) for row in getattr(self, f"{label}_rules"))
+            )
         for name in ("error_scale_m", "error_rate_scale_m_s"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"FuzzyConfig.{name} must be a finite number > 0, got {value!r}")
         for label in OUTPUT_LABELS:
             bounds = getattr(self, f"{label}_range")
-            if not (len(bounds) == 2 and all(math.isfinite(b) for b in bounds)
-                    and bounds[0] < bounds[1]):
-                raise ValueError(f"FuzzyConfig.{label}_range must be finite (low, high) with "
-                                 f"low < high, got {bounds!r}")
+            if not (
+                len(bounds) == 2 and all(math.isfinite(b) for b in bounds) and bounds[0] < bounds[1]
+            ):
+                raise ValueError(
+                    f"FuzzyConfig.{label}_range must be finite (low, high) with "
+                    f"low < high, got {bounds!r}"
+                )
             _check_rule_table(label, self.rules(label))
         n = self.universe_points
         if not isinstance(n, int) or n < 13 or (n - 1) % 6:
-            raise ValueError(f"FuzzyConfig.universe_points must be an int >= 13 with (n - 1) "
-                             f"divisible by 6, got {n!r}")
+            raise ValueError(
+                f"FuzzyConfig.universe_points must be an int >= 13 with (n - 1) "
+                f"divisible by 6, got {n!r}"
+            )
         m = self.table_cells_per_interval
         if not isinstance(m, int) or m < 2 or m % 2:
-            raise ValueError(f"FuzzyConfig.table_cells_per_interval must be an even int >= 2, "
-                             f"got {m!r}")
+            raise ValueError(
+                f"FuzzyConfig.table_cells_per_interval must be an even int >= 2, got {m!r}"
+            )
         grading = self.table_grading
         if not (isinstance(grading, int | float) and math.isfinite(grading) and grading > 0):
-            raise ValueError(f"FuzzyConfig.table_grading must be a finite number > 0, "
-                             f"got {grading!r}")
+            raise ValueError(
+                f"FuzzyConfig.table_grading must be a finite number > 0, got {grading!r}"
+            )
 
     def output_range(self, label: str) -> tuple[float, float]:
         """(low, high) universe of output `label` (one of OUTPUT_LABELS)."""
@@ -207,8 +215,9 @@ def _check_rule_table(label: str, table: RuleTable) -> None:
     for i, row in enumerate(table):
         for j, name in enumerate(row):
             if name not in SET_NAMES:
-                raise ValueError(f"FuzzyConfig.{label}_rules[{i}][{j}] = {name!r} is not one "
-                                 f"of {SET_NAMES}")
+                raise ValueError(
+                    f"FuzzyConfig.{label}_rules[{i}][{j}] = {name!r} is not one of {SET_NAMES}"
+                )
     unused = [name for name in SET_NAMES if not any(name in row for row in table)]
     if unused:
         raise ValueError(f"FuzzyConfig.{label}_rules uses no rule for set(s) {unused}")
@@ -240,8 +249,9 @@ def build_control_system(config: FuzzyConfig) -> ControlSystem:
     outputs = []
     for label in OUTPUT_LABELS:
         low, high = config.output_range(label)
-        outputs.append(control.Consequent(np.linspace(low, high, n), label,
-                                          defuzzify_method="centroid"))
+        outputs.append(
+            control.Consequent(np.linspace(low, high, n), label, defuzzify_method="centroid")
+        )
     for variable in inputs:
         _triangular_sets(variable, -lim, lim)
     for variable, label in zip(outputs, OUTPUT_LABELS, strict=True):
@@ -251,8 +261,9 @@ def build_control_system(config: FuzzyConfig) -> ControlSystem:
     for i, e_set in enumerate(SET_NAMES):
         for j, edot_set in enumerate(SET_NAMES):
             then = [out[config.rules(out.label)[i][j]] for out in outputs]
-            rules.append(control.Rule(e[e_set] & edot[edot_set], then,
-                                      label=f"e={e_set} & edot={edot_set}"))
+            rules.append(
+                control.Rule(e[e_set] & edot[edot_set], then, label=f"e={e_set} & edot={edot_set}")
+            )
     return control.ControlSystem(rules)
 
 
@@ -261,8 +272,11 @@ def rule_count(system: ControlSystem) -> int:
     return sum(1 for _ in system.rules)
 
 
-def evaluate_reference(config_or_system: FuzzyConfig | ControlSystem,
-                       e_n: float | np.ndarray, edot_n: float | np.ndarray) -> FuzzyGains:
+def evaluate_reference(
+    config_or_system: FuzzyConfig | ControlSystem,
+    e_n: float | np.ndarray,
+    edot_n: float | np.ndarray,
+) -> FuzzyGains:
     """Exact (slow, ~1 ms per point) scikit-fuzzy evaluation at normalised inputs.
 
     e_n, edot_n: scalars or broadcastable arrays, clipped to [-1, 1]; NaN raises ValueError.
@@ -282,8 +296,11 @@ def evaluate_reference(config_or_system: FuzzyConfig | ControlSystem,
     simulation.input["edot"] = np.clip(edot_arr, -lim, lim).ravel()
     with warnings.catch_warnings():
         # skfuzzy 0.5.0 calls np.maximum(a, b, out) positionally, deprecated in numpy 2.4.
-        warnings.filterwarnings("ignore", message="Passing more than 2 positional arguments",
-                                category=DeprecationWarning)
+        warnings.filterwarnings(
+            "ignore",
+            message="Passing more than 2 positional arguments",
+            category=DeprecationWarning,
+        )
         simulation.compute()
     values = [np.asarray(simulation.output[label]).reshape(e_arr.shape) for label in OUTPUT_LABELS]
     if e_arr.ndim == 0:

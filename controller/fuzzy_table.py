@@ -52,9 +52,14 @@ _N_OUT = len(OUTPUT_LABELS)
 
 def cache_key(config: FuzzyConfig) -> str:
     """Canonical JSON of everything the table depends on."""
-    return json.dumps({"format_version": TABLE_FORMAT_VERSION,
-                       "scikit_fuzzy": version("scikit-fuzzy"),
-                       "config": dataclasses.asdict(config)}, sort_keys=True)
+    return json.dumps(
+        {
+            "format_version": TABLE_FORMAT_VERSION,
+            "scikit_fuzzy": version("scikit-fuzzy"),
+            "config": dataclasses.asdict(config),
+        },
+        sort_keys=True,
+    )
 
 
 def cache_path(config: FuzzyConfig, cache_dir: Path | str | None = None) -> Path:
@@ -119,8 +124,10 @@ class FuzzyTable:
         n = len(nodes)
         values = np.asarray(values, dtype=float)
         if values.shape != (_N_OUT, n, n) or not np.isfinite(values).all():
-            raise ValueError(f"FuzzyTable values must be finite with shape {(_N_OUT, n, n)}, "
-                             f"got shape {values.shape}")
+            raise ValueError(
+                f"FuzzyTable values must be finite with shape {(_N_OUT, n, n)}, "
+                f"got shape {values.shape}"
+            )
         self.config = config
         self.values = values
         self.nodes = nodes
@@ -131,8 +138,10 @@ class FuzzyTable:
         first, second = _triangle_coefficients(values, self._anti)
         first = first.transpose(1, 2, 0, 3).reshape(cells * cells, 3 * _N_OUT).tolist()
         second = second.transpose(1, 2, 0, 3).reshape(cells * cells, 3 * _N_OUT).tolist()
-        self._cells = [(bool(a), tuple(f), tuple(s)) for a, f, s
-                       in zip(self._anti.ravel().tolist(), first, second, strict=True)]
+        self._cells = [
+            (bool(a), tuple(f), tuple(s))
+            for a, f, s in zip(self._anti.ravel().tolist(), first, second, strict=True)
+        ]
         self._n_cells = cells
         self._node_list = nodes.tolist()
         self._inv_width = (1.0 / np.diff(nodes)).tolist()
@@ -178,8 +187,9 @@ class FuzzyTable:
             raise
 
     @classmethod
-    def load_or_build(cls, config: FuzzyConfig | None = None,
-                      cache_dir: Path | str | None = None) -> FuzzyTable:
+    def load_or_build(
+        cls, config: FuzzyConfig | None = None, cache_dir: Path | str | None = None
+    ) -> FuzzyTable:
         """The table for `config` (default FuzzyConfig()): from the cache, else built and cached."""
         config = FuzzyConfig() if config is None else config
         path = cache_path(config, cache_dir)
@@ -214,8 +224,12 @@ class FuzzyTable:
         anti, first, second = self._cells[i * self._n_cells + j]
         use_first = (fx + fy <= 1.0) if anti else (fx >= fy)
         a0, b0, c0, a1, b1, c1, a2, b2, c2, a3, b3, c3 = first if use_first else second
-        return FuzzyGains(a0 + b0 * fx + c0 * fy, a1 + b1 * fx + c1 * fy,
-                          a2 + b2 * fx + c2 * fy, a3 + b3 * fx + c3 * fy)
+        return FuzzyGains(
+            a0 + b0 * fx + c0 * fy,
+            a1 + b1 * fx + c1 * fy,
+            a2 + b2 * fx + c2 * fy,
+            a3 + b3 * fx + c3 * fy,
+        )
 
     def lookup_many(self, e_n: np.ndarray, edot_n: np.ndarray) -> FuzzyGains:
         """Vectorised lookup: broadcastable arrays in, arrays of the broadcast shape out."""
@@ -233,8 +247,14 @@ class FuzzyTable:
         v = self.values
         v00, v10, v01, v11 = v[:, i, j], v[:, i + 1, j], v[:, i, j + 1], v[:, i + 1, j + 1]
         anti = self._anti[i, j]
-        main = np.where(fx >= fy, v00 + (v10 - v00) * fx + (v11 - v10) * fy,
-                        v00 + (v11 - v01) * fx + (v01 - v00) * fy)
-        skew = np.where(fx + fy <= 1.0, v00 + (v10 - v00) * fx + (v01 - v00) * fy,
-                        v10 + v01 - v11 + (v11 - v01) * fx + (v11 - v10) * fy)
+        main = np.where(
+            fx >= fy,
+            v00 + (v10 - v00) * fx + (v11 - v10) * fy,
+            v00 + (v11 - v01) * fx + (v01 - v00) * fy,
+        )
+        skew = np.where(
+            fx + fy <= 1.0,
+            v00 + (v10 - v00) * fx + (v01 - v00) * fy,
+            v10 + v01 - v11 + (v11 - v01) * fx + (v11 - v10) * fy,
+        )
         return FuzzyGains(*np.where(anti, skew, main))

@@ -48,8 +48,19 @@ _UNUSED_CONTROLS = (0.0,) * (HIL_CONTROL_CHANNELS - ROTOR_COUNT)
 
 INTERNALS_NAME = "QCS_CTRL"
 INTERNALS_ARRAY_ID = 1
-INTERNALS_LAYOUT = ("alpha", "mpc_triggered", "mpc_solve_ms", "controller_ms",
-                    "kp", "ki", "kd", "u1_n", "u2_nm", "u3_nm", "u4_nm")
+INTERNALS_LAYOUT = (
+    "alpha",
+    "mpc_triggered",
+    "mpc_solve_ms",
+    "controller_ms",
+    "kp",
+    "ki",
+    "kd",
+    "u1_n",
+    "u2_nm",
+    "u3_nm",
+    "u4_nm",
+)
 """DEBUG_FLOAT_ARRAY.data[i] carries INTERNALS_LAYOUT[i] (NaN = not applicable); the rest is 0."""
 _INTERNALS_NAME_BYTES = INTERNALS_NAME.encode()
 _DEBUG_PADDING = (0.0,) * (DEBUG_ARRAY_LEN - len(INTERNALS_LAYOUT))
@@ -69,10 +80,12 @@ class Identity:
     autopilot: int
 
 
-CONTROLLER = Identity(1, mav.MAV_COMP_ID_AUTOPILOT1, mav.MAV_TYPE_QUADROTOR,
-                      mav.MAV_AUTOPILOT_GENERIC)
-SIMULATOR = Identity(255, mav.MAV_COMP_ID_MISSIONPLANNER, mav.MAV_TYPE_GCS,
-                     mav.MAV_AUTOPILOT_INVALID)
+CONTROLLER = Identity(
+    1, mav.MAV_COMP_ID_AUTOPILOT1, mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_GENERIC
+)
+SIMULATOR = Identity(
+    255, mav.MAV_COMP_ID_MISSIONPLANNER, mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID
+)
 
 
 def seconds_to_us(time_s: float) -> int:
@@ -110,10 +123,25 @@ def odometry_message(time_us: int, state: VehicleState) -> mav.MAVLink_odometry_
     wire = (y, x, -z, forward, -left, -up, p, -q, -r)
     _check_f32_scalars("ODOMETRY", wire)
     return mav.MAVLink_odometry_message(
-        _uint("time_us", time_us, 2**64 - 1), mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD,
-        y, x, -z, _quaternion_ned_frd(phi, theta, psi), forward, -left, -up, p, -q, -r,
-        _UNKNOWN_COVARIANCE, _UNKNOWN_COVARIANCE, 0, ODOMETRY_ESTIMATOR,
-        ODOMETRY_QUALITY_PERCENT)
+        _uint("time_us", time_us, 2**64 - 1),
+        mav.MAV_FRAME_LOCAL_NED,
+        mav.MAV_FRAME_BODY_FRD,
+        y,
+        x,
+        -z,
+        _quaternion_ned_frd(phi, theta, psi),
+        forward,
+        -left,
+        -up,
+        p,
+        -q,
+        -r,
+        _UNKNOWN_COVARIANCE,
+        _UNKNOWN_COVARIANCE,
+        0,
+        ODOMETRY_ESTIMATOR,
+        ODOMETRY_QUALITY_PERCENT,
+    )
 
 
 def _quaternion_ned_frd(phi: float, theta: float, psi: float) -> list[float]:
@@ -134,33 +162,52 @@ def odometry_from_message(msg: mav.MAVLink_odometry_message) -> Odometry:
     """Odometry from ODOMETRY; velocity may be in BODY_FRD (our default) or LOCAL_NED."""
     if msg.frame_id != mav.MAV_FRAME_LOCAL_NED:
         raise LinkDecodeError(f"ODOMETRY.frame_id must be MAV_FRAME_LOCAL_NED, got {msg.frame_id}")
-    values = (msg.x, msg.y, msg.z, *msg.q, msg.vx, msg.vy, msg.vz,
-              msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+    values = (
+        msg.x,
+        msg.y,
+        msg.z,
+        *msg.q,
+        msg.vx,
+        msg.vy,
+        msg.vz,
+        msg.rollspeed,
+        msg.pitchspeed,
+        msg.yawspeed,
+    )
     if not all(math.isfinite(v) for v in values):
         raise LinkDecodeError(f"ODOMETRY has non-finite fields: {list(values)}")
     north, east, down, w, x, y, z, u, v, d, p, q, r = values
     norm = math.sqrt(w * w + x * x + y * y + z * z)
     if norm < _MIN_QUATERNION_NORM:
-        raise LinkDecodeError(f"ODOMETRY.q: quaternion must be finite and non-zero, got "
-                              f"{list(msg.q)}")
+        raise LinkDecodeError(
+            f"ODOMETRY.q: quaternion must be finite and non-zero, got {list(msg.q)}"
+        )
     w, x, y, z = w / norm, x / norm, y / norm, z / norm
     if msg.child_frame_id == mav.MAV_FRAME_BODY_FRD:  # R(q) v: body FRD -> local NED
         xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
         wx, wy, wz = w * x, w * y, w * z
-        u, v, d = ((1.0 - 2.0 * (yy + zz)) * u + 2.0 * (xy - wz) * v + 2.0 * (xz + wy) * d,
-                   2.0 * (xy + wz) * u + (1.0 - 2.0 * (xx + zz)) * v + 2.0 * (yz - wx) * d,
-                   2.0 * (xz - wy) * u + 2.0 * (yz + wx) * v + (1.0 - 2.0 * (xx + yy)) * d)
+        u, v, d = (
+            (1.0 - 2.0 * (yy + zz)) * u + 2.0 * (xy - wz) * v + 2.0 * (xz + wy) * d,
+            2.0 * (xy + wz) * u + (1.0 - 2.0 * (xx + zz)) * v + 2.0 * (yz - wx) * d,
+            2.0 * (xz - wy) * u + 2.0 * (yz + wx) * v + (1.0 - 2.0 * (xx + yy)) * d,
+        )
     elif msg.child_frame_id != mav.MAV_FRAME_LOCAL_NED:
-        raise LinkDecodeError("ODOMETRY.child_frame_id must be MAV_FRAME_BODY_FRD or "
-                              f"MAV_FRAME_LOCAL_NED, got {msg.child_frame_id}")
+        raise LinkDecodeError(
+            "ODOMETRY.child_frame_id must be MAV_FRAME_BODY_FRD or "
+            f"MAV_FRAME_LOCAL_NED, got {msg.child_frame_id}"
+        )
     # q_enu_flu = Q_NED_ENU * q_ned_frd * Q_FLU_FRD, up to sign (Euler angles do not see it)
     qw, qx, qy, qz = w + z, x + y, x - y, w - z
     half_norm2 = 0.5 * (qw * qw + qx * qx + qy * qy + qz * qz)  # = 1 up to rounding
     phi = math.atan2(qw * qx + qy * qz, half_norm2 - (qx * qx + qy * qy))
     theta = math.asin(min(max((qw * qy - qz * qx) / half_norm2, -1.0), 1.0))
     psi = math.atan2(qw * qz + qx * qy, half_norm2 - (qy * qy + qz * qz))
-    state = VehicleState(np.array([east, north, -down]), np.array([v, u, -d]),
-                         np.array([phi, theta, psi]), np.array([p, -q, -r]))
+    state = VehicleState(
+        np.array([east, north, -down]),
+        np.array([v, u, -d]),
+        np.array([phi, theta, psi]),
+        np.array([p, -q, -r]),
+    )
     return Odometry(int(msg.time_usec), state)
 
 
@@ -180,8 +227,9 @@ class Setpoint:
     yaw_rate_rad_s: float
 
 
-def setpoint_message(setpoint: Setpoint, target: Identity
-                     ) -> mav.MAVLink_set_position_target_local_ned_message:
+def setpoint_message(
+    setpoint: Setpoint, target: Identity
+) -> mav.MAVLink_set_position_target_local_ned_message:
     """SET_POSITION_TARGET_LOCAL_NED for one row; time_boot_ms = the time the row is for."""
     time_ms = round(seconds_to_us(setpoint.time_s) / (US_PER_S / MS_PER_S))
     x, y, z = setpoint.position_m.tolist()
@@ -192,13 +240,20 @@ def setpoint_message(setpoint: Setpoint, target: Identity
     wire = (y, x, -z, vy, vx, -vz, ay, ax, -az, yaw, yaw_rate)  # ENU -> NED
     _check_f32_scalars("SET_POSITION_TARGET_LOCAL_NED", wire)
     return mav.MAVLink_set_position_target_local_ned_message(
-        _uint("time_boot_ms", time_ms, UINT32_MAX), target.system_id, target.component_id,
-        mav.MAV_FRAME_LOCAL_NED, SETPOINT_TYPE_MASK, *wire)
+        _uint("time_boot_ms", time_ms, UINT32_MAX),
+        target.system_id,
+        target.component_id,
+        mav.MAV_FRAME_LOCAL_NED,
+        SETPOINT_TYPE_MASK,
+        *wire,
+    )
 
 
 _IGNORE_BITS = (
-    (mav.POSITION_TARGET_TYPEMASK_X_IGNORE, "x"), (mav.POSITION_TARGET_TYPEMASK_Y_IGNORE, "y"),
-    (mav.POSITION_TARGET_TYPEMASK_Z_IGNORE, "z"), (mav.POSITION_TARGET_TYPEMASK_VX_IGNORE, "vx"),
+    (mav.POSITION_TARGET_TYPEMASK_X_IGNORE, "x"),
+    (mav.POSITION_TARGET_TYPEMASK_Y_IGNORE, "y"),
+    (mav.POSITION_TARGET_TYPEMASK_Z_IGNORE, "z"),
+    (mav.POSITION_TARGET_TYPEMASK_VX_IGNORE, "vx"),
     (mav.POSITION_TARGET_TYPEMASK_VY_IGNORE, "vy"),
     (mav.POSITION_TARGET_TYPEMASK_VZ_IGNORE, "vz"),
     (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE, "afx"),
@@ -212,32 +267,60 @@ _IGNORE_BITS = (
 def setpoint_from_message(msg: mav.MAVLink_set_position_target_local_ned_message) -> Setpoint:
     """Setpoint (world ENU) from SET_POSITION_TARGET_LOCAL_NED; ignored fields become NaN."""
     if msg.coordinate_frame != mav.MAV_FRAME_LOCAL_NED:
-        raise LinkDecodeError("SET_POSITION_TARGET_LOCAL_NED.coordinate_frame must be "
-                              f"MAV_FRAME_LOCAL_NED, got {msg.coordinate_frame}")
+        raise LinkDecodeError(
+            "SET_POSITION_TARGET_LOCAL_NED.coordinate_frame must be "
+            f"MAV_FRAME_LOCAL_NED, got {msg.coordinate_frame}"
+        )
     mask = msg.type_mask
     if mask & mav.POSITION_TARGET_TYPEMASK_FORCE_SET:
-        raise LinkDecodeError("SET_POSITION_TARGET_LOCAL_NED: force setpoints (type_mask bit 10) "
-                              f"are not supported, type_mask = {mask}")
-    fields = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.afx, msg.afy, msg.afz, msg.yaw,
-              msg.yaw_rate)
+        raise LinkDecodeError(
+            "SET_POSITION_TARGET_LOCAL_NED: force setpoints (type_mask bit 10) "
+            f"are not supported, type_mask = {mask}"
+        )
+    fields = (
+        msg.x,
+        msg.y,
+        msg.z,
+        msg.vx,
+        msg.vy,
+        msg.vz,
+        msg.afx,
+        msg.afy,
+        msg.afz,
+        msg.yaw,
+        msg.yaw_rate,
+    )
     if mask:
-        fields = tuple(math.nan if mask & bit else v
-                       for (bit, _), v in zip(_IGNORE_BITS, fields, strict=True))
+        fields = tuple(
+            math.nan if mask & bit else v for (bit, _), v in zip(_IGNORE_BITS, fields, strict=True)
+        )
     for (bit, name), value in zip(_IGNORE_BITS, fields, strict=True):
         if not (mask & bit or math.isfinite(value)):
             raise LinkDecodeError(f"SET_POSITION_TARGET_LOCAL_NED.{name} is {value}")
     n, e, d, vn, ve, vd, an, ae, ad, yaw, yaw_rate = fields
-    return Setpoint(time_s=msg.time_boot_ms / MS_PER_S, position_m=np.array([e, n, -d]),
-                    velocity_m_s=np.array([ve, vn, -vd]),
-                    acceleration_m_s2=np.array([ae, an, -ad]),
-                    yaw_rad=frames.yaw_ned_to_enu(yaw), yaw_rate_rad_s=-yaw_rate)
+    return Setpoint(
+        time_s=msg.time_boot_ms / MS_PER_S,
+        position_m=np.array([e, n, -d]),
+        velocity_m_s=np.array([ve, vn, -vd]),
+        acceleration_m_s2=np.array([ae, an, -ad]),
+        yaw_rad=frames.yaw_ned_to_enu(yaw),
+        yaw_rate_rad_s=-yaw_rate,
+    )
 
 
 def setpoints_from_preview(preview: ReferencePreview) -> list[Setpoint]:
     """The rows of a reference preview, one Setpoint each (row 0 first)."""
-    return [Setpoint(float(preview.time_s[i]), preview.position_m[i], preview.velocity_m_s[i],
-                     preview.acceleration_m_s2[i], float(preview.yaw_rad[i]),
-                     float(preview.yaw_rate_rad_s[i])) for i in range(len(preview))]
+    return [
+        Setpoint(
+            float(preview.time_s[i]),
+            preview.position_m[i],
+            preview.velocity_m_s[i],
+            preview.acceleration_m_s2[i],
+            float(preview.yaw_rad[i]),
+            float(preview.yaw_rate_rad_s[i]),
+        )
+        for i in range(len(preview))
+    ]
 
 
 def preview_from_setpoints(rows: Sequence[Setpoint]) -> ReferencePreview:
@@ -291,7 +374,8 @@ def actuator_message(controls: ActuatorControls) -> mav.MAVLink_hil_actuator_con
     mode = HIL_MODE | (ARMED_MODE if controls.armed else 0)
     flags = mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if controls.lockstep else 0
     return mav.MAVLink_hil_actuator_controls_message(
-        _uint("time_us", controls.time_us, 2**64 - 1), channels, mode, flags)
+        _uint("time_us", controls.time_us, 2**64 - 1), channels, mode, flags
+    )
 
 
 def actuator_from_message(msg: mav.MAVLink_hil_actuator_controls_message) -> ActuatorControls:
@@ -299,11 +383,14 @@ def actuator_from_message(msg: mav.MAVLink_hil_actuator_controls_message) -> Act
     fractions = [float(f) for f in msg.controls[:ROTOR_COUNT]]
     if not all(0.0 <= f <= 1.0 for f in fractions):  # NaN fails the comparison too
         raise LinkDecodeError(
-            f"HIL_ACTUATOR_CONTROLS.controls[0..3] must lie in [0, 1], got {fractions}")
+            f"HIL_ACTUATOR_CONTROLS.controls[0..3] must lie in [0, 1], got {fractions}"
+        )
     return ActuatorControls(
-        time_us=int(msg.time_usec), rotor_fractions=np.array(fractions),
+        time_us=int(msg.time_usec),
+        rotor_fractions=np.array(fractions),
         lockstep=bool(msg.flags & mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP),
-        armed=bool(msg.mode & mav.MAV_MODE_FLAG_SAFETY_ARMED))
+        armed=bool(msg.mode & mav.MAV_MODE_FLAG_SAFETY_ARMED),
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -330,27 +417,44 @@ class _InternalsMessage(mav.MAVLink_debug_float_array_message):
 def internals_message(internals: ControllerInternals) -> mav.MAVLink_debug_float_array_message:
     """DEBUG_FLOAT_ARRAY named INTERNALS_NAME, array_id INTERNALS_ARRAY_ID, INTERNALS_LAYOUT."""
     c = internals.command
-    values = [float(c.alpha), 1.0 if c.mpc_triggered else 0.0, float(c.mpc_solve_ms),
-              float(internals.controller_ms), *(float(g) for g in c.gains),
-              *np.asarray(c.thrust_torque, dtype=float).tolist()]
+    values = [
+        float(c.alpha),
+        1.0 if c.mpc_triggered else 0.0,
+        float(c.mpc_solve_ms),
+        float(internals.controller_ms),
+        *(float(g) for g in c.gains),
+        *np.asarray(c.thrust_torque, dtype=float).tolist(),
+    ]
     if len(values) != len(INTERNALS_LAYOUT):
         raise ValueError(f"internals need {len(INTERNALS_LAYOUT)} values, got {values}")
     _check_f32_scalars("DEBUG_FLOAT_ARRAY", [v for v in values if v == v])  # NaN allowed
     values.extend(_DEBUG_PADDING)
-    return _InternalsMessage(_uint("time_us", internals.time_us, 2**64 - 1),
-                             _INTERNALS_NAME_BYTES, INTERNALS_ARRAY_ID, values)
+    return _InternalsMessage(
+        _uint("time_us", internals.time_us, 2**64 - 1),
+        _INTERNALS_NAME_BYTES,
+        INTERNALS_ARRAY_ID,
+        values,
+    )
 
 
 def internals_from_message(msg: mav.MAVLink_debug_float_array_message) -> ControllerInternals:
     """ControllerInternals from a DEBUG_FLOAT_ARRAY that has our name and array_id."""
     name = msg.name.decode("ascii", "replace") if isinstance(msg.name, bytes) else str(msg.name)
     if name != INTERNALS_NAME or msg.array_id != INTERNALS_ARRAY_ID:
-        raise LinkDecodeError(f"DEBUG_FLOAT_ARRAY must be name {INTERNALS_NAME!r} array_id "
-                              f"{INTERNALS_ARRAY_ID}, got {name!r} {msg.array_id}")
-    (alpha, triggered, solve_ms, controller_ms, kp, ki, kd,
-     u1, u2, u3, u4) = (float(x) for x in msg.data[:len(INTERNALS_LAYOUT)])
-    command = Command(thrust_torque=np.array([u1, u2, u3, u4]), alpha=alpha,
-                      mpc_triggered=triggered > 0.5, mpc_solve_ms=solve_ms, gains=(kp, ki, kd))
+        raise LinkDecodeError(
+            f"DEBUG_FLOAT_ARRAY must be name {INTERNALS_NAME!r} array_id "
+            f"{INTERNALS_ARRAY_ID}, got {name!r} {msg.array_id}"
+        )
+    (alpha, triggered, solve_ms, controller_ms, kp, ki, kd, u1, u2, u3, u4) = (
+        float(x) for x in msg.data[: len(INTERNALS_LAYOUT)]
+    )
+    command = Command(
+        thrust_torque=np.array([u1, u2, u3, u4]),
+        alpha=alpha,
+        mpc_triggered=triggered > 0.5,
+        mpc_solve_ms=solve_ms,
+        gains=(kp, ki, kd),
+    )
     return ControllerInternals(int(msg.time_usec), command, controller_ms)
 
 

@@ -44,23 +44,36 @@ def _cmd_controller(args: argparse.Namespace) -> int:
     from quadcosim.link.controller_process import ControllerProcessOptions, run_controller_process
 
     _log_to_stderr()
-    config = (config_from_json(args.config_json) if args.config_json
-              else ControllerConfig(control_period_s=args.control_period_s))
+    config = (
+        config_from_json(args.config_json)
+        if args.config_json
+        else ControllerConfig(control_period_s=args.control_period_s)
+    )
     options = ControllerProcessOptions(
-        controller=args.controller, listen=args.listen, connect=args.connect,
-        signing_key=args.signing_key, lockstep=args.lockstep,
-        state_timeout_s=args.state_timeout_s, spin_s=args.spin_us / US_PER_S, config=config,
-        tlog_path=args.tlog, exit_with_parent=args.exit_with_parent)
+        controller=args.controller,
+        listen=args.listen,
+        connect=args.connect,
+        signing_key=args.signing_key,
+        lockstep=args.lockstep,
+        state_timeout_s=args.state_timeout_s,
+        spin_s=args.spin_us / US_PER_S,
+        config=config,
+        tlog_path=args.tlog,
+        exit_with_parent=args.exit_with_parent,
+    )
     return run_controller_process(options)
 
 
 def _timing(args: argparse.Namespace):
     from quadcosim.link.timing import LinkTiming
 
-    return LinkTiming(connect_timeout_s=args.connect_timeout_s,
-                      answer_timeout_s=args.answer_timeout_s, max_resends=args.max_resends,
-                      link_timeout_s=args.link_timeout_s,
-                      failsafe_abort_s=args.failsafe_abort_s)
+    return LinkTiming(
+        connect_timeout_s=args.connect_timeout_s,
+        answer_timeout_s=args.answer_timeout_s,
+        max_resends=args.max_resends,
+        link_timeout_s=args.link_timeout_s,
+        failsafe_abort_s=args.failsafe_abort_s,
+    )
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
@@ -77,10 +90,13 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     _log_to_stderr()
     scenario = prepare_scenario(args.scenario, duration_s=args.duration, seed=args.seed)
     out = Path(args.out)
-    options = TransportOptions(signing_key=args.signing_key, tlog_path=out / TLOG_FILE,
-                               report_path=out / "link.json",
-                               controller_endpoint=format_address(args.controller_endpoint),
-                               timing=_timing(args))
+    options = TransportOptions(
+        signing_key=args.signing_key,
+        tlog_path=out / TLOG_FILE,
+        report_path=out / "link.json",
+        controller_endpoint=format_address(args.controller_endpoint),
+        timing=_timing(args),
+    )
     result = run_flight(scenario, args.controller, transport=args.transport, options=options)
     print(format_run(result, write_run(result, out)))
     if not result.completed:
@@ -93,12 +109,24 @@ def _cmd_latency(args: argparse.Namespace) -> int:
     from quadcosim.link.relay import Impairment
 
     _log_to_stderr()
-    impairment = Impairment(delay_ms=args.delay_ms, jitter_ms=args.jitter_ms, loss=args.loss,
-                            duplicate=args.duplicate, reorder=args.reorder)
-    request = LatencyRequest(scenario=args.scenario, controller=args.controller,
-                             out_dir=Path(args.out), rate_hz=args.rate_hz,
-                             duration_s=args.duration, impairment=impairment, seed=args.seed,
-                             sweep_delay_ms=args.sweep_delay_ms, signing_key=args.signing_key)
+    impairment = Impairment(
+        delay_ms=args.delay_ms,
+        jitter_ms=args.jitter_ms,
+        loss=args.loss,
+        duplicate=args.duplicate,
+        reorder=args.reorder,
+    )
+    request = LatencyRequest(
+        scenario=args.scenario,
+        controller=args.controller,
+        out_dir=Path(args.out),
+        rate_hz=args.rate_hz,
+        duration_s=args.duration,
+        impairment=impairment,
+        seed=args.seed,
+        sweep_delay_ms=args.sweep_delay_ms,
+        signing_key=args.signing_key,
+    )
     report = run_latency(request)
     print(format_latency(report))
     return 0
@@ -108,19 +136,36 @@ def _add_timing_flags(parser: argparse.ArgumentParser) -> None:
     from quadcosim.link.timing import LinkTiming
 
     t = LinkTiming()
-    parser.add_argument("--connect-timeout-s", type=float, default=t.connect_timeout_s,
-                        help="wait this long for the controller's HEARTBEAT (default: %(default)s)")
-    parser.add_argument("--answer-timeout-s", type=float, default=t.answer_timeout_s,
-                        help="lockstep: resend after this long without an answer "
-                             "(default: %(default)s)")
-    parser.add_argument("--max-resends", type=int, default=t.max_resends,
-                        help="lockstep: resends before the flight ends (default: %(default)s)")
-    parser.add_argument("--link-timeout-s", type=float, default=t.link_timeout_s,
-                        help="realtime: failsafe after this long without an answer "
-                             "(default: %(default)s)")
-    parser.add_argument("--failsafe-abort-s", type=float, default=t.failsafe_abort_s,
-                        help="realtime: end the flight after this long in failsafe "
-                             "(default: %(default)s)")
+    parser.add_argument(
+        "--connect-timeout-s",
+        type=float,
+        default=t.connect_timeout_s,
+        help="wait this long for the controller's HEARTBEAT (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--answer-timeout-s",
+        type=float,
+        default=t.answer_timeout_s,
+        help="lockstep: resend after this long without an answer (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--max-resends",
+        type=int,
+        default=t.max_resends,
+        help="lockstep: resends before the flight ends (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--link-timeout-s",
+        type=float,
+        default=t.link_timeout_s,
+        help="realtime: failsafe after this long without an answer (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--failsafe-abort-s",
+        type=float,
+        default=t.failsafe_abort_s,
+        help="realtime: end the flight after this long in failsafe (default: %(default)s)",
+    )
 
 
 def add_commands(commands: argparse._SubParsersAction) -> None:
@@ -129,20 +174,39 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     ctl = commands.add_parser("controller", help="run one controller as a MAVLink/UDP process")
     ctl.add_argument("--controller", required=True, help=f"one of {names}")
     where = ctl.add_mutually_exclusive_group(required=True)
-    where.add_argument("--listen", type=_address, metavar="HOST:PORT",
-                       help="wait for a simulator here (port 0: any free port, printed)")
-    where.add_argument("--connect", type=_address, metavar="HOST:PORT",
-                       help="send to a simulator listening here")
-    ctl.add_argument("--signing-key", type=Path, metavar="FILE",
-                     help="MAVLink 2 signing key file (32 bytes)")
-    ctl.add_argument("--lockstep", action="store_true",
-                     help="set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS")
-    ctl.add_argument("--state-timeout-s", type=float, default=0.5,
-                     help="failsafe after this long without ODOMETRY (default: %(default)s)")
-    ctl.add_argument("--spin-us", type=float, default=2000.0,
-                     help="busy-poll this long before blocking (default: %(default)s)")
-    ctl.add_argument("--control-period-s", type=float, default=0.01,
-                     help="period the MPC is discretised at (default: %(default)s)")
+    where.add_argument(
+        "--listen",
+        type=_address,
+        metavar="HOST:PORT",
+        help="wait for a simulator here (port 0: any free port, printed)",
+    )
+    where.add_argument(
+        "--connect", type=_address, metavar="HOST:PORT", help="send to a simulator listening here"
+    )
+    ctl.add_argument(
+        "--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
+    )
+    ctl.add_argument(
+        "--lockstep", action="store_true", help="set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS"
+    )
+    ctl.add_argument(
+        "--state-timeout-s",
+        type=float,
+        default=0.5,
+        help="failsafe after this long without ODOMETRY (default: %(default)s)",
+    )
+    ctl.add_argument(
+        "--spin-us",
+        type=float,
+        default=2000.0,
+        help="busy-poll this long before blocking (default: %(default)s)",
+    )
+    ctl.add_argument(
+        "--control-period-s",
+        type=float,
+        default=0.01,
+        help="period the MPC is discretised at (default: %(default)s)",
+    )
     ctl.add_argument("--tlog", type=Path, metavar="FILE", help="record this side's packets")
     ctl.add_argument("--config-json", help=argparse.SUPPRESS)
     ctl.add_argument("--exit-with-parent", action="store_true", help=argparse.SUPPRESS)
@@ -153,8 +217,11 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     sim.add_argument("--controller-endpoint", required=True, type=_address, metavar="HOST:PORT")
     sim.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
     sim.add_argument("--transport", choices=("lockstep", "realtime"), default="lockstep")
-    sim.add_argument("--controller", default="external",
-                     help="label of the controller in result.json (default: %(default)s)")
+    sim.add_argument(
+        "--controller",
+        default="external",
+        help="label of the controller in result.json (default: %(default)s)",
+    )
     sim.add_argument("--duration", type=float, metavar="SECONDS")
     sim.add_argument("--seed", type=int, metavar="N")
     sim.add_argument("--signing-key", type=Path, metavar="FILE")
@@ -172,9 +239,17 @@ def add_commands(commands: argparse._SubParsersAction) -> None:
     lat.add_argument("--loss", type=float, default=0.0, help="drop probability per datagram")
     lat.add_argument("--duplicate", type=float, default=0.0)
     lat.add_argument("--reorder", type=float, default=0.0)
-    lat.add_argument("--seed", type=int, default=0,
-                     help="seed of the impairments and of the scenario's disturbances")
-    lat.add_argument("--sweep-delay-ms", type=_delays, metavar="D1,D2,...",
-                     help="also fly once per delay and plot tracking RMSE against it")
+    lat.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the impairments and of the scenario's disturbances",
+    )
+    lat.add_argument(
+        "--sweep-delay-ms",
+        type=_delays,
+        metavar="D1,D2,...",
+        help="also fly once per delay and plot tracking RMSE against it",
+    )
     lat.add_argument("--signing-key", type=Path, metavar="FILE")
     lat.set_defaults(handler=_cmd_latency)

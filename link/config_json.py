@@ -44,8 +44,9 @@ def _apply(default: Any, data: Any, path: str) -> Any:
                 raise ValueError(f"{path}.{key} must be a list of {len(current)}, got {value!r}")
             changes[key] = tuple(value)
         else:
-            if isinstance(current, bool) != isinstance(value, bool) or \
-                    not isinstance(value, int | float):
+            if isinstance(current, bool) != isinstance(value, bool) or not isinstance(
+                value, int | float
+            ):
                 raise ValueError(f"{path}.{key} must be like {current!r}, got {value!r}")
             changes[key] = type(current)(value) if isinstance(current, float) else value
     return dataclasses.replace(default, **changes)

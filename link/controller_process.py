@@ -69,8 +69,10 @@ class ControllerProcessOptions:
 
     def __post_init__(self) -> None:
         if (self.listen is None) == (self.connect is None):
-            raise ValueError("the controller needs exactly one of listen=HOST:PORT or "
-                             f"connect=HOST:PORT, got listen={self.listen} connect={self.connect}")
+            raise ValueError(
+                "the controller needs exactly one of listen=HOST:PORT or "
+                f"connect=HOST:PORT, got listen={self.listen} connect={self.connect}"
+            )
         if not self.spin_s >= 0.0:
             raise ValueError(f"spin_s must be >= 0, got {self.spin_s!r}")
 
@@ -82,17 +84,25 @@ class ControllerProcess:
         self.options = options
         controller = make_controller(options.controller, options.config)
         controller.reset()
-        self.session = ControllerSession(controller, Mixer(options.config.vehicle),
-                                         options.controller, lockstep=options.lockstep,
-                                         state_timeout_s=options.state_timeout_s)
+        self.session = ControllerSession(
+            controller,
+            Mixer(options.config.vehicle),
+            options.controller,
+            lockstep=options.lockstep,
+            state_timeout_s=options.state_timeout_s,
+        )
         self._tlog = TlogWriter(options.tlog_path) if options.tlog_path else None
-        signing = (SigningConfig.from_key_file(options.signing_key)
-                   if options.signing_key else None)
-        self.endpoint = MavlinkEndpoint(codec.CONTROLLER, codec.SIMULATOR.system_id,
-                                        signing=signing, accept_types=CONTROLLER_ACCEPTS,
-                                        recorder=self._tlog)
-        self.socket = UdpSocket(options.listen or (DEFAULT_HOST, 0), remote=options.connect,
-                                learn_peer=False)
+        signing = SigningConfig.from_key_file(options.signing_key) if options.signing_key else None
+        self.endpoint = MavlinkEndpoint(
+            codec.CONTROLLER,
+            codec.SIMULATOR.system_id,
+            signing=signing,
+            accept_types=CONTROLLER_ACCEPTS,
+            recorder=self._tlog,
+        )
+        self.socket = UdpSocket(
+            options.listen or (DEFAULT_HOST, 0), remote=options.connect, learn_peer=False
+        )
         self.handler_errors = 0
         self._stop = threading.Event()
         self._next_heartbeat_s = 0.0
@@ -175,10 +185,13 @@ class ControllerProcess:
 
     def summary(self) -> dict:
         """Counters of every layer, for the log line printed at exit."""
-        return {"session": self.session.counters.as_dict(),
-                "setpoints": self.session.setpoints.counters.as_dict(),
-                "link": self.endpoint.counters.as_dict(),
-                "udp": vars(self.socket.counters).copy(), "handler_errors": self.handler_errors}
+        return {
+            "session": self.session.counters.as_dict(),
+            "setpoints": self.session.setpoints.counters.as_dict(),
+            "link": self.endpoint.counters.as_dict(),
+            "udp": vars(self.socket.counters).copy(),
+            "handler_errors": self.handler_errors,
+        }
 
     def _dispatch(self, item) -> list:
         if isinstance(item, codec.Odometry):

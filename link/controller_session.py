@@ -59,9 +59,15 @@ class SessionCounters:
 class ControllerSession:
     """Turns decoded link items into the controller's answers (message objects to send)."""
 
-    def __init__(self, controller: Controller, mixer: Mixer, kind: str, *,
-                 lockstep: bool = False,
-                 state_timeout_s: float = DEFAULT_STATE_TIMEOUT_S) -> None:
+    def __init__(
+        self,
+        controller: Controller,
+        mixer: Mixer,
+        kind: str,
+        *,
+        lockstep: bool = False,
+        state_timeout_s: float = DEFAULT_STATE_TIMEOUT_S,
+    ) -> None:
         if not state_timeout_s > 0.0:
             raise ValueError(f"state_timeout_s must be > 0, got {state_timeout_s!r}")
         self.controller = controller
@@ -89,14 +95,12 @@ class ControllerSession:
         return self._answered_us >= 0 and not self.in_failsafe
 
     def heartbeat(self) -> mav.MAVLink_heartbeat_message:
-        return housekeeping.heartbeat_message(codec.CONTROLLER, self.status, self.armed,
-                                              self.kind)
+        return housekeeping.heartbeat_message(codec.CONTROLLER, self.status, self.armed, self.kind)
 
     def on_setpoint(self, row: codec.Setpoint) -> None:
         self.setpoints.insert(row)
 
-    def on_timesync(self, sync: housekeeping.Timesync, now_ns: int
-                    ) -> list[mav.MAVLink_message]:
+    def on_timesync(self, sync: housekeeping.Timesync, now_ns: int) -> list[mav.MAVLink_message]:
         """Answer a TIMESYNC request at once; responses are ignored (this side never asks)."""
         if not sync.is_request or sync.ts1_ns <= 0:
             return []
@@ -134,8 +138,12 @@ class ControllerSession:
             return False
         self.in_failsafe = True
         self.counters.failsafes += 1
-        LOG.warning("failsafe: no ODOMETRY for %.2f s after t = %.3f s; disarmed, status "
-                    "CRITICAL until the state comes back", silent_s, self._answered_us / US_PER_S)
+        LOG.warning(
+            "failsafe: no ODOMETRY for %.2f s after t = %.3f s; disarmed, status "
+            "CRITICAL until the state comes back",
+            silent_s,
+            self._answered_us / US_PER_S,
+        )
         return True
 
     def _leave_failsafe(self, time_us: int) -> None:
@@ -146,9 +154,13 @@ class ControllerSession:
         reset = gap_s > self.state_timeout_s
         if reset:
             self.controller.reset()
-        LOG.warning("failsafe ended: ODOMETRY again at t = %.3f s (%.3f s of simulation time "
-                    "after the last answer)%s", time_us / US_PER_S, gap_s,
-                    "; controller reset" if reset else "")
+        LOG.warning(
+            "failsafe ended: ODOMETRY again at t = %.3f s (%.3f s of simulation time "
+            "after the last answer)%s",
+            time_us / US_PER_S,
+            gap_s,
+            "; controller reset" if reset else "",
+        )
 
     def _compute(self, odo: codec.Odometry, preview) -> list[mav.MAVLink_message]:
         t_s = odo.time_us / US_PER_S
@@ -157,12 +169,15 @@ class ControllerSession:
             command = self.controller.update(t_s, odo.state, preview)
             thrusts = self.mixer.rotor_thrusts(command.thrust_torque)
             elapsed_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
-            fractions = np.clip(codec.rotor_fractions(thrusts, self.mixer.max_rotor_thrust_n),
-                                0.0, 1.0)
-            actuator = codec.actuator_message(codec.ActuatorControls(
-                odo.time_us, fractions, self.lockstep, armed=True))
-            internals = codec.internals_message(codec.ControllerInternals(
-                odo.time_us, command, elapsed_ms))
+            fractions = np.clip(
+                codec.rotor_fractions(thrusts, self.mixer.max_rotor_thrust_n), 0.0, 1.0
+            )
+            actuator = codec.actuator_message(
+                codec.ActuatorControls(odo.time_us, fractions, self.lockstep, armed=True)
+            )
+            internals = codec.internals_message(
+                codec.ControllerInternals(odo.time_us, command, elapsed_ms)
+            )
         except (ValueError, ArithmeticError, RuntimeError) as error:
             self.counters.controller_errors += 1
             LOG.error("controller %s failed at t = %.3f s: %s", self.kind, t_s, error)

@@ -27,8 +27,14 @@ _SIGNATURE_LINK_ID_OFFSET = -13
 _CRC_BYTES = 2
 _V2_MIN_PACKET_BYTES = mav.HEADER_LEN_V2 + _CRC_BYTES
 
-LinkItem = (codec.Odometry | codec.Setpoint | codec.ActuatorControls | codec.ControllerInternals
-            | housekeeping.Heartbeat | housekeeping.Timesync)
+LinkItem = (
+    codec.Odometry
+    | codec.Setpoint
+    | codec.ActuatorControls
+    | codec.ControllerInternals
+    | housekeeping.Heartbeat
+    | housekeeping.Timesync
+)
 
 _DECODERS: dict[str, Callable[[mav.MAVLink_message], LinkItem]] = {
     "ODOMETRY": codec.odometry_from_message,
@@ -144,10 +150,15 @@ class MavlinkEndpoint:
     recorder: gets every packet sent and every packet accepted.
     """
 
-    def __init__(self, identity: Identity, peer_system_id: int | None = None, *,
-                 signing: SigningConfig | None = None,
-                 accept_types: Iterable[str] = CONTRACT_MESSAGE_TYPES,
-                 recorder: PacketRecorder | None = None) -> None:
+    def __init__(
+        self,
+        identity: Identity,
+        peer_system_id: int | None = None,
+        *,
+        signing: SigningConfig | None = None,
+        accept_types: Iterable[str] = CONTRACT_MESSAGE_TYPES,
+        recorder: PacketRecorder | None = None,
+    ) -> None:
         self.identity = identity
         self.peer_system_id = peer_system_id
         self.accept_types = frozenset(accept_types)
@@ -162,8 +173,11 @@ class MavlinkEndpoint:
             state.link_id = signing.link_id
             state.sign_outgoing = True
             state.allow_unsigned_callback = None
-            state.timestamp = (signing_timestamp_now() if signing.initial_timestamp is None
-                               else signing.initial_timestamp)
+            state.timestamp = (
+                signing_timestamp_now()
+                if signing.initial_timestamp is None
+                else signing.initial_timestamp
+            )
 
     def encode(self, msg: mav.MAVLink_message) -> bytes:
         """The MAVLink 2 packet for msg from this identity (signed if signing is on)."""
@@ -196,7 +210,7 @@ class MavlinkEndpoint:
                 self.counters.truncated += 1
                 counted_truncation = True
             # resynchronise one byte after the marker that opened the unfinished packet
-            data = bytes(self._mav.buf[self._mav.buf_index + 1:])
+            data = bytes(self._mav.buf[self._mav.buf_index + 1 :])
             self._reset_parser()
         return accepted
 
@@ -261,8 +275,11 @@ class MavlinkEndpoint:
         reason = str(msg.reason)
         data = bytes(msg.data)
         if reason.startswith("Invalid signature"):
-            signed = (len(data) > 2 and data[0] == mav.PROTOCOL_MARKER_V2
-                      and data[2] & mav.MAVLINK_IFLAG_SIGNED)
+            signed = (
+                len(data) > 2
+                and data[0] == mav.PROTOCOL_MARKER_V2
+                and data[2] & mav.MAVLINK_IFLAG_SIGNED
+            )
             if signed:
                 self.counters.bad_signature += 1
             else:

@@ -14,8 +14,12 @@ TRANSPORT_NAMES = ("inproc", "lockstep", "realtime")
 __all__ = ["TRANSPORT_NAMES", "TransportOptions", "make_transport"]
 
 
-def make_transport(kind: str, controller_name: str, config: ControllerConfig | None = None,
-                   options: TransportOptions | None = None) -> Transport:
+def make_transport(
+    kind: str,
+    controller_name: str,
+    config: ControllerConfig | None = None,
+    options: TransportOptions | None = None,
+) -> Transport:
     """A transport of `kind` reaching a fresh controller `controller_name`.
 
     lockstep / realtime spawn `quadcosim controller` on loopback at start() unless
@@ -28,8 +32,9 @@ def make_transport(kind: str, controller_name: str, config: ControllerConfig | N
         raise ValueError(f"unknown transport {kind!r}; choose one of {', '.join(TRANSPORT_NAMES)}")
     external = kind != "inproc" and options.controller_endpoint is not None
     if not external and controller_name not in CONTROLLER_NAMES:
-        raise ValueError(f"unknown controller {controller_name!r}; choose one of "
-                         f"{', '.join(CONTROLLER_NAMES)}")
+        raise ValueError(
+            f"unknown controller {controller_name!r}; choose one of {', '.join(CONTROLLER_NAMES)}"
+        )
     if kind == "inproc":
         return InProcessTransport(make_controller(controller_name, config), Mixer(config.vehicle))
     from quadcosim.link.udp_transport import LockstepTransport, RealtimeTransport

@@ -27,22 +27,32 @@ class Heartbeat:
     controller_kind: str | None
 
 
-def heartbeat_message(identity: Identity, status: int = mav.MAV_STATE_ACTIVE,
-                      armed: bool = False, controller_kind: str | None = None
-                      ) -> mav.MAVLink_heartbeat_message:
+def heartbeat_message(
+    identity: Identity,
+    status: int = mav.MAV_STATE_ACTIVE,
+    armed: bool = False,
+    controller_kind: str | None = None,
+) -> mav.MAVLink_heartbeat_message:
     """HEARTBEAT for `identity`; a controller names its kind (CONTROLLER_KINDS) in custom_mode."""
     if controller_kind is None:
         custom_mode = 0
     elif controller_kind in CONTROLLER_KINDS:
         custom_mode = 1 + CONTROLLER_KINDS.index(controller_kind)
     else:
-        raise ValueError(f"controller_kind must be one of {CONTROLLER_KINDS}, got "
-                         f"{controller_kind!r}")
+        raise ValueError(
+            f"controller_kind must be one of {CONTROLLER_KINDS}, got {controller_kind!r}"
+        )
     base_mode = HIL_MODE | (ARMED_MODE if armed else 0)
     if custom_mode:
         base_mode |= mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-    return mav.MAVLink_heartbeat_message(identity.mav_type, identity.autopilot, base_mode,
-                                         custom_mode, status, HEARTBEAT_MAVLINK_VERSION)
+    return mav.MAVLink_heartbeat_message(
+        identity.mav_type,
+        identity.autopilot,
+        base_mode,
+        custom_mode,
+        status,
+        HEARTBEAT_MAVLINK_VERSION,
+    )
 
 
 def heartbeat_from_message(msg: mav.MAVLink_heartbeat_message) -> Heartbeat:
@@ -50,11 +60,19 @@ def heartbeat_from_message(msg: mav.MAVLink_heartbeat_message) -> Heartbeat:
     kind = None
     if msg.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and msg.custom_mode:
         if msg.custom_mode > len(CONTROLLER_KINDS):
-            raise LinkDecodeError(f"HEARTBEAT.custom_mode {msg.custom_mode} names no controller "
-                                  f"(1..{len(CONTROLLER_KINDS)} = {CONTROLLER_KINDS})")
+            raise LinkDecodeError(
+                f"HEARTBEAT.custom_mode {msg.custom_mode} names no controller "
+                f"(1..{len(CONTROLLER_KINDS)} = {CONTROLLER_KINDS})"
+            )
         kind = CONTROLLER_KINDS[msg.custom_mode - 1]
-    return Heartbeat(msg.get_srcSystem(), msg.get_srcComponent(), msg.type, msg.system_status,
-                     bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED), kind)
+    return Heartbeat(
+        msg.get_srcSystem(),
+        msg.get_srcComponent(),
+        msg.type,
+        msg.system_status,
+        bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED),
+        kind,
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -69,23 +69,42 @@ def scenario_at_rate(scenario: Scenario, rate_hz: float | None) -> Scenario:
         raise ValueError(f"--rate-hz must be > 0, got {rate_hz!r}")
     period_ms = MS_PER_S / rate_hz
     if abs(period_ms - round(period_ms)) > PERIOD_TOLERANCE * period_ms or round(period_ms) < 1:
-        raise ValueError(f"--rate-hz {rate_hz:g} gives a period of {period_ms:g} ms; the "
-                         "setpoint stream (time_boot_ms) needs a whole number of milliseconds")
+        raise ValueError(
+            f"--rate-hz {rate_hz:g} gives a period of {period_ms:g} ms; the "
+            "setpoint stream (time_boot_ms) needs a whole number of milliseconds"
+        )
     return replace(scenario, control_period_s=round(period_ms) / MS_PER_S)
 
 
 def is_impaired(impairment: Impairment) -> bool:
-    return any((impairment.delay_ms, impairment.jitter_ms, impairment.loss,
-                impairment.duplicate, impairment.reorder))
+    return any(
+        (
+            impairment.delay_ms,
+            impairment.jitter_ms,
+            impairment.loss,
+            impairment.duplicate,
+            impairment.reorder,
+        )
+    )
 
 
-def fly_realtime(scenario: Scenario, controller: str, impairment: Impairment, *, seed: int = 0,
-                 signing_key: Path | None = None, timing: LinkTiming | None = None,
-                 progress=None) -> LatencyFlight:
+def fly_realtime(
+    scenario: Scenario,
+    controller: str,
+    impairment: Impairment,
+    *,
+    seed: int = 0,
+    signing_key: Path | None = None,
+    timing: LinkTiming | None = None,
+    progress=None,
+) -> LatencyFlight:
     """Fly scenario in real time with a spawned controller (through the relay if impaired)."""
-    options = TransportOptions(signing_key=signing_key,
-                               impairment=impairment if is_impaired(impairment) else None,
-                               impairment_seed=seed, timing=timing or LinkTiming())
+    options = TransportOptions(
+        signing_key=signing_key,
+        impairment=impairment if is_impaired(impairment) else None,
+        impairment_seed=seed,
+        timing=timing or LinkTiming(),
+    )
     transport = RealtimeTransport(controller, controller_config(scenario), options)
     try:
         record = simulate(scenario, transport, progress=progress)
@@ -98,8 +117,10 @@ def fly_realtime(scenario: Scenario, controller: str, impairment: Impairment, *,
 
 def run_latency(request: LatencyRequest) -> dict:
     """Fly, write latency.json and the PNGs into request.out_dir; returns the document."""
-    scenario = scenario_at_rate(prepare_scenario(request.scenario, duration_s=request.duration_s,
-                                                 seed=request.seed), request.rate_hz)
+    scenario = scenario_at_rate(
+        prepare_scenario(request.scenario, duration_s=request.duration_s, seed=request.seed),
+        request.rate_hz,
+    )
     delays = list(request.sweep_delay_ms or ())
     base_in_sweep = request.impairment.delay_ms in delays
     bar = ProgressBar(len(delays) + (0 if base_in_sweep else 1))
@@ -108,9 +129,14 @@ def run_latency(request: LatencyRequest) -> dict:
         for delay in ([] if base_in_sweep else [request.impairment.delay_ms]) + delays:
             impairment = replace(request.impairment, delay_ms=delay)
             flights[delay] = fly_realtime(
-                scenario, request.controller, impairment, seed=request.seed,
-                signing_key=request.signing_key, timing=request.timing,
-                progress=bar.flight(f"{scenario.name}/{request.controller} delay {delay:g} ms"))
+                scenario,
+                request.controller,
+                impairment,
+                seed=request.seed,
+                signing_key=request.signing_key,
+                timing=request.timing,
+                progress=bar.flight(f"{scenario.name}/{request.controller} delay {delay:g} ms"),
+            )
     finally:
         bar.close()
     base = flights[request.impairment.delay_ms]
@@ -124,18 +150,27 @@ def run_latency(request: LatencyRequest) -> dict:
     if delays:
         rows = [_sweep_row(delay, flights[delay]) for delay in delays]
         document["sweep"] = rows
-        plot_rmse_against_delay([r["delay_ms"] for r in rows], [r["rmse_m"] for r in rows],
-                                [r["latency_p99_ms"] for r in rows], out / SWEEP_FILE,
-                                f"{title}: tracking against injected delay")
+        plot_rmse_against_delay(
+            [r["delay_ms"] for r in rows],
+            [r["rmse_m"] for r in rows],
+            [r["latency_p99_ms"] for r in rows],
+            out / SWEEP_FILE,
+            f"{title}: tracking against injected delay",
+        )
     write_json(json_ready(document), out / LATENCY_FILE)
     return document
 
 
 def _document(request: LatencyRequest, scenario: Scenario, flight: LatencyFlight) -> dict:
-    document = {"scenario": scenario.name, "controller": request.controller,
-                "transport": "realtime", "rate_hz": 1.0 / scenario.control_period_s,
-                "status": flight.status, "impairment": asdict(flight.impairment),
-                "seed": request.seed}
+    document = {
+        "scenario": scenario.name,
+        "controller": request.controller,
+        "transport": "realtime",
+        "rate_hz": 1.0 / scenario.control_period_s,
+        "status": flight.status,
+        "impairment": asdict(flight.impairment),
+        "seed": request.seed,
+    }
     document.update(flight.report)
     document["metrics"] = flight.metrics
     return document
@@ -143,28 +178,45 @@ def _document(request: LatencyRequest, scenario: Scenario, flight: LatencyFlight
 
 def _sweep_row(delay_ms: float, flight: LatencyFlight) -> dict:
     latency = flight.report["state_to_actuator_latency_ms"]
-    return {"delay_ms": delay_ms, "status": flight.status, "rmse_m": flight.metrics["rmse_m"],
-            "rmse_settled_m": flight.metrics["rmse_settled_m"],
-            "latency_p50_ms": latency["p50"], "latency_p99_ms": latency["p99"],
-            "deadline_misses": flight.report["deadline_misses"],
-            "lost": flight.report["packets"]["lost"]}
+    return {
+        "delay_ms": delay_ms,
+        "status": flight.status,
+        "rmse_m": flight.metrics["rmse_m"],
+        "rmse_settled_m": flight.metrics["rmse_settled_m"],
+        "latency_p50_ms": latency["p50"],
+        "latency_p99_ms": latency["p99"],
+        "deadline_misses": flight.report["deadline_misses"],
+        "lost": flight.report["packets"]["lost"],
+    }
 
 
 def format_latency(document: dict) -> str:
     """The summary table printed by the command."""
-    lines = [f"{document['scenario']} / {document['controller']} real time at "
-             f"{document['rate_hz']:g} Hz: {document['status']} ({document['steps']} steps)"]
-    for key in ("state_to_actuator_latency_ms", "tick_jitter_ms", "timesync_rtt_ms",
-                "clock_offset_ms"):
+    lines = [
+        f"{document['scenario']} / {document['controller']} real time at "
+        f"{document['rate_hz']:g} Hz: {document['status']} ({document['steps']} steps)"
+    ]
+    for key in (
+        "state_to_actuator_latency_ms",
+        "tick_jitter_ms",
+        "timesync_rtt_ms",
+        "clock_offset_ms",
+    ):
         s = document[key]
-        lines.append(f"  {key:<30} p50 {_ms(s['p50'])}  p95 {_ms(s['p95'])}  "
-                     f"p99 {_ms(s['p99'])}  max {_ms(s['max'])}")
+        lines.append(
+            f"  {key:<30} p50 {_ms(s['p50'])}  p95 {_ms(s['p95'])}  "
+            f"p99 {_ms(s['p99'])}  max {_ms(s['max'])}"
+        )
     packets = document["packets"]
-    lines.append(f"  deadline misses {document['deadline_misses']}, packets sent "
-                 f"{packets['sent']}, lost {packets['lost']}, rejected {packets['rejected']}")
+    lines.append(
+        f"  deadline misses {document['deadline_misses']}, packets sent "
+        f"{packets['sent']}, lost {packets['lost']}, rejected {packets['rejected']}"
+    )
     for row in document.get("sweep", []):
-        lines.append(f"  delay {row['delay_ms']:6.1f} ms: rmse {row['rmse_m']:.4f} m, p99 "
-                     f"{_ms(row['latency_p99_ms'])}, misses {row['deadline_misses']}")
+        lines.append(
+            f"  delay {row['delay_ms']:6.1f} ms: rmse {row['rmse_m']:.4f} m, p99 "
+            f"{_ms(row['latency_p99_ms'])}, misses {row['deadline_misses']}"
+        )
     return "\n".join(lines)
 
 

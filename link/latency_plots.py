@@ -41,8 +41,13 @@ def plot_latency_histogram(latency_ms: Sequence[float], path: Path, title: str) 
     return path
 
 
-def plot_rmse_against_delay(delay_ms: Sequence[float], rmse_m: Sequence[float],
-                            p99_ms: Sequence[float], path: Path, title: str) -> Path:
+def plot_rmse_against_delay(
+    delay_ms: Sequence[float],
+    rmse_m: Sequence[float],
+    p99_ms: Sequence[float],
+    path: Path,
+    title: str,
+) -> Path:
     """Tracking RMSE [m] against injected one-way delay [ms], with the measured p99 latency."""
     figure = _figure()
     axes = figure.add_subplot()

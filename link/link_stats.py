@@ -87,8 +87,9 @@ class LinkStats:
     failsafe_steps: int = 0
     events: list[LinkEvent] = field(default_factory=list)
 
-    def event(self, kind: str, step: int, t_s: float, message: str,
-              level: int = logging.WARNING) -> None:
+    def event(
+        self, kind: str, step: int, t_s: float, message: str, level: int = logging.WARNING
+    ) -> None:
         """Record and log one event."""
         self.events.append(LinkEvent(kind, step, t_s, message, time.monotonic_ns()))
         LOG.log(level, "link %s at step %d (t = %.3f s): %s", kind, step, t_s, message)

@@ -51,11 +51,13 @@ def _layout(msg_id: int) -> Layout | None:
 
 def fast_decode(msgbuf: bytearray) -> mav.MAVLink_message | None:
     """The message in msgbuf, as pymavlink's decode builds it, or None (see module doc)."""
-    if len(msgbuf) < _HEADER_BYTES + _CRC_BYTES or msgbuf[0] != mav.PROTOCOL_MARKER_V2 \
-            or msgbuf[2] != 0:
+    if (
+        len(msgbuf) < _HEADER_BYTES + _CRC_BYTES
+        or msgbuf[0] != mav.PROTOCOL_MARKER_V2
+        or msgbuf[2] != 0
+    ):
         return None
-    _, mlen, incompat, compat, seq, system, component, id_low, id_high = \
-        _HEADER.unpack_from(msgbuf)
+    _, mlen, incompat, compat, seq, system, component, id_low, id_high = _HEADER.unpack_from(msgbuf)
     if mlen != len(msgbuf) - _HEADER_BYTES - _CRC_BYTES:
         return None
     msg_id = id_low | (id_high << 16)
@@ -75,8 +77,10 @@ def fast_decode(msgbuf: bytearray) -> mav.MAVLink_message | None:
     if fields is None:
         args = [values[order] for order in msgtype.orders]
     else:
-        args = [values[tip] if scalar else list(values[tip:tip + length])
-                for tip, length, scalar in fields]
+        args = [
+            values[tip] if scalar else list(values[tip : tip + length])
+            for tip, length, scalar in fields
+        ]
     args = [a.rstrip(b"\x00") if isinstance(a, bytes) else a for a in args]
     try:
         msg = msgtype(*args)

@@ -54,8 +54,9 @@ class Impairment:
         for name in ("loss", "duplicate", "reorder"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
-                raise ValueError(f"Impairment.{name} must be a probability in [0, 1], "
-                                 f"got {value!r}")
+                raise ValueError(
+                    f"Impairment.{name} must be a probability in [0, 1], got {value!r}"
+                )
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,9 +113,16 @@ class _Pending:
 class UdpRelay:
     """Relays between clients of `listen` and `target`, impairing each direction."""
 
-    def __init__(self, target: Address, listen: Address = (DEFAULT_HOST, 0), *,
-                 upstream: Impairment | None = None, downstream: Impairment | None = None,
-                 seed: int = 0, max_in_flight: int = DEFAULT_MAX_IN_FLIGHT) -> None:
+    def __init__(
+        self,
+        target: Address,
+        listen: Address = (DEFAULT_HOST, 0),
+        *,
+        upstream: Impairment | None = None,
+        downstream: Impairment | None = None,
+        seed: int = 0,
+        max_in_flight: int = DEFAULT_MAX_IN_FLIGHT,
+    ) -> None:
         if max_in_flight <= 0:
             raise ValueError(f"max_in_flight must be > 0, got {max_in_flight}")
         self.impairments = (upstream or Impairment(), downstream or Impairment())
@@ -218,5 +226,4 @@ class UdpRelay:
             counters.forwarded += 1
             if item.index < self._highest_sent[item.direction]:
                 counters.reordered += 1
-            self._highest_sent[item.direction] = max(self._highest_sent[item.direction],
-                                                     item.index)
+            self._highest_sent[item.direction] = max(self._highest_sent[item.direction], item.index)

@@ -42,17 +42,30 @@ class RelayProcess:
 
     def start(self) -> Address:
         """Spawn the relay and return the address clients send to."""
-        argv = [sys.executable, "-m", "quadcosim.link.relay_process",
-                "--target", format_address(self.target),
-                "--impairment", json.dumps(asdict(self.impairment)), "--seed", str(self.seed)]
-        self._process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                         stderr=subprocess.STDOUT, text=True)
+        argv = [
+            sys.executable,
+            "-m",
+            "quadcosim.link.relay_process",
+            "--target",
+            format_address(self.target),
+            "--impairment",
+            json.dumps(asdict(self.impairment)),
+            "--seed",
+            str(self.seed),
+        ]
+        self._process = subprocess.Popen(
+            argv,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         ready, _, _ = select.select([self._process.stdout], [], [], START_TIMEOUT_S)
         line = self._process.stdout.readline() if ready else ""
         if not line.startswith(READY_PREFIX):
             self.close()
             raise RuntimeError(f"the relay process did not start: {line.strip() or 'no output'}")
-        self.address = parse_address(line[len(READY_PREFIX):].strip())
+        self.address = parse_address(line[len(READY_PREFIX) :].strip())
         return self.address
 
     def close(self) -> None:
@@ -69,7 +82,7 @@ class RelayProcess:
             output, _ = process.communicate()
         for line in (output or "").splitlines():
             if line.startswith(COUNTERS_PREFIX):
-                self.counters = json.loads(line[len(COUNTERS_PREFIX):])
+                self.counters = json.loads(line[len(COUNTERS_PREFIX) :])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -80,8 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     impairment = Impairment(**json.loads(args.impairment))
-    relay = UdpRelay(args.target, args.listen, upstream=impairment, downstream=impairment,
-                     seed=args.seed)
+    relay = UdpRelay(
+        args.target, args.listen, upstream=impairment, downstream=impairment, seed=args.seed
+    )
     stop = threading.Event()
     for signum in (signal.SIGTERM, signal.SIGINT):
         signal.signal(signum, lambda *_: stop.set())
@@ -93,8 +107,9 @@ def main(argv: list[str] | None = None) -> int:
             pass
     finally:
         relay.close()
-        counters = dict(zip(("upstream", "downstream"),
-                            (c.as_dict() for c in relay.counters), strict=True))
+        counters = dict(
+            zip(("upstream", "downstream"), (c.as_dict() for c in relay.counters), strict=True)
+        )
         print(COUNTERS_PREFIX + json.dumps(counters), flush=True)
     return 0
 

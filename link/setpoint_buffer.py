@@ -63,8 +63,9 @@ class SetpointBuffer:
         if rows_needed < 1:
             raise ValueError(f"rows_needed must be >= 1, got {rows_needed}")
         if capacity_rows < rows_needed:
-            raise ValueError(f"capacity_rows must be >= rows_needed = {rows_needed}, "
-                             f"got {capacity_rows}")
+            raise ValueError(
+                f"capacity_rows must be >= rows_needed = {rows_needed}, got {capacity_rows}"
+            )
         self.rows_needed = rows_needed
         self.capacity_rows = capacity_rows
         self.counters = SetpointCounters()
@@ -123,16 +124,24 @@ class SetpointBuffer:
             return None
         chosen = [first]
         if self.rows_needed > 1:
-            chosen += [slots.get(t) for t in
-                       range(now_ms + period, now_ms + self.rows_needed * period, period)]
+            chosen += [
+                slots.get(t)
+                for t in range(now_ms + period, now_ms + self.rows_needed * period, period)
+            ]
         if None in chosen:  # a lossy link: repeat the nearest earlier row
             for i in range(1, len(chosen)):
                 if chosen[i] is None:
                     chosen[i] = chosen[i - 1]
                     self.counters.rows_filled += 1
         table = self._table[chosen]
-        return ReferencePreview(now_ms / MS_PER_S + self._offsets_s, table[:, 0:3],
-                                table[:, 3:6], table[:, 6:9], table[:, 9], table[:, 10])
+        return ReferencePreview(
+            now_ms / MS_PER_S + self._offsets_s,
+            table[:, 0:3],
+            table[:, 3:6],
+            table[:, 6:9],
+            table[:, 9],
+            table[:, 10],
+        )
 
     def _release(self, time_ms: int) -> None:
         self._free.append(self._slots.pop(time_ms))

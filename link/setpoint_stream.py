@@ -34,8 +34,9 @@ class SetpointStream:
     def __init__(self, send: Sender) -> None:
         self._send = send
         self._last_sent_ms = -1
-        self._cache: OrderedDict[int, mav.MAVLink_set_position_target_local_ned_message] = \
+        self._cache: OrderedDict[int, mav.MAVLink_set_position_target_local_ned_message] = (
             OrderedDict()
+        )
         self.rows_sent = 0
 
     def send_new(self, preview: ReferencePreview, last_index: int) -> None:
@@ -58,10 +59,14 @@ class SetpointStream:
     def _send_row(self, preview: ReferencePreview, index: int, time_ms: int) -> None:
         msg = self._cache.get(time_ms)
         if msg is None:
-            row = codec.Setpoint(float(preview.time_s[index]), preview.position_m[index],
-                                 preview.velocity_m_s[index], preview.acceleration_m_s2[index],
-                                 float(preview.yaw_rad[index]),
-                                 float(preview.yaw_rate_rad_s[index]))
+            row = codec.Setpoint(
+                float(preview.time_s[index]),
+                preview.position_m[index],
+                preview.velocity_m_s[index],
+                preview.acceleration_m_s2[index],
+                float(preview.yaw_rad[index]),
+                float(preview.yaw_rate_rad_s[index]),
+            )
             msg = self._cache[time_ms] = codec.setpoint_message(row, codec.CONTROLLER)
         self._send(msg)
         self.rows_sent += 1

@@ -23,8 +23,10 @@ def load_signing_key(path: str | Path) -> bytes:
     except OSError as err:
         raise ValueError(f"signing key file {str(path)!r} cannot be read: {err}") from None
     if len(key) != SIGNING_KEY_BYTES:
-        raise ValueError(f"signing key file {str(path)!r} holds {len(key)} bytes; "
-                         f"a MAVLink 2 key is exactly {SIGNING_KEY_BYTES} bytes")
+        raise ValueError(
+            f"signing key file {str(path)!r} holds {len(key)} bytes; "
+            f"a MAVLink 2 key is exactly {SIGNING_KEY_BYTES} bytes"
+        )
     return key
 
 
@@ -51,11 +53,13 @@ class SigningConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.secret_key, bytes) or len(self.secret_key) != SIGNING_KEY_BYTES:
             size = len(self.secret_key) if isinstance(self.secret_key, bytes) else "non-bytes"
-            raise ValueError(f"SigningConfig.secret_key must be {SIGNING_KEY_BYTES} bytes, "
-                             f"got {size}")
+            raise ValueError(
+                f"SigningConfig.secret_key must be {SIGNING_KEY_BYTES} bytes, got {size}"
+            )
         if not 0 <= self.link_id <= MAX_LINK_ID:
-            raise ValueError(f"SigningConfig.link_id must be in [0, {MAX_LINK_ID}], "
-                             f"got {self.link_id}")
+            raise ValueError(
+                f"SigningConfig.link_id must be in [0, {MAX_LINK_ID}], got {self.link_id}"
+            )
 
     @classmethod
     def from_key_file(cls, path: str | Path, link_id: int = 0) -> SigningConfig:

@@ -37,15 +37,25 @@ AnswerHandler = Callable[[codec.ActuatorControls, int], None]
 class SimulatorLink:
     """Socket + endpoint + peer + HEARTBEAT/TIMESYNC of the simulator (no threads)."""
 
-    def __init__(self, remote: Address | None, stats: LinkStats, *,
-                 signing: SigningConfig | None = None, recorder: PacketRecorder | None = None,
-                 heartbeat_period_s: float = housekeeping.HEARTBEAT_PERIOD_S,
-                 timesync_period_s: float = 0.1) -> None:
+    def __init__(
+        self,
+        remote: Address | None,
+        stats: LinkStats,
+        *,
+        signing: SigningConfig | None = None,
+        recorder: PacketRecorder | None = None,
+        heartbeat_period_s: float = housekeeping.HEARTBEAT_PERIOD_S,
+        timesync_period_s: float = 0.1,
+    ) -> None:
         self.stats = stats
         self.remote = remote
-        self.endpoint = MavlinkEndpoint(codec.SIMULATOR, codec.CONTROLLER.system_id,
-                                        signing=signing, accept_types=SIMULATOR_ACCEPTS,
-                                        recorder=recorder)
+        self.endpoint = MavlinkEndpoint(
+            codec.SIMULATOR,
+            codec.CONTROLLER.system_id,
+            signing=signing,
+            accept_types=SIMULATOR_ACCEPTS,
+            recorder=recorder,
+        )
         self.socket = UdpSocket((DEFAULT_HOST, 0), remote=remote, learn_peer=False)
         self.heartbeat_period_s = heartbeat_period_s
         self.timesync_period_s = timesync_period_s
@@ -150,22 +160,32 @@ class SimulatorLink:
         self.peer_changed = True
         self.peer_status = None
         self.peer_sends_internals = None
-        self.stats.event("peer", self.step, self.t_s,
-                         f"controller {heartbeat.controller_kind or '?'} at "
-                         f"{format_address(sender)}"
-                         + ("" if old is None else f" (was {format_address(old)})"),
-                         logging.INFO if old is None else logging.WARNING)
+        self.stats.event(
+            "peer",
+            self.step,
+            self.t_s,
+            f"controller {heartbeat.controller_kind or '?'} at "
+            f"{format_address(sender)}" + ("" if old is None else f" (was {format_address(old)})"),
+            logging.INFO if old is None else logging.WARNING,
+        )
 
     def _peer_heartbeat(self, heartbeat: housekeeping.Heartbeat) -> None:
-        restarted = (heartbeat.status == mav.MAV_STATE_STANDBY
-                     and self.peer_status in (mav.MAV_STATE_ACTIVE, mav.MAV_STATE_CRITICAL))
+        restarted = heartbeat.status == mav.MAV_STATE_STANDBY and self.peer_status in (
+            mav.MAV_STATE_ACTIVE,
+            mav.MAV_STATE_CRITICAL,
+        )
         if restarted:
             self.peer_changed = True
-            self.stats.event("peer", self.step, self.t_s,
-                             "controller restarted (HEARTBEAT STANDBY after flying)")
+            self.stats.event(
+                "peer", self.step, self.t_s, "controller restarted (HEARTBEAT STANDBY after flying)"
+            )
         if heartbeat.status == mav.MAV_STATE_CRITICAL and self.peer_status != heartbeat.status:
-            self.stats.event("controller-failsafe", self.step, self.t_s,
-                             "controller reports MAV_STATE_CRITICAL (its failsafe)")
+            self.stats.event(
+                "controller-failsafe",
+                self.step,
+                self.t_s,
+                "controller reports MAV_STATE_CRITICAL (its failsafe)",
+            )
         self.peer_status = heartbeat.status
 
     def _keep_internals(self, item: codec.ControllerInternals) -> None:

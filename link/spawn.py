@@ -39,8 +39,9 @@ class ControllerChild:
         if self.process is not None:
             raise RuntimeError("the controller process is already started")
         self._log = tempfile.TemporaryFile()
-        self.process = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=self._log,
-                                        stderr=subprocess.STDOUT)
+        self.process = subprocess.Popen(
+            self.argv, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT
+        )
 
     def alive(self) -> bool:
         return self.process is not None and self.process.poll() is None

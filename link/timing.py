@@ -65,18 +65,28 @@ class LinkTiming:
                 continue
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"LinkTiming.{f.name} must be finite and >= 0, got {value!r}")
-        for name in ("answer_timeout_s", "connect_timeout_s", "first_answer_timeout_s",
-                     "link_timeout_s", "heartbeat_period_s", "timesync_period_s",
-                     "controller_state_timeout_s"):
+        for name in (
+            "answer_timeout_s",
+            "connect_timeout_s",
+            "first_answer_timeout_s",
+            "link_timeout_s",
+            "heartbeat_period_s",
+            "timesync_period_s",
+            "controller_state_timeout_s",
+        ):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"LinkTiming.{name} must be > 0, got {getattr(self, name)!r}")
         if not (isinstance(self.max_resends, int) and self.max_resends >= 0):
-            raise ValueError(f"LinkTiming.max_resends must be an int >= 0, got "
-                             f"{self.max_resends!r}")
-        if self.lead_rows is not None and not (isinstance(self.lead_rows, int)
-                                               and self.lead_rows >= 1):
-            raise ValueError(f"LinkTiming.lead_rows must be an int >= 1 or None, got "
-                             f"{self.lead_rows!r}")
+            raise ValueError(
+                f"LinkTiming.max_resends must be an int >= 0, got {self.max_resends!r}"
+            )
+        if self.lead_rows is not None and not (
+            isinstance(self.lead_rows, int) and self.lead_rows >= 1
+        ):
+            raise ValueError(
+                f"LinkTiming.lead_rows must be an int >= 1 or None, got {self.lead_rows!r}"
+            )
         if not 0.0 < self.deadline_fraction <= 1.0:
-            raise ValueError(f"LinkTiming.deadline_fraction must be in (0, 1], got "
-                             f"{self.deadline_fraction!r}")
+            raise ValueError(
+                f"LinkTiming.deadline_fraction must be in (0, 1], got {self.deadline_fraction!r}"
+            )

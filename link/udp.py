@@ -59,9 +59,15 @@ class UdpSocket:
     datagram; without it the caller sets `peer` itself, e.g. once a packet has proven valid.
     """
 
-    def __init__(self, local: Address = (DEFAULT_HOST, 0), remote: Address | None = None, *,
-                 learn_peer: bool = True, rcvbuf_bytes: int = DEFAULT_RCVBUF_BYTES,
-                 max_datagram_bytes: int = DEFAULT_MAX_DATAGRAM_BYTES) -> None:
+    def __init__(
+        self,
+        local: Address = (DEFAULT_HOST, 0),
+        remote: Address | None = None,
+        *,
+        learn_peer: bool = True,
+        rcvbuf_bytes: int = DEFAULT_RCVBUF_BYTES,
+        max_datagram_bytes: int = DEFAULT_MAX_DATAGRAM_BYTES,
+    ) -> None:
         if rcvbuf_bytes <= 0:
             raise ValueError(f"rcvbuf_bytes must be > 0, got {rcvbuf_bytes}")
         if max_datagram_bytes <= 0:
@@ -91,8 +97,10 @@ class UdpSocket:
                 self.peer = (socket.gethostbyname(self.remote[0]), self.remote[1])
         except OSError as err:
             sock.close()
-            raise OSError(f"cannot open UDP {format_address(self.local)} -> "
-                          f"{self.remote and format_address(self.remote)}: {err}") from err
+            raise OSError(
+                f"cannot open UDP {format_address(self.local)} -> "
+                f"{self.remote and format_address(self.remote)}: {err}"
+            ) from err
         sock.setblocking(False)
         self._sock = sock
 
@@ -233,6 +241,7 @@ class UdpSocket:
 
     def _open_socket(self) -> socket.socket:
         if self._sock is None:
-            raise RuntimeError(f"UDP socket on {format_address(self.local)} is not open; "
-                               "call open() first")
+            raise RuntimeError(
+                f"UDP socket on {format_address(self.local)} is not open; call open() first"
+            )
         return self._sock

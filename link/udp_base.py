@@ -59,20 +59,24 @@ class UdpTransportBase:
     name = "udp"
     lockstep = False
 
-    def __init__(self, controller_name: str, config: ControllerConfig,
-                 options: TransportOptions) -> None:
+    def __init__(
+        self, controller_name: str, config: ControllerConfig, options: TransportOptions
+    ) -> None:
         self.controller_name = controller_name
         self.config = config
         self.options = options
         self.timing = options.timing
         lead = self.timing.lead_rows or config.preview_steps
         if lead < config.preview_steps:
-            raise ValueError(f"LinkTiming.lead_rows must be >= the controller's preview_steps "
-                             f"= {config.preview_steps}, got {lead}")
+            raise ValueError(
+                f"LinkTiming.lead_rows must be >= the controller's preview_steps "
+                f"= {config.preview_steps}, got {lead}"
+            )
         self.lead_rows = lead
         self.preview_steps = lead + 1
         self.endpoint_address: Address | None = (
-            parse_address(options.controller_endpoint) if options.controller_endpoint else None)
+            parse_address(options.controller_endpoint) if options.controller_endpoint else None
+        )
         self.stats = LinkStats()
         self.link: SimulatorLink | None = None
         self.child: ControllerChild | None = None
@@ -103,9 +107,14 @@ class UdpTransportBase:
             remote = self.endpoint_address
             if remote is not None and options.impairment is not None:
                 remote = self._start_relay(remote)
-            self.link = SimulatorLink(remote, self.stats, signing=signing, recorder=self._tlog,
-                                      heartbeat_period_s=self.timing.heartbeat_period_s,
-                                      timesync_period_s=self.timing.timesync_period_s)
+            self.link = SimulatorLink(
+                remote,
+                self.stats,
+                signing=signing,
+                recorder=self._tlog,
+                heartbeat_period_s=self.timing.heartbeat_period_s,
+                timesync_period_s=self.timing.timesync_period_s,
+            )
             self.link.on_answer = self._on_answer
             self.link.open()
             self._stream = SetpointStream(self.link.send)
@@ -142,8 +151,9 @@ class UdpTransportBase:
             return
         newest_sent = next(reversed(self._sent_ns.values()))
         latency_s = max(self.stats.latency_ns, default=0) / NS_PER_S
-        until_s = newest_sent / NS_PER_S + min(STRAGGLER_FACTOR * latency_s + STRAGGLER_MARGIN_S,
-                                               STRAGGLER_MAX_S)
+        until_s = newest_sent / NS_PER_S + min(
+            STRAGGLER_FACTOR * latency_s + STRAGGLER_MARGIN_S, STRAGGLER_MAX_S
+        )
         remaining_s = until_s - time.monotonic()
         if remaining_s > 0.0:
             link.pump(remaining_s, 0.0, lambda: not self._sent_ns)
@@ -154,17 +164,28 @@ class UdpTransportBase:
 
     def _spawn(self, target: Address) -> None:
         timing, options = self.timing, self.options
-        arguments = ["--controller", self.controller_name, "--connect", format_address(target),
-                     "--exit-with-parent", "--state-timeout-s",
-                     repr(timing.controller_state_timeout_s),
-                     "--spin-us", str(round(self.controller_spin_s() * US_PER_S)),
-                     "--config-json", config_to_json(self.config)]
+        arguments = [
+            "--controller",
+            self.controller_name,
+            "--connect",
+            format_address(target),
+            "--exit-with-parent",
+            "--state-timeout-s",
+            repr(timing.controller_state_timeout_s),
+            "--spin-us",
+            str(round(self.controller_spin_s() * US_PER_S)),
+            "--config-json",
+            config_to_json(self.config),
+        ]
         if self.lockstep:
             arguments.append("--lockstep")
         if options.signing_key is not None:
             arguments += ["--signing-key", str(options.signing_key)]
-        log_path = (Path(options.tlog_path).parent / CONTROLLER_LOG_FILE
-                    if options.tlog_path is not None else None)
+        log_path = (
+            Path(options.tlog_path).parent / CONTROLLER_LOG_FILE
+            if options.tlog_path is not None
+            else None
+        )
         self.child = ControllerChild(controller_command(arguments), log_path)
         self.child.start()
 
@@ -183,14 +204,21 @@ class UdpTransportBase:
         while link.peer_status is None:
             now = time.monotonic()
             if self.child is not None and not self.child.alive():
-                raise RuntimeError(f"the controller process exited with code "
-                                   f"{self.child.returncode()} before it answered: "
-                                   f"{self.child.tail()}")
+                raise RuntimeError(
+                    f"the controller process exited with code "
+                    f"{self.child.returncode()} before it answered: "
+                    f"{self.child.tail()}"
+                )
             if now >= deadline:
-                where = (format_address(self.endpoint_address) if self.endpoint_address
-                         else f"process {self.child.pid}")
-                raise TimeoutError(f"no HEARTBEAT from the controller ({where}) within "
-                                   f"{timing.connect_timeout_s:g} s")
+                where = (
+                    format_address(self.endpoint_address)
+                    if self.endpoint_address
+                    else f"process {self.child.pid}"
+                )
+                raise TimeoutError(
+                    f"no HEARTBEAT from the controller ({where}) within "
+                    f"{timing.connect_timeout_s:g} s"
+                )
             if self.endpoint_address is not None and now >= next_hello:
                 link.heartbeat()
                 next_hello = now + HELLO_PERIOD_S
@@ -261,8 +289,12 @@ class UdpTransportBase:
             return ActuatorOutput(thrusts, internals.command, internals.controller_ms)
         if link.peer_sends_internals is None:
             link.peer_sends_internals = False
-            self.stats.event("no-internals", link.step, link.t_s,
-                             "the controller sends no DEBUG_FLOAT_ARRAY; diagnostics unknown")
+            self.stats.event(
+                "no-internals",
+                link.step,
+                link.t_s,
+                "the controller sends no DEBUG_FLOAT_ARRAY; diagnostics unknown",
+            )
         controller_ms = 0.0 if link.peer_sends_internals else float("nan")
         if link.peer_sends_internals:
             self.stats.internals_missing += 1
@@ -286,18 +318,23 @@ class UdpTransportBase:
         out.update(self.stats.report())
         if self.link is not None:
             counters = self.link.endpoint.counters
-            out["packets"] = {"sent": counters.packets_sent, "accepted": counters.packets_accepted,
-                              "rejected": counters.dropped + self.link.foreign_address,
-                              "lost": self.lost_steps}
+            out["packets"] = {
+                "sent": counters.packets_sent,
+                "accepted": counters.packets_accepted,
+                "rejected": counters.dropped + self.link.foreign_address,
+                "lost": self.lost_steps,
+            }
             out["link_counters"] = counters.as_dict()
             out["udp_counters"] = vars(self.link.socket.counters).copy()
             out["foreign_address"] = self.link.foreign_address
         if self.relay is not None and self.relay.counters is not None:
             out["relay"] = self.relay.counters
         if self.child is not None:
-            out["controller_process"] = {"pid": self.child.pid,
-                                         "returncode": self.child.returncode(),
-                                         "summary": _child_summary(self.child.output())}
+            out["controller_process"] = {
+                "pid": self.child.pid,
+                "returncode": self.child.returncode(),
+                "summary": _child_summary(self.child.output()),
+            }
         return out
 
 
@@ -305,8 +342,7 @@ def _child_summary(log_text: str) -> dict | None:
     for line in reversed(log_text.splitlines()):
         if line.startswith(SUMMARY_PREFIX):
             try:
-                return json.loads(line[len(SUMMARY_PREFIX):])
+                return json.loads(line[len(SUMMARY_PREFIX) :])
             except ValueError:
                 return None
     return None
-

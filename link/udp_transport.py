@@ -42,8 +42,9 @@ class LockstepTransport(UdpTransportBase):
     name = "lockstep"
     lockstep = True
 
-    def exchange(self, step: int, t_s: float, state: VehicleState,
-                 preview: ReferencePreview) -> ActuatorOutput:
+    def exchange(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> ActuatorOutput:
         time_us = codec.seconds_to_us(t_s)
         self.begin_step(step, t_s, preview)
         self.send_state(time_us, state, preview)
@@ -53,8 +54,9 @@ class LockstepTransport(UdpTransportBase):
         self.stats.steps += 1
         return output
 
-    def await_answer(self, step: int, t_s: float, time_us: int, state: VehicleState,
-                     preview: ReferencePreview) -> None:
+    def await_answer(
+        self, step: int, t_s: float, time_us: int, state: VehicleState, preview: ReferencePreview
+    ) -> None:
         """Block (bounded) until step's answer is in; resend on timeouts; raise when lost."""
         link, timing = self.link, self.timing
         started = time.monotonic()
@@ -81,18 +83,24 @@ class LockstepTransport(UdpTransportBase):
             resends += 1
             self.stats.resends += 1
             if self.peer_answered:
-                self.stats.event("resend", step, t_s,
-                                 f"no answer within {timing.answer_timeout_s * 1e3:.0f} ms; "
-                                 f"resending ({resends}/{timing.max_resends})")
+                self.stats.event(
+                    "resend",
+                    step,
+                    t_s,
+                    f"no answer within {timing.answer_timeout_s * 1e3:.0f} ms; "
+                    f"resending ({resends}/{timing.max_resends})",
+                )
             self.resend(time_us, state, preview)
             link.housekeeping()
 
     def _lost(self, step: int, t_s: float, sends: int, waited_s: float) -> LinkLostError:
         peer = format_address(self.link.peer) if self.link.peer else "(unknown)"
         detail = self.child_exit_detail()
-        message = (f"{self.name}: no HIL_ACTUATOR_CONTROLS for step {step} (t = {t_s:.3f} s) "
-                   f"from the controller at {peer} after {sends} sends over {waited_s:.2f} s"
-                   f"{detail}")
+        message = (
+            f"{self.name}: no HIL_ACTUATOR_CONTROLS for step {step} (t = {t_s:.3f} s) "
+            f"from the controller at {peer} after {sends} sends over {waited_s:.2f} s"
+            f"{detail}"
+        )
         self.stats.event("failsafe", step, t_s, "simulation held and stopped: " + message)
         return LinkLostError(message)
 
@@ -103,8 +111,9 @@ class RealtimeTransport(LockstepTransport):
     name = "realtime"
     lockstep = False
 
-    def __init__(self, controller_name: str, config: ControllerConfig,
-                 options: TransportOptions) -> None:
+    def __init__(
+        self, controller_name: str, config: ControllerConfig, options: TransportOptions
+    ) -> None:
         super().__init__(controller_name, config, options)
         self._origin_ns: int | None = None
         self._last_t_s = math.nan
@@ -114,8 +123,9 @@ class RealtimeTransport(LockstepTransport):
         self._failsafe_step = -1
         self._last_resync_ns = 0
 
-    def exchange(self, step: int, t_s: float, state: VehicleState,
-                 preview: ReferencePreview) -> ActuatorOutput:
+    def exchange(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> ActuatorOutput:
         if self._origin_ns is None:  # the startup hold, then the clock starts
             output = super().exchange(step, t_s, state, preview)
             self._origin_ns = time.monotonic_ns() - round(t_s * NS_PER_S)
@@ -131,20 +141,26 @@ class RealtimeTransport(LockstepTransport):
         self.stats.tick_jitter_ns.append(now_ns - tick_ns)
         time_us = codec.seconds_to_us(t_s)
         self.begin_step(step, t_s, preview)
-        if self._failsafe_since_ns is not None and \
-                now_ns - self._last_resync_ns >= self.timing.resync_period_s * NS_PER_S:
+        if (
+            self._failsafe_since_ns is not None
+            and now_ns - self._last_resync_ns >= self.timing.resync_period_s * NS_PER_S
+        ):
             self._last_resync_ns = now_ns
             self._stream.resend(preview, self.lead_rows - 1)
         self.send_state(time_us, state, preview)
         deadline_ns = tick_ns + round(self.timing.deadline_fraction * period_ns)
-        self.link.pump(max(deadline_ns - time.monotonic_ns(), 0) / NS_PER_S, self.timing.spin_s,
-                       lambda: self.answered(time_us))
+        self.link.pump(
+            max(deadline_ns - time.monotonic_ns(), 0) / NS_PER_S,
+            self.timing.spin_s,
+            lambda: self.answered(time_us),
+        )
         if not self.answered(time_us):
             self.stats.deadline_misses += 1
         output = self._apply(step, t_s, deadline_ns)
         next_tick_s = (tick_ns + period_ns - time.monotonic_ns()) / NS_PER_S - SLEEP_MARGIN_S
-        self.link.timesync_probe(min(self.timing.timesync_wait_s, max(next_tick_s, 0.0)),
-                                 self.timing.spin_s)
+        self.link.timesync_probe(
+            min(self.timing.timesync_wait_s, max(next_tick_s, 0.0)), self.timing.spin_s
+        )
         self.stats.steps += 1
         return output
 
@@ -154,18 +170,26 @@ class RealtimeTransport(LockstepTransport):
         if self._failsafe_since_ns is not None:
             if self.newest_arrival_ns > self._failsafe_since_ns:
                 self._failsafe_since_ns = None
-                self.stats.event("link-restored", step, t_s,
-                                 f"answers again (failsafe since step {self._failsafe_step})")
+                self.stats.event(
+                    "link-restored",
+                    step,
+                    t_s,
+                    f"answers again (failsafe since step {self._failsafe_step})",
+                )
             elif (now_ns - self._failsafe_since_ns) / NS_PER_S > self.timing.failsafe_abort_s:
                 raise self._abort(step, t_s, now_ns)
         elif (now_ns - self.newest_arrival_ns) / NS_PER_S > self.timing.link_timeout_s:
             self._failsafe_since_ns, self._failsafe_step = now_ns, step
             self._last_resync_ns = 0
-            self.stats.event("failsafe", step, t_s,
-                             f"no fresh HIL_ACTUATOR_CONTROLS for "
-                             f"{(now_ns - self.newest_arrival_ns) / NS_PER_S:.3f} s; holding "
-                             f"hover thrust {self.failsafe_thrusts_n[0]:.3f} N on every rotor "
-                             f"(level, no torque)")
+            self.stats.event(
+                "failsafe",
+                step,
+                t_s,
+                f"no fresh HIL_ACTUATOR_CONTROLS for "
+                f"{(now_ns - self.newest_arrival_ns) / NS_PER_S:.3f} s; holding "
+                f"hover thrust {self.failsafe_thrusts_n[0]:.3f} N on every rotor "
+                f"(level, no torque)",
+            )
         if self._failsafe_since_ns is not None:
             self.stats.failsafe_steps += 1
             thrusts = self.failsafe_thrusts_n.copy()
@@ -173,19 +197,25 @@ class RealtimeTransport(LockstepTransport):
         newest = self.newest
         if newest.time_us == self._applied_us:  # zero-order hold: nothing new was computed
             held = self._applied.command
-            return ActuatorOutput(self._applied.rotor_thrusts_n, Command(
-                held.thrust_torque, alpha=held.alpha, gains=held.gains), 0.0)
-        wait_s = min(self.timing.internals_wait_s,
-                     max(deadline_ns - time.monotonic_ns(), 0) / NS_PER_S)
+            return ActuatorOutput(
+                self._applied.rotor_thrusts_n,
+                Command(held.thrust_torque, alpha=held.alpha, gains=held.gains),
+                0.0,
+            )
+        wait_s = min(
+            self.timing.internals_wait_s, max(deadline_ns - time.monotonic_ns(), 0) / NS_PER_S
+        )
         self._applied, self._applied_us = self.output(newest, wait_s), newest.time_us
         return self._applied
 
     def _abort(self, step: int, t_s: float, now_ns: int) -> LinkLostError:
         silent_s = (now_ns - self.newest_arrival_ns) / NS_PER_S
         detail = self.child_exit_detail()
-        message = (f"{self.name}: controller link lost at step {step} (t = {t_s:.3f} s): no "
-                   f"answer for {silent_s:.2f} s, failsafe since step {self._failsafe_step}"
-                   f"{detail}")
+        message = (
+            f"{self.name}: controller link lost at step {step} (t = {t_s:.3f} s): no "
+            f"answer for {silent_s:.2f} s, failsafe since step {self._failsafe_step}"
+            f"{detail}"
+        )
         self.stats.event("abort", step, t_s, message)
         return LinkLostError(message)
 

@@ -30,13 +30,18 @@ from quadcosim.scenarios.run import RunResult, prepare_scenario, run_flight, wri
 from quadcosim.scenarios.wind import PulseForce
 
 SUMMARY_JSON, SUMMARY_MD, RUNS_DIR = "summary.json", "summary.md", "runs"
-FIGURE_FILES = {"fig3": "fig3_trajectories_3d.png", "fig4": "fig4_altitude_wind.png",
-                "fig5": "fig5_triggers.png", "alpha": "alpha.png"}
+FIGURE_FILES = {
+    "fig3": "fig3_trajectories_3d.png",
+    "fig4": "fig4_altitude_wind.png",
+    "fig5": "fig5_triggers.png",
+    "alpha": "alpha.png",
+}
 VERSIONED_PACKAGES = ("numpy", "scipy", "osqp", "fmpy", "scikit-fuzzy", "matplotlib")
 
 
-def parse_names(text: str | Sequence[str], known: Sequence[str] | None, what: str
-                ) -> tuple[str, ...]:
+def parse_names(
+    text: str | Sequence[str], known: Sequence[str] | None, what: str
+) -> tuple[str, ...]:
     """A comma-separated list (or a sequence) of names; ValueError on unknown or repeated ones."""
     names = tuple(n.strip() for n in (text.split(",") if isinstance(text, str) else text))
     if not names or any(not n for n in names):
@@ -60,11 +65,13 @@ class Comparison:
     """The --duration override [s], None for the scenarios' own durations."""
 
     def find(self, scenario: str, controller: str) -> RunResult | None:
-        return next((r for r in self.runs
-                     if (r.scenario, r.controller) == (scenario, controller)), None)
+        return next(
+            (r for r in self.runs if (r.scenario, r.controller) == (scenario, controller)), None
+        )
 
-    def records(self, scenario: str, controllers: Sequence[str] | None = None
-                ) -> dict[str, FlightRecord]:
+    def records(
+        self, scenario: str, controllers: Sequence[str] | None = None
+    ) -> dict[str, FlightRecord]:
         """controller -> record of the flights on `scenario` that have more than one step."""
         found = (self.find(scenario, c) for c in controllers or self.controllers)
         return {r.controller: r.record for r in found if r is not None and r.steps > 1}
@@ -81,18 +88,24 @@ class Comparison:
         return lookup
 
 
-def run_compare(scenarios: Sequence[str] = PAPER_SCENARIOS,
-                controllers: Sequence[str] = CONTROLLER_NAMES, *,
-                duration_s: float | None = None, fmu_path: Path | None = None,
-                stream: TextIO | None = None) -> Comparison:
+def run_compare(
+    scenarios: Sequence[str] = PAPER_SCENARIOS,
+    controllers: Sequence[str] = CONTROLLER_NAMES,
+    *,
+    duration_s: float | None = None,
+    fmu_path: Path | None = None,
+    stream: TextIO | None = None,
+) -> Comparison:
     """Fly every controller on every scenario in-process, with a progress bar on `stream`.
 
     Scenarios are names or .toml paths; all are loaded (and shortened to duration_s) before the
     first flight, so a bad one fails at once. Aborted flights are kept with their status.
     """
     controllers = parse_names(controllers, CONTROLLER_NAMES, "controllers")
-    loaded = tuple(prepare_scenario(s, duration_s=duration_s)
-                   for s in parse_names(scenarios, None, "scenarios"))
+    loaded = tuple(
+        prepare_scenario(s, duration_s=duration_s)
+        for s in parse_names(scenarios, None, "scenarios")
+    )
     parse_names([s.name for s in loaded], None, "scenarios")
     bar = ProgressBar(len(loaded) * len(controllers), stream)
     runs = []
@@ -100,8 +113,7 @@ def run_compare(scenarios: Sequence[str] = PAPER_SCENARIOS,
         for scenario in loaded:
             for controller in controllers:
                 progress = bar.flight(f"{scenario.name}/{controller}")
-                runs.append(run_flight(scenario, controller, fmu_path=fmu_path,
-                                       progress=progress))
+                runs.append(run_flight(scenario, controller, fmu_path=fmu_path, progress=progress))
     finally:
         bar.close()
     return Comparison(tuple(runs), loaded, controllers, duration_s)
@@ -115,10 +127,16 @@ def machine_info() -> dict[str, Any]:
             versions[package] = metadata.version(package)
         except metadata.PackageNotFoundError:
             versions[package] = None
-    return {"cpu": _cpu_model(), "cpu_count": os.cpu_count(), "machine": platform.machine(),
-            "platform": platform.platform(), "python": platform.python_version(),
-            "quadcosim": __version__, "packages": versions,
-            "date_utc": datetime.now(UTC).isoformat(timespec="seconds")}
+    return {
+        "cpu": _cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "machine": platform.machine(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "quadcosim": __version__,
+        "packages": versions,
+        "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
 
 
 def _cpu_model() -> str:
@@ -134,16 +152,23 @@ def _cpu_model() -> str:
 def summary_document(comparison: Comparison, machine: dict[str, Any]) -> dict[str, Any]:
     """The summary.json object (see the module docstring)."""
     goals = paper.evaluate_goals(comparison.metrics_lookup(), PAPER_SCENARIOS)
-    return {"runs": [r.document() for r in comparison.runs], "paper": paper.paper_document(),
-            "machine": machine, "duration_s": comparison.duration_s,
-            "goals": [{"goal": g.text, "target": g.target, "met": g.met,
-                       "measured": g.measured} for g in goals]}
+    return {
+        "runs": [r.document() for r in comparison.runs],
+        "paper": paper.paper_document(),
+        "machine": machine,
+        "duration_s": comparison.duration_s,
+        "goals": [
+            {"goal": g.text, "target": g.target, "met": g.met, "measured": g.measured}
+            for g in goals
+        ],
+    }
 
 
 def pulse_interval_s(scenario: Scenario) -> tuple[float, float] | None:
     """[start, end) of the scenario's first pulse disturbance [s], None without one."""
-    pulses = sorted((d for d in scenario.disturbances if isinstance(d, PulseForce)),
-                    key=lambda d: d.start_s)
+    pulses = sorted(
+        (d for d in scenario.disturbances if isinstance(d, PulseForce)), key=lambda d: d.start_s
+    )
     return (pulses[0].start_s, pulses[0].end_s) if pulses else None
 
 
@@ -157,12 +182,14 @@ def draw_figures(comparison: Comparison, out_dir: Path) -> list[Path]:
     if pulse or continuous:
         scenario = next((s for s in comparison.scenarios if s.name == "pulse-wind"), None)
         interval = pulse_interval_s(scenario) if scenario is not None else None
-        written.append(plots.plot_fig4(pulse, continuous, out_dir / FIGURE_FILES["fig4"],
-                                       interval))
+        written.append(plots.plot_fig4(pulse, continuous, out_dir / FIGURE_FILES["fig4"], interval))
     if "parallel" in nominal:
         written.append(plots.plot_fig5(nominal["parallel"], out_dir / FIGURE_FILES["fig5"]))
-    alphas = {s.name: r for s in comparison.scenarios
-              if (r := comparison.records(s.name, ["parallel"]).get("parallel")) is not None}
+    alphas = {
+        s.name: r
+        for s in comparison.scenarios
+        if (r := comparison.records(s.name, ["parallel"]).get("parallel")) is not None
+    }
     if alphas:
         written.append(plots.plot_alpha_by_scenario(alphas, out_dir / FIGURE_FILES["alpha"]))
     return written
@@ -183,11 +210,18 @@ def write_compare(comparison: Comparison, out_dir: Path) -> list[Path]:
     return [*written, out_dir / SUMMARY_MD, *figures]
 
 
-MAIN_ROWS = (("figure8", "rmse_m"), ("figure8", "max_error_m"), ("figure8", "rmse_settled_m"),
-             ("pulse-wind", "peak_deviation_m"), ("pulse-wind", "recovery_time_s"),
-             ("continuous-wind", "steady_state_error_m"), ("mismatch", "rmse_m"),
-             ("mismatch", "degradation_pct"), ("figure8", "mpc_trigger_rate"),
-             ("figure8", "controller_ms_per_step"))
+MAIN_ROWS = (
+    ("figure8", "rmse_m"),
+    ("figure8", "max_error_m"),
+    ("figure8", "rmse_settled_m"),
+    ("pulse-wind", "peak_deviation_m"),
+    ("pulse-wind", "recovery_time_s"),
+    ("continuous-wind", "steady_state_error_m"),
+    ("mismatch", "rmse_m"),
+    ("mismatch", "degradation_pct"),
+    ("figure8", "mpc_trigger_rate"),
+    ("figure8", "controller_ms_per_step"),
+)
 CELL_WIDTH = 17
 
 
@@ -222,19 +256,24 @@ def format_main_table(comparison: Comparison) -> str:
     """The terminal table: one row per key metric, one column per controller, "ours / paper"."""
     lookup = comparison.metrics_lookup()
     label_width = max(len(f"{s} {m}") for s, m in MAIN_ROWS)
-    lines = [f"{'ours / paper':<{label_width}}  " +
-             "".join(f"{c:<{CELL_WIDTH}}" for c in comparison.controllers)]
+    lines = [
+        f"{'ours / paper':<{label_width}}  "
+        + "".join(f"{c:<{CELL_WIDTH}}" for c in comparison.controllers)
+    ]
     for scenario, metric in MAIN_ROWS:
         cells = []
         for controller in comparison.controllers:
             ours = ours_cell(lookup.get((scenario, controller)), metric)
             cells.append(f"{ours} / {paper_cell(scenario, controller, metric)}")
         if any(lookup.get((scenario, c)) for c in comparison.controllers):
-            lines.append(f"{scenario + ' ' + metric:<{label_width}}  " +
-                         "".join(f"{c:<{CELL_WIDTH}}" for c in cells))
+            lines.append(
+                f"{scenario + ' ' + metric:<{label_width}}  "
+                + "".join(f"{c:<{CELL_WIDTH}}" for c in cells)
+            )
     goals = paper.evaluate_goals(lookup, PAPER_SCENARIOS)
-    lines += ["", "Goals:"] + [f"  {paper.verdict(g):<13} {g.text} {g.target}: {g.measured}"
-                               for g in goals]
+    lines += ["", "Goals:"] + [
+        f"  {paper.verdict(g):<13} {g.text} {g.target}: {g.measured}" for g in goals
+    ]
     return "\n".join(lines)
 
 
@@ -246,12 +285,14 @@ def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]
 
 
 def _paper_has(column: paper.Column) -> bool:
-    return any(paper.paper_value(column.scenario, c, column.metric) is not None
-               for c in paper.CONTROLLERS)
+    return any(
+        paper.paper_value(column.scenario, c, column.metric) is not None for c in paper.CONTROLLERS
+    )
 
 
-def _spec_table(spec: paper.TableSpec, comparison: Comparison,
-                lookup: dict[tuple[str, str], dict[str, float]]) -> list[str]:
+def _spec_table(
+    spec: paper.TableSpec, comparison: Comparison, lookup: dict[tuple[str, str], dict[str, float]]
+) -> list[str]:
     header, rows = ["controller"], []
     for column in spec.columns:
         header += [column.header, "paper"] if _paper_has(column) else [column.header]
@@ -274,10 +315,14 @@ def _reduction_lines(lookup: dict[tuple[str, str], dict[str, float]]) -> list[st
 
     rmse = [pair(c, "rmse_m", "parallel_rmse_reduction_pct") for c in ("pid", "mpc", "cascade")]
     compute = pair("mpc", "controller_ms_per_step", "parallel_compute_reduction_pct")
-    return ["How much lower the parallel controller's number is on the nominal figure-8 "
-            "(negative: higher):", "",
-            "- composite RMSE " + "; ".join(rmse),
-            f"- controller time per step {compute}", ""]
+    return [
+        "How much lower the parallel controller's number is on the nominal figure-8 "
+        "(negative: higher):",
+        "",
+        "- composite RMSE " + "; ".join(rmse),
+        f"- controller time per step {compute}",
+        "",
+    ]
 
 
 def _machine_text(value: Any) -> str:
@@ -286,42 +331,90 @@ def _machine_text(value: Any) -> str:
     return str(value)
 
 
-def summary_markdown(comparison: Comparison, machine: dict[str, Any],
-                     figures: Sequence[str] = ()) -> str:
+def summary_markdown(
+    comparison: Comparison, machine: dict[str, Any], figures: Sequence[str] = ()
+) -> str:
     """summary.md: goals, the paper's tables with ours beside, every flight, machine, figures."""
     lookup = comparison.metrics_lookup()
     durations = sorted({f"{s.duration_s:g} s" for s in comparison.scenarios})
-    lines = ["# quadcosim compare: our measurements beside the paper's", "",
-             f"quadcosim {__version__}; {len(comparison.runs)} flights "
-             f"({len(comparison.controllers)} controllers × {len(comparison.scenarios)} "
-             f"scenarios), in-process, {', '.join(durations)} each, control period "
-             f"{comparison.scenarios[0].control_period_s:g} s. Paper: MATLAB/Simulink, 20 s.", ""]
+    lines = [
+        "# quadcosim compare: our measurements beside the paper's",
+        "",
+        f"quadcosim {__version__}; {len(comparison.runs)} flights "
+        f"({len(comparison.controllers)} controllers × {len(comparison.scenarios)} "
+        f"scenarios), in-process, {', '.join(durations)} each, control period "
+        f"{comparison.scenarios[0].control_period_s:g} s. Paper: MATLAB/Simulink, 20 s.",
+        "",
+    ]
     if comparison.duration_s is not None:
-        lines += [f"**Flights shortened to {comparison.duration_s:g} s (--duration): the "
-                  "paper's numbers are for 20 s flights and are not comparable.**", ""]
+        lines += [
+            f"**Flights shortened to {comparison.duration_s:g} s (--duration): the "
+            "paper's numbers are for 20 s flights and are not comparable.**",
+            "",
+        ]
     for run in comparison.aborted():
-        lines += [f"**Aborted: {run.scenario}/{run.controller}: {run.status}** "
-                  "(its numbers are left out of the tables below)", ""]
+        lines += [
+            f"**Aborted: {run.scenario}/{run.controller}: {run.status}** "
+            "(its numbers are left out of the tables below)",
+            "",
+        ]
     goals = paper.evaluate_goals(lookup, PAPER_SCENARIOS)
-    lines += ["## Goals", "", *_md_table(
-        ["goal", "target", "measured", "verdict"],
-        [[g.text, g.target, g.measured, paper.verdict(g)] for g in goals]), ""]
+    lines += [
+        "## Goals",
+        "",
+        *_md_table(
+            ["goal", "target", "measured", "verdict"],
+            [[g.text, g.target, g.measured, paper.verdict(g)] for g in goals],
+        ),
+        "",
+    ]
     names = tuple(s.name for s in comparison.scenarios)
-    specs = [*paper.TABLES, *(paper.every_scenario_table(title, metric, names)
-                              for title, metric in paper.EVERY_SCENARIO_TABLES)]
+    specs = [
+        *paper.TABLES,
+        *(
+            paper.every_scenario_table(title, metric, names)
+            for title, metric in paper.EVERY_SCENARIO_TABLES
+        ),
+    ]
     for spec in specs:
         if any((c.scenario, r) in lookup for c in spec.columns for r in comparison.controllers):
             lines += _spec_table(spec, comparison, lookup)
         if spec is paper.TABLES[0] and ("figure8", "parallel") in lookup:
             lines += _reduction_lines(lookup)
-    lines += ["## All flights", "", *_md_table(
-        ["scenario", "controller", "status", "steps", "composite RMSE [m]", "max error [m]",
-         "wall [s]"],
-        [[r.scenario, r.controller, r.status, str(r.steps), ours_cell(r.metrics, "rmse_m"),
-          ours_cell(r.metrics, "max_error_m"), ours_cell(r.metrics, "wall_s")]
-         for r in comparison.runs]), ""]
+    lines += [
+        "## All flights",
+        "",
+        *_md_table(
+            [
+                "scenario",
+                "controller",
+                "status",
+                "steps",
+                "composite RMSE [m]",
+                "max error [m]",
+                "wall [s]",
+            ],
+            [
+                [
+                    r.scenario,
+                    r.controller,
+                    r.status,
+                    str(r.steps),
+                    ours_cell(r.metrics, "rmse_m"),
+                    ours_cell(r.metrics, "max_error_m"),
+                    ours_cell(r.metrics, "wall_s"),
+                ]
+                for r in comparison.runs
+            ],
+        ),
+        "",
+    ]
     lines += ["## Machine", "", *(f"- {k}: {_machine_text(v)}" for k, v in machine.items()), ""]
-    lines += ["## Figures", "", *(f"- `{name}`" for name in figures),
-              f"- per flight: `{RUNS_DIR}/<scenario>/<controller>/result.json`, "
-              "`trajectory.csv`", ""]
+    lines += [
+        "## Figures",
+        "",
+        *(f"- `{name}`" for name in figures),
+        f"- per flight: `{RUNS_DIR}/<scenario>/<controller>/result.json`, `trajectory.csv`",
+        "",
+    ]
     return "\n".join(lines)

@@ -52,8 +52,16 @@ from quadcosim.scenarios.trajectory import Hover, Lissajous, Trajectory
 from quadcosim.scenarios.wind import ConstantForce, ForceSum, PulseForce
 from quadcosim.vehicle import VehicleParams
 
-__all__ = ["PAPER_SCENARIOS", "InitialCondition", "PlantOverrides", "Scenario", "ScenarioError",
-           "list_scenarios", "load_scenario", "scenario_from_toml"]
+__all__ = [
+    "PAPER_SCENARIOS",
+    "InitialCondition",
+    "PlantOverrides",
+    "Scenario",
+    "ScenarioError",
+    "list_scenarios",
+    "load_scenario",
+    "scenario_from_toml",
+]
 
 PACKAGE = "quadcosim.scenarios"
 PAPER_SCENARIOS = ("figure8", "pulse-wind", "continuous-wind", "mismatch")
@@ -63,8 +71,6 @@ INERTIA_FIELDS = ("ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2")
 
 
 Disturbance = PulseForce | ConstantForce | DrydenSpec
-
-
 
 
 @dataclass(frozen=True)
@@ -87,8 +93,10 @@ class PlantOverrides:
         if self.mass_scale != 1.0 and "mass_kg" in names:
             raise ValueError(f"mass_scale cannot be combined with mass_kg, got {self.mass_scale!r}")
         if self.inertia_scale != 1.0 and any(n in names for n in INERTIA_FIELDS):
-            raise ValueError("inertia_scale cannot be combined with ixx/iyy/izz_kg_m2, "
-                             f"got {self.inertia_scale!r}")
+            raise ValueError(
+                "inertia_scale cannot be combined with ixx/iyy/izz_kg_m2, "
+                f"got {self.inertia_scale!r}"
+            )
 
     def apply(self, base: VehicleParams | None = None) -> VehicleParams:
         """`base` (default VehicleParams()) with the values set, then mass and inertia scaled."""
@@ -110,8 +118,12 @@ class InitialCondition:
         start = trajectory.sample(0.0)
         position = start.position_m if self.position_m is None else self.position_m
         euler = (0.0, 0.0, start.yaw_rad) if self.euler_rad is None else self.euler_rad
-        return VehicleState(*(np.array(v, dtype=float) for v in
-                              (position, self.velocity_m_s, euler, self.body_rates_rad_s)))
+        return VehicleState(
+            *(
+                np.array(v, dtype=float)
+                for v in (position, self.velocity_m_s, euler, self.body_rates_rad_s)
+            )
+        )
 
 
 @dataclass(frozen=True)
@@ -138,10 +150,16 @@ class Scenario:
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
                 fail(key, "must be > 0", value)
         steps = round(self.duration_s / self.control_period_s)
-        if steps < 1 or abs(steps * self.control_period_s - self.duration_s) > \
-                STEP_MULTIPLE_TOLERANCE * self.duration_s:
-            fail("duration_s", f"must be a whole multiple of control_period_s = "
-                 f"{self.control_period_s!r}", self.duration_s)
+        if (
+            steps < 1
+            or abs(steps * self.control_period_s - self.duration_s)
+            > STEP_MULTIPLE_TOLERANCE * self.duration_s
+        ):
+            fail(
+                "duration_s",
+                f"must be a whole multiple of control_period_s = {self.control_period_s!r}",
+                self.duration_s,
+            )
         if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
             fail("seed", "must be an integer >= 0", self.seed)
 
@@ -162,8 +180,12 @@ class Scenario:
 
     def build_wind(self) -> ForceSum:
         """A fresh wind model: the sum of the disturbances (Dryden i seeded with (seed, i))."""
-        models = [DrydenForce(d, self.control_period_s, (self.seed, i), self.steps + 1)
-                  if isinstance(d, DrydenSpec) else d for i, d in enumerate(self.disturbances)]
+        models = [
+            DrydenForce(d, self.control_period_s, (self.seed, i), self.steps + 1)
+            if isinstance(d, DrydenSpec)
+            else d
+            for i, d in enumerate(self.disturbances)
+        ]
         return ForceSum(tuple(models))
 
     def plant_params(self) -> VehicleParams:
@@ -199,8 +221,12 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
     Anything with a path separator or a .toml suffix, or a PathLike, is a path.
     """
     text = os.fspath(name_or_path)
-    if isinstance(name_or_path, os.PathLike) or "/" in text or os.sep in text \
-            or text.endswith(".toml"):
+    if (
+        isinstance(name_or_path, os.PathLike)
+        or "/" in text
+        or os.sep in text
+        or text.endswith(".toml")
+    ):
         source, name = text, Path(text).stem
         try:
             data = Path(text).read_bytes()
@@ -211,8 +237,10 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
     else:
         resource = resources.files(PACKAGE).joinpath(f"{text}.toml")
         if not text or not resource.is_file():
-            raise ScenarioError(f"unknown scenario {text!r}: expected one of "
-                                f"{', '.join(list_scenarios())} or a path to a .toml file")
+            raise ScenarioError(
+                f"unknown scenario {text!r}: expected one of "
+                f"{', '.join(list_scenarios())} or a path to a .toml file"
+            )
         source, name, data = str(resource), text, resource.read_bytes()
     try:
         return scenario_from_toml(data.decode("utf-8"), source=source, name=name)
@@ -230,8 +258,16 @@ def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scen
 
 
 def _scenario(top: TomlTable, name: str) -> Scenario:
-    top.allow("description", "duration_s", "control_period_s", "seed", "trajectory",
-              "disturbance", "plant", "initial_state")
+    top.allow(
+        "description",
+        "duration_s",
+        "control_period_s",
+        "seed",
+        "trajectory",
+        "disturbance",
+        "plant",
+        "initial_state",
+    )
     plant, initial = top.table("plant"), top.table("initial_state")
     return Scenario(
         name=name,
@@ -257,21 +293,31 @@ def _trajectory(table: TomlTable) -> Lissajous | Hover:
         return table.build(Lissajous, yaw_rad=table.number("yaw_rad", 0.0), **values)
     if kind == "circle":
         table.allow("kind", "radius_m", "angular_rate_rad_s", "center_m", "yaw_rad")
-        return table.build(Lissajous.circle, radius_m=table.number("radius_m", 2.0),
-                           angular_rate_rad_s=table.number("angular_rate_rad_s", 0.5),
-                           center_m=table.vector("center_m", (0.0, 0.0, 1.0)),
-                           yaw_rad=table.number("yaw_rad", 0.0))
+        return table.build(
+            Lissajous.circle,
+            radius_m=table.number("radius_m", 2.0),
+            angular_rate_rad_s=table.number("angular_rate_rad_s", 0.5),
+            center_m=table.vector("center_m", (0.0, 0.0, 1.0)),
+            yaw_rad=table.number("yaw_rad", 0.0),
+        )
     table.allow("kind", "position_m", "yaw_rad")
-    return table.build(Hover, position_m=table.vector("position_m", Hover().position_m),
-                       yaw_rad=table.number("yaw_rad", 0.0))
+    return table.build(
+        Hover,
+        position_m=table.vector("position_m", Hover().position_m),
+        yaw_rad=table.number("yaw_rad", 0.0),
+    )
 
 
 def _disturbance(table: TomlTable) -> Disturbance:
     kind = table.choice("kind", ("pulse", "constant", "dryden"))
     if kind == "pulse":
         table.allow("kind", "force_n", "start_s", "duration_s")
-        return table.build(PulseForce, amplitude_n=table.vector("force_n"),
-                           start_s=table.number("start_s"), duration_s=table.number("duration_s"))
+        return table.build(
+            PulseForce,
+            amplitude_n=table.vector("force_n"),
+            start_s=table.number("start_s"),
+            duration_s=table.number("duration_s"),
+        )
     if kind == "constant":
         table.allow("kind", "force_n")
         return table.build(ConstantForce, bias_n=table.vector("force_n"))
@@ -279,18 +325,29 @@ def _disturbance(table: TomlTable) -> Disturbance:
     std, airspeed = table.number_or_vector("std_n", 0.5), table.number("airspeed_m_s", 2.0)
     if "scale_length_m" in table.data:
         table.exclusive("scale_length_m", "altitude_m")
-        return table.build(DrydenSpec, std_n=std, airspeed_m_s=airspeed,
-                           scale_length_m=table.vector("scale_length_m"))
-    return table.build(DrydenSpec.at_altitude, std_n=std, airspeed_m_s=airspeed,
-                       altitude_m=table.number("altitude_m", 1.0))
+        return table.build(
+            DrydenSpec,
+            std_n=std,
+            airspeed_m_s=airspeed,
+            scale_length_m=table.vector("scale_length_m"),
+        )
+    return table.build(
+        DrydenSpec.at_altitude,
+        std_n=std,
+        airspeed_m_s=airspeed,
+        altitude_m=table.number("altitude_m", 1.0),
+    )
 
 
 def _plant(table: TomlTable) -> PlantOverrides:
     table.allow("mass_scale", "inertia_scale", *VehicleParams.field_names())
     values = tuple((k, table.number(k)) for k in table.data if k in VehicleParams.field_names())
-    overrides = table.build(PlantOverrides, values=values,
-                            mass_scale=table.number("mass_scale", 1.0),
-                            inertia_scale=table.number("inertia_scale", 1.0))
+    overrides = table.build(
+        PlantOverrides,
+        values=values,
+        mass_scale=table.number("mass_scale", 1.0),
+        inertia_scale=table.number("inertia_scale", 1.0),
+    )
     table.build(overrides.apply)  # VehicleParams' own range checks, reported with the key
     return overrides
 

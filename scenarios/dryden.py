@@ -67,8 +67,11 @@ def low_altitude_scale_lengths_m(altitude_m: float) -> tuple[float, float, float
 
 
 def _per_axis(name: str, value: float | Sequence[float]) -> tuple[float, float, float]:
-    array = np.broadcast_to(np.asarray(value, dtype=float), (3,)) if np.ndim(value) == 0 \
+    array = (
+        np.broadcast_to(np.asarray(value, dtype=float), (3,))
+        if np.ndim(value) == 0
         else np.asarray(value, dtype=float)
+    )
     if array.shape != (3,) or not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must be a finite number or 3 of them, got {value!r}")
     return tuple(float(v) for v in array)
@@ -100,8 +103,12 @@ class DrydenSpec:
         object.__setattr__(self, "scale_length_m", lengths)
 
     @classmethod
-    def at_altitude(cls, altitude_m: float = DEFAULT_ALTITUDE_M, std_n: float | Sequence[float]
-                    = DEFAULT_STD_N, airspeed_m_s: float = DEFAULT_AIRSPEED_M_S) -> DrydenSpec:
+    def at_altitude(
+        cls,
+        altitude_m: float = DEFAULT_ALTITUDE_M,
+        std_n: float | Sequence[float] = DEFAULT_STD_N,
+        airspeed_m_s: float = DEFAULT_AIRSPEED_M_S,
+    ) -> DrydenSpec:
         """Spec with the MIL-F-8785C low-altitude scale lengths at altitude_m [m]."""
         return cls(std_n, airspeed_m_s, low_altitude_scale_lengths_m(altitude_m))
 
@@ -148,21 +155,30 @@ class DrydenForce:
     sequence is generated lazily and deterministically, or up front for ``precompute_steps``.
     """
 
-    def __init__(self, spec: DrydenSpec, dt_s: float, seed: int | Sequence[int],
-                 precompute_steps: int = 0) -> None:
+    def __init__(
+        self, spec: DrydenSpec, dt_s: float, seed: int | Sequence[int], precompute_steps: int = 0
+    ) -> None:
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
         self.spec = spec
         self.dt_s = float(dt_s)
         self.seed = seed
-        blocks = [shaping_filter(order, t) for order, t in zip((1, 2, 2), spec.time_constant_s,
-                                                                 strict=True)]
+        blocks = [
+            shaping_filter(order, t)
+            for order, t in zip((1, 2, 2), spec.time_constant_s, strict=True)
+        ]
         a = block_diag(*(blk[0] for blk in blocks))
         b = block_diag(*(blk[1] for blk in blocks))
         stationary = solve_continuous_lyapunov(a, -b @ b.T)
-        gains = [std / math.sqrt((c @ p @ c.T).item()) for std, c, p in
-                 zip(spec.std_n, (blk[2] for blk in blocks), _diagonal_blocks(stationary, blocks),
-                     strict=True)]
+        gains = [
+            std / math.sqrt((c @ p @ c.T).item())
+            for std, c, p in zip(
+                spec.std_n,
+                (blk[2] for blk in blocks),
+                _diagonal_blocks(stationary, blocks),
+                strict=True,
+            )
+        ]
         self._output = block_diag(*(g * blk[2] for g, blk in zip(gains, blocks, strict=True)))
         phi, q_d = van_loan(a, b, self.dt_s)
         self._phi = np.triu(phi)  # exactly triangular: drop expm's round-off below the diagonal
@@ -198,9 +214,9 @@ class DrydenForce:
         states = np.empty((steps, n))
         for i in reversed(range(n)):
             drive = noise[:, i]
-            coupling = self._phi[i, i + 1:]
+            coupling = self._phi[i, i + 1 :]
             if np.any(coupling):
-                previous = np.vstack([self._state[None, i + 1:], states[:-1, i + 1:]])
+                previous = np.vstack([self._state[None, i + 1 :], states[:-1, i + 1 :]])
                 drive = drive + previous @ coupling
             pole = self._phi[i, i]
             states[:, i] = lfilter([1.0], [1.0, -pole], drive, zi=[pole * self._state[i]])[0]
@@ -213,6 +229,6 @@ def _diagonal_blocks(matrix: np.ndarray, blocks: list) -> list[np.ndarray]:
     out, start = [], 0
     for blk in blocks:
         size = blk[0].shape[0]
-        out.append(matrix[start:start + size, start:start + size])
+        out.append(matrix[start : start + size, start : start + size])
         start += size
     return out

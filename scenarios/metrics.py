@@ -41,9 +41,20 @@ WINDOW_TOLERANCE_S = 1e-9
 AXES = 3
 
 METRIC_NAMES = (
-    "rmse_x_m", "rmse_y_m", "rmse_z_m", "rmse_m", "max_error_m", "peak_deviation_m",
-    "recovery_time_s", "steady_state_error_m", "rmse_settled_m", "mpc_trigger_rate",
-    "mpc_solve_ms_mean", "mpc_solve_ms_max", "controller_ms_per_step", "wall_s",
+    "rmse_x_m",
+    "rmse_y_m",
+    "rmse_z_m",
+    "rmse_m",
+    "max_error_m",
+    "peak_deviation_m",
+    "recovery_time_s",
+    "steady_state_error_m",
+    "rmse_settled_m",
+    "mpc_trigger_rate",
+    "mpc_solve_ms_mean",
+    "mpc_solve_ms_max",
+    "controller_ms_per_step",
+    "wall_s",
     "realtime_factor",
 )
 """The keys of compute_metrics' result, in this order (the result.json "metrics" keys)."""
@@ -72,8 +83,12 @@ def peak_deviation_m(time_s: np.ndarray, altitude_error_m: np.ndarray, onset_s: 
     return float(np.max(np.abs(altitude_error_m[after]))) if np.any(after) else math.nan
 
 
-def recovery_time_s(time_s: np.ndarray, altitude_error_m: np.ndarray, onset_s: float,
-                    band_m: float = RECOVERY_BAND_M) -> float:
+def recovery_time_s(
+    time_s: np.ndarray,
+    altitude_error_m: np.ndarray,
+    onset_s: float,
+    band_m: float = RECOVERY_BAND_M,
+) -> float:
     """Time from onset_s until |z − z_ref| ≤ band_m for good [s]; NaN if it never gets back."""
     after = np.flatnonzero(time_s >= onset_s - WINDOW_TOLERANCE_S)
     if len(after) == 0:
@@ -87,15 +102,17 @@ def recovery_time_s(time_s: np.ndarray, altitude_error_m: np.ndarray, onset_s: f
     return float(time_s[last_outside + 1] - onset_s)
 
 
-def steady_state_error_m(time_s: np.ndarray, error_m: np.ndarray,
-                         window_s: float = STEADY_WINDOW_S) -> float:
+def steady_state_error_m(
+    time_s: np.ndarray, error_m: np.ndarray, window_s: float = STEADY_WINDOW_S
+) -> float:
     """Mean 3-D error norm [m] over the samples within window_s of the last sample time."""
     inside = time_s >= time_s[-1] - window_s - WINDOW_TOLERANCE_S
     return float(np.mean(np.linalg.norm(error_m[inside], axis=1)))
 
 
-def rmse_settled_m(time_s: np.ndarray, error_m: np.ndarray,
-                   settle_time_s: float = SETTLE_TIME_S) -> float:
+def rmse_settled_m(
+    time_s: np.ndarray, error_m: np.ndarray, settle_time_s: float = SETTLE_TIME_S
+) -> float:
     """Composite RMSE [m] over samples t ≥ settle_time_s (NaN if there are none)."""
     return rmse_composite_m(error_m[time_s >= settle_time_s - WINDOW_TOLERANCE_S])
 
@@ -110,8 +127,9 @@ def mpc_statistics(mpc_triggered: np.ndarray, mpc_solve_ms: np.ndarray) -> dict[
     }
 
 
-def _array(name: str, value: ArrayLike, shape_text: str, ndim: int, dtype: type = float
-           ) -> np.ndarray:
+def _array(
+    name: str, value: ArrayLike, shape_text: str, ndim: int, dtype: type = float
+) -> np.ndarray:
     array = np.asarray(value, dtype=dtype)
     if array.ndim != ndim or (ndim == 2 and array.shape[1] != AXES) or len(array) == 0:
         raise ValueError(f"{name} must have shape {shape_text}, got {array.shape}")
@@ -135,17 +153,27 @@ def _checked_inputs(time_s, position_m, reference_m, mpc_triggered, mpc_solve_ms
     compute = _array("controller_ms", controller_ms, "(M,)", 1)
     for name, array in (("mpc_solve_ms", solve), ("controller_ms", compute)):
         if len(array) != len(triggered):
-            raise ValueError(f"{name} must have {len(triggered)} entries like mpc_triggered, "
-                             f"got {len(array)}")
+            raise ValueError(
+                f"{name} must have {len(triggered)} entries like mpc_triggered, got {len(array)}"
+            )
     return time, position, reference, triggered, solve, compute
 
 
-def compute_metrics(time_s: ArrayLike, position_m: ArrayLike, reference_m: ArrayLike, *,
-                    mpc_triggered: ArrayLike, mpc_solve_ms: ArrayLike, controller_ms: ArrayLike,
-                    wall_s: float, duration_s: float, pulse_onset_s: float | None = None,
-                    recovery_band_m: float = RECOVERY_BAND_M,
-                    steady_window_s: float = STEADY_WINDOW_S,
-                    settle_time_s: float = SETTLE_TIME_S) -> dict[str, float]:
+def compute_metrics(
+    time_s: ArrayLike,
+    position_m: ArrayLike,
+    reference_m: ArrayLike,
+    *,
+    mpc_triggered: ArrayLike,
+    mpc_solve_ms: ArrayLike,
+    controller_ms: ArrayLike,
+    wall_s: float,
+    duration_s: float,
+    pulse_onset_s: float | None = None,
+    recovery_band_m: float = RECOVERY_BAND_M,
+    steady_window_s: float = STEADY_WINDOW_S,
+    settle_time_s: float = SETTLE_TIME_S,
+) -> dict[str, float]:
     """All SPEC §4 metrics of one run, keyed as METRIC_NAMES (see the module docstring).
 
     time_s (N,) [s]; position_m, reference_m (N, 3) [m]; mpc_triggered (M,) bool;
@@ -154,20 +182,27 @@ def compute_metrics(time_s: ArrayLike, position_m: ArrayLike, reference_m: Array
     disturbance pulse's start, or None. Raises ValueError on bad shapes or values.
     """
     time, position, reference, triggered, solve, compute = _checked_inputs(
-        time_s, position_m, reference_m, mpc_triggered, mpc_solve_ms, controller_ms)
+        time_s, position_m, reference_m, mpc_triggered, mpc_solve_ms, controller_ms
+    )
     for name, value in (("wall_s", wall_s), ("duration_s", duration_s)):
         if not (math.isfinite(value) and value > 0.0):
             raise ValueError(f"{name} must be > 0, got {value!r}")
     error = position - reference
     rmse = rmse_axes_m(error)
-    metrics = {"rmse_x_m": float(rmse[0]), "rmse_y_m": float(rmse[1]), "rmse_z_m": float(rmse[2]),
-               "rmse_m": rmse_composite_m(error), "max_error_m": max_error_m(error)}
+    metrics = {
+        "rmse_x_m": float(rmse[0]),
+        "rmse_y_m": float(rmse[1]),
+        "rmse_z_m": float(rmse[2]),
+        "rmse_m": rmse_composite_m(error),
+        "max_error_m": max_error_m(error),
+    }
     if pulse_onset_s is None:
         metrics["peak_deviation_m"] = metrics["recovery_time_s"] = math.nan
     else:
         metrics["peak_deviation_m"] = peak_deviation_m(time, error[:, 2], pulse_onset_s)
-        metrics["recovery_time_s"] = recovery_time_s(time, error[:, 2], pulse_onset_s,
-                                                     recovery_band_m)
+        metrics["recovery_time_s"] = recovery_time_s(
+            time, error[:, 2], pulse_onset_s, recovery_band_m
+        )
     metrics["steady_state_error_m"] = steady_state_error_m(time, error, steady_window_s)
     metrics["rmse_settled_m"] = rmse_settled_m(time, error, settle_time_s)
     metrics.update(mpc_statistics(triggered, solve))

@@ -23,8 +23,17 @@ import numpy as np
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.metrics import METRIC_NAMES
 
-RESULT_KEYS = ("scenario", "controller", "transport", "metrics", "version", "seed", "status",
-               "duration_s", "steps")
+RESULT_KEYS = (
+    "scenario",
+    "controller",
+    "transport",
+    "metrics",
+    "version",
+    "seed",
+    "status",
+    "duration_s",
+    "steps",
+)
 """The keys of result.json and of each summary.json run, in this order."""
 
 RESULT_FILE, TRAJECTORY_FILE = "result.json", "trajectory.csv"
@@ -73,17 +82,33 @@ def write_json(data: Any, path: Path) -> Path:
     return path
 
 
-def result_document(*, scenario: str, controller: str, transport: str,
-                    metrics: dict[str, float], version: str, seed: int, status: str,
-                    duration_s: float, steps: int) -> dict[str, Any]:
+def result_document(
+    *,
+    scenario: str,
+    controller: str,
+    transport: str,
+    metrics: dict[str, float],
+    version: str,
+    seed: int,
+    status: str,
+    duration_s: float,
+    steps: int,
+) -> dict[str, Any]:
     """The result.json object with RESULT_KEYS in order; metrics in METRIC_NAMES order."""
     missing = [name for name in METRIC_NAMES if name not in metrics]
     if missing:
         raise ValueError(f"metrics is missing {', '.join(missing)}")
-    return {"scenario": scenario, "controller": controller, "transport": transport,
-            "metrics": {name: float(metrics[name]) for name in METRIC_NAMES},
-            "version": version, "seed": int(seed), "status": status,
-            "duration_s": float(duration_s), "steps": int(steps)}
+    return {
+        "scenario": scenario,
+        "controller": controller,
+        "transport": transport,
+        "metrics": {name: float(metrics[name]) for name in METRIC_NAMES},
+        "version": version,
+        "seed": int(seed),
+        "status": status,
+        "duration_s": float(duration_s),
+        "steps": int(steps),
+    }
 
 
 def read_result_json(path: Path) -> dict[str, Any]:
@@ -99,8 +124,10 @@ def read_result_json(path: Path) -> dict[str, Any]:
 def trajectory_table(record: FlightRecord) -> np.ndarray:
     """The record's completed steps as a (N, len(TRAJECTORY_COLUMNS)) float array."""
     n = record.completed_steps
-    parts = [np.asarray(getattr(record, attr)[:n], dtype=float).reshape(n, len(names))
-             for attr, names in COLUMN_GROUPS]
+    parts = [
+        np.asarray(getattr(record, attr)[:n], dtype=float).reshape(n, len(names))
+        for attr, names in COLUMN_GROUPS
+    ]
     return np.hstack(parts) if parts else np.empty((n, 0))
 
 
@@ -108,8 +135,9 @@ def write_trajectory_csv(record: FlightRecord, path: Path) -> Path:
     """Write trajectory.csv (header TRAJECTORY_COLUMNS, one row per completed step)."""
     table = trajectory_table(record)
     formats = ["%d" if name == "mpc_triggered" else FLOAT_FORMAT for name in TRAJECTORY_COLUMNS]
-    np.savetxt(path, table, fmt=formats, delimiter=",", header=",".join(TRAJECTORY_COLUMNS),
-               comments="")
+    np.savetxt(
+        path, table, fmt=formats, delimiter=",", header=",".join(TRAJECTORY_COLUMNS), comments=""
+    )
     return path
 
 
@@ -123,16 +151,19 @@ def read_trajectory_csv(path: Path) -> FlightRecord:
     header = tuple(lines[0].strip().split(",")) if lines else ()
     if header != TRAJECTORY_COLUMNS:
         unexpected = [name for name in header if name not in TRAJECTORY_COLUMNS]
-        raise ValueError(f"{path}: header is not a quadcosim trajectory "
-                         f"(unexpected columns {unexpected or 'none'}, "
-                         f"{len(header)} columns, expected {len(TRAJECTORY_COLUMNS)})")
+        raise ValueError(
+            f"{path}: header is not a quadcosim trajectory "
+            f"(unexpected columns {unexpected or 'none'}, "
+            f"{len(header)} columns, expected {len(TRAJECTORY_COLUMNS)})"
+        )
     rows = [line for line in lines[1:] if line.strip()]
-    table = (np.loadtxt(rows, delimiter=",", ndmin=2) if rows
-             else np.empty((0, len(TRAJECTORY_COLUMNS))))
+    table = (
+        np.loadtxt(rows, delimiter=",", ndmin=2) if rows else np.empty((0, len(TRAJECTORY_COLUMNS)))
+    )
     record = FlightRecord(len(table))
     column = 0
     for attr, names in COLUMN_GROUPS:
-        block = table[:, column:column + len(names)]
+        block = table[:, column : column + len(names)]
         column += len(names)
         target = getattr(record, attr)
         if attr == "mpc_triggered":

@@ -36,10 +36,13 @@ class PaperValue:
     section: str
 
 
-def _per_controller(scenario: str, metric: str, values: tuple[float, ...], section: str
-                    ) -> tuple[PaperValue, ...]:
-    return tuple(PaperValue(scenario, c, metric, v, section)
-                 for c, v in zip(CONTROLLERS, values, strict=True))
+def _per_controller(
+    scenario: str, metric: str, values: tuple[float, ...], section: str
+) -> tuple[PaperValue, ...]:
+    return tuple(
+        PaperValue(scenario, c, metric, v, section)
+        for c, v in zip(CONTROLLERS, values, strict=True)
+    )
 
 
 PAPER_VALUES: tuple[PaperValue, ...] = (
@@ -53,8 +56,9 @@ PAPER_VALUES: tuple[PaperValue, ...] = (
     PaperValue("figure8", "cascade", "parallel_rmse_reduction_pct", 41.3, "3.1"),
     *_per_controller("pulse-wind", "peak_deviation_m", (0.312, 0.178, 0.215, 0.127), "3.2"),
     *_per_controller("pulse-wind", "recovery_time_s", (2.847, 1.523, 1.976, 0.826), "3.2"),
-    *_per_controller("continuous-wind", "steady_state_error_m", (0.089, 0.052, 0.058, 0.031),
-                     "3.2"),
+    *_per_controller(
+        "continuous-wind", "steady_state_error_m", (0.089, 0.052, 0.058, 0.031), "3.2"
+    ),
     *_per_controller("mismatch", "rmse_m", (0.298, 0.157, 0.119, 0.063), "3.2"),
     *_per_controller("mismatch", "degradation_pct", (38.6, 58.6, 48.8, 34.0), "3.2"),
     PaperValue("figure8", "parallel", "mpc_trigger_rate", 0.387, "3.3"),
@@ -79,8 +83,9 @@ def paper_document() -> dict[str, dict[str, dict[str, float]]]:
     """The paper's numbers nested as {scenario: {controller: {metric: value}}} (for JSON)."""
     nested: dict[str, dict[str, dict[str, float]]] = {}
     for entry in PAPER_VALUES:
-        nested.setdefault(entry.scenario, {}).setdefault(entry.controller, {})[entry.metric] = \
+        nested.setdefault(entry.scenario, {}).setdefault(entry.controller, {})[entry.metric] = (
             entry.value
+        )
     return nested
 
 
@@ -131,8 +136,12 @@ GOALS: tuple[Goal, ...] = (
     Goal("parallel composite RMSE, nominal figure-8", "figure8", "rmse_m", 0.047),
     Goal("parallel composite RMSE, model mismatch", "mismatch", "rmse_m", 0.063),
     Goal("parallel recovery time after the pulse", "pulse-wind", "recovery_time_s", 0.826),
-    Goal("parallel steady-state error, continuous wind", "continuous-wind",
-         "steady_state_error_m", 0.031),
+    Goal(
+        "parallel steady-state error, continuous wind",
+        "continuous-wind",
+        "steady_state_error_m",
+        0.031,
+    ),
     Goal("parallel MPC trigger rate, nominal figure-8", "figure8", "mpc_trigger_rate", 0.40),
 )
 BEST_GOAL_TEXT = "parallel has the lowest composite RMSE of the four on every paper scenario"
@@ -141,8 +150,9 @@ BEST_GOAL_TEXT = "parallel has the lowest composite RMSE of the four on every pa
 def recovered_never(metrics: Mapping[str, float]) -> bool:
     """Whether a pulse came and the altitude error was still outside the band at the end
     (recovery_time_s NaN with a finite peak), as opposed to no pulse within the flight."""
-    return (math.isnan(metrics.get("recovery_time_s", math.nan))
-            and math.isfinite(metrics.get("peak_deviation_m", math.nan)))
+    return math.isnan(metrics.get("recovery_time_s", math.nan)) and math.isfinite(
+        metrics.get("peak_deviation_m", math.nan)
+    )
 
 
 def format_goal_value(metric: str, value: float) -> str:
@@ -159,14 +169,18 @@ def evaluate_goal(goal: Goal, metrics: MetricsLookup) -> GoalOutcome:
     target = f"≤ {format_goal_value(goal.metric, goal.limit)}"
     run = metrics.get((goal.scenario, PROPOSED))
     if run is None:
-        return GoalOutcome(goal.text, target, None,
-                           f"no completed flight {goal.scenario}/{PROPOSED}")
+        return GoalOutcome(
+            goal.text, target, None, f"no completed flight {goal.scenario}/{PROPOSED}"
+        )
     value = run[goal.metric]
     met = math.isfinite(value) and value <= goal.limit
     measured = format_goal_value(goal.metric, value)
     if goal.metric == "recovery_time_s" and math.isnan(value):
-        measured = ("never recovered within the flight" if recovered_never(run)
-                    else "n/a (the flight ends before the pulse)")
+        measured = (
+            "never recovered within the flight"
+            if recovered_never(run)
+            else "n/a (the flight ends before the pulse)"
+        )
     return GoalOutcome(goal.text, target, met, measured)
 
 
@@ -175,19 +189,24 @@ def evaluate_best_goal(metrics: MetricsLookup, scenarios: tuple[str, ...]) -> Go
     target = "best on " + ", ".join(scenarios)
     losses, missing = [], []
     for scenario in scenarios:
-        flown = {c: metrics[(scenario, c)]["rmse_m"] for c in CONTROLLERS
-                 if (scenario, c) in metrics}
+        flown = {
+            c: metrics[(scenario, c)]["rmse_m"] for c in CONTROLLERS if (scenario, c) in metrics
+        }
         if len(flown) < len(CONTROLLERS):
             missing.append(scenario)
             continue
         best = min(flown, key=lambda c: (not math.isfinite(flown[c]), flown[c]))
         if best != PROPOSED:
-            losses.append(f"{scenario}: {best} {flown[best]:.4f} m < parallel "
-                          f"{flown[PROPOSED]:.4f} m")
+            losses.append(
+                f"{scenario}: {best} {flown[best]:.4f} m < parallel {flown[PROPOSED]:.4f} m"
+            )
     if missing:
-        return GoalOutcome(BEST_GOAL_TEXT, target, None,
-                           "no completed flights of all four controllers on "
-                           + ", ".join(missing))
+        return GoalOutcome(
+            BEST_GOAL_TEXT,
+            target,
+            None,
+            "no completed flights of all four controllers on " + ", ".join(missing),
+        )
     if losses:
         return GoalOutcome(BEST_GOAL_TEXT, target, False, "; ".join(losses))
     return GoalOutcome(BEST_GOAL_TEXT, target, True, "best on all")
@@ -195,12 +214,14 @@ def evaluate_best_goal(metrics: MetricsLookup, scenarios: tuple[str, ...]) -> Go
 
 def evaluate_goals(metrics: MetricsLookup, scenarios: tuple[str, ...]) -> list[GoalOutcome]:
     """Every goal of GOALS, then the 'best on every scenario' goal over `scenarios`."""
-    return [*(evaluate_goal(goal, metrics) for goal in GOALS),
-            evaluate_best_goal(metrics, scenarios)]
+    return [
+        *(evaluate_goal(goal, metrics) for goal in GOALS),
+        evaluate_best_goal(metrics, scenarios),
+    ]
 
 
 def verdict(outcome: GoalOutcome) -> str:
-    """"met", "not reached" or "not evaluated"."""
+    """ "met", "not reached" or "not evaluated"."""
     return {True: "met", False: "not reached", None: "not evaluated"}[outcome.met]
 
 
@@ -227,36 +248,66 @@ def _columns(scenario: str, *pairs: tuple[str, str]) -> tuple[Column, ...]:
 
 
 TABLES: tuple[TableSpec, ...] = (
-    TableSpec("Tracking: nominal figure-8 (paper §3.1, Fig. 3)", _columns(
-        "figure8", ("RMSE x [m]", "rmse_x_m"), ("RMSE y [m]", "rmse_y_m"),
-        ("RMSE z [m]", "rmse_z_m"), ("composite RMSE [m]", "rmse_m"),
-        ("max error [m]", "max_error_m"), ("settled RMSE, t ≥ 2 s [m]", "rmse_settled_m")),
-        "Settled RMSE is ours only: the vehicle starts at rest on a moving reference."),
-    TableSpec("Pulse wind: [3.0, 2.0, 1.5] N on [8.0, 8.5) s (paper §3.2, Fig. 4)", _columns(
-        "pulse-wind", ("peak altitude deviation [m]", "peak_deviation_m"),
-        ("recovery time [s]", "recovery_time_s"), ("composite RMSE [m]", "rmse_m")),
+    TableSpec(
+        "Tracking: nominal figure-8 (paper §3.1, Fig. 3)",
+        _columns(
+            "figure8",
+            ("RMSE x [m]", "rmse_x_m"),
+            ("RMSE y [m]", "rmse_y_m"),
+            ("RMSE z [m]", "rmse_z_m"),
+            ("composite RMSE [m]", "rmse_m"),
+            ("max error [m]", "max_error_m"),
+            ("settled RMSE, t ≥ 2 s [m]", "rmse_settled_m"),
+        ),
+        "Settled RMSE is ours only: the vehicle starts at rest on a moving reference.",
+    ),
+    TableSpec(
+        "Pulse wind: [3.0, 2.0, 1.5] N on [8.0, 8.5) s (paper §3.2, Fig. 4)",
+        _columns(
+            "pulse-wind",
+            ("peak altitude deviation [m]", "peak_deviation_m"),
+            ("recovery time [s]", "recovery_time_s"),
+            ("composite RMSE [m]", "rmse_m"),
+        ),
         "Recovery: back within 0.02 m of z_ref for good, from the onset; 0 = the error "
-        "never left the band; 'never' = still outside at the end of the flight."),
-    TableSpec("Continuous wind: Dryden 0.5 N RMS + [0.8, 0.6, 0.0] N bias (paper §3.2)",
-              _columns("continuous-wind", ("steady-state error, last 5 s [m]",
-                                           "steady_state_error_m"),
-                       ("composite RMSE [m]", "rmse_m"))),
-    TableSpec("Model mismatch: plant mass +20 %, inertia +15 % (paper §3.2)", (
-        Column("nominal RMSE [m]", "figure8", "rmse_m"),
-        Column("mismatch RMSE [m]", "mismatch", "rmse_m"),
-        Column("degradation [%]", "mismatch", "degradation_pct")),
-        "Degradation = (RMSE mismatch − RMSE nominal) / RMSE nominal · 100."),
-    TableSpec("Computation: nominal figure-8 (paper §3.3, Fig. 5)", _columns(
-        "figure8", ("MPC trigger rate", "mpc_trigger_rate"),
-        ("solve mean [ms]", "mpc_solve_ms_mean"), ("solve max [ms]", "mpc_solve_ms_max"),
-        ("controller per step [ms]", "controller_ms_per_step"),
-        ("real-time factor", "realtime_factor")),
-        "Times are this machine's (see Machine); the paper's are MATLAB/Simulink on its own."),
+        "never left the band; 'never' = still outside at the end of the flight.",
+    ),
+    TableSpec(
+        "Continuous wind: Dryden 0.5 N RMS + [0.8, 0.6, 0.0] N bias (paper §3.2)",
+        _columns(
+            "continuous-wind",
+            ("steady-state error, last 5 s [m]", "steady_state_error_m"),
+            ("composite RMSE [m]", "rmse_m"),
+        ),
+    ),
+    TableSpec(
+        "Model mismatch: plant mass +20 %, inertia +15 % (paper §3.2)",
+        (
+            Column("nominal RMSE [m]", "figure8", "rmse_m"),
+            Column("mismatch RMSE [m]", "mismatch", "rmse_m"),
+            Column("degradation [%]", "mismatch", "degradation_pct"),
+        ),
+        "Degradation = (RMSE mismatch − RMSE nominal) / RMSE nominal · 100.",
+    ),
+    TableSpec(
+        "Computation: nominal figure-8 (paper §3.3, Fig. 5)",
+        _columns(
+            "figure8",
+            ("MPC trigger rate", "mpc_trigger_rate"),
+            ("solve mean [ms]", "mpc_solve_ms_mean"),
+            ("solve max [ms]", "mpc_solve_ms_max"),
+            ("controller per step [ms]", "controller_ms_per_step"),
+            ("real-time factor", "realtime_factor"),
+        ),
+        "Times are this machine's (see Machine); the paper's are MATLAB/Simulink on its own.",
+    ),
 )
 """The paper's tables in summary.md, in order."""
 
-EVERY_SCENARIO_TABLES = (("Composite RMSE [m] on every scenario", "rmse_m"),
-                         ("MPC trigger rate on every scenario", "mpc_trigger_rate"))
+EVERY_SCENARIO_TABLES = (
+    ("Composite RMSE [m] on every scenario", "rmse_m"),
+    ("MPC trigger rate on every scenario", "mpc_trigger_rate"),
+)
 """(title, metric) of the tables with one column per scenario flown."""
 
 

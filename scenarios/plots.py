@@ -22,10 +22,18 @@ SQUARE_SIZE_IN = (7.5, 6.0)
 WIDE_SIZE_IN = (12.0, 5.5)
 REFERENCE_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.2, "label": "reference"}
 AXIS_NAMES = ("x", "y", "z")
-CONTROLLER_LABELS = {"pid": "(A) PID", "mpc": "(B) MPC", "cascade": "(C) cascade PID-MPC",
-                     "parallel": "(D) parallel PID-MPC"}
-CONTROLLER_COLORS = {"pid": "tab:blue", "mpc": "tab:orange", "cascade": "tab:green",
-                     "parallel": "tab:red"}
+CONTROLLER_LABELS = {
+    "pid": "(A) PID",
+    "mpc": "(B) MPC",
+    "cascade": "(C) cascade PID-MPC",
+    "parallel": "(D) parallel PID-MPC",
+}
+CONTROLLER_COLORS = {
+    "pid": "tab:blue",
+    "mpc": "tab:orange",
+    "cascade": "tab:green",
+    "parallel": "tab:red",
+}
 PULSE_SHADE = {"color": "tab:gray", "alpha": 0.25}
 
 
@@ -56,8 +64,13 @@ def _figure_legend(figure, axes_list) -> None:
         handles, labels = axes.get_legend_handles_labels()
         for handle, label in zip(handles, labels, strict=True):
             entries.setdefault(label, handle)
-    figure.legend(list(entries.values()), list(entries), loc="outside lower center",
-                  ncol=min(len(entries), 6), fontsize="small")
+    figure.legend(
+        list(entries.values()),
+        list(entries),
+        loc="outside lower center",
+        ncol=min(len(entries), 6),
+        fontsize="small",
+    )
 
 
 def _label(controller: str) -> str:
@@ -83,8 +96,9 @@ def has_alpha(record: FlightRecord) -> bool:
     return bool(np.any(np.isfinite(record.alpha)))
 
 
-def _draw_3d(axes, paths: Mapping[str, np.ndarray], reference_m: np.ndarray,
-             legend: bool = True) -> None:
+def _draw_3d(
+    axes, paths: Mapping[str, np.ndarray], reference_m: np.ndarray, legend: bool = True
+) -> None:
     axes.plot(*reference_m.T, **REFERENCE_STYLE)
     for label, (path, color) in paths.items():
         axes.plot(*path.T, label=label, color=color, linewidth=1.4)
@@ -153,20 +167,34 @@ def plot_inputs(record: FlightRecord, path: Path, title: str) -> Path:
 def _draw_triggers(axes, record: FlightRecord) -> None:
     times = record.time_s[record.mpc_triggered]
     steps = len(record.mpc_triggered)
-    axes.eventplot(times, colors="tab:red", lineoffsets=0.5, linelengths=1.0, linewidths=0.6,
-                   label="MPC solved")
+    axes.eventplot(
+        times,
+        colors="tab:red",
+        lineoffsets=0.5,
+        linelengths=1.0,
+        linewidths=0.6,
+        label="MPC solved",
+    )
     axes.set_yticks([])
     axes.set_ylabel("MPC solve")
-    axes.set_title(f"MPC solved on {len(times)} of {steps} steps "
-                   f"({100.0 * len(times) / max(steps, 1):.1f} %)", fontsize="medium")
+    axes.set_title(
+        f"MPC solved on {len(times)} of {steps} steps ({100.0 * len(times) / max(steps, 1):.1f} %)",
+        fontsize="medium",
+    )
     axes.legend(loc="upper right", fontsize="small")
 
 
 def _draw_error_with_triggers(axes, record: FlightRecord, label: str) -> None:
     error = error_norm_m(record)
     axes.plot(record.time_s, error, color="tab:purple", label=label)
-    axes.plot(record.time_s[record.mpc_triggered], error[record.mpc_triggered], ".",
-              color="tab:red", markersize=3, label="MPC solved")
+    axes.plot(
+        record.time_s[record.mpc_triggered],
+        error[record.mpc_triggered],
+        ".",
+        color="tab:red",
+        markersize=3,
+        label="MPC solved",
+    )
     axes.set_ylabel("3-D error [m]")
     axes.legend(loc="upper right", fontsize="small")
 
@@ -176,8 +204,14 @@ def plot_mpc_triggers(record: FlightRecord, path: Path, title: str) -> Path:
     figure, axes = _panels(3, f"{title}: MPC solves")
     _draw_triggers(axes[0], record)
     solved = record.mpc_triggered
-    axes[1].plot(record.time_s[solved], record.mpc_solve_ms[solved], ".", markersize=3,
-                 color="tab:orange", label="solve time")
+    axes[1].plot(
+        record.time_s[solved],
+        record.mpc_solve_ms[solved],
+        ".",
+        markersize=3,
+        color="tab:orange",
+        label="solve time",
+    )
     axes[1].set_ylabel("solve [ms]")
     axes[1].legend(loc="upper right", fontsize="small")
     _draw_error_with_triggers(axes[2], record, "|p − p_ref|")
@@ -201,10 +235,12 @@ def plot_alpha(record: FlightRecord, path: Path, title: str) -> Path:
 def plot_run(record: FlightRecord, out_dir: Path, title: str) -> list[Path]:
     """All per-run PNGs into out_dir; mpc_triggers.png and alpha.png only where they apply."""
     out_dir = Path(out_dir)
-    written = [plot_trajectory_3d(record, out_dir / "trajectory_3d.png", title),
-               plot_position(record, out_dir / "position.png", title),
-               plot_error(record, out_dir / "error.png", title),
-               plot_inputs(record, out_dir / "inputs.png", title)]
+    written = [
+        plot_trajectory_3d(record, out_dir / "trajectory_3d.png", title),
+        plot_position(record, out_dir / "position.png", title),
+        plot_error(record, out_dir / "error.png", title),
+        plot_inputs(record, out_dir / "inputs.png", title),
+    ]
     if has_mpc(record):
         written.append(plot_mpc_triggers(record, out_dir / "mpc_triggers.png", title))
     if has_alpha(record):
@@ -233,18 +269,30 @@ def plot_fig3(records: Mapping[str, FlightRecord], path: Path) -> Path:
     return _save(figure, path)
 
 
-def plot_fig4(pulse: Mapping[str, FlightRecord], continuous: Mapping[str, FlightRecord],
-              path: Path, pulse_interval_s: tuple[float, float] | None) -> Path:
+def plot_fig4(
+    pulse: Mapping[str, FlightRecord],
+    continuous: Mapping[str, FlightRecord],
+    path: Path,
+    pulse_interval_s: tuple[float, float] | None,
+) -> Path:
     """Fig. 4: altitude z(t) under pulse wind (interval shaded) and under continuous wind."""
-    panels = [(name, records) for name, records in
-              (("pulse wind", pulse), ("continuous wind", continuous)) if records]
+    panels = [
+        (name, records)
+        for name, records in (("pulse wind", pulse), ("continuous wind", continuous))
+        if records
+    ]
     figure, axes = _panels(len(panels), "Fig. 4: altitude under wind disturbances")
     for ax, (name, records) in zip(axes, panels, strict=True):
         first = next(iter(records.values()))
         ax.plot(first.time_s, first.reference_m[:, 2], **REFERENCE_STYLE)
         for controller, record in records.items():
-            ax.plot(record.time_s, record.position_m[:, 2], label=_label(controller),
-                    color=_color(controller), linewidth=1.1)
+            ax.plot(
+                record.time_s,
+                record.position_m[:, 2],
+                label=_label(controller),
+                color=_color(controller),
+                linewidth=1.1,
+            )
         if name == "pulse wind" and pulse_interval_s is not None:
             ax.axvspan(*pulse_interval_s, **PULSE_SHADE, label="pulse on")
         ax.set_ylabel("z [m]")

@@ -31,8 +31,14 @@ class ProgressBar:
     `close()` at the end (or before printing an error) to end the bar's line.
     """
 
-    def __init__(self, flights: int, stream: TextIO | None = None, *,
-                 width: int = DEFAULT_WIDTH, interactive: bool | None = None) -> None:
+    def __init__(
+        self,
+        flights: int,
+        stream: TextIO | None = None,
+        *,
+        width: int = DEFAULT_WIDTH,
+        interactive: bool | None = None,
+    ) -> None:
         if flights < 1:
             raise ValueError(f"flights must be >= 1, got {flights!r}")
         if width < 1:
@@ -55,8 +61,10 @@ class ProgressBar:
     def line(self, step: int, steps: int) -> str:
         """The text of the bar for `step` of `steps` of the current flight."""
         digits = len(str(self.flights))
-        return (f"{render_bar(step, steps, self.width)} flight {self.index:>{digits}}/"
-                f"{self.flights} {self.label}  step {step}/{steps}")
+        return (
+            f"{render_bar(step, steps, self.width)} flight {self.index:>{digits}}/"
+            f"{self.flights} {self.label}  step {step}/{steps}"
+        )
 
     def update(self, step: int, steps: int) -> None:
         """Record that `step` of `steps` control steps of the current flight are done."""

@@ -32,11 +32,23 @@ from quadcosim.scenarios.simulate import FlightAborted, simulate
 COMPLETED = "completed"
 INPROC = "inproc"
 TLOG_FILE = "run.tlog"
-METRIC_UNITS = {"rmse_x_m": "m", "rmse_y_m": "m", "rmse_z_m": "m", "rmse_m": "m",
-                "max_error_m": "m", "peak_deviation_m": "m", "recovery_time_s": "s",
-                "steady_state_error_m": "m", "rmse_settled_m": "m", "mpc_trigger_rate": "",
-                "mpc_solve_ms_mean": "ms", "mpc_solve_ms_max": "ms",
-                "controller_ms_per_step": "ms", "wall_s": "s", "realtime_factor": "x"}
+METRIC_UNITS = {
+    "rmse_x_m": "m",
+    "rmse_y_m": "m",
+    "rmse_z_m": "m",
+    "rmse_m": "m",
+    "max_error_m": "m",
+    "peak_deviation_m": "m",
+    "recovery_time_s": "s",
+    "steady_state_error_m": "m",
+    "rmse_settled_m": "m",
+    "mpc_trigger_rate": "",
+    "mpc_solve_ms_mean": "ms",
+    "mpc_solve_ms_max": "ms",
+    "controller_ms_per_step": "ms",
+    "wall_s": "s",
+    "realtime_factor": "x",
+}
 
 
 @dataclass(frozen=True)
@@ -70,14 +82,22 @@ class RunResult:
 
     def document(self) -> dict[str, Any]:
         """The result.json object (see outputs.py)."""
-        return result_document(scenario=self.scenario, controller=self.controller,
-                               transport=self.transport, metrics=self.metrics,
-                               version=self.version, seed=self.seed, status=self.status,
-                               duration_s=self.duration_s, steps=self.steps)
+        return result_document(
+            scenario=self.scenario,
+            controller=self.controller,
+            transport=self.transport,
+            metrics=self.metrics,
+            version=self.version,
+            seed=self.seed,
+            status=self.status,
+            duration_s=self.duration_s,
+            steps=self.steps,
+        )
 
 
-def prepare_scenario(name_or_path: str | Path, *, duration_s: float | None = None,
-                     seed: int | None = None) -> Scenario:
+def prepare_scenario(
+    name_or_path: str | Path, *, duration_s: float | None = None, seed: int | None = None
+) -> Scenario:
     """load_scenario, then shortened/lengthened to duration_s [s] and re-seeded if given."""
     scenario = load_scenario(name_or_path)
     if duration_s is not None:
@@ -87,38 +107,56 @@ def prepare_scenario(name_or_path: str | Path, *, duration_s: float | None = Non
     return scenario
 
 
-def controller_config(scenario: Scenario, config: ControllerConfig | None = None
-                      ) -> ControllerConfig:
+def controller_config(
+    scenario: Scenario, config: ControllerConfig | None = None
+) -> ControllerConfig:
     """The controllers' settings for `scenario`: its control period, the nominal vehicle.
 
     A given `config` must have the scenario's control period (ValueError otherwise).
     """
     if config is None:
-        return ControllerConfig(control_period_s=scenario.control_period_s,
-                                vehicle=scenario.nominal_params())
+        return ControllerConfig(
+            control_period_s=scenario.control_period_s, vehicle=scenario.nominal_params()
+        )
     if not math.isclose(config.control_period_s, scenario.control_period_s):
-        raise ValueError(f"config.control_period_s = {config.control_period_s!r} differs from "
-                         f"scenario {scenario.name!r} control_period_s = "
-                         f"{scenario.control_period_s!r}")
+        raise ValueError(
+            f"config.control_period_s = {config.control_period_s!r} differs from "
+            f"scenario {scenario.name!r} control_period_s = "
+            f"{scenario.control_period_s!r}"
+        )
     return config
 
 
-def flight_metrics(record: FlightRecord, control_period_s: float,
-                   pulse_onset_s: float | None) -> dict[str, float]:
+def flight_metrics(
+    record: FlightRecord, control_period_s: float, pulse_onset_s: float | None
+) -> dict[str, float]:
     """compute_metrics of the record's completed steps (all NaN when none completed)."""
     n = record.completed_steps
     if n == 0 or not record.wall_s > 0.0:
         return {name: math.nan for name in METRIC_NAMES}
-    return compute_metrics(record.time_s[:n], record.position_m[:n], record.reference_m[:n],
-                           mpc_triggered=record.mpc_triggered[:n],
-                           mpc_solve_ms=record.mpc_solve_ms[:n],
-                           controller_ms=record.controller_ms[:n], wall_s=record.wall_s,
-                           duration_s=n * control_period_s, pulse_onset_s=pulse_onset_s)
+    return compute_metrics(
+        record.time_s[:n],
+        record.position_m[:n],
+        record.reference_m[:n],
+        mpc_triggered=record.mpc_triggered[:n],
+        mpc_solve_ms=record.mpc_solve_ms[:n],
+        controller_ms=record.controller_ms[:n],
+        wall_s=record.wall_s,
+        duration_s=n * control_period_s,
+        pulse_onset_s=pulse_onset_s,
+    )
 
 
-def run_flight(scenario: Scenario, controller_name: str, *, transport: str = INPROC,
-               options: TransportOptions | None = None, config: ControllerConfig | None = None,
-               fmu_path: Path | None = None, progress: StepCallback | None = None) -> RunResult:
+def run_flight(
+    scenario: Scenario,
+    controller_name: str,
+    *,
+    transport: str = INPROC,
+    options: TransportOptions | None = None,
+    config: ControllerConfig | None = None,
+    fmu_path: Path | None = None,
+    progress: StepCallback | None = None,
+) -> RunResult:
     """Fly `scenario` with controller `controller_name` over `transport`; never raises on abort.
 
     config: the controllers' settings (default: the scenario's period, nominal vehicle);
@@ -134,17 +172,27 @@ def run_flight(scenario: Scenario, controller_name: str, *, transport: str = INP
     except FlightAborted as aborted:
         record = aborted.record
     metrics = flight_metrics(record, scenario.control_period_s, scenario.pulse_onset_s)
-    return RunResult(scenario=scenario.name, controller=controller_name, transport=transport,
-                     seed=scenario.seed, version=__version__, status=record.status,
-                     metrics=metrics, record=record, control_period_s=scenario.control_period_s)
+    return RunResult(
+        scenario=scenario.name,
+        controller=controller_name,
+        transport=transport,
+        seed=scenario.seed,
+        version=__version__,
+        status=record.status,
+        metrics=metrics,
+        record=record,
+        control_period_s=scenario.control_period_s,
+    )
 
 
 def write_run(result: RunResult, out_dir: Path, *, plots: bool = True) -> list[Path]:
     """Write result.json, trajectory.csv and (if plots) the run's PNGs into out_dir."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    written = [write_json(result.document(), out_dir / RESULT_FILE),
-               write_trajectory_csv(result.record, out_dir / TRAJECTORY_FILE)]
+    written = [
+        write_json(result.document(), out_dir / RESULT_FILE),
+        write_trajectory_csv(result.record, out_dir / TRAJECTORY_FILE),
+    ]
     if plots and result.steps > 1:
         from quadcosim.scenarios.plots import plot_run
 
@@ -152,16 +200,17 @@ def write_run(result: RunResult, out_dir: Path, *, plots: bool = True) -> list[P
     return written
 
 
-def transport_options(transport: str, out_dir: Path, signing_key: Path | None
-                      ) -> TransportOptions:
+def transport_options(transport: str, out_dir: Path, signing_key: Path | None) -> TransportOptions:
     """Options for a run writing into out_dir: UDP transports record DIR/run.tlog.
 
     A signing key makes sense only over MAVLink: with "inproc" it is rejected (ValueError).
     """
     if transport == INPROC:
         if signing_key is not None:
-            raise ValueError(f"--signing-key {signing_key} applies to the UDP transports "
-                             "(lockstep, realtime), not to inproc")
+            raise ValueError(
+                f"--signing-key {signing_key} applies to the UDP transports "
+                "(lockstep, realtime), not to inproc"
+            )
         return TransportOptions()
     return TransportOptions(signing_key=signing_key, tlog_path=Path(out_dir) / TLOG_FILE)
 
@@ -179,12 +228,18 @@ def format_value(value: float, unit: str = "") -> str:
 
 def format_run(result: RunResult, files: list[Path]) -> str:
     """The end-of-run text: what flew, its status, the metrics table and where the files are."""
-    lines = [f"{result.scenario} / {result.controller} over {result.transport}, seed "
-             f"{result.seed}: {result.status} ({result.steps} steps, {result.duration_s:.2f} s)"]
+    lines = [
+        f"{result.scenario} / {result.controller} over {result.transport}, seed "
+        f"{result.seed}: {result.status} ({result.steps} steps, {result.duration_s:.2f} s)"
+    ]
     width = max(len(name) for name in METRIC_NAMES)
-    lines += [f"  {name:<{width}}  {format_value(result.metrics[name], METRIC_UNITS[name])}"
-              for name in METRIC_NAMES]
+    lines += [
+        f"  {name:<{width}}  {format_value(result.metrics[name], METRIC_UNITS[name])}"
+        for name in METRIC_NAMES
+    ]
     folders = sorted({str(path.parent) for path in files})
-    lines.append(f"wrote {len(files)} files to {', '.join(folders)}: "
-                 f"{', '.join(path.name for path in files)}")
+    lines.append(
+        f"wrote {len(files)} files to {', '.join(folders)}: "
+        f"{', '.join(path.name for path in files)}"
+    )
     return "\n".join(lines)

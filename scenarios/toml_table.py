@@ -28,8 +28,10 @@ class TomlTable:
     def allow(self, *names: str) -> None:
         for name, value in self.data.items():
             if name not in names:
-                raise ScenarioError(f"{self.source}: unknown key {self.key(name)} = {value!r} "
-                                    f"(known keys: {', '.join(names)})")
+                raise ScenarioError(
+                    f"{self.source}: unknown key {self.key(name)} = {value!r} "
+                    f"(known keys: {', '.join(names)})"
+                )
 
     def exclusive(self, first: str, second: str) -> None:
         if first in self.data and second in self.data:
@@ -62,8 +64,9 @@ class TomlTable:
 
     def vector(self, name: str, default: object = MISSING) -> tuple[float, float, float]:
         value = self._raw(name, default)
-        if not (isinstance(value, list | tuple) and len(value) == 3
-                and all(is_number(v) for v in value)):
+        if not (
+            isinstance(value, list | tuple) and len(value) == 3 and all(is_number(v) for v in value)
+        ):
             self.fail(name, "must be a list of 3 finite numbers", value)
         return tuple(float(v) for v in value)
 

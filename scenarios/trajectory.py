@@ -116,8 +116,12 @@ class Lissajous:
         if np.any(amplitude < 0.0):
             raise ValueError(f"amplitude_m must be >= 0, got {self.amplitude_m!r}")
         _finite("yaw_rad", self.yaw_rad)
-        for name, array in (("center_m", center), ("amplitude_m", amplitude),
-                            ("angular_rate_rad_s", rate), ("phase_rad", phase)):
+        for name, array in (
+            ("center_m", center),
+            ("amplitude_m", amplitude),
+            ("angular_rate_rad_s", rate),
+            ("phase_rad", phase),
+        ):
             object.__setattr__(self, name, tuple(float(v) for v in array))
         object.__setattr__(self, "yaw_rad", float(self.yaw_rad))
         # A·ω^n for n = 0..3, precomputed so sample() is a handful of array operations.
@@ -125,8 +129,13 @@ class Lissajous:
         object.__setattr__(self, "_coefficients", (center, rate, phase, scaled))
 
     @classmethod
-    def circle(cls, radius_m: float = 2.0, angular_rate_rad_s: float = 0.5,
-               center_m: Sequence[float] = FIGURE8_CENTER_M, yaw_rad: float = 0.0) -> Lissajous:
+    def circle(
+        cls,
+        radius_m: float = 2.0,
+        angular_rate_rad_s: float = 0.5,
+        center_m: Sequence[float] = FIGURE8_CENTER_M,
+        yaw_rad: float = 0.0,
+    ) -> Lissajous:
         """Horizontal circle x = cx + r·cos(ω t), y = cy + r·sin(ω t), z = cz.
 
         Starts at (cx + r, cy, cz); ω > 0 is counter-clockwise seen from above.
@@ -138,10 +147,13 @@ class Lissajous:
             raise ValueError(f"angular_rate_rad_s must be non-zero, got {angular_rate_rad_s!r}")
         sign = math.copysign(1.0, rate)
         # r·cos(ωt) = r·sin(ωt + π/2); for ω < 0 use |ω| and flip y: sin(−|ω|t) = sin(|ω|t + π).
-        return cls(center_m=tuple(center_m), amplitude_m=(radius_m, radius_m, 0.0),
-                   angular_rate_rad_s=(abs(rate), abs(rate), 0.0),
-                   phase_rad=(math.pi / 2.0, 0.0 if sign > 0 else math.pi, 0.0),
-                   yaw_rad=yaw_rad)
+        return cls(
+            center_m=tuple(center_m),
+            amplitude_m=(radius_m, radius_m, 0.0),
+            angular_rate_rad_s=(abs(rate), abs(rate), 0.0),
+            phase_rad=(math.pi / 2.0, 0.0 if sign > 0 else math.pi, 0.0),
+            yaw_rad=yaw_rad,
+        )
 
     def sample(self, t_s: float | ArrayLike) -> TrajectorySample:
         """Position and its first three derivatives at t_s [s] (float or (N,) array)."""

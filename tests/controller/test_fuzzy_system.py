@@ -145,9 +145,14 @@ def test_out_of_range_inputs_are_clipped(system):
         np.testing.assert_allclose(getattr(outside, label), getattr(edge, label), atol=1e-12)
 
 
-@pytest.mark.parametrize(("e_n", "edot_n", "name"), [
-    (math.nan, 0.0, "e_n"), (0.0, math.nan, "edot_n"), ([0.1, math.nan], [0.0, 0.0], "e_n"),
-])
+@pytest.mark.parametrize(
+    ("e_n", "edot_n", "name"),
+    [
+        (math.nan, 0.0, "e_n"),
+        (0.0, math.nan, "edot_n"),
+        ([0.1, math.nan], [0.0, 0.0], "e_n"),
+    ],
+)
 def test_nan_input_raises_naming_it(system, e_n, edot_n, name):
     with pytest.raises(ValueError, match=rf"\b{name}\b"):
         evaluate_reference(system, e_n, edot_n)
@@ -166,29 +171,37 @@ def _with_rule(table, i, j, name):
     return tuple(tuple(row) for row in rows)
 
 
-@pytest.mark.parametrize(("changes", "message"), [
-    ({"error_scale_m": 0.0}, "error_scale_m"),
-    ({"error_rate_scale_m_s": math.nan}, "error_rate_scale_m_s"),
-    ({"delta_kp_range": (1.0, -1.0)}, "delta_kp_range"),
-    ({"alpha_range": (0.3, math.inf)}, "alpha_range"),
-    ({"delta_kd_range": (-0.7, 0.0, 0.7)}, "delta_kd_range"),
-    ({"universe_points": 300}, "universe_points"),
-    ({"table_cells_per_interval": 5}, "table_cells_per_interval"),
-    ({"table_grading": 0.0}, "table_grading"),
-    ({"delta_ki_rules": FuzzyConfig().delta_ki_rules[:6]}, r"delta_ki_rules must be 7x7"),
-    ({"alpha_rules": _with_rule(FuzzyConfig().alpha_rules, 0, 1, "XX")},
-     r"alpha_rules\[0\]\[1\] = 'XX'"),
-    ({"alpha_rules": _with_rule(FuzzyConfig().alpha_rules, 3, 3, "NM")},
-     r"alpha_rules uses no rule for set\(s\) \['NB'\]"),
-])
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"error_scale_m": 0.0}, "error_scale_m"),
+        ({"error_rate_scale_m_s": math.nan}, "error_rate_scale_m_s"),
+        ({"delta_kp_range": (1.0, -1.0)}, "delta_kp_range"),
+        ({"alpha_range": (0.3, math.inf)}, "alpha_range"),
+        ({"delta_kd_range": (-0.7, 0.0, 0.7)}, "delta_kd_range"),
+        ({"universe_points": 300}, "universe_points"),
+        ({"table_cells_per_interval": 5}, "table_cells_per_interval"),
+        ({"table_grading": 0.0}, "table_grading"),
+        ({"delta_ki_rules": FuzzyConfig().delta_ki_rules[:6]}, r"delta_ki_rules must be 7x7"),
+        (
+            {"alpha_rules": _with_rule(FuzzyConfig().alpha_rules, 0, 1, "XX")},
+            r"alpha_rules\[0\]\[1\] = 'XX'",
+        ),
+        (
+            {"alpha_rules": _with_rule(FuzzyConfig().alpha_rules, 3, 3, "NM")},
+            r"alpha_rules uses no rule for set\(s\) \['NB'\]",
+        ),
+    ],
+)
 def test_config_rejects_bad_values_naming_the_field(changes, message):
     with pytest.raises(ValueError, match=message):
         dataclasses.replace(FuzzyConfig(), **changes)
 
 
 def test_config_stores_list_rule_tables_as_tuples_with_the_same_cache_identity():
-    as_lists = FuzzyConfig(alpha_rules=[list(row) for row in FuzzyConfig().alpha_rules],
-                           alpha_range=[0.30, 0.80])
+    as_lists = FuzzyConfig(
+        alpha_rules=[list(row) for row in FuzzyConfig().alpha_rules], alpha_range=[0.30, 0.80]
+    )
     assert as_lists == FuzzyConfig()
     assert hash(as_lists) == hash(FuzzyConfig())
 

@@ -64,11 +64,13 @@ def test_table_matches_skfuzzy_at_500_random_points(table, system):
 
 def test_table_matches_skfuzzy_next_to_set_peaks_where_the_surface_bends_most(table, system):
     rng = np.random.default_rng(7)
-    near_peak = np.clip(rng.choice(np.arange(-3, 4) / 3.0, 150) + rng.uniform(-0.03, 0.03, 150),
-                        -1.0, 1.0)
+    near_peak = np.clip(
+        rng.choice(np.arange(-3, 4) / 3.0, 150) + rng.uniform(-0.03, 0.03, 150), -1.0, 1.0
+    )
     anywhere = rng.uniform(-1.0, 1.0, 150)
-    _assert_within_one_percent_of_span(table, system, np.concatenate([near_peak, anywhere]),
-                                       np.concatenate([anywhere, near_peak]))
+    _assert_within_one_percent_of_span(
+        table, system, np.concatenate([near_peak, anywhere]), np.concatenate([anywhere, near_peak])
+    )
 
 
 def test_scalar_lookup_equals_vectorised_lookup_and_returns_floats(table):
@@ -104,8 +106,9 @@ def test_out_of_range_inputs_are_clipped(table):
     np.testing.assert_array_equal(outside, np.array(table.lookup_many([1.0, -1.0], [0.2, -1.0])))
 
 
-@pytest.mark.parametrize(("e_n", "edot_n", "name"), [(math.nan, 0.0, "e_n"),
-                                                     (0.0, math.nan, "edot_n")])
+@pytest.mark.parametrize(
+    ("e_n", "edot_n", "name"), [(math.nan, 0.0, "e_n"), (0.0, math.nan, "edot_n")]
+)
 def test_nan_input_raises_naming_it(table, e_n, edot_n, name):
     with pytest.raises(ValueError, match=rf"\b{name}\b"):
         table.lookup(e_n, edot_n)
@@ -141,10 +144,12 @@ def test_any_change_to_the_config_gives_another_cache_file(tmp_path):
     base = cache_path(FuzzyConfig(), tmp_path)
     assert cache_path(FuzzyConfig(), tmp_path) == base
     changed = [
-        dataclasses.replace(FuzzyConfig(),
-                            delta_kp_rules=_with_rule(FuzzyConfig().delta_kp_rules, 3, 3, "PS")),
-        dataclasses.replace(FuzzyConfig(),
-                            alpha_rules=_with_rule(FuzzyConfig().alpha_rules, 0, 0, "PM")),
+        dataclasses.replace(
+            FuzzyConfig(), delta_kp_rules=_with_rule(FuzzyConfig().delta_kp_rules, 3, 3, "PS")
+        ),
+        dataclasses.replace(
+            FuzzyConfig(), alpha_rules=_with_rule(FuzzyConfig().alpha_rules, 0, 0, "PM")
+        ),
         dataclasses.replace(FuzzyConfig(), table_grading=0.1),
         dataclasses.replace(FuzzyConfig(), error_scale_m=0.25),
     ]
@@ -157,8 +162,9 @@ def test_a_changed_rule_is_built_not_read_from_the_old_file(tmp_path, small_cach
     cache_path(SMALL, tmp_path).write_bytes(small_cache_bytes)
     assert FuzzyTable.load_or_build(SMALL, cache_dir=tmp_path).source == "cache"
     kp_rules = _with_rule(SMALL.delta_kp_rules, 3, 3, "PB")
-    table = FuzzyTable.load_or_build(dataclasses.replace(SMALL, delta_kp_rules=kp_rules),
-                                     cache_dir=tmp_path)
+    table = FuzzyTable.load_or_build(
+        dataclasses.replace(SMALL, delta_kp_rules=kp_rules), cache_dir=tmp_path
+    )
     assert table.source == "built"
     assert table.lookup(0.0, 0.0).delta_kp > 0.5
     assert len(list(tmp_path.glob("fuzzy_table_*.npz"))) == 2
@@ -171,8 +177,13 @@ def test_a_corrupt_cache_file_is_rebuilt(tmp_path, small_table, small_cache_byte
         other = dataclasses.replace(SMALL, error_scale_m=0.5)
         FuzzyTable(other, small_table.values).save(path)
     else:
-        path.write_bytes({"empty": b"", "garbage": b"this is not an npz file",
-                          "truncated": small_cache_bytes[: len(small_cache_bytes) // 2]}[damage])
+        path.write_bytes(
+            {
+                "empty": b"",
+                "garbage": b"this is not an npz file",
+                "truncated": small_cache_bytes[: len(small_cache_bytes) // 2],
+            }[damage]
+        )
     table = FuzzyTable.load_or_build(SMALL, cache_dir=tmp_path)
     assert table.source == "built"
     np.testing.assert_array_equal(table.values, small_table.values)

@@ -26,8 +26,9 @@ class PlantRun:
         return np.stack([self[name] for name in names], axis=1)
 
 
-def run_plant(plant: Plant, commands_n: np.ndarray,
-              external_force_n: np.ndarray | None = None) -> PlantRun:
+def run_plant(
+    plant: Plant, commands_n: np.ndarray, external_force_n: np.ndarray | None = None
+) -> PlantRun:
     """Step an already reset plant once per row of commands_n (N, 4) [N] (and forces (N, 3) [N])."""
     rows = [plant.outputs()]
     for k, command in enumerate(np.asarray(commands_n, float)):
@@ -39,7 +40,7 @@ def run_plant(plant: Plant, commands_n: np.ndarray,
 def state_from_vector(initial: np.ndarray) -> VehicleState:
     """VehicleState from the FMU's initial-state order x0..r0 (12,)."""
     initial = np.asarray(initial, float)
-    return VehicleState(*(initial[i:i + 3].copy() for i in (0, 3, 6, 9)))
+    return VehicleState(*(initial[i : i + 3].copy() for i in (0, 3, 6, 9)))
 
 
 def constant_commands(thrusts_n: np.ndarray | list[float], steps: int) -> np.ndarray:

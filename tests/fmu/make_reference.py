@@ -37,8 +37,13 @@ ROTOR_PHASE_RAD = (0.0, 0.8, 2.1, 3.5)
 FORCE_AMPLITUDE_N = (0.5, -0.4, 0.3)
 FORCE_FREQUENCY_HZ = (0.5, 0.8, 1.2)
 FORCE_PHASE_RAD = (0.4, 0.0, 1.5)
-CHECKOUT_CSV = (Path(__file__).resolve().parents[2] / "fmu" / "c" / MODEL_IDENTIFIER
-                / f"{MODEL_IDENTIFIER}_ref.csv")
+CHECKOUT_CSV = (
+    Path(__file__).resolve().parents[2]
+    / "fmu"
+    / "c"
+    / MODEL_IDENTIFIER
+    / f"{MODEL_IDENTIFIER}_ref.csv"
+)
 
 
 def reference_csv_path() -> Path:
@@ -46,18 +51,28 @@ def reference_csv_path() -> Path:
     return source_root() / MODEL_IDENTIFIER / f"{MODEL_IDENTIFIER}_ref.csv"
 
 
-def reference_input(params: VehicleParams | None = None, stop_s: float = REFERENCE_STOP_S,
-                    step_s: float = REFERENCE_STEP_S) -> np.ndarray:
+def reference_input(
+    params: VehicleParams | None = None,
+    stop_s: float = REFERENCE_STOP_S,
+    step_s: float = REFERENCE_STEP_S,
+) -> np.ndarray:
     """Input table for fmpy: structured array (time [s], f1..f4 [N], Fx, Fy, Fz [N] world frame),
     one row per communication point t_k = k·step_s, k = 0..stop_s/step_s."""
     params = params or VehicleParams()
     time_s = np.arange(round(stop_s / step_s) + 1) * step_s
     t = time_s[:, None]
     hover_n = params.hover_thrust_n / 4.0
-    rotors = hover_n * (1.0 + np.multiply(ROTOR_AMPLITUDE, np.sin(
-        2.0 * np.pi * np.multiply(ROTOR_FREQUENCY_HZ, t) + np.array(ROTOR_PHASE_RAD))))
-    force = np.multiply(FORCE_AMPLITUDE_N, np.sin(
-        2.0 * np.pi * np.multiply(FORCE_FREQUENCY_HZ, t) + np.array(FORCE_PHASE_RAD)))
+    rotors = hover_n * (
+        1.0
+        + np.multiply(
+            ROTOR_AMPLITUDE,
+            np.sin(2.0 * np.pi * np.multiply(ROTOR_FREQUENCY_HZ, t) + np.array(ROTOR_PHASE_RAD)),
+        )
+    )
+    force = np.multiply(
+        FORCE_AMPLITUDE_N,
+        np.sin(2.0 * np.pi * np.multiply(FORCE_FREQUENCY_HZ, t) + np.array(FORCE_PHASE_RAD)),
+    )
     table = np.zeros(len(time_s), dtype=[(name, np.float64) for name in ("time", *INPUT_NAMES)])
     table["time"] = time_s
     for i, name in enumerate(INPUT_NAMES):
@@ -65,12 +80,19 @@ def reference_input(params: VehicleParams | None = None, stop_s: float = REFEREN
     return table
 
 
-def simulate_reference_run(fmu_path: Path | str,
-                           start_values: dict[str, float] | None = None) -> np.ndarray:
+def simulate_reference_run(
+    fmu_path: Path | str, start_values: dict[str, float] | None = None
+) -> np.ndarray:
     """Run the FMU with fmpy on the reference input; structured array (time, REFERENCE_OUTPUTS)."""
-    return simulate_fmu(str(fmu_path), start_time=0.0, stop_time=REFERENCE_STOP_S,
-                        output_interval=REFERENCE_STEP_S, input=reference_input(),
-                        output=list(REFERENCE_OUTPUTS), start_values=dict(start_values or {}))
+    return simulate_fmu(
+        str(fmu_path),
+        start_time=0.0,
+        stop_time=REFERENCE_STOP_S,
+        output_interval=REFERENCE_STEP_S,
+        input=reference_input(),
+        output=list(REFERENCE_OUTPUTS),
+        start_values=dict(start_values or {}),
+    )
 
 
 def model_reference(params: VehicleParams | None = None) -> np.ndarray:
@@ -79,8 +101,14 @@ def model_reference(params: VehicleParams | None = None) -> np.ndarray:
     model = reference_model
     table = reference_input(params)
     inputs = np.stack([table[name] for name in INPUT_NAMES], axis=1)
-    run = model.simulate(params, np.zeros(N_RIGID_STATES), inputs[:-1, :4], inputs[:-1, 4:],
-                         REFERENCE_STEP_S, initial_commands_n=inputs[0, :4])
+    run = model.simulate(
+        params,
+        np.zeros(N_RIGID_STATES),
+        inputs[:-1, :4],
+        inputs[:-1, 4:],
+        REFERENCE_STEP_S,
+        initial_commands_n=inputs[0, :4],
+    )
     columns = ("time", *REFERENCE_OUTPUTS)
     result = np.zeros(len(run.time_s), dtype=[(name, np.float64) for name in columns])
     result["time"] = table["time"]
@@ -98,8 +126,9 @@ def write_reference(path: Path | str | None = None) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=None,
-                        help=f"CSV path (default: {CHECKOUT_CSV})")
+    parser.add_argument(
+        "--out", type=Path, default=None, help=f"CSV path (default: {CHECKOUT_CSV})"
+    )
     args = parser.parse_args(argv)
     print(write_reference(args.out))
     return 0

@@ -88,8 +88,9 @@ def applied_thrusts(params: VehicleParams, state: np.ndarray, commands_n: np.nda
     return clamp_commands(params, commands_n)
 
 
-def derivative(params: VehicleParams, state: np.ndarray, commands_n: np.ndarray,
-               external_force_n: np.ndarray) -> np.ndarray:
+def derivative(
+    params: VehicleParams, state: np.ndarray, commands_n: np.ndarray, external_force_n: np.ndarray
+) -> np.ndarray:
     """Time derivative (16,) of the state for held rotor commands (4,) and world force (3,)."""
     velocity, euler, omega = state[3:6], state[6:9], state[9:12]
     u1, torque = thrust_and_torque(params, applied_thrusts(params, state, commands_n))
@@ -106,10 +107,16 @@ def derivative(params: VehicleParams, state: np.ndarray, commands_n: np.ndarray,
     return np.concatenate([velocity, accel, euler_rates, omega_dot, lag])
 
 
-def simulate(params: VehicleParams, initial_state: np.ndarray, commands_n: np.ndarray,
-             external_force_n: np.ndarray, step_s: float,
-             initial_commands_n: np.ndarray | None = None,
-             rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL) -> ReferenceRun:
+def simulate(
+    params: VehicleParams,
+    initial_state: np.ndarray,
+    commands_n: np.ndarray,
+    external_force_n: np.ndarray,
+    step_s: float,
+    initial_commands_n: np.ndarray | None = None,
+    rtol: float = REFERENCE_RTOL,
+    atol: float = REFERENCE_ATOL,
+) -> ReferenceRun:
     """Integrate N communication steps with inputs held over each.
 
     initial_state (12,) x0..r0; commands_n (N, 4) rotor commands [N] and external_force_n (N, 3)
@@ -122,9 +129,14 @@ def simulate(params: VehicleParams, initial_state: np.ndarray, commands_n: np.nd
     state = np.concatenate([np.asarray(initial_state, float), clamp_commands(params, first)])
     states, wrenches = [state], [_wrench_row(params, state, first)]
     for k, (command, force) in enumerate(zip(commands_n, external_force_n, strict=True)):
-        solution = solve_ivp(lambda _t, s, c=command, f=force: derivative(params, s, c, f),
-                             (k * step_s, (k + 1) * step_s), state, method="DOP853",
-                             rtol=rtol, atol=atol)
+        solution = solve_ivp(
+            lambda _t, s, c=command, f=force: derivative(params, s, c, f),
+            (k * step_s, (k + 1) * step_s),
+            state,
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+        )
         if not solution.success:
             raise RuntimeError(f"solve_ivp failed in step {k}: {solution.message}")
         state = solution.y[:, -1]

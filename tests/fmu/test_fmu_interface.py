@@ -36,8 +36,9 @@ class RawParams(VehicleParams):
 def _wrench(params: VehicleParams, f: np.ndarray) -> np.ndarray:
     """U1..U4 of applied rotor thrusts f (4,) for the '+' layout (readme.md)."""
     arm, k_m = params.arm_length_m, params.torque_coeff_m
-    return np.array([f.sum(), arm * (f[1] - f[3]), arm * (f[2] - f[0]),
-                     k_m * (f[0] - f[1] + f[2] - f[3])])
+    return np.array(
+        [f.sum(), arm * (f[1] - f[3]), arm * (f[2] - f[0]), k_m * (f[0] - f[1] + f[2] - f[3])]
+    )
 
 
 @pytest.mark.parametrize("tau_motor_s", [0.0, 0.01])
@@ -50,8 +51,9 @@ def test_rotor_commands_are_clamped_to_zero_and_f_max(make_plant, tau_motor_s) -
     steps = 1 if tau_motor_s == 0.0 else 100  # with lag: settle for 100 time constants
     run = run_plant(plant, constant_commands(commands, steps))
     applied = np.array([f_max, 0.0, HOVER_N, 1.2 * HOVER_N])
-    np.testing.assert_allclose(run.columns(*WRENCH)[-1], _wrench(params, applied),
-                               rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        run.columns(*WRENCH)[-1], _wrench(params, applied), rtol=1e-12, atol=1e-15
+    )
 
 
 def test_motor_lag_is_first_order(make_plant) -> None:
@@ -75,8 +77,9 @@ def test_without_lag_the_command_applies_at_once(make_plant) -> None:
     plant.reset(VehicleState.hover_at(np.array([0.0, 0.0, 5.0])))
     commands = HOVER_N * np.array([1.2, 1.3, 1.1, 1.0])
     run = run_plant(plant, constant_commands(commands, 1))
-    np.testing.assert_allclose(run.columns(*WRENCH)[1], _wrench(DEFAULT, commands),
-                               rtol=1e-15, atol=1e-17)
+    np.testing.assert_allclose(
+        run.columns(*WRENCH)[1], _wrench(DEFAULT, commands), rtol=1e-15, atol=1e-17
+    )
 
 
 class RawInstance:
@@ -85,10 +88,15 @@ class RawInstance:
     def __init__(self, unzipped: str, mass_kg: float, name: str, step_s: float) -> None:
         description = read_model_description(unzipped)
         self.refs = {v.name: v.valueReference for v in description.modelVariables}
-        self.outputs = [v.valueReference for v in description.modelVariables
-                        if v.causality == "output"]
-        self.slave = FMU2Slave(guid=description.guid, unzipDirectory=unzipped,
-                               modelIdentifier=MODEL_IDENTIFIER, instanceName=name)
+        self.outputs = [
+            v.valueReference for v in description.modelVariables if v.causality == "output"
+        ]
+        self.slave = FMU2Slave(
+            guid=description.guid,
+            unzipDirectory=unzipped,
+            modelIdentifier=MODEL_IDENTIFIER,
+            instanceName=name,
+        )
         self.slave.instantiate()
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
@@ -98,8 +106,9 @@ class RawInstance:
 
     def step(self, inputs: np.ndarray) -> list[float]:
         self.slave.setReal([self.refs[n] for n in INPUT_NAMES], list(inputs))
-        self.slave.doStep(currentCommunicationPoint=self.steps * self.step_s,
-                          communicationStepSize=self.step_s)
+        self.slave.doStep(
+            currentCommunicationPoint=self.steps * self.step_s, communicationStepSize=self.step_s
+        )
         self.steps += 1
         return self.slave.getReal(self.outputs)
 
@@ -136,9 +145,18 @@ def test_two_instances_in_one_library_step_independently(fmu_path: Path, tmp_pat
 
 
 INVALID_PARAMETERS = [
-    ("m", 0.0, ">"), ("m", -1.5, ">"), ("Ixx", 0.0, ">"), ("Iyy", -0.02, ">"), ("Izz", 0.0, ">"),
-    ("f_max", -2.0, ">"), ("l", 0.0, ">"), ("k_m", -0.5, ">"), ("tau_motor", -0.25, ">="),
-    ("g", -1.0, ">="), ("m", math.nan, "finite"), ("Izz", math.inf, "finite"),
+    ("m", 0.0, ">"),
+    ("m", -1.5, ">"),
+    ("Ixx", 0.0, ">"),
+    ("Iyy", -0.02, ">"),
+    ("Izz", 0.0, ">"),
+    ("f_max", -2.0, ">"),
+    ("l", 0.0, ">"),
+    ("k_m", -0.5, ">"),
+    ("tau_motor", -0.25, ">="),
+    ("g", -1.0, ">="),
+    ("m", math.nan, "finite"),
+    ("Izz", math.inf, "finite"),
 ]
 
 
@@ -155,8 +173,11 @@ def _assert_reported(error: PlantError, function: str, text: str) -> None:
     assert text in str(error)
 
 
-@pytest.mark.parametrize(("name", "value", "rule"), INVALID_PARAMETERS,
-                         ids=[f"{n}={v}" for n, v, _ in INVALID_PARAMETERS])
+@pytest.mark.parametrize(
+    ("name", "value", "rule"),
+    INVALID_PARAMETERS,
+    ids=[f"{n}={v}" for n, v, _ in INVALID_PARAMETERS],
+)
 def test_an_invalid_parameter_is_rejected_by_name_and_value(make_plant, name, value, rule) -> None:
     plant = make_plant(RawParams(override=(name, value)))
     with pytest.raises(PlantError) as caught:
@@ -172,12 +193,19 @@ def test_a_non_positive_internal_step_is_rejected(make_plant, h_s) -> None:
     _assert_reported(caught.value, "fmi2SetReal", _expected_message("h_internal", h_s, ">"))
 
 
-@pytest.mark.parametrize(("index", "value", "text"), [
-    (7, math.pi / 2,
-     "theta0 must be within (-pi/2, pi/2) (ZYX Euler singularity), got 1.5707963267948966"),
-    (0, math.nan, "x0 must be finite, got nan"),
-    (11, -math.inf, "r0 must be finite, got -inf"),
-], ids=["theta0=pi/2", "x0=nan", "r0=-inf"])
+@pytest.mark.parametrize(
+    ("index", "value", "text"),
+    [
+        (
+            7,
+            math.pi / 2,
+            "theta0 must be within (-pi/2, pi/2) (ZYX Euler singularity), got 1.5707963267948966",
+        ),
+        (0, math.nan, "x0 must be finite, got nan"),
+        (11, -math.inf, "r0 must be finite, got -inf"),
+    ],
+    ids=["theta0=pi/2", "x0=nan", "r0=-inf"],
+)
 def test_an_invalid_initial_state_is_rejected(make_plant, index, value, text) -> None:
     initial = np.zeros(12)
     initial[index] = value
@@ -197,8 +225,11 @@ def test_a_communication_step_off_the_internal_grid_is_rejected(make_plant, step
     _assert_reported(caught.value, "fmi2DoStep", text)
 
 
-@pytest.mark.parametrize(("index", "value"), [(0, math.nan), (2, math.inf), (5, -math.inf)],
-                         ids=["f1=nan", "f3=inf", "Fy=-inf"])
+@pytest.mark.parametrize(
+    ("index", "value"),
+    [(0, math.nan), (2, math.inf), (5, -math.inf)],
+    ids=["f1=nan", "f3=inf", "Fy=-inf"],
+)
 def test_a_non_finite_input_is_rejected_by_name_and_value(make_plant, index, value) -> None:
     plant = make_plant(step_s=0.01)
     plant.reset()

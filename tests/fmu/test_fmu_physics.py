@@ -32,8 +32,9 @@ def test_hover_thrust_holds_position_for_20_s(make_plant) -> None:
     run = run_plant(plant, constant_commands([HOVER_N] * 4, 2000))
     assert plant.time_s == pytest.approx(20.0)
     np.testing.assert_allclose(run.columns(*POSITION), np.tile(start, (2001, 1)), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(run.columns(*EULER), np.tile([0, 0, 0.7], (2001, 1)),
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        run.columns(*EULER), np.tile([0, 0, 0.7], (2001, 1)), rtol=0, atol=1e-12
+    )
 
 
 def test_free_fall_is_the_parabola(make_plant) -> None:
@@ -80,8 +81,12 @@ def test_a_single_torque_accelerates_its_own_axis(make_plant, rotor_deltas, axis
     u1, torque = thrust_and_torque(ASYMMETRIC, commands)
     lever = ASYMMETRIC.torque_coeff_m if axis == 2 else ASYMMETRIC.arm_length_m
     assert torque[axis] == pytest.approx(sign * lever * 2.0 * delta_n * (2.0 if axis == 2 else 1.0))
-    np.testing.assert_allclose(run.columns("U1", "U2", "U3", "U4")[1:],
-                               np.tile([u1, *torque], (steps, 1)), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        run.columns("U1", "U2", "U3", "U4")[1:],
+        np.tile([u1, *torque], (steps, 1)),
+        rtol=0,
+        atol=1e-15,
+    )
     inertia = (ASYMMETRIC.ixx_kg_m2, ASYMMETRIC.iyy_kg_m2, ASYMMETRIC.izz_kg_m2)[axis]
     t = np.arange(steps + 1) * step_s
     rates = run.columns(*RATES)
@@ -108,12 +113,20 @@ def test_gyroscopic_coupling_matches_euler_equations(make_plant) -> None:
     np.testing.assert_allclose(omega_dot, (torque - gyroscopic) / inertia, rtol=1e-6)
 
 
-def _reference_case(params: VehicleParams, initial: np.ndarray, step_s: float, steps: int,
-                    **tolerances: float):
+def _reference_case(
+    params: VehicleParams, initial: np.ndarray, step_s: float, steps: int, **tolerances: float
+):
     """Sinusoidal inputs for `steps` steps and the scipy reference run from `initial` (12,)."""
     commands, force = sinusoidal_inputs(params, np.arange(steps) * step_s)
-    reference = simulate(params, initial, commands, force, step_s,
-                         initial_commands_n=np.full(4, HOVER_N), **tolerances)  # XML start: hover
+    reference = simulate(
+        params,
+        initial,
+        commands,
+        force,
+        step_s,
+        initial_commands_n=np.full(4, HOVER_N),
+        **tolerances,
+    )  # XML start: hover
     return commands, force, reference
 
 
@@ -127,8 +140,9 @@ def test_fmu_agrees_with_the_independent_scipy_model(make_plant, tau_motor_s) ->
     run = run_plant(plant, commands, force)
     assert np.ptp(reference.column("phi")) > 0.1  # the attitude really moves
     for name in (*POSITION, *EULER, *VELOCITY, *RATES, "U1", "U2", "U3", "U4"):
-        np.testing.assert_allclose(run[name], reference.column(name), rtol=0, atol=AGREEMENT,
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            run[name], reference.column(name), rtol=0, atol=AGREEMENT, err_msg=name
+        )
 
 
 @pytest.mark.parametrize("tau_motor_s", [0.0, 0.02])
@@ -138,8 +152,9 @@ def test_halving_the_internal_step_cuts_the_error_16_fold(make_plant, tau_motor_
     step_s, steps = 0.008, 125
     fast_initial = REFERENCE_INITIAL.copy()
     fast_initial[9:12] = [1.0, -2.0, 0.5]  # brisk body rates make the truncation error visible
-    commands, force, reference = _reference_case(params, fast_initial, step_s, steps,
-                                                 rtol=1e-12, atol=1e-14)
+    commands, force, reference = _reference_case(
+        params, fast_initial, step_s, steps, rtol=1e-12, atol=1e-14
+    )
     names = (*POSITION, *EULER, *RATES)
     errors = []
     for h_s in (0.004, 0.002, 0.001):
@@ -158,10 +173,14 @@ def test_acceleration_outputs_are_the_velocity_derivative(make_plant) -> None:
     """
     step_s, steps = 0.01, 50
     plant = make_plant(step_s=step_s)
-    plant.reset(VehicleState(np.zeros(3), np.array([1.0, 0.0, -0.5]), np.array([0.1, -0.2, 0.5]),
-                             np.zeros(3)))
-    run = run_plant(plant, constant_commands([1.1 * HOVER_N] * 4, steps),
-                    np.tile([0.4, -0.3, 0.2], (steps, 1)))
+    plant.reset(
+        VehicleState(
+            np.zeros(3), np.array([1.0, 0.0, -0.5]), np.array([0.1, -0.2, 0.5]), np.zeros(3)
+        )
+    )
+    run = run_plant(
+        plant, constant_commands([1.1 * HOVER_N] * 4, steps), np.tile([0.4, -0.3, 0.2], (steps, 1))
+    )
     accel = run.columns("ax", "ay", "az")
     finite_difference = np.diff(run.columns(*VELOCITY), axis=0) / step_s
     assert np.linalg.norm(accel[1, :2]) > 0.1  # the tilt shows in the horizontal acceleration
@@ -178,8 +197,9 @@ def test_acceleration_and_euler_rate_outputs_match_central_differences(make_plan
     pairs = ((VELOCITY, ("ax", "ay", "az")), (EULER, ("phi_dot", "theta_dot", "psi_dot")))
     for integrated, rates in pairs:
         central = (run.columns(*integrated)[2:] - run.columns(*integrated)[:-2]) / (2.0 * step_s)
-        np.testing.assert_allclose(central, run.columns(*rates)[1:-1], rtol=0, atol=1e-5,
-                                   err_msg=str(rates))
+        np.testing.assert_allclose(
+            central, run.columns(*rates)[1:-1], rtol=0, atol=1e-5, err_msg=str(rates)
+        )
 
 
 def test_quaternion_output_is_the_zyx_euler_rotation(make_plant) -> None:

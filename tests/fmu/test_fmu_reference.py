@@ -40,8 +40,9 @@ def test_fmu_result_validates_against_the_reference(fmu_path: Path) -> None:
     assert validate_result(result, reference, stop_time=REFERENCE_STOP_S) == 0
     np.testing.assert_array_equal(result["time"], reference["time"])
     for name in REFERENCE_OUTPUTS:
-        np.testing.assert_allclose(result[name], reference[name], rtol=0, atol=STRICT_ATOL,
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            result[name], reference[name], rtol=0, atol=STRICT_ATOL, err_msg=name
+        )
 
 
 def test_a_one_percent_heavier_vehicle_fails_the_validation(fmu_path: Path) -> None:

@@ -22,11 +22,24 @@ CONFIG_H = source_root() / MODEL_IDENTIFIER / "config.h"
 HOVER_THRUST_N = 1.400 * 9.810 / 4.0
 GRAVITY_M_S2 = 9.810
 MASS_KG = 1.400
-EXPORTED_FUNCTIONS = ("fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SetReal",
-                      "fmi2FreeInstance")
+EXPORTED_FUNCTIONS = (
+    "fmi2Instantiate",
+    "fmi2DoStep",
+    "fmi2GetReal",
+    "fmi2SetReal",
+    "fmi2FreeInstance",
+)
 HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "model.h", "config.h")
-STRICT_FLAGS = ("-std=c99", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra",
-                "-Wpedantic", "-Werror")
+STRICT_FLAGS = (
+    "-std=c99",
+    "-shared",
+    "-fPIC",
+    "-fvisibility=hidden",
+    "-Wall",
+    "-Wextra",
+    "-Wpedantic",
+    "-Werror",
+)
 
 
 def test_validate_fmu_finds_no_problems(fmu_path: Path) -> None:
@@ -66,15 +79,27 @@ def test_simulate_fmu_applies_an_input_signal(fmu_path: Path) -> None:
     """Climb at 1.1 x hover thrust for 0.5 s, then hover thrust: z is piecewise analytic."""
     climb_n, switch_s, stop_s = 1.1 * HOVER_THRUST_N, 0.5, 1.0
     names = ("time", "f1", "f2", "f3", "f4")
-    rows = [(0.0, *[climb_n] * 4), (switch_s, *[climb_n] * 4), (switch_s, *[HOVER_THRUST_N] * 4),
-            (stop_s, *[HOVER_THRUST_N] * 4)]
+    rows = [
+        (0.0, *[climb_n] * 4),
+        (switch_s, *[climb_n] * 4),
+        (switch_s, *[HOVER_THRUST_N] * 4),
+        (stop_s, *[HOVER_THRUST_N] * 4),
+    ]
     signal = np.array(rows, dtype=[(n, np.float64) for n in names])
-    result = simulate_fmu(str(fmu_path), stop_time=stop_s, output_interval=0.01, input=signal,
-                          output=["z", "vz", "U1"])
+    result = simulate_fmu(
+        str(fmu_path),
+        stop_time=stop_s,
+        output_interval=0.01,
+        input=signal,
+        output=["z", "vz", "U1"],
+    )
     accel = 4.0 * climb_n / MASS_KG - GRAVITY_M_S2
     t = result["time"]
-    z_expected = np.where(t <= switch_s, 0.5 * accel * t**2,
-                          0.5 * accel * switch_s**2 + accel * switch_s * (t - switch_s))
+    z_expected = np.where(
+        t <= switch_s,
+        0.5 * accel * t**2,
+        0.5 * accel * switch_s**2 + accel * switch_s * (t - switch_s),
+    )
     np.testing.assert_allclose(result["z"], z_expected, atol=1e-9)
     assert result["vz"][-1] == pytest.approx(accel * switch_s, rel=1e-9)
     assert result["U1"][-1] == pytest.approx(4.0 * HOVER_THRUST_N, rel=1e-15)
@@ -91,8 +116,9 @@ def test_archive_holds_description_binary_and_sources(fmu_path: Path) -> None:
     assert set(HEADERS) <= sources
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None or shutil.which("nm") is None,
-                    reason="needs gcc and nm")
+@pytest.mark.skipif(
+    shutil.which("gcc") is None or shutil.which("nm") is None, reason="needs gcc and nm"
+)
 def test_shipped_sources_alone_build_a_working_binary(fmu_path: Path, tmp_path: Path) -> None:
     """Compile sources/ alone with all warnings as errors; load it in place of the binary."""
     unzipped = Path(extract(str(fmu_path), unzipdir=str(tmp_path / "fmu")))
@@ -101,12 +127,20 @@ def test_shipped_sources_alone_build_a_working_binary(fmu_path: Path, tmp_path: 
     c_units = description.buildConfigurations[0].sourceFileSets[0].sourceFiles
     binary = tmp_path / f"{MODEL_IDENTIFIER}.so"
     assert set(STRICT_FLAGS) <= set(COMPILE_FLAGS)  # the build uses them too
-    command = ["gcc", *STRICT_FLAGS, f"-I{sources}", *(str(sources / u) for u in c_units),
-               "-o", str(binary), "-lm"]
+    command = [
+        "gcc",
+        *STRICT_FLAGS,
+        f"-I{sources}",
+        *(str(sources / u) for u in c_units),
+        "-o",
+        str(binary),
+        "-lm",
+    ]
     compiled = subprocess.run(command, capture_output=True, text=True, check=False)
     assert compiled.returncode == 0, compiled.stderr
-    symbols = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True,
-                             text=True, check=True).stdout
+    symbols = subprocess.run(
+        ["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True, check=True
+    ).stdout
     exported = {line.split()[-1] for line in symbols.splitlines() if line.strip()}
     assert set(EXPORTED_FUNCTIONS) <= exported
     assert "setStartValues" not in exported  # model hooks stay hidden
@@ -146,8 +180,12 @@ def test_guid_equals_the_c_guid(fmu_path: Path) -> None:
 def test_xml_start_values_are_what_the_instance_reports(fmu_path: Path, tmp_path: Path) -> None:
     description = read_model_description(str(fmu_path))
     unzipped = extract(str(fmu_path), unzipdir=str(tmp_path / "fmu"))
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=unzipped,
-                      modelIdentifier=MODEL_IDENTIFIER, instanceName="start-values")
+    slave = FMU2Slave(
+        guid=description.guid,
+        unzipDirectory=unzipped,
+        modelIdentifier=MODEL_IDENTIFIER,
+        instanceName="start-values",
+    )
     slave.instantiate()
     try:
         with_start = [v for v in description.modelVariables if v.start is not None]

@@ -29,8 +29,9 @@ def flood_packets(rng: random.Random) -> list[bytes]:
     sim = MavlinkEndpoint(codec.SIMULATOR)
     ctl = MavlinkEndpoint(codec.CONTROLLER)
     odometry = sim.encode(codec.odometry_message(10_000, VehicleState.hover_at(np.ones(3))))
-    actuator = ctl.encode(codec.actuator_message(codec.ActuatorControls(
-        10_000, np.full(4, 0.9), lockstep=True)))
+    actuator = ctl.encode(
+        codec.actuator_message(codec.ActuatorControls(10_000, np.full(4, 0.9), lockstep=True))
+    )
     packets = []
     for _ in range(200):
         kind = rng.randrange(4)
@@ -40,7 +41,7 @@ def flood_packets(rng: random.Random) -> list[bytes]:
             packets.append(b"\xfd" + rng.randbytes(rng.randrange(1, 60)))
         elif kind == 2:
             real = rng.choice([odometry, actuator])
-            packets.append(real[:rng.randrange(1, len(real))])
+            packets.append(real[: rng.randrange(1, len(real))])
         else:
             real = bytearray(rng.choice([odometry, actuator]))
             real[rng.randrange(10, len(real))] ^= 0xFF
@@ -51,16 +52,32 @@ def flood_packets(rng: random.Random) -> list[bytes]:
 def rogue_packets() -> list[bytes]:
     """Well-formed forgeries from the right system ids: unsigned, and signed with a wrong key."""
     packets = []
-    senders = [(MavlinkEndpoint(codec.CONTROLLER, signing=signing),
-                MavlinkEndpoint(codec.SIMULATOR, signing=signing))
-               for signing in (None, SigningConfig(WRONG_KEY))]
+    senders = [
+        (
+            MavlinkEndpoint(codec.CONTROLLER, signing=signing),
+            MavlinkEndpoint(codec.SIMULATOR, signing=signing),
+        )
+        for signing in (None, SigningConfig(WRONG_KEY))
+    ]
     for k in range(400):
         time_us = k * 10_000
         for ctl, sim in senders:  # unsigned and wrongly signed, interleaved
-            packets.append(ctl.encode(codec.actuator_message(codec.ActuatorControls(
-                time_us, np.array([1.0, 0.0, 1.0, 0.0]), lockstep=True))))
-            packets.append(sim.encode(codec.odometry_message(
-                time_us, VehicleState.hover_at(np.array([5.0, 5.0, -3.0])))))
+            packets.append(
+                ctl.encode(
+                    codec.actuator_message(
+                        codec.ActuatorControls(
+                            time_us, np.array([1.0, 0.0, 1.0, 0.0]), lockstep=True
+                        )
+                    )
+                )
+            )
+            packets.append(
+                sim.encode(
+                    codec.odometry_message(
+                        time_us, VehicleState.hover_at(np.array([5.0, 5.0, -3.0]))
+                    )
+                )
+            )
     return packets
 
 

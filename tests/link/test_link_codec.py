@@ -42,23 +42,28 @@ def _figure8_preview(n_rows, t0_s=1.23, ts_s=0.010):
 def test_odometry_round_trip_random_states(sim, ctl):
     rng = np.random.default_rng(11)
     for k in range(100):
-        state = VehicleState(rng.normal(size=3) * 2, rng.normal(size=3),
-                             np.array([rng.uniform(-1, 1), rng.uniform(-1.4, 1.4),
-                                       rng.uniform(-3.1, 3.1)]), rng.normal(size=3))
+        state = VehicleState(
+            rng.normal(size=3) * 2,
+            rng.normal(size=3),
+            np.array([rng.uniform(-1, 1), rng.uniform(-1.4, 1.4), rng.uniform(-3.1, 3.1)]),
+            rng.normal(size=3),
+        )
         time_us = codec.seconds_to_us(k * 0.01)
         (odo,) = ctl.decode(sim.encode(codec.odometry_message(time_us, state)))
         assert odo.time_us == time_us
         np.testing.assert_allclose(odo.state.position_m, state.position_m, atol=F32_ATOL)
         np.testing.assert_allclose(odo.state.velocity_m_s, state.velocity_m_s, atol=F32_ATOL)
         np.testing.assert_allclose(odo.state.euler_rad, state.euler_rad, atol=F32_ATOL)
-        np.testing.assert_allclose(odo.state.body_rates_rad_s, state.body_rates_rad_s,
-                                   atol=F32_ATOL)
+        np.testing.assert_allclose(
+            odo.state.body_rates_rad_s, state.body_rates_rad_s, atol=F32_ATOL
+        )
 
 
 def test_odometry_wire_fields_are_ned_frd(sim, ctl):
     # level, facing East (psi = 0), flying East at 2 m/s, 3 m up, yawing left at 0.5 rad/s
-    state = VehicleState(np.array([5.0, 1.0, 3.0]), np.array([2.0, 0.0, 0.0]), np.zeros(3),
-                         np.array([0.0, 0.0, 0.5]))
+    state = VehicleState(
+        np.array([5.0, 1.0, 3.0]), np.array([2.0, 0.0, 0.0]), np.zeros(3), np.array([0.0, 0.0, 0.5])
+    )
     msg = _through(sim, ctl, codec.odometry_message(1_230_000, state))
     assert (msg.frame_id, msg.child_frame_id) == (mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD)
     assert msg.time_usec == 1_230_000
@@ -72,22 +77,40 @@ def test_odometry_wire_fields_are_ned_frd(sim, ctl):
 def test_odometry_accepts_velocity_in_local_ned(sim, ctl):
     q = frames.state_to_ned(VehicleState.hover_at(np.zeros(3), yaw_rad=0.7)).quaternion
     msg = mav.MAVLink_odometry_message(
-        10, mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_NED, 0, 0, -1, q.tolist(),
-        1.0, 2.0, 0.5, 0, 0, 0, [math.nan] * 21, [math.nan] * 21)
+        10,
+        mav.MAV_FRAME_LOCAL_NED,
+        mav.MAV_FRAME_LOCAL_NED,
+        0,
+        0,
+        -1,
+        q.tolist(),
+        1.0,
+        2.0,
+        0.5,
+        0,
+        0,
+        0,
+        [math.nan] * 21,
+        [math.nan] * 21,
+    )
     odo = codec.odometry_from_message(_through(sim, ctl, msg))
     np.testing.assert_allclose(odo.state.velocity_m_s, [2.0, 1.0, -0.5], atol=1e-7)
     assert odo.state.euler_rad[2] == pytest.approx(0.7, abs=1e-6)
 
 
-@pytest.mark.parametrize(("frame_id", "child", "q", "x", "match"), [
-    (mav.MAV_FRAME_LOCAL_FRD, mav.MAV_FRAME_BODY_FRD, [1, 0, 0, 0], 0.0, "frame_id"),
-    (mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_FRD, [1, 0, 0, 0], 0.0, "child_frame_id"),
-    (mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD, [0, 0, 0, 0], 0.0, "ODOMETRY.q"),
-    (mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD, [1, 0, 0, 0], math.nan, "non-finite"),
-])
+@pytest.mark.parametrize(
+    ("frame_id", "child", "q", "x", "match"),
+    [
+        (mav.MAV_FRAME_LOCAL_FRD, mav.MAV_FRAME_BODY_FRD, [1, 0, 0, 0], 0.0, "frame_id"),
+        (mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_FRD, [1, 0, 0, 0], 0.0, "child_frame_id"),
+        (mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD, [0, 0, 0, 0], 0.0, "ODOMETRY.q"),
+        (mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD, [1, 0, 0, 0], math.nan, "non-finite"),
+    ],
+)
 def test_odometry_breaking_the_contract_raises(sim, ctl, frame_id, child, q, x, match):
-    msg = mav.MAVLink_odometry_message(1, frame_id, child, x, 0, 0, q, 0, 0, 0, 0, 0, 0,
-                                       [0.0] * 21, [0.0] * 21)
+    msg = mav.MAVLink_odometry_message(
+        1, frame_id, child, x, 0, 0, q, 0, 0, 0, 0, 0, 0, [0.0] * 21, [0.0] * 21
+    )
     with pytest.raises(LinkDecodeError, match=match):
         codec.odometry_from_message(_through(sim, ctl, msg))
 
@@ -124,13 +147,20 @@ def test_setpoint_preview_round_trip(sim, ctl):
     back = codec.preview_from_setpoints(rows)
     np.testing.assert_allclose(back.time_s, preview.time_s, atol=5e-4)  # 1 ms resolution
     for name in ("position_m", "velocity_m_s", "acceleration_m_s2", "yaw_rad", "yaw_rate_rad_s"):
-        np.testing.assert_allclose(getattr(back, name), getattr(preview, name), atol=F32_ATOL,
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            getattr(back, name), getattr(preview, name), atol=F32_ATOL, err_msg=name
+        )
 
 
 def test_setpoint_wire_fields_are_ned(sim, ctl):
-    row = codec.Setpoint(2.5, np.array([1.0, 2.0, 3.0]), np.array([0.1, 0.2, 0.3]),
-                         np.array([-1.0, -2.0, -3.0]), 0.0, 0.25)
+    row = codec.Setpoint(
+        2.5,
+        np.array([1.0, 2.0, 3.0]),
+        np.array([0.1, 0.2, 0.3]),
+        np.array([-1.0, -2.0, -3.0]),
+        0.0,
+        0.25,
+    )
     msg = _through(sim, ctl, codec.setpoint_message(row, codec.CONTROLLER))
     assert msg.time_boot_ms == 2500
     np.testing.assert_allclose([msg.x, msg.y, msg.z], [2.0, 1.0, -3.0])
@@ -141,24 +171,33 @@ def test_setpoint_wire_fields_are_ned(sim, ctl):
 
 
 def test_setpoint_ignored_fields_become_nan(sim, ctl):
-    mask = (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
-            | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mav.POSITION_TARGET_TYPEMASK_YAW_IGNORE)
+    mask = (
+        mav.POSITION_TARGET_TYPEMASK_AX_IGNORE
+        | mav.POSITION_TARGET_TYPEMASK_AY_IGNORE
+        | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE
+        | mav.POSITION_TARGET_TYPEMASK_YAW_IGNORE
+    )
     msg = mav.MAVLink_set_position_target_local_ned_message(
-        100, 1, 1, mav.MAV_FRAME_LOCAL_NED, mask, 1, 2, -3, 0, 0, 0, 9, 9, 9, 9, 0.5)
+        100, 1, 1, mav.MAV_FRAME_LOCAL_NED, mask, 1, 2, -3, 0, 0, 0, 9, 9, 9, 9, 0.5
+    )
     row = codec.setpoint_from_message(_through(sim, ctl, msg))
     np.testing.assert_array_equal(row.position_m, [2.0, 1.0, 3.0])
     assert np.all(np.isnan(row.acceleration_m_s2)) and math.isnan(row.yaw_rad)
     assert row.yaw_rate_rad_s == -0.5
 
 
-@pytest.mark.parametrize(("frame", "mask", "x", "match"), [
-    (mav.MAV_FRAME_BODY_NED, 0, 0.0, "coordinate_frame"),
-    (mav.MAV_FRAME_LOCAL_NED, mav.POSITION_TARGET_TYPEMASK_FORCE_SET, 0.0, "force"),
-    (mav.MAV_FRAME_LOCAL_NED, 0, math.nan, r"\.x is nan"),
-])
+@pytest.mark.parametrize(
+    ("frame", "mask", "x", "match"),
+    [
+        (mav.MAV_FRAME_BODY_NED, 0, 0.0, "coordinate_frame"),
+        (mav.MAV_FRAME_LOCAL_NED, mav.POSITION_TARGET_TYPEMASK_FORCE_SET, 0.0, "force"),
+        (mav.MAV_FRAME_LOCAL_NED, 0, math.nan, r"\.x is nan"),
+    ],
+)
 def test_setpoint_breaking_the_contract_raises(sim, ctl, frame, mask, x, match):
     msg = mav.MAVLink_set_position_target_local_ned_message(
-        100, 1, 1, frame, mask, x, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+        100, 1, 1, frame, mask, x, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+    )
     with pytest.raises(LinkDecodeError, match=match):
         codec.setpoint_from_message(_through(sim, ctl, msg))
 
@@ -207,14 +246,30 @@ def test_actuator_decode_rejects_out_of_range(sim, ctl):
 
 
 def test_internals_round_trip_and_layout(sim, ctl):
-    command = Command(np.array([13.734, 0.12, -0.05, 0.003]), alpha=0.72, mpc_triggered=True,
-                      mpc_solve_ms=1.8, gains=(4.5, 0.8, 2.1))
+    command = Command(
+        np.array([13.734, 0.12, -0.05, 0.003]),
+        alpha=0.72,
+        mpc_triggered=True,
+        mpc_solve_ms=1.8,
+        gains=(4.5, 0.8, 2.1),
+    )
     sent = codec.ControllerInternals(40_000, command, controller_ms=2.25)
     msg = _through(ctl, sim, codec.internals_message(sent))
     assert msg.name in (codec.INTERNALS_NAME, codec.INTERNALS_NAME.encode())
     assert msg.array_id == codec.INTERNALS_ARRAY_ID and msg.time_usec == 40_000
-    expected = dict(alpha=0.72, mpc_triggered=1.0, mpc_solve_ms=1.8, controller_ms=2.25, kp=4.5,
-                    ki=0.8, kd=2.1, u1_n=13.734, u2_nm=0.12, u3_nm=-0.05, u4_nm=0.003)
+    expected = dict(
+        alpha=0.72,
+        mpc_triggered=1.0,
+        mpc_solve_ms=1.8,
+        controller_ms=2.25,
+        kp=4.5,
+        ki=0.8,
+        kd=2.1,
+        u1_n=13.734,
+        u2_nm=0.12,
+        u3_nm=-0.05,
+        u4_nm=0.003,
+    )
     for i, name in enumerate(codec.INTERNALS_LAYOUT):
         assert msg.data[i] == pytest.approx(expected[name], rel=1e-6), name
     got = decode_message(msg)
@@ -247,8 +302,11 @@ def test_heartbeat_names_the_controller(sim, ctl, kind):
 def test_heartbeat_of_the_simulator(sim, ctl):
     got = decode_message(_through(sim, ctl, housekeeping.heartbeat_message(codec.SIMULATOR)))
     assert got.controller_kind is None and not got.armed
-    assert (got.system_id, got.mav_type, got.status) == (255, mav.MAV_TYPE_GCS,
-                                                          mav.MAV_STATE_ACTIVE)
+    assert (got.system_id, got.mav_type, got.status) == (
+        255,
+        mav.MAV_TYPE_GCS,
+        mav.MAV_STATE_ACTIVE,
+    )
 
 
 def test_heartbeat_bad_kind():

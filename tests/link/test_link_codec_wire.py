@@ -22,9 +22,14 @@ LOOPBACK = ("127.0.0.1", 0)
 def _random_states(n, seed=5):
     rng = np.random.default_rng(seed)
     for _ in range(n):
-        yield VehicleState(rng.normal(size=3) * 3, rng.normal(size=3) * 2,
-                           np.array([rng.uniform(-1.2, 1.2), rng.uniform(-1.5, 1.5),
-                                     rng.uniform(-math.pi, math.pi)]), rng.normal(size=3))
+        yield VehicleState(
+            rng.normal(size=3) * 3,
+            rng.normal(size=3) * 2,
+            np.array(
+                [rng.uniform(-1.2, 1.2), rng.uniform(-1.5, 1.5), rng.uniform(-math.pi, math.pi)]
+            ),
+            rng.normal(size=3),
+        )
 
 
 def test_odometry_builder_equals_the_frames_composition():
@@ -35,8 +40,9 @@ def test_odometry_builder_equals_the_frames_composition():
         np.testing.assert_allclose([msg.x, msg.y, msg.z], ned.position_m, atol=1e-12)
         np.testing.assert_allclose(msg.q, ned.quaternion, atol=1e-12)
         np.testing.assert_allclose([msg.vx, msg.vy, msg.vz], velocity_frd, atol=1e-12)
-        np.testing.assert_allclose([msg.rollspeed, msg.pitchspeed, msg.yawspeed],
-                                   ned.body_rates_rad_s, atol=1e-12)
+        np.testing.assert_allclose(
+            [msg.rollspeed, msg.pitchspeed, msg.yawspeed], ned.body_rates_rad_s, atol=1e-12
+        )
         assert msg.q[0] >= 0.0
 
 
@@ -45,13 +51,18 @@ def test_odometry_reader_equals_the_frames_composition():
         msg = codec.odometry_message(0, state)
         back = codec.odometry_from_message(msg).state
         q = frames.normalized_quaternion(msg.q)
-        expected = frames.ned_to_state(frames.NedState(
-            np.array([msg.x, msg.y, msg.z]),
-            frames.body_to_world(q, [msg.vx, msg.vy, msg.vz]), q,
-            np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed])))
+        expected = frames.ned_to_state(
+            frames.NedState(
+                np.array([msg.x, msg.y, msg.z]),
+                frames.body_to_world(q, [msg.vx, msg.vy, msg.vz]),
+                q,
+                np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed]),
+            )
+        )
         for name in ("position_m", "velocity_m_s", "euler_rad", "body_rates_rad_s"):
-            np.testing.assert_allclose(getattr(back, name), getattr(expected, name),
-                                       atol=1e-9, err_msg=name)
+            np.testing.assert_allclose(
+                getattr(back, name), getattr(expected, name), atol=1e-9, err_msg=name
+            )
 
 
 KNOWN_POSES = [
@@ -64,8 +75,12 @@ KNOWN_POSES = [
 
 @pytest.mark.parametrize(("euler", "quaternion"), KNOWN_POSES)
 def test_known_poses_through_real_udp_bytes(euler, quaternion):
-    state = VehicleState(np.array([1.0, 2.0, 3.0]), np.array([0.5, 0.0, 0.0]),
-                         np.array(euler), np.array([0.1, 0.2, 0.3]))
+    state = VehicleState(
+        np.array([1.0, 2.0, 3.0]),
+        np.array([0.5, 0.0, 0.0]),
+        np.array(euler),
+        np.array([0.1, 0.2, 0.3]),
+    )
     sim = MavlinkEndpoint(codec.SIMULATOR, codec.CONTROLLER.system_id)
     ctl = MavlinkEndpoint(codec.CONTROLLER, codec.SIMULATOR.system_id)
     with UdpSocket(LOOPBACK) as server, UdpSocket(LOOPBACK, remote=server.address) as client:
@@ -74,8 +89,9 @@ def test_known_poses_through_real_udp_bytes(euler, quaternion):
     (msg,) = ctl.parse(data)
     np.testing.assert_allclose(msg.q, quaternion, atol=1e-7)
     np.testing.assert_allclose([msg.x, msg.y, msg.z], [2.0, 1.0, -3.0])  # ENU -> NED
-    np.testing.assert_allclose([msg.rollspeed, msg.pitchspeed, msg.yawspeed], [0.1, -0.2, -0.3],
-                               rtol=1e-6)
+    np.testing.assert_allclose(
+        [msg.rollspeed, msg.pitchspeed, msg.yawspeed], [0.1, -0.2, -0.3], rtol=1e-6
+    )
     odo = codec.odometry_from_message(msg)
     assert odo.time_us == 1_230_000
     np.testing.assert_allclose(odo.state.position_m, state.position_m, atol=1e-6)
@@ -85,26 +101,39 @@ def test_known_poses_through_real_udp_bytes(euler, quaternion):
 
 
 def test_controller_config_round_trips_through_json():
-    config = ControllerConfig(control_period_s=0.004, fuzzy_adaptive=False,
-                              mpc=MpcSettings(horizon_steps=15, q_angle=(2.0, 2.0, 3.0)))
+    config = ControllerConfig(
+        control_period_s=0.004,
+        fuzzy_adaptive=False,
+        mpc=MpcSettings(horizon_steps=15, q_angle=(2.0, 2.0, 3.0)),
+    )
     assert config_from_json(config_to_json(config)) == config
 
 
-@pytest.mark.parametrize(("text", "match"), [
-    ('{"horizon": 3}', "config.horizon"),
-    ('{"mpc": {"q_angle": [1, 2]}}', "config.mpc.q_angle"),
-    ('{"fuzzy_adaptive": 1}', "config.fuzzy_adaptive"),
-    ("not json", "not JSON"),
-])
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('{"horizon": 3}', "config.horizon"),
+        ('{"mpc": {"q_angle": [1, 2]}}', "config.mpc.q_angle"),
+        ('{"fuzzy_adaptive": 1}', "config.fuzzy_adaptive"),
+        ("not json", "not JSON"),
+    ],
+)
 def test_bad_controller_config_json_names_the_key(text, match):
     with pytest.raises(ValueError, match=match):
         config_from_json(text)
 
 
-@pytest.mark.parametrize(("field", "value"), [
-    ("answer_timeout_s", 0.0), ("spin_s", -1.0), ("deadline_fraction", 1.5),
-    ("max_resends", -1), ("lead_rows", 0), ("link_timeout_s", math.nan),
-])
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("answer_timeout_s", 0.0),
+        ("spin_s", -1.0),
+        ("deadline_fraction", 1.5),
+        ("max_resends", -1),
+        ("lead_rows", 0),
+        ("link_timeout_s", math.nan),
+    ],
+)
 def test_link_timing_rejects_bad_values(field, value):
     with pytest.raises(ValueError, match=field):
         LinkTiming(**{field: value})
@@ -116,8 +145,10 @@ def test_summary_ms_and_json_ready():
     assert summary["p50"] <= summary["p95"] <= summary["p99"] <= summary["max"]
     empty = summary_ms([])
     assert empty["count"] == 0 and math.isnan(empty["p99"])
-    assert json_ready({"a": [math.nan, np.float64(1.5)], "b": np.int64(3)}) == \
-        {"a": [None, 1.5], "b": 3}
+    assert json_ready({"a": [math.nan, np.float64(1.5)], "b": np.int64(3)}) == {
+        "a": [None, 1.5],
+        "b": 3,
+    }
 
 
 def test_internals_packet_is_byte_for_byte_pymavlink():
@@ -125,10 +156,13 @@ def test_internals_packet_is_byte_for_byte_pymavlink():
 
     from quadcosim.controller.contract import Command
 
-    for command in (Command(np.array([13.7, 0.1, -0.2, 0.0]), 0.7, True, 1.5, (4.5, 0.8, 2.1)),
-                    Command(np.zeros(4), 0.0, False, 0.0, (0.0, 0.0, 0.0))):
+    for command in (
+        Command(np.array([13.7, 0.1, -0.2, 0.0]), 0.7, True, 1.5, (4.5, 0.8, 2.1)),
+        Command(np.zeros(4), 0.0, False, 0.0, (0.0, 0.0, 0.0)),
+    ):
         fast = codec.internals_message(codec.ControllerInternals(40_000, command, 0.25))
-        plain = mav.MAVLink_debug_float_array_message(fast.time_usec, fast._name_raw,
-                                                      fast.array_id, fast.data)
+        plain = mav.MAVLink_debug_float_array_message(
+            fast.time_usec, fast._name_raw, fast.array_id, fast.data
+        )
         ours, theirs = mav.MAVLink(None, 1, 1), mav.MAVLink(None, 1, 1)
         assert fast.pack(ours) == plain.pack(theirs)

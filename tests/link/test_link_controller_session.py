@@ -32,14 +32,20 @@ class CountingController:
         if self.fail:
             raise ValueError("QP not solved")
         self.times.append(t_s)
-        return Command(np.array([VehicleParams().hover_thrust_n, 0, 0, 0]), alpha=0.5,
-                       mpc_triggered=True, mpc_solve_ms=0.2, gains=(1.0, 2.0, 3.0))
+        return Command(
+            np.array([VehicleParams().hover_thrust_n, 0, 0, 0]),
+            alpha=0.5,
+            mpc_triggered=True,
+            mpc_solve_ms=0.2,
+            gains=(1.0, 2.0, 3.0),
+        )
 
 
 @pytest.fixture()
 def session():
-    s = ControllerSession(CountingController(), Mixer(VehicleParams()), "pid", lockstep=True,
-                          state_timeout_s=0.5)
+    s = ControllerSession(
+        CountingController(), Mixer(VehicleParams()), "pid", lockstep=True, state_timeout_s=0.5
+    )
     for k in range(100):
         s.on_setpoint(codec.Setpoint(k * 0.01, np.zeros(3), np.zeros(3), np.zeros(3), 0, 0))
     return s

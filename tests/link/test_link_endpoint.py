@@ -158,9 +158,23 @@ def test_oversized_datagram_is_dropped_unparsed():
 
 def test_contract_breaking_content_is_counted_by_decode():
     ctl, sim = _ctl(), _sim()
-    bad = mav.MAVLink_odometry_message(1, mav.MAV_FRAME_LOCAL_FRD, mav.MAV_FRAME_BODY_FRD,
-                                       0, 0, 0, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0,
-                                       [0.0] * 21, [0.0] * 21)
+    bad = mav.MAVLink_odometry_message(
+        1,
+        mav.MAV_FRAME_LOCAL_FRD,
+        mav.MAV_FRAME_BODY_FRD,
+        0,
+        0,
+        0,
+        [1, 0, 0, 0],
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        [0.0] * 21,
+        [0.0] * 21,
+    )
     assert ctl.decode(sim.encode(bad)) == []
     assert ctl.counters.invalid_content == 1
 
@@ -247,10 +261,13 @@ def test_key_file(tmp_path):
         load_signing_key(tmp_path / "missing.key")
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    (dict(secret_key=b"short"), "32 bytes"),
-    (dict(secret_key=KEY, link_id=256), "link_id"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (dict(secret_key=b"short"), "32 bytes"),
+        (dict(secret_key=KEY, link_id=256), "link_id"),
+    ],
+)
 def test_signing_config_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):
         SigningConfig(**kwargs)

@@ -21,13 +21,18 @@ def _datagrams(rng):
     out = []
     for k in range(300):
         sender = rng.choice([signed, signed, plain, forged, foreign])
-        packet = bytearray(sender.encode(codec.odometry_message(
-            k * 10_000, VehicleState.hover_at(np.array([k * 0.01, 0.0, 1.0])))))
+        packet = bytearray(
+            sender.encode(
+                codec.odometry_message(
+                    k * 10_000, VehicleState.hover_at(np.array([k * 0.01, 0.0, 1.0]))
+                )
+            )
+        )
         kind = rng.randrange(5)
         if kind == 1:
             packet[rng.randrange(len(packet))] ^= 1 << rng.randrange(8)
         elif kind == 2:
-            packet = packet[:rng.randrange(1, len(packet))]
+            packet = packet[: rng.randrange(1, len(packet))]
         elif kind == 3:
             packet[2] |= 0x04  # an incompat flag nobody knows
         elif kind == 4:
@@ -37,8 +42,9 @@ def _datagrams(rng):
 
 
 def _screen_all(datagrams):
-    receiver = MavlinkEndpoint(codec.CONTROLLER, codec.SIMULATOR.system_id,
-                               signing=SigningConfig(KEY))
+    receiver = MavlinkEndpoint(
+        codec.CONTROLLER, codec.SIMULATOR.system_id, signing=SigningConfig(KEY)
+    )
     accepted = [[m.time_usec for m in receiver.parse(d)] for d in datagrams]
     return accepted, receiver.counters.as_dict()
 
@@ -60,7 +66,7 @@ def test_batched_datagrams_parse_like_their_packets_one_by_one():
     messages and counters as those packets sent one per datagram (valid, bad CRC, forged)."""
     packets = [p for p in _datagrams(random.Random(2)) if endpoint._whole_v2_packet_bounds(p)]
     assert len(packets) > 30
-    batched = [b"".join(packets[i:i + 3]) for i in range(0, len(packets), 3)]
+    batched = [b"".join(packets[i : i + 3]) for i in range(0, len(packets), 3)]
     one_by_one = _screen_all(packets)
     flat = [sum(_screen_all(batched)[0], []), _screen_all(batched)[1]]
     assert flat == [sum(one_by_one[0], []), one_by_one[1]]

@@ -27,13 +27,15 @@ def _rz(a):
 
 
 def _random_euler(rng):
-    return np.array([rng.uniform(-math.pi, math.pi), rng.uniform(-1.5, 1.5),
-                     rng.uniform(-math.pi, math.pi)])
+    return np.array(
+        [rng.uniform(-math.pi, math.pi), rng.uniform(-1.5, 1.5), rng.uniform(-math.pi, math.pi)]
+    )
 
 
 def _random_state(rng):
-    return VehicleState(rng.normal(size=3) * 3.0, rng.normal(size=3), _random_euler(rng),
-                        rng.normal(size=3))
+    return VehicleState(
+        rng.normal(size=3) * 3.0, rng.normal(size=3), _random_euler(rng), rng.normal(size=3)
+    )
 
 
 def _same_rotation(q1, q2):
@@ -57,8 +59,9 @@ def test_euler_to_quaternion_is_rz_ry_rx():
     for _ in range(N_RANDOM):
         phi, theta, psi = e = _random_euler(rng)
         expected = _rz(psi) @ _ry(theta) @ _rx(phi)
-        np.testing.assert_allclose(frames.quaternion_to_rotation(frames.euler_to_quaternion(e)),
-                                   expected, atol=1e-12)
+        np.testing.assert_allclose(
+            frames.quaternion_to_rotation(frames.euler_to_quaternion(e)), expected, atol=1e-12
+        )
 
 
 def test_euler_quaternion_round_trip():
@@ -78,10 +81,12 @@ def test_constants_are_mavros_quaternion_from_rpy():
 def test_constant_rotations_match_the_vector_maps():
     rng = np.random.default_rng(3)
     for v in rng.normal(size=(20, 3)):
-        np.testing.assert_allclose(frames.quaternion_to_rotation(frames.Q_NED_ENU) @ v,
-                                   frames.enu_to_ned(v), atol=1e-12)
-        np.testing.assert_allclose(frames.quaternion_to_rotation(frames.Q_FLU_FRD) @ v,
-                                   frames.flu_to_frd(v), atol=1e-12)
+        np.testing.assert_allclose(
+            frames.quaternion_to_rotation(frames.Q_NED_ENU) @ v, frames.enu_to_ned(v), atol=1e-12
+        )
+        np.testing.assert_allclose(
+            frames.quaternion_to_rotation(frames.Q_FLU_FRD) @ v, frames.flu_to_frd(v), atol=1e-12
+        )
 
 
 def test_orientation_maps_body_vectors_consistently():
@@ -117,8 +122,9 @@ def test_level_facing_east_is_ned_yaw_plus_90_degrees():
     ned = frames.state_to_ned(VehicleState.hover_at(np.array([1.0, 2.0, 3.0]), yaw_rad=0.0))
     h = math.sqrt(0.5)
     np.testing.assert_allclose(ned.quaternion, [h, 0.0, 0.0, h], atol=1e-15)
-    np.testing.assert_allclose(frames.quaternion_to_euler(ned.quaternion), [0, 0, math.pi / 2],
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        frames.quaternion_to_euler(ned.quaternion), [0, 0, math.pi / 2], atol=1e-15
+    )
     np.testing.assert_array_equal(ned.position_m, [2.0, 1.0, -3.0])
 
 
@@ -131,27 +137,29 @@ def test_enu_yaw_90_faces_north_which_is_ned_yaw_zero():
 
 def test_pitched_pose_nose_down_in_both_frames():
     theta = 0.3  # positive pitch about body y-left: nose down in FLU
-    state = VehicleState(np.zeros(3), np.zeros(3), np.array([0.0, theta, math.pi / 2]),
-                         np.zeros(3))
+    state = VehicleState(np.zeros(3), np.zeros(3), np.array([0.0, theta, math.pi / 2]), np.zeros(3))
     ned = frames.state_to_ned(state)
-    np.testing.assert_allclose(frames.quaternion_to_euler(ned.quaternion), [0.0, -theta, 0.0],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        frames.quaternion_to_euler(ned.quaternion), [0.0, -theta, 0.0], atol=1e-12
+    )
     nose = frames.body_to_world(ned.quaternion, [1.0, 0.0, 0.0])
     np.testing.assert_allclose(nose, [math.cos(theta), 0.0, math.sin(theta)], atol=1e-12)
 
 
 def test_rolled_pose_right_wing_down_in_both_frames():
     phi = 0.2  # positive roll about forward in FLU lifts the left side
-    ned = frames.state_to_ned(VehicleState(np.zeros(3), np.zeros(3), np.array([phi, 0, 0.0]),
-                                           np.zeros(3)))
+    ned = frames.state_to_ned(
+        VehicleState(np.zeros(3), np.zeros(3), np.array([phi, 0, 0.0]), np.zeros(3))
+    )
     np.testing.assert_allclose(frames.quaternion_to_euler(ned.quaternion)[0], phi, atol=1e-12)
     right_wing = frames.body_to_world(ned.quaternion, [0.0, 1.0, 0.0])  # FRD +y
     assert right_wing[2] > 0.0  # points down
 
 
 def test_body_rates_and_velocity_conversion():
-    state = VehicleState(np.zeros(3), np.array([1.0, 2.0, 3.0]), np.zeros(3),
-                         np.array([0.1, 0.2, 0.3]))
+    state = VehicleState(
+        np.zeros(3), np.array([1.0, 2.0, 3.0]), np.zeros(3), np.array([0.1, 0.2, 0.3])
+    )
     ned = frames.state_to_ned(state)
     np.testing.assert_array_equal(ned.velocity_m_s, [2.0, 1.0, -3.0])
     np.testing.assert_array_equal(ned.body_rates_rad_s, [0.1, -0.2, -0.3])

@@ -15,19 +15,37 @@ from quadcosim.link.signing import SigningConfig
 
 def _messages(rng):
     for k in range(40):
-        state = VehicleState(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3) * 0.5,
-                             rng.normal(size=3))
+        state = VehicleState(
+            rng.normal(size=3), rng.normal(size=3), rng.normal(size=3) * 0.5, rng.normal(size=3)
+        )
         yield codec.odometry_message(k * 10_000, state)
-        yield codec.setpoint_message(codec.Setpoint(
-            k * 0.01, rng.normal(size=3), rng.normal(size=3), rng.normal(size=3),
-            float(rng.normal()), float(rng.normal())), codec.CONTROLLER)
-        yield codec.actuator_message(codec.ActuatorControls(
-            k * 10_000, rng.uniform(0, 1, 4), bool(k % 2), bool(k % 3)))
-        yield codec.internals_message(codec.ControllerInternals(k * 10_000, Command(
-            rng.normal(size=4), alpha=math.nan if k % 2 else 0.4, mpc_triggered=bool(k % 2),
-            gains=(1.0, 2.0, 3.0)), 0.1 * k))
-        yield housekeeping.heartbeat_message(codec.CONTROLLER, armed=True,
-                                             controller_kind="mpc")
+        yield codec.setpoint_message(
+            codec.Setpoint(
+                k * 0.01,
+                rng.normal(size=3),
+                rng.normal(size=3),
+                rng.normal(size=3),
+                float(rng.normal()),
+                float(rng.normal()),
+            ),
+            codec.CONTROLLER,
+        )
+        yield codec.actuator_message(
+            codec.ActuatorControls(k * 10_000, rng.uniform(0, 1, 4), bool(k % 2), bool(k % 3))
+        )
+        yield codec.internals_message(
+            codec.ControllerInternals(
+                k * 10_000,
+                Command(
+                    rng.normal(size=4),
+                    alpha=math.nan if k % 2 else 0.4,
+                    mpc_triggered=bool(k % 2),
+                    gains=(1.0, 2.0, 3.0),
+                ),
+                0.1 * k,
+            )
+        )
+        yield housekeeping.heartbeat_message(codec.CONTROLLER, armed=True, controller_kind="mpc")
         yield housekeeping.timesync_request(10**9 + k)
         yield mav.MAVLink_statustext_message(4, f"text {k}".encode())  # char array + no arrays
 

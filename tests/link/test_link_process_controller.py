@@ -22,30 +22,54 @@ START_TIMEOUT_S = 20.0
 def listening_controller():
     """A pid controller process on an ephemeral port; yields (process, 'HOST:PORT')."""
     process = subprocess.Popen(
-        controller_command(["--controller", "pid", "--listen", "127.0.0.1:0", "--lockstep",
-                            "--state-timeout-s", str(STATE_TIMEOUT_S)]),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        controller_command(
+            [
+                "--controller",
+                "pid",
+                "--listen",
+                "127.0.0.1:0",
+                "--lockstep",
+                "--state-timeout-s",
+                str(STATE_TIMEOUT_S),
+            ]
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = process.stdout.readline()
         assert line.startswith(READY_PREFIX), line
-        yield process, line[len(READY_PREFIX):].strip()
+        yield process, line[len(READY_PREFIX) :].strip()
     finally:
         if process.poll() is None:
             process.terminate()
         process.communicate(timeout=START_TIMEOUT_S)
 
 
-def test_sim_serves_an_external_controller_that_survives_a_flood(listening_controller,
-                                                                 tmp_path):
+def test_sim_serves_an_external_controller_that_survives_a_flood(listening_controller, tmp_path):
     process, endpoint = listening_controller
-    flood = subprocess.Popen([sys.executable, str(INTRUDER), "flood", endpoint],
-                             stdout=subprocess.PIPE, text=True)
+    flood = subprocess.Popen(
+        [sys.executable, str(INTRUDER), "flood", endpoint], stdout=subprocess.PIPE, text=True
+    )
     try:
         assert flood.stdout.readline().strip() == "intruding"
         out = tmp_path / "run"
-        code = main(["sim", "--scenario", "figure8", "--duration", "1",
-                     "--controller-endpoint", endpoint, "--controller", "pid",
-                     "--out", str(out)])
+        code = main(
+            [
+                "sim",
+                "--scenario",
+                "figure8",
+                "--duration",
+                "1",
+                "--controller-endpoint",
+                endpoint,
+                "--controller",
+                "pid",
+                "--out",
+                str(out),
+            ]
+        )
     finally:
         flood.kill()
         flood.wait()
@@ -69,8 +93,13 @@ def test_sim_serves_an_external_controller_that_survives_a_flood(listening_contr
     process.terminate()
     _, stderr = process.communicate(timeout=START_TIMEOUT_S)
     assert "failsafe: no ODOMETRY" in stderr
-    summary = json.loads(next(line[len(SUMMARY_PREFIX):] for line in stderr.splitlines()
-                              if line.startswith(SUMMARY_PREFIX)))
+    summary = json.loads(
+        next(
+            line[len(SUMMARY_PREFIX) :]
+            for line in stderr.splitlines()
+            if line.startswith(SUMMARY_PREFIX)
+        )
+    )
     assert summary["session"]["steps_answered"] == 100
     assert summary["session"]["failsafes"] == 1
     dropped = summary["link"]
@@ -81,15 +110,33 @@ def test_sim_serves_an_external_controller_that_survives_a_flood(listening_contr
 def test_controller_with_a_bad_key_file_fails_in_one_line(tmp_path):
     key = tmp_path / "short.key"
     key.write_bytes(b"too short")
-    done = subprocess.run(controller_command(["--controller", "pid", "--listen", "127.0.0.1:0",
-                                              "--signing-key", str(key)]),
-                          capture_output=True, text=True, timeout=START_TIMEOUT_S)
+    done = subprocess.run(
+        controller_command(
+            ["--controller", "pid", "--listen", "127.0.0.1:0", "--signing-key", str(key)]
+        ),
+        capture_output=True,
+        text=True,
+        timeout=START_TIMEOUT_S,
+    )
     assert done.returncode != 0
     assert "9 bytes" in done.stderr and str(key) in done.stderr
 
 
 def test_sim_without_a_controller_times_out_clearly(tmp_path, capsys):
-    code = main(["sim", "--scenario", "hover", "--duration", "0.1", "--controller-endpoint",
-                 "127.0.0.1:9", "--connect-timeout-s", "0.3", "--out", str(tmp_path)])
+    code = main(
+        [
+            "sim",
+            "--scenario",
+            "hover",
+            "--duration",
+            "0.1",
+            "--controller-endpoint",
+            "127.0.0.1:9",
+            "--connect-timeout-s",
+            "0.3",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert code != 0
     assert "no HEARTBEAT from the controller (127.0.0.1:9)" in capsys.readouterr().err

@@ -29,8 +29,9 @@ def _scenario():
 
 def _fly(kind="lockstep", progress=None, **options):
     scenario = _scenario()
-    transport = make_transport(kind, CONTROLLER, controller_config(scenario),
-                               TransportOptions(**options))
+    transport = make_transport(
+        kind, CONTROLLER, controller_config(scenario), TransportOptions(**options)
+    )
     record = simulate(scenario, transport, progress=progress)
     return record, transport
 
@@ -47,10 +48,15 @@ class _Intruder:
 
     def __call__(self, step, steps):
         if self.process is None and step == 1:
-            targets = [format_address(self.transport.link.address),
-                       format_address(self.transport.link.peer)]
-            self.process = subprocess.Popen([sys.executable, str(INTRUDER), self.mode, *targets],
-                                            stdout=subprocess.PIPE, text=True)
+            targets = [
+                format_address(self.transport.link.address),
+                format_address(self.transport.link.peer),
+            ]
+            self.process = subprocess.Popen(
+                [sys.executable, str(INTRUDER), self.mode, *targets],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
             assert self.process.stdout.readline().strip() == "intruding"  # then fly on
 
     def stop(self):
@@ -62,8 +68,9 @@ class _Intruder:
 
 def _fly_with_intruder(mode, **options):
     scenario = _scenario()
-    transport = make_transport("lockstep", CONTROLLER, controller_config(scenario),
-                               TransportOptions(**options))
+    transport = make_transport(
+        "lockstep", CONTROLLER, controller_config(scenario), TransportOptions(**options)
+    )
     intruder = _Intruder(mode)
     intruder.transport = transport
     try:
@@ -145,8 +152,9 @@ def test_killed_controller_ends_with_an_error_naming_the_step():
 
     scenario = _scenario()
     timing = LinkTiming(answer_timeout_s=0.05, max_resends=3)
-    transport = make_transport("lockstep", CONTROLLER, controller_config(scenario),
-                               TransportOptions(timing=timing))
+    transport = make_transport(
+        "lockstep", CONTROLLER, controller_config(scenario), TransportOptions(timing=timing)
+    )
     transport_box.append(transport)
     with pytest.raises(FlightAborted, match=r"step 30 \(t = 0\.300 s\)") as aborted:
         simulate(scenario, transport, progress=kill_at_30)
@@ -159,19 +167,28 @@ def test_killed_controller_ends_with_an_error_naming_the_step():
 def test_controller_restarted_mid_flight_resumes():
     scenario = _scenario()
     timing = LinkTiming(answer_timeout_s=0.1, max_resends=100)
-    transport = make_transport("lockstep", CONTROLLER, controller_config(scenario),
-                               TransportOptions(timing=timing))
+    transport = make_transport(
+        "lockstep", CONTROLLER, controller_config(scenario), TransportOptions(timing=timing)
+    )
     replacement = []
 
     def restart_at_40(step, steps):
         if step == 40:
             transport.child.process.kill()
             transport.child.process.wait()
-            argv = controller_command(["--controller", CONTROLLER, "--connect",
-                                       format_address(transport.link.address),
-                                       "--exit-with-parent", "--lockstep"])
-            replacement.append(subprocess.Popen(argv, stdout=subprocess.DEVNULL,
-                                                stderr=subprocess.DEVNULL))
+            argv = controller_command(
+                [
+                    "--controller",
+                    CONTROLLER,
+                    "--connect",
+                    format_address(transport.link.address),
+                    "--exit-with-parent",
+                    "--lockstep",
+                ]
+            )
+            replacement.append(
+                subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            )
 
     try:
         record = simulate(scenario, transport, progress=restart_at_40)

@@ -28,8 +28,9 @@ STEP_S = 0.01
 
 def test_realtime_100_hz_completes_with_its_latency_report(tmp_path):
     out = tmp_path / "lat"
-    document = run_latency(LatencyRequest("figure8", CONTROLLER, out, rate_hz=100.0,
-                                          duration_s=DURATION_S))
+    document = run_latency(
+        LatencyRequest("figure8", CONTROLLER, out, rate_hz=100.0, duration_s=DURATION_S)
+    )
     assert document["status"] == "completed" and document["steps"] == 100
     written = json.loads((out / LATENCY_FILE).read_text())
     assert (out / HISTOGRAM_FILE).stat().st_size > 0
@@ -43,8 +44,16 @@ def test_realtime_100_hz_completes_with_its_latency_report(tmp_path):
 
 def test_five_percent_loss_completes_and_counts_misses(tmp_path):
     out = tmp_path / "lossy"
-    document = run_latency(LatencyRequest("figure8", CONTROLLER, out, duration_s=DURATION_S,
-                                          impairment=Impairment(loss=0.05), seed=3))
+    document = run_latency(
+        LatencyRequest(
+            "figure8",
+            CONTROLLER,
+            out,
+            duration_s=DURATION_S,
+            impairment=Impairment(loss=0.05),
+            seed=3,
+        )
+    )
     assert document["status"] == "completed"
     relay = document["relay"]
     dropped = relay["upstream"]["dropped"] + relay["downstream"]["dropped"]
@@ -56,8 +65,9 @@ def test_five_percent_loss_completes_and_counts_misses(tmp_path):
 
 def test_delay_sweep_writes_the_rmse_plot(tmp_path):
     out = tmp_path / "sweep"
-    document = run_latency(LatencyRequest("figure8", CONTROLLER, out, duration_s=0.5,
-                                          sweep_delay_ms=(0.0, 20.0)))
+    document = run_latency(
+        LatencyRequest("figure8", CONTROLLER, out, duration_s=0.5, sweep_delay_ms=(0.0, 20.0))
+    )
     rows = document["sweep"]
     assert [row["delay_ms"] for row in rows] == [0.0, 20.0]
     assert rows[1]["latency_p50_ms"] > 40.0 > rows[0]["latency_p50_ms"]  # two 20 ms legs
@@ -75,8 +85,9 @@ def test_rate_must_give_whole_milliseconds():
 def test_killed_controller_engages_the_failsafe_and_ends_clearly(caplog):
     scenario = load_scenario("figure8").with_duration(3.0)
     timing = LinkTiming(link_timeout_s=0.2, failsafe_abort_s=0.3)
-    transport = make_transport("realtime", CONTROLLER, controller_config(scenario),
-                               TransportOptions(timing=timing))
+    transport = make_transport(
+        "realtime", CONTROLLER, controller_config(scenario), TransportOptions(timing=timing)
+    )
     kill_step = 50
 
     def kill(step, steps):
@@ -94,7 +105,7 @@ def test_killed_controller_engages_the_failsafe_and_ends_clearly(caplog):
     record = aborted.value.record
     assert kill_step < record.completed_steps < scenario.steps
     hover = scenario.nominal_params().hover_thrust_n / 4.0
-    held = record.rotor_thrusts_n[failsafe[0].step:record.completed_steps]
+    held = record.rotor_thrusts_n[failsafe[0].step : record.completed_steps]
     np.testing.assert_allclose(held, hover)
     assert "exited with code" in record.status
 
@@ -107,19 +118,30 @@ def test_realtime_resumes_when_the_controller_is_restarted():
 
     scenario = load_scenario("figure8").with_duration(3.0)
     timing = LinkTiming(failsafe_abort_s=10.0)
-    transport = make_transport("realtime", CONTROLLER, controller_config(scenario),
-                               TransportOptions(timing=timing))
+    transport = make_transport(
+        "realtime", CONTROLLER, controller_config(scenario), TransportOptions(timing=timing)
+    )
     replacement = []
 
     def restart(step, steps):
         if step == 30:
             transport.child.process.kill()
             transport.child.process.wait()
-            replacement.append(subprocess.Popen(
-                controller_command(["--controller", CONTROLLER, "--connect",
-                                    format_address(transport.link.address),
-                                    "--exit-with-parent"]),
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            replacement.append(
+                subprocess.Popen(
+                    controller_command(
+                        [
+                            "--controller",
+                            CONTROLLER,
+                            "--connect",
+                            format_address(transport.link.address),
+                            "--exit-with-parent",
+                        ]
+                    ),
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
 
     try:
         record = simulate(scenario, transport, progress=restart)

@@ -20,8 +20,9 @@ def _decisions(impairment, seed, n, direction=UPSTREAM):
 
 def _expected_copies(impairment, seed, n):
     """index -> copies the receiver must get, from the pure decisions."""
-    return Counter({i: d.copies for i, d in enumerate(_decisions(impairment, seed, n))
-                    if not d.drop})
+    return Counter(
+        {i: d.copies for i, d in enumerate(_decisions(impairment, seed, n)) if not d.drop}
+    )
 
 
 def _collect(sock, n_expected, idle_s=0.3):
@@ -64,8 +65,9 @@ def test_same_seed_same_decisions_other_seed_other_decisions():
 
 
 def test_decision_statistics():
-    imp = Impairment(delay_ms=20, jitter_ms=5, loss=0.1, duplicate=0.05, reorder=0.02,
-                     reorder_ms=30)
+    imp = Impairment(
+        delay_ms=20, jitter_ms=5, loss=0.1, duplicate=0.05, reorder=0.02, reorder_ms=30
+    )
     d = _decisions(imp, 3, N_STATS)
     kept = [x for x in d if not x.drop]
     assert np.mean([x.drop for x in d]) == pytest.approx(0.1, abs=0.01)
@@ -151,10 +153,15 @@ def test_in_flight_queue_is_bounded(target):
     assert relay.counters[UPSTREAM].overflow == n - 10
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    (dict(loss=1.5), "loss"), (dict(duplicate=-0.1), "duplicate"),
-    (dict(delay_ms=-1.0), "delay_ms"), (dict(jitter_ms=float("nan")), "jitter_ms"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (dict(loss=1.5), "loss"),
+        (dict(duplicate=-0.1), "duplicate"),
+        (dict(delay_ms=-1.0), "delay_ms"),
+        (dict(jitter_ms=float("nan")), "jitter_ms"),
+    ],
+)
 def test_impairment_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Impairment(**kwargs)

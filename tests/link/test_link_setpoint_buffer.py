@@ -9,8 +9,14 @@ from quadcosim.link.setpoint_buffer import SetpointBuffer
 
 def _row(time_ms, value=None):
     value = time_ms / 1000.0 if value is None else value
-    return Setpoint(time_ms / 1000.0, np.array([value, 2 * value, 1.0]), np.full(3, value),
-                    np.zeros(3), 0.1 * value, 0.0)
+    return Setpoint(
+        time_ms / 1000.0,
+        np.array([value, 2 * value, 1.0]),
+        np.full(3, value),
+        np.zeros(3),
+        0.1 * value,
+        0.0,
+    )
 
 
 def _fill(buffer, times_ms):

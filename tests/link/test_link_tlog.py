@@ -48,7 +48,9 @@ def test_recorded_run_reads_back_with_mavutil(tmp_path):
     assert tlog.records_written == 7
     messages = _read_all(path)
     assert [m.get_type() for m in messages] == ["HEARTBEAT"] + [
-        "ODOMETRY", "HIL_ACTUATOR_CONTROLS"] * 3
+        "ODOMETRY",
+        "HIL_ACTUATOR_CONTROLS",
+    ] * 3
     stamps = [m._timestamp for m in messages]
     np.testing.assert_allclose(stamps, (START_US + STEP_US * np.arange(7)) / 1e6, atol=1e-6)
     odometry = [m for m in messages if m.get_type() == "ODOMETRY"]
@@ -66,15 +68,19 @@ def test_signed_packets_are_readable(tmp_path):
         ctl = MavlinkEndpoint(codec.CONTROLLER, 255, signing=SigningConfig(key), recorder=tlog)
         _fly_three_steps(sim, ctl)
     # each packet is recorded by its sender and again by its receiver
-    assert [m.get_type() for m in _read_all(path)] == ["ODOMETRY", "ODOMETRY",
-                                                       "HIL_ACTUATOR_CONTROLS",
-                                                       "HIL_ACTUATOR_CONTROLS"] * 3
+    assert [m.get_type() for m in _read_all(path)] == [
+        "ODOMETRY",
+        "ODOMETRY",
+        "HIL_ACTUATOR_CONTROLS",
+        "HIL_ACTUATOR_CONTROLS",
+    ] * 3
 
 
 def test_record_layout_is_big_endian_microseconds_then_packet(tmp_path):
     path = tmp_path / "one.tlog"
-    packet = MavlinkEndpoint(codec.SIMULATOR).encode(housekeeping.heartbeat_message(
-        codec.SIMULATOR))
+    packet = MavlinkEndpoint(codec.SIMULATOR).encode(
+        housekeeping.heartbeat_message(codec.SIMULATOR)
+    )
     with TlogWriter(path) as tlog:
         tlog.record(packet, time_us=START_US)
     raw = path.read_bytes()

@@ -19,13 +19,22 @@ from quadcosim.scenarios.outputs import RESULT_KEYS
 
 CONTROLLERS = ("pid", "mpc", "cascade", "parallel")
 SCENARIOS = ("figure8", "pulse-wind", "continuous-wind", "mismatch")
-TABLE_TITLES = ("## Goals", "## Tracking: nominal figure-8", "## Pulse wind", "## Continuous wind",
-                "## Model mismatch", "## Computation", "## All flights", "## Machine")
+TABLE_TITLES = (
+    "## Goals",
+    "## Tracking: nominal figure-8",
+    "## Pulse wind",
+    "## Continuous wind",
+    "## Model mismatch",
+    "## Computation",
+    "## All flights",
+    "## Machine",
+)
 
 
 def quadcosim(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "quadcosim.cli", *args], capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "quadcosim.cli", *args], capture_output=True, text=True, timeout=300
+    )
 
 
 def test_full_comparison_at_one_second(tmp_path) -> None:
@@ -34,14 +43,18 @@ def test_full_comparison_at_one_second(tmp_path) -> None:
     summary = json.loads((tmp_path / "summary.json").read_text(encoding="utf-8"))
     runs = summary["runs"]
     assert len(runs) == 16
-    assert [(r["scenario"], r["controller"]) for r in runs] == \
-        [(s, c) for s in SCENARIOS for c in CONTROLLERS]
+    assert [(r["scenario"], r["controller"]) for r in runs] == [
+        (s, c) for s in SCENARIOS for c in CONTROLLERS
+    ]
     for run in runs:
         assert list(run) == list(RESULT_KEYS)
         assert list(run["metrics"]) == list(METRIC_NAMES)
         assert (run["status"], run["steps"], run["duration_s"]) == ("completed", 100, 1.0)
-        own = json.loads((tmp_path / "runs" / run["scenario"] / run["controller"] /
-                          "result.json").read_text(encoding="utf-8"))
+        own = json.loads(
+            (tmp_path / "runs" / run["scenario"] / run["controller"] / "result.json").read_text(
+                encoding="utf-8"
+            )
+        )
         assert own["metrics"]["rmse_m"] == run["metrics"]["rmse_m"]
         assert (tmp_path / "runs" / run["scenario"] / run["controller"] / "trajectory.csv").exists()
     assert summary["paper"]["figure8"]["parallel"]["rmse_m"] == 0.047
@@ -62,13 +75,25 @@ def test_full_comparison_at_one_second(tmp_path) -> None:
 
 
 def test_reduced_comparison_sees_the_pulse_and_reports_missing_goals(tmp_path) -> None:
-    done = quadcosim("compare", "--duration", "9", "--controllers", "pid,parallel",
-                     "--scenarios", "pulse-wind,figure8", "--out", str(tmp_path))
+    done = quadcosim(
+        "compare",
+        "--duration",
+        "9",
+        "--controllers",
+        "pid,parallel",
+        "--scenarios",
+        "pulse-wind,figure8",
+        "--out",
+        str(tmp_path),
+    )
     assert done.returncode == 0, done.stderr
     summary = json.loads((tmp_path / "summary.json").read_text(encoding="utf-8"))
     assert [(r["scenario"], r["controller"]) for r in summary["runs"]] == [
-        ("pulse-wind", "pid"), ("pulse-wind", "parallel"), ("figure8", "pid"),
-        ("figure8", "parallel")]
+        ("pulse-wind", "pid"),
+        ("pulse-wind", "parallel"),
+        ("figure8", "pid"),
+        ("figure8", "parallel"),
+    ]
     pulse = summary["runs"][1]["metrics"]
     assert pulse["peak_deviation_m"] > 0.0
     goals = {g["goal"]: g for g in summary["goals"]}
@@ -88,14 +113,21 @@ def test_summary_tables_show_the_measured_numbers() -> None:
     nominal, mismatch = lookup[("figure8", "parallel")], lookup[("mismatch", "parallel")]
     degradation = (mismatch["rmse_m"] - nominal["rmse_m"]) / nominal["rmse_m"] * 100.0
     assert mismatch["degradation_pct"] == pytest.approx(degradation)
-    row = (f"| (D) parallel PID-MPC | {nominal['rmse_m']:.4f} | 0.047 | "
-           f"{mismatch['rmse_m']:.4f} | 0.063 | {degradation:.1f} % | 34.0 % |")
+    row = (
+        f"| (D) parallel PID-MPC | {nominal['rmse_m']:.4f} | 0.047 | "
+        f"{mismatch['rmse_m']:.4f} | 0.063 | {degradation:.1f} % | 34.0 % |"
+    )
     assert row in markdown
 
 
-@pytest.mark.parametrize(("text", "message"), [
-    ("pid,lqr", "unknown controller 'lqr'"), ("pid,pid", "twice"), ("pid,,mpc", "list"),
-])
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("pid,lqr", "unknown controller 'lqr'"),
+        ("pid,pid", "twice"),
+        ("pid,,mpc", "list"),
+    ],
+)
 def test_parse_names_rejects_bad_lists(text: str, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         parse_names(text, CONTROLLERS, "controllers")

@@ -49,8 +49,9 @@ def test_output_rms_is_the_requested_std_for_each_dt(long_run: tuple) -> None:
 
 
 @pytest.mark.parametrize("lag_over_t", [0.5, 1.0, 2.0])
-def test_autocorrelation_matches_the_dryden_forms_for_each_dt(long_run: tuple,
-                                                               lag_over_t: float) -> None:
+def test_autocorrelation_matches_the_dryden_forms_for_each_dt(
+    long_run: tuple, lag_over_t: float
+) -> None:
     dt, forces = long_run
     time_constant_s = SHORT_SPEC.time_constant_s[0]
     lag = round(lag_over_t * time_constant_s / dt)
@@ -64,18 +65,21 @@ def test_default_spec_statistics_with_its_long_correlation_times() -> None:
     dt = 0.05
     forces = DrydenForce(spec, dt, seed=3).sequence(200_000)  # 10,000 s
     np.testing.assert_allclose(np.sqrt(np.mean(forces**2, axis=0)), 0.5, rtol=0.05)
-    for axis, form in enumerate((longitudinal_correlation, transverse_correlation,
-                                 transverse_correlation)):
+    for axis, form in enumerate(
+        (longitudinal_correlation, transverse_correlation, transverse_correlation)
+    ):
         lag = round(spec.time_constant_s[axis] / dt)
         measured = normalised_autocorrelation(forces[:, axis], lag)
         assert measured == pytest.approx(form(1.0), abs=0.06)
 
 
 def test_per_axis_std_and_a_silent_axis() -> None:
-    forces = DrydenForce(DrydenSpec(std_n=(0.2, 0.0, 1.0), scale_length_m=(1.0, 1.0, 1.0)),
-                         0.01, seed=5).sequence(200_000)
-    np.testing.assert_allclose(np.sqrt(np.mean(forces**2, axis=0)), [0.2, 0.0, 1.0],
-                               rtol=RMS_TOLERANCE, atol=0.0)
+    forces = DrydenForce(
+        DrydenSpec(std_n=(0.2, 0.0, 1.0), scale_length_m=(1.0, 1.0, 1.0)), 0.01, seed=5
+    ).sequence(200_000)
+    np.testing.assert_allclose(
+        np.sqrt(np.mean(forces**2, axis=0)), [0.2, 0.0, 1.0], rtol=RMS_TOLERANCE, atol=0.0
+    )
     assert not np.any(forces[:, 1])
 
 
@@ -90,7 +94,8 @@ def test_same_seed_same_sequence_other_seed_other_sequence() -> None:
 
 
 def test_lazy_calls_precomputation_and_block_size_give_the_same_values(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     dt, steps = 0.01, 20_000
     bulk = DrydenForce(DrydenSpec(), dt, seed=9, precompute_steps=steps).sequence(steps)
     lazy = DrydenForce(DrydenSpec(), dt, seed=9)
@@ -137,11 +142,17 @@ def test_low_altitude_scale_lengths() -> None:
             low_altitude_scale_lengths_m(bad)
 
 
-@pytest.mark.parametrize(("kwargs", "key"), [
-    ({"std_n": -0.5}, "std_n"), ({"std_n": (0.5, -0.1, 0.5)}, "std_n"),
-    ({"std_n": (1, 2)}, "std_n"), ({"airspeed_m_s": 0.0}, "airspeed_m_s"),
-    ({"scale_length_m": (1.0, 0.0, 1.0)}, "scale_length_m"),
-    ({"scale_length_m": (1.0, math.inf, 1.0)}, "scale_length_m")])
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"std_n": -0.5}, "std_n"),
+        ({"std_n": (0.5, -0.1, 0.5)}, "std_n"),
+        ({"std_n": (1, 2)}, "std_n"),
+        ({"airspeed_m_s": 0.0}, "airspeed_m_s"),
+        ({"scale_length_m": (1.0, 0.0, 1.0)}, "scale_length_m"),
+        ({"scale_length_m": (1.0, math.inf, 1.0)}, "scale_length_m"),
+    ],
+)
 def test_spec_rejects_bad_parameters(kwargs: dict, key: str) -> None:
     with pytest.raises(ValueError, match=key):
         DrydenSpec(**kwargs)

@@ -20,8 +20,13 @@ STEPS = len(TIME_S)
 def run(error_m: np.ndarray, **overrides) -> dict[str, float]:
     """Metrics of a flight whose position is reference + error_m, with controller defaults."""
     reference = np.column_stack([np.sin(TIME_S), np.cos(TIME_S), 1.0 + 0.0 * TIME_S])
-    kwargs = {"mpc_triggered": np.zeros(STEPS, bool), "mpc_solve_ms": np.zeros(STEPS),
-              "controller_ms": np.ones(STEPS), "wall_s": 2.0, "duration_s": 20.0}
+    kwargs = {
+        "mpc_triggered": np.zeros(STEPS, bool),
+        "mpc_solve_ms": np.zeros(STEPS),
+        "controller_ms": np.ones(STEPS),
+        "wall_s": 2.0,
+        "duration_s": 20.0,
+    }
     kwargs.update(overrides)
     return compute_metrics(TIME_S, reference + error_m, reference, **kwargs)
 
@@ -42,8 +47,9 @@ def test_constant_error_gives_hand_computed_rmse_and_max() -> None:
 
 
 def test_composite_rmse_is_the_rms_over_all_three_axes() -> None:
-    error = np.column_stack([0.1 * np.sin(TIME_S), 0.2 * np.sign(np.sin(3 * TIME_S)),
-                             0.05 + 0.0 * TIME_S])
+    error = np.column_stack(
+        [0.1 * np.sin(TIME_S), 0.2 * np.sign(np.sin(3 * TIME_S)), 0.05 + 0.0 * TIME_S]
+    )
     metrics = run(error)
     axes = np.array([metrics["rmse_x_m"], metrics["rmse_y_m"], metrics["rmse_z_m"]])
     assert metrics["rmse_m"] == pytest.approx(math.sqrt(np.mean(axes**2)))
@@ -53,8 +59,8 @@ def test_composite_rmse_is_the_rms_over_all_three_axes() -> None:
 
 def test_max_error_is_the_largest_norm_not_the_largest_component() -> None:
     error = np.zeros((STEPS, 3))
-    error[500] = [0.3, 0.3, 0.0]   # norm 0.424
-    error[900] = [0.4, 0.0, 0.0]   # largest component, smaller norm
+    error[500] = [0.3, 0.3, 0.0]  # norm 0.424
+    error[900] = [0.4, 0.0, 0.0]  # largest component, smaller norm
     assert run(error)["max_error_m"] == pytest.approx(math.hypot(0.3, 0.3))
 
 
@@ -63,7 +69,8 @@ def test_steady_state_error_averages_the_last_five_seconds() -> None:
     error[TIME_S >= 15.0 - 1e-9] = [0.0, 0.12, 0.16]  # norm 0.2 from t = 15.00 s (501 samples)
     assert run(error)["steady_state_error_m"] == pytest.approx(0.2)
     assert run(error, steady_window_s=10.0)["steady_state_error_m"] == pytest.approx(
-        (500 * 1.0 + 501 * 0.2) / 1001)
+        (500 * 1.0 + 501 * 0.2) / 1001
+    )
 
 
 def test_settled_rmse_ignores_the_first_two_seconds() -> None:
@@ -153,8 +160,12 @@ def test_result_has_exactly_the_spec_keys_in_order() -> None:
 
 
 def test_controller_arrays_may_have_their_own_length() -> None:
-    metrics = run(constant_error(0, 0, 0), mpc_triggered=np.array([True, False]),
-                  mpc_solve_ms=np.array([2.0, 0.0]), controller_ms=np.array([1.0, 2.0]))
+    metrics = run(
+        constant_error(0, 0, 0),
+        mpc_triggered=np.array([True, False]),
+        mpc_solve_ms=np.array([2.0, 0.0]),
+        controller_ms=np.array([1.0, 2.0]),
+    )
     assert metrics["mpc_trigger_rate"] == 0.5 and metrics["controller_ms_per_step"] == 1.5
 
 
@@ -162,22 +173,37 @@ def test_composite_of_no_rows_is_nan() -> None:
     assert math.isnan(rmse_composite_m(np.zeros((0, 3))))
 
 
-@pytest.mark.parametrize(("overrides", "message"), [
-    ({"mpc_triggered": np.zeros(STEPS)}, "mpc_triggered must be booleans"),
-    ({"mpc_solve_ms": np.zeros(STEPS - 1)}, "mpc_solve_ms must have"),
-    ({"controller_ms": np.zeros((STEPS, 2))}, "controller_ms must have shape"),
-    ({"mpc_triggered": np.zeros(0, bool), "mpc_solve_ms": np.zeros(0),
-      "controller_ms": np.zeros(0)}, "mpc_triggered must have shape"),
-    ({"wall_s": 0.0}, "wall_s must be > 0"),
-    ({"duration_s": -20.0}, "duration_s must be > 0")])
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"mpc_triggered": np.zeros(STEPS)}, "mpc_triggered must be booleans"),
+        ({"mpc_solve_ms": np.zeros(STEPS - 1)}, "mpc_solve_ms must have"),
+        ({"controller_ms": np.zeros((STEPS, 2))}, "controller_ms must have shape"),
+        (
+            {
+                "mpc_triggered": np.zeros(0, bool),
+                "mpc_solve_ms": np.zeros(0),
+                "controller_ms": np.zeros(0),
+            },
+            "mpc_triggered must have shape",
+        ),
+        ({"wall_s": 0.0}, "wall_s must be > 0"),
+        ({"duration_s": -20.0}, "duration_s must be > 0"),
+    ],
+)
 def test_bad_controller_inputs_raise(overrides: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         run(constant_error(0, 0, 0), **overrides)
 
 
 def test_bad_position_inputs_raise() -> None:
-    kwargs = {"mpc_triggered": np.zeros(3, bool), "mpc_solve_ms": np.zeros(3),
-              "controller_ms": np.zeros(3), "wall_s": 1.0, "duration_s": 1.0}
+    kwargs = {
+        "mpc_triggered": np.zeros(3, bool),
+        "mpc_solve_ms": np.zeros(3),
+        "controller_ms": np.zeros(3),
+        "wall_s": 1.0,
+        "duration_s": 1.0,
+    }
     good = np.zeros((3, 3))
     with pytest.raises(ValueError, match="position_m must have shape"):
         compute_metrics([0.0, 1.0, 2.0], np.zeros((3, 2)), good, **kwargs)

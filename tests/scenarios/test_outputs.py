@@ -48,9 +48,17 @@ def strict_json(text: str) -> object:
 def test_result_json_is_strict_json_with_every_key_and_nan_as_null(tmp_path) -> None:
     metrics = {name: float(i) for i, name in enumerate(METRIC_NAMES)}
     metrics["recovery_time_s"] = math.nan
-    document = result_document(scenario="figure8", controller="pid", transport="inproc",
-                               metrics=metrics, version="1.2.3", seed=4, status="completed",
-                               duration_s=20.0, steps=2000)
+    document = result_document(
+        scenario="figure8",
+        controller="pid",
+        transport="inproc",
+        metrics=metrics,
+        version="1.2.3",
+        seed=4,
+        status="completed",
+        duration_s=20.0,
+        steps=2000,
+    )
     path = write_json(document, tmp_path / "result.json")
     data = strict_json(path.read_text(encoding="utf-8"))
     assert tuple(data) == RESULT_KEYS
@@ -64,14 +72,27 @@ def test_result_json_is_strict_json_with_every_key_and_nan_as_null(tmp_path) -> 
 
 def test_result_document_rejects_missing_metrics() -> None:
     with pytest.raises(ValueError, match="rmse_m"):
-        result_document(scenario="s", controller="pid", transport="inproc",
-                        metrics={"rmse_x_m": 1.0}, version="0", seed=0, status="completed",
-                        duration_s=1.0, steps=100)
+        result_document(
+            scenario="s",
+            controller="pid",
+            transport="inproc",
+            metrics={"rmse_x_m": 1.0},
+            version="0",
+            seed=0,
+            status="completed",
+            duration_s=1.0,
+            steps=100,
+        )
 
 
 def test_json_safe_replaces_every_non_finite_number() -> None:
-    data = json_safe({"a": [math.nan, 1.5, np.float64(math.inf)], "b": np.int64(3),
-                      "c": (np.bool_(True), -math.inf)})
+    data = json_safe(
+        {
+            "a": [math.nan, 1.5, np.float64(math.inf)],
+            "b": np.int64(3),
+            "c": (np.bool_(True), -math.inf),
+        }
+    )
     assert data == {"a": [None, 1.5, None], "b": 3, "c": [True, None]}
 
 
@@ -114,8 +135,10 @@ def test_progress_bar_off_a_terminal_writes_one_line_per_flight() -> None:
     bar.close()
     lines = stream.getvalue().splitlines()
     assert [line.split("] ")[1] for line in lines] == [
-        "flight 1/3 figure8/pid  step 200/200", "flight 2/3 figure8/mpc  step 200/200",
-        "flight 3/3 mismatch/pid  step 200/200"]
+        "flight 1/3 figure8/pid  step 200/200",
+        "flight 2/3 figure8/mpc  step 200/200",
+        "flight 3/3 mismatch/pid  step 200/200",
+    ]
     with pytest.raises(ValueError, match="already started"):
         bar.flight("one too many")
 
@@ -150,8 +173,11 @@ def test_paper_derived_numbers_agree_with_its_raw_numbers() -> None:
 
 def lookup_with(**parallel_metrics: float) -> dict:
     base = {name: 1.0 for name in METRIC_NAMES}
-    lookup = {(s, c): dict(base) for s in ("figure8", "pulse-wind", "continuous-wind", "mismatch")
-              for c in paper.CONTROLLERS}
+    lookup = {
+        (s, c): dict(base)
+        for s in ("figure8", "pulse-wind", "continuous-wind", "mismatch")
+        for c in paper.CONTROLLERS
+    }
     for (_, controller), metrics in lookup.items():
         if controller == "parallel":
             metrics.update(parallel_metrics)
@@ -160,9 +186,12 @@ def lookup_with(**parallel_metrics: float) -> dict:
 
 
 def test_goals_are_met_only_at_or_below_the_limit_and_unrounded() -> None:
-    outcomes = paper.evaluate_goals(lookup_with(rmse_m=0.0471, mpc_trigger_rate=0.40,
-                                                recovery_time_s=math.nan,
-                                                peak_deviation_m=0.2), ("figure8", "mismatch"))
+    outcomes = paper.evaluate_goals(
+        lookup_with(
+            rmse_m=0.0471, mpc_trigger_rate=0.40, recovery_time_s=math.nan, peak_deviation_m=0.2
+        ),
+        ("figure8", "mismatch"),
+    )
     by_text = {o.text: o for o in outcomes}
     assert by_text["parallel composite RMSE, nominal figure-8"].met is False
     assert by_text["parallel composite RMSE, model mismatch"].met is True

@@ -13,34 +13,63 @@ from quadcosim.scenarios import run as run_module
 from quadcosim.scenarios.metrics import METRIC_NAMES
 from quadcosim.scenarios.outputs import read_trajectory_csv
 
-RESULT_KEYS = ["scenario", "controller", "transport", "metrics", "version", "seed", "status",
-               "duration_s", "steps"]
+RESULT_KEYS = [
+    "scenario",
+    "controller",
+    "transport",
+    "metrics",
+    "version",
+    "seed",
+    "status",
+    "duration_s",
+    "steps",
+]
 TRAJECTORY_HEADER = (
     "time_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,phi_rad,theta_rad,psi_rad,p_rad_s,q_rad_s,r_rad_s,"
     "x_ref_m,y_ref_m,z_ref_m,vx_ref_m_s,vy_ref_m_s,vz_ref_m_s,U1_n,U2_n_m,U3_n_m,U4_n_m,"
     "f1_n,f2_n,f3_n,f4_n,wind_x_n,wind_y_n,wind_z_n,alpha,mpc_triggered,mpc_solve_ms,"
-    "controller_ms,kp_1_s2,ki_1_s3,kd_1_s")
+    "controller_ms,kp_1_s2,ki_1_s3,kd_1_s"
+)
 BASE_PLOTS = {"trajectory_3d.png", "position.png", "error.png", "inputs.png"}
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def quadcosim(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "quadcosim.cli", *args], capture_output=True,
-                          text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "quadcosim.cli", *args], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_run_writes_result_trajectory_and_plots(tmp_path) -> None:
     out = tmp_path / "parallel"
-    done = quadcosim("run", "--scenario", "continuous-wind", "--controller", "parallel",
-                     "--duration", "1", "--seed", "5", "--out", str(out))
+    done = quadcosim(
+        "run",
+        "--scenario",
+        "continuous-wind",
+        "--controller",
+        "parallel",
+        "--duration",
+        "1",
+        "--seed",
+        "5",
+        "--out",
+        str(out),
+    )
     assert done.returncode == 0, done.stderr
     result = json.loads((out / "result.json").read_text(encoding="utf-8"))
     assert list(result) == RESULT_KEYS
     assert list(result["metrics"]) == list(METRIC_NAMES)
-    assert (result["scenario"], result["controller"], result["transport"]) == \
-        ("continuous-wind", "parallel", "inproc")
-    assert (result["status"], result["steps"], result["duration_s"], result["seed"]) == \
-        ("completed", 100, 1.0, 5)
+    assert (result["scenario"], result["controller"], result["transport"]) == (
+        "continuous-wind",
+        "parallel",
+        "inproc",
+    )
+    assert (result["status"], result["steps"], result["duration_s"], result["seed"]) == (
+        "completed",
+        100,
+        1.0,
+        5,
+    )
     assert 0.0 < result["metrics"]["rmse_m"] <= result["metrics"]["max_error_m"]
     assert result["metrics"]["recovery_time_s"] is None  # no pulse in this scenario
     lines = (out / "trajectory.csv").read_text(encoding="utf-8").splitlines()
@@ -56,8 +85,17 @@ def test_run_writes_result_trajectory_and_plots(tmp_path) -> None:
 
 
 def test_run_of_the_pid_has_no_mpc_or_alpha_plot(tmp_path) -> None:
-    done = quadcosim("run", "--scenario", "figure8", "--controller", "pid", "--duration", "0.5",
-                     "--out", str(tmp_path))
+    done = quadcosim(
+        "run",
+        "--scenario",
+        "figure8",
+        "--controller",
+        "pid",
+        "--duration",
+        "0.5",
+        "--out",
+        str(tmp_path),
+    )
     assert done.returncode == 0, done.stderr
     assert {p.name for p in tmp_path.glob("*.png")} == BASE_PLOTS
     result = json.loads((tmp_path / "result.json").read_text(encoding="utf-8"))
@@ -69,18 +107,26 @@ def test_run_of_the_pid_has_no_mpc_or_alpha_plot(tmp_path) -> None:
 SCENARIO_TAIL = 'control_period_s = 0.01\n[trajectory]\nkind = "hover"\n'
 
 
-@pytest.mark.parametrize(("text", "key"), [
-    ("duration_s = 2.0\nwindspeed_m_s = 3.0\n" + SCENARIO_TAIL, "windspeed_m_s"),
-    ("duration_s = -1.0\n" + SCENARIO_TAIL, "duration_s"),
-    ('duration_s = "long"\n' + SCENARIO_TAIL, "duration_s"),
-    ("duration_s = 2.0\n" + SCENARIO_TAIL + "position_m = [0.0, 1.0]\n", "trajectory.position_m"),
-])
-def test_bad_scenario_file_is_one_error_line_naming_file_and_key(tmp_path, text: str,
-                                                                 key: str) -> None:
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("duration_s = 2.0\nwindspeed_m_s = 3.0\n" + SCENARIO_TAIL, "windspeed_m_s"),
+        ("duration_s = -1.0\n" + SCENARIO_TAIL, "duration_s"),
+        ('duration_s = "long"\n' + SCENARIO_TAIL, "duration_s"),
+        (
+            "duration_s = 2.0\n" + SCENARIO_TAIL + "position_m = [0.0, 1.0]\n",
+            "trajectory.position_m",
+        ),
+    ],
+)
+def test_bad_scenario_file_is_one_error_line_naming_file_and_key(
+    tmp_path, text: str, key: str
+) -> None:
     path = tmp_path / "bad.toml"
     path.write_text(text, encoding="utf-8")
-    done = quadcosim("run", "--scenario", str(path), "--controller", "pid",
-                     "--out", str(tmp_path / "out"))
+    done = quadcosim(
+        "run", "--scenario", str(path), "--controller", "pid", "--out", str(tmp_path / "out")
+    )
     assert done.returncode != 0
     lines = done.stderr.splitlines()
     assert len(lines) == 1, done.stderr
@@ -89,11 +135,14 @@ def test_bad_scenario_file_is_one_error_line_naming_file_and_key(tmp_path, text:
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize(("flags", "words"), [
-    (["--controller", "lqr"], ["unknown controller", "lqr"]),
-    (["--controller", "pid", "--duration", "0.005"], ["duration_s", "0.005"]),
-    (["--controller", "pid", "--signing-key", "key.bin"], ["--signing-key", "inproc"]),
-])
+@pytest.mark.parametrize(
+    ("flags", "words"),
+    [
+        (["--controller", "lqr"], ["unknown controller", "lqr"]),
+        (["--controller", "pid", "--duration", "0.005"], ["duration_s", "0.005"]),
+        (["--controller", "pid", "--signing-key", "key.bin"], ["--signing-key", "inproc"]),
+    ],
+)
 def test_bad_flags_are_one_error_line(tmp_path, flags: list[str], words: list[str]) -> None:
     done = quadcosim("run", "--scenario", "figure8", *flags, "--out", str(tmp_path / "out"))
     assert done.returncode != 0
@@ -121,13 +170,28 @@ class FailingTransport:
         self.inner.close()
 
 
-def test_an_aborted_flight_keeps_its_files_and_exits_with_one_line(tmp_path, monkeypatch,
-                                                                   capsys) -> None:
+def test_an_aborted_flight_keeps_its_files_and_exits_with_one_line(
+    tmp_path, monkeypatch, capsys
+) -> None:
     real = run_module.make_transport
-    monkeypatch.setattr(run_module, "make_transport",
-                        lambda *a, **k: FailingTransport(real(*a, **k), fail_at_step=30))
-    code = cli.main(["run", "--scenario", "figure8", "--controller", "pid", "--duration", "1",
-                     "--out", str(tmp_path)])
+    monkeypatch.setattr(
+        run_module,
+        "make_transport",
+        lambda *a, **k: FailingTransport(real(*a, **k), fail_at_step=30),
+    )
+    code = cli.main(
+        [
+            "run",
+            "--scenario",
+            "figure8",
+            "--controller",
+            "pid",
+            "--duration",
+            "1",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert code != 0
     errors = capsys.readouterr().err.splitlines()
     assert len(errors) == 1 and errors[0].startswith("quadcosim: error: flight aborted at step 30")

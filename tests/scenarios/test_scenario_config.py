@@ -50,8 +50,9 @@ def test_shipped_scenarios_are_listed_and_include_the_papers() -> None:
     assert PAPER_SCENARIOS == ("figure8", "pulse-wind", "continuous-wind", "mismatch")
 
 
-@pytest.mark.parametrize("name", ["figure8", "pulse-wind", "continuous-wind", "mismatch",
-                                  "hover", "circle"])
+@pytest.mark.parametrize(
+    "name", ["figure8", "pulse-wind", "continuous-wind", "mismatch", "hover", "circle"]
+)
 def test_every_shipped_scenario_is_20_s_at_10_ms(name: str) -> None:
     scenario = load_scenario(name)
     assert scenario.name == name and scenario.description
@@ -59,8 +60,9 @@ def test_every_shipped_scenario_is_20_s_at_10_ms(name: str) -> None:
     assert scenario.steps == 2000
     assert scenario.nominal_params() == VehicleParams()
     state = scenario.initial_state()
-    np.testing.assert_array_equal(state.position_m, scenario.build_trajectory().sample(0.0)
-                                  .position_m)
+    np.testing.assert_array_equal(
+        state.position_m, scenario.build_trajectory().sample(0.0).position_m
+    )
     assert not np.any(state.velocity_m_s) and not np.any(state.euler_rad)
 
 
@@ -124,7 +126,9 @@ def test_hover_and_circle_references() -> None:
 
 
 def test_user_file_with_every_section(tmp_path: Path) -> None:
-    path = write(tmp_path, """
+    path = write(
+        tmp_path,
+        """
 description = "mine"
 duration_s = 3
 control_period_s = 0.005
@@ -146,7 +150,9 @@ izz_kg_m2 = 0.05
 motor_time_constant_s = 0.02
 [initial_state]
 velocity_m_s = [0.5, 0.0, 0.0]
-""", name="my-case.toml")
+""",
+        name="my-case.toml",
+    )
     scenario = load_scenario(str(path))
     assert scenario.name == "my-case" and scenario.seed == 7 and scenario.steps == 600
     assert scenario.source == str(path)
@@ -159,8 +165,9 @@ velocity_m_s = [0.5, 0.0, 0.0]
     np.testing.assert_array_equal(state.euler_rad, [0.0, 0.0, 0.5])
     assert scenario.disturbances[1] == DrydenSpec((0.1, 0.2, 0.3), 2.0, (2.0, 2.0, 1.0))
     dryden = DrydenForce(scenario.disturbances[1], 0.005, (7, 1))
-    np.testing.assert_allclose(scenario.build_wind().force_n(1.0, ORIGIN),
-                               dryden.force_n(1.0, ORIGIN) + [0.1, 0.0, 0.0])
+    np.testing.assert_allclose(
+        scenario.build_wind().force_n(1.0, ORIGIN), dryden.force_n(1.0, ORIGIN) + [0.1, 0.0, 0.0]
+    )
 
 
 def test_lissajous_parameters_default_to_the_figure8() -> None:
@@ -199,87 +206,132 @@ def test_exact_message_for_a_negative_duration(tmp_path: Path) -> None:
     assert isinstance(info.value, ValueError)
 
 
-@pytest.mark.parametrize(("text", "expected"), [
-    (BASE + "speed = 3\n", "unknown key trajectory.speed = 3"),
-    ("colour = 'red'\n" + BASE, "unknown key colour = 'red'"),
-    (BASE + "[[disturbance]]\nkind = 'constant'\nforce_n = [0, 0, 0]\n"
-     "[[disturbance]]\nkind = 'pulse'\nforce_n = [1, 0, 0]\nstart_s = 1\nduration_s = 1\n"
-     "strength = 2\n", "unknown key disturbance[1].strength = 2"),
-    (BASE + "[plant]\nmasss_kg = 2.0\n", "unknown key plant.masss_kg = 2.0"),
-    (BASE + "[initial_state]\nposition = [0, 0, 1]\n", "unknown key initial_state.position"),
-])
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (BASE + "speed = 3\n", "unknown key trajectory.speed = 3"),
+        ("colour = 'red'\n" + BASE, "unknown key colour = 'red'"),
+        (
+            BASE + "[[disturbance]]\nkind = 'constant'\nforce_n = [0, 0, 0]\n"
+            "[[disturbance]]\nkind = 'pulse'\nforce_n = [1, 0, 0]\nstart_s = 1\nduration_s = 1\n"
+            "strength = 2\n",
+            "unknown key disturbance[1].strength = 2",
+        ),
+        (BASE + "[plant]\nmasss_kg = 2.0\n", "unknown key plant.masss_kg = 2.0"),
+        (BASE + "[initial_state]\nposition = [0, 0, 1]\n", "unknown key initial_state.position"),
+    ],
+)
 def test_unknown_keys_at_every_level(tmp_path: Path, text: str, expected: str) -> None:
     assert load_error(tmp_path, text).startswith(expected)
 
 
-@pytest.mark.parametrize(("text", "expected"), [
-    (BASE.replace("20.0", '"20"'), "duration_s must be a finite number, got '20'"),
-    (BASE.replace("20.0", "true"), "duration_s must be a finite number, got True"),
-    (BASE.replace("20.0", "inf"), "duration_s must be a finite number, got inf"),
-    (BASE + "center_m = [0, 0]\n", "trajectory.center_m must be a list of 3 finite numbers, "
-     "got [0, 0]"),
-    (BASE + "center_m = [0, 'a', 1]\n", "trajectory.center_m must be a list of 3 finite"),
-    (BASE + "yaw_rad = '0'\n", "trajectory.yaw_rad must be a finite number, got '0'"),
-    ("seed = 1.5\n" + BASE, "seed must be an integer, got 1.5"),
-    ("description = 3\n" + BASE, "description must be a string, got 3"),
-    ("trajectory = 3\nduration_s = 1.0\ncontrol_period_s = 0.01\n",
-     "trajectory must be a table, got 3"),
-    (BASE + "[disturbance]\nkind = 'pulse'\n", "disturbance must be an array of tables"),
-    (BASE.replace('"lissajous"', '"spiral"'),
-     "trajectory.kind must be one of lissajous, circle, hover, got 'spiral'"),
-    (BASE + "[[disturbance]]\nkind = 'gust'\n", "disturbance[0].kind must be one of pulse, "
-     "constant, dryden, got 'gust'"),
-])
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (BASE.replace("20.0", '"20"'), "duration_s must be a finite number, got '20'"),
+        (BASE.replace("20.0", "true"), "duration_s must be a finite number, got True"),
+        (BASE.replace("20.0", "inf"), "duration_s must be a finite number, got inf"),
+        (
+            BASE + "center_m = [0, 0]\n",
+            "trajectory.center_m must be a list of 3 finite numbers, got [0, 0]",
+        ),
+        (BASE + "center_m = [0, 'a', 1]\n", "trajectory.center_m must be a list of 3 finite"),
+        (BASE + "yaw_rad = '0'\n", "trajectory.yaw_rad must be a finite number, got '0'"),
+        ("seed = 1.5\n" + BASE, "seed must be an integer, got 1.5"),
+        ("description = 3\n" + BASE, "description must be a string, got 3"),
+        (
+            "trajectory = 3\nduration_s = 1.0\ncontrol_period_s = 0.01\n",
+            "trajectory must be a table, got 3",
+        ),
+        (BASE + "[disturbance]\nkind = 'pulse'\n", "disturbance must be an array of tables"),
+        (
+            BASE.replace('"lissajous"', '"spiral"'),
+            "trajectory.kind must be one of lissajous, circle, hover, got 'spiral'",
+        ),
+        (
+            BASE + "[[disturbance]]\nkind = 'gust'\n",
+            "disturbance[0].kind must be one of pulse, constant, dryden, got 'gust'",
+        ),
+    ],
+)
 def test_wrong_types(tmp_path: Path, text: str, expected: str) -> None:
     assert load_error(tmp_path, text).startswith(expected)
 
 
-@pytest.mark.parametrize(("text", "expected"), [
-    (BASE.replace("control_period_s = 0.01\n", ""), "control_period_s is required but missing"),
-    (BASE.replace("duration_s = 20.0\n", ""), "duration_s is required but missing"),
-    ("duration_s = 1.0\ncontrol_period_s = 0.01\n", "trajectory is required but missing"),
-    (BASE.replace('kind = "lissajous"\n', ""), "trajectory.kind is required but missing"),
-    (BASE + "[[disturbance]]\nkind = 'pulse'\nstart_s = 8.0\nduration_s = 0.5\n",
-     "disturbance[0].force_n is required but missing"),
-    (BASE + "[[disturbance]]\nkind = 'constant'\n",
-     "disturbance[0].force_n is required but missing"),
-])
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (BASE.replace("control_period_s = 0.01\n", ""), "control_period_s is required but missing"),
+        (BASE.replace("duration_s = 20.0\n", ""), "duration_s is required but missing"),
+        ("duration_s = 1.0\ncontrol_period_s = 0.01\n", "trajectory is required but missing"),
+        (BASE.replace('kind = "lissajous"\n', ""), "trajectory.kind is required but missing"),
+        (
+            BASE + "[[disturbance]]\nkind = 'pulse'\nstart_s = 8.0\nduration_s = 0.5\n",
+            "disturbance[0].force_n is required but missing",
+        ),
+        (
+            BASE + "[[disturbance]]\nkind = 'constant'\n",
+            "disturbance[0].force_n is required but missing",
+        ),
+    ],
+)
 def test_missing_required_keys(tmp_path: Path, text: str, expected: str) -> None:
     assert load_error(tmp_path, text) == expected
 
 
-DRYDEN = ("[[disturbance]]\nkind = 'constant'\nforce_n = [0, 0, 0]\n"
-          "[[disturbance]]\nkind = 'dryden'\n")
+DRYDEN = (
+    "[[disturbance]]\nkind = 'constant'\nforce_n = [0, 0, 0]\n[[disturbance]]\nkind = 'dryden'\n"
+)
 
 
-@pytest.mark.parametrize(("text", "expected"), [
-    (BASE.replace("0.01", "0.0"), "control_period_s must be > 0, got 0.0"),
-    (BASE.replace("0.01", "-0.01"), "control_period_s must be > 0, got -0.01"),
-    (BASE.replace("20.0", "20.005"), "duration_s must be a whole multiple of control_period_s"),
-    (BASE.replace("20.0", "0.004"), "duration_s must be a whole multiple of control_period_s"),
-    ("seed = -1\n" + BASE, "seed must be an integer >= 0, got -1"),
-    (BASE + DRYDEN + "std_n = -0.5\n", "disturbance[1].std_n must be >= 0, got -0.5"),
-    (BASE + DRYDEN + "std_n = [0.5, -0.5, 0.5]\n", "disturbance[1].std_n must be >= 0"),
-    (BASE + DRYDEN + "airspeed_m_s = 0\n", "disturbance[1].airspeed_m_s must be > 0, got 0.0"),
-    (BASE + DRYDEN + "altitude_m = 0\n", "disturbance[1].altitude_m must be > 0"),
-    (BASE + DRYDEN + "altitude_m = 2\nscale_length_m = [1, 1, 1]\n",
-     "disturbance[1].altitude_m cannot be given together with scale_length_m, got 2"),
-    (BASE + DRYDEN + "scale_length_m = [1, 0, 1]\n", "disturbance[1].scale_length_m must be > 0"),
-    (BASE + "[[disturbance]]\nkind = 'pulse'\nforce_n = [1, 0, 0]\nstart_s = 8\nduration_s = 0\n",
-     "disturbance[0].duration_s must be > 0, got 0.0"),
-    (BASE + "[[disturbance]]\nkind = 'pulse'\nforce_n = [1, 0, 0]\nstart_s = -1\nduration_s = 1\n",
-     "disturbance[0].start_s must be >= 0, got -1.0"),
-    (BASE + "[plant]\nmass_kg = 0.0\n", "plant.mass_kg must be > 0, got 0.0"),
-    (BASE + "[plant]\nixx_kg_m2 = -0.01\n", "plant.ixx_kg_m2 must be > 0, got -0.01"),
-    (BASE + "[plant]\nmass_scale = 0\n", "plant.mass_scale must be > 0, got 0.0"),
-    (BASE + "[plant]\nmass_scale = 1.2\nmass_kg = 1.5\n",
-     "plant.mass_scale cannot be combined with mass_kg, got 1.2"),
-    (BASE + "[plant]\ninertia_scale = 1.1\nizz_kg_m2 = 0.05\n",
-     "plant.inertia_scale cannot be combined with"),
-    (BASE + "amplitude_m = [1, -1, 0]\n", "trajectory.amplitude_m must be >= 0"),
-    (BASE.replace('"lissajous"', '"circle"') + "radius_m = 0\n",
-     "trajectory.radius_m must be > 0, got 0.0"),
-])
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (BASE.replace("0.01", "0.0"), "control_period_s must be > 0, got 0.0"),
+        (BASE.replace("0.01", "-0.01"), "control_period_s must be > 0, got -0.01"),
+        (BASE.replace("20.0", "20.005"), "duration_s must be a whole multiple of control_period_s"),
+        (BASE.replace("20.0", "0.004"), "duration_s must be a whole multiple of control_period_s"),
+        ("seed = -1\n" + BASE, "seed must be an integer >= 0, got -1"),
+        (BASE + DRYDEN + "std_n = -0.5\n", "disturbance[1].std_n must be >= 0, got -0.5"),
+        (BASE + DRYDEN + "std_n = [0.5, -0.5, 0.5]\n", "disturbance[1].std_n must be >= 0"),
+        (BASE + DRYDEN + "airspeed_m_s = 0\n", "disturbance[1].airspeed_m_s must be > 0, got 0.0"),
+        (BASE + DRYDEN + "altitude_m = 0\n", "disturbance[1].altitude_m must be > 0"),
+        (
+            BASE + DRYDEN + "altitude_m = 2\nscale_length_m = [1, 1, 1]\n",
+            "disturbance[1].altitude_m cannot be given together with scale_length_m, got 2",
+        ),
+        (
+            BASE + DRYDEN + "scale_length_m = [1, 0, 1]\n",
+            "disturbance[1].scale_length_m must be > 0",
+        ),
+        (
+            BASE
+            + "[[disturbance]]\nkind = 'pulse'\nforce_n = [1, 0, 0]\nstart_s = 8\nduration_s = 0\n",
+            "disturbance[0].duration_s must be > 0, got 0.0",
+        ),
+        (
+            BASE
+            + "[[disturbance]]\nkind = 'pulse'\nforce_n = [1, 0, 0]\nstart_s = -1\nduration_s = 1\n",
+            "disturbance[0].start_s must be >= 0, got -1.0",
+        ),
+        (BASE + "[plant]\nmass_kg = 0.0\n", "plant.mass_kg must be > 0, got 0.0"),
+        (BASE + "[plant]\nixx_kg_m2 = -0.01\n", "plant.ixx_kg_m2 must be > 0, got -0.01"),
+        (BASE + "[plant]\nmass_scale = 0\n", "plant.mass_scale must be > 0, got 0.0"),
+        (
+            BASE + "[plant]\nmass_scale = 1.2\nmass_kg = 1.5\n",
+            "plant.mass_scale cannot be combined with mass_kg, got 1.2",
+        ),
+        (
+            BASE + "[plant]\ninertia_scale = 1.1\nizz_kg_m2 = 0.05\n",
+            "plant.inertia_scale cannot be combined with",
+        ),
+        (BASE + "amplitude_m = [1, -1, 0]\n", "trajectory.amplitude_m must be >= 0"),
+        (
+            BASE.replace('"lissajous"', '"circle"') + "radius_m = 0\n",
+            "trajectory.radius_m must be > 0, got 0.0",
+        ),
+    ],
+)
 def test_out_of_range_values(tmp_path: Path, text: str, expected: str) -> None:
     assert load_error(tmp_path, text).startswith(expected)
 
@@ -308,8 +360,9 @@ def test_non_utf8_file(tmp_path: Path) -> None:
         load_scenario(path)
 
 
-def test_names_with_a_toml_suffix_are_paths(tmp_path: Path,
-                                            monkeypatch: pytest.MonkeyPatch) -> None:
+def test_names_with_a_toml_suffix_are_paths(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.chdir(tmp_path)
     write(tmp_path, BASE, name="local.toml")
     assert load_scenario("local.toml").name == "local"
@@ -320,6 +373,7 @@ def test_names_with_a_toml_suffix_are_paths(tmp_path: Path,
 def test_errors_are_value_errors_on_one_line() -> None:
     assert issubclass(ScenarioError, ValueError)
     with pytest.raises(ValueError):
-        scenario_from_toml("duration_s = nan\ncontrol_period_s = 0.01\n"
-                           "[trajectory]\nkind = 'hover'\n")
+        scenario_from_toml(
+            "duration_s = nan\ncontrol_period_s = 0.01\n[trajectory]\nkind = 'hover'\n"
+        )
     assert math.isfinite(load_scenario("hover").duration_s)

@@ -29,8 +29,11 @@ def first_step_plant_estimate(result) -> tuple[float, float, float]:
     accel = (record.velocity_m_s[1] - record.velocity_m_s[0]) / ts
     rate_accel = (record.body_rates_rad_s[1] - record.body_rates_rad_s[0]) / ts
     arm = VehicleParams().arm_length_m
-    return (f.sum() / (accel[2] + GRAVITY_M_S2), arm * (f[1] - f[3]) / rate_accel[0],
-            arm * (f[2] - f[0]) / rate_accel[1])
+    return (
+        f.sum() / (accel[2] + GRAVITY_M_S2),
+        arm * (f[1] - f[3]) / rate_accel[0],
+        arm * (f[2] - f[0]) / rate_accel[1],
+    )
 
 
 @pytest.mark.parametrize("controller", ["pid", "mpc"])
@@ -46,8 +49,9 @@ def test_mismatch_changes_the_plant_and_not_the_controllers_model(controller: st
         assert iyy == pytest.approx(nominal_params.iyy_kg_m2 * inertia_scale, rel=1e-2)
     # The controllers: same state and reference at step 0, so a nominal model gives the same
     # first command; a controller built on the plant's parameters would ask ~20 % more thrust.
-    np.testing.assert_allclose(mismatch.record.thrust_torque[0], nominal.record.thrust_torque[0],
-                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        mismatch.record.thrust_torque[0], nominal.record.thrust_torque[0], rtol=1e-9, atol=1e-12
+    )
     assert not np.allclose(mismatch.record.position_m[1:], nominal.record.position_m[1:])
     assert controller_config(prepare_scenario("mismatch")).vehicle == VehicleParams()
 

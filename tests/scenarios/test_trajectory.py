@@ -22,24 +22,32 @@ TRAJECTORIES = {
 
 def test_figure8_is_the_papers_reference() -> None:
     sample = Lissajous().sample(TIMES_S)
-    expected = np.column_stack([2.0 * np.sin(0.5 * TIMES_S), 2.0 * np.sin(TIMES_S),
-                                1.0 + 0.3 * np.sin(0.5 * TIMES_S)])
+    expected = np.column_stack(
+        [2.0 * np.sin(0.5 * TIMES_S), 2.0 * np.sin(TIMES_S), 1.0 + 0.3 * np.sin(0.5 * TIMES_S)]
+    )
     np.testing.assert_allclose(sample.position_m, expected, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(sample.yaw_rad, np.zeros(len(TIMES_S)))
     np.testing.assert_array_equal(sample.yaw_rate_rad_s, np.zeros(len(TIMES_S)))
 
 
 @pytest.mark.parametrize("name", sorted(TRAJECTORIES))
-@pytest.mark.parametrize(("value", "derivative"), [
-    ("position_m", "velocity_m_s"), ("velocity_m_s", "acceleration_m_s2"),
-    ("acceleration_m_s2", "jerk_m_s3"), ("yaw_rad", "yaw_rate_rad_s")])
+@pytest.mark.parametrize(
+    ("value", "derivative"),
+    [
+        ("position_m", "velocity_m_s"),
+        ("velocity_m_s", "acceleration_m_s2"),
+        ("acceleration_m_s2", "jerk_m_s3"),
+        ("yaw_rad", "yaw_rate_rad_s"),
+    ],
+)
 def test_derivatives_match_central_differences(name: str, value: str, derivative: str) -> None:
     trajectory = TRAJECTORIES[name]
     ahead = getattr(trajectory.sample(TIMES_S + FD_STEP_S), value)
     behind = getattr(trajectory.sample(TIMES_S - FD_STEP_S), value)
     numeric = (ahead - behind) / (2.0 * FD_STEP_S)
-    np.testing.assert_allclose(getattr(trajectory.sample(TIMES_S), derivative), numeric,
-                               rtol=0, atol=FD_TOLERANCE)
+    np.testing.assert_allclose(
+        getattr(trajectory.sample(TIMES_S), derivative), numeric, rtol=0, atol=FD_TOLERANCE
+    )
 
 
 @pytest.mark.parametrize("name", sorted(TRAJECTORIES))
@@ -100,18 +108,23 @@ def test_preview_off_grid_start_is_not_snapped() -> None:
     np.testing.assert_allclose(rows.time_s, [0.123, 0.133, 0.143], rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize(("steps", "dt"), [(0, 0.01), (2.5, 0.01), (5, 0.0), (5, -0.01),
-                                           (5, math.nan)])
+@pytest.mark.parametrize(
+    ("steps", "dt"), [(0, 0.01), (2.5, 0.01), (5, 0.0), (5, -0.01), (5, math.nan)]
+)
 def test_preview_rejects_bad_arguments(steps: int, dt: float) -> None:
     with pytest.raises(ValueError, match="steps|dt_s"):
         preview(Lissajous(), 0.0, steps, dt)
 
 
-@pytest.mark.parametrize(("kwargs", "key"), [
-    ({"amplitude_m": (2.0, -1.0, 0.3)}, "amplitude_m"),
-    ({"center_m": (0.0, 1.0)}, "center_m"),
-    ({"phase_rad": (0.0, math.inf, 0.0)}, "phase_rad"),
-    ({"yaw_rad": math.nan}, "yaw_rad")])
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"amplitude_m": (2.0, -1.0, 0.3)}, "amplitude_m"),
+        ({"center_m": (0.0, 1.0)}, "center_m"),
+        ({"phase_rad": (0.0, math.inf, 0.0)}, "phase_rad"),
+        ({"yaw_rad": math.nan}, "yaw_rad"),
+    ],
+)
 def test_lissajous_rejects_bad_parameters(kwargs: dict, key: str) -> None:
     with pytest.raises(ValueError, match=key):
         Lissajous(**kwargs)

@@ -22,8 +22,10 @@ def test_paper_pulse_is_on_for_exactly_fifty_steps_from_step_800() -> None:
     np.testing.assert_array_equal(pulse.force_n(8.5, POSITION_M), [0.0, 0.0, 0.0])
 
 
-@pytest.mark.parametrize(("dt_s", "first", "count"), [(0.001, 8000, 500), (0.004, 2000, 125),
-                                                      (0.02, 400, 25), (0.1, 80, 5)])
+@pytest.mark.parametrize(
+    ("dt_s", "first", "count"),
+    [(0.001, 8000, 500), (0.004, 2000, 125), (0.02, 400, 25), (0.1, 80, 5)],
+)
 def test_pulse_edges_hold_on_other_grids(dt_s: float, first: int, count: int) -> None:
     on = active_steps(PulseForce(start_s=8.0, duration_s=0.5), dt_s, round(20.0 / dt_s))
     assert on == list(range(first, first + count))
@@ -49,18 +51,25 @@ def test_constant_force_is_its_bias_at_every_time() -> None:
 
 
 def test_sum_adds_the_models_and_empty_sum_is_zero() -> None:
-    total = ForceSum((PulseForce(), ConstantForce((0.8, 0.6, 0.0)),
-                      ConstantForce((0.0, 0.0, -1.0))))
+    total = ForceSum(
+        (PulseForce(), ConstantForce((0.8, 0.6, 0.0)), ConstantForce((0.0, 0.0, -1.0)))
+    )
     np.testing.assert_allclose(total.force_n(8.2, POSITION_M), [3.8, 2.6, 0.5])
     np.testing.assert_allclose(total.force_n(9.0, POSITION_M), [0.8, 0.6, -1.0])
     np.testing.assert_array_equal(ForceSum().force_n(8.2, POSITION_M), np.zeros(3))
 
 
-@pytest.mark.parametrize(("kwargs", "key"), [
-    ({"duration_s": 0.0}, "duration_s"), ({"duration_s": -0.5}, "duration_s"),
-    ({"start_s": -1.0}, "start_s"), ({"start_s": math.nan}, "start_s"),
-    ({"amplitude_n": (1.0, 2.0)}, "amplitude_n"),
-    ({"amplitude_n": (1.0, math.inf, 0.0)}, "amplitude_n")])
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"duration_s": 0.0}, "duration_s"),
+        ({"duration_s": -0.5}, "duration_s"),
+        ({"start_s": -1.0}, "start_s"),
+        ({"start_s": math.nan}, "start_s"),
+        ({"amplitude_n": (1.0, 2.0)}, "amplitude_n"),
+        ({"amplitude_n": (1.0, math.inf, 0.0)}, "amplitude_n"),
+    ],
+)
 def test_pulse_rejects_bad_parameters(kwargs: dict, key: str) -> None:
     with pytest.raises(ValueError, match=key):
         PulseForce(**kwargs)
