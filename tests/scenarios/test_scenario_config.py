@@ -311,7 +311,8 @@ DRYDEN = (
         ),
         (
             BASE
-            + "[[disturbance]]\nkind = 'pulse'\nforce_n = [1, 0, 0]\nstart_s = -1\nduration_s = 1\n",
+            + "[[disturbance]]\nkind = 'pulse'\nforce_n = [1, 0, 0]\n"
+            + "start_s = -1\nduration_s = 1\n",
             "disturbance[0].start_s must be >= 0, got -1.0",
         ),
         (BASE + "[plant]\nmass_kg = 0.0\n", "plant.mass_kg must be > 0, got 0.0"),
