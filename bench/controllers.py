@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadcosim.controller.factory import CONTROLLER_NAMES
+from quadcosim.registry import CONTROLLER_NAMES
 from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.run import run_flight
 

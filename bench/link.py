@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from quadcosim.link.factory import TransportOptions, make_transport
-from quadcosim.link.latency import scenario_at_rate
 from quadcosim.scenarios.config import load_scenario
+from quadcosim.scenarios.latency import scenario_at_rate
 from quadcosim.scenarios.metrics import rmse_composite_m
 from quadcosim.scenarios.run import controller_config
 from quadcosim.scenarios.simulate import simulate
+from quadcosim.scenarios.transports import TransportOptions, make_transport
 
 RESULTS = Path(__file__).parent / "results" / "link.json"
 RATES_HZ = (100.0, 250.0, 1000.0)

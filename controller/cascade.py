@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from quadcosim.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.attitude import AttitudeLoop
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
-from quadcosim.controller.linear_model import reference_states, state_vector
-from quadcosim.controller.mpc import LinearMpc
+from quadcosim.controller.mpc_controller import MpcChannel
 from quadcosim.controller.mpc_models import cascade_model
 
 
@@ -25,21 +24,15 @@ class CascadeController:
     name = "cascade"
 
     def __init__(self, config: ControllerConfig) -> None:
-        self.config = config
         self.preview_steps = config.preview_steps
-        self.mpc = LinearMpc(cascade_model(config), config.mpc)
+        self.channel = MpcChannel(config, cascade_model(config))
         self.attitude = AttitudeLoop(config.attitude, config.vehicle)
-        self.last_input = self.mpc.equilibrium_input.copy()
 
     def reset(self) -> None:
-        self.last_input = self.mpc.equilibrium_input.copy()
+        self.channel.reset()
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
-        ref = reference_states(
-            reference, self.config.vehicle.gravity_m_s2, self.config.control_period_s
-        )
-        plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s)
-        self.last_input = plan.inputs[0]
+        plan = self.channel.plan(t_s, state, reference)
         thrust, roll, pitch, yaw = (float(v) for v in plan.inputs[0])
         torques = self.attitude.torques((roll, pitch, yaw), state.euler_rad, state.body_rates_rad_s)
         return Command(np.array([thrust, *torques]), mpc_triggered=True, mpc_solve_ms=plan.solve_ms)

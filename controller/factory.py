@@ -2,22 +2,22 @@
 
 from __future__ import annotations
 
+from quadcosim.contract import Controller
 from quadcosim.controller.cascade import CascadeController
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.contract import Controller
 from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.mpc_controller import MpcController
 from quadcosim.controller.parallel import ParallelController
 from quadcosim.controller.pid_controller import PidController
-
-CONTROLLER_NAMES = ("pid", "mpc", "cascade", "parallel")
+from quadcosim.errors import InputError
+from quadcosim.registry import CONTROLLER_NAMES
 
 
 def make_controller(name: str, config: ControllerConfig | None = None) -> Controller:
     """A fresh controller: 'pid' (A), 'mpc' (B), 'cascade' (C) or 'parallel' (D)."""
     config = config or ControllerConfig()
     if name not in CONTROLLER_NAMES:
-        raise ValueError(
+        raise InputError(
             f"unknown controller {name!r}; choose one of {', '.join(CONTROLLER_NAMES)}"
         )
     if name == "mpc":

@@ -133,6 +133,8 @@ class FuzzyTable:
         self.nodes = nodes
         self.source = source
         """'built' (computed with scikit-fuzzy) or 'cache' (read from a cache file)."""
+        self._inv_error_scale = 1.0 / config.error_scale_m
+        self._inv_rate_scale = 1.0 / config.error_rate_scale_m_s
         cells = n - 1
         self._anti = _anti_diagonal_cells(config, cells)
         first, second = _triangle_coefficients(values, self._anti)
@@ -230,6 +232,12 @@ class FuzzyTable:
             a2 + b2 * fx + c2 * fy,
             a3 + b3 * fx + c3 * fy,
         )
+
+    def lookup_error(self, error_m: float, error_rate_m_s: float) -> FuzzyGains:
+        """`lookup` at an error [m] and its rate [m/s], normalised by the config's scales."""
+        e_n = error_m * self._inv_error_scale
+        edot_n = error_rate_m_s * self._inv_rate_scale
+        return self.lookup(min(max(e_n, -1.0), 1.0), min(max(edot_n, -1.0), 1.0))
 
     def lookup_many(self, e_n: np.ndarray, edot_n: np.ndarray) -> FuzzyGains:
         """Vectorised lookup: broadcastable arrays in, arrays of the broadcast shape out."""

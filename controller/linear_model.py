@@ -14,7 +14,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from quadcosim.controller.contract import ReferencePreview, VehicleState
+from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.vehicle import VehicleParams
 
 STATE_NAMES = (

@@ -23,9 +23,10 @@ import scipy.linalg
 import scipy.sparse as sparse
 
 from quadcosim.controller.config import MpcSettings
+from quadcosim.errors import FlightFailed
 
 
-class MpcSolveError(RuntimeError):
+class MpcSolveError(FlightFailed):
     """OSQP did not return a solution; the message names the status, the time and the state."""
 
 

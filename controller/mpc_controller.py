@@ -2,19 +2,24 @@
 
 from __future__ import annotations
 
+import numpy as np
+
+from quadcosim.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.linear_model import reference_states, state_vector
-from quadcosim.controller.mpc import LinearMpc, MpcPlan
+from quadcosim.controller.mpc import LinearMpc, MpcModel, MpcPlan
 from quadcosim.controller.mpc_models import full_model
 
 
 class MpcChannel:
-    """The full-state MPC as a channel: plans for a state and reference, keeps its last input."""
+    """An MPC as a channel: plans for a state and reference, keeps its last input.
 
-    def __init__(self, config: ControllerConfig) -> None:
+    model: the prediction model (default: the full 12-state hover model of B and D).
+    """
+
+    def __init__(self, config: ControllerConfig, model: MpcModel | None = None) -> None:
         self.config = config
-        self.mpc = LinearMpc(full_model(config), config.mpc)
+        self.mpc = LinearMpc(full_model(config) if model is None else model, config.mpc)
         self.last_input = self.mpc.equilibrium_input.copy()
 
     def reset(self) -> None:
@@ -28,6 +33,11 @@ class MpcChannel:
         plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s)
         self.last_input = plan.inputs[0]
         return plan
+
+    def note_applied(self, inputs: np.ndarray) -> None:
+        """This step applied `inputs` (m,) from a stored plan: the next plan's first increment
+        is taken from them."""
+        self.last_input = inputs
 
 
 class MpcController:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from quadcosim.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.attitude import AttitudeLoop, thrust_and_attitude
 from quadcosim.controller.clock import StepClock
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.position_loop import PositionLoop
 
@@ -60,6 +60,14 @@ class PidController:
             (-snap_y / g, snap_x / g, 0.0),
         )
 
+    def last_error(self) -> tuple[list[float], list[float]]:
+        """The position error e = p_ref - p [m] and its rate [m/s] (x, y, z) of the last step."""
+        return self.position.last_error, self.position.last_error_rate
+
+    def mean_gains(self) -> tuple[float, float, float]:
+        """(Kp, Ki, Kd) of the last step, averaged over the three axes."""
+        return self.position.mean_gains()
+
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         u = self.thrust_torque(t_s, state, reference)
-        return Command(u, gains=self.position.mean_gains())
+        return Command(u, gains=self.mean_gains())

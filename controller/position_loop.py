@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
+from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.contract import ReferencePreview, VehicleState
 from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.pid import Pid
 
@@ -14,8 +14,8 @@ class PositionLoop:
     """a_des = a_ff + Kp e + Ki int(e) + Kd (v_ref - v), per world axis, K = K0 + dK(e, e_dot).
 
     e = p_ref - p [m], e_dot = v_ref - v [m/s]. The fuzzy table gives dK per axis from the
-    normalised (e_i, e_dot_i); `fusion_weight` gives alpha from |e| and d|e|/dt. Without a table
-    the gains stay at K0. Floats, not numpy: this runs every step on three axes.
+    normalised (e_i, e_dot_i). Without a table the gains stay at K0. Floats, not numpy: this
+    runs every step on three axes.
     """
 
     def __init__(self, config: ControllerConfig, fuzzy: FuzzyTable | None) -> None:
@@ -23,9 +23,6 @@ class PositionLoop:
         self.k0 = (gains.kp_1_s2, gains.ki_1_s3, gains.kd_1_s)
         self.feedforward = gains.acceleration_feedforward
         self.fuzzy = fuzzy
-        if fuzzy is not None:
-            self._inv_error_scale = 1.0 / fuzzy.config.error_scale_m
-            self._inv_rate_scale = 1.0 / fuzzy.config.error_rate_scale_m_s
         self.pid = Pid(
             3, gains.integral_limit_m_s2, (math.inf, math.inf, gains.max_vertical_accel_m_s2)
         )
@@ -54,29 +51,15 @@ class PositionLoop:
             accel = [accel[0] + a_ref[0], accel[1] + a_ref[1], accel[2] + a_ref[2]]
         return accel
 
-    def _normalised(self, error_m: float, rate_m_s: float) -> tuple[float, float]:
-        e_n = error_m * self._inv_error_scale
-        edot_n = rate_m_s * self._inv_rate_scale
-        return min(max(e_n, -1.0), 1.0), min(max(edot_n, -1.0), 1.0)
-
     def _adapt_gains(self, error: list[float], error_rate: list[float]) -> None:
         assert self.fuzzy is not None
         k0p, k0i, k0d = self.k0
-        lookup = self.fuzzy.lookup
+        lookup = self.fuzzy.lookup_error
         for axis in range(3):
-            d = lookup(*self._normalised(error[axis], error_rate[axis]))
+            d = lookup(error[axis], error_rate[axis])
             self.kp[axis] = k0p + d.delta_kp
             self.ki[axis] = k0i + d.delta_ki
             self.kd[axis] = k0d + d.delta_kd
-
-    def fusion_weight(self) -> float:
-        """alpha in [0, 1] from |e| and d|e|/dt of the last step (fuzzy table required)."""
-        if self.fuzzy is None:
-            raise ValueError("fusion_weight needs the fuzzy table")
-        e, rate = self.last_error, self.last_error_rate
-        norm = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-        norm_rate = (e[0] * rate[0] + e[1] * rate[1] + e[2] * rate[2]) / norm if norm > 0.0 else 0.0
-        return float(self.fuzzy.lookup(*self._normalised(norm, norm_rate)).alpha)
 
     def mean_gains(self) -> tuple[float, float, float]:
         """(Kp, Ki, Kd) averaged over the three axes, for diagnostics."""

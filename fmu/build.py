@@ -14,6 +14,7 @@ from importlib import resources
 from pathlib import Path
 
 from quadcosim.cache import cache_dir
+from quadcosim.errors import QuadcosimError
 
 MODEL_IDENTIFIER = "Quadrotor"
 WARNING_FLAGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
@@ -22,7 +23,7 @@ SOURCE_GROUPS = ("include", "shared", MODEL_IDENTIFIER)
 C_UNITS = ("fmi2_cosim.c", "model.c")
 
 
-class FmuBuildError(RuntimeError):
+class FmuBuildError(QuadcosimError, RuntimeError):
     """The C compiler failed or is missing; the message holds the command and its output."""
 
 

@@ -19,7 +19,8 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
 from fmpy.logging import addLoggerProxy
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
+from quadcosim.errors import QuadcosimError
 from quadcosim.fmu.build import MODEL_IDENTIFIER, ensure_fmu
 from quadcosim.fmu.variables import FmuVariables, read_variables
 from quadcosim.vehicle import VehicleParams
@@ -46,7 +47,7 @@ DEFAULT_INTEGRATION_STEP_S = 0.001
 DEFAULT_COMMUNICATION_STEP_S = 0.010
 
 
-class PlantError(RuntimeError):
+class PlantError(QuadcosimError, RuntimeError):
     """An FMI call returned Discard, Error or Fatal; carries the function, status and FMU log."""
 
     def __init__(self, function: str, status: int, time_s: float, messages: list[str]) -> None:

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
+from quadcosim.contract import Command, ReferencePreview, VehicleState
+from quadcosim.errors import QuadcosimError
 from quadcosim.link import frames
+from quadcosim.units import MS_PER_S, US_PER_S
 
-US_PER_S = 1_000_000
-MS_PER_S = 1_000
 UINT32_MAX = 2**32 - 1
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 ROTOR_COUNT = 4
@@ -66,7 +66,7 @@ _INTERNALS_NAME_BYTES = INTERNALS_NAME.encode()
 _DEBUG_PADDING = (0.0,) * (DEBUG_ARRAY_LEN - len(INTERNALS_LAYOUT))
 
 
-class LinkDecodeError(ValueError):
+class LinkDecodeError(QuadcosimError, ValueError):
     """A well-formed MAVLink message whose content breaks the quadcosim contract."""
 
 

@@ -12,6 +12,7 @@ import json
 from typing import Any
 
 from quadcosim.controller.config import ControllerConfig
+from quadcosim.errors import InputError
 
 
 def config_to_json(config: ControllerConfig) -> str:
@@ -24,29 +25,29 @@ def config_from_json(text: str) -> ControllerConfig:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as error:
-        raise ValueError(f"controller config is not JSON: {error}") from None
+        raise InputError(f"controller config is not JSON: {error}") from None
     return _apply(ControllerConfig(), data, "config")
 
 
 def _apply(default: Any, data: Any, path: str) -> Any:
     if not isinstance(data, dict):
-        raise ValueError(f"{path} must be an object, got {data!r}")
+        raise InputError(f"{path} must be an object, got {data!r}")
     names = {f.name for f in dataclasses.fields(default)}
     changes = {}
     for key, value in data.items():
         if key not in names:
-            raise ValueError(f"unknown controller config key {path}.{key}")
+            raise InputError(f"unknown controller config key {path}.{key}")
         current = getattr(default, key)
         if dataclasses.is_dataclass(current):
             changes[key] = _apply(current, value, f"{path}.{key}")
         elif isinstance(current, tuple):
             if not isinstance(value, list) or len(value) != len(current):
-                raise ValueError(f"{path}.{key} must be a list of {len(current)}, got {value!r}")
+                raise InputError(f"{path}.{key} must be a list of {len(current)}, got {value!r}")
             changes[key] = tuple(value)
         else:
             if isinstance(current, bool) != isinstance(value, bool) or not isinstance(
                 value, int | float
             ):
-                raise ValueError(f"{path}.{key} must be like {current!r}, got {value!r}")
+                raise InputError(f"{path}.{key} must be like {current!r}, got {value!r}")
             changes[key] = type(current)(value) if isinstance(current, float) else value
     return dataclasses.replace(default, **changes)

@@ -20,14 +20,12 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
 
-from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.link import codec, housekeeping
-from quadcosim.link.controller_session import DEFAULT_STATE_TIMEOUT_S, ControllerSession
+from quadcosim.link.controller_options import ControllerProcessOptions
+from quadcosim.link.controller_session import ControllerSession
 from quadcosim.link.endpoint import MavlinkEndpoint
 from quadcosim.link.signing import SigningConfig
 from quadcosim.link.tlog import TlogWriter
@@ -37,44 +35,11 @@ LOG = logging.getLogger("quadcosim.link.controller")
 CONTROLLER_ACCEPTS = ("ODOMETRY", "SET_POSITION_TARGET_LOCAL_NED", "HEARTBEAT", "TIMESYNC")
 MAX_BLOCK_S = 0.05
 """Longest single blocking wait, so a stop request or a due HEARTBEAT is never late by more."""
-DEFAULT_SPIN_S = 0.002
 MAX_BATCH = 64
 """Datagrams read in one go before answering (bounded, so a flood cannot starve the loop)."""
 READY_PREFIX = "quadcosim controller: listening on "
 """First line on stdout, followed by HOST:PORT, once the socket is bound."""
 SUMMARY_PREFIX = "quadcosim controller: summary "
-
-
-@dataclass(frozen=True)
-class ControllerProcessOptions:
-    """How to run the controller process.
-
-    controller: pid | mpc | cascade | parallel; listen / connect: see the module docstring
-    (exactly one); signing_key: 32-byte key file or None; lockstep: set the LOCKSTEP flag in
-    HIL_ACTUATOR_CONTROLS; state_timeout_s: failsafe after this long without ODOMETRY [s];
-    spin_s: busy-poll this long before blocking [s]; exit_with_parent: stop when the parent
-    process goes away (for a spawned controller).
-    """
-
-    controller: str
-    listen: Address | None = None
-    connect: Address | None = None
-    signing_key: Path | None = None
-    lockstep: bool = False
-    state_timeout_s: float = DEFAULT_STATE_TIMEOUT_S
-    spin_s: float = DEFAULT_SPIN_S
-    config: ControllerConfig = field(default_factory=ControllerConfig)
-    tlog_path: Path | None = None
-    exit_with_parent: bool = False
-
-    def __post_init__(self) -> None:
-        if (self.listen is None) == (self.connect is None):
-            raise ValueError(
-                "the controller needs exactly one of listen=HOST:PORT or "
-                f"connect=HOST:PORT, got listen={self.listen} connect={self.connect}"
-            )
-        if not self.spin_s >= 0.0:
-            raise ValueError(f"spin_s must be >= 0, got {self.spin_s!r}")
 
 
 class ControllerProcess:

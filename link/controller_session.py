@@ -17,22 +17,21 @@ pause of the simulator alone (lockstep), it continues where it stopped.
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.controller.contract import Controller
+from quadcosim.contract import Controller
 from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.step import timed_step
+from quadcosim.errors import InputError
 from quadcosim.link import codec, housekeeping
+from quadcosim.link.controller_options import DEFAULT_STATE_TIMEOUT_S
 from quadcosim.link.setpoint_buffer import SetpointBuffer
+from quadcosim.units import NS_PER_S, US_PER_S
 
 LOG = logging.getLogger("quadcosim.link.controller")
-NS_PER_MS = 1e6
-NS_PER_S = 1e9
-US_PER_S = 1e6
-DEFAULT_STATE_TIMEOUT_S = 0.5
 
 
 @dataclass
@@ -69,7 +68,7 @@ class ControllerSession:
         state_timeout_s: float = DEFAULT_STATE_TIMEOUT_S,
     ) -> None:
         if not state_timeout_s > 0.0:
-            raise ValueError(f"state_timeout_s must be > 0, got {state_timeout_s!r}")
+            raise InputError(f"state_timeout_s must be > 0, got {state_timeout_s!r}")
         self.controller = controller
         self.mixer = mixer
         self.kind = kind
@@ -164,19 +163,16 @@ class ControllerSession:
 
     def _compute(self, odo: codec.Odometry, preview) -> list[mav.MAVLink_message]:
         t_s = odo.time_us / US_PER_S
-        start_ns = time.perf_counter_ns()
         try:
-            command = self.controller.update(t_s, odo.state, preview)
-            thrusts = self.mixer.rotor_thrusts(command.thrust_torque)
-            elapsed_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
+            step = timed_step(self.controller, self.mixer, t_s, odo.state, preview)
             fractions = np.clip(
-                codec.rotor_fractions(thrusts, self.mixer.max_rotor_thrust_n), 0.0, 1.0
+                codec.rotor_fractions(step.rotor_thrusts_n, self.mixer.max_rotor_thrust_n), 0.0, 1.0
             )
             actuator = codec.actuator_message(
                 codec.ActuatorControls(odo.time_us, fractions, self.lockstep, armed=True)
             )
             internals = codec.internals_message(
-                codec.ControllerInternals(odo.time_us, command, elapsed_ms)
+                codec.ControllerInternals(odo.time_us, step.command, step.controller_ms)
             )
         except (ValueError, ArithmeticError, RuntimeError) as error:
             self.counters.controller_errors += 1

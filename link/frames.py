@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 
 _HALF_SQRT2 = math.sqrt(0.5)
 Q_NED_ENU = np.array([0.0, _HALF_SQRT2, _HALF_SQRT2, 0.0])

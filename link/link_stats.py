@@ -18,8 +18,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from quadcosim.units import NS_PER_MS
+
 LOG = logging.getLogger("quadcosim.link")
-NS_PER_MS = 1e6
 PERCENTILES = (50, 95, 99)
 
 

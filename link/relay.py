@@ -19,11 +19,12 @@ import threading
 import time
 from dataclasses import dataclass, field, fields
 
+from quadcosim.errors import InputError
 from quadcosim.link.udp import DEFAULT_HOST, Address, UdpSocket
+from quadcosim.units import MS_PER_S
 
 UPSTREAM = 0
 DOWNSTREAM = 1
-MS_PER_S = 1000.0
 POLL_S = 0.005
 """Longest the relay thread sleeps before it looks at its stop flag again."""
 DEFAULT_MAX_IN_FLIGHT = 4096
@@ -50,11 +51,11 @@ class Impairment:
         for name in ("delay_ms", "jitter_ms", "reorder_ms"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"Impairment.{name} must be finite and >= 0, got {value!r}")
+                raise InputError(f"Impairment.{name} must be finite and >= 0, got {value!r}")
         for name in ("loss", "duplicate", "reorder"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
-                raise ValueError(
+                raise InputError(
                     f"Impairment.{name} must be a probability in [0, 1], got {value!r}"
                 )
 

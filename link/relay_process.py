@@ -18,6 +18,7 @@ import sys
 import threading
 from dataclasses import asdict
 
+from quadcosim.errors import SetupError
 from quadcosim.link.relay import Impairment, UdpRelay
 from quadcosim.link.udp import Address, format_address, parse_address
 
@@ -64,7 +65,7 @@ class RelayProcess:
         line = self._process.stdout.readline() if ready else ""
         if not line.startswith(READY_PREFIX):
             self.close()
-            raise RuntimeError(f"the relay process did not start: {line.strip() or 'no output'}")
+            raise SetupError(f"the relay process did not start: {line.strip() or 'no output'}")
         self.address = parse_address(line[len(READY_PREFIX) :].strip())
         return self.address
 

@@ -21,11 +21,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from quadcosim.controller.contract import ReferencePreview
+from quadcosim.contract import ReferencePreview
 from quadcosim.link.codec import Setpoint
+from quadcosim.units import MS_PER_S, US_PER_MS
 
-US_PER_MS = 1000
-MS_PER_S = 1000.0
 ROW_WIDTH = 11
 """Values per row: position (3), velocity (3), acceleration (3), yaw, yaw rate."""
 DEFAULT_CAPACITY_ROWS = 1024

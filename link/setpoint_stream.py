@@ -15,10 +15,9 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.controller.contract import ReferencePreview
+from quadcosim.contract import ReferencePreview
 from quadcosim.link import codec
-
-MS_PER_S = 1000.0
+from quadcosim.units import MS_PER_S
 
 Sender = Callable[[mav.MAVLink_message], int]
 

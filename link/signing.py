@@ -6,6 +6,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from quadcosim.errors import InputError
+
 SIGNING_KEY_BYTES = 32
 SIGNING_EPOCH_UNIX_S = 1_420_070_400
 """MAVLink signing timestamps count 10 µs units since 2015-01-01T00:00:00Z."""
@@ -19,11 +21,11 @@ def load_signing_key(path: str | Path) -> bytes:
     try:
         key = path.read_bytes()
     except FileNotFoundError:
-        raise ValueError(f"signing key file {str(path)!r} does not exist") from None
+        raise InputError(f"signing key file {str(path)!r} does not exist") from None
     except OSError as err:
-        raise ValueError(f"signing key file {str(path)!r} cannot be read: {err}") from None
+        raise InputError(f"signing key file {str(path)!r} cannot be read: {err}") from None
     if len(key) != SIGNING_KEY_BYTES:
-        raise ValueError(
+        raise InputError(
             f"signing key file {str(path)!r} holds {len(key)} bytes; "
             f"a MAVLink 2 key is exactly {SIGNING_KEY_BYTES} bytes"
         )
@@ -53,11 +55,11 @@ class SigningConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.secret_key, bytes) or len(self.secret_key) != SIGNING_KEY_BYTES:
             size = len(self.secret_key) if isinstance(self.secret_key, bytes) else "non-bytes"
-            raise ValueError(
+            raise InputError(
                 f"SigningConfig.secret_key must be {SIGNING_KEY_BYTES} bytes, got {size}"
             )
         if not 0 <= self.link_id <= MAX_LINK_ID:
-            raise ValueError(
+            raise InputError(
                 f"SigningConfig.link_id must be in [0, {MAX_LINK_ID}], got {self.link_id}"
             )
 

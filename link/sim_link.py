@@ -24,12 +24,12 @@ from quadcosim.link.endpoint import MavlinkEndpoint, PacketRecorder
 from quadcosim.link.link_stats import LinkStats
 from quadcosim.link.signing import SigningConfig
 from quadcosim.link.udp import DEFAULT_HOST, Address, UdpSocket, format_address
+from quadcosim.units import NS_PER_S
 
 LOG = logging.getLogger("quadcosim.link")
 SIMULATOR_ACCEPTS = ("HIL_ACTUATOR_CONTROLS", "DEBUG_FLOAT_ARRAY", "HEARTBEAT", "TIMESYNC")
 MAX_INTERNALS_KEPT = 64
 MAX_TIMESYNC_PENDING = 8
-NS_PER_S = 1e9
 
 AnswerHandler = Callable[[codec.ActuatorControls, int], None]
 

@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from quadcosim.errors import InputError
+
 LOCKSTEP_SPIN_S = 0.002
 REALTIME_SPIN_PERIODS = 1.5
 
@@ -64,7 +66,7 @@ class LinkTiming:
             if f.name in ("max_resends", "lead_rows") or value is None:
                 continue
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"LinkTiming.{f.name} must be finite and >= 0, got {value!r}")
+                raise InputError(f"LinkTiming.{f.name} must be finite and >= 0, got {value!r}")
         for name in (
             "answer_timeout_s",
             "connect_timeout_s",
@@ -75,18 +77,18 @@ class LinkTiming:
             "controller_state_timeout_s",
         ):
             if not getattr(self, name) > 0.0:
-                raise ValueError(f"LinkTiming.{name} must be > 0, got {getattr(self, name)!r}")
+                raise InputError(f"LinkTiming.{name} must be > 0, got {getattr(self, name)!r}")
         if not (isinstance(self.max_resends, int) and self.max_resends >= 0):
-            raise ValueError(
+            raise InputError(
                 f"LinkTiming.max_resends must be an int >= 0, got {self.max_resends!r}"
             )
         if self.lead_rows is not None and not (
             isinstance(self.lead_rows, int) and self.lead_rows >= 1
         ):
-            raise ValueError(
+            raise InputError(
                 f"LinkTiming.lead_rows must be an int >= 1 or None, got {self.lead_rows!r}"
             )
         if not 0.0 < self.deadline_fraction <= 1.0:
-            raise ValueError(
+            raise InputError(
                 f"LinkTiming.deadline_fraction must be in (0, 1], got {self.deadline_fraction!r}"
             )

@@ -14,8 +14,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
+from quadcosim.units import NS_PER_US
+
 _TIMESTAMP = struct.Struct(">Q")
-NS_PER_US = 1000
 
 
 def unix_time_us() -> int:

@@ -14,6 +14,8 @@ import socket
 import time
 from dataclasses import dataclass
 
+from quadcosim.errors import InputError, SetupError
+
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_RCVBUF_BYTES = 256 * 1024
 DEFAULT_MAX_DATAGRAM_BYTES = 4096
@@ -28,7 +30,7 @@ def parse_address(text: str) -> Address:
     """'HOST:PORT' -> (host, port); ValueError naming the text when it is not one."""
     host, sep, port_text = str(text).rpartition(":")
     if not sep or not host or not port_text.isdigit() or not 0 <= int(port_text) <= MAX_PORT:
-        raise ValueError(f"address must be HOST:PORT with a port in 0..{MAX_PORT}, got {text!r}")
+        raise InputError(f"address must be HOST:PORT with a port in 0..{MAX_PORT}, got {text!r}")
     return host.strip("[]"), int(port_text)
 
 
@@ -97,7 +99,7 @@ class UdpSocket:
                 self.peer = (socket.gethostbyname(self.remote[0]), self.remote[1])
         except OSError as err:
             sock.close()
-            raise OSError(
+            raise SetupError(
                 f"cannot open UDP {format_address(self.local)} -> "
                 f"{self.remote and format_address(self.remote)}: {err}"
             ) from err

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+from quadcosim.contract import ActuatorOutput, Command, ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.mixer import Mixer
+from quadcosim.errors import FlightFailed, SetupError
 from quadcosim.link import codec
 from quadcosim.link.config_json import config_to_json
 from quadcosim.link.controller_process import SUMMARY_PREFIX
@@ -30,8 +31,8 @@ from quadcosim.link.sim_link import SimulatorLink
 from quadcosim.link.spawn import ControllerChild, controller_command
 from quadcosim.link.timing import LOCKSTEP_SPIN_S, REALTIME_SPIN_PERIODS
 from quadcosim.link.tlog import TlogWriter
-from quadcosim.link.transport import ActuatorOutput
 from quadcosim.link.udp import Address, format_address, parse_address
+from quadcosim.units import NS_PER_S, US_PER_S
 
 HELLO_PERIOD_S = 0.2
 """Before an external controller has answered, our HEARTBEAT goes out this often."""
@@ -39,9 +40,7 @@ CONNECT_POLL_S = 0.05
 MAX_TRACKED = 4096
 """ODOMETRY send times kept while waiting for their answers (older ones count as lost)."""
 MAX_ANSWERS_KEPT = 64
-US_PER_S = 1_000_000
 CONTROLLER_LOG_FILE = "controller.log"
-NS_PER_S = 1e9
 STRAGGLER_FACTOR = 2.0
 STRAGGLER_MARGIN_S = 0.05
 STRAGGLER_MAX_S = 0.5
@@ -49,8 +48,12 @@ STRAGGLER_MAX_S = 0.5
 max) after the last ODOMETRY for answers still in flight."""
 
 
-class LinkLostError(RuntimeError):
+class LinkLostError(FlightFailed):
     """The controller stopped answering; the message names the step and its time."""
+
+
+class ControllerConnectError(SetupError):
+    """The controller never announced itself (no HEARTBEAT in time, or its process exited)."""
 
 
 class UdpTransportBase:
@@ -204,7 +207,7 @@ class UdpTransportBase:
         while link.peer_status is None:
             now = time.monotonic()
             if self.child is not None and not self.child.alive():
-                raise RuntimeError(
+                raise ControllerConnectError(
                     f"the controller process exited with code "
                     f"{self.child.returncode()} before it answered: "
                     f"{self.child.tail()}"
@@ -215,7 +218,7 @@ class UdpTransportBase:
                     if self.endpoint_address
                     else f"process {self.child.pid}"
                 )
-                raise TimeoutError(
+                raise ControllerConnectError(
                     f"no HEARTBEAT from the controller ({where}) within "
                     f"{timing.connect_timeout_s:g} s"
                 )

@@ -21,17 +21,17 @@ import math
 import os
 import time
 
+from quadcosim.contract import ActuatorOutput, Command, ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
 from quadcosim.link import codec
 from quadcosim.link.options import TransportOptions
-from quadcosim.link.transport import ActuatorOutput
 from quadcosim.link.udp import format_address
 from quadcosim.link.udp_base import LinkLostError, UdpTransportBase
+from quadcosim.registry import REALTIME
+from quadcosim.units import NS_PER_S
 
 __all__ = ["LinkLostError", "LockstepTransport", "RealtimeTransport"]
 
-NS_PER_S = 1_000_000_000
 SLEEP_MARGIN_S = 0.0005
 """Real time: block until this close to a tick, then busy-wait to it (sleep overshoots)."""
 
@@ -227,3 +227,11 @@ class RealtimeTransport(LockstepTransport):
             link.pump(remaining_s, 0.0, lambda: False)
         while time.monotonic_ns() < tick_ns:
             os.sched_yield()
+
+
+def udp_transport(
+    kind: str, controller_name: str, config: ControllerConfig, options: TransportOptions
+) -> LockstepTransport:
+    """The simulator side of a `kind` (lockstep | realtime) flight over UDP."""
+    transport_class = RealtimeTransport if kind == REALTIME else LockstepTransport
+    return transport_class(controller_name, config, options)

@@ -1,22 +1,70 @@
-"""The `quadcosim` command line: a thin layer that parses flags and calls plain functions."""
+"""The `quadcosim` command line: a thin layer that parses flags and calls plain functions.
+
+Every subcommand is registered here; each handler is a few lines over a function a Python user
+can call too. Heavy modules load inside the handlers, so `quadcosim --help` stays fast. Exit
+codes (README): 0 completed; 1 a bug (the traceback is kept); 2 bad input or environment (one
+line); 3 the flight itself failed (partial results written); 130 interrupted.
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from quadcosim import __version__
+from quadcosim.errors import (
+    BAD_INPUT_EXIT_CODE,
+    INTERRUPTED_EXIT_CODE,
+    FlightFailed,
+    QuadcosimError,
+)
+from quadcosim.registry import (
+    CONTROLLER_NAMES,
+    INPROC,
+    LOCKSTEP,
+    PAPER_SCENARIOS,
+    TRANSPORT_NAMES,
+    UDP_TRANSPORT_NAMES,
+)
+from quadcosim.units import US_PER_S
 
-ERROR_EXIT_CODE = 2
+LOG_FORMAT = "%(asctime)s %(name)s %(levelname)s: %(message)s"
+EXTERNAL_CONTROLLER_LABEL = "external"
 
 
+# ---- flag types ------------------------------------------------------------------------------
+def _address(text: str) -> tuple[str, int]:
+    from quadcosim.link.udp import parse_address
+
+    try:
+        return parse_address(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _delays(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(item) for item in text.split(",") if item.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers like 0,5,10, got {text!r}") from None
+    if not values or any(not v >= 0.0 for v in values):
+        raise argparse.ArgumentTypeError(f"delays must be >= 0 ms, got {text!r}")
+    return values
+
+
+def _log_to_stderr() -> None:
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format=LOG_FORMAT)
+
+
+# ---- handlers --------------------------------------------------------------------------------
 def _cmd_fmu_build(args: argparse.Namespace) -> int:
     from quadcosim.fmu.build import build_fmu
 
-    path = build_fmu(Path(args.out))
-    print(f"built {path}")
+    print(f"built {build_fmu(Path(args.out))}")
     return 0
 
 
@@ -31,32 +79,27 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from quadcosim.scenarios.progress import ProgressBar
-    from quadcosim.scenarios.run import (
-        format_run,
-        prepare_scenario,
-        run_flight,
-        transport_options,
-        write_run,
-    )
+    from quadcosim.scenarios.run import RunRequest, run_and_write
+    from quadcosim.scenarios.run_text import format_run
 
-    scenario = prepare_scenario(args.scenario, duration_s=args.duration, seed=args.seed)
-    out = Path(args.out)
-    options = transport_options(args.transport, out, args.signing_key)
-    bar = ProgressBar(1)
-    try:
-        result = run_flight(
-            scenario,
-            args.controller,
-            transport=args.transport,
-            options=options,
-            progress=bar.flight(f"{scenario.name}/{args.controller}"),
-        )
-    finally:
-        bar.close()
-    print(format_run(result, write_run(result, out)))
+    endpoint = getattr(args, "controller_endpoint", None)
+    request = RunRequest(
+        scenario=args.scenario,
+        controller=args.controller,
+        out_dir=Path(args.out),
+        transport=args.transport,
+        duration_s=args.duration,
+        seed=args.seed,
+        signing_key=args.signing_key,
+        controller_endpoint=None if endpoint is None else f"{endpoint[0]}:{endpoint[1]}",
+        timing=_timing(args),
+    )
+    if request.transport != INPROC:
+        _log_to_stderr()
+    result, files = run_and_write(request)
+    print(format_run(result, files))
     if not result.completed:
-        raise RuntimeError(f"flight {result.status} (partial results in {out})")
+        raise FlightFailed(f"flight {result.status} (partial results in {request.out_dir})")
     return 0
 
 
@@ -66,46 +109,140 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     comparison = run_compare(
         args.scenarios.split(","), args.controllers.split(","), duration_s=args.duration
     )
-    written = write_compare(comparison, Path(args.out))
+    out = Path(args.out)
+    written = write_compare(comparison, out)
     print(format_main_table(comparison))
     print(
-        f"wrote {', '.join(str(p) for p in written)} and one folder per flight under "
-        f"{Path(args.out) / 'runs'}"
+        f"wrote {', '.join(str(p) for p in written)} and one folder per flight under {out / 'runs'}"
     )
     aborted = comparison.aborted()
     if aborted:
-        raise RuntimeError(
+        first = aborted[0]
+        raise FlightFailed(
             f"{len(aborted)} of {len(comparison.runs)} flights aborted, first "
-            f"{aborted[0].scenario}/{aborted[0].controller}: {aborted[0].status}"
+            f"{first.scenario}/{first.controller}: {first.status}"
         )
     return 0
 
 
-def _add_run_commands(commands: argparse._SubParsersAction) -> None:
-    from quadcosim.controller.factory import CONTROLLER_NAMES
-    from quadcosim.scenarios.config import PAPER_SCENARIOS
+def _cmd_controller(args: argparse.Namespace) -> int:
+    from quadcosim.controller.config import ControllerConfig
+    from quadcosim.link.config_json import config_from_json
+    from quadcosim.link.controller_options import ControllerProcessOptions
+    from quadcosim.link.controller_process import run_controller_process
 
-    run = commands.add_parser("run", help="fly one scenario with one controller, write its results")
-    run.add_argument("--scenario", required=True, help="a shipped scenario name or a .toml path")
-    run.add_argument("--controller", required=True, help=f"one of {', '.join(CONTROLLER_NAMES)}")
-    run.add_argument(
-        "--transport", default="inproc", help="inproc | lockstep | realtime (default: %(default)s)"
+    _log_to_stderr()
+    config = (
+        config_from_json(args.config_json)
+        if args.config_json
+        else ControllerConfig(control_period_s=args.control_period_s)
     )
-    run.add_argument(
+    options = ControllerProcessOptions(
+        controller=args.controller,
+        listen=args.listen,
+        connect=args.connect,
+        signing_key=args.signing_key,
+        lockstep=args.lockstep,
+        state_timeout_s=args.state_timeout_s,
+        spin_s=args.spin_us / US_PER_S,
+        config=config,
+        tlog_path=args.tlog,
+        exit_with_parent=args.exit_with_parent,
+    )
+    return run_controller_process(options)
+
+
+def _cmd_latency(args: argparse.Namespace) -> int:
+    from quadcosim.link.relay import Impairment
+    from quadcosim.scenarios.latency import LatencyRequest, format_latency, run_latency
+
+    _log_to_stderr()
+    impairment = Impairment(
+        delay_ms=args.delay_ms,
+        jitter_ms=args.jitter_ms,
+        loss=args.loss,
+        duplicate=args.duplicate,
+        reorder=args.reorder,
+    )
+    request = LatencyRequest(
+        scenario=args.scenario,
+        controller=args.controller,
+        out_dir=Path(args.out),
+        rate_hz=args.rate_hz,
+        duration_s=args.duration,
+        impairment=impairment,
+        **({} if args.seed is None else {"seed": args.seed}),
+        sweep_delay_ms=args.sweep_delay_ms,
+        signing_key=args.signing_key,
+    )
+    print(format_latency(run_latency(request)))
+    return 0
+
+
+def _timing(args: argparse.Namespace):
+    from quadcosim.link.timing import LinkTiming
+
+    return LinkTiming(
+        connect_timeout_s=args.connect_timeout_s,
+        answer_timeout_s=args.answer_timeout_s,
+        max_resends=args.max_resends,
+        link_timeout_s=args.link_timeout_s,
+        failsafe_abort_s=args.failsafe_abort_s,
+    )
+
+
+# ---- parser ----------------------------------------------------------------------------------
+def _add_flight_flags(parser: argparse.ArgumentParser) -> None:
+    """--scenario, --duration, --seed, --out: what every flying command takes."""
+    parser.add_argument("--scenario", required=True, help="a shipped scenario name or a .toml path")
+    parser.add_argument(
         "--duration",
         type=float,
         metavar="SECONDS",
         help="fly this long instead of the scenario's duration_s",
     )
-    run.add_argument("--seed", type=int, metavar="N", help="seed of the random disturbances")
-    run.add_argument(
-        "--signing-key",
-        type=Path,
-        metavar="FILE",
-        help="MAVLink 2 signing key file (UDP transports)",
+    parser.add_argument("--seed", type=int, metavar="N", help="seed of the random disturbances")
+    parser.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+
+
+def _add_link_flags(parser: argparse.ArgumentParser) -> None:
+    """--signing-key and the UDP transports' timing flags (defaults from LinkTiming)."""
+    from quadcosim.link.timing import LinkTiming
+
+    parser.add_argument(
+        "--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
     )
-    run.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+    t = LinkTiming()
+    timing_flags = (
+        ("--connect-timeout-s", float, t.connect_timeout_s, "wait this long for the controller"),
+        ("--answer-timeout-s", float, t.answer_timeout_s, "lockstep: resend after this long"),
+        ("--max-resends", int, t.max_resends, "lockstep: resends before the flight ends"),
+        ("--link-timeout-s", float, t.link_timeout_s, "realtime: failsafe after this long"),
+        ("--failsafe-abort-s", float, t.failsafe_abort_s, "realtime: end after this failsafe"),
+    )
+    for flag, kind, default, text in timing_flags:
+        parser.add_argument(flag, type=kind, default=default, help=f"{text} (default: {default})")
+
+
+def _add_run_commands(commands: argparse._SubParsersAction) -> None:
+    run = commands.add_parser("run", help="fly one scenario with one controller, write its results")
+    _add_flight_flags(run)
+    run.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
+    run.add_argument("--transport", choices=TRANSPORT_NAMES, default=INPROC)
+    _add_link_flags(run)
     run.set_defaults(handler=_cmd_run)
+
+    sim = commands.add_parser("sim", help="fly a scenario against a controller someone else runs")
+    _add_flight_flags(sim)
+    sim.add_argument("--controller-endpoint", required=True, type=_address, metavar="HOST:PORT")
+    sim.add_argument("--transport", choices=UDP_TRANSPORT_NAMES, default=LOCKSTEP)
+    sim.add_argument(
+        "--controller",
+        default=EXTERNAL_CONTROLLER_LABEL,
+        help="label of the controller in result.json (default: %(default)s)",
+    )
+    _add_link_flags(sim)
+    sim.set_defaults(handler=_cmd_run)
 
     compare = commands.add_parser("compare", help="every controller on every paper scenario")
     compare.add_argument(
@@ -128,8 +265,98 @@ def _add_run_commands(commands: argparse._SubParsersAction) -> None:
     compare.set_defaults(handler=_cmd_compare)
 
 
+def _add_controller_command(commands: argparse._SubParsersAction) -> None:
+    from quadcosim.controller.config import ControllerConfig
+    from quadcosim.link.controller_options import DEFAULT_SPIN_S, DEFAULT_STATE_TIMEOUT_S
+
+    ctl = commands.add_parser("controller", help="run one controller as a MAVLink/UDP process")
+    ctl.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
+    where = ctl.add_mutually_exclusive_group(required=True)
+    where.add_argument(
+        "--listen",
+        type=_address,
+        metavar="HOST:PORT",
+        help="wait for a simulator here (port 0: any free port, printed)",
+    )
+    where.add_argument(
+        "--connect", type=_address, metavar="HOST:PORT", help="send to a simulator listening here"
+    )
+    ctl.add_argument(
+        "--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
+    )
+    ctl.add_argument(
+        "--lockstep", action="store_true", help="set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS"
+    )
+    ctl.add_argument(
+        "--state-timeout-s",
+        type=float,
+        default=DEFAULT_STATE_TIMEOUT_S,
+        help="failsafe after this long without ODOMETRY (default: %(default)s)",
+    )
+    ctl.add_argument(
+        "--spin-us",
+        type=float,
+        default=DEFAULT_SPIN_S * US_PER_S,
+        help="busy-poll this long before blocking (default: %(default)s)",
+    )
+    ctl.add_argument(
+        "--control-period-s",
+        type=float,
+        default=ControllerConfig().control_period_s,
+        help="period the MPC is discretised at (default: %(default)s)",
+    )
+    ctl.add_argument("--tlog", type=Path, metavar="FILE", help="record this side's packets")
+    ctl.add_argument("--config-json", help=argparse.SUPPRESS)
+    ctl.add_argument("--exit-with-parent", action="store_true", help=argparse.SUPPRESS)
+    ctl.set_defaults(handler=_cmd_controller)
+
+
+def _add_latency_command(commands: argparse._SubParsersAction) -> None:
+    from quadcosim.link.relay import Impairment
+
+    lat = commands.add_parser("latency", help="real-time flight over UDP: latency report")
+    lat.add_argument("--scenario", required=True, help="a shipped scenario name or a .toml path")
+    lat.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
+    lat.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+    lat.add_argument("--rate-hz", type=float, help="control rate (default: the scenario's)")
+    lat.add_argument("--duration", type=float, metavar="SECONDS")
+    none = Impairment()
+    impairments = (
+        ("--delay-ms", none.delay_ms, "injected one-way delay [ms]"),
+        ("--jitter-ms", none.jitter_ms, "uniform spread around the delay [ms]"),
+        ("--loss", none.loss, "drop probability per datagram"),
+        ("--duplicate", none.duplicate, "probability of sending a datagram twice"),
+        ("--reorder", none.reorder, "probability of holding a datagram back"),
+    )
+    for flag, default, text in impairments:
+        lat.add_argument(flag, type=float, default=default, help=f"{text} (default: {default})")
+    lat.add_argument(
+        "--seed", type=int, metavar="N", help="seed of the impairments and of the disturbances"
+    )
+    lat.add_argument(
+        "--sweep-delay-ms",
+        type=_delays,
+        metavar="D1,D2,...",
+        help="also fly once per delay and plot tracking RMSE against it",
+    )
+    lat.add_argument("--signing-key", type=Path, metavar="FILE")
+    lat.set_defaults(handler=_cmd_latency)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line, like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        command = self.prog.removeprefix("quadcosim").strip()
+        where = f"{command}: " if command else ""
+        self.exit(
+            BAD_INPUT_EXIT_CODE,
+            f"quadcosim: error: {where}{message} (see {self.prog} --help)\n",
+        )
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="quadcosim", description=__doc__)
+    parser = _Parser(prog="quadcosim", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"quadcosim {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -147,29 +374,36 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(handler=_cmd_demo)
 
     _add_run_commands(commands)
-
-    from quadcosim.link.commands import add_commands as add_link_commands
-
-    add_link_commands(commands)
+    _add_controller_command(commands)
+    _add_latency_command(commands)
     return parser
 
 
+def _print_error(error: BaseException) -> None:
+    message = str(error).strip().splitlines()
+    first = message[0] if message else type(error).__name__
+    print(f"quadcosim: error: {first}", file=sys.stderr)
+    for line in message[1:]:
+        print(f"  {line}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; errors become one line on stderr and a non-zero exit code."""
+    """Entry point. quadcosim's own errors and the environment's (OSError) become one line on
+    stderr and their exit code; any other exception is a bug and propagates with its traceback
+    (Python exits 1)."""
     args = build_parser().parse_args(argv)
     handler: Callable[[argparse.Namespace], int] = args.handler
     try:
         return handler(args)
     except KeyboardInterrupt:
         print("quadcosim: interrupted", file=sys.stderr)
-        return 130
-    except (ValueError, KeyError, OSError, RuntimeError) as error:
-        message = str(error).strip().splitlines()
-        first = message[0] if message else type(error).__name__
-        print(f"quadcosim: error: {first}", file=sys.stderr)
-        for line in message[1:]:
-            print(f"  {line}", file=sys.stderr)
-        return ERROR_EXIT_CODE
+        return INTERRUPTED_EXIT_CODE
+    except QuadcosimError as error:
+        _print_error(error)
+        return error.exit_code
+    except OSError as error:
+        _print_error(error)
+        return BAD_INPUT_EXIT_CODE
 
 
 if __name__ == "__main__":

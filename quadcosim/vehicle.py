@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 
+from quadcosim.errors import InputError
+
 # Thrust-to-weight ratio that sets the default rotor limit: 4 * f_max = 2 * m * g.
 DEFAULT_THRUST_TO_WEIGHT = 2.0
 
@@ -43,9 +45,9 @@ class VehicleParams:
         ):
             value = getattr(self, name)
             if not value > 0.0:
-                raise ValueError(f"VehicleParams.{name} must be > 0, got {value!r}")
+                raise InputError(f"VehicleParams.{name} must be > 0, got {value!r}")
         if not self.motor_time_constant_s >= 0.0:
-            raise ValueError(
+            raise InputError(
                 "VehicleParams.motor_time_constant_s must be >= 0, "
                 f"got {self.motor_time_constant_s!r}"
             )

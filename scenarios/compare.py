@@ -20,9 +20,10 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from quadcosim import __version__
-from quadcosim.controller.factory import CONTROLLER_NAMES
+from quadcosim.errors import InputError
+from quadcosim.registry import CONTROLLER_NAMES, PAPER_SCENARIOS
 from quadcosim.scenarios import paper, plots
-from quadcosim.scenarios.config import PAPER_SCENARIOS, Scenario
+from quadcosim.scenarios.config import Scenario
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.outputs import write_json
 from quadcosim.scenarios.progress import ProgressBar
@@ -45,12 +46,12 @@ def parse_names(
     """A comma-separated list (or a sequence) of names; ValueError on unknown or repeated ones."""
     names = tuple(n.strip() for n in (text.split(",") if isinstance(text, str) else text))
     if not names or any(not n for n in names):
-        raise ValueError(f"{what} must be a comma-separated list of names, got {text!r}")
+        raise InputError(f"{what} must be a comma-separated list of names, got {text!r}")
     for name in names:
         if known is not None and name not in known:
-            raise ValueError(f"unknown {what[:-1]} {name!r}; choose from {', '.join(known)}")
+            raise InputError(f"unknown {what[:-1]} {name!r}; choose from {', '.join(known)}")
         if names.count(name) > 1:
-            raise ValueError(f"{what} lists {name!r} twice")
+            raise InputError(f"{what} lists {name!r} twice")
     return names
 
 

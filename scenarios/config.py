@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.scenarios.dryden import DrydenForce, DrydenSpec
 from quadcosim.scenarios.toml_table import ScenarioError, TomlTable
 from quadcosim.scenarios.trajectory import Hover, Lissajous, Trajectory
@@ -53,7 +53,6 @@ from quadcosim.scenarios.wind import ConstantForce, ForceSum, PulseForce
 from quadcosim.vehicle import VehicleParams
 
 __all__ = [
-    "PAPER_SCENARIOS",
     "InitialCondition",
     "PlantOverrides",
     "Scenario",
@@ -64,7 +63,6 @@ __all__ = [
 ]
 
 PACKAGE = "quadcosim.scenarios"
-PAPER_SCENARIOS = ("figure8", "pulse-wind", "continuous-wind", "mismatch")
 STEP_MULTIPLE_TOLERANCE = 1e-9
 """Relative slack allowed between duration_s and steps · control_period_s."""
 INERTIA_FIELDS = ("ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2")

@@ -1,21 +1,27 @@
 """One experiment run: fly a scenario with a controller, compute its metrics, write its files.
 
-`run_flight` never loses a flight: if the flight aborts (transport or plant failure) the result
-holds what was flown, its status is the abort reason and its metrics are those of the flown
-steps (all NaN if not one step completed). `write_run` writes result.json, trajectory.csv and the
-plots into a folder; for UDP transports the link writes DIR/run.tlog itself (TransportOptions).
+`fly` (and `run_flight`, which builds the transport first) never loses a flight: if the flight
+aborts (transport or plant failure) the result holds what was flown, its status is the abort
+reason and its metrics are those of the flown steps (all NaN if not one step completed).
+`write_run` writes result.json, trajectory.csv and the plots into a folder; for UDP transports
+the link writes DIR/run.tlog and DIR/link.json itself (TransportOptions). `run_and_write` is
+the one function behind `quadcosim run` and `quadcosim sim`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from quadcosim import __version__
+from quadcosim.contract import Transport
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.link.factory import TransportOptions, make_transport
+from quadcosim.errors import InputError
+from quadcosim.link.options import TransportOptions
+from quadcosim.link.timing import LinkTiming
+from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.config import Scenario, load_scenario
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.metrics import METRIC_NAMES, compute_metrics
@@ -26,29 +32,13 @@ from quadcosim.scenarios.outputs import (
     write_json,
     write_trajectory_csv,
 )
-from quadcosim.scenarios.progress import StepCallback
+from quadcosim.scenarios.progress import ProgressBar, StepCallback
 from quadcosim.scenarios.simulate import FlightAborted, simulate
+from quadcosim.scenarios.transports import make_transport
 
 COMPLETED = "completed"
-INPROC = "inproc"
 TLOG_FILE = "run.tlog"
-METRIC_UNITS = {
-    "rmse_x_m": "m",
-    "rmse_y_m": "m",
-    "rmse_z_m": "m",
-    "rmse_m": "m",
-    "max_error_m": "m",
-    "peak_deviation_m": "m",
-    "recovery_time_s": "s",
-    "steady_state_error_m": "m",
-    "rmse_settled_m": "m",
-    "mpc_trigger_rate": "",
-    "mpc_solve_ms_mean": "ms",
-    "mpc_solve_ms_max": "ms",
-    "controller_ms_per_step": "ms",
-    "wall_s": "s",
-    "realtime_factor": "x",
-}
+LINK_REPORT_FILE = "link.json"
 
 
 @dataclass(frozen=True)
@@ -119,7 +109,7 @@ def controller_config(
             control_period_s=scenario.control_period_s, vehicle=scenario.nominal_params()
         )
     if not math.isclose(config.control_period_s, scenario.control_period_s):
-        raise ValueError(
+        raise InputError(
             f"config.control_period_s = {config.control_period_s!r} differs from "
             f"scenario {scenario.name!r} control_period_s = "
             f"{scenario.control_period_s!r}"
@@ -147,6 +137,34 @@ def flight_metrics(
     )
 
 
+def fly(
+    scenario: Scenario,
+    transport: Transport,
+    controller_name: str,
+    *,
+    fmu_path: Path | None = None,
+    progress: StepCallback | None = None,
+) -> RunResult:
+    """Fly `scenario` with the controller behind `transport` (not yet started); never raises
+    on abort: the result then holds the steps flown and the reason."""
+    try:
+        record = simulate(scenario, transport, fmu_path=fmu_path, progress=progress)
+    except FlightAborted as aborted:
+        record = aborted.record
+    metrics = flight_metrics(record, scenario.control_period_s, scenario.pulse_onset_s)
+    return RunResult(
+        scenario=scenario.name,
+        controller=controller_name,
+        transport=transport.name,
+        seed=scenario.seed,
+        version=__version__,
+        status=record.status,
+        metrics=metrics,
+        record=record,
+        control_period_s=scenario.control_period_s,
+    )
+
+
 def run_flight(
     scenario: Scenario,
     controller_name: str,
@@ -161,28 +179,13 @@ def run_flight(
 
     config: the controllers' settings (default: the scenario's period, nominal vehicle);
     options: signing key and tlog path of the UDP transports (the tlog's folder is created).
-    Unknown controller or transport names raise ValueError before anything flies.
+    Unknown controller or transport names raise InputError before anything flies.
     """
     config = controller_config(scenario, config)
     link = make_transport(transport, controller_name, config, options)
     if options is not None and options.tlog_path is not None:
         Path(options.tlog_path).parent.mkdir(parents=True, exist_ok=True)
-    try:
-        record = simulate(scenario, link, fmu_path=fmu_path, progress=progress)
-    except FlightAborted as aborted:
-        record = aborted.record
-    metrics = flight_metrics(record, scenario.control_period_s, scenario.pulse_onset_s)
-    return RunResult(
-        scenario=scenario.name,
-        controller=controller_name,
-        transport=transport,
-        seed=scenario.seed,
-        version=__version__,
-        status=record.status,
-        metrics=metrics,
-        record=record,
-        control_period_s=scenario.control_period_s,
-    )
+    return fly(scenario, link, controller_name, fmu_path=fmu_path, progress=progress)
 
 
 def write_run(result: RunResult, out_dir: Path, *, plots: bool = True) -> list[Path]:
@@ -200,46 +203,71 @@ def write_run(result: RunResult, out_dir: Path, *, plots: bool = True) -> list[P
     return written
 
 
-def transport_options(transport: str, out_dir: Path, signing_key: Path | None) -> TransportOptions:
-    """Options for a run writing into out_dir: UDP transports record DIR/run.tlog.
+@dataclass(frozen=True)
+class RunRequest:
+    """One `quadcosim run` or `quadcosim sim`: what to fly, over what, and where to write it.
 
-    A signing key makes sense only over MAVLink: with "inproc" it is rejected (ValueError).
+    scenario: a shipped name or a .toml path; duration_s, seed: overrides of the scenario's;
+    transport: registry.TRANSPORT_NAMES. For the UDP transports: signing_key (32-byte key
+    file), controller_endpoint (HOST:PORT of a controller someone else runs; None: spawn ours)
+    and timing; the run then also writes out_dir/run.tlog and out_dir/link.json.
     """
-    if transport == INPROC:
-        if signing_key is not None:
-            raise ValueError(
-                f"--signing-key {signing_key} applies to the UDP transports "
-                "(lockstep, realtime), not to inproc"
+
+    scenario: str | Path
+    controller: str
+    out_dir: Path
+    transport: str = INPROC
+    duration_s: float | None = None
+    seed: int | None = None
+    signing_key: Path | None = None
+    controller_endpoint: str | None = None
+    timing: LinkTiming = field(default_factory=LinkTiming)
+    plots: bool = True
+
+
+def transport_options(request: RunRequest) -> TransportOptions:
+    """The UDP transports' options for a request (InputError for link options in-process)."""
+    if request.transport == INPROC:
+        given = [
+            flag
+            for flag, value in (
+                ("--signing-key", request.signing_key),
+                ("--controller-endpoint", request.controller_endpoint),
+            )
+            if value is not None
+        ]
+        if given:
+            raise InputError(
+                f"{' and '.join(given)} apply to the UDP transports "
+                f"({', '.join(UDP_TRANSPORT_NAMES)}), not to {INPROC}"
             )
         return TransportOptions()
-    return TransportOptions(signing_key=signing_key, tlog_path=Path(out_dir) / TLOG_FILE)
-
-
-def format_value(value: float, unit: str = "") -> str:
-    """A metric for a table: 4 significant decimals, "n/a" for NaN, the rate as percent."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "n/a"
-    if unit == "":
-        return f"{100.0 * value:.1f} %"
-    if unit == "x":
-        return f"{value:.1f} x"
-    return f"{value:.4f} {unit}"
-
-
-def format_run(result: RunResult, files: list[Path]) -> str:
-    """The end-of-run text: what flew, its status, the metrics table and where the files are."""
-    lines = [
-        f"{result.scenario} / {result.controller} over {result.transport}, seed "
-        f"{result.seed}: {result.status} ({result.steps} steps, {result.duration_s:.2f} s)"
-    ]
-    width = max(len(name) for name in METRIC_NAMES)
-    lines += [
-        f"  {name:<{width}}  {format_value(result.metrics[name], METRIC_UNITS[name])}"
-        for name in METRIC_NAMES
-    ]
-    folders = sorted({str(path.parent) for path in files})
-    lines.append(
-        f"wrote {len(files)} files to {', '.join(folders)}: "
-        f"{', '.join(path.name for path in files)}"
+    out = Path(request.out_dir)
+    return TransportOptions(
+        signing_key=request.signing_key,
+        tlog_path=out / TLOG_FILE,
+        report_path=out / LINK_REPORT_FILE,
+        controller_endpoint=request.controller_endpoint,
+        timing=request.timing,
     )
-    return "\n".join(lines)
+
+
+def run_and_write(
+    request: RunRequest, stream: TextIO | None = None
+) -> tuple[RunResult, list[Path]]:
+    """Fly the request with a progress bar on `stream` (default stderr) and write its files
+    (write_run); returns the result and the files written. Bad input fails before any flight."""
+    scenario = prepare_scenario(request.scenario, duration_s=request.duration_s, seed=request.seed)
+    options = transport_options(request)
+    bar = ProgressBar(1, stream)
+    try:
+        result = run_flight(
+            scenario,
+            request.controller,
+            transport=request.transport,
+            options=options,
+            progress=bar.flight(f"{scenario.name}/{request.controller}"),
+        )
+    finally:
+        bar.close()
+    return result, write_run(result, request.out_dir, plots=request.plots)

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from quadcosim.controller.contract import ReferencePreview
+from quadcosim.contract import ReferencePreview, Transport
+from quadcosim.errors import FlightFailed
 from quadcosim.fmu.plant import Plant
-from quadcosim.link.transport import Transport
 from quadcosim.scenarios.config import Scenario
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.trajectory import preview
@@ -18,7 +18,7 @@ from quadcosim.scenarios.trajectory import preview
 ProgressCallback = Callable[[int, int], None]
 
 
-class FlightAborted(RuntimeError):
+class FlightAborted(FlightFailed):
     """The flight could not go on (transport or plant failure); `record` holds the steps flown."""
 
     def __init__(self, message: str, record: FlightRecord) -> None:

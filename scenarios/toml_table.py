@@ -6,10 +6,12 @@ import math
 from collections.abc import Callable
 from typing import Any, NoReturn
 
+from quadcosim.errors import InputError
+
 MISSING = object()
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario cannot be loaded or is invalid; the message is one line naming file and key."""
 
 

@@ -32,7 +32,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from quadcosim.controller.contract import ReferencePreview
+from quadcosim.contract import ReferencePreview
 
 GRID_SNAP_TOLERANCE = 1e-6
 """How close (in control steps) t0/dt must be to an integer k for preview rows to be (k+i)·dt."""

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from quadcosim.controller.config import ControllerConfig, MpcSettings
-from quadcosim.controller.factory import CONTROLLER_NAMES, make_controller
+from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
-from quadcosim.link.inproc import InProcessTransport
+from quadcosim.registry import CONTROLLER_NAMES
 from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.flight import FlightRecord
+from quadcosim.scenarios.inproc import InProcessTransport
 from quadcosim.scenarios.metrics import rmse_composite_m
 from quadcosim.scenarios.simulate import simulate
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.fmu.plant import Plant
 
 

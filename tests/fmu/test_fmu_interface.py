@@ -13,7 +13,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmu_helpers import constant_commands, run_plant, state_from_vector
 from reference_model import sinusoidal_inputs
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.fmu.build import MODEL_IDENTIFIER
 from quadcosim.fmu.plant import INPUT_NAMES, PlantError
 from quadcosim.vehicle import VehicleParams

@@ -10,7 +10,7 @@ from fmu_helpers import constant_commands, run_plant, state_from_vector
 from reference_model import rotation_body_to_world, simulate, sinusoidal_inputs, thrust_and_torque
 from scipy.spatial.transform import Rotation
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.vehicle import VehicleParams
 
 DEFAULT = VehicleParams()

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.link import codec
 from quadcosim.link.endpoint import MavlinkEndpoint
 from quadcosim.link.signing import SigningConfig

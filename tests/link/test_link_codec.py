@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.controller.contract import Command, ReferencePreview, VehicleState
+from quadcosim.contract import Command, ReferencePreview, VehicleState
 from quadcosim.link import codec, frames, housekeeping
 from quadcosim.link.codec import LinkDecodeError
 from quadcosim.link.endpoint import MavlinkEndpoint, decode_message

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from quadcosim.contract import VehicleState
 from quadcosim.controller.config import ControllerConfig, MpcSettings
-from quadcosim.controller.contract import VehicleState
 from quadcosim.link import codec, frames
 from quadcosim.link.config_json import config_from_json, config_to_json
 from quadcosim.link.endpoint import MavlinkEndpoint
@@ -154,7 +154,7 @@ def test_summary_ms_and_json_ready():
 def test_internals_packet_is_byte_for_byte_pymavlink():
     from pymavlink.dialects.v20 import common as mav
 
-    from quadcosim.controller.contract import Command
+    from quadcosim.contract import Command
 
     for command in (
         Command(np.array([13.7, 0.1, -0.2, 0.0]), 0.7, True, 1.5, (4.5, 0.8, 2.1)),

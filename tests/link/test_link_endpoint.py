@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.link import codec, housekeeping
 from quadcosim.link.codec import Identity
 from quadcosim.link.endpoint import MAX_DATAGRAM_BYTES, MavlinkEndpoint

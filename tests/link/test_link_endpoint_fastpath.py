@@ -4,7 +4,7 @@ import random
 
 import numpy as np
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.link import codec, endpoint
 from quadcosim.link.endpoint import MavlinkEndpoint
 from quadcosim.link.signing import SigningConfig

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.link import frames
 
 N_RANDOM = 200

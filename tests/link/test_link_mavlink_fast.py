@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.controller.contract import Command, VehicleState
+from quadcosim.contract import Command, VehicleState
 from quadcosim.link import codec, housekeeping
 from quadcosim.link.endpoint import MavlinkEndpoint
 from quadcosim.link.mavlink_fast import fast_decode

@@ -9,7 +9,6 @@ import pytest
 from pymavlink import mavutil
 
 from quadcosim.link import codec
-from quadcosim.link.factory import TransportOptions, make_transport
 from quadcosim.link.spawn import controller_command
 from quadcosim.link.timing import LinkTiming
 from quadcosim.link.udp import format_address
@@ -17,6 +16,7 @@ from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.metrics import rmse_composite_m
 from quadcosim.scenarios.run import controller_config
 from quadcosim.scenarios.simulate import FlightAborted, simulate
+from quadcosim.scenarios.transports import TransportOptions, make_transport
 
 CONTROLLER = "parallel"
 DURATION_S = 1.5

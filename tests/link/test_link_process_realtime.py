@@ -6,8 +6,10 @@ import logging
 import numpy as np
 import pytest
 
-from quadcosim.link.factory import TransportOptions, make_transport
-from quadcosim.link.latency import (
+from quadcosim.link.relay import Impairment
+from quadcosim.link.timing import LinkTiming
+from quadcosim.scenarios.config import load_scenario
+from quadcosim.scenarios.latency import (
     HISTOGRAM_FILE,
     LATENCY_FILE,
     SWEEP_FILE,
@@ -15,11 +17,9 @@ from quadcosim.link.latency import (
     run_latency,
     scenario_at_rate,
 )
-from quadcosim.link.relay import Impairment
-from quadcosim.link.timing import LinkTiming
-from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.run import controller_config
 from quadcosim.scenarios.simulate import FlightAborted, simulate
+from quadcosim.scenarios.transports import TransportOptions, make_transport
 
 CONTROLLER = "pid"
 DURATION_S = 1.0

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-from quadcosim.controller.contract import VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.link import codec, housekeeping
 from quadcosim.link.endpoint import MavlinkEndpoint
 from quadcosim.link.signing import SigningConfig

@@ -138,14 +138,14 @@ def test_bad_scenario_file_is_one_error_line_naming_file_and_key(
 @pytest.mark.parametrize(
     ("flags", "words"),
     [
-        (["--controller", "lqr"], ["unknown controller", "lqr"]),
+        (["--controller", "lqr"], ["invalid choice", "lqr", "pid"]),
         (["--controller", "pid", "--duration", "0.005"], ["duration_s", "0.005"]),
         (["--controller", "pid", "--signing-key", "key.bin"], ["--signing-key", "inproc"]),
     ],
 )
 def test_bad_flags_are_one_error_line(tmp_path, flags: list[str], words: list[str]) -> None:
     done = quadcosim("run", "--scenario", "figure8", *flags, "--out", str(tmp_path / "out"))
-    assert done.returncode != 0
+    assert done.returncode == 2
     lines = done.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("quadcosim: error: "), done.stderr
     assert all(word in lines[0] for word in words)

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from quadcosim.registry import PAPER_SCENARIOS
 from quadcosim.scenarios.config import (
-    PAPER_SCENARIOS,
     Scenario,
     ScenarioError,
     list_scenarios,

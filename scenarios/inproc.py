@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
-import time
-
-from quadcosim.controller.contract import Controller, ReferencePreview, VehicleState
+from quadcosim.contract import ActuatorOutput, Controller, ReferencePreview, VehicleState
 from quadcosim.controller.mixer import Mixer
-from quadcosim.link.transport import ActuatorOutput
-
-NS_PER_MS = 1e6
+from quadcosim.controller.step import timed_step
+from quadcosim.registry import INPROC
 
 
 class InProcessTransport:
-    """Calls controller.update and the mixer in this process; times both as controller compute."""
+    """Calls the controller and the mixer in this process; times both as controller compute."""
 
-    name = "inproc"
+    name = INPROC
 
     def __init__(self, controller: Controller, mixer: Mixer) -> None:
         self.controller = controller
@@ -27,11 +24,7 @@ class InProcessTransport:
     def exchange(
         self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
     ) -> ActuatorOutput:
-        start_ns = time.perf_counter_ns()
-        command = self.controller.update(t_s, state, preview)
-        rotor_thrusts = self.mixer.rotor_thrusts(command.thrust_torque)
-        elapsed_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
-        return ActuatorOutput(rotor_thrusts, command, elapsed_ms)
+        return timed_step(self.controller, self.mixer, t_s, state, preview)
 
     def close(self) -> None:
         pass

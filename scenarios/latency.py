@@ -15,21 +15,22 @@ from pathlib import Path
 
 import numpy as np
 
-from quadcosim.link.link_stats import NS_PER_MS, json_ready
+from quadcosim.errors import InputError
+from quadcosim.link.link_stats import json_ready
 from quadcosim.link.options import TransportOptions
 from quadcosim.link.relay import Impairment
 from quadcosim.link.timing import LinkTiming
-from quadcosim.link.udp_transport import RealtimeTransport
+from quadcosim.registry import REALTIME
 from quadcosim.scenarios.config import Scenario
 from quadcosim.scenarios.outputs import write_json
 from quadcosim.scenarios.progress import ProgressBar
-from quadcosim.scenarios.run import controller_config, flight_metrics, prepare_scenario
-from quadcosim.scenarios.simulate import FlightAborted, simulate
+from quadcosim.scenarios.run import controller_config, fly, prepare_scenario
+from quadcosim.scenarios.transports import make_transport
+from quadcosim.units import MS_PER_S, NS_PER_MS
 
 LATENCY_FILE = "latency.json"
 HISTOGRAM_FILE = "latency_histogram.png"
 SWEEP_FILE = "latency_sweep.png"
-MS_PER_S = 1000.0
 PERIOD_TOLERANCE = 1e-9
 
 
@@ -66,10 +67,10 @@ def scenario_at_rate(scenario: Scenario, rate_hz: float | None) -> Scenario:
     if rate_hz is None:
         return scenario
     if not (math.isfinite(rate_hz) and rate_hz > 0.0):
-        raise ValueError(f"--rate-hz must be > 0, got {rate_hz!r}")
+        raise InputError(f"--rate-hz must be > 0, got {rate_hz!r}")
     period_ms = MS_PER_S / rate_hz
     if abs(period_ms - round(period_ms)) > PERIOD_TOLERANCE * period_ms or round(period_ms) < 1:
-        raise ValueError(
+        raise InputError(
             f"--rate-hz {rate_hz:g} gives a period of {period_ms:g} ms; the "
             "setpoint stream (time_boot_ms) needs a whole number of milliseconds"
         )
@@ -105,14 +106,10 @@ def fly_realtime(
         impairment_seed=seed,
         timing=timing or LinkTiming(),
     )
-    transport = RealtimeTransport(controller, controller_config(scenario), options)
-    try:
-        record = simulate(scenario, transport, progress=progress)
-    except FlightAborted as aborted:
-        record = aborted.record
-    metrics = flight_metrics(record, scenario.control_period_s, scenario.pulse_onset_s)
+    transport = make_transport(REALTIME, controller, controller_config(scenario), options)
+    result = fly(scenario, transport, controller, progress=progress)
     latency_ms = np.asarray(transport.stats.latency_ns, dtype=float) / NS_PER_MS
-    return LatencyFlight(impairment, record.status, metrics, transport.report(), latency_ms)
+    return LatencyFlight(impairment, result.status, result.metrics, transport.report(), latency_ms)
 
 
 def run_latency(request: LatencyRequest) -> dict:
@@ -143,7 +140,7 @@ def run_latency(request: LatencyRequest) -> dict:
     document = _document(request, scenario, base)
     out = Path(request.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    from quadcosim.link.latency_plots import plot_latency_histogram, plot_rmse_against_delay
+    from quadcosim.scenarios.latency_plots import plot_latency_histogram, plot_rmse_against_delay
 
     title = f"{scenario.name} / {request.controller}, {1.0 / scenario.control_period_s:g} Hz"
     plot_latency_histogram(base.latency_ms, out / HISTOGRAM_FILE, title)

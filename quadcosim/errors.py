@@ -1,0 +1,39 @@
+"""The project's own errors: one base class, and what each kind means for the command line.
+
+Every error quadcosim raises on purpose derives from `QuadcosimError` and carries the exit code
+the `quadcosim` command ends with (README, "Exit codes"):
+
+    2  bad input or environment: a flag, file or value, a missing compiler, a port in use
+    3  the flight itself failed: aborted or diverged, partial results written
+
+Anything else that escapes a command is a bug in quadcosim: the command keeps its traceback and
+Python ends it with exit code 1. Each subclass also derives from the builtin it refines
+(ValueError for bad values, RuntimeError for failures, OSError for the environment), so code
+that catches builtins keeps working.
+"""
+
+from __future__ import annotations
+
+BAD_INPUT_EXIT_CODE = 2
+FLIGHT_FAILED_EXIT_CODE = 3
+INTERRUPTED_EXIT_CODE = 130
+
+
+class QuadcosimError(Exception):
+    """Base of every error quadcosim raises on purpose; `exit_code` is the command's."""
+
+    exit_code = BAD_INPUT_EXIT_CODE
+
+
+class InputError(QuadcosimError, ValueError):
+    """A flag, file or value the user gave is not acceptable; the message names it."""
+
+
+class SetupError(QuadcosimError, OSError):
+    """The environment cannot do what was asked (socket in use, process that will not start)."""
+
+
+class FlightFailed(QuadcosimError, RuntimeError):
+    """The flight itself failed (aborted or diverged); partial results were kept."""
+
+    exit_code = FLIGHT_FAILED_EXIT_CODE

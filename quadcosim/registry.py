@@ -1,0 +1,14 @@
+"""The names users type, and nothing else: importing this costs nothing, so the command line can
+offer them as choices before any heavy module loads. Each part checks its own registry against
+these (tests/test_registry.py)."""
+
+from __future__ import annotations
+
+CONTROLLER_NAMES = ("pid", "mpc", "cascade", "parallel")
+"""The paper's controllers A-D (controller/factory.py builds them)."""
+INPROC, LOCKSTEP, REALTIME = "inproc", "lockstep", "realtime"
+TRANSPORT_NAMES = (INPROC, LOCKSTEP, REALTIME)
+"""How the simulation loop reaches the controller (scenarios/transports.py builds them)."""
+UDP_TRANSPORT_NAMES = (LOCKSTEP, REALTIME)
+PAPER_SCENARIOS = ("figure8", "pulse-wind", "continuous-wind", "mismatch")
+"""The shipped scenarios of the paper's experiments, in its order."""
