@@ -5,8 +5,10 @@ from __future__ import annotations
 import ctypes
 import shutil
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 
+import fmpy
 import numpy as np
 from fmpy import extract
 from fmpy.fmi2 import (
@@ -20,12 +22,15 @@ from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
 from fmpy.logging import addLoggerProxy
 
 from quadcosim.contract import VehicleState
-from quadcosim.errors import QuadcosimError
+from quadcosim.errors import InputError, QuadcosimError
 from quadcosim.fmu.build import MODEL_IDENTIFIER, ensure_fmu
 from quadcosim.fmu.variables import FmuVariables, read_variables
 from quadcosim.vehicle import VehicleParams
 
-INPUT_NAMES = ("f1", "f2", "f3", "f4", "Fx", "Fy", "Fz")
+ROTOR_INPUT_NAMES = ("f1", "f2", "f3", "f4")
+# The inputs in the FMU's order: step_outputs() writes f1..f4 then Fx Fy Fz; open() checks that the
+# FMU's model description declares exactly these inputs in this order.
+INPUT_NAMES = (*ROTOR_INPUT_NAMES, "Fx", "Fy", "Fz")
 INITIAL_STATE_NAMES = (
     "x0",
     "y0",
@@ -77,18 +82,37 @@ class Plant:
         instance_name: str = "quadrotor",
     ) -> None:
         if not step_s > 0.0:
-            raise ValueError(f"step_s must be > 0, got {step_s!r}")
+            raise InputError(f"Plant.step_s must be > 0, got {step_s!r}")
         self.params = params or VehicleParams()
         self.fmu_path = Path(fmu_path) if fmu_path is not None else None
         self.step_s = step_s
         self.integration_step_s = integration_step_s
         self.instance_name = instance_name
         self.log: deque[str] = deque(maxlen=LOG_CAPACITY)
-        self._slave: FMU2Slave | None = None
-        self._unzip_dir: str | None = None
         self._initialized = False
         self._steps = 0
         self._start_time_s = 0.0
+        # Set by open(): the FMU's variables, the instance, and what the per-step calls use.
+        self.variables: FmuVariables | None = None
+        self._unzip_dir: str | None = None
+        self._slave: FMU2Slave | None = None
+        self._callbacks: fmi2CallbackFunctions | None = None  # kept alive while the FMU may log
+        self._library: ctypes.CDLL | None = None  # own handle: prototypes without argtypes
+        self._set_real: Callable[..., int] | None = None
+        self._do_step: Callable[..., int] | None = None
+        self._get_real: Callable[..., int] | None = None
+        self._component = ctypes.c_void_p(None)  # NULL until open(): the FMU then returns Error
+        self._input_refs: ctypes.Array[fmi2ValueReference] | None = None
+        self._output_refs: ctypes.Array[fmi2ValueReference] | None = None
+        self._input_buffer: ctypes.Array[fmi2Real] | None = None
+        self._output_buffer: ctypes.Array[fmi2Real] | None = None
+        self._input_view: np.ndarray | None = None  # numpy views of the two buffers
+        self._output_view: np.ndarray | None = None
+        self._n_inputs_c = ctypes.c_size_t(0)
+        self._n_outputs_c = ctypes.c_size_t(0)
+        self._state_index: tuple[int, ...] = ()  # output index of x, vx, phi, p
+        self._step_c = ctypes.c_double(step_s)
+        self._true_c = ctypes.c_int(1)
 
     # ---- life cycle -------------------------------------------------------------------------
     def open(self) -> Plant:
@@ -96,17 +120,25 @@ class Plant:
         if self._slave is not None:
             return self
         fmu_path = self.fmu_path or ensure_fmu()
-        self.variables: FmuVariables = read_variables(Path(fmu_path))
+        variables = read_variables(Path(fmu_path))
+        if tuple(variables.inputs) != INPUT_NAMES:
+            raise InputError(
+                f"{fmu_path} has the inputs {', '.join(variables.inputs)}; "
+                f"the Plant drives {', '.join(INPUT_NAMES)}, in this order"
+            )
+        self.variables = variables
         self._unzip_dir = extract(str(fmu_path))
+        library_path = _library_path(self._unzip_dir)
         self._slave = FMU2Slave(
-            guid=self.variables.guid,
+            guid=variables.guid,
             unzipDirectory=self._unzip_dir,
             modelIdentifier=MODEL_IDENTIFIER,
             instanceName=self.instance_name,
+            libraryPath=str(library_path),
         )
         self._callbacks = self._make_callbacks()
         self._slave.instantiate(callbacks=self._callbacks, loggingOn=False)
-        self._prepare_buffers()
+        self._prepare_buffers(library_path)
         return self
 
     def close(self) -> None:
@@ -114,6 +146,8 @@ class Plant:
         if self._slave is not None:
             self._slave.freeInstance()
             self._slave = None
+            self._component = ctypes.c_void_p(None)  # a step after close() fails, not crashes
+            self._initialized = False
         if self._unzip_dir is not None:
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
             self._unzip_dir = None
@@ -130,11 +164,12 @@ class Plant:
         if self._initialized:
             self._check("fmi2Reset", slave.dll.fmi2Reset(slave.component))
         initial = initial or VehicleState.hover_at(np.zeros(3))
-        hover_rotor_n = self.params.hover_thrust_n / 4.0  # motor-lag states start at hover thrust
+        # Motor-lag states start at the hover thrust.
+        hover_rotor_n = self.params.hover_thrust_n / len(ROTOR_INPUT_NAMES)
         values = {
             **self.params.fmu_parameters(),
             "h_internal": self.integration_step_s,
-            **{name: hover_rotor_n for name in INPUT_NAMES[:4]},
+            **{name: hover_rotor_n for name in ROTOR_INPUT_NAMES},
             **dict(zip(INITIAL_STATE_NAMES, _state_vector(initial), strict=True)),
         }
         self._set_by_name(values)
@@ -192,7 +227,7 @@ class Plant:
 
     @property
     def output_names(self) -> tuple[str, ...]:
-        return tuple(self.variables.outputs)
+        return tuple(self._require_variables().outputs)
 
     def outputs(self) -> np.ndarray:
         """Copy of all outputs at the current communication point, in `output_names` order."""
@@ -201,7 +236,7 @@ class Plant:
     def get(self, name: str) -> float:
         """Any variable (input, parameter or output) by its FMU name."""
         slave = self._require_open()
-        ref = (fmi2ValueReference * 1)(self.variables.reference(name))
+        ref = (fmi2ValueReference * 1)(self._require_variables().reference(name))
         value = (fmi2Real * 1)()
         self._check("fmi2GetReal", slave.dll.fmi2GetReal(slave.component, ref, 1, value))
         return float(value[0])
@@ -220,6 +255,11 @@ class Plant:
             raise RuntimeError("Plant is not open; call open() first")
         return self._slave
 
+    def _require_variables(self) -> FmuVariables:
+        if self.variables is None:
+            raise RuntimeError("Plant is not open; call open() first")
+        return self.variables
+
     def _make_callbacks(self) -> fmi2CallbackFunctions:
         def log_message(
             _env: object, _name: bytes, status: int, _category: bytes, message: bytes
@@ -233,36 +273,30 @@ class Plant:
         addLoggerProxy(ctypes.byref(callbacks))
         return callbacks
 
-    def _prepare_buffers(self) -> None:
-        slave = self._slave
-        assert slave is not None
-        names = self.output_names
-        self._n_outputs = len(names)
-        self._input_refs = (fmi2ValueReference * 7)(
-            *(self.variables.inputs[n] for n in INPUT_NAMES)
-        )
-        self._output_refs = (fmi2ValueReference * self._n_outputs)(*self.variables.outputs.values())
-        self._input_buffer = (fmi2Real * 7)()
-        self._output_buffer = (fmi2Real * self._n_outputs)()
+    def _prepare_buffers(self, library_path: Path) -> None:
+        slave = self._require_open()
+        variables = self._require_variables()
+        inputs, outputs = variables.inputs, variables.outputs
+        self._input_refs = (fmi2ValueReference * len(inputs))(*inputs.values())
+        self._output_refs = (fmi2ValueReference * len(outputs))(*outputs.values())
+        self._input_buffer = (fmi2Real * len(inputs))()
+        self._output_buffer = (fmi2Real * len(outputs))()
         self._input_view = np.ctypeslib.as_array(self._input_buffer)
         self._output_view = np.ctypeslib.as_array(self._output_buffer)
+        names = tuple(outputs)
         self._state_index = tuple(names.index(n) for n in ("x", "vx", "phi", "p"))
         # Per-step calls go through prototypes without argtypes, with every argument already a
         # ctypes object: ctypes then skips its per-argument conversion (~1 us of 4 per step).
-        library = ctypes.CDLL(slave.dll._name)
-        self._set_real, self._do_step, self._get_real = (
-            library.fmi2SetReal,
-            library.fmi2DoStep,
-            library.fmi2GetReal,
-        )
-        for function in (self._set_real, self._do_step, self._get_real):
+        # fmpy set argtypes on its own handle's functions, so the library is opened a second time.
+        library = ctypes.CDLL(str(library_path))
+        functions = (library.fmi2SetReal, library.fmi2DoStep, library.fmi2GetReal)
+        for function in functions:
             function.restype = ctypes.c_int
+        self._set_real, self._do_step, self._get_real = functions
         self._library = library
         self._component = ctypes.c_void_p(slave.component)
-        self._n_inputs_c = ctypes.c_size_t(len(INPUT_NAMES))
-        self._n_outputs_c = ctypes.c_size_t(self._n_outputs)
-        self._step_c = ctypes.c_double(self.step_s)
-        self._true_c = ctypes.c_int(1)
+        self._n_inputs_c = ctypes.c_size_t(len(inputs))
+        self._n_outputs_c = ctypes.c_size_t(len(outputs))
 
     def _read_outputs(self) -> None:
         self._check(
@@ -283,6 +317,12 @@ class Plant:
     def _check(self, function: str, status: int) -> None:
         if status > FMI2_WARNING:
             raise PlantError(function, status, self.time_s, list(self.log))
+
+
+def _library_path(unzip_dir: str) -> Path:
+    """The FMU's shared library for this platform: binaries/<platform>/<identifier><suffix>."""
+    binary = f"{MODEL_IDENTIFIER}{fmpy.sharedLibraryExtension}"
+    return Path(unzip_dir).absolute() / "binaries" / fmpy.platform / binary
 
 
 def _state_vector(state: VehicleState) -> np.ndarray:

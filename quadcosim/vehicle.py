@@ -18,6 +18,10 @@ class VehicleParams:
     Rotor layout ("+"): rotor 1 on +x (front), 2 on +y (left), 3 on -x (back),
     4 on -y (right); rotors 1 and 3 spin clockwise seen from above, 2 and 4
     counter-clockwise (see fmu/c/Quadrotor/readme.md).
+
+    These defaults are the one definition. The FMU, which must stand alone, copies them into
+    model.c's setStartValues and modelDescription.xml's start values; tests/fmu/test_fmu_standard.py
+    checks that both equal VehicleParams().
     """
 
     mass_kg: float = 1.400

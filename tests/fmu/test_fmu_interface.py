@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,8 +16,9 @@ from fmu_helpers import constant_commands, run_plant, state_from_vector
 from reference_model import sinusoidal_inputs
 
 from quadcosim.contract import VehicleState
+from quadcosim.errors import InputError
 from quadcosim.fmu.build import MODEL_IDENTIFIER
-from quadcosim.fmu.plant import INPUT_NAMES, PlantError
+from quadcosim.fmu.plant import INPUT_NAMES, Plant, PlantError
 from quadcosim.vehicle import VehicleParams
 
 DEFAULT = VehicleParams()
@@ -240,3 +243,39 @@ def test_a_non_finite_input_is_rejected_by_name_and_value(make_plant, index, val
         plant.step(inputs[:4], inputs[4:])
     text = f"input {INPUT_NAMES[index]} must be finite, got {value:g}"
     _assert_reported(caught.value, "fmi2SetReal", text)
+
+
+@pytest.mark.parametrize("step_s", [0.0, -0.01, math.nan])
+def test_a_non_positive_communication_step_is_an_input_error(step_s) -> None:
+    text = f"Plant.step_s must be > 0, got {step_s!r}"
+    with pytest.raises(InputError, match=re.escape(text)) as caught:
+        Plant(step_s=step_s)
+    assert isinstance(caught.value, ValueError)
+
+
+def test_an_fmu_with_other_inputs_is_rejected_on_open(fmu_path: Path, tmp_path: Path) -> None:
+    """The Plant sizes its input buffer from the XML and writes f1..f4, Fx Fy Fz into it."""
+    other = tmp_path / "Other.fmu"
+    with zipfile.ZipFile(fmu_path) as source, zipfile.ZipFile(other, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'name="Fz"', b'name="Fw"')
+            target.writestr(item, data)
+    plant = Plant(fmu_path=other)
+    with pytest.raises(InputError, match="has the inputs f1, f2, f3, f4, Fx, Fy, Fw; the Plant"):
+        plant.open()
+    assert plant.variables is None
+
+
+def test_before_open_and_after_close_the_plant_fails_cleanly(make_plant) -> None:
+    unopened = Plant()
+    assert unopened.variables is None
+    with pytest.raises(RuntimeError, match="call open"):
+        unopened.output_names  # noqa: B018
+    plant = make_plant()
+    plant.reset()
+    plant.close()
+    with pytest.raises(PlantError) as caught:  # the instance is freed: the FMU refuses, no crash
+        plant.step(np.full(4, HOVER_N))
+    assert caught.value.function == "fmi2SetReal"

@@ -17,11 +17,14 @@ from fmpy.util import read_csv
 from fmpy.validation import validate_fmu
 
 from quadcosim.fmu.build import COMPILE_FLAGS, MODEL_IDENTIFIER, ensure_fmu, source_root
+from quadcosim.fmu.plant import INITIAL_STATE_NAMES, ROTOR_INPUT_NAMES, Plant
+from quadcosim.vehicle import VehicleParams
 
 CONFIG_H = source_root() / MODEL_IDENTIFIER / "config.h"
-HOVER_THRUST_N = 1.400 * 9.810 / 4.0
-GRAVITY_M_S2 = 9.810
-MASS_KG = 1.400
+DEFAULT = VehicleParams()  # the one definition of the FMU's defaults
+HOVER_THRUST_N = DEFAULT.hover_thrust_n / 4.0
+GRAVITY_M_S2 = DEFAULT.gravity_m_s2
+MASS_KG = DEFAULT.mass_kg
 EXPORTED_FUNCTIONS = (
     "fmi2Instantiate",
     "fmi2DoStep",
@@ -153,7 +156,7 @@ def test_shipped_sources_alone_build_a_working_binary(fmu_path: Path, tmp_path: 
 def _c_value_references() -> list[str]:
     """Enumerator names of config.h's ValueReference enum, without the vr_ prefix, in order."""
     text = re.sub(r"/\*.*?\*/", "", CONFIG_H.read_text(), flags=re.DOTALL)
-    body = re.search(r"typedef\s+enum\s*\{(.*?)\}\s*ValueReference\s*;", text, flags=re.DOTALL)
+    body = re.search(r"typedef\s+enum\s*\{([^{}]*)\}\s*ValueReference\s*;", text)
     assert body is not None, "no ValueReference enum in config.h"
     items = [item.strip() for item in body.group(1).split(",") if item.strip()]
     assert items[-1] == "N_VARIABLES"
@@ -177,7 +180,15 @@ def test_guid_equals_the_c_guid(fmu_path: Path) -> None:
     assert read_model_description(str(fmu_path)).guid == match.group(1)
 
 
-def test_xml_start_values_are_what_the_instance_reports(fmu_path: Path, tmp_path: Path) -> None:
+def _xml_start_values(fmu_path: Path) -> dict[str, float]:
+    """Name -> start value of every variable that has one in the FMU's modelDescription.xml."""
+    description = read_model_description(str(fmu_path))
+    return {v.name: float(v.start) for v in description.modelVariables if v.start is not None}
+
+
+def _c_start_values(fmu_path: Path, tmp_path: Path) -> dict[str, float]:
+    """The same variables as the C instance reports them right after fmi2Instantiate, before any
+    fmi2SetReal: the values of model.c's setStartValues."""
     description = read_model_description(str(fmu_path))
     unzipped = extract(str(fmu_path), unzipdir=str(tmp_path / "fmu"))
     slave = FMU2Slave(
@@ -189,9 +200,42 @@ def test_xml_start_values_are_what_the_instance_reports(fmu_path: Path, tmp_path
     slave.instantiate()
     try:
         with_start = [v for v in description.modelVariables if v.start is not None]
-        assert {v.causality for v in with_start} == {"input", "parameter"}
         reported = slave.getReal([v.valueReference for v in with_start])
-        for variable, value in zip(with_start, reported, strict=True):
-            assert value == float(variable.start), variable.name
     finally:
         slave.freeInstance()
+    return {v.name: value for v, value in zip(with_start, reported, strict=True)}
+
+
+def _python_defaults() -> dict[str, float]:
+    """What the FMU's defaults must be: VehicleParams(), hover commands f1..f4 = m g / 4, and
+    the Plant's default integration step as h_internal."""
+    hover_rotor_n = DEFAULT.hover_thrust_n / len(ROTOR_INPUT_NAMES)
+    return {
+        **DEFAULT.fmu_parameters(),
+        **dict.fromkeys(ROTOR_INPUT_NAMES, hover_rotor_n),
+        "h_internal": Plant().integration_step_s,
+    }
+
+
+def test_xml_start_values_are_what_the_instance_reports(fmu_path: Path, tmp_path: Path) -> None:
+    description = read_model_description(str(fmu_path))
+    causalities = {v.causality for v in description.modelVariables if v.start is not None}
+    assert causalities == {"input", "parameter"}
+    assert _c_start_values(fmu_path, tmp_path) == _xml_start_values(fmu_path)
+
+
+def test_every_fmu_parameter_has_a_python_default(fmu_path: Path) -> None:
+    description = read_model_description(str(fmu_path))
+    parameters = {v.name for v in description.modelVariables if v.causality == "parameter"}
+    assert parameters == {*DEFAULT.fmu_parameters(), "h_internal", *INITIAL_STATE_NAMES}
+
+
+@pytest.mark.parametrize("source", ["xml", "c"])
+def test_fmu_defaults_equal_vehicle_params(fmu_path: Path, tmp_path: Path, source: str) -> None:
+    """VehicleParams is the one definition; the XML start values and model.c copy it exactly."""
+    if source == "xml":
+        values = _xml_start_values(fmu_path)
+    else:
+        values = _c_start_values(fmu_path, tmp_path)
+    expected = _python_defaults()
+    assert {name: values.get(name) for name in expected} == expected

@@ -1,4 +1,4 @@
-/* Quadrotor model configuration: identifier, GUID, value references, model data.
+/* Quadrotor model configuration: identifier, GUID, value references, state indices, model data.
  * The value references here are the single source of truth shared with modelDescription.xml;
  * tests/fmu checks the two against each other. */
 #ifndef QUADROTOR_CONFIG_H
@@ -8,8 +8,6 @@
 #define MODEL_GUID "{e49de107-8399-47d5-9c54-0278fb6a733d}"
 
 #define N_ROTORS 4
-#define N_RIGID_STATES 12 /* x y z vx vy vz phi theta psi p q r */
-#define N_STATES (N_RIGID_STATES + N_ROTORS) /* plus the four rotor thrusts (motor lag) */
 
 typedef enum {
     /* inputs */
@@ -30,12 +28,26 @@ typedef enum {
 #define FIRST_INITIAL vr_x0
 #define FIRST_OUTPUT vr_x
 
+/* Index of each integrated state in ModelData.s, the RK4 state vector. x..r keep the order of the
+ * initial-state parameters x0..r0 and of the outputs x..psi, p q r; model.c checks it at compile
+ * time. */
+typedef enum {
+    S_X = 0, S_Y, S_Z,       /* position, world frame [m] */
+    S_VX, S_VY, S_VZ,        /* velocity, world frame [m/s] */
+    S_PHI, S_THETA, S_PSI,   /* ZYX Euler angles roll, pitch, yaw [rad] */
+    S_P, S_Q, S_R,           /* body rates [rad/s] */
+    S_ROTOR1, S_ROTOR2, S_ROTOR3, S_ROTOR4, /* applied rotor thrusts [N], used when tau_motor > 0 */
+    N_STATES
+} StateIndex;
+
+#define N_RIGID_STATES S_ROTOR1 /* x .. r */
+
 typedef struct {
     double m, g, Ixx, Iyy, Izz, l, k_m, f_max, tau_motor, h_internal;
-    double initial[N_RIGID_STATES];    /* x0 .. r0 */
+    double initial[N_RIGID_STATES];    /* x0 .. r0, indexed by StateIndex S_X .. S_R */
     double rotor_command[N_ROTORS];    /* f1..f4 as set [N] */
     double external_force[3];          /* Fx, Fy, Fz world frame [N] */
-    double s[N_STATES];                /* integrated state; s[12..15] rotor thrusts when tau_motor > 0 */
+    double s[N_STATES];                /* integrated state, indexed by StateIndex */
     double outputs[N_VARIABLES - FIRST_OUTPUT];
     unsigned long long steps;          /* internal steps taken: t = startTime + steps * h_internal */
 } ModelData;

@@ -11,6 +11,15 @@
 #define STEP_TOLERANCE 1e-9 /* relative tolerance for "communication step is a multiple of h" */
 #define HALF_PI 1.57079632679489661923
 
+/* Compile-time check (C99 has no static_assert): a false condition makes a negative array size. */
+#define STATIC_ASSERT(condition, name) typedef char static_assert_##name[(condition) ? 1 : -1]
+
+/* The copies below between state, initial-state parameters and outputs rely on equal layouts. */
+STATIC_ASSERT(N_STATES == N_RIGID_STATES + N_ROTORS, one_state_per_rotor);
+STATIC_ASSERT(vr_r0 - vr_x0 == S_R - S_X, initial_state_order);
+STATIC_ASSERT(vr_psi - vr_x == S_PSI - S_X, output_pose_order);
+STATIC_ASSERT(vr_r - vr_p == S_R - S_P, output_rate_order);
+
 static const char *const variableNames[N_VARIABLES] = {
     "f1", "f2", "f3", "f4", "Fx", "Fy", "Fz",
     "m", "g", "Ixx", "Iyy", "Izz", "l", "k_m", "f_max", "tau_motor", "h_internal",
@@ -19,8 +28,10 @@ static const char *const variableNames[N_VARIABLES] = {
     "p", "q", "r", "qw", "qx", "qy", "qz", "U1", "U2", "U3", "U4", "ax", "ay", "az"};
 
 static const char *const stateNames[N_STATES] = {
-    "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
-    "rotor thrust 1", "rotor thrust 2", "rotor thrust 3", "rotor thrust 4"};
+    [S_X] = "x", [S_Y] = "y", [S_Z] = "z", [S_VX] = "vx", [S_VY] = "vy", [S_VZ] = "vz",
+    [S_PHI] = "phi", [S_THETA] = "theta", [S_PSI] = "psi", [S_P] = "p", [S_Q] = "q", [S_R] = "r",
+    [S_ROTOR1] = "rotor thrust 1", [S_ROTOR2] = "rotor thrust 2", [S_ROTOR3] = "rotor thrust 3",
+    [S_ROTOR4] = "rotor thrust 4"};
 
 static double *parameterSlot(ModelData *d, fmi2ValueReference vr) {
     switch (vr) {
@@ -46,7 +57,7 @@ static double clampThrust(double f, double f_max) { return f < 0.0 ? 0.0 : (f > 
 static void rotorThrusts(const ModelData *d, const double s[], double f[N_ROTORS]) {
     int i;
     for (i = 0; i < N_ROTORS; i++) {
-        f[i] = d->tau_motor > 0.0 ? s[N_RIGID_STATES + i] : clampThrust(d->rotor_command[i], d->f_max);
+        f[i] = d->tau_motor > 0.0 ? s[S_ROTOR1 + i] : clampThrust(d->rotor_command[i], d->f_max);
     }
 }
 
@@ -60,17 +71,17 @@ static void mix(const ModelData *d, const double f[N_ROTORS], double U[4]) {
 
 /* World-frame acceleration [m/s^2] for thrust U1 along body z, gravity and the external force. */
 static void acceleration(const ModelData *d, const double s[], double U1, double acc[3]) {
-    const double cphi = cos(s[6]), sphi = sin(s[6]), cth = cos(s[7]), sth = sin(s[7]);
-    const double cpsi = cos(s[8]), spsi = sin(s[8]);
+    const double cphi = cos(s[S_PHI]), sphi = sin(s[S_PHI]), cth = cos(s[S_THETA]), sth = sin(s[S_THETA]);
+    const double cpsi = cos(s[S_PSI]), spsi = sin(s[S_PSI]);
     acc[0] = (U1 * (cphi * sth * cpsi + sphi * spsi) + d->external_force[0]) / d->m;
     acc[1] = (U1 * (cphi * sth * spsi - sphi * cpsi) + d->external_force[1]) / d->m;
     acc[2] = (U1 * (cphi * cth) + d->external_force[2]) / d->m - d->g;
 }
 
-/* ZYX Euler angle rates from body rates. */
+/* ZYX Euler angle rates (phi_dot, theta_dot, psi_dot) from body rates. */
 static void eulerRates(const double s[], double rates[3]) {
-    const double cphi = cos(s[6]), sphi = sin(s[6]), cth = cos(s[7]), tth = tan(s[7]);
-    const double p = s[9], q = s[10], r = s[11];
+    const double cphi = cos(s[S_PHI]), sphi = sin(s[S_PHI]), cth = cos(s[S_THETA]), tth = tan(s[S_THETA]);
+    const double p = s[S_P], q = s[S_Q], r = s[S_R];
     rates[0] = p + (q * sphi + r * cphi) * tth;
     rates[1] = q * cphi - r * sphi;
     rates[2] = (q * sphi + r * cphi) / cth;
@@ -78,25 +89,25 @@ static void eulerRates(const double s[], double rates[3]) {
 
 static void derivatives(const ModelData *d, const double s[], double ds[]) {
     double f[N_ROTORS], U[4], acc[3];
-    const double p = s[9], q = s[10], r = s[11];
+    const double p = s[S_P], q = s[S_Q], r = s[S_R];
     int i;
     rotorThrusts(d, s, f);
     mix(d, f, U);
     acceleration(d, s, U[0], acc);
-    ds[0] = s[3];
-    ds[1] = s[4];
-    ds[2] = s[5];
-    ds[3] = acc[0];
-    ds[4] = acc[1];
-    ds[5] = acc[2];
-    eulerRates(s, &ds[6]);
+    ds[S_X] = s[S_VX];
+    ds[S_Y] = s[S_VY];
+    ds[S_Z] = s[S_VZ];
+    ds[S_VX] = acc[0];
+    ds[S_VY] = acc[1];
+    ds[S_VZ] = acc[2];
+    eulerRates(s, &ds[S_PHI]); /* phi theta psi */
     /* I w_dot = tau - w x (I w) */
-    ds[9] = (U[1] - (d->Izz - d->Iyy) * q * r) / d->Ixx;
-    ds[10] = (U[2] - (d->Ixx - d->Izz) * p * r) / d->Iyy;
-    ds[11] = (U[3] - (d->Iyy - d->Ixx) * p * q) / d->Izz;
+    ds[S_P] = (U[1] - (d->Izz - d->Iyy) * q * r) / d->Ixx;
+    ds[S_Q] = (U[2] - (d->Ixx - d->Izz) * p * r) / d->Iyy;
+    ds[S_R] = (U[3] - (d->Iyy - d->Ixx) * p * q) / d->Izz;
     for (i = 0; i < N_ROTORS; i++) {
-        ds[N_RIGID_STATES + i] =
-            d->tau_motor > 0.0 ? (clampThrust(d->rotor_command[i], d->f_max) - s[N_RIGID_STATES + i]) / d->tau_motor
+        ds[S_ROTOR1 + i] =
+            d->tau_motor > 0.0 ? (clampThrust(d->rotor_command[i], d->f_max) - s[S_ROTOR1 + i]) / d->tau_motor
                                : 0.0;
     }
 }
@@ -116,12 +127,12 @@ static void rk4Step(ModelData *d, double h) {
 
 static void calculateValues(ModelData *d) {
     double *out = d->outputs, f[N_ROTORS];
-    const double hphi = 0.5 * d->s[6], hth = 0.5 * d->s[7], hpsi = 0.5 * d->s[8];
+    const double hphi = 0.5 * d->s[S_PHI], hth = 0.5 * d->s[S_THETA], hpsi = 0.5 * d->s[S_PSI];
     const double cr = cos(hphi), sr = sin(hphi), cp = cos(hth), sp = sin(hth), cy = cos(hpsi), sy = sin(hpsi);
     int i;
-    for (i = 0; i < 9; i++) out[i] = d->s[i];             /* x y z vx vy vz phi theta psi */
+    for (i = 0; i <= S_PSI - S_X; i++) out[vr_x - FIRST_OUTPUT + i] = d->s[S_X + i]; /* x .. psi */
     eulerRates(d->s, &out[vr_phi_dot - FIRST_OUTPUT]);
-    for (i = 0; i < 3; i++) out[vr_p - FIRST_OUTPUT + i] = d->s[9 + i];
+    for (i = 0; i <= S_R - S_P; i++) out[vr_p - FIRST_OUTPUT + i] = d->s[S_P + i];   /* p q r */
     out[vr_qw - FIRST_OUTPUT] = cr * cp * cy + sr * sp * sy; /* ZYX: q = qz(psi) qy(theta) qx(phi) */
     out[vr_qx - FIRST_OUTPUT] = sr * cp * cy - cr * sp * sy;
     out[vr_qy - FIRST_OUTPUT] = cr * sp * cy + sr * cp * sy;
@@ -131,6 +142,9 @@ static void calculateValues(ModelData *d) {
     acceleration(d, d->s, out[vr_U1 - FIRST_OUTPUT], &out[vr_ax - FIRST_OUTPUT]);
 }
 
+/* Defaults, equal to the start values of modelDescription.xml: both copy quadcosim's VehicleParams()
+ * (quadcosim/vehicle.py, the one definition) and the wrapper's default integration step;
+ * tests/fmu/test_fmu_standard.py checks that C, XML and Python agree. */
 void setStartValues(ModelInstance *comp) {
     ModelData *d = &comp->data;
     int i;
@@ -146,7 +160,7 @@ void setStartValues(ModelInstance *comp) {
     d->tau_motor = 0.0;
     d->h_internal = 0.001;
     for (i = 0; i < N_ROTORS; i++) d->rotor_command[i] = HOVER_DEFAULT_MASS_KG * DEFAULT_GRAVITY_M_S2 / N_ROTORS;
-    memcpy(d->s, d->initial, sizeof(d->initial));
+    memcpy(&d->s[S_X], d->initial, sizeof(d->initial)); /* x0 .. r0 -> x .. r */
     calculateValues(d);
 }
 
@@ -189,8 +203,8 @@ fmi2Status initializeModel(ModelInstance *comp) {
     for (vr = FIRST_PARAMETER; vr < FIRST_OUTPUT; vr++) {
         if (checkParameter(comp, vr, *parameterSlot(d, vr)) != fmi2OK) return fmi2Error;
     }
-    memcpy(d->s, d->initial, sizeof(d->initial));
-    for (i = 0; i < N_ROTORS; i++) d->s[N_RIGID_STATES + i] = clampThrust(d->rotor_command[i], d->f_max);
+    memcpy(&d->s[S_X], d->initial, sizeof(d->initial)); /* x0 .. r0 -> x .. r */
+    for (i = 0; i < N_ROTORS; i++) d->s[S_ROTOR1 + i] = clampThrust(d->rotor_command[i], d->f_max);
     d->steps = 0;
     calculateValues(d);
     return fmi2OK;
