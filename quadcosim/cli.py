@@ -38,7 +38,7 @@ EXTERNAL_CONTROLLER_LABEL = "external"
 
 # ---- flag types ------------------------------------------------------------------------------
 def _address(text: str) -> tuple[str, int]:
-    from quadcosim.link.udp import parse_address
+    from quadcosim.link.wire.udp import parse_address
 
     try:
         return parse_address(text)
@@ -127,9 +127,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_controller(args: argparse.Namespace) -> int:
     from quadcosim.controller.config import ControllerConfig
-    from quadcosim.link.config_json import config_from_json
-    from quadcosim.link.controller_options import ControllerProcessOptions
-    from quadcosim.link.controller_process import run_controller_process
+    from quadcosim.link.flight_controller.config_json import config_from_json
+    from quadcosim.link.flight_controller.process import run_controller_process
+    from quadcosim.link.flight_controller.process_options import ControllerProcessOptions
 
     _log_to_stderr()
     config = (
@@ -153,7 +153,7 @@ def _cmd_controller(args: argparse.Namespace) -> int:
 
 
 def _cmd_latency(args: argparse.Namespace) -> int:
-    from quadcosim.link.relay import Impairment
+    from quadcosim.link.relay.impairment import Impairment
     from quadcosim.scenarios.latency import LatencyRequest, format_latency, run_latency
 
     _log_to_stderr()
@@ -180,7 +180,7 @@ def _cmd_latency(args: argparse.Namespace) -> int:
 
 
 def _timing(args: argparse.Namespace):
-    from quadcosim.link.timing import LinkTiming
+    from quadcosim.link.simulator.timing import LinkTiming
 
     return LinkTiming(
         connect_timeout_s=args.connect_timeout_s,
@@ -207,7 +207,7 @@ def _add_flight_flags(parser: argparse.ArgumentParser) -> None:
 
 def _add_link_flags(parser: argparse.ArgumentParser) -> None:
     """--signing-key and the UDP transports' timing flags (defaults from LinkTiming)."""
-    from quadcosim.link.timing import LinkTiming
+    from quadcosim.link.simulator.timing import LinkTiming
 
     parser.add_argument(
         "--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
@@ -267,7 +267,10 @@ def _add_run_commands(commands: argparse._SubParsersAction) -> None:
 
 def _add_controller_command(commands: argparse._SubParsersAction) -> None:
     from quadcosim.controller.config import ControllerConfig
-    from quadcosim.link.controller_options import DEFAULT_SPIN_S, DEFAULT_STATE_TIMEOUT_S
+    from quadcosim.link.flight_controller.process_options import (
+        DEFAULT_SPIN_S,
+        DEFAULT_STATE_TIMEOUT_S,
+    )
 
     ctl = commands.add_parser("controller", help="run one controller as a MAVLink/UDP process")
     ctl.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
@@ -312,7 +315,7 @@ def _add_controller_command(commands: argparse._SubParsersAction) -> None:
 
 
 def _add_latency_command(commands: argparse._SubParsersAction) -> None:
-    from quadcosim.link.relay import Impairment
+    from quadcosim.link.relay.impairment import Impairment
 
     lat = commands.add_parser("latency", help="real-time flight over UDP: latency report")
     lat.add_argument("--scenario", required=True, help="a shipped scenario name or a .toml path")

@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.errors import InputError
-from quadcosim.link.link_stats import json_ready
-from quadcosim.link.options import TransportOptions
-from quadcosim.link.relay import Impairment
-from quadcosim.link.timing import LinkTiming
+from quadcosim.link.relay.impairment import Impairment
+from quadcosim.link.simulator.stats import json_ready
+from quadcosim.link.simulator.timing import LinkTiming
+from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import REALTIME
 from quadcosim.scenarios.config import Scenario
 from quadcosim.scenarios.outputs import write_json

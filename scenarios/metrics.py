@@ -40,7 +40,7 @@ SETTLE_TIME_S = 2.0
 WINDOW_TOLERANCE_S = 1e-9
 AXES = 3
 
-METRIC_NAMES = (
+FLIGHT_METRICS = (
     "rmse_x_m",
     "rmse_y_m",
     "rmse_z_m",
@@ -51,12 +51,17 @@ METRIC_NAMES = (
     "steady_state_error_m",
     "rmse_settled_m",
     "mpc_trigger_rate",
+)
+"""What the flight itself decides: the same for the same flight on any machine, at any load."""
+TIMING_METRICS = (
     "mpc_solve_ms_mean",
     "mpc_solve_ms_max",
     "controller_ms_per_step",
     "wall_s",
     "realtime_factor",
 )
+"""How fast it was computed: wall-clock measurements, different every run."""
+METRIC_NAMES = FLIGHT_METRICS + TIMING_METRICS
 """The keys of compute_metrics' result, in this order (the result.json "metrics" keys)."""
 
 

@@ -19,8 +19,8 @@ from quadcosim import __version__
 from quadcosim.contract import Transport
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
-from quadcosim.link.options import TransportOptions
-from quadcosim.link.timing import LinkTiming
+from quadcosim.link.simulator.timing import LinkTiming
+from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.config import Scenario, load_scenario
 from quadcosim.scenarios.flight import FlightRecord

@@ -7,7 +7,7 @@ from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.errors import InputError
-from quadcosim.link.options import TransportOptions
+from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
 from quadcosim.scenarios.inproc import InProcessTransport
 
@@ -35,6 +35,6 @@ def make_transport(
         )
     if kind == INPROC:
         return InProcessTransport(make_controller(controller_name, config), Mixer(config.vehicle))
-    from quadcosim.link.udp_transport import udp_transport
+    from quadcosim.link.simulator.transport import udp_transport
 
     return udp_transport(kind, controller_name, config, options)

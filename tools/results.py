@@ -16,20 +16,11 @@ import json
 import sys
 from pathlib import Path
 
+from quadcosim.scenarios.metrics import FLIGHT_METRICS
+
 ROOT = Path(__file__).resolve().parent.parent
 PIN_FILE = ROOT / "docs" / "results" / "compare.json"
-PINNED_METRICS = (
-    "rmse_x_m",
-    "rmse_y_m",
-    "rmse_z_m",
-    "rmse_m",
-    "max_error_m",
-    "peak_deviation_m",
-    "recovery_time_s",
-    "steady_state_error_m",
-    "rmse_settled_m",
-    "mpc_trigger_rate",
-)
+PINNED_METRICS = FLIGHT_METRICS
 """Every tracking metric and the trigger rate: what the flight decides, not how fast it ran."""
 
 
@@ -62,6 +53,95 @@ def read_pin() -> dict:
     return json.loads(PIN_FILE.read_text(encoding="utf-8"))
 
 
+# ---- generated tables --------------------------------------------------------------------
+GENERATED_IN = ("README.md", "docs/controllers.md")
+"""Files holding generated tables between `<!-- results:NAME -->` and `<!-- /results -->`."""
+BEGIN, END = "<!-- results:{name} -->", "<!-- /results -->"
+CONTROLLER_LABELS = {
+    "pid": "(A) PID",
+    "mpc": "(B) MPC",
+    "cascade": "(C) cascade",
+    "parallel": "(D) parallel",
+}
+HEADLINE = (
+    ("figure8", "rmse_m", "figure-8 RMSE m"),
+    ("figure8", "rmse_settled_m", "figure-8 RMSE after 2 s m"),
+    ("pulse-wind", "peak_deviation_m", "pulse peak m"),
+    ("pulse-wind", "recovery_time_s", "pulse recovery s"),
+    ("continuous-wind", "steady_state_error_m", "continuous-wind steady-state m"),
+    ("mismatch", "rmse_m", "mismatch RMSE m"),
+    ("figure8", "mpc_trigger_rate", "figure-8 MPC trigger rate"),
+)
+
+
+def _cell(value: float | None, metric: str, digits: int = 4) -> str:
+    """A number for a table: "–" for none, the trigger rate in %, seconds to 0.01 s."""
+    if value is None:
+        return "–"
+    if metric == "mpc_trigger_rate":
+        return f"{100.0 * value:.1f} %"
+    return f"{value:.2f}" if metric == "recovery_time_s" else f"{value:.{digits}f}"
+
+
+def _ours_and_paper(flights: dict, scenario: str, controller: str, metric: str) -> str:
+    from quadcosim.scenarios.paper import paper_value
+
+    ours = _cell(flights[scenario][controller][metric], metric)
+    paper = paper_value(scenario, controller, metric)
+    return ours if paper is None else f"{ours} ({_cell(paper, metric, digits=3)})"
+
+
+def _markdown(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join([*lines, *("| " + " | ".join(row) + " |" for row in rows)])
+
+
+def tables(pin: dict) -> dict[str, str]:
+    """Every generated table by name, from the pinned document."""
+    flights = pin["flights"]
+    controllers = list(next(iter(flights.values())))
+    headline = _markdown(
+        ["controller", *(label for _, _, label in HEADLINE)],
+        [
+            [CONTROLLER_LABELS.get(c, c)]
+            + [_ours_and_paper(flights, s, c, m) for s, m, _ in HEADLINE]
+            for c in controllers
+        ],
+    )
+    rmse = _markdown(
+        ["controller", *flights],
+        [
+            [CONTROLLER_LABELS.get(c, c)]
+            + [_ours_and_paper(flights, s, c, "rmse_m") for s in flights]
+            for c in controllers
+        ],
+    )
+    return {"headline": headline, "rmse": rmse}
+
+
+def render(text: str, generated: dict[str, str]) -> str:
+    """text with the content between each table's markers replaced by the generated table."""
+    for name, table in generated.items():
+        begin = BEGIN.format(name=name)
+        start = text.find(begin)
+        while start >= 0:
+            end = text.index(END, start)
+            text = text[: start + len(begin)] + "\n" + table + "\n" + text[end:]
+            start = text.find(begin, start + len(begin))
+    return text
+
+
+def stale_files() -> list[str]:
+    """The files whose generated tables differ from the pin."""
+    generated = tables(read_pin())
+    stale = []
+    for name in GENERATED_IN:
+        text = (ROOT / name).read_text(encoding="utf-8")
+        if render(text, generated) != text:
+            stale.append(name)
+    return stale
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("action", choices=("fly", "render", "check"))
@@ -69,6 +149,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.action == "fly":
         write_pin(fly_table())
         print(f"wrote {PIN_FILE}")
+    if args.action in ("fly", "render"):
+        generated = tables(read_pin())
+        for name in GENERATED_IN:
+            path = ROOT / name
+            path.write_text(render(path.read_text(encoding="utf-8"), generated), encoding="utf-8")
+        print(f"rendered the tables in {', '.join(GENERATED_IN)}")
+        return 0
+    stale = stale_files()
+    if stale:
+        print(f"out of date: {', '.join(stale)} (python tools/results.py render)")
+        return 1
+    print("every generated table matches docs/results/compare.json")
     return 0
 
 

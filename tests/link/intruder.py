@@ -15,10 +15,10 @@ import time
 import numpy as np
 
 from quadcosim.contract import VehicleState
-from quadcosim.link import codec
-from quadcosim.link.endpoint import MavlinkEndpoint
-from quadcosim.link.signing import SigningConfig
-from quadcosim.link.udp import parse_address
+from quadcosim.link.wire import codec
+from quadcosim.link.wire.endpoint import MavlinkEndpoint
+from quadcosim.link.wire.signing import SigningConfig
+from quadcosim.link.wire.udp import parse_address
 
 RATE_PER_S = 2000
 WRONG_KEY = bytes(range(100, 132))

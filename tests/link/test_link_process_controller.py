@@ -10,8 +10,8 @@ import pytest
 from pymavlink import mavutil
 
 from quadcosim.cli import main
-from quadcosim.link.controller_process import READY_PREFIX, SUMMARY_PREFIX
-from quadcosim.link.spawn import controller_command
+from quadcosim.link.flight_controller.process_options import READY_PREFIX, SUMMARY_PREFIX
+from quadcosim.link.simulator.spawn import controller_command
 
 INTRUDER = Path(__file__).with_name("intruder.py")
 STATE_TIMEOUT_S = 0.3

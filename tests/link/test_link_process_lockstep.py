@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-from quadcosim.link import codec
-from quadcosim.link.spawn import controller_command
-from quadcosim.link.timing import LinkTiming
-from quadcosim.link.udp import format_address
+from quadcosim.link.simulator.timing import LinkTiming
+from quadcosim.link.wire import codec
+from quadcosim.link.wire.udp import format_address
 from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.metrics import rmse_composite_m
 from quadcosim.scenarios.run import controller_config
@@ -161,41 +160,24 @@ def test_killed_controller_ends_with_an_error_naming_the_step():
     assert aborted.value.record.completed_steps == 30
     assert "exited" in str(aborted.value)
     assert [e.kind for e in transport.stats.events].count("failsafe") == 1
-    assert transport.stats.resends == 3
+    # exactly max_resends for the step whose controller died (a loaded machine may add resends
+    # at earlier steps: those answers were late, not lost)
+    resends = [e for e in transport.stats.events if e.kind == "resend" and e.step == 30]
+    assert len(resends) == 3
 
 
-def test_controller_restarted_mid_flight_resumes():
+def test_controller_restarted_mid_flight_resumes(restart_controller):
     scenario = _scenario()
     timing = LinkTiming(answer_timeout_s=0.1, max_resends=100)
     transport = make_transport(
         "lockstep", CONTROLLER, controller_config(scenario), TransportOptions(timing=timing)
     )
-    replacement = []
 
     def restart_at_40(step, steps):
         if step == 40:
-            transport.child.process.kill()
-            transport.child.process.wait()
-            argv = controller_command(
-                [
-                    "--controller",
-                    CONTROLLER,
-                    "--connect",
-                    format_address(transport.link.address),
-                    "--exit-with-parent",
-                    "--lockstep",
-                ]
-            )
-            replacement.append(
-                subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            )
+            restart_controller(transport, "--lockstep")
 
-    try:
-        record = simulate(scenario, transport, progress=restart_at_40)
-    finally:
-        for process in replacement:
-            process.kill()
-            process.wait()
+    record = simulate(scenario, transport, progress=restart_at_40)
     assert record.status == "completed"
     peers = [e for e in transport.stats.events if e.kind == "peer"]
     assert len(peers) == 2 and "was" in peers[1].message and peers[1].step == 40

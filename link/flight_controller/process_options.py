@@ -1,0 +1,52 @@
+"""The controller process's outside: how to run it (ControllerProcessOptions) and the lines it
+announces itself with. Light on purpose (no pymavlink, no numpy): the command line shows these
+defaults and the simulator side spawns the process without loading the controller."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.errors import InputError
+from quadcosim.link.wire.udp import Address
+
+DEFAULT_STATE_TIMEOUT_S = 0.5
+DEFAULT_SPIN_S = 0.002
+READY_PREFIX = "quadcosim controller: listening on "
+"""The process's first line on stdout, followed by HOST:PORT, once its socket is bound."""
+SUMMARY_PREFIX = "quadcosim controller: summary "
+"""Its last line on stderr at exit, followed by its counters as JSON."""
+
+
+@dataclass(frozen=True)
+class ControllerProcessOptions:
+    """How to run the controller process.
+
+    controller: pid | mpc | cascade | parallel; listen / connect: where to wait for the
+    simulator, or where to reach it (exactly one; process.py); signing_key:
+    32-byte key file or None; lockstep: set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS;
+    state_timeout_s: failsafe after this long without ODOMETRY [s]; spin_s: busy-poll this
+    long before blocking [s]; exit_with_parent: stop when the parent process goes away (for a
+    spawned controller).
+    """
+
+    controller: str
+    listen: Address | None = None
+    connect: Address | None = None
+    signing_key: Path | None = None
+    lockstep: bool = False
+    state_timeout_s: float = DEFAULT_STATE_TIMEOUT_S
+    spin_s: float = DEFAULT_SPIN_S
+    config: ControllerConfig = field(default_factory=ControllerConfig)
+    tlog_path: Path | None = None
+    exit_with_parent: bool = False
+
+    def __post_init__(self) -> None:
+        if (self.listen is None) == (self.connect is None):
+            raise InputError(
+                "the controller needs exactly one of listen=HOST:PORT or "
+                f"connect=HOST:PORT, got listen={self.listen} connect={self.connect}"
+            )
+        if not self.spin_s >= 0.0:
+            raise InputError(f"spin_s must be >= 0, got {self.spin_s!r}")

@@ -1,0 +1,241 @@
+"""The simulator's end of the link: socket, screening endpoint, controller peer, housekeeping.
+
+Peer rules. With a fixed controller endpoint (someone else's controller) only datagrams from it
+are accepted. Without one (a controller we spawned, which connects to us) the peer is learned
+from a valid HEARTBEAT of the controller's system id; a valid HEARTBEAT from a new address
+re-learns it (a restarted controller), other packets from other addresses are dropped and
+counted. A peer change, or a HEARTBEAT in MAV_STATE_STANDBY from a peer that was flying (a
+restarted controller on the same address), marks the peer changed until take_peer_changed()
+reads it: the transport then resends the setpoint window. Answers go to the handler given at
+construction, DEBUG_FLOAT_ARRAY internals to `internals` (PeerInternals); TIMESYNC answers
+become RTT / offset samples. Events (peer changes) carry the step at_step() last set.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+
+from pymavlink.dialects.v20 import common as mav
+
+from quadcosim.link.simulator.internals import PeerInternals
+from quadcosim.link.simulator.stats import LinkStats
+from quadcosim.link.wire import codec, housekeeping
+from quadcosim.link.wire.endpoint import MavlinkEndpoint, PacketRecorder
+from quadcosim.link.wire.signing import SigningConfig
+from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
+from quadcosim.units import NS_PER_S
+
+LOG = logging.getLogger("quadcosim.link")
+SIMULATOR_ACCEPTS = ("HIL_ACTUATOR_CONTROLS", "DEBUG_FLOAT_ARRAY", "HEARTBEAT", "TIMESYNC")
+MAX_TIMESYNC_PENDING = 8
+
+AnswerHandler = Callable[[codec.ActuatorControls, int], None]
+
+
+class SimulatorLink:
+    """Socket + endpoint + peer + HEARTBEAT/TIMESYNC of the simulator (no threads)."""
+
+    def __init__(
+        self,
+        remote: Address | None,
+        stats: LinkStats,
+        on_answer: AnswerHandler,
+        *,
+        signing: SigningConfig | None = None,
+        recorder: PacketRecorder | None = None,
+        heartbeat_period_s: float = housekeeping.HEARTBEAT_PERIOD_S,
+        timesync_period_s: float = 0.1,
+    ) -> None:
+        self.stats = stats
+        self.remote = remote
+        self.endpoint = MavlinkEndpoint(
+            codec.SIMULATOR,
+            codec.CONTROLLER.system_id,
+            signing=signing,
+            accept_types=SIMULATOR_ACCEPTS,
+            recorder=recorder,
+        )
+        self.socket = UdpSocket((DEFAULT_HOST, 0), remote=remote, learn_peer=False)
+        self.heartbeat_period_s = heartbeat_period_s
+        self.timesync_period_s = timesync_period_s
+        self.internals = PeerInternals()
+        self._on_answer = on_answer
+        self._peer_changed = False
+        self._peer_status: int | None = None
+        self._foreign_address = 0
+        self._step = 0
+        self._t_s = 0.0
+        self._timesync_pending: OrderedDict[int, bool] = OrderedDict()
+        self._next_heartbeat_ns = 0
+        self._next_timesync_ns = 0
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def open(self) -> None:
+        self.socket.open()
+
+    def close(self) -> None:
+        self.socket.close()
+
+    @property
+    def address(self) -> Address:
+        """Where this side listens (a spawned controller connects here)."""
+        return self.socket.address
+
+    @property
+    def is_open(self) -> bool:
+        return self.socket.is_open
+
+    @property
+    def peer(self) -> Address | None:
+        return self.socket.peer
+
+    # -- state the transport reads and sets --------------------------------------------------
+    def at_step(self, step: int, t_s: float) -> None:
+        """The step (and its time [s]) the flight is at, for the events this link logs."""
+        self._step, self._t_s = step, t_s
+
+    def event(self, kind: str, message: str, level: int = logging.WARNING) -> None:
+        """Record and log an event at the current step."""
+        self.stats.event(kind, self._step, self._t_s, message, level)
+
+    @property
+    def peer_status(self) -> int | None:
+        """MAV_STATE of the controller's latest HEARTBEAT; None before one arrived."""
+        return self._peer_status
+
+    @property
+    def peer_changed(self) -> bool:
+        """A new (or restarted) controller answers, and take_peer_changed() has not cleared it."""
+        return self._peer_changed
+
+    def take_peer_changed(self) -> bool:
+        """Whether the peer changed since the last call; clears it."""
+        changed, self._peer_changed = self._peer_changed, False
+        return changed
+
+    @property
+    def foreign_address(self) -> int:
+        """Items dropped because they came from an address other than the peer."""
+        return self._foreign_address
+
+    def counters_report(self, lost_steps: int) -> dict:
+        """Packet totals and the counters of the endpoint and the socket (the link report)."""
+        counters = self.endpoint.counters
+        return {
+            "packets": {
+                "sent": counters.packets_sent,
+                "accepted": counters.packets_accepted,
+                "rejected": counters.dropped + self._foreign_address,
+                "lost": lost_steps,
+            },
+            "link_counters": counters.as_dict(),
+            "udp_counters": vars(self.socket.counters).copy(),
+            "foreign_address": self._foreign_address,
+        }
+
+    # -- sending -----------------------------------------------------------------------------
+    def send(self, msg: mav.MAVLink_message) -> int:
+        """Pack and send msg to the controller; returns the monotonic send time [ns]."""
+        if self.socket.peer is None:
+            return time.monotonic_ns()
+        packet = self.endpoint.encode(msg)
+        now_ns = time.monotonic_ns()
+        self.socket.send(packet)
+        return now_ns
+
+    def heartbeat(self) -> None:
+        """Send our HEARTBEAT now (also used to reach an external controller first)."""
+        self._next_heartbeat_ns = time.monotonic_ns() + int(self.heartbeat_period_s * NS_PER_S)
+        self.send(housekeeping.heartbeat_message(codec.SIMULATOR))
+
+    def housekeeping(self) -> None:
+        """HEARTBEAT when due."""
+        if time.monotonic_ns() >= self._next_heartbeat_ns:
+            self.heartbeat()
+
+    def timesync_probe(self, wait_s: float, spin_s: float) -> None:
+        """When due, ask for TIMESYNC and wait up to wait_s for the answer (off the step path)."""
+        now_ns = time.monotonic_ns()
+        if now_ns < self._next_timesync_ns or self.socket.peer is None:
+            return
+        self._next_timesync_ns = now_ns + int(self.timesync_period_s * NS_PER_S)
+        self._timesync_pending[now_ns] = True
+        while len(self._timesync_pending) > MAX_TIMESYNC_PENDING:
+            self._timesync_pending.popitem(last=False)
+        self.send(housekeeping.timesync_request(now_ns))
+        self.pump(wait_s, spin_s, lambda: now_ns not in self._timesync_pending)
+
+    # -- receiving ---------------------------------------------------------------------------
+    def pump(self, timeout_s: float, spin_s: float, done: Callable[[], bool]) -> bool:
+        """Receive and dispatch until done() is true or timeout_s passed; returns done()."""
+        deadline = time.perf_counter() + timeout_s
+        while not done():
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0.0:
+                return done()
+            received = self.socket.wait_from(remaining, spin_s)
+            if received is not None:
+                self.handle_datagram(*received)
+        return True
+
+    def handle_datagram(self, data: bytes, sender: Address) -> None:
+        """Screen one datagram and dispatch its items; never raises on its content."""
+        arrival_ns = time.monotonic_ns()
+        items = self.endpoint.decode(data)
+        if not items:
+            return
+        if sender != self.socket.peer:
+            heartbeats = [i for i in items if isinstance(i, housekeeping.Heartbeat)]
+            if self.remote is not None or not heartbeats:
+                self._foreign_address += len(items)
+                return
+            self._learn_peer(sender, heartbeats[0])
+        for item in items:
+            if isinstance(item, codec.ActuatorControls):
+                self._on_answer(item, arrival_ns)
+            elif isinstance(item, codec.ControllerInternals):
+                self.internals.keep(item)
+            elif isinstance(item, housekeeping.Heartbeat):
+                self._peer_heartbeat(item)
+            elif isinstance(item, housekeeping.Timesync):
+                self._timesync(item, arrival_ns)
+
+    def _learn_peer(self, sender: Address, heartbeat: housekeeping.Heartbeat) -> None:
+        old = self.socket.peer
+        self.socket.peer = sender
+        self._peer_changed = True
+        self._peer_status = None
+        self.internals.new_peer()
+        self.event(
+            "peer",
+            f"controller {heartbeat.controller_kind or '?'} at "
+            f"{format_address(sender)}" + ("" if old is None else f" (was {format_address(old)})"),
+            logging.INFO if old is None else logging.WARNING,
+        )
+
+    def _peer_heartbeat(self, heartbeat: housekeeping.Heartbeat) -> None:
+        restarted = heartbeat.status == mav.MAV_STATE_STANDBY and self._peer_status in (
+            mav.MAV_STATE_ACTIVE,
+            mav.MAV_STATE_CRITICAL,
+        )
+        if restarted:
+            self._peer_changed = True
+            self.event("peer", "controller restarted (HEARTBEAT STANDBY after flying)")
+        if heartbeat.status == mav.MAV_STATE_CRITICAL and self._peer_status != heartbeat.status:
+            self.event(
+                "controller-failsafe", "controller reports MAV_STATE_CRITICAL (its failsafe)"
+            )
+        self._peer_status = heartbeat.status
+
+    def _timesync(self, sync: housekeeping.Timesync, arrival_ns: int) -> None:
+        if sync.is_request:
+            if sync.ts1_ns > 0:
+                self.send(housekeeping.timesync_response(sync, time.monotonic_ns()))
+            return
+        if self._timesync_pending.pop(sync.ts1_ns, False):
+            sample = housekeeping.timesync_sample(sync, arrival_ns)
+            self.stats.timesync_rtt_ns.append(sample.rtt_ns)
+            self.stats.timesync_offset_ns.append(sample.offset_ns)

@@ -1,0 +1,259 @@
+"""The simulator side of a MAVLink/UDP flight: one transport, paced lockstep or real time.
+
+start() opens the simulator's socket (and the tlog), puts the relay process in between when an
+impairment is asked for, spawns `quadcosim controller --connect <our socket>` unless an external
+controller endpoint is given, waits (bounded) for the controller's HEARTBEAT, and starts the
+pacing (lockstep.py, realtime.py) with a StepChannel; exchange() hands each step to the pacing.
+close() stops the child, the relay and the socket, and writes the link report when a report path
+is set.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from quadcosim.contract import ActuatorOutput, ReferencePreview, VehicleState
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.errors import InputError
+from quadcosim.link.relay.process import RelayProcess
+from quadcosim.link.simulator.answers import AnswerBook
+from quadcosim.link.simulator.errors import ControllerConnectError
+from quadcosim.link.simulator.lockstep import LockstepPacing
+from quadcosim.link.simulator.pacing import Pacing
+from quadcosim.link.simulator.realtime import RealtimePacing
+from quadcosim.link.simulator.sim_link import SimulatorLink
+from quadcosim.link.simulator.spawn import ControllerChild, controller_arguments, controller_command
+from quadcosim.link.simulator.stats import LinkStats, json_ready
+from quadcosim.link.simulator.step_channel import StepChannel
+from quadcosim.link.simulator.transport_options import TransportOptions
+from quadcosim.link.wire.signing import SigningConfig
+from quadcosim.link.wire.tlog import TlogWriter
+from quadcosim.link.wire.udp import Address, format_address, parse_address
+from quadcosim.registry import LOCKSTEP, REALTIME
+from quadcosim.units import NS_PER_S
+
+HELLO_PERIOD_S = 0.2
+"""Before an external controller has answered, our HEARTBEAT goes out this often."""
+CONNECT_POLL_S = 0.05
+CONTROLLER_LOG_FILE = "controller.log"
+STRAGGLER_FACTOR = 2.0
+STRAGGLER_MARGIN_S = 0.05
+STRAGGLER_MAX_S = 0.5
+"""At close, wait up to STRAGGLER_FACTOR x the largest latency seen + the margin (at most the
+max) after the last ODOMETRY for answers still in flight."""
+PACINGS = {LOCKSTEP: LockstepPacing, REALTIME: RealtimePacing}
+
+
+class UdpSimulatorTransport:
+    """The simulator side of a MAVLink/UDP flight; `pacing` runs each step (a Transport)."""
+
+    def __init__(
+        self,
+        pacing: Pacing,
+        controller_name: str,
+        config: ControllerConfig,
+        options: TransportOptions,
+    ) -> None:
+        self.pacing = pacing
+        self.controller_name = controller_name
+        self.config = config
+        self.options = options
+        self.timing = options.timing
+        lead = self.timing.lead_rows or config.preview_steps
+        if lead < config.preview_steps:
+            raise ValueError(
+                f"LinkTiming.lead_rows must be >= the controller's preview_steps "
+                f"= {config.preview_steps}, got {lead}"
+            )
+        self.lead_rows = lead
+        self.preview_steps = lead + 1
+        self.endpoint_address: Address | None = (
+            parse_address(options.controller_endpoint) if options.controller_endpoint else None
+        )
+        self.stats = LinkStats()
+        self.answers = AnswerBook(self.stats)
+        self.link: SimulatorLink | None = None
+        self.child: ControllerChild | None = None
+        self.relay: RelayProcess | None = None
+        self._tlog: TlogWriter | None = None
+        self._channel: StepChannel | None = None
+
+    @property
+    def name(self) -> str:
+        """The pacing's name: lockstep | realtime."""
+        return self.pacing.name
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def start(self) -> None:
+        """Open the socket, relay and tlog, spawn the controller, wait for its HEARTBEAT."""
+        if self.link is not None:
+            raise RuntimeError(f"{self.name} transport is already started")
+        options = self.options
+        signing = SigningConfig.from_key_file(options.signing_key) if options.signing_key else None
+        try:
+            if options.tlog_path is not None:
+                self._tlog = TlogWriter(options.tlog_path)
+                self._tlog.open()
+            remote = self.endpoint_address
+            if remote is not None and options.impairment is not None:
+                remote = self._start_relay(remote)
+            self.link = SimulatorLink(
+                remote,
+                self.stats,
+                self.answers.on_answer,
+                signing=signing,
+                recorder=self._tlog,
+                heartbeat_period_s=self.timing.heartbeat_period_s,
+                timesync_period_s=self.timing.timesync_period_s,
+            )
+            self.link.open()
+            self._channel = StepChannel(
+                self.name,
+                self.link,
+                self.answers,
+                self.stats,
+                self.timing,
+                lead_rows=self.lead_rows,
+                vehicle=self.config.vehicle,
+                exit_detail=self._child_exit_detail,
+            )
+            if self.endpoint_address is None:
+                target = self.link.address
+                if options.impairment is not None:
+                    target = self._start_relay(target)
+                self._spawn(target)
+            self._wait_connected()
+            self.pacing.start(self._channel)
+        except BaseException:
+            self.close()
+            raise
+
+    def exchange(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> ActuatorOutput:
+        """The pacing's exchange of step `step` (the state at t_s [s]): the command to apply."""
+        if self._channel is None:
+            raise RuntimeError(f"{self.name} transport is not started; call start() first")
+        return self.pacing.exchange(step, t_s, state, preview)
+
+    def close(self) -> None:
+        """Stop the controller child, relay, socket and tlog; write the report. Safe twice."""
+        self._collect_stragglers()
+        if self.child is not None:
+            self.child.stop()
+        if self.relay is not None:
+            self.relay.close()
+        if self.link is not None:
+            self.link.close()
+        if self._tlog is not None:
+            self._tlog.close()
+        if self.options.report_path is not None and self.link is not None:
+            path = Path(self.options.report_path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(json_ready(self.report()), indent=1, allow_nan=False))
+
+    def _collect_stragglers(self) -> None:
+        """Wait briefly for answers still in flight, so `lost` counts only what never came."""
+        link, answers = self.link, self.answers
+        if link is None or not link.is_open or not answers.awaiting:
+            return
+        latency_s = max(self.stats.latency_ns, default=0) / NS_PER_S
+        until_s = answers.newest_sent_ns / NS_PER_S + min(
+            STRAGGLER_FACTOR * latency_s + STRAGGLER_MARGIN_S, STRAGGLER_MAX_S
+        )
+        remaining_s = until_s - time.monotonic()
+        if remaining_s > 0.0:
+            link.pump(remaining_s, 0.0, lambda: not answers.awaiting)
+
+    def _start_relay(self, target: Address) -> Address:
+        self.relay = RelayProcess(target, self.options.impairment, self.options.impairment_seed)
+        return self.relay.start()
+
+    def _spawn(self, target: Address) -> None:
+        options = self.options
+        arguments = controller_arguments(
+            self.controller_name,
+            target,
+            self.config,
+            state_timeout_s=self.timing.controller_state_timeout_s,
+            spin_s=self.controller_spin_s(),
+            lockstep=self.pacing.lockstep_flag,
+            signing_key=options.signing_key,
+        )
+        log_path = (
+            Path(options.tlog_path).parent / CONTROLLER_LOG_FILE
+            if options.tlog_path is not None
+            else None
+        )
+        self.child = ControllerChild(controller_command(arguments), log_path)
+        self.child.start()
+
+    def controller_spin_s(self) -> float:
+        """The spawned controller's busy-poll window [s] (LinkTiming.controller_spin_s)."""
+        if self.timing.controller_spin_s is not None:
+            return self.timing.controller_spin_s
+        return self.pacing.controller_spin_s(self.config.control_period_s)
+
+    def _wait_connected(self) -> None:
+        link, timing = self.link, self.timing
+        deadline = time.monotonic() + timing.connect_timeout_s
+        next_hello = 0.0
+        while link.peer_status is None:
+            now = time.monotonic()
+            if self.child is not None and not self.child.alive():
+                raise ControllerConnectError(
+                    f"the controller process exited with code "
+                    f"{self.child.returncode()} before it answered: "
+                    f"{self.child.tail()}"
+                )
+            if now >= deadline:
+                where = (
+                    format_address(self.endpoint_address)
+                    if self.endpoint_address
+                    else f"process {self.child.pid}"
+                )
+                raise ControllerConnectError(
+                    f"no HEARTBEAT from the controller ({where}) within "
+                    f"{timing.connect_timeout_s:g} s"
+                )
+            if self.endpoint_address is not None and now >= next_hello:
+                link.heartbeat()
+                next_hello = now + HELLO_PERIOD_S
+            link.pump(CONNECT_POLL_S, 0.0, lambda: link.peer_status is not None)
+
+    def _child_exit_detail(self) -> str:
+        return "" if self.child is None else self.child.exit_detail()
+
+    # -- report ------------------------------------------------------------------------------
+    @property
+    def lost_steps(self) -> int:
+        """ODOMETRY messages that never got their answer."""
+        return self.answers.lost
+
+    def report(self) -> dict:
+        """The link report: stats, packet counts of every layer, relay and child summary."""
+        out = {"transport": self.name, "controller": self.controller_name}
+        out.update(self.stats.report())
+        if self.link is not None:
+            out.update(self.link.counters_report(self.lost_steps))
+        if self.relay is not None and self.relay.counters is not None:
+            out["relay"] = self.relay.counters
+        if self.child is not None:
+            out["controller_process"] = {
+                "pid": self.child.pid,
+                "returncode": self.child.returncode(),
+                "summary": self.child.summary(),
+            }
+        return out
+
+
+def udp_transport(
+    kind: str, controller_name: str, config: ControllerConfig, options: TransportOptions
+) -> UdpSimulatorTransport:
+    """The simulator side of a `kind` (lockstep | realtime) flight over UDP."""
+    pacing = PACINGS.get(kind)
+    if pacing is None:
+        raise InputError(f"unknown UDP transport {kind!r}; choose one of {', '.join(PACINGS)}")
+    return UdpSimulatorTransport(pacing(), controller_name, config, options)

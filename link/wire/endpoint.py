@@ -1,0 +1,290 @@
+"""One side of the MAVLink 2 link: packs outgoing messages, screens incoming datagrams.
+
+Incoming bytes are untrusted. parse() never raises on them: every packet that is malformed,
+truncated, has a bad CRC, is MAVLink 1, comes from a foreign system, is addressed to another
+system, is of a type outside the contract, or (with signing on) is unsigned or wrongly signed,
+is counted in LinkCounters and dropped. decode() additionally turns the survivors into the
+codec's dataclasses, counting (not raising on) content that breaks the contract.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass
+from typing import Protocol
+
+from pymavlink.dialects.v20 import common as mav
+
+from quadcosim.link.wire import codec, housekeeping
+from quadcosim.link.wire.codec import Identity, LinkDecodeError
+from quadcosim.link.wire.mavlink_fast import fast_decode
+from quadcosim.link.wire.signing import SigningConfig, signing_timestamp_now
+
+MAX_DATAGRAM_BYTES = 4096
+"""Longer datagrams are dropped unparsed (one MAVLink 2 packet is at most 280 bytes)."""
+_SIGNATURE_LINK_ID_OFFSET = -13
+_CRC_BYTES = 2
+_V2_MIN_PACKET_BYTES = mav.HEADER_LEN_V2 + _CRC_BYTES
+
+LinkItem = (
+    codec.Odometry
+    | codec.Setpoint
+    | codec.ActuatorControls
+    | codec.ControllerInternals
+    | housekeeping.Heartbeat
+    | housekeeping.Timesync
+)
+
+_DECODERS: dict[str, Callable[[mav.MAVLink_message], LinkItem]] = {
+    "ODOMETRY": codec.odometry_from_message,
+    "SET_POSITION_TARGET_LOCAL_NED": codec.setpoint_from_message,
+    "HIL_ACTUATOR_CONTROLS": codec.actuator_from_message,
+    "DEBUG_FLOAT_ARRAY": codec.internals_from_message,
+    "HEARTBEAT": housekeeping.heartbeat_from_message,
+    "TIMESYNC": housekeeping.timesync_from_message,
+}
+CONTRACT_MESSAGE_TYPES = frozenset(_DECODERS)
+
+
+def decode_message(msg: mav.MAVLink_message) -> LinkItem:
+    """The codec dataclass for a contract message; LinkDecodeError for anything else."""
+    decoder = _DECODERS.get(msg.get_type())
+    if decoder is None:
+        raise LinkDecodeError(f"{msg.get_type()} is not a quadcosim link message")
+    return decoder(msg)
+
+
+def _whole_v2_packet_bounds(data: bytes) -> list[tuple[int, int]] | None:
+    """(start, end) of each packet when data is one or more complete MAVLink 2 packets with valid
+    flags back to back and nothing else (a sender may batch messages in a datagram); else None."""
+    bounds = []
+    start, size = 0, len(data)
+    while start < size:
+        if size - start < _V2_MIN_PACKET_BYTES or data[start] != mav.PROTOCOL_MARKER_V2:
+            return None
+        incompat_flags = data[start + 2]
+        if incompat_flags & ~mav.MAVLINK_IFLAG_SIGNED:
+            return None  # the robust path reports the bad flags
+        signature = mav.MAVLINK_SIGNATURE_BLOCK_LEN if incompat_flags else 0
+        end = start + data[start + 1] + mav.HEADER_LEN_V2 + _CRC_BYTES + signature
+        if end > size:
+            return None
+        bounds.append((start, end))
+        start = end
+    return bounds or None
+
+
+class PacketRecorder(Protocol):
+    """Receives the raw bytes of every packet sent and every packet accepted (e.g. TlogWriter)."""
+
+    def record(self, packet: bytes) -> None: ...
+
+
+@dataclass
+class LinkCounters:
+    """What an endpoint sent, accepted and dropped (and why), in packets."""
+
+    packets_sent: int = 0
+    packets_accepted: int = 0
+    malformed: int = 0
+    """Junk bytes (one count per run), bad length or flags, undecodable payload."""
+    bad_crc: int = 0
+    truncated: int = 0
+    """Datagrams that ended inside a packet."""
+    oversized: int = 0
+    unknown_message: int = 0
+    mavlink1: int = 0
+    foreign_system: int = 0
+    wrong_target: int = 0
+    unexpected_type: int = 0
+    unsigned_rejected: int = 0
+    bad_signature: int = 0
+    """Signed with another key, or a replayed/old signing timestamp."""
+    invalid_content: int = 0
+
+    @property
+    def dropped(self) -> int:
+        return sum(self.as_dict().values()) - self.packets_sent - self.packets_accepted
+
+    def as_dict(self) -> dict[str, int]:
+        return asdict(self)
+
+
+class _MAVLinkParser(mav.MAVLink):
+    """pymavlink's MAVLink with one fix to signature checking (and a faster decode of valid
+    unsigned packets, mavlink_fast.py).
+
+    pymavlink stores a packet's signing timestamp for its stream before it compares the
+    signature, so a single forged packet with a far-future timestamp would make every later
+    genuine packet look like a replay. Here a failed check leaves the stream timestamp alone.
+    """
+
+    def decode(self, msgbuf: bytearray) -> mav.MAVLink_message:
+        """pymavlink's decode, through mavlink_fast for valid unsigned packets when not signing."""
+        if self.signing.secret_key is None:
+            msg = fast_decode(msgbuf)
+            if msg is not None:
+                return msg
+        return super().decode(msgbuf)
+
+    def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:
+        key = (msgbuf[_SIGNATURE_LINK_ID_OFFSET], srcSystem, srcComponent)
+        streams = self.signing.stream_timestamps
+        before = streams.get(key)
+        accepted = super().check_signature(msgbuf, srcSystem, srcComponent)
+        if not accepted:
+            if before is None:
+                streams.pop(key, None)
+            else:
+                streams[key] = before
+        return accepted
+
+
+class MavlinkEndpoint:
+    """MAVLink 2 packing and defensive parsing for one identity; no sockets, no threads.
+
+    peer_system_id: packets from any other system are dropped (None: accept every system).
+    signing: sign outgoing and require valid signatures on incoming packets.
+    accept_types: message types passed on; others are counted as unexpected_type.
+    recorder: gets every packet sent and every packet accepted.
+    """
+
+    def __init__(
+        self,
+        identity: Identity,
+        peer_system_id: int | None = None,
+        *,
+        signing: SigningConfig | None = None,
+        accept_types: Iterable[str] = CONTRACT_MESSAGE_TYPES,
+        recorder: PacketRecorder | None = None,
+    ) -> None:
+        self.identity = identity
+        self.peer_system_id = peer_system_id
+        self.accept_types = frozenset(accept_types)
+        self.recorder = recorder
+        self.counters = LinkCounters()
+        self._mav = _MAVLinkParser(None, identity.system_id, identity.component_id)
+        self._mav.robust_parsing = True
+        self.signing_enabled = signing is not None
+        if signing is not None:
+            state = self._mav.signing
+            state.secret_key = signing.secret_key
+            state.link_id = signing.link_id
+            state.sign_outgoing = True
+            state.allow_unsigned_callback = None
+            state.timestamp = (
+                signing_timestamp_now()
+                if signing.initial_timestamp is None
+                else signing.initial_timestamp
+            )
+
+    def encode(self, msg: mav.MAVLink_message) -> bytes:
+        """The MAVLink 2 packet for msg from this identity (signed if signing is on)."""
+        packet = msg.pack(self._mav)
+        self._mav.seq = (self._mav.seq + 1) % 256
+        self.counters.packets_sent += 1
+        if self.recorder is not None:
+            self.recorder.record(packet)
+        return packet
+
+    def parse(self, datagram: bytes) -> list[mav.MAVLink_message]:
+        """The acceptable messages in one datagram, in order; everything else counted, dropped."""
+        if len(datagram) > MAX_DATAGRAM_BYTES:
+            self.counters.oversized += 1
+            return []
+        accepted: list[mav.MAVLink_message] = []
+        bounds = _whole_v2_packet_bounds(datagram)
+        if bounds is not None:
+            for start, end in bounds:
+                self._screen(self._decode_packet(datagram[start:end]), accepted)
+            return accepted
+        data = bytes(datagram)
+        counted_truncation = False
+        while data:
+            for msg in self._feed(data):
+                self._screen(msg, accepted)
+            if self._mav.buf_len() == 0:
+                break
+            if not counted_truncation:
+                self.counters.truncated += 1
+                counted_truncation = True
+            # resynchronise one byte after the marker that opened the unfinished packet
+            data = bytes(self._mav.buf[self._mav.buf_index + 1 :])
+            self._reset_parser()
+        return accepted
+
+    def decode(self, datagram: bytes) -> list[LinkItem]:
+        """parse() then decode_message() for each message; bad content counted, not raised."""
+        items: list[LinkItem] = []
+        for msg in self.parse(datagram):
+            try:
+                items.append(decode_message(msg))
+            except LinkDecodeError:
+                self.counters.invalid_content += 1
+        return items
+
+    def _decode_packet(self, packet: bytes) -> mav.MAVLink_message:
+        """The fast path for a complete MAVLink 2 packet (a datagram holds whole packets):
+        pymavlink's decode (CRC, signature, payload) without its byte-stream state machine;
+        a failure becomes BAD_DATA exactly as robust parsing would report it."""
+        buffer = bytearray(packet)
+        try:
+            return self._mav.decode(buffer)
+        except mav.MAVError as error:
+            return mav.MAVLink_bad_data(buffer, error.message)
+        except (struct.error, ValueError, IndexError, TypeError) as error:
+            return mav.MAVLink_bad_data(buffer, f"malformed: {error}")
+
+    def _feed(self, data: bytes) -> list[mav.MAVLink_message]:
+        try:
+            return self._mav.parse_buffer(data) or []
+        except (mav.MAVError, struct.error, ValueError, IndexError, TypeError):
+            # robust_parsing turns decode errors into BAD_DATA; this guards the rest
+            self.counters.malformed += 1
+            self._reset_parser()
+            return []
+
+    def _reset_parser(self) -> None:
+        self._mav.buf = bytearray()
+        self._mav.buf_index = 0
+        self._mav.expected_length = mav.HEADER_LEN_V1 + 2
+
+    def _screen(self, msg: mav.MAVLink_message, accepted: list[mav.MAVLink_message]) -> None:
+        counters = self.counters
+        msg_id = msg.get_msgId()
+        if msg_id == mav.MAVLINK_MSG_ID_BAD_DATA:
+            self._count_bad_data(msg)
+        elif msg_id == mav.MAVLINK_MSG_ID_UNKNOWN:
+            counters.unknown_message += 1
+        elif msg.get_msgbuf()[0] != mav.PROTOCOL_MARKER_V2:
+            counters.mavlink1 += 1
+        elif self.peer_system_id is not None and msg.get_srcSystem() != self.peer_system_id:
+            counters.foreign_system += 1
+        elif msg.get_type() not in self.accept_types:
+            counters.unexpected_type += 1
+        elif getattr(msg, "target_system", 0) not in (0, self.identity.system_id):
+            counters.wrong_target += 1
+        else:
+            counters.packets_accepted += 1
+            if self.recorder is not None:
+                self.recorder.record(bytes(msg.get_msgbuf()))
+            accepted.append(msg)
+
+    def _count_bad_data(self, msg: mav.MAVLink_bad_data) -> None:
+        reason = str(msg.reason)
+        data = bytes(msg.data)
+        if reason.startswith("Invalid signature"):
+            signed = (
+                len(data) > 2
+                and data[0] == mav.PROTOCOL_MARKER_V2
+                and data[2] & mav.MAVLINK_IFLAG_SIGNED
+            )
+            if signed:
+                self.counters.bad_signature += 1
+            else:
+                self.counters.unsigned_rejected += 1
+        elif "CRC" in reason:
+            self.counters.bad_crc += 1
+        else:
+            self.counters.malformed += 1

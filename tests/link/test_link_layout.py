@@ -1,0 +1,45 @@
+"""link/ as installed: every subpackage listed, its __init__ empty, the light modules light."""
+
+import json
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+LINK = ROOT / "link"
+LIGHT_MODULES = (
+    "quadcosim.link.simulator.timing",
+    "quadcosim.link.simulator.transport_options",
+    "quadcosim.link.flight_controller.process_options",
+    "quadcosim.link.relay.impairment",
+    "quadcosim.link.wire.udp",
+)
+"""What `quadcosim --help` imports while it builds its parser."""
+
+
+def _subpackages():
+    return sorted(p.parent for p in LINK.rglob("__init__.py") if p.parent != LINK)
+
+
+def test_every_subpackage_is_in_the_packages_list():
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    names = {"quadcosim.link." + ".".join(p.relative_to(LINK).parts) for p in _subpackages()}
+    assert names and names <= set(setuptools["packages"])
+
+
+def test_subpackage_inits_are_empty():
+    assert all(not (p / "__init__.py").read_text().strip() for p in _subpackages())
+
+
+def test_the_modules_the_command_line_needs_load_neither_numpy_nor_pymavlink():
+    code = (
+        "import json, sys\n"
+        + "".join(f"import {name}\n" for name in LIGHT_MODULES)
+        + "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules} & "
+        + "{'numpy', 'pymavlink'})))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert json.loads(done.stdout) == []

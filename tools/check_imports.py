@@ -1,0 +1,72 @@
+"""Check the import rules of pyproject.toml ([tool.importlinter]) with import-linter.
+
+    python tools/check_imports.py          exit 0 when every contract is kept, else 1
+
+import-linter reads the package from the file system. In this checkout the subpackages live
+beside quadcosim/ (fmu/, controller/, link/, scenarios/) and an install maps them into
+quadcosim.* (pyproject's package-dir), so run from here it would see only quadcosim/. This
+script lays the sources out as the install does, in a temporary folder, and runs
+`lint-imports` there; `lay_out` and `lint` are used by tests/tools/test_check_imports.py too.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PYPROJECT = ROOT / "pyproject.toml"
+
+
+def lay_out(destination: Path) -> Path:
+    """Copy every package's .py files to destination/<package path>; returns destination."""
+    setuptools = tomllib.loads(PYPROJECT.read_text(encoding="utf-8"))["tool"]["setuptools"]
+    mapping: dict[str, str] = setuptools["package-dir"]
+    for package in setuptools["packages"]:
+        source = _source_folder(package, mapping)
+        target = destination.joinpath(*package.split("."))
+        target.mkdir(parents=True, exist_ok=True)
+        for module in source.glob("*.py"):
+            shutil.copy2(module, target / module.name)
+    return destination
+
+
+def _source_folder(package: str, mapping: dict[str, str]) -> Path:
+    """The checkout folder of a package: its nearest mapped parent's folder plus the rest."""
+    parts = package.split(".")
+    for cut in range(len(parts), 0, -1):
+        parent = ".".join(parts[:cut])
+        if parent in mapping:
+            return ROOT.joinpath(mapping[parent], *parts[cut:])
+    return ROOT.joinpath(*parts)
+
+
+def lint(tree: Path) -> subprocess.CompletedProcess:
+    """Run lint-imports with pyproject's contracts on the laid-out tree."""
+    environment = {**os.environ, "PYTHONPATH": str(tree)}
+    command = [_lint_imports(), "--no-cache", "--no-logo", str(PYPROJECT)]
+    return subprocess.run(
+        command, cwd=tree, env=environment, capture_output=True, text=True, check=False
+    )
+
+
+def _lint_imports() -> str:
+    beside = Path(sys.executable).with_name("lint-imports")
+    return str(beside) if beside.exists() else "lint-imports"
+
+
+def main() -> int:
+    with tempfile.TemporaryDirectory(prefix="quadcosim-imports-") as folder:
+        done = lint(lay_out(Path(folder)))
+    print(done.stdout, end="")
+    print(done.stderr, end="", file=sys.stderr)
+    return 0 if done.returncode == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
