@@ -9,18 +9,14 @@ in every round (the flights are deterministic).
 from __future__ import annotations
 
 import argparse
-import json
-import platform
-import sys
-from pathlib import Path
 
 import numpy as np
+from bench_results import write_results
 
 from quadcosim.registry import CONTROLLER_NAMES
 from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.run import run_flight
 
-RESULTS = Path(__file__).parent / "results" / "controllers.json"
 COLUMNS = (
     ("rmse_m", "RMSE m", "{:.4f}"),
     ("rmse_settled_m", "settled m", "{:.4f}"),
@@ -62,22 +58,9 @@ def main() -> None:
     print(f"{'controller':10s} " + " ".join(f"{label:>13s}" for _, label, _ in COLUMNS))
     for name, row in table.items():
         print(f"{name:10s} " + " ".join(f"{fmt.format(row[key]):>13s}" for key, _, fmt in COLUMNS))
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(
-        json.dumps(
-            {
-                "command": " ".join(["python", "bench/controllers.py", *sys.argv[1:]]),
-                "machine": platform.platform(),
-                "python": platform.python_version(),
-                "scenario": args.scenario,
-                "rounds": args.rounds,
-                "controllers": table,
-            },
-            indent=2,
-        )
-        + "\n"
+    write_results(
+        "controllers", {"scenario": args.scenario, "rounds": args.rounds, "controllers": table}
     )
-    print(f"wrote {RESULTS}")
 
 
 if __name__ == "__main__":

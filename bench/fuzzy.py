@@ -6,15 +6,14 @@ Builds the table in a temporary cache folder, so the user's cache is neither use
 
 from __future__ import annotations
 
-import json
 import platform
 import tempfile
 import time
 import warnings
 from importlib.metadata import version
-from pathlib import Path
 
 import numpy as np
+from bench_results import write_results
 from skfuzzy.control import ControlSystemSimulation
 
 from quadcosim.controller.fuzzy import (
@@ -25,7 +24,6 @@ from quadcosim.controller.fuzzy import (
 )
 from quadcosim.controller.fuzzy_table import FuzzyTable, cache_path
 
-RESULTS_PATH = Path(__file__).resolve().parent / "results" / "fuzzy.json"
 SEED = 2024
 COMPUTE_CALLS = 20
 REFERENCE_POINTS = 1000
@@ -160,9 +158,7 @@ def print_table(result: dict) -> None:
 def main() -> None:
     result = run()
     print_table(result)
-    RESULTS_PATH.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS_PATH.write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {RESULTS_PATH}")
+    write_results("fuzzy", result)
 
 
 if __name__ == "__main__":

@@ -14,13 +14,10 @@ writes bench/results/link.json.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import time
-from pathlib import Path
 
 import numpy as np
+from bench_results import write_results
 
 from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.latency import scenario_at_rate
@@ -29,7 +26,6 @@ from quadcosim.scenarios.run import controller_config
 from quadcosim.scenarios.simulate import simulate
 from quadcosim.scenarios.transports import TransportOptions, make_transport
 
-RESULTS = Path(__file__).parent / "results" / "link.json"
 RATES_HZ = (100.0, 250.0, 1000.0)
 
 
@@ -156,19 +152,8 @@ def main() -> None:
             f"{row['tick_jitter_ms']['p99']:13.3f} {row['timesync_rtt_ms']['p50']:10.3f} "
             f"{row['packets']['lost']:5d} {row['controller_ms_p99']:11.3f}"
         )
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    meta = {
-        "python": platform.python_version(),
-        "machine": platform.machine(),
-        "cpus": os.cpu_count(),
-        "load_average": os.getloadavg(),
-        "rounds": args.rounds,
-        "controller": args.controller,
-    }
-    RESULTS.write_text(
-        json.dumps({"meta": meta, "speed": table, "realtime": rows}, indent=1) + "\n"
-    )
-    print(f"\nwrote {RESULTS}")
+    meta = {"rounds": args.rounds, "controller": args.controller}
+    write_results("link", {"meta": meta, "speed": table, "realtime": rows})
 
 
 if __name__ == "__main__":

@@ -9,11 +9,8 @@ of `steps` calls, its p99 over single calls.
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import shutil
 import subprocess
-import sys
 import tempfile
 import time
 import zipfile
@@ -21,6 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from bench_results import write_results
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
@@ -28,7 +26,6 @@ from quadcosim.fmu.build import MODEL_IDENTIFIER, ensure_fmu, source_root
 from quadcosim.fmu.plant import INPUT_NAMES, Plant
 from quadcosim.vehicle import VehicleParams
 
-RESULTS = Path(__file__).parent / "results" / "plant.json"
 STEP_S = 0.01
 H_INTERNAL_S = 0.001
 HOVER_ROTOR_N = VehicleParams().hover_thrust_n / 4
@@ -171,24 +168,16 @@ def main() -> None:
     for label, row in rows.items():
         p99 = f"{row['p99_us']:8.2f}" if "p99_us" in row else f"{'-':>8s}"
         print(f"{label:48s} {row['median_us']:10.2f} {p99}")
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(
-        json.dumps(
-            {
-                "command": " ".join(["python", "bench/plant.py", *sys.argv[1:]]),
-                "machine": platform.platform(),
-                "python": platform.python_version(),
-                "steps": args.steps,
-                "rounds": args.rounds,
-                "step_s": STEP_S,
-                "h_internal_s": H_INTERNAL_S,
-                "rows": rows,
-            },
-            indent=2,
-        )
-        + "\n"
+    write_results(
+        "plant",
+        {
+            "steps": args.steps,
+            "rounds": args.rounds,
+            "step_s": STEP_S,
+            "h_internal_s": H_INTERNAL_S,
+            "rows": rows,
+        },
     )
-    print(f"wrote {RESULTS}")
 
 
 if __name__ == "__main__":

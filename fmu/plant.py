@@ -19,7 +19,6 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
 )
 from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
-from fmpy.logging import addLoggerProxy
 
 from quadcosim.contract import VehicleState
 from quadcosim.errors import InputError, QuadcosimError
@@ -50,6 +49,7 @@ FMI2_WARNING = 1
 LOG_CAPACITY = 64
 DEFAULT_INTEGRATION_STEP_S = 0.001
 DEFAULT_COMMUNICATION_STEP_S = 0.010
+CLOSED_MESSAGE = "the Plant is closed: the FMU refused the NULL instance"
 
 
 class PlantError(QuadcosimError, RuntimeError):
@@ -68,7 +68,9 @@ class PlantError(QuadcosimError, RuntimeError):
 class Plant:
     """One Quadrotor FMU instance stepped at a fixed communication step.
 
-    Frames: world x, y horizontal, z up; body FLU; ZYX Euler angles (see the FMU's readme).
+    Frames: world x, y horizontal, z up; body FLU. The FMU integrates a unit quaternion; the
+    state's euler_rad are its ZYX angles as principal values (phi, psi in (-pi, pi], theta in
+    [-pi/2, pi/2]; the gimbal-lock convention is in the FMU's readme).
     Create, then `open()` (extracts and loads the FMU), `reset(initial_state)`, then `step()`.
     """
 
@@ -261,16 +263,23 @@ class Plant:
         return self.variables
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
+        """Callbacks whose logger appends to this Plant's own log.
+
+        The FMU hands the logger a finished text as the format, '%' written '%%', and no
+        variadic arguments, so this ctypes logger reads it directly. fmpy's addLoggerProxy is not
+        used: it keeps one logger for the whole process, which would send every Plant's
+        messages to the Plant opened last.
+        """
+
         def log_message(
             _env: object, _name: bytes, status: int, _category: bytes, message: bytes
         ) -> None:
-            self.log.append(message.decode("utf-8", "replace"))
+            self.log.append(message.decode("utf-8", "replace").replace("%%", "%"))
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(log_message)
         callbacks.allocateMemory = _fmpy_callbacks.allocateMemory
         callbacks.freeMemory = _fmpy_callbacks.freeMemory
-        addLoggerProxy(ctypes.byref(callbacks))
         return callbacks
 
     def _prepare_buffers(self, library_path: Path) -> None:
@@ -316,6 +325,8 @@ class Plant:
 
     def _check(self, function: str, status: int) -> None:
         if status > FMI2_WARNING:
+            if self._component.value is None:  # closed: the FMU refused NULL and logged nothing
+                raise PlantError(function, status, self.time_s, [CLOSED_MESSAGE])
             raise PlantError(function, status, self.time_s, list(self.log))
 
 

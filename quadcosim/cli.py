@@ -9,11 +9,12 @@ line); 3 the flight itself failed (partial results written); 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn, TypeVar
 
 from quadcosim import __version__
 from quadcosim.errors import (
@@ -32,6 +33,7 @@ from quadcosim.registry import (
 )
 from quadcosim.units import US_PER_S
 
+T = TypeVar("T")
 LOG_FORMAT = "%(asctime)s %(name)s %(levelname)s: %(message)s"
 EXTERNAL_CONTROLLER_LABEL = "external"
 
@@ -54,6 +56,17 @@ def _delays(text: str) -> tuple[float, ...]:
     if not values or any(not v >= 0.0 for v in values):
         raise argparse.ArgumentTypeError(f"delays must be >= 0 ms, got {text!r}")
     return values
+
+
+def _from_flags(cls: type[T], args: argparse.Namespace, **values: Any) -> T:
+    """A `cls` dataclass from the flags named like its fields, plus `values`; a flag left at
+    None takes the dataclass's default (defaults are said once, in the dataclass)."""
+    given = {
+        f.name: getattr(args, f.name)
+        for f in dataclasses.fields(cls)
+        if getattr(args, f.name, None) is not None
+    }
+    return cls(**{**given, **values})
 
 
 def _log_to_stderr() -> None:
@@ -83,14 +96,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from quadcosim.scenarios.run_text import format_run
 
     endpoint = getattr(args, "controller_endpoint", None)
-    request = RunRequest(
-        scenario=args.scenario,
-        controller=args.controller,
+    request = _from_flags(
+        RunRequest,
+        args,
         out_dir=Path(args.out),
-        transport=args.transport,
         duration_s=args.duration,
-        seed=args.seed,
-        signing_key=args.signing_key,
         controller_endpoint=None if endpoint is None else f"{endpoint[0]}:{endpoint[1]}",
         timing=_timing(args),
     )
@@ -137,17 +147,12 @@ def _cmd_controller(args: argparse.Namespace) -> int:
         if args.config_json
         else ControllerConfig(control_period_s=args.control_period_s)
     )
-    options = ControllerProcessOptions(
-        controller=args.controller,
-        listen=args.listen,
-        connect=args.connect,
-        signing_key=args.signing_key,
-        lockstep=args.lockstep,
-        state_timeout_s=args.state_timeout_s,
+    options = _from_flags(
+        ControllerProcessOptions,
+        args,
         spin_s=args.spin_us / US_PER_S,
         config=config,
         tlog_path=args.tlog,
-        exit_with_parent=args.exit_with_parent,
     )
     return run_controller_process(options)
 
@@ -157,23 +162,12 @@ def _cmd_latency(args: argparse.Namespace) -> int:
     from quadcosim.scenarios.latency import LatencyRequest, format_latency, run_latency
 
     _log_to_stderr()
-    impairment = Impairment(
-        delay_ms=args.delay_ms,
-        jitter_ms=args.jitter_ms,
-        loss=args.loss,
-        duplicate=args.duplicate,
-        reorder=args.reorder,
-    )
-    request = LatencyRequest(
-        scenario=args.scenario,
-        controller=args.controller,
+    request = _from_flags(
+        LatencyRequest,
+        args,
         out_dir=Path(args.out),
-        rate_hz=args.rate_hz,
         duration_s=args.duration,
-        impairment=impairment,
-        **({} if args.seed is None else {"seed": args.seed}),
-        sweep_delay_ms=args.sweep_delay_ms,
-        signing_key=args.signing_key,
+        impairment=_from_flags(Impairment, args),
     )
     print(format_latency(run_latency(request)))
     return 0
@@ -182,13 +176,7 @@ def _cmd_latency(args: argparse.Namespace) -> int:
 def _timing(args: argparse.Namespace):
     from quadcosim.link.simulator.timing import LinkTiming
 
-    return LinkTiming(
-        connect_timeout_s=args.connect_timeout_s,
-        answer_timeout_s=args.answer_timeout_s,
-        max_resends=args.max_resends,
-        link_timeout_s=args.link_timeout_s,
-        failsafe_abort_s=args.failsafe_abort_s,
-    )
+    return _from_flags(LinkTiming, args)
 
 
 # ---- parser ----------------------------------------------------------------------------------

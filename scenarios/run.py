@@ -27,6 +27,7 @@ from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.metrics import METRIC_NAMES, compute_metrics
 from quadcosim.scenarios.outputs import (
     RESULT_FILE,
+    RESULT_KEYS,
     TRAJECTORY_FILE,
     result_document,
     write_json,
@@ -71,18 +72,8 @@ class RunResult:
         return self.steps * self.control_period_s
 
     def document(self) -> dict[str, Any]:
-        """The result.json object (see outputs.py)."""
-        return result_document(
-            scenario=self.scenario,
-            controller=self.controller,
-            transport=self.transport,
-            metrics=self.metrics,
-            version=self.version,
-            seed=self.seed,
-            status=self.status,
-            duration_s=self.duration_s,
-            steps=self.steps,
-        )
+        """The result.json object (see outputs.py): RESULT_KEYS are attributes of a result."""
+        return result_document(**{key: getattr(self, key) for key in RESULT_KEYS})
 
 
 def prepare_scenario(

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Protocol
 
 import numpy as np
@@ -212,11 +212,4 @@ def preview(trajectory: Trajectory, t0_s: float, steps: int, dt_s: float) -> Ref
     Row 0 is the current step. One vectorised ``sample`` call, no per-row loop.
     """
     sample = trajectory.sample(preview_times(t0_s, steps, dt_s))
-    return ReferencePreview(
-        time_s=sample.time_s,
-        position_m=sample.position_m,
-        velocity_m_s=sample.velocity_m_s,
-        acceleration_m_s2=sample.acceleration_m_s2,
-        yaw_rad=sample.yaw_rad,
-        yaw_rate_rad_s=sample.yaw_rate_rad_s,
-    )
+    return ReferencePreview(*(getattr(sample, f.name) for f in fields(ReferencePreview)))

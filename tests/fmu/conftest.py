@@ -6,10 +6,13 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+from fmi2_raw import Fmi2Library
+from fmpy import extract
 
 from quadcosim.cache import CACHE_ENV_VAR
 from quadcosim.fmu.build import ensure_fmu
 from quadcosim.fmu.plant import Plant
+from quadcosim.fmu.variables import FmuVariables, read_variables
 from quadcosim.vehicle import VehicleParams
 
 PlantFactory = Callable[..., Plant]
@@ -45,3 +48,16 @@ def make_plant(fmu_path: Path) -> Iterator[PlantFactory]:
     yield factory
     for plant in plants:
         plant.close()
+
+
+@pytest.fixture(scope="session")
+def fmu_variables(fmu_path: Path) -> FmuVariables:
+    """Value references and GUID of the session's FMU, from its modelDescription.xml."""
+    return read_variables(fmu_path)
+
+
+@pytest.fixture(scope="session")
+def fmu_library(fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Fmi2Library:
+    """The session's FMU extracted once, its library loaded with a prototype per function."""
+    unzipped = extract(str(fmu_path), unzipdir=str(tmp_path_factory.mktemp("fmu-raw")))
+    return Fmi2Library(Path(unzipped))

@@ -28,7 +28,7 @@ REFERENCE_STOP_S = 2.0
 REFERENCE_STEP_S = 0.01
 REFERENCE_OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "U1")
 INPUT_NAMES = ("f1", "f2", "f3", "f4", "Fx", "Fy", "Fz")
-N_RIGID_STATES = 12
+N_INITIAL_STATES = 12  # x0..r0
 # Input signal: relative rotor-command amplitude, frequency [Hz] and phase [rad] per rotor;
 # external force amplitude [N], frequency [Hz] and phase [rad] per world axis.
 ROTOR_AMPLITUDE = (0.02, 0.015, 0.01, 0.018)
@@ -103,7 +103,7 @@ def model_reference(params: VehicleParams | None = None) -> np.ndarray:
     inputs = np.stack([table[name] for name in INPUT_NAMES], axis=1)
     run = model.simulate(
         params,
-        np.zeros(N_RIGID_STATES),
+        np.zeros(N_INITIAL_STATES),
         inputs[:-1, :4],
         inputs[:-1, 4:],
         REFERENCE_STEP_S,

@@ -18,7 +18,7 @@ from reference_model import sinusoidal_inputs
 from quadcosim.contract import VehicleState
 from quadcosim.errors import InputError
 from quadcosim.fmu.build import MODEL_IDENTIFIER
-from quadcosim.fmu.plant import INPUT_NAMES, Plant, PlantError
+from quadcosim.fmu.plant import CLOSED_MESSAGE, INPUT_NAMES, Plant, PlantError
 from quadcosim.vehicle import VehicleParams
 
 DEFAULT = VehicleParams()
@@ -188,26 +188,31 @@ def test_an_invalid_parameter_is_rejected_by_name_and_value(make_plant, name, va
     _assert_reported(caught.value, "fmi2SetReal", _expected_message(name, value, rule))
 
 
-@pytest.mark.parametrize("h_s", [0.0, -0.001])
-def test_a_non_positive_internal_step_is_rejected(make_plant, h_s) -> None:
+@pytest.mark.parametrize("h_s", [0.0, -0.001, 1e-300, 1e-12, 9.99e-6, 0.0101, 1.0])
+def test_an_internal_step_outside_its_range_is_rejected(make_plant, h_s) -> None:
     plant = make_plant(integration_step_s=h_s)
     with pytest.raises(PlantError) as caught:
         plant.reset()
-    _assert_reported(caught.value, "fmi2SetReal", _expected_message("h_internal", h_s, ">"))
+    text = f"h_internal must be within [1e-05, 0.01] s, got {h_s:.17g}"
+    _assert_reported(caught.value, "fmi2SetReal", text)
+
+
+@pytest.mark.parametrize("h_s", [1e-5, 0.01])
+def test_the_internal_step_range_is_closed(make_plant, h_s) -> None:
+    plant = make_plant(step_s=0.01, integration_step_s=h_s)
+    plant.reset(VehicleState.hover_at(np.array([0.0, 0.0, 1.0])))
+    assert plant.step(np.full(4, HOVER_N)).position_m[2] == pytest.approx(1.0, abs=1e-12)
 
 
 @pytest.mark.parametrize(
     ("index", "value", "text"),
     [
-        (
-            7,
-            math.pi / 2,
-            "theta0 must be within (-pi/2, pi/2) (ZYX Euler singularity), got 1.5707963267948966",
-        ),
+        (7, 1.6, "theta0 must be within [-pi/2, pi/2], got 1.6000000000000001"),
+        (7, -math.pi, "theta0 must be within [-pi/2, pi/2], got -3.1415926535897931"),
         (0, math.nan, "x0 must be finite, got nan"),
         (11, -math.inf, "r0 must be finite, got -inf"),
     ],
-    ids=["theta0=pi/2", "x0=nan", "r0=-inf"],
+    ids=["theta0=1.6", "theta0=-pi", "x0=nan", "r0=-inf"],
 )
 def test_an_invalid_initial_state_is_rejected(make_plant, index, value, text) -> None:
     initial = np.zeros(12)
@@ -279,3 +284,19 @@ def test_before_open_and_after_close_the_plant_fails_cleanly(make_plant) -> None
     with pytest.raises(PlantError) as caught:  # the instance is freed: the FMU refuses, no crash
         plant.step(np.full(4, HOVER_N))
     assert caught.value.function == "fmi2SetReal"
+    assert caught.value.messages == [CLOSED_MESSAGE]
+
+
+def test_each_plant_reads_its_own_messages(make_plant) -> None:
+    """Two open Plants: an error of one is in its own log and error, not in the other's."""
+    first, second = make_plant(), make_plant()
+    first.reset()
+    second.reset()
+    with pytest.raises(PlantError) as caught:
+        first.step(np.array([math.nan, HOVER_N, HOVER_N, HOVER_N]))
+    assert "input f1 must be finite, got nan" in str(caught.value)
+    assert list(second.log) == []
+    with pytest.raises(PlantError) as caught:
+        second.step(np.full(4, HOVER_N), np.array([0.0, math.inf, 0.0]))
+    assert "input Fy must be finite, got inf" in str(caught.value)
+    assert len(first.log) == 1

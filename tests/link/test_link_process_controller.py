@@ -118,7 +118,7 @@ def test_controller_with_a_bad_key_file_fails_in_one_line(tmp_path):
         text=True,
         timeout=START_TIMEOUT_S,
     )
-    assert done.returncode != 0
+    assert done.returncode == 2
     assert "9 bytes" in done.stderr and str(key) in done.stderr
 
 
@@ -138,5 +138,5 @@ def test_sim_without_a_controller_times_out_clearly(tmp_path, capsys):
             str(tmp_path),
         ]
     )
-    assert code != 0
+    assert code == 2
     assert "no HEARTBEAT from the controller (127.0.0.1:9)" in capsys.readouterr().err

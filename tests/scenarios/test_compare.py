@@ -76,14 +76,8 @@ def test_full_comparison_at_one_second(tmp_path) -> None:
 
 def test_reduced_comparison_sees_the_pulse_and_reports_missing_goals(tmp_path) -> None:
     done = quadcosim(
-        "compare",
-        "--duration",
-        "9",
-        "--controllers",
-        "pid,parallel",
-        "--scenarios",
-        "pulse-wind,figure8",
-        "--out",
+        *"compare --duration 9 --controllers pid,parallel".split(),
+        *"--scenarios pulse-wind,figure8 --out".split(),
         str(tmp_path),
     )
     assert done.returncode == 0, done.stderr

@@ -33,16 +33,7 @@ def quadcosim(*args: str) -> subprocess.CompletedProcess:
 def test_run_writes_result_trajectory_and_plots(tmp_path) -> None:
     out = tmp_path / "parallel"
     done = quadcosim(
-        "run",
-        "--scenario",
-        "continuous-wind",
-        "--controller",
-        "parallel",
-        "--duration",
-        "1",
-        "--seed",
-        "5",
-        "--out",
+        *"run --scenario continuous-wind --controller parallel --duration 1 --seed 5 --out".split(),
         str(out),
     )
     assert done.returncode == 0, done.stderr
@@ -76,14 +67,7 @@ def test_run_writes_result_trajectory_and_plots(tmp_path) -> None:
 
 def test_run_of_the_pid_has_no_mpc_or_alpha_plot(tmp_path) -> None:
     done = quadcosim(
-        "run",
-        "--scenario",
-        "figure8",
-        "--controller",
-        "pid",
-        "--duration",
-        "0.5",
-        "--out",
+        *"run --scenario figure8 --controller pid --duration 0.5 --out".split(),
         str(tmp_path),
     )
     assert done.returncode == 0, done.stderr
@@ -117,7 +101,7 @@ def test_bad_scenario_file_is_one_error_line_naming_file_and_key(
     done = quadcosim(
         "run", "--scenario", str(path), "--controller", "pid", "--out", str(tmp_path / "out")
     )
-    assert done.returncode != 0
+    assert done.returncode == 2
     lines = done.stderr.splitlines()
     assert len(lines) == 1, done.stderr
     assert lines[0].startswith("quadcosim: error: ")
@@ -171,18 +155,11 @@ def test_an_aborted_flight_keeps_its_files_and_exits_with_one_line(
     )
     code = cli.main(
         [
-            "run",
-            "--scenario",
-            "figure8",
-            "--controller",
-            "pid",
-            "--duration",
-            "1",
-            "--out",
+            *"run --scenario figure8 --controller pid --duration 1 --out".split(),
             str(tmp_path),
         ]
     )
-    assert code != 0
+    assert code == 3
     errors = capsys.readouterr().err.splitlines()
     assert len(errors) == 1 and errors[0].startswith("quadcosim: error: flight aborted at step 30")
     assert str(tmp_path) in errors[0]

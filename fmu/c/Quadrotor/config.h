@@ -5,7 +5,7 @@
 #define QUADROTOR_CONFIG_H
 
 #define MODEL_IDENTIFIER Quadrotor
-#define MODEL_GUID "{e49de107-8399-47d5-9c54-0278fb6a733d}"
+#define MODEL_GUID "{a7aa374d-238e-4825-856b-fc75dbbee356}"
 
 #define N_ROTORS 4
 
@@ -28,23 +28,28 @@ typedef enum {
 #define FIRST_INITIAL vr_x0
 #define FIRST_OUTPUT vr_x
 
-/* Index of each integrated state in ModelData.s, the RK4 state vector. x..r keep the order of the
- * initial-state parameters x0..r0 and of the outputs x..psi, p q r; model.c checks it at compile
- * time. */
+/* Limits of the internal grid, checked on every call (readme.md, "Errors"). */
+#define H_INTERNAL_MIN 1e-5                  /* smallest h_internal [s] */
+#define H_INTERNAL_MAX 1e-2                  /* largest h_internal [s] */
+#define MAX_STEPS_PER_DO_STEP 10000000ULL    /* internal steps one fmi2DoStep may take (1.5-3 s of CPU) */
+
+/* Index of each integrated state in ModelData.s, the RK4 state vector. Position, velocity and body
+ * rates keep the order of the initial-state parameters x0..vz0, p0..r0 and of the outputs x..vz,
+ * p q r, and the quaternion that of the outputs qw..qz; model.c checks it at compile time. */
 typedef enum {
     S_X = 0, S_Y, S_Z,       /* position, world frame [m] */
     S_VX, S_VY, S_VZ,        /* velocity, world frame [m/s] */
-    S_PHI, S_THETA, S_PSI,   /* ZYX Euler angles roll, pitch, yaw [rad] */
+    S_QW, S_QX, S_QY, S_QZ,  /* attitude quaternion world <- body, scalar first; unit norm after each step */
     S_P, S_Q, S_R,           /* body rates [rad/s] */
     S_ROTOR1, S_ROTOR2, S_ROTOR3, S_ROTOR4, /* applied rotor thrusts [N], used when tau_motor > 0 */
     N_STATES
 } StateIndex;
 
-#define N_RIGID_STATES S_ROTOR1 /* x .. r */
+#define N_INITIAL_STATES (vr_r0 - vr_x0 + 1) /* x0 .. r0: position, velocity, ZYX Euler angles, rates */
 
 typedef struct {
     double m, g, Ixx, Iyy, Izz, l, k_m, f_max, tau_motor, h_internal;
-    double initial[N_RIGID_STATES];    /* x0 .. r0, indexed by StateIndex S_X .. S_R */
+    double initial[N_INITIAL_STATES];  /* x0 .. r0, indexed by value reference - FIRST_INITIAL */
     double rotor_command[N_ROTORS];    /* f1..f4 as set [N] */
     double external_force[3];          /* Fx, Fy, Fz world frame [N] */
     double s[N_STATES];                /* integrated state, indexed by StateIndex */

@@ -1,5 +1,6 @@
-/* Quadrotor rigid-body model: Newton-Euler dynamics, ZYX Euler kinematics, "+" rotor mixing,
- * per-rotor clamp, optional first-order motor lag, fixed-step RK4. Equations: readme.md. */
+/* Quadrotor rigid-body model: Newton-Euler dynamics, unit-quaternion attitude (ZYX Euler angles
+ * only as outputs), "+" rotor mixing, per-rotor clamp, optional first-order motor lag, fixed-step
+ * RK4. Equations: readme.md. */
 #include <math.h>
 #include <string.h>
 
@@ -10,15 +11,20 @@
 #define DEFAULT_THRUST_TO_WEIGHT 2.0
 #define STEP_TOLERANCE 1e-9 /* relative tolerance for "communication step is a multiple of h" */
 #define HALF_PI 1.57079632679489661923
+/* Below this cos(theta) the ZYX angles are taken at gimbal lock: phi = 0, psi the combined angle. */
+#define GIMBAL_LOCK_COS 1e-6
 
 /* Compile-time check (C99 has no static_assert): a false condition makes a negative array size. */
 #define STATIC_ASSERT(condition, name) typedef char static_assert_##name[(condition) ? 1 : -1]
 
 /* The copies below between state, initial-state parameters and outputs rely on equal layouts. */
-STATIC_ASSERT(N_STATES == N_RIGID_STATES + N_ROTORS, one_state_per_rotor);
-STATIC_ASSERT(vr_r0 - vr_x0 == S_R - S_X, initial_state_order);
-STATIC_ASSERT(vr_psi - vr_x == S_PSI - S_X, output_pose_order);
+STATIC_ASSERT(N_STATES == S_ROTOR1 + N_ROTORS, rotor_states_last);
+STATIC_ASSERT(vr_vz0 - vr_x0 == S_VZ - S_X && S_X == 0, initial_translation_order);
+STATIC_ASSERT(vr_r0 - vr_p0 == S_R - S_P && vr_psi0 - vr_phi0 == 2, initial_rotation_order);
+STATIC_ASSERT(vr_vz - vr_x == S_VZ - S_X, output_translation_order);
+STATIC_ASSERT(vr_qz - vr_qw == S_QZ - S_QW, output_quaternion_order);
 STATIC_ASSERT(vr_r - vr_p == S_R - S_P, output_rate_order);
+STATIC_ASSERT(vr_psi - vr_phi == 2 && vr_psi_dot - vr_phi_dot == 2, output_euler_order);
 
 static const char *const variableNames[N_VARIABLES] = {
     "f1", "f2", "f3", "f4", "Fx", "Fy", "Fz",
@@ -29,7 +35,7 @@ static const char *const variableNames[N_VARIABLES] = {
 
 static const char *const stateNames[N_STATES] = {
     [S_X] = "x", [S_Y] = "y", [S_Z] = "z", [S_VX] = "vx", [S_VY] = "vy", [S_VZ] = "vz",
-    [S_PHI] = "phi", [S_THETA] = "theta", [S_PSI] = "psi", [S_P] = "p", [S_Q] = "q", [S_R] = "r",
+    [S_QW] = "qw", [S_QX] = "qx", [S_QY] = "qy", [S_QZ] = "qz", [S_P] = "p", [S_Q] = "q", [S_R] = "r",
     [S_ROTOR1] = "rotor thrust 1", [S_ROTOR2] = "rotor thrust 2", [S_ROTOR3] = "rotor thrust 3",
     [S_ROTOR4] = "rotor thrust 4"};
 
@@ -69,26 +75,28 @@ static void mix(const ModelData *d, const double f[N_ROTORS], double U[4]) {
     U[3] = d->k_m * (f[0] - f[1] + f[2] - f[3]);
 }
 
-/* World-frame acceleration [m/s^2] for thrust U1 along body z, gravity and the external force. */
-static void acceleration(const ModelData *d, const double s[], double U1, double acc[3]) {
-    const double cphi = cos(s[S_PHI]), sphi = sin(s[S_PHI]), cth = cos(s[S_THETA]), sth = sin(s[S_THETA]);
-    const double cpsi = cos(s[S_PSI]), spsi = sin(s[S_PSI]);
-    acc[0] = (U1 * (cphi * sth * cpsi + sphi * spsi) + d->external_force[0]) / d->m;
-    acc[1] = (U1 * (cphi * sth * spsi - sphi * cpsi) + d->external_force[1]) / d->m;
-    acc[2] = (U1 * (cphi * cth) + d->external_force[2]) / d->m - d->g;
+/* Third column of R(q), the body z axis in the world frame. The homogeneous form divided by |q|^2
+ * is the rotation of q / |q|, so it stays a rotation between the RK4 stages, where |q| != 1. */
+static void bodyZ(const double s[], double z[3]) {
+    const double w = s[S_QW], x = s[S_QX], y = s[S_QY], zq = s[S_QZ];
+    const double scale = 1.0 / (w * w + x * x + y * y + zq * zq);
+    z[0] = 2.0 * (x * zq + w * y) * scale;
+    z[1] = 2.0 * (y * zq - w * x) * scale;
+    z[2] = (w * w - x * x - y * y + zq * zq) * scale;
 }
 
-/* ZYX Euler angle rates (phi_dot, theta_dot, psi_dot) from body rates. */
-static void eulerRates(const double s[], double rates[3]) {
-    const double cphi = cos(s[S_PHI]), sphi = sin(s[S_PHI]), cth = cos(s[S_THETA]), tth = tan(s[S_THETA]);
-    const double p = s[S_P], q = s[S_Q], r = s[S_R];
-    rates[0] = p + (q * sphi + r * cphi) * tth;
-    rates[1] = q * cphi - r * sphi;
-    rates[2] = (q * sphi + r * cphi) / cth;
+/* World-frame acceleration [m/s^2] for thrust U1 along body z, gravity and the external force. */
+static void acceleration(const ModelData *d, const double s[], double U1, double acc[3]) {
+    double z[3];
+    bodyZ(s, z);
+    acc[0] = (U1 * z[0] + d->external_force[0]) / d->m;
+    acc[1] = (U1 * z[1] + d->external_force[1]) / d->m;
+    acc[2] = (U1 * z[2] + d->external_force[2]) / d->m - d->g;
 }
 
 static void derivatives(const ModelData *d, const double s[], double ds[]) {
     double f[N_ROTORS], U[4], acc[3];
+    const double w = s[S_QW], x = s[S_QX], y = s[S_QY], z = s[S_QZ];
     const double p = s[S_P], q = s[S_Q], r = s[S_R];
     int i;
     rotorThrusts(d, s, f);
@@ -100,7 +108,11 @@ static void derivatives(const ModelData *d, const double s[], double ds[]) {
     ds[S_VX] = acc[0];
     ds[S_VY] = acc[1];
     ds[S_VZ] = acc[2];
-    eulerRates(s, &ds[S_PHI]); /* phi theta psi */
+    /* q_dot = 1/2 q (x) (0, w_body) */
+    ds[S_QW] = 0.5 * (-x * p - y * q - z * r);
+    ds[S_QX] = 0.5 * (w * p + y * r - z * q);
+    ds[S_QY] = 0.5 * (w * q + z * p - x * r);
+    ds[S_QZ] = 0.5 * (w * r + x * q - y * p);
     /* I w_dot = tau - w x (I w) */
     ds[S_P] = (U[1] - (d->Izz - d->Iyy) * q * r) / d->Ixx;
     ds[S_Q] = (U[2] - (d->Ixx - d->Izz) * p * r) / d->Iyy;
@@ -110,6 +122,13 @@ static void derivatives(const ModelData *d, const double s[], double ds[]) {
             d->tau_motor > 0.0 ? (clampThrust(d->rotor_command[i], d->f_max) - s[S_ROTOR1 + i]) / d->tau_motor
                                : 0.0;
     }
+}
+
+/* Scale the quaternion back to unit norm (RK4 keeps it only to its truncation error). */
+static void normalizeQuaternion(double s[]) {
+    const double norm = sqrt(s[S_QW] * s[S_QW] + s[S_QX] * s[S_QX] + s[S_QY] * s[S_QY] + s[S_QZ] * s[S_QZ]);
+    int i;
+    for (i = S_QW; i <= S_QZ; i++) s[i] /= norm;
 }
 
 static void rk4Step(ModelData *d, double h) {
@@ -123,23 +142,86 @@ static void rk4Step(ModelData *d, double h) {
     for (i = 0; i < N_STATES; i++) tmp[i] = d->s[i] + h * k3[i];
     derivatives(d, tmp, k4);
     for (i = 0; i < N_STATES; i++) d->s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    normalizeQuaternion(d->s);
+}
+
+/* ZYX Euler angles (phi, theta, psi) of the unit quaternion in s, and their rates from the body
+ * rates. Angles are principal values: phi, psi in (-pi, pi], theta in [-pi/2, pi/2]. At gimbal lock
+ * (cos theta < GIMBAL_LOCK_COS) phi = 0 and psi holds the combined angle (psi - phi at theta = +pi/2,
+ * psi + phi at -pi/2); the rates are then phi_dot = 0, theta_dot = q, psi_dot = -p sin(theta), the
+ * rate of that combined angle. So every output stays finite. */
+static void eulerFromQuaternion(const double s[], double angles[3], double rates[3]) {
+    const double w = s[S_QW], x = s[S_QX], y = s[S_QY], z = s[S_QZ];
+    const double p = s[S_P], q = s[S_Q], r = s[S_R];
+    const double r11 = 1.0 - 2.0 * (y * y + z * z), r21 = 2.0 * (x * y + w * z), r31 = 2.0 * (x * z - w * y);
+    const double r32 = 2.0 * (y * z + w * x), r33 = 1.0 - 2.0 * (x * x + y * y);
+    const double cth = hypot(r11, r21), sth = -r31;
+    angles[1] = atan2(sth, cth);
+    if (cth < GIMBAL_LOCK_COS) {
+        const double r12 = 2.0 * (x * y - w * z), r22 = 1.0 - 2.0 * (x * x + z * z);
+        angles[0] = 0.0;
+        angles[2] = atan2(-r12, r22);
+        rates[0] = 0.0;
+        rates[1] = q;
+        rates[2] = -p * sth;
+    } else {
+        /* sin(phi) = r32 / cos(theta), cos(phi) = r33 / cos(theta) */
+        const double qs_rc = (q * r32 + r * r33) / cth; /* q sin(phi) + r cos(phi) */
+        angles[0] = atan2(r32, r33);
+        angles[2] = atan2(r21, r11);
+        rates[0] = p + qs_rc * sth / cth;
+        rates[1] = (q * r33 - r * r32) / cth;
+        rates[2] = qs_rc / cth;
+    }
 }
 
 static void calculateValues(ModelData *d) {
     double *out = d->outputs, f[N_ROTORS];
-    const double hphi = 0.5 * d->s[S_PHI], hth = 0.5 * d->s[S_THETA], hpsi = 0.5 * d->s[S_PSI];
-    const double cr = cos(hphi), sr = sin(hphi), cp = cos(hth), sp = sin(hth), cy = cos(hpsi), sy = sin(hpsi);
     int i;
-    for (i = 0; i <= S_PSI - S_X; i++) out[vr_x - FIRST_OUTPUT + i] = d->s[S_X + i]; /* x .. psi */
-    eulerRates(d->s, &out[vr_phi_dot - FIRST_OUTPUT]);
-    for (i = 0; i <= S_R - S_P; i++) out[vr_p - FIRST_OUTPUT + i] = d->s[S_P + i];   /* p q r */
-    out[vr_qw - FIRST_OUTPUT] = cr * cp * cy + sr * sp * sy; /* ZYX: q = qz(psi) qy(theta) qx(phi) */
-    out[vr_qx - FIRST_OUTPUT] = sr * cp * cy - cr * sp * sy;
-    out[vr_qy - FIRST_OUTPUT] = cr * sp * cy + sr * cp * sy;
-    out[vr_qz - FIRST_OUTPUT] = cr * cp * sy - sr * sp * cy;
+    for (i = 0; i <= S_VZ - S_X; i++) out[vr_x - FIRST_OUTPUT + i] = d->s[S_X + i];    /* x .. vz */
+    eulerFromQuaternion(d->s, &out[vr_phi - FIRST_OUTPUT], &out[vr_phi_dot - FIRST_OUTPUT]);
+    for (i = 0; i <= S_R - S_P; i++) out[vr_p - FIRST_OUTPUT + i] = d->s[S_P + i];     /* p q r */
+    for (i = 0; i <= S_QZ - S_QW; i++) out[vr_qw - FIRST_OUTPUT + i] = d->s[S_QW + i]; /* qw .. qz */
     rotorThrusts(d, d->s, f);
     mix(d, f, &out[vr_U1 - FIRST_OUTPUT]);
     acceleration(d, d->s, out[vr_U1 - FIRST_OUTPUT], &out[vr_ax - FIRST_OUTPUT]);
+}
+
+/* The rigid-body state from the initial-state parameters x0 .. r0: position, velocity and rates
+ * copied, the ZYX Euler angles turned into q = qz(psi) qy(theta) qx(phi), with w >= 0. */
+static void setInitialState(ModelData *d) {
+    const double *init = d->initial;
+    const double hphi = 0.5 * init[vr_phi0 - FIRST_INITIAL], hth = 0.5 * init[vr_theta0 - FIRST_INITIAL];
+    const double hpsi = 0.5 * init[vr_psi0 - FIRST_INITIAL];
+    const double cr = cos(hphi), sr = sin(hphi), cp = cos(hth), sp = sin(hth), cy = cos(hpsi), sy = sin(hpsi);
+    const double sign = cr * cp * cy + sr * sp * sy < 0.0 ? -1.0 : 1.0;
+    int i;
+    for (i = 0; i <= S_VZ - S_X; i++) d->s[S_X + i] = init[vr_x0 - FIRST_INITIAL + i];
+    for (i = 0; i <= S_R - S_P; i++) d->s[S_P + i] = init[vr_p0 - FIRST_INITIAL + i];
+    d->s[S_QW] = sign * (cr * cp * cy + sr * sp * sy);
+    d->s[S_QX] = sign * (sr * cp * cy - cr * sp * sy);
+    d->s[S_QY] = sign * (cr * sp * cy + sr * cp * sy);
+    d->s[S_QZ] = sign * (cr * cp * sy - sr * sp * cy);
+    normalizeQuaternion(d->s);
+}
+
+/* The first state or output that is not finite ("state qw", "output psi_dot"), or NULL: an OK
+ * status always comes with finite states and outputs. */
+static const char *firstNonFinite(const ModelData *d, const char **kind) {
+    int i;
+    for (i = 0; i < N_STATES; i++) {
+        if (!isfinite(d->s[i])) {
+            *kind = "state";
+            return stateNames[i];
+        }
+    }
+    for (i = 0; i < N_VARIABLES - FIRST_OUTPUT; i++) {
+        if (!isfinite(d->outputs[i])) {
+            *kind = "output";
+            return variableNames[FIRST_OUTPUT + i];
+        }
+    }
+    return NULL;
 }
 
 /* Defaults, equal to the start values of modelDescription.xml: both copy quadcosim's VehicleParams()
@@ -160,7 +242,7 @@ void setStartValues(ModelInstance *comp) {
     d->tau_motor = 0.0;
     d->h_internal = 0.001;
     for (i = 0; i < N_ROTORS; i++) d->rotor_command[i] = HOVER_DEFAULT_MASS_KG * DEFAULT_GRAVITY_M_S2 / N_ROTORS;
-    memcpy(&d->s[S_X], d->initial, sizeof(d->initial)); /* x0 .. r0 -> x .. r */
+    setInitialState(d);
     calculateValues(d);
 }
 
@@ -172,7 +254,7 @@ static fmi2Status checkParameter(ModelInstance *comp, fmi2ValueReference vr, dou
         return fmi2Error;
     }
     switch (vr) {
-    case vr_m: case vr_Ixx: case vr_Iyy: case vr_Izz: case vr_l: case vr_k_m: case vr_f_max: case vr_h_internal:
+    case vr_m: case vr_Ixx: case vr_Iyy: case vr_Izz: case vr_l: case vr_k_m: case vr_f_max:
         if (!(value > 0.0)) {
             logMessage(comp, fmi2Error, "logStatusError", "%s must be > 0, got %.17g", name, value);
             return fmi2Error;
@@ -184,10 +266,16 @@ static fmi2Status checkParameter(ModelInstance *comp, fmi2ValueReference vr, dou
             return fmi2Error;
         }
         break;
-    case vr_theta0:
-        if (!(fabs(value) < HALF_PI)) {
-            logMessage(comp, fmi2Error, "logStatusError",
-                       "theta0 must be within (-pi/2, pi/2) (ZYX Euler singularity), got %.17g", value);
+    case vr_h_internal:
+        if (!(value >= H_INTERNAL_MIN && value <= H_INTERNAL_MAX)) {
+            logMessage(comp, fmi2Error, "logStatusError", "h_internal must be within [%g, %g] s, got %.17g",
+                       H_INTERNAL_MIN, H_INTERNAL_MAX, value);
+            return fmi2Error;
+        }
+        break;
+    case vr_theta0: /* the ZYX principal range; theta0 = +-pi/2 itself is fine for the quaternion state */
+        if (!(fabs(value) <= HALF_PI)) {
+            logMessage(comp, fmi2Error, "logStatusError", "theta0 must be within [-pi/2, pi/2], got %.17g", value);
             return fmi2Error;
         }
         break;
@@ -199,14 +287,20 @@ static fmi2Status checkParameter(ModelInstance *comp, fmi2ValueReference vr, dou
 fmi2Status initializeModel(ModelInstance *comp) {
     ModelData *d = &comp->data;
     fmi2ValueReference vr;
+    const char *bad, *kind = "";
     int i;
     for (vr = FIRST_PARAMETER; vr < FIRST_OUTPUT; vr++) {
         if (checkParameter(comp, vr, *parameterSlot(d, vr)) != fmi2OK) return fmi2Error;
     }
-    memcpy(&d->s[S_X], d->initial, sizeof(d->initial)); /* x0 .. r0 -> x .. r */
+    setInitialState(d);
     for (i = 0; i < N_ROTORS; i++) d->s[S_ROTOR1 + i] = clampThrust(d->rotor_command[i], d->f_max);
     d->steps = 0;
     calculateValues(d);
+    bad = firstNonFinite(d, &kind);
+    if (bad != NULL) {
+        logMessage(comp, fmi2Error, "logStatusError", "%s %s of the initial state is not finite", kind, bad);
+        return fmi2Error;
+    }
     return fmi2OK;
 }
 
@@ -251,8 +345,10 @@ fmi2Status setFloat64(ModelInstance *comp, fmi2ValueReference vr, double value) 
         return fmi2OK;
     }
     if (comp->state != ModelStateInstantiated && comp->state != ModelStateInitializationMode) {
-        logMessage(comp, fmi2Error, "logStatusError", "parameter %s can only be set before initialization ends",
-                   variableNames[vr]);
+        logMessage(comp, fmi2Error, "logStatusError",
+                   "fmi2SetReal of parameter %s is not allowed in state %s (allowed: Instantiated, "
+                   "InitializationMode)",
+                   variableNames[vr], modelStateName(comp->state));
         return fmi2Error;
     }
     if (checkParameter(comp, vr, value) != fmi2OK) return fmi2Error;
@@ -260,11 +356,22 @@ fmi2Status setFloat64(ModelInstance *comp, fmi2ValueReference vr, double value) 
     return fmi2OK;
 }
 
+/* One communication step: stepSize (finite, > 0: checked by fmi2DoStep) must be a whole multiple n
+ * of h_internal with n <= MAX_STEPS_PER_DO_STEP, and currentTime the FMU's own time. A step that
+ * makes a state or an output non-finite is undone: the instance keeps its last good state and time. */
 fmi2Status doModelStep(ModelInstance *comp, double currentTime, double stepSize) {
     ModelData *d = &comp->data;
     const double h = d->h_internal, now = modelTime(comp);
-    const double n = floor(stepSize / h + 0.5);
+    const double n = floor(stepSize / h + 0.5); /* h >= H_INTERNAL_MIN: finite unless stepSize is huge */
+    double saved_s[N_STATES], saved_outputs[N_VARIABLES - FIRST_OUTPUT];
+    const char *bad, *kind = "";
     unsigned long long i, count;
+    if (!(n <= (double)MAX_STEPS_PER_DO_STEP)) {
+        logMessage(comp, fmi2Error, "logStatusError",
+                   "communicationStepSize %.10g needs %.10g internal steps, more than the limit %llu", stepSize, n,
+                   MAX_STEPS_PER_DO_STEP);
+        return fmi2Error;
+    }
     if (n < 1.0 || fabs(n * h - stepSize) > STEP_TOLERANCE * fmax(1.0, stepSize)) {
         logMessage(comp, fmi2Error, "logStatusError",
                    "communicationStepSize %.17g is not a multiple of h_internal %.17g", stepSize, h);
@@ -275,18 +382,20 @@ fmi2Status doModelStep(ModelInstance *comp, double currentTime, double stepSize)
                    now, currentTime);
         return fmi2Error;
     }
-    count = (unsigned long long)n;
-    for (i = 0; i < count; i++) {
-        rk4Step(d, h);
-        d->steps++;
-    }
-    for (i = 0; i < N_STATES; i++) {
-        if (!isfinite(d->s[i])) {
-            logMessage(comp, fmi2Error, "logStatusError", "state %s became non-finite at t = %.17g",
-                       stateNames[i], modelTime(comp));
-            return fmi2Error;
-        }
-    }
+    count = (unsigned long long)n; /* 1 .. MAX_STEPS_PER_DO_STEP */
+    memcpy(saved_s, d->s, sizeof(saved_s));
+    memcpy(saved_outputs, d->outputs, sizeof(saved_outputs));
+    for (i = 0; i < count; i++) rk4Step(d, h);
     calculateValues(d);
+    bad = firstNonFinite(d, &kind);
+    if (bad != NULL) {
+        memcpy(d->s, saved_s, sizeof(saved_s));
+        memcpy(d->outputs, saved_outputs, sizeof(saved_outputs));
+        logMessage(comp, fmi2Error, "logStatusError",
+                   "%s %s became non-finite in the step from t = %.17g to %.17g; the instance keeps t = %.17g",
+                   kind, bad, now, comp->startTime + (double)(d->steps + count) * h, now);
+        return fmi2Error;
+    }
+    d->steps += count;
     return fmi2OK;
 }

@@ -2,8 +2,8 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="Quadrotor"
-  guid="{e49de107-8399-47d5-9c54-0278fb6a733d}"
-  description="Nonlinear quadrotor rigid body (Newton-Euler, ZYX Euler angles, world z up), plus rotor layout, fixed-step RK4"
+  guid="{a7aa374d-238e-4825-856b-fc75dbbee356}"
+  description="Nonlinear quadrotor rigid body (Newton-Euler, unit-quaternion attitude, world z up), plus rotor layout, fixed-step RK4"
   author="quadcosim"
   version="0.1.0"
   generationTool="quadcosim"
@@ -89,7 +89,7 @@
     <ScalarVariable name="tau_motor" valueReference="15" causality="parameter" variability="fixed" initial="exact" description="first-order motor time constant; 0 = no lag">
       <Real unit="s" start="0.0"/>
     </ScalarVariable>
-    <ScalarVariable name="h_internal" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="fixed RK4 step; the communication step must be a multiple of it">
+    <ScalarVariable name="h_internal" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="fixed RK4 step, within [1e-5, 1e-2] s; the communication step must be a multiple of it, at most 10000000 steps">
       <Real unit="s" start="0.001"/>
     </ScalarVariable>
     <ScalarVariable name="x0" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="initial x">
@@ -113,7 +113,7 @@
     <ScalarVariable name="phi0" valueReference="23" causality="parameter" variability="fixed" initial="exact" description="initial roll">
       <Real unit="rad" start="0.0"/>
     </ScalarVariable>
-    <ScalarVariable name="theta0" valueReference="24" causality="parameter" variability="fixed" initial="exact" description="initial pitch, |theta0| &lt; pi/2">
+    <ScalarVariable name="theta0" valueReference="24" causality="parameter" variability="fixed" initial="exact" description="initial pitch, |theta0| &lt;= pi/2">
       <Real unit="rad" start="0.0"/>
     </ScalarVariable>
     <ScalarVariable name="psi0" valueReference="25" causality="parameter" variability="fixed" initial="exact" description="initial yaw">
@@ -146,13 +146,13 @@
     <ScalarVariable name="vz" valueReference="34" causality="output" variability="continuous" initial="calculated" description="velocity, world z">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <ScalarVariable name="phi" valueReference="35" causality="output" variability="continuous" initial="calculated" description="roll (ZYX Euler)">
+    <ScalarVariable name="phi" valueReference="35" causality="output" variability="continuous" initial="calculated" description="roll (ZYX Euler of the quaternion), in (-pi, pi]; 0 at gimbal lock">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="theta" valueReference="36" causality="output" variability="continuous" initial="calculated" description="pitch (ZYX Euler)">
+    <ScalarVariable name="theta" valueReference="36" causality="output" variability="continuous" initial="calculated" description="pitch (ZYX Euler of the quaternion), in [-pi/2, pi/2]">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="psi" valueReference="37" causality="output" variability="continuous" initial="calculated" description="yaw (ZYX Euler)">
+    <ScalarVariable name="psi" valueReference="37" causality="output" variability="continuous" initial="calculated" description="yaw (ZYX Euler of the quaternion), in (-pi, pi]; the combined angle at gimbal lock">
       <Real unit="rad"/>
     </ScalarVariable>
     <ScalarVariable name="phi_dot" valueReference="38" causality="output" variability="continuous" initial="calculated" description="roll angle rate">
@@ -173,7 +173,7 @@
     <ScalarVariable name="r" valueReference="43" causality="output" variability="continuous" initial="calculated" description="body rate about body z">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qw" valueReference="44" causality="output" variability="continuous" initial="calculated" description="attitude quaternion body to world, scalar part">
+    <ScalarVariable name="qw" valueReference="44" causality="output" variability="continuous" initial="calculated" description="attitude quaternion body to world (the integrated state, continuous in time), scalar part">
       <Real unit="1"/>
     </ScalarVariable>
     <ScalarVariable name="qx" valueReference="45" causality="output" variability="continuous" initial="calculated" description="attitude quaternion, x">

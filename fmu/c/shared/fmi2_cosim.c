@@ -1,5 +1,6 @@
 /* FMI 2.0 Co-Simulation boilerplate: argument and state checks, then calls into the model hooks of
  * model.h. Nothing here knows the physics; a model never rewrites this file. */
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -7,6 +8,46 @@
 #include "model.h"
 
 #define MESSAGE_CAPACITY 1024
+#define STATE_LIST_CAPACITY 128
+
+/* Every entry point checks its instance before touching it:
+ * - a NULL instance returns fmi2Error (there is no logger to tell);
+ * - a call in a state that does not allow it, or with an argument out of range, logs why, names the
+ *   function or the argument, moves the instance to ModelStateError and returns fmi2Error. From
+ *   there only fmi2GetReal, fmi2GetRealStatus, fmi2SetDebugLogging, fmi2Terminate, fmi2Reset and
+ *   fmi2FreeInstance are allowed; fmi2Reset starts over.
+ * All state lives in the instance: several instances in one process are independent. */
+
+#define MASK(s) (1u << (s))
+#define ANY_STATE (MASK(ModelStateInstantiated) | MASK(ModelStateInitializationMode) | \
+                   MASK(ModelStateStepComplete) | MASK(ModelStateTerminated) | MASK(ModelStateError))
+#define SETUP_STATES (MASK(ModelStateInstantiated) | MASK(ModelStateInitializationMode))
+
+static const char *const stateNames[] = {
+    [ModelStateInstantiated] = "Instantiated", [ModelStateInitializationMode] = "InitializationMode",
+    [ModelStateStepComplete] = "StepComplete", [ModelStateTerminated] = "Terminated",
+    [ModelStateError] = "Error"};
+#define N_MODEL_STATES ((int)(sizeof(stateNames) / sizeof(stateNames[0])))
+
+const char *modelStateName(ModelState state) {
+    return (int)state >= 0 && (int)state < N_MODEL_STATES ? stateNames[state] : "unknown";
+}
+
+/* Hand a finished text to the importer's logger. The logger's message argument is a printf format;
+ * it gets the text with every '%' doubled and no further arguments. A logger that formats
+ * (vsnprintf) reads the text; one that cannot (a ctypes callback takes no variadic arguments)
+ * reads it with "%%" for "%", and needs no global formatting proxy such as fmpy's. */
+static void sendLog(const fmi2CallbackFunctions *functions, fmi2String instanceName, fmi2Status status,
+                    fmi2String category, const char *text) {
+    char escaped[2 * MESSAGE_CAPACITY];
+    size_t i, j = 0;
+    for (i = 0; text[i] != '\0' && j + 2 < sizeof(escaped); i++) {
+        if (text[i] == '%') escaped[j++] = '%';
+        escaped[j++] = text[i];
+    }
+    escaped[j] = '\0';
+    functions->logger(functions->componentEnvironment, instanceName, status, category, escaped);
+}
 
 void logMessage(ModelInstance *comp, fmi2Status status, const char *category, const char *format, ...) {
     char message[MESSAGE_CAPACITY];
@@ -16,40 +57,57 @@ void logMessage(ModelInstance *comp, fmi2Status status, const char *category, co
     va_start(args, format);
     vsnprintf(message, sizeof(message), format, args);
     va_end(args);
-    comp->functions->logger(comp->functions->componentEnvironment, comp->instanceName, status, category,
-                            "%s", message);
+    sendLog(comp->functions, comp->instanceName, status, category, message);
 }
-
-static bool invalidState(ModelInstance *comp, const char *function, unsigned allowed) {
-    if (comp == NULL) return true;
-    if (((1u << comp->state) & allowed) == 0u) {
-        logMessage(comp, fmi2Error, "logStatusError", "%s must not be called in state %d", function,
-                   (int)comp->state);
-        return true;
-    }
-    return false;
-}
-
-#define MASK(s) (1u << (s))
-#define ANY_STATE (MASK(ModelStateInstantiated) | MASK(ModelStateInitializationMode) | \
-                   MASK(ModelStateStepComplete) | MASK(ModelStateTerminated) | MASK(ModelStateError))
-#define SETUP_STATES (MASK(ModelStateInstantiated) | MASK(ModelStateInitializationMode))
-#define RUN_STATES (SETUP_STATES | MASK(ModelStateStepComplete) | MASK(ModelStateTerminated) | \
-                    MASK(ModelStateError))
 
 static fmi2Status fail(ModelInstance *comp, fmi2Status status) {
-    if (status >= fmi2Error) comp->state = ModelStateError;
+    if (comp != NULL && status >= fmi2Error) comp->state = ModelStateError;
     return status;
 }
 
+/* True (and the instance in ModelStateError, the reason logged) unless comp is a live instance in
+ * one of the `allowed` states. */
+static bool invalidState(ModelInstance *comp, const char *function, unsigned allowed) {
+    char list[STATE_LIST_CAPACITY];
+    size_t used = 0;
+    int s;
+    if (comp == NULL) return true;
+    if ((MASK(comp->state) & allowed) != 0u) return false;
+    list[0] = '\0';
+    for (s = 0; s < N_MODEL_STATES && used < sizeof(list); s++) {
+        if ((allowed & MASK(s)) == 0u) continue;
+        used += (size_t)snprintf(list + used, sizeof(list) - used, "%s%s", used > 0 ? ", " : "", stateNames[s]);
+    }
+    logMessage(comp, fmi2Error, "logStatusError", "%s is not allowed in state %s (allowed: %s)", function,
+               modelStateName(comp->state), list);
+    fail(comp, fmi2Error);
+    return true;
+}
+
+/* True (and the reason logged) when a double argument is NaN or infinite. */
+static bool notFinite(ModelInstance *comp, const char *name, double value) {
+    if (isfinite(value)) return false;
+    logMessage(comp, fmi2Error, "logStatusError", "%s must be finite, got %g", name, value);
+    fail(comp, fmi2Error);
+    return true;
+}
+
+/* Get or set of a type the model has none of: zero variables are fine, any other count is an error. */
 static fmi2Status noSuchVariable(ModelInstance *comp, const char *function, size_t nvr,
                                  const fmi2ValueReference vr[]) {
-    logMessage(comp, fmi2Error, "logStatusError", "%s: the model has no variable of this type%s%u",
-               function, nvr > 0 ? ", value reference " : "", nvr > 0 ? (unsigned)vr[0] : 0u);
+    if (invalidState(comp, function, ANY_STATE)) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    if (vr == NULL) {
+        logMessage(comp, fmi2Error, "logStatusError", "%s: vr is NULL", function);
+    } else {
+        logMessage(comp, fmi2Error, "logStatusError",
+                   "%s: the model has no variable of this type, value reference %u", function, (unsigned)vr[0]);
+    }
     return fail(comp, fmi2Error);
 }
 
 static fmi2Status notSupported(ModelInstance *comp, const char *function) {
+    if (comp == NULL) return fmi2Error;
     logMessage(comp, fmi2Error, "logStatusError", "%s is not supported by this FMU", function);
     return fail(comp, fmi2Error);
 }
@@ -61,9 +119,12 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
     ModelInstance *comp = (ModelInstance *)c;
-    (void)nCategories;
-    (void)categories;
     if (invalidState(comp, "fmi2SetDebugLogging", ANY_STATE)) return fmi2Error;
+    if (nCategories > 0 && categories == NULL) {
+        logMessage(comp, fmi2Error, "logStatusError", "fmi2SetDebugLogging: categories is NULL, nCategories %lu",
+                   (unsigned long)nCategories);
+        return fail(comp, fmi2Error);
+    }
     comp->loggingOn = loggingOn ? true : false;
     return fmi2OK;
 }
@@ -79,10 +140,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (instanceName == NULL || instanceName[0] == '\0') instanceName = "instance";
     if (fmuType != fmi2CoSimulation || fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0) {
         if (functions->logger != NULL) {
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
-                              fmuType != fmi2CoSimulation ? "only Co-Simulation is supported"
-                                                          : "wrong GUID %s, expected %s",
-                              fmuGUID == NULL ? "(null)" : fmuGUID, MODEL_GUID);
+            char message[MESSAGE_CAPACITY];
+            if (fmuType != fmi2CoSimulation) {
+                snprintf(message, sizeof(message), "fmi2Instantiate: only Co-Simulation is supported, got fmuType %d",
+                         (int)fmuType);
+            } else {
+                snprintf(message, sizeof(message), "fmi2Instantiate: wrong GUID %.200s, expected %s",
+                         fmuGUID == NULL ? "(null)" : fmuGUID, MODEL_GUID);
+            }
+            sendLog(functions, instanceName, fmi2Error, "logStatusError", message);
         }
         return NULL;
     }
@@ -113,12 +179,18 @@ void fmi2FreeInstance(fmi2Component c) {
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     ModelInstance *comp = (ModelInstance *)c;
-    (void)toleranceDefined;
-    (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
     if (invalidState(comp, "fmi2SetupExperiment", MASK(ModelStateInstantiated))) return fmi2Error;
-    comp->startTime = startTime;
+    if (notFinite(comp, "startTime", startTime)) return fmi2Error;
+    if (toleranceDefined && !(isfinite(tolerance) && tolerance > 0.0)) {
+        logMessage(comp, fmi2Error, "logStatusError", "tolerance must be finite and > 0, got %.17g", tolerance);
+        return fail(comp, fmi2Error);
+    }
+    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime)) {
+        logMessage(comp, fmi2Error, "logStatusError", "stopTime must be finite and >= startTime %.17g, got %.17g",
+                   startTime, stopTime);
+        return fail(comp, fmi2Error);
+    }
+    comp->startTime = startTime; /* the model steps on its own grid and does not stop at stopTime */
     return fmi2OK;
 }
 
@@ -160,7 +232,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     ModelInstance *comp = (ModelInstance *)c;
     size_t i;
-    if (invalidState(comp, "fmi2GetReal", RUN_STATES)) return fmi2Error;
+    if (invalidState(comp, "fmi2GetReal", ANY_STATE)) return fmi2Error;
     if (nvr > 0 && (vr == NULL || value == NULL)) {
         logMessage(comp, fmi2Error, "logStatusError", "fmi2GetReal: vr or value is NULL");
         return fail(comp, fmi2Error);
@@ -279,6 +351,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     fmi2Status status;
     (void)noSetFMUStatePriorCurrentPoint;
     if (invalidState(comp, "fmi2DoStep", MASK(ModelStateStepComplete))) return fmi2Error;
+    if (notFinite(comp, "currentCommunicationPoint", currentCommunicationPoint)) return fmi2Error;
+    if (notFinite(comp, "communicationStepSize", communicationStepSize)) return fmi2Error;
     if (!(communicationStepSize > 0.0)) {
         logMessage(comp, fmi2Error, "logStatusError", "communicationStepSize must be > 0, got %.17g",
                    communicationStepSize);
@@ -297,11 +371,16 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     ModelInstance *comp = (ModelInstance *)c;
-    if (comp != NULL && s == fmi2LastSuccessfulTime && value != NULL) {
-        *value = modelTime(comp);
-        return fmi2OK;
+    if (invalidState(comp, "fmi2GetRealStatus", ANY_STATE)) return fmi2Error;
+    if (s != fmi2LastSuccessfulTime) {
+        return notSupported(comp, "fmi2GetRealStatus of a kind other than fmi2LastSuccessfulTime");
     }
-    return notSupported(comp, "fmi2GetRealStatus");
+    if (value == NULL) {
+        logMessage(comp, fmi2Error, "logStatusError", "fmi2GetRealStatus: value is NULL");
+        return fail(comp, fmi2Error);
+    }
+    *value = modelTime(comp);
+    return fmi2OK;
 }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     (void)s;

@@ -34,6 +34,9 @@ void logMessage(ModelInstance *comp, fmi2Status status, const char *category, co
 #endif
     ;
 
+/* The name of a state as the log messages give it ("Instantiated", "StepComplete", ...). */
+const char *modelStateName(ModelState state);
+
 /* Model hooks. Each returns a status and logs the reason of any error. */
 void setStartValues(ModelInstance *comp);
 fmi2Status initializeModel(ModelInstance *comp);   /* validate parameters, set the initial state */
