@@ -65,6 +65,15 @@ class PlantError(QuadcosimError, RuntimeError):
         super().__init__(f"{function} returned fmi2{name} at t = {time_s:.6g} s: {detail}")
 
 
+class PlantDiverged(PlantError):
+    """The FMU refused a step because a state or output became non-finite (it keeps the last
+    good state): the flight has diverged, not failed."""
+
+
+NON_FINITE_MARK = "became non-finite"
+"""How the FMU's log says a step diverged (model.c)."""
+
+
 class Plant:
     """One Quadrotor FMU instance stepped at a fixed communication step.
 
@@ -327,7 +336,11 @@ class Plant:
         if status > FMI2_WARNING:
             if self._component.value is None:  # closed: the FMU refused NULL and logged nothing
                 raise PlantError(function, status, self.time_s, [CLOSED_MESSAGE])
-            raise PlantError(function, status, self.time_s, list(self.log))
+            messages = list(self.log)
+            diverged = bool(messages) and NON_FINITE_MARK in messages[-1]
+            raise (PlantDiverged if diverged else PlantError)(
+                function, status, self.time_s, messages
+            )
 
 
 def _library_path(unzip_dir: str) -> Path:

@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn, TypeVar
@@ -109,17 +111,28 @@ def _cmd_run(args: argparse.Namespace) -> int:
     result, files = run_and_write(request)
     print(format_run(result, files))
     if not result.completed:
-        raise FlightFailed(f"flight {result.status} (partial results in {request.out_dir})")
+        raise FlightFailed(
+            f"flight {result.status} {result.message} (partial results in {request.out_dir})"
+        )
     return 0
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from quadcosim.scenarios.compare import format_main_table, run_compare, write_compare
-
-    comparison = run_compare(
-        args.scenarios.split(","), args.controllers.split(","), duration_s=args.duration
+    from quadcosim.scenarios.compare import (
+        CompareInterrupted,
+        format_main_table,
+        run_compare,
+        write_compare,
     )
+
     out = Path(args.out)
+    try:
+        comparison = run_compare(
+            args.scenarios.split(","), args.controllers.split(","), duration_s=args.duration
+        )
+    except CompareInterrupted as stopped:
+        write_compare(stopped.comparison, out)  # every finished flight, and what is missing
+        raise
     written = write_compare(comparison, out)
     print(format_main_table(comparison))
     print(
@@ -129,8 +142,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     if aborted:
         first = aborted[0]
         raise FlightFailed(
-            f"{len(aborted)} of {len(comparison.runs)} flights aborted, first "
-            f"{first.scenario}/{first.controller}: {first.status}"
+            f"{len(aborted)} of {len(comparison.runs)} flights did not complete, first "
+            f"{first.scenario}/{first.controller}: {first.status} {first.message}"
         )
     return 0
 
@@ -384,10 +397,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     (Python exits 1)."""
     args = build_parser().parse_args(argv)
     handler: Callable[[argparse.Namespace], int] = args.handler
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if in_main_thread else None
     try:
         return handler(args)
-    except KeyboardInterrupt:
-        print("quadcosim: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as stopped:
+        detail = f": {stopped}" if str(stopped) else ""
+        print(f"quadcosim: interrupted{detail}", file=sys.stderr)
         return INTERRUPTED_EXIT_CODE
     except QuadcosimError as error:
         _print_error(error)
@@ -395,6 +411,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as error:
         _print_error(error)
         return BAD_INPUT_EXIT_CODE
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate(signum: int, _frame: object) -> None:
+    """SIGTERM stops a command like Ctrl-C does: what was flown is written, exit code 130."""
+    raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
 
 
 if __name__ == "__main__":

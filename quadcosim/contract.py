@@ -120,3 +120,19 @@ class Transport(Protocol):
 
     def close(self) -> None:
         """Release everything start() acquired; safe to call twice."""
+
+
+class FlightObserver(Protocol):
+    """Watches a flight as it is flown (a ground-station stream, a live plot); never changes it.
+
+    The simulation loop calls `step` once per control step, after the plant has advanced, and
+    `event` for what the flight reports (kind: "started", "completed", "aborted", "diverged",
+    "interrupted", or a link event such as "failsafe"). Opening and closing whatever the
+    observer needs is its owner's business, around the flight.
+    """
+
+    def step(self, step: int, t_s: float, state: VehicleState, output: ActuatorOutput) -> None:
+        """Step `step` (time t_s [s]) applied `output`; `state` is the state it led to."""
+
+    def event(self, kind: str, step: int, t_s: float, message: str) -> None:
+        """Something happened at step `step` (time t_s [s]), described in one line."""

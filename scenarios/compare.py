@@ -1,7 +1,8 @@
 """`quadcosim compare`: every controller on every paper scenario, in-process, and its files.
 
 DIR/summary.json  {"runs": [result.json objects, scenario-major], "paper": paper_document(),
-                   "machine": machine_info(), "goals": [...], "duration_s": override or null}
+                   "machine": machine_info(), "goals": [...], "duration_s": override or null,
+                   "missing": [{"scenario", "controller"} not flown: interrupted]}
 DIR/summary.md    the paper's tables (paper.TABLES) with our numbers beside the paper's, goals
 DIR/fig3_trajectories_3d.png, fig4_altitude_wind.png, fig5_triggers.png, alpha.png
 DIR/runs/<scenario>/<controller>/result.json and trajectory.csv, one folder per flight
@@ -27,7 +28,13 @@ from quadcosim.scenarios.config import Scenario
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.outputs import write_json
 from quadcosim.scenarios.progress import ProgressBar
-from quadcosim.scenarios.run import RunResult, prepare_scenario, run_flight, write_run
+from quadcosim.scenarios.run import (
+    RunInterrupted,
+    RunResult,
+    prepare_scenario,
+    run_flight,
+    write_run,
+)
 from quadcosim.scenarios.wind import PulseForce
 
 SUMMARY_JSON, SUMMARY_MD, RUNS_DIR = "summary.json", "summary.md", "runs"
@@ -64,6 +71,8 @@ class Comparison:
     controllers: tuple[str, ...]
     duration_s: float | None
     """The --duration override [s], None for the scenarios' own durations."""
+    missing: tuple[tuple[str, str], ...] = ()
+    """(scenario, controller) of the flights not flown, because the comparison was interrupted."""
 
     def find(self, scenario: str, controller: str) -> RunResult | None:
         return next(
@@ -89,6 +98,15 @@ class Comparison:
         return lookup
 
 
+class CompareInterrupted(KeyboardInterrupt):
+    """The user stopped the comparison; `comparison` holds every flight finished before, the
+    interrupted one (status interrupted) and the list of those not flown."""
+
+    def __init__(self, comparison: Comparison) -> None:
+        super().__init__(f"{len(comparison.missing)} flights not flown")
+        self.comparison = comparison
+
+
 def run_compare(
     scenarios: Sequence[str] = PAPER_SCENARIOS,
     controllers: Sequence[str] = CONTROLLER_NAMES,
@@ -100,7 +118,8 @@ def run_compare(
     """Fly every controller on every scenario in-process, with a progress bar on `stream`.
 
     Scenarios are names or .toml paths; all are loaded (and shortened to duration_s) before the
-    first flight, so a bad one fails at once. Aborted flights are kept with their status.
+    first flight, so a bad one fails at once. Aborted flights are kept with their status; an
+    interrupt raises CompareInterrupted with what was flown.
     """
     controllers = parse_names(controllers, CONTROLLER_NAMES, "controllers")
     loaded = tuple(
@@ -109,12 +128,18 @@ def run_compare(
     )
     parse_names([s.name for s in loaded], None, "scenarios")
     bar = ProgressBar(len(loaded) * len(controllers), stream)
-    runs = []
+    plan = [(scenario, controller) for scenario in loaded for controller in controllers]
+    runs: list[RunResult] = []
     try:
-        for scenario in loaded:
-            for controller in controllers:
-                progress = bar.flight(f"{scenario.name}/{controller}")
-                runs.append(run_flight(scenario, controller, fmu_path=fmu_path, progress=progress))
+        for scenario, controller in plan:
+            progress = bar.flight(f"{scenario.name}/{controller}")
+            runs.append(run_flight(scenario, controller, fmu_path=fmu_path, progress=progress))
+    except RunInterrupted as stopped:
+        runs.append(stopped.result)
+        missing = tuple((s.name, c) for s, c in plan[len(runs) :])
+        raise CompareInterrupted(
+            Comparison(tuple(runs), loaded, controllers, duration_s, missing)
+        ) from None
     finally:
         bar.close()
     return Comparison(tuple(runs), loaded, controllers, duration_s)
@@ -158,6 +183,7 @@ def summary_document(comparison: Comparison, machine: dict[str, Any]) -> dict[st
         "paper": paper.paper_document(),
         "machine": machine,
         "duration_s": comparison.duration_s,
+        "missing": [{"scenario": s, "controller": c} for s, c in comparison.missing],
         "goals": [
             {"goal": g.text, "target": g.target, "met": g.met, "measured": g.measured}
             for g in goals
@@ -355,10 +381,13 @@ def summary_markdown(
         ]
     for run in comparison.aborted():
         lines += [
-            f"**Aborted: {run.scenario}/{run.controller}: {run.status}** "
+            f"**{run.status.capitalize()}: {run.scenario}/{run.controller} {run.message}** "
             "(its numbers are left out of the tables below)",
             "",
         ]
+    if comparison.missing:
+        pairs = ", ".join(f"{s}/{c}" for s, c in comparison.missing)
+        lines += [f"**Not flown (the comparison was interrupted): {pairs}**", ""]
     goals = paper.evaluate_goals(lookup, PAPER_SCENARIOS)
     lines += [
         "## Goals",

@@ -6,6 +6,8 @@ A scenario file (TOML) has these keys; all quantities in SI units named by the s
     duration_s       = 20.0             # required, > 0, a whole number of control periods
     control_period_s = 0.01             # required, > 0
     seed             = 0                # optional int >= 0 (default 0): seeds random disturbances
+    divergence_error_m = 10.0           # optional, > 0: a larger 3-D position error ends the
+                                        # flight as "diverged"
 
     [trajectory]                        # required; kind = "lissajous" | "circle" | "hover"
     kind = "lissajous"                  # p_i = center + amplitude·sin(angular_rate·t + phase)
@@ -66,6 +68,7 @@ PACKAGE = "quadcosim.scenarios"
 STEP_MULTIPLE_TOLERANCE = 1e-9
 """Relative slack allowed between duration_s and steps · control_period_s."""
 INERTIA_FIELDS = ("ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2")
+DEFAULT_DIVERGENCE_ERROR_M = 10.0
 
 
 Disturbance = PulseForce | ConstantForce | DrydenSpec
@@ -137,13 +140,15 @@ class Scenario:
     initial: InitialCondition = field(default_factory=InitialCondition)
     seed: int = 0
     description: str = ""
+    divergence_error_m: float = DEFAULT_DIVERGENCE_ERROR_M
+    """A flight whose 3-D position error passes this [m] ends as diverged."""
     source: str = "<scenario>"
 
     def __post_init__(self) -> None:
         def fail(key: str, rule: str, value: object) -> None:
             raise ScenarioError(f"{self.source}: {key} {rule}, got {value!r}")
 
-        for key in ("duration_s", "control_period_s"):
+        for key in ("duration_s", "control_period_s", "divergence_error_m"):
             value = getattr(self, key)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
                 fail(key, "must be > 0", value)
@@ -261,6 +266,7 @@ def _scenario(top: TomlTable, name: str) -> Scenario:
         "duration_s",
         "control_period_s",
         "seed",
+        "divergence_error_m",
         "trajectory",
         "disturbance",
         "plant",
@@ -273,6 +279,7 @@ def _scenario(top: TomlTable, name: str) -> Scenario:
         control_period_s=top.number("control_period_s"),
         seed=top.integer("seed", 0),
         description=top.string("description", ""),
+        divergence_error_m=top.number("divergence_error_m", DEFAULT_DIVERGENCE_ERROR_M),
         trajectory=_trajectory(top.table("trajectory", required=True)),
         disturbances=tuple(_disturbance(t) for t in top.tables("disturbance")),
         plant=_plant(plant) if plant else PlantOverrides(),

@@ -6,6 +6,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+NOT_STARTED, RUNNING = "not started", "running"
+COMPLETED, ABORTED, DIVERGED, INTERRUPTED = "completed", "aborted", "diverged", "interrupted"
+FLIGHT_STATUSES = (COMPLETED, ABORTED, DIVERGED, INTERRUPTED)
+"""How a flight ends: all its steps flown; stopped by a failure of the link, the plant or the
+controller; stopped because the vehicle diverged (non-finite state, or a position error past
+the scenario's divergence_error_m); stopped by the user (SIGINT, SIGTERM)."""
+
 
 @dataclass
 class FlightRecord:
@@ -35,8 +42,10 @@ class FlightRecord:
     controller_ms: np.ndarray = field(init=False)
     gains: np.ndarray = field(init=False)
     completed_steps: int = 0
-    status: str = "not started"
-    """'completed', or why the flight ended early (the arrays hold the completed steps)."""
+    status: str = NOT_STARTED
+    """One of FLIGHT_STATUSES once flown (the arrays hold the completed steps)."""
+    message: str = ""
+    """One line: how the flight ended, with the step and the value where it ended early."""
     wall_s: float = 0.0
 
     def __post_init__(self) -> None:
@@ -50,7 +59,8 @@ class FlightRecord:
         out = FlightRecord(n)
         for name in ARRAY_LAYOUT:
             setattr(out, name, getattr(self, name)[:n].copy())
-        out.completed_steps, out.status, out.wall_s = n, self.status, self.wall_s
+        out.completed_steps, out.wall_s = n, self.wall_s
+        out.status, out.message = self.status, self.message
         return out
 
     @staticmethod

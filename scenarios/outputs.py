@@ -1,8 +1,10 @@
 """A run's files: result.json (SPEC §6 shape) and trajectory.csv (one row per control step).
 
 result.json keys, always all of them, in this order: scenario, controller, transport, metrics
-(every name of METRIC_NAMES), version, seed, status, duration_s, steps. NaN ("not applicable",
-e.g. the MPC solve time of the PID) is written as JSON null, so the file is standard JSON.
+(every name of METRIC_NAMES), version, seed, status (completed | aborted | diverged |
+interrupted, or running while the flight is under way), message (one line: how it ended, with the
+step and the value), duration_s, steps. NaN ("not applicable", e.g. the MPC solve time of the
+PID) is written as JSON null, so the file is standard JSON.
 
 trajectory.csv: a header row of TRAJECTORY_COLUMNS (units in the names, `_n_m` is N·m), then one
 row per completed control step k at t_k = k·Ts: the measured state at t_k, the reference at t_k,
@@ -31,6 +33,7 @@ RESULT_KEYS = (
     "version",
     "seed",
     "status",
+    "message",
     "duration_s",
     "steps",
 )
@@ -91,6 +94,7 @@ def result_document(
     version: str,
     seed: int,
     status: str,
+    message: str,
     duration_s: float,
     steps: int,
 ) -> dict[str, Any]:
@@ -106,6 +110,7 @@ def result_document(
         "version": version,
         "seed": int(seed),
         "status": status,
+        "message": message,
         "duration_s": float(duration_s),
         "steps": int(steps),
     }
@@ -142,7 +147,7 @@ def write_trajectory_csv(record: FlightRecord, path: Path) -> Path:
 
 
 def read_trajectory_csv(path: Path) -> FlightRecord:
-    """A trajectory.csv back as a FlightRecord (status "read from <path>", wall_s 0).
+    """A trajectory.csv back as a FlightRecord (message "read from <path>", wall_s 0).
 
     Raises ValueError naming the file if the header is not TRAJECTORY_COLUMNS.
     """
@@ -170,5 +175,5 @@ def read_trajectory_csv(path: Path) -> FlightRecord:
             record.mpc_triggered = block[:, 0] != 0.0
         else:
             target[...] = block.reshape(target.shape)
-    record.completed_steps, record.status = len(table), f"read from {path}"
+    record.completed_steps, record.message = len(table), f"read from {path}"
     return record

@@ -11,19 +11,20 @@ the one function behind `quadcosim run` and `quadcosim sim`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
 from quadcosim import __version__
-from quadcosim.contract import Transport
+from quadcosim.contract import FlightObserver, Transport
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.config import Scenario, load_scenario
-from quadcosim.scenarios.flight import FlightRecord
+from quadcosim.scenarios.flight import COMPLETED, FlightRecord
 from quadcosim.scenarios.metrics import METRIC_NAMES, compute_metrics
 from quadcosim.scenarios.outputs import (
     RESULT_FILE,
@@ -34,10 +35,9 @@ from quadcosim.scenarios.outputs import (
     write_trajectory_csv,
 )
 from quadcosim.scenarios.progress import ProgressBar, StepCallback
-from quadcosim.scenarios.simulate import FlightAborted, simulate
+from quadcosim.scenarios.simulate import FlightEnded, FlightInterrupted, simulate
 from quadcosim.scenarios.transports import make_transport
 
-COMPLETED = "completed"
 TLOG_FILE = "run.tlog"
 LINK_REPORT_FILE = "link.json"
 
@@ -51,11 +51,19 @@ class RunResult:
     transport: str
     seed: int
     version: str
-    status: str
-    """"completed", or why the flight ended early."""
     metrics: dict[str, float]
     record: FlightRecord
     control_period_s: float
+
+    @property
+    def status(self) -> str:
+        """How the flight ended: one of flight.FLIGHT_STATUSES."""
+        return self.record.status
+
+    @property
+    def message(self) -> str:
+        """One line: how it ended, with the step and the value where it ended early."""
+        return self.record.message
 
     @property
     def completed(self) -> bool:
@@ -128,6 +136,14 @@ def flight_metrics(
     )
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """The user stopped the flight (SIGINT, SIGTERM); `result` holds what was flown."""
+
+    def __init__(self, result: RunResult) -> None:
+        super().__init__(f"flight interrupted {result.message}")
+        self.result = result
+
+
 def fly(
     scenario: Scenario,
     transport: Transport,
@@ -135,22 +151,34 @@ def fly(
     *,
     fmu_path: Path | None = None,
     progress: StepCallback | None = None,
+    observers: Sequence[FlightObserver] = (),
 ) -> RunResult:
-    """Fly `scenario` with the controller behind `transport` (not yet started); never raises
-    on abort: the result then holds the steps flown and the reason."""
+    """Fly `scenario` with the controller behind `transport` (not yet started). An aborted or
+    diverged flight is a result too (its status says so, its metrics are those of the steps
+    flown); an interrupted one raises RunInterrupted carrying that result."""
     try:
-        record = simulate(scenario, transport, fmu_path=fmu_path, progress=progress)
-    except FlightAborted as aborted:
-        record = aborted.record
-    metrics = flight_metrics(record, scenario.control_period_s, scenario.pulse_onset_s)
+        record = simulate(
+            scenario, transport, fmu_path=fmu_path, progress=progress, observers=observers
+        )
+    except FlightEnded as ended:
+        record = ended.record
+    except FlightInterrupted as stopped:
+        raise RunInterrupted(
+            _result(scenario, transport, controller_name, stopped.record)
+        ) from None
+    return _result(scenario, transport, controller_name, record)
+
+
+def _result(
+    scenario: Scenario, transport: Transport, controller_name: str, record: FlightRecord
+) -> RunResult:
     return RunResult(
         scenario=scenario.name,
         controller=controller_name,
         transport=transport.name,
         seed=scenario.seed,
         version=__version__,
-        status=record.status,
-        metrics=metrics,
+        metrics=flight_metrics(record, scenario.control_period_s, scenario.pulse_onset_s),
         record=record,
         control_period_s=scenario.control_period_s,
     )
@@ -165,8 +193,9 @@ def run_flight(
     config: ControllerConfig | None = None,
     fmu_path: Path | None = None,
     progress: StepCallback | None = None,
+    observers: Sequence[FlightObserver] = (),
 ) -> RunResult:
-    """Fly `scenario` with controller `controller_name` over `transport`; never raises on abort.
+    """Fly `scenario` with controller `controller_name` over `transport` (see `fly`).
 
     config: the controllers' settings (default: the scenario's period, nominal vehicle);
     options: signing key and tlog path of the UDP transports (the tlog's folder is created).
@@ -176,7 +205,9 @@ def run_flight(
     link = make_transport(transport, controller_name, config, options)
     if options is not None and options.tlog_path is not None:
         Path(options.tlog_path).parent.mkdir(parents=True, exist_ok=True)
-    return fly(scenario, link, controller_name, fmu_path=fmu_path, progress=progress)
+    return fly(
+        scenario, link, controller_name, fmu_path=fmu_path, progress=progress, observers=observers
+    )
 
 
 def write_run(result: RunResult, out_dir: Path, *, plots: bool = True) -> list[Path]:
@@ -259,6 +290,9 @@ def run_and_write(
             options=options,
             progress=bar.flight(f"{scenario.name}/{request.controller}"),
         )
+    except RunInterrupted as stopped:
+        write_run(stopped.result, request.out_dir, plots=False)  # keep what was flown
+        raise
     finally:
         bar.close()
     return result, write_run(result, request.out_dir, plots=request.plots)

@@ -3,27 +3,56 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from quadcosim.contract import ReferencePreview, Transport
+from quadcosim.contract import FlightObserver, ReferencePreview, Transport
 from quadcosim.errors import FlightFailed
-from quadcosim.fmu.plant import Plant
+from quadcosim.fmu.plant import Plant, PlantDiverged
 from quadcosim.scenarios.config import Scenario
-from quadcosim.scenarios.flight import FlightRecord
+from quadcosim.scenarios.flight import (
+    ABORTED,
+    COMPLETED,
+    DIVERGED,
+    INTERRUPTED,
+    RUNNING,
+    FlightRecord,
+)
 from quadcosim.scenarios.trajectory import preview
 
 ProgressCallback = Callable[[int, int], None]
 
 
-class FlightAborted(FlightFailed):
-    """The flight could not go on (transport or plant failure); `record` holds the steps flown."""
+class FlightEnded(FlightFailed):
+    """The flight stopped before its last step; `record` holds the steps flown and says how
+    (record.status, record.message)."""
 
-    def __init__(self, message: str, record: FlightRecord) -> None:
-        super().__init__(message)
+    def __init__(self, record: FlightRecord) -> None:
+        super().__init__(f"flight {record.status} {record.message}")
         self.record = record
+
+
+class FlightAborted(FlightEnded):
+    """The flight could not go on: the link, the plant or the controller failed."""
+
+
+class FlightDiverged(FlightEnded):
+    """The vehicle diverged: a non-finite state, or a position error past the bound."""
+
+
+class FlightInterrupted(KeyboardInterrupt):
+    """The user stopped the flight (SIGINT, SIGTERM); `record` holds the steps flown. A
+    KeyboardInterrupt, so whatever called the flight stops too."""
+
+    def __init__(self, record: FlightRecord) -> None:
+        super().__init__(f"flight interrupted {record.message}")
+        self.record = record
+
+
+class _PositionDiverged(Exception):
+    """Raised inside the loop when the position error passes the scenario's bound."""
 
 
 def reference_table(scenario: Scenario, rows: int) -> ReferencePreview:
@@ -52,24 +81,30 @@ def simulate(
     *,
     fmu_path: Path | None = None,
     progress: ProgressCallback | None = None,
+    observers: Sequence[FlightObserver] = (),
 ) -> FlightRecord:
     """Fly the scenario with the controller behind `transport`; returns the flight record.
 
     The plant starts in the scenario's initial state (default: at rest at the reference's first
     point). `wall_s` counts the flight itself, from after transport.start() (which may spawn the
-    controller process) to the last step, before transport.close(). On a transport or plant
-    error the flight stops: FlightAborted carries the record of the completed steps and the
-    reason, so nothing already flown is lost.
+    controller process) to the last step, before transport.close(). A flight that cannot go on
+    raises FlightAborted, one that diverges FlightDiverged, one the user stops
+    FlightInterrupted; each carries the record of the completed steps and says why at which
+    step, so nothing already flown is lost. `observers` watch every step and the flight's events.
     """
     steps, ts = scenario.steps, scenario.control_period_s
     rows = transport.preview_steps
     table = reference_table(scenario, rows)
+    reference_m = table.position_m
+    bound_sq_m2 = scenario.divergence_error_m**2
     wind = scenario.build_wind()
     record = FlightRecord(steps)
     plant = Plant(scenario.plant_params(), fmu_path=fmu_path, step_s=ts)
     with plant:
         state = plant.reset(scenario.initial_state())
         transport.start()  # may spawn a controller process: not part of the flight's wall time
+        record.status = RUNNING
+        _tell(observers, "started", 0, 0.0, f"{scenario.name}: {steps} steps of {ts:g} s")
         wall_start = time.perf_counter()
         try:
             for k in range(steps):
@@ -80,20 +115,57 @@ def simulate(
                 _record_step(record, k, t, state, reference, output, force)
                 state = plant.step(output.rotor_thrusts_n, force)
                 record.completed_steps = k + 1
+                error_m = state.position_m - reference_m[k + 1]
+                if not error_m @ error_m <= bound_sq_m2:  # also false for NaN
+                    raise _PositionDiverged(_divergence(error_m, scenario.divergence_error_m))
+                for observer in observers:
+                    observer.step(k, t, state, output)
                 if progress is not None:
                     progress(k + 1, steps)
             record.wall_s = time.perf_counter() - wall_start
-            record.status = "completed"
-        except Exception as error:
+            record.status, record.message = COMPLETED, f"after {steps} steps ({steps * ts:g} s)"
+        except (Exception, KeyboardInterrupt) as error:
             record.wall_s = time.perf_counter() - wall_start
-            record.status = (
-                f"aborted at step {record.completed_steps} "
-                f"(t = {record.completed_steps * ts:.2f} s): {error}"
-            )
-            raise FlightAborted(record.status, record.truncated()) from error
+            raise _ended(record, error, ts, observers) from error
         finally:
             transport.close()  # stopping a controller process is not part of the flight either
+    _tell(observers, COMPLETED, steps, steps * ts, record.message)
     return record
+
+
+def _divergence(error_m: np.ndarray, bound_m: float) -> str:
+    return (
+        f"position error {float(np.linalg.norm(error_m)):.4g} m passed the divergence bound "
+        f"divergence_error_m = {bound_m:g} m"
+    )
+
+
+def _ended(
+    record: FlightRecord,
+    error: BaseException,
+    ts: float,
+    observers: Sequence[FlightObserver],
+) -> FlightEnded | FlightInterrupted:
+    """The exception that ends the flight: the record says how, at which step, and why."""
+    if isinstance(error, _PositionDiverged | PlantDiverged):
+        status, kind = DIVERGED, FlightDiverged
+    elif isinstance(error, KeyboardInterrupt):
+        status, kind = INTERRUPTED, FlightInterrupted
+    else:
+        status, kind = ABORTED, FlightAborted
+    k = record.completed_steps
+    why = str(error) or ("by the user" if status == INTERRUPTED else type(error).__name__)
+    record.status = status
+    record.message = f"at step {k} (t = {k * ts:.2f} s): {why}"
+    _tell(observers, status, k, k * ts, record.message)
+    return kind(record.truncated())
+
+
+def _tell(
+    observers: Sequence[FlightObserver], kind: str, step: int, t_s: float, message: str
+) -> None:
+    for observer in observers:
+        observer.event(kind, step, t_s, message)
 
 
 def _record_step(

@@ -119,7 +119,7 @@ def test_killed_controller_engages_the_failsafe_and_ends_clearly(caplog):
     hover = scenario.nominal_params().hover_thrust_n / 4.0
     held = record.rotor_thrusts_n[failsafe[0].step : record.completed_steps]
     np.testing.assert_allclose(held, hover)
-    assert "exited with code" in record.status
+    assert record.status == "aborted" and "exited with code" in record.message
 
 
 @pytest.mark.realtime

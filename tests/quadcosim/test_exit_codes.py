@@ -107,11 +107,12 @@ def test_a_failed_flight_is_3_with_its_partial_results(tmp_path, capsys) -> None
     errors = capsys.readouterr().err.splitlines()
     assert len(errors) == 1 and "non-finite" in errors[0] and str(out) in errors[0]
     result = json.loads((out / "result.json").read_text())
-    assert result["status"].startswith("aborted at step 0")
+    assert result["status"] == "diverged" and result["message"].startswith("at step 0")
 
 
-def test_an_interrupt_is_130(tmp_path) -> None:
-    """A real SIGINT, sent by the process to itself 50 steps into the flight."""
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
+def test_an_interrupt_is_130_and_keeps_what_was_flown(tmp_path, signal_name) -> None:
+    """A real signal, sent by the process to itself 50 steps into the flight."""
     argv = ["run", "--scenario", "figure8", "--controller", "pid", "--out", str(tmp_path)]
     done = _python(
         f"""
@@ -125,7 +126,7 @@ def test_an_interrupt_is_130(tmp_path) -> None:
 
             def interrupting(step, steps):
                 if step == 50:
-                    os.kill(os.getpid(), signal.SIGINT)
+                    os.kill(os.getpid(), signal.{signal_name})
                 report(step, steps)
 
             return interrupting
@@ -137,7 +138,13 @@ def test_an_interrupt_is_130(tmp_path) -> None:
         """
     )
     assert done.returncode == INTERRUPTED_EXIT_CODE, done.stderr
-    assert done.stderr.strip().endswith("quadcosim: interrupted")
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("quadcosim: interrupted: flight interrupted at step 50"), last
+    result = json.loads((tmp_path / "result.json").read_text())
+    assert (result["status"], result["steps"]) == ("interrupted", 50)
+    assert (signal_name == "SIGTERM") == ("SIGTERM" in result["message"])
+    rows = (tmp_path / "trajectory.csv").read_text().splitlines()
+    assert len(rows) == 1 + 50
 
 
 def test_every_error_of_ours_has_one_base() -> None:

@@ -56,6 +56,7 @@ def test_result_json_is_strict_json_with_every_key_and_nan_as_null(tmp_path) -> 
         version="1.2.3",
         seed=4,
         status="completed",
+        message="after 2000 steps (20 s)",
         duration_s=20.0,
         steps=2000,
     )
@@ -80,6 +81,7 @@ def test_result_document_rejects_missing_metrics() -> None:
             version="0",
             seed=0,
             status="completed",
+            message="",
             duration_s=1.0,
             steps=100,
         )

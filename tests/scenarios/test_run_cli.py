@@ -13,7 +13,9 @@ from quadcosim.scenarios import run as run_module
 from quadcosim.scenarios.metrics import METRIC_NAMES
 from quadcosim.scenarios.outputs import read_trajectory_csv
 
-RESULT_KEYS = "scenario controller transport metrics version seed status duration_s steps".split()
+RESULT_KEYS = (
+    "scenario controller transport metrics version seed status message duration_s steps".split()
+)
 TRAJECTORY_HEADER = (
     "time_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,phi_rad,theta_rad,psi_rad,p_rad_s,q_rad_s,r_rad_s,"
     "x_ref_m,y_ref_m,z_ref_m,vx_ref_m_s,vy_ref_m_s,vz_ref_m_s,U1_n,U2_n_m,U3_n_m,U4_n_m,"
@@ -164,7 +166,8 @@ def test_an_aborted_flight_keeps_its_files_and_exits_with_one_line(
     assert len(errors) == 1 and errors[0].startswith("quadcosim: error: flight aborted at step 30")
     assert str(tmp_path) in errors[0]
     result = json.loads((tmp_path / "result.json").read_text(encoding="utf-8"))
-    assert result["status"].startswith("aborted at step 30")
+    assert result["status"] == "aborted"
+    assert result["message"] == "at step 30 (t = 0.30 s): no actuator answer for step 30"
     assert (result["steps"], result["duration_s"]) == (30, pytest.approx(0.3))
     assert result["metrics"]["rmse_m"] > 0.0
     assert read_trajectory_csv(Path(tmp_path) / "trajectory.csv").completed_steps == 30
