@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.cache import cache_dir as default_cache_dir
+from quadcosim.cache import is_intact, write_checksum
 from quadcosim.controller.fuzzy import (
     NORMALISED_LIMIT,
     OUTPUT_LABELS,
@@ -192,16 +193,18 @@ class FuzzyTable:
     def load_or_build(
         cls, config: FuzzyConfig | None = None, cache_dir: Path | str | None = None
     ) -> FuzzyTable:
-        """The table for `config` (default FuzzyConfig()): from the cache, else built and cached."""
+        """The table for `config` (default FuzzyConfig()): from the cache when the entry is intact
+        (its checksum matches) and readable, else built and cached."""
         config = FuzzyConfig() if config is None else config
         path = cache_path(config, cache_dir)
-        if path.exists():
+        if is_intact(path):
             try:
                 return cls.load(path, config)
             except _LOAD_ERRORS:
-                pass  # corrupt or foreign file: rebuilt and overwritten below
+                pass  # foreign or unreadable file: rebuilt and overwritten below
         table = cls.build(config)
         table.save(path)
+        write_checksum(path)
         return table
 
     def _cell(self, x: float) -> tuple[int, float]:

@@ -13,7 +13,7 @@ import zipfile
 from importlib import resources
 from pathlib import Path
 
-from quadcosim.cache import cache_dir
+from quadcosim.cache import cache_dir, is_intact, write_checksum
 from quadcosim.errors import QuadcosimError
 
 MODEL_IDENTIFIER = "Quadrotor"
@@ -104,13 +104,26 @@ def _unit_path(root: Path, unit: str) -> Path:
 
 
 def build_fmu(out_path: Path | str) -> Path:
-    """Build the FMU at out_path (modelDescription.xml, binaries/<platform>/, sources/)."""
+    """Build the FMU at out_path (modelDescription.xml, binaries/<platform>/, sources/); an
+    existing folder gets <folder>/Quadrotor.fmu. Nothing is left behind when it fails."""
     out_path = Path(out_path)
+    if out_path.is_dir():
+        out_path = out_path / f"{MODEL_IDENTIFIER}.fmu"
     folder, suffix = _platform()
     out_path.parent.mkdir(parents=True, exist_ok=True)
+    staging = out_path.with_name(f".{out_path.name}.{os.getpid()}.tmp")
+    try:
+        _package(staging, folder, suffix)
+        os.replace(staging, out_path)  # atomic: a concurrent reader never sees half a file
+    except BaseException:
+        staging.unlink(missing_ok=True)
+        raise
+    return out_path
+
+
+def _package(staging: Path, folder: str, suffix: str) -> None:
     with tempfile.TemporaryDirectory(prefix="quadcosim-fmu-") as tmp:
         binary = compile_binary(Path(tmp))
-        staging = out_path.with_name(f".{out_path.name}.{os.getpid()}.tmp")
         with zipfile.ZipFile(staging, "w", compression=zipfile.ZIP_DEFLATED) as fmu:
             fmu.write(model_description_path(), "modelDescription.xml")
             fmu.write(binary, f"binaries/{folder}/{MODEL_IDENTIFIER}{suffix}")
@@ -120,13 +133,12 @@ def build_fmu(out_path: Path | str) -> Path:
             readme = source_root() / MODEL_IDENTIFIER / "readme.md"
             if readme.exists():
                 fmu.write(readme, "documentation/readme.md")
-        os.replace(staging, out_path)  # atomic: a concurrent reader never sees half a file
-    return out_path
 
 
 def ensure_fmu() -> Path:
-    """The cached FMU for the current sources, built first if missing or stale."""
+    """The cached FMU for the current sources, built first if missing, stale or corrupt."""
     path = cache_dir() / f"{MODEL_IDENTIFIER}-{source_digest()}.fmu"
-    if not path.exists():
+    if not is_intact(path):
         build_fmu(path)
+        write_checksum(path)
     return path

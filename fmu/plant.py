@@ -23,6 +23,7 @@ from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
 from quadcosim.contract import VehicleState
 from quadcosim.errors import InputError, QuadcosimError
 from quadcosim.fmu.build import MODEL_IDENTIFIER, ensure_fmu
+from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S
 from quadcosim.fmu.variables import FmuVariables, read_variables
 from quadcosim.vehicle import VehicleParams
 
@@ -47,7 +48,6 @@ INITIAL_STATE_NAMES = (
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FMI2_WARNING = 1
 LOG_CAPACITY = 64
-DEFAULT_INTEGRATION_STEP_S = 0.001
 DEFAULT_COMMUNICATION_STEP_S = 0.010
 CLOSED_MESSAGE = "the Plant is closed: the FMU refused the NULL instance"
 

@@ -5,9 +5,22 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 
 from quadcosim.errors import InputError
+from quadcosim.limits import Limit
 
 # Thrust-to-weight ratio that sets the default rotor limit: 4 * f_max = 2 * m * g.
 DEFAULT_THRUST_TO_WEIGHT = 2.0
+VEHICLE_LIMITS: dict[str, Limit] = {
+    "mass_kg": Limit(0.05, 50.0, "kg"),
+    "gravity_m_s2": Limit(0.0, 100.0, "m/s^2", low_open=True),
+    "ixx_kg_m2": Limit(1e-6, 100.0, "kg m^2"),
+    "iyy_kg_m2": Limit(1e-6, 100.0, "kg m^2"),
+    "izz_kg_m2": Limit(1e-6, 100.0, "kg m^2"),
+    "arm_length_m": Limit(0.01, 10.0, "m"),
+    "torque_coeff_m": Limit(1e-4, 1.0, "m"),
+    "max_rotor_thrust_n": Limit(0.01, 1e4, "N"),
+    "motor_time_constant_s": Limit(0.0, 10.0, "s"),
+}
+"""The valid range of every VehicleParams field (docs/scenarios.md, "Limits")."""
 
 
 @dataclass(frozen=True)
@@ -37,24 +50,10 @@ class VehicleParams:
     """First-order motor lag; 0 means the commanded (clamped) thrust is applied at once."""
 
     def __post_init__(self) -> None:
-        for name in (
-            "mass_kg",
-            "gravity_m_s2",
-            "ixx_kg_m2",
-            "iyy_kg_m2",
-            "izz_kg_m2",
-            "arm_length_m",
-            "torque_coeff_m",
-            "max_rotor_thrust_n",
-        ):
+        for name, limit in VEHICLE_LIMITS.items():
             value = getattr(self, name)
-            if not value > 0.0:
-                raise InputError(f"VehicleParams.{name} must be > 0, got {value!r}")
-        if not self.motor_time_constant_s >= 0.0:
-            raise InputError(
-                "VehicleParams.motor_time_constant_s must be >= 0, "
-                f"got {self.motor_time_constant_s!r}"
-            )
+            if (rule := limit.violation(value)) is not None:
+                raise InputError(f"VehicleParams.{name} {rule}, got {value!r}")
 
     @property
     def hover_thrust_n(self) -> float:

@@ -35,6 +35,7 @@ from quadcosim.scenarios.run import (
     run_flight,
     write_run,
 )
+from quadcosim.scenarios.simulate import check_memory
 from quadcosim.scenarios.wind import PulseForce
 
 SUMMARY_JSON, SUMMARY_MD, RUNS_DIR = "summary.json", "summary.md", "runs"
@@ -127,6 +128,8 @@ def run_compare(
         for s in parse_names(scenarios, None, "scenarios")
     )
     parse_names([s.name for s in loaded], None, "scenarios")
+    for scenario in loaded:
+        check_memory(scenario)
     bar = ProgressBar(len(loaded) * len(controllers), stream)
     plan = [(scenario, controller) for scenario in loaded for controller in controllers]
     runs: list[RunResult] = []

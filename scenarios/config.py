@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -48,7 +49,9 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.contract import VehicleState
+from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S, is_multiple_of_step
 from quadcosim.scenarios.dryden import DrydenForce, DrydenSpec
+from quadcosim.scenarios.limits import SCENARIO_LIMITS
 from quadcosim.scenarios.toml_table import ScenarioError, TomlTable
 from quadcosim.scenarios.trajectory import Hover, Lissajous, Trajectory
 from quadcosim.scenarios.wind import ConstantForce, ForceSum, PulseForce
@@ -65,6 +68,8 @@ __all__ = [
 ]
 
 PACKAGE = "quadcosim.scenarios"
+MAX_SCENARIO_BYTES = 1 << 20
+"""A scenario file is at most 1 MiB (the shipped ones are under 1 KiB)."""
 STEP_MULTIPLE_TOLERANCE = 1e-9
 """Relative slack allowed between duration_s and steps · control_period_s."""
 INERTIA_FIELDS = ("ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2")
@@ -150,8 +155,17 @@ class Scenario:
 
         for key in ("duration_s", "control_period_s", "divergence_error_m"):
             value = getattr(self, key)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
-                fail(key, "must be > 0", value)
+            if not isinstance(value, int | float) or isinstance(value, bool):
+                fail(key, "must be a number", value)
+            if (rule := SCENARIO_LIMITS[key].violation(value)) is not None:
+                fail(key, rule, value)
+        if not is_multiple_of_step(self.control_period_s):
+            fail(
+                "control_period_s",
+                f"must be a whole multiple of the plant's internal step "
+                f"{DEFAULT_INTEGRATION_STEP_S:g} s",
+                self.control_period_s,
+            )
         steps = round(self.duration_s / self.control_period_s)
         if (
             steps < 1
@@ -231,12 +245,7 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
         or text.endswith(".toml")
     ):
         source, name = text, Path(text).stem
-        try:
-            data = Path(text).read_bytes()
-        except FileNotFoundError:
-            raise ScenarioError(f"{source}: no such scenario file") from None
-        except OSError as exc:
-            raise ScenarioError(f"{source}: cannot read the file ({exc.strerror})") from None
+        data = _read_scenario_file(Path(text))
     else:
         resource = resources.files(PACKAGE).joinpath(f"{text}.toml")
         if not text or not resource.is_file():
@@ -251,12 +260,37 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(f"{source}: not UTF-8 ({exc.reason} at byte {exc.start})") from None
 
 
+def _read_scenario_file(path: Path) -> bytes:
+    """The bytes of a scenario file: a regular file (never a FIFO or a device, which could block
+    or never end) of at most MAX_SCENARIO_BYTES."""
+    try:
+        status = path.stat()
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the file ({exc.strerror})") from None
+    if not stat.S_ISREG(status.st_mode):
+        raise ScenarioError(f"{path}: not a regular file (a scenario is a .toml file)")
+    if status.st_size > MAX_SCENARIO_BYTES:
+        raise ScenarioError(
+            f"{path}: {status.st_size} bytes, more than a scenario file may have "
+            f"({MAX_SCENARIO_BYTES} bytes)"
+        )
+    try:
+        with path.open("rb") as stream:
+            return stream.read(MAX_SCENARIO_BYTES + 1)[:MAX_SCENARIO_BYTES]
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the file ({exc.strerror})") from None
+
+
 def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scenario") -> Scenario:
     """Parse scenario TOML text; `source` names it in error messages."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: invalid TOML: nested too deeply") from None
     return _scenario(TomlTable(data, source), name)
 
 

@@ -86,3 +86,13 @@ ARRAY_LAYOUT: dict[str, tuple[int, object]] = {
     "gains": (3, np.nan),
 }
 """Per-step arrays of a FlightRecord: columns per step and initial fill (False: a bool array)."""
+BYTES_PER_VALUE = 8
+RECORD_COPIES = 3
+"""Peak copies of a record: the record, its truncated copy when a flight ends early, the table
+trajectory.csv is written from."""
+
+
+def record_bytes(steps: int) -> int:
+    """Memory [bytes] the record of a flight of `steps` steps takes at its peak."""
+    values_per_step = sum(columns for columns, _ in ARRAY_LAYOUT.values())
+    return steps * values_per_step * BYTES_PER_VALUE * RECORD_COPIES

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -9,20 +10,29 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.contract import FlightObserver, ReferencePreview, Transport
-from quadcosim.errors import FlightFailed
+from quadcosim.errors import FlightFailed, InputError
 from quadcosim.fmu.plant import Plant, PlantDiverged
 from quadcosim.scenarios.config import Scenario
+from quadcosim.scenarios.dryden import DrydenSpec
 from quadcosim.scenarios.flight import (
     ABORTED,
+    BYTES_PER_VALUE,
     COMPLETED,
     DIVERGED,
     INTERRUPTED,
     RUNNING,
     FlightRecord,
+    record_bytes,
 )
 from quadcosim.scenarios.trajectory import preview
 
 ProgressCallback = Callable[[int, int], None]
+MEMORY_FRACTION = 0.25
+"""A flight may use at most this fraction of the machine's memory (checked before it starts)."""
+MAX_PREVIEW_ROWS = 64
+REFERENCE_VALUES_PER_ROW = 12
+DRYDEN_VALUES_PER_STEP = 24
+GIB = 1 << 30
 
 
 class FlightEnded(FlightFailed):
@@ -49,6 +59,28 @@ class FlightInterrupted(KeyboardInterrupt):
     def __init__(self, record: FlightRecord) -> None:
         super().__init__(f"flight interrupted {record.message}")
         self.record = record
+
+
+def flight_memory_bytes(scenario: Scenario, preview_rows: int = MAX_PREVIEW_ROWS) -> int:
+    """Memory [bytes] a flight of `scenario` needs at its peak: record, reference table, wind."""
+    dryden = sum(isinstance(d, DrydenSpec) for d in scenario.disturbances)
+    per_step = REFERENCE_VALUES_PER_ROW + dryden * DRYDEN_VALUES_PER_STEP
+    tables = (scenario.steps + preview_rows) * per_step * BYTES_PER_VALUE
+    return record_bytes(scenario.steps) + tables
+
+
+def check_memory(scenario: Scenario, preview_rows: int = MAX_PREVIEW_ROWS) -> None:
+    """InputError, before anything is allocated, when a flight needs more than
+    MEMORY_FRACTION of this machine's memory."""
+    needed = flight_memory_bytes(scenario, preview_rows)
+    limit = MEMORY_FRACTION * os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    if needed > limit:
+        raise InputError(
+            f"{scenario.source}: a flight of {scenario.steps} steps ({scenario.duration_s:g} s at "
+            f"{scenario.control_period_s:g} s) needs about {needed / GIB:.1f} GiB, more than "
+            f"the limit of {MEMORY_FRACTION:g} of this machine's memory ({limit / GIB:.1f} GiB); "
+            "fly a shorter duration or a longer control period"
+        )
 
 
 class _PositionDiverged(Exception):
@@ -94,6 +126,7 @@ def simulate(
     """
     steps, ts = scenario.steps, scenario.control_period_s
     rows = transport.preview_steps
+    check_memory(scenario, rows)
     table = reference_table(scenario, rows)
     reference_m = table.position_m
     bound_sq_m2 = scenario.divergence_error_m**2

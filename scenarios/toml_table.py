@@ -7,6 +7,7 @@ from collections.abc import Callable
 from typing import Any, NoReturn
 
 from quadcosim.errors import InputError
+from quadcosim.scenarios.limits import limit_for
 
 MISSING = object()
 
@@ -47,9 +48,11 @@ class TomlTable:
         return default
 
     def number(self, name: str, default: object = MISSING) -> float:
+        """A finite number within the key's range (limits.SCENARIO_LIMITS)."""
         value = self._raw(name, default)
         if not is_number(value):
             self.fail(name, "must be a finite number", value)
+        self._check_limit(name, float(value), float(value))
         return float(value)
 
     def integer(self, name: str, default: object = MISSING) -> int:
@@ -70,7 +73,14 @@ class TomlTable:
             isinstance(value, list | tuple) and len(value) == 3 and all(is_number(v) for v in value)
         ):
             self.fail(name, "must be a list of 3 finite numbers", value)
+        for component in value:
+            self._check_limit(name, float(component), value)
         return tuple(float(v) for v in value)
+
+    def _check_limit(self, name: str, number: float, value: object) -> None:
+        limit = limit_for(self.key(name))
+        if limit is not None and (rule := limit.violation(number)) is not None:
+            self.fail(name, rule, value)
 
     def number_or_vector(self, name: str, default: object = MISSING) -> float | tuple:
         value = self._raw(name, default)

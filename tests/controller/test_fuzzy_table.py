@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from quadcosim.cache import CACHE_ENV_VAR
+from quadcosim.cache import CACHE_ENV_VAR, is_intact, write_checksum
 from quadcosim.controller import fuzzy_table
 from quadcosim.controller.fuzzy import (
     OUTPUT_LABELS,
@@ -159,7 +159,7 @@ def test_any_change_to_the_config_gives_another_cache_file(tmp_path):
 
 
 def test_a_changed_rule_is_built_not_read_from_the_old_file(tmp_path, small_cache_bytes):
-    cache_path(SMALL, tmp_path).write_bytes(small_cache_bytes)
+    _cache_entry(cache_path(SMALL, tmp_path), small_cache_bytes)
     assert FuzzyTable.load_or_build(SMALL, cache_dir=tmp_path).source == "cache"
     kp_rules = _with_rule(SMALL.delta_kp_rules, 3, 3, "PB")
     table = FuzzyTable.load_or_build(
@@ -195,8 +195,28 @@ def test_a_corrupt_cache_file_is_rebuilt(tmp_path, small_table, small_cache_byte
 def test_cache_folder_follows_the_environment_variable(tmp_path, monkeypatch, small_cache_bytes):
     monkeypatch.setenv(CACHE_ENV_VAR, str(tmp_path))
     assert cache_path(SMALL).parent == tmp_path
-    (tmp_path / cache_path(SMALL).name).write_bytes(small_cache_bytes)
+    _cache_entry(tmp_path / cache_path(SMALL).name, small_cache_bytes)
     assert FuzzyTable.load_or_build(SMALL).source == "cache"
+
+
+def test_an_entry_changed_after_its_checksum_is_rebuilt(tmp_path, small_cache_bytes):
+    """A loadable file whose bytes are not those cached (e.g. one value flipped on disk)."""
+    path = cache_path(SMALL, tmp_path)
+    _cache_entry(path, small_cache_bytes)
+    good = FuzzyTable.load(path, SMALL).values
+    values = good.copy()
+    values[0, 0, 0] += 1.0
+    FuzzyTable(SMALL, values).save(path)  # valid npz, right key, wrong content
+    table = FuzzyTable.load_or_build(SMALL, cache_dir=tmp_path)
+    assert table.source == "built"
+    np.testing.assert_array_equal(table.values, good)
+    assert is_intact(path)
+
+
+def _cache_entry(path, data: bytes) -> None:
+    """A cache entry as load_or_build leaves one: the bytes and their checksum."""
+    path.write_bytes(data)
+    write_checksum(path)
 
 
 @pytest.mark.parametrize("values", [np.zeros((4, 5, 5)), np.full((4, 13, 13), math.nan)])

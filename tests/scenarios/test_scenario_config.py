@@ -294,7 +294,10 @@ DRYDEN = (
         ("seed = -1\n" + BASE, "seed must be an integer >= 0, got -1"),
         (BASE + DRYDEN + "std_n = -0.5\n", "disturbance[1].std_n must be >= 0, got -0.5"),
         (BASE + DRYDEN + "std_n = [0.5, -0.5, 0.5]\n", "disturbance[1].std_n must be >= 0"),
-        (BASE + DRYDEN + "airspeed_m_s = 0\n", "disturbance[1].airspeed_m_s must be > 0, got 0.0"),
+        (
+            BASE + DRYDEN + "airspeed_m_s = 0\n",
+            "disturbance[1].airspeed_m_s must be >= 0.1 m/s, got 0.0",
+        ),
         (BASE + DRYDEN + "altitude_m = 0\n", "disturbance[1].altitude_m must be > 0"),
         (
             BASE + DRYDEN + "altitude_m = 2\nscale_length_m = [1, 1, 1]\n",
@@ -302,7 +305,7 @@ DRYDEN = (
         ),
         (
             BASE + DRYDEN + "scale_length_m = [1, 0, 1]\n",
-            "disturbance[1].scale_length_m must be > 0",
+            "disturbance[1].scale_length_m must be >= 0.1 m, got [1, 0, 1]",
         ),
         (
             BASE
@@ -315,9 +318,12 @@ DRYDEN = (
             + "start_s = -1\nduration_s = 1\n",
             "disturbance[0].start_s must be >= 0, got -1.0",
         ),
-        (BASE + "[plant]\nmass_kg = 0.0\n", "plant.mass_kg must be > 0, got 0.0"),
-        (BASE + "[plant]\nixx_kg_m2 = -0.01\n", "plant.ixx_kg_m2 must be > 0, got -0.01"),
-        (BASE + "[plant]\nmass_scale = 0\n", "plant.mass_scale must be > 0, got 0.0"),
+        (BASE + "[plant]\nmass_kg = 0.0\n", "plant.mass_kg must be >= 0.05 kg, got 0.0"),
+        (
+            BASE + "[plant]\nixx_kg_m2 = -0.01\n",
+            "plant.ixx_kg_m2 must be >= 1e-06 kg m^2, got -0.01",
+        ),
+        (BASE + "[plant]\nmass_scale = 0\n", "plant.mass_scale must be >= 0.1, got 0.0"),
         (
             BASE + "[plant]\nmass_scale = 1.2\nmass_kg = 1.5\n",
             "plant.mass_scale cannot be combined with mass_kg, got 1.2",

@@ -1,0 +1,37 @@
+"""A valid range of a number, with its unit: what a bound is and the one-line rule it states."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Limit:
+    """low <= value <= high (low < value when low_open), in `unit`."""
+
+    low: float
+    high: float
+    unit: str = ""
+    low_open: bool = False
+
+    def violation(self, value: float) -> str | None:
+        """What the value breaks ("must be > 0"), or None when it is within the range."""
+        if not math.isfinite(value):
+            return "must be a finite number"
+        if self.low_open and not value > self.low:
+            return f"must be > {self._bound(self.low)}"
+        if not self.low_open and value < self.low:
+            return f"must be >= {self._bound(self.low)}"
+        if value > self.high:
+            return f"must be <= {self._bound(self.high)}"
+        return None
+
+    def _bound(self, bound: float) -> str:
+        return f"{bound:g} {self.unit}" if self.unit and bound != 0.0 else f"{bound:g}"
+
+    def text(self) -> str:
+        """The range as docs/scenarios.md shows it, e.g. "(0, 86400] s"."""
+        opening = "(" if self.low_open else "["
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{opening}{self.low:g}, {self.high:g}]{unit}"
