@@ -1,7 +1,8 @@
 """Benchmark: the MAVLink/UDP loop-in against in-process, and real-time latency by rate.
 
 Run: python bench/link.py [--rounds R] [--controller NAME] [--steps N]. Prints a table and
-writes bench/results/link.json.
+writes bench/results/link.json. python bench/link.py --series 20 [--series-seconds 3] runs only
+part 3 and writes bench/results/link_series.json.
 
 1. Speed: the 20 s figure-8 in-process and in lockstep (controller in its own process, real
    UDP on loopback). The real-time factor is taken over the flight loop (first to last step),
@@ -9,16 +10,24 @@ writes bench/results/link.json.
    over rounds, in-process and lockstep interleaved so machine load hits both alike.
 2. Latency: real-time flights of N steps (default 2,000) at 100, 250 and 1000 Hz:
    state->actuator latency percentiles, deadline misses, tick jitter, TIMESYNC RTT.
+3. Series (--series N): N lockstep then N real-time figure-8 flights of --series-seconds in a
+   row against one `quadcosim controller --listen` process (each flight a session); every one
+   must complete, the lockstep ones bit-identical to a fresh run (its own spawned controller).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import select
+import subprocess
 import time
 
 import numpy as np
 from bench_results import write_results
 
+from quadcosim.link.flight_controller.process_options import READY_PREFIX, SUMMARY_PREFIX
+from quadcosim.link.simulator.spawn import controller_command
 from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.latency import scenario_at_rate
 from quadcosim.scenarios.metrics import rmse_composite_m
@@ -29,10 +38,12 @@ from quadcosim.scenarios.transports import TransportOptions, make_transport
 RATES_HZ = (100.0, 250.0, 1000.0)
 
 
-def fly(kind: str, controller: str, scenario) -> dict:
-    """One flight; loop wall time from the first to the last step callback."""
+def fly(kind: str, controller: str, scenario, endpoint: str | None = None) -> dict:
+    """One flight (against the controller at endpoint, else a spawned one); loop wall time from
+    the first to the last step callback."""
     marks: list[float] = []
-    transport = make_transport(kind, controller, controller_config(scenario), TransportOptions())
+    options = TransportOptions(controller_endpoint=endpoint)
+    transport = make_transport(kind, controller, controller_config(scenario), options)
     start = time.perf_counter()
     record = simulate(scenario, transport, progress=lambda k, n: marks.append(time.perf_counter()))
     loop_s = marks[-1] - marks[0]
@@ -61,9 +72,78 @@ def fly(kind: str, controller: str, scenario) -> dict:
                 "deadline_misses",
                 "packets",
                 "internals_missing",
+                "session",
             )
         }
     return out
+
+
+def series(controller: str, flights: int, seconds: float) -> dict:
+    """Part 3: flights in a row against one listening controller (see module doc)."""
+    scenario = load_scenario("figure8").with_duration(seconds)
+    fresh = fly("lockstep", controller, scenario)
+    process = subprocess.Popen(
+        controller_command(["--controller", controller, "--listen", "127.0.0.1:0"]),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    ready, _, _ = select.select([process.stdout], [], [], 60.0)
+    line = process.stdout.readline() if ready else ""
+    if not line.startswith(READY_PREFIX):
+        process.kill()
+        raise SystemExit(f"the listening controller did not start: {line!r}")
+    endpoint = line[len(READY_PREFIX) :].strip()
+    rows = []
+    try:
+        for kind in ("lockstep", "realtime"):
+            for index in range(flights):
+                flight = fly(kind, controller, scenario, endpoint)
+                report = flight["report"]
+                rows.append(
+                    {
+                        "kind": kind,
+                        "flight": index,
+                        "status": flight["status"],
+                        "steps": flight["steps"],
+                        "identical_to_fresh": bool(
+                            np.array_equal(flight["position_m"], fresh["position_m"])
+                        ),
+                        "rmse_m": flight["rmse_m"],
+                        "startup_s": flight["startup_s"],
+                        "deadline_misses": report["deadline_misses"],
+                        "lost": report["packets"]["lost"],
+                        "session": report["session"]["result"],
+                    }
+                )
+    finally:
+        process.terminate()
+        _, stderr = process.communicate(timeout=20)
+    summary = next(
+        (
+            json.loads(x[len(SUMMARY_PREFIX) :])
+            for x in stderr.splitlines()
+            if x.startswith(SUMMARY_PREFIX)
+        ),
+        None,
+    )
+    return {"controller": controller, "seconds": seconds, "flights": rows, "summary": summary}
+
+
+def print_series(result: dict) -> None:
+    rows = result["flights"]
+    print(f"series: {len(rows)} flights of {result['seconds']:g} s against one controller")
+    print(f"{'kind':9s} {'#':>3s} {'status':10s} {'identical':>9s} {'misses':>7s} {'lost':>5s}")
+    for row in rows:
+        same = "yes" if row["identical_to_fresh"] else "no"
+        print(
+            f"{row['kind']:9s} {row['flight']:3d} {row['status']:10s} {same:>9s} "
+            f"{row['deadline_misses']:7d} {row['lost']:5d}"
+        )
+    done = sum(row["status"] == "completed" for row in rows)
+    same = sum(row["identical_to_fresh"] for row in rows if row["kind"] == "lockstep")
+    lockstep = sum(row["kind"] == "lockstep" for row in rows)
+    print(f"completed {done}/{len(rows)}; lockstep identical to a fresh run {same}/{lockstep}")
 
 
 def speed(controller: str, rounds: int) -> dict:
@@ -118,7 +198,14 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--controller", default="parallel")
     parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--series", type=int, default=0, metavar="N", help="run part 3 only")
+    parser.add_argument("--series-seconds", type=float, default=3.0)
     args = parser.parse_args()
+    if args.series > 0:
+        result = series(args.controller, args.series, args.series_seconds)
+        print_series(result)
+        write_results("link_series", result)
+        return
     table = speed(args.controller, args.rounds)
     rows = latency(args.controller, args.steps)
 

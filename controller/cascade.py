@@ -9,6 +9,8 @@ turns the commanded angles into the torques U2..U4.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from quadcosim.contract import Command, ReferencePreview, VehicleState
@@ -33,6 +35,8 @@ class CascadeController:
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         plan = self.channel.plan(t_s, state, reference)
-        thrust, roll, pitch, yaw = (float(v) for v in plan.inputs[0])
-        torques = self.attitude.torques((roll, pitch, yaw), state.euler_rad, state.body_rates_rad_s)
-        return Command(np.array([thrust, *torques]), mpc_triggered=True, mpc_solve_ms=plan.solve_ms)
+        thrust, roll, pitch, yaw = plan.inputs[0].tolist()
+        u2, u3, u4 = self.attitude.torques(
+            (roll, pitch, yaw), state.euler_rad.tolist(), state.body_rates_rad_s.tolist()
+        )
+        return Command(np.array([thrust, u2, u3, u4]), math.nan, True, plan.solve_ms)

@@ -228,15 +228,23 @@ def _require_not_nan(name: str, value: np.ndarray) -> None:
         raise ValueError(f"fuzzy input {name} contains NaN")
 
 
+def set_feet(low: float, high: float) -> list[tuple[float, float, float]]:
+    """(a, b, c) of the seven evenly spaced triangular sets on [low, high], in SET_NAMES order:
+    feet a, c and peak b; the edge sets are half triangles (a = b = low, b = c = high)."""
+    width = (high - low) / (len(SET_NAMES) - 1)
+    feet = []
+    for k in range(len(SET_NAMES)):
+        peak = low + k * width
+        feet.append((max(low, peak - width), peak, min(high, peak + width)))
+    return feet
+
+
 def _triangular_sets(variable: FuzzyVariable, low: float, high: float) -> None:
-    """Seven evenly spaced triangular sets on [low, high]; the edge ones are half triangles."""
+    """The seven sets of `set_feet` on the variable's universe, sampled by scikit-fuzzy."""
     from skfuzzy import trimf
 
-    width = (high - low) / (len(SET_NAMES) - 1)
-    for k, name in enumerate(SET_NAMES):
-        peak = low + k * width
-        feet = [max(low, peak - width), peak, min(high, peak + width)]
-        variable[name] = trimf(variable.universe, feet)
+    for name, feet in zip(SET_NAMES, set_feet(low, high), strict=True):
+        variable[name] = trimf(variable.universe, list(feet))
 
 
 def build_control_system(config: FuzzyConfig) -> ControlSystem:

@@ -1,10 +1,14 @@
-"""Real-time lookup table of the fuzzy system: a grid precomputed with scikit-fuzzy, interpolated.
+"""Real-time lookup table of the fuzzy system: a grid precomputed in numpy, interpolated.
+
+The nodes are evaluated by mamdani.evaluate, which computes what scikit-fuzzy computes, bit for
+bit, in a fraction of a second (scikit-fuzzy itself takes ~1.5 ms per node, 8-15 s for the
+default grid); scikit-fuzzy remains the reference the tests check the table against.
 
 Why not a uniform bilinear grid: the Mamdani centroid bends sharply just past every set peak
 (a rule whose output set lies far from the current centroid starts firing), and it has kinks
 along the diagonals of every (e set, edot set) block (where min(mu_e, mu_edot) switches operand).
 A uniform bilinear grid is 3.8 % of span off at 61x61 and still 0.8 % at 121x121 (measured at
-1,500 random points; 121x121 takes ~25 s to build). So the grid is
+1,500 random points). So the grid is
 graded, with nodes clustered toward the set peaks (grid_nodes), and each cell is split into two
 triangles along the diagonal parallel to the kink line through it, with linear interpolation on
 each triangle: continuous, exact at nodes, and kinks on cell edges. The default 73x73 grid
@@ -12,9 +16,10 @@ stays within ~0.55 % of each output's span of scikit-fuzzy (checked at 4,500 poi
 them next to set peaks). Inputs outside [-1, 1] are clipped to the grid.
 
 Cached on disk as `fuzzy_table_<hash>.npz` in quadcosim.cache.cache_dir(), the hash covering the
-whole FuzzyConfig (rule tables and grid included), the scikit-fuzzy version and
-TABLE_FORMAT_VERSION, so any change rebuilds it; an unreadable or inconsistent cache file is
-rebuilt and replaced. `lookup` is pure Python (a few µs) and never calls scikit-fuzzy.
+whole FuzzyConfig (rule tables and grid included), the scikit-fuzzy version (the reference the
+values equal) and TABLE_FORMAT_VERSION, so any change rebuilds it; an unreadable or
+inconsistent cache file is rebuilt and replaced. `lookup` and `lookup_step` are pure Python
+(a few µs) and never call scikit-fuzzy.
 """
 
 from __future__ import annotations
@@ -26,8 +31,10 @@ import math
 import os
 import tempfile
 import zipfile
+from collections.abc import Sequence
 from importlib.metadata import version
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,16 +46,17 @@ from quadcosim.controller.fuzzy import (
     SET_NAMES,
     FuzzyConfig,
     FuzzyGains,
-    build_control_system,
-    evaluate_reference,
 )
+from quadcosim.controller.mamdani import evaluate
 
 TABLE_FORMAT_VERSION = 1
-"""Bump when the file layout or the way the grid is computed changes."""
+"""Bump when the file layout or the table's values change. (Building with mamdani.evaluate
+instead of scikit-fuzzy kept version 1: it computes the same values bit for bit.)"""
 CACHE_PREFIX = "fuzzy_table_"
 HASH_CHARS = 16
 _LOAD_ERRORS = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile)
 _N_OUT = len(OUTPUT_LABELS)
+ALPHA_INDEX = OUTPUT_LABELS.index("alpha")
 
 
 def cache_key(config: FuzzyConfig) -> str:
@@ -116,6 +124,19 @@ def _triangle_coefficients(values: np.ndarray, anti: np.ndarray) -> tuple[np.nda
     return np.where(flag, anti_first, main_first), np.where(flag, anti_second, main_second)
 
 
+class StepGains(NamedTuple):
+    """One control step's fuzzy outputs (FuzzyTable.lookup_step), floats.
+
+    delta_kp, delta_ki, delta_kd: the gain increments of the x, y and z axes; alpha: the fusion
+    weight at the error norm (NaN when not asked for).
+    """
+
+    delta_kp: tuple[float, float, float]
+    delta_ki: tuple[float, float, float]
+    delta_kd: tuple[float, float, float]
+    alpha: float
+
+
 class FuzzyTable:
     """Interpolated (delta_kp, delta_ki, delta_kd, alpha) at normalised (e_n, edot_n)."""
 
@@ -133,7 +154,7 @@ class FuzzyTable:
         self.values = values
         self.nodes = nodes
         self.source = source
-        """'built' (computed with scikit-fuzzy) or 'cache' (read from a cache file)."""
+        """'built' (computed here) or 'cache' (read from a cache file)."""
         self._inv_error_scale = 1.0 / config.error_scale_m
         self._inv_rate_scale = 1.0 / config.error_rate_scale_m_s
         cells = n - 1
@@ -157,11 +178,11 @@ class FuzzyTable:
 
     @classmethod
     def build(cls, config: FuzzyConfig) -> FuzzyTable:
-        """Evaluate the scikit-fuzzy system at every grid node (about 1.5 ms per node)."""
+        """Evaluate the fuzzy system at every grid node with mamdani.evaluate (numpy, the values
+        scikit-fuzzy computes, bit for bit; the default 73x73 grid in a few tenths of a second)."""
         nodes = grid_nodes(config)
         e, edot = np.meshgrid(nodes, nodes, indexing="ij")
-        gains = evaluate_reference(build_control_system(config), e, edot)
-        return cls(config, np.stack(gains), source="built")
+        return cls(config, np.stack(evaluate(config, e, edot)), source="built")
 
     @classmethod
     def load(cls, path: Path | str, config: FuzzyConfig) -> FuzzyTable:
@@ -207,40 +228,79 @@ class FuzzyTable:
         write_checksum(path)
         return table
 
-    def _cell(self, x: float) -> tuple[int, float]:
-        """(cell index, position in the cell in [0, 1]) of a clipped normalised input."""
-        c = self._bucket_cell[int((x + NORMALISED_LIMIT) * self._bucket_per_unit)]
-        if x > self._node_list[c + 1]:
-            c += 1
-        return c, (x - self._node_list[c]) * self._inv_width[c]
+    def _interpolate(self, e_n: float, edot_n: float) -> tuple[float, float, float, float]:
+        """The four outputs at normalised inputs, clipped to [-1, 1]; NaN raises ValueError.
 
-    def lookup(self, e_n: float, edot_n: float) -> FuzzyGains:
-        """(delta_kp, delta_ki, delta_kd, alpha) at normalised inputs, clipped to [-1, 1].
-
-        Pure Python, a few µs. NaN raises ValueError naming the input.
+        The cell of each input: its bucket's first cell or the next; then the cell's triangle.
         """
         if e_n != e_n:
             raise ValueError(f"fuzzy input e_n is NaN, got {e_n!r}")
         if edot_n != edot_n:
             raise ValueError(f"fuzzy input edot_n is NaN, got {edot_n!r}")
-        lim = NORMALISED_LIMIT
-        i, fx = self._cell(-lim if e_n < -lim else (lim if e_n > lim else e_n))
-        j, fy = self._cell(-lim if edot_n < -lim else (lim if edot_n > lim else edot_n))
+        lim, nodes, per_unit = NORMALISED_LIMIT, self._node_list, self._bucket_per_unit
+        x = -lim if e_n < -lim else (lim if e_n > lim else e_n)
+        y = -lim if edot_n < -lim else (lim if edot_n > lim else edot_n)
+        i = self._bucket_cell[int((x + lim) * per_unit)]
+        if x > nodes[i + 1]:
+            i += 1
+        j = self._bucket_cell[int((y + lim) * per_unit)]
+        if y > nodes[j + 1]:
+            j += 1
+        fx = (x - nodes[i]) * self._inv_width[i]
+        fy = (y - nodes[j]) * self._inv_width[j]
         anti, first, second = self._cells[i * self._n_cells + j]
         use_first = (fx + fy <= 1.0) if anti else (fx >= fy)
         a0, b0, c0, a1, b1, c1, a2, b2, c2, a3, b3, c3 = first if use_first else second
-        return FuzzyGains(
+        return (
             a0 + b0 * fx + c0 * fy,
             a1 + b1 * fx + c1 * fy,
             a2 + b2 * fx + c2 * fy,
             a3 + b3 * fx + c3 * fy,
         )
 
+    def lookup(self, e_n: float, edot_n: float) -> FuzzyGains:
+        """(delta_kp, delta_ki, delta_kd, alpha) at normalised inputs, clipped to [-1, 1].
+
+        Pure Python, a few µs. NaN raises ValueError naming the input.
+        """
+        return FuzzyGains(*self._interpolate(e_n, edot_n))
+
     def lookup_error(self, error_m: float, error_rate_m_s: float) -> FuzzyGains:
         """`lookup` at an error [m] and its rate [m/s], normalised by the config's scales."""
-        e_n = error_m * self._inv_error_scale
-        edot_n = error_rate_m_s * self._inv_rate_scale
-        return self.lookup(min(max(e_n, -1.0), 1.0), min(max(edot_n, -1.0), 1.0))
+        return FuzzyGains(
+            *self._interpolate(
+                error_m * self._inv_error_scale, error_rate_m_s * self._inv_rate_scale
+            )
+        )
+
+    def lookup_step(
+        self,
+        error_m: Sequence[float],
+        error_rate_m_s: Sequence[float],
+        error_norm_m: float | None = None,
+    ) -> StepGains:
+        """Everything one control step takes from the fuzzy module, in one call (floats).
+
+        error_m: e = p_ref - p (x, y, z) [m], error_rate_m_s: e_dot = v_ref - v [m/s]. The gain
+        increments of each axis come from (e_i, e_dot_i). With error_norm_m = |e| [m], alpha
+        comes from (|e|, d|e|/dt), d|e|/dt = (e . e_dot) / |e| [m/s] (0 at |e| = 0); without
+        it alpha is NaN.
+        """
+        inv_error, inv_rate, interpolate = (
+            self._inv_error_scale,
+            self._inv_rate_scale,
+            self._interpolate,
+        )
+        ex, ey, ez = error_m
+        rx, ry, rz = error_rate_m_s
+        x = interpolate(ex * inv_error, rx * inv_rate)
+        y = interpolate(ey * inv_error, ry * inv_rate)
+        z = interpolate(ez * inv_error, rz * inv_rate)
+        alpha = math.nan
+        if error_norm_m is not None:
+            norm_rate = (ex * rx + ey * ry + ez * rz) / error_norm_m if error_norm_m > 0.0 else 0.0
+            alpha = interpolate(error_norm_m * inv_error, norm_rate * inv_rate)[ALPHA_INDEX]
+        return StepGains((x[0], y[0], z[0]), (x[1], y[1], z[1]), (x[2], y[2], z[2]), alpha)
 
     def lookup_many(self, e_n: np.ndarray, edot_n: np.ndarray) -> FuzzyGains:
         """Vectorised lookup: broadcastable arrays in, arrays of the broadcast shape out."""

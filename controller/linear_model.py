@@ -10,6 +10,7 @@ phi_dd = U2 / Ixx, theta_dd = U3 / Iyy, psi_dd = U4 / Izz.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.linalg import expm
@@ -66,34 +67,26 @@ def discretize_zoh(a_c: np.ndarray, b_c: np.ndarray, ts_s: float) -> tuple[np.nd
     return phi[:n, :n], phi[:n, n:]
 
 
-def euler_rates(euler_rad: np.ndarray, body_rates_rad_s: np.ndarray) -> tuple[float, float, float]:
-    """ZYX Euler angle rates (phi_dot, theta_dot, psi_dot) [rad/s] from body rates (p, q, r)."""
-    phi, theta = euler_rad.tolist()[:2]
-    p, q, r = body_rates_rad_s.tolist()
+def euler_rates(
+    euler_rad: Sequence[float], body_rates_rad_s: Sequence[float]
+) -> tuple[float, float, float]:
+    """ZYX Euler angle rates (phi_dot, theta_dot, psi_dot) [rad/s] from the ZYX angles
+    (phi, theta, psi) [rad] and the body rates (p, q, r) [rad/s], floats or arrays (3,)."""
+    phi, theta, _ = euler_rad
+    p, q, r = body_rates_rad_s
     sphi, cphi = math.sin(phi), math.cos(phi)
     q_sin_r_cos = q * sphi + r * cphi
     return (p + q_sin_r_cos * math.tan(theta), q * cphi - r * sphi, q_sin_r_cos / math.cos(theta))
 
 
 def state_vector(state: VehicleState) -> np.ndarray:
-    """The 12-state vector of a measured state, in STATE_NAMES order."""
-    pos, vel, ang = state.position_m, state.velocity_m_s, state.euler_rad
-    rates = euler_rates(ang, state.body_rates_rad_s)
+    """The 12-state vector (12,) of a measured state, in STATE_NAMES order."""
+    x, y, z = state.position_m.tolist()
+    vx, vy, vz = state.velocity_m_s.tolist()
+    euler = state.euler_rad.tolist()
+    phi_dot, theta_dot, psi_dot = euler_rates(euler, state.body_rates_rad_s.tolist())
     return np.array(
-        [
-            pos[0],
-            vel[0],
-            pos[1],
-            vel[1],
-            pos[2],
-            vel[2],
-            ang[0],
-            rates[0],
-            ang[1],
-            rates[1],
-            ang[2],
-            rates[2],
-        ]
+        [x, vx, y, vy, z, vz, euler[0], phi_dot, euler[1], theta_dot, euler[2], psi_dot]
     )
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 import osqp
@@ -24,6 +25,7 @@ import scipy.sparse as sparse
 
 from quadcosim.controller.config import MpcSettings
 from quadcosim.errors import FlightFailed
+from quadcosim.units import NS_PER_MS
 
 
 class MpcSolveError(FlightFailed):
@@ -55,10 +57,10 @@ def riccati_terminal(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray)
     return scipy.linalg.solve_discrete_are(a, b, q, r)
 
 
-@dataclass(frozen=True, slots=True)
-class MpcPlan:
+class MpcPlan(NamedTuple):
     """One MPC solution: inputs (Nc, m) absolute U sequence, solve_ms OSQP's solve time [ms],
-    iterations. `LinearMpc.predict` gives the states the plan leads to."""
+    iterations. `LinearMpc.predict` gives the states the plan leads to. (A NamedTuple: one is
+    made per solve.)"""
 
     inputs: np.ndarray
     solve_ms: float
@@ -88,6 +90,11 @@ class LinearMpc:
         self._build_prediction()
         self._build_cost()
         self._build_constraints()
+        self._setup_solver()
+
+    def reset(self) -> None:
+        """Forget what earlier solves left in the solver, its warm start and adapted step size
+        rho: the QP is set up again, so the next solve is that of a new LinearMpc (~1 ms)."""
         self._setup_solver()
 
     @property
@@ -153,6 +160,7 @@ class LinearMpc:
             max_iter=s.max_iter,
             check_termination=s.check_termination,
         )
+        self._step_solver = _extension_solver(self._solver)
 
     # ---- per step --------------------------------------------------------------------------
     def _gradient(self, x0: np.ndarray, u_prev: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -183,17 +191,26 @@ class LinearMpc:
         reference: np.ndarray,
         t_s: float = float("nan"),
     ) -> MpcPlan:
-        """Solve for the input sequence; MpcSolveError if OSQP does not reach 'solved'."""
-        self._solver.update(q=self._gradient(x0, u_prev, reference))
+        """Solve for the input sequence; MpcSolveError if OSQP does not reach 'solved'.
+
+        Straight on OSQP's extension solver (see _extension_solver): the same update of q and
+        the same solve as osqp.OSQP.update(q=...) and .solve(), without the wrapper's work.
+        """
+        solver = self._step_solver
+        if solver.update_data_vec(self._gradient(x0, u_prev, reference), None, None):
+            raise MpcSolveError(f"OSQP refused the new linear cost at t = {t_s:.3f} s")
         start_ns = time.perf_counter_ns()
-        result = self._solver.solve(raise_error=False)
-        solve_ms = (time.perf_counter_ns() - start_ns) * 1e-6
-        if result.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
+        solver.solve()
+        solve_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
+        info = solver.info
+        if info.status_val != _SOLVED:
             raise MpcSolveError(
-                f"OSQP status '{result.info.status}' after {result.info.iter} iterations "
+                f"OSQP status '{info.status}' after {info.iter} iterations "
                 f"at t = {t_s:.3f} s, state {np.array2string(x0, precision=3)}"
             )
-        return MpcPlan(self.inputs_from(result.x), solve_ms, result.info.iter)
+        # solution.x is a new array on every access, so the plan owns its inputs
+        inputs = solver.solution.x.reshape(self.control_horizon, self.n_inputs)
+        return MpcPlan(inputs, solve_ms, info.iter)
 
     def inputs_from(self, z: np.ndarray) -> np.ndarray:
         """The (Nc, m) input sequence of a decision vector z (a copy)."""
@@ -203,3 +220,25 @@ class LinearMpc:
         """States x_1..x_Np (Np, n) the model predicts from x0 under an (Nc, m) input sequence."""
         predicted = self.free_x @ x0 + self.offset + self.lifted @ inputs.ravel()
         return predicted.reshape(self.horizon, self.n_states)
+
+
+_SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
+
+
+def _extension_solver(solver: osqp.OSQP) -> Any:
+    """The extension solver under a set-up osqp.OSQP (osqp 1.x: its `_solver`).
+
+    OSQP's Python wrapper costs ~20 µs per step on top of the C solve: update() clips and
+    caches its arguments, solve() copies every info field into a SimpleNamespace. The extension
+    object takes q (float64, n) and solves directly; its `info` and `solution` are the same
+    objects the wrapper reads. Checked here, so a future osqp that moves it fails at setup with
+    a clear message instead of mid-flight.
+    """
+    extension = getattr(solver, "_solver", None)
+    needed = ("update_data_vec", "solve", "info", "solution")
+    if extension is None or not all(hasattr(extension, name) for name in needed):
+        raise RuntimeError(
+            f"osqp {osqp.__version__}: the set-up OSQP object has no extension solver with "
+            f"{', '.join(needed)}; quadcosim.controller.mpc expects osqp 1.x"
+        )
+    return extension

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from quadcosim.contract import Command, ReferencePreview, VehicleState
@@ -23,6 +25,7 @@ class MpcChannel:
         self.last_input = self.mpc.equilibrium_input.copy()
 
     def reset(self) -> None:
+        self.mpc.reset()
         self.last_input = self.mpc.equilibrium_input.copy()
 
     def plan(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> MpcPlan:
@@ -54,4 +57,4 @@ class MpcController:
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         plan = self.channel.plan(t_s, state, reference)
-        return Command(plan.inputs[0].copy(), mpc_triggered=True, mpc_solve_ms=plan.solve_ms)
+        return Command(plan.inputs[0].copy(), math.nan, True, plan.solve_ms)

@@ -39,28 +39,39 @@ class Pid:
         ki: float | Sequence[float],
         kd: float | Sequence[float],
     ) -> list[float]:
-        """Outputs for one step of length dt_s [s] > 0 with the given (possibly adapted) gains."""
+        """Outputs for one step of length dt_s [s] > 0 with the given (possibly adapted) gains.
+
+        All axes in one call over floats (lists pass through as they are); the clamps are
+        written as comparisons, each equal to min(max(value, -limit), limit).
+        """
         if not dt_s > 0.0:
             raise ValueError(f"Pid.update: dt_s must be > 0, got {dt_s!r}")
         n = self.n_axes
-        kp_, ki_, kd_ = _per_axis(kp, n), _per_axis(ki, n), _per_axis(kd, n)
-        out = []
+        error, error_rate = _per_axis(error, n), _per_axis(error_rate, n)
+        kp, ki, kd = _per_axis(kp, n), _per_axis(ki, n), _per_axis(kd, n)
+        stored_integral, integral, out = self.integral, [], []
         for i in range(n):
-            e, limit = float(error[i]), self.output_limit[i]
-            candidate = self.integral[i] + e * dt_s
-            if ki_[i] > 0.0:
-                bound = self.integral_limit[i] / ki_[i]
-                candidate = min(max(candidate, -bound), bound)
-            unclamped = kp_[i] * e + ki_[i] * candidate + kd_[i] * float(error_rate[i])
-            winding = abs(unclamped) > limit and (unclamped > 0.0) == (e > 0.0) and e != 0.0
-            if not winding:
-                self.integral[i] = candidate
-            value = kp_[i] * e + ki_[i] * self.integral[i] + kd_[i] * float(error_rate[i])
-            out.append(min(max(value, -limit), limit))
+            e, rate, i_gain, limit = error[i], error_rate[i], ki[i], self.output_limit[i]
+            stored = stored_integral[i]
+            candidate = stored + e * dt_s
+            if i_gain > 0.0:
+                bound = self.integral_limit[i] / i_gain
+                candidate = (
+                    -bound if candidate < -bound else (bound if candidate > bound else candidate)
+                )
+            unclamped = kp[i] * e + i_gain * candidate + kd[i] * rate
+            saturated = unclamped > limit or unclamped < -limit
+            if not (saturated and (unclamped > 0.0) == (e > 0.0) and e != 0.0):  # not winding up
+                stored = candidate
+            integral.append(stored)
+            value = kp[i] * e + i_gain * stored + kd[i] * rate
+            out.append(-limit if value < -limit else (limit if value > limit else value))
+        self.integral = integral
         return out
 
 
 def _per_axis(value: float | Sequence[float], n_axes: int) -> list[float]:
+    """n_axes floats: a list of that length as it is, a number repeated, else converted."""
     if isinstance(value, list) and len(value) == n_axes:
         return value
     if isinstance(value, int | float):

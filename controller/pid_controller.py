@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from quadcosim.contract import Command, ReferencePreview, VehicleState
@@ -11,16 +13,25 @@ from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.position_loop import PositionLoop
 
+FEEDFORWARD_ROWS = 3
+"""Reference rows the attitude feed-forward differences (acceleration at t, t + Ts, t + 2 Ts)."""
+
 
 class PidController:
-    """Pure PID (A). `fuzzy=None` keeps the gains at K0 (a fixed-gain PID)."""
+    """Pure PID (A). `fuzzy=None` keeps the gains at K0 (a fixed-gain PID).
+
+    fusion_weight: the position loop's fuzzy call also gives alpha (the parallel controller's
+    PID channel).
+    """
 
     name = "pid"
 
-    def __init__(self, config: ControllerConfig, fuzzy: FuzzyTable | None) -> None:
+    def __init__(
+        self, config: ControllerConfig, fuzzy: FuzzyTable | None, fusion_weight: bool = False
+    ) -> None:
         self.config = config
         self.preview_steps = config.preview_steps
-        self.position = PositionLoop(config, fuzzy)
+        self.position = PositionLoop(config, fuzzy, fusion_weight)
         self.attitude = AttitudeLoop(config.attitude, config.vehicle)
         self.clock = StepClock(config.control_period_s)
 
@@ -30,39 +41,55 @@ class PidController:
 
     def thrust_torque(
         self, t_s: float, state: VehicleState, reference: ReferencePreview
-    ) -> np.ndarray:
-        """U1..U4 of the PID channel for this step (advances the PID's clock and integrators)."""
+    ) -> tuple[float, float, float, float]:
+        """U1 [N], U2..U4 [N m] of the PID channel for this step (advances the PID's clock and
+        integrators)."""
         dt = self.clock.advance(t_s)
         accel = self.position.acceleration(state, reference, dt)
         yaw = float(reference.yaw_rad[0])
+        euler = state.euler_rad.tolist()
+        config = self.config
         thrust, roll, pitch = thrust_and_attitude(
-            accel, yaw, state.euler_rad, self.config.vehicle, self.config.position_pid.max_tilt_rad
+            accel, yaw, euler, config.vehicle, config.position_pid.max_tilt_rad
         )
         rates_ff, accel_ff = self._attitude_feedforward(reference)
-        torques = self.attitude.torques(
-            (roll, pitch, yaw), state.euler_rad, state.body_rates_rad_s, rates_ff, accel_ff
+        u2, u3, u4 = self.attitude.torques(
+            (roll, pitch, yaw), euler, state.body_rates_rad_s.tolist(), rates_ff, accel_ff
         )
-        return np.array([thrust, torques[0], torques[1], torques[2]])
+        return thrust, u2, u3, u4
 
     def _attitude_feedforward(
         self, reference: ReferencePreview
     ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """Roll/pitch rate and acceleration the reference needs (hover model: phi = -a_y/g,
-        theta = a_x/g), from jerk and snap by one-sided differences over preview rows 0..2."""
-        if not self.config.position_pid.attitude_feedforward or len(reference) < 3:
-            return (0.0, 0.0, float(reference.yaw_rate_rad_s[0])), (0.0, 0.0, 0.0)
-        a0, a1, a2 = reference.acceleration_m_s2[:3].tolist()
+        """Roll/pitch rate [rad/s] and acceleration [rad/s^2] the reference needs (hover model:
+        phi = -a_y/g, theta = a_x/g), from jerk and snap by one-sided differences over preview
+        rows 0..2; the yaw rate is the reference's."""
+        yaw_rate = float(reference.yaw_rate_rad_s[0])
+        if not self.config.position_pid.attitude_feedforward or len(reference) < FEEDFORWARD_ROWS:
+            return (0.0, 0.0, yaw_rate), (0.0, 0.0, 0.0)
+        (ax0, ay0, _), (ax1, ay1, _), (ax2, ay2, _) = reference.acceleration_m_s2[
+            :FEEDFORWARD_ROWS
+        ].tolist()
         ts, g = self.config.control_period_s, self.config.vehicle.gravity_m_s2
-        jerk_x, jerk_y = ((-3.0 * a0[i] + 4.0 * a1[i] - a2[i]) / (2.0 * ts) for i in (0, 1))
-        snap_x, snap_y = ((a0[i] - 2.0 * a1[i] + a2[i]) / (ts * ts) for i in (0, 1))
-        return (
-            (-jerk_y / g, jerk_x / g, float(reference.yaw_rate_rad_s[0])),
-            (-snap_y / g, snap_x / g, 0.0),
-        )
+        two_ts, ts_sq = 2.0 * ts, ts * ts
+        jerk_x = (-3.0 * ax0 + 4.0 * ax1 - ax2) / two_ts
+        jerk_y = (-3.0 * ay0 + 4.0 * ay1 - ay2) / two_ts
+        snap_x = (ax0 - 2.0 * ax1 + ax2) / ts_sq
+        snap_y = (ay0 - 2.0 * ay1 + ay2) / ts_sq
+        return (-jerk_y / g, jerk_x / g, yaw_rate), (-snap_y / g, snap_x / g, 0.0)
 
     def last_error(self) -> tuple[list[float], list[float]]:
         """The position error e = p_ref - p [m] and its rate [m/s] (x, y, z) of the last step."""
         return self.position.last_error, self.position.last_error_rate
+
+    def error_norm_m(self) -> float:
+        """|e| = |p_ref - p| [m] of the last step."""
+        return self.position.error_norm_m
+
+    def fusion_weight(self) -> float:
+        """The fuzzy fusion weight alpha of the last step (NaN unless built with
+        fusion_weight=True): the same fuzzy call that adapts the gains gives it, at |e|."""
+        return self.position.alpha
 
     def mean_gains(self) -> tuple[float, float, float]:
         """(Kp, Ki, Kd) of the last step, averaged over the three axes."""
@@ -70,4 +97,4 @@ class PidController:
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         u = self.thrust_torque(t_s, state, reference)
-        return Command(u, gains=self.mean_gains())
+        return Command(np.array(u), math.nan, False, 0.0, self.position.mean_gains())

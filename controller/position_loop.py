@@ -14,15 +14,21 @@ class PositionLoop:
     """a_des = a_ff + Kp e + Ki int(e) + Kd (v_ref - v), per world axis, K = K0 + dK(e, e_dot).
 
     e = p_ref - p [m], e_dot = v_ref - v [m/s]. The fuzzy table gives dK per axis from the
-    normalised (e_i, e_dot_i). Without a table the gains stay at K0. Floats, not numpy: this
-    runs every step on three axes.
+    normalised (e_i, e_dot_i). Without a table the gains stay at K0. With `fusion_weight` the
+    same fuzzy call also gives the parallel controller's alpha at the error norm. Floats, not
+    numpy: this runs every step on three axes, one fuzzy call and one PID call for all of them.
     """
 
-    def __init__(self, config: ControllerConfig, fuzzy: FuzzyTable | None) -> None:
+    def __init__(
+        self, config: ControllerConfig, fuzzy: FuzzyTable | None, fusion_weight: bool = False
+    ) -> None:
+        if fusion_weight and fuzzy is None:
+            raise ValueError("PositionLoop: fusion_weight needs a fuzzy table")
         gains = config.position_pid
         self.k0 = (gains.kp_1_s2, gains.ki_1_s3, gains.kd_1_s)
         self.feedforward = gains.acceleration_feedforward
         self.fuzzy = fuzzy
+        self.fusion_weight = fusion_weight
         self.pid = Pid(
             3, gains.integral_limit_m_s2, (math.inf, math.inf, gains.max_vertical_accel_m_s2)
         )
@@ -33,34 +39,46 @@ class PositionLoop:
         self.kp, self.ki, self.kd = ([k] * 3 for k in self.k0)
         self.last_error = [0.0, 0.0, 0.0]
         self.last_error_rate = [0.0, 0.0, 0.0]
+        self.error_norm_m = 0.0
+        """|e| [m] of the last step."""
+        self.alpha = math.nan
+        """The fusion weight of the last step (NaN without `fusion_weight`)."""
 
     def acceleration(
         self, state: VehicleState, reference: ReferencePreview, dt_s: float
     ) -> list[float]:
-        """Desired world acceleration [m/s^2] (x, y, z) for this step; records the errors."""
-        ref_p, ref_v = reference.position_m[0].tolist(), reference.velocity_m_s[0].tolist()
-        p, v = state.position_m.tolist(), state.velocity_m_s.tolist()
-        error = [ref_p[0] - p[0], ref_p[1] - p[1], ref_p[2] - p[2]]
-        error_rate = [ref_v[0] - v[0], ref_v[1] - v[1], ref_v[2] - v[2]]
+        """Desired world acceleration [m/s^2] (x, y, z) for this step; records the errors, |e|,
+        the gains and (with `fusion_weight`) alpha."""
+        ref_x, ref_y, ref_z = reference.position_m[0].tolist()
+        ref_vx, ref_vy, ref_vz = reference.velocity_m_s[0].tolist()
+        x, y, z = state.position_m.tolist()
+        vx, vy, vz = state.velocity_m_s.tolist()
+        error = [ref_x - x, ref_y - y, ref_z - z]
+        error_rate = [ref_vx - vx, ref_vy - vy, ref_vz - vz]
+        ex, ey, ez = error
         self.last_error, self.last_error_rate = error, error_rate
+        self.error_norm_m = math.sqrt(ex * ex + ey * ey + ez * ez)
         if self.fuzzy is not None:
-            self._adapt_gains(error, error_rate)
+            step = self.fuzzy.lookup_step(
+                error, error_rate, self.error_norm_m if self.fusion_weight else None
+            )
+            k0p, k0i, k0d = self.k0
+            (dp_x, dp_y, dp_z), (di_x, di_y, di_z), (dd_x, dd_y, dd_z) = step[:3]
+            self.kp = [k0p + dp_x, k0p + dp_y, k0p + dp_z]
+            self.ki = [k0i + di_x, k0i + di_y, k0i + di_z]
+            self.kd = [k0d + dd_x, k0d + dd_y, k0d + dd_z]
+            self.alpha = step.alpha
         accel = self.pid.update(error, error_rate, dt_s, self.kp, self.ki, self.kd)
         if self.feedforward:
-            a_ref = reference.acceleration_m_s2[0].tolist()
-            accel = [accel[0] + a_ref[0], accel[1] + a_ref[1], accel[2] + a_ref[2]]
+            a_ref_x, a_ref_y, a_ref_z = reference.acceleration_m_s2[0].tolist()
+            accel = [accel[0] + a_ref_x, accel[1] + a_ref_y, accel[2] + a_ref_z]
         return accel
-
-    def _adapt_gains(self, error: list[float], error_rate: list[float]) -> None:
-        assert self.fuzzy is not None
-        k0p, k0i, k0d = self.k0
-        lookup = self.fuzzy.lookup_error
-        for axis in range(3):
-            d = lookup(error[axis], error_rate[axis])
-            self.kp[axis] = k0p + d.delta_kp
-            self.ki[axis] = k0i + d.delta_ki
-            self.kd[axis] = k0d + d.delta_kd
 
     def mean_gains(self) -> tuple[float, float, float]:
         """(Kp, Ki, Kd) averaged over the three axes, for diagnostics."""
-        return sum(self.kp) / 3.0, sum(self.ki) / 3.0, sum(self.kd) / 3.0
+        kp, ki, kd = self.kp, self.ki, self.kd
+        return (
+            (kp[0] + kp[1] + kp[2]) / 3.0,
+            (ki[0] + ki[1] + ki[2]) / 3.0,
+            (kd[0] + kd[1] + kd[2]) / 3.0,
+        )

@@ -33,6 +33,7 @@ from quadcosim.registry import (
     TRANSPORT_NAMES,
     UDP_TRANSPORT_NAMES,
 )
+from quadcosim.threads import limit_blas_threads
 from quadcosim.units import US_PER_S
 
 T = TypeVar("T")
@@ -48,6 +49,12 @@ def _address(text: str) -> tuple[str, int]:
         return parse_address(text)
     except ValueError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _folder(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a folder, got an empty string")
+    return text
 
 
 def _delays(text: str) -> tuple[float, ...]:
@@ -104,6 +111,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         out_dir=Path(args.out),
         duration_s=args.duration,
         controller_endpoint=None if endpoint is None else f"{endpoint[0]}:{endpoint[1]}",
+        gcs=None if args.gcs is None else f"{args.gcs[0]}:{args.gcs[1]}",
         timing=_timing(args),
     )
     if request.transport != INPROC:
@@ -118,26 +126,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from quadcosim.scenarios.compare import (
-        CompareInterrupted,
-        format_main_table,
-        run_compare,
-        write_compare,
-    )
+    from quadcosim.scenarios.compare import RUNS_DIR, format_main_table, run_compare
 
     out = Path(args.out)
-    try:
-        comparison = run_compare(
-            args.scenarios.split(","), args.controllers.split(","), duration_s=args.duration
-        )
-    except CompareInterrupted as stopped:
-        write_compare(stopped.comparison, out)  # every finished flight, and what is missing
-        raise
-    written = write_compare(comparison, out)
-    print(format_main_table(comparison))
-    print(
-        f"wrote {', '.join(str(p) for p in written)} and one folder per flight under {out / 'runs'}"
+    comparison = run_compare(
+        args.scenarios.split(","),
+        args.controllers.split(","),
+        duration_s=args.duration,
+        out_dir=out,
     )
+    print(format_main_table(comparison))
+    print(f"wrote the summary and figures to {out}, one folder per flight under {out / RUNS_DIR}")
     aborted = comparison.aborted()
     if aborted:
         first = aborted[0]
@@ -203,7 +202,9 @@ def _add_flight_flags(parser: argparse.ArgumentParser) -> None:
         help="fly this long instead of the scenario's duration_s",
     )
     parser.add_argument("--seed", type=int, metavar="N", help="seed of the random disturbances")
-    parser.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+    parser.add_argument(
+        "--out", required=True, type=_folder, metavar="DIR", help="folder for the results"
+    )
 
 
 def _add_link_flags(parser: argparse.ArgumentParser) -> None:
@@ -225,18 +226,35 @@ def _add_link_flags(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(flag, type=kind, default=default, help=f"{text} (default: {default})")
 
 
+def _add_gcs_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--gcs",
+        type=_address,
+        metavar="HOST:PORT",
+        help="stream the flight to a ground station listening there, as the vehicle "
+        "(e.g. 127.0.0.1:14550 for QGroundControl or mavproxy.py --master udpin:...)",
+    )
+
+
 def _add_run_commands(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser("run", help="fly one scenario with one controller, write its results")
     _add_flight_flags(run)
     run.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
     run.add_argument("--transport", choices=TRANSPORT_NAMES, default=INPROC)
+    _add_gcs_flag(run)
     _add_link_flags(run)
     run.set_defaults(handler=_cmd_run)
 
     sim = commands.add_parser("sim", help="fly a scenario against a controller someone else runs")
     _add_flight_flags(sim)
     sim.add_argument("--controller-endpoint", required=True, type=_address, metavar="HOST:PORT")
-    sim.add_argument("--transport", choices=UDP_TRANSPORT_NAMES, default=LOCKSTEP)
+    sim.add_argument(
+        "--transport",
+        choices=UDP_TRANSPORT_NAMES,
+        default=LOCKSTEP,
+        help="how the flight is paced (default: %(default)s)",
+    )
+    _add_gcs_flag(sim)
     sim.add_argument(
         "--controller",
         default=EXTERNAL_CONTROLLER_LABEL,
@@ -262,7 +280,9 @@ def _add_run_commands(commands: argparse._SubParsersAction) -> None:
         default=",".join(PAPER_SCENARIOS),
         help="comma-separated names or .toml paths (default: %(default)s)",
     )
-    compare.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+    compare.add_argument(
+        "--out", required=True, type=_folder, metavar="DIR", help="folder for the results"
+    )
     compare.set_defaults(handler=_cmd_compare)
 
 
@@ -321,7 +341,9 @@ def _add_latency_command(commands: argparse._SubParsersAction) -> None:
     lat = commands.add_parser("latency", help="real-time flight over UDP: latency report")
     lat.add_argument("--scenario", required=True, help="a shipped scenario name or a .toml path")
     lat.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
-    lat.add_argument("--out", required=True, metavar="DIR", help="folder for the results")
+    lat.add_argument(
+        "--out", required=True, type=_folder, metavar="DIR", help="folder for the results"
+    )
     lat.add_argument("--rate-hz", type=float, help="control rate (default: the scenario's)")
     lat.add_argument("--duration", type=float, metavar="SECONDS")
     none = Impairment()
@@ -395,6 +417,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point. quadcosim's own errors and the environment's (OSError) become one line on
     stderr and their exit code; any other exception is a bug and propagates with its traceback
     (Python exits 1)."""
+    limit_blas_threads()
     args = build_parser().parse_args(argv)
     handler: Callable[[argparse.Namespace], int] = args.handler
     in_main_thread = threading.current_thread() is threading.main_thread()

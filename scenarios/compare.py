@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 import platform
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from importlib import metadata
@@ -28,6 +28,7 @@ from quadcosim.scenarios.config import Scenario
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.outputs import write_json
 from quadcosim.scenarios.progress import ProgressBar
+from quadcosim.scenarios.result_folder import ResultFolder
 from quadcosim.scenarios.run import (
     RunInterrupted,
     RunResult,
@@ -115,12 +116,15 @@ def run_compare(
     duration_s: float | None = None,
     fmu_path: Path | None = None,
     stream: TextIO | None = None,
+    out_dir: Path | None = None,
 ) -> Comparison:
     """Fly every controller on every scenario in-process, with a progress bar on `stream`.
 
     Scenarios are names or .toml paths; all are loaded (and shortened to duration_s) before the
     first flight, so a bad one fails at once. Aborted flights are kept with their status; an
-    interrupt raises CompareInterrupted with what was flown.
+    interrupt raises CompareInterrupted with what was flown. With out_dir, the folder is owned
+    (ResultFolder) before the first flight and the comparison written into it (write_compare),
+    an interrupted one too.
     """
     controllers = parse_names(controllers, CONTROLLER_NAMES, "controllers")
     loaded = tuple(
@@ -130,6 +134,25 @@ def run_compare(
     parse_names([s.name for s in loaded], None, "scenarios")
     for scenario in loaded:
         check_memory(scenario)
+    if out_dir is None:
+        return _fly_all(loaded, controllers, duration_s, fmu_path, stream)
+    with ResultFolder(out_dir) as folder:
+        try:
+            comparison = _fly_all(loaded, controllers, duration_s, fmu_path, stream)
+        except CompareInterrupted as stopped:
+            write_compare(stopped.comparison, folder)
+            raise
+        write_compare(comparison, folder)
+    return comparison
+
+
+def _fly_all(
+    loaded: tuple[Scenario, ...],
+    controllers: tuple[str, ...],
+    duration_s: float | None,
+    fmu_path: Path | None,
+    stream: TextIO | None,
+) -> Comparison:
     bar = ProgressBar(len(loaded) * len(controllers), stream)
     plan = [(scenario, controller) for scenario in loaded for controller in controllers]
     runs: list[RunResult] = []
@@ -202,42 +225,45 @@ def pulse_interval_s(scenario: Scenario) -> tuple[float, float] | None:
     return (pulses[0].start_s, pulses[0].end_s) if pulses else None
 
 
-def draw_figures(comparison: Comparison, out_dir: Path) -> list[Path]:
-    """The paper's figures redrawn from the comparison; each skipped if its flights are missing."""
+def draw_figures(comparison: Comparison, place: Callable[[str], Path]) -> list[Path]:
+    """The paper's figures redrawn from the comparison, each at place(file name); each skipped
+    if its flights are missing."""
     written = []
     nominal = comparison.records("figure8")
     if nominal:
-        written.append(plots.plot_fig3(nominal, out_dir / FIGURE_FILES["fig3"]))
+        written.append(plots.plot_fig3(nominal, place(FIGURE_FILES["fig3"])))
     pulse, continuous = comparison.records("pulse-wind"), comparison.records("continuous-wind")
     if pulse or continuous:
         scenario = next((s for s in comparison.scenarios if s.name == "pulse-wind"), None)
         interval = pulse_interval_s(scenario) if scenario is not None else None
-        written.append(plots.plot_fig4(pulse, continuous, out_dir / FIGURE_FILES["fig4"], interval))
+        written.append(plots.plot_fig4(pulse, continuous, place(FIGURE_FILES["fig4"]), interval))
     if "parallel" in nominal:
-        written.append(plots.plot_fig5(nominal["parallel"], out_dir / FIGURE_FILES["fig5"]))
+        written.append(plots.plot_fig5(nominal["parallel"], place(FIGURE_FILES["fig5"])))
     alphas = {
         s.name: r
         for s in comparison.scenarios
         if (r := comparison.records(s.name, ["parallel"]).get("parallel")) is not None
     }
     if alphas:
-        written.append(plots.plot_alpha_by_scenario(alphas, out_dir / FIGURE_FILES["alpha"]))
+        written.append(plots.plot_alpha_by_scenario(alphas, place(FIGURE_FILES["alpha"])))
     return written
 
 
-def write_compare(comparison: Comparison, out_dir: Path) -> list[Path]:
-    """Write summary.json, summary.md, the figures and each flight's files; returns the paths
-    of the summary files and figures (the per-flight files go under DIR/runs/)."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+def write_compare(comparison: Comparison, folder: ResultFolder | Path) -> list[Path]:
+    """Write each flight's files, the figures, summary.md and summary.json (last), atomically;
+    returns the paths of the summary files and figures (per-flight files go under DIR/runs/).
+    A plain path is opened as a ResultFolder for this."""
+    if not isinstance(folder, ResultFolder):
+        with ResultFolder(folder) as opened:
+            return write_compare(comparison, opened)
     for run in comparison.runs:
-        write_run(run, out_dir / RUNS_DIR / run.scenario / run.controller, plots=False)
+        write_run(run, folder, plots=False, prefix=f"{RUNS_DIR}/{run.scenario}/{run.controller}")
     machine = machine_info()
-    written = [write_json(summary_document(comparison, machine), out_dir / SUMMARY_JSON)]
-    figures = draw_figures(comparison, out_dir)
+    figures = draw_figures(comparison, folder.claim)
     markdown = summary_markdown(comparison, machine, [f.name for f in figures])
-    (out_dir / SUMMARY_MD).write_text(markdown, encoding="utf-8")
-    return [*written, out_dir / SUMMARY_MD, *figures]
+    summary_md = folder.write_text(SUMMARY_MD, markdown)
+    summary = write_json(summary_document(comparison, machine), folder.claim(SUMMARY_JSON))
+    return [summary, summary_md, *figures]
 
 
 MAIN_ROWS = (

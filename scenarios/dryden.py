@@ -43,8 +43,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import block_diag, cholesky, expm, solve_continuous_lyapunov
-from scipy.signal import lfilter
 
 M_PER_FT = 0.3048
 LOW_ALTITUDE_LIMIT_FT = 1000.0
@@ -142,6 +140,8 @@ def van_loan(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.
     block[:n, :n] = -a
     block[:n, n:] = b @ b.T
     block[n:, n:] = a.T
+    from scipy.linalg import expm  # scipy loads only when a Dryden wind is flown
+
     exponential = expm(block * dt_s)
     phi = exponential[n:, n:].T
     q_d = phi @ exponential[:n, n:]
@@ -167,6 +167,8 @@ class DrydenForce:
             shaping_filter(order, t)
             for order, t in zip((1, 2, 2), spec.time_constant_s, strict=True)
         ]
+        from scipy.linalg import block_diag, cholesky, solve_continuous_lyapunov
+
         a = block_diag(*(blk[0] for blk in blocks))
         b = block_diag(*(blk[1] for blk in blocks))
         stationary = solve_continuous_lyapunov(a, -b @ b.T)
@@ -209,6 +211,8 @@ class DrydenForce:
 
     def _generate(self, steps: int) -> np.ndarray:
         """Next `steps` samples of x_k = Φ x_{k−1} + w_k, solved row by row of triangular Φ."""
+        from scipy.signal import lfilter
+
         n = len(self._state)
         noise = self._rng.standard_normal((steps, n)) @ self._noise_factor.T
         states = np.empty((steps, n))

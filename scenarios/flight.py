@@ -63,6 +63,16 @@ class FlightRecord:
         out.status, out.message = self.status, self.message
         return out
 
+    def every(self, stride: int) -> FlightRecord:
+        """A copy holding every `stride`-th completed step (for drawing long flights)."""
+        rows = slice(0, self.completed_steps, stride)
+        out = FlightRecord(len(range(*rows.indices(self.completed_steps))))
+        for name in ARRAY_LAYOUT:
+            setattr(out, name, getattr(self, name)[rows].copy())
+        out.completed_steps, out.wall_s = out.steps, self.wall_s
+        out.status, out.message = self.status, self.message
+        return out
+
     @staticmethod
     def array_names() -> tuple[str, ...]:
         return tuple(ARRAY_LAYOUT)

@@ -10,6 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from quadcosim.scenarios.outputs import write_atomically
+from quadcosim.scenarios.plots import save_png
+
 DPI = 120
 SIZE_IN = (8.0, 4.5)
 BINS = 60
@@ -37,8 +40,7 @@ def plot_latency_histogram(latency_ms: Sequence[float], path: Path, title: str) 
     axes.set_ylabel("steps")
     axes.set_title(title)
     axes.legend()
-    figure.savefig(path)
-    return path
+    return write_atomically(Path(path), lambda tmp: save_png(figure, tmp))
 
 
 def plot_rmse_against_delay(
@@ -60,5 +62,4 @@ def plot_rmse_against_delay(
     axes.set_title(title)
     lines = axes.get_lines() + twin.get_lines()
     axes.legend(lines, [line.get_label() for line in lines], loc="upper left")
-    figure.savefig(path)
-    return path
+    return write_atomically(Path(path), lambda tmp: save_png(figure, tmp))

@@ -51,3 +51,13 @@ SCENARIO_LIMITS: dict[str, Limit] = {
 def limit_for(dotted_key: str) -> Limit | None:
     """The range of a key as a TOML table names it, e.g. "disturbance[2].force_n"."""
     return SCENARIO_LIMITS.get(re.sub(r"\[\d+\]", "", dotted_key))
+
+
+def markdown_table() -> str:
+    """The limits as the table in docs/scenarios.md ("Limits"), scenario keys then [plant]."""
+    from quadcosim.vehicle import VEHICLE_LIMITS
+
+    rows = [*SCENARIO_LIMITS.items(), *((f"plant.{k}", v) for k, v in VEHICLE_LIMITS.items())]
+    lines = ["| key | valid range |", "|---|---|"]
+    lines += [f"| `{key}` | {limit.text()} |" for key, limit in rows]
+    return "\n".join(lines)

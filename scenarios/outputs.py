@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -65,24 +68,57 @@ TRAJECTORY_COLUMNS = tuple(name for _, names in COLUMN_GROUPS for name in names)
 """The header of trajectory.csv."""
 
 
+def _file_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+_FILE_MODE = _file_mode()
+NOT_FINITE = {math.inf: "inf", -math.inf: "-inf"}
+"""How a number that is not finite is written: a string, never null (docs/metrics.md)."""
+
+
 def json_safe(value: Any) -> Any:
-    """`value` with every non-finite float (NaN, ±inf) replaced by None, recursively."""
+    """`value` as strict JSON can hold it, recursively: NaN ("not applicable") becomes None,
+    ±inf ("not finite") the string "inf" / "-inf", numpy scalars Python ones."""
     if isinstance(value, dict):
         return {key: json_safe(item) for key, item in value.items()}
     if isinstance(value, list | tuple):
         return [json_safe(item) for item in value]
     if isinstance(value, float | np.floating):
-        return float(value) if math.isfinite(value) else None
+        if math.isnan(value):
+            return None
+        return float(value) if math.isfinite(value) else NOT_FINITE[float(value)]
     if isinstance(value, np.integer | np.bool_):
         return value.item()
     return value
 
 
+def json_text(data: Any) -> str:
+    """`data` as strict JSON (NaN -> null), indented, with a final newline."""
+    return json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n"
+
+
 def write_json(data: Any, path: Path) -> Path:
-    """Write `data` as strict JSON (NaN -> null), indented, UTF-8; returns the path."""
-    text = json.dumps(json_safe(data), indent=2, allow_nan=False)
-    path.write_text(text + "\n", encoding="utf-8")
-    return path
+    """Write `data` as strict JSON (NaN -> null), indented, UTF-8, atomically; returns the path."""
+    return write_atomically(Path(path), lambda tmp: tmp.write_text(json_text(data), "utf-8"))
+
+
+def write_atomically(target: Path, writer: Callable[[Path], None]) -> Path:
+    """writer(tmp) writes a temporary file beside target, which then replaces target (with the
+    permissions a plain open() would give it, not mkstemp's private 0600)."""
+    handle, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    os.close(handle)
+    tmp = Path(name)
+    try:
+        writer(tmp)
+        os.chmod(tmp, _FILE_MODE)
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return target
 
 
 def result_document(
@@ -122,8 +158,15 @@ def read_result_json(path: Path) -> dict[str, Any]:
     missing = [key for key in RESULT_KEYS if key not in data]
     if missing:
         raise ValueError(f"{path}: missing keys {', '.join(missing)}")
-    data["metrics"] = {k: math.nan if v is None else v for k, v in data["metrics"].items()}
+    data["metrics"] = {k: _number(v) for k, v in data["metrics"].items()}
     return data
+
+
+def _number(value: Any) -> float:
+    """A metric as read back: null is NaN (not applicable), "inf"/"-inf" infinite."""
+    if value is None:
+        return math.nan
+    return float(value)
 
 
 def trajectory_table(record: FlightRecord) -> np.ndarray:
@@ -140,8 +183,10 @@ def write_trajectory_csv(record: FlightRecord, path: Path) -> Path:
     """Write trajectory.csv (header TRAJECTORY_COLUMNS, one row per completed step)."""
     table = trajectory_table(record)
     formats = ["%d" if name == "mpc_triggered" else FLOAT_FORMAT for name in TRAJECTORY_COLUMNS]
-    np.savetxt(
-        path, table, fmt=formats, delimiter=",", header=",".join(TRAJECTORY_COLUMNS), comments=""
+    header = ",".join(TRAJECTORY_COLUMNS)
+    write_atomically(
+        Path(path),
+        lambda tmp: np.savetxt(tmp, table, fmt=formats, delimiter=",", header=header, comments=""),
     )
     return path
 

@@ -8,12 +8,13 @@ figure has a title and a legend.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
 
 from quadcosim.scenarios.flight import FlightRecord
+from quadcosim.scenarios.outputs import write_atomically
 
 DPI = 120
 PANEL_SIZE_IN = (9.0, 2.6)
@@ -35,13 +36,46 @@ CONTROLLER_COLORS = {
     "parallel": "tab:red",
 }
 PULSE_SHADE = {"color": "tab:gray", "alpha": 0.25}
+MARGINS_IN = (0.9, 0.25, 0.6, 0.55)
+"""Left, right, top (title) and bottom (x label) margins of every figure [in]."""
+LEGEND_BELOW_IN = 0.45
+"""Extra bottom margin for a figure-wide legend below the panels [in]."""
+PANEL_GAP_FRACTION = 0.35
+PNG_COMPRESS_LEVEL = 1
+MAX_POINTS_PER_LINE = 2 * int(PANEL_SIZE_IN[0] * DPI)
+"""Two points per pixel of the widest panel: more cannot be seen."""
 
 
 def _figure(rows: int = 1, cols: int = 1, size_in: tuple[float, float] | None = None):
+    """A figure with fixed margins (in inches, MARGINS_IN): a layout engine (constrained or
+    tight) measured half of each figure's drawing time, for no visible gain here."""
     from matplotlib.figure import Figure
 
     width, height = size_in or (PANEL_SIZE_IN[0], max(PANEL_SIZE_IN[1] * rows, MIN_HEIGHT_IN))
-    return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+    figure = Figure(figsize=(width, height), dpi=DPI)
+    _set_margins(figure)
+    return figure
+
+
+def _set_margins(figure, legend_below: bool = False) -> None:
+    width, height = figure.get_size_inches()
+    left, right, top, bottom = MARGINS_IN
+    bottom += LEGEND_BELOW_IN if legend_below else 0.0
+    figure.subplots_adjust(
+        left=left / width,
+        right=1.0 - right / width,
+        top=1.0 - top / height,
+        bottom=bottom / height,
+        hspace=PANEL_GAP_FRACTION,
+        wspace=PANEL_GAP_FRACTION,
+    )
+
+
+def shown(record: FlightRecord) -> FlightRecord:
+    """The record as a figure draws its lines: every k-th step, at most MAX_POINTS_PER_LINE
+    (a figure cannot show more; a 20 s flight of 2,000 steps is drawn whole)."""
+    stride = -(-record.steps // MAX_POINTS_PER_LINE)
+    return record if stride <= 1 else record.every(stride)
 
 
 def _panels(rows: int, title: str):
@@ -53,8 +87,13 @@ def _panels(rows: int, title: str):
 
 
 def _save(figure, path: Path) -> Path:
-    figure.savefig(path)
-    return path
+    """Render with Agg (the Figure's own canvas: no pyplot, no backend) and write atomically."""
+    return write_atomically(Path(path), lambda tmp: save_png(figure, tmp))
+
+
+def save_png(figure, path: Path) -> None:
+    """PNG with light compression: ~20 % faster to write than the default, ~25 % larger."""
+    figure.savefig(path, format="png", pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
 
 
 def _figure_legend(figure, axes_list) -> None:
@@ -64,10 +103,11 @@ def _figure_legend(figure, axes_list) -> None:
         handles, labels = axes.get_legend_handles_labels()
         for handle, label in zip(handles, labels, strict=True):
             entries.setdefault(label, handle)
+    _set_margins(figure, legend_below=True)
     figure.legend(
         list(entries.values()),
         list(entries),
-        loc="outside lower center",
+        loc="lower center",
         ncol=min(len(entries), 6),
         fontsize="small",
     )
@@ -232,20 +272,23 @@ def plot_alpha(record: FlightRecord, path: Path, title: str) -> Path:
     return _save(figure, path)
 
 
-def plot_run(record: FlightRecord, out_dir: Path, title: str) -> list[Path]:
-    """All per-run PNGs into out_dir; mpc_triggers.png and alpha.png only where they apply."""
-    out_dir = Path(out_dir)
-    written = [
-        plot_trajectory_3d(record, out_dir / "trajectory_3d.png", title),
-        plot_position(record, out_dir / "position.png", title),
-        plot_error(record, out_dir / "error.png", title),
-        plot_inputs(record, out_dir / "inputs.png", title),
+def plot_run(record: FlightRecord, place: Path | Callable[[str], Path], title: str) -> list[Path]:
+    """All per-run PNGs; mpc_triggers.png and alpha.png only where they apply. `place` is the
+    folder, or a function giving each file's path from its name (ResultFolder.claim). Lines are
+    drawn from `shown(record)`; the MPC solves, which a stride could skip, from the whole."""
+    path_of = (lambda name: Path(place) / name) if isinstance(place, str | Path) else place
+    lines = shown(record)
+    plots = [
+        (plot_trajectory_3d, lines, "trajectory_3d.png"),
+        (plot_position, lines, "position.png"),
+        (plot_error, lines, "error.png"),
+        (plot_inputs, lines, "inputs.png"),
     ]
     if has_mpc(record):
-        written.append(plot_mpc_triggers(record, out_dir / "mpc_triggers.png", title))
+        plots.append((plot_mpc_triggers, record, "mpc_triggers.png"))
     if has_alpha(record):
-        written.append(plot_alpha(record, out_dir / "alpha.png", title))
-    return written
+        plots.append((plot_alpha, lines, "alpha.png"))
+    return [plot(data, path_of(name), title) for plot, data, name in plots]
 
 
 # ---- the paper's figures, from a comparison ---------------------------------------------------

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -24,7 +25,7 @@ from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.config import Scenario, load_scenario
-from quadcosim.scenarios.flight import COMPLETED, FlightRecord
+from quadcosim.scenarios.flight import COMPLETED, RUNNING, FlightRecord
 from quadcosim.scenarios.metrics import METRIC_NAMES, compute_metrics
 from quadcosim.scenarios.outputs import (
     RESULT_FILE,
@@ -35,11 +36,14 @@ from quadcosim.scenarios.outputs import (
     write_trajectory_csv,
 )
 from quadcosim.scenarios.progress import ProgressBar, StepCallback
-from quadcosim.scenarios.simulate import FlightEnded, FlightInterrupted, simulate
+from quadcosim.scenarios.result_folder import ResultFolder
+from quadcosim.scenarios.simulate import FlightEnded, FlightInterrupted, check_memory, simulate
 from quadcosim.scenarios.transports import make_transport
 
 TLOG_FILE = "run.tlog"
 LINK_REPORT_FILE = "link.json"
+CONTROLLER_LOG_FILE = "controller.log"
+"""Written beside the tlog by a spawned controller (link/simulator/transport.py)."""
 
 
 @dataclass(frozen=True)
@@ -194,35 +198,83 @@ def run_flight(
     fmu_path: Path | None = None,
     progress: StepCallback | None = None,
     observers: Sequence[FlightObserver] = (),
+    gcs: str | None = None,
 ) -> RunResult:
     """Fly `scenario` with controller `controller_name` over `transport` (see `fly`).
 
     config: the controllers' settings (default: the scenario's period, nominal vehicle);
-    options: signing key and tlog path of the UDP transports (the tlog's folder is created).
-    Unknown controller or transport names raise InputError before anything flies.
+    options: signing key and tlog path of the UDP transports (the tlog's folder is created);
+    gcs: HOST:PORT of a ground station to stream the flight to (any transport; opened before
+    the flight, closed after it). A UDP transport's link events (failsafe, disarmed, ...) reach
+    the observers too. Unknown controller or transport names raise InputError before anything
+    flies.
     """
     config = controller_config(scenario, config)
     link = make_transport(transport, controller_name, config, options)
     if options is not None and options.tlog_path is not None:
         Path(options.tlog_path).parent.mkdir(parents=True, exist_ok=True)
-    return fly(
-        scenario, link, controller_name, fmu_path=fmu_path, progress=progress, observers=observers
-    )
+    station = None
+    if gcs is not None:
+        from quadcosim.link.ground_station.stream import GroundStationStream
+        from quadcosim.link.wire.udp import parse_address
+
+        station = GroundStationStream(parse_address(gcs), mode=transport)
+        observers = (*observers, station)
+    add_observer = getattr(link, "add_observer", None)  # the UDP transports' link events
+    if add_observer is not None:
+        for observer in observers:
+            add_observer(observer)
+    if station is not None:
+        station.open()
+    try:
+        return fly(
+            scenario,
+            link,
+            controller_name,
+            fmu_path=fmu_path,
+            progress=progress,
+            observers=observers,
+        )
+    finally:
+        if station is not None:
+            station.close()
 
 
-def write_run(result: RunResult, out_dir: Path, *, plots: bool = True) -> list[Path]:
-    """Write result.json, trajectory.csv and (if plots) the run's PNGs into out_dir."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = [
-        write_json(result.document(), out_dir / RESULT_FILE),
-        write_trajectory_csv(result.record, out_dir / TRAJECTORY_FILE),
-    ]
+def write_run(
+    result: RunResult, folder: ResultFolder | Path, *, plots: bool = True, prefix: str = ""
+) -> list[Path]:
+    """Write trajectory.csv, the run's PNGs (if plots) and, last, result.json, each atomically,
+    into `folder` (under `prefix` in it). A plain path is opened as a ResultFolder for this."""
+    if not isinstance(folder, ResultFolder):
+        with ResultFolder(folder) as opened:
+            return write_run(result, opened, plots=plots, prefix=prefix)
+
+    def claim(name: str) -> Path:
+        return folder.claim(f"{prefix}/{name}" if prefix else name)
+
+    written = [write_trajectory_csv(result.record, claim(TRAJECTORY_FILE))]
     if plots and result.steps > 1:
         from quadcosim.scenarios.plots import plot_run
 
-        written += plot_run(result.record, out_dir, f"{result.scenario} / {result.controller}")
-    return written
+        written += plot_run(result.record, claim, f"{result.scenario} / {result.controller}")
+    return [write_json(result.document(), claim(RESULT_FILE)), *written]
+
+
+def write_running(request: RunRequest, scenario: Scenario, folder: ResultFolder) -> Path:
+    """result.json of a flight under way: status running, no metrics yet."""
+    document = result_document(
+        scenario=scenario.name,
+        controller=request.controller,
+        transport=request.transport,
+        metrics=dict.fromkeys(METRIC_NAMES, math.nan),
+        version=__version__,
+        seed=scenario.seed,
+        status=RUNNING,
+        message=f"started at {datetime.now(UTC).isoformat(timespec='seconds')}",
+        duration_s=0.0,
+        steps=0,
+    )
+    return write_json(document, folder.claim(RESULT_FILE))
 
 
 @dataclass(frozen=True)
@@ -245,10 +297,13 @@ class RunRequest:
     controller_endpoint: str | None = None
     timing: LinkTiming = field(default_factory=LinkTiming)
     plots: bool = True
+    gcs: str | None = None
+    """HOST:PORT of a ground station the flight is streamed to (any transport), or None."""
 
 
 def transport_options(request: RunRequest) -> TransportOptions:
-    """The UDP transports' options for a request (InputError for link options in-process)."""
+    """The UDP transports' options for a request (InputError for link options in-process, or
+    for a signing key file that is not a 32-byte key)."""
     if request.transport == INPROC:
         given = [
             flag
@@ -264,6 +319,10 @@ def transport_options(request: RunRequest) -> TransportOptions:
                 f"({', '.join(UDP_TRANSPORT_NAMES)}), not to {INPROC}"
             )
         return TransportOptions()
+    if request.signing_key is not None:
+        from quadcosim.link.wire.signing import load_signing_key
+
+        load_signing_key(request.signing_key)  # a bad key fails before anything is written
     out = Path(request.out_dir)
     return TransportOptions(
         signing_key=request.signing_key,
@@ -277,22 +336,38 @@ def transport_options(request: RunRequest) -> TransportOptions:
 def run_and_write(
     request: RunRequest, stream: TextIO | None = None
 ) -> tuple[RunResult, list[Path]]:
-    """Fly the request with a progress bar on `stream` (default stderr) and write its files
-    (write_run); returns the result and the files written. Bad input fails before any flight."""
+    """Fly the request with a progress bar on `stream` (default stderr) and write its files;
+    returns the result and the files written.
+
+    Bad input fails before anything is written. The out_dir is then owned (ResultFolder:
+    locked, checked writable, our earlier files removed), result.json says "running" while the
+    flight is under way, and whatever ends the flight — completion, abort, divergence or an
+    interrupt — leaves its files with the final status.
+    """
     scenario = prepare_scenario(request.scenario, duration_s=request.duration_s, seed=request.seed)
     options = transport_options(request)
-    bar = ProgressBar(1, stream)
-    try:
-        result = run_flight(
-            scenario,
-            request.controller,
-            transport=request.transport,
-            options=options,
-            progress=bar.flight(f"{scenario.name}/{request.controller}"),
-        )
-    except RunInterrupted as stopped:
-        write_run(stopped.result, request.out_dir, plots=False)  # keep what was flown
-        raise
-    finally:
-        bar.close()
-    return result, write_run(result, request.out_dir, plots=request.plots)
+    check_memory(scenario)
+    with ResultFolder(request.out_dir) as folder:
+        for written_by_the_link in (options.tlog_path, options.report_path):
+            if written_by_the_link is not None:
+                folder.claim(written_by_the_link.name)
+        if options.tlog_path is not None:
+            folder.claim(CONTROLLER_LOG_FILE)
+        write_running(request, scenario, folder)
+        bar = ProgressBar(1, stream)
+        try:
+            result = run_flight(
+                scenario,
+                request.controller,
+                transport=request.transport,
+                options=options,
+                progress=bar.flight(f"{scenario.name}/{request.controller}"),
+                gcs=request.gcs,
+            )
+        except RunInterrupted as stopped:
+            bar.close()
+            write_run(stopped.result, folder, plots=False)  # keep what was flown
+            raise
+        finally:
+            bar.close()
+        return result, write_run(result, folder, plots=request.plots)

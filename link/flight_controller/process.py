@@ -5,10 +5,20 @@ state and the simulation time from ODOMETRY, and answers each step with HIL_ACTU
 and DEBUG_FLOAT_ARRAY (ControllerSession does the logic). HEARTBEAT goes out at 1 Hz and at once
 when the status changes; TIMESYNC requests are answered at once.
 
-Addressing: --listen HOST:PORT waits for a simulator and replies to the address it last heard
-a valid packet from; --connect HOST:PORT sends to a simulator that listens there (the bench
-spawns its controller this way, so no port has to be agreed in advance). Every datagram is
-screened by MavlinkEndpoint; nothing that arrives can raise out of the loop.
+Flights as sessions (docs/mavlink.md §5): it serves any number of flights, one at a time. A
+session start (COMMAND_LONG MAV_CMD_USER_1) begins one, a session end disarms it quietly; both
+are acknowledged with COMMAND_ACK. A simulator that knows nothing of sessions still flies: its
+first message begins a flight (not with signing, where only the handshake does).
+
+Addressing: --listen HOST:PORT waits for a simulator; the reply address is pinned to the
+simulator of the current flight (the sender of its accepted session start, or of its first
+message). A packet from any other address never moves it: a HEARTBEAT gets one HEARTBEAT back
+(rate-limited), a session start an answer (busy, unless with signing it starts a newer
+session), everything else is counted (other_address) and logged once per address; gate.py
+(SessionGate) holds these rules. Once no flight is live (ended, or silent for the state
+timeout) the next simulator may take over. --connect HOST:PORT sends to a simulator that
+listens there (the bench spawns its controller this way); its socket drops every other address.
+Every datagram is screened by MavlinkEndpoint; nothing that arrives can raise out of the loop.
 """
 
 from __future__ import annotations
@@ -21,22 +31,32 @@ import threading
 import time
 from collections.abc import Callable
 
+from pymavlink.dialects.v20 import common as mav
+
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
+from quadcosim.link.flight_controller.gate import SessionGate
 from quadcosim.link.flight_controller.process_options import (
     READY_PREFIX,
     SUMMARY_PREFIX,
     ControllerProcessOptions,
 )
 from quadcosim.link.flight_controller.session import ControllerSession
-from quadcosim.link.wire import codec, housekeeping
+from quadcosim.link.wire import codec, housekeeping, session
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
 from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
+from quadcosim.units import US_PER_MS, US_PER_S
 
 LOG = logging.getLogger("quadcosim.link.controller")
-CONTROLLER_ACCEPTS = ("ODOMETRY", "SET_POSITION_TARGET_LOCAL_NED", "HEARTBEAT", "TIMESYNC")
+CONTROLLER_ACCEPTS = (
+    "ODOMETRY",
+    "SET_POSITION_TARGET_LOCAL_NED",
+    "HEARTBEAT",
+    "TIMESYNC",
+    "COMMAND_LONG",
+)
 MAX_BLOCK_S = 0.05
 """Longest single blocking wait, so a stop request or a due HEARTBEAT is never late by more."""
 MAX_BATCH = 64
@@ -59,6 +79,7 @@ class ControllerProcess:
         )
         self._tlog = TlogWriter(options.tlog_path) if options.tlog_path else None
         signing = SigningConfig.from_key_file(options.signing_key) if options.signing_key else None
+        self.signing = signing is not None
         self.endpoint = MavlinkEndpoint(
             codec.CONTROLLER,
             codec.SIMULATOR.system_id,
@@ -68,6 +89,11 @@ class ControllerProcess:
         )
         self.socket = UdpSocket(
             options.listen or (DEFAULT_HOST, 0), remote=options.connect, learn_peer=False
+        )
+        self.gate = SessionGate(
+            round(options.config.control_period_s * US_PER_S),
+            signing=self.signing,
+            state_timeout_s=options.state_timeout_s,
         )
         self.handler_errors = 0
         self._stop = threading.Event()
@@ -110,12 +136,18 @@ class ControllerProcess:
     def handle_datagrams(self, batch: list[tuple[bytes, Address]]) -> None:
         """Screen, decode and answer datagrams that arrived together; never raises on content.
 
-        Setpoints and TIMESYNC are handled first; of several ODOMETRY only the newest is
-        answered (a controller that fell behind answers the present, not its backlog).
+        Setpoints, TIMESYNC and commands are handled first; of several ODOMETRY only the newest
+        is answered (a controller that fell behind answers the present, not its backlog).
         """
         newest: codec.Odometry | None = None
         for data, sender in batch:
-            for item in self._accept(data, sender):
+            try:
+                items = self._accept(data, sender)
+            except Exception as error:  # a bug must not take the link down; count, log
+                self.handler_errors += 1
+                LOG.error("error screening a datagram from %s: %r", _name(sender), error)
+                continue
+            for item in items:
                 if isinstance(item, codec.Odometry):
                     if newest is not None:
                         self.session.counters.superseded_odometry += 1
@@ -123,25 +155,123 @@ class ControllerProcess:
                             continue
                     newest = item
                 else:
-                    self._answer(item)
+                    self._answer(item, sender)
         if newest is not None:
-            self._answer(newest)
+            self._answer(newest, self.socket.peer)
         if self.session.status != self._status:
             self._send_heartbeat()
 
+    # -- who is heard ------------------------------------------------------------------------
     def _accept(self, data: bytes, sender: Address) -> list:
+        """The items of a datagram that the current flight's simulator may act on."""
         items = self.endpoint.decode(data)
-        if items and self.options.listen is not None and self.socket.peer != sender:
-            first = self.socket.peer is None
-            self.socket.peer = sender
-            LOG.info("simulator at %s", format_address(sender))
-            if first:
-                self._send_heartbeat()
-        return items
+        if not items:
+            return items
+        self._allow_implicit(sender)
+        if self.options.listen is None or sender == self.socket.peer:
+            return items
+        out = []
+        for item in items:
+            if isinstance(item, session.SessionStart):
+                out.append(item)  # decided in _dispatch: busy, refused, or a newer session
+            elif isinstance(item, housekeeping.Heartbeat):
+                self._reply_heartbeat(sender)
+            elif (
+                isinstance(item, codec.Odometry | codec.Setpoint)
+                and self.session.implicit_allowed
+                and not self.session.is_live(time.monotonic_ns())
+            ):
+                self.session.end()  # the old simulator is gone: a new one without a handshake
+                self._move_peer(sender)
+                out.append(item)
+            else:
+                self._count_other(sender)
+        return out
 
-    def _answer(self, item) -> None:
+    def _allow_implicit(self, sender: Address) -> None:
+        allowed, why = self.gate.implicit_policy(sender)
+        self.session.implicit_allowed = allowed
+        if not allowed:
+            self.session.implicit_refusal = why
+
+    def _move_peer(self, sender: Address) -> None:
+        first = self.socket.peer is None
+        if not first:
+            self.gate.counters.peer_changes += 1
+        self.socket.peer = sender
+        LOG.info("simulator at %s", format_address(sender))
+        if first:
+            self._send_heartbeat()
+
+    def _reply_heartbeat(self, sender: Address) -> None:
+        """One HEARTBEAT back to a newcomer, rate-limited (SessionGate)."""
+        if self.gate.may_reply_heartbeat(sender, time.monotonic()):
+            self.socket.send_to(self.endpoint.encode(self.session.heartbeat()), sender)
+
+    def _count_other(self, sender: Address) -> None:
+        self.gate.count_other(sender, self.socket.peer, time.monotonic())
+
+    # -- sessions ----------------------------------------------------------------------------
+    def _on_session_start(self, start: session.SessionStart, sender: Address) -> list:
+        from_peer = sender == self.socket.peer
+        result, reason = self.gate.decide(
+            start,
+            from_peer=from_peer,
+            peer=self.socket.peer,
+            live=self.session.is_live(time.monotonic_ns()),
+            own_timestamp=self.endpoint.signing_timestamp,
+        )
+        self.gate.count_result(start, result, reason, sender)
+        if result == mav.MAV_RESULT_ACCEPTED and not (self.gate.is_current(start) and from_peer):
+            self._begin(start, sender)
+        replies: list[mav.MAVLink_message] = []
+        if reason:
+            replies += session.statustext_messages(
+                mav.MAV_SEVERITY_WARNING, f"session refused: {reason}"
+            )
+        replies.append(
+            session.ack_message(session.SESSION_START, result, start.session_id, codec.SIMULATOR)
+        )
+        self.socket.send_to(b"".join(self.endpoint.encode(m) for m in replies), sender)
+        return []
+
+    def _begin(self, start: session.SessionStart, sender: Address) -> None:
+        self.gate.accept(start)
+        self.endpoint.use_session_link(start.link_id, start.start_timestamp)
+        if self.options.listen is not None and sender != self.socket.peer:
+            self._move_peer(sender)
+        self.session.begin(
+            time.monotonic_ns(),
+            mode=start.mode,
+            control_period_us=start.control_period_us,
+            start_time_us=start.start_time_ms * US_PER_MS,
+        )
+        LOG.info(
+            "flight session %d from %s: %s, period %g ms, from t = %.3f s%s",
+            start.session_id,
+            _name(sender),
+            start.mode,
+            start.control_period_us / US_PER_MS,
+            start.start_time_ms / 1000.0,
+            f", signed with link id {start.link_id}" if self.signing else "",
+        )
+
+    def _on_session_end(self, end: session.SessionEnd, sender: Address) -> list:
+        flying = self.session.flying
+        result = self.gate.end(end, sender, flying)
+        if result == mav.MAV_RESULT_ACCEPTED:
+            if flying:
+                LOG.info(
+                    "flight session %d ended by the simulator: disarmed, waiting for the next",
+                    end.session_id,
+                )
+            self.session.end()
+        return [session.ack_message(session.SESSION_END, result, end.session_id, codec.SIMULATOR)]
+
+    # -- answering ---------------------------------------------------------------------------
+    def _answer(self, item, sender: Address | None) -> None:
         try:
-            replies = self._dispatch(item)
+            replies = self._dispatch(item, sender)
         except Exception as error:  # a bug must not take the link down; count, log
             self.handler_errors += 1
             LOG.error("error handling %s: %r", type(item).__name__, error)
@@ -149,24 +279,34 @@ class ControllerProcess:
         if replies:  # one datagram, actuators first: one send here, one wake-up over there
             self.socket.send(b"".join(self.endpoint.encode(msg) for msg in replies))
 
+    def _dispatch(self, item, sender: Address | None) -> list:
+        if isinstance(item, codec.Odometry):
+            return self.session.on_odometry(item, time.monotonic_ns())
+        if isinstance(item, codec.Setpoint):
+            self.session.on_setpoint(item, time.monotonic_ns())
+        elif isinstance(item, housekeeping.Timesync):
+            return self.session.on_timesync(item, time.monotonic_ns())
+        elif isinstance(item, session.SessionStart):
+            return self._on_session_start(item, sender)
+        elif isinstance(item, session.SessionEnd):
+            return self._on_session_end(item, sender)
+        elif isinstance(item, session.OtherCommand):
+            self.gate.counters.commands_unsupported += 1
+            return [
+                session.ack_message(item.command, mav.MAV_RESULT_UNSUPPORTED, 0, codec.SIMULATOR)
+            ]
+        return []
+
     def summary(self) -> dict:
         """Counters of every layer, for the log line printed at exit."""
         return {
             "session": self.session.counters.as_dict(),
             "setpoints": self.session.setpoints.counters.as_dict(),
+            "gate": self.gate.counters.as_dict(),
             "link": self.endpoint.counters.as_dict(),
             "udp": vars(self.socket.counters).copy(),
             "handler_errors": self.handler_errors,
         }
-
-    def _dispatch(self, item) -> list:
-        if isinstance(item, codec.Odometry):
-            return self.session.on_odometry(item, time.monotonic_ns())
-        if isinstance(item, codec.Setpoint):
-            self.session.on_setpoint(item)
-        elif isinstance(item, housekeeping.Timesync):
-            return self.session.on_timesync(item, time.monotonic_ns())
-        return []
 
     def _housekeeping(self) -> None:
         if self.session.check_link(time.monotonic_ns()):
@@ -179,6 +319,10 @@ class ControllerProcess:
         self._next_heartbeat_s = time.monotonic() + housekeeping.HEARTBEAT_PERIOD_S
         if self.socket.peer is not None:
             self.socket.send(self.endpoint.encode(self.session.heartbeat()))
+
+
+def _name(address: Address | None) -> str:
+    return "(nobody)" if address is None else format_address(address)
 
 
 def run_controller_process(options: ControllerProcessOptions) -> int:

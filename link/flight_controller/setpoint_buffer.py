@@ -84,6 +84,18 @@ class SetpointBuffer:
     def __len__(self) -> int:
         return len(self._slots)
 
+    def clear(self) -> None:
+        """Forget every row, the learned period and the current step (a new flight); the
+        counters go on counting."""
+        self._has_fallback = False
+        self._slots.clear()
+        self._free = list(range(self.capacity_rows - 1, -1, -1))
+        self._times.clear()
+        self._current_ms = -1
+        self._last_inserted_ms = None
+        self.period_ms = None
+        self._offsets_s = np.zeros(self.rows_needed)
+
     def insert(self, row: Setpoint) -> None:
         """Store one row (replacing a row for the same time); stale rows are dropped."""
         time_ms = round(row.time_s * MS_PER_S)

@@ -12,6 +12,7 @@ from collections import OrderedDict
 
 from quadcosim.link.simulator.stats import LinkStats
 from quadcosim.link.wire import codec
+from quadcosim.link.wire.rejections import Rejections
 
 MAX_TRACKED = 4096
 """ODOMETRY send times kept while waiting for their answers (older ones count as lost)."""
@@ -21,8 +22,10 @@ MAX_ANSWERS_KEPT = 64
 class AnswerBook:
     """ODOMETRY send times and the answers to them, for one flight."""
 
-    def __init__(self, stats: LinkStats) -> None:
+    def __init__(self, stats: LinkStats, rejections: Rejections | None = None) -> None:
         self._stats = stats
+        self.rejections = rejections if rejections is not None else Rejections()
+        """Answers ignored are noted here (with their echo); an accepted one clears the window."""
         self._sent_ns: OrderedDict[int, int] = OrderedDict()
         self._answers: OrderedDict[int, codec.ActuatorControls] = OrderedDict()
         self._newest: codec.ActuatorControls | None = None
@@ -64,9 +67,22 @@ class AnswerBook:
             newest = self._newest.time_us if self._newest is not None else -1
             if t_us in self._answers or t_us <= newest:
                 self._stats.duplicate_answers += 1
+                self.rejections.note(
+                    "duplicate_answers",
+                    "HIL_ACTUATOR_CONTROLS",
+                    f"time_usec {t_us} was answered already (newest answer {newest})",
+                )
             else:
                 self._stats.unexpected_answers += 1
+                expected = next(reversed(self._sent_ns)) if self._sent_ns else None
+                self.rejections.note(
+                    "unexpected_answers",
+                    "HIL_ACTUATOR_CONTROLS",
+                    f"time_usec {t_us} echoes no ODOMETRY sent (expected "
+                    f"{'none' if expected is None else expected})",
+                )
             return
+        self.rejections.clear_window()
         self._stats.latency_ns.append(arrival_ns - sent_ns)
         self._stats.answered_steps += 1
         self._peer_answered = True

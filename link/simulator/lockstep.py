@@ -94,7 +94,7 @@ def _lost(
     message = (
         f"{channel.name}: no HIL_ACTUATOR_CONTROLS for step {step} (t = {t_s:.3f} s) "
         f"from the controller at {channel.peer_name()} after {sends} sends over {waited_s:.2f} s"
-        f"{channel.exit_detail()}"
+        f"{channel.exit_detail()}{channel.rejections()}"
     )
     channel.stats.event("failsafe", step, t_s, "simulation held and stopped: " + message)
     return LinkLostError(message)

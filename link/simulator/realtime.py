@@ -146,7 +146,7 @@ class RealtimePacing:
         message = (
             f"{channel.name}: controller link lost at step {step} (t = {t_s:.3f} s): no "
             f"answer for {silent_s:.2f} s, failsafe since step {self._failsafe_step}"
-            f"{channel.exit_detail()}"
+            f"{channel.exit_detail()}{channel.rejections()}"
         )
         channel.stats.event("abort", step, t_s, message)
         return LinkLostError(message)

@@ -9,10 +9,17 @@ restarted controller on the same address), marks the peer changed until take_pee
 reads it: the transport then resends the setpoint window. Answers go to the handler given at
 construction, DEBUG_FLOAT_ARRAY internals to `internals` (PeerInternals); TIMESYNC answers
 become RTT / offset samples. Events (peer changes) carry the step at_step() last set.
+
+Sessions (docs/mavlink.md §5): start_session() sends a session start with a fresh id (and, with
+signing, a fresh link id and start timestamp, which this side signs with from then on); the
+controller's COMMAND_ACK sets `session_result`. Once accepted, with signing, only the
+controller's packets of that session pass (another link id or an older timestamp: a replay).
+STATUSTEXT from the controller is logged as a `controller-says` event.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections import OrderedDict
@@ -22,14 +29,24 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.link.simulator.internals import PeerInternals
 from quadcosim.link.simulator.stats import LinkStats
-from quadcosim.link.wire import codec, housekeeping
+from quadcosim.link.wire import codec, housekeeping, session
 from quadcosim.link.wire.endpoint import MavlinkEndpoint, PacketRecorder
+from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
 from quadcosim.units import NS_PER_S
 
 LOG = logging.getLogger("quadcosim.link")
-SIMULATOR_ACCEPTS = ("HIL_ACTUATOR_CONTROLS", "DEBUG_FLOAT_ARRAY", "HEARTBEAT", "TIMESYNC")
+SIMULATOR_ACCEPTS = (
+    "HIL_ACTUATOR_CONTROLS",
+    "DEBUG_FLOAT_ARRAY",
+    "HEARTBEAT",
+    "TIMESYNC",
+    "COMMAND_ACK",
+    "STATUSTEXT",
+)
+MAX_STATUSTEXT_EVENTS = 20
+"""STATUSTEXT lines of the controller recorded as events (later ones are only counted)."""
 MAX_TIMESYNC_PENDING = 8
 
 AnswerHandler = Callable[[codec.ActuatorControls, int], None]
@@ -48,6 +65,7 @@ class SimulatorLink:
         recorder: PacketRecorder | None = None,
         heartbeat_period_s: float = housekeeping.HEARTBEAT_PERIOD_S,
         timesync_period_s: float = 0.1,
+        rejections: Rejections | None = None,
     ) -> None:
         self.stats = stats
         self.remote = remote
@@ -57,7 +75,14 @@ class SimulatorLink:
             signing=signing,
             accept_types=SIMULATOR_ACCEPTS,
             recorder=recorder,
+            rejections=rejections,
         )
+        self.session: session.SessionStart | None = None
+        """The latest session start sent (None: none yet)."""
+        self.session_result: int | None = None
+        """MAV_RESULT of the controller's COMMAND_ACK to it; None before one came."""
+        self.statustext: list[str] = []
+        """What the controller said in STATUSTEXT (the newest last; bounded)."""
         self.socket = UdpSocket((DEFAULT_HOST, 0), remote=remote, learn_peer=False)
         self.heartbeat_period_s = heartbeat_period_s
         self.timesync_period_s = timesync_period_s
@@ -68,6 +93,8 @@ class SimulatorLink:
         self._foreign_address = 0
         self._step = 0
         self._t_s = 0.0
+        self.session_ended = False
+        self._statustext_joiner = session.StatusTextJoiner()
         self._timesync_pending: OrderedDict[int, bool] = OrderedDict()
         self._next_heartbeat_ns = 0
         self._next_timesync_ns = 0
@@ -136,6 +163,79 @@ class SimulatorLink:
             "foreign_address": self._foreign_address,
         }
 
+    # -- sessions ----------------------------------------------------------------------------
+    def start_session(self, mode: str, control_period_us: int, start_time_us: int) -> None:
+        """Send a session start for a new session from start_time_us [µs] (see module doc)."""
+        signing = self.endpoint.signing_enabled
+        link_id = session.new_link_id() if signing else 0
+        timestamp = self.endpoint.signing_timestamp
+        self.session = session.SessionStart(
+            session.new_session_id(),
+            mode,
+            control_period_us,
+            session.time_ms_of_us(start_time_us),
+            link_id,
+            timestamp,
+        )
+        self.session_result = None
+        self.endpoint.session_link = None  # the controller's packets of the new session pass
+        self.endpoint.use_session_link(link_id, timestamp, accept_only=False)
+        self.send(session.session_start_message(self.session, codec.CONTROLLER))
+
+    def resend_session(self) -> None:
+        """The session start again (its ACK may have been lost): confirmation counts up."""
+        start = self.session
+        if start is None:
+            return
+        self.session = start = dataclasses.replace(
+            start, confirmation=min(start.confirmation + 1, 255)
+        )
+        self.send(session.session_start_message(start, codec.CONTROLLER))
+
+    def end_session(self) -> None:
+        """Tell the controller the flight is over (it disarms and waits for the next)."""
+        if self.session is not None and self.session_result == mav.MAV_RESULT_ACCEPTED:
+            end = session.SessionEnd(self.session.session_id)
+            self.send(session.session_end_message(end, codec.CONTROLLER))
+
+    @property
+    def session_accepted(self) -> bool:
+        return self.session_result == mav.MAV_RESULT_ACCEPTED
+
+    def _on_ack(self, ack: session.CommandAck) -> None:
+        start = self.session
+        if start is None:
+            return
+        if ack.session_id != start.session_id and (
+            ack.session_id != 0 or ack.result == mav.MAV_RESULT_ACCEPTED
+        ):
+            return  # another session's answer; 0 only from one that knows no sessions
+        if ack.command == session.SESSION_END:
+            self.session_ended = ack.result == mav.MAV_RESULT_ACCEPTED
+            return
+        if ack.command != session.SESSION_START or self.session_result == ack.result:
+            return
+        self.session_result = ack.result
+        if ack.result == mav.MAV_RESULT_ACCEPTED:
+            self.endpoint.use_session_link(start.link_id, start.start_timestamp)
+            self.event(
+                "session",
+                f"session {start.session_id} accepted: {start.mode}, period "
+                f"{start.control_period_us / 1000:g} ms"
+                + (f", signed with link id {start.link_id}" if start.link_id else ""),
+                logging.INFO,
+            )
+
+    def _on_statustext(self, part: session.StatusText) -> None:
+        text = self._statustext_joiner.add(part)
+        if text is None:
+            return
+        self.statustext.append(text)
+        del self.statustext[:-MAX_STATUSTEXT_EVENTS]
+        self.stats.statustexts += 1
+        if self.stats.statustexts <= MAX_STATUSTEXT_EVENTS:
+            self.event("controller-says", text, logging.INFO)
+
     # -- sending -----------------------------------------------------------------------------
     def send(self, msg: mav.MAVLink_message) -> int:
         """Pack and send msg to the controller; returns the monotonic send time [ns]."""
@@ -191,6 +291,12 @@ class SimulatorLink:
             heartbeats = [i for i in items if isinstance(i, housekeeping.Heartbeat)]
             if self.remote is not None or not heartbeats:
                 self._foreign_address += len(items)
+                self.endpoint.rejections.note(
+                    "foreign_address",
+                    None,
+                    f"from {format_address(sender)}, but the controller is at "
+                    f"{format_address(self.socket.peer) if self.socket.peer else '(unknown)'}",
+                )
                 return
             self._learn_peer(sender, heartbeats[0])
         for item in items:
@@ -202,6 +308,10 @@ class SimulatorLink:
                 self._peer_heartbeat(item)
             elif isinstance(item, housekeeping.Timesync):
                 self._timesync(item, arrival_ns)
+            elif isinstance(item, session.CommandAck):
+                self._on_ack(item)
+            elif isinstance(item, session.StatusText):
+                self._on_statustext(item)
 
     def _learn_peer(self, sender: Address, heartbeat: housekeeping.Heartbeat) -> None:
         old = self.socket.peer

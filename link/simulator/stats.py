@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -86,7 +87,14 @@ class LinkStats:
     internals_missing: int = 0
     """Steps whose DEBUG_FLOAT_ARRAY did not arrive in time (diagnostics derived instead)."""
     failsafe_steps: int = 0
+    disarmed_steps: int = 0
+    """Steps flown with motors off because the controller's answer had the armed bit cleared."""
+    statustexts: int = 0
+    """STATUSTEXT lines the controller sent."""
     events: list[LinkEvent] = field(default_factory=list)
+    listeners: list[Callable[[str, int, float, str], None]] = field(default_factory=list)
+    """Called with (kind, step, t_s, message) for every event as it happens (FlightObserver.event
+    of the flight's observers, e.g. the ground-station stream)."""
 
     def event(
         self, kind: str, step: int, t_s: float, message: str, level: int = logging.WARNING
@@ -94,6 +102,8 @@ class LinkStats:
         """Record and log one event."""
         self.events.append(LinkEvent(kind, step, t_s, message, time.monotonic_ns()))
         LOG.log(level, "link %s at step %d (t = %.3f s): %s", kind, step, t_s, message)
+        for listener in self.listeners:
+            listener(kind, step, t_s, message)
 
     def report(self) -> dict:
         """The measurements as plain JSON-ready values (durations in ms)."""
@@ -111,5 +121,7 @@ class LinkStats:
             "unexpected_answers": self.unexpected_answers,
             "internals_missing": self.internals_missing,
             "failsafe_steps": self.failsafe_steps,
+            "disarmed_steps": self.disarmed_steps,
+            "statustexts": self.statustexts,
             "events": [e.as_dict() for e in self.events],
         }

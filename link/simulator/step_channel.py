@@ -5,10 +5,16 @@ applies; the channel does the sending and the bookkeeping: the setpoint rows ahe
 ODOMETRY (the whole window again for a new controller), ODOMETRY itself, the answers
 (AnswerBook), and the ActuatorOutput of an answer, with the command taken from its
 DEBUG_FLOAT_ARRAY when that came (waited for briefly unless the controller sends none).
+
+Arming (docs/mavlink.md §6): an answer with the armed bit cleared is applied as motors off (0 N
+on every rotor, as a disarmed vehicle has), logged at once as a `disarmed` event and counted in
+disarmed_steps; armed answers again log `armed`. The flight goes on: the vehicle falls, and the
+simulation loop's divergence bound ends it. A new controller (a restart) gets a new session.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Callable
 
@@ -46,6 +52,8 @@ class StepChannel:
         lead_rows: int,
         vehicle: VehicleParams,
         exit_detail: Callable[[], str],
+        lockstep: bool = True,
+        on_new_peer: Callable[[int], None] = lambda time_us: None,
     ) -> None:
         self.name = name
         self.answers = answers
@@ -59,11 +67,19 @@ class StepChannel:
         self._lead_rows = lead_rows
         self._f_max = vehicle.max_rotor_thrust_n
         self._mixer = Mixer(vehicle)
+        self._lockstep = lockstep
+        self._on_new_peer = on_new_peer
+        """Called with the current step's time [µs] when a new controller answers from now on
+        (the transport starts a new session with it)."""
+        self._disarmed = False
+        self._mode_checked = False
+        self._step, self._t_s = 0, 0.0
 
     # -- sending -----------------------------------------------------------------------------
     def begin_step(self, step: int, t_s: float, preview: ReferencePreview) -> None:
         """Housekeeping, then the setpoint rows ODOMETRY(step) needs (the window if new peer)."""
         self._link.at_step(step, t_s)
+        self._step, self._t_s = step, t_s
         self._link.housekeeping()
         if self.take_new_peer():
             self._stream.resend(preview, self._lead_rows - 1)
@@ -114,7 +130,12 @@ class StepChannel:
         if not self._link.take_peer_changed():
             return False
         self.answers.new_peer()
+        self._on_new_peer(codec.seconds_to_us(self._t_s))
         return True
+
+    def rejections(self) -> str:
+        """'; <why answers were rejected>' for an error message, or ''."""
+        return self.answers.rejections.describe()
 
     def peer_name(self) -> str:
         """HOST:PORT of the controller, or '(unknown)'."""
@@ -124,8 +145,15 @@ class StepChannel:
     # -- outputs -----------------------------------------------------------------------------
     def output(self, controls: codec.ActuatorControls, internals_wait_s: float) -> ActuatorOutput:
         """Rotor thrusts of an answer plus its command (from DEBUG_FLOAT_ARRAY when it came)."""
-        fractions = controls.rotor_fractions if controls.armed else np.zeros(4)
-        thrusts = codec.rotor_thrusts(fractions, self._f_max)
+        if controls.armed == self._disarmed:
+            self._arming_changed(controls)
+        if not self._mode_checked:
+            self._check_mode(controls)
+        if controls.armed:
+            thrusts = codec.rotor_thrusts(controls.rotor_fractions, self._f_max)
+        else:
+            self.stats.disarmed_steps += 1
+            thrusts = np.zeros(4)
         internals, t_us = self._link.internals, controls.time_us
         found = internals.get(t_us)
         if found is None and internals.worth_waiting and internals_wait_s > 0:
@@ -141,6 +169,32 @@ class StepChannel:
             self.stats.internals_missing += 1
             return self._derived_output(thrusts, 0.0)
         return self._derived_output(thrusts, math.nan)
+
+    def _arming_changed(self, controls: codec.ActuatorControls) -> None:
+        self._disarmed = not controls.armed
+        t_s = controls.time_us / 1e6
+        if self._disarmed:
+            self._link.event(
+                "disarmed",
+                f"the controller's answer for t = {t_s:.3f} s has the armed bit cleared "
+                "(HIL_ACTUATOR_CONTROLS.mode): motors off, 0 N on every rotor, until it arms",
+            )
+        else:
+            self._link.event("armed", f"the controller arms again (answer for t = {t_s:.3f} s)")
+
+    def _check_mode(self, controls: codec.ActuatorControls) -> None:
+        """Once per flight: whether the answers' LOCKSTEP flag says this flight's mode."""
+        self._mode_checked = True
+        if controls.lockstep != self._lockstep:
+            said, is_ = (
+                ("lockstep", "real time") if controls.lockstep else ("real time", "lockstep")
+            )
+            self._link.event(
+                "mode-mismatch",
+                f"the controller's answers say {said} (HIL_ACTUATOR_CONTROLS.flags) but this "
+                f"flight is {is_}; flown as {is_}",
+                logging.INFO,
+            )
 
     def failsafe_output(self) -> ActuatorOutput:
         """Hover thrust on every rotor, nothing computed (controller_ms 0)."""

@@ -36,6 +36,10 @@ class LinkTiming:
     resync_period_s: real time, in failsafe: resend the setpoint window at most this often.
     heartbeat_period_s, timesync_period_s: HEARTBEAT and TIMESYNC request periods.
     timesync_wait_s: wait at most this long for a TIMESYNC answer right after asking.
+    session_ack_timeout_s: wait this long (resending every SESSION_RESEND_S) for the
+        controller's COMMAND_ACK to the session start; a controller that never answers (one
+        written before sessions) then flies without one.
+    session_end_wait_s: at the end, wait at most this long for the ACK of the session end.
     controller_state_timeout_s: passed to a spawned controller (its failsafe on state loss).
     controller_spin_s: passed to a spawned controller (its busy-poll before blocking); None:
         lockstep 2 ms, real time REALTIME_SPIN_PERIODS control periods, so the controller
@@ -57,6 +61,8 @@ class LinkTiming:
     heartbeat_period_s: float = 1.0
     timesync_period_s: float = 0.1
     timesync_wait_s: float = 0.001
+    session_ack_timeout_s: float = 1.0
+    session_end_wait_s: float = 0.2
     controller_state_timeout_s: float = 0.5
     controller_spin_s: float | None = None
 
@@ -74,6 +80,7 @@ class LinkTiming:
             "link_timeout_s",
             "heartbeat_period_s",
             "timesync_period_s",
+            "session_ack_timeout_s",
             "controller_state_timeout_s",
         ):
             if not getattr(self, name) > 0.0:

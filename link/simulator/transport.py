@@ -2,19 +2,24 @@
 
 start() opens the simulator's socket (and the tlog), puts the relay process in between when an
 impairment is asked for, spawns `quadcosim controller --connect <our socket>` unless an external
-controller endpoint is given, waits (bounded) for the controller's HEARTBEAT, and starts the
-pacing (lockstep.py, realtime.py) with a StepChannel; exchange() hands each step to the pacing.
-close() stops the child, the relay and the socket, and writes the link report when a report path
-is set.
+controller endpoint is given, waits (bounded) for the controller's HEARTBEAT, starts the flight
+session (docs/mavlink.md §5: a controller that never answers it flies without one), and starts
+the pacing (lockstep.py, realtime.py) with a StepChannel; exchange() hands each step to the
+pacing. close() ends the session, stops the child, the relay and the socket, and writes the
+link report when a report path is set. Every error quotes the dominant reason packets were
+rejected, with the first offending values (wire/rejections.py).
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import time
 from pathlib import Path
 
-from quadcosim.contract import ActuatorOutput, ReferencePreview, VehicleState
+from pymavlink.dialects.v20 import common as mav
+
+from quadcosim.contract import ActuatorOutput, FlightObserver, ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
 from quadcosim.link.relay.process import RelayProcess
@@ -28,11 +33,12 @@ from quadcosim.link.simulator.spawn import ControllerChild, controller_arguments
 from quadcosim.link.simulator.stats import LinkStats, json_ready
 from quadcosim.link.simulator.step_channel import StepChannel
 from quadcosim.link.simulator.transport_options import TransportOptions
+from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
 from quadcosim.link.wire.udp import Address, format_address, parse_address
 from quadcosim.registry import LOCKSTEP, REALTIME
-from quadcosim.units import NS_PER_S
+from quadcosim.units import NS_PER_S, US_PER_S
 
 HELLO_PERIOD_S = 0.2
 """Before an external controller has answered, our HEARTBEAT goes out this often."""
@@ -44,6 +50,10 @@ STRAGGLER_MAX_S = 0.5
 """At close, wait up to STRAGGLER_FACTOR x the largest latency seen + the margin (at most the
 max) after the last ODOMETRY for answers still in flight."""
 PACINGS = {LOCKSTEP: LockstepPacing, REALTIME: RealtimePacing}
+SESSION_RESEND_S = 0.1
+"""The session start is sent again this often until the controller answers it."""
+BUSY_RETRY_S = 0.2
+"""A controller busy with another simulator's flight is asked again this often."""
 
 
 class UdpSimulatorTransport:
@@ -73,12 +83,20 @@ class UdpSimulatorTransport:
             parse_address(options.controller_endpoint) if options.controller_endpoint else None
         )
         self.stats = LinkStats()
-        self.answers = AnswerBook(self.stats)
+        self.rejections = Rejections()
+        self.answers = AnswerBook(self.stats, self.rejections)
+        self.period_us = round(config.control_period_s * US_PER_S)
         self.link: SimulatorLink | None = None
         self.child: ControllerChild | None = None
         self.relay: RelayProcess | None = None
         self._tlog: TlogWriter | None = None
         self._channel: StepChannel | None = None
+        self._connect_deadline = 0.0
+        self.controller_log_path: Path | None = (
+            Path(options.tlog_path).parent / CONTROLLER_LOG_FILE
+            if options.tlog_path is not None
+            else None
+        )
 
     @property
     def name(self) -> str:
@@ -107,6 +125,7 @@ class UdpSimulatorTransport:
                 recorder=self._tlog,
                 heartbeat_period_s=self.timing.heartbeat_period_s,
                 timesync_period_s=self.timing.timesync_period_s,
+                rejections=self.rejections,
             )
             self.link.open()
             self._channel = StepChannel(
@@ -118,6 +137,8 @@ class UdpSimulatorTransport:
                 lead_rows=self.lead_rows,
                 vehicle=self.config.vehicle,
                 exit_detail=self._child_exit_detail,
+                lockstep=self.pacing.lockstep_flag,
+                on_new_peer=self._new_session,
             )
             if self.endpoint_address is None:
                 target = self.link.address
@@ -125,6 +146,8 @@ class UdpSimulatorTransport:
                     target = self._start_relay(target)
                 self._spawn(target)
             self._wait_connected()
+            self._handshake()
+            self.link.take_peer_changed()  # this controller has its session: nothing to resend
             self.pacing.start(self._channel)
         except BaseException:
             self.close()
@@ -138,9 +161,20 @@ class UdpSimulatorTransport:
             raise RuntimeError(f"{self.name} transport is not started; call start() first")
         return self.pacing.exchange(step, t_s, state, preview)
 
+    def add_observer(self, observer: FlightObserver) -> None:
+        """observer.event() hears every link event (failsafe, disarmed, peer, ...) at once."""
+        self.stats.listeners.append(observer.event)
+
+    def files(self) -> list[Path]:
+        """The files this transport wrote (the tlog, the link report, the controller's log)."""
+        candidates = (self.options.tlog_path, self.options.report_path, self.controller_log_path)
+        return [Path(p) for p in candidates if p is not None and Path(p).exists()]
+
     def close(self) -> None:
-        """Stop the controller child, relay, socket and tlog; write the report. Safe twice."""
+        """End the session; stop the controller child, relay, socket and tlog; write the
+        report. Safe twice."""
         self._collect_stragglers()
+        self._end_session()
         if self.child is not None:
             self.child.stop()
         if self.relay is not None:
@@ -182,12 +216,7 @@ class UdpSimulatorTransport:
             lockstep=self.pacing.lockstep_flag,
             signing_key=options.signing_key,
         )
-        log_path = (
-            Path(options.tlog_path).parent / CONTROLLER_LOG_FILE
-            if options.tlog_path is not None
-            else None
-        )
-        self.child = ControllerChild(controller_command(arguments), log_path)
+        self.child = ControllerChild(controller_command(arguments), self.controller_log_path)
         self.child.start()
 
     def controller_spin_s(self) -> float:
@@ -198,7 +227,7 @@ class UdpSimulatorTransport:
 
     def _wait_connected(self) -> None:
         link, timing = self.link, self.timing
-        deadline = time.monotonic() + timing.connect_timeout_s
+        deadline = self._connect_deadline = time.monotonic() + timing.connect_timeout_s
         next_hello = 0.0
         while link.peer_status is None:
             now = time.monotonic()
@@ -206,22 +235,115 @@ class UdpSimulatorTransport:
                 raise ControllerConnectError(
                     f"the controller process exited with code "
                     f"{self.child.returncode()} before it answered: "
-                    f"{self.child.tail()}"
+                    f"{self.child.tail()}{self._log_hint()}"
                 )
             if now >= deadline:
-                where = (
-                    format_address(self.endpoint_address)
-                    if self.endpoint_address
-                    else f"process {self.child.pid}"
-                )
                 raise ControllerConnectError(
-                    f"no HEARTBEAT from the controller ({where}) within "
-                    f"{timing.connect_timeout_s:g} s"
+                    f"no HEARTBEAT from the controller ({self._where()}) within "
+                    f"{timing.connect_timeout_s:g} s{self.rejections.describe() or self._silence()}"
+                    f"{self._child_output()}"
                 )
             if self.endpoint_address is not None and now >= next_hello:
                 link.heartbeat()
                 next_hello = now + HELLO_PERIOD_S
             link.pump(CONNECT_POLL_S, 0.0, lambda: link.peer_status is not None)
+
+    def _handshake(self) -> None:
+        """Start the flight session: wait (bounded) for the controller's COMMAND_ACK."""
+        link, timing = self.link, self.timing
+        link.start_session(self.name, self.period_us, 0)
+        now = time.monotonic()
+        ack_deadline = now + timing.session_ack_timeout_s
+        next_send = now + SESSION_RESEND_S
+        busy_logged = False
+        while True:
+            link.pump(SESSION_RESEND_S / 2, 0.0, lambda: link.session_result is not None)
+            result, now = link.session_result, time.monotonic()
+            if result == mav.MAV_RESULT_ACCEPTED:
+                return
+            if result in (mav.MAV_RESULT_DENIED, mav.MAV_RESULT_FAILED):
+                raise ControllerConnectError(
+                    f"the controller ({self._where()}) refused the flight session: {self._said()}"
+                )
+            if result == mav.MAV_RESULT_TEMPORARILY_REJECTED:
+                if not busy_logged:
+                    busy_logged = True
+                    link.event(
+                        "session",
+                        f"the controller is busy with another simulator's flight "
+                        f"({self._said()}); asking again every {BUSY_RETRY_S:g} s",
+                    )
+                if now >= self._connect_deadline:
+                    raise ControllerConnectError(
+                        f"the controller ({self._where()}) stayed busy with another "
+                        f"simulator's flight for {timing.connect_timeout_s:g} s: {self._said()}"
+                    )
+                link.session_result = None
+                link.pump(BUSY_RETRY_S, 0.0, lambda: False)
+                link.resend_session()
+                next_send = time.monotonic() + SESSION_RESEND_S
+                continue
+            if result is not None or now >= ack_deadline:
+                answer = (
+                    f"answered {mav.enums['MAV_RESULT'][result].name}"
+                    if result in mav.enums["MAV_RESULT"]
+                    else f"sent no COMMAND_ACK within {timing.session_ack_timeout_s:g} s"
+                )
+                link.event(
+                    "session",
+                    f"the controller {answer} to the session start: flying without a session "
+                    "(it knows nothing of them; docs/mavlink.md §5)",
+                    logging.INFO,
+                )
+                return
+            if now >= next_send:
+                link.resend_session()
+                next_send = now + SESSION_RESEND_S
+
+    def _new_session(self, time_us: int) -> None:
+        """A new controller answers mid-flight: it gets a session of its own from here on."""
+        if self.link is not None:
+            self.link.start_session(self.name, self.period_us, time_us)
+
+    def _end_session(self) -> None:
+        """Tell the controller the flight is over and wait (bounded) for its ACK."""
+        link = self.link
+        if link is None or not link.is_open or not link.session_accepted:
+            return
+        for _ in range(2):
+            link.end_session()
+            if link.pump(self.timing.session_end_wait_s / 2, 0.0, lambda: link.session_ended):
+                return
+
+    def _silence(self) -> str:
+        """Why nothing at all may have come back, when nothing did."""
+        if self.link.endpoint.counters.packets_accepted or self.link.socket.counters.received:
+            return ""
+        if self.options.signing_key is not None:
+            return (
+                "; nothing came back at all: a controller with another signing key (or none) "
+                "drops our signed packets without a word (keys differ?)"
+            )
+        return "; nothing came back at all: is a controller listening there?"
+
+    def _where(self) -> str:
+        if self.endpoint_address is not None:
+            return format_address(self.endpoint_address)
+        return f"process {self.child.pid}" if self.child is not None else "(none)"
+
+    def _said(self) -> str:
+        said = self.link.statustext[-1] if self.link.statustext else ""
+        return said or "it gave no reason (no STATUSTEXT)"
+
+    def _log_hint(self) -> str:
+        if self.controller_log_path is None:
+            return ""
+        return f" (its whole output goes to {self.controller_log_path})"
+
+    def _child_output(self) -> str:
+        if self.child is None:
+            return ""
+        return f"; the controller process's last lines: {self.child.tail()}{self._log_hint()}"
 
     def _child_exit_detail(self) -> str:
         return "" if self.child is None else self.child.exit_detail()
@@ -236,6 +358,7 @@ class UdpSimulatorTransport:
         """The link report: stats, packet counts of every layer, relay and child summary."""
         out = {"transport": self.name, "controller": self.controller_name}
         out.update(self.stats.report())
+        out["session"] = self._session_report()
         if self.link is not None:
             out.update(self.link.counters_report(self.lost_steps))
         if self.relay is not None and self.relay.counters is not None:
@@ -247,6 +370,20 @@ class UdpSimulatorTransport:
                 "summary": self.child.summary(),
             }
         return out
+
+    def _session_report(self) -> dict | None:
+        start = self.link.session if self.link is not None else None
+        if start is None:
+            return None
+        result = self.link.session_result
+        return {
+            "id": start.session_id,
+            "mode": start.mode,
+            "control_period_us": start.control_period_us,
+            "signing_link_id": start.link_id,
+            "result": None if result is None else mav.enums["MAV_RESULT"][result].name,
+            "ended": self.link.session_ended,
+        }
 
 
 def udp_transport(

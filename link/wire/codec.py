@@ -368,8 +368,10 @@ def actuator_from_message(msg: mav.MAVLink_hil_actuator_controls_message) -> Act
     """ActuatorControls from HIL_ACTUATOR_CONTROLS; LinkDecodeError if a fraction is bad."""
     fractions = [float(f) for f in msg.controls[:ROTOR_COUNT]]
     if not all(0.0 <= f <= 1.0 for f in fractions):  # NaN fails the comparison too
+        index = next(i for i, f in enumerate(fractions) if not 0.0 <= f <= 1.0)
         raise LinkDecodeError(
-            f"HIL_ACTUATOR_CONTROLS.controls[0..3] must lie in [0, 1], got {fractions}"
+            f"controls[{index}] = {fractions[index]:.6g} outside [0, 1] (fractions of f_max, "
+            f"not newtons; controls[0..3] = {[round(f, 6) for f in fractions]})"
         )
     return ActuatorControls(
         time_us=int(msg.time_usec),

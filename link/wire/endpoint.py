@@ -4,7 +4,10 @@ Incoming bytes are untrusted. parse() never raises on them: every packet that is
 truncated, has a bad CRC, is MAVLink 1, comes from a foreign system, is addressed to another
 system, is of a type outside the contract, or (with signing on) is unsigned or wrongly signed,
 is counted in LinkCounters and dropped. decode() additionally turns the survivors into the
-codec's dataclasses, counting (not raising on) content that breaks the contract.
+codec's dataclasses, counting (not raising on) content that breaks the contract. Each drop also
+notes its reason and first offending values in `rejections` (rejections.py), which error
+messages quote. With signing and a session (session_link), signed packets of another session
+(another link id, or a timestamp older than the session's start) are dropped too.
 """
 
 from __future__ import annotations
@@ -16,10 +19,11 @@ from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.link.wire import codec, housekeeping
+from quadcosim.link.wire import codec, housekeeping, session
 from quadcosim.link.wire.codec import Identity, LinkDecodeError
 from quadcosim.link.wire.mavlink_fast import fast_decode
-from quadcosim.link.wire.signing import SigningConfig, signing_timestamp_now
+from quadcosim.link.wire.rejections import Rejections
+from quadcosim.link.wire.signing import SigningConfig, packet_signature, signing_timestamp_now
 
 MAX_DATAGRAM_BYTES = 4096
 """Longer datagrams are dropped unparsed (one MAVLink 2 packet is at most 280 bytes)."""
@@ -34,6 +38,11 @@ LinkItem = (
     | codec.ControllerInternals
     | housekeeping.Heartbeat
     | housekeeping.Timesync
+    | session.SessionStart
+    | session.SessionEnd
+    | session.OtherCommand
+    | session.CommandAck
+    | session.StatusText
 )
 
 _DECODERS: dict[str, Callable[[mav.MAVLink_message], LinkItem]] = {
@@ -43,8 +52,14 @@ _DECODERS: dict[str, Callable[[mav.MAVLink_message], LinkItem]] = {
     "DEBUG_FLOAT_ARRAY": codec.internals_from_message,
     "HEARTBEAT": housekeeping.heartbeat_from_message,
     "TIMESYNC": housekeeping.timesync_from_message,
+    "COMMAND_LONG": session.command_from_message,
+    "COMMAND_ACK": session.ack_from_message,
+    "STATUSTEXT": session.statustext_from_message,
 }
 CONTRACT_MESSAGE_TYPES = frozenset(_DECODERS)
+SESSION_EXEMPT_TYPES = frozenset(("COMMAND_LONG", "HEARTBEAT"))
+"""Signed packets of these types pass the session filter: a newer session's start (checked by
+the session logic itself) and a newcomer's HEARTBEAT (which only ever gets a HEARTBEAT back)."""
 
 
 def decode_message(msg: mav.MAVLink_message) -> LinkItem:
@@ -101,6 +116,8 @@ class LinkCounters:
     unsigned_rejected: int = 0
     bad_signature: int = 0
     """Signed with another key, or a replayed/old signing timestamp."""
+    other_session: int = 0
+    """Validly signed, but for another session: another link id or an older timestamp."""
     invalid_content: int = 0
 
     @property
@@ -158,12 +175,16 @@ class MavlinkEndpoint:
         signing: SigningConfig | None = None,
         accept_types: Iterable[str] = CONTRACT_MESSAGE_TYPES,
         recorder: PacketRecorder | None = None,
+        rejections: Rejections | None = None,
     ) -> None:
         self.identity = identity
         self.peer_system_id = peer_system_id
         self.accept_types = frozenset(accept_types)
         self.recorder = recorder
         self.counters = LinkCounters()
+        self.rejections = rejections if rejections is not None else Rejections()
+        self.session_link: tuple[int, int] | None = None
+        """With signing: (link id, first timestamp) of the current session, or None."""
         self._mav = _MAVLinkParser(None, identity.system_id, identity.component_id)
         self._mav.robust_parsing = True
         self.signing_enabled = signing is not None
@@ -179,6 +200,25 @@ class MavlinkEndpoint:
                 else signing.initial_timestamp
             )
 
+    def use_session_link(
+        self, link_id: int, start_timestamp: int, *, accept_only: bool = True
+    ) -> None:
+        """With signing: sign with link_id from now on, never with a timestamp older than
+        start_timestamp, and (accept_only) accept signed packets (SESSION_EXEMPT_TYPES aside)
+        only with that link id and a timestamp >= start_timestamp. Without signing: nothing."""
+        if not self.signing_enabled:
+            return
+        state = self._mav.signing
+        state.link_id = link_id
+        state.timestamp = max(state.timestamp, start_timestamp)
+        if accept_only:
+            self.session_link = (link_id, start_timestamp)
+
+    @property
+    def signing_timestamp(self) -> int:
+        """The next outgoing signing timestamp (10 µs units since 2015); 0 without signing."""
+        return self._mav.signing.timestamp if self.signing_enabled else 0
+
     def encode(self, msg: mav.MAVLink_message) -> bytes:
         """The MAVLink 2 packet for msg from this identity (signed if signing is on)."""
         packet = msg.pack(self._mav)
@@ -192,6 +232,9 @@ class MavlinkEndpoint:
         """The acceptable messages in one datagram, in order; everything else counted, dropped."""
         if len(datagram) > MAX_DATAGRAM_BYTES:
             self.counters.oversized += 1
+            self.rejections.note(
+                "oversized", None, f"datagram of {len(datagram)} bytes > {MAX_DATAGRAM_BYTES}"
+            )
             return []
         accepted: list[mav.MAVLink_message] = []
         bounds = _whole_v2_packet_bounds(datagram)
@@ -208,6 +251,7 @@ class MavlinkEndpoint:
                 break
             if not counted_truncation:
                 self.counters.truncated += 1
+                self.rejections.note("truncated", None, "datagram ends inside a packet")
                 counted_truncation = True
             # resynchronise one byte after the marker that opened the unfinished packet
             data = bytes(self._mav.buf[self._mav.buf_index + 1 :])
@@ -220,8 +264,9 @@ class MavlinkEndpoint:
         for msg in self.parse(datagram):
             try:
                 items.append(decode_message(msg))
-            except LinkDecodeError:
+            except LinkDecodeError as error:
                 self.counters.invalid_content += 1
+                self.rejections.note("invalid_content", msg.get_type(), str(error))
         return items
 
     def _decode_packet(self, packet: bytes) -> mav.MAVLink_message:
@@ -242,6 +287,7 @@ class MavlinkEndpoint:
         except (mav.MAVError, struct.error, ValueError, IndexError, TypeError):
             # robust_parsing turns decode errors into BAD_DATA; this guards the rest
             self.counters.malformed += 1
+            self.rejections.note("malformed", None, "malformed bytes")
             self._reset_parser()
             return []
 
@@ -257,19 +303,59 @@ class MavlinkEndpoint:
             self._count_bad_data(msg)
         elif msg_id == mav.MAVLINK_MSG_ID_UNKNOWN:
             counters.unknown_message += 1
+            self.rejections.note("unknown_message", None, f"{msg.get_type()}: not in common.xml")
         elif msg.get_msgbuf()[0] != mav.PROTOCOL_MARKER_V2:
             counters.mavlink1 += 1
+            self.rejections.note(
+                "mavlink1",
+                msg.get_type(),
+                "MAVLink 1 framing (magic 0xFE); this link speaks MAVLink 2 only",
+            )
         elif self.peer_system_id is not None and msg.get_srcSystem() != self.peer_system_id:
             counters.foreign_system += 1
+            self.rejections.note(
+                "foreign_system",
+                None,
+                f"system id {msg.get_srcSystem()}, expected {self.peer_system_id}",
+            )
         elif msg.get_type() not in self.accept_types:
             counters.unexpected_type += 1
+            self.rejections.note(
+                "unexpected_type", None, f"{msg.get_type()} is not a message of this link"
+            )
         elif getattr(msg, "target_system", 0) not in (0, self.identity.system_id):
             counters.wrong_target += 1
+            self.rejections.note(
+                "wrong_target",
+                msg.get_type(),
+                f"target_system {msg.target_system}, expected 0 or {self.identity.system_id}",
+            )
+        elif self.session_link is not None and not self._in_session(msg):
+            counters.other_session += 1
         else:
             counters.packets_accepted += 1
             if self.recorder is not None:
                 self.recorder.record(bytes(msg.get_msgbuf()))
             accepted.append(msg)
+
+    def _in_session(self, msg: mav.MAVLink_message) -> bool:
+        """A signed packet of the current session, or of a type the session filter exempts."""
+        if msg.get_type() in SESSION_EXEMPT_TYPES:
+            return True
+        signature = packet_signature(msg.get_msgbuf())
+        link_id, start = self.session_link
+        if signature is not None and signature[0] == link_id and signature[1] >= start:
+            return True
+        got = (
+            "unsigned" if signature is None else f"link id {signature[0]}, timestamp {signature[1]}"
+        )
+        self.rejections.note(
+            "other_session",
+            msg.get_type(),
+            f"signed for another session ({got}; this session: link id {link_id}, "
+            f"timestamp >= {start}): a replay?",
+        )
+        return False
 
     def _count_bad_data(self, msg: mav.MAVLink_bad_data) -> None:
         reason = str(msg.reason)
@@ -282,9 +368,19 @@ class MavlinkEndpoint:
             )
             if signed:
                 self.counters.bad_signature += 1
+                self.rejections.note(
+                    "bad_signature", None, "bad signature or replayed timestamp (keys differ?)"
+                )
             else:
                 self.counters.unsigned_rejected += 1
+                self.rejections.note(
+                    "unsigned_rejected",
+                    None,
+                    "unsigned, but signing is on here (give both sides --signing-key)",
+                )
         elif "CRC" in reason:
             self.counters.bad_crc += 1
+            self.rejections.note("bad_crc", None, "bad CRC (corrupted, or another dialect)")
         else:
             self.counters.malformed += 1
+            self.rejections.note("malformed", None, f"malformed: {reason}")

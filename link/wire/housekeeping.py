@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.link.wire.codec import ARMED_MODE, HIL_MODE, Identity, LinkDecodeError
+from quadcosim.link.wire.codec import ARMED_MODE, HIL_MODE, Identity
 
 HEARTBEAT_PERIOD_S = 1.0
 HEARTBEAT_MAVLINK_VERSION = 3
@@ -56,15 +56,12 @@ def heartbeat_message(
 
 
 def heartbeat_from_message(msg: mav.MAVLink_heartbeat_message) -> Heartbeat:
-    """Heartbeat from HEARTBEAT; LinkDecodeError for a custom_mode that names no controller."""
+    """Heartbeat from HEARTBEAT; a custom_mode outside 1..4 (someone else's controller, with
+    modes of its own) names no kind: controller_kind None."""
     kind = None
     if msg.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and msg.custom_mode:
-        if msg.custom_mode > len(CONTROLLER_KINDS):
-            raise LinkDecodeError(
-                f"HEARTBEAT.custom_mode {msg.custom_mode} names no controller "
-                f"(1..{len(CONTROLLER_KINDS)} = {CONTROLLER_KINDS})"
-            )
-        kind = CONTROLLER_KINDS[msg.custom_mode - 1]
+        if msg.custom_mode <= len(CONTROLLER_KINDS):
+            kind = CONTROLLER_KINDS[msg.custom_mode - 1]
     return Heartbeat(
         msg.get_srcSystem(),
         msg.get_srcComponent(),

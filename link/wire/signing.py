@@ -13,6 +13,11 @@ SIGNING_EPOCH_UNIX_S = 1_420_070_400
 """MAVLink signing timestamps count 10 µs units since 2015-01-01T00:00:00Z."""
 SIGNING_TICKS_PER_S = 100_000
 MAX_LINK_ID = 255
+SIGNATURE_BYTES = 13
+"""A MAVLink 2 signature block: link id (1 byte), timestamp (6), signature (6)."""
+_MAVLINK2_MAGIC = 0xFD
+_IFLAG_SIGNED = 0x01
+_TIMESTAMP_BYTES = 6
 
 
 def load_signing_key(path: str | Path) -> bytes:
@@ -36,6 +41,16 @@ def signing_timestamp_now(unix_time_s: float | None = None) -> int:
     """Current MAVLink signing timestamp (10 µs units since 2015-01-01)."""
     now = time.time() if unix_time_s is None else unix_time_s
     return int(max(now - SIGNING_EPOCH_UNIX_S, 0.0) * SIGNING_TICKS_PER_S)
+
+
+def packet_signature(packet: bytes | bytearray) -> tuple[int, int] | None:
+    """(link id, timestamp) of a signed MAVLink 2 packet, None for an unsigned one."""
+    if len(packet) < SIGNATURE_BYTES + 3 or packet[0] != _MAVLINK2_MAGIC:
+        return None
+    if not packet[2] & _IFLAG_SIGNED:
+        return None
+    block = bytes(packet[-SIGNATURE_BYTES:])
+    return block[0], int.from_bytes(block[1 : 1 + _TIMESTAMP_BYTES], "little")
 
 
 @dataclass(frozen=True, slots=True)

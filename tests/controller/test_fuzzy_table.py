@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 from quadcosim.cache import CACHE_ENV_VAR, is_intact, write_checksum
-from quadcosim.controller import fuzzy_table
+from quadcosim.controller import fuzzy_table, mamdani
 from quadcosim.controller.fuzzy import (
     OUTPUT_LABELS,
     FuzzyConfig,
     build_control_system,
     evaluate_reference,
+    set_feet,
 )
 from quadcosim.controller.fuzzy_table import FuzzyTable, cache_path, grid_nodes
 
@@ -73,6 +74,72 @@ def test_table_matches_skfuzzy_next_to_set_peaks_where_the_surface_bends_most(ta
     )
 
 
+SMALL_SHIFTED = FuzzyConfig(
+    universe_points=37,
+    table_cells_per_interval=4,
+    delta_kp_range=(-2.0, 1.0),
+    alpha_range=(0.1, 0.95),
+    table_grading=0.2,
+)
+"""Another small grid, lopsided output ranges: set peaks and feet off the universe's samples."""
+
+
+@pytest.mark.parametrize("config", [SMALL, SMALL_SHIFTED], ids=["small", "shifted"])
+def test_numpy_build_equals_skfuzzy_at_every_grid_node_bit_for_bit(config):
+    """mamdani.evaluate does scikit-fuzzy's operations in scikit-fuzzy's order, so the two agree
+    exactly (tolerance 0), not merely to rounding."""
+    nodes = grid_nodes(config)
+    e, edot = np.meshgrid(nodes, nodes, indexing="ij")
+    want = np.stack(evaluate_reference(config, e, edot))
+    np.testing.assert_array_equal(FuzzyTable.build(config).values, want)
+
+
+def test_numpy_evaluation_equals_skfuzzy_at_random_points_and_next_to_peaks(system):
+    rng = np.random.default_rng(11)
+    near_peak = np.clip(rng.choice(np.arange(-3, 4) / 3.0, 100) + rng.normal(0, 1e-3, 100), -1, 1)
+    e_n = np.concatenate([rng.uniform(-1.2, 1.2, 200), near_peak, [0.0, 1.0, -1.0]])
+    edot_n = np.concatenate([rng.uniform(-1.2, 1.2, 200), rng.permutation(near_peak), [0, 1, 1]])
+    got = mamdani.evaluate(FuzzyConfig(), e_n, edot_n)
+    want = evaluate_reference(system, e_n, edot_n)
+    for label in OUTPUT_LABELS:
+        np.testing.assert_array_equal(getattr(got, label), getattr(want, label), err_msg=label)
+
+
+def test_sampled_sets_equal_skfuzzy_trimf():
+    from skfuzzy import trimf
+
+    for low, high in [(-1.0, 1.0), (0.3, 0.8), (-0.4, 0.4)]:
+        universe, sets = mamdani.sampled_sets(low, high, 301)
+        for sampled, feet in zip(sets, set_feet(low, high), strict=True):
+            np.testing.assert_array_equal(sampled.membership, trimf(universe, list(feet)))
+
+
+def test_numpy_evaluation_keeps_the_shape_and_rejects_nan():
+    values = mamdani.evaluate(SMALL, np.zeros((2, 3)), np.linspace(-1.0, 1.0, 3))
+    assert all(np.shape(value) == (2, 3) for value in values)
+    with pytest.raises(ValueError, match=r"\bedot_n\b"):
+        mamdani.evaluate(SMALL, [0.0, 0.1], [0.0, math.nan])
+
+
+def test_lookup_step_equals_the_per_axis_and_norm_lookups(table):
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        error, rate = rng.normal(0.0, 0.3, 3).tolist(), rng.normal(0.0, 0.8, 3).tolist()
+        norm = math.sqrt(sum(v * v for v in error))
+        step = table.lookup_step(error, rate, norm)
+        for axis in range(3):
+            gains = table.lookup_error(error[axis], rate[axis])
+            assert step.delta_kp[axis] == gains.delta_kp
+            assert step.delta_ki[axis] == gains.delta_ki
+            assert step.delta_kd[axis] == gains.delta_kd
+        norm_rate = sum(e * r for e, r in zip(error, rate, strict=True)) / norm
+        assert step.alpha == table.lookup_error(norm, norm_rate).alpha
+    assert table.lookup_step([0.0] * 3, [0.2, 0.0, 0.0], 0.0).alpha == table.lookup(0, 0).alpha
+    assert math.isnan(table.lookup_step([0.1] * 3, [0.0] * 3).alpha)  # alpha not asked for
+    with pytest.raises(ValueError, match=r"\be_n\b"):
+        table.lookup_step([0.0, math.nan, 0.0], [0.0] * 3)
+
+
 def test_scalar_lookup_equals_vectorised_lookup_and_returns_floats(table):
     e_n, edot_n = np.random.default_rng(8).uniform(-1.2, 1.2, (2, 300))
     many = np.array(table.lookup_many(e_n, edot_n))
@@ -116,8 +183,8 @@ def test_nan_input_raises_naming_it(table, e_n, edot_n, name):
         table.lookup_many(np.array([0.0, e_n]), np.array([0.0, edot_n]))
 
 
-def _no_skfuzzy(*args, **kwargs):
-    raise AssertionError("scikit-fuzzy was called")
+def _no_build(*args, **kwargs):
+    raise AssertionError("the table was built")
 
 
 def test_second_load_reads_the_cache_file_without_rebuilding(table, cache_folder, monkeypatch):
@@ -125,8 +192,7 @@ def test_second_load_reads_the_cache_file_without_rebuilding(table, cache_folder
     assert table.source == "built"
     assert path.is_file()
     written_ns = path.stat().st_mtime_ns
-    monkeypatch.setattr(fuzzy_table, "build_control_system", _no_skfuzzy)
-    monkeypatch.setattr(fuzzy_table, "evaluate_reference", _no_skfuzzy)
+    monkeypatch.setattr(fuzzy_table, "evaluate", _no_build)
     again = FuzzyTable.load_or_build(FuzzyConfig(), cache_dir=cache_folder)
     assert again.source == "cache"
     assert path.stat().st_mtime_ns == written_ns

@@ -119,3 +119,26 @@ def test_unsolved_qp_raises_with_context() -> None:
 def test_settings_reject_control_horizon_longer_than_prediction() -> None:
     with pytest.raises(ValueError, match="control_horizon_steps"):
         dataclasses.replace(MpcSettings(), control_horizon_steps=30)
+
+
+def test_a_plan_keeps_its_inputs_when_the_solver_solves_again() -> None:
+    """The plan holds its own array (OSQP's solution.x is a new array on every access)."""
+    mpc, _ = make_mpc()
+    rng = np.random.default_rng(7)
+    plan = mpc.solve(*random_problem(rng, 0.1))
+    kept = plan.inputs.copy()
+    mpc.solve(*random_problem(rng, 0.1))
+    np.testing.assert_array_equal(plan.inputs, kept)
+
+
+def test_reset_forgets_the_warm_start_so_a_sequence_of_solves_repeats_exactly() -> None:
+    rng = np.random.default_rng(9)
+    problems = [random_problem(rng, 0.2) for _ in range(6)]
+    mpc, _ = make_mpc()
+    first = [mpc.solve(*problem).inputs for problem in problems]
+    carried_over = mpc.solve(*problems[0]).inputs  # warm-started from the last solve
+    mpc.reset()
+    again = [mpc.solve(*problem).inputs for problem in problems]
+    for before, after in zip(first, again, strict=True):
+        np.testing.assert_array_equal(after, before)
+    assert not np.array_equal(carried_over, first[0])  # so the reset is what made them equal

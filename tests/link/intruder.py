@@ -2,6 +2,9 @@
 
     python intruder.py flood HOST:PORT [HOST:PORT ...]   random bytes and truncated packets
     python intruder.py rogue HOST:PORT [HOST:PORT ...]   forged HIL_ACTUATOR_CONTROLS / ODOMETRY
+    python intruder.py heartbeats HOST:PORT [...]        valid HEARTBEATs as system 255, like a
+                                                         ground station (MAVProxy) attached
+    python intruder.py future HOST:PORT [...]            valid ODOMETRY with time_usec = 10**12
 
 Prints one line when it starts sending, then runs until killed: RATE_PER_S datagrams per
 target per second, seeded so runs repeat.
@@ -13,9 +16,10 @@ import sys
 import time
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import VehicleState
-from quadcosim.link.wire import codec
+from quadcosim.link.wire import codec, housekeeping
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.udp import parse_address
@@ -81,9 +85,30 @@ def rogue_packets() -> list[bytes]:
     return packets
 
 
+def heartbeat_packets() -> list[bytes]:
+    """A ground station's HEARTBEATs (system 255, as MAVProxy and QGroundControl use)."""
+    gcs = MavlinkEndpoint(codec.Identity(255, 190, mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID))
+    return [gcs.encode(housekeeping.heartbeat_message(gcs.identity)) for _ in range(256)]
+
+
+def future_packets() -> list[bytes]:
+    """A valid ODOMETRY from the simulator's system id, 11.6 days into the flight."""
+    sim = MavlinkEndpoint(codec.SIMULATOR)
+    state = VehicleState.hover_at(np.array([5.0, 5.0, -3.0]))
+    return [sim.encode(codec.odometry_message(10**12, state))]
+
+
+MODES = {
+    "flood": lambda: flood_packets(random.Random(7)),
+    "rogue": rogue_packets,
+    "heartbeats": heartbeat_packets,
+    "future": future_packets,
+}
+
+
 def main() -> None:
     mode, targets = sys.argv[1], [parse_address(a) for a in sys.argv[2:]]
-    packets = flood_packets(random.Random(7)) if mode == "flood" else rogue_packets()
+    packets = MODES[mode]()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     period_s = 1.0 / RATE_PER_S
     i = 0

@@ -88,11 +88,11 @@ def test_sim_serves_an_external_controller_that_survives_a_flood(listening_contr
     log.close()
     assert {"ODOMETRY", "HIL_ACTUATOR_CONTROLS", "SET_POSITION_TARGET_LOCAL_NED"} <= kinds
 
-    time.sleep(3 * STATE_TIMEOUT_S)  # no more state: the controller's failsafe engages
+    time.sleep(3 * STATE_TIMEOUT_S)  # the flight ended with a session end: no failsafe
     assert process.poll() is None  # the flood and the silence did not take it down
     process.terminate()
     _, stderr = process.communicate(timeout=START_TIMEOUT_S)
-    assert "failsafe: no ODOMETRY" in stderr
+    assert "ended by the simulator: disarmed" in stderr and "failsafe:" not in stderr
     summary = json.loads(
         next(
             line[len(SUMMARY_PREFIX) :]
@@ -101,7 +101,7 @@ def test_sim_serves_an_external_controller_that_survives_a_flood(listening_contr
         )
     )
     assert summary["session"]["steps_answered"] == 100
-    assert summary["session"]["failsafes"] == 1
+    assert summary["session"]["failsafes"] == 0 and summary["session"]["flights_ended"] == 1
     dropped = summary["link"]
     assert dropped["malformed"] > 0 and dropped["truncated"] > 0 and dropped["bad_crc"] > 0
     assert summary["handler_errors"] == 0

@@ -21,14 +21,14 @@ from quadcosim.errors import (
 )
 
 HOVER_RUN = ["run", "--scenario", "hover", "--controller", "pid", "--duration", "0.2"]
-EXPLODING_SCENARIO = """\
+DIVERGING_SCENARIO = """\
 duration_s = 1.0
 control_period_s = 0.01
 [trajectory]
 kind = "hover"
 [[disturbance]]
 kind = "constant"
-force_n = [0.0, 0.0, 1e308]
+force_n = [0.0, 0.0, 1000.0]
 """
 
 
@@ -99,15 +99,16 @@ def test_a_port_in_use_is_2_in_one_line() -> None:
 
 
 def test_a_failed_flight_is_3_with_its_partial_results(tmp_path, capsys) -> None:
-    scenario = tmp_path / "exploding.toml"
-    scenario.write_text(EXPLODING_SCENARIO, encoding="utf-8")
+    scenario = tmp_path / "diverging.toml"
+    scenario.write_text(DIVERGING_SCENARIO, encoding="utf-8")
     out = tmp_path / "out"
     code = cli.main(["run", "--scenario", str(scenario), "--controller", "pid", "--out", str(out)])
     assert code == FLIGHT_FAILED_EXIT_CODE
     errors = capsys.readouterr().err.splitlines()
-    assert len(errors) == 1 and "non-finite" in errors[0] and str(out) in errors[0]
+    assert len(errors) == 1 and "flight diverged at step" in errors[0] and str(out) in errors[0]
+    assert "divergence_error_m = 10 m" in errors[0]
     result = json.loads((out / "result.json").read_text())
-    assert result["status"] == "diverged" and result["message"].startswith("at step 0")
+    assert result["status"] == "diverged" and 0 < result["steps"] < 100
 
 
 @pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])

@@ -87,7 +87,7 @@ def test_result_document_rejects_missing_metrics() -> None:
         )
 
 
-def test_json_safe_replaces_every_non_finite_number() -> None:
+def test_json_safe_tells_not_applicable_from_not_finite() -> None:
     data = json_safe(
         {
             "a": [math.nan, 1.5, np.float64(math.inf)],
@@ -95,7 +95,8 @@ def test_json_safe_replaces_every_non_finite_number() -> None:
             "c": (np.bool_(True), -math.inf),
         }
     )
-    assert data == {"a": [None, 1.5, None], "b": 3, "c": [True, None]}
+    assert data == {"a": [None, 1.5, "inf"], "b": 3, "c": [True, "-inf"]}
+    assert float("inf") == math.inf and float("-inf") == -math.inf  # what read_result_json uses
 
 
 def test_trajectory_csv_round_trips_the_completed_steps(tmp_path) -> None:

@@ -15,6 +15,7 @@ from quadcosim.scenarios.config import (
     scenario_from_toml,
 )
 from quadcosim.scenarios.dryden import DrydenForce, DrydenSpec
+from quadcosim.scenarios.limits import SCENARIO_LIMITS
 from quadcosim.scenarios.trajectory import Hover, Lissajous
 from quadcosim.vehicle import VehicleParams
 
@@ -384,3 +385,57 @@ def test_errors_are_value_errors_on_one_line() -> None:
             "duration_s = nan\ncontrol_period_s = 0.01\n[trajectory]\nkind = 'hover'\n"
         )
     assert math.isfinite(load_scenario("hover").duration_s)
+
+
+def test_the_limits_table_in_the_docs_is_the_one_the_loader_checks() -> None:
+    from quadcosim.scenarios.limits import markdown_table
+
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "scenarios.md").read_text("utf-8")
+    table = docs.split("<!-- limits -->\n", 1)[1].split("\n<!-- /limits -->", 1)[0]
+    assert table == markdown_table()
+
+
+@pytest.mark.parametrize("key", sorted(SCENARIO_LIMITS))
+def test_every_limit_is_enforced_at_load(tmp_path, key) -> None:
+    """A value just past the upper bound of each limited key is one error naming that key."""
+    limit = SCENARIO_LIMITS[key]
+    too_big = limit.high * 2 + 1
+    section, _, name = key.rpartition(".")
+    text = _scenario_with(section, name, too_big)
+    path = tmp_path / "limit.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert f"{name} must be <=" in str(info.value) and str(path) in str(info.value)
+
+
+VECTOR_KEYS = set(
+    "center_m amplitude_m angular_rate_rad_s phase_rad position_m force_n scale_length_m "
+    "velocity_m_s euler_rad body_rates_rad_s".split()
+)
+
+
+def _scenario_with(section: str, name: str, value: float) -> str:
+    """A valid scenario whose `section.name` is `value` (a vector key gets it in x)."""
+    number = f"[{value!r}, 0, 0]" if name in VECTOR_KEYS else repr(value)
+    top = {"duration_s": "1.0", "control_period_s": "0.01"}
+    if not section:
+        top[name] = number
+    lines = [f"{k} = {v}" for k, v in top.items()]
+    trajectory = {"radius_m": "circle", "position_m": "hover"}.get(name, "lissajous")
+    lines += ["[trajectory]", f'kind = "{trajectory}"']
+    if section == "trajectory":
+        lines.append(f"{name} = {number}")
+    if section == "disturbance":
+        kind = {"force_n": "constant", "start_s": "pulse", "duration_s": "pulse"}.get(
+            name, "dryden"
+        )
+        lines += ["[[disturbance]]", f'kind = "{kind}"']
+        if kind == "pulse":
+            pulse = {"force_n": "[1, 0, 0]", "start_s": "0.5", "duration_s": "0.1", name: number}
+            lines += [f"{k} = {v}" for k, v in pulse.items()]
+        else:
+            lines.append(f"{name} = {number}")
+    if section in ("plant", "initial_state"):
+        lines += [f"[{section}]", f"{name} = {number}"]
+    return "\n".join(lines) + "\n"

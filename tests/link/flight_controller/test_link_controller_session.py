@@ -120,3 +120,78 @@ def test_timesync_requests_are_answered_responses_ignored(session):
     (reply,) = session.on_timesync(housekeeping.Timesync(0, 123), 456)
     assert (reply.tc1, reply.ts1) == (456, 123)
     assert session.on_timesync(housekeeping.Timesync(5, 123), 456) == []
+
+
+# -- flights: begin, end, the plausible window ----------------------------------------------
+def _rows(s, count=30, first=0):
+    for k in range(first, first + count):
+        s.on_setpoint(codec.Setpoint(k * 0.01, np.zeros(3), np.zeros(3), np.zeros(3), 0, 0), 0)
+
+
+def _explicit(mode="lockstep", start_k=0, now_ns=0):
+    s = ControllerSession(CountingController(), Mixer(VehicleParams()), "pid")
+    s.begin(now_ns, mode=mode, control_period_us=PERIOD_US, start_time_us=start_k * PERIOD_US)
+    _rows(s, first=start_k)
+    return s
+
+
+def test_a_new_flight_starts_fresh_after_one_that_flew_on():
+    s = _explicit()
+    for k in range(6):
+        assert s.on_odometry(_odo(k), k)
+    resets = s.controller.resets
+    s.end()
+    assert not s.armed and s.status == mav.MAV_STATE_STANDBY
+    s.begin(10, mode="lockstep", control_period_us=PERIOD_US)
+    _rows(s)
+    assert s.on_odometry(_odo(0), 11)  # before, time 0 was 'stale' forever
+    assert s.controller.resets == resets + 1 and s.counters.stale_odometry == 0
+    assert s.counters.flights == 2 and s.counters.flights_ended == 1
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_state_from_the_far_future_is_dropped_and_the_flight_goes_on(mode, caplog):
+    s = _explicit(mode)
+    assert s.on_odometry(_odo(0), 0)
+    with caplog.at_level(logging.WARNING, logger="quadcosim.link.controller"):
+        assert s.on_odometry(codec.Odometry(10**12, _odo(0).state), 1) == []
+    assert "plausible window" in caplog.text and s.counters.implausible_time == 1
+    assert s.on_odometry(_odo(1), 2)  # the genuine next step is answered
+    assert s.counters.stale_odometry == 0
+
+
+def test_lockstep_allows_two_periods_ahead_real_time_the_wall_time_since():
+    lockstep = _explicit("lockstep")
+    assert lockstep.on_odometry(_odo(0), 0)
+    assert lockstep.on_odometry(_odo(3), 1) == []  # three periods ahead: implausible
+    assert lockstep.on_odometry(_odo(2), 2)
+    realtime = _explicit("realtime")
+    assert realtime.on_odometry(_odo(0), 0)
+    later_ns = 2 * NS_PER_S  # 2 s of wall time later, 2.5 s ahead: within 2 s + 1 s
+    assert realtime.on_odometry(_odo(250), later_ns)
+    assert realtime.on_odometry(_odo(700), later_ns) == []  # 4.5 s ahead: not
+
+
+def test_a_state_before_the_flights_start_is_dropped():
+    s = _explicit(start_k=40)  # a session begun mid-flight, at t = 0.4 s
+    assert s.on_odometry(_odo(39), 0) == [] and s.counters.implausible_time == 1
+    assert s.on_odometry(_odo(40), 1)
+
+
+def test_no_flight_begins_without_a_handshake_when_that_is_refused():
+    s = ControllerSession(CountingController(), Mixer(VehicleParams()), "pid")
+    s.implicit_allowed = False
+    _rows(s)
+    assert s.on_odometry(_odo(0), 0) == [] and not s.flying
+    assert s.counters.outside_flight == 31
+
+
+def test_a_simulator_without_the_handshake_flies_again_after_its_failsafe():
+    s = ControllerSession(CountingController(), Mixer(VehicleParams()), "pid")
+    _rows(s)
+    assert s.on_odometry(_odo(0), 0) and s.on_odometry(_odo(1), 1)
+    assert s.check_link(NS_PER_S)  # silent: failsafe
+    assert not s.is_live(NS_PER_S)
+    _rows(s)  # a new flight from t = 0: its rows are older than the newest state
+    assert s.on_odometry(_odo(0), NS_PER_S + 1)
+    assert s.counters.flights == 2 and s.is_live(NS_PER_S + 2)

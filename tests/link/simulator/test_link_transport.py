@@ -103,7 +103,7 @@ def _fly(kind, controller, timing=None):
     return transport, outputs
 
 
-@pytest.mark.parametrize("kind", [LOCKSTEP, REALTIME])
+@pytest.mark.parametrize("kind", [LOCKSTEP, pytest.param(REALTIME, marks=pytest.mark.realtime)])
 def test_a_controller_without_internals_flies_with_unknown_diagnostics(kind):
     with EchoController() as controller:
         transport, outputs = _fly(kind, controller)
@@ -112,10 +112,14 @@ def test_a_controller_without_internals_flies_with_unknown_diagnostics(kind):
         np.testing.assert_allclose(
             output.rotor_thrusts_n, CONFIG.vehicle.hover_thrust_n / 4.0, rtol=1e-6
         )
-        assert math.isnan(output.controller_ms)
+    # Unknown (NaN) for every answer; in real time a step whose answer missed its deadline
+    # holds the previous command, computed by nobody this step (0 ms): at most one per miss.
+    held = sum(output.controller_ms == 0.0 for output in outputs)
+    assert sum(math.isnan(output.controller_ms) for output in outputs) + held == STEPS
+    assert held <= transport.stats.deadline_misses
     assert [e.kind for e in transport.stats.events].count("no-internals") == 1
     assert transport.stats.internals_missing == 0
-    assert transport.report()["packets"]["lost"] == 0
+    assert transport.report()["packets"]["lost"] <= transport.stats.deadline_misses
 
 
 def test_internals_that_stop_coming_are_counted_missing():

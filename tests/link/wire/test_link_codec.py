@@ -313,9 +313,9 @@ def test_heartbeat_of_the_simulator(sim, ctl):
 def test_heartbeat_bad_kind():
     with pytest.raises(ValueError, match="controller_kind"):
         housekeeping.heartbeat_message(codec.CONTROLLER, controller_kind="lqr")
+    # someone else's controller with modes of its own (custom_mode 99): accepted, no kind named
     msg = mav.MAVLink_heartbeat_message(2, 8, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 99, 4, 3)
-    with pytest.raises(LinkDecodeError, match="custom_mode"):
-        housekeeping.heartbeat_from_message(msg)
+    assert housekeeping.heartbeat_from_message(msg).controller_kind is None
 
 
 def test_timesync_exchange_gives_rtt_and_offset(sim, ctl):

@@ -1,0 +1,102 @@
+"""A pymavlink ground station for the --gcs tests: listens, asks, records, prints a summary.
+
+    python ground_station.py SECONDS
+
+Binds 127.0.0.1:0 and prints `listening on HOST:PORT`; a flight streams to that address. When it
+first hears the vehicle it sends what a ground station sends on connecting (its HEARTBEAT, a
+MAV_CMD_REQUEST_MESSAGE for ATTITUDE, an arm command, an unknown command, PARAM_REQUEST_LIST,
+MISSION_REQUEST_LIST, a TIMESYNC request and a junk datagram). It stops SECONDS after starting,
+or shortly after a STATUSTEXT says the flight ended, and prints one JSON line of what it saw.
+"""
+
+import json
+import socket
+import sys
+import time
+
+from pymavlink.dialects.v20 import common as mav
+
+ENDS = ("completed at", "aborted at", "diverged at", "interrupted at")
+LINGER_S = 0.3
+
+
+def main() -> None:
+    seconds = float(sys.argv[1])
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(0.05)
+    link = mav.MAVLink(None, 255, mav.MAV_COMP_ID_MISSIONPLANNER)
+    link.robust_parsing = True
+    print(f"listening on 127.0.0.1:{sock.getsockname()[1]}", flush=True)
+    seen = {
+        "heartbeats": [],
+        "positions": [],
+        "attitudes": [],
+        "sys_status": 0,
+        "statustexts": [],
+        "acks": [],
+        "timesync_responses": 0,
+        "mission_counts": [],
+        "other": {},
+    }
+    vehicle, asked, stop_at = None, False, time.monotonic() + seconds
+    while time.monotonic() < stop_at:
+        try:
+            data, sender = sock.recvfrom(4096)
+        except TimeoutError:
+            continue
+        vehicle = sender
+        for msg in link.parse_buffer(data) or []:
+            record(seen, msg)
+            if msg.get_type() == "STATUSTEXT" and msg.text.startswith(ENDS):
+                stop_at = min(stop_at, time.monotonic() + LINGER_S)
+        if not asked:
+            asked = True
+            for request in requests():
+                sock.sendto(request.pack(link), vehicle)
+            sock.sendto(b"\xfd\x09junk that is no packet", vehicle)
+    print(json.dumps(seen), flush=True)
+
+
+def requests() -> list:
+    def command(cmd, p1=0.0):
+        return mav.MAVLink_command_long_message(1, 1, cmd, 0, p1, 0, 0, 0, 0, 0, 0)
+
+    return [
+        mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 4, 3),
+        command(mav.MAV_CMD_REQUEST_MESSAGE, float(mav.MAVLINK_MSG_ID_ATTITUDE)),
+        command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0),
+        command(mav.MAV_CMD_DO_SET_SERVO, 1.0),
+        mav.MAVLink_param_request_list_message(1, 1),
+        mav.MAVLink_mission_request_list_message(1, 1, 0),
+        mav.MAVLink_timesync_message(0, time.monotonic_ns()),
+    ]
+
+
+def record(seen: dict, msg) -> None:
+    kind = msg.get_type()
+    if kind == "HEARTBEAT":
+        armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+        seen["heartbeats"].append(
+            [msg.get_srcSystem(), msg.type, armed, msg.custom_mode, msg.system_status]
+        )
+    elif kind == "LOCAL_POSITION_NED":
+        seen["positions"].append([msg.time_boot_ms, msg.x, msg.y, msg.z])
+    elif kind == "ATTITUDE":
+        seen["attitudes"].append([msg.time_boot_ms, msg.roll, msg.pitch, msg.yaw])
+    elif kind == "SYS_STATUS":
+        seen["sys_status"] += 1
+    elif kind == "STATUSTEXT":
+        seen["statustexts"].append(msg.text)
+    elif kind == "COMMAND_ACK":
+        seen["acks"].append([msg.command, msg.result])
+    elif kind == "TIMESYNC" and msg.tc1 != 0:
+        seen["timesync_responses"] += 1
+    elif kind == "MISSION_COUNT":
+        seen["mission_counts"].append(msg.count)
+    else:
+        seen["other"][kind] = seen["other"].get(kind, 0) + 1
+
+
+if __name__ == "__main__":
+    main()

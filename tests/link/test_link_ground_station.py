@@ -1,0 +1,268 @@
+"""The ground-station port (--gcs): a pymavlink ground station process, and MAVProxy where it is
+installed, watch real flights over every transport; the flight does not notice."""
+
+import json
+import math
+import os
+import select
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mav
+
+from quadcosim.contract import ActuatorOutput, Command, VehicleState
+from quadcosim.link.ground_station.stream import GCS_MODES, GroundStationStream, telemetry_messages
+from quadcosim.link.wire.udp import UdpSocket, format_address
+from quadcosim.scenarios.config import load_scenario
+from quadcosim.scenarios.run import run_flight
+
+GROUND_STATION = Path(__file__).with_name("ground_station.py")
+FINISH_S = 30.0
+MAVPROXY_START_S = 60.0
+
+
+class FakeClock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_telemetry_is_in_the_link_frames():
+    state = VehicleState(
+        np.array([1.0, 2.0, 3.0]),
+        np.array([0.1, 0.2, 0.3]),
+        np.array([0.1, 0.2, 0.0]),
+        np.array([0.01, 0.02, 0.03]),
+    )
+    attitude, position, status = telemetry_messages(1.25, state, armed=True)
+    assert attitude.time_boot_ms == position.time_boot_ms == 1250
+    assert (position.x, position.y, position.z) == (2.0, 1.0, -3.0)  # ENU -> NED
+    assert (position.vx, position.vy, position.vz) == (0.2, 0.1, -0.3)
+    # psi = 0 faces East: NED yaw +90 deg; pitch about y-left flips sign; rates FLU -> FRD
+    assert math.isclose(attitude.yaw, math.pi / 2) and attitude.pitch == -0.2
+    assert (attitude.rollspeed, attitude.pitchspeed, attitude.yawspeed) == (0.01, -0.02, -0.03)
+    assert status.onboard_control_sensors_health & mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    _, _, disarmed = telemetry_messages(0.0, state, armed=False)
+    assert not disarmed.onboard_control_sensors_health & mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+
+
+def test_the_stream_paces_itself_by_the_wall_clock_and_follows_the_events():
+    """A real socket pair; a fake clock decides what is due."""
+    with UdpSocket(("127.0.0.1", 0)) as station:
+        clock = FakeClock()
+        stream = GroundStationStream(station.address, mode="lockstep", clock=clock)
+        stream.open()
+        output = ActuatorOutput(np.zeros(4), Command(np.zeros(4)), 0.1)
+        state = VehicleState.hover_at(np.array([0.0, 0.0, 1.0]))
+        stream.event("started", 0, 0.0, "figure8: 100 steps")
+        for k in range(100):  # 100 steps within one wall second: 4 telemetry rounds at 4 Hz
+            clock.now = k * 0.01
+            stream.step(k, k * 0.01, state, output)
+        stream.event("disarmed", 100, 1.0, "armed bit cleared")
+        heartbeat = stream.heartbeat_message()
+        assert not heartbeat.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+        assert heartbeat.custom_mode == GCS_MODES["lockstep"]
+        assert heartbeat.system_status == mav.MAV_STATE_CRITICAL
+        stream.close()
+        sent = stream.counters
+        assert sent.telemetry_sent == 4 + 1 + 1  # 4 due, the event's, the goodbye's
+        assert sent.statustexts_sent >= 2  # one per event, or its 50-character chunks
+        assert station.drain(64)  # what was sent arrived
+
+
+def _station():
+    process = subprocess.Popen(
+        [sys.executable, str(GROUND_STATION), str(FINISH_S)], stdout=subprocess.PIPE, text=True
+    )
+    line = process.stdout.readline()
+    assert line.startswith("listening on "), line
+    return process, line.split()[-1]
+
+
+def _seen(process):
+    out, _ = process.communicate(timeout=FINISH_S + 10)
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def _fly(transport, duration_s, gcs=None):
+    scenario = load_scenario("figure8").with_duration(duration_s)
+    return run_flight(scenario, "pid", transport=transport, gcs=gcs)
+
+
+def _check_station_saw_the_flight(seen, mode, result):
+    vehicle = [h for h in seen["heartbeats"] if h[0] == 1]
+    assert vehicle and all(h[1] == mav.MAV_TYPE_QUADROTOR for h in vehicle)
+    assert any(h[2] and h[3] == GCS_MODES[mode] for h in vehicle)  # armed, in its mode
+    assert not vehicle[-1][2] and vehicle[-1][4] == mav.MAV_STATE_STANDBY  # disarmed at the end
+    assert seen["positions"] and seen["attitudes"] and seen["sys_status"] >= 1
+    positions = result.record.position_m
+    compared = 0
+    for time_ms, north, east, down in seen["positions"]:  # each one a state of the flight
+        k = round(time_ms / 10)  # the state of step k (step 0's says t_0: no period known yet)
+        if k >= len(positions):
+            continue  # the state after the last step, which the record does not hold
+        nearest = np.min(np.linalg.norm(positions[k : k + 2] - [east, north, -down], axis=1))
+        assert nearest < 1e-5, (time_ms, north, east, down)  # float32 on the wire
+        compared += 1
+    assert compared >= 1
+    texts = " ".join(seen["statustexts"])
+    assert "started at step 0" in texts and "completed at step" in texts
+
+
+def test_a_pymavlink_ground_station_watches_an_inprocess_flight():
+    process, address = _station()
+    result = _fly("inproc", 5.0, gcs=address)
+    seen = _seen(process)
+    assert result.status == "completed"
+    _check_station_saw_the_flight(seen, "inproc", result)
+    acks = dict((command, r) for command, r in seen["acks"])
+    assert acks[mav.MAV_CMD_REQUEST_MESSAGE] == mav.MAV_RESULT_ACCEPTED
+    assert acks[mav.MAV_CMD_COMPONENT_ARM_DISARM] == mav.MAV_RESULT_DENIED
+    assert acks[mav.MAV_CMD_DO_SET_SERVO] == mav.MAV_RESULT_UNSUPPORTED
+    assert seen["mission_counts"] == [0] and seen["timesync_responses"] == 1
+
+
+def test_a_ground_station_attached_to_a_lockstep_flight_changes_nothing():
+    without = _fly("lockstep", 3.0)
+    process, address = _station()
+    with_station = _fly("lockstep", 3.0, gcs=address)
+    seen = _seen(process)
+    np.testing.assert_array_equal(with_station.record.position_m, without.record.position_m)
+    np.testing.assert_array_equal(
+        with_station.record.rotor_thrusts_n, without.record.rotor_thrusts_n
+    )
+    _check_station_saw_the_flight(seen, "lockstep", with_station)
+
+
+@pytest.mark.realtime
+def test_a_ground_station_sees_a_realtime_flight_at_a_few_hz():
+    process, address = _station()
+    result = _fly("realtime", 2.0, gcs=address)
+    seen = _seen(process)
+    assert result.status == "completed"
+    _check_station_saw_the_flight(seen, "realtime", result)
+    # 4 Hz over the 2 s flight: 8 rounds due, plus the first step's and the events'; a loaded
+    # machine may stretch the flight (more) but not starve the stream below half
+    assert len(seen["positions"]) >= 4
+
+
+def _mavproxy() -> str:
+    path = shutil.which("mavproxy.py")
+    if path is None:
+        why = "MAVProxy is not installed (.ci/run installs it with --no-deps)"
+        if os.environ.get("CI"):
+            pytest.fail(why)
+        pytest.skip(why)
+    return path
+
+
+def test_mavproxy_watches_a_lockstep_flight(tmp_path):
+    mavproxy = _mavproxy()
+    with UdpSocket(("127.0.0.1", 0)) as probe:  # a free port for MAVProxy to listen on
+        port = probe.address[1]
+    address = f"127.0.0.1:{port}"
+    tlog = tmp_path / "mavproxy.tlog"
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            mavproxy,
+            f"--master=udpin:{address}",
+            "--non-interactive",
+            "--nowait",
+            f"--logfile={tlog}",
+            f"--state-basedir={tmp_path}",
+            "--default-modules=",
+            "--source-system=250",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        cwd=tmp_path,
+    )
+    started = []
+    try:
+        deadline = time.monotonic() + MAVPROXY_START_S
+        while time.monotonic() < deadline:  # its port is bound once it says where it logs
+            ready, _, _ = select.select([process.stdout], [], [], 1.0)
+            line = process.stdout.readline() if ready else ""
+            started.append(line)
+            if line.startswith("Telemetry log:"):
+                break
+        else:
+            pytest.fail(f"MAVProxy did not start within {MAVPROXY_START_S} s: {started}")
+        without = _fly("lockstep", 3.0)
+        result = _fly("lockstep", 3.0, gcs=address)
+        time.sleep(1.0)  # MAVProxy writes what it heard
+    finally:
+        process.terminate()
+        try:
+            output, _ = process.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            output, _ = process.communicate()
+    output = "".join(started) + output
+    np.testing.assert_array_equal(result.record.position_m, without.record.position_m)
+    assert "ARMED" in output, output[-2000:]
+    log = mavutil.mavlink_connection(str(tlog))
+    armed_modes, positions = set(), []
+    while (msg := log.recv_match()) is not None:
+        if msg.get_type() == "HEARTBEAT" and msg.get_srcSystem() == 1:
+            armed_modes.add((bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED), msg.custom_mode))
+        elif msg.get_type() == "LOCAL_POSITION_NED":
+            positions.append((msg.x, msg.y, msg.z))
+    log.close()
+    assert (True, GCS_MODES["lockstep"]) in armed_modes  # it saw the vehicle armed, its mode
+    assert positions and all(abs(z + 1.0) < 0.5 for _, _, z in positions)  # and where it was
+    assert format_address(("127.0.0.1", port)) == address
+
+
+def test_run_and_sim_take_gcs(tmp_path, capsys):
+    from quadcosim.cli import main
+
+    process, address = _station()
+    out = tmp_path / "run"
+    code = main(
+        [
+            "run",
+            "--scenario",
+            "hover",
+            "--controller",
+            "pid",
+            "--duration",
+            "1",
+            "--gcs",
+            address,
+            "--out",
+            str(out),
+        ]
+    )
+    seen = _seen(process)
+    assert code == 0 and json.loads((out / "result.json").read_text())["status"] == "completed"
+    assert any(h[0] == 1 and h[2] for h in seen["heartbeats"])
+    capsys.readouterr()  # the flight's progress bar
+    with pytest.raises(SystemExit) as bad:
+        main(
+            [
+                "sim",
+                "--scenario",
+                "hover",
+                "--controller-endpoint",
+                "127.0.0.1:9",
+                "--gcs",
+                "nowhere",
+                "--out",
+                str(tmp_path / "x"),
+            ]
+        )
+    err = capsys.readouterr().err
+    assert bad.value.code == 2 and "--gcs" in err and "HOST:PORT" in err
+    assert len(err.strip().splitlines()) == 1
