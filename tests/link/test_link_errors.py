@@ -94,12 +94,7 @@ def test_a_wrong_identity_or_framing_is_quoted_in_the_connect_error(
     endpoint = faulty(mode)
     code = main(
         [
-            "sim",
-            "--scenario",
-            "hover",
-            "--duration",
-            "0.5",
-            "--controller-endpoint",
+            *"sim --scenario hover --duration 0.5 --controller-endpoint".split(),
             endpoint,
             "--connect-timeout-s",
             "1",
@@ -119,12 +114,7 @@ def test_a_key_mismatch_is_quoted(listen_controller, tmp_path, capsys):
     _, endpoint = listen_controller("--signing-key", theirs)
     code = main(
         [
-            "sim",
-            "--scenario",
-            "hover",
-            "--duration",
-            "0.5",
-            "--controller-endpoint",
+            *"sim --scenario hover --duration 0.5 --controller-endpoint".split(),
             endpoint,
             "--signing-key",
             str(ours),
@@ -170,12 +160,7 @@ def test_a_controller_that_disarms_is_logged_at_once_and_the_flight_diverges(fau
     out = tmp_path / "run"
     code = main(
         [
-            "sim",
-            "--scenario",
-            "hover",
-            "--duration",
-            "4",
-            "--controller-endpoint",
+            *"sim --scenario hover --duration 4 --controller-endpoint".split(),
             endpoint,
             "--out",
             str(out),
@@ -246,15 +231,7 @@ def test_run_takes_connect_timeout_s():
 
     args = build_parser().parse_args(
         [
-            "run",
-            "--scenario",
-            "hover",
-            "--controller",
-            "pid",
-            "--out",
-            "x",
-            "--connect-timeout-s",
-            "90",
+            *"run --scenario hover --controller pid --out x --connect-timeout-s 90".split(),
         ]
     )
     assert args.connect_timeout_s == 90.0

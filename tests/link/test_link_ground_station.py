@@ -232,14 +232,7 @@ def test_run_and_sim_take_gcs(tmp_path, capsys):
     out = tmp_path / "run"
     code = main(
         [
-            "run",
-            "--scenario",
-            "hover",
-            "--controller",
-            "pid",
-            "--duration",
-            "1",
-            "--gcs",
+            *"run --scenario hover --controller pid --duration 1 --gcs".split(),
             address,
             "--out",
             str(out),
@@ -252,14 +245,8 @@ def test_run_and_sim_take_gcs(tmp_path, capsys):
     with pytest.raises(SystemExit) as bad:
         main(
             [
-                "sim",
-                "--scenario",
-                "hover",
-                "--controller-endpoint",
-                "127.0.0.1:9",
-                "--gcs",
-                "nowhere",
-                "--out",
+                *"sim --scenario hover --controller-endpoint 127.0.0.1:9".split(),
+                *"--gcs nowhere --out".split(),
                 str(tmp_path / "x"),
             ]
         )

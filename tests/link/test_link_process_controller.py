@@ -24,12 +24,7 @@ def listening_controller():
     process = subprocess.Popen(
         controller_command(
             [
-                "--controller",
-                "pid",
-                "--listen",
-                "127.0.0.1:0",
-                "--lockstep",
-                "--state-timeout-s",
+                *"--controller pid --listen 127.0.0.1:0 --lockstep --state-timeout-s".split(),
                 str(STATE_TIMEOUT_S),
             ]
         ),
@@ -57,12 +52,7 @@ def test_sim_serves_an_external_controller_that_survives_a_flood(listening_contr
         out = tmp_path / "run"
         code = main(
             [
-                "sim",
-                "--scenario",
-                "figure8",
-                "--duration",
-                "1",
-                "--controller-endpoint",
+                *"sim --scenario figure8 --duration 1 --controller-endpoint".split(),
                 endpoint,
                 "--controller",
                 "pid",
@@ -125,16 +115,8 @@ def test_controller_with_a_bad_key_file_fails_in_one_line(tmp_path):
 def test_sim_without_a_controller_times_out_clearly(tmp_path, capsys):
     code = main(
         [
-            "sim",
-            "--scenario",
-            "hover",
-            "--duration",
-            "0.1",
-            "--controller-endpoint",
-            "127.0.0.1:9",
-            "--connect-timeout-s",
-            "0.3",
-            "--out",
+            *"sim --scenario hover --duration 0.1 --controller-endpoint 127.0.0.1:9".split(),
+            *"--connect-timeout-s 0.3 --out".split(),
             str(tmp_path),
         ]
     )

@@ -48,18 +48,7 @@ def strict_json(text: str) -> object:
 def test_result_json_is_strict_json_with_every_key_and_nan_as_null(tmp_path) -> None:
     metrics = {name: float(i) for i, name in enumerate(METRIC_NAMES)}
     metrics["recovery_time_s"] = math.nan
-    document = result_document(
-        scenario="figure8",
-        controller="pid",
-        transport="inproc",
-        metrics=metrics,
-        version="1.2.3",
-        seed=4,
-        status="completed",
-        message="after 2000 steps (20 s)",
-        duration_s=20.0,
-        steps=2000,
-    )
+    document = _document(metrics)
     path = write_json(document, tmp_path / "result.json")
     data = strict_json(path.read_text(encoding="utf-8"))
     assert tuple(data) == RESULT_KEYS
@@ -73,18 +62,15 @@ def test_result_json_is_strict_json_with_every_key_and_nan_as_null(tmp_path) -> 
 
 def test_result_document_rejects_missing_metrics() -> None:
     with pytest.raises(ValueError, match="rmse_m"):
-        result_document(
-            scenario="s",
-            controller="pid",
-            transport="inproc",
-            metrics={"rmse_x_m": 1.0},
-            version="0",
-            seed=0,
-            status="completed",
-            message="",
-            duration_s=1.0,
-            steps=100,
-        )
+        _document({"rmse_x_m": 1.0})
+
+
+def _document(metrics: dict[str, float]) -> dict:
+    identity = dict(scenario="figure8", controller="pid", transport="inproc", version="1.2.3")
+    ending = dict(status="completed", message="after 2000 steps (20 s)")
+    return result_document(
+        **identity, **ending, metrics=metrics, seed=4, duration_s=20.0, steps=2000
+    )
 
 
 def test_json_safe_tells_not_applicable_from_not_finite() -> None:

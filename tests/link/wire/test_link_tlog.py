@@ -70,10 +70,7 @@ def test_signed_packets_are_readable(tmp_path):
         _fly_three_steps(sim, ctl)
     # each packet is recorded by its sender and again by its receiver
     assert [m.get_type() for m in _read_all(path)] == [
-        "ODOMETRY",
-        "ODOMETRY",
-        "HIL_ACTUATOR_CONTROLS",
-        "HIL_ACTUATOR_CONTROLS",
+        *"ODOMETRY ODOMETRY HIL_ACTUATOR_CONTROLS HIL_ACTUATOR_CONTROLS".split(),
     ] * 3
 
 
