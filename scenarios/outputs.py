@@ -3,7 +3,8 @@
 result.json keys, always all of them, in this order: scenario, controller, transport, metrics
 (every name of METRIC_NAMES), version, seed, status (completed | aborted | diverged |
 interrupted, or running while the flight is under way), message (one line: how it ended, with the
-step and the value), duration_s, steps. NaN ("not applicable", e.g. the MPC solve time of the
+step and the value), events (what the flight reported, in order: {kind, step, t_s, message}),
+duration_s, steps. NaN ("not applicable", e.g. the MPC solve time of the
 PID) is written as JSON null, so the file is standard JSON.
 
 trajectory.csv: a header row of TRAJECTORY_COLUMNS (units in the names, `_n_m` is N·m), then one
@@ -37,6 +38,7 @@ RESULT_KEYS = (
     "seed",
     "status",
     "message",
+    "events",
     "duration_s",
     "steps",
 )
@@ -133,6 +135,7 @@ def result_document(
     message: str,
     duration_s: float,
     steps: int,
+    events: tuple[dict[str, Any], ...] | list[dict[str, Any]] = (),
 ) -> dict[str, Any]:
     """The result.json object with RESULT_KEYS in order; metrics in METRIC_NAMES order."""
     missing = [name for name in METRIC_NAMES if name not in metrics]
@@ -147,6 +150,7 @@ def result_document(
         "seed": int(seed),
         "status": status,
         "message": message,
+        "events": [dict(event) for event in events],
         "duration_s": float(duration_s),
         "steps": int(steps),
     }

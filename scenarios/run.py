@@ -25,6 +25,7 @@ from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.config import Scenario, load_scenario
+from quadcosim.scenarios.event_log import EventLog
 from quadcosim.scenarios.flight import COMPLETED, RUNNING, FlightRecord
 from quadcosim.scenarios.metrics import METRIC_NAMES, compute_metrics
 from quadcosim.scenarios.outputs import (
@@ -58,6 +59,9 @@ class RunResult:
     metrics: dict[str, float]
     record: FlightRecord
     control_period_s: float
+    events: tuple[dict[str, Any], ...] = ()
+    """What the flight reported, in order: {"kind", "step", "t_s", "message"} (started, link
+    events such as failsafe or disarmed, and how it ended); EventLog keeps the first of many."""
 
     @property
     def status(self) -> str:
@@ -159,7 +163,14 @@ def fly(
 ) -> RunResult:
     """Fly `scenario` with the controller behind `transport` (not yet started). An aborted or
     diverged flight is a result too (its status says so, its metrics are those of the steps
-    flown); an interrupted one raises RunInterrupted carrying that result."""
+    flown); an interrupted one raises RunInterrupted carrying that result. The observers, and
+    the result's event log, see every step and event, a UDP transport's link events included."""
+    log = EventLog()
+    observers = (*observers, log)
+    add_observer = getattr(transport, "add_observer", None)  # the UDP transports' link events
+    if add_observer is not None:
+        for observer in observers:
+            add_observer(observer)
     try:
         record = simulate(
             scenario, transport, fmu_path=fmu_path, progress=progress, observers=observers
@@ -168,15 +179,20 @@ def fly(
         record = ended.record
     except FlightInterrupted as stopped:
         raise RunInterrupted(
-            _result(scenario, transport, controller_name, stopped.record)
+            _result(scenario, transport, controller_name, stopped.record, log)
         ) from None
-    return _result(scenario, transport, controller_name, record)
+    return _result(scenario, transport, controller_name, record, log)
 
 
 def _result(
-    scenario: Scenario, transport: Transport, controller_name: str, record: FlightRecord
+    scenario: Scenario,
+    transport: Transport,
+    controller_name: str,
+    record: FlightRecord,
+    log: EventLog,
 ) -> RunResult:
     return RunResult(
+        events=log.entries(),
         scenario=scenario.name,
         controller=controller_name,
         transport=transport.name,
@@ -220,10 +236,6 @@ def run_flight(
 
         station = GroundStationStream(parse_address(gcs), mode=transport)
         observers = (*observers, station)
-    add_observer = getattr(link, "add_observer", None)  # the UDP transports' link events
-    if add_observer is not None:
-        for observer in observers:
-            add_observer(observer)
     if station is not None:
         station.open()
     try:
@@ -348,11 +360,15 @@ def run_and_write(
     options = transport_options(request)
     check_memory(scenario)
     with ResultFolder(request.out_dir) as folder:
-        for written_by_the_link in (options.tlog_path, options.report_path):
-            if written_by_the_link is not None:
-                folder.claim(written_by_the_link.name)
-        if options.tlog_path is not None:
-            folder.claim(CONTROLLER_LOG_FILE)
+        link_files = [
+            folder.claim(name)
+            for name, used in (
+                (TLOG_FILE, options.tlog_path),
+                (LINK_REPORT_FILE, options.report_path),
+                (CONTROLLER_LOG_FILE, options.tlog_path),
+            )
+            if used is not None
+        ]
         write_running(request, scenario, folder)
         bar = ProgressBar(1, stream)
         try:
@@ -370,4 +386,5 @@ def run_and_write(
             raise
         finally:
             bar.close()
-        return result, write_run(result, folder, plots=request.plots)
+        written = write_run(result, folder, plots=request.plots)
+        return result, written + [path for path in link_files if path.exists()]

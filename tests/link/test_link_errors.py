@@ -176,6 +176,8 @@ def test_a_controller_that_disarms_is_logged_at_once_and_the_flight_diverges(fau
     # free fall from step 50 until the 10 m divergence bound: sqrt(2 * 10 / g) = 1.43 s
     assert link["disarmed_steps"] == result["steps"] - 50
     assert 120 <= link["disarmed_steps"] <= 160
+    recorded = [(e["kind"], e["step"]) for e in result["events"]]
+    assert ("disarmed", 50) in recorded and recorded[-1] == ("diverged", result["steps"])
 
 
 def test_a_controller_without_sessions_still_flies(faulty):

@@ -14,8 +14,8 @@ from quadcosim.scenarios.metrics import METRIC_NAMES
 from quadcosim.scenarios.outputs import read_trajectory_csv
 
 RESULT_KEYS = (
-    "scenario controller transport metrics version seed status message duration_s steps".split()
-)
+    "scenario controller transport metrics version seed status message events duration_s steps"
+).split()
 TRAJECTORY_HEADER = (
     "time_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,phi_rad,theta_rad,psi_rad,p_rad_s,q_rad_s,r_rad_s,"
     "x_ref_m,y_ref_m,z_ref_m,vx_ref_m_s,vy_ref_m_s,vz_ref_m_s,U1_n,U2_n_m,U3_n_m,U4_n_m,"
