@@ -5,7 +5,7 @@ from __future__ import annotations
 from quadcosim.contract import Controller
 from quadcosim.controller.cascade import CascadeController
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.fuzzy_table import FuzzyTable
+from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
 from quadcosim.controller.mpc_controller import MpcController
 from quadcosim.controller.parallel import ParallelController
 from quadcosim.controller.pid_controller import PidController
@@ -24,7 +24,7 @@ def make_controller(name: str, config: ControllerConfig | None = None) -> Contro
         return MpcController(config)
     if name == "cascade":
         return CascadeController(config)
-    fuzzy = FuzzyTable.load_or_build() if config.fuzzy_adaptive or name == "parallel" else None
+    fuzzy = FuzzyTable.load_or_build() if needed_by(name, config.fuzzy_adaptive) else None
     if name == "pid":
-        return PidController(config, fuzzy if config.fuzzy_adaptive else None)
+        return PidController(config, fuzzy)
     return ParallelController(config, fuzzy)

@@ -329,3 +329,9 @@ class FuzzyTable:
             v10 + v01 - v11 + (v11 - v01) * fx + (v11 - v10) * fy,
         )
         return FuzzyGains(*np.where(anti, skew, main))
+
+
+def needed_by(controller_name: str, fuzzy_adaptive: bool) -> bool:
+    """Whether a controller of this name uses the table: the parallel one always (alpha), the
+    PID when its gains adapt (ControllerConfig.fuzzy_adaptive)."""
+    return controller_name == "parallel" or (controller_name == "pid" and fuzzy_adaptive)

@@ -134,6 +134,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         args.controllers.split(","),
         duration_s=args.duration,
         out_dir=out,
+        plots=args.plots,
     )
     print(format_main_table(comparison))
     print(f"wrote the summary and figures to {out}, one folder per flight under {out / RUNS_DIR}")
@@ -202,8 +203,18 @@ def _add_flight_flags(parser: argparse.ArgumentParser) -> None:
         help="fly this long instead of the scenario's duration_s",
     )
     parser.add_argument("--seed", type=int, metavar="N", help="seed of the random disturbances")
+    _add_no_plots_flag(parser)
     parser.add_argument(
         "--out", required=True, type=_folder, metavar="DIR", help="folder for the results"
+    )
+
+
+def _add_no_plots_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--no-plots",
+        dest="plots",
+        action="store_false",
+        help="write the results without the PNG figures (drawing them is most of a short run)",
     )
 
 
@@ -283,6 +294,7 @@ def _add_run_commands(commands: argparse._SubParsersAction) -> None:
     compare.add_argument(
         "--out", required=True, type=_folder, metavar="DIR", help="folder for the results"
     )
+    _add_no_plots_flag(compare)
     compare.set_defaults(handler=_cmd_compare)
 
 

@@ -117,6 +117,7 @@ def run_compare(
     fmu_path: Path | None = None,
     stream: TextIO | None = None,
     out_dir: Path | None = None,
+    plots: bool = True,
 ) -> Comparison:
     """Fly every controller on every scenario in-process, with a progress bar on `stream`.
 
@@ -140,9 +141,9 @@ def run_compare(
         try:
             comparison = _fly_all(loaded, controllers, duration_s, fmu_path, stream)
         except CompareInterrupted as stopped:
-            write_compare(stopped.comparison, folder)
+            write_compare(stopped.comparison, folder, plots=plots)
             raise
-        write_compare(comparison, folder)
+        write_compare(comparison, folder, plots=plots)
     return comparison
 
 
@@ -249,17 +250,19 @@ def draw_figures(comparison: Comparison, place: Callable[[str], Path]) -> list[P
     return written
 
 
-def write_compare(comparison: Comparison, folder: ResultFolder | Path) -> list[Path]:
+def write_compare(
+    comparison: Comparison, folder: ResultFolder | Path, *, plots: bool = True
+) -> list[Path]:
     """Write each flight's files, the figures, summary.md and summary.json (last), atomically;
     returns the paths of the summary files and figures (per-flight files go under DIR/runs/).
-    A plain path is opened as a ResultFolder for this."""
+    A plain path is opened as a ResultFolder for this. plots=False skips the figures."""
     if not isinstance(folder, ResultFolder):
         with ResultFolder(folder) as opened:
-            return write_compare(comparison, opened)
+            return write_compare(comparison, opened, plots=plots)
     for run in comparison.runs:
         write_run(run, folder, plots=False, prefix=f"{RUNS_DIR}/{run.scenario}/{run.controller}")
     machine = machine_info()
-    figures = draw_figures(comparison, folder.claim)
+    figures = draw_figures(comparison, folder.claim) if plots else []
     markdown = summary_markdown(comparison, machine, [f.name for f in figures])
     summary_md = folder.write_text(SUMMARY_MD, markdown)
     summary = write_json(summary_document(comparison, machine), folder.claim(SUMMARY_JSON))

@@ -47,6 +47,7 @@ from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
 from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
+from quadcosim.threads import blas_threads
 from quadcosim.units import US_PER_MS, US_PER_S
 
 LOG = logging.getLogger("quadcosim.link.controller")
@@ -306,6 +307,7 @@ class ControllerProcess:
             "link": self.endpoint.counters.as_dict(),
             "udp": vars(self.socket.counters).copy(),
             "handler_errors": self.handler_errors,
+            "blas_threads": blas_threads(),
         }
 
     def _housekeeping(self) -> None:

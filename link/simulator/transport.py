@@ -21,6 +21,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import ActuatorOutput, FlightObserver, ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
 from quadcosim.errors import InputError
 from quadcosim.link.relay.process import RelayProcess
 from quadcosim.link.simulator.answers import AnswerBook
@@ -206,6 +207,10 @@ class UdpSimulatorTransport:
         return self.relay.start()
 
     def _spawn(self, target: Address) -> None:
+        # Caches first, here: a child that had to build the fuzzy table itself would announce
+        # itself late (and two children could build it at once).
+        if needed_by(self.controller_name, self.config.fuzzy_adaptive):
+            FuzzyTable.load_or_build()
         options = self.options
         arguments = controller_arguments(
             self.controller_name,

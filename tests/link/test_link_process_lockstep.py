@@ -183,3 +183,10 @@ def test_controller_restarted_mid_flight_resumes(restart_controller):
     assert len(peers) == 2 and "was" in peers[1].message and peers[1].step == 40
     assert transport.stats.resends >= 1
     assert np.max(np.abs(record.position_m - record.reference_m)) < 0.5
+
+
+def test_the_spawned_controller_runs_one_blas_thread(clean_run):
+    """The CLI limits BLAS before numpy loads; the spawned controller inherits it."""
+    _, transport, _ = clean_run
+    summary = transport.report()["controller_process"]["summary"]
+    assert summary["blas_threads"] and set(summary["blas_threads"].values()) == {1}

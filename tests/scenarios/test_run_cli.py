@@ -171,3 +171,18 @@ def test_an_aborted_flight_keeps_its_files_and_exits_with_one_line(
     assert (result["steps"], result["duration_s"]) == (30, pytest.approx(0.3))
     assert result["metrics"]["rmse_m"] > 0.0
     assert read_trajectory_csv(Path(tmp_path) / "trajectory.csv").completed_steps == 30
+
+
+def test_no_plots_writes_the_results_without_figures(tmp_path) -> None:
+    run_out, compare_out = tmp_path / "run", tmp_path / "compare"
+    done = quadcosim(*"run --scenario figure8 --controller parallel --duration 0.5".split(),
+                     "--no-plots", "--out", str(run_out))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert {p.name for p in run_out.iterdir() if not p.name.startswith(".")} == {
+        "result.json",
+        "trajectory.csv",
+    }
+    done = quadcosim(*"compare --duration 0.5 --controllers pid --scenarios hover".split(),
+                     "--no-plots", "--out", str(compare_out))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert not list(compare_out.glob("*.png")) and (compare_out / "summary.md").exists()
