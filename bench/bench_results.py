@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import statistics
 import sys
 from pathlib import Path
 from typing import Any
@@ -32,3 +33,42 @@ def write_results(name: str, document: dict[str, Any]) -> Path:
     path.write_text(json.dumps(full, indent=1) + "\n", encoding="utf-8")
     print(f"wrote {path}")
     return path
+
+
+def spread(values: list[float]) -> dict[str, float]:
+    """Median, min and max of a benchmark's rounds."""
+    ordered = sorted(values)
+    return {"median": statistics.median(ordered), "min": ordered[0], "max": ordered[-1]}
+
+
+def spread_text(values: list[float], digits: int = 2, unit: str = "") -> str:
+    """ "0.21 s (0.19–0.25)": the median, then min–max."""
+    s = spread(values)
+    unit = f" {unit}" if unit else ""
+    return f"{s['median']:.{digits}f}{unit} ({s['min']:.{digits}f}–{s['max']:.{digits}f})"
+
+
+def goal(what: str, measured: float, limit: float, text: str, *, lower: bool = True) -> dict:
+    """A goal's verdict on a measured median: met when measured <= limit (>= with lower=False)."""
+    met = measured <= limit if lower else measured >= limit
+    target = f"{'≤' if lower else '≥'} {limit:g}"
+    return {"what": what, "target": target, "measured": text, "met": bool(met)}
+
+
+def print_report(tables: list[dict[str, Any]], goals: list[dict[str, Any]]) -> None:
+    """The tables and the goals, as the benchmark prints them (and docs/benchmarks.md shows)."""
+    for table in tables:
+        print(f"\n{table['title']}")
+        widths = [
+            max(len(str(cell)) for cell in column)
+            for column in zip(table["columns"], *table["rows"], strict=True)
+        ]
+        for row in (table["columns"], *table["rows"]):
+            print(
+                "  ".join(str(cell).ljust(width) for cell, width in zip(row, widths, strict=True))
+            )
+    if goals:
+        print("\ngoals")
+        for g in goals:
+            verdict = "met" if g["met"] else "NOT MET"
+            print(f"  {verdict:8s} {g['what']}: {g['measured']} (goal {g['target']})")
