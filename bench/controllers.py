@@ -12,14 +12,14 @@ from quadcosim.threads import limit_blas_threads
 
 limit_blas_threads()
 
-import argparse  # noqa: E402  (after the BLAS limit, before numpy loads)
+import argparse
 
-import numpy as np  # noqa: E402
-from bench_results import goal, print_report, spread, spread_text, write_results  # noqa: E402
+import numpy as np
+from bench_results import goal, print_report, spread, spread_text, write_results
 
-from quadcosim.registry import CONTROLLER_NAMES  # noqa: E402
-from quadcosim.scenarios.config import load_scenario  # noqa: E402
-from quadcosim.scenarios.run import run_flight  # noqa: E402
+from quadcosim.registry import CONTROLLER_NAMES
+from quadcosim.scenarios.config import load_scenario
+from quadcosim.scenarios.run import run_flight
 
 US_PER_MS = 1000.0
 GOALS = (

@@ -17,6 +17,10 @@ part 3 and writes bench/results/link_series.json.
 
 from __future__ import annotations
 
+from quadcosim.threads import limit_blas_threads
+
+limit_blas_threads()
+
 import argparse
 import json
 import select
@@ -24,7 +28,7 @@ import subprocess
 import time
 
 import numpy as np
-from bench_results import write_results
+from bench_results import goal, print_report, spread, spread_text, write_results
 
 from quadcosim.link.flight_controller.process_options import READY_PREFIX, SUMMARY_PREFIX
 from quadcosim.link.simulator.spawn import controller_command
@@ -146,33 +150,75 @@ def print_series(result: dict) -> None:
     print(f"completed {done}/{len(rows)}; lockstep identical to a fresh run {same}/{lockstep}")
 
 
-def speed(controller: str, rounds: int) -> dict:
+def speed(controller: str, rounds: int) -> dict[str, list[dict]]:
+    """Part 1: in-process and lockstep flights of the 20 s figure-8, interleaved round by round."""
     scenario = load_scenario("figure8")
     runs: dict[str, list[dict]] = {"inproc": [], "lockstep": []}
     fly("inproc", controller, scenario)  # warm-up: FMU, fuzzy table, imports
     for _ in range(rounds):
         for kind in runs:
             runs[kind].append(fly(kind, controller, scenario))
-    table = {}
-    for kind, flights in runs.items():
-        table[kind] = {
-            key: float(np.median([f[key] for f in flights]))
-            for key in (
-                "realtime_factor",
-                "loop_s",
-                "startup_s",
-                "rmse_m",
-                "controller_ms_per_step",
-            )
-        }
-        table[kind]["realtime_factors"] = [f["realtime_factor"] for f in flights]
-    lockstep = runs["lockstep"][-1]
-    table["lockstep"]["latency_ms"] = lockstep["report"]["state_to_actuator_latency_ms"]
-    table["lockstep"]["max_position_difference_m"] = float(
-        np.max(np.abs(lockstep["position_m"] - runs["inproc"][-1]["position_m"]))
-    )
-    table["lockstep"]["rmse_difference_m"] = abs(lockstep["rmse_m"] - runs["inproc"][-1]["rmse_m"])
-    return table
+    return runs
+
+
+def speed_table(runs: dict[str, list[dict]], controller: str) -> tuple[dict, list[dict]]:
+    factors = {kind: [f["realtime_factor"] for f in flights] for kind, flights in runs.items()}
+    ratios = [
+        lock / inproc for lock, inproc in zip(factors["lockstep"], factors["inproc"], strict=True)
+    ]
+    lockstep, inproc = runs["lockstep"][-1], runs["inproc"][-1]
+    difference_m = float(np.max(np.abs(lockstep["position_m"] - inproc["position_m"])))
+    rows = [
+        [kind, spread_text(factors[kind], 1), spread_text([f["startup_s"] for f in flights], 2)]
+        for kind, flights in runs.items()
+    ]
+    table = {
+        "title": f"figure-8 20 s, {controller}, {len(ratios)} interleaved rounds: median "
+        f"(min–max); lockstep ÷ in-process of the same round {spread_text(ratios, 2)}; largest "
+        f"position difference lockstep vs in-process {difference_m:.1e} m",
+        "columns": ["transport", "× real time (flight loop)", "start-up s (spawn, connect)"],
+        "rows": rows,
+    }
+    goals = [
+        goal("lockstep ÷ in-process, same round", spread(ratios)["median"], 0.35,
+             spread_text(ratios, 2), lower=False),
+        goal("lockstep × real time", spread(factors["lockstep"])["median"], 60.0,
+             spread_text(factors["lockstep"], 1), lower=False),
+    ]  # fmt: skip
+    return table, goals
+
+
+def latency_table(rows: list[dict], controller: str, steps: int) -> tuple[dict, list[dict]]:
+    cells = []
+    for row in rows:
+        lat = row["state_to_actuator_latency_ms"]
+        cells.append(
+            [f"{row['rate_hz']:.0f}", f"{lat['p50']:.3f}", f"{lat['p99']:.3f}", f"{lat['max']:.3f}",
+             row["deadline_misses"], f"{row['tick_jitter_ms']['p99']:.3f}",
+             f"{row['timesync_rtt_ms']['p50']:.3f}", row["packets"]["lost"]]
+        )  # fmt: skip
+    table = {
+        "title": f"real time, {controller}, {steps} steps per rate (one flight each)",
+        "columns": [
+            "rate Hz",
+            "p50 ms",
+            "p99 ms",
+            "max ms",
+            "misses",
+            "jitter p99 ms",
+            "RTT p50 ms",
+            "lost",
+        ],  # fmt: skip
+        "rows": cells,
+    }
+    at_100 = next(row for row in rows if row["rate_hz"] == 100.0)
+    p99 = at_100["state_to_actuator_latency_ms"]["p99"]
+    goals = [
+        goal("real time 100 Hz: state -> actuator p99 [ms]", p99, 1.0, f"{p99:.3f} ms"),
+        goal("real time 100 Hz: deadline misses", at_100["deadline_misses"], 0,
+             str(at_100["deadline_misses"])),
+    ]  # fmt: skip
+    return table, goals
 
 
 def latency(controller: str, steps: int) -> list[dict]:
@@ -195,7 +241,7 @@ def latency(controller: str, steps: int) -> list[dict]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--controller", default="parallel")
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--series", type=int, default=0, metavar="N", help="run part 3 only")
@@ -206,41 +252,14 @@ def main() -> None:
         print_series(result)
         write_results("link_series", result)
         return
-    table = speed(args.controller, args.rounds)
+    runs = speed(args.controller, args.rounds)
     rows = latency(args.controller, args.steps)
-
-    print(f"figure8 20 s, {args.controller}, {args.rounds} rounds, medians")
-    print(
-        f"{'transport':10s} {'x real time':>11s} {'loop s':>8s} {'startup s':>9s} "
-        f"{'RMSE m':>8s} {'ctrl ms':>8s}"
-    )
-    for kind, row in table.items():
-        print(
-            f"{kind:10s} {row['realtime_factor']:11.1f} {row['loop_s']:8.3f} "
-            f"{row['startup_s']:9.3f} {row['rmse_m']:8.5f} {row['controller_ms_per_step']:8.4f}"
-        )
-    lock = table["lockstep"]
-    print(
-        f"lockstep vs inproc: |RMSE diff| {lock['rmse_difference_m']:.2e} m, max position "
-        f"diff {lock['max_position_difference_m']:.2e} m; lockstep latency p50 "
-        f"{lock['latency_ms']['p50']:.3f} p99 {lock['latency_ms']['p99']:.3f} ms"
-    )
-    print(f"\nreal time, {args.controller}, {args.steps} steps per rate")
-    print(
-        f"{'rate Hz':>8s} {'p50 ms':>8s} {'p95 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} "
-        f"{'misses':>7s} {'jitter p99 ms':>13s} {'RTT p50 ms':>10s} {'lost':>5s} "
-        f"{'ctrl p99 ms':>11s}"
-    )
-    for row in rows:
-        lat = row["state_to_actuator_latency_ms"]
-        print(
-            f"{row['rate_hz']:8.0f} {lat['p50']:8.3f} {lat['p95']:8.3f} {lat['p99']:8.3f} "
-            f"{lat['max']:8.3f} {row['deadline_misses']:7d} "
-            f"{row['tick_jitter_ms']['p99']:13.3f} {row['timesync_rtt_ms']['p50']:10.3f} "
-            f"{row['packets']['lost']:5d} {row['controller_ms_p99']:11.3f}"
-        )
+    speed_tab, speed_goals = speed_table(runs, args.controller)
+    latency_tab, latency_goals = latency_table(rows, args.controller, args.steps)
+    tables, goals = [speed_tab, latency_tab], speed_goals + latency_goals
+    print_report(tables, goals)
     meta = {"rounds": args.rounds, "controller": args.controller}
-    write_results("link", {"meta": meta, "speed": table, "realtime": rows})
+    write_results("link", {"meta": meta, "tables": tables, "goals": goals, "realtime": rows})
 
 
 if __name__ == "__main__":
