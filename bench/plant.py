@@ -8,6 +8,10 @@ of `steps` calls, its p99 over single calls.
 
 from __future__ import annotations
 
+from quadcosim.threads import limit_blas_threads
+
+limit_blas_threads()
+
 import argparse
 import shutil
 import subprocess
@@ -18,7 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from bench_results import write_results
+from bench_results import goal, print_report, spread, spread_text, write_results
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
@@ -41,7 +45,7 @@ class FmpySlave:
         self.outputs = [
             v.valueReference for v in description.modelVariables if v.causality == "output"
         ]
-        self.values = [HOVER_ROTOR_N] * 4 + [0.0] * 3
+        self.values = [HOVER_ROTOR_N] * 4 + [0.0] * (len(INPUT_NAMES) - 4)
         self.unzip = extract(str(fmu))
         self.slave = FMU2Slave(
             guid=description.guid, unzipDirectory=self.unzip, modelIdentifier=MODEL_IDENTIFIER
@@ -51,9 +55,9 @@ class FmpySlave:
         self.slave.enterInitializationMode()
         self.slave.exitInitializationMode()
         self.steps = 0
-        self.in_refs = (fmi2ValueReference * 7)(*self.inputs)
+        self.in_refs = (fmi2ValueReference * len(self.inputs))(*self.inputs)
         self.out_refs = (fmi2ValueReference * len(self.outputs))(*self.outputs)
-        self.in_buf = (fmi2Real * 7)(*self.values)
+        self.in_buf = (fmi2Real * len(self.values))(*self.values)
         self.out_buf = (fmi2Real * len(self.outputs))()
 
     def public_step(self) -> None:
@@ -64,7 +68,7 @@ class FmpySlave:
 
     def ctypes_step(self) -> None:
         dll = self.slave.dll
-        dll.fmi2SetReal(self.slave.component, self.in_refs, 7, self.in_buf)
+        dll.fmi2SetReal(self.slave.component, self.in_refs, len(self.inputs), self.in_buf)
         dll.fmi2DoStep(self.slave.component, self.steps * STEP_S, STEP_S, 1)
         self.steps += 1
         dll.fmi2GetReal(self.slave.component, self.out_refs, len(self.outputs), self.out_buf)
@@ -91,10 +95,7 @@ def interleaved(paths: dict[str, Callable[[], None]], steps: int, rounds: int) -
                 fn()
                 singles[label].append((clock() - t0) / 1e3)
     return {
-        label: {
-            "median_us": float(np.median(batches[label])),
-            "p99_us": float(np.percentile(singles[label], 99)),
-        }
+        label: {"rounds_us": batches[label], "p99_us": float(np.percentile(singles[label], 99))}
         for label in paths
     }
 
@@ -130,11 +131,11 @@ def bench_c(fmu: Path, steps: int) -> dict[str, dict[str, float]]:
             ).stdout.split()
             for _ in range(5)
         ]
-    comm = [float(r[0]) / 1e3 for r in runs]
-    rk4 = [float(r[1]) / 1e3 for r in runs]
     return {
-        "C fmi2SetReal/DoStep/GetReal (10 RK4 steps)": {"median_us": float(np.median(comm))},
-        "C one RK4 step (h = 1 ms), amortised": {"median_us": float(np.median(rk4))},
+        "C fmi2SetReal/DoStep/GetReal (10 RK4 steps)": {
+            "rounds_us": [float(r[0]) / 1e3 for r in runs]
+        },
+        "C one RK4 step (h = 1 ms), amortised": {"rounds_us": [float(r[1]) / 1e3 for r in runs]},
     }
 
 
@@ -164,20 +165,27 @@ def main() -> None:
         for closeable in (plant_a, plant_b, public, raw):
             closeable.close()
     rows.update(bench_c(fmu, args.steps * 10))
-    print(f"{'path (one 10 ms communication step)':48s} {'median us':>10s} {'p99 us':>8s}")
-    for label, row in rows.items():
-        p99 = f"{row['p99_us']:8.2f}" if "p99_us" in row else f"{'-':>8s}"
-        print(f"{label:48s} {row['median_us']:10.2f} {p99}")
+    table = {
+        "title": f"one 10 ms communication step ({args.rounds} interleaved rounds of "
+        f"{args.steps} steps): median (min–max) µs, p99 of single calls",
+        "columns": ["path", "µs per step", "p99 µs"],
+        "rows": [
+            [label, spread_text(row["rounds_us"], 2), f"{row['p99_us']:.2f}" if "p99_us" in row
+             else "–"]
+            for label, row in rows.items()
+        ],
+    }  # fmt: skip
+    wrapper = rows["wrapper Plant.step -> VehicleState"]["rounds_us"]
+    goals = [
+        goal("the wrapper's Plant.step [µs]", spread(wrapper)["median"], 5.0,
+             spread_text(wrapper, 2, "µs"))
+    ]  # fmt: skip
+    print_report([table], goals)
     write_results(
         "plant",
-        {
-            "steps": args.steps,
-            "rounds": args.rounds,
-            "step_s": STEP_S,
-            "h_internal_s": H_INTERNAL_S,
-            "rows": rows,
-        },
-    )
+        {"steps": args.steps, "rounds": args.rounds, "step_s": STEP_S,
+         "h_internal_s": H_INTERNAL_S, "tables": [table], "goals": goals, "paths": rows},
+    )  # fmt: skip
 
 
 if __name__ == "__main__":
