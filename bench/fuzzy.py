@@ -1,11 +1,17 @@
 """Benchmark of the fuzzy module: scikit-fuzzy compute() against the lookup table, and the build.
 
-Run: python bench/fuzzy.py  — prints a table and writes bench/results/fuzzy.json.
+Run: python bench/fuzzy.py [--rounds R] — prints a table and the goal, writes
+bench/results/fuzzy.json.
 Builds the table in a temporary cache folder, so the user's cache is neither used nor changed.
 """
 
 from __future__ import annotations
 
+from quadcosim.threads import limit_blas_threads
+
+limit_blas_threads()
+
+import argparse
 import platform
 import tempfile
 import time
@@ -13,7 +19,7 @@ import warnings
 from importlib.metadata import version
 
 import numpy as np
-from bench_results import write_results
+from bench_results import goal, print_report, spread, spread_text, write_results
 from skfuzzy.control import ControlSystemSimulation
 
 from quadcosim.controller.fuzzy import (
@@ -131,34 +137,50 @@ def run() -> dict:
     }
 
 
-def print_table(result: dict) -> None:
+TIMED = (
+    ("scikit-fuzzy compute(), scalar", "skfuzzy_compute_ms_per_call", "ms/call", 1, 1.0),
+    ("scikit-fuzzy, vectorised", "skfuzzy_vectorised_ms_per_point", "ms/point", 2, 1.0),
+    ("table lookup()", "table_lookup_us_per_call", "µs/call", 2, 1.0),
+    ("table lookup_many()", "table_lookup_many_us_per_point", "µs/point", 3, 1.0),
+    ("control system build", "control_system_build_s", "s", 2, 1.0),
+    ("table build (numpy, every node)", "table_build_s", "s", 2, 1.0),
+    ("table load from cache", "table_load_from_cache_s", "ms", 1, 1e3),
+)
+"""(label, key, unit, digits, scale)."""
+TABLE_BUILD_GOAL_S = 1.0
+ERROR_KEYS = ("max_error_fraction_of_span_random_500", "max_error_fraction_of_span_near_peaks_500")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=5)
+    args = parser.parse_args()
+    rounds = [run() for _ in range(args.rounds)]
     rows = [
-        ("scikit-fuzzy compute(), scalar", f"{result['skfuzzy_compute_ms_per_call']:.1f} ms/call"),
-        ("scikit-fuzzy, vectorised", f"{result['skfuzzy_vectorised_ms_per_point']:.2f} ms/point"),
-        ("table lookup()", f"{result['table_lookup_us_per_call']:.2f} µs/call"),
-        ("table lookup_many()", f"{result['table_lookup_many_us_per_point']:.3f} µs/point"),
-        ("control system build", f"{result['control_system_build_s']:.2f} s"),
-        (
-            f"table build ({result['table_points_per_axis']}² nodes)",
-            f"{result['table_build_s']:.2f} s",
-        ),
-        ("table load from cache", f"{result['table_load_from_cache_s'] * 1e3:.0f} ms"),
+        [label, spread_text([r[key] * scale for r in rounds], digits, unit)]
+        for label, key, unit, digits, scale in TIMED
     ]
     for key in (
         "max_error_fraction_of_span_random_500",
         "max_error_fraction_of_span_near_peaks_500",
     ):
-        worst = max(result[key].values())
-        rows.append((key.replace("_", " "), f"{worst * 100:.2f} % of span"))
-    width = max(len(name) for name, _ in rows)
-    for name, value in rows:
-        print(f"{name:<{width}}  {value}")
-
-
-def main() -> None:
-    result = run()
-    print_table(result)
-    write_results("fuzzy", result)
+        worst = max(rounds[0][key].values())
+        rows.append([key.replace("_", " "), f"{worst * 100:.2f} % of span"])
+    tables = [
+        {
+            "title": f"fuzzy system and its table ({rounds[0]['table_points_per_axis']}² nodes), "
+            f"{args.rounds} rounds: median (min–max)",
+            "columns": ["what", "cost"],
+            "rows": rows,
+        }
+    ]
+    builds = [r["table_build_s"] for r in rounds]
+    goals = [
+        goal("fuzzy table build [s]", spread(builds)["median"], TABLE_BUILD_GOAL_S,
+             spread_text(builds, 2, "s"))
+    ]  # fmt: skip
+    print_report(tables, goals)
+    write_results("fuzzy", {"rounds": rounds, "tables": tables, "goals": goals})
 
 
 if __name__ == "__main__":
