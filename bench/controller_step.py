@@ -27,6 +27,10 @@ overhead is its time per solve minus the C solve (the wrapper's: minus the media
 
 from __future__ import annotations
 
+from quadcosim.threads import limit_blas_threads
+
+limit_blas_threads()
+
 import argparse
 import json
 import subprocess
@@ -36,7 +40,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from bench_results import write_results
+from bench_results import goal, print_report, spread_text, write_results
 
 from quadcosim.registry import CONTROLLER_NAMES
 
@@ -321,7 +325,57 @@ def main() -> None:
     }
     if before is not None:
         document["baseline"] = {"source": baseline, "controllers": before}
+    document["tables"] = [_table(title, current, before), _osqp_table(osqp, args.rounds)]
+    parallel = [r["parallel"]["mean_us"] for r in current_rounds]
+    document["goals"] = [
+        goal("parallel controller update() [µs] (the step budget is 40 µs)",
+             current["parallel"]["us_per_update_median"], PARALLEL_UPDATE_GOAL_US,
+             spread_text(parallel, 1, "µs")),
+        goal("OSQP call overhead around the C solve [µs]", osqp["extension_overhead_us"],
+             OSQP_OVERHEAD_GOAL_US, f"{osqp['extension_overhead_us']:.1f} µs"),
+    ]  # fmt: skip
+    print_report([], document["goals"])
     write_results("controller_step", document)
+
+
+PARALLEL_UPDATE_GOAL_US = 25.0
+"""The parallel controller's share of the 40 µs/step goal (plant, loop and recording take ~15)."""
+OSQP_OVERHEAD_GOAL_US = 5.0
+
+
+def _table(title: str, current: dict[str, dict], before: dict | None) -> dict:
+    columns = ["controller", "µs per update: median (min–max)", "p99 µs", "MPC solves/step"]
+    if before is not None:
+        columns += ["before µs", "after/before"]
+    rows = []
+    for name, row in current.items():
+        cells = [
+            name,
+            f"{row['us_per_update_median']:.1f} ({row['us_per_update_min']:.1f}–"
+            f"{row['us_per_update_max']:.1f})",
+            f"{row['step_p99_us']:.1f}",
+            f"{row['mpc_solves_per_step']:.3f}",
+        ]
+        if before is not None:
+            old = before[name]["us_per_update_median"]
+            cells += [f"{old:.1f}", f"{row['us_per_update_median'] / old:.2f}"]
+        rows.append(cells)
+    return {"title": title, "columns": columns, "rows": rows}
+
+
+def _osqp_table(osqp: dict, rounds: int) -> dict:
+    return {
+        "title": f"OSQP per solve, {osqp['qps']} QPs of the mpc flight × {rounds} rounds "
+        "(medians)",
+        "columns": ["path", "µs per solve", "over the C solve"],
+        "rows": [
+            ["C solve (OSQP's own timer)", f"{osqp['c_solve_us']:.1f}", "–"],
+            ["Python wrapper update + solve", f"{osqp['wrapper_us']:.1f}",
+             f"+{osqp['wrapper_overhead_us']:.1f}"],
+            ["extension solver (what LinearMpc calls)", f"{osqp['extension_us']:.1f}",
+             f"+{osqp['extension_overhead_us']:.1f}"],
+        ],
+    }  # fmt: skip
 
 
 if __name__ == "__main__":
