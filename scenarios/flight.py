@@ -49,9 +49,18 @@ class FlightRecord:
     wall_s: float = 0.0
 
     def __post_init__(self) -> None:
-        for name, (columns, fill) in ARRAY_LAYOUT.items():
-            shape = (self.steps,) if columns == 1 else (self.steps, columns)
-            setattr(self, name, np.full(shape, fill))
+        # The float arrays are views of one (steps, FLOAT_COLUMNS) table, so a step is recorded
+        # with one row assignment (record_step); mpc_triggered is its own bool array.
+        self._table = np.full((self.steps, FLOAT_COLUMNS), np.nan)
+        for name, (start, columns) in FLOAT_SLICES.items():
+            setattr(self, name, self._table[:, start] if columns == 1 else
+                    self._table[:, start : start + columns])  # fmt: skip
+        self.mpc_triggered = np.zeros(self.steps, dtype=bool)
+
+    def record_step(self, step: int, values: list[float], mpc_triggered: bool) -> None:
+        """Step `step`'s values, in FLOAT_SLICES order (every float array's columns), at once."""
+        self._table[step] = values
+        self.mpc_triggered[step] = mpc_triggered
 
     def truncated(self) -> FlightRecord:
         """A copy holding only the completed steps."""
@@ -96,6 +105,12 @@ ARRAY_LAYOUT: dict[str, tuple[int, object]] = {
     "gains": (3, np.nan),
 }
 """Per-step arrays of a FlightRecord: columns per step and initial fill (False: a bool array)."""
+FLOAT_SLICES: dict[str, tuple[int, int]] = {}
+"""Float array -> (first column, columns) in a record's table, in ARRAY_LAYOUT order."""
+for _name, (_columns, _fill) in ARRAY_LAYOUT.items():
+    if _fill is not False:
+        FLOAT_SLICES[_name] = (sum(c for _, c in FLOAT_SLICES.values()), _columns)
+FLOAT_COLUMNS = sum(columns for _, columns in FLOAT_SLICES.values())
 BYTES_PER_VALUE = 8
 RECORD_COPIES = 3
 """Peak copies of a record: the record, its truncated copy when a flight ends early, the table

@@ -9,7 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
-from quadcosim.contract import FlightObserver, ReferencePreview, Transport
+from quadcosim.contract import (
+    ActuatorOutput,
+    FlightObserver,
+    ReferencePreview,
+    Transport,
+    VehicleState,
+)
 from quadcosim.errors import FlightFailed, InputError
 from quadcosim.fmu.plant import Plant, PlantDiverged
 from quadcosim.scenarios.config import Scenario
@@ -145,7 +151,10 @@ def simulate(
                 reference = preview_at(table, k, rows)
                 output = transport.exchange(k, t, state, reference)
                 force = wind.force_n(t, state.position_m)
-                _record_step(record, k, t, state, reference, output, force)
+                command = output.command
+                record.record_step(
+                    k, _step_values(t, state, reference, output, force), command.mpc_triggered
+                )
                 state = plant.step(output.rotor_thrusts_n, force)
                 record.completed_steps = k + 1
                 error_m = state.position_m - reference_m[k + 1]
@@ -201,28 +210,28 @@ def _tell(
         observer.event(kind, step, t_s, message)
 
 
-def _record_step(
-    record: FlightRecord,
-    k: int,
+def _step_values(
     t: float,
-    state,
+    state: VehicleState,
     reference: ReferencePreview,
-    output,
+    output: ActuatorOutput,
     force: np.ndarray,
-) -> None:
+) -> list[float]:
+    """One step's floats in flight.FLOAT_SLICES order (the record's table row)."""
     command = output.command
-    record.time_s[k] = t
-    record.position_m[k] = state.position_m
-    record.velocity_m_s[k] = state.velocity_m_s
-    record.euler_rad[k] = state.euler_rad
-    record.body_rates_rad_s[k] = state.body_rates_rad_s
-    record.reference_m[k] = reference.position_m[0]
-    record.reference_velocity_m_s[k] = reference.velocity_m_s[0]
-    record.wind_force_n[k] = force
-    record.thrust_torque[k] = command.thrust_torque
-    record.rotor_thrusts_n[k] = output.rotor_thrusts_n
-    record.alpha[k] = command.alpha
-    record.mpc_triggered[k] = command.mpc_triggered
-    record.mpc_solve_ms[k] = command.mpc_solve_ms
-    record.controller_ms[k] = output.controller_ms
-    record.gains[k] = command.gains
+    return [
+        t,
+        *state.position_m.tolist(),
+        *state.velocity_m_s.tolist(),
+        *state.euler_rad.tolist(),
+        *state.body_rates_rad_s.tolist(),
+        *reference.position_m[0].tolist(),
+        *reference.velocity_m_s[0].tolist(),
+        *force.tolist(),
+        *command.thrust_torque.tolist(),
+        *output.rotor_thrusts_n.tolist(),
+        command.alpha,
+        command.mpc_solve_ms,
+        output.controller_ms,
+        *command.gains,
+    ]
