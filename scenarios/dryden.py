@@ -211,8 +211,6 @@ class DrydenForce:
 
     def _generate(self, steps: int) -> np.ndarray:
         """Next `steps` samples of x_k = Φ x_{k−1} + w_k, solved row by row of triangular Φ."""
-        from scipy.signal import lfilter
-
         n = len(self._state)
         noise = self._rng.standard_normal((steps, n)) @ self._noise_factor.T
         states = np.empty((steps, n))
@@ -223,7 +221,7 @@ class DrydenForce:
                 previous = np.vstack([self._state[None, i + 1 :], states[:-1, i + 1 :]])
                 drive = drive + previous @ coupling
             pole = self._phi[i, i]
-            states[:, i] = lfilter([1.0], [1.0, -pole], drive, zi=[pole * self._state[i]])[0]
+            states[:, i] = first_order_recursion(drive, float(pole), float(self._state[i]))
         self._state = states[-1].copy()
         return states @ self._output.T
 
@@ -236,3 +234,14 @@ def _diagonal_blocks(matrix: np.ndarray, blocks: list) -> list[np.ndarray]:
         out.append(matrix[start : start + size, start : start + size])
         start += size
     return out
+
+
+def first_order_recursion(drive: np.ndarray, pole: float, initial: float) -> np.ndarray:
+    """y_k = drive_k + pole * y_{k-1}, y_{-1} = initial: the operations, in the order,
+    of scipy.signal.lfilter([1], [1, -pole], drive, zi=[pole * initial]), without importing
+    scipy.signal (0.7 s) for one filter."""
+    out, previous = [], initial
+    for value in drive.tolist():
+        previous = value + pole * previous
+        out.append(previous)
+    return np.array(out)

@@ -162,3 +162,15 @@ def test_force_rejects_bad_step() -> None:
     for dt in (0.0, -0.01, math.inf):
         with pytest.raises(ValueError, match="dt_s"):
             DrydenForce(DrydenSpec(), dt, seed=0)
+
+
+@pytest.mark.parametrize("pole", [0.0, -0.3, 0.9, 0.999])
+def test_the_recursion_is_scipy_lfilter_to_the_bit(pole) -> None:
+    from scipy.signal import lfilter
+
+    from quadcosim.scenarios.dryden import first_order_recursion
+
+    rng = np.random.default_rng(7)
+    drive, initial = rng.standard_normal(3000), float(rng.standard_normal())
+    expected = lfilter([1.0], [1.0, -pole], drive, zi=[pole * initial])[0]
+    np.testing.assert_array_equal(first_order_recursion(drive, pole, initial), expected)
