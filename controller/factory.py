@@ -13,8 +13,12 @@ from quadcosim.errors import InputError
 from quadcosim.registry import CONTROLLER_NAMES
 
 
-def make_controller(name: str, config: ControllerConfig | None = None) -> Controller:
-    """A fresh controller: 'pid' (A), 'mpc' (B), 'cascade' (C) or 'parallel' (D)."""
+def make_controller(
+    name: str, config: ControllerConfig | None = None, fuzzy: FuzzyTable | None = None
+) -> Controller:
+    """A fresh controller: 'pid' (A), 'mpc' (B), 'cascade' (C) or 'parallel' (D).
+
+    fuzzy: the fuzzy table for the controllers that use one (default: the cached table)."""
     config = config or ControllerConfig()
     if name not in CONTROLLER_NAMES:
         raise InputError(
@@ -24,7 +28,10 @@ def make_controller(name: str, config: ControllerConfig | None = None) -> Contro
         return MpcController(config)
     if name == "cascade":
         return CascadeController(config)
-    fuzzy = FuzzyTable.load_or_build() if needed_by(name, config.fuzzy_adaptive) else None
+    if not needed_by(name, config.fuzzy_adaptive):
+        fuzzy = None
+    elif fuzzy is None:
+        fuzzy = FuzzyTable.load_or_build()
     if name == "pid":
         return PidController(config, fuzzy)
     return ParallelController(config, fuzzy)

@@ -30,10 +30,12 @@ MANIFEST_FILE = ".quadcosim-manifest.json"
 class ResultFolder:
     """The folder a run writes into; use as a context manager (locked while inside)."""
 
-    def __init__(self, path: Path | str) -> None:
+    def __init__(self, path: Path | str, *, keep_earlier: bool = False) -> None:
+        """keep_earlier: keep what an earlier run wrote (a campaign that --resume continues)."""
         if str(path).strip() == "":
             raise InputError("--out must name a folder, got an empty string")
         self.path = Path(path)
+        self.keep_earlier = keep_earlier
         self._lock: IO[str] | None = None
         self._files: list[str] = []
 
@@ -45,7 +47,8 @@ class ResultFolder:
         self.close()
 
     def open(self) -> None:
-        """Create the folder, check it is writable, lock it, remove our earlier files."""
+        """Create the folder, check it is writable, lock it, remove our earlier files (unless
+        keep_earlier)."""
         try:
             self.path.mkdir(parents=True, exist_ok=True)
             probe = tempfile.TemporaryFile(dir=self.path)
@@ -59,8 +62,11 @@ class ResultFolder:
             lock.close()
             raise SetupError(f"{self.path} is in use by another quadcosim run") from None
         self._lock = lock
-        self._remove_earlier_files()
-        self._files = []
+        if self.keep_earlier:
+            self._files = _read_manifest(self.path / MANIFEST_FILE)
+        else:
+            self._remove_earlier_files()
+            self._files = []
         self._write_manifest()
 
     def close(self) -> None:

@@ -21,6 +21,7 @@ from quadcosim import __version__
 from quadcosim.contract import FlightObserver, Transport
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
+from quadcosim.fmu.plant import Plant
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
@@ -160,8 +161,10 @@ def fly(
     fmu_path: Path | None = None,
     progress: StepCallback | None = None,
     observers: Sequence[FlightObserver] = (),
+    plant: Plant | None = None,
 ) -> RunResult:
-    """Fly `scenario` with the controller behind `transport` (not yet started). An aborted or
+    """Fly `scenario` with the controller behind `transport` (not yet started), on `plant` if
+    given (an open Plant, see simulate). An aborted or
     diverged flight is a result too (its status says so, its metrics are those of the steps
     flown); an interrupted one raises RunInterrupted carrying that result. The observers, and
     the result's event log, see every step and event, a UDP transport's link events included."""
@@ -173,7 +176,12 @@ def fly(
             add_observer(observer)
     try:
         record = simulate(
-            scenario, transport, fmu_path=fmu_path, progress=progress, observers=observers
+            scenario,
+            transport,
+            fmu_path=fmu_path,
+            progress=progress,
+            observers=observers,
+            plant=plant,
         )
     except FlightEnded as ended:
         record = ended.record

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -120,6 +122,7 @@ def simulate(
     fmu_path: Path | None = None,
     progress: ProgressCallback | None = None,
     observers: Sequence[FlightObserver] = (),
+    plant: Plant | None = None,
 ) -> FlightRecord:
     """Fly the scenario with the controller behind `transport`; returns the flight record.
 
@@ -129,6 +132,8 @@ def simulate(
     raises FlightAborted, one that diverges FlightDiverged, one the user stops
     FlightInterrupted; each carries the record of the completed steps and says why at which
     step, so nothing already flown is lost. `observers` watch every step and the flight's events.
+    `plant`: an open Plant of this control period to fly (re-initialised with the scenario's
+    vehicle and initial state, left open), instead of a new instance of `fmu_path`'s FMU.
     """
     steps, ts = scenario.steps, scenario.control_period_s
     rows = transport.preview_steps
@@ -138,8 +143,7 @@ def simulate(
     bound_sq_m2 = scenario.divergence_error_m**2
     wind = scenario.build_wind()
     record = FlightRecord(steps)
-    plant = Plant(scenario.plant_params(), fmu_path=fmu_path, step_s=ts)
-    with plant:
+    with _flight_plant(plant, scenario, fmu_path) as plant:
         state = plant.reset(scenario.initial_state())
         transport.start()  # may spawn a controller process: not part of the flight's wall time
         record.status = RUNNING
@@ -173,6 +177,23 @@ def simulate(
             transport.close()  # stopping a controller process is not part of the flight either
     _tell(observers, COMPLETED, steps, steps * ts, record.message)
     return record
+
+
+@contextmanager
+def _flight_plant(
+    plant: Plant | None, scenario: Scenario, fmu_path: Path | None
+) -> Iterator[Plant]:
+    """A given open plant set to the scenario's vehicle (left open), else a new one (closed
+    after the flight)."""
+    ts = scenario.control_period_s
+    if plant is None:
+        with Plant(scenario.plant_params(), fmu_path=fmu_path, step_s=ts) as new:
+            yield new
+        return
+    if not math.isclose(plant.step_s, ts):
+        raise InputError(f"the plant steps {plant.step_s:g} s; the scenario needs {ts:g} s")
+    plant.params = scenario.plant_params()
+    yield plant
 
 
 def _divergence(error_m: np.ndarray, bound_m: float) -> str:
