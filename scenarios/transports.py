@@ -10,6 +10,7 @@ from quadcosim.errors import InputError
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
 from quadcosim.scenarios.inproc import InProcessTransport
+from quadcosim.scenarios.link_model import LinkModel
 
 
 def make_transport(
@@ -17,12 +18,15 @@ def make_transport(
     controller_name: str,
     config: ControllerConfig | None = None,
     options: TransportOptions | None = None,
+    link: LinkModel | None = None,
 ) -> Transport:
     """A transport of `kind` (registry.TRANSPORT_NAMES) reaching a fresh controller.
 
     lockstep / realtime spawn `quadcosim controller` on loopback at start() unless
     options.controller_endpoint names someone else's controller (then controller_name is only
-    a label). Nothing opens or starts before start(). Unknown names raise InputError.
+    a label). `link`: the in-process link model (scenarios/link_model.py); the UDP transports
+    take theirs from options.impairment. Nothing opens or starts before start(). Unknown names
+    raise InputError.
     """
     config = config or ControllerConfig()
     options = options or TransportOptions()
@@ -34,7 +38,13 @@ def make_transport(
             f"unknown controller {controller_name!r}; choose one of {', '.join(CONTROLLER_NAMES)}"
         )
     if kind == INPROC:
-        return InProcessTransport(make_controller(controller_name, config), Mixer(config.vehicle))
+        controller = make_controller(controller_name, config)
+        return InProcessTransport(controller, Mixer(config.vehicle), link)
+    if link is not None and link.impaired:
+        raise InputError(
+            f"the link model is in-process only; over {kind} impair the link with the relay "
+            "(TransportOptions.impairment)"
+        )
     from quadcosim.link.simulator.transport import udp_transport
 
     return udp_transport(kind, controller_name, config, options)

@@ -1,0 +1,247 @@
+"""`quadcosim campaign run`: plan a campaign's flights, fly the missing ones, keep every row.
+
+    run_campaign(CampaignRequest("paper-monte-carlo", Path("mc")))
+
+The folder holds campaign.json (what was asked), flights.parquet/ (one row per flight, written
+as flights finish), stats.json, report.md and report.html. A folder that already holds flights
+is continued only with `resume` (same campaign: every flight whose key is stored is skipped).
+With `until_ci`, further batches of samples fly until the 95 % CI of every scenario ×
+controller (× grid level) median of the metric is narrower than the width, or `max_samples` is reached.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any, TextIO
+
+from quadcosim import __version__
+from quadcosim.errors import InputError, SetupError
+from quadcosim.scenarios.campaign.journal import FlightTable, read_table, row_schema
+from quadcosim.scenarios.campaign.plan import PlannedFlight, plan_flights, source_hash
+from quadcosim.scenarios.campaign.progress import CampaignProgress
+from quadcosim.scenarios.campaign.sampling import draw_samples, salib_problem
+from quadcosim.scenarios.campaign.spec import CampaignSpec, load_campaign
+from quadcosim.scenarios.campaign.worker import FlightWorker, WorkerKit
+from quadcosim.scenarios.flight import COMPLETED
+from quadcosim.scenarios.result_folder import ResultFolder
+
+CAMPAIGN_FILE = "campaign.json"
+DEFAULT_MAX_SAMPLES = 1000
+RowCallback = Callable[[dict[str, Any]], None]
+
+
+@dataclass(frozen=True)
+class CampaignRequest:
+    """What `quadcosim campaign run` was asked (each field is the flag of the same name).
+
+    workers: local worker processes (None: one per core; 1: fly in this process);
+    scheduler: tcp://HOST:PORT of a Dask scheduler (then `workers` is unused);
+    until_ci: (metric, width) of the stopping rule; max_samples: its cap.
+    """
+
+    campaign: str | Path
+    out: Path
+    workers: int | None = None
+    scheduler: str | None = None
+    resume: bool = False
+    until_ci: tuple[str, float] | None = None
+    max_samples: int = DEFAULT_MAX_SAMPLES
+    report: bool = True
+
+
+@dataclass
+class CampaignOutcome:
+    """What a campaign run did: flights flown now, skipped (stored before), by status."""
+
+    folder: Path
+    samples: int = 0
+    flown: int = 0
+    skipped: int = 0
+    statuses: dict[str, int] = field(default_factory=dict)
+    wall_s: float = 0.0
+    dashboard: str | None = None
+    files: list[Path] = field(default_factory=list)
+
+    @property
+    def not_completed(self) -> int:
+        return sum(n for status, n in self.statuses.items() if status != COMPLETED)
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """The user stopped the campaign; every finished flight is stored (`outcome`)."""
+
+    def __init__(self, outcome: CampaignOutcome, remaining: int) -> None:
+        super().__init__(
+            f"campaign interrupted: {outcome.flown} flights stored now, {remaining} still to fly; "
+            f"`quadcosim campaign run ... --out {outcome.folder} --resume` flies them"
+        )
+        self.outcome = outcome
+
+
+def run_campaign(request: CampaignRequest, stream: TextIO | None = None) -> CampaignOutcome:
+    """Fly the campaign into request.out (see the module docstring); returns what it did.
+
+    Raises InputError for a bad campaign file or a folder holding another campaign,
+    SetupError when the cluster or the folder cannot be used, CampaignInterrupted on Ctrl-C
+    (after storing every finished flight)."""
+    stream = stream if stream is not None else sys.stderr
+    spec = load_campaign(request.campaign)
+    if request.until_ci is not None and spec.sampling != "random":
+        raise InputError(
+            f"{spec.source}: --until-ci draws further random samples; the campaign's sampling "
+            f'is {spec.sampling!r} (use sampling = "random")'
+        )
+    started = time.perf_counter()
+    outcome = CampaignOutcome(Path(request.out))
+    with ResultFolder(request.out, keep_earlier=True) as folder:
+        table = FlightTable(folder.path, row_schema([f.key for f in spec.factors]))
+        stored = _check_folder(folder, spec, request.resume, table)
+        folder.write_json(CAMPAIGN_FILE, campaign_document(spec))
+        kit = WorkerKit.build()
+        samples = spec.samples
+        while True:
+            flights = plan_flights(spec, draw_samples(spec, 0, samples))
+            todo = [flight for flight in flights if flight.key not in stored]
+            outcome.samples, outcome.skipped = samples, outcome.skipped + len(flights) - len(todo)
+            _fly(request, kit, todo, table, outcome, stream)
+            stored |= {flight.key for flight in todo}
+            samples = _next_sample_count(request, spec, folder.path, samples)
+            if samples is None:
+                break
+        outcome.wall_s = time.perf_counter() - started
+        if request.report:
+            outcome.files = write_analysis(folder.path)
+    return outcome
+
+
+def campaign_document(spec: CampaignSpec) -> dict[str, Any]:
+    """campaign.json: the spec, the SALib problem (sobol), the version and its source hash."""
+    return {
+        "campaign": spec.to_json(),
+        "salib_problem": salib_problem(spec),
+        "version": __version__,
+        "source_hash": source_hash(),
+        "started": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+
+
+def write_analysis(folder: Path) -> list[Path]:
+    """stats.json, report.md and report.html from the stored rows (nothing flies)."""
+    from quadcosim.scenarios.campaign.report import write_report
+    from quadcosim.scenarios.campaign.stats import write_stats
+
+    return [write_stats(folder), *write_report(folder)]
+
+
+def _check_folder(
+    folder: ResultFolder, spec: CampaignSpec, resume: bool, table: FlightTable
+) -> set[str]:
+    """The keys already stored; InputError if the folder holds flights that resume may not
+    continue (no --resume, or another campaign)."""
+    keys = table.stored_keys()
+    if not keys:
+        return keys
+    if not resume:
+        raise InputError(
+            f"{folder.path} already holds {len(keys)} flights of a campaign: pass --resume to "
+            f"fly the missing ones, or choose another --out"
+        )
+    previous = _stored_campaign(folder.path)
+    if previous is not None and previous != spec.to_json():
+        raise InputError(
+            f"{folder.path} holds another campaign than {spec.source} (its {CAMPAIGN_FILE} "
+            f"differs): --resume continues only the same campaign"
+        )
+    return keys
+
+
+def _stored_campaign(folder: Path) -> dict[str, Any] | None:
+    try:
+        document = json.loads((folder / CAMPAIGN_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return document.get("campaign") if isinstance(document, dict) else None
+
+
+def _fly(
+    request: CampaignRequest,
+    kit: WorkerKit,
+    flights: Sequence[PlannedFlight],
+    table: FlightTable,
+    outcome: CampaignOutcome,
+    stream: TextIO,
+) -> None:
+    """Fly `flights` on the chosen executor, storing each row as it comes."""
+    if not flights:
+        return
+    progress = CampaignProgress(len(flights), stream)
+
+    def on_row(row: dict[str, Any]) -> None:
+        table.append([row])
+        outcome.flown += 1
+        outcome.statuses[row["status"]] = outcome.statuses.get(row["status"], 0) + 1
+        progress.row(row)
+
+    try:
+        _executor(request, kit, progress, outcome)(flights, on_row)
+    except KeyboardInterrupt:
+        raise CampaignInterrupted(outcome, len(flights) - outcome.flown) from None
+    finally:
+        table.flush()
+        progress.close()
+
+
+def _executor(
+    request: CampaignRequest, kit: WorkerKit, progress: CampaignProgress, outcome: CampaignOutcome
+) -> Callable[[Sequence[PlannedFlight], RowCallback], None]:
+    if request.scheduler is not None:
+        try:
+            from quadcosim.scenarios.campaign.dask_cluster import DaskCluster
+        except ImportError as error:
+            raise SetupError(
+                f"--scheduler needs dask distributed ({error}); pip install 'quadcosim[cluster]'"
+            ) from None
+        cluster = DaskCluster(request.scheduler, kit)
+
+        def connected(cluster: DaskCluster) -> None:
+            outcome.dashboard = cluster.dashboard
+            progress.note(f"Dask cluster {cluster.address}, dashboard {cluster.dashboard}")
+
+        return lambda flights, on_row: cluster.run(flights, on_row, connected)
+    if request.workers == 1:
+        return lambda flights, on_row: _fly_here(kit, flights, on_row)
+    from quadcosim.scenarios.campaign.local_pool import LocalPool
+
+    return LocalPool(kit, request.workers).run
+
+
+def _fly_here(kit: WorkerKit, flights: Sequence[PlannedFlight], on_row: RowCallback) -> None:
+    worker = FlightWorker(kit)
+    try:
+        for flight in flights:
+            on_row(worker.fly(flight))
+    finally:
+        worker.close()
+
+
+def _next_sample_count(
+    request: CampaignRequest, spec: CampaignSpec, folder: Path, samples: int
+) -> int | None:
+    """The sample count of the next batch under --until-ci, None when done."""
+    if request.until_ci is None or samples >= request.max_samples:
+        return None
+    from quadcosim.scenarios.campaign.stats import median_ci_width
+
+    metric, width = request.until_ci
+    grid = [factor.key for factor in spec.grid_factors]
+    widths = median_ci_width(read_table(folder), metric, grid_factors=grid)
+    if widths and all(math.isfinite(w) and w < width for w in widths.values()):
+        return None
+    return min(samples + spec.samples, request.max_samples)

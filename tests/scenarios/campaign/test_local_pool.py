@@ -1,0 +1,90 @@
+"""The local pool: the serial rows on two processes, dead workers replaced, flights retried."""
+
+import multiprocessing
+import os
+import signal
+
+import pytest
+
+from quadcosim.scenarios.campaign.local_pool import LocalPool, default_workers
+from quadcosim.scenarios.campaign.plan import plan_flights
+from quadcosim.scenarios.campaign.sampling import draw_samples
+from quadcosim.scenarios.campaign.spec import campaign_from_toml
+from quadcosim.scenarios.campaign.worker import FAILED, FlightWorker, WorkerKit, same_outcome
+
+CAMPAIGN = """
+[campaign]
+scenarios = ["figure8", "pulse-wind"]
+controllers = ["pid", "parallel"]
+samples = 2
+duration_s = 1.0
+"""
+
+
+@pytest.fixture(scope="module")
+def kit() -> WorkerKit:
+    return WorkerKit.build()
+
+
+@pytest.fixture(scope="module")
+def flights() -> list:
+    spec = campaign_from_toml(CAMPAIGN, "pool.toml")
+    return plan_flights(spec, draw_samples(spec))
+
+
+@pytest.fixture(scope="module")
+def serial_rows(kit, flights) -> dict:
+    worker = FlightWorker(kit)
+    try:
+        return {f.key: worker.fly(f) for f in flights}
+    finally:
+        worker.close()
+
+
+def test_two_workers_give_the_serial_rows(kit, flights, serial_rows) -> None:
+    rows = []
+    LocalPool(kit, workers=2).run(flights, rows.append)
+    assert sorted(r["key"] for r in rows) == sorted(serial_rows)
+    assert all(same_outcome(r, serial_rows[r["key"]]) for r in rows)
+    assert len({r["worker"] for r in rows}) == 2
+    assert multiprocessing.active_children() == []
+
+
+def kill_a_worker(rows: list) -> None:
+    """After the first row: SIGKILL one live worker (it is flying, or about to)."""
+    if len(rows) == 1:
+        os.kill(multiprocessing.active_children()[0].pid, signal.SIGKILL)
+
+
+def test_a_killed_worker_is_replaced_and_its_flight_flown_again(kit, flights, serial_rows) -> None:
+    rows: list = []
+
+    def on_row(row: dict) -> None:
+        rows.append(row)
+        kill_a_worker(rows)
+
+    LocalPool(kit, workers=2).run(flights, on_row)
+    assert sorted(r["key"] for r in rows) == sorted(serial_rows)  # each exactly once
+    assert all(r["status"] == "completed" for r in rows)
+    assert all(same_outcome(r, serial_rows[r["key"]]) for r in rows)
+
+
+def test_a_flight_whose_workers_keep_dying_becomes_a_failed_row(kit, flights) -> None:
+    rows: list = []
+
+    def on_row(row: dict) -> None:
+        rows.append(row)
+        kill_a_worker(rows)
+
+    LocalPool(kit, workers=2, max_attempts=1).run(flights, on_row)
+    assert sorted(r["key"] for r in rows) == sorted(f.key for f in flights)
+    failed = [r for r in rows if r["status"] == FAILED]
+    assert len(failed) <= 1  # the killed worker may have been idle between two flights
+    for row in failed:
+        assert "died 1 times (exit code -9)" in row["message"]
+
+
+def test_workers_default_to_the_cores_of_this_process() -> None:
+    assert default_workers() == len(os.sched_getaffinity(0))
+    with pytest.raises(ValueError, match="workers"):
+        LocalPool(None, workers=0)

@@ -1,0 +1,206 @@
+"""`quadcosim campaign run` end to end: the table, resume after a kill, refusals, --until-ci."""
+
+import json
+import math
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from quadcosim import cli
+from quadcosim.errors import InputError
+from quadcosim.scenarios.campaign.journal import TABLE_FOLDER, read_table
+from quadcosim.scenarios.campaign.runner import (
+    CAMPAIGN_FILE,
+    DEFAULT_MAX_SAMPLES,
+    CampaignRequest,
+    run_campaign,
+)
+from quadcosim.scenarios.campaign.worker import VARYING_COLUMNS
+
+BIG = """
+[campaign]
+description = "resume test"
+scenarios = ["figure8", "continuous-wind"]
+controllers = ["pid", "mpc"]
+samples = {samples}
+duration_s = 2.0
+[factors]
+"plant.mass_scale" = {{ uniform = [0.9, 1.1] }}
+"""
+KILL_TIMEOUT_S = 120
+
+
+def quadcosim(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "quadcosim.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=KILL_TIMEOUT_S,
+        **kwargs,
+    )
+
+
+def rows_by_flight(folder) -> dict:
+    """(scenario, controller, sample) -> the row without the run-dependent columns."""
+    table = read_table(folder).to_pylist()
+    rows = {}
+    for row in table:
+        ident = (row["scenario"], row["controller"], row["sample"])
+        assert ident not in rows, f"{ident} stored twice"
+        rows[ident] = {
+            k: ("nan" if isinstance(v, float) and math.isnan(v) else v)
+            for k, v in row.items()
+            if k not in VARYING_COLUMNS
+        }
+    return rows
+
+
+def write_campaign(tmp_path, samples: int):
+    path = tmp_path / f"c{samples}.toml"
+    path.write_text(BIG.format(samples=samples), encoding="utf-8")
+    return path
+
+
+def test_the_smoke_campaign_writes_its_table_stats_and_report(tmp_path) -> None:
+    out = tmp_path / "smoke"
+    done = quadcosim("campaign", "run", "smoke", "--out", str(out), "--workers", "1")
+    assert done.returncode == 0, done.stderr
+    assert "12 flights flown (12 completed)" in done.stdout
+    table = read_table(out)
+    assert table.num_rows == 12
+    assert set(table.column("controller").to_pylist()) == {"pid", "parallel"}
+    document = json.loads((out / CAMPAIGN_FILE).read_text(encoding="utf-8"))
+    assert document["campaign"]["samples"] == 3
+    for name in ("stats.json", "report.md", "report.html"):
+        assert (out / name).stat().st_size > 0, name
+
+
+def test_a_campaign_killed_at_a_random_moment_then_resumed_has_every_flight_once(
+    tmp_path,
+) -> None:
+    campaign = write_campaign(tmp_path, samples=40)  # 160 flights of 2 s
+    reference = tmp_path / "reference"
+    run_campaign(CampaignRequest(campaign, reference, workers=1, report=False))
+    out = tmp_path / "killed"
+    moment_s = random.Random(os.getpid()).uniform(0.5, 4.0)
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "quadcosim.cli",
+            "campaign",
+            "run",
+            str(campaign),
+            "--out",
+            str(out),
+            "--workers",
+            "2",
+            "--no-report",
+        ],  # fmt: skip
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        process.wait(timeout=moment_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)  # the campaign and its workers, mid-write or not
+        process.wait(timeout=KILL_TIMEOUT_S)
+    kept = read_table(out).num_rows if (out / TABLE_FOLDER).exists() else 0
+    resumed = quadcosim("campaign", "run", str(campaign), "--out", str(out), "--resume",
+                        "--no-report")  # fmt: skip
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{160 - kept} flights flown" in resumed.stdout, (moment_s, kept, resumed.stdout)
+    assert rows_by_flight(out) == rows_by_flight(reference), f"killed after {moment_s:.2f} s"
+
+
+def test_a_folder_with_flights_needs_resume_and_the_same_campaign(tmp_path) -> None:
+    out = tmp_path / "out"
+    first = write_campaign(tmp_path, samples=1)
+    run_campaign(CampaignRequest(first, out, workers=1, report=False))
+    again = quadcosim("campaign", "run", str(first), "--out", str(out), "--workers", "1")
+    assert again.returncode == 2
+    assert "already holds 4 flights" in again.stderr and "--resume" in again.stderr
+    other = write_campaign(tmp_path, samples=2)
+    resumed = quadcosim("campaign", "run", str(other), "--out", str(out), "--resume")
+    assert resumed.returncode == 2
+    assert "another campaign" in resumed.stderr
+    nothing = quadcosim("campaign", "run", str(first), "--out", str(out), "--resume")
+    assert nothing.returncode == 0, nothing.stderr
+    assert "0 flights flown (none), 4 already stored" in nothing.stdout
+
+
+def test_until_ci_flies_batches_until_the_cap_or_the_width(tmp_path) -> None:
+    campaign = write_campaign(tmp_path, samples=2)
+    wide = run_campaign(
+        CampaignRequest(
+            campaign, tmp_path / "wide", workers=1, until_ci=("rmse_m", 1e6), report=False
+        )  # fmt: skip
+    )
+    assert (wide.samples, wide.flown) == (2, 8)
+    capped = run_campaign(
+        CampaignRequest(
+            campaign,
+            tmp_path / "narrow",
+            workers=1,
+            until_ci=("rmse_m", 1e-12),
+            max_samples=5,
+            report=False,
+        )  # fmt: skip
+    )
+    assert (capped.samples, capped.flown) == (5, 20)
+    assert sorted(set(read_table(tmp_path / "narrow").column("sample").to_pylist())) == [
+        0, 1, 2, 3, 4
+    ]  # fmt: skip
+
+
+def test_until_ci_needs_random_sampling(tmp_path) -> None:
+    path = tmp_path / "grid.toml"
+    path.write_text(BIG.format(samples=2).replace("duration_s", 'sampling = "lhs"\nduration_s'))
+    with pytest.raises(InputError, match="until-ci"):
+        run_campaign(CampaignRequest(path, tmp_path / "o", until_ci=("rmse_m", 0.1)))
+
+
+def test_campaign_names_and_flags() -> None:
+    assert cli.CAMPAIGN_MAX_SAMPLES == DEFAULT_MAX_SAMPLES
+    bad = quadcosim("campaign", "run", "smoke", "--out", "x", "--until-ci", "rmse=1")
+    assert bad.returncode == 2 and "not a flight metric" in bad.stderr
+
+
+def test_ctrl_c_keeps_every_finished_flight(tmp_path) -> None:
+    campaign = write_campaign(tmp_path, samples=40)
+    out = tmp_path / "stopped"
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "quadcosim.cli",
+            "campaign",
+            "run",
+            str(campaign),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--no-report",
+        ],  # fmt: skip
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + KILL_TIMEOUT_S
+    while not (out / TABLE_FOLDER).exists() and time.monotonic() < deadline:
+        time.sleep(0.05)  # the first part: a flush every 2 s
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=KILL_TIMEOUT_S)
+    if process.returncode == 0:
+        pytest.skip("the campaign finished before the interrupt arrived")
+    assert process.returncode == 130, stderr
+    assert "--resume" in stderr
+    stored = read_table(out).num_rows
+    assert 0 < stored < 160

@@ -1,0 +1,93 @@
+"""A campaign worker: rows that do not depend on what the worker flew before; failures as rows."""
+
+import dataclasses
+import math
+
+import pytest
+
+from quadcosim.scenarios.campaign.plan import plan_flights
+from quadcosim.scenarios.campaign.sampling import draw_samples
+from quadcosim.scenarios.campaign.spec import campaign_from_toml
+from quadcosim.scenarios.campaign.worker import (
+    FAILED,
+    FlightWorker,
+    WorkerKit,
+    same_outcome,
+)
+from quadcosim.scenarios.metrics import FLIGHT_METRICS
+from quadcosim.scenarios.run import run_flight
+
+CAMPAIGN = """
+[campaign]
+scenarios = ["figure8", "mismatch"]
+controllers = ["pid", "mpc", "cascade", "parallel"]
+samples = 2
+duration_s = 1.5
+[factors]
+"plant.mass_scale" = { uniform = [0.9, 1.1], relative = true }
+"""
+
+
+@pytest.fixture(scope="module")
+def kit() -> WorkerKit:
+    return WorkerKit.build()
+
+
+@pytest.fixture(scope="module")
+def flights() -> list:
+    spec = campaign_from_toml(CAMPAIGN, "worker.toml")
+    return plan_flights(spec, draw_samples(spec))
+
+
+def test_a_row_does_not_depend_on_the_flights_before(kit, flights) -> None:
+    reused = FlightWorker(kit)
+    try:
+        rows_in_order = [reused.fly(flight) for flight in flights]
+        rows_reversed = [reused.fly(flight) for flight in reversed(flights)][::-1]
+    finally:
+        reused.close()
+    for flight, first, second in zip(flights, rows_in_order, rows_reversed, strict=True):
+        fresh = FlightWorker(kit)
+        try:
+            alone = fresh.fly(flight)
+        finally:
+            fresh.close()
+        assert first["status"] == "completed", first["message"]
+        assert same_outcome(first, alone), (flight.scenario_name, flight.controller, flight.sample)
+        assert same_outcome(second, alone), (flight.scenario_name, flight.controller, flight.sample)
+
+
+def test_a_row_equals_the_flight_flown_by_run_flight(kit, flights) -> None:
+    flight = next(f for f in flights if f.controller == "parallel")
+    worker = FlightWorker(kit)
+    try:
+        row = worker.fly(flight)
+    finally:
+        worker.close()
+    result = run_flight(flight.scenario, flight.controller)
+    assert {m: row[m] for m in FLIGHT_METRICS} == pytest.approx(
+        {m: result.metrics[m] for m in FLIGHT_METRICS}, abs=0.0, nan_ok=True
+    )
+    assert row["worker"] == worker.name
+    assert row["plant.mass_scale"] == flight.factors["plant.mass_scale"]
+    assert flight.scenario.plant.mass_scale == row["plant.mass_scale"]
+
+
+def test_a_flight_that_raises_is_a_failed_row(kit, flights) -> None:
+    broken = dataclasses.replace(flights[0], controller="no-such-controller")
+    worker = FlightWorker(kit)
+    try:
+        row = worker.fly(broken)
+        after = worker.fly(flights[0])
+    finally:
+        worker.close()
+    assert row["status"] == FAILED
+    assert "no-such-controller" in row["message"]
+    assert all(math.isnan(row[m]) for m in FLIGHT_METRICS)
+    assert after["status"] == "completed"
+
+
+def test_a_worker_refuses_a_kit_of_another_version(kit) -> None:
+    other = dataclasses.replace(kit, version="0.0.0")
+    with pytest.raises(RuntimeError, match="0.0.0"):
+        FlightWorker(other)
