@@ -175,6 +175,8 @@ def test_the_round_trip_of_d_steps_is_d_control_periods() -> None:
 
 AGREEMENT_DELAY_STEPS = 2
 AGREEMENT_RUNS = 3
+AGREEMENT_ATTEMPTS = 6
+"""Real-time runs flown at most to find AGREEMENT_RUNS whose answers all came on time."""
 AGREEMENT_FLOOR = 1e-4
 """Relative floor of the tolerance: the wire's float32 rounding moves the RMSE by ~1e-8."""
 
@@ -189,7 +191,10 @@ def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> Non
     direction by half of it) acts at step k + d with half a period of slack either way, and
     before that the startup hold's command 0 is held — what LinkModel(d) does.
 
-    Tolerance: the real-time runs differ from one another only by timing (an answer late by a
+    The real-time runs compared are those whose every answer arrived by its deadline (what a
+    fixed delay models), up to AGREEMENT_ATTEMPTS flights; a machine too busy for two such runs
+    compares with every run flown. Tolerance: the real-time runs differ from one another only
+    by timing (an answer late by a
     step under load, a state the controller skipped); the in-process flight has none of that,
     so it should lie among them. Three runs underestimate the spread (a fourth run falls
     outside [min, max] half of the time), so the window is [min - tol, max + tol] with tol the
@@ -203,11 +208,16 @@ def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> Non
     scenario = prepare_scenario("figure8", duration_s=4.0)
     period_s = scenario.control_period_s
     one_way_ms = round_trip_delay_ms(AGREEMENT_DELAY_STEPS, period_s) / 2.0
-    runs = []
-    for seed in range(AGREEMENT_RUNS):
+    runs, late = [], []
+    for seed in range(AGREEMENT_ATTEMPTS):
         flight = fly_realtime(scenario, "pid", Impairment(delay_ms=one_way_ms), seed=seed)
         assert flight.status == "completed", flight.report
-        runs.append(flight.metrics["rmse_m"])
+        on_time = flight.report["deadline_misses"] == 0
+        (runs if on_time else late).append(flight.metrics["rmse_m"])
+        if len(runs) == AGREEMENT_RUNS:
+            break
+    if len(runs) < 2:  # a machine too busy for on-time answers: compare with every run flown
+        runs += late
     inproc = {d: inproc_rmse(scenario, "pid", LinkModel(delay_steps=d, seed=0)) for d in range(5)}
     low, high = min(runs), max(runs)
     tol = max(high - low, AGREEMENT_FLOOR * statistics.fmean(runs))
