@@ -4,7 +4,8 @@ attitude loop tracks them.
 Outer loop: MPC solved every step on the 12-state model with the inner loop closed
 (mpc_models.cascade_model), same horizons and weights as the full MPC; its first input gives the
 total thrust U1 and the commanded roll, pitch and yaw. Inner loop: controller A's attitude loop
-turns the commanded angles into the torques U2..U4.
+turns the commanded angles into the torques U2..U4. With offset_free (cascade-of) the outer MPC
+is the offset-free one (offset_free.py) on the same model and weights.
 """
 
 from __future__ import annotations
@@ -18,25 +19,38 @@ from quadcosim.controller.attitude import AttitudeLoop
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.mpc_controller import MpcChannel
 from quadcosim.controller.mpc_models import cascade_model
+from quadcosim.controller.offset_free import OffsetFreeChannel
 
 
 class CascadeController:
-    """Cascade PID-MPC (C)."""
+    """Cascade PID-MPC (C); offset_free: cascade-of, its outer MPC offset-free.
+
+    The offset-free observer measures with U1..U4 as sent (the thrust and the attitude loop's
+    torques)."""
 
     name = "cascade"
 
-    def __init__(self, config: ControllerConfig) -> None:
+    def __init__(self, config: ControllerConfig, offset_free: bool = False) -> None:
         self.preview_steps = config.preview_steps
-        self.channel = MpcChannel(config, cascade_model(config))
+        self.channel: MpcChannel | OffsetFreeChannel
+        if offset_free:
+            self.name = "cascade-of"
+            self.channel = OffsetFreeChannel(config, cascade_model(config))
+        else:
+            self.channel = MpcChannel(config, cascade_model(config))
         self.attitude = AttitudeLoop(config.attitude, config.vehicle)
 
     def reset(self) -> None:
         self.channel.reset()
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
-        plan = self.channel.plan(t_s, state, reference)
+        channel = self.channel
+        channel.observe(state)
+        plan = channel.plan(t_s, state, reference)
         thrust, roll, pitch, yaw = plan.inputs[0].tolist()
         u2, u3, u4 = self.attitude.torques(
             (roll, pitch, yaw), state.euler_rad.tolist(), state.body_rates_rad_s.tolist()
         )
-        return Command(np.array([thrust, u2, u3, u4]), math.nan, True, plan.solve_ms)
+        u = np.array([thrust, u2, u3, u4])
+        channel.applied(u)
+        return Command(u, math.nan, True, plan.solve_ms)

@@ -1,8 +1,9 @@
 """Controller settings in one typed place: gains, MPC weights and horizons, event trigger.
 
 Every number here that the paper gives carries its value; the others are our choices, each
-explained in docs/controllers.md. All four controllers read the same objects, so where they
-overlap (position PID, attitude loop, MPC) they share the parameters.
+explained in docs/controllers.md. All the controllers read the same objects, so where they
+overlap (position PID, attitude loop, MPC, the offset-free MPC's observer) they share the
+parameters.
 """
 
 from __future__ import annotations
@@ -73,6 +74,23 @@ class MpcSettings:
 
 
 @dataclass(frozen=True)
+class OffsetFreeSettings:
+    """The offset-free MPC's disturbance model and observer (controllers mpc-of, cascade-of,
+    parallel-of; docs/controllers.md, "Offset-free MPC"). All of it is ours."""
+
+    observer_time_constant_s: float = 0.05
+    """Time constant of the disturbance estimate [s]: each estimate error decays by
+    exp(-Ts / tau) per step (the observer's eigenvalues)."""
+
+    def __post_init__(self) -> None:
+        if not self.observer_time_constant_s > 0.0:
+            raise ValueError(
+                "OffsetFreeSettings.observer_time_constant_s must be > 0, got "
+                f"{self.observer_time_constant_s!r}"
+            )
+
+
+@dataclass(frozen=True)
 class EventTriggerSettings:
     """When the parallel controller re-solves its MPC (rule in docs/controllers.md)."""
 
@@ -90,6 +108,7 @@ class ControllerConfig:
     attitude: AttitudeGains = field(default_factory=AttitudeGains)
     mpc: MpcSettings = field(default_factory=MpcSettings)
     trigger: EventTriggerSettings = field(default_factory=EventTriggerSettings)
+    offset_free: OffsetFreeSettings = field(default_factory=OffsetFreeSettings)
     fuzzy_adaptive: bool = True
     """Adapt the position-loop gains with the fuzzy module (controllers A and D)."""
 

@@ -1,4 +1,4 @@
-"""Build any of the four controllers by name."""
+"""Build any of the controllers by name: the paper's four and the three offset-free ones."""
 
 from __future__ import annotations
 
@@ -10,28 +10,31 @@ from quadcosim.controller.mpc_controller import MpcController
 from quadcosim.controller.parallel import ParallelController
 from quadcosim.controller.pid_controller import PidController
 from quadcosim.errors import InputError
-from quadcosim.registry import CONTROLLER_NAMES
+from quadcosim.registry import ALL_CONTROLLER_NAMES, OFFSET_FREE_SUFFIX
 
 
 def make_controller(
     name: str, config: ControllerConfig | None = None, fuzzy: FuzzyTable | None = None
 ) -> Controller:
-    """A fresh controller: 'pid' (A), 'mpc' (B), 'cascade' (C) or 'parallel' (D).
+    """A fresh controller: 'pid' (A), 'mpc' (B), 'cascade' (C) or 'parallel' (D), or the
+    offset-free 'mpc-of', 'cascade-of', 'parallel-of' (docs/controllers.md).
 
     fuzzy: the fuzzy table for the controllers that use one (default: the cached table)."""
     config = config or ControllerConfig()
-    if name not in CONTROLLER_NAMES:
+    if name not in ALL_CONTROLLER_NAMES:
         raise InputError(
-            f"unknown controller {name!r}; choose one of {', '.join(CONTROLLER_NAMES)}"
+            f"unknown controller {name!r}; choose one of {', '.join(ALL_CONTROLLER_NAMES)}"
         )
-    if name == "mpc":
-        return MpcController(config)
-    if name == "cascade":
-        return CascadeController(config)
-    if not needed_by(name, config.fuzzy_adaptive):
+    offset_free = name.endswith(OFFSET_FREE_SUFFIX)
+    base = name.removesuffix(OFFSET_FREE_SUFFIX)
+    if base == "mpc":
+        return MpcController(config, offset_free)
+    if base == "cascade":
+        return CascadeController(config, offset_free)
+    if not needed_by(base, config.fuzzy_adaptive):
         fuzzy = None
     elif fuzzy is None:
         fuzzy = FuzzyTable.load_or_build()
-    if name == "pid":
+    if base == "pid":
         return PidController(config, fuzzy)
-    return ParallelController(config, fuzzy)
+    return ParallelController(config, fuzzy, offset_free)

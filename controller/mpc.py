@@ -7,6 +7,9 @@ held after it: U_k = U_{Nc-1} for Nc <= k < Np. Cost over the prediction horizon
 with the input increments dU_0 = U_0 - U_prev (the last applied input), dU_j = U_j - U_{j-1}, and
 the terminal weight P from the discrete Riccati equation. Constraints: lower <= G U_k <= upper for
 k = 0..Nc-1 (for the full model: every rotor thrust in [0, f_max]).
+A model may carry a disturbance input B_d (offset-free MPC, offset_free.py): a disturbance
+estimate d held over the horizon adds the affine term D d to the predicted states, so only q
+gains a term; H, C, l, u and the size of the QP stay those of the model without it.
 OSQP form: minimise 1/2 z' H z + q' z subject to l <= C z <= u; H, C, l and u never change
 (absolute inputs rather than increments as variables: constant, block-diagonal constraints and a
 better conditioned H; the cost is the same).
@@ -39,6 +42,8 @@ class MpcModel:
     a (n, n), b (n, m); q_stage (n, n) and terminal (n, n) state weights; r_increment (m,)
     weights on input increments; equilibrium_input (m,) the U of the linearisation point;
     constraint (c, m) with lower, upper (c,) bounds on constraint @ U_k (absolute U).
+    disturbance (n, d) or None: B_d of x+ = A x + B (U - U_eq) + B_d d, for a disturbance d held
+    constant over the horizon (offset-free MPC); None: no disturbance term.
     """
 
     a: np.ndarray
@@ -50,6 +55,7 @@ class MpcModel:
     constraint: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    disturbance: np.ndarray | None = None
 
 
 def riccati_terminal(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -120,6 +126,10 @@ class LinearMpc:
         self.free_x = np.vstack(powers[1:])
         self.offset = -gamma @ np.tile(self.model.equilibrium_input, np_)
         self.lifted = gamma @ hold
+        self.disturbance_lifted = None  # D (Np n, d): X gains D @ d for a held disturbance d
+        if self.model.disturbance is not None:
+            sums = np.cumsum(np.stack(powers[:np_]), axis=0)  # I, I + A, ..., sum A^0..A^(Np-1)
+            self.disturbance_lifted = np.vstack([s_k @ self.model.disturbance for s_k in sums])
 
     def _build_cost(self) -> None:
         nc, m = self.control_horizon, self.n_inputs
@@ -136,6 +146,8 @@ class LinearMpc:
         self._gradient_x = self._gradient_map @ self.free_x
         self._gradient_const = self._gradient_map @ self.offset
         self._gradient_u = -2.0 * difference.T @ r_bar @ first
+        if self.disturbance_lifted is not None:
+            self._gradient_d = self._gradient_map @ self.disturbance_lifted
 
     def _build_constraints(self) -> None:
         nc = self.control_horizon
@@ -163,22 +175,40 @@ class LinearMpc:
         self._step_solver = _extension_solver(self._solver)
 
     # ---- per step --------------------------------------------------------------------------
-    def _gradient(self, x0: np.ndarray, u_prev: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    def _gradient(
+        self,
+        x0: np.ndarray,
+        u_prev: np.ndarray,
+        reference: np.ndarray,
+        disturbance: np.ndarray | None = None,
+    ) -> np.ndarray:
         expected = (self.horizon + 1, self.n_states)
         if reference.shape != expected:
             raise ValueError(f"reference must have shape {expected}, got {reference.shape}")
-        return (
+        gradient = (
             self._gradient_x @ x0
             + self._gradient_const
             + self._gradient_u @ u_prev
             - self._gradient_map @ reference[1:].ravel()
         )
+        if disturbance is None:
+            return gradient
+        if self.disturbance_lifted is None:
+            raise ValueError("a disturbance was given, but the model has no disturbance input")
+        return gradient + self._gradient_d @ disturbance
 
-    def qp(self, x0: np.ndarray, u_prev: np.ndarray, reference: np.ndarray) -> QpMatrices:
-        """The QP for state x0 (n,), last applied U u_prev (m,), reference rows (Np+1, n)."""
+    def qp(
+        self,
+        x0: np.ndarray,
+        u_prev: np.ndarray,
+        reference: np.ndarray,
+        disturbance: np.ndarray | None = None,
+    ) -> QpMatrices:
+        """The QP for state x0 (n,), last applied U u_prev (m,), reference rows (Np+1, n) and,
+        for a model with a disturbance input, the disturbance d (d,) held over the horizon."""
         return QpMatrices(
             self.hessian,
-            self._gradient(x0, u_prev, reference),
+            self._gradient(x0, u_prev, reference, disturbance),
             self.constraint,
             self.lower,
             self.upper,
@@ -190,14 +220,18 @@ class LinearMpc:
         u_prev: np.ndarray,
         reference: np.ndarray,
         t_s: float = float("nan"),
+        disturbance: np.ndarray | None = None,
     ) -> MpcPlan:
         """Solve for the input sequence; MpcSolveError if OSQP does not reach 'solved'.
 
-        Straight on OSQP's extension solver (see _extension_solver): the same update of q and
-        the same solve as osqp.OSQP.update(q=...) and .solve(), without the wrapper's work.
+        disturbance (d,): the estimate held over the horizon, for a model with a disturbance
+        input (None: no disturbance term, the plain MPC). Straight on OSQP's extension solver
+        (see _extension_solver): the same update of q and the same solve as
+        osqp.OSQP.update(q=...) and .solve(), without the wrapper's work.
         """
         solver = self._step_solver
-        if solver.update_data_vec(self._gradient(x0, u_prev, reference), None, None):
+        gradient = self._gradient(x0, u_prev, reference, disturbance)
+        if solver.update_data_vec(gradient, None, None):
             raise MpcSolveError(f"OSQP refused the new linear cost at t = {t_s:.3f} s")
         start_ns = time.perf_counter_ns()
         solver.solve()
@@ -216,9 +250,16 @@ class LinearMpc:
         """The (Nc, m) input sequence of a decision vector z (a copy)."""
         return z.reshape(self.control_horizon, self.n_inputs).copy()
 
-    def predict(self, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-        """States x_1..x_Np (Np, n) the model predicts from x0 under an (Nc, m) input sequence."""
+    def predict(
+        self, x0: np.ndarray, inputs: np.ndarray, disturbance: np.ndarray | None = None
+    ) -> np.ndarray:
+        """States x_1..x_Np (Np, n) the model predicts from x0 under an (Nc, m) input sequence
+        (and a held disturbance (d,), for a model with a disturbance input)."""
         predicted = self.free_x @ x0 + self.offset + self.lifted @ inputs.ravel()
+        if disturbance is not None:
+            if self.disturbance_lifted is None:
+                raise ValueError("a disturbance was given, but the model has no disturbance input")
+            predicted = predicted + self.disturbance_lifted @ disturbance
         return predicted.reshape(self.horizon, self.n_states)
 
 

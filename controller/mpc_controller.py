@@ -1,4 +1,5 @@
-"""Controller B: pure MPC, solved every step, tracking the full reference state."""
+"""Controller B: pure MPC, solved every step, tracking the full reference state; with
+offset_free, mpc-of: the same MPC with the disturbance model and observer (offset_free.py)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.linear_model import reference_states, state_vector
 from quadcosim.controller.mpc import LinearMpc, MpcModel, MpcPlan
 from quadcosim.controller.mpc_models import full_model
+from quadcosim.controller.offset_free import OffsetFreeChannel
 
 
 class MpcChannel:
@@ -42,19 +44,37 @@ class MpcChannel:
         is taken from them."""
         self.last_input = inputs
 
+    def retarget(self, inputs: np.ndarray) -> np.ndarray:
+        """A stored plan's input as it is (OffsetFreeChannel moves it with its estimate)."""
+        return inputs
+
+    def observe(self, state: VehicleState) -> None:
+        """Nothing to estimate (OffsetFreeChannel's observer step; the channels share a shape)."""
+
+    def applied(self, inputs: np.ndarray) -> None:
+        """Nothing to estimate (OffsetFreeChannel tells its observer)."""
+
 
 class MpcController:
-    """Pure MPC (B)."""
+    """Pure MPC (B); offset_free: mpc-of, the offset-free MPC on the same model and weights."""
 
     name = "mpc"
 
-    def __init__(self, config: ControllerConfig) -> None:
+    def __init__(self, config: ControllerConfig, offset_free: bool = False) -> None:
         self.preview_steps = config.preview_steps
-        self.channel = MpcChannel(config)
+        self.channel: MpcChannel | OffsetFreeChannel
+        if offset_free:
+            self.name = "mpc-of"
+            self.channel = OffsetFreeChannel(config, full_model(config))
+        else:
+            self.channel = MpcChannel(config)
 
     def reset(self) -> None:
         self.channel.reset()
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
-        plan = self.channel.plan(t_s, state, reference)
+        channel = self.channel
+        channel.observe(state)
+        plan = channel.plan(t_s, state, reference)
+        channel.applied(plan.inputs[0])
         return Command(plan.inputs[0].copy(), math.nan, True, plan.solve_ms)

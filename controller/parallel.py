@@ -2,6 +2,10 @@
 
 The MPC channel is event-triggered (event_trigger.py); alpha and the PID gain increments come
 from the fuzzy module; the PID channel is controller A's PID, fed the same state and reference.
+With offset_free (parallel-of) the MPC channel is the offset-free MPC of mpc-of
+(offset_free.py): its observer runs every step, solved or replayed, on the blended input the
+plant gets (docs/controllers.md, "Offset-free MPC", for why not on the channel's own output), and
+a replayed input moves with the estimate's change since its plan was solved.
 """
 
 from __future__ import annotations
@@ -13,19 +17,28 @@ from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.event_trigger import EventTrigger
 from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.mpc_controller import MpcChannel
+from quadcosim.controller.mpc_models import full_model
+from quadcosim.controller.offset_free import OffsetFreeChannel
 from quadcosim.controller.pid_controller import PidController
 
 
 class ParallelController:
-    """Parallel cooperative PID-MPC (D)."""
+    """Parallel cooperative PID-MPC (D); offset_free: parallel-of, its MPC channel offset-free."""
 
     name = "parallel"
 
-    def __init__(self, config: ControllerConfig, fuzzy: FuzzyTable) -> None:
+    def __init__(
+        self, config: ControllerConfig, fuzzy: FuzzyTable, offset_free: bool = False
+    ) -> None:
         self.preview_steps = config.preview_steps
         self.fuzzy = fuzzy
         self.pid = PidController(config, fuzzy, fusion_weight=True)
-        self.mpc = MpcChannel(config)
+        self.mpc: MpcChannel | OffsetFreeChannel
+        if offset_free:
+            self.name = "parallel-of"
+            self.mpc = OffsetFreeChannel(config, full_model(config))
+        else:
+            self.mpc = MpcChannel(config)
         self.trigger = EventTrigger(config.trigger, config.mpc.control_horizon_steps)
 
     def reset(self) -> None:
@@ -37,13 +50,15 @@ class ParallelController:
         p1, p2, p3, p4 = self.pid.thrust_torque(t_s, state, reference)
         error_norm_m, alpha = self.pid.error_norm_m(), self.pid.fusion_weight()
         triggered = self.trigger.should_solve(error_norm_m)
+        mpc = self.mpc
+        mpc.observe(state)
         if triggered:
-            plan = self.mpc.plan(t_s, state, reference)
+            plan = mpc.plan(t_s, state, reference)
             u_mpc = self.trigger.store(plan, error_norm_m)
             solve_ms = plan.solve_ms
         else:
-            u_mpc = self.trigger.replay()
-            self.mpc.note_applied(u_mpc)
+            u_mpc = mpc.retarget(self.trigger.replay())
+            mpc.note_applied(u_mpc)
             solve_ms = 0.0
         m1, m2, m3, m4 = u_mpc.tolist()  # the blend over floats, the same arithmetic per U_i
         keep = 1.0 - alpha
@@ -55,4 +70,5 @@ class ParallelController:
                 alpha * m4 + keep * p4,
             ]
         )
+        mpc.applied(u)
         return Command(u, alpha, triggered, solve_ms, self.pid.mean_gains())

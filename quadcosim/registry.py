@@ -6,6 +6,12 @@ from __future__ import annotations
 
 CONTROLLER_NAMES = ("pid", "mpc", "cascade", "parallel")
 """The paper's controllers A-D (controller/factory.py builds them)."""
+OFFSET_FREE_SUFFIX = "-of"
+OFFSET_FREE_CONTROLLER_NAMES = ("mpc-of", "cascade-of", "parallel-of")
+"""B, C and D with the offset-free MPC (docs/controllers.md, "Offset-free MPC"): each is its
+paper controller's name with OFFSET_FREE_SUFFIX."""
+ALL_CONTROLLER_NAMES = CONTROLLER_NAMES + OFFSET_FREE_CONTROLLER_NAMES
+"""Every controller controller/factory.py builds."""
 INPROC, LOCKSTEP, REALTIME = "inproc", "lockstep", "realtime"
 TRANSPORT_NAMES = (INPROC, LOCKSTEP, REALTIME)
 """How the simulation loop reaches the controller (scenarios/transports.py builds them)."""
