@@ -48,6 +48,7 @@ from quadcosim.controller.fuzzy import (
     FuzzyGains,
 )
 from quadcosim.controller.mamdani import evaluate
+from quadcosim.registry import OFFSET_FREE_SUFFIX
 
 TABLE_FORMAT_VERSION = 1
 """Bump when the file layout or the table's values change. (Building with mamdani.evaluate
@@ -332,6 +333,8 @@ class FuzzyTable:
 
 
 def needed_by(controller_name: str, fuzzy_adaptive: bool) -> bool:
-    """Whether a controller of this name uses the table: the parallel one always (alpha), the
+    """Whether a controller of this name uses the table: the parallel ones always (alpha), the
     PID when its gains adapt (ControllerConfig.fuzzy_adaptive)."""
-    return controller_name == "parallel" or (controller_name == "pid" and fuzzy_adaptive)
+    return controller_name.removesuffix(OFFSET_FREE_SUFFIX) == "parallel" or (
+        controller_name == "pid" and fuzzy_adaptive
+    )

@@ -8,7 +8,7 @@ from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.errors import InputError
 from quadcosim.link.simulator.transport_options import TransportOptions
-from quadcosim.registry import CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
+from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
 from quadcosim.scenarios.inproc import InProcessTransport
 from quadcosim.scenarios.link_model import LinkModel
 
@@ -33,9 +33,10 @@ def make_transport(
     if kind not in TRANSPORT_NAMES:
         raise InputError(f"unknown transport {kind!r}; choose one of {', '.join(TRANSPORT_NAMES)}")
     external = kind != INPROC and options.controller_endpoint is not None
-    if not external and controller_name not in CONTROLLER_NAMES:
+    if not external and controller_name not in ALL_CONTROLLER_NAMES:
         raise InputError(
-            f"unknown controller {controller_name!r}; choose one of {', '.join(CONTROLLER_NAMES)}"
+            f"unknown controller {controller_name!r}; "
+            f"choose one of {', '.join(ALL_CONTROLLER_NAMES)}"
         )
     if kind == INPROC:
         controller = make_controller(controller_name, config)

@@ -6,7 +6,7 @@ A campaign file (TOML; schema and rules in docs/campaigns.md, "Campaign files"):
     description = "text"                         # optional
     scenarios   = ["figure8", "my/wind.toml"]    # required: shipped names or .toml paths
                                                  # (a relative path is relative to this file)
-    controllers = ["pid", "mpc"]                 # required: registry.CONTROLLER_NAMES
+    controllers = ["pid", "mpc"]                 # required: registry.ALL_CONTROLLER_NAMES
     samples     = 50                             # required int >= 1 (sobol: a power of 2)
     sampling    = "random"                       # optional: grid | random | lhs | sobol
     duration_s  = 20.0                           # optional: every scenario's duration
@@ -36,7 +36,7 @@ from typing import Any
 
 from quadcosim.errors import InputError
 from quadcosim.limits import Limit
-from quadcosim.registry import CONTROLLER_NAMES
+from quadcosim.registry import ALL_CONTROLLER_NAMES
 from quadcosim.scenarios.config import PlantOverrides, Scenario, load_scenario
 from quadcosim.scenarios.dryden import DrydenSpec
 from quadcosim.scenarios.limits import SCENARIO_LIMITS
@@ -370,9 +370,9 @@ def _parse(data: Mapping[str, Any], source: str) -> CampaignSpec:
         factors=factors,
     )
     for name in spec.controllers:
-        if name not in CONTROLLER_NAMES:
+        if name not in ALL_CONTROLLER_NAMES:
             raise _fail(
-                source, "campaign.controllers", f"must name {', '.join(CONTROLLER_NAMES)}", name
+                source, "campaign.controllers", f"must name {', '.join(ALL_CONTROLLER_NAMES)}", name
             )
     if sampling == "grid" and spec.distribution_factors:
         raise _fail(
