@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from quadcosim.errors import InputError
-from quadcosim.registry import CONTROLLER_NAMES, PAPER_SCENARIOS
+from quadcosim.registry import ALL_CONTROLLER_NAMES, CONTROLLER_NAMES, PAPER_SCENARIOS
 from quadcosim.scenarios.campaign.spec import (
     FACTOR_TARGETS,
     CampaignSpec,
@@ -48,13 +48,13 @@ def with_factor(line: str, head: str = HEAD) -> str:
 def test_the_shipped_campaigns_load() -> None:
     assert {"paper-monte-carlo", "latency", "smoke"} <= set(list_campaigns())
     paper = load_campaign("paper-monte-carlo")
-    assert paper.scenarios == PAPER_SCENARIOS and paper.controllers == CONTROLLER_NAMES
+    assert paper.scenarios == PAPER_SCENARIOS and paper.controllers == ALL_CONTROLLER_NAMES
     assert (paper.samples, paper.sampling, paper.duration_s) == (50, "random", None)
     assert {f.key: (f.kind, f.relative) for f in paper.factors} == {
         "plant.mass_scale": ("uniform", True),
         "plant.inertia_scale": ("normal", True),
     }
-    assert paper.flights == 4 * 4 * 50
+    assert paper.flights == 4 * 7 * 50
     latency = load_campaign("latency")
     assert latency.scenarios == ("figure8",) and latency.controllers == CONTROLLER_NAMES
     delay = next(f for f in latency.factors if f.key == "link.delay_steps")
