@@ -237,6 +237,8 @@ class LinearMpc:
         solver.solve()
         solve_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
         info = solver.info
+        if info.status_val == _INTERRUPTED:  # OSQP's own SIGINT handler caught a Ctrl-C
+            raise KeyboardInterrupt(f"during the MPC solve at t = {t_s:.3f} s")
         if info.status_val != _SOLVED:
             raise MpcSolveError(
                 f"OSQP status '{info.status}' after {info.iter} iterations "
@@ -264,6 +266,9 @@ class LinearMpc:
 
 
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
+_INTERRUPTED = int(osqp.SolverStatus.OSQP_SIGINT)
+"""OSQP listens for SIGINT while it solves and ends the solve with this status: the user's
+Ctrl-C, passed on as KeyboardInterrupt (else a flight would abort and the command go on)."""
 
 
 def _extension_solver(solver: osqp.OSQP) -> Any:

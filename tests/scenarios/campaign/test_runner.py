@@ -173,7 +173,14 @@ def test_campaign_names_and_flags() -> None:
 
 
 def test_ctrl_c_keeps_every_finished_flight(tmp_path) -> None:
+    """Pure MPC flights, so the SIGINT often lands inside an OSQP solve, whose own handler turns
+    it into a solver status: the campaign must stop all the same (exit 130), not abort one
+    flight and fly on."""
     campaign = write_campaign(tmp_path, samples=40)
+    campaign.write_text(
+        campaign.read_text(encoding="utf-8").replace('["pid", "mpc"]', '["mpc", "mpc-of"]'),
+        encoding="utf-8",
+    )
     out = tmp_path / "stopped"
     process = subprocess.Popen(
         [
