@@ -26,6 +26,7 @@ from quadcosim.errors import (
     QuadcosimError,
 )
 from quadcosim.registry import (
+    ALL_CONTROLLER_NAMES,
     CONTROLLER_NAMES,
     INPROC,
     LOCKSTEP,
@@ -39,6 +40,8 @@ from quadcosim.units import US_PER_S
 T = TypeVar("T")
 LOG_FORMAT = "%(asctime)s %(name)s %(levelname)s: %(message)s"
 EXTERNAL_CONTROLLER_LABEL = "external"
+CAMPAIGN_MAX_SAMPLES = 1000
+"""--max-samples' default (scenarios.campaign.runner.DEFAULT_MAX_SAMPLES; a test checks)."""
 
 
 # ---- flag types ------------------------------------------------------------------------------
@@ -135,6 +138,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         duration_s=args.duration,
         out_dir=out,
         plots=args.plots,
+        workers=args.workers,
     )
     print(format_main_table(comparison))
     print(f"wrote the summary and figures to {out}, one folder per flight under {out / RUNS_DIR}")
@@ -184,6 +188,54 @@ def _cmd_latency(args: argparse.Namespace) -> int:
     )
     print(format_latency(run_latency(request)))
     return 0
+
+
+def _cmd_campaign_run(args: argparse.Namespace) -> int:
+    from quadcosim.scenarios.campaign.runner import CampaignRequest, run_campaign
+    from quadcosim.scenarios.campaign.text import format_outcome
+
+    request = _from_flags(CampaignRequest, args, out=Path(args.out), report=args.plots)
+    outcome = run_campaign(request)
+    print(format_outcome(outcome))
+    failed = outcome.statuses.get("failed", 0)
+    if failed:
+        raise FlightFailed(f"{failed} flights failed (raised); their rows say why")
+    return 0
+
+
+def _cmd_campaign_report(args: argparse.Namespace) -> int:
+    from quadcosim.scenarios.campaign.runner import write_analysis
+
+    for path in write_analysis(Path(args.folder)):
+        print(f"wrote {path}")
+    return 0
+
+
+def _until_ci(text: str) -> tuple[str, float]:
+    from quadcosim.scenarios.metrics import FLIGHT_METRICS
+
+    metric, _, width = text.partition("=")
+    if metric not in FLIGHT_METRICS:
+        raise argparse.ArgumentTypeError(
+            f"{metric!r} is not a flight metric ({', '.join(FLIGHT_METRICS)})"
+        )
+    try:
+        value = float(width)
+    except ValueError:
+        value = float("nan")
+    if not value > 0.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected METRIC=WIDTH with a width > 0, got {text!r}")
+    return metric, value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
 
 
 def _timing(args: argparse.Namespace):
@@ -250,7 +302,7 @@ def _add_gcs_flag(parser: argparse.ArgumentParser) -> None:
 def _add_run_commands(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser("run", help="fly one scenario with one controller, write its results")
     _add_flight_flags(run)
-    run.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
+    run.add_argument("--controller", required=True, choices=ALL_CONTROLLER_NAMES)
     run.add_argument("--transport", choices=TRANSPORT_NAMES, default=INPROC)
     _add_gcs_flag(run)
     _add_link_flags(run)
@@ -295,6 +347,12 @@ def _add_run_commands(commands: argparse._SubParsersAction) -> None:
         "--out", required=True, type=_folder, metavar="DIR", help="folder for the results"
     )
     _add_no_plots_flag(compare)
+    compare.add_argument(
+        "--workers",
+        type=_positive_int,
+        metavar="N",
+        help="processes flying at once (default: one per core; 1: one after another here)",
+    )
     compare.set_defaults(handler=_cmd_compare)
 
 
@@ -306,7 +364,7 @@ def _add_controller_command(commands: argparse._SubParsersAction) -> None:
     )
 
     ctl = commands.add_parser("controller", help="run one controller as a MAVLink/UDP process")
-    ctl.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
+    ctl.add_argument("--controller", required=True, choices=ALL_CONTROLLER_NAMES)
     where = ctl.add_mutually_exclusive_group(required=True)
     where.add_argument(
         "--listen",
@@ -352,7 +410,7 @@ def _add_latency_command(commands: argparse._SubParsersAction) -> None:
 
     lat = commands.add_parser("latency", help="real-time flight over UDP: latency report")
     lat.add_argument("--scenario", required=True, help="a shipped scenario name or a .toml path")
-    lat.add_argument("--controller", required=True, choices=CONTROLLER_NAMES)
+    lat.add_argument("--controller", required=True, choices=ALL_CONTROLLER_NAMES)
     lat.add_argument(
         "--out", required=True, type=_folder, metavar="DIR", help="folder for the results"
     )
@@ -414,7 +472,45 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_commands(commands)
     _add_controller_command(commands)
     _add_latency_command(commands)
+    _add_campaign_commands(commands)
     return parser
+
+
+def _add_campaign_commands(commands: argparse._SubParsersAction) -> None:
+    campaign = commands.add_parser("campaign", help="Monte Carlo and sweeps over many flights")
+    sub = campaign.add_subparsers(dest="campaign_command", required=True, metavar="SUBCOMMAND")
+    run = sub.add_parser("run", help="fly a campaign file's flights, then write stats and report")
+    run.add_argument("campaign", help="a campaign .toml file or a shipped campaign's name")
+    run.add_argument("--out", required=True, type=_folder, help="the campaign's folder")
+    run.add_argument(
+        "--workers", type=_positive_int, help="local worker processes (default: one per core)"
+    )
+    run.add_argument("--scheduler", help="tcp://HOST:PORT of a Dask scheduler to fly on")
+    run.add_argument(
+        "--resume", action="store_true", help="fly only the flights the folder does not hold"
+    )
+    run.add_argument(
+        "--until-ci",
+        type=_until_ci,
+        metavar="METRIC=WIDTH",
+        help="fly more samples until every median's 95%% CI of METRIC is narrower than WIDTH",
+    )
+    run.add_argument(
+        "--max-samples",
+        type=_positive_int,
+        default=CAMPAIGN_MAX_SAMPLES,
+        help="the sample cap of --until-ci (default: %(default)s)",
+    )
+    run.add_argument(
+        "--no-report",
+        dest="plots",
+        action="store_false",
+        help="skip stats.json and the report (`campaign report` writes them later)",
+    )
+    run.set_defaults(handler=_cmd_campaign_run)
+    report = sub.add_parser("report", help="write stats.json and the report from a folder's rows")
+    report.add_argument("folder", help="a campaign's folder")
+    report.set_defaults(handler=_cmd_campaign_report)
 
 
 def _print_error(error: BaseException) -> None:

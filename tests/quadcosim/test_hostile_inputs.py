@@ -187,9 +187,10 @@ def test_a_diverging_flight_is_named_in_lockstep_too(tmp_path, capsys) -> None:
 
 
 def test_an_interrupted_compare_keeps_every_finished_flight(tmp_path) -> None:
-    """A real SIGINT at the 3rd of 4 flights: two finished, one interrupted, one missing."""
+    """A real SIGINT at the 3rd of 4 flights flown one after another: two finished, one
+    interrupted, one missing (tests/scenarios/test_compare.py interrupts the pool)."""
     out = tmp_path / "out"
-    argv = ["compare", "--duration", "0.5", "--controllers", "pid,mpc"]
+    argv = ["compare", "--workers", "1", "--duration", "0.5", "--controllers", "pid,mpc"]
     argv += ["--scenarios", "figure8,hover", "--out", str(out)]
     done = subprocess.run(
         [sys.executable, "-c", _interrupt_at_flight(3, argv)],
