@@ -27,7 +27,6 @@ from quadcosim.errors import (
 )
 from quadcosim.registry import (
     ALL_CONTROLLER_NAMES,
-    CONTROLLER_NAMES,
     INPROC,
     LOCKSTEP,
     PAPER_SCENARIOS,
@@ -335,7 +334,7 @@ def _add_run_commands(commands: argparse._SubParsersAction) -> None:
     )
     compare.add_argument(
         "--controllers",
-        default=",".join(CONTROLLER_NAMES),
+        default=",".join(ALL_CONTROLLER_NAMES),
         help="comma-separated (default: %(default)s)",
     )
     compare.add_argument(

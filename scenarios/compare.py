@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from quadcosim import __version__
 from quadcosim.errors import InputError
-from quadcosim.registry import CONTROLLER_NAMES, PAPER_SCENARIOS
+from quadcosim.registry import ALL_CONTROLLER_NAMES, PAPER_SCENARIOS
 from quadcosim.scenarios import paper, plots
 from quadcosim.scenarios.compare_pool import PoolInterrupted, default_workers, fly_on_pool
 from quadcosim.scenarios.config import Scenario, load_scenario
@@ -115,7 +115,7 @@ class CompareInterrupted(KeyboardInterrupt):
 
 def run_compare(
     scenarios: Sequence[str] = PAPER_SCENARIOS,
-    controllers: Sequence[str] = CONTROLLER_NAMES,
+    controllers: Sequence[str] = ALL_CONTROLLER_NAMES,
     *,
     duration_s: float | None = None,
     fmu_path: Path | None = None,
@@ -137,7 +137,7 @@ def run_compare(
     """
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"workers must be a whole number >= 1 or None, got {workers!r}")
-    controllers = parse_names(controllers, CONTROLLER_NAMES, "controllers")
+    controllers = parse_names(controllers, ALL_CONTROLLER_NAMES, "controllers")
     loaded = tuple(_load(s, duration_s) for s in parse_names(scenarios, None, "scenarios"))
     parse_names([s.name for s in loaded], None, "scenarios")
     for scenario in loaded:
