@@ -92,6 +92,7 @@ def main() -> None:
         },
     ]
     goals = [
+        goal("flights that completed", completed, args.flights, f"{completed}", lower=False),
         goal(
             f"{args.flights} × 20 s parallel flights, wall [s]",
             big_s,

@@ -23,14 +23,17 @@ from bench_results import goal, print_report, spread_text, write_results
 
 QUADCOSIM = str(Path(sys.executable).with_name("quadcosim"))
 HEARTBEAT_TIMEOUT_S = 60.0
+PAPER_FOUR = ("--controllers", "pid,mpc,cascade,parallel")
 CASES = {
     "quadcosim --help": ("help", 0.3),
     "run hover 1 s, warm, no plots": ("run-warm", 0.8),
     "run hover 1 s, cold cache": ("run-cold", 3.0),
     "run figure-8 parallel, with plots": ("run-plots", 1.5),
     "controller process: start -> HEARTBEAT, warm": ("controller", 1.0),
-    "compare (16 x 20 s), with figures": ("compare", 4.0),
-    "compare (16 x 20 s), --no-plots": ("compare-no-plots", None),
+    "compare, the paper's 4 controllers (16 x 20 s), with figures": ("compare", 4.0),
+    "compare, the paper's 4 controllers (16 x 20 s), --no-plots": ("compare-no-plots", None),
+    "compare, all 7 controllers (28 x 20 s), with figures (the default)": ("compare-all", None),
+    "compare, the paper's 4, --workers 1 (one after another)": ("compare-serial", None),
 }
 """label -> (key, goal [s] or None)."""
 
@@ -82,9 +85,13 @@ def _cases(work: Path) -> dict[str, Callable[[], float]]:
             [QUADCOSIM, *"run --scenario figure8 --controller parallel --out".split(), out("f8")]
         ),
         "controller": _controller_start_s,
-        "compare": lambda: _timed([QUADCOSIM, "compare", "--out", out("cmp")]),
+        "compare": lambda: _timed([QUADCOSIM, "compare", *PAPER_FOUR, "--out", out("cmp")]),
         "compare-no-plots": lambda: _timed(
-            [QUADCOSIM, "compare", "--no-plots", "--out", out("cmp-np")]
+            [QUADCOSIM, "compare", *PAPER_FOUR, "--no-plots", "--out", out("cmp-np")]
+        ),
+        "compare-all": lambda: _timed([QUADCOSIM, "compare", "--out", out("cmp-all")]),
+        "compare-serial": lambda: _timed(
+            [QUADCOSIM, "compare", *PAPER_FOUR, "--workers", "1", "--out", out("cmp-1")]
         ),
     }
 

@@ -1,4 +1,4 @@
-"""One BLAS thread in every process that flies.
+"""One BLAS thread in every process that flies, and how many such processes this one may run.
 
 numpy's OpenBLAS starts worker threads that spin on the other cores; on a small machine they
 take the core the simulator, the controller process or a campaign worker needs (measured on 2
@@ -39,3 +39,12 @@ def blas_threads() -> dict[str, int]:
         for info in threadpool_info()
         if info.get("user_api") == "blas"
     }
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity; os.cpu_count() elsewhere): the
+    default number of workers of `compare` and of a campaign's local pool."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)

@@ -31,7 +31,7 @@ from quadcosim import __version__
 from quadcosim.errors import InputError
 from quadcosim.registry import ALL_CONTROLLER_NAMES, PAPER_SCENARIOS
 from quadcosim.scenarios import paper, plots
-from quadcosim.scenarios.compare_pool import PoolInterrupted, default_workers, fly_on_pool
+from quadcosim.scenarios.compare_pool import PoolInterrupted, fly_on_pool
 from quadcosim.scenarios.config import Scenario, load_scenario
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.outputs import write_json
@@ -39,6 +39,7 @@ from quadcosim.scenarios.progress import ProgressBar
 from quadcosim.scenarios.result_folder import ResultFolder
 from quadcosim.scenarios.simulate import check_memory
 from quadcosim.scenarios.wind import PulseForce
+from quadcosim.threads import usable_cores
 
 if TYPE_CHECKING:
     from quadcosim.scenarios.run import RunResult
@@ -193,7 +194,7 @@ class _Flights:
         the (scenario, controller) pairs in `first` first (the figures' flights, so that every
         figure is drawn while the others still fly)."""
         plan = self.plan
-        workers = min(self.workers or default_workers(), len(plan))
+        workers = min(self.workers or usable_cores(), len(plan))
         bar = ProgressBar(len(plan), stream)
         try:
             if workers == 1:

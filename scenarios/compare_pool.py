@@ -49,14 +49,6 @@ ResultCallback = Callable[[int, "RunResult"], None]
 """on_result(index in the plan, result), in the parent, as each flight lands."""
 
 
-def default_workers() -> int:
-    """One worker per core this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
-
-
 class PoolInterrupted(KeyboardInterrupt):
     """The flights were stopped; `results` is in the plan's order, None for a flight not flown
     (an interrupted one holds the steps it flew, status interrupted)."""

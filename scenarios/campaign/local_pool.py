@@ -10,7 +10,6 @@ flight it was flying goes back to the queue, up to `max_attempts` times, then be
 from __future__ import annotations
 
 import multiprocessing
-import os
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -19,18 +18,11 @@ from typing import Any
 
 from quadcosim.scenarios.campaign.plan import PlannedFlight
 from quadcosim.scenarios.campaign.worker import FAILED, FlightWorker, WorkerKit, flight_row
+from quadcosim.threads import usable_cores
 
 DEFAULT_MAX_ATTEMPTS = 3
 STOP_TIMEOUT_S = 5.0
 RowCallback = Callable[[dict[str, Any]], None]
-
-
-def default_workers() -> int:
-    """One worker per core this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def _serve(connection: Connection, kit: WorkerKit) -> None:
@@ -61,7 +53,7 @@ class LocalPool:
         if workers is not None and workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers!r}")
         self.kit = kit
-        self.workers = workers or default_workers()
+        self.workers = workers or usable_cores()
         self.max_attempts = max_attempts
         self._context = multiprocessing.get_context("spawn")
 

@@ -6,7 +6,8 @@ The folder holds campaign.json (what was asked), flights.parquet/ (one row per f
 as flights finish), stats.json, report.md and report.html. A folder that already holds flights
 is continued only with `resume` (same campaign: every flight whose key is stored is skipped).
 With `until_ci`, further batches of samples fly until the 95 % CI of every scenario ×
-controller (× grid level) median of the metric is narrower than the width, or `max_samples` is reached.
+controller (× grid level) median of the metric is narrower than the width, or `max_samples` is
+reached.
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from quadcosim.errors import INTERRUPTED_EXIT_CODE, InputError, SetupError
+from quadcosim.registry import ALL_CONTROLLER_NAMES
 from quadcosim.scenarios import paper
 from quadcosim.scenarios.compare import (
     FIGURE_FILES,
@@ -28,7 +29,9 @@ from quadcosim.scenarios.metrics import FLIGHT_METRICS, METRIC_NAMES
 from quadcosim.scenarios.outputs import RESULT_KEYS
 from quadcosim.scenarios.run import prepare_scenario
 
-CONTROLLERS = ("pid", "mpc", "cascade", "parallel")
+CONTROLLERS = ALL_CONTROLLER_NAMES
+"""What compare flies by default: the paper's four and the three offset-free controllers."""
+FLIGHTS = 4 * len(CONTROLLERS)
 SCENARIOS = ("figure8", "pulse-wind", "continuous-wind", "mismatch")
 TABLE_TITLES = (
     "## Goals",
@@ -53,7 +56,7 @@ def test_full_comparison_at_one_second(tmp_path) -> None:
     assert done.returncode == 0, done.stderr
     summary = json.loads((tmp_path / "summary.json").read_text(encoding="utf-8"))
     runs = summary["runs"]
-    assert len(runs) == 16
+    assert len(runs) == FLIGHTS
     assert [(r["scenario"], r["controller"]) for r in runs] == [
         (s, c) for s in SCENARIOS for c in CONTROLLERS
     ]
@@ -81,7 +84,7 @@ def test_full_comparison_at_one_second(tmp_path) -> None:
     assert "shortened to 1 s" in markdown
     for name in FIGURE_FILES.values():
         assert (tmp_path / name).read_bytes().startswith(b"\x89PNG")
-    assert "flight 16/16" in done.stderr
+    assert f"flight {FLIGHTS}/{FLIGHTS}" in done.stderr
     assert "Goals:" in done.stdout and "ours / paper" in done.stdout
 
 
@@ -286,7 +289,7 @@ def test_ctrl_c_to_the_process_group_stops_every_worker_cleanly(tmp_path) -> Non
         lines = []
         for line in process.stderr:
             lines.append(line)
-            if "flight  1/16" in line:
+            if f"flight  1/{FLIGHTS}" in line:
                 os.killpg(process.pid, signal.SIGINT)
                 break
         rest = process.stderr.read()

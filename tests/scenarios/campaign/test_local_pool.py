@@ -6,11 +6,12 @@ import signal
 
 import pytest
 
-from quadcosim.scenarios.campaign.local_pool import LocalPool, default_workers
+from quadcosim.scenarios.campaign.local_pool import LocalPool
 from quadcosim.scenarios.campaign.plan import plan_flights
 from quadcosim.scenarios.campaign.sampling import draw_samples
 from quadcosim.scenarios.campaign.spec import campaign_from_toml
 from quadcosim.scenarios.campaign.worker import FAILED, FlightWorker, WorkerKit, same_outcome
+from quadcosim.threads import usable_cores
 
 CAMPAIGN = """
 [campaign]
@@ -85,6 +86,6 @@ def test_a_flight_whose_workers_keep_dying_becomes_a_failed_row(kit, flights) ->
 
 
 def test_workers_default_to_the_cores_of_this_process() -> None:
-    assert default_workers() == len(os.sched_getaffinity(0))
+    assert usable_cores() == len(os.sched_getaffinity(0))
     with pytest.raises(ValueError, match="workers"):
         LocalPool(None, workers=0)
