@@ -1,1 +1,2 @@
-"""The quadrotor plant: a C FMI 2.0 Co-Simulation FMU, its build, and a thin Python wrapper."""
+"""The quadrotor plant: a C Co-Simulation FMU (FMI 2.0 or 3.0, one model), its build, and a thin
+Python wrapper."""

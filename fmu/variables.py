@@ -1,4 +1,4 @@
-"""Value references of the FMU, read from its modelDescription.xml (never duplicated by hand)."""
+"""Value references of an FMU, read from its modelDescription.xml (never duplicated by hand)."""
 
 from __future__ import annotations
 
@@ -11,12 +11,18 @@ from fmpy import read_model_description
 
 @dataclass(frozen=True)
 class FmuVariables:
-    """Name -> value reference maps by causality, and the GUID."""
+    """Name -> value reference maps by causality, the GUID, the FMI version and the identifier."""
 
     guid: str
+    """FMI 2.0 guid, or FMI 3.0 instantiationToken."""
     inputs: dict[str, int]
     parameters: dict[str, int]
     outputs: dict[str, int]
+    fmi_version: str = "2.0"
+    """The model description's fmiVersion: "2.0" or "3.0" (or another, which no Plant drives)."""
+    model_identifier: str | None = None
+    """The Co-Simulation interface's modelIdentifier (the shared library's name); None when the
+    FMU has no Co-Simulation interface."""
 
     @property
     def all(self) -> dict[str, int]:
@@ -40,4 +46,12 @@ def read_variables(fmu_or_xml: Path) -> FmuVariables:
     for variable in description.modelVariables:
         if variable.causality in groups:
             groups[variable.causality][variable.name] = variable.valueReference
-    return FmuVariables(description.guid, groups["input"], groups["parameter"], groups["output"])
+    co_simulation = description.coSimulation
+    return FmuVariables(
+        description.guid,
+        groups["input"],
+        groups["parameter"],
+        groups["output"],
+        fmi_version=description.fmiVersion,
+        model_identifier=co_simulation.modelIdentifier if co_simulation is not None else None,
+    )

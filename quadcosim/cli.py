@@ -88,7 +88,7 @@ def _log_to_stderr() -> None:
 def _cmd_fmu_build(args: argparse.Namespace) -> int:
     from quadcosim.fmu.build import build_fmu
 
-    print(f"built {build_fmu(Path(args.out))}")
+    print(f"built {build_fmu(Path(args.out), fmi_version=args.fmi_version)}")
     return 0
 
 
@@ -462,6 +462,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     build.add_argument(
         "--out", default="Quadrotor.fmu", help="output .fmu path (default: %(default)s)"
+    )
+    build.add_argument(
+        "--fmi-version",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="FMI 2.0 or FMI 3.0 Co-Simulation, from the same model.c (default: %(default)s)",
     )
     build.set_defaults(handler=_cmd_fmu_build)
 

@@ -1,4 +1,5 @@
-"""Fixtures of the FMU suite: one FMU built per session into a temporary cache, a Plant factory."""
+"""Fixtures of the FMU suite: the FMI 2.0 and FMI 3.0 FMUs built once per session into a temporary
+cache, and a Plant factory that runs each Plant test on both."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from quadcosim.fmu.variables import FmuVariables, read_variables
 from quadcosim.vehicle import VehicleParams
 
 PlantFactory = Callable[..., Plant]
+FMI_VERSIONS = (2, 3)
 
 
 @pytest.fixture(scope="session")
@@ -35,13 +37,34 @@ def fmu_path(fmu_cache_dir: Path) -> Path:
     return path
 
 
+@pytest.fixture(scope="session")
+def fmu3_path(fmu_cache_dir: Path) -> Path:
+    """The FMI 3.0 Quadrotor.fmu built once from the same sources (in the session's cache)."""
+    path = ensure_fmu(fmi_version=3)
+    assert path.parent == fmu_cache_dir
+    return path
+
+
+@pytest.fixture(scope="session", params=FMI_VERSIONS, ids=[f"fmi{v}" for v in FMI_VERSIONS])
+def fmi_version(request: pytest.FixtureRequest) -> int:
+    """Each FMI version the FMU is built for: a test asking for it runs once per version."""
+    return request.param
+
+
+@pytest.fixture(scope="session")
+def versioned_fmu_path(fmi_version: int, fmu_path: Path, fmu3_path: Path) -> Path:
+    """The session's FMU of the test's FMI version."""
+    return fmu_path if fmi_version == 2 else fmu3_path
+
+
 @pytest.fixture
-def make_plant(fmu_path: Path) -> Iterator[PlantFactory]:
-    """Factory: make_plant(params=None, **Plant keywords) -> an open Plant; closed afterwards."""
+def make_plant(versioned_fmu_path: Path) -> Iterator[PlantFactory]:
+    """Factory: make_plant(params=None, **Plant keywords) -> an open Plant on the FMU of the
+    test's FMI version (each test using it runs on both); closed afterwards."""
     plants: list[Plant] = []
 
     def factory(params: VehicleParams | None = None, **kwargs: object) -> Plant:
-        plant = Plant(params, fmu_path=fmu_path, **kwargs)  # type: ignore[arg-type]
+        plant = Plant(params, fmu_path=versioned_fmu_path, **kwargs)  # type: ignore[arg-type]
         plants.append(plant)
         return plant.open()
 

@@ -1,4 +1,5 @@
-"""Small helpers of the FMU tests: run a Plant over an input sequence, build initial states."""
+"""Small helpers of the FMU tests: run a Plant over an input sequence, build initial states, name
+an FMI function in the Plant's FMI version."""
 
 from __future__ import annotations
 
@@ -41,6 +42,19 @@ def state_from_vector(initial: np.ndarray) -> VehicleState:
     """VehicleState from the FMU's initial-state order x0..r0 (12,)."""
     initial = np.asarray(initial, float)
     return VehicleState(*(initial[i : i + 3].copy() for i in (0, 3, 6, 9)))
+
+
+FMI3_NAMES = {
+    "fmi2SetReal": "fmi3SetFloat64",
+    "fmi2GetReal": "fmi3GetFloat64",
+    "fmi2DoStep": "fmi3DoStep",
+}
+"""The FMI 3.0 function in place of each FMI 2.0 one the Plant calls per step."""
+
+
+def fmi_function(plant: Plant, fmi2_name: str) -> str:
+    """The name of an FMI 2.0 function the Plant calls, in the Plant's FMI version."""
+    return fmi2_name if plant.fmi_version == "2.0" else FMI3_NAMES[fmi2_name]
 
 
 def constant_commands(thrusts_n: np.ndarray | list[float], steps: int) -> np.ndarray:

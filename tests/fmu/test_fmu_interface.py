@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
-from fmu_helpers import constant_commands, run_plant, state_from_vector
+from fmu_helpers import constant_commands, fmi_function, run_plant, state_from_vector
 from reference_model import sinusoidal_inputs
 
 from quadcosim.contract import VehicleState
@@ -185,7 +185,9 @@ def test_an_invalid_parameter_is_rejected_by_name_and_value(make_plant, name, va
     plant = make_plant(RawParams(override=(name, value)))
     with pytest.raises(PlantError) as caught:
         plant.reset()
-    _assert_reported(caught.value, "fmi2SetReal", _expected_message(name, value, rule))
+    _assert_reported(
+        caught.value, fmi_function(plant, "fmi2SetReal"), _expected_message(name, value, rule)
+    )
 
 
 @pytest.mark.parametrize("h_s", [0.0, -0.001, 1e-300, 1e-12, 9.99e-6, 0.0101, 1.0])
@@ -194,7 +196,7 @@ def test_an_internal_step_outside_its_range_is_rejected(make_plant, h_s) -> None
     with pytest.raises(PlantError) as caught:
         plant.reset()
     text = f"h_internal must be within [1e-05, 0.01] s, got {h_s:.17g}"
-    _assert_reported(caught.value, "fmi2SetReal", text)
+    _assert_reported(caught.value, fmi_function(plant, "fmi2SetReal"), text)
 
 
 @pytest.mark.parametrize("h_s", [1e-5, 0.01])
@@ -220,7 +222,7 @@ def test_an_invalid_initial_state_is_rejected(make_plant, index, value, text) ->
     plant = make_plant()
     with pytest.raises(PlantError) as caught:
         plant.reset(state_from_vector(initial))
-    _assert_reported(caught.value, "fmi2SetReal", text)
+    _assert_reported(caught.value, fmi_function(plant, "fmi2SetReal"), text)
 
 
 @pytest.mark.parametrize("step_s", [0.0105, 0.0005])
@@ -230,7 +232,7 @@ def test_a_communication_step_off_the_internal_grid_is_rejected(make_plant, step
     with pytest.raises(PlantError) as caught:
         plant.step(np.full(4, HOVER_N))
     text = f"communicationStepSize {step_s:.17g} is not a multiple of h_internal {0.001:.17g}"
-    _assert_reported(caught.value, "fmi2DoStep", text)
+    _assert_reported(caught.value, fmi_function(plant, "fmi2DoStep"), text)
 
 
 @pytest.mark.parametrize(
@@ -247,7 +249,7 @@ def test_a_non_finite_input_is_rejected_by_name_and_value(make_plant, index, val
     with pytest.raises(PlantError) as caught:
         plant.step(inputs[:4], inputs[4:])
     text = f"input {INPUT_NAMES[index]} must be finite, got {value:g}"
-    _assert_reported(caught.value, "fmi2SetReal", text)
+    _assert_reported(caught.value, fmi_function(plant, "fmi2SetReal"), text)
 
 
 @pytest.mark.parametrize("step_s", [0.0, -0.01, math.nan])
@@ -258,10 +260,12 @@ def test_a_non_positive_communication_step_is_an_input_error(step_s) -> None:
     assert isinstance(caught.value, ValueError)
 
 
-def test_an_fmu_with_other_inputs_is_rejected_on_open(fmu_path: Path, tmp_path: Path) -> None:
+def test_an_fmu_with_other_inputs_is_rejected_on_open(
+    versioned_fmu_path: Path, tmp_path: Path
+) -> None:
     """The Plant sizes its input buffer from the XML and writes f1..f4, Fx Fy Fz into it."""
     other = tmp_path / "Other.fmu"
-    with zipfile.ZipFile(fmu_path) as source, zipfile.ZipFile(other, "w") as target:
+    with zipfile.ZipFile(versioned_fmu_path) as source, zipfile.ZipFile(other, "w") as target:
         for item in source.infolist():
             data = source.read(item)
             if item.filename == "modelDescription.xml":
@@ -283,7 +287,7 @@ def test_before_open_and_after_close_the_plant_fails_cleanly(make_plant) -> None
     plant.close()
     with pytest.raises(PlantError) as caught:  # the instance is freed: the FMU refuses, no crash
         plant.step(np.full(4, HOVER_N))
-    assert caught.value.function == "fmi2SetReal"
+    assert caught.value.function == fmi_function(plant, "fmi2SetReal")
     assert caught.value.messages == [CLOSED_MESSAGE]
 
 

@@ -34,9 +34,9 @@ def test_stored_csv_is_the_current_scipy_model_result(tmp_path: Path) -> None:
         np.testing.assert_allclose(stored[name], direct[name], rtol=0, atol=1e-9, err_msg=name)
 
 
-def test_fmu_result_validates_against_the_reference(fmu_path: Path) -> None:
+def test_fmu_result_validates_against_the_reference(versioned_fmu_path: Path) -> None:
     reference = read_csv(reference_csv_path())
-    result = simulate_reference_run(fmu_path)
+    result = simulate_reference_run(versioned_fmu_path)
     assert validate_result(result, reference, stop_time=REFERENCE_STOP_S) == 0
     np.testing.assert_array_equal(result["time"], reference["time"])
     for name in REFERENCE_OUTPUTS:
@@ -45,7 +45,7 @@ def test_fmu_result_validates_against_the_reference(fmu_path: Path) -> None:
         )
 
 
-def test_a_one_percent_heavier_vehicle_fails_the_validation(fmu_path: Path) -> None:
+def test_a_one_percent_heavier_vehicle_fails_the_validation(versioned_fmu_path: Path) -> None:
     reference = read_csv(reference_csv_path())
-    result = simulate_reference_run(fmu_path, start_values={"m": PERTURBED_MASS_KG})
+    result = simulate_reference_run(versioned_fmu_path, start_values={"m": PERTURBED_MASS_KG})
     assert validate_result(result, reference, stop_time=REFERENCE_STOP_S) > 0.1

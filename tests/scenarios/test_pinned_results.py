@@ -31,12 +31,12 @@ def flown(tool):
 
 
 def test_pin_covers_every_controller_and_paper_scenario(tool):
-    from quadcosim.registry import CONTROLLER_NAMES, PAPER_SCENARIOS
+    from quadcosim.registry import ALL_CONTROLLER_NAMES, PAPER_SCENARIOS
 
     pin = tool.read_pin()
     assert tuple(pin["flights"]) == PAPER_SCENARIOS
     for scenario in PAPER_SCENARIOS:
-        assert tuple(pin["flights"][scenario]) == CONTROLLER_NAMES
+        assert tuple(pin["flights"][scenario]) == ALL_CONTROLLER_NAMES
     assert tuple(pin["metrics"]) == tool.PINNED_METRICS
 
 

@@ -1,11 +1,13 @@
-/* Quadrotor model configuration: identifier, GUID, value references, state indices, model data.
- * The value references here are the single source of truth shared with modelDescription.xml;
- * tests/fmu checks the two against each other. */
+/* Quadrotor model configuration: identifier, GUID and instantiation token, value references, state
+ * indices, model data. The value references here and the variable table of fmu/description.py, which
+ * renders the FMI 2.0 and FMI 3.0 model descriptions, must agree; tests/fmu checks them against each
+ * other, and the GUID and token against the descriptions. */
 #ifndef QUADROTOR_CONFIG_H
 #define QUADROTOR_CONFIG_H
 
 #define MODEL_IDENTIFIER Quadrotor
-#define MODEL_GUID "{a7aa374d-238e-4825-856b-fc75dbbee356}"
+#define MODEL_GUID "{a7aa374d-238e-4825-856b-fc75dbbee356}"                /* FMI 2.0 guid */
+#define MODEL_INSTANTIATION_TOKEN "{b8da69c1-14bc-42dc-a871-c94da31fd982}" /* FMI 3.0, never the GUID */
 
 #define N_ROTORS 4
 
@@ -23,6 +25,11 @@ typedef enum {
     N_VARIABLES
 } ValueReference;
 
+/* FMI 3.0 requires one independent variable: "time", the FMU's own time startTime + steps * h_internal.
+ * Only the FMI 3.0 description declares it, after the model's variables, so that the FMI 2.0 value
+ * references stay as they were; fmi3_cosim.c answers it. */
+#define vr_time N_VARIABLES
+
 #define FIRST_INPUT vr_f1
 #define FIRST_PARAMETER vr_m
 #define FIRST_INITIAL vr_x0
@@ -31,7 +38,7 @@ typedef enum {
 /* Limits of the internal grid, checked on every call (readme.md, "Errors"). */
 #define H_INTERNAL_MIN 1e-5                  /* smallest h_internal [s] */
 #define H_INTERNAL_MAX 1e-2                  /* largest h_internal [s] */
-#define MAX_STEPS_PER_DO_STEP 10000000ULL    /* internal steps one fmi2DoStep may take (1.5-3 s of CPU) */
+#define MAX_STEPS_PER_DO_STEP 10000000ULL    /* internal steps one DoStep may take (1.5-3 s of CPU) */
 
 /* Index of each integrated state in ModelData.s, the RK4 state vector. Position, velocity and body
  * rates keep the order of the initial-state parameters x0..vz0, p0..r0 and of the outputs x..vz,

@@ -39,7 +39,7 @@ static const char *const stateNames[N_STATES] = {
     [S_ROTOR1] = "rotor thrust 1", [S_ROTOR2] = "rotor thrust 2", [S_ROTOR3] = "rotor thrust 3",
     [S_ROTOR4] = "rotor thrust 4"};
 
-static double *parameterSlot(ModelData *d, fmi2ValueReference vr) {
+static double *parameterSlot(ModelData *d, VariableReference vr) {
     switch (vr) {
     case vr_m: return &d->m;
     case vr_g: return &d->g;
@@ -246,51 +246,51 @@ void setStartValues(ModelInstance *comp) {
     calculateValues(d);
 }
 
-/* Range check of one parameter; logs and returns fmi2Error when the value is not allowed. */
-static fmi2Status checkParameter(ModelInstance *comp, fmi2ValueReference vr, double value) {
+/* Range check of one parameter; logs and returns Error when the value is not allowed. */
+static Status checkParameter(ModelInstance *comp, VariableReference vr, double value) {
     const char *name = variableNames[vr];
     if (!isfinite(value)) {
-        logMessage(comp, fmi2Error, "logStatusError", "%s must be finite, got %g", name, value);
-        return fmi2Error;
+        logMessage(comp, Error, "logStatusError", "%s must be finite, got %g", name, value);
+        return Error;
     }
     switch (vr) {
     case vr_m: case vr_Ixx: case vr_Iyy: case vr_Izz: case vr_l: case vr_k_m: case vr_f_max:
         if (!(value > 0.0)) {
-            logMessage(comp, fmi2Error, "logStatusError", "%s must be > 0, got %.17g", name, value);
-            return fmi2Error;
+            logMessage(comp, Error, "logStatusError", "%s must be > 0, got %.17g", name, value);
+            return Error;
         }
         break;
     case vr_tau_motor: case vr_g:
         if (!(value >= 0.0)) {
-            logMessage(comp, fmi2Error, "logStatusError", "%s must be >= 0, got %.17g", name, value);
-            return fmi2Error;
+            logMessage(comp, Error, "logStatusError", "%s must be >= 0, got %.17g", name, value);
+            return Error;
         }
         break;
     case vr_h_internal:
         if (!(value >= H_INTERNAL_MIN && value <= H_INTERNAL_MAX)) {
-            logMessage(comp, fmi2Error, "logStatusError", "h_internal must be within [%g, %g] s, got %.17g",
+            logMessage(comp, Error, "logStatusError", "h_internal must be within [%g, %g] s, got %.17g",
                        H_INTERNAL_MIN, H_INTERNAL_MAX, value);
-            return fmi2Error;
+            return Error;
         }
         break;
     case vr_theta0: /* the ZYX principal range; theta0 = +-pi/2 itself is fine for the quaternion state */
         if (!(fabs(value) <= HALF_PI)) {
-            logMessage(comp, fmi2Error, "logStatusError", "theta0 must be within [-pi/2, pi/2], got %.17g", value);
-            return fmi2Error;
+            logMessage(comp, Error, "logStatusError", "theta0 must be within [-pi/2, pi/2], got %.17g", value);
+            return Error;
         }
         break;
     default: break;
     }
-    return fmi2OK;
+    return OK;
 }
 
-fmi2Status initializeModel(ModelInstance *comp) {
+Status initializeModel(ModelInstance *comp) {
     ModelData *d = &comp->data;
-    fmi2ValueReference vr;
+    VariableReference vr;
     const char *bad, *kind = "";
     int i;
     for (vr = FIRST_PARAMETER; vr < FIRST_OUTPUT; vr++) {
-        if (checkParameter(comp, vr, *parameterSlot(d, vr)) != fmi2OK) return fmi2Error;
+        if (checkParameter(comp, vr, *parameterSlot(d, vr)) != OK) return Error;
     }
     setInitialState(d);
     for (i = 0; i < N_ROTORS; i++) d->s[S_ROTOR1 + i] = clampThrust(d->rotor_command[i], d->f_max);
@@ -298,17 +298,17 @@ fmi2Status initializeModel(ModelInstance *comp) {
     calculateValues(d);
     bad = firstNonFinite(d, &kind);
     if (bad != NULL) {
-        logMessage(comp, fmi2Error, "logStatusError", "%s %s of the initial state is not finite", kind, bad);
-        return fmi2Error;
+        logMessage(comp, Error, "logStatusError", "%s %s of the initial state is not finite", kind, bad);
+        return Error;
     }
-    return fmi2OK;
+    return OK;
 }
 
 double modelTime(const ModelInstance *comp) {
     return comp->startTime + (double)comp->data.steps * comp->data.h_internal;
 }
 
-fmi2Status getFloat64(ModelInstance *comp, fmi2ValueReference vr, double *value) {
+Status getFloat64(ModelInstance *comp, VariableReference vr, double *value) {
     ModelData *d = &comp->data;
     if (vr < FIRST_PARAMETER) {
         *value = vr <= vr_f4 ? d->rotor_command[vr - vr_f1] : d->external_force[vr - vr_Fx];
@@ -317,49 +317,49 @@ fmi2Status getFloat64(ModelInstance *comp, fmi2ValueReference vr, double *value)
     } else if (vr < N_VARIABLES) {
         *value = d->outputs[vr - FIRST_OUTPUT];
     } else {
-        logMessage(comp, fmi2Error, "logStatusError", "Get Float64: unknown value reference %u", (unsigned)vr);
-        return fmi2Error;
+        logMessage(comp, Error, "logStatusError", "Get Float64: unknown value reference %u", (unsigned)vr);
+        return Error;
     }
-    return fmi2OK;
+    return OK;
 }
 
-fmi2Status setFloat64(ModelInstance *comp, fmi2ValueReference vr, double value) {
+Status setFloat64(ModelInstance *comp, VariableReference vr, double value) {
     ModelData *d = &comp->data;
     if (vr >= N_VARIABLES) {
-        logMessage(comp, fmi2Error, "logStatusError", "Set Float64: unknown value reference %u", (unsigned)vr);
-        return fmi2Error;
+        logMessage(comp, Error, "logStatusError", "Set Float64: unknown value reference %u", (unsigned)vr);
+        return Error;
     }
     if (vr >= FIRST_OUTPUT) {
-        logMessage(comp, fmi2Error, "logStatusError", "Set Float64 is not allowed for value reference %u (%s, an output)",
+        logMessage(comp, Error, "logStatusError", "Set Float64 is not allowed for value reference %u (%s, an output)",
                    (unsigned)vr, variableNames[vr]);
-        return fmi2Error;
+        return Error;
     }
     if (vr < FIRST_PARAMETER) {
         if (!isfinite(value)) {
-            logMessage(comp, fmi2Error, "logStatusError", "input %s must be finite, got %g at t = %.17g",
+            logMessage(comp, Error, "logStatusError", "input %s must be finite, got %g at t = %.17g",
                        variableNames[vr], value, modelTime(comp));
-            return fmi2Error;
+            return Error;
         }
         if (vr <= vr_f4) d->rotor_command[vr - vr_f1] = value;
         else d->external_force[vr - vr_Fx] = value;
-        return fmi2OK;
+        return OK;
     }
     if (comp->state != ModelStateInstantiated && comp->state != ModelStateInitializationMode) {
-        logMessage(comp, fmi2Error, "logStatusError",
-                   "fmi2SetReal of parameter %s is not allowed in state %s (allowed: Instantiated, "
+        logMessage(comp, Error, "logStatusError",
+                   "%s of parameter %s is not allowed in state %s (allowed: Instantiated, "
                    "InitializationMode)",
-                   variableNames[vr], modelStateName(comp->state));
-        return fmi2Error;
+                   setFloat64Function, variableNames[vr], modelStateName(comp->state));
+        return Error;
     }
-    if (checkParameter(comp, vr, value) != fmi2OK) return fmi2Error;
+    if (checkParameter(comp, vr, value) != OK) return Error;
     *parameterSlot(d, vr) = value;
-    return fmi2OK;
+    return OK;
 }
 
-/* One communication step: stepSize (finite, > 0: checked by fmi2DoStep) must be a whole multiple n
+/* One communication step: stepSize (finite, > 0: checked by the boilerplate's DoStep) must be a whole multiple n
  * of h_internal with n <= MAX_STEPS_PER_DO_STEP, and currentTime the FMU's own time. A step that
  * makes a state or an output non-finite is undone: the instance keeps its last good state and time. */
-fmi2Status doModelStep(ModelInstance *comp, double currentTime, double stepSize) {
+Status doModelStep(ModelInstance *comp, double currentTime, double stepSize) {
     ModelData *d = &comp->data;
     const double h = d->h_internal, now = modelTime(comp);
     const double n = floor(stepSize / h + 0.5); /* h >= H_INTERNAL_MIN: finite unless stepSize is huge */
@@ -367,20 +367,20 @@ fmi2Status doModelStep(ModelInstance *comp, double currentTime, double stepSize)
     const char *bad, *kind = "";
     unsigned long long i, count;
     if (!(n <= (double)MAX_STEPS_PER_DO_STEP)) {
-        logMessage(comp, fmi2Error, "logStatusError",
+        logMessage(comp, Error, "logStatusError",
                    "communicationStepSize %.10g needs %.10g internal steps, more than the limit %llu", stepSize, n,
                    MAX_STEPS_PER_DO_STEP);
-        return fmi2Error;
+        return Error;
     }
     if (n < 1.0 || fabs(n * h - stepSize) > STEP_TOLERANCE * fmax(1.0, stepSize)) {
-        logMessage(comp, fmi2Error, "logStatusError",
+        logMessage(comp, Error, "logStatusError",
                    "communicationStepSize %.17g is not a multiple of h_internal %.17g", stepSize, h);
-        return fmi2Error;
+        return Error;
     }
     if (fabs(currentTime - now) > STEP_TOLERANCE * fmax(1.0, fabs(now)) + 0.01 * h) {
-        logMessage(comp, fmi2Error, "logStatusError", "expected currentCommunicationPoint = %.17g, got %.17g",
+        logMessage(comp, Error, "logStatusError", "expected currentCommunicationPoint = %.17g, got %.17g",
                    now, currentTime);
-        return fmi2Error;
+        return Error;
     }
     count = (unsigned long long)n; /* 1 .. MAX_STEPS_PER_DO_STEP */
     memcpy(saved_s, d->s, sizeof(saved_s));
@@ -391,11 +391,11 @@ fmi2Status doModelStep(ModelInstance *comp, double currentTime, double stepSize)
     if (bad != NULL) {
         memcpy(d->s, saved_s, sizeof(saved_s));
         memcpy(d->outputs, saved_outputs, sizeof(saved_outputs));
-        logMessage(comp, fmi2Error, "logStatusError",
+        logMessage(comp, Error, "logStatusError",
                    "%s %s became non-finite in the step from t = %.17g to %.17g; the instance keeps t = %.17g",
                    kind, bad, now, comp->startTime + (double)(d->steps + count) * h, now);
-        return fmi2Error;
+        return Error;
     }
     d->steps += count;
-    return fmi2OK;
+    return OK;
 }

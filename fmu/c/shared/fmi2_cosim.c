@@ -1,10 +1,12 @@
 /* FMI 2.0 Co-Simulation boilerplate: argument and state checks, then calls into the model hooks of
- * model.h. Nothing here knows the physics; a model never rewrites this file. */
+ * model.h. Nothing here knows the physics; a model never rewrites this file. Its FMI 3.0 twin is
+ * fmi3_cosim.c. */
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
+#include "fmi2Functions.h"
 #include "model.h"
 
 #define MESSAGE_CAPACITY 1024
@@ -29,6 +31,19 @@ static const char *const stateNames[] = {
     [ModelStateError] = "Error"};
 #define N_MODEL_STATES ((int)(sizeof(stateNames) / sizeof(stateNames[0])))
 
+const char setFloat64Function[] = "fmi2SetReal";
+
+/* An FMI 2.0 instance: what the model sees, then the importer's callbacks. The model's part comes
+ * first, so a ModelInstance pointer is a pointer to its Instance. */
+typedef struct {
+    ModelInstance model;
+    const fmi2CallbackFunctions *functions;
+} Instance;
+
+static const fmi2CallbackFunctions *callbacksOf(const ModelInstance *comp) {
+    return ((const Instance *)comp)->functions;
+}
+
 const char *modelStateName(ModelState state) {
     return (int)state >= 0 && (int)state < N_MODEL_STATES ? stateNames[state] : "unknown";
 }
@@ -49,21 +64,24 @@ static void sendLog(const fmi2CallbackFunctions *functions, fmi2String instanceN
     functions->logger(functions->componentEnvironment, instanceName, status, category, escaped);
 }
 
-void logMessage(ModelInstance *comp, fmi2Status status, const char *category, const char *format, ...) {
+void logMessage(ModelInstance *comp, Status status, const char *category, const char *format, ...) {
     char message[MESSAGE_CAPACITY];
     va_list args;
-    if (comp == NULL || comp->functions == NULL || comp->functions->logger == NULL) return;
-    if (!comp->loggingOn && status < fmi2Error) return;
+    if (comp == NULL || callbacksOf(comp) == NULL || callbacksOf(comp)->logger == NULL) return;
+    if (!comp->loggingOn && status < Error) return;
     va_start(args, format);
     vsnprintf(message, sizeof(message), format, args);
     va_end(args);
-    sendLog(comp->functions, comp->instanceName, status, category, message);
+    sendLog(callbacksOf(comp), comp->instanceName, (fmi2Status)status, category, message);
 }
 
 static fmi2Status fail(ModelInstance *comp, fmi2Status status) {
     if (comp != NULL && status >= fmi2Error) comp->state = ModelStateError;
     return status;
 }
+
+/* A hook's status as FMI 2.0's (the numbers are equal), the instance in ModelStateError on an error. */
+static fmi2Status failHook(ModelInstance *comp, Status status) { return fail(comp, (fmi2Status)status); }
 
 /* True (and the instance in ModelStateError, the reason logged) unless comp is a live instance in
  * one of the `allowed` states. */
@@ -78,7 +96,7 @@ static bool invalidState(ModelInstance *comp, const char *function, unsigned all
         if ((allowed & MASK(s)) == 0u) continue;
         used += (size_t)snprintf(list + used, sizeof(list) - used, "%s%s", used > 0 ? ", " : "", stateNames[s]);
     }
-    logMessage(comp, fmi2Error, "logStatusError", "%s is not allowed in state %s (allowed: %s)", function,
+    logMessage(comp, Error, "logStatusError", "%s is not allowed in state %s (allowed: %s)", function,
                modelStateName(comp->state), list);
     fail(comp, fmi2Error);
     return true;
@@ -87,7 +105,7 @@ static bool invalidState(ModelInstance *comp, const char *function, unsigned all
 /* True (and the reason logged) when a double argument is NaN or infinite. */
 static bool notFinite(ModelInstance *comp, const char *name, double value) {
     if (isfinite(value)) return false;
-    logMessage(comp, fmi2Error, "logStatusError", "%s must be finite, got %g", name, value);
+    logMessage(comp, Error, "logStatusError", "%s must be finite, got %g", name, value);
     fail(comp, fmi2Error);
     return true;
 }
@@ -98,9 +116,9 @@ static fmi2Status noSuchVariable(ModelInstance *comp, const char *function, size
     if (invalidState(comp, function, ANY_STATE)) return fmi2Error;
     if (nvr == 0) return fmi2OK;
     if (vr == NULL) {
-        logMessage(comp, fmi2Error, "logStatusError", "%s: vr is NULL", function);
+        logMessage(comp, Error, "logStatusError", "%s: vr is NULL", function);
     } else {
-        logMessage(comp, fmi2Error, "logStatusError",
+        logMessage(comp, Error, "logStatusError",
                    "%s: the model has no variable of this type, value reference %u", function, (unsigned)vr[0]);
     }
     return fail(comp, fmi2Error);
@@ -108,7 +126,7 @@ static fmi2Status noSuchVariable(ModelInstance *comp, const char *function, size
 
 static fmi2Status notSupported(ModelInstance *comp, const char *function) {
     if (comp == NULL) return fmi2Error;
-    logMessage(comp, fmi2Error, "logStatusError", "%s is not supported by this FMU", function);
+    logMessage(comp, Error, "logStatusError", "%s is not supported by this FMU", function);
     return fail(comp, fmi2Error);
 }
 
@@ -121,7 +139,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
     ModelInstance *comp = (ModelInstance *)c;
     if (invalidState(comp, "fmi2SetDebugLogging", ANY_STATE)) return fmi2Error;
     if (nCategories > 0 && categories == NULL) {
-        logMessage(comp, fmi2Error, "logStatusError", "fmi2SetDebugLogging: categories is NULL, nCategories %lu",
+        logMessage(comp, Error, "logStatusError", "fmi2SetDebugLogging: categories is NULL, nCategories %lu",
                    (unsigned long)nCategories);
         return fail(comp, fmi2Error);
     }
@@ -133,6 +151,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
+    Instance *instance;
     ModelInstance *comp;
     (void)fmuResourceLocation;
     (void)visible;
@@ -152,15 +171,16 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         }
         return NULL;
     }
-    comp = (ModelInstance *)functions->allocateMemory(1, sizeof(ModelInstance));
-    if (comp == NULL) return NULL;
+    instance = (Instance *)functions->allocateMemory(1, sizeof(Instance));
+    if (instance == NULL) return NULL;
+    comp = &instance->model;
     comp->instanceName = (char *)functions->allocateMemory(1 + strlen(instanceName), sizeof(char));
     if (comp->instanceName == NULL) {
-        functions->freeMemory(comp);
+        functions->freeMemory(instance);
         return NULL;
     }
     strcpy(comp->instanceName, instanceName);
-    comp->functions = functions;
+    instance->functions = functions;
     comp->loggingOn = loggingOn ? true : false;
     comp->state = ModelStateInstantiated;
     comp->startTime = 0.0;
@@ -169,10 +189,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 }
 
 void fmi2FreeInstance(fmi2Component c) {
-    ModelInstance *comp = (ModelInstance *)c;
-    if (comp == NULL) return;
-    comp->functions->freeMemory(comp->instanceName);
-    comp->functions->freeMemory(comp);
+    Instance *instance = (Instance *)c;
+    if (instance == NULL) return;
+    instance->functions->freeMemory(instance->model.instanceName);
+    instance->functions->freeMemory(instance);
 }
 
 /* ---- Initialisation, termination, reset ---- */
@@ -182,11 +202,11 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     if (invalidState(comp, "fmi2SetupExperiment", MASK(ModelStateInstantiated))) return fmi2Error;
     if (notFinite(comp, "startTime", startTime)) return fmi2Error;
     if (toleranceDefined && !(isfinite(tolerance) && tolerance > 0.0)) {
-        logMessage(comp, fmi2Error, "logStatusError", "tolerance must be finite and > 0, got %.17g", tolerance);
+        logMessage(comp, Error, "logStatusError", "tolerance must be finite and > 0, got %.17g", tolerance);
         return fail(comp, fmi2Error);
     }
     if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime)) {
-        logMessage(comp, fmi2Error, "logStatusError", "stopTime must be finite and >= startTime %.17g, got %.17g",
+        logMessage(comp, Error, "logStatusError", "stopTime must be finite and >= startTime %.17g, got %.17g",
                    startTime, stopTime);
         return fail(comp, fmi2Error);
     }
@@ -203,12 +223,12 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ModelInstance *comp = (ModelInstance *)c;
-    fmi2Status status;
+    Status status;
     if (invalidState(comp, "fmi2ExitInitializationMode", MASK(ModelStateInitializationMode))) return fmi2Error;
     status = initializeModel(comp);
-    if (status >= fmi2Error) return fail(comp, status);
+    if (status >= Error) return failHook(comp, status);
     comp->state = ModelStateStepComplete;
-    return status;
+    return (fmi2Status)status;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
@@ -234,12 +254,12 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     if (invalidState(comp, "fmi2GetReal", ANY_STATE)) return fmi2Error;
     if (nvr > 0 && (vr == NULL || value == NULL)) {
-        logMessage(comp, fmi2Error, "logStatusError", "fmi2GetReal: vr or value is NULL");
+        logMessage(comp, Error, "logStatusError", "fmi2GetReal: vr or value is NULL");
         return fail(comp, fmi2Error);
     }
     for (i = 0; i < nvr; i++) {
-        fmi2Status status = getFloat64(comp, vr[i], &value[i]);
-        if (status >= fmi2Error) return fail(comp, status);
+        Status status = getFloat64(comp, vr[i], &value[i]);
+        if (status >= Error) return failHook(comp, status);
     }
     return fmi2OK;
 }
@@ -249,12 +269,12 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     if (invalidState(comp, "fmi2SetReal", SETUP_STATES | MASK(ModelStateStepComplete))) return fmi2Error;
     if (nvr > 0 && (vr == NULL || value == NULL)) {
-        logMessage(comp, fmi2Error, "logStatusError", "fmi2SetReal: vr or value is NULL");
+        logMessage(comp, Error, "logStatusError", "fmi2SetReal: vr or value is NULL");
         return fail(comp, fmi2Error);
     }
     for (i = 0; i < nvr; i++) {
-        fmi2Status status = setFloat64(comp, vr[i], value[i]);
-        if (status >= fmi2Error) return fail(comp, status);
+        Status status = setFloat64(comp, vr[i], value[i]);
+        if (status >= Error) return failHook(comp, status);
     }
     return fmi2OK;
 }
@@ -348,18 +368,16 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorCurrentPoint) {
     ModelInstance *comp = (ModelInstance *)c;
-    fmi2Status status;
     (void)noSetFMUStatePriorCurrentPoint;
     if (invalidState(comp, "fmi2DoStep", MASK(ModelStateStepComplete))) return fmi2Error;
     if (notFinite(comp, "currentCommunicationPoint", currentCommunicationPoint)) return fmi2Error;
     if (notFinite(comp, "communicationStepSize", communicationStepSize)) return fmi2Error;
     if (!(communicationStepSize > 0.0)) {
-        logMessage(comp, fmi2Error, "logStatusError", "communicationStepSize must be > 0, got %.17g",
+        logMessage(comp, Error, "logStatusError", "communicationStepSize must be > 0, got %.17g",
                    communicationStepSize);
         return fail(comp, fmi2Error);
     }
-    status = doModelStep(comp, currentCommunicationPoint, communicationStepSize);
-    return fail(comp, status);
+    return failHook(comp, doModelStep(comp, currentCommunicationPoint, communicationStepSize));
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) { return notSupported((ModelInstance *)c, "fmi2CancelStep"); }
@@ -376,7 +394,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
         return notSupported(comp, "fmi2GetRealStatus of a kind other than fmi2LastSuccessfulTime");
     }
     if (value == NULL) {
-        logMessage(comp, fmi2Error, "logStatusError", "fmi2GetRealStatus: value is NULL");
+        logMessage(comp, Error, "logStatusError", "fmi2GetRealStatus: value is NULL");
         return fail(comp, fmi2Error);
     }
     *value = modelTime(comp);
