@@ -7,7 +7,8 @@ import ctypes
 import os
 import shutil
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import replace
 from pathlib import Path
 
 import fmpy
@@ -27,31 +28,21 @@ from quadcosim.contract import VehicleState
 from quadcosim.errors import InputError, QuadcosimError
 from quadcosim.fmu.build import ensure_fmu
 from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S
+from quadcosim.fmu.interface import (
+    INITIAL_STATE_NAMES,
+    INPUT_NAMES,
+    ROTOR_INPUT_NAMES,
+    STATE_OUTPUT_NAMES,
+    check_interface,
+)
 from quadcosim.fmu.variables import FmuVariables, read_variables
 from quadcosim.vehicle import VehicleParams
 
-ROTOR_INPUT_NAMES = ("f1", "f2", "f3", "f4")
-# The inputs in the FMU's order: step_outputs() writes f1..f4 then Fx Fy Fz; open() checks that the
-# FMU's model description declares exactly these inputs in this order.
-INPUT_NAMES = (*ROTOR_INPUT_NAMES, "Fx", "Fy", "Fz")
-INITIAL_STATE_NAMES = (
-    "x0",
-    "y0",
-    "z0",
-    "vx0",
-    "vy0",
-    "vz0",
-    "phi0",
-    "theta0",
-    "psi0",
-    "p0",
-    "q0",
-    "r0",
-)
-STATE_OUTPUT_NAMES = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
-"""The outputs state() reads, in VehicleState's order: position, velocity, Euler angles, rates."""
+# The plant interface's names (fmu/interface.py): step_outputs() writes f1..f4 then Fx Fy Fz, each
+# looked up by name through the mapping; state() reads STATE_OUTPUT_NAMES.
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FMI2_WARNING = 1  # fmi2Warning and fmi3Warning alike: a status above it is a failure
+FMI2_ERROR = 3  # fmi2Error and fmi3Error alike
 FMI_VERSIONS = ("2.0", "3.0")
 """The model-description fmiVersion values the Plant drives."""
 FMI2_STEP_FUNCTIONS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
@@ -60,6 +51,7 @@ FMI3_STEP_FUNCTIONS = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
 LOG_CAPACITY = 64
 DEFAULT_COMMUNICATION_STEP_S = 0.010
 CLOSED_MESSAGE = "the Plant is closed: the FMU refused the NULL instance"
+_TRUE_C = ctypes.c_int(1)  # fmi2DoStep's noSetFMUStatePriorToCurrentCommunicationPoint
 
 
 class PlantError(QuadcosimError, RuntimeError):
@@ -94,6 +86,9 @@ class Plant:
     Create, then `open()` (extracts and loads the FMU), `reset(initial_state)`, then `step()`.
     The FMU may be FMI 2.0 or FMI 3.0 Co-Simulation: open() reads the version from its model
     description and drives it through that version's functions; what a Plant does is the same.
+    It may be another tool's, of the plant interface (docs/plant-interface.md): `variables` maps
+    the interface's names to the FMU's (`{"x": "body.r[1]"}`), open() checks the FMU against the
+    interface first (fmu/interface.py), and reset() sets only the parameters the FMU has.
     """
 
     def __init__(
@@ -104,6 +99,7 @@ class Plant:
         step_s: float = DEFAULT_COMMUNICATION_STEP_S,
         integration_step_s: float = DEFAULT_INTEGRATION_STEP_S,
         instance_name: str = "quadrotor",
+        variables: Mapping[str, str] | None = None,
     ) -> None:
         if not step_s > 0.0:
             raise InputError(f"Plant.step_s must be > 0, got {step_s!r}")
@@ -112,6 +108,8 @@ class Plant:
         self.step_s = step_s
         self.integration_step_s = integration_step_s
         self.instance_name = instance_name
+        self.variable_map = dict(variables or {})
+        """Plant-interface name -> the FMU's name (`[plant.variables]`); empty for ours."""
         self.log: deque[str] = deque(maxlen=LOG_CAPACITY)
         self._initialized = False
         self._steps = 0
@@ -143,7 +141,6 @@ class Plant:
         self._n_outputs_c = ctypes.c_size_t(0)
         self._state_index: tuple[int, ...] = ()  # output index of x, vx, phi, p
         self._step_c = ctypes.c_double(step_s)
-        self._true_c = ctypes.c_int(1)
 
     # ---- life cycle -------------------------------------------------------------------------
     def open(self) -> Plant:
@@ -151,6 +148,7 @@ class Plant:
         if self._slave is not None:
             return self
         fmu_path = self.fmu_path or ensure_fmu()
+        interface = check_interface(fmu_path, self.variable_map)  # one line naming what is wrong
         variables = read_variables(Path(fmu_path))
         if variables.fmi_version not in FMI_VERSIONS:
             raise InputError(
@@ -159,12 +157,7 @@ class Plant:
             )
         if variables.model_identifier is None:
             raise InputError(f"{fmu_path} has no Co-Simulation interface; the Plant steps one")
-        if tuple(variables.inputs) != INPUT_NAMES:
-            raise InputError(
-                f"{fmu_path} has the inputs {', '.join(variables.inputs)}; "
-                f"the Plant drives {', '.join(INPUT_NAMES)}, in this order"
-            )
-        self.variables = variables
+        self.variables = replace(variables, aliases=interface.names)
         self._unzip_dir = extract(str(fmu_path))
         library_path = _library_path(self._unzip_dir, variables)
         if self._fmi3:
@@ -214,12 +207,31 @@ class Plant:
             raise PlantError("fmi3InstantiateCoSimulation", 3, 0.0, list(self.log))
         slave.component = component
 
+    def _reinstantiate(self) -> FMU2Slave | FMU3Slave:
+        """A new instance in place of the old, for an FMU that refuses fmi2Reset/fmi3Reset (as
+        PythonFMU's FMI 2.0 FMUs may): the parameters are then set again on the fresh one."""
+        slave = self._require_open()
+        variables = self._require_variables()
+        if self._fmi3:
+            slave.fmi3FreeInstance(slave.component)
+            slave.freeLibrary()
+            self._open_fmi3(variables)
+        else:
+            slave.fmi2FreeInstance(slave.component)
+            slave.instantiate(callbacks=self._callbacks, loggingOn=False)
+        slave = self._require_open()
+        self._component = ctypes.c_void_p(slave.component)
+        self._initialized = False
+        return slave
+
     def close(self) -> None:
         """Free the instance and delete the extracted files; safe to call twice."""
         if self._slave is not None:
             self._slave.freeInstance()
             self._slave = None
             self._component = ctypes.c_void_p(None)  # a step after close() fails, not crashes
+            # and never reaches the library: a foreign FMU may not check for a NULL instance
+            self._set_real = self._do_step = self._get_real = _refuse_closed
             self._initialized = False
         if self._unzip_dir is not None:
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
@@ -236,7 +248,8 @@ class Plant:
         slave = self._require_open()
         if self._initialized:
             reset = "fmi3Reset" if self._fmi3 else "fmi2Reset"
-            self._check(reset, getattr(slave.dll, reset)(slave.component))
+            if getattr(slave.dll, reset)(slave.component) > FMI2_WARNING:
+                slave = self._reinstantiate()
         initial = initial or VehicleState.hover_at(np.zeros(3))
         # Motor-lag states start at the hover thrust.
         hover_rotor_n = self.params.hover_thrust_n / len(ROTOR_INPUT_NAMES)
@@ -246,7 +259,10 @@ class Plant:
             **{name: hover_rotor_n for name in ROTOR_INPUT_NAMES},
             **dict(zip(INITIAL_STATE_NAMES, _state_vector(initial), strict=True)),
         }
-        self._set_by_name(values)
+        # Only what the FMU has: ours has all; a foreign FMU may lack optional parameters (a
+        # scenario that sets one it lacks was refused by the interface check).
+        aliases = self._require_variables().aliases
+        self._set_by_name({name: value for name, value in values.items() if name in aliases})
         if self._fmi3:
             self._check(
                 "fmi3EnterInitializationMode",
@@ -295,7 +311,7 @@ class Plant:
         if status:
             self._check(self._function_names[0], status)
         t = ctypes.c_double(self._start_time_s + self._steps * self.step_s)
-        status = self._do_step(component, t, self._step_c, self._true_c)
+        status = self._do_step(component, t, self._step_c, _TRUE_C)
         if status:
             self._check(self._function_names[1], status)
         self._steps += 1
@@ -411,7 +427,9 @@ class Plant:
         self._output_buffer = (fmi2Real * len(output_refs))()
         self._input_view = np.ctypeslib.as_array(self._input_buffer)
         self._output_view = np.ctypeslib.as_array(self._output_buffer)
-        self._state_index = tuple(outputs.index(name) for name in STATE_OUTPUT_NAMES[0::3])
+        self._state_index = tuple(
+            outputs.index(variables.aliases.get(name, name)) for name in STATE_OUTPUT_NAMES[0::3]
+        )
         # Per-step calls go through prototypes without argtypes, with every argument already a
         # ctypes object: ctypes then skips its per-argument conversion (~1 us of 4 per step).
         # fmpy set argtypes on its own handle's functions, so the library is opened a second time
@@ -506,6 +524,11 @@ class Plant:
             raise (PlantDiverged if diverged else PlantError)(
                 function, status, self.time_s, messages
             )
+
+
+def _refuse_closed(*_args: object) -> int:
+    """The per-step functions of a closed Plant: Error, without calling the freed FMU."""
+    return FMI2_ERROR
 
 
 def _library_path(unzip_dir: str, variables: FmuVariables) -> Path:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -23,6 +23,9 @@ class FmuVariables:
     model_identifier: str | None = None
     """The Co-Simulation interface's modelIdentifier (the shared library's name); None when the
     FMU has no Co-Simulation interface."""
+    aliases: dict[str, str] = field(default_factory=dict)
+    """Plant-interface name -> the FMU's own name (`[plant.variables]`, fmu/interface.py);
+    reference() looks a name up through it. Empty for the FMU's own names."""
 
     @property
     def all(self) -> dict[str, int]:
@@ -31,7 +34,7 @@ class FmuVariables:
     def reference(self, name: str) -> int:
         """Value reference of a variable; KeyError naming it and listing the known ones."""
         try:
-            return self.all[name]
+            return self.all[self.aliases.get(name, name)]
         except KeyError:
             raise KeyError(
                 f"the FMU has no variable {name!r}; known: {', '.join(self.all)}"
@@ -40,11 +43,13 @@ class FmuVariables:
 
 @lru_cache(maxsize=8)
 def read_variables(fmu_or_xml: Path) -> FmuVariables:
-    """Variables of an .fmu file (or of a bare modelDescription.xml)."""
-    description = read_model_description(str(fmu_or_xml))
+    """Float64 (FMI 2.0: Real) variables of an .fmu file (or of a bare modelDescription.xml); a
+    foreign FMU is checked against the plant interface (fmu/interface.py), not by fmpy's
+    validation."""
+    description = read_model_description(str(fmu_or_xml), validate=False)
     groups: dict[str, dict[str, int]] = {"input": {}, "parameter": {}, "output": {}}
     for variable in description.modelVariables:
-        if variable.causality in groups:
+        if variable.causality in groups and variable.type in ("Real", "Float64"):
             groups[variable.causality][variable.name] = variable.valueReference
     co_simulation = description.coSimulation
     return FmuVariables(

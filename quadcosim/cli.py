@@ -138,6 +138,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         out_dir=out,
         plots=args.plots,
         workers=args.workers,
+        plant_fmu=args.plant_fmu,
     )
     print(format_main_table(comparison))
     print(f"wrote the summary and figures to {out}, one folder per flight under {out / RUNS_DIR}")
@@ -258,6 +259,16 @@ def _add_flight_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", required=True, type=_folder, metavar="DIR", help="folder for the results"
     )
+    _add_plant_fmu_flag(parser)
+
+
+def _add_plant_fmu_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--plant-fmu",
+        type=Path,
+        metavar="PATH",
+        help="fly this plant FMU (FMI 2.0/3.0 CS, docs/plant-interface.md) instead of ours",
+    )
 
 
 def _add_no_plots_flag(parser: argparse.ArgumentParser) -> None:
@@ -352,6 +363,7 @@ def _add_run_commands(commands: argparse._SubParsersAction) -> None:
         metavar="N",
         help="processes flying at once (default: one per core; 1: one after another here)",
     )
+    _add_plant_fmu_flag(compare)
     compare.set_defaults(handler=_cmd_compare)
 
 
@@ -513,6 +525,7 @@ def _add_campaign_commands(commands: argparse._SubParsersAction) -> None:
         action="store_false",
         help="skip stats.json and the report (`campaign report` writes them later)",
     )
+    _add_plant_fmu_flag(run)
     run.set_defaults(handler=_cmd_campaign_run)
     report = sub.add_parser("report", help="write stats.json and the report from a folder's rows")
     report.add_argument("folder", help="a campaign's folder")

@@ -124,6 +124,7 @@ def run_compare(
     out_dir: Path | None = None,
     plots: bool = True,
     workers: int | None = 1,
+    plant_fmu: Path | None = None,
 ) -> Comparison:
     """Fly every controller on every scenario in-process, with progress on `stream`.
 
@@ -135,11 +136,16 @@ def run_compare(
     Aborted flights are kept with their status; an interrupt raises CompareInterrupted with
     what was flown. With out_dir, the folder is owned (ResultFolder) before the first flight and
     the comparison written into it as it is flown (see write_compare), an interrupted one too.
+    plant_fmu: a plant FMU of the plant interface every scenario flies (--plant-fmu), mapped
+    by each scenario's [plant.variables].
     """
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"workers must be a whole number >= 1 or None, got {workers!r}")
     controllers = parse_names(controllers, ALL_CONTROLLER_NAMES, "controllers")
-    loaded = tuple(_load(s, duration_s) for s in parse_names(scenarios, None, "scenarios"))
+    loaded = tuple(
+        _load(s, duration_s).with_plant_fmu(plant_fmu)
+        for s in parse_names(scenarios, None, "scenarios")
+    )
     parse_names([s.name for s in loaded], None, "scenarios")
     for scenario in loaded:
         check_memory(scenario)

@@ -26,11 +26,15 @@ A scenario file (TOML) has these keys; all quantities in SI units named by the s
     mass_scale, inertia_scale           # > 0, multiply VehicleParams() mass / all three inertias
     <any VehicleParams field> = value   # e.g. mass_kg = 1.68 (not together with mass_scale, nor
                                         # ixx/iyy/izz_kg_m2 with inertia_scale)
+    fmu = "My.fmu"                      # optional: a plant FMU of the plant interface instead of
+                                        # ours (relative to the scenario file)
+    [plant.variables]                   # optional: interface name = "the FMU's name"
 
     [initial_state]                     # optional; default at rest, level, at the reference's
     position_m, velocity_m_s, euler_rad, body_rates_rad_s = [3]      # first point and yaw
 
-The controllers' nominal model is always ``VehicleParams()``. The i-th Dryden disturbance is
+The controllers' nominal model is ``VehicleParams()``, or with ``[plant] fmu`` the FMU's parameter
+start values through the mapping (docs/plant-interface.md). The i-th Dryden disturbance is
 seeded with ``(seed, i)``. Every problem (TOML syntax, missing file, unknown or missing key, wrong
 type, value out of range) raises one ``ScenarioError`` whose message is a single line naming the
 file, the key (dotted, e.g. ``disturbance[1].std_n``) and the value.
@@ -49,7 +53,14 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.contract import VehicleState
+from quadcosim.errors import InputError
 from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S, is_multiple_of_step
+from quadcosim.fmu.interface import (
+    INTERFACE_NAMES,
+    VEHICLE_PARAMETERS,
+    PlantInterface,
+    check_interface,
+)
 from quadcosim.scenarios.dryden import DrydenForce, DrydenSpec
 from quadcosim.scenarios.limits import SCENARIO_LIMITS
 from quadcosim.scenarios.toml_table import ScenarioError, TomlTable
@@ -74,6 +85,8 @@ STEP_MULTIPLE_TOLERANCE = 1e-9
 """Relative slack allowed between duration_s and steps · control_period_s."""
 INERTIA_FIELDS = ("ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2")
 DEFAULT_DIVERGENCE_ERROR_M = 10.0
+FIELD_PARAMETERS = {field_name: name for name, field_name in VEHICLE_PARAMETERS.items()}
+"""VehicleParams field -> the plant interface's parameter name."""
 
 
 Disturbance = PulseForce | ConstantForce | DrydenSpec
@@ -86,6 +99,10 @@ class PlantOverrides:
     values: tuple[tuple[str, float], ...] = ()
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
+    fmu: str | None = None
+    """A plant FMU of the plant interface to fly instead of ours (an absolute path)."""
+    variables: tuple[tuple[str, str], ...] = ()
+    """Plant-interface name -> the FMU's variable name ([plant.variables])."""
 
     def __post_init__(self) -> None:
         names = dict(self.values)
@@ -103,6 +120,15 @@ class PlantOverrides:
                 "inertia_scale cannot be combined with ixx/iyy/izz_kg_m2, "
                 f"got {self.inertia_scale!r}"
             )
+
+    def interface_overrides(self) -> tuple[str, ...]:
+        """The plant-interface parameters these overrides set (each must be the FMU's)."""
+        names = [FIELD_PARAMETERS[name] for name, _ in self.values if name in FIELD_PARAMETERS]
+        if self.mass_scale != 1.0:
+            names.append("m")
+        if self.inertia_scale != 1.0:
+            names.extend(("Ixx", "Iyy", "Izz"))
+        return tuple(names)
 
     def apply(self, base: VehicleParams | None = None) -> VehicleParams:
         """`base` (default VehicleParams()) with the values set, then mass and inertia scaled."""
@@ -179,6 +205,36 @@ class Scenario:
             )
         if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
             fail("seed", "must be an integer >= 0", self.seed)
+        if self.plant.fmu is not None:
+            self.plant_interface()  # before anything flies: the FMU meets the plant interface
+
+    @property
+    def plant_fmu(self) -> Path | None:
+        """The foreign plant FMU of `[plant] fmu` / --plant-fmu; None: ours."""
+        return None if self.plant.fmu is None else Path(self.plant.fmu)
+
+    @property
+    def plant_variables(self) -> dict[str, str]:
+        """Plant-interface name -> the FMU's name, from `[plant.variables]`."""
+        return dict(self.plant.variables)
+
+    def plant_interface(self) -> PlantInterface | None:
+        """The foreign FMU checked against the plant interface (None for ours); a problem is a
+        one-line ScenarioError naming the scenario, the FMU and the variable."""
+        if self.plant.fmu is None:
+            return None
+        try:
+            return check_interface(
+                self.plant.fmu, self.plant_variables, self.plant.interface_overrides()
+            )
+        except InputError as error:
+            raise ScenarioError(f"{self.source}: {error}") from None
+
+    def with_plant_fmu(self, fmu_path: str | os.PathLike[str] | None) -> Scenario:
+        """A copy flying the plant FMU at `fmu_path` (checked); None: this one unchanged."""
+        if fmu_path is None:
+            return self
+        return replace(self, plant=replace(self.plant, fmu=str(Path(fmu_path).absolute())))
 
     @property
     def steps(self) -> int:
@@ -206,12 +262,15 @@ class Scenario:
         return ForceSum(tuple(models))
 
     def plant_params(self) -> VehicleParams:
-        """Parameters of the simulated vehicle (the FMU)."""
-        return self.plant.apply()
+        """Parameters of the simulated vehicle (the FMU): the nominal ones with the overrides."""
+        return self.plant.apply(self.nominal_params())
 
     def nominal_params(self) -> VehicleParams:
-        """Parameters the controllers are designed with: always VehicleParams()."""
-        return VehicleParams()
+        """Parameters the controllers are designed with: VehicleParams(), or for a foreign FMU
+        its parameter start values through the mapping (VehicleParams' defaults where it has
+        none)."""
+        interface = self.plant_interface()
+        return VehicleParams() if interface is None else interface.vehicle_params()
 
     def initial_state(self) -> VehicleState:
         """Vehicle state at t = 0."""
@@ -316,7 +375,7 @@ def _scenario(top: TomlTable, name: str) -> Scenario:
         divergence_error_m=top.number("divergence_error_m", DEFAULT_DIVERGENCE_ERROR_M),
         trajectory=_trajectory(top.table("trajectory", required=True)),
         disturbances=tuple(_disturbance(t) for t in top.tables("disturbance")),
-        plant=_plant(plant) if plant else PlantOverrides(),
+        plant=_plant(plant, _folder(top.source)) if plant else PlantOverrides(),
         initial=_initial(initial) if initial else InitialCondition(),
         source=top.source,
     )
@@ -378,14 +437,30 @@ def _disturbance(table: TomlTable) -> Disturbance:
     )
 
 
-def _plant(table: TomlTable) -> PlantOverrides:
-    table.allow("mass_scale", "inertia_scale", *VehicleParams.field_names())
+def _folder(source: str) -> Path:
+    """The folder a scenario's relative paths are resolved against: its file's, else the
+    current one (a scenario given as a string)."""
+    return Path(source).absolute().parent if Path(source).is_file() else Path.cwd()
+
+
+def _plant(table: TomlTable, folder: Path) -> PlantOverrides:
+    table.allow("mass_scale", "inertia_scale", *VehicleParams.field_names(), "fmu", "variables")
     values = tuple((k, table.number(k)) for k in table.data if k in VehicleParams.field_names())
+    fmu = table.string("fmu") if "fmu" in table.data else None
+    if fmu is not None and not fmu.strip():
+        table.fail("fmu", "must be the path of an .fmu file", fmu)
+    mapping = table.table("variables")
+    variables: tuple[tuple[str, str], ...] = ()
+    if mapping is not None:
+        mapping.allow(*INTERFACE_NAMES)
+        variables = tuple((name, mapping.string(name)) for name in mapping.data)
     overrides = table.build(
         PlantOverrides,
         values=values,
         mass_scale=table.number("mass_scale", 1.0),
         inertia_scale=table.number("inertia_scale", 1.0),
+        fmu=None if fmu is None else str(folder / Path(fmu).expanduser()),
+        variables=variables,
     )
     table.build(overrides.apply)  # VehicleParams' own range checks, reported with the key
     return overrides

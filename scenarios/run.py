@@ -94,10 +94,15 @@ class RunResult:
 
 
 def prepare_scenario(
-    name_or_path: str | Path, *, duration_s: float | None = None, seed: int | None = None
+    name_or_path: str | Path,
+    *,
+    duration_s: float | None = None,
+    seed: int | None = None,
+    plant_fmu: Path | None = None,
 ) -> Scenario:
-    """load_scenario, then shortened/lengthened to duration_s [s] and re-seeded if given."""
-    scenario = load_scenario(name_or_path)
+    """load_scenario, then shortened/lengthened to duration_s [s], re-seeded and flown on the
+    plant FMU `plant_fmu` (checked against the plant interface) if given."""
+    scenario = load_scenario(name_or_path).with_plant_fmu(plant_fmu)
     if duration_s is not None:
         scenario = scenario.with_duration(duration_s)
     if seed is not None:
@@ -319,6 +324,8 @@ class RunRequest:
     plots: bool = True
     gcs: str | None = None
     """HOST:PORT of a ground station the flight is streamed to (any transport), or None."""
+    plant_fmu: Path | None = None
+    """A plant FMU of the plant interface to fly instead of the scenario's (--plant-fmu)."""
 
 
 def transport_options(request: RunRequest) -> TransportOptions:
@@ -364,7 +371,12 @@ def run_and_write(
     flight is under way, and whatever ends the flight — completion, abort, divergence or an
     interrupt — leaves its files with the final status.
     """
-    scenario = prepare_scenario(request.scenario, duration_s=request.duration_s, seed=request.seed)
+    scenario = prepare_scenario(
+        request.scenario,
+        duration_s=request.duration_s,
+        seed=request.seed,
+        plant_fmu=request.plant_fmu,
+    )
     options = transport_options(request)
     check_memory(scenario)
     with ResultFolder(request.out_dir) as folder:

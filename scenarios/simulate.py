@@ -133,7 +133,8 @@ def simulate(
     FlightInterrupted; each carries the record of the completed steps and says why at which
     step, so nothing already flown is lost. `observers` watch every step and the flight's events.
     `plant`: an open Plant of this control period to fly (re-initialised with the scenario's
-    vehicle and initial state, left open), instead of a new instance of `fmu_path`'s FMU.
+    vehicle and initial state, left open), instead of a new instance of the scenario's plant
+    FMU (`[plant] fmu`), else of `fmu_path`'s (default: ours).
     """
     steps, ts = scenario.steps, scenario.control_period_s
     rows = transport.preview_steps
@@ -187,7 +188,11 @@ def _flight_plant(
     after the flight)."""
     ts = scenario.control_period_s
     if plant is None:
-        with Plant(scenario.plant_params(), fmu_path=fmu_path, step_s=ts) as new:
+        plant_fmu = scenario.plant_fmu or fmu_path  # the scenario's own FMU first
+        variables = scenario.plant_variables
+        with Plant(
+            scenario.plant_params(), fmu_path=plant_fmu, step_s=ts, variables=variables
+        ) as new:
             yield new
         return
     if not math.isclose(plant.step_s, ts):

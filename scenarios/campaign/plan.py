@@ -89,6 +89,7 @@ def plan_flights(spec: CampaignSpec, samples: list[Sample]) -> list[PlannedFligh
                 "source_hash": source_hash(),
                 "scenario_name": name,
                 "scenario": scenario_document(base),
+                "plant_fmu_sha256": _file_sha256(base.plant_fmu),
             },
         )
         for cell in grid_cells(spec):
@@ -163,6 +164,11 @@ def _digest(parent: Any, part: dict[str, Any]) -> Any:
     text = json.dumps(canonical(part), sort_keys=True, separators=(",", ":"), allow_nan=False)
     digest.update(text.encode("utf-8") + b"\n")
     return digest
+
+
+def _file_sha256(path: Path | None) -> str | None:
+    """The content hash of a foreign plant FMU (its path alone would not notice a rebuild)."""
+    return None if path is None else hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def scenario_document(scenario: Scenario) -> dict[str, Any]:

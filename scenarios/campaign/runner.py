@@ -55,6 +55,8 @@ class CampaignRequest:
     until_ci: tuple[str, float] | None = None
     max_samples: int = DEFAULT_MAX_SAMPLES
     report: bool = True
+    plant_fmu: Path | None = None
+    """A foreign plant FMU every scenario flies (docs/plant-interface.md); None: their own."""
 
 
 @dataclass
@@ -93,7 +95,7 @@ def run_campaign(request: CampaignRequest, stream: TextIO | None = None) -> Camp
     SetupError when the cluster or the folder cannot be used, CampaignInterrupted on Ctrl-C
     (after storing every finished flight)."""
     stream = stream if stream is not None else sys.stderr
-    spec = load_campaign(request.campaign)
+    spec = load_campaign(request.campaign).with_plant_fmu(request.plant_fmu)
     if request.until_ci is not None and spec.sampling != "random":
         raise InputError(
             f"{spec.source}: --until-ci draws further random samples; the campaign's sampling "

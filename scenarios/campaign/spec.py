@@ -151,6 +151,9 @@ class CampaignSpec:
     sampling: str
     duration_s: float | None
     factors: tuple[Factor, ...]
+    plant_fmu: str | None = None
+    """A foreign plant FMU every scenario flies (`campaign run --plant-fmu`); None: each
+    scenario's own plant."""
 
     @property
     def grid_factors(self) -> tuple[Factor, ...]:
@@ -190,14 +193,14 @@ class CampaignSpec:
 
     def load_scenario(self, name: str) -> Scenario:
         """Scenario `name` of this campaign, its duration overridden by duration_s if set."""
-        scenario = load_scenario(self.scenario_location(name))
+        scenario = load_scenario(self.scenario_location(name)).with_plant_fmu(self.plant_fmu)
         if self.duration_s is not None:
             scenario = scenario.with_duration(self.duration_s)
         return scenario
 
     def to_json(self) -> dict[str, Any]:
         """A plain JSON-able dict; from_json rebuilds the spec from it."""
-        return {
+        document = {
             "source": self.source,
             "description": self.description,
             "scenarios": list(self.scenarios),
@@ -207,6 +210,9 @@ class CampaignSpec:
             "duration_s": self.duration_s,
             "factors": [f.to_json() for f in self.factors],
         }
+        if self.plant_fmu is not None:
+            document["plant_fmu"] = self.plant_fmu
+        return document
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> CampaignSpec:
@@ -218,7 +224,7 @@ class CampaignSpec:
                 f"a campaign document must be an object with a source, got {data!r}"
             )
         keys = ("source", "description", "scenarios", "controllers", "samples", "sampling")
-        _allow(source, "", data, (*keys, "duration_s", "factors"))
+        _allow(source, "", data, (*keys, "duration_s", "factors", "plant_fmu"))
         campaign = {k: data[k] for k in keys[1:] + ("duration_s",) if data.get(k) is not None}
         factors = data.get("factors", [])
         if not (isinstance(factors, list) and all(isinstance(f, Mapping) for f in factors)):
@@ -230,7 +236,14 @@ class CampaignSpec:
             if not isinstance(key, str) or not isinstance(kind, str):
                 raise CampaignError(f"{source}: factors[] needs a key and a kind, got {item!r}")
             table[key] = {kind: item.get("params"), "relative": item.get("relative", False)}
-        return _parse({"campaign": campaign, "factors": table}, source)
+        spec = _parse({"campaign": campaign, "factors": table}, source)
+        return spec.with_plant_fmu(data.get("plant_fmu"))
+
+    def with_plant_fmu(self, fmu_path: str | os.PathLike[str] | None) -> CampaignSpec:
+        """A copy whose scenarios all fly the plant FMU at `fmu_path`; None: unchanged."""
+        if fmu_path is None:
+            return self
+        return replace(self, plant_fmu=str(Path(fmu_path).absolute()))
 
     def with_samples(self, samples: int) -> CampaignSpec:
         """A copy flying `samples` samples (checked as campaign.samples is)."""

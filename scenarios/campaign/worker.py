@@ -76,7 +76,9 @@ class FlightWorker:
         self._folder = Path(tempfile.mkdtemp(prefix="quadcosim-worker-"))
         self.fmu_path = self._folder / "Quadrotor.fmu"
         self.fmu_path.write_bytes(kit.fmu_bytes)
-        self._plants: dict[float, Plant] = {}
+        # One open Plant per (control period, plant FMU, mapping): a scenario's foreign FMU
+        # (`[plant] fmu`, a path this machine reads) or the kit's.
+        self._plants: dict[tuple[float, str | None, tuple[tuple[str, str], ...]], Plant] = {}
         self._controllers: dict[tuple[str, ControllerConfig], Controller] = {}
         self._mixers: dict[ControllerConfig, Mixer] = {}
 
@@ -101,9 +103,12 @@ class FlightWorker:
 
     def _plant(self, scenario) -> Plant:
         step_s = scenario.control_period_s
-        if step_s not in self._plants:
-            self._plants[step_s] = Plant(fmu_path=self.fmu_path, step_s=step_s).open()
-        return self._plants[step_s]
+        key = (step_s, scenario.plant.fmu, scenario.plant.variables)
+        if key not in self._plants:
+            fmu_path = scenario.plant_fmu or self.fmu_path
+            variables = scenario.plant_variables
+            self._plants[key] = Plant(fmu_path=fmu_path, step_s=step_s, variables=variables).open()
+        return self._plants[key]
 
     def _controller(self, name: str, config: ControllerConfig) -> Controller:
         key = (name, config)
