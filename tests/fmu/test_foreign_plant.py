@@ -16,6 +16,7 @@ import pytest
 from quadcosim.errors import InputError
 from quadcosim.fmu.interface import check_interface
 from quadcosim.fmu.plant import Plant, PlantError
+from quadcosim.registry import CONTROLLER_NAMES
 from quadcosim.scenarios.config import ScenarioError, load_scenario
 from quadcosim.scenarios.run import prepare_scenario, run_flight
 from quadcosim.vehicle import VehicleParams
@@ -132,11 +133,11 @@ def test_every_controller_flies_the_figure8_on_the_foreign_plant_as_on_ours(
 
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 def test_the_foreign_plant_flies_in_lockstep(foreign_fmus, tmp_path, version) -> None:
-    """Lockstep over UDP, the PID and the parallel controller, a 1 s figure-8: the same flight
-    as in-process (the controller process sees the same states)."""
+    """Lockstep over UDP, every controller, a 1 s figure-8: the same flight as in-process (the
+    controller process sees the same states)."""
     path = _scenario_file(tmp_path, foreign_fmus[version])
     scenario = prepare_scenario(path, duration_s=1.0)
-    for controller in ("pid", "parallel"):
+    for controller in CONTROLLER_NAMES:
         lockstep = run_flight(scenario, controller, transport="lockstep")
         inproc = run_flight(scenario, controller)
         assert lockstep.status == "completed", lockstep.message
@@ -218,14 +219,17 @@ def _edited(fmu: Path, folder: Path, old: bytes, new: bytes) -> Path:
             b'fmiVersion="1',
             r"is an FMI 1\d\.0 FMU; the Plant drives FMI 2\.0 and 3\.0",
         ),
+        (None, "type", r"variable 'r' \(mapped to 'body\.w\[3\]'\) is of type Int"),
     ],
-    ids=["missing", "causality", "no-cs", "version"],
+    ids=["missing", "causality", "no-cs", "version", "type"],
 )
 def test_a_wrong_fmu_is_one_line_naming_it_and_the_variable(
     foreign_fmus, tmp_path, version, old, new, words
 ) -> None:
     fmu = foreign_fmus[version]
-    if old is None:  # the causality of body.w[3], in the element as the tool wrote it
+    if new == "type":  # body.w[3] an integer, in the element as the tool wrote it
+        old, new = _type_edit(fmu)
+    elif old is None:  # the causality of body.w[3], in the element as the tool wrote it
         old, new = _causality_edit(fmu)
     wrong = _edited(fmu, tmp_path, old, new)
     with pytest.raises(InputError, match=words) as err:
@@ -245,6 +249,21 @@ def _causality_edit(fmu: Path) -> tuple[bytes, bytes]:
     end = xml.index(b">", start)
     element = xml[begin:end]
     return element, element.replace(b'causality="output"', b'causality="local"')
+
+
+def _type_edit(fmu: Path) -> tuple[bytes, bytes]:
+    """`body.w[3]` as the tool wrote it, and the same variable declared as an integer."""
+    with zipfile.ZipFile(fmu) as archive:
+        xml = archive.read("modelDescription.xml")
+    start = xml.index(b'name="body.w[3]"')
+    begin = xml.rindex(b"<", 0, start)
+    if xml[begin:].startswith(b"<Float64"):  # FMI 3.0: the element is the type
+        end = xml.index(b">", start) + 1
+        element = xml[begin:end]
+        return element, element.replace(b"<Float64", b"<Int32", 1)
+    end = xml.index(b"</ScalarVariable>", start)  # FMI 2.0: a <Real/> child
+    element = xml[begin:end]
+    return element, element.replace(b"<Real", b"<Integer", 1)
 
 
 def test_a_refused_reset_instantiates_the_fmu_afresh(foreign_fmus) -> None:
