@@ -20,11 +20,16 @@ from distributed.scheduler import KilledWorker
 
 from quadcosim.errors import SetupError
 from quadcosim.scenarios.campaign.plan import PlannedFlight
-from quadcosim.scenarios.campaign.worker import FAILED, FlightWorker, WorkerKit, flight_row
+from quadcosim.scenarios.campaign.worker import (
+    FAILED,
+    FlightWorker,
+    RowCallback,
+    WorkerKit,
+    flight_row,
+)
 
 PLUGIN_NAME = "quadcosim-flight-worker"
 CONNECT_TIMEOUT_S = 30.0
-RowCallback = Callable[[dict[str, Any]], None]
 
 
 class FlightWorkerPlugin(WorkerPlugin):

@@ -11,18 +11,23 @@ from __future__ import annotations
 
 import multiprocessing
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
 from quadcosim.scenarios.campaign.plan import PlannedFlight
-from quadcosim.scenarios.campaign.worker import FAILED, FlightWorker, WorkerKit, flight_row
+from quadcosim.scenarios.campaign.worker import (
+    FAILED,
+    FlightWorker,
+    RowCallback,
+    WorkerKit,
+    flight_row,
+)
 from quadcosim.threads import usable_cores
 
 DEFAULT_MAX_ATTEMPTS = 3
 STOP_TIMEOUT_S = 5.0
-RowCallback = Callable[[dict[str, Any]], None]
 
 
 def _serve(connection: Connection, kit: WorkerKit) -> None:

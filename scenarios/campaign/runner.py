@@ -29,13 +29,12 @@ from quadcosim.scenarios.campaign.plan import PlannedFlight, plan_flights, sourc
 from quadcosim.scenarios.campaign.progress import CampaignProgress
 from quadcosim.scenarios.campaign.sampling import draw_samples, salib_problem
 from quadcosim.scenarios.campaign.spec import CampaignSpec, load_campaign
-from quadcosim.scenarios.campaign.worker import FlightWorker, WorkerKit
+from quadcosim.scenarios.campaign.worker import FlightWorker, RowCallback, WorkerKit
 from quadcosim.scenarios.flight import COMPLETED
 from quadcosim.scenarios.result_folder import ResultFolder
 
 CAMPAIGN_FILE = "campaign.json"
 DEFAULT_MAX_SAMPLES = 1000
-RowCallback = Callable[[dict[str, Any]], None]
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ import os
 import shutil
 import socket
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,8 @@ WORKER_COLUMN = "worker"
 VARYING_COLUMNS = (WORKER_COLUMN, "wall_s", "realtime_factor", "controller_ms_per_step",
                    "mpc_solve_ms_mean", "mpc_solve_ms_max")  # fmt: skip
 """Columns that differ from run to run of the same flight (who flew it and how fast)."""
+RowCallback = Callable[[dict[str, Any]], None]
+"""on_row(row): what every executor calls as each flight's row arrives."""
 
 
 @dataclass(frozen=True)
