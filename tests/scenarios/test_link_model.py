@@ -183,8 +183,8 @@ AGREEMENT_FLOOR = 1e-4
 
 @pytest.mark.realtime
 def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> None:
-    """At delay_steps = 2 the in-process flight's RMSE lies within the spread of 3 real-time
-    flights through the UDP impairment relay at the same delay.
+    """At delay_steps = 2 the in-process flight's RMSE lies within the spread of 3 real-time flights
+    through the UDP impairment relay at the same delay.
 
     The same delay: real time sends state k at tick k and applies the newest answer that has
     arrived by tick + half a period, so a round trip of d periods (the relay delays each
@@ -193,17 +193,18 @@ def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> Non
 
     The real-time runs compared are those whose every answer arrived by its deadline (what a
     fixed delay models), up to AGREEMENT_ATTEMPTS flights; a machine too busy for two such runs
-    compares with every run flown. Tolerance: the real-time runs differ from one another only
-    by timing (an answer late by a
-    step under load, a state the controller skipped); the in-process flight has none of that,
-    so it should lie among them. Three runs underestimate the spread (a fourth run falls
-    outside [min, max] half of the time), so the window is [min - tol, max + tol] with tol the
-    measured spread max - min, but at least AGREEMENT_FLOOR of the mean (when the runs coincide
-    the wire's float32 rounding, ~1e-8 relative, is all that is left). Measured on the 2-core
-    machine: in-process 0.167312 m; real time 0.167270–0.167312 m (spread 4e-5 m), and with
-    both cores busy 0.16578–0.16747 m (a few answers a step late). That the
-    test can tell one step apart: among in-process delays 0-4 the one nearest to the real-time
-    median is 2 (d = 1 and 3 differ by 6e-3 and 8e-3 m, a hundred times the spread).
+    compares with every completed run; one that cannot complete two real-time flights at all
+    (the link gives up: seen with both cores saturated) skips, saying so. Tolerance: the
+    real-time runs differ from one another only by timing (an answer late by a step under load, a
+    state the controller skipped); the in-process flight has none of that, so it should lie
+    among them. Three runs underestimate the spread (a fourth run falls outside [min, max] half
+    of the time), so the window is [min - tol, max + tol] with tol the measured spread max -
+    min, but at least AGREEMENT_FLOOR of the mean (when the runs coincide the wire's float32
+    rounding, ~1e-8 relative, is all that is left). Measured on the 2-core machine: in-process
+    0.167312 m; real time 0.167270–0.167312 m (spread 4e-5 m), and with both cores busy
+    0.16578–0.16747 m (a few answers a step late). That the test can tell one step apart: among
+    in-process delays 0-4 the one nearest to the real-time median is 2 (d = 1 and 3 differ by
+    6e-3 and 8e-3 m, a hundred times the spread).
     """
     scenario = prepare_scenario("figure8", duration_s=4.0)
     period_s = scenario.control_period_s
@@ -211,13 +212,16 @@ def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> Non
     runs, late = [], []
     for seed in range(AGREEMENT_ATTEMPTS):
         flight = fly_realtime(scenario, "pid", Impairment(delay_ms=one_way_ms), seed=seed)
-        assert flight.status == "completed", flight.report
+        if flight.status != "completed":  # the link gave up: the machine did not keep real time
+            continue
         on_time = flight.report["deadline_misses"] == 0
         (runs if on_time else late).append(flight.metrics["rmse_m"])
         if len(runs) == AGREEMENT_RUNS:
             break
     if len(runs) < 2:  # a machine too busy for on-time answers: compare with every run flown
         runs += late
+    if len(runs) < 2:
+        pytest.skip(f"this machine kept real time in {len(runs)} of {AGREEMENT_ATTEMPTS} flights")
     inproc = {d: inproc_rmse(scenario, "pid", LinkModel(delay_steps=d, seed=0)) for d in range(5)}
     low, high = min(runs), max(runs)
     tol = max(high - low, AGREEMENT_FLOOR * statistics.fmean(runs))
