@@ -13,12 +13,7 @@ distributed = pytest.importorskip("distributed")
 
 from quadcosim.errors import SetupError  # noqa: E402
 from quadcosim.scenarios.campaign.dask_cluster import DaskCluster  # noqa: E402
-from quadcosim.scenarios.campaign.plan import plan_flights  # noqa: E402
-from quadcosim.scenarios.campaign.sampling import draw_samples  # noqa: E402
-from quadcosim.scenarios.campaign.spec import campaign_from_toml  # noqa: E402
 from quadcosim.scenarios.campaign.worker import (  # noqa: E402
-    FlightWorker,
-    WorkerKit,
     same_outcome,
 )
 
@@ -95,26 +90,6 @@ def cluster(tmp_path_factory):
         yield loopback, address
     finally:
         loopback.stop()
-
-
-@pytest.fixture(scope="module")
-def kit() -> WorkerKit:
-    return WorkerKit.build()
-
-
-@pytest.fixture(scope="module")
-def flights() -> list:
-    spec = campaign_from_toml(CAMPAIGN, "dask.toml")
-    return plan_flights(spec, draw_samples(spec))
-
-
-@pytest.fixture(scope="module")
-def serial_rows(kit, flights) -> dict:
-    worker = FlightWorker(kit)
-    try:
-        return {f.key: worker.fly(f) for f in flights}
-    finally:
-        worker.close()
 
 
 def test_the_cluster_gives_the_serial_rows_bit_for_bit(cluster, kit, flights, serial_rows):

@@ -7,10 +7,7 @@ import signal
 import pytest
 
 from quadcosim.scenarios.campaign.local_pool import LocalPool
-from quadcosim.scenarios.campaign.plan import plan_flights
-from quadcosim.scenarios.campaign.sampling import draw_samples
-from quadcosim.scenarios.campaign.spec import campaign_from_toml
-from quadcosim.scenarios.campaign.worker import FAILED, FlightWorker, WorkerKit, same_outcome
+from quadcosim.scenarios.campaign.worker import FAILED, same_outcome
 from quadcosim.threads import usable_cores
 
 CAMPAIGN = """
@@ -20,26 +17,6 @@ controllers = ["pid", "parallel"]
 samples = 2
 duration_s = 1.0
 """
-
-
-@pytest.fixture(scope="module")
-def kit() -> WorkerKit:
-    return WorkerKit.build()
-
-
-@pytest.fixture(scope="module")
-def flights() -> list:
-    spec = campaign_from_toml(CAMPAIGN, "pool.toml")
-    return plan_flights(spec, draw_samples(spec))
-
-
-@pytest.fixture(scope="module")
-def serial_rows(kit, flights) -> dict:
-    worker = FlightWorker(kit)
-    try:
-        return {f.key: worker.fly(f) for f in flights}
-    finally:
-        worker.close()
 
 
 def test_two_workers_give_the_serial_rows(kit, flights, serial_rows) -> None:

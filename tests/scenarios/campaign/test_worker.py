@@ -5,13 +5,9 @@ import math
 
 import pytest
 
-from quadcosim.scenarios.campaign.plan import plan_flights
-from quadcosim.scenarios.campaign.sampling import draw_samples
-from quadcosim.scenarios.campaign.spec import campaign_from_toml
 from quadcosim.scenarios.campaign.worker import (
     FAILED,
     FlightWorker,
-    WorkerKit,
     same_outcome,
 )
 from quadcosim.scenarios.metrics import FLIGHT_METRICS
@@ -26,17 +22,6 @@ duration_s = 1.5
 [factors]
 "plant.mass_scale" = { uniform = [0.9, 1.1], relative = true }
 """
-
-
-@pytest.fixture(scope="module")
-def kit() -> WorkerKit:
-    return WorkerKit.build()
-
-
-@pytest.fixture(scope="module")
-def flights() -> list:
-    spec = campaign_from_toml(CAMPAIGN, "worker.toml")
-    return plan_flights(spec, draw_samples(spec))
 
 
 def test_a_row_does_not_depend_on_the_flights_before(kit, flights) -> None:
