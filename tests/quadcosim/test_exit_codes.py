@@ -32,12 +32,13 @@ force_n = [0.0, 0.0, 1000.0]
 """
 
 
-def _python(code: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess:
+def _python(code: str, timeout_s: float = 120.0, **popen) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-c", textwrap.dedent(code)],
         capture_output=True,
         text=True,
         timeout=timeout_s,
+        **popen,
     )
 
 
@@ -112,7 +113,7 @@ def test_a_failed_flight_is_3_with_its_partial_results(tmp_path, capsys) -> None
 
 
 @pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
-def test_an_interrupt_is_130_and_keeps_what_was_flown(tmp_path, signal_name) -> None:
+def test_an_interrupt_is_130_and_keeps_what_was_flown(tmp_path, signal_name, interruptible) -> None:
     """A real signal, sent by the process to itself 50 steps into the flight."""
     argv = ["run", "--scenario", "figure8", "--controller", "pid", "--out", str(tmp_path)]
     done = _python(
@@ -136,7 +137,8 @@ def test_an_interrupt_is_130_and_keeps_what_was_flown(tmp_path, signal_name) -> 
         from quadcosim import cli
 
         sys.exit(cli.main({argv!r}))
-        """
+        """,
+        **interruptible,
     )
     assert done.returncode == INTERRUPTED_EXIT_CODE, done.stderr
     last = done.stderr.strip().splitlines()[-1]

@@ -186,7 +186,7 @@ def test_a_diverging_flight_is_named_in_lockstep_too(tmp_path, capsys) -> None:
     assert (out / "run.tlog").stat().st_size > 0
 
 
-def test_an_interrupted_compare_keeps_every_finished_flight(tmp_path) -> None:
+def test_an_interrupted_compare_keeps_every_finished_flight(tmp_path, interruptible) -> None:
     """A real SIGINT at the 3rd of 4 flights flown one after another: two finished, one
     interrupted, one missing (tests/scenarios/test_compare.py interrupts the pool)."""
     out = tmp_path / "out"
@@ -197,6 +197,7 @@ def test_an_interrupted_compare_keeps_every_finished_flight(tmp_path) -> None:
         capture_output=True,
         text=True,
         timeout=180,
+        **interruptible,
     )
     assert done.returncode == 130, done.stderr
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))

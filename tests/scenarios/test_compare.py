@@ -252,7 +252,7 @@ def _check_interrupted_comparison(out, done, reason: str) -> None:
 
 
 @pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
-def test_an_interrupted_pool_keeps_what_was_flown(tmp_path, signal_name) -> None:
+def test_an_interrupted_pool_keeps_what_was_flown(tmp_path, signal_name, interruptible) -> None:
     """A real signal, sent by the parent to itself as the second flight lands."""
     argv = ["compare", "--workers", "2", "--no-plots", "--out", str(tmp_path)]
     code = f"""
@@ -273,18 +273,27 @@ def test_an_interrupted_pool_keeps_what_was_flown(tmp_path, signal_name) -> None
         sys.exit(cli.main({argv!r}))
         """
     done = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=300
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        **interruptible,
     )
     reason = "signal SIGTERM" if signal_name == "SIGTERM" else "by the user"
     _check_interrupted_comparison(tmp_path, done, reason)
 
 
-def test_ctrl_c_to_the_process_group_stops_every_worker_cleanly(tmp_path) -> None:
+def test_ctrl_c_to_the_process_group_stops_every_worker_cleanly(tmp_path, interruptible) -> None:
     """Ctrl-C on a terminal reaches the parent and its workers at once."""
     command = [sys.executable, "-m", "quadcosim.cli", "compare", "--workers", "2"]
     command += ["--out", str(tmp_path)]
     with subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        **interruptible,
     ) as process:
         lines = []
         for line in process.stderr:

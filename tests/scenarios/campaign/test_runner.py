@@ -172,7 +172,7 @@ def test_campaign_names_and_flags() -> None:
     assert bad.returncode == 2 and "not a flight metric" in bad.stderr
 
 
-def test_ctrl_c_keeps_every_finished_flight(tmp_path) -> None:
+def test_ctrl_c_keeps_every_finished_flight(tmp_path, interruptible) -> None:
     """Pure MPC flights, so the SIGINT often lands inside an OSQP solve, whose own handler turns
     it into a solver status: the campaign must stop all the same (exit 130), not abort one
     flight and fly on."""
@@ -199,6 +199,7 @@ def test_ctrl_c_keeps_every_finished_flight(tmp_path) -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        **interruptible,
     )
     deadline = time.monotonic() + KILL_TIMEOUT_S
     while not (out / TABLE_FOLDER).exists() and time.monotonic() < deadline:
