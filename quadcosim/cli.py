@@ -155,7 +155,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _cmd_controller(args: argparse.Namespace) -> int:
     from quadcosim.controller.config import ControllerConfig
     from quadcosim.link.flight_controller.config_json import config_from_json
-    from quadcosim.link.flight_controller.process import run_controller_process
+    from quadcosim.link.flight_controller.controller_process import run_controller_process
     from quadcosim.link.flight_controller.process_options import ControllerProcessOptions
 
     _log_to_stderr()

@@ -17,7 +17,7 @@ import numpy as np
 
 from quadcosim.errors import InputError
 from quadcosim.link.relay.impairment import Impairment
-from quadcosim.link.simulator.stats import json_ready
+from quadcosim.link.simulator.link_stats import json_ready
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import REALTIME

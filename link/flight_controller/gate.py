@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.link.wire import session
+from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.signing import SIGNING_TICKS_PER_S
 from quadcosim.link.wire.udp import Address, format_address
 
@@ -74,7 +74,7 @@ class SessionGate:
         self.signing = signing
         self.state_timeout_s = state_timeout_s
         self.counters = GateCounters()
-        self.current: session.SessionStart | None = None
+        self.current: session_messages.SessionStart | None = None
         """The session accepted last (None before one, and after its end)."""
         self.ended_peer: Address | None = None
         """The simulator whose session ended last: its stragglers begin no flight."""
@@ -87,7 +87,7 @@ class SessionGate:
         self._next_unlogged_log_s = 0.0
 
     # -- session commands --------------------------------------------------------------------
-    def is_current(self, start: session.SessionStart) -> bool:
+    def is_current(self, start: session_messages.SessionStart) -> bool:
         current = self.current
         return (
             current is not None
@@ -97,7 +97,7 @@ class SessionGate:
 
     def decide(
         self,
-        start: session.SessionStart,
+        start: session_messages.SessionStart,
         *,
         from_peer: bool,
         peer: Address | None,
@@ -126,7 +126,9 @@ class SessionGate:
             )
         return mav.MAV_RESULT_ACCEPTED, ""
 
-    def _decide_signed(self, start: session.SessionStart, own_timestamp: int) -> tuple[int, str]:
+    def _decide_signed(
+        self, start: session_messages.SessionStart, own_timestamp: int
+    ) -> tuple[int, str]:
         signature = start.signature
         if start.link_id == 0 or signature is None or signature[0] != start.link_id:
             got = "unsigned" if signature is None else f"link id {signature[0]}"
@@ -148,7 +150,9 @@ class SessionGate:
             )
         return mav.MAV_RESULT_ACCEPTED, ""
 
-    def count_result(self, start: session.SessionStart, result: int, reason: str, sender) -> None:
+    def count_result(
+        self, start: session_messages.SessionStart, result: int, reason: str, sender
+    ) -> None:
         """Count (and, when refused, log) the answer given to a session start."""
         if result == mav.MAV_RESULT_ACCEPTED:
             return
@@ -160,14 +164,14 @@ class SessionGate:
                 "refused session %d from %s: %s", start.session_id, format_address(sender), reason
             )
 
-    def accept(self, start: session.SessionStart) -> None:
+    def accept(self, start: session_messages.SessionStart) -> None:
         """A new session begins."""
         self.counters.sessions_accepted += 1
         self.current = start
         self._newest_start_timestamp = max(self._newest_start_timestamp, start.start_timestamp)
         self.ended_peer = None
 
-    def end(self, end: session.SessionEnd, sender: Address, flying: bool) -> int:
+    def end(self, end: session_messages.SessionEnd, sender: Address, flying: bool) -> int:
         """The MAV_RESULT for a session end from the simulator served now."""
         if self.current is None or end.session_id != self.current.session_id:
             return mav.MAV_RESULT_DENIED

@@ -24,7 +24,7 @@ class ControllerProcessOptions:
     """How to run the controller process.
 
     controller: pid | mpc | cascade | parallel; listen / connect: where to wait for the
-    simulator, or where to reach it (exactly one; process.py); signing_key:
+    simulator, or where to reach it (exactly one; controller_process.py); signing_key:
     32-byte key file or None; lockstep: set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS;
     state_timeout_s: failsafe after this long without ODOMETRY [s]; spin_s: busy-poll this
     long before blocking [s]; exit_with_parent: stop when the parent process goes away (for a

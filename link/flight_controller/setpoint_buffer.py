@@ -1,6 +1,6 @@
 """The controller side's bounded buffer of streamed reference rows, and the preview built from it.
 
-Rows (SET_POSITION_TARGET_LOCAL_NED, decoded to codec.Setpoint in world ENU) are keyed by the
+Rows (SET_POSITION_TARGET_LOCAL_NED, decoded to setpoints.Setpoint in world ENU) are keyed by the
 time they are for, in whole milliseconds as time_boot_ms carries it. A row that comes again with
 the same time replaces the stored one. The row spacing (the control period) is learned from the
 stream itself: the smallest positive gap between successively received rows, so the controller
@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from quadcosim.contract import ReferencePreview
-from quadcosim.link.wire.codec import Setpoint
+from quadcosim.link.wire.setpoints import Setpoint
 from quadcosim.units import MS_PER_S, US_PER_MS
 
 ROW_WIDTH = 11

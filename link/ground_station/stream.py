@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass, field
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import ActuatorOutput, VehicleState
-from quadcosim.link.wire import codec, session
+from quadcosim.link.wire import codec, session_messages
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.udp import Address, UdpSocket, format_address
 from quadcosim.units import MS_PER_S
@@ -219,7 +219,7 @@ class GroundStationStream:
             return
         severity = STATUSTEXT_SEVERITY.get(kind, mav.MAV_SEVERITY_INFO)
         text = f"{kind} at step {step} (t = {t_s:.2f} s): {message}"
-        for msg in session.statustext_messages(severity, text):
+        for msg in session_messages.statustext_messages(severity, text):
             self._send(msg)
             self.counters.statustexts_sent += 1
         self._heartbeat()
@@ -304,7 +304,7 @@ class GroundStationStream:
                 ]
         elif command in REFUSED_COMMANDS:
             result = mav.MAV_RESULT_DENIED
-            extra = session.statustext_messages(
+            extra = session_messages.statustext_messages(
                 mav.MAV_SEVERITY_WARNING,
                 "refused: the simulated vehicle is flown by its controller, not the ground station",
             )

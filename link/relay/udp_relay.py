@@ -4,7 +4,7 @@
     client <-- [listen] relay [back] <-- target        (direction DOWNSTREAM)
 
 The relay runs in a thread started by start(); counters say what it did. The bench runs it in
-a process of its own (process.py).
+a process of its own (relay_process.py).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 
-from quadcosim.link.simulator.stats import LinkStats
+from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.rejections import Rejections
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 
 from quadcosim.contract import ActuatorOutput, ReferencePreview, VehicleState
-from quadcosim.link.simulator.errors import LinkLostError
+from quadcosim.link.simulator.link_errors import LinkLostError
 from quadcosim.link.simulator.step_channel import StepChannel
 from quadcosim.link.simulator.timing import LOCKSTEP_SPIN_S
 from quadcosim.link.wire import codec

@@ -16,7 +16,7 @@ import os
 import time
 
 from quadcosim.contract import ActuatorOutput, Command, ReferencePreview, VehicleState
-from quadcosim.link.simulator.errors import LinkLostError
+from quadcosim.link.simulator.link_errors import LinkLostError
 from quadcosim.link.simulator.lockstep import LockstepPacing
 from quadcosim.link.simulator.step_channel import StepChannel
 from quadcosim.link.simulator.timing import REALTIME_SPIN_PERIODS

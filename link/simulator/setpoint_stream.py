@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import ReferencePreview
-from quadcosim.link.wire import codec
+from quadcosim.link.wire import codec, setpoints
 from quadcosim.units import MS_PER_S
 
 Sender = Callable[[mav.MAVLink_message], int]
@@ -58,8 +58,8 @@ class SetpointStream:
     def _send_row(self, preview: ReferencePreview, index: int, time_ms: int) -> None:
         msg = self._cache.get(time_ms)
         if msg is None:
-            row = codec.setpoint_of_row(preview, index)
-            msg = self._cache[time_ms] = codec.setpoint_message(row, codec.CONTROLLER)
+            row = setpoints.setpoint_of_row(preview, index)
+            msg = self._cache[time_ms] = setpoints.setpoint_message(row, codec.CONTROLLER)
         self._send(msg)
         self.rows_sent += 1
         self._last_sent_ms = max(self._last_sent_ms, time_ms)

@@ -28,8 +28,8 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.link.simulator.internals import PeerInternals
-from quadcosim.link.simulator.stats import LinkStats
-from quadcosim.link.wire import codec, housekeeping, session
+from quadcosim.link.simulator.link_stats import LinkStats
+from quadcosim.link.wire import codec, housekeeping, session_messages
 from quadcosim.link.wire.endpoint import MavlinkEndpoint, PacketRecorder
 from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.signing import SigningConfig
@@ -77,7 +77,7 @@ class SimulatorLink:
             recorder=recorder,
             rejections=rejections,
         )
-        self.session: session.SessionStart | None = None
+        self.session: session_messages.SessionStart | None = None
         """The latest session start sent (None: none yet)."""
         self.session_result: int | None = None
         """MAV_RESULT of the controller's COMMAND_ACK to it; None before one came."""
@@ -94,7 +94,7 @@ class SimulatorLink:
         self._step = 0
         self._t_s = 0.0
         self.session_ended = False
-        self._statustext_joiner = session.StatusTextJoiner()
+        self._statustext_joiner = session_messages.StatusTextJoiner()
         self._timesync_pending: OrderedDict[int, bool] = OrderedDict()
         self._next_heartbeat_ns = 0
         self._next_timesync_ns = 0
@@ -167,20 +167,20 @@ class SimulatorLink:
     def start_session(self, mode: str, control_period_us: int, start_time_us: int) -> None:
         """Send a session start for a new session from start_time_us [µs] (see module doc)."""
         signing = self.endpoint.signing_enabled
-        link_id = session.new_link_id() if signing else 0
+        link_id = session_messages.new_link_id() if signing else 0
         timestamp = self.endpoint.signing_timestamp
-        self.session = session.SessionStart(
-            session.new_session_id(),
+        self.session = session_messages.SessionStart(
+            session_messages.new_session_id(),
             mode,
             control_period_us,
-            session.time_ms_of_us(start_time_us),
+            session_messages.time_ms_of_us(start_time_us),
             link_id,
             timestamp,
         )
         self.session_result = None
         self.endpoint.session_link = None  # the controller's packets of the new session pass
         self.endpoint.use_session_link(link_id, timestamp, accept_only=False)
-        self.send(session.session_start_message(self.session, codec.CONTROLLER))
+        self.send(session_messages.session_start_message(self.session, codec.CONTROLLER))
 
     def resend_session(self) -> None:
         """The session start again (its ACK may have been lost): confirmation counts up."""
@@ -190,19 +190,19 @@ class SimulatorLink:
         self.session = start = dataclasses.replace(
             start, confirmation=min(start.confirmation + 1, 255)
         )
-        self.send(session.session_start_message(start, codec.CONTROLLER))
+        self.send(session_messages.session_start_message(start, codec.CONTROLLER))
 
     def end_session(self) -> None:
         """Tell the controller the flight is over (it disarms and waits for the next)."""
         if self.session is not None and self.session_result == mav.MAV_RESULT_ACCEPTED:
-            end = session.SessionEnd(self.session.session_id)
-            self.send(session.session_end_message(end, codec.CONTROLLER))
+            end = session_messages.SessionEnd(self.session.session_id)
+            self.send(session_messages.session_end_message(end, codec.CONTROLLER))
 
     @property
     def session_accepted(self) -> bool:
         return self.session_result == mav.MAV_RESULT_ACCEPTED
 
-    def _on_ack(self, ack: session.CommandAck) -> None:
+    def _on_ack(self, ack: session_messages.CommandAck) -> None:
         start = self.session
         if start is None:
             return
@@ -210,10 +210,10 @@ class SimulatorLink:
             ack.session_id != 0 or ack.result == mav.MAV_RESULT_ACCEPTED
         ):
             return  # another session's answer; 0 only from one that knows no sessions
-        if ack.command == session.SESSION_END:
+        if ack.command == session_messages.SESSION_END:
             self.session_ended = ack.result == mav.MAV_RESULT_ACCEPTED
             return
-        if ack.command != session.SESSION_START or self.session_result == ack.result:
+        if ack.command != session_messages.SESSION_START or self.session_result == ack.result:
             return
         self.session_result = ack.result
         if ack.result == mav.MAV_RESULT_ACCEPTED:
@@ -226,7 +226,7 @@ class SimulatorLink:
                 logging.INFO,
             )
 
-    def _on_statustext(self, part: session.StatusText) -> None:
+    def _on_statustext(self, part: session_messages.StatusText) -> None:
         text = self._statustext_joiner.add(part)
         if text is None:
             return
@@ -308,9 +308,9 @@ class SimulatorLink:
                 self._peer_heartbeat(item)
             elif isinstance(item, housekeeping.Timesync):
                 self._timesync(item, arrival_ns)
-            elif isinstance(item, session.CommandAck):
+            elif isinstance(item, session_messages.CommandAck):
                 self._on_ack(item)
-            elif isinstance(item, session.StatusText):
+            elif isinstance(item, session_messages.StatusText):
                 self._on_statustext(item)
 
     def _learn_peer(self, sender: Address, heartbeat: housekeeping.Heartbeat) -> None:

@@ -24,9 +24,9 @@ from quadcosim.contract import ActuatorOutput, Command, ReferencePreview, Vehicl
 from quadcosim.controller.mixer import Mixer
 from quadcosim.link.simulator.answers import AnswerBook
 from quadcosim.link.simulator.internals import InternalsSupply
+from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.simulator.setpoint_stream import SetpointStream
 from quadcosim.link.simulator.sim_link import SimulatorLink
-from quadcosim.link.simulator.stats import LinkStats
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.udp import format_address

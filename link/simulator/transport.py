@@ -2,18 +2,17 @@
 
 start() opens the simulator's socket (and the tlog), puts the relay process in between when an
 impairment is asked for, spawns `quadcosim controller --connect <our socket>` unless an external
-controller endpoint is given, waits (bounded) for the controller's HEARTBEAT, starts the flight
-session (docs/mavlink.md §5: a controller that never answers it flies without one), and starts
-the pacing (lockstep.py, realtime.py) with a StepChannel; exchange() hands each step to the
-pacing. close() ends the session, stops the child, the relay and the socket, and writes the
-link report when a report path is set. Every error quotes the dominant reason packets were
-rejected, with the first offending values (wire/rejections.py).
+controller endpoint is given, brings the controller into the flight (handshake.py: its
+HEARTBEAT, then the flight session of docs/mavlink.md §5), and starts the pacing (lockstep.py,
+realtime.py) with a StepChannel; exchange() hands each step to the pacing. close() ends the
+session, stops the child, the relay and the socket, and writes the link report when a report
+path is set. Every error quotes the dominant reason packets were rejected, with the first
+offending values (wire/rejections.py).
 """
 
 from __future__ import annotations
 
 import json
-import logging
 import time
 from pathlib import Path
 
@@ -23,27 +22,24 @@ from quadcosim.contract import ActuatorOutput, FlightObserver, ReferencePreview,
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
 from quadcosim.errors import InputError
-from quadcosim.link.relay.process import RelayProcess
+from quadcosim.link.relay.relay_process import RelayProcess
 from quadcosim.link.simulator.answers import AnswerBook
-from quadcosim.link.simulator.errors import ControllerConnectError
+from quadcosim.link.simulator.handshake import ControllerHandshake, end_session
+from quadcosim.link.simulator.link_stats import LinkStats, json_ready
 from quadcosim.link.simulator.lockstep import LockstepPacing
 from quadcosim.link.simulator.pacing import Pacing
 from quadcosim.link.simulator.realtime import RealtimePacing
 from quadcosim.link.simulator.sim_link import SimulatorLink
 from quadcosim.link.simulator.spawn import ControllerChild, controller_arguments, controller_command
-from quadcosim.link.simulator.stats import LinkStats, json_ready
 from quadcosim.link.simulator.step_channel import StepChannel
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
-from quadcosim.link.wire.udp import Address, format_address, parse_address
+from quadcosim.link.wire.udp import Address, parse_address
 from quadcosim.registry import LOCKSTEP, REALTIME
 from quadcosim.units import NS_PER_S, US_PER_S
 
-HELLO_PERIOD_S = 0.2
-"""Before an external controller has answered, our HEARTBEAT goes out this often."""
-CONNECT_POLL_S = 0.05
 CONTROLLER_LOG_FILE = "controller.log"
 STRAGGLER_FACTOR = 2.0
 STRAGGLER_MARGIN_S = 0.05
@@ -51,10 +47,6 @@ STRAGGLER_MAX_S = 0.5
 """At close, wait up to STRAGGLER_FACTOR x the largest latency seen + the margin (at most the
 max) after the last ODOMETRY for answers still in flight."""
 PACINGS = {LOCKSTEP: LockstepPacing, REALTIME: RealtimePacing}
-SESSION_RESEND_S = 0.1
-"""The session start is sent again this often until the controller answers it."""
-BUSY_RETRY_S = 0.2
-"""A controller busy with another simulator's flight is asked again this often."""
 
 
 class UdpSimulatorTransport:
@@ -92,7 +84,6 @@ class UdpSimulatorTransport:
         self.relay: RelayProcess | None = None
         self._tlog: TlogWriter | None = None
         self._channel: StepChannel | None = None
-        self._connect_deadline = 0.0
         self.controller_log_path: Path | None = (
             Path(options.tlog_path).parent / CONTROLLER_LOG_FILE
             if options.tlog_path is not None
@@ -146,8 +137,15 @@ class UdpSimulatorTransport:
                 if options.impairment is not None:
                     target = self._start_relay(target)
                 self._spawn(target)
-            self._wait_connected()
-            self._handshake()
+            ControllerHandshake(
+                self.link,
+                self.timing,
+                self.rejections,
+                child=self.child,
+                endpoint_address=self.endpoint_address,
+                signed=signing is not None,
+                log_path=self.controller_log_path,
+            ).connect(self.name, self.period_us)
             self.link.take_peer_changed()  # this controller has its session: nothing to resend
             self.pacing.start(self._channel)
         except BaseException:
@@ -175,7 +173,7 @@ class UdpSimulatorTransport:
         """End the session; stop the controller child, relay, socket and tlog; write the
         report. Safe twice."""
         self._collect_stragglers()
-        self._end_session()
+        end_session(self.link, self.timing)
         if self.child is not None:
             self.child.stop()
         if self.relay is not None:
@@ -230,125 +228,10 @@ class UdpSimulatorTransport:
             return self.timing.controller_spin_s
         return self.pacing.controller_spin_s(self.config.control_period_s)
 
-    def _wait_connected(self) -> None:
-        link, timing = self.link, self.timing
-        deadline = self._connect_deadline = time.monotonic() + timing.connect_timeout_s
-        next_hello = 0.0
-        while link.peer_status is None:
-            now = time.monotonic()
-            if self.child is not None and not self.child.alive():
-                raise ControllerConnectError(
-                    f"the controller process exited with code "
-                    f"{self.child.returncode()} before it answered: "
-                    f"{self.child.tail()}{self._log_hint()}"
-                )
-            if now >= deadline:
-                raise ControllerConnectError(
-                    f"no HEARTBEAT from the controller ({self._where()}) within "
-                    f"{timing.connect_timeout_s:g} s{self.rejections.describe() or self._silence()}"
-                    f"{self._child_output()}"
-                )
-            if self.endpoint_address is not None and now >= next_hello:
-                link.heartbeat()
-                next_hello = now + HELLO_PERIOD_S
-            link.pump(CONNECT_POLL_S, 0.0, lambda: link.peer_status is not None)
-
-    def _handshake(self) -> None:
-        """Start the flight session: wait (bounded) for the controller's COMMAND_ACK."""
-        link, timing = self.link, self.timing
-        link.start_session(self.name, self.period_us, 0)
-        now = time.monotonic()
-        ack_deadline = now + timing.session_ack_timeout_s
-        next_send = now + SESSION_RESEND_S
-        busy_logged = False
-        while True:
-            link.pump(SESSION_RESEND_S / 2, 0.0, lambda: link.session_result is not None)
-            result, now = link.session_result, time.monotonic()
-            if result == mav.MAV_RESULT_ACCEPTED:
-                return
-            if result in (mav.MAV_RESULT_DENIED, mav.MAV_RESULT_FAILED):
-                raise ControllerConnectError(
-                    f"the controller ({self._where()}) refused the flight session: {self._said()}"
-                )
-            if result == mav.MAV_RESULT_TEMPORARILY_REJECTED:
-                if not busy_logged:
-                    busy_logged = True
-                    link.event(
-                        "session",
-                        f"the controller is busy with another simulator's flight "
-                        f"({self._said()}); asking again every {BUSY_RETRY_S:g} s",
-                    )
-                if now >= self._connect_deadline:
-                    raise ControllerConnectError(
-                        f"the controller ({self._where()}) stayed busy with another "
-                        f"simulator's flight for {timing.connect_timeout_s:g} s: {self._said()}"
-                    )
-                link.session_result = None
-                link.pump(BUSY_RETRY_S, 0.0, lambda: False)
-                link.resend_session()
-                next_send = time.monotonic() + SESSION_RESEND_S
-                continue
-            if result is not None or now >= ack_deadline:
-                answer = (
-                    f"answered {mav.enums['MAV_RESULT'][result].name}"
-                    if result in mav.enums["MAV_RESULT"]
-                    else f"sent no COMMAND_ACK within {timing.session_ack_timeout_s:g} s"
-                )
-                link.event(
-                    "session",
-                    f"the controller {answer} to the session start: flying without a session "
-                    "(it knows nothing of them; docs/mavlink.md §5)",
-                    logging.INFO,
-                )
-                return
-            if now >= next_send:
-                link.resend_session()
-                next_send = now + SESSION_RESEND_S
-
     def _new_session(self, time_us: int) -> None:
         """A new controller answers mid-flight: it gets a session of its own from here on."""
         if self.link is not None:
             self.link.start_session(self.name, self.period_us, time_us)
-
-    def _end_session(self) -> None:
-        """Tell the controller the flight is over and wait (bounded) for its ACK."""
-        link = self.link
-        if link is None or not link.is_open or not link.session_accepted:
-            return
-        for _ in range(2):
-            link.end_session()
-            if link.pump(self.timing.session_end_wait_s / 2, 0.0, lambda: link.session_ended):
-                return
-
-    def _silence(self) -> str:
-        """Why nothing at all may have come back, when nothing did."""
-        if self.link.endpoint.counters.packets_accepted or self.link.socket.counters.received:
-            return ""
-        if self.options.signing_key is not None:
-            return (
-                "; nothing came back at all: a controller with another signing key (or none) "
-                "drops our signed packets without a word (keys differ?)"
-            )
-        return "; nothing came back at all: is a controller listening there?"
-
-    def _where(self) -> str:
-        if self.endpoint_address is not None:
-            return format_address(self.endpoint_address)
-        return f"process {self.child.pid}" if self.child is not None else "(none)"
-
-    def _said(self) -> str:
-        said = self.link.statustext[-1] if self.link.statustext else ""
-        return said or "it gave no reason (no STATUSTEXT)"
-
-    def _log_hint(self) -> str:
-        if self.controller_log_path is None:
-            return ""
-        return f" (its whole output goes to {self.controller_log_path})"
-
-    def _child_output(self) -> str:
-        if self.child is None:
-            return ""
-        return f"; the controller process's last lines: {self.child.tail()}{self._log_hint()}"
 
     def _child_exit_detail(self) -> str:
         return "" if self.child is None else self.child.exit_detail()

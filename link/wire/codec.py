@@ -1,12 +1,15 @@
-"""The MAVLink 2 data messages (common dialect) and their conversion to and from our types.
+"""The MAVLink 2 messages of each step (common dialect), who speaks them, and the field checks.
 
 Pure functions only: each builder returns a pymavlink message object (the endpoint packs it),
 each reader takes a parsed message and returns one of the dataclasses below, raising
 LinkDecodeError (a ValueError) when the content breaks the contract. The contract itself is
 written down in docs/mavlink.md.
 
-    simulator -> controller  ODOMETRY (state of step k), SET_POSITION_TARGET_LOCAL_NED (preview)
+    simulator -> controller  ODOMETRY (state of step k)
     controller -> simulator  HIL_ACTUATOR_CONTROLS (echoes k), DEBUG_FLOAT_ARRAY (internals, k)
+
+The reference preview's SET_POSITION_TARGET_LOCAL_NED rows are in setpoints.py, the session
+handshake in session_messages.py, HEARTBEAT and TIMESYNC in housekeeping.py.
 """
 
 from __future__ import annotations
@@ -19,10 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.contract import Command, ReferencePreview, VehicleState
+from quadcosim.contract import Command, VehicleState
 from quadcosim.errors import QuadcosimError
-from quadcosim.link.wire import frames
-from quadcosim.units import MS_PER_S, US_PER_MS, US_PER_S
+from quadcosim.units import US_PER_S
 
 UINT32_MAX = 2**32 - 1
 FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -36,8 +38,6 @@ ODOMETRY_ESTIMATOR = mav.MAV_ESTIMATOR_TYPE_MOCAP
 """Simulation truth; MAVLink has no 'simulated' estimator, ground truth is closest to mocap."""
 FRACTION_TOLERANCE = 1e-9
 """Rounding slack accepted on f_i / f_max before an actuator value counts as out of [0, 1]."""
-SETPOINT_TYPE_MASK = 0
-"""Every field of SET_POSITION_TARGET_LOCAL_NED is used; afx..afz are accelerations."""
 ARMED_MODE = mav.MAV_MODE_FLAG_SAFETY_ARMED | mav.MAV_MODE_FLAG_GUIDED_ENABLED
 HIL_MODE = mav.MAV_MODE_FLAG_HIL_ENABLED
 
@@ -122,9 +122,9 @@ def odometry_message(time_us: int, state: VehicleState) -> mav.MAVLink_odometry_
     left = (cy * sp * sr - sy * cr) * vx + (sy * sp * sr + cy * cr) * vy + cp * sr * vz
     up = (cy * sp * cr + sy * sr) * vx + (sy * sp * cr - cy * sr) * vy + cp * cr * vz
     wire = (y, x, -z, forward, -left, -up, p, -q, -r)
-    _check_f32_scalars("ODOMETRY", wire)
+    check_float32_fields("ODOMETRY", wire)
     return mav.MAVLink_odometry_message(
-        _uint("time_us", time_us, 2**64 - 1),
+        uint_field("time_us", time_us, 2**64 - 1),
         mav.MAV_FRAME_LOCAL_NED,
         mav.MAV_FRAME_BODY_FRD,
         y,
@@ -206,124 +206,6 @@ def odometry_from_message(msg: mav.MAVLink_odometry_message) -> Odometry:
 
 
 @dataclass(frozen=True, slots=True)
-class Setpoint:
-    """One reference row in the plant's world frame (ENU), for simulation time time_s [s].
-
-    position_m, velocity_m_s, acceleration_m_s2: (3,); yaw_rad, yaw_rate_rad_s: ENU heading
-    (0 = East, counter-clockwise positive). Fields the sender marked ignored are NaN.
-    """
-
-    time_s: float
-    position_m: np.ndarray
-    velocity_m_s: np.ndarray
-    acceleration_m_s2: np.ndarray
-    yaw_rad: float
-    yaw_rate_rad_s: float
-
-
-def setpoint_message(
-    setpoint: Setpoint, target: Identity
-) -> mav.MAVLink_set_position_target_local_ned_message:
-    """SET_POSITION_TARGET_LOCAL_NED for one row; time_boot_ms = the time the row is for."""
-    time_ms = round(seconds_to_us(setpoint.time_s) / US_PER_MS)
-    x, y, z = setpoint.position_m.tolist()
-    vx, vy, vz = setpoint.velocity_m_s.tolist()
-    ax, ay, az = setpoint.acceleration_m_s2.tolist()
-    yaw = frames.yaw_enu_to_ned(setpoint.yaw_rad)
-    yaw_rate = -float(setpoint.yaw_rate_rad_s)
-    wire = (y, x, -z, vy, vx, -vz, ay, ax, -az, yaw, yaw_rate)  # ENU -> NED
-    _check_f32_scalars("SET_POSITION_TARGET_LOCAL_NED", wire)
-    return mav.MAVLink_set_position_target_local_ned_message(
-        _uint("time_boot_ms", time_ms, UINT32_MAX),
-        target.system_id,
-        target.component_id,
-        mav.MAV_FRAME_LOCAL_NED,
-        SETPOINT_TYPE_MASK,
-        *wire,
-    )
-
-
-_IGNORE_BITS = (
-    (mav.POSITION_TARGET_TYPEMASK_X_IGNORE, "x"),
-    (mav.POSITION_TARGET_TYPEMASK_Y_IGNORE, "y"),
-    (mav.POSITION_TARGET_TYPEMASK_Z_IGNORE, "z"),
-    (mav.POSITION_TARGET_TYPEMASK_VX_IGNORE, "vx"),
-    (mav.POSITION_TARGET_TYPEMASK_VY_IGNORE, "vy"),
-    (mav.POSITION_TARGET_TYPEMASK_VZ_IGNORE, "vz"),
-    (mav.POSITION_TARGET_TYPEMASK_AX_IGNORE, "afx"),
-    (mav.POSITION_TARGET_TYPEMASK_AY_IGNORE, "afy"),
-    (mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE, "afz"),
-    (mav.POSITION_TARGET_TYPEMASK_YAW_IGNORE, "yaw"),
-    (mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE, "yaw_rate"),
-)
-_SETPOINT_FIELDS = operator.attrgetter(*(name for _, name in _IGNORE_BITS))
-"""msg -> the tuple of the fields _IGNORE_BITS names, in its order."""
-
-
-def setpoint_from_message(msg: mav.MAVLink_set_position_target_local_ned_message) -> Setpoint:
-    """Setpoint (world ENU) from SET_POSITION_TARGET_LOCAL_NED; ignored fields become NaN."""
-    if msg.coordinate_frame != mav.MAV_FRAME_LOCAL_NED:
-        raise LinkDecodeError(
-            "SET_POSITION_TARGET_LOCAL_NED.coordinate_frame must be "
-            f"MAV_FRAME_LOCAL_NED, got {msg.coordinate_frame}"
-        )
-    mask = msg.type_mask
-    if mask & mav.POSITION_TARGET_TYPEMASK_FORCE_SET:
-        raise LinkDecodeError(
-            "SET_POSITION_TARGET_LOCAL_NED: force setpoints (type_mask bit 10) "
-            f"are not supported, type_mask = {mask}"
-        )
-    fields = _SETPOINT_FIELDS(msg)
-    if mask:
-        fields = tuple(
-            math.nan if mask & bit else v for (bit, _), v in zip(_IGNORE_BITS, fields, strict=True)
-        )
-    for (bit, name), value in zip(_IGNORE_BITS, fields, strict=True):
-        if not (mask & bit or math.isfinite(value)):
-            raise LinkDecodeError(f"SET_POSITION_TARGET_LOCAL_NED.{name} is {value}")
-    n, e, d, vn, ve, vd, an, ae, ad, yaw, yaw_rate = fields
-    return Setpoint(
-        time_s=msg.time_boot_ms / MS_PER_S,
-        position_m=np.array([e, n, -d]),
-        velocity_m_s=np.array([ve, vn, -vd]),
-        acceleration_m_s2=np.array([ae, an, -ad]),
-        yaw_rad=frames.yaw_ned_to_enu(yaw),
-        yaw_rate_rad_s=-yaw_rate,
-    )
-
-
-def setpoint_of_row(preview: ReferencePreview, index: int) -> Setpoint:
-    """Row `index` of a reference preview as a Setpoint."""
-    return Setpoint(
-        float(preview.time_s[index]),
-        preview.position_m[index],
-        preview.velocity_m_s[index],
-        preview.acceleration_m_s2[index],
-        float(preview.yaw_rad[index]),
-        float(preview.yaw_rate_rad_s[index]),
-    )
-
-
-def setpoints_from_preview(preview: ReferencePreview) -> list[Setpoint]:
-    """The rows of a reference preview, one Setpoint each (row 0 first)."""
-    return [setpoint_of_row(preview, i) for i in range(len(preview))]
-
-
-def preview_from_setpoints(rows: Sequence[Setpoint]) -> ReferencePreview:
-    """A reference preview from setpoint rows, in the order given (row 0 = current step)."""
-    if not rows:
-        raise ValueError("preview_from_setpoints needs at least one row, got none")
-    return ReferencePreview(
-        time_s=np.array([r.time_s for r in rows]),
-        position_m=np.array([r.position_m for r in rows], dtype=float),
-        velocity_m_s=np.array([r.velocity_m_s for r in rows], dtype=float),
-        acceleration_m_s2=np.array([r.acceleration_m_s2 for r in rows], dtype=float),
-        yaw_rad=np.array([r.yaw_rad for r in rows]),
-        yaw_rate_rad_s=np.array([r.yaw_rate_rad_s for r in rows]),
-    )
-
-
-@dataclass(frozen=True, slots=True)
 class ActuatorControls:
     """HIL_ACTUATOR_CONTROLS content.
 
@@ -360,7 +242,7 @@ def actuator_message(controls: ActuatorControls) -> mav.MAVLink_hil_actuator_con
     mode = HIL_MODE | (ARMED_MODE if controls.armed else 0)
     flags = mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if controls.lockstep else 0
     return mav.MAVLink_hil_actuator_controls_message(
-        _uint("time_us", controls.time_us, 2**64 - 1), channels, mode, flags
+        uint_field("time_us", controls.time_us, 2**64 - 1), channels, mode, flags
     )
 
 
@@ -415,10 +297,10 @@ def internals_message(internals: ControllerInternals) -> mav.MAVLink_debug_float
     ]
     if len(values) != len(INTERNALS_LAYOUT):
         raise ValueError(f"internals need {len(INTERNALS_LAYOUT)} values, got {values}")
-    _check_f32_scalars("DEBUG_FLOAT_ARRAY", [v for v in values if v == v])  # NaN allowed
+    check_float32_fields("DEBUG_FLOAT_ARRAY", [v for v in values if v == v])  # NaN allowed
     values.extend(_DEBUG_PADDING)
     return _InternalsMessage(
-        _uint("time_us", internals.time_us, 2**64 - 1),
+        uint_field("time_us", internals.time_us, 2**64 - 1),
         _INTERNALS_NAME_BYTES,
         INTERNALS_ARRAY_ID,
         values,
@@ -446,7 +328,9 @@ def internals_from_message(msg: mav.MAVLink_debug_float_array_message) -> Contro
     return ControllerInternals(int(msg.time_usec), command, controller_ms)
 
 
-def _uint(name: str, value: int, maximum: int) -> int:
+def uint_field(name: str, value: int, maximum: int) -> int:
+    """value as an int for an unsigned wire field; TypeError unless an int, ValueError unless
+    within [0, maximum]."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name} must be an int, got {type(value).__name__} {value!r}")
     if not 0 <= int(value) <= maximum:
@@ -454,7 +338,7 @@ def _uint(name: str, value: int, maximum: int) -> int:
     return int(value)
 
 
-def _check_f32_scalars(message: str, values: Sequence[float]) -> None:
+def check_float32_fields(message: str, values: Sequence[float]) -> None:
     """ValueError unless every value is finite and fits a float32 wire field."""
     if not all(abs(v) <= FLOAT32_MAX for v in values):  # NaN fails the comparison too
         raise ValueError(f"{message}: fields must be finite float32 values, got {list(values)}")

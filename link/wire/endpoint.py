@@ -19,7 +19,7 @@ from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.link.wire import codec, housekeeping, session
+from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.codec import Identity, LinkDecodeError
 from quadcosim.link.wire.mavlink_fast import fast_decode
 from quadcosim.link.wire.rejections import Rejections
@@ -33,28 +33,28 @@ _V2_MIN_PACKET_BYTES = mav.HEADER_LEN_V2 + _CRC_BYTES
 
 LinkItem = (
     codec.Odometry
-    | codec.Setpoint
+    | setpoints.Setpoint
     | codec.ActuatorControls
     | codec.ControllerInternals
     | housekeeping.Heartbeat
     | housekeeping.Timesync
-    | session.SessionStart
-    | session.SessionEnd
-    | session.OtherCommand
-    | session.CommandAck
-    | session.StatusText
+    | session_messages.SessionStart
+    | session_messages.SessionEnd
+    | session_messages.OtherCommand
+    | session_messages.CommandAck
+    | session_messages.StatusText
 )
 
 _DECODERS: dict[str, Callable[[mav.MAVLink_message], LinkItem]] = {
     "ODOMETRY": codec.odometry_from_message,
-    "SET_POSITION_TARGET_LOCAL_NED": codec.setpoint_from_message,
+    "SET_POSITION_TARGET_LOCAL_NED": setpoints.setpoint_from_message,
     "HIL_ACTUATOR_CONTROLS": codec.actuator_from_message,
     "DEBUG_FLOAT_ARRAY": codec.internals_from_message,
     "HEARTBEAT": housekeeping.heartbeat_from_message,
     "TIMESYNC": housekeeping.timesync_from_message,
-    "COMMAND_LONG": session.command_from_message,
-    "COMMAND_ACK": session.ack_from_message,
-    "STATUSTEXT": session.statustext_from_message,
+    "COMMAND_LONG": session_messages.command_from_message,
+    "COMMAND_ACK": session_messages.ack_from_message,
+    "STATUSTEXT": session_messages.statustext_from_message,
 }
 CONTRACT_MESSAGE_TYPES = frozenset(_DECODERS)
 SESSION_EXEMPT_TYPES = frozenset(("COMMAND_LONG", "HEARTBEAT"))

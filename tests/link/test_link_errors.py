@@ -11,7 +11,7 @@ import pytest
 
 from quadcosim.cli import main
 from quadcosim.link.simulator import transport as transport_module
-from quadcosim.link.simulator.errors import ControllerConnectError
+from quadcosim.link.simulator.link_errors import ControllerConnectError
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.run import controller_config

@@ -17,7 +17,7 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.cli import main
 from quadcosim.contract import VehicleState
 from quadcosim.link.simulator.timing import LinkTiming
-from quadcosim.link.wire import codec, housekeeping, session
+from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.endpoint import CONTRACT_MESSAGE_TYPES, MavlinkEndpoint
 from quadcosim.link.wire.signing import SIGNING_TICKS_PER_S, SigningConfig, signing_timestamp_now
 from quadcosim.link.wire.udp import format_address, parse_address
@@ -126,8 +126,8 @@ class RawSimulator:
 
 
 def _row(k):
-    return codec.setpoint_message(
-        codec.Setpoint(k * 0.01, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(3), 0.0, 0.0),
+    return setpoints.setpoint_message(
+        setpoints.Setpoint(k * 0.01, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(3), 0.0, 0.0),
         codec.CONTROLLER,
     )
 
@@ -142,9 +142,9 @@ def test_an_odometry_from_the_far_future_is_dropped_not_obeyed(listen_controller
     sim = RawSimulator(endpoint)
     try:
         sim.send(housekeeping.heartbeat_message(codec.SIMULATOR))
-        start = session.SessionStart(4242, "lockstep", PERIOD_US)
-        sim.send(session.session_start_message(start, codec.CONTROLLER))
-        acks = sim.receive(5.0, lambda i: isinstance(i, session.CommandAck))
+        start = session_messages.SessionStart(4242, "lockstep", PERIOD_US)
+        sim.send(session_messages.session_start_message(start, codec.CONTROLLER))
+        acks = sim.receive(5.0, lambda i: isinstance(i, session_messages.CommandAck))
         assert acks[-1].result == mav.MAV_RESULT_ACCEPTED and acks[-1].session_id == 4242
         sim.send(*(_row(k) for k in range(22)), _odometry(0))
         assert 0 in sim.answers(sim.receive(5.0, lambda i: isinstance(i, codec.ActuatorControls)))
@@ -228,15 +228,15 @@ def test_a_stale_signed_session_start_is_refused(listen_controller, stop_control
         sim = RawSimulator(endpoint, signing=SigningConfig(KEY, 9, stamp))
         stamp = sim.mav.signing_timestamp
         try:
-            start = session.SessionStart(11, "lockstep", PERIOD_US, 0, 9, stamp)
-            sim.send(session.session_start_message(start, codec.CONTROLLER))
-            got = sim.receive(5.0, lambda i: isinstance(i, session.CommandAck))
+            start = session_messages.SessionStart(11, "lockstep", PERIOD_US, 0, 9, stamp)
+            sim.send(session_messages.session_start_message(start, codec.CONTROLLER))
+            got = sim.receive(5.0, lambda i: isinstance(i, session_messages.CommandAck))
         finally:
             sim.close()
-        acks = [i for i in got if isinstance(i, session.CommandAck)]
+        acks = [i for i in got if isinstance(i, session_messages.CommandAck)]
         assert acks and acks[-1].result == expected
         if expected == mav.MAV_RESULT_DENIED:
-            said = " ".join(i.text for i in got if isinstance(i, session.StatusText))
+            said = " ".join(i.text for i in got if isinstance(i, session_messages.StatusText))
             assert "a replay" in said, said
     _, summary = stop_controller(process)
     assert summary["gate"]["sessions_refused"] == 1 and summary["gate"]["sessions_accepted"] == 1
@@ -352,25 +352,25 @@ def test_the_peer_address_is_kept_by_a_raw_simulator_and_others_are_counted(
     sim, other = RawSimulator(endpoint), RawSimulator(endpoint)
     try:
         sim.send(
-            session.session_start_message(
-                session.SessionStart(7, "lockstep", PERIOD_US), codec.CONTROLLER
+            session_messages.session_start_message(
+                session_messages.SessionStart(7, "lockstep", PERIOD_US), codec.CONTROLLER
             )
         )
-        assert sim.receive(5.0, lambda i: isinstance(i, session.CommandAck))
+        assert sim.receive(5.0, lambda i: isinstance(i, session_messages.CommandAck))
         sim.send(*(_row(k) for k in range(22)), _odometry(0))
         assert sim.answers(sim.receive(5.0, lambda i: isinstance(i, codec.ActuatorControls)))
         # another simulator: its ODOMETRY is not answered, its session start is refused (busy)
         other.send(_odometry(0))
         other.send(
-            session.session_start_message(
-                session.SessionStart(8, "lockstep", PERIOD_US), codec.CONTROLLER
+            session_messages.session_start_message(
+                session_messages.SessionStart(8, "lockstep", PERIOD_US), codec.CONTROLLER
             )
         )
-        got = other.receive(1.0, lambda i: isinstance(i, session.CommandAck))
+        got = other.receive(1.0, lambda i: isinstance(i, session_messages.CommandAck))
         assert other.answers(got) == []
-        acks = [i for i in got if isinstance(i, session.CommandAck)]
+        acks = [i for i in got if isinstance(i, session_messages.CommandAck)]
         assert acks and acks[-1].result == mav.MAV_RESULT_TEMPORARILY_REJECTED
-        said = [i.text for i in got if isinstance(i, session.StatusText)]
+        said = [i.text for i in got if isinstance(i, session_messages.StatusText)]
         assert said and "busy with the flight of" in said[0]
         sim.send(_odometry(PERIOD_US))  # and the first one flies on
         got = sim.receive(5.0, lambda i: isinstance(i, codec.ActuatorControls))

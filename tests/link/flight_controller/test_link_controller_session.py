@@ -8,8 +8,8 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Command, VehicleState
 from quadcosim.controller.mixer import Mixer
-from quadcosim.link.flight_controller.session import ControllerSession
-from quadcosim.link.wire import codec, housekeeping
+from quadcosim.link.flight_controller.controller_session import ControllerSession
+from quadcosim.link.wire import codec, housekeeping, setpoints
 from quadcosim.units import NS_PER_S
 from quadcosim.vehicle import VehicleParams
 
@@ -47,7 +47,7 @@ def session():
         CountingController(), Mixer(VehicleParams()), "pid", lockstep=True, state_timeout_s=0.5
     )
     for k in range(100):
-        s.on_setpoint(codec.Setpoint(k * 0.01, np.zeros(3), np.zeros(3), np.zeros(3), 0, 0))
+        s.on_setpoint(setpoints.Setpoint(k * 0.01, np.zeros(3), np.zeros(3), np.zeros(3), 0, 0))
     return s
 
 
@@ -82,7 +82,7 @@ def test_no_answer_before_the_setpoints_it_needs():
     s = ControllerSession(CountingController(), Mixer(VehicleParams()), "pid")
     assert s.on_odometry(_odo(0), 0) == [] and s.status == mav.MAV_STATE_STANDBY
     for k in range(3):
-        s.on_setpoint(codec.Setpoint(k * 0.01, np.zeros(3), np.zeros(3), np.zeros(3), 0, 0))
+        s.on_setpoint(setpoints.Setpoint(k * 0.01, np.zeros(3), np.zeros(3), np.zeros(3), 0, 0))
     assert len(s.on_odometry(_odo(0), 1)) == 2  # the resend of step 0 is answered
     assert s.counters.steps_not_ready == 1
 
@@ -125,7 +125,7 @@ def test_timesync_requests_are_answered_responses_ignored(session):
 # -- flights: begin, end, the plausible window ----------------------------------------------
 def _rows(s, count=30, first=0):
     for k in range(first, first + count):
-        s.on_setpoint(codec.Setpoint(k * 0.01, np.zeros(3), np.zeros(3), np.zeros(3), 0, 0), 0)
+        s.on_setpoint(setpoints.Setpoint(k * 0.01, np.zeros(3), np.zeros(3), np.zeros(3), 0, 0), 0)
 
 
 def _explicit(mode="lockstep", start_k=0, now_ns=0):

@@ -10,7 +10,7 @@ from quadcosim.link.flight_controller.gate import (
     MAX_LOGGED_SOURCES,
     SessionGate,
 )
-from quadcosim.link.wire import session
+from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.signing import SIGNING_TICKS_PER_S, signing_timestamp_now
 
 A, B = ("127.0.0.1", 5000), ("127.0.0.1", 5001)
@@ -22,7 +22,7 @@ def _gate(signing=False):
 
 
 def _start(session_id=1, period_us=PERIOD_US, link_id=0, stamp=0, signature=None):
-    return session.SessionStart(
+    return session_messages.SessionStart(
         session_id, "lockstep", period_us, 0, link_id, stamp, signature=signature
     )
 
@@ -74,9 +74,9 @@ def test_signed_sessions_must_be_fresh_newer_and_signed_with_their_link_id():
 def test_a_session_end_of_another_session_is_denied_and_stragglers_begin_nothing():
     gate = _gate()
     gate.accept(_start(5))
-    assert gate.end(session.SessionEnd(6), A, flying=True) == mav.MAV_RESULT_DENIED
+    assert gate.end(session_messages.SessionEnd(6), A, flying=True) == mav.MAV_RESULT_DENIED
     assert gate.implicit_policy(A) == (True, "")
-    assert gate.end(session.SessionEnd(5), A, flying=True) == mav.MAV_RESULT_ACCEPTED
+    assert gate.end(session_messages.SessionEnd(5), A, flying=True) == mav.MAV_RESULT_ACCEPTED
     allowed, why = gate.implicit_policy(A)
     assert not allowed and "ended its flight" in why
     assert gate.implicit_policy(B)[0]  # another simulator without the handshake may fly

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from quadcosim.link.flight_controller.setpoint_buffer import SetpointBuffer
-from quadcosim.link.wire.codec import Setpoint
+from quadcosim.link.wire.setpoints import Setpoint
 from quadcosim.units import MS_PER_S
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from quadcosim.link.simulator.answers import MAX_TRACKED, AnswerBook
-from quadcosim.link.simulator.stats import LinkStats
+from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.wire import codec
 
 

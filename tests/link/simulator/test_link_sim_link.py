@@ -6,8 +6,8 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Command
 from quadcosim.link.simulator.internals import InternalsSupply
+from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.simulator.sim_link import SimulatorLink
-from quadcosim.link.simulator.stats import LinkStats
 from quadcosim.link.wire import codec, housekeeping
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 

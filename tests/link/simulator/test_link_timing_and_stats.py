@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from quadcosim.link.simulator.stats import json_ready, summary_ms
+from quadcosim.link.simulator.link_stats import json_ready, summary_ms
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.units import NS_PER_MS
 

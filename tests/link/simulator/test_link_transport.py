@@ -12,7 +12,7 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
-from quadcosim.link.simulator.errors import LinkLostError
+from quadcosim.link.simulator.link_errors import LinkLostError
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.simulator.transport import udp_transport
 from quadcosim.link.simulator.transport_options import TransportOptions

@@ -5,7 +5,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import VehicleState
-from quadcosim.link.wire import codec, housekeeping
+from quadcosim.link.wire import codec, housekeeping, setpoints
 from quadcosim.link.wire.codec import Identity
 from quadcosim.link.wire.endpoint import MAX_DATAGRAM_BYTES, MavlinkEndpoint
 from quadcosim.link.wire.signing import SigningConfig, load_signing_key, signing_timestamp_now
@@ -129,11 +129,11 @@ def test_foreign_system_is_dropped():
 
 def test_setpoint_for_another_system_is_dropped():
     ctl, sim = _ctl(), _sim()
-    row = codec.Setpoint(0.0, np.zeros(3), np.zeros(3), np.zeros(3), 0.0, 0.0)
+    row = setpoints.Setpoint(0.0, np.zeros(3), np.zeros(3), np.zeros(3), 0.0, 0.0)
     other = Identity(7, 1, mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_GENERIC)
-    assert ctl.parse(sim.encode(codec.setpoint_message(row, other))) == []
+    assert ctl.parse(sim.encode(setpoints.setpoint_message(row, other))) == []
     assert ctl.counters.wrong_target == 1
-    assert len(ctl.parse(sim.encode(codec.setpoint_message(row, codec.CONTROLLER)))) == 1
+    assert len(ctl.parse(sim.encode(setpoints.setpoint_message(row, codec.CONTROLLER)))) == 1
 
 
 def test_message_outside_the_contract_is_dropped():

@@ -7,7 +7,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Command, VehicleState
-from quadcosim.link.wire import codec, housekeeping
+from quadcosim.link.wire import codec, housekeeping, setpoints
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.mavlink_fast import fast_decode
 from quadcosim.link.wire.signing import SigningConfig
@@ -19,8 +19,8 @@ def _messages(rng):
             rng.normal(size=3), rng.normal(size=3), rng.normal(size=3) * 0.5, rng.normal(size=3)
         )
         yield codec.odometry_message(k * 10_000, state)
-        yield codec.setpoint_message(
-            codec.Setpoint(
+        yield setpoints.setpoint_message(
+            setpoints.Setpoint(
                 k * 0.01,
                 rng.normal(size=3),
                 rng.normal(size=3),

@@ -6,7 +6,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import VehicleState
-from quadcosim.link.wire import codec, housekeeping, session
+from quadcosim.link.wire import codec, housekeeping, session_messages
 from quadcosim.link.wire.codec import LinkDecodeError
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.rejections import Rejections
@@ -21,9 +21,9 @@ def _through(sender, receiver, msg):
 
 
 def test_a_session_start_survives_the_float32_parameters_exactly():
-    start = session.SessionStart(2**24 - 1, "realtime", 4_000, 123_456, 200, T0)
+    start = session_messages.SessionStart(2**24 - 1, "realtime", 4_000, 123_456, 200, T0)
     sim, ctl = MavlinkEndpoint(codec.SIMULATOR), MavlinkEndpoint(codec.CONTROLLER)
-    (got,) = _through(sim, ctl, session.session_start_message(start, codec.CONTROLLER))
+    (got,) = _through(sim, ctl, session_messages.session_start_message(start, codec.CONTROLLER))
     assert got == start  # unsigned: signature None, as start's
     assert got.control_period_s == 0.004
 
@@ -31,8 +31,8 @@ def test_a_session_start_survives_the_float32_parameters_exactly():
 def test_a_signed_session_start_carries_its_packets_signature():
     sim = MavlinkEndpoint(codec.SIMULATOR, signing=SigningConfig(KEY, 42, T0))
     ctl = MavlinkEndpoint(codec.CONTROLLER, signing=SigningConfig(KEY, 0, T0))
-    start = session.SessionStart(7, "lockstep", 10_000, 0, 42, T0)
-    (got,) = _through(sim, ctl, session.session_start_message(start, codec.CONTROLLER))
+    start = session_messages.SessionStart(7, "lockstep", 10_000, 0, 42, T0)
+    (got,) = _through(sim, ctl, session_messages.session_start_message(start, codec.CONTROLLER))
     assert got.signature == (42, T0)
 
 
@@ -41,31 +41,35 @@ def test_a_signed_session_start_carries_its_packets_signature():
     [("param2", 3.0, "mode"), ("param1", 1.5, "whole number"), ("param5", 300.0, "link id")],
 )
 def test_a_broken_session_start_is_refused_with_its_reason(field, value, says):
-    msg = session.session_start_message(
-        session.SessionStart(7, "lockstep", 10_000), codec.CONTROLLER
+    msg = session_messages.session_start_message(
+        session_messages.SessionStart(7, "lockstep", 10_000), codec.CONTROLLER
     )
     setattr(msg, field, value)
     with pytest.raises(LinkDecodeError, match=says):
-        session.command_from_message(msg)
+        session_messages.command_from_message(msg)
 
 
 def test_other_commands_and_acks_decode():
     msg = mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_DO_SET_SERVO, 0, 1, 0, 0, 0, 0, 0, 0)
-    assert session.command_from_message(msg) == session.OtherCommand(mav.MAV_CMD_DO_SET_SERVO)
-    ack = session.ack_message(session.SESSION_START, mav.MAV_RESULT_DENIED, 99, codec.SIMULATOR)
-    got = session.ack_from_message(ack)
+    assert session_messages.command_from_message(msg) == session_messages.OtherCommand(
+        mav.MAV_CMD_DO_SET_SERVO
+    )
+    ack = session_messages.ack_message(
+        session_messages.SESSION_START, mav.MAV_RESULT_DENIED, 99, codec.SIMULATOR
+    )
+    got = session_messages.ack_from_message(ack)
     assert (got.command, got.result, got.session_id) == (31010, mav.MAV_RESULT_DENIED, 99)
     assert got.result_name == "MAV_RESULT_DENIED"
-    end = session.session_end_message(session.SessionEnd(99), codec.CONTROLLER)
-    assert session.command_from_message(end) == session.SessionEnd(99)
+    end = session_messages.session_end_message(session_messages.SessionEnd(99), codec.CONTROLLER)
+    assert session_messages.command_from_message(end) == session_messages.SessionEnd(99)
 
 
 @pytest.mark.parametrize("length", [10, 50, 100, 120, 199])
 def test_long_statustext_is_chunked_and_joined(length):
     text = "".join(chr(ord("a") + i % 26) for i in range(length))
-    messages = session.statustext_messages(mav.MAV_SEVERITY_WARNING, text)
-    assert all(len(m.text) <= session.STATUSTEXT_CHARS for m in messages)
-    joiner = session.StatusTextJoiner()
+    messages = session_messages.statustext_messages(mav.MAV_SEVERITY_WARNING, text)
+    assert all(len(m.text) <= session_messages.STATUSTEXT_CHARS for m in messages)
+    joiner = session_messages.StatusTextJoiner()
     sim, ctl = MavlinkEndpoint(codec.SIMULATOR), MavlinkEndpoint(codec.CONTROLLER)
     joined = [joiner.add(_through(ctl, sim, m)[0]) for m in messages]
     assert joined[:-1] == [None] * (len(messages) - 1) and joined[-1] == text

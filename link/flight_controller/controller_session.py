@@ -37,7 +37,7 @@ from quadcosim.controller.step import timed_step
 from quadcosim.errors import InputError
 from quadcosim.link.flight_controller.process_options import DEFAULT_STATE_TIMEOUT_S
 from quadcosim.link.flight_controller.setpoint_buffer import SetpointBuffer
-from quadcosim.link.wire import codec, housekeeping
+from quadcosim.link.wire import codec, housekeeping, setpoints
 from quadcosim.registry import LOCKSTEP
 from quadcosim.units import NS_PER_S, NS_PER_US, US_PER_MS, US_PER_S
 
@@ -183,7 +183,7 @@ class ControllerSession:
         return housekeeping.heartbeat_message(codec.CONTROLLER, self.status, self.armed, self.kind)
 
     # -- messages ----------------------------------------------------------------------------
-    def on_setpoint(self, row: codec.Setpoint, now_ns: int = 0) -> None:
+    def on_setpoint(self, row: setpoints.Setpoint, now_ns: int = 0) -> None:
         if self._in_flight(round(row.time_s * US_PER_S), now_ns):
             self.setpoints.insert(row)
 

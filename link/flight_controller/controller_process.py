@@ -35,14 +35,14 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
+from quadcosim.link.flight_controller.controller_session import ControllerSession
 from quadcosim.link.flight_controller.gate import SessionGate
 from quadcosim.link.flight_controller.process_options import (
     READY_PREFIX,
     SUMMARY_PREFIX,
     ControllerProcessOptions,
 )
-from quadcosim.link.flight_controller.session import ControllerSession
-from quadcosim.link.wire import codec, housekeeping, session
+from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
@@ -173,12 +173,12 @@ class ControllerProcess:
             return items
         out = []
         for item in items:
-            if isinstance(item, session.SessionStart):
+            if isinstance(item, session_messages.SessionStart):
                 out.append(item)  # decided in _dispatch: busy, refused, or a newer session
             elif isinstance(item, housekeeping.Heartbeat):
                 self._reply_heartbeat(sender)
             elif (
-                isinstance(item, codec.Odometry | codec.Setpoint)
+                isinstance(item, codec.Odometry | setpoints.Setpoint)
                 and self.session.implicit_allowed
                 and not self.session.is_live(time.monotonic_ns())
             ):
@@ -213,7 +213,7 @@ class ControllerProcess:
         self.gate.count_other(sender, self.socket.peer, time.monotonic())
 
     # -- sessions ----------------------------------------------------------------------------
-    def _on_session_start(self, start: session.SessionStart, sender: Address) -> list:
+    def _on_session_start(self, start: session_messages.SessionStart, sender: Address) -> list:
         from_peer = sender == self.socket.peer
         result, reason = self.gate.decide(
             start,
@@ -227,16 +227,18 @@ class ControllerProcess:
             self._begin(start, sender)
         replies: list[mav.MAVLink_message] = []
         if reason:
-            replies += session.statustext_messages(
+            replies += session_messages.statustext_messages(
                 mav.MAV_SEVERITY_WARNING, f"session refused: {reason}"
             )
         replies.append(
-            session.ack_message(session.SESSION_START, result, start.session_id, codec.SIMULATOR)
+            session_messages.ack_message(
+                session_messages.SESSION_START, result, start.session_id, codec.SIMULATOR
+            )
         )
         self.socket.send_to(b"".join(self.endpoint.encode(m) for m in replies), sender)
         return []
 
-    def _begin(self, start: session.SessionStart, sender: Address) -> None:
+    def _begin(self, start: session_messages.SessionStart, sender: Address) -> None:
         self.gate.accept(start)
         self.endpoint.use_session_link(start.link_id, start.start_timestamp)
         if self.options.listen is not None and sender != self.socket.peer:
@@ -257,7 +259,7 @@ class ControllerProcess:
             f", signed with link id {start.link_id}" if self.signing else "",
         )
 
-    def _on_session_end(self, end: session.SessionEnd, sender: Address) -> list:
+    def _on_session_end(self, end: session_messages.SessionEnd, sender: Address) -> list:
         flying = self.session.flying
         result = self.gate.end(end, sender, flying)
         if result == mav.MAV_RESULT_ACCEPTED:
@@ -267,7 +269,11 @@ class ControllerProcess:
                     end.session_id,
                 )
             self.session.end()
-        return [session.ack_message(session.SESSION_END, result, end.session_id, codec.SIMULATOR)]
+        return [
+            session_messages.ack_message(
+                session_messages.SESSION_END, result, end.session_id, codec.SIMULATOR
+            )
+        ]
 
     # -- answering ---------------------------------------------------------------------------
     def _answer(self, item, sender: Address | None) -> None:
@@ -283,18 +289,20 @@ class ControllerProcess:
     def _dispatch(self, item, sender: Address | None) -> list:
         if isinstance(item, codec.Odometry):
             return self.session.on_odometry(item, time.monotonic_ns())
-        if isinstance(item, codec.Setpoint):
+        if isinstance(item, setpoints.Setpoint):
             self.session.on_setpoint(item, time.monotonic_ns())
         elif isinstance(item, housekeeping.Timesync):
             return self.session.on_timesync(item, time.monotonic_ns())
-        elif isinstance(item, session.SessionStart):
+        elif isinstance(item, session_messages.SessionStart):
             return self._on_session_start(item, sender)
-        elif isinstance(item, session.SessionEnd):
+        elif isinstance(item, session_messages.SessionEnd):
             return self._on_session_end(item, sender)
-        elif isinstance(item, session.OtherCommand):
+        elif isinstance(item, session_messages.OtherCommand):
             self.gate.counters.commands_unsupported += 1
             return [
-                session.ack_message(item.command, mav.MAV_RESULT_UNSUPPORTED, 0, codec.SIMULATOR)
+                session_messages.ack_message(
+                    item.command, mav.MAV_RESULT_UNSUPPORTED, 0, codec.SIMULATOR
+                )
             ]
         return []
 

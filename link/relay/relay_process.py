@@ -1,7 +1,7 @@
 """The impairment relay in a process of its own, so its timing does not share a GIL with the
 simulator (a relay thread would wait for the interpreter while the simulator steps the plant).
 
-Child side: `python -m quadcosim.link.relay.process --target HOST:PORT --impairment JSON
+Child side: `python -m quadcosim.link.relay.relay_process --target HOST:PORT --impairment JSON
 --seed N` prints READY_PREFIX + HOST:PORT once relaying, and COUNTERS_PREFIX + JSON at exit
 (SIGTERM, or when its parent is gone). Parent side: RelayProcess.start() / close().
 """
@@ -47,7 +47,7 @@ class RelayProcess:
         argv = [
             sys.executable,
             "-m",
-            "quadcosim.link.relay.process",
+            "quadcosim.link.relay.relay_process",
             "--target",
             format_address(self.target),
             "--impairment",
@@ -88,7 +88,7 @@ class RelayProcess:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="quadcosim.link.relay.process")
+    parser = argparse.ArgumentParser(prog="quadcosim.link.relay.relay_process")
     parser.add_argument("--target", required=True, type=parse_address)
     parser.add_argument("--listen", default="127.0.0.1:0", type=parse_address)
     parser.add_argument("--impairment", required=True, help="Impairment fields as JSON")
