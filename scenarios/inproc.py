@@ -6,21 +6,24 @@ from quadcosim.contract import ActuatorOutput, Controller, ReferencePreview, Veh
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.step import timed_step
 from quadcosim.registry import INPROC
-from quadcosim.scenarios.link_model import ImpairedLink, LinkModel
+from quadcosim.scenarios.link_model import ImpairedLink, LinkModel, RecordedLink
 
 
 class InProcessTransport:
     """Calls the controller and the mixer in this process; times both as controller compute.
 
     `link` (scenarios/link_model.py) delays, jitters and loses the commands in whole steps,
-    seeded; None or an unimpaired LinkModel: each command acts on the step it was computed for.
+    seeded, or replays a flight's recorded link (RecordedLink); None or an unimpaired
+    LinkModel: each command acts on the step it was computed for.
     start() resets the controller and the link, so one transport may fly many flights; `link`
     may be replaced between them.
     """
 
     name = INPROC
 
-    def __init__(self, controller: Controller, mixer: Mixer, link: LinkModel | None = None) -> None:
+    def __init__(
+        self, controller: Controller, mixer: Mixer, link: LinkModel | RecordedLink | None = None
+    ) -> None:
         self.controller = controller
         self.mixer = mixer
         self.preview_steps = controller.preview_steps
@@ -35,10 +38,13 @@ class InProcessTransport:
     def exchange(
         self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
     ) -> ActuatorOutput:
+        impaired = self._impaired
+        if impaired is not None and not impaired.model.computes(step):
+            return impaired.step(step, None)  # the recorded controller skipped this state
         output = timed_step(self.controller, self.mixer, t_s, state, preview)
-        if self._impaired is None:
+        if impaired is None:
             return output
-        return self._impaired.step(step, output)
+        return impaired.step(step, output)
 
     def close(self) -> None:
         pass

@@ -83,6 +83,10 @@ class LinkModel:
         """Whether the link changes anything (False: commands act on the step they were made)."""
         return bool(self.delay_steps or self.jitter_steps or self.loss)
 
+    def computes(self, step: int) -> bool:
+        """The controller computes a command from every step's state."""
+        return True
+
     def arrivals(self, first: int, count: int) -> np.ndarray:
         """The arrival step of commands first .. first+count-1 (int64; -1: lost). Command 0
         always arrives at step 0 (the startup hold)."""
@@ -110,10 +114,65 @@ class LinkModel:
         return arrival
 
 
-class ImpairedLink:
-    """The LinkModel applied to one flight's commands, step by step; reset() starts it afresh."""
+@dataclass(frozen=True)
+class RecordedLink:
+    """The link one flight had, replayed: command k arrives at arrival_steps[k] (-1: never
+    applied), and the controller computes only at the steps in computed_steps (a state the
+    real controller skipped for a newer one is skipped here too). Made from a real-time
+    flight (`from_applied`), an in-process flight flies its schedule bit-repeatably: what is
+    left between the two is the wire's float32 rounding."""
 
-    def __init__(self, model: LinkModel) -> None:
+    arrival_steps: tuple[int, ...]
+    computed_steps: frozenset[int]
+    impaired = True
+
+    @classmethod
+    def from_applied(
+        cls, applied_steps: list[int] | np.ndarray, computed_steps: list[int] | np.ndarray
+    ) -> RecordedLink:
+        """applied_steps[k]: the step whose state the command applied at step k was computed
+        from; computed_steps: the steps whose state the controller answered. A command arrives
+        where it was first applied; one never applied never arrives."""
+        applied = np.asarray(applied_steps, dtype=np.int64)
+        if applied.size == 0 or applied[0] != 0 or np.any(np.diff(applied) < 0):
+            raise InputError(
+                "RecordedLink: the applied commands must start with command 0 and never go "
+                f"back, got {applied[:10].tolist()}..."
+            )
+        early = np.flatnonzero(applied > np.arange(applied.size))
+        if early.size:
+            raise InputError(
+                f"RecordedLink: step {early[0]} applies the command of step "
+                f"{applied[early[0]]}, whose state was not sampled yet"
+            )
+        computed = frozenset(int(k) for k in computed_steps)
+        missing = set(applied.tolist()) - computed
+        if missing:
+            raise InputError(
+                f"RecordedLink: commands applied but never computed: {sorted(missing)}"
+            )
+        arrival = np.full(applied.size, -1, dtype=np.int64)
+        first = np.flatnonzero(np.r_[True, np.diff(applied) > 0])
+        arrival[applied[first]] = first
+        return cls(tuple(int(a) for a in arrival), computed)
+
+    def computes(self, step: int) -> bool:
+        """Whether the controller computes a command from the state of `step`."""
+        return step in self.computed_steps
+
+    def arrivals(self, first: int, count: int) -> np.ndarray:
+        """As LinkModel.arrivals; past the recording, nothing arrives."""
+        out = np.full(count, -1, dtype=np.int64)
+        recorded = np.asarray(self.arrival_steps[first : first + count], dtype=np.int64)
+        out[: recorded.size] = recorded
+        return out
+
+
+class ImpairedLink:
+    """A LinkModel (or RecordedLink) applied to one flight's commands, step by step; reset()
+    starts it afresh."""
+
+    def __init__(self, model: LinkModel | RecordedLink) -> None:
         self.model = model
         self.reset()
 
@@ -125,14 +184,16 @@ class ImpairedLink:
         self._arrivals = np.empty(0, dtype=np.int64)
         self._arrivals_first = 0
 
-    def step(self, step: int, output: ActuatorOutput) -> ActuatorOutput:
-        """What acts at `step`, given `output` computed at `step` from that step's state.
+    def step(self, step: int, output: ActuatorOutput | None) -> ActuatorOutput:
+        """What acts at `step`, given `output` computed at `step` from that step's state (None:
+        the controller skipped this state, see `computes`; nothing from it ever arrives).
 
         A command applied for the first time keeps its diagnostics; a held one reports no MPC
         solve (as the real-time link's hold does). controller_ms is always this step's compute
         time: the controller ran this step whatever the link did with its command.
         """
-        arrival = self._arrival(step)
+        arrival = self._arrival(step) if output is not None else -1
+        compute_ms = output.controller_ms if output is not None else 0.0
         if arrival == step:  # no newer command can have arrived: this one acts now
             self._pending.clear()
             return self._apply(step, output)
@@ -146,12 +207,12 @@ class ImpairedLink:
                 self._pending = [p for p in self._pending if p[0] > step and p[1] > newest[1]]
         if newest is not None and newest[1] > self._applied_index:
             applied = self._apply(newest[1], newest[2])
-            return ActuatorOutput(applied.rotor_thrusts_n, applied.command, output.controller_ms)
+            return ActuatorOutput(applied.rotor_thrusts_n, applied.command, compute_ms)
         held = self._applied.command
         return ActuatorOutput(
             self._applied.rotor_thrusts_n,
             Command(held.thrust_torque, alpha=held.alpha, gains=held.gains),
-            output.controller_ms,
+            compute_ms,
         )
 
     def _apply(self, index: int, output: ActuatorOutput) -> ActuatorOutput:

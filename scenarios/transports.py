@@ -10,7 +10,7 @@ from quadcosim.errors import InputError
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
 from quadcosim.scenarios.inproc import InProcessTransport
-from quadcosim.scenarios.link_model import LinkModel
+from quadcosim.scenarios.link_model import LinkModel, RecordedLink
 
 
 def make_transport(
@@ -18,7 +18,7 @@ def make_transport(
     controller_name: str,
     config: ControllerConfig | None = None,
     options: TransportOptions | None = None,
-    link: LinkModel | None = None,
+    link: LinkModel | RecordedLink | None = None,
 ) -> Transport:
     """A transport of `kind` (registry.TRANSPORT_NAMES) reaching a fresh controller.
 

@@ -85,6 +85,7 @@ class AnswerBook:
         self.rejections.clear_window()
         self._stats.latency_ns.append(arrival_ns - sent_ns)
         self._stats.answered_steps += 1
+        self._stats.answered_us.append(t_us)
         self._peer_answered = True
         self._answers[t_us] = controls
         while len(self._answers) > MAX_ANSWERS_KEPT:

@@ -74,6 +74,13 @@ class LinkStats:
     tick_jitter_ns: list[int] = field(default_factory=list)
     timesync_rtt_ns: list[int] = field(default_factory=list)
     timesync_offset_ns: list[float] = field(default_factory=list)
+    applied_from_us: list[int] = field(default_factory=list)
+    """Real time, per step: the time [µs] of the state the applied command was computed from
+    (realtime.FAILSAFE_APPLIED for the failsafe), so the flight's link can be replayed
+    in-process (scenarios/link_model.py, RecordedLink). Not in report(): one value a step."""
+    answered_us: list[int] = field(default_factory=list)
+    """The time [µs] of every state the controller answered, in arrival order (a state it
+    skipped for a newer one has none)."""
     steps: int = 0
     answered_steps: int = 0
     deadline_misses: int = 0

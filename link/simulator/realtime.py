@@ -26,6 +26,8 @@ from quadcosim.units import NS_PER_S
 
 SLEEP_MARGIN_S = 0.0005
 """Block until this close to a tick, then busy-wait to it (sleep overshoots)."""
+FAILSAFE_APPLIED = -1
+"""LinkStats.applied_from_us of a step that flew the failsafe's hover thrust."""
 
 
 class RealtimePacing:
@@ -59,6 +61,7 @@ class RealtimePacing:
         if self._origin_ns is None:  # the startup hold, then the clock starts at its answer
             output = self._startup.exchange(step, t_s, state, preview)
             self._start_clock(t_s, output)
+            channel.stats.applied_from_us.append(self._applied_us)
             return output
         timing, stats = channel.timing, channel.stats
         period_ns = round((t_s - self._last_t_s) * NS_PER_S)
@@ -84,6 +87,8 @@ class RealtimePacing:
         if not channel.answered(time_us):
             stats.deadline_misses += 1
         output = self._apply(step, t_s, deadline_ns)
+        failsafe = self._failsafe_since_ns is not None
+        stats.applied_from_us.append(FAILSAFE_APPLIED if failsafe else self._applied_us)
         next_tick_s = (tick_ns + period_ns - time.monotonic_ns()) / NS_PER_S - SLEEP_MARGIN_S
         channel.timesync_probe(min(timing.timesync_wait_s, max(next_tick_s, 0.0)))
         stats.steps += 1

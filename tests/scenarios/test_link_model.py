@@ -1,19 +1,18 @@
 """The in-process link model: delay, jitter and loss in whole steps, seeded, and its agreement
 with real-time flights through the UDP impairment relay."""
 
-import statistics
-
 import numpy as np
 import pytest
 
 from quadcosim.contract import ActuatorOutput, Command
 from quadcosim.errors import InputError
 from quadcosim.link.relay.impairment import Impairment
-from quadcosim.scenarios.latency import fly_realtime
+from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.scenarios.link_model import (
     BLOCK_STEPS,
     ImpairedLink,
     LinkModel,
+    RecordedLink,
     round_trip_delay_ms,
 )
 from quadcosim.scenarios.run import controller_config, fly, prepare_scenario
@@ -135,6 +134,36 @@ def test_reset_returns_the_link_to_its_fresh_state() -> None:
     assert first == again == newest_arrived(model, 300)
 
 
+def test_a_recorded_link_replays_the_schedule_it_was_made_from() -> None:
+    model = LinkModel(delay_steps=3, jitter_steps=2, loss=0.2, seed=6)
+    applied = applied_indices(model)
+    recorded = RecordedLink.from_applied(applied, range(STEPS))
+    assert applied_indices(recorded) == applied
+    assert recorded.arrivals(STEPS - 2, 5).tolist()[2:] == [-1, -1, -1]  # past the recording
+
+
+def test_a_state_the_recorded_controller_skipped_computes_nothing() -> None:
+    recorded = RecordedLink.from_applied([0, 0, 0, 2, 2, 4], computed_steps=[0, 2, 4])
+    link = ImpairedLink(recorded)
+    outputs = [link.step(k, computed(k) if recorded.computes(k) else None) for k in range(6)]
+    assert [int(o.rotor_thrusts_n[0]) for o in outputs] == [0, 0, 0, 2, 2, 4]
+    assert [o.controller_ms for o in outputs] == [0.25, 0.0, 2.25, 0.0, 4.25, 0.0]
+
+
+@pytest.mark.parametrize(
+    ("applied", "computed", "problem"),
+    [
+        ([1, 1], [1], "start with command 0"),
+        ([0, 2, 1], [0, 1, 2], "never go back"),
+        ([0, 2], [0, 2], "not sampled yet"),
+        ([0, 0, 1], [0], "never computed: \\[1\\]"),
+    ],
+)
+def test_an_impossible_recording_is_refused(applied, computed, problem) -> None:
+    with pytest.raises(InputError, match=problem):
+        RecordedLink.from_applied(applied, computed)
+
+
 def inproc_rmse(scenario, controller: str, link: LinkModel | None) -> float:
     transport = make_transport("inproc", controller, controller_config(scenario), link=link)
     return fly(scenario, transport, controller).metrics["rmse_m"]
@@ -174,58 +203,63 @@ def test_the_round_trip_of_d_steps_is_d_control_periods() -> None:
 
 
 AGREEMENT_DELAY_STEPS = 2
-AGREEMENT_RUNS = 3
-AGREEMENT_ATTEMPTS = 6
-"""Real-time runs flown at most to find AGREEMENT_RUNS whose answers all came on time."""
-AGREEMENT_FLOOR = 1e-4
-"""Relative floor of the tolerance: the wire's float32 rounding moves the RMSE by ~1e-8."""
+AGREEMENT_RUNS = 2
+WIRE_BOUND_M = 1e-4
+"""What the wire alone may move a position by: the float32 rounding of states, rows and
+commands (tests/link/test_link_process_lockstep.py: lockstep against in-process, the same
+bound). Replays measured here: 5e-7 to 6e-6 m, with both cores busy."""
+
+
+def _realtime_through_relay(scenario, seed: int):
+    """A real-time pid flight through the relay at AGREEMENT_DELAY_STEPS; (result, stats)."""
+    one_way_ms = round_trip_delay_ms(AGREEMENT_DELAY_STEPS, scenario.control_period_s) / 2.0
+    options = TransportOptions(impairment=Impairment(delay_ms=one_way_ms), impairment_seed=seed)
+    transport = make_transport("realtime", "pid", controller_config(scenario), options)
+    return fly(scenario, transport, "pid"), transport.stats
+
+
+def _inproc_positions(scenario, link) -> np.ndarray:
+    transport = make_transport("inproc", "pid", controller_config(scenario), link=link)
+    return fly(scenario, transport, "pid").record.position_m
 
 
 @pytest.mark.realtime
 def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> None:
-    """At delay_steps = 2 the in-process flight's RMSE lies within the spread of 3 real-time flights
-    through the UDP impairment relay at the same delay.
+    """Real time through the UDP impairment relay, replayed in-process, is the same flight.
 
-    The same delay: real time sends state k at tick k and applies the newest answer that has
-    arrived by tick + half a period, so a round trip of d periods (the relay delays each
-    direction by half of it) acts at step k + d with half a period of slack either way, and
-    before that the startup hold's command 0 is held — what LinkModel(d) does.
+    What a real-time flight did is recorded per step (LinkStats.applied_from_us: the state each
+    applied command was computed from; answered_us: the states the controller answered), and
+    an in-process flight with that RecordedLink must fly the same trajectory to the wire's
+    float32 bound, whatever the machine's load did to the schedule: the link model is exact
+    once it is given the schedule. Checked on every step flown before a failsafe (the replay
+    does not model the failsafe's hover thrust), so a flight the link gave up on a saturated
+    machine still counts for what it flew.
 
-    The real-time runs compared are those whose every answer arrived by its deadline (what a
-    fixed delay models), up to AGREEMENT_ATTEMPTS flights; a machine too busy for two such runs
-    compares with every completed run; one that cannot complete two real-time flights at all
-    (the link gives up: seen with both cores saturated) skips, saying so. Tolerance: the
-    real-time runs differ from one another only by timing (an answer late by a step under load, a
-    state the controller skipped); the in-process flight has none of that, so it should lie
-    among them. Three runs underestimate the spread (a fourth run falls outside [min, max] half
-    of the time), so the window is [min - tol, max + tol] with tol the measured spread max -
-    min, but at least AGREEMENT_FLOOR of the mean (when the runs coincide the wire's float32
-    rounding, ~1e-8 relative, is all that is left). Measured on the 2-core machine: in-process
-    0.167312 m; real time 0.167270–0.167312 m (spread 4e-5 m), and with both cores busy
-    0.16578–0.16747 m (a few answers a step late). That the test can tell one step apart: among
-    in-process delays 0-4 the one nearest to the real-time median is 2 (d = 1 and 3 differ by
-    6e-3 and 8e-3 m, a hundred times the spread).
+    And the seeded LinkModel(d) is that schedule when every answer is on time: a command
+    applied exactly d steps after its state with no state skipped is what LinkModel(d) does
+    (the same trajectory then, to the same bound). On a busy machine answers come a step or
+    two late and the controller skips states; that part then has nothing to compare, and the
+    replay above is what the test can check (negative control: the replay one step late moves
+    the trajectory by more than 10x the bound).
     """
     scenario = prepare_scenario("figure8", duration_s=4.0)
-    period_s = scenario.control_period_s
-    one_way_ms = round_trip_delay_ms(AGREEMENT_DELAY_STEPS, period_s) / 2.0
-    runs, late = [], []
-    for seed in range(AGREEMENT_ATTEMPTS):
-        flight = fly_realtime(scenario, "pid", Impairment(delay_ms=one_way_ms), seed=seed)
-        if flight.status != "completed":  # the link gave up: the machine did not keep real time
-            continue
-        on_time = flight.report["deadline_misses"] == 0
-        (runs if on_time else late).append(flight.metrics["rmse_m"])
-        if len(runs) == AGREEMENT_RUNS:
-            break
-    if len(runs) < 2:  # a machine too busy for on-time answers: compare with every run flown
-        runs += late
-    if len(runs) < 2:
-        pytest.skip(f"this machine kept real time in {len(runs)} of {AGREEMENT_ATTEMPTS} flights")
-    inproc = {d: inproc_rmse(scenario, "pid", LinkModel(delay_steps=d, seed=0)) for d in range(5)}
-    low, high = min(runs), max(runs)
-    tol = max(high - low, AGREEMENT_FLOOR * statistics.fmean(runs))
-    assert low - tol <= inproc[AGREEMENT_DELAY_STEPS] <= high + tol, (inproc, runs, tol)
-    median = statistics.median(runs)
-    nearest = min(inproc, key=lambda d: abs(inproc[d] - median))
-    assert nearest == AGREEMENT_DELAY_STEPS, (inproc, runs)
+    period_us = round(scenario.control_period_s * 1e6)
+    d = AGREEMENT_DELAY_STEPS
+    for seed in range(AGREEMENT_RUNS):
+        result, stats = _realtime_through_relay(scenario, seed)
+        assert stats.disarmed_steps == 0 and result.record.completed_steps > d, result.message
+        applied_us = np.asarray(stats.applied_from_us)
+        flown = int(np.argmax(applied_us < 0)) if np.any(applied_us < 0) else applied_us.size
+        applied = applied_us[:flown] // period_us
+        computed = np.asarray(stats.answered_us) // period_us
+        replay = _inproc_positions(scenario, RecordedLink.from_applied(applied, computed))
+        flown_m = result.record.position_m[:flown]
+        gap_m = np.max(np.abs(replay[:flown] - flown_m))
+        assert gap_m < WIRE_BOUND_M, (seed, flown, gap_m)
+        late = RecordedLink.from_applied(np.maximum(applied - 1, 0), np.arange(flown))
+        late_gap_m = np.max(np.abs(_inproc_positions(scenario, late)[:flown] - flown_m))
+        assert late_gap_m > 10 * WIRE_BOUND_M, (seed, late_gap_m)
+        on_time = np.array_equal(applied, np.maximum(np.arange(flown) - d, 0))
+        if on_time and set(computed.tolist()) >= set(range(flown)):
+            modelled = _inproc_positions(scenario, LinkModel(delay_steps=d, seed=0))
+            assert np.max(np.abs(modelled[:flown] - flown_m)) < WIRE_BOUND_M, seed
