@@ -33,6 +33,7 @@ from quadcosim.registry import ALL_CONTROLLER_NAMES, PAPER_SCENARIOS
 from quadcosim.scenarios import paper, plots
 from quadcosim.scenarios.compare_pool import PoolInterrupted, fly_on_pool
 from quadcosim.scenarios.config import Scenario, load_scenario
+from quadcosim.scenarios.controller_looks import CONTROLLER_LABELS
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.outputs import write_json
 from quadcosim.scenarios.progress import ProgressBar
@@ -561,7 +562,7 @@ def _spec_table(
     for column in spec.columns:
         header += [column.header, "paper"] if _paper_has(column) else [column.header]
     for controller in comparison.controllers:
-        row = [plots.CONTROLLER_LABELS.get(controller, controller)]
+        row = [CONTROLLER_LABELS.get(controller, controller)]
         for column in spec.columns:
             row.append(ours_cell(lookup.get((column.scenario, controller)), column.metric))
             if _paper_has(column):

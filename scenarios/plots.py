@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from quadcosim.scenarios.controller_looks import line_keywords
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.outputs import write_atomically
 
@@ -23,23 +24,14 @@ SQUARE_SIZE_IN = (7.5, 6.0)
 WIDE_SIZE_IN = (12.0, 5.5)
 REFERENCE_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.2, "label": "reference"}
 AXIS_NAMES = ("x", "y", "z")
-CONTROLLER_LABELS = {
-    "pid": "(A) PID",
-    "mpc": "(B) MPC",
-    "cascade": "(C) cascade PID-MPC",
-    "parallel": "(D) parallel PID-MPC",
-}
-CONTROLLER_COLORS = {
-    "pid": "tab:blue",
-    "mpc": "tab:orange",
-    "cascade": "tab:green",
-    "parallel": "tab:red",
-}
 PULSE_SHADE = {"color": "tab:gray", "alpha": 0.25}
 MARGINS_IN = (0.9, 0.25, 0.6, 0.55)
 """Left, right, top (title) and bottom (x label) margins of every figure [in]."""
-LEGEND_BELOW_IN = 0.45
-"""Extra bottom margin for a figure-wide legend below the panels [in]."""
+LEGEND_ROW_IN = 0.22
+"""Extra bottom margin per row of a figure-wide legend below the panels [in]."""
+LEGEND_CHAR_IN, LEGEND_ENTRY_IN = 0.06, 0.6
+"""Width of a legend label's character at fontsize "small", and of an entry's line sample and
+gaps [in]: how many columns fit across a figure."""
 PANEL_GAP_FRACTION = 0.35
 PNG_COMPRESS_LEVEL = 1
 MAX_POINTS_PER_LINE = 2 * int(PANEL_SIZE_IN[0] * DPI)
@@ -57,10 +49,10 @@ def _figure(rows: int = 1, cols: int = 1, size_in: tuple[float, float] | None = 
     return figure
 
 
-def _set_margins(figure, legend_below: bool = False) -> None:
+def _set_margins(figure, legend_rows: int = 0) -> None:
     width, height = figure.get_size_inches()
     left, right, top, bottom = MARGINS_IN
-    bottom += LEGEND_BELOW_IN if legend_below else 0.0
+    bottom += LEGEND_ROW_IN * legend_rows
     figure.subplots_adjust(
         left=left / width,
         right=1.0 - right / width,
@@ -97,28 +89,23 @@ def save_png(figure, path: Path) -> None:
 
 
 def _figure_legend(figure, axes_list) -> None:
-    """One legend for the whole figure, below it, each label once."""
+    """One legend for the whole figure, below it, each label once, in as many columns of the
+    longest label as fit across the figure."""
     entries: dict[str, object] = {}
     for axes in axes_list:
         handles, labels = axes.get_legend_handles_labels()
         for handle, label in zip(handles, labels, strict=True):
             entries.setdefault(label, handle)
-    _set_margins(figure, legend_below=True)
+    entry_in = LEGEND_ENTRY_IN + LEGEND_CHAR_IN * max(map(len, entries))
+    columns = max(1, min(len(entries), int(figure.get_size_inches()[0] // entry_in)))
+    _set_margins(figure, legend_rows=-(-len(entries) // columns))
     figure.legend(
-        list(entries.values()),
-        list(entries),
-        loc="lower center",
-        ncol=min(len(entries), 6),
-        fontsize="small",
+        list(entries.values()), list(entries), loc="lower center", ncol=columns, fontsize="small"
     )
 
 
-def _label(controller: str) -> str:
-    return CONTROLLER_LABELS.get(controller, controller)
-
-
-def _color(controller: str) -> str | None:
-    return CONTROLLER_COLORS.get(controller)
+def _count(count: int, noun: str) -> str:
+    return f"{count} {noun}" + ("" if count == 1 else "s")
 
 
 def error_norm_m(record: FlightRecord) -> np.ndarray:
@@ -137,11 +124,15 @@ def has_alpha(record: FlightRecord) -> bool:
 
 
 def _draw_3d(
-    axes, paths: Mapping[str, np.ndarray], reference_m: np.ndarray, legend: bool = True
+    axes,
+    paths: list[tuple[np.ndarray, dict[str, str]]],
+    reference_m: np.ndarray,
+    legend: bool = True,
 ) -> None:
+    """The reference and each path (N, 3) [m] with its line keywords (label, color, ...)."""
     axes.plot(*reference_m.T, **REFERENCE_STYLE)
-    for label, (path, color) in paths.items():
-        axes.plot(*path.T, label=label, color=color, linewidth=1.4)
+    for path, look in paths:
+        axes.plot(*path.T, **look, linewidth=1.4)
     axes.set_xlabel("x [m]")
     axes.set_ylabel("y [m]")
     axes.set_zlabel("z [m]")
@@ -153,7 +144,8 @@ def plot_trajectory_3d(record: FlightRecord, path: Path, title: str) -> Path:
     """3-D flown path against the reference."""
     figure = _figure(size_in=SQUARE_SIZE_IN)
     axes = figure.add_subplot(projection="3d")
-    _draw_3d(axes, {"flown": (record.position_m, "tab:red")}, record.reference_m)
+    flown = {"label": "flown", "color": "tab:red"}
+    _draw_3d(axes, [(record.position_m, flown)], record.reference_m)
     axes.set_title(f"{title}: 3-D trajectory")
     return _save(figure, path)
 
@@ -294,22 +286,27 @@ def plot_run(record: FlightRecord, place: Path | Callable[[str], Path], title: s
 # ---- the paper's figures, from a comparison ---------------------------------------------------
 def plot_fig3(records: Mapping[str, FlightRecord], path: Path) -> Path:
     """Fig. 3: the controllers' 3-D figure-8 paths (controller -> record) and the reference."""
+    return _save(fig3_figure(records), path)
+
+
+def fig3_figure(records: Mapping[str, FlightRecord]):
+    """The Figure of plot_fig3, unsaved."""
     figure = _figure(1, 2, WIDE_SIZE_IN)
     reference = next(iter(records.values())).reference_m
-    paths = {_label(c): (r.position_m, _color(c)) for c, r in records.items()}
+    paths = [(r.position_m, line_keywords(c)) for c, r in records.items()]
     view = figure.add_subplot(1, 2, 1, projection="3d")
     _draw_3d(view, paths, reference, legend=False)
     top = figure.add_subplot(1, 2, 2)
     top.plot(reference[:, 0], reference[:, 1], **REFERENCE_STYLE)
-    for label, (position, color) in paths.items():
-        top.plot(position[:, 0], position[:, 1], label=label, color=color, linewidth=1.2)
+    for position, look in paths:
+        top.plot(position[:, 0], position[:, 1], **look, linewidth=1.2)
     top.set_xlabel("x [m]")
     top.set_ylabel("y [m]")
     top.set_aspect("equal", adjustable="datalim")
     top.set_title("top view", fontsize="medium")
     _figure_legend(figure, [top])
-    figure.suptitle("Fig. 3: 3-D figure-8 tracking of the four controllers")
-    return _save(figure, path)
+    figure.suptitle(f"Fig. 3: 3-D figure-8 tracking of {_count(len(records), 'controller')}")
+    return figure
 
 
 def plot_fig4(
@@ -319,6 +316,15 @@ def plot_fig4(
     pulse_interval_s: tuple[float, float] | None,
 ) -> Path:
     """Fig. 4: altitude z(t) under pulse wind (interval shaded) and under continuous wind."""
+    return _save(fig4_figure(pulse, continuous, pulse_interval_s), path)
+
+
+def fig4_figure(
+    pulse: Mapping[str, FlightRecord],
+    continuous: Mapping[str, FlightRecord],
+    pulse_interval_s: tuple[float, float] | None,
+):
+    """The Figure of plot_fig4, unsaved."""
     panels = [
         (name, records)
         for name, records in (("pulse wind", pulse), ("continuous wind", continuous))
@@ -330,18 +336,27 @@ def plot_fig4(
         ax.plot(first.time_s, first.reference_m[:, 2], **REFERENCE_STYLE)
         for controller, record in records.items():
             ax.plot(
-                record.time_s,
-                record.position_m[:, 2],
-                label=_label(controller),
-                color=_color(controller),
-                linewidth=1.1,
+                record.time_s, record.position_m[:, 2], **line_keywords(controller), linewidth=1.1
             )
-        if name == "pulse wind" and pulse_interval_s is not None:
-            ax.axvspan(*pulse_interval_s, **PULSE_SHADE, label="pulse on")
         ax.set_ylabel("z [m]")
         ax.set_title(name, fontsize="medium")
+        if name == "pulse wind" and pulse_interval_s is not None:
+            _shade_pulse(ax, pulse_interval_s, flown_until_s=float(first.time_s[-1]))
     _figure_legend(figure, axes)
-    return _save(figure, path)
+    return figure
+
+
+def _shade_pulse(axes, interval_s: tuple[float, float], flown_until_s: float) -> None:
+    """Shade the pulse [start, end) s; one that starts after the flight ends is named in the
+    panel's title instead (a shade there would stretch the time axis past the flight)."""
+    start_s, end_s = interval_s
+    if start_s < flown_until_s:
+        axes.axvspan(start_s, min(end_s, flown_until_s), **PULSE_SHADE, label="pulse on")
+        return
+    axes.set_title(
+        f"pulse wind (its pulse at {start_s:g}–{end_s:g} s comes after the flight ends)",
+        fontsize="medium",
+    )
 
 
 def plot_fig5(record: FlightRecord, path: Path) -> Path:
