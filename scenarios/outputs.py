@@ -41,8 +41,11 @@ RESULT_KEYS = (
     "events",
     "duration_s",
     "steps",
+    "plant",
 )
 """The keys of result.json and of each summary.json run, in this order."""
+LATER_RESULT_KEYS = ("plant",)
+"""RESULT_KEYS a result.json written before them lacks: read back as None."""
 
 RESULT_FILE, TRAJECTORY_FILE = "result.json", "trajectory.csv"
 FLOAT_FORMAT = "%.10g"
@@ -135,9 +138,11 @@ def result_document(
     message: str,
     duration_s: float,
     steps: int,
+    plant: dict[str, Any],
     events: tuple[dict[str, Any], ...] | list[dict[str, Any]] = (),
 ) -> dict[str, Any]:
-    """The result.json object with RESULT_KEYS in order; metrics in METRIC_NAMES order."""
+    """The result.json object with RESULT_KEYS in order; metrics in METRIC_NAMES order; plant:
+    the FMU flown (flown_plant.plant_identity)."""
     missing = [name for name in METRIC_NAMES if name not in metrics]
     if missing:
         raise ValueError(f"metrics is missing {', '.join(missing)}")
@@ -153,12 +158,16 @@ def result_document(
         "events": [dict(event) for event in events],
         "duration_s": float(duration_s),
         "steps": int(steps),
+        "plant": dict(plant),
     }
 
 
 def read_result_json(path: Path) -> dict[str, Any]:
-    """A result.json back as a dict (null metrics become NaN); ValueError if keys are missing."""
+    """A result.json back as a dict (null metrics become NaN); ValueError if keys are missing
+    (but LATER_RESULT_KEYS)."""
     data = json.loads(Path(path).read_text(encoding="utf-8"))
+    for key in LATER_RESULT_KEYS:
+        data.setdefault(key, None)
     missing = [key for key in RESULT_KEYS if key not in data]
     if missing:
         raise ValueError(f"{path}: missing keys {', '.join(missing)}")

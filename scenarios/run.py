@@ -28,6 +28,7 @@ from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.config import Scenario, load_scenario
 from quadcosim.scenarios.event_log import EventLog
 from quadcosim.scenarios.flight import COMPLETED, RUNNING, FlightRecord
+from quadcosim.scenarios.flown_plant import plant_identity
 from quadcosim.scenarios.metrics import METRIC_NAMES, compute_metrics
 from quadcosim.scenarios.outputs import (
     RESULT_FILE,
@@ -39,7 +40,13 @@ from quadcosim.scenarios.outputs import (
 )
 from quadcosim.scenarios.progress import ProgressBar, StepCallback
 from quadcosim.scenarios.result_folder import ResultFolder
-from quadcosim.scenarios.simulate import FlightEnded, FlightInterrupted, check_memory, simulate
+from quadcosim.scenarios.simulate import (
+    FlightEnded,
+    FlightInterrupted,
+    check_memory,
+    given_plant_fmu,
+    simulate,
+)
 from quadcosim.scenarios.transports import make_transport
 
 TLOG_FILE = "run.tlog"
@@ -63,6 +70,13 @@ class RunResult:
     events: tuple[dict[str, Any], ...] = ()
     """What the flight reported, in order: {"kind", "step", "t_s", "message"} (started, link
     events such as failsafe or disarmed, and how it ended); EventLog keeps the first of many."""
+    plant_fmu: Path | None = None
+    """The plant FMU the flight was given (simulate.given_plant_fmu); None: ours."""
+
+    @property
+    def plant(self) -> dict[str, Any]:
+        """Which plant FMU flew: path, content hash, ours or not (flown_plant.plant_identity)."""
+        return plant_identity(self.plant_fmu)
 
     @property
     def status(self) -> str:
@@ -174,6 +188,7 @@ def fly(
     flown); an interrupted one raises RunInterrupted carrying that result. The observers, and
     the result's event log, see every step and event, a UDP transport's link events included."""
     log = EventLog()
+    given = given_plant_fmu(scenario, fmu_path, plant)
     observers = (*observers, log)
     add_observer = getattr(transport, "add_observer", None)  # the UDP transports' link events
     if add_observer is not None:
@@ -192,9 +207,9 @@ def fly(
         record = ended.record
     except FlightInterrupted as stopped:
         raise RunInterrupted(
-            _result(scenario, transport, controller_name, stopped.record, log)
+            _result(scenario, transport, controller_name, stopped.record, log, given)
         ) from None
-    return _result(scenario, transport, controller_name, record, log)
+    return _result(scenario, transport, controller_name, record, log, given)
 
 
 def _result(
@@ -203,8 +218,10 @@ def _result(
     controller_name: str,
     record: FlightRecord,
     log: EventLog,
+    plant_fmu: Path | None,
 ) -> RunResult:
     return RunResult(
+        plant_fmu=plant_fmu,
         events=log.entries(),
         scenario=scenario.name,
         controller=controller_name,
@@ -298,6 +315,7 @@ def write_running(request: RunRequest, scenario: Scenario, folder: ResultFolder)
         message=f"started at {datetime.now(UTC).isoformat(timespec='seconds')}",
         duration_s=0.0,
         steps=0,
+        plant=plant_identity(scenario.plant_fmu),
     )
     return write_json(document, folder.claim(RESULT_FILE))
 

@@ -180,6 +180,16 @@ def simulate(
     return record
 
 
+def given_plant_fmu(
+    scenario: Scenario, fmu_path: Path | None, plant: Plant | None = None
+) -> Path | None:
+    """The plant FMU a flight is given to fly, as simulate picks it: the open plant's, else the
+    scenario's own (`[plant] fmu`, --plant-fmu), else `fmu_path`; None: ours."""
+    if plant is not None:
+        return plant.fmu_path
+    return scenario.plant_fmu or fmu_path
+
+
 @contextmanager
 def _flight_plant(
     plant: Plant | None, scenario: Scenario, fmu_path: Path | None
@@ -188,7 +198,7 @@ def _flight_plant(
     after the flight)."""
     ts = scenario.control_period_s
     if plant is None:
-        plant_fmu = scenario.plant_fmu or fmu_path  # the scenario's own FMU first
+        plant_fmu = given_plant_fmu(scenario, fmu_path)
         variables = scenario.plant_variables
         with Plant(
             scenario.plant_params(), fmu_path=plant_fmu, step_s=ts, variables=variables

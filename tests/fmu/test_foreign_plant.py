@@ -4,6 +4,10 @@ as our C FMU does; wrong FMUs are refused before anything flies, in one line."""
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import re
 import shutil
 import subprocess
 import sys
@@ -28,51 +32,24 @@ FOREIGN = Path(__file__).parent / "foreign"
 FLIGHT_S = 3.0
 AGREEMENT_M = 1e-4
 CONTROLLERS = ("pid", "mpc", "cascade", "parallel")
-MAPPING = """\
-[plant.variables]
-f1 = "thrust[1]"
-f2 = "thrust[2]"
-f3 = "thrust[3]"
-f4 = "thrust[4]"
-Fx = "F_ext[1]"
-Fy = "F_ext[2]"
-Fz = "F_ext[3]"
-x = "body.r[1]"
-y = "body.r[2]"
-z = "body.r[3]"
-vx = "body.v[1]"
-vy = "body.v[2]"
-vz = "body.v[3]"
-phi = "body.euler[1]"
-theta = "body.euler[2]"
-psi = "body.euler[3]"
-p = "body.w[1]"
-q = "body.w[2]"
-r = "body.w[3]"
-m = "mass"
-g = "gravity"
-Ixx = "J[1]"
-Iyy = "J[2]"
-Izz = "J[3]"
-l = "arm"
-k_m = "k_yaw"
-f_max = "thrust_max"
-tau_motor = "tau_motor"
-h_internal = "dt_rk4"
-x0 = "r_start[1]"
-y0 = "r_start[2]"
-z0 = "r_start[3]"
-vx0 = "v_start[1]"
-vy0 = "v_start[2]"
-vz0 = "v_start[3]"
-phi0 = "euler_start[1]"
-theta0 = "euler_start[2]"
-psi0 = "euler_start[3]"
-p0 = "w_start[1]"
-q0 = "w_start[2]"
-r0 = "w_start[3]"
-"""
+WALK_THROUGH = Path(__file__).resolve().parents[2] / "docs" / "own-plant.md"
+"""The doc whose commands, scenario file and Python example these tests fly as written."""
+
+
+def _doc_blocks(language: str) -> list[str]:
+    text = WALK_THROUGH.read_text(encoding="utf-8")
+    return re.findall(rf"```{language}\n(.*?)```", text, flags=re.DOTALL)
+
+
+SCENARIO_FILE = _doc_blocks("toml")[0]
+MAPPING = SCENARIO_FILE[SCENARIO_FILE.index("[plant.variables]") :]
 """The mapping of docs/own-plant.md: plant-interface name = the Python plant's name."""
+BUILD_COMMANDS = [
+    line.split("#")[0].split()
+    for line in _doc_blocks("")[0].splitlines()
+    if line.startswith(("pythonfmu ", "pythonfmu3 "))
+]
+"""The doc's export commands: `pythonfmu build -f SCRIPT quadrotor_physics.py -d ~/plants`."""
 
 
 def _mapping(text: str = MAPPING) -> dict[str, str]:
@@ -82,21 +59,44 @@ def _mapping(text: str = MAPPING) -> dict[str, str]:
 
 @pytest.fixture(scope="session")
 def foreign_fmus(tmp_path_factory) -> dict[str, Path]:
-    """{"2.0": ForeignQuad2.fmu, "3.0": ForeignQuad3.fmu}, built once per session."""
-    folder = tmp_path_factory.mktemp("foreign")
-    for tool, script in (("pythonfmu", "ForeignQuad2.py"), ("pythonfmu3", "ForeignQuad3.py")):
-        source = folder / tool
-        source.mkdir()
-        for name in (script, "quadrotor_physics.py"):
-            shutil.copy(FOREIGN / name, source / name)
+    """{"2.0": ForeignQuad2.fmu, "3.0": ForeignQuad3.fmu}, built once per session by the export
+    commands of docs/own-plant.md, on a copy of tests/fmu/foreign/, into a fresh ~/plants."""
+    source, plants = tmp_path_factory.mktemp("foreign"), tmp_path_factory.mktemp("home") / "plants"
+    for script in FOREIGN.glob("*.py"):
+        shutil.copy(script, source / script.name)
+    assert len(BUILD_COMMANDS) == 2, BUILD_COMMANDS
+    for tool, *arguments in BUILD_COMMANDS:
+        arguments = [str(plants) if a == "~/plants" else a for a in arguments]
         subprocess.run(
-            [sys.executable, "-m", tool, "build", "-f", script, "quadrotor_physics.py", "-d", ".."],
+            [sys.executable, "-m", tool, *arguments],
             cwd=source,
             check=True,
             capture_output=True,
             timeout=120,
         )
-    return {"2.0": folder / "ForeignQuad2.fmu", "3.0": folder / "ForeignQuad3.fmu"}
+    return {"2.0": plants / "ForeignQuad2.fmu", "3.0": plants / "ForeignQuad3.fmu"}
+
+
+def test_the_walk_through_flies_as_written(foreign_fmus) -> None:
+    """docs/own-plant.md's scenario file beside the FMUs in ~/plants, and its Python example run
+    with HOME there: it flies the scenario's FMU and prints that FMU's hash."""
+    plants = foreign_fmus["2.0"].parent
+    (plants / "figure8-python.toml").write_text(SCENARIO_FILE, encoding="utf-8")
+    (example,) = _doc_blocks("python")
+    checkout = str(Path(__file__).resolve().parents[2])
+    environment = {**os.environ, "HOME": str(plants.parent), "PYTHONPATH": checkout}
+    done = subprocess.run(
+        [sys.executable, "-c", example],
+        cwd=plants,
+        env=environment,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    rmse_m, sha256 = done.stdout.split()
+    assert sha256 == hashlib.sha256(foreign_fmus["2.0"].read_bytes()).hexdigest()
+    assert 0.0 < float(rmse_m) < 1.0
 
 
 def _scenario_file(folder: Path, fmu: Path, plant: str = "", mapping: str = MAPPING) -> Path:
@@ -126,6 +126,10 @@ def test_every_controller_flies_the_figure8_on_the_foreign_plant_as_on_ours(
     for controller in CONTROLLERS:
         result = run_flight(scenario, controller)
         assert result.status == "completed", (controller, result.message)
+        assert (result.plant["fmu"], result.plant["ours"]) == (
+            str(scenario.plant_fmu.resolve()),
+            False,
+        )
         difference = result.record.position_m - reference_flights[controller]
         rmse = float(np.sqrt(np.mean(np.sum(difference**2, axis=1))))
         assert rmse < AGREEMENT_M, (version, controller, rmse)
@@ -158,7 +162,9 @@ def test_the_cli_flies_a_foreign_fmu_given_by_flag(foreign_fmus, tmp_path) -> No
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert (out / "result.json").is_file()
+    plant = json.loads((out / "result.json").read_text(encoding="utf-8"))["plant"]
+    sha256 = hashlib.sha256(foreign_fmus["3.0"].read_bytes()).hexdigest()
+    assert plant == {"fmu": str(foreign_fmus["3.0"].resolve()), "sha256": sha256, "ours": False}
 
 
 def test_the_nominal_model_comes_from_the_fmu_start_values(foreign_fmus, tmp_path) -> None:

@@ -1,5 +1,6 @@
 """`quadcosim run` on the real command line: the files it writes and its one-line errors."""
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -9,12 +10,14 @@ import numpy as np
 import pytest
 
 from quadcosim import cli
+from quadcosim.fmu.build import ensure_fmu
 from quadcosim.scenarios import run as run_module
 from quadcosim.scenarios.metrics import METRIC_NAMES
 from quadcosim.scenarios.outputs import read_trajectory_csv
 
 RESULT_KEYS = (
-    "scenario controller transport metrics version seed status message events duration_s steps"
+    "scenario controller transport metrics version seed status message events duration_s steps "
+    "plant"
 ).split()
 TRAJECTORY_HEADER = (
     "time_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,phi_rad,theta_rad,psi_rad,p_rad_s,q_rad_s,r_rad_s,"
@@ -55,6 +58,9 @@ def test_run_writes_result_trajectory_and_plots(tmp_path) -> None:
     )
     assert 0.0 < result["metrics"]["rmse_m"] <= result["metrics"]["max_error_m"]
     assert result["metrics"]["recovery_time_s"] is None  # no pulse in this scenario
+    ours = ensure_fmu()  # the cache the subprocess used too (QUADCOSIM_CACHE_DIR)
+    sha256 = hashlib.sha256(ours.read_bytes()).hexdigest()
+    assert result["plant"] == {"fmu": str(ours.resolve()), "sha256": sha256, "ours": True}
     lines = (out / "trajectory.csv").read_text(encoding="utf-8").splitlines()
     assert lines[0] == TRAJECTORY_HEADER
     assert len(lines) == 1 + 100
