@@ -1,5 +1,6 @@
 """Drawing samples: stable batches, stratified LHS, Saltelli's design with the seed, grid cells."""
 
+import math
 import subprocess
 import sys
 
@@ -67,6 +68,53 @@ def test_random_draws_follow_their_distributions() -> None:
     assert 0.2 <= arm.min() and arm.max() < 0.25
     assert abs(np.log(arm).mean() - np.log([0.2, 0.25]).mean()) < 0.002
     assert set(values["link.delay_steps"].tolist()) == {0.0, 1.0, 2.0, 3.0}
+
+
+MISS_PROBABILITY = 1e-9
+"""The chance a test on random draws may fail by bad luck alone."""
+
+
+def integer_counts(samples, key: str, low: int, high: int) -> np.ndarray:
+    """How many samples drew each integer low..high of `key`."""
+    drawn = np.array([s.values[key] for s in samples], dtype=int)
+    return np.bincount(drawn - low, minlength=high - low + 1)
+
+
+def test_random_integers_cover_their_range_once_the_count_makes_a_miss_unlikely() -> None:
+    """k equally likely integers, n independent draws: some integer is missed with probability
+    at most k (1 - 1/k)^n, so n is the least count that makes that MISS_PROBABILITY."""
+    low, high = 0, 2
+    k = high - low + 1
+    n = math.ceil(math.log(MISS_PROBABILITY / k) / math.log(1.0 - 1.0 / k))
+    spec = spec_of(f'"link.delay_steps" = {{ integers = [{low}, {high}] }}', samples=n)
+    counts = integer_counts(draw_samples(spec), "link.delay_steps", low, high)
+    assert counts.sum() == n and np.all(counts > 0), (n, counts)
+
+
+@pytest.mark.parametrize("n", range(3, 31))
+def test_lhs_integers_fall_within_two_of_an_even_share(n: int) -> None:
+    """LHS cuts [0, 1) into n strata, one sample each; integer j of k takes the strata in
+    [j/k, (j+1)/k), n/k of them: all those inside it and at most one at either edge."""
+    low, high = 0, 2
+    spec = spec_of(f'"link.delay_steps" = {{ integers = [{low}, {high}] }}', n, sampling="lhs")
+    counts = integer_counts(draw_samples(spec), "link.delay_steps", low, high)
+    share = n / (high - low + 1)
+    assert np.all(np.abs(counts - share) < 2.0), (n, counts)
+    if n % (high - low + 1) == 0:  # the strata's edges are the integers' edges
+        assert np.all(counts == share), (n, counts)
+
+
+def test_the_smoke_campaign_flies_every_delay_of_its_range() -> None:
+    """smoke.toml draws "link.delay_steps" from 0..2 with as many samples as integers: every
+    delay once (random draws had flown 0 on all three)."""
+    from quadcosim.scenarios.campaign.spec import load_campaign
+
+    smoke = load_campaign("smoke")
+    (factor,) = [f for f in smoke.distribution_factors if f.key == "link.delay_steps"]
+    low, high = map(int, factor.params)
+    counts = integer_counts(draw_samples(smoke), factor.key, low, high)
+    assert smoke.samples % (high - low + 1) == 0
+    assert counts.tolist() == [smoke.samples // (high - low + 1)] * (high - low + 1)
 
 
 def test_random_draws_are_the_same_in_another_process() -> None:
