@@ -1,4 +1,5 @@
-"""The files a walk-through names are in the tree."""
+"""The docs agree with the tree: the files a walk-through names exist, the names a user may type
+are the registry's."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import re
 from pathlib import Path
 
 import pytest
+
+from quadcosim.registry import ALL_CONTROLLER_NAMES
 
 ROOT = Path(__file__).resolve().parents[2]
 WALK_THROUGHS = ("docs/own-plant.md",)
@@ -30,3 +33,10 @@ def test_every_path_a_walk_through_names_exists(doc: str) -> None:
     named = tree_paths((ROOT / doc).read_text(encoding="utf-8"))
     assert named, f"{doc} names no path of the tree"
     assert sorted(p for p in named if not (ROOT / p).exists()) == []
+
+
+def test_the_campaign_file_table_lists_every_controller() -> None:
+    text = (ROOT / "docs" / "campaigns.md").read_text(encoding="utf-8")
+    (row,) = [line for line in text.splitlines() if line.startswith("| `controllers` |")]
+    named = re.findall(r"`([a-z-]+)`", row.split("|")[2])
+    assert tuple(named) == ALL_CONTROLLER_NAMES, row
