@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 from quadcosim.scenarios.metrics import METRIC_NAMES
+from quadcosim.scenarios.plots import has_mpc
 from quadcosim.scenarios.run import RunResult
 
 METRIC_UNITS = {
@@ -38,6 +39,16 @@ def format_value(value: float, unit: str = "") -> str:
     return f"{value:.4f} {unit}"
 
 
+def shown_metrics(result: RunResult) -> dict[str, float]:
+    """The metrics as the text shows them: the trigger rate (0 by its definition when no MPC
+    solved) NaN, "n/a", for a flight without one MPC solve (a PID, or an external controller
+    that reports none), as its solve times are; result.json keeps the number."""
+    shown = {name: result.metrics[name] for name in METRIC_NAMES}
+    if not has_mpc(result.record):
+        shown["mpc_trigger_rate"] = math.nan
+    return shown
+
+
 def format_run(result: RunResult, files: list[Path]) -> str:
     """The end-of-run text: what flew, its status, the metrics table and where the files are."""
     lines = [
@@ -46,8 +57,8 @@ def format_run(result: RunResult, files: list[Path]) -> str:
     ]
     width = max(len(name) for name in METRIC_NAMES)
     lines += [
-        f"  {name:<{width}}  {format_value(result.metrics[name], METRIC_UNITS[name])}"
-        for name in METRIC_NAMES
+        f"  {name:<{width}}  {format_value(value, METRIC_UNITS[name])}"
+        for name, value in shown_metrics(result).items()
     ]
     folders = sorted({str(path.parent) for path in files})
     lines.append(

@@ -59,12 +59,15 @@ def _sim(endpoint, out, transport, duration_s):
     return code, json.loads((out / "result.json").read_text())
 
 
-def test_the_example_flies_two_lockstep_flights_in_a_row(example, tmp_path):
+def test_the_example_flies_two_lockstep_flights_in_a_row(example, tmp_path, capsys):
     process, endpoint = example
     for flight in range(2):
         code, result = _sim(endpoint, tmp_path / f"run{flight}", "lockstep", 5.0)
         assert code == 0 and result["status"] == "completed" and result["steps"] == 500
         assert result["metrics"]["rmse_m"] < RMSE_BOUND_M
+        # it has no MPC and reports no solve: the summary shows no trigger rate
+        (rate,) = [line for line in capsys.readouterr().out.splitlines() if "mpc_trigger" in line]
+        assert rate.split()[1:] == ["n/a"], rate
         link = json.loads((tmp_path / f"run{flight}" / "link.json").read_text())
         assert link["session"]["result"] == "MAV_RESULT_ACCEPTED" and link["session"]["ended"]
         assert link["packets"]["lost"] == 0 and link["internals_missing"] == 0
