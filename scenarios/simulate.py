@@ -235,7 +235,7 @@ def _ended(
     why = str(error) or ("by the user" if status == INTERRUPTED else type(error).__name__)
     record.status = status
     record.message = f"at step {k} (t = {k * ts:.2f} s): {why}"
-    _tell(observers, status, k, k * ts, record.message)
+    _tell(observers, status, k, k * ts, why)  # the step is the event's own: not twice
     return kind(record.truncated())
 
 

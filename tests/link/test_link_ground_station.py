@@ -18,9 +18,10 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import ActuatorOutput, Command, VehicleState
 from quadcosim.link.ground_station.stream import GCS_MODES, GroundStationStream, telemetry_messages
+from quadcosim.link.wire import session
 from quadcosim.link.wire.udp import UdpSocket, format_address
 from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.run import run_flight
+from quadcosim.scenarios.run import RunInterrupted, run_flight
 
 GROUND_STATION = Path(__file__).with_name("ground_station.py")
 FINISH_S = 30.0
@@ -76,6 +77,54 @@ def test_the_stream_paces_itself_by_the_wall_clock_and_follows_the_events():
         assert sent.telemetry_sent == 4 + 1 + 1  # 4 due, the event's, the goodbye's
         assert sent.statustexts_sent >= 2  # one per event, or its 50-character chunks
         assert station.drain(64)  # what was sent arrived
+
+
+class InterruptAt:
+    """A FlightObserver that interrupts the flight after step `step`, as Ctrl-C would."""
+
+    def __init__(self, step: int) -> None:
+        self.at = step
+
+    def step(self, step, t_s, state, output) -> None:
+        if step == self.at:
+            raise KeyboardInterrupt
+
+    def event(self, kind, step, t_s, message) -> None:
+        """Events need no answer."""
+
+
+def _statustexts(datagrams: list[bytes]) -> list[str]:
+    """The STATUSTEXT lines in the datagrams, chunks joined."""
+    parser, joiner, texts = mav.MAVLink(None), session.StatusTextJoiner(), []
+    for datagram in datagrams:
+        for msg in parser.parse_buffer(datagram) or []:
+            if msg.get_type() == "STATUSTEXT":
+                part = session.StatusText(msg.severity, msg.text, msg.id, msg.chunk_seq)
+                texts += [text] if (text := joiner.add(part)) is not None else []
+    return texts
+
+
+def test_an_interrupted_flight_says_its_step_once():
+    """The interrupt's STATUSTEXT names the step it ended at once (it used to repeat "at step":
+    the event's message held the step the stream prefixes anyway)."""
+    with UdpSocket(("127.0.0.1", 0)) as station:
+        scenario = load_scenario("figure8").with_duration(1.0)
+        with pytest.raises(RunInterrupted) as stopped:
+            run_flight(
+                scenario, "pid", gcs=format_address(station.address), observers=[InterruptAt(29)]
+            )
+        texts = _statustexts(station.drain(1024))
+    result = stopped.value.result
+    k, t_s = result.steps, result.duration_s  # step 29 flown: it ended at step 30
+    assert k == 30 and result.message == f"at step {k} (t = {t_s:.2f} s): by the user"
+    (said,) = [text for text in texts if text.startswith("interrupted")]
+    assert said == f"interrupted at step {k} (t = {t_s:.2f} s): by the user", texts
+    assert result.events[-1] == {
+        "kind": "interrupted",
+        "step": k,
+        "t_s": t_s,
+        "message": "by the user",
+    }
 
 
 def _station():
