@@ -10,12 +10,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from quadcosim.scenarios.controller_looks import line_keywords
 from quadcosim.scenarios.flight import FlightRecord
 from quadcosim.scenarios.outputs import write_atomically
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 DPI = 120
 PANEL_SIZE_IN = (9.0, 2.6)
@@ -289,7 +293,7 @@ def plot_fig3(records: Mapping[str, FlightRecord], path: Path) -> Path:
     return _save(fig3_figure(records), path)
 
 
-def fig3_figure(records: Mapping[str, FlightRecord]):
+def fig3_figure(records: Mapping[str, FlightRecord]) -> Figure:
     """The Figure of plot_fig3, unsaved."""
     figure = _figure(1, 2, WIDE_SIZE_IN)
     reference = next(iter(records.values())).reference_m
@@ -323,7 +327,7 @@ def fig4_figure(
     pulse: Mapping[str, FlightRecord],
     continuous: Mapping[str, FlightRecord],
     pulse_interval_s: tuple[float, float] | None,
-):
+) -> Figure:
     """The Figure of plot_fig4, unsaved."""
     panels = [
         (name, records)
