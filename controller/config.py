@@ -43,7 +43,8 @@ class AttitudeGains:
 
 @dataclass(frozen=True)
 class MpcSettings:
-    """Linear MPC about hover (SPEC §3) plus the weights the paper leaves open."""
+    """Linear MPC about hover (docs/controllers.md, "B: MPC") plus the weights the paper leaves
+    open."""
 
     horizon_steps: int = 20  # Np
     control_horizon_steps: int = 10  # Nc

@@ -1,6 +1,7 @@
 """Mamdani fuzzy inference (scikit-fuzzy) for PID gain increments and the MPC fusion weight alpha.
 
-Paper §2.2, SPEC §3. Inputs are the *normalised* tracking error and its rate,
+Paper §2.2; docs/controllers.md, "Fuzzy module". Inputs are the *normalised* tracking error and
+its rate,
 
     e_n    = clip(e / error_scale_m, -1, 1)                e [m]
     edot_n = clip(edot / error_rate_scale_m_s, -1, 1)      edot [m/s]

@@ -1,6 +1,7 @@
 """The names users type, and nothing else: importing this costs nothing, so the command line can
-offer them as choices before any heavy module loads. Each part checks its own registry against
-these (tests/test_registry.py)."""
+offer them as choices before any heavy module loads. Each part builds from these names
+(controller/factory.py, scenarios/transports.py); tests/quadcosim/test_registry.py checks that
+every name builds."""
 
 from __future__ import annotations
 

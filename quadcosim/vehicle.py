@@ -25,7 +25,7 @@ VEHICLE_LIMITS: dict[str, Limit] = {
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """Rigid-body and rotor parameters (defaults from the paper, SPEC §2).
+    """Rigid-body and rotor parameters (defaults from the paper; docs/fmu.md, "Default parameters").
 
     Frames: world x, y horizontal, z up; body x forward, y left, z up (FLU).
     Rotor layout ("+"): rotor 1 on +x (front), 2 on +y (left), 3 on -x (back),
@@ -61,7 +61,7 @@ class VehicleParams:
         return self.mass_kg * self.gravity_m_s2
 
     def fmu_parameters(self) -> dict[str, float]:
-        """The FMU's parameter names (SPEC §2) mapped to these values."""
+        """The FMU's parameter names (docs/fmu.md, "Default parameters") mapped to these values."""
         return {
             "m": self.mass_kg,
             "g": self.gravity_m_s2,

@@ -1,4 +1,4 @@
-"""Flight metrics (SPEC §4): pure functions on the arrays of one run, and compute_metrics.
+"""Flight metrics (docs/metrics.md): pure functions on the arrays of one run, and compute_metrics.
 
 Inputs, one row per control step k (times t_k, world frame, z up): position p_k and reference
 r_k [m], shape (N, 3); error e_k = p_k − r_k. Controller diagnostics, one entry per control step
@@ -179,7 +179,7 @@ def compute_metrics(
     steady_window_s: float = STEADY_WINDOW_S,
     settle_time_s: float = SETTLE_TIME_S,
 ) -> dict[str, float]:
-    """All SPEC §4 metrics of one run, keyed as METRIC_NAMES (see the module docstring).
+    """All docs/metrics.md metrics of one run, keyed as METRIC_NAMES (see the module docstring).
 
     time_s (N,) [s]; position_m, reference_m (N, 3) [m]; mpc_triggered (M,) bool;
     mpc_solve_ms, controller_ms (M,) [ms]; wall_s > 0 [s] the run's wall-clock time;

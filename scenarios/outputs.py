@@ -1,4 +1,5 @@
-"""A run's files: result.json (SPEC §6 shape) and trajectory.csv (one row per control step).
+"""A run's files: result.json (docs/experiments.md, "Files of a run") and trajectory.csv (one row
+per control step).
 
 result.json keys, always all of them, in this order: scenario, controller, transport, metrics
 (every name of METRIC_NAMES), version, seed, status (completed | aborted | diverged |

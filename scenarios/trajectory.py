@@ -1,7 +1,8 @@
 """Reference trajectories: analytic position and derivatives, and the controller's preview.
 
 Contract: every trajectory has ``sample(t_s) -> TrajectorySample``. World frame, x and y
-horizontal, z up (SPEC §2). ``t_s`` is a float (arrays of shape (3,) come back) or an array of
+horizontal, z up (docs/scenarios.md). ``t_s`` is a float (arrays of shape (3,) come back) or an
+array of
 N times (arrays of shape (N, 3) come back); yaw fields are floats or shape (N,). All derivatives
 are analytic (no differencing).
 

@@ -1,6 +1,7 @@
 """Frame conversions between the plant (world ENU, body FLU) and MAVLink (local NED, body FRD).
 
-Plant frames (SPEC §2): world x = East, y = North, z = Up; body x forward, y left, z up (FLU);
+Plant frames (docs/mavlink.md §3): world x = East, y = North, z = Up; body x forward, y left, z up
+(FLU);
 attitude as ZYX Euler angles (phi, theta, psi), body-to-world rotation
 R = Rz(psi) Ry(theta) Rx(phi).
 
