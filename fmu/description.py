@@ -30,7 +30,10 @@ GUID = "{a7aa374d-238e-4825-856b-fc75dbbee356}"
 INSTANTIATION_TOKEN = "{b8da69c1-14bc-42dc-a871-c94da31fd982}"
 """FMI 3.0 instantiationToken (config.h MODEL_INSTANTIATION_TOKEN): its own, never the GUID."""
 FMI_VERSIONS = (2, 3)
-SOURCE_FILES = {2: ("fmi2_cosim.c", "model.c"), 3: ("fmi3_cosim.c", "model.c")}
+SOURCE_FILES = {
+    2: ("fmi2_cosim.c", "cosim_common.c", "model.c"),
+    3: ("fmi3_cosim.c", "cosim_common.c", "model.c"),
+}
 """The C units of each version's build; the FMU lists them (FMI 2.0 in the description, FMI 3.0
 in sources/buildDescription.xml)."""
 CHECKED_IN_NAMES = {2: "modelDescription.xml", 3: "modelDescription3.xml"}

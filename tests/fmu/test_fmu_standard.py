@@ -43,9 +43,10 @@ EXPORTED_FUNCTIONS = {
         "fmi3FreeInstance",
     ),
 }
+SHARED_HEADERS = ("cosim_common.h", "model.h", "config.h")
 HEADERS = {
-    2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "model.h", "config.h"),
-    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h", "model.h", "config.h"),
+    2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", *SHARED_HEADERS),
+    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h", *SHARED_HEADERS),
 }
 TOKEN_MACROS = {2: "MODEL_GUID", 3: "MODEL_INSTANTIATION_TOKEN"}
 STRICT_FLAGS = (

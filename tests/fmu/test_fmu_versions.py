@@ -114,7 +114,9 @@ def test_the_versions_are_cached_apart(fmu_path: Path, fmu3_path: Path) -> None:
 def test_each_version_builds_its_own_sources() -> None:
     fmi2 = {p.name for p in source_files(2)}
     fmi3 = {p.name for p in source_files(3)}
-    assert fmi2 & fmi3 == {"model.c", "model.h", "config.h"}  # the model, once
+    model = {"model.c", "model.h", "config.h"}
+    common = {"cosim_common.c", "cosim_common.h"}  # what both boilerplates share
+    assert fmi2 & fmi3 == model | common  # each once
     assert {n for n in fmi2 if n.startswith("fmi")} == {
         "fmi2_cosim.c", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h",
     }  # fmt: skip

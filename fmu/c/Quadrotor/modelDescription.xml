@@ -20,6 +20,7 @@
     providesDirectionalDerivative="false">
     <SourceFiles>
       <File name="fmi2_cosim.c"/>
+      <File name="cosim_common.c"/>
       <File name="model.c"/>
     </SourceFiles>
   </CoSimulation>

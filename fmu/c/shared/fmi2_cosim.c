@@ -1,16 +1,13 @@
 /* FMI 2.0 Co-Simulation boilerplate: argument and state checks, then calls into the model hooks of
  * model.h. Nothing here knows the physics; a model never rewrites this file. Its FMI 3.0 twin is
- * fmi3_cosim.c. */
-#include <math.h>
-#include <stdarg.h>
+ * fmi3_cosim.c; the checks and messages both share are in cosim_common.c, and this file holds what
+ * is FMI 2.0's own: the instance with the importer's callbacks, the logger's printf convention,
+ * fmi2Instantiate, the Real arrays and every exported function. */
 #include <stdio.h>
 #include <string.h>
 
+#include "cosim_common.h"
 #include "fmi2Functions.h"
-#include "model.h"
-
-#define MESSAGE_CAPACITY 1024
-#define STATE_LIST_CAPACITY 128
 
 /* Every entry point checks its instance before touching it:
  * - a NULL instance returns fmi2Error (there is no logger to tell);
@@ -20,18 +17,9 @@
  *   fmi2FreeInstance are allowed; fmi2Reset starts over.
  * All state lives in the instance: several instances in one process are independent. */
 
-#define MASK(s) (1u << (s))
-#define ANY_STATE (MASK(ModelStateInstantiated) | MASK(ModelStateInitializationMode) | \
-                   MASK(ModelStateStepComplete) | MASK(ModelStateTerminated) | MASK(ModelStateError))
-#define SETUP_STATES (MASK(ModelStateInstantiated) | MASK(ModelStateInitializationMode))
-
-static const char *const stateNames[] = {
-    [ModelStateInstantiated] = "Instantiated", [ModelStateInitializationMode] = "InitializationMode",
-    [ModelStateStepComplete] = "StepComplete", [ModelStateTerminated] = "Terminated",
-    [ModelStateError] = "Error"};
-#define N_MODEL_STATES ((int)(sizeof(stateNames) / sizeof(stateNames[0])))
-
 const char setFloat64Function[] = "fmi2SetReal";
+const char stepStateName[] = "StepComplete";
+const char valueReferencesName[] = "vr";
 
 /* An FMI 2.0 instance: what the model sees, then the importer's callbacks. The model's part comes
  * first, so a ModelInstance pointer is a pointer to its Instance. */
@@ -40,12 +28,15 @@ typedef struct {
     const fmi2CallbackFunctions *functions;
 } Instance;
 
-static const fmi2CallbackFunctions *callbacksOf(const ModelInstance *comp) {
-    return ((const Instance *)comp)->functions;
+/* A shared check's status as FMI 2.0's (the numbers are equal). */
+static fmi2Status fmi2(Status status) { return (fmi2Status)status; }
+
+static fmi2Status unsupported(fmi2Component c, const char *function) {
+    return fmi2(notSupported((ModelInstance *)c, function));
 }
 
-const char *modelStateName(ModelState state) {
-    return (int)state >= 0 && (int)state < N_MODEL_STATES ? stateNames[state] : "unknown";
+static fmi2Status noVariable(fmi2Component c, const char *function, size_t nvr, const fmi2ValueReference vr[]) {
+    return fmi2(noSuchVariable((ModelInstance *)c, function, nvr, vr));
 }
 
 /* Hand a finished text to the importer's logger. The logger's message argument is a printf format;
@@ -64,70 +55,10 @@ static void sendLog(const fmi2CallbackFunctions *functions, fmi2String instanceN
     functions->logger(functions->componentEnvironment, instanceName, status, category, escaped);
 }
 
-void logMessage(ModelInstance *comp, Status status, const char *category, const char *format, ...) {
-    char message[MESSAGE_CAPACITY];
-    va_list args;
-    if (comp == NULL || callbacksOf(comp) == NULL || callbacksOf(comp)->logger == NULL) return;
-    if (!comp->loggingOn && status < Error) return;
-    va_start(args, format);
-    vsnprintf(message, sizeof(message), format, args);
-    va_end(args);
-    sendLog(callbacksOf(comp), comp->instanceName, (fmi2Status)status, category, message);
-}
-
-static fmi2Status fail(ModelInstance *comp, fmi2Status status) {
-    if (comp != NULL && status >= fmi2Error) comp->state = ModelStateError;
-    return status;
-}
-
-/* A hook's status as FMI 2.0's (the numbers are equal), the instance in ModelStateError on an error. */
-static fmi2Status failHook(ModelInstance *comp, Status status) { return fail(comp, (fmi2Status)status); }
-
-/* True (and the instance in ModelStateError, the reason logged) unless comp is a live instance in
- * one of the `allowed` states. */
-static bool invalidState(ModelInstance *comp, const char *function, unsigned allowed) {
-    char list[STATE_LIST_CAPACITY];
-    size_t used = 0;
-    int s;
-    if (comp == NULL) return true;
-    if ((MASK(comp->state) & allowed) != 0u) return false;
-    list[0] = '\0';
-    for (s = 0; s < N_MODEL_STATES && used < sizeof(list); s++) {
-        if ((allowed & MASK(s)) == 0u) continue;
-        used += (size_t)snprintf(list + used, sizeof(list) - used, "%s%s", used > 0 ? ", " : "", stateNames[s]);
-    }
-    logMessage(comp, Error, "logStatusError", "%s is not allowed in state %s (allowed: %s)", function,
-               modelStateName(comp->state), list);
-    fail(comp, fmi2Error);
-    return true;
-}
-
-/* True (and the reason logged) when a double argument is NaN or infinite. */
-static bool notFinite(ModelInstance *comp, const char *name, double value) {
-    if (isfinite(value)) return false;
-    logMessage(comp, Error, "logStatusError", "%s must be finite, got %g", name, value);
-    fail(comp, fmi2Error);
-    return true;
-}
-
-/* Get or set of a type the model has none of: zero variables are fine, any other count is an error. */
-static fmi2Status noSuchVariable(ModelInstance *comp, const char *function, size_t nvr,
-                                 const fmi2ValueReference vr[]) {
-    if (invalidState(comp, function, ANY_STATE)) return fmi2Error;
-    if (nvr == 0) return fmi2OK;
-    if (vr == NULL) {
-        logMessage(comp, Error, "logStatusError", "%s: vr is NULL", function);
-    } else {
-        logMessage(comp, Error, "logStatusError",
-                   "%s: the model has no variable of this type, value reference %u", function, (unsigned)vr[0]);
-    }
-    return fail(comp, fmi2Error);
-}
-
-static fmi2Status notSupported(ModelInstance *comp, const char *function) {
-    if (comp == NULL) return fmi2Error;
-    logMessage(comp, Error, "logStatusError", "%s is not supported by this FMU", function);
-    return fail(comp, fmi2Error);
+void sendMessage(ModelInstance *comp, Status status, const char *category, const char *text) {
+    const fmi2CallbackFunctions *functions = ((const Instance *)comp)->functions;
+    if (functions == NULL || functions->logger == NULL) return;
+    sendLog(functions, comp->instanceName, fmi2(status), category, text);
 }
 
 /* ---- Inquire version numbers and set debug logging ---- */
@@ -136,15 +67,8 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
-    ModelInstance *comp = (ModelInstance *)c;
-    if (invalidState(comp, "fmi2SetDebugLogging", ANY_STATE)) return fmi2Error;
-    if (nCategories > 0 && categories == NULL) {
-        logMessage(comp, Error, "logStatusError", "fmi2SetDebugLogging: categories is NULL, nCategories %lu",
-                   (unsigned long)nCategories);
-        return fail(comp, fmi2Error);
-    }
-    comp->loggingOn = loggingOn ? true : false;
-    return fmi2OK;
+    return fmi2(setDebugLogging((ModelInstance *)c, "fmi2SetDebugLogging", loggingOn != fmi2False, nCategories,
+                                categories));
 }
 
 /* ---- Creation and destruction ---- */
@@ -182,9 +106,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     strcpy(comp->instanceName, instanceName);
     instance->functions = functions;
     comp->loggingOn = loggingOn ? true : false;
-    comp->state = ModelStateInstantiated;
-    comp->startTime = 0.0;
-    setStartValues(comp);
+    startOver(comp);
     return comp;
 }
 
@@ -200,18 +122,8 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     ModelInstance *comp = (ModelInstance *)c;
     if (invalidState(comp, "fmi2SetupExperiment", MASK(ModelStateInstantiated))) return fmi2Error;
-    if (notFinite(comp, "startTime", startTime)) return fmi2Error;
-    if (toleranceDefined && !(isfinite(tolerance) && tolerance > 0.0)) {
-        logMessage(comp, Error, "logStatusError", "tolerance must be finite and > 0, got %.17g", tolerance);
-        return fail(comp, fmi2Error);
-    }
-    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime)) {
-        logMessage(comp, Error, "logStatusError", "stopTime must be finite and >= startTime %.17g, got %.17g",
-                   startTime, stopTime);
-        return fail(comp, fmi2Error);
-    }
-    comp->startTime = startTime; /* the model steps on its own grid and does not stop at stopTime */
-    return fmi2OK;
+    return fmi2(setupExperiment(comp, toleranceDefined != fmi2False, tolerance, startTime, stopTimeDefined != fmi2False,
+                                stopTime));
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
@@ -222,31 +134,12 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    ModelInstance *comp = (ModelInstance *)c;
-    Status status;
-    if (invalidState(comp, "fmi2ExitInitializationMode", MASK(ModelStateInitializationMode))) return fmi2Error;
-    status = initializeModel(comp);
-    if (status >= Error) return failHook(comp, status);
-    comp->state = ModelStateStepComplete;
-    return (fmi2Status)status;
+    return fmi2(exitInitializationMode((ModelInstance *)c, "fmi2ExitInitializationMode"));
 }
 
-fmi2Status fmi2Terminate(fmi2Component c) {
-    ModelInstance *comp = (ModelInstance *)c;
-    if (invalidState(comp, "fmi2Terminate", MASK(ModelStateStepComplete) | MASK(ModelStateError)))
-        return fmi2Error;
-    comp->state = ModelStateTerminated;
-    return fmi2OK;
-}
+fmi2Status fmi2Terminate(fmi2Component c) { return fmi2(terminateInstance((ModelInstance *)c, "fmi2Terminate")); }
 
-fmi2Status fmi2Reset(fmi2Component c) {
-    ModelInstance *comp = (ModelInstance *)c;
-    if (invalidState(comp, "fmi2Reset", ANY_STATE)) return fmi2Error;
-    comp->state = ModelStateInstantiated;
-    comp->startTime = 0.0;
-    setStartValues(comp);
-    return fmi2OK;
-}
+fmi2Status fmi2Reset(fmi2Component c) { return fmi2(resetInstance((ModelInstance *)c, "fmi2Reset")); }
 
 /* ---- Getting and setting variable values ---- */
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
@@ -255,11 +148,11 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (invalidState(comp, "fmi2GetReal", ANY_STATE)) return fmi2Error;
     if (nvr > 0 && (vr == NULL || value == NULL)) {
         logMessage(comp, Error, "logStatusError", "fmi2GetReal: vr or value is NULL");
-        return fail(comp, fmi2Error);
+        return fmi2(fail(comp, Error));
     }
     for (i = 0; i < nvr; i++) {
         Status status = getFloat64(comp, vr[i], &value[i]);
-        if (status >= Error) return failHook(comp, status);
+        if (status >= Error) return fmi2(fail(comp, status));
     }
     return fmi2OK;
 }
@@ -270,70 +163,70 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (invalidState(comp, "fmi2SetReal", SETUP_STATES | MASK(ModelStateStepComplete))) return fmi2Error;
     if (nvr > 0 && (vr == NULL || value == NULL)) {
         logMessage(comp, Error, "logStatusError", "fmi2SetReal: vr or value is NULL");
-        return fail(comp, fmi2Error);
+        return fmi2(fail(comp, Error));
     }
     for (i = 0; i < nvr; i++) {
         Status status = setFloat64(comp, vr[i], value[i]);
-        if (status >= Error) return failHook(comp, status);
+        if (status >= Error) return fmi2(fail(comp, status));
     }
     return fmi2OK;
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     (void)value;
-    return noSuchVariable((ModelInstance *)c, "fmi2GetInteger", nvr, vr);
+    return noVariable(c, "fmi2GetInteger", nvr, vr);
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     (void)value;
-    return noSuchVariable((ModelInstance *)c, "fmi2GetBoolean", nvr, vr);
+    return noVariable(c, "fmi2GetBoolean", nvr, vr);
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     (void)value;
-    return noSuchVariable((ModelInstance *)c, "fmi2GetString", nvr, vr);
+    return noVariable(c, "fmi2GetString", nvr, vr);
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     (void)value;
-    return noSuchVariable((ModelInstance *)c, "fmi2SetInteger", nvr, vr);
+    return noVariable(c, "fmi2SetInteger", nvr, vr);
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
     (void)value;
-    return noSuchVariable((ModelInstance *)c, "fmi2SetBoolean", nvr, vr);
+    return noVariable(c, "fmi2SetBoolean", nvr, vr);
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     (void)value;
-    return noSuchVariable((ModelInstance *)c, "fmi2SetString", nvr, vr);
+    return noVariable(c, "fmi2SetString", nvr, vr);
 }
 
 /* ---- FMU state, directional derivatives: not supported (capability flags say so) ---- */
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     (void)FMUstate;
-    return notSupported((ModelInstance *)c, "fmi2GetFMUstate");
+    return unsupported(c, "fmi2GetFMUstate");
 }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     (void)FMUstate;
-    return notSupported((ModelInstance *)c, "fmi2SetFMUstate");
+    return unsupported(c, "fmi2SetFMUstate");
 }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     (void)FMUstate;
-    return notSupported((ModelInstance *)c, "fmi2FreeFMUstate");
+    return unsupported(c, "fmi2FreeFMUstate");
 }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     (void)FMUstate;
     (void)size;
-    return notSupported((ModelInstance *)c, "fmi2SerializedFMUstateSize");
+    return unsupported(c, "fmi2SerializedFMUstateSize");
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     (void)FMUstate;
     (void)serializedState;
     (void)size;
-    return notSupported((ModelInstance *)c, "fmi2SerializeFMUstate");
+    return unsupported(c, "fmi2SerializeFMUstate");
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     (void)serializedState;
     (void)size;
     (void)FMUstate;
-    return notSupported((ModelInstance *)c, "fmi2DeSerializeFMUstate");
+    return unsupported(c, "fmi2DeSerializeFMUstate");
 }
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
@@ -344,7 +237,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     (void)nKnown;
     (void)dvKnown;
     (void)dvUnknown;
-    return notSupported((ModelInstance *)c, "fmi2GetDirectionalDerivative");
+    return unsupported(c, "fmi2GetDirectionalDerivative");
 }
 
 /* ---- Co-Simulation ---- */
@@ -354,7 +247,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     (void)nvr;
     (void)order;
     (void)value;
-    return notSupported((ModelInstance *)c, "fmi2SetRealInputDerivatives");
+    return unsupported(c, "fmi2SetRealInputDerivatives");
 }
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[]) {
@@ -362,7 +255,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     (void)nvr;
     (void)order;
     (void)value;
-    return notSupported((ModelInstance *)c, "fmi2GetRealOutputDerivatives");
+    return unsupported(c, "fmi2GetRealOutputDerivatives");
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
@@ -370,32 +263,25 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     ModelInstance *comp = (ModelInstance *)c;
     (void)noSetFMUStatePriorCurrentPoint;
     if (invalidState(comp, "fmi2DoStep", MASK(ModelStateStepComplete))) return fmi2Error;
-    if (notFinite(comp, "currentCommunicationPoint", currentCommunicationPoint)) return fmi2Error;
-    if (notFinite(comp, "communicationStepSize", communicationStepSize)) return fmi2Error;
-    if (!(communicationStepSize > 0.0)) {
-        logMessage(comp, Error, "logStatusError", "communicationStepSize must be > 0, got %.17g",
-                   communicationStepSize);
-        return fail(comp, fmi2Error);
-    }
-    return failHook(comp, doModelStep(comp, currentCommunicationPoint, communicationStepSize));
+    return fmi2(checkedStep(comp, currentCommunicationPoint, communicationStepSize));
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c) { return notSupported((ModelInstance *)c, "fmi2CancelStep"); }
+fmi2Status fmi2CancelStep(fmi2Component c) { return unsupported(c, "fmi2CancelStep"); }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
     (void)s;
     (void)value;
-    return notSupported((ModelInstance *)c, "fmi2GetStatus");
+    return unsupported(c, "fmi2GetStatus");
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     ModelInstance *comp = (ModelInstance *)c;
     if (invalidState(comp, "fmi2GetRealStatus", ANY_STATE)) return fmi2Error;
     if (s != fmi2LastSuccessfulTime) {
-        return notSupported(comp, "fmi2GetRealStatus of a kind other than fmi2LastSuccessfulTime");
+        return unsupported(c, "fmi2GetRealStatus of a kind other than fmi2LastSuccessfulTime");
     }
     if (value == NULL) {
         logMessage(comp, Error, "logStatusError", "fmi2GetRealStatus: value is NULL");
-        return fail(comp, fmi2Error);
+        return fmi2(fail(comp, Error));
     }
     *value = modelTime(comp);
     return fmi2OK;
@@ -403,61 +289,61 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     (void)s;
     (void)value;
-    return notSupported((ModelInstance *)c, "fmi2GetIntegerStatus");
+    return unsupported(c, "fmi2GetIntegerStatus");
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     (void)s;
     (void)value;
-    return notSupported((ModelInstance *)c, "fmi2GetBooleanStatus");
+    return unsupported(c, "fmi2GetBooleanStatus");
 }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     (void)s;
     (void)value;
-    return notSupported((ModelInstance *)c, "fmi2GetStringStatus");
+    return unsupported(c, "fmi2GetStringStatus");
 }
 
 /* ---- Model Exchange functions: present so the library links as FMI 2.0, but CS only ---- */
-fmi2Status fmi2EnterEventMode(fmi2Component c) { return notSupported((ModelInstance *)c, "fmi2EnterEventMode"); }
+fmi2Status fmi2EnterEventMode(fmi2Component c) { return unsupported(c, "fmi2EnterEventMode"); }
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     (void)eventInfo;
-    return notSupported((ModelInstance *)c, "fmi2NewDiscreteStates");
+    return unsupported(c, "fmi2NewDiscreteStates");
 }
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
-    return notSupported((ModelInstance *)c, "fmi2EnterContinuousTimeMode");
+    return unsupported(c, "fmi2EnterContinuousTimeMode");
 }
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
     (void)noSetFMUStatePriorToCurrentPoint;
     (void)enterEventMode;
     (void)terminateSimulation;
-    return notSupported((ModelInstance *)c, "fmi2CompletedIntegratorStep");
+    return unsupported(c, "fmi2CompletedIntegratorStep");
 }
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
     (void)time;
-    return notSupported((ModelInstance *)c, "fmi2SetTime");
+    return unsupported(c, "fmi2SetTime");
 }
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     (void)x;
     (void)nx;
-    return notSupported((ModelInstance *)c, "fmi2SetContinuousStates");
+    return unsupported(c, "fmi2SetContinuousStates");
 }
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
     (void)derivatives;
     (void)nx;
-    return notSupported((ModelInstance *)c, "fmi2GetDerivatives");
+    return unsupported(c, "fmi2GetDerivatives");
 }
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
     (void)eventIndicators;
     (void)ni;
-    return notSupported((ModelInstance *)c, "fmi2GetEventIndicators");
+    return unsupported(c, "fmi2GetEventIndicators");
 }
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     (void)x;
     (void)nx;
-    return notSupported((ModelInstance *)c, "fmi2GetContinuousStates");
+    return unsupported(c, "fmi2GetContinuousStates");
 }
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
     (void)x_nominal;
     (void)nx;
-    return notSupported((ModelInstance *)c, "fmi2GetNominalsOfContinuousStates");
+    return unsupported(c, "fmi2GetNominalsOfContinuousStates");
 }

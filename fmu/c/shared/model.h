@@ -1,5 +1,6 @@
-/* The interface between the FMI boilerplate (fmi2_cosim.c for FMI 2.0, fmi3_cosim.c for FMI 3.0) and
- * one model (model.c). It names no FMI type: the same model.c compiles for either version.
+/* The interface between the FMI boilerplate (fmi2_cosim.c for FMI 2.0, fmi3_cosim.c for FMI 3.0, and
+ * cosim_common.c, which both share) and one model (model.c). It names no FMI type: the same model.c
+ * compiles for either version.
  * A model folder provides config.h (MODEL_IDENTIFIER, MODEL_GUID, MODEL_INSTANTIATION_TOKEN, the
  * ValueReference enum, vr_time and the ModelData struct) and implements the hooks declared below.
  * Written after modelica/Reference-FMUs. */
@@ -39,7 +40,7 @@ typedef struct {
 } ModelInstance;
 
 /* Log through the importer's logger. Errors are always logged; other statuses only when logging is on.
- * Implemented by the boilerplate. */
+ * Implemented by the boilerplate (cosim_common.c). */
 void logMessage(ModelInstance *comp, Status status, const char *category, const char *format, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 4, 5)))
