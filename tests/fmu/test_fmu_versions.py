@@ -3,7 +3,6 @@ rendered, cached apart, built by the command line, and driven alike by the Plant
 
 from __future__ import annotations
 
-import dataclasses
 import re
 import zipfile
 from pathlib import Path
@@ -29,6 +28,7 @@ from quadcosim.fmu.build import (
     source_files,
     source_root,
 )
+from quadcosim.fmu.interface import FMI_VERSIONS
 from quadcosim.fmu.plant import STATE_OUTPUT_NAMES, Plant
 from quadcosim.fmu.variables import read_variables
 from quadcosim.vehicle import VehicleParams
@@ -178,16 +178,29 @@ def _without_co_simulation(source: Path, target: Path) -> Path:
     return target
 
 
-def test_the_plant_refuses_an_fmu_it_cannot_step(
-    fmu3_path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def _with_version(source: Path, target: Path, version: bytes) -> Path:
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'fmiVersion="3.0"', b'fmiVersion="' + version + b'"', 1)
+            zout.writestr(item, data)
+    return target
+
+
+def test_the_plant_refuses_an_fmu_it_cannot_step(fmu3_path: Path, tmp_path: Path) -> None:
     no_cs = _without_co_simulation(fmu3_path, tmp_path / "NoCs.fmu")
     with pytest.raises(InputError, match="has no Co-Simulation interface"):
         Plant(fmu_path=no_cs).open()
-    fmi1 = dataclasses.replace(read_variables(fmu3_path), fmi_version="1.0")
-    monkeypatch.setattr(plant, "read_variables", lambda _path: fmi1)
+    fmi1 = _with_version(fmu3_path, tmp_path / "Fmi1.fmu", b"1.0")
     with pytest.raises(InputError, match=r"is an FMI 1\.0 FMU; the Plant drives FMI 2\.0 and 3\.0"):
-        Plant(fmu_path=fmu3_path).open()
+        Plant(fmu_path=fmi1).open()
+
+
+def test_the_plant_has_an_adapter_for_each_version_it_accepts() -> None:
+    """check_interface accepts the versions of interface.FMI_VERSIONS; open() picks the adapter of
+    the version by it (keyed by the version each adapter drives)."""
+    assert tuple(plant.ADAPTERS) == FMI_VERSIONS
 
 
 def test_an_fmu3_that_refuses_to_instantiate_raises_plant_error(

@@ -275,7 +275,7 @@ def test_a_refused_reset_instantiates_the_fmu_afresh(foreign_fmus) -> None:
             plant.reset()
             first = [plant.step(thrusts).position_m for _ in range(20)]
             name = "fmi3Reset" if version == "3.0" else "fmi2Reset"
-            setattr(plant._slave.dll, name, lambda _component: 3)  # fmi2Error / fmi3Error
+            setattr(plant._fmi.slave.dll, name, lambda _component: 3)  # fmi2Error / fmi3Error
             plant.reset()
             again = [plant.step(thrusts).position_m for _ in range(20)]
             np.testing.assert_array_equal(first, again)
