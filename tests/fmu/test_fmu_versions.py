@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import re
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 import fmpy
@@ -168,31 +169,30 @@ def test_the_plant_reads_the_version_and_both_fly_alike(fmu_path: Path, fmu3_pat
         np.testing.assert_array_equal(run, runs[0])
 
 
-def _without_co_simulation(source: Path, target: Path) -> Path:
+def _with_description(source: Path, target: Path, edit: Callable[[bytes], bytes]) -> Path:
+    """A copy of the FMU at target whose modelDescription.xml is edit(the original's)."""
     with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
         for item in zin.infolist():
             data = zin.read(item)
             if item.filename == "modelDescription.xml":
-                data = re.sub(rb"<CoSimulation.*?/>", b"", data, flags=re.DOTALL)
-            zout.writestr(item, data)
-    return target
-
-
-def _with_version(source: Path, target: Path, version: bytes) -> Path:
-    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(b'fmiVersion="3.0"', b'fmiVersion="' + version + b'"', 1)
+                data = edit(data)
             zout.writestr(item, data)
     return target
 
 
 def test_the_plant_refuses_an_fmu_it_cannot_step(fmu3_path: Path, tmp_path: Path) -> None:
-    no_cs = _without_co_simulation(fmu3_path, tmp_path / "NoCs.fmu")
+    no_cs = _with_description(
+        fmu3_path,
+        tmp_path / "NoCs.fmu",
+        lambda xml: re.sub(rb"<CoSimulation.*?/>", b"", xml, flags=re.DOTALL),
+    )
     with pytest.raises(InputError, match="has no Co-Simulation interface"):
         Plant(fmu_path=no_cs).open()
-    fmi1 = _with_version(fmu3_path, tmp_path / "Fmi1.fmu", b"1.0")
+    fmi1 = _with_description(
+        fmu3_path,
+        tmp_path / "Fmi1.fmu",
+        lambda xml: xml.replace(b'fmiVersion="3.0"', b'fmiVersion="1.0"', 1),
+    )
     with pytest.raises(InputError, match=r"is an FMI 1\.0 FMU; the Plant drives FMI 2\.0 and 3\.0"):
         Plant(fmu_path=fmi1).open()
 
@@ -207,13 +207,10 @@ def test_an_fmu3_that_refuses_to_instantiate_raises_plant_error(
     fmu3_path: Path, tmp_path: Path
 ) -> None:
     """A description whose token is not the binary's: the FMU's own message, as a PlantError."""
-    other = tmp_path / "Token.fmu"
-    with zipfile.ZipFile(fmu3_path) as zin, zipfile.ZipFile(other, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(description.INSTANTIATION_TOKEN.encode(), b"{not-the-token}")
-            zout.writestr(item, data)
+    token = description.INSTANTIATION_TOKEN.encode()
+    other = _with_description(
+        fmu3_path, tmp_path / "Token.fmu", lambda xml: xml.replace(token, b"{not-the-token}")
+    )
     opened = Plant(fmu_path=other)
     with pytest.raises(plant.PlantError, match="wrong instantiationToken") as caught:
         opened.open()
@@ -231,23 +228,17 @@ def test_a_plant_keeps_its_attributes_inline(versioned_fmu_path: Path) -> None:
         assert not set(vars(opened)) & set(dir(Plant))
 
 
-def _with_x_last(source: Path, target: Path) -> Path:
-    """The FMI 3.0 FMU with the output x declared last: the outputs come in another order."""
-    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "modelDescription.xml":
-                line = re.search(rb'    <Float64 name="x" [^\n]*\n', data)
-                assert line is not None
-                data = data.replace(line.group(0), b"")
-                data = data.replace(b"  </ModelVariables>", line.group(0) + b"  </ModelVariables>")
-            zout.writestr(item, data)
-    return target
+def _x_last(xml: bytes) -> bytes:
+    """An FMI 3.0 description with the output x declared last: the outputs in another order."""
+    line = re.search(rb'    <Float64 name="x" [^\n]*\n', xml)
+    assert line is not None
+    xml = xml.replace(line.group(0), b"")
+    return xml.replace(b"  </ModelVariables>", line.group(0) + b"  </ModelVariables>")
 
 
 def test_the_state_is_read_by_name_in_any_output_order(fmu3_path: Path, tmp_path: Path) -> None:
     """With x declared last, the Plant asks the FMU for the state outputs first."""
-    shuffled = _with_x_last(fmu3_path, tmp_path / "Shuffled.fmu")
+    shuffled = _with_description(fmu3_path, tmp_path / "Shuffled.fmu", _x_last)
     assert tuple(read_variables(shuffled).outputs)[-1] == "x"
     commands, force = sinusoidal_inputs(VehicleParams(), np.arange(50) * 0.01)
     runs = []

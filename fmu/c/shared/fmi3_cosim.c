@@ -9,8 +9,8 @@
  *   lastSuccessfulTime;
  * - Get and Set pass nValues, which must equal nValueReferences (every variable is a scalar).
  * Co-Simulation only, without Event Mode, intermediate update or early return.
- * Over 400 lines because FMI 3.0 declares about 90 functions and the library must export every one
- * (fmpy loads them all); most are the few lines that refuse an unsupported call. */
+ * Longer than 400 lines because FMI 3.0 declares about 90 functions and the library must export every
+ * one (fmpy loads them all); most are the few lines that refuse an unsupported call. */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
