@@ -28,6 +28,10 @@ from quadcosim.fmu.description import (
 DEFAULT_FMI_VERSION = 2
 WARNING_FLAGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
 COMPILE_FLAGS = ("-std=c99", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", *WARNING_FLAGS)
+EXTRA_CFLAGS_ENV_VAR = "QUADCOSIM_FMU_CFLAGS"
+"""Extra C flags appended to COMPILE_FLAGS (shell words), part of the cache hash: a build variant
+such as `-march=native -ffp-contract=fast` (FMA in the plant, tools/pin_tolerance.py) is cached
+apart from the default build."""
 SOURCE_GROUPS = ("include", "shared", MODEL_IDENTIFIER)
 # The FMI headers of each version in include/; every other .c/.h file is the model's or shared.
 _HEADER_PREFIX = {2: "fmi2", 3: "fmi3"}
@@ -88,6 +92,11 @@ def _compiler() -> list[str]:
     return shlex.split(os.environ.get("CC", "cc"))
 
 
+def compile_flags() -> list[str]:
+    """COMPILE_FLAGS, then the extra flags of $QUADCOSIM_FMU_CFLAGS (none when unset)."""
+    return [*COMPILE_FLAGS, *shlex.split(os.environ.get(EXTRA_CFLAGS_ENV_VAR, ""))]
+
+
 def _generated(fmi_version: int) -> dict[str, str]:
     """The archive's generated files by their path in it."""
     files = {"modelDescription.xml": render(fmi_version)}
@@ -97,8 +106,8 @@ def _generated(fmi_version: int) -> dict[str, str]:
 
 
 def source_digest(fmi_version: int = DEFAULT_FMI_VERSION) -> str:
-    """Hash of the version's sources and generated descriptions, the compiler command and the
-    platform: names the cached FMU."""
+    """Hash of the version's sources and generated descriptions, the compiler command (with the
+    extra flags) and the platform: names the cached FMU."""
     digest = hashlib.sha256()
     digest.update(f"fmi{fmi_version}".encode())
     for path in source_files(fmi_version):
@@ -107,7 +116,7 @@ def source_digest(fmi_version: int = DEFAULT_FMI_VERSION) -> str:
     for name, text in _generated(fmi_version).items():
         digest.update(name.encode())
         digest.update(text.encode())
-    digest.update(" ".join([*_compiler(), *COMPILE_FLAGS, platform.machine()]).encode())
+    digest.update(" ".join([*_compiler(), *compile_flags(), platform.machine()]).encode())
     return digest.hexdigest()[:16]
 
 
@@ -119,7 +128,7 @@ def compile_binary(out_dir: Path, fmi_version: int = DEFAULT_FMI_VERSION) -> Pat
     binary = out_dir / f"{MODEL_IDENTIFIER}{suffix}"
     command = [
         *_compiler(),
-        *COMPILE_FLAGS,
+        *compile_flags(),
         *(f"-I{root / group}" for group in SOURCE_GROUPS),
         *(str(_unit_path(root, unit)) for unit in SOURCE_FILES[fmi_version]),
         "-o",

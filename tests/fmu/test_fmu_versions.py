@@ -21,9 +21,13 @@ from quadcosim.contract import VehicleState
 from quadcosim.errors import InputError
 from quadcosim.fmu import description, plant
 from quadcosim.fmu.build import (
+    COMPILE_FLAGS,
+    EXTRA_CFLAGS_ENV_VAR,
     MODEL_IDENTIFIER,
+    FmuBuildError,
     binary_folder,
     build_fmu,
+    compile_flags,
     ensure_fmu,
     source_digest,
     source_files,
@@ -109,6 +113,20 @@ def test_the_versions_are_cached_apart(fmu_path: Path, fmu3_path: Path) -> None:
     assert fmu_path.name == f"{MODEL_IDENTIFIER}-{source_digest(2)}.fmu"
     assert fmu3_path.name == f"{MODEL_IDENTIFIER}-fmi3-{source_digest(3)}.fmu"
     assert ensure_fmu() == fmu_path and ensure_fmu(fmi_version=3) == fmu3_path
+
+
+def test_extra_c_flags_reach_the_compiler_and_are_cached_apart(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    default = source_digest(2)
+    monkeypatch.setenv(EXTRA_CFLAGS_ENV_VAR, "-ffp-contract=off --no-such-flag")
+    assert compile_flags() == [*COMPILE_FLAGS, "-ffp-contract=off", "--no-such-flag"]
+    assert source_digest(2) != default
+    with pytest.raises(FmuBuildError, match="--no-such-flag"):
+        build_fmu(tmp_path / "variant.fmu")
+    assert not (tmp_path / "variant.fmu").exists()
+    monkeypatch.delenv(EXTRA_CFLAGS_ENV_VAR)
+    assert compile_flags() == list(COMPILE_FLAGS) and source_digest(2) == default
 
 
 def test_each_version_builds_its_own_sources() -> None:
