@@ -1,20 +1,28 @@
 """The pinned results: fly `quadcosim compare`'s table, store it, render the docs' tables from it.
 
     python tools/results.py fly      fly every controller on every paper scenario (in-process,
-                                     deterministic) and write docs/results/compare.json
+                                     deterministic) and write docs/results/compare.json (its
+                                     "tolerance" block is kept: tools/pin_tolerance.py makes it)
     python tools/results.py render   rewrite the generated tables in docs/ from that file
     python tools/results.py check    exit 1 when a generated table in docs/ is out of date
 
-tests/scenarios/test_pinned_results.py flies the same table and compares it with the file to
-1e-6 relative, so a change that moves a published number must update the pin on purpose.
+tests/scenarios/test_pinned_results.py flies the same table and compares it with the file within
+the pin's tolerances (`moved`), so a change that moves a published number must update the pin on
+purpose. A flight is bit-identical run to run on one machine, not across CPUs (numpy's and
+OpenBLAS's kernels, glibc's libm and the compiler's FMA contraction differ), so each metric may
+differ from its pinned value by at most its "relative" tolerance, the pin's "factor" (10) times
+the spread that floating point alone causes on one machine, measured by tools/pin_tolerance.py;
+a discrete metric (EVENTS) by at most its "events" events instead.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 from quadcosim.scenarios.metrics import FLIGHT_METRICS
 
@@ -22,27 +30,44 @@ ROOT = Path(__file__).resolve().parent.parent
 PIN_FILE = ROOT / "docs" / "results" / "compare.json"
 PINNED_METRICS = FLIGHT_METRICS
 """Every tracking metric and the trigger rate: what the flight decides, not how fast it ran."""
+TOLERANCE_KEY = "tolerance"
+EVENTS = {
+    "mpc_trigger_rate": "one MPC evaluation: 1 / the flight's control steps",
+    "recovery_time_s": "one control step: the scenario's control period [s]",
+}
+"""The discrete metrics, and the event each moves by: one more or one fewer solve, the recovery
+one sample earlier or later. Their tolerance is a number of events, not a relative one."""
+
+Table = dict[str, dict[str, dict[str, float | None]]]
+"""scenario -> controller -> pinned metric -> value (None for NaN: not applicable)."""
 
 
-def fly_table() -> dict[str, dict[str, dict[str, float | None]]]:
-    """scenario -> controller -> pinned metric -> value (None for NaN: not applicable)."""
+def fly_table() -> Table:
+    """The compare table flown here and now, in-process."""
     from quadcosim.scenarios.compare import run_compare
 
     comparison = run_compare()
-    table: dict[str, dict[str, dict[str, float | None]]] = {}
+    table: Table = {}
     for run in comparison.runs:
-        values = {name: run.metrics[name] for name in PINNED_METRICS}
-        table.setdefault(run.scenario, {})[run.controller] = {
-            name: (None if value != value else float(value)) for name, value in values.items()
-        }
+        table.setdefault(run.scenario, {})[run.controller] = table_cell(run.metrics)
     return table
 
 
-def write_pin(table: dict) -> None:
+def table_cell(metrics: dict[str, float]) -> dict[str, float | None]:
+    """A flight's pinned metrics as the table holds them (None for NaN)."""
+    values = {name: metrics[name] for name in PINNED_METRICS}
+    return {name: (None if value != value else float(value)) for name, value in values.items()}
+
+
+def write_pin(table: Table, tolerance: dict | None = None) -> None:
+    """Write the pin: these flights, and `tolerance` (None: the pin's present one, if any)."""
+    if tolerance is None and PIN_FILE.exists():
+        tolerance = read_pin().get(TOLERANCE_KEY)
     document = {
         "what": "quadcosim compare, every controller on every paper scenario, in-process",
         "made_by": "python tools/results.py fly",
         "metrics": list(PINNED_METRICS),
+        **({TOLERANCE_KEY: tolerance} if tolerance is not None else {}),
         "flights": table,
     }
     PIN_FILE.parent.mkdir(parents=True, exist_ok=True)
@@ -51,6 +76,69 @@ def write_pin(table: dict) -> None:
 
 def read_pin() -> dict:
     return json.loads(PIN_FILE.read_text(encoding="utf-8"))
+
+
+# ---- the pin's tolerance -------------------------------------------------------------------
+def event_size(scenario: str, metric: str) -> float:
+    """The size of one event of a discrete metric (EVENTS) in the scenario's flights."""
+    from quadcosim.scenarios.config import load_scenario
+
+    loaded = load_scenario(scenario)
+    return 1.0 / loaded.steps if metric == "mpc_trigger_rate" else loaded.control_period_s
+
+
+def events_between(a: float, b: float, size: float) -> int:
+    """How many events of `size` apart two values of a discrete metric are (on its grid)."""
+    return round(abs(b - a) / size)
+
+
+class Deviation(NamedTuple):
+    """One flown metric against its pinned value; `excess` is the difference over what the
+    tolerance allows (> 1: moved; inf: one of them is None, the other not)."""
+
+    scenario: str
+    controller: str
+    metric: str
+    pinned: float | None
+    flown: float | None
+    excess: float
+
+
+def deviations(pinned: Table, flown: Table, tolerance: dict) -> list[Deviation]:
+    """Every flown metric of the pinned flights (those in both tables) against the pinned
+    value, under the pin's tolerance block (its "metrics": per metric "relative" or "events")."""
+    allowed = tolerance["metrics"]
+    found = []
+    for scenario, controllers in pinned.items():
+        for controller, metrics in controllers.items():
+            if controller not in flown.get(scenario, {}):
+                continue
+            for name, expected in metrics.items():
+                actual = flown[scenario][controller][name]
+                excess = _excess(scenario, name, expected, actual, allowed[name])
+                found.append(Deviation(scenario, controller, name, expected, actual, excess))
+    return found
+
+
+def difference(scenario: str, metric: str, pinned: float | None, flown: float | None) -> float:
+    """How far `flown` is from `pinned`: relative to it, or in events for a discrete metric
+    (EVENTS); inf when only one of them is None."""
+    if pinned is None or flown is None:
+        return 0.0 if pinned is flown else math.inf
+    if metric in EVENTS:
+        return float(events_between(pinned, flown, event_size(scenario, metric)))
+    gap = abs(flown - pinned)
+    return gap / abs(pinned) if pinned else (0.0 if gap == 0.0 else math.inf)
+
+
+def _excess(scenario: str, metric: str, pinned, flown, allowed: dict) -> float:
+    apart = difference(scenario, metric, pinned, flown)
+    return apart / allowed["events" if metric in EVENTS else "relative"] if apart else 0.0
+
+
+def moved(pinned: Table, flown: Table, tolerance: dict) -> list[Deviation]:
+    """The flown metrics beyond the pin's tolerance."""
+    return [d for d in deviations(pinned, flown, tolerance) if d.excess > 1.0]
 
 
 # ---- generated tables --------------------------------------------------------------------
