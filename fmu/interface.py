@@ -13,6 +13,7 @@ from xml.etree import ElementTree
 from fmpy import read_model_description
 
 from quadcosim.errors import InputError
+from quadcosim.toml_schema import STRING, Field, Section, TomlTable
 from quadcosim.vehicle import VehicleParams
 
 ROTOR_INPUT_NAMES = ("f1", "f2", "f3", "f4")
@@ -38,6 +39,10 @@ VEHICLE_PARAMETERS = {
 PARAMETER_NAMES = (*VEHICLE_PARAMETERS, "h_internal", *INITIAL_STATE_NAMES)
 """Every optional parameter of the interface (h_internal: the FMU's fixed internal step [s])."""
 INTERFACE_NAMES = (*INPUT_NAMES, *STATE_OUTPUT_NAMES, *PARAMETER_NAMES)
+PLANT_VARIABLES = Section(
+    tuple(Field(name, STRING, None, doc="the FMU's name of it") for name in INTERFACE_NAMES)
+)
+"""The name mapping ([plant.variables] of a scenario): interface name = the FMU's name."""
 FMI_VERSIONS = ("2.0", "3.0")
 FLOAT_TYPES = ("Real", "Float64")
 
@@ -78,8 +83,10 @@ def check_interface(
     (interface name -> FMU name; a name not mapped is looked up as it is). `overrides` are the
     interface parameters the scenario sets, each of which the FMU must have. Raises a one-line
     InputError naming the FMU and the variable."""
-    mapping = tuple(sorted((variables or {}).items()))
     path = Path(fmu_path)
+    given = dict(variables or {})
+    TomlTable(given, str(path), "plant.variables").read(PLANT_VARIABLES)
+    mapping = tuple(sorted(given.items()))
     try:
         status = path.stat()
         stamp = (status.st_mtime_ns, status.st_size)  # a file rewritten in place is read again
@@ -96,12 +103,6 @@ def _check(
     overrides: tuple[str, ...],
 ) -> PlantInterface:
     names = dict(mapping)
-    unknown = [name for name in names if name not in INTERFACE_NAMES]
-    if unknown:
-        raise InputError(
-            f"{fmu_path}: plant.variables.{unknown[0]} is not a name of the plant interface "
-            f"(known: {', '.join(INTERFACE_NAMES)})"
-        )
     if not fmu_path.is_file():
         raise InputError(f"{fmu_path}: no such FMU file")
     version = _fmi_version(fmu_path)

@@ -1,51 +1,17 @@
-"""Scenario files: the typed Scenario and its TOML loader (schema in docs/scenarios.md).
+"""Scenario files: the typed Scenario and its TOML loader.
 
-A scenario file (TOML) has these keys; all quantities in SI units named by the suffix::
-
-    description      = "text"           # optional
-    duration_s       = 20.0             # required, > 0, a whole number of control periods
-    control_period_s = 0.01             # required, > 0
-    seed             = 0                # optional int >= 0 (default 0): seeds random disturbances
-    divergence_error_m = 10.0           # optional, > 0: a larger 3-D position error ends the
-                                        # flight as "diverged"
-
-    [trajectory]                        # required; kind = "lissajous" | "circle" | "hover"
-    kind = "lissajous"                  # p_i = center + amplitude·sin(angular_rate·t + phase)
-    center_m, amplitude_m, angular_rate_rad_s, phase_rad = [x, y, z]   (defaults: the figure-8)
-    yaw_rad = 0.0                       # all kinds
-    # kind = "circle": radius_m, angular_rate_rad_s (numbers), center_m; kind = "hover": position_m
-
-    [[disturbance]]                     # optional, any number; forces add up
-    kind = "pulse"                      # force_n = [3] N, start_s, duration_s  (all required)
-    kind = "constant"                   # force_n = [3] N  (required)
-    kind = "dryden"                     # std_n (number or [3], default 0.5), airspeed_m_s
-                                        # (default 2.0), scale_length_m = [3] or altitude_m
-                                        # (default 1.0; MIL-F-8785C low-altitude lengths)
-
-    [plant]                             # optional: the simulated vehicle only
-    mass_scale, inertia_scale           # > 0, multiply VehicleParams() mass / all three inertias
-    <any VehicleParams field> = value   # e.g. mass_kg = 1.68 (not together with mass_scale, nor
-                                        # ixx/iyy/izz_kg_m2 with inertia_scale)
-    fmu = "My.fmu"                      # optional: a plant FMU of the plant interface instead of
-                                        # ours (relative to the scenario file)
-    [plant.variables]                   # optional: interface name = "the FMU's name"
-
-    [initial_state]                     # optional; default at rest, level, at the reference's
-    position_m, velocity_m_s, euler_rad, body_rates_rad_s = [3]      # first point and yaw
-
-The controllers' nominal model is ``VehicleParams()``, or with ``[plant] fmu`` the FMU's parameter
-start values through the mapping (docs/plant-interface.md). The i-th Dryden disturbance is
-seeded with ``(seed, i)``. Every problem (TOML syntax, missing file, unknown or missing key, wrong
-type, value out of range) raises one ``ScenarioError`` whose message is a single line naming the
-file, the key (dotted, e.g. ``disturbance[1].std_n``) and the value.
+The file's keys, types, defaults, ranges and meanings are one table, scenario_fields.py (docs:
+docs/scenarios.md); every quantity is in SI units named by the key's suffix. The controllers'
+nominal model is ``VehicleParams()``, or with ``[plant] fmu`` the FMU's parameter start values
+through the mapping (docs/plant-interface.md). The i-th Dryden disturbance is seeded with
+``(seed, i)``. Every problem (TOML syntax, missing file, unknown or missing key, wrong type,
+value out of range) raises one ``ScenarioError`` whose message is a single line naming the
+file, the key (dotted, e.g. ``disturbance[1].std_n``) and the value (quadcosim/toml_schema.py).
 """
 
 from __future__ import annotations
 
-import math
 import os
-import stat
-import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -56,16 +22,23 @@ from quadcosim.contract import VehicleState
 from quadcosim.errors import InputError
 from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S, is_multiple_of_step
 from quadcosim.fmu.interface import (
-    INTERFACE_NAMES,
+    PLANT_VARIABLES,
     VEHICLE_PARAMETERS,
     PlantInterface,
     check_interface,
 )
 from quadcosim.scenarios.dryden import DrydenForce, DrydenSpec
-from quadcosim.scenarios.limits import SCENARIO_LIMITS
-from quadcosim.scenarios.toml_table import ScenarioError, TomlTable
+from quadcosim.scenarios.scenario_fields import (
+    DEFAULT_DIVERGENCE_ERROR_M,
+    DISTURBANCE_KINDS,
+    INITIAL_STATE,
+    PLANT,
+    TOP,
+    TRAJECTORY_KINDS,
+)
 from quadcosim.scenarios.trajectory import Hover, Lissajous, Trajectory
 from quadcosim.scenarios.wind import ConstantForce, ForceSum, PulseForce
+from quadcosim.toml_schema import TomlTable, parse_toml, read_toml, shipped_names
 from quadcosim.vehicle import VehicleParams
 
 __all__ = [
@@ -79,17 +52,20 @@ __all__ = [
 ]
 
 PACKAGE = "quadcosim.scenarios"
-MAX_SCENARIO_BYTES = 1 << 20
-"""A scenario file is at most 1 MiB (the shipped ones are under 1 KiB)."""
 STEP_MULTIPLE_TOLERANCE = 1e-9
 """Relative slack allowed between duration_s and steps · control_period_s."""
 INERTIA_FIELDS = ("ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2")
-DEFAULT_DIVERGENCE_ERROR_M = 10.0
 FIELD_PARAMETERS = {field_name: name for name, field_name in VEHICLE_PARAMETERS.items()}
 """VehicleParams field -> the plant interface's parameter name."""
 
 
 Disturbance = PulseForce | ConstantForce | DrydenSpec
+TRAJECTORY_FACTORIES = {"lissajous": Lissajous, "circle": Lissajous.circle, "hover": Hover}
+"""[trajectory] kind -> what builds it from the kind's keys (scenario_fields.TRAJECTORY_KINDS)."""
+
+
+class ScenarioError(InputError):
+    """A scenario cannot be loaded or is invalid; the message is one line naming file and key."""
 
 
 @dataclass(frozen=True)
@@ -111,8 +87,8 @@ class PlantOverrides:
                 raise ValueError(f"{name} is not a VehicleParams field, got {name!r}")
         for name in ("mass_scale", "inertia_scale"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be > 0, got {value!r}")
+            if (rule := PLANT[name].problem(value)) is not None:
+                raise ValueError(f"{name} {rule}, got {value!r}")
         if self.mass_scale != 1.0 and "mass_kg" in names:
             raise ValueError(f"mass_scale cannot be combined with mass_kg, got {self.mass_scale!r}")
         if self.inertia_scale != 1.0 and any(n in names for n in INERTIA_FIELDS):
@@ -179,11 +155,9 @@ class Scenario:
         def fail(key: str, rule: str, value: object) -> None:
             raise ScenarioError(f"{self.source}: {key} {rule}, got {value!r}")
 
-        for key in ("duration_s", "control_period_s", "divergence_error_m"):
+        for key in ("duration_s", "control_period_s", "divergence_error_m", "seed"):
             value = getattr(self, key)
-            if not isinstance(value, int | float) or isinstance(value, bool):
-                fail(key, "must be a number", value)
-            if (rule := SCENARIO_LIMITS[key].violation(value)) is not None:
+            if (rule := TOP[key].problem(value)) is not None:
                 fail(key, rule, value)
         if not is_multiple_of_step(self.control_period_s):
             fail(
@@ -203,8 +177,6 @@ class Scenario:
                 f"must be a whole multiple of control_period_s = {self.control_period_s!r}",
                 self.duration_s,
             )
-        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
-            fail("seed", "must be an integer >= 0", self.seed)
         if self.plant.fmu is not None:
             self.plant_interface()  # before anything flies: the FMU meets the plant interface
 
@@ -287,8 +259,7 @@ class Scenario:
 
 def list_scenarios() -> tuple[str, ...]:
     """Names of the shipped scenario files, sorted."""
-    files = resources.files(PACKAGE).iterdir()
-    return tuple(sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml")))
+    return shipped_names(resources.files(PACKAGE))
 
 
 def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
@@ -296,144 +267,53 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
 
     Anything with a path separator or a .toml suffix, or a PathLike, is a path.
     """
-    text = os.fspath(name_or_path)
-    if (
-        isinstance(name_or_path, os.PathLike)
-        or "/" in text
-        or os.sep in text
-        or text.endswith(".toml")
-    ):
-        source, name = text, Path(text).stem
-        data = _read_scenario_file(Path(text))
-    else:
-        resource = resources.files(PACKAGE).joinpath(f"{text}.toml")
-        if not text or not resource.is_file():
-            raise ScenarioError(
-                f"unknown scenario {text!r}: expected one of "
-                f"{', '.join(list_scenarios())} or a path to a .toml file"
-            )
-        source, name, data = str(resource), text, resource.read_bytes()
-    try:
-        return scenario_from_toml(data.decode("utf-8"), source=source, name=name)
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{source}: not UTF-8 ({exc.reason} at byte {exc.start})") from None
-
-
-def _read_scenario_file(path: Path) -> bytes:
-    """The bytes of a scenario file: a regular file (never a FIFO or a device, which could block
-    or never end) of at most MAX_SCENARIO_BYTES."""
-    try:
-        status = path.stat()
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the file ({exc.strerror})") from None
-    if not stat.S_ISREG(status.st_mode):
-        raise ScenarioError(f"{path}: not a regular file (a scenario is a .toml file)")
-    if status.st_size > MAX_SCENARIO_BYTES:
-        raise ScenarioError(
-            f"{path}: {status.st_size} bytes, more than a scenario file may have "
-            f"({MAX_SCENARIO_BYTES} bytes)"
-        )
-    try:
-        with path.open("rb") as stream:
-            return stream.read(MAX_SCENARIO_BYTES + 1)[:MAX_SCENARIO_BYTES]
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the file ({exc.strerror})") from None
+    source, name, text = read_toml(
+        name_or_path, resources.files(PACKAGE), "scenario", ScenarioError
+    )
+    return scenario_from_toml(text, source=source, name=name)
 
 
 def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scenario") -> Scenario:
     """Parse scenario TOML text; `source` names it in error messages."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
-    except RecursionError:
-        raise ScenarioError(f"{source}: invalid TOML: nested too deeply") from None
-    return _scenario(TomlTable(data, source), name)
-
-
-def _scenario(top: TomlTable, name: str) -> Scenario:
-    top.allow(
-        "description",
-        "duration_s",
-        "control_period_s",
-        "seed",
-        "divergence_error_m",
-        "trajectory",
-        "disturbance",
-        "plant",
-        "initial_state",
-    )
-    plant, initial = top.table("plant"), top.table("initial_state")
+    top = TomlTable(parse_toml(text, source, ScenarioError), source, error=ScenarioError)
+    values = top.read(TOP)
+    plant, initial = values.pop("plant"), values.pop("initial_state")
     return Scenario(
         name=name,
-        duration_s=top.number("duration_s"),
-        control_period_s=top.number("control_period_s"),
-        seed=top.integer("seed", 0),
-        description=top.string("description", ""),
-        divergence_error_m=top.number("divergence_error_m", DEFAULT_DIVERGENCE_ERROR_M),
-        trajectory=_trajectory(top.table("trajectory", required=True)),
-        disturbances=tuple(_disturbance(t) for t in top.tables("disturbance")),
-        plant=_plant(plant, _folder(top.source)) if plant else PlantOverrides(),
-        initial=_initial(initial) if initial else InitialCondition(),
-        source=top.source,
+        trajectory=_trajectory(values.pop("trajectory")),
+        disturbances=tuple(_disturbance(table) for table in values.pop("disturbance")),
+        plant=PlantOverrides() if plant is None else _plant(plant, _folder(source)),
+        initial=InitialCondition() if initial is None else _initial(initial),
+        source=source,
+        **values,
     )
 
 
 def _trajectory(table: TomlTable) -> Lissajous | Hover:
-    kind = table.choice("kind", ("lissajous", "circle", "hover"))
-    if kind == "lissajous":
-        keys = ("center_m", "amplitude_m", "angular_rate_rad_s", "phase_rad")
-        table.allow("kind", "yaw_rad", *keys)
-        default = Lissajous()
-        values = {k: table.vector(k, getattr(default, k)) for k in keys}
-        return table.build(Lissajous, yaw_rad=table.number("yaw_rad", 0.0), **values)
-    if kind == "circle":
-        table.allow("kind", "radius_m", "angular_rate_rad_s", "center_m", "yaw_rad")
-        return table.build(
-            Lissajous.circle,
-            radius_m=table.number("radius_m", 2.0),
-            angular_rate_rad_s=table.number("angular_rate_rad_s", 0.5),
-            center_m=table.vector("center_m", (0.0, 0.0, 1.0)),
-            yaw_rad=table.number("yaw_rad", 0.0),
-        )
-    table.allow("kind", "position_m", "yaw_rad")
-    return table.build(
-        Hover,
-        position_m=table.vector("position_m", Hover().position_m),
-        yaw_rad=table.number("yaw_rad", 0.0),
-    )
+    kind, values = table.variant(TRAJECTORY_KINDS)
+    del values["kind"]
+    return table.build(TRAJECTORY_FACTORIES[kind], **values)
 
 
 def _disturbance(table: TomlTable) -> Disturbance:
-    kind = table.choice("kind", ("pulse", "constant", "dryden"))
+    kind, values = table.variant(DISTURBANCE_KINDS)
     if kind == "pulse":
-        table.allow("kind", "force_n", "start_s", "duration_s")
         return table.build(
             PulseForce,
-            amplitude_n=table.vector("force_n"),
-            start_s=table.number("start_s"),
-            duration_s=table.number("duration_s"),
+            amplitude_n=values["force_n"],
+            start_s=values["start_s"],
+            duration_s=values["duration_s"],
         )
     if kind == "constant":
-        table.allow("kind", "force_n")
-        return table.build(ConstantForce, bias_n=table.vector("force_n"))
-    table.allow("kind", "std_n", "airspeed_m_s", "scale_length_m", "altitude_m")
-    std, airspeed = table.number_or_vector("std_n", 0.5), table.number("airspeed_m_s", 2.0)
-    if "scale_length_m" in table.data:
+        return table.build(ConstantForce, bias_n=values["force_n"])
+    std, airspeed = values["std_n"], values["airspeed_m_s"]
+    if values["scale_length_m"] is not None:
         table.exclusive("scale_length_m", "altitude_m")
         return table.build(
-            DrydenSpec,
-            std_n=std,
-            airspeed_m_s=airspeed,
-            scale_length_m=table.vector("scale_length_m"),
+            DrydenSpec, std_n=std, airspeed_m_s=airspeed, scale_length_m=values["scale_length_m"]
         )
     return table.build(
-        DrydenSpec.at_altitude,
-        std_n=std,
-        airspeed_m_s=airspeed,
-        altitude_m=table.number("altitude_m", 1.0),
+        DrydenSpec.at_altitude, std_n=std, airspeed_m_s=airspeed, altitude_m=values["altitude_m"]
     )
 
 
@@ -444,29 +324,28 @@ def _folder(source: str) -> Path:
 
 
 def _plant(table: TomlTable, folder: Path) -> PlantOverrides:
-    table.allow("mass_scale", "inertia_scale", *VehicleParams.field_names(), "fmu", "variables")
-    values = tuple((k, table.number(k)) for k in table.data if k in VehicleParams.field_names())
-    fmu = table.string("fmu") if "fmu" in table.data else None
-    if fmu is not None and not fmu.strip():
-        table.fail("fmu", "must be the path of an .fmu file", fmu)
-    mapping = table.table("variables")
-    variables: tuple[tuple[str, str], ...] = ()
-    if mapping is not None:
-        mapping.allow(*INTERFACE_NAMES)
-        variables = tuple((name, mapping.string(name)) for name in mapping.data)
+    values = table.read(PLANT)
+    fields = [name for name in table.data if name in VehicleParams.field_names()]  # file order
+    fmu, mapping = values["fmu"], values["variables"]
+    variables = () if mapping is None else _variables(mapping)
     overrides = table.build(
         PlantOverrides,
-        values=values,
-        mass_scale=table.number("mass_scale", 1.0),
-        inertia_scale=table.number("inertia_scale", 1.0),
+        values=tuple((name, values[name]) for name in fields),
+        mass_scale=values["mass_scale"],
+        inertia_scale=values["inertia_scale"],
         fmu=None if fmu is None else str(folder / Path(fmu).expanduser()),
         variables=variables,
     )
-    table.build(overrides.apply)  # VehicleParams' own range checks, reported with the key
+    table.build(overrides.apply)  # VehicleParams' own checks (of the scaled values), with the key
     return overrides
 
 
+def _variables(mapping: TomlTable) -> tuple[tuple[str, str], ...]:
+    """[plant.variables] in file order: (interface name, the FMU's name)."""
+    names = mapping.read(PLANT_VARIABLES)
+    return tuple((name, names[name]) for name in mapping.data)
+
+
 def _initial(table: TomlTable) -> InitialCondition:
-    keys = ("position_m", "velocity_m_s", "euler_rad", "body_rates_rad_s")
-    table.allow(*keys)
-    return InitialCondition(**{k: table.vector(k) for k in keys if k in table.data})
+    values = table.read(INITIAL_STATE)
+    return InitialCondition(**{k: v for k, v in values.items() if v is not None})

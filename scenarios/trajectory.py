@@ -42,6 +42,8 @@ FIGURE8_AMPLITUDE_M = (2.0, 2.0, 0.3)
 FIGURE8_ANGULAR_RATE_RAD_S = (0.5, 1.0, 0.5)
 FIGURE8_PHASE_RAD = (0.0, 0.0, 0.0)
 HOVER_POSITION_M = (0.0, 0.0, 1.0)
+CIRCLE_RADIUS_M = 2.0
+CIRCLE_ANGULAR_RATE_RAD_S = 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,8 +133,8 @@ class Lissajous:
     @classmethod
     def circle(
         cls,
-        radius_m: float = 2.0,
-        angular_rate_rad_s: float = 0.5,
+        radius_m: float = CIRCLE_RADIUS_M,
+        angular_rate_rad_s: float = CIRCLE_ANGULAR_RATE_RAD_S,
         center_m: Sequence[float] = FIGURE8_CENTER_M,
         yaw_rad: float = 0.0,
     ) -> Lissajous:

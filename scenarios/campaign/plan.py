@@ -25,14 +25,9 @@ import numpy as np
 
 from quadcosim import __version__
 from quadcosim.errors import InputError
+from quadcosim.scenarios.campaign.factors import apply_factor_values, link_from_values, own_value
 from quadcosim.scenarios.campaign.sampling import Sample, grid_cells
-from quadcosim.scenarios.campaign.spec import (
-    CampaignError,
-    CampaignSpec,
-    apply_factor_values,
-    link_from_values,
-    own_value,
-)
+from quadcosim.scenarios.campaign.spec import CampaignError, CampaignSpec
 from quadcosim.scenarios.config import Scenario
 from quadcosim.scenarios.link_model import LinkModel
 

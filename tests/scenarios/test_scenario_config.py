@@ -15,7 +15,7 @@ from quadcosim.scenarios.config import (
     scenario_from_toml,
 )
 from quadcosim.scenarios.dryden import DrydenForce, DrydenSpec
-from quadcosim.scenarios.limits import SCENARIO_LIMITS
+from quadcosim.scenarios.scenario_fields import SCENARIO_LIMITS
 from quadcosim.scenarios.trajectory import Hover, Lissajous
 from quadcosim.vehicle import VehicleParams
 
@@ -388,7 +388,7 @@ def test_errors_are_value_errors_on_one_line() -> None:
 
 
 def test_the_limits_table_in_the_docs_is_the_one_the_loader_checks() -> None:
-    from quadcosim.scenarios.limits import markdown_table
+    from quadcosim.scenarios.scenario_fields import markdown_table
 
     docs = (Path(__file__).resolve().parents[2] / "docs" / "scenarios.md").read_text("utf-8")
     table = docs.split("<!-- limits -->\n", 1)[1].split("\n<!-- /limits -->", 1)[0]
