@@ -40,7 +40,9 @@ PARAMETER_NAMES = (*VEHICLE_PARAMETERS, "h_internal", *INITIAL_STATE_NAMES)
 """Every optional parameter of the interface (h_internal: the FMU's fixed internal step [s])."""
 INTERFACE_NAMES = (*INPUT_NAMES, *STATE_OUTPUT_NAMES, *PARAMETER_NAMES)
 PLANT_VARIABLES = Section(
-    tuple(Field(name, STRING, None, doc="the FMU's name of it") for name in INTERFACE_NAMES)
+    tuple(
+        Field(name, STRING, None, doc="the FMU's variable name for it") for name in INTERFACE_NAMES
+    )
 )
 """The name mapping ([plant.variables] of a scenario): interface name = the FMU's name."""
 FMI_VERSIONS = ("2.0", "3.0")

@@ -126,11 +126,9 @@ TABLES = Kind(
 
 
 class Range(Protocol):
-    """A valid range: the rule a number breaks (None: within), and the range as the docs say."""
+    """A valid range (quadcosim.limits.Limit, Count): the rule a number breaks, None within."""
 
     def violation(self, value: float) -> str | None: ...
-
-    def text(self) -> str: ...
 
 
 @dataclass(frozen=True)
@@ -144,9 +142,6 @@ class Count:
         if self.high is None:
             return None if value >= self.low else f"must be an integer >= {self.low}"
         return None if self.low <= value <= self.high else f"must be in [{self.low}, {self.high}]"
-
-    def text(self) -> str:
-        return f"[{self.low}, {'∞' if self.high is None else self.high}], whole numbers"
 
 
 class _Broken(Exception):
@@ -169,28 +164,22 @@ class Field:
     choices: tuple[str, ...] = ()
     doc: str = ""
 
-    @property
-    def unit(self) -> str:
-        """The unit of the field's range ("" when it has none)."""
-        return getattr(self.limit, "unit", "")
-
     def parse(self, value: object) -> Any:
         """`value` converted; _Broken when it breaks one of the field's rules."""
-        each_name = self.kind is NAMES  # the choices of a list of names are each name's
-        if self.choices and not each_name:
-            if value not in self.choices:
-                raise _Broken(f"must be one of {', '.join(self.choices)}", value)
-            return value
+        if self.choices and self.kind is not NAMES:  # one of the choices, whatever else it is
+            if value in self.choices:
+                return value
+            raise _Broken(f"must be one of {', '.join(self.choices)}", value)
         if (rule := self.kind.broken_rule(value)) is not None:
             raise _Broken(rule, value)
         converted = self.kind.convert(value)
-        for name in converted if self.choices and each_name else ():
-            if name not in self.choices:
-                raise _Broken(f"must name {', '.join(self.choices)}", name)
+        if self.choices and (wrong := [n for n in converted if n not in self.choices]):
+            raise _Broken(f"must name {', '.join(self.choices)}", wrong[0])
         if self.limit is not None:
-            for number in converted if isinstance(converted, tuple) else (converted,):
+            vector = isinstance(converted, tuple)
+            for number in converted if vector else (converted,):
                 if (rule := self.limit.violation(number)) is not None:
-                    raise _Broken(rule, value if isinstance(converted, tuple) else converted)
+                    raise _Broken(rule, value if vector else converted)  # a vector as written
         return converted
 
     def problem(self, value: object) -> str | None:
@@ -217,7 +206,10 @@ class Section:
         return tuple(f.name for f in self.fields)
 
     def __getitem__(self, name: str) -> Field:
-        return next(f for f in self.fields if f.name == name)
+        for field in self.fields:
+            if field.name == name:
+                return field
+        raise KeyError(name)
 
     def __add__(self, other: Section) -> Section:
         return Section(self.fields + other.fields)
@@ -236,7 +228,8 @@ def limits_of(sections: Mapping[str, Iterable[Section]]) -> dict[str, Range]:
 
 
 def known_names(name: str, known: Iterable[str]) -> str:
-    """ "did you mean 'x'? known keys: a, b" (the did-you-mean only for a close match)."""
+    """What follows an unknown name: "did you mean 'x'? known keys: a, b" (the question only
+    when a known name is close, case aside)."""
     known = tuple(known)
     folded = {k.casefold(): k for k in known}
     close = difflib.get_close_matches(name.casefold(), folded, n=1, cutoff=CLOSE_MATCH_CUTOFF)

@@ -77,6 +77,11 @@ class Factor:
     def target(self) -> FactorTarget:
         return FACTOR_TARGETS[self.key]
 
+    @property
+    def where(self) -> str:
+        """The factor's key as messages name it: factors."plant.mass_scale"."""
+        return f"factors.{_quoted(self.key)}"
+
     def probe_values(self) -> tuple[float, ...]:
         """The values checked against the key's range when the file loads: both bounds of a
         range, the mean of a normal (its draws are checked as they are planned), every level."""

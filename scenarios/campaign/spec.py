@@ -1,22 +1,17 @@
-"""Campaign files: the typed CampaignSpec, its TOML loader, and what each factor key changes.
+"""Campaign files: the typed CampaignSpec and its TOML loader (docs/campaigns.md).
 
-A campaign file (TOML; schema and rules in docs/campaigns.md, "Campaign files")::
+A campaign file has a [campaign] table, declared in CAMPAIGN below, and an optional [factors]
+table of dotted keys, each a distribution or grid levels (factors.py)::
 
     [campaign]
-    description = "text"                         # optional
-    scenarios   = ["figure8", "my/wind.toml"]    # required: shipped names or .toml paths
-                                                 # (a relative path is relative to this file)
-    controllers = ["pid", "mpc"]                 # required: registry.ALL_CONTROLLER_NAMES
-    samples     = 50                             # required int >= 1 (sobol: a power of 2)
-    sampling    = "random"                       # optional: grid | random | lhs | sobol
-    duration_s  = 20.0                           # optional: every scenario's duration
+    scenarios   = ["figure8", "my/wind.toml"]   # shipped names or paths relative to this file
+    controllers = ["pid", "mpc"]
+    samples     = 50
 
-    [factors]                                    # optional; dotted keys (factors.py)
-    "plant.mass_scale"  = { uniform = [0.9, 1.1], relative = true }
-    "link.delay_steps"  = { values = [0, 2, 4] }
+    [factors]
+    "plant.mass_scale" = { uniform = [0.9, 1.1], relative = true }
+    "link.delay_steps" = { values = [0, 2, 4] }
 
-Distributions: uniform = [low, high], normal = [mean, std], loguniform = [low, high] (0 < low),
-integers = [low, high] (inclusive, whole numbers); values = [v1, v2, ...] are grid levels.
 Every problem raises one CampaignError (an InputError) whose message is a single line naming
 the file and the key, before anything flies: campaign_from_toml also loads every scenario and
 checks each factor's range against each scenario's own value.
@@ -35,7 +30,6 @@ from typing import Any
 from quadcosim.errors import InputError
 from quadcosim.registry import ALL_CONTROLLER_NAMES
 from quadcosim.scenarios.campaign.factors import (
-    FACTOR_TARGETS,
     Factor,
     apply_factor_values,
     own_value,
@@ -63,7 +57,6 @@ __all__ = [
     "CampaignError",
     "CampaignSpec",
     "Factor",
-    "FACTOR_TARGETS",
     "campaign_from_toml",
     "list_campaigns",
     "load_campaign",
@@ -254,7 +247,7 @@ def _parse(data: Mapping[str, Any], source: str) -> CampaignSpec:
     if spec.sampling == "grid" and spec.distribution_factors:
         factor = spec.distribution_factors[0]
         document.fail(
-            f'factors."{factor.key}"',
+            factor.where,
             'must be grid levels ({ values = [...] }) with sampling = "grid"',
             factor.kind,
         )
@@ -303,7 +296,7 @@ def check_scenarios(spec: CampaignSpec) -> None:
         for factor in spec.factors:
             if factor.target.link:
                 continue
-            where = f'factors."{factor.key}"'
+            where = factor.where
             try:
                 own = own_value(scenario, factor.key)
             except ValueError as exc:

@@ -4,6 +4,7 @@ as our C FMU does; wrong FMUs are refused before anything flies, in one line."""
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -342,6 +343,25 @@ def test_a_bad_plant_table_is_one_scenario_error(tmp_path, plant, words) -> None
     with pytest.raises(ScenarioError, match=words) as err:
         load_scenario(path)
     assert "\n" not in str(err.value) and str(path) in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("variables", "words"),
+    [
+        (
+            {"thetaa": "x"},
+            r"unknown key plant\.variables\.thetaa = 'x' \(did you mean 'theta'\? known keys: f1",
+        ),
+        ({"x": 1}, r"plant\.variables\.x must be a string, got 1"),
+        ({"x": ["a"]}, r"plant\.variables\.x must be a string, got \['a'\]"),
+    ],
+)
+def test_check_interface_checks_the_mapping_as_a_scenario_does(foreign_fmus, variables, words):
+    """The mapping given in Python (Plant(variables=...)) meets the [plant.variables] rules."""
+    fmu = foreign_fmus["2.0"]
+    with pytest.raises(InputError, match=f"^{re.escape(str(fmu))}: {words}"):
+        check_interface(fmu, {**_mapping(), **variables})
+    assert check_interface(fmu, _mapping()).names["x"] == "body.r[1]"
 
 
 def test_a_campaign_flies_every_scenario_on_the_plant_fmu_of_the_flag(foreign_fmus, tmp_path):

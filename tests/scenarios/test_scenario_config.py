@@ -226,6 +226,28 @@ def test_unknown_keys_at_every_level(tmp_path: Path, text: str, expected: str) -
     assert load_error(tmp_path, text).startswith(expected)
 
 
+def test_an_unknown_key_names_the_closest_known_one(tmp_path: Path) -> None:
+    message = load_error(tmp_path, BASE + "[plant]\nmasss_kg = 2.0\n")
+    assert message.startswith("unknown key plant.masss_kg = 2.0 (did you mean 'mass_kg'? known")
+    assert "did you mean" not in load_error(tmp_path, BASE + "speed = 3\n")
+
+
+def test_a_kind_that_is_not_a_string_names_the_choices(tmp_path: Path) -> None:
+    text = BASE.replace('"lissajous"', "3")
+    assert (
+        load_error(tmp_path, text)
+        == "trajectory.kind must be one of lissajous, circle, hover, got 3"
+    )
+
+
+def test_plant_overrides_in_code_keep_the_files_range() -> None:
+    from quadcosim.scenarios.config import PlantOverrides
+
+    assert PlantOverrides(mass_scale=0.1).mass_scale == 0.1
+    with pytest.raises(ValueError, match=r"^mass_scale must be >= 0.1, got 0.05$"):
+        PlantOverrides(mass_scale=0.05)
+
+
 @pytest.mark.parametrize(
     ("text", "expected"),
     [

@@ -8,8 +8,8 @@ import pytest
 
 from quadcosim.errors import InputError
 from quadcosim.registry import ALL_CONTROLLER_NAMES, CONTROLLER_NAMES, PAPER_SCENARIOS
+from quadcosim.scenarios.campaign.factors import FACTOR_TARGETS
 from quadcosim.scenarios.campaign.spec import (
-    FACTOR_TARGETS,
     CampaignSpec,
     Factor,
     campaign_from_toml,
@@ -173,6 +173,13 @@ FACTOR_ERRORS = [
 ]
 
 
+def test_an_unknown_factor_key_names_the_closest_one(tmp_path) -> None:
+    message = load_error(tmp_path, with_factor('"plant.mas_scale" = { uniform = [0.9, 1.1] }'))
+    assert "unknown factor key 'plant.mas_scale' (did you mean 'plant.mass_scale'? known" in message
+    message = load_error(tmp_path, with_factor('"plant.mass_scale" = { unifrom = [0.9, 1.1] }'))
+    assert 'unknown key factors."plant.mass_scale".unifrom = [0.9, 1.1] (did you mean' in message
+
+
 @pytest.mark.parametrize(("line", "expected"), FACTOR_ERRORS)
 def test_a_bad_factor_is_one_line_naming_the_file_and_key(tmp_path, line, expected) -> None:
     message = load_error(tmp_path, with_factor(line))
@@ -210,6 +217,7 @@ CAMPAIGN_ERRORS = [
     (ONE + "samples = 6\nsampling = 'sobol'\n", "campaign.samples must be a power of 2"),
     (ONE + "samples = 1\n[other]\n", "unknown key other"),
     ("[factors]\n", "a [campaign] table is required"),
+    ("campaign = 3\n", "campaign must be a table, got 3"),
     ("[campaign]\nscenarios = ['figure8'\n", "invalid TOML"),
     (
         ONE + "samples = 2\nsampling = 'grid'\n"
