@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from quadcosim.scenarios.flight import FlightRecord
+from quadcosim.scenarios.flight import RECORD_FIELDS, FlightRecord
 from quadcosim.scenarios.metrics import METRIC_NAMES
 
 RESULT_KEYS = (
@@ -51,27 +51,15 @@ LATER_RESULT_KEYS = ("plant",)
 RESULT_FILE, TRAJECTORY_FILE = "result.json", "trajectory.csv"
 FLOAT_FORMAT = "%.10g"
 
-COLUMN_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("time_s", ("time_s",)),
-    ("position_m", ("x_m", "y_m", "z_m")),
-    ("velocity_m_s", ("vx_m_s", "vy_m_s", "vz_m_s")),
-    ("euler_rad", ("phi_rad", "theta_rad", "psi_rad")),
-    ("body_rates_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
-    ("reference_m", ("x_ref_m", "y_ref_m", "z_ref_m")),
-    ("reference_velocity_m_s", ("vx_ref_m_s", "vy_ref_m_s", "vz_ref_m_s")),
-    ("thrust_torque", ("U1_n", "U2_n_m", "U3_n_m", "U4_n_m")),
-    ("rotor_thrusts_n", ("f1_n", "f2_n", "f3_n", "f4_n")),
-    ("wind_force_n", ("wind_x_n", "wind_y_n", "wind_z_n")),
-    ("alpha", ("alpha",)),
-    ("mpc_triggered", ("mpc_triggered",)),
-    ("mpc_solve_ms", ("mpc_solve_ms",)),
-    ("controller_ms", ("controller_ms",)),
-    ("gains", ("kp_1_s2", "ki_1_s3", "kd_1_s")),
+CSV_FORMATS = tuple(
+    "%d" if field.dtype is bool else FLOAT_FORMAT
+    for field in RECORD_FIELDS
+    for _ in field.csv_columns
 )
-"""FlightRecord array -> its CSV columns (2-D arrays: one column per array column)."""
+"""How each column is written: a bool as 0 or 1, a float with FLOAT_FORMAT."""
 
-TRAJECTORY_COLUMNS = tuple(name for _, names in COLUMN_GROUPS for name in names)
-"""The header of trajectory.csv."""
+TRAJECTORY_COLUMNS = tuple(name for field in RECORD_FIELDS for name in field.csv_columns)
+"""The header of trajectory.csv: each FlightRecord field's columns (flight.RECORD_FIELDS)."""
 
 
 def _file_mode() -> int:
@@ -187,17 +175,15 @@ def trajectory_table(record: FlightRecord) -> np.ndarray:
     """The record's completed steps as a (N, len(TRAJECTORY_COLUMNS)) float array."""
     n = record.completed_steps
     parts = [
-        np.asarray(getattr(record, attr)[:n], dtype=float).reshape(n, len(names))
-        for attr, names in COLUMN_GROUPS
+        np.asarray(getattr(record, field.name)[:n], dtype=float).reshape(n, field.width)
+        for field in RECORD_FIELDS
     ]
     return np.hstack(parts) if parts else np.empty((n, 0))
 
 
 def write_trajectory_csv(record: FlightRecord, path: Path) -> Path:
     """Write trajectory.csv (header TRAJECTORY_COLUMNS, one row per completed step)."""
-    row_format = ",".join(
-        "%d" if name == "mpc_triggered" else FLOAT_FORMAT for name in TRAJECTORY_COLUMNS
-    )
+    row_format = ",".join(CSV_FORMATS)
     # one formatted string, as np.savetxt would write it row by row (2x faster)
     lines = [",".join(TRAJECTORY_COLUMNS)]
     lines += [row_format % tuple(row) for row in trajectory_table(record).tolist()]
@@ -227,13 +213,11 @@ def read_trajectory_csv(path: Path) -> FlightRecord:
     )
     record = FlightRecord(len(table))
     column = 0
-    for attr, names in COLUMN_GROUPS:
-        block = table[:, column : column + len(names)]
-        column += len(names)
-        target = getattr(record, attr)
-        if attr == "mpc_triggered":
-            record.mpc_triggered = block[:, 0] != 0.0
-        else:
-            target[...] = block.reshape(target.shape)
+    for field in RECORD_FIELDS:
+        block = table[:, column : column + field.width]
+        column += field.width
+        target = getattr(record, field.name)
+        values = block.reshape(target.shape)
+        target[...] = values != 0.0 if field.dtype is bool else values
     record.completed_steps, record.message = len(table), f"read from {path}"
     return record

@@ -156,10 +156,7 @@ def simulate(
                 reference = preview_at(table, k, rows)
                 output = transport.exchange(k, t, state, reference)
                 force = wind.force_n(t, state.position_m)
-                command = output.command
-                record.record_step(
-                    k, _step_values(t, state, reference, output, force), command.mpc_triggered
-                )
+                _record_step(record, k, t, state, reference, output, force)
                 state = plant.step(output.rotor_thrusts_n, force)
                 record.completed_steps = k + 1
                 error_m = state.position_m - reference_m[k + 1]
@@ -246,28 +243,32 @@ def _tell(
         observer.event(kind, step, t_s, message)
 
 
-def _step_values(
+def _record_step(
+    record: FlightRecord,
+    k: int,
     t: float,
     state: VehicleState,
     reference: ReferencePreview,
     output: ActuatorOutput,
     force: np.ndarray,
-) -> list[float]:
-    """One step's floats in flight.FLOAT_SLICES order (the record's table row)."""
+) -> None:
+    """Record step k: one keyword per field of FlightRecord (vectors as lists: the fastest)."""
     command = output.command
-    return [
-        t,
-        *state.position_m.tolist(),
-        *state.velocity_m_s.tolist(),
-        *state.euler_rad.tolist(),
-        *state.body_rates_rad_s.tolist(),
-        *reference.position_m[0].tolist(),
-        *reference.velocity_m_s[0].tolist(),
-        *force.tolist(),
-        *command.thrust_torque.tolist(),
-        *output.rotor_thrusts_n.tolist(),
-        command.alpha,
-        command.mpc_solve_ms,
-        output.controller_ms,
-        *command.gains,
-    ]
+    record.record_step(
+        k,
+        time_s=t,
+        position_m=state.position_m.tolist(),
+        velocity_m_s=state.velocity_m_s.tolist(),
+        euler_rad=state.euler_rad.tolist(),
+        body_rates_rad_s=state.body_rates_rad_s.tolist(),
+        reference_m=reference.position_m[0].tolist(),
+        reference_velocity_m_s=reference.velocity_m_s[0].tolist(),
+        wind_force_n=force.tolist(),
+        thrust_torque=command.thrust_torque.tolist(),
+        rotor_thrusts_n=output.rotor_thrusts_n.tolist(),
+        alpha=command.alpha,
+        mpc_triggered=command.mpc_triggered,
+        mpc_solve_ms=command.mpc_solve_ms,
+        controller_ms=output.controller_ms,
+        gains=command.gains,
+    )

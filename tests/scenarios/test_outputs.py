@@ -3,12 +3,13 @@
 import io
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from quadcosim.scenarios import paper
-from quadcosim.scenarios.flight import FlightRecord
+from quadcosim.scenarios.flight import RECORD_FIELDS, FlightRecord
 from quadcosim.scenarios.metrics import METRIC_NAMES
 from quadcosim.scenarios.outputs import (
     RESULT_KEYS,
@@ -21,6 +22,7 @@ from quadcosim.scenarios.outputs import (
     write_trajectory_csv,
 )
 from quadcosim.scenarios.progress import ProgressBar, render_bar
+from quadcosim.scenarios.record_fields import markdown_table
 
 
 def synthetic_record(steps: int, completed: int, seed: int = 7) -> FlightRecord:
@@ -119,6 +121,13 @@ def test_trajectory_csv_of_an_empty_flight_has_only_the_header(tmp_path) -> None
     path = write_trajectory_csv(synthetic_record(steps=5, completed=0), tmp_path / "t.csv")
     assert path.read_text(encoding="utf-8").splitlines() == [",".join(TRAJECTORY_COLUMNS)]
     assert read_trajectory_csv(path).completed_steps == 0
+
+
+def test_the_header_and_the_docs_table_are_the_record_fields() -> None:
+    assert TRAJECTORY_COLUMNS == tuple(c for field in RECORD_FIELDS for c in field.csv_columns)
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "experiments.md").read_text("utf-8")
+    table = docs.split("<!-- trajectory-columns -->\n", 1)[1]
+    assert table.split("\n<!-- /trajectory-columns -->", 1)[0] == markdown_table(RECORD_FIELDS)
 
 
 def test_reading_a_foreign_csv_names_the_file(tmp_path) -> None:
