@@ -15,10 +15,11 @@ array, set in its __dict__ at allocation, is found first, so reading it costs no
 plain attribute; on the class, `FlightRecord.position_m` is the RecordField itself.
 
 Why the step writer is generated (as dataclasses generates __init__): simulate records 2000
-steps a flight, and a writer written once for any fields (a loop over FIELDS or a **values
-dict) measured 2-3.5 µs a step slower than one list display assigned to the table row. The
-generated writer is that list display, in declaration order, with keyword-only parameters, so
-a missing or unknown field is Python's own TypeError naming it.
+steps a flight, and a writer written once for any fields (a loop over FIELDS, or itemgetters
+on a **values dict) measured 2-4 µs a step slower than one list display assigned to the table
+row, on a step of about 150 µs. The generated writer is that list display, in declaration
+order, with keyword-only parameters, so a missing or unknown field is Python's own TypeError
+naming it.
 """
 
 from __future__ import annotations
@@ -84,21 +85,19 @@ class PerStepRecord:
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        cls.FIELDS = tuple(
-            value
-            for klass in reversed(cls.__mro__)
-            for value in vars(klass).values()
-            if isinstance(value, RecordField)
-        )
+        fields: dict[str, RecordField] = {}  # a base's first; an override keeps its place
+        for klass in reversed(cls.__mro__):
+            fields.update((k, v) for k, v in vars(klass).items() if isinstance(v, RecordField))
+        cls.FIELDS = tuple(fields.values())
         bad = [item.name for item in cls.FIELDS if not _usable_name(item.name)]
         if bad:
             raise ValueError(f"{cls.__name__}.{bad[0]}: not usable as a record field name")
-        cls.record_step = step_writer(cls.FIELDS)
+        cls.record_step = _step_writer(cls.FIELDS)
         cls.record_step.__qualname__ = f"{cls.__qualname__}.record_step"
 
     def _allocate_arrays(self, steps: int) -> None:
         """Every field's array for `steps` steps: NaN (floats, views of one table) or False."""
-        self._table = np.full((steps, float_width(self.FIELDS)), np.nan)
+        self._table = np.full((steps, _float_width(self.FIELDS)), np.nan)
         start = 0
         for item in self.FIELDS:
             if item.dtype is bool:
@@ -120,12 +119,12 @@ def _usable_name(name: str) -> bool:
     return name.isidentifier() and not keyword.iskeyword(name) and name not in RESERVED_NAMES
 
 
-def float_width(fields: tuple[RecordField, ...]) -> int:
+def _float_width(fields: tuple[RecordField, ...]) -> int:
     """Float columns per step: the width of the table the float arrays are views of."""
     return sum(item.width for item in fields if item.dtype is float)
 
 
-def step_writer(fields: tuple[RecordField, ...]) -> Callable[..., None]:
+def _step_writer(fields: tuple[RecordField, ...]) -> Callable[..., None]:
     """record_step(self, step, *, <one keyword per field>): the floats as one table row in
     declaration order, each bool into its array. A float field of one column takes a number,
     of more any sequence of floats (a list, e.g. ndarray.tolist(), is fastest); a bool field a
@@ -140,7 +139,7 @@ def step_writer(fields: tuple[RecordField, ...]) -> Callable[..., None]:
     namespace: dict[str, Any] = {}
     exec("\n".join([signature, *lines]), namespace)  # names checked: _usable_name
     writer = namespace["record_step"]
-    writer.__doc__ = step_writer.__doc__
+    writer.__doc__ = _step_writer.__doc__
     return writer
 
 

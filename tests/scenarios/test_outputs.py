@@ -126,8 +126,9 @@ def test_trajectory_csv_of_an_empty_flight_has_only_the_header(tmp_path) -> None
 def test_the_header_and_the_docs_table_are_the_record_fields() -> None:
     assert TRAJECTORY_COLUMNS == tuple(c for field in RECORD_FIELDS for c in field.csv_columns)
     docs = (Path(__file__).resolve().parents[2] / "docs" / "experiments.md").read_text("utf-8")
-    table = docs.split("<!-- trajectory-columns -->\n", 1)[1]
-    assert table.split("\n<!-- /trajectory-columns -->", 1)[0] == markdown_table(RECORD_FIELDS)
+    table = docs.split("<!-- trajectory-columns -->\n", 1)[1].split("\n<!-- /trajectory", 1)[0]
+    stale = "docs/experiments.md: paste markdown_table(RECORD_FIELDS) between the markers"
+    assert table == markdown_table(RECORD_FIELDS), stale
 
 
 def test_reading_a_foreign_csv_names_the_file(tmp_path) -> None:
