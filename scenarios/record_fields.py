@@ -17,9 +17,9 @@ plain attribute; on the class, `FlightRecord.position_m` is the RecordField itse
 Why the step writer is generated (as dataclasses generates __init__): simulate records 2000
 steps a flight, and a writer written once for any fields (a loop over FIELDS, or itemgetters
 on a **values dict) measured 2-4 µs a step slower than one list display assigned to the table
-row, on a step of about 150 µs. The generated writer is that list display, in declaration
-order, with keyword-only parameters, so a missing or unknown field is Python's own TypeError
-naming it.
+row, on a step of 50-150 µs. The generated writer is that list display, in declaration order,
+with keyword-only parameters, so a missing or unknown field is Python's own TypeError naming
+it; its 15-keyword call costs about 0.3 µs a step more than a row built in a hand-kept order.
 """
 
 from __future__ import annotations
