@@ -25,6 +25,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from quadcosim.scenarios.campaign.paired_tests import SIGNIFICANCE
+from quadcosim.scenarios.campaign.report_document import markdown_table
+from quadcosim.scenarios.campaign.report_wording import format_p
+from quadcosim.scenarios.campaign.stats_document import STATUSES
+
 ROOT = Path(__file__).resolve().parent.parent
 STORED = ROOT / "docs" / "results" / "paper-monte-carlo.json"
 DOC = ROOT / "docs" / "controllers.md"
@@ -51,7 +56,6 @@ CHALLENGERS = {
     "parallel-of": ("pid", "mpc-of", "cascade-of"),
     "parallel": ("pid", "mpc", "cascade"),
 }
-SIGNIFICANCE = 0.05
 
 
 def fly(out: Path) -> None:
@@ -110,7 +114,7 @@ def medians_table(stats: Mapping[str, Any]) -> str:
         [controller, *(_median_cell(_group(stats, s, controller), m) for s, m, _ in HEADLINE)]
         for controller in stats["controllers"]
     ]
-    return _markdown(header, rows)
+    return markdown_table(header, rows)
 
 
 def _pair(stats: Mapping[str, Any], scenario: str, metric: str, a: str, b: str) -> dict | None:
@@ -141,8 +145,6 @@ def verdict(record: Mapping[str, Any] | None) -> str:
 
 
 def paired_table(stats: Mapping[str, Any]) -> str:
-    from quadcosim.scenarios.campaign.report import format_p
-
     rows = []
     for a, others in CHALLENGERS.items():
         for scenario, metric in SCENARIO_METRIC.items():
@@ -159,22 +161,17 @@ def paired_table(stats: Mapping[str, Any]) -> str:
                 ])  # fmt: skip
     header = ["pair", "scenario, metric", "median paired difference mm [95 % CI]", "p_holm",
               "n", f"{'a'} is"]  # fmt: skip
-    return _markdown(header, rows)
+    return markdown_table(header, rows)
 
 
 def flights_line(stats: Mapping[str, Any]) -> str:
     flights = stats["flights"]
-    parts = ", ".join(f"{flights[k]} {k}" for k in ("completed", "aborted", "diverged", "failed"))
+    parts = ", ".join(f"{flights[k]} {k}" for k in STATUSES)
     return (
         f"{flights['total']} flights ({parts}); quadcosim {stats['version']}; "
         f"bootstrap {stats['bootstrap']['n_resamples']} resamples, seed "
         f"{stats['bootstrap']['seed']}, percentile method."
     )
-
-
-def _markdown(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return "\n".join([*lines, *("| " + " | ".join(row) + " |" for row in rows)])
 
 
 def tables(stats: Mapping[str, Any]) -> dict[str, str]:

@@ -24,6 +24,7 @@ from typing import Any, TextIO
 
 from quadcosim import __version__
 from quadcosim.errors import InputError, SetupError
+from quadcosim.scenarios.campaign.campaign_folder import CAMPAIGN_FILE
 from quadcosim.scenarios.campaign.journal import FlightTable, read_table, row_schema
 from quadcosim.scenarios.campaign.plan import PlannedFlight, plan_flights, source_hash
 from quadcosim.scenarios.campaign.progress import CampaignProgress
@@ -33,7 +34,6 @@ from quadcosim.scenarios.campaign.worker import FlightWorker, RowCallback, Worke
 from quadcosim.scenarios.flight import COMPLETED
 from quadcosim.scenarios.result_folder import ResultFolder
 
-CAMPAIGN_FILE = "campaign.json"
 DEFAULT_MAX_SAMPLES = 1000
 
 
@@ -137,7 +137,7 @@ def campaign_document(spec: CampaignSpec) -> dict[str, Any]:
 def write_analysis(folder: Path) -> list[Path]:
     """stats.json, report.md and report.html from the stored rows (nothing flies)."""
     from quadcosim.scenarios.campaign.report import write_report
-    from quadcosim.scenarios.campaign.stats import write_stats
+    from quadcosim.scenarios.campaign.stats_document import write_stats
 
     return [write_stats(folder), *write_report(folder)]
 
@@ -239,7 +239,7 @@ def _next_sample_count(
     """The sample count of the next batch under --until-ci, None when done."""
     if request.until_ci is None or samples >= request.max_samples:
         return None
-    from quadcosim.scenarios.campaign.stats import median_ci_width
+    from quadcosim.scenarios.campaign.until_ci import median_ci_width
 
     metric, width = request.until_ci
     grid = [factor.key for factor in spec.grid_factors]

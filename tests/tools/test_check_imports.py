@@ -42,6 +42,11 @@ def test_the_tree_keeps_every_contract(tool, tmp_path) -> None:
         ("quadcosim.link.wire.codec", "import quadcosim.scenarios.run", "Layers: cli > scenarios"),
         ("quadcosim.controller.mpc", "import quadcosim.link.wire.codec", "Layers: cli > scenarios"),
         ("quadcosim.contract", "import quadcosim.controller.mixer", "Layers: cli > scenarios"),
+        (
+            "quadcosim.scenarios.campaign.sobol_indices",
+            "import quadcosim.scenarios.campaign.stats_document",
+            "Campaign analysis: runner > report",
+        ),
     ],
 )
 def test_a_wrong_import_breaks_a_contract(tool, tmp_path, module, statement, contract) -> None:

@@ -171,47 +171,6 @@ def test_fresh_stats_are_read_and_stale_ones_computed_again(rendered):
     assert report.current_stats(folder)["flights"]["total"] == 216
 
 
-def test_paired_sentences():
-    record = {
-        "scenario": "figure8",
-        "levels": {},
-        "metric": "rmse_m",
-        "a": "parallel",
-        "b": "mpc",
-        "n": 50,
-        "median_diff": -0.0041,
-        "ci95": [-0.0050, -0.0032],
-        "p": 1e-10,
-        "p_holm": 3e-9,
-    }
-    expected = (
-        "parallel beats mpc on figure8 rmse_m: median \N{MINUS SIGN}4.1 mm "
-        "[\N{MINUS SIGN}5.0, \N{MINUS SIGN}3.2], p_holm 3e-9, n = 50"
-    )
-    assert report.paired_sentence(record) == expected
-    flipped = record | {"a": "mpc", "b": "parallel", "median_diff": 0.0041, "ci95": [0.0032, 0.005]}
-    assert report.paired_sentence(flipped) == expected
-    same = record | {"median_diff": 0.0001, "ci95": [-0.0002, 0.0003], "p_holm": 0.41}
-    assert report.paired_sentence(same) == (
-        "no significant difference between parallel and mpc on figure8 rmse_m: median 0.10 mm "
-        "[\N{MINUS SIGN}0.20, 0.30], p_holm 0.41, n = 50"
-    )
-    time = record | {"metric": "recovery_time_s", "median_diff": -0.25, "ci95": [-0.3, -0.2]}
-    assert "median \N{MINUS SIGN}0.25 s [" in report.paired_sentence(time)
-    none = record | {"n": 0, "median_diff": None, "ci95": None, "p": None, "p_holm": None}
-    assert "not compared" in report.paired_sentence(none)
-
-
-def test_number_formats():
-    assert report.format_p(3e-9) == "3e-9"
-    assert report.format_p(0.0412) == "0.041"
-    assert report.format_p(1.0) == "1"
-    assert report.format_level(2.0) == "2" and report.format_level(1.25) == "1.25"
-    assert report.display_unit("max_error_m") == (1000.0, "mm")
-    assert report.display_unit("recovery_time_s") == (1.0, "s")
-    assert report.format_numbers([12.3, None]) == ["12.3", "n/a"]
-
-
 def _chromium() -> str:
     path = shutil.which("chromium") or (CHROMIUM if os.path.exists(CHROMIUM) else None)
     if path is None:
@@ -262,48 +221,3 @@ def test_the_html_renders_in_headless_chromium(rendered, tmp_path):
     background = pixels[5, 5]
     ink = np.any(np.abs(pixels - background) > 0.1, axis=-1)
     assert ink.mean() > MIN_INK_FRACTION, f"screenshot nearly blank: {ink.mean():.4f} drawn"
-
-
-def test_the_sobol_indices_are_a_table():
-    sobol = {
-        "names": ["plant.mass_scale", "seed"],
-        "reason": None,
-        "indices": [
-            {
-                "scenario": "figure8",
-                "controller": "mpc",
-                "levels": {},
-                "metric": "rmse_m",
-                "n": 64,
-                "S1": {"plant.mass_scale": 0.91, "seed": -0.01},
-                "S1_conf": {"plant.mass_scale": 0.05, "seed": 0.02},
-                "ST": {"plant.mass_scale": 0.97, "seed": 0.08},
-                "ST_conf": {"plant.mass_scale": 0.04, "seed": 0.01},
-            }
-        ],
-        "skipped": [
-            {
-                "scenario": "figure8",
-                "controller": "pid",
-                "levels": {},
-                "metric": "rmse_m",
-                "reason": "2 of 64 flights have no finite value",
-            }
-        ],
-    }
-    blocks = report.sobol_section({"sobol": sobol, "grid_factors": []})
-    (table,) = [b for b in blocks if isinstance(b, report.Table)]
-    assert table.header == [
-        "scenario",
-        "controller",
-        "plant.mass_scale S1",
-        "plant.mass_scale ST",
-        "seed S1",
-        "seed ST",
-    ]
-    assert table.rows == [
-        ["figure8", "mpc", "0.91 ± 0.05", "0.97 ± 0.04", "\N{MINUS SIGN}0.01 ± 0.02", "0.08 ± 0.01"]
-    ]
-    text = report.to_markdown(blocks)
-    assert "figure8 / pid rmse_m: 2 of 64 flights have no finite value" in text
-    assert report.sobol_section({"grid_factors": []}) == []

@@ -1,4 +1,4 @@
-"""Campaign statistics on constructed data with known answers (scenarios/campaign/stats.py)."""
+"""stats.json of constructed flights tables (scenarios/campaign/stats_document.py)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from quadcosim.errors import InputError
-from quadcosim.scenarios.campaign import stats
+from quadcosim.scenarios.campaign import stats_document as stats
+from quadcosim.scenarios.campaign.paired_tests import holm
+from quadcosim.scenarios.campaign.row_groups import Grouping, columns_of
 from quadcosim.scenarios.metrics import FLIGHT_METRICS, METRIC_NAMES
 
 FAST = {"n_resamples": 500}
@@ -50,79 +52,6 @@ def campaign(controllers=("a", "b"), scenarios=("figure8",), factors=(), samplin
 
 
 DELAY = {"key": "link.delay_steps", "kind": "values", "params": [0, 2], "relative": False}
-
-
-def test_a_shift_of_one_in_every_pair_gives_median_diff_one_and_a_tiny_p():
-    a = np.random.default_rng(1).normal(0.3, 0.05, 20)
-    result = stats.paired_test(a + 1.0, a)
-    assert result["n"] == 20
-    assert result["median_diff"] == pytest.approx(1.0)
-    assert result["ci95"] == pytest.approx((1.0, 1.0))
-    assert result["p"] < 1e-3
-
-
-def test_all_zero_differences_give_p_one_without_a_warning():
-    a = np.linspace(0.0, 1.0, 12)
-    assert stats.paired_test(a, a.copy()) == {
-        "n": 12,
-        "median_diff": 0.0,
-        "ci95": (0.0, 0.0),
-        "p": 1.0,
-    }
-
-
-def test_pairs_with_a_missing_side_are_dropped():
-    a = np.array([1.0, np.nan, 3.0, 4.0])
-    b = np.array([0.0, 1.0, np.inf, 2.0])
-    result = stats.paired_test(a, b)
-    assert result["n"] == 2 and result["median_diff"] == pytest.approx(1.5)
-    assert stats.paired_test([np.nan], [1.0]) == {
-        "n": 0,
-        "median_diff": None,
-        "ci95": None,
-        "p": None,
-    }
-    with pytest.raises(ValueError, match="equally long"):
-        stats.paired_test([1.0, 2.0], [1.0])
-
-
-def test_constant_data_has_its_value_as_ci_and_no_warning():
-    summary = stats.summarise(np.full(15, 0.1))
-    assert summary["mean"] == summary["median"] == 0.1
-    assert summary["std"] == 0.0
-    assert summary["mean_ci95"] == summary["median_ci95"] == (0.1, 0.1)
-
-
-def test_non_finite_values_are_excluded_and_counted_and_n_below_two_has_no_ci():
-    summary = stats.summarise([np.nan, 2.0, np.inf, np.nan])
-    assert summary["n"] == 1 and summary["n_missing"] == 3
-    assert summary["mean"] == summary["median"] == summary["p5"] == 2.0
-    assert summary["std"] is None and summary["mean_ci95"] is None
-    assert summary["median_ci95"] is None
-    empty = stats.summarise([np.nan])
-    assert empty["n"] == 0 and empty["n_missing"] == 1
-    assert all(empty[k] is None for k in ("mean", "std", "median", "p5", "p95", "mean_ci95"))
-
-
-def test_summary_values_and_a_seeded_ci_that_covers_the_mean():
-    data = np.random.default_rng(2).normal(5.0, 1.0, 200)
-    summary = stats.summarise(data, **FAST)
-    assert summary["mean"] == pytest.approx(np.mean(data))
-    assert summary["std"] == pytest.approx(np.std(data, ddof=1))
-    assert summary["p5"] == pytest.approx(np.percentile(data, 5))
-    low, high = summary["mean_ci95"]
-    assert low < summary["mean"] < high
-    assert high - low == pytest.approx(2 * 1.96 / math.sqrt(200), rel=0.25)
-    assert stats.summarise(data, **FAST) == summary  # seeded: the same CI every time
-
-
-def test_holm_matches_a_hand_computation():
-    # sorted: 0.005·4 = 0.02, 0.01·3 = 0.03, 0.03·2 = 0.06, max(0.06, 0.04·1) = 0.06
-    adjusted = stats.holm([0.01, 0.04, 0.03, 0.005])
-    assert adjusted == pytest.approx([0.03, 0.06, 0.06, 0.02])
-    assert stats.holm([None, 0.2, 0.6]) == [None, pytest.approx(0.4), pytest.approx(0.6)]
-    assert stats.holm([0.9, 0.8]) == [1.0, 1.0]
-    assert stats.holm([]) == []
 
 
 def _paired_rows():
@@ -187,7 +116,7 @@ def test_campaign_stats_groups_pairs_and_holm_families():
     assert ab["p"] < 1e-3 and ab["p_holm"] < 0.05
     hover_b = [r for r in rmse if r["scenario"] == "hover" and r["levels"]["link.delay_steps"] == 2]
     assert {r["n"] for r in hover_b if "b" in (r["a"], r["b"])} == {15}
-    assert [r["p_holm"] for r in rmse] == pytest.approx(stats.holm([r["p"] for r in rmse]))
+    assert [r["p_holm"] for r in rmse] == pytest.approx(holm([r["p"] for r in rmse]))
     assert all(r["p"] is None and r["p_holm"] is None for r in paired if r["metric"] == "rmse_x_m")
 
 
@@ -216,7 +145,7 @@ def test_reading_a_folder_that_is_not_a_campaign_is_an_input_error(tmp_path):
         stats.write_stats(tmp_path)
     (tmp_path / "flights.parquet").mkdir()
     with pytest.raises(InputError, match="no campaign file"):
-        stats.read_campaign(tmp_path)
+        stats.write_stats(tmp_path)
     (tmp_path / "campaign.json").write_text(json.dumps(campaign()))
     with pytest.raises(InputError, match="no flight yet"):
         stats.write_stats(tmp_path)
@@ -241,55 +170,9 @@ def test_diverges_at_is_the_smallest_level_with_a_diverged_flight():
                     "status": status,
                 }
             )
-    columns = stats.columns_of(flights_table(rows))
-    records = stats.diverges_at(
-        columns, scenarios=["s"], controllers=["a", "b"], grid_factors=["link.delay_steps"]
-    )
+    columns = columns_of(flights_table(rows))
+    records = stats.diverges_at(columns, Grouping(("s",), ("a", "b"), ("link.delay_steps",)))
     assert [(r["controller"], r["level"], r["max_level"], r["diverged"]) for r in records] == [
         ("a", 2.0, 4.0, 2),
         ("b", None, 4.0, 0),
     ]
-
-
-def test_median_ci_width_per_scenario_and_controller():
-    rows = [
-        {"scenario": "s", "controller": "a", "sample": i, "rmse_m": 0.01 + 0.001 * i}
-        for i in range(10)
-    ]
-    rows += [{"scenario": "s", "controller": "b", "sample": i, "rmse_m": 0.02} for i in range(10)]
-    rows += [{"scenario": "s", "controller": "c", "sample": 0, "rmse_m": 0.02}]
-    widths = stats.median_ci_width(flights_table(rows), "rmse_m", **FAST)
-    assert set(widths) == {("s", "a"), ("s", "b"), ("s", "c")}
-    assert 0.0 < widths[("s", "a")] < 0.009
-    assert widths[("s", "b")] == 0.0
-    assert widths[("s", "c")] == math.inf
-    with pytest.raises(InputError, match="no metric"):
-        stats.median_ci_width(flights_table(rows), "rmse")
-
-
-def test_binned_medians_follow_a_line():
-    x = np.linspace(0.0, 1.0, 100)
-    centres, medians, lows, highs = stats.binned_median_ci(x, 2.0 * x, 5, **FAST)
-    assert len(centres) == 5
-    assert medians == pytest.approx(2.0 * centres)
-    assert np.all(lows <= medians) and np.all(medians <= highs)
-    one = stats.binned_median_ci(np.ones(3), [1.0, 2.0, np.nan], 5)
-    assert len(one[0]) == 1 and one[1][0] == 1.5
-    assert all(len(part) == 0 for part in stats.binned_median_ci([], [], 5))
-
-
-@pytest.mark.parametrize(
-    "differences",
-    [
-        [0.5, 0.5, 1.0, -0.25, 2.0, 0.5, -1.0, 3.0],  # ties
-        [0.0, 0.1, 0.2, -0.3, 0.4, 0.0, 0.6, 0.7, 0.8, 0.9],  # zeros
-        [0.0, 0.0, 1.0],
-        [1.0, -2.0, 3.0, 4.0, 5.0, 6.0, -7.0, 8.0],  # no ties: scipy's exact test
-        np.round(np.random.default_rng(4).normal(0.3, 1.0, 30), 1),  # ties, n > 13: asymptotic
-    ],
-)
-def test_signed_rank_p_is_scipys_wilcoxon_p(differences):
-    import scipy.stats
-
-    expected = scipy.stats.wilcoxon(differences).pvalue
-    assert stats.signed_rank_p(differences) == pytest.approx(expected, rel=1e-12)

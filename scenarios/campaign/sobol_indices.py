@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from quadcosim.scenarios.campaign.stats import group_rows, sorted_group_keys
+from quadcosim.scenarios.campaign.row_groups import Grouping
 from quadcosim.scenarios.metrics import FLIGHT_METRICS
 
 SOBOL_SEED = 12
@@ -104,10 +104,8 @@ def first_and_total(
 def sobol_indices(
     columns: Mapping[str, np.ndarray],
     problem: Mapping[str, Any] | None,
+    grouping: Grouping,
     *,
-    scenarios: Sequence[str],
-    controllers: Sequence[str],
-    grid_factors: Sequence[str] = (),
     metrics: Sequence[str] = FLIGHT_METRICS,
     seed: int = SOBOL_SEED,
 ) -> dict[str, Any]:
@@ -125,18 +123,11 @@ def sobol_indices(
     if not problem:
         document["reason"] = "campaign.json has no salib_problem"
         return document
-    groups = group_rows(columns, grid_factors)
     num_vars = document["num_vars"]
-    for key in sorted_group_keys(groups, scenarios, controllers):
-        rows = groups[key]
+    for key, rows in grouping.groups(columns).items():
         order = design_order(columns["sample"][rows], num_vars)
-        head = {
-            "scenario": key[0],
-            "controller": key[1],
-            "levels": dict(zip(grid_factors, key[2], strict=True)),
-        }
         for metric in (m for m in metrics if m in columns):
-            entry = head | {"metric": metric}
+            entry = grouping.head(key) | {"metric": metric}
             if isinstance(order, str):
                 document["skipped"].append(entry | {"reason": order})
                 continue

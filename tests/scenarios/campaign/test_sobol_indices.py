@@ -1,4 +1,4 @@
-"""Sobol indices of a campaign on SALib's Saltelli design (scenarios/campaign/sobol.py)."""
+"""Sobol indices of a campaign on SALib's Saltelli design (scenarios/campaign/sobol_indices.py)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from SALib.sample import sobol as saltelli
 
-from quadcosim.scenarios.campaign import sobol, stats
+from quadcosim.scenarios.campaign import sobol_indices as sobol
+from quadcosim.scenarios.campaign import stats_document as stats
+from quadcosim.scenarios.campaign.row_groups import Grouping
 from quadcosim.scenarios.metrics import METRIC_NAMES
 
 ISHIGAMI = {"num_vars": 3, "names": ["x1", "x2", "x3"], "bounds": [[-math.pi, math.pi]] * 3}
@@ -48,8 +50,7 @@ def test_ishigami_indices_are_the_known_ones_within_salib_confidence():
     result = sobol.sobol_indices(
         columns({("s", "a"): outputs}),
         ISHIGAMI,
-        scenarios=["s"],
-        controllers=["a"],
+        Grouping(("s",), ("a",)),
         metrics=["rmse_m"],
     )
     (record,) = result["indices"]
@@ -63,11 +64,9 @@ def test_ishigami_indices_are_the_known_ones_within_salib_confidence():
 def test_a_linear_metric_is_driven_by_its_big_term_and_rows_follow_the_sample_index():
     x = design(LINEAR, 256)
     outputs = 3.0 * x[:, 0] + 0.03 * x[:, 1]
-    shuffled = sobol.sobol_indices(
-        columns({("s", "a"): outputs}), LINEAR, scenarios=["s"], controllers=["a"]
-    )
+    shuffled = sobol.sobol_indices(columns({("s", "a"): outputs}), LINEAR, Grouping(("s",), ("a",)))
     ordered = sobol.sobol_indices(
-        columns({("s", "a"): outputs}, shuffle=False), LINEAR, scenarios=["s"], controllers=["a"]
+        columns({("s", "a"): outputs}, shuffle=False), LINEAR, Grouping(("s",), ("a",))
     )
     assert shuffled == ordered
     (record,) = shuffled["indices"]
@@ -93,8 +92,7 @@ def test_groups_that_cannot_be_analysed_are_skipped_with_the_reason():
             }
         ),
         LINEAR,
-        scenarios=["s"],
-        controllers=["good", "nan", "constant", "short"],
+        Grouping(("s",), ("good", "nan", "constant", "short")),
         metrics=["rmse_m"],
     )
     assert [r["controller"] for r in result["indices"]] == ["good"]
