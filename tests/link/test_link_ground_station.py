@@ -18,7 +18,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import ActuatorOutput, Command, VehicleState
 from quadcosim.link.ground_station.stream import GCS_MODES, GroundStationStream, telemetry_messages
-from quadcosim.link.wire import session
+from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.udp import UdpSocket, format_address
 from quadcosim.scenarios.config import load_scenario
 from quadcosim.scenarios.run import RunInterrupted, run_flight
@@ -95,11 +95,11 @@ class InterruptAt:
 
 def _statustexts(datagrams: list[bytes]) -> list[str]:
     """The STATUSTEXT lines in the datagrams, chunks joined."""
-    parser, joiner, texts = mav.MAVLink(None), session.StatusTextJoiner(), []
+    parser, joiner, texts = mav.MAVLink(None), session_messages.StatusTextJoiner(), []
     for datagram in datagrams:
         for msg in parser.parse_buffer(datagram) or []:
             if msg.get_type() == "STATUSTEXT":
-                part = session.StatusText(msg.severity, msg.text, msg.id, msg.chunk_seq)
+                part = session_messages.StatusText(msg.severity, msg.text, msg.id, msg.chunk_seq)
                 texts += [text] if (text := joiner.add(part)) is not None else []
     return texts
 
