@@ -19,3 +19,5 @@ TRANSPORT_NAMES = (INPROC, LOCKSTEP, REALTIME)
 UDP_TRANSPORT_NAMES = (LOCKSTEP, REALTIME)
 PAPER_SCENARIOS = ("figure8", "pulse-wind", "continuous-wind", "mismatch")
 """The shipped scenarios of the paper's experiments, in its order."""
+CAMPAIGN_MAX_SAMPLES = 1000
+"""The sample cap of `campaign run --until-ci` unless --max-samples says otherwise."""

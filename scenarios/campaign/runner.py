@@ -24,6 +24,7 @@ from typing import Any, TextIO
 
 from quadcosim import __version__
 from quadcosim.errors import InputError, SetupError
+from quadcosim.registry import CAMPAIGN_MAX_SAMPLES
 from quadcosim.scenarios.campaign.campaign_folder import CAMPAIGN_FILE
 from quadcosim.scenarios.campaign.journal import FlightTable, read_table, row_schema
 from quadcosim.scenarios.campaign.plan import PlannedFlight, plan_flights, source_hash
@@ -33,8 +34,6 @@ from quadcosim.scenarios.campaign.spec import CampaignSpec, load_campaign
 from quadcosim.scenarios.campaign.worker import FlightWorker, RowCallback, WorkerKit
 from quadcosim.scenarios.flight import COMPLETED
 from quadcosim.scenarios.result_folder import ResultFolder
-
-DEFAULT_MAX_SAMPLES = 1000
 
 
 @dataclass(frozen=True)
@@ -52,7 +51,7 @@ class CampaignRequest:
     scheduler: str | None = None
     resume: bool = False
     until_ci: tuple[str, float] | None = None
-    max_samples: int = DEFAULT_MAX_SAMPLES
+    max_samples: int = CAMPAIGN_MAX_SAMPLES
     report: bool = True
     plant_fmu: Path | None = None
     """A foreign plant FMU every scenario flies (docs/plant-interface.md); None: their own."""

@@ -8,15 +8,16 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
 from quadcosim import cli
 from quadcosim.errors import InputError
+from quadcosim.registry import CAMPAIGN_MAX_SAMPLES
 from quadcosim.scenarios.campaign.journal import TABLE_FOLDER, read_table
 from quadcosim.scenarios.campaign.runner import (
     CAMPAIGN_FILE,
-    DEFAULT_MAX_SAMPLES,
     CampaignRequest,
     run_campaign,
 )
@@ -167,7 +168,9 @@ def test_until_ci_needs_random_sampling(tmp_path) -> None:
 
 
 def test_campaign_names_and_flags() -> None:
-    assert cli.CAMPAIGN_MAX_SAMPLES == DEFAULT_MAX_SAMPLES
+    args = cli.build_parser().parse_args(["campaign", "run", "smoke", "--out", "x"])
+    assert args.max_samples == CampaignRequest("smoke", Path("x")).max_samples
+    assert args.max_samples == CAMPAIGN_MAX_SAMPLES
     bad = quadcosim("campaign", "run", "smoke", "--out", "x", "--until-ci", "rmse=1")
     assert bad.returncode == 2 and "not a flight metric" in bad.stderr
 

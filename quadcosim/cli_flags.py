@@ -1,0 +1,323 @@
+"""The `quadcosim` subcommands' flags: their types (one-line errors) and parsers, each wired to
+its handler (quadcosim/cli_handlers.py)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from quadcosim.cli_handlers import (
+    cmd_campaign_report,
+    cmd_campaign_run,
+    cmd_compare,
+    cmd_controller,
+    cmd_latency,
+    cmd_run,
+)
+from quadcosim.registry import (
+    ALL_CONTROLLER_NAMES,
+    CAMPAIGN_MAX_SAMPLES,
+    INPROC,
+    LOCKSTEP,
+    PAPER_SCENARIOS,
+    TRANSPORT_NAMES,
+    UDP_TRANSPORT_NAMES,
+)
+from quadcosim.units import US_PER_S
+
+EXTERNAL_CONTROLLER_LABEL = "external"
+
+
+def address(text: str) -> tuple[str, int]:
+    from quadcosim.link.wire.udp import parse_address
+
+    try:
+        return parse_address(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def folder(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a folder, got an empty string")
+    return text
+
+
+def delays(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(item) for item in text.split(",") if item.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers like 0,5,10, got {text!r}") from None
+    if not values or any(not v >= 0.0 for v in values):
+        raise argparse.ArgumentTypeError(f"delays must be >= 0 ms, got {text!r}")
+    return values
+
+
+def until_ci(text: str) -> tuple[str, float]:
+    from quadcosim.scenarios.metrics import FLIGHT_METRICS
+
+    metric, _, width = text.partition("=")
+    if metric not in FLIGHT_METRICS:
+        raise argparse.ArgumentTypeError(
+            f"{metric!r} is not a flight metric ({', '.join(FLIGHT_METRICS)})"
+        )
+    try:
+        value = float(width)
+    except ValueError:
+        value = float("nan")
+    if not value > 0.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected METRIC=WIDTH with a width > 0, got {text!r}")
+    return metric, value
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
+def add_flight_flags(parser: argparse.ArgumentParser) -> None:
+    """--scenario, --duration, --seed, --out: what every flying command takes."""
+    parser.add_argument("--scenario", required=True, help="a shipped scenario name or a .toml path")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        metavar="SECONDS",
+        help="fly this long instead of the scenario's duration_s",
+    )
+    parser.add_argument("--seed", type=int, metavar="N", help="seed of the random disturbances")
+    add_no_plots_flag(parser)
+    parser.add_argument(
+        "--out", required=True, type=folder, metavar="DIR", help="folder for the results"
+    )
+    add_plant_fmu_flag(parser)
+
+
+def add_plant_fmu_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--plant-fmu",
+        type=Path,
+        metavar="PATH",
+        help="fly this plant FMU (FMI 2.0/3.0 CS, docs/plant-interface.md) instead of ours",
+    )
+
+
+def add_no_plots_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--no-plots",
+        dest="plots",
+        action="store_false",
+        help="write the results without the PNG figures (drawing them is most of a short run)",
+    )
+
+
+def add_link_flags(parser: argparse.ArgumentParser) -> None:
+    """--signing-key and the UDP transports' timing flags (defaults from LinkTiming)."""
+    from quadcosim.link.simulator.timing import LinkTiming
+
+    parser.add_argument(
+        "--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
+    )
+    t = LinkTiming()
+    timing_flags = (
+        ("--connect-timeout-s", float, t.connect_timeout_s, "wait this long for the controller"),
+        ("--answer-timeout-s", float, t.answer_timeout_s, "lockstep: resend after this long"),
+        ("--max-resends", int, t.max_resends, "lockstep: resends before the flight ends"),
+        ("--link-timeout-s", float, t.link_timeout_s, "realtime: failsafe after this long"),
+        ("--failsafe-abort-s", float, t.failsafe_abort_s, "realtime: end after this failsafe"),
+    )
+    for flag, kind, default, text in timing_flags:
+        parser.add_argument(flag, type=kind, default=default, help=f"{text} (default: {default})")
+
+
+def add_gcs_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--gcs",
+        type=address,
+        metavar="HOST:PORT",
+        help="stream the flight to a ground station listening there, as the vehicle "
+        "(e.g. 127.0.0.1:14550 for QGroundControl or mavproxy.py --master udpin:...)",
+    )
+
+
+def add_run_commands(commands: argparse._SubParsersAction) -> None:
+    run = commands.add_parser("run", help="fly one scenario with one controller, write its results")
+    add_flight_flags(run)
+    run.add_argument("--controller", required=True, choices=ALL_CONTROLLER_NAMES)
+    run.add_argument("--transport", choices=TRANSPORT_NAMES, default=INPROC)
+    add_gcs_flag(run)
+    add_link_flags(run)
+    run.set_defaults(handler=cmd_run)
+
+    sim = commands.add_parser("sim", help="fly a scenario against a controller someone else runs")
+    add_flight_flags(sim)
+    sim.add_argument("--controller-endpoint", required=True, type=address, metavar="HOST:PORT")
+    sim.add_argument(
+        "--transport",
+        choices=UDP_TRANSPORT_NAMES,
+        default=LOCKSTEP,
+        help="how the flight is paced (default: %(default)s)",
+    )
+    add_gcs_flag(sim)
+    sim.add_argument(
+        "--controller",
+        default=EXTERNAL_CONTROLLER_LABEL,
+        help="label of the controller in result.json (default: %(default)s)",
+    )
+    add_link_flags(sim)
+    sim.set_defaults(handler=cmd_run)
+
+    compare = commands.add_parser("compare", help="every controller on every paper scenario")
+    compare.add_argument(
+        "--duration",
+        type=float,
+        metavar="SECONDS",
+        help="shorten every flight to this (default: 20 s as in the paper)",
+    )
+    compare.add_argument(
+        "--controllers",
+        default=",".join(ALL_CONTROLLER_NAMES),
+        help="comma-separated (default: %(default)s)",
+    )
+    compare.add_argument(
+        "--scenarios",
+        default=",".join(PAPER_SCENARIOS),
+        help="comma-separated names or .toml paths (default: %(default)s)",
+    )
+    compare.add_argument(
+        "--out", required=True, type=folder, metavar="DIR", help="folder for the results"
+    )
+    add_no_plots_flag(compare)
+    compare.add_argument(
+        "--workers",
+        type=positive_int,
+        metavar="N",
+        help="processes flying at once (default: one per core; 1: one after another here)",
+    )
+    add_plant_fmu_flag(compare)
+    compare.set_defaults(handler=cmd_compare)
+
+
+def add_controller_command(commands: argparse._SubParsersAction) -> None:
+    from quadcosim.controller.config import ControllerConfig
+    from quadcosim.link.flight_controller.process_options import (
+        DEFAULT_SPIN_S,
+        DEFAULT_STATE_TIMEOUT_S,
+    )
+
+    ctl = commands.add_parser("controller", help="run one controller as a MAVLink/UDP process")
+    ctl.add_argument("--controller", required=True, choices=ALL_CONTROLLER_NAMES)
+    where = ctl.add_mutually_exclusive_group(required=True)
+    where.add_argument(
+        "--listen",
+        type=address,
+        metavar="HOST:PORT",
+        help="wait for a simulator here (port 0: any free port, printed)",
+    )
+    where.add_argument(
+        "--connect", type=address, metavar="HOST:PORT", help="send to a simulator listening here"
+    )
+    ctl.add_argument(
+        "--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
+    )
+    ctl.add_argument(
+        "--lockstep", action="store_true", help="set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS"
+    )
+    ctl.add_argument(
+        "--state-timeout-s",
+        type=float,
+        default=DEFAULT_STATE_TIMEOUT_S,
+        help="failsafe after this long without ODOMETRY (default: %(default)s)",
+    )
+    ctl.add_argument(
+        "--spin-us",
+        type=float,
+        default=DEFAULT_SPIN_S * US_PER_S,
+        help="busy-poll this long before blocking (default: %(default)s)",
+    )
+    ctl.add_argument(
+        "--control-period-s",
+        type=float,
+        default=ControllerConfig().control_period_s,
+        help="period the MPC is discretised at (default: %(default)s)",
+    )
+    ctl.add_argument("--tlog", type=Path, metavar="FILE", help="record this side's packets")
+    ctl.add_argument("--config-json", help=argparse.SUPPRESS)
+    ctl.add_argument("--exit-with-parent", action="store_true", help=argparse.SUPPRESS)
+    ctl.set_defaults(handler=cmd_controller)
+
+
+def add_latency_command(commands: argparse._SubParsersAction) -> None:
+    from quadcosim.link.relay.impairment import Impairment
+
+    lat = commands.add_parser("latency", help="real-time flight over UDP: latency report")
+    lat.add_argument("--scenario", required=True, help="a shipped scenario name or a .toml path")
+    lat.add_argument("--controller", required=True, choices=ALL_CONTROLLER_NAMES)
+    lat.add_argument(
+        "--out", required=True, type=folder, metavar="DIR", help="folder for the results"
+    )
+    lat.add_argument("--rate-hz", type=float, help="control rate (default: the scenario's)")
+    lat.add_argument("--duration", type=float, metavar="SECONDS")
+    none = Impairment()
+    impairments = (
+        ("--delay-ms", none.delay_ms, "injected one-way delay [ms]"),
+        ("--jitter-ms", none.jitter_ms, "uniform spread around the delay [ms]"),
+        ("--loss", none.loss, "drop probability per datagram"),
+        ("--duplicate", none.duplicate, "probability of sending a datagram twice"),
+        ("--reorder", none.reorder, "probability of holding a datagram back"),
+    )
+    for flag, default, text in impairments:
+        lat.add_argument(flag, type=float, default=default, help=f"{text} (default: {default})")
+    lat.add_argument(
+        "--seed", type=int, metavar="N", help="seed of the impairments and of the disturbances"
+    )
+    lat.add_argument(
+        "--sweep-delay-ms",
+        type=delays,
+        metavar="D1,D2,...",
+        help="also fly once per delay and plot tracking RMSE against it",
+    )
+    lat.add_argument("--signing-key", type=Path, metavar="FILE")
+    lat.set_defaults(handler=cmd_latency)
+
+
+def add_campaign_commands(commands: argparse._SubParsersAction) -> None:
+    campaign = commands.add_parser("campaign", help="Monte Carlo and sweeps over many flights")
+    sub = campaign.add_subparsers(dest="campaign_command", required=True, metavar="SUBCOMMAND")
+    run = sub.add_parser("run", help="fly a campaign file's flights, then write stats and report")
+    run.add_argument("campaign", help="a campaign .toml file or a shipped campaign's name")
+    run.add_argument("--out", required=True, type=folder, help="the campaign's folder")
+    run.add_argument(
+        "--workers", type=positive_int, help="local worker processes (default: one per core)"
+    )
+    run.add_argument("--scheduler", help="tcp://HOST:PORT of a Dask scheduler to fly on")
+    run.add_argument(
+        "--resume", action="store_true", help="fly only the flights the folder does not hold"
+    )
+    run.add_argument(
+        "--until-ci",
+        type=until_ci,
+        metavar="METRIC=WIDTH",
+        help="fly more samples until every median's 95%% CI of METRIC is narrower than WIDTH",
+    )
+    run.add_argument(
+        "--max-samples",
+        type=positive_int,
+        default=CAMPAIGN_MAX_SAMPLES,
+        help="the sample cap of --until-ci (default: %(default)s)",
+    )
+    run.add_argument(
+        "--no-report",
+        dest="plots",
+        action="store_false",
+        help="skip stats.json and the report (`campaign report` writes them later)",
+    )
+    add_plant_fmu_flag(run)
+    run.set_defaults(handler=cmd_campaign_run)
+    report = sub.add_parser("report", help="write stats.json and the report from a folder's rows")
+    report.add_argument("folder", help="a campaign's folder")
+    report.set_defaults(handler=cmd_campaign_report)
