@@ -17,9 +17,8 @@ import numpy as np
 from quadcosim.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.attitude import AttitudeLoop
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.mpc_controller import MpcChannel
+from quadcosim.controller.mpc_controller import controller_name, mpc_channel
 from quadcosim.controller.mpc_models import cascade_model
-from quadcosim.controller.offset_free import OffsetFreeChannel
 
 
 class CascadeController:
@@ -32,12 +31,8 @@ class CascadeController:
 
     def __init__(self, config: ControllerConfig, offset_free: bool = False) -> None:
         self.preview_steps = config.preview_steps
-        self.channel: MpcChannel | OffsetFreeChannel
-        if offset_free:
-            self.name = "cascade-of"
-            self.channel = OffsetFreeChannel(config, cascade_model(config))
-        else:
-            self.channel = MpcChannel(config, cascade_model(config))
+        self.name = controller_name(CascadeController.name, offset_free)
+        self.channel = mpc_channel(config, cascade_model(config), offset_free)
         self.attitude = AttitudeLoop(config.attitude, config.vehicle)
 
     def reset(self) -> None:

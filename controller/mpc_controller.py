@@ -13,6 +13,7 @@ from quadcosim.controller.linear_model import reference_states, state_vector
 from quadcosim.controller.mpc import LinearMpc, MpcModel, MpcPlan
 from quadcosim.controller.mpc_models import full_model
 from quadcosim.controller.offset_free import OffsetFreeChannel
+from quadcosim.registry import OFFSET_FREE_SUFFIX
 
 
 class MpcChannel:
@@ -55,6 +56,19 @@ class MpcChannel:
         """Nothing to estimate (OffsetFreeChannel tells its observer)."""
 
 
+def mpc_channel(
+    config: ControllerConfig, model: MpcModel, offset_free: bool
+) -> MpcChannel | OffsetFreeChannel:
+    """The MPC channel of a controller on `model`: the offset-free one (mpc-of, cascade-of,
+    parallel-of: docs/controllers.md, "Offset-free MPC") or the paper's plain MPC."""
+    return OffsetFreeChannel(config, model) if offset_free else MpcChannel(config, model)
+
+
+def controller_name(paper_name: str, offset_free: bool) -> str:
+    """The registry name of a paper controller, or of its offset-free variant."""
+    return paper_name + OFFSET_FREE_SUFFIX if offset_free else paper_name
+
+
 class MpcController:
     """Pure MPC (B); offset_free: mpc-of, the offset-free MPC on the same model and weights."""
 
@@ -62,12 +76,8 @@ class MpcController:
 
     def __init__(self, config: ControllerConfig, offset_free: bool = False) -> None:
         self.preview_steps = config.preview_steps
-        self.channel: MpcChannel | OffsetFreeChannel
-        if offset_free:
-            self.name = "mpc-of"
-            self.channel = OffsetFreeChannel(config, full_model(config))
-        else:
-            self.channel = MpcChannel(config)
+        self.name = controller_name(MpcController.name, offset_free)
+        self.channel = mpc_channel(config, full_model(config), offset_free)
 
     def reset(self) -> None:
         self.channel.reset()

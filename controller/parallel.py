@@ -16,9 +16,8 @@ from quadcosim.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.event_trigger import EventTrigger
 from quadcosim.controller.fuzzy_table import FuzzyTable
-from quadcosim.controller.mpc_controller import MpcChannel
+from quadcosim.controller.mpc_controller import controller_name, mpc_channel
 from quadcosim.controller.mpc_models import full_model
-from quadcosim.controller.offset_free import OffsetFreeChannel
 from quadcosim.controller.pid_controller import PidController
 
 
@@ -33,12 +32,8 @@ class ParallelController:
         self.preview_steps = config.preview_steps
         self.fuzzy = fuzzy
         self.pid = PidController(config, fuzzy, fusion_weight=True)
-        self.mpc: MpcChannel | OffsetFreeChannel
-        if offset_free:
-            self.name = "parallel-of"
-            self.mpc = OffsetFreeChannel(config, full_model(config))
-        else:
-            self.mpc = MpcChannel(config)
+        self.name = controller_name(ParallelController.name, offset_free)
+        self.mpc = mpc_channel(config, full_model(config), offset_free)
         self.trigger = EventTrigger(config.trigger, config.mpc.control_horizon_steps)
 
     def reset(self) -> None:
