@@ -205,22 +205,34 @@ def test_the_round_trip_of_d_steps_is_d_control_periods() -> None:
 AGREEMENT_DELAY_STEPS = 2
 AGREEMENT_RUNS = 2
 WIRE_BOUND_M = 1e-4
-"""What the wire alone may move a position by: the float32 rounding of states, rows and
-commands (tests/link/test_link_process_lockstep.py: lockstep against in-process, the same
-bound). Replays measured here: 5e-7 to 6e-6 m, with both cores busy."""
+"""What the wire alone may move a position by in a well-damped flight: the float32 rounding of
+states, rows and commands (tests/link/test_link_process_lockstep.py: lockstep against
+in-process, the same bound). On-time flights at d = 2 measured 2e-8 m from LinkModel(2)."""
+RMSE_AGREEMENT = 1e-3
+"""Relative RMSE difference a replay may have from its real-time flight. Between what the
+wire's rounding does and the smallest change the test must tell: replays measured 1e-9 to
+1.7e-5 (the most with both cores saturated, where answers 3-6 steps late make the loop nearly
+unstable and the rounding grows to 1e-3 m in position); one step more delay moves the RMSE by
+3.6 % or more (in-process d = 1 against 2; the replay one step late, 5-6 %)."""
 
 
 def _realtime_through_relay(scenario, seed: int):
-    """A real-time pid flight through the relay at AGREEMENT_DELAY_STEPS; (result, stats)."""
+    """A real-time pid flight through the relay at AGREEMENT_DELAY_STEPS; (record, stats)."""
     one_way_ms = round_trip_delay_ms(AGREEMENT_DELAY_STEPS, scenario.control_period_s) / 2.0
     options = TransportOptions(impairment=Impairment(delay_ms=one_way_ms), impairment_seed=seed)
     transport = make_transport("realtime", "pid", controller_config(scenario), options)
-    return fly(scenario, transport, "pid"), transport.stats
+    return fly(scenario, transport, "pid").record, transport.stats
 
 
-def _inproc_positions(scenario, link) -> np.ndarray:
+def _inproc(scenario, link):
     transport = make_transport("inproc", "pid", controller_config(scenario), link=link)
-    return fly(scenario, transport, "pid").record.position_m
+    return fly(scenario, transport, "pid").record
+
+
+def _rmse_m(record, steps: int) -> float:
+    """RMSE [m] of the position error over the first `steps` steps (fewer if it ended)."""
+    error = record.position_m[:steps] - record.reference_m[:steps]
+    return float(np.sqrt(np.mean(np.sum(error**2, axis=1))))
 
 
 @pytest.mark.realtime
@@ -229,37 +241,34 @@ def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> Non
 
     What a real-time flight did is recorded per step (LinkStats.applied_from_us: the state each
     applied command was computed from; answered_us: the states the controller answered), and
-    an in-process flight with that RecordedLink must fly the same trajectory to the wire's
-    float32 bound, whatever the machine's load did to the schedule: the link model is exact
-    once it is given the schedule. Checked on every step flown before a failsafe (the replay
-    does not model the failsafe's hover thrust), so a flight the link gave up on a saturated
-    machine still counts for what it flew.
+    the in-process flight with that RecordedLink must have its RMSE to RMSE_AGREEMENT, whatever
+    the machine's load did to the schedule, while the same replay one step late must not.
+    Compared over the steps flown before any failsafe (the replay does not model the failsafe's
+    hover thrust), so a flight the link gave up on a saturated machine counts for what it flew.
 
-    And the seeded LinkModel(d) is that schedule when every answer is on time: a command
-    applied exactly d steps after its state with no state skipped is what LinkModel(d) does
-    (the same trajectory then, to the same bound). On a busy machine answers come a step or
-    two late and the controller skips states; that part then has nothing to compare, and the
-    replay above is what the test can check (negative control: the replay one step late moves
-    the trajectory by more than 10x the bound).
+    The seeded LinkModel(d) is that schedule when every answer is on time: a command applied
+    exactly d steps after its state, with no state skipped, is what LinkModel(d) does, and the
+    test then checks the whole trajectory to the wire's bound. On a busy machine answers come a
+    step or more late and the controller skips states (measured with both cores busy: ages of
+    2-6 steps, 7-160 states skipped in 4 s); that check then has nothing to compare, and the
+    replay above is what is checked.
     """
     scenario = prepare_scenario("figure8", duration_s=4.0)
     period_us = round(scenario.control_period_s * 1e6)
     d = AGREEMENT_DELAY_STEPS
     for seed in range(AGREEMENT_RUNS):
-        result, stats = _realtime_through_relay(scenario, seed)
-        assert stats.disarmed_steps == 0 and result.record.completed_steps > d, result.message
+        flown, stats = _realtime_through_relay(scenario, seed)
+        assert stats.disarmed_steps == 0 and flown.completed_steps > d, flown.message
         applied_us = np.asarray(stats.applied_from_us)
-        flown = int(np.argmax(applied_us < 0)) if np.any(applied_us < 0) else applied_us.size
-        applied = applied_us[:flown] // period_us
+        steps = int(np.argmax(applied_us < 0)) if np.any(applied_us < 0) else applied_us.size
+        applied = applied_us[:steps] // period_us
         computed = np.asarray(stats.answered_us) // period_us
-        replay = _inproc_positions(scenario, RecordedLink.from_applied(applied, computed))
-        flown_m = result.record.position_m[:flown]
-        gap_m = np.max(np.abs(replay[:flown] - flown_m))
-        assert gap_m < WIRE_BOUND_M, (seed, flown, gap_m)
-        late = RecordedLink.from_applied(np.maximum(applied - 1, 0), np.arange(flown))
-        late_gap_m = np.max(np.abs(_inproc_positions(scenario, late)[:flown] - flown_m))
-        assert late_gap_m > 10 * WIRE_BOUND_M, (seed, late_gap_m)
-        on_time = np.array_equal(applied, np.maximum(np.arange(flown) - d, 0))
-        if on_time and set(computed.tolist()) >= set(range(flown)):
-            modelled = _inproc_positions(scenario, LinkModel(delay_steps=d, seed=0))
-            assert np.max(np.abs(modelled[:flown] - flown_m)) < WIRE_BOUND_M, seed
+        replay = _inproc(scenario, RecordedLink.from_applied(applied, computed))
+        late = _inproc(scenario, RecordedLink.from_applied(np.maximum(applied - 1, 0), range(steps)))
+        rmse_m = _rmse_m(flown, steps)
+        assert abs(_rmse_m(replay, steps) - rmse_m) <= RMSE_AGREEMENT * rmse_m, seed
+        assert abs(_rmse_m(late, steps) - rmse_m) > RMSE_AGREEMENT * rmse_m, seed
+        on_time = np.array_equal(applied, np.maximum(np.arange(steps) - d, 0))
+        if on_time and set(computed.tolist()) >= set(range(steps)):
+            modelled = _inproc(scenario, LinkModel(delay_steps=d, seed=0)).position_m[:steps]
+            assert np.max(np.abs(modelled - flown.position_m[:steps])) < WIRE_BOUND_M, seed
