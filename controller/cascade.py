@@ -17,7 +17,7 @@ import numpy as np
 from quadcosim.contract import Command, ReferencePreview, VehicleState
 from quadcosim.controller.attitude import AttitudeLoop
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.mpc_controller import controller_name, mpc_channel
+from quadcosim.controller.mpc_controller import controller_name, mpc_channel, plan_every_step
 from quadcosim.controller.mpc_models import cascade_model
 
 
@@ -40,8 +40,7 @@ class CascadeController:
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         channel = self.channel
-        channel.observe(state)
-        plan = channel.plan(t_s, state, reference)
+        plan = plan_every_step(channel, t_s, state, reference)
         thrust, roll, pitch, yaw = plan.inputs[0].tolist()
         u2, u3, u4 = self.attitude.torques(
             (roll, pitch, yaw), state.euler_rad.tolist(), state.body_rates_rad_s.tolist()

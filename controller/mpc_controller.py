@@ -64,6 +64,17 @@ def mpc_channel(
     return OffsetFreeChannel(config, model) if offset_free else MpcChannel(config, model)
 
 
+def plan_every_step(
+    channel: MpcChannel | OffsetFreeChannel,
+    t_s: float,
+    state: VehicleState,
+    reference: ReferencePreview,
+) -> MpcPlan:
+    """This step's plan of a channel solved every step (B, C): observe the state, then plan."""
+    channel.observe(state)
+    return channel.plan(t_s, state, reference)
+
+
 def controller_name(paper_name: str, offset_free: bool) -> str:
     """The registry name of a paper controller, or of its offset-free variant."""
     return paper_name + OFFSET_FREE_SUFFIX if offset_free else paper_name
@@ -83,8 +94,6 @@ class MpcController:
         self.channel.reset()
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
-        channel = self.channel
-        channel.observe(state)
-        plan = channel.plan(t_s, state, reference)
-        channel.applied(plan.inputs[0])
+        plan = plan_every_step(self.channel, t_s, state, reference)
+        self.channel.applied(plan.inputs[0])
         return Command(plan.inputs[0].copy(), math.nan, True, plan.solve_ms)
