@@ -217,15 +217,41 @@ unstable and the rounding grows to 1e-3 m in position); one step more delay move
 
 
 def _realtime_through_relay(scenario, seed: int):
-    """A real-time pid flight through the relay at AGREEMENT_DELAY_STEPS; (record, stats)."""
+    """A real-time pid flight through the relay at AGREEMENT_DELAY_STEPS; (record, stats, the
+    number of states the controller process says it answered)."""
     one_way_ms = round_trip_delay_ms(AGREEMENT_DELAY_STEPS, scenario.control_period_s) / 2.0
     options = TransportOptions(impairment=Impairment(delay_ms=one_way_ms), impairment_seed=seed)
     transport = make_transport("realtime", "pid", controller_config(scenario), options)
-    return fly(scenario, transport, "pid").record, transport.stats
+    record = fly(scenario, transport, "pid").record
+    controller = transport.report()["controller_process"]["summary"]["session"]
+    return record, transport.stats, controller["steps_answered"]
 
 
-def _inproc(scenario, link):
+class _Float32Noise:
+    """An in-process transport whose rotor thrusts are moved by one float32 epsilon, with a
+    seeded random sign per rotor and step: what the wire's rounding does, so a flight's own
+    sensitivity to it can be measured."""
+
+    def __init__(self, inner, seed: int) -> None:
+        self.inner, self.name, self.preview_steps = inner, inner.name, inner.preview_steps
+        self.signs = np.random.default_rng(seed)
+
+    def start(self) -> None:
+        self.inner.start()
+
+    def close(self) -> None:
+        self.inner.close()
+
+    def exchange(self, step, t_s, state, preview) -> ActuatorOutput:
+        out = self.inner.exchange(step, t_s, state, preview)
+        moved = 1.0 + np.finfo(np.float32).eps * self.signs.choice([-1.0, 1.0], 4)
+        return ActuatorOutput(out.rotor_thrusts_n * moved, out.command, out.controller_ms)
+
+
+def _inproc(scenario, link, noise_seed: int | None = None):
     transport = make_transport("inproc", "pid", controller_config(scenario), link=link)
+    if noise_seed is not None:
+        transport = _Float32Noise(transport, noise_seed)
     return fly(scenario, transport, "pid").record
 
 
@@ -240,11 +266,18 @@ def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> Non
     """Real time through the UDP impairment relay, replayed in-process, is the same flight.
 
     What a real-time flight did is recorded per step (LinkStats.applied_from_us: the state each
-    applied command was computed from; answered_us: the states the controller answered), and
-    the in-process flight with that RecordedLink must have its RMSE to RMSE_AGREEMENT, whatever
-    the machine's load did to the schedule, while the same replay one step late must not.
-    Compared over the steps flown before any failsafe (the replay does not model the failsafe's
-    hover thrust), so a flight the link gave up on a saturated machine counts for what it flew.
+    applied command was computed from; answered_us: the states the controller answered). At any
+    load: that record is a possible schedule (it starts at command 0, never goes back, applies
+    only commands the controller answered: RecordedLink.from_applied refuses anything else), each
+    answer came once, and no more came than the controller process says it sent. And the in-process
+    flight with that RecordedLink must have its RMSE to RMSE_AGREEMENT, while the same replay
+    one step late must not, in every flight whose own sensitivity to the wire's rounding is
+    small enough to tell (the replay with a float32 epsilon of noise on the thrusts moves the
+    RMSE by less than a tenth of RMSE_AGREEMENT). A flight that a saturated machine flew with
+    answers 4-6 steps late and many states skipped can be nearly unstable (RMSE above 1 m
+    against 0.16 m): there the rounding alone moves the RMSE by a percent, and no trajectory
+    can be compared; its schedule and counts are still checked. Compared over the steps flown
+    before any failsafe (the replay does not model the failsafe's hover thrust).
 
     The seeded LinkModel(d) is that schedule when every answer is on time: a command applied
     exactly d steps after its state, with no state skipped, is what LinkModel(d) does, and the
@@ -257,17 +290,22 @@ def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> Non
     period_us = round(scenario.control_period_s * 1e6)
     d = AGREEMENT_DELAY_STEPS
     for seed in range(AGREEMENT_RUNS):
-        flown, stats = _realtime_through_relay(scenario, seed)
+        flown, stats, controller_answered = _realtime_through_relay(scenario, seed)
         assert stats.disarmed_steps == 0 and flown.completed_steps > d, flown.message
         applied_us = np.asarray(stats.applied_from_us)
         steps = int(np.argmax(applied_us < 0)) if np.any(applied_us < 0) else applied_us.size
         applied = applied_us[:steps] // period_us
         computed = np.asarray(stats.answered_us) // period_us
-        replay = _inproc(scenario, RecordedLink.from_applied(applied, computed))
-        late = _inproc(scenario, RecordedLink.from_applied(np.maximum(applied - 1, 0), range(steps)))
-        rmse_m = _rmse_m(flown, steps)
-        assert abs(_rmse_m(replay, steps) - rmse_m) <= RMSE_AGREEMENT * rmse_m, seed
-        assert abs(_rmse_m(late, steps) - rmse_m) > RMSE_AGREEMENT * rmse_m, seed
+        answered = {int(k) for k in computed}
+        assert stats.answered_steps == len(computed) == len(answered) <= controller_answered
+        recorded = RecordedLink.from_applied(applied, computed)
+        replay_m = _rmse_m(_inproc(scenario, recorded), steps)
+        noisy_m = _rmse_m(_inproc(scenario, recorded, noise_seed=seed), steps)
+        if abs(noisy_m - replay_m) < RMSE_AGREEMENT / 10 * replay_m:
+            rmse_m = _rmse_m(flown, steps)
+            assert abs(replay_m - rmse_m) <= RMSE_AGREEMENT * rmse_m, seed
+            late = RecordedLink.from_applied(np.maximum(applied - 1, 0), range(steps))
+            assert abs(_rmse_m(_inproc(scenario, late), steps) - rmse_m) > RMSE_AGREEMENT * rmse_m
         on_time = np.array_equal(applied, np.maximum(np.arange(steps) - d, 0))
         if on_time and set(computed.tolist()) >= set(range(steps)):
             modelled = _inproc(scenario, LinkModel(delay_steps=d, seed=0)).position_m[:steps]
