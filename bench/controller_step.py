@@ -72,7 +72,7 @@ class Replay:
     def __init__(self, recording: dict[str, np.ndarray], name: str) -> None:
         from quadcosim.contract import VehicleState
         from quadcosim.scenarios.config import load_scenario
-        from quadcosim.scenarios.run import controller_config
+        from quadcosim.scenarios.fly import controller_config
         from quadcosim.scenarios.simulate import preview_at, reference_table
 
         scenario = load_scenario(str(recording["scenario"]))

@@ -22,9 +22,10 @@ from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import REALTIME
 from quadcosim.scenarios.config import Scenario
+from quadcosim.scenarios.fly import controller_config, fly
 from quadcosim.scenarios.outputs import write_json
 from quadcosim.scenarios.progress import ProgressBar
-from quadcosim.scenarios.run import controller_config, fly, prepare_scenario
+from quadcosim.scenarios.run import prepare_scenario
 from quadcosim.scenarios.transports import make_transport
 from quadcosim.units import MS_PER_S, NS_PER_MS
 

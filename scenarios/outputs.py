@@ -156,6 +156,11 @@ def result_document(
     }
 
 
+def run_document(result: Any) -> dict[str, Any]:
+    """The result.json object of a flight's RunResult (RESULT_KEYS are its attributes)."""
+    return result_document(**{key: getattr(result, key) for key in RESULT_KEYS})
+
+
 def read_result_json(path: Path) -> dict[str, Any]:
     """A result.json back as a dict (null metrics become NaN); ValueError if keys are missing."""
     data = json.loads(Path(path).read_text(encoding="utf-8"))

@@ -1,96 +1,48 @@
 """One experiment run: fly a scenario with a controller, compute its metrics, write its files.
 
-`fly` (and `run_flight`, which builds the transport first) never loses a flight: if the flight
-aborts (transport or plant failure) the result holds what was flown, its status is the abort
-reason and its metrics are those of the flown steps (all NaN if not one step completed).
-`write_run` writes result.json, trajectory.csv and the plots into a folder; for UDP transports
-the link writes DIR/run.tlog and DIR/link.json itself (TransportOptions). `run_and_write` is
-the one function behind `quadcosim run` and `quadcosim sim`.
+The flight is the flight executor's `run_flight` (scenarios/executor/flight_worker.py; its
+RunResult and `fly` are in scenarios/fly.py), which never loses a flight: if it aborts
+(transport or plant failure) the result holds what was flown, its status is the abort reason
+and its metrics are those of the flown steps (all NaN if not one step completed). `write_run`
+writes result.json, trajectory.csv and the plots into a folder; for UDP transports the link
+writes DIR/run.tlog and DIR/link.json itself (TransportOptions). `run_and_write` is the one
+function behind `quadcosim run` and `quadcosim sim`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TextIO
 
 from quadcosim import __version__
-from quadcosim.contract import FlightObserver, Transport
-from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
-from quadcosim.fmu.plant import Plant
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.config import Scenario, load_scenario
-from quadcosim.scenarios.event_log import EventLog
-from quadcosim.scenarios.flight import COMPLETED, RUNNING, FlightRecord
-from quadcosim.scenarios.metrics import METRIC_NAMES, compute_metrics
+from quadcosim.scenarios.executor.flight_worker import run_flight
+from quadcosim.scenarios.flight import RUNNING
+from quadcosim.scenarios.fly import RunInterrupted, RunResult
+from quadcosim.scenarios.metrics import METRIC_NAMES
 from quadcosim.scenarios.outputs import (
     RESULT_FILE,
-    RESULT_KEYS,
     TRAJECTORY_FILE,
     result_document,
+    run_document,
     write_json,
     write_trajectory_csv,
 )
-from quadcosim.scenarios.progress import ProgressBar, StepCallback
+from quadcosim.scenarios.progress import ProgressBar
 from quadcosim.scenarios.result_folder import ResultFolder
-from quadcosim.scenarios.simulate import FlightEnded, FlightInterrupted, check_memory, simulate
-from quadcosim.scenarios.transports import make_transport
+from quadcosim.scenarios.simulate import check_memory
 
 TLOG_FILE = "run.tlog"
 LINK_REPORT_FILE = "link.json"
 CONTROLLER_LOG_FILE = "controller.log"
 """Written beside the tlog by a spawned controller (link/simulator/transport.py)."""
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """What one flight gave: identification, status, metrics (METRIC_NAMES) and the record."""
-
-    scenario: str
-    controller: str
-    transport: str
-    seed: int
-    version: str
-    metrics: dict[str, float]
-    record: FlightRecord
-    control_period_s: float
-    events: tuple[dict[str, Any], ...] = ()
-    """What the flight reported, in order: {"kind", "step", "t_s", "message"} (started, link
-    events such as failsafe or disarmed, and how it ended); EventLog keeps the first of many."""
-
-    @property
-    def status(self) -> str:
-        """How the flight ended: one of flight.FLIGHT_STATUSES."""
-        return self.record.status
-
-    @property
-    def message(self) -> str:
-        """One line: how it ended, with the step and the value where it ended early."""
-        return self.record.message
-
-    @property
-    def completed(self) -> bool:
-        return self.status == COMPLETED
-
-    @property
-    def steps(self) -> int:
-        """Control steps flown."""
-        return self.record.completed_steps
-
-    @property
-    def duration_s(self) -> float:
-        """Simulated time flown [s]: steps × control period."""
-        return self.steps * self.control_period_s
-
-    def document(self) -> dict[str, Any]:
-        """The result.json object (see outputs.py): RESULT_KEYS are attributes of a result."""
-        return result_document(**{key: getattr(self, key) for key in RESULT_KEYS})
 
 
 def prepare_scenario(
@@ -110,161 +62,6 @@ def prepare_scenario(
     return scenario
 
 
-def controller_config(
-    scenario: Scenario, config: ControllerConfig | None = None
-) -> ControllerConfig:
-    """The controllers' settings for `scenario`: its control period, the nominal vehicle.
-
-    A given `config` must have the scenario's control period (ValueError otherwise).
-    """
-    if config is None:
-        return ControllerConfig(
-            control_period_s=scenario.control_period_s, vehicle=scenario.nominal_params()
-        )
-    if not math.isclose(config.control_period_s, scenario.control_period_s):
-        raise InputError(
-            f"config.control_period_s = {config.control_period_s!r} differs from "
-            f"scenario {scenario.name!r} control_period_s = "
-            f"{scenario.control_period_s!r}"
-        )
-    return config
-
-
-def flight_metrics(
-    record: FlightRecord, control_period_s: float, pulse_onset_s: float | None
-) -> dict[str, float]:
-    """compute_metrics of the record's completed steps (all NaN when none completed)."""
-    n = record.completed_steps
-    if n == 0 or not record.wall_s > 0.0:
-        return {name: math.nan for name in METRIC_NAMES}
-    return compute_metrics(
-        record.time_s[:n],
-        record.position_m[:n],
-        record.reference_m[:n],
-        mpc_triggered=record.mpc_triggered[:n],
-        mpc_solve_ms=record.mpc_solve_ms[:n],
-        controller_ms=record.controller_ms[:n],
-        wall_s=record.wall_s,
-        duration_s=n * control_period_s,
-        pulse_onset_s=pulse_onset_s,
-    )
-
-
-class RunInterrupted(KeyboardInterrupt):
-    """The user stopped the flight (SIGINT, SIGTERM); `result` holds what was flown."""
-
-    def __init__(self, result: RunResult) -> None:
-        super().__init__(f"flight interrupted {result.message}")
-        self.result = result
-
-
-def fly(
-    scenario: Scenario,
-    transport: Transport,
-    controller_name: str,
-    *,
-    fmu_path: Path | None = None,
-    progress: StepCallback | None = None,
-    observers: Sequence[FlightObserver] = (),
-    plant: Plant | None = None,
-) -> RunResult:
-    """Fly `scenario` with the controller behind `transport` (not yet started), on `plant` if
-    given (an open Plant, see simulate). An aborted or
-    diverged flight is a result too (its status says so, its metrics are those of the steps
-    flown); an interrupted one raises RunInterrupted carrying that result. The observers, and
-    the result's event log, see every step and event, a UDP transport's link events included."""
-    log = EventLog()
-    observers = (*observers, log)
-    add_observer = getattr(transport, "add_observer", None)  # the UDP transports' link events
-    if add_observer is not None:
-        for observer in observers:
-            add_observer(observer)
-    try:
-        record = simulate(
-            scenario,
-            transport,
-            fmu_path=fmu_path,
-            progress=progress,
-            observers=observers,
-            plant=plant,
-        )
-    except FlightEnded as ended:
-        record = ended.record
-    except FlightInterrupted as stopped:
-        raise RunInterrupted(
-            _result(scenario, transport, controller_name, stopped.record, log)
-        ) from None
-    return _result(scenario, transport, controller_name, record, log)
-
-
-def _result(
-    scenario: Scenario,
-    transport: Transport,
-    controller_name: str,
-    record: FlightRecord,
-    log: EventLog,
-) -> RunResult:
-    return RunResult(
-        events=log.entries(),
-        scenario=scenario.name,
-        controller=controller_name,
-        transport=transport.name,
-        seed=scenario.seed,
-        version=__version__,
-        metrics=flight_metrics(record, scenario.control_period_s, scenario.pulse_onset_s),
-        record=record,
-        control_period_s=scenario.control_period_s,
-    )
-
-
-def run_flight(
-    scenario: Scenario,
-    controller_name: str,
-    *,
-    transport: str = INPROC,
-    options: TransportOptions | None = None,
-    config: ControllerConfig | None = None,
-    fmu_path: Path | None = None,
-    progress: StepCallback | None = None,
-    observers: Sequence[FlightObserver] = (),
-    gcs: str | None = None,
-) -> RunResult:
-    """Fly `scenario` with controller `controller_name` over `transport` (see `fly`).
-
-    config: the controllers' settings (default: the scenario's period, nominal vehicle);
-    options: signing key and tlog path of the UDP transports (the tlog's folder is created);
-    gcs: HOST:PORT of a ground station to stream the flight to (any transport; opened before
-    the flight, closed after it). A UDP transport's link events (failsafe, disarmed, ...) reach
-    the observers too. Unknown controller or transport names raise InputError before anything
-    flies.
-    """
-    config = controller_config(scenario, config)
-    link = make_transport(transport, controller_name, config, options)
-    if options is not None and options.tlog_path is not None:
-        Path(options.tlog_path).parent.mkdir(parents=True, exist_ok=True)
-    station = None
-    if gcs is not None:
-        from quadcosim.link.ground_station.stream import GroundStationStream
-        from quadcosim.link.wire.udp import parse_address
-
-        station = GroundStationStream(parse_address(gcs), mode=transport)
-        observers = (*observers, station)
-    if station is not None:
-        station.open()
-    try:
-        return fly(
-            scenario,
-            link,
-            controller_name,
-            fmu_path=fmu_path,
-            progress=progress,
-            observers=observers,
-        )
-    finally:
-        if station is not None:
-            station.close()
-
-
 def write_run(
     result: RunResult, folder: ResultFolder | Path, *, plots: bool = True, prefix: str = ""
 ) -> list[Path]:
@@ -282,7 +79,7 @@ def write_run(
         from quadcosim.scenarios.plots import plot_run
 
         written += plot_run(result.record, claim, f"{result.scenario} / {result.controller}")
-    return [write_json(result.document(), claim(RESULT_FILE)), *written]
+    return [write_json(run_document(result), claim(RESULT_FILE)), *written]
 
 
 def write_running(request: RunRequest, scenario: Scenario, folder: ResultFolder) -> Path:

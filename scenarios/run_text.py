@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from quadcosim.scenarios.fly import RunResult
 from quadcosim.scenarios.metrics import METRIC_NAMES
-from quadcosim.scenarios.run import RunResult
 
 METRIC_UNITS = {
     "rmse_x_m": "m",

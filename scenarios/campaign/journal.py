@@ -20,7 +20,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from quadcosim.errors import InputError
-from quadcosim.scenarios.campaign.worker import (
+from quadcosim.scenarios.campaign.rows import (
     IDENTITY_COLUMNS,
     OUTCOME_COLUMNS,
     WORKER_COLUMN,

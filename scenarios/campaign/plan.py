@@ -34,7 +34,7 @@ from quadcosim.scenarios.campaign.spec import (
     own_value,
 )
 from quadcosim.scenarios.config import Scenario
-from quadcosim.scenarios.link_model import LinkModel
+from quadcosim.scenarios.executor.flight_spec import FlightSpec
 
 __all__ = ["PlannedFlight", "plan_flights", "scenario_document", "source_hash"]
 
@@ -50,9 +50,10 @@ SOURCE_SUFFIXES = (".py", ".toml", ".c", ".h", ".xml")
 """Python and TOML sources, and the FMU's C sources and model description (the plant)."""
 
 
-@dataclass(frozen=True)
-class PlannedFlight:
-    """One flight of a campaign, fully resolved.
+@dataclass(frozen=True, kw_only=True)
+class PlannedFlight(FlightSpec):
+    """One flight of a campaign, fully resolved: a FlightSpec (key, scenario, controller, link)
+    with what its row names it by.
 
     key: hex SHA-256 (module doc); scenario_name: as the spec names it; factors: every factor's
     value as flown, by key (relative ones multiplied out, grid levels included); scenario: with
@@ -60,14 +61,10 @@ class PlannedFlight:
     factors say otherwise), seeded with the sample's seed.
     """
 
-    key: str
     scenario_name: str
-    controller: str
     sample: int
     seed: int
     factors: dict[str, float]
-    scenario: Scenario
-    link: LinkModel
 
 
 def plan_flights(spec: CampaignSpec, samples: list[Sample]) -> list[PlannedFlight]:

@@ -16,7 +16,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -27,9 +27,13 @@ from quadcosim.errors import InputError, SetupError
 from quadcosim.scenarios.campaign.journal import FlightTable, read_table, row_schema
 from quadcosim.scenarios.campaign.plan import PlannedFlight, plan_flights, source_hash
 from quadcosim.scenarios.campaign.progress import CampaignProgress
+from quadcosim.scenarios.campaign.rows import finish_row
 from quadcosim.scenarios.campaign.sampling import draw_samples, salib_problem
 from quadcosim.scenarios.campaign.spec import CampaignSpec, load_campaign
-from quadcosim.scenarios.campaign.worker import FlightWorker, RowCallback, WorkerKit
+from quadcosim.scenarios.executor.in_process import InProcess
+from quadcosim.scenarios.executor.landed import Executor, FlightsInterrupted, Landed
+from quadcosim.scenarios.executor.process_pool import ProcessPool
+from quadcosim.scenarios.executor.worker_kit import WorkerKit
 from quadcosim.scenarios.flight import COMPLETED
 from quadcosim.scenarios.result_folder import ResultFolder
 
@@ -180,20 +184,25 @@ def _fly(
     outcome: CampaignOutcome,
     stream: TextIO,
 ) -> None:
-    """Fly `flights` on the chosen executor, storing each row as it comes."""
+    """Fly `flights` on the chosen executor, storing each row as it comes (after a stop, those
+    of the flights that completed meanwhile; an interrupted flight is not stored)."""
     if not flights:
         return
     progress = CampaignProgress(len(flights), stream)
 
-    def on_row(row: dict[str, Any]) -> None:
+    def store(landed: Landed) -> None:
+        row = landed.value
         table.append([row])
         outcome.flown += 1
         outcome.statuses[row["status"]] = outcome.statuses.get(row["status"], 0) + 1
         progress.row(row)
 
     try:
-        _executor(request, kit, progress, outcome)(flights, on_row)
-    except KeyboardInterrupt:
+        _executor(request, kit, progress, outcome).run(flights, finish_row, store)
+    except KeyboardInterrupt as stopped:
+        for landed in stopped.landed if isinstance(stopped, FlightsInterrupted) else ():
+            if not landed.interrupted:
+                store(landed)
         raise CampaignInterrupted(outcome, len(flights) - outcome.flown) from None
     finally:
         table.flush()
@@ -202,35 +211,23 @@ def _fly(
 
 def _executor(
     request: CampaignRequest, kit: WorkerKit, progress: CampaignProgress, outcome: CampaignOutcome
-) -> Callable[[Sequence[PlannedFlight], RowCallback], None]:
+) -> Executor:
     if request.scheduler is not None:
         try:
-            from quadcosim.scenarios.campaign.dask_cluster import DaskCluster
+            from quadcosim.scenarios.executor.dask_cluster import DaskCluster
         except ImportError as error:
             raise SetupError(
                 f"--scheduler needs dask distributed ({error}); pip install 'quadcosim[cluster]'"
             ) from None
-        cluster = DaskCluster(request.scheduler, kit)
 
         def connected(cluster: DaskCluster) -> None:
             outcome.dashboard = cluster.dashboard
             progress.note(f"Dask cluster {cluster.address}, dashboard {cluster.dashboard}")
 
-        return lambda flights, on_row: cluster.run(flights, on_row, connected)
+        return DaskCluster(request.scheduler, kit, on_connect=connected)
     if request.workers == 1:
-        return lambda flights, on_row: _fly_here(kit, flights, on_row)
-    from quadcosim.scenarios.campaign.local_pool import LocalPool
-
-    return LocalPool(kit, request.workers).run
-
-
-def _fly_here(kit: WorkerKit, flights: Sequence[PlannedFlight], on_row: RowCallback) -> None:
-    worker = FlightWorker(kit)
-    try:
-        for flight in flights:
-            on_row(worker.fly(flight))
-    finally:
-        worker.close()
+        return InProcess(kit)
+    return ProcessPool(kit, request.workers)
 
 
 def _next_sample_count(

@@ -11,7 +11,7 @@ from quadcosim.contract import VehicleState
 from quadcosim.controller.factory import make_controller
 from quadcosim.registry import CONTROLLER_NAMES
 from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.run import controller_config
+from quadcosim.scenarios.fly import controller_config
 from quadcosim.scenarios.simulate import preview_at, reference_table
 
 STEPS = 60

@@ -35,8 +35,8 @@ from quadcosim.registry import (
     OFFSET_FREE_SUFFIX,
 )
 from quadcosim.scenarios.config import load_scenario, scenario_from_toml
+from quadcosim.scenarios.fly import RunResult, controller_config, fly
 from quadcosim.scenarios.inproc import InProcessTransport
-from quadcosim.scenarios.run import RunResult, controller_config, fly
 
 CONFIG = ControllerConfig()
 HOVER = """

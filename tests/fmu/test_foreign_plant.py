@@ -294,14 +294,25 @@ def test_a_campaign_worker_flies_the_scenario_foreign_fmu(foreign_fmus, tmp_path
     """A campaign's scenario with [plant] fmu: the worker opens that FMU (by path), not the kit's,
     and flies as run_flight does."""
     from quadcosim.scenarios.campaign.plan import PlannedFlight
-    from quadcosim.scenarios.campaign.worker import FlightWorker, WorkerKit
+    from quadcosim.scenarios.campaign.rows import finish_row
+    from quadcosim.scenarios.executor.flight_worker import FlightWorker
+    from quadcosim.scenarios.executor.worker_kit import WorkerKit
     from quadcosim.scenarios.link_model import LinkModel
 
     scenario = prepare_scenario(_scenario_file(tmp_path, foreign_fmus["3.0"]), duration_s=1.0)
-    flight = PlannedFlight("k", "figure8", "pid", 0, 0, {}, scenario, LinkModel())
-    worker = FlightWorker(WorkerKit.build())
+    flight = PlannedFlight(
+        key="k",
+        scenario_name="figure8",
+        controller="pid",
+        sample=0,
+        seed=0,
+        factors={},
+        scenario=scenario,
+        link=LinkModel(),
+    )
+    worker = FlightWorker.from_kit(WorkerKit.build())
     try:
-        row = worker.fly(flight)
+        row, _ = worker.fly_for(flight, finish_row)
     finally:
         worker.close()
     assert row["status"] == "completed", row["message"]

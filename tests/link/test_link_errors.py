@@ -14,7 +14,7 @@ from quadcosim.link.simulator import transport as transport_module
 from quadcosim.link.simulator.errors import ControllerConnectError
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.run import controller_config
+from quadcosim.scenarios.fly import controller_config
 from quadcosim.scenarios.simulate import FlightAborted, simulate
 from quadcosim.scenarios.transports import TransportOptions, make_transport
 

@@ -12,8 +12,8 @@ from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.udp import format_address
 from quadcosim.scenarios.config import load_scenario
+from quadcosim.scenarios.fly import controller_config
 from quadcosim.scenarios.metrics import rmse_composite_m
-from quadcosim.scenarios.run import controller_config
 from quadcosim.scenarios.simulate import FlightAborted, simulate
 from quadcosim.scenarios.transports import TransportOptions, make_transport
 

@@ -10,6 +10,7 @@ import pytest
 from quadcosim.link.relay.impairment import Impairment
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.scenarios.config import load_scenario
+from quadcosim.scenarios.fly import controller_config
 from quadcosim.scenarios.latency import (
     HISTOGRAM_FILE,
     LATENCY_FILE,
@@ -18,7 +19,6 @@ from quadcosim.scenarios.latency import (
     run_latency,
     scenario_at_rate,
 )
-from quadcosim.scenarios.run import controller_config
 from quadcosim.scenarios.simulate import FlightAborted, simulate
 from quadcosim.scenarios.transports import TransportOptions, make_transport
 

@@ -22,7 +22,7 @@ from quadcosim.link.wire.endpoint import CONTRACT_MESSAGE_TYPES, MavlinkEndpoint
 from quadcosim.link.wire.signing import SIGNING_TICKS_PER_S, SigningConfig, signing_timestamp_now
 from quadcosim.link.wire.udp import format_address, parse_address
 from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.run import controller_config
+from quadcosim.scenarios.fly import controller_config
 from quadcosim.scenarios.simulate import simulate
 from quadcosim.scenarios.transports import TransportOptions, make_transport
 

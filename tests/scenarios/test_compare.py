@@ -17,13 +17,14 @@ from quadcosim.errors import INTERRUPTED_EXIT_CODE, InputError, SetupError
 from quadcosim.registry import ALL_CONTROLLER_NAMES
 from quadcosim.scenarios import paper
 from quadcosim.scenarios.compare import (
-    FIGURE_FILES,
     Comparison,
     parse_names,
     run_compare,
     summary_markdown,
 )
-from quadcosim.scenarios.compare_pool import fly_on_pool
+from quadcosim.scenarios.compare_figures import FIGURE_FILES
+from quadcosim.scenarios.compare_flights import fly_plan
+from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.flight import COMPLETED, INTERRUPTED, FlightRecord
 from quadcosim.scenarios.metrics import FLIGHT_METRICS, METRIC_NAMES
 from quadcosim.scenarios.outputs import RESULT_KEYS
@@ -192,30 +193,34 @@ def test_the_workers_flag_rejects_zero(tmp_path) -> None:
     assert "--workers: expected a whole number >= 1, got '0'" in done.stderr
 
 
+def hover_plan(flights: int) -> list[FlightSpec]:
+    return [FlightSpec("hover/pid", prepare_scenario("hover"), "pid")] * flights
+
+
 def test_a_dead_worker_is_a_setup_error() -> None:
-    plan = [(prepare_scenario("hover"), "pid")] * 16  # the rest still flying at the first
+    plan = hover_plan(16)  # the rest still flying at the first
     before = set(multiprocessing.active_children())
 
-    def kill_the_workers(index: int, result) -> None:
+    def kill_the_workers(result) -> None:
         for child in set(multiprocessing.active_children()) - before:
             os.kill(child.pid, signal.SIGKILL)
 
     with pytest.raises(SetupError, match="worker process died while flying hover/pid"):
-        fly_on_pool(plan, workers=2, on_result=kill_the_workers)
+        fly_plan(plan, workers=2, on_run=kill_the_workers)
 
 
 def test_no_worker_outlives_the_pool_when_the_parent_fails() -> None:
-    plan = [(prepare_scenario("hover"), "pid")] * 16
+    plan = hover_plan(16)
     before, workers = set(multiprocessing.active_children()), []
 
-    def fail(index: int, result) -> None:
+    def fail(result) -> None:
         workers.extend(c for c in multiprocessing.active_children() if c not in before)
         raise OSError("disk full")
 
     with pytest.raises(OSError, match="disk full"):
-        fly_on_pool(plan, workers=2, on_result=fail)
+        fly_plan(plan, workers=2, on_run=fail)
     assert len(workers) == 2
-    for worker in workers:  # ended before fly_on_pool raised, its flight stopped
+    for worker in workers:  # ended before fly_plan raised, its flight stopped
         assert connection_wait([worker.sentinel], timeout=0) == [worker.sentinel]
 
 

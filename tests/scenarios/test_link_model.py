@@ -9,6 +9,7 @@ import pytest
 from quadcosim.contract import ActuatorOutput, Command
 from quadcosim.errors import InputError
 from quadcosim.link.relay.impairment import Impairment
+from quadcosim.scenarios.fly import controller_config, fly
 from quadcosim.scenarios.latency import fly_realtime
 from quadcosim.scenarios.link_model import (
     BLOCK_STEPS,
@@ -16,7 +17,7 @@ from quadcosim.scenarios.link_model import (
     LinkModel,
     round_trip_delay_ms,
 )
-from quadcosim.scenarios.run import controller_config, fly, prepare_scenario
+from quadcosim.scenarios.run import prepare_scenario
 from quadcosim.scenarios.transports import make_transport
 
 STEPS = 3 * BLOCK_STEPS + 17  # crosses block edges

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from quadcosim import cli
-from quadcosim.scenarios import run as run_module
+from quadcosim.scenarios.executor import flight_worker
 from quadcosim.scenarios.metrics import METRIC_NAMES
 from quadcosim.scenarios.outputs import read_trajectory_csv
 
@@ -149,10 +149,10 @@ class FailingTransport:
 def test_an_aborted_flight_keeps_its_files_and_exits_with_one_line(
     tmp_path, monkeypatch, capsys
 ) -> None:
-    real = run_module.make_transport
+    real = flight_worker.InProcessTransport
     monkeypatch.setattr(
-        run_module,
-        "make_transport",
+        flight_worker,
+        "InProcessTransport",
         lambda *a, **k: FailingTransport(real(*a, **k), fail_at_step=30),
     )
     code = cli.main(

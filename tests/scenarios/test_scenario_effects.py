@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.scenarios.run import controller_config, prepare_scenario, run_flight
+from quadcosim.scenarios.fly import controller_config
+from quadcosim.scenarios.run import prepare_scenario, run_flight
 from quadcosim.vehicle import VehicleParams
 
 GRAVITY_M_S2 = VehicleParams().gravity_m_s2

@@ -42,6 +42,21 @@ def test_the_tree_keeps_every_contract(tool, tmp_path) -> None:
         ("quadcosim.link.wire.codec", "import quadcosim.scenarios.run", "Layers: cli > scenarios"),
         ("quadcosim.controller.mpc", "import quadcosim.link.wire.codec", "Layers: cli > scenarios"),
         ("quadcosim.contract", "import quadcosim.controller.mixer", "Layers: cli > scenarios"),
+        (
+            "quadcosim.scenarios.executor.landed",
+            "import quadcosim.scenarios.campaign.rows",
+            "Inside scenarios: campaign | experiments > the flight executor",
+        ),
+        (
+            "quadcosim.scenarios.simulate",
+            "import quadcosim.scenarios.executor.landed",
+            "Inside scenarios: campaign | experiments > the flight executor",
+        ),
+        (
+            "quadcosim.scenarios.executor.spool",
+            "import quadcosim.scenarios.outputs",
+            "The flight executor imports no output",
+        ),
     ],
 )
 def test_a_wrong_import_breaks_a_contract(tool, tmp_path, module, statement, contract) -> None:

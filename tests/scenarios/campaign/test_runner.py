@@ -14,13 +14,13 @@ import pytest
 from quadcosim import cli
 from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign.journal import TABLE_FOLDER, read_table
+from quadcosim.scenarios.campaign.rows import VARYING_COLUMNS
 from quadcosim.scenarios.campaign.runner import (
     CAMPAIGN_FILE,
     DEFAULT_MAX_SAMPLES,
     CampaignRequest,
     run_campaign,
 )
-from quadcosim.scenarios.campaign.worker import VARYING_COLUMNS
 
 BIG = """
 [campaign]

@@ -12,10 +12,8 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from quadcosim.errors import SetupError  # noqa: E402
-from quadcosim.scenarios.campaign.dask_cluster import DaskCluster  # noqa: E402
-from quadcosim.scenarios.campaign.worker import (  # noqa: E402
-    same_outcome,
-)
+from quadcosim.scenarios.campaign.rows import finish_row, same_outcome  # noqa: E402
+from quadcosim.scenarios.executor.dask_cluster import DaskCluster  # noqa: E402
 
 CAMPAIGN = """
 [campaign]
@@ -96,7 +94,7 @@ def test_the_cluster_gives_the_serial_rows_bit_for_bit(cluster, kit, flights, se
     _, address = cluster
     rows = []
     dask = DaskCluster(address, kit)
-    dask.run(flights, rows.append)
+    dask.run(flights, finish_row, lambda landed: rows.append(landed.value))
     assert sorted(r["key"] for r in rows) == sorted(serial_rows)
     assert all(same_outcome(r, serial_rows[r["key"]]) for r in rows)
     assert len({r["worker"].rsplit("/", 1)[0] for r in rows}) == 2  # both workers flew
@@ -107,12 +105,12 @@ def test_a_worker_killed_mid_campaign_is_survived(cluster, kit, flights, serial_
     loopback, address = cluster
     rows: list = []
 
-    def on_row(row: dict) -> None:
-        rows.append(row)
+    def on_row(landed) -> None:
+        rows.append(landed.value)
         if len(rows) == 3:
             os.kill(loopback.worker_pids()[0], signal.SIGKILL)
 
-    DaskCluster(address, kit).run(flights, on_row)
+    DaskCluster(address, kit).run(flights, finish_row, on_row)
     assert sorted(r["key"] for r in rows) == sorted(serial_rows)
     assert all(r["status"] == "completed" for r in rows)
     assert all(same_outcome(r, serial_rows[r["key"]]) for r in rows)
@@ -120,4 +118,6 @@ def test_a_worker_killed_mid_campaign_is_survived(cluster, kit, flights, serial_
 
 def test_no_scheduler_is_a_setup_error(kit, flights) -> None:
     with pytest.raises(SetupError, match="no Dask scheduler at tcp://127.0.0.1:9"):
-        DaskCluster("tcp://127.0.0.1:9", kit, connect_timeout_s=1.0).run(flights[:1], print)
+        DaskCluster("tcp://127.0.0.1:9", kit, connect_timeout_s=1.0).run(
+            flights[:1], finish_row, print
+        )

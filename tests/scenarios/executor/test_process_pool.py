@@ -1,4 +1,5 @@
-"""The local pool: the serial rows on two processes, dead workers replaced, flights retried."""
+"""The process pool: the serial rows on two processes, dead workers replaced, flights retried,
+an error raised where it flew raised here, a SIGTERM to the workers a stop."""
 
 import multiprocessing
 import os
@@ -6,8 +7,8 @@ import signal
 
 import pytest
 
-from quadcosim.scenarios.campaign.local_pool import LocalPool
-from quadcosim.scenarios.campaign.worker import FAILED, same_outcome
+from quadcosim.scenarios.campaign.rows import FAILED, finish_row, same_outcome
+from quadcosim.scenarios.executor.process_pool import ProcessPool
 from quadcosim.threads import usable_cores
 
 CAMPAIGN = """
@@ -21,7 +22,7 @@ duration_s = 1.0
 
 def test_two_workers_give_the_serial_rows(kit, flights, serial_rows) -> None:
     rows = []
-    LocalPool(kit, workers=2).run(flights, rows.append)
+    ProcessPool(kit, workers=2).run(flights, finish_row, lambda landed: rows.append(landed.value))
     assert sorted(r["key"] for r in rows) == sorted(serial_rows)
     assert all(same_outcome(r, serial_rows[r["key"]]) for r in rows)
     assert len({r["worker"] for r in rows}) == 2
@@ -37,11 +38,11 @@ def kill_a_worker(rows: list) -> None:
 def test_a_killed_worker_is_replaced_and_its_flight_flown_again(kit, flights, serial_rows) -> None:
     rows: list = []
 
-    def on_row(row: dict) -> None:
-        rows.append(row)
+    def on_row(landed) -> None:
+        rows.append(landed.value)
         kill_a_worker(rows)
 
-    LocalPool(kit, workers=2).run(flights, on_row)
+    ProcessPool(kit, workers=2).run(flights, finish_row, on_row)
     assert sorted(r["key"] for r in rows) == sorted(serial_rows)  # each exactly once
     assert all(r["status"] == "completed" for r in rows)
     assert all(same_outcome(r, serial_rows[r["key"]]) for r in rows)
@@ -50,11 +51,11 @@ def test_a_killed_worker_is_replaced_and_its_flight_flown_again(kit, flights, se
 def test_a_flight_whose_workers_keep_dying_becomes_a_failed_row(kit, flights) -> None:
     rows: list = []
 
-    def on_row(row: dict) -> None:
-        rows.append(row)
+    def on_row(landed) -> None:
+        rows.append(landed.value)
         kill_a_worker(rows)
 
-    LocalPool(kit, workers=2, max_attempts=1).run(flights, on_row)
+    ProcessPool(kit, workers=2, max_attempts=1).run(flights, finish_row, on_row)
     assert sorted(r["key"] for r in rows) == sorted(f.key for f in flights)
     failed = [r for r in rows if r["status"] == FAILED]
     assert len(failed) <= 1  # the killed worker may have been idle between two flights
@@ -65,4 +66,4 @@ def test_a_flight_whose_workers_keep_dying_becomes_a_failed_row(kit, flights) ->
 def test_workers_default_to_the_cores_of_this_process() -> None:
     assert usable_cores() == len(os.sched_getaffinity(0))
     with pytest.raises(ValueError, match="workers"):
-        LocalPool(None, workers=0)
+        ProcessPool(None, workers=0)

@@ -1,12 +1,14 @@
-"""Fixtures the campaign tests share: the worker kit, a module's planned flights (from its
-CAMPAIGN text) and those flights' rows flown one after another in this process."""
+"""Fixtures the executor tests share: the worker kit, a module's planned flights (from its
+CAMPAIGN text, a campaign's) and those flights' rows flown one after another in this process."""
 
 import pytest
 
 from quadcosim.scenarios.campaign.plan import plan_flights
+from quadcosim.scenarios.campaign.rows import finish_row
 from quadcosim.scenarios.campaign.sampling import draw_samples
 from quadcosim.scenarios.campaign.spec import campaign_from_toml
-from quadcosim.scenarios.campaign.worker import FlightWorker, WorkerKit
+from quadcosim.scenarios.executor.flight_worker import FlightWorker
+from quadcosim.scenarios.executor.worker_kit import WorkerKit
 
 
 @pytest.fixture(scope="session")
@@ -24,8 +26,8 @@ def flights(request) -> list:
 @pytest.fixture(scope="module")
 def serial_rows(kit, flights) -> dict:
     """key -> row of every flight, flown by one FlightWorker in this process."""
-    worker = FlightWorker(kit)
+    worker = FlightWorker.from_kit(kit)
     try:
-        return {flight.key: worker.fly(flight) for flight in flights}
+        return {flight.key: worker.fly_for(flight, finish_row)[0] for flight in flights}
     finally:
         worker.close()

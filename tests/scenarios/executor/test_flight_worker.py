@@ -1,15 +1,12 @@
-"""A campaign worker: rows that do not depend on what the worker flew before; failures as rows."""
+"""A FlightWorker: rows that do not depend on what the worker flew before; failures as rows."""
 
 import dataclasses
 import math
 
 import pytest
 
-from quadcosim.scenarios.campaign.worker import (
-    FAILED,
-    FlightWorker,
-    same_outcome,
-)
+from quadcosim.scenarios.campaign.rows import FAILED, finish_row, same_outcome
+from quadcosim.scenarios.executor.flight_worker import FlightWorker
 from quadcosim.scenarios.metrics import FLIGHT_METRICS
 from quadcosim.scenarios.run import run_flight
 
@@ -24,17 +21,22 @@ duration_s = 1.5
 """
 
 
+def row_of(worker: FlightWorker, flight) -> dict:
+    """The campaign's row of `flight` flown by `worker`."""
+    return worker.fly_for(flight, finish_row)[0]
+
+
 def test_a_row_does_not_depend_on_the_flights_before(kit, flights) -> None:
-    reused = FlightWorker(kit)
+    reused = FlightWorker.from_kit(kit)
     try:
-        rows_in_order = [reused.fly(flight) for flight in flights]
-        rows_reversed = [reused.fly(flight) for flight in reversed(flights)][::-1]
+        rows_in_order = [row_of(reused, flight) for flight in flights]
+        rows_reversed = [row_of(reused, flight) for flight in reversed(flights)][::-1]
     finally:
         reused.close()
     for flight, first, second in zip(flights, rows_in_order, rows_reversed, strict=True):
-        fresh = FlightWorker(kit)
+        fresh = FlightWorker.from_kit(kit)
         try:
-            alone = fresh.fly(flight)
+            alone = row_of(fresh, flight)
         finally:
             fresh.close()
         assert first["status"] == "completed", first["message"]
@@ -44,9 +46,9 @@ def test_a_row_does_not_depend_on_the_flights_before(kit, flights) -> None:
 
 def test_a_row_equals_the_flight_flown_by_run_flight(kit, flights) -> None:
     flight = next(f for f in flights if f.controller == "parallel")
-    worker = FlightWorker(kit)
+    worker = FlightWorker.from_kit(kit)
     try:
-        row = worker.fly(flight)
+        row = row_of(worker, flight)
     finally:
         worker.close()
     result = run_flight(flight.scenario, flight.controller)
@@ -60,10 +62,10 @@ def test_a_row_equals_the_flight_flown_by_run_flight(kit, flights) -> None:
 
 def test_a_flight_that_raises_is_a_failed_row(kit, flights) -> None:
     broken = dataclasses.replace(flights[0], controller="no-such-controller")
-    worker = FlightWorker(kit)
+    worker = FlightWorker.from_kit(kit)
     try:
-        row = worker.fly(broken)
-        after = worker.fly(flights[0])
+        row = row_of(worker, broken)
+        after = row_of(worker, flights[0])
     finally:
         worker.close()
     assert row["status"] == FAILED
@@ -75,4 +77,4 @@ def test_a_flight_that_raises_is_a_failed_row(kit, flights) -> None:
 def test_a_worker_refuses_a_kit_of_another_version(kit) -> None:
     other = dataclasses.replace(kit, version="0.0.0")
     with pytest.raises(RuntimeError, match="0.0.0"):
-        FlightWorker(other)
+        FlightWorker.from_kit(other)

@@ -1,0 +1,131 @@
+"""Flights on an existing Dask distributed cluster (`--scheduler tcp://HOST:PORT`).
+
+The client ships the WorkerKit once per worker in a worker plugin; each worker thread keeps its
+own FlightWorker (FMU instance, controllers) between flights, as a local worker does, and runs
+the caller's finish there. Workers need only the same quadcosim installed (the `cluster`
+extra). Dask reschedules the flights of a worker that dies; a flight whose workers died
+`distributed.scheduler.allowed-failures` times (Dask's KilledWorker) is a FlightLost. A
+KeyboardInterrupt in the client cancels the flights (FlightsInterrupted, nothing under way kept).
+Only this module imports Dask: it is loaded for --scheduler alone.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from distributed import Client, WorkerPlugin, as_completed, get_worker
+from distributed.client import FutureCancelledError
+from distributed.scheduler import KilledWorker
+
+from quadcosim.errors import SetupError
+from quadcosim.scenarios.executor.flight_spec import FlightSpec
+from quadcosim.scenarios.executor.flight_worker import FlightWorker
+from quadcosim.scenarios.executor.landed import (
+    LOST_WORKER,
+    Finish,
+    FlightLost,
+    FlightsInterrupted,
+    Landed,
+    LandedCallback,
+)
+from quadcosim.scenarios.executor.worker_kit import WorkerKit
+
+PLUGIN_NAME = "quadcosim-flight-worker"
+CONNECT_TIMEOUT_S = 30.0
+
+
+class FlightWorkerPlugin(WorkerPlugin):
+    """A worker plugin holding the kit and one FlightWorker per worker thread."""
+
+    name = PLUGIN_NAME
+
+    def __init__(self, kit: WorkerKit) -> None:
+        self.kit = kit
+        self._local = threading.local()
+        self._workers: list[FlightWorker] = []
+        self._lock = threading.Lock()
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"kit": self.kit}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["kit"])
+
+    def setup(self, worker: Any) -> None:
+        self.address = worker.address
+
+    def teardown(self, worker: Any) -> None:
+        with self._lock:
+            for flight_worker in self._workers:
+                flight_worker.close()
+            self._workers.clear()
+
+    def flight_worker(self) -> FlightWorker:
+        """This thread's FlightWorker (built on its first flight)."""
+        current = getattr(self._local, "worker", None)
+        if current is None:
+            name = f"{self.address}/{threading.get_ident()}"
+            current = FlightWorker.from_kit(self.kit, name=name)
+            self._local.worker = current
+            with self._lock:
+                self._workers.append(current)
+        return current
+
+
+def fly_on_worker(spec: FlightSpec, finish: Finish[Any]) -> Any:
+    """The task each flight is: fly it with this worker thread's FlightWorker, finish it."""
+    plugin = get_worker().plugins[PLUGIN_NAME]
+    value, _ = plugin.flight_worker().fly_for(spec, finish)
+    return value
+
+
+class DaskCluster:
+    """An executor running flights on the cluster whose scheduler listens at `address`;
+    on_connect(self) once connected (the dashboard address is then known)."""
+
+    def __init__(
+        self,
+        address: str,
+        kit: WorkerKit,
+        connect_timeout_s: float = CONNECT_TIMEOUT_S,
+        on_connect: Callable[[DaskCluster], None] | None = None,
+    ) -> None:
+        self.address = address
+        self.kit = kit
+        self.connect_timeout_s = connect_timeout_s
+        self.on_connect = on_connect
+        self.dashboard: str | None = None
+
+    def run(
+        self, specs: Sequence[FlightSpec], finish: Finish[Any], on_landed: LandedCallback
+    ) -> None:
+        """Fly every spec; on_landed(landed) as they finish."""
+        try:
+            client = Client(self.address, timeout=self.connect_timeout_s)
+        except OSError as error:
+            raise SetupError(f"no Dask scheduler at {self.address}: {error}") from None
+        with client:
+            self.dashboard = client.dashboard_link
+            if self.on_connect is not None:
+                self.on_connect(self)
+            client.register_plugin(FlightWorkerPlugin(self.kit), name=PLUGIN_NAME)
+            futures = {
+                client.submit(fly_on_worker, spec, finish, key=f"flight-{spec.key}", pure=False): i
+                for i, spec in enumerate(specs)
+            }
+            try:
+                for future in as_completed(futures):
+                    on_landed(self._landed(future, futures[future], specs, finish))
+            except KeyboardInterrupt as stopped:
+                raise FlightsInterrupted(str(stopped)) from None
+
+    @staticmethod
+    def _landed(future: Any, index: int, specs: Sequence[FlightSpec], finish: Finish[Any]):
+        spec = specs[index]
+        try:
+            return Landed(index, spec, future.result())
+        except (KilledWorker, FutureCancelledError) as error:
+            lost = FlightLost(spec, f"{type(error).__name__}: {error}")
+            return Landed(index, spec, finish(spec, lost, LOST_WORKER))

@@ -1,0 +1,32 @@
+"""What to fly: a FlightSpec names the scenario, the controller, the link and the flight's key."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.link.simulator.transport_options import TransportOptions
+from quadcosim.registry import INPROC
+from quadcosim.scenarios.config import Scenario
+from quadcosim.scenarios.link_model import LinkModel
+
+
+@dataclass(frozen=True)
+class FlightSpec:
+    """One flight to fly, whole: nothing about it is decided by who flies it.
+
+    key: what identifies it to its caller (a campaign's SHA-256, compare's "scenario/controller");
+    scenario: resolved (duration, seed, plant applied); controller: registry.ALL_CONTROLLER_NAMES;
+    link: the in-process link model (None: unimpaired); transport: registry.TRANSPORT_NAMES, with
+    the UDP transports' options; config: the controllers' settings (None: controller_config's);
+    gcs: HOST:PORT of a ground station the flight is streamed to, or None.
+    """
+
+    key: str
+    scenario: Scenario
+    controller: str
+    link: LinkModel | None = None
+    transport: str = INPROC
+    options: TransportOptions | None = None
+    config: ControllerConfig | None = None
+    gcs: str | None = None

@@ -1,0 +1,219 @@
+"""The one in-process flyer: a FlightWorker flies FlightSpecs one after another in this process.
+
+It keeps its FMU instances, its fuzzy table and every controller it has built between flights;
+each flight starts from their freshly built state (the FMU re-initialised, the controller reset,
+its MPC solver set up again, warm start included), so a result never depends on which flights
+the worker flew before. In-process flights reuse the controllers; a UDP transport's flight gets a
+fresh transport (spawning its controller process) and still flies on the worker's FMU. Every
+executor flies with one: in this process (run_flight, InProcess), in each worker process of the
+pool, in each Dask worker thread (those built from_kit, a WorkerKit shipped by the client).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TypeVar
+
+from quadcosim import __version__
+from quadcosim.contract import Controller, FlightObserver, Transport
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.factory import make_controller
+from quadcosim.controller.fuzzy_table import FuzzyTable
+from quadcosim.controller.mixer import Mixer
+from quadcosim.fmu.plant import Plant
+from quadcosim.link.simulator.transport_options import TransportOptions
+from quadcosim.registry import INPROC
+from quadcosim.scenarios.config import Scenario
+from quadcosim.scenarios.executor.flight_spec import FlightSpec
+from quadcosim.scenarios.executor.landed import Finish
+from quadcosim.scenarios.executor.worker_kit import WorkerKit
+from quadcosim.scenarios.fly import RunInterrupted, RunResult, controller_config, fly
+from quadcosim.scenarios.inproc import InProcessTransport
+from quadcosim.scenarios.simulate import ProgressCallback
+from quadcosim.scenarios.transports import make_transport
+from quadcosim.threads import limit_blas_threads
+
+T = TypeVar("T")
+
+
+def worker_name() -> str:
+    """host:pid, the name of the worker of this process."""
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+class FlightWorker:
+    """Flies FlightSpecs in this process; `close()` frees the FMUs.
+
+    fmu_path: our plant FMU (default: the cached one); fuzzy: the fuzzy table (default: the
+    cached one); a scenario's own FMU (`[plant] fmu`) comes first. `from_kit` builds one from a
+    WorkerKit instead (one BLAS thread, the kit's FMU written to a folder of its own).
+    """
+
+    def __init__(
+        self,
+        fmu_path: Path | None = None,
+        fuzzy: FuzzyTable | None = None,
+        name: str | None = None,
+    ) -> None:
+        self.fmu_path = Path(fmu_path) if fmu_path is not None else None
+        self.fuzzy = fuzzy
+        self.name = name or worker_name()
+        self._folder: Path | None = None
+        # One open Plant per (control period, plant FMU, mapping): a scenario's foreign FMU
+        # (`[plant] fmu`, a path this machine reads) or ours.
+        self._plants: dict[tuple[float, str | None, tuple[tuple[str, str], ...]], Plant] = {}
+        self._controllers: dict[tuple[str, ControllerConfig], Controller] = {}
+        self._mixers: dict[ControllerConfig, Mixer] = {}
+
+    @classmethod
+    def from_kit(cls, kit: WorkerKit, name: str | None = None) -> FlightWorker:
+        """A worker flying the kit's FMU and table (RuntimeError for another version's kit)."""
+        if kit.version != __version__:
+            raise RuntimeError(
+                f"this worker runs quadcosim {__version__}; its client runs {kit.version}"
+            )
+        limit_blas_threads()
+        folder = Path(tempfile.mkdtemp(prefix="quadcosim-worker-"))
+        fmu_path = folder / "Quadrotor.fmu"
+        fmu_path.write_bytes(kit.fmu_bytes)
+        worker = cls(fmu_path, kit.fuzzy, name)
+        worker._folder = folder
+        return worker
+
+    def fly(
+        self,
+        spec: FlightSpec,
+        *,
+        progress: ProgressCallback | None = None,
+        observers: Sequence[FlightObserver] = (),
+    ) -> RunResult:
+        """Fly `spec` (see fly.fly: an aborted or diverged flight is a result, an interrupted
+        one raises RunInterrupted). Unknown controller or transport names raise InputError
+        before anything flies."""
+        scenario = spec.scenario
+        config = controller_config(scenario, spec.config)
+        transport = self._transport(spec, config)
+        plant = self._plant(scenario)
+        with _ground_station(spec, observers) as observers:
+            return fly(
+                scenario,
+                transport,
+                spec.controller,
+                progress=progress,
+                observers=observers,
+                plant=plant,
+            )
+
+    def fly_for(
+        self, spec: FlightSpec, finish: Finish[T], *, progress: ProgressCallback | None = None
+    ) -> tuple[T, str | None]:
+        """What finish makes of `spec` flown here (its result, an interrupted flight's partial
+        result, or the exception it raised), and why it was interrupted (None: it was not)."""
+        interruption = None
+        try:
+            flown: RunResult | Exception = self.fly(spec, progress=progress)
+        except RunInterrupted as stopped:
+            flown, interruption = stopped.result, str(stopped)
+        except Exception as error:  # noqa: BLE001 - finish decides: a row, or raise it
+            flown = error
+        return finish(spec, flown, self.name), interruption
+
+    def close(self) -> None:
+        for plant in self._plants.values():
+            plant.close()
+        self._plants.clear()
+        if self._folder is not None:
+            shutil.rmtree(self._folder, ignore_errors=True)
+
+    def _transport(self, spec: FlightSpec, config: ControllerConfig) -> Transport:
+        if spec.transport != INPROC:
+            options = spec.options or TransportOptions()
+            transport = make_transport(spec.transport, spec.controller, config, options, spec.link)
+            if options.tlog_path is not None:
+                Path(options.tlog_path).parent.mkdir(parents=True, exist_ok=True)
+            return transport
+        controller = self._controller(spec.controller, config)
+        return InProcessTransport(controller, self._mixer(config), link=spec.link)
+
+    def _plant(self, scenario: Scenario) -> Plant:
+        step_s = scenario.control_period_s
+        key = (step_s, scenario.plant.fmu, scenario.plant.variables)
+        if key not in self._plants:
+            fmu_path = scenario.plant_fmu or self.fmu_path
+            variables = scenario.plant_variables
+            self._plants[key] = Plant(fmu_path=fmu_path, step_s=step_s, variables=variables).open()
+        return self._plants[key]
+
+    def _controller(self, name: str, config: ControllerConfig) -> Controller:
+        key = (name, config)
+        if key not in self._controllers:
+            self._controllers[key] = make_controller(name, config, self.fuzzy)
+        return self._controllers[key]
+
+    def _mixer(self, config: ControllerConfig) -> Mixer:
+        if config not in self._mixers:
+            self._mixers[config] = Mixer(config.vehicle)
+        return self._mixers[config]
+
+
+@contextmanager
+def _ground_station(
+    spec: FlightSpec, observers: Sequence[FlightObserver]
+) -> Iterator[Sequence[FlightObserver]]:
+    """The observers, plus the spec's ground-station stream (opened here, closed after)."""
+    if spec.gcs is None:
+        yield observers
+        return
+    from quadcosim.link.ground_station.stream import GroundStationStream
+    from quadcosim.link.wire.udp import parse_address
+
+    station = GroundStationStream(parse_address(spec.gcs), mode=spec.transport)
+    station.open()
+    try:
+        yield (*observers, station)
+    finally:
+        station.close()
+
+
+def run_flight(
+    scenario: Scenario,
+    controller_name: str,
+    *,
+    transport: str = INPROC,
+    options: TransportOptions | None = None,
+    config: ControllerConfig | None = None,
+    fmu_path: Path | None = None,
+    progress: ProgressCallback | None = None,
+    observers: Sequence[FlightObserver] = (),
+    gcs: str | None = None,
+) -> RunResult:
+    """Fly `scenario` with controller `controller_name` over `transport` (see fly.fly), on a
+    FlightWorker of its own.
+
+    config: the controllers' settings (default: the scenario's period, nominal vehicle);
+    options: signing key and tlog path of the UDP transports (the tlog's folder is created);
+    gcs: HOST:PORT of a ground station to stream the flight to (any transport; opened before
+    the flight, closed after it). A UDP transport's link events (failsafe, disarmed, ...) reach
+    the observers too. Unknown controller or transport names raise InputError before anything
+    flies.
+    """
+    spec = FlightSpec(
+        f"{scenario.name}/{controller_name}",
+        scenario,
+        controller_name,
+        transport=transport,
+        options=options,
+        config=config,
+        gcs=gcs,
+    )
+    worker = FlightWorker(fmu_path)
+    try:
+        return worker.fly(spec, progress=progress, observers=observers)
+    finally:
+        worker.close()
