@@ -68,7 +68,9 @@ def fly_plan(
     with what was flown; a worker process that dies raises SetupError.
     """
     pooled = workers > 1
-    order = sorted(range(len(plan)), key=lambda i: pooled and pair(plan[i]) not in first)
+    order = list(range(len(plan)))
+    if pooled:
+        order.sort(key=lambda i: pair(plan[i]) not in first)
     results: list[RunResult | None] = [None] * len(plan)
     bar = ProgressBar(len(plan), stream)
 

@@ -76,7 +76,9 @@ class FlightLost(SetupError):
 class Executor(Protocol):
     """Flies specs: InProcess, ProcessPool, DaskCluster."""
 
-    def run(self, specs: Sequence[FlightSpec], finish: Finish[Any], on_landed: LandedCallback):
+    def run(
+        self, specs: Sequence[FlightSpec], finish: Finish[Any], on_landed: LandedCallback
+    ) -> None:
         """Fly every spec (module docstring); every worker has ended when it returns or raises."""
 
 

@@ -1,14 +1,21 @@
 """The process pool: the serial rows on two processes, dead workers replaced, flights retried,
 an error raised where it flew raised here, a SIGTERM to the workers a stop."""
 
+import dataclasses
 import multiprocessing
 import os
 import signal
 
 import pytest
 
+from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign.rows import FAILED, finish_row, same_outcome
+from quadcosim.scenarios.executor.flight_spec import FlightSpec
+from quadcosim.scenarios.executor.landed import FlightsInterrupted, keep_result
 from quadcosim.scenarios.executor.process_pool import ProcessPool
+from quadcosim.scenarios.executor.spool import ResultSpool
+from quadcosim.scenarios.flight import INTERRUPTED
+from quadcosim.scenarios.run import prepare_scenario
 from quadcosim.threads import usable_cores
 
 CAMPAIGN = """
@@ -67,3 +74,40 @@ def test_workers_default_to_the_cores_of_this_process() -> None:
     assert usable_cores() == len(os.sched_getaffinity(0))
     with pytest.raises(ValueError, match="workers"):
         ProcessPool(None, workers=0)
+
+
+def hover_specs(count: int, duration_s: float) -> list[FlightSpec]:
+    scenario = prepare_scenario("hover", duration_s=duration_s)
+    return [FlightSpec(f"hover/{i}", scenario, "pid") for i in range(count)]
+
+
+def test_an_error_where_the_flight_flew_is_raised_here(kit) -> None:
+    specs = hover_specs(3, 0.5)
+    specs[1] = dataclasses.replace(specs[1], controller="no-such-controller")
+    with pytest.raises(InputError, match="no-such-controller"):
+        ProcessPool(kit, workers=2).run(specs, keep_result, lambda landed: None)
+    assert multiprocessing.active_children() == []
+
+
+def test_a_sigterm_to_the_workers_stops_every_flight_at_its_step(kit) -> None:
+    specs = hover_specs(8, 20.0)
+    landed: list = []
+
+    def stop_the_workers(flight) -> None:
+        landed.append(flight)
+        for worker in multiprocessing.active_children():
+            os.kill(worker.pid, signal.SIGTERM)
+
+    with ResultSpool() as spool, pytest.raises(FlightsInterrupted) as stopped:
+        ProcessPool(kit, workers=2).run(specs, spool.finish, stop_the_workers)
+    assert multiprocessing.active_children() == []
+    assert stopped.value.reason.endswith("was interrupted")
+    assert len(landed) == 1
+    after = stopped.value.landed
+    indices = [flight.index for flight in landed + after]
+    assert len(set(indices)) == len(indices) < len(specs)
+    for flight in after:
+        assert flight.interrupted == (flight.value.status == INTERRUPTED)
+        if flight.interrupted:
+            assert 0 < flight.value.steps < specs[0].scenario.steps
+            assert flight.value.message.endswith("signal SIGTERM"), flight.value.message
