@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 from quadcosim import __version__
 from quadcosim.registry import PAPER_SCENARIOS
-from quadcosim.scenarios import paper, plots
+from quadcosim.scenarios import paper
+from quadcosim.scenarios.controller_looks import CONTROLLER_LABELS
 from quadcosim.scenarios.outputs import run_document
 
 if TYPE_CHECKING:
@@ -164,7 +165,7 @@ def _spec_table(
     for column in spec.columns:
         header += [column.header, "paper"] if _paper_has(column) else [column.header]
     for controller in comparison.controllers:
-        row = [plots.CONTROLLER_LABELS.get(controller, controller)]
+        row = [CONTROLLER_LABELS.get(controller, controller)]
         for column in spec.columns:
             row.append(ours_cell(lookup.get((column.scenario, controller)), column.metric))
             if _paper_has(column):

@@ -23,11 +23,13 @@ from quadcosim.fmu.plant import Plant
 from quadcosim.scenarios.config import Scenario
 from quadcosim.scenarios.event_log import EventLog
 from quadcosim.scenarios.flight import COMPLETED, FlightRecord
+from quadcosim.scenarios.flown_plant import plant_identity
 from quadcosim.scenarios.metrics import METRIC_NAMES, compute_metrics
 from quadcosim.scenarios.simulate import (
     FlightEnded,
     FlightInterrupted,
     ProgressCallback,
+    given_plant_fmu,
     simulate,
 )
 
@@ -47,6 +49,13 @@ class RunResult:
     events: tuple[dict[str, Any], ...] = ()
     """What the flight reported, in order: {"kind", "step", "t_s", "message"} (started, link
     events such as failsafe or disarmed, and how it ended); EventLog keeps the first of many."""
+    plant_fmu: Path | None = None
+    """The plant FMU the flight was given (simulate.given_plant_fmu); None: ours."""
+
+    @property
+    def plant(self) -> dict[str, Any]:
+        """Which plant FMU flew: path, content hash, ours or not (flown_plant.plant_identity)."""
+        return plant_identity(self.plant_fmu)
 
     @property
     def status(self) -> str:
@@ -137,6 +146,7 @@ def fly(
     flown); an interrupted one raises RunInterrupted carrying that result. The observers, and
     the result's event log, see every step and event, a UDP transport's link events included."""
     log = EventLog()
+    given = given_plant_fmu(scenario, fmu_path, plant)
     observers = (*observers, log)
     add_observer = getattr(transport, "add_observer", None)  # the UDP transports' link events
     if add_observer is not None:
@@ -155,9 +165,9 @@ def fly(
         record = ended.record
     except FlightInterrupted as stopped:
         raise RunInterrupted(
-            _result(scenario, transport, controller_name, stopped.record, log)
+            _result(scenario, transport, controller_name, stopped.record, log, given)
         ) from None
-    return _result(scenario, transport, controller_name, record, log)
+    return _result(scenario, transport, controller_name, record, log, given)
 
 
 def _result(
@@ -166,8 +176,10 @@ def _result(
     controller_name: str,
     record: FlightRecord,
     log: EventLog,
+    plant_fmu: Path | None,
 ) -> RunResult:
     return RunResult(
+        plant_fmu=plant_fmu,
         events=log.entries(),
         scenario=scenario.name,
         controller=controller_name,

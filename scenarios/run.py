@@ -25,6 +25,7 @@ from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.config import Scenario, load_scenario
 from quadcosim.scenarios.executor.flight_worker import run_flight
 from quadcosim.scenarios.flight import RUNNING
+from quadcosim.scenarios.flown_plant import plant_identity
 from quadcosim.scenarios.fly import RunInterrupted, RunResult
 from quadcosim.scenarios.metrics import METRIC_NAMES
 from quadcosim.scenarios.outputs import (
@@ -95,6 +96,7 @@ def write_running(request: RunRequest, scenario: Scenario, folder: ResultFolder)
         message=f"started at {datetime.now(UTC).isoformat(timespec='seconds')}",
         duration_s=0.0,
         steps=0,
+        plant=plant_identity(scenario.plant_fmu),
     )
     return write_json(document, folder.claim(RESULT_FILE))
 

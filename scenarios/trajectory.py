@@ -1,7 +1,8 @@
 """Reference trajectories: analytic position and derivatives, and the controller's preview.
 
 Contract: every trajectory has ``sample(t_s) -> TrajectorySample``. World frame, x and y
-horizontal, z up (SPEC §2). ``t_s`` is a float (arrays of shape (3,) come back) or an array of
+horizontal, z up (docs/scenarios.md). ``t_s`` is a float (arrays of shape (3,) come back) or an
+array of
 N times (arrays of shape (N, 3) come back); yaw fields are floats or shape (N,). All derivatives
 are analytic (no differencing).
 
@@ -42,6 +43,8 @@ FIGURE8_AMPLITUDE_M = (2.0, 2.0, 0.3)
 FIGURE8_ANGULAR_RATE_RAD_S = (0.5, 1.0, 0.5)
 FIGURE8_PHASE_RAD = (0.0, 0.0, 0.0)
 HOVER_POSITION_M = (0.0, 0.0, 1.0)
+CIRCLE_RADIUS_M = 2.0
+CIRCLE_ANGULAR_RATE_RAD_S = 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,8 +134,8 @@ class Lissajous:
     @classmethod
     def circle(
         cls,
-        radius_m: float = 2.0,
-        angular_rate_rad_s: float = 0.5,
+        radius_m: float = CIRCLE_RADIUS_M,
+        angular_rate_rad_s: float = CIRCLE_ANGULAR_RATE_RAD_S,
         center_m: Sequence[float] = FIGURE8_CENTER_M,
         yaw_rad: float = 0.0,
     ) -> Lissajous:

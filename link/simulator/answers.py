@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 
-from quadcosim.link.simulator.stats import LinkStats
+from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.rejections import Rejections
 
@@ -85,6 +85,7 @@ class AnswerBook:
         self.rejections.clear_window()
         self._stats.latency_ns.append(arrival_ns - sent_ns)
         self._stats.answered_steps += 1
+        self._stats.answered_us.append(t_us)
         self._peer_answered = True
         self._answers[t_us] = controls
         while len(self._answers) > MAX_ANSWERS_KEPT:

@@ -11,6 +11,7 @@ pool, in each Dask worker thread (those built from_kit, a WorkerKit shipped by t
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import socket
@@ -65,6 +66,8 @@ class FlightWorker:
         self.fuzzy = fuzzy
         self.name = name or worker_name()
         self._folder: Path | None = None
+        self._given_fmu: Path | None = None
+        """With a kit: the FMU its client was given, which fmu_path is a copy of."""
         # One open Plant per (control period, plant FMU, mapping): a scenario's foreign FMU
         # (`[plant] fmu`, a path this machine reads) or ours.
         self._plants: dict[tuple[float, str | None, tuple[tuple[str, str], ...]], Plant] = {}
@@ -83,7 +86,7 @@ class FlightWorker:
         fmu_path = folder / "Quadrotor.fmu"
         fmu_path.write_bytes(kit.fmu_bytes)
         worker = cls(fmu_path, kit.fuzzy, name)
-        worker._folder = folder
+        worker._folder, worker._given_fmu = folder, kit.given_fmu
         return worker
 
     def fly(
@@ -101,14 +104,18 @@ class FlightWorker:
         transport = self._transport(spec, config)
         plant = self._plant(scenario)
         with _ground_station(spec, observers) as observers:
-            return fly(
-                scenario,
-                transport,
-                spec.controller,
-                progress=progress,
-                observers=observers,
-                plant=plant,
-            )
+            try:
+                result = fly(
+                    scenario,
+                    transport,
+                    spec.controller,
+                    progress=progress,
+                    observers=observers,
+                    plant=plant,
+                )
+            except RunInterrupted as stopped:
+                raise RunInterrupted(self._as_given(stopped.result)) from None
+        return self._as_given(result)
 
     def fly_for(
         self, spec: FlightSpec, finish: Finish[T], *, progress: ProgressCallback | None = None
@@ -123,6 +130,13 @@ class FlightWorker:
         except Exception as error:  # noqa: BLE001 - finish decides: a row, or raise it
             flown = error
         return finish(spec, flown, self.name), interruption
+
+    def _as_given(self, result: RunResult) -> RunResult:
+        """The result naming the plant FMU the client gave where this worker flew its kit's
+        copy (result.json's "plant": ours, or the path the client was given)."""
+        if self._folder is None or result.plant_fmu != self.fmu_path:
+            return result
+        return dataclasses.replace(result, plant_fmu=self._given_fmu)
 
     def close(self) -> None:
         for plant in self._plants.values():

@@ -18,9 +18,14 @@ class WorkerKit:
     fmu_bytes: bytes
     fuzzy: FuzzyTable
     version: str = __version__
+    given_fmu: Path | None = None
+    """The plant FMU the client was given (None: ours): what results name (result.json's
+    "plant"), whatever copy of it a worker flies."""
 
     @classmethod
     def build(cls, fmu_path: Path | None = None) -> WorkerKit:
-        """The kit of this installation (compiles the FMU and builds the table on first use)."""
+        """The kit of this installation with our FMU, or the plant FMU at fmu_path (compiles
+        ours and builds the table on first use)."""
         path = Path(fmu_path) if fmu_path is not None else ensure_fmu()
-        return cls(path.read_bytes(), FuzzyTable.load_or_build())
+        given = Path(fmu_path) if fmu_path is not None else None
+        return cls(path.read_bytes(), FuzzyTable.load_or_build(), given_fmu=given)

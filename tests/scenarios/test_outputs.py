@@ -3,12 +3,13 @@
 import io
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from quadcosim.scenarios import paper
-from quadcosim.scenarios.flight import FlightRecord
+from quadcosim.scenarios.flight import RECORD_FIELDS, FlightRecord
 from quadcosim.scenarios.metrics import METRIC_NAMES
 from quadcosim.scenarios.outputs import (
     RESULT_KEYS,
@@ -21,6 +22,7 @@ from quadcosim.scenarios.outputs import (
     write_trajectory_csv,
 )
 from quadcosim.scenarios.progress import ProgressBar, render_bar
+from quadcosim.scenarios.record_fields import markdown_table
 
 
 def synthetic_record(steps: int, completed: int, seed: int = 7) -> FlightRecord:
@@ -36,6 +38,9 @@ def synthetic_record(steps: int, completed: int, seed: int = 7) -> FlightRecord:
     record.alpha[::3] = np.nan  # "not applicable" entries survive the round trip
     record.completed_steps, record.status = completed, "completed"
     return record
+
+
+PLANT = {"fmu": "/plants/My.fmu", "sha256": "ab" * 32, "ours": False}
 
 
 def strict_json(text: str) -> object:
@@ -58,6 +63,17 @@ def test_result_json_is_strict_json_with_every_key_and_nan_as_null(tmp_path) -> 
     back = read_result_json(path)
     assert math.isnan(back["metrics"]["recovery_time_s"])
     assert (back["seed"], back["steps"], back["duration_s"]) == (4, 2000, 20.0)
+    assert back["plant"] == PLANT
+
+
+def test_a_result_json_from_before_the_plant_key_reads_with_plant_none(tmp_path) -> None:
+    document = _document({name: 1.0 for name in METRIC_NAMES})
+    del document["plant"]
+    back = read_result_json(write_json(document, tmp_path / "result.json"))
+    assert back["plant"] is None
+    del document["steps"]
+    with pytest.raises(ValueError, match="missing keys steps"):
+        read_result_json(write_json(document, tmp_path / "result.json"))
 
 
 def test_result_document_rejects_missing_metrics() -> None:
@@ -69,7 +85,7 @@ def _document(metrics: dict[str, float]) -> dict:
     identity = dict(scenario="figure8", controller="pid", transport="inproc", version="1.2.3")
     ending = dict(status="completed", message="after 2000 steps (20 s)")
     return result_document(
-        **identity, **ending, metrics=metrics, seed=4, duration_s=20.0, steps=2000
+        **identity, **ending, metrics=metrics, seed=4, duration_s=20.0, steps=2000, plant=PLANT
     )
 
 
@@ -105,6 +121,14 @@ def test_trajectory_csv_of_an_empty_flight_has_only_the_header(tmp_path) -> None
     path = write_trajectory_csv(synthetic_record(steps=5, completed=0), tmp_path / "t.csv")
     assert path.read_text(encoding="utf-8").splitlines() == [",".join(TRAJECTORY_COLUMNS)]
     assert read_trajectory_csv(path).completed_steps == 0
+
+
+def test_the_header_and_the_docs_table_are_the_record_fields() -> None:
+    assert TRAJECTORY_COLUMNS == tuple(c for field in RECORD_FIELDS for c in field.csv_columns)
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "experiments.md").read_text("utf-8")
+    table = docs.split("<!-- trajectory-columns -->\n", 1)[1].split("\n<!-- /trajectory", 1)[0]
+    stale = "docs/experiments.md: paste markdown_table(RECORD_FIELDS) between the markers"
+    assert table == markdown_table(RECORD_FIELDS), stale
 
 
 def test_reading_a_foreign_csv_names_the_file(tmp_path) -> None:

@@ -57,6 +57,11 @@ def test_the_tree_keeps_every_contract(tool, tmp_path) -> None:
             "import quadcosim.scenarios.outputs",
             "The flight executor imports no output",
         ),
+        (
+            "quadcosim.scenarios.campaign.sobol_indices",
+            "import quadcosim.scenarios.campaign.stats_document",
+            "Campaign analysis: runner > report",
+        ),
     ],
 )
 def test_a_wrong_import_breaks_a_contract(tool, tmp_path, module, statement, contract) -> None:
