@@ -172,6 +172,13 @@ def test_the_pool_flies_exactly_what_the_serial_path_flies(tmp_path) -> None:
                     getattr(one.record, name), getattr(other.record, name), equal_nan=True
                 ), (one.scenario, one.controller, name)
     assert _files(tmp_path / "pool") == _files(tmp_path / "serial")
+    for run in serial.runs:  # result.json names the same plant FMU: ours, however flown
+        folder = f"runs/{run.scenario}/{run.controller}/result.json"
+        plants = [
+            json.loads((tmp_path / path / folder).read_text(encoding="utf-8"))["plant"]
+            for path in ("serial", "pool")
+        ]
+        assert plants[0] == plants[1] and plants[0]["ours"] is True, plants
     assert set(FIGURE_FILES.values()) <= set(_files(tmp_path / "pool"))
     for folder in ("serial", "pool"):
         markdown = (tmp_path / folder / "summary.md").read_text(encoding="utf-8")
