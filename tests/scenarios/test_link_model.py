@@ -265,7 +265,9 @@ def test_the_link_model_agrees_with_real_time_flights_through_the_relay() -> Non
         applied = applied_us[:steps] // period_us
         computed = np.asarray(stats.answered_us) // period_us
         replay = _inproc(scenario, RecordedLink.from_applied(applied, computed))
-        late = _inproc(scenario, RecordedLink.from_applied(np.maximum(applied - 1, 0), range(steps)))
+        late = _inproc(
+            scenario, RecordedLink.from_applied(np.maximum(applied - 1, 0), range(steps))
+        )
         rmse_m = _rmse_m(flown, steps)
         assert abs(_rmse_m(replay, steps) - rmse_m) <= RMSE_AGREEMENT * rmse_m, seed
         assert abs(_rmse_m(late, steps) - rmse_m) > RMSE_AGREEMENT * rmse_m, seed
