@@ -8,6 +8,7 @@ from quadcosim.contract import ActuatorOutput, Command
 from quadcosim.errors import InputError
 from quadcosim.link.relay.impairment import Impairment
 from quadcosim.link.simulator.transport_options import TransportOptions
+from quadcosim.scenarios.fly import controller_config, fly
 from quadcosim.scenarios.link_model import (
     BLOCK_STEPS,
     ImpairedLink,
@@ -15,7 +16,7 @@ from quadcosim.scenarios.link_model import (
     RecordedLink,
     round_trip_delay_ms,
 )
-from quadcosim.scenarios.run import controller_config, fly, prepare_scenario
+from quadcosim.scenarios.run import prepare_scenario
 from quadcosim.scenarios.transports import make_transport
 
 STEPS = 3 * BLOCK_STEPS + 17  # crosses block edges

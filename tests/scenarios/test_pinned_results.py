@@ -15,8 +15,9 @@ import pytest
 
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.registry import INPROC
+from quadcosim.scenarios.fly import controller_config, fly
 from quadcosim.scenarios.link_model import LinkModel
-from quadcosim.scenarios.run import controller_config, fly, prepare_scenario
+from quadcosim.scenarios.run import prepare_scenario
 from quadcosim.scenarios.transports import make_transport
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -16,12 +16,12 @@ from quadcosim import cli
 from quadcosim.errors import InputError
 from quadcosim.registry import CAMPAIGN_MAX_SAMPLES
 from quadcosim.scenarios.campaign.journal import TABLE_FOLDER, read_table
+from quadcosim.scenarios.campaign.rows import VARYING_COLUMNS
 from quadcosim.scenarios.campaign.runner import (
     CAMPAIGN_FILE,
     CampaignRequest,
     run_campaign,
 )
-from quadcosim.scenarios.campaign.worker import VARYING_COLUMNS
 
 BIG = """
 [campaign]
