@@ -16,7 +16,6 @@ HISTORY = {"CHANGELOG.md"}
 DELIBERATELY_MISSING = {
     "tests/tools/test_docs.py": {"tests/fmu/foreign/Nope.py"},
     "tests/tools/test_benchmarks_doc.py": {"bench/x.py"},
-    "tests/tools/test_doc_references.py": {"tests/fmu/Nope.py"},
 }
 """The negative controls of tests that check paths: names no tree should have."""
 PLACEHOLDER = re.compile(r"/[A-Z][A-Z_]*(?:\.\w+)?(?:/|$)")
@@ -36,7 +35,10 @@ TOP_FOLDERS = sorted({name.split("/")[0] for name in TRACKED if "/" in name})
 SOURCES = [
     name
     for name in TRACKED
-    if Path(name).suffix in TEXT_SUFFIXES and name not in HISTORY and "/include/" not in name
+    if Path(name).suffix in TEXT_SUFFIXES
+    and name not in HISTORY
+    and "/include/" not in name
+    and name != "tests/tools/test_doc_references.py"  # its strings are the negative controls
 ]
 PATH = re.compile(
     rf"(?<![\w/~.$-])(?:{'|'.join(map(re.escape, TOP_FOLDERS))})/[\w./-]*[\w/](?![\w<{{*])"
@@ -88,6 +90,5 @@ def test_every_reference_points_at_something(name: str) -> None:
         p for p in tree_paths(text) if not (ROOT / p).exists() and p not in missing_ok
     )
     problems += _missing_sections(text)
-    if name not in DELIBERATELY_MISSING:
-        problems += sorted(set(re.findall(r"SPEC(?:\.md)? ?§ ?\d+", text)))
+    problems += sorted(set(re.findall(r"SPEC(?:\.md)? ?§ ?\d+", text)))
     assert problems == [], f"{name} points at nothing: {problems}"
