@@ -52,8 +52,8 @@ NS_PER_US = 1_000
 
 def record_flights(scenario_name: str, path: Path) -> None:
     """Fly every controller on the scenario; save each flight's states and commands to `path`."""
-    from quadcosim.scenarios.config import load_scenario
-    from quadcosim.scenarios.run import run_flight
+    from quadcosim.scenarios.experiments.run import run_flight
+    from quadcosim.scenarios.spec.scenario import load_scenario
 
     arrays = {}
     for name in CONTROLLER_NAMES:
@@ -71,9 +71,9 @@ class Replay:
 
     def __init__(self, recording: dict[str, np.ndarray], name: str) -> None:
         from quadcosim.contract import VehicleState
-        from quadcosim.scenarios.config import load_scenario
-        from quadcosim.scenarios.fly import controller_config
-        from quadcosim.scenarios.simulate import preview_at, reference_table
+        from quadcosim.scenarios.flight.fly import controller_config
+        from quadcosim.scenarios.flight.simulate import preview_at, reference_table
+        from quadcosim.scenarios.spec.scenario import load_scenario
 
         scenario = load_scenario(str(recording["scenario"]))
         self.config = controller_config(scenario)

@@ -18,8 +18,8 @@ import numpy as np
 from bench_results import goal, print_report, spread, spread_text, write_results
 
 from quadcosim.registry import CONTROLLER_NAMES
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.run import run_flight
+from quadcosim.scenarios.experiments.run import run_flight
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 US_PER_MS = 1000.0
 GOALS = (

@@ -32,12 +32,12 @@ from bench_results import goal, print_report, spread, spread_text, write_results
 
 from quadcosim.link.flight_controller.process_options import READY_PREFIX, SUMMARY_PREFIX
 from quadcosim.link.simulator.spawn import controller_command
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.fly import controller_config
-from quadcosim.scenarios.latency import scenario_at_rate
-from quadcosim.scenarios.metrics import rmse_composite_m
-from quadcosim.scenarios.simulate import simulate
-from quadcosim.scenarios.transports import TransportOptions, make_transport
+from quadcosim.scenarios.experiments.latency import scenario_at_rate
+from quadcosim.scenarios.flight.fly import controller_config
+from quadcosim.scenarios.flight.metrics import rmse_composite_m
+from quadcosim.scenarios.flight.simulate import simulate
+from quadcosim.scenarios.flight.transports import TransportOptions, make_transport
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 RATES_HZ = (100.0, 250.0, 1000.0)
 

@@ -54,7 +54,7 @@ def delays(text: str) -> tuple[float, ...]:
 
 
 def until_ci(text: str) -> tuple[str, float]:
-    from quadcosim.scenarios.metrics import FLIGHT_METRICS
+    from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS
 
     metric, _, width = text.partition("=")
     if metric not in FLIGHT_METRICS:

@@ -39,8 +39,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from quadcosim.scenarios.run import RunRequest, run_and_write
-    from quadcosim.scenarios.run_text import format_run
+    from quadcosim.scenarios.experiments.run import RunRequest, run_and_write
+    from quadcosim.scenarios.output.run_text import format_run
 
     endpoint = getattr(args, "controller_endpoint", None)
     request = from_flags(
@@ -64,7 +64,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from quadcosim.scenarios.compare import RUNS_DIR, format_main_table, run_compare
+    from quadcosim.scenarios.experiments.compare import RUNS_DIR, format_main_table, run_compare
 
     out = Path(args.out)
     comparison = run_compare(
@@ -112,7 +112,7 @@ def cmd_controller(args: argparse.Namespace) -> int:
 
 def cmd_latency(args: argparse.Namespace) -> int:
     from quadcosim.link.relay.impairment import Impairment
-    from quadcosim.scenarios.latency import LatencyRequest, format_latency, run_latency
+    from quadcosim.scenarios.experiments.latency import LatencyRequest, format_latency, run_latency
 
     log_to_stderr()
     request = from_flags(

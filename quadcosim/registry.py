@@ -1,7 +1,7 @@
 """The names users type, and nothing else: importing this costs nothing, so the command line can
 offer them as choices before any heavy module loads. Each part builds from these names
-(controller/factory.py, scenarios/transports.py); tests/quadcosim/test_registry.py checks that
-every name builds."""
+(controller/factory.py, scenarios/flight/transports.py); tests/quadcosim/test_registry.py
+checks that every name builds."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ ALL_CONTROLLER_NAMES = CONTROLLER_NAMES + OFFSET_FREE_CONTROLLER_NAMES
 """Every controller controller/factory.py builds."""
 INPROC, LOCKSTEP, REALTIME = "inproc", "lockstep", "realtime"
 TRANSPORT_NAMES = (INPROC, LOCKSTEP, REALTIME)
-"""How the simulation loop reaches the controller (scenarios/transports.py builds them)."""
+"""How the simulation loop reaches the controller (scenarios/flight/transports.py builds them)."""
 UDP_TRANSPORT_NAMES = (LOCKSTEP, REALTIME)
 PAPER_SCENARIOS = ("figure8", "pulse-wind", "continuous-wind", "mismatch")
 """The shipped scenarios of the paper's experiments, in its order."""

@@ -1,6 +1,7 @@
 """Check the import rules of pyproject.toml ([tool.importlinter]) with import-linter.
 
-    python tools/check_imports.py          exit 0 when every contract is kept, else 1
+    python tools/check_imports.py          exit 0 when every contract is kept and no two
+                                           modules import each other through any chain, else 1
 
 import-linter reads the package from the file system. In this checkout the subpackages live
 beside quadcosim/ (fmu/, controller/, link/, scenarios/) and an install maps them into
@@ -11,6 +12,7 @@ script lays the sources out as the install does, in a temporary folder, and runs
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -60,12 +62,44 @@ def _lint_imports() -> str:
     return str(beside) if beside.exists() else "lint-imports"
 
 
+CYCLE_PROBE = """
+import json, grimp
+graph = grimp.build_graph("quadcosim")
+cycles = set()
+for importer in graph.modules:
+    for imported in graph.find_modules_directly_imported_by(importer):
+        if graph.chain_exists(importer=imported, imported=importer):
+            cycles.add(tuple(sorted((importer, imported))))
+print(json.dumps(sorted(cycles)))
+"""
+"""grimp (import-linter's graph) counts every import statement, TYPE_CHECKING ones too."""
+
+
+def import_cycles(tree: Path) -> list[tuple[str, str]]:
+    """Pairs of modules (a, b) where a imports b and b reaches a again: a cycle."""
+    environment = {**os.environ, "PYTHONPATH": str(tree)}
+    done = subprocess.run(
+        [sys.executable, "-c", CYCLE_PROBE],
+        cwd=tree,
+        env=environment,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return [tuple(pair) for pair in json.loads(done.stdout)]
+
+
 def main() -> int:
     with tempfile.TemporaryDirectory(prefix="quadcosim-imports-") as folder:
-        done = lint(lay_out(Path(folder)))
+        tree = lay_out(Path(folder))
+        done = lint(tree)
+        cycles = import_cycles(tree)
     print(done.stdout, end="")
     print(done.stderr, end="", file=sys.stderr)
-    return 0 if done.returncode == 0 else 1
+    for a, b in cycles:
+        print(f"import cycle: {a} <-> {b}", file=sys.stderr)
+    print(f"Import cycles: {len(cycles)}.")
+    return 0 if done.returncode == 0 and not cycles else 1
 
 
 if __name__ == "__main__":

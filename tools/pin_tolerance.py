@@ -182,7 +182,7 @@ def tolerance_block(flown: dict[str, dict]) -> dict:
 
 
 def _cpu() -> str:
-    from quadcosim.scenarios.compare import machine_info
+    from quadcosim.scenarios.experiments.compare import machine_info
 
     return machine_info()["cpu"]
 

@@ -6,13 +6,13 @@
     python tools/results.py render   rewrite the generated tables in docs/ from that file
     python tools/results.py check    exit 1 when a generated table in docs/ is out of date
 
-tests/scenarios/test_pinned_results.py flies the same table and compares it with the file within
-the pin's tolerances (`moved`), so a change that moves a published number must update the pin on
-purpose. A flight is bit-identical run to run on one machine, not across CPUs (numpy's and
-OpenBLAS's kernels, glibc's libm and the compiler's FMA contraction differ), so each metric may
-differ from its pinned value by at most its "relative" tolerance, the pin's "factor" (10) times
-the spread that floating point alone causes on one machine, measured by tools/pin_tolerance.py;
-a discrete metric (EVENTS) by at most its "events" events instead.
+tests/scenarios/experiments/test_pinned_results.py flies the same table and compares it with the
+file within the pin's tolerances (`moved`), so a change that moves a published number must update
+the pin on purpose. A flight is bit-identical run to run on one machine, not across CPUs (numpy's
+and OpenBLAS's kernels, glibc's libm and the compiler's FMA contraction differ), so each metric may
+differ from its pinned value by at most its "relative" tolerance, the pin's "factor" (10) times the
+spread that floating point alone causes on one machine, measured by tools/pin_tolerance.py; a
+discrete metric (EVENTS) by at most its "events" events instead.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 from typing import NamedTuple
 
-from quadcosim.scenarios.metrics import FLIGHT_METRICS
+from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS
 
 ROOT = Path(__file__).resolve().parent.parent
 PIN_FILE = ROOT / "docs" / "results" / "compare.json"
@@ -44,7 +44,7 @@ Table = dict[str, dict[str, dict[str, float | None]]]
 
 def fly_table() -> Table:
     """The compare table flown here and now, in-process."""
-    from quadcosim.scenarios.compare import run_compare
+    from quadcosim.scenarios.experiments.compare import run_compare
 
     comparison = run_compare()
     table: Table = {}
@@ -81,7 +81,7 @@ def read_pin() -> dict:
 # ---- the pin's tolerance -------------------------------------------------------------------
 def event_size(scenario: str, metric: str) -> float:
     """The size of one event of a discrete metric (EVENTS) in the scenario's flights."""
-    from quadcosim.scenarios.config import load_scenario
+    from quadcosim.scenarios.spec.scenario import load_scenario
 
     loaded = load_scenario(scenario)
     return 1.0 / loaded.steps if metric == "mpc_trigger_rate" else loaded.control_period_s
@@ -172,7 +172,7 @@ def _cell(value: float | None, metric: str, digits: int = 4) -> str:
 
 
 def _ours_and_paper(flights: dict, scenario: str, controller: str, metric: str) -> str:
-    from quadcosim.scenarios.paper import paper_value
+    from quadcosim.scenarios.experiments.paper import paper_value
 
     ours = _cell(flights[scenario][controller][metric], metric)
     paper = paper_value(scenario, controller, metric)

@@ -77,7 +77,7 @@ class LinkStats:
     applied_from_us: list[int] = field(default_factory=list)
     """Real time, per step: the time [µs] of the state the applied command was computed from
     (realtime.FAILSAFE_APPLIED for the failsafe), so the flight's link can be replayed
-    in-process (scenarios/link_model.py, RecordedLink). Not in report(): one value a step."""
+    in-process (scenarios/flight/link_model.py, RecordedLink). Not in report(): one value a step."""
     answered_us: list[int] = field(default_factory=list)
     """The time [µs] of every state the controller answered, in arrival order (a state it
     skipped for a newer one has none)."""

@@ -8,10 +8,10 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from quadcosim.limits import Limit
-from quadcosim.scenarios.config import PlantOverrides, Scenario
-from quadcosim.scenarios.dryden import DrydenSpec
-from quadcosim.scenarios.link_model import INTEGER_FIELDS, LINK_LIMITS, LinkModel
-from quadcosim.scenarios.scenario_fields import SCENARIO_LIMITS
+from quadcosim.scenarios.flight.link_model import INTEGER_FIELDS, LINK_LIMITS, LinkModel
+from quadcosim.scenarios.spec.dryden import DrydenSpec
+from quadcosim.scenarios.spec.scenario import PlantOverrides, Scenario
+from quadcosim.scenarios.spec.scenario_fields import SCENARIO_LIMITS
 from quadcosim.toml_schema import BOOLEAN, NUMBERS, Field, Section, TomlTable, known_names
 from quadcosim.vehicle import VehicleParams
 

@@ -25,7 +25,7 @@ from quadcosim.scenarios.campaign.rows import (
     OUTCOME_COLUMNS,
     WORKER_COLUMN,
 )
-from quadcosim.scenarios.metrics import METRIC_NAMES
+from quadcosim.scenarios.flight.metrics import METRIC_NAMES
 
 TABLE_FOLDER = "flights.parquet"
 PART_GLOB = "part-*.parquet"

@@ -10,8 +10,8 @@ import sys
 import time
 from typing import TextIO
 
-from quadcosim.scenarios.flight import COMPLETED
-from quadcosim.scenarios.progress import render_bar
+from quadcosim.scenarios.flight.flight_record import COMPLETED
+from quadcosim.scenarios.output.progress_bar import render_bar
 
 REDRAW_S = 0.2
 LOG_EVERY_S = 10.0

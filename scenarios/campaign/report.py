@@ -44,7 +44,7 @@ from quadcosim.scenarios.campaign.report_text_sections import (
 )
 from quadcosim.scenarios.campaign.row_groups import columns_of
 from quadcosim.scenarios.campaign.stats_document import STATS_FILE, write_stats
-from quadcosim.scenarios.outputs import write_atomically
+from quadcosim.scenarios.output.outputs import write_atomically
 
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"

@@ -24,7 +24,7 @@ from quadcosim.scenarios.campaign.report_wording import (
     unit_label,
 )
 from quadcosim.scenarios.campaign.row_groups import rows_of
-from quadcosim.scenarios.flight import COMPLETED
+from quadcosim.scenarios.flight.flight_record import COMPLETED
 
 FACTOR_METRICS = ("rmse_m", "max_error_m")
 """The metrics drawn against each factor."""

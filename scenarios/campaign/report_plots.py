@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadcosim.scenarios.controller_looks import CONTROLLER_COLORS
-from quadcosim.scenarios.plots import PNG_COMPRESS_LEVEL
+from quadcosim.scenarios.output.controller_looks import CONTROLLER_COLORS
+from quadcosim.scenarios.output.plots import PNG_COMPRESS_LEVEL
 
 DPI = 100
 PANEL_SIZE_IN = (4.0, 3.2)

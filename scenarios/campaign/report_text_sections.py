@@ -31,8 +31,8 @@ from quadcosim.scenarios.campaign.report_wording import (
 )
 from quadcosim.scenarios.campaign.row_groups import rows_of
 from quadcosim.scenarios.campaign.stats_document import STATS_FILE, STATUSES
-from quadcosim.scenarios.flight import COMPLETED
-from quadcosim.scenarios.metrics import TIMING_METRICS
+from quadcosim.scenarios.flight.flight_record import COMPLETED
+from quadcosim.scenarios.flight.metrics import TIMING_METRICS
 
 MAX_LISTED = 50
 """A list of flights or groups shows at most this many items, then says how many more."""

@@ -12,10 +12,10 @@ from typing import TYPE_CHECKING, Any
 
 from quadcosim.scenarios.campaign.plan import PlannedFlight
 from quadcosim.scenarios.executor.landed import FlightLost
-from quadcosim.scenarios.metrics import METRIC_NAMES
+from quadcosim.scenarios.flight.metrics import METRIC_NAMES
 
 if TYPE_CHECKING:
-    from quadcosim.scenarios.fly import RunResult
+    from quadcosim.scenarios.flight.fly import RunResult
 
 FAILED = "failed"
 """A row's status when the flight raised (not a flight that aborted or diverged)."""

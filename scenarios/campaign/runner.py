@@ -36,8 +36,8 @@ from quadcosim.scenarios.executor.in_process import InProcess
 from quadcosim.scenarios.executor.landed import Executor, FlightsInterrupted, Landed
 from quadcosim.scenarios.executor.process_pool import ProcessPool
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
-from quadcosim.scenarios.flight import COMPLETED
-from quadcosim.scenarios.result_folder import ResultFolder
+from quadcosim.scenarios.flight.flight_record import COMPLETED
+from quadcosim.scenarios.output.result_folder import ResultFolder
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from quadcosim.scenarios.campaign.row_groups import Grouping
-from quadcosim.scenarios.metrics import FLIGHT_METRICS
+from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS
 
 SOBOL_SEED = 12
 """Seed of SALib's confidence bootstrap; not 0, which SALib takes for "no seed"."""

@@ -35,8 +35,8 @@ from quadcosim.scenarios.campaign.factors import (
     own_value,
     read_factors,
 )
-from quadcosim.scenarios.config import Scenario, load_scenario
-from quadcosim.scenarios.scenario_fields import SCENARIO_LIMITS
+from quadcosim.scenarios.spec.scenario import Scenario, load_scenario
+from quadcosim.scenarios.spec.scenario_fields import SCENARIO_LIMITS
 from quadcosim.toml_schema import (
     INTEGER,
     NAMES,

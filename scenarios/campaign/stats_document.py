@@ -52,9 +52,9 @@ from quadcosim.scenarios.campaign.paired_tests import holm, paired_test
 from quadcosim.scenarios.campaign.row_groups import Grouping, GroupKey, columns_of, rows_of
 from quadcosim.scenarios.campaign.rows import FAILED
 from quadcosim.scenarios.campaign.sobol_indices import sobol_indices
-from quadcosim.scenarios.flight import ABORTED, COMPLETED, DIVERGED
-from quadcosim.scenarios.metrics import FLIGHT_METRICS, METRIC_NAMES, TIMING_METRICS
-from quadcosim.scenarios.outputs import write_json
+from quadcosim.scenarios.flight.flight_record import ABORTED, COMPLETED, DIVERGED
+from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS, METRIC_NAMES, TIMING_METRICS
+from quadcosim.scenarios.output.outputs import write_json
 
 STATUSES = (COMPLETED, ABORTED, DIVERGED, FAILED)
 """The values of a row's status, in the order stats.json and the report count them."""

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import INPROC
-from quadcosim.scenarios.config import Scenario
-from quadcosim.scenarios.link_model import LinkModel
+from quadcosim.scenarios.flight.link_model import LinkModel
+from quadcosim.scenarios.spec.scenario import Scenario
 
 
 @dataclass(frozen=True)

@@ -30,14 +30,14 @@ from quadcosim.controller.mixer import Mixer
 from quadcosim.fmu.plant import Plant
 from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import INPROC
-from quadcosim.scenarios.config import Scenario
 from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.executor.landed import Finish
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
-from quadcosim.scenarios.fly import RunInterrupted, RunResult, controller_config, fly
-from quadcosim.scenarios.inproc import InProcessTransport
-from quadcosim.scenarios.simulate import ProgressCallback
-from quadcosim.scenarios.transports import make_transport
+from quadcosim.scenarios.flight.fly import RunInterrupted, RunResult, controller_config, fly
+from quadcosim.scenarios.flight.inproc import InProcessTransport
+from quadcosim.scenarios.flight.simulate import ProgressCallback
+from quadcosim.scenarios.flight.transports import make_transport
+from quadcosim.scenarios.spec.scenario import Scenario
 from quadcosim.threads import limit_blas_threads
 
 T = TypeVar("T")

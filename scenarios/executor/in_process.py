@@ -15,7 +15,7 @@ from quadcosim.scenarios.executor.landed import (
     LandedCallback,
 )
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
-from quadcosim.scenarios.simulate import ProgressCallback
+from quadcosim.scenarios.flight.simulate import ProgressCallback
 
 ProgressFactory = Callable[[FlightSpec], ProgressCallback | None]
 """progress(spec) just before each flight: its per-step callback (e.g. ProgressBar.flight)."""

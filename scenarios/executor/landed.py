@@ -22,7 +22,7 @@ from quadcosim.errors import SetupError
 from quadcosim.scenarios.executor.flight_spec import FlightSpec
 
 if TYPE_CHECKING:
-    from quadcosim.scenarios.fly import RunResult
+    from quadcosim.scenarios.flight.fly import RunResult
 
 T = TypeVar("T")
 LOST_WORKER = "-"

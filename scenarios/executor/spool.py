@@ -20,7 +20,7 @@ from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.executor.landed import Finish
 
 if TYPE_CHECKING:
-    from quadcosim.scenarios.fly import RunResult
+    from quadcosim.scenarios.flight.fly import RunResult
 
 
 class ResultSpool:

@@ -9,11 +9,11 @@ from quadcosim.controller.config import ControllerConfig, MpcSettings
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.registry import CONTROLLER_NAMES
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.flight import FlightRecord
-from quadcosim.scenarios.inproc import InProcessTransport
-from quadcosim.scenarios.metrics import rmse_composite_m
-from quadcosim.scenarios.simulate import simulate
+from quadcosim.scenarios.flight.flight_record import FlightRecord
+from quadcosim.scenarios.flight.inproc import InProcessTransport
+from quadcosim.scenarios.flight.metrics import rmse_composite_m
+from quadcosim.scenarios.flight.simulate import simulate
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 
 def fly(

@@ -10,9 +10,9 @@ import pytest
 from quadcosim.contract import VehicleState
 from quadcosim.controller.factory import make_controller
 from quadcosim.registry import CONTROLLER_NAMES
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.fly import controller_config
-from quadcosim.scenarios.simulate import preview_at, reference_table
+from quadcosim.scenarios.flight.fly import controller_config
+from quadcosim.scenarios.flight.simulate import preview_at, reference_table
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 STEPS = 60
 

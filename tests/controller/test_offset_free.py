@@ -34,9 +34,9 @@ from quadcosim.registry import (
     OFFSET_FREE_CONTROLLER_NAMES,
     OFFSET_FREE_SUFFIX,
 )
-from quadcosim.scenarios.config import load_scenario, scenario_from_toml
-from quadcosim.scenarios.fly import RunResult, controller_config, fly
-from quadcosim.scenarios.inproc import InProcessTransport
+from quadcosim.scenarios.flight.fly import RunResult, controller_config, fly
+from quadcosim.scenarios.flight.inproc import InProcessTransport
+from quadcosim.scenarios.spec.scenario import load_scenario, scenario_from_toml
 
 CONFIG = ControllerConfig()
 HOVER = """

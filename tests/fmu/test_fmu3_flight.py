@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadcosim.scenarios.run import prepare_scenario, run_flight
+from quadcosim.scenarios.experiments.run import prepare_scenario, run_flight
 
 # Every FlightRecord array that the plant or the controller determines; the timings
 # (controller_ms, mpc_solve_ms, wall_s) are the machine's, not the flight's.

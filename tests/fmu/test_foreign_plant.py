@@ -21,8 +21,8 @@ from quadcosim.errors import InputError
 from quadcosim.fmu.interface import check_interface
 from quadcosim.fmu.plant import Plant, PlantError
 from quadcosim.registry import CONTROLLER_NAMES
-from quadcosim.scenarios.config import ScenarioError, load_scenario
-from quadcosim.scenarios.run import prepare_scenario, run_flight
+from quadcosim.scenarios.experiments.run import prepare_scenario, run_flight
+from quadcosim.scenarios.spec.scenario import ScenarioError, load_scenario
 from quadcosim.vehicle import VehicleParams
 
 pytest.importorskip("pythonfmu")
@@ -303,7 +303,7 @@ def test_a_campaign_worker_flies_the_scenario_foreign_fmu(foreign_fmus, tmp_path
     from quadcosim.scenarios.campaign.rows import finish_row
     from quadcosim.scenarios.executor.flight_worker import FlightWorker
     from quadcosim.scenarios.executor.worker_kit import WorkerKit
-    from quadcosim.scenarios.link_model import LinkModel
+    from quadcosim.scenarios.flight.link_model import LinkModel
 
     scenario = prepare_scenario(_scenario_file(tmp_path, foreign_fmus["3.0"]), duration_s=1.0)
     flight = PlannedFlight(
@@ -327,7 +327,7 @@ def test_a_campaign_worker_flies_the_scenario_foreign_fmu(foreign_fmus, tmp_path
 
 def test_compare_flies_every_scenario_on_the_plant_fmu(foreign_fmus, tmp_path) -> None:
     """run_compare(plant_fmu=...), what `quadcosim compare --plant-fmu` calls."""
-    from quadcosim.scenarios.compare import run_compare
+    from quadcosim.scenarios.experiments.compare import run_compare
 
     path = tmp_path / "mapped.toml"
     base = Path(load_scenario("figure8").source).read_text().split("[plant]")[0]

@@ -13,10 +13,10 @@ from quadcosim.cli import main
 from quadcosim.link.simulator import transport as transport_module
 from quadcosim.link.simulator.link_errors import ControllerConnectError
 from quadcosim.link.simulator.timing import LinkTiming
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.fly import controller_config
-from quadcosim.scenarios.simulate import FlightAborted, simulate
-from quadcosim.scenarios.transports import TransportOptions, make_transport
+from quadcosim.scenarios.flight.fly import controller_config
+from quadcosim.scenarios.flight.simulate import FlightAborted, simulate
+from quadcosim.scenarios.flight.transports import TransportOptions, make_transport
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 FAULTY = Path(__file__).with_name("faulty_controller.py")
 QUICK = LinkTiming(

@@ -20,8 +20,8 @@ from quadcosim.contract import ActuatorOutput, Command, VehicleState
 from quadcosim.link.ground_station.stream import GCS_MODES, GroundStationStream, telemetry_messages
 from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.udp import UdpSocket, format_address
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.run import RunInterrupted, run_flight
+from quadcosim.scenarios.experiments.run import RunInterrupted, run_flight
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 GROUND_STATION = Path(__file__).with_name("ground_station.py")
 FINISH_S = 30.0

@@ -11,11 +11,11 @@ from pymavlink import mavutil
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.udp import format_address
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.fly import controller_config
-from quadcosim.scenarios.metrics import rmse_composite_m
-from quadcosim.scenarios.simulate import FlightAborted, simulate
-from quadcosim.scenarios.transports import TransportOptions, make_transport
+from quadcosim.scenarios.flight.fly import controller_config
+from quadcosim.scenarios.flight.metrics import rmse_composite_m
+from quadcosim.scenarios.flight.simulate import FlightAborted, simulate
+from quadcosim.scenarios.flight.transports import TransportOptions, make_transport
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 CONTROLLER = "parallel"
 DURATION_S = 1.5

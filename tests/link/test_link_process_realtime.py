@@ -9,9 +9,7 @@ import pytest
 
 from quadcosim.link.relay.impairment import Impairment
 from quadcosim.link.simulator.timing import LinkTiming
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.fly import controller_config
-from quadcosim.scenarios.latency import (
+from quadcosim.scenarios.experiments.latency import (
     HISTOGRAM_FILE,
     LATENCY_FILE,
     SWEEP_FILE,
@@ -19,8 +17,10 @@ from quadcosim.scenarios.latency import (
     run_latency,
     scenario_at_rate,
 )
-from quadcosim.scenarios.simulate import FlightAborted, simulate
-from quadcosim.scenarios.transports import TransportOptions, make_transport
+from quadcosim.scenarios.flight.fly import controller_config
+from quadcosim.scenarios.flight.simulate import FlightAborted, simulate
+from quadcosim.scenarios.flight.transports import TransportOptions, make_transport
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 CONTROLLER = "pid"
 DURATION_S = 1.0

@@ -21,10 +21,10 @@ from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.endpoint import CONTRACT_MESSAGE_TYPES, MavlinkEndpoint
 from quadcosim.link.wire.signing import SIGNING_TICKS_PER_S, SigningConfig, signing_timestamp_now
 from quadcosim.link.wire.udp import format_address, parse_address
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.fly import controller_config
-from quadcosim.scenarios.simulate import simulate
-from quadcosim.scenarios.transports import TransportOptions, make_transport
+from quadcosim.scenarios.flight.fly import controller_config
+from quadcosim.scenarios.flight.simulate import simulate
+from quadcosim.scenarios.flight.transports import TransportOptions, make_transport
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 INTRUDER = Path(__file__).with_name("intruder.py")
 SERIES_FLIGHTS = int(os.environ.get("QUADCOSIM_SERIES_FLIGHTS", "5"))

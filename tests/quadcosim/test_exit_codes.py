@@ -52,7 +52,7 @@ def test_a_bug_is_1_with_its_traceback(tmp_path) -> None:
         f"""
         import sys
         from quadcosim import cli
-        from quadcosim.scenarios import run
+        from quadcosim.scenarios.experiments import run
 
         def broken(*args, **kwargs):
             return {{}}["no such key"]  # a bug in our code, not the user's input
@@ -119,9 +119,9 @@ def test_an_interrupt_is_130_and_keeps_what_was_flown(tmp_path, signal_name, int
     done = _python(
         f"""
         import os, signal, sys
-        from quadcosim.scenarios import progress
+        from quadcosim.scenarios.output import progress_bar
 
-        plain = progress.ProgressBar.flight
+        plain = progress_bar.ProgressBar.flight
 
         def flight(self, label):
             report = plain(self, label)
@@ -133,7 +133,7 @@ def test_an_interrupt_is_130_and_keeps_what_was_flown(tmp_path, signal_name, int
 
             return interrupting
 
-        progress.ProgressBar.flight = flight
+        progress_bar.ProgressBar.flight = flight
         from quadcosim import cli
 
         sys.exit(cli.main({argv!r}))
@@ -154,8 +154,8 @@ def test_every_error_of_ours_has_one_base() -> None:
     from quadcosim.controller.mpc import MpcSolveError
     from quadcosim.fmu.build import FmuBuildError
     from quadcosim.fmu.plant import PlantError
-    from quadcosim.scenarios.config import ScenarioError
-    from quadcosim.scenarios.simulate import FlightAborted
+    from quadcosim.scenarios.flight.simulate import FlightAborted
+    from quadcosim.scenarios.spec.scenario import ScenarioError
 
     for error in (MpcSolveError, FmuBuildError, PlantError, ScenarioError, FlightAborted):
         assert issubclass(error, QuadcosimError)

@@ -21,7 +21,7 @@ import pytest
 from quadcosim import cli
 from quadcosim.cache import CACHE_ENV_VAR, is_intact
 from quadcosim.errors import BAD_INPUT_EXIT_CODE, FLIGHT_FAILED_EXIT_CODE
-from quadcosim.scenarios.result_folder import MANIFEST_FILE, ResultFolder
+from quadcosim.scenarios.output.result_folder import MANIFEST_FILE, ResultFolder
 
 TAIL = '[trajectory]\nkind = "hover"\n'
 HOVER = "duration_s = 0.5\ncontrol_period_s = 0.01\n" + TAIL
@@ -188,7 +188,7 @@ def test_a_diverging_flight_is_named_in_lockstep_too(tmp_path, capsys) -> None:
 
 def test_an_interrupted_compare_keeps_every_finished_flight(tmp_path, interruptible) -> None:
     """A real SIGINT at the 3rd of 4 flights flown one after another: two finished, one
-    interrupted, one missing (tests/scenarios/test_compare.py interrupts the pool)."""
+    interrupted, one missing (tests/scenarios/experiments/test_compare.py interrupts the pool)."""
     out = tmp_path / "out"
     argv = ["compare", "--workers", "1", "--duration", "0.5", "--controllers", "pid,mpc"]
     argv += ["--scenarios", "figure8,hover", "--out", str(out)]
@@ -218,9 +218,9 @@ def _interrupt_at_flight(flight: int, argv: list[str]) -> str:
     return textwrap.dedent(
         f"""
         import os, signal, sys
-        from quadcosim.scenarios import progress
+        from quadcosim.scenarios.output import progress_bar
 
-        plain, started = progress.ProgressBar.flight, []
+        plain, started = progress_bar.ProgressBar.flight, []
 
         def flight(self, label):
             report = plain(self, label)
@@ -233,7 +233,7 @@ def _interrupt_at_flight(flight: int, argv: list[str]) -> str:
 
             return interrupting
 
-        progress.ProgressBar.flight = flight
+        progress_bar.ProgressBar.flight = flight
         from quadcosim import cli
 
         sys.exit(cli.main({argv!r}))

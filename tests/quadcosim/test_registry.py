@@ -7,8 +7,8 @@ import pytest
 from quadcosim.controller.factory import make_controller
 from quadcosim.errors import InputError
 from quadcosim.registry import ALL_CONTROLLER_NAMES, PAPER_SCENARIOS, TRANSPORT_NAMES
-from quadcosim.scenarios.config import load_scenario
-from quadcosim.scenarios.transports import make_transport
+from quadcosim.scenarios.flight.transports import make_transport
+from quadcosim.scenarios.spec.scenario import load_scenario
 
 
 @pytest.mark.parametrize("name", ALL_CONTROLLER_NAMES)

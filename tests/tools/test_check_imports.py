@@ -31,6 +31,19 @@ def test_the_tree_keeps_every_contract(tool, tmp_path) -> None:
     assert "0 broken" in done.stdout
 
 
+def test_no_module_reaches_itself_and_a_cycle_is_found(tool, tmp_path) -> None:
+    tree = tool.lay_out(tmp_path)
+    assert tool.import_cycles(tree) == []
+    _add_import(
+        tree,
+        "quadcosim.scenarios.experiments.paper",
+        "import quadcosim.scenarios.experiments.compare",
+    )
+    assert ("quadcosim.scenarios.experiments.compare", "quadcosim.scenarios.experiments.paper") in (
+        tool.import_cycles(tree)
+    )
+
+
 @pytest.mark.parametrize(
     ("module", "statement", "contract"),
     [
@@ -39,23 +52,37 @@ def test_the_tree_keeps_every_contract(tool, tmp_path) -> None:
             "import quadcosim.controller.mixer",
             "The plant and the controllers know nothing of each other BROKEN",
         ),
-        ("quadcosim.link.wire.codec", "import quadcosim.scenarios.run", "Layers: cli > scenarios"),
+        (
+            "quadcosim.link.wire.codec",
+            "import quadcosim.scenarios.experiments.run",
+            "Layers: cli > scenarios",
+        ),
         ("quadcosim.controller.mpc", "import quadcosim.link.wire.codec", "Layers: cli > scenarios"),
         ("quadcosim.contract", "import quadcosim.controller.mixer", "Layers: cli > scenarios"),
         (
             "quadcosim.scenarios.executor.landed",
             "import quadcosim.scenarios.campaign.rows",
-            "Inside scenarios: campaign | experiments > the flight executor",
+            "Inside scenarios: experiments | campaign > executor | output > flight > spec",
         ),
         (
-            "quadcosim.scenarios.simulate",
+            "quadcosim.scenarios.flight.simulate",
             "import quadcosim.scenarios.executor.landed",
-            "Inside scenarios: campaign | experiments > the flight executor",
+            "Inside scenarios: experiments | campaign > executor | output > flight > spec",
         ),
         (
             "quadcosim.scenarios.executor.spool",
-            "import quadcosim.scenarios.outputs",
-            "The flight executor imports no output",
+            "import quadcosim.scenarios.output.outputs",
+            "Inside scenarios: experiments | campaign > executor | output > flight > spec",
+        ),
+        (
+            "quadcosim.scenarios.output.plots",
+            "import quadcosim.scenarios.experiments.compare",
+            "Inside scenarios: experiments | campaign > executor | output > flight > spec",
+        ),
+        (
+            "quadcosim.scenarios.flight.simulate",
+            "import quadcosim.scenarios.output.outputs",
+            "Inside scenarios: experiments | campaign > executor | output > flight > spec",
         ),
         (
             "quadcosim.scenarios.campaign.sobol_indices",

@@ -7,7 +7,7 @@ import pytest
 
 from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign.journal import TABLE_FOLDER, FlightTable, read_table, row_schema
-from quadcosim.scenarios.metrics import METRIC_NAMES
+from quadcosim.scenarios.flight.metrics import METRIC_NAMES
 
 FACTORS = ("plant.mass_scale", "link.delay_steps")
 

@@ -12,8 +12,8 @@ from quadcosim.scenarios.campaign import plan
 from quadcosim.scenarios.campaign.plan import PlannedFlight, plan_flights, source_hash
 from quadcosim.scenarios.campaign.sampling import draw_samples, grid_cells
 from quadcosim.scenarios.campaign.spec import campaign_from_toml, load_campaign
-from quadcosim.scenarios.dryden import DrydenSpec
-from quadcosim.scenarios.link_model import LinkModel
+from quadcosim.scenarios.flight.link_model import LinkModel
+from quadcosim.scenarios.spec.dryden import DrydenSpec
 
 CROSSED = """
 [campaign]

@@ -18,7 +18,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from quadcosim.scenarios.campaign import report
-from quadcosim.scenarios.metrics import METRIC_NAMES
+from quadcosim.scenarios.flight.metrics import METRIC_NAMES
 
 SCENARIOS = ("figure8", "pulse-wind")
 CONTROLLERS = ("mpc", "parallel", "cascade")

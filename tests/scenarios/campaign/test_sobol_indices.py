@@ -11,7 +11,7 @@ from SALib.sample import sobol as saltelli
 from quadcosim.scenarios.campaign import sobol_indices as sobol
 from quadcosim.scenarios.campaign import stats_document as stats
 from quadcosim.scenarios.campaign.row_groups import Grouping
-from quadcosim.scenarios.metrics import METRIC_NAMES
+from quadcosim.scenarios.flight.metrics import METRIC_NAMES
 
 ISHIGAMI = {"num_vars": 3, "names": ["x1", "x2", "x3"], "bounds": [[-math.pi, math.pi]] * 3}
 ISHIGAMI_S1 = {"x1": 0.3139, "x2": 0.4424, "x3": 0.0}

@@ -14,7 +14,7 @@ from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign import stats_document as stats
 from quadcosim.scenarios.campaign.paired_tests import holm
 from quadcosim.scenarios.campaign.row_groups import Grouping, columns_of
-from quadcosim.scenarios.metrics import FLIGHT_METRICS, METRIC_NAMES
+from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS, METRIC_NAMES
 
 FAST = {"n_resamples": 500}
 

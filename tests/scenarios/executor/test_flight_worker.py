@@ -7,8 +7,8 @@ import pytest
 
 from quadcosim.scenarios.campaign.rows import FAILED, finish_row, same_outcome
 from quadcosim.scenarios.executor.flight_worker import FlightWorker
-from quadcosim.scenarios.metrics import FLIGHT_METRICS
-from quadcosim.scenarios.run import run_flight
+from quadcosim.scenarios.experiments.run import run_flight
+from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS
 
 CAMPAIGN = """
 [campaign]

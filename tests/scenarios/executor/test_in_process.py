@@ -6,8 +6,8 @@ import pytest
 from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.executor.in_process import InProcess
 from quadcosim.scenarios.executor.landed import FlightsInterrupted, keep_result
-from quadcosim.scenarios.flight import COMPLETED, INTERRUPTED
-from quadcosim.scenarios.run import prepare_scenario
+from quadcosim.scenarios.experiments.run import prepare_scenario
+from quadcosim.scenarios.flight.flight_record import COMPLETED, INTERRUPTED
 
 STEPS = 20
 

@@ -14,8 +14,8 @@ from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.executor.landed import FlightsInterrupted, keep_result
 from quadcosim.scenarios.executor.process_pool import ProcessPool
 from quadcosim.scenarios.executor.spool import ResultSpool
-from quadcosim.scenarios.flight import INTERRUPTED
-from quadcosim.scenarios.run import prepare_scenario
+from quadcosim.scenarios.experiments.run import prepare_scenario
+from quadcosim.scenarios.flight.flight_record import INTERRUPTED
 from quadcosim.threads import usable_cores
 
 CAMPAIGN = """

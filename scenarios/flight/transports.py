@@ -1,0 +1,51 @@
+"""Build the transport a run asks for: in-process, or the UDP simulator side of the link."""
+
+from __future__ import annotations
+
+from quadcosim.contract import Transport
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.factory import make_controller
+from quadcosim.controller.mixer import Mixer
+from quadcosim.errors import InputError
+from quadcosim.link.simulator.transport_options import TransportOptions
+from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
+from quadcosim.scenarios.flight.inproc import InProcessTransport
+from quadcosim.scenarios.flight.link_model import LinkModel, RecordedLink
+
+
+def make_transport(
+    kind: str,
+    controller_name: str,
+    config: ControllerConfig | None = None,
+    options: TransportOptions | None = None,
+    link: LinkModel | RecordedLink | None = None,
+) -> Transport:
+    """A transport of `kind` (registry.TRANSPORT_NAMES) reaching a fresh controller.
+
+    lockstep / realtime spawn `quadcosim controller` on loopback at start() unless
+    options.controller_endpoint names someone else's controller (then controller_name is only
+    a label). `link`: the in-process link model (scenarios/flight/link_model.py); the UDP transports
+    take theirs from options.impairment. Nothing opens or starts before start(). Unknown names
+    raise InputError.
+    """
+    config = config or ControllerConfig()
+    options = options or TransportOptions()
+    if kind not in TRANSPORT_NAMES:
+        raise InputError(f"unknown transport {kind!r}; choose one of {', '.join(TRANSPORT_NAMES)}")
+    external = kind != INPROC and options.controller_endpoint is not None
+    if not external and controller_name not in ALL_CONTROLLER_NAMES:
+        raise InputError(
+            f"unknown controller {controller_name!r}; "
+            f"choose one of {', '.join(ALL_CONTROLLER_NAMES)}"
+        )
+    if kind == INPROC:
+        controller = make_controller(controller_name, config)
+        return InProcessTransport(controller, Mixer(config.vehicle), link)
+    if link is not None and link.impaired:
+        raise InputError(
+            f"the link model is in-process only; over {kind} impair the link with the relay "
+            "(TransportOptions.impairment)"
+        )
+    from quadcosim.link.simulator.transport import udp_transport
+
+    return udp_transport(kind, controller_name, config, options)
