@@ -32,7 +32,7 @@ from quadcosim.link.simulator.realtime import RealtimePacing
 from quadcosim.link.simulator.sim_link import SimulatorLink
 from quadcosim.link.simulator.spawn import ControllerChild, controller_arguments, controller_command
 from quadcosim.link.simulator.step_channel import StepChannel
-from quadcosim.link.simulator.transport_options import TransportOptions
+from quadcosim.link.simulator.transport_options import CONTROLLER_LOG_FILE, TransportOptions
 from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
@@ -40,7 +40,6 @@ from quadcosim.link.wire.udp import Address, parse_address
 from quadcosim.registry import LOCKSTEP, REALTIME
 from quadcosim.units import NS_PER_S, US_PER_S
 
-CONTROLLER_LOG_FILE = "controller.log"
 STRAGGLER_FACTOR = 2.0
 STRAGGLER_MARGIN_S = 0.05
 STRAGGLER_MAX_S = 0.5

@@ -8,6 +8,9 @@ from pathlib import Path
 from quadcosim.link.relay.impairment import Impairment
 from quadcosim.link.simulator.timing import LinkTiming
 
+CONTROLLER_LOG_FILE = "controller.log"
+"""Beside the tlog (TransportOptions.tlog_path): the spawned controller process's log."""
+
 
 @dataclass(frozen=True)
 class TransportOptions:

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from quadcosim.scenarios.campaign.plan import PlannedFlight
 from quadcosim.scenarios.executor.landed import FlightLost
-from quadcosim.scenarios.flight.metrics import METRIC_NAMES
+from quadcosim.scenarios.flight.metrics import METRIC_NAMES, TIMING_METRICS
 
 if TYPE_CHECKING:
     from quadcosim.scenarios.flight.fly import RunResult
@@ -22,8 +22,7 @@ FAILED = "failed"
 IDENTITY_COLUMNS = ("key", "scenario", "controller", "sample", "seed")
 OUTCOME_COLUMNS = ("status", "message")
 WORKER_COLUMN = "worker"
-VARYING_COLUMNS = (WORKER_COLUMN, "wall_s", "realtime_factor", "controller_ms_per_step",
-                   "mpc_solve_ms_mean", "mpc_solve_ms_max")  # fmt: skip
+VARYING_COLUMNS = (WORKER_COLUMN, *TIMING_METRICS)
 """Columns that differ from run to run of the same flight (who flew it and how fast)."""
 
 

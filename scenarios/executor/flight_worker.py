@@ -35,7 +35,7 @@ from quadcosim.scenarios.executor.landed import Finish
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
 from quadcosim.scenarios.flight.fly import RunInterrupted, RunResult, controller_config, fly
 from quadcosim.scenarios.flight.inproc import InProcessTransport
-from quadcosim.scenarios.flight.simulate import ProgressCallback
+from quadcosim.scenarios.flight.simulate import ProgressCallback, given_plant_fmu
 from quadcosim.scenarios.flight.transports import make_transport
 from quadcosim.scenarios.spec.scenario import Scenario
 from quadcosim.threads import limit_blas_threads
@@ -159,7 +159,7 @@ class FlightWorker:
         step_s = scenario.control_period_s
         key = (step_s, scenario.plant.fmu, scenario.plant.variables)
         if key not in self._plants:
-            fmu_path = scenario.plant_fmu or self.fmu_path
+            fmu_path = given_plant_fmu(scenario, self.fmu_path)
             variables = scenario.plant_variables
             self._plants[key] = Plant(fmu_path=fmu_path, step_s=step_s, variables=variables).open()
         return self._plants[key]

@@ -20,7 +20,7 @@ from typing import TextIO
 from quadcosim import __version__
 from quadcosim.errors import InputError
 from quadcosim.link.simulator.timing import LinkTiming
-from quadcosim.link.simulator.transport_options import TransportOptions
+from quadcosim.link.simulator.transport_options import CONTROLLER_LOG_FILE, TransportOptions
 from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.executor.flight_worker import run_flight
 from quadcosim.scenarios.flight.flight_record import RUNNING
@@ -42,7 +42,6 @@ from quadcosim.scenarios.spec.scenario import Scenario, load_scenario
 
 TLOG_FILE = "run.tlog"
 LINK_REPORT_FILE = "link.json"
-CONTROLLER_LOG_FILE = "controller.log"
 """Written beside the tlog by a spawned controller (link/simulator/transport.py)."""
 
 
