@@ -21,7 +21,6 @@ from __future__ import annotations
 import difflib
 import math
 import os
-import stat
 import tomllib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -30,6 +29,7 @@ from pathlib import Path
 from typing import Any, NoReturn, Protocol
 
 from quadcosim.errors import InputError
+from quadcosim.small_file import read_small_file
 
 MAX_TOML_BYTES = 1 << 20
 """A scenario or campaign file is at most 1 MiB (the shipped ones are under 2 KiB)."""
@@ -336,7 +336,11 @@ def read_toml(
     PathLike): source names it in messages, name is its stem; problems raise `error`."""
     text = os.fspath(name_or_path)
     if isinstance(name_or_path, os.PathLike) or is_toml_path(text):
-        source, name, data = text, Path(text).stem, _read_file(Path(text), what, error)
+        source, name, data = (
+            text,
+            Path(text).stem,
+            read_small_file(Path(text), MAX_TOML_BYTES, what, "a .toml file", error),
+        )
     else:
         resource = shipped.joinpath(f"{text}.toml")
         if not text or not resource.is_file():
@@ -362,26 +366,3 @@ def parse_toml(text: str, source: str, error: type[InputError]) -> dict[str, Any
         raise error(f"{source}: invalid TOML: {exc}") from None
     except RecursionError:
         raise error(f"{source}: invalid TOML: nested too deeply") from None
-
-
-def _read_file(path: Path, what: str, error: type[InputError]) -> bytes:
-    """The bytes of a regular file (never a FIFO or a device, which could block or never end)
-    of at most MAX_TOML_BYTES."""
-    try:
-        status = path.stat()
-    except FileNotFoundError:
-        raise error(f"{path}: no such {what} file") from None
-    except OSError as exc:
-        raise error(f"{path}: cannot read the file ({exc.strerror})") from None
-    if not stat.S_ISREG(status.st_mode):
-        raise error(f"{path}: not a regular file (a {what} is a .toml file)")
-    if status.st_size > MAX_TOML_BYTES:
-        raise error(
-            f"{path}: {status.st_size} bytes, more than a {what} file may have "
-            f"({MAX_TOML_BYTES} bytes)"
-        )
-    try:
-        with path.open("rb") as stream:
-            return stream.read(MAX_TOML_BYTES + 1)[:MAX_TOML_BYTES]
-    except OSError as exc:
-        raise error(f"{path}: cannot read the file ({exc.strerror})") from None

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from quadcosim.errors import InputError
+from quadcosim.small_file import read_small_file
 
 SIGNING_KEY_BYTES = 32
 SIGNING_EPOCH_UNIX_S = 1_420_070_400
@@ -23,12 +24,7 @@ _TIMESTAMP_BYTES = 6
 def load_signing_key(path: str | Path) -> bytes:
     """The 32-byte secret key stored raw in `path` (e.g. `head -c 32 /dev/urandom > key`)."""
     path = Path(path)
-    try:
-        key = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"signing key file {str(path)!r} does not exist") from None
-    except OSError as err:
-        raise InputError(f"signing key file {str(path)!r} cannot be read: {err}") from None
+    key = read_small_file(path, SIGNING_KEY_BYTES, "signing key", "a file of 32 bytes")
     if len(key) != SIGNING_KEY_BYTES:
         raise InputError(
             f"signing key file {str(path)!r} holds {len(key)} bytes; "

@@ -257,8 +257,14 @@ def test_key_file(tmp_path):
     short.write_bytes(KEY[:31])
     with pytest.raises(ValueError, match=r"short\.key.*31 bytes"):
         load_signing_key(short)
-    with pytest.raises(ValueError, match=r"missing\.key.*does not exist"):
+    with pytest.raises(ValueError, match=r"missing\.key: no such signing key file"):
         load_signing_key(tmp_path / "missing.key")
+    with pytest.raises(ValueError, match=r"/dev/zero: not a regular file"):
+        load_signing_key("/dev/zero")  # a device never ends: refused before a byte is read
+    huge = tmp_path / "huge.key"
+    huge.write_bytes(bytes(1 << 20))
+    with pytest.raises(ValueError, match="1048576 bytes, more than a signing key file may have"):
+        load_signing_key(huge)
 
 
 @pytest.mark.parametrize(
