@@ -84,7 +84,8 @@ def test_the_smoke_campaign_writes_its_table_stats_and_report(tmp_path) -> None:
 def test_a_campaign_killed_at_a_random_moment_then_resumed_has_every_flight_once(
     tmp_path,
 ) -> None:
-    campaign = write_campaign(tmp_path, samples=40)  # 160 flights of 2 s
+    samples = 20  # 80 flights of 2 s: about 5 s on 2 workers, so the kill lands mid-campaign
+    campaign = write_campaign(tmp_path, samples=samples)
     reference = tmp_path / "reference"
     run_campaign(CampaignRequest(campaign, reference, workers=1, report=False))
     out = tmp_path / "killed"
@@ -116,7 +117,8 @@ def test_a_campaign_killed_at_a_random_moment_then_resumed_has_every_flight_once
     resumed = quadcosim("campaign", "run", str(campaign), "--out", str(out), "--resume",
                         "--no-report")  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
-    assert f"{160 - kept} flights flown" in resumed.stdout, (moment_s, kept, resumed.stdout)
+    flights = 4 * samples  # 2 scenarios x 2 controllers
+    assert f"{flights - kept} flights flown" in resumed.stdout, (moment_s, kept, resumed.stdout)
     assert rows_by_flight(out) == rows_by_flight(reference), f"killed after {moment_s:.2f} s"
 
 
