@@ -11,12 +11,12 @@ becomes part of the package.
 
 from __future__ import annotations
 
-import importlib.abc
-import importlib.util
 import sys
-import tomllib
-from importlib.machinery import ModuleSpec
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from importlib.machinery import ModuleSpec
 
 CHECKOUT_ROOT = Path(__file__).resolve().parent.parent
 
@@ -26,13 +26,16 @@ def package_dirs(root: Path = CHECKOUT_ROOT) -> dict[str, Path]:
     pyproject = root / "pyproject.toml"
     if not pyproject.is_file():
         return {}
+    import tomllib  # only in a checkout: an installed package has no pyproject beside it
+
     with open(pyproject, "rb") as stream:
         mapping = tomllib.load(stream).get("tool", {}).get("setuptools", {}).get("package-dir", {})
     return {name: root / folder for name, folder in mapping.items() if (root / folder).is_dir()}
 
 
-class _CheckoutFinder(importlib.abc.MetaPathFinder):
-    """Finds the mapped subpackages (e.g. quadcosim.fmu) in their checkout folders."""
+class _CheckoutFinder:
+    """Finds the mapped subpackages (e.g. quadcosim.fmu) in their checkout folders (a
+    sys.meta_path finder: find_spec is all the import system asks of one)."""
 
     def __init__(self, folders: dict[str, Path]) -> None:
         self.folders = folders
@@ -41,6 +44,8 @@ class _CheckoutFinder(importlib.abc.MetaPathFinder):
         folder = self.folders.get(fullname)
         if folder is None:
             return None
+        import importlib.util
+
         return importlib.util.spec_from_file_location(
             fullname, folder / "__init__.py", submodule_search_locations=[str(folder)]
         )
