@@ -6,14 +6,17 @@
 #
 # The busy loops are started and stopped here (and bounded by `timeout` even if this script is
 # killed); each round is bounded by ROUND_TIMEOUT_S (default 1200). Prints a table and writes
-# bench/results/loaded_suite.json. Exit code 0 only when every round passed.
+# bench/results/loaded_suite.json (RESULTS=FILE for another file). Exit code 0 only when every
+# round passed. To run the suite with SIGINT ignored, as `nohup`, a background job or some CI
+# runners start it, start this script so: bash -c "trap '' INT; exec bench/loaded_suite.sh 1"
+# (a shell cannot undo an ignored signal, so the suite inherits it; the JSON records it).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 rounds=${1:-5}
 round_timeout_s=${ROUND_TIMEOUT_S:-1200}
 load_processes=${LOAD_PROCESSES:-2}
 python=$(command -v python)
-results=bench/results/loaded_suite.json
+results=${RESULTS:-bench/results/loaded_suite.json}
 log_dir=$(mktemp -d)
 
 loads=()
@@ -44,15 +47,19 @@ stop_loads
 trap - EXIT
 
 "$python" - "$results" "$load_processes" "${rows[@]}" <<'PY'
-import json, os, platform, statistics, sys
+import json, os, platform, signal, statistics, subprocess, sys
 from datetime import UTC, datetime
 path, loads, rows = sys.argv[1], int(sys.argv[2]), [r.split("|", 3) for r in sys.argv[3:]]
+sigint_ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                        text=True).stdout.strip()
 rounds = [{"round": int(r), "exit_code": int(rc), "wall_s": round(float(s), 1), "summary": text}
           for r, rc, s, text in rows]
 walls = [r["wall_s"] for r in rounds]
 document = {"what": "the whole test suite, rounds in a row, with busy loops on every core",
             "command": "bench/loaded_suite.sh", "load_processes": loads,
             "cpu_count": os.cpu_count(), "machine": platform.platform(),
+            "sigint_ignored": sigint_ignored, "commit": commit,
             "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
             "passed_rounds": sum(r["exit_code"] == 0 for r in rounds), "rounds": rounds,
             "wall_s": {"min": min(walls), "median": statistics.median(walls), "max": max(walls)}}
@@ -63,7 +70,7 @@ print(f"\n| round | exit | wall s | summary |\n|---|---|---|---|")
 for r in rounds:
     print(f"| {r['round']} | {r['exit_code']} | {r['wall_s']:.0f} | {r['summary']} |")
 print(f"\n{document['passed_rounds']} of {len(rounds)} rounds passed with {loads} busy loops "
-      f"on {os.cpu_count()} cores; wrote {path}")
+      f"on {os.cpu_count()} cores{', SIGINT ignored' if sigint_ignored else ''}; wrote {path}")
 PY
 echo "logs: $log_dir"
 [ "$failed" -eq 0 ]
