@@ -98,16 +98,18 @@ def test_a_sigterm_to_the_workers_stops_every_flight_at_its_step(kit) -> None:
         for worker in multiprocessing.active_children():
             os.kill(worker.pid, signal.SIGTERM)
 
-    with ResultSpool() as spool, pytest.raises(FlightsInterrupted) as stopped:
-        ProcessPool(kit, workers=2).run(specs, spool.finish, stop_the_workers)
-    assert multiprocessing.active_children() == []
-    assert stopped.value.reason.endswith("was interrupted")
-    assert len(landed) == 1
-    after = stopped.value.landed
-    indices = [flight.index for flight in landed + after]
-    assert len(set(indices)) == len(indices) < len(specs)
-    for flight in after:
-        assert flight.interrupted == (flight.value.status == INTERRUPTED)
-        if flight.interrupted:
-            assert 0 < flight.value.steps < specs[0].scenario.steps
-            assert flight.value.message.endswith("signal SIGTERM"), flight.value.message
+    with ResultSpool() as spool:
+        with pytest.raises(FlightsInterrupted) as stopped:
+            ProcessPool(kit, workers=2).run(specs, spool.finish, stop_the_workers)
+        assert multiprocessing.active_children() == []
+        assert stopped.value.reason.endswith("was interrupted")
+        assert len(landed) == 1
+        after = stopped.value.landed
+        indices = [flight.index for flight in landed + after]
+        assert len(set(indices)) == len(indices) < len(specs)
+        for flight in after:  # each value is the spooled result's file: read it back
+            result = spool.load(flight.value)
+            assert flight.interrupted == (result.status == INTERRUPTED)
+            if flight.interrupted:
+                assert 0 < result.steps < specs[0].scenario.steps
+                assert result.message.endswith("signal SIGTERM"), result.message
