@@ -7,19 +7,48 @@ import os
 import platform
 import statistics
 import sys
+import timeit
 from pathlib import Path
 from typing import Any
 
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
+PYTHON_LOOP = ("s = 0", "for i in range(3_000_000): s += i")
+"""The machine's speed yardstick: a 3-million-iteration `s += i` loop, best of 5 runs."""
+PYTHON_LOOP_RUNS = 5
+
+
+def cpu_model() -> str:
+    """The CPU's model name as the kernel reports it ("AMD EPYC"), else what platform knows."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or "unknown CPU"
+
+
+def python_loop_s() -> float:
+    """The yardstick's time on this machine now [s]: the best of PYTHON_LOOP_RUNS runs."""
+    stmt = "\n".join(PYTHON_LOOP)
+    return min(timeit.repeat(stmt, number=1, repeat=PYTHON_LOOP_RUNS))
+
+
+def python_loop_command() -> str:
+    """The yardstick as a user types it; it prints the same best-of time."""
+    lines = " ".join(f'"{line}"' for line in PYTHON_LOOP)
+    return f"python3 -m timeit -n 1 -r {PYTHON_LOOP_RUNS} {lines}"
 
 
 def machine() -> dict[str, Any]:
-    """The machine a benchmark ran on, and how loaded it was at the end."""
+    """The machine a benchmark ran on, its speed yardstick and how loaded it was, at the end."""
     return {
         "platform": platform.platform(),
         "machine": platform.machine(),
+        "cpu_model": cpu_model(),
         "python": platform.python_version(),
         "cpus": os.cpu_count(),
+        "python_loop_s": python_loop_s(),
+        "python_loop_command": python_loop_command(),
         "load_average": os.getloadavg(),
     }
 

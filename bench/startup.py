@@ -1,10 +1,17 @@
 """Benchmark: how long the commands take as a user types them — start-up, not flying.
 
-Run: python bench/startup.py [--rounds R]. Every case is a real `quadcosim` process (or, for the
-controller, the time from its start to its first HEARTBEAT on a socket of ours); the cases are
-interleaved round by round, so load on the machine hits them alike. "warm" means the caches (FMU,
-fuzzy table) are built; "cold" starts each round with an empty cache folder (the FMU is compiled,
-the table built). Prints a table and the goals, writes bench/results/startup.json.
+Run: python bench/startup.py [--rounds R]. Every case is a real process of the `quadcosim`
+installed beside the Python that runs this (install the checkout there first: `pip install .`);
+for the controller, the time from its start to its first HEARTBEAT on a socket of ours. The
+cases are interleaved round by round, so load on the machine hits them alike. "warm" means the
+caches (FMU, fuzzy table) are built; "cold" starts each round with an empty cache folder (the
+FMU is compiled, the table built). Prints a table and the goals, writes bench/results/startup.json.
+
+Run: python bench/startup.py --fresh [--rounds R] (default 2 rounds; slow: pip installs every
+dependency). A new user's first run, as the README's first line does it: a new venv,
+`pip install .` of this checkout (PIP_CONSTRAINT and pip's configured index apply), then
+`quadcosim compare` twice, the first with every cache empty. Writes
+bench/results/startup_fresh.json, a file of its own so the quick run above never drops it.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ from pathlib import Path
 
 from bench_results import goal, print_report, spread_text, write_results
 
+ROOT = Path(__file__).resolve().parent.parent
 QUADCOSIM = str(Path(sys.executable).with_name("quadcosim"))
 HEARTBEAT_TIMEOUT_S = 60.0
 PAPER_FOUR = ("--controllers", "pid,mpc,cascade,parallel")
@@ -36,12 +44,78 @@ CASES = {
     "compare, the paper's 4, --workers 1 (one after another)": ("compare-serial", None),
 }
 """label -> (key, goal [s] or None)."""
+FRESH_CASES = {
+    "python3 -m venv (a new venv)": "venv",
+    "pip install . (this checkout and every dependency, no pip cache)": "pip-install",
+    "compare, first run (the default: 28 x 20 s, figures; every cache empty)": "compare-first",
+    "compare again in that venv (caches built: the warm time)": "compare-again",
+}
+"""label -> key, in the order a new user meets them."""
+OUTPUT_TAIL_CHARS = 2000
 
 
-def _timed(argv: list[str], env: dict[str, str] | None = None) -> float:
+def _timed(argv: list[str], env: dict[str, str] | None = None, cwd: Path | None = None) -> float:
+    """Wall time of one process [s]; a failing process raises with the tail of its output."""
     start = time.perf_counter()
-    subprocess.run(argv, check=True, capture_output=True, env=env)
-    return time.perf_counter() - start
+    done = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=cwd)
+    elapsed_s = time.perf_counter() - start
+    if done.returncode != 0:
+        output = (done.stdout + done.stderr)[-OUTPUT_TAIL_CHARS:]
+        raise RuntimeError(f"{' '.join(argv)} exited {done.returncode}:\n{output}")
+    return elapsed_s
+
+
+def _fresh_round(work: Path) -> dict[str, float]:
+    """One new user's first run [s per step]: a new venv, `pip install .`, compare twice.
+
+    As on a new machine, the first compare finds every cache empty: quadcosim's
+    (QUADCOSIM_CACHE_DIR: the FMU compiled, the fuzzy table built), matplotlib's (MPLCONFIGDIR:
+    its font list) and pip's (PIP_NO_CACHE_DIR). pip runs in the checkout, as the README's
+    `pip install .` does, so a relative PIP_CONSTRAINT (the CI's) resolves there.
+    """
+    folder = Path(tempfile.mkdtemp(dir=work))
+    venv_bin = folder / "venv" / "bin"
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    env |= {
+        "VIRTUAL_ENV": str(venv_bin.parent),
+        "PATH": f"{venv_bin}{os.pathsep}{env.get('PATH', '')}",
+        "QUADCOSIM_CACHE_DIR": str(folder / "quadcosim-cache"),
+        "MPLCONFIGDIR": str(folder / "matplotlib"),
+        "PIP_NO_CACHE_DIR": "1",
+    }
+    compare = [str(venv_bin / "quadcosim"), "compare", "--out"]
+    return {
+        "venv": _timed([sys.executable, "-m", "venv", str(venv_bin.parent)], env),
+        "pip-install": _timed([str(venv_bin / "pip"), "install", "."], env, cwd=ROOT),
+        "compare-first": _timed([*compare, str(folder / "first")], env, cwd=folder),
+        "compare-again": _timed([*compare, str(folder / "again")], env, cwd=folder),
+    }
+
+
+def run_fresh(rounds: int) -> None:
+    """The first-run case: print its table, write bench/results/startup_fresh.json."""
+    load_at_start = os.getloadavg()
+    times: dict[str, list[float]] = {key: [] for key in FRESH_CASES.values()}
+    with tempfile.TemporaryDirectory(prefix="quadcosim-fresh-") as folder:
+        for _ in range(rounds):
+            for key, elapsed_s in _fresh_round(Path(folder)).items():
+                times[key].append(elapsed_s)
+    rows = [[label, spread_text(times[key], 1, "s")] for label, key in FRESH_CASES.items()]
+    tables = [
+        {
+            "title": f"a new user's first run, {rounds} round(s), each in a new venv with empty "
+            "caches: median (min–max)",
+            "columns": ["step", "wall"],
+            "rows": rows,
+        }
+    ]
+    print_report(tables, [])
+    document = {
+        "rounds": rounds,
+        "pip_constraint": os.environ.get("PIP_CONSTRAINT"),
+        "load_average_at_start": load_at_start,
+    }
+    write_results("startup_fresh", {**document, "tables": tables, "goals": [], "times_s": times})
 
 
 def _controller_start_s() -> float:
@@ -96,15 +170,13 @@ def _cases(work: Path) -> dict[str, Callable[[], float]]:
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=5)
-    args = parser.parse_args()
+def run_startup(rounds: int) -> None:
+    """The start-up cases, interleaved: print the table, write bench/results/startup.json."""
     with tempfile.TemporaryDirectory(prefix="quadcosim-startup-") as folder:
         cases = _cases(Path(folder))
         cases["run-warm"]()  # builds the caches: every "warm" case below finds them
         times: dict[str, list[float]] = {key: [] for key in cases}
-        for _ in range(args.rounds):
+        for _ in range(rounds):
             for key, case in cases.items():
                 times[key].append(case())
     rows, goals = [], []
@@ -116,15 +188,28 @@ def main() -> None:
             goals.append(goal(label, median, limit, text))
     tables = [
         {
-            "title": f"wall time per command, {args.rounds} interleaved rounds: median (min–max)",
+            "title": f"wall time per command, {rounds} interleaved rounds: median (min–max)",
             "columns": ["command", "wall"],
             "rows": rows,
         }
     ]
     print_report(tables, goals)
-    write_results(
-        "startup", {"rounds": args.rounds, "tables": tables, "goals": goals, "times_s": times}
+    write_results("startup", {"rounds": rounds, "tables": tables, "goals": goals, "times_s": times})
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--fresh", action="store_true", help="only a new user's first run in a new venv (slow)"
     )
+    parser.add_argument("--rounds", type=int, help="rounds (default 5; with --fresh 2)")
+    args = parser.parse_args()
+    if args.rounds is not None and args.rounds < 1:
+        parser.error(f"--rounds must be >= 1, got {args.rounds}")
+    if args.fresh:
+        run_fresh(args.rounds or 2)
+    else:
+        run_startup(args.rounds or 5)
 
 
 if __name__ == "__main__":

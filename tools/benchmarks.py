@@ -1,11 +1,13 @@
-"""docs/benchmarks.md's tables, rendered from the benchmarks' own results (bench/results/*.json).
+"""docs/benchmarks.md's tables and README.md's times, rendered from bench/results/*.json.
 
-    python tools/benchmarks.py render    rewrite every generated section of docs/benchmarks.md
-    python tools/benchmarks.py check     exit 1 when a section differs from its results file
+    python tools/benchmarks.py render    rewrite every generated section and time
+    python tools/benchmarks.py check     exit 1 when one differs from its results file
 
-A section is the text between `<!-- bench:NAME -->` and `<!-- /bench -->`; it is rendered from
-bench/results/NAME.json when that file has "tables" (and "goals"): the command that made it,
-the machine, every table and every goal with its verdict. Numbers are never typed by hand.
+A section of docs/benchmarks.md is the text between `<!-- bench:NAME -->` and `<!-- /bench -->`;
+it is rendered from bench/results/NAME.json when that file has "tables" (and "goals"): the
+command that made it, the machine, every table and every goal with its verdict. A time in
+README.md is the text between `<!-- bench-time:NAME -->` and `<!-- /bench-time -->`, NAME one of
+README_TIMES; its results file is required. Numbers are never typed by hand.
 """
 
 from __future__ import annotations
@@ -13,20 +15,31 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import statistics
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "benchmarks.md"
+README = ROOT / "README.md"
 RESULTS = ROOT / "bench" / "results"
 SECTION = re.compile(r"(<!-- bench:(?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- /bench -->)", re.S)
+TIME = re.compile(
+    r"(<!-- bench-time:(?P<name>[\w-]+) -->)(?P<body>.*?)(<!-- /bench-time -->)", re.S
+)
+MADE_BY = {
+    "startup_fresh": "python bench/startup.py --fresh",
+    "suite_time": "python bench/suite_time.py",
+}
+"""Each results file the README's times read -> the command that writes it."""
 
 
 def section(document: dict) -> str:
     """The markdown of one benchmark's results."""
     machine = document.get("machine", {})
+    cpu = f" ({machine_text(machine)})" if "cpu_model" in machine else ""
     lines = [
-        f"`{document['command']}` on {machine.get('cpus', '?')} CPUs, "
+        f"`{document['command']}` on {machine.get('cpus', '?')} CPUs{cpu}, "
         f"{machine.get('platform', '?')}, Python {machine.get('python', '?')}; load average at "
         f"the end {', '.join(f'{v:.1f}' for v in machine.get('load_average', []))}.",
         "",
@@ -68,20 +81,99 @@ def render(text: str, results: Path = RESULTS) -> str:
     return SECTION.sub(replace, text)
 
 
+# ---- README.md's times ------------------------------------------------------------------
+def machine_text(machine: dict) -> str:
+    """ "AMD EPYC, 2 cores, 3-million-iteration Python loop 0.13 s": the machine and its speed."""
+    return (
+        f"{machine['cpu_model']}, {machine['cpus']} cores, 3-million-iteration Python loop "
+        f"{machine['python_loop_s']:.2f} s"
+    )
+
+
+def _seconds(values_s: list[float]) -> str:
+    """The median of a benchmark's rounds: "4.8 s" below 10 s, "59 s" above."""
+    median_s = statistics.median(values_s)
+    return f"{median_s:.1f} s" if median_s < 10 else f"{median_s:.0f} s"
+
+
+def _minutes(values_s: list[float]) -> str:
+    return f"{statistics.median(values_s) / 60.0:.1f} minutes"
+
+
+README_TIMES = {
+    "machine": ("startup_fresh", lambda d: machine_text(d["machine"])),
+    "yardstick": ("startup_fresh", lambda d: f"`{d['machine']['python_loop_command']}`"),
+    "pip-install": ("startup_fresh", lambda d: _seconds(d["times_s"]["pip-install"])),
+    "compare-first-run": ("startup_fresh", lambda d: _seconds(d["times_s"]["compare-first"])),
+    "compare-warm": ("startup_fresh", lambda d: _seconds(d["times_s"]["compare-again"])),
+    "suite": ("suite_time", lambda d: _minutes(d["wall_s"])),
+}
+"""A README time's name -> (the results file it reads, what it shows from that file)."""
+
+
+def readme_times(results: Path = RESULTS) -> tuple[dict[str, str], list[str]]:
+    """Every README time whose results file exists, by name, and what keeps the others out."""
+    documents, problems = {}, []
+    for results_name in dict.fromkeys(results_name for results_name, _ in README_TIMES.values()):
+        path = results / f"{results_name}.json"
+        if path.exists():
+            documents[results_name] = json.loads(path.read_text(encoding="utf-8"))
+        else:
+            problems.append(f"README.md's times need {path}: run {MADE_BY[results_name]}")
+    machines = {
+        name: f"{d['machine'].get('cpu_model')} x {d['machine'].get('cpus')}"
+        for name, d in documents.items()
+    }
+    if len(set(machines.values())) > 1:
+        ran_on = ", ".join(f"{name}.json on {machine}" for name, machine in machines.items())
+        problems.append(f"README.md names one machine, its times come from several: {ran_on}")
+    times = {
+        name: show(documents[results_name])
+        for name, (results_name, show) in README_TIMES.items()
+        if results_name in documents
+    }
+    return times, problems
+
+
+def render_times(text: str, results: Path = RESULTS) -> tuple[str, list[str]]:
+    """The README with every time it has results for rendered, and why the others are not."""
+    times, problems = readme_times(results)
+
+    def replace(match: re.Match) -> str:
+        name = match["name"]
+        if name not in README_TIMES:
+            problems.append(
+                f"README.md: unknown bench-time:{name} (known: {', '.join(README_TIMES)})"
+            )
+        return match.group(1) + times[name] + match.group(4) if name in times else match.group(0)
+
+    return TIME.sub(replace, text), problems
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("action", choices=("render", "check"))
     args = parser.parse_args(argv)
-    text = DOC.read_text(encoding="utf-8")
-    rendered = render(text)
+    doc, readme = DOC.read_text(encoding="utf-8"), README.read_text(encoding="utf-8")
+    rendered_doc = render(doc)
+    rendered_readme, problems = render_times(readme)
+    for problem in dict.fromkeys(problems):
+        print(problem, file=sys.stderr)
     if args.action == "render":
-        DOC.write_text(rendered, encoding="utf-8")
-        print(f"rendered {DOC}")
-        return 0
-    if rendered != text:
-        print(f"{DOC} is out of date: python tools/benchmarks.py render")
+        DOC.write_text(rendered_doc, encoding="utf-8")
+        README.write_text(rendered_readme, encoding="utf-8")
+        print(f"rendered {DOC} and the times in {README}")
+        return 1 if problems else 0
+    stale = [
+        str(path)
+        for path, old, new in ((DOC, doc, rendered_doc), (README, readme, rendered_readme))
+        if old != new
+    ]
+    if stale:
+        print(f"out of date: {', '.join(stale)} (python tools/benchmarks.py render)")
+    if stale or problems:
         return 1
-    print(f"{DOC} matches bench/results")
+    print(f"{DOC} and the times in {README} match bench/results")
     return 0
 
 
