@@ -37,7 +37,7 @@ MADE_BY = {
 def section(document: dict) -> str:
     """The markdown of one benchmark's results."""
     machine = document.get("machine", {})
-    cpu = f" ({machine_text(machine)})" if "cpu_model" in machine else ""
+    cpu = f" ({machine['cpu_model']}; {_loop_text(machine)})" if "cpu_model" in machine else ""
     lines = [
         f"`{document['command']}` on {machine.get('cpus', '?')} CPUs{cpu}, "
         f"{machine.get('platform', '?')}, Python {machine.get('python', '?')}; load average at "
@@ -82,12 +82,19 @@ def render(text: str, results: Path = RESULTS) -> str:
 
 
 # ---- README.md's times ------------------------------------------------------------------
+def _loop_text(machine: dict) -> str:
+    """The machine's speed yardstick (bench/bench_results.py): "...Python loop 0.13 s"."""
+    return f"3-million-iteration Python loop {machine['python_loop_s']:.2f} s"
+
+
 def machine_text(machine: dict) -> str:
     """ "AMD EPYC, 2 cores, 3-million-iteration Python loop 0.13 s": the machine and its speed."""
-    return (
-        f"{machine['cpu_model']}, {machine['cpus']} cores, 3-million-iteration Python loop "
-        f"{machine['python_loop_s']:.2f} s"
-    )
+    return f"{machine['cpu_model']}, {machine['cpus']} cores, {_loop_text(machine)}"
+
+
+def _loaded_machine_text(machine: dict) -> str:
+    """The machine, its speed and its 1-minute load average at the end of the benchmark."""
+    return f"{machine_text(machine)}, load average {machine['load_average'][0]:.1f}"
 
 
 def _seconds(values_s: list[float]) -> str:
@@ -101,7 +108,7 @@ def _minutes(values_s: list[float]) -> str:
 
 
 README_TIMES = {
-    "machine": ("startup_fresh", lambda d: machine_text(d["machine"])),
+    "machine": ("startup_fresh", lambda d: _loaded_machine_text(d["machine"])),
     "yardstick": ("startup_fresh", lambda d: f"`{d['machine']['python_loop_command']}`"),
     "pip-install": ("startup_fresh", lambda d: _seconds(d["times_s"]["pip-install"])),
     "compare-first-run": ("startup_fresh", lambda d: _seconds(d["times_s"]["compare-first"])),
