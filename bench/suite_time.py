@@ -4,7 +4,8 @@ Run: python bench/suite_time.py [--rounds R] (default 1; the suite takes minutes
 checkout's root in a venv with the test extra (`pip install ".[test]"`). Each round is one
 `python -m pytest -q -p no:cacheprovider`, timed from start to exit. A round that fails stops
 the benchmark before anything is written: a failing suite's time is not the suite's time.
-Prints a table, writes bench/results/suite_time.json (with the machine and its yardstick).
+Prints a table and writes suite_time.json into bench/results/ (with the machine and its
+yardstick).
 """
 
 from __future__ import annotations
