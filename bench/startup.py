@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -52,6 +53,8 @@ FRESH_CASES = {
 }
 """label -> key, in the order a new user meets them."""
 OUTPUT_TAIL_CHARS = 2000
+NOT_IN_A_CLONE = {".git", "build", "dist", ".venv", "__pycache__", ".pytest_cache"}
+"""Folder names a fresh clone does not hold (.gitignore), with *.egg-info and the top /results."""
 
 
 def _timed(argv: list[str], env: dict[str, str] | None = None, cwd: Path | None = None) -> float:
@@ -65,15 +68,28 @@ def _timed(argv: list[str], env: dict[str, str] | None = None, cwd: Path | None 
     return elapsed_s
 
 
+def _not_in_a_clone(folder: str, names: list[str]) -> set[str]:
+    """What a fresh clone of the checkout does not hold: build output, venvs, caches, results."""
+    top = Path(folder) == ROOT
+    return {
+        name
+        for name in names
+        if name in NOT_IN_A_CLONE or name.endswith(".egg-info") or (top and name == "results")
+    }
+
+
 def _fresh_round(work: Path) -> dict[str, float]:
     """One new user's first run [s per step]: a new venv, `pip install .`, compare twice.
 
     As on a new machine, the first compare finds every cache empty: quadcosim's
     (QUADCOSIM_CACHE_DIR: the FMU compiled, the fuzzy table built), matplotlib's (MPLCONFIGDIR:
-    its font list) and pip's (PIP_NO_CACHE_DIR). pip runs in the checkout, as the README's
-    `pip install .` does, so a relative PIP_CONSTRAINT (the CI's) resolves there.
+    its font list) and pip's (PIP_NO_CACHE_DIR). pip runs in a copy of the checkout as a new
+    clone holds it (no build/ left from an earlier install: setuptools would pack its stale
+    modules), as the README's `pip install .` does, so a relative PIP_CONSTRAINT (the CI's)
+    resolves there.
     """
     folder = Path(tempfile.mkdtemp(dir=work))
+    clone = shutil.copytree(ROOT, folder / "checkout", ignore=_not_in_a_clone)
     venv_bin = folder / "venv" / "bin"
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
     env |= {
@@ -86,7 +102,7 @@ def _fresh_round(work: Path) -> dict[str, float]:
     compare = [str(venv_bin / "quadcosim"), "compare", "--out"]
     return {
         "venv": _timed([sys.executable, "-m", "venv", str(venv_bin.parent)], env),
-        "pip-install": _timed([str(venv_bin / "pip"), "install", "."], env, cwd=ROOT),
+        "pip-install": _timed([str(venv_bin / "pip"), "install", "."], env, cwd=clone),
         "compare-first": _timed([*compare, str(folder / "first")], env, cwd=folder),
         "compare-again": _timed([*compare, str(folder / "again")], env, cwd=folder),
     }
