@@ -87,14 +87,13 @@ def _loop_text(machine: dict) -> str:
     return f"3-million-iteration Python loop {machine['python_loop_s']:.2f} s"
 
 
-def machine_text(machine: dict) -> str:
-    """ "AMD EPYC, 2 cores, 3-million-iteration Python loop 0.13 s": the machine and its speed."""
-    return f"{machine['cpu_model']}, {machine['cpus']} cores, {_loop_text(machine)}"
-
-
-def _loaded_machine_text(machine: dict) -> str:
-    """The machine, its speed and its 1-minute load average at the end of the benchmark."""
-    return f"{machine_text(machine)}, load average {machine['load_average'][0]:.1f}"
+def _machine_text(machine: dict) -> str:
+    """The machine, its speed and its 1-minute load average at the end of the benchmark:
+    "AMD EPYC, 2 cores, 3-million-iteration Python loop 0.13 s, load average 1.2"."""
+    return (
+        f"{machine['cpu_model']}, {machine['cpus']} cores, {_loop_text(machine)}, "
+        f"load average {machine['load_average'][0]:.1f}"
+    )
 
 
 def _seconds(values_s: list[float]) -> str:
@@ -108,7 +107,7 @@ def _minutes(values_s: list[float]) -> str:
 
 
 README_TIMES = {
-    "machine": ("startup_fresh", lambda d: _loaded_machine_text(d["machine"])),
+    "machine": ("startup_fresh", lambda d: _machine_text(d["machine"])),
     "yardstick": ("startup_fresh", lambda d: f"`{d['machine']['python_loop_command']}`"),
     "pip-install": ("startup_fresh", lambda d: _seconds(d["times_s"]["pip-install"])),
     "compare-first-run": ("startup_fresh", lambda d: _seconds(d["times_s"]["compare-first"])),
