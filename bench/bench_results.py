@@ -6,14 +6,21 @@ import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
-import timeit
 from pathlib import Path
 from typing import Any
 
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
-PYTHON_LOOP = ("s = 0", "for i in range(3_000_000): s += i")
-"""The machine's speed yardstick: a 3-million-iteration `s += i` loop, best of 5 runs."""
+PYTHON_LOOP = (
+    "import time; start = time.perf_counter(); s = 0\n"
+    "for i in range(3_000_000): s += i\n"
+    "print(time.perf_counter() - start)"
+)
+"""The machine's speed yardstick: a 3-million-iteration `s += i` loop at a script's top level
+(global names, as a loop typed into `python3 -c` runs: the issues' "0.8 s" machines are timed
+so; inside a function, as timeit runs it, the same loop takes about a third of that), best of
+PYTHON_LOOP_RUNS runs."""
 PYTHON_LOOP_RUNS = 5
 
 
@@ -29,14 +36,16 @@ def cpu_model() -> str:
 
 def python_loop_s() -> float:
     """The yardstick's time on this machine now [s]: the best of PYTHON_LOOP_RUNS runs."""
-    stmt = "\n".join(PYTHON_LOOP)
-    return min(timeit.repeat(stmt, number=1, repeat=PYTHON_LOOP_RUNS))
+    runs = (
+        subprocess.run([sys.executable, "-c", PYTHON_LOOP], capture_output=True, text=True)
+        for _ in range(PYTHON_LOOP_RUNS)
+    )
+    return min(float(run.stdout) for run in runs)
 
 
 def python_loop_command() -> str:
-    """The yardstick as a user types it; it prints the same best-of time."""
-    lines = " ".join(f'"{line}"' for line in PYTHON_LOOP)
-    return f"python3 -m timeit -n 1 -r {PYTHON_LOOP_RUNS} {lines}"
+    """The yardstick as a user types it (one run; the results keep the best of several)."""
+    return "python3 -c $'" + PYTHON_LOOP.replace("\n", "\\n") + "'"
 
 
 def machine() -> dict[str, Any]:
