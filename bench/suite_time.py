@@ -2,7 +2,8 @@
 
 Run: python bench/suite_time.py [--rounds R] (default 1; the suite takes minutes), from the
 checkout's root in a venv with the test extra (`pip install ".[test]"`). Each round is one
-`python -m pytest -q -p no:cacheprovider`, timed from start to exit. A round that fails stops
+`python -m pytest -q -p no:cacheprovider`, timed from start to exit, without the one test that
+checks the README's times against this result (TIMES_CHECK). A round that fails stops
 the benchmark before anything is written: a failing suite's time is not the suite's time.
 Prints a table and writes suite_time.json into bench/results/ (with the machine and its
 yardstick).
@@ -20,7 +21,10 @@ from pathlib import Path
 from bench_results import print_report, spread_text, write_results
 
 ROOT = Path(__file__).resolve().parent.parent
-SUITE = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"]
+TIMES_CHECK = "tests/tools/test_benchmarks_doc.py::test_the_readme_times_match_the_results"
+"""Left out of the timed run: it checks the README against this benchmark's own result, so it
+cannot pass before the suite's time is measured (or after the time moved)."""
+SUITE = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--deselect", TIMES_CHECK]
 OUTPUT_TAIL_LINES = 30
 
 
