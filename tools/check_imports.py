@@ -50,8 +50,12 @@ def _source_folder(package: str, mapping: dict[str, str]) -> Path:
 
 def lint(tree: Path) -> subprocess.CompletedProcess:
     """Run lint-imports with pyproject's contracts on the laid-out tree."""
+    return _in_tree(tree, [_lint_imports(), "--no-cache", "--no-logo", str(PYPROJECT)])
+
+
+def _in_tree(tree: Path, command: list[str]) -> subprocess.CompletedProcess:
+    """Run `command` in the laid-out tree, with the tree's quadcosim the one imported."""
     environment = {**os.environ, "PYTHONPATH": str(tree)}
-    command = [_lint_imports(), "--no-cache", "--no-logo", str(PYPROJECT)]
     return subprocess.run(
         command, cwd=tree, env=environment, capture_output=True, text=True, check=False
     )
@@ -77,15 +81,9 @@ print(json.dumps(sorted(cycles)))
 
 def import_cycles(tree: Path) -> list[tuple[str, str]]:
     """Pairs of modules (a, b) where a imports b and b reaches a again: a cycle."""
-    environment = {**os.environ, "PYTHONPATH": str(tree)}
-    done = subprocess.run(
-        [sys.executable, "-c", CYCLE_PROBE],
-        cwd=tree,
-        env=environment,
-        capture_output=True,
-        text=True,
-        check=True,
-    )
+    done = _in_tree(tree, [sys.executable, "-c", CYCLE_PROBE])
+    if done.returncode != 0:
+        raise RuntimeError(f"the import-cycle probe failed: {done.stderr.strip()}")
     return [tuple(pair) for pair in json.loads(done.stdout)]
 
 
