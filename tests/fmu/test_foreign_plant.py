@@ -1,6 +1,10 @@
 """A plant FMU we did not build: the Python plant of tests/fmu/foreign/, exported by PythonFMU (FMI
 2.0) and PythonFMU3 (FMI 3.0) in this session, mapped through [plant.variables], flies the figure-8
-as our C FMU does; wrong FMUs are refused before anything flies, in one line."""
+as our C FMU does; wrong FMUs are refused before anything flies, in one line.
+
+Longer than 400 lines because every test here flies or edits the FMUs one session fixture
+exports (PythonFMU builds take seconds each): split over two files, pytest-xdist's loadfile
+would build them on both workers."""
 
 from __future__ import annotations
 
