@@ -14,7 +14,6 @@ ROOT = Path(__file__).resolve().parents[2]
 HISTORY = {"CHANGELOG.md"}
 """Names what was, on purpose: its old paths are not references."""
 DELIBERATELY_MISSING = {
-    "tests/tools/test_docs.py": {"tests/fmu/foreign/Nope.py"},
     "tests/tools/test_benchmarks_doc.py": {"bench/x.py"},
 }
 """The negative controls of tests that check paths: names no tree should have."""
@@ -92,3 +91,8 @@ def test_every_reference_points_at_something(name: str) -> None:
     problems += _missing_sections(text)
     problems += sorted(set(re.findall(r"SPEC(?:\.md)? ?§ ?\d+", text)))
     assert problems == [], f"{name} points at nothing: {problems}"
+
+
+def test_the_own_plant_walk_through_names_the_files_it_uses() -> None:
+    """docs/own-plant.md is followed step by step: it names tree files (checked above)."""
+    assert tree_paths((ROOT / "docs" / "own-plant.md").read_text(encoding="utf-8"))
