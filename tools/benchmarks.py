@@ -62,6 +62,47 @@ def section(document: dict) -> str:
     return "\n".join(lines)
 
 
+LOADED_SUITE = "loaded_suite"
+"""bench/loaded_suite.sh's section: one row per results file bench/results/loaded_suite*.json."""
+
+
+def loaded_suite_section(results: Path = RESULTS) -> str:
+    """The loaded-suite runs, oldest first: when, at which commit, how SIGINT stood, rounds."""
+    documents = [
+        json.loads(p.read_text(encoding="utf-8")) for p in results.glob("loaded_suite*.json")
+    ]
+    lines = [
+        _row(
+            [
+                "date (UTC)",
+                "commit",
+                "busy loops",
+                "SIGINT",
+                "rounds passed",
+                "wall s: median (min–max)",
+                "tests",
+            ]
+        ),
+        _row(["---"] * 7),
+    ]
+    for d in sorted(documents, key=lambda d: d["date_utc"]):
+        wall = d["wall_s"]
+        lines.append(
+            _row(
+                [
+                    d["date_utc"][:16].replace("T", " "),
+                    d.get("commit", "?"),
+                    d["load_processes"],
+                    "ignored" if d.get("sigint_ignored") else "default",
+                    f"{d['passed_rounds']} of {len(d['rounds'])}",
+                    f"{wall['median']:.0f} ({wall['min']:.0f}–{wall['max']:.0f})",
+                    d["rounds"][-1]["summary"].split(" in ")[0],
+                ]
+            )
+        )
+    return "\n".join(lines) + "\n"
+
+
 def _row(cells: list) -> str:
     return "| " + " | ".join(str(cell) for cell in cells) + " |"
 
@@ -70,6 +111,8 @@ def render(text: str, results: Path = RESULTS) -> str:
     """The doc with every section whose results file has tables rendered from it."""
 
     def replace(match: re.Match) -> str:
+        if match["name"] == LOADED_SUITE:
+            return match.group(1) + loaded_suite_section(results) + match.group(4)
         path = results / f"{match['name']}.json"
         if not path.exists():
             return match.group(0)
