@@ -1,0 +1,146 @@
+"""The cost model: the compute time of a task activation on a flight computer, from its work.
+
+A pure function of the work counters (work.py) and the target's figures (targets.py reads
+them from its file): cycles = sum of figure x count, time = cycles / clock. Every figure is a
+number of CPU cycles per unit of work, fitted to emulated instruction counts of the same C code
+on the target's core (docs/timing.md). So a flight with a target stays repeatable: the same
+work costs the same time, whatever machine flies it.
+
+A QP solve's cycles are linear in its terms (QP_TERMS), each a count made from the solve's
+QpWork: a fixed part per solve and per row (n + m), a part per iteration (fixed, per row, per
+nonzero of P's upper triangle, per nonzero of A) and a part per numeric factorisation (per
+nonzero, and per n^3 for the dense Hessian block of a condensed MPC). The termination checks
+(every check_termination = 10 iterations in the project's OSQP settings) are in the per-iteration
+figures. Fixed-cost pieces (KernelWork) cost their figure per call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from quadcosim.timing.work import KERNEL_NAMES, KernelWork, QpWork, StepWork
+
+IDEAL = "ideal"
+"""The target with no compute time: every activation takes 0 (flights as without a target)."""
+
+
+@dataclass(frozen=True)
+class QpTerm:
+    """One term of a QP solve's cycles: the target file's key (cycles per unit), the count it
+    multiplies (from a QpWork) and what that count is (for docs/timing.md)."""
+
+    key: str
+    count: Callable[[QpWork], float]
+    unit: str
+
+
+def _rows(work: QpWork) -> int:
+    return work.variables + work.constraints
+
+
+QP_TERMS = (
+    QpTerm("solve_cycles", lambda w: 1.0, "solve"),
+    QpTerm("solve_cycles_per_row", lambda w: float(_rows(w)), "row (n + m) per solve"),
+    QpTerm("iteration_cycles", lambda w: float(w.iterations), "iteration"),
+    QpTerm(
+        "iteration_cycles_per_row",
+        lambda w: float(w.iterations * _rows(w)),
+        "row (n + m) per iteration",
+    ),
+    QpTerm(
+        "iteration_cycles_per_hessian_nonzero",
+        lambda w: float(w.iterations * w.hessian_nonzeros),
+        "nonzero of P's upper triangle per iteration",
+    ),
+    QpTerm(
+        "iteration_cycles_per_constraint_nonzero",
+        lambda w: float(w.iterations * w.constraint_nonzeros),
+        "nonzero of A per iteration",
+    ),
+    QpTerm(
+        "factorisation_cycles_per_nonzero",
+        lambda w: float(w.factorisations * (w.hessian_nonzeros + w.constraint_nonzeros + _rows(w))),
+        "nonzero of the KKT matrix per factorisation",
+    ),
+    QpTerm(
+        "factorisation_cycles_per_variable_cubed",
+        lambda w: float(w.factorisations * w.variables**3),
+        "n^3 per factorisation",
+    ),
+)
+"""The terms of a QP solve's cycles, in the order of a target file's [osqp] table."""
+QP_KEYS = tuple(term.key for term in QP_TERMS)
+
+
+@dataclass(frozen=True)
+class FlightComputer:
+    """A target's figures: name, what it is, its clock [MHz], where its figures come from, and
+    the cycles per unit of work: qp_cycles[solver] in QP_TERMS order, kernel_cycles in
+    work.KERNEL_NAMES order; core and calibration (informative) say what was emulated and by
+    which run. The `ideal` target has clock 0 and no figures: it costs nothing."""
+
+    name: str
+    description: str
+    clock_mhz: float
+    source: str
+    qp_cycles: Mapping[str, tuple[float, ...]]
+    kernel_cycles: tuple[float, ...]
+    core: str = ""
+    calibration: str = ""
+
+    @property
+    def ideal(self) -> bool:
+        return self.name == IDEAL and not self.kernel_cycles
+
+
+IDEAL_COMPUTER = FlightComputer(
+    IDEAL, "no compute time (flights as without a target)", 0.0, "", {}, ()
+)
+
+
+def qp_counts(work: QpWork) -> tuple[float, ...]:
+    """The counts of a solve's terms, in QP_TERMS order."""
+    return tuple(term.count(work) for term in QP_TERMS)
+
+
+def qp_cycles(target: FlightComputer, work: QpWork) -> float:
+    """CPU cycles of one QP solve on `target` (ValueError: the target has no figures for the
+    solver)."""
+    figures = target.qp_cycles.get(work.solver)
+    if figures is None:
+        known = ", ".join(target.qp_cycles) or "none"
+        raise ValueError(
+            f"flight computer {target.name!r} has no figures for QP solver {work.solver!r} "
+            f"(it has: {known})"
+        )
+    return sum(f * c for f, c in zip(figures, qp_counts(work), strict=True))
+
+
+def kernel_cycles(target: FlightComputer, work: KernelWork) -> float:
+    """CPU cycles of the fixed-cost pieces counted in `work` on `target`."""
+    return sum(f * c for f, c in zip(target.kernel_cycles, work.counts(), strict=True))
+
+
+def cost_cycles(target: FlightComputer, work: StepWork | KernelWork | QpWork) -> float:
+    """CPU cycles of `work` on `target` (0 on the ideal target)."""
+    if target.ideal:
+        return 0.0
+    if isinstance(work, QpWork):
+        return qp_cycles(target, work)
+    if isinstance(work, KernelWork):
+        return kernel_cycles(target, work)
+    cycles = kernel_cycles(target, work.kernels)
+    return cycles if work.qp is None else cycles + qp_cycles(target, work.qp)
+
+
+def cost_us(target: FlightComputer, work: StepWork | KernelWork | QpWork) -> float:
+    """Compute time [µs] of `work` on `target`: its cycles over the clock (0 on `ideal`)."""
+    if target.ideal:
+        return 0.0
+    return cost_cycles(target, work) / target.clock_mhz
+
+
+def kernel_figures(target: FlightComputer) -> dict[str, float]:
+    """The target's cycles per call of each fixed-cost piece, by name (work.KERNEL_NAMES)."""
+    return dict(zip(KERNEL_NAMES, target.kernel_cycles, strict=True))

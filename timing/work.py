@@ -1,0 +1,82 @@
+"""Work counters: what one task activation did, counted by the code that did it.
+
+Each counter is a plain count (no time): a QP solve's sizes and iterations, or how many times
+each fixed-cost piece of a controller ran. cost_model.cost_us turns counts into the time a
+flight computer (targets.py) takes for them. Frozen and small: one is made per solve or step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+OSQP = "osqp"
+QP_SOLVERS = (OSQP,)
+"""The QP solvers whose work the cost model knows (a target file has one table per solver)."""
+
+
+@dataclass(frozen=True, slots=True)
+class QpWork:
+    """One QP solve as the solver did it.
+
+    solver: which solver (QP_SOLVERS); variables n and constraints m of the QP; the nonzeros
+    of the upper triangle of its Hessian P and of its constraint matrix A; iterations the solve
+    took; factorisations: numeric (re)factorisations of the KKT matrix during the solve (OSQP:
+    its rho updates; the first factorisation belongs to setup, done before the flight).
+    """
+
+    solver: str
+    variables: int
+    constraints: int
+    hessian_nonzeros: int
+    constraint_nonzeros: int
+    iterations: int
+    factorisations: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class KernelWork:
+    """How many times each fixed-cost piece of a controller step ran (a count per field).
+
+    position_pid: the position loop without its fuzzy look-ups (errors, |e|, a 3-axis PID with
+    anti-windup, the acceleration feed-forward); fuzzy_lookups: interpolations in the fuzzy
+    table (one per axis, one more for alpha); thrust_attitude: desired acceleration to thrust
+    and attitude, with the attitude feed-forward from the reference; attitude_loop: the attitude
+    PD to torques (Euler rates included); mixer: U1..U4 to rotor thrusts with saturation;
+    observer_update: the offset-free MPC's disturbance observer step and its target;
+    mpc_prepare: the MPC's state vector and the fixed part of building its reference;
+    reference_rows: reference rows built for the MPC (Np + 1 per solve);
+    gradient_multiply_adds: multiply-adds of the QP's linear cost q from the state, the last
+    input, the reference (and the disturbance); trigger_blend: the event trigger's check and the
+    parallel controller's blend.
+    """
+
+    position_pid: int = 0
+    fuzzy_lookups: int = 0
+    thrust_attitude: int = 0
+    attitude_loop: int = 0
+    mixer: int = 0
+    observer_update: int = 0
+    mpc_prepare: int = 0
+    reference_rows: int = 0
+    gradient_multiply_adds: int = 0
+    trigger_blend: int = 0
+
+    def __add__(self, other: KernelWork) -> KernelWork:
+        return KernelWork(*(a + b for a, b in zip(self.counts(), other.counts(), strict=True)))
+
+    def counts(self) -> tuple[int, ...]:
+        """The counts in KERNEL_NAMES order."""
+        return tuple(getattr(self, name) for name in KERNEL_NAMES)
+
+
+KERNEL_NAMES = tuple(f.name for f in fields(KernelWork))
+"""The fixed-cost pieces, in order: the keys of a target file's [kernels] table."""
+NO_KERNELS = KernelWork()
+
+
+@dataclass(frozen=True, slots=True)
+class StepWork:
+    """One controller step's work: its fixed-cost pieces and the QP it solved (None: none)."""
+
+    kernels: KernelWork = NO_KERNELS
+    qp: QpWork | None = None
