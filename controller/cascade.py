@@ -19,6 +19,7 @@ from quadcosim.controller.attitude import AttitudeLoop
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.mpc_controller import controller_name, mpc_channel, plan_every_step
 from quadcosim.controller.mpc_models import cascade_model
+from quadcosim.timing.work import KernelWork, StepWork
 
 
 class CascadeController:
@@ -34,6 +35,10 @@ class CascadeController:
         self.name = controller_name(CascadeController.name, offset_free)
         self.channel = mpc_channel(config, cascade_model(config), offset_free)
         self.attitude = AttitudeLoop(config.attitude, config.vehicle)
+        plan = self.channel.mpc.plan_kernels + KernelWork(attitude_loop=1)
+        self._kernels = tuple(kernels + plan for kernels in self.channel.step_kernels)
+        self.step_work = StepWork()
+        """The work of the last update (timing.work; the mixer after it is not in it)."""
 
     def reset(self) -> None:
         self.channel.reset()
@@ -47,4 +52,5 @@ class CascadeController:
         )
         u = np.array([thrust, u2, u3, u4])
         channel.applied(u)
+        self.step_work = StepWork(self._kernels[channel.mixer_saturated], plan.work)
         return Command(u, math.nan, True, plan.solve_ms)

@@ -259,6 +259,21 @@ class FuzzyTable:
             a3 + b3 * fx + c3 * fy,
         )
 
+    def c_layout(self) -> dict[str, np.ndarray | float | int]:
+        """What a C twin of `_interpolate` needs (the timing calibration's kernels.c): the
+        nodes, 1 / width per cell, each bucket's first cell, buckets per unit, the node values
+        (4, n, n), cells per interval and the inverse scales of the inputs."""
+        return {
+            "nodes": self.nodes,
+            "inv_width": np.array(self._inv_width),
+            "bucket_cell": np.array(self._bucket_cell),
+            "buckets_per_unit": self._bucket_per_unit,
+            "values": self.values,
+            "cells_per_interval": self.config.table_cells_per_interval,
+            "inv_error_scale": self._inv_error_scale,
+            "inv_rate_scale": self._inv_rate_scale,
+        }
+
     def lookup(self, e_n: float, edot_n: float) -> FuzzyGains:
         """(delta_kp, delta_ki, delta_kd, alpha) at normalised inputs, clipped to [-1, 1].
 

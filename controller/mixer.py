@@ -25,13 +25,18 @@ class Mixer:
         self.arm_length_m = params.arm_length_m
         self.torque_coeff_m = params.torque_coeff_m
         self.max_rotor_thrust_n = params.max_rotor_thrust_n
+        self.last_saturated = False
+        """Whether the last rotor_thrusts call saturated (its work: timing.work.KernelWork's
+        mixer_saturations)."""
 
     def rotor_thrusts(self, thrust_torque: np.ndarray) -> np.ndarray:
         """Rotor thrusts (4,) [N] in [0, f_max] for the requested U (4,), saturated by priority."""
         f_max = self.max_rotor_thrust_n
         exact = self._exact(thrust_torque)
         if min(exact) >= 0.0 and max(exact) <= f_max:
+            self.last_saturated = False
             return np.array(exact)
+        self.last_saturated = True
         total = min(max(float(thrust_torque[0]), 0.0), 4.0 * f_max)
         quarter = total / 4.0
         margin = min(quarter, f_max - quarter)

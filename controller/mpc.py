@@ -28,6 +28,7 @@ import scipy.sparse as sparse
 
 from quadcosim.controller.config import MpcSettings
 from quadcosim.errors import FlightFailed
+from quadcosim.timing.work import OSQP, KernelWork, QpWork
 from quadcosim.units import NS_PER_MS
 
 
@@ -65,12 +66,14 @@ def riccati_terminal(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray)
 
 class MpcPlan(NamedTuple):
     """One MPC solution: inputs (Nc, m) absolute U sequence, solve_ms OSQP's solve time [ms],
-    iterations. `LinearMpc.predict` gives the states the plan leads to. (A NamedTuple: one is
-    made per solve.)"""
+    iterations, and the solve's work (timing.work.QpWork: sizes, iterations, refactorisations,
+    from OSQP's own info). `LinearMpc.predict` gives the states the plan leads to. (A
+    NamedTuple: one is made per solve.)"""
 
     inputs: np.ndarray
     solve_ms: float
     iterations: int
+    work: QpWork | None = None
 
 
 @dataclass(frozen=True)
@@ -97,6 +100,18 @@ class LinearMpc:
         self._build_cost()
         self._build_constraints()
         self._setup_solver()
+        parameters = self._gradient_x.shape[1] + self._gradient_u.shape[1]
+        parameters += self._gradient_map.shape[1]
+        if self.disturbance_lifted is not None:
+            parameters += self._gradient_d.shape[1]
+        self.plan_kernels = KernelWork(
+            mpc_prepare=1,
+            reference_rows=self.horizon + 1,
+            gradient_multiply_adds=self.hessian.shape[0] * parameters,
+        )
+        """The fixed-cost work of one plan besides the solve: its channel's state vector and
+        Np + 1 reference rows (linear_model), the linear cost q (n x parameters
+        multiply-adds: x0, u_prev, the reference rows x_1..x_Np, the disturbance)."""
 
     def reset(self) -> None:
         """Forget what earlier solves left in the solver, its warm start and adapted step size
@@ -157,11 +172,16 @@ class LinearMpc:
 
     def _setup_solver(self) -> None:
         s = self.settings
+        hessian_triu = sparse.csc_matrix(np.triu(self.hessian))
+        constraint = sparse.csc_matrix(self.constraint)
+        self.qp_size = QpWork(OSQP, *constraint.shape[::-1], hessian_triu.nnz, constraint.nnz, 0)
+        """The QP's sizes as a QpWork of no iterations (each solve's work is this plus its
+        iterations and refactorisations)."""
         self._solver = osqp.OSQP()
         self._solver.setup(
-            sparse.csc_matrix(np.triu(self.hessian)),
+            hessian_triu,
             np.zeros(self.hessian.shape[0]),
-            sparse.csc_matrix(self.constraint),
+            constraint,
             self.lower,
             self.upper,
             verbose=False,
@@ -246,7 +266,17 @@ class LinearMpc:
             )
         # solution.x is a new array on every access, so the plan owns its inputs
         inputs = solver.solution.x.reshape(self.control_horizon, self.n_inputs)
-        return MpcPlan(inputs, solve_ms, info.iter)
+        size = self.qp_size
+        work = QpWork(
+            OSQP,
+            size.variables,
+            size.constraints,
+            size.hessian_nonzeros,
+            size.constraint_nonzeros,
+            info.iter,
+            info.rho_updates,
+        )
+        return MpcPlan(inputs, solve_ms, info.iter, work)
 
     def inputs_from(self, z: np.ndarray) -> np.ndarray:
         """The (Nc, m) input sequence of a decision vector z (a copy)."""

@@ -14,6 +14,7 @@ from quadcosim.controller.mpc import LinearMpc, MpcModel, MpcPlan
 from quadcosim.controller.mpc_models import full_model
 from quadcosim.controller.offset_free import OffsetFreeChannel
 from quadcosim.registry import OFFSET_FREE_SUFFIX
+from quadcosim.timing.work import NO_KERNELS, StepWork
 
 
 class MpcChannel:
@@ -26,6 +27,14 @@ class MpcChannel:
         self.config = config
         self.mpc = LinearMpc(full_model(config) if model is None else model, config.mpc)
         self.last_input = self.mpc.equilibrium_input.copy()
+        self.step_kernels = (NO_KERNELS, NO_KERNELS)
+        """The fixed-cost work of every step, solved or not, when the step's input fits the
+        rotors and when it saturates them (OffsetFreeChannel: its observer and mixer)."""
+
+    @property
+    def mixer_saturated(self) -> bool:
+        """Whether this step's input saturated the channel's mixer (none here)."""
+        return False
 
     def reset(self) -> None:
         self.mpc.reset()
@@ -89,6 +98,10 @@ class MpcController:
         self.preview_steps = config.preview_steps
         self.name = controller_name(MpcController.name, offset_free)
         self.channel = mpc_channel(config, full_model(config), offset_free)
+        plan = self.channel.mpc.plan_kernels
+        self._kernels = tuple(kernels + plan for kernels in self.channel.step_kernels)
+        self.step_work = StepWork()
+        """The work of the last update (timing.work; the mixer after it is not in it)."""
 
     def reset(self) -> None:
         self.channel.reset()
@@ -96,4 +109,5 @@ class MpcController:
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Command:
         plan = plan_every_step(self.channel, t_s, state, reference)
         self.channel.applied(plan.inputs[0])
+        self.step_work = StepWork(self._kernels[self.channel.mixer_saturated], plan.work)
         return Command(plan.inputs[0].copy(), math.nan, True, plan.solve_ms)

@@ -32,6 +32,7 @@ from quadcosim.controller.disturbance_observer import (
 from quadcosim.controller.linear_model import reference_states, state_vector
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.mpc import LinearMpc, MpcModel, MpcPlan
+from quadcosim.timing.work import KernelWork
 
 
 class OffsetFreeChannel:
@@ -50,6 +51,11 @@ class OffsetFreeChannel:
         self.observer = DisturbanceObserver(config, observer_eigenvalues(config))
         self.target_state, self.target_input = steady_state_target(augmented)
         self.mixer = Mixer(config.vehicle)
+        fits = KernelWork(observer_update=1, mixer=1)
+        self.step_kernels = (fits, fits + KernelWork(mixer_saturations=1))
+        """The fixed-cost work of every step: the observer's update and target, and the mixer
+        that `applied` passes the step's input through, when it fits the rotors and when it
+        saturates them."""
         self.reset()
 
     def reset(self) -> None:
@@ -81,6 +87,11 @@ class OffsetFreeChannel:
         self.last_input = plan.inputs[0]
         self._planned_estimate = estimate
         return plan
+
+    @property
+    def mixer_saturated(self) -> bool:
+        """Whether `applied` saturated the mixer this step."""
+        return self.mixer.last_saturated
 
     def retarget(self, inputs: np.ndarray) -> np.ndarray:
         """A stored plan's input (m,) moved by the change of the steady-state input since that

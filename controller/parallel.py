@@ -19,6 +19,7 @@ from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.mpc_controller import controller_name, mpc_channel
 from quadcosim.controller.mpc_models import full_model
 from quadcosim.controller.pid_controller import PidController
+from quadcosim.timing.work import KernelWork, StepWork
 
 
 class ParallelController:
@@ -35,6 +36,12 @@ class ParallelController:
         self.name = controller_name(ParallelController.name, offset_free)
         self.mpc = mpc_channel(config, full_model(config), offset_free)
         self.trigger = EventTrigger(config.trigger, config.mpc.control_horizon_steps)
+        pid = self.pid.kernels + KernelWork(trigger_blend=1)
+        every_step = tuple(pid + kernels for kernels in self.mpc.step_kernels)
+        self._replayed = tuple(StepWork(kernels) for kernels in every_step)
+        self._solved_kernels = tuple(k + self.mpc.mpc.plan_kernels for k in every_step)
+        self.step_work = self._replayed[0]
+        """The work of the last update (timing.work; the mixer after it is not in it)."""
 
     def reset(self) -> None:
         self.pid.reset()
@@ -66,4 +73,10 @@ class ParallelController:
             ]
         )
         mpc.applied(u)
+        saturated = mpc.mixer_saturated
+        self.step_work = (
+            StepWork(self._solved_kernels[saturated], plan.work)
+            if triggered
+            else self._replayed[saturated]
+        )
         return Command(u, alpha, triggered, solve_ms, self.pid.mean_gains())

@@ -12,6 +12,7 @@ from quadcosim.controller.clock import StepClock
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.position_loop import PositionLoop
+from quadcosim.timing.work import KernelWork, StepWork
 
 FEEDFORWARD_ROWS = 3
 """Reference rows the attitude feed-forward differences (acceleration at t, t + Ts, t + 2 Ts)."""
@@ -34,6 +35,14 @@ class PidController:
         self.position = PositionLoop(config, fuzzy, fusion_weight)
         self.attitude = AttitudeLoop(config.attitude, config.vehicle)
         self.clock = StepClock(config.control_period_s)
+        lookups = 0 if fuzzy is None else 3 + int(fusion_weight)
+        self.kernels = KernelWork(
+            position_pid=1, fuzzy_lookups=lookups, thrust_attitude=1, attitude_loop=1
+        )
+        """The fixed-cost work of one thrust_torque: the position loop, its fuzzy look-ups (one
+        per axis, one more for alpha), thrust and attitude, the attitude loop."""
+        self.step_work = StepWork(self.kernels)
+        """The work of every update (timing.work; the mixer after it is not in it)."""
 
     def reset(self) -> None:
         self.position.reset()

@@ -41,7 +41,9 @@ class KernelWork:
     anti-windup, the acceleration feed-forward); fuzzy_lookups: interpolations in the fuzzy
     table (one per axis, one more for alpha); thrust_attitude: desired acceleration to thrust
     and attitude, with the attitude feed-forward from the reference; attitude_loop: the attitude
-    PD to torques (Euler rates included); mixer: U1..U4 to rotor thrusts with saturation;
+    PD to torques (Euler rates included); mixer: U1..U4 to rotor thrusts when they fit;
+    mixer_saturations: the mixer calls that had to saturate (their extra work, on top of
+    `mixer`: controller/mixer.py's Mixer.last_saturated says which);
     observer_update: the offset-free MPC's disturbance observer step and its target;
     mpc_prepare: the MPC's state vector and the fixed part of building its reference;
     reference_rows: reference rows built for the MPC (Np + 1 per solve);
@@ -55,6 +57,7 @@ class KernelWork:
     thrust_attitude: int = 0
     attitude_loop: int = 0
     mixer: int = 0
+    mixer_saturations: int = 0
     observer_update: int = 0
     mpc_prepare: int = 0
     reference_rows: int = 0
