@@ -23,6 +23,7 @@ from quadcosim.cli_flags import (
     add_controller_command,
     add_latency_command,
     add_run_commands,
+    add_timing_commands,
 )
 from quadcosim.cli_handlers import cmd_demo, cmd_fmu_build
 from quadcosim.errors import BAD_INPUT_EXIT_CODE, INTERRUPTED_EXIT_CODE, QuadcosimError
@@ -70,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_controller_command(commands)
     add_latency_command(commands)
     add_campaign_commands(commands)
+    add_timing_commands(commands)
     return parser
 
 

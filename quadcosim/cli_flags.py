@@ -13,6 +13,7 @@ from quadcosim.cli_handlers import (
     cmd_controller,
     cmd_latency,
     cmd_run,
+    cmd_timing_calibrate,
 )
 from quadcosim.registry import (
     ALL_CONTROLLER_NAMES,
@@ -321,3 +322,24 @@ def add_campaign_commands(commands: argparse._SubParsersAction) -> None:
     report = sub.add_parser("report", help="write stats.json and the report from a folder's rows")
     report.add_argument("folder", help="a campaign's folder")
     report.set_defaults(handler=cmd_campaign_report)
+
+
+def add_timing_commands(commands: argparse._SubParsersAction) -> None:
+    timing = commands.add_parser("timing", help="the flight computers' compute-time model")
+    sub = timing.add_subparsers(dest="timing_command", required=True, metavar="SUBCOMMAND")
+    calibrate = sub.add_parser(
+        "calibrate",
+        help="fit the flight computers' figures to emulated Cortex-M4F/M7 cores (docs/timing.md)",
+    )
+    calibrate.add_argument(
+        "--out",
+        required=True,
+        type=folder,
+        help="where to write timing_calibration.json and flight_computers/NAME.toml",
+    )
+    calibrate.add_argument(
+        "--work",
+        type=folder,
+        help="the build and emulator files (default: OUT/work)",
+    )
+    calibrate.set_defaults(handler=cmd_timing_calibrate)

@@ -147,6 +147,15 @@ def cmd_campaign_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_timing_calibrate(args: argparse.Namespace) -> int:
+    from quadcosim.scenarios.experiments.timing_calibration import run_calibration
+
+    out = Path(args.out)
+    for path in run_calibration(out, Path(args.work) if args.work else out / "work"):
+        print(f"wrote {path}")
+    return 0
+
+
 def link_timing_from_flags(args: argparse.Namespace):
     from quadcosim.link.simulator.timing import LinkTiming
 

@@ -7,11 +7,12 @@ on the target's core (docs/timing.md). So a flight with a target stays repeatabl
 work costs the same time, whatever machine flies it.
 
 A QP solve's cycles are linear in its terms (QP_TERMS), each a count made from the solve's
-QpWork: a fixed part per solve and per row (n + m), a part per iteration (fixed, per row, per
+QpWork: a part per row (n + m) of each solve, a part per iteration (fixed, per row, per
 nonzero of P's upper triangle, per nonzero of A) and a part per numeric factorisation (per
-nonzero, and per n^3 for the dense Hessian block of a condensed MPC). The termination checks
-(every check_termination = 10 iterations in the project's OSQP settings) are in the per-iteration
-figures. Fixed-cost pieces (KernelWork) cost their figure per call.
+nonzero, and per n^3 for the dense Hessian block of a condensed MPC). A fixed part per solve,
+a few hundred cycles of calls, is below what the fit resolves; the per-row figure holds it. The
+termination checks (every check_termination = 10 iterations in the project's OSQP settings) are
+in the per-iteration figures. Fixed-cost pieces (KernelWork) cost their figure per call.
 """
 
 from __future__ import annotations
@@ -40,7 +41,6 @@ def _rows(work: QpWork) -> int:
 
 
 QP_TERMS = (
-    QpTerm("solve_cycles", lambda w: 1.0, "solve"),
     QpTerm("solve_cycles_per_row", lambda w: float(_rows(w)), "row (n + m) per solve"),
     QpTerm("iteration_cycles", lambda w: float(w.iterations), "iteration"),
     QpTerm(

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import json
 import platform
 import subprocess
 from collections.abc import Callable
@@ -29,9 +30,15 @@ from quadcosim.scenarios.experiments.timing_points import (
     record_kernel_inputs,
     record_qp,
 )
+from quadcosim.scenarios.experiments.timing_reference import (
+    flight_solves,
+    paper_scale,
+    published_points,
+)
 from quadcosim.timing.calibration.fit import Point, fit
 from quadcosim.timing.calibration.toolchain import CORES, Core, build_plugin, find_toolchain
 from quadcosim.timing.cost_model import QP_KEYS, FlightComputer
+from quadcosim.timing.targets import flight_computer_toml
 from quadcosim.timing.work import KERNEL_NAMES, OSQP
 
 TARGETS = {
@@ -43,6 +50,14 @@ CPU clocks)."""
 PAPER_TARGET, PAPER_BASE = "paper", "stm32f405"
 QP_KINDS = ("solve", "factorisation")
 RESULTS_FILE = "timing_calibration.json"
+TARGETS_FOLDER = "flight_computers"
+REFERENCE_FLIGHTS = {
+    "parallel-np20-nc10": ("parallel", 20, 10),
+    "mpc-np20-nc10": ("mpc", 20, 10),
+    "mpc-np15-nc8": ("mpc", 15, 8),
+}
+"""The whole figure-8 flights whose solves the targets are set against: the paper's scale and
+the published points (timing_reference)."""
 
 
 @dataclass(frozen=True)
@@ -52,8 +67,8 @@ class CalibrationPlan:
 
     points: tuple[QpPoint, ...] = QP_POINTS
     solves_per_point: int = 12
-    kernel_steps: int = 48
-    kernel_every: int = 40
+    kernel_steps: int = 24
+    kernel_every: int = 80
     cores: tuple[Core, ...] = CORES
 
 
@@ -104,7 +119,8 @@ def calibrate(
 
 
 def _fit_section(keys: tuple[str, ...], records: list[dict[str, Any]]) -> dict[str, Any]:
-    """A fit's figures and worst errors, each record given its prediction and error."""
+    """A fit's figures and worst errors, and its records as columns (field -> one value per
+    record), each record given its prediction and error."""
     points = [
         Point(
             f"{r['point']} {r['kind']} {r['step']}", tuple(r["counts"]), r["cycles"], r["held_out"]
@@ -113,13 +129,14 @@ def _fit_section(keys: tuple[str, ...], records: list[dict[str, Any]]) -> dict[s
     ]
     result = fit(keys, points)
     for record, predicted, error in zip(records, result.predicted, result.errors, strict=True):
-        record["predicted_cycles"] = predicted
-        record["error"] = error
+        record["predicted_cycles"] = round(predicted, 1)
+        record["error"] = round(error, 5)
+    fields = list(dict.fromkeys(name for record in records for name in record))
     return {
         "figures": dict(zip(keys, result.figures, strict=True)),
         "worst_fitted_error": result.worst(points, held_out=False),
         "worst_held_out_error": result.worst(points, held_out=True),
-        "records": records,
+        "records": {name: [record.get(name) for record in records] for name in fields},
     }
 
 
@@ -175,3 +192,28 @@ def calibrated_targets(results: dict[str, Any], paper_scale: float) -> list[Flig
         )
     )
     return targets
+
+
+def run_calibration(
+    out: Path, work: Path, plan: CalibrationPlan | None = None, say: Callable[[str], None] = print
+) -> list[Path]:
+    """Calibrate, set the targets against the reference flights, and write OUT/RESULTS_FILE
+    and OUT/flight_computers/NAME.toml: the paths written."""
+    results = calibrate(plan or CalibrationPlan(), work, say)
+    say("flying the reference flights")
+    flights = {name: flight_solves(*flown) for name, flown in REFERENCE_FLIGHTS.items()}
+    provisional = {t.name: t for t in calibrated_targets(results, 1.0)}
+    results["paper"] = paper_scale(provisional[PAPER_BASE], flights["parallel-np20-nc10"])
+    targets = calibrated_targets(results, results["paper"]["scale"])
+    results["published"] = published_points({t.name: t for t in targets}, flights)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / TARGETS_FOLDER).mkdir(exist_ok=True)
+    written = [out / RESULTS_FILE]
+    written[0].write_text(json.dumps(results, separators=(",", ":")) + "\n")
+    for target in targets:
+        path = out / TARGETS_FOLDER / f"{target.name}.toml"
+        path.write_text(
+            flight_computer_toml(target, f"Flight computer {target.name}: docs/timing.md")
+        )
+        written.append(path)
+    return written

@@ -51,7 +51,7 @@ class Emulator:
     def run(self, core: Core, elf: Path) -> tuple[list[Any], list[str], RegionPricer]:
         """(per-region counts, the harness's region lines, the ELF's pricer)."""
         regions, lines = run_firmware(self.tools, core, elf, self.plugin, elf.parent)
-        pricer = RegionPricer(disassemble(self.tools, elf))
+        pricer = RegionPricer(disassemble(self.tools, elf), core.double_fpu)
         lines = [line for line in lines if line.split()[:1] != ["outputs"]]
         if len(lines) != len(regions):
             raise SetupError(f"{elf.name}: {len(regions)} regions but {len(lines)} region lines")
@@ -96,6 +96,8 @@ def emulate_qp(emulator: Emulator, core: Core, recording: QpRecording) -> list[d
         fields = line.split()
         kind, step = fields[0], int(fields[1])
         if kind == "gradient":
+            if step:
+                continue  # the same multiply-adds every step: one record per point
             work = KernelWork(gradient_multiply_adds=multiply_adds)
             extra = {"counts": list(work.counts())}
         elif kind == "solve":

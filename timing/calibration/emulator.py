@@ -143,10 +143,16 @@ def parse_counts(text: str) -> list[dict[int, tuple[int, int]]]:
 class RegionPricer:
     """Prices regions of one ELF: each executed instruction's cycles by the cycle table,
     worked out once per address (ValueError for an executed address that is not an
-    instruction of the disassembly, or an instruction the table does not know)."""
+    instruction of the disassembly, or an instruction the table does not know).
 
-    def __init__(self, instructions: dict[int, Instruction]) -> None:
+    Double precision work is a soft-float or double libm routine's instruction, or an F64
+    instruction; with double_fpu (a core whose FPU does double precision) an F64 instruction
+    inside a float libm function (sinf, atan2f: newlib uses the FPU's doubles there) is not.
+    """
+
+    def __init__(self, instructions: dict[int, Instruction], double_fpu: bool = False) -> None:
         self.instructions = instructions
+        self.double_fpu = double_fpu
         addresses = sorted(instructions)
         self._previous = dict(zip(addresses[1:], addresses[:-1], strict=True))
         self._priced: dict[int, tuple[int, bool]] = {}
@@ -158,7 +164,10 @@ class RegionPricer:
             raise ValueError(f"executed address 0x{address:x} is no instruction of the ELF")
         before = self.instructions.get(self._previous.get(address, -1))
         after_load_store = before is not None and is_single_load_store(before)
-        double = instruction.double_precision or bool(_DOUBLE_ROUTINE.match(instruction.function))
+        in_float_function = self.double_fpu and instruction.function.endswith("f")
+        double = bool(_DOUBLE_ROUTINE.match(instruction.function)) or (
+            instruction.double_precision and not in_float_function
+        )
         return instruction_cycles(instruction, after_load_store), double
 
     def cost(self, counts: dict[int, tuple[int, int]]) -> RegionCost:

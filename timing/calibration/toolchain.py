@@ -35,13 +35,15 @@ BUILD_TIMEOUT_S = 600.0
 
 @dataclass(frozen=True)
 class Core:
-    """An emulated core: the target it calibrates, the QEMU board, compiler flags, memory map."""
+    """An emulated core: the target it calibrates, the QEMU board, compiler flags, memory map,
+    and whether its FPU does double precision (then newlib's float functions may use it)."""
 
     name: str
     target: str
     board: str
     cflags: tuple[str, ...]
     linker_script: str
+    double_fpu: bool = False
 
 
 CORES = (
@@ -52,7 +54,14 @@ CORES = (
         ("-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16"),
         "netduinoplus2.ld",
     ),
-    Core("cortex-m7", "stm32h743", "mps2-an500", ("-mcpu=cortex-m7", "-mfpu=fpv5-d16"), "mps2.ld"),
+    Core(
+        "cortex-m7",
+        "stm32h743",
+        "mps2-an500",
+        ("-mcpu=cortex-m7", "-mfpu=fpv5-d16"),
+        "mps2.ld",
+        double_fpu=True,
+    ),
 )
 """The STM32F405's Cortex-M4F on QEMU's netduinoplus2 (an STM32F405 board); the STM32H743's
 Cortex-M7 (double-precision FPU) on QEMU's mps2-an500 (QEMU has no STM32H7 board)."""
