@@ -1,8 +1,8 @@
 """The source checkout's layout, resolved as the install resolves it.
 
-In a checkout, fmu/, controller/, link/ and scenarios/ sit beside quadcosim/; an install maps
-them into the package (pyproject.toml's [tool.setuptools.package-dir], read here, so the mapping
-is written once). When Python runs with the checkout's root on sys.path (`python -m
+In a checkout, fmu/, controller/, link/, scenarios/ and timing/ sit beside quadcosim/; an
+install maps them into the package (pyproject.toml's [tool.setuptools.package-dir], read here, so
+the mapping is written once). When Python runs with the checkout's root on sys.path (`python -m
 quadcosim.cli` there), the checkout's quadcosim/ shadows the installed package; a finder then
 resolves exactly the mapped subpackages to the checkout's folders, so the checkout and the
 install import the same modules, and nothing else of the checkout (tests/, tools/, bench/)

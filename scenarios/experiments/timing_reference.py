@@ -1,5 +1,5 @@
 """The calibrated targets against whole flights: the `paper` target's scale, and the model
-beside the published points (docs/timing.md, "Published points").
+beside the published points (docs/timing.md, "Results").
 
 Each reference flight is the figure-8 in process, every QP solve's work recorded; the model
 prices those solves (the desktop's OSQP iterations, the target's figures).

@@ -14,6 +14,7 @@ import importlib, json, sys
 import quadcosim
 found = {}
 for name in ("quadcosim.fmu", "quadcosim.controller", "quadcosim.link", "quadcosim.scenarios",
+             "quadcosim.timing",
              "quadcosim.link.wire.codec", "quadcosim.tests", "quadcosim.tools", "quadcosim.bench"):
     try:
         found[name] = importlib.import_module(name).__file__

@@ -1,0 +1,38 @@
+"""docs/timing.md shows what the calibration wrote (tools/timing_doc.py) and every figure."""
+
+from __future__ import annotations
+
+import copy
+import importlib.util
+import json
+from pathlib import Path
+
+from quadcosim.timing.cost_model import QP_KEYS
+from quadcosim.timing.work import KERNEL_NAMES
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _tool():
+    spec = importlib.util.spec_from_file_location("timing_doc", ROOT / "tools" / "timing_doc.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_calibration_tables_are_rendered_from_the_results_file() -> None:
+    tool = _tool()
+    text, results = tool.DOC.read_text(), json.loads(tool.RESULTS.read_text())
+    assert tool.render(text, results) == text, "run: python tools/timing_doc.py render"
+    changed = copy.deepcopy(results)
+    changed["paper"]["max_ms"] += 1.0
+    assert tool.render(text, changed) != text  # a changed result shows
+
+
+def test_every_figure_of_a_target_file_is_documented() -> None:
+    text = (ROOT / "docs" / "timing.md").read_text()
+    for key in QP_KEYS:
+        assert f"| `{key}` |" in text, key
+    for name in KERNEL_NAMES:
+        assert f"\n{name} = 1.0" in text, name
