@@ -100,8 +100,7 @@ class LinearMpc:
         self._build_cost()
         self._build_constraints()
         self._setup_solver()
-        parameters = self._gradient_x.shape[1] + self._gradient_u.shape[1]
-        parameters += self._gradient_map.shape[1]
+        parameters = self.n_states + self.n_inputs + self._gradient_map.shape[1]
         if self.disturbance_lifted is not None:
             parameters += self._gradient_d.shape[1]
         self.plan_kernels = KernelWork(
@@ -174,9 +173,11 @@ class LinearMpc:
         s = self.settings
         hessian_triu = sparse.csc_matrix(np.triu(self.hessian))
         constraint = sparse.csc_matrix(self.constraint)
-        self.qp_size = QpWork(OSQP, *constraint.shape[::-1], hessian_triu.nnz, constraint.nnz, 0)
+        rows, variables = constraint.shape
+        self.qp_size = QpWork(OSQP, variables, rows, hessian_triu.nnz, constraint.nnz, 0)
         """The QP's sizes as a QpWork of no iterations (each solve's work is this plus its
         iterations and refactorisations)."""
+        self._works: dict[tuple[int, int], QpWork] = {}
         self._solver = osqp.OSQP()
         self._solver.setup(
             hessian_triu,
@@ -266,17 +267,26 @@ class LinearMpc:
             )
         # solution.x is a new array on every access, so the plan owns its inputs
         inputs = solver.solution.x.reshape(self.control_horizon, self.n_inputs)
-        size = self.qp_size
-        work = QpWork(
-            OSQP,
-            size.variables,
-            size.constraints,
-            size.hessian_nonzeros,
-            size.constraint_nonzeros,
-            info.iter,
-            info.rho_updates,
-        )
-        return MpcPlan(inputs, solve_ms, info.iter, work)
+        return MpcPlan(inputs, solve_ms, info.iter, self._work(info.iter, info.rho_updates))
+
+    def _work(self, iterations: int, factorisations: int) -> QpWork:
+        """The QpWork of a solve, one object per (iterations, factorisations) (iterations
+        come in multiples of check_termination: a few dozen objects, made once)."""
+        key = (iterations, factorisations)
+        work = self._works.get(key)
+        if work is None:
+            size = self.qp_size
+            work = QpWork(
+                OSQP,
+                size.variables,
+                size.constraints,
+                size.hessian_nonzeros,
+                size.constraint_nonzeros,
+                iterations,
+                factorisations,
+            )
+            self._works[key] = work
+        return work
 
     def inputs_from(self, z: np.ndarray) -> np.ndarray:
         """The (Nc, m) input sequence of a decision vector z (a copy)."""
