@@ -78,6 +78,19 @@ def iteration_us(target: FlightComputer, work: QpWork) -> float:
     return cost_us(target, more) - cost_us(target, less)
 
 
+def _beside(
+    published: str, published_us: float, model: str, mean_us: float, max_us: float | None
+) -> dict[str, Any]:
+    """One published point and the model's figure beside it."""
+    return {
+        "published": published,
+        "published_us": published_us,
+        "model": model,
+        "model_us": mean_us,
+        "model_max_us": max_us,
+    }
+
+
 def published_points(
     targets: dict[str, FlightComputer], flights: dict[str, list[QpWork]]
 ) -> list[dict[str, Any]]:
@@ -86,34 +99,35 @@ def published_points(
     f405, h743 = targets["stm32f405"], targets["stm32h743"]
     np20, np15 = flights["mpc-np20-nc10"], flights["mpc-np15-nc8"]
     costs20, costs15 = solve_costs_us(f405, np20), solve_costs_us(f405, np15)
-    iterations20 = [w.iterations for w in np20]
+    iterations20 = np.mean([w.iterations for w in np20])
     per_iteration_m7 = iteration_us(h743, np20[0]) * h743.clock_mhz / TEENSY_CLOCK_MHZ
+    n20, n15 = np20[0].variables, np15[0].variables
     return [
-        {
-            "published": "OSQP on the STM32F405, horizon-20 quadrotor MPC: about 850 µs per "
-            "solve (one write-up, rough)",
-            "published_us": 850.0,
-            "model": f"stm32f405, the mpc controller's figure-8 solves (Np 20, Nc 10, n = m = "
-            f"{np20[0].variables}, {np.mean(iterations20):.1f} iterations mean)",
-            "model_us": float(costs20.mean()),
-            "model_max_us": float(costs20.max()),
-        },
-        {
-            "published": "DAQP on the STM32F405, 12-state horizon-15 MPC at 500 Hz (arXiv "
-            "2603.09342): at most 2,000 µs per solve",
-            "published_us": 2000.0,
-            "model": f"stm32f405, OSQP (not DAQP), the mpc controller's figure-8 solves "
-            f"(Np 15, Nc 8, n = {np15[0].variables})",
-            "model_us": float(costs15.mean()),
-            "model_max_us": float(costs15.max()),
-        },
-        {
-            "published": "TinyMPC on a Teensy (Cortex-M7, 600 MHz): about 59 µs per ADMM "
-            "iteration (size unstated)",
-            "published_us": 59.0,
-            "model": f"stm32h743's cycles at 600 MHz, one OSQP iteration of the Np 20 / Nc 10 "
-            f"QP (n = m = {np20[0].variables})",
-            "model_us": per_iteration_m7,
-            "model_max_us": None,
-        },
+        _beside(
+            "OSQP on the STM32F405, horizon-20 quadrotor MPC: about 850 µs per solve (one "
+            "write-up, rough)",
+            850.0,
+            f"stm32f405, the mpc controller's figure-8 solves (Np 20, Nc 10, n = m = {n20}, "
+            f"{iterations20:.1f} iterations mean)",
+            float(costs20.mean()),
+            float(costs20.max()),
+        ),
+        _beside(
+            "DAQP on the STM32F405, 12-state horizon-15 MPC at 500 Hz (arXiv 2603.09342): at "
+            "most 2,000 µs per solve",
+            2000.0,
+            f"stm32f405, OSQP (not DAQP), the mpc controller's figure-8 solves (Np 15, Nc 8, "
+            f"n = {n15})",
+            float(costs15.mean()),
+            float(costs15.max()),
+        ),
+        _beside(
+            "TinyMPC on a Teensy (Cortex-M7, 600 MHz): about 59 µs per ADMM iteration (size "
+            "unstated)",
+            59.0,
+            f"stm32h743's cycles at 600 MHz, one OSQP iteration of the Np 20 / Nc 10 QP "
+            f"(n = m = {n20})",
+            per_iteration_m7,
+            None,
+        ),
     ]
