@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import signal
 
 import pytest
@@ -20,3 +21,32 @@ def interruptible() -> dict:
     """Keyword arguments for subprocess.run/Popen of a child that a test interrupts with
     SIGINT: the child starts with SIGINT's default disposition, whatever the suite's own."""
     return {"preexec_fn": _restore_default_sigint}
+
+
+@dataclasses.dataclass(frozen=True)
+class CliRun:
+    """What one `quadcosim` command did: its exit code and what it printed."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def quadcosim_here(capsys):
+    """run(*args) -> CliRun: the `quadcosim` command line run in this process, through the
+    entry point the console script calls (cli.main), argparse's own exits included. For the
+    tests of what a command prints and exits with; each command keeps one test that starts the
+    real executable."""
+    from quadcosim import cli
+
+    def run(*args: str) -> CliRun:
+        capsys.readouterr()
+        try:
+            code = cli.main([str(arg) for arg in args])
+        except SystemExit as stopped:
+            code = stopped.code if isinstance(stopped.code, int) else 1
+        printed = capsys.readouterr()
+        return CliRun(code, printed.out, printed.err)
+
+    return run

@@ -194,8 +194,8 @@ def test_workers_must_be_a_whole_number_of_at_least_one(workers) -> None:
         run_compare(["hover"], ["pid"], duration_s=0.1, workers=workers)
 
 
-def test_the_workers_flag_rejects_zero(tmp_path) -> None:
-    done = quadcosim("compare", "--workers", "0", "--out", str(tmp_path))
+def test_the_workers_flag_rejects_zero(tmp_path, quadcosim_here) -> None:
+    done = quadcosim_here("compare", "--workers", "0", "--out", str(tmp_path))
     assert done.returncode == 2
     assert "--workers: expected a whole number >= 1, got '0'" in done.stderr
 

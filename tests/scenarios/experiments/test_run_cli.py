@@ -102,11 +102,11 @@ SCENARIO_TAIL = 'control_period_s = 0.01\n[trajectory]\nkind = "hover"\n'
     ],
 )
 def test_bad_scenario_file_is_one_error_line_naming_file_and_key(
-    tmp_path, text: str, key: str
+    tmp_path, quadcosim_here, text: str, key: str
 ) -> None:
     path = tmp_path / "bad.toml"
     path.write_text(text, encoding="utf-8")
-    done = quadcosim(
+    done = quadcosim_here(
         "run", "--scenario", str(path), "--controller", "pid", "--out", str(tmp_path / "out")
     )
     assert done.returncode == 2
@@ -125,8 +125,10 @@ def test_bad_scenario_file_is_one_error_line_naming_file_and_key(
         (["--controller", "pid", "--signing-key", "key.bin"], ["--signing-key", "inproc"]),
     ],
 )
-def test_bad_flags_are_one_error_line(tmp_path, flags: list[str], words: list[str]) -> None:
-    done = quadcosim("run", "--scenario", "figure8", *flags, "--out", str(tmp_path / "out"))
+def test_bad_flags_are_one_error_line(
+    tmp_path, quadcosim_here, flags: list[str], words: list[str]
+) -> None:
+    done = quadcosim_here("run", "--scenario", "figure8", *flags, "--out", str(tmp_path / "out"))
     assert done.returncode == 2
     lines = done.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("quadcosim: error: "), done.stderr
@@ -179,16 +181,16 @@ def test_an_aborted_flight_keeps_its_files_and_exits_with_one_line(
     assert read_trajectory_csv(Path(tmp_path) / "trajectory.csv").completed_steps == 30
 
 
-def test_no_plots_writes_the_results_without_figures(tmp_path) -> None:
+def test_no_plots_writes_the_results_without_figures(tmp_path, quadcosim_here) -> None:
     run_out, compare_out = tmp_path / "run", tmp_path / "compare"
-    done = quadcosim(*"run --scenario figure8 --controller parallel --duration 0.5".split(),
+    done = quadcosim_here(*"run --scenario figure8 --controller parallel --duration 0.5".split(),
                      "--no-plots", "--out", str(run_out))  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert {p.name for p in run_out.iterdir() if not p.name.startswith(".")} == {
         "result.json",
         "trajectory.csv",
     }
-    done = quadcosim(*"compare --duration 0.5 --controllers pid --scenarios hover".split(),
+    done = quadcosim_here(*"compare --duration 0.5 --controllers pid --scenarios hover".split(),
                      "--no-plots", "--out", str(compare_out))  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert not list(compare_out.glob("*.png")) and (compare_out / "summary.md").exists()
