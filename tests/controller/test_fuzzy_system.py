@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from quadcosim.controller import fuzzy
 from quadcosim.controller.fuzzy import (
     INPUT_LABELS,
     OUTPUT_LABELS,
@@ -129,8 +130,11 @@ def test_outputs_stay_in_the_reachable_part_of_their_universe(system, config):
         assert values.max() <= high - margin + 1e-9, label
 
 
-def test_evaluate_reference_shapes_and_scalars(config, system):
-    scalar = evaluate_reference(config, 0.4, -0.2)  # a config is accepted too
+def test_evaluate_reference_shapes_and_scalars(config, system, monkeypatch):
+    built = []  # a config is accepted too, and built into the system the fixture built from it
+    monkeypatch.setattr(fuzzy, "build_control_system", lambda c: built.append(c) or system)
+    scalar = evaluate_reference(config, 0.4, -0.2)
+    assert built == [config]
     assert all(type(value) is float for value in scalar)
     grid = evaluate_reference(system, np.zeros((2, 3)), np.linspace(-1.0, 1.0, 3))
     assert all(np.shape(value) == (2, 3) for value in grid)
