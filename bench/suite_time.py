@@ -1,24 +1,27 @@
 """Benchmark: how long the whole test suite takes, as the README's second line runs it.
 
-Run: python bench/suite_time.py [--rounds R] (default 1; the suite takes minutes), from the
-checkout's root in a venv with the test extra (`pip install ".[test]"`). Each round is one
-`python -m pytest -q -p no:cacheprovider`, timed from start to exit, without the one test that
-checks the README's times against this result (TIMES_CHECK). A round that fails stops
+Run: python bench/suite_time.py [--rounds R] [--workers N ...] (default 1 round, as the
+README runs it; the suite takes minutes), from the checkout's root in a venv with the test extra
+(`pip install ".[test]"`). Each round is one `python -m pytest -q -p no:cacheprovider`, timed
+from start to exit, without the one test that checks the README's times against this result
+(TIMES_CHECK); with --workers, one run per worker count (pytest-xdist's `-n N`) in every round,
+interleaved, so their ratio is measured under one machine's conditions. A round that fails stops
 the benchmark before anything is written: a failing suite's time is not the suite's time.
 Prints a table and writes suite_time.json into bench/results/ (with the machine and its
-yardstick).
+yardstick, and each time scaled to the reference machine of REFERENCE_LOOP_S).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from bench_results import print_report, spread_text, write_results
+from bench_results import goal, machine, print_report, spread_text, write_results
 
 ROOT = Path(__file__).resolve().parent.parent
 TIMES_CHECK = "tests/tools/test_benchmarks_doc.py::test_the_readme_times_match_the_results"
@@ -26,44 +29,83 @@ TIMES_CHECK = "tests/tools/test_benchmarks_doc.py::test_the_readme_times_match_t
 cannot pass before the suite's time is measured (or after the time moved)."""
 SUITE = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--deselect", TIMES_CHECK]
 OUTPUT_TAIL_LINES = 30
+REFERENCE_LOOP_S = 0.8
+"""The yardstick's time on the machine the suite's goal is set for (issue 18: <= 5 min on a
+2-core machine whose loop takes 0.8 s); a time here scales by REFERENCE_LOOP_S / this loop."""
+GOAL_MIN = 5.0
+AS_README = "as the README runs it"
 
 
-def suite_round() -> tuple[float, str]:
-    """One run of the whole suite: its wall time [s] and pytest's summary line."""
+def suite_round(workers: str) -> tuple[float, str]:
+    """One run of the whole suite on `workers` xdist workers (AS_README: the suite's own
+    default): its wall time [s] and pytest's summary line."""
+    command = SUITE if workers == AS_README else [*SUITE, "-n", workers]
     start = time.perf_counter()
-    done = subprocess.run(SUITE, cwd=ROOT, capture_output=True, text=True)
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
     wall_s = time.perf_counter() - start
     lines = done.stdout.strip().splitlines()
     if done.returncode != 0:
         tail = "\n".join(lines[-OUTPUT_TAIL_LINES:])
-        sys.exit(f"{' '.join(SUITE)} exited {done.returncode}; nothing written:\n{tail}")
+        sys.exit(f"{' '.join(command)} exited {done.returncode}; nothing written:\n{tail}")
     return wall_s, (lines[-1].strip("= ") if lines else "")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=1)
+    parser.add_argument("--workers", nargs="+", default=[AS_README], metavar="N")
     args = parser.parse_args()
     if args.rounds < 1:
         parser.error(f"--rounds must be >= 1, got {args.rounds}")
     load_at_start = os.getloadavg()
-    walls_s, summaries = [], []
+    walls_s = {workers: [] for workers in args.workers}
+    summaries = {workers: [] for workers in args.workers}
     for _ in range(args.rounds):
-        wall_s, summary = suite_round()
-        walls_s.append(wall_s)
-        summaries.append(summary)
-    minutes = [wall_s / 60.0 for wall_s in walls_s]
+        for workers in args.workers:
+            wall_s, summary = suite_round(workers)
+            walls_s[workers].append(wall_s)
+            summaries[workers].append(summary)
+    here = machine()
+    scale = REFERENCE_LOOP_S / here["python_loop_s"]
+    rows = [
+        [
+            workers,
+            spread_text([w / 60.0 for w in walls], 1, "min"),
+            spread_text([w * scale / 60.0 for w in walls], 1, "min"),
+            " / ".join(summaries[workers]),
+        ]
+        for workers, walls in walls_s.items()
+    ]
     tables = [
         {
             "title": f"the whole suite ({' '.join(['python', *SUITE[1:]])}), {args.rounds} "
-            "round(s): median (min–max)",
-            "columns": ["wall", "pytest's summary"],
-            "rows": [[spread_text(minutes, 1, "min"), " / ".join(summaries)]],
+            f"round(s): median (min–max); scaled: x {scale:.2f}, to a machine whose yardstick "
+            f"loop takes {REFERENCE_LOOP_S} s",
+            "columns": ["workers", "wall", f"scaled to {REFERENCE_LOOP_S} s", "pytest's summary"],
+            "rows": rows,
         }
     ]
-    print_report(tables, [])
-    document = {"rounds": args.rounds, "load_average_at_start": load_at_start}
-    write_results("suite_time", {**document, "tables": tables, "goals": [], "wall_s": walls_s})
+    first = walls_s[args.workers[0]]
+    scaled_min = statistics.median(first) * scale / 60.0
+    goals = [
+        goal(
+            f"suite ({args.workers[0]}) on the reference machine",
+            scaled_min,
+            GOAL_MIN,
+            f"{scaled_min:.1f} min scaled (goal <= {GOAL_MIN:.0f} min)",
+        )
+    ]
+    print_report(tables, goals)
+    document = {
+        "rounds": args.rounds,
+        "load_average_at_start": load_at_start,
+        "reference_loop_s": REFERENCE_LOOP_S,
+        "scale": scale,
+    }
+    write_results(
+        "suite_time",
+        {**document, "tables": tables, "goals": goals, "wall_s": first, "wall_s_by_workers": walls_s},
+    )
 
 
 if __name__ == "__main__":

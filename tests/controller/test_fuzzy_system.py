@@ -12,7 +12,6 @@ from quadcosim.controller.fuzzy import (
     OUTPUT_LABELS,
     SET_NAMES,
     FuzzyConfig,
-    build_control_system,
     evaluate_reference,
     rule_count,
 )
@@ -21,11 +20,6 @@ from quadcosim.controller.fuzzy import (
 @pytest.fixture(scope="module")
 def config():
     return FuzzyConfig()
-
-
-@pytest.fixture(scope="module")
-def system(config):
-    return build_control_system(config)
 
 
 def _large_error_points(rng, n, growing_only=False):

@@ -11,7 +11,6 @@ from quadcosim.controller import fuzzy_table, mamdani
 from quadcosim.controller.fuzzy import (
     OUTPUT_LABELS,
     FuzzyConfig,
-    build_control_system,
     evaluate_reference,
     set_feet,
 )
@@ -29,11 +28,6 @@ def cache_folder(tmp_path_factory):
 @pytest.fixture(scope="module")
 def table(cache_folder):
     return FuzzyTable.load_or_build(FuzzyConfig(), cache_dir=cache_folder)
-
-
-@pytest.fixture(scope="module")
-def system():
-    return build_control_system(FuzzyConfig())
 
 
 @pytest.fixture(scope="module")

@@ -51,21 +51,37 @@ def _euler_rotations(run: PlantRun) -> np.ndarray:
     return np.array([rotation_body_to_world(*angles) for angles in run.columns(*EULER)])
 
 
+@pytest.fixture(scope="module")
+def flip_reference():
+    """reference(params, commands) -> the rotation-matrix model's flight of a flip, integrated
+    once per flip: it does not depend on the FMI version the test runs on."""
+    flights = {}
+
+    def reference(params: VehicleParams, commands: np.ndarray):
+        key = (params, commands.tobytes())
+        if key not in flights:
+            flights[key] = simulate(
+                params,
+                np.zeros(12),
+                commands,
+                np.zeros((len(commands), 3)),
+                FLIP_STEP_S,
+                initial_commands_n=np.full(4, HOVER_N),
+                rtol=FLIP_REFERENCE_TOLERANCE,
+                atol=FLIP_REFERENCE_TOLERANCE,
+            )
+        return flights[key]
+
+    return reference
+
+
 @pytest.mark.parametrize(("params", "commands", "axis"), FLIPS)
-def test_a_flip_follows_the_rotation_matrix_reference(make_plant, params, commands, axis) -> None:
+def test_a_flip_follows_the_rotation_matrix_reference(
+    make_plant, flip_reference, params, commands, axis
+) -> None:
     """axis 1: pitch, the body x axis turns through world ±z; axis 0: roll, the body y axis."""
     commands = constant_commands(commands, FLIP_STEPS)
-    force = np.zeros((FLIP_STEPS, 3))
-    reference = simulate(
-        params,
-        np.zeros(12),
-        commands,
-        force,
-        FLIP_STEP_S,
-        initial_commands_n=np.full(4, HOVER_N),
-        rtol=FLIP_REFERENCE_TOLERANCE,
-        atol=FLIP_REFERENCE_TOLERANCE,
-    )
+    reference = flip_reference(params, commands)
     plant = make_plant(params, step_s=FLIP_STEP_S)
     plant.reset()
     run = run_plant(plant, commands)
