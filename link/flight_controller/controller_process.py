@@ -18,7 +18,10 @@ session), everything else is counted (other_address) and logged once per address
 (SessionGate) holds these rules. Once no flight is live (ended, or silent for the state
 timeout) the next simulator may take over. --connect HOST:PORT sends to a simulator that
 listens there (the bench spawns its controller this way); its socket drops every other address.
-Every datagram is screened by MavlinkEndpoint; nothing that arrives can raise out of the loop.
+A datagram from an address other than the simulator served gets only a header check and a
+rate budget (StrangerScreen) before anything decodes it, so a flood cannot starve the flight;
+every datagram decoded is screened by MavlinkEndpoint; nothing that arrives can raise out of
+the loop.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ from quadcosim.link.flight_controller.process_options import (
 )
 from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
+from quadcosim.link.wire.screen import StrangerScreen
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
 from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
@@ -62,6 +66,11 @@ MAX_BLOCK_S = 0.05
 """Longest single blocking wait, so a stop request or a due HEARTBEAT is never late by more."""
 MAX_BATCH = 64
 """Datagrams read in one go before answering (bounded, so a flood cannot starve the loop)."""
+STRANGER_MESSAGES = ("HEARTBEAT", "COMMAND_LONG", "ODOMETRY", "SET_POSITION_TARGET_LOCAL_NED")
+"""What an address other than the simulator served may send: a HEARTBEAT (answered), a
+session start or takeover, and the first message of a simulator without the handshake."""
+SIGNED_STRANGER_MESSAGES = ("HEARTBEAT", "COMMAND_LONG")
+"""With signing only the handshake begins a flight."""
 
 
 class ControllerProcess:
@@ -95,6 +104,10 @@ class ControllerProcess:
             round(options.config.control_period_s * US_PER_S),
             signing=self.signing,
             state_timeout_s=options.state_timeout_s,
+        )
+        self.screen = StrangerScreen(
+            codec.SIMULATOR.system_id,
+            SIGNED_STRANGER_MESSAGES if self.signing else STRANGER_MESSAGES,
         )
         self.handler_errors = 0
         self._stop = threading.Event()
@@ -141,7 +154,10 @@ class ControllerProcess:
         is answered (a controller that fell behind answers the present, not its backlog).
         """
         newest: codec.Odometry | None = None
+        screening = self.options.listen is not None
         for data, sender in batch:
+            if screening and sender != self.socket.peer and not self._admit(data, sender):
+                continue
             try:
                 items = self._accept(data, sender)
             except Exception as error:  # a bug must not take the link down; count, log
@@ -163,6 +179,15 @@ class ControllerProcess:
             self._send_heartbeat()
 
     # -- who is heard ------------------------------------------------------------------------
+    def _admit(self, data: bytes, sender: Address) -> bool:
+        """Whether a stranger's datagram may be decoded (StrangerScreen); the address of one
+        dropped unparsed is logged once, as for other_address."""
+        now_s = time.monotonic()
+        if self.screen.admit(data, sender, now_s):
+            return True
+        self.gate.note_other(sender, self.socket.peer, now_s)
+        return False
+
     def _accept(self, data: bytes, sender: Address) -> list:
         """The items of a datagram that the current flight's simulator may act on."""
         items = self.endpoint.decode(data)
@@ -214,6 +239,7 @@ class ControllerProcess:
 
     # -- sessions ----------------------------------------------------------------------------
     def _on_session_start(self, start: session_messages.SessionStart, sender: Address) -> list:
+        self.gate.heard_session_start(sender)
         from_peer = sender == self.socket.peer
         result, reason = self.gate.decide(
             start,
@@ -261,7 +287,7 @@ class ControllerProcess:
 
     def _on_session_end(self, end: session_messages.SessionEnd, sender: Address) -> list:
         flying = self.session.flying
-        result = self.gate.end(end, sender, flying)
+        result = self.gate.end(end, flying)
         if result == mav.MAV_RESULT_ACCEPTED:
             if flying:
                 LOG.info(
@@ -312,6 +338,7 @@ class ControllerProcess:
             "session": self.session.counters.as_dict(),
             "setpoints": self.session.setpoints.counters.as_dict(),
             "gate": self.gate.counters.as_dict(),
+            "screen": self.screen.counters.as_dict(),
             "link": self.endpoint.counters.as_dict(),
             "udp": vars(self.socket.counters).copy(),
             "handler_errors": self.handler_errors,

@@ -3,17 +3,22 @@
 No sockets, no clocks of its own (callers pass `now`): the process asks, the gate decides and
 counts. Rules (docs/mavlink.md §2, §5):
 
-- A session start is DENIED for another control period than the controller's; with signing,
-  when it is not signed with the link id it announces, is signed before its own first
-  timestamp, does not start after the newest session accepted here, or is stamped more than
-  MAX_START_AGE_S from our clock. Without signing it is TEMPORARILY_REJECTED (busy) while
-  another simulator's flight is live. A resend of the current session is ACCEPTED again.
+- A session is identified by its id and its first timestamp (param6/7, sent with or without
+  signing). A session start is DENIED for another control period than the controller's; when
+  it repeats a session accepted here before (a replay: same id and first timestamp, not a
+  resend from the simulator served now); with signing, when it is not signed with the link id
+  it announces, is signed before its own first timestamp, does not start after the newest
+  session accepted here, or is stamped more than MAX_START_AGE_S from our clock. Without
+  signing it is TEMPORARILY_REJECTED (busy) while another simulator's flight is live. A resend
+  of the current session is ACCEPTED again.
 - A HEARTBEAT from an address the process does not serve gets one back, at most one per second
   per address and HEARTBEAT_REPLY_BUDGET per second in all.
 - Anything else from such an address is counted (other_address) and the address logged once
   (MAX_LOGGED_SOURCES addresses, then one line per SOURCES_LOG_PERIOD_S).
 - A simulator without the handshake may begin a flight by its first message, except with
-  signing, and except the simulator whose session just ended (its stragglers).
+  signing, and except from an address that has sent a session start: a simulator that speaks
+  the handshake flies only in an accepted session (its stragglers, and a replay of its
+  packets, begin nothing).
 """
 
 from __future__ import annotations
@@ -37,6 +42,8 @@ HEARTBEAT_REPLY_PERIOD_S = 1.0
 HEARTBEAT_REPLY_BUDGET = 20
 """HEARTBEAT replies per second to addresses other than the pinned simulator, in all."""
 MAX_TRACKED_SOURCES = 64
+MAX_REMEMBERED_SESSIONS = 1024
+"""Sessions (id, first timestamp) remembered as flown, to refuse their replay."""
 MAX_LOGGED_SOURCES = 16
 SOURCES_LOG_PERIOD_S = 10.0
 
@@ -76,9 +83,10 @@ class SessionGate:
         self.counters = GateCounters()
         self.current: session_messages.SessionStart | None = None
         """The session accepted last (None before one, and after its end)."""
-        self.ended_peer: Address | None = None
-        """The simulator whose session ended last: its stragglers begin no flight."""
         self._newest_start_timestamp = -1
+        self._flown: OrderedDict[tuple[int, int], None] = OrderedDict()
+        self._speakers: OrderedDict[Address, None] = OrderedDict()
+        """Addresses that sent a session start (the newest MAX_TRACKED_SOURCES)."""
         self._replied: OrderedDict[Address, float] = OrderedDict()
         self._reply_window_s = -1.0
         self._replies_in_window = 0
@@ -111,6 +119,11 @@ class SessionGate:
         """
         if self.is_current(start) and from_peer:
             return mav.MAV_RESULT_ACCEPTED, ""  # a resend: the ACK was lost
+        if (start.session_id, start.start_timestamp) in self._flown:
+            return mav.MAV_RESULT_DENIED, (
+                f"session {start.session_id} (first timestamp {start.start_timestamp}) was "
+                "flown here already: a replay?"
+            )
         if abs(start.control_period_us - self.control_period_us) > PERIOD_TOLERANCE_US:
             return mav.MAV_RESULT_DENIED, (
                 f"control period {start.control_period_us} us, but this controller runs at "
@@ -169,16 +182,18 @@ class SessionGate:
         self.counters.sessions_accepted += 1
         self.current = start
         self._newest_start_timestamp = max(self._newest_start_timestamp, start.start_timestamp)
-        self.ended_peer = None
+        if start.start_timestamp:  # 0: a simulator that stamps no sessions; nothing to tell
+            self._flown[(start.session_id, start.start_timestamp)] = None
+            while len(self._flown) > MAX_REMEMBERED_SESSIONS:
+                self._flown.popitem(last=False)
 
-    def end(self, end: session_messages.SessionEnd, sender: Address, flying: bool) -> int:
+    def end(self, end: session_messages.SessionEnd, flying: bool) -> int:
         """The MAV_RESULT for a session end from the simulator served now."""
         if self.current is None or end.session_id != self.current.session_id:
             return mav.MAV_RESULT_DENIED
         if flying:
             self.counters.session_ends += 1
         self.current = None
-        self.ended_peer = sender
         return mav.MAV_RESULT_ACCEPTED
 
     def implicit_policy(self, sender: Address) -> tuple[bool, str]:
@@ -187,9 +202,19 @@ class SessionGate:
             return False, (
                 "with signing, a flight starts with the session handshake (docs/mavlink.md §5)"
             )
-        if sender == self.ended_peer:
-            return False, f"the simulator at {format_address(sender)} ended its flight"
+        if sender in self._speakers:
+            return False, (
+                f"the simulator at {format_address(sender)} speaks the session handshake: its "
+                "packets fly only in an accepted session"
+            )
         return True, ""
+
+    def heard_session_start(self, sender: Address) -> None:
+        """sender speaks the session handshake: its data never begins a flight by itself."""
+        self._speakers[sender] = None
+        self._speakers.move_to_end(sender)
+        while len(self._speakers) > MAX_TRACKED_SOURCES:
+            self._speakers.popitem(last=False)
 
     # -- others ------------------------------------------------------------------------------
     def may_reply_heartbeat(self, sender: Address, now_s: float) -> bool:
@@ -212,6 +237,10 @@ class SessionGate:
     def count_other(self, sender: Address, peer: Address | None, now_s: float) -> None:
         """A packet from another address: counted, the address logged once (bounded)."""
         self.counters.other_address += 1
+        self.note_other(sender, peer, now_s)
+
+    def note_other(self, sender: Address, peer: Address | None, now_s: float) -> None:
+        """Log the address of something ignored from another address, once (bounded)."""
         if sender in self._logged:
             return
         if len(self._logged) < MAX_LOGGED_SOURCES:
@@ -222,7 +251,8 @@ class SessionGate:
                 else f"serving the simulator at {format_address(peer)}"
             )
             LOG.warning(
-                "ignoring packets from %s: %s (counted as other_address; logged once per address)",
+                "ignoring packets from %s: %s (counted as other_address, or by the screen "
+                "when dropped unparsed; logged once per address)",
                 format_address(sender),
                 serving,
             )

@@ -2,11 +2,13 @@
 
 Peer rules. With a fixed controller endpoint (someone else's controller) only datagrams from it
 are accepted. Without one (a controller we spawned, which connects to us) the peer is learned
-from a valid HEARTBEAT of the controller's system id; a valid HEARTBEAT from a new address
-re-learns it (a restarted controller), other packets from other addresses are dropped and
-counted. A peer change, or a HEARTBEAT in MAV_STATE_STANDBY from a peer that was flying (a
-restarted controller on the same address), marks the peer changed until take_peer_changed()
-reads it: the transport then resends the setpoint window. Answers go to the handler given at
+from a valid HEARTBEAT of the controller's system id; a datagram from another address gets a
+header check and a rate budget before it is decoded (StrangerScreen: a HEARTBEAT of the
+controller's system id, or dropped unparsed and counted), and its valid HEARTBEAT re-learns the
+peer once the current one has gone silent (a restarted controller; PeerWatch). Other packets
+from other addresses are dropped and counted. A peer change, or a restart on the same address
+(PeerWatch), marks the peer changed until take_peer_changed() reads it: the transport then
+resends the setpoint window. Answers go to the handler given at
 construction, DEBUG_FLOAT_ARRAY internals to `internals` (PeerInternals); TIMESYNC answers
 become RTT / offset samples. Events (peer changes) carry the step at_step() last set.
 
@@ -29,10 +31,12 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.link.simulator.internals import PeerInternals
 from quadcosim.link.simulator.link_stats import LinkStats
+from quadcosim.link.simulator.peer_watch import PeerWatch
 from quadcosim.link.wire import codec, housekeeping, session_messages
 from quadcosim.link.wire.endpoint import MavlinkEndpoint, PacketRecorder
 from quadcosim.link.wire.rejections import Rejections
-from quadcosim.link.wire.signing import SigningConfig
+from quadcosim.link.wire.screen import StrangerScreen
+from quadcosim.link.wire.signing import SigningConfig, signing_timestamp_now
 from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
 from quadcosim.units import NS_PER_S
 
@@ -87,9 +91,12 @@ class SimulatorLink:
         self.heartbeat_period_s = heartbeat_period_s
         self.timesync_period_s = timesync_period_s
         self.internals = PeerInternals()
+        self.watch = PeerWatch()
+        self.screen = StrangerScreen(codec.CONTROLLER.system_id, ("HEARTBEAT",))
+        """Datagrams from addresses other than the controller's (a spawned one's socket only:
+        with a fixed endpoint the socket drops them)."""
         self._on_answer = on_answer
         self._peer_changed = False
-        self._peer_status: int | None = None
         self._foreign_address = 0
         self._step = 0
         self._t_s = 0.0
@@ -131,7 +138,7 @@ class SimulatorLink:
     @property
     def peer_status(self) -> int | None:
         """MAV_STATE of the controller's latest HEARTBEAT; None before one arrived."""
-        return self._peer_status
+        return self.watch.status
 
     @property
     def peer_changed(self) -> bool:
@@ -151,15 +158,17 @@ class SimulatorLink:
     def counters_report(self, lost_steps: int) -> dict:
         """Packet totals and the counters of the endpoint and the socket (the link report)."""
         counters = self.endpoint.counters
+        screened = self.screen.counters.bad_header + self.screen.counters.over_budget
         return {
             "packets": {
                 "sent": counters.packets_sent,
                 "accepted": counters.packets_accepted,
-                "rejected": counters.dropped + self._foreign_address,
+                "rejected": counters.dropped + self._foreign_address + screened,
                 "lost": lost_steps,
             },
             "link_counters": counters.as_dict(),
             "udp_counters": vars(self.socket.counters).copy(),
+            "screen_counters": self.screen.counters.as_dict(),
             "foreign_address": self._foreign_address,
         }
 
@@ -168,7 +177,7 @@ class SimulatorLink:
         """Send a session start for a new session from start_time_us [µs] (see module doc)."""
         signing = self.endpoint.signing_enabled
         link_id = session_messages.new_link_id() if signing else 0
-        timestamp = self.endpoint.signing_timestamp
+        timestamp = self.endpoint.signing_timestamp if signing else signing_timestamp_now()
         self.session = session_messages.SessionStart(
             session_messages.new_session_id(),
             mode,
@@ -178,6 +187,7 @@ class SimulatorLink:
             timestamp,
         )
         self.session_result = None
+        self.watch.session_started()
         self.endpoint.session_link = None  # the controller's packets of the new session pass
         self.endpoint.use_session_link(link_id, timestamp, accept_only=False)
         self.send(session_messages.session_start_message(self.session, codec.CONTROLLER))
@@ -216,6 +226,8 @@ class SimulatorLink:
         if ack.command != session_messages.SESSION_START or self.session_result == ack.result:
             return
         self.session_result = ack.result
+        if ack.result != mav.MAV_RESULT_TEMPORARILY_REJECTED:
+            self.watch.session_settled()
         if ack.result == mav.MAV_RESULT_ACCEPTED:
             self.endpoint.use_session_link(start.link_id, start.start_timestamp)
             self.event(
@@ -281,26 +293,35 @@ class SimulatorLink:
                 self.handle_datagram(*received)
         return True
 
-    def handle_datagram(self, data: bytes, sender: Address) -> None:
-        """Screen one datagram and dispatch its items; never raises on its content."""
-        arrival_ns = time.monotonic_ns()
+    def handle_datagram(self, data: bytes, sender: Address, arrival_ns: int | None = None) -> None:
+        """Screen one datagram and dispatch its items; never raises on its content.
+
+        arrival_ns: when it arrived (monotonic; None: now)."""
+        arrival_ns = time.monotonic_ns() if arrival_ns is None else arrival_ns
+        stranger = sender != self.socket.peer
+        if stranger and not self.screen.admit(data, sender, arrival_ns / NS_PER_S):
+            self._note_foreign(sender, "screened", "dropped unparsed")
+            return
         items = self.endpoint.decode(data)
         if not items:
             return
-        if sender != self.socket.peer:
+        if stranger:
             heartbeats = [i for i in items if isinstance(i, housekeeping.Heartbeat)]
             if self.remote is not None or not heartbeats:
                 self._foreign_address += len(items)
-                self.endpoint.rejections.note(
-                    "foreign_address",
-                    None,
-                    f"from {format_address(sender)}, but the controller is at "
-                    f"{format_address(self.socket.peer) if self.socket.peer else '(unknown)'}",
+                self._note_foreign(sender, "foreign_address", "")
+                return
+            if not self.watch.may_take_over(arrival_ns):
+                self._foreign_address += len(items)
+                self._note_foreign(
+                    sender, "foreign_address", "a HEARTBEAT while that one still talks: a replay?"
                 )
                 return
             self._learn_peer(sender, heartbeats[0])
+        self.watch.heard(arrival_ns)
         for item in items:
             if isinstance(item, codec.ActuatorControls):
+                self.watch.answered()
                 self._on_answer(item, arrival_ns)
             elif isinstance(item, codec.ControllerInternals):
                 self.internals.keep(item)
@@ -313,11 +334,20 @@ class SimulatorLink:
             elif isinstance(item, session_messages.StatusText):
                 self._on_statustext(item)
 
+    def _note_foreign(self, sender: Address, reason: str, why: str) -> None:
+        peer = self.socket.peer
+        self.endpoint.rejections.note(
+            reason,
+            None,
+            f"from {format_address(sender)}, but the controller is at "
+            f"{format_address(peer) if peer else '(unknown)'}" + (f": {why}" if why else ""),
+        )
+
     def _learn_peer(self, sender: Address, heartbeat: housekeeping.Heartbeat) -> None:
         old = self.socket.peer
         self.socket.peer = sender
         self._peer_changed = True
-        self._peer_status = None
+        self.watch.new_peer()
         self.internals.new_peer()
         self.event(
             "peer",
@@ -327,18 +357,14 @@ class SimulatorLink:
         )
 
     def _peer_heartbeat(self, heartbeat: housekeeping.Heartbeat) -> None:
-        restarted = heartbeat.status == mav.MAV_STATE_STANDBY and self._peer_status in (
-            mav.MAV_STATE_ACTIVE,
-            mav.MAV_STATE_CRITICAL,
-        )
+        restarted, failsafe = self.watch.heartbeat(heartbeat.status)
         if restarted:
             self._peer_changed = True
-            self.event("peer", "controller restarted (HEARTBEAT STANDBY after flying)")
-        if heartbeat.status == mav.MAV_STATE_CRITICAL and self._peer_status != heartbeat.status:
+            self.event("peer", "controller restarted (HEARTBEAT STANDBY after flying this session)")
+        if failsafe:
             self.event(
                 "controller-failsafe", "controller reports MAV_STATE_CRITICAL (its failsafe)"
             )
-        self._peer_status = heartbeat.status
 
     def _timesync(self, sync: housekeeping.Timesync, arrival_ns: int) -> None:
         if sync.is_request:

@@ -23,13 +23,14 @@ from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.codec import Identity, LinkDecodeError
 from quadcosim.link.wire.mavlink_fast import fast_decode
 from quadcosim.link.wire.rejections import Rejections
+from quadcosim.link.wire.screen import packet_bounds
 from quadcosim.link.wire.signing import SigningConfig, packet_signature, signing_timestamp_now
 
 MAX_DATAGRAM_BYTES = 4096
 """Longer datagrams are dropped unparsed (one MAVLink 2 packet is at most 280 bytes)."""
+MAX_PACKETS_PER_DATAGRAM = MAX_DATAGRAM_BYTES // (mav.HEADER_LEN_V2 + 2)
+"""Every packet a datagram can hold (the smallest MAVLink 2 packet is 12 bytes)."""
 _SIGNATURE_LINK_ID_OFFSET = -13
-_CRC_BYTES = 2
-_V2_MIN_PACKET_BYTES = mav.HEADER_LEN_V2 + _CRC_BYTES
 
 LinkItem = (
     codec.Odometry
@@ -68,26 +69,6 @@ def decode_message(msg: mav.MAVLink_message) -> LinkItem:
     if decoder is None:
         raise LinkDecodeError(f"{msg.get_type()} is not a quadcosim link message")
     return decoder(msg)
-
-
-def _whole_v2_packet_bounds(data: bytes) -> list[tuple[int, int]] | None:
-    """(start, end) of each packet when data is one or more complete MAVLink 2 packets with valid
-    flags back to back and nothing else (a sender may batch messages in a datagram); else None."""
-    bounds = []
-    start, size = 0, len(data)
-    while start < size:
-        if size - start < _V2_MIN_PACKET_BYTES or data[start] != mav.PROTOCOL_MARKER_V2:
-            return None
-        incompat_flags = data[start + 2]
-        if incompat_flags & ~mav.MAVLINK_IFLAG_SIGNED:
-            return None  # the robust path reports the bad flags
-        signature = mav.MAVLINK_SIGNATURE_BLOCK_LEN if incompat_flags else 0
-        end = start + data[start + 1] + mav.HEADER_LEN_V2 + _CRC_BYTES + signature
-        if end > size:
-            return None
-        bounds.append((start, end))
-        start = end
-    return bounds or None
 
 
 class PacketRecorder(Protocol):
@@ -237,7 +218,7 @@ class MavlinkEndpoint:
             )
             return []
         accepted: list[mav.MAVLink_message] = []
-        bounds = _whole_v2_packet_bounds(datagram)
+        bounds = packet_bounds(datagram, MAX_PACKETS_PER_DATAGRAM)
         if bounds is not None:
             for start, end in bounds:
                 self._screen(self._decode_packet(datagram[start:end]), accepted)

@@ -1,16 +1,20 @@
 """A third process for the loop-in tests: floods or forges packets at both sides of a flight.
 
     python intruder.py flood HOST:PORT [HOST:PORT ...]   random bytes and truncated packets
+    python intruder.py random HOST:PORT [...]            random datagrams of up to MTU size
     python intruder.py rogue HOST:PORT [HOST:PORT ...]   forged HIL_ACTUATOR_CONTROLS / ODOMETRY
     python intruder.py heartbeats HOST:PORT [...]        valid HEARTBEATs as system 255, like a
                                                          ground station (MAVProxy) attached
     python intruder.py future HOST:PORT [...]            valid ODOMETRY with time_usec = 10**12
+    python intruder.py flood --rate 15000 HOST:PORT      the same at another rate [datagrams/s]
 
 Prints one line when it starts sending, then runs until killed: RATE_PER_S datagrams per
-target per second, seeded so runs repeat.
+target per second (or --rate), sent in bursts every BURST_PERIOD_S, seeded so runs repeat. On
+SIGTERM it prints `sent N in T s` (every target counted) and exits.
 """
 
 import random
+import signal
 import socket
 import sys
 import time
@@ -25,6 +29,8 @@ from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.udp import parse_address
 
 RATE_PER_S = 2000
+BURST_PERIOD_S = 0.001
+MAX_RANDOM_BYTES = 1400
 WRONG_KEY = bytes(range(100, 132))
 
 
@@ -53,8 +59,14 @@ def flood_packets(rng: random.Random) -> list[bytes]:
     return packets
 
 
+def random_datagrams(rng: random.Random) -> list[bytes]:
+    """Random bytes, 1 to MAX_RANDOM_BYTES a datagram (what a parser pays most for)."""
+    return [rng.randbytes(rng.randrange(1, MAX_RANDOM_BYTES + 1)) for _ in range(500)]
+
+
 def rogue_packets() -> list[bytes]:
-    """Well-formed forgeries from the right system ids: unsigned, and signed with a wrong key."""
+    """Well-formed forgeries from the right system ids, unsigned and signed with a wrong key:
+    answers, states, and the controller's HEARTBEAT (which passes the simulator's screen)."""
     packets = []
     senders = [
         (
@@ -82,6 +94,8 @@ def rogue_packets() -> list[bytes]:
                     )
                 )
             )
+            if k % 10 == 0:
+                packets.append(ctl.encode(housekeeping.heartbeat_message(codec.CONTROLLER)))
     return packets
 
 
@@ -100,6 +114,7 @@ def future_packets() -> list[bytes]:
 
 MODES = {
     "flood": lambda: flood_packets(random.Random(7)),
+    "random": lambda: random_datagrams(random.Random(8)),
     "rogue": rogue_packets,
     "heartbeats": heartbeat_packets,
     "future": future_packets,
@@ -107,24 +122,35 @@ MODES = {
 
 
 def main() -> None:
-    mode, targets = sys.argv[1], [parse_address(a) for a in sys.argv[2:]]
+    args = sys.argv[1:]
+    mode = args.pop(0)
+    rate_per_s = RATE_PER_S
+    if args[0] == "--rate":
+        rate_per_s = float(args[1])
+        args = args[2:]
+    targets = [parse_address(a) for a in args]
     packets = MODES[mode]()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    period_s = 1.0 / RATE_PER_S
-    i = 0
-    next_s = time.monotonic()
+    stopping = []
+    signal.signal(signal.SIGTERM, lambda *_: stopping.append(True))
+    i = sent = 0
+    started = next_s = time.monotonic()
     print("intruding", flush=True)
-    while True:
-        for target in targets:
-            try:
-                sock.sendto(packets[i % len(packets)], target)
-            except OSError:
-                pass
-        i += 1
-        next_s += period_s
+    while not stopping:
+        due = int((time.monotonic() - started) * rate_per_s)  # datagrams per target so far
+        for _ in range(max(due - i, 0)):
+            for target in targets:
+                try:
+                    sock.sendto(packets[i % len(packets)], target)
+                    sent += 1
+                except OSError:
+                    pass
+            i += 1
+        next_s += BURST_PERIOD_S
         delay = next_s - time.monotonic()
         if delay > 0:
             time.sleep(delay)
+    print(f"sent {sent} in {time.monotonic() - started:.3f} s", flush=True)
 
 
 if __name__ == "__main__":

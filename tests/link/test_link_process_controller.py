@@ -92,9 +92,13 @@ def test_sim_serves_an_external_controller_that_survives_a_flood(listening_contr
     )
     assert summary["session"]["steps_answered"] == 100
     assert summary["session"]["failsafes"] == 0 and summary["session"]["flights_ended"] == 1
-    dropped = summary["link"]
-    assert dropped["malformed"] > 0 and dropped["truncated"] > 0 and dropped["bad_crc"] > 0
-    assert summary["handler_errors"] == 0
+    # the flood came from another address: screened before anything decoded it, the junk
+    # dropped unparsed, the plausible-looking (bit-flipped packets) decoded within the budget
+    # and dropped for their CRC
+    screen = summary["screen"]
+    assert screen["bad_header"] > 0 and screen["admitted"] > 0
+    assert screen["strangers"] == screen["bad_header"] + screen["over_budget"] + screen["admitted"]
+    assert summary["link"]["bad_crc"] > 0 and summary["handler_errors"] == 0
 
 
 def test_controller_with_a_bad_key_file_fails_in_one_line(tmp_path):

@@ -121,8 +121,10 @@ def test_flood_from_a_third_process_changes_nothing(clean_run):
     record, transport = _fly_with_intruder("flood")
     np.testing.assert_array_equal(record.position_m, reference.position_m)
     report = transport.report()
-    sim_dropped = report["link_counters"]
-    assert sim_dropped["malformed"] + sim_dropped["truncated"] + sim_dropped["bad_crc"] > 0
+    # the flood comes from another address: the simulator screens it before decoding it
+    screen = report["screen_counters"]
+    assert screen["bad_header"] > 0
+    assert screen["strangers"] == screen["bad_header"] + screen["over_budget"] + screen["admitted"]
     controller = report["controller_process"]
     assert controller["returncode"] == 0  # it was alive until close() stopped it
     # a spawned controller talks to one fixed address: the flood is dropped by its socket
@@ -137,7 +139,10 @@ def test_signing_rejects_a_rogue_and_changes_nothing(clean_run, tmp_path):
     np.testing.assert_array_equal(record.position_m, reference.position_m)
     report = transport.report()
     sim = report["link_counters"]
+    # the forged HEARTBEATs pass the simulator's screen and fail their signature; the forged
+    # answers and states are dropped by the screen unparsed (they come from another address)
     assert sim["unsigned_rejected"] > 0 and sim["bad_signature"] > 0
+    assert report["screen_counters"]["bad_header"] > 0
     assert report["unexpected_answers"] == 0
     assert report["controller_process"]["summary"]["udp"]["foreign_address"] > 0
 

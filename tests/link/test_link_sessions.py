@@ -211,9 +211,12 @@ def test_a_signed_tlog_replayed_into_a_fresh_controller_is_refused(
     assert genuine["status"] == "completed" and genuine["steps"] == 100
     _, summary = stop_controller(fresh)
     # the replayed states, rows and session end came from no flight's simulator: dropped and
-    # counted (30 datagrams over loopback; a margin for the kernel), nothing flew on them
+    # counted (30 datagrams over loopback; a margin for the kernel), nothing flew on them; the
+    # states and rows unparsed, by the screen (with signing only the handshake comes from
+    # elsewhere)
+    screen = summary["screen"]
     dropped = summary["gate"]["other_address"] + summary["session"]["outside_flight"]
-    assert 25 <= dropped <= 30
+    assert 25 <= dropped + screen["bad_header"] + screen["over_budget"] <= 30
     assert summary["session"]["flights"] == 1 and summary["session"]["steps_answered"] == 100
 
 
@@ -290,7 +293,9 @@ def test_a_heartbeat_flood_never_moves_the_reply_address(
     _, summary = stop_controller(process)
     gate = summary["gate"]
     assert gate["peer_changes"] == 0 and gate["other_address"] == 0
-    assert summary["link"]["packets_accepted"] > 1000  # the flood's HEARTBEATs, screened
+    # the flood's HEARTBEATs, screened: a few decoded (the budget), the rest dropped unparsed
+    screen = summary["screen"]
+    assert screen["over_budget"] > screen["admitted"] > 0
     # one HEARTBEAT back per second and address at most: the flood gets no amplifier
     assert 1 <= gate["heartbeat_replies"] <= 10
 

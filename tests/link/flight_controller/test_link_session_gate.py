@@ -73,14 +73,33 @@ def test_signed_sessions_must_be_fresh_newer_and_signed_with_their_link_id():
 
 def test_a_session_end_of_another_session_is_denied_and_stragglers_begin_nothing():
     gate = _gate()
+    gate.heard_session_start(A)
     gate.accept(_start(5))
-    assert gate.end(session_messages.SessionEnd(6), A, flying=True) == mav.MAV_RESULT_DENIED
-    assert gate.implicit_policy(A) == (True, "")
-    assert gate.end(session_messages.SessionEnd(5), A, flying=True) == mav.MAV_RESULT_ACCEPTED
+    assert gate.end(session_messages.SessionEnd(6), flying=True) == mav.MAV_RESULT_DENIED
+    assert gate.end(session_messages.SessionEnd(5), flying=True) == mav.MAV_RESULT_ACCEPTED
     allowed, why = gate.implicit_policy(A)
-    assert not allowed and "ended its flight" in why
+    assert not allowed and "speaks the session handshake" in why
     assert gate.implicit_policy(B)[0]  # another simulator without the handshake may fly
     assert not _gate(signing=True).implicit_policy(B)[0]
+
+
+def test_a_session_flown_here_is_refused_when_it_comes_again():
+    """A replay of a session start (same id and first timestamp) is refused, from anywhere,
+    once the session was accepted; a resend from the simulator served now is not a replay."""
+    gate = _gate()
+    first = _start(5, stamp=1000)
+    gate.accept(first)
+    assert _decide(gate, first, A)[0] == mav.MAV_RESULT_ACCEPTED  # a resend
+    result, reason = _decide(gate, first, B)
+    assert result == mav.MAV_RESULT_DENIED and "flown here already: a replay?" in reason
+    gate.end(session_messages.SessionEnd(5), flying=True)
+    assert _decide(gate, first, A)[0] == mav.MAV_RESULT_DENIED
+    # the same id with another first timestamp is another session (ids are random)
+    assert _decide(gate, _start(5, stamp=2000), B)[0] == mav.MAV_RESULT_ACCEPTED
+    # a simulator that stamps no sessions (0) is not remembered: nothing tells its sessions apart
+    gate.accept(_start(6))
+    gate.end(session_messages.SessionEnd(6), flying=True)
+    assert _decide(gate, _start(6), B)[0] == mav.MAV_RESULT_ACCEPTED
 
 
 def test_heartbeat_replies_are_rate_limited_per_address_and_in_all():

@@ -53,7 +53,7 @@ def test_fast_path_equals_the_robust_parser(monkeypatch):
     datagrams = _datagrams(random.Random(1))
     fast = _screen_all(datagrams)
     with monkeypatch.context() as patch:
-        patch.setattr(endpoint, "_whole_v2_packet_bounds", lambda data: None)
+        patch.setattr(endpoint, "packet_bounds", lambda data, max_packets: None)
         robust = _screen_all(datagrams)
     assert fast == robust
     counters = fast[1]
@@ -64,7 +64,7 @@ def test_fast_path_equals_the_robust_parser(monkeypatch):
 def test_batched_datagrams_parse_like_their_packets_one_by_one():
     """A datagram of several whole packets (as the controller batches its answer) gives the same
     messages and counters as those packets sent one per datagram (valid, bad CRC, forged)."""
-    packets = [p for p in _datagrams(random.Random(2)) if endpoint._whole_v2_packet_bounds(p)]
+    packets = [p for p in _datagrams(random.Random(2)) if endpoint.packet_bounds(p, 1)]
     assert len(packets) > 30
     batched = [b"".join(packets[i : i + 3]) for i in range(0, len(packets), 3)]
     one_by_one = _screen_all(packets)
