@@ -32,15 +32,14 @@ def stop_controller():
 
 @pytest.fixture()
 def listen_controller():
-    """start(*flags, controller="pid"): a `quadcosim controller --listen 127.0.0.1:0` process;
-    returns (process, "HOST:PORT") once it listens. Stopped at teardown (if still running)."""
+    """start(*flags, controller="pid", listen="127.0.0.1:0"): a `quadcosim controller --listen
+    LISTEN` process; returns (process, "HOST:PORT") once it listens. Stopped at teardown (if
+    still running)."""
     started = []
 
-    def start(*flags, controller="pid"):
+    def start(*flags, controller="pid", listen="127.0.0.1:0"):
         process = subprocess.Popen(
-            controller_command(
-                ["--controller", controller, "--listen", "127.0.0.1:0", *map(str, flags)]
-            ),
+            controller_command(["--controller", controller, "--listen", listen, *map(str, flags)]),
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
