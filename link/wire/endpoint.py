@@ -217,6 +217,10 @@ class MavlinkEndpoint:
                 "oversized", None, f"datagram of {len(datagram)} bytes > {MAX_DATAGRAM_BYTES}"
             )
             return []
+        if not datagram:
+            self.counters.malformed += 1
+            self.rejections.note("malformed", None, "an empty datagram")
+            return []
         accepted: list[mav.MAVLink_message] = []
         bounds = packet_bounds(datagram, MAX_PACKETS_PER_DATAGRAM)
         if bounds is not None:

@@ -10,6 +10,10 @@ from quadcosim.errors import InputError
 from quadcosim.small_file import read_small_file
 
 SIGNING_KEY_BYTES = 32
+MAX_KEY_FILE_BYTES = 4096
+"""Read at most this much of a key file: enough to say what a wrong one holds."""
+_TEXT_BYTES = frozenset(b"\t\n\r" + bytes(range(0x20, 0x7F)))
+"""Printable ASCII and whitespace: 32 random bytes are all of it with odds below 1e-13."""
 SIGNING_EPOCH_UNIX_S = 1_420_070_400
 """MAVLink signing timestamps count 10 µs units since 2015-01-01T00:00:00Z."""
 SIGNING_TICKS_PER_S = 100_000
@@ -22,15 +26,42 @@ _TIMESTAMP_BYTES = 6
 
 
 def load_signing_key(path: str | Path) -> bytes:
-    """The 32-byte secret key stored raw in `path` (e.g. `head -c 32 /dev/urandom > key`)."""
+    """The 32-byte secret key stored raw in `path` (e.g. `head -c 32 /dev/urandom > key`).
+
+    InputError naming the file when it is not one (docs/mavlink.md §7): missing, not a regular
+    file, not 32 bytes, one byte repeated (no secret: `/dev/zero`, a preallocated file), or
+    text (a passphrase, hex or base64 where the raw bytes belong)."""
     path = Path(path)
-    key = read_small_file(path, SIGNING_KEY_BYTES, "signing key", "a file of 32 bytes")
-    if len(key) != SIGNING_KEY_BYTES:
-        raise InputError(
-            f"signing key file {str(path)!r} holds {len(key)} bytes; "
-            f"a MAVLink 2 key is exactly {SIGNING_KEY_BYTES} bytes"
-        )
+    key = read_small_file(path, MAX_KEY_FILE_BYTES, "signing key", "a file of 32 bytes")
+    problem = key_problem(key)
+    if problem:
+        raise InputError(f"signing key file {str(path)!r} {problem}")
     return key
+
+
+def key_problem(key: bytes) -> str:
+    """Why `key` (a key file's bytes) is no MAVLink 2 signing key, or '' when it is one."""
+    text = all(byte in _TEXT_BYTES for byte in key)
+    if len(key) != SIGNING_KEY_BYTES:
+        hint = (
+            " (it is text: the file holds the raw bytes, e.g. from head -c 32 /dev/urandom)"
+            if text and key
+            else ""
+        )
+        return (
+            f"holds {len(key)} bytes; a MAVLink 2 key is exactly {SIGNING_KEY_BYTES} bytes" + hint
+        )
+    if len(set(key)) == 1:
+        return (
+            f"holds one byte (0x{key[0]:02x}) 32 times: no secret; make a key with "
+            "head -c 32 /dev/urandom"
+        )
+    if text:
+        return (
+            "holds 32 bytes of text (a passphrase, hex or base64?); a key is 32 raw random "
+            "bytes, e.g. from head -c 32 /dev/urandom"
+        )
+    return ""
 
 
 def signing_timestamp_now(unix_time_s: float | None = None) -> int:

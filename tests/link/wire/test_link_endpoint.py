@@ -1,4 +1,5 @@
-"""MavlinkEndpoint on hostile input: counted and dropped, never raised; MAVLink 2 signing."""
+"""MavlinkEndpoint on hostile input: counted and dropped, never raised; MAVLink 2 signing (its
+key files: test_link_signing.py)."""
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ from quadcosim.contract import VehicleState
 from quadcosim.link.wire import codec, housekeeping, setpoints
 from quadcosim.link.wire.codec import Identity
 from quadcosim.link.wire.endpoint import MAX_DATAGRAM_BYTES, MavlinkEndpoint
-from quadcosim.link.wire.signing import SigningConfig, load_signing_key, signing_timestamp_now
+from quadcosim.link.wire.signing import SigningConfig, signing_timestamp_now
 
 N_RANDOM_DATAGRAMS = 10_000
 KEY = bytes(range(32))
@@ -246,25 +247,6 @@ def test_signed_random_datagrams_never_raise():
 def test_unsigned_endpoint_accepts_signed_packets():
     # standard MAVLink behaviour: without a key, signatures are not checked
     assert len(_ctl().parse(_sim(signing=SigningConfig(KEY)).encode(_heartbeat()))) == 1
-
-
-def test_key_file(tmp_path):
-    good = tmp_path / "good.key"
-    good.write_bytes(KEY)
-    assert load_signing_key(good) == KEY
-    assert SigningConfig.from_key_file(good, link_id=3).link_id == 3
-    short = tmp_path / "short.key"
-    short.write_bytes(KEY[:31])
-    with pytest.raises(ValueError, match=r"short\.key.*31 bytes"):
-        load_signing_key(short)
-    with pytest.raises(ValueError, match=r"missing\.key: no such signing key file"):
-        load_signing_key(tmp_path / "missing.key")
-    with pytest.raises(ValueError, match=r"/dev/zero: not a regular file"):
-        load_signing_key("/dev/zero")  # a device never ends: refused before a byte is read
-    huge = tmp_path / "huge.key"
-    huge.write_bytes(bytes(1 << 20))
-    with pytest.raises(ValueError, match="1048576 bytes, more than a signing key file may have"):
-        load_signing_key(huge)
 
 
 @pytest.mark.parametrize(
