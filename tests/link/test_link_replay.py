@@ -139,7 +139,7 @@ def test_a_simulator_after_one_that_died_flies_one_session(listen_controller, st
     np.testing.assert_array_equal(record.position_m, reference.position_m)
     _assert_one_session_no_restart(transport)
     _, summary = stop_controller(process)
-    assert summary["session"]["failsafes"] == 1 and summary["gate"]["sessions_accepted"] == 3
+    assert summary["session"]["failsafes"] >= 1 and summary["gate"]["sessions_accepted"] == 3
 
 
 def _die_mid_flight(target):

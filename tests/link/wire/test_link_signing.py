@@ -38,7 +38,7 @@ def test_a_key_file_of_32_raw_bytes_is_loaded(tmp_path):
         (bytes(32), "one byte (0x00) 32 times: no secret"),  # head -c 32 /dev/zero
         (b" " * 32, "one byte (0x20) 32 times"),
         (b"correct horse battery staple 42\n", "32 bytes of text"),  # a passphrase
-        (os.urandom(16).hex().encode(), "32 bytes of text"),  # openssl rand -hex 16
+        (bytes(range(16, 32)).hex().encode(), "32 bytes of text"),  # openssl rand -hex 16
         (
             KEY.hex().encode() + b"\n",
             "holds 65 bytes; a MAVLink 2 key is exactly 32 bytes (it is text",
@@ -48,6 +48,18 @@ def test_a_key_file_of_32_raw_bytes_is_loaded(tmp_path):
             "holds 45 bytes; a MAVLink 2 key is exactly 32 bytes (it is text",
         ),
         (bytes(MAX_KEY_FILE_BYTES + 1), "more than a signing key file may have"),
+    ],
+    ids=[
+        "31-bytes",
+        "empty",
+        "newline-added",
+        "zeros",
+        "spaces",
+        "passphrase",
+        "hex-16",
+        "hex-32",
+        "base64",
+        "huge",
     ],
 )
 def test_a_wrong_key_file_is_one_line_naming_the_file_and_what_it_holds(tmp_path, contents, says):
