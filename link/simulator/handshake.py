@@ -136,7 +136,7 @@ class ControllerHandshake:
                     "(it knows nothing of them; docs/mavlink.md §5)",
                     logging.INFO,
                 )
-                link.watch.session_settled()
+                link.fly_without_session()
                 return
             if now >= next_send:
                 link.resend_session()

@@ -85,6 +85,8 @@ class SimulatorLink:
         """The latest session start sent (None: none yet)."""
         self.session_result: int | None = None
         """MAV_RESULT of the controller's COMMAND_ACK to it; None before one came."""
+        self.sessionless = False
+        """The controller answered no session start: the flight goes on without one."""
         self.statustext: list[str] = []
         """What the controller said in STATUSTEXT (the newest last; bounded)."""
         self.socket = UdpSocket((DEFAULT_HOST, 0), remote=remote, learn_peer=False)
@@ -188,6 +190,8 @@ class SimulatorLink:
         )
         self.session_result = None
         self.watch.session_started()
+        if self.sessionless:  # no ACK will come to tell its answers from earlier ones
+            self.watch.session_settled()
         self.endpoint.session_link = None  # the controller's packets of the new session pass
         self.endpoint.use_session_link(link_id, timestamp, accept_only=False)
         self.send(session_messages.session_start_message(self.session, codec.CONTROLLER))
@@ -207,6 +211,11 @@ class SimulatorLink:
         if self.session is not None and self.session_result == mav.MAV_RESULT_ACCEPTED:
             end = session_messages.SessionEnd(self.session.session_id)
             self.send(session_messages.session_end_message(end, codec.CONTROLLER))
+
+    def fly_without_session(self) -> None:
+        """The controller answered no session start (one that knows none): fly without."""
+        self.sessionless = True
+        self.watch.session_settled()
 
     @property
     def session_accepted(self) -> bool:
