@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from quadcosim.scenarios.flight.fly import controller_config
 from quadcosim.scenarios.flight.simulate import simulate
@@ -42,6 +43,7 @@ def _flood(endpoint):
     )
 
 
+@pytest.mark.realtime  # the flood is paced by the wall clock; its rates are reported, not asserted
 def test_a_junk_flood_from_another_address_leaves_a_lockstep_flight_bit_identical(
     listen_controller, stop_controller, record_property
 ):
