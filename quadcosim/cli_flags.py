@@ -23,6 +23,7 @@ from quadcosim.registry import (
     TRANSPORT_NAMES,
     UDP_TRANSPORT_NAMES,
 )
+from quadcosim.scenarios.executor.scheduler_address import SCHEDULER_TIMEOUT_S, scheduler_address
 from quadcosim.units import US_PER_S
 
 EXTERNAL_CONTROLLER_LABEL = "external"
@@ -35,6 +36,23 @@ def address(text: str) -> tuple[str, int]:
         return parse_address(text)
     except ValueError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def scheduler(text: str) -> str:
+    try:
+        return scheduler_address(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number of seconds > 0, got {text!r}")
+    return value
 
 
 def folder(text: str) -> str:
@@ -294,7 +312,16 @@ def add_campaign_commands(commands: argparse._SubParsersAction) -> None:
     run.add_argument(
         "--workers", type=positive_int, help="local worker processes (default: one per core)"
     )
-    run.add_argument("--scheduler", help="tcp://HOST:PORT of a Dask scheduler to fly on")
+    run.add_argument(
+        "--scheduler", type=scheduler, help="tcp://HOST:PORT of a Dask scheduler to fly on"
+    )
+    run.add_argument(
+        "--scheduler-timeout",
+        type=seconds,
+        metavar="S",
+        help=f"how long to wait for the scheduler to connect and answer (default: "
+        f"{SCHEDULER_TIMEOUT_S:g})",
+    )
     run.add_argument(
         "--resume", action="store_true", help="fly only the flights the folder does not hold"
     )

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any, TypeVar
 
-from quadcosim.errors import FlightFailed
+from quadcosim.errors import FlightFailed, FlightsNotFlown
 from quadcosim.registry import INPROC
 from quadcosim.units import US_PER_S
 
@@ -133,6 +133,11 @@ def cmd_campaign_run(args: argparse.Namespace) -> int:
     request = from_flags(CampaignRequest, args, out=Path(args.out), report=args.plots)
     outcome = run_campaign(request)
     print(format_outcome(outcome))
+    if outcome.flights_not_flown:
+        raise FlightsNotFlown(
+            f"{outcome.flights_not_flown} flights not flown; every flight that flew is stored: "
+            f"`quadcosim campaign run ... --out {outcome.folder} --resume` flies the rest"
+        )
     failed = outcome.statuses.get("failed", 0)
     if failed:
         raise FlightFailed(f"{failed} flights failed (raised); their rows say why")

@@ -5,6 +5,8 @@ the `quadcosim` command ends with (README, "Exit codes"):
 
     2  bad input or environment: a flag, file or value, a missing compiler, a port in use
     3  the flight itself failed: aborted or diverged, partial results written
+    4  a campaign left flights not flown (its cluster or workers were lost): every flight
+       that flew is stored, `--resume` flies the rest
 
 Anything else that escapes a command is a bug in quadcosim: the command keeps its traceback and
 Python ends it with exit code 1. Each subclass also derives from the builtin it refines
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 BAD_INPUT_EXIT_CODE = 2
 FLIGHT_FAILED_EXIT_CODE = 3
+NOT_FLOWN_EXIT_CODE = 4
 INTERRUPTED_EXIT_CODE = 130
 
 
@@ -37,3 +40,10 @@ class FlightFailed(QuadcosimError, RuntimeError):
     """The flight itself failed (aborted or diverged); partial results were kept."""
 
     exit_code = FLIGHT_FAILED_EXIT_CODE
+
+
+class FlightsNotFlown(QuadcosimError, RuntimeError):
+    """A campaign ended with flights the machinery lost (a lost scheduler, workers that kept
+    dying): not results, not stored; `--resume` flies them."""
+
+    exit_code = NOT_FLOWN_EXIT_CODE

@@ -5,6 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import ArrayLike
+
 
 @dataclass(frozen=True)
 class Limit:
@@ -15,17 +18,22 @@ class Limit:
     unit: str = ""
     low_open: bool = False
 
+    def admits(self, values: ArrayLike) -> np.ndarray:
+        """Whether each value is a finite number within the range (elementwise, the rule)."""
+        array = np.asarray(values, dtype=float)
+        with np.errstate(invalid="ignore"):
+            above_low = array > self.low if self.low_open else array >= self.low
+            return np.isfinite(array) & above_low & (array <= self.high)
+
     def violation(self, value: float) -> str | None:
         """What the value breaks ("must be > 0"), or None when it is within the range."""
+        if self.admits(value):
+            return None
         if not math.isfinite(value):
             return "must be a finite number"
-        if self.low_open and not value > self.low:
-            return f"must be > {self._bound(self.low)}"
-        if not self.low_open and value < self.low:
-            return f"must be >= {self._bound(self.low)}"
         if value > self.high:
             return f"must be <= {self._bound(self.high)}"
-        return None
+        return f"must be {'>' if self.low_open else '>='} {self._bound(self.low)}"
 
     def _bound(self, bound: float) -> str:
         return f"{bound:g} {self.unit}" if self.unit and bound != 0.0 else f"{bound:g}"

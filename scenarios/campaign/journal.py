@@ -20,12 +20,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from quadcosim.errors import InputError
-from quadcosim.scenarios.campaign.rows import (
-    IDENTITY_COLUMNS,
-    OUTCOME_COLUMNS,
-    WORKER_COLUMN,
-)
-from quadcosim.scenarios.flight.metrics import METRIC_NAMES
+from quadcosim.scenarios.campaign.row_check import Part, check_unique, checked_part
+from quadcosim.scenarios.campaign.rows import RowColumn, factor_keys_of, row_columns
 
 TABLE_FOLDER = "flights.parquet"
 PART_GLOB = "part-*.parquet"
@@ -33,42 +29,51 @@ DEFAULT_FLUSH_ROWS = 64
 DEFAULT_FLUSH_S = 2.0
 
 
-def row_schema(factor_keys: Sequence[str]) -> pa.Schema:
-    """The columns of flights.parquet for a campaign with these factors (docs/campaigns.md)."""
-    fields = [
-        pa.field("key", pa.string()),
-        pa.field("scenario", pa.string()),
-        pa.field("controller", pa.string()),
-        pa.field("sample", pa.int64()),
-        pa.field("seed", pa.int64()),
-        *(pa.field(key, pa.float64()) for key in factor_keys),
-        *(pa.field(name, pa.string()) for name in OUTCOME_COLUMNS),
-        *(pa.field(name, pa.float64()) for name in METRIC_NAMES),
-        pa.field(WORKER_COLUMN, pa.string()),
-    ]
-    assert [f.name for f in fields[: len(IDENTITY_COLUMNS)]] == list(IDENTITY_COLUMNS)
-    return pa.schema(fields)
+def arrow_schema(columns: Sequence[RowColumn]) -> pa.Schema:
+    """The parquet schema of flights.parquet with these columns (rows.row_columns)."""
+    return pa.schema([pa.field(c.name, pa.type_for_alias(c.dtype)) for c in columns])
 
 
-def read_table(folder: Path) -> pa.Table:
-    """Every stored row of DIR/flights.parquet (an empty table if there are none).
+def part_paths(folder: Path) -> list[Path]:
+    """DIR/flights.parquet's part files, oldest first (a part being written is not one)."""
+    return sorted((Path(folder) / TABLE_FOLDER).glob(PART_GLOB))
 
-    Raises InputError naming the part file that is not a readable part of this table."""
-    parts = sorted((Path(folder) / TABLE_FOLDER).glob(PART_GLOB))
-    tables = []
-    for part in parts:
+
+def read_parts(folder: Path, columns: Sequence[RowColumn] | None = None) -> list[Part]:
+    """Every part of DIR/flights.parquet with its rows, each checked (row_check.py) against
+    `columns`; None: the columns of a flights table with the factors the part holds, and
+    every part the same factors.
+
+    Raises InputError naming the part file that is not a readable, valid part of the table."""
+    parts = []
+    for path in part_paths(folder):
         try:
-            tables.append(pq.read_table(part))
-        except (OSError, pa.ArrowInvalid) as error:
-            raise InputError(f"{part}: not a readable results part ({error})") from None
-    if not tables:
-        return pa.table({})
-    try:
-        return pa.concat_tables(tables, promote_options="default")
-    except pa.ArrowInvalid as error:
-        raise InputError(
-            f"{folder / TABLE_FOLDER}: parts with different columns ({error})"
-        ) from None
+            table = pq.read_table(path)
+            table.validate(full=True)  # e.g. text that is not UTF-8: parquet has no checksum
+        except (OSError, pa.ArrowException) as error:
+            raise InputError(f"{path}: not a readable results part ({error})") from None
+        expected = columns or row_columns(factor_keys_of(table.column_names))
+        rows = checked_part(path, table, expected).cast(arrow_schema(expected))
+        parts.append((path, rows))
+        if not parts[0][1].schema.equals(rows.schema):
+            raise InputError(
+                f"{path}: its columns are not those of {parts[0][0]} "
+                f"({', '.join(parts[-1][1].column_names)})"
+            )
+    check_unique(parts, ("key",), "flight key")
+    return parts
+
+
+def read_table(folder: Path, columns: Sequence[RowColumn] | None = None) -> pa.Table:
+    """Every stored row of DIR/flights.parquet as one table (read_parts)."""
+    return joined(read_parts(folder, columns), columns)
+
+
+def joined(parts: Sequence[Part], columns: Sequence[RowColumn] | None = None) -> pa.Table:
+    """The rows of the parts as one table (no parts: an empty table of `columns`)."""
+    if not parts:
+        return arrow_schema(columns or row_columns(())).empty_table()
+    return pa.concat_tables([table for _, table in parts])
 
 
 class FlightTable:
@@ -77,22 +82,17 @@ class FlightTable:
     def __init__(
         self,
         folder: Path,
-        schema: pa.Schema,
+        columns: Sequence[RowColumn],
         *,
         flush_rows: int = DEFAULT_FLUSH_ROWS,
         flush_s: float = DEFAULT_FLUSH_S,
     ) -> None:
         self.path = Path(folder) / TABLE_FOLDER
-        self.schema = schema
+        self.schema = arrow_schema(columns)
         self.flush_rows, self.flush_s = flush_rows, flush_s
         self._pending: list[dict[str, Any]] = []
         self._last_flush = time.monotonic()
         self.rows_written = 0
-
-    def stored_keys(self) -> set[str]:
-        """The keys of the flights already in the table (what --resume skips)."""
-        table = read_table(self.path.parent)
-        return set(table.column("key").to_pylist()) if table.num_rows else set()
 
     def append(self, rows: Iterable[dict[str, Any]]) -> None:
         """Buffer rows; write a part when enough rows or time have gathered."""

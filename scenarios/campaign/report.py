@@ -1,7 +1,8 @@
 """The campaign report: DIR/report.md and a self-contained DIR/report.html from the results.
 
-Reads DIR/flights.parquet, DIR/campaign.json and DIR/stats.json (computed by
-stats_document.write_stats when missing or older than the table); flies nothing. The report is
+Reads DIR/flights.parquet and DIR/campaign.json (checked: campaign_folder.py) and computes
+the statistics (stats_document.py, also written as DIR/stats.json), never reading a stats.json
+back; flies nothing. The report is
 a list of blocks rendered twice (report_document.py): as Markdown, whose figures are PNG files
 in DIR/report_figures/, and as HTML with the same figures embedded, so report.html opens from
 disk with no other file and no network.
@@ -15,15 +16,13 @@ report_figure_sections.py).
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from quadcosim.scenarios.campaign.campaign_folder import CAMPAIGN_FILE, read_campaign, read_flights
-from quadcosim.scenarios.campaign.journal import TABLE_FOLDER
+from quadcosim.scenarios.campaign.campaign_folder import read_campaign, read_flights
 from quadcosim.scenarios.campaign.report_document import (
     FIGURES_DIR,
     Block,
@@ -43,7 +42,7 @@ from quadcosim.scenarios.campaign.report_text_sections import (
     summary_section,
 )
 from quadcosim.scenarios.campaign.row_groups import columns_of
-from quadcosim.scenarios.campaign.stats_document import STATS_FILE, write_stats
+from quadcosim.scenarios.campaign.stats_document import campaign_stats, write_stats
 from quadcosim.scenarios.output.outputs import write_atomically
 
 REPORT_MD = "report.md"
@@ -69,26 +68,17 @@ def report_blocks(
     return blocks
 
 
-def current_stats(directory: Path) -> dict[str, Any]:
-    """DIR/stats.json, written first (write_stats) when missing or older than the flights
-    table or campaign.json."""
-    directory = Path(directory)
-    path = directory / STATS_FILE
-    sources = [directory / CAMPAIGN_FILE, directory / TABLE_FOLDER]
-    sources += list((directory / TABLE_FOLDER).glob("*")) if sources[1].is_dir() else []
-    newest = max((p.stat().st_mtime for p in sources if p.exists()), default=0.0)
-    if not path.exists() or path.stat().st_mtime < newest:
-        write_stats(directory)
-    return json.loads(path.read_text("utf-8"))
-
-
-def write_report(directory: Path) -> tuple[Path, Path]:
+def write_report(directory: Path, stats: Mapping[str, Any] | None = None) -> tuple[Path, Path]:
     """Render DIR/report.md (figures in DIR/report_figures/) and the self-contained
-    DIR/report.html from the campaign folder's results, without flying; returns both paths."""
+    DIR/report.html from the campaign folder's results, without flying; returns both paths.
+    stats: the folder's stats.json document (None: computed and written now)."""
     directory = Path(directory)
     campaign = read_campaign(directory)
-    columns = columns_of(read_flights(directory))
-    blocks = report_blocks(columns, campaign, current_stats(directory))
+    columns = columns_of(read_flights(directory, campaign))
+    if stats is None:
+        stats = campaign_stats(columns, campaign)
+        write_stats(directory, stats)
+    blocks = report_blocks(columns, campaign, stats)
     figures = directory / FIGURES_DIR
     for figure in (b for b in blocks if isinstance(b, Figure)):
         figures.mkdir(exist_ok=True)

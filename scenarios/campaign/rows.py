@@ -1,35 +1,113 @@
-"""A campaign's rows: one per flight, made where it flew (finish_row) from what it gave.
+"""A campaign's rows: one per flight, made where it flew (finish_row), and their columns.
 
 finish_row is the finish the campaign hands to the flight executor (scenarios/executor/): a
 flight that completed, aborted or diverged is a row with that status, its message and its
-metrics; a flight that raised, or whose workers kept dying, is a `failed` row saying why.
+metrics; a flight that raised is a `failed` row saying why. A flight the machinery lost (its
+worker processes kept dying, the Dask cluster gave up on it or lost its scheduler) is a
+`not flown` row, which the campaign counts but never stores: `--resume` flies it again.
+
+row_columns is the one declaration of flights.parquet's columns: each column's name, type and
+the values it may hold. The table's parquet schema (journal.py), the checks of every part read
+back (row_check.py) and the docs' column list all come from it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from quadcosim.limits import Limit
+from quadcosim.registry import ALL_CONTROLLER_NAMES
+from quadcosim.scenarios.campaign.factors import FACTOR_TARGETS
 from quadcosim.scenarios.campaign.plan import PlannedFlight
 from quadcosim.scenarios.executor.landed import FlightLost
-from quadcosim.scenarios.flight.metrics import METRIC_NAMES, TIMING_METRICS
+from quadcosim.scenarios.flight.flight_record import ABORTED, COMPLETED, DIVERGED
+from quadcosim.scenarios.flight.metrics import METRIC_LIMITS, METRIC_NAMES, TIMING_METRICS
 
 if TYPE_CHECKING:
     from quadcosim.scenarios.flight.fly import RunResult
 
 FAILED = "failed"
 """A row's status when the flight raised (not a flight that aborted or diverged)."""
+NOT_FLOWN = "not flown"
+"""A row's status when the machinery lost the flight (FlightLost): never stored."""
+STORED_STATUSES = (COMPLETED, ABORTED, DIVERGED, FAILED)
+"""The statuses of the rows flights.parquet holds, in the order stats.json counts them."""
 IDENTITY_COLUMNS = ("key", "scenario", "controller", "sample", "seed")
 OUTCOME_COLUMNS = ("status", "message")
 WORKER_COLUMN = "worker"
 VARYING_COLUMNS = (WORKER_COLUMN, *TIMING_METRICS)
 """Columns that differ from run to run of the same flight (who flew it and how fast)."""
+KEY_PATTERN = "^[0-9a-f]{64}$"
+"""A flight's key: the hex SHA-256 plan.py makes."""
+STRING, INT64, FLOAT64 = "string", "int64", "double"
+"""The column types (pyarrow's names for them)."""
+COUNT = Limit(0.0, math.inf)
+
+
+@dataclass(frozen=True)
+class RowColumn:
+    """One column of flights.parquet: its name, its type (STRING, INT64, FLOAT64) and the
+    values it may hold. Every value is present (no null). A string column holds one of
+    `choices` (empty: any string) matching `pattern` (None: any); a number column a value
+    `limit` admits, a whole number if `whole`, or NaN where `missing` (a metric that does not
+    apply, or a failed flight's)."""
+
+    name: str
+    dtype: str
+    choices: tuple[str, ...] = ()
+    pattern: str | None = None
+    limit: Limit | None = None
+    whole: bool = False
+    missing: bool = False
+
+
+def row_columns(
+    factor_keys: Sequence[str],
+    scenarios: Sequence[str] = (),
+    controllers: Sequence[str] = ALL_CONTROLLER_NAMES,
+) -> tuple[RowColumn, ...]:
+    """The columns of flights.parquet for a campaign with these factors (docs/campaigns.md,
+    "Columns of flights.parquet"), in order; scenarios and controllers: the names its rows may
+    hold (scenarios empty: any)."""
+    columns = (
+        RowColumn("key", STRING, pattern=KEY_PATTERN),
+        RowColumn("scenario", STRING, choices=tuple(scenarios)),
+        RowColumn("controller", STRING, choices=tuple(controllers)),
+        RowColumn("sample", INT64, limit=COUNT),
+        RowColumn("seed", INT64, limit=COUNT),
+        *(factor_column(key) for key in factor_keys),
+        RowColumn("status", STRING, choices=STORED_STATUSES),
+        RowColumn("message", STRING),
+        *(
+            RowColumn(name, FLOAT64, limit=METRIC_LIMITS[name], missing=True)
+            for name in METRIC_NAMES
+        ),
+        RowColumn(WORKER_COLUMN, STRING),
+    )
+    assert tuple(c.name for c in columns[: len(IDENTITY_COLUMNS)]) == IDENTITY_COLUMNS
+    return columns
+
+
+def factor_column(key: str) -> RowColumn:
+    """A factor's column: its value as flown, within the key's range (docs/campaigns.md,
+    "Factor keys")."""
+    target = FACTOR_TARGETS[key]
+    return RowColumn(key, FLOAT64, limit=target.limit, whole=target.integer)
+
+
+def factor_keys_of(names: Sequence[str]) -> tuple[str, ...]:
+    """The factor columns among a table's column names (those named by a factor key)."""
+    return tuple(name for name in names if name in FACTOR_TARGETS)
 
 
 def finish_row(flight: PlannedFlight, flown: RunResult | Exception, worker: str) -> dict[str, Any]:
-    """The row of a flight flown by `worker`: its result's, or a `failed` row for an error."""
+    """The row of a flight flown by `worker`: its result's, a `failed` row for an error, a
+    `not flown` row for a flight the machinery lost."""
     if isinstance(flown, FlightLost):
-        return flight_row(flight, FAILED, str(flown), {}, worker)
+        return flight_row(flight, NOT_FLOWN, str(flown), {}, worker)
     if isinstance(flown, Exception):
         return flight_row(flight, FAILED, f"{type(flown).__name__}: {flown}", {}, worker)
     return flight_row(flight, flown.status, flown.message, flown.metrics, worker)

@@ -4,15 +4,16 @@
 
 The folder holds campaign.json (what was asked), flights.parquet/ (one row per flight, written
 as flights finish), stats.json, report.md and report.html. A folder that already holds flights
-is continued only with `resume` (same campaign: every flight whose key is stored is skipped).
-With `until_ci`, further batches of samples fly until the 95 % CI of every scenario ×
-controller (× grid level) median of the metric is narrower than the width, or `max_samples` is
-reached.
+is continued only with `resume` (same campaign: every flight whose key is stored is skipped),
+once its files read back are valid (campaign_folder.py: what `campaign report` reads). With
+`until_ci`, further batches of samples fly until the 95 % CI of every scenario × controller
+(× grid level) median of the metric is narrower than the width, or `max_samples` is reached.
+A flight the machinery lost (rows.NOT_FLOWN) is counted, not stored: the campaign then stops
+after its batch without a report, and `resume` flies it.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -25,16 +26,17 @@ from typing import Any, TextIO
 from quadcosim import __version__
 from quadcosim.errors import InputError, SetupError
 from quadcosim.registry import CAMPAIGN_MAX_SAMPLES
-from quadcosim.scenarios.campaign.campaign_folder import CAMPAIGN_FILE
-from quadcosim.scenarios.campaign.journal import FlightTable, read_table, row_schema
+from quadcosim.scenarios.campaign.campaign_folder import CAMPAIGN_FILE, read_campaign, read_flights
+from quadcosim.scenarios.campaign.journal import FlightTable, part_paths, read_table
 from quadcosim.scenarios.campaign.plan import PlannedFlight, plan_flights, source_hash
 from quadcosim.scenarios.campaign.progress import CampaignProgress
-from quadcosim.scenarios.campaign.rows import finish_row
+from quadcosim.scenarios.campaign.rows import NOT_FLOWN, finish_row, row_columns
 from quadcosim.scenarios.campaign.sampling import draw_samples, salib_problem
 from quadcosim.scenarios.campaign.spec import CampaignSpec, load_campaign
 from quadcosim.scenarios.executor.in_process import InProcess
 from quadcosim.scenarios.executor.landed import Executor, FlightsInterrupted, Landed
 from quadcosim.scenarios.executor.process_pool import ProcessPool
+from quadcosim.scenarios.executor.scheduler_address import SCHEDULER_TIMEOUT_S
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
 from quadcosim.scenarios.flight.flight_record import COMPLETED
 from quadcosim.scenarios.output.result_folder import ResultFolder
@@ -46,6 +48,7 @@ class CampaignRequest:
 
     workers: local worker processes (None: one per core; 1: fly in this process);
     scheduler: tcp://HOST:PORT of a Dask scheduler (then `workers` is unused);
+    scheduler_timeout: s to wait for it to connect and answer as a scheduler;
     until_ci: (metric, width) of the stopping rule; max_samples: its cap.
     """
 
@@ -53,6 +56,7 @@ class CampaignRequest:
     out: Path
     workers: int | None = None
     scheduler: str | None = None
+    scheduler_timeout: float = SCHEDULER_TIMEOUT_S
     resume: bool = False
     until_ci: tuple[str, float] | None = None
     max_samples: int = CAMPAIGN_MAX_SAMPLES
@@ -63,13 +67,15 @@ class CampaignRequest:
 
 @dataclass
 class CampaignOutcome:
-    """What a campaign run did: flights flown now, skipped (stored before), by status."""
+    """What a campaign run did: flights flown now (stored), by status; skipped (stored
+    before); not flown (lost by the machinery, not stored), by reason."""
 
     folder: Path
     samples: int = 0
     flown: int = 0
     skipped: int = 0
     statuses: dict[str, int] = field(default_factory=dict)
+    not_flown: dict[str, int] = field(default_factory=dict)
     wall_s: float = 0.0
     dashboard: str | None = None
     files: list[Path] = field(default_factory=list)
@@ -77,6 +83,10 @@ class CampaignOutcome:
     @property
     def not_completed(self) -> int:
         return sum(n for status, n in self.statuses.items() if status != COMPLETED)
+
+    @property
+    def flights_not_flown(self) -> int:
+        return sum(self.not_flown.values())
 
 
 class CampaignInterrupted(KeyboardInterrupt):
@@ -106,22 +116,22 @@ def run_campaign(request: CampaignRequest, stream: TextIO | None = None) -> Camp
     started = time.perf_counter()
     outcome = CampaignOutcome(Path(request.out))
     with ResultFolder(request.out, keep_earlier=True) as folder:
-        table = FlightTable(folder.path, row_schema([f.key for f in spec.factors]))
-        stored = _check_folder(folder, spec, request.resume, table)
+        columns = row_columns([f.key for f in spec.factors], spec.scenarios, spec.controllers)
+        table = FlightTable(folder.path, columns)
+        before = _check_folder(folder.path, spec, request.resume)
         folder.write_json(CAMPAIGN_FILE, campaign_document(spec))
         kit = WorkerKit.build()
-        samples = spec.samples
-        while True:
+        stored, samples = set(before), spec.samples
+        while samples is not None:
             flights = plan_flights(spec, draw_samples(spec, 0, samples))
+            outcome.samples = samples
+            outcome.skipped = sum(flight.key in before for flight in flights)
             todo = [flight for flight in flights if flight.key not in stored]
-            outcome.samples, outcome.skipped = samples, outcome.skipped + len(flights) - len(todo)
-            _fly(request, kit, todo, table, outcome, stream)
-            stored |= {flight.key for flight in todo}
-            samples = _next_sample_count(request, spec, folder.path, samples)
-            if samples is None:
-                break
+            _fly(request, kit, todo, table, outcome, stream, stored)
+            lost = outcome.flights_not_flown > 0
+            samples = None if lost else _next_sample_count(request, spec, folder.path, samples)
         outcome.wall_s = time.perf_counter() - started
-        if request.report:
+        if request.report and not outcome.flights_not_flown:
             outcome.files = write_analysis(folder.path)
     return outcome
 
@@ -140,39 +150,37 @@ def campaign_document(spec: CampaignSpec) -> dict[str, Any]:
 def write_analysis(folder: Path) -> list[Path]:
     """stats.json, report.md and report.html from the stored rows (nothing flies)."""
     from quadcosim.scenarios.campaign.report import write_report
-    from quadcosim.scenarios.campaign.stats_document import write_stats
+    from quadcosim.scenarios.campaign.stats_document import folder_stats, write_stats
 
-    return [write_stats(folder), *write_report(folder)]
+    stats = folder_stats(folder)
+    return [write_stats(folder, stats), *write_report(folder, stats)]
 
 
-def _check_folder(
-    folder: ResultFolder, spec: CampaignSpec, resume: bool, table: FlightTable
-) -> set[str]:
-    """The keys already stored; InputError if the folder holds flights that resume may not
-    continue (no --resume, or another campaign)."""
-    keys = table.stored_keys()
-    if not keys:
-        return keys
-    if not resume:
+def stored_keys(folder: Path, spec: CampaignSpec) -> set[str]:
+    """The keys of the flights DIR holds, for --resume: its campaign.json and flights table
+    read back and checked as `campaign report` reads them (campaign_folder.py). InputError
+    naming the file when one is damaged, or when the folder holds another campaign."""
+    document = read_campaign(folder)
+    table = read_flights(folder, document)
+    if document["campaign"] != spec.to_json():
         raise InputError(
-            f"{folder.path} already holds {len(keys)} flights of a campaign: pass --resume to "
-            f"fly the missing ones, or choose another --out"
-        )
-    previous = _stored_campaign(folder.path)
-    if previous is not None and previous != spec.to_json():
-        raise InputError(
-            f"{folder.path} holds another campaign than {spec.source} (its {CAMPAIGN_FILE} "
+            f"{folder} holds another campaign than {spec.source} (its {CAMPAIGN_FILE} "
             f"differs): --resume continues only the same campaign"
         )
-    return keys
+    return set(table.column("key").to_pylist())
 
 
-def _stored_campaign(folder: Path) -> dict[str, Any] | None:
-    try:
-        document = json.loads((folder / CAMPAIGN_FILE).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return document.get("campaign") if isinstance(document, dict) else None
+def _check_folder(folder: Path, spec: CampaignSpec, resume: bool) -> set[str]:
+    """The keys already stored; InputError if the folder holds flights that resume may not
+    continue (no --resume, another campaign, a damaged file)."""
+    if not part_paths(folder):
+        return set()
+    if not resume:
+        raise InputError(
+            f"{folder} already holds {read_table(folder).num_rows} flights of a campaign: pass "
+            f"--resume to fly the missing ones, or choose another --out"
+        )
+    return stored_keys(folder, spec)
 
 
 def _fly(
@@ -182,19 +190,26 @@ def _fly(
     table: FlightTable,
     outcome: CampaignOutcome,
     stream: TextIO,
+    stored: set[str],
 ) -> None:
     """Fly `flights` on the chosen executor, storing each row as it comes (after a stop, those
-    of the flights that completed meanwhile; an interrupted flight is not stored)."""
+    of the flights that completed meanwhile; an interrupted flight is not stored, nor is a
+    `not flown` one, which is counted in outcome.not_flown) and its key in `stored`."""
     if not flights:
         return
     progress = CampaignProgress(len(flights), stream)
+    kept = len(stored)
 
     def store(landed: Landed) -> None:
         row = landed.value
+        progress.row(row)
+        if row["status"] == NOT_FLOWN:
+            outcome.not_flown[row["message"]] = outcome.not_flown.get(row["message"], 0) + 1
+            return
         table.append([row])
+        stored.add(row["key"])
         outcome.flown += 1
         outcome.statuses[row["status"]] = outcome.statuses.get(row["status"], 0) + 1
-        progress.row(row)
 
     try:
         _executor(request, kit, progress, outcome).run(flights, finish_row, store)
@@ -202,7 +217,7 @@ def _fly(
         for landed in stopped.landed if isinstance(stopped, FlightsInterrupted) else ():
             if not landed.interrupted:
                 store(landed)
-        raise CampaignInterrupted(outcome, len(flights) - outcome.flown) from None
+        raise CampaignInterrupted(outcome, len(flights) - (len(stored) - kept)) from None
     finally:
         table.flush()
         progress.close()
@@ -223,7 +238,7 @@ def _executor(
             outcome.dashboard = cluster.dashboard
             progress.note(f"Dask cluster {cluster.address}, dashboard {cluster.dashboard}")
 
-        return DaskCluster(request.scheduler, kit, on_connect=connected)
+        return DaskCluster(request.scheduler, kit, request.scheduler_timeout, on_connect=connected)
     if request.workers == 1:
         return InProcess(kit)
     return ProcessPool(kit, request.workers)
@@ -239,7 +254,7 @@ def _next_sample_count(
 
     metric, width = request.until_ci
     grid = [factor.key for factor in spec.grid_factors]
-    widths = median_ci_width(read_table(folder), metric, grid_factors=grid)
+    widths = median_ci_width(read_flights(folder), metric, grid_factors=grid)
     if widths and all(math.isfinite(w) and w < width for w in widths.values()):
         return None
     return min(samples + spec.samples, request.max_samples)

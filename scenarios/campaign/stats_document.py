@@ -50,13 +50,13 @@ from quadcosim.scenarios.campaign.estimates import (
 )
 from quadcosim.scenarios.campaign.paired_tests import holm, paired_test
 from quadcosim.scenarios.campaign.row_groups import Grouping, GroupKey, columns_of, rows_of
-from quadcosim.scenarios.campaign.rows import FAILED
+from quadcosim.scenarios.campaign.rows import FAILED, STORED_STATUSES
 from quadcosim.scenarios.campaign.sobol_indices import sobol_indices
-from quadcosim.scenarios.flight.flight_record import ABORTED, COMPLETED, DIVERGED
+from quadcosim.scenarios.flight.flight_record import DIVERGED
 from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS, METRIC_NAMES, TIMING_METRICS
 from quadcosim.scenarios.output.outputs import write_json
 
-STATUSES = (COMPLETED, ABORTED, DIVERGED, FAILED)
+STATUSES = STORED_STATUSES
 """The values of a row's status, in the order stats.json and the report count them."""
 REQUIRED_COLUMNS = ("scenario", "controller", "sample", "status")
 STATS_FILE = "stats.json"
@@ -198,8 +198,14 @@ def campaign_stats(table: Any, campaign: Mapping[str, Any], **bootstrap: Any) ->
     return document
 
 
-def write_stats(directory: Path) -> Path:
-    """Compute the statistics of campaign folder DIR and write DIR/stats.json; returns its path."""
-    directory = Path(directory)
-    document = campaign_stats(read_flights(directory), read_campaign(directory))
-    return write_json(document, directory / STATS_FILE)
+def folder_stats(directory: Path) -> dict[str, Any]:
+    """The stats.json document of campaign folder DIR (its files read back and checked:
+    campaign_folder.py)."""
+    campaign = read_campaign(directory)
+    return campaign_stats(read_flights(directory, campaign), campaign)
+
+
+def write_stats(directory: Path, document: Mapping[str, Any] | None = None) -> Path:
+    """Write DIR/stats.json (`document`, None: folder_stats(DIR)); returns its path."""
+    document = folder_stats(directory) if document is None else document
+    return write_json(document, Path(directory) / STATS_FILE)

@@ -3,20 +3,27 @@
 The client ships the WorkerKit once per worker in a worker plugin; each worker thread keeps its
 own FlightWorker (FMU instance, controllers) between flights, as a local worker does, and runs
 the caller's finish there. Workers need only the same quadcosim installed (the `cluster`
-extra). Dask reschedules the flights of a worker that dies; a flight whose workers died
-`distributed.scheduler.allowed-failures` times (Dask's KilledWorker) is a FlightLost. A
-KeyboardInterrupt in the client cancels the flights (FlightsInterrupted, nothing under way kept).
-Only this module imports Dask: it is loaded for --scheduler alone.
+extra). Before anything is submitted, the scheduler must answer Dask's handshake and an
+`identity` call as a scheduler within the connect timeout (Dask's own timeout covers only the
+TCP connect: a listener that is not Dask held the client for ever). Dask reschedules the
+flights of a worker that dies; a flight whose workers died
+`distributed.scheduler.allowed-failures` times (Dask's KilledWorker), or that the cluster
+cancelled (a lost scheduler), is a FlightLost. A KeyboardInterrupt in the client cancels the
+flights (FlightsInterrupted, nothing under way kept). Only this module imports Dask: it is
+loaded for --scheduler alone.
 """
 
 from __future__ import annotations
 
+import asyncio
 import threading
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from distributed import Client, WorkerPlugin, as_completed, get_worker
 from distributed.client import FutureCancelledError
+from distributed.comm import connect
 from distributed.scheduler import KilledWorker
 
 from quadcosim.errors import SetupError
@@ -30,10 +37,13 @@ from quadcosim.scenarios.executor.landed import (
     Landed,
     LandedCallback,
 )
+from quadcosim.scenarios.executor.scheduler_address import (
+    SCHEDULER_TIMEOUT_S,
+    scheduler_address,
+)
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
 
 PLUGIN_NAME = "quadcosim-flight-worker"
-CONNECT_TIMEOUT_S = 30.0
 
 
 class FlightWorkerPlugin(WorkerPlugin):
@@ -81,18 +91,51 @@ def fly_on_worker(spec: FlightSpec, finish: Finish[Any]) -> Any:
     return value
 
 
+def check_scheduler(address: str, timeout_s: float) -> None:
+    """SetupError naming `address` unless a Dask scheduler answers there within timeout_s:
+    the TCP connect, Dask's handshake and an `identity` call, all under one deadline."""
+    with ThreadPoolExecutor(1) as thread:  # a loop of its own, whatever the caller runs
+        try:
+            identity = thread.submit(asyncio.run, _identity(address, timeout_s)).result()
+        except TimeoutError:
+            raise SetupError(
+                f"{address} did not answer as a Dask scheduler within {timeout_s:g} s "
+                f"(is it one? --scheduler-timeout sets the wait)"
+            ) from None
+        except OSError as error:
+            raise SetupError(f"no Dask scheduler at {address}: {error}") from None
+        except Exception as error:  # noqa: BLE001 - whatever answered, it does not speak Dask
+            raise SetupError(f"{address} is not a Dask scheduler ({error!r:.200})") from None
+    kind = identity.get("type") if isinstance(identity, dict) else None
+    if kind != "Scheduler":
+        raise SetupError(f"{address} is a Dask {kind or 'server'}, not a scheduler")
+
+
+async def _identity(address: str, timeout_s: float) -> Any:
+    async def ask() -> Any:
+        comm = await connect(address, timeout=timeout_s)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    return await asyncio.wait_for(ask(), timeout_s)
+
+
 class DaskCluster:
-    """An executor running flights on the cluster whose scheduler listens at `address`;
-    on_connect(self) once connected (the dashboard address is then known)."""
+    """An executor running flights on the cluster whose scheduler listens at `address`
+    (tcp://HOST:PORT; InputError for anything else); connect_timeout_s bounds the connect and
+    the handshake; on_connect(self) once connected (the dashboard address is then known)."""
 
     def __init__(
         self,
         address: str,
         kit: WorkerKit,
-        connect_timeout_s: float = CONNECT_TIMEOUT_S,
+        connect_timeout_s: float = SCHEDULER_TIMEOUT_S,
         on_connect: Callable[[DaskCluster], None] | None = None,
     ) -> None:
-        self.address = address
+        self.address = scheduler_address(address)
         self.kit = kit
         self.connect_timeout_s = connect_timeout_s
         self.on_connect = on_connect
@@ -102,6 +145,7 @@ class DaskCluster:
         self, specs: Sequence[FlightSpec], finish: Finish[Any], on_landed: LandedCallback
     ) -> None:
         """Fly every spec; on_landed(landed) as they finish."""
+        check_scheduler(self.address, self.connect_timeout_s)
         try:
             client = Client(self.address, timeout=self.connect_timeout_s)
         except OSError as error:
@@ -127,5 +171,12 @@ class DaskCluster:
         try:
             return Landed(index, spec, future.result())
         except (KilledWorker, FutureCancelledError) as error:
-            lost = FlightLost(spec, f"{type(error).__name__}: {error}")
+            lost = FlightLost(spec, _why_lost(error))
             return Landed(index, spec, finish(spec, lost, LOST_WORKER))
+
+
+def _why_lost(error: Exception) -> str:
+    """Why the cluster gave a flight up, in the same words for every flight it gave up so."""
+    if isinstance(error, KilledWorker):
+        return "its Dask workers kept dying (KilledWorker: distributed.scheduler.allowed-failures)"
+    return f"cancelled by the Dask cluster ({getattr(error, 'reason', 'unknown reason')})"

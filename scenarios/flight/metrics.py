@@ -34,6 +34,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from quadcosim.limits import Limit
+
 RECOVERY_BAND_M = 0.02
 STEADY_WINDOW_S = 5.0
 SETTLE_TIME_S = 2.0
@@ -63,6 +65,11 @@ TIMING_METRICS = (
 """How fast it was computed: wall-clock measurements, different every run."""
 METRIC_NAMES = FLIGHT_METRICS + TIMING_METRICS
 """The keys of compute_metrics' result, in this order (the result.json "metrics" keys)."""
+METRIC_LIMITS = {name: Limit(0.0, math.inf) for name in METRIC_NAMES} | {
+    "mpc_trigger_rate": Limit(0.0, 1.0)
+}
+"""The values a metric may have where it applies (else NaN): every one is a norm, a time or a
+rate, >= 0 and finite; the trigger rate is a fraction of the steps."""
 
 
 def rmse_axes_m(error_m: np.ndarray) -> np.ndarray:

@@ -114,9 +114,9 @@ class ResultFolder:
 
 
 def _read_manifest(path: Path) -> list[str]:
-    """The files a manifest lists (none when it is missing or unreadable)."""
+    """The files a manifest lists (none when it is missing, unreadable or not a manifest)."""
     try:
         files = json.loads(path.read_text(encoding="utf-8")).get("files", [])
     except (OSError, ValueError, AttributeError):
         return []
-    return [name for name in files if isinstance(name, str)]
+    return [name for name in files if isinstance(name, str)] if isinstance(files, list) else []

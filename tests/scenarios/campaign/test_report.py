@@ -3,6 +3,7 @@ HTML in a real headless Chromium."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -28,6 +29,11 @@ CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_TIMEOUT_S = 120
 MIN_INK_FRACTION = 0.02
 """Share of the screenshot's pixels that must differ from the page background."""
+
+
+def _key(name: str) -> str:
+    """A flight key as a campaign's are: a hex SHA-256 (here of a name)."""
+    return hashlib.sha256(name.encode()).hexdigest()
 
 
 def _rows() -> list[dict]:
@@ -56,7 +62,7 @@ def _rows() -> list[dict]:
                         metrics = dict.fromkeys(METRIC_NAMES, math.nan)
                     rows.append(
                         {
-                            "key": f"{scenario}-{delay}-{controller}-{sample}",
+                            "key": _key(f"{scenario}-{delay}-{controller}-{sample}"),
                             "scenario": scenario,
                             "controller": controller,
                             "sample": sample,
@@ -87,6 +93,7 @@ CAMPAIGN = {
     },
     "salib_problem": None,
     "version": "0.3.0",
+    "source_hash": "0" * 64,
     "started": "2024-06-01T12:00:00+00:00",
 }
 
@@ -101,9 +108,14 @@ def make_campaign_folder(folder: Path) -> Path:
     return folder
 
 
+STALE_STATS = {"flights": {"total": -1}}
+"""A hand-edited stats.json, newer than the table: issue 24, 9 found it read back unchecked."""
+
+
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory) -> tuple[Path, Path, Path]:
     folder = make_campaign_folder(tmp_path_factory.mktemp("campaign"))
+    (folder / "stats.json").write_text(json.dumps(STALE_STATS))
     markdown, page = report.write_report(folder)
     return folder, markdown, page
 
@@ -158,17 +170,11 @@ def test_grid_factors_say_where_each_controller_diverges(rendered):
     assert "| figure8 | mpc | none up to 4 |" in text
 
 
-def test_fresh_stats_are_read_and_stale_ones_computed_again(rendered):
+def test_a_hand_edited_stats_json_is_never_read_back(rendered):
+    """The statistics come from the checked table every time (the report says 216 flights
+    above), and stats.json is written again with them."""
     folder, _, _ = rendered
-    stats_path = folder / "stats.json"
-    before = stats_path.stat().st_mtime_ns
-    assert report.current_stats(folder)["flights"]["total"] == 216
-    assert stats_path.stat().st_mtime_ns == before  # fresh: read, not computed again
-    document = json.loads(stats_path.read_text())
-    document["flights"]["total"] = -1
-    stats_path.write_text(json.dumps(document))
-    os.utime(stats_path, (0, 0))  # older than the table
-    assert report.current_stats(folder)["flights"]["total"] == 216
+    assert json.loads((folder / "stats.json").read_text())["flights"]["total"] == 216
 
 
 def _chromium() -> str:

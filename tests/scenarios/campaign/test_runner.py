@@ -135,7 +135,7 @@ def test_a_folder_with_flights_needs_resume_and_the_same_campaign(tmp_path) -> N
     assert "another campaign" in resumed.stderr
     nothing = quadcosim("campaign", "run", str(first), "--out", str(out), "--resume")
     assert nothing.returncode == 0, nothing.stderr
-    assert "0 flights flown (none), 4 already stored" in nothing.stdout
+    assert "0 flights flown (none), 0 not flown, 4 already stored" in nothing.stdout
 
 
 def test_until_ci_flies_batches_until_the_cap_or_the_width(tmp_path) -> None:
@@ -160,6 +160,20 @@ def test_until_ci_flies_batches_until_the_cap_or_the_width(tmp_path) -> None:
     assert sorted(set(read_table(tmp_path / "narrow").column("sample").to_pylist())) == [
         0, 1, 2, 3, 4
     ]  # fmt: skip
+    # Issue 24, 9: each batch counted the flights of the batches before it as "already stored"
+    assert (wide.skipped, capped.skipped) == (0, 0)
+    again = run_campaign(
+        CampaignRequest(
+            campaign,
+            tmp_path / "narrow",
+            workers=1,
+            resume=True,
+            until_ci=("rmse_m", 1e-12),
+            max_samples=5,
+            report=False,
+        )  # fmt: skip
+    )
+    assert (again.samples, again.flown, again.skipped) == (5, 0, 20)
 
 
 def test_until_ci_needs_random_sampling(tmp_path) -> None:
@@ -175,6 +189,21 @@ def test_campaign_names_and_flags() -> None:
     assert args.max_samples == CAMPAIGN_MAX_SAMPLES
     bad = quadcosim("campaign", "run", "smoke", "--out", "x", "--until-ci", "rmse=1")
     assert bad.returncode == 2 and "not a flight metric" in bad.stderr
+
+
+@pytest.mark.parametrize(
+    ("value", "words"),
+    [("notaurl", "expected tcp://HOST:PORT"), ("tcp://host:99999", "port in 1..65535"),
+     ("tcp://:8786", "expected tcp://HOST:PORT"), ("udp://host:8786", "expected tcp://HOST:PORT")],
+)  # fmt: skip
+def test_a_scheduler_that_is_not_an_address_is_one_line(tmp_path, capsys, value, words) -> None:
+    """Issue 24, 4: `--scheduler notaurl` was a traceback."""
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(["campaign", "run", "smoke", "--out", str(tmp_path), "--scheduler", value])
+    assert stopped.value.code == 2
+    error = capsys.readouterr().err
+    assert "--scheduler" in error and repr(value) in error and words in error, error
+    assert not (tmp_path / CAMPAIGN_FILE).exists()
 
 
 def test_ctrl_c_keeps_every_finished_flight(tmp_path, interruptible) -> None:
@@ -215,5 +244,6 @@ def test_ctrl_c_keeps_every_finished_flight(tmp_path, interruptible) -> None:
         pytest.skip("the campaign finished before the interrupt arrived")
     assert process.returncode == 130, stderr
     assert "--resume" in stderr
-    stored = read_table(out).num_rows
-    assert 0 < stored < 160
+    stored = read_table(out)
+    assert 0 < stored.num_rows < 160
+    assert not {"failed", "interrupted"} & set(stored.column("status").to_pylist())

@@ -7,13 +7,14 @@ import math
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 import pytest
 
 from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign import stats_document as stats
 from quadcosim.scenarios.campaign.paired_tests import holm
 from quadcosim.scenarios.campaign.row_groups import Grouping, columns_of
+from quadcosim.scenarios.campaign.runner import campaign_document
+from quadcosim.scenarios.campaign.spec import campaign_from_toml
 from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS, METRIC_NAMES
 
 FAST = {"n_resamples": 500}
@@ -122,14 +123,8 @@ def test_campaign_stats_groups_pairs_and_holm_families():
 
 def test_stats_json_is_strict_json(tmp_path):
     table = flights_table(_paired_rows())
-    folder = tmp_path / "campaign"
-    (folder / "flights.parquet").mkdir(parents=True)
-    pq.write_table(table.slice(0, 100), folder / "flights.parquet" / "part-0000.parquet")
-    pq.write_table(table.slice(100), folder / "flights.parquet" / "part-0001.parquet")
-    (folder / "campaign.json").write_text(
-        json.dumps(campaign(("a", "b", "c"), ("figure8", "hover"), [DELAY]))
-    )
-    path = stats.write_stats(folder)
+    document = stats.campaign_stats(table, campaign(("a", "b", "c"), ("figure8", "hover"), [DELAY]))
+    path = stats.write_stats(tmp_path, document)
 
     def refuse(constant):
         raise AssertionError(f"{constant} in stats.json")
@@ -141,12 +136,15 @@ def test_stats_json_is_strict_json(tmp_path):
 
 
 def test_reading_a_folder_that_is_not_a_campaign_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="no campaign file"):
+        stats.write_stats(tmp_path)
+    spec = campaign_from_toml(
+        '[campaign]\nscenarios = ["hover"]\ncontrollers = ["pid"]\nsamples = 1'
+    )
+    (tmp_path / "campaign.json").write_text(json.dumps(campaign_document(spec)))
     with pytest.raises(InputError, match="no flights table"):
         stats.write_stats(tmp_path)
     (tmp_path / "flights.parquet").mkdir()
-    with pytest.raises(InputError, match="no campaign file"):
-        stats.write_stats(tmp_path)
-    (tmp_path / "campaign.json").write_text(json.dumps(campaign()))
     with pytest.raises(InputError, match="no flight yet"):
         stats.write_stats(tmp_path)
 

@@ -1,17 +1,24 @@
-"""A real Dask cluster on loopback: the local rows bit for bit, a killed worker survived."""
+"""A real Dask cluster on loopback: the local rows bit for bit, a killed worker survived, a
+killed scheduler's flights left to --resume, and what is not a scheduler refused in time."""
 
+import http.server
+import io
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 
 distributed = pytest.importorskip("distributed")
 
+from quadcosim import cli  # noqa: E402
 from quadcosim.errors import SetupError  # noqa: E402
+from quadcosim.scenarios.campaign.journal import read_table  # noqa: E402
 from quadcosim.scenarios.campaign.rows import finish_row, same_outcome  # noqa: E402
 from quadcosim.scenarios.executor.dask_cluster import DaskCluster  # noqa: E402
 
@@ -121,3 +128,92 @@ def test_no_scheduler_is_a_setup_error(kit, flights) -> None:
         DaskCluster("tcp://127.0.0.1:9", kit, connect_timeout_s=1.0).run(
             flights[:1], finish_row, print
         )
+
+
+HANDSHAKE_TIMEOUT_S = 2.0
+"""The handshake timeout of the tests against listeners that are not Dask: a real scheduler on
+loopback answers the handshake in about 7 ms (measured idle; the cluster tests above connect
+with the default 30 s), so 2 s is over 200 times that, and a listener that has not answered by
+then is not going to."""
+NOT_FLOWN_EXIT_CODE = 4  # README, "Exit codes"
+
+
+class SchedulerKiller(io.StringIO):
+    """A campaign's stderr that SIGKILLs the scheduler at the first progress line (written
+    when the first flight lands), so the kill comes mid-campaign on any machine."""
+
+    def __init__(self, scheduler: subprocess.Popen) -> None:
+        super().__init__()
+        self.scheduler = scheduler
+
+    def write(self, text: str) -> int:
+        if "flights" in text and self.scheduler.poll() is None:
+            self.scheduler.kill()
+            self.scheduler.wait()
+        return super().write(text)
+
+
+def test_a_scheduler_killed_mid_campaign_leaves_its_flights_to_resume(
+    tmp_path, monkeypatch, capsys, flights, serial_rows
+) -> None:
+    """Issue 24, 2: the flights the lost scheduler never flew are not stored as `failed` rows;
+    the campaign ends with exit code 4, and --resume flies exactly them, each stored once."""
+    campaign = tmp_path / "c.toml"
+    campaign.write_text(CAMPAIGN, encoding="utf-8")
+    out = tmp_path / "out"
+    loopback = LoopbackCluster(tmp_path)
+    try:
+        address = loopback.start(workers=1)
+        monkeypatch.setattr(sys, "stderr", SchedulerKiller(loopback.processes[0]))
+        run = ["campaign", "run", str(campaign), "--out", str(out), "--no-report"]
+        assert cli.main([*run, "--scheduler", address]) == NOT_FLOWN_EXIT_CODE
+        monkeypatch.undo()
+    finally:
+        loopback.stop()
+    summary = capsys.readouterr().out
+    stored = read_table(out).to_pylist()
+    assert 0 < len(stored) < len(flights), summary
+    assert {row["status"] for row in stored} == {"completed"}
+    assert f"{len(flights) - len(stored)} not flown" in summary
+    assert cli.main([*run, "--resume", "--workers", "1"]) == 0
+    resumed = capsys.readouterr().out
+    assert f"{len(flights) - len(stored)} flights flown" in resumed
+    assert f"{len(stored)} already stored" in resumed
+    rows = read_table(out).to_pylist()
+    assert sorted(row["key"] for row in rows) == sorted(serial_rows)  # each exactly once
+    assert all(same_outcome(row, serial_rows[row["key"]]) for row in rows)
+
+
+def test_an_http_server_is_not_a_scheduler(kit, flights) -> None:
+    """Issue 24, 4: Dask's own connect timeout covers only the TCP connect, and the handshake
+    then waited for ever; the handshake has a timeout of its own."""
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    address = f"tcp://127.0.0.1:{server.server_address[1]}"
+    try:
+        with pytest.raises(SetupError, match=f"{address} did not answer as a Dask scheduler"):
+            DaskCluster(address, kit, connect_timeout_s=HANDSHAKE_TIMEOUT_S).run(
+                flights[:1], finish_row, print
+            )
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+def test_a_silent_listener_is_not_a_scheduler(tmp_path, capsys) -> None:
+    """The same through the command line, with the timeout of --scheduler-timeout."""
+    with socket.create_server(("127.0.0.1", 0)) as listener:
+        address = f"tcp://127.0.0.1:{listener.getsockname()[1]}"
+        flags = ["--scheduler", address, "--scheduler-timeout", str(HANDSHAKE_TIMEOUT_S)]
+        code = cli.main(["campaign", "run", "smoke", "--out", str(tmp_path / "out"), *flags])
+    assert code == 2
+    error = capsys.readouterr().err
+    assert f"{address} did not answer as a Dask scheduler within 2 s" in error, error
+
+
+def test_a_dask_worker_is_not_a_scheduler(cluster, kit, flights) -> None:
+    _, address = cluster
+    with distributed.Client(address, timeout=START_TIMEOUT_S) as client:
+        worker = next(iter(client.scheduler_info()["workers"]))
+    with pytest.raises(SetupError, match=f"{worker} is a Dask Worker, not a scheduler"):
+        DaskCluster(worker, kit).run(flights[:1], finish_row, print)

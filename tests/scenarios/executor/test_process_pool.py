@@ -9,7 +9,7 @@ import signal
 import pytest
 
 from quadcosim.errors import InputError
-from quadcosim.scenarios.campaign.rows import FAILED, finish_row, same_outcome
+from quadcosim.scenarios.campaign.rows import FAILED, NOT_FLOWN, finish_row, same_outcome
 from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.executor.landed import FlightsInterrupted, keep_result
 from quadcosim.scenarios.executor.process_pool import ProcessPool
@@ -55,7 +55,9 @@ def test_a_killed_worker_is_replaced_and_its_flight_flown_again(kit, flights, se
     assert all(same_outcome(r, serial_rows[r["key"]]) for r in rows)
 
 
-def test_a_flight_whose_workers_keep_dying_becomes_a_failed_row(kit, flights) -> None:
+def test_a_flight_whose_workers_keep_dying_is_not_flown_not_failed(kit, flights) -> None:
+    """Issue 24: a worker killed under a flight is the machine's fault, not the flight's: its
+    row is `not flown` (a campaign stores none and --resume flies it), never a `failed` row."""
     rows: list = []
 
     def on_row(landed) -> None:
@@ -64,9 +66,10 @@ def test_a_flight_whose_workers_keep_dying_becomes_a_failed_row(kit, flights) ->
 
     ProcessPool(kit, workers=2, max_attempts=1).run(flights, finish_row, on_row)
     assert sorted(r["key"] for r in rows) == sorted(f.key for f in flights)
-    failed = [r for r in rows if r["status"] == FAILED]
-    assert len(failed) <= 1  # the killed worker may have been idle between two flights
-    for row in failed:
+    assert FAILED not in {r["status"] for r in rows}
+    lost = [r for r in rows if r["status"] == NOT_FLOWN]
+    assert len(lost) <= 1  # the killed worker may have been idle between two flights
+    for row in lost:
         assert "died 1 times (exit code -9)" in row["message"]
 
 
