@@ -5,7 +5,7 @@ their handlers, each a few lines over a function a Python user can call too, in
 quadcosim/cli_handlers.py), the exit codes and the signals. Heavy modules load inside the
 handlers, so `quadcosim --help` stays fast. Exit codes (README): 0 completed; 1 a bug (the
 traceback is kept); 2 bad input or environment (one line); 3 the flight itself failed (partial
-results written); 130 interrupted.
+results written); 4 a campaign left flights not flown; 130 interrupted.
 """
 
 from __future__ import annotations

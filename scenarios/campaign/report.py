@@ -2,10 +2,9 @@
 
 Reads DIR/flights.parquet and DIR/campaign.json (checked: campaign_folder.py) and computes
 the statistics (stats_document.py, also written as DIR/stats.json), never reading a stats.json
-back; flies nothing. The report is
-a list of blocks rendered twice (report_document.py): as Markdown, whose figures are PNG files
-in DIR/report_figures/, and as HTML with the same figures embedded, so report.html opens from
-disk with no other file and no network.
+back; flies nothing. The report is a list of blocks rendered twice (report_document.py): as
+Markdown, whose figures are PNG files in DIR/report_figures/, and as HTML with the same figures
+embedded, so report.html opens from disk with no other file and no network.
 
 Sections: what was flown (spec, factors, flights by status, every flight that did not
 complete with its message); the paired tests in words; a box plot of each main metric per

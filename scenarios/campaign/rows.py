@@ -35,8 +35,6 @@ NOT_FLOWN = "not flown"
 """A row's status when the machinery lost the flight (FlightLost): never stored."""
 STORED_STATUSES = (COMPLETED, ABORTED, DIVERGED, FAILED)
 """The statuses of the rows flights.parquet holds, in the order stats.json counts them."""
-IDENTITY_COLUMNS = ("key", "scenario", "controller", "sample", "seed")
-OUTCOME_COLUMNS = ("status", "message")
 WORKER_COLUMN = "worker"
 VARYING_COLUMNS = (WORKER_COLUMN, *TIMING_METRICS)
 """Columns that differ from run to run of the same flight (who flew it and how fast)."""
@@ -44,7 +42,8 @@ KEY_PATTERN = "^[0-9a-f]{64}$"
 """A flight's key: the hex SHA-256 plan.py makes."""
 STRING, INT64, FLOAT64 = "string", "int64", "double"
 """The column types (pyarrow's names for them)."""
-COUNT = Limit(0.0, math.inf)
+INDEX = Limit(0.0, math.inf)
+"""A sample's index or seed: a whole number >= 0."""
 
 
 @dataclass(frozen=True)
@@ -72,12 +71,12 @@ def row_columns(
     """The columns of flights.parquet for a campaign with these factors (docs/campaigns.md,
     "Columns of flights.parquet"), in order; scenarios and controllers: the names its rows may
     hold (scenarios empty: any)."""
-    columns = (
+    return (
         RowColumn("key", STRING, pattern=KEY_PATTERN),
         RowColumn("scenario", STRING, choices=tuple(scenarios)),
         RowColumn("controller", STRING, choices=tuple(controllers)),
-        RowColumn("sample", INT64, limit=COUNT),
-        RowColumn("seed", INT64, limit=COUNT),
+        RowColumn("sample", INT64, limit=INDEX),
+        RowColumn("seed", INT64, limit=INDEX),
         *(factor_column(key) for key in factor_keys),
         RowColumn("status", STRING, choices=STORED_STATUSES),
         RowColumn("message", STRING),
@@ -87,8 +86,6 @@ def row_columns(
         ),
         RowColumn(WORKER_COLUMN, STRING),
     )
-    assert tuple(c.name for c in columns[: len(IDENTITY_COLUMNS)]) == IDENTITY_COLUMNS
-    return columns
 
 
 def factor_column(key: str) -> RowColumn:

@@ -16,9 +16,9 @@ loaded for --scheduler alone.
 from __future__ import annotations
 
 import asyncio
+import logging
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from distributed import Client, WorkerPlugin, as_completed, get_worker
@@ -94,21 +94,34 @@ def fly_on_worker(spec: FlightSpec, finish: Finish[Any]) -> Any:
 def check_scheduler(address: str, timeout_s: float) -> None:
     """SetupError naming `address` unless a Dask scheduler answers there within timeout_s:
     the TCP connect, Dask's handshake and an `identity` call, all under one deadline."""
-    with ThreadPoolExecutor(1) as thread:  # a loop of its own, whatever the caller runs
-        try:
-            identity = thread.submit(asyncio.run, _identity(address, timeout_s)).result()
-        except TimeoutError:
-            raise SetupError(
-                f"{address} did not answer as a Dask scheduler within {timeout_s:g} s "
-                f"(is it one? --scheduler-timeout sets the wait)"
-            ) from None
-        except OSError as error:
-            raise SetupError(f"no Dask scheduler at {address}: {error}") from None
-        except Exception as error:  # noqa: BLE001 - whatever answered, it does not speak Dask
-            raise SetupError(f"{address} is not a Dask scheduler ({error!r:.200})") from None
+    # In a thread of its own, so its event loop is whatever the caller runs, and a daemon, so
+    # a Ctrl-C does not wait for it.
+    answers: list[Any] = []
+    ask = lambda: answers.append(_identity_or_error(address, timeout_s))  # noqa: E731
+    thread = threading.Thread(target=ask, name="quadcosim-scheduler-check", daemon=True)
+    thread.start()
+    thread.join()
+    identity = answers[0]
+    if isinstance(identity, TimeoutError):
+        raise SetupError(
+            f"{address} did not answer as a Dask scheduler within {timeout_s:g} s "
+            f"(is it one? --scheduler-timeout sets the wait)"
+        )
+    if isinstance(identity, OSError):
+        raise SetupError(f"no Dask scheduler at {address}: {identity}")
+    if isinstance(identity, Exception):
+        raise SetupError(f"{address} is not a Dask scheduler ({identity!r:.200})")
     kind = identity.get("type") if isinstance(identity, dict) else None
     if kind != "Scheduler":
         raise SetupError(f"{address} is a Dask {kind or 'server'}, not a scheduler")
+
+
+def _identity_or_error(address: str, timeout_s: float) -> Any:
+    """What the server at `address` answers an `identity` call, or the error instead."""
+    try:
+        return asyncio.run(_identity(address, timeout_s))
+    except Exception as error:  # noqa: BLE001 - whatever answered, the caller says what it is
+        return error
 
 
 async def _identity(address: str, timeout_s: float) -> Any:
@@ -150,7 +163,7 @@ class DaskCluster:
             client = Client(self.address, timeout=self.connect_timeout_s)
         except OSError as error:
             raise SetupError(f"no Dask scheduler at {self.address}: {error}") from None
-        with client:
+        try:
             self.dashboard = client.dashboard_link
             if self.on_connect is not None:
                 self.on_connect(self)
@@ -164,6 +177,8 @@ class DaskCluster:
                     on_landed(self._landed(future, futures[future], specs, finish))
             except KeyboardInterrupt as stopped:
                 raise FlightsInterrupted(str(stopped)) from None
+        finally:
+            _close(client)
 
     @staticmethod
     def _landed(future: Any, index: int, specs: Sequence[FlightSpec], finish: Finish[Any]):
@@ -173,6 +188,20 @@ class DaskCluster:
         except (KilledWorker, FutureCancelledError) as error:
             lost = FlightLost(spec, _why_lost(error))
             return Landed(index, spec, finish(spec, lost, LOST_WORKER))
+
+
+def _close(client: Client) -> None:
+    """Close the client. After it lost the scheduler, closing cancels its attempts to reconnect,
+    which Dask logs as an error with a traceback: muted then, since the loss is already said
+    once (the flights not flown)."""
+    logger = logging.getLogger("distributed.client")
+    level = logger.level
+    if client.status != "running":
+        logger.setLevel(logging.CRITICAL)
+    try:
+        client.close()
+    finally:
+        logger.setLevel(level)
 
 
 def _why_lost(error: Exception) -> str:

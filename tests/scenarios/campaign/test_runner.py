@@ -1,5 +1,6 @@
 """`quadcosim campaign run` end to end: the table, resume after a kill, refusals, --until-ci."""
 
+import dataclasses
 import json
 import math
 import os
@@ -146,33 +147,22 @@ def test_until_ci_flies_batches_until_the_cap_or_the_width(tmp_path) -> None:
         )  # fmt: skip
     )
     assert (wide.samples, wide.flown) == (2, 8)
-    capped = run_campaign(
-        CampaignRequest(
-            campaign,
-            tmp_path / "narrow",
-            workers=1,
-            until_ci=("rmse_m", 1e-12),
-            max_samples=5,
-            report=False,
-        )  # fmt: skip
+    narrow = CampaignRequest(
+        campaign,
+        tmp_path / "narrow",
+        workers=1,
+        until_ci=("rmse_m", 1e-12),
+        max_samples=5,
+        report=False,
     )
+    capped = run_campaign(narrow)
     assert (capped.samples, capped.flown) == (5, 20)
     assert sorted(set(read_table(tmp_path / "narrow").column("sample").to_pylist())) == [
         0, 1, 2, 3, 4
     ]  # fmt: skip
     # Issue 24, 9: each batch counted the flights of the batches before it as "already stored"
     assert (wide.skipped, capped.skipped) == (0, 0)
-    again = run_campaign(
-        CampaignRequest(
-            campaign,
-            tmp_path / "narrow",
-            workers=1,
-            resume=True,
-            until_ci=("rmse_m", 1e-12),
-            max_samples=5,
-            report=False,
-        )  # fmt: skip
-    )
+    again = run_campaign(dataclasses.replace(narrow, resume=True))
     assert (again.samples, again.flown, again.skipped) == (5, 0, 20)
 
 

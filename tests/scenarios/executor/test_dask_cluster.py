@@ -153,13 +153,21 @@ class SchedulerKiller(io.StringIO):
         return super().write(text)
 
 
+ONE_SCENARIO = CAMPAIGN.replace('"figure8", "continuous-wind"', '"figure8"').replace(
+    "samples = 4", "samples = 2"
+)
+"""12 of CAMPAIGN's flights: a flight's key is its own (scenario, sample, seed, factors, link,
+controller), so these have the keys, and the serial rows, of the module's flights."""
+
+
 def test_a_scheduler_killed_mid_campaign_leaves_its_flights_to_resume(
-    tmp_path, monkeypatch, capsys, flights, serial_rows
+    tmp_path, monkeypatch, capsys, serial_rows
 ) -> None:
     """Issue 24, 2: the flights the lost scheduler never flew are not stored as `failed` rows;
     the campaign ends with exit code 4, and --resume flies exactly them, each stored once."""
     campaign = tmp_path / "c.toml"
-    campaign.write_text(CAMPAIGN, encoding="utf-8")
+    campaign.write_text(ONE_SCENARIO, encoding="utf-8")
+    planned = 12
     out = tmp_path / "out"
     loopback = LoopbackCluster(tmp_path)
     try:
@@ -172,15 +180,15 @@ def test_a_scheduler_killed_mid_campaign_leaves_its_flights_to_resume(
         loopback.stop()
     summary = capsys.readouterr().out
     stored = read_table(out).to_pylist()
-    assert 0 < len(stored) < len(flights), summary
+    assert 0 < len(stored) < planned, summary
     assert {row["status"] for row in stored} == {"completed"}
-    assert f"{len(flights) - len(stored)} not flown" in summary
+    assert f"{planned - len(stored)} not flown" in summary
     assert cli.main([*run, "--resume", "--workers", "1"]) == 0
     resumed = capsys.readouterr().out
-    assert f"{len(flights) - len(stored)} flights flown" in resumed
+    assert f"{planned - len(stored)} flights flown" in resumed
     assert f"{len(stored)} already stored" in resumed
     rows = read_table(out).to_pylist()
-    assert sorted(row["key"] for row in rows) == sorted(serial_rows)  # each exactly once
+    assert len({row["key"] for row in rows}) == len(rows) == planned  # each exactly once
     assert all(same_outcome(row, serial_rows[row["key"]]) for row in rows)
 
 
