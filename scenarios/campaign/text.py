@@ -15,7 +15,7 @@ def format_outcome(outcome: CampaignOutcome) -> str:
         f"({statuses or 'none'}), {outcome.flights_not_flown} not flown, {outcome.skipped} "
         f"already stored; {outcome.wall_s:.1f} s ({rate:.1f} flights/s)"
     ]
-    lines += [f"not flown: {n} {why}" for why, n in sorted(outcome.not_flown.items())]
+    lines += [f"not flown: {n}, {why}" for why, n in sorted(outcome.not_flown.items())]
     if outcome.dashboard:
         lines.append(f"Dask dashboard: {outcome.dashboard}")
     lines += [f"wrote {path}" for path in outcome.files]

@@ -131,10 +131,11 @@ def test_no_scheduler_is_a_setup_error(kit, flights) -> None:
 
 
 HANDSHAKE_TIMEOUT_S = 2.0
-"""The handshake timeout of the tests against listeners that are not Dask: a real scheduler on
-loopback answers the handshake in about 7 ms (measured idle; the cluster tests above connect
-with the default 30 s), so 2 s is over 200 times that, and a listener that has not answered by
-then is not going to."""
+"""The handshake timeout of the tests against listeners that are not Dask. A real scheduler on
+loopback answers the same check (connect, handshake, identity) in 7.6 ms median and 23 ms at
+worst over 30 checks with both cores loaded (load average 7); the cluster tests above pass it
+with the default 30 s. 2 s is over 80 times the worst, so a listener that has not answered by
+then does not speak Dask; a longer wait would only slow the test."""
 NOT_FLOWN_EXIT_CODE = 4  # README, "Exit codes"
 
 
