@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import ctypes
 from collections import deque
+from pathlib import Path
 from typing import Any
 
 import fmpy
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CoSimulation
 from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
 
 from quadcosim.fmu.fmi_adapter import FmiAdapter, StepFunction, StepFunctions
+from quadcosim.fmu.plant_errors import FMI_ERROR, PlantError
 
 
 class Fmi2Adapter(FmiAdapter):
@@ -22,20 +24,36 @@ class Fmi2Adapter(FmiAdapter):
     RESET_FUNCTION = "fmi2Reset"
     STEP_FUNCTIONS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
 
-    def _instantiate(self) -> FMU2Slave:
-        slave = FMU2Slave(
+    def _load_slave(self) -> FMU2Slave:
+        return FMU2Slave(
             guid=self.guid,
             unzipDirectory=self.unzip_dir,
             modelIdentifier=self.model_identifier,
             instanceName=self.instance_name,
             libraryPath=str(self.library_path),
         )
-        slave.instantiate(callbacks=_logging_callbacks(self.log), loggingOn=False)
-        return slave  # which keeps the callbacks alive while the FMU may log
+
+    def _instantiate(self, slave: FMU2Slave) -> None:
+        """fmi2Instantiate as fmpy's FMU2Slave.instantiate calls it, with our logger (kept alive
+        by the slave while the FMU may log); a NULL instance is a PlantError with the FMU's
+        message."""
+        slave.callbacks = slave.callbacks or _logging_callbacks(self.log)
+        resources = Path(self.unzip_dir, "resources").absolute().as_uri()
+        slave.component = slave.fmi2Instantiate(
+            self.instance_name.encode("utf-8"),
+            fmi2CoSimulation,
+            self.guid.encode("utf-8"),
+            resources.encode("utf-8"),
+            ctypes.byref(slave.callbacks),
+            False,  # visible
+            False,  # loggingOn
+        )
+        if not slave.component:
+            raise PlantError("fmi2Instantiate", FMI_ERROR, 0.0, list(self.log))
 
     def _reinstantiate(self) -> None:
         self.slave.fmi2FreeInstance(self.slave.component)
-        self.slave.instantiate(callbacks=self.slave.callbacks, loggingOn=False)
+        self._instantiate(self.slave)
 
     def initialize(self, start_time_s: float) -> None:
         dll, component = self.slave.dll, self.slave.component

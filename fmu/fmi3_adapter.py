@@ -19,21 +19,23 @@ TERMINATE_MESSAGE = "the FMU asked to terminate the simulation (terminateSimulat
 
 
 class Fmi3Adapter(FmiAdapter):
-    """An FMI 3.0 Co-Simulation instance. A refused instantiation raises PlantError with the
-    FMU's message; so does a step after which the FMU asks to terminate."""
+    """An FMI 3.0 Co-Simulation instance. A refused instantiation raises PlantLoadError with
+    the FMU's message; a step after which the FMU asks to terminate, PlantError."""
 
     FMI_VERSION = "3.0"
     PLATFORM_FOLDER = fmpy.platform_tuple
     RESET_FUNCTION = "fmi3Reset"
     STEP_FUNCTIONS = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
 
-    def _instantiate(self) -> FMU3Slave:
-        slave = FMU3Slave(
+    def _load_slave(self) -> FMU3Slave:
+        return FMU3Slave(
             guid=self.guid,
             unzipDirectory=self.unzip_dir,
             modelIdentifier=self.model_identifier,
             instanceName=self.instance_name,
         )
+
+    def _instantiate(self, slave: FMU3Slave) -> None:
         # Kept alive while the FMU may log. FMI 3.0 passes the message as text, not as a printf
         # format, so it is kept as it is.
         self._logger = fmi3LogMessageCallback(self._log_message)
@@ -53,10 +55,8 @@ class Fmi3Adapter(FmiAdapter):
             fmi3IntermediateUpdateCallback(),
         )
         if not component:
-            slave.freeLibrary()
             raise PlantError("fmi3InstantiateCoSimulation", FMI_ERROR, 0.0, list(self.log))
         slave.component = component
-        return slave
 
     def _log_message(
         self, _env: object, _status: int, _category: bytes, message: bytes | None
@@ -65,7 +65,7 @@ class Fmi3Adapter(FmiAdapter):
 
     def _reinstantiate(self) -> None:
         self.free()  # the instance and fmpy's handle of the library, as a new FMU3Slave loads it
-        self.slave = self._instantiate()
+        self.slave = self._new_slave()
 
     def initialize(self, start_time_s: float) -> None:
         dll, component = self.slave.dll, self.slave.component

@@ -10,9 +10,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
-import fmpy
-
-from quadcosim.fmu.plant_errors import FMI_WARNING
+from quadcosim.fmu.fmu_binary import library_file, load_library, loader_words, loading_library
+from quadcosim.fmu.plant_errors import FMI_WARNING, PlantError, PlantLoadError
 
 Check = Callable[[str, int], None]
 """check(function, status): raises PlantError when status is a failure (the Plant's check)."""
@@ -42,33 +41,40 @@ class FmiAdapter(ABC):
 
     def __init__(
         self,
-        unzip_dir: str,
+        fmu_path: Path,
+        unzip_dir: Path,
         guid: str,
         model_identifier: str,
         instance_name: str,
         log: deque[str],
         check: Check,
     ) -> None:
-        self.unzip_dir = unzip_dir
+        self.fmu_path = fmu_path
+        """The .fmu file, which every error names."""
+        self.unzip_dir = str(unzip_dir)
         self.guid = guid
         """FMI 2.0 guid or FMI 3.0 instantiationToken."""
         self.model_identifier = model_identifier
         self.instance_name = instance_name
         self.log = log
         self.check = check
-        self.slave: Any = self._instantiate()
+        self.library_path = library_file(
+            fmu_path, unzip_dir, self.PLATFORM_FOLDER, model_identifier
+        )
+        """The FMU's shared library for this machine, binaries/<folder>/<identifier><suffix>,
+        resolved, and inside that folder (fmu_binary.library_file)."""
+        self.library_member = self.library_path.relative_to(Path(unzip_dir)).as_posix()
+        """The library's path in the FMU, for errors."""
+        with loading_library(self.library_path):
+            self.library = load_library(fmu_path, self.library_member, self.library_path)
+        """Our handle of the library, which the per-step functions come from."""
+        self.slave: Any = self._new_slave()
         """fmpy's FMU2Slave or FMU3Slave, holding the instance; None once freed."""
 
     @property
     def component(self) -> int:
         """The instance's address, as FMI passes it."""
         return self.slave.component
-
-    @property
-    def library_path(self) -> Path:
-        """The FMU's shared library for this machine: binaries/<folder>/<identifier><suffix>."""
-        binary = f"{self.model_identifier}{fmpy.sharedLibraryExtension}"
-        return Path(self.unzip_dir).absolute() / "binaries" / self.PLATFORM_FOLDER / binary
 
     def reset(self) -> None:
         """Reset the instance (fmi2Reset, fmi3Reset), or, for an FMU that refuses (as PythonFMU's
@@ -83,19 +89,45 @@ class FmiAdapter(ABC):
             slave.freeInstance()
 
     def step_functions(self) -> StepFunctions:
-        """The per-step functions, from a second handle of the library (which they keep loaded):
+        """The per-step functions, from our handle of the library (which they keep loaded):
         prototypes without argtypes, which the Plant calls with every argument already a ctypes
         object, so ctypes skips its per-argument conversion (~1 us of 4 per step). fmpy set
         argtypes on its own handle's functions."""
-        library = ctypes.CDLL(str(self.library_path))
-        functions = [getattr(library, name) for name in self.STEP_FUNCTIONS]
+        functions = [getattr(self.library, name) for name in self.STEP_FUNCTIONS]
         for function in functions:
             function.restype = ctypes.c_int
         return self._in_fmi2_convention(*functions)
 
+    def _new_slave(self) -> Any:
+        """fmpy's slave of the library, instantiated. PlantLoadError naming the FMU and the
+        library if fmpy cannot load it (a library without this version's functions) or the FMU
+        refuses to instantiate; the working directory is kept either way."""
+        with loading_library(self.library_path):
+            try:
+                slave = self._load_slave()
+            except Exception as error:  # noqa: BLE001 - fmpy raises Exception, or AttributeError
+                words = loader_words(error, self.library_path)  # for a function it lacks
+                lacks = f"not an FMI {self.FMI_VERSION} library: "
+                detail = lacks + words if isinstance(error, AttributeError) else words
+                raise PlantLoadError(self.fmu_path, self.library_member, detail) from None
+        try:
+            self._instantiate(slave)
+        except PlantError as refused:
+            slave.freeLibrary()
+            said = refused.messages[-1] if refused.messages else "no message logged"
+            detail = f"{refused.function} refused to instantiate it: {said}"
+            raise PlantLoadError(self.fmu_path, self.library_member, detail) from None
+        return slave
+
     @abstractmethod
-    def _instantiate(self) -> Any:
-        """Load the library and instantiate the FMU (Co-Simulation, logging off): the slave."""
+    def _load_slave(self) -> Any:
+        """fmpy's FMU2Slave or FMU3Slave of the library (which loads its functions), not yet
+        instantiated."""
+
+    @abstractmethod
+    def _instantiate(self, slave: Any) -> None:
+        """Instantiate the FMU in `slave` (Co-Simulation, logging off); PlantError naming the
+        function if the FMU refuses (returns NULL)."""
 
     @abstractmethod
     def _reinstantiate(self) -> None:

@@ -3,7 +3,6 @@ check of an FMU's model description against it, through a name mapping, before a
 
 from __future__ import annotations
 
-import zipfile
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -13,6 +12,8 @@ from xml.etree import ElementTree
 from fmpy import read_model_description
 
 from quadcosim.errors import InputError
+from quadcosim.fmu.fmu_archive import check_archive, read_member
+from quadcosim.fmu.fmu_binary import check_model_identifier
 from quadcosim.toml_schema import STRING, Field, Section, TomlTable
 from quadcosim.vehicle import VehicleParams
 
@@ -107,6 +108,7 @@ def _check(
     names = dict(mapping)
     if not fmu_path.is_file():
         raise InputError(f"{fmu_path}: no such FMU file")
+    check_archive(fmu_path)  # its members inside it and within the limits, before reading any
     version = _fmi_version(fmu_path)
     if version not in FMI_VERSIONS:
         raise InputError(
@@ -120,6 +122,10 @@ def _check(
     if description.coSimulation is None:
         kind = "only Model Exchange" if description.modelExchange is not None else "no interface"
         raise InputError(f"{fmu_path} has no Co-Simulation interface ({kind}); the Plant steps one")
+    check_model_identifier(fmu_path, description.coSimulation.modelIdentifier)
+    if not description.guid:
+        token = "instantiationToken" if description.fmiVersion == "3.0" else "guid"
+        raise InputError(f"{fmu_path}: its model description has no {token}, which the FMU needs")
     declared = {variable.name: variable for variable in description.modelVariables}
     found: dict[str, str] = {}
     starts: dict[str, float] = {}
@@ -157,18 +163,26 @@ def _check(
             )
         found[name] = fmu_name
         if causality == "parameter" and variable.start is not None:
-            starts[name] = float(variable.start)
+            starts[name] = _start_value(fmu_path, where, variable.start)
     return PlantInterface(
         fmu_path, description.fmiVersion, description.coSimulation.modelIdentifier, found, starts
     )
+
+
+def _start_value(fmu_path: Path, where: str, start: object) -> float:
+    try:
+        return float(start)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(
+            f"{fmu_path}: variable {where} has the start {start!r}, not a number"
+        ) from None
 
 
 def _fmi_version(fmu_path: Path) -> str:
     """The fmiVersion attribute of the FMU's modelDescription.xml, read before fmpy parses it
     (fmpy refuses a version it does not know with its own message)."""
     try:
-        with zipfile.ZipFile(fmu_path) as archive:
-            root = ElementTree.fromstring(archive.read("modelDescription.xml"))
-    except (OSError, KeyError, zipfile.BadZipFile, ElementTree.ParseError) as error:
+        root = ElementTree.fromstring(read_member(fmu_path, "modelDescription.xml"))
+    except ElementTree.ParseError as error:
         raise InputError(f"{fmu_path}: cannot read its model description: {error}") from None
     return root.get("fmiVersion", "(none)")

@@ -12,7 +12,6 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract
 from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 
 from quadcosim.contract import VehicleState
@@ -21,6 +20,7 @@ from quadcosim.fmu.build import ensure_fmu
 from quadcosim.fmu.fmi2_adapter import Fmi2Adapter
 from quadcosim.fmu.fmi3_adapter import Fmi3Adapter
 from quadcosim.fmu.fmi_adapter import FmiAdapter
+from quadcosim.fmu.fmu_archive import unpack_fmu
 from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S
 from quadcosim.fmu.interface import (
     INITIAL_STATE_NAMES,
@@ -132,26 +132,36 @@ class Plant:
 
     # ---- life cycle -------------------------------------------------------------------------
     def open(self) -> Plant:
-        """Extract and load the FMU (building it first if needed) and instantiate it through its
+        """Unpack and load the FMU (building ours first if needed) and instantiate it through its
         FMI version's adapter. An FMU that is not of the plant interface, of a version the Plant
-        does not drive or without Co-Simulation raises InputError naming it (check_interface)."""
+        does not drive or without Co-Simulation raises InputError naming it (check_interface);
+        an archive past its limits or with a member outside it, InputError (fmu_archive.py); a
+        library that will not load or instantiate, PlantLoadError (fmu_binary.py). After a
+        failure nothing is left open or unpacked and the working directory is as it was."""
         if self._fmi is not None:
             return self
-        fmu_path = self.fmu_path or ensure_fmu()
+        fmu_path = Path(self.fmu_path or ensure_fmu())
         interface = check_interface(fmu_path, self.variable_map)  # one line naming what is wrong
-        variables = replace(read_variables(Path(fmu_path)), aliases=interface.names)
-        self.variables = variables
-        self._unzip_dir = extract(str(fmu_path))
-        adapter = ADAPTERS[interface.fmi_version]
-        self._fmi = adapter(
-            self._unzip_dir,
-            variables.guid,
-            interface.model_identifier,
-            self.instance_name,
-            self.log,
-            self._check,
-        )
-        self._prepare_buffers(self._fmi)
+        variables = replace(read_variables(fmu_path), aliases=interface.names)
+        unzip_dir = unpack_fmu(fmu_path)
+        self._unzip_dir = str(unzip_dir)
+        try:
+            self.variables = variables
+            adapter = ADAPTERS[interface.fmi_version]
+            self._fmi = adapter(
+                fmu_path,
+                unzip_dir,
+                variables.guid,
+                interface.model_identifier,
+                self.instance_name,
+                self.log,
+                self._check,
+            )
+            self._prepare_buffers(self._fmi)
+        except BaseException:
+            self.close()
+            self.variables = None
+            raise
         return self
 
     def close(self) -> None:

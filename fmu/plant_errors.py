@@ -1,9 +1,12 @@
-"""The Plant's errors: an FMI call the FMU refused (PlantError), a step it refused because the
-flight diverged (PlantDiverged), and the FMI statuses they name; the same for FMI 2.0 and 3.0."""
+"""The Plant's errors: an FMU whose library would not load or instantiate (PlantLoadError), an
+FMI call the FMU refused (PlantError), a step it refused because the flight diverged
+(PlantDiverged), and the FMI statuses they name; the same for FMI 2.0 and 3.0."""
 
 from __future__ import annotations
 
-from quadcosim.errors import QuadcosimError
+from pathlib import Path
+
+from quadcosim.errors import InputError, QuadcosimError
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 """fmi2Status and fmi3Status by number (the numbers are equal)."""
@@ -14,6 +17,22 @@ FMI_ERROR = 3
 NON_FINITE_MARK = "became non-finite"
 """How the FMU's log says a step diverged (model.c)."""
 CLOSED_MESSAGE = "the Plant is closed: the FMU refused the NULL instance"
+
+
+class PlantLoadError(InputError):
+    """The FMU's library is missing, not a library this machine loads, lacks the FMI functions,
+    or the FMU refused to instantiate: bad input (exit code 2), in one line naming the FMU, the
+    file in it and what the loader or the FMU said."""
+
+    def __init__(self, fmu_path: Path | str, member: str, detail: str) -> None:
+        self.fmu_path = Path(fmu_path)
+        self.member = member
+        """The file in the FMU, e.g. binaries/linux64/Quadrotor.so."""
+        self.detail = detail
+        super().__init__(f"{fmu_path}: {member}: {detail}")
+
+    def __reduce__(self) -> tuple[type[PlantLoadError], tuple[Path, str, str]]:
+        return type(self), (self.fmu_path, self.member, self.detail)  # to a worker and back
 
 
 class PlantError(QuadcosimError, RuntimeError):

@@ -18,12 +18,12 @@ from pathlib import Path
 from typing import TextIO
 
 from quadcosim import __version__
-from quadcosim.errors import InputError
+from quadcosim.errors import InputError, QuadcosimError
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.simulator.transport_options import CONTROLLER_LOG_FILE, TransportOptions
 from quadcosim.registry import INPROC, UDP_TRANSPORT_NAMES
 from quadcosim.scenarios.executor.flight_worker import run_flight
-from quadcosim.scenarios.flight.flight_record import RUNNING
+from quadcosim.scenarios.flight.flight_record import FAILED, INTERRUPTED, RUNNING
 from quadcosim.scenarios.flight.flown_plant import plant_identity
 from quadcosim.scenarios.flight.fly import RunInterrupted, RunResult
 from quadcosim.scenarios.flight.metrics import METRIC_NAMES
@@ -84,6 +84,36 @@ def write_run(
 
 def write_running(request: RunRequest, scenario: Scenario, folder: ResultFolder) -> Path:
     """result.json of a flight under way: status running, no metrics yet."""
+    started = f"started at {datetime.now(UTC).isoformat(timespec='seconds')}"
+    return _write_unflown(request, scenario, folder, RUNNING, started)
+
+
+def write_unflown(
+    request: RunRequest, scenario: Scenario, folder: ResultFolder, error: BaseException
+) -> Path:
+    """result.json of a run that raised before its flight gave a result (a plant FMU that would
+    not load, a bug): status failed, or interrupted for Ctrl-C / SIGTERM; no step flown; the
+    error's first line as the message, and as the one event."""
+    lines = str(error).strip().splitlines()
+    said = lines[0] if lines else ""
+    if isinstance(error, KeyboardInterrupt):
+        status, message = INTERRUPTED, f"before the first step: {said or 'by the user'}"
+    elif isinstance(error, QuadcosimError):
+        status, message = FAILED, said or type(error).__name__
+    else:
+        status, message = FAILED, f"{type(error).__name__}: {said}".removesuffix(": ")
+    event = {"kind": status, "step": 0, "t_s": 0.0, "message": message}
+    return _write_unflown(request, scenario, folder, status, message, (event,))
+
+
+def _write_unflown(
+    request: RunRequest,
+    scenario: Scenario,
+    folder: ResultFolder,
+    status: str,
+    message: str,
+    events: tuple[dict[str, object], ...] = (),
+) -> Path:
     document = result_document(
         scenario=scenario.name,
         controller=request.controller,
@@ -91,11 +121,12 @@ def write_running(request: RunRequest, scenario: Scenario, folder: ResultFolder)
         metrics=dict.fromkeys(METRIC_NAMES, math.nan),
         version=__version__,
         seed=scenario.seed,
-        status=RUNNING,
-        message=f"started at {datetime.now(UTC).isoformat(timespec='seconds')}",
+        status=status,
+        message=message,
         duration_s=0.0,
         steps=0,
         plant=plant_identity(scenario.plant_fmu),
+        events=events,
     )
     return write_json(document, folder.claim(RESULT_FILE))
 
@@ -167,7 +198,8 @@ def run_and_write(
     Bad input fails before anything is written. The out_dir is then owned (ResultFolder:
     locked, checked writable, our earlier files removed), result.json says "running" while the
     flight is under way, and whatever ends the flight — completion, abort, divergence or an
-    interrupt — leaves its files with the final status.
+    interrupt — leaves its files with the final status; a run that raises before its flight
+    gives a result (a plant FMU that will not load, a bug) leaves result.json `failed`.
     """
     scenario = prepare_scenario(
         request.scenario,
@@ -202,7 +234,14 @@ def run_and_write(
             bar.close()
             write_run(stopped.result, folder, plots=False)  # keep what was flown
             raise
+        except BaseException as error:  # never left "running": failed (or interrupted)
+            write_unflown(request, scenario, folder, error)
+            raise
         finally:
             bar.close()
-        written = write_run(result, folder, plots=request.plots)
+        try:
+            written = write_run(result, folder, plots=request.plots)
+        except BaseException:  # a plot or file that failed: result.json keeps the flight's end
+            write_json(run_document(result), folder.claim(RESULT_FILE))
+            raise
         return result, written + [path for path in link_files if path.exists()]

@@ -12,6 +12,10 @@ FLIGHT_STATUSES = (COMPLETED, ABORTED, DIVERGED, INTERRUPTED)
 """How a flight ends: all its steps flown; stopped by a failure of the link, the plant or the
 controller; stopped because the vehicle diverged (non-finite state, or a position error past
 the scenario's divergence_error_m); stopped by the user (SIGINT, SIGTERM)."""
+FAILED = "failed"
+"""A run whose flight never gave a result: it raised before or instead of flying (a plant FMU
+that would not load or instantiate; a bug). result.json says so (experiments/run.py); a
+campaign's row of a flight that raised says the same (campaign/rows.py)."""
 
 
 @dataclass

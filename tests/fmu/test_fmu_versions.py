@@ -221,21 +221,6 @@ def test_the_plant_has_an_adapter_for_each_version_it_accepts() -> None:
     assert tuple(plant.ADAPTERS) == FMI_VERSIONS
 
 
-def test_an_fmu3_that_refuses_to_instantiate_raises_plant_error(
-    fmu3_path: Path, tmp_path: Path
-) -> None:
-    """A description whose token is not the binary's: the FMU's own message, as a PlantError."""
-    token = description.INSTANTIATION_TOKEN.encode()
-    other = _with_description(
-        fmu3_path, tmp_path / "Token.fmu", lambda xml: xml.replace(token, b"{not-the-token}")
-    )
-    opened = Plant(fmu_path=other)
-    with pytest.raises(plant.PlantError, match="wrong instantiationToken") as caught:
-        opened.open()
-    assert caught.value.function == "fmi3InstantiateCoSimulation"
-    opened.close()
-
-
 def test_a_plant_keeps_its_attributes_inline(versioned_fmu_path: Path) -> None:
     """CPython 3.11 keeps at most 29 attributes inline, where the per-step loads are cheaper, and
     none may shadow a method (that slows every Plant's method calls)."""

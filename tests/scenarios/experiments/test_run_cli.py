@@ -4,6 +4,7 @@ import hashlib
 import json
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -192,3 +193,30 @@ def test_no_plots_writes_the_results_without_figures(tmp_path) -> None:
                      "--no-plots", "--out", str(compare_out))  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert not list(compare_out.glob("*.png")) and (compare_out / "summary.md").exists()
+
+
+def test_a_plant_fmu_that_will_not_load_is_exit_2_and_a_failed_result(
+    tmp_path, monkeypatch, capsys
+) -> None:
+    """`--plant-fmu` whose binary is not a library, `--out` relative to where the user is: one
+    line naming the FMU, its binary and the loader's words, exit 2; result.json in that folder
+    says `failed` with the same line (it said `running` before the flight, and was left so)."""
+    broken = tmp_path / "Broken.fmu"
+    with zipfile.ZipFile(ensure_fmu()) as source, zipfile.ZipFile(broken, "w") as target:
+        for item in source.infolist():
+            binary = item.filename.startswith("binaries/")
+            target.writestr(item, b"not a library\n" if binary else source.read(item))
+    monkeypatch.chdir(tmp_path)
+    code = cli.main(
+        [*"run --scenario hover --controller pid --duration 0.1 --out run --plant-fmu".split(),
+         str(broken)]
+    )  # fmt: skip
+    assert code == 2
+    (error,) = capsys.readouterr().err.splitlines()
+    assert error.startswith(f"quadcosim: error: {broken}: binaries/linux64/Quadrotor.so: cannot")
+    result = json.loads((tmp_path / "run" / "result.json").read_text(encoding="utf-8"))
+    assert list(result) == RESULT_KEYS
+    assert (result["status"], result["steps"]) == ("failed", 0)
+    assert result["message"] == error.removeprefix("quadcosim: error: ")
+    assert [event["kind"] for event in result["events"]] == ["failed"]
+    assert Path.cwd() == tmp_path
