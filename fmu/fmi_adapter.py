@@ -10,7 +10,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
-from quadcosim.fmu.fmu_binary import library_file, load_library, loader_words, loading_library
+from quadcosim.fmu.fmu_binary import (
+    library_file,
+    library_member,
+    load_library,
+    loader_words,
+    loading_library,
+)
 from quadcosim.fmu.plant_errors import FMI_WARNING, PlantError, PlantLoadError
 
 Check = Callable[[str, int], None]
@@ -63,7 +69,7 @@ class FmiAdapter(ABC):
         )
         """The FMU's shared library for this machine, binaries/<folder>/<identifier><suffix>,
         resolved, and inside that folder (fmu_binary.library_file)."""
-        self.library_member = self.library_path.relative_to(Path(unzip_dir)).as_posix()
+        self.library_member = library_member(self.PLATFORM_FOLDER, model_identifier)
         """The library's path in the FMU, for errors."""
         with loading_library(self.library_path):
             self.library = load_library(fmu_path, self.library_member, self.library_path)

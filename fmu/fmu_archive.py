@@ -21,7 +21,8 @@ import struct
 import tempfile
 import zipfile
 import zlib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,17 +91,15 @@ def _environment_number(environ: Mapping[str, str], name: str, default: float) -
 def check_archive(fmu_path: Path | str, limits: UnpackLimits | None = None) -> None:
     """Raise a one-line InputError naming the FMU unless it is a zip archive whose member table
     keeps the rules above (limits: default from the environment)."""
-    path = Path(fmu_path)
-    with _opened(path) as archive:
-        _checked_members(path, archive, limits or UnpackLimits.from_environment())
+    with _checked(Path(fmu_path), limits):
+        pass
 
 
 def read_member(fmu_path: Path | str, name: str) -> bytes:
     """The bytes of one member of a checked archive; InputError if it lacks it or it is
     damaged."""
     path = Path(fmu_path)
-    with _opened(path) as archive:
-        _checked_members(path, archive, UnpackLimits.from_environment())
+    with _checked(path, None) as (archive, _):
         try:
             return archive.read(name)
         except KeyError:
@@ -114,8 +113,7 @@ def unpack_fmu(fmu_path: Path | str, limits: UnpackLimits | None = None) -> Path
     it; the caller removes it. On any failure the folder is removed and the error (InputError
     naming the FMU and the member, for a bad archive) raised."""
     path = Path(fmu_path)
-    with _opened(path) as archive:
-        members = _checked_members(path, archive, limits or UnpackLimits.from_environment())
+    with _checked(path, limits) as (archive, members):
         root = Path(tempfile.mkdtemp(prefix=UNPACK_PREFIX)).resolve()
         try:
             for member in members:
@@ -126,13 +124,19 @@ def unpack_fmu(fmu_path: Path | str, limits: UnpackLimits | None = None) -> Path
     return root
 
 
-def _opened(path: Path) -> zipfile.ZipFile:
+@contextmanager
+def _checked(
+    path: Path, limits: UnpackLimits | None
+) -> Iterator[tuple[zipfile.ZipFile, list[zipfile.ZipInfo]]]:
+    """The open archive and its members, checked (limits: default from the environment)."""
     try:
-        return zipfile.ZipFile(path)
+        archive = zipfile.ZipFile(path)
     except FileNotFoundError:
         raise InputError(f"{path}: no such FMU file") from None
     except ARCHIVE_ERRORS as error:
         raise InputError(f"{path}: not an FMU (a zip archive): {_detail(error)}") from None
+    with archive:
+        yield archive, _checked_members(path, archive, limits or UnpackLimits.from_environment())
 
 
 def _checked_members(

@@ -38,6 +38,11 @@ def check_model_identifier(fmu_path: Path, identifier: str | None) -> None:
         )
 
 
+def library_member(platform_folder: str, identifier: str) -> str:
+    """The library's path in the FMU: binaries/<platform_folder>/<identifier><suffix>."""
+    return f"binaries/{platform_folder}/{identifier}{fmpy.sharedLibraryExtension}"
+
+
 def library_file(
     fmu_path: Path, unzip_dir: Path | str, platform_folder: str, identifier: str
 ) -> Path:
@@ -47,7 +52,7 @@ def library_file(
     check_model_identifier(fmu_path, identifier)
     root = Path(unzip_dir).resolve()
     folder = root / "binaries" / platform_folder
-    member = f"binaries/{platform_folder}/{identifier}{fmpy.sharedLibraryExtension}"
+    member = library_member(platform_folder, identifier)
     library = root / member
     if not library.is_file():
         platforms = sorted(p.name for p in (root / "binaries").glob("*")) or ["none"]

@@ -170,6 +170,7 @@ def _check(
 
 
 def _start_value(fmu_path: Path, where: str, start: object) -> float:
+    """A parameter's start value as a number; InputError naming the FMU and the variable."""
     try:
         return float(start)  # type: ignore[arg-type]
     except (TypeError, ValueError):

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import filecmp
 import re
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -29,15 +28,6 @@ from quadcosim.fmu.plant import Plant
 
 OWN_PLANT_DOC = Path(__file__).resolve().parents[2] / "docs" / "own-plant.md"
 MB = 1_000_000
-
-
-@pytest.fixture
-def private_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """The test's own temporary-files folder (tempfile's), to see what is left in it."""
-    folder = tmp_path / "tmp"
-    folder.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(folder))
-    return folder
 
 
 def test_an_fmu_unpacks_whole_into_a_fresh_temporary_folder(

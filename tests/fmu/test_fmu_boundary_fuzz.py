@@ -12,12 +12,10 @@ from __future__ import annotations
 
 import itertools
 import os
-import tempfile
 import warnings
 import zipfile
 from pathlib import Path
 
-import pytest
 from hostile_fmu import DESCRIPTION
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -181,14 +179,6 @@ def _apply(xml: bytes, edits: list) -> bytes:
     for edit in edits:
         xml = _edit_xml(xml, edit)
     return xml
-
-
-@pytest.fixture
-def private_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    folder = tmp_path / "tmp"
-    folder.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(folder))
-    return folder
 
 
 def test_a_mutated_fmu_opens_or_is_one_clear_error(

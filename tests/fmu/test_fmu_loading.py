@@ -10,7 +10,6 @@ import os
 import random
 import subprocess
 import sys
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -25,16 +24,6 @@ from quadcosim.fmu.plant_errors import PlantLoadError
 
 VERSIONS = (2, 3)
 GARBAGE = random.Random(24).randbytes(4096)
-
-
-@pytest.fixture
-def private_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """The test's own temporary-files folder (tempfile's): what a Plant unpacks lands there, so
-    the test sees whatever is left behind."""
-    folder = tmp_path / "tmp"
-    folder.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(folder))
-    return folder
 
 
 @pytest.fixture(scope="module")

@@ -11,10 +11,13 @@ import numpy as np
 import pytest
 
 from quadcosim import cli
-from quadcosim.fmu.build import ensure_fmu
+from quadcosim.fmu.build import MODEL_IDENTIFIER, binary_folder, ensure_fmu
 from quadcosim.scenarios.executor import flight_worker
+from quadcosim.scenarios.experiments.run import RunRequest, prepare_scenario, write_unflown
 from quadcosim.scenarios.flight.metrics import METRIC_NAMES
+from quadcosim.scenarios.output import plots
 from quadcosim.scenarios.output.outputs import read_trajectory_csv
+from quadcosim.scenarios.output.result_folder import ResultFolder
 
 RESULT_KEYS = (
     "scenario controller transport metrics version seed status message events duration_s steps "
@@ -213,10 +216,52 @@ def test_a_plant_fmu_that_will_not_load_is_exit_2_and_a_failed_result(
     )  # fmt: skip
     assert code == 2
     (error,) = capsys.readouterr().err.splitlines()
-    assert error.startswith(f"quadcosim: error: {broken}: binaries/linux64/Quadrotor.so: cannot")
+    folder, suffix = binary_folder(2)
+    binary = f"binaries/{folder}/{MODEL_IDENTIFIER}{suffix}"
+    assert error.startswith(f"quadcosim: error: {broken}: {binary}: cannot be loaded: ")
     result = json.loads((tmp_path / "run" / "result.json").read_text(encoding="utf-8"))
     assert list(result) == RESULT_KEYS
     assert (result["status"], result["steps"]) == ("failed", 0)
     assert result["message"] == error.removeprefix("quadcosim: error: ")
     assert [event["kind"] for event in result["events"]] == ["failed"]
     assert Path.cwd() == tmp_path
+
+
+@pytest.mark.parametrize(
+    ("error", "status", "message"),
+    [
+        (KeyboardInterrupt(), "interrupted", "before the first step: by the user"),
+        (
+            KeyboardInterrupt("signal SIGTERM"),
+            "interrupted",
+            "before the first step: signal SIGTERM",
+        ),
+        (ValueError("a bug\nits second line"), "failed", "ValueError: a bug"),
+        (AttributeError(), "failed", "AttributeError"),
+    ],
+)
+def test_a_run_that_raises_before_its_flight_ends_its_result(tmp_path, error, status, message):
+    """What ends a run before its flight gives a result leaves result.json in a final status,
+    one line: an interrupt `interrupted`, anything else `failed`."""
+    request = RunRequest("hover", "pid", tmp_path)
+    with ResultFolder(tmp_path) as folder:
+        write_unflown(request, prepare_scenario("hover"), folder, error)
+    result = json.loads((tmp_path / "result.json").read_text(encoding="utf-8"))
+    assert (result["status"], result["message"], result["steps"]) == (status, message, 0)
+    assert result["events"] == [{"kind": status, "step": 0, "t_s": 0.0, "message": message}]
+
+
+def test_a_run_whose_plots_fail_keeps_the_flight_in_result_json(tmp_path, monkeypatch) -> None:
+    """A failure after the flight (here a plot that raises) is a bug, and result.json still
+    holds the flight's own end and metrics, not `running`."""
+
+    def failing_plot(*_args: object) -> list[Path]:
+        raise RuntimeError("the plot failed")
+
+    monkeypatch.setattr(plots, "plot_run", failing_plot)
+    with pytest.raises(RuntimeError, match="the plot failed"):
+        cli.main([*"run --scenario hover --controller pid --duration 0.1 --out".split(),
+                  str(tmp_path)])  # fmt: skip
+    result = json.loads((tmp_path / "result.json").read_text(encoding="utf-8"))
+    assert (result["status"], result["steps"]) == ("completed", 10)
+    assert result["metrics"]["rmse_m"] >= 0.0
