@@ -7,6 +7,7 @@ temporary folders are as they were after every failure (docs/own-plant.md, "What
 from __future__ import annotations
 
 import os
+import pickle
 import random
 import subprocess
 import sys
@@ -154,6 +155,7 @@ def test_a_binary_that_will_not_load_is_one_clear_error_and_leaves_nothing(
     message = str(error)
     assert "\n" not in message and message.startswith(f"{broken}: {binary_member(version)}: ")
     assert str(private_tmp) not in message  # the loader's words, without the unpacked path
+    assert str(pickle.loads(pickle.dumps(error))) == message  # from a campaign worker, whole
 
 
 def test_a_campaign_with_a_relative_out_keeps_its_rows_in_it(
