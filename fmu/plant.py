@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ctypes
 import shutil
+import weakref
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import replace
@@ -111,7 +112,9 @@ class Plant:
         # them). Nothing is set on an instance that shadows a method either: that would make every
         # Plant's method lookups slower.
         self.variables: FmuVariables | None = None
-        self._unzip_dir: str | None = None
+        self._unpacked: weakref.finalize | None = None
+        """Removes the unpacked FMU: at close(), or when the Plant is collected or the
+        interpreter exits with it open (a worker process that ends without closing it)."""
         self._fmi: FmiAdapter | None = None
         # The per-step functions in FMI 2.0's convention (FmiAdapter.step_functions).
         self._set_real: Callable[..., int] | None = None
@@ -144,7 +147,7 @@ class Plant:
         interface = check_interface(fmu_path, self.variable_map)  # one line naming what is wrong
         variables = replace(read_variables(fmu_path), aliases=interface.names)
         unzip_dir = unpack_fmu(fmu_path)
-        self._unzip_dir = str(unzip_dir)
+        self._unpacked = weakref.finalize(self, shutil.rmtree, unzip_dir, ignore_errors=True)
         try:
             self.variables = variables
             adapter = ADAPTERS[interface.fmi_version]
@@ -173,9 +176,9 @@ class Plant:
             # and never reaches the library: a foreign FMU may not check for a NULL instance
             self._set_real = self._do_step = self._get_real = _refuse_closed
             self._initialized = False
-        if self._unzip_dir is not None:
-            shutil.rmtree(self._unzip_dir, ignore_errors=True)
-            self._unzip_dir = None
+        if self._unpacked is not None:
+            self._unpacked()  # once: a finalizer runs at most once
+            self._unpacked = None
 
     def __enter__(self) -> Plant:
         return self.open()

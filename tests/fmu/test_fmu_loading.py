@@ -6,6 +6,7 @@ temporary folders are as they were after every failure (docs/own-plant.md, "What
 
 from __future__ import annotations
 
+import gc
 import os
 import pickle
 import random
@@ -180,3 +181,15 @@ def test_a_campaign_with_a_relative_out_keeps_its_rows_in_it(
     assert [row["message"] for row in rows] == [said, said]
     assert code == 3 and os.getcwd() == str(tmp_path)
     assert list(private_tmp.iterdir()) == []
+
+
+def test_a_plant_dropped_without_close_leaves_no_unpacked_fmu(
+    fmu_path: Path, private_tmp: Path
+) -> None:
+    """A Plant collected while open (or still open when the interpreter exits) removes its
+    unpacked FMU; only a process killed outright leaves it."""
+    plant = Plant(fmu_path=fmu_path).open()
+    (unpacked,) = private_tmp.iterdir()
+    del plant
+    gc.collect()
+    assert not unpacked.exists()
