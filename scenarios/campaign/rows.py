@@ -23,14 +23,12 @@ from quadcosim.registry import ALL_CONTROLLER_NAMES
 from quadcosim.scenarios.campaign.factors import FACTOR_TARGETS
 from quadcosim.scenarios.campaign.plan import PlannedFlight
 from quadcosim.scenarios.executor.landed import FlightLost
-from quadcosim.scenarios.flight.flight_record import ABORTED, COMPLETED, DIVERGED
+from quadcosim.scenarios.flight.flight_record import ABORTED, COMPLETED, DIVERGED, FAILED
 from quadcosim.scenarios.flight.metrics import METRIC_LIMITS, METRIC_NAMES, TIMING_METRICS
 
 if TYPE_CHECKING:
     from quadcosim.scenarios.flight.fly import RunResult
 
-FAILED = "failed"
-"""A row's status when the flight raised (not a flight that aborted or diverged)."""
 NOT_FLOWN = "not flown"
 """A row's status when the machinery lost the flight (FlightLost): never stored."""
 STORED_STATUSES = (COMPLETED, ABORTED, DIVERGED, FAILED)

@@ -39,6 +39,7 @@ from quadcosim.scenarios.executor.process_pool import ProcessPool
 from quadcosim.scenarios.executor.scheduler_address import SCHEDULER_TIMEOUT_S
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
 from quadcosim.scenarios.flight.flight_record import COMPLETED
+from quadcosim.scenarios.flight.simulate import new_plant
 from quadcosim.scenarios.output.result_folder import ResultFolder
 
 
@@ -100,6 +101,17 @@ class CampaignInterrupted(KeyboardInterrupt):
         self.outcome = outcome
 
 
+def _check_plants(spec: CampaignSpec) -> None:
+    """Open each plant FMU given to the campaign's scenarios once, before anything is written
+    or flown: one that will not load or instantiate is the campaign's bad input (PlantLoadError,
+    exit code 2), not a failed row for every flight (which --resume would keep)."""
+    for name in spec.scenarios:
+        scenario = spec.load_scenario(name)
+        if scenario.plant_fmu is not None:
+            with new_plant(scenario, None):
+                pass
+
+
 def run_campaign(request: CampaignRequest, stream: TextIO | None = None) -> CampaignOutcome:
     """Fly the campaign into request.out (see the module docstring); returns what it did.
 
@@ -113,6 +125,7 @@ def run_campaign(request: CampaignRequest, stream: TextIO | None = None) -> Camp
             f"{spec.source}: --until-ci draws further random samples; the campaign's sampling "
             f'is {spec.sampling!r} (use sampling = "random")'
         )
+    _check_plants(spec)
     started = time.perf_counter()
     outcome = CampaignOutcome(Path(request.out))
     with ResultFolder(request.out, keep_earlier=True) as folder:

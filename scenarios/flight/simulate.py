@@ -187,6 +187,17 @@ def given_plant_fmu(
     return scenario.plant_fmu or fmu_path
 
 
+def new_plant(scenario: Scenario, fmu_path: Path | None) -> Plant:
+    """The plant a flight of `scenario` flies (given_plant_fmu), not yet open: its vehicle,
+    stepped at the control period, mapped by the scenario's plant interface."""
+    return Plant(
+        scenario.plant_params(),
+        fmu_path=given_plant_fmu(scenario, fmu_path),
+        step_s=scenario.control_period_s,
+        variables=scenario.plant_variables,
+    )
+
+
 @contextmanager
 def _flight_plant(
     plant: Plant | None, scenario: Scenario, fmu_path: Path | None
@@ -195,11 +206,7 @@ def _flight_plant(
     after the flight)."""
     ts = scenario.control_period_s
     if plant is None:
-        plant_fmu = given_plant_fmu(scenario, fmu_path)
-        variables = scenario.plant_variables
-        with Plant(
-            scenario.plant_params(), fmu_path=plant_fmu, step_s=ts, variables=variables
-        ) as new:
+        with new_plant(scenario, fmu_path) as new:
             yield new
         return
     if not math.isclose(plant.step_s, ts):

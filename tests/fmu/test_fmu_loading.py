@@ -159,12 +159,13 @@ def test_a_binary_that_will_not_load_is_one_clear_error_and_leaves_nothing(
     assert str(pickle.loads(pickle.dumps(error))) == message  # from a campaign worker, whole
 
 
-def test_a_campaign_with_a_relative_out_keeps_its_rows_in_it(
+def test_a_campaign_with_a_relative_out_and_a_broken_plant_stops_before_writing(
     fmu_path: Path, fmu3_path: Path, tmp_path: Path, private_tmp: Path, monkeypatch, capsys
 ) -> None:
-    """`campaign run --out rel --plant-fmu BROKEN` from the folder the user is in: every flight a
-    failed row naming the FMU, in rel/ (fmpy's chdir used to leave the process in the unpacked
-    FMU, where the rows then went), and nothing left in the temporary folder."""
+    """`campaign run --out rel --plant-fmu BROKEN` from the folder the user is in: one error line
+    naming the FMU, exit code 2, nothing written anywhere (fmpy's chdir used to leave the process
+    in the unpacked FMU, where every flight's failed row then went, and --resume would have kept
+    those rows after the FMU was mended); with the FMU mended, the rows go into rel/."""
     broken = broken_fmu("garbage", 2, fmu_path, fmu3_path, tmp_path)
     (tmp_path / "c.toml").write_text(
         '[campaign]\nscenarios = ["hover"]\ncontrollers = ["pid"]\nsamples = 2\nduration_s = 0.1\n',
@@ -172,15 +173,17 @@ def test_a_campaign_with_a_relative_out_keeps_its_rows_in_it(
     )
     monkeypatch.chdir(tmp_path)
     arguments = "campaign run c.toml --out rel --workers 1 --no-report --plant-fmu".split()
+    capsys.readouterr()
     code = cli.main([*arguments, str(broken)])
+    said = f"{broken}: {binary_member(2)}: cannot be loaded: invalid ELF header"
+    assert (code, capsys.readouterr().err.strip()) == (2, f"quadcosim: error: {said}")
+    assert os.getcwd() == str(tmp_path) and not (tmp_path / "rel").exists()
+    assert list(private_tmp.iterdir()) == []
+    assert cli.main([*arguments, str(fmu_path)]) == 0
     from quadcosim.scenarios.campaign.journal import read_table
 
     rows = read_table(tmp_path / "rel").to_pylist()
-    assert [row["status"] for row in rows] == ["failed", "failed"], capsys.readouterr().err
-    said = f"PlantLoadError: {broken}: {binary_member(2)}: cannot be loaded: invalid ELF header"
-    assert [row["message"] for row in rows] == [said, said]
-    assert code == 3 and os.getcwd() == str(tmp_path)
-    assert list(private_tmp.iterdir()) == []
+    assert [row["status"] for row in rows] == ["completed", "completed"]
 
 
 def test_a_plant_dropped_without_close_leaves_no_unpacked_fmu(
