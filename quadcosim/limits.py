@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import numpy as np
-from numpy.typing import ArrayLike
+if TYPE_CHECKING:  # numpy is imported where values are checked: the command line's parser
+    import numpy as np  # imports this module, and stays light (tests/link/test_link_layout.py)
+    from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -20,6 +22,8 @@ class Limit:
 
     def admits(self, values: ArrayLike) -> np.ndarray:
         """Whether each value is a finite number within the range (elementwise, the rule)."""
+        import numpy as np
+
         array = np.asarray(values, dtype=float)
         with np.errstate(invalid="ignore"):
             above_low = array > self.low if self.low_open else array >= self.low

@@ -106,7 +106,9 @@ def test_a_sigterm_to_the_workers_stops_every_flight_at_its_step(kit) -> None:
             ProcessPool(kit, workers=2).run(specs, spool.finish, stop_the_workers)
         assert multiprocessing.active_children() == []
         assert stopped.value.reason.endswith("was interrupted")
-        assert len(landed) == 1
+        # The first landing sends the SIGTERM; the other worker's flight, of the same length,
+        # may land in the moment before the signal reaches it: at most one per worker.
+        assert 1 <= len(landed) <= 2
         after = stopped.value.landed
         indices = [flight.index for flight in landed + after]
         assert len(set(indices)) == len(indices) < len(specs)
