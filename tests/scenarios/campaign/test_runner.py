@@ -30,7 +30,7 @@ description = "resume test"
 scenarios = ["figure8", "continuous-wind"]
 controllers = ["pid", "mpc"]
 samples = {samples}
-duration_s = 2.0
+duration_s = 1.0
 [factors]
 "plant.mass_scale" = {{ uniform = [0.9, 1.1] }}
 """
@@ -83,14 +83,14 @@ def test_the_smoke_campaign_writes_its_table_stats_and_report(tmp_path) -> None:
 
 
 def test_a_campaign_killed_at_a_random_moment_then_resumed_has_every_flight_once(
-    tmp_path,
+    tmp_path, quadcosim_here
 ) -> None:
-    samples = 20  # 80 flights of 2 s: about 5 s on 2 workers, so the kill lands mid-campaign
+    samples = 20  # 80 flights of 1 s: 2-3 s on 2 workers, so the kill lands mid-campaign
     campaign = write_campaign(tmp_path, samples=samples)
     reference = tmp_path / "reference"
     run_campaign(CampaignRequest(campaign, reference, workers=1, report=False))
     out = tmp_path / "killed"
-    moment_s = random.Random(os.getpid()).uniform(0.5, 4.0)
+    moment_s = random.Random(os.getpid()).uniform(0.5, 3.0)
     process = subprocess.Popen(
         [
             sys.executable,
@@ -115,7 +115,7 @@ def test_a_campaign_killed_at_a_random_moment_then_resumed_has_every_flight_once
         os.killpg(process.pid, signal.SIGKILL)  # the campaign and its workers, mid-write or not
         process.wait(timeout=KILL_TIMEOUT_S)
     kept = read_table(out).num_rows if (out / TABLE_FOLDER).exists() else 0
-    resumed = quadcosim("campaign", "run", str(campaign), "--out", str(out), "--resume",
+    resumed = quadcosim_here("campaign", "run", str(campaign), "--out", str(out), "--resume",
                         "--no-report")  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
     flights = 4 * samples  # 2 scenarios x 2 controllers
@@ -123,18 +123,18 @@ def test_a_campaign_killed_at_a_random_moment_then_resumed_has_every_flight_once
     assert rows_by_flight(out) == rows_by_flight(reference), f"killed after {moment_s:.2f} s"
 
 
-def test_a_folder_with_flights_needs_resume_and_the_same_campaign(tmp_path) -> None:
+def test_a_folder_with_flights_needs_resume_and_the_same_campaign(tmp_path, quadcosim_here) -> None:
     out = tmp_path / "out"
     first = write_campaign(tmp_path, samples=1)
     run_campaign(CampaignRequest(first, out, workers=1, report=False))
-    again = quadcosim("campaign", "run", str(first), "--out", str(out), "--workers", "1")
+    again = quadcosim_here("campaign", "run", str(first), "--out", str(out), "--workers", "1")
     assert again.returncode == 2
     assert "already holds 4 flights" in again.stderr and "--resume" in again.stderr
     other = write_campaign(tmp_path, samples=2)
-    resumed = quadcosim("campaign", "run", str(other), "--out", str(out), "--resume")
+    resumed = quadcosim_here("campaign", "run", str(other), "--out", str(out), "--resume")
     assert resumed.returncode == 2
     assert "another campaign" in resumed.stderr
-    nothing = quadcosim("campaign", "run", str(first), "--out", str(out), "--resume")
+    nothing = quadcosim_here("campaign", "run", str(first), "--out", str(out), "--resume")
     assert nothing.returncode == 0, nothing.stderr
     assert "0 flights flown (none), 0 not flown, 4 already stored" in nothing.stdout
 
@@ -173,11 +173,11 @@ def test_until_ci_needs_random_sampling(tmp_path) -> None:
         run_campaign(CampaignRequest(path, tmp_path / "o", until_ci=("rmse_m", 0.1)))
 
 
-def test_campaign_names_and_flags() -> None:
+def test_campaign_names_and_flags(quadcosim_here) -> None:
     args = cli.build_parser().parse_args(["campaign", "run", "smoke", "--out", "x"])
     assert args.max_samples == CampaignRequest("smoke", Path("x")).max_samples
     assert args.max_samples == CAMPAIGN_MAX_SAMPLES
-    bad = quadcosim("campaign", "run", "smoke", "--out", "x", "--until-ci", "rmse=1")
+    bad = quadcosim_here("campaign", "run", "smoke", "--out", "x", "--until-ci", "rmse=1")
     assert bad.returncode == 2 and "not a flight metric" in bad.stderr
 
 
