@@ -160,6 +160,33 @@ README_TIMES = {
 """A README time's name -> (the results file it reads, what it shows from that file)."""
 
 
+YARDSTICK_AGREEMENT = 1.25
+"""The most two results' yardstick loops may differ (ratio) and still count as one machine: a
+VM of the same CPU model ran the loop 0.27 s one day and 0.52 s the next, and one machine's own
+runs move by about ±10 % (the best of five)."""
+
+
+def _machine_problems(documents: dict[str, dict]) -> list[str]:
+    """Why README.md cannot name one machine for these results: another CPU or core count, or
+    a yardstick loop more than YARDSTICK_AGREEMENT apart."""
+    machines = {
+        name: f"{d['machine'].get('cpu_model')} x {d['machine'].get('cpus')}"
+        for name, d in documents.items()
+    }
+    if len(set(machines.values())) > 1:
+        ran_on = ", ".join(f"{name}.json on {machine}" for name, machine in machines.items())
+        return [f"README.md names one machine, its times come from several: {ran_on}"]
+    loops_s = {name: d["machine"].get("python_loop_s") for name, d in documents.items()}
+    known = [loop_s for loop_s in loops_s.values() if loop_s]
+    if known and max(known) > YARDSTICK_AGREEMENT * min(known):
+        ran_at = ", ".join(f"{name}.json at {loop_s:.2f} s" for name, loop_s in loops_s.items())
+        return [
+            f"README.md names one machine, its times come from machines of other speeds "
+            f"(yardstick loop {ran_at}): rerun the older benchmark"
+        ]
+    return []
+
+
 def readme_times(results: Path = RESULTS) -> tuple[dict[str, str], list[str]]:
     """Every README time whose results file exists, by name, and what keeps the others out."""
     documents, problems = {}, []
@@ -169,13 +196,7 @@ def readme_times(results: Path = RESULTS) -> tuple[dict[str, str], list[str]]:
             documents[results_name] = json.loads(path.read_text(encoding="utf-8"))
         else:
             problems.append(f"README.md's times need {path}: run {MADE_BY[results_name]}")
-    machines = {
-        name: f"{d['machine'].get('cpu_model')} x {d['machine'].get('cpus')}"
-        for name, d in documents.items()
-    }
-    if len(set(machines.values())) > 1:
-        ran_on = ", ".join(f"{name}.json on {machine}" for name, machine in machines.items())
-        problems.append(f"README.md names one machine, its times come from several: {ran_on}")
+    problems.extend(_machine_problems(documents))
     times = {
         name: show(documents[results_name])
         for name, (results_name, show) in README_TIMES.items()

@@ -103,6 +103,18 @@ def test_times_from_two_machines_are_refused(tool, tmp_path) -> None:
     assert len(problems) == 1 and "Intel Xeon" in problems[0] and "AMD EPYC" in problems[0]
 
 
+def test_times_from_one_cpu_model_at_another_speed_are_refused(tool, tmp_path) -> None:
+    _write(tmp_path, "startup_fresh", _fresh())
+    slower = {**_machine(), "python_loop_s": 0.1261 * 1.3}
+    _write(tmp_path, "suite_time", {"machine": slower, "wall_s": [372.0]})
+    _, problems = tool.render_times(README_TEXT, tmp_path)
+    assert len(problems) == 1 and "0.13 s" in problems[0] and "0.16 s" in problems[0]
+    _write(
+        tmp_path, "suite_time", {"machine": {**_machine(), "python_loop_s": 0.15}, "wall_s": [1]}
+    )
+    assert tool.render_times(README_TEXT, tmp_path)[1] == []
+
+
 def test_an_unknown_readme_time_is_named(tool, tmp_path) -> None:
     _write(tmp_path, "startup_fresh", _fresh())
     _write(tmp_path, "suite_time", {"machine": _machine(), "wall_s": [372.0]})
