@@ -104,7 +104,13 @@ def main() -> None:
     }
     write_results(
         "suite_time",
-        {**document, "tables": tables, "goals": goals, "wall_s": first, "wall_s_by_workers": walls_s},
+        {
+            **document,
+            "tables": tables,
+            "goals": goals,
+            "wall_s": first,
+            "wall_s_by_workers": walls_s,
+        },
     )
 
 
