@@ -27,8 +27,10 @@ COMMON_CFLAGS = (
     "-fsingle-precision-constant",
     "-ffunction-sections",
     "-fdata-sections",
-    "-w",  # the solver's own sources warn; the harness is checked with -Wall on the host
+    "-w",  # OSQP's own sources warn; ours are warning-free under OWN_SOURCE_WARNINGS
 )
+OWN_SOURCE_WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
+"""What our C (harnesses, start-up, plugin) compiles clean under (tests/timing/calibration)."""
 LINK_FLAGS = ("-nostartfiles", "--specs=nano.specs", "-Wl,--gc-sections")
 BUILD_TIMEOUT_S = 600.0
 
@@ -114,7 +116,7 @@ def run_tool(command: list[str], what: str, cwd: Path | None = None) -> str:
 def build_plugin(tools: Toolchain, folder: Path) -> Path:
     """The instruction-count plugin, compiled into `folder` for this machine's QEMU."""
     plugin = folder / "insn_count_plugin.so"
-    flags = ["-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden"]
+    flags = ["-shared", "-fPIC", "-O2", *OWN_SOURCE_WARNINGS, "-fvisibility=hidden"]
     source = C_SOURCES / "insn_count_plugin.c"
     run_tool([tools.host_gcc, *flags, "-o", str(plugin), str(source)], "building the QEMU plugin")
     return plugin

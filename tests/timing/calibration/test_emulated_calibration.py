@@ -14,7 +14,15 @@ from quadcosim.errors import SetupError
 from quadcosim.scenarios.experiments.timing_emulation import Emulator, emulate_kernels, emulate_qp
 from quadcosim.scenarios.experiments.timing_points import QpPoint, record_kernel_inputs, record_qp
 from quadcosim.timing.calibration.emulator import run_firmware
-from quadcosim.timing.calibration.toolchain import CORES, build_plugin, find_toolchain
+from quadcosim.timing.calibration.toolchain import (
+    C_SOURCES,
+    COMMON_CFLAGS,
+    CORES,
+    OWN_SOURCE_WARNINGS,
+    build_plugin,
+    find_toolchain,
+    run_tool,
+)
 from quadcosim.timing.cost_model import cost_cycles
 from quadcosim.timing.targets import load_flight_computer
 from quadcosim.timing.work import OSQP, QpWork
@@ -82,10 +90,37 @@ def test_the_counts_are_exact_and_repeatable(emulator, qp) -> None:
     assert first == again and len(first) == 2 * 3 + 3
 
 
-def test_the_c_twins_compute_what_the_python_computes(emulator) -> None:
+@pytest.fixture(scope="module")
+def kernels(emulator):
     inputs = record_kernel_inputs(count=4, every=80)
-    records, differences = emulate_kernels(emulator, M4, inputs, FuzzyTable.load_or_build())
+    return emulate_kernels(emulator, M4, inputs, FuzzyTable.load_or_build())
+
+
+def test_the_c_twins_compute_what_the_python_computes(kernels) -> None:
+    records, differences = kernels
     assert set(differences) == {"u_pid", "rotor_thrusts", "model_disturbance", "alpha"}
     assert max(differences.values()) < TWIN_TOLERANCE, differences
     assert {r["kind"] for r in records} >= {"fuzzy3", "mixer", "observer_update", "mpc_prepare"}
     assert all(r["double_precision"] == 0 for r in records)
+
+
+def test_our_c_compiles_without_a_warning(emulator, qp, kernels) -> None:
+    generated = emulator.folder / "kernels"  # the headers the two runs wrote
+    osqp = emulator.folder / POINT.name / "osqp"
+    includes = [f"-I{f}" for f in (generated, osqp, osqp / "inc" / "public", C_SOURCES)]
+    includes.append(f"-I{osqp / 'inc' / 'private'}")
+    flags = [f for f in COMMON_CFLAGS if f != "-w"]
+    for core in CORES:
+        for source in ("startup.c", "kernels.c", "kernel_harness.c", "qp_harness.c"):
+            run_tool(
+                [
+                    emulator.tools.cross_gcc,
+                    *core.cflags,
+                    *flags,
+                    *OWN_SOURCE_WARNINGS,
+                    "-fsyntax-only",
+                    *includes,
+                    str(C_SOURCES / source),
+                ],
+                f"{source} for {core.name}",
+            )

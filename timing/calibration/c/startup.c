@@ -76,8 +76,13 @@ static void fault_handler(void) {
     calib_exit(1);
 }
 
-__attribute__((section(".vectors"), used)) static const void *const vectors[16] = {
-    &_stack_top,   reset_handler, fault_handler, fault_handler, fault_handler, fault_handler,
-    fault_handler, NULL,          NULL,          NULL,          NULL,          fault_handler,
-    fault_handler, NULL,          fault_handler, fault_handler,
+/* the vector table as words: the initial stack pointer, then the handlers' addresses */
+#define HANDLER(function) ((uintptr_t)(function))
+__attribute__((section(".vectors"), used)) static const uintptr_t vectors[16] = {
+    (uintptr_t)&_stack_top,  HANDLER(reset_handler), HANDLER(fault_handler),
+    HANDLER(fault_handler),  HANDLER(fault_handler), HANDLER(fault_handler),
+    HANDLER(fault_handler),  0,                      0,
+    0,                       0,                      HANDLER(fault_handler),
+    HANDLER(fault_handler),  0,                      HANDLER(fault_handler),
+    HANDLER(fault_handler),
 };
