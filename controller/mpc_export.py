@@ -59,11 +59,10 @@ def parameter_vector(
 
 
 class RecordedSolve(NamedTuple):
-    """One solve of a flight: its parameter vector, its work, the first input it gave."""
+    """One solve of a flight: its parameter vector and its work."""
 
     parameters: np.ndarray
     work: QpWork
-    first_input: np.ndarray
 
 
 class SolveRecorder:
@@ -89,5 +88,5 @@ class SolveRecorder:
         plan = self.wrapped.solve(x0, u_prev, reference, t_s, disturbance)
         if len(self.solves) < self.limit and plan.work is not None:
             parameters = parameter_vector(x0, u_prev, reference, disturbance)
-            self.solves.append(RecordedSolve(parameters, plan.work, plan.inputs[0].copy()))
+            self.solves.append(RecordedSolve(parameters, plan.work))
         return plan

@@ -81,12 +81,11 @@ class QpRecording:
 class KernelInputs:
     """Recorded inputs of the fixed-cost pieces: states (K, 12) as the C harness lays them out
     (position, velocity, Euler angles, body rates), previews (K, rows, 11: position, velocity,
-    acceleration, yaw, yaw rate), the steps' times [s], the configuration flown, and the
-    states and previews as the controller got them."""
+    acceleration, yaw, yaw rate), the configuration flown, and the states and previews as the
+    controller got them."""
 
     states: np.ndarray
     previews: np.ndarray
-    time_s: np.ndarray
     config: ControllerConfig
     records: tuple[tuple[VehicleState, ReferencePreview], ...]
 
@@ -129,14 +128,14 @@ class _InputRecorder:
     def __init__(self, controller: Any, every: int, limit: int) -> None:
         self.wrapped, self.every, self.limit = controller, every, limit
         self.steps = 0
-        self.records: list[tuple[float, VehicleState, ReferencePreview]] = []
+        self.records: list[tuple[VehicleState, ReferencePreview]] = []
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.wrapped, name)
 
     def update(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> Any:
         if self.steps % self.every == 0 and len(self.records) < self.limit:
-            self.records.append((t_s, state, reference))
+            self.records.append((state, reference))
         self.steps += 1
         return self.wrapped.update(t_s, state, reference)
 
@@ -148,12 +147,10 @@ def record_kernel_inputs(count: int, every: int) -> KernelInputs:
     mpc = MpcSettings(horizon_steps=KERNEL_HORIZON_STEPS)
     config = dataclasses.replace(base, mpc=mpc)
     recorder = _InputRecorder(make_controller(KERNEL_CONTROLLER, config), every, count)
-    fly(scenario, InProcessTransport(recorder, Mixer(config.vehicle)), KERNEL_CONTROLLER)  # type: ignore[arg-type]
-    states = np.array([_state_row(state) for _, state, _ in recorder.records])
-    previews = np.array([_preview_rows(preview) for _, _, preview in recorder.records])
-    time_s = np.array([t for t, _, _ in recorder.records])
-    records = tuple((state, preview) for _, state, preview in recorder.records)
-    return KernelInputs(states, previews, time_s, config, records)
+    fly(scenario, InProcessTransport(recorder, Mixer(config.vehicle)), KERNEL_CONTROLLER)
+    states = np.array([_state_row(state) for state, _ in recorder.records])
+    previews = np.array([_preview_rows(preview) for _, preview in recorder.records])
+    return KernelInputs(states, previews, config, tuple(recorder.records))
 
 
 def _state_row(state: VehicleState) -> np.ndarray:
