@@ -61,6 +61,22 @@ class EventTrigger:
         self.age_steps += 1
         return u
 
+    def adopt(self, plan: MpcPlan, tracking_error_m: float) -> None:
+        """Keep a plan an asynchronous MPC task solved from a state at tracking error |e_j| [m]
+        (a flight computer's async MPC); replay_at then picks its inputs by their age."""
+        self.plan = plan
+        self.age_steps = 0
+        self.error_at_solve_m = tracking_error_m
+        self.solves += 1
+
+    def replay_at(self, age_steps: int) -> np.ndarray:
+        """The stored plan's input `age_steps` control steps after the state it was solved from
+        (its last input past its end); the next should_solve sees the age after this step."""
+        assert self.plan is not None
+        inputs = self.plan.inputs
+        self.age_steps = age_steps + 1
+        return inputs[min(age_steps, len(inputs) - 1)]
+
     @property
     def trigger_rate(self) -> float:
         return self.solves / self.steps if self.steps else 0.0

@@ -65,12 +65,14 @@ def riccati_terminal(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray)
 
 class MpcPlan(NamedTuple):
     """One MPC solution: inputs (Nc, m) absolute U sequence, solve_ms OSQP's solve time [ms],
-    iterations. `LinearMpc.predict` gives the states the plan leads to. (A NamedTuple: one is
+    iterations, rho_updates (OSQP's step-size updates, each a new factorisation of its KKT
+    matrix). `LinearMpc.predict` gives the states the plan leads to. (A NamedTuple: one is
     made per solve.)"""
 
     inputs: np.ndarray
     solve_ms: float
     iterations: int
+    rho_updates: int = 0
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,21 @@ class LinearMpc:
     @property
     def equilibrium_input(self) -> np.ndarray:
         return self.model.equilibrium_input
+
+    @property
+    def qp_size(self) -> tuple[int, int, int]:
+        """(variables, constraints, nonzeros of the upper triangle of H and of C): the QP's
+        size, what an ADMM iteration's work grows with."""
+        nonzeros = np.count_nonzero(np.triu(self.hessian)) + np.count_nonzero(self.constraint)
+        return self.hessian.shape[0], self.constraint.shape[0], int(nonzeros)
+
+    @property
+    def gradient_macs(self) -> int:
+        """Multiply-accumulates of one step's linear cost q (the products in _gradient)."""
+        maps = [self._gradient_x, self._gradient_u, self._gradient_map]
+        if self.disturbance_lifted is not None:
+            maps.append(self._gradient_d)
+        return sum(int(m.size) for m in maps)
 
     # ---- construction ----------------------------------------------------------------------
     def _build_prediction(self) -> None:
@@ -173,6 +190,7 @@ class LinearMpc:
             check_termination=s.check_termination,
         )
         self._step_solver = _extension_solver(self._solver)
+        self._iteration_cap: int | None = None
 
     # ---- per step --------------------------------------------------------------------------
     def _gradient(
@@ -221,32 +239,48 @@ class LinearMpc:
         reference: np.ndarray,
         t_s: float = float("nan"),
         disturbance: np.ndarray | None = None,
+        max_iter: int | None = None,
     ) -> MpcPlan:
         """Solve for the input sequence; MpcSolveError if OSQP does not reach 'solved'.
 
         disturbance (d,): the estimate held over the horizon, for a model with a disturbance
-        input (None: no disturbance term, the plain MPC). Straight on OSQP's extension solver
-        (see _extension_solver): the same update of q and the same solve as
-        osqp.OSQP.update(q=...) and .solve(), without the wrapper's work.
+        input (None: no disturbance term, the plain MPC). max_iter: cap this solve's
+        iterations (a flight computer's `cap` policy); a solve the cap stops returns OSQP's
+        last iterate, its best (None: the settings' max_iter, and 'solved' is required).
+        Straight on OSQP's extension solver (see _extension_solver): the same update of q and
+        the same solve as osqp.OSQP.update(q=...) and .solve(), without the wrapper's work.
         """
         solver = self._step_solver
         gradient = self._gradient(x0, u_prev, reference, disturbance)
         if solver.update_data_vec(gradient, None, None):
             raise MpcSolveError(f"OSQP refused the new linear cost at t = {t_s:.3f} s")
+        if max_iter != self._iteration_cap:
+            self._cap_iterations(max_iter)
         start_ns = time.perf_counter_ns()
         solver.solve()
         solve_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
         info = solver.info
         if info.status_val == _INTERRUPTED:  # OSQP's own SIGINT handler caught a Ctrl-C
             raise KeyboardInterrupt(f"during the MPC solve at t = {t_s:.3f} s")
-        if info.status_val != _SOLVED:
+        if info.status_val != _SOLVED and not (
+            max_iter is not None and info.status_val == _MAX_ITER_REACHED
+        ):
             raise MpcSolveError(
                 f"OSQP status '{info.status}' after {info.iter} iterations "
                 f"at t = {t_s:.3f} s, state {np.array2string(x0, precision=3)}"
             )
         # solution.x is a new array on every access, so the plan owns its inputs
         inputs = solver.solution.x.reshape(self.control_horizon, self.n_inputs)
-        return MpcPlan(inputs, solve_ms, info.iter)
+        return MpcPlan(inputs, solve_ms, info.iter, info.rho_updates)
+
+    def _cap_iterations(self, max_iter: int | None) -> None:
+        """Set the solver's iteration limit to max_iter (None: the settings' own)."""
+        if max_iter is not None and max_iter < 1:
+            raise ValueError(f"max_iter must be >= 1, got {max_iter!r}")
+        settings = self._step_solver.get_settings()
+        settings.max_iter = self.settings.max_iter if max_iter is None else max_iter
+        self._step_solver.update_settings(settings)
+        self._iteration_cap = max_iter
 
     def inputs_from(self, z: np.ndarray) -> np.ndarray:
         """The (Nc, m) input sequence of a decision vector z (a copy)."""
@@ -266,6 +300,7 @@ class LinearMpc:
 
 
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
+_MAX_ITER_REACHED = int(osqp.SolverStatus.OSQP_MAX_ITER_REACHED)
 _INTERRUPTED = int(osqp.SolverStatus.OSQP_SIGINT)
 """OSQP listens for SIGINT while it solves and ends the solve with this status: the user's
 Ctrl-C, passed on as KeyboardInterrupt (else a flight would abort and the command go on)."""

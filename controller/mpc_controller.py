@@ -31,12 +31,23 @@ class MpcChannel:
         self.mpc.reset()
         self.last_input = self.mpc.equilibrium_input.copy()
 
-    def plan(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> MpcPlan:
-        """Solve the QP for this step (increments relative to the channel's last input)."""
+    planned_estimate = None
+    """The disturbance estimate the last plan was solved with (OffsetFreeChannel's; none
+    here)."""
+
+    def plan(
+        self,
+        t_s: float,
+        state: VehicleState,
+        reference: ReferencePreview,
+        max_iter: int | None = None,
+    ) -> MpcPlan:
+        """Solve the QP for this step (increments relative to the channel's last input);
+        max_iter caps the solve's iterations (LinearMpc.solve)."""
         ref = reference_states(
             reference, self.config.vehicle.gravity_m_s2, self.config.control_period_s
         )
-        plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s)
+        plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s, max_iter=max_iter)
         self.last_input = plan.inputs[0]
         return plan
 
@@ -69,10 +80,12 @@ def plan_every_step(
     t_s: float,
     state: VehicleState,
     reference: ReferencePreview,
+    max_iter: int | None = None,
 ) -> MpcPlan:
-    """This step's plan of a channel solved every step (B, C): observe the state, then plan."""
+    """This step's plan of a channel solved every step (B, C): observe the state, then plan
+    (max_iter: LinearMpc.solve's cap)."""
     channel.observe(state)
-    return channel.plan(t_s, state, reference)
+    return channel.plan(t_s, state, reference, max_iter)
 
 
 def controller_name(paper_name: str, offset_free: bool) -> str:

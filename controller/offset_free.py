@@ -58,7 +58,7 @@ class OffsetFreeChannel:
         self.last_input = self.mpc.equilibrium_input.copy()
         self.model_estimate = np.zeros(self.target_state.shape[1])
         """The linear model's disturbance d_m of this step (model_disturbance)."""
-        self._planned_estimate = self.model_estimate
+        self.planned_estimate = self.model_estimate
 
     @property
     def estimate(self) -> np.ndarray:
@@ -70,22 +70,32 @@ class OffsetFreeChannel:
         estimate = self.observer.update(state)
         self.model_estimate = model_disturbance(estimate, self.config.vehicle.gravity_m_s2)
 
-    def plan(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> MpcPlan:
+    def plan(
+        self,
+        t_s: float,
+        state: VehicleState,
+        reference: ReferencePreview,
+        max_iter: int | None = None,
+    ) -> MpcPlan:
         """Solve the QP for this step, with the disturbance estimate of this step's `observe`
-        in the prediction and in the target (increments relative to the channel's last input)."""
+        in the prediction and in the target (increments relative to the channel's last input;
+        max_iter: LinearMpc.solve's cap). `planned_estimate` keeps that estimate, which
+        `retarget` moves a replayed input from."""
         config = self.config
         ref = reference_states(reference, config.vehicle.gravity_m_s2, config.control_period_s)
         estimate = self.model_estimate
         ref += self.target_state @ estimate
-        plan = self.mpc.solve(state_vector(state), self.last_input, ref, t_s, estimate)
+        plan = self.mpc.solve(
+            state_vector(state), self.last_input, ref, t_s, estimate, max_iter=max_iter
+        )
         self.last_input = plan.inputs[0]
-        self._planned_estimate = estimate
+        self.planned_estimate = estimate
         return plan
 
     def retarget(self, inputs: np.ndarray) -> np.ndarray:
         """A stored plan's input (m,) moved by the change of the steady-state input since that
         plan was solved: U + T_u (d_m,now - d_m,solve) (what the parallel controller replays)."""
-        return inputs + self.target_input @ (self.model_estimate - self._planned_estimate)
+        return inputs + self.target_input @ (self.model_estimate - self.planned_estimate)
 
     def note_applied(self, inputs: np.ndarray) -> None:
         """This step's channel output came from a stored plan (the next first increment is taken

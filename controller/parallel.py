@@ -21,6 +21,22 @@ from quadcosim.controller.mpc_models import full_model
 from quadcosim.controller.pid_controller import PidController
 
 
+def blend(alpha: float, u_mpc: np.ndarray, u_pid: tuple[float, float, float, float]) -> np.ndarray:
+    """u = alpha u_mpc + (1 - alpha) u_pid (4,), U1 [N], U2..U4 [N m] (paper eq. 2), over
+    floats: the same arithmetic for each U_i."""
+    m1, m2, m3, m4 = u_mpc.tolist()
+    p1, p2, p3, p4 = u_pid
+    keep = 1.0 - alpha
+    return np.array(
+        [
+            alpha * m1 + keep * p1,
+            alpha * m2 + keep * p2,
+            alpha * m3 + keep * p3,
+            alpha * m4 + keep * p4,
+        ]
+    )
+
+
 class ParallelController:
     """Parallel cooperative PID-MPC (D); offset_free: parallel-of, its MPC channel offset-free."""
 
@@ -55,15 +71,6 @@ class ParallelController:
             u_mpc = mpc.retarget(self.trigger.replay())
             mpc.note_applied(u_mpc)
             solve_ms = 0.0
-        m1, m2, m3, m4 = u_mpc.tolist()  # the blend over floats, the same arithmetic per U_i
-        keep = 1.0 - alpha
-        u = np.array(
-            [
-                alpha * m1 + keep * p1,
-                alpha * m2 + keep * p2,
-                alpha * m3 + keep * p3,
-                alpha * m4 + keep * p4,
-            ]
-        )
+        u = blend(alpha, u_mpc, (p1, p2, p3, p4))
         mpc.applied(u)
         return Command(u, alpha, triggered, solve_ms, self.pid.mean_gains())

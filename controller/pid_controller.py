@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -15,6 +16,16 @@ from quadcosim.controller.position_loop import PositionLoop
 
 FEEDFORWARD_ROWS = 3
 """Reference rows the attitude feed-forward differences (acceleration at t, t + Ts, t + 2 Ts)."""
+
+
+class AttitudeSetpoint(NamedTuple):
+    """What the position loop hands the attitude loop: thrust U1 [N], desired (roll, pitch,
+    yaw) [rad], and the feed-forward Euler rates [rad/s] and accelerations [rad/s^2]."""
+
+    thrust_n: float
+    angles_rad: tuple[float, float, float]
+    rates_ff_rad_s: tuple[float, float, float]
+    accel_ff_rad_s2: tuple[float, float, float]
 
 
 class PidController:
@@ -43,20 +54,39 @@ class PidController:
         self, t_s: float, state: VehicleState, reference: ReferencePreview
     ) -> tuple[float, float, float, float]:
         """U1 [N], U2..U4 [N m] of the PID channel for this step (advances the PID's clock and
-        integrators)."""
+        integrators): the position loop's setpoint, then the attitude loop's torques."""
+        setpoint = self.attitude_setpoint(t_s, state, reference)
+        u2, u3, u4 = self.setpoint_torques(setpoint, state)
+        return setpoint.thrust_n, u2, u3, u4
+
+    def attitude_setpoint(
+        self, t_s: float, state: VehicleState, reference: ReferencePreview
+    ) -> AttitudeSetpoint:
+        """The position loop's part of a step (the position task on a flight computer): the
+        thrust U1 [N] and the attitude the attitude loop is to track (advances the PID's clock
+        and integrators)."""
         dt = self.clock.advance(t_s)
         accel = self.position.acceleration(state, reference, dt)
         yaw = float(reference.yaw_rad[0])
-        euler = state.euler_rad.tolist()
         config = self.config
         thrust, roll, pitch = thrust_and_attitude(
-            accel, yaw, euler, config.vehicle, config.position_pid.max_tilt_rad
+            accel, yaw, state.euler_rad.tolist(), config.vehicle, config.position_pid.max_tilt_rad
         )
         rates_ff, accel_ff = self._attitude_feedforward(reference)
-        u2, u3, u4 = self.attitude.torques(
-            (roll, pitch, yaw), euler, state.body_rates_rad_s.tolist(), rates_ff, accel_ff
+        return AttitudeSetpoint(thrust, (roll, pitch, yaw), rates_ff, accel_ff)
+
+    def setpoint_torques(
+        self, setpoint: AttitudeSetpoint, state: VehicleState
+    ) -> tuple[float, float, float]:
+        """The attitude loop's part (the attitude task): torques U2..U4 [N m] tracking
+        `setpoint` from the measured attitude and rates of `state`."""
+        return self.attitude.torques(
+            setpoint.angles_rad,
+            state.euler_rad.tolist(),
+            state.body_rates_rad_s.tolist(),
+            setpoint.rates_ff_rad_s,
+            setpoint.accel_ff_rad_s2,
         )
-        return thrust, u2, u3, u4
 
     def _attitude_feedforward(
         self, reference: ReferencePreview

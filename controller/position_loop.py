@@ -10,6 +10,28 @@ from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.pid import Pid
 
 
+def tracking_error(
+    state: VehicleState, reference: ReferencePreview
+) -> tuple[list[float], list[float]]:
+    """e = p_ref - p [m] and e_dot = v_ref - v [m/s] (x, y, z) of a step, as floats."""
+    ref_x, ref_y, ref_z = reference.position_m[0].tolist()
+    ref_vx, ref_vy, ref_vz = reference.velocity_m_s[0].tolist()
+    x, y, z = state.position_m.tolist()
+    vx, vy, vz = state.velocity_m_s.tolist()
+    return [ref_x - x, ref_y - y, ref_z - z], [ref_vx - vx, ref_vy - vy, ref_vz - vz]
+
+
+def norm3(vector: list[float]) -> float:
+    """|v| of three floats."""
+    ex, ey, ez = vector
+    return math.sqrt(ex * ex + ey * ey + ez * ez)
+
+
+def tracking_error_m(state: VehicleState, reference: ReferencePreview) -> float:
+    """|p_ref - p| [m] of a step (what the position loop's error_norm_m is)."""
+    return norm3(tracking_error(state, reference)[0])
+
+
 class PositionLoop:
     """a_des = a_ff + Kp e + Ki int(e) + Kd (v_ref - v), per world axis, K = K0 + dK(e, e_dot).
 
@@ -49,15 +71,9 @@ class PositionLoop:
     ) -> list[float]:
         """Desired world acceleration [m/s^2] (x, y, z) for this step; records the errors, |e|,
         the gains and (with `fusion_weight`) alpha."""
-        ref_x, ref_y, ref_z = reference.position_m[0].tolist()
-        ref_vx, ref_vy, ref_vz = reference.velocity_m_s[0].tolist()
-        x, y, z = state.position_m.tolist()
-        vx, vy, vz = state.velocity_m_s.tolist()
-        error = [ref_x - x, ref_y - y, ref_z - z]
-        error_rate = [ref_vx - vx, ref_vy - vy, ref_vz - vz]
-        ex, ey, ez = error
+        error, error_rate = tracking_error(state, reference)
         self.last_error, self.last_error_rate = error, error_rate
-        self.error_norm_m = math.sqrt(ex * ex + ey * ey + ez * ez)
+        self.error_norm_m = norm3(error)
         if self.fuzzy is not None:
             step = self.fuzzy.lookup_step(
                 error, error_rate, self.error_norm_m if self.fusion_weight else None

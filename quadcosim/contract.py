@@ -103,6 +103,24 @@ class ActuatorOutput:
     controller_ms: float
 
 
+@dataclass(frozen=True, slots=True)
+class TimedOutput:
+    """What a transport with a modelled flight computer gives for one control period
+    [t_k, t_k+1): where on the plant's grid (grid step h) the rotor thrusts change within it.
+
+    changes: (i, f1..f4 [N] (4,)) in order: from t_k + i h on, the plant takes those thrusts
+    (0 <= i < grid steps per period; before the first, the thrusts of the period before);
+    applied: the command in effect at the period's end, with the period's diagnostics
+    (mpc_triggered: an MPC solve completed in it, mpc_solve_ms their time, controller_ms the
+    compute time [ms] of what ran, measured where it ran); response_ms: that command's response
+    time, from the sample of its state to its taking effect [ms] (NaN before the first).
+    """
+
+    changes: tuple[tuple[int, np.ndarray], ...]
+    applied: ActuatorOutput
+    response_ms: float
+
+
 class Transport(Protocol):
     """One implementation per way of reaching the controller: inproc, lockstep, realtime."""
 
@@ -120,6 +138,22 @@ class Transport(Protocol):
 
     def close(self) -> None:
         """Release everything start() acquired; safe to call twice."""
+
+
+class TimedTransport(Transport, Protocol):
+    """A transport whose controller runs on a modelled flight computer: the loop steps the
+    plant `grid_steps` times per control period and asks for each period's TimedOutput."""
+
+    grid_steps: int
+    """Plant steps (of the flight computer's grid) per control period."""
+
+    def exchange_timed(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> TimedOutput:
+        """Deliver the state of step `step` and return the period's timed output."""
+
+    def timing_report(self, steps: int) -> dict:
+        """result.json's timing block after `steps` control periods."""
 
 
 class FlightObserver(Protocol):

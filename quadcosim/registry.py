@@ -17,6 +17,15 @@ INPROC, LOCKSTEP, REALTIME = "inproc", "lockstep", "realtime"
 TRANSPORT_NAMES = (INPROC, LOCKSTEP, REALTIME)
 """How the simulation loop reaches the controller (scenarios/flight/transports.py builds them)."""
 UDP_TRANSPORT_NAMES = (LOCKSTEP, REALTIME)
+IDEAL_FLIGHT_COMPUTER = "ideal"
+FLIGHT_COMPUTER_NAMES = (IDEAL_FLIGHT_COMPUTER, "stm32f405", "stm32h743", "paper")
+"""The shipped flight computers (`--flight-computer`, a scenario's [flight_computer] target):
+ideal, zero compute time (the default: every command acts at the instant its state was
+sampled); Cortex-M4F 168 MHz; Cortex-M7 480 MHz (Pixhawk 6 class); the paper's MPC timing
+(docs/scheduling.md). quadcosim/timing builds them."""
+MPC_TASK_MODES = ("inline", "async")
+"""Where the MPC of parallel and cascade runs on a flight computer: inside the control task,
+or as a task of its own at a lower priority (docs/scheduling.md)."""
 PAPER_SCENARIOS = ("figure8", "pulse-wind", "continuous-wind", "mismatch")
 """The shipped scenarios of the paper's experiments, in its order."""
 CAMPAIGN_MAX_SAMPLES = 1000

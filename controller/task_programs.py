@@ -1,0 +1,127 @@
+"""Each controller's tasks on a flight computer, and what each task counts of its work.
+
+A task program (timing/programs.py) splits a controller's update into the tasks a flight
+controller runs it as, declared once per controller (docs/scheduling.md, "Tasks"):
+
+    pid            position (fuzzy PID, thrust and attitude inversion) > attitude (PD, mixer)
+    mpc, mpc-of    mpc (reference, QP, mixer)
+    cascade(-of)   inline: mpc (the outer loop) > attitude;  async: attitude > mpc
+    parallel(-of)  inline: position > mpc > attitude (the blend, mixer);
+                   async: position > attitude > mpc (released when the trigger fires)
+
+(highest priority first; the motors are written by the last of the PID path)
+
+Run back to back at one instant (zero compute time) the tasks compute exactly what the
+controller's update() does. Each run returns its work as counters (activation_cost); the
+`task_program` factory builds the program of any controller; the MPC-bearing ones are in
+mpc_task_programs.py, what each task counts in task_work.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from quadcosim.contract import Command, Controller
+from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.pid_controller import AttitudeSetpoint, PidController
+from quadcosim.controller.task_work import (
+    ATTITUDE_COUNTERS,
+    MOTOR_COUNTERS,
+    SolverWork,
+    merged,
+    position_counters,
+)
+from quadcosim.registry import OFFSET_FREE_SUFFIX
+from quadcosim.timing.activation_cost import ActivationCost
+from quadcosim.timing.programs import Activation, Sample, TaskProgram
+from quadcosim.timing.tasks import TaskDecl
+
+
+class PidProgram:
+    """Controller A as two tasks: position (PID, fuzzy, inversion) -> attitude (PD, mixer)."""
+
+    tasks = (
+        TaskDecl("position", doc="fuzzy PID, thrust and attitude inversion"),
+        TaskDecl("attitude", writes_motors=True, doc="attitude PD, mixer, motors"),
+    )
+
+    def __init__(self, controller: PidController, mixer: Mixer) -> None:
+        self.controller, self.mixer = controller, mixer
+        self._position = position_counters(controller.position.fuzzy is not None, False)
+        self._attitude = merged(ATTITUDE_COUNTERS, MOTOR_COUNTERS)
+        self.reset()
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self._pending: AttitudeSetpoint | None = None
+        self._setpoint: AttitudeSetpoint | None = None
+
+    def run(
+        self, task: str, sample: Sample, budget_us: float | None, cost: ActivationCost
+    ) -> Activation:
+        pid = self.controller
+        if task == "position":
+            self._pending = pid.attitude_setpoint(sample.t_s, sample.state, sample.reference)
+            return Activation(self._position)
+        setpoint = self._setpoint
+        if setpoint is None:
+            return Activation(ATTITUDE_COUNTERS)  # nothing to track yet: the motors hold
+        u2, u3, u4 = pid.setpoint_torques(setpoint, sample.state)
+        u = np.array((setpoint.thrust_n, u2, u3, u4))
+        command = Command(u, math.nan, False, 0.0, pid.mean_gains())
+        return Activation(self._attitude, command, self.mixer.rotor_thrusts(u))
+
+    def publish(self, task: str) -> None:
+        if task == "position":
+            self._setpoint = self._pending
+
+
+class MpcProgram:
+    """Controller B (and mpc-of) as one task: reference, QP, mixer, motors."""
+
+    tasks = (TaskDecl("mpc", writes_motors=True, solver=True, doc="reference, QP, mixer"),)
+
+    def __init__(self, controller: Controller, mixer: Mixer) -> None:
+        from quadcosim.controller.mpc_controller import plan_every_step
+
+        self.controller, self.mixer, self._plan = controller, mixer, plan_every_step
+        self.work = SolverWork(controller.channel.mpc)
+
+    def reset(self) -> None:
+        self.controller.reset()
+
+    def run(
+        self, task: str, sample: Sample, budget_us: float | None, cost: ActivationCost
+    ) -> Activation:
+        channel = self.controller.channel
+        cap = self.work.cap(budget_us, cost)
+        plan = self._plan(channel, sample.t_s, sample.state, sample.reference, cap)
+        u = plan.inputs[0]
+        channel.applied(u)
+        command = Command(u.copy(), math.nan, True, plan.solve_ms)
+        counters = merged(self.work.plan_counters(plan), MOTOR_COUNTERS)
+        return Activation(
+            counters, command, self.mixer.rotor_thrusts(u), solved=True, solve_ms=plan.solve_ms
+        )
+
+    def publish(self, task: str) -> None:
+        pass
+
+
+def task_program(
+    controller: Controller, mixer: Mixer, mpc: str = "inline", mpc_period_steps: int = 1
+) -> TaskProgram:
+    """The task program of a controller made by controller/factory.py (module doc's table);
+    mpc: "inline" or "async" (parallel, cascade and their -of; the others have no separate
+    MPC task and fly as inline), mpc_period_steps: the async MPC's period in control periods."""
+    base = controller.name.removesuffix(OFFSET_FREE_SUFFIX)
+    if base == "pid":
+        return PidProgram(controller, mixer)
+    if base == "mpc":
+        return MpcProgram(controller, mixer)
+    from quadcosim.controller.mpc_task_programs import CascadeProgram, ParallelProgram
+
+    program = CascadeProgram if base == "cascade" else ParallelProgram
+    return program(controller, mixer, mpc == "async", mpc_period_steps)

@@ -1,0 +1,1 @@
+"""Deployment timing: a flight computer's tasks, its one-core scheduler and what it costs."""

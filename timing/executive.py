@@ -1,0 +1,231 @@
+"""The executive: a controller's tasks run on one modelled core, period by period, each
+command reaching the plant at the first grid point at or after its modelled completion.
+
+Per control period k (`period`): the clock releases the tasks due at t_k, each reading the
+state sampled then (a task whose last activation is unfinished skips the release unless its
+policy is `late`); the core runs them by fixed priority up to t_k+1 (scheduler.Core). When an
+activation first gets the core the task program runs it (what it computes depends on what the
+others had published by then) and the target's cost model turns its work counters into its
+execution time; when it completes its result is published, and a motor command is queued for
+grid point ceil(t_finish / h). The period's output lists where on the grid the rotor thrusts
+change within [t_k, t_k+1) and which command is in effect at its end, with that command's
+response time (from its state's sample to its taking effect). `report` is result.json's timing
+block (task_stats.py); `timeline` what the figures draw.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from quadcosim.contract import ActuatorOutput, Command, TimedOutput
+from quadcosim.timing.activation_cost import ActivationCost, cost_ns
+from quadcosim.timing.flight_computer import FlightComputer, to_ns
+from quadcosim.timing.programs import Sample, TaskProgram
+from quadcosim.timing.scheduler import Core, Job, Segment
+from quadcosim.timing.task_stats import (
+    TaskCounts,
+    demand_warning,
+    miss_warnings,
+    task_document,
+    times_ms,
+)
+from quadcosim.timing.tasks import CAP, LATE, Task, rate_monotonic
+from quadcosim.units import NS_PER_MS, NS_PER_US
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """What the timing figures draw: every execution segment (task, release, start, end
+    [ns]), every job (task, release, deadline, start, finish [ns, None: not reached],
+    preemptions), every skipped release (task, release [ns]), the tasks in priority order, and
+    the instants [ns] at which an MPC solve completed."""
+
+    tasks: tuple[str, ...]
+    segments: tuple[Segment, ...]
+    jobs: tuple[tuple[str, int, int, int | None, int | None, int], ...]
+    skips: tuple[tuple[str, int], ...]
+    solves_ns: tuple[int, ...]
+    control_period_ns: int
+
+
+class Executive:
+    """A task program on a modelled core (module doc).
+
+    cost: the target's cost function (activation_cost); initial: the output in effect before
+    the first command (the motors at the nominal hover thrust)."""
+
+    def __init__(
+        self,
+        program: TaskProgram,
+        cost: ActivationCost,
+        computer: FlightComputer,
+        control_period_s: float,
+        initial: ActuatorOutput,
+    ) -> None:
+        self.program, self.cost, self.computer = program, cost, computer
+        self.control_period_ns = to_ns(control_period_s)
+        self.grid_ns = to_ns(computer.grid_s)
+        if self.control_period_ns % self.grid_ns:
+            raise ValueError(
+                f"the grid {computer.grid_s:g} s must divide the control period "
+                f"{control_period_s:g} s"
+            )
+        self.grid_steps = self.control_period_ns // self.grid_ns
+        self.tasks: tuple[Task, ...] = rate_monotonic(
+            program.tasks, self.control_period_ns, computer.overrun
+        )
+        self._by_name = {task.name: task for task in self.tasks}
+        self._clocked = tuple(task for task in self.tasks if not task.decl.sporadic)
+        self.initial = initial
+        self.core = Core()
+        self.reset()
+
+    def reset(self) -> None:
+        self.program.reset()
+        self.core.reset()
+        self.counts = {task.name: TaskCounts(task) for task in self.tasks}
+        self._open = dict.fromkeys(self._by_name, 0)
+        self._writes: deque[tuple[int, ActuatorOutput, int]] = deque()
+        self._in_effect, self._in_effect_response_ns = self.initial, -1
+        self._jobs: list[Job] = []
+        self._skips: list[tuple[str, int]] = []
+        self._solves_ns: list[int] = []
+        self._command_response_ns: list[int] = []
+        self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
+
+    # ---- one control period ---------------------------------------------------------------
+    def period(self, sample: Sample) -> TimedOutput:
+        """Release the tasks due at control step sample.step, run the core to the next step,
+        and say how the rotor thrusts change on the grid within the period (module doc)."""
+        k = sample.step
+        start_ns = k * self.control_period_ns
+        self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
+        for task in self._clocked:
+            if k % task.decl.period_steps == 0:
+                self._release(task, start_ns, sample)
+        self.core.run_until(start_ns + self.control_period_ns, self._start, self._finish)
+        first, end = k * self.grid_steps, (k + 1) * self.grid_steps
+        changes = []
+        writes = self._writes
+        while writes and writes[0][0] < end:
+            grid_index, output, response_ns = writes.popleft()
+            changes.append((grid_index - first, output.rotor_thrusts_n))
+            self._in_effect, self._in_effect_response_ns = output, response_ns
+            self._command_response_ns.append(response_ns)
+        output = self._in_effect
+        command = output.command._replace(mpc_triggered=self._solved, mpc_solve_ms=self._solve_ms)
+        applied = ActuatorOutput(output.rotor_thrusts_n, command, self._desktop_ns / NS_PER_MS)
+        response_ns = self._in_effect_response_ns
+        response_ms = math.nan if response_ns < 0 else response_ns / NS_PER_MS
+        return TimedOutput(tuple(changes), applied, response_ms)
+
+    def _release(self, task: Task, at_ns: int, sample: Sample) -> None:
+        counts = self.counts[task.name]
+        if self._open[task.name] and task.policy != LATE:
+            counts.skipped += 1
+            self._skips.append((task.name, at_ns))
+            return
+        job = Job(task, at_ns, at_ns + task.deadline_ns, sample)
+        self._open[task.name] += 1
+        counts.released += 1
+        self._jobs.append(job)
+        self.core.release(job)
+
+    def _start(self, job: Job) -> int:
+        task = job.task
+        budget_us = self._budget_us(job) if task.policy == CAP and task.decl.solver else None
+        wall_start = time.perf_counter_ns()
+        activation = self.program.run(task.name, job.sample, budget_us, self.cost)
+        self._desktop_ns += time.perf_counter_ns() - wall_start
+        job.result = activation
+        cost = cost_ns(self.cost, activation.counters)
+        self.counts[task.name].started(cost)
+        return cost
+
+    def _finish(self, job: Job) -> None:
+        name = job.task.name
+        self._open[name] -= 1
+        self.counts[name].finished(job)
+        self.program.publish(name)
+        activation = job.result
+        if activation.solved:
+            self._solved = True
+            self._solve_ms += activation.solve_ms
+            self._solves_ns.append(job.finish_ns)
+        if activation.rotor_thrusts_n is not None:
+            grid_index = -(-job.finish_ns // self.grid_ns)
+            sampled_ns = job.sample.step * self.control_period_ns
+            output = ActuatorOutput(activation.rotor_thrusts_n, activation.command, 0.0)
+            self._writes.append((grid_index, output, grid_index * self.grid_ns - sampled_ns))
+        for requested in activation.requests:
+            self._release(self._by_name[requested], job.finish_ns, job.sample)
+
+    def _budget_us(self, job: Job) -> float:
+        """What a solver activation may take [µs] to meet its deadline: the time to it, less
+        the higher-priority releases before it and the rest of its own chain (each at its
+        last cost)."""
+        start, deadline, priority = job.start_ns, job.deadline_ns, job.task.priority
+        demand = 0
+        for task in self._clocked:
+            if task.priority < priority:
+                releases = (deadline - 1) // task.period_ns - start // task.period_ns
+                demand += max(releases, 0) * self.counts[task.name].last_cost_ns
+        for other in self.core.unfinished():
+            if other.task.priority > priority and other.release_ns == job.release_ns:
+                demand += self.counts[other.task.name].last_cost_ns
+        return (deadline - start - demand) / NS_PER_US
+
+    # ---- what the flight reports ----------------------------------------------------------
+    def report(self, steps: int) -> dict[str, Any]:
+        """result.json's timing block after `steps` control periods (docs/scheduling.md)."""
+        end_ns = steps * self.control_period_ns
+        unfinished: dict[str, list[Job]] = {name: [] for name in self._by_name}
+        for job in self.core.unfinished():
+            unfinished[job.task.name].append(job)
+        tasks = {
+            name: task_document(counts, unfinished[name], end_ns, end_ns)
+            for name, counts in self.counts.items()
+        }
+        demand = sum(
+            block["demand"] for block in tasks.values() if block["demand"] == block["demand"]
+        )
+        busy = sum(counts.busy_ns for counts in self.counts.values())
+        return {
+            "flight_computer": self.computer.target,
+            "grid_s": self.grid_ns / 1e9,
+            "mpc": self.computer.mpc,
+            "overrun": self.computer.overrun,
+            "utilisation": busy / end_ns if end_ns else math.nan,
+            "demand": demand,
+            "command_response_ms": times_ms(self._command_response_ns),
+            "commands": len(self._command_response_ns),
+            "tasks": tasks,
+            "warnings": miss_warnings(tasks) + demand_warning(demand),
+        }
+
+    def timeline(self) -> Timeline:
+        """Everything the core did this flight, for the figures."""
+        return Timeline(
+            tasks=tuple(task.name for task in self.tasks),
+            segments=tuple(self.core.segments),
+            jobs=tuple(
+                (j.task.name, j.release_ns, j.deadline_ns, j.start_ns, j.finish_ns, j.preemptions)
+                for j in self._jobs
+            ),
+            skips=tuple(self._skips),
+            solves_ns=tuple(self._solves_ns),
+            control_period_ns=self.control_period_ns,
+        )
+
+
+def hover_output(thrust_n: float) -> ActuatorOutput:
+    """The motors before the first command: each rotor at a quarter of the hover thrust
+    thrust_n [N] (the controller's nominal m g), no diagnostics."""
+    quarter = thrust_n / 4.0
+    return ActuatorOutput(np.full(4, quarter), Command(np.array([thrust_n, 0.0, 0.0, 0.0])), 0.0)

@@ -1,0 +1,120 @@
+"""What each task did over a flight: activations, skips, deadline misses, response and
+execution times, CPU utilisation, and the warnings a user must see (docs/scheduling.md,
+"What a flight reports")."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from quadcosim.timing.scheduler import Job
+from quadcosim.timing.tasks import Task
+from quadcosim.units import NS_PER_MS
+
+PERCENTILES = (("p50", 50.0), ("p99", 99.0))
+MISS_WARNING_FRACTION = 0.0
+"""A task that missed more than this fraction of its deadlines is named in the warnings."""
+
+
+@dataclass
+class TaskCounts:
+    """One task's tally (times in ns)."""
+
+    task: Task
+    released: int = 0
+    skipped: int = 0
+    completed: int = 0
+    late: int = 0
+    preemptions: int = 0
+    busy_ns: int = 0
+    last_cost_ns: int = 0
+    response_ns: list[int] = field(default_factory=list)
+    cost_ns: list[int] = field(default_factory=list)
+
+    def started(self, cost_ns: int) -> None:
+        self.busy_ns += cost_ns
+        self.last_cost_ns = cost_ns
+        self.cost_ns.append(cost_ns)
+
+    def finished(self, job: Job) -> None:
+        self.completed += 1
+        self.preemptions += job.preemptions
+        self.response_ns.append(job.finish_ns - job.release_ns)
+        if job.finish_ns > job.deadline_ns:
+            self.late += 1
+
+
+def times_ms(values_ns: list[int]) -> dict[str, float]:
+    if not values_ns:
+        return {**{name: math.nan for name, _ in PERCENTILES}, "max": math.nan}
+    array = np.asarray(values_ns, dtype=float) / NS_PER_MS
+    out = {name: float(np.percentile(array, q)) for name, q in PERCENTILES}
+    out["max"] = float(array.max())
+    return out
+
+
+def task_document(
+    counts: TaskCounts, unfinished: list[Job], end_ns: int, duration_ns: int
+) -> dict[str, Any]:
+    """One task's block of result.json's timing (docs/scheduling.md): every count, the
+    response and execution times [ms], the share of the core it took. `unfinished`: its jobs
+    still running or queued at the flight's end `end_ns` (a miss once past their deadline)."""
+    overdue = sum(1 for job in unfinished if job.deadline_ns < end_ns)
+    activations = counts.released + counts.skipped
+    misses = counts.late + counts.skipped + overdue
+    costs = np.asarray(counts.cost_ns, dtype=float) / NS_PER_MS
+    task = counts.task
+    return {
+        "period_ms": task.period_ns / NS_PER_MS,
+        "priority": task.priority,
+        "policy": task.policy,
+        "writes_motors": task.decl.writes_motors,
+        "activations": activations,
+        "completed": counts.completed,
+        "skipped": counts.skipped,
+        "unfinished": len(unfinished),
+        "deadline_misses": misses,
+        "miss_fraction": misses / activations if activations else math.nan,
+        "preemptions": counts.preemptions,
+        "response_ms": times_ms(counts.response_ns),
+        "execution_ms": {
+            "mean": float(costs.mean()) if costs.size else math.nan,
+            "max": float(costs.max()) if costs.size else math.nan,
+        },
+        "utilisation": counts.busy_ns / duration_ns if duration_ns else math.nan,
+        "demand": _demand(costs, activations, duration_ns),
+    }
+
+
+def _demand(costs_ms: np.ndarray, activations: int, duration_ns: int) -> float:
+    """The share of the core the task asks for: its mean execution time times its
+    activations, skipped ones included, over the flight (> 1 summed: more than the core)."""
+    if not costs_ms.size or not duration_ns:
+        return math.nan
+    return float(costs_ms.mean()) * NS_PER_MS * activations / duration_ns
+
+
+def miss_warnings(tasks: dict[str, dict[str, Any]]) -> list[str]:
+    """One line per task that missed deadlines: "mpc missed 63 % of its deadlines (1260 of
+    2000; 40 skipped)"."""
+    lines = []
+    for name, block in tasks.items():
+        fraction = block["miss_fraction"]
+        if fraction > MISS_WARNING_FRACTION:
+            lines.append(
+                f"{name} missed {100.0 * fraction:.0f} % of its deadlines "
+                f"({block['deadline_misses']} of {block['activations']}; "
+                f"{block['skipped']} skipped)"
+            )
+    return lines
+
+
+def demand_warning(demand: float) -> list[str]:
+    """A line when the task set asks more of the core than it has (the flight still flies,
+    its misses counted)."""
+    if demand > 1.0:
+        return [f"the tasks asked for {100.0 * demand:.0f} % of the core"]
+    return []
