@@ -108,8 +108,8 @@ class TimedOutput:
     """What a transport with a modelled flight computer gives for one control period
     [t_k, t_k+1): where on the plant's grid (grid step h) the rotor thrusts change within it.
 
-    changes: (i, f1..f4 [N] (4,)) in order: from t_k + i h on, the plant takes those thrusts
-    (0 <= i < grid steps per period; before the first, the thrusts of the period before);
+    changes: (i, f1..f4 [N] (4,)) in order, the first at i = 0: from t_k + i h on, the plant
+    takes those thrusts (0 <= i < grid steps per period; at one i, the last counts);
     applied: the command in effect at the period's end, with the period's diagnostics
     (mpc_triggered: an MPC solve completed in it, mpc_solve_ms their time, controller_ms the
     compute time [ms] of what ran, measured where it ran); response_ms: that command's response

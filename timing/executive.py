@@ -113,6 +113,8 @@ class Executive:
         first, end = k * self.grid_steps, (k + 1) * self.grid_steps
         changes = []
         writes = self._writes
+        if not writes or writes[0][0] > first:  # the thrusts held from the period before
+            changes.append((0, self._in_effect.rotor_thrusts_n))
         while writes and writes[0][0] < end:
             grid_index, output, response_ns = writes.popleft()
             changes.append((grid_index - first, output.rotor_thrusts_n))

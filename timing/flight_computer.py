@@ -11,10 +11,14 @@ finer) and each command acts at the first grid point at or after its modelled co
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
-from quadcosim.registry import IDEAL_FLIGHT_COMPUTER, MPC_TASK_MODES
+from quadcosim.errors import InputError
+from quadcosim.registry import FLIGHT_COMPUTER_NAMES, IDEAL_FLIGHT_COMPUTER, MPC_TASK_MODES
 from quadcosim.timing.tasks import OVERRUN_POLICIES, SKIP
+from quadcosim.toml_schema import is_toml_path
 from quadcosim.units import NS_PER_S
 
 INLINE, ASYNC = MPC_TASK_MODES
@@ -99,22 +103,42 @@ class FlightComputer:
             return 1
         return to_ns(self.mpc_period_s) // to_ns(control_period_s)
 
-    def problem(self, control_period_s: float) -> tuple[str, str] | None:
-        """(key, rule) of the first thing that does not fit a control period [s], or None:
-        the grid must divide the control period, the async MPC's period be a whole number of
-        control periods."""
+    def problem(self, control_period_s: float) -> tuple[str, str, float] | None:
+        """(key, rule, value) of the first setting that does not fit a control period [s], or
+        None: the grid must divide the control period, the async MPC's period be a whole
+        number of control periods."""
         if not self.ideal and not is_whole_multiple(control_period_s, self.grid_s):
             return (
                 "resolution_s",
-                f"{self.grid_s:g} s (the plant's grid) must divide the control period "
+                f"(the plant's grid, {self.grid_s:g} s) must divide the control period "
                 f"control_period_s = {control_period_s:g} s",
+                self.grid_s,
             )
         if self.mpc_period_s is not None and not is_whole_multiple(
             self.mpc_period_s, control_period_s
         ):
             return (
                 "mpc_period_s",
-                f"{self.mpc_period_s:g} s must be a whole number of control periods "
-                f"control_period_s = {control_period_s:g} s",
+                f"must be a whole number of control periods control_period_s = "
+                f"{control_period_s:g} s",
+                self.mpc_period_s,
             )
         return None
+
+
+def flight_computer_target(target: str | os.PathLike[str], folder: Path | None = None) -> str:
+    """A target as a FlightComputer holds it: a shipped name as it is, a target file's path
+    absolute (a relative one resolved against `folder`, default the current one); InputError
+    for a name that is not shipped, listing those that are."""
+    text = os.fspath(target)
+    if isinstance(target, os.PathLike) or is_toml_path(text):
+        path = (folder or Path.cwd()) / Path(text).expanduser()
+        if not path.is_file():
+            raise InputError(f"flight computer {text!r}: names no file ({path})")
+        return str(path)
+    if text not in FLIGHT_COMPUTER_NAMES:
+        raise InputError(
+            f"unknown flight computer {text!r}: must be one of "
+            f"{', '.join(FLIGHT_COMPUTER_NAMES)} or a target file's path"
+        )
+    return text

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from quadcosim.registry import IDEAL_FLIGHT_COMPUTER
 from quadcosim.timing.scheduler import Job
 from quadcosim.timing.tasks import Task
 from quadcosim.units import NS_PER_MS
@@ -118,3 +119,8 @@ def demand_warning(demand: float) -> list[str]:
     if demand > 1.0:
         return [f"the tasks asked for {100.0 * demand:.0f} % of the core"]
     return []
+
+
+def ideal_report() -> dict[str, Any]:
+    """The timing block of a flight on `ideal`: zero compute time, no tasks modelled."""
+    return {"flight_computer": IDEAL_FLIGHT_COMPUTER, "tasks": {}, "warnings": []}

@@ -35,8 +35,13 @@ from quadcosim.scenarios.executor.landed import Finish
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
 from quadcosim.scenarios.flight.fly import RunInterrupted, RunResult, controller_config, fly
 from quadcosim.scenarios.flight.inproc import InProcessTransport
-from quadcosim.scenarios.flight.simulate import ProgressCallback, given_plant_fmu
-from quadcosim.scenarios.flight.transports import make_transport
+from quadcosim.scenarios.flight.simulate import (
+    ProgressCallback,
+    given_plant_fmu,
+    integration_step_s,
+)
+from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
+from quadcosim.scenarios.flight.transports import check_timed_link, make_transport
 from quadcosim.scenarios.spec.scenario import Scenario
 from quadcosim.threads import limit_blas_threads
 
@@ -146,22 +151,33 @@ class FlightWorker:
             shutil.rmtree(self._folder, ignore_errors=True)
 
     def _transport(self, spec: FlightSpec, config: ControllerConfig) -> Transport:
+        computer = spec.scenario.flight_computer
         if spec.transport != INPROC:
             options = spec.options or TransportOptions()
-            transport = make_transport(spec.transport, spec.controller, config, options, spec.link)
+            transport = make_transport(
+                spec.transport, spec.controller, config, options, spec.link, computer
+            )
             if options.tlog_path is not None:
                 Path(options.tlog_path).parent.mkdir(parents=True, exist_ok=True)
             return transport
         controller = self._controller(spec.controller, config)
-        return InProcessTransport(controller, self._mixer(config), link=spec.link)
+        if computer.ideal:
+            return InProcessTransport(controller, self._mixer(config), link=spec.link)
+        check_timed_link(spec.link, computer)
+        return TimedInProcessTransport(
+            controller, self._mixer(config), computer, config.control_period_s, config.vehicle
+        )
 
     def _plant(self, scenario: Scenario) -> Plant:
-        step_s = scenario.control_period_s
+        step_s = scenario.plant_step_s
         key = (step_s, scenario.plant.fmu, scenario.plant.variables)
         if key not in self._plants:
-            fmu_path = given_plant_fmu(scenario, self.fmu_path)
-            variables = scenario.plant_variables
-            self._plants[key] = Plant(fmu_path=fmu_path, step_s=step_s, variables=variables).open()
+            self._plants[key] = Plant(
+                fmu_path=given_plant_fmu(scenario, self.fmu_path),
+                step_s=step_s,
+                integration_step_s=integration_step_s(step_s),
+                variables=scenario.plant_variables,
+            ).open()
         return self._plants[key]
 
     def _controller(self, name: str, config: ControllerConfig) -> Controller:

@@ -28,6 +28,7 @@ from quadcosim.scenarios.flight.flown_plant import plant_identity
 from quadcosim.scenarios.flight.fly import RunInterrupted, RunResult
 from quadcosim.scenarios.flight.metrics import METRIC_NAMES
 from quadcosim.scenarios.flight.simulate import check_memory
+from quadcosim.scenarios.flight.transports import check_computer_reaches
 from quadcosim.scenarios.output.outputs import (
     RESULT_FILE,
     TRAJECTORY_FILE,
@@ -96,6 +97,7 @@ def write_running(request: RunRequest, scenario: Scenario, folder: ResultFolder)
         duration_s=0.0,
         steps=0,
         plant=plant_identity(scenario.plant_fmu),
+        timing={"flight_computer": scenario.flight_computer.target},
     )
     return write_json(document, folder.claim(RESULT_FILE))
 
@@ -176,6 +178,7 @@ def run_and_write(
         plant_fmu=request.plant_fmu,
     )
     options = transport_options(request)
+    check_computer_reaches(scenario.flight_computer, request.transport, options)
     check_memory(scenario)
     with ResultFolder(request.out_dir) as folder:
         link_files = [

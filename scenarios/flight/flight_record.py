@@ -61,6 +61,13 @@ class FlightRecord(PerStepRecord):
         "ms",
         "the controller's whole compute time for the step (update + mixer)",
     )
+    response_ms = RecordField(
+        ("response_ms",),
+        "ms",
+        "the applied command's response time, from its state's sample to its taking effect "
+        "(0: at t_k; on a flight computer the command in effect at t_k+1, `nan` before the "
+        "first; `nan` where the transport does not know it)",
+    )
     gains = RecordField(
         ("kp_1_s2", "ki_1_s3", "kd_1_s"),
         "1/s², 1/s³, 1/s",

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,8 @@ from quadcosim.scenarios.flight.simulate import (
     simulate,
 )
 from quadcosim.scenarios.spec.scenario import Scenario
+from quadcosim.timing.executive import Timeline
+from quadcosim.timing.task_stats import ideal_report
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,11 @@ class RunResult:
     events such as failsafe or disarmed, and how it ended); EventLog keeps the first of many."""
     plant_fmu: Path | None = None
     """The plant FMU the flight was given (simulate.given_plant_fmu); None: ours."""
+    timing: dict[str, Any] = field(default_factory=ideal_report)
+    """result.json's timing block: the flight computer and, on any but ideal, each task's
+    activations, deadline misses, response and execution times (docs/scheduling.md)."""
+    timeline: Timeline | None = None
+    """What the flight computer's core did, for the timing figures (None: ideal)."""
 
     @property
     def plant(self) -> dict[str, Any]:
@@ -178,7 +185,11 @@ def _result(
     log: EventLog,
     plant_fmu: Path | None,
 ) -> RunResult:
+    report = getattr(transport, "timing_report", None)  # a TimedTransport's
+    timeline = getattr(transport, "timeline", None)
     return RunResult(
+        timing=ideal_report() if report is None else report(record.completed_steps),
+        timeline=None if timeline is None else timeline(),
         plant_fmu=plant_fmu,
         events=log.entries(),
         scenario=scenario.name,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from quadcosim.contract import ActuatorOutput, Controller, ReferencePreview, VehicleState
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.step import timed_step
@@ -29,6 +31,13 @@ class InProcessTransport:
         self.preview_steps = controller.preview_steps
         self.link = link
         self._impaired: ImpairedLink | None = None
+
+    @property
+    def response_ms(self) -> float:
+        """Every command's response time [ms]: 0 (it acts at the instant its state was
+        sampled) unless an impaired link delays it (then not recorded: NaN)."""
+        link = self.link
+        return math.nan if link is not None and link.impaired else 0.0
 
     def start(self) -> None:
         self.controller.reset()

@@ -19,7 +19,9 @@ from quadcosim.contract import (
     VehicleState,
 )
 from quadcosim.errors import FlightFailed, InputError
-from quadcosim.fmu.plant import Plant, PlantDiverged
+from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S
+from quadcosim.fmu.plant import Plant, PlantDiverged, PlantError
+from quadcosim.registry import LOCKSTEP
 from quadcosim.scenarios.flight.flight_record import (
     ABORTED,
     BYTES_PER_VALUE,
@@ -144,7 +146,10 @@ def simulate(
     bound_sq_m2 = scenario.divergence_error_m**2
     wind = scenario.build_wind()
     record = FlightRecord(steps)
-    with _flight_plant(plant, scenario, fmu_path) as plant:
+    grid_steps = getattr(transport, "grid_steps", None)  # a TimedTransport's
+    response_ms = getattr(transport, "response_ms", 0.0 if transport.name == LOCKSTEP else math.nan)
+    plant_step_s = ts if grid_steps is None else ts / grid_steps
+    with _flight_plant(plant, scenario, fmu_path, plant_step_s) as plant:
         state = plant.reset(scenario.initial_state())
         transport.start()  # may spawn a controller process: not part of the flight's wall time
         record.status = RUNNING
@@ -154,10 +159,17 @@ def simulate(
             for k in range(steps):
                 t = k * ts
                 reference = preview_at(table, k, rows)
-                output = transport.exchange(k, t, state, reference)
-                force = wind.force_n(t, state.position_m)
-                _record_step(record, k, t, state, reference, output, force)
-                state = plant.step(output.rotor_thrusts_n, force)
+                if grid_steps is None:
+                    output = transport.exchange(k, t, state, reference)
+                    force = wind.force_n(t, state.position_m)
+                    _record_step(record, k, t, state, reference, output, force, response_ms)
+                    state = plant.step(output.rotor_thrusts_n, force)
+                else:
+                    timed = transport.exchange_timed(k, t, state, reference)
+                    output = timed.applied
+                    force = wind.force_n(t, state.position_m)
+                    _record_step(record, k, t, state, reference, output, force, timed.response_ms)
+                    state = _step_grid(plant, timed.changes, grid_steps, force, k)
                 record.completed_steps = k + 1
                 error_m = state.position_m - reference_m[k + 1]
                 if not error_m @ error_m <= bound_sq_m2:  # also false for NaN
@@ -177,6 +189,13 @@ def simulate(
     return record
 
 
+def integration_step_s(plant_step_s: float) -> float:
+    """The FMU's internal step h_internal [s] for a communication step [s]: the bench's
+    DEFAULT_INTEGRATION_STEP_S, or a finer flight computer grid (a communication step is a whole
+    number of internal ones)."""
+    return min(DEFAULT_INTEGRATION_STEP_S, plant_step_s)
+
+
 def given_plant_fmu(
     scenario: Scenario, fmu_path: Path | None, plant: Plant | None = None
 ) -> Path | None:
@@ -189,23 +208,60 @@ def given_plant_fmu(
 
 @contextmanager
 def _flight_plant(
-    plant: Plant | None, scenario: Scenario, fmu_path: Path | None
+    plant: Plant | None, scenario: Scenario, fmu_path: Path | None, step_s: float
 ) -> Iterator[Plant]:
-    """A given open plant set to the scenario's vehicle (left open), else a new one (closed
-    after the flight)."""
-    ts = scenario.control_period_s
+    """A given open plant of communication step step_s [s] set to the scenario's vehicle (left
+    open), else a new one (closed after the flight)."""
     if plant is None:
-        plant_fmu = given_plant_fmu(scenario, fmu_path)
-        variables = scenario.plant_variables
         with Plant(
-            scenario.plant_params(), fmu_path=plant_fmu, step_s=ts, variables=variables
+            scenario.plant_params(),
+            fmu_path=given_plant_fmu(scenario, fmu_path),
+            step_s=step_s,
+            integration_step_s=integration_step_s(step_s),
+            variables=scenario.plant_variables,
         ) as new:
             yield new
         return
-    if not math.isclose(plant.step_s, ts):
-        raise InputError(f"the plant steps {plant.step_s:g} s; the scenario needs {ts:g} s")
+    if not math.isclose(plant.step_s, step_s):
+        raise InputError(f"the plant steps {plant.step_s:g} s; the scenario needs {step_s:g} s")
     plant.params = scenario.plant_params()
     yield plant
+
+
+def _step_grid(
+    plant: Plant,
+    changes: tuple[tuple[int, np.ndarray], ...],
+    grid_steps: int,
+    force: np.ndarray,
+    step: int,
+) -> VehicleState:
+    """One control period on a flight computer's grid: `grid_steps` plant steps, the rotor
+    thrusts changing where `changes` says (TimedOutput), the wind force held; the state at
+    the period's end. A plant that refuses the grid's first step is an InputError naming it."""
+    thrusts = changes[0][1]
+    following = iter(changes[1:])
+    at, upcoming = next(following, (grid_steps, thrusts))
+    for i in range(grid_steps):
+        while i >= at:
+            thrusts = upcoming
+            at, upcoming = next(following, (grid_steps, thrusts))
+        if step == 0 and i == 0:
+            _first_grid_step(plant, thrusts, force)
+        else:
+            plant.step_outputs(thrusts, force)
+    return plant.state()
+
+
+def _first_grid_step(plant: Plant, thrusts: np.ndarray, force: np.ndarray) -> None:
+    try:
+        plant.step_outputs(thrusts, force)
+    except PlantError as error:
+        if isinstance(error, PlantDiverged):
+            raise
+        raise InputError(
+            f"the plant FMU {plant.fmu_path or 'Quadrotor.fmu'} cannot step the flight "
+            f"computer's grid of {plant.step_s:g} s: {error}"
+        ) from error
 
 
 def _divergence(error_m: np.ndarray, bound_m: float) -> str:
@@ -251,6 +307,7 @@ def _record_step(
     reference: ReferencePreview,
     output: ActuatorOutput,
     force: np.ndarray,
+    response_ms: float,
 ) -> None:
     """Record step k: one keyword per field of FlightRecord (vectors as lists: the fastest)."""
     command = output.command
@@ -270,5 +327,6 @@ def _record_step(
         mpc_triggered=command.mpc_triggered,
         mpc_solve_ms=command.mpc_solve_ms,
         controller_ms=output.controller_ms,
+        response_ms=response_ms,
         gains=command.gains,
     )

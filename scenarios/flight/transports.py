@@ -11,6 +11,35 @@ from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
 from quadcosim.scenarios.flight.inproc import InProcessTransport
 from quadcosim.scenarios.flight.link_model import LinkModel, RecordedLink
+from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
+from quadcosim.timing.flight_computer import FlightComputer
+
+
+def check_timed_link(link: LinkModel | RecordedLink | None, computer: FlightComputer) -> None:
+    """InputError for an impaired in-process link on a flight computer (its delays are whole
+    control steps, the flight computer's its own: not both at once)."""
+    if link is not None and link.impaired:
+        raise InputError(
+            f"flight computer {computer.target!r}: the in-process link model cannot impair a "
+            "flight on a flight computer; fly one or the other"
+        )
+
+
+def check_computer_reaches(computer: FlightComputer, kind: str, options: TransportOptions) -> None:
+    """InputError for a flight computer the transport cannot model: someone else's controller
+    (it has its own timing), or a UDP transport (modelled in process only, for now)."""
+    if computer.ideal or kind == INPROC:
+        return
+    if options.controller_endpoint is not None:
+        raise InputError(
+            f"flight computer {computer.target!r}: the controller at "
+            f"{options.controller_endpoint} is someone else's and has its own timing; a flight "
+            "computer models ours (leave --flight-computer out, or fly ours)"
+        )
+    raise InputError(
+        f"flight computer {computer.target!r}: the {kind} transport does not model a flight "
+        f"computer yet; fly it {INPROC}"
+    )
 
 
 def make_transport(
@@ -19,17 +48,20 @@ def make_transport(
     config: ControllerConfig | None = None,
     options: TransportOptions | None = None,
     link: LinkModel | RecordedLink | None = None,
+    computer: FlightComputer | None = None,
 ) -> Transport:
     """A transport of `kind` (registry.TRANSPORT_NAMES) reaching a fresh controller.
 
     lockstep / realtime spawn `quadcosim controller` on loopback at start() unless
     options.controller_endpoint names someone else's controller (then controller_name is only
     a label). `link`: the in-process link model (scenarios/flight/link_model.py); the UDP transports
-    take theirs from options.impairment. Nothing opens or starts before start(). Unknown names
-    raise InputError.
+    take theirs from options.impairment. `computer`: the flight computer the controller runs
+    on (default ideal; scenarios/flight/timed_inproc.py). Nothing opens or starts before
+    start(). Unknown names raise InputError.
     """
     config = config or ControllerConfig()
     options = options or TransportOptions()
+    computer = computer or FlightComputer()
     if kind not in TRANSPORT_NAMES:
         raise InputError(f"unknown transport {kind!r}; choose one of {', '.join(TRANSPORT_NAMES)}")
     external = kind != INPROC and options.controller_endpoint is not None
@@ -40,7 +72,13 @@ def make_transport(
         )
     if kind == INPROC:
         controller = make_controller(controller_name, config)
+        if not computer.ideal:
+            check_timed_link(link, computer)
+            return TimedInProcessTransport(
+                controller, Mixer(config.vehicle), computer, config.control_period_s, config.vehicle
+            )
         return InProcessTransport(controller, Mixer(config.vehicle), link)
+    check_computer_reaches(computer, kind, options)
     if link is not None and link.impaired:
         raise InputError(
             f"the link model is in-process only; over {kind} impair the link with the relay "

@@ -43,9 +43,10 @@ RESULT_KEYS = (
     "duration_s",
     "steps",
     "plant",
+    "timing",
 )
 """The keys of result.json and of each summary.json run, in this order."""
-LATER_RESULT_KEYS = ("plant",)
+LATER_RESULT_KEYS = ("plant", "timing")
 """RESULT_KEYS a result.json written before them lacks: read back as None."""
 
 RESULT_FILE, TRAJECTORY_FILE = "result.json", "trajectory.csv"
@@ -128,10 +129,12 @@ def result_document(
     duration_s: float,
     steps: int,
     plant: dict[str, Any],
+    timing: dict[str, Any],
     events: tuple[dict[str, Any], ...] | list[dict[str, Any]] = (),
 ) -> dict[str, Any]:
     """The result.json object with RESULT_KEYS in order; metrics in METRIC_NAMES order; plant:
-    the FMU flown (flown_plant.plant_identity)."""
+    the FMU flown (flown_plant.plant_identity); timing: the flight computer's block
+    (docs/scheduling.md)."""
     missing = [name for name in METRIC_NAMES if name not in metrics]
     if missing:
         raise ValueError(f"metrics is missing {', '.join(missing)}")
@@ -148,6 +151,7 @@ def result_document(
         "duration_s": float(duration_s),
         "steps": int(steps),
         "plant": dict(plant),
+        "timing": dict(timing),
     }
 
 

@@ -31,6 +31,7 @@ from quadcosim.scenarios.spec.dryden import DrydenForce, DrydenSpec
 from quadcosim.scenarios.spec.scenario_fields import (
     DEFAULT_DIVERGENCE_ERROR_M,
     DISTURBANCE_KINDS,
+    FLIGHT_COMPUTER,
     INITIAL_STATE,
     PLANT,
     TOP,
@@ -38,6 +39,7 @@ from quadcosim.scenarios.spec.scenario_fields import (
 )
 from quadcosim.scenarios.spec.trajectory import Hover, Lissajous, Trajectory
 from quadcosim.scenarios.spec.wind import ConstantForce, ForceSum, PulseForce
+from quadcosim.timing.flight_computer import FlightComputer, flight_computer_target
 from quadcosim.toml_schema import TomlTable, parse_toml, read_toml, shipped_names
 from quadcosim.vehicle import VehicleParams
 
@@ -149,6 +151,8 @@ class Scenario:
     description: str = ""
     divergence_error_m: float = DEFAULT_DIVERGENCE_ERROR_M
     """A flight whose 3-D position error passes this [m] ends as diverged."""
+    flight_computer: FlightComputer = field(default_factory=FlightComputer)
+    """Where the controller runs ([flight_computer], --flight-computer): ideal by default."""
     source: str = "<scenario>"
 
     def __post_init__(self) -> None:
@@ -177,6 +181,9 @@ class Scenario:
                 f"must be a whole multiple of control_period_s = {self.control_period_s!r}",
                 self.duration_s,
             )
+        if (problem := self.flight_computer.problem(self.control_period_s)) is not None:
+            key, rule, value = problem
+            fail(f"flight_computer.{key}", rule, value)
         if self.plant.fmu is not None:
             self.plant_interface()  # before anything flies: the FMU meets the plant interface
 
@@ -207,6 +214,20 @@ class Scenario:
         if fmu_path is None:
             return self
         return replace(self, plant=replace(self.plant, fmu=str(Path(fmu_path).absolute())))
+
+    def with_flight_computer(self, target: str | os.PathLike[str] | None) -> Scenario:
+        """A copy flying on flight computer `target` (a shipped name or a target file's path,
+        the scenario's other [flight_computer] settings kept); None: this one unchanged."""
+        if target is None:
+            return self
+        computer = replace(self.flight_computer, target=flight_computer_target(target))
+        return replace(self, flight_computer=computer)
+
+    @property
+    def plant_step_s(self) -> float:
+        """The plant's fixed communication step [s]: the control period, or on a flight
+        computer other than ideal its timing grid."""
+        return self.flight_computer.plant_step_s(self.control_period_s)
 
     @property
     def steps(self) -> int:
@@ -278,7 +299,11 @@ def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scen
     top = TomlTable(parse_toml(text, source, ScenarioError), source, error=ScenarioError)
     values = top.read(TOP)
     plant, initial = values.pop("plant"), values.pop("initial_state")
+    computer = values.pop("flight_computer")
     return Scenario(
+        flight_computer=(
+            FlightComputer() if computer is None else _flight_computer(computer, _folder(source))
+        ),
         name=name,
         trajectory=_trajectory(values.pop("trajectory")),
         disturbances=tuple(_disturbance(table) for table in values.pop("disturbance")),
@@ -344,6 +369,15 @@ def _variables(mapping: TomlTable) -> tuple[tuple[str, str], ...]:
     """[plant.variables] in file order: (interface name, the FMU's name)."""
     names = mapping.read(PLANT_VARIABLES)
     return tuple((name, names[name]) for name in mapping.data)
+
+
+def _flight_computer(table: TomlTable, folder: Path) -> FlightComputer:
+    values = table.read(FLIGHT_COMPUTER)
+    try:
+        values["target"] = flight_computer_target(values["target"], folder)
+    except InputError as error:
+        table.fail("target", str(error).partition(": ")[2] or str(error), values["target"])
+    return table.build(FlightComputer, **values)
 
 
 def _initial(table: TomlTable) -> InitialCondition:

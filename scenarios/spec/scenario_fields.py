@@ -14,6 +14,7 @@ import math
 
 from quadcosim.fmu.interface import PLANT_VARIABLES
 from quadcosim.limits import Limit
+from quadcosim.registry import FLIGHT_COMPUTER_NAMES, IDEAL_FLIGHT_COMPUTER, MPC_TASK_MODES
 from quadcosim.scenarios.spec.dryden import (
     DEFAULT_AIRSPEED_M_S,
     DEFAULT_ALTITUDE_M,
@@ -30,6 +31,8 @@ from quadcosim.scenarios.spec.trajectory import (
     FIGURE8_PHASE_RAD,
     HOVER_POSITION_M,
 )
+from quadcosim.timing.flight_computer import DEFAULT_GRID_S, INLINE, MIN_RESOLUTION_S
+from quadcosim.timing.tasks import OVERRUN_POLICIES, SKIP
 from quadcosim.toml_schema import (
     INTEGER,
     NUMBER,
@@ -88,6 +91,7 @@ TOP = Section(
         Field("disturbance", TABLES, (), doc="forces that add up (DISTURBANCE_KINDS)"),
         Field("plant", TABLE, None, doc="the simulated vehicle (PLANT)"),
         Field("initial_state", TABLE, None, doc="the state at t = 0 (INITIAL_STATE)"),
+        Field("flight_computer", TABLE, None, doc="where the controller runs (FLIGHT_COMPUTER)"),
     )
 )
 
@@ -164,6 +168,34 @@ INITIAL_STATE = Section(
     )
 )
 
+FLIGHT_COMPUTER = Section(
+    (
+        Field(
+            "target",
+            STRING,
+            IDEAL_FLIGHT_COMPUTER,
+            doc=f"{', '.join(FLIGHT_COMPUTER_NAMES)} or a target file's path",
+        ),
+        Field(
+            "resolution_s",
+            NUMBER,
+            None,
+            Limit(MIN_RESOLUTION_S, DEFAULT_GRID_S, "s"),
+            doc="the plant's timing grid; default the FMU's h_internal; divides control_period_s",
+        ),
+        Field("mpc", STRING, INLINE, choices=MPC_TASK_MODES, doc="parallel, cascade: the MPC task"),
+        Field(
+            "mpc_period_s",
+            NUMBER,
+            None,
+            Limit(0.0, 1.0, "s", low_open=True),
+            doc="the async MPC's period; default control_period_s",
+        ),
+        Field("overrun", STRING, SKIP, choices=OVERRUN_POLICIES, doc="skip, cap or late"),
+    )
+)
+"""[flight_computer]: target, grid, MPC task, overrun policy (docs/scheduling.md)."""
+
 SECTIONS = {
     "": (TOP,),
     "trajectory": tuple(TRAJECTORY_KINDS.values()),
@@ -171,6 +203,7 @@ SECTIONS = {
     "plant": (PLANT,),
     "plant.variables": (PLANT_VARIABLES,),
     "initial_state": (INITIAL_STATE,),
+    "flight_computer": (FLIGHT_COMPUTER,),
 }
 """Every section of a scenario file by its dotted path ("" the top)."""
 

@@ -1,0 +1,77 @@
+"""The in-process transport on a modelled flight computer: the controller's tasks run by the
+executive (timing/executive.py), each command reaching the plant at the first point of the
+flight computer's grid at or after its modelled completion."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from quadcosim.contract import (
+    ActuatorOutput,
+    Controller,
+    ReferencePreview,
+    TimedOutput,
+    VehicleState,
+)
+from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.task_programs import task_program
+from quadcosim.registry import INPROC
+from quadcosim.timing.activation_cost import activation_cost
+from quadcosim.timing.executive import Executive, Timeline, hover_output
+from quadcosim.timing.flight_computer import FlightComputer
+from quadcosim.timing.programs import Sample
+from quadcosim.vehicle import VehicleParams
+
+
+class TimedInProcessTransport:
+    """The controller in this process on flight computer `computer` (a TimedTransport,
+    quadcosim/contract.py): the loop steps the plant `grid_steps` times a control period and
+    takes each period's TimedOutput. Before the first command the motors hold the hover
+    thrust of `vehicle` (the controller's nominal model). start() resets the controller and
+    the executive, so one transport may fly many flights."""
+
+    name = INPROC
+
+    def __init__(
+        self,
+        controller: Controller,
+        mixer: Mixer,
+        computer: FlightComputer,
+        control_period_s: float,
+        vehicle: VehicleParams,
+    ) -> None:
+        program = task_program(
+            controller, mixer, computer.mpc, computer.mpc_period_steps(control_period_s)
+        )
+        self.executive = Executive(
+            program,
+            activation_cost(computer.target),
+            computer,
+            control_period_s,
+            hover_output(vehicle.hover_thrust_n),
+        )
+        self.preview_steps = controller.preview_steps
+        self.grid_steps = self.executive.grid_steps
+
+    def start(self) -> None:
+        self.executive.reset()
+
+    def exchange_timed(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> TimedOutput:
+        return self.executive.period(Sample(step, t_s, state, preview))
+
+    def exchange(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> ActuatorOutput:
+        """The command in effect at the period's end (the Transport protocol's form)."""
+        return self.exchange_timed(step, t_s, state, preview).applied
+
+    def timing_report(self, steps: int) -> dict[str, Any]:
+        return self.executive.report(steps)
+
+    def timeline(self) -> Timeline:
+        return self.executive.timeline()
+
+    def close(self) -> None:
+        pass
