@@ -17,6 +17,7 @@ from quadcosim.cli_handlers import (
 from quadcosim.registry import (
     ALL_CONTROLLER_NAMES,
     CAMPAIGN_MAX_SAMPLES,
+    FLIGHT_COMPUTER_NAMES,
     INPROC,
     LOCKSTEP,
     PAPER_SCENARIOS,
@@ -95,6 +96,28 @@ def add_flight_flags(parser: argparse.ArgumentParser) -> None:
         "--out", required=True, type=folder, metavar="DIR", help="folder for the results"
     )
     add_plant_fmu_flag(parser)
+    add_flight_computer_flag(parser)
+
+
+def flight_computer(text: str) -> str:
+    """A shipped flight computer's name or a target file's path (made absolute)."""
+    from quadcosim.errors import InputError
+    from quadcosim.timing.flight_computer import flight_computer_target
+
+    try:
+        return flight_computer_target(text)
+    except InputError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def add_flight_computer_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--flight-computer",
+        type=flight_computer,
+        metavar="NAME|FILE",
+        help=f"fly the controller on this flight computer ({', '.join(FLIGHT_COMPUTER_NAMES)}, "
+        "or a target file; docs/scheduling.md) instead of the scenario's (default: ideal)",
+    )
 
 
 def add_plant_fmu_flag(parser: argparse.ArgumentParser) -> None:
@@ -199,6 +222,7 @@ def add_run_commands(commands: argparse._SubParsersAction) -> None:
         help="processes flying at once (default: one per core; 1: one after another here)",
     )
     add_plant_fmu_flag(compare)
+    add_flight_computer_flag(compare)
     compare.set_defaults(handler=cmd_compare)
 
 
@@ -282,6 +306,7 @@ def add_latency_command(commands: argparse._SubParsersAction) -> None:
         help="also fly once per delay and plot tracking RMSE against it",
     )
     lat.add_argument("--signing-key", type=Path, metavar="FILE")
+    add_flight_computer_flag(lat)
     lat.set_defaults(handler=cmd_latency)
 
 
@@ -317,6 +342,7 @@ def add_campaign_commands(commands: argparse._SubParsersAction) -> None:
         help="skip stats.json and the report (`campaign report` writes them later)",
     )
     add_plant_fmu_flag(run)
+    add_flight_computer_flag(run)
     run.set_defaults(handler=cmd_campaign_run)
     report = sub.add_parser("report", help="write stats.json and the report from a folder's rows")
     report.add_argument("folder", help="a campaign's folder")

@@ -75,6 +75,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         plots=args.plots,
         workers=args.workers,
         plant_fmu=args.plant_fmu,
+        flight_computer=args.flight_computer,
     )
     print(format_main_table(comparison))
     print(f"wrote the summary and figures to {out}, one folder per flight under {out / RUNS_DIR}")

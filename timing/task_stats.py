@@ -105,8 +105,10 @@ def miss_warnings(tasks: dict[str, dict[str, Any]]) -> list[str]:
     for name, block in tasks.items():
         fraction = block["miss_fraction"]
         if fraction > MISS_WARNING_FRACTION:
+            percent = 100.0 * fraction
+            shown = f"{percent:.0f}" if percent >= 1.0 else f"{percent:.2g}"
             lines.append(
-                f"{name} missed {100.0 * fraction:.0f} % of its deadlines "
+                f"{name} missed {shown} % of its deadlines "
                 f"({block['deadline_misses']} of {block['activations']}; "
                 f"{block['skipped']} skipped)"
             )
@@ -124,3 +126,28 @@ def demand_warning(demand: float) -> list[str]:
 def ideal_report() -> dict[str, Any]:
     """The timing block of a flight on `ideal`: zero compute time, no tasks modelled."""
     return {"flight_computer": IDEAL_FLIGHT_COMPUTER, "tasks": {}, "warnings": []}
+
+
+def summary_lines(timing: dict[str, Any]) -> list[str]:
+    """What a run's text says of its flight computer: nothing on ideal; else the target, the
+    commands' response times, the core's load, each task's execution and response times, and
+    every warning ("warning: mpc missed 63 % of its deadlines ...")."""
+    if timing.get("flight_computer", IDEAL_FLIGHT_COMPUTER) == IDEAL_FLIGHT_COMPUTER:
+        return []
+    response = timing["command_response_ms"]
+    lines = [
+        f"on {timing['flight_computer']} (grid {timing['grid_s'] * 1e3:g} ms, MPC "
+        f"{timing['mpc']}, overrun {timing['overrun']}): commands act {response['p50']:g} / "
+        f"{response['p99']:g} / {response['max']:g} ms (p50 / p99 / max) after their "
+        f"sample; the core {100.0 * timing['utilisation']:.1f} % busy"
+    ]
+    for name, block in timing["tasks"].items():
+        execution, times = block["execution_ms"], block["response_ms"]
+        lines.append(
+            f"  {name:<9} every {block['period_ms']:g} ms: runs {execution['mean']:.3g} ms "
+            f"(max {execution['max']:.3g}), responds {times['p50']:.3g} / {times['p99']:.3g} / "
+            f"{times['max']:.3g} ms, {block['deadline_misses']} of {block['activations']} "
+            "deadlines missed"
+        )
+    lines += [f"warning: {line}" for line in timing["warnings"]]
+    return lines

@@ -59,6 +59,8 @@ class CampaignRequest:
     report: bool = True
     plant_fmu: Path | None = None
     """A foreign plant FMU every scenario flies (docs/plant-interface.md); None: their own."""
+    flight_computer: str | None = None
+    """The flight computer every scenario flies on (--flight-computer); None: their own."""
 
 
 @dataclass
@@ -97,7 +99,11 @@ def run_campaign(request: CampaignRequest, stream: TextIO | None = None) -> Camp
     SetupError when the cluster or the folder cannot be used, CampaignInterrupted on Ctrl-C
     (after storing every finished flight)."""
     stream = stream if stream is not None else sys.stderr
-    spec = load_campaign(request.campaign).with_plant_fmu(request.plant_fmu)
+    spec = (
+        load_campaign(request.campaign)
+        .with_plant_fmu(request.plant_fmu)
+        .with_flight_computer(request.flight_computer)
+    )
     if request.until_ci is not None and spec.sampling != "random":
         raise InputError(
             f"{spec.source}: --until-ci draws further random samples; the campaign's sampling "

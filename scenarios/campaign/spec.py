@@ -37,6 +37,7 @@ from quadcosim.scenarios.campaign.factors import (
 )
 from quadcosim.scenarios.spec.scenario import Scenario, load_scenario
 from quadcosim.scenarios.spec.scenario_fields import SCENARIO_LIMITS
+from quadcosim.timing.flight_computer import flight_computer_target
 from quadcosim.toml_schema import (
     INTEGER,
     NAMES,
@@ -106,6 +107,9 @@ class CampaignSpec:
     plant_fmu: str | None = None
     """A foreign plant FMU every scenario flies (`campaign run --plant-fmu`); None: each
     scenario's own plant."""
+    flight_computer: str | None = None
+    """The flight computer every scenario flies on (`campaign run --flight-computer`, as
+    Scenario.with_flight_computer holds it); None: each scenario's own."""
 
     @property
     def grid_factors(self) -> tuple[Factor, ...]:
@@ -146,7 +150,11 @@ class CampaignSpec:
 
     def load_scenario(self, name: str) -> Scenario:
         """Scenario `name` of this campaign, its duration overridden by duration_s if set."""
-        scenario = load_scenario(self.scenario_location(name)).with_plant_fmu(self.plant_fmu)
+        scenario = (
+            load_scenario(self.scenario_location(name))
+            .with_plant_fmu(self.plant_fmu)
+            .with_flight_computer(self.flight_computer)
+        )
         if self.duration_s is not None:
             scenario = scenario.with_duration(self.duration_s)
         return scenario
@@ -165,6 +173,8 @@ class CampaignSpec:
         }
         if self.plant_fmu is not None:
             document["plant_fmu"] = self.plant_fmu
+        if self.flight_computer is not None:
+            document["flight_computer"] = self.flight_computer
         return document
 
     @classmethod
@@ -177,7 +187,7 @@ class CampaignSpec:
                 f"a campaign document must be an object with a source, got {data!r}"
             )
         document = TomlTable(data, source, error=CampaignError)
-        document.allow(("source", *CAMPAIGN.names, "factors", "plant_fmu"))
+        document.allow(("source", *CAMPAIGN.names, "factors", "plant_fmu", "flight_computer"))
         campaign = {k: data[k] for k in CAMPAIGN.names if data.get(k) is not None}
         factors = data.get("factors", [])
         if not (isinstance(factors, list) and all(isinstance(f, Mapping) for f in factors)):
@@ -190,13 +200,24 @@ class CampaignSpec:
                 raise CampaignError(f"{source}: factors[] needs a key and a kind, got {item!r}")
             table[key] = {kind: item.get("params"), "relative": item.get("relative", False)}
         spec = _parse({"campaign": campaign, "factors": table}, source)
-        return spec.with_plant_fmu(data.get("plant_fmu"))
+        spec = spec.with_plant_fmu(data.get("plant_fmu"))
+        return spec.with_flight_computer(data.get("flight_computer"))
 
     def with_plant_fmu(self, fmu_path: str | os.PathLike[str] | None) -> CampaignSpec:
         """A copy whose scenarios all fly the plant FMU at `fmu_path`; None: unchanged."""
         if fmu_path is None:
             return self
         return replace(self, plant_fmu=str(Path(fmu_path).absolute()))
+
+    def with_flight_computer(self, target: str | os.PathLike[str] | None) -> CampaignSpec:
+        """A copy whose scenarios all fly on flight computer `target` (checked); None:
+        unchanged."""
+        if target is None:
+            return self
+        try:
+            return replace(self, flight_computer=flight_computer_target(target))
+        except InputError as error:
+            raise CampaignError(f"{self.source}: {error}") from None
 
     def with_samples(self, samples: int) -> CampaignSpec:
         """A copy flying `samples` samples (checked as campaign.samples is)."""

@@ -91,6 +91,7 @@ def run_compare(
     plots: bool = True,
     workers: int | None = 1,
     plant_fmu: Path | None = None,
+    flight_computer: str | None = None,
 ) -> Comparison:
     """Fly every controller on every scenario in-process, with progress on `stream`.
 
@@ -103,13 +104,14 @@ def run_compare(
     what was flown. With out_dir, the folder is owned (ResultFolder) before the first flight and
     the comparison written into it as it is flown (see write_compare), an interrupted one too.
     plant_fmu: a plant FMU of the plant interface every scenario flies (--plant-fmu), mapped
-    by each scenario's [plant.variables].
+    by each scenario's [plant.variables]; flight_computer: the flight computer every scenario
+    flies on (--flight-computer; a shipped name or a target file), None: each one's own.
     """
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"workers must be a whole number >= 1 or None, got {workers!r}")
     controllers = parse_names(controllers, ALL_CONTROLLER_NAMES, "controllers")
     loaded = tuple(
-        _load(s, duration_s).with_plant_fmu(plant_fmu)
+        _load(s, duration_s).with_plant_fmu(plant_fmu).with_flight_computer(flight_computer)
         for s in parse_names(scenarios, None, "scenarios")
     )
     parse_names([s.name for s in loaded], None, "scenarios")

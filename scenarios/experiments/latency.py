@@ -23,7 +23,7 @@ from quadcosim.link.simulator.transport_options import TransportOptions
 from quadcosim.registry import REALTIME
 from quadcosim.scenarios.experiments.run import prepare_scenario
 from quadcosim.scenarios.flight.fly import controller_config, fly
-from quadcosim.scenarios.flight.transports import make_transport
+from quadcosim.scenarios.flight.transports import check_computer_reaches, make_transport
 from quadcosim.scenarios.output.outputs import write_json
 from quadcosim.scenarios.output.progress_bar import ProgressBar
 from quadcosim.scenarios.spec.scenario import Scenario
@@ -50,6 +50,9 @@ class LatencyRequest:
     sweep_delay_ms: tuple[float, ...] | None = None
     signing_key: Path | None = None
     timing: LinkTiming = field(default_factory=LinkTiming)
+    flight_computer: str | None = None
+    """The flight computer to fly on (--flight-computer; the real-time transport models none
+    yet, so only ideal flies)."""
 
 
 @dataclass
@@ -116,9 +119,15 @@ def fly_realtime(
 def run_latency(request: LatencyRequest) -> dict:
     """Fly, write latency.json and the PNGs into request.out_dir; returns the document."""
     scenario = scenario_at_rate(
-        prepare_scenario(request.scenario, duration_s=request.duration_s, seed=request.seed),
+        prepare_scenario(
+            request.scenario,
+            duration_s=request.duration_s,
+            seed=request.seed,
+            flight_computer=request.flight_computer,
+        ),
         request.rate_hz,
     )
+    check_computer_reaches(scenario.flight_computer, REALTIME, TransportOptions())
     delays = list(request.sweep_delay_ms or ())
     base_in_sweep = request.impairment.delay_ms in delays
     bar = ProgressBar(len(delays) + (0 if base_in_sweep else 1))

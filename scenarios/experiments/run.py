@@ -52,10 +52,14 @@ def prepare_scenario(
     duration_s: float | None = None,
     seed: int | None = None,
     plant_fmu: Path | None = None,
+    flight_computer: str | None = None,
 ) -> Scenario:
-    """load_scenario, then shortened/lengthened to duration_s [s], re-seeded and flown on the
-    plant FMU `plant_fmu` (checked against the plant interface) if given."""
-    scenario = load_scenario(name_or_path).with_plant_fmu(plant_fmu)
+    """load_scenario, then shortened/lengthened to duration_s [s], re-seeded, flown on the
+    plant FMU `plant_fmu` (checked against the plant interface) and on the flight computer
+    `flight_computer` (a shipped name or a target file) if given."""
+    scenario = (
+        load_scenario(name_or_path).with_plant_fmu(plant_fmu).with_flight_computer(flight_computer)
+    )
     if duration_s is not None:
         scenario = scenario.with_duration(duration_s)
     if seed is not None:
@@ -126,6 +130,8 @@ class RunRequest:
     """HOST:PORT of a ground station the flight is streamed to (any transport), or None."""
     plant_fmu: Path | None = None
     """A plant FMU of the plant interface to fly instead of the scenario's (--plant-fmu)."""
+    flight_computer: str | None = None
+    """The flight computer to fly on instead of the scenario's (--flight-computer)."""
 
 
 def transport_options(request: RunRequest) -> TransportOptions:
@@ -176,6 +182,7 @@ def run_and_write(
         duration_s=request.duration_s,
         seed=request.seed,
         plant_fmu=request.plant_fmu,
+        flight_computer=request.flight_computer,
     )
     options = transport_options(request)
     check_computer_reaches(scenario.flight_computer, request.transport, options)

@@ -8,6 +8,7 @@ from pathlib import Path
 from quadcosim.scenarios.flight.fly import RunResult
 from quadcosim.scenarios.flight.metrics import METRIC_NAMES
 from quadcosim.scenarios.output.plots import has_mpc
+from quadcosim.timing.task_stats import summary_lines
 
 METRIC_UNITS = {
     "rmse_x_m": "m",
@@ -60,6 +61,7 @@ def format_run(result: RunResult, files: list[Path]) -> str:
         f"  {name:<{width}}  {format_value(value, METRIC_UNITS[name])}"
         for name, value in shown_metrics(result).items()
     ]
+    lines += summary_lines(result.timing)
     folders = sorted({str(path.parent) for path in files})
     lines.append(
         f"wrote {len(files)} files to {', '.join(folders)}: "
