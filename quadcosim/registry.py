@@ -23,6 +23,9 @@ FLIGHT_COMPUTER_NAMES = (IDEAL_FLIGHT_COMPUTER, "stm32f405", "stm32h743", "paper
 ideal, zero compute time (the default: every command acts at the instant its state was
 sampled); Cortex-M4F 168 MHz; Cortex-M7 480 MHz (Pixhawk 6 class); the paper's MPC timing
 (docs/scheduling.md). quadcosim/timing builds them."""
+CATEGORICAL_FACTORS = {"flight_computer": FLIGHT_COMPUTER_NAMES}
+"""A campaign's categorical factor keys -> their levels' names; the flights table stores a
+level as its index in the names (scenarios/campaign/factors.py)."""
 MPC_TASK_MODES = ("inline", "async")
 """Where the MPC of parallel and cascade runs on a flight computer: inside the control task,
 or as a task of its own at a lower priority (docs/scheduling.md)."""

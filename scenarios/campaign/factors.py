@@ -8,6 +8,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from quadcosim.limits import Limit
+from quadcosim.registry import CATEGORICAL_FACTORS, FLIGHT_COMPUTER_NAMES
 from quadcosim.scenarios.flight.link_model import INTEGER_FIELDS, LINK_LIMITS, LinkModel
 from quadcosim.scenarios.spec.dryden import DrydenSpec
 from quadcosim.scenarios.spec.scenario import PlantOverrides, Scenario
@@ -31,6 +32,9 @@ FACTOR = Section(
 )
 """One factor's table, e.g. { uniform = [0.9, 1.1], relative = true }: exactly one kind."""
 SCENARIO_KEYS = ("divergence_error_m", "plant.mass_scale", "plant.inertia_scale")
+FLIGHT_COMPUTER_KEY = "flight_computer"
+"""The categorical factor (registry.CATEGORICAL_FACTORS): grid levels that name shipped flight
+computers, stored in the flights table as each name's index in FLIGHT_COMPUTER_NAMES."""
 PLANT_FIELD_KEYS = tuple(f"plant.{name}" for name in VehicleParams.field_names())
 DRYDEN_KEY = "disturbance.std_n"
 
@@ -42,6 +46,8 @@ class FactorTarget:
     limit: Limit
     integer: bool = False
     link: bool = False
+    names: tuple[str, ...] = ()
+    """A categorical key's levels by name: level i is names[i] (the file gives the names)."""
 
 
 FACTOR_TARGETS: dict[str, FactorTarget] = {
@@ -50,6 +56,10 @@ FACTOR_TARGETS: dict[str, FactorTarget] = {
     **{
         f"link.{name}": FactorTarget(limit, integer=name in INTEGER_FIELDS, link=True)
         for name, limit in LINK_LIMITS.items()
+    },
+    **{
+        key: FactorTarget(Limit(0, len(names) - 1), integer=True, names=names)
+        for key, names in CATEGORICAL_FACTORS.items()
     },
 }
 """Every key a campaign may vary -> its range (docs/campaigns.md, "Factor keys")."""
@@ -143,6 +153,8 @@ def _factor(factors: TomlTable, key: str, entry: object) -> Factor:
     if not isinstance(entry, Mapping):
         factors.fail(where, "must be a table such as { uniform = [0.9, 1.1] }", entry)
     table = TomlTable(entry, factors.source, factors.key(where), factors.error)
+    if FACTOR_TARGETS[key].names:
+        table = _named_levels(table, FACTOR_TARGETS[key].names)
     values = table.read(FACTOR)
     kinds = [kind for kind in FACTOR_KINDS if values[kind] is not None]
     if len(kinds) != 1:
@@ -162,6 +174,25 @@ def _factor(factors: TomlTable, key: str, entry: object) -> Factor:
             if (rule := factor.target.limit.violation(value)) is not None:
                 factors.fail(where, f"{factor.probe_name(value)} {rule}", value)
     return factor
+
+
+def _named_levels(table: TomlTable, names: tuple[str, ...]) -> TomlTable:
+    """A categorical factor's table with its named levels as their indices in `names`
+    (levels given as indices, as campaign.json stores them, pass as they are)."""
+    table.allow((GRID_KIND, "relative"))
+    if table.data.get("relative", False) is not False:
+        table.fail("relative", "is not possible for a categorical key", table.data["relative"])
+    levels = table.data.get(GRID_KIND)
+    if not isinstance(levels, list):
+        table.fail(GRID_KIND, f"must list levels by name ({', '.join(names)})", levels)
+    indices = []
+    for level in levels:
+        if isinstance(level, str):
+            if level not in names:
+                table.fail(GRID_KIND, f"must name levels among {', '.join(names)}", level)
+            level = names.index(level)
+        indices.append(level)
+    return TomlTable({GRID_KIND: indices}, table.source, table.path, table.error)
 
 
 def _check_params(table: TomlTable, factor: Factor) -> None:
@@ -205,6 +236,8 @@ def own_value(scenario: Scenario, key: str) -> float:
         return float(std[0])
     if key.startswith("link."):
         return float(getattr(LinkModel(), key.removeprefix("link.")))
+    if key == FLIGHT_COMPUTER_KEY:
+        raise ValueError(f"{key} is categorical: it has no value to multiply")
     raise ValueError(f"unknown factor key {key!r}")
 
 
@@ -238,6 +271,9 @@ def apply_factor_values(scenario: Scenario, values: Mapping[str, float]) -> Scen
         changes["plant"] = overrides
     if "divergence_error_m" in values:
         changes["divergence_error_m"] = float(values["divergence_error_m"])
+    if FLIGHT_COMPUTER_KEY in values:
+        target = FLIGHT_COMPUTER_NAMES[int(values[FLIGHT_COMPUTER_KEY])]
+        changes["flight_computer"] = replace(scenario.flight_computer, target=target)
     if DRYDEN_KEY in values:
         index, dryden = _dryden(scenario)
         disturbances = list(scenario.disturbances)

@@ -11,6 +11,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from quadcosim.registry import CATEGORICAL_FACTORS
 from quadcosim.scenarios.campaign.paired_tests import SIGNIFICANCE
 
 REPORT_METRICS = (
@@ -85,9 +86,18 @@ def format_level(value: float) -> str:
     return str(int(value)) if float(value).is_integer() else f"{value:.6g}"
 
 
+def level_text(key: str, value: float) -> str:
+    """A grid level of factor `key`: a categorical one's name (registry.CATEGORICAL_FACTORS),
+    else format_level."""
+    names = CATEGORICAL_FACTORS.get(key)
+    if names is not None and float(value).is_integer() and 0 <= value < len(names):
+        return names[int(value)]
+    return format_level(value)
+
+
 def levels_text(levels: Mapping[str, float]) -> str:
     """ "link.delay_steps = 2, plant.mass_scale = 1.2" (empty without grid factors)."""
-    return ", ".join(f"{name} = {format_level(value)}" for name, value in levels.items())
+    return ", ".join(f"{name} = {level_text(name, value)}" for name, value in levels.items())
 
 
 def where_text(scenario: str, levels: Mapping[str, float]) -> str:
@@ -115,7 +125,8 @@ def factor_text(factor: Mapping[str, Any]) -> str:
     if kind == "normal" and len(params) == 2:
         text = f"normal (mean {params[0]:g}, std {params[1]:g})"
     elif kind == "values":
-        text = "grid levels " + ", ".join(format_level(float(p)) for p in params)
+        key = str(factor.get("key"))
+        text = "grid levels " + ", ".join(level_text(key, float(p)) for p in params)
     else:
         text = f"{kind} [{', '.join(f'{p:g}' for p in params)}]"
     return text + (", relative (multiplies the scenario's value)" if factor.get("relative") else "")

@@ -30,6 +30,7 @@ from typing import Any
 from quadcosim.errors import InputError
 from quadcosim.registry import ALL_CONTROLLER_NAMES
 from quadcosim.scenarios.campaign.factors import (
+    FLIGHT_COMPUTER_KEY,
     Factor,
     apply_factor_values,
     own_value,
@@ -214,6 +215,11 @@ class CampaignSpec:
         unchanged."""
         if target is None:
             return self
+        if any(f.key == FLIGHT_COMPUTER_KEY for f in self.factors):
+            raise CampaignError(
+                f"{self.source}: the campaign varies {FLIGHT_COMPUTER_KEY} as a factor; "
+                "--flight-computer cannot choose it too"
+            )
         try:
             return replace(self, flight_computer=flight_computer_target(target))
         except InputError as error:
@@ -315,7 +321,7 @@ def check_scenarios(spec: CampaignSpec) -> None:
                     spec.duration_s,
                 )
         for factor in spec.factors:
-            if factor.target.link:
+            if factor.target.link or factor.target.names:  # no scenario value to check
                 continue
             where = factor.where
             try:
