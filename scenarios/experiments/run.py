@@ -83,7 +83,12 @@ def write_run(
     if plots and result.steps > 1:
         from quadcosim.scenarios.output.plots import plot_run
 
-        written += plot_run(result.record, claim, f"{result.scenario} / {result.controller}")
+        title = f"{result.scenario} / {result.controller}"
+        written += plot_run(result.record, claim, title)
+        if result.timeline is not None:
+            from quadcosim.scenarios.output.timing_plots import plot_timing
+
+            written += plot_timing(result.timeline, result.record, claim, title)
     return [write_json(run_document(result), claim(RESULT_FILE)), *written]
 
 
