@@ -22,7 +22,7 @@ FLIGHT_COMPUTER_NAMES = (IDEAL_FLIGHT_COMPUTER, "stm32f405", "stm32h743", "paper
 """The shipped flight computers (`--flight-computer`, a scenario's [flight_computer] target):
 ideal, zero compute time (the default: every command acts at the instant its state was
 sampled); Cortex-M4F 168 MHz; Cortex-M7 480 MHz (Pixhawk 6 class); the paper's MPC timing
-(docs/scheduling.md). quadcosim/timing builds them."""
+(docs/scheduling.md); timing/activation_cost.py prices their work."""
 CATEGORICAL_FACTORS = {"flight_computer": FLIGHT_COMPUTER_NAMES}
 """A campaign's categorical factor keys -> their levels' names; the flights table stores a
 level as its index in the names (scenarios/campaign/factors.py)."""

@@ -8,8 +8,8 @@ cost on every run and machine.
 
 PROVISIONAL: the per-unit costs below are rough figures derived from the published points in
 docs/scheduling.md ("Provisional costs") so the scheduler can fly before the calibrated cost
-model (timing/cost_model.py, timing/targets.py, calibrated on an emulated MCU) lands; this
-module is then the one place that switches to it.
+model (issue 20's per-target costs, calibrated on an emulated MCU) lands; this module is
+then the one place that switches to it.
 """
 
 from __future__ import annotations
@@ -68,13 +68,23 @@ class UnitCosts:
     def cost_us(self, counters: Counters) -> float:
         """Execution time [µs] of an activation that did `counters` (KeyError names an
         unknown counter)."""
-        units = self.unit_cost_us
+        units = self._every_unit
         total = 0.0
-        for key, count in counters.items():
-            if key not in WORK_COUNTERS:
-                raise KeyError(f"unknown work counter {key!r}")
-            total += count * units.get(key, 0.0)
+        try:
+            for key, count in counters.items():
+                total += count * units[key]
+        except KeyError as error:
+            raise KeyError(f"unknown work counter {error.args[0]!r}") from None
         return total
+
+    @property
+    def _every_unit(self) -> dict[str, float]:
+        """Every counter's unit cost, 0 where the table gives none (built once)."""
+        cached = self.__dict__.get("_units")
+        if cached is None:
+            cached = {key: self.unit_cost_us.get(key, 0.0) for key in WORK_COUNTERS}
+            object.__setattr__(self, "_units", cached)
+        return cached
 
 
 _M4_168MHZ = {

@@ -82,6 +82,8 @@ class Executive:
         )
         self._by_name = {task.name: task for task in self.tasks}
         self._clocked = tuple(task for task in self.tasks if not task.decl.sporadic)
+        self._releases = tuple((task, task.decl.period_steps) for task in self._clocked)
+        self._capped = {task.name: task.policy == CAP and task.decl.solver for task in self.tasks}
         self.initial = initial
         self.core = Core()
         self.reset()
@@ -106,8 +108,8 @@ class Executive:
         k = sample.step
         start_ns = k * self.control_period_ns
         self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
-        for task in self._clocked:
-            if k % task.decl.period_steps == 0:
+        for task, period_steps in self._releases:
+            if k % period_steps == 0:
                 self._release(task, start_ns, sample)
         self.core.run_until(start_ns + self.control_period_ns, self._start, self._finish)
         first, end = k * self.grid_steps, (k + 1) * self.grid_steps
@@ -121,7 +123,8 @@ class Executive:
             self._in_effect, self._in_effect_response_ns = output, response_ns
             self._command_response_ns.append(response_ns)
         output = self._in_effect
-        command = output.command._replace(mpc_triggered=self._solved, mpc_solve_ms=self._solve_ms)
+        held = output.command
+        command = Command(held.thrust_torque, held.alpha, self._solved, self._solve_ms, held.gains)
         applied = ActuatorOutput(output.rotor_thrusts_n, command, self._desktop_ns / NS_PER_MS)
         response_ns = self._in_effect_response_ns
         response_ms = math.nan if response_ns < 0 else response_ns / NS_PER_MS
@@ -141,7 +144,7 @@ class Executive:
 
     def _start(self, job: Job) -> int:
         task = job.task
-        budget_us = self._budget_us(job) if task.policy == CAP and task.decl.solver else None
+        budget_us = self._budget_us(job) if self._capped[task.name] else None
         wall_start = time.perf_counter_ns()
         activation = self.program.run(task.name, job.sample, budget_us, self.cost)
         self._desktop_ns += time.perf_counter_ns() - wall_start

@@ -21,7 +21,7 @@ from typing import Any
 from quadcosim.timing.tasks import Task
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Job:
     """One activation of `task`: released at release_ns, due at deadline_ns [ns].
 

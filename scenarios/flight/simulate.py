@@ -238,17 +238,16 @@ def _step_grid(
     """One control period on a flight computer's grid: `grid_steps` plant steps, the rotor
     thrusts changing where `changes` says (TimedOutput), the wind force held; the state at
     the period's end. A plant that refuses the grid's first step is an InputError naming it."""
-    thrusts = changes[0][1]
-    following = iter(changes[1:])
-    at, upcoming = next(following, (grid_steps, thrusts))
-    for i in range(grid_steps):
-        while i >= at:
-            thrusts = upcoming
-            at, upcoming = next(following, (grid_steps, thrusts))
-        if step == 0 and i == 0:
-            _first_grid_step(plant, thrusts, force)
-        else:
-            plant.step_outputs(thrusts, force)
+    step_outputs = plant.step_outputs
+    first = 0
+    if step == 0:
+        _first_grid_step(plant, changes[0][1], force)
+        first = 1
+    ends = [at for at, _ in changes[1:]]
+    ends.append(grid_steps)
+    for (at, thrusts), end in zip(changes, ends, strict=True):
+        for _ in range(max(at, first), end):
+            step_outputs(thrusts, force)
     return plant.state()
 
 

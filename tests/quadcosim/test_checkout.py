@@ -14,7 +14,8 @@ import importlib, json, sys
 import quadcosim
 found = {}
 for name in ("quadcosim.fmu", "quadcosim.controller", "quadcosim.link", "quadcosim.scenarios",
-             "quadcosim.link.wire.codec", "quadcosim.tests", "quadcosim.tools", "quadcosim.bench"):
+             "quadcosim.timing", "quadcosim.link.wire.codec", "quadcosim.tests", "quadcosim.tools",
+             "quadcosim.bench"):
     try:
         found[name] = importlib.import_module(name).__file__
     except ImportError:

@@ -58,9 +58,9 @@ def oversized(paths: list[Path], root: Path = ROOT) -> dict[str, int]:
     return found
 
 
-def test_the_source_roots_are_the_five_package_folders():
+def test_the_source_roots_are_the_six_package_folders():
     names = [folder.name for folder in source_roots()]
-    assert names == ["controller", "fmu", "link", "quadcosim", "scenarios"]
+    assert names == ["controller", "fmu", "link", "quadcosim", "scenarios", "timing"]
     assert all(folder.is_dir() for folder in source_roots())
 
 

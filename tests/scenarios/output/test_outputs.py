@@ -41,6 +41,7 @@ def synthetic_record(steps: int, completed: int, seed: int = 7) -> FlightRecord:
 
 
 PLANT = {"fmu": "/plants/My.fmu", "sha256": "ab" * 32, "ours": False}
+TIMING = {"flight_computer": "stm32f405", "tasks": {"mpc": {"deadline_misses": 3}}}
 
 
 def strict_json(text: str) -> object:
@@ -63,14 +64,14 @@ def test_result_json_is_strict_json_with_every_key_and_nan_as_null(tmp_path) -> 
     back = read_result_json(path)
     assert math.isnan(back["metrics"]["recovery_time_s"])
     assert (back["seed"], back["steps"], back["duration_s"]) == (4, 2000, 20.0)
-    assert back["plant"] == PLANT
+    assert back["plant"] == PLANT and back["timing"] == TIMING
 
 
 def test_a_result_json_from_before_the_plant_key_reads_with_plant_none(tmp_path) -> None:
     document = _document({name: 1.0 for name in METRIC_NAMES})
-    del document["plant"]
+    del document["plant"], document["timing"]
     back = read_result_json(write_json(document, tmp_path / "result.json"))
-    assert back["plant"] is None
+    assert back["plant"] is None and back["timing"] is None
     del document["steps"]
     with pytest.raises(ValueError, match="missing keys steps"):
         read_result_json(write_json(document, tmp_path / "result.json"))
@@ -85,7 +86,14 @@ def _document(metrics: dict[str, float]) -> dict:
     identity = dict(scenario="figure8", controller="pid", transport="inproc", version="1.2.3")
     ending = dict(status="completed", message="after 2000 steps (20 s)")
     return result_document(
-        **identity, **ending, metrics=metrics, seed=4, duration_s=20.0, steps=2000, plant=PLANT
+        **identity,
+        **ending,
+        metrics=metrics,
+        seed=4,
+        duration_s=20.0,
+        steps=2000,
+        plant=PLANT,
+        timing=TIMING,
     )
 
 

@@ -297,6 +297,6 @@ def _scenario_with(section: str, name: str, value: float) -> str:
             lines += [f"{k} = {v}" for k, v in pulse.items()]
         else:
             lines.append(f"{name} = {number}")
-    if section in ("plant", "initial_state"):
+    if section in ("plant", "initial_state", "flight_computer"):
         lines += [f"[{section}]", f"{name} = {number}"]
     return "\n".join(lines) + "\n"
