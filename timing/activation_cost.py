@@ -58,6 +58,8 @@ class UnitCosts:
     source: str
 
     def __post_init__(self) -> None:
+        every = {key: self.unit_cost_us.get(key, 0.0) for key in WORK_COUNTERS}
+        object.__setattr__(self, "_units", every)  # every counter's unit cost, 0 where none
         unknown = set(self.unit_cost_us) - set(WORK_COUNTERS)
         if unknown:
             raise ValueError(f"target {self.name!r}: unknown work counters {sorted(unknown)}")
@@ -68,7 +70,7 @@ class UnitCosts:
     def cost_us(self, counters: Counters) -> float:
         """Execution time [µs] of an activation that did `counters` (KeyError names an
         unknown counter)."""
-        units = self._every_unit
+        units = self._units
         total = 0.0
         try:
             for key, count in counters.items():
@@ -76,15 +78,6 @@ class UnitCosts:
         except KeyError as error:
             raise KeyError(f"unknown work counter {error.args[0]!r}") from None
         return total
-
-    @property
-    def _every_unit(self) -> dict[str, float]:
-        """Every counter's unit cost, 0 where the table gives none (built once)."""
-        cached = self.__dict__.get("_units")
-        if cached is None:
-            cached = {key: self.unit_cost_us.get(key, 0.0) for key in WORK_COUNTERS}
-            object.__setattr__(self, "_units", cached)
-        return cached
 
 
 _M4_168MHZ = {

@@ -93,8 +93,9 @@ class Executive:
         self.core.reset()
         self.counts = {task.name: TaskCounts(task) for task in self.tasks}
         self._open = dict.fromkeys(self._by_name, 0)
-        self._writes: deque[tuple[int, ActuatorOutput, int]] = deque()
-        self._in_effect, self._in_effect_response_ns = self.initial, -1
+        self._writes: deque[tuple[int, np.ndarray, Command, int]] = deque()
+        """Commands to take effect: (grid index, rotor thrusts, command, response [ns])."""
+        self._in_effect = (self.initial.rotor_thrusts_n, self.initial.command, -1)
         self._jobs: list[Job] = []
         self._skips: list[tuple[str, int]] = []
         self._solves_ns: list[int] = []
@@ -116,17 +117,15 @@ class Executive:
         changes = []
         writes = self._writes
         if not writes or writes[0][0] > first:  # the thrusts held from the period before
-            changes.append((0, self._in_effect.rotor_thrusts_n))
+            changes.append((0, self._in_effect[0]))
         while writes and writes[0][0] < end:
-            grid_index, output, response_ns = writes.popleft()
-            changes.append((grid_index - first, output.rotor_thrusts_n))
-            self._in_effect, self._in_effect_response_ns = output, response_ns
+            grid_index, thrusts, command, response_ns = writes.popleft()
+            changes.append((grid_index - first, thrusts))
+            self._in_effect = (thrusts, command, response_ns)
             self._command_response_ns.append(response_ns)
-        output = self._in_effect
-        held = output.command
+        thrusts, held, response_ns = self._in_effect
         command = Command(held.thrust_torque, held.alpha, self._solved, self._solve_ms, held.gains)
-        applied = ActuatorOutput(output.rotor_thrusts_n, command, self._desktop_ns / NS_PER_MS)
-        response_ns = self._in_effect_response_ns
+        applied = ActuatorOutput(thrusts, command, self._desktop_ns / NS_PER_MS)
         response_ms = math.nan if response_ns < 0 else response_ns / NS_PER_MS
         return TimedOutput(tuple(changes), applied, response_ms)
 
@@ -150,7 +149,10 @@ class Executive:
         self._desktop_ns += time.perf_counter_ns() - wall_start
         job.result = activation
         cost = cost_ns(self.cost, activation.counters)
-        self.counts[task.name].started(cost)
+        counts = self.counts[task.name]
+        counts.busy_ns += cost
+        counts.last_cost_ns = cost
+        counts.cost_ns.append(cost)
         return cost
 
     def _finish(self, job: Job) -> None:
@@ -163,11 +165,11 @@ class Executive:
             self._solved = True
             self._solve_ms += activation.solve_ms
             self._solves_ns.append(job.finish_ns)
-        if activation.rotor_thrusts_n is not None:
+        thrusts = activation.rotor_thrusts_n
+        if thrusts is not None:
             grid_index = -(-job.finish_ns // self.grid_ns)
-            sampled_ns = job.sample.step * self.control_period_ns
-            output = ActuatorOutput(activation.rotor_thrusts_n, activation.command, 0.0)
-            self._writes.append((grid_index, output, grid_index * self.grid_ns - sampled_ns))
+            response_ns = grid_index * self.grid_ns - job.sample.step * self.control_period_ns
+            self._writes.append((grid_index, thrusts, activation.command, response_ns))
         for requested in activation.requests:
             self._release(self._by_name[requested], job.finish_ns, job.sample)
 

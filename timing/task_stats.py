@@ -35,11 +35,6 @@ class TaskCounts:
     response_ns: list[int] = field(default_factory=list)
     cost_ns: list[int] = field(default_factory=list)
 
-    def started(self, cost_ns: int) -> None:
-        self.busy_ns += cost_ns
-        self.last_cost_ns = cost_ns
-        self.cost_ns.append(cost_ns)
-
     def finished(self, job: Job) -> None:
         self.completed += 1
         self.preemptions += job.preemptions
