@@ -68,7 +68,9 @@ class CascadeProgram:
         mpc_period_steps: int = 1,
     ) -> None:
         self.controller, self.mixer, self.asynchronous = controller, mixer, asynchronous
-        attitude = TaskDecl("attitude", writes_motors=True, doc="attitude PD, mixer, motors")
+        attitude = TaskDecl(
+            "attitude", writes_motors=True, fast=True, doc="attitude PD, mixer, motors"
+        )
         mpc = _mpc_decl(mpc_period_steps, asynchronous)
         self.tasks = (attitude, mpc) if asynchronous else (mpc, attitude)
         self.work = SolverWork(controller.channel.mpc)
@@ -128,7 +130,9 @@ class ParallelProgram:
     ) -> None:
         self.controller, self.mixer, self.asynchronous = controller, mixer, asynchronous
         position = TaskDecl("position", doc="fuzzy PID, alpha, the event trigger")
-        attitude = TaskDecl("attitude", writes_motors=True, doc="PD, blend, mixer, motors")
+        attitude = TaskDecl(
+            "attitude", writes_motors=True, fast=True, doc="PD, blend, mixer, motors"
+        )
         mpc = _mpc_decl(mpc_period_steps, asynchronous, sporadic=True)
         self.tasks = (position, attitude, mpc) if asynchronous else (position, mpc, attitude)
         self.work = SolverWork(controller.mpc.mpc)

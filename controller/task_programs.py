@@ -33,6 +33,7 @@ from quadcosim.controller.task_work import (
     merged,
     position_counters,
 )
+from quadcosim.errors import InputError
 from quadcosim.registry import OFFSET_FREE_SUFFIX
 from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.programs import Activation, Sample, TaskProgram
@@ -44,7 +45,7 @@ class PidProgram:
 
     tasks = (
         TaskDecl("position", doc="fuzzy PID, thrust and attitude inversion"),
-        TaskDecl("attitude", writes_motors=True, doc="attitude PD, mixer, motors"),
+        TaskDecl("attitude", writes_motors=True, fast=True, doc="attitude PD, mixer, motors"),
     )
 
     def __init__(self, controller: PidController, mixer: Mixer) -> None:
@@ -111,12 +112,24 @@ class MpcProgram:
 
 
 def task_program(
-    controller: Controller, mixer: Mixer, mpc: str = "inline", mpc_period_steps: int = 1
+    controller: Controller,
+    mixer: Mixer,
+    mpc: str = "inline",
+    mpc_period_steps: int = 1,
+    fast_attitude: bool = False,
 ) -> TaskProgram:
     """The task program of a controller made by controller/factory.py (module doc's table);
     mpc: "inline" or "async" (parallel, cascade and their -of; the others have no separate
-    MPC task and fly as inline), mpc_period_steps: the async MPC's period in control periods."""
+    MPC task and fly as inline), mpc_period_steps: the async MPC's period in control periods;
+    fast_attitude: the attitude task runs more often than once a control period (InputError
+    for the offset-free controllers, whose observer measures once a period)."""
     base = controller.name.removesuffix(OFFSET_FREE_SUFFIX)
+    if fast_attitude and controller.name.endswith(OFFSET_FREE_SUFFIX):
+        raise InputError(
+            f"{controller.name}: an attitude task faster than the control period does not "
+            "suit the offset-free MPC, whose observer measures once a control period "
+            "(leave attitude_period_s out, or fly pid, cascade or parallel)"
+        )
     if base == "pid":
         return PidProgram(controller, mixer)
     if base == "mpc":

@@ -113,12 +113,17 @@ class TimedOutput:
     applied: the command in effect at the period's end, with the period's diagnostics
     (mpc_triggered: an MPC solve completed in it, mpc_solve_ms their time, controller_ms the
     compute time [ms] of what ran, measured where it ran); response_ms: that command's response
-    time, from the sample of its state to its taking effect [ms] (NaN before the first).
+    time, from the sample of its state to its taking effect [ms] (NaN before the first);
+    sample_at: the grid offset up to which the changes are known: the period's end (grid
+    steps per period), or where the transport needs the state to go on (TimedTransport.resume;
+    the changes of a resumed output start at its offset, `applied` is the period's when it
+    reaches the end).
     """
 
     changes: tuple[tuple[int, np.ndarray], ...]
     applied: ActuatorOutput
     response_ms: float
+    sample_at: int
 
 
 class Transport(Protocol):
@@ -151,6 +156,10 @@ class TimedTransport(Transport, Protocol):
         self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
     ) -> TimedOutput:
         """Deliver the state of step `step` and return the period's timed output."""
+
+    def resume(self, offset: int, state: VehicleState) -> TimedOutput:
+        """Go on with the period at grid offset `offset` (the last output's sample_at), with
+        the state the plant reached there."""
 
     def timing_report(self, steps: int) -> dict:
         """result.json's timing block after `steps` control periods."""

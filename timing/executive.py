@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from quadcosim.contract import ActuatorOutput, Command, TimedOutput
+from quadcosim.contract import ActuatorOutput, Command, TimedOutput, VehicleState
 from quadcosim.timing.activation_cost import ActivationCost, cost_ns
 from quadcosim.timing.flight_computer import FlightComputer, to_ns
 from quadcosim.timing.programs import Sample, TaskProgram
@@ -36,7 +36,7 @@ from quadcosim.timing.task_stats import (
     times_ms,
 )
 from quadcosim.timing.tasks import CAP, LATE, Task, rate_monotonic
-from quadcosim.units import NS_PER_MS, NS_PER_US
+from quadcosim.units import NS_PER_MS, NS_PER_S, NS_PER_US
 
 
 @dataclass(frozen=True)
@@ -78,11 +78,23 @@ class Executive:
             )
         self.grid_steps = self.control_period_ns // self.grid_ns
         self.tasks: tuple[Task, ...] = rate_monotonic(
-            program.tasks, self.control_period_ns, computer.overrun
+            program.tasks, self.control_period_ns, computer.overrun, computer.attitude_period_ns()
         )
         self._by_name = {task.name: task for task in self.tasks}
         self._clocked = tuple(task for task in self.tasks if not task.decl.sporadic)
-        self._releases = tuple((task, task.decl.period_steps) for task in self._clocked)
+        self._releases = tuple((task, task.period_ns) for task in self._clocked)
+        self._instants = sorted(
+            {
+                offset_ns // self.grid_ns
+                for task in self._clocked
+                for offset_ns in range(0, self.control_period_ns, task.period_ns)
+            }
+        )
+        """The grid offsets within a period at which some task may be released: 0, and the
+        fast attitude task's releases."""
+        self._next_instant = dict(
+            zip(self._instants, [*self._instants[1:], self.grid_steps], strict=True)
+        )
         self._capped = {task.name: task.policy == CAP and task.decl.solver for task in self.tasks}
         self.initial = initial
         self.core = Core()
@@ -101,23 +113,43 @@ class Executive:
         self._solves_ns: list[int] = []
         self._command_response_ns: list[int] = []
         self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
+        self._period: Sample | None = None
 
     # ---- one control period ---------------------------------------------------------------
     def period(self, sample: Sample) -> TimedOutput:
-        """Release the tasks due at control step sample.step, run the core to the next step,
-        and say how the rotor thrusts change on the grid within the period (module doc)."""
-        k = sample.step
-        start_ns = k * self.control_period_ns
+        """Release the tasks due at control step sample.step, run the core to the next
+        release instant (the next step, or a fast attitude task's next release within the
+        period: TimedOutput.sample_at, then `resume`), and say how the rotor thrusts change on
+        the grid up to it (module doc)."""
         self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
-        for task, period_steps in self._releases:
-            if k % period_steps == 0:
-                self._release(task, start_ns, sample)
-        self.core.run_until(start_ns + self.control_period_ns, self._start, self._finish)
-        first, end = k * self.grid_steps, (k + 1) * self.grid_steps
+        self._period = sample
+        return self._slice(0, sample)
+
+    def resume(self, offset: int, state: VehicleState) -> TimedOutput:
+        """Go on with the period at grid offset `offset` (the last TimedOutput's sample_at),
+        the state sampled there."""
+        first = self._period
+        sample = Sample(
+            first.step, first.t_s + offset * self.grid_ns / NS_PER_S, state, first.reference
+        )
+        return self._slice(offset, sample)
+
+    def _slice(self, offset: int, sample: Sample) -> TimedOutput:
+        """Release what is due at grid offset `offset` of the period, run the core to the next
+        release instant, and the rotor thrusts' changes up to it."""
+        k = sample.step
+        at_ns = k * self.control_period_ns + offset * self.grid_ns
+        for task, period_ns in self._releases:
+            if at_ns % period_ns == 0:
+                self._release(task, at_ns, sample)
+        stop = self._next_instant[offset]
+        first = k * self.grid_steps
+        self.core.run_until((first + stop) * self.grid_ns, self._start, self._finish)
+        end = first + stop
         changes = []
         writes = self._writes
-        if not writes or writes[0][0] > first:  # the thrusts held from the period before
-            changes.append((0, self._in_effect[0]))
+        if not writes or writes[0][0] > first + offset:  # the thrusts held from before
+            changes.append((offset, self._in_effect[0]))
         while writes and writes[0][0] < end:
             grid_index, thrusts, command, response_ns = writes.popleft()
             changes.append((grid_index - first, thrusts))
@@ -127,7 +159,7 @@ class Executive:
         command = Command(held.thrust_torque, held.alpha, self._solved, self._solve_ms, held.gains)
         applied = ActuatorOutput(thrusts, command, self._desktop_ns / NS_PER_MS)
         response_ms = math.nan if response_ns < 0 else response_ns / NS_PER_MS
-        return TimedOutput(tuple(changes), applied, response_ms)
+        return TimedOutput(tuple(changes), applied, response_ms, stop)
 
     def _release(self, task: Task, at_ns: int, sample: Sample) -> None:
         counts = self.counts[task.name]
@@ -168,7 +200,7 @@ class Executive:
         thrusts = activation.rotor_thrusts_n
         if thrusts is not None:
             grid_index = -(-job.finish_ns // self.grid_ns)
-            response_ns = grid_index * self.grid_ns - job.sample.step * self.control_period_ns
+            response_ns = grid_index * self.grid_ns - job.release_ns  # its state's sample
             self._writes.append((grid_index, thrusts, activation.command, response_ns))
         for requested in activation.requests:
             self._release(self._by_name[requested], job.finish_ns, job.sample)

@@ -49,13 +49,16 @@ class FlightComputer:
     mpc: "inline" (the MPC inside the control task) or "async" (parallel and cascade: the MPC
     a task of its own at the lowest priority, its plan used when it completes);
     mpc_period_s: the async MPC's period [s] (None: the control period); overrun: the policy
-    of every task (tasks.OVERRUN_POLICIES)."""
+    of every task (tasks.OVERRUN_POLICIES); attitude_period_s: the attitude task's period [s]
+    (None: the control period), shorter than the control period for a fast inner loop (500
+    Hz: 0.002), dividing it and a whole number of grid steps."""
 
     target: str = IDEAL_FLIGHT_COMPUTER
     resolution_s: float | None = None
     mpc: str = INLINE
     mpc_period_s: float | None = None
     overrun: str = SKIP
+    attitude_period_s: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.target, str) or not self.target.strip():
@@ -80,6 +83,9 @@ class FlightComputer:
                 )
             if not (math.isfinite(self.mpc_period_s) and self.mpc_period_s > 0.0):
                 raise ValueError(f"mpc_period_s must be > 0 s, got {self.mpc_period_s!r}")
+        attitude = self.attitude_period_s
+        if attitude is not None and not (math.isfinite(attitude) and attitude > 0.0):
+            raise ValueError(f"attitude_period_s must be > 0 s, got {attitude!r}")
 
     @property
     def ideal(self) -> bool:
@@ -96,6 +102,10 @@ class FlightComputer:
         """The plant's fixed communication step [s]: the control period when ideal, else the
         grid."""
         return control_period_s if self.ideal else self.grid_s
+
+    def attitude_period_ns(self) -> int | None:
+        """The fast attitude task's period [ns] (None: the control period's)."""
+        return None if self.attitude_period_s is None else to_ns(self.attitude_period_s)
 
     def mpc_period_steps(self, control_period_s: float) -> int:
         """The async MPC's period in control periods (1 unless mpc_period_s says otherwise)."""
@@ -114,6 +124,21 @@ class FlightComputer:
                 f"control_period_s = {control_period_s:g} s",
                 self.grid_s,
             )
+        attitude = self.attitude_period_s
+        if attitude is not None:
+            if not is_whole_multiple(control_period_s, attitude):
+                return (
+                    "attitude_period_s",
+                    f"must divide the control period control_period_s = {control_period_s:g} s",
+                    attitude,
+                )
+            if not is_whole_multiple(attitude, self.grid_s):
+                return (
+                    "attitude_period_s",
+                    f"must be a whole number of the plant's grid steps of {self.grid_s:g} s "
+                    "(resolution_s)",
+                    attitude,
+                )
         if self.mpc_period_s is not None and not is_whole_multiple(
             self.mpc_period_s, control_period_s
         ):

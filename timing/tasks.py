@@ -31,13 +31,16 @@ class TaskDecl:
     name: unique in the table; period_steps: control periods between releases (>= 1); writes
     the motors: its completion is a new command to the plant; solver: its cost grows with the
     solver's iterations (the `cap` policy bounds them); sporadic: released by another task's
-    request (period_steps is then its minimum inter-arrival and its relative deadline)."""
+    request (period_steps is then its minimum inter-arrival and its relative deadline); fast:
+    the attitude loop, which a flight computer may run at a shorter period than the control
+    period (FlightComputer.attitude_period_s)."""
 
     name: str
     period_steps: int = 1
     writes_motors: bool = False
     solver: bool = False
     sporadic: bool = False
+    fast: bool = False
     doc: str = ""
 
     def __post_init__(self) -> None:
@@ -67,11 +70,16 @@ class Task:
 
 
 def rate_monotonic(
-    decls: Sequence[TaskDecl], control_period_ns: int, policy: str = SKIP
+    decls: Sequence[TaskDecl],
+    control_period_ns: int,
+    policy: str = SKIP,
+    fast_period_ns: int | None = None,
 ) -> tuple[Task, ...]:
     """The tasks of a declared table with rate-monotonic priorities (the shorter period the
     higher, ties in declaration order), implicit deadlines (= period) and `policy`; in
-    priority order. ValueError for an empty table, a name given twice or an unknown policy."""
+    priority order. A task's period is period_steps control periods, a fast task's
+    fast_period_ns when given. ValueError for an empty table, a name given twice or an
+    unknown policy."""
     if not decls:
         raise ValueError("a task table needs at least one task")
     names = [d.name for d in decls]
@@ -83,13 +91,15 @@ def rate_monotonic(
         )
     if not control_period_ns > 0:
         raise ValueError(f"control_period_ns must be > 0, got {control_period_ns!r}")
-    order = sorted(range(len(decls)), key=lambda i: (decls[i].period_steps, i))
-    tasks = []
-    for priority, index in enumerate(order):
-        decl = decls[index]
-        period_ns = decl.period_steps * control_period_ns
-        tasks.append(Task(decl, priority, period_ns, period_ns, policy))
-    return tuple(tasks)
+    periods_ns = [
+        fast_period_ns if d.fast and fast_period_ns else d.period_steps * control_period_ns
+        for d in decls
+    ]
+    order = sorted(range(len(decls)), key=lambda i: (periods_ns[i], i))
+    return tuple(
+        Task(decls[index], priority, periods_ns[index], periods_ns[index], policy)
+        for priority, index in enumerate(order)
+    )
 
 
 def utilisation(costs_ns: Sequence[int], periods_ns: Sequence[int]) -> float:

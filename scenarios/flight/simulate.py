@@ -166,10 +166,16 @@ def simulate(
                     state = plant.step(output.rotor_thrusts_n, force)
                 else:
                     timed = transport.exchange_timed(k, t, state, reference)
-                    output = timed.applied
                     force = wind.force_n(t, state.position_m)
-                    _record_step(record, k, t, state, reference, output, force, timed.response_ms)
-                    state = _step_grid(plant, timed.changes, grid_steps, force, k)
+                    sampled, offset = state, 0
+                    while True:
+                        state = _step_grid(plant, timed.changes, offset, timed.sample_at, force, k)
+                        if timed.sample_at >= grid_steps:
+                            break
+                        offset = timed.sample_at
+                        timed = transport.resume(offset, state)
+                    output = timed.applied
+                    _record_step(record, k, t, sampled, reference, output, force, timed.response_ms)
                 record.completed_steps = k + 1
                 error_m = state.position_m - reference_m[k + 1]
                 if not error_m @ error_m <= bound_sq_m2:  # also false for NaN
@@ -231,20 +237,22 @@ def _flight_plant(
 def _step_grid(
     plant: Plant,
     changes: tuple[tuple[int, np.ndarray], ...],
-    grid_steps: int,
+    start: int,
+    stop: int,
     force: np.ndarray,
     step: int,
 ) -> VehicleState:
-    """One control period on a flight computer's grid: `grid_steps` plant steps, the rotor
-    thrusts changing where `changes` says (TimedOutput), the wind force held; the state at
-    the period's end. A plant that refuses the grid's first step is an InputError naming it."""
+    """Grid steps start..stop - 1 of a control period on a flight computer's grid, the rotor
+    thrusts changing where `changes` says (TimedOutput, the first at `start`), the wind force
+    held; the state at `stop`. A plant that refuses the flight's first grid step is an
+    InputError naming it."""
     step_outputs = plant.step_outputs
-    first = 0
-    if step == 0:
+    first = start
+    if step == 0 and start == 0:
         _first_grid_step(plant, changes[0][1], force)
         first = 1
     ends = [at for at, _ in changes[1:]]
-    ends.append(grid_steps)
+    ends.append(stop)
     for (at, thrusts), end in zip(changes, ends, strict=True):
         for _ in range(max(at, first), end):
             step_outputs(thrusts, force)

@@ -15,6 +15,7 @@ from quadcosim.contract import (
 )
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.task_programs import task_program
+from quadcosim.errors import InputError
 from quadcosim.registry import INPROC
 from quadcosim.timing.activation_cost import activation_cost
 from quadcosim.timing.executive import Executive, Timeline, hover_output
@@ -40,8 +41,10 @@ class TimedInProcessTransport:
         control_period_s: float,
         vehicle: VehicleParams,
     ) -> None:
+        fast = computer.attitude_period_s is not None
+        fast = fast and computer.attitude_period_s < control_period_s
         program = task_program(
-            controller, mixer, computer.mpc, computer.mpc_period_steps(control_period_s)
+            controller, mixer, computer.mpc, computer.mpc_period_steps(control_period_s), fast
         )
         self.executive = Executive(
             program,
@@ -61,11 +64,18 @@ class TimedInProcessTransport:
     ) -> TimedOutput:
         return self.executive.period(Sample(step, t_s, state, preview))
 
+    def resume(self, offset: int, state: VehicleState) -> TimedOutput:
+        return self.executive.resume(offset, state)
+
     def exchange(
         self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
     ) -> ActuatorOutput:
-        """The command in effect at the period's end (the Transport protocol's form)."""
-        return self.exchange_timed(step, t_s, state, preview).applied
+        """The command in effect at the period's end (the Transport protocol's form; a loop
+        that steps the plant once a period cannot fly a fast attitude task)."""
+        timed = self.exchange_timed(step, t_s, state, preview)
+        if timed.sample_at != self.grid_steps:
+            raise InputError("a fast attitude task needs the plant's state within the period")
+        return timed.applied
 
     def timing_report(self, steps: int) -> dict[str, Any]:
         return self.executive.report(steps)

@@ -192,6 +192,13 @@ FLIGHT_COMPUTER = Section(
             doc="the async MPC's period; default control_period_s",
         ),
         Field("overrun", STRING, SKIP, choices=OVERRUN_POLICIES, doc="skip, cap or late"),
+        Field(
+            "attitude_period_s",
+            NUMBER,
+            None,
+            Limit(0.0, 1.0, "s", low_open=True),
+            doc="the attitude task's period (e.g. 0.002: 500 Hz); divides control_period_s",
+        ),
     )
 )
 """[flight_computer]: target, grid, MPC task, overrun policy (docs/scheduling.md)."""

@@ -174,3 +174,32 @@ def test_before_any_command_the_motors_hold_the_hover_thrust() -> None:
     assert out[0].changes == ((0, out[0].applied.rotor_thrusts_n),)
     assert out[0].applied.rotor_thrusts_n == pytest.approx(np.full(4, 1.0))
     assert math.isnan(out[0].response_ms)
+
+
+def test_a_fast_attitude_task_is_released_within_the_period_with_the_state_sampled_there() -> None:
+    decls = [TaskDecl("position"), TaskDecl("attitude", writes_motors=True, fast=True)]
+    program = Program(decls, {"position": [300.0], "attitude": [200.0]})
+    computer = FlightComputer("stm32f405", attitude_period_s=0.002)
+    ex = Executive(program, cost_us, computer, PERIOD_S, hover_output(4.0))
+    ex.reset()
+    assert [t.name for t in ex.tasks] == ["attitude", "position"]  # 2 ms before 10 ms
+    out = ex.period(Sample(0, 0.0, STATE, None))
+    offsets = [out.sample_at]
+    while out.sample_at < ex.grid_steps:
+        out = ex.resume(out.sample_at, STATE)
+        offsets.append(out.sample_at)
+    assert offsets == [2, 4, 6, 8, 10]
+    assert [r[0] for r in program.runs] == ["attitude", "position"] + ["attitude"] * 4
+    assert ex.report(1)["tasks"]["attitude"]["activations"] == 5
+    # each attitude command lands at the grid point after its release + 0.2 ms (+ 0.3 ms at
+    # t = 0, where the position task's release waits behind it): 1 ms after its own sample
+    assert out.response_ms == 1.0
+
+
+def test_an_attitude_period_must_divide_the_control_period_and_fit_the_grid() -> None:
+    computer = FlightComputer("stm32f405", attitude_period_s=0.003)
+    assert computer.problem(PERIOD_S)[0] == "attitude_period_s"
+    assert "must divide the control period" in computer.problem(PERIOD_S)[1]
+    fine = FlightComputer("stm32f405", attitude_period_s=0.0025)
+    assert "whole number of the plant's grid steps" in fine.problem(PERIOD_S)[1]
+    assert FlightComputer("stm32f405", attitude_period_s=0.002).problem(PERIOD_S) is None

@@ -123,3 +123,25 @@ def test_a_flight_computer_with_an_impaired_link_is_refused(worker) -> None:
     )
     with pytest.raises(ValueError, match="cannot impair a flight on a flight computer"):
         worker.fly(spec)
+
+
+def test_a_500_hz_attitude_loop_flies_five_attitude_activations_a_period(worker) -> None:
+    from dataclasses import replace
+
+    scenario = _scenario()
+    fast = FlightComputer("stm32h743", attitude_period_s=0.002)
+    result = worker.fly(FlightSpec("fast", replace(scenario, flight_computer=fast), "pid"))
+    tasks = result.timing["tasks"]
+    assert result.completed and tasks["attitude"]["activations"] == 5 * result.steps
+    assert tasks["attitude"]["priority"] == 0 and tasks["attitude"]["period_ms"] == 2.0
+    # every command acts one grid step after its own 500 Hz sample
+    assert np.all(result.record.response_ms[1:] == 1.0)
+
+
+def test_the_offset_free_controllers_refuse_a_fast_attitude_loop(worker) -> None:
+    from dataclasses import replace
+
+    fast = FlightComputer("stm32h743", attitude_period_s=0.002)
+    spec = FlightSpec("x", replace(_scenario(), flight_computer=fast), "parallel-of")
+    with pytest.raises(ValueError, match="observer measures once a control period"):
+        worker.fly(spec)
