@@ -1,1 +1,1 @@
-"""Deployment timing: a flight computer's tasks, its one-core scheduler and what it costs."""
+"""Deployment timing: the work a controller step does, what it costs on a flight computer."""
