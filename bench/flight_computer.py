@@ -30,8 +30,8 @@ from quadcosim.scenarios.flight.fly import controller_config, fly
 from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
 from quadcosim.scenarios.flight.transports import make_transport
 from quadcosim.scenarios.spec.scenario import load_scenario
+from quadcosim.timing.deployment import Deployment
 from quadcosim.timing.executive import Executive
-from quadcosim.timing.flight_computer import FlightComputer
 
 US_PER_S = 1e6
 MODEL_GOAL = 0.20
@@ -65,7 +65,7 @@ def fly_one(scenario, controller: str, target: str | None, clock: Clock) -> dict
         transport = TimedInProcessTransport(
             make_controller(controller, config),
             Mixer(config.vehicle),
-            FlightComputer(target),
+            Deployment(target),
             config.control_period_s,
             config.vehicle,
         )

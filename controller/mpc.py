@@ -65,14 +65,12 @@ def riccati_terminal(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray)
 
 class MpcPlan(NamedTuple):
     """One MPC solution: inputs (Nc, m) absolute U sequence, solve_ms OSQP's solve time [ms],
-    iterations, rho_updates (OSQP's step-size updates, each a new factorisation of its KKT
-    matrix). `LinearMpc.predict` gives the states the plan leads to. (A NamedTuple: one is
+    iterations. `LinearMpc.predict` gives the states the plan leads to. (A NamedTuple: one is
     made per solve.)"""
 
     inputs: np.ndarray
     solve_ms: float
     iterations: int
-    rho_updates: int = 0
 
 
 @dataclass(frozen=True)
@@ -108,21 +106,6 @@ class LinearMpc:
     @property
     def equilibrium_input(self) -> np.ndarray:
         return self.model.equilibrium_input
-
-    @property
-    def qp_size(self) -> tuple[int, int, int]:
-        """(variables, constraints, nonzeros of the upper triangle of H and of C): the QP's
-        size, what an ADMM iteration's work grows with."""
-        nonzeros = np.count_nonzero(np.triu(self.hessian)) + np.count_nonzero(self.constraint)
-        return self.hessian.shape[0], self.constraint.shape[0], int(nonzeros)
-
-    @property
-    def gradient_macs(self) -> int:
-        """Multiply-accumulates of one step's linear cost q (the products in _gradient)."""
-        maps = [self._gradient_x, self._gradient_u, self._gradient_map]
-        if self.disturbance_lifted is not None:
-            maps.append(self._gradient_d)
-        return sum(int(m.size) for m in maps)
 
     # ---- construction ----------------------------------------------------------------------
     def _build_prediction(self) -> None:
@@ -271,7 +254,7 @@ class LinearMpc:
             )
         # solution.x is a new array on every access, so the plan owns its inputs
         inputs = solver.solution.x.reshape(self.control_horizon, self.n_inputs)
-        return MpcPlan(inputs, solve_ms, info.iter, info.rho_updates)
+        return MpcPlan(inputs, solve_ms, info.iter)
 
     def _cap_iterations(self, max_iter: int | None) -> None:
         """Set the solver's iteration limit to max_iter (None: the settings' own)."""

@@ -25,17 +25,18 @@ from quadcosim.controller.parallel import ParallelController, blend
 from quadcosim.controller.pid_controller import AttitudeSetpoint
 from quadcosim.controller.position_loop import tracking_error_m
 from quadcosim.controller.task_work import (
-    ATTITUDE_COUNTERS,
-    MOTOR_COUNTERS,
+    ATTITUDE,
+    BLEND,
+    NOTHING,
+    OBSERVER,
     SolverWork,
-    merged,
-    position_counters,
+    position_work,
 )
+from quadcosim.registry import OFFSET_FREE_SUFFIX
 from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.programs import Activation, Sample
 from quadcosim.timing.tasks import TaskDecl
-
-BLEND_COUNTERS = {"blend": 1}
+from quadcosim.timing.work import NO_KERNELS, StepWork
 
 
 class _Solved(NamedTuple):
@@ -73,8 +74,9 @@ class CascadeProgram:
         )
         mpc = _mpc_decl(mpc_period_steps, asynchronous)
         self.tasks = (attitude, mpc) if asynchronous else (mpc, attitude)
-        self.work = SolverWork(controller.channel.mpc)
-        self._attitude = merged(ATTITUDE_COUNTERS, MOTOR_COUNTERS)
+        observer = OBSERVER if controller.name.endswith(OFFSET_FREE_SUFFIX) else NO_KERNELS
+        self.work = SolverWork(controller.channel.mpc, NO_KERNELS if asynchronous else observer)
+        self._attitude = StepWork(ATTITUDE + (observer if asynchronous else NO_KERNELS))
         self.reset()
 
     def reset(self) -> None:
@@ -89,15 +91,15 @@ class CascadeProgram:
         if task == "mpc":
             if not self.asynchronous:
                 channel.observe(sample.state)
-            cap = self.work.cap(budget_us, cost)
+            cap = self.work.cap(budget_us, cost, NO_KERNELS)
             plan = channel.plan(sample.t_s, sample.state, sample.reference, cap)
             self._pending = _Solved(plan, sample.step)
-            return Activation(self.work.plan_counters(plan), solved=True, solve_ms=plan.solve_ms)
+            return Activation(self.work.plan_work(plan), solved=True, solve_ms=plan.solve_ms)
         if self.asynchronous:
             channel.observe(sample.state)
         solved = self._solved
         if solved is None:
-            return Activation(ATTITUDE_COUNTERS)  # no plan yet: the motors hold
+            return Activation(NOTHING)  # no plan yet: the motors hold
         age = sample.step - solved.step
         inputs = solved.plan.inputs[min(age, len(solved.plan.inputs) - 1)]
         channel.note_applied(inputs)
@@ -135,10 +137,11 @@ class ParallelProgram:
         )
         mpc = _mpc_decl(mpc_period_steps, asynchronous, sporadic=True)
         self.tasks = (position, attitude, mpc) if asynchronous else (position, mpc, attitude)
-        self.work = SolverWork(controller.mpc.mpc)
-        fuzzy = controller.pid.position.fuzzy is not None
-        self._position = position_counters(fuzzy, True)
-        self._attitude = merged(ATTITUDE_COUNTERS, BLEND_COUNTERS, MOTOR_COUNTERS)
+        observer = OBSERVER if controller.name.endswith(OFFSET_FREE_SUFFIX) else NO_KERNELS
+        self.work = SolverWork(controller.mpc.mpc, NO_KERNELS if asynchronous else observer)
+        self._replayed = StepWork(NO_KERNELS if asynchronous else observer)
+        self._position = position_work(controller.pid.position.fuzzy is not None, True)
+        self._attitude = StepWork(ATTITUDE + BLEND + (observer if asynchronous else NO_KERNELS))
         self.reset()
 
     def reset(self) -> None:
@@ -154,7 +157,7 @@ class ParallelProgram:
         if task == "position":
             return self._run_position(sample)
         if task == "mpc":
-            return self._run_mpc(sample, self.work.cap(budget_us, cost))
+            return self._run_mpc(sample, self.work.cap(budget_us, cost, NO_KERNELS))
         return self._run_attitude(sample)
 
     def publish(self, task: str) -> None:
@@ -185,23 +188,22 @@ class ParallelProgram:
             plan = mpc.plan(sample.t_s, sample.state, sample.reference, cap)
             self._pending_mpc = _Solved(plan, sample.step, error_m, mpc.planned_estimate)
             mpc.planned_estimate = in_use  # the plan in use keeps its own until this one lands
-            return Activation(self.work.plan_counters(plan), solved=True, solve_ms=plan.solve_ms)
+            return Activation(self.work.plan_work(plan), solved=True, solve_ms=plan.solve_ms)
         _, error_m, _, triggered, _ = self._position_out
         mpc.observe(sample.state)
         if triggered:
             plan = mpc.plan(sample.t_s, sample.state, sample.reference, cap)
             self._pending_mpc = (trigger.store(plan, error_m), True, plan.solve_ms)
-            counters = self.work.plan_counters(plan)
-            return Activation(counters, solved=True, solve_ms=plan.solve_ms)
+            return Activation(self.work.plan_work(plan), solved=True, solve_ms=plan.solve_ms)
         u_mpc = mpc.retarget(trigger.replay())
         mpc.note_applied(u_mpc)
         self._pending_mpc = (u_mpc, False, 0.0)
-        return Activation({})
+        return Activation(self._replayed)
 
     def _run_attitude(self, sample: Sample) -> Activation:
         position = self._position_out
         if position is None:
-            return Activation(ATTITUDE_COUNTERS)  # nothing to track yet: the motors hold
+            return Activation(NOTHING)  # nothing to track yet: the motors hold
         setpoint, _, alpha, _, _ = position
         u_mpc, fresh, solve_ms = self._mpc_input(sample)
         p2, p3, p4 = self.controller.pid.setpoint_torques(setpoint, sample.state)

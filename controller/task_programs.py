@@ -12,7 +12,7 @@ controller runs it as, declared once per controller (docs/scheduling.md, "Tasks"
 (highest priority first; the motors are written by the last of the PID path)
 
 Run back to back at one instant (zero compute time) the tasks compute exactly what the
-controller's update() does. Each run returns its work as counters (activation_cost); the
+controller's update() does. Each run returns its work (timing/work.py); the
 `task_program` factory builds the program of any controller; the MPC-bearing ones are in
 mpc_task_programs.py, what each task counts in task_work.py.
 """
@@ -27,17 +27,20 @@ from quadcosim.contract import Command, Controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.pid_controller import AttitudeSetpoint, PidController
 from quadcosim.controller.task_work import (
-    ATTITUDE_COUNTERS,
-    MOTOR_COUNTERS,
+    ATTITUDE,
+    MOTORS,
+    NOTHING,
+    OBSERVER,
     SolverWork,
-    merged,
-    position_counters,
+    plus,
+    position_work,
 )
 from quadcosim.errors import InputError
 from quadcosim.registry import OFFSET_FREE_SUFFIX
 from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.programs import Activation, Sample, TaskProgram
 from quadcosim.timing.tasks import TaskDecl
+from quadcosim.timing.work import NO_KERNELS, StepWork
 
 
 class PidProgram:
@@ -50,8 +53,8 @@ class PidProgram:
 
     def __init__(self, controller: PidController, mixer: Mixer) -> None:
         self.controller, self.mixer = controller, mixer
-        self._position = position_counters(controller.position.fuzzy is not None, False)
-        self._attitude = merged(ATTITUDE_COUNTERS, MOTOR_COUNTERS)
+        self._position = position_work(controller.position.fuzzy is not None, False)
+        self._attitude = StepWork(ATTITUDE)
         self.reset()
 
     def reset(self) -> None:
@@ -68,7 +71,7 @@ class PidProgram:
             return Activation(self._position)
         setpoint = self._setpoint
         if setpoint is None:
-            return Activation(ATTITUDE_COUNTERS)  # nothing to track yet: the motors hold
+            return Activation(NOTHING)  # nothing to track yet: the motors hold
         u2, u3, u4 = pid.setpoint_torques(setpoint, sample.state)
         u = np.array((setpoint.thrust_n, u2, u3, u4))
         command = Command(u, math.nan, False, 0.0, pid.mean_gains())
@@ -88,7 +91,8 @@ class MpcProgram:
         from quadcosim.controller.mpc_controller import plan_every_step
 
         self.controller, self.mixer, self._plan = controller, mixer, plan_every_step
-        self.work = SolverWork(controller.channel.mpc)
+        offset_free = controller.name.endswith(OFFSET_FREE_SUFFIX)
+        self.work = SolverWork(controller.channel.mpc, OBSERVER if offset_free else NO_KERNELS)
 
     def reset(self) -> None:
         self.controller.reset()
@@ -102,9 +106,9 @@ class MpcProgram:
         u = plan.inputs[0]
         channel.applied(u)
         command = Command(u.copy(), math.nan, True, plan.solve_ms)
-        counters = merged(self.work.plan_counters(plan), MOTOR_COUNTERS)
+        work = plus(self.work.plan_work(plan), MOTORS)
         return Activation(
-            counters, command, self.mixer.rotor_thrusts(u), solved=True, solve_ms=plan.solve_ms
+            work, command, self.mixer.rotor_thrusts(u), solved=True, solve_ms=plan.solve_ms
         )
 
     def publish(self, task: str) -> None:

@@ -1,64 +1,97 @@
-"""What a task counts of its work on a flight computer (timing/activation_cost.py's
-WORK_COUNTERS): the position loop, the attitude loop, the motors, an MPC solve."""
+"""What each task of a controller does of its work on a flight computer, in the cost model's
+counters (timing/work.py): the position loop, the attitude loop and the motors, an MPC solve."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from quadcosim.controller.mpc import LinearMpc, MpcPlan
-from quadcosim.timing.activation_cost import ActivationCost, Counters
+from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.programs import iterations_within
+from quadcosim.timing.work import NO_KERNELS, OSQP, KernelWork, QpWork, StepWork
 
 AXES = 3
-MOTOR_COUNTERS = {"mixer": 1, "output": 1}
-"""What writing a command to the motors costs: the mixer and the write."""
+NOTHING = StepWork()
+"""An activation that found nothing to do."""
+MOTORS = KernelWork(mixer=1)
+"""What writing a command to the motors costs: the mixer."""
+ATTITUDE = KernelWork(attitude_loop=1) + MOTORS
+"""The attitude task: the attitude PD (Euler rates included), then the mixer."""
+BLEND = KernelWork(trigger_blend=1)
+"""The parallel controller's blend (the trigger's check with it)."""
+OBSERVER = KernelWork(observer_update=1, mixer=1)
+"""The offset-free MPC's observer step: its update and target, and the mixer its `applied`
+passes the step's input through."""
 
 
-def position_counters(fuzzy: bool, fusion_weight: bool) -> dict[str, float]:
-    """The position loop of one step: sample, PID on three axes, the fuzzy look-ups (one per
-    axis, one more for the parallel controller's alpha), the thrust and attitude inversion."""
-    lookups = (AXES + (1 if fusion_weight else 0)) if fuzzy else 0
-    return {"sample": 1, "pid_axis": AXES, "fuzzy_lookup": lookups, "inversion": 1}
-
-
-ATTITUDE_COUNTERS = {"sample": 1, "attitude_axis": AXES}
-"""The attitude PD of one step: sample the attitude and rates, three axes."""
+def position_work(fuzzy: bool, fusion_weight: bool) -> StepWork:
+    """The position task of one step: the position PID, its fuzzy look-ups (one per axis, one
+    more for the parallel controller's alpha), the thrust and attitude inversion."""
+    lookups = (AXES + int(fusion_weight)) if fuzzy else 0
+    return StepWork(KernelWork(position_pid=1, fuzzy_lookups=lookups, thrust_attitude=1))
 
 
 class SolverWork:
-    """What one MPC solve counts: the reference and linear cost (dense multiply-accumulates),
-    the solve, each iteration's KKT solve and vector updates, each refactorisation."""
+    """What one MPC solve does: the state vector and reference rows, the linear cost q
+    (multiply-adds), and the QP solve itself (sizes, iterations, refactorisations)."""
 
-    def __init__(self, mpc: LinearMpc, observer_macs: int = 0) -> None:
-        variables, constraints, nonzeros = mpc.qp_size
-        self.nonzeros, self.vector = nonzeros, variables + constraints
-        self.dense_macs = mpc.gradient_macs + (mpc.horizon + 1) * mpc.n_states + observer_macs
+    def __init__(self, mpc: LinearMpc, extra: KernelWork = NO_KERNELS) -> None:
+        hessian, constraint = mpc.hessian, mpc.constraint
+        variables = hessian.shape[0]
+        parameters = mpc.n_states + mpc.n_inputs + mpc.horizon * mpc.n_states
+        if mpc.model.disturbance is not None:
+            parameters += mpc.model.disturbance.shape[1]
+        self.kernels = extra + KernelWork(
+            mpc_prepare=1,
+            reference_rows=mpc.horizon + 1,
+            gradient_multiply_adds=variables * parameters,
+        )
+        self.size = QpWork(
+            OSQP,
+            variables,
+            constraint.shape[0],
+            int(np.count_nonzero(np.triu(hessian))),
+            int(np.count_nonzero(constraint)),
+            0,
+        )
+        """The QP's sizes, as OSQP is set up with them (no iterations)."""
 
-    def counters(self, iterations: int, factorizations: int = 0) -> dict[str, float]:
-        return {
-            "sample": 1,
-            "dense_mac": self.dense_macs,
-            "qp_solve": 1,
-            "qp_iteration": iterations,
-            "qp_iteration_nonzeros": iterations * self.nonzeros,
-            "qp_iteration_vector": iterations * self.vector,
-            "qp_factorization": factorizations,
-        }
+    def work(self, iterations: int, factorisations: int = 0) -> StepWork:
+        """A solve of `iterations` iterations and `factorisations` refactorisations."""
+        size = self.size
+        qp = QpWork(
+            OSQP,
+            size.variables,
+            size.constraints,
+            size.hessian_nonzeros,
+            size.constraint_nonzeros,
+            iterations,
+            factorisations,
+        )
+        return StepWork(self.kernels, qp)
 
-    def plan_counters(self, plan: MpcPlan) -> dict[str, float]:
-        return self.counters(plan.iterations, plan.rho_updates)
+    def plan_work(self, plan: MpcPlan) -> StepWork:
+        """The work of a solve that gave `plan` (its own QpWork where the MPC counts one)."""
+        counted = getattr(plan, "work", None)
+        if counted is not None:
+            return StepWork(self.kernels, counted)
+        return self.work(plan.iterations)
 
-    def cap(self, budget_us: float | None, cost: ActivationCost) -> int | None:
-        """The iteration cap that fits budget_us [µs] (None: no budget, no cap)."""
+    def cap(
+        self, budget_us: float | None, cost: ActivationCost, with_it: KernelWork = MOTORS
+    ) -> int | None:
+        """The iteration cap that fits budget_us [µs], the task's other work `with_it` too
+        (None: no budget, no cap)."""
         if budget_us is None:
             return None
-        return iterations_within(
-            budget_us, lambda i: merged(self.counters(i), MOTOR_COUNTERS), cost
-        )
+
+        def work(iterations: int) -> StepWork:
+            solve = self.work(iterations)
+            return StepWork(solve.kernels + with_it, solve.qp)
+
+        return iterations_within(budget_us, work, cost)
 
 
-def merged(*parts: Counters) -> dict[str, float]:
-    """Counters added up key by key."""
-    total: dict[str, float] = {}
-    for part in parts:
-        for key, value in part.items():
-            total[key] = total.get(key, 0) + value
-    return total
+def plus(work: StepWork, kernels: KernelWork) -> StepWork:
+    """`work` with `kernels` more."""
+    return StepWork(work.kernels + kernels, work.qp)

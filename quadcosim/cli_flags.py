@@ -102,7 +102,7 @@ def add_flight_flags(parser: argparse.ArgumentParser) -> None:
 def flight_computer(text: str) -> str:
     """A shipped flight computer's name or a target file's path (made absolute)."""
     from quadcosim.errors import InputError
-    from quadcosim.timing.flight_computer import flight_computer_target
+    from quadcosim.timing.deployment import flight_computer_target
 
     try:
         return flight_computer_target(text)

@@ -25,7 +25,7 @@ import numpy as np
 
 from quadcosim.contract import ActuatorOutput, Command, TimedOutput, VehicleState
 from quadcosim.timing.activation_cost import ActivationCost, cost_ns
-from quadcosim.timing.flight_computer import FlightComputer, to_ns
+from quadcosim.timing.deployment import Deployment, to_ns
 from quadcosim.timing.programs import Sample, TaskProgram
 from quadcosim.timing.scheduler import Core, Job, Segment
 from quadcosim.timing.task_stats import (
@@ -64,7 +64,7 @@ class Executive:
         self,
         program: TaskProgram,
         cost: ActivationCost,
-        computer: FlightComputer,
+        computer: Deployment,
         control_period_s: float,
         initial: ActuatorOutput,
     ) -> None:
@@ -180,7 +180,7 @@ class Executive:
         activation = self.program.run(task.name, job.sample, budget_us, self.cost)
         self._desktop_ns += time.perf_counter_ns() - wall_start
         job.result = activation
-        cost = cost_ns(self.cost, activation.counters)
+        cost = cost_ns(self.cost, activation.work)
         counts = self.counts[task.name]
         counts.busy_ns += cost
         counts.last_cost_ns = cost

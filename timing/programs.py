@@ -6,8 +6,8 @@ activation's release and the reference of its control step. An activation reads 
 other tasks had published when it starts and publishes its own result only when it completes
 (`publish`): the executive calls `run` when the scheduler first gives the activation the core
 and `publish` at its modelled completion, so a slow task's result reaches the others, and the
-plant, when it would on the flight computer. `run` returns the work the activation did, as
-counters (activation_cost.WORK_COUNTERS), from which the target's cost model gives its time.
+plant, when it would on the flight computer. `run` returns the work the activation did
+(work.StepWork), from which the target's cost model gives its time.
 """
 
 from __future__ import annotations
@@ -19,8 +19,9 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from quadcosim.contract import Command, ReferencePreview, VehicleState
-from quadcosim.timing.activation_cost import ActivationCost, Counters
+from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.tasks import TaskDecl
+from quadcosim.timing.work import StepWork
 
 
 class Sample(NamedTuple):
@@ -34,12 +35,12 @@ class Sample(NamedTuple):
 
 
 class Activation(NamedTuple):
-    """What one activation did: its work counters; for a task that writes the motors, the
-    command and its rotor thrusts f1..f4 [N] (None: it wrote nothing, the motors hold);
+    """What one activation did: its work (work.StepWork); for a task that writes the motors,
+    the command and its rotor thrusts f1..f4 [N] (None: it wrote nothing, the motors hold);
     requests: tasks it releases at its completion (sporadic ones); solved: it solved a QP,
     solve_ms OSQP's time for it on this machine [ms]."""
 
-    counters: Counters
+    work: StepWork
     command: Command | None = None
     rotor_thrusts_n: np.ndarray | None = None
     requests: tuple[str, ...] = ()
@@ -67,13 +68,13 @@ class TaskProgram(Protocol):
 
 
 def iterations_within(
-    budget_us: float, counters_for: Callable[[int], Counters], cost: ActivationCost
+    budget_us: float, work_for: Callable[[int], StepWork], cost: ActivationCost
 ) -> int | None:
     """The most solver iterations (>= 1) whose activation cost fits budget_us, for a cost
-    affine in the iterations (counters_for(i): the counters of an activation of i
-    iterations); None when iterations cost nothing (no cap needed)."""
-    fixed = cost(counters_for(0))
-    per_iteration = cost(counters_for(1)) - fixed
+    affine in the iterations (work_for(i): the work of an activation of i iterations); None
+    when iterations cost nothing (no cap needed)."""
+    fixed = cost(work_for(0))
+    per_iteration = cost(work_for(1)) - fixed
     if not per_iteration > 0.0:
         return None
     return max(1, math.floor((budget_us - fixed) / per_iteration))

@@ -33,7 +33,7 @@ class TaskDecl:
     solver's iterations (the `cap` policy bounds them); sporadic: released by another task's
     request (period_steps is then its minimum inter-arrival and its relative deadline); fast:
     the attitude loop, which a flight computer may run at a shorter period than the control
-    period (FlightComputer.attitude_period_s)."""
+    period (Deployment.attitude_period_s)."""
 
     name: str
     period_steps: int = 1

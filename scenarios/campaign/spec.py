@@ -38,7 +38,7 @@ from quadcosim.scenarios.campaign.factors import (
 )
 from quadcosim.scenarios.spec.scenario import Scenario, load_scenario
 from quadcosim.scenarios.spec.scenario_fields import SCENARIO_LIMITS
-from quadcosim.timing.flight_computer import flight_computer_target
+from quadcosim.timing.deployment import flight_computer_target
 from quadcosim.toml_schema import (
     INTEGER,
     NAMES,

@@ -18,8 +18,8 @@ from quadcosim.controller.task_programs import task_program
 from quadcosim.errors import InputError
 from quadcosim.registry import INPROC
 from quadcosim.timing.activation_cost import activation_cost
+from quadcosim.timing.deployment import Deployment
 from quadcosim.timing.executive import Executive, Timeline, hover_output
-from quadcosim.timing.flight_computer import FlightComputer
 from quadcosim.timing.programs import Sample
 from quadcosim.vehicle import VehicleParams
 
@@ -37,7 +37,7 @@ class TimedInProcessTransport:
         self,
         controller: Controller,
         mixer: Mixer,
-        computer: FlightComputer,
+        computer: Deployment,
         control_period_s: float,
         vehicle: VehicleParams,
     ) -> None:

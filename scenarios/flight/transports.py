@@ -12,10 +12,10 @@ from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
 from quadcosim.scenarios.flight.inproc import InProcessTransport
 from quadcosim.scenarios.flight.link_model import LinkModel, RecordedLink
 from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
-from quadcosim.timing.flight_computer import FlightComputer
+from quadcosim.timing.deployment import Deployment
 
 
-def check_timed_link(link: LinkModel | RecordedLink | None, computer: FlightComputer) -> None:
+def check_timed_link(link: LinkModel | RecordedLink | None, computer: Deployment) -> None:
     """InputError for an impaired in-process link on a flight computer (its delays are whole
     control steps, the flight computer's its own: not both at once)."""
     if link is not None and link.impaired:
@@ -25,7 +25,7 @@ def check_timed_link(link: LinkModel | RecordedLink | None, computer: FlightComp
         )
 
 
-def check_computer_reaches(computer: FlightComputer, kind: str, options: TransportOptions) -> None:
+def check_computer_reaches(computer: Deployment, kind: str, options: TransportOptions) -> None:
     """InputError for a flight computer the transport cannot model: someone else's controller
     (it has its own timing), or a UDP transport (modelled in process only, for now)."""
     if computer.ideal or kind == INPROC:
@@ -48,7 +48,7 @@ def make_transport(
     config: ControllerConfig | None = None,
     options: TransportOptions | None = None,
     link: LinkModel | RecordedLink | None = None,
-    computer: FlightComputer | None = None,
+    computer: Deployment | None = None,
 ) -> Transport:
     """A transport of `kind` (registry.TRANSPORT_NAMES) reaching a fresh controller.
 
@@ -61,7 +61,7 @@ def make_transport(
     """
     config = config or ControllerConfig()
     options = options or TransportOptions()
-    computer = computer or FlightComputer()
+    computer = computer or Deployment()
     if kind not in TRANSPORT_NAMES:
         raise InputError(f"unknown transport {kind!r}; choose one of {', '.join(TRANSPORT_NAMES)}")
     external = kind != INPROC and options.controller_endpoint is not None

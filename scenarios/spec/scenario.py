@@ -39,7 +39,7 @@ from quadcosim.scenarios.spec.scenario_fields import (
 )
 from quadcosim.scenarios.spec.trajectory import Hover, Lissajous, Trajectory
 from quadcosim.scenarios.spec.wind import ConstantForce, ForceSum, PulseForce
-from quadcosim.timing.flight_computer import FlightComputer, flight_computer_target
+from quadcosim.timing.deployment import Deployment, flight_computer_target
 from quadcosim.toml_schema import TomlTable, parse_toml, read_toml, shipped_names
 from quadcosim.vehicle import VehicleParams
 
@@ -151,7 +151,7 @@ class Scenario:
     description: str = ""
     divergence_error_m: float = DEFAULT_DIVERGENCE_ERROR_M
     """A flight whose 3-D position error passes this [m] ends as diverged."""
-    flight_computer: FlightComputer = field(default_factory=FlightComputer)
+    flight_computer: Deployment = field(default_factory=Deployment)
     """Where the controller runs ([flight_computer], --flight-computer): ideal by default."""
     source: str = "<scenario>"
 
@@ -302,7 +302,7 @@ def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scen
     computer = values.pop("flight_computer")
     return Scenario(
         flight_computer=(
-            FlightComputer() if computer is None else _flight_computer(computer, _folder(source))
+            Deployment() if computer is None else _flight_computer(computer, _folder(source))
         ),
         name=name,
         trajectory=_trajectory(values.pop("trajectory")),
@@ -371,13 +371,13 @@ def _variables(mapping: TomlTable) -> tuple[tuple[str, str], ...]:
     return tuple((name, names[name]) for name in mapping.data)
 
 
-def _flight_computer(table: TomlTable, folder: Path) -> FlightComputer:
+def _flight_computer(table: TomlTable, folder: Path) -> Deployment:
     values = table.read(FLIGHT_COMPUTER)
     try:
         values["target"] = flight_computer_target(values["target"], folder)
     except InputError as error:
         table.fail("target", str(error).partition(": ")[2] or str(error), values["target"])
-    return table.build(FlightComputer, **values)
+    return table.build(Deployment, **values)
 
 
 def _initial(table: TomlTable) -> InitialCondition:

@@ -31,7 +31,7 @@ from quadcosim.scenarios.spec.trajectory import (
     FIGURE8_PHASE_RAD,
     HOVER_POSITION_M,
 )
-from quadcosim.timing.flight_computer import DEFAULT_GRID_S, INLINE, MIN_RESOLUTION_S
+from quadcosim.timing.deployment import DEFAULT_GRID_S, INLINE, MIN_RESOLUTION_S
 from quadcosim.timing.tasks import OVERRUN_POLICIES, SKIP
 from quadcosim.toml_schema import (
     INTEGER,

@@ -11,6 +11,7 @@ from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.task_programs import task_program
+from quadcosim.controller.task_work import MOTORS, plus
 from quadcosim.registry import ALL_CONTROLLER_NAMES
 from quadcosim.scenarios.flight.simulate import preview_at, reference_table
 from quadcosim.scenarios.spec.scenario import load_scenario
@@ -47,17 +48,15 @@ def test_the_cap_bounds_the_solvers_iterations_and_its_cost_fits_the_budget() ->
     (sample,) = _samples(1)
     free = _program("mpc")
     free.reset()
-    uncapped = free.run("mpc", sample, None, COST).counters["qp_iteration"]
+    uncapped = free.run("mpc", sample, None, COST).work.qp.iterations
     capped = _program("mpc")
     capped.reset()
-    budget_us = (
-        COST(capped.work.counters(0))
-        + 3.5 * (COST(capped.work.counters(1)) - COST(capped.work.counters(0)))
-        + COST({"mixer": 1, "output": 1})
-    )
+    solver = capped.work
+    per_iteration = COST(solver.work(1)) - COST(solver.work(0))
+    budget_us = COST(plus(solver.work(0), MOTORS)) + 3.5 * per_iteration
     activation = capped.run("mpc", sample, budget_us, COST)
-    assert uncapped > 3 and activation.counters["qp_iteration"] == 3
-    assert COST(activation.counters) <= budget_us
+    assert uncapped > 3 and activation.work.qp.iterations == 3
+    assert COST(activation.work) <= budget_us
     assert np.all(np.isfinite(activation.rotor_thrusts_n))  # the best iterate, not an error
 
 

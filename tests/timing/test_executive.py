@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from quadcosim.contract import Command, VehicleState
+from quadcosim.timing.deployment import Deployment
 from quadcosim.timing.executive import Executive, hover_output
-from quadcosim.timing.flight_computer import FlightComputer
 from quadcosim.timing.programs import Activation, Sample, iterations_within
 from quadcosim.timing.tasks import TaskDecl
 
@@ -51,7 +51,7 @@ class Program:
 
 
 def executive(program, overrun="skip", resolution_s=None) -> Executive:
-    computer = FlightComputer("stm32f405", resolution_s=resolution_s, overrun=overrun)
+    computer = Deployment("stm32f405", resolution_s=resolution_s, overrun=overrun)
     ex = Executive(program, cost_us, computer, PERIOD_S, hover_output(4.0))
     ex.reset()
     return ex
@@ -164,7 +164,7 @@ def test_a_sporadic_task_is_released_by_a_request_with_its_requesters_sample() -
 
 def test_a_grid_that_does_not_divide_the_period_is_refused() -> None:
     program = Program([TaskDecl("c", writes_motors=True)], {"c": [1.0]})
-    computer = FlightComputer("stm32f405", resolution_s=0.0003)
+    computer = Deployment("stm32f405", resolution_s=0.0003)
     with pytest.raises(ValueError, match="must divide the control period"):
         Executive(program, cost_us, computer, PERIOD_S, hover_output(4.0))
 
@@ -179,7 +179,7 @@ def test_before_any_command_the_motors_hold_the_hover_thrust() -> None:
 def test_a_fast_attitude_task_is_released_within_the_period_with_the_state_sampled_there() -> None:
     decls = [TaskDecl("position"), TaskDecl("attitude", writes_motors=True, fast=True)]
     program = Program(decls, {"position": [300.0], "attitude": [200.0]})
-    computer = FlightComputer("stm32f405", attitude_period_s=0.002)
+    computer = Deployment("stm32f405", attitude_period_s=0.002)
     ex = Executive(program, cost_us, computer, PERIOD_S, hover_output(4.0))
     ex.reset()
     assert [t.name for t in ex.tasks] == ["attitude", "position"]  # 2 ms before 10 ms
@@ -197,9 +197,9 @@ def test_a_fast_attitude_task_is_released_within_the_period_with_the_state_sampl
 
 
 def test_an_attitude_period_must_divide_the_control_period_and_fit_the_grid() -> None:
-    computer = FlightComputer("stm32f405", attitude_period_s=0.003)
+    computer = Deployment("stm32f405", attitude_period_s=0.003)
     assert computer.problem(PERIOD_S)[0] == "attitude_period_s"
     assert "must divide the control period" in computer.problem(PERIOD_S)[1]
-    fine = FlightComputer("stm32f405", attitude_period_s=0.0025)
+    fine = Deployment("stm32f405", attitude_period_s=0.0025)
     assert "whole number of the plant's grid steps" in fine.problem(PERIOD_S)[1]
-    assert FlightComputer("stm32f405", attitude_period_s=0.002).problem(PERIOD_S) is None
+    assert Deployment("stm32f405", attitude_period_s=0.002).problem(PERIOD_S) is None

@@ -16,7 +16,7 @@ from quadcosim.scenarios.flight.fly import controller_config, fly
 from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
 from quadcosim.scenarios.flight.transports import make_transport
 from quadcosim.scenarios.spec.scenario import load_scenario
-from quadcosim.timing.flight_computer import FlightComputer
+from quadcosim.timing.deployment import Deployment
 
 DURATION_S = 2.0
 MEASURED_HERE = ("controller_ms", "mpc_solve_ms")
@@ -53,7 +53,7 @@ def test_at_zero_compute_time_the_tasks_fly_the_controllers_own_flight(controlle
     transport = TimedInProcessTransport(
         make_controller(controller, config),
         Mixer(config.vehicle),
-        FlightComputer(IDEAL_FLIGHT_COMPUTER),
+        Deployment(IDEAL_FLIGHT_COMPUTER),
         config.control_period_s,
         config.vehicle,
     )
@@ -63,7 +63,7 @@ def test_at_zero_compute_time_the_tasks_fly_the_controllers_own_flight(controlle
     # negative control: on a processor the same tasks land later and the flight moves
     slow = fly(
         scenario.with_flight_computer("stm32f405"),
-        make_transport("inproc", controller, config, computer=FlightComputer("stm32f405")),
+        make_transport("inproc", controller, config, computer=Deployment("stm32f405")),
         controller,
     )
     assert not _same_records(plain.record, slow.record)
@@ -129,7 +129,7 @@ def test_a_500_hz_attitude_loop_flies_five_attitude_activations_a_period(worker)
     from dataclasses import replace
 
     scenario = _scenario()
-    fast = FlightComputer("stm32h743", attitude_period_s=0.002)
+    fast = Deployment("stm32h743", attitude_period_s=0.002)
     result = worker.fly(FlightSpec("fast", replace(scenario, flight_computer=fast), "pid"))
     tasks = result.timing["tasks"]
     assert result.completed and tasks["attitude"]["activations"] == 5 * result.steps
@@ -141,7 +141,7 @@ def test_a_500_hz_attitude_loop_flies_five_attitude_activations_a_period(worker)
 def test_the_offset_free_controllers_refuse_a_fast_attitude_loop(worker) -> None:
     from dataclasses import replace
 
-    fast = FlightComputer("stm32h743", attitude_period_s=0.002)
+    fast = Deployment("stm32h743", attitude_period_s=0.002)
     spec = FlightSpec("x", replace(_scenario(), flight_computer=fast), "parallel-of")
     with pytest.raises(ValueError, match="observer measures once a control period"):
         worker.fly(spec)

@@ -11,7 +11,7 @@ from quadcosim.cli_flags import flight_computer
 from quadcosim.errors import InputError
 from quadcosim.scenarios.experiments.run import RunRequest, run_and_write
 from quadcosim.scenarios.spec.scenario import ScenarioError, load_scenario, scenario_from_toml
-from quadcosim.timing.flight_computer import FlightComputer
+from quadcosim.timing.deployment import Deployment
 
 BASE = 'duration_s = 1.0\ncontrol_period_s = 0.01\n[trajectory]\nkind = "hover"\n'
 
@@ -22,7 +22,7 @@ def _load(table: str, source: str = "s.toml"):
 
 def test_no_table_is_ideal_and_the_plant_steps_once_a_period() -> None:
     scenario = load_scenario("figure8")
-    assert scenario.flight_computer == FlightComputer() and scenario.flight_computer.ideal
+    assert scenario.flight_computer == Deployment() and scenario.flight_computer.ideal
     assert scenario.plant_step_s == scenario.control_period_s
 
 

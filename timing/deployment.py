@@ -1,7 +1,7 @@
 """A flight computer, as a scenario's [flight_computer] table or --flight-computer gives it:
 the target processor, the plant's timing grid, where the MPC runs, the overrun policy.
 
-`FlightComputer()` is `ideal`: zero compute time, every command acting at the instant its state
+`Deployment()` is `ideal`: zero compute time, every command acting at the instant its state
 was sampled, the plant stepped once per control period as it always was. With any other target
 the plant is stepped on the grid `grid_s` (the FMU's h_internal unless `resolution_s` is
 finer) and each command acts at the first grid point at or after its modelled completion
@@ -41,7 +41,7 @@ def is_whole_multiple(period_s: float, step_s: float) -> bool:
 
 
 @dataclass(frozen=True)
-class FlightComputer:
+class Deployment:
     """Where the controller runs (module doc).
 
     target: a shipped name (registry.FLIGHT_COMPUTER_NAMES) or a target file's path;
@@ -152,7 +152,7 @@ class FlightComputer:
 
 
 def flight_computer_target(target: str | os.PathLike[str], folder: Path | None = None) -> str:
-    """A target as a FlightComputer holds it: a shipped name as it is, a target file's path
+    """A target as a Deployment holds it: a shipped name as it is, a target file's path
     absolute (a relative one resolved against `folder`, default the current one); InputError
     for a name that is not shipped, listing those that are."""
     text = os.fspath(target)
