@@ -6,8 +6,10 @@ executive (the same flight bit for bit, so the same controller work: what is add
 timing machinery alone) and stm32f405. The overhead of the machinery is split into the plant
 stepped on the 1 ms grid (ten FMU steps a period instead of one) and the timing model proper
 (the executive: releases, the scheduler, the cost model, the stats), timed by wrapping the
-loop's grid stepping, the executive's period and the ideal loop's plant step. Prints the table
-and the goal, writes bench/results/flight_computer.json.
+loop's grid stepping, the executive's period and the ideal loop's plant step; the timing
+model's share is also given on stm32f405, where the cost model prices every activation (that
+flight differs from ideal's, so its total is not compared). The goal is on the latter. Prints
+the table and the goal, writes bench/results/flight_computer.json.
 """
 
 from __future__ import annotations
@@ -109,7 +111,11 @@ def main() -> None:
         total = [t["us_per_step"] / i["us_per_step"] - 1.0 for i, t in pairs]
         grid = [(t["grid_us"] - i["plant_us"]) / i["us_per_step"] for i, t in pairs]
         model = [t["model_us"] / i["us_per_step"] for i, t in pairs]
-        overheads[controller] = model
+        priced = [
+            t["model_us"] / i["us_per_step"]
+            for i, t in zip(ideal, runs[controller, "stm32f405"], strict=True)
+        ]
+        overheads[controller] = priced
         rows.append(
             [
                 controller,
@@ -119,11 +125,12 @@ def main() -> None:
                 spread_text([100.0 * v for v in total], 0),
                 spread_text([100.0 * v for v in grid], 0),
                 spread_text([100.0 * v for v in model], 0),
+                spread_text([100.0 * v for v in priced], 0),
             ]
         )
     columns = ["controller", "ideal µs/step", "zero-cost executive µs/step",
                "stm32f405 µs/step", "overhead %", "of it the 1 ms grid %",
-               "of it the timing model %"]  # fmt: skip
+               "of it the timing model %", "timing model on stm32f405 %"]  # fmt: skip
     tables = [
         {
             "title": f"{args.scenario} in-process, {args.rounds} interleaved rounds: median "

@@ -24,8 +24,18 @@ ActivationCost = Callable[[StepWork], float]
 
 def activation_cost(target: str | os.PathLike[str]) -> ActivationCost:
     """The cost function of a target by name (`ideal`, a shipped one) or target file's path;
-    the loader's InputError, naming the known targets or the file and key, otherwise."""
-    return functools.partial(cost_us, load_flight_computer(target))
+    the loader's InputError, naming the known targets or the file and key, otherwise.
+
+    It remembers each work's cost: a pure function of a frozen StepWork, and the same few
+    works come back every period (the PID path's every time, a solve's for each iteration
+    count), where pricing one anew costs more than the rest of the executive's period."""
+    computer = load_flight_computer(target)
+
+    @functools.cache
+    def cost(work: StepWork) -> float:
+        return cost_us(computer, work)
+
+    return cost
 
 
 def cost_ns(cost: ActivationCost, work: StepWork) -> int:

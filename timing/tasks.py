@@ -12,7 +12,7 @@ first, ties in declaration order, so a chain released at one instant runs produc
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 SKIP, CAP, LATE = "skip", "cap", "late"
 OVERRUN_POLICIES = (SKIP, CAP, LATE)
@@ -56,17 +56,18 @@ class TaskDecl:
 @dataclass(frozen=True)
 class Task:
     """A declared task as the scheduler runs it: its priority (0 the highest), period and
-    relative deadline in integer nanoseconds, and its overrun policy."""
+    relative deadline in integer nanoseconds, and its overrun policy; `name` its
+    declaration's (a field: the scheduler reads it at every step)."""
 
     decl: TaskDecl
     priority: int
     period_ns: int
     deadline_ns: int
     policy: str
+    name: str = field(init=False)
 
-    @property
-    def name(self) -> str:
-        return self.decl.name
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "name", self.decl.name)
 
 
 def rate_monotonic(
