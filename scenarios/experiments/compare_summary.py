@@ -142,7 +142,19 @@ def format_main_table(comparison: Comparison) -> str:
     lines += ["", "Goals:"] + [
         f"  {paper.verdict(g):<13} {g.text} {g.target}: {g.measured}" for g in goals
     ]
+    lines += timing_warnings(comparison)
     return "\n".join(lines)
+
+
+def timing_warnings(comparison: Comparison) -> list[str]:
+    """The flight computer's warnings of every run, "scenario/controller: mpc missed 63 % of
+    its deadlines ..." (none on ideal), under a heading."""
+    found = [
+        f"  {run.scenario}/{run.controller}: {warning}"
+        for run in comparison.runs
+        for warning in (run.timing or {}).get("warnings", ())
+    ]
+    return ["", "Flight computer:", *found] if found else []
 
 
 def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
