@@ -17,13 +17,13 @@ from quadcosim.scenarios.output.outputs import read_trajectory_csv
 
 RESULT_KEYS = (
     "scenario controller transport metrics version seed status message events duration_s steps "
-    "plant"
+    "plant timing"
 ).split()
 TRAJECTORY_HEADER = (
     "time_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,phi_rad,theta_rad,psi_rad,p_rad_s,q_rad_s,r_rad_s,"
     "x_ref_m,y_ref_m,z_ref_m,vx_ref_m_s,vy_ref_m_s,vz_ref_m_s,U1_n,U2_n_m,U3_n_m,U4_n_m,"
     "f1_n,f2_n,f3_n,f4_n,wind_x_n,wind_y_n,wind_z_n,alpha,mpc_triggered,mpc_solve_ms,"
-    "controller_ms,kp_1_s2,ki_1_s3,kd_1_s"
+    "controller_ms,response_ms,kp_1_s2,ki_1_s3,kd_1_s"
 )
 BASE_PLOTS = {"trajectory_3d.png", "position.png", "error.png", "inputs.png"}
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
