@@ -212,6 +212,21 @@ def given_plant_fmu(
     return scenario.plant_fmu or fmu_path
 
 
+def new_plant(scenario: Scenario, fmu_path: Path | None, step_s: float | None = None) -> Plant:
+    """The plant a flight of `scenario` flies (given_plant_fmu), not yet open: its vehicle,
+    stepped at step_s [s] (default the scenario's plant step: the control period, or a flight
+    computer's grid) on the internal step that fits it, mapped by the scenario's plant
+    interface."""
+    step_s = scenario.plant_step_s if step_s is None else step_s
+    return Plant(
+        scenario.plant_params(),
+        fmu_path=given_plant_fmu(scenario, fmu_path),
+        step_s=step_s,
+        integration_step_s=integration_step_s(step_s),
+        variables=scenario.plant_variables,
+    )
+
+
 @contextmanager
 def _flight_plant(
     plant: Plant | None, scenario: Scenario, fmu_path: Path | None, step_s: float
@@ -219,13 +234,7 @@ def _flight_plant(
     """A given open plant of communication step step_s [s] set to the scenario's vehicle (left
     open), else a new one (closed after the flight)."""
     if plant is None:
-        with Plant(
-            scenario.plant_params(),
-            fmu_path=given_plant_fmu(scenario, fmu_path),
-            step_s=step_s,
-            integration_step_s=integration_step_s(step_s),
-            variables=scenario.plant_variables,
-        ) as new:
+        with new_plant(scenario, fmu_path, step_s) as new:
             yield new
         return
     if not math.isclose(plant.step_s, step_s):
