@@ -105,6 +105,8 @@ class Executive:
         self.core.reset()
         self.counts = {task.name: TaskCounts(task) for task in self.tasks}
         self._open = dict.fromkeys(self._by_name, 0)
+        self._last_priced: dict[str, tuple[object, int]] = dict.fromkeys(self._by_name, (None, 0))
+        """Each task's last work and its cost [ns]."""
         self._writes: deque[tuple[int, np.ndarray, Command, int]] = deque()
         """Commands to take effect: (grid index, rotor thrusts, command, response [ns])."""
         self._in_effect = (self.initial.rotor_thrusts_n, self.initial.command, -1)
@@ -156,7 +158,11 @@ class Executive:
             self._in_effect = (thrusts, command, response_ns)
             self._command_response_ns.append(response_ns)
         thrusts, held, response_ns = self._in_effect
-        command = Command(held.thrust_torque, held.alpha, self._solved, self._solve_ms, held.gains)
+        command = held
+        if held.mpc_triggered != self._solved or held.mpc_solve_ms != self._solve_ms:
+            command = Command(
+                held.thrust_torque, held.alpha, self._solved, self._solve_ms, held.gains
+            )
         applied = ActuatorOutput(thrusts, command, self._desktop_ns / NS_PER_MS)
         response_ms = math.nan if response_ns < 0 else response_ns / NS_PER_MS
         return TimedOutput(tuple(changes), applied, response_ms, stop)
@@ -180,7 +186,12 @@ class Executive:
         activation = self.program.run(task.name, job.sample, budget_us, self.cost)
         self._desktop_ns += time.perf_counter_ns() - wall_start
         job.result = activation
-        cost = cost_ns(self.cost, activation.work)
+        work, (last_work, last_cost) = activation.work, self._last_priced[task.name]
+        if work is last_work:  # a task's fixed work comes back as the same object
+            cost = last_cost
+        else:
+            cost = cost_ns(self.cost, work)
+            self._last_priced[task.name] = (work, cost)
         counts = self.counts[task.name]
         counts.busy_ns += cost
         counts.last_cost_ns = cost
@@ -190,7 +201,12 @@ class Executive:
     def _finish(self, job: Job) -> None:
         name = job.task.name
         self._open[name] -= 1
-        self.counts[name].finished(job)
+        counts = self.counts[name]
+        counts.completed += 1
+        counts.preemptions += job.preemptions
+        counts.response_ns.append(job.finish_ns - job.release_ns)
+        if job.finish_ns > job.deadline_ns:
+            counts.late += 1
         self.program.publish(name)
         activation = job.result
         if activation.solved:

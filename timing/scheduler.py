@@ -137,11 +137,12 @@ class Core:
         if self.keep_segments and end_ns > start_ns:
             segments = self.segments
             name, release = job.task.name, job.release_ns
-            last = segments[-1] if segments else None
-            if last is not None and last[:2] == (name, release) and last[3] == start_ns:
-                segments[-1] = (name, release, last[2], end_ns)  # the same job, run on
-            else:
-                segments.append((name, release, start_ns, end_ns))
+            if segments:
+                last_name, last_release, last_start, last_end = segments[-1]
+                if last_end == start_ns and last_release == release and last_name == name:
+                    segments[-1] = (name, release, last_start, end_ns)  # the same job, run on
+                    return
+            segments.append((name, release, start_ns, end_ns))
 
 
 def run_periodic(tasks: tuple[Task, ...], costs_ns: dict[str, int], horizon_ns: int) -> list[Job]:

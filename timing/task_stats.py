@@ -35,13 +35,6 @@ class TaskCounts:
     response_ns: list[int] = field(default_factory=list)
     cost_ns: list[int] = field(default_factory=list)
 
-    def finished(self, job: Job) -> None:
-        self.completed += 1
-        self.preemptions += job.preemptions
-        self.response_ns.append(job.finish_ns - job.release_ns)
-        if job.finish_ns > job.deadline_ns:
-            self.late += 1
-
 
 def times_ms(values_ns: list[int]) -> dict[str, float]:
     if not values_ns:
