@@ -28,6 +28,7 @@ import scipy.sparse as sparse
 
 from quadcosim.controller.config import MpcSettings
 from quadcosim.errors import FlightFailed
+from quadcosim.timing.work import OSQP, KernelWork, QpWork
 from quadcosim.units import NS_PER_MS
 
 
@@ -65,12 +66,14 @@ def riccati_terminal(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray)
 
 class MpcPlan(NamedTuple):
     """One MPC solution: inputs (Nc, m) absolute U sequence, solve_ms OSQP's solve time [ms],
-    iterations. `LinearMpc.predict` gives the states the plan leads to. (A NamedTuple: one is
-    made per solve.)"""
+    iterations, and the solve's work (timing.work.QpWork: sizes, iterations, refactorisations,
+    from OSQP's own info). `LinearMpc.predict` gives the states the plan leads to. (A
+    NamedTuple: one is made per solve.)"""
 
     inputs: np.ndarray
     solve_ms: float
     iterations: int
+    work: QpWork | None = None
 
 
 @dataclass(frozen=True)
@@ -97,6 +100,17 @@ class LinearMpc:
         self._build_cost()
         self._build_constraints()
         self._setup_solver()
+        parameters = self.n_states + self.n_inputs + self._gradient_map.shape[1]
+        if self.disturbance_lifted is not None:
+            parameters += self._gradient_d.shape[1]
+        self.plan_kernels = KernelWork(
+            mpc_prepare=1,
+            reference_rows=self.horizon + 1,
+            gradient_multiply_adds=self.hessian.shape[0] * parameters,
+        )
+        """The fixed-cost work of one plan besides the solve: its channel's state vector and
+        Np + 1 reference rows (linear_model), the linear cost q (n x parameters
+        multiply-adds: x0, u_prev, the reference rows x_1..x_Np, the disturbance)."""
 
     def reset(self) -> None:
         """Forget what earlier solves left in the solver, its warm start and adapted step size
@@ -157,11 +171,18 @@ class LinearMpc:
 
     def _setup_solver(self) -> None:
         s = self.settings
+        hessian_triu = sparse.csc_matrix(np.triu(self.hessian))
+        constraint = sparse.csc_matrix(self.constraint)
+        rows, variables = constraint.shape
+        self.qp_size = QpWork(OSQP, variables, rows, hessian_triu.nnz, constraint.nnz, 0)
+        """The QP's sizes as a QpWork of no iterations (each solve's work is this plus its
+        iterations and refactorisations)."""
+        self._works: dict[tuple[int, int], QpWork] = {}
         self._solver = osqp.OSQP()
         self._solver.setup(
-            sparse.csc_matrix(np.triu(self.hessian)),
+            hessian_triu,
             np.zeros(self.hessian.shape[0]),
-            sparse.csc_matrix(self.constraint),
+            constraint,
             self.lower,
             self.upper,
             verbose=False,
@@ -254,7 +275,26 @@ class LinearMpc:
             )
         # solution.x is a new array on every access, so the plan owns its inputs
         inputs = solver.solution.x.reshape(self.control_horizon, self.n_inputs)
-        return MpcPlan(inputs, solve_ms, info.iter)
+        return MpcPlan(inputs, solve_ms, info.iter, self._work(info.iter, info.rho_updates))
+
+    def _work(self, iterations: int, factorisations: int) -> QpWork:
+        """The QpWork of a solve, one object per (iterations, factorisations) (iterations
+        come in multiples of check_termination: a few dozen objects, made once)."""
+        key = (iterations, factorisations)
+        work = self._works.get(key)
+        if work is None:
+            size = self.qp_size
+            work = QpWork(
+                OSQP,
+                size.variables,
+                size.constraints,
+                size.hessian_nonzeros,
+                size.constraint_nonzeros,
+                iterations,
+                factorisations,
+            )
+            self._works[key] = work
+        return work
 
     def _cap_iterations(self, max_iter: int | None) -> None:
         """Set the solver's iteration limit to max_iter (None: the settings' own)."""
@@ -280,6 +320,15 @@ class LinearMpc:
                 raise ValueError("a disturbance was given, but the model has no disturbance input")
             predicted = predicted + self.disturbance_lifted @ disturbance
         return predicted.reshape(self.horizon, self.n_states)
+
+
+def capped_solve(mpc: LinearMpc, max_iter: int | None, *args: Any) -> MpcPlan:
+    """mpc.solve(*args), capped at max_iter iterations when given (the keyword only then: an
+    MPC wrapped by code that knows only solve's own arguments, such as mpc_export's
+    SolveRecorder, flies uncapped as before)."""
+    if max_iter is None:
+        return mpc.solve(*args)
+    return mpc.solve(*args, max_iter=max_iter)
 
 
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)

@@ -8,6 +8,8 @@ An asynchronous plan solved from the state of step j is used at step k by its in
 (the last one past its end): the plan is shifted by its own latency. With the offset-free MPC
 the observer runs in the PID path every step (it needs every step's state and input), and a
 plan being solved keeps the estimate the plan in use was solved with until it is published.
+The observer's work (its update, the mixer `applied` passes the input through) is counted in
+the task that writes the motors, where the step's input is applied.
 """
 
 from __future__ import annotations
@@ -28,15 +30,13 @@ from quadcosim.controller.task_work import (
     ATTITUDE,
     BLEND,
     NOTHING,
-    OBSERVER,
     SolverWork,
+    TaskWork,
     position_work,
 )
-from quadcosim.registry import OFFSET_FREE_SUFFIX
 from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.programs import Activation, Sample
 from quadcosim.timing.tasks import TaskDecl
-from quadcosim.timing.work import NO_KERNELS, StepWork
 
 
 class _Solved(NamedTuple):
@@ -74,9 +74,8 @@ class CascadeProgram:
         )
         mpc = _mpc_decl(mpc_period_steps, asynchronous)
         self.tasks = (attitude, mpc) if asynchronous else (mpc, attitude)
-        observer = OBSERVER if controller.name.endswith(OFFSET_FREE_SUFFIX) else NO_KERNELS
-        self.work = SolverWork(controller.channel.mpc, NO_KERNELS if asynchronous else observer)
-        self._attitude = StepWork(ATTITUDE + (observer if asynchronous else NO_KERNELS))
+        self.work = SolverWork(controller.channel.mpc)
+        self._attitude = TaskWork(ATTITUDE, controller.channel.step_kernels)
         self.reset()
 
     def reset(self) -> None:
@@ -91,7 +90,7 @@ class CascadeProgram:
         if task == "mpc":
             if not self.asynchronous:
                 channel.observe(sample.state)
-            cap = self.work.cap(budget_us, cost, NO_KERNELS)
+            cap = self.work.cap(budget_us, cost)
             plan = channel.plan(sample.t_s, sample.state, sample.reference, cap)
             self._pending = _Solved(plan, sample.step)
             return Activation(self.work.plan_work(plan), solved=True, solve_ms=plan.solve_ms)
@@ -112,7 +111,8 @@ class CascadeProgram:
         channel.applied(u)
         fresh = age == 0
         command = Command(u, math.nan, fresh, solved.plan.solve_ms if fresh else 0.0)
-        return Activation(self._attitude, command, self.mixer.rotor_thrusts(u))
+        thrusts = self.mixer.rotor_thrusts(u)
+        return Activation(self._attitude.of(self.mixer, channel.mixer_saturated), command, thrusts)
 
     def publish(self, task: str) -> None:
         if task == "mpc":
@@ -137,11 +137,9 @@ class ParallelProgram:
         )
         mpc = _mpc_decl(mpc_period_steps, asynchronous, sporadic=True)
         self.tasks = (position, attitude, mpc) if asynchronous else (position, mpc, attitude)
-        observer = OBSERVER if controller.name.endswith(OFFSET_FREE_SUFFIX) else NO_KERNELS
-        self.work = SolverWork(controller.mpc.mpc, NO_KERNELS if asynchronous else observer)
-        self._replayed = StepWork(NO_KERNELS if asynchronous else observer)
+        self.work = SolverWork(controller.mpc.mpc)
         self._position = position_work(controller.pid.position.fuzzy is not None, True)
-        self._attitude = StepWork(ATTITUDE + BLEND + (observer if asynchronous else NO_KERNELS))
+        self._attitude = TaskWork(ATTITUDE + BLEND, controller.mpc.step_kernels)
         self.reset()
 
     def reset(self) -> None:
@@ -157,7 +155,7 @@ class ParallelProgram:
         if task == "position":
             return self._run_position(sample)
         if task == "mpc":
-            return self._run_mpc(sample, self.work.cap(budget_us, cost, NO_KERNELS))
+            return self._run_mpc(sample, self.work.cap(budget_us, cost))
         return self._run_attitude(sample)
 
     def publish(self, task: str) -> None:
@@ -198,7 +196,7 @@ class ParallelProgram:
         u_mpc = mpc.retarget(trigger.replay())
         mpc.note_applied(u_mpc)
         self._pending_mpc = (u_mpc, False, 0.0)
-        return Activation(self._replayed)
+        return Activation(NOTHING)
 
     def _run_attitude(self, sample: Sample) -> Activation:
         position = self._position_out
@@ -238,4 +236,6 @@ class ParallelProgram:
         self.controller.mpc.applied(u)
         gains = self.controller.pid.mean_gains()
         command = Command(u, alpha, fresh, solve_ms, gains)
-        return Activation(self._attitude, command, self.mixer.rotor_thrusts(u))
+        thrusts = self.mixer.rotor_thrusts(u)
+        work = self._attitude.of(self.mixer, self.controller.mpc.mixer_saturated)
+        return Activation(work, command, thrusts)

@@ -31,7 +31,8 @@ from quadcosim.controller.disturbance_observer import (
 )
 from quadcosim.controller.linear_model import reference_states, state_vector
 from quadcosim.controller.mixer import Mixer
-from quadcosim.controller.mpc import LinearMpc, MpcModel, MpcPlan
+from quadcosim.controller.mpc import LinearMpc, MpcModel, MpcPlan, capped_solve
+from quadcosim.timing.work import KernelWork
 
 
 class OffsetFreeChannel:
@@ -50,6 +51,11 @@ class OffsetFreeChannel:
         self.observer = DisturbanceObserver(config, observer_eigenvalues(config))
         self.target_state, self.target_input = steady_state_target(augmented)
         self.mixer = Mixer(config.vehicle)
+        fits = KernelWork(observer_update=1, mixer=1)
+        self.step_kernels = (fits, fits + KernelWork(mixer_saturations=1))
+        """The fixed-cost work of every step: the observer's update and target, and the mixer
+        that `applied` passes the step's input through, when it fits the rotors and when it
+        saturates them."""
         self.reset()
 
     def reset(self) -> None:
@@ -85,12 +91,17 @@ class OffsetFreeChannel:
         ref = reference_states(reference, config.vehicle.gravity_m_s2, config.control_period_s)
         estimate = self.model_estimate
         ref += self.target_state @ estimate
-        plan = self.mpc.solve(
-            state_vector(state), self.last_input, ref, t_s, estimate, max_iter=max_iter
+        plan = capped_solve(
+            self.mpc, max_iter, state_vector(state), self.last_input, ref, t_s, estimate
         )
         self.last_input = plan.inputs[0]
         self.planned_estimate = estimate
         return plan
+
+    @property
+    def mixer_saturated(self) -> bool:
+        """Whether `applied` saturated the mixer this step."""
+        return self.mixer.last_saturated
 
     def retarget(self, inputs: np.ndarray) -> np.ndarray:
         """A stored plan's input (m,) moved by the change of the steady-state input since that

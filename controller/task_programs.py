@@ -28,11 +28,10 @@ from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.pid_controller import AttitudeSetpoint, PidController
 from quadcosim.controller.task_work import (
     ATTITUDE,
-    MOTORS,
+    MIXER,
     NOTHING,
-    OBSERVER,
     SolverWork,
-    plus,
+    TaskWork,
     position_work,
 )
 from quadcosim.errors import InputError
@@ -40,7 +39,6 @@ from quadcosim.registry import OFFSET_FREE_SUFFIX
 from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.programs import Activation, Sample, TaskProgram
 from quadcosim.timing.tasks import TaskDecl
-from quadcosim.timing.work import NO_KERNELS, StepWork
 
 
 class PidProgram:
@@ -54,7 +52,7 @@ class PidProgram:
     def __init__(self, controller: PidController, mixer: Mixer) -> None:
         self.controller, self.mixer = controller, mixer
         self._position = position_work(controller.position.fuzzy is not None, False)
-        self._attitude = StepWork(ATTITUDE)
+        self._attitude = TaskWork(ATTITUDE, None)
         self.reset()
 
     def reset(self) -> None:
@@ -75,7 +73,8 @@ class PidProgram:
         u2, u3, u4 = pid.setpoint_torques(setpoint, sample.state)
         u = np.array((setpoint.thrust_n, u2, u3, u4))
         command = Command(u, math.nan, False, 0.0, pid.mean_gains())
-        return Activation(self._attitude, command, self.mixer.rotor_thrusts(u))
+        thrusts = self.mixer.rotor_thrusts(u)
+        return Activation(self._attitude.of(self.mixer), command, thrusts)
 
     def publish(self, task: str) -> None:
         if task == "position":
@@ -83,7 +82,8 @@ class PidProgram:
 
 
 class MpcProgram:
-    """Controller B (and mpc-of) as one task: reference, QP, mixer, motors."""
+    """Controller B (and mpc-of) as one task: reference, QP, mixer, motors (and the
+    offset-free observer)."""
 
     tasks = (TaskDecl("mpc", writes_motors=True, solver=True, doc="reference, QP, mixer"),)
 
@@ -91,8 +91,13 @@ class MpcProgram:
         from quadcosim.controller.mpc_controller import plan_every_step
 
         self.controller, self.mixer, self._plan = controller, mixer, plan_every_step
-        offset_free = controller.name.endswith(OFFSET_FREE_SUFFIX)
-        self.work = SolverWork(controller.channel.mpc, OBSERVER if offset_free else NO_KERNELS)
+        channel = controller.channel
+        self.work = SolverWork(channel.mpc)
+        self._motors = {
+            (mixed, seen): MIXER[mixed] + channel.step_kernels[seen]
+            for mixed in (False, True)
+            for seen in (False, True)
+        }
 
     def reset(self) -> None:
         self.controller.reset()
@@ -101,15 +106,15 @@ class MpcProgram:
         self, task: str, sample: Sample, budget_us: float | None, cost: ActivationCost
     ) -> Activation:
         channel = self.controller.channel
-        cap = self.work.cap(budget_us, cost)
+        cap = self.work.cap(budget_us, cost, self._motors[False, False])
         plan = self._plan(channel, sample.t_s, sample.state, sample.reference, cap)
         u = plan.inputs[0]
         channel.applied(u)
         command = Command(u.copy(), math.nan, True, plan.solve_ms)
-        work = plus(self.work.plan_work(plan), MOTORS)
-        return Activation(
-            work, command, self.mixer.rotor_thrusts(u), solved=True, solve_ms=plan.solve_ms
-        )
+        thrusts = self.mixer.rotor_thrusts(u)
+        motors = self._motors[self.mixer.last_saturated, channel.mixer_saturated]
+        work = self.work.plan_work(plan, motors)
+        return Activation(work, command, thrusts, solved=True, solve_ms=plan.solve_ms)
 
     def publish(self, task: str) -> None:
         pass

@@ -10,13 +10,13 @@ from quadcosim.contract import VehicleState
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
-from quadcosim.controller.task_programs import task_program
-from quadcosim.controller.task_work import MOTORS, plus
+from quadcosim.controller.task_work import MIXER, task_program
 from quadcosim.registry import ALL_CONTROLLER_NAMES
 from quadcosim.scenarios.flight.simulate import preview_at, reference_table
 from quadcosim.scenarios.spec.scenario import load_scenario
 from quadcosim.timing.activation_cost import activation_cost
 from quadcosim.timing.programs import Sample
+from quadcosim.timing.work import StepWork
 
 CONFIG = ControllerConfig()
 COST = activation_cost("stm32f405")
@@ -53,7 +53,8 @@ def test_the_cap_bounds_the_solvers_iterations_and_its_cost_fits_the_budget() ->
     capped.reset()
     solver = capped.work
     per_iteration = COST(solver.work(1)) - COST(solver.work(0))
-    budget_us = COST(plus(solver.work(0), MOTORS)) + 3.5 * per_iteration
+    fixed = solver.work(0)
+    budget_us = COST(StepWork(fixed.kernels + MIXER[False], fixed.qp)) + 3.5 * per_iteration
     activation = capped.run("mpc", sample, budget_us, COST)
     assert uncapped > 3 and activation.work.qp.iterations == 3
     assert COST(activation.work) <= budget_us
