@@ -10,7 +10,8 @@ from quadcosim.contract import VehicleState
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
-from quadcosim.controller.task_work import MIXER, task_program
+from quadcosim.controller.task_programs import task_program
+from quadcosim.controller.task_work import MIXER
 from quadcosim.registry import ALL_CONTROLLER_NAMES
 from quadcosim.scenarios.flight.simulate import preview_at, reference_table
 from quadcosim.scenarios.spec.scenario import load_scenario
