@@ -28,6 +28,7 @@ from quadcosim.scenarios.flight.flown_plant import plant_identity
 from quadcosim.scenarios.flight.fly import RunInterrupted, RunResult
 from quadcosim.scenarios.flight.metrics import METRIC_NAMES
 from quadcosim.scenarios.flight.simulate import check_memory
+from quadcosim.scenarios.flight.transports import check_computer_reaches
 from quadcosim.scenarios.output.outputs import (
     RESULT_FILE,
     TRAJECTORY_FILE,
@@ -51,10 +52,14 @@ def prepare_scenario(
     duration_s: float | None = None,
     seed: int | None = None,
     plant_fmu: Path | None = None,
+    flight_computer: str | None = None,
 ) -> Scenario:
-    """load_scenario, then shortened/lengthened to duration_s [s], re-seeded and flown on the
-    plant FMU `plant_fmu` (checked against the plant interface) if given."""
-    scenario = load_scenario(name_or_path).with_plant_fmu(plant_fmu)
+    """load_scenario, then shortened/lengthened to duration_s [s], re-seeded, flown on the
+    plant FMU `plant_fmu` (checked against the plant interface) and on the flight computer
+    `flight_computer` (a shipped name or a target file) if given."""
+    scenario = (
+        load_scenario(name_or_path).with_plant_fmu(plant_fmu).with_flight_computer(flight_computer)
+    )
     if duration_s is not None:
         scenario = scenario.with_duration(duration_s)
     if seed is not None:
@@ -78,7 +83,12 @@ def write_run(
     if plots and result.steps > 1:
         from quadcosim.scenarios.output.plots import plot_run
 
-        written += plot_run(result.record, claim, f"{result.scenario} / {result.controller}")
+        title = f"{result.scenario} / {result.controller}"
+        written += plot_run(result.record, claim, title)
+        if result.timeline is not None:
+            from quadcosim.scenarios.output.timing_plots import plot_timing
+
+            written += plot_timing(result.timeline, result.record, claim, title)
     return [write_json(run_document(result), claim(RESULT_FILE)), *written]
 
 
@@ -126,6 +136,7 @@ def _write_unflown(
         duration_s=0.0,
         steps=0,
         plant=plant_identity(scenario.plant_fmu),
+        timing={"flight_computer": scenario.flight_computer.target},
         events=events,
     )
     return write_json(document, folder.claim(RESULT_FILE))
@@ -155,6 +166,8 @@ class RunRequest:
     """HOST:PORT of a ground station the flight is streamed to (any transport), or None."""
     plant_fmu: Path | None = None
     """A plant FMU of the plant interface to fly instead of the scenario's (--plant-fmu)."""
+    flight_computer: str | None = None
+    """The flight computer to fly on instead of the scenario's (--flight-computer)."""
 
 
 def transport_options(request: RunRequest) -> TransportOptions:
@@ -206,8 +219,10 @@ def run_and_write(
         duration_s=request.duration_s,
         seed=request.seed,
         plant_fmu=request.plant_fmu,
+        flight_computer=request.flight_computer,
     )
     options = transport_options(request)
+    check_computer_reaches(scenario.flight_computer, request.transport, options)
     check_memory(scenario)
     with ResultFolder(request.out_dir) as folder:
         link_files = [

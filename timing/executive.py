@@ -1,0 +1,286 @@
+"""The executive: a controller's tasks run on one modelled core, period by period, each
+command reaching the plant at the first grid point at or after its modelled completion.
+
+Per control period k (`period`): the clock releases the tasks due at t_k, each reading the
+state sampled then (a task whose last activation is unfinished skips the release unless its
+policy is `late`); the core runs them by fixed priority up to t_k+1 (scheduler.Core). When an
+activation first gets the core the task program runs it (what it computes depends on what the
+others had published by then) and the target's cost model turns its work counters into its
+execution time; when it completes its result is published, and a motor command is queued for
+grid point ceil(t_finish / h). The period's output lists where on the grid the rotor thrusts
+change within [t_k, t_k+1) and which command is in effect at its end, with that command's
+response time (from its state's sample to its taking effect). `report` is result.json's timing
+block (task_stats.py); `timeline` what the figures draw.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from quadcosim.contract import ActuatorOutput, Command, TimedOutput, VehicleState
+from quadcosim.timing.activation_cost import ActivationCost, cost_ns
+from quadcosim.timing.deployment import Deployment, to_ns
+from quadcosim.timing.programs import Sample, TaskProgram
+from quadcosim.timing.scheduler import Core, Job, Segment
+from quadcosim.timing.task_stats import (
+    TaskCounts,
+    demand_warning,
+    miss_warnings,
+    task_document,
+    times_ms,
+)
+from quadcosim.timing.tasks import CAP, LATE, Task, rate_monotonic
+from quadcosim.units import NS_PER_MS, NS_PER_S, NS_PER_US
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """What the timing figures draw: every execution segment (task, release, start, end
+    [ns]), every job (task, release, deadline, start, finish [ns, None: not reached],
+    preemptions), every skipped release (task, release [ns]), the tasks in priority order, and
+    the instants [ns] at which an MPC solve completed."""
+
+    tasks: tuple[str, ...]
+    segments: tuple[Segment, ...]
+    jobs: tuple[tuple[str, int, int, int | None, int | None, int], ...]
+    skips: tuple[tuple[str, int], ...]
+    solves_ns: tuple[int, ...]
+    control_period_ns: int
+
+
+class Executive:
+    """A task program on a modelled core (module doc).
+
+    cost: the target's cost function (activation_cost); initial: the output in effect before
+    the first command (the motors at the nominal hover thrust)."""
+
+    def __init__(
+        self,
+        program: TaskProgram,
+        cost: ActivationCost,
+        computer: Deployment,
+        control_period_s: float,
+        initial: ActuatorOutput,
+    ) -> None:
+        self.program, self.cost, self.computer = program, cost, computer
+        self.control_period_ns = to_ns(control_period_s)
+        self.grid_ns = to_ns(computer.grid_s)
+        if self.control_period_ns % self.grid_ns:
+            raise ValueError(
+                f"the grid {computer.grid_s:g} s must divide the control period "
+                f"{control_period_s:g} s"
+            )
+        self.grid_steps = self.control_period_ns // self.grid_ns
+        self.tasks: tuple[Task, ...] = rate_monotonic(
+            program.tasks, self.control_period_ns, computer.overrun, computer.attitude_period_ns()
+        )
+        self._by_name = {task.name: task for task in self.tasks}
+        self._clocked = tuple(task for task in self.tasks if not task.decl.sporadic)
+        self._releases = tuple((task, task.period_ns) for task in self._clocked)
+        self._instants = sorted(
+            {
+                offset_ns // self.grid_ns
+                for task in self._clocked
+                for offset_ns in range(0, self.control_period_ns, task.period_ns)
+            }
+        )
+        """The grid offsets within a period at which some task may be released: 0, and the
+        fast attitude task's releases."""
+        self._next_instant = dict(
+            zip(self._instants, [*self._instants[1:], self.grid_steps], strict=True)
+        )
+        self._capped = {task.name: task.policy == CAP and task.decl.solver for task in self.tasks}
+        self.initial = initial
+        self.core = Core()
+        self.reset()
+
+    def reset(self) -> None:
+        self.program.reset()
+        self.core.reset()
+        self.counts = {task.name: TaskCounts(task) for task in self.tasks}
+        self._open = dict.fromkeys(self._by_name, 0)
+        self._last_priced: dict[str, tuple[object, int]] = dict.fromkeys(self._by_name, (None, 0))
+        """Each task's last work and its cost [ns]."""
+        self._writes: deque[tuple[int, np.ndarray, Command, int]] = deque()
+        """Commands to take effect: (grid index, rotor thrusts, command, response [ns])."""
+        self._in_effect = (self.initial.rotor_thrusts_n, self.initial.command, -1)
+        self._jobs: list[Job] = []
+        self._skips: list[tuple[str, int]] = []
+        self._solves_ns: list[int] = []
+        self._command_response_ns: list[int] = []
+        self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
+        self._period: Sample | None = None
+
+    # ---- one control period ---------------------------------------------------------------
+    def period(self, sample: Sample) -> TimedOutput:
+        """Release the tasks due at control step sample.step, run the core to the next
+        release instant (the next step, or a fast attitude task's next release within the
+        period: TimedOutput.sample_at, then `resume`), and say how the rotor thrusts change on
+        the grid up to it (module doc)."""
+        self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
+        self._period = sample
+        return self._slice(0, sample)
+
+    def resume(self, offset: int, state: VehicleState) -> TimedOutput:
+        """Go on with the period at grid offset `offset` (the last TimedOutput's sample_at),
+        the state sampled there."""
+        first = self._period
+        sample = Sample(
+            first.step, first.t_s + offset * self.grid_ns / NS_PER_S, state, first.reference
+        )
+        return self._slice(offset, sample)
+
+    def _slice(self, offset: int, sample: Sample) -> TimedOutput:
+        """Release what is due at grid offset `offset` of the period, run the core to the next
+        release instant, and the rotor thrusts' changes up to it."""
+        k = sample.step
+        at_ns = k * self.control_period_ns + offset * self.grid_ns
+        for task, period_ns in self._releases:
+            if at_ns % period_ns == 0:
+                self._release(task, at_ns, sample)
+        stop = self._next_instant[offset]
+        first = k * self.grid_steps
+        self.core.run_until((first + stop) * self.grid_ns, self._start, self._finish)
+        end = first + stop
+        changes = []
+        writes = self._writes
+        if not writes or writes[0][0] > first + offset:  # the thrusts held from before
+            changes.append((offset, self._in_effect[0]))
+        while writes and writes[0][0] < end:
+            grid_index, thrusts, command, response_ns = writes.popleft()
+            changes.append((grid_index - first, thrusts))
+            self._in_effect = (thrusts, command, response_ns)
+            self._command_response_ns.append(response_ns)
+        thrusts, held, response_ns = self._in_effect
+        command = held
+        if held.mpc_triggered != self._solved or held.mpc_solve_ms != self._solve_ms:
+            command = Command(
+                held.thrust_torque, held.alpha, self._solved, self._solve_ms, held.gains
+            )
+        applied = ActuatorOutput(thrusts, command, self._desktop_ns / NS_PER_MS)
+        response_ms = math.nan if response_ns < 0 else response_ns / NS_PER_MS
+        return TimedOutput(tuple(changes), applied, response_ms, stop)
+
+    def _release(self, task: Task, at_ns: int, sample: Sample) -> None:
+        counts = self.counts[task.name]
+        if self._open[task.name] and task.policy != LATE:
+            counts.skipped += 1
+            self._skips.append((task.name, at_ns))
+            return
+        job = Job(task, at_ns, at_ns + task.deadline_ns, sample)
+        self._open[task.name] += 1
+        counts.released += 1
+        self._jobs.append(job)
+        self.core.release(job)
+
+    def _start(self, job: Job) -> int:
+        task = job.task
+        budget_us = self._budget_us(job) if self._capped[task.name] else None
+        wall_start = time.perf_counter_ns()
+        activation = self.program.run(task.name, job.sample, budget_us, self.cost)
+        self._desktop_ns += time.perf_counter_ns() - wall_start
+        job.result = activation
+        work, (last_work, last_cost) = activation.work, self._last_priced[task.name]
+        if work is last_work:  # a task's fixed work comes back as the same object
+            cost = last_cost
+        else:
+            cost = cost_ns(self.cost, work)
+            self._last_priced[task.name] = (work, cost)
+        counts = self.counts[task.name]
+        counts.busy_ns += cost
+        counts.last_cost_ns = cost
+        counts.cost_ns.append(cost)
+        return cost
+
+    def _finish(self, job: Job) -> None:
+        name = job.task.name
+        self._open[name] -= 1
+        counts = self.counts[name]
+        counts.completed += 1
+        counts.preemptions += job.preemptions
+        counts.response_ns.append(job.finish_ns - job.release_ns)
+        if job.finish_ns > job.deadline_ns:
+            counts.late += 1
+        self.program.publish(name)
+        activation = job.result
+        if activation.solved:
+            self._solved = True
+            self._solve_ms += activation.solve_ms
+            self._solves_ns.append(job.finish_ns)
+        thrusts = activation.rotor_thrusts_n
+        if thrusts is not None:
+            grid_index = -(-job.finish_ns // self.grid_ns)
+            response_ns = grid_index * self.grid_ns - job.release_ns  # its state's sample
+            self._writes.append((grid_index, thrusts, activation.command, response_ns))
+        for requested in activation.requests:
+            self._release(self._by_name[requested], job.finish_ns, job.sample)
+
+    def _budget_us(self, job: Job) -> float:
+        """What a solver activation may take [µs] to meet its deadline: the time to it, less
+        the higher-priority releases before it and the rest of its own chain (each at its
+        last cost)."""
+        start, deadline, priority = job.start_ns, job.deadline_ns, job.task.priority
+        demand = 0
+        for task in self._clocked:
+            if task.priority < priority:
+                releases = (deadline - 1) // task.period_ns - start // task.period_ns
+                demand += max(releases, 0) * self.counts[task.name].last_cost_ns
+        for other in self.core.unfinished():
+            if other.task.priority > priority and other.release_ns == job.release_ns:
+                demand += self.counts[other.task.name].last_cost_ns
+        return (deadline - start - demand) / NS_PER_US
+
+    # ---- what the flight reports ----------------------------------------------------------
+    def report(self, steps: int) -> dict[str, Any]:
+        """result.json's timing block after `steps` control periods (docs/scheduling.md)."""
+        end_ns = steps * self.control_period_ns
+        unfinished: dict[str, list[Job]] = {name: [] for name in self._by_name}
+        for job in self.core.unfinished():
+            unfinished[job.task.name].append(job)
+        tasks = {
+            name: task_document(counts, unfinished[name], end_ns, end_ns)
+            for name, counts in self.counts.items()
+        }
+        demand = sum(
+            block["demand"] for block in tasks.values() if block["demand"] == block["demand"]
+        )
+        busy = sum(counts.busy_ns for counts in self.counts.values())
+        return {
+            "flight_computer": self.computer.target,
+            "grid_s": self.grid_ns / 1e9,
+            "mpc": self.computer.mpc,
+            "overrun": self.computer.overrun,
+            "utilisation": busy / end_ns if end_ns else math.nan,
+            "demand": demand,
+            "command_response_ms": times_ms(self._command_response_ns),
+            "commands": len(self._command_response_ns),
+            "tasks": tasks,
+            "warnings": miss_warnings(tasks) + demand_warning(demand),
+        }
+
+    def timeline(self) -> Timeline:
+        """Everything the core did this flight, for the figures."""
+        return Timeline(
+            tasks=tuple(task.name for task in self.tasks),
+            segments=tuple(self.core.segments),
+            jobs=tuple(
+                (j.task.name, j.release_ns, j.deadline_ns, j.start_ns, j.finish_ns, j.preemptions)
+                for j in self._jobs
+            ),
+            skips=tuple(self._skips),
+            solves_ns=tuple(self._solves_ns),
+            control_period_ns=self.control_period_ns,
+        )
+
+
+def hover_output(thrust_n: float) -> ActuatorOutput:
+    """The motors before the first command: each rotor at a quarter of the hover thrust
+    thrust_n [N] (the controller's nominal m g), no diagnostics."""
+    quarter = thrust_n / 4.0
+    return ActuatorOutput(np.full(4, quarter), Command(np.array([thrust_n, 0.0, 0.0, 0.0])), 0.0)
