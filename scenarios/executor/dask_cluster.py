@@ -24,6 +24,7 @@ from typing import Any
 from distributed import Client, WorkerPlugin, as_completed, get_worker
 from distributed.client import FutureCancelledError
 from distributed.comm import connect
+from distributed.comm.addressing import parse_address, parse_host_port
 from distributed.scheduler import KilledWorker
 
 from quadcosim.errors import SetupError
@@ -126,6 +127,10 @@ def _identity_or_error(address: str, timeout_s: float) -> Any:
 
 async def _identity(address: str, timeout_s: float) -> Any:
     async def ask() -> Any:
+        # One plain TCP connect first: Dask's own connect retries a refused connection until
+        # its timeout, which then reads as "did not answer" or "refused" by a race of timers.
+        _, writer = await asyncio.open_connection(*parse_host_port(parse_address(address)[1]))
+        writer.close()
         comm = await connect(address, timeout=timeout_s)
         try:
             await comm.write({"op": "identity", "reply": True})
