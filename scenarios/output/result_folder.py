@@ -22,9 +22,12 @@ from typing import IO, Any
 
 from quadcosim.errors import InputError, SetupError
 from quadcosim.scenarios.output.outputs import json_text, write_atomically
+from quadcosim.small_file import read_small_file
 
 LOCK_FILE = ".quadcosim.lock"
 MANIFEST_FILE = ".quadcosim-manifest.json"
+MAX_MANIFEST_BYTES = 16 << 20
+"""A manifest is at most 16 MiB (one lists a run's few file names)."""
 
 
 class ResultFolder:
@@ -114,9 +117,12 @@ class ResultFolder:
 
 
 def _read_manifest(path: Path) -> list[str]:
-    """The files a manifest lists (none when it is missing, unreadable or not a manifest)."""
+    """The files a manifest lists (none when it is missing, unreadable or not a manifest: not a
+    regular file, e.g. a FIFO that would block, over MAX_MANIFEST_BYTES, or JSON nested past
+    the parser's recursion limit)."""
     try:
-        files = json.loads(path.read_text(encoding="utf-8")).get("files", [])
-    except (OSError, ValueError, AttributeError):
+        data = read_small_file(path, MAX_MANIFEST_BYTES, "manifest", "a JSON file")
+        files = json.loads(data.decode("utf-8")).get("files", [])
+    except (InputError, ValueError, AttributeError, RecursionError):
         return []
     return [name for name in files if isinstance(name, str)] if isinstance(files, list) else []
