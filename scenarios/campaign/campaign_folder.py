@@ -21,8 +21,12 @@ from quadcosim.scenarios.campaign.row_check import check_unique
 from quadcosim.scenarios.campaign.rows import row_columns
 from quadcosim.scenarios.campaign.sampling import salib_problem
 from quadcosim.scenarios.campaign.spec import CampaignSpec
+from quadcosim.small_file import read_small_file
 
 CAMPAIGN_FILE = "campaign.json"
+MAX_CAMPAIGN_FILE_BYTES = 16 << 20
+"""campaign.json is at most 16 MiB: it holds a campaign file (at most 1 MiB of TOML) and its
+SALib problem; a bigger one is not ours, and a device or FIFO is never read."""
 TEXT_KEYS = ("version", "source_hash", "started")
 """campaign.json's keys beside "campaign" and "salib_problem": strings."""
 
@@ -32,12 +36,15 @@ def read_campaign(directory: Path) -> dict[str, Any]:
     checked as a campaign file is), its salib_problem that campaign's and its other keys
     strings; InputError naming the file if not."""
     path = Path(directory) / CAMPAIGN_FILE
+    if not path.exists():
+        raise InputError(f"no campaign file {path}: not a campaign folder")
+    data = read_small_file(path, MAX_CAMPAIGN_FILE_BYTES, "campaign.json", "a JSON file")
     try:
-        document = json.loads(path.read_text("utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"no campaign file {path}: not a campaign folder") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        document = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
         raise InputError(f"{path}: not valid JSON ({error})") from None
+    except RecursionError:
+        raise InputError(f"{path}: not a campaign document (JSON nested too deep)") from None
     if not isinstance(document, dict):
         raise InputError(f"{path}: not a campaign document (a JSON object), got {document!r:.80}")
     try:

@@ -172,7 +172,8 @@ def write_analysis(folder: Path) -> list[Path]:
 def stored_keys(folder: Path, spec: CampaignSpec) -> set[str]:
     """The keys of the flights DIR holds, for --resume: its campaign.json and flights table
     read back and checked as `campaign report` reads them (campaign_folder.py). InputError
-    naming the file when one is damaged, or when the folder holds another campaign."""
+    naming the file when one is damaged, when the folder holds another campaign, or when a
+    stored flight is not one the campaign plans now (_check_same_flights)."""
     document = read_campaign(folder)
     table = read_flights(folder, document)
     if document["campaign"] != spec.to_json():
@@ -180,7 +181,29 @@ def stored_keys(folder: Path, spec: CampaignSpec) -> set[str]:
             f"{folder} holds another campaign than {spec.source} (its {CAMPAIGN_FILE} "
             f"differs): --resume continues only the same campaign"
         )
-    return set(table.column("key").to_pylist())
+    keys, indices = table.column("key").to_pylist(), table.column("sample").to_pylist()
+    samples = dict(zip(keys, indices, strict=True))
+    _check_same_flights(folder, spec, samples)
+    return set(samples)
+
+
+def _check_same_flights(folder: Path, spec: CampaignSpec, stored: dict[str, int]) -> None:
+    """InputError unless every stored flight (key: sample) is one the campaign plans now. One
+    that is not was flown from other inputs (another quadcosim, a changed scenario file or
+    plant FMU: the keys hash them all), and flying its sample again would store it twice."""
+    count = spec.samples
+    if spec.sampling == "random" and stored:  # --until-ci batches: the same first draws
+        count = max(count, 1 + max(stored.values()))
+    planned = {flight.key for flight in plan_flights(spec, draw_samples(spec, 0, count))}
+    foreign = sorted((sample, key) for key, sample in stored.items() if key not in planned)
+    if foreign:
+        sample, key = foreign[0]
+        raise InputError(
+            f"{folder}: {len(foreign)} of its {len(stored)} flights (the first: sample "
+            f"{sample}, key {key}) were flown from other inputs than {spec.source} gives now "
+            f"(another quadcosim, a changed scenario file or plant FMU): --resume continues "
+            f"only the same flights; fly into another --out"
+        )
 
 
 def _check_folder(folder: Path, spec: CampaignSpec, resume: bool) -> set[str]:

@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
+import threading
+import zipfile
 from pathlib import Path
 
 import pyarrow as pa
@@ -17,7 +20,13 @@ from hypothesis import strategies as st
 
 from quadcosim import cli
 from quadcosim.errors import BAD_INPUT_EXIT_CODE, QuadcosimError
-from quadcosim.scenarios.campaign.campaign_folder import CAMPAIGN_FILE, read_campaign, read_flights
+from quadcosim.fmu.build import ensure_fmu
+from quadcosim.scenarios.campaign.campaign_folder import (
+    CAMPAIGN_FILE,
+    MAX_CAMPAIGN_FILE_BYTES,
+    read_campaign,
+    read_flights,
+)
 from quadcosim.scenarios.campaign.journal import TABLE_FOLDER, FlightTable, part_paths
 from quadcosim.scenarios.campaign.rows import row_columns
 from quadcosim.scenarios.campaign.runner import CampaignRequest, run_campaign, stored_keys
@@ -158,7 +167,24 @@ DAMAGES = {
         lambda f: (f / CAMPAIGN_FILE).write_text('{"campaign": {"sour', "utf-8"),
         "campaign.json: not valid JSON",
     ),
+    "campaign.json nested too deep": (  # was a RecursionError traceback
+        lambda f: (f / CAMPAIGN_FILE).write_text("[" * 100_000 + "]" * 100_000, "utf-8"),
+        "campaign.json: not a campaign document (JSON nested too deep)",
+    ),
+    "campaign.json over its size limit": (  # was read whole, however big (1 GB sparse: 4 s)
+        lambda f: os.truncate(f / CAMPAIGN_FILE, MAX_CAMPAIGN_FILE_BYTES + 1),
+        f"campaign.json: {MAX_CAMPAIGN_FILE_BYTES + 1} bytes, more than a campaign.json file",
+    ),
+    "campaign.json a device": (  # /dev/zero was read until the process was killed
+        lambda f: _replace_by_link(f / CAMPAIGN_FILE, Path("/dev/zero")),
+        "campaign.json: not a regular file",
+    ),
 }
+
+
+def _replace_by_link(path: Path, target: Path) -> None:
+    path.unlink()
+    path.symlink_to(target)
 
 
 @pytest.mark.parametrize("damage", DAMAGES)
@@ -183,6 +209,25 @@ def test_the_undamaged_folder_reads_and_resumes_with_nothing_to_fly(flown, tmp_p
     assert report_verdict(folder) is None
     again = run_campaign(CampaignRequest(flown[0], folder, workers=1, resume=True, report=False))
     assert (again.flown, again.skipped) == (0, 8)  # the file's own samples (1): 8 flights
+
+
+def test_a_campaign_json_that_is_a_fifo_is_one_line_and_never_blocks(flown, tmp_path) -> None:
+    """A FIFO named campaign.json held `campaign report` and `--resume` for ever (reading waited
+    for a writer); now it is refused before it is opened. The 60 s bound only turns the old hang
+    into a failure: the refusal takes milliseconds."""
+    folder = copy_of(flown, tmp_path)
+    (folder / CAMPAIGN_FILE).unlink()
+    os.mkfifo(folder / CAMPAIGN_FILE)
+    verdicts: list[str | None] = []
+    thread = threading.Thread(target=lambda: verdicts.append(report_verdict(folder)), daemon=True)
+    thread.start()
+    thread.join(60.0)
+    if thread.is_alive():
+        os.close(os.open(folder / CAMPAIGN_FILE, os.O_WRONLY | os.O_NONBLOCK))  # unblock it
+        pytest.fail("reading a campaign.json FIFO was still blocked after 60 s")
+    assert verdicts == [
+        f"{folder / CAMPAIGN_FILE}: not a regular file (a campaign.json is a JSON file)"
+    ]
 
 
 def test_a_damaged_manifest_is_not_a_traceback(flown, tmp_path) -> None:
@@ -310,3 +355,31 @@ def test_report_and_resume_agree_on_any_damaged_folder(flown, tmp_path, damage) 
         assert CAMPAIGN_FILE in report or TABLE_FOLDER in report, report
     elif resume is not None:
         assert damage[0] == CAMPAIGN_FILE and "holds another campaign" in resume, resume
+
+
+def test_resume_refuses_flights_flown_from_other_inputs(tmp_path, capsys) -> None:
+    """A flight key hashes everything that decides the row (quadcosim's source, the scenario,
+    the plant FMU's bytes). After the plant FMU was rebuilt, `--resume` used to find none of its
+    keys stored, fly every flight again and exit 0, leaving each flight in the table twice (which
+    `campaign report` then refused as damaged); now it refuses, naming the folder, and stores
+    nothing. The same FMU resumes with nothing to fly."""
+    plant = tmp_path / "plant.fmu"
+    shutil.copyfile(ensure_fmu(), plant)
+    campaign = tmp_path / "c.toml"
+    campaign.write_text(
+        '[campaign]\nscenarios = ["hover"]\ncontrollers = ["pid"]\nsamples = 2\nduration_s = 0.1\n',
+        encoding="utf-8",
+    )
+    folder = tmp_path / "out"
+    run = ["campaign", "run", str(campaign), "--out", str(folder), "--workers", "1"]
+    run += ["--no-report", "--plant-fmu", str(plant)]
+    assert cli.main(run) == 0
+    assert cli.main([*run, "--resume"]) == 0
+    assert "0 flights flown (none), 0 not flown, 2 already stored" in capsys.readouterr().out
+    with zipfile.ZipFile(plant, "a") as archive:
+        archive.comment = b"rebuilt"  # other bytes, so other keys; the same model
+    assert cli.main([*run, "--resume"]) == BAD_INPUT_EXIT_CODE
+    said = capsys.readouterr().err
+    assert said.startswith(f"quadcosim: error: {folder}: 2 of its 2 flights"), said
+    assert "were flown from other inputs" in said and "\n" not in said.strip()
+    assert read_flights(folder).num_rows == 2
