@@ -107,6 +107,8 @@ def _check(
 ) -> PlantInterface:
     names = dict(mapping)
     if not fmu_path.is_file():
+        if fmu_path.exists():  # a folder, a FIFO, a device: never opened
+            raise InputError(f"{fmu_path}: not a regular file (an FMU is a zip archive)")
         raise InputError(f"{fmu_path}: no such FMU file")
     check_archive(fmu_path)  # its members inside it and within the limits, before reading any
     version = _fmi_version(fmu_path)

@@ -351,12 +351,14 @@ def test_compare_flies_every_scenario_on_the_plant_fmu(foreign_fmus, tmp_path) -
         ('fmu = ""', r"plant\.fmu must be the path of an \.fmu file"),
         ("fmu = 3", r"plant\.fmu must be a string"),
         ('fmu = "nope.fmu"', r"nope\.fmu: no such FMU file"),
+        ('fmu = "folder.fmu"', r"folder\.fmu: not a regular file \(an FMU is a zip archive\)"),
         ('fmu = "x.fmu"\n[plant.variables]\npos = "x"', r"unknown key plant\.variables\.pos"),
         ('fmu = "x.fmu"\n[plant.variables]\nx = 1', r"plant\.variables\.x must be a string"),
     ],
 )
 def test_a_bad_plant_table_is_one_scenario_error(tmp_path, plant, words) -> None:
     (tmp_path / "x.fmu").write_bytes(b"")
+    (tmp_path / "folder.fmu").mkdir()  # was "no such FMU file", though it exists
     path = tmp_path / "bad.toml"
     base = Path(load_scenario("figure8").source).read_text().split("[plant]")[0]
     path.write_text(f"{base}\n[plant]\n{plant}\n")
