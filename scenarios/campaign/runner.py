@@ -188,21 +188,23 @@ def stored_keys(folder: Path, spec: CampaignSpec) -> set[str]:
 
 
 def _check_same_flights(folder: Path, spec: CampaignSpec, stored: dict[str, int]) -> None:
-    """InputError unless every stored flight (key: sample) is one the campaign plans now. One
-    that is not was flown from other inputs (another quadcosim, a changed scenario file or
-    plant FMU: the keys hash them all), and flying its sample again would store it twice."""
-    count = spec.samples
-    if spec.sampling == "random" and stored:  # --until-ci batches: the same first draws
-        count = max(count, 1 + max(stored.values()))
-    planned = {flight.key for flight in plan_flights(spec, draw_samples(spec, 0, count))}
-    foreign = sorted((sample, key) for key, sample in stored.items() if key not in planned)
+    """InputError unless every stored flight (key: sample) is one the campaign plans now, under
+    that sample. One that is not was flown from other inputs (another quadcosim, a changed
+    scenario file or plant FMU: the keys hash them all), or its row was edited; flying its
+    sample again would store it twice."""
+    if spec.sampling == "random":  # each sample drawn on its own: --until-ci's batches too
+        drawn = [s for i in sorted(set(stored.values())) for s in draw_samples(spec, i, i + 1)]
+    else:
+        drawn = draw_samples(spec, 0, spec.samples)
+    planned = {flight.key: flight.sample for flight in plan_flights(spec, drawn)}
+    foreign = sorted((sample, key) for key, sample in stored.items() if planned.get(key) != sample)
     if foreign:
         sample, key = foreign[0]
         raise InputError(
             f"{folder}: {len(foreign)} of its {len(stored)} flights (the first: sample "
-            f"{sample}, key {key}) were flown from other inputs than {spec.source} gives now "
-            f"(another quadcosim, a changed scenario file or plant FMU): --resume continues "
-            f"only the same flights; fly into another --out"
+            f"{sample}, key {key}) are not flights {spec.source} plans now (flown from other "
+            f"inputs: another quadcosim, a changed scenario file or plant FMU; or edited): "
+            f"--resume continues only the same flights; fly into another --out"
         )
 
 

@@ -342,8 +342,9 @@ def _table_edited(table: pa.Table, edit: tuple) -> pa.Table:
 @given(damage=DAMAGE)
 def test_report_and_resume_agree_on_any_damaged_folder(flown, tmp_path, damage) -> None:
     """Whatever the damage, both read the folder or both refuse it with the same error, naming
-    a file of the folder; a campaign.json edited into another valid campaign is also refused
-    by --resume alone ("another campaign")."""
+    a file of the folder; --resume alone also refuses a campaign.json edited into another
+    valid campaign ("another campaign") and a row edited into a flight it does not plan (a key
+    or a sample: "are not flights")."""
     folder = tmp_path / "fuzzed"
     shutil.rmtree(folder, ignore_errors=True)
     shutil.copytree(flown[1], folder)
@@ -354,7 +355,8 @@ def test_report_and_resume_agree_on_any_damaged_folder(flown, tmp_path, damage) 
         assert report.startswith(f"{folder}/") or f" {folder}/" in report, report
         assert CAMPAIGN_FILE in report or TABLE_FOLDER in report, report
     elif resume is not None:
-        assert damage[0] == CAMPAIGN_FILE and "holds another campaign" in resume, resume
+        another = damage[0] == CAMPAIGN_FILE and "holds another campaign" in resume
+        assert another or " are not flights " in resume, resume
 
 
 def test_resume_refuses_flights_flown_from_other_inputs(tmp_path, capsys) -> None:
@@ -381,5 +383,16 @@ def test_resume_refuses_flights_flown_from_other_inputs(tmp_path, capsys) -> Non
     assert cli.main([*run, "--resume"]) == BAD_INPUT_EXIT_CODE
     said = capsys.readouterr().err
     assert said.startswith(f"quadcosim: error: {folder}: 2 of its 2 flights"), said
-    assert "were flown from other inputs" in said and "\n" not in said.strip()
+    assert "are not flights" in said and "\n" not in said.strip()
     assert read_flights(folder).num_rows == 2
+
+
+def test_resume_refuses_a_stored_sample_index_its_key_was_not_planned_for(flown, tmp_path):
+    """A row whose sample was edited (to 10^9) keeps a planned key under another sample: it is
+    refused at once, without drawing the samples up to it."""
+    folder = copy_of(flown, tmp_path)
+    edit_part(folder, 0, lambda t: set_cell(t, "sample", 0, 10**9))
+    said = resume_verdict(flown[0], folder)
+    assert said is not None and said.startswith(
+        f"{folder}: 1 of its {FLIGHTS} flights (the first: sample 1000000000"
+    )
