@@ -139,10 +139,17 @@ def add_flight_computer_flag(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def file_path(text: str) -> Path:
+    """A flag's file path; an empty one is refused (Path("") would name the working folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a file path, got {text!r}")
+    return Path(text)
+
+
 def add_plant_fmu_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--plant-fmu",
-        type=Path,
+        type=file_path,
         metavar="PATH",
         help="fly this plant FMU (FMI 2.0/3.0 CS, docs/plant-interface.md) instead of ours",
     )
@@ -162,7 +169,7 @@ def add_link_flags(parser: argparse.ArgumentParser) -> None:
     from quadcosim.link.simulator.timing import LinkTiming
 
     parser.add_argument(
-        "--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
+        "--signing-key", type=file_path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
     )
     t = LinkTiming()
     timing_flags = (
@@ -265,7 +272,7 @@ def add_controller_command(commands: argparse._SubParsersAction) -> None:
         "--connect", type=address, metavar="HOST:PORT", help="send to a simulator listening here"
     )
     ctl.add_argument(
-        "--signing-key", type=Path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
+        "--signing-key", type=file_path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
     )
     ctl.add_argument(
         "--lockstep", action="store_true", help="set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS"
@@ -288,7 +295,7 @@ def add_controller_command(commands: argparse._SubParsersAction) -> None:
         default=ControllerConfig().control_period_s,
         help="period the MPC is discretised at (default: %(default)s)",
     )
-    ctl.add_argument("--tlog", type=Path, metavar="FILE", help="record this side's packets")
+    ctl.add_argument("--tlog", type=file_path, metavar="FILE", help="record this side's packets")
     ctl.add_argument("--config-json", help=argparse.SUPPRESS)
     ctl.add_argument("--exit-with-parent", action="store_true", help=argparse.SUPPRESS)
     ctl.set_defaults(handler=cmd_controller)
@@ -324,7 +331,7 @@ def add_latency_command(commands: argparse._SubParsersAction) -> None:
         metavar="D1,D2,...",
         help="also fly once per delay and plot tracking RMSE against it",
     )
-    lat.add_argument("--signing-key", type=Path, metavar="FILE")
+    lat.add_argument("--signing-key", type=file_path, metavar="FILE")
     add_flight_computer_flag(lat)
     lat.set_defaults(handler=cmd_latency)
 

@@ -127,6 +127,7 @@ def test_bad_scenario_file_is_one_error_line_naming_file_and_key(
         (["--controller", "lqr"], ["invalid choice", "lqr", "pid"]),
         (["--controller", "pid", "--duration", "0.005"], ["duration_s", "0.005"]),
         (["--controller", "pid", "--signing-key", "key.bin"], ["--signing-key", "inproc"]),
+        (["--controller", "pid", "--plant-fmu", ""], ["--plant-fmu", "expected a file path"]),
     ],
 )
 def test_bad_flags_are_one_error_line(
