@@ -1,10 +1,9 @@
-"""The `quadcosim` subcommands' flags: their types (one-line errors) and parsers, each wired to
-its handler (quadcosim/cli_handlers.py)."""
+"""The `quadcosim` subcommands' flags and parsers, each wired to its handler
+(quadcosim/cli_handlers.py); the values they take are parsed by quadcosim/cli_values.py."""
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from quadcosim.cli_handlers import (
     cmd_campaign_report,
@@ -14,6 +13,17 @@ from quadcosim.cli_handlers import (
     cmd_latency,
     cmd_run,
     cmd_timing_calibrate,
+)
+from quadcosim.cli_values import (
+    address,
+    delays,
+    file_path,
+    flight_computer,
+    folder,
+    positive_int,
+    scheduler,
+    seconds,
+    until_ci,
 )
 from quadcosim.registry import (
     ALL_CONTROLLER_NAMES,
@@ -25,79 +35,10 @@ from quadcosim.registry import (
     TRANSPORT_NAMES,
     UDP_TRANSPORT_NAMES,
 )
-from quadcosim.scenarios.executor.scheduler_address import SCHEDULER_TIMEOUT_S, scheduler_address
+from quadcosim.scenarios.executor.scheduler_address import SCHEDULER_TIMEOUT_S
 from quadcosim.units import US_PER_S
 
 EXTERNAL_CONTROLLER_LABEL = "external"
-
-
-def address(text: str) -> tuple[str, int]:
-    from quadcosim.link.wire.udp import parse_address
-
-    try:
-        return parse_address(text)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
-
-
-def scheduler(text: str) -> str:
-    try:
-        return scheduler_address(text)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
-
-
-def seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0.0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a number of seconds > 0, got {text!r}")
-    return value
-
-
-def folder(text: str) -> str:
-    if not text.strip():
-        raise argparse.ArgumentTypeError("must name a folder, got an empty string")
-    return text
-
-
-def delays(text: str) -> tuple[float, ...]:
-    try:
-        values = tuple(float(item) for item in text.split(",") if item.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers like 0,5,10, got {text!r}") from None
-    if not values or any(not v >= 0.0 for v in values):
-        raise argparse.ArgumentTypeError(f"delays must be >= 0 ms, got {text!r}")
-    return values
-
-
-def until_ci(text: str) -> tuple[str, float]:
-    from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS
-
-    metric, _, width = text.partition("=")
-    if metric not in FLIGHT_METRICS:
-        raise argparse.ArgumentTypeError(
-            f"{metric!r} is not a flight metric ({', '.join(FLIGHT_METRICS)})"
-        )
-    try:
-        value = float(width)
-    except ValueError:
-        value = float("nan")
-    if not value > 0.0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected METRIC=WIDTH with a width > 0, got {text!r}")
-    return metric, value
-
-
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return value
 
 
 def add_flight_flags(parser: argparse.ArgumentParser) -> None:
@@ -118,17 +59,6 @@ def add_flight_flags(parser: argparse.ArgumentParser) -> None:
     add_flight_computer_flag(parser)
 
 
-def flight_computer(text: str) -> str:
-    """A shipped flight computer's name or a target file's path (made absolute)."""
-    from quadcosim.errors import InputError
-    from quadcosim.timing.deployment import flight_computer_target
-
-    try:
-        return flight_computer_target(text)
-    except InputError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
-
-
 def add_flight_computer_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--flight-computer",
@@ -137,13 +67,6 @@ def add_flight_computer_flag(parser: argparse.ArgumentParser) -> None:
         help=f"fly the controller on this flight computer ({', '.join(FLIGHT_COMPUTER_NAMES)}, "
         "or a target file; docs/scheduling.md) instead of the scenario's (default: ideal)",
     )
-
-
-def file_path(text: str) -> Path:
-    """A flag's file path; an empty one is refused (Path("") would name the working folder)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError(f"expected a file path, got {text!r}")
-    return Path(text)
 
 
 def add_plant_fmu_flag(parser: argparse.ArgumentParser) -> None:
@@ -169,7 +92,10 @@ def add_link_flags(parser: argparse.ArgumentParser) -> None:
     from quadcosim.link.simulator.timing import LinkTiming
 
     parser.add_argument(
-        "--signing-key", type=file_path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
+        "--signing-key",
+        type=file_path,
+        metavar="FILE",
+        help="MAVLink 2 signing key file (32 bytes)",
     )
     t = LinkTiming()
     timing_flags = (
@@ -272,7 +198,10 @@ def add_controller_command(commands: argparse._SubParsersAction) -> None:
         "--connect", type=address, metavar="HOST:PORT", help="send to a simulator listening here"
     )
     ctl.add_argument(
-        "--signing-key", type=file_path, metavar="FILE", help="MAVLink 2 signing key file (32 bytes)"
+        "--signing-key",
+        type=file_path,
+        metavar="FILE",
+        help="MAVLink 2 signing key file (32 bytes)",
     )
     ctl.add_argument(
         "--lockstep", action="store_true", help="set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS"

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from quadcosim.cli_flags import flight_computer
+from quadcosim.cli_values import flight_computer
 from quadcosim.errors import InputError
 from quadcosim.scenarios.experiments.run import RunRequest, run_and_write
 from quadcosim.scenarios.spec.scenario import ScenarioError, load_scenario, scenario_from_toml
