@@ -62,12 +62,15 @@ def machine() -> dict[str, Any]:
     }
 
 
-def write_results(name: str, document: dict[str, Any]) -> Path:
-    """Write bench/results/<name>.json: the command that ran, the machine, then `document`."""
+def write_results(
+    name: str, document: dict[str, Any], measured: dict[str, Any] | None = None
+) -> Path:
+    """Write bench/results/<name>.json: the command that ran, the machine (`measured`, when the
+    benchmark used its yardstick already; else measured now), then `document`."""
     path = RESULTS_DIR / f"{name}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     command = " ".join(["python", f"bench/{Path(sys.argv[0]).name}", *sys.argv[1:]])
-    full = {"command": command, "machine": machine(), **document}
+    full = {"command": command, "machine": measured or machine(), **document}
     path.write_text(json.dumps(full, indent=1) + "\n", encoding="utf-8")
     print(f"wrote {path}")
     return path

@@ -36,6 +36,11 @@ GOAL_MIN = 5.0
 AS_README = "as the README runs it"
 
 
+def usable_cores() -> int:
+    """The workers `-n auto` starts: one per core this process may run on."""
+    return len(os.sched_getaffinity(0))
+
+
 def suite_round(workers: str) -> tuple[float, str]:
     """One run of the whole suite on `workers` xdist workers (AS_README: the suite's own
     default): its wall time [s] and pytest's summary line."""
@@ -85,11 +90,12 @@ def main() -> None:
             "rows": rows,
         }
     ]
-    first = walls_s[args.workers[0]]
+    readme = next((w for w in (AS_README, str(usable_cores())) if w in walls_s), args.workers[0])
+    first = walls_s[readme]
     scaled_min = statistics.median(first) * scale / 60.0
     goals = [
         goal(
-            f"suite ({args.workers[0]}) on the reference machine",
+            f"suite ({readme} workers) on the reference machine",
             scaled_min,
             GOAL_MIN,
             f"{scaled_min:.1f} min scaled (goal <= {GOAL_MIN:.0f} min)",
@@ -111,6 +117,7 @@ def main() -> None:
             "wall_s": first,
             "wall_s_by_workers": walls_s,
         },
+        measured=here,
     )
 
 
