@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import signal
 
 import pytest
@@ -50,3 +51,16 @@ def quadcosim_here(capsys):
         return CliRun(code, printed.out, printed.err)
 
     return run
+
+
+@pytest.fixture(autouse=True)
+def _working_directory_kept():
+    """Every test leaves the working directory where it found it (a test or a library that
+    changes it and stays, as fmpy did after a failed load, makes later tests and the
+    subprocesses they start resolve paths and imports elsewhere)."""
+    before = os.getcwd()
+    yield
+    after = os.getcwd()
+    if after != before:
+        os.chdir(before)
+        pytest.fail(f"the test left the working directory in {after} (it was {before})")

@@ -37,10 +37,13 @@ SOURCE_PACKAGES = (
     "quadcosim",
     "quadcosim.fmu",
     "quadcosim.controller",
+    "quadcosim.timing",
     "quadcosim.link",
     "quadcosim.scenarios",
 )
-"""The packages whose source files source_hash() covers (each one's folder, recursively)."""
+"""The packages whose source files source_hash() covers: each one's folder, recursively, but
+for the folders of the others (an install nests them in quadcosim/, a checkout keeps them
+beside it: the same sources give the same hash either way)."""
 SOURCE_SUFFIXES = (".py", ".toml", ".c", ".h", ".xml")
 """Python and TOML sources, and the FMU's C sources and model description (the plant)."""
 
@@ -196,14 +199,16 @@ def source_hash() -> str:
     """SHA-256 over the package's source files (SOURCE_SUFFIXES, sorted by their path inside
     the package), computed once per process."""
     files: dict[str, Path] = {}
-    for package in SOURCE_PACKAGES:
-        folder = Path(import_module(package).__file__).parent
+    folders = {package: Path(import_module(package).__file__).parent for package in SOURCE_PACKAGES}
+    for package, folder in folders.items():
         prefix = package.removeprefix("quadcosim").lstrip(".").replace(".", "/")
+        others = [other for other in folders.values() if folder in other.parents]
         for path in folder.rglob("*"):
             if (
                 path.suffix in SOURCE_SUFFIXES
                 and "__pycache__" not in path.parts
                 and path.is_file()
+                and not any(other in path.parents for other in others)
             ):
                 relative = path.relative_to(folder).as_posix()
                 files[f"{prefix}/{relative}" if prefix else relative] = path
