@@ -1,7 +1,9 @@
 """Check the import rules of pyproject.toml ([tool.importlinter]) with import-linter.
 
-    python tools/check_imports.py          exit 0 when every contract is kept and no two
-                                           modules import each other through any chain, else 1
+    python tools/check_imports.py          exit 0 when every contract is kept, no two modules
+                                           import each other through any chain, and every
+                                           import is one docs/architecture.md's layer table
+                                           allows ("may import"), else 1
 
 import-linter reads the package from the file system. In this checkout the subpackages live
 beside quadcosim/ (fmu/, controller/, link/, scenarios/) and an install maps them into
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -23,6 +26,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PYPROJECT = ROOT / "pyproject.toml"
+ARCHITECTURE = ROOT / "docs" / "architecture.md"
+PARTS = ("scenarios", "link", "fmu", "controller", "timing")
+"""The subpackages the layer table names by their folder; quadcosim.cli* is "cli", the rest of
+quadcosim's own modules "base"."""
+TABLE_ROW = re.compile(r"^\| [^|]+ \| `quadcosim\.(\w+)`[^|]* \| ([^|]+) \|$", re.M)
 
 
 def lay_out(destination: Path) -> Path:
@@ -87,17 +95,65 @@ def import_cycles(tree: Path) -> list[tuple[str, str]]:
     return [tuple(pair) for pair in json.loads(done.stdout)]
 
 
+EDGE_PROBE = """
+import json, grimp
+graph = grimp.build_graph("quadcosim")
+edges = {(a, b) for a in graph.modules for b in graph.find_modules_directly_imported_by(a)}
+print(json.dumps(sorted(edges)))
+"""
+
+
+def layer_of(module: str) -> str:
+    """The layer table's name for a quadcosim module: a PARTS folder, "cli" or "base"."""
+    name = module.split(".")[1] if "." in module else "base"
+    return name if name in PARTS else "cli" if name.startswith("cli") else "base"
+
+
+def allowed_imports(text: str) -> dict[str, set[str]]:
+    """docs/architecture.md's layer table: layer -> the layers it may import."""
+    allowed: dict[str, set[str]] = {}
+    for first, may in TABLE_ROW.findall(text):
+        layer = layer_of(f"quadcosim.{first}")
+        words = set(re.findall(r"[a-z]+", may))
+        allowed[layer] = {*PARTS, "base"} if "everything" in words else words & {*PARTS, "base"}
+    return allowed
+
+
+def crossings(edges: list[tuple[str, str]], allowed: dict[str, set[str]]) -> list[str]:
+    """The imports between layers that the table does not allow, as "a -> b (x may import ...)"."""
+    found = []
+    for importer, imported in edges:
+        a, b = layer_of(importer), layer_of(imported)
+        if a != b and b not in allowed.get(a, set()):
+            may = ", ".join(sorted(allowed.get(a, set()))) or "nothing"
+            found.append(f"{importer} -> {imported} ({a} may import {may}: {ARCHITECTURE.name})")
+    return found
+
+
+def table_crossings(tree: Path) -> list[str]:
+    """Every direct import of the laid-out tree that docs/architecture.md's table forbids."""
+    done = _in_tree(tree, [sys.executable, "-c", EDGE_PROBE])
+    if done.returncode != 0:
+        raise RuntimeError(f"the import probe failed: {done.stderr.strip()}")
+    edges = [tuple(edge) for edge in json.loads(done.stdout)]
+    return crossings(edges, allowed_imports(ARCHITECTURE.read_text(encoding="utf-8")))
+
+
 def main() -> int:
     with tempfile.TemporaryDirectory(prefix="quadcosim-imports-") as folder:
         tree = lay_out(Path(folder))
         done = lint(tree)
         cycles = import_cycles(tree)
+        crossed = table_crossings(tree)
     print(done.stdout, end="")
     print(done.stderr, end="", file=sys.stderr)
     for a, b in cycles:
         print(f"import cycle: {a} <-> {b}", file=sys.stderr)
     print(f"Import cycles: {len(cycles)}.")
-    return 0 if done.returncode == 0 and not cycles else 1
+    for crossing in crossed:
+        print(f"crosses the layer table: {crossing}", file=sys.stderr)
+    print(f"Imports the layer table forbids: {len(crossed)}.")
+    return 0 if done.returncode == 0 and not cycles and not crossed else 1
 
 
 if __name__ == "__main__":

@@ -98,3 +98,25 @@ def test_a_wrong_import_breaks_a_contract(tool, tmp_path, module, statement, con
     assert done.returncode != 0
     assert contract in done.stdout
     assert "BROKEN" in done.stdout and module in done.stdout
+
+
+def test_every_import_is_one_the_architecture_table_allows(tool, tmp_path) -> None:
+    allowed = tool.allowed_imports(tool.ARCHITECTURE.read_text(encoding="utf-8"))
+    assert set(allowed) == {"cli", *tool.PARTS, "base"}
+    assert allowed["base"] == set() and allowed["fmu"] == {"base"}  # base: only itself
+    tree = tool.lay_out(tmp_path)
+    assert tool.table_crossings(tree) == []
+    _add_import(tree, "quadcosim.timing.tasks", "import quadcosim.link.wire.udp")
+    (crossing,) = tool.table_crossings(tree)
+    assert crossing.startswith("quadcosim.timing.tasks -> quadcosim.link.wire.udp (timing may")
+
+
+def test_a_layer_the_table_leaves_out_is_a_crossing(tool) -> None:
+    """The table, not the contracts, is what is checked: without timing in the experiments'
+    row, the scenarios' imports of timing/ cross it."""
+    text = tool.ARCHITECTURE.read_text(encoding="utf-8").replace(
+        "| link, fmu, controller, timing, base |", "| link, fmu, controller, base |"
+    )
+    edges = [("quadcosim.scenarios.spec.scenario", "quadcosim.timing.deployment")]
+    assert len(tool.crossings(edges, tool.allowed_imports(text))) == 1
+    assert tool.crossings(edges, tool.allowed_imports(tool.ARCHITECTURE.read_text("utf-8"))) == []
