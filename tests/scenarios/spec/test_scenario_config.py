@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scenario_texts import BASE, ORIGIN, write
 
 from quadcosim.registry import PAPER_SCENARIOS
 from quadcosim.scenarios.spec.dryden import DrydenForce, DrydenSpec
@@ -16,21 +17,6 @@ from quadcosim.scenarios.spec.scenario import (
 )
 from quadcosim.scenarios.spec.trajectory import Hover, Lissajous
 from quadcosim.vehicle import VehicleParams
-
-ORIGIN = np.zeros(3)
-BASE = """
-duration_s = 20.0
-control_period_s = 0.01
-
-[trajectory]
-kind = "lissajous"
-"""
-
-
-def write(tmp_path: Path, text: str, name: str = "bad.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return path
 
 
 def test_shipped_scenarios_are_listed_and_include_the_papers() -> None:

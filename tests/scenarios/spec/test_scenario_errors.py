@@ -3,8 +3,8 @@
 import math
 from pathlib import Path
 
-import numpy as np
 import pytest
+from scenario_texts import BASE, write
 
 from quadcosim.scenarios.spec.scenario import (
     ScenarioError,
@@ -12,21 +12,6 @@ from quadcosim.scenarios.spec.scenario import (
     scenario_from_toml,
 )
 from quadcosim.scenarios.spec.scenario_fields import SCENARIO_LIMITS
-
-ORIGIN = np.zeros(3)
-BASE = """
-duration_s = 20.0
-control_period_s = 0.01
-
-[trajectory]
-kind = "lissajous"
-"""
-
-
-def write(tmp_path: Path, text: str, name: str = "bad.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return path
 
 
 def load_error(tmp_path: Path, text: str) -> str:
