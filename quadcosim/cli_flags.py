@@ -226,6 +226,7 @@ def add_controller_command(commands: argparse._SubParsersAction) -> None:
     )
     ctl.add_argument("--tlog", type=file_path, metavar="FILE", help="record this side's packets")
     ctl.add_argument("--config-json", help=argparse.SUPPRESS)
+    ctl.add_argument("--flight-computer-json", help=argparse.SUPPRESS)
     ctl.add_argument("--exit-with-parent", action="store_true", help=argparse.SUPPRESS)
     ctl.set_defaults(handler=cmd_controller)
 

@@ -91,7 +91,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_controller(args: argparse.Namespace) -> int:
     from quadcosim.controller.config import ControllerConfig
-    from quadcosim.link.flight_controller.config_json import config_from_json
+    from quadcosim.link.flight_controller.config_json import (
+        config_from_json,
+        deployment_from_json,
+    )
     from quadcosim.link.flight_controller.controller_process import run_controller_process
     from quadcosim.link.flight_controller.process_options import ControllerProcessOptions
 
@@ -107,6 +110,9 @@ def cmd_controller(args: argparse.Namespace) -> int:
         spin_s=args.spin_us / US_PER_S,
         config=config,
         tlog_path=args.tlog,
+        flight_computer=(
+            deployment_from_json(args.flight_computer_json) if args.flight_computer_json else None
+        ),
     )
     return run_controller_process(options)
 

@@ -1,4 +1,5 @@
-"""ControllerConfig to and from JSON, so a spawned controller process gets the same settings.
+"""ControllerConfig (and a flight computer) to and from JSON, so a spawned controller process
+gets the same settings.
 
 Generic over the frozen-dataclass tree of ControllerConfig (floats, ints, bools, tuples and
 nested dataclasses): values are read back onto the defaults, so a key the defaults do not have
@@ -13,6 +14,7 @@ from typing import Any
 
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
+from quadcosim.timing.deployment import Deployment
 
 
 def config_to_json(config: ControllerConfig) -> str:
@@ -51,3 +53,17 @@ def _apply(default: Any, data: Any, path: str) -> Any:
                 raise InputError(f"{path}.{key} must be like {current!r}, got {value!r}")
             changes[key] = type(current)(value) if isinstance(current, float) else value
     return dataclasses.replace(default, **changes)
+
+
+def deployment_to_json(computer: Deployment) -> str:
+    """Compact JSON of a flight computer (timing/deployment.py) for a spawned controller."""
+    return json.dumps(dataclasses.asdict(computer), separators=(",", ":"))
+
+
+def deployment_from_json(text: str) -> Deployment:
+    """The Deployment deployment_to_json wrote; InputError naming what is wrong."""
+    try:
+        data = json.loads(text)
+        return Deployment(**data)
+    except (json.JSONDecodeError, TypeError, ValueError) as error:
+        raise InputError(f"flight computer JSON {text!r}: {error}") from None

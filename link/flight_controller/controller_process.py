@@ -22,6 +22,8 @@ A datagram from an address other than the simulator served gets only a header ch
 rate budget (StrangerScreen) before anything decodes it, so a flood cannot starve the flight;
 every datagram decoded is screened by MavlinkEndpoint; nothing that arrives can raise out of
 the loop.
+
+On a flight computer the executive answers, in real time held to its completion (timed_answers).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.link.flight_controller.controller_session import ControllerSession
 from quadcosim.link.flight_controller.gate import SessionGate
+from quadcosim.link.flight_controller.timed_answers import HeldAnswers, timed_answers
 from quadcosim.link.flight_controller.process_options import (
     READY_PREFIX,
     SUMMARY_PREFIX,
@@ -80,13 +83,16 @@ class ControllerProcess:
         self.options = options
         controller = make_controller(options.controller, options.config)
         controller.reset()
+        mixer = Mixer(options.config.vehicle)
         self.session = ControllerSession(
             controller,
-            Mixer(options.config.vehicle),
+            mixer,
             options.controller,
             lockstep=options.lockstep,
             state_timeout_s=options.state_timeout_s,
+            timed=timed_answers(controller, mixer, options.flight_computer, options.config),
         )
+        self._held, self._received_ns = HeldAnswers(), 0
         self._tlog = TlogWriter(options.tlog_path) if options.tlog_path else None
         signing = SigningConfig.from_key_file(options.signing_key) if options.signing_key else None
         self.signing = signing is not None
@@ -139,7 +145,10 @@ class ControllerProcess:
         """Answer the simulator until stop() or should_stop() is true."""
         while not (self._stop.is_set() or should_stop()):
             self._housekeeping()
+            for datagram in self._held.due(time.monotonic_ns()):
+                self.socket.send(datagram)
             timeout_s = min(max(self._next_heartbeat_s - time.monotonic(), 0.0), MAX_BLOCK_S)
+            timeout_s = self._held.wait_s(timeout_s, time.monotonic_ns())
             received = self.socket.wait_from(timeout_s, self.options.spin_s)
             if received is not None:
                 batch = [received]
@@ -153,6 +162,7 @@ class ControllerProcess:
         Setpoints, TIMESYNC and commands are handled first; of several ODOMETRY only the newest
         is answered (a controller that fell behind answers the present, not its backlog).
         """
+        self._received_ns = time.monotonic_ns()
         newest: codec.Odometry | None = None
         screening = self.options.listen is not None
         for data, sender in batch:
@@ -309,8 +319,13 @@ class ControllerProcess:
             self.handler_errors += 1
             LOG.error("error handling %s: %r", type(item).__name__, error)
             return
-        if replies:  # one datagram, actuators first: one send here, one wake-up over there
-            self.socket.send(b"".join(self.endpoint.encode(msg) for msg in replies))
+        if not replies:
+            return
+        datagram = b"".join(self.endpoint.encode(msg) for msg in replies)  # actuators first
+        if isinstance(item, codec.Odometry) and self.session.hold_ns > 0:  # due at completion
+            self._held.hold(self._received_ns + self.session.hold_ns, datagram)
+        else:  # one datagram: one send here, one wake-up over there
+            self.socket.send(datagram)
 
     def _dispatch(self, item, sender: Address | None) -> list:
         if isinstance(item, codec.Odometry):
@@ -343,6 +358,7 @@ class ControllerProcess:
             "udp": vars(self.socket.counters).copy(),
             "handler_errors": self.handler_errors,
             "blas_threads": blas_threads(),
+            "timing": None if self.session.timed is None else self.session.timed.summary(),
         }
 
     def _housekeeping(self) -> None:

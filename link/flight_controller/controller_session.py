@@ -16,6 +16,10 @@ time lies outside the plausible window is dropped and counted (implausible_time)
 flight's start, or ahead of the newest state by more than two periods (lockstep) or by the
 wall time since then plus REALTIME_MARGIN_S (real time, and flights without a handshake).
 
+On a modelled flight computer (`timed`, timed_answers.py) the executive answers each state,
+with the QCS_TIME parts behind QCS_CTRL; in real time `hold_ns` says how long after its state's
+arrival the answer is due (the process holds it).
+
 Failsafe (state loss): once flying, if no new ODOMETRY arrives for state_timeout_s the session
 disarms, reports MAV_STATE_CRITICAL and logs it. A new ODOMETRY ends the failsafe; when the gap
 in simulation time exceeds state_timeout_s (the vehicle flew on without us, e.g. real time) the
@@ -37,6 +41,7 @@ from quadcosim.controller.step import timed_step
 from quadcosim.errors import InputError
 from quadcosim.link.flight_controller.process_options import DEFAULT_STATE_TIMEOUT_S
 from quadcosim.link.flight_controller.setpoint_buffer import SetpointBuffer
+from quadcosim.link.flight_controller.timed_answers import TimedAnswers
 from quadcosim.link.wire import codec, housekeeping, setpoints
 from quadcosim.registry import LOCKSTEP
 from quadcosim.units import NS_PER_S, NS_PER_US, US_PER_MS, US_PER_S
@@ -88,11 +93,17 @@ class ControllerSession:
         *,
         lockstep: bool = False,
         state_timeout_s: float = DEFAULT_STATE_TIMEOUT_S,
+        timed: TimedAnswers | None = None,
     ) -> None:
         if not state_timeout_s > 0.0:
             raise InputError(f"state_timeout_s must be > 0, got {state_timeout_s!r}")
         self.controller = controller
         self.mixer = mixer
+        self.timed = timed
+        """On a modelled flight computer: the executive that answers (timed_answers.py)."""
+        self.hold_ns = 0
+        """Real time on a flight computer: how long after its state's arrival the last
+        computed answer is due [ns] (0: at once)."""
         self.kind = kind
         self.default_lockstep = lockstep
         """The LOCKSTEP flag of flights without a handshake (which say no mode)."""
@@ -137,6 +148,8 @@ class ControllerSession:
         period and the time of its first step [µs].
         """
         self.controller.reset()
+        if self.timed is not None:
+            self.timed.reset()
         self.setpoints.clear()
         self.explicit = mode is not None
         self.lockstep = self.default_lockstep if mode is None else mode == LOCKSTEP
@@ -203,6 +216,7 @@ class ControllerSession:
             return []
         if odo.time_us == self._answered_us:
             self.counters.answers_repeated += 1
+            self.hold_ns = 0
             return self._answer
         if not self._plausible(odo.time_us, now_ns):
             return []
@@ -306,7 +320,12 @@ class ControllerSession:
 
     def _compute(self, odo: codec.Odometry, preview) -> list[mav.MAVLink_message]:
         t_s = odo.time_us / US_PER_S
+        self.hold_ns = 0
         try:
+            if self.timed is not None:
+                answer = self.timed.answer(odo.time_us, odo.state, preview, self.lockstep)
+                self.hold_ns = 0 if self.lockstep else answer.hold_ns
+                return answer.messages
             step = timed_step(self.controller, self.mixer, t_s, odo.state, preview)
             fractions = np.clip(
                 codec.rotor_fractions(step.rotor_thrusts_n, self.mixer.max_rotor_thrust_n), 0.0, 1.0

@@ -10,6 +10,7 @@ from pathlib import Path
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
 from quadcosim.link.wire.udp import Address
+from quadcosim.timing.deployment import Deployment
 
 DEFAULT_STATE_TIMEOUT_S = 0.5
 DEFAULT_SPIN_S = 0.002
@@ -28,7 +29,8 @@ class ControllerProcessOptions:
     32-byte key file or None; lockstep: set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS;
     state_timeout_s: failsafe after this long without ODOMETRY [s]; spin_s: busy-poll this
     long before blocking [s]; exit_with_parent: stop when the parent process goes away (for a
-    spawned controller).
+    spawned controller); flight_computer: the modelled flight computer its tasks run on
+    (docs/scheduling.md; None: ideal, the controller answers each state at once).
     """
 
     controller: str
@@ -41,6 +43,7 @@ class ControllerProcessOptions:
     config: ControllerConfig = field(default_factory=ControllerConfig)
     tlog_path: Path | None = None
     exit_with_parent: bool = False
+    flight_computer: Deployment | None = None
 
     def __post_init__(self) -> None:
         if (self.listen is None) == (self.connect is None):

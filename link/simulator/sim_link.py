@@ -30,11 +30,13 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.link.simulator.internals import PeerInternals
+from quadcosim.link.simulator.timings import PeerTimings
 from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.simulator.peer_watch import PeerWatch
 from quadcosim.link.wire import codec, housekeeping, session_messages
 from quadcosim.link.wire.endpoint import MavlinkEndpoint, PacketRecorder
 from quadcosim.link.wire.rejections import Rejections
+from quadcosim.link.wire.timing_message import ControllerTiming
 from quadcosim.link.wire.screen import StrangerScreen
 from quadcosim.link.wire.signing import SigningConfig, signing_timestamp_now
 from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
@@ -93,6 +95,7 @@ class SimulatorLink:
         self.heartbeat_period_s = heartbeat_period_s
         self.timesync_period_s = timesync_period_s
         self.internals = PeerInternals()
+        self.timings = PeerTimings()
         self.watch = PeerWatch()
         self.screen = StrangerScreen(codec.CONTROLLER.system_id, ("HEARTBEAT",))
         """Datagrams from addresses other than the controller's (a spawned one's socket only:
@@ -334,6 +337,8 @@ class SimulatorLink:
                 self._on_answer(item, arrival_ns)
             elif isinstance(item, codec.ControllerInternals):
                 self.internals.keep(item)
+            elif isinstance(item, ControllerTiming):
+                self.timings.keep(item)
             elif isinstance(item, housekeeping.Heartbeat):
                 self._peer_heartbeat(item)
             elif isinstance(item, housekeeping.Timesync):

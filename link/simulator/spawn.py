@@ -14,9 +14,10 @@ import tempfile
 from pathlib import Path
 
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.link.flight_controller.config_json import config_to_json
+from quadcosim.link.flight_controller.config_json import config_to_json, deployment_to_json
 from quadcosim.link.flight_controller.process_options import SUMMARY_PREFIX
 from quadcosim.link.wire.udp import Address, format_address
+from quadcosim.timing.deployment import Deployment
 from quadcosim.units import US_PER_S
 
 STOP_GRACE_S = 2.0
@@ -37,11 +38,13 @@ def controller_arguments(
     spin_s: float,
     lockstep: bool,
     signing_key: Path | None,
+    flight_computer: Deployment | None = None,
 ) -> list[str]:
     """The flags of a spawned controller: it connects to us, dies with us, gets config as JSON.
 
     state_timeout_s: its failsafe on state loss [s]; spin_s: its busy-poll before blocking [s];
-    lockstep: it sets the LOCKSTEP flag; signing_key: 32-byte key file, or None.
+    lockstep: it sets the LOCKSTEP flag; signing_key: 32-byte key file, or None;
+    flight_computer: the modelled flight computer it runs on (None or ideal: none).
     """
     arguments = [
         "--controller",
@@ -60,6 +63,8 @@ def controller_arguments(
         arguments.append("--lockstep")
     if signing_key is not None:
         arguments += ["--signing-key", str(signing_key)]
+    if flight_computer is not None and not flight_computer.ideal:
+        arguments += ["--flight-computer-json", deployment_to_json(flight_computer)]
     return arguments
 
 

@@ -28,6 +28,7 @@ from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.simulator.setpoint_stream import SetpointStream
 from quadcosim.link.simulator.sim_link import SimulatorLink
 from quadcosim.link.simulator.timing import LinkTiming
+from quadcosim.link.simulator.timings import PeriodTiming
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.udp import format_address
 from quadcosim.vehicle import VehicleParams
@@ -169,6 +170,14 @@ class StepChannel:
             self.stats.internals_missing += 1
             return self._derived_output(thrusts, 0.0)
         return self._derived_output(thrusts, math.nan)
+
+    def period_timing(self, time_us: int, wait_s: float) -> PeriodTiming | None:
+        """The whole QCS_TIME of the answer to time_us (a controller on a flight computer),
+        waited for up to wait_s; None when it has not come."""
+        timings = self._link.timings
+        if timings.complete(time_us) is None and wait_s > 0:
+            self.wait(wait_s, lambda: timings.complete(time_us) is not None)
+        return timings.complete(time_us)
 
     def _arming_changed(self, controls: codec.ActuatorControls) -> None:
         self._disarmed = not controls.armed

@@ -38,6 +38,7 @@ from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
 from quadcosim.link.wire.udp import Address, parse_address
 from quadcosim.registry import LOCKSTEP, REALTIME
+from quadcosim.timing.deployment import Deployment
 from quadcosim.units import NS_PER_S, US_PER_S
 
 STRAGGLER_FACTOR = 2.0
@@ -57,8 +58,11 @@ class UdpSimulatorTransport:
         controller_name: str,
         config: ControllerConfig,
         options: TransportOptions,
+        computer: Deployment | None = None,
     ) -> None:
         self.pacing = pacing
+        self.computer = computer
+        """The flight computer the spawned controller runs on (None: ideal)."""
         self.controller_name = controller_name
         self.config = config
         self.options = options
@@ -88,6 +92,11 @@ class UdpSimulatorTransport:
             if options.tlog_path is not None
             else None
         )
+
+    @property
+    def channel(self) -> StepChannel | None:
+        """The flight's per-step channel (None before start())."""
+        return self._channel
 
     @property
     def name(self) -> str:
@@ -217,6 +226,7 @@ class UdpSimulatorTransport:
             spin_s=self.controller_spin_s(),
             lockstep=self.pacing.lockstep_flag,
             signing_key=options.signing_key,
+            flight_computer=self.computer,
         )
         self.child = ControllerChild(controller_command(arguments), self.controller_log_path)
         self.child.start()
@@ -274,10 +284,15 @@ class UdpSimulatorTransport:
 
 
 def udp_transport(
-    kind: str, controller_name: str, config: ControllerConfig, options: TransportOptions
+    kind: str,
+    controller_name: str,
+    config: ControllerConfig,
+    options: TransportOptions,
+    computer: Deployment | None = None,
 ) -> UdpSimulatorTransport:
-    """The simulator side of a `kind` (lockstep | realtime) flight over UDP."""
+    """The simulator side of a `kind` (lockstep | realtime) flight over UDP; `computer`: the
+    flight computer our spawned controller runs on (None: ideal)."""
     pacing = PACINGS.get(kind)
     if pacing is None:
         raise InputError(f"unknown UDP transport {kind!r}; choose one of {', '.join(PACINGS)}")
-    return UdpSimulatorTransport(pacing(), controller_name, config, options)
+    return UdpSimulatorTransport(pacing(), controller_name, config, options, computer)

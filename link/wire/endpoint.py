@@ -19,7 +19,7 @@ from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
+from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints, timing_message
 from quadcosim.link.wire.codec import Identity, LinkDecodeError
 from quadcosim.link.wire.mavlink_fast import fast_decode
 from quadcosim.link.wire.rejections import Rejections
@@ -37,6 +37,7 @@ LinkItem = (
     | setpoints.Setpoint
     | codec.ActuatorControls
     | codec.ControllerInternals
+    | timing_message.ControllerTiming
     | housekeeping.Heartbeat
     | housekeeping.Timesync
     | session_messages.SessionStart
@@ -50,7 +51,7 @@ _DECODERS: dict[str, Callable[[mav.MAVLink_message], LinkItem]] = {
     "ODOMETRY": codec.odometry_from_message,
     "SET_POSITION_TARGET_LOCAL_NED": setpoints.setpoint_from_message,
     "HIL_ACTUATOR_CONTROLS": codec.actuator_from_message,
-    "DEBUG_FLOAT_ARRAY": codec.internals_from_message,
+    "DEBUG_FLOAT_ARRAY": timing_message.debug_array_from_message,
     "HEARTBEAT": housekeeping.heartbeat_from_message,
     "TIMESYNC": housekeeping.timesync_from_message,
     "COMMAND_LONG": session_messages.command_from_message,

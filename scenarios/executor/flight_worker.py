@@ -107,7 +107,8 @@ class FlightWorker:
         scenario = spec.scenario
         config = controller_config(scenario, spec.config)
         transport = self._transport(spec, config)
-        plant = self._plant(scenario)
+        timed = hasattr(transport, "grid_steps")  # a TimedTransport: the flight computer's grid
+        plant = self._plant(scenario, scenario.plant_step_s if timed else scenario.control_period_s)
         with _ground_station(spec, observers) as observers:
             try:
                 result = fly(
@@ -168,8 +169,7 @@ class FlightWorker:
             controller, self._mixer(config), computer, config.control_period_s, config.vehicle
         )
 
-    def _plant(self, scenario: Scenario) -> Plant:
-        step_s = scenario.plant_step_s
+    def _plant(self, scenario: Scenario, step_s: float) -> Plant:
         key = (step_s, scenario.plant.fmu, scenario.plant.variables)
         if key not in self._plants:
             self._plants[key] = Plant(

@@ -2,7 +2,9 @@
 
 One flight at the scenario's rate (or --rate-hz) with the controller in its own process and,
 when any impairment is asked for, the seeded UdpRelay between the two sides. Writes
-DIR/latency.json (the link report of that flight plus its tracking metrics) and
+DIR/latency.json (the link report of that flight plus its tracking metrics and its timing
+block: on a flight computer the controller holds each answer until its modelled completion,
+so the latencies include the modelled compute) and
 DIR/latency_histogram.png; with a delay sweep, one more flight per delay, the "sweep" list in
 latency.json and DIR/latency_sweep.png (tracking RMSE against injected delay).
 """
@@ -51,8 +53,8 @@ class LatencyRequest:
     signing_key: Path | None = None
     timing: LinkTiming = field(default_factory=LinkTiming)
     flight_computer: str | None = None
-    """The flight computer to fly on (--flight-computer; the real-time transport models none
-    yet, so only ideal flies)."""
+    """The flight computer to fly on (--flight-computer): the controller process holds each
+    answer until its modelled completion, so the latencies include the modelled compute."""
 
 
 @dataclass
@@ -110,10 +112,17 @@ def fly_realtime(
         impairment_seed=seed,
         timing=timing or LinkTiming(),
     )
-    transport = make_transport(REALTIME, controller, controller_config(scenario), options)
+    transport = make_transport(
+        REALTIME,
+        controller,
+        controller_config(scenario),
+        options,
+        computer=scenario.flight_computer,
+    )
     result = fly(scenario, transport, controller, progress=progress)
     latency_ms = np.asarray(transport.stats.latency_ns, dtype=float) / NS_PER_MS
-    return LatencyFlight(impairment, result.status, result.metrics, transport.report(), latency_ms)
+    report = {**transport.report(), "timing": result.timing}
+    return LatencyFlight(impairment, result.status, result.metrics, report, latency_ms)
 
 
 def run_latency(request: LatencyRequest) -> dict:
@@ -127,7 +136,9 @@ def run_latency(request: LatencyRequest) -> dict:
         ),
         request.rate_hz,
     )
-    check_computer_reaches(scenario.flight_computer, REALTIME, TransportOptions())
+    check_computer_reaches(
+        scenario.flight_computer, REALTIME, TransportOptions(), scenario.control_period_s
+    )
     delays = list(request.sweep_delay_ms or ())
     base_in_sweep = request.impairment.delay_ms in delays
     bar = ProgressBar(len(delays) + (0 if base_in_sweep else 1))

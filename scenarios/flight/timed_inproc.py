@@ -14,12 +14,11 @@ from quadcosim.contract import (
     VehicleState,
 )
 from quadcosim.controller.mixer import Mixer
-from quadcosim.controller.task_programs import task_program
+from quadcosim.controller.deployed_executive import deployed_executive
 from quadcosim.errors import InputError
 from quadcosim.registry import INPROC
-from quadcosim.timing.activation_cost import activation_cost
 from quadcosim.timing.deployment import Deployment
-from quadcosim.timing.executive import Executive, Timeline, hover_output
+from quadcosim.timing.executive import Timeline
 from quadcosim.timing.programs import Sample
 from quadcosim.vehicle import VehicleParams
 
@@ -41,18 +40,7 @@ class TimedInProcessTransport:
         control_period_s: float,
         vehicle: VehicleParams,
     ) -> None:
-        fast = computer.attitude_period_s is not None
-        fast = fast and computer.attitude_period_s < control_period_s
-        program = task_program(
-            controller, mixer, computer.mpc, computer.mpc_period_steps(control_period_s), fast
-        )
-        self.executive = Executive(
-            program,
-            activation_cost(computer.target),
-            computer,
-            control_period_s,
-            hover_output(vehicle.hover_thrust_n),
-        )
+        self.executive = deployed_executive(controller, mixer, computer, control_period_s, vehicle)
         self.preview_steps = controller.preview_steps
         self.grid_steps = self.executive.grid_steps
 

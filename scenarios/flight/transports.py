@@ -8,11 +8,11 @@ from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.errors import InputError
 from quadcosim.link.simulator.transport_options import TransportOptions
-from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
+from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, LOCKSTEP, TRANSPORT_NAMES
 from quadcosim.scenarios.flight.inproc import InProcessTransport
 from quadcosim.scenarios.flight.link_model import LinkModel, RecordedLink
 from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
-from quadcosim.timing.deployment import Deployment
+from quadcosim.timing.deployment import Deployment, to_ns
 
 
 def check_timed_link(link: LinkModel | RecordedLink | None, computer: Deployment) -> None:
@@ -25,9 +25,12 @@ def check_timed_link(link: LinkModel | RecordedLink | None, computer: Deployment
         )
 
 
-def check_computer_reaches(computer: Deployment, kind: str, options: TransportOptions) -> None:
+def check_computer_reaches(
+    computer: Deployment, kind: str, options: TransportOptions, control_period_s: float
+) -> None:
     """InputError for a flight computer the transport cannot model: someone else's controller
-    (it has its own timing), or a UDP transport (modelled in process only, for now)."""
+    (it has its own timing), or a fast attitude task over UDP (it needs the state within the
+    control period, which the UDP transports do not send)."""
     if computer.ideal or kind == INPROC:
         return
     if options.controller_endpoint is not None:
@@ -36,10 +39,13 @@ def check_computer_reaches(computer: Deployment, kind: str, options: TransportOp
             f"{options.controller_endpoint} is someone else's and has its own timing; a flight "
             "computer models ours (leave --flight-computer out, or fly ours)"
         )
-    raise InputError(
-        f"flight computer {computer.target!r}: the {kind} transport does not model a flight "
-        f"computer yet; fly it {INPROC}"
-    )
+    attitude_s = computer.attitude_period_s
+    if attitude_s is not None and to_ns(attitude_s) < to_ns(control_period_s):
+        raise InputError(
+            f"flight computer {computer.target!r}: a fast attitude task (attitude_period_s = "
+            f"{computer.attitude_period_s:g} s) needs the state within the control period, "
+            f"which the {kind} transport does not send; fly it {INPROC}"
+        )
 
 
 def make_transport(
@@ -56,7 +62,8 @@ def make_transport(
     options.controller_endpoint names someone else's controller (then controller_name is only
     a label). `link`: the in-process link model (scenarios/flight/link_model.py); the UDP transports
     take theirs from options.impairment. `computer`: the flight computer the controller runs
-    on (default ideal; scenarios/flight/timed_inproc.py). Nothing opens or starts before
+    on (default ideal; in process scenarios/flight/timed_inproc.py, over UDP
+    link/simulator/on_flight_computer.py). Nothing opens or starts before
     start(). Unknown names raise InputError.
     """
     config = config or ControllerConfig()
@@ -78,7 +85,7 @@ def make_transport(
                 controller, Mixer(config.vehicle), computer, config.control_period_s, config.vehicle
             )
         return InProcessTransport(controller, Mixer(config.vehicle), link)
-    check_computer_reaches(computer, kind, options)
+    check_computer_reaches(computer, kind, options, config.control_period_s)
     if link is not None and link.impaired:
         raise InputError(
             f"the link model is in-process only; over {kind} impair the link with the relay "
@@ -86,4 +93,14 @@ def make_transport(
         )
     from quadcosim.link.simulator.transport import udp_transport
 
-    return udp_transport(kind, controller_name, config, options)
+    udp = udp_transport(kind, controller_name, config, options, computer)
+    if computer.ideal:
+        return udp
+    from quadcosim.link.simulator.on_flight_computer import (
+        LockstepOnFlightComputer,
+        UdpOnFlightComputer,
+    )
+
+    if kind == LOCKSTEP:
+        return LockstepOnFlightComputer(udp, computer, config.control_period_s)
+    return UdpOnFlightComputer(udp, computer)

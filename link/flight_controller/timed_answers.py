@@ -1,0 +1,134 @@
+"""The controller process's answers on a modelled flight computer (docs/scheduling.md).
+
+The controller's tasks run on the same executive, priced by the same cost model, as in process
+(controller/deployed_executive.py). Each state answers one control period: HIL_ACTUATOR_CONTROLS
+with the command in effect at the period's end, QCS_CTRL with its diagnostics, and the QCS_TIME
+parts (link/wire/timing_message.py) saying where on the flight computer's grid the rotor
+thrusts change within the period and that command's response time. In real time the answer is
+held until the grid point at which that command takes effect (`hold_ns`), so the wire carries
+the target's timing. The period's task statistics and timeline go to the exit summary.
+"""
+
+from __future__ import annotations
+
+import heapq
+from typing import Any, NamedTuple
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mav
+
+from quadcosim.contract import Controller, ReferencePreview, VehicleState
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.deployed_executive import deployed_executive
+from quadcosim.controller.mixer import Mixer
+from quadcosim.link.wire import codec, timing_message
+from quadcosim.timing.deployment import Deployment
+from quadcosim.timing.programs import Sample
+from quadcosim.timing.timeline_json import timeline_document
+from quadcosim.units import NS_PER_S, US_PER_S
+from quadcosim.vehicle import VehicleParams
+
+
+class TimedAnswer(NamedTuple):
+    """The messages answering one state, and how long after the state's arrival they are due
+    [ns] (real time; lockstep sends at once)."""
+
+    messages: list[mav.MAVLink_message]
+    hold_ns: int
+
+
+class TimedAnswers:
+    """The executive of `controller` on `computer`, answering states (module doc)."""
+
+    def __init__(
+        self,
+        controller: Controller,
+        mixer: Mixer,
+        computer: Deployment,
+        control_period_s: float,
+        vehicle: VehicleParams,
+    ) -> None:
+        self.executive = deployed_executive(controller, mixer, computer, control_period_s, vehicle)
+        self.control_period_s = control_period_s
+        self.period_us = round(control_period_s * US_PER_S)
+        self.grid_ns = self.executive.grid_ns
+        self.max_rotor_thrust_n = mixer.max_rotor_thrust_n
+        self.periods = 0
+
+    def reset(self) -> None:
+        """A new flight: nothing run, nothing counted."""
+        self.executive.reset()
+        self.periods = 0
+
+    def answer(
+        self, time_us: int, state: VehicleState, preview: ReferencePreview, lockstep: bool
+    ) -> TimedAnswer:
+        """Run the control period of the state at time_us [µs] (a whole number of periods from
+        t = 0; ValueError otherwise) and its messages."""
+        step, rest = divmod(time_us, self.period_us)
+        if rest:
+            raise ValueError(
+                f"time_usec {time_us} is not a whole number of control periods of "
+                f"{self.period_us} µs: a flight computer runs one period per state"
+            )
+        timed = self.executive.period(Sample(step, step * self.control_period_s, state, preview))
+        if timed.sample_at != self.executive.grid_steps:
+            raise ValueError("a fast attitude task needs the state within the period")
+        self.periods = max(self.periods, step + 1)
+        applied = timed.applied
+        changes = [(offset, self._fractions(thrusts)) for offset, thrusts in timed.changes]
+        messages: list[mav.MAVLink_message] = [
+            codec.actuator_message(
+                codec.ActuatorControls(time_us, changes[-1][1], lockstep, armed=True)
+            ),
+            codec.internals_message(
+                codec.ControllerInternals(time_us, applied.command, applied.controller_ms)
+            ),
+            *timing_message.timing_messages(time_us, timed.response_ms, changes),
+        ]
+        return TimedAnswer(messages, changes[-1][0] * self.grid_ns)
+
+    def _fractions(self, thrusts_n: np.ndarray) -> np.ndarray:
+        return np.clip(codec.rotor_fractions(thrusts_n, self.max_rotor_thrust_n), 0.0, 1.0)
+
+    def summary(self) -> dict[str, Any]:
+        """result.json's timing block of the periods run, and the timeline for the figures."""
+        return {
+            "report": self.executive.report(self.periods),
+            "timeline": timeline_document(self.executive.timeline()),
+        }
+
+
+def timed_answers(
+    controller: Controller, mixer: Mixer, computer: Deployment | None, config: ControllerConfig
+) -> TimedAnswers | None:
+    """The answers of `controller` on `computer` under `config` (None: ideal, no executive)."""
+    if computer is None or computer.ideal:
+        return None
+    return TimedAnswers(controller, mixer, computer, config.control_period_s, config.vehicle)
+
+
+class HeldAnswers:
+    """Real time on a flight computer: answer datagrams held until they are due (monotonic
+    ns), sent the earliest due first."""
+
+    def __init__(self) -> None:
+        self._heap: list[tuple[int, int, bytes]] = []
+        self._count = 0
+
+    def hold(self, due_ns: int, datagram: bytes) -> None:
+        self._count += 1
+        heapq.heappush(self._heap, (due_ns, self._count, datagram))
+
+    def wait_s(self, timeout_s: float, now_ns: int) -> float:
+        """timeout_s [s], shortened to the next answer's due time."""
+        if not self._heap:
+            return timeout_s
+        return min(timeout_s, max(self._heap[0][0] - now_ns, 0) / NS_PER_S)
+
+    def due(self, now_ns: int) -> list[bytes]:
+        """The datagrams due by now_ns, taken off."""
+        out = []
+        while self._heap and self._heap[0][0] <= now_ns:
+            out.append(heapq.heappop(self._heap)[2])
+        return out
