@@ -122,9 +122,14 @@ class Executive:
         """Release the tasks due at control step sample.step, run the core to the next
         release instant (the next step, or a fast attitude task's next release within the
         period: TimedOutput.sample_at, then `resume`), and say how the rotor thrusts change on
-        the grid up to it (module doc)."""
+        the grid up to it (module doc). Periods skipped since the last (their states never
+        came: real time on a busy machine) release nothing; the core runs on through them, and
+        what they wrote comes first in the changes, at negative offsets."""
         self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
         self._period = sample
+        start_ns = sample.step * self.control_period_ns
+        if self.core.now_ns < start_ns:  # periods whose states never came (real time over
+            self.core.run_until(start_ns, self._start, self._finish)  # UDP): no releases
         return self._slice(0, sample)
 
     def resume(self, offset: int, state: VehicleState) -> TimedOutput:

@@ -76,7 +76,11 @@ class TimedAnswers:
             raise ValueError("a fast attitude task needs the state within the period")
         self.periods = max(self.periods, step + 1)
         applied = timed.applied
-        changes = [(offset, self._fractions(thrusts)) for offset, thrusts in timed.changes]
+        changes = [  # a change before the period's start (in one whose state never came,
+            # real time on a busy machine) is in effect from its start
+            (max(offset, 0), self._fractions(thrusts))
+            for offset, thrusts in timed.changes
+        ]
         messages: list[mav.MAVLink_message] = [
             codec.actuator_message(
                 codec.ActuatorControls(time_us, changes[-1][1], lockstep, armed=True)
