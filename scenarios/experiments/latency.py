@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -59,13 +60,16 @@ class LatencyRequest:
 
 @dataclass
 class LatencyFlight:
-    """One measured flight: its impairment, status, metrics, link report, raw latencies."""
+    """One measured flight: its impairment, status, metrics, link report (with the timing
+    block), raw latencies; its RunResult and the (closed) transport that flew it."""
 
     impairment: Impairment
     status: str
     metrics: dict[str, float]
     report: dict
     latency_ms: np.ndarray
+    result: Any = None
+    transport: Any = None
 
 
 def scenario_at_rate(scenario: Scenario, rate_hz: float | None) -> Scenario:
@@ -105,7 +109,8 @@ def fly_realtime(
     timing: LinkTiming | None = None,
     progress=None,
 ) -> LatencyFlight:
-    """Fly scenario in real time with a spawned controller (through the relay if impaired)."""
+    """Fly scenario in real time with a spawned controller (through the relay if impaired), on
+    the scenario's flight computer."""
     options = TransportOptions(
         signing_key=signing_key,
         impairment=impairment if is_impaired(impairment) else None,
@@ -122,7 +127,9 @@ def fly_realtime(
     result = fly(scenario, transport, controller, progress=progress)
     latency_ms = np.asarray(transport.stats.latency_ns, dtype=float) / NS_PER_MS
     report = {**transport.report(), "timing": result.timing}
-    return LatencyFlight(impairment, result.status, result.metrics, report, latency_ms)
+    return LatencyFlight(
+        impairment, result.status, result.metrics, report, latency_ms, result, transport
+    )
 
 
 def run_latency(request: LatencyRequest) -> dict:

@@ -6,20 +6,19 @@ One real-time flight, shared by the tests of this file."""
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
+from slow_target import slow_target
 
 from quadcosim.contract import ActuatorOutput
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
+from quadcosim.link.relay.impairment import Impairment
+from quadcosim.scenarios.experiments.latency import fly_realtime
 from quadcosim.scenarios.flight.fly import controller_config, fly
 from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
-from quadcosim.scenarios.flight.transports import make_transport
 from quadcosim.scenarios.spec.scenario import load_scenario
-from quadcosim.timing.deployment import Deployment, to_ns
-from quadcosim.timing.targets import SHIPPED_FOLDER as SHIPPED
+from quadcosim.timing.deployment import to_ns
 
 pytestmark = pytest.mark.realtime
 
@@ -46,17 +45,12 @@ def _scenario():
 
 @pytest.fixture(scope="module")
 def flight(tmp_path_factory):
-    """The real-time flight on the slow target: (result, transport, its Deployment)."""
-    text = (SHIPPED / "stm32f405.toml").read_text()
-    slow = re.sub(r"(?m)^position_pid = .*$", f"position_pid = {POSITION_PID_CYCLES}", text)
-    path = tmp_path_factory.mktemp("target") / "slow.toml"
-    path.write_text(slow)
-    computer = Deployment(str(path))
-    scenario = _scenario()
-    transport = make_transport(
-        "realtime", CONTROLLER, controller_config(scenario), computer=computer
-    )
-    return fly(scenario, transport, CONTROLLER), transport, computer
+    """The real-time flight on the slow target, as `quadcosim latency` flies it: (result,
+    transport, its Deployment, the LatencyFlight)."""
+    path = slow_target(tmp_path_factory.mktemp("target"), POSITION_PID_CYCLES)
+    scenario = _scenario().with_flight_computer(path)
+    measured = fly_realtime(scenario, CONTROLLER, Impairment())
+    return measured.result, measured.transport, scenario.flight_computer, measured
 
 
 class _Replay:
@@ -112,7 +106,7 @@ def test_every_answer_is_held_until_its_modelled_completion(flight) -> None:
     from the state's send to the answer's arrival is at least that). On the slow target every
     command takes effect its modelled response time (6 ms, the timing block's) after its state:
     without the hold the answers come back in the desktop's compute time."""
-    result, transport, computer = flight
+    result, transport, computer, _ = flight
     assert result.completed, result.message
     _, _, answered, held, latency = _schedule(transport)
     grid_ns = to_ns(computer.grid_s)
@@ -124,8 +118,17 @@ def test_every_answer_is_held_until_its_modelled_completion(flight) -> None:
     assert all(latency[k] >= held[k] * grid_ns for k in latency)
 
 
+def test_latency_measures_the_held_answers_and_reports_the_timing(flight) -> None:
+    """`quadcosim latency` on a target: its latencies include the modelled compute (none below
+    the modelled response time), and its document carries the flight's timing block."""
+    result, _, _, measured = flight
+    response_ms = result.timing["command_response_ms"]["max"]
+    assert measured.latency_ms.size and measured.latency_ms.min() >= response_ms
+    assert measured.report["timing"] is result.timing
+
+
 def test_the_task_statistics_come_from_the_controller_process(flight) -> None:
-    result, transport, computer = flight
+    result, transport, computer, _ = flight
     timing, periods = result.timing, len(set(_schedule(transport)[2]))
     controller = transport.report()["controller_process"]["summary"]["session"]
     assert timing["flight_computer"] == computer.target
@@ -140,7 +143,7 @@ def test_the_in_process_replay_of_its_schedule_is_the_same_flight(flight) -> Non
     executive, its applied answers applied) flies its trajectory to the wire's bound, and the
     same replay one step late does not; skipped when the flight is too sensitive to tell
     (SENSITIVITY_SHARE)."""
-    result, transport, computer = flight
+    result, transport, computer, _ = flight
     scenario = _scenario()
     steps, applied, answered, _, _ = _schedule(transport)
     flown_m = result.record.position_m[:steps]

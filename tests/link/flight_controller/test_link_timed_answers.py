@@ -5,11 +5,10 @@ releases nothing and the core runs on through it."""
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
+from slow_target import slow_target
 
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
@@ -19,19 +18,13 @@ from quadcosim.link.wire import codec, setpoints, timing_message
 from quadcosim.scenarios.flight.fly import controller_config
 from quadcosim.scenarios.spec.scenario import load_scenario
 from quadcosim.timing.deployment import Deployment
-from quadcosim.timing.targets import SHIPPED_FOLDER
 
 PERIOD_US = 10_000
 MS_NS = 1_000_000
 
 
 def _target(tmp_path, position_pid_cycles: int) -> Deployment:
-    """stm32f405 with a position PID of that many cycles (168 MHz: 1e6 cycles are 6 ms)."""
-    text = (SHIPPED_FOLDER / "stm32f405.toml").read_text()
-    text = re.sub(r"(?m)^position_pid = .*$", f"position_pid = {position_pid_cycles}", text)
-    path = tmp_path / "slow.toml"
-    path.write_text(text)
-    return Deployment(str(path))
+    return Deployment(str(slow_target(tmp_path, position_pid_cycles)))
 
 
 def _session(computer: Deployment, lockstep: bool) -> ControllerSession:
