@@ -42,12 +42,12 @@ from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.link.flight_controller.controller_session import ControllerSession
 from quadcosim.link.flight_controller.gate import SessionGate
-from quadcosim.link.flight_controller.timed_answers import HeldAnswers, timed_answers
 from quadcosim.link.flight_controller.process_options import (
     READY_PREFIX,
     SUMMARY_PREFIX,
     ControllerProcessOptions,
 )
+from quadcosim.link.flight_controller.timed_answers import HeldAnswers, timed_answers
 from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.screen import StrangerScreen

@@ -30,15 +30,15 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.link.simulator.internals import PeerInternals
-from quadcosim.link.simulator.timings import PeerTimings
 from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.simulator.peer_watch import PeerWatch
+from quadcosim.link.simulator.timings import PeerTimings
 from quadcosim.link.wire import codec, housekeeping, session_messages
 from quadcosim.link.wire.endpoint import MavlinkEndpoint, PacketRecorder
 from quadcosim.link.wire.rejections import Rejections
-from quadcosim.link.wire.timing_message import ControllerTiming
 from quadcosim.link.wire.screen import StrangerScreen
 from quadcosim.link.wire.signing import SigningConfig, signing_timestamp_now
+from quadcosim.link.wire.timing_message import ControllerTiming
 from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
 from quadcosim.units import NS_PER_S
 

@@ -13,8 +13,8 @@ from quadcosim.contract import (
     TimedOutput,
     VehicleState,
 )
-from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.deployed_executive import deployed_executive
+from quadcosim.controller.mixer import Mixer
 from quadcosim.errors import InputError
 from quadcosim.registry import INPROC
 from quadcosim.timing.deployment import Deployment

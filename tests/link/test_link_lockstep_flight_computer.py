@@ -30,9 +30,7 @@ def _scenario():
 
 def _fly(kind: str, computer: Deployment = COMPUTER):
     scenario = _scenario()
-    transport = make_transport(
-        kind, CONTROLLER, controller_config(scenario), computer=computer
-    )
+    transport = make_transport(kind, CONTROLLER, controller_config(scenario), computer=computer)
     return fly(scenario, transport, CONTROLLER)
 
 
