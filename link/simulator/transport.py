@@ -261,10 +261,14 @@ class UdpSimulatorTransport:
         if self.relay is not None and self.relay.counters is not None:
             out["relay"] = self.relay.counters
         if self.child is not None:
+            summary = self.child.summary()
+            if summary is not None and summary.get("timing"):  # on a flight computer: the
+                timing = summary["timing"]  # task statistics; the figures draw the timeline
+                summary["timing"] = {key: v for key, v in timing.items() if key != "timeline"}
             out["controller_process"] = {
                 "pid": self.child.pid,
                 "returncode": self.child.returncode(),
-                "summary": self.child.summary(),
+                "summary": summary,
             }
         return out
 

@@ -240,6 +240,14 @@ def format_latency(document: dict) -> str:
         f"  deadline misses {document['deadline_misses']}, packets sent "
         f"{packets['sent']}, lost {packets['lost']}, rejected {packets['rejected']}"
     )
+    timing = document.get("timing") or {}
+    if timing.get("tasks"):
+        response = timing["command_response_ms"]
+        lines.append(
+            f"  on {timing['flight_computer']}: answers held to their modelled completion; "
+            f"commands act {response['p50']:.4g} / {response['p99']:.4g} / "
+            f"{response['max']:.4g} ms (p50 / p99 / max) after their sample on its grid"
+        )
     for row in document.get("sweep", []):
         lines.append(
             f"  delay {row['delay_ms']:6.1f} ms: rmse {row['rmse_m']:.4f} m, p99 "
