@@ -23,10 +23,10 @@ from quadcosim.controller.deployed_executive import deployed_executive
 from quadcosim.controller.mixer import Mixer
 from quadcosim.link.wire import codec, timing_message
 from quadcosim.timing.deployment import Deployment
+from quadcosim.timing.executive import Executive
 from quadcosim.timing.programs import Sample
 from quadcosim.timing.timeline_json import timeline_document
 from quadcosim.units import NS_PER_S, US_PER_S
-from quadcosim.vehicle import VehicleParams
 
 
 class TimedAnswer(NamedTuple):
@@ -38,21 +38,18 @@ class TimedAnswer(NamedTuple):
 
 
 class TimedAnswers:
-    """The executive of `controller` on `computer`, answering states (module doc)."""
+    """An executive (controller/deployed_executive.py) answering states of a control period
+    control_period_s [s], rotor thrusts sent as fractions of max_rotor_thrust_n [N] (module
+    doc)."""
 
     def __init__(
-        self,
-        controller: Controller,
-        mixer: Mixer,
-        computer: Deployment,
-        control_period_s: float,
-        vehicle: VehicleParams,
+        self, executive: Executive, control_period_s: float, max_rotor_thrust_n: float
     ) -> None:
-        self.executive = deployed_executive(controller, mixer, computer, control_period_s, vehicle)
+        self.executive = executive
         self.control_period_s = control_period_s
         self.period_us = round(control_period_s * US_PER_S)
-        self.grid_ns = self.executive.grid_ns
-        self.max_rotor_thrust_n = mixer.max_rotor_thrust_n
+        self.grid_ns = executive.grid_ns
+        self.max_rotor_thrust_n = max_rotor_thrust_n
         self.periods = 0
 
     def reset(self) -> None:
@@ -109,7 +106,9 @@ def timed_answers(
     """The answers of `controller` on `computer` under `config` (None: ideal, no executive)."""
     if computer is None or computer.ideal:
         return None
-    return TimedAnswers(controller, mixer, computer, config.control_period_s, config.vehicle)
+    period_s = config.control_period_s
+    executive = deployed_executive(controller, mixer, computer, period_s, config.vehicle)
+    return TimedAnswers(executive, period_s, mixer.max_rotor_thrust_n)
 
 
 class HeldAnswers:

@@ -33,7 +33,9 @@ class UdpOnFlightComputer:
         self.inner = inner
         self.computer = computer
 
-    def __getattr__(self, name: str) -> Any:
+    def __getattr__(self, name: str) -> Any:  # only for what this class does not define
+        if name == "inner":
+            raise AttributeError(name)
         return getattr(self.inner, name)
 
     @property
