@@ -209,9 +209,11 @@ class ParallelProgram:
 
     def _mpc_input(self, sample: Sample) -> tuple[np.ndarray, bool, float]:
         """This step's MPC channel input: the inline task's output, or (async) the plan in use
-        at its age (the equilibrium before the first plan lands)."""
+        at its age (the equilibrium before the first output or plan lands)."""
         mpc = self.controller.mpc
         if not self.asynchronous:
+            if self._mpc_out is None:  # a fast attitude task before the MPC's first output
+                return mpc.mpc.equilibrium_input, False, 0.0
             return self._mpc_out
         mpc.observe(sample.state)
         solved = self._solved

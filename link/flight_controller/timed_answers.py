@@ -4,7 +4,9 @@ The controller's tasks run on the same executive, priced by the same cost model,
 (controller/deployed_executive.py). Each state answers one control period: HIL_ACTUATOR_CONTROLS
 with the command in effect at the period's end, QCS_CTRL with its diagnostics, and the QCS_TIME
 parts (link/wire/timing_message.py) saying where on the flight computer's grid the rotor
-thrusts change within the period and that command's response time. In real time the answer is
+thrusts change within the period and that command's response time. A fast attitude task asks
+for the state within the period (QCS_TIME's sample_at): the simulator (lockstep) sends
+ODOMETRY at that time, and its answer goes on with the period. In real time the answer is
 held until the grid point at which that command takes effect (`hold_ns`), so the wire carries
 the target's timing. The period's task statistics and timeline go to the exit summary.
 """
@@ -26,7 +28,7 @@ from quadcosim.timing.deployment import Deployment
 from quadcosim.timing.executive import Executive
 from quadcosim.timing.programs import Sample
 from quadcosim.timing.timeline_json import timeline_document
-from quadcosim.units import NS_PER_S, US_PER_S
+from quadcosim.units import NS_PER_S, NS_PER_US, US_PER_S
 
 
 class TimedAnswer(NamedTuple):
@@ -49,29 +51,45 @@ class TimedAnswers:
         self.control_period_s = control_period_s
         self.period_us = round(control_period_s * US_PER_S)
         self.grid_ns = executive.grid_ns
+        self.grid_us = executive.grid_ns // NS_PER_US
         self.max_rotor_thrust_n = max_rotor_thrust_n
         self.periods = 0
+        self._resume_us: int | None = None
+        """Where the current period needs the state next [µs] (None: at the next period)."""
 
     def reset(self) -> None:
         """A new flight: nothing run, nothing counted."""
         self.executive.reset()
         self.periods = 0
+        self._resume_us = None
 
     def answer(
-        self, time_us: int, state: VehicleState, preview: ReferencePreview, lockstep: bool
+        self,
+        time_us: int,
+        state: VehicleState,
+        preview: ReferencePreview | None,
+        lockstep: bool,
     ) -> TimedAnswer:
         """Run the control period of the state at time_us [µs] (a whole number of periods from
-        t = 0; ValueError otherwise) and its messages."""
+        t = 0), or go on with the current one where it asked for the state (a fast attitude
+        task's release: `resumes`, no preview needed); its messages. ValueError for a time that
+        is neither."""
         step, rest = divmod(time_us, self.period_us)
         if rest:
-            raise ValueError(
-                f"time_usec {time_us} is not a whole number of control periods of "
-                f"{self.period_us} µs: a flight computer runs one period per state"
-            )
-        timed = self.executive.period(Sample(step, step * self.control_period_s, state, preview))
-        if timed.sample_at != self.executive.grid_steps:
-            raise ValueError("a fast attitude task needs the state within the period")
-        self.periods = max(self.periods, step + 1)
+            if not self.resumes(time_us):
+                raise ValueError(
+                    f"time_usec {time_us} is neither a control period's start (every "
+                    f"{self.period_us} µs) nor where this period needs the state"
+                )
+            timed = self.executive.resume(rest // self.grid_us, state)
+        else:
+            sample = Sample(step, step * self.control_period_s, state, preview)
+            timed = self.executive.period(sample)
+            self.periods = max(self.periods, step + 1)
+        grid_steps = self.executive.grid_steps
+        self._resume_us = None
+        if timed.sample_at < grid_steps:
+            self._resume_us = step * self.period_us + timed.sample_at * self.grid_us
         applied = timed.applied
         changes = [  # a change before the period's start (in one whose state never came,
             # real time on a busy machine) is in effect from its start
@@ -85,9 +103,15 @@ class TimedAnswers:
             codec.internals_message(
                 codec.ControllerInternals(time_us, applied.command, applied.controller_ms)
             ),
-            *timing_message.timing_messages(time_us, timed.response_ms, changes),
+            *timing_message.timing_messages(time_us, timed.response_ms, timed.sample_at, changes),
         ]
-        return TimedAnswer(messages, changes[-1][0] * self.grid_ns)
+        hold_offset = changes[-1][0] - (rest // self.grid_us)
+        return TimedAnswer(messages, max(hold_offset, 0) * self.grid_ns)
+
+    def resumes(self, time_us: int) -> bool:
+        """Whether time_us is where the current period asked for the state (its last answer's
+        sample_at within the period)."""
+        return time_us == self._resume_us
 
     def _fractions(self, thrusts_n: np.ndarray) -> np.ndarray:
         return np.clip(codec.rotor_fractions(thrusts_n, self.max_rotor_thrust_n), 0.0, 1.0)

@@ -3,8 +3,9 @@
 The spawned controller process runs the controller's tasks on the executive, as in process
 (link/flight_controller/timed_answers.py), and sends the timing of each answer (QCS_TIME,
 docs/mavlink.md). Lockstep (`LockstepOnFlightComputer`, a TimedTransport): the plant is stepped
-on the flight computer's grid, each command from the grid point the controller names, so the
-flight is the in-process one on that target up to the wire's float32 rounding. Real time
+on the flight computer's grid, each command from the grid point the controller names (a fast
+attitude task's state within the period goes out as one more ODOMETRY), so the flight is the
+in-process one on that target up to the wire's float32 rounding. Real time
 (`UdpOnFlightComputer`): the controller holds each answer until its modelled completion and the
 simulator applies, as always, the newest answer in by the deadline. Either way the task
 statistics and the timeline come from the controller's exit summary.
@@ -16,7 +17,6 @@ import time
 from typing import Any
 
 from quadcosim.contract import ActuatorOutput, ReferencePreview, TimedOutput, VehicleState
-from quadcosim.errors import InputError
 from quadcosim.link.simulator.link_errors import LinkLostError
 from quadcosim.link.simulator.transport import UdpSimulatorTransport
 from quadcosim.link.wire import codec
@@ -90,11 +90,25 @@ class LockstepOnFlightComputer(UdpOnFlightComputer):
         super().__init__(inner, computer)
         self.grid_steps = to_ns(control_period_s) // to_ns(computer.grid_s)
         self._max_rotor_thrust_n = inner.config.vehicle.max_rotor_thrust_n
+        self._period: tuple[int, float, ReferencePreview] | None = None
+        """The current period's step, time [s] and preview (for a resume within it)."""
 
     def exchange_timed(
         self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
     ) -> TimedOutput:
         """The answer to step `step` and where on the grid its period's thrusts change."""
+        self._period = (step, t_s, preview)
+        return self._timed(step, t_s, state, preview)
+
+    def resume(self, offset: int, state: VehicleState) -> TimedOutput:
+        """The period goes on at grid offset `offset` (a fast attitude task's release): the
+        state there goes out as ODOMETRY at t_k + offset h, its answer the period's rest."""
+        step, t_s, preview = self._period
+        return self._timed(step, t_s + offset * self.computer.grid_s, state, preview)
+
+    def _timed(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> TimedOutput:
         applied = self.inner.exchange(step, t_s, state, preview)
         channel, link_timing = self.inner.channel, self.inner.timing
         time_us = codec.seconds_to_us(t_s)
@@ -112,7 +126,4 @@ class LockstepOnFlightComputer(UdpOnFlightComputer):
             period = channel.period_timing(time_us, link_timing.answer_timeout_s)
         f_max = self._max_rotor_thrust_n
         changes = tuple((offset, codec.rotor_thrusts(f, f_max)) for offset, f in period.changes)
-        return TimedOutput(changes, applied, period.response_ms, self.grid_steps)
-
-    def resume(self, offset: int, state: VehicleState) -> TimedOutput:
-        raise InputError("a fast attitude task flies in process only (--transport inproc)")
+        return TimedOutput(changes, applied, period.response_ms, period.sample_at)

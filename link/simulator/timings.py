@@ -15,10 +15,12 @@ MAX_TIMINGS_KEPT = 64
 
 class PeriodTiming(NamedTuple):
     """A whole answer's timing: the period's changes (grid offset, rotor fractions (4,)) in
-    order, and the response time [ms] of the command in effect at its end (NaN: none yet)."""
+    order, the response time [ms] of the command in effect at its end (NaN: none yet), and
+    the grid offset up to which they are known (ControllerTiming.sample_at)."""
 
     changes: tuple[tuple[int, np.ndarray], ...]
     response_ms: float
+    sample_at: int
 
 
 class PeerTimings:
@@ -50,4 +52,4 @@ class PeerTimings:
         if len(parts) != first.parts or any(p.parts != first.parts for p in parts.values()):
             return None
         changes = tuple(c for index in range(first.parts) for c in parts[index].changes)
-        return PeriodTiming(changes, first.response_ms)
+        return PeriodTiming(changes, first.response_ms, first.sample_at)

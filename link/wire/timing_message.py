@@ -20,8 +20,8 @@ from quadcosim.link.wire import codec
 
 TIMING_NAME = "QCS_TIME"
 TIMING_ARRAY_ID = 2
-TIMING_HEADER = ("response_ms", "part", "parts", "changes")
-"""data[0..3]; then `changes` times (grid_offset, f1, f2, f3, f4) from data[4] on."""
+TIMING_HEADER = ("response_ms", "sample_at", "part", "parts", "changes")
+"""data[0..4]; then `changes` times (grid_offset, f1, f2, f3, f4) from data[5] on."""
 CHANGE_VALUES = 1 + codec.ROTOR_COUNT
 CHANGES_PER_PART = (codec.DEBUG_ARRAY_LEN - len(TIMING_HEADER)) // CHANGE_VALUES
 _TIMING_NAME_BYTES = TIMING_NAME.encode()
@@ -30,18 +30,21 @@ _TIMING_NAME_BYTES = TIMING_NAME.encode()
 @dataclass(frozen=True, slots=True)
 class ControllerTiming:
     """One QCS_TIME part: the answer to ODOMETRY(time_us)'s period changes (grid offset,
-    rotor fractions (4,)) numbered part of parts, and response_ms [ms] of the command in
-    effect at the period's end (NaN before the first)."""
+    rotor fractions (4,)) numbered part of parts, response_ms [ms] of the command in effect at
+    the period's end (NaN before the first), and sample_at: the grid offset up to which the
+    changes are known (the period's grid steps, or where the controller needs the state
+    within the period: a fast attitude task's next release)."""
 
     time_us: int
     response_ms: float
+    sample_at: int
     part: int
     parts: int
     changes: tuple[tuple[int, np.ndarray], ...]
 
 
 def timing_messages(
-    time_us: int, response_ms: float, changes: list[tuple[int, np.ndarray]]
+    time_us: int, response_ms: float, sample_at: int, changes: list[tuple[int, np.ndarray]]
 ) -> list[mav.MAVLink_debug_float_array_message]:
     """The QCS_TIME parts of one answer: changes (grid offset, rotor fractions (4,)), at least
     one (the thrusts at offset 0); ValueError for a fraction outside [0, 1] or no change."""
@@ -51,7 +54,8 @@ def timing_messages(
     time_us = codec.uint_field("time_us", time_us, 2**64 - 1)
     messages = []
     for part, chunk in enumerate(chunks):
-        values = [float(response_ms), float(part), float(len(chunks)), float(len(chunk))]
+        values = [float(response_ms), float(sample_at), float(part), float(len(chunks))]
+        values.append(float(len(chunk)))
         for offset, fractions in chunk:
             values.append(float(offset))
             values.extend(np.asarray(fractions, dtype=float).tolist())
@@ -68,9 +72,11 @@ def timing_messages(
 def timing_from_message(msg: mav.MAVLink_debug_float_array_message) -> ControllerTiming:
     """ControllerTiming from a QCS_TIME part; LinkDecodeError for a malformed one."""
     data = [float(x) for x in msg.data]
-    response_ms, part, parts, count = data[: len(TIMING_HEADER)]
+    response_ms, sample_at, part, parts, count = data[: len(TIMING_HEADER)]
     if not (
-        0 <= part < parts
+        sample_at >= 1
+        and sample_at == int(sample_at)
+        and 0 <= part < parts
         and 1 <= count <= CHANGES_PER_PART
         and part == int(part)
         and parts == int(parts)
@@ -79,7 +85,8 @@ def timing_from_message(msg: mav.MAVLink_debug_float_array_message) -> Controlle
     ):
         raise codec.LinkDecodeError(
             f"{TIMING_NAME}: part {part:g} of {parts:g} with {count:g} changes (at most "
-            f"{CHANGES_PER_PART}), response_ms {response_ms:g} is not a timing part"
+            f"{CHANGES_PER_PART}), response_ms {response_ms:g}, sample_at {sample_at:g} is "
+            "not a timing part"
         )
     changes = []
     for i in range(int(count)):
@@ -91,7 +98,9 @@ def timing_from_message(msg: mav.MAVLink_debug_float_array_message) -> Controlle
                 f"{fractions} (offsets are whole, fractions within [0, 1])"
             )
         changes.append((int(offset), np.array(fractions)))
-    return ControllerTiming(int(msg.time_usec), response_ms, int(part), int(parts), tuple(changes))
+    return ControllerTiming(
+        int(msg.time_usec), response_ms, int(sample_at), int(part), int(parts), tuple(changes)
+    )
 
 
 def debug_array_from_message(

@@ -8,7 +8,7 @@ from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.errors import InputError
 from quadcosim.link.simulator.transport_options import TransportOptions
-from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, LOCKSTEP, TRANSPORT_NAMES
+from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, LOCKSTEP, REALTIME, TRANSPORT_NAMES
 from quadcosim.scenarios.flight.inproc import InProcessTransport
 from quadcosim.scenarios.flight.link_model import LinkModel, RecordedLink
 from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
@@ -29,8 +29,8 @@ def check_computer_reaches(
     computer: Deployment, kind: str, options: TransportOptions, control_period_s: float
 ) -> None:
     """InputError for a flight computer the transport cannot model: someone else's controller
-    (it has its own timing), or a fast attitude task over UDP (it needs the state within the
-    control period, which the UDP transports do not send)."""
+    (it has its own timing), or a fast attitude task in real time (it needs the state within
+    the control period, which the real-time transport does not send)."""
     if computer.ideal or kind == INPROC:
         return
     if options.controller_endpoint is not None:
@@ -40,11 +40,11 @@ def check_computer_reaches(
             "computer models ours (leave --flight-computer out, or fly ours)"
         )
     attitude_s = computer.attitude_period_s
-    if attitude_s is not None and to_ns(attitude_s) < to_ns(control_period_s):
+    if kind == REALTIME and attitude_s is not None and to_ns(attitude_s) < to_ns(control_period_s):
         raise InputError(
             f"flight computer {computer.target!r}: a fast attitude task (attitude_period_s = "
             f"{computer.attitude_period_s:g} s) needs the state within the control period, "
-            f"which the {kind} transport does not send; fly it {INPROC}"
+            f"which the {kind} transport does not send; fly it {INPROC} or {LOCKSTEP}"
         )
 
 

@@ -1,6 +1,7 @@
 """Lockstep over real UDP with our controller process on a modelled flight computer: the
 controller's executive and cost model give the in-process flight's modelled times, task
-statistics and timeline exactly, and its trajectory to the wire's float32 bound."""
+statistics and timeline exactly, and its trajectory to the wire's float32 bound. The flight
+has a 500 Hz attitude loop, so every period also asks for the state within it (a resume)."""
 
 from __future__ import annotations
 
@@ -17,8 +18,8 @@ from quadcosim.scenarios.spec.scenario import load_scenario
 from quadcosim.timing.deployment import Deployment
 
 CONTROLLER = "parallel"
-DURATION_S = 1.5
-COMPUTER = Deployment("stm32f405")
+DURATION_S = 1.0
+COMPUTER = Deployment("stm32f405", attitude_period_s=0.002)
 WIRE_BOUND_M = 1e-4
 """What the wire's float32 rounding of states, rows and commands may move a position by: the
 bound of lockstep against in-process without a target (tests/link/test_link_process_lockstep.py)."""
@@ -49,7 +50,9 @@ def test_lockstep_has_the_in_process_modelled_times_and_task_statistics(flights)
     assert lockstep.completed and lockstep.steps == inproc.steps, lockstep.message
     assert lockstep.timing["flight_computer"] == "stm32f405"
     assert _json(lockstep.timing) == _json(inproc.timing)
-    assert lockstep.timing["tasks"]["mpc"]["deadline_misses"] > 0  # a schedule worth comparing
+    tasks = lockstep.timing["tasks"]
+    assert tasks["mpc"]["deadline_misses"] > 0  # a schedule worth comparing
+    assert tasks["attitude"]["activations"] == 5 * tasks["position"]["activations"]
     np.testing.assert_array_equal(lockstep.record.response_ms, inproc.record.response_ms)
     np.testing.assert_array_equal(lockstep.record.mpc_triggered, inproc.record.mpc_triggered)
     assert lockstep.timeline == inproc.timeline
@@ -71,8 +74,6 @@ def test_someone_elses_controller_with_a_target_is_refused() -> None:
         make_transport("lockstep", CONTROLLER, config, options, computer=COMPUTER)
 
 
-@pytest.mark.parametrize("kind", ["lockstep", "realtime"])
-def test_a_fast_attitude_task_over_udp_is_refused_naming_it(kind) -> None:
-    computer = Deployment("stm32f405", attitude_period_s=0.002)
-    with pytest.raises(InputError, match="attitude_period_s = 0.002 s.*fly it inproc"):
-        make_transport(kind, "pid", controller_config(_scenario()), computer=computer)
+def test_a_fast_attitude_task_in_real_time_is_refused_naming_it() -> None:
+    with pytest.raises(InputError, match="attitude_period_s = 0.002 s.*fly it inproc or lockstep"):
+        make_transport("realtime", "pid", controller_config(_scenario()), computer=COMPUTER)

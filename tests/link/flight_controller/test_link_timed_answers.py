@@ -87,3 +87,18 @@ def test_held_answers_go_out_earliest_due_first() -> None:
     assert held.wait_s(1.0, 0) == pytest.approx(10e-9)
     assert held.due(9) == [] and held.due(30) == [b"early", b"late"]
     assert held.wait_s(1.0, 40) == 1.0
+
+
+def test_a_fast_attitude_task_asks_for_the_state_within_the_period(tmp_path) -> None:
+    """500 Hz attitude on a 1 ms grid: each answer says where the period needs the state next
+    (sample_at 2, 4, ..., then the period's end), the state sent there goes on with the period
+    (no preview needed), and a state at any other time within the period is not answered."""
+    session = _session(Deployment("stm32f405", attitude_period_s=0.002), True)
+    state = load_scenario("hover").initial_state()
+    for offset in (0, 2, 4, 6, 8):
+        messages = session.on_odometry(codec.Odometry(offset * 1000, state), offset * MS_NS)
+        (part,) = [timing_message.timing_from_message(m) for m in messages[2:]]
+        assert part.sample_at == offset + 2 and part.changes[0][0] == offset
+    assert session.timed.summary()["report"]["tasks"]["attitude"]["activations"] == 5
+    assert session.on_odometry(codec.Odometry(13_000, state), 13 * MS_NS) == []
+    assert session.counters.controller_errors == 1

@@ -29,7 +29,7 @@ def _changes(count: int) -> list[tuple[int, np.ndarray]]:
 def test_a_periods_changes_cross_the_wire_whole_in_as_many_parts_as_they_need(count) -> None:
     ctl, sim = _endpoints()
     sent = _changes(count)
-    messages = timing_message.timing_messages(30_000, 4.5, sent)
+    messages = timing_message.timing_messages(30_000, 4.5, 8, sent)
     assert len(messages) == math.ceil(count / timing_message.CHANGES_PER_PART)
     timings = PeerTimings()
     for item in sim.decode(b"".join(ctl.encode(m) for m in reversed(messages))):
@@ -37,7 +37,8 @@ def test_a_periods_changes_cross_the_wire_whole_in_as_many_parts_as_they_need(co
         assert timings.complete(30_000) is None  # not before the last part is in
         timings.keep(item)
     period = timings.complete(30_000)
-    assert period.response_ms == 4.5 and [c[0] for c in period.changes] == list(range(count))
+    assert period.response_ms == 4.5 and period.sample_at == 8
+    assert [c[0] for c in period.changes] == list(range(count))
     for (_, got), (_, want) in zip(period.changes, sent, strict=True):
         np.testing.assert_array_equal(got, want.astype(np.float32))
     assert timings.held_steps == {30_000: count - 1}
@@ -45,7 +46,7 @@ def test_a_periods_changes_cross_the_wire_whole_in_as_many_parts_as_they_need(co
 
 def test_the_response_time_before_the_first_command_is_nan() -> None:
     ctl, sim = _endpoints()
-    (message,) = timing_message.timing_messages(0, math.nan, _changes(1))
+    (message,) = timing_message.timing_messages(0, math.nan, 10, _changes(1))
     (item,) = sim.decode(ctl.encode(message))
     assert math.isnan(item.response_ms)
 
@@ -60,11 +61,12 @@ def test_qcs_ctrl_still_decodes_as_the_internals() -> None:
 @pytest.mark.parametrize(
     ("data", "problem"),
     [
-        ([0.0, 1.0, 1.0, 1.0, 0.0, 0.5, 0.5, 0.5, 0.5], "part 1 of 1"),
-        ([0.0, 0.0, 1.0, 0.0], "with 0 changes"),
-        ([-1.0, 0.0, 1.0, 1.0, 0.0, 0.5, 0.5, 0.5, 0.5], "response_ms -1"),
-        ([0.0, 0.0, 1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5], "grid offset 0.5"),
-        ([0.0, 0.0, 1.0, 1.0, 2.0, 0.5, 1.5, 0.5, 0.5], "within \\[0, 1\\]"),
+        ([0.0, 10.0, 1.0, 1.0, 1.0, 0.0, 0.5, 0.5, 0.5, 0.5], "part 1 of 1"),
+        ([0.0, 10.0, 0.0, 1.0, 0.0], "with 0 changes"),
+        ([-1.0, 10.0, 0.0, 1.0, 1.0, 0.0, 0.5, 0.5, 0.5, 0.5], "response_ms -1"),
+        ([0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.5, 0.5, 0.5, 0.5], "sample_at 0"),
+        ([0.0, 10.0, 0.0, 1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5], "grid offset 0.5"),
+        ([0.0, 10.0, 0.0, 1.0, 1.0, 2.0, 0.5, 1.5, 0.5, 0.5], "within \\[0, 1\\]"),
     ],
 )
 def test_a_malformed_part_is_refused_and_counted(data, problem) -> None:
@@ -81,4 +83,4 @@ def test_a_malformed_part_is_refused_and_counted(data, problem) -> None:
 
 def test_no_changes_is_refused_when_sending() -> None:
     with pytest.raises(ValueError, match="at least one change"):
-        timing_message.timing_messages(0, 1.0, [])
+        timing_message.timing_messages(0, 1.0, 10, [])
