@@ -74,8 +74,12 @@ def cache_key(config: FuzzyConfig) -> str:
 
 def cache_path(config: FuzzyConfig, cache_dir: Path | str | None = None) -> Path:
     """Cache file for `config` in `cache_dir` (default: quadcosim.cache.cache_dir())."""
+    return _path_of_key(cache_key(config), cache_dir)
+
+
+def _path_of_key(key: str, cache_dir: Path | str | None) -> Path:
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    digest = hashlib.sha256(cache_key(config).encode()).hexdigest()[:HASH_CHARS]
+    digest = hashlib.sha256(key.encode()).hexdigest()[:HASH_CHARS]
     return folder / f"{CACHE_PREFIX}{digest}.npz"
 
 
@@ -113,7 +117,8 @@ def _triangle_coefficients(values: np.ndarray, anti: np.ndarray) -> tuple[np.nda
     """Per cell and output (a, b, c) of value = a + b*fe + c*fd on the cell's two triangles.
 
     fe, fd in [0, 1] locate the point in the cell. Main-diagonal split: first triangle fe >= fd.
-    Anti-diagonal split: first triangle fe + fd <= 1. Shapes (4, cells, cells, 3) each.
+    Anti-diagonal split: first triangle fe + fd <= 1. Shapes (4, cells, cells, 3) each. The
+    vectorised twin of FuzzyTable._cell (the same operations in the same order).
     """
     v00, v10 = values[:, :-1, :-1], values[:, 1:, :-1]
     v01, v11 = values[:, :-1, 1:], values[:, 1:, 1:]
@@ -160,13 +165,13 @@ class FuzzyTable:
         self._inv_rate_scale = 1.0 / config.error_rate_scale_m_s
         cells = n - 1
         self._anti = _anti_diagonal_cells(config, cells)
-        first, second = _triangle_coefficients(values, self._anti)
-        first = first.transpose(1, 2, 0, 3).reshape(cells * cells, 3 * _N_OUT).tolist()
-        second = second.transpose(1, 2, 0, 3).reshape(cells * cells, 3 * _N_OUT).tolist()
-        self._cells = [
-            (bool(a), tuple(f), tuple(s))
-            for a, f, s in zip(self._anti.ravel().tolist(), first, second, strict=True)
-        ]
+        self._anti_list = self._anti.tolist()
+        self._values_list = values.tolist()
+        self._cells: list[tuple[bool, tuple[float, ...], tuple[float, ...]] | None]
+        self._cells = [None] * (cells * cells)
+        """Each cell's (anti-diagonal split, first triangle's and second triangle's (a, b, c)
+        of the four outputs), made on its first look-up (_cell): a table is built in a
+        millisecond and a flight visits a few of its cells."""
         self._n_cells = cells
         self._node_list = nodes.tolist()
         self._inv_width = (1.0 / np.diff(nodes)).tolist()
@@ -186,8 +191,9 @@ class FuzzyTable:
         return cls(config, np.stack(evaluate(config, e, edot)), source="built")
 
     @classmethod
-    def load(cls, path: Path | str, config: FuzzyConfig) -> FuzzyTable:
-        """Read a cache file; ValueError/OSError if it is unreadable or not built from `config`."""
+    def load(cls, path: Path | str, config: FuzzyConfig, key: str | None = None) -> FuzzyTable:
+        """Read a cache file; ValueError/OSError if it is unreadable or not built from `config`
+        (key: cache_key(config), when the caller has it)."""
         with open(path, "rb") as stream:
             data = np.load(stream, allow_pickle=False)
             if not isinstance(data, np.lib.npyio.NpzFile):
@@ -195,7 +201,7 @@ class FuzzyTable:
             with data:
                 stored_key = str(data["key"])
                 values = data["values"]
-        if stored_key != cache_key(config):
+        if stored_key != (cache_key(config) if key is None else key):
             raise ValueError(f"fuzzy table cache {path} was built from another configuration")
         return cls(config, values, source="cache")
 
@@ -218,16 +224,34 @@ class FuzzyTable:
         """The table for `config` (default FuzzyConfig()): from the cache when the entry is intact
         (its checksum matches) and readable, else built and cached."""
         config = FuzzyConfig() if config is None else config
-        path = cache_path(config, cache_dir)
+        key = cache_key(config)
+        path = _path_of_key(key, cache_dir)
         if is_intact(path):
             try:
-                return cls.load(path, config)
+                return cls.load(path, config, key)
             except _LOAD_ERRORS:
                 pass  # foreign or unreadable file: rebuilt and overwritten below
         table = cls.build(config)
         table.save(path)
         write_checksum(path)
         return table
+
+    def _cell(self, i: int, j: int) -> tuple[bool, tuple[float, ...], tuple[float, ...]]:
+        """Cell (i, j)'s entry of self._cells, made and kept: _triangle_coefficients' values."""
+        anti = self._anti_list[i][j]
+        first: list[float] = []
+        second: list[float] = []
+        for out in self._values_list:
+            v00, v10, v01, v11 = out[i][j], out[i + 1][j], out[i][j + 1], out[i + 1][j + 1]
+            if anti:
+                first += (v00, v10 - v00, v01 - v00)
+                second += (v10 + v01 - v11, v11 - v01, v11 - v10)
+            else:
+                first += (v00, v10 - v00, v11 - v10)
+                second += (v00, v11 - v01, v01 - v00)
+        cell = (anti, tuple(first), tuple(second))
+        self._cells[i * self._n_cells + j] = cell
+        return cell
 
     def _interpolate(self, e_n: float, edot_n: float) -> tuple[float, float, float, float]:
         """The four outputs at normalised inputs, clipped to [-1, 1]; NaN raises ValueError.
@@ -249,7 +273,8 @@ class FuzzyTable:
             j += 1
         fx = (x - nodes[i]) * self._inv_width[i]
         fy = (y - nodes[j]) * self._inv_width[j]
-        anti, first, second = self._cells[i * self._n_cells + j]
+        cell = self._cells[i * self._n_cells + j]
+        anti, first, second = cell if cell is not None else self._cell(i, j)
         use_first = (fx + fy <= 1.0) if anti else (fx >= fy)
         a0, b0, c0, a1, b1, c1, a2, b2, c2, a3, b3, c3 = first if use_first else second
         return (

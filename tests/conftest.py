@@ -8,6 +8,13 @@ import signal
 
 import pytest
 
+from quadcosim.threads import limit_blas_threads
+
+# The tests fly in this process as the product flies in its own: with one BLAS thread (a second
+# spins on the other core, where the other test worker runs; measured: the controller tests'
+# CPU time -37 %). Children inherit it; a test of the product's own limit removes it.
+limit_blas_threads()
+
 
 def _restore_default_sigint() -> None:
     """In the child, before exec: SIGINT back to its default disposition. A suite started with

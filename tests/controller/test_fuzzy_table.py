@@ -134,6 +134,24 @@ def test_lookup_step_equals_the_per_axis_and_norm_lookups(table):
         table.lookup_step([0.0, math.nan, 0.0], [0.0] * 3)
 
 
+def test_every_cell_made_on_look_up_equals_the_vectorised_coefficients_bit_for_bit(table):
+    """A cell's interpolation coefficients, made on its first look-up, are those of the whole
+    grid computed at once (numpy), for both diagonal splits; a changed node value changes them."""
+    fresh = FuzzyTable(table.config, table.values)
+    first, second = fuzzy_table._triangle_coefficients(fresh.values, fresh._anti)
+    cells = fresh._n_cells
+    for i in range(cells):
+        for j in range(cells):
+            anti, got_first, got_second = fresh._cell(i, j)
+            assert anti == bool(fresh._anti[i, j])
+            assert got_first == tuple(first[:, i, j, :].ravel().tolist())
+            assert got_second == tuple(second[:, i, j, :].ravel().tolist())
+    assert fresh._anti.any() and not fresh._anti.all()  # both splits were compared
+    changed = table.values.copy()
+    changed[2, 5, 7] += 1e-9
+    assert FuzzyTable(table.config, changed)._cell(5, 7)[1] != fresh._cell(5, 7)[1]
+
+
 def test_scalar_lookup_equals_vectorised_lookup_and_returns_floats(table):
     e_n, edot_n = np.random.default_rng(8).uniform(-1.2, 1.2, (2, 300))
     many = np.array(table.lookup_many(e_n, edot_n))

@@ -16,6 +16,7 @@ from quadcosim.scenarios.flight.metrics import rmse_composite_m
 from quadcosim.scenarios.flight.simulate import FlightAborted, simulate
 from quadcosim.scenarios.flight.transports import TransportOptions, make_transport
 from quadcosim.scenarios.spec.scenario import load_scenario
+from quadcosim.threads import THREAD_VARIABLES
 
 CONTROLLER = "parallel"
 DURATION_S = 1.5
@@ -82,8 +83,13 @@ def _fly_with_intruder(mode, **options):
 
 @pytest.fixture(scope="module")
 def clean_run(tmp_path_factory):
+    """One lockstep flight, its controller spawned without the BLAS thread variables the test
+    suite sets for itself (tests/conftest.py): its one BLAS thread is the CLI's doing."""
     tlog = tmp_path_factory.mktemp("lockstep") / "run.tlog"
-    record, transport = _fly(tlog_path=tlog)
+    with pytest.MonkeyPatch.context() as patch:
+        for name in THREAD_VARIABLES:
+            patch.delenv(name, raising=False)
+        record, transport = _fly(tlog_path=tlog)
     return record, transport, tlog
 
 
