@@ -20,6 +20,8 @@ from quadcosim.cli_values import (
     file_path,
     flight_computer,
     folder,
+    home,
+    non_negative_seconds,
     positive_int,
     scheduler,
     seconds,
@@ -116,6 +118,19 @@ def add_gcs_flag(parser: argparse.ArgumentParser) -> None:
         metavar="HOST:PORT",
         help="stream the flight to a ground station listening there, as the vehicle "
         "(e.g. 127.0.0.1:14550 for QGroundControl or mavproxy.py --master udpin:...)",
+    )
+    parser.add_argument(
+        "--gcs-wait-s",
+        type=non_negative_seconds,
+        metavar="S",
+        help="with --gcs: wait up to S seconds for the ground station to speak before flying "
+        "(default: 0, fly at once)",
+    )
+    parser.add_argument(
+        "--home",
+        type=home,
+        metavar="LAT,LON,ALT_M",
+        help="where the world frame's origin is on Earth (default: the scenario's [home])",
     )
 
 

@@ -68,6 +68,29 @@ def until_ci(text: str) -> tuple[str, float]:
     return metric, value
 
 
+def home(text: str) -> tuple[float, float, float]:
+    """LAT,LON,ALT_M: the world frame's origin (ranges: the scenario's [home], checked there)."""
+    try:
+        values = tuple(float(item) for item in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(abs(v) < float("inf") for v in values):
+        raise argparse.ArgumentTypeError(
+            f"expected LAT,LON,ALT_M (degrees, degrees, metres), got {text!r}"
+        )
+    return values
+
+
+def non_negative_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0, got {text!r}")
+    return value
+
+
 def positive_int(text: str) -> int:
     try:
         value = int(text)

@@ -1,20 +1,18 @@
 """The ground-station port: the flight as a vehicle shows itself to a ground station (--gcs).
 
 A FlightObserver (quadcosim.contract): whoever flies opens it, passes it to the flight as an
-observer, and closes it. It speaks as the vehicle (system 1, component 1, a quadrotor) with the
-true state of the simulation, on a UDP socket of its own that sends to the ground station's
-HOST:PORT (where QGroundControl or `mavproxy.py --master udpin:HOST:PORT` listen), so the
-control link never sees it and the flight cannot depend on it (a lockstep flight with a ground
-station attached is bit-identical to one without).
+observer, and closes it. It speaks as the vehicle (system 1, component 1, a PX4 quadrotor) with
+the true state of the simulation, on a UDP socket of its own that sends to the ground station's
+HOST:PORT (where QGroundControl, MAVSDK's `udpin://HOST:PORT` or `mavproxy.py --master
+udpin:HOST:PORT` listen), so the control link never sees it and the flight cannot depend on it
+(a lockstep flight with a ground station attached and talking is bit-identical to one without).
 
-Streamed (docs/mavlink.md §9), paced by the wall clock: HEARTBEAT at 1 Hz (armed state, mode,
-status), ATTITUDE, LOCAL_POSITION_NED and SYS_STATUS at telemetry_hz (and at the first step and
-each event, so that even a fast lockstep flight shows), STATUSTEXT for each flight and link
-event. What the ground station sends is read between steps (at most every POLL_PERIOD_S): the
-requests the protocols define are answered (TIMESYNC; COMMAND_LONG / COMMAND_INT with a
-COMMAND_ACK: MAV_CMD_REQUEST_MESSAGE of a streamed message is ACCEPTED and sent, arming and
-mode changes DENIED, anything else UNSUPPORTED; MISSION_REQUEST_LIST with MISSION_COUNT 0),
-everything else is ignored and counted by type.
+Streamed (docs/mavlink.md §9), each message at its own rate of wall time
+(vehicle_messages.STREAM_HZ, changed by SET_MESSAGE_INTERVAL), every state message also at the
+first step and at each event, so that even a fast lockstep flight shows; STATUSTEXT for each
+flight and link event. What the ground station sends is read between steps (at most every
+POLL_PERIOD_S) and answered as station_requests says; what needs no answer is counted by type.
+With wait_s > 0, open() waits that long for a ground station to speak before the flight starts.
 """
 
 from __future__ import annotations
@@ -23,26 +21,31 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import ActuatorOutput, VehicleState
-from quadcosim.link.wire import codec, session_messages
+from quadcosim.link.ground_station import mission, station_requests
+from quadcosim.link.ground_station.geodetic import Geodetic
+from quadcosim.link.ground_station.parameters import vehicle_parameters
+from quadcosim.link.ground_station.station_requests import VehicleData
+from quadcosim.link.ground_station.vehicle_messages import (
+    BUILDERS,
+    VEHICLE,
+    Snapshot,
+    heartbeat_message,
+)
+from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.udp import Address, UdpSocket, format_address
 from quadcosim.units import MS_PER_S
 
 LOG = logging.getLogger("quadcosim.link.gcs")
-VEHICLE = codec.Identity(
-    1, mav.MAV_COMP_ID_AUTOPILOT1, mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_GENERIC
-)
-"""Who the stream speaks as: the vehicle."""
-GCS_MODES = {"inproc": 1, "lockstep": 2, "realtime": 3}
-"""HEARTBEAT.custom_mode of the stream: how the flight reaches its controller."""
-DEFAULT_TELEMETRY_HZ = 4.0
-HEARTBEAT_PERIOD_S = 1.0
+GCS_MODES = ("inproc", "lockstep", "realtime")
+"""The transports a stream can watch."""
 POLL_PERIOD_S = 0.02
+MAX_DATAGRAMS_PER_POLL = 64
 MAX_IGNORED_TYPES = 64
 STATUSTEXT_SEVERITY = {
     "started": mav.MAV_SEVERITY_INFO,
@@ -57,30 +60,12 @@ STATUSTEXT_SEVERITY = {
 }
 """STATUSTEXT severity per event kind; other kinds are INFO."""
 FLIGHT_ENDS = ("completed", "aborted", "diverged", "interrupted")
-SENSORS = (
-    mav.MAV_SYS_STATUS_SENSOR_3D_GYRO
-    | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-    | mav.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-    | mav.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-    | mav.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
-    | mav.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-    | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+STATE_MESSAGES = tuple(
+    i
+    for i in BUILDERS
+    if i not in (mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
 )
-STREAMED = {
-    mav.MAVLINK_MSG_ID_HEARTBEAT: "HEARTBEAT",
-    mav.MAVLINK_MSG_ID_SYS_STATUS: "SYS_STATUS",
-    mav.MAVLINK_MSG_ID_ATTITUDE: "ATTITUDE",
-    mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: "LOCAL_POSITION_NED",
-}
-"""Messages a MAV_CMD_REQUEST_MESSAGE may ask for (message id -> name)."""
-REFUSED_COMMANDS = (
-    mav.MAV_CMD_COMPONENT_ARM_DISARM,
-    mav.MAV_CMD_DO_SET_MODE,
-    mav.MAV_CMD_NAV_TAKEOFF,
-    mav.MAV_CMD_NAV_LAND,
-    mav.MAV_CMD_NAV_RETURN_TO_LAUNCH,
-)
-"""Commands that would fly the vehicle: DENIED (its controller flies it, not the station)."""
+"""What goes out at the first step and at each event besides the HEARTBEAT."""
 ALL_COMMON_TYPES = frozenset(cls.msgname for cls in mav.mavlink_map.values())
 """Everything a ground station may send passes the endpoint, to be answered or counted."""
 
@@ -91,12 +76,14 @@ class GroundStationCounters:
 
     messages_sent: int = 0
     telemetry_sent: int = 0
-    """Rounds of ATTITUDE + LOCAL_POSITION_NED + SYS_STATUS."""
+    """LOCAL_POSITION_NED messages sent (one per telemetry round)."""
     statustexts_sent: int = 0
     messages_received: int = 0
     answered: int = 0
     ignored: int = 0
     ignored_types: dict[str, int] = field(default_factory=dict)
+    station_heard: bool = False
+    """A ground station spoke (any message that parsed)."""
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -105,9 +92,12 @@ class GroundStationCounters:
 class GroundStationStream:
     """Streams the flight to a ground station at `address` (a FlightObserver).
 
-    mode: the flight's transport (GCS_MODES); telemetry_hz: ATTITUDE, LOCAL_POSITION_NED and
-    SYS_STATUS per second of wall time; clock: monotonic seconds (injectable for tests).
-    Nothing opens before open(); close() says goodbye (disarmed, STANDBY) and closes.
+    mode: the flight's transport (GCS_MODES); data: the flight's home, parameters and mission
+    (for_flight builds them from a scenario); initial: the state shown before the first step
+    (None: no state messages until then); max_thrust_n: the four rotors' maximum thrust [N]
+    (VFR_HUD's throttle); wait_s: open() waits this long [s] for a ground station to speak; clock:
+    monotonic seconds (injectable for tests). Nothing opens before open(); close() says
+    goodbye (disarmed, STANDBY, HOLD) and closes.
     """
 
     def __init__(
@@ -115,46 +105,79 @@ class GroundStationStream:
         address: Address,
         *,
         mode: str,
-        telemetry_hz: float = DEFAULT_TELEMETRY_HZ,
+        data: VehicleData,
+        initial: VehicleState | None = None,
+        max_thrust_n: float = math.inf,
+        wait_s: float = 0.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if mode not in GCS_MODES:
-            raise ValueError(f"mode must be one of {tuple(GCS_MODES)}, got {mode!r}")
-        if not (math.isfinite(telemetry_hz) and telemetry_hz > 0.0):
-            raise ValueError(f"telemetry_hz must be finite and > 0, got {telemetry_hz!r}")
+            raise ValueError(f"mode must be one of {GCS_MODES}, got {mode!r}")
+        if not (math.isfinite(wait_s) and wait_s >= 0.0):
+            raise ValueError(f"wait_s must be finite and >= 0, got {wait_s!r}")
         self.address = address
         self.mode = mode
-        self.telemetry_period_s = 1.0 / telemetry_hz
+        self.data = data
+        self.max_thrust_n = max_thrust_n
+        self.wait_s = wait_s
         self.clock = clock
         self.counters = GroundStationCounters()
         self.endpoint = MavlinkEndpoint(VEHICLE, accept_types=ALL_COMMON_TYPES)
         self.socket = UdpSocket((address[0] if _is_loopback(address) else "0.0.0.0", 0), address)
-        self.armed = False
-        self.status = mav.MAV_STATE_STANDBY
-        self._state: VehicleState | None = None
-        self._t_s = 0.0
-        """Simulation time of the latest state [s] (the step's time plus one period)."""
+        self.snap = Snapshot(0.0, initial, self.data.home)
+        self._stepped = False
         self._step_t_s = 0.0
         self._period_s = 0.0
-        self._load = 0
-        self._next_heartbeat_s = 0.0
-        self._next_telemetry_s = 0.0
+        self._next_due_s: dict[int, float] = {}
         self._next_poll_s = 0.0
+
+    @classmethod
+    def for_flight(
+        cls, address: Address, *, mode: str, scenario: object, config: object, wait_s: float = 0.0
+    ) -> GroundStationStream:
+        """The stream of one flight: the scenario's home, reference mission and parameters,
+        the controller's gains (config: a ControllerConfig; scenario: a Scenario)."""
+        h = scenario.home
+        home = Geodetic(h.latitude_deg, h.longitude_deg, h.altitude_m)
+        data = VehicleData(
+            home,
+            parameters=vehicle_parameters(config, scenario),
+            waypoints=mission.reference_waypoints(scenario.trajectory, scenario.duration_s, home),
+            mode=mode,
+        )
+        return cls(
+            address,
+            mode=mode,
+            data=data,
+            initial=scenario.initial.state(scenario.trajectory),
+            max_thrust_n=4.0 * config.vehicle.max_rotor_thrust_n,
+            wait_s=wait_s,
+        )
 
     # -- lifecycle ---------------------------------------------------------------------------
     def open(self) -> None:
-        """Open the socket and announce the vehicle (HEARTBEAT, STANDBY)."""
+        """Open the socket, announce the vehicle (HEARTBEAT, STANDBY, HOME_POSITION) and wait
+        up to wait_s for a ground station to speak."""
         self.socket.open()
-        self._heartbeat()
+        self._stream(force=True)
+        deadline = self.clock() + self.wait_s
+        while not self.counters.station_heard and self.clock() < deadline:
+            time.sleep(POLL_PERIOD_S)
+            self._poll()
+            self._stream()
+        if self.wait_s > 0.0:
+            heard = "heard" if self.counters.station_heard else "no ground station within"
+            LOG.info(
+                "ground station %s: %s %.1f s", format_address(self.address), heard, self.wait_s
+            )
 
     def close(self) -> None:
         """A last HEARTBEAT (disarmed, STANDBY) and telemetry, then close; safe twice."""
         if not self.socket.is_open:
             return
-        self.armed, self.status = False, mav.MAV_STATE_STANDBY
+        self.snap = replace(self.snap, armed=False, in_air=False, status=mav.MAV_STATE_STANDBY)
         self._poll()
-        self._heartbeat()
-        self._telemetry()
+        self._stream(force=True)
         LOG.info("ground station %s: %s", format_address(self.address), self.summary())
         self.socket.close()
 
@@ -189,32 +212,39 @@ class GroundStationStream:
         if t_s > self._step_t_s:
             self._period_s = t_s - self._step_t_s
         self._step_t_s = t_s
-        self._state, self._t_s = state, t_s + self._period_s  # the state's own time
+        first, self._stepped = not self._stepped, True
+        self.snap = replace(self.snap, t_s=t_s + self._period_s, state=state)  # its own time
         now = self.clock()
-        if now < self._next_poll_s and now < self._next_telemetry_s:
+        if (
+            not first
+            and now < self._next_poll_s
+            and now < min(self._next_due_s.values(), default=0.0)
+        ):
             return
         ms, period_ms = output.controller_ms, self._period_s * MS_PER_S
         if math.isfinite(ms) and period_ms > 0.0:  # SYS_STATUS.load: compute per period, ‰
-            self._load = min(max(int(1000.0 * ms / period_ms), 0), 1000)
+            load = min(max(int(1000.0 * ms / period_ms), 0), 1000)
+            self.snap = replace(self.snap, load_permille=load)
+        thrust = float(sum(output.rotor_thrusts_n))
+        if math.isfinite(thrust) and self.max_thrust_n > 0.0:
+            self.snap = replace(self.snap, throttle=thrust / self.max_thrust_n)
         if now >= self._next_poll_s:
             self._poll()
-        if now >= self._next_telemetry_s or self.counters.telemetry_sent == 0:
-            self._telemetry()
-        if now >= self._next_heartbeat_s:
-            self._heartbeat()
+        self._stream(force=first)
 
     def event(self, kind: str, step: int, t_s: float, message: str) -> None:
         """A flight or link event: the vehicle's state follows it; STATUSTEXT says it."""
-        if kind == "started":
-            self.armed, self.status = True, mav.MAV_STATE_ACTIVE
+        armed, status = self.snap.armed, self.snap.status
+        if kind in ("started", "armed", "link-restored"):
+            armed, status = True, mav.MAV_STATE_ACTIVE
         elif kind == "disarmed":
-            self.armed, self.status = False, mav.MAV_STATE_CRITICAL
-        elif kind == "armed" or kind == "link-restored":
-            self.armed, self.status = True, mav.MAV_STATE_ACTIVE
+            armed, status = False, mav.MAV_STATE_CRITICAL
         elif kind == "failsafe":
-            self.status = mav.MAV_STATE_CRITICAL
+            status = mav.MAV_STATE_CRITICAL
         elif kind in FLIGHT_ENDS:
-            self.armed, self.status = False, mav.MAV_STATE_STANDBY
+            armed, status = False, mav.MAV_STATE_STANDBY
+        in_air = kind not in FLIGHT_ENDS and (self.snap.in_air or kind == "started")
+        self.snap = replace(self.snap, armed=armed, status=status, in_air=in_air)
         if not self.socket.is_open:
             return
         severity = STATUSTEXT_SEVERITY.get(kind, mav.MAV_SEVERITY_INFO)
@@ -222,36 +252,37 @@ class GroundStationStream:
         for msg in session_messages.statustext_messages(severity, text):
             self._send(msg)
             self.counters.statustexts_sent += 1
-        self._heartbeat()
-        if self._state is not None:
-            self._telemetry()
+        self._stream(force=True)
         self._poll()
 
     # -- sending -----------------------------------------------------------------------------
-    def _send(self, msg: mav.MAVLink_message) -> None:
+    def heartbeat_message(self) -> mav.MAVLink_heartbeat_message:
+        """HEARTBEAT of the vehicle as it is now (vehicle_messages.heartbeat_message)."""
+        return heartbeat_message(self.snap)
+
+    def _send(self, msg: mav.MAVLink_message | None) -> None:
+        if msg is None:
+            return
         if self.socket.send(self.endpoint.encode(msg)):
             self.counters.messages_sent += 1
+            if msg.get_msgId() == mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
+                self.counters.telemetry_sent += 1
 
-    def _heartbeat(self) -> None:
-        self._next_heartbeat_s = self.clock() + HEARTBEAT_PERIOD_S
-        self._send(self.heartbeat_message())
-
-    def heartbeat_message(self) -> mav.MAVLink_heartbeat_message:
-        """HEARTBEAT of the vehicle: HIL, custom mode = GCS_MODES[mode], armed while flying."""
-        base_mode = mav.MAV_MODE_FLAG_HIL_ENABLED | mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        if self.armed:
-            base_mode |= codec.ARMED_MODE
-        return mav.MAVLink_heartbeat_message(
-            VEHICLE.mav_type, VEHICLE.autopilot, base_mode, GCS_MODES[self.mode], self.status, 3
-        )
-
-    def _telemetry(self) -> None:
-        self._next_telemetry_s = self.clock() + self.telemetry_period_s
-        if self._state is None:
-            return
-        for msg in telemetry_messages(self._t_s, self._state, self.armed, self._load):
-            self._send(msg)
-        self.counters.telemetry_sent += 1
+    def _stream(self, force: bool = False) -> None:
+        """Send each message that is due (force: HEARTBEAT and every state message now)."""
+        now = self.clock()
+        for message_id, period_s in self.data.intervals_s.items():
+            due = self._next_due_s.get(message_id, 0.0)
+            forced = force and (
+                message_id in STATE_MESSAGES or message_id == mav.MAVLINK_MSG_ID_HEARTBEAT
+            )
+            if period_s is None:
+                self._next_due_s.pop(message_id, None)
+                continue
+            if not (forced or now >= due):
+                continue
+            self._send(BUILDERS[message_id](self.snap))
+            self._next_due_s[message_id] = now + period_s
 
     # -- receiving ---------------------------------------------------------------------------
     def _poll(self) -> None:
@@ -259,85 +290,24 @@ class GroundStationStream:
         self._next_poll_s = self.clock() + POLL_PERIOD_S
         if not self.socket.is_open:
             return
-        for datagram in self.socket.drain(16):
+        for datagram in self.socket.drain(MAX_DATAGRAMS_PER_POLL):
             for msg in self.endpoint.parse(datagram):
                 self.counters.messages_received += 1
+                self.counters.station_heard = True
                 self._handle(msg)
 
     def _handle(self, msg: mav.MAVLink_message) -> None:
-        kind = msg.get_type()
-        replies: list[mav.MAVLink_message] = []
-        if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            replies = self._command(msg)
-        elif kind == "TIMESYNC" and msg.tc1 == 0 and msg.ts1 > 0:
-            replies = [mav.MAVLink_timesync_message(time.monotonic_ns(), msg.ts1)]
-        elif kind == "MISSION_REQUEST_LIST":
-            replies = [
-                mav.MAVLink_mission_count_message(
-                    msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type
-                )
-            ]
+        replies = station_requests.answer(msg, self.data, lambda: self.snap)
         if replies:
             self.counters.answered += 1
             for reply in replies:
                 self._send(reply)
+                self.counters.statustexts_sent += reply.get_type() == "STATUSTEXT"
             return
         self.counters.ignored += 1
-        types = self.counters.ignored_types
+        types, kind = self.counters.ignored_types, msg.get_type()
         if kind in types or len(types) < MAX_IGNORED_TYPES:
             types[kind] = types.get(kind, 0) + 1
-
-    def _command(self, msg: mav.MAVLink_message) -> list[mav.MAVLink_message]:
-        command = msg.command
-        extra: list[mav.MAVLink_message] = []
-        if command == mav.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) in STREAMED:
-            result = mav.MAV_RESULT_ACCEPTED
-            wanted = int(msg.param1)
-            if wanted == mav.MAVLINK_MSG_ID_HEARTBEAT:
-                extra = [self.heartbeat_message()]
-            elif self._state is not None:
-                name = STREAMED[wanted]
-                extra = [
-                    m
-                    for m in telemetry_messages(self._t_s, self._state, self.armed, self._load)
-                    if m.get_type() == name
-                ]
-        elif command in REFUSED_COMMANDS:
-            result = mav.MAV_RESULT_DENIED
-            extra = session_messages.statustext_messages(
-                mav.MAV_SEVERITY_WARNING,
-                "refused: the simulated vehicle is flown by its controller, not the ground station",
-            )
-        else:
-            result = mav.MAV_RESULT_UNSUPPORTED
-        ack = mav.MAVLink_command_ack_message(
-            command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
-        )
-        return [ack, *extra]
-
-
-def telemetry_messages(
-    t_s: float, state: VehicleState, armed: bool, load_permille: int = 0
-) -> list[mav.MAVLink_message]:
-    """ATTITUDE, LOCAL_POSITION_NED and SYS_STATUS for the plant's state at t_s [s].
-
-    Frames as on the control link (docs/mavlink.md §3): NED world, FRD body rates, NED Euler
-    angles (roll φ, pitch −θ, yaw π/2 − ψ wrapped into (−π, π]).
-    """
-    time_ms = min(max(round(t_s * MS_PER_S), 0), codec.UINT32_MAX)
-    x, y, z = (float(v) for v in state.position_m)
-    vx, vy, vz = (float(v) for v in state.velocity_m_s)
-    phi, theta, psi = (float(v) for v in state.euler_rad)
-    p, q, r = (float(v) for v in state.body_rates_rad_s)
-    yaw = math.remainder(math.pi / 2.0 - psi, 2.0 * math.pi)
-    health = SENSORS if armed else SENSORS & ~mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-    return [
-        mav.MAVLink_attitude_message(time_ms, phi, -theta, yaw, p, -q, -r),
-        mav.MAVLink_local_position_ned_message(time_ms, y, x, -z, vy, vx, -vz),
-        mav.MAVLink_sys_status_message(
-            SENSORS, SENSORS, health, load_permille, 2**16 - 1, -1, -1, 0, 0, 0, 0, 0, 0
-        ),
-    ]
 
 
 def _is_loopback(address: Address) -> bool:

@@ -19,7 +19,8 @@ class FlightSpec:
     scenario: resolved (duration, seed, plant applied); controller: registry.ALL_CONTROLLER_NAMES;
     link: the in-process link model (None: unimpaired); transport: registry.TRANSPORT_NAMES, with
     the UDP transports' options; config: the controllers' settings (None: controller_config's);
-    gcs: HOST:PORT of a ground station the flight is streamed to, or None.
+    gcs: HOST:PORT of a ground station the flight is streamed to, or None; gcs_wait_s: how
+    long [s] the stream waits for that ground station to speak before the flight starts.
     """
 
     key: str
@@ -30,3 +31,4 @@ class FlightSpec:
     options: TransportOptions | None = None
     config: ControllerConfig | None = None
     gcs: str | None = None
+    gcs_wait_s: float = 0.0

@@ -108,7 +108,7 @@ class FlightWorker:
         config = controller_config(scenario, spec.config)
         transport = self._transport(spec, config)
         plant = self._plant(scenario)
-        with _ground_station(spec, observers) as observers:
+        with _ground_station(spec, config, observers) as observers:
             try:
                 result = fly(
                     scenario,
@@ -194,7 +194,7 @@ class FlightWorker:
 
 @contextmanager
 def _ground_station(
-    spec: FlightSpec, observers: Sequence[FlightObserver]
+    spec: FlightSpec, config: ControllerConfig, observers: Sequence[FlightObserver]
 ) -> Iterator[Sequence[FlightObserver]]:
     """The observers, plus the spec's ground-station stream (opened here, closed after)."""
     if spec.gcs is None:
@@ -203,7 +203,13 @@ def _ground_station(
     from quadcosim.link.ground_station.stream import GroundStationStream
     from quadcosim.link.wire.udp import parse_address
 
-    station = GroundStationStream(parse_address(spec.gcs), mode=spec.transport)
+    station = GroundStationStream.for_flight(
+        parse_address(spec.gcs),
+        mode=spec.transport,
+        scenario=spec.scenario,
+        config=config,
+        wait_s=spec.gcs_wait_s,
+    )
     station.open()
     try:
         yield (*observers, station)
@@ -222,6 +228,7 @@ def run_flight(
     progress: ProgressCallback | None = None,
     observers: Sequence[FlightObserver] = (),
     gcs: str | None = None,
+    gcs_wait_s: float = 0.0,
 ) -> RunResult:
     """Fly `scenario` with controller `controller_name` over `transport` (see fly.fly), on a
     FlightWorker of its own.
@@ -229,7 +236,8 @@ def run_flight(
     config: the controllers' settings (default: the scenario's period, nominal vehicle);
     options: signing key and tlog path of the UDP transports (the tlog's folder is created);
     gcs: HOST:PORT of a ground station to stream the flight to (any transport; opened before
-    the flight, closed after it). A UDP transport's link events (failsafe, disarmed, ...) reach
+    the flight, closed after it; gcs_wait_s: wait up to this long [s] for the ground station to
+    speak before flying). A UDP transport's link events (failsafe, disarmed, ...) reach
     the observers too. Unknown controller or transport names raise InputError before anything
     flies.
     """
@@ -241,6 +249,7 @@ def run_flight(
         options=options,
         config=config,
         gcs=gcs,
+        gcs_wait_s=gcs_wait_s,
     )
     worker = FlightWorker(fmu_path)
     try:

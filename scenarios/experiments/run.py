@@ -53,12 +53,17 @@ def prepare_scenario(
     seed: int | None = None,
     plant_fmu: Path | None = None,
     flight_computer: str | None = None,
+    home: tuple[float, float, float] | None = None,
 ) -> Scenario:
     """load_scenario, then shortened/lengthened to duration_s [s], re-seeded, flown on the
     plant FMU `plant_fmu` (checked against the plant interface) and on the flight computer
-    `flight_computer` (a shipped name or a target file) if given."""
+    `flight_computer` (a shipped name or a target file) and from `home` (latitude [deg],
+    longitude [deg], altitude [m]) if given."""
     scenario = (
-        load_scenario(name_or_path).with_plant_fmu(plant_fmu).with_flight_computer(flight_computer)
+        load_scenario(name_or_path)
+        .with_plant_fmu(plant_fmu)
+        .with_flight_computer(flight_computer)
+        .with_home(home)
     )
     if duration_s is not None:
         scenario = scenario.with_duration(duration_s)
@@ -164,6 +169,11 @@ class RunRequest:
     plots: bool = True
     gcs: str | None = None
     """HOST:PORT of a ground station the flight is streamed to (any transport), or None."""
+    gcs_wait_s: float = 0.0
+    """How long [s] the ground-station stream waits for the station to speak before flying."""
+    home: tuple[float, float, float] | None = None
+    """The world frame's origin (latitude [deg], longitude [deg], altitude [m]) instead of the
+    scenario's [home] (--home)."""
     plant_fmu: Path | None = None
     """A plant FMU of the plant interface to fly instead of the scenario's (--plant-fmu)."""
     flight_computer: str | None = None
@@ -220,6 +230,7 @@ def run_and_write(
         seed=request.seed,
         plant_fmu=request.plant_fmu,
         flight_computer=request.flight_computer,
+        home=request.home,
     )
     options = transport_options(request)
     check_computer_reaches(scenario.flight_computer, request.transport, options)
@@ -244,6 +255,7 @@ def run_and_write(
                 options=options,
                 progress=bar.flight(f"{scenario.name}/{request.controller}"),
                 gcs=request.gcs,
+                gcs_wait_s=request.gcs_wait_s,
             )
         except RunInterrupted as stopped:
             bar.close()

@@ -32,6 +32,7 @@ from quadcosim.scenarios.spec.scenario_fields import (
     DEFAULT_DIVERGENCE_ERROR_M,
     DISTURBANCE_KINDS,
     FLIGHT_COMPUTER,
+    HOME,
     INITIAL_STATE,
     PLANT,
     TOP,
@@ -115,6 +116,23 @@ class PlantOverrides:
 
 
 @dataclass(frozen=True)
+class HomePoint:
+    """[home]: the world frame's origin on Earth (WGS-84 latitude, longitude [deg], height above
+    the ellipsoid [m]); defaults and ranges from scenario_fields.HOME."""
+
+    latitude_deg: float = HOME["latitude_deg"].default
+    longitude_deg: float = HOME["longitude_deg"].default
+    altitude_m: float = HOME["altitude_m"].default
+
+    def problem(self) -> tuple[str, str, float] | None:
+        """(key, rule, value) of the first value out of its range; None: all in range."""
+        for key in ("latitude_deg", "longitude_deg", "altitude_m"):
+            if (rule := HOME[key].problem(getattr(self, key))) is not None:
+                return key, rule, getattr(self, key)
+        return None
+
+
+@dataclass(frozen=True)
 class InitialCondition:
     """Initial vehicle state; None position/attitude: at the reference's first point, level."""
 
@@ -153,6 +171,8 @@ class Scenario:
     """A flight whose 3-D position error passes this [m] ends as diverged."""
     flight_computer: Deployment = field(default_factory=Deployment)
     """Where the controller runs ([flight_computer], --flight-computer): ideal by default."""
+    home: HomePoint = field(default_factory=HomePoint)
+    """Where the world frame's origin is on Earth ([home], --home)."""
     source: str = "<scenario>"
 
     def __post_init__(self) -> None:
@@ -184,6 +204,9 @@ class Scenario:
         if (problem := self.flight_computer.problem(self.control_period_s)) is not None:
             key, rule, value = problem
             fail(f"flight_computer.{key}", rule, value)
+        if (problem := self.home.problem()) is not None:
+            key, rule, value = problem
+            fail(f"home.{key}", rule, value)
         if self.plant.fmu is not None:
             self.plant_interface()  # before anything flies: the FMU meets the plant interface
 
@@ -277,6 +300,11 @@ class Scenario:
         """A copy whose random disturbances use `seed`."""
         return replace(self, seed=seed)
 
+    def with_home(self, home: tuple[float, float, float] | None) -> Scenario:
+        """A copy whose origin is at (latitude [deg], longitude [deg], altitude [m]) (--home);
+        None: this one unchanged. Out-of-range values raise ScenarioError."""
+        return self if home is None else replace(self, home=HomePoint(*home))
+
 
 def list_scenarios() -> tuple[str, ...]:
     """Names of the shipped scenario files, sorted."""
@@ -299,8 +327,9 @@ def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scen
     top = TomlTable(parse_toml(text, source, ScenarioError), source, error=ScenarioError)
     values = top.read(TOP)
     plant, initial = values.pop("plant"), values.pop("initial_state")
-    computer = values.pop("flight_computer")
+    computer, home = values.pop("flight_computer"), values.pop("home")
     return Scenario(
+        home=HomePoint() if home is None else HomePoint(**home.read(HOME)),
         flight_computer=(
             Deployment() if computer is None else _flight_computer(computer, _folder(source))
         ),

@@ -92,6 +92,7 @@ TOP = Section(
         Field("plant", TABLE, None, doc="the simulated vehicle (PLANT)"),
         Field("initial_state", TABLE, None, doc="the state at t = 0 (INITIAL_STATE)"),
         Field("flight_computer", TABLE, None, doc="where the controller runs (FLIGHT_COMPUTER)"),
+        Field("home", TABLE, None, doc="the world frame's origin on Earth (HOME)"),
     )
 )
 
@@ -203,6 +204,22 @@ FLIGHT_COMPUTER = Section(
 )
 """[flight_computer]: target, grid, MPC task, overrun policy (docs/scheduling.md)."""
 
+HOME = Section(
+    (
+        Field("latitude_deg", NUMBER, 47.397742, Limit(-90.0, 90.0, "deg"), doc="WGS-84"),
+        Field("longitude_deg", NUMBER, 8.545594, Limit(-180.0, 180.0, "deg"), doc="WGS-84"),
+        Field(
+            "altitude_m",
+            NUMBER,
+            488.0,
+            Limit(-500.0, 9_000.0, "m"),
+            doc="above the WGS-84 ellipsoid",
+        ),
+    )
+)
+"""[home] / --home: where the world frame's origin (local ENU) is on Earth, for the ground-station
+stream (docs/mavlink.md §9); default PX4 SITL's home, which QGroundControl and MAVSDK users know."""
+
 SECTIONS = {
     "": (TOP,),
     "trajectory": tuple(TRAJECTORY_KINDS.values()),
@@ -211,6 +228,7 @@ SECTIONS = {
     "plant.variables": (PLANT_VARIABLES,),
     "initial_state": (INITIAL_STATE,),
     "flight_computer": (FLIGHT_COMPUTER,),
+    "home": (HOME,),
 }
 """Every section of a scenario file by its dotted path ("" the top)."""
 

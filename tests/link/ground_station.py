@@ -4,9 +4,11 @@
 
 Binds 127.0.0.1:0 and prints `listening on HOST:PORT`; a flight streams to that address. When it
 first hears the vehicle it sends what a ground station sends on connecting (its HEARTBEAT, a
-MAV_CMD_REQUEST_MESSAGE for ATTITUDE, an arm command, an unknown command, PARAM_REQUEST_LIST,
-MISSION_REQUEST_LIST, a TIMESYNC request and a junk datagram). It stops SECONDS after starting,
-or shortly after a STATUSTEXT says the flight ended, and prints one JSON line of what it saw.
+MAV_CMD_REQUEST_MESSAGE for ATTITUDE, HOME_POSITION and an unknown message, an arm command, an
+unknown command, PARAM_REQUEST_LIST, a PARAM_SET, a PARAM_REQUEST_READ of an index that does not
+exist, MISSION_REQUEST_LIST, an FTP request, a TIMESYNC request and a junk datagram). It stops
+SECONDS after starting, or shortly after a STATUSTEXT says the flight ended, and prints one JSON
+line of what it saw.
 """
 
 import json
@@ -37,6 +39,10 @@ def main() -> None:
         "acks": [],
         "timesync_responses": 0,
         "mission_counts": [],
+        "param_values": [],
+        "globals": [],
+        "homes": 0,
+        "ftp": [],
         "other": {},
     }
     vehicle, asked, stop_at = None, False, time.monotonic() + seconds
@@ -65,9 +71,14 @@ def requests() -> list:
     return [
         mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 4, 3),
         command(mav.MAV_CMD_REQUEST_MESSAGE, float(mav.MAVLINK_MSG_ID_ATTITUDE)),
+        command(mav.MAV_CMD_REQUEST_MESSAGE, float(mav.MAVLINK_MSG_ID_HOME_POSITION)),
+        command(mav.MAV_CMD_REQUEST_MESSAGE, 60000.0),
         command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0),
         command(mav.MAV_CMD_DO_SET_SERVO, 1.0),
         mav.MAVLink_param_request_list_message(1, 1),
+        mav.MAVLink_param_set_message(1, 1, b"PID_KP", 99.0, mav.MAV_PARAM_TYPE_REAL32),
+        mav.MAVLink_param_request_read_message(1, 1, b"", 9999),
+        mav.MAVLink_file_transfer_protocol_message(0, 1, 1, [7, 0, 0, 4] + [0] * 247),
         mav.MAVLink_mission_request_list_message(1, 1, 0),
         mav.MAVLink_timesync_message(0, time.monotonic_ns()),
     ]
@@ -94,6 +105,16 @@ def record(seen: dict, msg) -> None:
         seen["timesync_responses"] += 1
     elif kind == "MISSION_COUNT":
         seen["mission_counts"].append(msg.count)
+    elif kind == "PARAM_VALUE":
+        seen["param_values"].append(
+            [msg.param_id, msg.param_value, msg.param_count, msg.param_index]
+        )
+    elif kind == "GLOBAL_POSITION_INT":
+        seen["globals"].append([msg.time_boot_ms, msg.lat, msg.lon, msg.alt, msg.relative_alt])
+    elif kind == "HOME_POSITION":
+        seen["homes"] += 1
+    elif kind == "FILE_TRANSFER_PROTOCOL":
+        seen["ftp"].append(list(msg.payload[:6]))
     else:
         seen["other"][kind] = seen["other"].get(kind, 0) + 1
 

@@ -17,7 +17,18 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import ActuatorOutput, Command, VehicleState
-from quadcosim.link.ground_station.stream import GCS_MODES, GroundStationStream, telemetry_messages
+from quadcosim.link.ground_station.geodetic import Geodetic
+from quadcosim.link.ground_station.mission import MAX_WAYPOINTS
+from quadcosim.link.ground_station.station_requests import VehicleData
+from quadcosim.link.ground_station.stream import GroundStationStream
+from quadcosim.link.ground_station.vehicle_messages import (
+    HOLD_MODE,
+    OFFBOARD_MODE,
+    Snapshot,
+    attitude_message,
+    local_position_message,
+    sys_status_message,
+)
 from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.udp import UdpSocket, format_address
 from quadcosim.scenarios.experiments.run import RunInterrupted, run_flight
@@ -36,6 +47,9 @@ class FakeClock:
         return self.now
 
 
+HOME = Geodetic(47.397742, 8.545594, 488.0)
+
+
 def test_telemetry_is_in_the_link_frames():
     state = VehicleState(
         np.array([1.0, 2.0, 3.0]),
@@ -43,15 +57,17 @@ def test_telemetry_is_in_the_link_frames():
         np.array([0.1, 0.2, 0.0]),
         np.array([0.01, 0.02, 0.03]),
     )
-    attitude, position, status = telemetry_messages(1.25, state, armed=True)
+    snap = Snapshot(1.25, state, HOME, armed=True)
+    attitude, position = attitude_message(snap), local_position_message(snap)
     assert attitude.time_boot_ms == position.time_boot_ms == 1250
     assert (position.x, position.y, position.z) == (2.0, 1.0, -3.0)  # ENU -> NED
     assert (position.vx, position.vy, position.vz) == (0.2, 0.1, -0.3)
     # psi = 0 faces East: NED yaw +90 deg; pitch about y-left flips sign; rates FLU -> FRD
     assert math.isclose(attitude.yaw, math.pi / 2) and attitude.pitch == -0.2
     assert (attitude.rollspeed, attitude.pitchspeed, attitude.yawspeed) == (0.01, -0.02, -0.03)
+    status = sys_status_message(snap)
     assert status.onboard_control_sensors_health & mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-    _, _, disarmed = telemetry_messages(0.0, state, armed=False)
+    disarmed = sys_status_message(Snapshot(0.0, state, HOME))
     assert not disarmed.onboard_control_sensors_health & mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 
 
@@ -59,22 +75,27 @@ def test_the_stream_paces_itself_by_the_wall_clock_and_follows_the_events():
     """A real socket pair; a fake clock decides what is due."""
     with UdpSocket(("127.0.0.1", 0)) as station:
         clock = FakeClock()
-        stream = GroundStationStream(station.address, mode="lockstep", clock=clock)
+        stream = GroundStationStream(
+            station.address, mode="lockstep", data=VehicleData(HOME), clock=clock
+        )
         stream.open()
         output = ActuatorOutput(np.zeros(4), Command(np.zeros(4)), 0.1)
         state = VehicleState.hover_at(np.array([0.0, 0.0, 1.0]))
         stream.event("started", 0, 0.0, "figure8: 100 steps")
+        assert stream.heartbeat_message().custom_mode == OFFBOARD_MODE
         for k in range(100):  # 100 steps within one wall second: 4 telemetry rounds at 4 Hz
             clock.now = k * 0.01
             stream.step(k, k * 0.01, state, output)
         stream.event("disarmed", 100, 1.0, "armed bit cleared")
         heartbeat = stream.heartbeat_message()
         assert not heartbeat.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
-        assert heartbeat.custom_mode == GCS_MODES["lockstep"]
+        assert heartbeat.custom_mode == HOLD_MODE
+        assert heartbeat.autopilot == mav.MAV_AUTOPILOT_PX4
         assert heartbeat.system_status == mav.MAV_STATE_CRITICAL
         stream.close()
         sent = stream.counters
-        assert sent.telemetry_sent == 4 + 1 + 1  # 4 due, the event's, the goodbye's
+        # the first step's, 3 more due at 4 Hz (0.25, 0.5, 0.75 s), the event's, the goodbye's
+        assert sent.telemetry_sent == 1 + 3 + 1 + 1
         assert sent.statustexts_sent >= 2  # one per event, or its 50-character chunks
         assert station.drain(64)  # what was sent arrived
 
@@ -149,8 +170,9 @@ def _fly(transport, duration_s, gcs=None):
 def _check_station_saw_the_flight(seen, mode, result):
     vehicle = [h for h in seen["heartbeats"] if h[0] == 1]
     assert vehicle and all(h[1] == mav.MAV_TYPE_QUADROTOR for h in vehicle)
-    assert any(h[2] and h[3] == GCS_MODES[mode] for h in vehicle)  # armed, in its mode
+    assert any(h[2] and h[3] == OFFBOARD_MODE for h in vehicle)  # armed, flown by its controller
     assert not vehicle[-1][2] and vehicle[-1][4] == mav.MAV_STATE_STANDBY  # disarmed at the end
+    assert vehicle[-1][3] == HOLD_MODE
     assert seen["positions"] and seen["attitudes"] and seen["sys_status"] >= 1
     positions = result.record.position_m
     compared = 0
@@ -172,11 +194,22 @@ def test_a_pymavlink_ground_station_watches_an_inprocess_flight():
     seen = _seen(process)
     assert result.status == "completed"
     _check_station_saw_the_flight(seen, "inproc", result)
-    acks = dict((command, r) for command, r in seen["acks"])
-    assert acks[mav.MAV_CMD_REQUEST_MESSAGE] == mav.MAV_RESULT_ACCEPTED
-    assert acks[mav.MAV_CMD_COMPONENT_ARM_DISARM] == mav.MAV_RESULT_DENIED
-    assert acks[mav.MAV_CMD_DO_SET_SERVO] == mav.MAV_RESULT_UNSUPPORTED
-    assert seen["mission_counts"] == [0] and seen["timesync_responses"] == 1
+    acks = [tuple(a) for a in seen["acks"]]
+    # ATTITUDE and HOME_POSITION sent, the unknown message 60000 refused
+    assert acks.count((mav.MAV_CMD_REQUEST_MESSAGE, mav.MAV_RESULT_ACCEPTED)) == 2, acks
+    assert (mav.MAV_CMD_REQUEST_MESSAGE, mav.MAV_RESULT_UNSUPPORTED) in acks
+    assert (mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_DENIED) in acks
+    assert (mav.MAV_CMD_DO_SET_SERVO, mav.MAV_RESULT_UNSUPPORTED) in acks
+    assert seen["homes"] >= 1 and seen["timesync_responses"] == 1
+    assert seen["mission_counts"] == [MAX_WAYPOINTS]  # the figure-8 sampled
+    values = seen["param_values"]
+    count = values[0][2]
+    assert sorted(v[3] for v in values[:count]) == list(range(count))  # the list, each once
+    kp = [v for v in values if v[0] == "PID_KP"]
+    assert len(kp) == 2 and kp[0][1] == kp[1][1] == 4.5  # listed, then PARAM_SET: unchanged
+    assert len(values) == count + 1  # nothing for index 9999
+    assert any("PARAM_SET PID_KP refused" in t for t in seen["statustexts"])
+    assert seen["ftp"] == [[8, 0, 0, 129, 1, 4]]  # seq + 1, session, NAK, size 1, its opcode
 
 
 def test_a_ground_station_attached_to_a_lockstep_flight_changes_nothing():
@@ -269,7 +302,7 @@ def test_mavproxy_watches_a_lockstep_flight(tmp_path):
         elif msg.get_type() == "LOCAL_POSITION_NED":
             positions.append((msg.x, msg.y, msg.z))
     log.close()
-    assert (True, GCS_MODES["lockstep"]) in armed_modes  # it saw the vehicle armed, its mode
+    assert (True, OFFBOARD_MODE) in armed_modes  # it saw the vehicle armed, its mode
     assert positions and all(abs(z + 1.0) < 0.5 for _, _, z in positions)  # and where it was
     assert format_address(("127.0.0.1", port)) == address
 
