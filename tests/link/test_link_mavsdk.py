@@ -1,0 +1,172 @@
+"""MAVSDK (the `mavsdk` wheel and its C++ core) as a real client of `quadcosim run --gcs`: a
+script waits for in-air and reads what its telemetry, param and mission plugins give during a
+real-time flight; the values are checked against the flight's trajectory.csv and scenario.
+
+One flight for the whole file (a module fixture): 4 s of figure-8 in real time, started once
+MAVSDK has spoken (--gcs-wait-s), with the origin moved by --home.
+"""
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pymap3d
+import pytest
+
+from quadcosim.cli import main
+from quadcosim.link.ground_station.geodetic import Geodetic
+from quadcosim.link.ground_station.mission import reference_waypoints
+from quadcosim.link.ground_station.parameters import vehicle_parameters
+from quadcosim.link.ground_station.vehicle_messages import BATTERY_CELL_MV, BATTERY_CELLS
+from quadcosim.link.wire.udp import UdpSocket
+from quadcosim.scenarios.flight.fly import controller_config
+from quadcosim.scenarios.spec.scenario import load_scenario
+
+pytestmark = pytest.mark.realtime
+CLIENT = Path(__file__).with_name("mavsdk_station.py")
+HOME = (-33.8568, 151.2153, 20.0)
+DURATION_S = 4.0
+WAIT_S = 60.0
+TELEMETRY = (
+    "position",
+    "home",
+    "gps",
+    "in_air",
+    "landed_state",
+    "flight_mode",
+    "battery",
+    "health",
+    "attitude",
+    "velocity_ned",
+)
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    """(what MAVSDK saw, trajectory.csv as an array by column, the out folder)."""
+    with UdpSocket(("127.0.0.1", 0)) as probe:  # a free port for MAVSDK to listen on
+        port = probe.address[1]
+    client = subprocess.Popen(
+        [sys.executable, str(CLIENT), str(port), str(WAIT_S)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        assert client.stdout.readline().startswith("listening on ")
+        out = tmp_path_factory.mktemp("mavsdk") / "run"
+        flags = "run --scenario figure8 --controller pid --transport realtime --no-plots"
+        code = main(
+            [
+                *flags.split(),
+                *("--duration", str(DURATION_S), "--gcs", f"127.0.0.1:{port}"),
+                *("--gcs-wait-s", str(WAIT_S), f"--home={','.join(map(str, HOME))}"),
+                *("--out", str(out)),
+            ]
+        )
+        output, _ = client.communicate(timeout=WAIT_S + 30)
+    finally:
+        if client.poll() is None:
+            client.kill()
+            client.communicate()
+    assert code == 0
+    seen = json.loads(output.strip().splitlines()[-1])
+    with (out / "trajectory.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    columns = {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
+    return seen, columns, out
+
+
+def _samples(seen):
+    assert seen["connected"] and seen["in_air"], seen
+    assert len(seen["samples"]) >= 10  # 50 ms apart over the 4 s flight, minus the plugins' time
+    return seen["samples"]
+
+
+def test_mavsdk_sees_ten_of_ten_telemetry_items(session):
+    seen, _, _ = session
+    samples = _samples(seen)
+    got = {
+        "position": all(not math.isnan(s["position"][0]) for s in samples),
+        "home": all(not math.isnan(s["home"][0]) for s in samples),
+        "gps": all(s["gps"] == [3, 12] for s in samples),  # 3-D fix, 12 satellites
+        "in_air": seen["in_air"] and seen["landed_after"] == "ON_GROUND",
+        "landed_state": all(s["landed_state"] == "IN_AIR" for s in samples),
+        "flight_mode": all(s["flight_mode"] == "OFFBOARD" for s in samples)
+        and seen["mode_after"] == "HOLD",
+        "battery": all(
+            math.isclose(s["battery"][0], BATTERY_CELLS * BATTERY_CELL_MV / 1000, abs_tol=1e-3)
+            for s in samples
+        ),
+        "health": all(all(s["health"].values()) and s["health_all_ok"] for s in samples),
+        "attitude": all(not math.isnan(s["attitude"][1]) for s in samples),
+        "velocity_ned": all(not math.isnan(s["velocity_ned"][0]) for s in samples),
+    }
+    assert [name for name in TELEMETRY if not got[name]] == [], samples[len(samples) // 2]
+    assert seen["autopilot"] == 1  # MAVSDK's Autopilot.PX4
+    home = samples[-1]["home"]
+    assert abs(home[0] - HOME[0]) <= 1e-7 and abs(home[1] - HOME[1]) <= 1e-7  # degE7 on the wire
+    assert abs(home[2] - HOME[2]) <= 1e-3  # mm
+
+
+def _quantisation_m():
+    """How far a GLOBAL_POSITION_INT point may lie from the state it encodes [m]: half a degE7
+    in latitude and longitude, half a millimetre in height, at HOME."""
+    east, north, _ = pymap3d.geodetic2enu(HOME[0] + 0.5e-7, HOME[1] + 0.5e-7, HOME[2], *HOME)
+    return math.sqrt(east**2 + north**2 + 0.0005**2)
+
+
+def _nearest_m(points, path):
+    return np.array([np.min(np.linalg.norm(path - p, axis=1)) for p in points])
+
+
+def test_mavsdk_positions_are_states_of_the_flight(session):
+    """Each position MAVSDK read, taken back to the local frame by pymap3d, is one of the flown
+    states (trajectory.csv) to within the wire's quantisation; a swap of east and north (a real
+    frame mistake) is caught."""
+    seen, columns, _ = session
+    enu = np.array(
+        [
+            pymap3d.geodetic2enu(lat, lon, alt, *HOME)
+            for lat, lon, alt, _ in (s["position"] for s in _samples(seen))
+        ]
+    )
+    path = np.column_stack([columns["x_m"], columns["y_m"], columns["z_m"]])
+    bound = _quantisation_m() + 1e-4  # + float32 of MAVSDK's absolute altitude near 20 m
+    assert np.max(_nearest_m(enu, path)) <= bound
+    relative = np.array([s["position"][3] for s in _samples(seen)])
+    assert np.allclose(relative, enu[:, 2], atol=2e-3)  # height above home, mm on the wire
+    assert np.max(_nearest_m(enu[:, [1, 0, 2]], path)) > 100 * bound  # negative control
+
+
+def test_mavsdk_attitude_and_velocity_match_the_flight(session):
+    seen, columns, _ = session
+    samples = _samples(seen)
+    period_ms = 1000 * (columns["time_s"][1] - columns["time_s"][0])
+    for s in samples:
+        time_us, roll, pitch, yaw = s["attitude"]
+        k = round(time_us / 1000 / period_ms)  # the state after step k - 1: row k
+        phi, theta, psi = (math.degrees(columns[c][k]) for c in ("phi_rad", "theta_rad", "psi_rad"))
+        assert abs(roll - phi) < 1e-4 and abs(pitch + theta) < 1e-4  # float32 rad on the wire
+        assert abs(math.remainder(yaw - (90.0 - psi), 360.0)) < 1e-4
+    velocities = np.column_stack([columns["vy_m_s"], columns["vx_m_s"], -columns["vz_m_s"]])
+    ned = np.array([s["velocity_ned"] for s in samples])
+    assert np.max(_nearest_m(ned, velocities)) <= math.sqrt(3) * 0.005 + 1e-6  # cm/s on the wire
+
+
+def test_mavsdk_reads_the_parameters_and_the_mission(session):
+    seen, _, _ = session
+    scenario = load_scenario("figure8").with_duration(DURATION_S).with_home(HOME)
+    config = controller_config(scenario, None)
+    expected = {p.name: float(np.float32(p.value)) for p in vehicle_parameters(config, scenario)}
+    assert seen["params"] == expected
+    waypoints = reference_waypoints(scenario.trajectory, DURATION_S, Geodetic(*HOME))
+    assert [(seq, x, y) for seq, _, _, x, y, _ in seen["mission"]] == [
+        (i, round(p.lat_deg * 1e7), round(p.lon_deg * 1e7)) for i, p in enumerate(waypoints)
+    ]
+    heights = np.array([z for *_, z in seen["mission"]])
+    assert np.allclose(heights, [p.alt_m - HOME[2] for p in waypoints], atol=1e-5)
