@@ -19,6 +19,7 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.contract import ActuatorOutput, Command, VehicleState
 from quadcosim.link.ground_station.geodetic import Geodetic
 from quadcosim.link.ground_station.mission import MAX_WAYPOINTS
+from quadcosim.link.ground_station.parameters import vehicle_parameters
 from quadcosim.link.ground_station.station_requests import VehicleData
 from quadcosim.link.ground_station.stream import GroundStationStream
 from quadcosim.link.ground_station.vehicle_messages import (
@@ -32,6 +33,7 @@ from quadcosim.link.ground_station.vehicle_messages import (
 from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.udp import UdpSocket, format_address
 from quadcosim.scenarios.experiments.run import RunInterrupted, run_flight
+from quadcosim.scenarios.flight.fly import controller_config
 from quadcosim.scenarios.spec.scenario import load_scenario
 
 GROUND_STATION = Path(__file__).with_name("ground_station.py")
@@ -162,9 +164,9 @@ def _seen(process):
     return json.loads(out.strip().splitlines()[-1])
 
 
-def _fly(transport, duration_s, gcs=None):
+def _fly(transport, duration_s, gcs=None, gcs_wait_s=0.0):
     scenario = load_scenario("figure8").with_duration(duration_s)
-    return run_flight(scenario, "pid", transport=transport, gcs=gcs)
+    return run_flight(scenario, "pid", transport=transport, gcs=gcs, gcs_wait_s=gcs_wait_s)
 
 
 def _check_station_saw_the_flight(seen, mode, result):
@@ -246,7 +248,11 @@ def _mavproxy() -> str:
     return path
 
 
-def test_mavproxy_watches_a_lockstep_flight(tmp_path):
+@pytest.mark.realtime
+def test_mavproxy_watches_flights_and_fetches_the_parameters(tmp_path):
+    """MAVProxy with its default modules (as a user starts it): a lockstep flight it watches is
+    bit-identical to one without it; in a real-time flight it fetches every parameter, names
+    the modes (PX4's OFFBOARD, LOITER), and warns of no fence breach and no timeout."""
     mavproxy = _mavproxy()
     with UdpSocket(("127.0.0.1", 0)) as probe:  # a free port for MAVProxy to listen on
         port = probe.address[1]
@@ -261,7 +267,6 @@ def test_mavproxy_watches_a_lockstep_flight(tmp_path):
             "--nowait",
             f"--logfile={tlog}",
             f"--state-basedir={tmp_path}",
-            "--default-modules=",
             "--source-system=250",
         ],
         stdout=subprocess.PIPE,
@@ -283,6 +288,8 @@ def test_mavproxy_watches_a_lockstep_flight(tmp_path):
             pytest.fail(f"MAVProxy did not start within {MAVPROXY_START_S} s: {started}")
         without = _fly("lockstep", 3.0)
         result = _fly("lockstep", 3.0, gcs=address)
+        # it fetches once it has heard the vehicle: < 1 s on loopback, within the 4 s flight
+        realtime = _fly("realtime", 4.0, gcs=address, gcs_wait_s=MAVPROXY_START_S)
         time.sleep(1.0)  # MAVProxy writes what it heard
     finally:
         process.terminate()
@@ -293,7 +300,12 @@ def test_mavproxy_watches_a_lockstep_flight(tmp_path):
             output, _ = process.communicate()
     output = "".join(started) + output
     np.testing.assert_array_equal(result.record.position_m, without.record.position_m)
-    assert "ARMED" in output, output[-2000:]
+    assert "ARMED" in output and realtime.status == "completed", output[-2000:]
+    flown = load_scenario("figure8").with_duration(4.0)
+    count = len(vehicle_parameters(controller_config(flown, None), flown))
+    assert f"Received {count} parameters" in output, output[-2000:]
+    assert "Mode OFFBOARD" in output and "Mode LOITER" in output and "AUTO" not in output
+    assert "fence breach" not in output and "timeout" not in output.lower(), output[-2000:]
     log = mavutil.mavlink_connection(str(tlog))
     armed_modes, positions = set(), []
     while (msg := log.recv_match()) is not None:
