@@ -35,6 +35,9 @@ REFUSED_COMMANDS = (
     mav.MAV_CMD_NAV_RETURN_TO_LAUNCH,
 )
 """Commands that would fly the vehicle: DENIED (its controller flies it, not the station)."""
+PARAM_LIST_PERIOD_S = 1.0
+"""At most one PARAM_REQUEST_LIST a second is answered (a flood of them would have the vehicle
+send its whole list each time); PARAM_REQUEST_READ fetches what a station missed."""
 MIN_INTERVAL_S = 0.01
 """SET_MESSAGE_INTERVAL is capped at 100 Hz of wall time, whatever is asked."""
 FTP_NAK = 129
@@ -60,6 +63,8 @@ class VehicleData:
         default_factory=lambda: {i: 1.0 / hz for i, hz in STREAM_HZ.items()}
     )
     """Message id -> its streaming period [s of wall time]; None: not streamed."""
+    next_param_list_s: float = 0.0
+    """Wall time [s] before which a PARAM_REQUEST_LIST goes unanswered."""
 
 
 def _ack(msg: mav.MAVLink_message, result: int) -> mav.MAVLink_message:
@@ -133,11 +138,17 @@ def _set_interval(data: VehicleData, message_id: int, interval_us: float) -> int
     return mav.MAV_RESULT_ACCEPTED
 
 
-def param_answer(msg: mav.MAVLink_message, data: VehicleData) -> list[mav.MAVLink_message]:
-    """PARAM_REQUEST_LIST: every PARAM_VALUE; READ: one (none for an unknown one); SET: the
-    value unchanged, with a STATUSTEXT saying why."""
+def param_answer(
+    msg: mav.MAVLink_message, data: VehicleData, now_s: float
+) -> list[mav.MAVLink_message]:
+    """PARAM_REQUEST_LIST: every PARAM_VALUE (at most once per PARAM_LIST_PERIOD_S of wall time
+    now_s); READ: one (none for an unknown one); SET: the value unchanged, with a STATUSTEXT
+    saying why."""
     parameters, kind = data.parameters, msg.get_type()
     if kind == "PARAM_REQUEST_LIST":
+        if now_s < data.next_param_list_s:
+            return []
+        data.next_param_list_s = now_s + PARAM_LIST_PERIOD_S
         return [param_value_message(parameters, i) for i in range(len(parameters))]
     index = param_index(parameters, msg.param_id, getattr(msg, "param_index", -1))
     if index is None:
@@ -167,14 +178,15 @@ def ftp_nak(msg: mav.MAVLink_message) -> list[mav.MAVLink_message]:
 
 
 def answer(
-    msg: mav.MAVLink_message, data: VehicleData, snapshot: Callable[[], Snapshot]
+    msg: mav.MAVLink_message, data: VehicleData, snapshot: Callable[[], Snapshot], now_s: float
 ) -> list[mav.MAVLink_message]:
-    """The replies to one message from the ground station (empty: it needs none)."""
+    """The replies to one message from the ground station at wall time now_s [s] (empty: it
+    needs none, or a rate limit holds it back)."""
     kind = msg.get_type()
     if kind in ("COMMAND_LONG", "COMMAND_INT"):
         return command_answer(msg, data, snapshot())
     if kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
-        return param_answer(msg, data)
+        return param_answer(msg, data, now_s)
     if kind in mission.MISSION_MESSAGES:
         return mission.mission_answer(msg, data.waypoints, data.home)
     if kind == "FILE_TRANSFER_PROTOCOL":

@@ -300,7 +300,7 @@ class GroundStationStream:
                 self._handle(msg)
 
     def _handle(self, msg: mav.MAVLink_message) -> None:
-        replies = station_requests.answer(msg, self.data, lambda: self.snap)
+        replies = station_requests.answer(msg, self.data, lambda: self.snap, self.clock())
         if replies:
             self.counters.answered += 1
             for reply in replies:
