@@ -94,7 +94,8 @@ class GroundStationStream:
 
     mode: the flight's transport (GCS_MODES); data: the flight's home, parameters and mission
     (for_flight builds them from a scenario); initial: the state shown before the first step
-    (None: no state messages until then); period_s: the control period [s] (0: learnt from
+    (None: no state messages until then); reference: the trajectory whose sample(t) is the
+    setpoint shown (POSITION_TARGET_*; None: none); period_s: the control period [s] (0: learnt from
     the steps, so that step 0's state says t = 0); max_thrust_n: the four rotors' maximum thrust [N]
     (VFR_HUD's throttle); wait_s: open() waits this long [s] for a ground station to speak; clock:
     monotonic seconds (injectable for tests). Nothing opens before open(); close() says
@@ -108,6 +109,7 @@ class GroundStationStream:
         mode: str,
         data: VehicleData,
         initial: VehicleState | None = None,
+        reference: object | None = None,
         period_s: float = 0.0,
         max_thrust_n: float = math.inf,
         wait_s: float = 0.0,
@@ -126,7 +128,7 @@ class GroundStationStream:
         self.counters = GroundStationCounters()
         self.endpoint = MavlinkEndpoint(VEHICLE, accept_types=ALL_COMMON_TYPES)
         self.socket = UdpSocket((address[0] if _is_loopback(address) else "0.0.0.0", 0), address)
-        self.snap = Snapshot(0.0, initial, self.data.home)
+        self.snap = Snapshot(0.0, initial, self.data.home, reference=reference)
         self._stepped = False
         self._step_t_s = 0.0
         self._period_s = period_s
@@ -152,6 +154,7 @@ class GroundStationStream:
             mode=mode,
             data=data,
             initial=scenario.initial.state(scenario.trajectory),
+            reference=scenario.trajectory,
             period_s=scenario.control_period_s,
             max_thrust_n=4.0 * config.vehicle.max_rotor_thrust_n,
             wait_s=wait_s,

@@ -79,7 +79,8 @@ UNKNOWN_U16 = 2**16 - 1
 class Snapshot:
     """The vehicle as last seen: t_s the state's simulation time [s]; state None before the
     first step; throttle the rotor thrusts' share of their maximum [0, 1]; load_permille the
-    controller's compute time per period [‰]; in_air while the flight runs."""
+    controller's compute time per period [‰]; in_air while the flight runs; reference: the
+    scenario's trajectory (its sample(t_s), world frame), None: no setpoint to show."""
 
     t_s: float
     state: VehicleState | None
@@ -89,6 +90,7 @@ class Snapshot:
     status: int = mav.MAV_STATE_STANDBY
     throttle: float = 0.0
     load_permille: int = 0
+    reference: object | None = None
 
     @property
     def time_boot_ms(self) -> int:
@@ -200,6 +202,68 @@ def vfr_hud_message(snap: Snapshot) -> mav.MAVLink_message | None:
     )
 
 
+TARGET_TYPE_MASK = 0
+"""POSITION_TARGET_*.type_mask: nothing ignored (position, velocity, acceleration, yaw and yaw
+rate all given)."""
+
+
+def _target(snap: Snapshot) -> tuple | None:
+    """(position, velocity, acceleration ENU, yaw NED [rad], yaw rate NED [rad/s]) of the
+    reference at the state's time; None without a reference."""
+    if snap.reference is None:
+        return None
+    ref = snap.reference.sample(snap.t_s)
+    yaw = math.remainder(math.pi / 2.0 - float(ref.yaw_rad), 2.0 * math.pi)
+    return ref.position_m, ref.velocity_m_s, ref.acceleration_m_s2, yaw, -float(ref.yaw_rate_rad_s)
+
+
+def position_target_local_message(snap: Snapshot) -> mav.MAVLink_message | None:
+    """POSITION_TARGET_LOCAL_NED: the reference (the setpoint) beside the actual position."""
+    if (target := _target(snap)) is None:
+        return None
+    (x, y, z), (vx, vy, vz), (ax, ay, az), yaw, yaw_rate = target
+    return mav.MAVLink_position_target_local_ned_message(
+        snap.time_boot_ms,
+        mav.MAV_FRAME_LOCAL_NED,
+        TARGET_TYPE_MASK,
+        y,
+        x,
+        -z,
+        vy,
+        vx,
+        -vz,
+        ay,
+        ax,
+        -az,
+        yaw,
+        yaw_rate,
+    )
+
+
+def position_target_global_message(snap: Snapshot) -> mav.MAVLink_message | None:
+    """POSITION_TARGET_GLOBAL_INT: the reference on Earth (height above home [m])."""
+    if (target := _target(snap)) is None:
+        return None
+    (x, y, z), (vx, vy, vz), (ax, ay, az), yaw, yaw_rate = target
+    where = enu_to_geodetic(float(x), float(y), float(z), snap.home)
+    return mav.MAVLink_position_target_global_int_message(
+        snap.time_boot_ms,
+        mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        TARGET_TYPE_MASK,
+        _deg_e7(where.lat_deg),
+        _deg_e7(where.lon_deg),
+        where.alt_m - snap.home.alt_m,
+        vy,
+        vx,
+        -vz,
+        ay,
+        ax,
+        -az,
+        yaw,
+        yaw_rate,
+    )
+
+
 def sys_status_message(snap: Snapshot) -> mav.MAVLink_message:
     """SYS_STATUS: what is present is enabled and healthy (motor outputs while armed); the
     controller's load; the battery's voltage."""
@@ -278,6 +342,8 @@ BUILDERS: dict[int, Callable[[Snapshot], mav.MAVLink_message | None]] = {
     mav.MAVLINK_MSG_ID_BATTERY_STATUS: battery_message,
     mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state_message,
     mav.MAVLINK_MSG_ID_HOME_POSITION: home_position_message,
+    mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: position_target_local_message,
+    mav.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: position_target_global_message,
     mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version_message,
 }
 """Every message the vehicle can send by id: what MAV_CMD_REQUEST_MESSAGE may ask for."""
@@ -292,5 +358,7 @@ STREAM_HZ: dict[int, float] = {
     mav.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
     mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
     mav.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 4.0,
+    mav.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: 2.0,
 }
 """The default stream: message id -> rate [Hz of wall time] (SET_MESSAGE_INTERVAL changes it)."""

@@ -43,6 +43,7 @@ def main() -> None:
         "globals": [],
         "homes": 0,
         "ftp": [],
+        "targets": [],
         "other": {},
     }
     vehicle, asked, stop_at = None, False, time.monotonic() + seconds
@@ -111,6 +112,8 @@ def record(seen: dict, msg) -> None:
         )
     elif kind == "GLOBAL_POSITION_INT":
         seen["globals"].append([msg.time_boot_ms, msg.lat, msg.lon, msg.alt, msg.relative_alt])
+    elif kind == "POSITION_TARGET_LOCAL_NED":
+        seen["targets"].append([msg.time_boot_ms, msg.x, msg.y, msg.z])
     elif kind == "HOME_POSITION":
         seen["homes"] += 1
     elif kind == "FILE_TRANSFER_PROTOCOL":

@@ -212,6 +212,11 @@ def test_a_pymavlink_ground_station_watches_an_inprocess_flight():
     assert len(values) == count + 1  # nothing for index 9999
     assert any("PARAM_SET PID_KP refused" in t for t in seen["statustexts"])
     assert seen["ftp"] == [[8, 0, 0, 129, 1, 4]]  # seq + 1, session, NAK, size 1, its opcode
+    reference = load_scenario("figure8").trajectory
+    assert seen["targets"]
+    for time_ms, north, east, down in seen["targets"]:  # the setpoint beside the state
+        x, y, z = reference.sample(time_ms / 1000).position_m
+        assert np.allclose([east, north, -down], [x, y, z], atol=1e-6)  # float32 on the wire
 
 
 def test_a_ground_station_attached_to_a_lockstep_flight_changes_nothing():
