@@ -213,6 +213,13 @@ def add_controller_command(commands: argparse._SubParsersAction) -> None:
         "--connect", type=address, metavar="HOST:PORT", help="send to a simulator listening here"
     )
     ctl.add_argument(
+        "--gcs-listen",
+        type=address,
+        metavar="HOST:PORT",
+        help="answer ground stations on a socket of its own here (HEARTBEAT, the gains as "
+        "parameters); the control socket never does",
+    )
+    ctl.add_argument(
         "--signing-key",
         type=file_path,
         metavar="FILE",

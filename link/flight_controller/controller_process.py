@@ -21,7 +21,8 @@ listens there (the bench spawns its controller this way); its socket drops every
 A datagram from an address other than the simulator served gets only a header check and a
 rate budget (StrangerScreen) before anything decodes it, so a flood cannot starve the flight;
 every datagram decoded is screened by MavlinkEndpoint; nothing that arrives can raise out of
-the loop.
+the loop. Side tasks (e.g. the ground-station socket of --gcs-listen) are polled once per pass
+of the loop, never on the control socket.
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mav
 
@@ -73,11 +75,24 @@ SIGNED_STRANGER_MESSAGES = ("HEARTBEAT", "COMMAND_LONG")
 """With signing only the handshake begins a flight."""
 
 
-class ControllerProcess:
-    """The controller's UDP loop: start(), serve_forever() until stop(), then close()."""
+class SideTask(Protocol):
+    """Something the loop serves besides the flight: opened, polled each pass, closed."""
 
-    def __init__(self, options: ControllerProcessOptions) -> None:
+    def open(self) -> None: ...
+    def poll(self) -> None: ...
+    def close(self) -> None: ...
+
+
+class ControllerProcess:
+    """The controller's UDP loop: start(), serve_forever() until stop(), then close().
+
+    side_tasks: polled once per pass of the loop (at least every MAX_BLOCK_S)."""
+
+    def __init__(
+        self, options: ControllerProcessOptions, side_tasks: Sequence[SideTask] = ()
+    ) -> None:
         self.options = options
+        self.side_tasks = tuple(side_tasks)
         controller = make_controller(options.controller, options.config)
         controller.reset()
         self.session = ControllerSession(
@@ -123,6 +138,8 @@ class ControllerProcess:
         if self._tlog is not None:
             self._tlog.open()
         self.socket.open()
+        for task in self.side_tasks:
+            task.open()
         if self.options.connect is not None:
             self._send_heartbeat()
 
@@ -132,6 +149,8 @@ class ControllerProcess:
 
     def close(self) -> None:
         self.socket.close()
+        for task in self.side_tasks:
+            task.close()
         if self._tlog is not None:
             self._tlog.close()
 
@@ -346,6 +365,8 @@ class ControllerProcess:
         }
 
     def _housekeeping(self) -> None:
+        for task in self.side_tasks:
+            task.poll()
         if self.session.check_link(time.monotonic_ns()):
             self._send_heartbeat()
         elif time.monotonic() >= self._next_heartbeat_s:
@@ -362,11 +383,13 @@ def _name(address: Address | None) -> str:
     return "(nobody)" if address is None else format_address(address)
 
 
-def run_controller_process(options: ControllerProcessOptions) -> int:
+def run_controller_process(
+    options: ControllerProcessOptions, side_tasks: Sequence[SideTask] = ()
+) -> int:
     """The `quadcosim controller` command: serve until SIGTERM/SIGINT (or the parent is gone)."""
     import signal
 
-    process = ControllerProcess(options)
+    process = ControllerProcess(options, side_tasks)
     parent_pid = os.getppid()
 
     def parent_gone() -> bool:

@@ -63,11 +63,14 @@ def _read(path: str, roots: dict[str, object]) -> object:
     return value
 
 
-def vehicle_parameters(config: ControllerConfig, scenario: object) -> tuple[Parameter, ...]:
-    """The parameters of a flight, in index order (names unique, <= 16 characters)."""
+def vehicle_parameters(config: ControllerConfig, scenario: object | None) -> tuple[Parameter, ...]:
+    """The parameters of a flight, in index order (names unique, <= 16 characters); without a
+    scenario (the controller process knows none) only the controller's."""
     roots = {"config": config, "scenario": scenario}
     parameters: list[Parameter] = []
     for name, path in PARAMETER_SOURCES:
+        if roots[path.split(".", 1)[0]] is None:
+            continue
         value = _read(path, roots)
         if isinstance(value, tuple):
             parameters += [

@@ -47,15 +47,17 @@ PARAM_SET_REFUSAL = {
     "inproc": "an in-process flight stays reproducible",
     "lockstep": "a lockstep flight stays reproducible",
     "realtime": "gains are not forwarded to the controller process yet",
+    "controller": "the controller process's gains are fixed when it starts (--config-json)",
 }
 """Why PARAM_SET leaves a value unchanged, by transport."""
 
 
 @dataclass
 class VehicleData:
-    """What the answers are built from: the flight's parameters, mission and home."""
+    """What the answers are built from: the flight's parameters, mission and home (None: the
+    controller process, which knows no scenario)."""
 
-    home: Geodetic
+    home: Geodetic | None
     parameters: tuple[Parameter, ...] = ()
     waypoints: tuple[Geodetic, ...] = ()
     mode: str = "inproc"
