@@ -21,8 +21,7 @@ listens there (the bench spawns its controller this way); its socket drops every
 A datagram from an address other than the simulator served gets only a header check and a
 rate budget (StrangerScreen) before anything decodes it, so a flood cannot starve the flight;
 every datagram decoded is screened by MavlinkEndpoint; nothing that arrives can raise out of
-the loop. Side tasks (e.g. the ground-station socket of --gcs-listen) are polled once per pass
-of the loop, never on the control socket.
+the loop. Side tasks (--gcs-listen's ground-station socket) are polled once per loop pass.
 """
 
 from __future__ import annotations
@@ -34,7 +33,6 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mav
 
@@ -46,6 +44,7 @@ from quadcosim.link.flight_controller.process_options import (
     READY_PREFIX,
     SUMMARY_PREFIX,
     ControllerProcessOptions,
+    SideTask,
 )
 from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
@@ -75,18 +74,8 @@ SIGNED_STRANGER_MESSAGES = ("HEARTBEAT", "COMMAND_LONG")
 """With signing only the handshake begins a flight."""
 
 
-class SideTask(Protocol):
-    """Something the loop serves besides the flight: opened, polled each pass, closed."""
-
-    def open(self) -> None: ...
-    def poll(self) -> None: ...
-    def close(self) -> None: ...
-
-
 class ControllerProcess:
-    """The controller's UDP loop: start(), serve_forever() until stop(), then close().
-
-    side_tasks: polled once per pass of the loop (at least every MAX_BLOCK_S)."""
+    """The controller's UDP loop: start(), serve_forever() until stop(), then close()."""
 
     def __init__(
         self, options: ControllerProcessOptions, side_tasks: Sequence[SideTask] = ()

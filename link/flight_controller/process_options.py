@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
@@ -50,3 +51,12 @@ class ControllerProcessOptions:
             )
         if not self.spin_s >= 0.0:
             raise InputError(f"spin_s must be >= 0, got {self.spin_s!r}")
+
+
+class SideTask(Protocol):
+    """What the controller loop serves besides the flight (e.g. --gcs-listen's socket):
+    opened with the process, polled once per pass of the loop (at least every 50 ms), closed."""
+
+    def open(self) -> None: ...
+    def poll(self) -> None: ...
+    def close(self) -> None: ...

@@ -28,6 +28,7 @@ from quadcosim.fmu.interface import (
     check_interface,
 )
 from quadcosim.scenarios.spec.dryden import DrydenForce, DrydenSpec
+from quadcosim.scenarios.spec.home import HomePoint
 from quadcosim.scenarios.spec.scenario_fields import (
     DEFAULT_DIVERGENCE_ERROR_M,
     DISTURBANCE_KINDS,
@@ -113,23 +114,6 @@ class PlantOverrides:
         """`base` (default VehicleParams()) with the values set, then mass and inertia scaled."""
         params = replace(base or VehicleParams(), **dict(self.values))
         return params.scaled(self.mass_scale, self.inertia_scale)
-
-
-@dataclass(frozen=True)
-class HomePoint:
-    """[home]: the world frame's origin on Earth (WGS-84 latitude, longitude [deg], height above
-    the ellipsoid [m]); defaults and ranges from scenario_fields.HOME."""
-
-    latitude_deg: float = HOME["latitude_deg"].default
-    longitude_deg: float = HOME["longitude_deg"].default
-    altitude_m: float = HOME["altitude_m"].default
-
-    def problem(self) -> tuple[str, str, float] | None:
-        """(key, rule, value) of the first value out of its range; None: all in range."""
-        for key in ("latitude_deg", "longitude_deg", "altitude_m"):
-            if (rule := HOME[key].problem(getattr(self, key))) is not None:
-                return key, rule, getattr(self, key)
-        return None
 
 
 @dataclass(frozen=True)

@@ -282,6 +282,6 @@ def _scenario_with(section: str, name: str, value: float) -> str:
             lines += [f"{k} = {v}" for k, v in pulse.items()]
         else:
             lines.append(f"{name} = {number}")
-    if section in ("plant", "initial_state", "flight_computer"):
+    if section in ("plant", "initial_state", "flight_computer", "home"):
         lines += [f"[{section}]", f"{name} = {number}"]
     return "\n".join(lines) + "\n"
