@@ -48,6 +48,8 @@ class PositionLoop:
             raise ValueError("PositionLoop: fusion_weight needs a fuzzy table")
         gains = config.position_pid
         self.k0 = (gains.kp_1_s2, gains.ki_1_s3, gains.kd_1_s)
+        self.configured_k0 = self.k0
+        """K0 as configured; set_k0 changes k0 in flight, restore_k0 undoes it."""
         self.feedforward = gains.acceleration_feedforward
         self.fuzzy = fuzzy
         self.fusion_weight = fusion_weight
@@ -65,6 +67,21 @@ class PositionLoop:
         """|e| [m] of the last step."""
         self.alpha = math.nan
         """The fusion weight of the last step (NaN without `fusion_weight`)."""
+
+    def set_k0(self, index: int, value: float) -> float:
+        """K0[index] (0: Kp, 1: Ki, 2: Kd) = value from now on; returns the old value. Without a
+        fuzzy table the gains in use follow at once (with one, at the next step)."""
+        k0 = list(self.k0)
+        old, k0[index] = k0[index], value
+        self.k0 = (k0[0], k0[1], k0[2])
+        if self.fuzzy is None:
+            self.kp, self.ki, self.kd = ([k] * 3 for k in self.k0)
+        return old
+
+    def restore_k0(self) -> None:
+        """K0 as configured again (a new flight starts from the configured gains)."""
+        self.k0 = self.configured_k0
+        self.reset()
 
     def acceleration(
         self, state: VehicleState, reference: ReferencePreview, dt_s: float

@@ -46,7 +46,7 @@ from quadcosim.link.flight_controller.process_options import (
     ControllerProcessOptions,
     SideTask,
 )
-from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
+from quadcosim.link.wire import codec, gain_messages, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.screen import StrangerScreen
 from quadcosim.link.wire.signing import SigningConfig
@@ -62,6 +62,7 @@ CONTROLLER_ACCEPTS = (
     "HEARTBEAT",
     "TIMESYNC",
     "COMMAND_LONG",
+    "PARAM_SET",
 )
 MAX_BLOCK_S = 0.05
 """Longest single blocking wait, so a stop request or a due HEARTBEAT is never late by more."""
@@ -331,6 +332,8 @@ class ControllerProcess:
             return self._on_session_start(item, sender)
         elif isinstance(item, session_messages.SessionEnd):
             return self._on_session_end(item, sender)
+        elif isinstance(item, gain_messages.GainUpdate) and not item.answer:
+            return self.session.set_gain(item.name, item.value)
         elif isinstance(item, session_messages.OtherCommand):
             self.gate.counters.commands_unsupported += 1
             return [

@@ -35,6 +35,8 @@ from quadcosim.contract import Controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.step import timed_step
 from quadcosim.errors import InputError
+from quadcosim.link.flight_controller.flight_gains import restore_gains
+from quadcosim.link.flight_controller.flight_gains import set_gain as apply_gain
 from quadcosim.link.flight_controller.process_options import DEFAULT_STATE_TIMEOUT_S
 from quadcosim.link.flight_controller.setpoint_buffer import SetpointBuffer
 from quadcosim.link.wire import codec, housekeeping, setpoints
@@ -136,6 +138,7 @@ class ControllerSession:
         flagged as the process was told); control_period_us, start_time_us: the flight's
         period and the time of its first step [µs].
         """
+        restore_gains(self.controller)
         self.controller.reset()
         self.setpoints.clear()
         self.explicit = mode is not None
@@ -287,6 +290,10 @@ class ControllerSession:
                 round(reference_us + ahead_us),
             )
         return False
+
+    def set_gain(self, name: str, value: float) -> list[mav.MAVLink_message]:
+        """A gain the simulator forwards in flight (flight_gains.set_gain): the answers."""
+        return apply_gain(self.controller, name, value)
 
     def _leave_failsafe(self, time_us: int) -> None:
         if not self.in_failsafe:

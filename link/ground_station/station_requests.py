@@ -4,8 +4,9 @@ Answered (docs/mavlink.md §9): COMMAND_LONG / COMMAND_INT with COMMAND_ACK (REQ
 any message the vehicle sends, REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION,
 SET_MESSAGE_INTERVAL / GET_MESSAGE_INTERVAL; arming, mode changes, takeoff, land and return
 DENIED; the rest UNSUPPORTED); the parameter protocol; the mission download; TIMESYNC; FTP with a
-NAK at once (not served). PARAM_SET is refused with the value unchanged and a STATUSTEXT
-saying why. Nothing here reaches the flight: the answers are built from what the stream saw.
+NAK at once (not served). A PARAM_SET the stream does not forward to the controller (it does
+for an in-flight gain in real time) is refused with the value unchanged and a STATUSTEXT.
+Nothing here reaches the flight: the answers are built from what the stream saw.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ FTP_PAYLOAD_BYTES = 251
 PARAM_SET_REFUSAL = {
     "inproc": "an in-process flight stays reproducible",
     "lockstep": "a lockstep flight stays reproducible",
-    "realtime": "gains are not forwarded to the controller process yet",
+    "realtime": "in flight only PID_KP, PID_KI and PID_KD change",
     "controller": "the controller process's gains are fixed when it starts (--config-json)",
 }
 """Why PARAM_SET leaves a value unchanged, by transport."""

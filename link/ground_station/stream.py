@@ -28,7 +28,11 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.contract import ActuatorOutput, VehicleState
 from quadcosim.link.ground_station import mission, station_requests
 from quadcosim.link.ground_station.geodetic import Geodetic
-from quadcosim.link.ground_station.parameters import vehicle_parameters
+from quadcosim.link.ground_station.parameters import (
+    param_index,
+    param_value_message,
+    vehicle_parameters,
+)
 from quadcosim.link.ground_station.station_requests import VehicleData
 from quadcosim.link.ground_station.vehicle_messages import (
     BUILDERS,
@@ -38,6 +42,7 @@ from quadcosim.link.ground_station.vehicle_messages import (
 )
 from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
+from quadcosim.link.wire.gain_messages import IN_FLIGHT_GAINS
 from quadcosim.link.wire.udp import Address, UdpSocket, format_address
 from quadcosim.units import MS_PER_S
 
@@ -45,6 +50,10 @@ LOG = logging.getLogger("quadcosim.link.gcs")
 GCS_MODES = ("inproc", "lockstep", "realtime")
 """The transports a stream can watch."""
 POLL_PERIOD_S = 0.02
+GAIN_ANSWER_TIMEOUT_S = 2.0
+"""A forwarded PARAM_SET the controller has not answered by then is reported unchanged."""
+GainForwarder = Callable[[str, float, float, Callable[[str, float], None]], bool]
+"""(name, old, new, on_value) -> forwarded? (UdpSimulatorTransport.set_gain)."""
 MAX_DATAGRAMS_PER_POLL = 64
 MAX_IGNORED_TYPES = 64
 STATUSTEXT_SEVERITY = {
@@ -113,6 +122,7 @@ class GroundStationStream:
         period_s: float = 0.0,
         max_thrust_n: float = math.inf,
         wait_s: float = 0.0,
+        forward_gain: GainForwarder | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if mode not in GCS_MODES:
@@ -124,7 +134,10 @@ class GroundStationStream:
         self.data = data
         self.max_thrust_n = max_thrust_n
         self.wait_s = wait_s
+        self.forward_gain = forward_gain
         self.clock = clock
+        self._pending_gains: dict[str, tuple[float, float]] = {}
+        """Gain forwarded to the controller -> (its value before, when to give up [s])."""
         self.counters = GroundStationCounters()
         self.endpoint = MavlinkEndpoint(VEHICLE, accept_types=ALL_COMMON_TYPES)
         self.socket = UdpSocket((address[0] if _is_loopback(address) else "0.0.0.0", 0), address)
@@ -137,10 +150,18 @@ class GroundStationStream:
 
     @classmethod
     def for_flight(
-        cls, address: Address, *, mode: str, scenario: object, config: object, wait_s: float = 0.0
+        cls,
+        address: Address,
+        *,
+        mode: str,
+        scenario: object,
+        config: object,
+        wait_s: float = 0.0,
+        forward_gain: GainForwarder | None = None,
     ) -> GroundStationStream:
         """The stream of one flight: the scenario's home, reference mission and parameters,
-        the controller's gains (config: a ControllerConfig; scenario: a Scenario)."""
+        the controller's gains (config: a ControllerConfig; scenario: a Scenario);
+        forward_gain: how a PARAM_SET of a gain reaches the controller (real time)."""
         h = scenario.home
         home = Geodetic(h.latitude_deg, h.longitude_deg, h.altitude_m)
         data = VehicleData(
@@ -158,6 +179,7 @@ class GroundStationStream:
             period_s=scenario.control_period_s,
             max_thrust_n=4.0 * config.vehicle.max_rotor_thrust_n,
             wait_s=wait_s,
+            forward_gain=forward_gain,
         )
 
     # -- lifecycle ---------------------------------------------------------------------------
@@ -296,6 +318,8 @@ class GroundStationStream:
         self._next_poll_s = self.clock() + POLL_PERIOD_S
         if not self.socket.is_open:
             return
+        if self._pending_gains:
+            self._expire_gains()
         for datagram in self.socket.drain(MAX_DATAGRAMS_PER_POLL):
             for msg in self.endpoint.parse(datagram):
                 self.counters.messages_received += 1
@@ -303,6 +327,9 @@ class GroundStationStream:
                 self._handle(msg)
 
     def _handle(self, msg: mav.MAVLink_message) -> None:
+        if msg.get_type() == "PARAM_SET" and self._forward(msg):
+            self.counters.answered += 1
+            return
         replies = station_requests.answer(msg, self.data, lambda: self.snap, self.clock())
         if replies:
             self.counters.answered += 1
@@ -314,6 +341,46 @@ class GroundStationStream:
         types, kind = self.counters.ignored_types, msg.get_type()
         if kind in types or len(types) < MAX_IGNORED_TYPES:
             types[kind] = types.get(kind, 0) + 1
+
+    # -- gains changed in flight -------------------------------------------------------------
+    def _forward(self, msg: mav.MAVLink_message) -> bool:
+        """A PARAM_SET of an in-flight gain sent on to the controller (real time); False: not
+        forwarded (answered as any PARAM_SET)."""
+        name = str(msg.param_id).rstrip("\x00")
+        index = param_index(self.data.parameters, name, -1)
+        value = float(msg.param_value)
+        if self.forward_gain is None or name not in IN_FLIGHT_GAINS or index is None:
+            return False
+        if not math.isfinite(value):
+            return False
+        old = self.data.parameters[index].value
+        if not self.forward_gain(name, old, value, self._gain_answered):
+            return False
+        self._pending_gains[name] = (old, self.clock() + GAIN_ANSWER_TIMEOUT_S)
+        return True
+
+    def _gain_answered(self, name: str, value: float) -> None:
+        """The controller's PARAM_VALUE: the parameter changes, the station hears it."""
+        self._pending_gains.pop(name, None)
+        index = param_index(self.data.parameters, name, -1)
+        if index is None:
+            return
+        parameters = list(self.data.parameters)
+        parameters[index] = replace(parameters[index], value=value)
+        self.data.parameters = tuple(parameters)
+        self._send(param_value_message(self.data.parameters, index))
+
+    def _expire_gains(self) -> None:
+        """A forwarded PARAM_SET the controller did not take in time: unchanged, and why."""
+        now = self.clock()
+        for name, (old, give_up_s) in list(self._pending_gains.items()):
+            if now >= give_up_s:
+                del self._pending_gains[name]
+                index = param_index(self.data.parameters, name, -1)
+                self._send(param_value_message(self.data.parameters, index))
+                text = f"PARAM_SET {name}: the controller did not change it (still {old:g})"
+                for msg in session_messages.statustext_messages(mav.MAV_SEVERITY_WARNING, text):
+                    self._send(msg)
 
 
 def _is_loopback(address: Address) -> bool:

@@ -34,6 +34,7 @@ from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.simulator.peer_watch import PeerWatch
 from quadcosim.link.wire import codec, housekeeping, session_messages
 from quadcosim.link.wire.endpoint import MavlinkEndpoint, PacketRecorder
+from quadcosim.link.wire.gain_messages import GainUpdate
 from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.screen import StrangerScreen
 from quadcosim.link.wire.signing import SigningConfig, signing_timestamp_now
@@ -48,6 +49,7 @@ SIMULATOR_ACCEPTS = (
     "TIMESYNC",
     "COMMAND_ACK",
     "STATUSTEXT",
+    "PARAM_VALUE",
 )
 MAX_STATUSTEXT_EVENTS = 20
 """STATUSTEXT lines of the controller recorded as events (later ones are only counted)."""
@@ -98,6 +100,8 @@ class SimulatorLink:
         """Datagrams from addresses other than the controller's (a spawned one's socket only:
         with a fixed endpoint the socket drops them)."""
         self._on_answer = on_answer
+        self.on_gain: Callable[[GainUpdate], None] | None = None
+        """Hears the controller's PARAM_VALUE (gain_forward.GainForward sets it)."""
         self._peer_changed = False
         self._foreign_address = 0
         self._step = 0
@@ -342,6 +346,8 @@ class SimulatorLink:
                 self._on_ack(item)
             elif isinstance(item, session_messages.StatusText):
                 self._on_statustext(item)
+            elif isinstance(item, GainUpdate) and item.answer and self.on_gain is not None:
+                self.on_gain(item)
 
     def _note_foreign(self, sender: Address, reason: str, why: str) -> None:
         peer = self.socket.peer

@@ -24,6 +24,7 @@ from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
 from quadcosim.errors import InputError
 from quadcosim.link.relay.relay_process import RelayProcess
 from quadcosim.link.simulator.answers import AnswerBook
+from quadcosim.link.simulator.gain_forward import GainAnswer, GainForward
 from quadcosim.link.simulator.handshake import ControllerHandshake, end_session
 from quadcosim.link.simulator.link_stats import LinkStats, json_ready
 from quadcosim.link.simulator.lockstep import LockstepPacing
@@ -83,6 +84,7 @@ class UdpSimulatorTransport:
         self.relay: RelayProcess | None = None
         self._tlog: TlogWriter | None = None
         self._channel: StepChannel | None = None
+        self._gains: GainForward | None = None
         self.controller_log_path: Path | None = (
             Path(options.tlog_path).parent / CONTROLLER_LOG_FILE
             if options.tlog_path is not None
@@ -158,6 +160,16 @@ class UdpSimulatorTransport:
         if self._channel is None:
             raise RuntimeError(f"{self.name} transport is not started; call start() first")
         return self.pacing.exchange(step, t_s, state, preview)
+
+    def set_gain(self, name: str, old: float, new: float, on_value: GainAnswer) -> bool:
+        """Forward a ground station's PARAM_SET of a gain to the controller (real time only;
+        gain_forward.py); False: not now (lockstep, or no controller yet)."""
+        if self.name != REALTIME or self.link is None or self.link.peer is None:
+            return False
+        if self._gains is None:
+            self._gains = GainForward(self.link)
+        self._gains.request(name, old, new, on_value)
+        return True
 
     def add_observer(self, observer: FlightObserver) -> None:
         """observer.event() hears every link event (failsafe, disarmed, peer, ...) at once."""

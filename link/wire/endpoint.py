@@ -19,7 +19,7 @@ from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
+from quadcosim.link.wire import codec, gain_messages, housekeeping, session_messages, setpoints
 from quadcosim.link.wire.codec import Identity, LinkDecodeError
 from quadcosim.link.wire.mavlink_fast import fast_decode
 from quadcosim.link.wire.rejections import Rejections
@@ -56,6 +56,8 @@ _DECODERS: dict[str, Callable[[mav.MAVLink_message], LinkItem]] = {
     "COMMAND_LONG": session_messages.command_from_message,
     "COMMAND_ACK": session_messages.ack_from_message,
     "STATUSTEXT": session_messages.statustext_from_message,
+    "PARAM_SET": gain_messages.gain_from_message,
+    "PARAM_VALUE": gain_messages.gain_from_message,
 }
 CONTRACT_MESSAGE_TYPES = frozenset(_DECODERS)
 SESSION_EXEMPT_TYPES = frozenset(("COMMAND_LONG", "HEARTBEAT"))

@@ -108,7 +108,7 @@ class FlightWorker:
         config = controller_config(scenario, spec.config)
         transport = self._transport(spec, config)
         plant = self._plant(scenario)
-        with _ground_station(spec, config, observers) as observers:
+        with _ground_station(spec, config, transport, observers) as observers:
             try:
                 result = fly(
                     scenario,
@@ -194,9 +194,13 @@ class FlightWorker:
 
 @contextmanager
 def _ground_station(
-    spec: FlightSpec, config: ControllerConfig, observers: Sequence[FlightObserver]
+    spec: FlightSpec,
+    config: ControllerConfig,
+    transport: Transport,
+    observers: Sequence[FlightObserver],
 ) -> Iterator[Sequence[FlightObserver]]:
-    """The observers, plus the spec's ground-station stream (opened here, closed after)."""
+    """The observers, plus the spec's ground-station stream (opened here, closed after); a
+    real-time UDP transport forwards its PARAM_SETs of gains to the controller."""
     if spec.gcs is None:
         yield observers
         return
@@ -209,6 +213,7 @@ def _ground_station(
         scenario=spec.scenario,
         config=config,
         wait_s=spec.gcs_wait_s,
+        forward_gain=getattr(transport, "set_gain", None),
     )
     station.open()
     try:

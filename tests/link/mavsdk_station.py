@@ -5,8 +5,9 @@ to be in the air, reads what MAVSDK's telemetry, param and mission plugins give,
 
 Listens on udpin://127.0.0.1:PORT (prints `listening on 127.0.0.1:PORT`), where a flight's
 --gcs stream sends. Waits up to SECONDS for an autopilot and for in_air; while in the air it
-samples position, velocity_ned, attitude and the rest every 50 ms, reads every parameter and
-downloads the mission, and stops when the vehicle is no longer in the air (or SECONDS pass).
+samples position, velocity_ned, attitude and the rest every 50 ms, reads every parameter,
+downloads the mission, sets PID_KP to 6 (a gain changed in flight), and stops when the vehicle
+is no longer in the air (or SECONDS pass).
 """
 
 import json
@@ -40,7 +41,7 @@ def watch(system, stop_at: float) -> dict:
     while time.monotonic() < stop_at and not telemetry.in_air():
         time.sleep(SAMPLE_PERIOD_S)
     seen["in_air"] = telemetry.in_air()
-    params_read = mission_read = False
+    params_read = mission_read = gain_set = False
     while time.monotonic() < stop_at and telemetry.in_air():
         seen["samples"].append(sample(telemetry))
         if not params_read:
@@ -52,6 +53,14 @@ def watch(system, stop_at: float) -> dict:
             mission_read = True
             items = MissionRaw(system).download_mission()
             seen["mission"] = [[i.seq, i.frame, i.command, i.x, i.y, i.z] for i in items]
+        elif not gain_set:
+            gain_set = True
+            try:
+                Param(system).set_param_float("PID_KP", 6.0)
+                seen["gain_set"] = "ok"
+            except Exception as error:  # noqa: BLE001 - the test reads what MAVSDK said
+                seen["gain_set"] = repr(error)
+            seen["kp_after"] = Param(system).get_param_float("PID_KP")
         time.sleep(SAMPLE_PERIOD_S)
     seen["landed_after"] = str(telemetry.landed_state().name)
     seen["mode_after"] = str(telemetry.flight_mode().name)

@@ -3,7 +3,8 @@ script waits for in-air and reads what its telemetry, param and mission plugins 
 real-time flight; the values are checked against the flight's trajectory.csv and scenario.
 
 One flight for the whole file (a module fixture): 4 s of figure-8 in real time, started once
-MAVSDK has spoken (--gcs-wait-s), with the origin moved by --home.
+MAVSDK has spoken (--gcs-wait-s), with the origin moved by --home; MAVSDK sets PID_KP to 6
+during it.
 """
 
 import csv
@@ -163,10 +164,28 @@ def test_mavsdk_reads_the_parameters_and_the_mission(session):
     scenario = load_scenario("figure8").with_duration(DURATION_S).with_home(HOME)
     config = controller_config(scenario, None)
     expected = {p.name: float(np.float32(p.value)) for p in vehicle_parameters(config, scenario)}
-    assert seen["params"] == expected
+    assert seen["params"] == expected  # read before the gain was changed
     waypoints = reference_waypoints(scenario.trajectory, DURATION_S, Geodetic(*HOME))
     assert [(seq, x, y) for seq, _, _, x, y, _ in seen["mission"]] == [
         (i, round(p.lat_deg * 1e7), round(p.lon_deg * 1e7)) for i, p in enumerate(waypoints)
     ]
     heights = np.array([z for *_, z in seen["mission"]])
     assert np.allclose(heights, [p.alt_m - HOME[2] for p in waypoints], atol=1e-5)
+
+
+def test_a_gain_set_by_mavsdk_changes_the_realtime_flight(session):
+    """PARAM_SET PID_KP = 6 reaches the controller within the flight: MAVSDK's set succeeds
+    (its PARAM_VALUE echo says 6), result.json records a `gain` event with time and old/new,
+    and trajectory.csv's Kp jumps by 1.5 at that step, give or take what the fuzzy adaptation
+    moves it in one step (its largest step elsewhere, a third of the jump at most)."""
+    seen, columns, out = session
+    assert seen["gain_set"] == "ok" and seen["kp_after"] == 6.0, seen.get("gain_set")
+    events = json.loads((out / "result.json").read_text())["events"]
+    (gain,) = [e for e in events if e["kind"] == "gain"]
+    assert gain["message"] == "PID_KP 4.5 -> 6" and 0.0 < gain["t_s"] < DURATION_S
+    kp = columns["kp_1_s2"]
+    steps = np.diff(kp)
+    k = int(np.argmax(steps))
+    others = np.delete(np.abs(steps), k)
+    assert abs(steps[k] - 1.5) <= others.max() < steps[k] / 2
+    assert abs(columns["time_s"][k] - gain["t_s"]) < 0.5  # the change at the event, not later
