@@ -1,6 +1,6 @@
 """A pymavlink ground station for the --gcs tests: listens, asks, records, prints a summary.
 
-    python ground_station.py SECONDS
+    python ground_station.py SECONDS [FLOOD]
 
 Binds 127.0.0.1:0 and prints `listening on HOST:PORT`; a flight streams to that address. When it
 first hears the vehicle it sends what a ground station sends on connecting (its HEARTBEAT, a
@@ -8,7 +8,8 @@ MAV_CMD_REQUEST_MESSAGE for ATTITUDE, HOME_POSITION and an unknown message, an a
 unknown command, PARAM_REQUEST_LIST, a PARAM_SET, a PARAM_REQUEST_READ of an index that does not
 exist, MISSION_REQUEST_LIST, an FTP request, a TIMESYNC request and a junk datagram). It stops
 SECONDS after starting, or shortly after a STATUSTEXT says the flight ended, and prints one JSON
-line of what it saw.
+line of what it saw. With FLOOD it then sends that many more datagrams at once: parameter lists,
+requests for messages, parameters and mission items that do not exist, truncated packets, junk.
 """
 
 import json
@@ -24,6 +25,7 @@ LINGER_S = 0.3
 
 def main() -> None:
     seconds = float(sys.argv[1])
+    flood = int(sys.argv[2]) if len(sys.argv) > 2 else 0
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     sock.settimeout(0.05)
@@ -62,7 +64,25 @@ def main() -> None:
             for request in requests():
                 sock.sendto(request.pack(link), vehicle)
             sock.sendto(b"\xfd\x09junk that is no packet", vehicle)
+            burst = flood_datagrams(link)
+            for k in range(flood):
+                sock.sendto(burst[k % len(burst)], vehicle)
     print(json.dumps(seen), flush=True)
+
+
+def flood_datagrams(link) -> list[bytes]:
+    """What a misbehaving ground station floods with: each answered with an error or nothing."""
+    unknown = mav.MAVLink_command_long_message(
+        1, 1, mav.MAV_CMD_REQUEST_MESSAGE, 0, 60000, 0, 0, 0, 0, 0, 0
+    )
+    packets = [
+        mav.MAVLink_param_request_list_message(1, 1).pack(link),
+        unknown.pack(link),
+        mav.MAVLink_param_request_read_message(1, 1, b"NO_SUCH_PARAM", -1).pack(link),
+        mav.MAVLink_mission_request_int_message(1, 1, 9999, 0).pack(link),
+        mav.MAVLink_command_long_message(1, 1, 65000, 0, 0, 0, 0, 0, 0, 0, 0).pack(link),
+    ]
+    return packets + [p[: len(p) // 2] for p in packets] + [bytes(range(256))]
 
 
 def requests() -> list:

@@ -150,9 +150,11 @@ def test_an_interrupted_flight_says_its_step_once():
     }
 
 
-def _station():
+def _station(flood=0):
     process = subprocess.Popen(
-        [sys.executable, str(GROUND_STATION), str(FINISH_S)], stdout=subprocess.PIPE, text=True
+        [sys.executable, str(GROUND_STATION), str(FINISH_S), str(flood)],
+        stdout=subprocess.PIPE,
+        text=True,
     )
     line = process.stdout.readline()
     assert line.startswith("listening on "), line
@@ -219,9 +221,14 @@ def test_a_pymavlink_ground_station_watches_an_inprocess_flight():
         assert np.allclose([east, north, -down], [x, y, z], atol=1e-6)  # float32 on the wire
 
 
-def test_a_ground_station_attached_to_a_lockstep_flight_changes_nothing():
+FLOOD = 3000
+"""Datagrams a misbehaving station floods a flight with (requests that do not exist, halves of
+packets, junk): far more than the stream reads in the flight (64 per poll)."""
+
+
+def test_a_ground_station_flooding_a_lockstep_flight_changes_nothing():
     without = _fly("lockstep", 3.0)
-    process, address = _station()
+    process, address = _station(FLOOD)
     with_station = _fly("lockstep", 3.0, gcs=address)
     seen = _seen(process)
     np.testing.assert_array_equal(with_station.record.position_m, without.record.position_m)
@@ -233,7 +240,8 @@ def test_a_ground_station_attached_to_a_lockstep_flight_changes_nothing():
 
 @pytest.mark.realtime
 def test_a_ground_station_sees_a_realtime_flight_at_a_few_hz():
-    process, address = _station()
+    """With a flooding station too: the real-time flight completes."""
+    process, address = _station(FLOOD)
     result = _fly("realtime", 2.0, gcs=address)
     seen = _seen(process)
     assert result.status == "completed"
