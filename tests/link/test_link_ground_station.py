@@ -226,8 +226,14 @@ FLOOD = 3000
 packets, junk): far more than the stream reads in the flight (64 per poll)."""
 
 
-def test_a_ground_station_flooding_a_lockstep_flight_changes_nothing():
-    without = _fly("lockstep", 3.0)
+@pytest.fixture(scope="module")
+def without():
+    """A lockstep flight with no ground station, for the ones with one to equal (one flight for
+    the file's tests)."""
+    return _fly("lockstep", 3.0)
+
+
+def test_a_ground_station_flooding_a_lockstep_flight_changes_nothing(without):
     process, address = _station(FLOOD)
     with_station = _fly("lockstep", 3.0, gcs=address)
     seen = _seen(process)
@@ -262,7 +268,7 @@ def _mavproxy() -> str:
 
 
 @pytest.mark.realtime
-def test_mavproxy_watches_flights_and_fetches_the_parameters(tmp_path):
+def test_mavproxy_watches_flights_and_fetches_the_parameters(tmp_path, without):
     """MAVProxy with its default modules (as a user starts it): a lockstep flight it watches is
     bit-identical to one without it; in a real-time flight it fetches every parameter, names
     the modes (PX4's OFFBOARD, LOITER), and warns of no fence breach and no timeout."""
@@ -299,7 +305,6 @@ def test_mavproxy_watches_flights_and_fetches_the_parameters(tmp_path):
                 break
         else:
             pytest.fail(f"MAVProxy did not start within {MAVPROXY_START_S} s: {started}")
-        without = _fly("lockstep", 3.0)
         result = _fly("lockstep", 3.0, gcs=address)
         # it fetches once it has heard the vehicle: < 1 s on loopback, within the 4 s flight
         realtime = _fly("realtime", 4.0, gcs=address, gcs_wait_s=MAVPROXY_START_S)
