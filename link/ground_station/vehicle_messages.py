@@ -207,36 +207,27 @@ TARGET_TYPE_MASK = 0
 rate all given)."""
 
 
-def _target(snap: Snapshot) -> tuple | None:
-    """(position, velocity, acceleration ENU, yaw NED [rad], yaw rate NED [rad/s]) of the
-    reference at the state's time; None without a reference."""
+def _target(snap: Snapshot) -> tuple[tuple[float, float, float], tuple[float, ...]] | None:
+    """The reference at the state's time: (its ENU position [m], (velocity, acceleration NED,
+    yaw NED [rad], yaw rate NED [rad/s])); None without a reference."""
     if snap.reference is None:
         return None
     ref = snap.reference.sample(snap.t_s)
+    (x, y, z), (vx, vy, vz), (ax, ay, az) = (
+        (float(v) for v in vector)
+        for vector in (ref.position_m, ref.velocity_m_s, ref.acceleration_m_s2)
+    )
     yaw = math.remainder(math.pi / 2.0 - float(ref.yaw_rad), 2.0 * math.pi)
-    return ref.position_m, ref.velocity_m_s, ref.acceleration_m_s2, yaw, -float(ref.yaw_rate_rad_s)
+    return (x, y, z), (vy, vx, -vz, ay, ax, -az, yaw, -float(ref.yaw_rate_rad_s))
 
 
 def position_target_local_message(snap: Snapshot) -> mav.MAVLink_message | None:
     """POSITION_TARGET_LOCAL_NED: the reference (the setpoint) beside the actual position."""
     if (target := _target(snap)) is None:
         return None
-    (x, y, z), (vx, vy, vz), (ax, ay, az), yaw, yaw_rate = target
+    (x, y, z), rest = target
     return mav.MAVLink_position_target_local_ned_message(
-        snap.time_boot_ms,
-        mav.MAV_FRAME_LOCAL_NED,
-        TARGET_TYPE_MASK,
-        y,
-        x,
-        -z,
-        vy,
-        vx,
-        -vz,
-        ay,
-        ax,
-        -az,
-        yaw,
-        yaw_rate,
+        snap.time_boot_ms, mav.MAV_FRAME_LOCAL_NED, TARGET_TYPE_MASK, y, x, -z, *rest
     )
 
 
@@ -244,8 +235,8 @@ def position_target_global_message(snap: Snapshot) -> mav.MAVLink_message | None
     """POSITION_TARGET_GLOBAL_INT: the reference on Earth (height above home [m])."""
     if (target := _target(snap)) is None:
         return None
-    (x, y, z), (vx, vy, vz), (ax, ay, az), yaw, yaw_rate = target
-    where = enu_to_geodetic(float(x), float(y), float(z), snap.home)
+    (x, y, z), rest = target
+    where = enu_to_geodetic(x, y, z, snap.home)
     return mav.MAVLink_position_target_global_int_message(
         snap.time_boot_ms,
         mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
@@ -253,14 +244,7 @@ def position_target_global_message(snap: Snapshot) -> mav.MAVLink_message | None
         _deg_e7(where.lat_deg),
         _deg_e7(where.lon_deg),
         where.alt_m - snap.home.alt_m,
-        vy,
-        vx,
-        -vz,
-        ay,
-        ax,
-        -az,
-        yaw,
-        yaw_rate,
+        *rest,
     )
 
 

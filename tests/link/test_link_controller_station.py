@@ -2,7 +2,6 @@
 system id (MAVSDK's 245 here) on a socket of its own, serving its gains as parameters."""
 
 import subprocess
-import sys
 import time
 
 import pytest
@@ -11,6 +10,7 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.link.flight_controller.process_options import READY_PREFIX
 from quadcosim.link.ground_station.parameters import vehicle_parameters
+from quadcosim.link.simulator.spawn import controller_command
 from quadcosim.link.wire.udp import UdpSocket
 
 WAIT_S = 10.0
@@ -23,13 +23,9 @@ def controller():
     with UdpSocket(("127.0.0.1", 0)) as probe:
         port = probe.address[1]
     process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "quadcosim.cli",
-            *"controller --controller pid --listen 127.0.0.1:0".split(),
-            *("--gcs-listen", f"127.0.0.1:{port}"),
-        ],
+        controller_command(
+            ["--controller", "pid", "--listen", "127.0.0.1:0", "--gcs-listen", f"127.0.0.1:{port}"]
+        ),
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
