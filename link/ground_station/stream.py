@@ -69,12 +69,6 @@ STATUSTEXT_SEVERITY = {
 }
 """STATUSTEXT severity per event kind; other kinds are INFO."""
 FLIGHT_ENDS = ("completed", "aborted", "diverged", "interrupted")
-STATE_MESSAGES = tuple(
-    i
-    for i in BUILDERS
-    if i not in (mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
-)
-"""What goes out at the first step and at each event besides the HEARTBEAT."""
 ALL_COMMON_TYPES = frozenset(cls.msgname for cls in mav.mavlink_map.values())
 """Everything a ground station may send passes the endpoint, to be answered or counted."""
 
@@ -104,11 +98,12 @@ class GroundStationStream:
     mode: the flight's transport (GCS_MODES); data: the flight's home, parameters and mission
     (for_flight builds them from a scenario); initial: the state shown before the first step
     (None: no state messages until then); reference: the trajectory whose sample(t) is the
-    setpoint shown (POSITION_TARGET_*; None: none); period_s: the control period [s] (0: learnt from
-    the steps, so that step 0's state says t = 0); max_thrust_n: the four rotors' maximum thrust [N]
-    (VFR_HUD's throttle); wait_s: open() waits this long [s] for a ground station to speak; clock:
-    monotonic seconds (injectable for tests). Nothing opens before open(); close() says
-    goodbye (disarmed, STANDBY, HOLD) and closes.
+    setpoint shown (POSITION_TARGET_*; None: none); period_s: the control period [s] (0:
+    learnt from the steps, and step 0's state says t = 0); max_thrust_n: the four rotors'
+    maximum thrust [N] (VFR_HUD's throttle); wait_s: open() waits this long [s] for a ground
+    station to speak; forward_gain: how a PARAM_SET of an in-flight gain reaches the controller
+    (None: refused); clock: monotonic seconds (injectable for tests). Nothing opens before
+    open(); close() says goodbye (disarmed, STANDBY, HOLD) and closes.
     """
 
     def __init__(
@@ -297,17 +292,13 @@ class GroundStationStream:
                 self.counters.telemetry_sent += 1
 
     def _stream(self, force: bool = False) -> None:
-        """Send each message that is due (force: HEARTBEAT and every state message now)."""
+        """Send each streamed message that is due (force: all of them now)."""
         now = self.clock()
         for message_id, period_s in self.data.intervals_s.items():
-            due = self._next_due_s.get(message_id, 0.0)
-            forced = force and (
-                message_id in STATE_MESSAGES or message_id == mav.MAVLINK_MSG_ID_HEARTBEAT
-            )
             if period_s is None:
                 self._next_due_s.pop(message_id, None)
                 continue
-            if not (forced or now >= due):
+            if not (force or now >= self._next_due_s.get(message_id, 0.0)):
                 continue
             self._send(BUILDERS[message_id](self.snap))
             self._next_due_s[message_id] = now + period_s
@@ -378,7 +369,7 @@ class GroundStationStream:
                 del self._pending_gains[name]
                 index = param_index(self.data.parameters, name, -1)
                 self._send(param_value_message(self.data.parameters, index))
-                text = f"PARAM_SET {name}: the controller did not change it (still {old:g})"
+                text = f"PARAM_SET {name}: not answered, still {old:g}"
                 for msg in session_messages.statustext_messages(mav.MAV_SEVERITY_WARNING, text):
                     self._send(msg)
 

@@ -102,3 +102,55 @@ def test_garbage_datagrams_never_stop_the_stream(datagrams):
             stream.step(k, k * 0.01, _snap().state, output)
         stream.close()
         assert stream.counters.telemetry_sent >= 5
+
+
+def _gain_exchange(forward_gain, seconds_after):
+    """PARAM_SET PID_KP = 6 to a stream that forwards gains; what the station hears once the
+    stream has been stepped `seconds_after` later (fake clock)."""
+    link = mav.MAVLink(None, 255, 190)
+    with UdpSocket(("127.0.0.1", 0)) as station:
+        clock = [0.0]
+        stream = GroundStationStream(
+            station.address,
+            mode="realtime",
+            data=_data(),
+            forward_gain=forward_gain,
+            clock=lambda: clock[0],
+        )
+        stream.open()
+        vehicle = station.poll_from()[1]
+        station.send_to(mav.MAVLink_param_set_message(1, 1, b"PID_KP", 6.0, 9).pack(link), vehicle)
+        output = ActuatorOutput(np.zeros(4), Command(np.zeros(4)), 0.1)
+        for k, t in enumerate((0.1, 0.1 + seconds_after)):
+            clock[0] = t
+            stream.step(k, k * 0.01, _snap().state, output)
+        heard = []
+        while (received := station.poll_from()) is not None:
+            heard += link.parse_buffer(received[0]) or []
+        stream.close()
+    values = [(m.param_id, m.param_value) for m in heard if m.get_type() == "PARAM_VALUE"]
+    texts = [m.text for m in heard if m.get_type() == "STATUSTEXT"]
+    return values, texts, stream
+
+
+def test_a_forwarded_gain_the_controller_takes_is_passed_on():
+    asked = []
+
+    def forward(name, old, new, on_value):
+        asked.append((name, old, new))
+        on_value(name, new)  # the controller's PARAM_VALUE
+        return True
+
+    values, _, stream = _gain_exchange(forward, 0.0)
+    assert asked == [("PID_KP", 4.5, 6.0)] and values == [("PID_KP", 6.0)]
+    assert stream.data.parameters[0].value == 6.0  # a later list says 6 too
+
+
+def test_a_forwarded_gain_nobody_answers_is_reported_unchanged():
+    from quadcosim.link.ground_station.stream import GAIN_ANSWER_TIMEOUT_S
+
+    values, texts, _ = _gain_exchange(lambda *_: True, GAIN_ANSWER_TIMEOUT_S)
+    assert values == [("PID_KP", 4.5)]
+    assert "PARAM_SET PID_KP: not answered, still 4.5" in texts
+    early, _, _ = _gain_exchange(lambda *_: True, GAIN_ANSWER_TIMEOUT_S / 2)
+    assert early == []  # still waiting for the controller
