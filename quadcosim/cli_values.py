@@ -69,15 +69,20 @@ def until_ci(text: str) -> tuple[str, float]:
 
 
 def home(text: str) -> tuple[float, float, float]:
-    """LAT,LON,ALT_M: the world frame's origin (ranges: the scenario's [home], checked there)."""
+    """LAT,LON,ALT_M: the world frame's origin, in the ranges of the scenario's [home]."""
+    from quadcosim.scenarios.spec.scenario_fields import HOME
+
     try:
         values = tuple(float(item) for item in text.split(","))
     except ValueError:
         values = ()
-    if len(values) != 3 or not all(abs(v) < float("inf") for v in values):
+    if len(values) != 3:
         raise argparse.ArgumentTypeError(
             f"expected LAT,LON,ALT_M (degrees, degrees, metres), got {text!r}"
         )
+    for field, value in zip(HOME.fields, values, strict=True):
+        if (rule := field.problem(value)) is not None:
+            raise argparse.ArgumentTypeError(f"{field.name} {rule}, got {value!r}")
     return values
 
 

@@ -366,3 +366,21 @@ def test_run_and_sim_take_gcs(tmp_path, capsys):
     err = capsys.readouterr().err
     assert bad.value.code == 2 and "--gcs" in err and "HOST:PORT" in err
     assert len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("flag", "says"),
+    [
+        ("--home=100,0,0", "latitude_deg must be <= 90 deg, got 100.0"),
+        ("--home=1,2", "expected LAT,LON,ALT_M"),
+        ("--home=47,8,inf", "altitude_m must be a finite number"),
+        ("--gcs-wait-s=-1", "expected a number of seconds >= 0"),
+    ],
+)
+def test_bad_home_or_wait_is_a_usage_error_naming_the_flag(tmp_path, capsys, flag, says):
+    from quadcosim.cli import main
+
+    with pytest.raises(SystemExit) as bad:
+        main([*"run --scenario hover --controller pid".split(), flag, "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert bad.value.code == 2 and flag.split("=")[0] in err and says in err, err
