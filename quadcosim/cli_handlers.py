@@ -95,7 +95,7 @@ def cmd_controller(args: argparse.Namespace) -> int:
         config_from_json,
         deployment_from_json,
     )
-    from quadcosim.link.flight_controller.controller_process import run_controller_process
+    from quadcosim.link.flight_controller.controller_command import run_controller_process
     from quadcosim.link.flight_controller.process_options import ControllerProcessOptions
 
     log_to_stderr()
@@ -114,7 +114,13 @@ def cmd_controller(args: argparse.Namespace) -> int:
             deployment_from_json(args.flight_computer_json) if args.flight_computer_json else None
         ),
     )
-    return run_controller_process(options)
+    side_tasks = []
+    if args.gcs_listen is not None:
+        from quadcosim.link.ground_station.controller_station import ControllerStation
+        from quadcosim.link.ground_station.parameters import vehicle_parameters
+
+        side_tasks.append(ControllerStation(args.gcs_listen, vehicle_parameters(config, None)))
+    return run_controller_process(options, side_tasks)
 
 
 def cmd_latency(args: argparse.Namespace) -> int:

@@ -68,6 +68,34 @@ def until_ci(text: str) -> tuple[str, float]:
     return metric, value
 
 
+def home(text: str) -> tuple[float, float, float]:
+    """LAT,LON,ALT_M: the world frame's origin, in the ranges of the scenario's [home]."""
+    from quadcosim.scenarios.spec.scenario_fields import HOME
+
+    try:
+        values = tuple(float(item) for item in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(
+            f"expected LAT,LON,ALT_M (degrees, degrees, metres), got {text!r}"
+        )
+    for field, value in zip(HOME.fields, values, strict=True):
+        if (rule := field.problem(value)) is not None:
+            raise argparse.ArgumentTypeError(f"{field.name} {rule}, got {value!r}")
+    return values
+
+
+def non_negative_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0, got {text!r}")
+    return value
+
+
 def positive_int(text: str) -> int:
     try:
         value = int(text)
