@@ -139,3 +139,23 @@ def summary_lines(timing: dict[str, Any]) -> list[str]:
         )
     lines += [f"warning: {line}" for line in timing["warnings"]]
     return lines
+
+
+DEPLOYMENT_METRICS = ("deadline_miss_fraction", "command_response_ms_p99", "cpu_demand")
+"""A flight's timing in three numbers, the columns a campaign stores beside the metrics
+(docs/campaigns.md): the largest miss_fraction of any task, the applied commands' p99
+response time [ms] (sample to taking effect) and the share of the core the tasks asked for
+(above 1: more than it has). All 0 on `ideal`; modelled, so the same on any machine."""
+
+
+def deployment_metrics(timing: dict[str, Any]) -> dict[str, float]:
+    """DEPLOYMENT_METRICS of a flight's timing block (result.json's `timing`)."""
+    if timing.get("flight_computer", IDEAL_FLIGHT_COMPUTER) == IDEAL_FLIGHT_COMPUTER:
+        return dict.fromkeys(DEPLOYMENT_METRICS, 0.0)
+    fractions = [block["miss_fraction"] for block in timing["tasks"].values()]
+    finite = [f for f in fractions if not math.isnan(f)]
+    return {
+        "deadline_miss_fraction": max(finite) if finite else math.nan,
+        "command_response_ms_p99": float(timing["command_response_ms"]["p99"]),
+        "cpu_demand": float(timing["demand"]),
+    }

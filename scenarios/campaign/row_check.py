@@ -18,7 +18,13 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from quadcosim.errors import InputError
-from quadcosim.scenarios.campaign.rows import FLOAT64, INT64, STRING, RowColumn
+from quadcosim.scenarios.campaign.rows import (
+    DEPLOYMENT_COLUMNS,
+    FLOAT64,
+    INT64,
+    STRING,
+    RowColumn,
+)
 
 Part = tuple[Path, pa.Table]
 """A part file and its rows."""
@@ -33,11 +39,22 @@ def checked_part(path: Path, table: pa.Table, columns: Sequence[RowColumn]) -> p
         raise InputError(f"{path}: column {extra[0]!r} is not a column of this flights table")
     if len(set(table.column_names)) != len(table.column_names):
         raise InputError(f"{path}: a column appears twice ({', '.join(table.column_names)})")
+    table = _with_deployment_columns(table)
     for column in columns:
         if column.name not in table.column_names:
             raise InputError(f"{path}: no column {column.name!r}")
         _check_column(path, column, table.column(column.name))
     return table.select(names)
+
+
+def _with_deployment_columns(table: pa.Table) -> pa.Table:
+    """A part written before the deployment columns existed (none of them) with them as NaN."""
+    names = [column.name for column in DEPLOYMENT_COLUMNS]
+    if any(name in table.column_names for name in names):
+        return table
+    for name in names:
+        table = table.append_column(name, pa.array(np.full(table.num_rows, np.nan)))
+    return table
 
 
 def check_unique(parts: Sequence[Part], names: Sequence[str], what: str) -> None:

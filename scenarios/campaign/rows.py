@@ -25,6 +25,7 @@ from quadcosim.scenarios.campaign.plan import PlannedFlight
 from quadcosim.scenarios.executor.landed import FlightLost
 from quadcosim.scenarios.flight.flight_record import ABORTED, COMPLETED, DIVERGED, FAILED
 from quadcosim.scenarios.flight.metrics import METRIC_LIMITS, METRIC_NAMES, TIMING_METRICS
+from quadcosim.timing.task_stats import DEPLOYMENT_METRICS, deployment_metrics
 
 if TYPE_CHECKING:
     from quadcosim.scenarios.flight.fly import RunResult
@@ -61,6 +62,14 @@ class RowColumn:
     missing: bool = False
 
 
+DEPLOYMENT_COLUMNS = tuple(
+    RowColumn(name, FLOAT64, limit=Limit(0.0, math.inf), missing=True)
+    for name in DEPLOYMENT_METRICS
+)
+"""The flight's timing on its flight computer (task_stats.DEPLOYMENT_METRICS; NaN for a failed
+flight). A table written before they existed reads them back as NaN (row_check)."""
+
+
 def row_columns(
     factor_keys: Sequence[str],
     scenarios: Sequence[str] = (),
@@ -82,6 +91,7 @@ def row_columns(
             RowColumn(name, FLOAT64, limit=METRIC_LIMITS[name], missing=True)
             for name in METRIC_NAMES
         ),
+        *DEPLOYMENT_COLUMNS,
         RowColumn(WORKER_COLUMN, STRING),
     )
 
@@ -105,7 +115,8 @@ def finish_row(flight: PlannedFlight, flown: RunResult | Exception, worker: str)
         return flight_row(flight, NOT_FLOWN, str(flown), {}, worker)
     if isinstance(flown, Exception):
         return flight_row(flight, FAILED, f"{type(flown).__name__}: {flown}", {}, worker)
-    return flight_row(flight, flown.status, flown.message, flown.metrics, worker)
+    metrics = flown.metrics | deployment_metrics(flown.timing)
+    return flight_row(flight, flown.status, flown.message, metrics, worker)
 
 
 def flight_row(
@@ -127,7 +138,7 @@ def flight_row(
         "status": status,
         "message": message,
     }
-    for name in METRIC_NAMES:
+    for name in (*METRIC_NAMES, *DEPLOYMENT_METRICS):
         row[name] = float(metrics.get(name, math.nan))
     row[WORKER_COLUMN] = worker
     return row

@@ -11,6 +11,7 @@ from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign.journal import TABLE_FOLDER, FlightTable, read_table
 from quadcosim.scenarios.campaign.rows import row_columns
 from quadcosim.scenarios.flight.metrics import METRIC_NAMES
+from quadcosim.timing.task_stats import DEPLOYMENT_METRICS
 
 FACTORS = ("plant.mass_scale", "link.delay_steps")
 
@@ -30,7 +31,7 @@ def row(i: int) -> dict:
         "link.delay_steps": float(i % 3),
         "status": "completed",
         "message": "",
-        **{name: i / 10 for name in METRIC_NAMES},
+        **{name: i / 10 for name in (*METRIC_NAMES, *DEPLOYMENT_METRICS)},
         "worker": "here",
     }
 
@@ -72,7 +73,11 @@ def test_a_broken_part_is_named(tmp_path) -> None:
 
 def test_nan_metrics_are_stored_as_nan(tmp_path) -> None:
     table = FlightTable(tmp_path, row_columns(FACTORS))
-    failed = {**row(0), "status": "failed", **{name: math.nan for name in METRIC_NAMES}}
+    failed = {
+        **row(0),
+        "status": "failed",
+        **{name: math.nan for name in (*METRIC_NAMES, *DEPLOYMENT_METRICS)},
+    }
     table.append([failed])
     table.flush()
     assert math.isnan(read_table(tmp_path).column("rmse_m")[0].as_py())

@@ -20,6 +20,7 @@ import pytest
 
 from quadcosim.scenarios.campaign import report
 from quadcosim.scenarios.flight.metrics import METRIC_NAMES
+from quadcosim.timing.task_stats import DEPLOYMENT_METRICS
 
 SCENARIOS = ("figure8", "pulse-wind")
 CONTROLLERS = ("mpc", "parallel", "cascade")
@@ -53,13 +54,13 @@ def _rows() -> list[dict]:
                     status, message = "completed", ""
                     if controller == "cascade" and delay == 4.0 and sample < 3:
                         status, message, rmse = "diverged", "position error 5.2 m > 5.0 m", 0.9
-                    metrics = {m: rmse * 1.1 for m in METRIC_NAMES}
+                    metrics = {m: rmse * 1.1 for m in (*METRIC_NAMES, *DEPLOYMENT_METRICS)}
                     metrics |= {"rmse_m": rmse, "max_error_m": 3 * rmse, "wall_s": 0.1}
                     if scenario != "pulse-wind":
                         metrics |= {"peak_deviation_m": math.nan, "recovery_time_s": math.nan}
                     if (scenario, delay, controller, sample) == ("figure8", 2.0, "mpc", 11):
                         status, message = "failed", "worker died 3 times"
-                        metrics = dict.fromkeys(METRIC_NAMES, math.nan)
+                        metrics = dict.fromkeys((*METRIC_NAMES, *DEPLOYMENT_METRICS), math.nan)
                     rows.append(
                         {
                             "key": _key(f"{scenario}-{delay}-{controller}-{sample}"),
