@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from quadcosim.timing.work import OSQP, QP_SOLVERS
 from quadcosim.vehicle import VehicleParams
 
 
@@ -65,8 +66,16 @@ class MpcSettings:
     max_iter: int = 4000
     check_termination: int = 10
     """OSQP checks convergence every this many iterations (default 25; 10 measured faster)."""
+    solver: str = OSQP
+    """The QP solver (timing.work.QP_SOLVERS): "osqp" (ADMM, sparse) or "daqp" (dual active
+    set on the dense QP, warm-started from the last working set; max_iter is its iteration
+    limit). docs/controllers.md, "On a flight computer"."""
 
     def __post_init__(self) -> None:
+        if self.solver not in QP_SOLVERS:
+            raise ValueError(
+                f"MpcSettings.solver must be one of {', '.join(QP_SOLVERS)}, got {self.solver!r}"
+            )
         if not 1 <= self.control_horizon_steps <= self.horizon_steps:
             raise ValueError(
                 "MpcSettings: need 1 <= control_horizon_steps <= horizon_steps, got "

@@ -27,8 +27,9 @@ import scipy.linalg
 import scipy.sparse as sparse
 
 from quadcosim.controller.config import MpcSettings
+from quadcosim.controller.daqp_qp import DAQP_ITERATION_LIMIT_FLAG, DAQP_SOLVED_FLAGS, DaqpQp
 from quadcosim.errors import FlightFailed
-from quadcosim.timing.work import OSQP, KernelWork, QpWork
+from quadcosim.timing.work import DAQP, OSQP, KernelWork, QpWork
 from quadcosim.units import NS_PER_MS
 
 
@@ -171,6 +172,11 @@ class LinearMpc:
 
     def _setup_solver(self) -> None:
         s = self.settings
+        self._daqp = None
+        if s.solver == DAQP:
+            self._daqp = DaqpQp(self.hessian, self.constraint, self.lower, self.upper, s.max_iter)
+            self.qp_size = self._daqp.size
+            return
         hessian_triu = sparse.csc_matrix(np.triu(self.hessian))
         constraint = sparse.csc_matrix(self.constraint)
         rows, variables = constraint.shape
@@ -254,8 +260,10 @@ class LinearMpc:
         Straight on OSQP's extension solver (see _extension_solver): the same update of q and
         the same solve as osqp.OSQP.update(q=...) and .solve(), without the wrapper's work.
         """
-        solver = self._step_solver
         gradient = self._gradient(x0, u_prev, reference, disturbance)
+        if self._daqp is not None:
+            return self._solve_daqp(gradient, t_s, x0, max_iter)
+        solver = self._step_solver
         if solver.update_data_vec(gradient, None, None):
             raise MpcSolveError(f"OSQP refused the new linear cost at t = {t_s:.3f} s")
         if max_iter != self._iteration_cap:
@@ -276,6 +284,25 @@ class LinearMpc:
         # solution.x is a new array on every access, so the plan owns its inputs
         inputs = solver.solution.x.reshape(self.control_horizon, self.n_inputs)
         return MpcPlan(inputs, solve_ms, info.iter, self._work(info.iter, info.rho_updates))
+
+    def _solve_daqp(
+        self, gradient: np.ndarray, t_s: float, x0: np.ndarray, max_iter: int | None
+    ) -> MpcPlan:
+        """solve() on DAQP (settings.solver "daqp"): MpcSolveError unless DAQP solved, or the
+        cap (max_iter) stopped it (then its last solution)."""
+        if max_iter is not None and max_iter < 1:
+            raise ValueError(f"max_iter must be >= 1, got {max_iter!r}")
+        start_ns = time.perf_counter_ns()
+        z, iterations, flag = self._daqp.solve(gradient, max_iter)
+        solve_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
+        capped = max_iter is not None and flag == DAQP_ITERATION_LIMIT_FLAG
+        if flag not in DAQP_SOLVED_FLAGS and not capped:
+            raise MpcSolveError(
+                f"DAQP exit flag {flag} after {iterations} iterations at t = {t_s:.3f} s, "
+                f"state {np.array2string(x0, precision=3)}"
+            )
+        inputs = z.reshape(self.control_horizon, self.n_inputs)
+        return MpcPlan(inputs, solve_ms, iterations, self._daqp.work(iterations))
 
     def _work(self, iterations: int, factorisations: int) -> QpWork:
         """The QpWork of a solve, one object per (iterations, factorisations) (iterations

@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-from quadcosim.timing.work import KERNEL_NAMES, KernelWork, QpWork, StepWork
+from quadcosim.timing.work import DAQP, KERNEL_NAMES, OSQP, KernelWork, QpWork, StepWork
 
 IDEAL = "ideal"
 """The target with no compute time: every activation takes 0 (flights as without a target)."""
@@ -69,14 +69,43 @@ QP_TERMS = (
         "n^3 per factorisation",
     ),
 )
-"""The terms of a QP solve's cycles, in the order of a target file's [osqp] table."""
+"""The terms of an OSQP solve's cycles, in the order of a target file's [osqp] table."""
 QP_KEYS = tuple(term.key for term in QP_TERMS)
+DAQP_TERMS = (
+    QpTerm("solve_cycles_per_row", lambda w: float(_rows(w)), "row (n + m) per solve"),
+    QpTerm(
+        "solve_cycles_per_hessian_nonzero",
+        lambda w: float(w.hessian_nonzeros),
+        "nonzero of R (n(n+1)/2) per solve: v = R^-T q, x from u",
+    ),
+    QpTerm(
+        "solve_cycles_per_constraint_nonzero",
+        lambda w: float(w.constraint_nonzeros),
+        "nonzero of M (m n) per solve: the bounds' shift and the final check",
+    ),
+    QpTerm("iteration_cycles", lambda w: float(w.iterations), "active-set change"),
+    QpTerm(
+        "iteration_cycles_per_row",
+        lambda w: float(w.iterations * _rows(w)),
+        "row (n + m) per active-set change",
+    ),
+    QpTerm(
+        "iteration_cycles_per_constraint_nonzero",
+        lambda w: float(w.iterations * w.constraint_nonzeros),
+        "nonzero of M (m n) per active-set change: the slacks of every constraint",
+    ),
+)
+"""The terms of a DAQP solve's cycles (a dual active-set method on the dense QP: its
+QpWork counts R's and M's dense nonzeros, controller/daqp_qp.py), in the order of a target
+file's [daqp] table."""
+SOLVER_TERMS = {OSQP: QP_TERMS, DAQP: DAQP_TERMS}
+"""Each QP solver's terms: a target file's table of that solver holds one figure per term."""
 
 
 @dataclass(frozen=True)
 class FlightComputer:
     """A target's figures: name, what it is, its clock [MHz], where its figures come from, and
-    the cycles per unit of work: qp_cycles[solver] in QP_TERMS order, kernel_cycles in
+    the cycles per unit of work: qp_cycles[solver] in SOLVER_TERMS[solver] order, kernel_cycles in
     work.KERNEL_NAMES order; core and calibration (informative) say what was emulated and by
     which run. The `ideal` target has clock 0 and no figures: it costs nothing."""
 
@@ -99,9 +128,14 @@ IDEAL_COMPUTER = FlightComputer(
 )
 
 
+def solver_keys(solver: str) -> tuple[str, ...]:
+    """The keys of a target file's table for `solver` (SOLVER_TERMS)."""
+    return tuple(term.key for term in SOLVER_TERMS[solver])
+
+
 def qp_counts(work: QpWork) -> tuple[float, ...]:
-    """The counts of a solve's terms, in QP_TERMS order."""
-    return tuple(term.count(work) for term in QP_TERMS)
+    """The counts of a solve's terms, in its solver's SOLVER_TERMS order."""
+    return tuple(term.count(work) for term in SOLVER_TERMS[work.solver])
 
 
 def qp_cycles(target: FlightComputer, work: QpWork) -> float:

@@ -16,8 +16,8 @@ from importlib.resources import files
 
 from quadcosim.errors import InputError
 from quadcosim.limits import Limit
-from quadcosim.timing.cost_model import IDEAL, IDEAL_COMPUTER, QP_KEYS, FlightComputer
-from quadcosim.timing.work import KERNEL_NAMES, OSQP
+from quadcosim.timing.cost_model import IDEAL, IDEAL_COMPUTER, FlightComputer, solver_keys
+from quadcosim.timing.work import DAQP, KERNEL_NAMES, OSQP, QP_SOLVERS
 from quadcosim.toml_schema import (
     NUMBER,
     STRING,
@@ -45,7 +45,10 @@ def _cycle_fields(keys: tuple[str, ...], meaning: str) -> Section:
     return Section(tuple(Field(key, NUMBER, limit=CYCLES, doc=meaning) for key in keys))
 
 
-OSQP_SECTION = _cycle_fields(QP_KEYS, "CPU cycles per unit of an OSQP solve's term")
+SOLVER_SECTIONS = {
+    solver: _cycle_fields(solver_keys(solver), f"CPU cycles per unit of a {solver} solve's term")
+    for solver in QP_SOLVERS
+}
 KERNEL_SECTION = _cycle_fields(KERNEL_NAMES, "CPU cycles per call")
 TOP_SECTION = Section(
     (
@@ -55,6 +58,7 @@ TOP_SECTION = Section(
         Field("core", STRING, "", doc="the CPU core (informative)"),
         Field("calibration", STRING, "", doc="the calibration run the figures come from"),
         Field(OSQP, TABLE, doc="cycles of an OSQP solve, per term"),
+        Field(DAQP, TABLE, None, doc="cycles of a DAQP solve, per term (optional)"),
         Field("kernels", TABLE, doc="cycles of each fixed-cost piece, per call"),
     )
 )
@@ -89,14 +93,18 @@ def parse_flight_computer(text: str, source: str, name: str) -> FlightComputer:
         raise FlightComputerError(f"{source}: the name {IDEAL!r} is the built-in target's")
     top = TomlTable(parse_toml(text, source, FlightComputerError), source, "", FlightComputerError)
     values = top.read(TOP_SECTION)
-    osqp = values[OSQP].read(OSQP_SECTION)
+    qp_cycles = {}
+    for solver in QP_SOLVERS:
+        if values[solver] is not None:
+            figures = values[solver].read(SOLVER_SECTIONS[solver])
+            qp_cycles[solver] = tuple(figures[key] for key in solver_keys(solver))
     kernels = values["kernels"].read(KERNEL_SECTION)
     return FlightComputer(
         name=name,
         description=values["description"],
         clock_mhz=values["clock_mhz"],
         source=values["source"],
-        qp_cycles={OSQP: tuple(osqp[key] for key in QP_KEYS)},
+        qp_cycles=qp_cycles,
         kernel_cycles=tuple(kernels[key] for key in KERNEL_NAMES),
         core=values["core"],
         calibration=values["calibration"],
@@ -113,10 +121,10 @@ def flight_computer_toml(target: FlightComputer, header: str = "") -> str:
         f"source = {_string(target.source)}",
         f"core = {_string(target.core)}",
         f"calibration = {_string(target.calibration)}",
-        "",
-        f"[{OSQP}]  # CPU cycles per unit of each term of a solve (docs/timing.md)",
     ]
-    lines += [f"{k} = {v!r}" for k, v in zip(QP_KEYS, target.qp_cycles[OSQP], strict=True)]
+    for solver, figures in target.qp_cycles.items():
+        lines += ["", f"[{solver}]  # CPU cycles per unit of each term of a solve (docs/timing.md)"]
+        lines += [f"{k} = {v!r}" for k, v in zip(solver_keys(solver), figures, strict=True)]
     lines += ["", "[kernels]  # CPU cycles per call"]
     lines += [f"{k} = {v!r}" for k, v in zip(KERNEL_NAMES, target.kernel_cycles, strict=True)]
     return "\n".join(lines) + "\n"

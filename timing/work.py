@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 OSQP = "osqp"
-QP_SOLVERS = (OSQP,)
+DAQP = "daqp"
+QP_SOLVERS = (OSQP, DAQP)
 """The QP solvers whose work the cost model knows (a target file has one table per solver)."""
 
 
@@ -20,8 +21,10 @@ class QpWork:
 
     solver: which solver (QP_SOLVERS); variables n and constraints m of the QP; the nonzeros
     of the upper triangle of its Hessian P and of its constraint matrix A; iterations the solve
-    took; factorisations: numeric (re)factorisations of the KKT matrix during the solve (OSQP:
-    its rho updates; the first factorisation belongs to setup, done before the flight).
+    took (DAQP: its active-set changes); factorisations: numeric (re)factorisations of the KKT
+    matrix during the solve (OSQP: its rho updates; DAQP: none; the first factorisation belongs
+    to setup, done before the flight). DAQP works on the dense QP: its nonzeros are those of
+    its dense factors, n(n+1)/2 and m n (controller/daqp_qp.py).
     """
 
     solver: str

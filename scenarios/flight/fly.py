@@ -92,13 +92,16 @@ class RunResult:
 def controller_config(
     scenario: Scenario, config: ControllerConfig | None = None
 ) -> ControllerConfig:
-    """The controllers' settings for `scenario`: its control period, the nominal vehicle.
+    """The controllers' settings for `scenario`: its control period, the nominal vehicle, its
+    [mpc] settings.
 
     A given `config` must have the scenario's control period (ValueError otherwise).
     """
     if config is None:
         return ControllerConfig(
-            control_period_s=scenario.control_period_s, vehicle=scenario.nominal_params()
+            control_period_s=scenario.control_period_s,
+            vehicle=scenario.nominal_params(),
+            mpc=scenario.mpc,
         )
     if not math.isclose(config.control_period_s, scenario.control_period_s):
         raise InputError(

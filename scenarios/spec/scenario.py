@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.contract import VehicleState
+from quadcosim.controller.config import MpcSettings
 from quadcosim.errors import InputError
 from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S, is_multiple_of_step
 from quadcosim.fmu.interface import (
@@ -33,6 +34,7 @@ from quadcosim.scenarios.spec.scenario_fields import (
     DISTURBANCE_KINDS,
     FLIGHT_COMPUTER,
     INITIAL_STATE,
+    MPC,
     PLANT,
     TOP,
     TRAJECTORY_KINDS,
@@ -153,6 +155,9 @@ class Scenario:
     """A flight whose 3-D position error passes this [m] ends as diverged."""
     flight_computer: Deployment = field(default_factory=Deployment)
     """Where the controller runs ([flight_computer], --flight-computer): ideal by default."""
+    mpc: MpcSettings = field(default_factory=MpcSettings)
+    """The MPC's solver, horizons and iteration limit ([mpc]); the other MpcSettings are the
+    controllers' own."""
     source: str = "<scenario>"
 
     def __post_init__(self) -> None:
@@ -299,8 +304,9 @@ def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scen
     top = TomlTable(parse_toml(text, source, ScenarioError), source, error=ScenarioError)
     values = top.read(TOP)
     plant, initial = values.pop("plant"), values.pop("initial_state")
-    computer = values.pop("flight_computer")
+    computer, mpc = values.pop("flight_computer"), values.pop("mpc")
     return Scenario(
+        mpc=MpcSettings() if mpc is None else _mpc(mpc),
         flight_computer=(
             Deployment() if computer is None else _flight_computer(computer, _folder(source))
         ),
@@ -378,6 +384,10 @@ def _flight_computer(table: TomlTable, folder: Path) -> Deployment:
     except InputError as error:
         table.fail("target", str(error).partition(": ")[2] or str(error), values["target"])
     return table.build(Deployment, **values)
+
+
+def _mpc(table: TomlTable) -> MpcSettings:
+    return table.build(MpcSettings, **table.read(MPC))
 
 
 def _initial(table: TomlTable) -> InitialCondition:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+from quadcosim.controller.config import MpcSettings
 from quadcosim.fmu.interface import PLANT_VARIABLES
 from quadcosim.limits import Limit
 from quadcosim.registry import FLIGHT_COMPUTER_NAMES, IDEAL_FLIGHT_COMPUTER, MPC_TASK_MODES
@@ -33,6 +34,7 @@ from quadcosim.scenarios.spec.trajectory import (
 )
 from quadcosim.timing.deployment import DEFAULT_GRID_S, INLINE, MIN_RESOLUTION_S
 from quadcosim.timing.tasks import OVERRUN_POLICIES, SKIP
+from quadcosim.timing.work import QP_SOLVERS
 from quadcosim.toml_schema import (
     INTEGER,
     NUMBER,
@@ -92,6 +94,7 @@ TOP = Section(
         Field("plant", TABLE, None, doc="the simulated vehicle (PLANT)"),
         Field("initial_state", TABLE, None, doc="the state at t = 0 (INITIAL_STATE)"),
         Field("flight_computer", TABLE, None, doc="where the controller runs (FLIGHT_COMPUTER)"),
+        Field("mpc", TABLE, None, doc="the MPC's QP solver, horizons, iteration limit (MPC)"),
     )
 )
 
@@ -203,6 +206,41 @@ FLIGHT_COMPUTER = Section(
 )
 """[flight_computer]: target, grid, MPC task, overrun policy (docs/scheduling.md)."""
 
+MPC = Section(
+    (
+        Field(
+            "solver",
+            STRING,
+            MpcSettings.solver,
+            choices=QP_SOLVERS,
+            doc="the QP solver of every MPC (osqp, daqp)",
+        ),
+        Field(
+            "horizon_steps",
+            INTEGER,
+            MpcSettings.horizon_steps,
+            Count(1, 200),
+            doc="prediction horizon Np [control periods]",
+        ),
+        Field(
+            "control_horizon_steps",
+            INTEGER,
+            MpcSettings.control_horizon_steps,
+            Count(1, 200),
+            doc="control horizon Nc, 1 <= Nc <= Np",
+        ),
+        Field(
+            "max_iter",
+            INTEGER,
+            MpcSettings.max_iter,
+            Count(1, 100_000),
+            doc="the solver's iteration limit (a solve that reaches it fails the flight)",
+        ),
+    )
+)
+"""[mpc]: the controllers' MPC settings a scenario may set (controller.config.MpcSettings;
+defaults are its own)."""
+
 SECTIONS = {
     "": (TOP,),
     "trajectory": tuple(TRAJECTORY_KINDS.values()),
@@ -211,6 +249,7 @@ SECTIONS = {
     "plant.variables": (PLANT_VARIABLES,),
     "initial_state": (INITIAL_STATE,),
     "flight_computer": (FLIGHT_COMPUTER,),
+    "mpc": (MPC,),
 }
 """Every section of a scenario file by its dotted path ("" the top)."""
 

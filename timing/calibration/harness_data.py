@@ -20,6 +20,14 @@ def qp_points_header(
 ) -> str:
     """qp_points.h: the linear cost's map G (n, p), constant c (n,) and one parameter vector
     per step (K, p), for q = G p + c on the target."""
+    ints, body = _linear_cost_data(gradient_map, gradient_constant, parameters)
+    return header("QP_POINTS_H", {}, ints, body)
+
+
+def _linear_cost_data(
+    gradient_map: np.ndarray, gradient_constant: np.ndarray, parameters: np.ndarray
+) -> tuple[dict[str, int], str]:
+    """qp_points.h's integers and arrays (the QP harnesses' shared data)."""
     n, p = gradient_map.shape
     if parameters.ndim != 2 or parameters.shape[1] != p or gradient_constant.shape != (n,):
         raise ValueError(
@@ -39,7 +47,7 @@ def qp_points_header(
         "QP_INPUTS": QP_INPUTS,
         "QP_FACTORISATIONS": len(FACTORISATION_RHOS),
     }
-    return header("QP_POINTS_H", {}, ints, body)
+    return ints, body
 
 
 def kernel_points_header(
@@ -53,3 +61,30 @@ def kernel_points_header(
     body = "".join(float_array(name, values) for name, values in arrays.items())
     body += "".join(int_array(name, values) for name, values in int_arrays.items())
     return header("KERNEL_POINTS_H", scalars, integers, body)
+
+
+def daqp_points_header(
+    qp: Mapping[str, np.ndarray],
+    gradient_map: np.ndarray,
+    gradient_constant: np.ndarray,
+    parameters: np.ndarray,
+) -> str:
+    """daqp_points.h (daqp_harness.c): the dense QP of DAQP's setup, qp's `hessian` (n, n),
+    `constraint` (m, n), `lower` and `upper` (m,), then qp_points.h's linear cost map and
+    parameters (q = G p + c per step)."""
+    hessian, constraint = qp["hessian"], qp["constraint"]
+    n, m = hessian.shape[0], constraint.shape[0]
+    if hessian.shape != (n, n) or constraint.shape != (m, n) or gradient_map.shape[0] != n:
+        raise ValueError(
+            f"daqp_points_header: H {hessian.shape}, C {constraint.shape} and G "
+            f"{gradient_map.shape} do not fit together"
+        )
+    body = (
+        float_array("dq_hessian", hessian)
+        + float_array("dq_constraint", constraint)
+        + float_array("dq_lower", qp["lower"])
+        + float_array("dq_upper", qp["upper"])
+    )
+    ints, linear_cost = _linear_cost_data(gradient_map, gradient_constant, parameters)
+    ints |= {"DQ_VARIABLES": n, "DQ_CONSTRAINTS": m}
+    return header("DAQP_POINTS_H", {}, ints, body + linear_cost)
