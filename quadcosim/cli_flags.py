@@ -331,4 +331,11 @@ def add_timing_commands(commands: argparse._SubParsersAction) -> None:
         type=folder,
         help="the build and emulator files (default: OUT/work)",
     )
+    calibrate.add_argument(
+        "--daqp-sources",
+        type=folder,
+        metavar="SDIST",
+        help="also calibrate DAQP from these C sources (an unpacked `pip download daqp "
+        "--no-binary :all: --no-deps`): its [daqp] tables and timing_calibration_daqp.json",
+    )
     calibrate.set_defaults(handler=cmd_timing_calibrate)

@@ -157,7 +157,13 @@ def cmd_timing_calibrate(args: argparse.Namespace) -> int:
     from quadcosim.scenarios.experiments.timing_calibration import run_calibration
 
     out = Path(args.out)
-    for path in run_calibration(out, Path(args.work) if args.work else out / "work"):
+    work = Path(args.work) if args.work else out / "work"
+    written = run_calibration(out, work)
+    if args.daqp_sources:
+        from quadcosim.scenarios.experiments.timing_daqp import run_daqp_calibration
+
+        written += run_daqp_calibration(Path(args.daqp_sources), out, work)
+    for path in dict.fromkeys(written):
         print(f"wrote {path}")
     return 0
 

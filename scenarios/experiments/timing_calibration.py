@@ -90,13 +90,13 @@ def calibrate(
         records = [r for rec in recordings for r in emulate_qp(emulator, core, rec)]
         kernel_records, twins = emulate_kernels(emulator, core, inputs, table)
         records += kernel_records
-        _refuse_double_precision(core, records)
+        refuse_double_precision(core, records)
         cores[core.name] = {
             "target": core.target,
             "board": core.board,
             "cflags": list(core.cflags),
-            "qp": _fit_section(QP_KEYS, [r for r in records if r["kind"] in QP_KINDS]),
-            "kernels": _fit_section(
+            "qp": fit_section(QP_KEYS, [r for r in records if r["kind"] in QP_KINDS]),
+            "kernels": fit_section(
                 KERNEL_NAMES, [r for r in records if r["kind"] not in QP_KINDS]
             ),
             "twin_differences": twins,
@@ -118,7 +118,7 @@ def calibrate(
     }
 
 
-def _fit_section(keys: tuple[str, ...], records: list[dict[str, Any]]) -> dict[str, Any]:
+def fit_section(keys: tuple[str, ...], records: list[dict[str, Any]]) -> dict[str, Any]:
     """A fit's figures and worst errors, and its records as columns (field -> one value per
     record), each record given its prediction and error."""
     points = [
@@ -140,7 +140,7 @@ def _fit_section(keys: tuple[str, ...], records: list[dict[str, Any]]) -> dict[s
     }
 
 
-def _refuse_double_precision(core: Core, records: list[dict[str, Any]]) -> None:
+def refuse_double_precision(core: Core, records: list[dict[str, Any]]) -> None:
     doubled = [r for r in records if r["double_precision"]]
     if doubled:
         r = doubled[0]

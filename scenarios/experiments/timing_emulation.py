@@ -58,7 +58,7 @@ class Emulator:
         return regions, lines, pricer
 
 
-def _record(kind: str, pricer: RegionPricer, region: Any, **fields: Any) -> dict[str, Any]:
+def record_of_region(kind: str, pricer: RegionPricer, region: Any, **fields: Any) -> dict[str, Any]:
     """A region's record: its kind, instructions, cycles, transfers of control, double
     precision instructions, and the caller's fields."""
     cost = pricer.cost(region)
@@ -115,7 +115,7 @@ def emulate_qp(emulator: Emulator, core: Core, recording: QpRecording) -> list[d
         else:
             refactorised = np.subtract(qp_counts(_work(size, 0, 1)), qp_counts(_work(size, 0, 0)))
             extra = {"counts": refactorised.tolist(), "status": int(fields[2])}
-        records.append(_record(kind, pricer, counts, step=step, **common, **extra))
+        records.append(record_of_region(kind, pricer, counts, step=step, **common, **extra))
     return records
 
 
@@ -156,7 +156,7 @@ def emulate_kernels(
             work = KERNEL_REGIONS[kind]
         held_out = step % 4 == HELD_OUT_PHASE
         records.append(
-            _record(
+            record_of_region(
                 kind,
                 pricer,
                 counts,

@@ -27,6 +27,7 @@ from quadcosim.controller.mpc_export import RecordedSolve, SolveRecorder
 from quadcosim.scenarios.flight.fly import controller_config, fly
 from quadcosim.scenarios.flight.inproc import InProcessTransport
 from quadcosim.scenarios.spec.scenario import Scenario, load_scenario
+from quadcosim.timing.work import OSQP
 
 SCENARIO = "figure8"
 MODEL_CONTROLLERS = {"full": "mpc", "cascade": "cascade"}
@@ -98,21 +99,23 @@ def short_scenario(steps: int) -> Scenario:
     )
 
 
-def point_config(scenario: Scenario, point: QpPoint) -> ControllerConfig:
-    """The controllers' settings for a point: the scenario's, with the point's horizons."""
+def point_config(scenario: Scenario, point: QpPoint, solver: str = OSQP) -> ControllerConfig:
+    """The controllers' settings for a point: the scenario's, with the point's horizons and
+    the QP solver `solver`."""
     config = controller_config(scenario)
     mpc = dataclasses.replace(
         config.mpc,
         horizon_steps=point.horizon_steps,
         control_horizon_steps=point.control_horizon_steps,
+        solver=solver,
     )
     return dataclasses.replace(config, mpc=mpc)
 
 
-def record_qp(point: QpPoint, steps: int) -> QpRecording:
-    """Fly the point's controller for `steps` steps and keep its solves."""
+def record_qp(point: QpPoint, steps: int, solver: str = OSQP) -> QpRecording:
+    """Fly the point's controller for `steps` steps on `solver` and keep its solves."""
     scenario = short_scenario(steps)
-    config = point_config(scenario, point)
+    config = point_config(scenario, point, solver)
     name = MODEL_CONTROLLERS[point.model]
     controller: Any = make_controller(name, config)
     channel = controller.channel

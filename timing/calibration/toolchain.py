@@ -128,12 +128,15 @@ def build_firmware(
     sources: list[Path],
     include_dirs: list[Path],
     elf: Path,
+    defines: tuple[str, ...] = (),
 ) -> Path:
-    """Cross-compile `sources` with the harness's start-up for `core` into `elf`."""
+    """Cross-compile `sources` with the harness's start-up for `core` into `elf` (`defines`:
+    more -D flags, e.g. a solver's single-precision switch)."""
     command = [
         tools.cross_gcc,
         *core.cflags,
         *COMMON_CFLAGS,
+        *defines,
         *(f"-I{folder}" for folder in (*include_dirs, C_SOURCES)),
         *(str(source) for source in sources),
         str(C_SOURCES / "startup.c"),

@@ -12,6 +12,7 @@ import threading
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -32,6 +33,7 @@ from quadcosim.scenarios.campaign.rows import row_columns
 from quadcosim.scenarios.campaign.runner import CampaignRequest, run_campaign, stored_keys
 from quadcosim.scenarios.campaign.spec import load_campaign
 from quadcosim.scenarios.output.result_folder import MANIFEST_FILE, ResultFolder
+from quadcosim.timing.task_stats import DEPLOYMENT_METRICS
 
 CAMPAIGN = """
 [campaign]
@@ -209,6 +211,18 @@ def test_the_undamaged_folder_reads_and_resumes_with_nothing_to_fly(flown, tmp_p
     assert report_verdict(folder) is None
     again = run_campaign(CampaignRequest(flown[0], folder, workers=1, resume=True, report=False))
     assert (again.flown, again.skipped) == (0, 8)  # the file's own samples (1): 8 flights
+
+
+def test_a_part_from_before_the_timing_columns_reads_them_as_nan(flown, tmp_path) -> None:
+    folder = copy_of(flown, tmp_path)
+    stored = read_flights(folder)
+    assert set(stored.column("deadline_miss_fraction").to_pylist()) == {0.0}  # flown on ideal
+    edit_part(folder, 0, lambda t: t.drop_columns(list(DEPLOYMENT_METRICS)))
+    read = read_flights(folder).sort_by("sample")
+    assert read.num_rows == FLIGHTS and read.column_names == stored.column_names
+    assert np.isnan(read.column("cpu_demand").to_numpy()[:8]).all()
+    edit_part(folder, 1, lambda t: t.drop_columns(["cpu_demand"]))  # only some: damaged
+    assert report_verdict(folder).endswith("no column 'cpu_demand'")
 
 
 def test_a_campaign_json_that_is_a_fifo_is_one_line_and_never_blocks(flown, tmp_path) -> None:
