@@ -21,6 +21,8 @@ ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "timing.md"
 RESULTS = ROOT / "bench" / "results" / "timing_calibration.json"
 SECTION = re.compile(r"(<!-- timing:calibration -->\n)(.*?)(<!-- /timing -->)", re.S)
+DAQP_RESULTS = ROOT / "bench" / "results" / "timing_calibration_daqp.json"
+DAQP_SECTION = re.compile(r"(<!-- timing:daqp -->\n)(.*?)(<!-- /timing -->)", re.S)
 
 
 def _row(cells: list[object]) -> str:
@@ -219,10 +221,43 @@ def section(results: dict) -> str:
     return "\n".join(lines)
 
 
-def render(text: str, results: dict) -> str:
+def daqp_section(results: dict) -> str:
+    """The markdown of DAQP's calibration (`timing calibrate --daqp-sources`)."""
+    cores = results["cores"]
+    names = list(cores)
+    keys = list(cores[names[0]]["daqp"]["figures"])
+    figures = [[f"`daqp.{k}`", *(f"{cores[n]['daqp']['figures'][k]:.4g}" for n in names)]
+               for k in keys]  # fmt: skip
+    worst = [[n, _pct(cores[n]["daqp"]["worst_fitted_error"]),
+              _pct(cores[n]["daqp"]["worst_held_out_error"])] for n in names]  # fmt: skip
+    excluded = [[n, point, reason] for n in names for point, reason in cores[n]["excluded"].items()]
+    renamed = {"cores": {n: {"qp": cores[n]["daqp"]} for n in names}}
+    lines = [
+        f"Solver: {results['solver']}; {results['plan']['solves_per_point']} solves per QP "
+        "point, flown on DAQP.",
+        "",
+        *_table(["figure (cycles)", *(f"{n} ({cores[n]['target']})" for n in names)], figures),
+        *_table(["core", "worst fitted error", "worst held-out error"], worst),
+        *_qp_points(renamed),
+        "Points left out (their emulated solves did what the flown solver does not):",
+        "",
+        *(_table(["core", "QP point", "why"], excluded) if excluded else ["none", ""]),
+        "<details><summary>Every DAQP region: predicted against measured</summary>",
+        "",
+        *_qp_regions(renamed),
+        "</details>",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def render(text: str, results: dict, daqp: dict | None = None) -> str:
     if not SECTION.search(text):
         raise SystemExit(f"{DOC}: no <!-- timing:calibration --> section")
-    return SECTION.sub(lambda m: m.group(1) + section(results) + m.group(3), text, count=1)
+    text = SECTION.sub(lambda m: m.group(1) + section(results) + m.group(3), text, count=1)
+    if daqp is not None and DAQP_SECTION.search(text):
+        text = DAQP_SECTION.sub(lambda m: m.group(1) + daqp_section(daqp) + m.group(3), text)
+    return text
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -230,7 +265,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("action", choices=("render", "check"))
     args = parser.parse_args(argv)
     text = DOC.read_text()
-    rendered = render(text, json.loads(RESULTS.read_text()))
+    daqp = json.loads(DAQP_RESULTS.read_text()) if DAQP_RESULTS.is_file() else None
+    rendered = render(text, json.loads(RESULTS.read_text()), daqp)
     if args.action == "check":
         if rendered != text:
             print(f"{DOC} differs from {RESULTS}: run python tools/timing_doc.py render")

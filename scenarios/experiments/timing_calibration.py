@@ -96,9 +96,7 @@ def calibrate(
             "board": core.board,
             "cflags": list(core.cflags),
             "qp": fit_section(QP_KEYS, [r for r in records if r["kind"] in QP_KINDS]),
-            "kernels": fit_section(
-                KERNEL_NAMES, [r for r in records if r["kind"] not in QP_KINDS]
-            ),
+            "kernels": fit_section(KERNEL_NAMES, [r for r in records if r["kind"] not in QP_KINDS]),
             "twin_differences": twins,
         }
     return {

@@ -7,7 +7,7 @@ import re
 import pytest
 
 from quadcosim.errors import InputError
-from quadcosim.timing.cost_model import IDEAL, QP_KEYS
+from quadcosim.timing.cost_model import IDEAL, QP_KEYS, cost_us, solver_keys
 from quadcosim.timing.targets import (
     SHIPPED_FOLDER,
     FlightComputerError,
@@ -15,7 +15,7 @@ from quadcosim.timing.targets import (
     flight_computer_toml,
     load_flight_computer,
 )
-from quadcosim.timing.work import KERNEL_NAMES, OSQP
+from quadcosim.timing.work import DAQP, KERNEL_NAMES, OSQP, QpWork
 
 SHIPPED = ("paper", "stm32f405", "stm32h743")
 
@@ -38,6 +38,17 @@ def test_the_paper_target_is_the_f405_with_its_qp_scaled() -> None:
     assert paper.kernel_cycles == f405.kernel_cycles and paper.clock_mhz == f405.clock_mhz
 
 
+def test_the_calibrated_targets_price_daqp_and_the_paper_target_says_it_cannot() -> None:
+    solve = QpWork(DAQP, 40, 40, 820, 1600, 3)
+    f405, h743 = load_flight_computer("stm32f405"), load_flight_computer("stm32h743")
+    assert all(f >= 0 for f in f405.qp_cycles[DAQP]) and len(f405.qp_cycles[DAQP]) == 6
+    assert 0 < cost_us(h743, solve) < cost_us(f405, solve)  # the faster clock
+    more = QpWork(DAQP, 40, 40, 820, 1600, 4)
+    assert cost_us(f405, more) > cost_us(f405, solve)  # an active-set change costs
+    with pytest.raises(ValueError, match="'paper' has no figures for QP solver 'daqp'"):
+        cost_us(load_flight_computer("paper"), solve)
+
+
 def test_an_unknown_name_lists_the_known_ones() -> None:
     with pytest.raises(FlightComputerError, match="unknown flight computer 'stm32f4'.*ideal"):
         load_flight_computer("stm32f4")
@@ -56,8 +67,15 @@ def _shipped_text() -> str:
     return SHIPPED_FOLDER.joinpath("stm32f405.toml").read_text()
 
 
+DAQP_ONLY_KEYS = [k for k in solver_keys(DAQP) if k not in QP_KEYS]
+"""The [daqp] keys a text substitution finds only there (the others are [osqp]'s too)."""
+
+
 @pytest.mark.parametrize(
-    "section, key", [("osqp", k) for k in QP_KEYS] + [("kernels", k) for k in KERNEL_NAMES]
+    "section, key",
+    [("osqp", k) for k in QP_KEYS]
+    + [("daqp", k) for k in DAQP_ONLY_KEYS]
+    + [("kernels", k) for k in KERNEL_NAMES],
 )
 @pytest.mark.parametrize(
     "value, message",

@@ -7,8 +7,8 @@ import importlib.util
 import json
 from pathlib import Path
 
-from quadcosim.timing.cost_model import QP_KEYS
-from quadcosim.timing.work import KERNEL_NAMES
+from quadcosim.timing.cost_model import QP_KEYS, solver_keys
+from quadcosim.timing.work import DAQP, KERNEL_NAMES
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -30,9 +30,20 @@ def test_the_calibration_tables_are_rendered_from_the_results_file() -> None:
     assert tool.render(text, changed) != text  # a changed result shows
 
 
+def test_the_daqp_tables_are_rendered_from_its_results_file() -> None:
+    tool = _tool()
+    text = tool.DOC.read_text()
+    results, daqp = json.loads(tool.RESULTS.read_text()), json.loads(tool.DAQP_RESULTS.read_text())
+    assert tool.render(text, results, daqp) == text, "run: python tools/timing_doc.py render"
+    changed = copy.deepcopy(daqp)
+    core = next(iter(changed["cores"].values()))
+    core["daqp"]["worst_held_out_error"] += 0.01
+    assert tool.render(text, results, changed) != text  # a changed result shows
+
+
 def test_every_figure_of_a_target_file_is_documented() -> None:
     text = (ROOT / "docs" / "timing.md").read_text()
-    for key in QP_KEYS:
+    for key in (*QP_KEYS, *solver_keys(DAQP)):
         assert f"| `{key}` |" in text, key
     for name in KERNEL_NAMES:
         assert f"\n{name} = 1.0" in text, name

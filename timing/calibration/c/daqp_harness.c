@@ -5,7 +5,7 @@
  * from the working set of the step before, as the flown daqp.Model does. DAQP's C sources
  * (its sdist, DAQP_SINGLE_PRECISION) allocate at setup only: a bump allocator serves them.
  * daqp_points.h (written by quadcosim.timing.calibration) holds the QP and the parameters.
- * Part of quadcosim (docs/timing.md, "Calibration: DAQP").
+ * Part of quadcosim (docs/timing.md, "DAQP: the second QP solver").
  *
  * Output, one line per region:  solve K ITER EXITFLAG U0 U1 U2 U3  (U: IEEE bits).
  */
