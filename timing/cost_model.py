@@ -74,21 +74,11 @@ QP_KEYS = tuple(term.key for term in QP_TERMS)
 DAQP_TERMS = (
     QpTerm("solve_cycles_per_row", lambda w: float(_rows(w)), "row (n + m) per solve"),
     QpTerm(
-        "solve_cycles_per_hessian_nonzero",
-        lambda w: float(w.hessian_nonzeros),
-        "nonzero of R (n(n+1)/2) per solve: v = R^-T q, x from u",
-    ),
-    QpTerm(
         "solve_cycles_per_constraint_nonzero",
         lambda w: float(w.constraint_nonzeros),
-        "nonzero of M (m n) per solve: the bounds' shift and the final check",
+        "nonzero of M (m n) per solve: v, the bounds' shift, x, the final check",
     ),
     QpTerm("iteration_cycles", lambda w: float(w.iterations), "active-set change"),
-    QpTerm(
-        "iteration_cycles_per_row",
-        lambda w: float(w.iterations * _rows(w)),
-        "row (n + m) per active-set change",
-    ),
     QpTerm(
         "iteration_cycles_per_constraint_nonzero",
         lambda w: float(w.iterations * w.constraint_nonzeros),
@@ -97,7 +87,8 @@ DAQP_TERMS = (
 )
 """The terms of a DAQP solve's cycles (a dual active-set method on the dense QP: its
 QpWork counts R's and M's dense nonzeros, controller/daqp_qp.py), in the order of a target
-file's [daqp] table."""
+file's [daqp] table. Per-row and per-R-nonzero terms were tried and fitted to 0 on the
+calibration's QPs (m = n on most of them: not separable from M's), so they are not terms."""
 SOLVER_TERMS = {OSQP: QP_TERMS, DAQP: DAQP_TERMS}
 """Each QP solver's terms: a target file's table of that solver holds one figure per term."""
 

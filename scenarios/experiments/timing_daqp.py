@@ -143,7 +143,10 @@ def calibrate_daqp(
             "daqp": fit_section(solver_keys(DAQP), records),
             "excluded": excluded,
         }
-    version = (csrc.parent / "PKG-INFO").read_text().split("Version:", 1)[-1].split()[0]
+    info = (csrc.parent / "PKG-INFO").read_text().splitlines()
+    version = next(
+        (line.split(":", 1)[1].strip() for line in info if line.startswith("Version:")), "?"
+    )
     return {
         "solver": f"DAQP {version} C (its sdist's csrc/), DAQP_SINGLE_PRECISION",
         "plan": {

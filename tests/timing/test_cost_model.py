@@ -90,8 +90,9 @@ def test_a_faster_clock_takes_less_time_for_the_same_cycles(f405) -> None:
 
 
 def test_a_solver_without_figures_is_an_error_naming_it(f405) -> None:
+    osqp_only = dataclasses.replace(f405, qp_cycles={"osqp": f405.qp_cycles["osqp"]})
     with pytest.raises(ValueError, match="no figures for QP solver 'daqp'.*osqp"):
-        cost_us(f405, dataclasses.replace(SOLVE, solver="daqp"))
+        cost_us(osqp_only, dataclasses.replace(SOLVE, solver="daqp"))
 
 
 def test_work_counts_add_field_by_field() -> None:
