@@ -12,6 +12,8 @@ refactorisations (the factorisation of H belongs to setup, before the flight).
 
 from __future__ import annotations
 
+import dataclasses
+
 import daqp
 import numpy as np
 
@@ -55,6 +57,7 @@ class DaqpQp:
             DAQP, variables, rows, variables * (variables + 1) // 2, rows * variables, 0
         )
         """The QP's sizes as DAQP works on them (dense R and M), no iterations yet."""
+        self._works: dict[int, QpWork] = {}
 
     def solve(self, gradient: np.ndarray, max_iter: int | None) -> tuple[np.ndarray, int, int]:
         """(z (n,), iterations, exit flag) of the QP with linear cost `gradient`; max_iter caps
@@ -69,12 +72,7 @@ class DaqpQp:
 
     def work(self, iterations: int) -> QpWork:
         """The QpWork of a solve of `iterations` active-set changes."""
-        s = self.size
-        return QpWork(
-            DAQP,
-            s.variables,
-            s.constraints,
-            s.hessian_nonzeros,
-            s.constraint_nonzeros,
-            iterations,
-        )
+        work = self._works.get(iterations)
+        if work is None:  # a few dozen distinct counts a flight: one object each
+            work = self._works[iterations] = dataclasses.replace(self.size, iterations=iterations)
+        return work

@@ -40,7 +40,7 @@ from quadcosim.timing.calibration.toolchain import (
 )
 from quadcosim.timing.cost_model import qp_counts, solver_keys
 from quadcosim.timing.targets import flight_computer_toml, load_flight_computer
-from quadcosim.timing.work import DAQP, QpWork
+from quadcosim.timing.work import DAQP
 
 DAQP_DEFINES = ("-DDAQP_SINGLE_PRECISION",)
 DAQP_RESULTS_FILE = RESULTS_FILE.replace(".json", "_daqp.json")
@@ -85,14 +85,7 @@ def emulate_daqp(
     for counts, line in zip(regions, lines, strict=True):
         fields = line.split()
         step, iterations, flag = (int(f) for f in fields[1:4])
-        work = QpWork(
-            size.solver,
-            size.variables,
-            size.constraints,
-            size.hessian_nonzeros,
-            size.constraint_nonzeros,
-            iterations,
-        )
+        work = dataclasses.replace(size, iterations=iterations)
         records.append(
             record_of_region(
                 "solve",

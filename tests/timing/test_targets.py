@@ -41,7 +41,9 @@ def test_the_paper_target_is_the_f405_with_its_qp_scaled() -> None:
 def test_the_calibrated_targets_price_daqp_and_the_paper_target_says_it_cannot() -> None:
     solve = QpWork(DAQP, 40, 40, 820, 1600, 3)
     f405, h743 = load_flight_computer("stm32f405"), load_flight_computer("stm32h743")
-    assert all(f >= 0 for f in f405.qp_cycles[DAQP]) and len(f405.qp_cycles[DAQP]) == len(solver_keys(DAQP))
+    assert all(f >= 0 for f in f405.qp_cycles[DAQP]) and len(f405.qp_cycles[DAQP]) == len(
+        solver_keys(DAQP)
+    )
     assert 0 < cost_us(h743, solve) < cost_us(f405, solve)  # the faster clock
     more = QpWork(DAQP, 40, 40, 820, 1600, 4)
     assert cost_us(f405, more) > cost_us(f405, solve)  # an active-set change costs
