@@ -175,11 +175,17 @@ def answers(evidence: Mapping[str, Any]) -> str:
     """The four questions answered in one line each, from the same statistics as the tables."""
     part, mpc = evidence["deployment"], evidence["mpc"]
     groups = _index(part["groups"], "scenario", "controller", "target")
+    remark = {"better": "", "no difference": " (level with {b})", "not compared": " (no data)",
+              "worse": " (lower median, but paired worse than {b})"}  # fmt: skip
     best = "; ".join(
-        f"{t}: " + ", ".join(f"{r['scenario']} {r['a']}" + ("" if verdict(r) == "better" else
-                             f" (level with {r['b']})") for r in part["best"] if r["target"] == t)
+        f"{t}: "
+        + ", ".join(
+            f"{r['scenario']} {r['a']}" + remark[verdict(r)].format(b=r["b"])
+            for r in part["best"]
+            if r["target"] == t
+        )
         for t in TARGETS
-    )  # fmt: skip
+    )
     deadlines = []
     for c in part["controllers"]:
         worst = {t: max(groups[(s, c, t)]["deadline_miss_fraction"][0] or 0.0
