@@ -274,9 +274,7 @@ class LinearMpc:
         info = solver.info
         if info.status_val == _INTERRUPTED:  # OSQP's own SIGINT handler caught a Ctrl-C
             raise KeyboardInterrupt(f"during the MPC solve at t = {t_s:.3f} s")
-        if info.status_val != _SOLVED and not (
-            max_iter is not None and info.status_val == _MAX_ITER_REACHED
-        ):
+        if info.status_val != _SOLVED and not (max_iter is not None and info.status_val in _CAPPED):
             raise MpcSolveError(
                 f"OSQP status '{info.status}' after {info.iter} iterations "
                 f"at t = {t_s:.3f} s, state {np.array2string(x0, precision=3)}"
@@ -359,7 +357,16 @@ def capped_solve(mpc: LinearMpc, max_iter: int | None, *args: Any) -> MpcPlan:
 
 
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
-_MAX_ITER_REACHED = int(osqp.SolverStatus.OSQP_MAX_ITER_REACHED)
+_CAPPED = frozenset(
+    int(status)
+    for status in (
+        osqp.SolverStatus.OSQP_MAX_ITER_REACHED,
+        osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
+    )
+)
+"""What a solve the cap stopped may end as: its iteration limit, or 'solved inaccurate' (OSQP
+reports that at the limit when its iterate meets the looser inaccurate tolerances); its last
+iterate is used either way."""
 _INTERRUPTED = int(osqp.SolverStatus.OSQP_SIGINT)
 """OSQP listens for SIGINT while it solves and ends the solve with this status: the user's
 Ctrl-C, passed on as KeyboardInterrupt (else a flight would abort and the command go on)."""

@@ -142,3 +142,14 @@ def test_reset_forgets_the_warm_start_so_a_sequence_of_solves_repeats_exactly() 
     for before, after in zip(first, again, strict=True):
         np.testing.assert_array_equal(after, before)
     assert not np.array_equal(carried_over, first[0])  # so the reset is what made them equal
+
+
+def test_a_capped_solve_osqp_calls_inaccurate_flies_its_last_iterate() -> None:
+    """OSQP ends a capped solve as 'solved inaccurate' when its iterate meets the looser
+    tolerances at the limit (every `cap` flight of deployment-mpc aborted on it)."""
+    x0, u_prev, reference = random_problem(np.random.default_rng(13), 0.5)
+    mpc, _ = make_mpc()
+    plan = mpc.solve(x0, u_prev, reference, max_iter=53)
+    assert plan.iterations == 53 and mpc._step_solver.info.status == "solved inaccurate"
+    exact = make_mpc(**TIGHT)[0].solve(x0, u_prev, reference)
+    assert np.abs(plan.inputs - exact.inputs).max() < 0.05 * np.abs(exact.inputs).max()
