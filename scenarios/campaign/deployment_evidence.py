@@ -145,10 +145,9 @@ def mpc_statistics(folder: Path) -> dict[str, Any]:
     spec = document["campaign"]
     groups = {}
     for location in spec["scenarios"]:
-        name = Path(location).stem
-        scenario, arm = split_arm(name)
+        scenario, arm = split_arm(Path(location).stem)
         for controller in spec["controllers"]:
-            mask = (columns["scenario"] == name) & (columns["controller"] == controller)
+            mask = (columns["scenario"] == location) & (columns["controller"] == controller)
             groups[(scenario, arm, controller)] = _group(columns, mask)
     paired = _with_holm(
         [
