@@ -46,6 +46,10 @@ def _apply(default: Any, data: Any, path: str) -> Any:
             if not isinstance(value, list) or len(value) != len(current):
                 raise InputError(f"{path}.{key} must be a list of {len(current)}, got {value!r}")
             changes[key] = tuple(value)
+        elif isinstance(current, str):
+            if not isinstance(value, str):
+                raise InputError(f"{path}.{key} must be a string like {current!r}, got {value!r}")
+            changes[key] = value
         else:
             if isinstance(current, bool) != isinstance(value, bool) or not isinstance(
                 value, int | float

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.contract import VehicleState
+from quadcosim.controller.config import MpcSettings
 from quadcosim.errors import InputError
 from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S, is_multiple_of_step
 from quadcosim.fmu.interface import (
@@ -31,16 +32,16 @@ from quadcosim.scenarios.spec.dryden import DrydenForce, DrydenSpec
 from quadcosim.scenarios.spec.home import HomePoint
 from quadcosim.scenarios.spec.scenario_fields import (
     DEFAULT_DIVERGENCE_ERROR_M,
-    DISTURBANCE_KINDS,
     FLIGHT_COMPUTER,
     HOME,
     INITIAL_STATE,
+    MPC,
     PLANT,
     TOP,
-    TRAJECTORY_KINDS,
 )
+from quadcosim.scenarios.spec.scenario_world import Disturbance, read_disturbance, read_trajectory
 from quadcosim.scenarios.spec.trajectory import Hover, Lissajous, Trajectory
-from quadcosim.scenarios.spec.wind import ConstantForce, ForceSum, PulseForce
+from quadcosim.scenarios.spec.wind import ForceSum, PulseForce
 from quadcosim.timing.deployment import Deployment, flight_computer_target
 from quadcosim.toml_schema import TomlTable, parse_toml, read_toml, shipped_names
 from quadcosim.vehicle import VehicleParams
@@ -61,11 +62,6 @@ STEP_MULTIPLE_TOLERANCE = 1e-9
 INERTIA_FIELDS = ("ixx_kg_m2", "iyy_kg_m2", "izz_kg_m2")
 FIELD_PARAMETERS = {field_name: name for name, field_name in VEHICLE_PARAMETERS.items()}
 """VehicleParams field -> the plant interface's parameter name."""
-
-
-Disturbance = PulseForce | ConstantForce | DrydenSpec
-TRAJECTORY_FACTORIES = {"lissajous": Lissajous, "circle": Lissajous.circle, "hover": Hover}
-"""[trajectory] kind -> what builds it from the kind's keys (scenario_fields.TRAJECTORY_KINDS)."""
 
 
 class ScenarioError(InputError):
@@ -157,6 +153,9 @@ class Scenario:
     """Where the controller runs ([flight_computer], --flight-computer): ideal by default."""
     home: HomePoint = field(default_factory=HomePoint)
     """Where the world frame's origin is on Earth ([home], --home)."""
+    mpc: MpcSettings = field(default_factory=MpcSettings)
+    """The MPC's solver, horizons and iteration limit ([mpc]); the other MpcSettings are the
+    controllers' own."""
     source: str = "<scenario>"
 
     def __post_init__(self) -> None:
@@ -311,47 +310,20 @@ def scenario_from_toml(text: str, *, source: str = "<string>", name: str = "scen
     top = TomlTable(parse_toml(text, source, ScenarioError), source, error=ScenarioError)
     values = top.read(TOP)
     plant, initial = values.pop("plant"), values.pop("initial_state")
-    computer, home = values.pop("flight_computer"), values.pop("home")
+    computer, home, mpc = values.pop("flight_computer"), values.pop("home"), values.pop("mpc")
     return Scenario(
         home=HomePoint() if home is None else HomePoint(**home.read(HOME)),
+        mpc=MpcSettings() if mpc is None else _mpc(mpc),
         flight_computer=(
             Deployment() if computer is None else _flight_computer(computer, _folder(source))
         ),
         name=name,
-        trajectory=_trajectory(values.pop("trajectory")),
-        disturbances=tuple(_disturbance(table) for table in values.pop("disturbance")),
+        trajectory=read_trajectory(values.pop("trajectory")),
+        disturbances=tuple(read_disturbance(t) for t in values.pop("disturbance")),
         plant=PlantOverrides() if plant is None else _plant(plant, _folder(source)),
         initial=InitialCondition() if initial is None else _initial(initial),
         source=source,
         **values,
-    )
-
-
-def _trajectory(table: TomlTable) -> Lissajous | Hover:
-    kind, values = table.variant(TRAJECTORY_KINDS)
-    del values["kind"]
-    return table.build(TRAJECTORY_FACTORIES[kind], **values)
-
-
-def _disturbance(table: TomlTable) -> Disturbance:
-    kind, values = table.variant(DISTURBANCE_KINDS)
-    if kind == "pulse":
-        return table.build(
-            PulseForce,
-            amplitude_n=values["force_n"],
-            start_s=values["start_s"],
-            duration_s=values["duration_s"],
-        )
-    if kind == "constant":
-        return table.build(ConstantForce, bias_n=values["force_n"])
-    std, airspeed = values["std_n"], values["airspeed_m_s"]
-    if values["scale_length_m"] is not None:
-        table.exclusive("scale_length_m", "altitude_m")
-        return table.build(
-            DrydenSpec, std_n=std, airspeed_m_s=airspeed, scale_length_m=values["scale_length_m"]
-        )
-    return table.build(
-        DrydenSpec.at_altitude, std_n=std, airspeed_m_s=airspeed, altitude_m=values["altitude_m"]
     )
 
 
@@ -391,6 +363,10 @@ def _flight_computer(table: TomlTable, folder: Path) -> Deployment:
     except InputError as error:
         table.fail("target", str(error).partition(": ")[2] or str(error), values["target"])
     return table.build(Deployment, **values)
+
+
+def _mpc(table: TomlTable) -> MpcSettings:
+    return table.build(MpcSettings, **table.read(MPC))
 
 
 def _initial(table: TomlTable) -> InitialCondition:

@@ -10,7 +10,7 @@ def test_controller_config_round_trips_through_json():
     config = ControllerConfig(
         control_period_s=0.004,
         fuzzy_adaptive=False,
-        mpc=MpcSettings(horizon_steps=15, q_angle=(2.0, 2.0, 3.0)),
+        mpc=MpcSettings(solver="daqp", horizon_steps=15, q_angle=(2.0, 2.0, 3.0)),
     )
     assert config_from_json(config_to_json(config)) == config
 
@@ -21,6 +21,7 @@ def test_controller_config_round_trips_through_json():
         ('{"horizon": 3}', "config.horizon"),
         ('{"mpc": {"q_angle": [1, 2]}}', "config.mpc.q_angle"),
         ('{"fuzzy_adaptive": 1}', "config.fuzzy_adaptive"),
+        ('{"mpc": {"solver": 1}}', "config.mpc.solver"),
         ("not json", "not JSON"),
     ],
 )
