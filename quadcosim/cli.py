@@ -21,6 +21,7 @@ from quadcosim import __version__
 from quadcosim.cli_flags import (
     add_campaign_commands,
     add_controller_command,
+    add_firmware_commands,
     add_latency_command,
     add_run_commands,
     add_timing_commands,
@@ -63,6 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="FMI 2.0 or FMI 3.0 Co-Simulation, from the same model.c (default: %(default)s)",
     )
     build.set_defaults(handler=cmd_fmu_build)
+
+    add_firmware_commands(commands)
 
     demo = commands.add_parser("demo", help="build the FMU and fly an open-loop hover and climb")
     demo.set_defaults(handler=cmd_demo)

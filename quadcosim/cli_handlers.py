@@ -28,6 +28,15 @@ def cmd_fmu_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_firmware_build(args: argparse.Namespace) -> int:
+    from quadcosim.link.firmware.sitl_build import DEFAULT_VERSION, VARIANT_OPTIONS, build_sitl
+
+    for variant in args.variant or tuple(VARIANT_OPTIONS):
+        built = build_sitl(args.version or DEFAULT_VERSION, variant)
+        print(f"built {built.executable} ({args.firmware} {built.version}, {variant})")
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from quadcosim.fmu.build import ensure_fmu
     from quadcosim.fmu.demo import format_rows, open_loop_demo
