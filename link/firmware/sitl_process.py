@@ -1,0 +1,300 @@
+"""One Betaflight SITL process and the bench's sockets to it: start in a folder of its own,
+configure over its CLI (TCP), exchange packets (UDP), stop (also on SIGINT, and with the
+bench: the child gets SIGTERM when its parent dies).
+
+The SITL's ports are fixed at compile time, so one firmware flight runs at a time on a machine:
+a lock file in the cache says who holds them, and a second flight gets a clear error.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import os
+import select
+import shutil
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from quadcosim.errors import SetupError
+from quadcosim.link.firmware.sitl_build import SitlBuild, firmware_cache
+from quadcosim.link.firmware.sitl_wire import (
+    FIRMWARE_PORTS,
+    HOST,
+    PORT_CLI,
+    PORT_MOTORS,
+    PORT_RC,
+    PORT_STATE,
+    unpack_motors,
+)
+
+START_TIMEOUT_S = 10.0
+CLI_TIMEOUT_S = 10.0
+ANSWER_TIMEOUT_S = 5.0
+"""How long the bench waits for the firmware's motor packet before calling it silent [s]."""
+STOP_TIMEOUT_S = 3.0
+PR_SET_PDEATHSIG = 1
+LOG_TAIL_LINES = 15
+
+
+class FirmwareError(SetupError):
+    """The firmware would not start, configure or answer; the message names the port and log."""
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the bench dies; SIGINT's default back."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+class SitlProcess:
+    """The SITL executable of `build` run in `folder` (its eeprom.bin and log live there)."""
+
+    def __init__(self, build: SitlBuild, folder: Path) -> None:
+        self.build = build
+        self.folder = folder
+        self.log_path = folder / "firmware.log"
+        self._process: subprocess.Popen | None = None
+        self._lock: int | None = None
+        self._motors: socket.socket | None = None
+        self._sender: socket.socket | None = None
+
+    def start(self) -> None:
+        """Take the ports, bind the motor socket, start the process."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._take_ports()
+        motors = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            motors.bind((HOST, PORT_MOTORS))
+        except OSError as error:
+            motors.close()
+            raise FirmwareError(
+                f"UDP {HOST}:{PORT_MOTORS} (the firmware's motor packets) is in use: {error}"
+            ) from error
+        self._motors = motors
+        self._sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._launch()
+
+    def _launch(self) -> None:
+        with open(self.log_path, "ab") as log:
+            self._process = subprocess.Popen(
+                [*_line_buffered(), str(self.build.executable), HOST],
+                cwd=self.folder,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                preexec_fn=_die_with_parent,
+            )
+        self._cli().close()  # its UART1 listens once its init is done: state packets may flow
+
+    def configure(self, lines: list[str]) -> None:
+        """Apply CLI lines over TCP, `save` (the SITL saves eeprom.bin and exits), start it
+        again on the saved configuration. FirmwareError naming a line the CLI refused."""
+        with self._cli_prompt() as cli:
+            for line in lines:
+                cli.sendall(line.encode() + b"\r\n")
+                answer = _read_until(cli, b"\r\n# ", self)
+                if b"###ERROR" in answer or b"Invalid" in answer:
+                    raise FirmwareError(
+                        f"the firmware's CLI (TCP {HOST}:{PORT_CLI}) refused {line!r}: "
+                        f"{answer.decode(errors='replace').strip()} (log: {self.log_path})"
+                    )
+            cli.sendall(b"save\r\n")
+            self._wait_exit(cli)
+        self._launch()
+
+    def _cli_prompt(self) -> socket.socket:
+        """A CLI connection showing its prompt (a connection the SITL resets while its serial
+        port comes up is made again)."""
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while True:
+            cli = self._cli()
+            try:
+                _enter_cli(cli, self)
+                return cli
+            except ConnectionError:
+                cli.close()
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.1)
+
+    def _cli(self) -> socket.socket:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while True:
+            self._check_alive()
+            try:
+                return socket.create_connection((HOST, PORT_CLI), timeout=CLI_TIMEOUT_S)
+            except OSError as error:
+                if time.monotonic() > deadline:
+                    raise FirmwareError(
+                        f"the firmware's CLI never listened on TCP {HOST}:{PORT_CLI} "
+                        f"({error}); log: {self.log_path}\n{self.log_tail()}"
+                    ) from error
+                time.sleep(0.05)
+
+    def _wait_exit(self, cli: socket.socket) -> None:
+        """Wait for the SITL to exit after `save`, reading the CLI meanwhile (it flushes its
+        answer before it resets)."""
+        process = self._process
+        assert process is not None
+        deadline = time.monotonic() + CLI_TIMEOUT_S
+        while process.poll() is None and time.monotonic() < deadline:
+            if select.select([cli], [], [], 0.05)[0] and not cli.recv(4096):
+                break
+        try:
+            process.wait(timeout=max(deadline - time.monotonic(), 0.0))
+        except subprocess.TimeoutExpired as error:
+            raise FirmwareError(
+                f"the firmware did not restart after `save` on TCP {HOST}:{PORT_CLI}; "
+                f"log: {self.log_path}"
+            ) from error
+
+    def send_rc(self, packet: bytes) -> None:
+        assert self._sender is not None
+        self._sender.sendto(packet, (HOST, PORT_RC))
+
+    def send_state(self, packet: bytes) -> None:
+        assert self._sender is not None
+        self._sender.sendto(packet, (HOST, PORT_STATE))
+
+    def exchange(self, packet: bytes, timeout_s: float = ANSWER_TIMEOUT_S) -> np.ndarray:
+        """Send a state packet, return the motor packet it answers (Betaflight motors 1..4);
+        FirmwareError when the firmware dies or stays silent for timeout_s [s]."""
+        self.send_state(packet)
+        return self.receive(timeout_s)
+
+    def receive(self, timeout_s: float) -> np.ndarray:
+        motors = self._motors
+        assert motors is not None
+        deadline = time.monotonic() + timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            ready, _, _ = select.select([motors], [], [], max(left, 0.0))
+            if ready:
+                values = unpack_motors(motors.recv(64))
+                if values is not None:
+                    return values
+                continue  # a malformed datagram is dropped, never a crash
+            self._check_alive()
+            if left <= 0.0:
+                raise FirmwareError(
+                    f"the firmware sent no motor packet to UDP {HOST}:{PORT_MOTORS} for "
+                    f"{timeout_s:g} s after a state packet to {PORT_STATE}; log: {self.log_path}"
+                    f"\n{self.log_tail()}"
+                )
+
+    def drain(self) -> None:
+        """Drop motor packets already queued (the real-time path wants the newest)."""
+        motors = self._motors
+        assert motors is not None
+        while select.select([motors], [], [], 0.0)[0]:
+            motors.recv(64)
+
+    def poll_motors(self) -> np.ndarray | None:
+        """The newest queued motor packet, or None (never blocks)."""
+        motors = self._motors
+        assert motors is not None
+        newest = None
+        while select.select([motors], [], [], 0.0)[0]:
+            values = unpack_motors(motors.recv(64))
+            newest = values if values is not None else newest
+        return newest
+
+    def _check_alive(self) -> None:
+        process = self._process
+        if process is not None and process.poll() is not None:
+            raise FirmwareError(
+                f"the firmware exited (code {process.returncode}) on UDP {PORT_STATE}/"
+                f"{PORT_MOTORS}; log: {self.log_path}\n{self.log_tail()}"
+            )
+
+    def log_tail(self, lines: int = LOG_TAIL_LINES) -> str:
+        try:
+            text = self.log_path.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return ""
+        return "\n".join(text.strip().splitlines()[-lines:])
+
+    def close(self) -> None:
+        """Stop the process (SIGTERM, then SIGKILL), close the sockets, free the ports; safe
+        twice."""
+        process, self._process = self._process, None
+        if process is not None and process.poll() is None:
+            process.terminate()
+            try:
+                process.wait(timeout=STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        for sock in (self._motors, self._sender):
+            if sock is not None:
+                sock.close()
+        self._motors = self._sender = None
+        if self._lock is not None:
+            os.close(self._lock)
+            self._lock = None
+
+    def _take_ports(self) -> None:
+        path = firmware_cache() / "ports.lock"
+        handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(handle, 64, 0).decode(errors="replace").strip()
+            os.close(handle)
+            ports = ", ".join(str(port) for port in FIRMWARE_PORTS)
+            raise FirmwareError(
+                f"another firmware flight (pid {holder or '?'}) holds the SITL's ports "
+                f"{ports}, fixed at compile time: fly firmware flights one at a time "
+                "(compare/campaigns: --workers 1)"
+            ) from None
+        os.ftruncate(handle, 0)
+        os.pwrite(handle, str(os.getpid()).encode(), 0)
+        self._lock = handle
+
+
+def _line_buffered() -> list[str]:
+    """`stdbuf -oL` where there is one: the firmware's log is whole up to its last line."""
+    path = shutil.which("stdbuf")
+    return [] if path is None else [path, "-oL"]
+
+
+def _enter_cli(cli: socket.socket, owner: SitlProcess) -> None:
+    """Send `#` until the CLI's prompt answers (the serial port comes up after the accept)."""
+    deadline = time.monotonic() + CLI_TIMEOUT_S
+    data = b""
+    while time.monotonic() < deadline:
+        cli.sendall(b"#")
+        if select.select([cli], [], [], 0.2)[0]:
+            data += cli.recv(4096)
+            if b"# " in data:
+                return
+    raise FirmwareError(
+        f"the firmware's CLI on TCP {HOST}:{PORT_CLI} never showed its prompt "
+        f"(got {data[-200:]!r}); log: {owner.log_path}"
+    )
+
+
+def _read_until(cli: socket.socket, marker: bytes, owner: SitlProcess) -> bytes:
+    """Bytes from the CLI up to and including `marker` (FirmwareError after CLI_TIMEOUT_S)."""
+    data = b""
+    deadline = time.monotonic() + CLI_TIMEOUT_S
+    while marker not in data:
+        if time.monotonic() > deadline:
+            raise FirmwareError(
+                f"the firmware's CLI on TCP {HOST}:{PORT_CLI} stopped answering "
+                f"(last: {data[-200:]!r}); log: {owner.log_path}"
+            )
+        ready, _, _ = select.select([cli], [], [], 0.1)
+        if ready:
+            chunk = cli.recv(4096)
+            if not chunk:
+                break
+            data += chunk
+    return data

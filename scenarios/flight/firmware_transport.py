@@ -1,0 +1,198 @@
+"""Betaflight SITL in the loop: our outer position loop as a companion computer sending RC
+commands (ANGLE roll and pitch, throttle, yaw rate), the firmware's own PID loop at 1 kHz on
+the plant's 1 ms grid (docs/firmware.md).
+
+A TimedTransport (quadcosim/contract.py): each control period of the scenario the outer loop
+runs once and an RC packet goes out; then every grid step a state packet (link/firmware/imu.py)
+goes to the firmware and its motor packet, through the ESC model (link/firmware/motors.py),
+sets the rotor thrusts of that step. In lockstep the bench waits for each motor packet.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadcosim.contract import ActuatorOutput, Command, ReferencePreview, TimedOutput, VehicleState
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.pid_controller import PidController
+from quadcosim.errors import FlightFailed, InputError
+from quadcosim.link.firmware.imu import FC_IN_BODY, Imu, fc_euler_rad, rotation_zyx
+from quadcosim.link.firmware.motors import EscModel, Motors
+from quadcosim.link.firmware.sitl_build import cached_build
+from quadcosim.link.firmware.sitl_config import (
+    FIRMWARE_PERIOD_S,
+    RC_LOW_US,
+    cli_script,
+    idle_output,
+    rc_channels,
+    throttle_us,
+)
+from quadcosim.link.firmware.sitl_process import ANSWER_TIMEOUT_S, SitlProcess
+from quadcosim.link.firmware.sitl_wire import pack_rc
+from quadcosim.registry import LOCKSTEP
+
+STAMP_STEP_S = 0.005
+"""The timestamp step between state packets [s]. The SITL's clock is the wall clock scaled by
+(timestamp step) / (wall time between packets); a step of 5 ms (not the 1 ms the plant moves)
+lets the firmware's clock run ahead while the bench waits, so its next PID slot comes soon.
+Its PID runs once per packet (lockstep build) on its fixed dT of 1 ms either way."""
+ARM_TIMEOUT_PACKETS = 4000
+"""State packets the firmware gets to arm and spin the motors before the flight fails."""
+YAW_GAIN_1_S = 2.0
+"""Yaw-rate command per yaw error [1/s] (the companion computer's heading hold)."""
+
+
+class FirmwareDisarmed(FlightFailed):
+    """The firmware stopped its motors mid-flight, or never armed."""
+
+
+class FirmwareTransport:
+    """Betaflight SITL (lockstep build) under the paper's PID position loop."""
+
+    name = LOCKSTEP
+
+    def __init__(self, controller_name: str, config: ControllerConfig, fuzzy=None) -> None:
+        from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
+
+        if needed_by("pid", config.fuzzy_adaptive) and fuzzy is None:
+            fuzzy = FuzzyTable.load_or_build()
+        self.controller_name = controller_name
+        self.config = config
+        self.outer = PidController(config, fuzzy if config.fuzzy_adaptive else None)
+        self.preview_steps = self.outer.preview_steps
+        self.grid_steps = round(config.control_period_s / FIRMWARE_PERIOD_S)
+        if not math.isclose(self.grid_steps * FIRMWARE_PERIOD_S, config.control_period_s):
+            raise InputError(
+                f"{controller_name}: the control period {config.control_period_s:g} s is not a "
+                f"whole number of the firmware's {FIRMWARE_PERIOD_S:g} s PID period"
+            )
+        vehicle = config.vehicle
+        self.esc = EscModel(vehicle.max_rotor_thrust_n)
+        self.mixer = Mixer(vehicle)
+        self.motors = Motors(self.esc, FIRMWARE_PERIOD_S)
+        self.imu = Imu(vehicle.gravity_m_s2, FIRMWARE_PERIOD_S)
+        self.sitl: SitlProcess | None = None
+        self._folder: Path | None = None
+        self._packets = 0
+        self._answer_s: list[float] = []
+        self._armed_after = 0
+        self._applied: ActuatorOutput | None = None
+
+    def start(self) -> None:
+        """Start the firmware and configure it (it is armed at the first exchange, on the
+        flight's initial state)."""
+        build = cached_build()
+        self._folder = Path(tempfile.mkdtemp(prefix="quadcosim-betaflight-"))
+        self.sitl = SitlProcess(build, self._folder)
+        self.outer.reset()
+        self.imu.reset()
+        self._packets, self._answer_s = 0, []
+        try:
+            self.sitl.start()
+            self.sitl.configure(cli_script(self.config.vehicle, self.esc))
+        except BaseException:
+            self.close()
+            raise
+
+    def exchange_timed(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> TimedOutput:
+        if step == 0:
+            self._arm(state)
+        setpoint = self.outer.attitude_setpoint(t_s, state, preview)
+        roll, pitch = _fc_angles_rad(setpoint.angles_rad)
+        yaw_error = _wrapped(setpoint.angles_rad[2] - float(state.euler_rad[2]))
+        yaw_rate = setpoint.rates_ff_rad_s[2] + YAW_GAIN_1_S * yaw_error
+        channels = rc_channels(
+            math.degrees(roll),
+            math.degrees(pitch),
+            throttle_us(setpoint.thrust_n / 4.0, self.esc),
+            math.degrees(yaw_rate),
+            armed=True,
+        )
+        self._channels = channels
+        self._command = np.array([setpoint.thrust_n, 0.0, 0.0, 0.0])
+        return self.resume(0, state)
+
+    def resume(self, offset: int, state: VehicleState) -> TimedOutput:
+        started = time.perf_counter()
+        outputs = self._exchange(state, self._channels)
+        if outputs.max() <= 0.0:
+            raise FirmwareDisarmed(
+                f"the firmware disarmed (all motor outputs 0) at packet {self._packets}; "
+                f"log: {self._log()}"
+            )
+        thrusts = self.motors.step(outputs)
+        controller_ms = (time.perf_counter() - started) * 1e3
+        command = Command(self.mixer.thrust_torque(thrusts))
+        command = command._replace(thrust_torque=np.concatenate(([self._command[0]], command.thrust_torque[1:])))
+        applied = ActuatorOutput(thrusts, command, controller_ms)
+        return TimedOutput(((offset, thrusts),), applied, math.nan, offset + 1)
+
+    def _exchange(self, state: VehicleState, channels: tuple[int, ...]) -> np.ndarray:
+        sitl = self.sitl
+        assert sitl is not None
+        stamp = self._packets * STAMP_STEP_S
+        sitl.send_rc(pack_rc(stamp, channels))
+        sent = time.perf_counter()
+        outputs = sitl.exchange(self.imu.packet(stamp, state).pack(), ANSWER_TIMEOUT_S)
+        self._answer_s.append(time.perf_counter() - sent)
+        self._packets += 1
+        return outputs
+
+    def _arm(self, state: VehicleState) -> None:
+        """Hold the plant at `state`: disarmed sticks until the firmware answers, then AUX1
+        high until every motor spins at idle or more. FirmwareDisarmed if it never does."""
+        sitl = self.sitl
+        assert sitl is not None
+        low = (1500, 1500, RC_LOW_US, 1500)
+        for packet in range(ARM_TIMEOUT_PACKETS):
+            armed = packet >= ARM_TIMEOUT_PACKETS // 8
+            outputs = self._exchange(state, (*low, 1800 if armed else RC_LOW_US))
+            if armed and outputs.min() >= idle_output() * 0.999:
+                self._armed_after = self._packets
+                self.motors.reset(outputs)
+                self.imu.reset()
+                return
+        raise FirmwareDisarmed(
+            f"the firmware did not arm within {ARM_TIMEOUT_PACKETS} state packets "
+            f"(AUX1 high, throttle low); log: {self._log()}\n{sitl.log_tail()}"
+        )
+
+    def _log(self) -> Path | None:
+        return None if self.sitl is None else self.sitl.log_path
+
+    def timing_report(self, steps: int) -> dict[str, Any]:
+        answers_ms = np.array(self._answer_s) * 1e3
+        return {
+            "firmware": "betaflight",
+            "firmware_period_s": FIRMWARE_PERIOD_S,
+            "packets": self._packets,
+            "packets_to_arm": self._armed_after,
+            "answer_ms_median": float(np.median(answers_ms)) if answers_ms.size else math.nan,
+            "answer_ms_max": float(answers_ms.max()) if answers_ms.size else math.nan,
+            "firmware_log": str(self._log()),
+        }
+
+    def close(self) -> None:
+        if self.sitl is not None:
+            self.sitl.close()
+
+
+def _fc_angles_rad(angles_rad: tuple[float, float, float]) -> tuple[float, float]:
+    """The FC frame's (roll, pitch) [rad] for the body's desired ZYX (roll, pitch, yaw)."""
+    body = rotation_zyx(np.array(angles_rad))
+    roll, pitch, _ = fc_euler_rad(body @ FC_IN_BODY)
+    return roll, pitch
+
+
+def _wrapped(angle_rad: float) -> float:
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
