@@ -124,6 +124,18 @@ class SitlProcess:
                     raise
                 time.sleep(0.1)
 
+    def arming_flags(self) -> str:
+        """The firmware's `status` line of arming disable flags (entering its CLI adds CLI);
+        '' when it cannot say."""
+        try:
+            with self._cli_prompt() as cli:
+                cli.sendall(b"status\r\n")
+                answer = _read_until(cli, b"\r\n# ", self).decode(errors="replace")
+        except (OSError, FirmwareError):
+            return ""
+        lines = [line.strip() for line in answer.splitlines() if "Arming disable" in line]
+        return lines[0] if lines else ""
+
     def _cli(self) -> socket.socket:
         deadline = time.monotonic() + START_TIMEOUT_S
         while True:

@@ -46,6 +46,10 @@ lets the firmware's clock run ahead while the bench waits, so its next PID slot 
 Its PID runs once per packet (lockstep build) on its fixed dT of 1 ms either way."""
 ARM_TIMEOUT_PACKETS = 4000
 """State packets the firmware gets to arm and spin the motors before the flight fails."""
+ARM_TOGGLE_PACKETS = 250
+"""AUX1 is low, then high, for this many packets each, over and over until the firmware arms:
+a switch that was high while arming was still disabled (calibrating, no RC yet) must go low
+again before it arms (Betaflight's ARM_SWITCH flag), as a pilot would flick it."""
 YAW_GAIN_1_S = 2.0
 """Yaw-rate command per yaw error [1/s] (the companion computer's heading hold)."""
 
@@ -149,13 +153,13 @@ class FirmwareTransport:
         return outputs
 
     def _arm(self, state: VehicleState) -> None:
-        """Hold the plant at `state`: disarmed sticks until the firmware answers, then AUX1
-        high until every motor spins at idle or more. FirmwareDisarmed if it never does."""
+        """Hold the plant at `state`, throttle low, flicking AUX1 (ARM_TOGGLE_PACKETS) until
+        every motor spins at idle or more. FirmwareDisarmed if it never does."""
         sitl = self.sitl
         assert sitl is not None
         low = (1500, 1500, RC_LOW_US, 1500)
         for packet in range(ARM_TIMEOUT_PACKETS):
-            armed = packet >= ARM_TIMEOUT_PACKETS // 8
+            armed = (packet // ARM_TOGGLE_PACKETS) % 2 == 1
             outputs = self._exchange(state, (*low, 1800 if armed else RC_LOW_US))
             if armed and outputs.min() >= idle_output() * 0.999:
                 self._armed_after = self._packets
@@ -164,7 +168,8 @@ class FirmwareTransport:
                 return
         raise FirmwareDisarmed(
             f"the firmware did not arm within {ARM_TIMEOUT_PACKETS} state packets "
-            f"(AUX1 high, throttle low); log: {self._log()}\n{sitl.log_tail()}"
+            f"(AUX1 high, throttle low; {sitl.arming_flags() or 'its flags unknown'}); "
+            f"log: {self._log()}"
         )
 
     def _log(self) -> Path | None:
