@@ -29,6 +29,7 @@ from quadcosim.cli_values import (
 from quadcosim.registry import (
     ALL_CONTROLLER_NAMES,
     CAMPAIGN_MAX_SAMPLES,
+    FIRMWARE_CONTROLLER_NAMES,
     FIRMWARE_NAMES,
     FLIGHT_COMPUTER_NAMES,
     INPROC,
@@ -124,7 +125,9 @@ def add_gcs_flag(parser: argparse.ArgumentParser) -> None:
 def add_run_commands(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser("run", help="fly one scenario with one controller, write its results")
     add_flight_flags(run)
-    run.add_argument("--controller", required=True, choices=ALL_CONTROLLER_NAMES)
+    run.add_argument(
+        "--controller", required=True, choices=ALL_CONTROLLER_NAMES + FIRMWARE_CONTROLLER_NAMES
+    )
     run.add_argument("--transport", choices=TRANSPORT_NAMES, default=INPROC)
     add_gcs_flag(run)
     add_link_flags(run)

@@ -3,8 +3,9 @@ barometer in the frame and units Betaflight's SITL reads (link/firmware/sitl_wir
 
 The FC is mounted turned (motors.FC_MOUNT_YAW_RAD) against the body; its frame is FLU like
 the body's: x forward, y left, z up. Betaflight's own axes are those (roll right, pitch
-nose-down and yaw counter-clockwise are positive rates), its attitude the FC frame's rotation
-into a z-up world. The plant gives velocity, not acceleration: the accelerometer's specific
+nose-down and yaw counter-clockwise are positive rates); the packet carries the rates as FRD
+(x, -y, -z: the SITL negates y and z back), the specific force negated, and the attitude as
+the FC frame's FRD rotation into a z-down world (FLIP_Y_Z). The plant gives velocity, not acceleration: the accelerometer's specific
 force is f = R^T (dv/dt + g e_z), dv/dt the velocity's difference over the last step (the
 step's mean acceleration; at rest f = +g along FC z). Optional seeded white noise and a
 constant bias on the gyro and accelerometer.
@@ -59,6 +60,11 @@ def rotation_z(angle_rad: float) -> np.ndarray:
 
 FC_IN_BODY = rotation_z(FC_MOUNT_YAW_RAD)
 """The FC frame's axes in the body frame (columns): v_body = FC_IN_BODY @ v_fc."""
+FLIP_Y_Z = np.diag([1.0, -1.0, -1.0])
+"""FLU <-> FRD (and z-up <-> z-down world): the SITL's quaternion is an FRD frame in a z-down
+world. Its simulator build reads the quaternion with rMat[2][0] and rMat[1][0] negated
+(src/main/flight/imu.c, imuComputeRotationMatrix), so that frame's pitch and yaw come out
+negated: Betaflight's pitch positive nose down, heading positive clockwise."""
 
 
 def quaternion_wxyz(rotation: np.ndarray) -> tuple[float, float, float, float]:
@@ -130,7 +136,7 @@ class Imu:
             timestamp_s,
             (float(rates_fc[0]), -float(rates_fc[1]), -float(rates_fc[2])),
             (-float(force_fc[0]), -float(force_fc[1]), -float(force_fc[2])),
-            quaternion_wxyz(fc),
+            quaternion_wxyz(FLIP_Y_Z @ fc @ FLIP_Y_Z),
             (float(velocity[0]), float(velocity[1]), float(velocity[2])),
             (x, y, z),
             pressure_pa(z),

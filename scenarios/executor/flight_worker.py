@@ -29,7 +29,7 @@ from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.mixer import Mixer
 from quadcosim.fmu.plant import Plant
 from quadcosim.link.simulator.transport_options import TransportOptions
-from quadcosim.registry import INPROC
+from quadcosim.registry import FIRMWARE_CONTROLLER_NAMES, INPROC
 from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.executor.landed import Finish
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
@@ -107,7 +107,10 @@ class FlightWorker:
         scenario = spec.scenario
         config = controller_config(scenario, spec.config)
         transport = self._transport(spec, config)
-        plant = self._plant(scenario)
+        grid_steps = getattr(transport, "grid_steps", None)  # a TimedTransport's plant grid
+        plant = self._plant(
+            scenario, None if grid_steps is None else config.control_period_s / grid_steps
+        )
         with _ground_station(spec, observers) as observers:
             try:
                 result = fly(
@@ -152,7 +155,7 @@ class FlightWorker:
 
     def _transport(self, spec: FlightSpec, config: ControllerConfig) -> Transport:
         computer = spec.scenario.flight_computer
-        if spec.transport != INPROC:
+        if spec.transport != INPROC or spec.controller in FIRMWARE_CONTROLLER_NAMES:
             options = spec.options or TransportOptions()
             transport = make_transport(
                 spec.transport, spec.controller, config, options, spec.link, computer
@@ -168,8 +171,9 @@ class FlightWorker:
             controller, self._mixer(config), computer, config.control_period_s, config.vehicle
         )
 
-    def _plant(self, scenario: Scenario) -> Plant:
-        step_s = scenario.plant_step_s
+    def _plant(self, scenario: Scenario, step_s: float | None = None) -> Plant:
+        """An open plant stepping step_s [s] (default the scenario's plant step)."""
+        step_s = scenario.plant_step_s if step_s is None else step_s
         key = (step_s, scenario.plant.fmu, scenario.plant.variables)
         if key not in self._plants:
             self._plants[key] = Plant(

@@ -8,7 +8,13 @@ from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.errors import InputError
 from quadcosim.link.simulator.transport_options import TransportOptions
-from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, TRANSPORT_NAMES
+from quadcosim.registry import (
+    ALL_CONTROLLER_NAMES,
+    FIRMWARE_CONTROLLER_NAMES,
+    INPROC,
+    LOCKSTEP,
+    TRANSPORT_NAMES,
+)
 from quadcosim.scenarios.flight.inproc import InProcessTransport
 from quadcosim.scenarios.flight.link_model import LinkModel, RecordedLink
 from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
@@ -64,6 +70,8 @@ def make_transport(
     computer = computer or Deployment()
     if kind not in TRANSPORT_NAMES:
         raise InputError(f"unknown transport {kind!r}; choose one of {', '.join(TRANSPORT_NAMES)}")
+    if controller_name in FIRMWARE_CONTROLLER_NAMES:
+        return firmware_transport(kind, controller_name, config, options, link, computer)
     external = kind != INPROC and options.controller_endpoint is not None
     if not external and controller_name not in ALL_CONTROLLER_NAMES:
         raise InputError(
@@ -87,3 +95,33 @@ def make_transport(
     from quadcosim.link.simulator.transport import udp_transport
 
     return udp_transport(kind, controller_name, config, options)
+
+
+def firmware_transport(
+    kind: str,
+    controller_name: str,
+    config: ControllerConfig,
+    options: TransportOptions,
+    link: LinkModel | RecordedLink | None,
+    computer: Deployment,
+) -> Transport:
+    """The firmware in the loop (scenarios/flight/firmware_transport.py): lockstep only, on its
+    own timing; InputError for what it cannot fly."""
+    if kind != LOCKSTEP:
+        raise InputError(
+            f"{controller_name} flies --transport {LOCKSTEP} (the firmware's one PID loop per "
+            f"state packet); {kind} is not built for firmware yet"
+        )
+    if not computer.ideal:
+        raise InputError(
+            f"flight computer {computer.target!r}: {controller_name} is real firmware with its "
+            "own scheduler and timing; a flight computer models ours (leave --flight-computer out)"
+        )
+    if options.controller_endpoint is not None or (link is not None and link.impaired):
+        raise InputError(
+            f"{controller_name}: the firmware runs here, unimpaired; no --controller-endpoint "
+            "or link impairment"
+        )
+    from quadcosim.scenarios.flight.firmware_transport import FirmwareTransport
+
+    return FirmwareTransport(controller_name, config)
