@@ -31,9 +31,13 @@ def check_timed_link(link: LinkModel | RecordedLink | None, computer: Deployment
         )
 
 
-def check_computer_reaches(computer: Deployment, kind: str, options: TransportOptions) -> None:
-    """InputError for a flight computer the transport cannot model: someone else's controller
-    (it has its own timing), or a UDP transport (modelled in process only, for now)."""
+def check_computer_reaches(
+    computer: Deployment, kind: str, options: TransportOptions, controller_name: str = ""
+) -> None:
+    """InputError for a flight computer the transport cannot model: firmware or someone else's
+    controller (each has its own timing), or a UDP transport (modelled in process only, for
+    now)."""
+    check_firmware_computer(controller_name, computer)
     if computer.ideal or kind == INPROC:
         return
     if options.controller_endpoint is not None:
@@ -46,6 +50,15 @@ def check_computer_reaches(computer: Deployment, kind: str, options: TransportOp
         f"flight computer {computer.target!r}: the {kind} transport does not model a flight "
         f"computer yet; fly it {INPROC}"
     )
+
+
+def check_firmware_computer(controller_name: str, computer: Deployment) -> None:
+    """InputError for a modelled flight computer under firmware (it has its own timing)."""
+    if controller_name in FIRMWARE_CONTROLLER_NAMES and not computer.ideal:
+        raise InputError(
+            f"flight computer {computer.target!r}: {controller_name} is real firmware with its "
+            "own scheduler and timing; a flight computer models ours (leave --flight-computer out)"
+        )
 
 
 def make_transport(
@@ -112,11 +125,7 @@ def firmware_transport(
             f"{controller_name} flies --transport {LOCKSTEP} (the firmware's one PID loop per "
             f"state packet); {kind} is not built for firmware yet"
         )
-    if not computer.ideal:
-        raise InputError(
-            f"flight computer {computer.target!r}: {controller_name} is real firmware with its "
-            "own scheduler and timing; a flight computer models ours (leave --flight-computer out)"
-        )
+    check_firmware_computer(controller_name, computer)
     if options.controller_endpoint is not None or (link is not None and link.impaired):
         raise InputError(
             f"{controller_name}: the firmware runs here, unimpaired; no --controller-endpoint "
