@@ -5,9 +5,10 @@ The FC is mounted turned (motors.FC_MOUNT_YAW_RAD) against the body; its frame i
 the body's: x forward, y left, z up. Betaflight's own axes are those (roll right, pitch
 nose-down and yaw counter-clockwise are positive rates); the packet carries the rates as FRD
 (x, -y, -z: the SITL negates y and z back), the specific force negated, and the attitude as
-the FC frame's FRD rotation into a z-down world (FLIP_Y_Z). The plant gives velocity, not acceleration: the accelerometer's specific
-force is f = R^T (dv/dt + g e_z), dv/dt the velocity's difference over the last step (the
-step's mean acceleration; at rest f = +g along FC z). Optional seeded white noise and a
+the FC frame's FRD rotation into a z-down world (FLIP_Y_Z). The plant gives velocity, not
+acceleration: the accelerometer's specific force is f = R^T (dv/dt + g e_z), dv/dt the
+velocity's difference over the last step (the step's mean acceleration; at rest f = +g along
+FC z). Optional seeded white noise and a
 constant bias on the gyro and accelerometer.
 """
 

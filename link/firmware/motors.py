@@ -52,9 +52,7 @@ class EscModel:
         if not self.max_thrust_n > 0.0:
             raise ValueError(f"EscModel.max_thrust_n must be > 0, got {self.max_thrust_n!r}")
         if not self.time_constant_s >= 0.0:
-            raise ValueError(
-                f"EscModel.time_constant_s must be >= 0, got {self.time_constant_s!r}"
-            )
+            raise ValueError(f"EscModel.time_constant_s must be >= 0, got {self.time_constant_s!r}")
         if not 0.0 <= self.quadratic_fraction <= 1.0:
             raise ValueError(
                 f"EscModel.quadratic_fraction must be in [0, 1], got {self.quadratic_fraction!r}"
@@ -78,7 +76,9 @@ class EscModel:
 
     def slope_n(self, output: float) -> float:
         """df/du [N] of the thrust curve at output u."""
-        return self.max_thrust_n * (2.0 * self.quadratic_fraction * output + 1.0 - self.quadratic_fraction)
+        return self.max_thrust_n * (
+            2.0 * self.quadratic_fraction * output + 1.0 - self.quadratic_fraction
+        )
 
     def lag_factor(self, step_s: float) -> float:
         """exp(-h / tau): how much of the old thrust remains after a step of step_s [s]."""

@@ -179,9 +179,18 @@ class SitlProcess:
         """Send a state packet, return the motor packet it answers (Betaflight motors 1..4);
         FirmwareError when the firmware dies or stays silent for timeout_s [s]."""
         self.send_state(packet)
-        return self.receive(timeout_s)
+        outputs = self.receive(timeout_s)
+        if outputs is None:
+            raise FirmwareError(
+                f"the firmware sent no motor packet to UDP {HOST}:{PORT_MOTORS} for "
+                f"{timeout_s:g} s after a state packet to {PORT_STATE}; log: {self.log_path}"
+                f"\n{self.log_tail()}"
+            )
+        return outputs
 
-    def receive(self, timeout_s: float) -> np.ndarray:
+    def receive(self, timeout_s: float) -> np.ndarray | None:
+        """The next motor packet (Betaflight motors 1..4) within timeout_s [s], else None;
+        FirmwareError when the firmware has exited."""
         motors = self._motors
         assert motors is not None
         deadline = time.monotonic() + timeout_s
@@ -195,11 +204,7 @@ class SitlProcess:
                 continue  # a malformed datagram is dropped, never a crash
             self._check_alive()
             if left <= 0.0:
-                raise FirmwareError(
-                    f"the firmware sent no motor packet to UDP {HOST}:{PORT_MOTORS} for "
-                    f"{timeout_s:g} s after a state packet to {PORT_STATE}; log: {self.log_path}"
-                    f"\n{self.log_tail()}"
-                )
+                return None
 
     def drain(self) -> None:
         """Drop motor packets already queued (the real-time path wants the newest)."""

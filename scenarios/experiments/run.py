@@ -222,9 +222,7 @@ def run_and_write(
         flight_computer=request.flight_computer,
     )
     options = transport_options(request)
-    check_computer_reaches(
-        scenario.flight_computer, request.transport, options, request.controller
-    )
+    check_computer_reaches(scenario.flight_computer, request.transport, options, request.controller)
     check_memory(scenario)
     with ResultFolder(request.out_dir) as folder:
         link_files = [

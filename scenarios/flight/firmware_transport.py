@@ -11,7 +11,6 @@ sets the rotor thrusts of that step. In lockstep the bench waits for each motor 
 from __future__ import annotations
 
 import math
-import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -21,6 +20,7 @@ import numpy as np
 
 from quadcosim.contract import ActuatorOutput, Command, ReferencePreview, TimedOutput, VehicleState
 from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.pid_controller import PidController
 from quadcosim.errors import FlightFailed, InputError
@@ -46,6 +46,10 @@ lets the firmware's clock run ahead while the bench waits, so its next PID slot 
 Its PID runs once per packet (lockstep build) on its fixed dT of 1 ms either way."""
 ARM_TIMEOUT_PACKETS = 4000
 """State packets the firmware gets to arm and spin the motors before the flight fails."""
+PREFLIGHT_ANSWER_S = 0.05
+"""Before the flight an answer later than this [s] is given up, and the next packet goes: the
+SITL's clock may start nearly stopped (its first rate estimate after a pause of over 500 ms
+divides by the time since boot), and only further packets restart it."""
 ARM_TOGGLE_PACKETS = 250
 """AUX1 is low, then high, for this many packets each, over and over until the firmware arms:
 a switch that was high while arming was still disabled (calibrating, no RC yet) must go low
@@ -63,14 +67,11 @@ class FirmwareTransport:
 
     name = LOCKSTEP
 
-    def __init__(self, controller_name: str, config: ControllerConfig, fuzzy=None) -> None:
-        from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
-
-        if needed_by("pid", config.fuzzy_adaptive) and fuzzy is None:
-            fuzzy = FuzzyTable.load_or_build()
+    def __init__(self, controller_name: str, config: ControllerConfig) -> None:
+        fuzzy = FuzzyTable.load_or_build() if needed_by("pid", config.fuzzy_adaptive) else None
         self.controller_name = controller_name
         self.config = config
-        self.outer = PidController(config, fuzzy if config.fuzzy_adaptive else None)
+        self.outer = PidController(config, fuzzy)
         self.preview_steps = self.outer.preview_steps
         self.grid_steps = round(config.control_period_s / FIRMWARE_PERIOD_S)
         if not math.isclose(self.grid_steps * FIRMWARE_PERIOD_S, config.control_period_s):
@@ -84,18 +85,17 @@ class FirmwareTransport:
         self.motors = Motors(self.esc, FIRMWARE_PERIOD_S)
         self.imu = Imu(vehicle.gravity_m_s2, FIRMWARE_PERIOD_S)
         self.sitl: SitlProcess | None = None
-        self._folder: Path | None = None
         self._packets = 0
         self._answer_s: list[float] = []
         self._armed_after = 0
-        self._applied: ActuatorOutput | None = None
+        self._channels: tuple[int, ...] = ()
 
     def start(self) -> None:
         """Start the firmware and configure it (it is armed at the first exchange, on the
         flight's initial state)."""
         build = cached_build()
-        self._folder = Path(tempfile.mkdtemp(prefix="quadcosim-betaflight-"))
-        self.sitl = SitlProcess(build, self._folder)
+        folder = Path(tempfile.mkdtemp(prefix="quadcosim-betaflight-"))
+        self.sitl = SitlProcess(build, folder)
         self.outer.reset()
         self.imu.reset()
         self._packets, self._answer_s = 0, []
@@ -123,7 +123,6 @@ class FirmwareTransport:
             armed=True,
         )
         self._channels = channels
-        self._command = np.array([setpoint.thrust_n, 0.0, 0.0, 0.0])
         return self.resume(0, state)
 
     def resume(self, offset: int, state: VehicleState) -> TimedOutput:
@@ -136,20 +135,28 @@ class FirmwareTransport:
             )
         thrusts = self.motors.step(outputs)
         controller_ms = (time.perf_counter() - started) * 1e3
-        command = Command(self.mixer.thrust_torque(thrusts))
-        command = command._replace(thrust_torque=np.concatenate(([self._command[0]], command.thrust_torque[1:])))
+        command = Command(self.mixer.thrust_torque(thrusts))  # what the firmware mixed
         applied = ActuatorOutput(thrusts, command, controller_ms)
         return TimedOutput(((offset, thrusts),), applied, math.nan, offset + 1)
 
-    def _exchange(self, state: VehicleState, channels: tuple[int, ...]) -> np.ndarray:
+    def _exchange(
+        self, state: VehicleState, channels: tuple[int, ...], flying: bool = True
+    ) -> np.ndarray | None:
+        """Send the RC and state packets, return the motor packet that answers. Flying: in
+        lockstep, silence for ANSWER_TIMEOUT_S is a FirmwareError; before the flight (held
+        plant) an unanswered packet is None after PREFLIGHT_ANSWER_S, and the next one goes."""
         sitl = self.sitl
         assert sitl is not None
         stamp = self._packets * STAMP_STEP_S
         sitl.send_rc(pack_rc(stamp, channels))
         sent = time.perf_counter()
-        outputs = sitl.exchange(self.imu.packet(stamp, state).pack(), ANSWER_TIMEOUT_S)
-        self._answer_s.append(time.perf_counter() - sent)
+        packet = self.imu.packet(stamp, state).pack()
         self._packets += 1
+        if not flying:
+            sitl.send_state(packet)
+            return sitl.receive(PREFLIGHT_ANSWER_S)
+        outputs = sitl.exchange(packet, ANSWER_TIMEOUT_S)
+        self._answer_s.append(time.perf_counter() - sent)
         return outputs
 
     def _arm(self, state: VehicleState) -> None:
@@ -160,9 +167,10 @@ class FirmwareTransport:
         low = (1500, 1500, RC_LOW_US, 1500)
         for packet in range(ARM_TIMEOUT_PACKETS):
             armed = (packet // ARM_TOGGLE_PACKETS) % 2 == 1
-            outputs = self._exchange(state, (*low, 1800 if armed else RC_LOW_US))
-            if armed and outputs.min() >= idle_output() * 0.999:
+            outputs = self._exchange(state, (*low, 1800 if armed else RC_LOW_US), flying=False)
+            if armed and outputs is not None and outputs.min() >= idle_output() * 0.999:
                 self._armed_after = self._packets
+                sitl.drain()  # a late answer to a packet given up on
                 self.motors.reset(outputs)
                 self.imu.reset()
                 return

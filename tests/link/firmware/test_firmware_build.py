@@ -52,9 +52,13 @@ def test_no_sdist_reachable(private_cache, monkeypatch):
         fetch_sdist("0.0.6")
 
 
-@pytest.mark.skipif(shutil.which("make") is None or shutil.which("gcc") is None, reason="no make/gcc")
+@pytest.mark.skipif(
+    shutil.which("make") is None or shutil.which("gcc") is None, reason="no make/gcc"
+)
 def test_a_failed_build_shows_the_log_tail_and_path(private_cache):
-    _fake_sdist("9.9.9", "all:\n\t@echo compiling sitl.c\n\t@echo 'sitl.c:1: error: boom'\n\t@false\n")
+    _fake_sdist(
+        "9.9.9", "all:\n\t@echo compiling sitl.c\n\t@echo 'sitl.c:1: error: boom'\n\t@false\n"
+    )
     with pytest.raises(FirmwareBuildError) as failed:
         build_sitl("9.9.9", LOCKSTEP)
     message = str(failed.value)
