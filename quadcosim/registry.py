@@ -15,8 +15,9 @@ ALL_CONTROLLER_NAMES = CONTROLLER_NAMES + OFFSET_FREE_CONTROLLER_NAMES
 """Every controller controller/factory.py builds."""
 FIRMWARE_NAMES = ("betaflight",)
 """Flight-controller firmware the bench builds and flies in the loop (docs/firmware.md)."""
-FIRMWARE_CONTROLLER_NAMES = ("betaflight-pid",)
-"""Betaflight SITL as the inner loop under our outer position loop (the paper's PID), as a
+FIRMWARE_CONTROLLER_NAMES = ("betaflight-pid", "betaflight-mpc")
+"""Betaflight SITL as the inner loop under our outer position loop (the paper's PID position
+loop, or controller C's outer MPC), as a
 companion computer sending it RC commands (docs/firmware.md). Opt-in: not among
 ALL_CONTROLLER_NAMES, the default set."""
 INPROC, LOCKSTEP, REALTIME = "inproc", "lockstep", "realtime"

@@ -207,21 +207,11 @@ class SitlProcess:
                 return None
 
     def drain(self) -> None:
-        """Drop motor packets already queued (the real-time path wants the newest)."""
+        """Drop motor packets already queued."""
         motors = self._motors
         assert motors is not None
         while select.select([motors], [], [], 0.0)[0]:
             motors.recv(64)
-
-    def poll_motors(self) -> np.ndarray | None:
-        """The newest queued motor packet, or None (never blocks)."""
-        motors = self._motors
-        assert motors is not None
-        newest = None
-        while select.select([motors], [], [], 0.0)[0]:
-            values = unpack_motors(motors.recv(64))
-            newest = values if values is not None else newest
-        return newest
 
     def _check_alive(self) -> None:
         process = self._process

@@ -12,6 +12,7 @@ pool, in each Dask worker thread (those built from_kit, a WorkerKit shipped by t
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import shutil
 import socket
@@ -107,10 +108,7 @@ class FlightWorker:
         scenario = spec.scenario
         config = controller_config(scenario, spec.config)
         transport = self._transport(spec, config)
-        grid_steps = getattr(transport, "grid_steps", None)  # a TimedTransport's plant grid
-        plant = self._plant(
-            scenario, None if grid_steps is None else config.control_period_s / grid_steps
-        )
+        plant = self._plant(scenario, _grid_step_s(transport, config.control_period_s))
         with _ground_station(spec, observers) as observers:
             try:
                 result = fly(
@@ -173,7 +171,8 @@ class FlightWorker:
 
     def _plant(self, scenario: Scenario, step_s: float | None = None) -> Plant:
         """An open plant stepping step_s [s] (default the scenario's plant step)."""
-        step_s = scenario.plant_step_s if step_s is None else step_s
+        if step_s is None or math.isclose(step_s, scenario.plant_step_s):
+            step_s = scenario.plant_step_s
         key = (step_s, scenario.plant.fmu, scenario.plant.variables)
         if key not in self._plants:
             self._plants[key] = Plant(
@@ -213,6 +212,13 @@ def _ground_station(
         yield (*observers, station)
     finally:
         station.close()
+
+
+def _grid_step_s(transport: Transport, control_period_s: float) -> float | None:
+    """The plant step [s] a TimedTransport's grid needs (the firmware's 1 ms), None for the
+    scenario's own."""
+    grid_steps = getattr(transport, "grid_steps", None)
+    return None if grid_steps is None else control_period_s / grid_steps
 
 
 def run_flight(

@@ -14,7 +14,7 @@ import math
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -22,6 +22,8 @@ from quadcosim.contract import ActuatorOutput, Command, ReferencePreview, TimedO
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
 from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.mpc_controller import mpc_channel, plan_every_step
+from quadcosim.controller.mpc_models import cascade_model
 from quadcosim.controller.pid_controller import PidController
 from quadcosim.errors import FlightFailed, InputError
 from quadcosim.link.firmware.imu import FC_IN_BODY, Imu, fc_euler_rad, rotation_zyx
@@ -62,16 +64,65 @@ class FirmwareDisarmed(FlightFailed):
     """The firmware stopped its motors mid-flight, or never armed."""
 
 
+class OuterSetpoint(NamedTuple):
+    """What the companion computer asks of the firmware for one control period: thrust U1
+    [N], the body's ZYX (roll, pitch, yaw) [rad], the yaw-rate feed-forward [rad/s]."""
+
+    thrust_n: float
+    angles_rad: tuple[float, float, float]
+    yaw_rate_ff_rad_s: float
+
+
+class PidOuter:
+    """The paper's PID position loop (controller A's, fuzzy-adaptive as configured)."""
+
+    def __init__(self, config: ControllerConfig) -> None:
+        fuzzy = FuzzyTable.load_or_build() if needed_by("pid", config.fuzzy_adaptive) else None
+        self.pid = PidController(config, fuzzy)
+        self.preview_steps = self.pid.preview_steps
+
+    def reset(self) -> None:
+        self.pid.reset()
+
+    def setpoint(self, t_s: float, state: VehicleState, preview: ReferencePreview) -> OuterSetpoint:
+        target = self.pid.attitude_setpoint(t_s, state, preview)
+        return OuterSetpoint(target.thrust_n, target.angles_rad, target.rates_ff_rad_s[2])
+
+
+class MpcOuter:
+    """Controller C's outer MPC (the cascade's: its model closes an attitude loop inside),
+    solved every control period; its first input is thrust and attitude."""
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.channel = mpc_channel(config, cascade_model(config), offset_free=False)
+        self.preview_steps = config.preview_steps
+
+    def reset(self) -> None:
+        self.channel.reset()
+
+    def setpoint(self, t_s: float, state: VehicleState, preview: ReferencePreview) -> OuterSetpoint:
+        thrust, roll, pitch, yaw = plan_every_step(self.channel, t_s, state, preview).inputs[0]
+        return OuterSetpoint(float(thrust), (float(roll), float(pitch), float(yaw)), 0.0)
+
+
+OUTER_LOOPS = {"betaflight-pid": PidOuter, "betaflight-mpc": MpcOuter}
+"""Each firmware controller name (registry.FIRMWARE_CONTROLLER_NAMES) -> its outer loop."""
+
+
 class FirmwareTransport:
-    """Betaflight SITL (lockstep build) under the paper's PID position loop."""
+    """Betaflight SITL (lockstep build) under an outer position loop (OUTER_LOOPS)."""
 
     name = LOCKSTEP
 
     def __init__(self, controller_name: str, config: ControllerConfig) -> None:
-        fuzzy = FuzzyTable.load_or_build() if needed_by("pid", config.fuzzy_adaptive) else None
+        if controller_name not in OUTER_LOOPS:
+            raise InputError(
+                f"unknown firmware controller {controller_name!r}; choose one of "
+                f"{', '.join(OUTER_LOOPS)}"
+            )
         self.controller_name = controller_name
         self.config = config
-        self.outer = PidController(config, fuzzy)
+        self.outer = OUTER_LOOPS[controller_name](config)
         self.preview_steps = self.outer.preview_steps
         self.grid_steps = round(config.control_period_s / FIRMWARE_PERIOD_S)
         if not math.isclose(self.grid_steps * FIRMWARE_PERIOD_S, config.control_period_s):
@@ -111,10 +162,10 @@ class FirmwareTransport:
     ) -> TimedOutput:
         if step == 0:
             self._arm(state)
-        setpoint = self.outer.attitude_setpoint(t_s, state, preview)
+        setpoint = self.outer.setpoint(t_s, state, preview)
         roll, pitch = _fc_angles_rad(setpoint.angles_rad)
         yaw_error = _wrapped(setpoint.angles_rad[2] - float(state.euler_rad[2]))
-        yaw_rate = setpoint.rates_ff_rad_s[2] + YAW_GAIN_1_S * yaw_error
+        yaw_rate = setpoint.yaw_rate_ff_rad_s + YAW_GAIN_1_S * yaw_error
         channels = rc_channels(
             math.degrees(roll),
             math.degrees(pitch),
