@@ -17,9 +17,8 @@ FIRMWARE_NAMES = ("betaflight",)
 """Flight-controller firmware the bench builds and flies in the loop (docs/firmware.md)."""
 FIRMWARE_CONTROLLER_NAMES = ("betaflight-pid", "betaflight-mpc")
 """Betaflight SITL as the inner loop under our outer position loop (the paper's PID position
-loop, or controller C's outer MPC), as a
-companion computer sending it RC commands (docs/firmware.md). Opt-in: not among
-ALL_CONTROLLER_NAMES, the default set."""
+loop, or controller C's outer MPC) as a companion computer sending it RC commands
+(docs/firmware.md). Opt-in: not among ALL_CONTROLLER_NAMES, the default set."""
 INPROC, LOCKSTEP, REALTIME = "inproc", "lockstep", "realtime"
 TRANSPORT_NAMES = (INPROC, LOCKSTEP, REALTIME)
 """How the simulation loop reaches the controller (scenarios/flight/transports.py builds them)."""

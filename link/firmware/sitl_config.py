@@ -90,6 +90,7 @@ def cli_script(vehicle: VehicleParams, esc: EscModel) -> list[str]:
         f"set min_check = {MIN_CHECK_US}",
         f"set pid_process_denom = {PID_LOOP_DENOM}",
         "set pwr_on_arm_grace = 0",
+        "set runaway_takeoff_prevention = OFF",
         "set acc_calibration = 0,0,0,1",
         "set rc_smoothing = OFF",
         "set deadband = 0",

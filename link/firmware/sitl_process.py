@@ -123,6 +123,9 @@ class SitlProcess:
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.1)
+            except BaseException:
+                cli.close()
+                raise
 
     def arming_flags(self) -> str:
         """The firmware's `status` line of arming disable flags (entering its CLI adds CLI);
@@ -212,6 +215,19 @@ class SitlProcess:
         assert motors is not None
         while select.select([motors], [], [], 0.0)[0]:
             motors.recv(64)
+
+    def newest_motors(self) -> np.ndarray | None:
+        """The newest motor packet already queued, or None (never blocks; FirmwareError when
+        the firmware has exited)."""
+        motors = self._motors
+        assert motors is not None
+        newest = None
+        while select.select([motors], [], [], 0.0)[0]:
+            values = unpack_motors(motors.recv(64))
+            newest = values if values is not None else newest
+        if newest is None:
+            self._check_alive()
+        return newest
 
     def _check_alive(self) -> None:
         process = self._process

@@ -37,9 +37,9 @@ from quadcosim.link.firmware.sitl_config import (
     rc_channels,
     throttle_us,
 )
-from quadcosim.link.firmware.sitl_process import ANSWER_TIMEOUT_S, SitlProcess
-from quadcosim.link.firmware.sitl_wire import pack_rc
-from quadcosim.registry import LOCKSTEP
+from quadcosim.link.firmware.sitl_process import ANSWER_TIMEOUT_S, FirmwareError, SitlProcess
+from quadcosim.link.firmware.sitl_wire import HOST, PORT_MOTORS, pack_rc
+from quadcosim.registry import LOCKSTEP, REALTIME
 
 STAMP_STEP_S = 0.005
 """The timestamp step between state packets [s]. The SITL's clock is the wall clock scaled by
@@ -48,6 +48,8 @@ lets the firmware's clock run ahead while the bench waits, so its next PID slot 
 Its PID runs once per packet (lockstep build) on its fixed dT of 1 ms either way."""
 ARM_TIMEOUT_PACKETS = 4000
 """State packets the firmware gets to arm and spin the motors before the flight fails."""
+ARM_TIMEOUT_S = 60.0
+"""...and wall time [s]."""
 PREFLIGHT_ANSWER_S = 0.05
 """Before the flight an answer later than this [s] is given up, and the next packet goes: the
 SITL's clock may start nearly stopped (its first rate estimate after a pause of over 500 ms
@@ -56,6 +58,8 @@ ARM_TOGGLE_PACKETS = 250
 """AUX1 is low, then high, for this many packets each, over and over until the firmware arms:
 a switch that was high while arming was still disabled (calibrating, no RC yet) must go low
 again before it arms (Betaflight's ARM_SWITCH flag), as a pilot would flick it."""
+FAILSAFE_S = 0.5
+"""Real time: no motor packet for this long [s] of wall time ends the flight."""
 YAW_GAIN_1_S = 2.0
 """Yaw-rate command per yaw error [1/s] (the companion computer's heading hold)."""
 
@@ -112,9 +116,9 @@ OUTER_LOOPS = {"betaflight-pid": PidOuter, "betaflight-mpc": MpcOuter}
 class FirmwareTransport:
     """Betaflight SITL (lockstep build) under an outer position loop (OUTER_LOOPS)."""
 
-    name = LOCKSTEP
-
-    def __init__(self, controller_name: str, config: ControllerConfig) -> None:
+    def __init__(
+        self, controller_name: str, config: ControllerConfig, realtime: bool = False
+    ) -> None:
         if controller_name not in OUTER_LOOPS:
             raise InputError(
                 f"unknown firmware controller {controller_name!r}; choose one of "
@@ -122,6 +126,8 @@ class FirmwareTransport:
             )
         self.controller_name = controller_name
         self.config = config
+        self.name = REALTIME if realtime else LOCKSTEP
+        self.pace = RealtimePace(FIRMWARE_PERIOD_S) if realtime else None
         self.outer = OUTER_LOOPS[controller_name](config)
         self.preview_steps = self.outer.preview_steps
         self.grid_steps = round(config.control_period_s / FIRMWARE_PERIOD_S)
@@ -140,16 +146,19 @@ class FirmwareTransport:
         self._answer_s: list[float] = []
         self._armed_after = 0
         self._channels: tuple[int, ...] = ()
+        self._step = 0
 
     def start(self) -> None:
         """Start the firmware and configure it (it is armed at the first exchange, on the
         flight's initial state)."""
-        build = cached_build()
+        build = cached_build(variant=self.name)
         folder = Path(tempfile.mkdtemp(prefix="quadcosim-betaflight-"))
         self.sitl = SitlProcess(build, folder)
         self.outer.reset()
         self.imu.reset()
         self._packets, self._answer_s = 0, []
+        if self.pace is not None:
+            self.pace.reset()
         try:
             self.sitl.start()
             self.sitl.configure(cli_script(self.config.vehicle, self.esc))
@@ -162,6 +171,7 @@ class FirmwareTransport:
     ) -> TimedOutput:
         if step == 0:
             self._arm(state)
+        self._step = step
         setpoint = self.outer.setpoint(t_s, state, preview)
         roll, pitch = _fc_angles_rad(setpoint.angles_rad)
         yaw_error = _wrapped(setpoint.angles_rad[2] - float(state.euler_rad[2]))
@@ -181,8 +191,8 @@ class FirmwareTransport:
         outputs = self._exchange(state, self._channels)
         if outputs.max() <= 0.0:
             raise FirmwareDisarmed(
-                f"the firmware disarmed (all motor outputs 0) at packet {self._packets}; "
-                f"log: {self._log()}"
+                f"the firmware disarmed (all motor outputs 0) at "
+                f"t = {self._flown_s(offset):.3f} s ({self._flags()}); log: {self._log()}"
             )
         thrusts = self.motors.step(outputs)
         controller_ms = (time.perf_counter() - started) * 1e3
@@ -198,6 +208,8 @@ class FirmwareTransport:
         plant) an unanswered packet is None after PREFLIGHT_ANSWER_S, and the next one goes."""
         sitl = self.sitl
         assert sitl is not None
+        if self.pace is not None:
+            return self.pace.exchange(sitl, self.imu.packet, state, channels, flying)
         stamp = self._packets * STAMP_STEP_S
         sitl.send_rc(pack_rc(stamp, channels))
         sent = time.perf_counter()
@@ -216,7 +228,10 @@ class FirmwareTransport:
         sitl = self.sitl
         assert sitl is not None
         low = (1500, 1500, RC_LOW_US, 1500)
+        deadline_s = time.monotonic() + ARM_TIMEOUT_S
         for packet in range(ARM_TIMEOUT_PACKETS):
+            if time.monotonic() > deadline_s:
+                break
             armed = (packet // ARM_TOGGLE_PACKETS) % 2 == 1
             outputs = self._exchange(state, (*low, 1800 if armed else RC_LOW_US), flying=False)
             if armed and outputs is not None and outputs.min() >= idle_output() * 0.999:
@@ -226,16 +241,32 @@ class FirmwareTransport:
                 self.imu.reset()
                 return
         raise FirmwareDisarmed(
-            f"the firmware did not arm within {ARM_TIMEOUT_PACKETS} state packets "
-            f"(AUX1 high, throttle low; {sitl.arming_flags() or 'its flags unknown'}); "
+            f"the firmware did not arm within {ARM_TIMEOUT_PACKETS} state packets or "
+            f"{ARM_TIMEOUT_S:g} s "
+            f"(AUX1 high, throttle low; {self._flags()}); "
             f"log: {self._log()}"
         )
+
+    def _flown_s(self, offset: int) -> float:
+        """Flight time [s] of this period's grid offset (for messages)."""
+        return (self._step * self.grid_steps + offset) * FIRMWARE_PERIOD_S
+
+    def _flags(self) -> str:
+        """Betaflight's own arming-disable flags, for an error's message."""
+        flags = None if self.sitl is None else self.sitl.arming_flags()
+        return flags or "its flags unknown"
 
     def _log(self) -> Path | None:
         return None if self.sitl is None else self.sitl.log_path
 
     def timing_report(self, steps: int) -> dict[str, Any]:
         answers_ms = np.array(self._answer_s) * 1e3
+        if self.pace is not None:
+            return {
+                "firmware": "betaflight",
+                "firmware_log": str(self._log()),
+                **self.pace.report(),
+            }
         return {
             "firmware": "betaflight",
             "firmware_period_s": FIRMWARE_PERIOD_S,
@@ -249,6 +280,65 @@ class FirmwareTransport:
     def close(self) -> None:
         if self.sitl is not None:
             self.sitl.close()
+
+
+class RealtimePace:
+    """Real time: the firmware free-runs (its realtime build) on the wall clock; the bench
+    sends one state packet per 1 ms tick and applies the newest motor packet it has.
+
+    A state packet sent later than its tick by more than a period is `late`; a tick with no
+    motor packet newer than the last (older than one firmware period) is a `miss` and keeps
+    the last outputs, as the UDP link's real-time failsafe holds the last command; no motor
+    packet for FAILSAFE_S of wall time ends the flight (FirmwareError naming the ports).
+    """
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.ticks = self.late = self.misses = 0
+        self.start_s: float | None = None
+        self.last: np.ndarray | None = None
+        self.last_heard_s = 0.0
+        self.worst_late_s = 0.0
+
+    def exchange(self, sitl, packet_of, state, channels, flying: bool) -> np.ndarray | None:
+        now = time.perf_counter()
+        if self.start_s is None:
+            self.start_s = self.last_heard_s = now
+        tick_s = self.start_s + self.ticks * self.period_s
+        if now < tick_s:  # sleep, not spin: the firmware needs the core more than the bench
+            time.sleep(tick_s - now)
+            now = time.perf_counter()
+        lateness = now - tick_s
+        if lateness > self.period_s and flying:
+            self.late += 1
+            self.worst_late_s = max(self.worst_late_s, lateness)
+        stamp = self.ticks * self.period_s
+        self.ticks += 1
+        sitl.send_rc(pack_rc(stamp, channels))
+        sitl.send_state(packet_of(stamp, state).pack())
+        newest = sitl.newest_motors()
+        if newest is not None:
+            self.last, self.last_heard_s = newest, now
+        elif flying:
+            self.misses += 1
+            if now - self.last_heard_s > FAILSAFE_S:
+                raise FirmwareError(
+                    f"the firmware sent no motor packet to UDP {HOST}:{PORT_MOTORS} for "
+                    f"{FAILSAFE_S:g} s of real time; log: {sitl.log_path}"
+                )
+        return newest if not flying else self.last
+
+    def report(self) -> dict[str, Any]:
+        return {
+            "firmware_period_s": self.period_s,
+            "packets": self.ticks,
+            "late_packets": self.late,
+            "worst_late_ms": self.worst_late_s * 1e3,
+            "motor_misses": self.misses,
+        }
 
 
 def _fc_angles_rad(angles_rad: tuple[float, float, float]) -> tuple[float, float]:

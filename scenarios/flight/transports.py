@@ -13,6 +13,7 @@ from quadcosim.registry import (
     FIRMWARE_CONTROLLER_NAMES,
     INPROC,
     LOCKSTEP,
+    REALTIME,
     TRANSPORT_NAMES,
 )
 from quadcosim.scenarios.flight.inproc import InProcessTransport
@@ -118,12 +119,12 @@ def firmware_transport(
     link: LinkModel | RecordedLink | None,
     computer: Deployment,
 ) -> Transport:
-    """The firmware in the loop (scenarios/flight/firmware_transport.py): lockstep only, on its
-    own timing; InputError for what it cannot fly."""
-    if kind != LOCKSTEP:
+    """The firmware in the loop (scenarios/flight/firmware_transport.py), lockstep or real
+    time, on its own timing; InputError for what it cannot fly."""
+    if kind == INPROC:
         raise InputError(
-            f"{controller_name} flies --transport {LOCKSTEP} (the firmware's one PID loop per "
-            f"state packet); {kind} is not built for firmware yet"
+            f"{controller_name} is firmware in its own process: fly it --transport {LOCKSTEP} "
+            f"(one PID loop per state packet) or {REALTIME} (free-running on the wall clock)"
         )
     check_firmware_computer(controller_name, computer)
     if options.controller_endpoint is not None or (link is not None and link.impaired):
@@ -133,4 +134,4 @@ def firmware_transport(
         )
     from quadcosim.scenarios.flight.firmware_transport import FirmwareTransport
 
-    return FirmwareTransport(controller_name, config)
+    return FirmwareTransport(controller_name, config, realtime=kind == REALTIME)

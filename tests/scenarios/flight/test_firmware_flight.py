@@ -15,7 +15,7 @@ import pytest
 
 from quadcosim.errors import InputError
 from quadcosim.link.firmware.sitl_build import FirmwareBuildError, cached_build
-from quadcosim.registry import LOCKSTEP, REALTIME
+from quadcosim.registry import LOCKSTEP
 from quadcosim.scenarios.executor.flight_worker import run_flight
 from quadcosim.scenarios.spec.scenario import load_scenario
 
@@ -72,11 +72,9 @@ def test_figure8_tracks_without_divergence(flights):
     assert float(np.sqrt(np.mean(errors**2))) <= FIGURE8_RMSE_M
 
 
-def test_the_firmware_flies_lockstep_only_and_on_its_own_timing():
+def test_the_firmware_does_not_fly_in_process():
     scenario = dataclasses.replace(load_scenario("hover"), duration_s=0.1)
-    with pytest.raises(InputError, match="flies --transport lockstep"):
-        run_flight(scenario, FIRMWARE, transport=REALTIME)
-    with pytest.raises(InputError, match="flies --transport lockstep"):
+    with pytest.raises(InputError, match="is firmware in its own process: fly it --transport"):
         run_flight(scenario, FIRMWARE)
 
 
