@@ -170,6 +170,12 @@ class SitlProcess:
                 f"log: {self.log_path}"
             ) from error
 
+    def restart(self) -> None:
+        """Stop the process and start it again on its saved configuration (the ports and
+        sockets stay held)."""
+        self._stop_process()
+        self._launch()
+
     def send_rc(self, packet: bytes) -> None:
         assert self._sender is not None
         self._sender.sendto(packet, (HOST, PORT_RC))
@@ -247,6 +253,17 @@ class SitlProcess:
     def close(self) -> None:
         """Stop the process (SIGTERM, then SIGKILL), close the sockets, free the ports; safe
         twice."""
+        self._stop_process()
+        for sock in (self._motors, self._sender):
+            if sock is not None:
+                sock.close()
+        self._motors = self._sender = None
+        if self._lock is not None:
+            os.close(self._lock)
+            self._lock = None
+
+    def _stop_process(self) -> None:
+        """SIGTERM, then SIGKILL after STOP_TIMEOUT_S."""
         process, self._process = self._process, None
         if process is not None and process.poll() is None:
             process.terminate()
@@ -255,13 +272,6 @@ class SitlProcess:
             except subprocess.TimeoutExpired:
                 process.kill()
                 process.wait()
-        for sock in (self._motors, self._sender):
-            if sock is not None:
-                sock.close()
-        self._motors = self._sender = None
-        if self._lock is not None:
-            os.close(self._lock)
-            self._lock = None
 
     def _take_ports(self) -> None:
         path = firmware_cache() / "ports.lock"

@@ -50,6 +50,9 @@ ARM_TIMEOUT_PACKETS = 4000
 """State packets the firmware gets to arm and spin the motors before the flight fails."""
 ARM_TIMEOUT_S = 60.0
 """...and wall time [s]."""
+SILENT_RESTART_S = 10.0
+"""Before the flight, a firmware that answers nothing for this long [s] is started again
+(one of about twenty starts here hung after its first state packet, its CLI dead too)."""
 PREFLIGHT_ANSWER_S = 0.05
 """Before the flight an answer later than this [s] is given up, and the next packet goes: the
 SITL's clock may start nearly stopped (its first rate estimate after a pause of over 500 ms
@@ -147,6 +150,7 @@ class FirmwareTransport:
         self._armed_after = 0
         self._channels: tuple[int, ...] = ()
         self._step = 0
+        self.restarts = 0
 
     def start(self) -> None:
         """Start the firmware and configure it (it is armed at the first exchange, on the
@@ -157,6 +161,7 @@ class FirmwareTransport:
         self.outer.reset()
         self.imu.reset()
         self._packets, self._answer_s = 0, []
+        self.restarts = 0
         if self.pace is not None:
             self.pace.reset()
         try:
@@ -229,11 +234,19 @@ class FirmwareTransport:
         assert sitl is not None
         low = (1500, 1500, RC_LOW_US, 1500)
         deadline_s = time.monotonic() + ARM_TIMEOUT_S
+        heard_s = time.monotonic()
         for packet in range(ARM_TIMEOUT_PACKETS):
-            if time.monotonic() > deadline_s:
+            now_s = time.monotonic()
+            if now_s > deadline_s:
                 break
+            if now_s - heard_s > SILENT_RESTART_S:  # hung at start (seen once): start again
+                sitl.restart()
+                self.restarts += 1
+                heard_s = time.monotonic()
             armed = (packet // ARM_TOGGLE_PACKETS) % 2 == 1
             outputs = self._exchange(state, (*low, 1800 if armed else RC_LOW_US), flying=False)
+            if outputs is not None:
+                heard_s = time.monotonic()
             if armed and outputs is not None and outputs.min() >= idle_output() * 0.999:
                 self._armed_after = self._packets
                 sitl.drain()  # a late answer to a packet given up on
@@ -272,6 +285,7 @@ class FirmwareTransport:
             "firmware_period_s": FIRMWARE_PERIOD_S,
             "packets": self._packets,
             "packets_to_arm": self._armed_after,
+            "restarts_before_arming": self.restarts,
             "answer_ms_median": float(np.median(answers_ms)) if answers_ms.size else math.nan,
             "answer_ms_max": float(answers_ms.max()) if answers_ms.size else math.nan,
             "firmware_log": str(self._log()),
