@@ -12,6 +12,7 @@ pool, in each Dask worker thread (those built from_kit, a WorkerKit shipped by t
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import shutil
 import socket
@@ -29,7 +30,7 @@ from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.mixer import Mixer
 from quadcosim.fmu.plant import Plant
 from quadcosim.link.simulator.transport_options import TransportOptions
-from quadcosim.registry import INPROC
+from quadcosim.registry import FIRMWARE_CONTROLLER_NAMES, INPROC
 from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.executor.landed import Finish
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
@@ -107,8 +108,7 @@ class FlightWorker:
         scenario = spec.scenario
         config = controller_config(scenario, spec.config)
         transport = self._transport(spec, config)
-        timed = hasattr(transport, "grid_steps")  # a TimedTransport: the flight computer's grid
-        plant = self._plant(scenario, scenario.plant_step_s if timed else scenario.control_period_s)
+        plant = self._plant(scenario, _grid_step_s(transport, config.control_period_s))
         with _ground_station(spec, config, transport, observers) as observers:
             try:
                 result = fly(
@@ -153,7 +153,7 @@ class FlightWorker:
 
     def _transport(self, spec: FlightSpec, config: ControllerConfig) -> Transport:
         computer = spec.scenario.flight_computer
-        if spec.transport != INPROC:
+        if spec.transport != INPROC or spec.controller in FIRMWARE_CONTROLLER_NAMES:
             options = spec.options or TransportOptions()
             transport = make_transport(
                 spec.transport, spec.controller, config, options, spec.link, computer
@@ -170,6 +170,9 @@ class FlightWorker:
         )
 
     def _plant(self, scenario: Scenario, step_s: float) -> Plant:
+        """An open plant stepping step_s [s] (the scenario's plant step when within rounding)."""
+        if math.isclose(step_s, scenario.plant_step_s):
+            step_s = scenario.plant_step_s
         key = (step_s, scenario.plant.fmu, scenario.plant.variables)
         if key not in self._plants:
             self._plants[key] = Plant(
@@ -220,6 +223,14 @@ def _ground_station(
         yield (*observers, station)
     finally:
         station.close()
+
+
+def _grid_step_s(transport: Transport, control_period_s: float) -> float:
+    """The plant step [s]: a TimedTransport's grid (a flight computer's, the firmware's 1 ms),
+    else the control period (a real-time flight on a flight computer applies answers once a
+    period)."""
+    grid_steps = getattr(transport, "grid_steps", None)
+    return control_period_s if grid_steps is None else control_period_s / grid_steps
 
 
 def run_flight(

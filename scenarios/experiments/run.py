@@ -234,7 +234,11 @@ def run_and_write(
     )
     options = transport_options(request)
     check_computer_reaches(
-        scenario.flight_computer, request.transport, options, scenario.control_period_s
+        scenario.flight_computer,
+        request.transport,
+        options,
+        scenario.control_period_s,
+        request.controller,
     )
     check_memory(scenario)
     with ResultFolder(request.out_dir) as folder:

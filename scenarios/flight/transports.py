@@ -8,7 +8,14 @@ from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.errors import InputError
 from quadcosim.link.simulator.transport_options import TransportOptions
-from quadcosim.registry import ALL_CONTROLLER_NAMES, INPROC, LOCKSTEP, REALTIME, TRANSPORT_NAMES
+from quadcosim.registry import (
+    ALL_CONTROLLER_NAMES,
+    FIRMWARE_CONTROLLER_NAMES,
+    INPROC,
+    LOCKSTEP,
+    REALTIME,
+    TRANSPORT_NAMES,
+)
 from quadcosim.scenarios.flight.inproc import InProcessTransport
 from quadcosim.scenarios.flight.link_model import LinkModel, RecordedLink
 from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
@@ -26,11 +33,16 @@ def check_timed_link(link: LinkModel | RecordedLink | None, computer: Deployment
 
 
 def check_computer_reaches(
-    computer: Deployment, kind: str, options: TransportOptions, control_period_s: float
+    computer: Deployment,
+    kind: str,
+    options: TransportOptions,
+    control_period_s: float,
+    controller_name: str = "",
 ) -> None:
-    """InputError for a flight computer the transport cannot model: someone else's controller
-    (it has its own timing), or a fast attitude task in real time (it needs the state within
-    the control period, which the real-time transport does not send)."""
+    """InputError for a flight computer the transport cannot model: firmware or someone else's
+    controller (each has its own timing), or a fast attitude task in real time (it needs the
+    state within the control period, which the real-time transport does not send)."""
+    check_firmware_computer(controller_name, computer)
     if computer.ideal or kind == INPROC:
         return
     if options.controller_endpoint is not None:
@@ -45,6 +57,15 @@ def check_computer_reaches(
             f"flight computer {computer.target!r}: a fast attitude task (attitude_period_s = "
             f"{computer.attitude_period_s:g} s) needs the state within the control period, "
             f"which the {kind} transport does not send; fly it {INPROC} or {LOCKSTEP}"
+        )
+
+
+def check_firmware_computer(controller_name: str, computer: Deployment) -> None:
+    """InputError for a modelled flight computer under firmware (it has its own timing)."""
+    if controller_name in FIRMWARE_CONTROLLER_NAMES and not computer.ideal:
+        raise InputError(
+            f"flight computer {computer.target!r}: {controller_name} is real firmware with its "
+            "own scheduler and timing; a flight computer models ours (leave --flight-computer out)"
         )
 
 
@@ -71,6 +92,8 @@ def make_transport(
     computer = computer or Deployment()
     if kind not in TRANSPORT_NAMES:
         raise InputError(f"unknown transport {kind!r}; choose one of {', '.join(TRANSPORT_NAMES)}")
+    if controller_name in FIRMWARE_CONTROLLER_NAMES:
+        return firmware_transport(kind, controller_name, config, options, link, computer)
     external = kind != INPROC and options.controller_endpoint is not None
     if not external and controller_name not in ALL_CONTROLLER_NAMES:
         raise InputError(
@@ -104,3 +127,29 @@ def make_transport(
     if kind == LOCKSTEP:
         return LockstepOnFlightComputer(udp, computer, config.control_period_s)
     return UdpOnFlightComputer(udp, computer)
+
+
+def firmware_transport(
+    kind: str,
+    controller_name: str,
+    config: ControllerConfig,
+    options: TransportOptions,
+    link: LinkModel | RecordedLink | None,
+    computer: Deployment,
+) -> Transport:
+    """The firmware in the loop (scenarios/flight/firmware_transport.py), lockstep or real
+    time, on its own timing; InputError for what it cannot fly."""
+    if kind == INPROC:
+        raise InputError(
+            f"{controller_name} is firmware in its own process: fly it --transport {LOCKSTEP} "
+            f"(one PID loop per state packet) or {REALTIME} (free-running on the wall clock)"
+        )
+    check_firmware_computer(controller_name, computer)
+    if options.controller_endpoint is not None or (link is not None and link.impaired):
+        raise InputError(
+            f"{controller_name}: the firmware runs here, unimpaired; no --controller-endpoint "
+            "or link impairment"
+        )
+    from quadcosim.scenarios.flight.firmware_transport import FirmwareTransport
+
+    return FirmwareTransport(controller_name, config, realtime=kind == REALTIME)

@@ -1,0 +1,366 @@
+"""Betaflight SITL in the loop: our outer position loop as a companion computer sending RC
+commands (ANGLE roll and pitch, throttle, yaw rate), the firmware's own PID loop at 1 kHz on
+the plant's 1 ms grid (docs/firmware.md).
+
+A TimedTransport (quadcosim/contract.py): each control period of the scenario the outer loop
+runs once and an RC packet goes out; then every grid step a state packet (link/firmware/imu.py)
+goes to the firmware and its motor packet, through the ESC model (link/firmware/motors.py),
+sets the rotor thrusts of that step. In lockstep the bench waits for each motor packet.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from quadcosim.contract import ActuatorOutput, Command, ReferencePreview, TimedOutput, VehicleState
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
+from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.mpc_controller import mpc_channel, plan_every_step
+from quadcosim.controller.mpc_models import cascade_model
+from quadcosim.controller.pid_controller import PidController
+from quadcosim.errors import FlightFailed, InputError
+from quadcosim.link.firmware.imu import FC_IN_BODY, Imu, fc_euler_rad, rotation_zyx
+from quadcosim.link.firmware.motors import EscModel, Motors
+from quadcosim.link.firmware.sitl_build import cached_build
+from quadcosim.link.firmware.sitl_config import (
+    FIRMWARE_PERIOD_S,
+    RC_LOW_US,
+    cli_script,
+    idle_output,
+    rc_channels,
+    throttle_us,
+)
+from quadcosim.link.firmware.sitl_process import ANSWER_TIMEOUT_S, FirmwareError, SitlProcess
+from quadcosim.link.firmware.sitl_wire import HOST, PORT_MOTORS, pack_rc
+from quadcosim.registry import LOCKSTEP, REALTIME
+
+STAMP_STEP_S = 0.005
+"""The timestamp step between state packets [s]. The SITL's clock is the wall clock scaled by
+(timestamp step) / (wall time between packets); a step of 5 ms (not the 1 ms the plant moves)
+lets the firmware's clock run ahead while the bench waits, so its next PID slot comes soon.
+Its PID runs once per packet (lockstep build) on its fixed dT of 1 ms either way."""
+ARM_TIMEOUT_PACKETS = 4000
+"""State packets the firmware gets to arm and spin the motors before the flight fails."""
+ARM_TIMEOUT_S = 60.0
+"""...and wall time [s]."""
+SILENT_RESTART_S = 10.0
+"""Before the flight, a firmware that answers nothing for this long [s] is started again
+(one of about twenty starts here hung after its first state packet, its CLI dead too)."""
+PREFLIGHT_ANSWER_S = 0.05
+"""Before the flight an answer later than this [s] is given up, and the next packet goes: the
+SITL's clock may start nearly stopped (its first rate estimate after a pause of over 500 ms
+divides by the time since boot), and only further packets restart it."""
+ARM_TOGGLE_PACKETS = 250
+"""AUX1 is low, then high, for this many packets each, over and over until the firmware arms:
+a switch that was high while arming was still disabled (calibrating, no RC yet) must go low
+again before it arms (Betaflight's ARM_SWITCH flag), as a pilot would flick it."""
+FAILSAFE_S = 0.5
+"""Real time: no motor packet for this long [s] of wall time ends the flight."""
+YAW_GAIN_1_S = 2.0
+"""Yaw-rate command per yaw error [1/s] (the companion computer's heading hold)."""
+
+
+class FirmwareDisarmed(FlightFailed):
+    """The firmware stopped its motors mid-flight, or never armed."""
+
+
+class OuterSetpoint(NamedTuple):
+    """What the companion computer asks of the firmware for one control period: thrust U1
+    [N], the body's ZYX (roll, pitch, yaw) [rad], the yaw-rate feed-forward [rad/s]."""
+
+    thrust_n: float
+    angles_rad: tuple[float, float, float]
+    yaw_rate_ff_rad_s: float
+
+
+class PidOuter:
+    """The paper's PID position loop (controller A's, fuzzy-adaptive as configured)."""
+
+    def __init__(self, config: ControllerConfig) -> None:
+        fuzzy = FuzzyTable.load_or_build() if needed_by("pid", config.fuzzy_adaptive) else None
+        self.pid = PidController(config, fuzzy)
+        self.preview_steps = self.pid.preview_steps
+
+    def reset(self) -> None:
+        self.pid.reset()
+
+    def setpoint(self, t_s: float, state: VehicleState, preview: ReferencePreview) -> OuterSetpoint:
+        target = self.pid.attitude_setpoint(t_s, state, preview)
+        return OuterSetpoint(target.thrust_n, target.angles_rad, target.rates_ff_rad_s[2])
+
+
+class MpcOuter:
+    """Controller C's outer MPC (the cascade's: its model closes an attitude loop inside),
+    solved every control period; its first input is thrust and attitude."""
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.channel = mpc_channel(config, cascade_model(config), offset_free=False)
+        self.preview_steps = config.preview_steps
+
+    def reset(self) -> None:
+        self.channel.reset()
+
+    def setpoint(self, t_s: float, state: VehicleState, preview: ReferencePreview) -> OuterSetpoint:
+        thrust, roll, pitch, yaw = plan_every_step(self.channel, t_s, state, preview).inputs[0]
+        return OuterSetpoint(float(thrust), (float(roll), float(pitch), float(yaw)), 0.0)
+
+
+OUTER_LOOPS = {"betaflight-pid": PidOuter, "betaflight-mpc": MpcOuter}
+"""Each firmware controller name (registry.FIRMWARE_CONTROLLER_NAMES) -> its outer loop."""
+
+
+class FirmwareTransport:
+    """Betaflight SITL (lockstep build) under an outer position loop (OUTER_LOOPS)."""
+
+    def __init__(
+        self, controller_name: str, config: ControllerConfig, realtime: bool = False
+    ) -> None:
+        if controller_name not in OUTER_LOOPS:
+            raise InputError(
+                f"unknown firmware controller {controller_name!r}; choose one of "
+                f"{', '.join(OUTER_LOOPS)}"
+            )
+        self.controller_name = controller_name
+        self.config = config
+        self.name = REALTIME if realtime else LOCKSTEP
+        self.pace = RealtimePace(FIRMWARE_PERIOD_S) if realtime else None
+        self.outer = OUTER_LOOPS[controller_name](config)
+        self.preview_steps = self.outer.preview_steps
+        self.grid_steps = round(config.control_period_s / FIRMWARE_PERIOD_S)
+        if not math.isclose(self.grid_steps * FIRMWARE_PERIOD_S, config.control_period_s):
+            raise InputError(
+                f"{controller_name}: the control period {config.control_period_s:g} s is not a "
+                f"whole number of the firmware's {FIRMWARE_PERIOD_S:g} s PID period"
+            )
+        vehicle = config.vehicle
+        self.esc = EscModel(vehicle.max_rotor_thrust_n)
+        self.mixer = Mixer(vehicle)
+        self.motors = Motors(self.esc, FIRMWARE_PERIOD_S)
+        self.imu = Imu(vehicle.gravity_m_s2, FIRMWARE_PERIOD_S)
+        self.sitl: SitlProcess | None = None
+        self._packets = 0
+        self._answer_s: list[float] = []
+        self._armed_after = 0
+        self._channels: tuple[int, ...] = ()
+        self._step = 0
+        self.restarts = 0
+
+    def start(self) -> None:
+        """Start the firmware and configure it (it is armed at the first exchange, on the
+        flight's initial state)."""
+        build = cached_build(variant=self.name)
+        folder = Path(tempfile.mkdtemp(prefix="quadcosim-betaflight-"))
+        self.sitl = SitlProcess(build, folder)
+        self.outer.reset()
+        self.imu.reset()
+        self._packets, self._answer_s = 0, []
+        self.restarts = 0
+        if self.pace is not None:
+            self.pace.reset()
+        try:
+            self.sitl.start()
+            self.sitl.configure(cli_script(self.config.vehicle, self.esc))
+        except BaseException:
+            self.close()
+            raise
+
+    def exchange_timed(
+        self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
+    ) -> TimedOutput:
+        if step == 0:
+            self._arm(state)
+        self._step = step
+        setpoint = self.outer.setpoint(t_s, state, preview)
+        roll, pitch = _fc_angles_rad(setpoint.angles_rad)
+        yaw_error = _wrapped(setpoint.angles_rad[2] - float(state.euler_rad[2]))
+        yaw_rate = setpoint.yaw_rate_ff_rad_s + YAW_GAIN_1_S * yaw_error
+        channels = rc_channels(
+            math.degrees(roll),
+            math.degrees(pitch),
+            throttle_us(setpoint.thrust_n / 4.0, self.esc),
+            math.degrees(yaw_rate),
+            armed=True,
+        )
+        self._channels = channels
+        return self.resume(0, state)
+
+    def resume(self, offset: int, state: VehicleState) -> TimedOutput:
+        started = time.perf_counter()
+        outputs = self._exchange(state, self._channels)
+        if outputs.max() <= 0.0:
+            raise FirmwareDisarmed(
+                f"the firmware disarmed (all motor outputs 0) at "
+                f"t = {self._flown_s(offset):.3f} s ({self._flags()}); log: {self._log()}"
+            )
+        thrusts = self.motors.step(outputs)
+        controller_ms = (time.perf_counter() - started) * 1e3
+        command = Command(self.mixer.thrust_torque(thrusts))  # what the firmware mixed
+        applied = ActuatorOutput(thrusts, command, controller_ms)
+        return TimedOutput(((offset, thrusts),), applied, math.nan, offset + 1)
+
+    def _exchange(
+        self, state: VehicleState, channels: tuple[int, ...], flying: bool = True
+    ) -> np.ndarray | None:
+        """Send the RC and state packets, return the motor packet that answers. Flying: in
+        lockstep, silence for ANSWER_TIMEOUT_S is a FirmwareError; before the flight (held
+        plant) an unanswered packet is None after PREFLIGHT_ANSWER_S, and the next one goes."""
+        sitl = self.sitl
+        assert sitl is not None
+        if self.pace is not None:
+            return self.pace.exchange(sitl, self.imu.packet, state, channels, flying)
+        stamp = self._packets * STAMP_STEP_S
+        sitl.send_rc(pack_rc(stamp, channels))
+        sent = time.perf_counter()
+        packet = self.imu.packet(stamp, state).pack()
+        self._packets += 1
+        if not flying:
+            sitl.send_state(packet)
+            return sitl.receive(PREFLIGHT_ANSWER_S)
+        outputs = sitl.exchange(packet, ANSWER_TIMEOUT_S)
+        self._answer_s.append(time.perf_counter() - sent)
+        return outputs
+
+    def _arm(self, state: VehicleState) -> None:
+        """Hold the plant at `state`, throttle low, flicking AUX1 (ARM_TOGGLE_PACKETS) until
+        every motor spins at idle or more. FirmwareDisarmed if it never does."""
+        sitl = self.sitl
+        assert sitl is not None
+        low = (1500, 1500, RC_LOW_US, 1500)
+        deadline_s = time.monotonic() + ARM_TIMEOUT_S
+        heard_s = time.monotonic()
+        for packet in range(ARM_TIMEOUT_PACKETS):
+            now_s = time.monotonic()
+            if now_s > deadline_s:
+                break
+            if now_s - heard_s > SILENT_RESTART_S:  # hung at start (seen once): start again
+                sitl.restart()
+                self.restarts += 1
+                heard_s = time.monotonic()
+            armed = (packet // ARM_TOGGLE_PACKETS) % 2 == 1
+            outputs = self._exchange(state, (*low, 1800 if armed else RC_LOW_US), flying=False)
+            if outputs is not None:
+                heard_s = time.monotonic()
+            if armed and outputs is not None and outputs.min() >= idle_output() * 0.999:
+                self._armed_after = self._packets
+                sitl.drain()  # a late answer to a packet given up on
+                self.motors.reset(outputs)
+                self.imu.reset()
+                return
+        raise FirmwareDisarmed(
+            f"the firmware did not arm within {ARM_TIMEOUT_PACKETS} state packets or "
+            f"{ARM_TIMEOUT_S:g} s "
+            f"(AUX1 high, throttle low; {self._flags()}); "
+            f"log: {self._log()}"
+        )
+
+    def _flown_s(self, offset: int) -> float:
+        """Flight time [s] of this period's grid offset (for messages)."""
+        return (self._step * self.grid_steps + offset) * FIRMWARE_PERIOD_S
+
+    def _flags(self) -> str:
+        """Betaflight's own arming-disable flags, for an error's message."""
+        flags = None if self.sitl is None else self.sitl.arming_flags()
+        return flags or "its flags unknown"
+
+    def _log(self) -> Path | None:
+        return None if self.sitl is None else self.sitl.log_path
+
+    def timing_report(self, steps: int) -> dict[str, Any]:
+        answers_ms = np.array(self._answer_s) * 1e3
+        if self.pace is not None:
+            return {
+                "firmware": "betaflight",
+                "firmware_log": str(self._log()),
+                **self.pace.report(),
+            }
+        return {
+            "firmware": "betaflight",
+            "firmware_period_s": FIRMWARE_PERIOD_S,
+            "packets": self._packets,
+            "packets_to_arm": self._armed_after,
+            "restarts_before_arming": self.restarts,
+            "answer_ms_median": float(np.median(answers_ms)) if answers_ms.size else math.nan,
+            "answer_ms_max": float(answers_ms.max()) if answers_ms.size else math.nan,
+            "firmware_log": str(self._log()),
+        }
+
+    def close(self) -> None:
+        if self.sitl is not None:
+            self.sitl.close()
+
+
+class RealtimePace:
+    """Real time: the firmware free-runs (its realtime build) on the wall clock; the bench
+    sends one state packet per 1 ms tick and applies the newest motor packet it has.
+
+    A state packet sent later than its tick by more than a period is `late`; a tick with no
+    motor packet newer than the last (older than one firmware period) is a `miss` and keeps
+    the last outputs, as the UDP link's real-time failsafe holds the last command; no motor
+    packet for FAILSAFE_S of wall time ends the flight (FirmwareError naming the ports).
+    """
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.ticks = self.late = self.misses = 0
+        self.start_s: float | None = None
+        self.last: np.ndarray | None = None
+        self.last_heard_s = 0.0
+        self.worst_late_s = 0.0
+
+    def exchange(self, sitl, packet_of, state, channels, flying: bool) -> np.ndarray | None:
+        now = time.perf_counter()
+        if self.start_s is None:
+            self.start_s = self.last_heard_s = now
+        tick_s = self.start_s + self.ticks * self.period_s
+        if now < tick_s:  # sleep, not spin: the firmware needs the core more than the bench
+            time.sleep(tick_s - now)
+            now = time.perf_counter()
+        lateness = now - tick_s
+        if lateness > self.period_s and flying:
+            self.late += 1
+            self.worst_late_s = max(self.worst_late_s, lateness)
+        stamp = self.ticks * self.period_s
+        self.ticks += 1
+        sitl.send_rc(pack_rc(stamp, channels))
+        sitl.send_state(packet_of(stamp, state).pack())
+        newest = sitl.newest_motors()
+        if newest is not None:
+            self.last, self.last_heard_s = newest, now
+        elif flying:
+            self.misses += 1
+            if now - self.last_heard_s > FAILSAFE_S:
+                raise FirmwareError(
+                    f"the firmware sent no motor packet to UDP {HOST}:{PORT_MOTORS} for "
+                    f"{FAILSAFE_S:g} s of real time; log: {sitl.log_path}"
+                )
+        return newest if not flying else self.last
+
+    def report(self) -> dict[str, Any]:
+        return {
+            "firmware_period_s": self.period_s,
+            "packets": self.ticks,
+            "late_packets": self.late,
+            "worst_late_ms": self.worst_late_s * 1e3,
+            "motor_misses": self.misses,
+        }
+
+
+def _fc_angles_rad(angles_rad: tuple[float, float, float]) -> tuple[float, float]:
+    """The FC frame's (roll, pitch) [rad] for the body's desired ZYX (roll, pitch, yaw)."""
+    body = rotation_zyx(np.array(angles_rad))
+    roll, pitch, _ = fc_euler_rad(body @ FC_IN_BODY)
+    return roll, pitch
+
+
+def _wrapped(angle_rad: float) -> float:
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
