@@ -18,6 +18,7 @@ from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 from quadcosim.contract import VehicleState
 from quadcosim.errors import InputError
 from quadcosim.fmu.build import ensure_fmu
+from quadcosim.fmu.description import GUID, INSTANTIATION_TOKEN
 from quadcosim.fmu.fmi2_adapter import Fmi2Adapter
 from quadcosim.fmu.fmi3_adapter import Fmi3Adapter
 from quadcosim.fmu.fmi_adapter import FmiAdapter
@@ -64,6 +65,9 @@ ADAPTERS: dict[str, type[FmiAdapter]] = {
 LOG_CAPACITY = 64
 DEFAULT_COMMUNICATION_STEP_S = 0.010
 _TRUE_C = ctypes.c_int(1)  # fmi2DoStep's noSetFMUStatePriorToCurrentCommunicationPoint
+HELD_STEPS_TOKENS = (GUID, INSTANTIATION_TOKEN)
+"""The FMUs whose one doStep of n communication steps is bit for bit n doSteps (ours, FMI 2.0 and
+3.0: model.c takes n fixed RK4 steps of h_internal, which read no time; step_outputs' steps)."""
 
 
 class Plant:
@@ -107,7 +111,7 @@ class Plant:
         self._steps = 0
         self._start_time_s = 0.0
         # Set by open(): the FMU's variables, its version's adapter, and what the per-step calls
-        # use. These are all of a Plant's attributes, 28, for either FMI version: CPython 3.11
+        # use. These are all of a Plant's attributes, 29, for either FMI version: CPython 3.11
         # keeps at most 29 inline, where each load in the per-step path is cheaper (a test counts
         # them). Nothing is set on an instance that shadows a method either: that would make every
         # Plant's method lookups slower.
@@ -132,6 +136,8 @@ class Plant:
         self._n_outputs_c = ctypes.c_size_t(0)
         self._state_index: tuple[int, ...] = ()  # output index of x, vx, phi, p
         self._step_c = ctypes.c_double(step_s)
+        self._held_steps_c: dict[int, ctypes.c_double] | None = None
+        """step_outputs' doStep sizes by step count for an FMU of HELD_STEPS_TOKENS, else None."""
 
     # ---- life cycle -------------------------------------------------------------------------
     def open(self) -> Plant:
@@ -221,9 +227,19 @@ class Plant:
         return self.state()
 
     def step_outputs(
-        self, rotor_thrusts_n: np.ndarray, external_force_n: np.ndarray | None = None
+        self,
+        rotor_thrusts_n: np.ndarray,
+        external_force_n: np.ndarray | None = None,
+        steps: int = 1,
     ) -> np.ndarray:
-        """As step(), returning the raw output vector (a view, `output_names` order); cheapest."""
+        """As step(), returning the raw output vector (a view, `output_names` order); cheapest.
+        steps > 1: as that many calls with these inputs, bit for bit, the outputs after the
+        last; our FMU takes them in one doStep of steps * step_s (HELD_STEPS_TOKENS; a diverged
+        step undoes the whole call, the error's times are the call's), another FMU in `steps`."""
+        if steps != 1 and self._held_steps_c is None:
+            for _ in range(steps):
+                self.step_outputs(rotor_thrusts_n, external_force_n)
+            return self._output_view
         inputs = self._input_view
         inputs[:4] = rotor_thrusts_n
         inputs[4:] = 0.0 if external_force_n is None else external_force_n
@@ -232,16 +248,25 @@ class Plant:
         if status:
             self._check(self._function_names[0], status)
         t = ctypes.c_double(self._start_time_s + self._steps * self.step_s)
-        status = self._do_step(component, t, self._step_c, _TRUE_C)
+        size = self._step_c if steps == 1 else self._held_step_c(steps)
+        status = self._do_step(component, t, size, _TRUE_C)
         if status:
             self._check(self._function_names[1], status)
-        self._steps += 1
+        self._steps += steps
         status = self._get_real(
             component, self._output_refs, self._n_outputs_c, self._output_buffer
         )
         if status:
             self._check(self._function_names[2], status)
         return self._output_view
+
+    def _held_step_c(self, steps: int) -> ctypes.c_double:
+        """The doStep size of `steps` communication steps [s] (made once per count)."""
+        sizes = self._held_steps_c
+        size = sizes.get(steps)
+        if size is None:
+            size = sizes[steps] = ctypes.c_double(steps * self.step_s)
+        return size
 
     # ---- reading ----------------------------------------------------------------------------
     @property
@@ -318,6 +343,7 @@ class Plant:
         self._component = ctypes.c_void_p(fmi.component)
         self._n_inputs_c = ctypes.c_size_t(len(input_refs))
         self._n_outputs_c = ctypes.c_size_t(len(output_refs))
+        self._held_steps_c = {} if variables.guid in HELD_STEPS_TOKENS else None
 
     def _output_order(self, variables: FmuVariables) -> tuple[str, ...]:
         """`output_names`: the FMU's outputs in its order where position, velocity, angles and

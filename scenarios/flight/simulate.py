@@ -253,8 +253,8 @@ def _step_grid(
 ) -> VehicleState:
     """Grid steps start..stop - 1 of a control period on a flight computer's grid, the rotor
     thrusts changing where `changes` says (TimedOutput, the first at `start`), the wind force
-    held; the state at `stop`. A plant that refuses the flight's first grid step is an
-    InputError naming it."""
+    held; the state at `stop`. Each run of unchanged thrusts is one Plant call (one doStep for
+    our FMU). A plant that refuses the flight's first grid step is an InputError naming it."""
     step_outputs = plant.step_outputs
     first = start
     if step == 0 and start == 0:
@@ -263,8 +263,9 @@ def _step_grid(
     ends = [at for at, _ in changes[1:]]
     ends.append(stop)
     for (at, thrusts), end in zip(changes, ends, strict=True):
-        for _ in range(max(at, first), end):
-            step_outputs(thrusts, force)
+        held = end - max(at, first)
+        if held > 0:
+            step_outputs(thrusts, force, held)
     return plant.state()
 
 

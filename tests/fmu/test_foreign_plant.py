@@ -291,6 +291,21 @@ def test_a_refused_reset_instantiates_the_fmu_afresh(foreign_fmus) -> None:
             np.testing.assert_array_equal(first, again)
 
 
+def test_a_foreign_fmu_takes_held_steps_one_doStep_each(foreign_fmus) -> None:
+    """Only our FMU takes n held steps as one doStep (tests/fmu/test_plant_held_steps.py); of
+    another's, nothing says it would be the same, so the Plant makes the n doSteps."""
+    thrusts, force = np.array([3.5, 3.4, 3.45, 3.44]), np.array([0.2, -0.1, 0.0])
+    for version in ("2.0", "3.0"):
+        with Plant(fmu_path=foreign_fmus[version], variables=_mapping(), step_s=0.001) as plant:
+            plant.reset()
+            single = [plant.step_outputs(thrusts, force).copy() for _ in range(4)][-1]
+            plant.reset()
+            sizes, do_step = [], plant._do_step
+            plant._do_step = lambda *args: sizes.append(args[2].value) or do_step(*args)
+            np.testing.assert_array_equal(plant.step_outputs(thrusts, force, 4), single)
+            assert sizes == [0.001] * 4
+
+
 def test_a_step_after_close_fails_without_calling_the_foreign_fmu(foreign_fmus) -> None:
     for version in ("2.0", "3.0"):
         plant = Plant(fmu_path=foreign_fmus[version], variables=_mapping()).open()
