@@ -231,11 +231,14 @@ class Plant:
         rotor_thrusts_n: np.ndarray,
         external_force_n: np.ndarray | None = None,
         steps: int = 1,
+        read: bool = True,
     ) -> np.ndarray:
         """As step(), returning the raw output vector (a view, `output_names` order); cheapest.
         steps > 1: as that many calls with these inputs, bit for bit, the outputs after the
         last; our FMU takes them in one doStep of steps * step_s (HELD_STEPS_TOKENS; a diverged
-        step undoes the whole call, the error's times are the call's), another FMU in `steps`."""
+        step undoes the whole call, the error's times are the call's), another FMU in `steps`.
+        read=False: the FMU's outputs are not read (the view keeps older values: a next call
+        must read them before state())."""
         if steps != 1 and self._held_steps_c is None:
             for _ in range(steps):
                 self.step_outputs(rotor_thrusts_n, external_force_n)
@@ -253,11 +256,12 @@ class Plant:
         if status:
             self._check(self._function_names[1], status)
         self._steps += steps
-        status = self._get_real(
-            component, self._output_refs, self._n_outputs_c, self._output_buffer
-        )
-        if status:
-            self._check(self._function_names[2], status)
+        if read:
+            status = self._get_real(
+                component, self._output_refs, self._n_outputs_c, self._output_buffer
+            )
+            if status:
+                self._check(self._function_names[2], status)
         return self._output_view
 
     def _held_step_c(self, steps: int) -> ctypes.c_double:

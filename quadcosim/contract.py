@@ -103,10 +103,10 @@ class ActuatorOutput:
     controller_ms: float
 
 
-@dataclass(frozen=True, slots=True)
-class TimedOutput:
+class TimedOutput(NamedTuple):
     """What a transport with a modelled flight computer gives for one control period
     [t_k, t_k+1): where on the plant's grid (grid step h) the rotor thrusts change within it.
+    (A NamedTuple, as VehicleState: the executive makes one every period.)
 
     changes: (i, f1..f4 [N] (4,)) in order, the first at i = 0: from t_k + i h on, the plant
     takes those thrusts (0 <= i < grid steps per period; at one i, the last counts);

@@ -16,9 +16,9 @@ block (task_stats.py); `timeline` what the figures draw.
 from __future__ import annotations
 
 import math
-import time
 from collections import deque
 from dataclasses import dataclass
+from time import perf_counter_ns
 from typing import Any
 
 import numpy as np
@@ -82,8 +82,7 @@ class Executive:
         )
         self._by_name = {task.name: task for task in self.tasks}
         self._clocked = tuple(task for task in self.tasks if not task.decl.sporadic)
-        self._releases = tuple((task, task.period_ns) for task in self._clocked)
-        self._instants = sorted(
+        instants = sorted(
             {
                 offset_ns // self.grid_ns
                 for task in self._clocked
@@ -92,10 +91,31 @@ class Executive:
         )
         """The grid offsets within a period at which some task may be released: 0, and the
         fast attitude task's releases."""
-        self._next_instant = dict(
-            zip(self._instants, [*self._instants[1:], self.grid_steps], strict=True)
+        self._next_instant = dict(zip(instants, [*instants[1:], self.grid_steps], strict=True))
+        self._phases = math.lcm(
+            *(
+                task.period_ns // math.gcd(task.period_ns, self.control_period_ns)
+                for task in self._clocked
+            )
         )
+        """Control periods after which the clocked releases repeat."""
+        self._due = [
+            {
+                offset: tuple(
+                    task
+                    for task in self._clocked
+                    if (phase * self.control_period_ns + offset * self.grid_ns) % task.period_ns
+                    == 0
+                )
+                for offset in instants
+            }
+            for phase in range(self._phases)
+        ]
+        """The clocked tasks released at each phase (k mod _phases) and grid offset, in
+        priority order: the releases, computed once."""
         self._capped = {task.name: task.policy == CAP and task.decl.solver for task in self.tasks}
+        self._capping = any(self._capped.values())
+        """A solver's budget reads the queue (_budget_us): no chain without it (Core.run_chain)."""
         self.initial = initial
         self.core = Core()
         self.reset()
@@ -104,9 +124,6 @@ class Executive:
         self.program.reset()
         self.core.reset()
         self.counts = {task.name: TaskCounts(task) for task in self.tasks}
-        self._open = dict.fromkeys(self._by_name, 0)
-        self._last_priced: dict[str, tuple[object, int]] = dict.fromkeys(self._by_name, (None, 0))
-        """Each task's last work and its cost [ns]."""
         self._writes: deque[tuple[int, np.ndarray, Command, int]] = deque()
         """Commands to take effect: (grid index, rotor thrusts, command, response [ns])."""
         self._in_effect = (self.initial.rotor_thrusts_n, self.initial.command, -1)
@@ -140,18 +157,24 @@ class Executive:
         """Release what is due at grid offset `offset` of the period, run the core to the next
         release instant, and the rotor thrusts' changes up to it."""
         k = sample.step
-        at_ns = k * self.control_period_ns + offset * self.grid_ns
-        for task, period_ns in self._releases:
-            if at_ns % period_ns == 0:
-                self._release(task, at_ns, sample)
-        stop = self._next_instant[offset]
         first = k * self.grid_steps
-        self.core.run_until((first + stop) * self.grid_ns, self._start, self._finish)
+        at_ns = (first + offset) * self.grid_ns
+        stop = self._next_instant[offset]
         end = first + stop
-        changes = []
+        due = self._due[k % self._phases][offset]
+        core = self.core
+        if core.busy or self._capping:
+            for task in due:
+                self._release(task, at_ns, sample)
+            core.run_until(end * self.grid_ns, self._start, self._finish)
+        else:  # nothing queued and none can skip: the periodic chain as it comes
+            jobs = [self._job(task, at_ns, sample) for task in due]
+            core.run_chain(jobs, end * self.grid_ns, self._start, self._finish)
         writes = self._writes
-        if not writes or writes[0][0] > first + offset:  # the thrusts held from before
-            changes.append((offset, self._in_effect[0]))
+        if writes and writes[0][0] <= first + offset:
+            changes = []
+        else:  # the thrusts held from before
+            changes = [(offset, self._in_effect[0])]
         while writes and writes[0][0] < end:
             grid_index, thrusts, command, response_ns = writes.popleft()
             changes.append((grid_index - first, thrusts))
@@ -169,57 +192,59 @@ class Executive:
 
     def _release(self, task: Task, at_ns: int, sample: Sample) -> None:
         counts = self.counts[task.name]
-        if self._open[task.name] and task.policy != LATE:
+        if counts.released != counts.completed and task.policy != LATE:  # still open
             counts.skipped += 1
             self._skips.append((task.name, at_ns))
             return
+        self.core.release(self._job(task, at_ns, sample))
+
+    def _job(self, task: Task, at_ns: int, sample: Sample) -> Job:
+        """A released activation of `task`, counted (Core.release or run_chain runs it)."""
         job = Job(task, at_ns, at_ns + task.deadline_ns, sample)
-        self._open[task.name] += 1
-        counts.released += 1
+        self.counts[task.name].released += 1
         self._jobs.append(job)
-        self.core.release(job)
+        return job
 
     def _start(self, job: Job) -> int:
-        task = job.task
-        budget_us = self._budget_us(job) if self._capped[task.name] else None
-        wall_start = time.perf_counter_ns()
-        activation = self.program.run(task.name, job.sample, budget_us, self.cost)
-        self._desktop_ns += time.perf_counter_ns() - wall_start
+        name = job.task.name
+        budget_us = self._budget_us(job) if self._capping and self._capped[name] else None
+        wall_start = perf_counter_ns()
+        activation = self.program.run(name, job.sample, budget_us, self.cost)
+        self._desktop_ns += perf_counter_ns() - wall_start
         job.result = activation
-        work, (last_work, last_cost) = activation.work, self._last_priced[task.name]
-        if work is last_work:  # a task's fixed work comes back as the same object
-            cost = last_cost
+        counts = self.counts[name]
+        work = activation.work
+        if work is counts.last_work:  # a task's fixed work comes back as the same object
+            cost = counts.last_cost_ns
         else:
-            cost = cost_ns(self.cost, work)
-            self._last_priced[task.name] = (work, cost)
-        counts = self.counts[task.name]
+            cost = counts.last_cost_ns = cost_ns(self.cost, work)
+            counts.last_work = work
         counts.busy_ns += cost
-        counts.last_cost_ns = cost
         counts.cost_ns.append(cost)
         return cost
 
     def _finish(self, job: Job) -> None:
         name = job.task.name
-        self._open[name] -= 1
         counts = self.counts[name]
         counts.completed += 1
         counts.preemptions += job.preemptions
-        counts.response_ns.append(job.finish_ns - job.release_ns)
-        if job.finish_ns > job.deadline_ns:
+        finish_ns = job.finish_ns
+        counts.response_ns.append(finish_ns - job.release_ns)
+        if finish_ns > job.deadline_ns:
             counts.late += 1
         self.program.publish(name)
         activation = job.result
         if activation.solved:
             self._solved = True
             self._solve_ms += activation.solve_ms
-            self._solves_ns.append(job.finish_ns)
+            self._solves_ns.append(finish_ns)
         thrusts = activation.rotor_thrusts_n
         if thrusts is not None:
-            grid_index = -(-job.finish_ns // self.grid_ns)
+            grid_index = -(-finish_ns // self.grid_ns)
             response_ns = grid_index * self.grid_ns - job.release_ns  # its state's sample
             self._writes.append((grid_index, thrusts, activation.command, response_ns))
         for requested in activation.requests:
-            self._release(self._by_name[requested], job.finish_ns, job.sample)
+            self._release(self._by_name[requested], finish_ns, job.sample)
 
     def _budget_us(self, job: Job) -> float:
         """What a solver activation may take [µs] to meet its deadline: the time to it, less

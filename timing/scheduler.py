@@ -108,12 +108,7 @@ class Core:
             job = ready[0][3]
             if job.start_ns is None:
                 job.start_ns = now
-                cost = start(job)
-                if not (isinstance(cost, int) and cost >= 0):
-                    raise ValueError(
-                        f"task {job.task.name!r}: a cost must be an int >= 0 ns, got {cost!r}"
-                    )
-                job.cost_ns, job.remaining_ns = cost, cost
+                job.cost_ns = job.remaining_ns = _checked(job, start(job))
             last = self._last
             if last is not None and last is not job:
                 last.preemptions += 1
@@ -133,6 +128,40 @@ class Core:
             finish(job)  # may release jobs at `now`
         self.now_ns = max(now, until_ns)
 
+    def run_chain(
+        self,
+        jobs: list[Job],
+        until_ns: int,
+        start: Callable[[Job], int],
+        finish: Callable[[Job], None],
+    ) -> None:
+        """As release(job) for each of `jobs` (released now, on an idle core, in priority
+        order) and then run_until(until_ns), bit for bit; but while each job finishes before
+        until_ns and releases nothing, without the queue (a periodic chain's usual period)."""
+        if self._ready:
+            raise ValueError("run_chain needs an idle core")
+        now, done = self.now_ns, 0
+        for job in jobs:
+            if self._ready or now >= until_ns:  # a finish released a job, or time is up
+                break
+            job.start_ns = now
+            job.cost_ns = cost = _checked(job, start(job))
+            end = now + cost
+            if end > until_ns:
+                job.remaining_ns = cost
+                break
+            self._segment(job, now, end)
+            job.finish_ns = now = self.now_ns = end
+            finish(job)
+            done += 1
+        else:
+            self.now_ns = max(now, until_ns)
+            return
+        for job in jobs[done:]:  # the rest the general way, queued as release() queues
+            self._count += 1
+            heapq.heappush(self._ready, (job.task.priority, job.release_ns, self._count, job))
+        self.run_until(until_ns, start, finish)
+
     def _segment(self, job: Job, start_ns: int, end_ns: int) -> None:
         if self.keep_segments and end_ns > start_ns:
             segments = self.segments
@@ -143,6 +172,13 @@ class Core:
                     segments[-1] = (name, release, last_start, end_ns)  # the same job, run on
                     return
             segments.append((name, release, start_ns, end_ns))
+
+
+def _checked(job: Job, cost: object) -> int:
+    """A job's cost as start() gave it: an int >= 0 [ns], else ValueError naming the task."""
+    if not (isinstance(cost, int) and cost >= 0):
+        raise ValueError(f"task {job.task.name!r}: a cost must be an int >= 0 ns, got {cost!r}")
+    return cost
 
 
 def run_periodic(tasks: tuple[Task, ...], costs_ns: dict[str, int], horizon_ns: int) -> list[Job]:

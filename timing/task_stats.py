@@ -22,7 +22,8 @@ MISS_WARNING_FRACTION = 0.0
 
 @dataclass
 class TaskCounts:
-    """One task's tally (times in ns)."""
+    """One task's tally (times in ns); last_work and last_cost_ns: the work of its last
+    activation and what it cost (a task's fixed work comes back as the same object)."""
 
     task: Task
     released: int = 0
@@ -32,6 +33,7 @@ class TaskCounts:
     preemptions: int = 0
     busy_ns: int = 0
     last_cost_ns: int = 0
+    last_work: object = None
     response_ns: list[int] = field(default_factory=list)
     cost_ns: list[int] = field(default_factory=list)
 

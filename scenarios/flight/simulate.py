@@ -254,7 +254,8 @@ def _step_grid(
     """Grid steps start..stop - 1 of a control period on a flight computer's grid, the rotor
     thrusts changing where `changes` says (TimedOutput, the first at `start`), the wind force
     held; the state at `stop`. Each run of unchanged thrusts is one Plant call (one doStep for
-    our FMU). A plant that refuses the flight's first grid step is an InputError naming it."""
+    our FMU), the outputs read after the last. A plant that refuses the flight's first grid
+    step is an InputError naming it."""
     step_outputs = plant.step_outputs
     first = start
     if step == 0 and start == 0:
@@ -262,10 +263,11 @@ def _step_grid(
         first = 1
     ends = [at for at, _ in changes[1:]]
     ends.append(stop)
-    for (at, thrusts), end in zip(changes, ends, strict=True):
+    last = len(changes) - 1
+    for index, ((at, thrusts), end) in enumerate(zip(changes, ends, strict=True)):
         held = end - max(at, first)
-        if held > 0:
-            step_outputs(thrusts, force, held)
+        if held > 0:  # the last run steps (its end is stop), unless the first grid step did
+            step_outputs(thrusts, force, held, index == last)
     return plant.state()
 
 

@@ -1,5 +1,5 @@
 """Small helpers of the FMU tests: run a Plant over an input sequence, build initial states, name
-an FMI function in the Plant's FMI version."""
+an FMI function in the Plant's FMI version, record a Plant's doStep sizes."""
 
 from __future__ import annotations
 
@@ -60,3 +60,16 @@ def fmi_function(plant: Plant, fmi2_name: str) -> str:
 def constant_commands(thrusts_n: np.ndarray | list[float], steps: int) -> np.ndarray:
     """The same rotor commands (4,) [N] repeated for `steps` steps: (steps, 4)."""
     return np.tile(np.asarray(thrusts_n, float), (steps, 1))
+
+
+def do_step_sizes(plant: Plant) -> list[float]:
+    """Record the communication step size [s] of every doStep `plant` makes from now on."""
+    sizes: list[float] = []
+    do_step = plant._do_step
+
+    def recording(component: object, t: object, size: object, flag: object) -> int:
+        sizes.append(size.value)
+        return do_step(component, t, size, flag)
+
+    plant._do_step = recording
+    return sizes

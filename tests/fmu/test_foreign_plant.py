@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fmu_helpers import do_step_sizes
 
 from quadcosim.errors import InputError
 from quadcosim.fmu.interface import check_interface
@@ -300,8 +301,7 @@ def test_a_foreign_fmu_takes_held_steps_one_doStep_each(foreign_fmus) -> None:
             plant.reset()
             single = [plant.step_outputs(thrusts, force).copy() for _ in range(4)][-1]
             plant.reset()
-            sizes, do_step = [], plant._do_step
-            plant._do_step = lambda *args: sizes.append(args[2].value) or do_step(*args)
+            sizes = do_step_sizes(plant)
             np.testing.assert_array_equal(plant.step_outputs(thrusts, force, 4), single)
             assert sizes == [0.001] * 4
 

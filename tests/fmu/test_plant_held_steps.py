@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fmu_helpers import do_step_sizes
 
 from quadcosim.contract import VehicleState
 from quadcosim.fmu.plant import PlantDiverged
@@ -40,24 +41,11 @@ def _flown(plant, held: bool, runs=RUNS, force=FORCE_N) -> np.ndarray:
     return np.array(rows)
 
 
-def _do_step_sizes(plant) -> list[float]:
-    """Record the communication step size of every doStep the plant makes from now on."""
-    sizes: list[float] = []
-    do_step = plant._do_step
-
-    def recording(component, t, size, flag):
-        sizes.append(size.value)
-        return do_step(component, t, size, flag)
-
-    plant._do_step = recording
-    return sizes
-
-
 @pytest.mark.parametrize("step_s", [GRID_S, 2 * GRID_S])
 def test_held_steps_are_the_single_steps_bit_for_bit(make_plant, step_s) -> None:
     plant = make_plant(LAGGED, step_s=step_s, integration_step_s=GRID_S)
     single = _flown(plant, held=False)
-    sizes = _do_step_sizes(plant)
+    sizes = do_step_sizes(plant)
     held = _flown(plant, held=True)
     assert np.array_equal(held, single)
     assert plant.time_s == pytest.approx(sum(2 * n + 2 for _, n in RUNS) * step_s)
