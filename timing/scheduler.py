@@ -154,7 +154,7 @@ class Core:
             job.finish_ns = now = self.now_ns = end
             finish(job)
             done += 1
-        else:
+        if done == len(jobs) and not self._ready:
             self.now_ns = max(now, until_ns)
             return
         for job in jobs[done:]:  # the rest the general way, queued as release() queues

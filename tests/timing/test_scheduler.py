@@ -98,3 +98,55 @@ def test_a_release_in_the_past_and_a_negative_cost_are_refused() -> None:
     core.release(Job(task, 2 * MS, 3 * MS))
     with pytest.raises(ValueError, match="a cost must be an int >= 0"):
         core.run_until(3 * MS, lambda job: -1, lambda job: None)
+
+
+def _chain_schedule(costs_ns: list[int], requester: int | None, chained: bool, slices: int):
+    """Jobs of len(costs_ns) tasks released together at 0 on an idle core (as a period's chain),
+    the task `requester` releasing a lowest-priority sporadic job when it finishes, run over
+    `slices` 1 ms slices: through run_chain (chained) or release() + run_until. What the core
+    did: every job's times and preemptions, and the segments."""
+    decls = [TaskDecl(f"t{i}", 10) for i in range(len(costs_ns))] + [TaskDecl("s", 20)]
+    tasks = rate_monotonic(decls, MS)
+    core = Core()
+    jobs = [Job(task, 0, task.deadline_ns) for task in tasks[:-1]]
+    made = list(jobs)
+
+    def finish(job: Job) -> None:
+        if requester is not None and job.task is tasks[requester]:
+            made.append(Job(tasks[-1], job.finish_ns, job.finish_ns + MS))
+            core.release(made[-1])
+
+    def start(job: Job) -> int:
+        return 700_000 if job.task is tasks[-1] else costs_ns[job.task.priority]
+
+    if chained:
+        core.run_chain(jobs, MS, start, finish)
+    else:
+        for job in jobs:
+            core.release(job)
+        core.run_until(MS, start, finish)
+    for k in range(1, slices):
+        core.run_until((k + 1) * MS, start, finish)
+    return [(j.task.name, j.start_ns, j.finish_ns, j.preemptions) for j in made], core.segments
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(
+    st.lists(st.integers(0, 600_000), min_size=1, max_size=4),
+    st.one_of(st.none(), st.integers(0, 3)),
+)
+def test_a_chain_runs_as_its_jobs_released_one_by_one(costs_ns, requester) -> None:
+    # Chains that finish in the slice, overflow it (0.6 ms each, four in a 1 ms slice), cost
+    # nothing or release a job: the same schedule, bit for bit.
+    if requester is not None and requester >= len(costs_ns):
+        requester = None
+    slow = _chain_schedule(costs_ns, requester, chained=False, slices=3)
+    assert _chain_schedule(costs_ns, requester, chained=True, slices=3) == slow
+
+
+def test_a_chain_needs_an_idle_core() -> None:
+    task = _tasks(1)[0]
+    core = Core()
+    core.release(Job(task, 0, MS))
+    with pytest.raises(ValueError, match="idle core"):
+        core.run_chain([Job(task, 0, MS)], MS, lambda job: 1, lambda job: None)
