@@ -1,15 +1,19 @@
 """Benchmark: what flying on a modelled flight computer costs an in-process flight.
 
 Run: python bench/flight_computer.py [--rounds R] [--scenario NAME]. Each round flies every
-controller three ways, interleaved: ideal (today's loop), the zero-cost target through the
-executive (the same flight bit for bit, so the same controller work: what is added is the
-timing machinery alone) and stm32f405. The overhead of the machinery is split into the plant
-stepped on the 1 ms grid (ten FMU steps a period instead of one) and the timing model proper
-(the executive: releases, the scheduler, the cost model, the stats), timed by wrapping the
-loop's grid stepping, the executive's period and the ideal loop's plant step; the timing
-model's share is also given on stm32f405, where the cost model prices every activation (that
-flight differs from ideal's, so its total is not compared). The goal is on the latter. Prints
-the table and the goal, writes bench/results/flight_computer.json.
+controller, interleaved: ideal (today's loop, no flight computer), the zero-cost target through
+the executive (the same flight bit for bit, so the same controller work: what it adds is the
+timing machinery alone) and stm32f405 (a real target; where the MPC overruns its period its
+releases are skipped, so that flight's controller work differs from ideal's).
+
+The goal's ratio (docs/benchmarks.md, "Flight computer"): the wall time of a flight on a
+target over the wall time of the same scenario and controller flown ideal, minus 1, in the
+same round; everything the target adds counts (the 1 ms grid, the executive, the scheduler,
+the cost model, the controller split into tasks). Its verdict is on the worst median of the
+four controllers, on either target. These flights run uninstrumented; a second, timed flight
+of each (its grid stepping, the executive's period and the ideal loop's plant step wrapped in
+a timer) splits the stm32f405 overhead into the grid and the executive. Prints the tables and
+the goal, writes bench/results/flight_computer.json.
 """
 
 from __future__ import annotations
@@ -37,16 +41,36 @@ from quadcosim.timing.executive import Executive
 
 US_PER_S = 1e6
 MODEL_GOAL = 0.20
-"""The issue's goal: the model costs <= 20 % of an in-process flight's time."""
+"""The issue's goal: a flight on a flight computer takes at most 20 % longer than ideal's."""
+WAYS = {"ideal": None, "zero-cost": IDEAL_FLIGHT_COMPUTER, "stm32f405": "stm32f405"}
+"""How each controller flies: no flight computer, and the two targets."""
+TIMED = {"grid": (simulate_module, "_step_grid"), "period": (Executive, "period")}
+TIMED_IDEAL = {"plant": (Plant, "step")}
 
 
 class Clock:
-    """Time spent in the wrapped functions [s], reset per flight."""
+    """Time spent in the wrapped functions [s] while `timing(...)` is entered."""
 
     def __init__(self) -> None:
-        self.spent_s = {"grid": 0.0, "period": 0.0, "plant": 0.0}
+        self.spent_s: dict[str, float] = {}
 
-    def wrap(self, function, key):
+    def timing(self, functions: dict[str, tuple[object, str]]) -> Clock:
+        self.spent_s = dict.fromkeys(functions, 0.0)
+        self._originals = [
+            (owner, name, getattr(owner, name)) for owner, name in functions.values()
+        ]
+        for key, (owner, name) in functions.items():
+            setattr(owner, name, self._wrap(getattr(owner, name), key))
+        return self
+
+    def __enter__(self) -> Clock:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for owner, name, original in self._originals:
+            setattr(owner, name, original)
+
+    def _wrap(self, function, key):
         def timed(*args, **kwargs):
             start = time.perf_counter()
             try:
@@ -57,10 +81,9 @@ class Clock:
         return timed
 
 
-def fly_one(scenario, controller: str, target: str | None, clock: Clock) -> dict[str, float]:
+def fly_one(scenario, controller: str, target: str | None):
     """One flight: ideal (target None), or through the executive on `target`."""
     config = controller_config(scenario)
-    clock.spent_s = dict.fromkeys(clock.spent_s, 0.0)
     if target is None:
         transport = make_transport("inproc", controller, config)
     else:
@@ -71,81 +94,94 @@ def fly_one(scenario, controller: str, target: str | None, clock: Clock) -> dict
             config.control_period_s,
             config.vehicle,
         )
-    result = fly(scenario, transport, controller)
+    return fly(scenario, transport, controller)
+
+
+def us_per_step(result) -> float:
+    return result.metrics["wall_s"] / result.steps * US_PER_S
+
+
+def timed_flight(scenario, controller: str, target: str | None, clock: Clock) -> dict[str, float]:
+    """A flight with its pieces timed: µs per step in each, and the controller's own compute."""
+    with clock.timing(TIMED_IDEAL if target is None else TIMED):
+        result = fly_one(scenario, controller, target)
     steps = result.steps
-    record = result.record
-    controller_s = float(record.controller_ms[:steps].sum()) / 1e3
-    return {
-        "us_per_step": result.metrics["wall_s"] / steps * US_PER_S,
-        "grid_us": clock.spent_s["grid"] / steps * US_PER_S,
-        "plant_us": clock.spent_s["plant"] / steps * US_PER_S,
-        "model_us": (clock.spent_s["period"] - controller_s) / steps * US_PER_S,
-        "rmse_m": result.metrics["rmse_m"],
-    }
+    spent = {key: s / steps * US_PER_S for key, s in clock.spent_s.items()}
+    spent["controller"] = float(result.record.controller_ms[:steps].sum()) * 1e3 / steps
+    return spent
+
+
+def rounds_of(scenario, rounds: int) -> dict:
+    """Per controller and way, each round's µs per step (plain flights) and timed pieces."""
+    clock = Clock()
+    runs = {(c, w): {"us": [], "timed": []} for c in CONTROLLER_NAMES for w in WAYS}
+    for controller in CONTROLLER_NAMES:  # warm-up: fuzzy table, FMU build, imports
+        fly_one(scenario.with_duration(1.0), controller, None)
+    for _ in range(rounds):
+        for controller in CONTROLLER_NAMES:
+            results = {way: fly_one(scenario, controller, t) for way, t in WAYS.items()}
+            assert results["zero-cost"].metrics["rmse_m"] == results["ideal"].metrics["rmse_m"]
+            for way, result in results.items():
+                runs[controller, way]["us"].append(us_per_step(result))
+            for way in ("ideal", "stm32f405"):
+                runs[controller, way]["timed"].append(
+                    timed_flight(scenario, controller, WAYS[way], clock)
+                )
+    return runs
+
+
+def overheads(runs: dict, controller: str, way: str) -> list[float]:
+    """Each round's wall time on `way` over the same round's ideal flight, minus 1."""
+    ideal = runs[controller, "ideal"]["us"]
+    return [t / i - 1.0 for i, t in zip(ideal, runs[controller, way]["us"], strict=True)]
+
+
+def breakdown(runs: dict, controller: str) -> tuple[list[float], list[float]]:
+    """Of stm32f405's overhead, each round's share of the ideal flight: the grid stepping beyond
+    ideal's plant steps, and the executive beyond the controller's own compute."""
+    ideal, target = runs[controller, "ideal"], runs[controller, "stm32f405"]
+    pairs = list(zip(ideal["us"], ideal["timed"], target["timed"], strict=True))
+    grid = [(t["grid"] - i["plant"]) / us for us, i, t in pairs]
+    executive = [(t["period"] - t["controller"]) / us for us, _, t in pairs]
+    return grid, executive
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--scenario", default="figure8")
     args = parser.parse_args()
-    scenario = load_scenario(args.scenario)
-    clock = Clock()
-    simulate_module._step_grid = clock.wrap(simulate_module._step_grid, "grid")
-    Executive.period = clock.wrap(Executive.period, "period")
-    Plant.step = clock.wrap(Plant.step, "plant")
-    ways = {"ideal": None, "executive": IDEAL_FLIGHT_COMPUTER, "stm32f405": "stm32f405"}
-    runs = {(c, w): [] for c in CONTROLLER_NAMES for w in ways}
-    for controller in CONTROLLER_NAMES:  # warm-up: fuzzy table, FMU build, imports
-        fly_one(scenario.with_duration(1.0), controller, None, clock)
-    for _ in range(args.rounds):
-        for controller in CONTROLLER_NAMES:
-            for way, target in ways.items():
-                runs[controller, way].append(fly_one(scenario, controller, target, clock))
-    rows, overheads = [], {}
+    runs = rounds_of(load_scenario(args.scenario), args.rounds)
+    rows, worst = [], ("", "", -1.0, [])
     for controller in CONTROLLER_NAMES:
-        ideal = runs[controller, "ideal"]
-        tasked = runs[controller, "executive"]
-        assert tasked[0]["rmse_m"] == ideal[0]["rmse_m"], "the zero-cost flight must be ideal's"
-        pairs = list(zip(ideal, tasked, strict=True))
-        total = [t["us_per_step"] / i["us_per_step"] - 1.0 for i, t in pairs]
-        grid = [(t["grid_us"] - i["plant_us"]) / i["us_per_step"] for i, t in pairs]
-        model = [t["model_us"] / i["us_per_step"] for i, t in pairs]
-        priced = [
-            t["model_us"] / i["us_per_step"]
-            for i, t in zip(ideal, runs[controller, "stm32f405"], strict=True)
-        ]
-        overheads[controller] = priced
-        rows.append(
-            [
-                controller,
-                spread_text([r["us_per_step"] for r in ideal], 1),
-                spread_text([r["us_per_step"] for r in tasked], 1),
-                spread_text([r["us_per_step"] for r in runs[controller, "stm32f405"]], 1),
-                spread_text([100.0 * v for v in total], 0),
-                spread_text([100.0 * v for v in grid], 0),
-                spread_text([100.0 * v for v in model], 0),
-                spread_text([100.0 * v for v in priced], 0),
-            ]
-        )
-    columns = ["controller", "ideal µs/step", "zero-cost executive µs/step",
-               "stm32f405 µs/step", "overhead %", "of it the 1 ms grid %",
-               "of it the timing model %", "timing model on stm32f405 %"]  # fmt: skip
+        cells = [spread_text(runs[controller, w]["us"], 1) for w in WAYS]
+        for way in ("zero-cost", "stm32f405"):
+            ratios = overheads(runs, controller, way)
+            cells.append(spread_text([100.0 * v for v in ratios], 0))
+            if spread(ratios)["median"] > worst[2]:
+                worst = (controller, way, spread(ratios)["median"], ratios)
+        cells += [spread_text([100.0 * v for v in part], 0) for part in breakdown(runs, controller)]
+        rows.append([controller, *cells])
+    columns = ["controller", "ideal µs/step", "zero-cost µs/step", "stm32f405 µs/step",
+               "zero-cost overhead %", "stm32f405 overhead %", "of stm32f405's: the 1 ms grid %",
+               "of stm32f405's: the executive %"]  # fmt: skip
     tables = [
         {
             "title": f"{args.scenario} in-process, {args.rounds} interleaved rounds: median "
-            "(min–max); overheads against the same round's ideal flight",
+            "(min–max); overhead = the flight's wall time over the same round's ideal flight, "
+            "minus 1",
             "columns": columns,
             "rows": rows,
         }
     ]
-    worst = max(CONTROLLER_NAMES, key=lambda c: spread(overheads[c])["median"])
+    controller, way, median, ratios = worst
     goals = [
         goal(
-            f"the timing model's cost, share of an in-process flight's time (worst: {worst})",
-            spread(overheads[worst])["median"],
+            f"a flight on a flight computer over the same flight on ideal, minus 1 (worst of "
+            f"four controllers x two targets: {controller} on {way})",
+            median,
             MODEL_GOAL,
-            spread_text([100.0 * v for v in overheads[worst]], 0, "%"),
+            spread_text([100.0 * v for v in ratios], 0, "%"),
         )
     ]
     print_report(tables, goals)

@@ -245,6 +245,7 @@ class Executive:
             self._writes.append((grid_index, thrusts, activation.command, response_ns))
         for requested in activation.requests:
             self._release(self._by_name[requested], finish_ns, job.sample)
+        job.sample = job.result = None  # the timeline keeps the job's times, not its state
 
     def _budget_us(self, job: Job) -> float:
         """What a solver activation may take [µs] to meet its deadline: the time to it, less
