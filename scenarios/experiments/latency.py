@@ -2,7 +2,9 @@
 
 One flight at the scenario's rate (or --rate-hz) with the controller in its own process and,
 when any impairment is asked for, the seeded UdpRelay between the two sides. Writes
-DIR/latency.json (the link report of that flight plus its tracking metrics) and
+DIR/latency.json (the link report of that flight plus its tracking metrics and its timing
+block: on a flight computer the controller holds each answer until its modelled completion,
+so the latencies include the modelled compute) and
 DIR/latency_histogram.png; with a delay sweep, one more flight per delay, the "sweep" list in
 latency.json and DIR/latency_sweep.png (tracking RMSE against injected delay).
 """
@@ -12,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -51,19 +54,22 @@ class LatencyRequest:
     signing_key: Path | None = None
     timing: LinkTiming = field(default_factory=LinkTiming)
     flight_computer: str | None = None
-    """The flight computer to fly on (--flight-computer; the real-time transport models none
-    yet, so only ideal flies)."""
+    """The flight computer to fly on (--flight-computer): the controller process holds each
+    answer until its modelled completion, so the latencies include the modelled compute."""
 
 
 @dataclass
 class LatencyFlight:
-    """One measured flight: its impairment, status, metrics, link report, raw latencies."""
+    """One measured flight: its impairment, status, metrics, link report (with the timing
+    block), raw latencies; its RunResult and the (closed) transport that flew it."""
 
     impairment: Impairment
     status: str
     metrics: dict[str, float]
     report: dict
     latency_ms: np.ndarray
+    result: Any = None
+    transport: Any = None
 
 
 def scenario_at_rate(scenario: Scenario, rate_hz: float | None) -> Scenario:
@@ -103,17 +109,27 @@ def fly_realtime(
     timing: LinkTiming | None = None,
     progress=None,
 ) -> LatencyFlight:
-    """Fly scenario in real time with a spawned controller (through the relay if impaired)."""
+    """Fly scenario in real time with a spawned controller (through the relay if impaired), on
+    the scenario's flight computer."""
     options = TransportOptions(
         signing_key=signing_key,
         impairment=impairment if is_impaired(impairment) else None,
         impairment_seed=seed,
         timing=timing or LinkTiming(),
     )
-    transport = make_transport(REALTIME, controller, controller_config(scenario), options)
+    transport = make_transport(
+        REALTIME,
+        controller,
+        controller_config(scenario),
+        options,
+        computer=scenario.flight_computer,
+    )
     result = fly(scenario, transport, controller, progress=progress)
     latency_ms = np.asarray(transport.stats.latency_ns, dtype=float) / NS_PER_MS
-    return LatencyFlight(impairment, result.status, result.metrics, transport.report(), latency_ms)
+    report = {**transport.report(), "timing": result.timing}
+    return LatencyFlight(
+        impairment, result.status, result.metrics, report, latency_ms, result, transport
+    )
 
 
 def run_latency(request: LatencyRequest) -> dict:
@@ -127,7 +143,9 @@ def run_latency(request: LatencyRequest) -> dict:
         ),
         request.rate_hz,
     )
-    check_computer_reaches(scenario.flight_computer, REALTIME, TransportOptions())
+    check_computer_reaches(
+        scenario.flight_computer, REALTIME, TransportOptions(), scenario.control_period_s
+    )
     delays = list(request.sweep_delay_ms or ())
     base_in_sweep = request.impairment.delay_ms in delays
     bar = ProgressBar(len(delays) + (0 if base_in_sweep else 1))
@@ -222,6 +240,14 @@ def format_latency(document: dict) -> str:
         f"  deadline misses {document['deadline_misses']}, packets sent "
         f"{packets['sent']}, lost {packets['lost']}, rejected {packets['rejected']}"
     )
+    timing = document.get("timing") or {}
+    if timing.get("tasks"):
+        response = timing["command_response_ms"]
+        lines.append(
+            f"  on {timing['flight_computer']}: answers held to their modelled completion; "
+            f"commands act {response['p50']:.4g} / {response['p99']:.4g} / "
+            f"{response['max']:.4g} ms (p50 / p99 / max) after their sample on its grid"
+        )
     for row in document.get("sweep", []):
         lines.append(
             f"  delay {row['delay_ms']:6.1f} ms: rmse {row['rmse_m']:.4f} m, p99 "
