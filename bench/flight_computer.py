@@ -6,14 +6,16 @@ the executive (the same flight bit for bit, so the same controller work: what it
 timing machinery alone) and stm32f405 (a real target; where the MPC overruns its period its
 releases are skipped, so that flight's controller work differs from ideal's).
 
-The goal's ratio (docs/benchmarks.md, "Flight computer"): the wall time of a flight on a
-target over the wall time of the same scenario and controller flown ideal, minus 1, in the
-same round; everything the target adds counts (the 1 ms grid, the executive, the scheduler,
-the cost model, the controller split into tasks). Its verdict is on the worst median of the
-four controllers, on either target. These flights run uninstrumented; a second, timed flight
-of each (its grid stepping, the executive's period and the ideal loop's plant step wrapped in
-a timer) splits the stm32f405 overhead into the grid and the executive. Prints the tables and
-the goal, writes bench/results/flight_computer.json.
+The goal's ratio (docs/benchmarks.md, "Flight computer"): the CPU time of a flight on a
+target (the whole fly(), its timing report included; CPU time, as the machine is shared: the
+time a flight waits for a core is not its cost) over that of the same scenario and
+controller flown ideal, minus 1, in the same round; everything the target adds counts (the
+1 ms grid, the executive, the scheduler, the cost model, the controller split into tasks).
+Its verdict is on the worst median of the four controllers, on either target. These flights
+run uninstrumented; a second, timed flight of each (its grid stepping, the executive's period
+and the ideal loop's plant step wrapped in a timer) splits the stm32f405 overhead into the
+grid and the executive. Prints the tables and the goal, writes
+bench/results/flight_computer.json.
 """
 
 from __future__ import annotations
@@ -82,7 +84,8 @@ class Clock:
 
 
 def fly_one(scenario, controller: str, target: str | None):
-    """One flight: ideal (target None), or through the executive on `target`."""
+    """One flight: ideal (target None), or through the executive on `target`; the result and
+    the CPU time [s] of the whole fly() (timing report and timeline included)."""
     config = controller_config(scenario)
     if target is None:
         transport = make_transport("inproc", controller, config)
@@ -94,17 +97,15 @@ def fly_one(scenario, controller: str, target: str | None):
             config.control_period_s,
             config.vehicle,
         )
-    return fly(scenario, transport, controller)
-
-
-def us_per_step(result) -> float:
-    return result.metrics["wall_s"] / result.steps * US_PER_S
+    start = time.thread_time()
+    result = fly(scenario, transport, controller)
+    return result, time.thread_time() - start
 
 
 def timed_flight(scenario, controller: str, target: str | None, clock: Clock) -> dict[str, float]:
     """A flight with its pieces timed: µs per step in each, and the controller's own compute."""
     with clock.timing(TIMED_IDEAL if target is None else TIMED):
-        result = fly_one(scenario, controller, target)
+        result, _ = fly_one(scenario, controller, target)
     steps = result.steps
     spent = {key: s / steps * US_PER_S for key, s in clock.spent_s.items()}
     spent["controller"] = float(result.record.controller_ms[:steps].sum()) * 1e3 / steps
@@ -112,7 +113,7 @@ def timed_flight(scenario, controller: str, target: str | None, clock: Clock) ->
 
 
 def rounds_of(scenario, rounds: int) -> dict:
-    """Per controller and way, each round's µs per step (plain flights) and timed pieces."""
+    """Per controller and way, each round's CPU µs per step (plain flights) and timed pieces."""
     clock = Clock()
     runs = {(c, w): {"us": [], "timed": []} for c in CONTROLLER_NAMES for w in WAYS}
     for controller in CONTROLLER_NAMES:  # warm-up: fuzzy table, FMU build, imports
@@ -120,9 +121,10 @@ def rounds_of(scenario, rounds: int) -> dict:
     for _ in range(rounds):
         for controller in CONTROLLER_NAMES:
             results = {way: fly_one(scenario, controller, t) for way, t in WAYS.items()}
-            assert results["zero-cost"].metrics["rmse_m"] == results["ideal"].metrics["rmse_m"]
-            for way, result in results.items():
-                runs[controller, way]["us"].append(us_per_step(result))
+            zero_cost, ideal = results["zero-cost"][0], results["ideal"][0]
+            assert zero_cost.metrics["rmse_m"] == ideal.metrics["rmse_m"]
+            for way, (result, cpu_s) in results.items():
+                runs[controller, way]["us"].append(cpu_s / result.steps * US_PER_S)
             for way in ("ideal", "stm32f405"):
                 runs[controller, way]["timed"].append(
                     timed_flight(scenario, controller, WAYS[way], clock)
@@ -131,7 +133,7 @@ def rounds_of(scenario, rounds: int) -> dict:
 
 
 def overheads(runs: dict, controller: str, way: str) -> list[float]:
-    """Each round's wall time on `way` over the same round's ideal flight, minus 1."""
+    """Each round's CPU time on `way` over the same round's ideal flight's, minus 1."""
     ideal = runs[controller, "ideal"]["us"]
     return [t / i - 1.0 for i, t in zip(ideal, runs[controller, way]["us"], strict=True)]
 
@@ -162,14 +164,14 @@ def main() -> None:
                 worst = (controller, way, spread(ratios)["median"], ratios)
         cells += [spread_text([100.0 * v for v in part], 0) for part in breakdown(runs, controller)]
         rows.append([controller, *cells])
-    columns = ["controller", "ideal µs/step", "zero-cost µs/step", "stm32f405 µs/step",
+    columns = ["controller", "ideal CPU µs/step", "zero-cost CPU µs/step", "stm32f405 CPU µs/step",
                "zero-cost overhead %", "stm32f405 overhead %", "of stm32f405's: the 1 ms grid %",
                "of stm32f405's: the executive %"]  # fmt: skip
     tables = [
         {
             "title": f"{args.scenario} in-process, {args.rounds} interleaved rounds: median "
-            "(min–max); overhead = the flight's wall time over the same round's ideal flight, "
-            "minus 1",
+            "(min–max); overhead = the flight's CPU time over the same round's ideal flight's, "
+            "minus 1; the breakdown from timed flights (wall time)",
             "columns": columns,
             "rows": rows,
         }
