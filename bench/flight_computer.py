@@ -109,6 +109,7 @@ def timed_flight(scenario, controller: str, target: str | None, clock: Clock) ->
     steps = result.steps
     spent = {key: s / steps * US_PER_S for key, s in clock.spent_s.items()}
     spent["controller"] = float(result.record.controller_ms[:steps].sum()) * 1e3 / steps
+    spent["flight"] = result.metrics["wall_s"] / steps * US_PER_S
     return spent
 
 
@@ -139,12 +140,13 @@ def overheads(runs: dict, controller: str, way: str) -> list[float]:
 
 
 def breakdown(runs: dict, controller: str) -> tuple[list[float], list[float]]:
-    """Of stm32f405's overhead, each round's share of the ideal flight: the grid stepping beyond
-    ideal's plant steps, and the executive beyond the controller's own compute."""
-    ideal, target = runs[controller, "ideal"], runs[controller, "stm32f405"]
-    pairs = list(zip(ideal["us"], ideal["timed"], target["timed"], strict=True))
-    grid = [(t["grid"] - i["plant"]) / us for us, i, t in pairs]
-    executive = [(t["period"] - t["controller"]) / us for us, _, t in pairs]
+    """Of stm32f405's overhead, each round's share of the timed ideal flight (wall times of the
+    timed flights): the grid stepping beyond ideal's plant steps, and the executive beyond the
+    controller's own compute."""
+    ideal, target = runs[controller, "ideal"]["timed"], runs[controller, "stm32f405"]["timed"]
+    pairs = list(zip(ideal, target, strict=True))
+    grid = [(t["grid"] - i["plant"]) / i["flight"] for i, t in pairs]
+    executive = [(t["period"] - t["controller"]) / i["flight"] for i, t in pairs]
     return grid, executive
 
 
