@@ -20,6 +20,8 @@ from quadcosim.cli_values import (
     file_path,
     flight_computer,
     folder,
+    home,
+    non_negative_seconds,
     positive_int,
     scheduler,
     seconds,
@@ -117,6 +119,19 @@ def add_gcs_flag(parser: argparse.ArgumentParser) -> None:
         help="stream the flight to a ground station listening there, as the vehicle "
         "(e.g. 127.0.0.1:14550 for QGroundControl or mavproxy.py --master udpin:...)",
     )
+    parser.add_argument(
+        "--gcs-wait-s",
+        type=non_negative_seconds,
+        metavar="S",
+        help="with --gcs: wait up to S seconds for the ground station to speak before flying "
+        "(default: 0, fly at once)",
+    )
+    parser.add_argument(
+        "--home",
+        type=home,
+        metavar="LAT,LON,ALT_M",
+        help="where the world frame's origin is on Earth (default: the scenario's [home])",
+    )
 
 
 def add_run_commands(commands: argparse._SubParsersAction) -> None:
@@ -196,6 +211,13 @@ def add_controller_command(commands: argparse._SubParsersAction) -> None:
     )
     where.add_argument(
         "--connect", type=address, metavar="HOST:PORT", help="send to a simulator listening here"
+    )
+    ctl.add_argument(
+        "--gcs-listen",
+        type=address,
+        metavar="HOST:PORT",
+        help="answer ground stations on a socket of its own here (HEARTBEAT, the gains as "
+        "parameters); the control socket never does",
     )
     ctl.add_argument(
         "--signing-key",

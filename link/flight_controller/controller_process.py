@@ -21,20 +21,17 @@ listens there (the bench spawns its controller this way); its socket drops every
 A datagram from an address other than the simulator served gets only a header check and a
 rate budget (StrangerScreen) before anything decodes it, so a flood cannot starve the flight;
 every datagram decoded is screened by MavlinkEndpoint; nothing that arrives can raise out of
-the loop.
+the loop. Side tasks (--gcs-listen's ground-station socket) are polled once per loop pass.
 
 On a flight computer the executive answers, in real time held to its completion (timed_answers).
 """
 
 from __future__ import annotations
 
-import json
 import logging
-import os
-import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from pymavlink.dialects.v20 import common as mav
 
@@ -43,12 +40,17 @@ from quadcosim.controller.mixer import Mixer
 from quadcosim.link.flight_controller.controller_session import ControllerSession
 from quadcosim.link.flight_controller.gate import SessionGate
 from quadcosim.link.flight_controller.process_options import (
-    READY_PREFIX,
-    SUMMARY_PREFIX,
     ControllerProcessOptions,
+    SideTask,
 )
 from quadcosim.link.flight_controller.timed_answers import HeldAnswers, timed_answers
-from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
+from quadcosim.link.wire import (
+    codec,
+    gain_messages,
+    housekeeping,
+    session_messages,
+    setpoints,
+)
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.screen import StrangerScreen
 from quadcosim.link.wire.signing import SigningConfig
@@ -64,6 +66,7 @@ CONTROLLER_ACCEPTS = (
     "HEARTBEAT",
     "TIMESYNC",
     "COMMAND_LONG",
+    "PARAM_SET",
 )
 MAX_BLOCK_S = 0.05
 """Longest single blocking wait, so a stop request or a due HEARTBEAT is never late by more."""
@@ -79,8 +82,11 @@ SIGNED_STRANGER_MESSAGES = ("HEARTBEAT", "COMMAND_LONG")
 class ControllerProcess:
     """The controller's UDP loop: start(), serve_forever() until stop(), then close()."""
 
-    def __init__(self, options: ControllerProcessOptions) -> None:
+    def __init__(
+        self, options: ControllerProcessOptions, side_tasks: Sequence[SideTask] = ()
+    ) -> None:
         self.options = options
+        self.side_tasks = tuple(side_tasks)
         controller = make_controller(options.controller, options.config)
         controller.reset()
         mixer = Mixer(options.config.vehicle)
@@ -129,6 +135,8 @@ class ControllerProcess:
         if self._tlog is not None:
             self._tlog.open()
         self.socket.open()
+        for task in self.side_tasks:
+            task.open()
         if self.options.connect is not None:
             self._send_heartbeat()
 
@@ -138,6 +146,8 @@ class ControllerProcess:
 
     def close(self) -> None:
         self.socket.close()
+        for task in self.side_tasks:
+            task.close()
         if self._tlog is not None:
             self._tlog.close()
 
@@ -338,6 +348,8 @@ class ControllerProcess:
             return self._on_session_start(item, sender)
         elif isinstance(item, session_messages.SessionEnd):
             return self._on_session_end(item, sender)
+        elif isinstance(item, gain_messages.GainUpdate) and not item.answer:
+            return self.session.set_gain(item.name, item.value)
         elif isinstance(item, session_messages.OtherCommand):
             self.gate.counters.commands_unsupported += 1
             return [
@@ -362,6 +374,8 @@ class ControllerProcess:
         }
 
     def _housekeeping(self) -> None:
+        for task in self.side_tasks:
+            task.poll()
         if self.session.check_link(time.monotonic_ns()):
             self._send_heartbeat()
         elif time.monotonic() >= self._next_heartbeat_s:
@@ -376,25 +390,3 @@ class ControllerProcess:
 
 def _name(address: Address | None) -> str:
     return "(nobody)" if address is None else format_address(address)
-
-
-def run_controller_process(options: ControllerProcessOptions) -> int:
-    """The `quadcosim controller` command: serve until SIGTERM/SIGINT (or the parent is gone)."""
-    import signal
-
-    process = ControllerProcess(options)
-    parent_pid = os.getppid()
-
-    def parent_gone() -> bool:
-        return options.exit_with_parent and os.getppid() != parent_pid
-
-    for signum in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(signum, lambda *_: process.stop())
-    process.start()
-    try:
-        print(f"{READY_PREFIX}{format_address(process.address)}", flush=True)
-        process.serve_forever(parent_gone)
-    finally:
-        process.close()
-        print(SUMMARY_PREFIX + json.dumps(process.summary()), file=sys.stderr, flush=True)
-    return 0

@@ -109,7 +109,7 @@ class FlightWorker:
         transport = self._transport(spec, config)
         timed = hasattr(transport, "grid_steps")  # a TimedTransport: the flight computer's grid
         plant = self._plant(scenario, scenario.plant_step_s if timed else scenario.control_period_s)
-        with _ground_station(spec, observers) as observers:
+        with _ground_station(spec, config, transport, observers) as observers:
             try:
                 result = fly(
                     scenario,
@@ -194,16 +194,27 @@ class FlightWorker:
 
 @contextmanager
 def _ground_station(
-    spec: FlightSpec, observers: Sequence[FlightObserver]
+    spec: FlightSpec,
+    config: ControllerConfig,
+    transport: Transport,
+    observers: Sequence[FlightObserver],
 ) -> Iterator[Sequence[FlightObserver]]:
-    """The observers, plus the spec's ground-station stream (opened here, closed after)."""
+    """The observers, plus the spec's ground-station stream (opened here, closed after); a
+    real-time UDP transport forwards its PARAM_SETs of gains to the controller."""
     if spec.gcs is None:
         yield observers
         return
     from quadcosim.link.ground_station.stream import GroundStationStream
     from quadcosim.link.wire.udp import parse_address
 
-    station = GroundStationStream(parse_address(spec.gcs), mode=spec.transport)
+    station = GroundStationStream.for_flight(
+        parse_address(spec.gcs),
+        mode=spec.transport,
+        scenario=spec.scenario,
+        config=config,
+        wait_s=spec.gcs_wait_s,
+        forward_gain=getattr(transport, "set_gain", None),
+    )
     station.open()
     try:
         yield (*observers, station)
@@ -222,6 +233,7 @@ def run_flight(
     progress: ProgressCallback | None = None,
     observers: Sequence[FlightObserver] = (),
     gcs: str | None = None,
+    gcs_wait_s: float = 0.0,
 ) -> RunResult:
     """Fly `scenario` with controller `controller_name` over `transport` (see fly.fly), on a
     FlightWorker of its own.
@@ -229,7 +241,8 @@ def run_flight(
     config: the controllers' settings (default: the scenario's period, nominal vehicle);
     options: signing key and tlog path of the UDP transports (the tlog's folder is created);
     gcs: HOST:PORT of a ground station to stream the flight to (any transport; opened before
-    the flight, closed after it). A UDP transport's link events (failsafe, disarmed, ...) reach
+    the flight, closed after it; gcs_wait_s: wait up to this long [s] for the ground station to
+    speak before flying). A UDP transport's link events (failsafe, disarmed, ...) reach
     the observers too. Unknown controller or transport names raise InputError before anything
     flies.
     """
@@ -241,6 +254,7 @@ def run_flight(
         options=options,
         config=config,
         gcs=gcs,
+        gcs_wait_s=gcs_wait_s,
     )
     worker = FlightWorker(fmu_path)
     try:
