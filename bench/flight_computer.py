@@ -4,7 +4,9 @@ Run: python bench/flight_computer.py [--rounds R] [--scenario NAME]. Each round 
 controller, interleaved: ideal (today's loop, no flight computer), the zero-cost target through
 the executive (the same flight bit for bit, so the same controller work: what it adds is the
 timing machinery alone) and stm32f405 (a real target; where the MPC overruns its period its
-releases are skipped, so that flight's controller work differs from ideal's).
+releases are skipped, so that flight's controller work differs from ideal's). A flight that
+does not complete (the pure MPC diverges on stm32f405's figure-8) gets no ratio: its fixed
+costs are shared by fewer steps.
 
 The goal's ratio (docs/benchmarks.md, "Flight computer"): the CPU time of a flight on a
 target (the whole fly(), its timing report included; CPU time, as the machine is shared: the
@@ -116,7 +118,7 @@ def timed_flight(scenario, controller: str, target: str | None, clock: Clock) ->
 def rounds_of(scenario, rounds: int) -> dict:
     """Per controller and way, each round's CPU µs per step (plain flights) and timed pieces."""
     clock = Clock()
-    runs = {(c, w): {"us": [], "timed": []} for c in CONTROLLER_NAMES for w in WAYS}
+    runs = {(c, w): {"us": [], "timed": [], "ended": None} for c in CONTROLLER_NAMES for w in WAYS}
     for controller in CONTROLLER_NAMES:  # warm-up: fuzzy table, FMU build, imports
         fly_one(scenario.with_duration(1.0), controller, None)
     for _ in range(rounds):
@@ -126,6 +128,8 @@ def rounds_of(scenario, rounds: int) -> dict:
             assert zero_cost.metrics["rmse_m"] == ideal.metrics["rmse_m"]
             for way, (result, cpu_s) in results.items():
                 runs[controller, way]["us"].append(cpu_s / result.steps * US_PER_S)
+                if not result.completed:  # fewer steps share the flight's fixed costs
+                    runs[controller, way]["ended"] = f"{result.status} {result.message}"
             for way in ("ideal", "stm32f405"):
                 runs[controller, way]["timed"].append(
                     timed_flight(scenario, controller, WAYS[way], clock)
@@ -160,11 +164,19 @@ def main() -> None:
     for controller in CONTROLLER_NAMES:
         cells = [spread_text(runs[controller, w]["us"], 1) for w in WAYS]
         for way in ("zero-cost", "stm32f405"):
+            ended = runs[controller, way]["ended"]
+            if ended is not None:  # not the same flight's length: no ratio
+                cells.append(f"— ({ended.split(':')[0]})")
+                continue
             ratios = overheads(runs, controller, way)
             cells.append(spread_text([100.0 * v for v in ratios], 0))
             if spread(ratios)["median"] > worst[2]:
                 worst = (controller, way, spread(ratios)["median"], ratios)
-        cells += [spread_text([100.0 * v for v in part], 0) for part in breakdown(runs, controller)]
+        if runs[controller, "stm32f405"]["ended"] is None:
+            parts = breakdown(runs, controller)
+            cells += [spread_text([100.0 * v for v in part], 0) for part in parts]
+        else:
+            cells += ["—", "—"]
         rows.append([controller, *cells])
     columns = ["controller", "ideal CPU µs/step", "zero-cost CPU µs/step", "stm32f405 CPU µs/step",
                "zero-cost overhead %", "stm32f405 overhead %", "of stm32f405's: the 1 ms grid %",
