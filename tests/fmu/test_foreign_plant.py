@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fmu_helpers import do_step_sizes
 
 from quadcosim.errors import InputError
 from quadcosim.fmu.interface import check_interface
@@ -289,6 +290,20 @@ def test_a_refused_reset_instantiates_the_fmu_afresh(foreign_fmus) -> None:
             plant.reset()
             again = [plant.step(thrusts).position_m for _ in range(20)]
             np.testing.assert_array_equal(first, again)
+
+
+def test_a_foreign_fmu_takes_held_steps_one_doStep_each(foreign_fmus) -> None:
+    """Only our FMU takes n held steps as one doStep (tests/fmu/test_plant_held_steps.py); of
+    another's, nothing says it would be the same, so the Plant makes the n doSteps."""
+    thrusts, force = np.array([3.5, 3.4, 3.45, 3.44]), np.array([0.2, -0.1, 0.0])
+    for version in ("2.0", "3.0"):
+        with Plant(fmu_path=foreign_fmus[version], variables=_mapping(), step_s=0.001) as plant:
+            plant.reset()
+            single = [plant.step_outputs(thrusts, force).copy() for _ in range(4)][-1]
+            plant.reset()
+            sizes = do_step_sizes(plant)
+            np.testing.assert_array_equal(plant.step_outputs(thrusts, force, 4), single)
+            assert sizes == [0.001] * 4
 
 
 def test_a_step_after_close_fails_without_calling_the_foreign_fmu(foreign_fmus) -> None:
