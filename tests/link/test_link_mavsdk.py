@@ -83,9 +83,14 @@ def session(tmp_path_factory):
 
 
 def _samples(seen):
+    """MAVSDK's samples of the flown states: the stream's last state, at t = DURATION_S, is the
+    state after the last step, which trajectory.csv (the state at each step's start) does not
+    hold; on a busy machine MAVSDK may still read it, with the mode already HOLD, before it
+    reports landed."""
     assert seen["connected"] and seen["in_air"], seen
-    assert len(seen["samples"]) >= 10  # 50 ms apart over the 4 s flight, minus the plugins' time
-    return seen["samples"]
+    flown = [s for s in seen["samples"] if s["attitude"][0] < round(DURATION_S * 1e6)]
+    assert len(flown) >= 10  # 50 ms apart over the 4 s flight, minus the plugins' time
+    return flown
 
 
 def test_mavsdk_sees_ten_of_ten_telemetry_items(session):
