@@ -99,8 +99,8 @@ class CascadeProgram:
         solved = self._solved
         if solved is None:
             return Activation(NOTHING)  # no plan yet: the motors hold
-        age = sample.step - solved.step
-        inputs = solved.plan.inputs[min(age, len(solved.plan.inputs) - 1)]
+        age = sample.step - solved.step  # < 0: this job ran late, past a plan of a newer state
+        inputs = solved.plan.inputs[min(max(age, 0), len(solved.plan.inputs) - 1)]
         channel.note_applied(inputs)
         thrust, roll, pitch, yaw = inputs.tolist()
         state = sample.state

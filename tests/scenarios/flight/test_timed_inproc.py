@@ -145,3 +145,21 @@ def test_the_offset_free_controllers_refuse_a_fast_attitude_loop(worker) -> None
     spec = FlightSpec("x", replace(_scenario(), flight_computer=fast), "parallel-of")
     with pytest.raises(ValueError, match="observer measures once a control period"):
         worker.fly(spec)
+
+
+@pytest.mark.parametrize("mpc", ["inline", "async"])
+@pytest.mark.parametrize("overrun", ["skip", "cap", "late"])
+def test_every_overrun_policy_flies_the_mpc_controllers_past_their_overruns(
+    worker, overrun, mpc
+) -> None:
+    """stm32f405 asks for over 100 % of the core in the pulse: every policy flies on (with
+    `late` a motor job ran after a plan of a newer state was published and indexed it at a
+    negative age, aborting cascade at step 27)."""
+    from dataclasses import replace
+
+    computer = Deployment("stm32f405", overrun=overrun, mpc=mpc)
+    scenario = replace(_scenario().with_duration(0.5), flight_computer=computer)
+    for controller in ("mpc", "cascade", "parallel"):
+        result = worker.fly(FlightSpec(controller, scenario, controller))
+        assert result.status in ("completed", "diverged"), (controller, result.message)
+        assert result.steps > 27, (controller, result.message)
