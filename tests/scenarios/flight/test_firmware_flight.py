@@ -13,6 +13,7 @@ import os
 import numpy as np
 import pytest
 
+from quadcosim.cache import CACHE_ENV_VAR
 from quadcosim.errors import InputError
 from quadcosim.link.firmware.sitl_build import FirmwareBuildError, cached_build
 from quadcosim.registry import LOCKSTEP
@@ -29,14 +30,26 @@ FIGURE8_RMSE_M = 0.15
 from rest while the reference already moves at 2.2 m/s is every controller's transient)."""
 
 
+SUITE_CACHE_DIR = os.environ.get(CACHE_ENV_VAR)
+"""The cache the suite was started with, where `quadcosim firmware build` put the SITL (read at
+collection: the FMU tests point $QUADCOSIM_CACHE_DIR at a temporary cache for the rest of their
+worker's session, which made these tests skip, and fail under CI, after them)."""
+
+
 @pytest.fixture(scope="module")
 def firmware():
-    try:
-        return cached_build()
-    except FirmwareBuildError as missing:
-        if os.environ.get("CI"):
-            pytest.fail(f"{missing}; under CI .ci/run builds it before the suite")
-        pytest.skip(str(missing))
+    with pytest.MonkeyPatch.context() as patch:
+        if SUITE_CACHE_DIR is None:
+            patch.delenv(CACHE_ENV_VAR, raising=False)
+        else:
+            patch.setenv(CACHE_ENV_VAR, SUITE_CACHE_DIR)
+        try:
+            build = cached_build()
+        except FirmwareBuildError as missing:
+            if os.environ.get("CI"):
+                pytest.fail(f"{missing}; under CI .ci/run builds it before the suite")
+            pytest.skip(str(missing))
+        yield build
 
 
 def _fly(name: str, duration_s: float):
