@@ -38,6 +38,8 @@ CLI_TIMEOUT_S = 10.0
 ANSWER_TIMEOUT_S = 5.0
 """How long the bench waits for the firmware's motor packet before calling it silent [s]."""
 STOP_TIMEOUT_S = 3.0
+SILENT_START_RESTARTS = 2
+"""A firmware whose CLI never shows its prompt at start is started again this often."""
 PR_SET_PDEATHSIG = 1
 LOG_TAIL_LINES = 15
 
@@ -64,6 +66,8 @@ class SitlProcess:
         self._lock: int | None = None
         self._motors: socket.socket | None = None
         self._sender: socket.socket | None = None
+        self.silent_starts = 0
+        """Starts whose CLI stayed silent and were made again (SILENT_START_RESTARTS)."""
 
     def start(self) -> None:
         """Take the ports, bind the motor socket, start the process."""
@@ -96,7 +100,7 @@ class SitlProcess:
     def configure(self, lines: list[str]) -> None:
         """Apply CLI lines over TCP, `save` (the SITL saves eeprom.bin and exits), start it
         again on the saved configuration. FirmwareError naming a line the CLI refused."""
-        with self._cli_prompt() as cli:
+        with self._cli_prompt(SILENT_START_RESTARTS) as cli:
             for line in lines:
                 cli.sendall(line.encode() + b"\r\n")
                 answer = _read_until(cli, b"\r\n# ", self)
@@ -109,9 +113,11 @@ class SitlProcess:
             self._wait_exit(cli)
         self._launch()
 
-    def _cli_prompt(self) -> socket.socket:
+    def _cli_prompt(self, silent_restarts: int = 0) -> socket.socket:
         """A CLI connection showing its prompt (a connection the SITL resets while its serial
-        port comes up is made again)."""
+        port comes up is made again). silent_restarts: how often a firmware whose CLI accepts
+        but never answers is started again (seen here in 2 of 5 starts: its init hung after
+        `unusedPinsInit`, the log's last line)."""
         deadline = time.monotonic() + START_TIMEOUT_S
         while True:
             cli = self._cli()
@@ -123,6 +129,14 @@ class SitlProcess:
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.1)
+            except FirmwareError:
+                cli.close()
+                if silent_restarts <= 0:
+                    raise
+                silent_restarts -= 1
+                self.silent_starts += 1
+                self.restart()
+                deadline = time.monotonic() + START_TIMEOUT_S
             except BaseException:
                 cli.close()
                 raise

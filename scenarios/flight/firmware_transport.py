@@ -274,10 +274,12 @@ class FirmwareTransport:
 
     def timing_report(self, steps: int) -> dict[str, Any]:
         answers_ms = np.array(self._answer_s) * 1e3
+        silent_starts = 0 if self.sitl is None else self.sitl.silent_starts
         if self.pace is not None:
             return {
                 "firmware": "betaflight",
                 "firmware_log": str(self._log()),
+                "silent_starts": silent_starts,
                 **self.pace.report(),
             }
         return {
@@ -286,6 +288,7 @@ class FirmwareTransport:
             "packets": self._packets,
             "packets_to_arm": self._armed_after,
             "restarts_before_arming": self.restarts,
+            "silent_starts": silent_starts,
             "answer_ms_median": float(np.median(answers_ms)) if answers_ms.size else math.nan,
             "answer_ms_max": float(answers_ms.max()) if answers_ms.size else math.nan,
             "firmware_log": str(self._log()),
