@@ -113,23 +113,6 @@ def _anti_diagonal_cells(config: FuzzyConfig, cells_per_axis: int) -> np.ndarray
     return np.abs(p - q) > np.abs(p + q - (m - 1))
 
 
-def _triangle_coefficients(values: np.ndarray, anti: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per cell and output (a, b, c) of value = a + b*fe + c*fd on the cell's two triangles.
-
-    fe, fd in [0, 1] locate the point in the cell. Main-diagonal split: first triangle fe >= fd.
-    Anti-diagonal split: first triangle fe + fd <= 1. Shapes (4, cells, cells, 3) each. The
-    vectorised twin of FuzzyTable._cell (the same operations in the same order).
-    """
-    v00, v10 = values[:, :-1, :-1], values[:, 1:, :-1]
-    v01, v11 = values[:, :-1, 1:], values[:, 1:, 1:]
-    main_first = np.stack([v00, v10 - v00, v11 - v10], axis=-1)
-    main_second = np.stack([v00, v11 - v01, v01 - v00], axis=-1)
-    anti_first = np.stack([v00, v10 - v00, v01 - v00], axis=-1)
-    anti_second = np.stack([v10 + v01 - v11, v11 - v01, v11 - v10], axis=-1)
-    flag = anti[None, :, :, None]
-    return np.where(flag, anti_first, main_first), np.where(flag, anti_second, main_second)
-
-
 class StepGains(NamedTuple):
     """One control step's fuzzy outputs (FuzzyTable.lookup_step), floats.
 
@@ -237,7 +220,9 @@ class FuzzyTable:
         return table
 
     def _cell(self, i: int, j: int) -> tuple[bool, tuple[float, ...], tuple[float, ...]]:
-        """Cell (i, j)'s entry of self._cells, made and kept: _triangle_coefficients' values."""
+        """Cell (i, j)'s entry of self._cells, made and kept: per output (a, b, c) of value =
+        a + b*fe + c*fd on the cell's two triangles, fe, fd in [0, 1] locating the point in the
+        cell. Main-diagonal split: first triangle fe >= fd; anti-diagonal: fe + fd <= 1."""
         anti = self._anti_list[i][j]
         first: list[float] = []
         second: list[float] = []

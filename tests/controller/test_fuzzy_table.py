@@ -134,11 +134,28 @@ def test_lookup_step_equals_the_per_axis_and_norm_lookups(table):
         table.lookup_step([0.0, math.nan, 0.0], [0.0] * 3)
 
 
+def triangle_coefficients(values: np.ndarray, anti: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell and output (a, b, c) of value = a + b*fe + c*fd on the cell's two triangles.
+
+    fe, fd in [0, 1] locate the point in the cell. Main-diagonal split: first triangle fe >= fd.
+    Anti-diagonal split: first triangle fe + fd <= 1. Shapes (4, cells, cells, 3) each. The
+    whole grid at once, the reference FuzzyTable._cell is held to (the same operations).
+    """
+    v00, v10 = values[:, :-1, :-1], values[:, 1:, :-1]
+    v01, v11 = values[:, :-1, 1:], values[:, 1:, 1:]
+    main_first = np.stack([v00, v10 - v00, v11 - v10], axis=-1)
+    main_second = np.stack([v00, v11 - v01, v01 - v00], axis=-1)
+    anti_first = np.stack([v00, v10 - v00, v01 - v00], axis=-1)
+    anti_second = np.stack([v10 + v01 - v11, v11 - v01, v11 - v10], axis=-1)
+    flag = anti[None, :, :, None]
+    return np.where(flag, anti_first, main_first), np.where(flag, anti_second, main_second)
+
+
 def test_every_cell_made_on_look_up_equals_the_vectorised_coefficients_bit_for_bit(table):
     """A cell's interpolation coefficients, made on its first look-up, are those of the whole
     grid computed at once (numpy), for both diagonal splits; a changed node value changes them."""
     fresh = FuzzyTable(table.config, table.values)
-    first, second = fuzzy_table._triangle_coefficients(fresh.values, fresh._anti)
+    first, second = triangle_coefficients(fresh.values, fresh._anti)
     cells = fresh._n_cells
     for i in range(cells):
         for j in range(cells):
