@@ -12,8 +12,6 @@ refactorisations (the factorisation of H belongs to setup, before the flight).
 
 from __future__ import annotations
 
-import dataclasses
-
 import daqp
 import numpy as np
 
@@ -74,5 +72,5 @@ class DaqpQp:
         """The QpWork of a solve of `iterations` active-set changes."""
         work = self._works.get(iterations)
         if work is None:  # a few dozen distinct counts a flight: one object each
-            work = self._works[iterations] = dataclasses.replace(self.size, iterations=iterations)
+            work = self._works[iterations] = self.size.of_solve(iterations)
         return work

@@ -88,6 +88,20 @@ class QpMatrices:
     upper: np.ndarray
 
 
+def osqp_options(settings: MpcSettings) -> dict[str, bool | float | int]:
+    """OSQP's setup options of every MPC: warm started, unpolished, the settings' tolerances,
+    iteration limit and termination check."""
+    return {
+        "verbose": False,
+        "warm_starting": True,
+        "polishing": False,
+        "eps_abs": settings.eps_abs,
+        "eps_rel": settings.eps_rel,
+        "max_iter": settings.max_iter,
+        "check_termination": settings.check_termination,
+    }
+
+
 class LinearMpc:
     """Condensed MPC for one model; `solve` is the per-step call."""
 
@@ -191,13 +205,7 @@ class LinearMpc:
             constraint,
             self.lower,
             self.upper,
-            verbose=False,
-            warm_starting=True,
-            polishing=False,
-            eps_abs=s.eps_abs,
-            eps_rel=s.eps_rel,
-            max_iter=s.max_iter,
-            check_termination=s.check_termination,
+            **osqp_options(s),
         )
         self._step_solver = _extension_solver(self._solver)
         self._iteration_cap: int | None = None
@@ -308,17 +316,7 @@ class LinearMpc:
         key = (iterations, factorisations)
         work = self._works.get(key)
         if work is None:
-            size = self.qp_size
-            work = QpWork(
-                OSQP,
-                size.variables,
-                size.constraints,
-                size.hessian_nonzeros,
-                size.constraint_nonzeros,
-                iterations,
-                factorisations,
-            )
-            self._works[key] = work
+            work = self._works[key] = self.qp_size.of_solve(iterations, factorisations)
         return work
 
     def _cap_iterations(self, max_iter: int | None) -> None:

@@ -4,25 +4,31 @@ argparse prefixes with the flag (quadcosim/cli_flags.py wires them to the flags)
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 from quadcosim.scenarios.executor.scheduler_address import scheduler_address
+
+T = TypeVar("T")
+
+
+def _parsed(parse: Callable[[str], T], text: str) -> T:
+    """parse(text); its ValueError (an InputError is one) as argparse's one-line flag error."""
+    try:
+        return parse(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def address(text: str) -> tuple[str, int]:
     from quadcosim.link.wire.udp import parse_address
 
-    try:
-        return parse_address(text)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
+    return _parsed(parse_address, text)
 
 
 def scheduler(text: str) -> str:
-    try:
-        return scheduler_address(text)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
+    return _parsed(scheduler_address, text)
 
 
 def seconds(text: str) -> float:
@@ -108,13 +114,9 @@ def positive_int(text: str) -> int:
 
 def flight_computer(text: str) -> str:
     """A shipped flight computer's name or a target file's path (made absolute)."""
-    from quadcosim.errors import InputError
     from quadcosim.timing.deployment import flight_computer_target
 
-    try:
-        return flight_computer_target(text)
-    except InputError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
+    return _parsed(flight_computer_target, text)
 
 
 def file_path(text: str) -> Path:

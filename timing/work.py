@@ -7,7 +7,7 @@ flight computer (targets.py) takes for them. Frozen and small: one is made per s
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 OSQP = "osqp"
 DAQP = "daqp"
@@ -34,6 +34,10 @@ class QpWork:
     constraint_nonzeros: int
     iterations: int
     factorisations: int = 0
+
+    def of_solve(self, iterations: int, factorisations: int = 0) -> QpWork:
+        """This QP's sizes with one solve's iterations and factorisations."""
+        return replace(self, iterations=iterations, factorisations=factorisations)
 
 
 @dataclass(frozen=True, slots=True)

@@ -25,7 +25,7 @@ from quadcosim.timing.calibration.emulator import RegionPricer, disassemble, run
 from quadcosim.timing.calibration.harness_data import qp_points_header
 from quadcosim.timing.calibration.toolchain import C_SOURCES, Core, Toolchain, build_firmware
 from quadcosim.timing.cost_model import qp_counts
-from quadcosim.timing.work import KernelWork, QpWork
+from quadcosim.timing.work import KernelWork
 
 KERNEL_REGIONS = {
     "fuzzy3": KernelWork(fuzzy_lookups=3),
@@ -102,7 +102,7 @@ def emulate_qp(emulator: Emulator, core: Core, recording: QpRecording) -> list[d
             extra = {"counts": list(work.counts())}
         elif kind == "solve":
             iterations, rho_updates, status = (int(f) for f in fields[2:5])
-            work_c = _work(size, iterations, rho_updates)
+            work_c = size.of_solve(iterations, rho_updates)
             desktop = recording.solves[step].work
             extra = {
                 "counts": list(qp_counts(work_c)),
@@ -113,22 +113,12 @@ def emulate_qp(emulator: Emulator, core: Core, recording: QpRecording) -> list[d
                 "desktop_factorisations": desktop.factorisations,
             }
         else:
-            refactorised = np.subtract(qp_counts(_work(size, 0, 1)), qp_counts(_work(size, 0, 0)))
+            refactorised = np.subtract(
+                qp_counts(size.of_solve(0, 1)), qp_counts(size.of_solve(0, 0))
+            )
             extra = {"counts": refactorised.tolist(), "status": int(fields[2])}
         records.append(record_of_region(kind, pricer, counts, step=step, **common, **extra))
     return records
-
-
-def _work(size: QpWork, iterations: int, factorisations: int) -> QpWork:
-    return QpWork(
-        size.solver,
-        size.variables,
-        size.constraints,
-        size.hessian_nonzeros,
-        size.constraint_nonzeros,
-        iterations,
-        factorisations,
-    )
 
 
 def emulate_kernels(

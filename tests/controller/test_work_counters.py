@@ -11,7 +11,7 @@ from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
-from quadcosim.controller.mpc import LinearMpc
+from quadcosim.controller.mpc import LinearMpc, osqp_options
 from quadcosim.controller.mpc_models import cascade_model, full_model
 from quadcosim.timing.work import OSQP, KernelWork
 
@@ -38,13 +38,7 @@ def _wrapper_solve(mpc: LinearMpc, x0: np.ndarray, reference: np.ndarray):
         sparse.csc_matrix(qp.constraint),
         qp.lower,
         qp.upper,
-        verbose=False,
-        warm_starting=True,
-        polishing=False,
-        eps_abs=s.eps_abs,
-        eps_rel=s.eps_rel,
-        max_iter=s.max_iter,
-        check_termination=s.check_termination,
+        **osqp_options(s),
     )
     solver.update(q=qp.gradient)
     return solver.solve(raise_error=True)

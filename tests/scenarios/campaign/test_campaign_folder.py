@@ -1,6 +1,9 @@
 """A campaign folder read back (scenarios/campaign/campaign_folder.py): a real small campaign's
 folder, damaged on purpose, is refused by `campaign report` and `--resume` alike, one line
-naming the file (and the row), never a traceback or a statistic over an impossible value."""
+naming the file (and the row), never a traceback or a statistic over an impossible value.
+
+Longer than 400 lines because every test here damages a copy of the one folder its module
+fixture flies: split over two files, pytest-xdist's loadfile would fly it on both workers."""
 
 from __future__ import annotations
 
