@@ -1,12 +1,17 @@
 """Benchmark: how long the whole test suite takes, as the README's second line runs it.
 
-Run: python bench/suite_time.py [--rounds R] [--workers N ...] (default 1 round, as the
-README runs it; the suite takes minutes), from the checkout's root in a venv with the test extra
-(`pip install ".[test]"`). Each round is one `python -m pytest -q -p no:cacheprovider`, timed
-from start to exit, without the one test that checks the README's times against this result
-(TIMES_CHECK); with --workers, one run per worker count (pytest-xdist's `-n N`) in every round,
-interleaved, so their ratio is measured under one machine's conditions. A round that fails stops
-the benchmark before anything is written: a failing suite's time is not the suite's time.
+Run: python bench/suite_time.py [--rounds R] [--workers N ...] [--emulate-reference]
+(default 1 round, as the README runs it; the suite takes minutes), from the checkout's root in a
+venv with the test extra (`pip install ".[test]"`). Each round is one
+`python -m pytest -q -p no:cacheprovider`, timed from start to exit, without the one test that
+checks the README's times against this result (TIMES_CHECK); with --workers, one run per worker
+count (pytest-xdist's `-n N`) in every round, interleaved, so their ratio is measured under one
+machine's conditions. A round that fails stops the benchmark before anything is written: a
+failing suite's time is not the suite's time. Scaling a wall time by the yardstick treats the
+whole suite as CPU-bound, which its waits on real time, on sockets and on the firmware are not;
+--emulate-reference also runs it (after the rounds) on the reference machine emulated here
+(bench/cpu_quota.py: a CPU quota under which the yardstick, on every core at once, takes
+REFERENCE_LOOP_S), and the goal's verdict is that measurement's.
 Prints a table and writes suite_time.json into bench/results/ (with the machine and its
 yardstick, and each time scaled to the reference machine of REFERENCE_LOOP_S).
 """
@@ -22,6 +27,7 @@ import time
 from pathlib import Path
 
 from bench_results import goal, machine, print_report, spread_text, write_results
+from cpu_quota import QuotaUnavailable, cpu_quota_group, cpus_for, joining, loop_s
 
 ROOT = Path(__file__).resolve().parent.parent
 TIMES_CHECK = "tests/tools/test_benchmarks_doc.py::test_the_readme_times_match_the_results"
@@ -41,12 +47,12 @@ def usable_cores() -> int:
     return len(os.sched_getaffinity(0))
 
 
-def suite_round(workers: str) -> tuple[float, str]:
+def suite_round(workers: str, **popen) -> tuple[float, str]:
     """One run of the whole suite on `workers` xdist workers (AS_README: the suite's own
-    default): its wall time [s] and pytest's summary line."""
+    default; popen: subprocess keyword arguments): its wall time [s] and pytest's summary line."""
     command = SUITE if workers == AS_README else [*SUITE, "-n", workers]
     start = time.perf_counter()
-    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, **popen)
     wall_s = time.perf_counter() - start
     lines = done.stdout.strip().splitlines()
     if done.returncode != 0:
@@ -55,10 +61,46 @@ def suite_round(workers: str) -> tuple[float, str]:
     return wall_s, (lines[-1].strip("= ") if lines else "")
 
 
+def emulated_round(workers: str) -> dict:
+    """One run of the suite on the emulated reference machine: the quota [CPUs], the yardstick
+    inside it alone and on every core at once [s], the wall time [s] and pytest's summary."""
+    cores = usable_cores()
+    cpus = cpus_for(REFERENCE_LOOP_S, cores, loop_s(None, 1))
+    try:
+        with cpu_quota_group(cpus) as members:
+            all_cores_s = loop_s(members, cores)
+        cpus = cpus_for(REFERENCE_LOOP_S, cores, all_cores_s * cpus / cores)
+        with cpu_quota_group(cpus) as members:
+            alone_s, all_cores_s = loop_s(members, 1), loop_s(members, cores)
+            wall_s, summary = suite_round(workers, **joining(members))
+    except QuotaUnavailable as error:
+        sys.exit(f"--emulate-reference: {error}; nothing written")
+    return {
+        "quota_cpus": cpus,
+        "loop_alone_s": alone_s,
+        "loop_on_every_core_s": all_cores_s,
+        "wall_s": wall_s,
+        "summary": summary,
+    }
+
+
+def emulated_table(emulated: dict) -> dict:
+    """The emulated reference machine's run, as a table."""
+    return {
+        "title": f"on the reference machine emulated here: a CPU quota of "
+        f"{emulated['quota_cpus']:.2f} CPUs, under which the yardstick took "
+        f"{emulated['loop_on_every_core_s']:.2f} s on every core at once and "
+        f"{emulated['loop_alone_s']:.2f} s alone (bench/cpu_quota.py)",
+        "columns": ["workers", "wall", "pytest's summary"],
+        "rows": [[AS_README, f"{emulated['wall_s'] / 60.0:.1f} min", emulated["summary"]]],
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=1)
     parser.add_argument("--workers", nargs="+", default=[AS_README], metavar="N")
+    parser.add_argument("--emulate-reference", action="store_true")
     args = parser.parse_args()
     if args.rounds < 1:
         parser.error(f"--rounds must be >= 1, got {args.rounds}")
@@ -70,6 +112,7 @@ def main() -> None:
             wall_s, summary = suite_round(workers)
             walls_s[workers].append(wall_s)
             summaries[workers].append(summary)
+    emulated = emulated_round(AS_README) if args.emulate_reference else None
     here = machine()
     scale = REFERENCE_LOOP_S / here["python_loop_s"]
     rows = [
@@ -101,6 +144,17 @@ def main() -> None:
             f"{scaled_min:.1f} min scaled (goal <= {GOAL_MIN:.0f} min)",
         )
     ]
+    if emulated:
+        tables.append(emulated_table(emulated))
+        emulated_min = emulated["wall_s"] / 60.0
+        goals = [
+            goal(
+                f"suite ({AS_README}) on the emulated reference machine",
+                emulated_min,
+                GOAL_MIN,
+                f"{emulated_min:.1f} min (scaled linearly: {scaled_min:.1f} min)",
+            )
+        ]
     print_report(tables, goals)
     document = {
         "rounds": args.rounds,
@@ -116,6 +170,7 @@ def main() -> None:
             "goals": goals,
             "wall_s": first,
             "wall_s_by_workers": walls_s,
+            "emulated_reference": emulated,
         },
         measured=here,
     )
