@@ -1,16 +1,19 @@
-"""Flights on every local core: spawned processes, each a FlightWorker flying one flight at a time.
+"""Flights on every local core: worker processes, each a FlightWorker flying one flight at a time.
 
-Workers are spawned (a fresh interpreter each, nothing inherited but the kit and the caller's
-finish), so the pool is the same on every platform and a worker's state is only what its
-flights leave, which FlightWorker resets; each runs one BLAS thread. A flight travels to its
-worker as a (index, spec) message on a pipe and comes back as what finish made of it (keep that
-small: a row, a file's name), so a worker killed mid-write cannot leave half a message that
-hangs the pool. A worker that dies (killed, out of memory, a crash in native code) is replaced;
-the flight it was flying goes back to the queue, up to `max_attempts` times, then is a
-FlightLost. Stopping (landed.py, stop_flag.py): the parent's KeyboardInterrupt (Ctrl-C, the
-command's SIGTERM handler) or a worker's flight ended by a SIGTERM raises the shared stop flag,
-and every flight under way ends at its next step. Every worker has ended when `run` returns or
-raises.
+Workers are forked from a fork server that has imported the flight worker's modules and nothing
+else (multiprocessing's "forkserver": no thread, no flight, no FMU loaded; spawned where a
+platform has none), so a worker starts without importing numpy, scipy, OSQP and the FMU wrapper
+again (about 0.4 s of CPU each), inherits nothing but those imports, the kit and the caller's
+finish, and its state is only what its flights leave, which FlightWorker resets; each runs one
+BLAS thread (the fork server inherits the parent's environment, where the limit is set). A
+flight travels to its worker as a (index, spec) message on a pipe and comes back as what finish
+made of it (keep that small: a row, a file's name), so a worker killed mid-write cannot leave
+half a message that hangs the pool. A worker that dies (killed, out of memory, a crash in native
+code) is replaced; the flight it was flying goes back to the queue, up to `max_attempts` times,
+then is a FlightLost. Stopping (landed.py, stop_flag.py): the parent's KeyboardInterrupt
+(Ctrl-C, the command's SIGTERM handler) or a worker's flight ended by a SIGTERM raises the
+shared stop flag, and every flight under way ends at its next step. Every worker has ended when
+`run` returns or raises.
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ from quadcosim.scenarios.executor.stop_flag import StopFlag, WorkerStop
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
 from quadcosim.threads import usable_cores
 
+WORKER_MODULES = ["quadcosim.scenarios.executor.flight_worker"]
+"""What the fork server imports before it forks any worker (the first pool of a process starts
+it; later pools reuse it)."""
 DEFAULT_MAX_ATTEMPTS = 3
 STOP_TIMEOUT_S = 5.0
 LANDED, NOT_FLOWN, RAISED = "landed", "not flown", "raised"
@@ -87,7 +93,7 @@ class _Flights:
         on_landed: LandedCallback,
     ) -> None:
         self.pool, self.specs, self.finish, self.on_landed = pool, specs, finish, on_landed
-        self.context = multiprocessing.get_context("spawn")
+        self.context = _worker_context()
         self.stop = StopFlag(self.context)
         self.queue: deque[int] = deque(range(len(specs)))
         self.attempts: dict[int, int] = {}
@@ -181,6 +187,15 @@ class _Flights:
                 slot.connection.send((slot.index, self.specs[slot.index]))
             except OSError:
                 pass  # it died: its sentinel says so, and the flight is retried
+
+
+def _worker_context() -> multiprocessing.context.BaseContext:
+    """The fork server's context, preloading WORKER_MODULES; spawn where there is none."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(WORKER_MODULES)
+    return context
 
 
 def _answers(busy: list[_Slot]) -> Iterator[tuple[_Slot, tuple[Any, ...] | None]]:
