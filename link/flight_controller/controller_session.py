@@ -226,7 +226,7 @@ class ControllerSession:
         self._newest_us = odo.time_us
         self._last_state_ns = now_ns
         within = self.timed is not None and self.timed.resumes(odo.time_us)
-        preview = None if within else self.setpoints.preview(odo.time_us)
+        preview = None if within else self.setpoints.preview(odo.time_us, self.lockstep)
         if preview is None and not within:  # a state within the period needs none
             self.counters.steps_not_ready += 1
             return []

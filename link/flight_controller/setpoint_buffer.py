@@ -11,7 +11,9 @@ preview(time_us) answers the controller's question "what is my reference preview
 whose ODOMETRY.time_usec is time_us?": rows at t_k, t_k + Ts, ..., rows_needed of them. A
 missing row repeats the nearest earlier row (lossy links); a missing row 0 falls back to the
 newest row older than t_k. Without any row at or before t_k, or before the period is known, it
-returns None and the controller does not answer that step.
+returns None and the controller does not answer that step. Asked for a complete preview (a
+lockstep flight, whose every step must be the in-process step), a missing row is not filled: it
+returns None, and the simulator's resend of the step sends the whole window again.
 """
 
 from __future__ import annotations
@@ -46,6 +48,8 @@ class SetpointCounters:
     """Preview rows that were missing and repeated the nearest earlier row."""
     previews_unavailable: int = 0
     """Steps without any row at or before their time (the controller did not answer)."""
+    previews_incomplete: int = 0
+    """Steps whose complete preview (lockstep) lacked a row: not answered, not filled."""
 
     def as_dict(self) -> dict[str, int]:
         return asdict(self)
@@ -120,12 +124,16 @@ class SetpointBuffer:
         values[10] = row.yaw_rate_rad_s
         self._learn_period(time_ms)
 
-    def preview(self, time_us: int) -> ReferencePreview | None:
-        """The preview for the step at time_us [µs], or None when it cannot be built yet."""
+    def preview(self, time_us: int, complete: bool = False) -> ReferencePreview | None:
+        """The preview for the step at time_us [µs], or None when it cannot be built yet (with
+        complete: also when any of its rows is missing)."""
         now_ms = round(time_us / US_PER_MS)
         self._prune(now_ms)
         slots = self._slots
         first = slots.get(now_ms)
+        if complete and (first is None or self.rows_needed > 1 and self.period_ms is None):
+            self.counters.previews_incomplete += 1
+            return None
         if first is None and self._has_fallback:
             first = self._fallback_slot
             self.counters.rows_filled += 1
@@ -139,6 +147,9 @@ class SetpointBuffer:
                 slots.get(t)
                 for t in range(now_ms + period, now_ms + self.rows_needed * period, period)
             ]
+        if None in chosen and complete:
+            self.counters.previews_incomplete += 1
+            return None
         if None in chosen:  # a lossy link: repeat the nearest earlier row
             for i in range(1, len(chosen)):
                 if chosen[i] is None:

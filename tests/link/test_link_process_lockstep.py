@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
+from quadcosim.link.relay.impairment import Impairment
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.udp import format_address
@@ -135,6 +136,30 @@ def test_flood_from_a_third_process_changes_nothing(clean_run):
     assert controller["returncode"] == 0  # it was alive until close() stopped it
     # a spawned controller talks to one fixed address: the flood is dropped by its socket
     assert controller["summary"]["udp"]["foreign_address"] > 0
+
+
+LOSS = 0.1
+"""Of every datagram through the relay: about 17 of a 1.5 s parallel flight's 171 setpoint rows
+are dropped (none: probability e^-17), each costing one answer timeout."""
+LOSSY_TIMING = LinkTiming(answer_timeout_s=0.02, max_resends=250)
+"""A short answer timeout, so ~80 drops cost ~2 s; resends enough for a 5 s stall of a busy
+machine (a spurious resend changes nothing: it is answered from the controller's cache)."""
+
+
+def test_a_lossy_link_changes_nothing_in_lockstep(clean_run):
+    """A setpoint row lost on the way is not filled in from its neighbour (as a real-time
+    controller does): the step is not answered until the simulator's resend brings the window
+    again, so the flight is the clean one bit for bit (before, a lost row changed it by ~1e-6)."""
+    reference, _, _ = clean_run
+    record, transport = _fly(
+        impairment=Impairment(loss=LOSS), impairment_seed=5, timing=LOSSY_TIMING
+    )
+    report = transport.report()
+    assert record.status == "completed", record.message
+    np.testing.assert_array_equal(record.position_m, reference.position_m)
+    np.testing.assert_array_equal(record.rotor_thrusts_n, reference.rotor_thrusts_n)
+    setpoints = report["controller_process"]["summary"]["setpoints"]
+    assert setpoints["previews_incomplete"] > 0 and setpoints["rows_filled"] == 0, setpoints
 
 
 def test_signing_rejects_a_rogue_and_changes_nothing(clean_run, tmp_path):

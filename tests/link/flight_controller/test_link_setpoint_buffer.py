@@ -45,6 +45,18 @@ def test_missing_rows_repeat_the_nearest_earlier_row():
     assert buffer.counters.rows_filled == 1
 
 
+def test_a_complete_preview_is_never_filled_and_waits_for_the_row():
+    buffer = SetpointBuffer(rows_needed=4)
+    _fill(buffer, [0, 10, 30, 40])
+    assert buffer.preview(0, complete=True) is None  # row 20 is missing
+    assert buffer.counters.previews_incomplete == 1 and buffer.counters.rows_filled == 0
+    buffer.insert(_row(20))  # the resent window brings it
+    preview = buffer.preview(0, complete=True)
+    np.testing.assert_allclose(preview.position_m[:, 0], [0.0, 0.01, 0.02, 0.03])
+    assert buffer.preview(50_000, complete=True) is None  # row 0 missing: no fallback either
+    assert buffer.counters.previews_incomplete == 2 and buffer.counters.rows_filled == 0
+
+
 def test_missing_current_row_falls_back_to_the_newest_older_row():
     buffer = SetpointBuffer(rows_needed=2)
     _fill(buffer, [0, 10, 30])
