@@ -100,5 +100,8 @@ def test_a_fast_attitude_task_asks_for_the_state_within_the_period(tmp_path) -> 
         (part,) = [timing_message.timing_from_message(m) for m in messages[2:]]
         assert part.sample_at == offset + 2 and part.changes[0][0] == offset
     assert session.timed.summary()["report"]["tasks"]["attitude"]["activations"] == 5
+    not_ready = session.counters.steps_not_ready
     assert session.on_odometry(codec.Odometry(13_000, state), 13 * MS_NS) == []
-    assert session.counters.controller_errors == 1
+    # in lockstep no preview is complete at 13 ms (no row is for that time): not answered
+    assert session.counters.steps_not_ready == not_ready + 1
+    assert session.setpoints.counters.previews_incomplete == 1
