@@ -2,6 +2,7 @@
 forged time cannot lock it, a replayed signed tlog is refused, the peer stays pinned."""
 
 import json
+import math
 import os
 import socket
 import subprocess
@@ -282,11 +283,13 @@ def test_a_heartbeat_flood_never_moves_the_reply_address(
     )
     try:
         assert flood.stdout.readline().strip() == "intruding"
+        flood_started = time.monotonic()
         out = tmp_path / "run"
         assert _sim(endpoint, out) == 0
     finally:
         flood.kill()
         flood.wait()
+        flood_s = time.monotonic() - flood_started
         flood.stdout.close()
     link = json.loads((out / "link.json").read_text())
     assert link["packets"]["lost"] == 0 and link["answered_steps"] == 100
@@ -296,8 +299,10 @@ def test_a_heartbeat_flood_never_moves_the_reply_address(
     # the flood's HEARTBEATs, screened: a few decoded (the budget), the rest dropped unparsed
     screen = summary["screen"]
     assert screen["over_budget"] > screen["admitted"] > 0
-    # one HEARTBEAT back per second and address at most: the flood gets no amplifier
-    assert 1 <= gate["heartbeat_replies"] <= 10
+    # one HEARTBEAT back per second and address at most (the flood's and the simulator's, both
+    # within the flood's wall time, however long a busy machine makes it): no amplifier for the
+    # flood's thousands a second
+    assert 1 <= gate["heartbeat_replies"] <= 2 * (math.floor(flood_s) + 1), flood_s
 
 
 def test_a_forged_future_odometry_from_elsewhere_is_ignored(
