@@ -67,6 +67,11 @@ class AttitudeLoop:
 
     def __init__(self, gains: AttitudeGains, params: VehicleParams) -> None:
         self.inertia = (params.ixx_kg_m2, params.iyy_kg_m2, params.izz_kg_m2)
+        self.set_gains(gains)
+
+    def set_gains(self, gains: AttitudeGains) -> None:
+        """kp = wn^2 [1/s^2], kd = 2 zeta wn [1/s] per axis from `gains` (at construction, and
+        when a real-time flight changes them: controller/retune.py)."""
         wn = gains.natural_frequency_rad_s
         self.kp = tuple(w * w for w in wn)
         self.kd = tuple(2.0 * zeta * w for zeta, w in zip(gains.damping_ratio, wn, strict=True))

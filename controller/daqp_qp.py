@@ -57,6 +57,18 @@ class DaqpQp:
         """The QP's sizes as DAQP works on them (dense R and M), no iterations yet."""
         self._works: dict[int, QpWork] = {}
 
+    def update_hessian(self, hessian: np.ndarray) -> None:
+        """A new H (n, n) of the same size (new weights in a real-time flight): DAQP forms R
+        and M again (update(H=...)); the working set of the last solve is kept."""
+        if hessian.shape != (self.size.variables, self.size.variables):
+            raise ValueError(
+                f"update_hessian: H must be {self.size.variables} x {self.size.variables}, "
+                f"got {hessian.shape}"
+            )
+        flag = self._model.update(H=np.ascontiguousarray(hessian, dtype=float))
+        if flag is not None and int(flag) < 0:
+            raise ValueError(f"DAQP refused the new Hessian (exit flag {flag})")
+
     def solve(self, gradient: np.ndarray, max_iter: int | None) -> tuple[np.ndarray, int, int]:
         """(z (n,), iterations, exit flag) of the QP with linear cost `gradient`; max_iter caps
         the iterations of this solve (None: iteration_limit). A solve the cap stops returns

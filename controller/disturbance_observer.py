@@ -139,21 +139,26 @@ class DisturbanceObserver:
     """
 
     def __init__(self, config: ControllerConfig, eigenvalues: np.ndarray) -> None:
-        values = [float(v) for v in np.asarray(eigenvalues, float).ravel()]
-        if len(values) != N_DISTURBANCES or not all(0.0 <= v < 1.0 for v in values):
-            raise ValueError(
-                f"DisturbanceObserver: need {N_DISTURBANCES} eigenvalues in [0, 1), got {values}"
-            )
+        self.set_eigenvalues(eigenvalues)
         vehicle = config.vehicle
-        self.eigenvalues = np.array(values)
-        self._keep = values
-        self._take = [1.0 - v for v in values]
         self._ts = config.control_period_s
         self._g = vehicle.gravity_m_s2
         self._inverse_mass = 1.0 / vehicle.mass_kg
         self._izz = vehicle.izz_kg_m2
         self._ixx_minus_iyy = vehicle.ixx_kg_m2 - vehicle.iyy_kg_m2
         self.reset()
+
+    def set_eigenvalues(self, eigenvalues: np.ndarray) -> None:
+        """lambda (4,) in [0, 1) from now on (at construction, and when a real-time flight
+        changes the time constant: controller/retune.py); the estimate is kept."""
+        values = [float(v) for v in np.asarray(eigenvalues, float).ravel()]
+        if len(values) != N_DISTURBANCES or not all(0.0 <= v < 1.0 for v in values):
+            raise ValueError(
+                f"DisturbanceObserver: need {N_DISTURBANCES} eigenvalues in [0, 1), got {values}"
+            )
+        self.eigenvalues = np.array(values)
+        self._keep = values
+        self._take = [1.0 - v for v in values]
 
     def reset(self) -> None:
         """Back to NOMINAL with no previous state: the next update only records its state."""

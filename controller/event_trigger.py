@@ -23,10 +23,15 @@ class EventTrigger:
     """Holds the last plan and decides, step by step, whether to solve again."""
 
     def __init__(self, settings: EventTriggerSettings, control_horizon: int) -> None:
-        self.delta_m = settings.delta_m
-        self.sigma = settings.sigma
+        self.set_threshold(settings)
         self.control_horizon = control_horizon
         self.reset()
+
+    def set_threshold(self, settings: EventTriggerSettings) -> None:
+        """delta [m] and sigma [-] from `settings` (a real-time flight may change them: the
+        next step's check uses them; the stored plan and its error at solve are kept)."""
+        self.delta_m = settings.delta_m
+        self.sigma = settings.sigma
 
     def reset(self) -> None:
         self.plan: MpcPlan | None = None

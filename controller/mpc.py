@@ -28,6 +28,7 @@ import scipy.sparse as sparse
 
 from quadcosim.controller.config import MpcSettings
 from quadcosim.controller.daqp_qp import DAQP_ITERATION_LIMIT_FLAG, DAQP_SOLVED_FLAGS, DaqpQp
+from quadcosim.controller.osqp_extension import extension_solver
 from quadcosim.errors import FlightFailed
 from quadcosim.timing.work import DAQP, OSQP, KernelWork, QpWork
 from quadcosim.units import NS_PER_MS
@@ -198,6 +199,8 @@ class LinearMpc:
         """The QP's sizes as a QpWork of no iterations (each solve's work is this plus its
         iterations and refactorisations)."""
         self._works: dict[tuple[int, int], QpWork] = {}
+        self._hessian_triu = hessian_triu
+        """P's upper triangle as OSQP holds it (retune updates its values in place)."""
         self._solver = osqp.OSQP()
         self._solver.setup(
             hessian_triu,
@@ -207,8 +210,28 @@ class LinearMpc:
             self.upper,
             **osqp_options(s),
         )
-        self._step_solver = _extension_solver(self._solver)
+        self._step_solver = extension_solver(self._solver)
         self._iteration_cap: int | None = None
+
+    def retune(self, model: MpcModel) -> None:
+        """New weights (for the cascade's model also new dynamics) of the same sizes, between
+        two solves of a real-time flight: the prediction, P and the q terms are built again and
+        the solver is updated in place: OSQP by update(Px=...) when P's upper triangle keeps its
+        sparsity (else it is set up again, its warm start lost), DAQP by update(H=...)."""
+        if model.b.shape != self.model.b.shape:
+            raise ValueError(f"retune: model inputs {model.b.shape}, not {self.model.b.shape}")
+        self.model = model
+        self._build_prediction()
+        self._build_cost()
+        if self._daqp is not None:
+            self._daqp.update_hessian(self.hessian)
+            return
+        triu, held = sparse.csc_matrix(np.triu(self.hessian)), self._hessian_triu
+        if np.array_equal(triu.indptr, held.indptr) and np.array_equal(triu.indices, held.indices):
+            self._solver.update(Px=triu.data)
+            self._hessian_triu = triu
+        else:
+            self._setup_solver()
 
     # ---- per step --------------------------------------------------------------------------
     def _gradient(
@@ -265,7 +288,7 @@ class LinearMpc:
         input (None: no disturbance term, the plain MPC). max_iter: cap this solve's
         iterations (a flight computer's `cap` policy); a solve the cap stops returns OSQP's
         last iterate, its best (None: the settings' max_iter, and 'solved' is required).
-        Straight on OSQP's extension solver (see _extension_solver): the same update of q and
+        Straight on OSQP's extension solver (see osqp_extension.py): the same update of q and
         the same solve as osqp.OSQP.update(q=...) and .solve(), without the wrapper's work.
         """
         gradient = self._gradient(x0, u_prev, reference, disturbance)
@@ -368,22 +391,3 @@ iterate is used either way."""
 _INTERRUPTED = int(osqp.SolverStatus.OSQP_SIGINT)
 """OSQP listens for SIGINT while it solves and ends the solve with this status: the user's
 Ctrl-C, passed on as KeyboardInterrupt (else a flight would abort and the command go on)."""
-
-
-def _extension_solver(solver: osqp.OSQP) -> Any:
-    """The extension solver under a set-up osqp.OSQP (osqp 1.x: its `_solver`).
-
-    OSQP's Python wrapper costs ~20 µs per step on top of the C solve: update() clips and
-    caches its arguments, solve() copies every info field into a SimpleNamespace. The extension
-    object takes q (float64, n) and solves directly; its `info` and `solution` are the same
-    objects the wrapper reads. Checked here, so a future osqp that moves it fails at setup with
-    a clear message instead of mid-flight.
-    """
-    extension = getattr(solver, "_solver", None)
-    needed = ("update_data_vec", "solve", "info", "solution")
-    if extension is None or not all(hasattr(extension, name) for name in needed):
-        raise RuntimeError(
-            f"osqp {osqp.__version__}: the set-up OSQP object has no extension solver with "
-            f"{', '.join(needed)}; quadcosim.controller.mpc expects osqp 1.x"
-        )
-    return extension

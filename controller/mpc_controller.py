@@ -31,6 +31,12 @@ class MpcChannel:
         """The fixed-cost work of every step, solved or not, when the step's input fits the
         rotors and when it saturates them (OffsetFreeChannel: its observer and mixer)."""
 
+    def retune(self, config: ControllerConfig, model: MpcModel) -> None:
+        """New MPC weights in flight (controller/retune.py): `model` is the channel's model
+        built from `config` (LinearMpc.retune)."""
+        self.config = config
+        self.mpc.retune(model)
+
     @property
     def mixer_saturated(self) -> bool:
         """Whether this step's input saturated the channel's mixer (none here)."""

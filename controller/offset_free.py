@@ -66,6 +66,16 @@ class OffsetFreeChannel:
         """The linear model's disturbance d_m of this step (model_disturbance)."""
         self.planned_estimate = self.model_estimate
 
+    def retune(self, config: ControllerConfig, model: MpcModel) -> None:
+        """New weights or observer time constant in flight (controller/retune.py): `model` is
+        the plain model built from `config`; the QP, the target and the observer's eigenvalues
+        follow, the estimate is kept."""
+        self.config = config
+        augmented = dataclasses.replace(model, disturbance=disturbance_input(config))
+        self.mpc.retune(augmented)
+        self.target_state, self.target_input = steady_state_target(augmented)
+        self.observer.set_eigenvalues(observer_eigenvalues(config))
+
     @property
     def estimate(self) -> np.ndarray:
         """The disturbance estimate d (disturbance_observer.DISTURBANCE_NAMES) of this step."""

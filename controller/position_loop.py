@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from quadcosim.contract import ReferencePreview, VehicleState
-from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.config import ControllerConfig, PositionPidGains
 from quadcosim.controller.fuzzy_table import FuzzyTable
 from quadcosim.controller.pid import Pid
 
@@ -48,8 +48,6 @@ class PositionLoop:
             raise ValueError("PositionLoop: fusion_weight needs a fuzzy table")
         gains = config.position_pid
         self.k0 = (gains.kp_1_s2, gains.ki_1_s3, gains.kd_1_s)
-        self.configured_k0 = self.k0
-        """K0 as configured; set_k0 changes k0 in flight, restore_k0 undoes it."""
         self.feedforward = gains.acceleration_feedforward
         self.fuzzy = fuzzy
         self.fusion_weight = fusion_weight
@@ -68,20 +66,15 @@ class PositionLoop:
         self.alpha = math.nan
         """The fusion weight of the last step (NaN without `fusion_weight`)."""
 
-    def set_k0(self, index: int, value: float) -> float:
-        """K0[index] (0: Kp, 1: Ki, 2: Kd) = value from now on; returns the old value. Without a
+    def set_gains(self, gains: PositionPidGains) -> None:
+        """K0 (Kp, Ki, Kd) and the integral and vertical limits of `gains` from now on (a
+        real-time flight's change, controller/retune.py); the integrators are kept. Without a
         fuzzy table the gains in use follow at once (with one, at the next step)."""
-        k0 = list(self.k0)
-        old, k0[index] = k0[index], value
-        self.k0 = (k0[0], k0[1], k0[2])
+        self.k0 = (gains.kp_1_s2, gains.ki_1_s3, gains.kd_1_s)
         if self.fuzzy is None:
             self.kp, self.ki, self.kd = ([k] * 3 for k in self.k0)
-        return old
-
-    def restore_k0(self) -> None:
-        """K0 as configured again (a new flight starts from the configured gains)."""
-        self.k0 = self.configured_k0
-        self.reset()
+        self.pid.integral_limit = [gains.integral_limit_m_s2] * 3
+        self.pid.output_limit = [math.inf, math.inf, gains.max_vertical_accel_m_s2]
 
     def acceleration(
         self, state: VehicleState, reference: ReferencePreview, dt_s: float

@@ -15,7 +15,7 @@ from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.mpc import LinearMpc, MpcPlan
 from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.programs import iterations_within
-from quadcosim.timing.work import NO_KERNELS, KernelWork, StepWork
+from quadcosim.timing.work import NO_KERNELS, KernelWork, QpWork, StepWork
 
 AXES = 3
 NOTHING = StepWork()
@@ -59,9 +59,13 @@ class SolverWork:
 
     def __init__(self, mpc: LinearMpc, extra: KernelWork = NO_KERNELS) -> None:
         self.kernels = mpc.plan_kernels + extra
-        self.size = mpc.qp_size
-        """The QP's sizes, as OSQP is set up with them (no iterations)."""
+        self._mpc = mpc
         self._solves: dict[tuple, StepWork] = {}
+
+    @property
+    def size(self) -> QpWork:
+        """The QP's sizes, as the solver is set up with them now (no iterations)."""
+        return self._mpc.qp_size
 
     def work(self, iterations: int, factorisations: int = 0) -> StepWork:
         """A solve of `iterations` iterations and `factorisations` refactorisations."""

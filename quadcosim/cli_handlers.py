@@ -126,7 +126,7 @@ def cmd_controller(args: argparse.Namespace) -> int:
     side_tasks = []
     if args.gcs_listen is not None:
         from quadcosim.link.ground_station.controller_station import ControllerStation
-        from quadcosim.link.ground_station.parameters import vehicle_parameters
+        from quadcosim.link.wire.parameters import vehicle_parameters
 
         side_tasks.append(ControllerStation(args.gcs_listen, vehicle_parameters(config, None)))
     return run_controller_process(options, side_tasks)

@@ -97,6 +97,7 @@ class ControllerProcess:
             lockstep=options.lockstep,
             state_timeout_s=options.state_timeout_s,
             timed=timed_answers(controller, mixer, options.flight_computer, options.config),
+            config=options.config,
         )
         self._held, self._received_ns = HeldAnswers(), 0
         self._tlog = TlogWriter(options.tlog_path) if options.tlog_path else None

@@ -36,11 +36,11 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Controller
+from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.step import timed_step
 from quadcosim.errors import InputError
-from quadcosim.link.flight_controller.flight_gains import restore_gains
-from quadcosim.link.flight_controller.flight_gains import set_gain as apply_gain
+from quadcosim.link.flight_controller.flight_gains import FlightGains
 from quadcosim.link.flight_controller.process_options import DEFAULT_STATE_TIMEOUT_S
 from quadcosim.link.flight_controller.setpoint_buffer import SetpointBuffer
 from quadcosim.link.flight_controller.timed_answers import TimedAnswers
@@ -96,10 +96,13 @@ class ControllerSession:
         lockstep: bool = False,
         state_timeout_s: float = DEFAULT_STATE_TIMEOUT_S,
         timed: TimedAnswers | None = None,
+        config: ControllerConfig | None = None,
     ) -> None:
         if not state_timeout_s > 0.0:
             raise InputError(f"state_timeout_s must be > 0, got {state_timeout_s!r}")
         self.controller = controller
+        self.gains = FlightGains(controller, config or ControllerConfig())
+        """The controller's gains as configured (config) and as changed in flight."""
         self.mixer = mixer
         self.timed = timed
         """On a modelled flight computer: the executive that answers (timed_answers.py)."""
@@ -149,7 +152,7 @@ class ControllerSession:
         flagged as the process was told); control_period_us, start_time_us: the flight's
         period and the time of its first step [µs].
         """
-        restore_gains(self.controller)
+        self.gains.restore()
         self.controller.reset()
         if self.timed is not None:
             self.timed.reset()
@@ -307,8 +310,9 @@ class ControllerSession:
         return False
 
     def set_gain(self, name: str, value: float) -> list[mav.MAVLink_message]:
-        """A gain the simulator forwards in flight (flight_gains.set_gain): the answers."""
-        return apply_gain(self.controller, name, value)
+        """A gain the simulator forwards in flight (flight_gains.FlightGains.set): the
+        answers (refused in a lockstep flight)."""
+        return self.gains.set(name, value, self.lockstep)
 
     def _leave_failsafe(self, time_us: int) -> None:
         if not self.in_failsafe:

@@ -20,10 +20,10 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.link.ground_station.parameters import Parameter
 from quadcosim.link.ground_station.station_requests import VehicleData, param_answer
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
+from quadcosim.link.wire.parameters import Parameter
 from quadcosim.link.wire.udp import Address, UdpSocket, format_address
 
 LOG = logging.getLogger("quadcosim.link.controller.gcs")

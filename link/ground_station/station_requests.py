@@ -5,7 +5,8 @@ any message the vehicle sends, REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION
 SET_MESSAGE_INTERVAL / GET_MESSAGE_INTERVAL; arming, mode changes, takeoff, land and return
 DENIED; the rest UNSUPPORTED); the parameter protocol; the mission download; TIMESYNC; FTP with a
 NAK at once (not served). A PARAM_SET the stream does not forward to the controller (it does
-for an in-flight gain in real time) is refused with the value unchanged and a STATUSTEXT.
+for a setting that may change in flight, in real time) is refused with the value unchanged and
+a STATUSTEXT saying why (refusal).
 Nothing here reaches the flight: the answers are built from what the stream saw.
 """
 
@@ -18,15 +19,17 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mav
 
+from quadcosim.controller.retune import fixed_reason
 from quadcosim.link.ground_station import mission
 from quadcosim.link.ground_station.geodetic import Geodetic
-from quadcosim.link.ground_station.parameters import (
+from quadcosim.link.ground_station.vehicle_messages import BUILDERS, STREAM_HZ, Snapshot
+from quadcosim.link.wire import session_messages
+from quadcosim.link.wire.parameters import (
     Parameter,
+    config_field,
     param_index,
     param_value_message,
 )
-from quadcosim.link.ground_station.vehicle_messages import BUILDERS, STREAM_HZ, Snapshot
-from quadcosim.link.wire import session_messages
 
 REFUSED_COMMANDS = (
     mav.MAV_CMD_COMPONENT_ARM_DISARM,
@@ -47,10 +50,25 @@ FTP_PAYLOAD_BYTES = 251
 PARAM_SET_REFUSAL = {
     "inproc": "an in-process flight stays reproducible",
     "lockstep": "a lockstep flight stays reproducible",
-    "realtime": "in flight only PID_KP, PID_KI and PID_KD change",
+    "realtime": "the controller cannot be reached to change it",
     "controller": "the controller process's gains are fixed when it starts (--config-json)",
 }
-"""Why PARAM_SET leaves a value unchanged, by transport."""
+"""Why PARAM_SET leaves a value unchanged, by transport (real time: for a setting that may
+change in flight; refusal() says why for the others)."""
+SCENARIO_REFUSAL = "a scenario value, fixed for the flight"
+
+
+def refusal(mode: str, source: str) -> str:
+    """Why a PARAM_SET of the parameter read from `source` (parameters.PARAMETER_SOURCES) is
+    answered with its value unchanged in a flight of transport `mode`."""
+    if mode == "realtime":
+        field = config_field(source)
+        if field is None:
+            return SCENARIO_REFUSAL
+        why = fixed_reason(field[0])
+        if why is not None:
+            return why
+    return PARAM_SET_REFUSAL.get(mode, "it is not served")
 
 
 @dataclass
@@ -162,7 +180,7 @@ def param_answer(
     reply = [param_value_message(parameters, index)]
     if kind == "PARAM_SET":
         name = parameters[index].name
-        why = PARAM_SET_REFUSAL.get(data.mode, "it is not served")
+        why = refusal(data.mode, parameters[index].source)
         reply += _statustext(mav.MAV_SEVERITY_WARNING, f"PARAM_SET {name} refused: {why}")
     return reply
 

@@ -26,13 +26,9 @@ from dataclasses import asdict, dataclass, field, replace
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import ActuatorOutput, VehicleState
+from quadcosim.controller.retune import fixed_reason
 from quadcosim.link.ground_station import mission, station_requests
 from quadcosim.link.ground_station.geodetic import Geodetic
-from quadcosim.link.ground_station.parameters import (
-    param_index,
-    param_value_message,
-    vehicle_parameters,
-)
 from quadcosim.link.ground_station.station_requests import VehicleData
 from quadcosim.link.ground_station.vehicle_messages import (
     BUILDERS,
@@ -42,7 +38,12 @@ from quadcosim.link.ground_station.vehicle_messages import (
 )
 from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
-from quadcosim.link.wire.gain_messages import IN_FLIGHT_GAINS
+from quadcosim.link.wire.parameters import (
+    config_field,
+    param_index,
+    param_value_message,
+    vehicle_parameters,
+)
 from quadcosim.link.wire.udp import Address, UdpSocket, format_address
 from quadcosim.units import MS_PER_S
 
@@ -335,14 +336,16 @@ class GroundStationStream:
 
     # -- gains changed in flight -------------------------------------------------------------
     def _forward(self, msg: mav.MAVLink_message) -> bool:
-        """A PARAM_SET of an in-flight gain sent on to the controller (real time); False: not
-        forwarded (answered as any PARAM_SET)."""
+        """A PARAM_SET of a controller setting that may change in flight, sent on to the
+        controller (real time), which takes it or says why not; False: not forwarded (answered
+        as any PARAM_SET, station_requests.param_answer says why)."""
         name = str(msg.param_id).rstrip("\x00")
         index = param_index(self.data.parameters, name, -1)
         value = float(msg.param_value)
-        if self.forward_gain is None or name not in IN_FLIGHT_GAINS or index is None:
+        if self.forward_gain is None or index is None or not math.isfinite(value):
             return False
-        if not math.isfinite(value):
+        field = config_field(self.data.parameters[index].source)
+        if field is None or fixed_reason(field[0]) is not None:
             return False
         old = self.data.parameters[index].value
         if not self.forward_gain(name, old, value, self._gain_answered):

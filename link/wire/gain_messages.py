@@ -16,9 +16,6 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.link.wire.codec import Identity, LinkDecodeError
 
 NOT_INDEXED = 65535
-IN_FLIGHT_GAINS = {"PID_KP": 0, "PID_KI": 1, "PID_KD": 2}
-"""The gains a real-time flight may change, by name -> index in the position loop's K0 (Kp,
-Ki, Kd; ControllerConfig.position_pid): those of the controllers with a position PID."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.contract import ActuatorOutput, Command, VehicleState
 from quadcosim.link.ground_station.geodetic import Geodetic
 from quadcosim.link.ground_station.mission import MAX_WAYPOINTS
-from quadcosim.link.ground_station.parameters import vehicle_parameters
+from quadcosim.link.wire.parameters import vehicle_parameters
 from quadcosim.link.ground_station.station_requests import VehicleData
 from quadcosim.link.ground_station.stream import GroundStationStream
 from quadcosim.link.ground_station.vehicle_messages import (

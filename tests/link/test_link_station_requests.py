@@ -10,7 +10,7 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.contract import ActuatorOutput, Command, VehicleState
 from quadcosim.link.ground_station import station_requests
 from quadcosim.link.ground_station.geodetic import Geodetic
-from quadcosim.link.ground_station.parameters import Parameter
+from quadcosim.link.wire.parameters import Parameter
 from quadcosim.link.ground_station.station_requests import VehicleData, answer
 from quadcosim.link.ground_station.stream import GroundStationStream
 from quadcosim.link.ground_station.vehicle_messages import Snapshot
@@ -24,7 +24,10 @@ floats = st.floats(allow_nan=True, allow_infinity=True, width=32)
 def _data():
     return VehicleData(
         HOME,
-        parameters=(Parameter("PID_KP", 4.5, "x"), Parameter("PID_KI", 0.8, "y")),
+        parameters=(
+            Parameter("PID_KP", 4.5, "config.position_pid.kp_1_s2"),
+            Parameter("PID_KI", 0.8, "config.position_pid.ki_1_s3"),
+        ),
         waypoints=(HOME, Geodetic(47.3978, 8.5456, 489.0)),
     )
 

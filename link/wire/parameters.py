@@ -9,6 +9,7 @@ included. The order of the table is the parameters' index.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
@@ -45,6 +46,22 @@ PARAMETER_SOURCES: tuple[tuple[str, str], ...] = (
     ("HOME_ALT", "scenario.home.altitude_m"),
 )
 """Parameter name (tuples: name_1, name_2, ...) -> where its value is read."""
+
+
+CONFIG_ROOT = "config."
+_SOURCE = re.compile(r"^(?P<path>[a-z_.0-9]+?)(\[(?P<component>\d+)\])?$")
+
+
+def config_field(source: str) -> tuple[str, int | None] | None:
+    """(dotted ControllerConfig field, tuple component or None) of a parameter's source
+    ("config.attitude.damping_ratio[1]"); None: not the controller's."""
+    if not source.startswith(CONFIG_ROOT):
+        return None
+    match = _SOURCE.match(source.removeprefix(CONFIG_ROOT))
+    if match is None:
+        return None
+    component = match["component"]
+    return match["path"], None if component is None else int(component)
 
 
 @dataclass(frozen=True)
