@@ -9,8 +9,8 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.link.flight_controller.process_options import READY_PREFIX
-from quadcosim.link.wire.parameters import vehicle_parameters
 from quadcosim.link.simulator.spawn import controller_command
+from quadcosim.link.wire.parameters import vehicle_parameters
 from quadcosim.link.wire.udp import UdpSocket
 
 WAIT_S = 10.0

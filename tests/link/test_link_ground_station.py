@@ -19,7 +19,6 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.contract import ActuatorOutput, Command, VehicleState
 from quadcosim.link.ground_station.geodetic import Geodetic
 from quadcosim.link.ground_station.mission import MAX_WAYPOINTS
-from quadcosim.link.wire.parameters import vehicle_parameters
 from quadcosim.link.ground_station.station_requests import VehicleData
 from quadcosim.link.ground_station.stream import GroundStationStream
 from quadcosim.link.ground_station.vehicle_messages import (
@@ -31,6 +30,7 @@ from quadcosim.link.ground_station.vehicle_messages import (
     sys_status_message,
 )
 from quadcosim.link.wire import session_messages
+from quadcosim.link.wire.parameters import vehicle_parameters
 from quadcosim.link.wire.udp import UdpSocket, format_address
 from quadcosim.scenarios.experiments.run import RunInterrupted, run_flight
 from quadcosim.scenarios.flight.fly import controller_config

@@ -21,8 +21,8 @@ import pytest
 from quadcosim.cli import main
 from quadcosim.link.ground_station.geodetic import Geodetic
 from quadcosim.link.ground_station.mission import reference_waypoints
-from quadcosim.link.wire.parameters import vehicle_parameters
 from quadcosim.link.ground_station.vehicle_messages import BATTERY_CELL_MV, BATTERY_CELLS
+from quadcosim.link.wire.parameters import vehicle_parameters
 from quadcosim.link.wire.udp import UdpSocket
 from quadcosim.scenarios.flight.fly import controller_config
 from quadcosim.scenarios.spec.scenario import load_scenario

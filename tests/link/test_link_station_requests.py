@@ -10,10 +10,10 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.contract import ActuatorOutput, Command, VehicleState
 from quadcosim.link.ground_station import station_requests
 from quadcosim.link.ground_station.geodetic import Geodetic
-from quadcosim.link.wire.parameters import Parameter
 from quadcosim.link.ground_station.station_requests import VehicleData, answer
 from quadcosim.link.ground_station.stream import GroundStationStream
 from quadcosim.link.ground_station.vehicle_messages import Snapshot
+from quadcosim.link.wire.parameters import Parameter
 from quadcosim.link.wire.udp import UdpSocket
 
 HOME = Geodetic(47.397742, 8.545594, 488.0)

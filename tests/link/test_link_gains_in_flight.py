@@ -1,0 +1,136 @@
+"""Gains changed by a ground station during real-time flights: a pymavlink ground station process
+(gain_station.py) sets them over UDP on the --gcs port; the simulator forwards each to the
+controller process on the control link; the controller answers. Each kind of change shows in
+the flight that follows it (trajectory.csv), each is a `gain` event in result.json, and what
+cannot change in flight is refused with a STATUSTEXT saying why and the value unchanged.
+
+Three 4 s figure-8 flights (one per controller kind), the changes sent 1.5 s into each.
+"""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadcosim.cli import main
+from quadcosim.controller.config import ControllerConfig
+
+pytestmark = pytest.mark.realtime
+CLIENT = Path(__file__).with_name("gain_station.py")
+DURATION_S = 4.0
+AT_MS = 1500
+WAIT_S = 60.0
+SETTLE_S = 0.3
+"""After a change, the flight's response to it is judged from this much later on."""
+CHANGES = {
+    "pid": ["ATT_WN_3=50", "PID_I_LIM=2", "MPC_NP=5", "SIM_SEED=3", "ET_DELTA=1"],
+    "parallel": ["ET_DELTA=100", "ET_SIGMA=0"],
+    "mpc": ["MPC_R_DU_1=10000", "OF_TAU=0.5"],
+}
+
+
+def _fly(controller, out):
+    client = subprocess.Popen(
+        [sys.executable, str(CLIENT), str(WAIT_S), str(AT_MS), *CHANGES[controller]],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        port = client.stdout.readline().strip().rsplit(":", 1)[1]
+        flags = f"run --scenario figure8 --controller {controller} --transport realtime"
+        code = main(
+            [
+                *flags.split(),
+                *("--no-plots", "--duration", str(DURATION_S)),
+                *("--gcs", f"127.0.0.1:{port}", "--gcs-wait-s", str(WAIT_S), "--out", str(out)),
+            ]
+        )
+        output, _ = client.communicate(timeout=WAIT_S + 30)
+    finally:
+        if client.poll() is None:
+            client.kill()
+            client.communicate()
+    assert code == 0
+    seen = json.loads(output.strip().splitlines()[-1])
+    with (out / "trajectory.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    columns = {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
+    events = json.loads((out / "result.json").read_text())["events"]
+    gains = {e["message"].split()[0]: e for e in events if e["kind"] == "gain"}
+    return {"seen": seen, "columns": columns, "gains": gains, "text": "".join(seen["statustexts"])}
+
+
+@pytest.fixture(scope="module")
+def flights(tmp_path_factory):
+    root = tmp_path_factory.mktemp("gains")
+    return {controller: _fly(controller, root / controller) for controller in CHANGES}
+
+
+def _after(flight, name):
+    """Rows from SETTLE_S after the change of `name` on, and the rows before it (from 0.5 s,
+    past the start's transient)."""
+    t, t_change = flight["columns"]["time_s"], flight["gains"][name]["t_s"]
+    return t >= t_change + SETTLE_S, (t > 0.5) & (t < t_change)
+
+
+def test_each_change_is_answered_and_recorded_with_time_and_old_and_new(flights):
+    pid = flights["pid"]
+    assert pid["seen"]["answers"] == [
+        ["ATT_WN_3", 50.0],
+        ["PID_I_LIM", 2.0],
+        ["MPC_NP", 20.0],  # refused: unchanged
+        ["SIM_SEED", 0.0],
+        ["ET_DELTA", np.float32(ControllerConfig().trigger.delta_m)],
+    ]
+    assert set(pid["gains"]) == {"ATT_WN_3", "PID_I_LIM"}  # refusals are not changes
+    assert pid["gains"]["ATT_WN_3"]["message"] == "ATT_WN_3 10 -> 50"
+    assert pid["gains"]["PID_I_LIM"]["message"] == "PID_I_LIM 4 -> 2"
+    for flight in flights.values():
+        for event in flight["gains"].values():
+            assert AT_MS / 1000 <= event["t_s"] < DURATION_S
+    assert flights["parallel"]["gains"]["ET_SIGMA"]["message"] == "ET_SIGMA 0.15 -> 0"
+    assert flights["mpc"]["gains"]["MPC_R_DU_1"]["message"] == "MPC_R_DU_1 0.1 -> 10000"
+
+
+def test_what_cannot_change_in_flight_is_refused_saying_why(flights):
+    pid, mpc = flights["pid"]["text"], flights["mpc"]["text"]
+    assert "PARAM_SET MPC_NP refused: the prediction horizon sets the QP's size" in pid
+    assert "PARAM_SET SIM_SEED refused: a scenario value, fixed for the flight" in pid
+    assert "PARAM_SET ET_DELTA refused: pid has no event trigger" in pid
+    assert "PARAM_SET OF_TAU refused: mpc has no disturbance observer" in mpc
+    assert flights["mpc"]["seen"]["answers"][1] == ["OF_TAU", np.float32(0.05)]
+
+
+def test_the_attitude_gain_stiffens_the_yaw_loop(flights):
+    """ATT_WN_3 10 -> 50 rad/s (kp 25 times): the yaw error the figure-8 excites falls by more
+    than 10 times after the change; before it, it did not (the flight's own negative control)."""
+    flight = flights["pid"]
+    after, before = _after(flight, "ATT_WN_3")
+    psi = np.abs(flight["columns"]["psi_rad"])
+    assert psi[after].max() < 0.1 * psi[before].max()
+
+
+def test_the_trigger_threshold_leaves_only_the_plan_s_end_to_trigger(flights):
+    """ET_DELTA 100 m, ET_SIGMA 0: no tracking error reaches the threshold, so the MPC solves
+    only when its stored plan is used up, every Nc steps; before, the error triggered it
+    sooner (gaps below Nc)."""
+    flight = flights["parallel"]
+    after, before = _after(flight, "ET_SIGMA")
+    triggered = flight["columns"]["mpc_triggered"] == 1.0
+    nc = ControllerConfig().mpc.control_horizon_steps
+    assert set(np.diff(np.flatnonzero(triggered & after))) == {nc}
+    assert np.diff(np.flatnonzero(triggered & before)).min() < nc
+
+
+def test_an_mpc_weight_smooths_the_thrust(flights):
+    """MPC_R_DU_1 0.1 -> 10000 (the weight on thrust increments): the largest step-to-step
+    thrust change falls by more than 20 times; the same flight's steps before are the control."""
+    flight = flights["mpc"]
+    after, before = _after(flight, "MPC_R_DU_1")
+    du = np.abs(np.diff(flight["columns"]["U1_n"], prepend=np.nan))
+    assert du[after].max() < 0.05 * du[before].max()
