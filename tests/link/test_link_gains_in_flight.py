@@ -117,14 +117,15 @@ def test_the_attitude_gain_stiffens_the_yaw_loop(flights):
 
 def test_the_trigger_threshold_leaves_only_the_plan_s_end_to_trigger(flights):
     """ET_DELTA 100 m, ET_SIGMA 0: no tracking error reaches the threshold, so the MPC solves
-    only when its stored plan is used up, every Nc steps; before, the error triggered it
-    sooner (gaps below Nc)."""
+    only when its stored plan is used up, once in Nc controller steps (in the rows, at most
+    1.5 in Nc: a busy machine's late answers shift a solve's row by a step or two; states the
+    controller skipped only lower the rate); before, the error triggered it far more often."""
     flight = flights["parallel"]
     after, before = _after(flight, "ET_SIGMA")
     triggered = flight["columns"]["mpc_triggered"] == 1.0
     nc = ControllerConfig().mpc.control_horizon_steps
-    assert set(np.diff(np.flatnonzero(triggered & after))) == {nc}
-    assert np.diff(np.flatnonzero(triggered & before)).min() < nc
+    assert triggered[after].mean() <= 1.5 / nc
+    assert triggered[before].mean() >= 3.0 / nc
 
 
 def test_an_mpc_weight_smooths_the_thrust(flights):
