@@ -6,8 +6,9 @@ iteration adds or removes one constraint of the working set (an active-set chang
 LDL' factor of M_A M_A'; a feasibility check computes the slacks of all m constraints (M u, m n
 multiply-adds). The working set of the last solve is kept, so a solve starts from it (a warm
 start: one or two active-set changes per step of a smooth flight). Its work is counted here, as
-DAQP does it: QpWork(DAQP, n, m, nnz(R) = n(n+1)/2, nnz(M) = m n, iterations), no
-refactorisations (the factorisation of H belongs to setup, before the flight).
+DAQP does it: QpWork(DAQP, n, m, nnz(R) = n(n+1)/2, nnz(M) = m n, iterations, the working
+set's size at the solve's start and end), no refactorisations (the factorisation of H belongs
+to setup, before the flight).
 """
 
 from __future__ import annotations
@@ -55,7 +56,9 @@ class DaqpQp:
             DAQP, variables, rows, variables * (variables + 1) // 2, rows * variables, 0
         )
         """The QP's sizes as DAQP works on them (dense R and M), no iterations yet."""
-        self._works: dict[int, QpWork] = {}
+        self._works: dict[tuple[int, int, int], QpWork] = {}
+        self.active = 0
+        """The working set's size after the last solve (where the next one starts)."""
 
     def update_hessian(self, hessian: np.ndarray) -> None:
         """A new H (n, n) of the same size (new weights in a real-time flight): DAQP forms R
@@ -69,20 +72,25 @@ class DaqpQp:
         if flag is not None and int(flag) < 0:
             raise ValueError(f"DAQP refused the new Hessian (exit flag {flag})")
 
-    def solve(self, gradient: np.ndarray, max_iter: int | None) -> tuple[np.ndarray, int, int]:
-        """(z (n,), iterations, exit flag) of the QP with linear cost `gradient`; max_iter caps
-        the iterations of this solve (None: iteration_limit). A solve the cap stops returns
-        DAQP's last solution (its iterate is not primal feasible before the end)."""
+    def solve(self, gradient: np.ndarray, max_iter: int | None) -> tuple[np.ndarray, QpWork, int]:
+        """(z (n,), the solve's work, exit flag) of the QP with linear cost `gradient`;
+        max_iter caps the iterations of this solve (None: iteration_limit). A solve the cap
+        stops returns DAQP's last solution (its iterate is not primal feasible before the end).
+        The work counts DAQP's iterations and its working set at the start (the last solve's)
+        and at the end (the constraints with a nonzero multiplier)."""
         limit = self.iteration_limit if max_iter is None else max_iter
         if self._model.settings["iter_limit"] != limit:
             self._model.settings = {"iter_limit": limit}
         self._model.update(f=gradient)
         z, _, flag, info = self._model.solve()
-        return z, int(info["iterations"]), int(flag)
+        start, self.active = self.active, int(np.count_nonzero(info["lam"]))
+        return z, self.work(int(info["iterations"]), (start, self.active)), int(flag)
 
-    def work(self, iterations: int) -> QpWork:
-        """The QpWork of a solve of `iterations` active-set changes."""
-        work = self._works.get(iterations)
+    def work(self, iterations: int, active: tuple[int, int] = (0, 0)) -> QpWork:
+        """The QpWork of a solve of `iterations` active-set changes from a working set of
+        active[0] constraints to one of active[1]."""
+        key = (iterations, *active)
+        work = self._works.get(key)
         if work is None:  # a few dozen distinct counts a flight: one object each
-            work = self._works[iterations] = self.size.of_solve(iterations)
+            work = self._works[key] = self.size.of_solve(iterations, 0, active)
         return work

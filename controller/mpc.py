@@ -322,7 +322,8 @@ class LinearMpc:
         if max_iter is not None and max_iter < 1:
             raise ValueError(f"max_iter must be >= 1, got {max_iter!r}")
         start_ns = time.perf_counter_ns()
-        z, iterations, flag = self._daqp.solve(gradient, max_iter)
+        z, work, flag = self._daqp.solve(gradient, max_iter)
+        iterations = work.iterations
         solve_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
         capped = max_iter is not None and flag == DAQP_ITERATION_LIMIT_FLAG
         if flag not in DAQP_SOLVED_FLAGS and not capped:
@@ -331,7 +332,7 @@ class LinearMpc:
                 f"state {np.array2string(x0, precision=3)}"
             )
         inputs = z.reshape(self.control_horizon, self.n_inputs)
-        return MpcPlan(inputs, solve_ms, iterations, self._daqp.work(iterations))
+        return MpcPlan(inputs, solve_ms, iterations, work)
 
     def _work(self, iterations: int, factorisations: int) -> QpWork:
         """The QpWork of a solve, one object per (iterations, factorisations) (iterations

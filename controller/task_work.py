@@ -9,13 +9,11 @@ once: an activation returns the same object whenever it did the same work.
 
 from __future__ import annotations
 
-import dataclasses
-
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.mpc import LinearMpc, MpcPlan
 from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.programs import iterations_within
-from quadcosim.timing.work import NO_KERNELS, KernelWork, QpWork, StepWork
+from quadcosim.timing.work import DAQP, NO_KERNELS, KernelWork, QpWork, StepWork
 
 AXES = 3
 NOTHING = StepWork()
@@ -68,9 +66,12 @@ class SolverWork:
         return self._mpc.qp_size
 
     def work(self, iterations: int, factorisations: int = 0) -> StepWork:
-        """A solve of `iterations` iterations and `factorisations` refactorisations."""
-        qp = dataclasses.replace(self.size, iterations=iterations, factorisations=factorisations)
-        return StepWork(self.kernels, qp)
+        """A solve of `iterations` iterations and `factorisations` refactorisations (what the
+        cap policy prices before the solve: a DAQP working set at its largest, min(n, m), so
+        a capped solve fits its budget whatever its working set)."""
+        size = self.size
+        full = min(size.variables, size.constraints) if size.solver == DAQP else 0
+        return StepWork(self.kernels, size.of_solve(iterations, factorisations, (full, full)))
 
     def plan_work(self, plan: MpcPlan, with_it: KernelWork = NO_KERNELS) -> StepWork:
         """The work of the solve that gave `plan` (MpcPlan.work, as the MPC counted it), the

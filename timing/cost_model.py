@@ -71,6 +71,23 @@ QP_TERMS = (
 )
 """The terms of an OSQP solve's cycles, in the order of a target file's [osqp] table."""
 QP_KEYS = tuple(term.key for term in QP_TERMS)
+
+
+def daqp_additions(work: QpWork) -> float:
+    """The constraints a DAQP solve added to its working set: of its iterations, the last
+    finds the optimum and each other adds or removes one, so additions - removals is the
+    working set's growth: (iterations - 1 + end - start) / 2, within [0, iterations]."""
+    growth = work.active_end - work.active_start
+    return min(max(0.5 * (work.iterations - 1 + growth), 0.0), float(work.iterations))
+
+
+def daqp_active_squares(work: QpWork) -> float:
+    """sum over a DAQP solve's iterations of |A|^2, the working set's size squared, with the
+    size going from its start to its end in a straight line: iterations (s^2 + s e + e^2) / 3."""
+    s, e = work.active_start, work.active_end
+    return work.iterations * (s * s + s * e + e * e) / 3.0
+
+
 DAQP_TERMS = (
     QpTerm("solve_cycles_per_row", lambda w: float(_rows(w)), "row (n + m) per solve"),
     QpTerm(
@@ -84,11 +101,24 @@ DAQP_TERMS = (
         lambda w: float(w.iterations * w.constraint_nonzeros),
         "nonzero of M (m n) per active-set change: the slacks of every constraint",
     ),
+    QpTerm(
+        "addition_cycles_per_active_variable",
+        lambda w: daqp_additions(w) * 0.5 * (w.active_start + w.active_end) * w.variables,
+        "constraint added x |A| x n: the new row's products with the working set's rows",
+    ),
+    QpTerm(
+        "iteration_cycles_per_active_squared",
+        daqp_active_squares,
+        "|A|^2 per active-set change: the LDL' factor's update and solves",
+    ),
 )
 """The terms of a DAQP solve's cycles (a dual active-set method on the dense QP: its
 QpWork counts R's and M's dense nonzeros, controller/daqp_qp.py), in the order of a target
 file's [daqp] table. Per-row and per-R-nonzero terms were tried and fitted to 0 on the
-calibration's QPs (m = n on most of them: not separable from M's), so they are not terms."""
+calibration's QPs (m = n on most of them: not separable from M's), so they are not terms. The
+working set's size |A| (QpWork.active_start, active_end) prices what an active-set change
+does beyond the slacks: an addition's products with the working set's rows (|A| n) and the
+LDL' factor's update and solves (|A|^2); a removal's own products were tried and fitted 0."""
 SOLVER_TERMS = {OSQP: QP_TERMS, DAQP: DAQP_TERMS}
 """Each QP solver's terms: a target file's table of that solver holds one figure per term."""
 

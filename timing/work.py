@@ -24,7 +24,10 @@ class QpWork:
     took (DAQP: its active-set changes); factorisations: numeric (re)factorisations of the KKT
     matrix during the solve (OSQP: its rho updates; DAQP: none; the first factorisation belongs
     to setup, done before the flight). DAQP works on the dense QP: its nonzeros are those of
-    its dense factors, n(n+1)/2 and m n (controller/daqp_qp.py).
+    its dense factors, n(n+1)/2 and m n (controller/daqp_qp.py). active_start, active_end:
+    DAQP's working set (its active constraints) when the solve starts (the last solve's, a
+    warm start) and when it ends (the solution's nonzero multipliers); OSQP: 0. An
+    active-set change costs with the working set's size (cost_model.DAQP_TERMS).
     """
 
     solver: str
@@ -34,10 +37,21 @@ class QpWork:
     constraint_nonzeros: int
     iterations: int
     factorisations: int = 0
+    active_start: int = 0
+    active_end: int = 0
 
-    def of_solve(self, iterations: int, factorisations: int = 0) -> QpWork:
-        """This QP's sizes with one solve's iterations and factorisations."""
-        return replace(self, iterations=iterations, factorisations=factorisations)
+    def of_solve(
+        self, iterations: int, factorisations: int = 0, active: tuple[int, int] = (0, 0)
+    ) -> QpWork:
+        """This QP's sizes with one solve's iterations, factorisations and working-set sizes
+        (at its start and end; DAQP's)."""
+        return replace(
+            self,
+            iterations=iterations,
+            factorisations=factorisations,
+            active_start=active[0],
+            active_end=active[1],
+        )
 
 
 @dataclass(frozen=True, slots=True)

@@ -80,12 +80,12 @@ def emulate_daqp(
         DAQP_DEFINES,
     )
     regions, lines, pricer = emulator.run(core, elf)
-    size = mpc.qp_size
     records = []
     for counts, line in zip(regions, lines, strict=True):
         fields = line.split()
         step, iterations, flag = (int(f) for f in fields[1:4])
-        work = dataclasses.replace(size, iterations=iterations)
+        desktop = recording.solves[step].work  # its working sets: the flown solve's
+        work = dataclasses.replace(desktop, iterations=iterations)
         records.append(
             record_of_region(
                 "solve",
@@ -97,7 +97,8 @@ def emulate_daqp(
                 counts=list(qp_counts(work)),
                 iterations=iterations,
                 status=flag,
-                desktop_iterations=recording.solves[step].work.iterations,
+                desktop_iterations=desktop.iterations,
+                active=[desktop.active_start, desktop.active_end],
             )
         )
     return records

@@ -48,6 +48,26 @@ def test_the_work_is_daqps_dense_qp_and_its_active_set_changes() -> None:
     np.testing.assert_allclose(again.inputs, first.inputs, atol=1e-9)
 
 
+def test_the_work_counts_the_working_set_at_the_start_and_the_end() -> None:
+    """A cold solve starts from no active constraint and ends with those at a bound (the rows
+    of C z at l or u, counted here from the solution, independently of DAQP's multipliers); the
+    next solve starts from that working set. Its additions follow: a cold solve that ends with
+    k active constraints added at least k of them."""
+    from quadcosim.timing.cost_model import daqp_additions
+
+    mpc, _ = make_mpc(solver=DAQP)
+    x0, u_prev, reference = random_problem(np.random.default_rng(3), 0.5)
+    first = mpc.solve(x0, u_prev, reference)
+    rows = mpc.constraint @ first.inputs.ravel()
+    at_bound = int(
+        np.sum(np.isclose(rows, mpc.lower, atol=1e-7) | np.isclose(rows, mpc.upper, atol=1e-7))
+    )
+    assert first.work.active_start == 0 and first.work.active_end == at_bound > 0
+    assert first.work.active_end <= daqp_additions(first.work) <= first.iterations
+    second = mpc.solve(*random_problem(np.random.default_rng(4), 0.5))
+    assert second.work.active_start == first.work.active_end
+
+
 def test_a_capped_solve_returns_the_last_solution() -> None:
     mpc, _ = make_mpc(solver=DAQP)
     rng = np.random.default_rng(4)
