@@ -4,6 +4,8 @@
                                                   `deployment` (DEPLOY_DIR) and of
                                                   `deployment-mpc` (MPC_DIR), e.g. by `quadcosim
                                                   campaign run`, into docs/results/ (STORED)
+    python tools/deployment_results.py store-mpc MPC_DIR   only `deployment-mpc`'s statistics
+                                                  anew (`deployment`'s stored ones kept)
     python tools/deployment_results.py render    rewrite the generated blocks of
                                                   docs/controllers.md ("On a flight computer")
     python tools/deployment_results.py check     exit 1 when they are out of date
@@ -39,8 +41,14 @@ DOC = ROOT / "docs" / "controllers.md"
 BEGIN, END = "<!-- deployment:{name} -->", "<!-- /deployment -->"
 
 
-def store(deployment: Path, mpc: Path) -> None:
-    evidence = {"deployment": deployment_statistics(deployment), "mpc": mpc_statistics(mpc)}
+def store(deployment: Path | None, mpc: Path) -> None:
+    """Store the statistics of both campaigns' folders (deployment None: keep the stored
+    `deployment` part, e.g. when only `deployment-mpc` was flown again)."""
+    if deployment is None:
+        kept = json.loads(STORED.read_text(encoding="utf-8"))["deployment"]
+        evidence = {"deployment": kept, "mpc": mpc_statistics(mpc)}
+    else:
+        evidence = {"deployment": deployment_statistics(deployment), "mpc": mpc_statistics(mpc)}
     for part in evidence.values():  # the samples' values served the paired tests
         for group in part["groups"]:
             for key in [k for k in group if k == "samples" or k.endswith("_values")]:
@@ -257,13 +265,19 @@ def render(text: str, generated: Mapping[str, str]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("action", choices=("store", "render", "check"))
-    parser.add_argument("folders", nargs="*", type=Path, help="store: DEPLOY_DIR MPC_DIR")
+    parser.add_argument("action", choices=("store", "store-mpc", "render", "check"))
+    parser.add_argument(
+        "folders", nargs="*", type=Path, help="store: DEPLOY_DIR MPC_DIR; store-mpc: MPC_DIR"
+    )
     args = parser.parse_args(argv)
     if args.action == "store":
         if len(args.folders) != 2:
             parser.error("store needs the deployment and the deployment-mpc campaign's folders")
         store(*args.folders)
+    if args.action == "store-mpc":
+        if len(args.folders) != 1:
+            parser.error("store-mpc needs the deployment-mpc campaign's folder")
+        store(None, args.folders[0])
     evidence = json.loads(STORED.read_text(encoding="utf-8"))
     text = DOC.read_text(encoding="utf-8")
     rendered = render(text, blocks(evidence))
