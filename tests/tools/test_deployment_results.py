@@ -47,9 +47,11 @@ def test_the_stored_runs_are_the_shipped_campaigns_in_full(evidence) -> None:
     assert tuple(deployment["scenarios"]) == PAPER_SCENARIOS
     assert tuple(deployment["controllers"]) == ALL_CONTROLLER_NAMES
     assert deployment["flights"]["total"] == 4 * 7 * 3 * 20
-    assert mpc["flights"]["total"] == 2 * 5 * 3 * 12
+    samples = load_campaign("deployment-mpc").samples
+    assert samples >= 20  # issue 20's least
+    assert mpc["flights"]["total"] == 2 * 5 * 3 * samples
     assert all(g["n"] == 20 for g in deployment["groups"])
-    assert all(g["n"] == 12 for g in mpc["groups"])
+    assert all(g["n"] == samples for g in mpc["groups"])
 
 
 @pytest.mark.parametrize(
