@@ -4,7 +4,9 @@ One table (PARAMETER_SOURCES) names each parameter (at most 16 characters, as PA
 carries) after the ControllerConfig or Scenario field it reads; a tuple field gives one
 parameter per component (_1, _2, ...). Values are float32 on the wire (MAV_PARAM_TYPE_REAL32,
 what MAVSDK, MAVProxy and QGroundControl read for a PX4 vehicle), integers and booleans
-included. The order of the table is the parameters' index.
+included. The order of the table is the parameters' index. Here, on the wire, because both
+ends read it: the ground-station stream lists the parameters, the controller process
+(link/flight_controller/flight_gains.py) finds the field a PARAM_SET names.
 """
 
 from __future__ import annotations
@@ -13,8 +15,6 @@ import re
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
-
-from quadcosim.controller.config import ControllerConfig
 
 PARAM_ID_CHARS = 16
 PARAMETER_SOURCES: tuple[tuple[str, str], ...] = (
@@ -80,9 +80,10 @@ def _read(path: str, roots: dict[str, object]) -> object:
     return value
 
 
-def vehicle_parameters(config: ControllerConfig, scenario: object | None) -> tuple[Parameter, ...]:
-    """The parameters of a flight, in index order (names unique, <= 16 characters); without a
-    scenario (the controller process knows none) only the controller's."""
+def vehicle_parameters(config: object, scenario: object | None) -> tuple[Parameter, ...]:
+    """The parameters of a flight, in index order (names unique, <= 16 characters), read from
+    config (a ControllerConfig) and scenario (a Scenario); without a scenario (the controller
+    process knows none) only the controller's. Read by attribute: the wire imports neither."""
     roots = {"config": config, "scenario": scenario}
     parameters: list[Parameter] = []
     for name, path in PARAMETER_SOURCES:
