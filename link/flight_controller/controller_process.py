@@ -99,6 +99,10 @@ class ControllerProcess:
             timed=timed_answers(controller, mixer, options.flight_computer, options.config),
             config=options.config,
         )
+        for task in self.side_tasks:  # a ground-station socket serves the gains in effect
+            follow = getattr(task, "follow_gains", None)
+            if follow is not None:
+                follow(lambda: self.session.gains.config)
         self._held, self._received_ns = HeldAnswers(), 0
         self._tlog = TlogWriter(options.tlog_path) if options.tlog_path else None
         signing = SigningConfig.from_key_file(options.signing_key) if options.signing_key else None

@@ -3,8 +3,9 @@
 Never the control socket, which keeps dropping every address but its simulator's. Here any
 ground station (any system id, a HEARTBEAT of MAV_TYPE_GCS) is answered with the controller's
 own HEARTBEAT at once and then at 1 Hz while it keeps talking, and reads the controller's gains
-as parameters (PARAM_REQUEST_LIST / READ, PARAM_VALUE with count and index); a PARAM_SET is
-refused with the value unchanged and a STATUSTEXT; commands get COMMAND_ACK UNSUPPORTED. It
+as parameters (PARAM_REQUEST_LIST / READ, PARAM_VALUE with count and index: the values in
+effect, as a real-time flight's PARAM_SETs on the control link change them); a PARAM_SET here
+is refused with the value unchanged and a STATUSTEXT; commands get COMMAND_ACK UNSUPPORTED. It
 speaks as system 1's onboard computer (component 191, MAV_TYPE_ONBOARD_CONTROLLER), so a ground
 station that also hears the vehicle stream (system 1, component 1) tells the two apart.
 
@@ -23,7 +24,7 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.link.ground_station.station_requests import VehicleData, param_answer
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
-from quadcosim.link.wire.parameters import Parameter
+from quadcosim.link.wire.parameters import Parameter, vehicle_parameters
 from quadcosim.link.wire.udp import Address, UdpSocket, format_address
 
 LOG = logging.getLogger("quadcosim.link.controller.gcs")
@@ -58,6 +59,12 @@ class ControllerStation:
         """Ground station address -> when it last spoke [s]."""
         self.answered = 0
         self._next_heartbeat_s = 0.0
+        self._config: Callable[[], object] | None = None
+
+    def follow_gains(self, config: Callable[[], object]) -> None:
+        """Serve the parameters of the ControllerConfig config() gives at each request (the
+        controller process's gains as a real-time flight changes them, flight_gains.py)."""
+        self._config = config
 
     @property
     def address(self) -> Address:
@@ -112,6 +119,8 @@ class ControllerStation:
                 )
             ]
         else:
+            if self._config is not None:
+                self.data.parameters = vehicle_parameters(self._config(), None)
             replies = param_answer(msg, self.data, now)
         self.answered += bool(replies)
         for reply in replies:

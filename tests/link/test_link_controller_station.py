@@ -1,6 +1,7 @@
 """`quadcosim controller --gcs-listen`: the controller process seen by a ground station of any
 system id (MAVSDK's 245 here) on a socket of its own, serving its gains as parameters."""
 
+import dataclasses
 import subprocess
 import time
 
@@ -92,3 +93,36 @@ def test_the_controllers_gains_are_its_parameters(controller):
     (text,) = [m.text for m in replies if m.get_type() == "STATUSTEXT"]
     assert text.startswith("PARAM_SET PID_KP refused")
     assert not any(p.name.startswith(("SIM_DURATION", "HOME_")) for p in expected)
+
+
+def test_the_station_serves_the_gains_in_effect():
+    """Following the controller's gains (as the controller process has it follow its
+    session's), a parameter read after an in-flight change gives the new value."""
+    from quadcosim.link.ground_station.controller_station import ControllerStation
+
+    config = [ControllerConfig()]
+    station = ControllerStation(("127.0.0.1", 0), vehicle_parameters(config[0], None))
+    station.follow_gains(lambda: config[0])
+    station.open()
+    try:
+        read = mav.MAVLink_param_request_read_message(1, 191, b"ATT_WN_3", -1)
+
+        def ask():
+            replies = []
+            link = mav.MAVLink(None, 245, mav.MAV_COMP_ID_MISSIONPLANNER)
+            with UdpSocket(("127.0.0.1", 0), learn_peer=False) as gcs:
+                gcs.send_to(read.pack(link), station.address)
+                deadline = time.monotonic() + WAIT_S
+                while time.monotonic() < deadline and not replies:
+                    station.poll()
+                    received = gcs.recv_from(0.05)
+                    if received is not None:
+                        replies += link.parse_buffer(received[0]) or []
+            return [(m.param_id, m.param_value) for m in replies if m.get_type() == "PARAM_VALUE"]
+
+        assert ask() == [("ATT_WN_3", 10.0)]
+        attitude = dataclasses.replace(config[0].attitude, natural_frequency_rad_s=(25, 25, 50))
+        config[0] = dataclasses.replace(config[0], attitude=attitude)
+        assert ask() == [("ATT_WN_3", 50.0)]
+    finally:
+        station.close()

@@ -157,3 +157,19 @@ def test_a_forwarded_gain_nobody_answers_is_reported_unchanged():
     assert "PARAM_SET PID_KP: not answered, still 4.5" in texts
     early, _, _ = _gain_exchange(lambda *_: True, GAIN_ANSWER_TIMEOUT_S / 2)
     assert early == []  # still waiting for the controller
+
+
+def test_a_refusal_says_why_by_transport_and_parameter():
+    """In lockstep and in-process flights every PARAM_SET is refused for reproducibility; in real
+    time a fixed controller setting says why it is fixed and a scenario value that it is the
+    scenario's (a setting that may change is forwarded; refused only when not reachable)."""
+    horizon, gain = "config.mpc.horizon_steps", "config.attitude.natural_frequency_rad_s[2]"
+    assert station_requests.refusal("lockstep", gain) == "a lockstep flight stays reproducible"
+    assert station_requests.refusal("inproc", gain) == "an in-process flight stays reproducible"
+    assert station_requests.refusal("realtime", horizon).startswith("the prediction horizon")
+    assert (
+        station_requests.refusal("realtime", "scenario.seed") == station_requests.SCENARIO_REFUSAL
+    )
+    assert (
+        station_requests.refusal("realtime", gain) == station_requests.PARAM_SET_REFUSAL["realtime"]
+    )
