@@ -7,12 +7,14 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.link.wire.codec import ARMED_MODE, HIL_MODE, Identity
+from quadcosim.registry import ALL_CONTROLLER_NAMES
 
 HEARTBEAT_PERIOD_S = 1.0
 HEARTBEAT_MAVLINK_VERSION = 3
 """HEARTBEAT.mavlink_version: fixed at 3 by the MAVLink spec."""
-CONTROLLER_KINDS = ("pid", "mpc", "cascade", "parallel")
-"""HEARTBEAT.custom_mode of the controller = 1 + index in this tuple; 0 = not said."""
+CONTROLLER_KINDS = ALL_CONTROLLER_NAMES
+"""HEARTBEAT.custom_mode of the controller = 1 + index in this tuple (1..4 the paper's, 5..7
+the offset-free ones); 0 = not said."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,7 +58,7 @@ def heartbeat_message(
 
 
 def heartbeat_from_message(msg: mav.MAVLink_heartbeat_message) -> Heartbeat:
-    """Heartbeat from HEARTBEAT; a custom_mode outside 1..4 (someone else's controller, with
+    """Heartbeat from HEARTBEAT; a custom_mode outside 1..7 (someone else's controller, with
     modes of its own) names no kind: controller_kind None."""
     kind = None
     if msg.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and msg.custom_mode:

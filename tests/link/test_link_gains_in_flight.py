@@ -4,7 +4,8 @@ controller process on the control link; the controller answers. Each kind of cha
 the flight that follows it (trajectory.csv), each is a `gain` event in result.json, and what
 cannot change in flight is refused with a STATUSTEXT saying why and the value unchanged.
 
-Three 4 s figure-8 flights (one per controller kind), the changes sent 1.5 s into each.
+Four 4 s figure-8 flights (pid, parallel, mpc on OSQP, mpc-of on DAQP), the changes sent 1.5 s
+into each.
 """
 
 import csv
@@ -30,10 +31,14 @@ CHANGES = {
     "pid": ["ATT_WN_3=50", "PID_I_LIM=2", "MPC_NP=5", "SIM_SEED=3", "ET_DELTA=1"],
     "parallel": ["ET_DELTA=100", "ET_SIGMA=0"],
     "mpc": ["MPC_R_DU_1=10000", "OF_TAU=0.5"],
+    "mpc-of": ["OF_TAU=0.5", "MPC_R_DU_1=10000"],  # on DAQP
 }
+DAQP_FIGURE8 = (Path(__file__).parents[2] / "scenarios" / "figure8.toml").read_text() + (
+    '\n[mpc]\nsolver = "daqp"\n'
+)
 
 
-def _fly(controller, out):
+def _fly(controller, out, scenario="figure8"):
     client = subprocess.Popen(
         [sys.executable, str(CLIENT), str(WAIT_S), str(AT_MS), *CHANGES[controller]],
         stdout=subprocess.PIPE,
@@ -42,7 +47,7 @@ def _fly(controller, out):
     )
     try:
         port = client.stdout.readline().strip().rsplit(":", 1)[1]
-        flags = f"run --scenario figure8 --controller {controller} --transport realtime"
+        flags = f"run --scenario {scenario} --controller {controller} --transport realtime"
         code = main(
             [
                 *flags.split(),
@@ -68,7 +73,13 @@ def _fly(controller, out):
 @pytest.fixture(scope="module")
 def flights(tmp_path_factory):
     root = tmp_path_factory.mktemp("gains")
-    return {controller: _fly(controller, root / controller) for controller in CHANGES}
+    daqp = root / "figure8-daqp.toml"
+    daqp.write_text(DAQP_FIGURE8)
+    scenarios = {"mpc-of": str(daqp)}
+    return {
+        controller: _fly(controller, root / controller, scenarios.get(controller, "figure8"))
+        for controller in CHANGES
+    }
 
 
 def _after(flight, name):
@@ -95,6 +106,8 @@ def test_each_change_is_answered_and_recorded_with_time_and_old_and_new(flights)
             assert AT_MS / 1000 <= event["t_s"] < DURATION_S
     assert flights["parallel"]["gains"]["ET_SIGMA"]["message"] == "ET_SIGMA 0.15 -> 0"
     assert flights["mpc"]["gains"]["MPC_R_DU_1"]["message"] == "MPC_R_DU_1 0.1 -> 10000"
+    assert flights["mpc-of"]["seen"]["answers"] == [["OF_TAU", 0.5], ["MPC_R_DU_1", 10000.0]]
+    assert flights["mpc-of"]["gains"]["OF_TAU"]["message"] == "OF_TAU 0.05 -> 0.5"
 
 
 def test_what_cannot_change_in_flight_is_refused_saying_why(flights):
@@ -128,10 +141,12 @@ def test_the_trigger_threshold_leaves_only_the_plan_s_end_to_trigger(flights):
     assert triggered[before].mean() >= 3.0 / nc
 
 
-def test_an_mpc_weight_smooths_the_thrust(flights):
-    """MPC_R_DU_1 0.1 -> 10000 (the weight on thrust increments): the largest step-to-step
-    thrust change falls by more than 20 times; the same flight's steps before are the control."""
-    flight = flights["mpc"]
+@pytest.mark.parametrize("controller", ["mpc", "mpc-of"])
+def test_an_mpc_weight_smooths_the_thrust(flights, controller):
+    """MPC_R_DU_1 0.1 -> 10000 (the weight on thrust increments), on OSQP (mpc) and on DAQP
+    (mpc-of): the largest step-to-step thrust change falls by more than 20 times; the same
+    flight's steps before are the control."""
+    flight = flights[controller]
     after, before = _after(flight, "MPC_R_DU_1")
     du = np.abs(np.diff(flight["columns"]["U1_n"], prepend=np.nan))
     assert du[after].max() < 0.05 * du[before].max()
