@@ -11,6 +11,7 @@ from pymavlink import mavutil
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.wire import codec
 from quadcosim.link.wire.udp import format_address
+from quadcosim.registry import OFFSET_FREE_CONTROLLER_NAMES
 from quadcosim.scenarios.flight.fly import controller_config
 from quadcosim.scenarios.flight.metrics import rmse_composite_m
 from quadcosim.scenarios.flight.simulate import FlightAborted, simulate
@@ -27,10 +28,10 @@ def _scenario():
     return load_scenario("figure8").with_duration(DURATION_S)
 
 
-def _fly(kind="lockstep", progress=None, **options):
+def _fly(kind="lockstep", progress=None, controller=CONTROLLER, **options):
     scenario = _scenario()
     transport = make_transport(
-        kind, CONTROLLER, controller_config(scenario), TransportOptions(**options)
+        kind, controller, controller_config(scenario), TransportOptions(**options)
     )
     record = simulate(scenario, transport, progress=progress)
     return record, transport
@@ -108,6 +109,18 @@ def test_lockstep_equals_inproc_and_repeats_exactly(clean_run):
     np.testing.assert_allclose(record.alpha, inproc.alpha, atol=1e-4)
     np.testing.assert_array_equal(record.mpc_triggered, inproc.mpc_triggered)
     assert np.all(record.controller_ms > 0.0)
+
+
+@pytest.mark.parametrize("controller", OFFSET_FREE_CONTROLLER_NAMES)
+def test_the_offset_free_controllers_fly_over_lockstep_as_in_process(controller):
+    """Their controller process names its kind in HEARTBEAT (custom_mode 5..7; it died at the
+    first one when only the paper's four had a mode) and flies as in-process, within the
+    float32 wire bound of the test above."""
+    record, transport = _fly(controller=controller)
+    inproc, _ = _fly("inproc", controller=controller)
+    assert record.status == "completed" and record.completed_steps == inproc.completed_steps
+    assert np.max(np.abs(record.position_m - inproc.position_m)) < 1e-4
+    assert transport.report()["answered_steps"] == record.completed_steps
 
 
 def test_tlog_holds_every_step_read_back_with_pymavlink(clean_run):
