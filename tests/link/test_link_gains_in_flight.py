@@ -8,16 +8,12 @@ Four 4 s figure-8 flights (pid, parallel, mpc on OSQP, mpc-of on DAQP), the chan
 into each.
 """
 
-import csv
-import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from client_flight import fly_with_client
 
-from quadcosim.cli import main
 from quadcosim.controller.config import ControllerConfig
 
 pytestmark = pytest.mark.realtime
@@ -39,33 +35,10 @@ DAQP_FIGURE8 = (Path(__file__).parents[2] / "scenarios" / "figure8.toml").read_t
 
 
 def _fly(controller, out, scenario="figure8"):
-    client = subprocess.Popen(
-        [sys.executable, str(CLIENT), str(WAIT_S), str(AT_MS), *CHANGES[controller]],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-    )
-    try:
-        port = client.stdout.readline().strip().rsplit(":", 1)[1]
-        flags = f"run --scenario {scenario} --controller {controller} --transport realtime"
-        code = main(
-            [
-                *flags.split(),
-                *("--no-plots", "--duration", str(DURATION_S)),
-                *("--gcs", f"127.0.0.1:{port}", "--gcs-wait-s", str(WAIT_S), "--out", str(out)),
-            ]
-        )
-        output, _ = client.communicate(timeout=WAIT_S + 30)
-    finally:
-        if client.poll() is None:
-            client.kill()
-            client.communicate()
-    assert code == 0
-    seen = json.loads(output.strip().splitlines()[-1])
-    with (out / "trajectory.csv").open() as file:
-        rows = list(csv.DictReader(file))
-    columns = {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
-    events = json.loads((out / "result.json").read_text())["events"]
+    flags = f"run --scenario {scenario} --controller {controller} --transport realtime"
+    run = [*flags.split(), "--no-plots", "--duration", str(DURATION_S)]
+    client = [str(CLIENT), str(WAIT_S), str(AT_MS), *CHANGES[controller]]
+    seen, columns, events = fly_with_client(client, run, out, WAIT_S)
     gains = {e["message"].split()[0]: e for e in events if e["kind"] == "gain"}
     return {"seen": seen, "columns": columns, "gains": gains, "text": "".join(seen["statustexts"])}
 

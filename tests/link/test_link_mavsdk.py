@@ -7,18 +7,15 @@ MAVSDK has spoken (--gcs-wait-s), with the origin moved by --home; MAVSDK sets P
 during it.
 """
 
-import csv
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pymap3d
 import pytest
+from client_flight import fly_with_client
 
-from quadcosim.cli import main
 from quadcosim.link.ground_station.geodetic import Geodetic
 from quadcosim.link.ground_station.mission import reference_waypoints
 from quadcosim.link.ground_station.vehicle_messages import BATTERY_CELL_MV, BATTERY_CELLS
@@ -51,34 +48,10 @@ def session(tmp_path_factory):
     """(what MAVSDK saw, trajectory.csv as an array by column, the out folder)."""
     with UdpSocket(("127.0.0.1", 0)) as probe:  # a free port for MAVSDK to listen on
         port = probe.address[1]
-    client = subprocess.Popen(
-        [sys.executable, str(CLIENT), str(port), str(WAIT_S)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-    )
-    try:
-        assert client.stdout.readline().startswith("listening on ")
-        out = tmp_path_factory.mktemp("mavsdk") / "run"
-        flags = "run --scenario figure8 --controller pid --transport realtime --no-plots"
-        code = main(
-            [
-                *flags.split(),
-                *("--duration", str(DURATION_S), "--gcs", f"127.0.0.1:{port}"),
-                *("--gcs-wait-s", str(WAIT_S), f"--home={','.join(map(str, HOME))}"),
-                *("--out", str(out)),
-            ]
-        )
-        output, _ = client.communicate(timeout=WAIT_S + 30)
-    finally:
-        if client.poll() is None:
-            client.kill()
-            client.communicate()
-    assert code == 0
-    seen = json.loads(output.strip().splitlines()[-1])
-    with (out / "trajectory.csv").open() as file:
-        rows = list(csv.DictReader(file))
-    columns = {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
+    out = tmp_path_factory.mktemp("mavsdk") / "run"
+    flags = "run --scenario figure8 --controller pid --transport realtime --no-plots"
+    run = [*flags.split(), "--duration", str(DURATION_S), f"--home={','.join(map(str, HOME))}"]
+    seen, columns, _ = fly_with_client([str(CLIENT), str(port), str(WAIT_S)], run, out, WAIT_S)
     return seen, columns, out
 
 
