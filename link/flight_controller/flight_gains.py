@@ -14,7 +14,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Controller
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.retune import FixedInFlight, read_field, retune, with_field
+from quadcosim.controller.retune import FixedInFlight, fixed_reason, read_field, retune, with_field
 from quadcosim.link.wire import session_messages
 from quadcosim.link.wire.gain_messages import gain_value_message
 from quadcosim.link.wire.parameters import config_field, param_index, vehicle_parameters
@@ -45,6 +45,9 @@ class FlightGains:
         if field is None:
             return self._refused(name, parameter.value, "not a controller parameter")
         path, component = field
+        why = fixed_reason(path)  # before building the new config: its checks would say less
+        if why is not None:
+            return self._refused(name, parameter.value, why)
         try:
             new = with_field(
                 self.config, path, _replaced(read_field(self.config, path), component, value)

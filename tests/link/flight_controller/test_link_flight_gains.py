@@ -30,6 +30,7 @@ def test_a_component_of_a_tuple_gain_changes_alone_and_a_new_flight_restores_it(
     ("controller", "name", "value", "lockstep", "why"),
     [
         ("mpc", "MPC_NP", 10.0, False, "PARAM_SET MPC_NP refused: the prediction horizon"),
+        ("mpc", "MPC_NP", 5.0, False, "PARAM_SET MPC_NP refused: the prediction horizon"),
         ("pid", "SIM_PERIOD_S", 0.02, False, "PARAM_SET SIM_PERIOD_S refused: the control period"),
         ("mpc", "ET_DELTA", 0.1, False, "PARAM_SET ET_DELTA refused: mpc has no event trigger"),
         ("pid", "PID_KP", 6.0, True, "PARAM_SET PID_KP refused: a lockstep flight stays"),
