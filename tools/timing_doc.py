@@ -37,6 +37,11 @@ def _pct(error: float) -> str:
     return f"{100.0 * error:+.1f} %"
 
 
+def _magnitude(error: float) -> str:
+    """A worst error: its magnitude (the fit stores |error|; the points' rows give the sign)."""
+    return f"{100.0 * abs(error):.1f} %"
+
+
 def _records(section: dict) -> list[dict]:
     """The columns of a fit's records back as one dict per record."""
     columns = section["records"]
@@ -60,7 +65,14 @@ def _figures(results: dict) -> list[str]:
     for n in names:
         for part in ("qp", "kernels"):
             s = cores[n][part]
-            worst.append([n, part, _pct(s["worst_fitted_error"]), _pct(s["worst_held_out_error"])])
+            worst.append(
+                [
+                    n,
+                    part,
+                    _magnitude(s["worst_fitted_error"]),
+                    _magnitude(s["worst_held_out_error"]),
+                ]
+            )
     lines += _table(["core", "fit", "worst fitted error", "worst held-out error"], worst)
     return lines
 
@@ -228,8 +240,8 @@ def daqp_section(results: dict) -> str:
     keys = list(cores[names[0]]["daqp"]["figures"])
     figures = [[f"`daqp.{k}`", *(f"{cores[n]['daqp']['figures'][k]:.4g}" for n in names)]
                for k in keys]  # fmt: skip
-    worst = [[n, _pct(cores[n]["daqp"]["worst_fitted_error"]),
-              _pct(cores[n]["daqp"]["worst_held_out_error"])] for n in names]  # fmt: skip
+    worst = [[n, _magnitude(cores[n]["daqp"]["worst_fitted_error"]),
+              _magnitude(cores[n]["daqp"]["worst_held_out_error"])] for n in names]  # fmt: skip
     excluded = [[n, point, reason] for n in names for point, reason in cores[n]["excluded"].items()]
     renamed = {"cores": {n: {"qp": cores[n]["daqp"]} for n in names}}
     lines = [
