@@ -10,10 +10,10 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.contract import ActuatorOutput, Command, VehicleState
 from quadcosim.link.ground_station import station_requests
 from quadcosim.link.ground_station.geodetic import Geodetic
-from quadcosim.link.ground_station.parameters import Parameter
 from quadcosim.link.ground_station.station_requests import VehicleData, answer
 from quadcosim.link.ground_station.stream import GroundStationStream
 from quadcosim.link.ground_station.vehicle_messages import Snapshot
+from quadcosim.link.wire.parameters import Parameter
 from quadcosim.link.wire.udp import UdpSocket
 
 HOME = Geodetic(47.397742, 8.545594, 488.0)
@@ -24,7 +24,10 @@ floats = st.floats(allow_nan=True, allow_infinity=True, width=32)
 def _data():
     return VehicleData(
         HOME,
-        parameters=(Parameter("PID_KP", 4.5, "x"), Parameter("PID_KI", 0.8, "y")),
+        parameters=(
+            Parameter("PID_KP", 4.5, "config.position_pid.kp_1_s2"),
+            Parameter("PID_KI", 0.8, "config.position_pid.ki_1_s3"),
+        ),
         waypoints=(HOME, Geodetic(47.3978, 8.5456, 489.0)),
     )
 
@@ -154,3 +157,19 @@ def test_a_forwarded_gain_nobody_answers_is_reported_unchanged():
     assert "PARAM_SET PID_KP: not answered, still 4.5" in texts
     early, _, _ = _gain_exchange(lambda *_: True, GAIN_ANSWER_TIMEOUT_S / 2)
     assert early == []  # still waiting for the controller
+
+
+def test_a_refusal_says_why_by_transport_and_parameter():
+    """In lockstep and in-process flights every PARAM_SET is refused for reproducibility; in real
+    time a fixed controller setting says why it is fixed and a scenario value that it is the
+    scenario's (a setting that may change is forwarded; refused only when not reachable)."""
+    horizon, gain = "config.mpc.horizon_steps", "config.attitude.natural_frequency_rad_s[2]"
+    assert station_requests.refusal("lockstep", gain) == "a lockstep flight stays reproducible"
+    assert station_requests.refusal("inproc", gain) == "an in-process flight stays reproducible"
+    assert station_requests.refusal("realtime", horizon).startswith("the prediction horizon")
+    assert (
+        station_requests.refusal("realtime", "scenario.seed") == station_requests.SCENARIO_REFUSAL
+    )
+    assert (
+        station_requests.refusal("realtime", gain) == station_requests.PARAM_SET_REFUSAL["realtime"]
+    )

@@ -4,16 +4,17 @@ One table (PARAMETER_SOURCES) names each parameter (at most 16 characters, as PA
 carries) after the ControllerConfig or Scenario field it reads; a tuple field gives one
 parameter per component (_1, _2, ...). Values are float32 on the wire (MAV_PARAM_TYPE_REAL32,
 what MAVSDK, MAVProxy and QGroundControl read for a PX4 vehicle), integers and booleans
-included. The order of the table is the parameters' index.
+included. The order of the table is the parameters' index. Here, on the wire, because both
+ends read it: the ground-station stream lists the parameters, the controller process
+(link/flight_controller/flight_gains.py) finds the field a PARAM_SET names.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
-
-from quadcosim.controller.config import ControllerConfig
 
 PARAM_ID_CHARS = 16
 PARAMETER_SOURCES: tuple[tuple[str, str], ...] = (
@@ -47,6 +48,22 @@ PARAMETER_SOURCES: tuple[tuple[str, str], ...] = (
 """Parameter name (tuples: name_1, name_2, ...) -> where its value is read."""
 
 
+CONFIG_ROOT = "config."
+_SOURCE = re.compile(r"^(?P<path>[a-z_.0-9]+?)(\[(?P<component>\d+)\])?$")
+
+
+def config_field(source: str) -> tuple[str, int | None] | None:
+    """(dotted ControllerConfig field, tuple component or None) of a parameter's source
+    ("config.attitude.damping_ratio[1]"); None: not the controller's."""
+    if not source.startswith(CONFIG_ROOT):
+        return None
+    match = _SOURCE.match(source.removeprefix(CONFIG_ROOT))
+    if match is None:
+        return None
+    component = match["component"]
+    return match["path"], None if component is None else int(component)
+
+
 @dataclass(frozen=True)
 class Parameter:
     name: str
@@ -63,9 +80,10 @@ def _read(path: str, roots: dict[str, object]) -> object:
     return value
 
 
-def vehicle_parameters(config: ControllerConfig, scenario: object | None) -> tuple[Parameter, ...]:
-    """The parameters of a flight, in index order (names unique, <= 16 characters); without a
-    scenario (the controller process knows none) only the controller's."""
+def vehicle_parameters(config: object, scenario: object | None) -> tuple[Parameter, ...]:
+    """The parameters of a flight, in index order (names unique, <= 16 characters), read from
+    config (a ControllerConfig) and scenario (a Scenario); without a scenario (the controller
+    process knows none) only the controller's. Read by attribute: the wire imports neither."""
     roots = {"config": config, "scenario": scenario}
     parameters: list[Parameter] = []
     for name, path in PARAMETER_SOURCES:
