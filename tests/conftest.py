@@ -8,6 +8,7 @@ import signal
 
 import pytest
 
+from quadcosim.cache import CACHE_ENV_VAR
 from quadcosim.threads import limit_blas_threads
 
 # The tests fly in this process as the product flies in its own: with one BLAS thread (a second
@@ -71,3 +72,29 @@ def _working_directory_kept():
     if after != before:
         os.chdir(before)
         pytest.fail(f"the test left the working directory in {after} (it was {before})")
+
+
+SUITE_CACHE_DIR = os.environ.get(CACHE_ENV_VAR)
+"""The cache the suite was started with, where `quadcosim firmware build` put the SITL (read at
+collection: the FMU tests point $QUADCOSIM_CACHE_DIR at a temporary cache for the rest of their
+worker's session, which made the firmware tests skip, and fail under CI, after them)."""
+
+
+@pytest.fixture(scope="module")
+def firmware():
+    """The built lockstep SITL, found in the suite's cache (module-wide, the cache pointed
+    there); skips with the reason when it is not built, fails under CI (.ci/run builds it)."""
+    from quadcosim.link.firmware.sitl_build import FirmwareBuildError, cached_build
+
+    with pytest.MonkeyPatch.context() as patch:
+        if SUITE_CACHE_DIR is None:
+            patch.delenv(CACHE_ENV_VAR, raising=False)
+        else:
+            patch.setenv(CACHE_ENV_VAR, SUITE_CACHE_DIR)
+        try:
+            build = cached_build()
+        except FirmwareBuildError as missing:
+            if os.environ.get("CI"):
+                pytest.fail(f"{missing}; under CI .ci/run builds it before the suite")
+            pytest.skip(str(missing))
+        yield build

@@ -19,12 +19,13 @@ import subprocess
 import sys
 import tarfile
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from quadcosim.cache import cache_dir, file_digest, is_intact, write_checksum
 from quadcosim.errors import SetupError
-from quadcosim.registry import FIRMWARE_NAMES, LOCKSTEP, REALTIME
+from quadcosim.registry import FIRMWARE_CONTROLLER_NAMES, FIRMWARE_NAMES, LOCKSTEP, REALTIME
 
 FIRMWARE_NAME = FIRMWARE_NAMES[0]
 DEFAULT_VERSION = "0.0.6"
@@ -150,8 +151,16 @@ def cached_build(version: str = DEFAULT_VERSION, variant: str = LOCKSTEP) -> Sit
             return SitlBuild(executable, variant, version, folder / "build.log")
     raise FirmwareBuildError(
         f"the {FIRMWARE_NAME} SITL ({variant}, sdist {version}) is not built; run "
-        f"`quadcosim firmware build {FIRMWARE_NAME} --version {version}`"
+        f"`quadcosim firmware build {FIRMWARE_NAME} --version {version} --variant {variant}`"
     )
+
+
+def require_built(controllers: Sequence[str], variant: str = LOCKSTEP) -> None:
+    """FirmwareBuildError naming the command that builds it when `controllers` name firmware
+    in the loop (registry.FIRMWARE_CONTROLLER_NAMES) and its `variant` is not built: a
+    comparison or a campaign says so before its first flight."""
+    if any(name in FIRMWARE_CONTROLLER_NAMES for name in controllers):
+        cached_build(variant=variant)
 
 
 def build_sitl(version: str = DEFAULT_VERSION, variant: str = LOCKSTEP) -> SitlBuild:

@@ -3,13 +3,14 @@ configure over its CLI (TCP), exchange packets (UDP), stop (also on SIGINT, and 
 bench: the child gets SIGTERM when its parent dies).
 
 The SITL's ports are fixed at compile time, so one firmware flight runs at a time on a machine:
-a lock file in the cache says who holds them, and a second flight gets a clear error.
+a lock file in the cache says who holds them, and a second flight waits for it, saying so.
 """
 
 from __future__ import annotations
 
 import ctypes
 import fcntl
+import logging
 import os
 import select
 import shutil
@@ -42,6 +43,7 @@ SILENT_START_RESTARTS = 2
 """A firmware whose CLI never shows its prompt at start is started again this often."""
 PR_SET_PDEATHSIG = 1
 LOG_TAIL_LINES = 15
+LOG = logging.getLogger("quadcosim.link.firmware")
 
 
 class FirmwareError(SetupError):
@@ -288,19 +290,25 @@ class SitlProcess:
                 process.wait()
 
     def _take_ports(self) -> None:
+        """Hold the ports' lock file; while another firmware flight holds it, wait (saying
+        so once, naming its pid): firmware flights fly one at a time, never collide."""
         path = firmware_cache() / "ports.lock"
         handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(handle, 64, 0).decode(errors="replace").strip()
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.pread(handle, 64, 0).decode(errors="replace").strip()
+                LOG.warning(
+                    "waiting for the firmware flight of pid %s to end: the SITL's ports %s "
+                    "are fixed at compile time, so firmware flights fly one at a time",
+                    holder or "?",
+                    ", ".join(str(port) for port in FIRMWARE_PORTS),
+                )
+                fcntl.flock(handle, fcntl.LOCK_EX)
+        except BaseException:
             os.close(handle)
-            ports = ", ".join(str(port) for port in FIRMWARE_PORTS)
-            raise FirmwareError(
-                f"another firmware flight (pid {holder or '?'}) holds the SITL's ports "
-                f"{ports}, fixed at compile time: fly firmware flights one at a time "
-                "(compare/campaigns: --workers 1)"
-            ) from None
+            raise
         os.ftruncate(handle, 0)
         os.pwrite(handle, str(os.getpid()).encode(), 0)
         self._lock = handle

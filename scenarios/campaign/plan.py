@@ -28,7 +28,7 @@ from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign.factors import apply_factor_values, link_from_values, own_value
 from quadcosim.scenarios.campaign.sampling import Sample, grid_cells
 from quadcosim.scenarios.campaign.spec import CampaignError, CampaignSpec
-from quadcosim.scenarios.executor.flight_spec import FlightSpec
+from quadcosim.scenarios.executor.flight_spec import FlightSpec, transport_for
 from quadcosim.scenarios.spec.scenario import Scenario
 
 __all__ = ["PlannedFlight", "plan_flights", "scenario_document", "source_hash"]
@@ -112,6 +112,7 @@ def plan_flights(spec: CampaignSpec, samples: list[Sample]) -> list[PlannedFligh
                             factors=dict(values),
                             scenario=scenario,
                             link=link,
+                            transport=transport_for(controller),
                         )
                     )
     return flights

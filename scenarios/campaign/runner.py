@@ -25,6 +25,7 @@ from typing import Any, TextIO
 
 from quadcosim import __version__
 from quadcosim.errors import InputError, SetupError
+from quadcosim.link.firmware.sitl_build import require_built
 from quadcosim.registry import CAMPAIGN_MAX_SAMPLES
 from quadcosim.scenarios.campaign.campaign_folder import CAMPAIGN_FILE, read_campaign, read_flights
 from quadcosim.scenarios.campaign.journal import FlightTable, part_paths, read_table
@@ -132,6 +133,7 @@ def run_campaign(request: CampaignRequest, stream: TextIO | None = None) -> Camp
             f'is {spec.sampling!r} (use sampling = "random")'
         )
     _check_plants(spec)
+    require_built(spec.controllers)
     started = time.perf_counter()
     outcome = CampaignOutcome(Path(request.out))
     with ResultFolder(request.out, keep_earlier=True) as folder:

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from quadcosim.errors import InputError
-from quadcosim.registry import ALL_CONTROLLER_NAMES
+from quadcosim.registry import ALL_CONTROLLER_NAMES, FIRMWARE_CONTROLLER_NAMES
 from quadcosim.scenarios.campaign.factors import (
     FLIGHT_COMPUTER_KEY,
     Factor,
@@ -78,7 +78,7 @@ CAMPAIGN = Section(
     (
         Field("description", STRING, "", doc="free text"),
         Field("scenarios", NAMES, doc="shipped names or .toml paths (relative to this file)"),
-        Field("controllers", NAMES, choices=ALL_CONTROLLER_NAMES),
+        Field("controllers", NAMES, choices=ALL_CONTROLLER_NAMES + FIRMWARE_CONTROLLER_NAMES),
         Field("samples", INTEGER, limit=Count(1, MAX_SAMPLES), doc="sobol: a power of 2"),
         Field("sampling", STRING, DEFAULT_SAMPLING, choices=SAMPLING_KINDS),
         Field("duration_s", NUMBER, None, SCENARIO_LIMITS["duration_s"], doc="every scenario's"),

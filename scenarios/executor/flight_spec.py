@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.link.simulator.transport_options import TransportOptions
-from quadcosim.registry import INPROC
+from quadcosim.registry import FIRMWARE_CONTROLLER_NAMES, INPROC, LOCKSTEP
 from quadcosim.scenarios.flight.link_model import LinkModel
 from quadcosim.scenarios.spec.scenario import Scenario
 
@@ -32,3 +32,9 @@ class FlightSpec:
     config: ControllerConfig | None = None
     gcs: str | None = None
     gcs_wait_s: float = 0.0
+
+
+def transport_for(controller: str) -> str:
+    """The transport a comparison or a campaign flies `controller` over: firmware in the loop
+    (registry.FIRMWARE_CONTROLLER_NAMES) in lockstep, its own process; ours in process."""
+    return LOCKSTEP if controller in FIRMWARE_CONTROLLER_NAMES else INPROC

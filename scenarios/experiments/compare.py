@@ -21,8 +21,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
 from quadcosim.errors import InputError
-from quadcosim.registry import ALL_CONTROLLER_NAMES, PAPER_SCENARIOS
-from quadcosim.scenarios.executor.flight_spec import FlightSpec
+from quadcosim.link.firmware.sitl_build import require_built
+from quadcosim.registry import ALL_CONTROLLER_NAMES, FIRMWARE_CONTROLLER_NAMES, PAPER_SCENARIOS
+from quadcosim.scenarios.executor.flight_spec import FlightSpec, transport_for
 from quadcosim.scenarios.experiments.compare_figures import FIGURES
 from quadcosim.scenarios.experiments.compare_flights import PlanInterrupted, fly_plan, pair
 from quadcosim.scenarios.experiments.compare_summary import (
@@ -71,6 +72,11 @@ def parse_names(
     return names
 
 
+COMPARABLE_CONTROLLER_NAMES = ALL_CONTROLLER_NAMES + FIRMWARE_CONTROLLER_NAMES
+"""What `--controllers` may name: ours (the default set) and, opt-in, firmware in the loop
+(flown in lockstep, one firmware flight at a time: its ports are fixed at compile time)."""
+
+
 class CompareInterrupted(KeyboardInterrupt):
     """The user stopped the comparison; `comparison` holds every flight finished before, the
     interrupted one (status interrupted) and the list of those not flown."""
@@ -95,6 +101,10 @@ def run_compare(
 ) -> Comparison:
     """Fly every controller on every scenario in-process, with progress on `stream`.
 
+    Controllers: COMPARABLE_CONTROLLER_NAMES; firmware in the loop flies in lockstep (a
+    FirmwareBuildError naming the build command before the first flight when it is not built),
+    one firmware flight at a time however many workers (the others wait for its ports).
+
     Scenarios are names or .toml paths; all are loaded (and shortened to duration_s) before the
     first flight, so a bad one fails at once. workers: processes flying at once (None: one per
     core, as `quadcosim compare` does; capped at the number of flights); 1 (the default, so a
@@ -109,7 +119,8 @@ def run_compare(
     """
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"workers must be a whole number >= 1 or None, got {workers!r}")
-    controllers = parse_names(controllers, ALL_CONTROLLER_NAMES, "controllers")
+    controllers = parse_names(controllers, COMPARABLE_CONTROLLER_NAMES, "controllers")
+    require_built(controllers)
     loaded = tuple(
         _load(s, duration_s).with_plant_fmu(plant_fmu).with_flight_computer(flight_computer)
         for s in parse_names(scenarios, None, "scenarios")
@@ -118,7 +129,11 @@ def run_compare(
     for scenario in loaded:
         check_memory(scenario)
     empty = Comparison((), loaded, controllers, duration_s)
-    plan = [FlightSpec(f"{s.name}/{c}", s, c) for s in loaded for c in controllers]
+    plan = [
+        FlightSpec(f"{s.name}/{c}", s, c, transport=transport_for(c))
+        for s in loaded
+        for c in controllers
+    ]
     workers = min(workers or usable_cores(), len(plan))
     fly = functools.partial(fly_plan, plan, workers=workers, fmu_path=fmu_path, stream=stream)
     if out_dir is None:

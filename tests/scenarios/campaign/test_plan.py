@@ -175,3 +175,13 @@ samples = 40
         s for s in draw_samples(spec) if s.values["plant.mass_scale"] < 0.1
     )  # the first sample out of range is the one named
     assert f"sample {bad.index} " in message
+
+
+def test_firmware_is_taken_by_name_and_planned_in_lockstep_beside_ours_in_process() -> None:
+    spec, flights = planned(
+        CROSSED.replace('["pid", "mpc", "parallel"]', '["pid", "betaflight-pid"]')
+    )
+    assert {(f.controller, f.transport) for f in flights} == {
+        ("pid", "inproc"),
+        ("betaflight-pid", "lockstep"),
+    }

@@ -237,3 +237,18 @@ def test_ctrl_c_keeps_every_finished_flight(tmp_path, interruptible) -> None:
     stored = read_table(out)
     assert 0 < stored.num_rows < 160
     assert not {"failed", "interrupted"} & set(stored.column("status").to_pylist())
+
+
+def test_firmware_not_built_is_an_error_naming_the_command_before_any_flight(
+    tmp_path, monkeypatch
+) -> None:
+    from quadcosim.link.firmware.sitl_build import FirmwareBuildError
+
+    monkeypatch.setenv("QUADCOSIM_CACHE_DIR", str(tmp_path / "empty-cache"))
+    campaign = tmp_path / "firmware.toml"
+    text = BIG.format(samples=1).replace('["pid", "mpc"]', '["pid", "betaflight-pid"]')
+    campaign.write_text(text, encoding="utf-8")
+    out = tmp_path / "out"
+    with pytest.raises(FirmwareBuildError, match="run `quadcosim firmware build betaflight"):
+        run_campaign(CampaignRequest(campaign, out, workers=1, report=False))
+    assert not out.exists()
