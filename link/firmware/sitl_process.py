@@ -60,9 +60,13 @@ def _die_with_parent() -> None:
 class SitlProcess:
     """The SITL executable of `build` run in `folder` (its eeprom.bin and log live there)."""
 
-    def __init__(self, build: SitlBuild, folder: Path) -> None:
+    def __init__(self, build: SitlBuild, folder: Path, preload: Path | None = None) -> None:
+        """preload: a library the configured firmware runs with (LD_PRELOAD; the lockstep
+        clock, link/firmware/lockstep_clock.py), not while it is being configured."""
         self.build = build
         self.folder = folder
+        self.preload = preload
+        self._configured = False
         self.log_path = folder / "firmware.log"
         self._process: subprocess.Popen | None = None
         self._lock: int | None = None
@@ -88,10 +92,14 @@ class SitlProcess:
         self._launch()
 
     def _launch(self) -> None:
+        env, command = None, [*_line_buffered(), str(self.build.executable), HOST]
+        if self._configured and self.preload is not None:  # it line-buffers stdout itself
+            env, command = {**os.environ, "LD_PRELOAD": str(self.preload)}, command[-2:]
         with open(self.log_path, "ab") as log:
             self._process = subprocess.Popen(
-                [*_line_buffered(), str(self.build.executable), HOST],
+                command,
                 cwd=self.folder,
+                env=env,
                 stdin=subprocess.DEVNULL,
                 stdout=log,
                 stderr=subprocess.STDOUT,
@@ -113,6 +121,7 @@ class SitlProcess:
                     )
             cli.sendall(b"save\r\n")
             self._wait_exit(cli)
+        self._configured = True
         self._launch()
 
     def _cli_prompt(self, silent_restarts: int = 0) -> socket.socket:

@@ -27,6 +27,7 @@ from quadcosim.controller.mpc_models import cascade_model
 from quadcosim.controller.pid_controller import PidController
 from quadcosim.errors import FlightFailed, InputError
 from quadcosim.link.firmware.imu import FC_IN_BODY, Imu, fc_euler_rad, rotation_zyx
+from quadcosim.link.firmware.lockstep_clock import clock_library
 from quadcosim.link.firmware.motors import EscModel, Motors
 from quadcosim.link.firmware.sitl_build import cached_build
 from quadcosim.link.firmware.sitl_config import (
@@ -41,11 +42,9 @@ from quadcosim.link.firmware.sitl_process import ANSWER_TIMEOUT_S, FirmwareError
 from quadcosim.link.firmware.sitl_wire import HOST, PORT_MOTORS, pack_rc
 from quadcosim.registry import LOCKSTEP, REALTIME
 
-STAMP_STEP_S = 0.005
-"""The timestamp step between state packets [s]. The SITL's clock is the wall clock scaled by
-(timestamp step) / (wall time between packets); a step of 5 ms (not the 1 ms the plant moves)
-lets the firmware's clock run ahead while the bench waits, so its next PID slot comes soon.
-Its PID runs once per packet (lockstep build) on its fixed dT of 1 ms either way."""
+STAMP_STEP_S = FIRMWARE_PERIOD_S
+"""The timestamp step between lockstep state packets [s]: the plant's step. Under the lockstep
+clock (link/firmware/lockstep_clock.py) the firmware's clock is these timestamps."""
 ARM_TIMEOUT_PACKETS = 4000
 """State packets the firmware gets to arm and spin the motors before the flight fails."""
 ARM_TIMEOUT_S = 60.0
@@ -53,10 +52,10 @@ ARM_TIMEOUT_S = 60.0
 SILENT_RESTART_S = 10.0
 """Before the flight, a firmware that answers nothing for this long [s] is started again
 (one of about twenty starts here hung after its first state packet, its CLI dead too)."""
-PREFLIGHT_ANSWER_S = 0.05
-"""Before the flight an answer later than this [s] is given up, and the next packet goes: the
-SITL's clock may start nearly stopped (its first rate estimate after a pause of over 500 ms
-divides by the time since boot), and only further packets restart it."""
+PREFLIGHT_ANSWER_S = 2.0
+"""Before the flight an answer later than this [s] is given up, and the next packet goes.
+Under the lockstep clock every state packet is answered (in well under a millisecond here),
+so a wait this long is a start that hung (SILENT_RESTART_S)."""
 ARM_TOGGLE_PACKETS = 250
 """AUX1 is low, then high, for this many packets each, over and over until the firmware arms:
 a switch that was high while arming was still disabled (calibrating, no RC yet) must go low
@@ -156,8 +155,9 @@ class FirmwareTransport:
         """Start the firmware and configure it (it is armed at the first exchange, on the
         flight's initial state)."""
         build = cached_build(variant=self.name)
+        clock = None if self.pace is not None else clock_library()
         folder = Path(tempfile.mkdtemp(prefix="quadcosim-betaflight-"))
-        self.sitl = SitlProcess(build, folder)
+        self.sitl = SitlProcess(build, folder, preload=clock)
         self.outer.reset()
         self.imu.reset()
         self._packets, self._answer_s = 0, []
@@ -215,7 +215,7 @@ class FirmwareTransport:
         assert sitl is not None
         if self.pace is not None:
             return self.pace.exchange(sitl, self.imu.packet, state, channels, flying)
-        stamp = self._packets * STAMP_STEP_S
+        stamp = (self._packets + 1) * STAMP_STEP_S
         sitl.send_rc(pack_rc(stamp, channels))
         sent = time.perf_counter()
         packet = self.imu.packet(stamp, state).pack()
