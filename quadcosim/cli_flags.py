@@ -176,7 +176,8 @@ def add_run_commands(commands: argparse._SubParsersAction) -> None:
     compare.add_argument(
         "--controllers",
         default=",".join(ALL_CONTROLLER_NAMES),
-        help="comma-separated (default: %(default)s)",
+        help="comma-separated (default: %(default)s); opt-in, firmware in the loop: "
+        f"{', '.join(FIRMWARE_CONTROLLER_NAMES)} (docs/firmware.md)",
     )
     compare.add_argument(
         "--scenarios",

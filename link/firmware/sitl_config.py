@@ -7,10 +7,15 @@ PTERM_SCALE * P * e / 1000 (e in deg/s) times the motor range (1 - idle). On the
 (mounted 45 degrees, motors.py) each of the four rotors sits l / sqrt(2) off the roll and pitch
 axes, so a rate error e [rad/s] gives the angular acceleration
     alpha = 4 (l / sqrt 2) f'(u_hover) (1 - idle) PTERM_SCALE P (180 / pi) / 1000 / I e,
-and P is chosen for a rate-loop crossover RATE_BANDWIDTH_RAD_S (about a third of the motor
-lag's corner 1/tau); I and D follow as ratios of P (Ki/Kp, Kd/Kp), yaw the same way with the
-reaction torque k_m f instead of the arm. ANGLE's gain (angle_p_gain / 10 [1/s]) puts the
-attitude loop at a third of the rate loop.
+and P is chosen for a rate-loop crossover RATE_BANDWIDTH_RAD_S; I and D follow as ratios of P
+(Ki/Kp, Kd/Kp), yaw the same way with the reaction torque k_m f instead of the arm. ANGLE's
+gain (angle_p_gain / 10 [1/s]) puts the attitude loop at ANGLE_BANDWIDTH_RAD_S, 0.4 of the rate
+loop's. The crossover: the rate loop's open loop, P (1 + Kd/Kp s + Ki/Kp / s) / (I s) through
+the motor lag 1 / (tau s + 1) (tau 30 ms) and the PID's 1 ms period, keeps a phase margin of
+54 degrees at 25 rad/s (57 at 15, 52 at 30, 50 at 38). 15 rad/s, the first choice, gave the
+paper's figure-8 an RMSE of 0.171 m; 20, 25, 30 and 35 rad/s (the attitude at 0.4 of each) gave
+0.152, 0.145, 0.141 and 0.141 m (docs/firmware.md, "Configuration"): 25 is where the figure-8
+meets its goal (0.15 m), and past it the RMSE gains under 3 % while the margin keeps falling.
 """
 
 from __future__ import annotations
@@ -39,8 +44,8 @@ ANGLE_LIMIT_DEG = 60
 """angle_limit: full stick is this attitude in ANGLE mode."""
 YAW_RATE_LIMIT_DEG_S = 200
 """Yaw full stick [deg/s] (linear: center sensitivity = max rate, no expo)."""
-RATE_BANDWIDTH_RAD_S = 15.0
-ANGLE_BANDWIDTH_RAD_S = 6.0
+RATE_BANDWIDTH_RAD_S = 25.0
+ANGLE_BANDWIDTH_RAD_S = 10.0
 INTEGRAL_RATIO_1_S = 4.0
 DERIVATIVE_RATIO_S = 0.008
 YAW_BANDWIDTH_RAD_S = 3.0

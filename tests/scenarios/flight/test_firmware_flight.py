@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from quadcosim.errors import InputError
+from quadcosim.link.firmware.sitl_config import FIRMWARE_PERIOD_S
 from quadcosim.registry import LOCKSTEP
 from quadcosim.scenarios.executor.flight_worker import run_flight
 from quadcosim.scenarios.spec.scenario import load_scenario
@@ -34,7 +35,11 @@ def _fly(name: str, duration_s: float):
 
 @pytest.fixture(scope="module")
 def flights(firmware):
-    return {"hover": _fly("hover", HOVER_S), "figure8": _fly("figure8", FIGURE8_S)}
+    return {
+        "hover": _fly("hover", HOVER_S),
+        "figure8": _fly("figure8", FIGURE8_S),
+        "hover again": _fly("hover", HOVER_S),
+    }
 
 
 def _errors_after_settle(result) -> np.ndarray:
@@ -58,6 +63,31 @@ def test_figure8_tracks_without_divergence(flights):
     assert figure8.status == "completed"
     errors = _errors_after_settle(figure8)
     assert float(np.sqrt(np.mean(errors**2))) <= FIGURE8_RMSE_M
+
+
+def test_two_lockstep_flights_are_bit_identical(flights):
+    """The lockstep clock (link/firmware/lockstep_clock.py): the firmware's main loop runs on
+    the packets' time, so the same flight twice is the same bit for bit (without it two
+    hovers parted at step 3, by up to 0.15 mm)."""
+    first, again = flights["hover"].record, flights["hover again"].record
+    steps = first.completed_steps
+    assert again.completed_steps == steps == round(HOVER_S / (first.time_s[1] - first.time_s[0]))
+    position = np.asarray(first.position_m)[:steps]
+    assert np.ptp(position[:, 2]) > 0.0  # it moves: an equality that can fail
+    for field in ("position_m", "velocity_m_s", "rotor_thrusts_n"):
+        assert np.array_equal(
+            np.asarray(getattr(first, field))[:steps], np.asarray(getattr(again, field))[:steps]
+        ), field
+    assert flights["hover"].timing["packets"] == flights["hover again"].timing["packets"]
+
+
+def test_every_state_packet_is_answered_once(flights):
+    """Lockstep: one motor packet per state packet, before and during the flight (the
+    firmware's PID runs once per packet; a second answer, or none, would shift every step)."""
+    for name in ("hover", "figure8"):
+        timing, record = flights[name].timing, flights[name].record
+        grid_steps = round((record.time_s[1] - record.time_s[0]) / FIRMWARE_PERIOD_S)
+        assert timing["packets"] == timing["packets_to_arm"] + record.completed_steps * grid_steps
 
 
 def test_the_firmware_does_not_fly_in_process():

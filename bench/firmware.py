@@ -1,0 +1,137 @@
+"""Benchmark: Betaflight SITL in the loop, lockstep — accuracy, reproducibility, wall time.
+
+Run: python bench/firmware.py [--rounds R] (needs `quadcosim firmware build betaflight
+--variant lockstep`). Each round flies, interleaved so load on the machine hits them alike:
+betaflight-pid on a 10 s hover and on the paper's 20 s figure-8, betaflight-mpc on the
+figure-8, and the in-process PID on the figure-8 for the speed it is measured against. The
+firmware's wall time includes its start, configuration and arming. Whether every round's
+trajectory is the same bit for bit is a column. Prints the table and the goals (the issue's),
+writes bench/results/firmware.json.
+"""
+
+from __future__ import annotations
+
+from quadcosim.threads import limit_blas_threads
+
+limit_blas_threads()
+
+import argparse
+import time
+
+import numpy as np
+from bench_results import goal, print_report, spread, spread_text, write_results
+
+from quadcosim.registry import INPROC, LOCKSTEP
+from quadcosim.scenarios.executor.flight_worker import run_flight
+from quadcosim.scenarios.spec.scenario import load_scenario
+
+CASES = (
+    ("hover", 10.0, "betaflight-pid", LOCKSTEP),
+    ("figure8", 20.0, "betaflight-pid", LOCKSTEP),
+    ("figure8", 20.0, "betaflight-mpc", LOCKSTEP),
+    ("figure8", 20.0, "pid", INPROC),
+)
+"""(scenario, duration [s], controller, transport), in the order of a round."""
+SETTLE_S = 2.0
+HOVER_BOUND_M = 0.05
+FIGURE8_RMSE_M = 0.15
+
+
+def fly(scenario: str, duration_s: float, controller: str, transport: str) -> dict:
+    flown = load_scenario(scenario).with_duration(duration_s)
+    started = time.perf_counter()
+    result = run_flight(flown, controller, transport=transport)
+    wall_s = time.perf_counter() - started
+    record = result.record
+    steps = record.completed_steps
+    position = np.asarray(record.position_m)[:steps]
+    error = np.linalg.norm(position - np.asarray(record.reference_m)[:steps], axis=1)
+    settled = error[np.asarray(record.time_s)[:steps] >= SETTLE_S]
+    timing = result.timing or {}
+    return {
+        "status": result.status,
+        "rmse_m": float(np.sqrt(np.mean(error**2))),
+        "settled_rmse_m": float(np.sqrt(np.mean(settled**2))),
+        "settled_max_m": float(settled.max()),
+        "wall_s": wall_s,
+        "answer_ms_median": timing.get("answer_ms_median", float("nan")),
+        "position": position,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args()
+    fly("hover", 1.0, "pid", INPROC)  # warm-up: FMU build, fuzzy table, imports
+    runs: dict[tuple, list[dict]] = {case: [] for case in CASES}
+    for _ in range(args.rounds):
+        for case in CASES:
+            runs[case].append(fly(*case))
+    rows = []
+    for case, flown in runs.items():
+        scenario, duration_s, controller, transport = case
+        first = flown[0]
+        same = all(np.array_equal(r["position"], first["position"]) for r in flown[1:])
+        walls = [r["wall_s"] for r in flown]
+        answers = [r["answer_ms_median"] for r in flown]
+        rows.append(
+            [
+                f"{scenario} {duration_s:g} s",
+                f"{controller} ({transport})",
+                "/".join(sorted({r["status"] for r in flown})),
+                f"{first['rmse_m']:.3f}",
+                f"{first['settled_rmse_m']:.3f}",
+                f"{first['settled_max_m']:.3f}",
+                "yes" if same else "**no**",
+                spread_text(walls, 1),
+                spread_text([duration_s / w for w in walls], 2),
+                "–" if np.isnan(answers).all() else spread_text(answers, 3),
+            ]
+        )
+    columns = ["flight", "controller", "status", "RMSE m", "RMSE after 2 s m",
+               "max after 2 s m", "rounds bit-identical", "wall s", "× real time",
+               "answer ms (median)"]  # fmt: skip
+    tables = [
+        {
+            "title": f"{args.rounds} interleaved rounds: median (min–max); the firmware's wall "
+            "time includes its start, configuration and arming",
+            "columns": columns,
+            "rows": rows,
+        }
+    ]
+    hover = runs[CASES[0]]
+    figure8 = runs[CASES[1]]
+    identical = all(
+        np.array_equal(r["position"], flown[0]["position"])
+        for flown in runs.values()
+        for r in flown[1:]
+    )
+    goals = [
+        goal(
+            "hover 10 s, lockstep: max error after 2 s [m]",
+            hover[0]["settled_max_m"],
+            HOVER_BOUND_M,
+            f"{hover[0]['settled_max_m']:.3f}",
+        ),
+        goal(
+            "figure-8 20 s, lockstep, betaflight-pid: RMSE [m]",
+            figure8[0]["rmse_m"],
+            FIGURE8_RMSE_M,
+            f"{figure8[0]['rmse_m']:.3f}",
+        ),
+        {
+            "what": "lockstep flights of the same scenario",
+            "target": "identical",
+            "measured": "bit-identical" if identical else "differ",
+            "met": identical,
+        },
+    ]
+    wall = spread([r["wall_s"] for r in hover])["median"]
+    print_report(tables, goals)
+    print(f"\n10 s hover in {wall:.1f} s of wall time")
+    write_results("firmware", {"rounds": args.rounds, "tables": tables, "goals": goals})
+
+
+if __name__ == "__main__":
+    main()
