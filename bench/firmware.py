@@ -50,8 +50,9 @@ def fly(scenario: str, duration_s: float, controller: str, transport: str) -> di
     timing = result.timing or {}
     return {
         "status": result.status,
-        "rmse_m": float(np.sqrt(np.mean(error**2))),
-        "settled_rmse_m": float(np.sqrt(np.mean(settled**2))),
+        "rmse_m": result.metrics["rmse_m"],
+        "rmse_settled_m": result.metrics["rmse_settled_m"],
+        "norm_rmse_m": float(np.sqrt(np.mean(error**2))),
         "settled_max_m": float(settled.max()),
         "wall_s": wall_s,
         "answer_ms_median": timing.get("answer_ms_median", float("nan")),
@@ -63,7 +64,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
-    fly("hover", 1.0, "pid", INPROC)  # warm-up: FMU build, fuzzy table, imports
+    fly("hover", 3.0, "pid", INPROC)  # warm-up: FMU build, fuzzy table, imports
     runs: dict[tuple, list[dict]] = {case: [] for case in CASES}
     for _ in range(args.rounds):
         for case in CASES:
@@ -81,7 +82,8 @@ def main() -> None:
                 f"{controller} ({transport})",
                 "/".join(sorted({r["status"] for r in flown})),
                 f"{first['rmse_m']:.3f}",
-                f"{first['settled_rmse_m']:.3f}",
+                f"{first['rmse_settled_m']:.3f}",
+                f"{first['norm_rmse_m']:.3f}",
                 f"{first['settled_max_m']:.3f}",
                 "yes" if same else "**no**",
                 spread_text(walls, 1),
@@ -89,13 +91,15 @@ def main() -> None:
                 "–" if np.isnan(answers).all() else spread_text(answers, 3),
             ]
         )
-    columns = ["flight", "controller", "status", "RMSE m", "RMSE after 2 s m",
-               "max after 2 s m", "rounds bit-identical", "wall s", "× real time",
+    columns = ["flight", "controller", "status", "RMSE m", "settled m", "RMSE of |e| m",
+               "max |e| after 2 s m", "rounds bit-identical", "wall s", "× real time",
                "answer ms (median)"]  # fmt: skip
     tables = [
         {
-            "title": f"{args.rounds} interleaved rounds: median (min–max); the firmware's wall "
-            "time includes its start, configuration and arming",
+            "title": f"{args.rounds} interleaved rounds: median (min–max). RMSE and settled "
+            "(after 2 s): the bench's composite RMSE, as compare's table (the 3-D error norm's "
+            "RMS / sqrt 3); RMSE of |e|: the 3-D norm's RMS; the firmware's wall time includes "
+            "its start, configuration and arming",
             "columns": columns,
             "rows": rows,
         }
@@ -115,7 +119,7 @@ def main() -> None:
             f"{hover[0]['settled_max_m']:.3f}",
         ),
         goal(
-            "figure-8 20 s, lockstep, betaflight-pid: RMSE [m]",
+            "figure-8 20 s, lockstep, betaflight-pid: RMSE [m] (compare's)",
             figure8[0]["rmse_m"],
             FIGURE8_RMSE_M,
             f"{figure8[0]['rmse_m']:.3f}",
