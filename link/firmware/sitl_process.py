@@ -154,7 +154,12 @@ class SitlProcess:
 
     def arming_flags(self) -> str:
         """The firmware's `status` line of arming disable flags (entering its CLI adds CLI);
-        '' when it cannot say."""
+        '' when it cannot say. Under the lockstep clock its CLI runs only on the real clock:
+        SIGUSR1 ends the lockstep first (for good: ask this only of a flight that is over)."""
+        process = self._process
+        if self._configured and self.preload is not None and process is not None:
+            if process.poll() is None:
+                process.send_signal(signal.SIGUSR1)
         try:
             with self._cli_prompt() as cli:
                 cli.sendall(b"status\r\n")

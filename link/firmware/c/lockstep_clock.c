@@ -17,7 +17,11 @@
  *
  * So what the main loop does between two packets depends on the packets alone, not on the
  * wall clock or on how the three threads happen to be scheduled. Other clocks, and every other
- * thread's sleeps, are the real ones (the CLI's TCP thread keeps real time). It also makes
+ * thread's sleeps, are the real ones (the CLI's TCP thread keeps real time).
+ *
+ * SIGUSR1 ends the lockstep for good: the main thread runs on on the real clock (its time goes
+ * on from where it was), so its CLI answers again (the bench asks it for the arming-disable
+ * flags when a flight fails). It also makes
  * the firmware's stdout line-buffered (as `stdbuf -oL`, whose own preload would replace it).
  */
 #define _GNU_SOURCE
@@ -25,6 +29,7 @@
 #include <errno.h>
 #include <netinet/in.h>
 #include <pthread.h>
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -55,6 +60,10 @@ static unsigned long long releases = 0;     /* how often the main thread was let
 static int state_seen = 0;                  /* a state packet came */
 static double rc_done_stamp = -1.0;         /* the newest RC packet taken in whole */
 static int fd_port[MAX_FD];                 /* bound port + 1 of each socket, 0: not looked up */
+static volatile sig_atomic_t free_running = 0; /* SIGUSR1 came: the real clock from now on */
+static long long free_offset_ns = 0;        /* main_ns - the real clock, from then on */
+static int free_offset_set = 0;
+#define FREE_POLL_NS 50000000L              /* a stopped main thread looks for SIGUSR1 so often */
 
 static __thread int role = ROLE_OTHER;
 static __thread int is_main = -1;
@@ -68,6 +77,11 @@ static ssize_t (*real_sendto)(int, const void *, size_t, int, const struct socka
 static ssize_t (*real_recvfrom)(int, void *, size_t, int, struct sockaddr *, socklen_t *);
 static int (*real_select)(int, fd_set *, fd_set *, fd_set *, struct timeval *);
 
+static void on_free_run(int signal_number) {
+    (void)signal_number;
+    free_running = 1;
+}
+
 __attribute__((constructor)) static void resolve(void) {
     real_clock_gettime = dlsym(RTLD_NEXT, "clock_gettime");
     real_nanosleep = dlsym(RTLD_NEXT, "nanosleep");
@@ -75,6 +89,16 @@ __attribute__((constructor)) static void resolve(void) {
     real_recvfrom = dlsym(RTLD_NEXT, "recvfrom");
     real_select = dlsym(RTLD_NEXT, "select");
     setvbuf(stdout, NULL, _IOLBF, 0); /* the firmware's log is whole up to its last line */
+    struct sigaction action;
+    memset(&action, 0, sizeof action);
+    action.sa_handler = on_free_run;
+    sigaction(SIGUSR1, &action, NULL);
+}
+
+static long long real_ns(void) {
+    struct timespec now;
+    real_clock_gettime(CLOCK_MONOTONIC, &now);
+    return (long long)now.tv_sec * NS_PER_S + now.tv_nsec;
 }
 
 static int main_thread(void) {
@@ -108,31 +132,46 @@ static struct timespec wait_deadline(void) {
     return until;
 }
 
-/* The main thread (lock held) stops until it is let go. */
+/* The main thread (lock held) stops until it is let go (or SIGUSR1 comes). */
 static void stop_main(void) {
     unsigned long long seen = releases;
     main_stopped = 1;
     pthread_cond_broadcast(&changed);
-    while (releases == seen) pthread_cond_wait(&changed, &lock);
+    while (releases == seen && !free_running) {
+        struct timespec until;
+        real_clock_gettime(CLOCK_REALTIME, &until);
+        until.tv_nsec += FREE_POLL_NS;
+        if (until.tv_nsec >= NS_PER_S) {
+            until.tv_sec += 1;
+            until.tv_nsec -= NS_PER_S;
+        }
+        pthread_cond_timedwait(&changed, &lock, &until);
+    }
     main_stopped = 0;
 }
 
 /* The main thread's time moves step_ns (lock held), stopping at the horizon. */
 static void advance(long long step_ns) {
+    if (free_running) {
+        if (!free_offset_set) free_offset_ns = main_ns - real_ns(), free_offset_set = 1;
+        long long now_ns = real_ns() + free_offset_ns;
+        if (now_ns > main_ns) main_ns = now_ns;
+        return;
+    }
     long long target = main_ns + step_ns;
-    while (target > horizon_ns) {
+    while (target > horizon_ns && !free_running) {
         target -= horizon_ns - main_ns;
         main_ns = horizon_ns;
         stop_main();
     }
-    main_ns = target;
+    if (!free_running) main_ns = target;
 }
 
 /* A packet's thread (lock held) waits for the main thread to stop: then what it writes
  * lands between two of the main loop's steps, the same ones every run. */
 static void wait_main_stopped(void) {
     struct timespec until = wait_deadline();
-    while (!main_stopped)
+    while (!main_stopped && !free_running)
         if (!wait_changed(&until)) {
             fprintf(stderr, "[lockstep_clock] the main thread did not stop within %d s\n", WAIT_S);
             return;
@@ -156,7 +195,7 @@ int clock_gettime(clockid_t clock, struct timespec *time) {
 }
 
 int nanosleep(const struct timespec *asked, struct timespec *left) {
-    if (!main_thread()) return real_nanosleep(asked, left);
+    if (!main_thread() || free_running) return real_nanosleep(asked, left);
     pthread_mutex_lock(&lock);
     advance((long long)asked->tv_sec * NS_PER_S + asked->tv_nsec);
     pthread_mutex_unlock(&lock);
@@ -177,7 +216,7 @@ ssize_t sendto(int fd, const void *data, size_t size, int flags, const struct so
         sent = real_sendto(fd, data, size, flags, to, to_size);
         pthread_mutex_lock(&lock);
     }
-    stop_main();
+    if (!free_running) stop_main();
     horizon_ns = main_ns + HORIZON_NS;
     pthread_mutex_unlock(&lock);
     return sent;
