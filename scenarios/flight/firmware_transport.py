@@ -52,10 +52,11 @@ ARM_TIMEOUT_S = 60.0
 SILENT_RESTART_S = 10.0
 """Before the flight, a firmware that answers nothing for this long [s] is started again
 (one of about twenty starts here hung after its first state packet, its CLI dead too)."""
-PREFLIGHT_ANSWER_S = 2.0
+PREFLIGHT_ANSWER_S = ANSWER_TIMEOUT_S
 """Before the flight an answer later than this [s] is given up, and the next packet goes.
 Under the lockstep clock every state packet is answered (in well under a millisecond here),
-so a wait this long is a start that hung (SILENT_RESTART_S)."""
+so a wait this long is a start that hung (SILENT_RESTART_S); a shorter one could give up on a
+slow first answer and pair the next packet with it."""
 ARM_TOGGLE_PACKETS = 250
 """AUX1 is low, then high, for this many packets each, over and over until the firmware arms:
 a switch that was high while arming was still disabled (calibrating, no RC yet) must go low

@@ -45,7 +45,7 @@
 #define READ_STEP_NS 250LL            /* simulated time one clock read of the main loop takes */
 #define HORIZON_NS 20000000LL         /* the main thread stops this long after it was let go */
 #define BOOT_HORIZON_NS 5000000000LL  /* ... and, before the first state packet, at this time */
-#define WAIT_S 2                      /* a wait for another thread that ends anyway (no hang) */
+#define WAIT_S 10                     /* a wait for another thread that ends anyway (no hang) */
 #define MAX_FD 4096
 #define NS_PER_S 1000000000LL
 
