@@ -29,11 +29,15 @@ def cmd_fmu_build(args: argparse.Namespace) -> int:
 
 
 def cmd_firmware_build(args: argparse.Namespace) -> int:
+    from quadcosim.link.firmware.lockstep_clock import clock_library
     from quadcosim.link.firmware.sitl_build import DEFAULT_VERSION, VARIANT_OPTIONS, build_sitl
+    from quadcosim.registry import LOCKSTEP
 
     for variant in args.variant or tuple(VARIANT_OPTIONS):
         built = build_sitl(args.version or DEFAULT_VERSION, variant)
         print(f"built {built.executable} ({args.firmware} {built.version}, {variant})")
+        if variant == LOCKSTEP:
+            print(f"built {clock_library()} (the lockstep clock)")
     return 0
 
 

@@ -72,3 +72,13 @@ def test_a_failed_build_shows_the_log_tail_and_path(private_cache):
 def test_unknown_variant_is_named():
     with pytest.raises(FirmwareBuildError, match="unknown SITL variant 'fast'"):
         sitl_build.variant_options("fast")
+
+
+def test_the_lockstep_build_brings_the_lockstep_clock(firmware, quadcosim_here):
+    """`quadcosim firmware build ... --variant lockstep` (cached here) compiles the lockstep
+    clock too, so CI's build before the suite leaves no compiling to the first flight."""
+    from quadcosim.link.firmware.lockstep_clock import clock_library
+
+    ran = quadcosim_here("firmware", "build", "betaflight", "--variant", LOCKSTEP)
+    assert ran.returncode == 0, ran.stderr
+    assert f"built {clock_library()} (the lockstep clock)" in ran.stdout
