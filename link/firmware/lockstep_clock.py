@@ -42,13 +42,19 @@ def clock_source() -> Path:
 
 def clock_library() -> Path:
     """The compiled library in the cache (keyed by its source, flags and gcc's version line),
-    compiled if missing; FirmwareBuildError with gcc's output when it does not compile."""
+    compiled if missing; FirmwareBuildError with gcc's output when it does not compile, or
+    when the cache's path holds a space or colon (LD_PRELOAD could not name it)."""
     source = clock_source()
     digest = hashlib.sha256()
     digest.update(file_digest(source).encode())
     digest.update(" ".join(GCC_FLAGS).encode())
     digest.update(compiler_version().encode())
     library = firmware_cache() / f"lockstep_clock-{digest.hexdigest()[:16]}.so"
+    if any(c.isspace() or c == ":" for c in str(library)):  # LD_PRELOAD's separators
+        raise FirmwareBuildError(
+            f"the lockstep clock cannot be preloaded from {library}: LD_PRELOAD splits paths "
+            "at spaces and colons; point QUADCOSIM_CACHE_DIR at a folder without them"
+        )
     if is_intact(library):
         return library
     check_tools(("gcc",))

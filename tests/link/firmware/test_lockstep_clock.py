@@ -30,3 +30,11 @@ def test_a_source_that_does_not_compile_names_gcc_and_its_error(monkeypatch, tmp
     with pytest.raises(FirmwareBuildError, match=r"did not compile \(`gcc (.|\n)*undeclared"):
         clock_library()
     assert not list((tmp_path / "firmware").glob("lockstep_clock-*.so"))
+
+
+def test_a_cache_path_ld_preload_would_split_is_refused_naming_the_setting(
+    monkeypatch, tmp_path
+) -> None:
+    monkeypatch.setenv("QUADCOSIM_CACHE_DIR", str(tmp_path / "my cache"))
+    with pytest.raises(FirmwareBuildError, match="spaces and colons; point QUADCOSIM_CACHE_DIR"):
+        clock_library()
