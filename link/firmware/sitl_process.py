@@ -3,13 +3,14 @@ configure over its CLI (TCP), exchange packets (UDP), stop (also on SIGINT, and 
 bench: the child gets SIGTERM when its parent dies).
 
 The SITL's ports are fixed at compile time, so one firmware flight runs at a time on a machine:
-a lock file in the cache says who holds them, and a second flight gets a clear error.
+a lock file in the cache says who holds them, and a second flight waits for it, saying so.
 """
 
 from __future__ import annotations
 
 import ctypes
 import fcntl
+import logging
 import os
 import select
 import shutil
@@ -42,6 +43,7 @@ SILENT_START_RESTARTS = 2
 """A firmware whose CLI never shows its prompt at start is started again this often."""
 PR_SET_PDEATHSIG = 1
 LOG_TAIL_LINES = 15
+LOG = logging.getLogger("quadcosim.link.firmware")
 
 
 class FirmwareError(SetupError):
@@ -58,9 +60,13 @@ def _die_with_parent() -> None:
 class SitlProcess:
     """The SITL executable of `build` run in `folder` (its eeprom.bin and log live there)."""
 
-    def __init__(self, build: SitlBuild, folder: Path) -> None:
+    def __init__(self, build: SitlBuild, folder: Path, preload: Path | None = None) -> None:
+        """preload: a library the configured firmware runs with (LD_PRELOAD; the lockstep
+        clock, link/firmware/lockstep_clock.py), not while it is being configured."""
         self.build = build
         self.folder = folder
+        self.preload = preload
+        self._configured = False
         self.log_path = folder / "firmware.log"
         self._process: subprocess.Popen | None = None
         self._lock: int | None = None
@@ -86,10 +92,14 @@ class SitlProcess:
         self._launch()
 
     def _launch(self) -> None:
+        env, command = None, [*_line_buffered(), str(self.build.executable), HOST]
+        if self._configured and self.preload is not None:  # it line-buffers stdout itself
+            env, command = {**os.environ, "LD_PRELOAD": str(self.preload)}, command[-2:]
         with open(self.log_path, "ab") as log:
             self._process = subprocess.Popen(
-                [*_line_buffered(), str(self.build.executable), HOST],
+                command,
                 cwd=self.folder,
+                env=env,
                 stdin=subprocess.DEVNULL,
                 stdout=log,
                 stderr=subprocess.STDOUT,
@@ -111,6 +121,7 @@ class SitlProcess:
                     )
             cli.sendall(b"save\r\n")
             self._wait_exit(cli)
+        self._configured = True
         self._launch()
 
     def _cli_prompt(self, silent_restarts: int = 0) -> socket.socket:
@@ -143,7 +154,12 @@ class SitlProcess:
 
     def arming_flags(self) -> str:
         """The firmware's `status` line of arming disable flags (entering its CLI adds CLI);
-        '' when it cannot say."""
+        '' when it cannot say. Under the lockstep clock its CLI runs only on the real clock:
+        SIGUSR1 ends the lockstep first (for good: ask this only of a flight that is over)."""
+        process = self._process
+        if self._configured and self.preload is not None and process is not None:
+            if process.poll() is None:
+                process.send_signal(signal.SIGUSR1)
         try:
             with self._cli_prompt() as cli:
                 cli.sendall(b"status\r\n")
@@ -288,19 +304,25 @@ class SitlProcess:
                 process.wait()
 
     def _take_ports(self) -> None:
+        """Hold the ports' lock file; while another firmware flight holds it, wait (saying
+        so once, naming its pid): firmware flights fly one at a time, never collide."""
         path = firmware_cache() / "ports.lock"
         handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(handle, 64, 0).decode(errors="replace").strip()
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.pread(handle, 64, 0).decode(errors="replace").strip()
+                LOG.warning(
+                    "waiting for the firmware flight of pid %s to end: the SITL's ports %s "
+                    "are fixed at compile time, so firmware flights fly one at a time",
+                    holder or "?",
+                    ", ".join(str(port) for port in FIRMWARE_PORTS),
+                )
+                fcntl.flock(handle, fcntl.LOCK_EX)
+        except BaseException:
             os.close(handle)
-            ports = ", ".join(str(port) for port in FIRMWARE_PORTS)
-            raise FirmwareError(
-                f"another firmware flight (pid {holder or '?'}) holds the SITL's ports "
-                f"{ports}, fixed at compile time: fly firmware flights one at a time "
-                "(compare/campaigns: --workers 1)"
-            ) from None
+            raise
         os.ftruncate(handle, 0)
         os.pwrite(handle, str(os.getpid()).encode(), 0)
         self._lock = handle
