@@ -3,22 +3,25 @@
 Workers are forked from a fork server that has imported the flight worker's modules and nothing
 else (multiprocessing's "forkserver": no thread, no flight, no FMU loaded; spawned where a
 platform has none), so a worker starts without importing numpy, scipy, OSQP and the FMU wrapper
-again (about 0.4 s of CPU each), inherits nothing but those imports, the kit and the caller's
-finish, and its state is only what its flights leave, which FlightWorker resets; each runs one
-BLAS thread (the fork server inherits the parent's environment, where the limit is set). A
-flight travels to its worker as a (index, spec) message on a pipe and comes back as what finish
-made of it (keep that small: a row, a file's name), so a worker killed mid-write cannot leave
-half a message that hangs the pool. A worker that dies (killed, out of memory, a crash in native
-code) is replaced; the flight it was flying goes back to the queue, up to `max_attempts` times,
-then is a FlightLost. Stopping (landed.py, stop_flag.py): the parent's KeyboardInterrupt
-(Ctrl-C, the command's SIGTERM handler) or a worker's flight ended by a SIGTERM raises the
-shared stop flag, and every flight under way ends at its next step. Every worker has ended when
-`run` returns or raises.
+again (about 0.4 s of CPU each), inherits nothing but those imports, the kit, the caller's
+finish, and the caller's environment variables and working directory as they are when the pool
+starts (as a spawned process would: the fork server's own are those of its start), and its state
+is only what its flights leave, which FlightWorker resets; each runs one BLAS thread (the fork
+server inherits the parent's environment, where the limit is set). A flight travels to its
+worker as a (index, spec) message on a pipe and comes back as what finish made of it (keep that
+small: a row, a file's name), so a worker killed mid-write cannot leave half a message that
+hangs the pool. A worker that dies (killed, out of memory, a crash in native code) is replaced;
+the flight it was flying goes back to the queue, up to `max_attempts` times, then is a
+FlightLost. Stopping (landed.py, stop_flag.py): the parent's KeyboardInterrupt (Ctrl-C, the
+command's SIGTERM handler) or a worker's flight ended by a SIGTERM raises the shared stop flag,
+and every flight under way ends at its next step. Every worker has ended when `run` returns or
+raises.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
 import pickle
 from collections import deque
 from collections.abc import Iterator, Sequence
@@ -172,7 +175,7 @@ class _Flights:
         parent, child = self.context.Pipe()
         process = self.context.Process(
             target=_serve,
-            args=(child, self.pool.kit, self.stop, self.finish),
+            args=(child, self.pool.kit, self.stop, self.finish, dict(os.environ), os.getcwd()),
             name="quadcosim-flight-worker",
             daemon=True,
         )
@@ -228,11 +231,21 @@ def _end(slot: _Slot) -> None:
 
 
 # ---- in a worker -----------------------------------------------------------------------------
-def _serve(connection: Connection, kit: WorkerKit, flag: StopFlag, finish: Finish[Any]) -> None:
+def _serve(
+    connection: Connection,
+    kit: WorkerKit,
+    flag: StopFlag,
+    finish: Finish[Any],
+    environment: dict[str, str],
+    working_directory: str,
+) -> None:
     """A worker process: fly each (index, spec) received and send what finish made of it, until
-    None (or the parent going away)."""
+    None (or the parent going away); in the caller's environment and working directory."""
     stop = WorkerStop(flag)
     stop.install()  # first: a Ctrl-C to the process group may come while this worker imports
+    os.environ.clear()
+    os.environ.update(environment)
+    os.chdir(working_directory)
     from quadcosim.scenarios.executor.flight_worker import FlightWorker
 
     worker = FlightWorker.from_kit(kit)

@@ -84,6 +84,30 @@ def hover_specs(count: int, duration_s: float) -> list[FlightSpec]:
     return [FlightSpec(f"hover/{i}", scenario, "pid") for i in range(count)]
 
 
+def where_the_worker_is(spec, flown, worker) -> tuple[str | None, str]:
+    """A finish: the worker's QUADCOSIM_TEST_MARK and working directory."""
+    return os.environ.get("QUADCOSIM_TEST_MARK"), os.getcwd()
+
+
+def test_a_worker_has_the_environment_and_directory_of_its_pool_s_start(
+    kit, monkeypatch, tmp_path
+) -> None:
+    """Workers fork from a fork server started by the first pool, with that moment's environment
+    and directory; a later pool's workers still see the caller's as they are then (a spawned
+    worker did; a cache folder set after the first pool was not seen before)."""
+    specs = hover_specs(1, 0.05)
+    seen = []
+    ProcessPool(kit, workers=1).run(
+        specs, where_the_worker_is, lambda landed: seen.append(landed.value)
+    )
+    monkeypatch.setenv("QUADCOSIM_TEST_MARK", "set after the first pool")
+    monkeypatch.chdir(tmp_path)
+    ProcessPool(kit, workers=1).run(
+        specs, where_the_worker_is, lambda landed: seen.append(landed.value)
+    )
+    assert seen[1] == ("set after the first pool", str(tmp_path)), seen
+
+
 def test_an_error_where_the_flight_flew_is_raised_here(kit) -> None:
     specs = hover_specs(3, 0.5)
     specs[1] = dataclasses.replace(specs[1], controller="no-such-controller")
