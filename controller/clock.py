@@ -15,6 +15,16 @@ class StepClock:
     def reset(self) -> None:
         self._last_s = math.nan
 
+    @property
+    def last_s(self) -> float:
+        """The time [s] of the previous call (NaN: none since reset); settable, for compiled code
+        that advances the clock for the controller (scenarios/flight/compiled_loop.py)."""
+        return self._last_s
+
+    @last_s.setter
+    def last_s(self, t_s: float) -> None:
+        self._last_s = t_s
+
     def advance(self, t_s: float) -> float:
         """dt [s] since the previous call; ValueError when time does not move forward."""
         dt = self.nominal_period_s if self._last_s != self._last_s else t_s - self._last_s

@@ -88,7 +88,8 @@ def binary_folder(fmi_version: int = DEFAULT_FMI_VERSION) -> tuple[str, str]:
     return f"{architecture}-{system}", suffix
 
 
-def _compiler() -> list[str]:
+def compiler() -> list[str]:
+    """The C compiler command: $CC (shell words), else `cc`."""
     return shlex.split(os.environ.get("CC", "cc"))
 
 
@@ -116,7 +117,7 @@ def source_digest(fmi_version: int = DEFAULT_FMI_VERSION) -> str:
     for name, text in _generated(fmi_version).items():
         digest.update(name.encode())
         digest.update(text.encode())
-    digest.update(" ".join([*_compiler(), *compile_flags(), platform.machine()]).encode())
+    digest.update(" ".join([*compiler(), *compile_flags(), platform.machine()]).encode())
     return digest.hexdigest()[:16]
 
 
@@ -127,7 +128,7 @@ def compile_binary(out_dir: Path, fmi_version: int = DEFAULT_FMI_VERSION) -> Pat
     root = source_root()
     binary = out_dir / f"{MODEL_IDENTIFIER}{suffix}"
     command = [
-        *_compiler(),
+        *compiler(),
         *compile_flags(),
         *(f"-I{root / group}" for group in SOURCE_GROUPS),
         *(str(_unit_path(root, unit)) for unit in SOURCE_FILES[fmi_version]),

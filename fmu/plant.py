@@ -18,6 +18,7 @@ from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 from quadcosim.contract import VehicleState
 from quadcosim.errors import InputError
 from quadcosim.fmu.build import ensure_fmu
+from quadcosim.fmu.c_interface import CStepInterface, function_address
 from quadcosim.fmu.description import GUID, INSTANTIATION_TOKEN
 from quadcosim.fmu.fmi2_adapter import Fmi2Adapter
 from quadcosim.fmu.fmi3_adapter import Fmi3Adapter
@@ -46,16 +47,9 @@ from quadcosim.vehicle import VehicleParams
 # Fx Fy Fz, each looked up by name through the mapping; state() reads STATE_OUTPUT_NAMES) and the
 # Plant's errors (fmu/plant_errors.py) from here too.
 __all__ = [
-    "ADAPTERS",
-    "CLOSED_MESSAGE",
-    "INITIAL_STATE_NAMES",
-    "INPUT_NAMES",
-    "ROTOR_INPUT_NAMES",
-    "STATE_OUTPUT_NAMES",
-    "Plant",
-    "PlantDiverged",
-    "PlantError",
-]
+    "ADAPTERS", "CLOSED_MESSAGE", "INITIAL_STATE_NAMES", "INPUT_NAMES", "ROTOR_INPUT_NAMES",
+    "STATE_OUTPUT_NAMES", "Plant", "PlantDiverged", "PlantError",
+]  # fmt: skip
 
 ADAPTERS: dict[str, type[FmiAdapter]] = {
     adapter.FMI_VERSION: adapter for adapter in (Fmi2Adapter, Fmi3Adapter)
@@ -205,7 +199,7 @@ class Plant:
             **self.params.fmu_parameters(),
             "h_internal": self.integration_step_s,
             **{name: hover_rotor_n for name in ROTOR_INPUT_NAMES},
-            **dict(zip(INITIAL_STATE_NAMES, _state_vector(initial), strict=True)),
+            **dict(zip(INITIAL_STATE_NAMES, np.concatenate(initial), strict=True)),
         }
         # Only what the FMU has: ours has all; a foreign FMU may lack optional parameters (a
         # scenario that sets one it lacks was refused by the interface check).
@@ -271,6 +265,21 @@ class Plant:
         if size is None:
             size = sizes[steps] = ctypes.c_double(steps * self.step_s)
         return size
+
+    def c_interface(self) -> CStepInterface:
+        """This open, reset plant's step for compiled code (fmu/c_interface.py)."""
+        fmi = self._require_open()
+        names = fmi.STEP_FUNCTIONS
+        set_real, do_step, get_real = (function_address(fmi.library, name) for name in names)
+        return CStepInterface(
+            fmi.component, set_real, do_step, get_real, fmi.FMI_VERSION == "3.0",
+            self._input_refs, self._output_refs, self._input_buffer, self._output_buffer,
+            self._state_index, self._start_time_s, self.step_s, self._steps,
+            self._count_steps, self._check, names, lambda: self.time_s, lambda: list(self.log),
+        )  # fmt: skip
+
+    def _count_steps(self, steps: int) -> None:
+        self._steps += steps
 
     # ---- reading ----------------------------------------------------------------------------
     @property
@@ -386,10 +395,3 @@ class Plant:
 def _refuse_closed(*_args: object) -> int:
     """The per-step functions of a closed Plant: Error, without calling the freed FMU."""
     return FMI_ERROR
-
-
-def _state_vector(state: VehicleState) -> np.ndarray:
-    """x0..r0 in the FMU's order: position, velocity, Euler angles, body rates."""
-    return np.concatenate(
-        [state.position_m, state.velocity_m_s, state.euler_rad, state.body_rates_rad_s]
-    )

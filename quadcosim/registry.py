@@ -23,6 +23,11 @@ INPROC, LOCKSTEP, REALTIME = "inproc", "lockstep", "realtime"
 TRANSPORT_NAMES = (INPROC, LOCKSTEP, REALTIME)
 """How the simulation loop reaches the controller (scenarios/flight/transports.py builds them)."""
 UDP_TRANSPORT_NAMES = (LOCKSTEP, REALTIME)
+COMPILED_STEP, PYTHON_STEP = "compiled", "python"
+STEP_IMPLEMENTATIONS = (COMPILED_STEP, PYTHON_STEP)
+"""How an in-process flight's steps run (`--step`, a scenario's `step`; docs/experiments.md,
+"The compiled step"): compiled C (scenarios/flight/c/compiled_step.c, the default where it
+applies) or the Python reference, which computes the same numbers."""
 IDEAL_FLIGHT_COMPUTER = "ideal"
 FLIGHT_COMPUTER_NAMES = (IDEAL_FLIGHT_COMPUTER, "stm32f405", "stm32h743", "paper")
 """The shipped flight computers (`--flight-computer`, a scenario's [flight_computer] target):

@@ -108,6 +108,16 @@ class PerStepRecord:
                 start = stop
             setattr(self, item.name, array)
 
+    def float_table(self) -> tuple[np.ndarray, dict[str, int]]:
+        """The (steps, width) table every float field's array is a view of, and the column
+        each float field starts at (for compiled code that writes whole rows)."""
+        offsets, start = {}, 0
+        for item in self.FIELDS:
+            if item.dtype is not bool:
+                offsets[item.name] = start
+                start += item.width
+        return self._table, offsets
+
     def _copy_rows_into(self, other: PerStepRecord, rows: slice) -> None:
         """Copy this record's rows `rows` of every field into `other`'s arrays (same fields)."""
         for item in self.FIELDS:

@@ -22,6 +22,7 @@ from quadcosim.errors import FlightFailed, InputError
 from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S
 from quadcosim.fmu.plant import Plant, PlantDiverged, PlantError
 from quadcosim.registry import LOCKSTEP
+from quadcosim.scenarios.flight.compiled_flight import compiled_flight, replay_steps
 from quadcosim.scenarios.flight.flight_record import (
     ABORTED,
     BYTES_PER_VALUE,
@@ -156,7 +157,25 @@ def simulate(
         _tell(observers, "started", 0, 0.0, f"{scenario.name}: {steps} steps of {ts:g} s")
         wall_start = time.perf_counter()
         try:
-            for k in range(steps):
+            compiled = None
+            if grid_steps is None:
+                compiled = compiled_flight(
+                    scenario.step, transport, plant, table, wind, record, bound_sq_m2, response_ms
+                )
+            k = 0
+            while k < steps:
+                if compiled is not None and not compiled.python_next:
+                    start, k = k, compiled.fly(k)
+                    replay_steps(observers, record, start, k, plant)
+                    if compiled.diverged:
+                        error_m = plant.state().position_m - reference_m[k]
+                        raise _PositionDiverged(_divergence(error_m, scenario.divergence_error_m))
+                    if progress is not None:
+                        progress(k, steps)
+                    if not compiled.python_next:
+                        continue
+                    compiled.python_next = False
+                    state = plant.state()
                 t = k * ts
                 reference = preview_at(table, k, rows)
                 if grid_steps is None:
@@ -184,6 +203,7 @@ def simulate(
                     observer.step(k, t, state, output)
                 if progress is not None:
                     progress(k + 1, steps)
+                k += 1
             record.wall_s = time.perf_counter() - wall_start
             record.status, record.message = COMPLETED, f"after {steps} steps ({steps * ts:g} s)"
         except (Exception, KeyboardInterrupt) as error:

@@ -28,6 +28,7 @@ from quadcosim.fmu.interface import (
     PlantInterface,
     check_interface,
 )
+from quadcosim.registry import COMPILED_STEP
 from quadcosim.scenarios.spec.dryden import DrydenForce, DrydenSpec
 from quadcosim.scenarios.spec.home import HomePoint
 from quadcosim.scenarios.spec.scenario_fields import (
@@ -149,6 +150,8 @@ class Scenario:
     description: str = ""
     divergence_error_m: float = DEFAULT_DIVERGENCE_ERROR_M
     """A flight whose 3-D position error passes this [m] ends as diverged."""
+    step: str = COMPILED_STEP
+    """How an in-process flight's steps run (`step`, --step): registry.STEP_IMPLEMENTATIONS."""
     flight_computer: Deployment = field(default_factory=Deployment)
     """Where the controller runs ([flight_computer], --flight-computer): ideal by default."""
     home: HomePoint = field(default_factory=HomePoint)
@@ -162,7 +165,7 @@ class Scenario:
         def fail(key: str, rule: str, value: object) -> None:
             raise ScenarioError(f"{self.source}: {key} {rule}, got {value!r}")
 
-        for key in ("duration_s", "control_period_s", "divergence_error_m", "seed"):
+        for key in ("duration_s", "control_period_s", "divergence_error_m", "seed", "step"):
             value = getattr(self, key)
             if (rule := TOP[key].problem(value)) is not None:
                 fail(key, rule, value)
@@ -278,6 +281,11 @@ class Scenario:
     def with_duration(self, duration_s: float) -> Scenario:
         """A copy lasting duration_s [s] (a whole number of control periods)."""
         return replace(self, duration_s=duration_s)
+
+    def with_step(self, step: str | None) -> Scenario:
+        """A copy whose in-process steps run `step` (registry.STEP_IMPLEMENTATIONS, checked);
+        None: this one unchanged."""
+        return self if step is None else replace(self, step=step)
 
     def with_seed(self, seed: int) -> Scenario:
         """A copy whose random disturbances use `seed`."""

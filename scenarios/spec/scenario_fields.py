@@ -15,7 +15,13 @@ import math
 from quadcosim.controller.config import MpcSettings
 from quadcosim.fmu.interface import PLANT_VARIABLES
 from quadcosim.limits import Limit
-from quadcosim.registry import FLIGHT_COMPUTER_NAMES, IDEAL_FLIGHT_COMPUTER, MPC_TASK_MODES
+from quadcosim.registry import (
+    COMPILED_STEP,
+    FLIGHT_COMPUTER_NAMES,
+    IDEAL_FLIGHT_COMPUTER,
+    MPC_TASK_MODES,
+    STEP_IMPLEMENTATIONS,
+)
 from quadcosim.scenarios.spec.dryden import (
     DEFAULT_AIRSPEED_M_S,
     DEFAULT_ALTITUDE_M,
@@ -88,6 +94,13 @@ TOP = Section(
             DEFAULT_DIVERGENCE_ERROR_M,
             Limit(0.0, MAX_POSITION_M, "m", low_open=True),
             doc='a larger 3-D position error ends the flight as "diverged"',
+        ),
+        Field(
+            "step",
+            STRING,
+            COMPILED_STEP,
+            choices=STEP_IMPLEMENTATIONS,
+            doc="in process: the compiled step where it applies, or the Python reference",
         ),
         Field("trajectory", TABLE, doc="the reference (TRAJECTORY_KINDS)"),
         Field("disturbance", TABLES, (), doc="forces that add up (DISTURBANCE_KINDS)"),

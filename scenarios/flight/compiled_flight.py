@@ -1,0 +1,234 @@
+"""Flying a flight's steps compiled: chunks of control steps in one ctypes call each
+(c/compiled_step.c), the plant FMU stepped through its own FMI functions, the record written
+in place. simulate.py asks compiled_flight() for one and flies the chunks; where it does not
+apply (it returns None) the Python loop flies every step.
+
+The compiled step applies to the pid controller in process (InProcessTransport, no impaired
+link, the ideal flight computer) on any plant FMU of the plant interface, FMI 2.0 or 3.0.
+Between chunks the controller object and the Plant hold what Python would have left them
+(compiled_pid.py, fmu/c_interface.py), so a step Python must fly (one where it raises) is
+flown by Python, and interrupts, observers and progress are served between chunks.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Sequence
+
+import numpy as np
+
+from quadcosim.contract import (
+    ActuatorOutput,
+    Command,
+    FlightObserver,
+    ReferencePreview,
+    Transport,
+    VehicleState,
+)
+from quadcosim.controller.pid_controller import PidController
+from quadcosim.fmu.plant import Plant
+from quadcosim.registry import COMPILED_STEP
+from quadcosim.scenarios.flight.compiled_library import load_library
+from quadcosim.scenarios.flight.compiled_pid import CompiledPid
+from quadcosim.scenarios.flight.compiled_types import (
+    RECORD_COLUMNS,
+    STOP_DIVERGED,
+    STOP_DONE,
+    STOP_PYTHON,
+    Flight,
+)
+from quadcosim.scenarios.flight.event_log import EventLog
+from quadcosim.scenarios.flight.flight_record import FlightRecord
+from quadcosim.scenarios.flight.inproc import InProcessTransport
+from quadcosim.scenarios.spec.dryden import STEP_INDEX_TOLERANCE, DrydenForce
+from quadcosim.scenarios.spec.wind import (
+    TIME_TOLERANCE_S,
+    ConstantForce,
+    ForceSum,
+    PulseForce,
+    WindModel,
+)
+
+CHUNK_STEPS = 200
+"""Control steps per ctypes call: the Python around a call (~20 µs) costs ~0.1 µs a step, and
+an interrupt, an observer or a progress bar waits at most one chunk (2 s of flight at 100 Hz,
+a few ms of wall time)."""
+
+
+def wind_table(wind: WindModel, steps: int, period_s: float) -> np.ndarray:
+    """The force [N] (steps, 3) `wind` gives at t = k period_s, k = 0..steps - 1, as simulate
+    asks it step by step (the models do not depend on the position), the same numbers: the
+    models of spec/wind.py and spec/dryden.py as arrays, any other model called per step."""
+    t_s = np.arange(steps) * period_s
+    models = wind.models if isinstance(wind, ForceSum) else (wind,)
+    total = np.zeros((steps, 3))
+    for model in models:
+        if isinstance(model, ConstantForce):
+            total += model.force_n(0.0, np.zeros(3))
+        elif isinstance(model, PulseForce):
+            active = (model.start_s - TIME_TOLERANCE_S <= t_s) & (
+                t_s < model.end_s - TIME_TOLERANCE_S
+            )
+            total += np.where(active[:, None], np.array(model.amplitude_n), 0.0)
+        elif isinstance(model, DrydenForce):
+            index = np.floor(t_s / model.dt_s + STEP_INDEX_TOLERANCE).astype(np.int64)
+            total += model.sequence(int(index[-1]) + 1 if steps else 0)[index]
+        else:
+            zero = np.zeros(3)
+            total += np.array([model.force_n(float(t), zero) for t in t_s]).reshape(steps, 3)
+    return total
+
+
+class CompiledFlight:
+    """One flight's compiled chunks: fly(k) flies from step k on, as far as it may."""
+
+    def __init__(
+        self,
+        pid: CompiledPid,
+        plant: Plant,
+        table: ReferencePreview,
+        wind_n: np.ndarray,
+        record: FlightRecord,
+        bound_sq_m2: float,
+        response_ms: float,
+    ) -> None:
+        self.pid = pid
+        self.plant = plant
+        self.record = record
+        self.steps = record.steps
+        interface = plant.c_interface()
+        self.interface = interface
+        columns = [
+            np.ascontiguousarray(a, dtype=np.float64)
+            for a in (
+                table.position_m,
+                table.velocity_m_s,
+                table.acceleration_m_s2,
+                table.yaw_rad,
+                table.yaw_rate_rad_s,
+            )
+        ]
+        self._keep = (*columns, wind_n)
+        flight = Flight(
+            component=interface.component,
+            set_real=interface.set_real,
+            do_step=interface.do_step,
+            get_real=interface.get_real,
+            fmi3=int(interface.fmi3),
+            input_refs=ctypes.addressof(interface.input_refs),
+            output_refs=ctypes.addressof(interface.output_refs),
+            n_inputs=len(interface.input_refs),
+            n_outputs=len(interface.output_refs),
+            inputs=ctypes.addressof(interface.inputs),
+            outputs=ctypes.addressof(interface.outputs),
+            start_time_s=interface.start_time_s,
+            step_s=interface.step_s,
+            plant_steps=interface.steps_taken,
+            preview_rows=pid.controller.preview_steps,
+            wind=wind_n.ctypes.data,
+            bound_sq_m2=bound_sq_m2,
+            response_ms=response_ms,
+        )
+        flight.state_index[:] = interface.state_index
+        flight.ref_position, flight.ref_velocity, flight.ref_acceleration = (
+            a.ctypes.data for a in columns[:3]
+        )
+        flight.ref_yaw, flight.ref_yaw_rate = columns[3].ctypes.data, columns[4].ctypes.data
+        float_table, offsets = record.float_table()
+        flight.table, flight.width = float_table.ctypes.data, float_table.shape[1]
+        flight.offset[:] = [offsets.get(name, -1) for name in RECORD_COLUMNS]
+        triggered = record.mpc_triggered
+        flight.triggered = triggered.ctypes.data
+        self.flight = flight
+        self._fly_chunk = pid.library.fly_pid_chunk
+        self._args = (ctypes.byref(pid.params), ctypes.byref(pid.state), ctypes.byref(flight))
+        self.python_next = False
+        """The last chunk stopped where Python flies the next step (it raises there); the
+        caller clears it once Python flew it."""
+        self.diverged = False
+        """The last chunk's last step passed the divergence bound."""
+
+    def fly(self, start: int) -> int:
+        """Fly steps start.. to the chunk's end (record.completed_steps follows): the steps
+        flown; raises the Plant's error where the plant refused. `python_next` says Python must
+        fly the next step, `diverged` that the position error passed the bound."""
+        flight, pid = self.flight, self.pid
+        stop = min(start + CHUNK_STEPS, self.steps)
+        before = flight.plant_steps
+        flight.completed_steps = start
+        pid.load()
+        try:
+            self._fly_chunk(*self._args, ctypes.c_int64(start), ctypes.c_int64(stop))
+        finally:  # an interrupt after the call still finds the record and the plant as flown
+            pid.store()
+            self.interface.record_steps(flight.plant_steps - before)
+            self.record.completed_steps = flight.completed_steps
+        self.python_next, self.diverged = flight.stop == STOP_PYTHON, flight.stop == STOP_DIVERGED
+        if flight.stop not in (STOP_DONE, STOP_DIVERGED, STOP_PYTHON):
+            self.interface.raise_for(flight.failed_function, flight.fmi_status)
+        return flight.completed_steps
+
+
+def compiled_flight(
+    implementation: str,
+    transport: Transport,
+    plant: Plant,
+    table: ReferencePreview,
+    wind: WindModel,
+    record: FlightRecord,
+    bound_sq_m2: float,
+    response_ms: float,
+) -> CompiledFlight | None:
+    """The compiled chunks of this flight, or None where the Python loop flies it: the Python
+    step asked for (`implementation`), a controller or transport the compiled step does not
+    fly, or no compiled library on this machine (load_library's notice says why)."""
+    if implementation != COMPILED_STEP or type(transport) is not InProcessTransport:
+        return None
+    if transport.link is not None and transport.link.impaired:
+        return None
+    controller = transport.controller
+    if type(controller) is not PidController or controller.position.fusion_weight:
+        return None
+    library = load_library()
+    if library is None:
+        return None
+    steps, period_s = record.steps, controller.config.control_period_s
+    pid = CompiledPid(library, controller, transport.mixer)
+    wind_n = np.ascontiguousarray(wind_table(wind, steps, period_s))
+    return CompiledFlight(pid, plant, table, wind_n, record, bound_sq_m2, response_ms)
+
+
+def replay_steps(
+    observers: Sequence[FlightObserver],
+    record: FlightRecord,
+    start: int,
+    stop: int,
+    plant: Plant,
+) -> None:
+    """Observers' step() for compiled steps start..stop-1, each with the state after the step
+    and the step's output, rebuilt from the record (EventLog's steps are no events: skipped)."""
+    watching = [observer for observer in observers if type(observer) is not EventLog]
+    if not watching or stop <= start:
+        return
+    r = record
+    for k in range(start, stop):
+        after = plant.state() if k + 1 >= stop else _state_at(r, k + 1)
+        command = Command(
+            r.thrust_torque[k].copy(),
+            float(r.alpha[k]),
+            bool(r.mpc_triggered[k]),
+            float(r.mpc_solve_ms[k]),
+            tuple(float(g) for g in r.gains[k]),
+        )
+        output = ActuatorOutput(r.rotor_thrusts_n[k].copy(), command, float(r.controller_ms[k]))
+        for observer in watching:
+            observer.step(k, float(r.time_s[k]), after, output)
+
+
+def _state_at(record: FlightRecord, k: int) -> VehicleState:
+    return VehicleState(
+        record.position_m[k].copy(),
+        record.velocity_m_s[k].copy(),
+        record.euler_rad[k].copy(),
+        record.body_rates_rad_s[k].copy(),
+    )

@@ -1,0 +1,92 @@
+"""The compiled step's library (c/compiled_step.c): compiled at first use with the system C
+compiler into quadcosim's cache, as the plant FMU is (fmu/build.py: $CC, the cache, a checksum
+beside the entry), and loaded with ctypes. A machine where it cannot be built or loaded flies
+the Python reference instead, after a one-line notice (load_library returns None)."""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import tempfile
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+from quadcosim.cache import cache_dir, is_intact, write_checksum
+from quadcosim.fmu.build import WARNING_FLAGS, compiler
+
+SOURCE_NAME = "compiled_step.c"
+LIBRARY_PREFIX = "compiled_step-"
+COMPILE_FLAGS = (
+    "-std=c99",
+    "-O2",
+    "-ffp-contract=off",
+    "-shared",
+    "-fPIC",
+    "-fvisibility=hidden",
+    *WARNING_FLAGS,
+)
+"""As the FMU's (fmu/build.py), and -ffp-contract=off: no fused multiply-add where the Python
+reference rounds twice, so both steps compute the same numbers."""
+NOTICE = "quadcosim: the compiled step is not available ({why}); flying the Python step"
+
+
+class CompiledStepUnavailable(RuntimeError):
+    """The compiled step's library could not be built or loaded; the message says why."""
+
+
+def source_path() -> Path:
+    """The C source of the compiled step (shipped with the package)."""
+    return Path(str(resources.files("quadcosim.scenarios.flight").joinpath("c", SOURCE_NAME)))
+
+
+def library_path() -> Path:
+    """The cache entry of the library for this source, compiler command and machine."""
+    digest = hashlib.sha256(source_path().read_bytes())
+    digest.update(" ".join([*compiler(), *COMPILE_FLAGS, platform.machine()]).encode())
+    suffix = ".dylib" if sys.platform == "darwin" else ".so"
+    return cache_dir() / f"{LIBRARY_PREFIX}{digest.hexdigest()[:16]}{suffix}"
+
+
+def build_library() -> Path:
+    """The cached library, compiled first if missing or corrupt; CompiledStepUnavailable naming
+    the compiler command and its output when it cannot be."""
+    path = library_path()
+    if is_intact(path):
+        return path
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    os.close(handle)
+    command = [*compiler(), *COMPILE_FLAGS, str(source_path()), "-o", tmp, "-lm"]
+    try:
+        try:
+            result = subprocess.run(command, capture_output=True, text=True, check=False)
+        except OSError as error:
+            raise CompiledStepUnavailable(f"C compiler {command[0]!r} not found: {error}") from None
+        if result.returncode != 0:
+            first = (result.stderr.strip().splitlines() or ["no output"])[0]
+            raise CompiledStepUnavailable(f"{shlex.join(command[:1])} failed: {first}")
+        os.replace(tmp, path)  # atomic: a concurrent flight never loads half a library
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+    write_checksum(path)
+    return path
+
+
+@lru_cache(maxsize=1)
+def load_library() -> ctypes.CDLL | None:
+    """The compiled step's library, built and loaded once per process; None after printing
+    NOTICE on stderr when it cannot be (no C compiler, a failed build, a library that will not
+    load)."""
+    try:
+        library = ctypes.CDLL(str(build_library()))
+    except (CompiledStepUnavailable, OSError) as error:
+        print(NOTICE.format(why=error), file=sys.stderr)
+        return None
+    library.fly_pid_chunk.restype = None
+    library.pid_update.restype = ctypes.c_int
+    return library
