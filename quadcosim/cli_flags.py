@@ -31,12 +31,15 @@ from quadcosim.cli_values import (
 from quadcosim.registry import (
     ALL_CONTROLLER_NAMES,
     CAMPAIGN_MAX_SAMPLES,
+    COMPILED_STEP,
     FIRMWARE_CONTROLLER_NAMES,
     FIRMWARE_NAMES,
     FLIGHT_COMPUTER_NAMES,
     INPROC,
     LOCKSTEP,
     PAPER_SCENARIOS,
+    PYTHON_STEP,
+    STEP_IMPLEMENTATIONS,
     TRANSPORT_NAMES,
     UDP_TRANSPORT_NAMES,
 )
@@ -62,6 +65,17 @@ def add_flight_flags(parser: argparse.ArgumentParser) -> None:
     )
     add_plant_fmu_flag(parser)
     add_flight_computer_flag(parser)
+    add_step_flag(parser)
+
+
+def add_step_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--step",
+        choices=STEP_IMPLEMENTATIONS,
+        help=f"how in-process steps run: {COMPILED_STEP} C where it applies (the pid "
+        f"controller; the same numbers) or the {PYTHON_STEP} reference, instead of the "
+        f"scenario's `step` (default: {COMPILED_STEP}; docs/experiments.md)",
+    )
 
 
 def add_flight_computer_flag(parser: argparse.ArgumentParser) -> None:
@@ -195,6 +209,7 @@ def add_run_commands(commands: argparse._SubParsersAction) -> None:
     )
     add_plant_fmu_flag(compare)
     add_flight_computer_flag(compare)
+    add_step_flag(compare)
     compare.set_defaults(handler=cmd_compare)
 
 
@@ -335,6 +350,7 @@ def add_campaign_commands(commands: argparse._SubParsersAction) -> None:
     )
     add_plant_fmu_flag(run)
     add_flight_computer_flag(run)
+    add_step_flag(run)
     run.set_defaults(handler=cmd_campaign_run)
     report = sub.add_parser("report", help="write stats.json and the report from a folder's rows")
     report.add_argument("folder", help="a campaign's folder")

@@ -85,6 +85,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         workers=args.workers,
         plant_fmu=args.plant_fmu,
         flight_computer=args.flight_computer,
+        step=args.step,
     )
     print(format_main_table(comparison))
     print(f"wrote the summary and figures to {out}, one folder per flight under {out / RUNS_DIR}")

@@ -66,6 +66,8 @@ class CampaignRequest:
     """A foreign plant FMU every scenario flies (docs/plant-interface.md); None: their own."""
     flight_computer: str | None = None
     """The flight computer every scenario flies on (--flight-computer); None: their own."""
+    step: str | None = None
+    """How in-process steps run in every scenario (--step); None: their own `step`."""
 
 
 @dataclass
@@ -125,6 +127,7 @@ def run_campaign(request: CampaignRequest, stream: TextIO | None = None) -> Camp
         load_campaign(request.campaign)
         .with_plant_fmu(request.plant_fmu)
         .with_flight_computer(request.flight_computer)
+        .with_step(request.step)
     )
     if request.until_ci is not None and spec.sampling != "random":
         raise InputError(

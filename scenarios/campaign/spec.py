@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from quadcosim.errors import InputError
-from quadcosim.registry import ALL_CONTROLLER_NAMES
+from quadcosim.registry import ALL_CONTROLLER_NAMES, STEP_IMPLEMENTATIONS
 from quadcosim.scenarios.campaign.factors import (
     FLIGHT_COMPUTER_KEY,
     Factor,
@@ -111,6 +111,9 @@ class CampaignSpec:
     flight_computer: str | None = None
     """The flight computer every scenario flies on (`campaign run --flight-computer`, as
     Scenario.with_flight_computer holds it); None: each scenario's own."""
+    step: str | None = None
+    """How every scenario's in-process steps run (`campaign run --step`); None: each
+    scenario's own `step`."""
 
     @property
     def grid_factors(self) -> tuple[Factor, ...]:
@@ -155,6 +158,7 @@ class CampaignSpec:
             load_scenario(self.scenario_location(name))
             .with_plant_fmu(self.plant_fmu)
             .with_flight_computer(self.flight_computer)
+            .with_step(self.step)
         )
         if self.duration_s is not None:
             scenario = scenario.with_duration(self.duration_s)
@@ -176,6 +180,8 @@ class CampaignSpec:
             document["plant_fmu"] = self.plant_fmu
         if self.flight_computer is not None:
             document["flight_computer"] = self.flight_computer
+        if self.step is not None:
+            document["step"] = self.step
         return document
 
     @classmethod
@@ -188,7 +194,9 @@ class CampaignSpec:
                 f"a campaign document must be an object with a source, got {data!r}"
             )
         document = TomlTable(data, source, error=CampaignError)
-        document.allow(("source", *CAMPAIGN.names, "factors", "plant_fmu", "flight_computer"))
+        document.allow(
+            ("source", *CAMPAIGN.names, "factors", "plant_fmu", "flight_computer", "step")
+        )
         campaign = {k: data[k] for k in CAMPAIGN.names if data.get(k) is not None}
         factors = data.get("factors", [])
         if not (isinstance(factors, list) and all(isinstance(f, Mapping) for f in factors)):
@@ -202,7 +210,8 @@ class CampaignSpec:
             table[key] = {kind: item.get("params"), "relative": item.get("relative", False)}
         spec = _parse({"campaign": campaign, "factors": table}, source)
         spec = spec.with_plant_fmu(data.get("plant_fmu"))
-        return spec.with_flight_computer(data.get("flight_computer"))
+        spec = spec.with_flight_computer(data.get("flight_computer"))
+        return spec.with_step(data.get("step"))
 
     def with_plant_fmu(self, fmu_path: str | os.PathLike[str] | None) -> CampaignSpec:
         """A copy whose scenarios all fly the plant FMU at `fmu_path`; None: unchanged."""
@@ -224,6 +233,18 @@ class CampaignSpec:
             return replace(self, flight_computer=flight_computer_target(target))
         except InputError as error:
             raise CampaignError(f"{self.source}: {error}") from None
+
+    def with_step(self, step: str | None) -> CampaignSpec:
+        """A copy whose scenarios' in-process steps all run `step` (--step,
+        registry.STEP_IMPLEMENTATIONS); None: unchanged."""
+        if step is None:
+            return self
+        if step not in STEP_IMPLEMENTATIONS:
+            raise CampaignError(
+                f"{self.source}: step must be one of {', '.join(STEP_IMPLEMENTATIONS)}, "
+                f"got {step!r}"
+            )
+        return replace(self, step=step)
 
     def with_samples(self, samples: int) -> CampaignSpec:
         """A copy flying `samples` samples (checked as campaign.samples is)."""

@@ -92,6 +92,7 @@ def run_compare(
     workers: int | None = 1,
     plant_fmu: Path | None = None,
     flight_computer: str | None = None,
+    step: str | None = None,
 ) -> Comparison:
     """Fly every controller on every scenario in-process, with progress on `stream`.
 
@@ -105,13 +106,18 @@ def run_compare(
     the comparison written into it as it is flown (see write_compare), an interrupted one too.
     plant_fmu: a plant FMU of the plant interface every scenario flies (--plant-fmu), mapped
     by each scenario's [plant.variables]; flight_computer: the flight computer every scenario
-    flies on (--flight-computer; a shipped name or a target file), None: each one's own.
+    flies on (--flight-computer; a shipped name or a target file), None: each one's own;
+    step: how in-process steps run (--step, registry.STEP_IMPLEMENTATIONS), None: each one's
+    `step`.
     """
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"workers must be a whole number >= 1 or None, got {workers!r}")
     controllers = parse_names(controllers, ALL_CONTROLLER_NAMES, "controllers")
     loaded = tuple(
-        _load(s, duration_s).with_plant_fmu(plant_fmu).with_flight_computer(flight_computer)
+        _load(s, duration_s)
+        .with_plant_fmu(plant_fmu)
+        .with_flight_computer(flight_computer)
+        .with_step(step)
         for s in parse_names(scenarios, None, "scenarios")
     )
     parse_names([s.name for s in loaded], None, "scenarios")

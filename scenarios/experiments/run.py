@@ -54,16 +54,18 @@ def prepare_scenario(
     plant_fmu: Path | None = None,
     flight_computer: str | None = None,
     home: tuple[float, float, float] | None = None,
+    step: str | None = None,
 ) -> Scenario:
     """load_scenario, then shortened/lengthened to duration_s [s], re-seeded, flown on the
     plant FMU `plant_fmu` (checked against the plant interface) and on the flight computer
     `flight_computer` (a shipped name or a target file) and from `home` (latitude [deg],
-    longitude [deg], altitude [m]) if given."""
+    longitude [deg], altitude [m]) if given, its in-process steps run `step` (--step)."""
     scenario = (
         load_scenario(name_or_path)
         .with_plant_fmu(plant_fmu)
         .with_flight_computer(flight_computer)
         .with_home(home)
+        .with_step(step)
     )
     if duration_s is not None:
         scenario = scenario.with_duration(duration_s)
@@ -178,6 +180,8 @@ class RunRequest:
     """A plant FMU of the plant interface to fly instead of the scenario's (--plant-fmu)."""
     flight_computer: str | None = None
     """The flight computer to fly on instead of the scenario's (--flight-computer)."""
+    step: str | None = None
+    """How in-process steps run instead of the scenario's `step` (--step)."""
 
 
 def transport_options(request: RunRequest) -> TransportOptions:
@@ -231,6 +235,7 @@ def run_and_write(
         plant_fmu=request.plant_fmu,
         flight_computer=request.flight_computer,
         home=request.home,
+        step=request.step,
     )
     options = transport_options(request)
     check_computer_reaches(

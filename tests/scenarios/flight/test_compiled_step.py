@@ -1,0 +1,243 @@
+"""The compiled step (scenarios/flight/c/compiled_step.c) against the Python reference: one pid
+update on random states and references, within a tolerance float64 rounding allows (and a 1 %
+gain change outside it); whole flights within the cross-machine pin's tolerance, FMI 2.0 and
+3.0; divergence, an interrupt, observers and progress as the Python loop serves them; and a
+machine without a C compiler flies the Python step after a one-line notice."""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadcosim.contract import ReferencePreview, VehicleState
+from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.factory import make_controller
+from quadcosim.controller.mixer import Mixer
+from quadcosim.fmu.build import ensure_fmu
+from quadcosim.fmu.plant import Plant
+from quadcosim.registry import COMPILED_STEP, INPROC, PAPER_SCENARIOS, PYTHON_STEP
+from quadcosim.scenarios.experiments.run import prepare_scenario
+from quadcosim.scenarios.flight import compiled_flight, compiled_library
+from quadcosim.scenarios.flight.compiled_pid import CompiledPid
+from quadcosim.scenarios.flight.compiled_types import RECORD_COLUMNS
+from quadcosim.scenarios.flight.flight_record import DIVERGED, INTERRUPTED, FlightRecord
+from quadcosim.scenarios.flight.fly import RunInterrupted, controller_config, fly
+from quadcosim.scenarios.flight.transports import make_transport
+
+ROOT = Path(__file__).resolve().parents[3]
+EPS = np.finfo(np.float64).eps
+ROUNDINGS = 256
+"""An upper bound on the rounded operations from a state to its rotor thrusts (pid_step in
+compiled_step.c counts about 150, libm calls included at one rounding each): the two steps may
+differ by that many roundings of the step's largest magnitude, no more."""
+TRIALS = 300
+"""Random controllers, each stepped STEPS_PER_TRIAL times (its integrators and clock carried
+from step to step, as in flight)."""
+STEPS_PER_TRIAL = 4
+CHANGE = 1.01
+
+
+def _results_tool():
+    spec = importlib.util.spec_from_file_location("results_tool", ROOT / "tools" / "results.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def library():
+    library = compiled_library.load_library()
+    assert library is not None, "the compiled step did not build on a machine with a compiler"
+    return library
+
+
+def _random_step(rng: np.random.Generator, rows: int, t_s: float):
+    state = VehicleState(
+        rng.normal(0.0, 1.0, 3),
+        rng.normal(0.0, 1.0, 3),
+        rng.normal(0.0, 0.4, 3),
+        rng.normal(0.0, 1.5, 3),
+    )
+    reference = ReferencePreview(
+        t_s + 0.01 * np.arange(rows),
+        rng.normal(0.0, 1.0, (rows, 3)),
+        rng.normal(0.0, 1.0, (rows, 3)),
+        rng.normal(0.0, 3.0, (rows, 3)),
+        rng.normal(0.0, 2.0, rows),
+        rng.normal(0.0, 1.0, rows),
+    )
+    return state, reference
+
+
+def _worst_excess(library, config: ControllerConfig, compiled_config: ControllerConfig) -> float:
+    """The largest |compiled - Python| over random steps, in units of the rounding tolerance."""
+    rng = np.random.default_rng(23)
+    worst = 0.0
+    for _ in range(TRIALS):
+        python = make_controller("pid", config)
+        twin = CompiledPid(
+            library, make_controller("pid", compiled_config), Mixer(compiled_config.vehicle)
+        )
+        mixer = Mixer(config.vehicle)
+        for step in range(STEPS_PER_TRIAL):
+            t_s = 0.01 * step
+            state, reference = _random_step(rng, config.preview_steps, t_s)
+            command = python.update(t_s, state, reference)
+            expected = np.concatenate(
+                [command.thrust_torque, mixer.rotor_thrusts(command.thrust_torque)]
+            )
+            u, rotors = twin.update(t_s, state, reference)
+            tolerance = ROUNDINGS * EPS * max(1.0, float(np.max(np.abs(expected))))
+            excess = np.max(np.abs(np.concatenate([u, rotors]) - expected)) / tolerance
+            worst = max(worst, float(excess))
+    return worst
+
+
+def test_the_record_columns_are_the_flight_records_fields_in_order():
+    assert RECORD_COLUMNS == FlightRecord.array_names()
+
+
+@pytest.mark.parametrize("fuzzy_adaptive", [True, False])
+def test_one_compiled_step_is_the_python_step_within_rounding(library, fuzzy_adaptive):
+    config = ControllerConfig(fuzzy_adaptive=fuzzy_adaptive)
+    assert _worst_excess(library, config, config) <= 1.0
+
+
+def test_a_one_percent_gain_change_fails_the_step_tolerance(library):
+    config = ControllerConfig()
+    changed = replace(
+        config,
+        position_pid=replace(config.position_pid, kp_1_s2=CHANGE * config.position_pid.kp_1_s2),
+    )
+    assert _worst_excess(library, config, changed) > 1.0
+
+
+def _flight(name: str, step: str, **kwargs):
+    scenario = prepare_scenario(name).with_step(step)
+    transport = make_transport(INPROC, "pid", controller_config(scenario))
+    return fly(scenario, transport, "pid", **kwargs)
+
+
+def test_whole_flights_match_within_the_pins_tolerance(library):
+    tool = _results_tool()
+    tolerance = tool.read_pin()["tolerance"]
+    python = {n: {"pid": tool.table_cell(_flight(n, PYTHON_STEP).metrics)} for n in PAPER_SCENARIOS}
+    compiled = {
+        n: {"pid": tool.table_cell(_flight(n, COMPILED_STEP).metrics)} for n in PAPER_SCENARIOS
+    }
+    assert not tool.moved(python, compiled, tolerance)
+
+
+def test_a_changed_gain_moves_a_flight_beyond_the_pins_tolerance(library):
+    """The negative control of the flight comparison: the same check catches a 1 % kp change."""
+    tool = _results_tool()
+    scenario = prepare_scenario("figure8").with_step(COMPILED_STEP)
+    config = controller_config(scenario)
+    config = replace(
+        config,
+        position_pid=replace(config.position_pid, kp_1_s2=CHANGE * config.position_pid.kp_1_s2),
+    )
+    changed = fly(scenario, make_transport(INPROC, "pid", config), "pid")
+    python = {"figure8": {"pid": tool.table_cell(_flight("figure8", PYTHON_STEP).metrics)}}
+    flown = {"figure8": {"pid": tool.table_cell(changed.metrics)}}
+    assert tool.moved(python, flown, tool.read_pin()["tolerance"])
+
+
+def _same_record(a: FlightRecord, b: FlightRecord, tolerance_m: float) -> None:
+    assert a.completed_steps == b.completed_steps
+    assert (a.status, a.message) == (b.status, b.message)
+    n = a.completed_steps
+    np.testing.assert_allclose(a.position_m[:n], b.position_m[:n], rtol=0, atol=tolerance_m)
+    np.testing.assert_array_equal(a.mpc_triggered[:n], b.mpc_triggered[:n])
+
+
+POSITION_TOLERANCE_M = 1e-9
+"""Positions of a short flight flown both ways: far above the rounding of a few thousand steps
+(~1e-13 m), far below what a changed setting moves (a 1 % gain: ~1e-4 m)."""
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_fmi_2_and_3_plants_fly_alike_both_ways(library, fmi_version):
+    scenario = prepare_scenario("pulse-wind", duration_s=9.0)
+    records = []
+    with Plant(fmu_path=ensure_fmu(fmi_version)) as plant:
+        for step in (PYTHON_STEP, COMPILED_STEP):
+            flown = scenario.with_step(step)
+            transport = make_transport(INPROC, "pid", controller_config(flown))
+            records.append(fly(flown, transport, "pid", plant=plant).record)
+    _same_record(*records, POSITION_TOLERANCE_M)
+    assert records[0].completed_steps == scenario.steps
+
+
+def test_a_diverging_flight_ends_alike_both_ways(library):
+    records = []
+    for step in (PYTHON_STEP, COMPILED_STEP):
+        scenario = replace(prepare_scenario("figure8").with_step(step), divergence_error_m=0.05)
+        transport = make_transport(INPROC, "pid", controller_config(scenario))
+        records.append(fly(scenario, transport, "pid").record)
+    assert records[0].status == DIVERGED
+    assert 0 < records[0].completed_steps < prepare_scenario("figure8").steps
+    _same_record(*records, POSITION_TOLERANCE_M)
+
+
+class _Watcher:
+    """Keeps what a FlightObserver is shown of every step."""
+
+    def __init__(self) -> None:
+        self.steps: list[tuple[int, float, np.ndarray, np.ndarray]] = []
+
+    def step(self, step, t_s, state, output) -> None:
+        self.steps.append((step, t_s, state.position_m.copy(), output.rotor_thrusts_n.copy()))
+
+    def event(self, kind, step, t_s, message) -> None:
+        pass
+
+
+def test_observers_see_every_step_as_the_python_loop_shows_them(library):
+    watchers = {}
+    for step in (PYTHON_STEP, COMPILED_STEP):
+        watchers[step] = _Watcher()
+        _flight("hover", step, observers=[watchers[step]])
+    python, compiled = watchers[PYTHON_STEP].steps, watchers[COMPILED_STEP].steps
+    assert [s[:2] for s in python] == [s[:2] for s in compiled]
+    for (_, _, p_python, f_python), (_, _, p_compiled, f_compiled) in zip(python, compiled):
+        np.testing.assert_allclose(p_compiled, p_python, rtol=0, atol=POSITION_TOLERANCE_M)
+        np.testing.assert_allclose(f_compiled, f_python, rtol=0, atol=POSITION_TOLERANCE_M)
+
+
+def test_an_interrupt_between_chunks_keeps_every_step_flown(library):
+    seen = []
+
+    def progress(done: int, total: int) -> None:
+        seen.append(done)
+        if done >= compiled_flight.CHUNK_STEPS:
+            raise KeyboardInterrupt
+
+    with pytest.raises(RunInterrupted) as stopped:
+        _flight("figure8", COMPILED_STEP, progress=progress)
+    record = stopped.value.result.record
+    assert seen == [compiled_flight.CHUNK_STEPS]
+    assert record.status == INTERRUPTED
+    assert record.completed_steps == compiled_flight.CHUNK_STEPS
+    assert np.isfinite(record.position_m).all()
+
+
+def test_no_compiler_flies_the_python_step_after_a_one_line_notice(monkeypatch, capsys):
+    fmu = ensure_fmu()  # the plant is built before the compiler goes missing
+    expected = _flight("hover", PYTHON_STEP, fmu_path=fmu).record
+    monkeypatch.setenv("CC", str(Path("/nonexistent") / "cc"))
+    compiled_library.load_library.cache_clear()
+    try:
+        capsys.readouterr()
+        flown = _flight("hover", COMPILED_STEP, fmu_path=fmu).record
+        notice = capsys.readouterr().err.strip().splitlines()
+    finally:
+        compiled_library.load_library.cache_clear()
+    assert notice[0].startswith("quadcosim: the compiled step is not available")
+    assert "/nonexistent/cc" in notice[0]
+    assert sum("compiled step" in line for line in notice) == 1
+    _same_record(expected, flown, POSITION_TOLERANCE_M)
