@@ -42,8 +42,8 @@ class CStepInterface:
     state_index: tuple[int, ...]
     start_time_s: float
     step_s: float
-    steps_taken: int
-    """Communication steps the Plant had taken when the interface was made."""
+    steps_taken: Callable[[], int]
+    """The communication steps the Plant has taken (now)."""
     record_steps: Callable[[int], None]
     check: Callable[[str, int], None]
     function_names: tuple[str, str, str]

@@ -274,7 +274,7 @@ class Plant:
         return CStepInterface(
             fmi.component, set_real, do_step, get_real, fmi.FMI_VERSION == "3.0",
             self._input_refs, self._output_refs, self._input_buffer, self._output_buffer,
-            self._state_index, self._start_time_s, self.step_s, self._steps,
+            self._state_index, self._start_time_s, self.step_s, lambda: self._steps,
             self._count_steps, self._check, names, lambda: self.time_s, lambda: list(self.log),
         )  # fmt: skip
 

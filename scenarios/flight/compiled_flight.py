@@ -3,11 +3,13 @@
 in place. simulate.py asks compiled_flight() for one and flies the chunks; where it does not
 apply (it returns None) the Python loop flies every step.
 
-The compiled step applies to the pid controller in process (InProcessTransport, no impaired
-link, the ideal flight computer) on any plant FMU of the plant interface, FMI 2.0 or 3.0.
+The compiled step applies to the pid and parallel controllers in process (InProcessTransport,
+no impaired link, the ideal flight computer) on any plant FMU of the plant interface, FMI 2.0
+or 3.0.
 Between chunks the controller object and the Plant hold what Python would have left them
 (compiled_pid.py, fmu/c_interface.py), so a step Python must fly (one where it raises) is
-flown by Python, and interrupts, observers and progress are served between chunks.
+flown by Python (the parallel controller's steps that solve the MPC: OSQP stays the
+reference), and interrupts, observers and progress are served between chunks.
 """
 
 from __future__ import annotations
@@ -25,11 +27,12 @@ from quadcosim.contract import (
     Transport,
     VehicleState,
 )
+from quadcosim.controller.parallel import ParallelController
 from quadcosim.controller.pid_controller import PidController
 from quadcosim.fmu.plant import Plant
 from quadcosim.registry import COMPILED_STEP
 from quadcosim.scenarios.flight.compiled_library import load_library
-from quadcosim.scenarios.flight.compiled_pid import CompiledPid
+from quadcosim.scenarios.flight.compiled_pid import CompiledPid, compiled_controller
 from quadcosim.scenarios.flight.compiled_types import (
     RECORD_COLUMNS,
     STOP_DIVERGED,
@@ -123,7 +126,6 @@ class CompiledFlight:
             outputs=ctypes.addressof(interface.outputs),
             start_time_s=interface.start_time_s,
             step_s=interface.step_s,
-            plant_steps=interface.steps_taken,
             preview_rows=pid.controller.preview_steps,
             wind=wind_n.ctypes.data,
             bound_sq_m2=bound_sq_m2,
@@ -140,8 +142,14 @@ class CompiledFlight:
         triggered = record.mpc_triggered
         flight.triggered = triggered.ctypes.data
         self.flight = flight
-        self._fly_chunk = pid.library.fly_pid_chunk
-        self._args = (ctypes.byref(pid.params), ctypes.byref(pid.state), ctypes.byref(flight))
+        self._fly_chunk = pid.library.fly_chunk
+        parallel = None if pid.parallel is None else ctypes.byref(pid.parallel)
+        self._args = (
+            ctypes.byref(pid.params),
+            ctypes.byref(pid.state),
+            parallel,
+            ctypes.byref(flight),
+        )
         self.python_next = False
         """The last chunk stopped where Python flies the next step (it raises there); the
         caller clears it once Python flew it."""
@@ -154,7 +162,7 @@ class CompiledFlight:
         fly the next step, `diverged` that the position error passed the bound."""
         flight, pid = self.flight, self.pid
         stop = min(start + CHUNK_STEPS, self.steps)
-        before = flight.plant_steps
+        before = flight.plant_steps = self.interface.steps_taken()  # Python may have stepped
         flight.completed_steps = start
         pid.load()
         try:
@@ -187,13 +195,15 @@ def compiled_flight(
     if transport.link is not None and transport.link.impaired:
         return None
     controller = transport.controller
-    if type(controller) is not PidController or controller.position.fusion_weight:
+    if type(controller) not in (PidController, ParallelController):
         return None
     library = load_library()
     if library is None:
         return None
-    steps, period_s = record.steps, controller.config.control_period_s
-    pid = CompiledPid(library, controller, transport.mixer)
+    pid = compiled_controller(library, controller, transport.mixer)
+    if pid is None:
+        return None
+    steps, period_s = record.steps, pid.params.control_period_s
     wind_n = np.ascontiguousarray(wind_table(wind, steps, period_s))
     return CompiledFlight(pid, plant, table, wind_n, record, bound_sq_m2, response_ms)
 

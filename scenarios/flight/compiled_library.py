@@ -87,6 +87,6 @@ def load_library() -> ctypes.CDLL | None:
     except (CompiledStepUnavailable, OSError) as error:
         print(NOTICE.format(why=error), file=sys.stderr)
         return None
-    library.fly_pid_chunk.restype = None
-    library.pid_update.restype = ctypes.c_int
+    library.fly_chunk.restype = None
+    library.controller_update.restype = ctypes.c_int
     return library

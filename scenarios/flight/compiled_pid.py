@@ -1,7 +1,8 @@
-"""The pid controller in compiled form (c/compiled_step.c): its constants and its state as the C
-structures hold them, taken from and given back to the Python PidController, which stays the
-reference (controller/pid_controller.py). Between chunks of compiled steps the controller
-object holds exactly what it would hold had Python flown them, so Python may fly any step."""
+"""The pid and parallel controllers in compiled form (c/compiled_step.c): their constants and
+state as the C structures hold them, taken from and given back to the Python controllers, which
+stay the reference (controller/pid_controller.py, controller/parallel.py). Between chunks of
+compiled steps the controller objects hold exactly what they would hold had Python flown them,
+so Python may fly any step: the parallel controller's steps that solve the MPC are Python's."""
 
 from __future__ import annotations
 
@@ -12,8 +13,17 @@ import numpy as np
 from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.controller import attitude
 from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.mpc_controller import MpcChannel
+from quadcosim.controller.parallel import ParallelController
 from quadcosim.controller.pid_controller import PidController
-from quadcosim.scenarios.flight.compiled_types import D3, PTR, Flight, PidParams, PidState
+from quadcosim.scenarios.flight.compiled_types import (
+    D3,
+    PTR,
+    Flight,
+    ParallelState,
+    PidParams,
+    PidState,
+)
 
 
 class CompiledPid:
@@ -65,6 +75,8 @@ class CompiledPid:
             params.inv_rate_scale = float(layout["inv_rate_scale"])
         self.params = params
         self.state = PidState()
+        self.parallel: ParallelState | None = None
+        """The parallel controller's MPC channel (CompiledParallel); None: the pid controller."""
 
     def load(self) -> None:
         """The Python controller's state into `state` (before compiled steps)."""
@@ -104,9 +116,10 @@ class CompiledPid:
         vector = np.ascontiguousarray(np.concatenate(state), dtype=np.float64)
         u, rotors = np.zeros(4), np.zeros(4)
         self.load()
-        ok = self.library.pid_update(
+        ok = self.library.controller_update(
             ctypes.byref(self.params),
             ctypes.byref(self.state),
+            None if self.parallel is None else ctypes.byref(self.parallel),
             ctypes.byref(flight),
             ctypes.c_double(t_s),
             PTR(vector.ctypes.data),
@@ -127,3 +140,51 @@ def _reference_arrays(reference: ReferencePreview) -> tuple[np.ndarray, ...]:
         reference.yaw_rad,
         reference.yaw_rate_rad_s,
     )
+
+
+class CompiledParallel(CompiledPid):
+    """The compiled twin of a ParallelController (its plain MPC channel, not parallel-of's): its
+    PID channel as CompiledPid, and its event trigger and MPC channel between solves."""
+
+    def __init__(self, library: ctypes.CDLL, controller: ParallelController, mixer: Mixer) -> None:
+        super().__init__(library, controller.pid, mixer)
+        self.parallel_controller = controller
+        trigger = controller.trigger
+        self.parallel = ParallelState(
+            control_horizon=trigger.control_horizon, delta_m=trigger.delta_m, sigma=trigger.sigma
+        )
+        self._plan_inputs: np.ndarray | None = None
+        """The stored plan's inputs the C reads (kept alive here)."""
+
+    def load(self) -> None:
+        super().load()
+        trigger, parallel = self.parallel_controller.trigger, self.parallel
+        plan = trigger.plan
+        parallel.has_plan = int(plan is not None)
+        if plan is not None:
+            self._plan_inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
+            parallel.plan_inputs = self._plan_inputs.ctypes.data
+            parallel.plan_rows = len(self._plan_inputs)
+        parallel.age_steps, parallel.steps = trigger.age_steps, trigger.steps
+        parallel.error_at_solve_m = trigger.error_at_solve_m
+        parallel.last_row = -1
+
+    def store(self) -> None:
+        super().store()
+        controller, parallel = self.parallel_controller, self.parallel
+        trigger = controller.trigger
+        trigger.age_steps, trigger.steps = parallel.age_steps, parallel.steps
+        if parallel.last_row >= 0:  # replayed: the channel applied that row (note_applied)
+            controller.mpc.note_applied(trigger.plan.inputs[parallel.last_row])
+
+
+def compiled_controller(
+    library: ctypes.CDLL, controller: object, mixer: Mixer
+) -> CompiledPid | None:
+    """The compiled twin of a controller the compiled step flies (the pid controller, the
+    parallel controller with the paper's MPC channel); None for any other."""
+    if type(controller) is PidController and not controller.position.fusion_weight:
+        return CompiledPid(library, controller, mixer)
+    if type(controller) is ParallelController and type(controller.mpc) is MpcChannel:
+        return CompiledParallel(library, controller, mixer)
+    return None

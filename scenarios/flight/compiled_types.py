@@ -1,5 +1,6 @@
 """The C structures of the compiled step (c/compiled_step.c), field for field: the pid
-controller's constants (PidParams) and state (PidState), and one flight (Flight). A field
+controller's constants (PidParams) and state (PidState), the parallel controller's MPC channel
+between solves (ParallelState), and one flight (Flight). A field
 changed there is changed here."""
 
 from __future__ import annotations
@@ -66,6 +67,18 @@ class PidState(ctypes.Structure):
         ("error_norm_m", ctypes.c_double),
         ("alpha", ctypes.c_double),
         ("last_s", ctypes.c_double),
+    ]  # fmt: skip
+
+
+class ParallelState(ctypes.Structure):
+    """compiled_step.c's ParallelState: the parallel controller's MPC channel between solves."""
+
+    _fields_ = [
+        ("plan_inputs", PTR),
+        *((name, I64) for name in (
+            "plan_rows", "has_plan", "age_steps", "control_horizon", "steps", "last_row",
+        )),
+        *((name, ctypes.c_double) for name in ("error_at_solve_m", "delta_m", "sigma")),
     ]  # fmt: skip
 
 

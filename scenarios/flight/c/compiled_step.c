@@ -40,6 +40,16 @@ typedef struct {
     double error_norm_m, alpha, last_s;
 } PidState;
 
+/* The parallel controller's MPC channel between solves (controller/event_trigger.py
+ * EventTrigger, controller/mpc_controller.py MpcChannel.last_input): the plan's inputs (rows of
+ * 4), its age, the threshold's terms; a step whose trigger fires is flown by Python, which
+ * solves */
+typedef struct {
+    const double *plan_inputs;
+    int64_t plan_rows, has_plan, age_steps, control_horizon, steps, last_row;
+    double error_at_solve_m, delta_m, sigma;
+} ParallelState;
+
 typedef void (*AnyFunction)(void);
 typedef int (*Fmi2Set)(void *, const uint32_t *, size_t, const double *);
 typedef int (*Fmi2DoStep)(void *, double, double, int);
@@ -321,10 +331,10 @@ static void mix(const PidParams *c, const double *u, double *f) {
     f[3] = quarter - yaw / 4.0 - roll / 2.0;
 }
 
-/* controller/pid_controller.py PidController.thrust_torque at time t_s of step k, then the
- * mixer; 0 where Python raises */
-static int pid_step(const PidParams *c, PidState *s, const Flight *f, int64_t k, double t_s,
-                    const double *state, double *u, double *rotors) {
+/* controller/pid_controller.py PidController.thrust_torque at time t_s of step k: U1..U4 into
+ * u; 0 where Python raises (nothing changed then) */
+static int pid_thrust_torque(const PidParams *c, PidState *s, const Flight *f, int64_t k,
+                             double t_s, const double *state, double *u) {
     double dt = s->last_s != s->last_s ? c->control_period_s : t_s - s->last_s;
     if (!(dt > 0.0)) {
         return 0;
@@ -346,7 +356,35 @@ static int pid_step(const PidParams *c, PidState *s, const Flight *f, int64_t k,
     u[1] = torques[0];
     u[2] = torques[1];
     u[3] = torques[2];
-    mix(c, u, rotors);
+    return 1;
+}
+
+/* controller/parallel.py ParallelController.update on a step whose trigger does not fire
+ * (EventTrigger.should_solve and replay, MpcChannel.note_applied, blend): U1..U4 into u; 0
+ * where Python flies the step (the trigger fires: Python solves; or Python raises), nothing
+ * changed then */
+static int parallel_thrust_torque(const PidParams *c, PidState *s, ParallelState *p,
+                                  const Flight *f, int64_t k, double t_s, const double *state,
+                                  double *u) {
+    const double *r = &f->ref_position[3 * k];
+    double ex = r[0] - state[0], ey = r[1] - state[1], ez = r[2] - state[2];
+    double error_norm_m = sqrt(ex * ex + ey * ey + ez * ez);
+    if (!p->has_plan || p->age_steps >= p->control_horizon ||
+        error_norm_m > p->delta_m + p->sigma * p->error_at_solve_m) {
+        return 0;
+    }
+    double u_pid[4];
+    if (!pid_thrust_torque(c, s, f, k, t_s, state, u_pid)) {
+        return 0;
+    }
+    p->steps += 1;
+    p->last_row = p->age_steps;
+    const double *u_mpc = &p->plan_inputs[4 * p->age_steps];
+    p->age_steps += 1;
+    double alpha = s->alpha, keep = 1.0 - alpha;
+    for (int i = 0; i < 4; ++i) {
+        u[i] = alpha * u_mpc[i] + keep * u_pid[i];
+    }
     return 1;
 }
 
@@ -412,11 +450,12 @@ static int plant_step(Flight *f, const double *rotors, const double *wind) {
 }
 
 /* Fly control steps start..stop-1 of scenarios/flight/simulate.py's loop with the pid
- * controller in process: per step the state from the plant's outputs, the controller and the
- * mixer (timed), the record's row, the plant's step, the divergence bound. Stops early with
- * f->stop saying why; f->completed_steps counts the steps flown. */
-EXPORT void fly_pid_chunk(const PidParams *c, PidState *s, Flight *f, int64_t start,
-                          int64_t stop) {
+ * controller (p NULL) or the parallel controller (its MPC channel p) in process: per step the
+ * state from the plant's outputs, the controller and the mixer (timed), the record's row, the
+ * plant's step, the divergence bound. Stops early with f->stop saying why; f->completed_steps
+ * counts the steps flown. */
+EXPORT void fly_chunk(const PidParams *c, PidState *s, ParallelState *p, Flight *f,
+                      int64_t start, int64_t stop) {
     f->stop = STOP_DONE;
     for (int64_t k = start; k < stop; ++k) {
         double state[12], u[4], rotors[4];
@@ -427,10 +466,13 @@ EXPORT void fly_pid_chunk(const PidParams *c, PidState *s, Flight *f, int64_t st
         }
         double t = (double)k * c->control_period_s;
         int64_t begin = now_ns();
-        if (!pid_step(c, s, f, k, t, state, u, rotors)) {
+        int ok = p == NULL ? pid_thrust_torque(c, s, f, k, t, state, u)
+                           : parallel_thrust_torque(c, s, p, f, k, t, state, u);
+        if (!ok) {
             f->stop = STOP_PYTHON;
             return;
         }
+        mix(c, u, rotors);
         double controller_ms = (double)(now_ns() - begin) / 1e6;
         const double *wind = &f->wind[3 * k];
         double *row = f->table + k * f->width;
@@ -446,7 +488,7 @@ EXPORT void fly_pid_chunk(const PidParams *c, PidState *s, Flight *f, int64_t st
             row[at[COL_THRUST_TORQUE] + i] = u[i];
             row[at[COL_ROTORS] + i] = rotors[i];
         }
-        row[at[COL_ALPHA]] = NAN;
+        row[at[COL_ALPHA]] = p == NULL ? NAN : s->alpha;
         f->triggered[k] = 0;
         row[at[COL_SOLVE_MS]] = 0.0;
         row[at[COL_CONTROLLER_MS]] = controller_ms;
@@ -471,10 +513,16 @@ EXPORT void fly_pid_chunk(const PidParams *c, PidState *s, Flight *f, int64_t st
     }
 }
 
-/* One pid controller step and its mixer alone, for the step-by-step check against Python:
+/* One controller step (pid, or parallel p) and its mixer alone, for the step-by-step check
+ * against Python:
  * `state` the 12 values of a VehicleState, the reference rows at `ref_*` (row 0 the step's);
  * writes U1..U4 and f1..f4; 0 where Python raises */
-EXPORT int pid_update(const PidParams *c, PidState *s, Flight *f, double t_s,
-                      const double *state, double *u, double *rotors) {
-    return pid_step(c, s, f, 0, t_s, state, u, rotors);
+EXPORT int controller_update(const PidParams *c, PidState *s, ParallelState *p, Flight *f,
+                             double t_s, const double *state, double *u, double *rotors) {
+    int ok = p == NULL ? pid_thrust_torque(c, s, f, 0, t_s, state, u)
+                       : parallel_thrust_torque(c, s, p, f, 0, t_s, state, u);
+    if (ok) {
+        mix(c, u, rotors);
+    }
+    return ok;
 }

@@ -204,7 +204,9 @@ def test_observers_see_every_step_as_the_python_loop_shows_them(library):
         _flight("hover", step, observers=[watchers[step]])
     python, compiled = watchers[PYTHON_STEP].steps, watchers[COMPILED_STEP].steps
     assert [s[:2] for s in python] == [s[:2] for s in compiled]
-    for (_, _, p_python, f_python), (_, _, p_compiled, f_compiled) in zip(python, compiled):
+    for (_, _, p_python, f_python), (_, _, p_compiled, f_compiled) in zip(
+        python, compiled, strict=True
+    ):
         np.testing.assert_allclose(p_compiled, p_python, rtol=0, atol=POSITION_TOLERANCE_M)
         np.testing.assert_allclose(f_compiled, f_python, rtol=0, atol=POSITION_TOLERANCE_M)
 
