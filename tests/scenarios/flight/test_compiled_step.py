@@ -1,8 +1,10 @@
 """The compiled step (scenarios/flight/c/compiled_step.c) against the Python reference: one pid
-update on random states and references, within a tolerance float64 rounding allows (and a 1 %
-gain change outside it); whole flights within the cross-machine pin's tolerance, FMI 2.0 and
-3.0; divergence, an interrupt, observers and progress as the Python loop serves them; and a
-machine without a C compiler flies the Python step after a one-line notice."""
+update, and one parallel update replaying a stored plan, on random states and references,
+within a tolerance float64 rounding allows (and a 1 % gain change outside it); a parallel step
+whose trigger fires left to Python untouched; whole flights within the cross-machine pin's
+tolerance, FMI 2.0 and 3.0; divergence, an interrupt, observers and progress as the Python loop
+serves them; and a machine without a C compiler flies the Python step after a one-line
+notice."""
 
 from __future__ import annotations
 
@@ -17,12 +19,13 @@ from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.mpc import MpcPlan
 from quadcosim.fmu.build import ensure_fmu
 from quadcosim.fmu.plant import Plant
 from quadcosim.registry import COMPILED_STEP, INPROC, PAPER_SCENARIOS, PYTHON_STEP
 from quadcosim.scenarios.experiments.run import prepare_scenario
 from quadcosim.scenarios.flight import compiled_flight, compiled_library
-from quadcosim.scenarios.flight.compiled_pid import CompiledPid
+from quadcosim.scenarios.flight.compiled_pid import CompiledParallel, CompiledPid
 from quadcosim.scenarios.flight.compiled_types import RECORD_COLUMNS
 from quadcosim.scenarios.flight.flight_record import DIVERGED, INTERRUPTED, FlightRecord
 from quadcosim.scenarios.flight.fly import RunInterrupted, controller_config, fly
@@ -73,20 +76,39 @@ def _random_step(rng: np.random.Generator, rows: int, t_s: float):
     return state, reference
 
 
-def _worst_excess(library, config: ControllerConfig, compiled_config: ControllerConfig) -> float:
+NO_TRIGGER_M = 1e6
+"""The error a stored plan was solved at in the random parallel steps: a threshold no random
+error passes, so every step replays the plan (the steps the compiled step flies)."""
+
+
+def _twins(library, name: str, config: ControllerConfig, compiled_config: ControllerConfig, rng):
+    """A Python controller and a compiled twin of another, the parallel ones holding the same
+    random plan, solved at NO_TRIGGER_M."""
+    python, other = make_controller(name, config), make_controller(name, compiled_config)
+    if name == "pid":
+        return python, CompiledPid(library, other, Mixer(compiled_config.vehicle))
+    inputs = rng.normal(0.0, 1.0, (config.mpc.control_horizon_steps, 4))
+    inputs[:, 0] += config.vehicle.hover_thrust_n
+    for controller in (python, other):
+        controller.trigger.store(MpcPlan(inputs.copy(), 0.0, 0), NO_TRIGGER_M)
+    return python, CompiledParallel(library, other, Mixer(compiled_config.vehicle))
+
+
+def _worst_excess(
+    library, config: ControllerConfig, compiled_config: ControllerConfig, name: str = "pid"
+) -> float:
     """The largest |compiled - Python| over random steps, in units of the rounding tolerance."""
     rng = np.random.default_rng(23)
     worst = 0.0
+    steps = STEPS_PER_TRIAL if name == "pid" else config.mpc.control_horizon_steps - 1
     for _ in range(TRIALS):
-        python = make_controller("pid", config)
-        twin = CompiledPid(
-            library, make_controller("pid", compiled_config), Mixer(compiled_config.vehicle)
-        )
+        python, twin = _twins(library, name, config, compiled_config, rng)
         mixer = Mixer(config.vehicle)
-        for step in range(STEPS_PER_TRIAL):
+        for step in range(steps):
             t_s = 0.01 * step
             state, reference = _random_step(rng, config.preview_steps, t_s)
             command = python.update(t_s, state, reference)
+            assert not command.mpc_triggered
             expected = np.concatenate(
                 [command.thrust_torque, mixer.rotor_thrusts(command.thrust_torque)]
             )
@@ -101,50 +123,70 @@ def test_the_record_columns_are_the_flight_records_fields_in_order():
     assert RECORD_COLUMNS == FlightRecord.array_names()
 
 
-@pytest.mark.parametrize("fuzzy_adaptive", [True, False])
-def test_one_compiled_step_is_the_python_step_within_rounding(library, fuzzy_adaptive):
+@pytest.mark.parametrize(
+    ("name", "fuzzy_adaptive"), [("pid", True), ("pid", False), ("parallel", True)]
+)
+def test_one_compiled_step_is_the_python_step_within_rounding(library, name, fuzzy_adaptive):
     config = ControllerConfig(fuzzy_adaptive=fuzzy_adaptive)
-    assert _worst_excess(library, config, config) <= 1.0
+    assert _worst_excess(library, config, config, name) <= 1.0
 
 
-def test_a_one_percent_gain_change_fails_the_step_tolerance(library):
+def _kp_changed(config: ControllerConfig) -> ControllerConfig:
+    gains = config.position_pid
+    return replace(config, position_pid=replace(gains, kp_1_s2=CHANGE * gains.kp_1_s2))
+
+
+@pytest.mark.parametrize("name", ["pid", "parallel"])
+def test_a_one_percent_gain_change_fails_the_step_tolerance(library, name):
     config = ControllerConfig()
-    changed = replace(
-        config,
-        position_pid=replace(config.position_pid, kp_1_s2=CHANGE * config.position_pid.kp_1_s2),
-    )
-    assert _worst_excess(library, config, changed) > 1.0
+    assert _worst_excess(library, config, _kp_changed(config), name) > 1.0
 
 
-def _flight(name: str, step: str, **kwargs):
+def test_a_parallel_step_whose_trigger_fires_is_left_to_python(library):
+    """The compiled step does not solve: it returns before changing anything, and Python flies
+    the step (and solves)."""
+    rng = np.random.default_rng(5)
+    config = ControllerConfig()
+    _, twin = _twins(library, "parallel", config, config, rng)
+    twin.parallel_controller.trigger.error_at_solve_m = 0.0  # any error passes the threshold
+    state, reference = _random_step(rng, config.preview_steps, 0.0)
+    integral = list(twin.controller.position.pid.integral)
+    assert twin.update(0.0, state, reference) is None
+    assert twin.parallel_controller.trigger.age_steps == 1
+    assert twin.controller.position.pid.integral == integral
+    assert twin.parallel_controller.update(0.0, state, reference).mpc_triggered
+
+
+def _flight(name: str, step: str, controller: str = "pid", config=None, **kwargs):
     scenario = prepare_scenario(name).with_step(step)
-    transport = make_transport(INPROC, "pid", controller_config(scenario))
-    return fly(scenario, transport, "pid", **kwargs)
+    config = controller_config(scenario) if config is None else config(controller_config(scenario))
+    transport = make_transport(INPROC, controller, config)
+    return fly(scenario, transport, controller, **kwargs)
 
 
-def test_whole_flights_match_within_the_pins_tolerance(library):
+@pytest.mark.parametrize("controller", ["pid", "parallel"])
+def test_whole_flights_match_within_the_pins_tolerance(library, controller):
     tool = _results_tool()
     tolerance = tool.read_pin()["tolerance"]
-    python = {n: {"pid": tool.table_cell(_flight(n, PYTHON_STEP).metrics)} for n in PAPER_SCENARIOS}
-    compiled = {
-        n: {"pid": tool.table_cell(_flight(n, COMPILED_STEP).metrics)} for n in PAPER_SCENARIOS
+    flown = {
+        step: {
+            n: {controller: tool.table_cell(_flight(n, step, controller).metrics)}
+            for n in PAPER_SCENARIOS
+        }
+        for step in (PYTHON_STEP, COMPILED_STEP)
     }
-    assert not tool.moved(python, compiled, tolerance)
+    assert not tool.moved(flown[PYTHON_STEP], flown[COMPILED_STEP], tolerance)
 
 
-def test_a_changed_gain_moves_a_flight_beyond_the_pins_tolerance(library):
+@pytest.mark.parametrize("controller", ["pid", "parallel"])
+def test_a_changed_gain_moves_a_flight_beyond_the_pins_tolerance(library, controller):
     """The negative control of the flight comparison: the same check catches a 1 % kp change."""
     tool = _results_tool()
-    scenario = prepare_scenario("figure8").with_step(COMPILED_STEP)
-    config = controller_config(scenario)
-    config = replace(
-        config,
-        position_pid=replace(config.position_pid, kp_1_s2=CHANGE * config.position_pid.kp_1_s2),
-    )
-    changed = fly(scenario, make_transport(INPROC, "pid", config), "pid")
-    python = {"figure8": {"pid": tool.table_cell(_flight("figure8", PYTHON_STEP).metrics)}}
-    flown = {"figure8": {"pid": tool.table_cell(changed.metrics)}}
-    assert tool.moved(python, flown, tool.read_pin()["tolerance"])
+    changed = _flight("figure8", COMPILED_STEP, controller, _kp_changed)
+    python = _flight("figure8", PYTHON_STEP, controller)
+    reference = {"figure8": {controller: tool.table_cell(python.metrics)}}
+    flown = {"figure8": {controller: tool.table_cell(changed.metrics)}}
+    assert tool.moved(reference, flown, tool.read_pin()["tolerance"])
 
 
 def _same_record(a: FlightRecord, b: FlightRecord, tolerance_m: float) -> None:
