@@ -59,6 +59,19 @@ class ReferencePreview:
     def __len__(self) -> int:
         return len(self.time_s)
 
+    def window(self, start: int, rows: int) -> ReferencePreview:
+        """Rows start..start+rows-1 (views, no copy): step `start`'s preview of a flight's
+        reference table."""
+        end = start + rows
+        return ReferencePreview(
+            self.time_s[start:end],
+            self.position_m[start:end],
+            self.velocity_m_s[start:end],
+            self.acceleration_m_s2[start:end],
+            self.yaw_rad[start:end],
+            self.yaw_rate_rad_s[start:end],
+        )
+
 
 class Command(NamedTuple):
     """A controller's output for one step (a NamedTuple: one is made every step).

@@ -38,6 +38,7 @@ from quadcosim.scenarios.flight.compiled_types import (
     STOP_DIVERGED,
     STOP_DONE,
     STOP_PYTHON,
+    STOP_SOLVE,
     Flight,
 )
 from quadcosim.scenarios.flight.event_log import EventLog
@@ -52,6 +53,7 @@ from quadcosim.scenarios.spec.wind import (
     WindModel,
 )
 
+NO_SOLVE = ctypes.c_double(0.0)
 CHUNK_STEPS = 200
 """Control steps per ctypes call: the Python around a call (~20 µs) costs ~0.1 µs a step, and
 an interrupt, an observer or a progress bar waits at most one chunk (2 s of flight at 100 Hz,
@@ -150,6 +152,11 @@ class CompiledFlight:
             parallel,
             ctypes.byref(flight),
         )
+        if pid.parallel is not None:
+            pid.parallel.defer_solves = 1  # the trigger's solves: OSQP, in Python (pid.solve)
+        self.table = table
+        self.rows = pid.controller.preview_steps
+        self.period_s = pid.params.control_period_s
         self.python_next = False
         """The last chunk stopped where Python flies the next step (it raises there); the
         caller clears it once Python flew it."""
@@ -166,7 +173,20 @@ class CompiledFlight:
         flight.completed_steps = start
         pid.load()
         try:
-            self._fly_chunk(*self._args, ctypes.c_int64(start), ctypes.c_int64(stop))
+            self._fly_chunk(
+                *self._args, ctypes.c_int64(start), ctypes.c_int64(stop), None, NO_SOLVE
+            )
+            while flight.stop == STOP_SOLVE:
+                k = flight.completed_steps
+                solve_ms = pid.solve(k * self.period_s, self.plant.state(), self.preview(k))
+                u_mpc = ctypes.c_void_p(pid.first_input.ctypes.data)
+                self._fly_chunk(
+                    *self._args,
+                    ctypes.c_int64(k),
+                    ctypes.c_int64(stop),
+                    u_mpc,
+                    ctypes.c_double(solve_ms),
+                )
         finally:  # an interrupt after the call still finds the record and the plant as flown
             pid.store()
             self.interface.record_steps(flight.plant_steps - before)
@@ -175,6 +195,10 @@ class CompiledFlight:
         if flight.stop not in (STOP_DONE, STOP_DIVERGED, STOP_PYTHON):
             self.interface.raise_for(flight.failed_function, flight.fmi_status)
         return flight.completed_steps
+
+    def preview(self, k: int) -> ReferencePreview:
+        """The reference preview of step k, as simulate gives the controller."""
+        return self.table.window(k, self.rows)
 
 
 def compiled_flight(

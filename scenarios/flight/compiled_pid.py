@@ -155,6 +155,8 @@ class CompiledParallel(CompiledPid):
         )
         self._plan_inputs: np.ndarray | None = None
         """The stored plan's inputs the C reads (kept alive here)."""
+        self.first_input = np.zeros(4)
+        """The last solve's first input U1..U4 (solve), which the C blends."""
 
     def load(self) -> None:
         super().load()
@@ -171,11 +173,35 @@ class CompiledParallel(CompiledPid):
 
     def store(self) -> None:
         super().store()
-        controller, parallel = self.parallel_controller, self.parallel
-        trigger = controller.trigger
+        trigger, parallel = self.parallel_controller.trigger, self.parallel
         trigger.age_steps, trigger.steps = parallel.age_steps, parallel.steps
-        if parallel.last_row >= 0:  # replayed: the channel applied that row (note_applied)
-            controller.mpc.note_applied(trigger.plan.inputs[parallel.last_row])
+        self._note_replayed()
+
+    def _note_replayed(self) -> None:
+        """The channel's last input, after steps that replayed the plan (note_applied)."""
+        controller, parallel = self.parallel_controller, self.parallel
+        if parallel.last_row >= 0:
+            controller.mpc.note_applied(controller.trigger.plan.inputs[parallel.last_row])
+            parallel.last_row = -1
+
+    def solve(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> float:
+        """The MPC's part of a step whose trigger fired (the chunk stopped at it: the PID
+        channel's part is done in C), as ParallelController.update does it: observe, plan
+        (OSQP), store the plan in the trigger, which the C then replays. Returns the solve's
+        time [ms]; the plan's first input is `first_input`."""
+        self._note_replayed()
+        controller, parallel = self.parallel_controller, self.parallel
+        mpc, trigger = controller.mpc, controller.trigger
+        mpc.observe(state)
+        plan = mpc.plan(t_s, state, reference)
+        self.first_input = np.ascontiguousarray(trigger.store(plan, parallel.pending_error_m))
+        self._plan_inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
+        parallel.plan_inputs = self._plan_inputs.ctypes.data
+        parallel.plan_rows = len(self._plan_inputs)
+        parallel.has_plan = 1
+        parallel.age_steps = trigger.age_steps
+        parallel.error_at_solve_m = trigger.error_at_solve_m
+        return plan.solve_ms
 
 
 def compiled_controller(

@@ -26,10 +26,10 @@ RECORD_COLUMNS = (
     "gains",
 )
 """The record's fields in compiled_step.c's COL_* order (FlightRecord's; a test checks)."""
-STOP_DONE, STOP_DIVERGED, STOP_FMI, STOP_PYTHON, STOP_TERMINATED = range(5)
+STOP_DONE, STOP_DIVERGED, STOP_FMI, STOP_PYTHON, STOP_TERMINATED, STOP_SOLVE = range(6)
 """Why a chunk stopped (compiled_step.c): flown to its end; the position error passed the
 bound; a step function refused; Python flies the next step (it raises there); the FMU asked
-to terminate."""
+to terminate; the parallel controller's trigger fired (Python solves, the chunk goes on)."""
 
 D3 = ctypes.c_double * 3
 PTR = ctypes.c_void_p
@@ -77,8 +77,13 @@ class ParallelState(ctypes.Structure):
         ("plan_inputs", PTR),
         *((name, I64) for name in (
             "plan_rows", "has_plan", "age_steps", "control_horizon", "steps", "last_row",
+            "defer_solves",
         )),
         *((name, ctypes.c_double) for name in ("error_at_solve_m", "delta_m", "sigma")),
+        ("pending_u_pid", ctypes.c_double * 4),
+        ("pending_alpha", ctypes.c_double),
+        ("pending_error_m", ctypes.c_double),
+        ("pending_begin_ns", I64),
     ]  # fmt: skip
 
 

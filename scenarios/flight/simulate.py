@@ -107,15 +107,7 @@ def reference_table(scenario: Scenario, rows: int) -> ReferencePreview:
 
 def preview_at(table: ReferencePreview, step: int, rows: int) -> ReferencePreview:
     """Rows step..step+rows-1 of a reference table (views, no copy)."""
-    end = step + rows
-    return ReferencePreview(
-        table.time_s[step:end],
-        table.position_m[step:end],
-        table.velocity_m_s[step:end],
-        table.acceleration_m_s2[step:end],
-        table.yaw_rad[step:end],
-        table.yaw_rate_rad_s[step:end],
-    )
+    return table.window(step, rows)
 
 
 def simulate(

@@ -14,7 +14,10 @@
 #define PI 3.141592653589793
 
 /* Why a chunk stopped (compiled_loop.py STOP_*) */
-enum { STOP_DONE = 0, STOP_DIVERGED = 1, STOP_FMI = 2, STOP_PYTHON = 3, STOP_TERMINATED = 4 };
+enum {
+    STOP_DONE = 0, STOP_DIVERGED = 1, STOP_FMI = 2, STOP_PYTHON = 3, STOP_TERMINATED = 4,
+    STOP_SOLVE = 5
+};
 /* The record's columns (compiled_loop.py RECORD_COLUMNS, FlightRecord's fields in order) */
 enum {
     COL_TIME, COL_POSITION, COL_VELOCITY, COL_EULER, COL_RATES, COL_REFERENCE, COL_REF_VELOCITY,
@@ -40,14 +43,18 @@ typedef struct {
     double error_norm_m, alpha, last_s;
 } PidState;
 
-/* The parallel controller's MPC channel between solves (controller/event_trigger.py
- * EventTrigger, controller/mpc_controller.py MpcChannel.last_input): the plan's inputs (rows of
- * 4), its age, the threshold's terms; a step whose trigger fires is flown by Python, which
- * solves */
+/* The parallel controller's MPC channel (controller/event_trigger.py EventTrigger,
+ * controller/mpc_controller.py MpcChannel.last_input): the plan's inputs (rows of 4), its age,
+ * the threshold's terms. A step whose trigger fires stops the chunk (STOP_SOLVE) with the PID
+ * channel's part done and kept here (pending_*): Python solves the QP with OSQP, and the next
+ * call finishes the step with the plan's first input. Without defer_solves such a step is left
+ * to Python whole, nothing changed. */
 typedef struct {
     const double *plan_inputs;
-    int64_t plan_rows, has_plan, age_steps, control_horizon, steps, last_row;
+    int64_t plan_rows, has_plan, age_steps, control_horizon, steps, last_row, defer_solves;
     double error_at_solve_m, delta_m, sigma;
+    double pending_u_pid[4], pending_alpha, pending_error_m;
+    int64_t pending_begin_ns;
 } ParallelState;
 
 typedef void (*AnyFunction)(void);
@@ -359,23 +366,33 @@ static int pid_thrust_torque(const PidParams *c, PidState *s, const Flight *f, i
     return 1;
 }
 
-/* controller/parallel.py ParallelController.update on a step whose trigger does not fire
- * (EventTrigger.should_solve and replay, MpcChannel.note_applied, blend): U1..U4 into u; 0
- * where Python flies the step (the trigger fires: Python solves; or Python raises), nothing
- * changed then */
+/* controller/parallel.py ParallelController.update (EventTrigger.should_solve and replay,
+ * MpcChannel.note_applied, blend): U1..U4 into u, 1; where the trigger fires, with
+ * defer_solves the PID channel's part kept in p and 2 (Python solves), else 0; 0 where Python
+ * raises. Nothing is changed where it returns 0. */
 static int parallel_thrust_torque(const PidParams *c, PidState *s, ParallelState *p,
                                   const Flight *f, int64_t k, double t_s, const double *state,
                                   double *u) {
     const double *r = &f->ref_position[3 * k];
     double ex = r[0] - state[0], ey = r[1] - state[1], ez = r[2] - state[2];
     double error_norm_m = sqrt(ex * ex + ey * ey + ez * ez);
-    if (!p->has_plan || p->age_steps >= p->control_horizon ||
-        error_norm_m > p->delta_m + p->sigma * p->error_at_solve_m) {
+    int solve = !p->has_plan || p->age_steps >= p->control_horizon ||
+                error_norm_m > p->delta_m + p->sigma * p->error_at_solve_m;
+    if (solve && !p->defer_solves) {
         return 0;
     }
     double u_pid[4];
     if (!pid_thrust_torque(c, s, f, k, t_s, state, u_pid)) {
         return 0;
+    }
+    if (solve) {
+        p->steps += 1;
+        for (int i = 0; i < 4; ++i) {
+            p->pending_u_pid[i] = u_pid[i];
+        }
+        p->pending_alpha = s->alpha;
+        p->pending_error_m = error_norm_m;
+        return 2;
     }
     p->steps += 1;
     p->last_row = p->age_steps;
@@ -453,9 +470,10 @@ static int plant_step(Flight *f, const double *rotors, const double *wind) {
  * controller (p NULL) or the parallel controller (its MPC channel p) in process: per step the
  * state from the plant's outputs, the controller and the mixer (timed), the record's row, the
  * plant's step, the divergence bound. Stops early with f->stop saying why; f->completed_steps
- * counts the steps flown. */
+ * counts the steps flown. u_mpc (not NULL): step `start` is the one a solve stopped, and these
+ * are its plan's first input (U1..U4), solved in solve_ms [ms]. */
 EXPORT void fly_chunk(const PidParams *c, PidState *s, ParallelState *p, Flight *f,
-                      int64_t start, int64_t stop) {
+                      int64_t start, int64_t stop, const double *u_mpc, double solve_ms) {
     f->stop = STOP_DONE;
     for (int64_t k = start; k < stop; ++k) {
         double state[12], u[4], rotors[4];
@@ -466,11 +484,25 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, ParallelState *p, Flight 
         }
         double t = (double)k * c->control_period_s;
         int64_t begin = now_ns();
-        int ok = p == NULL ? pid_thrust_torque(c, s, f, k, t, state, u)
-                           : parallel_thrust_torque(c, s, p, f, k, t, state, u);
-        if (!ok) {
-            f->stop = STOP_PYTHON;
-            return;
+        int solved = u_mpc != NULL && k == start; /* the step a solve stopped, its plan given */
+        if (solved) {
+            begin = p->pending_begin_ns;
+            double alpha = p->pending_alpha, keep = 1.0 - alpha;
+            for (int i = 0; i < 4; ++i) {
+                u[i] = alpha * u_mpc[i] + keep * p->pending_u_pid[i];
+            }
+        } else {
+            int ok = p == NULL ? pid_thrust_torque(c, s, f, k, t, state, u)
+                               : parallel_thrust_torque(c, s, p, f, k, t, state, u);
+            if (ok == 2) {
+                p->pending_begin_ns = begin;
+                f->stop = STOP_SOLVE;
+                return;
+            }
+            if (!ok) {
+                f->stop = STOP_PYTHON;
+                return;
+            }
         }
         mix(c, u, rotors);
         double controller_ms = (double)(now_ns() - begin) / 1e6;
@@ -489,8 +521,8 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, ParallelState *p, Flight 
             row[at[COL_ROTORS] + i] = rotors[i];
         }
         row[at[COL_ALPHA]] = p == NULL ? NAN : s->alpha;
-        f->triggered[k] = 0;
-        row[at[COL_SOLVE_MS]] = 0.0;
+        f->triggered[k] = (unsigned char)solved;
+        row[at[COL_SOLVE_MS]] = solved ? solve_ms : 0.0;
         row[at[COL_CONTROLLER_MS]] = controller_ms;
         row[at[COL_RESPONSE_MS]] = f->response_ms;
         double gains[3] = {(s->kp[0] + s->kp[1] + s->kp[2]) / 3.0,
@@ -504,8 +536,9 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, ParallelState *p, Flight 
             return;
         }
         f->completed_steps = k + 1;
-        const double *p = &f->outputs[f->state_index[0]], *r = &f->ref_position[3 * (k + 1)];
-        double ex = p[0] - r[0], ey = p[1] - r[1], ez = p[2] - r[2];
+        const double *at_m = &f->outputs[f->state_index[0]];
+        const double *r = &f->ref_position[3 * (k + 1)];
+        double ex = at_m[0] - r[0], ey = at_m[1] - r[1], ez = at_m[2] - r[2];
         if (!(ex * ex + ey * ey + ez * ez <= f->bound_sq_m2)) {
             f->stop = STOP_DIVERGED;
             return;

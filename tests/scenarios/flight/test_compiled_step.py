@@ -285,3 +285,23 @@ def test_no_compiler_flies_the_python_step_after_a_one_line_notice(monkeypatch, 
     assert "/nonexistent/cc" in notice[0]
     assert sum("compiled step" in line for line in notice) == 1
     _same_record(expected, flown, POSITION_TOLERANCE_M)
+
+
+def test_the_controller_is_left_as_the_python_loop_leaves_it(library):
+    """After a compiled flight the parallel controller's objects hold what Python's flight
+    leaves them: the trigger's counts and age, the PID's integrals, the MPC channel's input."""
+    controllers = {}
+    for step in (PYTHON_STEP, COMPILED_STEP):
+        scenario = prepare_scenario("figure8", duration_s=5.0).with_step(step)
+        transport = make_transport(INPROC, "parallel", controller_config(scenario))
+        fly(scenario, transport, "parallel")
+        controllers[step] = transport.controller
+    python, compiled = controllers[PYTHON_STEP], controllers[COMPILED_STEP]
+    for name in ("steps", "solves", "age_steps"):
+        assert getattr(compiled.trigger, name) == getattr(python.trigger, name), name
+    assert python.trigger.solves > 1
+    np.testing.assert_allclose(
+        compiled.pid.position.pid.integral, python.pid.position.pid.integral, rtol=1e-9
+    )
+    np.testing.assert_allclose(compiled.mpc.last_input, python.mpc.last_input, rtol=1e-9)
+    assert compiled.pid.clock.last_s == python.pid.clock.last_s
