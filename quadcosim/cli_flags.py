@@ -31,14 +31,12 @@ from quadcosim.cli_values import (
 from quadcosim.registry import (
     ALL_CONTROLLER_NAMES,
     CAMPAIGN_MAX_SAMPLES,
-    COMPILED_STEP,
     FIRMWARE_CONTROLLER_NAMES,
     FIRMWARE_NAMES,
     FLIGHT_COMPUTER_NAMES,
     INPROC,
     LOCKSTEP,
     PAPER_SCENARIOS,
-    PYTHON_STEP,
     STEP_IMPLEMENTATIONS,
     TRANSPORT_NAMES,
     UDP_TRANSPORT_NAMES,
@@ -69,13 +67,9 @@ def add_flight_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def add_step_flag(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--step",
-        choices=STEP_IMPLEMENTATIONS,
-        help=f"how in-process steps run: {COMPILED_STEP} C where it applies (the pid "
-        f"controller; the same numbers) or the {PYTHON_STEP} reference, instead of the "
-        f"scenario's `step` (default: {COMPILED_STEP}; docs/experiments.md)",
-    )
+    parser.add_argument("--step", choices=STEP_IMPLEMENTATIONS, help="how in-process steps run: "
+        "compiled C where it applies (pid, parallel; the default) or the python reference, the "
+        "same flight; instead of the scenario's `step` (docs/experiments.md)")  # fmt: skip
 
 
 def add_flight_computer_flag(parser: argparse.ArgumentParser) -> None:

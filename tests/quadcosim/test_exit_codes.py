@@ -19,6 +19,7 @@ from quadcosim.errors import (
     INTERRUPTED_EXIT_CODE,
     QuadcosimError,
 )
+from quadcosim.scenarios.flight.compiled_flight import CHUNK_STEPS
 
 HOVER_RUN = ["run", "--scenario", "hover", "--controller", "pid", "--duration", "0.2"]
 DIVERGING_SCENARIO = """\
@@ -112,10 +113,17 @@ def test_a_failed_flight_is_3_with_its_partial_results(tmp_path, capsys) -> None
     assert result["status"] == "diverged" and 0 < result["steps"] < 100
 
 
-@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
-def test_an_interrupt_is_130_and_keeps_what_was_flown(tmp_path, signal_name, interruptible) -> None:
-    """A real signal, sent by the process to itself 50 steps into the flight."""
+@pytest.mark.parametrize(
+    ("signal_name", "step", "at"),
+    [("SIGINT", "python", 50), ("SIGTERM", "python", 50), ("SIGINT", "compiled", CHUNK_STEPS)],
+)
+def test_an_interrupt_is_130_and_keeps_what_was_flown(
+    tmp_path, signal_name, step, at, interruptible
+) -> None:
+    """A real signal, sent by the process to itself 50 steps into the flight: the Python step
+    stops there, the compiled step at the end of its chunk."""
     argv = ["run", "--scenario", "figure8", "--controller", "pid", "--out", str(tmp_path)]
+    argv += ["--step", step]
     done = _python(
         f"""
         import os, signal, sys
@@ -127,7 +135,7 @@ def test_an_interrupt_is_130_and_keeps_what_was_flown(tmp_path, signal_name, int
             report = plain(self, label)
 
             def interrupting(step, steps):
-                if step == 50:
+                if step >= 50:
                     os.kill(os.getpid(), signal.{signal_name})
                 report(step, steps)
 
@@ -142,12 +150,12 @@ def test_an_interrupt_is_130_and_keeps_what_was_flown(tmp_path, signal_name, int
     )
     assert done.returncode == INTERRUPTED_EXIT_CODE, done.stderr
     last = done.stderr.strip().splitlines()[-1]
-    assert last.startswith("quadcosim: interrupted: flight interrupted at step 50"), last
+    assert last.startswith(f"quadcosim: interrupted: flight interrupted at step {at}"), last
     result = json.loads((tmp_path / "result.json").read_text())
-    assert (result["status"], result["steps"]) == ("interrupted", 50)
+    assert (result["status"], result["steps"]) == ("interrupted", at)
     assert (signal_name == "SIGTERM") == ("SIGTERM" in result["message"])
     rows = (tmp_path / "trajectory.csv").read_text().splitlines()
-    assert len(rows) == 1 + 50
+    assert len(rows) == 1 + at
 
 
 def test_every_error_of_ours_has_one_base() -> None:

@@ -227,7 +227,7 @@ def _interrupt_at_flight(flight: int, argv: list[str]) -> str:
             started.append(label)
 
             def interrupting(step, steps):
-                if len(started) == {flight} and step == 10:
+                if len(started) == {flight} and step >= 10:  # compiled: at its chunk's end
                     os.kill(os.getpid(), signal.SIGINT)
                 report(step, steps)
 

@@ -1,9 +1,9 @@
-/* The compiled step of a flight (docs/architecture.md, "The compiled step"): the in-process pid
- * controller, its mixer and the plant FMU's own step functions, flown a chunk of control steps
- * per call, writing the flight record. Double precision, the same operations in the same order
+/* The compiled step of a flight (docs/architecture.md, docs/experiments.md): the in-process pid
+ * and parallel controllers, the mixer and the plant FMU's own step functions, flown a chunk of
+ * control steps per call, writing the flight record. Double precision, the same operations in the same order
  * as the Python reference (each function names its twin), so that a flight flies bit for bit
  * alike. Built at first use with the system C compiler into quadcosim's cache
- * (scenarios/flight/compiled_library.py) and driven by scenarios/flight/compiled_loop.py. */
+ * (scenarios/flight/compiled_library.py) and driven by scenarios/flight/compiled_flight.py. */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stddef.h>
@@ -13,12 +13,12 @@
 #define EXPORT __attribute__((visibility("default")))
 #define PI 3.141592653589793
 
-/* Why a chunk stopped (compiled_loop.py STOP_*) */
+/* Why a chunk stopped (compiled_types.py STOP_*) */
 enum {
     STOP_DONE = 0, STOP_DIVERGED = 1, STOP_FMI = 2, STOP_PYTHON = 3, STOP_TERMINATED = 4,
     STOP_SOLVE = 5
 };
-/* The record's columns (compiled_loop.py RECORD_COLUMNS, FlightRecord's fields in order) */
+/* The record's columns (compiled_types.py RECORD_COLUMNS, FlightRecord's fields in order) */
 enum {
     COL_TIME, COL_POSITION, COL_VELOCITY, COL_EULER, COL_RATES, COL_REFERENCE, COL_REF_VELOCITY,
     COL_THRUST_TORQUE, COL_ROTORS, COL_WIND, COL_ALPHA, COL_TRIGGERED, COL_SOLVE_MS,
