@@ -240,7 +240,9 @@ def replay_steps(
     plant: Plant,
 ) -> None:
     """Observers' step() for compiled steps start..stop-1, each with the state after the step
-    and the step's output, rebuilt from the record (EventLog's steps are no events: skipped)."""
+    and the step's output, rebuilt from the record (EventLog's steps are no events: skipped).
+    An observer that raises at step k ends the flight there, as in the Python loop: the record
+    keeps steps ..k (the chunk's later steps, flown already, are dropped)."""
     watching = [observer for observer in observers if type(observer) is not EventLog]
     if not watching or stop <= start:
         return
@@ -255,8 +257,12 @@ def replay_steps(
             tuple(float(g) for g in r.gains[k]),
         )
         output = ActuatorOutput(r.rotor_thrusts_n[k].copy(), command, float(r.controller_ms[k]))
-        for observer in watching:
-            observer.step(k, float(r.time_s[k]), after, output)
+        try:
+            for observer in watching:
+                observer.step(k, float(r.time_s[k]), after, output)
+        except BaseException:
+            record.completed_steps = k + 1
+            raise
 
 
 def _state_at(record: FlightRecord, k: int) -> VehicleState:

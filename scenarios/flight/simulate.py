@@ -158,7 +158,7 @@ def simulate(
             while k < steps:
                 if compiled is not None and not compiled.python_next:
                     start, k = k, compiled.fly(k)
-                    replay_steps(observers, record, start, k, plant)
+                    replay_steps(observers, record, start, k - compiled.diverged, plant)
                     if compiled.diverged:
                         error_m = plant.state().position_m - reference_m[k]
                         raise _PositionDiverged(_divergence(error_m, scenario.divergence_error_m))

@@ -3,6 +3,7 @@ what was flown."""
 
 import pytest
 
+from quadcosim.registry import PYTHON_STEP
 from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.executor.in_process import InProcess
 from quadcosim.scenarios.executor.landed import FlightsInterrupted, keep_result
@@ -13,7 +14,8 @@ STEPS = 20
 
 
 def hover_specs(count: int) -> list[FlightSpec]:
-    scenario = prepare_scenario("hover", duration_s=STEPS * 0.01)
+    scenario = prepare_scenario("hover", duration_s=STEPS * 0.01).with_step(PYTHON_STEP)
+    # the Python step: its progress comes every step (the compiled one's every chunk)
     return [FlightSpec(f"hover/{i}", scenario, "pid") for i in range(count)]
 
 

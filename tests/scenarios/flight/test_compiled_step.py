@@ -215,17 +215,6 @@ def test_fmi_2_and_3_plants_fly_alike_both_ways(library, fmi_version):
     assert records[0].completed_steps == scenario.steps
 
 
-def test_a_diverging_flight_ends_alike_both_ways(library):
-    records = []
-    for step in (PYTHON_STEP, COMPILED_STEP):
-        scenario = replace(prepare_scenario("figure8").with_step(step), divergence_error_m=0.05)
-        transport = make_transport(INPROC, "pid", controller_config(scenario))
-        records.append(fly(scenario, transport, "pid").record)
-    assert records[0].status == DIVERGED
-    assert 0 < records[0].completed_steps < prepare_scenario("figure8").steps
-    _same_record(*records, POSITION_TOLERANCE_M)
-
-
 class _Watcher:
     """Keeps what a FlightObserver is shown of every step."""
 
@@ -237,6 +226,20 @@ class _Watcher:
 
     def event(self, kind, step, t_s, message) -> None:
         pass
+
+
+def test_a_diverging_flight_ends_alike_both_ways(library):
+    records, watched = [], []
+    for step in (PYTHON_STEP, COMPILED_STEP):
+        scenario = replace(prepare_scenario("figure8").with_step(step), divergence_error_m=0.05)
+        transport = make_transport(INPROC, "pid", controller_config(scenario))
+        watcher = _Watcher()
+        records.append(fly(scenario, transport, "pid", observers=[watcher]).record)
+        watched.append([s[0] for s in watcher.steps])
+    assert watched[0] == watched[1] == list(range(records[0].completed_steps - 1))
+    assert records[0].status == DIVERGED
+    assert 0 < records[0].completed_steps < prepare_scenario("figure8").steps
+    _same_record(*records, POSITION_TOLERANCE_M)
 
 
 def test_observers_see_every_step_as_the_python_loop_shows_them(library):
