@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import os
 import signal
+from pathlib import Path
 
 import pytest
 
@@ -71,3 +73,13 @@ def _working_directory_kept():
     if after != before:
         os.chdir(before)
         pytest.fail(f"the test left the working directory in {after} (it was {before})")
+
+
+@pytest.fixture(scope="session")
+def results_tool():
+    """tools/results.py (the pinned compare table, its tolerance, `moved`), loaded as a module."""
+    path = Path(__file__).resolve().parents[1] / "tools" / "results.py"
+    spec = importlib.util.spec_from_file_location("results_tool", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

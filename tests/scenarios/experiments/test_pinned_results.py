@@ -6,10 +6,8 @@ control step of link delay, moves the table beyond the tolerance."""
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Callable
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 
@@ -20,23 +18,15 @@ from quadcosim.scenarios.flight.fly import controller_config, fly
 from quadcosim.scenarios.flight.link_model import LinkModel
 from quadcosim.scenarios.flight.transports import make_transport
 
-ROOT = Path(__file__).resolve().parents[3]
 MAX_FACTOR = 10.0
 """The most a tolerance may be over the measured spread (issue 18)."""
 CHANGE = 1.01
 """A negative control's change of one setting: 1 %."""
 
 
-def _results_tool():
-    spec = importlib.util.spec_from_file_location("results_tool", ROOT / "tools" / "results.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
-def tool():
-    return _results_tool()
+def tool(results_tool):
+    return results_tool
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,6 @@ notice."""
 
 from __future__ import annotations
 
-import importlib.util
 from dataclasses import replace
 from pathlib import Path
 
@@ -31,7 +30,6 @@ from quadcosim.scenarios.flight.flight_record import DIVERGED, INTERRUPTED, Flig
 from quadcosim.scenarios.flight.fly import RunInterrupted, controller_config, fly
 from quadcosim.scenarios.flight.transports import make_transport
 
-ROOT = Path(__file__).resolve().parents[3]
 EPS = np.finfo(np.float64).eps
 ROUNDINGS = 256
 """An upper bound on the rounded operations from a state to its rotor thrusts (pid_step in
@@ -42,13 +40,6 @@ TRIALS = 300
 from step to step, as in flight)."""
 STEPS_PER_TRIAL = 4
 CHANGE = 1.01
-
-
-def _results_tool():
-    spec = importlib.util.spec_from_file_location("results_tool", ROOT / "tools" / "results.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture(scope="module")
@@ -165,8 +156,8 @@ def _flight(name: str, step: str, controller: str = "pid", config=None, **kwargs
 
 
 @pytest.mark.parametrize("controller", ["pid", "parallel"])
-def test_whole_flights_match_within_the_pins_tolerance(library, controller):
-    tool = _results_tool()
+def test_whole_flights_match_within_the_pins_tolerance(library, results_tool, controller):
+    tool = results_tool
     tolerance = tool.read_pin()["tolerance"]
     flown = {
         step: {
@@ -179,9 +170,9 @@ def test_whole_flights_match_within_the_pins_tolerance(library, controller):
 
 
 @pytest.mark.parametrize("controller", ["pid", "parallel"])
-def test_a_changed_gain_moves_a_flight_beyond_the_pins_tolerance(library, controller):
+def test_a_changed_gain_moves_a_flight_beyond_the_pins_tolerance(library, results_tool, controller):
     """The negative control of the flight comparison: the same check catches a 1 % kp change."""
-    tool = _results_tool()
+    tool = results_tool
     changed = _flight("figure8", COMPILED_STEP, controller, _kp_changed)
     python = _flight("figure8", PYTHON_STEP, controller)
     reference = {"figure8": {controller: tool.table_cell(python.metrics)}}
