@@ -3,13 +3,14 @@
 in place. simulate.py asks compiled_flight() for one and flies the chunks; where it does not
 apply (it returns None) the Python loop flies every step.
 
-The compiled step applies to the pid and parallel controllers in process (InProcessTransport,
-no impaired link, the ideal flight computer) on any plant FMU of the plant interface, FMI 2.0
-or 3.0.
+The compiled step applies to the pid, parallel, mpc and cascade controllers (not the
+offset-free ones) in process (InProcessTransport, no impaired link, the ideal flight computer)
+on any plant FMU of the plant interface, FMI 2.0 or 3.0.
 Between chunks the controller object and the Plant hold what Python would have left them
 (compiled_pid.py, fmu/c_interface.py), so a step Python must fly (one where it raises) is
-flown by Python (the parallel controller's steps that solve the MPC: OSQP stays the
-reference), and interrupts, observers and progress are served between chunks.
+flown by Python; where an MPC solves (the parallel controller's trigger fired, every step of
+mpc and cascade) the chunk stops, Python solves with OSQP as the controller does, and the next
+call finishes the step; and interrupts, observers and progress are served between chunks.
 """
 
 from __future__ import annotations
@@ -27,11 +28,14 @@ from quadcosim.contract import (
     Transport,
     VehicleState,
 )
+from quadcosim.controller.cascade import CascadeController
+from quadcosim.controller.mpc_controller import MpcController
 from quadcosim.controller.parallel import ParallelController
 from quadcosim.controller.pid_controller import PidController
 from quadcosim.fmu.plant import Plant
 from quadcosim.registry import COMPILED_STEP
 from quadcosim.scenarios.flight.compiled_library import load_library
+from quadcosim.scenarios.flight.compiled_mpc import CompiledMpc, compiled_mpc
 from quadcosim.scenarios.flight.compiled_pid import CompiledPid, compiled_controller
 from quadcosim.scenarios.flight.compiled_types import (
     RECORD_COLUMNS,
@@ -53,6 +57,9 @@ from quadcosim.scenarios.spec.wind import (
     WindModel,
 )
 
+COMPILED_CONTROLLERS = (PidController, ParallelController, MpcController, CascadeController)
+"""The controllers the compiled step may fly (the offset-free ones and parallel's fusion PID
+alone are refused by compiled_controller and compiled_mpc)."""
 NO_SOLVE = ctypes.c_double(0.0)
 CHUNK_STEPS = 200
 """Control steps per ctypes call: the Python around a call (~20 µs) costs ~0.1 µs a step, and
@@ -89,7 +96,7 @@ class CompiledFlight:
 
     def __init__(
         self,
-        pid: CompiledPid,
+        pid: CompiledPid | CompiledMpc,
         plant: Plant,
         table: ReferencePreview,
         wind_n: np.ndarray,
@@ -153,7 +160,7 @@ class CompiledFlight:
             ctypes.byref(flight),
         )
         if pid.parallel is not None:
-            pid.parallel.defer_solves = 1  # the trigger's solves: OSQP, in Python (pid.solve)
+            pid.parallel.defer_solves = 1  # the MPC's solves: OSQP, in Python (pid.solve)
         self.table = table
         self.rows = pid.controller.preview_steps
         self.period_s = pid.params.control_period_s
@@ -219,12 +226,14 @@ def compiled_flight(
     if transport.link is not None and transport.link.impaired:
         return None
     controller = transport.controller
-    if type(controller) not in (PidController, ParallelController):
+    if type(controller) not in COMPILED_CONTROLLERS:
         return None
     library = load_library()
     if library is None:
         return None
-    pid = compiled_controller(library, controller, transport.mixer)
+    pid = compiled_controller(library, controller, transport.mixer) or compiled_mpc(
+        library, controller, transport.mixer
+    )
     if pid is None:
         return None
     steps, period_s = record.steps, pid.params.control_period_s

@@ -20,7 +20,7 @@ from quadcosim.scenarios.flight.compiled_types import (
     D3,
     PTR,
     Flight,
-    ParallelState,
+    MpcChannelState,
     PidParams,
     PidState,
 )
@@ -75,7 +75,7 @@ class CompiledPid:
             params.inv_rate_scale = float(layout["inv_rate_scale"])
         self.params = params
         self.state = PidState()
-        self.parallel: ParallelState | None = None
+        self.parallel: MpcChannelState | None = None
         """The parallel controller's MPC channel (CompiledParallel); None: the pid controller."""
 
     def load(self) -> None:
@@ -150,7 +150,7 @@ class CompiledParallel(CompiledPid):
         super().__init__(library, controller.pid, mixer)
         self.parallel_controller = controller
         trigger = controller.trigger
-        self.parallel = ParallelState(
+        self.parallel = MpcChannelState(
             control_horizon=trigger.control_horizon, delta_m=trigger.delta_m, sigma=trigger.sigma
         )
         self._plan_inputs: np.ndarray | None = None

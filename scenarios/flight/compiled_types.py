@@ -1,6 +1,6 @@
 """The C structures of the compiled step (c/compiled_step.c), field for field: the pid
 controller's constants (PidParams) and state (PidState), the parallel controller's MPC channel
-between solves (ParallelState), and one flight (Flight). A field
+between solves (MpcChannelState), and one flight (Flight). A field
 changed there is changed here."""
 
 from __future__ import annotations
@@ -70,10 +70,16 @@ class PidState(ctypes.Structure):
     ]  # fmt: skip
 
 
-class ParallelState(ctypes.Structure):
-    """compiled_step.c's ParallelState: the parallel controller's MPC channel between solves."""
+KIND_PARALLEL, KIND_MPC, KIND_CASCADE = range(3)
+"""compiled_step.c's KIND_*: whose MPC channel an MpcChannelState is."""
+
+
+class MpcChannelState(ctypes.Structure):
+    """compiled_step.c's MpcChannelState: the MPC channel of the parallel (between solves), the
+    mpc or the cascade controller (`kind`)."""
 
     _fields_ = [
+        ("kind", I64),
         ("plan_inputs", PTR),
         *((name, I64) for name in (
             "plan_rows", "has_plan", "age_steps", "control_horizon", "steps", "last_row",

@@ -43,19 +43,25 @@ typedef struct {
     double error_norm_m, alpha, last_s;
 } PidState;
 
-/* The parallel controller's MPC channel (controller/event_trigger.py EventTrigger,
- * controller/mpc_controller.py MpcChannel.last_input): the plan's inputs (rows of 4), its age,
- * the threshold's terms. A step whose trigger fires stops the chunk (STOP_SOLVE) with the PID
- * channel's part done and kept here (pending_*): Python solves the QP with OSQP, and the next
- * call finishes the step with the plan's first input. Without defer_solves such a step is left
- * to Python whole, nothing changed. */
+/* Which controller an MpcChannelState is of: the parallel controller (its MPC solved where the
+ * trigger fires), the pure MPC, the cascade (both solved every step) */
+enum { KIND_PARALLEL = 0, KIND_MPC = 1, KIND_CASCADE = 2 };
+
+/* The MPC channel of the parallel, mpc or cascade controller (`kind`). Parallel
+ * (controller/event_trigger.py EventTrigger, controller/mpc_controller.py MpcChannel.last_input):
+ * the plan's inputs (rows of 4), its age, the threshold's terms; a step whose trigger fires stops
+ * the chunk (STOP_SOLVE) with the PID channel's part done and kept here (pending_*): Python
+ * solves the QP with OSQP, and the next call finishes the step with the plan's first input.
+ * Without defer_solves such a step is left to Python whole, nothing changed. Mpc and cascade
+ * stop so at every step, before anything is computed. */
 typedef struct {
+    int64_t kind;
     const double *plan_inputs;
     int64_t plan_rows, has_plan, age_steps, control_horizon, steps, last_row, defer_solves;
     double error_at_solve_m, delta_m, sigma;
     double pending_u_pid[4], pending_alpha, pending_error_m;
     int64_t pending_begin_ns;
-} ParallelState;
+} MpcChannelState;
 
 typedef void (*AnyFunction)(void);
 typedef int (*Fmi2Set)(void *, const uint32_t *, size_t, const double *);
@@ -370,7 +376,7 @@ static int pid_thrust_torque(const PidParams *c, PidState *s, const Flight *f, i
  * MpcChannel.note_applied, blend): U1..U4 into u, 1; where the trigger fires, with
  * defer_solves the PID channel's part kept in p and 2 (Python solves), else 0; 0 where Python
  * raises. Nothing is changed where it returns 0. */
-static int parallel_thrust_torque(const PidParams *c, PidState *s, ParallelState *p,
+static int parallel_thrust_torque(const PidParams *c, PidState *s, MpcChannelState *p,
                                   const Flight *f, int64_t k, double t_s, const double *state,
                                   double *u) {
     const double *r = &f->ref_position[3 * k];
@@ -403,6 +409,32 @@ static int parallel_thrust_torque(const PidParams *c, PidState *s, ParallelState
         u[i] = alpha * u_mpc[i] + keep * u_pid[i];
     }
     return 1;
+}
+
+/* U1..U4 of a step whose QP Python solved, from the plan's first input u_mpc: the parallel
+ * controller's blend with the PID channel kept (controller/parallel.py blend); the pure MPC's
+ * input as it is (controller/mpc_controller.py MpcController.update); the cascade's thrust
+ * and, from its roll, pitch and yaw, the attitude loop's torques (controller/cascade.py
+ * CascadeController.update) */
+static void finish_solved_step(const PidParams *c, const MpcChannelState *p, const double *state,
+                               const double *u_mpc, double *u) {
+    if (p->kind == KIND_PARALLEL) {
+        double alpha = p->pending_alpha, keep = 1.0 - alpha;
+        for (int i = 0; i < 4; ++i) {
+            u[i] = alpha * u_mpc[i] + keep * p->pending_u_pid[i];
+        }
+    } else if (p->kind == KIND_MPC) {
+        for (int i = 0; i < 4; ++i) {
+            u[i] = u_mpc[i];
+        }
+    } else {
+        double zero[3] = {0.0, 0.0, 0.0}, torques[3];
+        attitude_torques(c, &u_mpc[1], state + 6, state + 9, zero, zero, torques);
+        u[0] = u_mpc[0];
+        u[1] = torques[0];
+        u[2] = torques[1];
+        u[3] = torques[2];
+    }
 }
 
 static int64_t now_ns(void) {
@@ -472,7 +504,7 @@ static int plant_step(Flight *f, const double *rotors, const double *wind) {
  * plant's step, the divergence bound. Stops early with f->stop saying why; f->completed_steps
  * counts the steps flown. u_mpc (not NULL): step `start` is the one a solve stopped, and these
  * are its plan's first input (U1..U4), solved in solve_ms [ms]. */
-EXPORT void fly_chunk(const PidParams *c, PidState *s, ParallelState *p, Flight *f,
+EXPORT void fly_chunk(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f,
                       int64_t start, int64_t stop, const double *u_mpc, double solve_ms) {
     f->stop = STOP_DONE;
     for (int64_t k = start; k < stop; ++k) {
@@ -487,10 +519,11 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, ParallelState *p, Flight 
         int solved = u_mpc != NULL && k == start; /* the step a solve stopped, its plan given */
         if (solved) {
             begin = p->pending_begin_ns;
-            double alpha = p->pending_alpha, keep = 1.0 - alpha;
-            for (int i = 0; i < 4; ++i) {
-                u[i] = alpha * u_mpc[i] + keep * p->pending_u_pid[i];
-            }
+            finish_solved_step(c, p, state, u_mpc, u);
+        } else if (p != NULL && p->kind != KIND_PARALLEL) {
+            p->pending_begin_ns = begin;
+            f->stop = STOP_SOLVE;
+            return;
         } else {
             int ok = p == NULL ? pid_thrust_torque(c, s, f, k, t, state, u)
                                : parallel_thrust_torque(c, s, p, f, k, t, state, u);
@@ -520,14 +553,18 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, ParallelState *p, Flight 
             row[at[COL_THRUST_TORQUE] + i] = u[i];
             row[at[COL_ROTORS] + i] = rotors[i];
         }
-        row[at[COL_ALPHA]] = p == NULL ? NAN : s->alpha;
+        int pid_gains = p == NULL || p->kind == KIND_PARALLEL;
+        row[at[COL_ALPHA]] = p != NULL && p->kind == KIND_PARALLEL ? s->alpha : NAN;
         f->triggered[k] = (unsigned char)solved;
         row[at[COL_SOLVE_MS]] = solved ? solve_ms : 0.0;
         row[at[COL_CONTROLLER_MS]] = controller_ms;
         row[at[COL_RESPONSE_MS]] = f->response_ms;
-        double gains[3] = {(s->kp[0] + s->kp[1] + s->kp[2]) / 3.0,
-                           (s->ki[0] + s->ki[1] + s->ki[2]) / 3.0,
-                           (s->kd[0] + s->kd[1] + s->kd[2]) / 3.0};
+        double gains[3] = {NAN, NAN, NAN};
+        if (pid_gains) {
+            gains[0] = (s->kp[0] + s->kp[1] + s->kp[2]) / 3.0;
+            gains[1] = (s->ki[0] + s->ki[1] + s->ki[2]) / 3.0;
+            gains[2] = (s->kd[0] + s->kd[1] + s->kd[2]) / 3.0;
+        }
         put3(&row[at[COL_GAINS]], gains);
         int failed = plant_step(f, rotors, wind);
         if (failed) {
@@ -550,7 +587,7 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, ParallelState *p, Flight 
  * against Python:
  * `state` the 12 values of a VehicleState, the reference rows at `ref_*` (row 0 the step's);
  * writes U1..U4 and f1..f4; 0 where Python raises */
-EXPORT int controller_update(const PidParams *c, PidState *s, ParallelState *p, Flight *f,
+EXPORT int controller_update(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f,
                              double t_s, const double *state, double *u, double *rotors) {
     int ok = p == NULL ? pid_thrust_torque(c, s, f, 0, t_s, state, u)
                        : parallel_thrust_torque(c, s, p, f, 0, t_s, state, u);

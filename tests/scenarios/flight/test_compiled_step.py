@@ -1,10 +1,10 @@
 """The compiled step (scenarios/flight/c/compiled_step.c) against the Python reference: one pid
 update, and one parallel update replaying a stored plan, on random states and references,
 within a tolerance float64 rounding allows (and a 1 % gain change outside it); a parallel step
-whose trigger fires left to Python untouched; whole flights within the cross-machine pin's
-tolerance, FMI 2.0 and 3.0; divergence, an interrupt, observers and progress as the Python loop
-serves them; and a machine without a C compiler flies the Python step after a one-line
-notice."""
+whose trigger fires left to Python untouched; whole flights (pid, parallel, mpc, cascade)
+within the cross-machine pin's tolerance, FMI 2.0 and 3.0; divergence, an interrupt,
+observers and progress as the Python loop serves them; and a machine without a C compiler
+flies the Python step after a one-line notice."""
 
 from __future__ import annotations
 
@@ -155,7 +155,7 @@ def _flight(name: str, step: str, controller: str = "pid", config=None, **kwargs
     return fly(scenario, transport, controller, **kwargs)
 
 
-@pytest.mark.parametrize("controller", ["pid", "parallel"])
+@pytest.mark.parametrize("controller", ["pid", "parallel", "mpc", "cascade"])
 def test_whole_flights_match_within_the_pins_tolerance(library, results_tool, controller):
     tool = results_tool
     tolerance = tool.read_pin()["tolerance"]
@@ -169,11 +169,20 @@ def test_whole_flights_match_within_the_pins_tolerance(library, results_tool, co
     assert not tool.moved(flown[PYTHON_STEP], flown[COMPILED_STEP], tolerance)
 
 
-@pytest.mark.parametrize("controller", ["pid", "parallel"])
+def _q_x_changed(config: ControllerConfig) -> ControllerConfig:
+    q_x, *q_yz = config.mpc.q_position
+    return replace(config, mpc=replace(config.mpc, q_position=(CHANGE * q_x, *q_yz)))
+
+
+CHANGES = {"pid": _kp_changed, "parallel": _kp_changed, "mpc": _q_x_changed}
+"""Each controller's 1 % change of a setting it uses: a position gain, an MPC weight."""
+
+
+@pytest.mark.parametrize("controller", ["pid", "parallel", "mpc"])
 def test_a_changed_gain_moves_a_flight_beyond_the_pins_tolerance(library, results_tool, controller):
     """The negative control of the flight comparison: the same check catches a 1 % kp change."""
     tool = results_tool
-    changed = _flight("figure8", COMPILED_STEP, controller, _kp_changed)
+    changed = _flight("figure8", COMPILED_STEP, controller, CHANGES[controller])
     python = _flight("figure8", PYTHON_STEP, controller)
     reference = {"figure8": {controller: tool.table_cell(python.metrics)}}
     flown = {"figure8": {controller: tool.table_cell(changed.metrics)}}
