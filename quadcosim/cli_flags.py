@@ -68,8 +68,8 @@ def add_flight_flags(parser: argparse.ArgumentParser) -> None:
 
 def add_step_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--step", choices=STEP_IMPLEMENTATIONS, help="how in-process steps run: "
-        "compiled C where it applies (pid, parallel; the default) or the python reference, the "
-        "same flight; instead of the scenario's `step` (docs/experiments.md)")  # fmt: skip
+        "compiled C where it applies (pid, parallel, mpc, cascade; the default) or the python "
+        "reference, the same flight; instead of the scenario's `step`")  # fmt: skip
 
 
 def add_flight_computer_flag(parser: argparse.ArgumentParser) -> None:
