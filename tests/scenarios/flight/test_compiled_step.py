@@ -29,6 +29,7 @@ from quadcosim.scenarios.flight.compiled_types import RECORD_COLUMNS
 from quadcosim.scenarios.flight.flight_record import DIVERGED, INTERRUPTED, FlightRecord
 from quadcosim.scenarios.flight.fly import RunInterrupted, controller_config, fly
 from quadcosim.scenarios.flight.transports import make_transport
+from quadcosim.scenarios.spec.wind import ConstantForce
 
 EPS = np.finfo(np.float64).eps
 ROUNDINGS = 256
@@ -308,3 +309,20 @@ def test_the_controller_is_left_as_the_python_loop_leaves_it(library):
     )
     np.testing.assert_allclose(compiled.mpc.last_input, python.mpc.last_input, rtol=1e-9)
     assert compiled.pid.clock.last_s == python.pid.clock.last_s
+
+
+def test_a_plant_that_refuses_a_step_ends_the_flight_alike_both_ways(library):
+    """Our FMU refuses a step whose state turns non-finite (a 1e308 N force): the compiled step
+    raises the Plant's error as Plant.step does, the same status, step and message."""
+    records = []
+    for step in (PYTHON_STEP, COMPILED_STEP):
+        scenario = replace(
+            prepare_scenario("hover", duration_s=1.0).with_step(step),
+            disturbances=(ConstantForce((1e308, 0.0, 0.0)),),
+        )
+        transport = make_transport(INPROC, "pid", controller_config(scenario))
+        records.append(fly(scenario, transport, "pid").record)
+    assert records[0].status == DIVERGED and "non-finite" in records[0].message
+    assert records[0].completed_steps == 0
+    assert (records[1].status, records[1].message) == (records[0].status, records[0].message)
+    assert records[1].completed_steps == 0
