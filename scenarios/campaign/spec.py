@@ -113,7 +113,8 @@ class CampaignSpec:
     Scenario.with_flight_computer holds it); None: each scenario's own."""
     step: str | None = None
     """How every scenario's in-process steps run (`campaign run --step`); None: each
-    scenario's own `step`."""
+    scenario's own `step`. Not in the campaign's document (to_json): either step flies the
+    same flights, so a campaign may be resumed with the other."""
 
     @property
     def grid_factors(self) -> tuple[Factor, ...]:
@@ -180,8 +181,6 @@ class CampaignSpec:
             document["plant_fmu"] = self.plant_fmu
         if self.flight_computer is not None:
             document["flight_computer"] = self.flight_computer
-        if self.step is not None:
-            document["step"] = self.step
         return document
 
     @classmethod
@@ -194,9 +193,7 @@ class CampaignSpec:
                 f"a campaign document must be an object with a source, got {data!r}"
             )
         document = TomlTable(data, source, error=CampaignError)
-        document.allow(
-            ("source", *CAMPAIGN.names, "factors", "plant_fmu", "flight_computer", "step")
-        )
+        document.allow(("source", *CAMPAIGN.names, "factors", "plant_fmu", "flight_computer"))
         campaign = {k: data[k] for k in CAMPAIGN.names if data.get(k) is not None}
         factors = data.get("factors", [])
         if not (isinstance(factors, list) and all(isinstance(f, Mapping) for f in factors)):
@@ -210,8 +207,7 @@ class CampaignSpec:
             table[key] = {kind: item.get("params"), "relative": item.get("relative", False)}
         spec = _parse({"campaign": campaign, "factors": table}, source)
         spec = spec.with_plant_fmu(data.get("plant_fmu"))
-        spec = spec.with_flight_computer(data.get("flight_computer"))
-        return spec.with_step(data.get("step"))
+        return spec.with_flight_computer(data.get("flight_computer"))
 
     def with_plant_fmu(self, fmu_path: str | os.PathLike[str] | None) -> CampaignSpec:
         """A copy whose scenarios all fly the plant FMU at `fmu_path`; None: unchanged."""

@@ -277,3 +277,15 @@ def test_campaign_from_toml_names_its_source() -> None:
         campaign_from_toml(HEAD.replace("samples = 4", "samples = -4"), "here")
     spec = campaign_from_toml(HEAD, os.path.join("x", "y.toml"))
     assert spec.source == os.path.join("x", "y.toml")
+
+
+def test_step_is_every_scenarios_and_not_part_of_the_campaign() -> None:
+    """`campaign run --step` flies every scenario so; a campaign is the same either way (resume
+    with the other), and an unknown step is refused naming the file."""
+    spec = campaign_from_toml(HEAD, "c.toml")
+    python = spec.with_step("python")
+    assert {python.load_scenario(name).step for name in python.scenarios} == {"python"}
+    assert {spec.load_scenario(name).step for name in spec.scenarios} == {"compiled"}
+    assert python.to_json() == spec.to_json()
+    with pytest.raises(InputError, match="c.toml: step must be one of compiled, python"):
+        spec.with_step("cython")

@@ -285,3 +285,11 @@ def _scenario_with(section: str, name: str, value: float) -> str:
     if section in ("plant", "initial_state", "flight_computer", "home"):
         lines += [f"[{section}]", f"{name} = {number}"]
     return "\n".join(lines) + "\n"
+
+
+def test_an_unknown_step_is_refused_naming_the_key(tmp_path: Path) -> None:
+    message = load_error(tmp_path, "step = 'cython'\n" + BASE)
+    assert message.startswith("step must be one of"), message
+    assert "'cython'" in message
+    assert load_scenario(write(tmp_path, "step = 'python'\n" + BASE)).step == "python"
+    assert load_scenario(write(tmp_path, BASE)).step == "compiled"
