@@ -72,32 +72,36 @@ def main() -> None:
                 flights[name, step].append(flight_us_per_step(args.scenario, name, step))
     finally:
         slave.close()
-    floor_c, floor_py = spread(c_floor)["median"], spread(py_floor)["median"]
+
+    def ratios(floor: list[float], path: tuple[str, str]) -> list[float]:
+        """Each round's floor over the same round's flight per step."""
+        return [f / us for f, us in zip(floor, flights[path], strict=True)]
+
     rows = [
         ["plant floor: the FMU alone from C", spread_text(c_floor, 2), "1", "–"],
         ["plant floor: the FMU alone from Python (ctypes)", spread_text(py_floor, 2), "–", "1"],
     ]
-    for name, step in paths:
-        us = spread(flights[name, step])["median"]
+    for path in paths:
         rows.append(
-            [f"{name}, --step {step}", spread_text(flights[name, step], 2),
-             f"{floor_c / us:.3f}", f"{floor_py / us:.3f}"]
+            [f"{path[0]}, --step {path[1]}", spread_text(flights[path], 2),
+             spread_text(ratios(c_floor, path), 3), spread_text(ratios(py_floor, path), 3)]
         )  # fmt: skip
     table = {
         "title": f"{args.scenario} in-process, {args.rounds} interleaved rounds: time per "
-        "control step, median (min–max), and the plant floors' medians over it",
+        "control step and each round's plant floor over it, median (min–max)",
         "columns": ["path", "µs per step", "C floor / step", "Python floor / step"],
         "rows": rows,
     }
     goals = []
     for name, least in GOALS:
-        us = spread(flights[name, COMPILED_STEP])["median"]
+        path = (name, COMPILED_STEP)
+        python_floor, c_floor_ratio = ratios(py_floor, path), ratios(c_floor, path)
         goals.append(
             goal(
                 f"plant floor (Python ctypes, issue 23) / {name} flight's time per step",
-                floor_py / us,
+                spread(python_floor)["median"],
                 least,
-                f"{floor_py / us:.3f} ({floor_py:.2f} / {us:.2f} µs; C floor: {floor_c / us:.3f})",
+                f"{spread_text(python_floor, 3)}; C floor: {spread_text(c_floor_ratio, 3)}",
                 lower=False,
             )
         )
