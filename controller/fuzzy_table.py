@@ -270,9 +270,10 @@ class FuzzyTable:
         )
 
     def c_layout(self) -> dict[str, np.ndarray | float | int]:
-        """What a C twin of `_interpolate` needs (the timing calibration's kernels.c): the
-        nodes, 1 / width per cell, each bucket's first cell, buckets per unit, the node values
-        (4, n, n), cells per interval and the inverse scales of the inputs."""
+        """What a C twin of `_interpolate` needs (the timing calibration's kernels.c, the
+        compiled step's scenarios/flight/c/compiled_step.c): the nodes, 1 / width per cell,
+        each bucket's first cell, buckets per unit, the node values (4, n, n), cells per
+        interval and the inverse scales of the inputs."""
         return {
             "nodes": self.nodes,
             "inv_width": np.array(self._inv_width),
