@@ -37,6 +37,7 @@ from quadcosim.registry import (
     INPROC,
     LOCKSTEP,
     PAPER_SCENARIOS,
+    STEP_IMPLEMENTATIONS,
     TRANSPORT_NAMES,
     UDP_TRANSPORT_NAMES,
 )
@@ -62,6 +63,13 @@ def add_flight_flags(parser: argparse.ArgumentParser) -> None:
     )
     add_plant_fmu_flag(parser)
     add_flight_computer_flag(parser)
+    add_step_flag(parser)
+
+
+def add_step_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--step", choices=STEP_IMPLEMENTATIONS, help="how in-process steps run: "
+        "compiled C where it applies (pid, parallel, mpc, cascade; the default) or the python "
+        "reference, the same flight; instead of the scenario's `step`")  # fmt: skip
 
 
 def add_flight_computer_flag(parser: argparse.ArgumentParser) -> None:
@@ -196,6 +204,7 @@ def add_run_commands(commands: argparse._SubParsersAction) -> None:
     )
     add_plant_fmu_flag(compare)
     add_flight_computer_flag(compare)
+    add_step_flag(compare)
     compare.set_defaults(handler=cmd_compare)
 
 
@@ -336,6 +345,7 @@ def add_campaign_commands(commands: argparse._SubParsersAction) -> None:
     )
     add_plant_fmu_flag(run)
     add_flight_computer_flag(run)
+    add_step_flag(run)
     run.set_defaults(handler=cmd_campaign_run)
     report = sub.add_parser("report", help="write stats.json and the report from a folder's rows")
     report.add_argument("folder", help="a campaign's folder")

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import os
 import signal
+from pathlib import Path
 
 import pytest
 
@@ -98,3 +100,13 @@ def firmware():
                 pytest.fail(f"{missing}; under CI .ci/run builds it before the suite")
             pytest.skip(str(missing))
         yield build
+
+
+@pytest.fixture(scope="session")
+def results_tool():
+    """tools/results.py (the pinned compare table, its tolerance, `moved`), loaded as a module."""
+    path = Path(__file__).resolve().parents[1] / "tools" / "results.py"
+    spec = importlib.util.spec_from_file_location("results_tool", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

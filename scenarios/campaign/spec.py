@@ -28,7 +28,11 @@ from pathlib import Path
 from typing import Any
 
 from quadcosim.errors import InputError
-from quadcosim.registry import ALL_CONTROLLER_NAMES, FIRMWARE_CONTROLLER_NAMES
+from quadcosim.registry import (
+    ALL_CONTROLLER_NAMES,
+    FIRMWARE_CONTROLLER_NAMES,
+    STEP_IMPLEMENTATIONS,
+)
 from quadcosim.scenarios.campaign.factors import (
     FLIGHT_COMPUTER_KEY,
     Factor,
@@ -111,6 +115,10 @@ class CampaignSpec:
     flight_computer: str | None = None
     """The flight computer every scenario flies on (`campaign run --flight-computer`, as
     Scenario.with_flight_computer holds it); None: each scenario's own."""
+    step: str | None = None
+    """How every scenario's in-process steps run (`campaign run --step`); None: each
+    scenario's own `step`. Not in the campaign's document (to_json): either step flies the
+    same flights, so a campaign may be resumed with the other."""
 
     @property
     def grid_factors(self) -> tuple[Factor, ...]:
@@ -155,6 +163,7 @@ class CampaignSpec:
             load_scenario(self.scenario_location(name))
             .with_plant_fmu(self.plant_fmu)
             .with_flight_computer(self.flight_computer)
+            .with_step(self.step)
         )
         if self.duration_s is not None:
             scenario = scenario.with_duration(self.duration_s)
@@ -224,6 +233,18 @@ class CampaignSpec:
             return replace(self, flight_computer=flight_computer_target(target))
         except InputError as error:
             raise CampaignError(f"{self.source}: {error}") from None
+
+    def with_step(self, step: str | None) -> CampaignSpec:
+        """A copy whose scenarios' in-process steps all run `step` (--step,
+        registry.STEP_IMPLEMENTATIONS); None: unchanged."""
+        if step is None:
+            return self
+        if step not in STEP_IMPLEMENTATIONS:
+            raise CampaignError(
+                f"{self.source}: step must be one of {', '.join(STEP_IMPLEMENTATIONS)}, "
+                f"got {step!r}"
+            )
+        return replace(self, step=step)
 
     def with_samples(self, samples: int) -> CampaignSpec:
         """A copy flying `samples` samples (checked as campaign.samples is)."""
