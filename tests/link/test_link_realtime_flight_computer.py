@@ -138,11 +138,13 @@ def test_the_task_statistics_come_from_the_controller_process(flight) -> None:
     assert result.timeline is not None and result.timeline.tasks == ("position", "attitude")
 
 
-def test_the_in_process_replay_of_its_schedule_is_the_same_flight(flight) -> None:
+def test_the_in_process_replay_of_its_schedule_is_the_same_flight(flight, record_property) -> None:
     """The real-time flight replayed in process (its answered states computed by the same
     executive, its applied answers applied) flies its trajectory to the wire's bound, and the
-    same replay one step late does not; skipped when the flight is too sensitive to tell
-    (SENSITIVITY_SHARE)."""
+    same replay one step late does not. A flight too sensitive to tell (a saturated machine's,
+    answers late and states skipped: the replay with a float32 epsilon of noise moves by
+    SENSITIVITY_SHARE of the bound) has no trajectory to compare: there its schedule is still
+    checked (_schedule) and its replay must repeat bit for bit, and the test says so."""
     result, transport, computer, _ = flight
     scenario = _scenario()
     steps, applied, answered, _, _ = _schedule(transport)
@@ -155,7 +157,9 @@ def test_the_in_process_replay_of_its_schedule_is_the_same_flight(flight) -> Non
     replayed_m = replay_m(applied)
     noisy_m = replay_m(applied, noise_seed=0)
     if np.max(np.abs(noisy_m - replayed_m)) >= SENSITIVITY_SHARE * WIRE_BOUND_M:
-        pytest.skip("this flight amplifies the wire's rounding too much to compare")
+        np.testing.assert_array_equal(replay_m(applied), replayed_m)
+        record_property("trajectory_compared", "no: the flight amplifies the wire's rounding")
+        return
     assert np.max(np.abs(replayed_m - flown_m)) < WIRE_BOUND_M
     late = [applied[max(j - 1, 0)] for j in range(steps)]
     assert np.max(np.abs(replay_m(late) - flown_m)) > 10 * WIRE_BOUND_M

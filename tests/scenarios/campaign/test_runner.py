@@ -199,8 +199,10 @@ def test_a_scheduler_that_is_not_an_address_is_one_line(tmp_path, capsys, value,
 def test_ctrl_c_keeps_every_finished_flight(tmp_path, interruptible) -> None:
     """Pure MPC flights, so the SIGINT often lands inside an OSQP solve, whose own handler turns
     it into a solver status: the campaign must stop all the same (exit 130), not abort one
-    flight and fly on."""
-    campaign = write_campaign(tmp_path, samples=40)
+    flight and fly on. The campaign is far longer than the interrupt's wait (4,000 flights, a
+    minute or more on any machine; the interrupt comes at its first flush, after 2 s): at 160
+    flights a fast machine finished it first."""
+    campaign = write_campaign(tmp_path, samples=CAMPAIGN_MAX_SAMPLES)
     campaign.write_text(
         campaign.read_text(encoding="utf-8").replace('["pid", "mpc"]', '["mpc", "mpc-of"]'),
         encoding="utf-8",
@@ -230,12 +232,10 @@ def test_ctrl_c_keeps_every_finished_flight(tmp_path, interruptible) -> None:
         time.sleep(0.05)  # the first part: a flush every 2 s
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=KILL_TIMEOUT_S)
-    if process.returncode == 0:
-        pytest.skip("the campaign finished before the interrupt arrived")
     assert process.returncode == 130, stderr
     assert "--resume" in stderr
     stored = read_table(out)
-    assert 0 < stored.num_rows < 160
+    assert 0 < stored.num_rows < 4 * CAMPAIGN_MAX_SAMPLES
     assert not {"failed", "interrupted"} & set(stored.column("status").to_pylist())
 
 
