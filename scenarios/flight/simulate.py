@@ -308,14 +308,21 @@ def _ended(
     ts: float,
     observers: Sequence[FlightObserver],
 ) -> FlightEnded | FlightInterrupted:
-    """The exception that ends the flight: the record says how, at which step, and why."""
+    """The exception that ends the flight: the record says how, at which step, and why. An
+    interrupt that comes once every step is flown (in the last progress report, or, with the
+    compiled step, after its last chunk) ends a completed flight: it is still raised, so the
+    caller stops, but the record says completed."""
+    k = record.completed_steps
+    if isinstance(error, KeyboardInterrupt) and k == record.steps:
+        record.status, record.message = COMPLETED, f"after {k} steps ({k * ts:g} s)"
+        _tell(observers, COMPLETED, k, k * ts, record.message)
+        return FlightInterrupted(record.truncated())
     if isinstance(error, _PositionDiverged | PlantDiverged):
         status, kind = DIVERGED, FlightDiverged
     elif isinstance(error, KeyboardInterrupt):
         status, kind = INTERRUPTED, FlightInterrupted
     else:
         status, kind = ABORTED, FlightAborted
-    k = record.completed_steps
     why = str(error) or ("by the user" if status == INTERRUPTED else type(error).__name__)
     record.status = status
     record.message = f"at step {k} (t = {k * ts:.2f} s): {why}"

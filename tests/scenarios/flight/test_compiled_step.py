@@ -26,7 +26,12 @@ from quadcosim.scenarios.experiments.run import prepare_scenario
 from quadcosim.scenarios.flight import compiled_flight, compiled_library
 from quadcosim.scenarios.flight.compiled_pid import CompiledParallel, CompiledPid
 from quadcosim.scenarios.flight.compiled_types import RECORD_COLUMNS
-from quadcosim.scenarios.flight.flight_record import DIVERGED, INTERRUPTED, FlightRecord
+from quadcosim.scenarios.flight.flight_record import (
+    COMPLETED,
+    DIVERGED,
+    INTERRUPTED,
+    FlightRecord,
+)
 from quadcosim.scenarios.flight.fly import RunInterrupted, controller_config, fly
 from quadcosim.scenarios.flight.transports import make_transport
 from quadcosim.scenarios.spec.wind import ConstantForce
@@ -272,6 +277,22 @@ def test_an_interrupt_between_chunks_keeps_every_step_flown(library):
     assert record.status == INTERRUPTED
     assert record.completed_steps == compiled_flight.CHUNK_STEPS
     assert np.isfinite(record.position_m).all()
+
+
+@pytest.mark.parametrize("step", [COMPILED_STEP, PYTHON_STEP])
+def test_an_interrupt_after_the_last_step_ends_a_completed_flight(library, step):
+    """The stop comes while the last chunk (or step) flies: every step is flown, so the flight
+    is completed, and the interrupt still reaches the caller (a pool stops)."""
+
+    def progress(done: int, total: int) -> None:
+        if done == total:
+            raise KeyboardInterrupt
+
+    with pytest.raises(RunInterrupted) as stopped:
+        _flight("hover", step, progress=progress)
+    record = stopped.value.result.record
+    assert (record.status, record.completed_steps) == (COMPLETED, record.steps)
+    assert record.message == f"after {record.steps} steps ({record.steps // 100} s)"
 
 
 def test_no_compiler_flies_the_python_step_after_a_one_line_notice(monkeypatch, capsys):
