@@ -13,7 +13,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import expm
 
 from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.vehicle import VehicleParams
@@ -59,6 +58,8 @@ def hover_model(params: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
 
 def discretize_zoh(a_c: np.ndarray, b_c: np.ndarray, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation (A, B) for sample time ts_s [s]."""
+    from scipy.linalg import expm  # imported here: a PID-only process never needs scipy
+
     n, m = b_c.shape
     block = np.zeros((n + m, n + m))
     block[:n, :n] = a_c

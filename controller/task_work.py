@@ -10,12 +10,15 @@ once: an activation returns the same object whenever it did the same work.
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 from quadcosim.controller.mixer import Mixer
-from quadcosim.controller.mpc import LinearMpc, MpcPlan
 from quadcosim.timing.activation_cost import ActivationCost
 from quadcosim.timing.programs import iterations_within
 from quadcosim.timing.work import NO_KERNELS, KernelWork, StepWork
+
+if TYPE_CHECKING:  # OSQP (and scipy.sparse) load only for a controller that has an MPC
+    from quadcosim.controller.mpc import LinearMpc, MpcPlan
 
 AXES = 3
 NOTHING = StepWork()
