@@ -45,6 +45,7 @@ from quadcosim.link.flight_controller.process_options import DEFAULT_STATE_TIMEO
 from quadcosim.link.flight_controller.setpoint_buffer import SetpointBuffer
 from quadcosim.link.flight_controller.timed_answers import TimedAnswers
 from quadcosim.link.wire import codec, housekeeping, setpoints
+from quadcosim.link.wire.step_packets import Outgoing
 from quadcosim.registry import LOCKSTEP
 from quadcosim.units import NS_PER_S, NS_PER_US, US_PER_MS, US_PER_S
 
@@ -123,7 +124,7 @@ class ControllerSession:
         self._begun_ns = 0
         self._newest_us = -1
         self._answered_us = -1
-        self._answer: list[mav.MAVLink_message] = []
+        self._answer: list[Outgoing] = []
         self._last_state_ns: int | None = None
         self._warned_implausible = False
         self._warned_outside = False
@@ -210,7 +211,7 @@ class ControllerSession:
         self.counters.timesync_answered += 1
         return [housekeeping.timesync_response(sync, now_ns)]
 
-    def on_odometry(self, odo: codec.Odometry, now_ns: int) -> list[mav.MAVLink_message]:
+    def on_odometry(self, odo: codec.Odometry, now_ns: int) -> list[Outgoing]:
         """The answer to one ODOMETRY (empty when it is stale or cannot be answered yet)."""
         if not self._in_flight(odo.time_us, now_ns):
             return []
@@ -326,7 +327,7 @@ class ControllerSession:
             "; controller reset" if reset else "",
         )
 
-    def _compute(self, odo: codec.Odometry, preview) -> list[mav.MAVLink_message]:
+    def _compute(self, odo: codec.Odometry, preview) -> list[Outgoing]:
         t_s = odo.time_us / US_PER_S
         self.hold_ns = 0
         try:
@@ -338,10 +339,10 @@ class ControllerSession:
             fractions = np.clip(
                 codec.rotor_fractions(step.rotor_thrusts_n, self.mixer.max_rotor_thrust_n), 0.0, 1.0
             )
-            actuator = codec.actuator_message(
+            actuator = codec.actuator_wire(
                 codec.ActuatorControls(odo.time_us, fractions, self.lockstep, armed=True)
             )
-            internals = codec.internals_message(
+            internals = codec.internals_wire(
                 codec.ControllerInternals(odo.time_us, step.command, step.controller_ms)
             )
         except (ValueError, ArithmeticError, RuntimeError) as error:

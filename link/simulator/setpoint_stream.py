@@ -13,13 +13,12 @@ from __future__ import annotations
 from collections import OrderedDict
 from collections.abc import Callable
 
-from pymavlink.dialects.v20 import common as mav
-
 from quadcosim.contract import ReferencePreview
 from quadcosim.link.wire import codec, setpoints
+from quadcosim.link.wire.step_packets import Outgoing, WireMessage
 from quadcosim.units import MS_PER_S
 
-Sender = Callable[[mav.MAVLink_message], int]
+Sender = Callable[[Outgoing], int]
 
 
 def row_time_ms(preview: ReferencePreview, index: int) -> int:
@@ -33,9 +32,7 @@ class SetpointStream:
     def __init__(self, send: Sender) -> None:
         self._send = send
         self._last_sent_ms = -1
-        self._cache: OrderedDict[int, mav.MAVLink_set_position_target_local_ned_message] = (
-            OrderedDict()
-        )
+        self._cache: OrderedDict[int, WireMessage] = OrderedDict()
         self.rows_sent = 0
 
     def send_new(self, preview: ReferencePreview, last_index: int) -> None:
@@ -59,7 +56,7 @@ class SetpointStream:
         msg = self._cache.get(time_ms)
         if msg is None:
             row = setpoints.setpoint_of_row(preview, index)
-            msg = self._cache[time_ms] = setpoints.setpoint_message(row, codec.CONTROLLER)
+            msg = self._cache[time_ms] = setpoints.setpoint_wire(row, codec.CONTROLLER)
         self._send(msg)
         self.rows_sent += 1
         self._last_sent_ms = max(self._last_sent_ms, time_ms)

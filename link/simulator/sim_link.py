@@ -39,6 +39,7 @@ from quadcosim.link.wire.gain_messages import GainUpdate
 from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.screen import StrangerScreen
 from quadcosim.link.wire.signing import SigningConfig, signing_timestamp_now
+from quadcosim.link.wire.step_packets import Outgoing
 from quadcosim.link.wire.timing_message import ControllerTiming
 from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
 from quadcosim.units import NS_PER_S
@@ -265,7 +266,7 @@ class SimulatorLink:
             self.event("controller-says", text, logging.INFO)
 
     # -- sending -----------------------------------------------------------------------------
-    def send(self, msg: mav.MAVLink_message) -> int:
+    def send(self, msg: Outgoing) -> int:
         """Pack and send msg to the controller; returns the monotonic send time [ns]."""
         if self.socket.peer is None:
             return time.monotonic_ns()

@@ -89,7 +89,7 @@ class StepChannel:
 
     def send_state(self, time_us: int, state: VehicleState, preview: ReferencePreview) -> None:
         """ODOMETRY, then the one new row the next step needs (sent while the controller works)."""
-        self.answers.sent(time_us, self._link.send(codec.odometry_message(time_us, state)))
+        self.answers.sent(time_us, self._link.send(codec.odometry_wire(time_us, state)))
         self._stream.send_new(preview, self._lead_rows)
 
     def resend(self, time_us: int, state: VehicleState, preview: ReferencePreview) -> None:

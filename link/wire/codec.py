@@ -24,6 +24,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Command, VehicleState
 from quadcosim.errors import QuadcosimError
+from quadcosim.link.wire.step_packets import WireMessage, wire_message
 from quadcosim.units import US_PER_S
 
 UINT32_MAX = 2**32 - 1
@@ -110,6 +111,16 @@ def odometry_message(time_us: int, state: VehicleState) -> mav.MAVLink_odometry_
     Scalar math (this runs once per step on the hot path); it equals the frames-module
     composition state_to_ned + world_to_body to rounding (checked by the tests).
     """
+    return mav.MAVLink_odometry_message(*_odometry_args(time_us, state))
+
+
+def odometry_wire(time_us: int, state: VehicleState) -> WireMessage:
+    """odometry_message's ODOMETRY, packed without a pymavlink object (the step's path)."""
+    return wire_message(mav.MAVLink_odometry_message, _odometry_args(time_us, state))
+
+
+def _odometry_args(time_us: int, state: VehicleState) -> tuple:
+    """ODOMETRY's constructor arguments for the state of time_us [µs] (see odometry_message)."""
     x, y, z = state.position_m.tolist()
     vx, vy, vz = state.velocity_m_s.tolist()
     phi, theta, psi = state.euler_rad.tolist()
@@ -123,7 +134,7 @@ def odometry_message(time_us: int, state: VehicleState) -> mav.MAVLink_odometry_
     up = (cy * sp * cr + sy * sr) * vx + (sy * sp * cr - cy * sr) * vy + cp * cr * vz
     wire = (y, x, -z, forward, -left, -up, p, -q, -r)
     check_float32_fields("ODOMETRY", wire)
-    return mav.MAVLink_odometry_message(
+    return (
         uint_field("time_us", time_us, 2**64 - 1),
         mav.MAV_FRAME_LOCAL_NED,
         mav.MAV_FRAME_BODY_FRD,
@@ -231,6 +242,15 @@ def rotor_thrusts(fractions: np.ndarray, max_rotor_thrust_n: float) -> np.ndarra
 
 def actuator_message(controls: ActuatorControls) -> mav.MAVLink_hil_actuator_controls_message:
     """HIL_ACTUATOR_CONTROLS; ValueError unless the fractions are finite and within [0, 1]."""
+    return mav.MAVLink_hil_actuator_controls_message(*_actuator_args(controls))
+
+
+def actuator_wire(controls: ActuatorControls) -> WireMessage:
+    """actuator_message's HIL_ACTUATOR_CONTROLS, packed without a pymavlink object."""
+    return wire_message(mav.MAVLink_hil_actuator_controls_message, _actuator_args(controls))
+
+
+def _actuator_args(controls: ActuatorControls) -> tuple:
     array = np.asarray(controls.rotor_fractions, dtype=float)
     fractions = array.tolist()
     if array.shape != (ROTOR_COUNT,) or not all(math.isfinite(f) for f in fractions):
@@ -241,9 +261,7 @@ def actuator_message(controls: ActuatorControls) -> mav.MAVLink_hil_actuator_con
     channels.extend(_UNUSED_CONTROLS)
     mode = HIL_MODE | (ARMED_MODE if controls.armed else 0)
     flags = mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if controls.lockstep else 0
-    return mav.MAVLink_hil_actuator_controls_message(
-        uint_field("time_us", controls.time_us, 2**64 - 1), channels, mode, flags
-    )
+    return uint_field("time_us", controls.time_us, 2**64 - 1), channels, mode, flags
 
 
 def actuator_from_message(msg: mav.MAVLink_hil_actuator_controls_message) -> ActuatorControls:
@@ -286,6 +304,15 @@ class _InternalsMessage(mav.MAVLink_debug_float_array_message):
 
 def internals_message(internals: ControllerInternals) -> mav.MAVLink_debug_float_array_message:
     """DEBUG_FLOAT_ARRAY named INTERNALS_NAME, array_id INTERNALS_ARRAY_ID, INTERNALS_LAYOUT."""
+    return _InternalsMessage(*_internals_args(internals))
+
+
+def internals_wire(internals: ControllerInternals) -> WireMessage:
+    """internals_message's DEBUG_FLOAT_ARRAY, packed without a pymavlink object."""
+    return wire_message(mav.MAVLink_debug_float_array_message, _internals_args(internals))
+
+
+def _internals_args(internals: ControllerInternals) -> tuple:
     c = internals.command
     values = [
         float(c.alpha),
@@ -299,7 +326,7 @@ def internals_message(internals: ControllerInternals) -> mav.MAVLink_debug_float
         raise ValueError(f"internals need {len(INTERNALS_LAYOUT)} values, got {values}")
     check_float32_fields("DEBUG_FLOAT_ARRAY", [v for v in values if v == v])  # NaN allowed
     values.extend(_DEBUG_PADDING)
-    return _InternalsMessage(
+    return (
         uint_field("time_us", internals.time_us, 2**64 - 1),
         _INTERNALS_NAME_BYTES,
         INTERNALS_ARRAY_ID,

@@ -28,16 +28,22 @@ from quadcosim.link.wire import (
     timing_message,
 )
 from quadcosim.link.wire.codec import Identity, LinkDecodeError
-from quadcosim.link.wire.mavlink_fast import fast_decode
+from quadcosim.link.wire.mavlink_fast import MAVLinkParser
 from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.screen import packet_bounds
 from quadcosim.link.wire.signing import SigningConfig, packet_signature, signing_timestamp_now
+from quadcosim.link.wire.step_packets import (
+    Outgoing,
+    StepLayout,
+    WireMessage,
+    frame,
+    read_packet,
+)
 
 MAX_DATAGRAM_BYTES = 4096
 """Longer datagrams are dropped unparsed (one MAVLink 2 packet is at most 280 bytes)."""
 MAX_PACKETS_PER_DATAGRAM = MAX_DATAGRAM_BYTES // (mav.HEADER_LEN_V2 + 2)
 """Every packet a datagram can hold (the smallest MAVLink 2 packet is 12 bytes)."""
-_SIGNATURE_LINK_ID_OFFSET = -13
 
 LinkItem = (
     codec.Odometry
@@ -75,9 +81,14 @@ the session logic itself) and a newcomer's HEARTBEAT (which only ever gets a HEA
 
 def decode_message(msg: mav.MAVLink_message) -> LinkItem:
     """The codec dataclass for a contract message; LinkDecodeError for anything else."""
-    decoder = _DECODERS.get(msg.get_type())
+    return _decode_named(msg.get_type(), msg)
+
+
+def _decode_named(name: str, msg) -> LinkItem:
+    """decode_message for msg (a pymavlink message, or a step_packets view) of type name."""
+    decoder = _DECODERS.get(name)
     if decoder is None:
-        raise LinkDecodeError(f"{msg.get_type()} is not a quadcosim link message")
+        raise LinkDecodeError(f"{name} is not a quadcosim link message")
     return decoder(msg)
 
 
@@ -119,36 +130,6 @@ class LinkCounters:
         return asdict(self)
 
 
-class _MAVLinkParser(mav.MAVLink):
-    """pymavlink's MAVLink with one fix to signature checking (and a faster decode of valid
-    unsigned packets, mavlink_fast.py).
-
-    pymavlink stores a packet's signing timestamp for its stream before it compares the
-    signature, so a single forged packet with a far-future timestamp would make every later
-    genuine packet look like a replay. Here a failed check leaves the stream timestamp alone.
-    """
-
-    def decode(self, msgbuf: bytearray) -> mav.MAVLink_message:
-        """pymavlink's decode, through mavlink_fast for valid unsigned packets when not signing."""
-        if self.signing.secret_key is None:
-            msg = fast_decode(msgbuf)
-            if msg is not None:
-                return msg
-        return super().decode(msgbuf)
-
-    def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:
-        key = (msgbuf[_SIGNATURE_LINK_ID_OFFSET], srcSystem, srcComponent)
-        streams = self.signing.stream_timestamps
-        before = streams.get(key)
-        accepted = super().check_signature(msgbuf, srcSystem, srcComponent)
-        if not accepted:
-            if before is None:
-                streams.pop(key, None)
-            else:
-                streams[key] = before
-        return accepted
-
-
 class MavlinkEndpoint:
     """MAVLink 2 packing and defensive parsing for one identity; no sockets, no threads.
 
@@ -176,7 +157,7 @@ class MavlinkEndpoint:
         self.rejections = rejections if rejections is not None else Rejections()
         self.session_link: tuple[int, int] | None = None
         """With signing: (link id, first timestamp) of the current session, or None."""
-        self._mav = _MAVLinkParser(None, identity.system_id, identity.component_id)
+        self._mav = MAVLinkParser(None, identity.system_id, identity.component_id)
         self._mav.robust_parsing = True
         self.signing_enabled = signing is not None
         if signing is not None:
@@ -210,10 +191,16 @@ class MavlinkEndpoint:
         """The next outgoing signing timestamp (10 µs units since 2015); 0 without signing."""
         return self._mav.signing.timestamp if self.signing_enabled else 0
 
-    def encode(self, msg: mav.MAVLink_message) -> bytes:
-        """The MAVLink 2 packet for msg from this identity (signed if signing is on)."""
-        packet = msg.pack(self._mav)
-        self._mav.seq = (self._mav.seq + 1) % 256
+    def encode(self, msg: Outgoing) -> bytes:
+        """The MAVLink 2 packet for msg from this identity (signed if signing is on); a step
+        message already packed (step_packets.WireMessage) is framed without pymavlink."""
+        link = self._mav
+        if isinstance(msg, WireMessage):
+            signing = link.signing if self.signing_enabled else None
+            packet = frame(msg, link.seq, link.srcSystem, link.srcComponent, signing)
+        else:
+            packet = msg.pack(link)
+        link.seq = (link.seq + 1) % 256
         self.counters.packets_sent += 1
         if self.recorder is not None:
             self.recorder.record(packet)
@@ -254,15 +241,46 @@ class MavlinkEndpoint:
         return accepted
 
     def decode(self, datagram: bytes) -> list[LinkItem]:
-        """parse() then decode_message() for each message; bad content counted, not raised."""
+        """parse() then decode_message() for each message; bad content counted, not raised.
+        Without signing, a step message that passes every check of _screen is read straight
+        into its dataclass (step_packets); any other packet takes parse()'s path."""
         items: list[LinkItem] = []
-        for msg in self.parse(datagram):
-            try:
-                items.append(decode_message(msg))
-            except LinkDecodeError as error:
-                self.counters.invalid_content += 1
-                self.rejections.note("invalid_content", msg.get_type(), str(error))
+        bounds = None
+        if not self.signing_enabled and len(datagram) <= MAX_DATAGRAM_BYTES:
+            bounds = packet_bounds(datagram, MAX_PACKETS_PER_DATAGRAM)
+        if bounds is None:
+            for msg in self.parse(datagram):
+                self._decode_into(msg.get_type(), msg, items)
+            return items
+        for start, end in bounds:
+            read = read_packet(datagram, start, end)
+            if read is not None and self._plainly_accepted(*read):
+                self.counters.packets_accepted += 1
+                if self.recorder is not None:
+                    self.recorder.record(bytes(datagram[start:end]))
+                self._decode_into(read[0].name, read[2], items)
+                continue
+            accepted: list[mav.MAVLink_message] = []
+            self._screen(self._decode_packet(datagram[start:end]), accepted)
+            for msg in accepted:
+                self._decode_into(msg.get_type(), msg, items)
         return items
+
+    def _plainly_accepted(self, layout: StepLayout, system_id: int, view: tuple) -> bool:
+        """Whether an unsigned step message passes _screen (peer, type, target, session)."""
+        return (
+            (self.peer_system_id is None or system_id == self.peer_system_id)
+            and layout.name in self.accept_types
+            and (not layout.targeted or view.target_system in (0, self.identity.system_id))
+            and self.session_link is None
+        )
+
+    def _decode_into(self, name: str, msg, items: list[LinkItem]) -> None:
+        try:
+            items.append(_decode_named(name, msg))
+        except LinkDecodeError as error:
+            self.counters.invalid_content += 1
+            self.rejections.note("invalid_content", name, str(error))
 
     def _decode_packet(self, packet: bytes) -> mav.MAVLink_message:
         """The fast path for a complete MAVLink 2 packet (a datagram holds whole packets):

@@ -6,7 +6,8 @@ slice sums, ~5 µs for ODOMETRY). fast_decode() computes the layout once per mes
 the same algorithm, and builds the same message object (fields, header, raw buffer, CRC). It
 returns None for everything else: signed, MAVLink 1, an unknown type, a bad length or a bad
 CRC; the caller then runs pymavlink's own decode, which raises the proper error. The tests check
-the result attribute by attribute against pymavlink's.
+the result attribute by attribute against pymavlink's. MAVLinkParser is the pymavlink parser an
+endpoint uses: this decode, and a fix to pymavlink's signature check.
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ _HEADER_BYTES = mav.HEADER_LEN_V2
 _CRC_BYTES = 2
 _PAYLOAD_SLICE_START = 6
 """pymavlink stores msgbuf[6:-2] as the payload (sic); kept identical."""
+
+_SIGNATURE_LINK_ID_OFFSET = -13
+"""Where a signed packet's link id sits, counted from its end."""
 
 Layout = tuple[type, int, tuple[tuple[int, int, bool], ...] | None]
 
@@ -92,3 +96,33 @@ def fast_decode(msgbuf: bytearray) -> mav.MAVLink_message | None:
     msg._crc = crc
     msg._header = mav.MAVLink_header(msg_id, incompat, compat, mlen, seq, system, component)
     return msg
+
+
+class MAVLinkParser(mav.MAVLink):
+    """pymavlink's MAVLink with one fix to signature checking (and fast_decode for valid
+    unsigned packets).
+
+    pymavlink stores a packet's signing timestamp for its stream before it compares the
+    signature, so a single forged packet with a far-future timestamp would make every later
+    genuine packet look like a replay. Here a failed check leaves the stream timestamp alone.
+    """
+
+    def decode(self, msgbuf: bytearray) -> mav.MAVLink_message:
+        """pymavlink's decode, through mavlink_fast for valid unsigned packets when not signing."""
+        if self.signing.secret_key is None:
+            msg = fast_decode(msgbuf)
+            if msg is not None:
+                return msg
+        return super().decode(msgbuf)
+
+    def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:
+        key = (msgbuf[_SIGNATURE_LINK_ID_OFFSET], srcSystem, srcComponent)
+        streams = self.signing.stream_timestamps
+        before = streams.get(key)
+        accepted = super().check_signature(msgbuf, srcSystem, srcComponent)
+        if not accepted:
+            if before is None:
+                streams.pop(key, None)
+            else:
+                streams[key] = before
+        return accepted

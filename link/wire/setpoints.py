@@ -27,6 +27,7 @@ from quadcosim.link.wire.codec import (
     seconds_to_us,
     uint_field,
 )
+from quadcosim.link.wire.step_packets import WireMessage, wire_message
 from quadcosim.units import MS_PER_S, US_PER_MS
 
 SETPOINT_TYPE_MASK = 0
@@ -53,6 +54,17 @@ def setpoint_message(
     setpoint: Setpoint, target: Identity
 ) -> mav.MAVLink_set_position_target_local_ned_message:
     """SET_POSITION_TARGET_LOCAL_NED for one row; time_boot_ms = the time the row is for."""
+    return mav.MAVLink_set_position_target_local_ned_message(*_setpoint_args(setpoint, target))
+
+
+def setpoint_wire(setpoint: Setpoint, target: Identity) -> WireMessage:
+    """setpoint_message's SET_POSITION_TARGET_LOCAL_NED, packed without a pymavlink object."""
+    return wire_message(
+        mav.MAVLink_set_position_target_local_ned_message, _setpoint_args(setpoint, target)
+    )
+
+
+def _setpoint_args(setpoint: Setpoint, target: Identity) -> tuple:
     time_ms = round(seconds_to_us(setpoint.time_s) / US_PER_MS)
     x, y, z = setpoint.position_m.tolist()
     vx, vy, vz = setpoint.velocity_m_s.tolist()
@@ -61,7 +73,7 @@ def setpoint_message(
     yaw_rate = -float(setpoint.yaw_rate_rad_s)
     wire = (y, x, -z, vy, vx, -vz, ay, ax, -az, yaw, yaw_rate)  # ENU -> NED
     check_float32_fields("SET_POSITION_TARGET_LOCAL_NED", wire)
-    return mav.MAVLink_set_position_target_local_ned_message(
+    return (
         uint_field("time_boot_ms", time_ms, UINT32_MAX),
         target.system_id,
         target.component_id,

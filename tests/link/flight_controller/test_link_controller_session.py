@@ -10,6 +10,7 @@ from quadcosim.contract import Command, VehicleState
 from quadcosim.controller.mixer import Mixer
 from quadcosim.link.flight_controller.controller_session import ControllerSession
 from quadcosim.link.wire import codec, housekeeping, setpoints
+from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.units import NS_PER_S
 from quadcosim.vehicle import VehicleParams
 
@@ -55,8 +56,14 @@ def _odo(k):
     return codec.Odometry(k * PERIOD_US, VehicleState.hover_at(np.zeros(3)))
 
 
+def _as_sent(message):
+    """The message pymavlink reads from the packet the controller's endpoint makes of it."""
+    packet = MavlinkEndpoint(codec.CONTROLLER).encode(message)
+    return mav.MAVLink(None).decode(bytearray(packet))
+
+
 def test_each_step_answered_once_with_actuators_then_internals(session):
-    actuator, internals = session.on_odometry(_odo(0), 0)
+    actuator, internals = (_as_sent(m) for m in session.on_odometry(_odo(0), 0))
     assert isinstance(actuator, mav.MAVLink_hil_actuator_controls_message)
     assert isinstance(internals, mav.MAVLink_debug_float_array_message)
     assert actuator.time_usec == internals.time_usec == 0
