@@ -5,9 +5,13 @@ writes bench/results/link.json. python bench/link.py --series 20 [--series-secon
 part 3 and writes bench/results/link_series.json.
 
 1. Speed: the 20 s figure-8 in-process and in lockstep (controller in its own process, real
-   UDP on loopback). The real-time factor is taken over the flight loop (first to last step),
-   so the one-off cost of spawning the controller process (reported apart) is left out. Medians
-   over rounds, in-process and lockstep interleaved so machine load hits both alike.
+   UDP on loopback), lockstep once with both sides busy-polling (the default) and once with
+   both blocking in recvfrom; and a bare UDP ping-pong between two Python processes
+   (udp_pingpong.py), both ways. The real-time factor is taken over the flight loop (first to
+   last step), so the one-off cost of spawning the controller process (reported apart) is left
+   out. The lockstep floor of a round is its in-process step plus its ping-pong round trip;
+   floor ÷ lockstep step is the share of a lockstep step the link cannot remove. Medians over
+   rounds, everything interleaved round by round so machine load hits all alike.
 2. Latency: real-time flights of N steps (default 2,000) at 100, 250 and 1000 Hz:
    state->actuator latency percentiles, deadline misses, tick jitter, TIMESYNC RTT.
 3. Series (--series N): N lockstep then N real-time figure-8 flights of --series-seconds in a
@@ -16,6 +20,11 @@ part 3 and writes bench/results/link_series.json.
 """
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # this checkout, not an install
 
 from quadcosim.threads import limit_blas_threads
 
@@ -29,9 +38,11 @@ import time
 
 import numpy as np
 from bench_results import goal, print_report, spread, spread_text, write_results
+from udp_pingpong import WAITS, round_trip_us
 
 from quadcosim.link.flight_controller.process_options import READY_PREFIX, SUMMARY_PREFIX
 from quadcosim.link.simulator.spawn import controller_command
+from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.scenarios.experiments.latency import scenario_at_rate
 from quadcosim.scenarios.flight.fly import controller_config
 from quadcosim.scenarios.flight.metrics import rmse_composite_m
@@ -40,13 +51,19 @@ from quadcosim.scenarios.flight.transports import TransportOptions, make_transpo
 from quadcosim.scenarios.spec.scenario import load_scenario
 
 RATES_HZ = (100.0, 250.0, 1000.0)
+BLOCKING = LinkTiming(spin_s=0.0, controller_spin_s=0.0)
+"""Both sides block in recvfrom instead of busy-polling first."""
+SPEED_KINDS = {"inproc": ("inproc", None), "lockstep": ("lockstep", None),
+               "lockstep-block": ("lockstep", BLOCKING)}  # fmt: skip
 
 
-def fly(kind: str, controller: str, scenario, endpoint: str | None = None) -> dict:
+def fly(kind: str, controller: str, scenario, endpoint: str | None = None, timing=None) -> dict:
     """One flight (against the controller at endpoint, else a spawned one); loop wall time from
-    the first to the last step callback."""
+    the first to the last step callback. timing: the link's LinkTiming (None: the default)."""
     marks: list[float] = []
     options = TransportOptions(controller_endpoint=endpoint)
+    if timing is not None:
+        options = TransportOptions(controller_endpoint=endpoint, timing=timing)
     transport = make_transport(kind, controller, controller_config(scenario), options)
     start = time.perf_counter()
     record = simulate(scenario, transport, progress=lambda k, n: marks.append(time.perf_counter()))
@@ -59,6 +76,7 @@ def fly(kind: str, controller: str, scenario, endpoint: str | None = None) -> di
         "rmse_m": rmse_composite_m(record.position_m - record.reference_m),
         "loop_s": loop_s,
         "realtime_factor": flown_s / loop_s,
+        "step_us": loop_s / (len(marks) - 1) * 1e6,
         "startup_s": marks[0] - start,
         "position_m": record.position_m,
         "controller_ms_per_step": float(np.nanmean(record.controller_ms)),
@@ -151,35 +169,59 @@ def print_series(result: dict) -> None:
 
 
 def speed(controller: str, rounds: int) -> dict[str, list[dict]]:
-    """Part 1: in-process and lockstep flights of the 20 s figure-8, interleaved round by round."""
+    """Part 1: the flights of SPEED_KINDS and the ping-pongs, interleaved round by round."""
     scenario = load_scenario("figure8")
-    runs: dict[str, list[dict]] = {"inproc": [], "lockstep": []}
+    runs: dict[str, list[dict]] = {kind: [] for kind in SPEED_KINDS}
+    runs.update({f"ping-pong {wait}": [] for wait in WAITS})
     fly("inproc", controller, scenario)  # warm-up: FMU, fuzzy table, imports
     for _ in range(rounds):
-        for kind in runs:
-            runs[kind].append(fly(kind, controller, scenario))
+        for name, (kind, timing) in SPEED_KINDS.items():
+            runs[name].append(fly(kind, controller, scenario, timing=timing))
+        for wait in WAITS:
+            runs[f"ping-pong {wait}"].append({"step_us": round_trip_us(scenario.steps, wait)})
     return runs
 
 
 def speed_table(runs: dict[str, list[dict]], controller: str) -> tuple[dict, list[dict]]:
-    factors = {kind: [f["realtime_factor"] for f in flights] for kind, flights in runs.items()}
+    step = {kind: [f["step_us"] for f in flights] for kind, flights in runs.items()}
+    factors = {kind: [f["realtime_factor"] for f in runs[kind]] for kind in SPEED_KINDS}
     ratios = [
         lock / inproc for lock, inproc in zip(factors["lockstep"], factors["inproc"], strict=True)
     ]
+    floor = {  # per round: in-process step + ping-pong, over the lockstep step
+        lock: [(inproc + ping) / steps for inproc, ping, steps in
+               zip(step["inproc"], step[f"ping-pong {wait}"], step[lock], strict=True)]
+        for lock, wait in (("lockstep", "spin"), ("lockstep-block", "block"))
+    }  # fmt: skip
     lockstep, inproc = runs["lockstep"][-1], runs["inproc"][-1]
     difference_m = float(np.max(np.abs(lockstep["position_m"] - inproc["position_m"])))
-    rows = [
-        [kind, spread_text(factors[kind], 1), spread_text([f["startup_s"] for f in flights], 2)]
-        for kind, flights in runs.items()
-    ]
+    rows = []
+    for kind, flights in runs.items():
+        flown = kind in SPEED_KINDS
+        rows.append(
+            [kind, spread_text(step[kind], 1),
+             spread_text(factors[kind], 1) if flown else "",
+             spread_text([f["startup_s"] for f in flights], 2) if flown else "",
+             spread_text(floor[kind], 2) if kind in floor else ""]
+        )  # fmt: skip
     table = {
         "title": f"figure-8 20 s, {controller}, {len(ratios)} interleaved rounds: median "
         f"(min–max); lockstep ÷ in-process of the same round {spread_text(ratios, 2)}; largest "
-        f"position difference lockstep vs in-process {difference_m:.1e} m",
-        "columns": ["transport", "× real time (flight loop)", "start-up s (spawn, connect)"],
+        f"position difference lockstep vs in-process {difference_m:.1e} m; ping-pong: one "
+        "round trip between two Python processes (udp_pingpong.py)",
+        "columns": [
+            "transport",
+            "µs per step (round trip)",
+            "× real time (flight loop)",
+            "start-up s (spawn, connect)",
+            "floor ÷ step",
+        ],  # fmt: skip
         "rows": rows,
     }
     goals = [
+        goal("lockstep floor (in-process step + ping-pong) ÷ lockstep step, same round",
+             spread(floor["lockstep"])["median"], 0.7, spread_text(floor["lockstep"], 2),
+             lower=False),
         goal("lockstep ÷ in-process, same round", spread(ratios)["median"], 0.35,
              spread_text(ratios, 2), lower=False),
         goal("lockstep × real time", spread(factors["lockstep"])["median"], 60.0,
@@ -246,6 +288,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--series", type=int, default=0, metavar="N", help="run part 3 only")
     parser.add_argument("--series-seconds", type=float, default=3.0)
+    parser.add_argument(
+        "--speed-only", action="store_true", help="part 1 only; prints, writes nothing"
+    )
     args = parser.parse_args()
     if args.series > 0:
         result = series(args.controller, args.series, args.series_seconds)
@@ -253,6 +298,10 @@ def main() -> None:
         write_results("link_series", result)
         return
     runs = speed(args.controller, args.rounds)
+    if args.speed_only:
+        table, goals = speed_table(runs, args.controller)
+        print_report([table], goals)
+        return
     rows = latency(args.controller, args.steps)
     speed_tab, speed_goals = speed_table(runs, args.controller)
     latency_tab, latency_goals = latency_table(rows, args.controller, args.steps)
