@@ -66,6 +66,8 @@ class StepLayout:
     crc_extra: int
     struct: struct.Struct
     wire_fields: tuple[tuple[int, bool], ...]
+    pack: Callable[[Sequence], bytes]
+    """The payload of the constructor arguments (the struct's pack over wire_fields)."""
     view: type
     pick: Callable[[tuple], tuple]
     """The constructor's arguments (arrays as tuples) out of the struct's flat values."""
@@ -74,6 +76,14 @@ class StepLayout:
     to the first zero byte, ASCII)."""
     targeted: bool
     """The message has a target_system field."""
+
+
+def _packer(pack: Callable[..., bytes], wire_fields: tuple[tuple[int, bool], ...]) -> Callable:
+    """pack(...) of the wire fields of constructor arguments `a`, as one expression spelling
+    every field out (the way pymavlink's generated pack() does), made once per message type
+    from the class's own field tables."""
+    fields = ", ".join(f"*a[{i}]" if array else f"a[{i}]" for i, array in wire_fields)
+    return eval(f"lambda a: pack({fields})", {"pack": pack})  # trusted: built from ints above
 
 
 def _layout(msg_class: type) -> StepLayout:
@@ -98,6 +108,7 @@ def _layout(msg_class: type) -> StepLayout:
         crc_extra=msg_class.crc_extra,
         struct=msg_class.unpacker,
         wire_fields=tuple(wire),
+        pack=_packer(msg_class.unpacker.pack, tuple(wire)),
         view=namedtuple(msg_class.msgname.title().replace("_", "") + "View", names),
         pick=operator.itemgetter(*picks),
         char_fields=tuple(chars),
@@ -132,13 +143,7 @@ def wire_message(msg_class: type, args: Sequence) -> WireMessage:
     """msg_class's message with the constructor arguments args (pymavlink's order and types:
     arrays as sequences, char arrays as bytes), packed; struct.error when a value does not fit."""
     layout = _BY_CLASS[msg_class]
-    flat: list = []
-    for index, array in layout.wire_fields:
-        if array:
-            flat.extend(args[index])
-        else:
-            flat.append(args[index])
-    return WireMessage(layout, layout.struct.pack(*flat))
+    return WireMessage(layout, layout.pack(args))
 
 
 def frame(
