@@ -160,7 +160,7 @@ def test_a_controller_that_disarms_is_logged_at_once_and_the_flight_diverges(fau
     out = tmp_path / "run"
     code = main(
         [
-            *"sim --scenario hover --duration 4 --controller-endpoint".split(),
+            *"sim --scenario hover --duration 4 --no-plots --controller-endpoint".split(),
             endpoint,
             "--out",
             str(out),

@@ -46,7 +46,7 @@ def test_the_example_imports_pymavlink_and_numpy_only():
 def _sim(endpoint, out, transport, duration_s):
     code = main(
         [
-            *"sim --scenario figure8 --duration".split(),
+            *"sim --scenario figure8 --no-plots --duration".split(),
             str(duration_s),
             "--transport",
             transport,

@@ -45,28 +45,24 @@ def test_the_modules_the_command_line_needs_load_neither_numpy_nor_pymavlink():
     assert json.loads(done.stdout) == []
 
 
-def _heavy_modules_after(code: str) -> set[str]:
-    """Which of osqp, scipy a fresh interpreter has imported after running code."""
-    probe = (
-        code
-        + "\nimport json, sys\n"
-        + "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules} & {'osqp', 'scipy'})))"
-    )
-    done = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=60
-    )
-    return set(json.loads(done.stdout.splitlines()[-1]))
-
-
 def test_a_pid_controller_process_loads_neither_osqp_nor_scipy():
     """Every controller process start paid ~0.1 s for OSQP and scipy; a PID flies without."""
-    build = (
+    code = (
+        "import json, sys\n"
         "from quadcosim.link.flight_controller.controller_command import run_controller_process\n"
         "from quadcosim.controller.factory import make_controller\n"
         "from quadcosim.scenarios.flight.fly import controller_config\n"
         "from quadcosim.scenarios.spec.scenario import load_scenario\n"
         "config = controller_config(load_scenario('hover'))\n"
-        "make_controller('{}', config).update\n"
+        "def heavy():\n"
+        "    return sorted({m.split('.')[0] for m in sys.modules} & {'osqp', 'scipy'})\n"
+        "make_controller('pid', config)\n"
+        "pid = heavy()\n"
+        "make_controller('mpc', config)\n"
+        "print(json.dumps([pid, heavy()]))\n"
     )
-    assert _heavy_modules_after(build.format("pid")) == set()
-    assert _heavy_modules_after(build.format("mpc")) == {"osqp", "scipy"}  # control: it needs both
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
+    )
+    pid, mpc = json.loads(done.stdout.splitlines()[-1])
+    assert pid == [] and mpc == ["osqp", "scipy"]  # an MPC needs both: the control

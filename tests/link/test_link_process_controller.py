@@ -52,7 +52,7 @@ def test_sim_serves_an_external_controller_that_survives_a_flood(listening_contr
         out = tmp_path / "run"
         code = main(
             [
-                *"sim --scenario figure8 --duration 1 --controller-endpoint".split(),
+                *"sim --scenario figure8 --duration 1 --no-plots --controller-endpoint".split(),
                 endpoint,
                 "--controller",
                 "pid",

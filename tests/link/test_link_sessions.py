@@ -176,7 +176,7 @@ def _tlog_packets(path: Path) -> list[bytes]:
 def _sim(endpoint, out, *flags):
     return main(
         [
-            *"sim --scenario figure8 --duration 1 --controller-endpoint".split(),
+            *"sim --scenario figure8 --duration 1 --no-plots --controller-endpoint".split(),
             endpoint,
             "--controller",
             "pid",
