@@ -173,15 +173,18 @@ def _tlog_packets(path: Path) -> list[bytes]:
     return packets
 
 
-def _sim(endpoint, out, *flags):
+def _sim(endpoint, out, *flags, plots=False):
+    """`quadcosim sim` of a 1 s figure-8 against endpoint; with plots, its figures too (their
+    drawing keeps the command running, and a flood sent meanwhile going, ~2 s longer)."""
     return main(
         [
-            *"sim --scenario figure8 --duration 1 --no-plots --controller-endpoint".split(),
+            *"sim --scenario figure8 --duration 1 --controller-endpoint".split(),
             endpoint,
             "--controller",
             "pid",
             "--out",
             str(out),
+            *([] if plots else ["--no-plots"]),
             *map(str, flags),
         ]
     )
@@ -283,7 +286,7 @@ def test_a_heartbeat_flood_never_moves_the_reply_address(
     try:
         assert flood.stdout.readline().strip() == "intruding"
         out = tmp_path / "run"
-        assert _sim(endpoint, out) == 0
+        assert _sim(endpoint, out, plots=True) == 0  # the flood's length as before
     finally:
         flood.kill()
         flood.wait()
