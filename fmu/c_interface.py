@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from quadcosim.fmu.fmi3_adapter import TERMINATE_MESSAGE
-from quadcosim.fmu.plant_errors import PlantError
+from quadcosim.fmu.plant_errors import FMI_ERROR, PlantError
 
 FAILED_SET, FAILED_DO_STEP, FAILED_GET, TERMINATED = 1, 2, 3, 4
 """What a compiled step reports when it stops at the plant: which of the three step functions
@@ -49,6 +49,14 @@ class CStepInterface:
     function_names: tuple[str, str, str]
     time_s: Callable[[], float]
     log: Callable[[], list[str]]
+    is_open: Callable[[], bool]
+    """Whether the instance is still the Plant's (False once closed: its address is freed)."""
+
+    def require_open(self) -> None:
+        """Raise what a step of a closed Plant raises, before compiled code would step the
+        freed instance."""
+        if not self.is_open():
+            self.check(self.function_names[0], FMI_ERROR)
 
     def raise_for(self, failed: int, status: int) -> None:
         """Raise what Plant.step_outputs raises when step function `failed` (FAILED_*) returns

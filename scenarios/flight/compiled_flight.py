@@ -180,6 +180,7 @@ class CompiledFlight:
         flight.completed_steps = start
         pid.load()
         try:
+            self.interface.require_open()  # another thread may have closed it since
             self._fly_chunk(
                 *self._args, ctypes.c_int64(start), ctypes.c_int64(stop), None, NO_SOLVE
             )
@@ -187,6 +188,7 @@ class CompiledFlight:
                 k = flight.completed_steps
                 solve_ms = pid.solve(k * self.period_s, self.plant.state(), self.preview(k))
                 u_mpc = ctypes.c_void_p(pid.first_input.ctypes.data)
+                self.interface.require_open()
                 self._fly_chunk(
                     *self._args,
                     ctypes.c_int64(k),

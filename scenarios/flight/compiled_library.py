@@ -81,9 +81,11 @@ def build_library() -> Path:
 def load_library() -> ctypes.CDLL | None:
     """The compiled step's library, built and loaded once per process; None after printing
     NOTICE on stderr when it cannot be (no C compiler, a failed build, a library that will not
-    load)."""
+    load). Loaded as a PyDLL: a chunk runs holding the GIL, so no other thread of this process
+    (a Dask worker's teardown, say) can close the plant while the chunk steps it; a chunk is at
+    most CHUNK_STEPS steps, and stops at every MPC solve."""
     try:
-        library = ctypes.CDLL(str(build_library()))
+        library = ctypes.PyDLL(str(build_library()))
     except (CompiledStepUnavailable, OSError) as error:
         print(NOTICE.format(why=error), file=sys.stderr)
         return None

@@ -21,12 +21,14 @@ from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.mpc import MpcPlan
 from quadcosim.fmu.build import ensure_fmu
 from quadcosim.fmu.plant import Plant
+from quadcosim.fmu.plant_errors import CLOSED_MESSAGE
 from quadcosim.registry import COMPILED_STEP, INPROC, PAPER_SCENARIOS, PYTHON_STEP
 from quadcosim.scenarios.experiments.run import prepare_scenario
 from quadcosim.scenarios.flight import compiled_flight, compiled_library
 from quadcosim.scenarios.flight.compiled_pid import CompiledParallel, CompiledPid
 from quadcosim.scenarios.flight.compiled_types import RECORD_COLUMNS
 from quadcosim.scenarios.flight.flight_record import (
+    ABORTED,
     COMPLETED,
     DIVERGED,
     INTERRUPTED,
@@ -347,3 +349,21 @@ def test_a_plant_that_refuses_a_step_ends_the_flight_alike_both_ways(library):
     assert records[0].completed_steps == 0
     assert (records[1].status, records[1].message) == (records[0].status, records[0].message)
     assert records[1].completed_steps == 0
+
+
+@pytest.mark.parametrize("step", [COMPILED_STEP, PYTHON_STEP])
+def test_a_plant_closed_mid_flight_ends_it_alike_both_ways(library, step):
+    """The plant closed between two chunks (or steps), as a Dask worker's teardown closes it from
+    another thread: the next step is refused without calling the freed instance (the compiled
+    step called it, and a Dask worker died of a segmentation fault), the flight aborted."""
+    scenario = prepare_scenario("hover", duration_s=5.0).with_step(step)
+    with Plant(fmu_path=ensure_fmu()) as plant:
+
+        def progress(done: int, total: int) -> None:
+            if done >= compiled_flight.CHUNK_STEPS:
+                plant.close()
+
+        transport = make_transport(INPROC, "pid", controller_config(scenario))
+        record = fly(scenario, transport, "pid", plant=plant, progress=progress).record
+    assert record.status == ABORTED and CLOSED_MESSAGE in record.message, record.message
+    assert record.completed_steps == compiled_flight.CHUNK_STEPS
