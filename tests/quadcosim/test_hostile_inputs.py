@@ -188,9 +188,12 @@ def test_a_diverging_flight_is_named_in_lockstep_too(tmp_path, capsys) -> None:
 
 def test_an_interrupted_compare_keeps_every_finished_flight(tmp_path, interruptible) -> None:
     """A real SIGINT at the 3rd of 4 flights flown one after another: two finished, one
-    interrupted, one missing (tests/scenarios/experiments/test_compare.py interrupts the pool)."""
+    interrupted, one missing (tests/scenarios/experiments/test_compare.py interrupts the pool).
+    2.5 s flights: the compiled step reports progress at its chunks' ends (every 200 steps), so
+    the interrupt comes at step 200 of 250, within the flight (at the end of a shorter one, the
+    flight would be complete)."""
     out = tmp_path / "out"
-    argv = ["compare", "--workers", "1", "--duration", "0.5", "--controllers", "pid,mpc"]
+    argv = ["compare", "--workers", "1", "--duration", "2.5", "--controllers", "pid,mpc"]
     argv += ["--scenarios", "figure8,hover", "--out", str(out)]
     done = subprocess.run(
         [sys.executable, "-c", _interrupt_at_flight(3, argv)],
