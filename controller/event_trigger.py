@@ -12,11 +12,14 @@ solved at. Otherwise the MPC output is the stored input U_{k-j} of the plan.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from quadcosim.controller.config import EventTriggerSettings
-from quadcosim.controller.mpc import MpcPlan
+
+if TYPE_CHECKING:  # the plans' type only: a PID process (retune.py imports this) loads no OSQP
+    from quadcosim.controller.mpc import MpcPlan
 
 
 class EventTrigger:

@@ -50,10 +50,9 @@ def test_a_pid_controller_process_loads_neither_osqp_nor_scipy():
     code = (
         "import json, sys\n"
         "from quadcosim.link.flight_controller.controller_command import run_controller_process\n"
+        "from quadcosim.controller.config import ControllerConfig\n"
         "from quadcosim.controller.factory import make_controller\n"
-        "from quadcosim.scenarios.flight.fly import controller_config\n"
-        "from quadcosim.scenarios.spec.scenario import load_scenario\n"
-        "config = controller_config(load_scenario('hover'))\n"
+        "config = ControllerConfig()\n"  # as the process builds it: not through scenarios/
         "def heavy():\n"
         "    return sorted({m.split('.')[0] for m in sys.modules} & {'osqp', 'scipy'})\n"
         "make_controller('pid', config)\n"
