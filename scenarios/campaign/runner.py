@@ -285,7 +285,7 @@ def _executor(
         return DaskCluster(request.scheduler, kit, request.scheduler_timeout, on_connect=connected)
     if request.workers == 1:
         return InProcess(kit)
-    return ProcessPool(kit, request.workers)
+    return ProcessPool(kit, request.workers, fly_here=True)
 
 
 def _next_sample_count(

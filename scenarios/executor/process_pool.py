@@ -5,7 +5,14 @@ finish), so the pool is the same on every platform and a worker's state is only 
 flights leave, which FlightWorker resets; each runs one BLAS thread. A flight travels to its
 worker as a (index, spec) message on a pipe and comes back as what finish made of it (keep that
 small: a row, a file's name), so a worker killed mid-write cannot leave half a message that
-hangs the pool. A worker that dies (killed, out of memory, a crash in native code) is replaced;
+hangs the pool. A worker is handed its next flights before it finishes the one it flies, as many
+as its expected work ahead (AHEAD_STEPS control steps, sized from each flight's steps) calls for,
+never more than its share of what is left: it never waits for the parent between two flights,
+and the last flights still spread over every worker. With `fly_here` the calling process is one
+of the workers, flying a flight between two looks at the others' answers: it starts flying at
+once while the others spawn (each spawn costs a worker's imports, about a second of CPU here),
+at the price of that share of the flights not being isolated from a crash in native code.
+A worker that dies (killed, out of memory, a crash in native code) is replaced;
 the flight it was flying goes back to the queue, up to `max_attempts` times, then is a
 FlightLost. Stopping (landed.py, stop_flag.py): the parent's KeyboardInterrupt (Ctrl-C, the
 command's SIGTERM handler) or a worker's flight ended by a SIGTERM raises the shared stop flag,
@@ -19,7 +26,7 @@ import multiprocessing
 import pickle
 from collections import deque
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
@@ -38,6 +45,12 @@ from quadcosim.threads import usable_cores
 
 DEFAULT_MAX_ATTEMPTS = 3
 STOP_TIMEOUT_S = 5.0
+AHEAD_STEPS = 4000
+"""Control steps of flights a worker is handed beyond the one it flies (about 0.3 s of a
+parallel-controller flight here): enough that it never idles while the parent, busy with a
+row or a flight of its own, has not yet answered."""
+MAX_AHEAD = 8
+"""At most this many flights wait in a worker's pipe (each a few kB: the pipe never blocks)."""
 LANDED, NOT_FLOWN, RAISED = "landed", "not flown", "raised"
 """What a worker answers a flight with: (LANDED, value, interruption or None), (NOT_FLOWN,)
 when it was stopped before the flight started, (RAISED, error) when finish raised."""
@@ -47,11 +60,17 @@ class ProcessPool:
     """An executor of `workers` spawned processes on this machine (None: one per usable core).
 
     kit: what every worker flies with; max_attempts: how many
-    worker deaths a flight may cost before it is a FlightLost (1: the first).
+    worker deaths a flight may cost before it is a FlightLost (1: the first); fly_here: this
+    process is one of the `workers` (workers − 1 are spawned; see the module docstring).
     """
 
     def __init__(
-        self, kit: WorkerKit, workers: int | None = None, max_attempts: int = DEFAULT_MAX_ATTEMPTS
+        self,
+        kit: WorkerKit,
+        workers: int | None = None,
+        max_attempts: int = DEFAULT_MAX_ATTEMPTS,
+        *,
+        fly_here: bool = False,
     ) -> None:
         if workers is not None and workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers!r}")
@@ -60,6 +79,7 @@ class ProcessPool:
         self.kit = kit
         self.workers = workers or usable_cores()
         self.max_attempts = max_attempts
+        self.fly_here = fly_here
 
     def run(
         self, specs: Sequence[FlightSpec], finish: Finish[Any], on_landed: LandedCallback
@@ -72,8 +92,9 @@ class ProcessPool:
 class _Slot:
     process: multiprocessing.process.BaseProcess
     connection: Connection
-    index: int | None = None
-    """The flight this worker was handed, None while it is idle."""
+    flying: deque[int] = field(default_factory=deque)
+    """The flights this worker was handed and has not answered, in the order sent: the first
+    is the one it flies (empty while it is idle)."""
 
 
 class _Flights:
@@ -94,15 +115,26 @@ class _Flights:
         self.slots: list[_Slot] = []
         self.stopped: list[Landed[Any]] = []
         """An interrupted flight that started the stop."""
+        self.here: Any = None
+        """With fly_here: this process's FlightWorker, built at its first flight."""
 
     def fly(self) -> None:
         try:
-            for _ in range(min(self.pool.workers, len(self.queue))):
+            spawned = self.pool.workers - (1 if self.pool.fly_here else 0)
+            for _ in range(min(spawned, len(self.queue))):
                 self.slots.append(self._start())
             for slot in self.slots:
                 self._feed(slot)
-            while busy := [slot for slot in self.slots if slot.index is not None]:
-                for slot, message in _answers(busy):
+            while True:
+                busy = [slot for slot in self.slots if slot.flying]
+                if self.pool.fly_here and self.queue:
+                    self._fly_here()
+                    answers = _answers(busy, timeout_s=0.0) if busy else iter(())
+                elif busy:
+                    answers = _answers(busy)
+                else:
+                    break
+                for slot, message in answers:
                     if message is None:
                         self._replace(slot)
                     else:
@@ -115,10 +147,33 @@ class _Flights:
             self.stop.set("the flights ended")  # a flight still under way (an error) ends now
             for slot in self.slots:
                 _end(slot)
+            if self.here is not None:
+                self.here.close()
+
+    def _fly_here(self) -> None:
+        """Fly the next queued flight in this process (fly_here), as a worker would."""
+        if self.here is None:
+            from quadcosim.scenarios.executor.flight_worker import FlightWorker
+
+            self.here = FlightWorker.from_kit(self.pool.kit)
+        index = self.queue.popleft()
+        spec = self.specs[index]
+        value, interruption = self.here.fly_for(spec, self.finish, progress=self._check_stop)
+        landed = Landed(index, spec, value, interruption is not None)
+        if landed.interrupted:
+            self.stopped.append(landed)
+            raise KeyboardInterrupt(interruption)
+        self.on_landed(landed)
+
+    def _check_stop(self, step: int, steps: int) -> None:
+        """This process's flight's progress callback: end it once a worker raised the stop."""
+        reason = self.stop.reason()
+        if reason is not None:
+            raise KeyboardInterrupt(reason)
 
     def _land(self, slot: _Slot, message: tuple[Any, ...]) -> None:
-        index, spec = slot.index, self.specs[slot.index]
-        slot.index = None
+        index = slot.flying.popleft()
+        spec = self.specs[index]
         if message[0] == RAISED:
             raise message[1]
         if message[0] == NOT_FLOWN:  # this worker was sent a SIGTERM
@@ -135,7 +190,9 @@ class _Flights:
         """A worker died while flying: retry its flight (or hand finish a FlightLost), and
         start another worker if flights are left."""
         dead.process.join(STOP_TIMEOUT_S)
-        index, dead.index = dead.index, None
+        index = dead.flying.popleft()  # the one it flew; those waiting in its pipe never began
+        self.queue.extendleft(reversed(dead.flying))
+        dead.flying.clear()
         attempts = self.attempts[index] = self.attempts.get(index, 0) + 1
         if attempts < self.pool.max_attempts:
             self.queue.appendleft(index)
@@ -154,10 +211,13 @@ class _Flights:
     def _collect(self) -> list[Landed[Any]]:
         """After a stop: what the flights under way give (they end at their next step)."""
         landed = []
-        while busy := [slot for slot in self.slots if slot.index is not None]:
+        while busy := [slot for slot in self.slots if slot.flying]:
             for slot, message in _answers(busy):
-                index, slot.index = slot.index, None
-                if message is not None and message[0] == LANDED:
+                if message is None:  # it died: nothing more comes from it
+                    slot.flying.clear()
+                    continue
+                index = slot.flying.popleft()
+                if message[0] == LANDED:
                     _, value, interruption = message
                     landed.append(Landed(index, self.specs[index], value, interruption is not None))
         return landed
@@ -175,19 +235,30 @@ class _Flights:
         return _Slot(process, parent)
 
     def _feed(self, slot: _Slot) -> None:
-        slot.index = self.queue.popleft() if self.queue else None
-        if slot.index is not None:
+        """Hand the worker flights until it has AHEAD_STEPS steps beyond the one it flies, at
+        most MAX_AHEAD waiting, and no more than its share of the flights left."""
+        share = -(-(len(self.queue) + sum(len(s.flying) for s in self.slots)) // self.pool.workers)
+        ahead = sum(self.specs[i].scenario.steps for i in list(slot.flying)[1:])
+        while self.queue and len(slot.flying) < min(share, MAX_AHEAD + 1):
+            if len(slot.flying) > 1 and ahead >= AHEAD_STEPS:
+                break
+            index = self.queue.popleft()
+            slot.flying.append(index)
+            if len(slot.flying) > 1:
+                ahead += self.specs[index].scenario.steps
             try:
-                slot.connection.send((slot.index, self.specs[slot.index]))
+                slot.connection.send((index, self.specs[index]))
             except OSError:
-                pass  # it died: its sentinel says so, and the flight is retried
+                return  # it died: its sentinel says so, and its flights are retried
 
 
-def _answers(busy: list[_Slot]) -> Iterator[tuple[_Slot, tuple[Any, ...] | None]]:
-    """Wait until a busy worker answers or dies; then (slot, its answer, None if it died) for
-    each, each answer read only when the loop asks for it (one that raises leaves the rest in
-    their pipes, for _collect)."""
-    ready = wait([s.connection for s in busy] + [s.process.sentinel for s in busy])
+def _answers(
+    busy: list[_Slot], timeout_s: float | None = None
+) -> Iterator[tuple[_Slot, tuple[Any, ...] | None]]:
+    """Wait until a busy worker answers or dies (at most timeout_s [s]; None: for as long as
+    it takes); then (slot, its answer, None if it died) for each, each answer read only when
+    the loop asks for it (one that raises leaves the rest in their pipes, for _collect)."""
+    ready = wait([s.connection for s in busy] + [s.process.sentinel for s in busy], timeout_s)
     for slot in busy:
         if slot.connection in ready and slot.connection.poll():
             try:

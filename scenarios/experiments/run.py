@@ -29,6 +29,7 @@ from quadcosim.scenarios.flight.fly import RunInterrupted, RunResult
 from quadcosim.scenarios.flight.metrics import METRIC_NAMES
 from quadcosim.scenarios.flight.simulate import check_memory
 from quadcosim.scenarios.flight.transports import check_computer_reaches
+from quadcosim.scenarios.output.figure_drawer import FigureDrawer
 from quadcosim.scenarios.output.outputs import (
     RESULT_FILE,
     TRAJECTORY_FILE,
@@ -73,27 +74,39 @@ def prepare_scenario(
 
 
 def write_run(
-    result: RunResult, folder: ResultFolder | Path, *, plots: bool = True, prefix: str = ""
+    result: RunResult,
+    folder: ResultFolder | Path,
+    *,
+    plots: bool = True,
+    prefix: str = "",
+    drawer: FigureDrawer | None = None,
 ) -> list[Path]:
     """Write trajectory.csv, the run's PNGs (if plots) and, last, result.json, each atomically,
-    into `folder` (under `prefix` in it). A plain path is opened as a ResultFolder for this."""
+    into `folder` (under `prefix` in it). A plain path is opened as a ResultFolder for this.
+    drawer: draws the figures beside this process (figure_drawer.py); None: drawn here. Returns
+    once every file is written."""
     if not isinstance(folder, ResultFolder):
         with ResultFolder(folder) as opened:
-            return write_run(result, opened, plots=plots, prefix=prefix)
+            return write_run(result, opened, plots=plots, prefix=prefix, drawer=drawer)
 
     def claim(name: str) -> Path:
         return folder.claim(f"{prefix}/{name}" if prefix else name)
 
-    written = [write_trajectory_csv(result.record, claim(TRAJECTORY_FILE))]
+    jobs = []
     if plots and result.steps > 1:
-        from quadcosim.scenarios.output.plots import plot_run
+        from quadcosim.scenarios.output import plots as run_plots
 
         title = f"{result.scenario} / {result.controller}"
-        written += plot_run(result.record, claim, title)
+        jobs += run_plots.run_figures(result.record, claim, title)
         if result.timeline is not None:
-            from quadcosim.scenarios.output.timing_plots import plot_timing
+            from quadcosim.scenarios.output.timing_plots import timing_figures
 
-            written += plot_timing(result.timeline, result.record, claim, title)
+            jobs += timing_figures(result.timeline, result.record, claim, title)
+    # The drawing processes start on their figures first; this process writes the CSV, then
+    # draws its share (without a drawer: every figure).
+    drawn = drawer.draw_later(jobs) if drawer is not None else lambda: [j.draw() for j in jobs]
+    written = [write_trajectory_csv(result.record, claim(TRAJECTORY_FILE))]
+    written += drawn()
     return [write_json(run_document(result), claim(RESULT_FILE)), *written]
 
 
@@ -252,29 +265,44 @@ def run_and_write(
             if used is not None
         ]
         write_running(request, scenario, folder)
-        bar = ProgressBar(1, stream)
-        try:
-            result = run_flight(
-                scenario,
-                request.controller,
-                transport=request.transport,
-                options=options,
-                progress=bar.flight(f"{scenario.name}/{request.controller}"),
-                gcs=request.gcs,
-                gcs_wait_s=request.gcs_wait_s,
-            )
-        except RunInterrupted as stopped:
-            bar.close()
-            write_run(stopped.result, folder, plots=False)  # keep what was flown
-            raise
-        except BaseException as error:  # never left "running": failed (or interrupted)
-            write_unflown(request, scenario, folder, error)
-            raise
-        finally:
-            bar.close()
-        try:
-            written = write_run(result, folder, plots=request.plots)
-        except BaseException:  # a plot or file that failed: result.json keeps the flight's end
-            write_json(run_document(result), folder.claim(RESULT_FILE))
-            raise
-        return result, written + [path for path in link_files if path.exists()]
+        with FigureDrawer(None if request.plots else 0) as drawer:
+            return _fly_and_write(request, scenario, options, folder, drawer, link_files, stream)
+
+
+def _fly_and_write(
+    request: RunRequest,
+    scenario: Scenario,
+    options: TransportOptions,
+    folder: ResultFolder,
+    drawer: FigureDrawer,
+    link_files: list[Path],
+    stream: TextIO | None,
+) -> tuple[RunResult, list[Path]]:
+    """run_and_write's flight and files, its figures drawn by `drawer` (started before the
+    flight, so the drawing processes import the plotting code while it flies)."""
+    bar = ProgressBar(1, stream)
+    try:
+        result = run_flight(
+            scenario,
+            request.controller,
+            transport=request.transport,
+            options=options,
+            progress=bar.flight(f"{scenario.name}/{request.controller}"),
+            gcs=request.gcs,
+            gcs_wait_s=request.gcs_wait_s,
+        )
+    except RunInterrupted as stopped:
+        bar.close()
+        write_run(stopped.result, folder, plots=False)  # keep what was flown
+        raise
+    except BaseException as error:  # never left "running": failed (or interrupted)
+        write_unflown(request, scenario, folder, error)
+        raise
+    finally:
+        bar.close()
+    try:
+        written = write_run(result, folder, plots=request.plots, drawer=drawer)
+    except BaseException:  # a plot or file that failed: result.json keeps the flight's end
+        write_json(run_document(result), folder.claim(RESULT_FILE))
+        raise
+    return result, written + [path for path in link_files if path.exists()]

@@ -16,6 +16,7 @@ import numpy as np
 
 from quadcosim.scenarios.flight.flight_record import FlightRecord
 from quadcosim.scenarios.output.controller_looks import line_keywords
+from quadcosim.scenarios.output.figure_job import FigureJob
 from quadcosim.scenarios.output.outputs import write_atomically
 
 if TYPE_CHECKING:
@@ -269,22 +270,32 @@ def plot_alpha(record: FlightRecord, path: Path, title: str) -> Path:
 
 
 def plot_run(record: FlightRecord, place: Path | Callable[[str], Path], title: str) -> list[Path]:
-    """All per-run PNGs; mpc_triggers.png and alpha.png only where they apply. `place` is the
-    folder, or a function giving each file's path from its name (ResultFolder.claim). Lines are
-    drawn from `shown(record)`; the MPC solves, which a stride could skip, from the whole."""
+    """All per-run PNGs, drawn here (run_figures says which)."""
+    return [job.draw() for job in run_figures(record, place, title)]
+
+
+def run_figures(
+    record: FlightRecord, place: Path | Callable[[str], Path], title: str
+) -> list[FigureJob]:
+    """The per-run PNGs as FigureJobs (a FigureDrawer draws them beside this process);
+    mpc_triggers.png and alpha.png only where they apply. `place` is the folder, or a function
+    giving each file's path from its name (ResultFolder.claim). Lines are drawn from
+    `shown(record)`; the MPC solves, which a stride could skip, from the whole. Each job's cost
+    is its panels (the 3-D one counts two), as measured: a figure's time is its axes' ticks and
+    text, not its points."""
     path_of = (lambda name: Path(place) / name) if isinstance(place, str | Path) else place
     lines = shown(record)
     plots = [
-        (plot_trajectory_3d, lines, "trajectory_3d.png"),
-        (plot_position, lines, "position.png"),
-        (plot_error, lines, "error.png"),
-        (plot_inputs, lines, "inputs.png"),
+        (plot_trajectory_3d, lines, "trajectory_3d.png", 2),
+        (plot_position, lines, "position.png", 3),
+        (plot_error, lines, "error.png", 2),
+        (plot_inputs, lines, "inputs.png", 4),
     ]
     if has_mpc(record):
-        plots.append((plot_mpc_triggers, record, "mpc_triggers.png"))
+        plots.append((plot_mpc_triggers, record, "mpc_triggers.png", 3))
     if has_alpha(record):
-        plots.append((plot_alpha, lines, "alpha.png"))
-    return [plot(data, path_of(name), title) for plot, data, name in plots]
+        plots.append((plot_alpha, lines, "alpha.png", 2))
+    return [FigureJob(plot, data, path_of(name), title, cost) for plot, data, name, cost in plots]
 
 
 # ---- the paper's figures, from a comparison ---------------------------------------------------

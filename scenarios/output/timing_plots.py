@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.scenarios.flight.flight_record import FlightRecord
+from quadcosim.scenarios.output.figure_job import FigureJob
 from quadcosim.scenarios.output.outputs import write_atomically
 from quadcosim.scenarios.output.plots import DPI, save_png
 from quadcosim.timing.executive import Timeline
@@ -149,8 +150,19 @@ def _save(figure, axes, path: Path) -> Path:
 def plot_timing(
     timeline: Timeline, record: FlightRecord, place: Callable[[str], Path], title: str
 ) -> list[Path]:
-    """timeline.png and response_times.png of a flight on a flight computer."""
+    """timeline.png and response_times.png of a flight on a flight computer, drawn here."""
+    return [job.draw() for job in timing_figures(timeline, record, place, title)]
+
+
+def timing_figures(
+    timeline: Timeline, record: FlightRecord, place: Callable[[str], Path], title: str
+) -> list[FigureJob]:
+    """timeline.png and response_times.png as FigureJobs (figure_drawer.py)."""
     return [
-        plot_timeline(timeline, place("timeline.png"), f"{title}: the core"),
-        plot_response_times(timeline, record, place("response_times.png"), title),
+        FigureJob(plot_timeline, timeline, place("timeline.png"), f"{title}: the core", 2),
+        FigureJob(_response_times, (timeline, record), place("response_times.png"), title, 2),
     ]
+
+
+def _response_times(data: tuple[Timeline, FlightRecord], path: Path, title: str) -> Path:
+    return plot_response_times(*data, path, title)

@@ -36,6 +36,32 @@ def test_two_workers_give_the_serial_rows(kit, flights, serial_rows) -> None:
     assert multiprocessing.active_children() == []
 
 
+def test_flying_here_too_gives_the_serial_rows(kit, flights, serial_rows) -> None:
+    """fly_here: this process is one of the two workers (one spawned), and each of them flies
+    some of the flights; the rows are the serial ones."""
+    rows = []
+    pool = ProcessPool(kit, workers=2, fly_here=True)
+    pool.run(flights, finish_row, lambda landed: rows.append(landed.value))
+    assert sorted(r["key"] for r in rows) == sorted(serial_rows)
+    assert all(same_outcome(r, serial_rows[r["key"]]) for r in rows)
+    here = {r["worker"] for r in rows if r["worker"].endswith(f":{os.getpid()}")}
+    assert len(here) == 1 and len({r["worker"] for r in rows}) == 2
+    assert multiprocessing.active_children() == []
+
+
+def test_flying_here_a_killed_worker_is_replaced(kit, flights, serial_rows) -> None:
+    rows: list = []
+
+    def on_row(landed) -> None:
+        rows.append(landed.value)
+        if len(rows) == 1 and multiprocessing.active_children():
+            os.kill(multiprocessing.active_children()[0].pid, signal.SIGKILL)
+
+    ProcessPool(kit, workers=2, fly_here=True).run(flights, finish_row, on_row)
+    assert sorted(r["key"] for r in rows) == sorted(serial_rows)
+    assert all(same_outcome(r, serial_rows[r["key"]]) for r in rows)
+
+
 def kill_a_worker(rows: list) -> None:
     """After the first row: SIGKILL one live worker (it is flying, or about to)."""
     if len(rows) == 1:

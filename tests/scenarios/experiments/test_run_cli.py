@@ -261,7 +261,7 @@ def test_a_run_whose_plots_fail_keeps_the_flight_in_result_json(tmp_path, monkey
     def failing_plot(*_args: object) -> list[Path]:
         raise RuntimeError("the plot failed")
 
-    monkeypatch.setattr(plots, "plot_run", failing_plot)
+    monkeypatch.setattr(plots, "run_figures", failing_plot)
     with pytest.raises(RuntimeError, match="the plot failed"):
         cli.main([*"run --scenario hover --controller pid --duration 0.1 --out".split(),
                   str(tmp_path)])  # fmt: skip
