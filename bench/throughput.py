@@ -1,10 +1,12 @@
 """Benchmark: throughput as ratios measured in one run (issue 23, points 1, 3 and 4).
 
-Run: PYTHONPATH=. python bench/throughput.py [--rounds R] [--no-rotorpy] [--no-dask]. Each
+Run: PYTHONPATH=. python bench/throughput.py [--rounds R] [--no-rotorpy] [--no-dask]
+[--baseline DIR]. Each
 round measures, interleaved (so a busy moment of the machine falls on every ratio alike):
 
 - the two-core ceiling c = 2 · t_one / t_pair: one CPU-bound Python loop (bench_results'
-  yardstick, 3 million `s += i`) alone, then two side by side (t_pair: until both are done);
+  yardstick, 3 million `s += i`, LOOP_REPEATS times) alone, then two side by side (t_pair:
+  until both are done);
 - 40 × 5 s flights (parallel controller, continuous wind, one wind seed each) through
   `run_campaign` on 1 worker (in this process, `--workers 1`) and on 2 (`--workers 2`); and on
   a Dask LocalCluster of 2 worker processes (one thread each; the cluster started before the
@@ -18,7 +20,9 @@ round measures, interleaved (so a busy moment of the machine falls on every rati
 - our pid flight (figure-8, 20 s, 100 Hz, in-process, warm) and rotorpy's Multirotor with its
   own SE3Control on its circular trajectory (100 Hz, 20 s, no wind), in sim-s per wall-s.
 
-Each ratio is taken per round and reported as median (min–max) over the rounds; the load
+With --baseline DIR (a checkout of the code before, e.g. `git archive`d), the 2-worker campaign
+and the `run` with and without plots are also run by its quadcosim, in the same rounds. Each
+ratio is taken per round and reported as median (min–max) over the rounds; the load
 average is recorded at the start and the end of the run (5 helpers share these 2 cores).
 Writes bench/results/throughput.json.
 """
@@ -51,6 +55,11 @@ samples = {samples}
 sampling = "random"
 duration_s = {duration_s}
 """
+BENCH = Path(__file__).resolve().parent
+ROOT = BENCH.parent
+LOOP_REPEATS = 4
+"""The yardstick loop runs this many times in each process (about 1 s): c over a window long
+enough that one busy moment of the other helpers does not decide it."""
 SHORT_FLIGHTS, SHORT_S = 40, 5.0
 LONG_FLIGHTS, LONG_S = 100, 20.0
 ALONE_FLIGHTS = 10
@@ -60,10 +69,11 @@ SHARE = "plots' share"
 
 
 def loops_s(count: int) -> float:
-    """Wall time [s] until `count` yardstick loops, started together, have all ended."""
+    """Wall time [s] until `count` yardstick processes, started together, have all ended."""
+    loops = "\n".join([PYTHON_LOOP] * LOOP_REPEATS)
     start = time.perf_counter()
     processes = [
-        subprocess.Popen([sys.executable, "-c", PYTHON_LOOP], stdout=subprocess.DEVNULL)
+        subprocess.Popen([sys.executable, "-c", loops], stdout=subprocess.DEVNULL)
         for _ in range(count)
     ]
     for process in processes:
@@ -119,14 +129,37 @@ def one_flight_s(worker, scenario: str, controller: str, duration_s: float) -> f
     return wall_s
 
 
-def run_command_s(out: Path, plots: bool) -> float:
-    """Wall time [s] of `quadcosim run` of the figure-8 with the parallel controller."""
+def run_command_s(out: Path, plots: bool, checkout: Path = ROOT) -> float:
+    """Wall time [s] of `quadcosim run` of the figure-8 with the parallel controller, the
+    quadcosim of `checkout` (default: this one)."""
     command = [sys.executable, "-m", "quadcosim.cli", "run", "--scenario", "figure8"]
     command += ["--controller", "parallel", "--out", str(out)]
     command += [] if plots else ["--no-plots"]
     start = time.perf_counter()
-    subprocess.run(command, check=True, capture_output=True)
+    subprocess.run(command, check=True, capture_output=True, cwd=checkout, env=_env(checkout))
     return time.perf_counter() - start
+
+
+def baseline_campaign_s(checkout: Path, folder: Path, samples: int, duration_s: float) -> float:
+    """campaign_s on 2 workers, run by the quadcosim of another checkout (--baseline)."""
+    code = (
+        f"import sys; sys.path.append({str(BENCH)!r}); from pathlib import Path; "
+        f"from throughput import campaign_s; "
+        f"print(campaign_s(Path({str(folder)!r}), {samples}, {duration_s}, workers=2))"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code],
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=checkout,
+        env=_env(checkout),
+    )
+    return float(run.stdout.split()[-1])
+
+
+def _env(checkout: Path) -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(checkout)}
 
 
 def rotorpy_flight_s(duration_s: float) -> float:
@@ -164,6 +197,12 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--no-rotorpy", action="store_true")
     parser.add_argument("--no-dask", action="store_true")
+    parser.add_argument(
+        "--baseline",
+        type=Path,
+        help="a checkout of the code before (e.g. `git archive`d): its 2-worker campaign and "
+        "its `run` measured in the same rounds",
+    )
     args = parser.parse_args()
     load_start = os.getloadavg()
     from quadcosim.scenarios.executor.flight_worker import FlightWorker
@@ -186,6 +225,12 @@ def main() -> None:
                 w1 = m.add("40 × 5 s, 1 worker", campaign_s(folder, 40, SHORT_S, workers=1))
                 w2 = m.add("40 × 5 s, 2 workers", campaign_s(folder, 40, SHORT_S, workers=2))
                 r.add("2 workers / 1, of c", (w1 / w2) / c)
+                if args.baseline is not None:
+                    before = m.add(
+                        "40 × 5 s, 2 workers, baseline",
+                        baseline_campaign_s(args.baseline, folder, 40, SHORT_S),
+                    )
+                    r.add("2 workers / 1, of c, baseline", (w1 / before) / c)
                 if cluster is not None:
                     dask = m.add(
                         "40 × 5 s, Dask, 2 worker processes",
@@ -198,6 +243,16 @@ def main() -> None:
                 with_plots = m.add("run, plots", run_command_s(folder / "plots", True))
                 without = m.add("run, --no-plots", run_command_s(folder / "bare", False))
                 r.add(SHARE, (with_plots - without) / with_plots)
+                if args.baseline is not None:
+                    before_plots = m.add(
+                        "run, plots, baseline",
+                        run_command_s(folder / "plots-before", True, args.baseline),
+                    )
+                    before_bare = m.add(
+                        "run, --no-plots, baseline",
+                        run_command_s(folder / "bare-before", False, args.baseline),
+                    )
+                    r.add(f"{SHARE}, baseline", (before_plots - before_bare) / before_plots)
                 ours = m.add(
                     "our pid flight, 20 s",
                     one_flight_s(worker, "figure8", "pid", FLIGHT_S),

@@ -3,7 +3,7 @@ flight flies, then draw the run's figures while this process writes its other fi
 
 A run's figures are FigureJobs (figure_job.py). `FigureDrawer.start()` spawns the drawing
 processes before the flight: each imports matplotlib and the plot modules (about 0.45 s of CPU
-here, on the core the flight does not use) and then waits. `draw_later(jobs)` hands each
+here, mostly on the core the flight does not use) and then waits. `draw_later(jobs)` hands each
 process its share, split by expected cost so that all end together; this process draws a share
 only if it has imported matplotlib already, or has no drawing process (importing it here would
 repeat what they did meanwhile). The function it returns waits until every file is written:
@@ -33,15 +33,13 @@ MAX_PROCESSES = 3
 
 
 class FigureDrawer:
-    """Drawing processes for a run's figures (processes: how many; None: one per usable core
-    but this one's, at least one, at most MAX_PROCESSES). A `with` starts and closes them."""
+    """Drawing processes for a run's figures (processes: how many; None: one per usable core,
+    at most MAX_PROCESSES: this process only waits for them). A `with` starts and closes them."""
 
     def __init__(self, processes: int | None = None) -> None:
         if processes is not None and processes < 0:
             raise ValueError(f"processes must be >= 0, got {processes!r}")
-        self.processes = (
-            processes if processes is not None else min(MAX_PROCESSES, max(1, usable_cores() - 1))
-        )
+        self.processes = processes if processes is not None else min(MAX_PROCESSES, usable_cores())
         self._workers: list[tuple[multiprocessing.process.BaseProcess, Connection]] = []
 
     def __enter__(self) -> FigureDrawer:
