@@ -45,10 +45,12 @@ from quadcosim.threads import usable_cores
 
 DEFAULT_MAX_ATTEMPTS = 3
 STOP_TIMEOUT_S = 5.0
-AHEAD_STEPS = 4000
-"""Control steps of flights a worker is handed beyond the one it flies (about 0.3 s of a
-parallel-controller flight here): enough that it never idles while the parent, busy with a
-row or a flight of its own, has not yet answered."""
+AHEAD_STEPS = 1000
+"""Control steps of flights a worker is handed beyond the one it flies, at least one flight
+(two 5 s flights, or one 20 s flight, about 0.1–0.2 s of a parallel-controller flight here):
+enough that it does not idle while the parent, busy with a row or a flight of its own (with
+fly_here: one of the same kind), has not yet answered, and little enough that the flights
+waiting in its pipe when the queue runs out keep the others idle for at most about one flight."""
 MAX_AHEAD = 8
 """At most this many flights wait in a worker's pipe (each a few kB: the pipe never blocks)."""
 LANDED, NOT_FLOWN, RAISED = "landed", "not flown", "raised"

@@ -1,14 +1,16 @@
-"""Figures drawn beside the flight: spawned processes that import the plotting code while the
-flight flies, then draw the run's figures while this process writes its other files.
+"""Figures drawn beside the flight: processes started before it import the plotting code while
+it flies, then draw the run's figures while this process writes its other files.
 
-A run's figures are FigureJobs (figure_job.py). `FigureDrawer.start()` spawns the drawing
-processes before the flight: each imports matplotlib and the plot modules (about 0.45 s of CPU
-here, mostly on the core the flight does not use) and then waits. `draw_later(jobs)` hands each
-process its share, split by expected cost so that all end together; this process draws a share
-only if it has imported matplotlib already, or has no drawing process (importing it here would
-repeat what they did meanwhile). The function it returns waits until every file is written:
-the command still exits only after every figure. A figure is drawn by the same function from
-the same data whichever process draws it, so its PNG is the same byte for byte. A drawing
+A run's figures are FigureJobs (figure_job.py). `FigureDrawer.start()` starts the drawing
+processes before the flight, forked where the platform forks and this process runs one thread
+(they then share the modules imported already: matplotlib, about 0.3 s of CPU here, is all they
+import), else spawned (a fresh interpreter: about 0.6 s). Each imports the plot modules, draws
+a small figure to load Agg and the fonts, and waits. `draw_later(jobs)` hands each process its
+share, split by expected cost so that all end together; this process draws a share only if it
+has imported matplotlib already, or has no drawing process (importing it here would repeat
+what they did meanwhile). The function it returns waits until every file is written: the
+command still exits only after every figure. A figure is drawn by the same function from the
+same data whichever process draws it, so its PNG is the same pixel for pixel. A drawing
 process that dies leaves its share to this process; an error in a plot is raised here. The
 processes are daemons that end with `close()` (or with this process).
 """
@@ -17,9 +19,11 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import pickle
 import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -33,13 +37,15 @@ MAX_PROCESSES = 3
 
 
 class FigureDrawer:
-    """Drawing processes for a run's figures (processes: how many; None: one per usable core,
-    at most MAX_PROCESSES: this process only waits for them). A `with` starts and closes them."""
+    """Drawing processes for a run's figures (processes: how many; None: idle_cores();
+    method: how they start, "fork" or "spawn"; None: start_method()). A `with` starts and
+    closes them."""
 
-    def __init__(self, processes: int | None = None) -> None:
+    def __init__(self, processes: int | None = None, method: str | None = None) -> None:
         if processes is not None and processes < 0:
             raise ValueError(f"processes must be >= 0, got {processes!r}")
-        self.processes = processes if processes is not None else min(MAX_PROCESSES, usable_cores())
+        self.processes = processes if processes is not None else idle_cores()
+        self.method = method
         self._workers: list[tuple[multiprocessing.process.BaseProcess, Connection]] = []
 
     def __enter__(self) -> FigureDrawer:
@@ -50,8 +56,10 @@ class FigureDrawer:
         self.close()
 
     def start(self) -> None:
-        """Spawn the drawing processes (they import the plotting code and wait)."""
-        context = multiprocessing.get_context("spawn")
+        """Start the drawing processes (they import the plotting code and wait)."""
+        context = multiprocessing.get_context(self.method or start_method())
+        sys.stdout.flush()  # a forked child flushes what it inherited when it ends
+        sys.stderr.flush()
         for _ in range(self.processes - len(self._workers)):
             parent, child = context.Pipe()
             process = context.Process(
@@ -113,6 +121,23 @@ def _finish(
     if error is not None:
         raise error
     return [paths[i] for i in range(len(jobs))]
+
+
+def idle_cores() -> int:
+    """The cores no one else keeps busy (usable cores less the 1-minute load average, rounded),
+    at least 1 and at most MAX_PROCESSES: this process only waits for them after the flight. A
+    second drawing process imports matplotlib a second time (0.25 s of CPU): on a machine whose
+    cores are busy that is a loss, on an idle one it halves the drawing."""
+    idle = round(usable_cores() - os.getloadavg()[0])
+    return max(1, min(MAX_PROCESSES, idle))
+
+
+def start_method() -> str:
+    """ "fork" where there is one and this process runs one thread (a forked child then shares
+    the modules this process imported: only matplotlib is left to import), else "spawn"."""
+    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+        return "fork"
+    return "spawn"
 
 
 def split_by_cost(jobs: Sequence[FigureJob], processes: int, here: bool) -> list[list[int]]:

@@ -30,13 +30,15 @@ def pixels(path: Path) -> np.ndarray:
         return np.asarray(image.convert("RGBA"))
 
 
-def test_the_drawn_figures_are_todays_pixel_for_pixel(record, tmp_path) -> None:
-    """Drawn in a spawned process, each figure is the PNG plot_run draws here: same size,
-    same panels, same series, every pixel."""
+@pytest.mark.filterwarnings("ignore:This process .* is multi-threaded:DeprecationWarning")
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_the_drawn_figures_are_todays_pixel_for_pixel(record, tmp_path, method) -> None:
+    """Drawn in a forked or a spawned process, each figure is the PNG plot_run draws here:
+    same size, same panels, same series, every pixel."""
     (tmp_path / "here").mkdir()
     (tmp_path / "beside").mkdir()
     here = plots.plot_run(record, tmp_path / "here", "t")
-    with FigureDrawer(processes=1) as drawer:
+    with FigureDrawer(processes=1, method=method) as drawer:
         beside = drawer.draw(plots.run_figures(record, tmp_path / "beside", "t"))
     assert [p.name for p in beside] == [p.name for p in here]
     assert {p.name for p in here} == {
