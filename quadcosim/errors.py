@@ -47,3 +47,15 @@ class FlightsNotFlown(QuadcosimError, RuntimeError):
     dying): not results, not stored; `--resume` flies them."""
 
     exit_code = NOT_FLOWN_EXIT_CODE
+
+
+def picklable(error: Exception) -> Exception:
+    """The error itself if it survives pickling (to cross to another process), else a
+    RuntimeError saying what it was."""
+    import pickle
+
+    try:
+        pickle.loads(pickle.dumps(error))
+    except Exception:  # noqa: BLE001 - any failure to pickle
+        return RuntimeError(f"{type(error).__name__}: {error}")
+    return error

@@ -23,13 +23,13 @@ raises.
 from __future__ import annotations
 
 import multiprocessing
-import pickle
 from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
+from quadcosim.errors import picklable
 from quadcosim.scenarios.executor.flight_spec import FlightSpec
 from quadcosim.scenarios.executor.landed import (
     LOST_WORKER,
@@ -310,14 +310,5 @@ def _answer(worker: Any, spec: FlightSpec, finish: Finish[Any], stop: WorkerStop
     try:
         value, interruption = worker.fly_for(spec, finish, progress=stop.check)
     except Exception as error:  # noqa: BLE001 - finish raised: the parent raises it
-        return (RAISED, _picklable(error))
+        return (RAISED, picklable(error))
     return (LANDED, value, interruption)
-
-
-def _picklable(error: Exception) -> Exception:
-    """The error itself if it survives pickling, else a RuntimeError saying what it was."""
-    try:
-        pickle.loads(pickle.dumps(error))
-    except Exception:  # noqa: BLE001 - any failure to pickle
-        return RuntimeError(f"{type(error).__name__}: {error}")
-    return error

@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-import pickle
 import signal
 import sys
 import threading
@@ -29,6 +28,7 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+from quadcosim.errors import picklable
 from quadcosim.scenarios.output.figure_job import FigureJob
 from quadcosim.threads import usable_cores
 
@@ -174,19 +174,10 @@ def _serve(connection: Connection) -> None:
             try:
                 answer: Any = [job.draw() for job in jobs]
             except Exception as error:  # noqa: BLE001 - raised in the parent
-                answer = _picklable(error)
+                answer = picklable(error)
             connection.send(answer)
     except EOFError:
         pass  # the parent went away
-
-
-def _picklable(error: Exception) -> Exception:
-    """The error itself if it survives pickling, else a RuntimeError saying what it was."""
-    try:
-        pickle.loads(pickle.dumps(error))
-    except Exception:  # noqa: BLE001 - any failure to pickle
-        return RuntimeError(f"{type(error).__name__}: {error}")
-    return error
 
 
 def _warm_up() -> None:
