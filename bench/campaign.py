@@ -32,7 +32,7 @@ scenarios = ["continuous-wind"]
 controllers = ["parallel"]
 samples = {samples}
 sampling = "random"
-duration_s = 20.0
+duration_s = {duration_s}
 """
 FLIGHTS_GOAL_S = 60.0
 SPEEDUP_GOAL = 1.8
@@ -41,7 +41,7 @@ SPEEDUP_GOAL = 1.8
 def fly(folder: Path, samples: int, workers: int | None) -> tuple[float, int]:
     """Wall time [s] of a fresh campaign of `samples` flights, and the flights completed."""
     file = folder / f"bench-{samples}.toml"
-    file.write_text(CAMPAIGN.format(samples=samples), encoding="utf-8")
+    file.write_text(CAMPAIGN.format(samples=samples, duration_s=20.0), encoding="utf-8")
     out = Path(tempfile.mkdtemp(dir=folder, prefix="run-"))
     start = time.perf_counter()
     request = CampaignRequest(file, out, workers=workers, report=False)

@@ -44,17 +44,10 @@ import time
 from pathlib import Path
 
 from bench_results import PYTHON_LOOP, goal, machine, print_report, spread_text, write_results
+from campaign import CAMPAIGN
 
 from quadcosim.scenarios.campaign.runner import CampaignRequest, run_campaign
 
-CAMPAIGN = """[campaign]
-description = "benchmark: parallel controller, continuous wind, one seed per sample"
-scenarios = ["continuous-wind"]
-controllers = ["parallel"]
-samples = {samples}
-sampling = "random"
-duration_s = {duration_s}
-"""
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 LOOP_REPEATS = 4
