@@ -10,6 +10,8 @@ rounds) and the goals, writes bench/results/compiled_step.json.
 
 from __future__ import annotations
 
+import checkout_path  # noqa: F401 - first: this checkout's quadcosim, not an installed copy
+
 from quadcosim.threads import limit_blas_threads
 
 limit_blas_threads()

@@ -27,6 +27,8 @@ overhead is its time per solve minus the C solve (the wrapper's: minus the media
 
 from __future__ import annotations
 
+import checkout_path  # noqa: F401 - first: this checkout's quadcosim, not an installed copy
+
 from quadcosim.threads import limit_blas_threads
 
 limit_blas_threads()

@@ -8,6 +8,8 @@ deterministic). Prints the table and the goals, writes bench/results/controllers
 
 from __future__ import annotations
 
+import checkout_path  # noqa: F401 - first: this checkout's quadcosim, not an installed copy
+
 from quadcosim.threads import limit_blas_threads
 
 limit_blas_threads()

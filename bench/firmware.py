@@ -11,6 +11,8 @@ writes bench/results/firmware.json.
 
 from __future__ import annotations
 
+import checkout_path  # noqa: F401 - first: this checkout's quadcosim, not an installed copy
+
 from quadcosim.threads import limit_blas_threads
 
 limit_blas_threads()

@@ -22,6 +22,8 @@ bench/results/flight_computer.json.
 
 from __future__ import annotations
 
+import checkout_path  # noqa: F401 - first: this checkout's quadcosim, not an installed copy
+
 from quadcosim.threads import limit_blas_threads
 
 limit_blas_threads()

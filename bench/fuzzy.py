@@ -7,6 +7,8 @@ Builds the table in a temporary cache folder, so the user's cache is neither use
 
 from __future__ import annotations
 
+import checkout_path  # noqa: F401 - first: this checkout's quadcosim, not an installed copy
+
 from quadcosim.threads import limit_blas_threads
 
 limit_blas_threads()

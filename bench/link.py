@@ -21,10 +21,7 @@ part 3 and writes bench/results/link_series.json.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # this checkout, not an install
+import checkout_path  # noqa: F401 - first: this checkout's quadcosim, not an installed copy
 
 from quadcosim.threads import limit_blas_threads
 
