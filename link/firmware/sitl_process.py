@@ -40,7 +40,8 @@ ANSWER_TIMEOUT_S = 5.0
 """How long the bench waits for the firmware's motor packet before calling it silent [s]."""
 STOP_TIMEOUT_S = 3.0
 SILENT_START_RESTARTS = 2
-"""A firmware whose CLI never shows its prompt at start is started again this often."""
+"""A firmware whose CLI nobody serves at start (SitlProcess._cli_served) is started again this
+often."""
 PR_SET_PDEATHSIG = 1
 LOG_TAIL_LINES = 15
 LOG = logging.getLogger("quadcosim.link.firmware")
@@ -73,7 +74,7 @@ class SitlProcess:
         self._motors: socket.socket | None = None
         self._sender: socket.socket | None = None
         self.silent_starts = 0
-        """Starts whose CLI stayed silent and were made again (SILENT_START_RESTARTS)."""
+        """Starts whose CLI nobody served, made again (SILENT_START_RESTARTS)."""
 
     def start(self) -> None:
         """Take the ports, bind the motor socket, start the process."""
@@ -92,25 +93,53 @@ class SitlProcess:
         self._launch()
 
     def _launch(self) -> None:
+        """Start the process; one whose CLI nobody serves (_cli_served) starts again."""
         env, command = None, [*_line_buffered(), str(self.build.executable), HOST]
         if self._configured and self.preload is not None:  # it line-buffers stdout itself
             env, command = {**os.environ, "LD_PRELOAD": str(self.preload)}, command[-2:]
-        with open(self.log_path, "ab") as log:
-            self._process = subprocess.Popen(
-                command,
-                cwd=self.folder,
-                env=env,
-                stdin=subprocess.DEVNULL,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                preexec_fn=_die_with_parent,
-            )
-        self._cli().close()  # its UART1 listens once its init is done: state packets may flow
+        for restarts_left in range(SILENT_START_RESTARTS, -1, -1):
+            with open(self.log_path, "ab") as log:
+                self._process = subprocess.Popen(
+                    command,
+                    cwd=self.folder,
+                    env=env,
+                    stdin=subprocess.DEVNULL,
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    preexec_fn=_die_with_parent,
+                )
+            if self._cli_served():  # its UART1 listens once its init is done
+                return
+            if restarts_left > 0:
+                self._stop_process()
+                self.silent_starts += 1
+        raise FirmwareError(
+            f"the firmware's CLI on TCP {HOST}:{PORT_CLI} listened but was never served in "
+            f"{SILENT_START_RESTARTS + 1} starts; log: {self.log_path}\n{self.log_tail()}"
+        )
+
+    def _cli_served(self) -> bool:
+        """Whether the SITL's TCP thread (on the real clock, lockstep or not) serves its CLI:
+        it closes a connection whose peer closed its side. Betaflight's SITL races that thread
+        at start (dyad is not thread-safe): the main thread adds the CLI's stream to dyad's
+        list still CLOSED, resolves its address, listens; a dyad_update() in between frees
+        the CLOSED stream. The kernel takes connections, nobody accepts them, the CLI is dead
+        for good (the log ends at `unusedPinsInit`, no `New connection on UART1`)."""
+        with self._cli() as cli:
+            cli.shutdown(socket.SHUT_WR)
+            try:
+                served = cli.recv(1) == b""
+            except TimeoutError:
+                served = False
+            except ConnectionError:  # reset: the thread answered, or the process died
+                served = True
+        self._check_alive()
+        return served
 
     def configure(self, lines: list[str]) -> None:
         """Apply CLI lines over TCP, `save` (the SITL saves eeprom.bin and exits), start it
         again on the saved configuration. FirmwareError naming a line the CLI refused."""
-        with self._cli_prompt(SILENT_START_RESTARTS) as cli:
+        with self._cli_prompt() as cli:
             for line in lines:
                 cli.sendall(line.encode() + b"\r\n")
                 answer = _read_until(cli, b"\r\n# ", self)
@@ -124,11 +153,9 @@ class SitlProcess:
         self._configured = True
         self._launch()
 
-    def _cli_prompt(self, silent_restarts: int = 0) -> socket.socket:
+    def _cli_prompt(self) -> socket.socket:
         """A CLI connection showing its prompt (a connection the SITL resets while its serial
-        port comes up is made again). silent_restarts: how often a firmware whose CLI accepts
-        but never answers is started again (seen here in 2 of 5 starts: its init hung after
-        `unusedPinsInit`, the log's last line)."""
+        port comes up is made again)."""
         deadline = time.monotonic() + START_TIMEOUT_S
         while True:
             cli = self._cli()
@@ -140,34 +167,33 @@ class SitlProcess:
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.1)
-            except FirmwareError:
-                cli.close()
-                if silent_restarts <= 0:
-                    raise
-                silent_restarts -= 1
-                self.silent_starts += 1
-                self.restart()
-                deadline = time.monotonic() + START_TIMEOUT_S
             except BaseException:
                 cli.close()
                 raise
 
     def arming_flags(self) -> str:
+        """quote_arming_flags, or '' when it cannot say."""
+        try:
+            return self.quote_arming_flags()
+        except (OSError, FirmwareError):
+            return ""
+
+    def quote_arming_flags(self) -> str:
         """The firmware's `status` line of arming disable flags (entering its CLI adds CLI);
-        '' when it cannot say. Under the lockstep clock its CLI runs only on the real clock:
-        SIGUSR1 ends the lockstep first (for good: ask this only of a flight that is over)."""
+        FirmwareError (with the log's tail) or OSError saying why it cannot. Under the lockstep
+        clock its CLI runs only on the real clock: SIGUSR1 ends the lockstep first (for good:
+        ask this only of a flight that is over)."""
         process = self._process
         if self._configured and self.preload is not None and process is not None:
             if process.poll() is None:
                 process.send_signal(signal.SIGUSR1)
-        try:
-            with self._cli_prompt() as cli:
-                cli.sendall(b"status\r\n")
-                answer = _read_until(cli, b"\r\n# ", self).decode(errors="replace")
-        except (OSError, FirmwareError):
-            return ""
+        with self._cli_prompt() as cli:
+            cli.sendall(b"status\r\n")
+            answer = _read_until(cli, b"\r\n# ", self).decode(errors="replace")
         lines = [line.strip() for line in answer.splitlines() if "Arming disable" in line]
-        return lines[0] if lines else ""
+        if not lines:
+            raise FirmwareError(f"no arming disable flags in its `status`: {answer.strip()!r}")
+        return lines[0]
 
     def _cli(self) -> socket.socket:
         deadline = time.monotonic() + START_TIMEOUT_S
@@ -335,18 +361,23 @@ def _line_buffered() -> list[str]:
 
 
 def _enter_cli(cli: socket.socket, owner: SitlProcess) -> None:
-    """Send `#` until the CLI's prompt answers (the serial port comes up after the accept)."""
+    """Send `#` until the CLI's prompt answers (the serial port comes up after the accept).
+    The first `#` the firmware reads enters its CLI; the CLI takes those after it as the start
+    of the next line, which a `#` makes a comment (the next command would be dropped without a
+    word): one DEL per `#` after the first erases them (a DEL on an empty line does nothing)."""
     deadline = time.monotonic() + CLI_TIMEOUT_S
-    data = b""
+    data, sent = b"", 0
     while time.monotonic() < deadline:
         cli.sendall(b"#")
+        sent += 1
         if select.select([cli], [], [], 0.2)[0]:
             data += cli.recv(4096)
             if b"# " in data:
+                cli.sendall(b"\x7f" * (sent - 1))
                 return
     raise FirmwareError(
         f"the firmware's CLI on TCP {HOST}:{PORT_CLI} never showed its prompt "
-        f"(got {data[-200:]!r}); log: {owner.log_path}"
+        f"(got {data[-200:]!r}); log: {owner.log_path}\n{owner.log_tail()}"
     )
 
 
@@ -358,7 +389,7 @@ def _read_until(cli: socket.socket, marker: bytes, owner: SitlProcess) -> bytes:
         if time.monotonic() > deadline:
             raise FirmwareError(
                 f"the firmware's CLI on TCP {HOST}:{PORT_CLI} stopped answering "
-                f"(last: {data[-200:]!r}); log: {owner.log_path}"
+                f"(last: {data[-200:]!r}); log: {owner.log_path}\n{owner.log_tail()}"
             )
         ready, _, _ = select.select([cli], [], [], 0.1)
         if ready:
