@@ -118,15 +118,15 @@ class SitlProcess:
             f"{SILENT_START_RESTARTS + 1} starts; log: {self.log_path}\n{self.log_tail()}"
         )
 
-    def _cli_served(self) -> bool:
-        """Whether the SITL's TCP thread (on the real clock, lockstep or not) serves its CLI:
-        it closes a connection whose peer closed its side. Betaflight's SITL races that thread
-        at start (dyad is not thread-safe): the main thread adds the CLI's stream to dyad's
-        list still CLOSED, resolves its address, listens; a dyad_update() in between frees
-        the CLOSED stream. The kernel takes connections, nobody accepts them, the CLI is dead
-        for good (the log ends at `unusedPinsInit`, no `New connection on UART1`)."""
+    def _cli_served(self, timeout_s: float = CLI_TIMEOUT_S) -> bool:
+        """Whether the SITL's TCP thread (real clock, lockstep or not) serves its CLI: closes,
+        within timeout_s [s], a connection whose peer closed its side. Betaflight's SITL races
+        it at start (dyad is not thread-safe): the main thread adds the CLI's stream to dyad's
+        list CLOSED, resolves its address, listens; a dyad_update() in between frees it. The
+        kernel takes connections, nobody accepts: the CLI is dead (log ends `unusedPinsInit`)."""
         with self._cli() as cli:
             cli.shutdown(socket.SHUT_WR)
+            cli.settimeout(timeout_s)
             try:
                 served = cli.recv(1) == b""
             except TimeoutError:

@@ -81,6 +81,10 @@ def test_the_first_command_survives_a_prompt_that_came_late(firmware, tmp_path) 
     assert "Arming disable flags:" not in commented, commented
 
 
+UNSERVED_WAIT_S = 0.5
+"""How long the check waits on a port nobody will ever serve (any wait: the answer is the same)."""
+
+
 def test_a_cli_port_nobody_accepts_on_is_not_served(firmware, tmp_path) -> None:
     # what a start that lost Betaflight's race leaves: the port listens, nobody accepts
     sitl = SitlProcess(firmware, tmp_path)
@@ -90,7 +94,7 @@ def test_a_cli_port_nobody_accepts_on_is_not_served(firmware, tmp_path) -> None:
         listener.bind((HOST, PORT_CLI))
         listener.listen(1)
         try:
-            unserved = sitl._cli_served()
+            unserved = sitl._cli_served(UNSERVED_WAIT_S)
         finally:
             sitl.close()
     served = _configured(firmware, tmp_path)  # control: a real start's CLI is served
