@@ -9,7 +9,6 @@ a lock file in the cache says who holds them, and a second flight waits for it, 
 from __future__ import annotations
 
 import ctypes
-import fcntl
 import logging
 import os
 import select
@@ -23,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.errors import SetupError
+from quadcosim.link.firmware.ports_lock import take_ports
 from quadcosim.link.firmware.sitl_build import SitlBuild, firmware_cache
 from quadcosim.link.firmware.sitl_wire import (
     FIRMWARE_PORTS,
@@ -330,28 +330,8 @@ class SitlProcess:
                 process.wait()
 
     def _take_ports(self) -> None:
-        """Hold the ports' lock file; while another firmware flight holds it, wait (saying
-        so once, naming its pid): firmware flights fly one at a time, never collide."""
-        path = firmware_cache() / "ports.lock"
-        handle = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                holder = os.pread(handle, 64, 0).decode(errors="replace").strip()
-                LOG.warning(
-                    "waiting for the firmware flight of pid %s to end: the SITL's ports %s "
-                    "are fixed at compile time, so firmware flights fly one at a time",
-                    holder or "?",
-                    ", ".join(str(port) for port in FIRMWARE_PORTS),
-                )
-                fcntl.flock(handle, fcntl.LOCK_EX)
-        except BaseException:
-            os.close(handle)
-            raise
-        os.ftruncate(handle, 0)
-        os.pwrite(handle, str(os.getpid()).encode(), 0)
-        self._lock = handle
+        """Hold the SITL's ports (ports_lock.py): firmware flights fly one at a time."""
+        self._lock = take_ports(firmware_cache() / "ports.lock", FIRMWARE_PORTS)
 
 
 def _line_buffered() -> list[str]:
