@@ -149,6 +149,12 @@ def _minutes(values_s: list[float]) -> str:
     return f"{statistics.median(values_s) / 60.0:.1f} minutes"
 
 
+def _reference_minutes(document: dict) -> str:
+    """The suite on the emulated reference machine (suite_time.py --emulate-reference)."""
+    emulated = document.get("emulated_reference")
+    return "not measured" if emulated is None else _minutes([emulated["wall_s"]])
+
+
 README_TIMES = {
     "machine": ("startup_fresh", lambda d: _machine_text(d["machine"])),
     "yardstick": ("startup_fresh", lambda d: f"`{d['machine']['python_loop_command']}`"),
@@ -156,6 +162,7 @@ README_TIMES = {
     "compare-first-run": ("startup_fresh", lambda d: _seconds(d["times_s"]["compare-first"])),
     "compare-warm": ("startup_fresh", lambda d: _seconds(d["times_s"]["compare-again"])),
     "suite": ("suite_time", lambda d: _minutes(d["wall_s"])),
+    "suite-reference": ("suite_time", lambda d: _reference_minutes(d)),
 }
 """A README time's name -> (the results file it reads, what it shows from that file)."""
 
