@@ -15,7 +15,7 @@ from quadcosim.scenarios.executor.landed import FlightsInterrupted, keep_result
 from quadcosim.scenarios.executor.process_pool import ProcessPool
 from quadcosim.scenarios.executor.spool import ResultSpool
 from quadcosim.scenarios.experiments.run import prepare_scenario
-from quadcosim.scenarios.flight.flight_record import INTERRUPTED
+from quadcosim.scenarios.flight.flight_record import COMPLETED, INTERRUPTED
 from quadcosim.threads import usable_cores
 
 CAMPAIGN = """
@@ -164,7 +164,10 @@ def test_a_sigterm_to_the_workers_stops_every_flight_at_its_step(kit) -> None:
         assert len(set(indices)) == len(indices) < len(specs)
         for flight in after:  # each value is the spooled result's file: read it back
             result = spool.load(flight.value)
-            assert flight.interrupted == (result.status == INTERRUPTED)
-            if flight.interrupted:
+            # a flight the SIGTERM reached after its last step (at the end of its last
+            # compiled chunk, on a busy machine) carried the stop but flew every step: completed
+            assert result.status in (COMPLETED, INTERRUPTED)
+            assert flight.interrupted or result.status == COMPLETED
+            if result.status == INTERRUPTED:
                 assert 0 < result.steps < specs[0].scenario.steps
                 assert result.message.endswith("signal SIGTERM"), result.message
