@@ -1,4 +1,5 @@
-"""The compiled step's library (c/compiled_step.c): compiled at first use with the system C
+"""The compiled step's library (c/compiled_step.c, the flight loop, with c/compiled_controllers.c,
+the controllers, and their shared c/compiled_step.h): compiled at first use with the system C
 compiler into quadcosim's cache, as the plant FMU is (fmu/build.py: $CC, the cache, a checksum
 beside the entry), and loaded with ctypes. A machine where it cannot be built or loaded flies
 the Python reference instead, after a one-line notice (load_library returns None)."""
@@ -20,7 +21,8 @@ from pathlib import Path
 from quadcosim.cache import cache_dir, is_intact, write_checksum
 from quadcosim.fmu.build import WARNING_FLAGS, compiler
 
-SOURCE_NAME = "compiled_step.c"
+SOURCE_NAMES = ("compiled_step.c", "compiled_controllers.c")
+HEADER_NAME = "compiled_step.h"
 LIBRARY_PREFIX = "compiled_step-"
 COMPILE_FLAGS = (
     "-std=c99",
@@ -40,14 +42,16 @@ class CompiledStepUnavailable(RuntimeError):
     """The compiled step's library could not be built or loaded; the message says why."""
 
 
-def source_path() -> Path:
-    """The C source of the compiled step (shipped with the package)."""
-    return Path(str(resources.files("quadcosim.scenarios.flight").joinpath("c", SOURCE_NAME)))
+def source_path(name: str) -> Path:
+    """One C file of the compiled step (shipped with the package)."""
+    return Path(str(resources.files("quadcosim.scenarios.flight").joinpath("c", name)))
 
 
 def library_path() -> Path:
-    """The cache entry of the library for this source, compiler command and machine."""
-    digest = hashlib.sha256(source_path().read_bytes())
+    """The cache entry of the library for these sources, compiler command and machine."""
+    digest = hashlib.sha256()
+    for name in (*SOURCE_NAMES, HEADER_NAME):
+        digest.update(source_path(name).read_bytes())
     digest.update(" ".join([*compiler(), *COMPILE_FLAGS, platform.machine()]).encode())
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
     return cache_dir() / f"{LIBRARY_PREFIX}{digest.hexdigest()[:16]}{suffix}"
@@ -61,7 +65,8 @@ def build_library() -> Path:
         return path
     handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
     os.close(handle)
-    command = [*compiler(), *COMPILE_FLAGS, str(source_path()), "-o", tmp, "-lm"]
+    sources = [str(source_path(name)) for name in SOURCE_NAMES]
+    command = [*compiler(), *COMPILE_FLAGS, *sources, "-o", tmp, "-lm"]
     try:
         try:
             result = subprocess.run(command, capture_output=True, text=True, check=False)
