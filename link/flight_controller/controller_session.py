@@ -129,6 +129,7 @@ class ControllerSession:
         self._answered_us = -1
         self._answer: list[Outgoing] = []
         self._last_state_ns: int | None = None
+        self._state_gap_ns = 0
         self._warned_implausible = False
         self._warned_outside = False
         self.implicit_allowed = True
@@ -167,6 +168,7 @@ class ControllerSession:
         self._answered_us = -1
         self._answer = []
         self._last_state_ns = None
+        self._state_gap_ns = 0
         self._warned_implausible = False
         self.in_failsafe = False
         self.flying = True
@@ -227,6 +229,8 @@ class ControllerSession:
             return self._answer
         if not self._plausible(odo.time_us, now_ns):
             return []
+        if self._newest_us >= 0:
+            self._state_gap_ns = (odo.time_us - self._newest_us) * NS_PER_US
         self._newest_us = odo.time_us
         self._last_state_ns = now_ns
         within = self.timed is not None and self.timed.resumes(odo.time_us)
@@ -241,6 +245,14 @@ class ControllerSession:
             self._answer = answer
             self.counters.steps_answered += 1
         return answer
+
+    def next_state_ns(self) -> int | None:
+        """Real time: when the next ODOMETRY is expected (monotonic ns: the newest one's
+        arrival plus the flight time between the newest two); None in lockstep, before two
+        states of a flight, or out of one (the next state may come at once)."""
+        if self.lockstep or not self.flying or self._state_gap_ns <= 0:
+            return None
+        return self._last_state_ns + self._state_gap_ns
 
     def check_link(self, now_ns: int) -> bool:
         """Enter the failsafe when no state came for state_timeout_s; True when it just did."""

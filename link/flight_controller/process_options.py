@@ -15,6 +15,9 @@ from quadcosim.timing.deployment import Deployment
 
 DEFAULT_STATE_TIMEOUT_S = 0.5
 DEFAULT_SPIN_S = 0.002
+SPIN_LEAD_S = 0.001
+"""Real time: the controller blocks until this long before its next state (or held answer) is
+due, then busy-polls (docs/link.md, "Waiting for the next state")."""
 READY_PREFIX = "quadcosim controller: listening on "
 """The process's first line on stdout, followed by HOST:PORT, once its socket is bound."""
 SUMMARY_PREFIX = "quadcosim controller: summary "
@@ -29,7 +32,8 @@ class ControllerProcessOptions:
     simulator, or where to reach it (exactly one; controller_process.py); signing_key:
     32-byte key file or None; lockstep: set the LOCKSTEP flag in HIL_ACTUATOR_CONTROLS;
     state_timeout_s: failsafe after this long without ODOMETRY [s]; spin_s: busy-poll this
-    long before blocking [s]; exit_with_parent: stop when the parent process goes away (for a
+    long before blocking [s] (in a real-time flight from SPIN_LEAD_S before the next state is
+    due); exit_with_parent: stop when the parent process goes away (for a
     spawned controller); flight_computer: the modelled flight computer its tasks run on
     (docs/scheduling.md; None: ideal, the controller answers each state at once).
     """

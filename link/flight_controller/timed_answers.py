@@ -153,6 +153,10 @@ class HeldAnswers:
             return timeout_s
         return min(timeout_s, max(self._heap[0][0] - now_ns, 0) / NS_PER_S)
 
+    def next_due_ns(self) -> int | None:
+        """When the earliest held answer is due (monotonic ns); None when none is held."""
+        return self._heap[0][0] if self._heap else None
+
     def due(self, now_ns: int) -> list[bytes]:
         """The datagrams due by now_ns, taken off."""
         out = []

@@ -171,9 +171,12 @@ class UdpSocket:
                 return data, sender[:2]
         return None
 
-    def wait_from(self, timeout_s: float, spin_s: float = 0.0) -> tuple[bytes, Address] | None:
-        """The next acceptable datagram within timeout_s: busy-poll for up to spin_s first
-        (a wake-up from a blocking wait costs tens of µs), then block for the rest.
+    def wait_from(
+        self, timeout_s: float, spin_s: float = 0.0, idle_s: float = 0.0
+    ) -> tuple[bytes, Address] | None:
+        """The next acceptable datagram within timeout_s: block for up to idle_s, then
+        busy-poll for up to spin_s (a wake-up from a blocking wait costs tens of µs), then
+        block for the rest.
 
         The busy-poll yields the CPU between polls (sched_yield), so on a loaded machine it
         does not take the core from the process it is waiting for.
@@ -182,7 +185,8 @@ class UdpSocket:
             raise ValueError(f"timeout_s must be finite and >= 0, got {timeout_s!r}")
         now = time.perf_counter()
         deadline = now + timeout_s
-        spin_end = now + min(max(spin_s, 0.0), timeout_s)
+        spin_start = now + min(max(idle_s, 0.0), timeout_s)
+        spin_end = spin_start + max(spin_s, 0.0)
         while True:
             received = self.poll_from()
             if received is not None:
@@ -190,10 +194,11 @@ class UdpSocket:
             now = time.perf_counter()
             if now >= deadline:
                 return None
-            if now >= spin_end:
-                select.select([self._open_socket()], [], [], deadline - now)
-            else:
+            if spin_start <= now < spin_end:
                 os.sched_yield()
+            else:
+                wake = spin_start if now < spin_start else deadline
+                select.select([self._open_socket()], [], [], wake - now)
 
     def recv(self, timeout_s: float) -> bytes | None:
         """The next acceptable datagram, waiting at most timeout_s; None on timeout."""

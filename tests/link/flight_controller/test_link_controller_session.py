@@ -11,7 +11,7 @@ from quadcosim.controller.mixer import Mixer
 from quadcosim.link.flight_controller.controller_session import ControllerSession
 from quadcosim.link.wire import codec, housekeeping, setpoints
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
-from quadcosim.units import NS_PER_S
+from quadcosim.units import NS_PER_S, NS_PER_US
 from quadcosim.vehicle import VehicleParams
 
 PERIOD_US = 10_000
@@ -177,6 +177,18 @@ def test_lockstep_allows_two_periods_ahead_real_time_the_wall_time_since():
     later_ns = 2 * NS_PER_S  # 2 s of wall time later, 2.5 s ahead: within 2 s + 1 s
     assert realtime.on_odometry(_odo(250), later_ns)
     assert realtime.on_odometry(_odo(700), later_ns) == []  # 4.5 s ahead: not
+
+
+def test_real_time_expects_the_next_state_one_state_gap_after_the_newest_arrival():
+    realtime = _explicit("realtime")
+    assert realtime.on_odometry(_odo(0), 1_000) and realtime.next_state_ns() is None
+    assert realtime.on_odometry(_odo(2), 25_000_000)  # two periods on: a state was lost
+    assert realtime.next_state_ns() == 25_000_000 + 2 * PERIOD_US * NS_PER_US
+    realtime.end()
+    assert realtime.next_state_ns() is None  # out of a flight the next may come at once
+    lockstep = _explicit("lockstep")
+    assert lockstep.on_odometry(_odo(0), 0) and lockstep.on_odometry(_odo(1), 5)
+    assert lockstep.next_state_ns() is None  # lockstep: the next comes with the answer
 
 
 def test_a_state_before_the_flights_start_is_dropped():

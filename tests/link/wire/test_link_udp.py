@@ -1,5 +1,7 @@
 """UdpSocket over loopback: explicit open, timeouts, peers, size and flood bounds."""
 
+import time
+
 import pytest
 
 from quadcosim.link.wire.udp import UdpSocket, format_address, parse_address
@@ -56,6 +58,15 @@ def test_recv_times_out_with_none(pair):
     assert server.recv(0.02) is None
     with pytest.raises(ValueError, match="timeout_s"):
         server.recv(-1.0)
+
+
+def test_an_idle_wait_blocks_yet_returns_a_datagram_that_arrives_during_it(pair):
+    server, client = pair
+    start_cpu_s = time.thread_time()
+    assert server.wait_from(0.1, spin_s=0.0, idle_s=0.1) is None
+    assert time.thread_time() - start_cpu_s < 0.05  # blocked: a spin would take the 0.1 s
+    client.send(b"early")
+    assert server.wait_from(WAIT_S, spin_s=0.001, idle_s=WAIT_S)[0] == b"early"
 
 
 def test_oversized_datagram_is_dropped_and_counted():
