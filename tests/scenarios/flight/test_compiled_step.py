@@ -8,6 +8,7 @@ flies the Python step after a one-line notice."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -80,29 +81,38 @@ NO_TRIGGER_M = 1e6
 error passes, so every step replays the plan (the steps the compiled step flies)."""
 
 
-def _twins(library, name: str, config: ControllerConfig, compiled_config: ControllerConfig, rng):
-    """A Python controller and a compiled twin of another, the parallel ones holding the same
-    random plan, solved at NO_TRIGGER_M."""
-    python, other = make_controller(name, config), make_controller(name, compiled_config)
+def _twins(library, name: str, config: ControllerConfig, python, other, rng):
+    """The Python controller `python` and a compiled twin of `other` (both of `name`, flying
+    `config`'s vehicle), reset (a new flight), the parallel ones holding the same random plan,
+    solved at NO_TRIGGER_M."""
+    python.reset()
+    other.reset()
+    mixer = Mixer(config.vehicle)
     if name == "pid":
-        return python, CompiledPid(library, other, Mixer(compiled_config.vehicle))
+        return python, CompiledPid(library, other, mixer)
     inputs = rng.normal(0.0, 1.0, (config.mpc.control_horizon_steps, 4))
     inputs[:, 0] += config.vehicle.hover_thrust_n
     for controller in (python, other):
         controller.trigger.store(MpcPlan(inputs.copy(), 0.0, 0), NO_TRIGGER_M)
-    return python, CompiledParallel(library, other, Mixer(compiled_config.vehicle))
+    return python, CompiledParallel(library, other, mixer)
 
 
 def _worst_excess(
-    library, config: ControllerConfig, compiled_config: ControllerConfig, name: str = "pid"
+    library,
+    config: ControllerConfig,
+    compiled_config: ControllerConfig,
+    name: str = "pid",
+    stop_above: float = math.inf,
 ) -> float:
-    """The largest |compiled - Python| over random steps, in units of the rounding tolerance."""
+    """The largest |compiled - Python| over random steps, in units of the rounding tolerance
+    (the first one above stop_above, once one is)."""
     rng = np.random.default_rng(23)
     worst = 0.0
     steps = STEPS_PER_TRIAL if name == "pid" else config.mpc.control_horizon_steps - 1
+    controllers = make_controller(name, config), make_controller(name, compiled_config)
+    mixer = Mixer(config.vehicle)
     for _ in range(TRIALS):
-        python, twin = _twins(library, name, config, compiled_config, rng)
-        mixer = Mixer(config.vehicle)
+        python, twin = _twins(library, name, config, *controllers, rng)
         for step in range(steps):
             t_s = 0.01 * step
             state, reference = _random_step(rng, config.preview_steps, t_s)
@@ -115,6 +125,8 @@ def _worst_excess(
             tolerance = ROUNDINGS * EPS * max(1.0, float(np.max(np.abs(expected))))
             excess = np.max(np.abs(np.concatenate([u, rotors]) - expected)) / tolerance
             worst = max(worst, float(excess))
+            if worst > stop_above:
+                return worst
     return worst
 
 
@@ -138,7 +150,7 @@ def _kp_changed(config: ControllerConfig) -> ControllerConfig:
 @pytest.mark.parametrize("name", ["pid", "parallel"])
 def test_a_one_percent_gain_change_fails_the_step_tolerance(library, name):
     config = ControllerConfig()
-    assert _worst_excess(library, config, _kp_changed(config), name) > 1.0
+    assert _worst_excess(library, config, _kp_changed(config), name, stop_above=1.0) > 1.0
 
 
 def test_a_parallel_step_whose_trigger_fires_is_left_to_python(library):
@@ -146,7 +158,8 @@ def test_a_parallel_step_whose_trigger_fires_is_left_to_python(library):
     the step (and solves)."""
     rng = np.random.default_rng(5)
     config = ControllerConfig()
-    _, twin = _twins(library, "parallel", config, config, rng)
+    controllers = make_controller("parallel", config), make_controller("parallel", config)
+    _, twin = _twins(library, "parallel", config, *controllers, rng)
     twin.parallel_controller.trigger.error_at_solve_m = 0.0  # any error passes the threshold
     state, reference = _random_step(rng, config.preview_steps, 0.0)
     integral = list(twin.controller.position.pid.integral)
