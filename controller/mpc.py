@@ -28,7 +28,7 @@ import scipy.sparse as sparse
 
 from quadcosim.controller.config import MpcSettings
 from quadcosim.controller.daqp_qp import DAQP_ITERATION_LIMIT_FLAG, DAQP_SOLVED_FLAGS, DaqpQp
-from quadcosim.controller.osqp_extension import extension_solver
+from quadcosim.controller.osqp_extension import extension_solver, interrupt_flag
 from quadcosim.errors import FlightFailed
 from quadcosim.timing.work import DAQP, OSQP, KernelWork, QpWork
 from quadcosim.units import NS_PER_MS
@@ -211,6 +211,7 @@ class LinearMpc:
             **osqp_options(s),
         )
         self._step_solver = extension_solver(self._solver)
+        self._interrupted = interrupt_flag()
         self._iteration_cap: int | None = None
 
     def retune(self, model: MpcModel) -> None:
@@ -303,7 +304,7 @@ class LinearMpc:
         solver.solve()
         solve_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
         info = solver.info
-        if info.status_val == _INTERRUPTED:  # OSQP's own SIGINT handler caught a Ctrl-C
+        if info.status_val == _INTERRUPTED or self._interrupted():  # osqp_extension.py
             raise KeyboardInterrupt(f"during the MPC solve at t = {t_s:.3f} s")
         if info.status_val != _SOLVED and not (max_iter is not None and info.status_val in _CAPPED):
             raise MpcSolveError(

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import ctypes
+import importlib
+import sys
+from collections.abc import Callable
 from typing import Any
 
 import osqp
@@ -24,3 +28,23 @@ def extension_solver(solver: osqp.OSQP) -> Any:
             f"{', '.join(needed)}; quadcosim.controller.mpc expects osqp 1.x"
         )
     return extension
+
+
+def interrupt_flag() -> Callable[[], int]:
+    """OSQP's SIGINT flag (nonzero once a Ctrl-C reached its handler in the last solve).
+
+    OSQP installs its own SIGINT handler for each solve and puts the caller's back after it,
+    so a Ctrl-C during a solve never reaches Python's handler. A solve it arrives in ends with
+    status 'interrupted' only when the solver checks the flag again; one that lands after the
+    last check (a converging solve) leaves the status 'solved', and Python never hears of it
+    (a campaign flew on). The flag stays set until the next solve starts: read after each
+    solve it catches every Ctrl-C. It is OSQP's exported C function osqp_is_interrupted; an
+    osqp without it answers 0 here (then only the status tells).
+    """
+    extension = sys.modules.get("osqp.ext_builtin") or importlib.import_module("osqp.ext_builtin")
+    try:
+        flag = ctypes.CDLL(extension.__file__).osqp_is_interrupted
+    except (OSError, AttributeError):
+        return lambda: 0
+    flag.argtypes, flag.restype = [], ctypes.c_int
+    return flag

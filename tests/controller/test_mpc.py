@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import signal
+import threading
 
 import numpy as np
 import pytest
@@ -153,3 +156,29 @@ def test_a_capped_solve_osqp_calls_inaccurate_flies_its_last_iterate() -> None:
     assert plan.iterations == 53 and mpc._step_solver.info.status == "solved inaccurate"
     exact = make_mpc(**TIGHT)[0].solve(x0, u_prev, reference)
     assert np.abs(plan.inputs - exact.inputs).max() < 0.05 * np.abs(exact.inputs).max()
+
+
+INTERRUPT_TRIALS = 100
+"""Ctrl-Cs sent while solves run back to back. Before OSQP's flag was read after each solve,
+6 of 100 (twice, this machine, December 2026) landed in OSQP's handler after its last check
+and were lost."""
+
+
+def test_a_ctrl_c_during_a_solve_is_never_lost() -> None:
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("Python runs signal handlers in the main thread only")
+    mpc, _ = make_mpc()
+    x0, u_prev, reference = random_problem(np.random.default_rng(7), 0.1)
+    lost = 0
+    for trial in range(INTERRUPT_TRIALS):
+        timer = threading.Timer(0.0001 * (trial % 5), os.kill, (os.getpid(), signal.SIGINT))
+        try:
+            timer.start()
+            for _ in range(20_000):  # a few seconds at most: far past the timer
+                mpc.solve(x0, u_prev, reference)
+            lost += 1
+        except KeyboardInterrupt:
+            pass
+        finally:
+            timer.join()
+    assert lost == 0
