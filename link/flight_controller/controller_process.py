@@ -40,9 +40,9 @@ from quadcosim.controller.mixer import Mixer
 from quadcosim.link.flight_controller.controller_session import ControllerSession
 from quadcosim.link.flight_controller.gate import SessionGate
 from quadcosim.link.flight_controller.process_options import (
-    SPIN_LEAD_S,
     ControllerProcessOptions,
     SideTask,
+    idle_before_spin_s,
 )
 from quadcosim.link.flight_controller.timed_answers import HeldAnswers, timed_answers
 from quadcosim.link.wire import (
@@ -58,7 +58,7 @@ from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
 from quadcosim.link.wire.udp import DEFAULT_HOST, Address, UdpSocket, format_address
 from quadcosim.threads import blas_threads
-from quadcosim.units import NS_PER_S, US_PER_MS, US_PER_S
+from quadcosim.units import US_PER_MS, US_PER_S
 
 LOG = logging.getLogger("quadcosim.link.controller")
 CONTROLLER_ACCEPTS = (
@@ -165,24 +165,14 @@ class ControllerProcess:
                 self.socket.send(datagram)
             timeout_s = min(max(self._next_heartbeat_s - time.monotonic(), 0.0), MAX_BLOCK_S)
             timeout_s = self._held.wait_s(timeout_s, time.monotonic_ns())
-            idle_s = self._idle_s(time.monotonic_ns())
+            due_ns = self.session.next_state_ns(), self._held.next_due_ns()
+            idle_s = idle_before_spin_s(time.monotonic_ns(), *due_ns)
             received = self.socket.wait_from(timeout_s, self.options.spin_s, idle_s)
             if received is not None:
                 batch = [received]
                 while len(batch) < MAX_BATCH and (more := self.socket.poll_from()) is not None:
                     batch.append(more)
                 self.handle_datagrams(batch)
-
-    def _idle_s(self, now_ns: int) -> float:
-        """How long the next wait blocks before it busy-polls [s]: in a real-time flight until
-        SPIN_LEAD_S before the next state or held answer is due; otherwise 0 (the next state
-        may come at once)."""
-        next_state_ns = self.session.next_state_ns()
-        if next_state_ns is None:
-            return 0.0
-        held_ns = self._held.next_due_ns()
-        wake_ns = next_state_ns if held_ns is None else min(next_state_ns, held_ns)
-        return max((wake_ns - now_ns) / NS_PER_S - SPIN_LEAD_S, 0.0)
 
     def handle_datagrams(self, batch: list[tuple[bytes, Address]]) -> None:
         """Screen, decode and answer datagrams that arrived together; never raises on content.

@@ -12,12 +12,13 @@ from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
 from quadcosim.link.wire.udp import Address
 from quadcosim.timing.deployment import Deployment
+from quadcosim.units import NS_PER_S
 
 DEFAULT_STATE_TIMEOUT_S = 0.5
 DEFAULT_SPIN_S = 0.002
 SPIN_LEAD_S = 0.001
 """Real time: the controller blocks until this long before its next state (or held answer) is
-due, then busy-polls (docs/link.md, "Waiting for the next state")."""
+due, then busy-polls (docs/link.md, section 10)."""
 READY_PREFIX = "quadcosim controller: listening on "
 """The process's first line on stdout, followed by HOST:PORT, once its socket is bound."""
 SUMMARY_PREFIX = "quadcosim controller: summary "
@@ -67,3 +68,14 @@ class SideTask(Protocol):
     def open(self) -> None: ...
     def poll(self) -> None: ...
     def close(self) -> None: ...
+
+
+def idle_before_spin_s(now_ns: int, next_state_ns: int | None, held_due_ns: int | None) -> float:
+    """How long the controller's next wait blocks before it busy-polls [s]: in a real-time
+    flight (next_state_ns, monotonic, known) until SPIN_LEAD_S before the next state or the
+    earliest held answer (held_due_ns, None: none) is due; otherwise 0 (the next state may come
+    at once)."""
+    if next_state_ns is None:
+        return 0.0
+    wake_ns = next_state_ns if held_due_ns is None else min(next_state_ns, held_due_ns)
+    return max((wake_ns - now_ns) / NS_PER_S - SPIN_LEAD_S, 0.0)
