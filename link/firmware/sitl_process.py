@@ -43,6 +43,10 @@ SILENT_START_RESTARTS = 2
 """A firmware whose CLI nobody serves at start (SitlProcess._cli_served) is started again this
 often."""
 PR_SET_PDEATHSIG = 1
+PR_SET_TIMERSLACK = 29
+TIMER_SLACK_NS = 1000
+"""The firmware's timer slack [ns]: its main loop's 50 us sleep (main.c) is 50 us, not the
+Linux default's 50 us more (docs/firmware.md, "Real time")."""
 LOG_TAIL_LINES = 15
 LOG = logging.getLogger("quadcosim.link.firmware")
 
@@ -52,10 +56,12 @@ class FirmwareError(SetupError):
 
 
 def _die_with_parent() -> None:
-    """In the child before exec: SIGTERM when the bench dies; SIGINT's default back."""
+    """In the child before exec: SIGTERM when the bench dies; SIGINT's default back; a timer
+    slack of TIMER_SLACK_NS (its threads inherit it, across exec too)."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     libc = ctypes.CDLL(None, use_errno=True)
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    libc.prctl(PR_SET_TIMERSLACK, TIMER_SLACK_NS)
 
 
 class SitlProcess:

@@ -5,7 +5,9 @@ the plant's 1 ms grid (docs/firmware.md).
 A TimedTransport (quadcosim/contract.py): each control period of the scenario the outer loop
 runs once and an RC packet goes out; then every grid step a state packet (link/firmware/imu.py)
 goes to the firmware and its motor packet, through the ESC model (link/firmware/motors.py),
-sets the rotor thrusts of that step. In lockstep the bench waits for each motor packet.
+sets the rotor thrusts of that step. In lockstep the bench waits for each motor packet; in
+real time the firmware free-runs and the bench paces the packets to the wall clock
+(scenarios/flight/firmware_realtime.py).
 """
 
 from __future__ import annotations
@@ -38,17 +40,20 @@ from quadcosim.link.firmware.sitl_config import (
     rc_channels,
     throttle_us,
 )
-from quadcosim.link.firmware.sitl_process import ANSWER_TIMEOUT_S, FirmwareError, SitlProcess
-from quadcosim.link.firmware.sitl_wire import HOST, PORT_MOTORS, pack_rc
+from quadcosim.link.firmware.sitl_process import ANSWER_TIMEOUT_S, SitlProcess
+from quadcosim.link.firmware.sitl_wire import pack_rc
 from quadcosim.registry import LOCKSTEP, REALTIME
+from quadcosim.scenarios.flight.firmware_realtime import RealtimePace
 
 STAMP_STEP_S = FIRMWARE_PERIOD_S
 """The timestamp step between lockstep state packets [s]: the plant's step. Under the lockstep
 clock (link/firmware/lockstep_clock.py) the firmware's clock is these timestamps."""
 ARM_TIMEOUT_PACKETS = 4000
-"""State packets the firmware gets to arm and spin the motors before the flight fails."""
+"""Lockstep: state packets (of 1 ms flight time) the firmware gets to arm and spin the motors
+before the flight fails (it arms after 2,751: its CALIB flag clears after 2.4-2.7 s of its
+clock)."""
 ARM_TIMEOUT_S = 60.0
-"""...and wall time [s]."""
+"""...and wall time [s]; in real time the only bound (the firmware's own clock runs then)."""
 SILENT_RESTART_S = 10.0
 """Before the flight, a firmware that answers nothing for this long [s] is started again
 (one of about twenty starts here hung after its first state packet, its CLI dead too)."""
@@ -61,8 +66,6 @@ ARM_TOGGLE_PACKETS = 250
 """AUX1 is low, then high, for this many packets each, over and over until the firmware arms:
 a switch that was high while arming was still disabled (calibrating, no RC yet) must go low
 again before it arms (Betaflight's ARM_SWITCH flag), as a pilot would flick it."""
-FAILSAFE_S = 0.5
-"""Real time: no motor packet for this long [s] of wall time ends the flight."""
 YAW_GAIN_1_S = 2.0
 """Yaw-rate command per yaw error [1/s] (the companion computer's heading hold)."""
 
@@ -117,7 +120,8 @@ OUTER_LOOPS = {"betaflight-pid": PidOuter, "betaflight-mpc": MpcOuter}
 
 
 class FirmwareTransport:
-    """Betaflight SITL (lockstep build) under an outer position loop (OUTER_LOOPS)."""
+    """Betaflight SITL (its lockstep build, or its realtime build free-running) under an outer
+    position loop (OUTER_LOOPS)."""
 
     def __init__(
         self, controller_name: str, config: ControllerConfig, realtime: bool = False
@@ -236,7 +240,8 @@ class FirmwareTransport:
         low = (1500, 1500, RC_LOW_US, 1500)
         deadline_s = time.monotonic() + ARM_TIMEOUT_S
         heard_s = time.monotonic()
-        for packet in range(ARM_TIMEOUT_PACKETS):
+        bound = ARM_TIMEOUT_PACKETS if self.pace is None else ARM_TIMEOUT_S / FIRMWARE_PERIOD_S
+        for packet in range(round(bound)):
             now_s = time.monotonic()
             if now_s > deadline_s:
                 break
@@ -249,7 +254,7 @@ class FirmwareTransport:
             if outputs is not None:
                 heard_s = time.monotonic()
             if armed and outputs is not None and outputs.min() >= idle_output() * 0.999:
-                self._armed_after = self._packets
+                self._armed_after = self._packets if self.pace is None else self.pace.ticks
                 sitl.drain()  # a late answer to a packet given up on
                 self.motors.reset(outputs)
                 self.imu.reset()
@@ -280,6 +285,8 @@ class FirmwareTransport:
             return {
                 "firmware": "betaflight",
                 "firmware_log": str(self._log()),
+                "packets_to_arm": self._armed_after,
+                "restarts_before_arming": self.restarts,
                 "silent_starts": silent_starts,
                 **self.pace.report(),
             }
@@ -298,65 +305,6 @@ class FirmwareTransport:
     def close(self) -> None:
         if self.sitl is not None:
             self.sitl.close()
-
-
-class RealtimePace:
-    """Real time: the firmware free-runs (its realtime build) on the wall clock; the bench
-    sends one state packet per 1 ms tick and applies the newest motor packet it has.
-
-    A state packet sent later than its tick by more than a period is `late`; a tick with no
-    motor packet newer than the last (older than one firmware period) is a `miss` and keeps
-    the last outputs, as the UDP link's real-time failsafe holds the last command; no motor
-    packet for FAILSAFE_S of wall time ends the flight (FirmwareError naming the ports).
-    """
-
-    def __init__(self, period_s: float) -> None:
-        self.period_s = period_s
-        self.reset()
-
-    def reset(self) -> None:
-        self.ticks = self.late = self.misses = 0
-        self.start_s: float | None = None
-        self.last: np.ndarray | None = None
-        self.last_heard_s = 0.0
-        self.worst_late_s = 0.0
-
-    def exchange(self, sitl, packet_of, state, channels, flying: bool) -> np.ndarray | None:
-        now = time.perf_counter()
-        if self.start_s is None:
-            self.start_s = self.last_heard_s = now
-        tick_s = self.start_s + self.ticks * self.period_s
-        if now < tick_s:  # sleep, not spin: the firmware needs the core more than the bench
-            time.sleep(tick_s - now)
-            now = time.perf_counter()
-        lateness = now - tick_s
-        if lateness > self.period_s and flying:
-            self.late += 1
-            self.worst_late_s = max(self.worst_late_s, lateness)
-        stamp = self.ticks * self.period_s
-        self.ticks += 1
-        sitl.send_rc(pack_rc(stamp, channels))
-        sitl.send_state(packet_of(stamp, state).pack())
-        newest = sitl.newest_motors()
-        if newest is not None:
-            self.last, self.last_heard_s = newest, now
-        elif flying:
-            self.misses += 1
-            if now - self.last_heard_s > FAILSAFE_S:
-                raise FirmwareError(
-                    f"the firmware sent no motor packet to UDP {HOST}:{PORT_MOTORS} for "
-                    f"{FAILSAFE_S:g} s of real time; log: {sitl.log_path}"
-                )
-        return newest if not flying else self.last
-
-    def report(self) -> dict[str, Any]:
-        return {
-            "firmware_period_s": self.period_s,
-            "packets": self.ticks,
-            "late_packets": self.late,
-            "worst_late_ms": self.worst_late_s * 1e3,
-            "motor_misses": self.misses,
-        }
 
 
 def _fc_angles_rad(angles_rad: tuple[float, float, float]) -> tuple[float, float]:

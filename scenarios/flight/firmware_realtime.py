@@ -1,0 +1,133 @@
+"""Real time with Betaflight's SITL free-running on the wall clock (docs/firmware.md, "Real
+time"): one state packet per tick of the firmware's PID period, the newest motor packet applied.
+
+The bench sleeps to each tick on the motor socket (select, not spin: the firmware needs the
+core), so a motor packet is taken in, and its arrival timed, when it comes. The servo_packet
+echoes nothing, so a motor packet is attributed to the newest state packet sent before it
+arrived: its latency is the time between the two (a lower bound when an answer to an older
+packet arrives after a newer one went out). A tick whose previous state packet got no motor
+packet is a miss and keeps the last outputs, as the UDP link's real-time failsafe holds the last
+command; no motor packet for FAILSAFE_S ends the flight (FirmwareError naming the ports).
+
+Stamps: sitl.c re-estimates its clock's rate from every two state packets whose timestamps
+are less than 20 ms apart (the timestamp step over the wall time between their arrivals, one
+pair, no averaging), and its micros() is the wall clock times that rate. Real time wants the
+rate 1, and a pair's arrival jitter on a busy machine swings it (measured: the firmware's
+uptime 9 s after 4.7 s of wall time). The bench steps the stamps by REALTIME_STAMP_STEP_S, above
+that 20 ms, so sitl.c keeps its initial rate of exactly 1 and its clock is the wall clock; the
+timestamp is used for nothing else in the realtime build but dropping a packet older than the
+last.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from quadcosim.contract import VehicleState
+from quadcosim.link.firmware.sitl_process import FirmwareError, SitlProcess
+from quadcosim.link.firmware.sitl_wire import HOST, PORT_MOTORS, StatePacket, pack_rc
+from quadcosim.link.simulator.link_stats import summary_ms
+
+FAILSAFE_S = 0.5
+"""No motor packet for this long [s] of wall time ends the flight."""
+REALTIME_STAMP_STEP_S = 0.05
+"""The timestamp step between real-time state packets [s]: above sitl.c's 20 ms, below which
+it would re-estimate its clock's rate from each pair of packets (see the module's docstring)."""
+NS_PER_S = 1e9
+
+
+class RealtimePace:
+    """Paces the state packets of a free-running firmware to the wall clock's ticks of
+    period_s [s] and measures what comes back (see the module's docstring)."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.ticks = self.late = self.misses = 0
+        self.start_s: float | None = None
+        self.last: np.ndarray | None = None
+        self.last_heard_s = 0.0
+        self.worst_late_s = 0.0
+        self.flight_ticks = 0
+        self._sent_s: float | None = None
+        """When the newest state packet went out, None once a motor packet answered it."""
+        self._fresh = False
+        """A motor packet came since the last tick."""
+        self._measuring = False
+        self.latency_ns: list[float] = []
+        self.tick_jitter_ns: list[float] = []
+
+    def exchange(
+        self,
+        sitl: SitlProcess,
+        packet_of: Callable[[float, VehicleState], StatePacket],
+        state: VehicleState,
+        channels: tuple[int, ...],
+        flying: bool,
+    ) -> np.ndarray | None:
+        """Wait for the next tick (taking in motor packets), send the RC and state packets;
+        flying: the outputs to apply (the newest, or the last on a miss), else the newest motor
+        packet of this tick or None."""
+        self._measuring = flying
+        now = time.perf_counter()
+        if self.start_s is None:
+            self.start_s = self.last_heard_s = now
+        tick_s = self.start_s + self.ticks * self.period_s
+        self._take_in(sitl, tick_s)
+        now = time.perf_counter()
+        lateness_s = now - tick_s
+        fresh, self._fresh = self._fresh, False
+        if flying:
+            self.flight_ticks += 1
+            self.tick_jitter_ns.append(lateness_s * NS_PER_S)
+            if lateness_s > self.period_s:
+                self.late += 1
+                self.worst_late_s = max(self.worst_late_s, lateness_s)
+            if not fresh:
+                self.misses += 1
+                if now - self.last_heard_s > FAILSAFE_S:
+                    raise FirmwareError(
+                        f"the firmware sent no motor packet to UDP {HOST}:{PORT_MOTORS} for "
+                        f"{FAILSAFE_S:g} s of real time; log: {sitl.log_path}"
+                    )
+        stamp_s = self.ticks * REALTIME_STAMP_STEP_S
+        self.ticks += 1
+        sitl.send_rc(pack_rc(stamp_s, channels))
+        sitl.send_state(packet_of(stamp_s, state).pack())
+        self._sent_s = time.perf_counter()
+        if flying:
+            return self.last
+        return self.last if fresh else None
+
+    def _take_in(self, sitl: SitlProcess, until_s: float) -> None:
+        """Motor packets until until_s [perf_counter s] (and any already queued), each timed
+        as it arrives."""
+        while True:
+            left_s = until_s - time.perf_counter()
+            outputs = sitl.receive(max(left_s, 0.0))
+            if outputs is None:
+                return
+            arrived_s = time.perf_counter()
+            self.last, self.last_heard_s, self._fresh = outputs, arrived_s, True
+            if self._sent_s is not None and self._measuring:
+                self.latency_ns.append((arrived_s - self._sent_s) * NS_PER_S)
+                self._sent_s = None
+
+    def report(self) -> dict[str, Any]:
+        """The flight's real-time measurements (durations in ms, as the UDP link's)."""
+        return {
+            "firmware_period_s": self.period_s,
+            "packets": self.ticks,
+            "flight_ticks": self.flight_ticks,
+            "late_packets": self.late,
+            "worst_late_ms": self.worst_late_s * 1e3,
+            "motor_misses": self.misses,
+            "state_to_motor_latency_ms": summary_ms(self.latency_ns),
+            "tick_jitter_ms": summary_ms(self.tick_jitter_ns),
+        }
