@@ -44,8 +44,9 @@ class RealtimePace:
     """Paces the state packets of a free-running firmware to the wall clock's ticks of
     period_s [s] and measures what comes back (see the module's docstring)."""
 
-    def __init__(self, period_s: float) -> None:
+    def __init__(self, period_s: float, failsafe_s: float = FAILSAFE_S) -> None:
         self.period_s = period_s
+        self.failsafe_s = failsafe_s
         self.reset()
 
     def reset(self) -> None:
@@ -91,10 +92,10 @@ class RealtimePace:
                 self.worst_late_s = max(self.worst_late_s, lateness_s)
             if not fresh:
                 self.misses += 1
-                if now - self.last_heard_s > FAILSAFE_S:
+                if now - self.last_heard_s > self.failsafe_s:
                     raise FirmwareError(
                         f"the firmware sent no motor packet to UDP {HOST}:{PORT_MOTORS} for "
-                        f"{FAILSAFE_S:g} s of real time; log: {sitl.log_path}"
+                        f"{self.failsafe_s:g} s of real time; log: {sitl.log_path}"
                     )
         stamp_s = self.ticks * REALTIME_STAMP_STEP_S
         self.ticks += 1

@@ -101,7 +101,15 @@ class PidOuter:
 
 class MpcOuter:
     """Controller C's outer MPC (the cascade's: its model closes an attitude loop inside),
-    solved every control period; its first input is thrust and attitude."""
+    solved every control period; its first input gives the thrust, roll and pitch.
+
+    The heading is the reference's, as PidOuter's, not the MPC's yaw input: that input drives
+    our yaw PD loop (wn 10 rad/s), which the MPC overshoots on purpose, and the firmware has no
+    yaw angle loop (ANGLE mode levels roll and pitch; the bench's heading hold turns a heading
+    into a yaw rate). Fed that input (at 0.5 s of the figure-8: -1.31 rad, the yaw at +0.38), the
+    heading hold asked 194 deg/s; Betaflight's mixer makes room for the yaw by lowering the
+    throttle (mixer.c), and the vehicle fell 2.2 m with U1 at its limit. The MPC's hover model
+    has yaw decoupled from position, so its roll, pitch and thrust do not depend on it."""
 
     def __init__(self, config: ControllerConfig) -> None:
         self.channel = mpc_channel(config, cascade_model(config), offset_free=False)
@@ -111,8 +119,9 @@ class MpcOuter:
         self.channel.reset()
 
     def setpoint(self, t_s: float, state: VehicleState, preview: ReferencePreview) -> OuterSetpoint:
-        thrust, roll, pitch, yaw = plan_every_step(self.channel, t_s, state, preview).inputs[0]
-        return OuterSetpoint(float(thrust), (float(roll), float(pitch), float(yaw)), 0.0)
+        thrust, roll, pitch, _ = plan_every_step(self.channel, t_s, state, preview).inputs[0]
+        heading = (float(roll), float(pitch), float(preview.yaw_rad[0]))
+        return OuterSetpoint(float(thrust), heading, float(preview.yaw_rate_rad_s[0]))
 
 
 OUTER_LOOPS = {"betaflight-pid": PidOuter, "betaflight-mpc": MpcOuter}
