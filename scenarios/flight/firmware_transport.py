@@ -249,8 +249,10 @@ class FirmwareTransport:
         low = (1500, 1500, RC_LOW_US, 1500)
         deadline_s = time.monotonic() + ARM_TIMEOUT_S
         heard_s = time.monotonic()
-        bound = ARM_TIMEOUT_PACKETS if self.pace is None else ARM_TIMEOUT_S / FIRMWARE_PERIOD_S
-        for packet in range(round(bound)):
+        bound = (
+            ARM_TIMEOUT_PACKETS if self.pace is None else round(ARM_TIMEOUT_S / FIRMWARE_PERIOD_S)
+        )
+        for packet in range(bound):
             now_s = time.monotonic()
             if now_s > deadline_s:
                 break
@@ -269,7 +271,7 @@ class FirmwareTransport:
                 self.imu.reset()
                 return
         raise FirmwareDisarmed(
-            f"the firmware did not arm within {ARM_TIMEOUT_PACKETS} state packets or "
+            f"the firmware did not arm within {bound} state packets or "
             f"{ARM_TIMEOUT_S:g} s "
             f"(AUX1 high, throttle low; {self._flags()}); "
             f"log: {self._log()}"
