@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -40,6 +41,28 @@ REFERENCE_LOOP_S = 0.8
 2-core machine whose loop takes 0.8 s); a time here scales by REFERENCE_LOOP_S / this loop."""
 GOAL_MIN = 5.0
 AS_README = "as the README runs it"
+SHELL_ONLY_ENV = ("PYTHONDONTWRITEBYTECODE",)
+"""Settings of this shell that a default Python on a new user's machine does not have: removed
+from each run's environment unless --as-this-shell (this sandbox sets PYTHONDONTWRITEBYTECODE,
+so no process here kept the bytecode it compiled: every test module was rewritten and every
+module of the checkout compiled again in every process)."""
+
+
+def fresh_checkout() -> int:
+    """Remove the checkout's compiled bytecode (__pycache__ folders), as a fresh clone has
+    none: each round then pays its first compile as a new user's first run does. Returns how
+    many folders were removed."""
+    folders = [p for p in ROOT.rglob("__pycache__") if ".venv" not in p.parts]
+    for folder in folders:
+        shutil.rmtree(folder, ignore_errors=True)
+    return len(folders)
+
+
+def round_environment(as_this_shell: bool) -> dict[str, str]:
+    """The environment a round runs in: this shell's, less SHELL_ONLY_ENV unless as_this_shell."""
+    if as_this_shell:
+        return dict(os.environ)
+    return {key: value for key, value in os.environ.items() if key not in SHELL_ONLY_ENV}
 
 
 def usable_cores() -> int:
@@ -47,10 +70,19 @@ def usable_cores() -> int:
     return len(os.sched_getaffinity(0))
 
 
+def environment_text(removed: list[str]) -> str:
+    """What the rounds' environment left out of this shell's, in words."""
+    if not removed:
+        return "in this shell's environment"
+    return f"without {', '.join(removed)} (set in this shell, not by a default Python)"
+
+
 def suite_round(workers: str, **popen) -> tuple[float, str]:
     """One run of the whole suite on `workers` xdist workers (AS_README: the suite's own
-    default; popen: subprocess keyword arguments): its wall time [s] and pytest's summary line."""
+    default; popen: subprocess keyword arguments) from a fresh checkout's state: its wall time
+    [s] and pytest's summary line."""
     command = SUITE if workers == AS_README else [*SUITE, "-n", workers]
+    fresh_checkout()
     start = time.perf_counter()
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, **popen)
     wall_s = time.perf_counter() - start
@@ -61,7 +93,7 @@ def suite_round(workers: str, **popen) -> tuple[float, str]:
     return wall_s, (lines[-1].strip("= ") if lines else "")
 
 
-def emulated_round(workers: str) -> dict:
+def emulated_round(workers: str, env: dict[str, str]) -> dict:
     """One run of the suite on the emulated reference machine: the quota [CPUs], the yardstick
     inside it alone and on every core at once [s], the wall time [s] and pytest's summary."""
     cores = usable_cores()
@@ -72,7 +104,7 @@ def emulated_round(workers: str) -> dict:
         cpus = cpus_for(REFERENCE_LOOP_S, cores, all_cores_s * cpus / cores)
         with cpu_quota_group(cpus) as members:
             alone_s, all_cores_s = loop_s(members, 1), loop_s(members, cores)
-            wall_s, summary = suite_round(workers, **joining(members))
+            wall_s, summary = suite_round(workers, env=env, **joining(members))
     except QuotaUnavailable as error:
         sys.exit(f"--emulate-reference: {error}; nothing written")
     return {
@@ -101,7 +133,12 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=1)
     parser.add_argument("--workers", nargs="+", default=[AS_README], metavar="N")
     parser.add_argument("--emulate-reference", action="store_true")
+    parser.add_argument(
+        "--as-this-shell", action="store_true", help="keep SHELL_ONLY_ENV (default: removed)"
+    )
     args = parser.parse_args()
+    env = round_environment(args.as_this_shell)
+    removed = sorted(set(os.environ) - set(env))
     if args.rounds < 1:
         parser.error(f"--rounds must be >= 1, got {args.rounds}")
     load_at_start = os.getloadavg()
@@ -109,10 +146,10 @@ def main() -> None:
     summaries = {workers: [] for workers in args.workers}
     for _ in range(args.rounds):
         for workers in args.workers:
-            wall_s, summary = suite_round(workers)
+            wall_s, summary = suite_round(workers, env=env)
             walls_s[workers].append(wall_s)
             summaries[workers].append(summary)
-    emulated = emulated_round(AS_README) if args.emulate_reference else None
+    emulated = emulated_round(AS_README, env) if args.emulate_reference else None
     here = machine()
     scale = REFERENCE_LOOP_S / here["python_loop_s"]
     rows = [
@@ -128,7 +165,8 @@ def main() -> None:
         {
             "title": f"the whole suite ({' '.join(['python', *SUITE[1:]])}), {args.rounds} "
             f"round(s): median (min–max); scaled: x {scale:.2f}, to a machine whose yardstick "
-            f"loop takes {REFERENCE_LOOP_S} s",
+            f"loop takes {REFERENCE_LOOP_S} s; each round from a fresh checkout (no bytecode), "
+            f"{environment_text(removed)}",
             "columns": ["workers", "wall", f"scaled to {REFERENCE_LOOP_S} s", "pytest's summary"],
             "rows": rows,
         }
@@ -161,6 +199,7 @@ def main() -> None:
         "load_average_at_start": load_at_start,
         "reference_loop_s": REFERENCE_LOOP_S,
         "scale": scale,
+        "removed_from_environment": removed,
     }
     write_results(
         "suite_time",
