@@ -17,8 +17,10 @@ round measures, interleaved (so a busy moment of the machine falls on every rati
   steps, so another flight would not do): throughput / (c × one flight's);
 - `quadcosim run --scenario figure8 --controller parallel` as a command, with and without
   `--no-plots`: plots' share = (wall with − wall without) / wall with;
-- our pid flight (figure-8, 20 s, 100 Hz, in-process, warm) and rotorpy's Multirotor with its
-  own SE3Control on its circular trajectory (100 Hz, 20 s, no wind), in sim-s per wall-s.
+- our pid flight (figure-8, 20 s, 100 Hz, in-process, warm: the mean of OUR_FLIGHTS flown one
+  after another on one FlightWorker, as a campaign flies them) and rotorpy's Multirotor with its
+  own SE3Control on its circular trajectory (100 Hz, 20 s, no wind; its set-up untimed), in
+  sim-s per wall-s.
 
 With --baseline DIR (a checkout of the code before, e.g. `git archive`d), the 2-worker campaign
 and the `run` with and without plots are also run by its quadcosim, in the same rounds. Each
@@ -58,6 +60,10 @@ LONG_FLIGHTS, LONG_S = 100, 20.0
 ALONE_FLIGHTS = 10
 SCALING_GOAL, LONG_GOAL, PLOTS_GOAL, ROTORPY_GOAL = 0.9, 0.9, 0.25, 50.0
 FLIGHT_S = 20.0
+OUR_FLIGHTS = 5
+"""Our pid flights per round, one after another: a single one timed alone was 4-16 ms warm but
+63 ms when the worker had flown other flights since (its plant and controller built again, its
+caches cold), a noise larger than the flight; rotorpy's set-up is not timed at all."""
 SHARE = "plots' share"
 
 
@@ -248,7 +254,9 @@ def main() -> None:
                     r.add(f"{SHARE}, baseline", (before_plots - before_bare) / before_plots)
                 ours = m.add(
                     "our pid flight, 20 s",
-                    one_flight_s(worker, "figure8", "pid", FLIGHT_S),
+                    statistics.fmean(
+                        one_flight_s(worker, "figure8", "pid", FLIGHT_S) for _ in range(OUR_FLIGHTS)
+                    ),
                 )
                 if not args.no_rotorpy:
                     theirs = m.add("rotorpy SE3Control flight, 20 s", rotorpy_flight_s(20.0))
