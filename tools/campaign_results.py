@@ -25,6 +25,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from marked_blocks import render_blocks, write_or_check
+
 from quadcosim.scenarios.campaign.paired_tests import SIGNIFICANCE
 from quadcosim.scenarios.campaign.report_document import markdown_table
 from quadcosim.scenarios.campaign.report_wording import format_p
@@ -182,17 +184,6 @@ def tables(stats: Mapping[str, Any]) -> dict[str, str]:
     }
 
 
-def render(text: str, generated: Mapping[str, str]) -> str:
-    for name, table in generated.items():
-        begin = BEGIN.format(name=name)
-        start = text.find(begin)
-        if start < 0:
-            continue
-        end = text.index(END, start)
-        text = text[: start + len(begin)] + "\n" + table + "\n" + text[end:]
-    return text
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("action", choices=("fly", "store", "render", "check"))
@@ -210,16 +201,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             with tempfile.TemporaryDirectory(prefix="quadcosim-mc-") as folder:
                 fly(Path(folder))
     stats = json.loads(STORED.read_text(encoding="utf-8"))
-    text = DOC.read_text(encoding="utf-8")
-    rendered = render(text, tables(stats))
-    if args.action == "check":
-        if rendered != text:
-            print(f"{DOC} is out of date: python tools/campaign_results.py render", file=sys.stderr)
-            return 1
-        return 0
-    DOC.write_text(rendered, encoding="utf-8")
-    print(f"rendered {DOC}")
-    return 0
+    rendered = render_blocks(DOC.read_text(encoding="utf-8"), tables(stats), BEGIN, END)
+    command = "python tools/campaign_results.py render"
+    return write_or_check(DOC, rendered, args.action == "check", command)
 
 
 if __name__ == "__main__":

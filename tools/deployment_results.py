@@ -24,6 +24,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from marked_blocks import render_blocks, write_or_check
+
 from quadcosim.scenarios.campaign.deployment_evidence import (
     BASE_ARM,
     CHALLENGERS,
@@ -252,17 +254,6 @@ def blocks(evidence: Mapping[str, Any]) -> dict[str, str]:
     }
 
 
-def render(text: str, generated: Mapping[str, str]) -> str:
-    for name, block in generated.items():
-        begin = BEGIN.format(name=name)
-        start = text.find(begin)
-        if start < 0:
-            continue
-        end = text.index(END, start)
-        text = text[: start + len(begin)] + "\n" + block + "\n" + text[end:]
-    return text
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("action", choices=("store", "store-mpc", "render", "check"))
@@ -279,18 +270,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error("store-mpc needs the deployment-mpc campaign's folder")
         store(None, args.folders[0])
     evidence = json.loads(STORED.read_text(encoding="utf-8"))
-    text = DOC.read_text(encoding="utf-8")
-    rendered = render(text, blocks(evidence))
-    if args.action == "check":
-        if rendered != text:
-            print(
-                f"{DOC} is out of date: python tools/deployment_results.py render", file=sys.stderr
-            )
-            return 1
-        return 0
-    DOC.write_text(rendered, encoding="utf-8")
-    print(f"rendered {DOC}")
-    return 0
+    rendered = render_blocks(DOC.read_text(encoding="utf-8"), blocks(evidence), BEGIN, END)
+    command = "python tools/deployment_results.py render"
+    return write_or_check(DOC, rendered, args.action == "check", command)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,8 @@ import sys
 from pathlib import Path
 from typing import NamedTuple
 
+from marked_blocks import render_blocks
+
 from quadcosim.scenarios.flight.metrics import FLIGHT_METRICS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -209,14 +211,7 @@ def tables(pin: dict) -> dict[str, str]:
 
 def render(text: str, generated: dict[str, str]) -> str:
     """text with the content between each table's markers replaced by the generated table."""
-    for name, table in generated.items():
-        begin = BEGIN.format(name=name)
-        start = text.find(begin)
-        while start >= 0:
-            end = text.index(END, start)
-            text = text[: start + len(begin)] + "\n" + table + "\n" + text[end:]
-            start = text.find(begin, start + len(begin))
-    return text
+    return render_blocks(text, generated, BEGIN, END)
 
 
 def stale_files() -> list[str]:

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
+from marked_blocks import render_blocks
 
 from quadcosim.registry import ALL_CONTROLLER_NAMES, PAPER_SCENARIOS
 from quadcosim.scenarios.campaign.spec import load_campaign
@@ -32,12 +33,14 @@ def evidence(tool) -> dict:
 
 def test_the_doc_shows_the_stored_statistics(tool, evidence) -> None:
     text = tool.DOC.read_text(encoding="utf-8")
-    assert tool.render(text, tool.blocks(evidence)) == text, (
+    assert render_blocks(text, tool.blocks(evidence), tool.BEGIN, tool.END) == text, (
         "run: python tools/deployment_results.py render"
     )
     changed = copy.deepcopy(evidence)
     changed["deployment"]["groups"][0]["rmse_m"][0] += 0.001
-    assert tool.render(text, tool.blocks(changed)) != text  # a changed result shows
+    assert (
+        render_blocks(text, tool.blocks(changed), tool.BEGIN, tool.END) != text
+    )  # a changed result shows
 
 
 def test_the_stored_runs_are_the_shipped_campaigns_in_full(evidence) -> None:
