@@ -29,9 +29,11 @@ limit_blas_threads()
 
 import argparse
 import json
+import os
 import select
 import subprocess
 import time
+from contextlib import contextmanager
 
 import numpy as np
 from bench_results import goal, print_report, spread, spread_text, write_results
@@ -40,6 +42,9 @@ from udp_pingpong import WAITS, round_trip_us
 from quadcosim.link.flight_controller.process_options import READY_PREFIX, SUMMARY_PREFIX
 from quadcosim.link.simulator.spawn import controller_command
 from quadcosim.link.simulator.timing import LinkTiming
+from quadcosim.link.wire.step_codec import CODEC_ENV_VAR, PYTHON_CODEC
+from quadcosim.link.wire.step_codec import load_library as load_codec
+from quadcosim.registry import PYTHON_STEP
 from quadcosim.scenarios.experiments.latency import scenario_at_rate
 from quadcosim.scenarios.flight.fly import controller_config
 from quadcosim.scenarios.flight.metrics import rmse_composite_m
@@ -50,22 +55,48 @@ from quadcosim.scenarios.spec.scenario import load_scenario
 RATES_HZ = (100.0, 250.0, 1000.0)
 BLOCKING = LinkTiming(spin_s=0.0, controller_spin_s=0.0)
 """Both sides block in recvfrom instead of busy-polling first."""
-SPEED_KINDS = {"inproc": ("inproc", None), "lockstep": ("lockstep", None),
+SPEED_KINDS = {"inproc": ("inproc", None), "inproc-python": ("inproc", None),
+               "lockstep": ("lockstep", None), "lockstep-python-codec": ("lockstep", None),
                "lockstep-block": ("lockstep", BLOCKING)}  # fmt: skip
+"""Name -> (transport, timing). inproc flies the default (compiled) step, inproc-python the
+Python reference step; lockstep-python-codec both link sides with the Python codec
+(QUADCOSIM_LINK_CODEC=python), the others with the compiled one (link/wire/step_codec.py)."""
+
+
+@contextmanager
+def variant(name: str, scenario):
+    """The scenario and environment of SPEED_KINDS' name, for the flight inside the block."""
+    if name == "inproc-python":
+        yield scenario.with_step(PYTHON_STEP)
+        return
+    if name != "lockstep-python-codec":
+        yield scenario
+        return
+    os.environ[CODEC_ENV_VAR] = PYTHON_CODEC  # this process and the controller it spawns
+    load_codec.cache_clear()
+    try:
+        yield scenario
+    finally:
+        del os.environ[CODEC_ENV_VAR]
+        load_codec.cache_clear()
 
 
 def fly(kind: str, controller: str, scenario, endpoint: str | None = None, timing=None) -> dict:
     """One flight (against the controller at endpoint, else a spawned one); loop wall time from
     the first to the last step callback. timing: the link's LinkTiming (None: the default)."""
-    marks: list[float] = []
+    marks: list[tuple[int, float]] = []
     options = TransportOptions(controller_endpoint=endpoint)
     if timing is not None:
         options = TransportOptions(controller_endpoint=endpoint, timing=timing)
     transport = make_transport(kind, controller, controller_config(scenario), options)
     start = time.perf_counter()
-    record = simulate(scenario, transport, progress=lambda k, n: marks.append(time.perf_counter()))
-    loop_s = marks[-1] - marks[0]
-    flown_s = (len(marks) - 1) * scenario.control_period_s
+    record = simulate(
+        scenario, transport, progress=lambda k, n: marks.append((k, time.perf_counter()))
+    )
+    # steps between the first and the last report: the compiled step reports once a chunk
+    steps = marks[-1][0] - marks[0][0]
+    loop_s = marks[-1][1] - marks[0][1]
+    flown_s = steps * scenario.control_period_s
     out = {
         "kind": kind,
         "status": record.status,
@@ -73,8 +104,8 @@ def fly(kind: str, controller: str, scenario, endpoint: str | None = None, timin
         "rmse_m": rmse_composite_m(record.position_m - record.reference_m),
         "loop_s": loop_s,
         "realtime_factor": flown_s / loop_s,
-        "step_us": loop_s / (len(marks) - 1) * 1e6,
-        "startup_s": marks[0] - start,
+        "step_us": loop_s / steps * 1e6,
+        "startup_s": marks[0][1] - start,
         "position_m": record.position_m,
         "controller_ms_per_step": float(np.nanmean(record.controller_ms)),
         "controller_ms_p99": float(np.nanpercentile(record.controller_ms, 99)),
@@ -173,7 +204,8 @@ def speed(controller: str, rounds: int) -> dict[str, list[dict]]:
     fly("inproc", controller, scenario)  # warm-up: FMU, fuzzy table, imports
     for _ in range(rounds):
         for name, (kind, timing) in SPEED_KINDS.items():
-            runs[name].append(fly(kind, controller, scenario, timing=timing))
+            with variant(name, scenario) as flown:
+                runs[name].append(fly(kind, controller, flown, timing=timing))
         for wait in WAITS:
             runs[f"ping-pong {wait}"].append({"step_us": round_trip_us(scenario.steps, wait)})
     return runs
@@ -188,8 +220,14 @@ def speed_table(runs: dict[str, list[dict]], controller: str) -> tuple[dict, lis
     floor = {  # per round: in-process step + ping-pong, over the lockstep step
         lock: [(inproc + ping) / steps for inproc, ping, steps in
                zip(step["inproc"], step[f"ping-pong {wait}"], step[lock], strict=True)]
-        for lock, wait in (("lockstep", "spin"), ("lockstep-block", "block"))
+        for lock, wait in (("lockstep", "spin"), ("lockstep-python-codec", "spin"),
+                           ("lockstep-block", "block"))
     }  # fmt: skip
+    python_floor = [(inproc + ping) / steps for inproc, ping, steps in
+                    zip(step["inproc-python"], step["ping-pong spin"], step["lockstep"],
+                        strict=True)]  # fmt: skip
+    codec_ratio = [c / p for c, p in zip(step["lockstep"], step["lockstep-python-codec"],
+                                          strict=True)]  # fmt: skip
     lockstep, inproc = runs["lockstep"][-1], runs["inproc"][-1]
     difference_m = float(np.max(np.abs(lockstep["position_m"] - inproc["position_m"])))
     rows = []
@@ -204,8 +242,11 @@ def speed_table(runs: dict[str, list[dict]], controller: str) -> tuple[dict, lis
     table = {
         "title": f"figure-8 20 s, {controller}, {len(ratios)} interleaved rounds: median "
         f"(min–max); lockstep ÷ in-process of the same round {spread_text(ratios, 2)}; largest "
-        f"position difference lockstep vs in-process {difference_m:.1e} m; ping-pong: one "
-        "round trip between two Python processes (udp_pingpong.py)",
+        f"position difference lockstep vs in-process {difference_m:.1e} m; lockstep step with "
+        f"the compiled codec ÷ with the Python codec, same round {spread_text(codec_ratio, 2)}; "
+        "floor with the Python in-process step ÷ lockstep step "
+        f"{spread_text(python_floor, 2)}; ping-pong: one round trip between two Python "
+        "processes (udp_pingpong.py)",
         "columns": [
             "transport",
             "µs per step (round trip)",

@@ -14,6 +14,7 @@ import zipfile
 from importlib import resources
 from pathlib import Path
 
+from quadcosim.c_library import LIBRARY_FLAGS, compiler
 from quadcosim.cache import cache_dir, is_intact, write_checksum
 from quadcosim.errors import QuadcosimError
 from quadcosim.fmu.description import (
@@ -26,8 +27,7 @@ from quadcosim.fmu.description import (
 )
 
 DEFAULT_FMI_VERSION = 2
-WARNING_FLAGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
-COMPILE_FLAGS = ("-std=c99", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", *WARNING_FLAGS)
+COMPILE_FLAGS = LIBRARY_FLAGS
 EXTRA_CFLAGS_ENV_VAR = "QUADCOSIM_FMU_CFLAGS"
 """Extra C flags appended to COMPILE_FLAGS (shell words), part of the cache hash: a build variant
 such as `-march=native -ffp-contract=fast` (FMA in the plant, tools/pin_tolerance.py) is cached
@@ -86,11 +86,6 @@ def binary_folder(fmi_version: int = DEFAULT_FMI_VERSION) -> tuple[str, str]:
     machine = platform.machine().lower()
     architecture = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
     return f"{architecture}-{system}", suffix
-
-
-def compiler() -> list[str]:
-    """The C compiler command: $CC (shell words), else `cc`."""
-    return shlex.split(os.environ.get("CC", "cc"))
 
 
 def compile_flags() -> list[str]:

@@ -24,7 +24,8 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Command, VehicleState
 from quadcosim.errors import QuadcosimError
-from quadcosim.link.wire.step_packets import WireMessage, wire_message
+from quadcosim.link.wire import step_codec
+from quadcosim.link.wire.step_packets import LAYOUTS, WireMessage, wire_message
 from quadcosim.units import US_PER_S
 
 UINT32_MAX = 2**32 - 1
@@ -66,6 +67,9 @@ INTERNALS_LAYOUT = (
 """DEBUG_FLOAT_ARRAY.data[i] carries INTERNALS_LAYOUT[i] (NaN = not applicable); the rest is 0."""
 _INTERNALS_NAME_BYTES = INTERNALS_NAME.encode()
 _DEBUG_PADDING = (0.0,) * (DEBUG_ARRAY_LEN - len(INTERNALS_LAYOUT))
+_ODOMETRY_LAYOUT = LAYOUTS[mav.MAVLINK_MSG_ID_ODOMETRY]
+_ACTUATOR_LAYOUT = LAYOUTS[mav.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS]
+_INTERNALS_LAYOUT = LAYOUTS[mav.MAVLINK_MSG_ID_DEBUG_FLOAT_ARRAY]
 
 
 class LinkDecodeError(QuadcosimError, ValueError):
@@ -114,8 +118,13 @@ def odometry_message(time_us: int, state: VehicleState) -> mav.MAVLink_odometry_
     return mav.MAVLink_odometry_message(*_odometry_args(time_us, state))
 
 
-def odometry_wire(time_us: int, state: VehicleState) -> WireMessage:
-    """odometry_message's ODOMETRY, packed without a pymavlink object (the step's path)."""
+def odometry_wire(time_us: int, state: VehicleState, *, compiled: bool = True) -> WireMessage:
+    """odometry_message's ODOMETRY, packed without a pymavlink object (the step's path): by
+    the compiled codec (step_codec) when loaded and compiled, else (and wherever it declines,
+    so that the errors are Python's) by Python."""
+    payload = step_codec.odometry_payload(time_us, state) if compiled else None
+    if payload is not None:
+        return WireMessage(_ODOMETRY_LAYOUT, payload)
     return wire_message(mav.MAVLink_odometry_message, _odometry_args(time_us, state))
 
 
@@ -245,8 +254,16 @@ def actuator_message(controls: ActuatorControls) -> mav.MAVLink_hil_actuator_con
     return mav.MAVLink_hil_actuator_controls_message(*_actuator_args(controls))
 
 
-def actuator_wire(controls: ActuatorControls) -> WireMessage:
-    """actuator_message's HIL_ACTUATOR_CONTROLS, packed without a pymavlink object."""
+def actuator_wire(controls: ActuatorControls, *, compiled: bool = True) -> WireMessage:
+    """actuator_message's HIL_ACTUATOR_CONTROLS, packed without a pymavlink object (compiled
+    as odometry_wire)."""
+    if compiled:
+        fractions = np.asarray(controls.rotor_fractions, dtype=float).tolist()
+        payload = step_codec.actuator_payload(
+            controls.time_us, fractions, controls.lockstep, controls.armed
+        )
+        if payload is not None:
+            return WireMessage(_ACTUATOR_LAYOUT, payload)
     return wire_message(mav.MAVLink_hil_actuator_controls_message, _actuator_args(controls))
 
 
@@ -307,14 +324,20 @@ def internals_message(internals: ControllerInternals) -> mav.MAVLink_debug_float
     return _InternalsMessage(*_internals_args(internals))
 
 
-def internals_wire(internals: ControllerInternals) -> WireMessage:
-    """internals_message's DEBUG_FLOAT_ARRAY, packed without a pymavlink object."""
+def internals_wire(internals: ControllerInternals, *, compiled: bool = True) -> WireMessage:
+    """internals_message's DEBUG_FLOAT_ARRAY, packed without a pymavlink object (compiled as
+    odometry_wire)."""
+    if compiled:
+        payload = step_codec.internals_payload(internals.time_us, _internals_values(internals))
+        if payload is not None:
+            return WireMessage(_INTERNALS_LAYOUT, payload)
     return wire_message(mav.MAVLink_debug_float_array_message, _internals_args(internals))
 
 
-def _internals_args(internals: ControllerInternals) -> tuple:
+def _internals_values(internals: ControllerInternals) -> list[float]:
+    """INTERNALS_LAYOUT's values of internals."""
     c = internals.command
-    values = [
+    return [
         float(c.alpha),
         1.0 if c.mpc_triggered else 0.0,
         float(c.mpc_solve_ms),
@@ -322,6 +345,10 @@ def _internals_args(internals: ControllerInternals) -> tuple:
         *(float(g) for g in c.gains),
         *np.asarray(c.thrust_torque, dtype=float).tolist(),
     ]
+
+
+def _internals_args(internals: ControllerInternals) -> tuple:
+    values = _internals_values(internals)
     if len(values) != len(INTERNALS_LAYOUT):
         raise ValueError(f"internals need {len(INTERNALS_LAYOUT)} values, got {values}")
     check_float32_fields("DEBUG_FLOAT_ARRAY", [v for v in values if v == v])  # NaN allowed

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass
 from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mav
@@ -25,16 +24,18 @@ from quadcosim.link.wire import (
     housekeeping,
     session_messages,
     setpoints,
+    step_codec,
+    step_items,
     timing_message,
 )
 from quadcosim.link.wire.codec import Identity, LinkDecodeError
+from quadcosim.link.wire.link_counters import LinkCounters
 from quadcosim.link.wire.mavlink_fast import MAVLinkParser
 from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.screen import packet_bounds
 from quadcosim.link.wire.signing import SigningConfig, packet_signature, signing_timestamp_now
 from quadcosim.link.wire.step_packets import (
     Outgoing,
-    StepLayout,
     WireMessage,
     frame,
     read_packet,
@@ -98,38 +99,6 @@ class PacketRecorder(Protocol):
     def record(self, packet: bytes) -> None: ...
 
 
-@dataclass
-class LinkCounters:
-    """What an endpoint sent, accepted and dropped (and why), in packets."""
-
-    packets_sent: int = 0
-    packets_accepted: int = 0
-    malformed: int = 0
-    """Junk bytes (one count per run), bad length or flags, undecodable payload."""
-    bad_crc: int = 0
-    truncated: int = 0
-    """Datagrams that ended inside a packet."""
-    oversized: int = 0
-    unknown_message: int = 0
-    mavlink1: int = 0
-    foreign_system: int = 0
-    wrong_target: int = 0
-    unexpected_type: int = 0
-    unsigned_rejected: int = 0
-    bad_signature: int = 0
-    """Signed with another key, or a replayed/old signing timestamp."""
-    other_session: int = 0
-    """Validly signed, but for another session: another link id or an older timestamp."""
-    invalid_content: int = 0
-
-    @property
-    def dropped(self) -> int:
-        return sum(self.as_dict().values()) - self.packets_sent - self.packets_accepted
-
-    def as_dict(self) -> dict[str, int]:
-        return asdict(self)
-
-
 class MavlinkEndpoint:
     """MAVLink 2 packing and defensive parsing for one identity; no sockets, no threads.
 
@@ -137,6 +106,8 @@ class MavlinkEndpoint:
     signing: sign outgoing and require valid signatures on incoming packets.
     accept_types: message types passed on; others are counted as unexpected_type.
     recorder: gets every packet sent and every packet accepted.
+    compiled: the step messages read by the compiled codec (step_codec) when it is loaded;
+    False: by Python (the reference).
     """
 
     def __init__(
@@ -148,8 +119,10 @@ class MavlinkEndpoint:
         accept_types: Iterable[str] = CONTRACT_MESSAGE_TYPES,
         recorder: PacketRecorder | None = None,
         rejections: Rejections | None = None,
+        compiled: bool = True,
     ) -> None:
         self.identity = identity
+        self.compiled = compiled
         self.peer_system_id = peer_system_id
         self.accept_types = frozenset(accept_types)
         self.recorder = recorder
@@ -253,11 +226,19 @@ class MavlinkEndpoint:
                 self._decode_into(msg.get_type(), msg, items)
             return items
         for start, end in bounds:
+            packet = datagram if end - start == len(datagram) else datagram[start:end]
+            compiled = step_codec.read(packet) if self.compiled else None
+            if compiled is not None:
+                name, build = step_items.READERS[compiled[0]]
+                if self._plainly_accepted(name, compiled[1], compiled[2]):
+                    self._accept_plain(packet)
+                    items.append(build(compiled[3], compiled[4:]))
+                    continue
             read = read_packet(datagram, start, end)
-            if read is not None and self._plainly_accepted(*read):
-                self.counters.packets_accepted += 1
-                if self.recorder is not None:
-                    self.recorder.record(bytes(datagram[start:end]))
+            if read is not None and self._plainly_accepted(
+                read[0].name, read[1], read[2].target_system if read[0].targeted else 0
+            ):
+                self._accept_plain(packet)
                 self._decode_into(read[0].name, read[2], items)
                 continue
             accepted: list[mav.MAVLink_message] = []
@@ -266,14 +247,20 @@ class MavlinkEndpoint:
                 self._decode_into(msg.get_type(), msg, items)
         return items
 
-    def _plainly_accepted(self, layout: StepLayout, system_id: int, view: tuple) -> bool:
-        """Whether an unsigned step message passes _screen (peer, type, target, session)."""
+    def _plainly_accepted(self, name: str, system_id: int, target_system: int) -> bool:
+        """Whether an unsigned step message passes _screen (peer, type, target, session);
+        target_system 0 for a type without one."""
         return (
             (self.peer_system_id is None or system_id == self.peer_system_id)
-            and layout.name in self.accept_types
-            and (not layout.targeted or view.target_system in (0, self.identity.system_id))
+            and name in self.accept_types
+            and target_system in (0, self.identity.system_id)
             and self.session_link is None
         )
+
+    def _accept_plain(self, packet: bytes) -> None:
+        self.counters.packets_accepted += 1
+        if self.recorder is not None:
+            self.recorder.record(bytes(packet))
 
     def _decode_into(self, name: str, msg, items: list[LinkItem]) -> None:
         try:

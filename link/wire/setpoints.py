@@ -18,7 +18,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import ReferencePreview
-from quadcosim.link.wire import frames
+from quadcosim.link.wire import frames, step_codec
 from quadcosim.link.wire.codec import (
     UINT32_MAX,
     Identity,
@@ -27,11 +27,12 @@ from quadcosim.link.wire.codec import (
     seconds_to_us,
     uint_field,
 )
-from quadcosim.link.wire.step_packets import WireMessage, wire_message
+from quadcosim.link.wire.step_packets import LAYOUTS, WireMessage, wire_message
 from quadcosim.units import MS_PER_S, US_PER_MS
 
 SETPOINT_TYPE_MASK = 0
 """Every field of SET_POSITION_TARGET_LOCAL_NED is used; afx..afz are accelerations."""
+_LAYOUT = LAYOUTS[mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED]
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,8 +58,22 @@ def setpoint_message(
     return mav.MAVLink_set_position_target_local_ned_message(*_setpoint_args(setpoint, target))
 
 
-def setpoint_wire(setpoint: Setpoint, target: Identity) -> WireMessage:
-    """setpoint_message's SET_POSITION_TARGET_LOCAL_NED, packed without a pymavlink object."""
+def setpoint_wire(setpoint: Setpoint, target: Identity, *, compiled: bool = True) -> WireMessage:
+    """setpoint_message's SET_POSITION_TARGET_LOCAL_NED, packed without a pymavlink object: by
+    the compiled codec (step_codec) when loaded and compiled, else (and wherever it declines,
+    so that the errors are Python's) by Python."""
+    if compiled:
+        row = (
+            float(setpoint.time_s),
+            *setpoint.position_m.tolist(),
+            *setpoint.velocity_m_s.tolist(),
+            *setpoint.acceleration_m_s2.tolist(),
+            float(setpoint.yaw_rad),
+            float(setpoint.yaw_rate_rad_s),
+        )
+        payload = step_codec.setpoint_payload(row, target.system_id, target.component_id)
+        if payload is not None:
+            return WireMessage(_LAYOUT, payload)
     return wire_message(
         mav.MAVLink_set_position_target_local_ned_message, _setpoint_args(setpoint, target)
     )

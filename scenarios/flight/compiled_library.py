@@ -7,39 +7,24 @@ the Python reference instead, after a one-line notice (load_library returns None
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import platform
-import shlex
-import subprocess
 import sys
-import tempfile
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
-from quadcosim.cache import cache_dir, is_intact, write_checksum
-from quadcosim.fmu.build import WARNING_FLAGS, compiler
+from quadcosim.c_library import LIBRARY_FLAGS, CLibraryUnavailable
+from quadcosim.c_library import build_library as build_c_library
+from quadcosim.c_library import library_path as c_library_path
 
 SOURCE_NAMES = ("compiled_step.c", "compiled_controllers.c")
 HEADER_NAME = "compiled_step.h"
 LIBRARY_PREFIX = "compiled_step-"
-COMPILE_FLAGS = (
-    "-std=c99",
-    "-O2",
-    "-ffp-contract=off",
-    "-shared",
-    "-fPIC",
-    "-fvisibility=hidden",
-    *WARNING_FLAGS,
-)
+COMPILE_FLAGS = (*LIBRARY_FLAGS, "-ffp-contract=off")
 """As the FMU's (fmu/build.py), and -ffp-contract=off: no fused multiply-add where the Python
 reference rounds twice, so both steps compute the same numbers."""
 NOTICE = "quadcosim: the compiled step is not available ({why}); flying the Python step"
-
-
-class CompiledStepUnavailable(RuntimeError):
-    """The compiled step's library could not be built or loaded; the message says why."""
+CompiledStepUnavailable = CLibraryUnavailable
+"""The compiled step's library could not be built; the message says why."""
 
 
 def source_path(name: str) -> Path:
@@ -47,39 +32,19 @@ def source_path(name: str) -> Path:
     return Path(str(resources.files("quadcosim.scenarios.flight").joinpath("c", name)))
 
 
+def _sources() -> list[Path]:
+    return [source_path(name) for name in SOURCE_NAMES]
+
+
 def library_path() -> Path:
     """The cache entry of the library for these sources, compiler command and machine."""
-    digest = hashlib.sha256()
-    for name in (*SOURCE_NAMES, HEADER_NAME):
-        digest.update(source_path(name).read_bytes())
-    digest.update(" ".join([*compiler(), *COMPILE_FLAGS, platform.machine()]).encode())
-    suffix = ".dylib" if sys.platform == "darwin" else ".so"
-    return cache_dir() / f"{LIBRARY_PREFIX}{digest.hexdigest()[:16]}{suffix}"
+    return c_library_path(LIBRARY_PREFIX, [*_sources(), source_path(HEADER_NAME)], COMPILE_FLAGS)
 
 
 def build_library() -> Path:
     """The cached library, compiled first if missing or corrupt; CompiledStepUnavailable naming
     the compiler command and its output when it cannot be."""
-    path = library_path()
-    if is_intact(path):
-        return path
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(handle)
-    sources = [str(source_path(name)) for name in SOURCE_NAMES]
-    command = [*compiler(), *COMPILE_FLAGS, *sources, "-o", tmp, "-lm"]
-    try:
-        try:
-            result = subprocess.run(command, capture_output=True, text=True, check=False)
-        except OSError as error:
-            raise CompiledStepUnavailable(f"C compiler {command[0]!r} not found: {error}") from None
-        if result.returncode != 0:
-            first = (result.stderr.strip().splitlines() or ["no output"])[0]
-            raise CompiledStepUnavailable(f"{shlex.join(command[:1])} failed: {first}")
-        os.replace(tmp, path)  # atomic: a concurrent flight never loads half a library
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-    write_checksum(path)
-    return path
+    return build_c_library(LIBRARY_PREFIX, _sources(), [source_path(HEADER_NAME)], COMPILE_FLAGS)
 
 
 @lru_cache(maxsize=1)

@@ -1,5 +1,6 @@
-"""step_packets: the four step messages packed and read without pymavlink, byte for byte as
-pymavlink packs and reads them (unsigned and signed), and every other packet left to pymavlink."""
+"""step_packets and the compiled codec (step_codec): the four step messages packed and read
+without pymavlink, byte for byte as pymavlink packs and reads them (unsigned and signed), by the
+Python reference and by the C alike, and every other packet left to pymavlink."""
 
 import math
 import struct
@@ -9,31 +10,35 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Command, VehicleState
-from quadcosim.link.wire import codec, setpoints, step_packets
+from quadcosim.link.wire import codec, setpoints, step_codec, step_packets
 from quadcosim.link.wire.endpoint import MavlinkEndpoint, decode_message
 from quadcosim.link.wire.signing import SigningConfig
 
 KEY = bytes(range(32))
 
 
-def _pairs(rng, count=30):
-    """(pymavlink message, the same message packed by step_packets) of each step type."""
+def _pairs(rng, count=30, compiled=True):
+    """(pymavlink message, the same message packed by step_packets) of each step type;
+    compiled: by the compiled codec (else by the Python reference)."""
     for k in range(count):
         state = VehicleState(
             rng.normal(size=3), rng.normal(size=3), rng.normal(size=3) * 0.5, rng.normal(size=3)
         )
-        yield codec.odometry_message(k * 10_000, state), codec.odometry_wire(k * 10_000, state)
+        yield (
+            codec.odometry_message(k * 10_000, state),
+            codec.odometry_wire(k * 10_000, state, compiled=compiled),
+        )
         row = setpoints.Setpoint(
             k * 0.01, *(rng.normal(size=3) for _ in range(3)), *rng.normal(size=2).tolist()
         )
         yield (
             setpoints.setpoint_message(row, codec.CONTROLLER),
-            setpoints.setpoint_wire(row, codec.CONTROLLER),
+            setpoints.setpoint_wire(row, codec.CONTROLLER, compiled=compiled),
         )
         controls = codec.ActuatorControls(
             k * 10_000, rng.uniform(0, 1, 4), bool(k % 2), bool(k % 3)
         )
-        yield codec.actuator_message(controls), codec.actuator_wire(controls)
+        yield codec.actuator_message(controls), codec.actuator_wire(controls, compiled=compiled)
         internals = codec.ControllerInternals(
             k * 10_000,
             Command(
@@ -44,7 +49,7 @@ def _pairs(rng, count=30):
             ),
             0.1 * k,
         )
-        yield codec.internals_message(internals), codec.internals_wire(internals)
+        yield codec.internals_message(internals), codec.internals_wire(internals, compiled=compiled)
 
 
 def _endpoint(signing=None):
@@ -60,15 +65,24 @@ def _same_fields(a, b):
             assert np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True), name
 
 
+@pytest.fixture(scope="module")
+def library():
+    """The compiled codec, built (this machine has a C compiler: the C path is the one tested)."""
+    library = step_codec.load_library()
+    assert library is not None
+    return library
+
+
+@pytest.mark.parametrize("compiled", [False, True])
 @pytest.mark.parametrize("signed", [False, True])
-def test_our_bytes_are_pymavlinks_bytes(signed):
+def test_our_bytes_are_pymavlinks_bytes(signed, compiled, library):
     signing = SigningConfig(KEY, link_id=3, initial_timestamp=10**9) if signed else None
     theirs, ours = _endpoint(signing), _endpoint(signing)
     reader = mav.MAVLink(None)
     if signed:
         reader.signing.secret_key = KEY
     count = 0
-    for message, wire in _pairs(np.random.default_rng(1)):
+    for message, wire in _pairs(np.random.default_rng(1), compiled=compiled):
         packet = ours.encode(wire)
         assert packet == theirs.encode(message), message.get_type()
         parsed = reader.decode(bytearray(packet))  # pymavlink reads ours (signature checked)
@@ -78,15 +92,18 @@ def test_our_bytes_are_pymavlinks_bytes(signed):
     assert count == 120 and ours.signing_timestamp == theirs.signing_timestamp
 
 
-def test_we_read_pymavlinks_bytes_as_pymavlinks_decode_does():
+@pytest.mark.parametrize("compiled", [False, True])
+def test_we_read_pymavlinks_bytes_as_pymavlinks_decode_does(compiled, library):
     sender = mav.MAVLink(None, codec.SIMULATOR.system_id, codec.SIMULATOR.component_id)
-    fast, slow = MavlinkEndpoint(codec.CONTROLLER), MavlinkEndpoint(codec.CONTROLLER)
+    fast = MavlinkEndpoint(codec.CONTROLLER, compiled=compiled)
+    slow = MavlinkEndpoint(codec.CONTROLLER)
     for message, _ in _pairs(np.random.default_rng(2)):
         packet = message.pack(sender)
         sender.seq = (sender.seq + 1) % 256
         layout, system_id, view = step_packets.read_packet(packet, 0, len(packet))
         assert layout.name == message.get_type() and system_id == codec.SIMULATOR.system_id
         _same_fields(view, mav.MAVLink(None).decode(bytearray(packet)))
+        assert step_codec.read(packet) is not None  # the C reads every one of them
         (item,) = fast.decode(packet)
         (reference,) = [decode_message(m) for m in slow.parse(packet)]
         assert repr(item) == repr(reference)  # the same dataclass, NaN fields included
@@ -151,10 +168,11 @@ def test_a_signed_step_packet_is_read_by_pymavlinks_signature_check_only():
     assert other.decode(packet) == [] and other.counters.bad_signature == 1
 
 
-def test_random_bytes_never_raise_and_are_never_read_as_step_messages():
+def test_random_bytes_never_raise_and_the_c_and_python_read_them_alike(library):
     rng = np.random.default_rng(3)
     packet = _odometry_packet()
     receiver = MavlinkEndpoint(codec.CONTROLLER, 255)
+    reference = MavlinkEndpoint(codec.CONTROLLER, 255, compiled=False)
     for _ in range(500):
         spoiled = bytearray(packet)
         for index in rng.integers(0, len(packet), size=3):
@@ -162,8 +180,10 @@ def test_random_bytes_never_raise_and_are_never_read_as_step_messages():
         data = bytes(spoiled)
         read = step_packets.read_packet(data, 0, len(data))
         assert read is None or data == packet or read[0].name in ("ODOMETRY",)
-        receiver.decode(data)
+        assert step_codec.read(data) is None or read is not None  # the C is never laxer
+        assert repr(receiver.decode(data)) == repr(reference.decode(data))
     assert receiver.counters.dropped > 400
+    assert receiver.counters.as_dict() == reference.counters.as_dict()
 
 
 def test_a_value_that_does_not_fit_its_field_raises():
