@@ -10,7 +10,7 @@ from pymavlink import mavutil
 
 from quadcosim.link.relay.impairment import Impairment
 from quadcosim.link.simulator.timing import LinkTiming
-from quadcosim.link.wire import codec
+from quadcosim.link.wire import codec, step_codec
 from quadcosim.link.wire.udp import format_address
 from quadcosim.registry import OFFSET_FREE_CONTROLLER_NAMES
 from quadcosim.scenarios.flight.fly import controller_config
@@ -110,6 +110,30 @@ def test_lockstep_equals_inproc_and_repeats_exactly(clean_run):
     np.testing.assert_allclose(record.alpha, inproc.alpha, atol=1e-4)
     np.testing.assert_array_equal(record.mpc_triggered, inproc.mpc_triggered)
     assert np.all(record.controller_ms > 0.0)
+
+
+def test_the_python_codec_flies_the_compiled_codecs_flight_bit_for_bit(clean_run, monkeypatch):
+    """Both sides with the Python codec (QUADCOSIM_LINK_CODEC=python, which the spawned
+    controller inherits) against the clean run, whose both sides ran the compiled one."""
+    record, _, _ = clean_run
+    assert step_codec.load_library() is not None  # the clean run's codec was the C
+    monkeypatch.setenv(step_codec.CODEC_ENV_VAR, step_codec.PYTHON_CODEC)
+    step_codec.load_library.cache_clear()
+    try:
+        python, _ = _fly()
+    finally:
+        monkeypatch.delenv(step_codec.CODEC_ENV_VAR)
+        step_codec.load_library.cache_clear()
+    assert python.completed_steps == record.completed_steps
+    for name in (
+        "position_m",
+        "rotor_thrusts_n",
+        "thrust_torque",
+        "alpha",
+        "mpc_triggered",
+        "gains",
+    ):
+        np.testing.assert_array_equal(getattr(python, name), getattr(record, name), err_msg=name)
 
 
 @pytest.mark.parametrize("controller", OFFSET_FREE_CONTROLLER_NAMES)
