@@ -4,9 +4,10 @@ Run: python bench/link.py [--rounds R] [--controller NAME] [--steps N]. Prints a
 writes bench/results/link.json. python bench/link.py --series 20 [--series-seconds 3] runs only
 part 3 and writes bench/results/link_series.json.
 
-1. Speed: the 20 s figure-8 in-process and in lockstep (controller in its own process, real
-   UDP on loopback), lockstep once with both sides busy-polling (the default) and once with
-   both blocking in recvfrom; and a bare UDP ping-pong between two Python processes
+1. Speed: the 20 s figure-8 in-process (the default compiled step, and the Python step) and
+   in lockstep (controller in its own process, real UDP on loopback), lockstep with both sides
+   busy-polling (the default) with the compiled codec and with the Python one, and with both
+   blocking in recvfrom; and a bare UDP ping-pong between two Python processes
    (udp_pingpong.py), both ways. The real-time factor is taken over the flight loop (first to
    last step), so the one-off cost of spawning the controller process (reported apart) is left
    out. The lockstep floor of a round is its in-process step plus its ping-pong round trip;
