@@ -255,8 +255,7 @@ def actuator_message(controls: ActuatorControls) -> mav.MAVLink_hil_actuator_con
 
 
 def actuator_wire(controls: ActuatorControls, *, compiled: bool = True) -> WireMessage:
-    """actuator_message's HIL_ACTUATOR_CONTROLS, packed without a pymavlink object (compiled
-    as odometry_wire)."""
+    """actuator_message's HIL_ACTUATOR_CONTROLS, packed as odometry_wire packs."""
     if compiled:
         fractions = np.asarray(controls.rotor_fractions, dtype=float).tolist()
         payload = step_codec.actuator_payload(
@@ -325,8 +324,7 @@ def internals_message(internals: ControllerInternals) -> mav.MAVLink_debug_float
 
 
 def internals_wire(internals: ControllerInternals, *, compiled: bool = True) -> WireMessage:
-    """internals_message's DEBUG_FLOAT_ARRAY, packed without a pymavlink object (compiled as
-    odometry_wire)."""
+    """internals_message's DEBUG_FLOAT_ARRAY, packed as odometry_wire packs."""
     if compiled:
         payload = step_codec.internals_payload(internals.time_us, _internals_values(internals))
         if payload is not None:
@@ -369,9 +367,13 @@ def internals_from_message(msg: mav.MAVLink_debug_float_array_message) -> Contro
             f"DEBUG_FLOAT_ARRAY must be name {INTERNALS_NAME!r} array_id "
             f"{INTERNALS_ARRAY_ID}, got {name!r} {msg.array_id}"
         )
-    (alpha, triggered, solve_ms, controller_ms, kp, ki, kd, u1, u2, u3, u4) = (
-        float(x) for x in msg.data[: len(INTERNALS_LAYOUT)]
-    )
+    values = [float(x) for x in msg.data[: len(INTERNALS_LAYOUT)]]
+    return internals_of_values(int(msg.time_usec), values)
+
+
+def internals_of_values(time_us: int, values: Sequence[float]) -> ControllerInternals:
+    """ControllerInternals of INTERNALS_LAYOUT's values, as DEBUG_FLOAT_ARRAY.data holds them."""
+    alpha, triggered, solve_ms, controller_ms, kp, ki, kd, u1, u2, u3, u4 = values[:11]
     command = Command(
         thrust_torque=np.array([u1, u2, u3, u4]),
         alpha=alpha,
@@ -379,7 +381,7 @@ def internals_from_message(msg: mav.MAVLink_debug_float_array_message) -> Contro
         mpc_solve_ms=solve_ms,
         gains=(kp, ki, kd),
     )
-    return ControllerInternals(int(msg.time_usec), command, controller_ms)
+    return ControllerInternals(time_us, command, controller_ms)
 
 
 def uint_field(name: str, value: int, maximum: int) -> int:

@@ -1,9 +1,10 @@
 """The link items of the compiled reader's values (step_codec.read), by message id.
 
 Each builder returns what the Python reader of its type (codec.odometry_from_message,
-setpoints.setpoint_from_message, codec.actuator_from_message, codec.internals_from_message)
-returns for the same packet; the C has already made every check that reader makes, so these
-only put the values into the codec's dataclasses. The tests hold the two paths equal.
+setpoints.setpoint_from_message, codec.actuator_from_message; DEBUG_FLOAT_ARRAY's QCS_CTRL is
+codec.internals_of_values, which its reader ends with) returns for the same packet; the C has
+already made every check that reader makes, so these only put the values into the codec's
+dataclasses. The tests hold the two paths equal.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
-from quadcosim.contract import Command, VehicleState
+from quadcosim.contract import VehicleState
 from quadcosim.link.wire import codec, setpoints
 
 
@@ -40,23 +41,10 @@ def actuator(time_us: int, values: Sequence[float]) -> codec.ActuatorControls:
     )
 
 
-def internals(time_us: int, values: Sequence[float]) -> codec.ControllerInternals:
-    """values: codec.INTERNALS_LAYOUT's 11."""
-    alpha, triggered, solve_ms, controller_ms, kp, ki, kd, u1, u2, u3, u4 = values[:11]
-    command = Command(
-        thrust_torque=np.array([u1, u2, u3, u4]),
-        alpha=alpha,
-        mpc_triggered=triggered > 0.5,
-        mpc_solve_ms=solve_ms,
-        gains=(kp, ki, kd),
-    )
-    return codec.ControllerInternals(time_us, command, controller_ms)
-
-
 READERS: dict[int, tuple[str, Callable[[int, Sequence[float]], object]]] = {
     mav.MAVLINK_MSG_ID_ODOMETRY: ("ODOMETRY", odometry),
     mav.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED: ("SET_POSITION_TARGET_LOCAL_NED", setpoint),
     mav.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS: ("HIL_ACTUATOR_CONTROLS", actuator),
-    mav.MAVLINK_MSG_ID_DEBUG_FLOAT_ARRAY: ("DEBUG_FLOAT_ARRAY", internals),
+    mav.MAVLINK_MSG_ID_DEBUG_FLOAT_ARRAY: ("DEBUG_FLOAT_ARRAY", codec.internals_of_values),
 }
 """Message id -> (its name, the builder of its item)."""
