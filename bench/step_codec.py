@@ -1,0 +1,128 @@
+"""Benchmark: the link's per-step message work, the Python codec against the compiled one.
+
+Run: python bench/step_codec.py [--rounds R]. Prints a table and writes
+bench/results/step_codec.json. Each of the six pieces of a lockstep step's link work (the
+simulator builds and frames ODOMETRY and the next setpoint row, the controller reads both
+datagrams and builds and frames its answer, the simulator reads the answer) is timed in this one
+process, each round best of 7 repeats of 2,000 calls, the Python codec and the compiled one
+(link/wire/step_codec.py) interleaved round by round. In-process and CPU-bound, so a loaded
+machine moves it far less than a lockstep flight, whose wall time waits on the scheduler.
+"""
+
+from __future__ import annotations
+
+import checkout_path  # noqa: F401 - first: this checkout's quadcosim, not an installed copy
+
+from quadcosim.threads import limit_blas_threads
+
+limit_blas_threads()
+
+import argparse
+import timeit
+
+import numpy as np
+from bench_results import print_report, spread, spread_text, write_results
+
+from quadcosim.contract import Command, VehicleState
+from quadcosim.link.flight_controller.controller_process import CONTROLLER_ACCEPTS
+from quadcosim.link.simulator.sim_link import SIMULATOR_ACCEPTS
+from quadcosim.link.wire import codec, setpoints, step_codec
+from quadcosim.link.wire.endpoint import MavlinkEndpoint
+
+CALLS, REPEATS = 2000, 7
+
+
+def pieces(compiled: bool) -> dict:
+    """Name -> the call that does that piece of a step's link work with this codec."""
+    rng = np.random.default_rng(1)
+    state = VehicleState(*(rng.normal(size=3) for _ in range(4)))
+    row = setpoints.Setpoint(0.02, np.ones(3), np.ones(3), np.ones(3), 0.3, 0.1)
+    command = Command(np.array([10.0, 0.1, 0.1, 0.01]), 0.5, True, 1.2, (1.0, 2.0, 3.0))
+    controls = codec.ActuatorControls(10_000, np.full(4, 0.5), True)
+    internals = codec.ControllerInternals(10_000, command, 0.02)
+    sim = MavlinkEndpoint(
+        codec.SIMULATOR, codec.CONTROLLER.system_id, accept_types=SIMULATOR_ACCEPTS,
+        compiled=compiled,
+    )  # fmt: skip
+    ctl = MavlinkEndpoint(
+        codec.CONTROLLER, codec.SIMULATOR.system_id, accept_types=CONTROLLER_ACCEPTS,
+        compiled=compiled,
+    )  # fmt: skip
+    odometry = sim.encode(codec.odometry_wire(10_000, state))
+    setpoint = sim.encode(setpoints.setpoint_wire(row, codec.CONTROLLER))
+
+    def answer() -> bytes:
+        return b"".join(
+            ctl.encode(m)
+            for m in (
+                codec.actuator_wire(controls, compiled=compiled),
+                codec.internals_wire(internals, compiled=compiled),
+            )
+        )
+
+    answered = answer()
+    return {
+        "simulator: ODOMETRY built and framed": lambda: sim.encode(
+            codec.odometry_wire(10_000, state, compiled=compiled)
+        ),
+        "simulator: setpoint row built and framed": lambda: sim.encode(
+            setpoints.setpoint_wire(row, codec.CONTROLLER, compiled=compiled)
+        ),
+        "controller: ODOMETRY datagram read": lambda: ctl.decode(odometry),
+        "controller: setpoint datagram read": lambda: ctl.decode(setpoint),
+        "controller: answer built and framed": answer,
+        "simulator: answer datagram read": lambda: sim.decode(answered),
+    }
+
+
+def measure(rounds: int) -> dict[str, dict[str, list[float]]]:
+    """µs per call of every piece, per codec, one value per round (best of REPEATS)."""
+    runs = {name: {"python": [], "compiled": []} for name in pieces(False)}
+    calls = {"python": pieces(False), "compiled": pieces(True)}
+    for _ in range(rounds):
+        for codec_name, named in calls.items():
+            for name, call in named.items():
+                best = min(timeit.repeat(call, number=CALLS, repeat=REPEATS)) / CALLS
+                runs[name][codec_name].append(best * 1e6)
+    return runs
+
+
+def table(runs: dict[str, dict[str, list[float]]], rounds: int) -> dict:
+    rows = []
+    totals = {"python": [0.0] * rounds, "compiled": [0.0] * rounds}
+    for name, by_codec in runs.items():
+        ratio = [c / p for c, p in zip(by_codec["compiled"], by_codec["python"], strict=True)]
+        rows.append(
+            [name, spread_text(by_codec["python"], 2), spread_text(by_codec["compiled"], 2),
+             spread_text(ratio, 2)]
+        )  # fmt: skip
+        for codec_name, total in totals.items():
+            total[:] = [t + v for t, v in zip(total, by_codec[codec_name], strict=True)]
+    ratio = [c / p for c, p in zip(totals["compiled"], totals["python"], strict=True)]
+    rows.append(
+        ["a step in all", spread_text(totals["python"], 1), spread_text(totals["compiled"], 1),
+         spread_text(ratio, 2)]
+    )  # fmt: skip
+    saved = spread([p - c for p, c in zip(totals["python"], totals["compiled"], strict=True)])
+    return {
+        "title": f"a lockstep step's link work, {rounds} interleaved rounds (each best of "
+        f"{REPEATS} × {CALLS:,} calls), µs per call: median (min–max); the compiled codec saves "
+        f"{saved['median']:.1f} µs a step",
+        "columns": ["piece", "Python codec µs", "compiled codec µs", "compiled ÷ Python"],
+        "rows": rows,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--rounds", type=int, default=5)
+    args = parser.parse_args()
+    if step_codec.load_library() is None:
+        raise SystemExit("the compiled codec is not available here: nothing to compare")
+    result = table(measure(args.rounds), args.rounds)
+    print_report([result], [])
+    write_results("step_codec", {"meta": {"rounds": args.rounds}, "tables": [result]})
+
+
+if __name__ == "__main__":
+    main()
