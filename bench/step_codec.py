@@ -131,22 +131,21 @@ def measure(rounds: int) -> dict[str, dict[str, list[float]]]:
     return runs
 
 
+def _row(name: str, by_codec: dict[str, list[float]], digits: int) -> list[str]:
+    """name, both codecs' spreads and compiled ÷ Python per round."""
+    python, compiled = by_codec["python"], by_codec["compiled"]
+    ratio = [c / p for c, p in zip(compiled, python, strict=True)]
+    return [name, spread_text(python, digits), spread_text(compiled, digits), spread_text(ratio, 2)]
+
+
 def table(runs: dict[str, dict[str, list[float]]], rounds: int) -> dict:
     rows = []
     totals = {"python": [0.0] * rounds, "compiled": [0.0] * rounds}
     for name, by_codec in runs.items():
-        ratio = [c / p for c, p in zip(by_codec["compiled"], by_codec["python"], strict=True)]
-        rows.append(
-            [name, spread_text(by_codec["python"], 2), spread_text(by_codec["compiled"], 2),
-             spread_text(ratio, 2)]
-        )  # fmt: skip
+        rows.append(_row(name, by_codec, 2))
         for codec_name, total in totals.items():
             total[:] = [t + v for t, v in zip(total, by_codec[codec_name], strict=True)]
-    ratio = [c / p for c, p in zip(totals["compiled"], totals["python"], strict=True)]
-    rows.append(
-        ["a step in all", spread_text(totals["python"], 1), spread_text(totals["compiled"], 1),
-         spread_text(ratio, 2)]
-    )  # fmt: skip
+    rows.append(_row("a step in all", totals, 1))
     saved = spread([p - c for p, c in zip(totals["python"], totals["compiled"], strict=True)])
     return {
         "title": f"a lockstep step's link work, {rounds} interleaved rounds (each best of "
@@ -164,13 +163,7 @@ def flight_table(rounds: int) -> dict:
             sim_us, ctl_us = flight_cpu(name == "compiled")
             cpu["simulator"][name].append(sim_us)
             cpu["controller"][name].append(ctl_us)
-    rows = []
-    for side, by_codec in cpu.items():
-        ratio = [c / p for c, p in zip(by_codec["compiled"], by_codec["python"], strict=True)]
-        rows.append(
-            [side, spread_text(by_codec["python"], 1), spread_text(by_codec["compiled"], 1),
-             spread_text(ratio, 2)]
-        )  # fmt: skip
+    rows = [_row(side, by_codec, 1) for side, by_codec in cpu.items()]
     return {
         "title": f"CPU µs per step of each process, lockstep figure-8 20 s, parallel, both sides "
         f"blocking, {rounds} interleaved rounds: median (min–max)",
