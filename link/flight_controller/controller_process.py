@@ -50,6 +50,7 @@ from quadcosim.link.wire import (
     housekeeping,
     session_messages,
     setpoints,
+    step_codec,
 )
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.screen import StrangerScreen
@@ -136,7 +137,9 @@ class ControllerProcess:
         return self.socket.address
 
     def start(self) -> None:
-        """Open the socket (and the tlog); with connect, announce ourselves at once."""
+        """Open the socket (and the tlog); with connect, announce ourselves at once. The
+        compiled step codec is built or loaded first, not at the first step."""
+        step_codec.load_library()
         if self._tlog is not None:
             self._tlog.open()
         self.socket.open()

@@ -33,7 +33,7 @@ from quadcosim.link.simulator.internals import PeerInternals
 from quadcosim.link.simulator.link_stats import LinkStats
 from quadcosim.link.simulator.peer_watch import PeerWatch
 from quadcosim.link.simulator.timings import PeerTimings
-from quadcosim.link.wire import codec, housekeeping, session_messages
+from quadcosim.link.wire import codec, housekeeping, session_messages, step_codec
 from quadcosim.link.wire.endpoint import MavlinkEndpoint, PacketRecorder
 from quadcosim.link.wire.gain_messages import GainUpdate
 from quadcosim.link.wire.rejections import Rejections
@@ -118,6 +118,8 @@ class SimulatorLink:
 
     # -- lifecycle ---------------------------------------------------------------------------
     def open(self) -> None:
+        """Open the socket; the compiled step codec is built or loaded now, not at a step."""
+        step_codec.load_library()
         self.socket.open()
 
     def close(self) -> None:
