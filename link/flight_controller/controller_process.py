@@ -38,7 +38,7 @@ from pymavlink.dialects.v20 import common as mav
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
 from quadcosim.link.flight_controller.controller_session import ControllerSession
-from quadcosim.link.flight_controller.gate import SessionGate
+from quadcosim.link.flight_controller.gate import SessionGate, stranger_messages
 from quadcosim.link.flight_controller.process_options import (
     ControllerProcessOptions,
     SideTask,
@@ -51,6 +51,7 @@ from quadcosim.link.wire import (
     housekeeping,
     session_messages,
     setpoints,
+    step_codec,
 )
 from quadcosim.link.wire.endpoint import MavlinkEndpoint
 from quadcosim.link.wire.screen import StrangerScreen
@@ -73,11 +74,6 @@ MAX_BLOCK_S = 0.05
 """Longest single blocking wait, so a stop request or a due HEARTBEAT is never late by more."""
 MAX_BATCH = 64
 """Datagrams read in one go before answering (bounded, so a flood cannot starve the loop)."""
-STRANGER_MESSAGES = ("HEARTBEAT", "COMMAND_LONG", "ODOMETRY", "SET_POSITION_TARGET_LOCAL_NED")
-"""What an address other than the simulator served may send: a HEARTBEAT (answered), a
-session start or takeover, and the first message of a simulator without the handshake."""
-SIGNED_STRANGER_MESSAGES = ("HEARTBEAT", "COMMAND_LONG")
-"""With signing only the handshake begins a flight."""
 
 
 class ControllerProcess:
@@ -125,7 +121,7 @@ class ControllerProcess:
         )
         self.screen = StrangerScreen(
             codec.SIMULATOR.system_id,
-            SIGNED_STRANGER_MESSAGES if self.signing else STRANGER_MESSAGES,
+            stranger_messages(self.signing),
         )
         self.handler_errors = 0
         self._stop = threading.Event()
@@ -137,7 +133,9 @@ class ControllerProcess:
         return self.socket.address
 
     def start(self) -> None:
-        """Open the socket (and the tlog); with connect, announce ourselves at once."""
+        """Open the socket (and the tlog); with connect, announce ourselves at once. The
+        compiled step codec is built or loaded first, not at the first step."""
+        step_codec.load_library()
         if self._tlog is not None:
             self._tlog.open()
         self.socket.open()

@@ -34,6 +34,11 @@ from quadcosim.link.wire.signing import SIGNING_TICKS_PER_S
 from quadcosim.link.wire.udp import Address, format_address
 
 LOG = logging.getLogger("quadcosim.link.controller")
+STRANGER_MESSAGES = ("HEARTBEAT", "COMMAND_LONG", "ODOMETRY", "SET_POSITION_TARGET_LOCAL_NED")
+"""What an address other than the simulator served may send: a HEARTBEAT (answered), a
+session start or takeover, and the first message of a simulator without the handshake."""
+SIGNED_STRANGER_MESSAGES = ("HEARTBEAT", "COMMAND_LONG")
+"""With signing only the handshake begins a flight."""
 MAX_START_AGE_S = 10.0
 """With signing, a session start stamped further than this from our clock is refused (a replay,
 or clocks that differ by more: MAVLink signing assumes clocks roughly in step)."""
@@ -264,3 +269,9 @@ class SessionGate:
                 "ignoring packets from more addresses (%d so far from addresses not logged)",
                 self._unlogged,
             )
+
+
+def stranger_messages(signing: bool) -> tuple[str, ...]:
+    """The message types an address other than the simulator served may send (StrangerScreen's
+    allow-list), with or without signing."""
+    return SIGNED_STRANGER_MESSAGES if signing else STRANGER_MESSAGES
