@@ -75,7 +75,7 @@ class CascadeProgram:
         mpc = _mpc_decl(mpc_period_steps, asynchronous)
         self.tasks = (attitude, mpc) if asynchronous else (mpc, attitude)
         self.work = SolverWork(controller.channel.mpc)
-        self._attitude = TaskWork(ATTITUDE, controller.channel.step_kernels)
+        self.attitude_work = TaskWork(ATTITUDE, controller.channel.step_kernels)
         self.reset()
 
     def reset(self) -> None:
@@ -112,7 +112,9 @@ class CascadeProgram:
         fresh = age == 0
         command = Command(u, math.nan, fresh, solved.plan.solve_ms if fresh else 0.0)
         thrusts = self.mixer.rotor_thrusts(u)
-        return Activation(self._attitude.of(self.mixer, channel.mixer_saturated), command, thrusts)
+        return Activation(
+            self.attitude_work.of(self.mixer, channel.mixer_saturated), command, thrusts
+        )
 
     def publish(self, task: str) -> None:
         if task == "mpc":
@@ -138,8 +140,8 @@ class ParallelProgram:
         mpc = _mpc_decl(mpc_period_steps, asynchronous, sporadic=True)
         self.tasks = (position, attitude, mpc) if asynchronous else (position, mpc, attitude)
         self.work = SolverWork(controller.mpc.mpc)
-        self._position = position_work(controller.pid.position.fuzzy is not None, True)
-        self._attitude = TaskWork(ATTITUDE + BLEND, controller.mpc.step_kernels)
+        self.position_work = position_work(controller.pid.position.fuzzy is not None, True)
+        self.attitude_work = TaskWork(ATTITUDE + BLEND, controller.mpc.step_kernels)
         self.reset()
 
     def reset(self) -> None:
@@ -176,7 +178,7 @@ class ParallelProgram:
         triggered = trigger.should_solve(error_m)
         self._pending_position = (setpoint, error_m, alpha, triggered, sample.step)
         requests = ("mpc",) if self.asynchronous and triggered else ()
-        return Activation(self._position, requests=requests)
+        return Activation(self.position_work, requests=requests)
 
     def _run_mpc(self, sample: Sample, cap: int | None) -> Activation:
         mpc, trigger = self.controller.mpc, self.controller.trigger
@@ -239,5 +241,5 @@ class ParallelProgram:
         gains = self.controller.pid.mean_gains()
         command = Command(u, alpha, fresh, solve_ms, gains)
         thrusts = self.mixer.rotor_thrusts(u)
-        work = self._attitude.of(self.mixer, self.controller.mpc.mixer_saturated)
+        work = self.attitude_work.of(self.mixer, self.controller.mpc.mixer_saturated)
         return Activation(work, command, thrusts)

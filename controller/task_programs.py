@@ -51,8 +51,8 @@ class PidProgram:
 
     def __init__(self, controller: PidController, mixer: Mixer) -> None:
         self.controller, self.mixer = controller, mixer
-        self._position = position_work(controller.position.fuzzy is not None, False)
-        self._attitude = TaskWork(ATTITUDE, None)
+        self.position_work = position_work(controller.position.fuzzy is not None, False)
+        self.attitude_work = TaskWork(ATTITUDE, None)
         self.reset()
 
     def reset(self) -> None:
@@ -66,7 +66,7 @@ class PidProgram:
         pid = self.controller
         if task == "position":
             self._pending = pid.attitude_setpoint(sample.t_s, sample.state, sample.reference)
-            return Activation(self._position)
+            return Activation(self.position_work)
         setpoint = self._setpoint
         if setpoint is None:
             return Activation(NOTHING)  # nothing to track yet: the motors hold
@@ -74,7 +74,7 @@ class PidProgram:
         u = np.array((setpoint.thrust_n, u2, u3, u4))
         command = Command(u, math.nan, False, 0.0, pid.mean_gains())
         thrusts = self.mixer.rotor_thrusts(u)
-        return Activation(self._attitude.of(self.mixer), command, thrusts)
+        return Activation(self.attitude_work.of(self.mixer), command, thrusts)
 
     def publish(self, task: str) -> None:
         if task == "position":

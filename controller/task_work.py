@@ -54,6 +54,10 @@ class TaskWork:
         """This activation's work: the last mixer call's and the channel's saturation."""
         return self._works[mixer.last_saturated, channel_saturated]
 
+    def work(self, mixer_saturated: bool, channel_saturated: bool = False) -> StepWork:
+        """The work of an activation whose mixer did (not) saturate, and its channel's."""
+        return self._works[mixer_saturated, channel_saturated]
+
 
 class SolverWork:
     """What one MPC solve does: its plan's fixed work (state vector, reference rows, the linear

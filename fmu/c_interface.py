@@ -51,6 +51,9 @@ class CStepInterface:
     log: Callable[[], list[str]]
     is_open: Callable[[], bool]
     """Whether the instance is still the Plant's (False once closed: its address is freed)."""
+    held_steps: bool = False
+    """Whether the FMU takes n communication steps in one doStep of n step_s, bit for bit as n
+    calls (ours: Plant.step_outputs' steps > 1); else compiled code steps them one by one."""
 
     def require_open(self) -> None:
         """Raise what a step of a closed Plant raises, before compiled code would step the

@@ -276,7 +276,7 @@ class Plant:
             self._input_refs, self._output_refs, self._input_buffer, self._output_buffer,
             self._state_index, self._start_time_s, self.step_s, lambda: self._steps,
             self._count_steps, self._check, names, lambda: self.time_s, lambda: list(self.log),
-            lambda: self._fmi is fmi,
+            lambda: self._fmi is fmi, self._held_steps_c is not None,
         )  # fmt: skip
 
     def _count_steps(self, steps: int) -> None:

@@ -267,6 +267,53 @@ class Executive:
                 demand += self.counts[other.task.name].last_cost_ns
         return (deadline - start - demand) / NS_PER_US
 
+    def adopt(
+        self,
+        jobs: np.ndarray,
+        segments: np.ndarray,
+        skips: np.ndarray,
+        solves_ns: np.ndarray,
+        responses_ns: np.ndarray,
+        now_ns: int,
+    ) -> None:
+        """Take the tallies of a flight the compiled step flew with this executive's tasks
+        (scenarios/flight/compiled_timed.py), so report() and timeline() say what they would
+        had the executive flown it: the job table (rows: the task's index in priority order,
+        release, deadline, start, finish, preemptions, cost [ns; -1: not reached], the order
+        it started and finished in), the segments (task index, release, start, end [ns]), the
+        skipped releases (task index, at [ns]), the solves' completions [ns], the applied
+        commands' response times [ns] in the order they took effect, and the core's time."""
+        tasks = self.tasks
+        self.counts = {task.name: TaskCounts(task) for task in tasks}
+        self._jobs, unfinished = [], []
+        for task_index, release, deadline, start, finish, preemptions, cost, _, _ in jobs.tolist():
+            job = Job(tasks[task_index], release, deadline, preemptions=preemptions)
+            if start >= 0:
+                job.start_ns, job.cost_ns = start, cost
+            if finish >= 0:
+                job.finish_ns = finish
+            else:
+                unfinished.append(job)
+            self._jobs.append(job)
+        for index, task in enumerate(tasks):
+            counts, mine = self.counts[task.name], jobs[jobs[:, 0] == index]
+            started = mine[mine[:, 3] >= 0]
+            started = started[np.argsort(started[:, 7], kind="stable")]
+            done = mine[mine[:, 4] >= 0]
+            done = done[np.argsort(done[:, 8], kind="stable")]
+            counts.released, counts.completed = len(mine), len(done)
+            counts.skipped = int(np.count_nonzero(skips[:, 0] == index))
+            counts.late = int(np.count_nonzero(done[:, 4] > done[:, 2]))
+            counts.preemptions = int(done[:, 5].sum())
+            counts.cost_ns = started[:, 6].tolist()
+            counts.busy_ns = int(started[:, 6].sum())
+            counts.response_ns = (done[:, 4] - done[:, 1]).tolist()
+        self._skips = [(tasks[index].name, at) for index, at in skips.tolist()]
+        self._solves_ns = solves_ns.tolist()
+        self._command_response_ns = responses_ns.tolist()
+        rows = segments.tolist()
+        self.core.adopt(now_ns, [(tasks[i].name, r, a, b) for i, r, a, b in rows], unfinished)
+
     # ---- what the flight reports ----------------------------------------------------------
     def report(self, steps: int) -> dict[str, Any]:
         """result.json's timing block after `steps` control periods (docs/scheduling.md)."""

@@ -74,6 +74,15 @@ class Core:
         self._last: Job | None = None
         """The job the core ran last, until it finishes (a different pick preempts it)."""
 
+    def adopt(self, now_ns: int, segments: list[Segment], unfinished: list[Job]) -> None:
+        """Take the state of a core another implementation ran (the compiled step's,
+        timing/executive.py Executive.adopt): its time, its segments, its unfinished jobs."""
+        self.reset()
+        self.now_ns, self.segments = now_ns, segments
+        for job in unfinished:
+            self._count += 1
+            heapq.heappush(self._ready, (job.task.priority, job.release_ns, self._count, job))
+
     def release(self, job: Job) -> None:
         """Make `job` ready (its release must not lie in the core's past)."""
         if job.release_ns < self.now_ns:

@@ -1,7 +1,8 @@
 """The compiled step's library (c/compiled_step.c, the flight loop, with c/compiled_controllers.c,
-the controllers, and their shared c/compiled_step.h): compiled at first use with the system C
-compiler into quadcosim's cache, as the plant FMU is (fmu/build.py: $CC, the cache, a checksum
-beside the entry), and loaded with ctypes. A machine where it cannot be built or loaded flies
+the controllers, and their shared c/compiled_step.h; on a flight computer c/timed_step.c, the
+core and the grid, with c/timed_tasks.c, the task programs, and c/timed_step.h): compiled at
+first use with the system C compiler into quadcosim's cache, as the plant FMU is (fmu/build.py:
+$CC, the cache, a checksum beside the entry), and loaded with ctypes. A machine where it cannot be built or loaded flies
 the Python reference instead, after a one-line notice (load_library returns None)."""
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from pathlib import Path
 from quadcosim.cache import cache_dir, is_intact, write_checksum
 from quadcosim.fmu.build import WARNING_FLAGS, compiler
 
-SOURCE_NAMES = ("compiled_step.c", "compiled_controllers.c")
-HEADER_NAME = "compiled_step.h"
+SOURCE_NAMES = ("compiled_step.c", "compiled_controllers.c", "timed_step.c", "timed_tasks.c")
+HEADER_NAMES = ("compiled_step.h", "timed_step.h")
 LIBRARY_PREFIX = "compiled_step-"
 COMPILE_FLAGS = (
     "-std=c99",
@@ -50,7 +51,7 @@ def source_path(name: str) -> Path:
 def library_path() -> Path:
     """The cache entry of the library for these sources, compiler command and machine."""
     digest = hashlib.sha256()
-    for name in (*SOURCE_NAMES, HEADER_NAME):
+    for name in (*SOURCE_NAMES, *HEADER_NAMES):
         digest.update(source_path(name).read_bytes())
     digest.update(" ".join([*compiler(), *COMPILE_FLAGS, platform.machine()]).encode())
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
@@ -96,4 +97,6 @@ def load_library() -> ctypes.CDLL | None:
         return None
     library.fly_chunk.restype = None
     library.controller_update.restype = ctypes.c_int
+    library.fly_timed.restype = None
+    library.timed_size.restype = ctypes.c_size_t
     return library

@@ -7,6 +7,7 @@ so Python may fly any step: the parallel controller's steps that solve the MPC a
 from __future__ import annotations
 
 import ctypes
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from quadcosim.scenarios.flight.compiled_types import (
     PidParams,
     PidState,
 )
+
+if TYPE_CHECKING:  # OSQP loads only for a controller that has an MPC
+    from quadcosim.controller.mpc import MpcPlan
 
 
 class CompiledPid:
@@ -157,6 +161,8 @@ class CompiledParallel(CompiledPid):
         """The stored plan's inputs the C reads (kept alive here)."""
         self.first_input = np.zeros(4)
         """The last solve's first input U1..U4 (solve), which the C blends."""
+        self.last_plan: MpcPlan | None = None
+        """The last solve's plan (its work prices a flight computer's MPC task)."""
 
     def load(self) -> None:
         super().load()
@@ -193,7 +199,7 @@ class CompiledParallel(CompiledPid):
         controller, parallel = self.parallel_controller, self.parallel
         mpc, trigger = controller.mpc, controller.trigger
         mpc.observe(state)
-        plan = mpc.plan(t_s, state, reference)
+        plan = self.last_plan = mpc.plan(t_s, state, reference)
         self.first_input = np.ascontiguousarray(trigger.store(plan, parallel.pending_error_m))
         self._plan_inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
         parallel.plan_inputs = self._plan_inputs.ctypes.data

@@ -23,6 +23,7 @@ from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S
 from quadcosim.fmu.plant import Plant, PlantDiverged, PlantError
 from quadcosim.registry import LOCKSTEP
 from quadcosim.scenarios.flight.compiled_flight import compiled_flight, replay_steps
+from quadcosim.scenarios.flight.compiled_timed import compiled_timed_flight
 from quadcosim.scenarios.flight.flight_record import (
     ABORTED,
     BYTES_PER_VALUE,
@@ -149,10 +150,13 @@ def simulate(
         _tell(observers, "started", 0, 0.0, f"{scenario.name}: {steps} steps of {ts:g} s")
         wall_start = time.perf_counter()
         try:
-            compiled = None
             if grid_steps is None:
                 compiled = compiled_flight(
                     scenario.step, transport, plant, table, wind, record, bound_sq_m2, response_ms
+                )
+            else:
+                compiled = compiled_timed_flight(
+                    scenario.step, transport, plant, table, wind, record, bound_sq_m2
                 )
             k = 0
             while k < steps:

@@ -43,9 +43,13 @@ class TimedInProcessTransport:
         self.executive = deployed_executive(controller, mixer, computer, control_period_s, vehicle)
         self.preview_steps = controller.preview_steps
         self.grid_steps = self.executive.grid_steps
+        self.compiled: Any = None
+        """The compiled step flying this flight (scenarios/flight/compiled_timed.py sets it):
+        its tallies go to the executive before a report."""
 
     def start(self) -> None:
         self.executive.reset()
+        self.compiled = None
 
     def exchange_timed(
         self, step: int, t_s: float, state: VehicleState, preview: ReferencePreview
@@ -66,9 +70,13 @@ class TimedInProcessTransport:
         return timed.applied
 
     def timing_report(self, steps: int) -> dict[str, Any]:
+        if self.compiled is not None:
+            self.compiled.adopt()
         return self.executive.report(steps)
 
     def timeline(self) -> Timeline:
+        if self.compiled is not None:
+            self.compiled.adopt()
         return self.executive.timeline()
 
     def close(self) -> None:

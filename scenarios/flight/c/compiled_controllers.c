@@ -230,8 +230,8 @@ static void attitude_torques(const PidParams *c, const double *desired, const do
     }
 }
 
-/* controller/mixer.py Mixer.rotor_thrusts */
-void mix(const PidParams *c, const double *u, double *f) {
+/* controller/mixer.py Mixer.rotor_thrusts; 1 where it saturated (Mixer.last_saturated) */
+int mix(const PidParams *c, const double *u, double *f) {
     double l = c->arm_length_m, k_m = c->torque_coeff_m, f_max = c->max_rotor_thrust_n;
     double quarter = u[0] / 4.0, roll = u[1] / l, pitch = u[2] / l, yaw = u[3] / k_m;
     f[0] = quarter + yaw / 4.0 - pitch / 2.0;
@@ -240,7 +240,7 @@ void mix(const PidParams *c, const double *u, double *f) {
     f[3] = quarter - yaw / 4.0 - roll / 2.0;
     if (min2(min2(min2(f[0], f[1]), f[2]), f[3]) >= 0.0 &&
         max2(max2(max2(f[0], f[1]), f[2]), f[3]) <= f_max) {
-        return;
+        return 0;
     }
     double total = min2(max2(u[0], 0.0), 4.0 * f_max);
     quarter = total / 4.0;
@@ -258,33 +258,54 @@ void mix(const PidParams *c, const double *u, double *f) {
     f[2] = quarter + yaw / 4.0 + pitch / 2.0;
     f[1] = quarter - yaw / 4.0 + roll / 2.0;
     f[3] = quarter - yaw / 4.0 - roll / 2.0;
+    return 1;
 }
 
-/* controller/pid_controller.py PidController.thrust_torque at time t_s of step k: U1..U4 into
- * u; 0 where Python raises (nothing changed then) */
-int pid_thrust_torque(const PidParams *c, PidState *s, const Flight *f, int64_t k,
-                             double t_s, const double *state, double *u) {
+/* controller/pid_controller.py PidController.attitude_setpoint at time t_s of step k (the
+ * position task): thrust U1, desired roll, pitch, yaw, the feed-forward Euler rates and
+ * accelerations into sp[SETPOINT_VALUES]; 0 where Python raises (nothing changed then) */
+int pid_setpoint(const PidParams *c, PidState *s, const Flight *f, int64_t k, double t_s,
+                 const double *state, double *sp) {
     double dt = s->last_s != s->last_s ? c->control_period_s : t_s - s->last_s;
     if (!(dt > 0.0)) {
         return 0;
     }
-    double accel[3], setpoint[3], rates_ff[3], accel_ff[3], torques[3];
+    double accel[3], setpoint[3];
     if (!position_acceleration(c, s, state, state + 3, &f->ref_position[3 * k],
                                &f->ref_velocity[3 * k], &f->ref_acceleration[3 * k], dt, accel)) {
         return 0;
     }
     s->last_s = t_s;
-    double yaw = f->ref_yaw[k], desired[3];
+    double yaw = f->ref_yaw[k];
     thrust_and_attitude(c, accel, yaw, state + 6, setpoint);
-    attitude_feedforward(c, f, k, rates_ff, accel_ff);
-    desired[0] = setpoint[1];
-    desired[1] = setpoint[2];
-    desired[2] = yaw;
-    attitude_torques(c, desired, state + 6, state + 9, rates_ff, accel_ff, torques);
-    u[0] = setpoint[0];
+    attitude_feedforward(c, f, k, &sp[4], &sp[7]);
+    sp[0] = setpoint[0];
+    sp[1] = setpoint[1];
+    sp[2] = setpoint[2];
+    sp[3] = yaw;
+    return 1;
+}
+
+/* controller/pid_controller.py PidController.setpoint_torques (the attitude task): U1 and the
+ * torques tracking setpoint sp from `state`, into u */
+void pid_setpoint_torques(const PidParams *c, const double *sp, const double *state, double *u) {
+    double torques[3];
+    attitude_torques(c, &sp[1], state + 6, state + 9, &sp[4], &sp[7], torques);
+    u[0] = sp[0];
     u[1] = torques[0];
     u[2] = torques[1];
     u[3] = torques[2];
+}
+
+/* controller/pid_controller.py PidController.thrust_torque at time t_s of step k: U1..U4 into
+ * u; 0 where Python raises (nothing changed then) */
+int pid_thrust_torque(const PidParams *c, PidState *s, const Flight *f, int64_t k, double t_s,
+                      const double *state, double *u) {
+    double sp[SETPOINT_VALUES];
+    if (!pid_setpoint(c, s, f, k, t_s, state, sp)) {
+        return 0;
+    }
+    pid_setpoint_torques(c, sp, state, u);
     return 1;
 }
 

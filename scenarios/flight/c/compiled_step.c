@@ -9,7 +9,7 @@
 
 #include "compiled_step.h"
 
-static int64_t now_ns(void) {
+int64_t now_ns(void) {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
     return (int64_t)t.tv_sec * 1000000000 + t.tv_nsec;
@@ -21,9 +21,11 @@ static void put3(double *to, const double *v) {
     to[2] = v[2];
 }
 
-/* The plant's step with the rotor thrusts and the wind held (fmu/plant.py Plant.step_outputs):
- * 0, or the index of the FMI function that failed (1 set, 2 do step, 3 get; 4 terminated) */
-static int plant_step(Flight *f, const double *rotors, const double *wind) {
+/* The plant's `steps` communication steps with the rotor thrusts and the wind held, in one
+ * doStep of steps * step_s (fmu/plant.py Plant.step_outputs: our FMU's held steps; the caller
+ * makes steps > 1 only for it), the outputs read when `read`: 0, or the index of the FMI
+ * function that failed (1 set, 2 do step, 3 get; 4 terminated) */
+int plant_step(Flight *f, const double *rotors, const double *wind, int64_t steps, int read) {
     for (int i = 0; i < 4; ++i) {
         f->inputs[i] = rotors[i];
     }
@@ -31,6 +33,7 @@ static int plant_step(Flight *f, const double *rotors, const double *wind) {
         f->inputs[4 + i] = wind[i];
     }
     double t = f->start_time_s + (double)f->plant_steps * f->step_s;
+    double size = steps == 1 ? f->step_s : (double)steps * f->step_s;
     size_t n_in = (size_t)f->n_inputs, n_out = (size_t)f->n_outputs;
     int status;
     if (f->fmi3) {
@@ -41,13 +44,16 @@ static int plant_step(Flight *f, const double *rotors, const double *wind) {
             f->fmi_status = status;
             return 1;
         }
-        status = ((Fmi3DoStep)f->do_step)(f->component, t, f->step_s, 1, &event, &terminate,
+        status = ((Fmi3DoStep)f->do_step)(f->component, t, size, 1, &event, &terminate,
                                           &early, &last);
         if (status > 1 || terminate) {
             f->fmi_status = status;
             return status > 1 ? 2 : 4;
         }
-        f->plant_steps += 1;
+        f->plant_steps += steps;
+        if (!read) {
+            return 0;
+        }
         status = ((Fmi3Get)f->get_real)(f->component, f->output_refs, n_out, f->outputs, n_out);
     } else {
         status = ((Fmi2Set)f->set_real)(f->component, f->input_refs, n_in, f->inputs);
@@ -55,12 +61,15 @@ static int plant_step(Flight *f, const double *rotors, const double *wind) {
             f->fmi_status = status;
             return 1;
         }
-        status = ((Fmi2DoStep)f->do_step)(f->component, t, f->step_s, 1);
+        status = ((Fmi2DoStep)f->do_step)(f->component, t, size, 1);
         if (status > 1) {
             f->fmi_status = status;
             return 2;
         }
-        f->plant_steps += 1;
+        f->plant_steps += steps;
+        if (!read) {
+            return 0;
+        }
         status = ((Fmi2Get)f->get_real)(f->component, f->output_refs, n_out, f->outputs);
     }
     if (status > 1) {
@@ -68,6 +77,15 @@ static int plant_step(Flight *f, const double *rotors, const double *wind) {
         return 3;
     }
     return 0;
+}
+
+/* The 12 values of a VehicleState from the plant's outputs */
+void state_of(const Flight *f, double *state) {
+    for (int g = 0; g < 4; ++g) {
+        for (int i = 0; i < 3; ++i) {
+            state[3 * g + i] = f->outputs[f->state_index[g] + i];
+        }
+    }
 }
 
 /* Fly control steps start..stop-1 of scenarios/flight/simulate.py's loop with the pid
@@ -81,11 +99,7 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
     f->stop = STOP_DONE;
     for (int64_t k = start; k < stop; ++k) {
         double state[12], u[4], rotors[4];
-        for (int g = 0; g < 4; ++g) {
-            for (int i = 0; i < 3; ++i) {
-                state[3 * g + i] = f->outputs[f->state_index[g] + i];
-            }
-        }
+        state_of(f, state);
         double t = (double)k * c->control_period_s;
         int64_t begin = now_ns();
         int solved = u_mpc != NULL && k == start; /* the step a solve stopped, its plan given */
@@ -138,7 +152,7 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
             gains[2] = (s->kd[0] + s->kd[1] + s->kd[2]) / 3.0;
         }
         put3(&row[at[COL_GAINS]], gains);
-        int failed = plant_step(f, rotors, wind);
+        int failed = plant_step(f, rotors, wind, 1, 1);
         if (failed) {
             f->failed_function = failed;
             f->stop = failed == 4 ? STOP_TERMINATED : STOP_FMI;

@@ -90,12 +90,21 @@ typedef struct {
 } Flight;
 
 /* compiled_controllers.c: the controllers at step k (their Python twins named there) */
-void mix(const PidParams *c, const double *u, double *f);
+#define SETPOINT_VALUES 10 /* U1, roll, pitch, yaw, 3 feed-forward rates, 3 accelerations */
+int mix(const PidParams *c, const double *u, double *f);
+int pid_setpoint(const PidParams *c, PidState *s, const Flight *f, int64_t k, double t_s,
+                 const double *state, double *sp);
+void pid_setpoint_torques(const PidParams *c, const double *sp, const double *state, double *u);
 int pid_thrust_torque(const PidParams *c, PidState *s, const Flight *f, int64_t k, double t_s,
                       const double *state, double *u);
 int parallel_thrust_torque(const PidParams *c, PidState *s, MpcChannelState *p, const Flight *f,
                            int64_t k, double t_s, const double *state, double *u);
 void finish_solved_step(const PidParams *c, const MpcChannelState *p, const double *state,
                         const double *u_mpc, double *u);
+/* compiled_step.c: `steps` plant steps with rotors and wind held (the outputs read if `read`);
+ * 0, or the failed FMI function (1 set, 2 do step, 3 get; 4 terminated) */
+int plant_step(Flight *f, const double *rotors, const double *wind, int64_t steps, int read);
+void state_of(const Flight *f, double *state);
+int64_t now_ns(void); /* the desktop's monotonic clock [ns] */
 
 #endif

@@ -1,0 +1,238 @@
+/* The compiled step on a flight computer (docs/scheduling.md, "The compiled step"): per control
+ * period the executive's releases (timing/executive.py Executive.period), the fixed-priority
+ * preemptive core to the period's end (timing/scheduler.py Core.run_until), each command
+ * queued for the first grid point at or after its job's completion, the plant stepped on the
+ * grid with the thrusts changing there (scenarios/flight/simulate.py _step_grid), the record's
+ * row and the divergence bound. Driven by scenarios/flight/compiled_timed.py, which prices the
+ * tasks' work with the cost model and solves the parallel controller's QPs. */
+#include <math.h>
+
+#include "timed_step.h"
+
+/* Executive._release: a job of `task` released at at_ns on the state of step k, or (its last
+ * job unfinished: the skip policy) the release skipped */
+static void release(Timed *t, int64_t task, int64_t at_ns, int64_t k, const double *state) {
+    if (t->open[task] >= 0) {
+        int64_t *skip = &t->skips[t->n_skips++ * SKIP_FIELDS];
+        skip[0] = task;
+        skip[1] = at_ns;
+        return;
+    }
+    if (t->n_jobs == t->jobs_capacity) {
+        t->full = 1;
+        return;
+    }
+    int64_t row = t->n_jobs++, *job = &t->jobs[row * JOB_FIELDS];
+    job[J_TASK] = task;
+    job[J_RELEASE] = at_ns;
+    job[J_DEADLINE] = at_ns + t->control_period_ns;
+    job[J_START] = job[J_FINISH] = job[J_COST] = job[J_STARTED] = job[J_FINISHED] = -1;
+    job[J_PREEMPTIONS] = 0;
+    t->open[task] = row;
+    t->sample_step[task] = k;
+    for (int i = 0; i < STATE_VALUES; ++i) {
+        t->sample[task][i] = state[i];
+    }
+}
+
+/* Core._segment: the core ran `task`'s job released at release_ns over [start, end) */
+static void segment(Timed *t, int64_t task, int64_t release_ns, int64_t start, int64_t end) {
+    if (end <= start) {
+        return;
+    }
+    if (t->n_segments > 0) {
+        int64_t *last = &t->segments[(t->n_segments - 1) * SEGMENT_FIELDS];
+        if (last[3] == start && last[1] == release_ns && last[0] == task) {
+            last[3] = end; /* the same job, run on */
+            return;
+        }
+    }
+    if (t->n_segments == t->segments_capacity) {
+        t->full = 1;
+        return;
+    }
+    int64_t *row = &t->segments[t->n_segments++ * SEGMENT_FIELDS];
+    row[0] = task;
+    row[1] = release_ns;
+    row[2] = start;
+    row[3] = end;
+}
+
+/* Core.run_until(until_ns): the highest-priority open job runs, each job's cost known when it
+ * first gets the core; 0 where a job waits for Python (the core's time kept), else 1 */
+static int run_until(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f, Timed *t,
+                     int64_t until_ns) {
+    int64_t now = t->now_ns;
+    while (now < until_ns) {
+        int64_t task = 0;
+        while (task < t->n_tasks && t->open[task] < 0) {
+            ++task;
+        }
+        if (task == t->n_tasks) {
+            break;
+        }
+        int64_t row = t->open[task], *job = &t->jobs[row * JOB_FIELDS];
+        if (job[J_COST] < 0) {
+            if (job[J_START] < 0) {
+                job[J_START] = now;
+                job[J_STARTED] = t->started++;
+            }
+            int64_t cost = start_task(c, s, p, f, t, task);
+            if (cost < 0) {
+                t->now_ns = now;
+                return 0;
+            }
+            job[J_COST] = t->remaining_ns[task] = cost;
+        }
+        if (t->last >= 0 && t->last != row) {
+            t->jobs[t->last * JOB_FIELDS + J_PREEMPTIONS] += 1;
+        }
+        if (t->remaining_ns[task] > until_ns - now) { /* runs until the next release */
+            segment(t, task, job[J_RELEASE], now, until_ns);
+            t->remaining_ns[task] -= until_ns - now;
+            t->last = row;
+            now = until_ns;
+            break;
+        }
+        int64_t end = now + t->remaining_ns[task];
+        segment(t, task, job[J_RELEASE], now, end);
+        t->remaining_ns[task] = 0;
+        job[J_FINISH] = now = end;
+        job[J_FINISHED] = t->finished++;
+        t->open[task] = -1;
+        t->last = -1;
+        finish_task(t, task, row, end);
+    }
+    t->now_ns = now > until_ns ? now : until_ns;
+    return 1;
+}
+
+/* One run of held thrusts: `steps` grid steps, in one doStep where the FMU takes them so */
+static int held_run(Flight *f, const Timed *t, const double *rotors, const double *wind,
+                    int64_t steps, int read) {
+    if (t->held_steps) {
+        return plant_step(f, rotors, wind, steps, read);
+    }
+    for (int64_t i = 0; i < steps; ++i) {
+        int failed = plant_step(f, rotors, wind, 1, 1);
+        if (failed) {
+            return failed;
+        }
+    }
+    return 0;
+}
+
+/* The commands taking effect in grid steps [first, first + grid_steps) (Executive._slice),
+ * the record's row of step k, then the plant's grid steps (_step_grid): 0, or the failed FMI
+ * function */
+static int step_period(const PidParams *c, Flight *f, Timed *t, int64_t k) {
+    int64_t first = k * t->grid_steps, end = first + t->grid_steps, at[MAX_WRITES + 1];
+    double thrusts[MAX_WRITES + 1][4];
+    int n = 0;
+    if (!(t->w_count && t->w_grid[t->w_head] <= first)) { /* the thrusts held from before */
+        at[0] = 0;
+        for (int i = 0; i < 4; ++i) {
+            thrusts[0][i] = t->effect[4 + i];
+        }
+        n = 1;
+    }
+    while (t->w_count && t->w_grid[t->w_head] < end) {
+        int64_t h = t->w_head;
+        at[n] = t->w_grid[h] - first;
+        for (int i = 0; i < COMMAND_VALUES; ++i) {
+            t->effect[i] = t->w_command[h][i];
+        }
+        for (int i = 0; i < 4; ++i) {
+            thrusts[n][i] = t->effect[4 + i];
+        }
+        t->effect_response = t->w_response[h];
+        t->responses[t->n_responses++] = t->w_response[h];
+        t->w_head = (h + 1) % MAX_WRITES;
+        t->w_count -= 1;
+        ++n;
+    }
+    const double *wind = &f->wind[3 * k], *e = t->effect, *state = t->period_state;
+    double *row = f->table + k * f->width;
+    const int64_t *col = f->offset;
+    row[col[COL_TIME]] = (double)k * c->control_period_s;
+    for (int i = 0; i < STATE_VALUES; ++i) {
+        row[col[COL_POSITION + i / 3] + i % 3] = state[i];
+    }
+    for (int i = 0; i < 3; ++i) {
+        row[col[COL_REFERENCE] + i] = f->ref_position[3 * k + i];
+        row[col[COL_REF_VELOCITY] + i] = f->ref_velocity[3 * k + i];
+        row[col[COL_WIND] + i] = wind[i];
+        row[col[COL_GAINS] + i] = e[9 + i];
+    }
+    for (int i = 0; i < 4; ++i) {
+        row[col[COL_THRUST_TORQUE] + i] = e[i];
+        row[col[COL_ROTORS] + i] = e[4 + i];
+    }
+    row[col[COL_ALPHA]] = e[8];
+    f->triggered[k] = (unsigned char)t->solved;
+    row[col[COL_SOLVE_MS]] = t->solve_ms;
+    row[col[COL_CONTROLLER_MS]] = (double)t->desktop_ns / 1e6;
+    row[col[COL_RESPONSE_MS]] = t->effect_response < 0 ? NAN : (double)t->effect_response / 1e6;
+    int64_t from = 0;
+    if (k == 0) { /* the flight's first grid step alone (a plant that refuses it: Python says) */
+        int failed = plant_step(f, thrusts[0], wind, 1, 1);
+        if (failed) {
+            return failed;
+        }
+        from = 1;
+    }
+    for (int i = 0; i < n; ++i) {
+        int64_t stop = i + 1 < n ? at[i + 1] : t->grid_steps;
+        int64_t held = stop - (at[i] > from ? at[i] : from);
+        if (held > 0) {
+            int failed = held_run(f, t, thrusts[i], wind, held, i == n - 1);
+            if (failed) {
+                return failed;
+            }
+        }
+    }
+    return 0;
+}
+
+/* Fly control steps start..stop-1 on the flight computer `t` (the pid controller, p NULL, or
+ * the parallel one): f->stop says why it stopped (STOP_SOLVE: Python solves t->solve_task's
+ * QP and calls again with t->solve_ready; STOP_PYTHON: the controller raises there, or t->full),
+ * f->completed_steps counts the steps flown. */
+EXPORT void fly_timed(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f, Timed *t,
+                      int64_t start, int64_t stop) {
+    f->stop = STOP_DONE;
+    for (int64_t k = start; k < stop; ++k) {
+        if (t->released_step != k) { /* the period's start: the state sampled, the releases */
+            state_of(f, t->period_state);
+            t->solved = 0;
+            t->solve_ms = 0.0;
+            t->desktop_ns = 0;
+            for (int64_t task = 0; task < t->n_tasks; ++task) {
+                release(t, task, k * t->control_period_ns, k, t->period_state);
+            }
+            t->released_step = k;
+        }
+        int64_t end_ns = (k + 1) * t->grid_steps * t->grid_ns;
+        if (!run_until(c, s, p, f, t, end_ns) || t->full) {
+            f->stop = f->stop == STOP_DONE && !t->full ? STOP_SOLVE : STOP_PYTHON;
+            return;
+        }
+        int failed = step_period(c, f, t, k);
+        if (failed) {
+            f->failed_function = failed;
+            f->stop = failed == 4 ? STOP_TERMINATED : STOP_FMI;
+            return;
+        }
+        f->completed_steps = k + 1;
+        const double *at_m = &f->outputs[f->state_index[0]];
+        const double *r = &f->ref_position[3 * (k + 1)];
+        double ex = at_m[0] - r[0], ey = at_m[1] - r[1], ez = at_m[2] - r[2];
+        if (!(ex * ex + ey * ey + ez * ez <= f->bound_sq_m2)) {
+            f->stop = STOP_DIVERGED;
+            return;
+        }
+    }
+}
+
+/* sizeof(Timed), for the check that compiled_timed_types.py mirrors it */
+EXPORT size_t timed_size(void) { return sizeof(Timed); }

@@ -1,0 +1,66 @@
+/* The timed flight's declarations (timed_step.c, timed_tasks.c): a controller's tasks on one
+ * modelled core (timing/executive.py, timing/scheduler.py), their costs as the cost model
+ * priced them (in Python: timing/activation_cost.py), the commands waiting for their grid
+ * point, and the tallies the timing report and the timeline are built from. The Python side
+ * mirrors the structure field for field (scenarios/flight/compiled_timed_types.py). */
+#ifndef QUADCOSIM_TIMED_STEP_H
+#define QUADCOSIM_TIMED_STEP_H
+
+#include "compiled_step.h"
+
+/* What a task of the table does (controller/task_programs.py, mpc_task_programs.py) */
+enum { TASK_POSITION = 0, TASK_MPC = 1, TASK_ATTITUDE = 2 };
+#define MAX_TASKS 3
+#define MAX_WRITES 16
+#define STATE_VALUES 12
+#define COMMAND_VALUES 12 /* U1..U4, f1..f4 [N], alpha, the mean gains (Kp, Ki, Kd) */
+#define POSITION_VALUES (SETPOINT_VALUES + 3) /* the setpoint, |e| [m], alpha, triggered */
+/* A row of the job table (-1: not reached) */
+enum {
+    J_TASK, J_RELEASE, J_DEADLINE, J_START, J_FINISH, J_PREEMPTIONS, J_COST, J_STARTED,
+    J_FINISHED, JOB_FIELDS
+};
+enum { SEGMENT_FIELDS = 4, SKIP_FIELDS = 2 }; /* task, release, start, end; task, at [ns] */
+
+typedef struct {
+    /* the task table, in priority order (0 the highest); every task of the control period */
+    int64_t n_tasks, kind[MAX_TASKS];
+    int64_t cost_ns[MAX_TASKS][2]; /* a task's fixed cost: [the mixer fits, it saturates] */
+    int64_t nothing_ns;            /* an activation that found nothing to do */
+    int64_t control_period_ns, grid_ns, grid_steps, held_steps;
+    double equilibrium_u[4];
+    /* the core */
+    int64_t now_ns, last; /* last: the job (row) the core ran last, until it finishes; -1 */
+    int64_t open[MAX_TASKS]; /* each task's unfinished job (its row), -1: none */
+    int64_t remaining_ns[MAX_TASKS], sample_step[MAX_TASKS];
+    double sample[MAX_TASKS][STATE_VALUES]; /* the state sampled at the open job's release */
+    /* the tallies, in arrays Python allocates */
+    int64_t *jobs, n_jobs, jobs_capacity;
+    int64_t *segments, n_segments, segments_capacity;
+    int64_t *skips, n_skips, *solves, n_solves, *responses, n_responses, started, finished;
+    int64_t full; /* a table or the ring was full: the flight stops (never with Python's sizes) */
+    /* what the tasks computed (pending) and published (out) */
+    double position_pending[POSITION_VALUES], position_out[POSITION_VALUES];
+    double mpc_pending[4], mpc_out[4], mpc_pending_solve_ms, attitude_pending[COMMAND_VALUES];
+    int64_t has_position, has_mpc, mpc_pending_solved, attitude_writes;
+    /* the commands to take effect (a ring), and the one in effect */
+    int64_t w_head, w_count, w_grid[MAX_WRITES], w_response[MAX_WRITES];
+    double w_command[MAX_WRITES][COMMAND_VALUES], effect[COMMAND_VALUES];
+    int64_t effect_response;
+    /* the period */
+    int64_t released_step, solved, desktop_ns;
+    double solve_ms, period_state[STATE_VALUES];
+    /* a solve Python does: the task that waits (its sample), and what Python gave */
+    int64_t solve_task, solve_ready, solve_cost_ns, solve_desktop_ns;
+    double solve_given_ms, solve_u[4];
+} Timed;
+
+/* timed_tasks.c: the cost [ns] of task `task`'s job as it starts (what it computes kept
+ * pending); -1: Python must go on (t->solve_task set for a solve; else the controller raises,
+ * STOP_PYTHON in f->stop) */
+int64_t start_task(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f, Timed *t,
+                   int64_t task);
+/* timed_tasks.c: the job of `task` finished at finish_ns: publish, queue its command */
+void finish_task(Timed *t, int64_t task, int64_t row, int64_t finish_ns);
+
+#endif

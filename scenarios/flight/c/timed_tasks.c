@@ -1,0 +1,138 @@
+/* The timed flight's task programs (controller/task_programs.py PidProgram and
+ * mpc_task_programs.py ParallelProgram, inline): what each task computes when its job first
+ * gets the core, from what the others had published then, and what it publishes at its
+ * modelled completion. The controllers' arithmetic is compiled_controllers.c's. */
+#include <math.h>
+
+#include "timed_step.h"
+
+static void copy(double *to, const double *from, int n) {
+    for (int i = 0; i < n; ++i) {
+        to[i] = from[i];
+    }
+}
+
+/* The position task: the PID's setpoint, and (parallel) |e|, alpha and the event trigger's
+ * decision (EventTrigger.should_solve) */
+static int64_t start_position(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f,
+                              Timed *t, int64_t task) {
+    int64_t k = t->sample_step[task];
+    double *out = t->position_pending;
+    if (!pid_setpoint(c, s, f, k, (double)k * c->control_period_s, t->sample[task], out)) {
+        f->stop = STOP_PYTHON;
+        return -1;
+    }
+    out[SETPOINT_VALUES] = s->error_norm_m;
+    out[SETPOINT_VALUES + 1] = s->alpha;
+    out[SETPOINT_VALUES + 2] = 0.0;
+    if (p != NULL) {
+        double error_m = s->error_norm_m;
+        p->steps += 1;
+        int solve = !p->has_plan || p->age_steps >= p->control_horizon ||
+                    error_m > p->delta_m + p->sigma * p->error_at_solve_m;
+        out[SETPOINT_VALUES + 2] = (double)solve;
+    }
+    return t->cost_ns[task][0];
+}
+
+/* The parallel controller's inline MPC task: where the trigger fired, Python solves (the job
+ * waits with t->solve_task set, -1); else the stored plan replayed (EventTrigger.replay) */
+static int64_t start_mpc(MpcChannelState *p, Timed *t, int64_t task) {
+    if (t->position_out[SETPOINT_VALUES + 2] != 0.0) {
+        if (!t->solve_ready) {
+            p->pending_error_m = t->position_out[SETPOINT_VALUES];
+            t->solve_task = task;
+            return -1;
+        }
+        t->solve_ready = 0;
+        copy(t->mpc_pending, t->solve_u, 4);
+        t->mpc_pending_solved = 1;
+        t->mpc_pending_solve_ms = t->solve_given_ms;
+        t->desktop_ns += t->solve_desktop_ns;
+        return t->solve_cost_ns;
+    }
+    p->last_row = p->age_steps;
+    copy(t->mpc_pending, &p->plan_inputs[4 * p->age_steps], 4);
+    p->age_steps += 1;
+    t->mpc_pending_solved = 0;
+    return t->nothing_ns;
+}
+
+/* The attitude task: the PD's torques for the published setpoint from its own sample, the
+ * blend with the MPC channel's input (parallel), the mixer: the command it will write */
+static int64_t start_attitude(const PidParams *c, const PidState *s, const MpcChannelState *p,
+                              Timed *t, int64_t task) {
+    if (!t->has_position) {
+        t->attitude_writes = 0; /* nothing to track yet: the motors hold */
+        return t->nothing_ns;
+    }
+    double u_pid[4], *out = t->attitude_pending;
+    pid_setpoint_torques(c, t->position_out, t->sample[task], u_pid);
+    if (p == NULL) {
+        copy(out, u_pid, 4);
+        out[8] = NAN;
+    } else {
+        const double *u_mpc = t->has_mpc ? t->mpc_out : t->equilibrium_u;
+        double alpha = t->position_out[SETPOINT_VALUES + 1], keep = 1.0 - alpha;
+        for (int i = 0; i < 4; ++i) {
+            out[i] = alpha * u_mpc[i] + keep * u_pid[i];
+        }
+        out[8] = alpha;
+    }
+    int saturated = mix(c, out, &out[4]);
+    out[9] = (s->kp[0] + s->kp[1] + s->kp[2]) / 3.0;
+    out[10] = (s->ki[0] + s->ki[1] + s->ki[2]) / 3.0;
+    out[11] = (s->kd[0] + s->kd[1] + s->kd[2]) / 3.0;
+    t->attitude_writes = 1;
+    return t->cost_ns[task][saturated];
+}
+
+int64_t start_task(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f, Timed *t,
+                   int64_t task) {
+    int64_t begin = now_ns(), cost;
+    switch (t->kind[task]) {
+    case TASK_POSITION:
+        cost = start_position(c, s, p, f, t, task);
+        break;
+    case TASK_MPC:
+        cost = start_mpc(p, t, task);
+        break;
+    default:
+        cost = start_attitude(c, s, p, t, task);
+    }
+    t->desktop_ns += now_ns() - begin;
+    return cost;
+}
+
+void finish_task(Timed *t, int64_t task, int64_t row, int64_t finish_ns) {
+    int64_t *job = &t->jobs[row * JOB_FIELDS];
+    switch (t->kind[task]) {
+    case TASK_POSITION:
+        copy(t->position_out, t->position_pending, POSITION_VALUES);
+        t->has_position = 1;
+        return;
+    case TASK_MPC:
+        copy(t->mpc_out, t->mpc_pending, 4);
+        t->has_mpc = 1;
+        if (t->mpc_pending_solved) {
+            t->solved = 1;
+            t->solve_ms += t->mpc_pending_solve_ms;
+            t->solves[t->n_solves++] = finish_ns;
+        }
+        return;
+    default:
+        if (!t->attitude_writes) {
+            return;
+        }
+        if (t->w_count == MAX_WRITES) { /* never with the tables compiled: said, not dropped */
+            t->full = 1;
+            return;
+        }
+    }
+    int64_t grid = (finish_ns + t->grid_ns - 1) / t->grid_ns; /* the first grid point at or after */
+    int64_t at = (t->w_head + t->w_count) % MAX_WRITES;
+    t->w_grid[at] = grid;
+    t->w_response[at] = grid * t->grid_ns - job[J_RELEASE]; /* from its state's sample */
+    copy(t->w_command[at], t->attitude_pending, COMMAND_VALUES);
+    t->w_count += 1;
+}

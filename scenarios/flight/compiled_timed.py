@@ -1,0 +1,228 @@
+"""Flying a flight's steps compiled on a modelled flight computer (c/timed_step.c): the
+executive's releases, the fixed-priority core, each command at the first grid point at or
+after its completion and the plant on the grid, in chunks of control steps per ctypes call,
+as the executive (timing/executive.py) flies them in Python, which stays the reference.
+
+The cost model stays Python's, a pure function of the work counters: each task's fixed work is
+priced once before the flight, and each MPC solve's work (its iterations, as OSQP counted them)
+when Python has solved it; the C sees costs in whole nanoseconds. Where the parallel
+controller's trigger fires the chunk stops at the MPC task's start, Python solves with OSQP as
+the task program does (ParallelProgram), and the next call goes on from there. At the end the
+executive adopts the C's tallies (Executive.adopt), so the timing report and the timeline are
+the executive's own.
+
+It applies to pid and parallel (the paper's MPC channel, not the offset-free ones) in process
+on any flight computer, with every task of the control period (no fast attitude task, no async
+MPC) and the `skip` overrun policy; elsewhere compiled_timed_flight returns None and the
+executive flies every period in Python (docs/scheduling.md, "The compiled step").
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import time
+
+import numpy as np
+
+from quadcosim.contract import ReferencePreview, VehicleState
+from quadcosim.controller.mpc_task_programs import ParallelProgram
+from quadcosim.controller.task_programs import PidProgram
+from quadcosim.controller.task_work import NOTHING
+from quadcosim.fmu.plant import Plant
+from quadcosim.registry import COMPILED_STEP
+from quadcosim.scenarios.flight.compiled_flight import CHUNK_STEPS, CompiledFlight, wind_table
+from quadcosim.scenarios.flight.compiled_library import load_library
+from quadcosim.scenarios.flight.compiled_pid import CompiledPid, compiled_controller
+from quadcosim.scenarios.flight.compiled_timed_types import (
+    JOB_COLUMNS,
+    MAX_TASKS,
+    SEGMENT_FIELDS,
+    SKIP_FIELDS,
+    TASK_ATTITUDE,
+    TASK_MPC,
+    TASK_POSITION,
+    Timed,
+)
+from quadcosim.scenarios.flight.compiled_types import (
+    STOP_DIVERGED,
+    STOP_DONE,
+    STOP_PYTHON,
+    STOP_SOLVE,
+)
+from quadcosim.scenarios.flight.flight_record import FlightRecord
+from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
+from quadcosim.scenarios.spec.wind import WindModel
+from quadcosim.timing.activation_cost import cost_ns
+from quadcosim.timing.executive import Executive
+from quadcosim.timing.tasks import SKIP
+
+KINDS = {"position": TASK_POSITION, "mpc": TASK_MPC, "attitude": TASK_ATTITUDE}
+"""The tasks the compiled task programs run (timed_tasks.c), by their declared names."""
+
+
+class CompiledTimedFlight(CompiledFlight):
+    """One flight's compiled chunks on the executive's flight computer: fly(k) as
+    CompiledFlight's; `adopt()` hands the tallies to the executive."""
+
+    def __init__(
+        self,
+        pid: CompiledPid,
+        plant: Plant,
+        table: ReferencePreview,
+        wind_n: np.ndarray,
+        record: FlightRecord,
+        bound_sq_m2: float,
+        executive: Executive,
+    ) -> None:
+        super().__init__(pid, plant, table, wind_n, record, bound_sq_m2, math.nan)
+        self.executive = executive
+        steps, tasks = record.steps, executive.tasks
+        jobs = len(tasks) * steps
+        self.jobs = np.full((jobs, len(JOB_COLUMNS)), -1, dtype=np.int64)
+        self.segments = np.zeros((jobs + steps + 1, SEGMENT_FIELDS), dtype=np.int64)
+        self.skips = np.zeros((jobs, SKIP_FIELDS), dtype=np.int64)
+        self.solves = np.zeros(steps, dtype=np.int64)
+        self.responses = np.zeros(steps + 1, dtype=np.int64)
+        self.timed = self._timed(executive, self.interface.held_steps)
+        self._timed_args = (*self._args, ctypes.byref(self.timed))
+        self._fly_timed = pid.library.fly_timed
+        self._adopted = False
+
+    def _timed(self, executive: Executive, held_steps: bool) -> Timed:
+        """The C's Timed: the task table, each task's fixed work priced, the tallies' arrays,
+        the hover command in effect."""
+        program, cost = executive.program, executive.cost
+        timed = Timed(n_tasks=len(executive.tasks), nothing_ns=cost_ns(cost, NOTHING))
+        for index, task in enumerate(executive.tasks):
+            timed.kind[index] = kind = KINDS[task.name]
+            if kind == TASK_POSITION:
+                fixed = (program.position_work,) * 2
+            elif kind == TASK_ATTITUDE:
+                fixed = (program.attitude_work.work(False), program.attitude_work.work(True))
+            else:
+                fixed = (NOTHING, NOTHING)
+            timed.cost_ns[index][:] = [cost_ns(cost, work) for work in fixed]
+            timed.open[index] = -1
+        timed.control_period_ns = executive.control_period_ns
+        timed.grid_ns, timed.grid_steps = executive.grid_ns, executive.grid_steps
+        timed.held_steps = int(held_steps)
+        if isinstance(program, ParallelProgram):
+            timed.equilibrium_u[:] = program.controller.mpc.mpc.equilibrium_input.tolist()
+        timed.last, timed.released_step, timed.solve_task, timed.effect_response = -1, -1, -1, -1
+        initial = executive.initial
+        effect = [*initial.command.thrust_torque, *initial.rotor_thrusts_n]
+        timed.effect[:] = [*effect, initial.command.alpha, *initial.command.gains]
+        for name in ("jobs", "segments", "skips", "solves", "responses"):
+            setattr(timed, name, getattr(self, name).ctypes.data)
+        timed.jobs_capacity, timed.segments_capacity = len(self.jobs), len(self.segments)
+        return timed
+
+    def fly(self, start: int) -> int:
+        """Fly steps start.. to the chunk's end (CompiledFlight.fly); raises the controller's
+        error where its position task raised, the Plant's where the plant refused."""
+        flight, pid = self.flight, self.pid
+        stop = min(start + CHUNK_STEPS, self.steps)
+        before = flight.plant_steps = self.interface.steps_taken()
+        flight.completed_steps = start
+        self._adopted = False
+        pid.load()
+        try:
+            self.interface.require_open()
+            self._fly_timed(*self._timed_args, ctypes.c_int64(start), ctypes.c_int64(stop))
+            while flight.stop == STOP_SOLVE:
+                self._solve()
+                self.interface.require_open()
+                k = ctypes.c_int64(flight.completed_steps)
+                self._fly_timed(*self._timed_args, k, ctypes.c_int64(stop))
+        finally:  # an interrupt after the call still finds the record and the plant as flown
+            pid.store()
+            self.interface.record_steps(flight.plant_steps - before)
+            self.record.completed_steps = flight.completed_steps
+        self.diverged = flight.stop == STOP_DIVERGED
+        if flight.stop == STOP_PYTHON:
+            self._raise_controller_error()
+        if flight.stop not in (STOP_DONE, STOP_DIVERGED):
+            self.interface.raise_for(flight.failed_function, flight.fmi_status)
+        return flight.completed_steps
+
+    def _sample(self, task: int) -> tuple[int, VehicleState]:
+        """The control step and the state an open job of `task` was released with."""
+        values = np.array(self.timed.sample[task], dtype=np.float64)
+        step = int(self.timed.sample_step[task])
+        return step, VehicleState(values[0:3], values[3:6], values[6:9], values[9:12])
+
+    def _solve(self) -> None:
+        """The MPC task's solve the chunk stopped at: as ParallelProgram._run_mpc solves it
+        (CompiledParallel.solve), its work priced by the cost model, handed to the C."""
+        timed, pid = self.timed, self.pid
+        step, state = self._sample(timed.solve_task)
+        begin_ns = time.perf_counter_ns()
+        solve_ms = pid.solve(step * self.period_s, state, self.preview(step))
+        work = self.executive.program.work.plan_work(pid.last_plan)
+        timed.solve_cost_ns = cost_ns(self.executive.cost, work)
+        timed.solve_u[:] = pid.first_input.tolist()
+        timed.solve_given_ms = solve_ms
+        timed.solve_desktop_ns = time.perf_counter_ns() - begin_ns
+        timed.solve_ready = 1
+
+    def _raise_controller_error(self) -> None:
+        """The position task raised at its start (a NaN fuzzy input, time not moving on): its
+        Python twin, from the same state (nothing changed), raises the same error."""
+        if self.timed.full:
+            raise RuntimeError("the compiled step's tallies were full (a bug: please report it)")
+        task = next(i for i in range(self.timed.n_tasks) if self.timed.open[i] >= 0)
+        step, state = self._sample(task)
+        self.pid.controller.attitude_setpoint(step * self.period_s, state, self.preview(step))
+        raise RuntimeError(f"the compiled position task refused step {step}; Python did not")
+
+    def adopt(self) -> None:
+        """The flight's tallies to the executive (Executive.adopt), once after each chunk."""
+        if self._adopted:
+            return
+        timed = self.timed
+        self.executive.adopt(
+            self.jobs[: timed.n_jobs],
+            self.segments[: timed.n_segments],
+            self.skips[: timed.n_skips],
+            self.solves[: timed.n_solves],
+            self.responses[: timed.n_responses],
+            int(timed.now_ns),
+        )
+        self._adopted = True
+
+
+def compiled_timed_flight(
+    implementation: str,
+    transport: object,
+    plant: Plant,
+    table: ReferencePreview,
+    wind: WindModel,
+    record: FlightRecord,
+    bound_sq_m2: float,
+) -> CompiledTimedFlight | None:
+    """The compiled chunks of this flight on its flight computer, or None where the executive
+    flies it in Python (module doc: what applies), or no compiled library on this machine."""
+    if implementation != COMPILED_STEP or type(transport) is not TimedInProcessTransport:
+        return None
+    executive = transport.executive
+    program = executive.program
+    if type(program) is ParallelProgram and program.asynchronous:
+        return None
+    if type(program) not in (PidProgram, ParallelProgram) or executive.computer.overrun != SKIP:
+        return None
+    tasks = executive.tasks
+    if len(tasks) > MAX_TASKS or any(task.name not in KINDS for task in tasks):
+        return None
+    if any(t.period_ns != executive.control_period_ns or t.decl.sporadic for t in tasks):
+        return None
+    library = load_library()
+    if library is None:
+        return None
+    pid = compiled_controller(library, program.controller, program.mixer)
+    if pid is None:
+        return None
+    wind_n = np.ascontiguousarray(wind_table(wind, record.steps, pid.params.control_period_s))
+    flight = CompiledTimedFlight(pid, plant, table, wind_n, record, bound_sq_m2, executive)
+    transport.compiled = flight
+    return flight

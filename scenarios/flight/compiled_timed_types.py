@@ -1,0 +1,74 @@
+"""The C structure of the compiled step on a flight computer (c/timed_step.h's Timed), field for
+field, and its constants: the task kinds, the job table's columns. A field changed there is
+changed here."""
+
+from __future__ import annotations
+
+import ctypes
+
+TASK_POSITION, TASK_MPC, TASK_ATTITUDE = range(3)
+"""timed_step.h's TASK_*: what a task of the table does."""
+MAX_TASKS = 3
+MAX_WRITES = 16
+STATE_VALUES = 12
+COMMAND_VALUES = 12
+SETPOINT_VALUES = 10
+POSITION_VALUES = SETPOINT_VALUES + 3
+JOB_COLUMNS = (
+    "task", "release", "deadline", "start", "finish", "preemptions", "cost", "started",
+    "finished",
+)  # fmt: skip
+"""A row of the job table (timed_step.h J_*; times [ns], -1: not reached; started and
+finished: the order in which jobs started and finished)."""
+SEGMENT_FIELDS, SKIP_FIELDS = 4, 2
+
+I64 = ctypes.c_int64
+F64 = ctypes.c_double
+PTR = ctypes.c_void_p
+
+
+class Timed(ctypes.Structure):
+    """timed_step.h's Timed: the task table and its costs, the core, the tallies' arrays, what
+    the tasks published, the commands waiting for their grid point, the period, a solve."""
+
+    _fields_ = [
+        ("n_tasks", I64),
+        ("kind", I64 * MAX_TASKS),
+        ("cost_ns", (I64 * 2) * MAX_TASKS),
+        ("nothing_ns", I64),
+        *((name, I64) for name in ("control_period_ns", "grid_ns", "grid_steps", "held_steps")),
+        ("equilibrium_u", F64 * 4),
+        ("now_ns", I64),
+        ("last", I64),
+        ("open", I64 * MAX_TASKS),
+        ("remaining_ns", I64 * MAX_TASKS),
+        ("sample_step", I64 * MAX_TASKS),
+        ("sample", (F64 * STATE_VALUES) * MAX_TASKS),
+        ("jobs", PTR), ("n_jobs", I64), ("jobs_capacity", I64),
+        ("segments", PTR), ("n_segments", I64), ("segments_capacity", I64),
+        ("skips", PTR), ("n_skips", I64), ("solves", PTR), ("n_solves", I64),
+        ("responses", PTR), ("n_responses", I64), ("started", I64), ("finished", I64),
+        ("full", I64),
+        ("position_pending", F64 * POSITION_VALUES),
+        ("position_out", F64 * POSITION_VALUES),
+        ("mpc_pending", F64 * 4),
+        ("mpc_out", F64 * 4),
+        ("mpc_pending_solve_ms", F64),
+        ("attitude_pending", F64 * COMMAND_VALUES),
+        *((name, I64) for name in (
+            "has_position", "has_mpc", "mpc_pending_solved", "attitude_writes",
+        )),
+        ("w_head", I64), ("w_count", I64),
+        ("w_grid", I64 * MAX_WRITES), ("w_response", I64 * MAX_WRITES),
+        ("w_command", (F64 * COMMAND_VALUES) * MAX_WRITES),
+        ("effect", F64 * COMMAND_VALUES),
+        ("effect_response", I64),
+        *((name, I64) for name in ("released_step", "solved", "desktop_ns")),
+        ("solve_ms", F64),
+        ("period_state", F64 * STATE_VALUES),
+        *((name, I64) for name in (
+            "solve_task", "solve_ready", "solve_cost_ns", "solve_desktop_ns",
+        )),
+        ("solve_given_ms", F64),
+        ("solve_u", F64 * 4),
+    ]  # fmt: skip
