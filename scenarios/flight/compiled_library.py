@@ -2,8 +2,9 @@
 the controllers, and their shared c/compiled_step.h; on a flight computer c/timed_step.c, the
 core and the grid, with c/timed_tasks.c, the task programs, and c/timed_step.h): compiled at
 first use with the system C compiler into quadcosim's cache, as the plant FMU is (fmu/build.py:
-$CC, the cache, a checksum beside the entry), and loaded with ctypes. A machine where it cannot be built or loaded flies
-the Python reference instead, after a one-line notice (load_library returns None)."""
+$CC, the cache, a checksum beside the entry), and loaded with ctypes. A machine where it cannot
+be built or loaded flies the Python reference instead, after a one-line notice (load_library
+returns None)."""
 
 from __future__ import annotations
 
