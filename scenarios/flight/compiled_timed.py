@@ -6,14 +6,15 @@ as the executive (timing/executive.py) flies them in Python, which stays the ref
 The cost model stays Python's, a pure function of the work counters: each task's fixed work is
 priced once before the flight, and each MPC solve's work (its iterations, as OSQP counted them)
 when Python has solved it; the C sees costs in whole nanoseconds. Where the parallel
-controller's trigger fires the chunk stops at the MPC task's start, Python solves with OSQP as
-the task program does (ParallelProgram), and the next call goes on from there. At the end the
+controller's trigger fires (every MPC task of mpc and cascade) the chunk stops at the MPC
+task's start, Python solves with OSQP as the task program does, and the next call goes on
+from there. At the end the
 executive adopts the C's tallies (Executive.adopt), so the timing report and the timeline are
 the executive's own.
 
-It applies to pid and parallel (the paper's MPC channel, not the offset-free ones) in process
-on any flight computer, with every task of the control period (no fast attitude task, no async
-MPC) and the `skip` overrun policy; elsewhere compiled_timed_flight returns None and the
+It applies to pid, parallel, mpc and cascade (the paper's MPC channel, not the offset-free
+ones) in process on any flight computer, with every task of the control period (no fast
+attitude task, no async MPC) and the `skip` overrun policy; elsewhere compiled_timed_flight returns None and the
 executive flies every period in Python (docs/scheduling.md, "The compiled step").
 """
 
@@ -26,13 +27,14 @@ import time
 import numpy as np
 
 from quadcosim.contract import ReferencePreview, VehicleState
-from quadcosim.controller.mpc_task_programs import ParallelProgram
-from quadcosim.controller.task_programs import PidProgram
+from quadcosim.controller.mpc_task_programs import CascadeProgram, ParallelProgram
+from quadcosim.controller.task_programs import MpcProgram, PidProgram
 from quadcosim.controller.task_work import NOTHING
 from quadcosim.fmu.plant import Plant
 from quadcosim.registry import COMPILED_STEP
 from quadcosim.scenarios.flight.compiled_flight import CHUNK_STEPS, CompiledFlight, wind_table
 from quadcosim.scenarios.flight.compiled_library import load_library
+from quadcosim.scenarios.flight.compiled_mpc import CompiledMpc, compiled_mpc
 from quadcosim.scenarios.flight.compiled_pid import CompiledPid, compiled_controller
 from quadcosim.scenarios.flight.compiled_timed_types import (
     JOB_COLUMNS,
@@ -55,10 +57,13 @@ from quadcosim.scenarios.flight.timed_inproc import TimedInProcessTransport
 from quadcosim.scenarios.spec.wind import WindModel
 from quadcosim.timing.activation_cost import cost_ns
 from quadcosim.timing.executive import Executive
+from quadcosim.timing.programs import Sample
 from quadcosim.timing.tasks import SKIP
 
 KINDS = {"position": TASK_POSITION, "mpc": TASK_MPC, "attitude": TASK_ATTITUDE}
 """The tasks the compiled task programs run (timed_tasks.c), by their declared names."""
+PROGRAMS = (PidProgram, ParallelProgram, MpcProgram, CascadeProgram)
+"""The task programs the compiled step flies (inline; their controllers' compiled twins)."""
 
 
 class CompiledTimedFlight(CompiledFlight):
@@ -67,7 +72,7 @@ class CompiledTimedFlight(CompiledFlight):
 
     def __init__(
         self,
-        pid: CompiledPid,
+        pid: CompiledPid | CompiledMpc,
         plant: Plant,
         table: ReferencePreview,
         wind_n: np.ndarray,
@@ -88,6 +93,8 @@ class CompiledTimedFlight(CompiledFlight):
         self._timed_args = (*self._args, ctypes.byref(self.timed))
         self._fly_timed = pid.library.fly_timed
         self._adopted = False
+        self._plans: dict[int, np.ndarray] = {}
+        """The cascade's plans the C may read, by the id it knows them by (kept alive here)."""
 
     def _timed(self, executive: Executive, held_steps: bool) -> Timed:
         """The C's Timed: the task table, each task's fixed work priced, the tallies' arrays,
@@ -104,6 +111,7 @@ class CompiledTimedFlight(CompiledFlight):
                 fixed = (NOTHING, NOTHING)
             timed.cost_ns[index][:] = [cost_ns(cost, work) for work in fixed]
             timed.open[index] = -1
+        timed.applied_row = timed.applied_id = -1
         timed.control_period_ns = executive.control_period_ns
         timed.grid_ns, timed.grid_steps = executive.grid_ns, executive.grid_steps
         timed.held_steps = int(held_steps)
@@ -137,6 +145,7 @@ class CompiledTimedFlight(CompiledFlight):
                 self._fly_timed(*self._timed_args, k, ctypes.c_int64(stop))
         finally:  # an interrupt after the call still finds the record and the plant as flown
             pid.store()
+            self._note_applied()
             self.interface.record_steps(flight.plant_steps - before)
             self.record.completed_steps = flight.completed_steps
         self.diverged = flight.stop == STOP_DIVERGED
@@ -153,18 +162,48 @@ class CompiledTimedFlight(CompiledFlight):
         return step, VehicleState(values[0:3], values[3:6], values[6:9], values[9:12])
 
     def _solve(self) -> None:
-        """The MPC task's solve the chunk stopped at: as ParallelProgram._run_mpc solves it
-        (CompiledParallel.solve), its work priced by the cost model, handed to the C."""
-        timed, pid = self.timed, self.pid
+        """The MPC task's solve the chunk stopped at, as its task program solves it (the
+        parallel: CompiledParallel.solve; the pure MPC: MpcProgram.run itself; the cascade:
+        CascadeProgram.run's plan), its work priced by the cost model, handed to the C."""
+        timed, program, cost = self.timed, self.executive.program, self.executive.cost
         step, state = self._sample(timed.solve_task)
+        t_s, reference = step * self.period_s, self.preview(step)
         begin_ns = time.perf_counter_ns()
-        solve_ms = pid.solve(step * self.period_s, state, self.preview(step))
-        work = self.executive.program.work.plan_work(pid.last_plan)
-        timed.solve_cost_ns = cost_ns(self.executive.cost, work)
-        timed.solve_u[:] = pid.first_input.tolist()
-        timed.solve_given_ms = solve_ms
+        if isinstance(program, ParallelProgram):
+            timed.solve_given_ms = self.pid.solve(t_s, state, reference)
+            timed.solve_cost_ns = cost_ns(cost, program.work.plan_work(self.pid.last_plan))
+            timed.solve_u[:] = self.pid.first_input.tolist()
+        elif isinstance(program, MpcProgram):
+            activation = program.run("mpc", Sample(step, t_s, state, reference), None, cost)
+            command = activation.command
+            values = [*command.thrust_torque, *activation.rotor_thrusts_n]
+            timed.solve_command[:] = [*values, command.alpha, *command.gains]
+            timed.solve_given_ms = activation.solve_ms
+            timed.solve_cost_ns = cost_ns(cost, activation.work)
+        else:
+            self._note_applied()
+            channel = program.controller.channel
+            channel.observe(state)
+            plan = channel.plan(t_s, state, reference)
+            inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
+            plan_id = timed.solve_plan_id + 1
+            self._plans = {i: p for i, p in self._plans.items() if i >= timed.plan_out_id}
+            self._plans[plan_id] = inputs
+            timed.solve_plan, timed.solve_plan_rows = inputs.ctypes.data, len(inputs)
+            timed.solve_plan_id = plan_id
+            timed.solve_given_ms = plan.solve_ms
+            timed.solve_cost_ns = cost_ns(cost, program.work.plan_work(plan))
         timed.solve_desktop_ns = time.perf_counter_ns() - begin_ns
         timed.solve_ready = 1
+
+    def _note_applied(self) -> None:
+        """The cascade's channel told the plan input its attitude task applied last
+        (MpcChannel.note_applied: the next plan starts from it), as CascadeProgram tells it."""
+        timed = self.timed
+        if timed.applied_row >= 0:
+            inputs = self._plans[timed.applied_id]
+            self.executive.program.controller.channel.note_applied(inputs[timed.applied_row])
+            timed.applied_row = -1
 
     def _raise_controller_error(self) -> None:
         """The position task raised at its start (a NaN fuzzy input, time not moving on): its
@@ -207,9 +246,9 @@ def compiled_timed_flight(
         return None
     executive = transport.executive
     program = executive.program
-    if type(program) is ParallelProgram and program.asynchronous:
+    if type(program) in (ParallelProgram, CascadeProgram) and program.asynchronous:
         return None
-    if type(program) not in (PidProgram, ParallelProgram) or executive.computer.overrun != SKIP:
+    if type(program) not in PROGRAMS or executive.computer.overrun != SKIP:
         return None
     tasks = executive.tasks
     if len(tasks) > MAX_TASKS or any(task.name not in KINDS for task in tasks):
@@ -219,7 +258,9 @@ def compiled_timed_flight(
     library = load_library()
     if library is None:
         return None
-    pid = compiled_controller(library, program.controller, program.mixer)
+    pid = compiled_controller(library, program.controller, program.mixer) or compiled_mpc(
+        library, program.controller, program.mixer
+    )
     if pid is None:
         return None
     wind_n = np.ascontiguousarray(wind_table(wind, record.steps, pid.params.control_period_s))

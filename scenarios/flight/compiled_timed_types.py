@@ -71,4 +71,12 @@ class Timed(ctypes.Structure):
         )),
         ("solve_given_ms", F64),
         ("solve_u", F64 * 4),
+        ("solve_command", F64 * COMMAND_VALUES),
+        ("solve_plan", PTR),
+        ("solve_plan_rows", I64), ("solve_plan_id", I64),
+        ("plan_pending", PTR), ("plan_out", PTR),
+        *((name, I64) for name in (
+            "plan_pending_rows", "plan_out_rows", "plan_pending_step", "plan_out_step",
+            "plan_pending_id", "plan_out_id", "has_plan_out", "applied_row", "applied_id",
+        )),
     ]  # fmt: skip

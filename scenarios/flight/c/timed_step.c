@@ -101,7 +101,7 @@ static int run_until(const PidParams *c, PidState *s, MpcChannelState *p, Flight
         job[J_FINISHED] = t->finished++;
         t->open[task] = -1;
         t->last = -1;
-        finish_task(t, task, row, end);
+        finish_task(t, p, task, row, end);
     }
     t->now_ns = now > until_ns ? now : until_ns;
     return 1;

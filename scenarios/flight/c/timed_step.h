@@ -53,6 +53,13 @@ typedef struct {
     /* a solve Python does: the task that waits (its sample), and what Python gave */
     int64_t solve_task, solve_ready, solve_cost_ns, solve_desktop_ns;
     double solve_given_ms, solve_u[4];
+    double solve_command[COMMAND_VALUES]; /* the pure MPC's: its command and rotor thrusts */
+    const double *solve_plan; /* the cascade's: the plan's inputs (rows of 4), Python's id */
+    int64_t solve_plan_rows, solve_plan_id;
+    /* the cascade's plans: solved (pending), in use (out), and the row the attitude applied */
+    const double *plan_pending, *plan_out;
+    int64_t plan_pending_rows, plan_out_rows, plan_pending_step, plan_out_step;
+    int64_t plan_pending_id, plan_out_id, has_plan_out, applied_row, applied_id;
 } Timed;
 
 /* timed_tasks.c: the cost [ns] of task `task`'s job as it starts (what it computes kept
@@ -61,6 +68,7 @@ typedef struct {
 int64_t start_task(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f, Timed *t,
                    int64_t task);
 /* timed_tasks.c: the job of `task` finished at finish_ns: publish, queue its command */
-void finish_task(Timed *t, int64_t task, int64_t row, int64_t finish_ns);
+void finish_task(Timed *t, const MpcChannelState *p, int64_t task, int64_t row,
+                 int64_t finish_ns);
 
 #endif

@@ -35,9 +35,30 @@ static int64_t start_position(const PidParams *c, PidState *s, MpcChannelState *
     return t->cost_ns[task][0];
 }
 
-/* The parallel controller's inline MPC task: where the trigger fired, Python solves (the job
- * waits with t->solve_task set, -1); else the stored plan replayed (EventTrigger.replay) */
+/* The MPC task: Python solves (the job waits with t->solve_task set, -1) every time (the pure
+ * MPC: its whole activation, MpcProgram.run; the cascade: its plan) or where the parallel
+ * controller's trigger fired; else the parallel's stored plan replayed (EventTrigger.replay) */
 static int64_t start_mpc(MpcChannelState *p, Timed *t, int64_t task) {
+    if (p->kind != KIND_PARALLEL) {
+        if (!t->solve_ready) {
+            t->solve_task = task;
+            return -1;
+        }
+        t->solve_ready = 0;
+        t->mpc_pending_solved = 1;
+        t->mpc_pending_solve_ms = t->solve_given_ms;
+        t->desktop_ns += t->solve_desktop_ns;
+        if (p->kind == KIND_MPC) {
+            copy(t->attitude_pending, t->solve_command, COMMAND_VALUES);
+            t->attitude_writes = 1;
+        } else {
+            t->plan_pending = t->solve_plan;
+            t->plan_pending_rows = t->solve_plan_rows;
+            t->plan_pending_id = t->solve_plan_id;
+            t->plan_pending_step = t->sample_step[task];
+        }
+        return t->solve_cost_ns;
+    }
     if (t->position_out[SETPOINT_VALUES + 2] != 0.0) {
         if (!t->solve_ready) {
             p->pending_error_m = t->position_out[SETPOINT_VALUES];
@@ -58,10 +79,35 @@ static int64_t start_mpc(MpcChannelState *p, Timed *t, int64_t task) {
     return t->nothing_ns;
 }
 
+/* The cascade's attitude task (CascadeProgram.run): the plan in use at its age, its thrust and
+ * the attitude loop's torques for its roll, pitch and yaw, the mixer */
+static int64_t start_cascade_attitude(const PidParams *c, const MpcChannelState *p, Timed *t,
+                                      int64_t task) {
+    if (!t->has_plan_out) {
+        t->attitude_writes = 0; /* no plan yet: the motors hold */
+        return t->nothing_ns;
+    }
+    int64_t age = t->sample_step[task] - t->plan_out_step, last = t->plan_out_rows - 1;
+    int64_t row = age < 0 ? 0 : (age > last ? last : age);
+    double *out = t->attitude_pending;
+    t->applied_row = row;
+    t->applied_id = t->plan_out_id;
+    finish_solved_step(c, p, t->sample[task], &t->plan_out[4 * row], out);
+    int saturated = mix(c, out, &out[4]);
+    for (int i = 8; i < COMMAND_VALUES; ++i) {
+        out[i] = NAN;
+    }
+    t->attitude_writes = 1;
+    return t->cost_ns[task][saturated];
+}
+
 /* The attitude task: the PD's torques for the published setpoint from its own sample, the
  * blend with the MPC channel's input (parallel), the mixer: the command it will write */
 static int64_t start_attitude(const PidParams *c, const PidState *s, const MpcChannelState *p,
                               Timed *t, int64_t task) {
+    if (p != NULL && p->kind == KIND_CASCADE) {
+        return start_cascade_attitude(c, p, t, task);
+    }
     if (!t->has_position) {
         t->attitude_writes = 0; /* nothing to track yet: the motors hold */
         return t->nothing_ns;
@@ -104,30 +150,40 @@ int64_t start_task(const PidParams *c, PidState *s, MpcChannelState *p, Flight *
     return cost;
 }
 
-void finish_task(Timed *t, int64_t task, int64_t row, int64_t finish_ns) {
+void finish_task(Timed *t, const MpcChannelState *p, int64_t task, int64_t row,
+                 int64_t finish_ns) {
     int64_t *job = &t->jobs[row * JOB_FIELDS];
-    switch (t->kind[task]) {
-    case TASK_POSITION:
+    if (t->kind[task] == TASK_POSITION) {
         copy(t->position_out, t->position_pending, POSITION_VALUES);
         t->has_position = 1;
         return;
-    case TASK_MPC:
-        copy(t->mpc_out, t->mpc_pending, 4);
-        t->has_mpc = 1;
+    }
+    if (t->kind[task] == TASK_MPC) {
+        if (p->kind == KIND_PARALLEL) {
+            copy(t->mpc_out, t->mpc_pending, 4);
+            t->has_mpc = 1;
+        } else if (p->kind == KIND_CASCADE) {
+            t->plan_out = t->plan_pending;
+            t->plan_out_rows = t->plan_pending_rows;
+            t->plan_out_step = t->plan_pending_step;
+            t->plan_out_id = t->plan_pending_id;
+            t->has_plan_out = 1;
+        }
         if (t->mpc_pending_solved) {
             t->solved = 1;
             t->solve_ms += t->mpc_pending_solve_ms;
             t->solves[t->n_solves++] = finish_ns;
         }
+        if (p->kind != KIND_MPC) {
+            return;
+        }
+    }
+    if (!t->attitude_writes) { /* the task that writes the motors found nothing to do */
         return;
-    default:
-        if (!t->attitude_writes) {
-            return;
-        }
-        if (t->w_count == MAX_WRITES) { /* never with the tables compiled: said, not dropped */
-            t->full = 1;
-            return;
-        }
+    }
+    if (t->w_count == MAX_WRITES) { /* never with the tables compiled: said, not dropped */
+        t->full = 1;
+        return;
     }
     int64_t grid = (finish_ns + t->grid_ns - 1) / t->grid_ns; /* the first grid point at or after */
     int64_t at = (t->w_head + t->w_count) % MAX_WRITES;
