@@ -14,8 +14,9 @@ the executive's own.
 
 It applies to pid, parallel, mpc and cascade (the paper's MPC channel, not the offset-free
 ones) in process on any flight computer, with every task of the control period (no fast
-attitude task, no async MPC) and the `skip` overrun policy; elsewhere compiled_timed_flight returns None and the
-executive flies every period in Python (docs/scheduling.md, "The compiled step").
+attitude task, no async MPC) and the `skip` overrun policy; elsewhere compiled_timed_flight
+returns None and the executive flies every period in Python (docs/scheduling.md, "The
+compiled step").
 """
 
 from __future__ import annotations
