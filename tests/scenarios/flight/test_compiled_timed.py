@@ -47,8 +47,10 @@ def _flight(controller: str, target, step: str, scenario=None):
 
 
 def _timing(result) -> str:
-    """The timing block as text: NaNs compare equal, any other difference shows."""
-    return json.dumps(result.timing, sort_keys=True)
+    """The timing block as text, the target's name left out (a file's path names it): NaNs
+    compare equal, any other difference shows."""
+    timing = {key: value for key, value in result.timing.items() if key != "flight_computer"}
+    return json.dumps(timing, sort_keys=True)
 
 
 @pytest.fixture(scope="module")
@@ -87,21 +89,23 @@ def test_compiled_trajectories_on_a_target_are_within_the_pins_tolerance(
     assert not results_tool.moved(cell[PYTHON_STEP], cell[COMPILED_STEP], tolerance)
 
 
-def test_the_comparison_catches_a_one_percent_cost_change(flights, tmp_path):
-    """The negative control: stm32f405 with one kernel 1 % dearer is another timing block."""
-    key, factor = CHANGED_FIGURE
+@pytest.mark.parametrize(("factor", "same"), [(1.0, True), (CHANGED_FIGURE[1], False)])
+def test_the_comparison_catches_a_one_percent_cost_change(flights, tmp_path, factor, same):
+    """The negative control: stm32f405's file copied flies the same timing block; with one
+    kernel 1 % dearer, another."""
+    key = CHANGED_FIGURE[0]
     lines = (SHIPPED_FOLDER / "stm32f405.toml").read_text().splitlines()
     changed = [
         f"{key} = {float(line.split('=')[1]) * factor!r}" if line.startswith(f"{key} =") else line
         for line in lines
     ]
-    assert changed != lines
-    target = tmp_path / "stm32f405-dearer.toml"
+    assert (changed == lines) == same
+    target = tmp_path / "stm32f405-copy.toml"
     target.write_text("\n".join(changed) + "\n")
-    dearer, transport = _flight("pid", str(target), COMPILED_STEP)
+    flown, transport = _flight("pid", str(target), COMPILED_STEP)
     assert transport.compiled is not None
     (python, _), _ = flights["pid", "stm32f405"].values()
-    assert _timing(dearer) != _timing(python)
+    assert (_timing(flown) == _timing(python)) == same
 
 
 @pytest.mark.parametrize(
