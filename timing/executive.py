@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from time import perf_counter_ns
 from typing import Any
@@ -28,6 +29,7 @@ from quadcosim.timing.activation_cost import ActivationCost, cost_ns
 from quadcosim.timing.deployment import Deployment, to_ns
 from quadcosim.timing.programs import Sample, TaskProgram
 from quadcosim.timing.scheduler import Core, Job, Segment
+from quadcosim.timing.table_rows import TableRows
 from quadcosim.timing.task_stats import (
     TaskCounts,
     demand_warning,
@@ -44,11 +46,12 @@ class Timeline:
     """What the timing figures draw: every execution segment (task, release, start, end
     [ns]), every job (task, release, deadline, start, finish [ns, None: not reached],
     preemptions), every skipped release (task, release [ns]), the tasks in priority order, and
-    the instants [ns] at which an MPC solve completed."""
+    the instants [ns] at which an MPC solve completed. A compiled flight's segments and jobs are
+    TableRows (made into tuples when first read), equal to the tuples the executive makes."""
 
     tasks: tuple[str, ...]
-    segments: tuple[Segment, ...]
-    jobs: tuple[tuple[str, int, int, int | None, int | None, int], ...]
+    segments: Sequence[Segment]
+    jobs: Sequence[tuple[str, int, int, int | None, int | None, int]]
     skips: tuple[tuple[str, int], ...]
     solves_ns: tuple[int, ...]
     control_period_ns: int
@@ -128,6 +131,10 @@ class Executive:
         """Commands to take effect: (grid index, rotor thrusts, command, response [ns])."""
         self._in_effect = (self.initial.rotor_thrusts_n, self.initial.command, -1)
         self._jobs: list[Job] = []
+        self._job_rows: TableRows | None = None
+        self._segment_rows: TableRows | None = None
+        """The jobs and segments of a flight the executive adopted (adopt), else None: those of
+        self._jobs and self.core."""
         self._skips: list[tuple[str, int]] = []
         self._solves_ns: list[int] = []
         self._command_response_ns: list[int] = []
@@ -285,16 +292,18 @@ class Executive:
         commands' response times [ns] in the order they took effect, and the core's time."""
         tasks = self.tasks
         self.counts = {task.name: TaskCounts(task) for task in tasks}
-        self._jobs, unfinished = [], []
-        for task_index, release, deadline, start, finish, preemptions, cost, _, _ in jobs.tolist():
+        names = np.array([task.name for task in tasks], dtype=object)
+        columns = (names[jobs[:, 0]], *(jobs[:, i] for i in (1, 2, 3, 4, 5)))
+        self._jobs = []
+        self._job_rows = TableRows(columns, nullable=(3, 4))
+        unfinished = []
+        for task_index, release, deadline, start, _, preemptions, cost, _, _ in jobs[
+            jobs[:, 4] < 0
+        ].tolist():
             job = Job(tasks[task_index], release, deadline, preemptions=preemptions)
             if start >= 0:
                 job.start_ns, job.cost_ns = start, cost
-            if finish >= 0:
-                job.finish_ns = finish
-            else:
-                unfinished.append(job)
-            self._jobs.append(job)
+            unfinished.append(job)
         for index, task in enumerate(tasks):
             counts, mine = self.counts[task.name], jobs[jobs[:, 0] == index]
             started = mine[mine[:, 3] >= 0]
@@ -311,8 +320,8 @@ class Executive:
         self._skips = [(tasks[index].name, at) for index, at in skips.tolist()]
         self._solves_ns = solves_ns.tolist()
         self._command_response_ns = responses_ns.tolist()
-        rows = segments.tolist()
-        self.core.adopt(now_ns, [(tasks[i].name, r, a, b) for i, r, a, b in rows], unfinished)
+        self._segment_rows = TableRows((names[segments[:, 0]], *segments[:, 1:].T))
+        self.core.adopt(now_ns, [], unfinished)
 
     # ---- what the flight reports ----------------------------------------------------------
     def report(self, steps: int) -> dict[str, Any]:
@@ -346,11 +355,15 @@ class Executive:
         """Everything the core did this flight, for the figures."""
         return Timeline(
             tasks=tuple(task.name for task in self.tasks),
-            segments=tuple(self.core.segments),
+            segments=tuple(self.core.segments)
+            if self._segment_rows is None
+            else self._segment_rows,
             jobs=tuple(
                 (j.task.name, j.release_ns, j.deadline_ns, j.start_ns, j.finish_ns, j.preemptions)
                 for j in self._jobs
-            ),
+            )
+            if self._job_rows is None
+            else self._job_rows,
             skips=tuple(self._skips),
             solves_ns=tuple(self._solves_ns),
             control_period_ns=self.control_period_ns,

@@ -42,7 +42,8 @@ def times_ms(values_ns: list[int]) -> dict[str, float]:
     if not values_ns:
         return {**{name: math.nan for name, _ in PERCENTILES}, "max": math.nan}
     array = np.asarray(values_ns, dtype=float) / NS_PER_MS
-    out = {name: float(np.percentile(array, q)) for name, q in PERCENTILES}
+    values = np.percentile(array, [q for _, q in PERCENTILES])  # one sort for both
+    out = {name: float(value) for (name, _), value in zip(PERCENTILES, values, strict=True)}
     out["max"] = float(array.max())
     return out
 

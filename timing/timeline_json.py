@@ -3,15 +3,15 @@ what its modelled core did to the simulator (in its exit summary)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from typing import Any
 
 from quadcosim.timing.executive import Timeline
 
 
 def timeline_document(timeline: Timeline) -> dict[str, Any]:
-    """The timeline's fields as lists (JSON-ready)."""
-    return asdict(timeline)
+    """The timeline's fields as lists (JSON-ready; a compiled flight's TableRows as tuples)."""
+    return asdict(replace(timeline, segments=tuple(timeline.segments), jobs=tuple(timeline.jobs)))
 
 
 def timeline_from_document(document: dict[str, Any]) -> Timeline:
