@@ -137,7 +137,7 @@ class Executive:
         self._jobs and self.core."""
         self._skips: list[tuple[str, int]] = []
         self._solves_ns: list[int] = []
-        self._command_response_ns: list[int] = []
+        self._command_response_ns: list[int] | np.ndarray = []
         self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
         self._period: Sample | None = None
 
@@ -281,46 +281,50 @@ class Executive:
         skips: np.ndarray,
         solves_ns: np.ndarray,
         responses_ns: np.ndarray,
+        start_costs_ns: np.ndarray,
         now_ns: int,
     ) -> None:
         """Take the tallies of a flight the compiled step flew with this executive's tasks
         (scenarios/flight/compiled_timed.py), so report() and timeline() say what they would
         had the executive flown it: the job table (rows: the task's index in priority order,
-        release, deadline, start, finish, preemptions, cost [ns; -1: not reached], the order
-        it started and finished in), the segments (task index, release, start, end [ns]), the
-        skipped releases (task index, at [ns]), the solves' completions [ns], the applied
-        commands' response times [ns] in the order they took effect, and the core's time."""
+        release, deadline, start, finish, preemptions, cost [ns; -1: not reached]), the
+        segments (task index, release, start, end [ns]), the skipped releases (task index, at
+        [ns]), the solves' completions [ns], the applied commands' response times [ns] in the
+        order they took effect, each job's (task index, cost [ns]) in the order the jobs
+        started, and the core's time."""
         tasks = self.tasks
-        self.counts = {task.name: TaskCounts(task) for task in tasks}
-        names = np.array([task.name for task in tasks], dtype=object)
-        columns = (names[jobs[:, 0]], *(jobs[:, i] for i in (1, 2, 3, 4, 5)))
+        names = [task.name for task in tasks]
         self._jobs = []
-        self._job_rows = TableRows(columns, nullable=(3, 4))
+        self._job_rows = TableRows(
+            (jobs[:, 0], *(jobs[:, i] for i in (1, 2, 3, 4, 5))), names, nullable=(3, 4)
+        )
         unfinished = []
-        for task_index, release, deadline, start, _, preemptions, cost, _, _ in jobs[
+        for task_index, release, deadline, start, _, preemptions, cost in jobs[
             jobs[:, 4] < 0
         ].tolist():
             job = Job(tasks[task_index], release, deadline, preemptions=preemptions)
             if start >= 0:
                 job.start_ns, job.cost_ns = start, cost
             unfinished.append(job)
+        task_of, finish, deadline = jobs[:, 0], jobs[:, 4], jobs[:, 2]
+        done, late = finish >= 0, finish > deadline
+        released = np.bincount(task_of, minlength=len(tasks))
+        skipped = np.bincount(skips[:, 0], minlength=len(tasks))
+        self.counts = {}
         for index, task in enumerate(tasks):
-            counts, mine = self.counts[task.name], jobs[jobs[:, 0] == index]
-            started = mine[mine[:, 3] >= 0]
-            started = started[np.argsort(started[:, 7], kind="stable")]
-            done = mine[mine[:, 4] >= 0]
-            done = done[np.argsort(done[:, 8], kind="stable")]
-            counts.released, counts.completed = len(mine), len(done)
-            counts.skipped = int(np.count_nonzero(skips[:, 0] == index))
-            counts.late = int(np.count_nonzero(done[:, 4] > done[:, 2]))
-            counts.preemptions = int(done[:, 5].sum())
-            counts.cost_ns = started[:, 6].tolist()
-            counts.busy_ns = int(started[:, 6].sum())
-            counts.response_ns = (done[:, 4] - done[:, 1]).tolist()
+            counts = self.counts[task.name] = TaskCounts(task)
+            mine = done & (task_of == index)
+            cost = start_costs_ns[start_costs_ns[:, 0] == index, 1]
+            counts.released, counts.skipped = int(released[index]), int(skipped[index])
+            counts.completed = int(np.count_nonzero(mine))
+            counts.late = int(np.count_nonzero(mine & late))
+            counts.preemptions = int(jobs[mine, 5].sum())
+            counts.cost_ns, counts.busy_ns = cost, int(cost.sum())  # arrays: task_stats reads
+            counts.response_ns = finish[mine] - jobs[mine, 1]  # them as they are
         self._skips = [(tasks[index].name, at) for index, at in skips.tolist()]
         self._solves_ns = solves_ns.tolist()
-        self._command_response_ns = responses_ns.tolist()
-        self._segment_rows = TableRows((names[segments[:, 0]], *segments[:, 1:].T))
+        self._command_response_ns = responses_ns.copy()
+        self._segment_rows = TableRows(tuple(segments.T), names)
         self.core.adopt(now_ns, [], unfinished)
 
     # ---- what the flight reports ----------------------------------------------------------

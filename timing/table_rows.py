@@ -11,14 +11,19 @@ import numpy as np
 
 
 class TableRows(Sequence):
-    """The rows of columns (arrays or lists of equal length) as tuples, in order; `absent`: a
-    value of the columns at indices `nullable` that reads as None (a time not reached). Equal to
-    any sequence of the same rows, hashable as the tuple of them."""
+    """The rows of columns (arrays or lists of equal length) as tuples, in order; `labels`:
+    column 0 holds indices into them (a task's index: its name); `absent`: a value of the
+    columns at indices `nullable` that reads as None (a time not reached). Equal to any
+    sequence of the same rows, hashable as the tuple of them."""
 
     def __init__(
-        self, columns: Sequence[Any], nullable: tuple[int, ...] = (), absent: int = -1
+        self,
+        columns: Sequence[Any],
+        labels: Sequence[str] | None = None,
+        nullable: tuple[int, ...] = (),
+        absent: int = -1,
     ) -> None:
-        self._columns = columns
+        self._columns, self._labels = columns, labels
         self._nullable, self._absent = nullable, absent
         self._rows: tuple[tuple, ...] | None = None
 
@@ -27,7 +32,9 @@ class TableRows(Sequence):
         if self._rows is None:
             columns = []
             for index, column in enumerate(self._columns):
-                if index in self._nullable:
+                if index == 0 and self._labels is not None:
+                    column = np.array(self._labels, dtype=object)[np.asarray(column)]
+                elif index in self._nullable:
                     array = np.asarray(column)
                     column = np.where(array != self._absent, array.astype(object), None)
                 columns.append(column.tolist() if isinstance(column, np.ndarray) else column)

@@ -5,6 +5,7 @@ execution times, CPU utilisation, and the warnings a user must see (docs/schedul
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,7 +24,9 @@ MISS_WARNING_FRACTION = 0.0
 @dataclass
 class TaskCounts:
     """One task's tally (times in ns); last_work and last_cost_ns: the work of its last
-    activation and what it cost (a task's fixed work comes back as the same object)."""
+    activation and what it cost (a task's fixed work comes back as the same object).
+    response_ns and cost_ns are arrays where the executive adopted a compiled flight's
+    tallies (Executive.adopt)."""
 
     task: Task
     released: int = 0
@@ -34,12 +37,13 @@ class TaskCounts:
     busy_ns: int = 0
     last_cost_ns: int = 0
     last_work: object = None
-    response_ns: list[int] = field(default_factory=list)
-    cost_ns: list[int] = field(default_factory=list)
+    response_ns: list[int] | np.ndarray = field(default_factory=list)
+    cost_ns: list[int] | np.ndarray = field(default_factory=list)
 
 
-def times_ms(values_ns: list[int]) -> dict[str, float]:
-    if not values_ns:
+def times_ms(values_ns: Sequence[int] | np.ndarray) -> dict[str, float]:
+    """p50, p99 and max [ms] of times [ns] (NaN without any)."""
+    if len(values_ns) == 0:
         return {**{name: math.nan for name, _ in PERCENTILES}, "max": math.nan}
     array = np.asarray(values_ns, dtype=float) / NS_PER_MS
     values = np.percentile(array, [q for _, q in PERCENTILES])  # one sort for both

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import time
 
 import numpy as np
 
@@ -90,6 +89,7 @@ class CompiledTimedFlight(CompiledFlight):
         self.skips = np.zeros((jobs, SKIP_FIELDS), dtype=np.int64)
         self.solves = np.zeros(steps, dtype=np.int64)
         self.responses = np.zeros(steps + 1, dtype=np.int64)
+        self.start_costs = np.zeros((jobs, 2), dtype=np.int64)
         self.timed = self._timed(executive, self.interface.held_steps)
         self._timed_args = (*self._args, ctypes.byref(self.timed))
         self._fly_timed = pid.library.fly_timed
@@ -122,7 +122,7 @@ class CompiledTimedFlight(CompiledFlight):
         initial = executive.initial
         effect = [*initial.command.thrust_torque, *initial.rotor_thrusts_n]
         timed.effect[:] = [*effect, initial.command.alpha, *initial.command.gains]
-        for name in ("jobs", "segments", "skips", "solves", "responses"):
+        for name in ("jobs", "segments", "skips", "solves", "responses", "start_costs"):
             setattr(timed, name, getattr(self, name).ctypes.data)
         timed.jobs_capacity, timed.segments_capacity = len(self.jobs), len(self.segments)
         return timed
@@ -169,7 +169,6 @@ class CompiledTimedFlight(CompiledFlight):
         timed, program, cost = self.timed, self.executive.program, self.executive.cost
         step, state = self._sample(timed.solve_task)
         t_s, reference = step * self.period_s, self.preview(step)
-        begin_ns = time.perf_counter_ns()
         if isinstance(program, ParallelProgram):
             timed.solve_given_ms = self.pid.solve(t_s, state, reference)
             timed.solve_cost_ns = cost_ns(cost, program.work.plan_work(self.pid.last_plan))
@@ -194,7 +193,6 @@ class CompiledTimedFlight(CompiledFlight):
             timed.solve_plan_id = plan_id
             timed.solve_given_ms = plan.solve_ms
             timed.solve_cost_ns = cost_ns(cost, program.work.plan_work(plan))
-        timed.solve_desktop_ns = time.perf_counter_ns() - begin_ns
         timed.solve_ready = 1
 
     def _note_applied(self) -> None:
@@ -227,6 +225,7 @@ class CompiledTimedFlight(CompiledFlight):
             self.skips[: timed.n_skips],
             self.solves[: timed.n_solves],
             self.responses[: timed.n_responses],
+            self.start_costs[: timed.started],
             int(timed.now_ns),
         )
         self._adopted = True

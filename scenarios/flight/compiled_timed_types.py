@@ -14,12 +14,8 @@ STATE_VALUES = 12
 COMMAND_VALUES = 12
 SETPOINT_VALUES = 10
 POSITION_VALUES = SETPOINT_VALUES + 3
-JOB_COLUMNS = (
-    "task", "release", "deadline", "start", "finish", "preemptions", "cost", "started",
-    "finished",
-)  # fmt: skip
-"""A row of the job table (timed_step.h J_*; times [ns], -1: not reached; started and
-finished: the order in which jobs started and finished)."""
+JOB_COLUMNS = ("task", "release", "deadline", "start", "finish", "preemptions", "cost")
+"""A row of the job table (timed_step.h J_*; times [ns], -1: not reached)."""
 SEGMENT_FIELDS, SKIP_FIELDS = 4, 2
 
 I64 = ctypes.c_int64
@@ -47,7 +43,7 @@ class Timed(ctypes.Structure):
         ("jobs", PTR), ("n_jobs", I64), ("jobs_capacity", I64),
         ("segments", PTR), ("n_segments", I64), ("segments_capacity", I64),
         ("skips", PTR), ("n_skips", I64), ("solves", PTR), ("n_solves", I64),
-        ("responses", PTR), ("n_responses", I64), ("started", I64), ("finished", I64),
+        ("responses", PTR), ("n_responses", I64), ("start_costs", PTR), ("started", I64),
         ("full", I64),
         ("position_pending", F64 * POSITION_VALUES),
         ("position_out", F64 * POSITION_VALUES),
@@ -63,11 +59,11 @@ class Timed(ctypes.Structure):
         ("w_command", (F64 * COMMAND_VALUES) * MAX_WRITES),
         ("effect", F64 * COMMAND_VALUES),
         ("effect_response", I64),
-        *((name, I64) for name in ("released_step", "solved", "desktop_ns")),
+        *((name, I64) for name in ("released_step", "solved", "desktop_ns", "period_begin_ns")),
         ("solve_ms", F64),
         ("period_state", F64 * STATE_VALUES),
         *((name, I64) for name in (
-            "solve_task", "solve_ready", "solve_cost_ns", "solve_desktop_ns",
+            "solve_task", "solve_ready", "solve_cost_ns",
         )),
         ("solve_given_ms", F64),
         ("solve_u", F64 * 4),

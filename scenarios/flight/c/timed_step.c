@@ -26,7 +26,7 @@ static void release(Timed *t, int64_t task, int64_t at_ns, int64_t k, const doub
     job[J_TASK] = task;
     job[J_RELEASE] = at_ns;
     job[J_DEADLINE] = at_ns + t->control_period_ns;
-    job[J_START] = job[J_FINISH] = job[J_COST] = job[J_STARTED] = job[J_FINISHED] = -1;
+    job[J_START] = job[J_FINISH] = job[J_COST] = -1;
     job[J_PREEMPTIONS] = 0;
     t->open[task] = row;
     t->sample_step[task] = k;
@@ -75,7 +75,6 @@ static int run_until(const PidParams *c, PidState *s, MpcChannelState *p, Flight
         if (job[J_COST] < 0) {
             if (job[J_START] < 0) {
                 job[J_START] = now;
-                job[J_STARTED] = t->started++;
             }
             int64_t cost = start_task(c, s, p, f, t, task);
             if (cost < 0) {
@@ -83,6 +82,8 @@ static int run_until(const PidParams *c, PidState *s, MpcChannelState *p, Flight
                 return 0;
             }
             job[J_COST] = t->remaining_ns[task] = cost;
+            t->start_costs[2 * t->started] = task;
+            t->start_costs[2 * t->started++ + 1] = cost;
         }
         if (t->last >= 0 && t->last != row) {
             t->jobs[t->last * JOB_FIELDS + J_PREEMPTIONS] += 1;
@@ -98,7 +99,6 @@ static int run_until(const PidParams *c, PidState *s, MpcChannelState *p, Flight
         segment(t, task, job[J_RELEASE], now, end);
         t->remaining_ns[task] = 0;
         job[J_FINISH] = now = end;
-        job[J_FINISHED] = t->finished++;
         t->open[task] = -1;
         t->last = -1;
         finish_task(t, p, task, row, end);
@@ -203,10 +203,10 @@ EXPORT void fly_timed(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
     f->stop = STOP_DONE;
     for (int64_t k = start; k < stop; ++k) {
         if (t->released_step != k) { /* the period's start: the state sampled, the releases */
+            t->period_begin_ns = now_ns();
             state_of(f, t->period_state);
             t->solved = 0;
             t->solve_ms = 0.0;
-            t->desktop_ns = 0;
             for (int64_t task = 0; task < t->n_tasks; ++task) {
                 release(t, task, k * t->control_period_ns, k, t->period_state);
             }
@@ -217,6 +217,7 @@ EXPORT void fly_timed(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
             f->stop = f->stop == STOP_DONE && !t->full ? STOP_SOLVE : STOP_PYTHON;
             return;
         }
+        t->desktop_ns = now_ns() - t->period_begin_ns; /* the tasks and the core, solves too */
         int failed = step_period(c, f, t, k);
         if (failed) {
             f->failed_function = failed;

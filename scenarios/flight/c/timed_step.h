@@ -16,10 +16,7 @@ enum { TASK_POSITION = 0, TASK_MPC = 1, TASK_ATTITUDE = 2 };
 #define COMMAND_VALUES 12 /* U1..U4, f1..f4 [N], alpha, the mean gains (Kp, Ki, Kd) */
 #define POSITION_VALUES (SETPOINT_VALUES + 3) /* the setpoint, |e| [m], alpha, triggered */
 /* A row of the job table (-1: not reached) */
-enum {
-    J_TASK, J_RELEASE, J_DEADLINE, J_START, J_FINISH, J_PREEMPTIONS, J_COST, J_STARTED,
-    J_FINISHED, JOB_FIELDS
-};
+enum { J_TASK, J_RELEASE, J_DEADLINE, J_START, J_FINISH, J_PREEMPTIONS, J_COST, JOB_FIELDS };
 enum { SEGMENT_FIELDS = 4, SKIP_FIELDS = 2 }; /* task, release, start, end; task, at [ns] */
 
 typedef struct {
@@ -37,7 +34,8 @@ typedef struct {
     /* the tallies, in arrays Python allocates */
     int64_t *jobs, n_jobs, jobs_capacity;
     int64_t *segments, n_segments, segments_capacity;
-    int64_t *skips, n_skips, *solves, n_solves, *responses, n_responses, started, finished;
+    int64_t *skips, n_skips, *solves, n_solves, *responses, n_responses;
+    int64_t *start_costs, started; /* (task, cost [ns]) of each job as it started, in order */
     int64_t full; /* a table or the ring was full: the flight stops (never with Python's sizes) */
     /* what the tasks computed (pending) and published (out) */
     double position_pending[POSITION_VALUES], position_out[POSITION_VALUES];
@@ -48,10 +46,10 @@ typedef struct {
     double w_command[MAX_WRITES][COMMAND_VALUES], effect[COMMAND_VALUES];
     int64_t effect_response;
     /* the period */
-    int64_t released_step, solved, desktop_ns;
+    int64_t released_step, solved, desktop_ns, period_begin_ns; /* the desktop's clock [ns] */
     double solve_ms, period_state[STATE_VALUES];
     /* a solve Python does: the task that waits (its sample), and what Python gave */
-    int64_t solve_task, solve_ready, solve_cost_ns, solve_desktop_ns;
+    int64_t solve_task, solve_ready, solve_cost_ns;
     double solve_given_ms, solve_u[4];
     double solve_command[COMMAND_VALUES]; /* the pure MPC's: its command and rotor thrusts */
     const double *solve_plan; /* the cascade's: the plan's inputs (rows of 4), Python's id */

@@ -47,7 +47,6 @@ static int64_t start_mpc(MpcChannelState *p, Timed *t, int64_t task) {
         t->solve_ready = 0;
         t->mpc_pending_solved = 1;
         t->mpc_pending_solve_ms = t->solve_given_ms;
-        t->desktop_ns += t->solve_desktop_ns;
         if (p->kind == KIND_MPC) {
             copy(t->attitude_pending, t->solve_command, COMMAND_VALUES);
             t->attitude_writes = 1;
@@ -69,7 +68,6 @@ static int64_t start_mpc(MpcChannelState *p, Timed *t, int64_t task) {
         copy(t->mpc_pending, t->solve_u, 4);
         t->mpc_pending_solved = 1;
         t->mpc_pending_solve_ms = t->solve_given_ms;
-        t->desktop_ns += t->solve_desktop_ns;
         return t->solve_cost_ns;
     }
     p->last_row = p->age_steps;
@@ -135,7 +133,7 @@ static int64_t start_attitude(const PidParams *c, const PidState *s, const MpcCh
 
 int64_t start_task(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f, Timed *t,
                    int64_t task) {
-    int64_t begin = now_ns(), cost;
+    int64_t cost;
     switch (t->kind[task]) {
     case TASK_POSITION:
         cost = start_position(c, s, p, f, t, task);
@@ -146,7 +144,6 @@ int64_t start_task(const PidParams *c, PidState *s, MpcChannelState *p, Flight *
     default:
         cost = start_attitude(c, s, p, t, task);
     }
-    t->desktop_ns += now_ns() - begin;
     return cost;
 }
 
