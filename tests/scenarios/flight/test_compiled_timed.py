@@ -3,7 +3,8 @@ against the executive in Python: the same modelled times and counters (the timin
 timeline, exactly) and trajectories within the cross-machine pin's tolerance, for every
 controller it flies, on the three shipped targets; the comparison catches a 1 % change of one
 cost figure; what it does not fly (another policy, an async MPC, the Python step asked for)
-falls back to the executive; and the C's structure is the one Python mirrors."""
+falls back to the executive; observers see the same steps; and the C's structure is the one
+Python mirrors."""
 
 from __future__ import annotations
 
@@ -141,3 +142,34 @@ def test_a_diverged_flight_on_a_target_ends_where_the_executives_does():
     assert python.record.status == compiled.record.status != "completed"
     assert compiled.record.completed_steps == python.record.completed_steps
     assert _timing(compiled) == _timing(python)
+
+
+class _Watch:
+    """What an observer sees of each step: the state's position, the rotor thrusts applied,
+    whether an MPC solve completed (the desktop times left out)."""
+
+    def __init__(self) -> None:
+        self.steps: list[tuple] = []
+
+    def step(self, step, t_s, state, output) -> None:
+        command = output.command
+        seen = (step, t_s, *state.position_m, *output.rotor_thrusts_n, command.mpc_triggered)
+        self.steps.append(seen)
+
+    def event(self, kind, step, t_s, message) -> None:
+        self.steps.append((kind, step))
+
+
+def test_observers_see_the_compiled_steps_on_a_target_as_the_executives():
+    scenario = load_scenario("figure8").with_duration(1.0)
+    seen = {}
+    for step in (PYTHON_STEP, COMPILED_STEP):
+        watch = _Watch()
+        flown = scenario.with_step(step)
+        transport = make_transport(
+            INPROC, "parallel", controller_config(flown), computer=Deployment("stm32f405")
+        )
+        fly(flown, transport, "parallel", observers=(watch,))
+        seen[step] = watch.steps
+    assert len(seen[COMPILED_STEP]) == scenario.steps + 2  # started, the steps, completed
+    assert seen[COMPILED_STEP] == seen[PYTHON_STEP]
