@@ -88,6 +88,26 @@ void state_of(const Flight *f, double *state) {
     }
 }
 
+/* After step k's plant steps (`failed`: plant_step's), whether the flight goes on: the step
+ * counted, else f->stop says why not (the plant refused, the position error passed the
+ * bound: simulate.py's check against the reference of step k + 1) */
+int step_flown(Flight *f, int64_t k, int failed) {
+    if (failed) {
+        f->failed_function = failed;
+        f->stop = failed == 4 ? STOP_TERMINATED : STOP_FMI;
+        return 0;
+    }
+    f->completed_steps = k + 1;
+    const double *at_m = &f->outputs[f->state_index[0]];
+    const double *r = &f->ref_position[3 * (k + 1)];
+    double ex = at_m[0] - r[0], ey = at_m[1] - r[1], ez = at_m[2] - r[2];
+    if (!(ex * ex + ey * ey + ez * ez <= f->bound_sq_m2)) {
+        f->stop = STOP_DIVERGED;
+        return 0;
+    }
+    return 1;
+}
+
 /* Fly control steps start..stop-1 of scenarios/flight/simulate.py's loop with the pid
  * controller (p NULL) or the parallel controller (its MPC channel p) in process: per step the
  * state from the plant's outputs, the controller and the mixer (timed), the record's row, the
@@ -152,18 +172,7 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
             gains[2] = (s->kd[0] + s->kd[1] + s->kd[2]) / 3.0;
         }
         put3(&row[at[COL_GAINS]], gains);
-        int failed = plant_step(f, rotors, wind, 1, 1);
-        if (failed) {
-            f->failed_function = failed;
-            f->stop = failed == 4 ? STOP_TERMINATED : STOP_FMI;
-            return;
-        }
-        f->completed_steps = k + 1;
-        const double *at_m = &f->outputs[f->state_index[0]];
-        const double *r = &f->ref_position[3 * (k + 1)];
-        double ex = at_m[0] - r[0], ey = at_m[1] - r[1], ez = at_m[2] - r[2];
-        if (!(ex * ex + ey * ey + ez * ez <= f->bound_sq_m2)) {
-            f->stop = STOP_DIVERGED;
+        if (!step_flown(f, k, plant_step(f, rotors, wind, 1, 1))) {
             return;
         }
     }

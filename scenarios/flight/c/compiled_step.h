@@ -105,6 +105,7 @@ void finish_solved_step(const PidParams *c, const MpcChannelState *p, const doub
  * 0, or the failed FMI function (1 set, 2 do step, 3 get; 4 terminated) */
 int plant_step(Flight *f, const double *rotors, const double *wind, int64_t steps, int read);
 void state_of(const Flight *f, double *state);
+int step_flown(Flight *f, int64_t k, int failed);
 int64_t now_ns(void); /* the desktop's monotonic clock [ns] */
 
 #endif

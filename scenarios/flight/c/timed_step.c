@@ -218,18 +218,7 @@ EXPORT void fly_timed(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
             return;
         }
         t->desktop_ns = now_ns() - t->period_begin_ns; /* the tasks and the core, solves too */
-        int failed = step_period(c, f, t, k);
-        if (failed) {
-            f->failed_function = failed;
-            f->stop = failed == 4 ? STOP_TERMINATED : STOP_FMI;
-            return;
-        }
-        f->completed_steps = k + 1;
-        const double *at_m = &f->outputs[f->state_index[0]];
-        const double *r = &f->ref_position[3 * (k + 1)];
-        double ex = at_m[0] - r[0], ey = at_m[1] - r[1], ez = at_m[2] - r[2];
-        if (!(ex * ex + ey * ey + ez * ez <= f->bound_sq_m2)) {
-            f->stop = STOP_DIVERGED;
+        if (!step_flown(f, k, step_period(c, f, t, k))) {
             return;
         }
     }
