@@ -190,16 +190,23 @@ class CompiledParallel(CompiledPid):
             controller.mpc.note_applied(controller.trigger.plan.inputs[parallel.last_row])
             parallel.last_row = -1
 
-    def solve(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> float:
+    def solve(
+        self,
+        t_s: float,
+        state: VehicleState,
+        reference: ReferencePreview,
+        max_iter: int | None = None,
+    ) -> float:
         """The MPC's part of a step whose trigger fired (the chunk stopped at it: the PID
         channel's part is done in C), as ParallelController.update does it: observe, plan
-        (OSQP), store the plan in the trigger, which the C then replays. Returns the solve's
-        time [ms]; the plan's first input is `first_input`."""
+        (OSQP; max_iter: a flight computer's `cap`), store the plan in the trigger, which the C
+        then replays. Returns the solve's time [ms]; the plan's first input is
+        `first_input`."""
         self._note_replayed()
         controller, parallel = self.parallel_controller, self.parallel
         mpc, trigger = controller.mpc, controller.trigger
         mpc.observe(state)
-        plan = self.last_plan = mpc.plan(t_s, state, reference)
+        plan = self.last_plan = mpc.plan(t_s, state, reference, max_iter)
         self.first_input = np.ascontiguousarray(trigger.store(plan, parallel.pending_error_m))
         self._plan_inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
         parallel.plan_inputs = self._plan_inputs.ctypes.data

@@ -14,7 +14,8 @@ the executive's own.
 
 It applies to pid, parallel, mpc and cascade (the paper's MPC channel, not the offset-free
 ones) in process on any flight computer, with every task of the control period (no fast
-attitude task, no async MPC) and the `skip` overrun policy; elsewhere compiled_timed_flight
+attitude task, no async MPC) and the `skip` or `cap` overrun policy (a solver task's budget
+computed in C as the executive does, its iteration cap in Python); elsewhere compiled_timed_flight
 returns None and the executive flies every period in Python (docs/scheduling.md, "The
 compiled step").
 """
@@ -58,7 +59,8 @@ from quadcosim.scenarios.spec.wind import WindModel
 from quadcosim.timing.activation_cost import cost_ns
 from quadcosim.timing.executive import Executive
 from quadcosim.timing.programs import Sample
-from quadcosim.timing.tasks import SKIP
+from quadcosim.timing.tasks import CAP, SKIP
+from quadcosim.units import NS_PER_US
 
 KINDS = {"position": TASK_POSITION, "mpc": TASK_MPC, "attitude": TASK_ATTITUDE}
 """The tasks the compiled task programs run (timed_tasks.c), by their declared names."""
@@ -116,6 +118,7 @@ class CompiledTimedFlight(CompiledFlight):
         timed.control_period_ns = executive.control_period_ns
         timed.grid_ns, timed.grid_steps = executive.grid_ns, executive.grid_steps
         timed.held_steps = int(held_steps)
+        timed.cap = int(executive.computer.overrun == CAP)
         if isinstance(program, ParallelProgram):
             timed.equilibrium_u[:] = program.controller.mpc.mpc.equilibrium_input.tolist()
         timed.last, timed.released_step, timed.solve_task, timed.effect_response = -1, -1, -1, -1
@@ -169,12 +172,14 @@ class CompiledTimedFlight(CompiledFlight):
         timed, program, cost = self.timed, self.executive.program, self.executive.cost
         step, state = self._sample(timed.solve_task)
         t_s, reference = step * self.period_s, self.preview(step)
+        budget_us = timed.solve_budget_ns / NS_PER_US if timed.cap else None  # _budget_us's
         if isinstance(program, ParallelProgram):
-            timed.solve_given_ms = self.pid.solve(t_s, state, reference)
+            cap = program.work.cap(budget_us, cost)
+            timed.solve_given_ms = self.pid.solve(t_s, state, reference, cap)
             timed.solve_cost_ns = cost_ns(cost, program.work.plan_work(self.pid.last_plan))
             timed.solve_u[:] = self.pid.first_input.tolist()
         elif isinstance(program, MpcProgram):
-            activation = program.run("mpc", Sample(step, t_s, state, reference), None, cost)
+            activation = program.run("mpc", Sample(step, t_s, state, reference), budget_us, cost)
             command = activation.command
             values = [*command.thrust_torque, *activation.rotor_thrusts_n]
             timed.solve_command[:] = [*values, command.alpha, *command.gains]
@@ -184,7 +189,7 @@ class CompiledTimedFlight(CompiledFlight):
             self._note_applied()
             channel = program.controller.channel
             channel.observe(state)
-            plan = channel.plan(t_s, state, reference)
+            plan = channel.plan(t_s, state, reference, program.work.cap(budget_us, cost))
             inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
             plan_id = timed.solve_plan_id + 1
             self._plans = {i: p for i, p in self._plans.items() if i >= timed.plan_out_id}
@@ -248,7 +253,7 @@ def compiled_timed_flight(
     program = executive.program
     if type(program) in (ParallelProgram, CascadeProgram) and program.asynchronous:
         return None
-    if type(program) not in PROGRAMS or executive.computer.overrun != SKIP:
+    if type(program) not in PROGRAMS or executive.computer.overrun not in (SKIP, CAP):
         return None
     tasks = executive.tasks
     if len(tasks) > MAX_TASKS or any(task.name not in KINDS for task in tasks):

@@ -81,7 +81,7 @@ static int run_until(const PidParams *c, PidState *s, MpcChannelState *p, Flight
                 t->now_ns = now;
                 return 0;
             }
-            job[J_COST] = t->remaining_ns[task] = cost;
+            job[J_COST] = t->remaining_ns[task] = t->last_cost_ns[task] = cost;
             t->start_costs[2 * t->started] = task;
             t->start_costs[2 * t->started++ + 1] = cost;
         }

@@ -25,11 +25,12 @@ typedef struct {
     int64_t cost_ns[MAX_TASKS][2]; /* a task's fixed cost: [the mixer fits, it saturates] */
     int64_t nothing_ns;            /* an activation that found nothing to do */
     int64_t control_period_ns, grid_ns, grid_steps, held_steps;
+    int64_t cap; /* the `cap` policy: a solver task's budget (solve_budget_ns) goes to Python */
     double equilibrium_u[4];
     /* the core */
     int64_t now_ns, last; /* last: the job (row) the core ran last, until it finishes; -1 */
     int64_t open[MAX_TASKS]; /* each task's unfinished job (its row), -1: none */
-    int64_t remaining_ns[MAX_TASKS], sample_step[MAX_TASKS];
+    int64_t remaining_ns[MAX_TASKS], sample_step[MAX_TASKS], last_cost_ns[MAX_TASKS];
     double sample[MAX_TASKS][STATE_VALUES]; /* the state sampled at the open job's release */
     /* the tallies, in arrays Python allocates */
     int64_t *jobs, n_jobs, jobs_capacity;
@@ -49,7 +50,7 @@ typedef struct {
     int64_t released_step, solved, desktop_ns, period_begin_ns; /* the desktop's clock [ns] */
     double solve_ms, period_state[STATE_VALUES];
     /* a solve Python does: the task that waits (its sample), and what Python gave */
-    int64_t solve_task, solve_ready, solve_cost_ns;
+    int64_t solve_task, solve_ready, solve_cost_ns, solve_budget_ns;
     double solve_given_ms, solve_u[4];
     double solve_command[COMMAND_VALUES]; /* the pure MPC's: its command and rotor thrusts */
     const double *solve_plan; /* the cascade's: the plan's inputs (rows of 4), Python's id */

@@ -35,6 +35,26 @@ static int64_t start_position(const PidParams *c, PidState *s, MpcChannelState *
     return t->cost_ns[task][0];
 }
 
+/* Executive._budget_us's numerator [ns]: what the open job of solver task `task` may take to
+ * meet its deadline, less the higher-priority releases before it and the rest of its own
+ * chain (each at its last cost) */
+static int64_t budget_ns(const Timed *t, int64_t task) {
+    const int64_t *job = &t->jobs[t->open[task] * JOB_FIELDS];
+    int64_t start = job[J_START], deadline = job[J_DEADLINE], period = t->control_period_ns;
+    int64_t demand = 0;
+    for (int64_t higher = 0; higher < task; ++higher) { /* every task of the control period */
+        int64_t releases = (deadline - 1) / period - start / period;
+        demand += (releases > 0 ? releases : 0) * t->last_cost_ns[higher];
+    }
+    for (int64_t lower = task + 1; lower < t->n_tasks; ++lower) {
+        int64_t row = t->open[lower];
+        if (row >= 0 && t->jobs[row * JOB_FIELDS + J_RELEASE] == job[J_RELEASE]) {
+            demand += t->last_cost_ns[lower];
+        }
+    }
+    return deadline - start - demand;
+}
+
 /* The MPC task: Python solves (the job waits with t->solve_task set, -1) every time (the pure
  * MPC: its whole activation, MpcProgram.run; the cascade: its plan) or where the parallel
  * controller's trigger fired; else the parallel's stored plan replayed (EventTrigger.replay) */
@@ -42,6 +62,7 @@ static int64_t start_mpc(MpcChannelState *p, Timed *t, int64_t task) {
     if (p->kind != KIND_PARALLEL) {
         if (!t->solve_ready) {
             t->solve_task = task;
+            t->solve_budget_ns = t->cap ? budget_ns(t, task) : 0;
             return -1;
         }
         t->solve_ready = 0;
@@ -62,6 +83,7 @@ static int64_t start_mpc(MpcChannelState *p, Timed *t, int64_t task) {
         if (!t->solve_ready) {
             p->pending_error_m = t->position_out[SETPOINT_VALUES];
             t->solve_task = task;
+            t->solve_budget_ns = t->cap ? budget_ns(t, task) : 0;
             return -1;
         }
         t->solve_ready = 0;

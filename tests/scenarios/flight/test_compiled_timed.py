@@ -27,22 +27,26 @@ from quadcosim.timing.targets import SHIPPED_FOLDER
 DURATION_S = 4.0
 """Long enough for the pure MPC to diverge on stm32f405 (step 313: a flight that ends early)."""
 FLIGHTS = (
-    ("pid", "stm32f405"),
-    ("parallel", "stm32f405"),
-    ("parallel", "paper"),
-    ("mpc", "stm32f405"),
-    ("cascade", "stm32h743"),
+    ("pid", "stm32f405", "skip"),
+    ("parallel", "stm32f405", "skip"),
+    ("parallel", "paper", "cap"),
+    ("mpc", "stm32f405", "skip"),
+    ("mpc", "stm32f405", "cap"),
+    ("cascade", "stm32h743", "skip"),
 )
-"""(controller, target): every compiled task program, every shipped target; parallel on
-stm32f405 overruns (its MPC skips releases, preempted by the position task)."""
+"""(controller, target, overrun policy): every compiled task program, every shipped target,
+both policies compiled; parallel on stm32f405 overruns (its MPC skips releases, preempted by
+the position task), the pure MPC there diverges unless its iterations are capped."""
+STEPS = (PYTHON_STEP, COMPILED_STEP)
 CHANGED_FIGURE = ("position_pid", 1.01)
 """The negative control: one kernel's cycles 1 % higher."""
 
 
-def _flight(controller: str, target, step: str, scenario=None):
+def _flight(controller: str, target, step: str, scenario=None, overrun: str = "skip"):
     scenario = (scenario or load_scenario("figure8").with_duration(DURATION_S)).with_step(step)
     config = controller_config(scenario)
-    transport = make_transport(INPROC, controller, config, computer=Deployment(target))
+    computer = Deployment(target, overrun=overrun)
+    transport = make_transport(INPROC, controller, config, computer=computer)
     result = fly(scenario, transport, controller)
     return result, transport
 
@@ -57,16 +61,14 @@ def _timing(result) -> str:
 @pytest.fixture(scope="module")
 def flights():
     return {
-        (controller, target): {
-            step: _flight(controller, target, step) for step in (PYTHON_STEP, COMPILED_STEP)
-        }
-        for controller, target in FLIGHTS
+        flight: {step: _flight(*flight[:2], step, overrun=flight[2]) for step in STEPS}
+        for flight in FLIGHTS
     }
 
 
-@pytest.mark.parametrize(("controller", "target"), FLIGHTS)
-def test_the_compiled_step_models_the_executives_times_and_counters(flights, controller, target):
-    (python, _), (compiled, transport) = flights[controller, target].values()
+@pytest.mark.parametrize("flight", FLIGHTS)
+def test_the_compiled_step_models_the_executives_times_and_counters(flights, flight):
+    (python, _), (compiled, transport) = flights[flight].values()
     assert transport.compiled is not None, "the compiled step did not fly it"
     assert compiled.record.completed_steps == python.record.completed_steps
     assert compiled.record.status == python.record.status
@@ -79,11 +81,12 @@ def test_the_compiled_step_models_the_executives_times_and_counters(flights, con
     )
 
 
-@pytest.mark.parametrize(("controller", "target"), FLIGHTS)
+@pytest.mark.parametrize("flight", FLIGHTS)
 def test_compiled_trajectories_on_a_target_are_within_the_pins_tolerance(
-    flights, results_tool, controller, target
+    flights, results_tool, flight
 ):
-    (python, _), (compiled, _) = flights[controller, target].values()
+    controller = flight[0]
+    (python, _), (compiled, _) = flights[flight].values()
     cell = {step: {"figure8": {controller: results_tool.table_cell(r.metrics)}} for step, r in (
         (PYTHON_STEP, python), (COMPILED_STEP, compiled))}  # fmt: skip
     tolerance = results_tool.read_pin()["tolerance"]
@@ -105,7 +108,7 @@ def test_the_comparison_catches_a_one_percent_cost_change(flights, tmp_path, fac
     target.write_text("\n".join(changed) + "\n")
     flown, transport = _flight("pid", str(target), COMPILED_STEP)
     assert transport.compiled is not None
-    (python, _), _ = flights["pid", "stm32f405"].values()
+    (python, _), _ = flights[FLIGHTS[0]].values()
     assert (_timing(flown) == _timing(python)) == same
 
 
