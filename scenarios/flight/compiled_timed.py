@@ -13,11 +13,12 @@ executive adopts the C's tallies (Executive.adopt), so the timing report and the
 the executive's own.
 
 It applies to pid, parallel, mpc and cascade (the paper's MPC channel, not the offset-free
-ones) in process on any flight computer, with every task of the control period (no fast
-attitude task, no async MPC) and the `skip` or `cap` overrun policy (a solver task's budget
-computed in C as the executive does, its iteration cap in Python); elsewhere compiled_timed_flight
-returns None and the executive flies every period in Python (docs/scheduling.md, "The
-compiled step").
+ones) in process on any flight computer, with every task clocked at a whole number of control
+periods (the MPC inline, or the cascade's async MPC; not a fast attitude task, not the
+parallel controller's async MPC, which its position task releases) and the `skip` or `cap`
+overrun policy (a solver task's budget computed in C as the executive does, its iteration
+cap in Python); elsewhere compiled_timed_flight returns None and the executive flies every
+period in Python (docs/scheduling.md, "The compiled step").
 """
 
 from __future__ import annotations
@@ -106,6 +107,7 @@ class CompiledTimedFlight(CompiledFlight):
         timed = Timed(n_tasks=len(executive.tasks), nothing_ns=cost_ns(cost, NOTHING))
         for index, task in enumerate(executive.tasks):
             timed.kind[index] = kind = KINDS[task.name]
+            timed.period_ns[index] = task.period_ns
             if kind == TASK_POSITION:
                 fixed = (program.position_work,) * 2
             elif kind == TASK_ATTITUDE:
@@ -188,7 +190,8 @@ class CompiledTimedFlight(CompiledFlight):
         else:
             self._note_applied()
             channel = program.controller.channel
-            channel.observe(state)
+            if not program.asynchronous:
+                channel.observe(state)
             plan = channel.plan(t_s, state, reference, program.work.cap(budget_us, cost))
             inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
             plan_id = timed.solve_plan_id + 1
@@ -251,15 +254,16 @@ def compiled_timed_flight(
         return None
     executive = transport.executive
     program = executive.program
-    if type(program) in (ParallelProgram, CascadeProgram) and program.asynchronous:
-        return None
+    if type(program) is ParallelProgram and program.asynchronous:
+        return None  # its MPC is sporadic, released by the position task's request
     if type(program) not in PROGRAMS or executive.computer.overrun not in (SKIP, CAP):
         return None
     tasks = executive.tasks
     if len(tasks) > MAX_TASKS or any(task.name not in KINDS for task in tasks):
         return None
-    if any(t.period_ns != executive.control_period_ns or t.decl.sporadic for t in tasks):
-        return None
+    period_ns = executive.control_period_ns
+    if any(t.period_ns % period_ns or t.decl.sporadic for t in tasks):
+        return None  # a fast attitude task, a sporadic one
     library = load_library()
     if library is None:
         return None

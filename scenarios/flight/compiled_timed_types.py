@@ -30,6 +30,7 @@ class Timed(ctypes.Structure):
     _fields_ = [
         ("n_tasks", I64),
         ("kind", I64 * MAX_TASKS),
+        ("period_ns", I64 * MAX_TASKS),
         ("cost_ns", (I64 * 2) * MAX_TASKS),
         ("nothing_ns", I64),
         *((name, I64) for name in (

@@ -9,8 +9,8 @@
 
 #include "timed_step.h"
 
-/* Executive._release: a job of `task` released at at_ns on the state of step k, or (its last
- * job unfinished: the skip policy) the release skipped */
+/* Executive._release: a job of `task` released at at_ns on the state of step k, due a period
+ * later, or (its last job unfinished: the skip and cap policies) the release skipped */
 static void release(Timed *t, int64_t task, int64_t at_ns, int64_t k, const double *state) {
     if (t->open[task] >= 0) {
         int64_t *skip = &t->skips[t->n_skips++ * SKIP_FIELDS];
@@ -25,7 +25,7 @@ static void release(Timed *t, int64_t task, int64_t at_ns, int64_t k, const doub
     int64_t row = t->n_jobs++, *job = &t->jobs[row * JOB_FIELDS];
     job[J_TASK] = task;
     job[J_RELEASE] = at_ns;
-    job[J_DEADLINE] = at_ns + t->control_period_ns;
+    job[J_DEADLINE] = at_ns + t->period_ns[task];
     job[J_START] = job[J_FINISH] = job[J_COST] = -1;
     job[J_PREEMPTIONS] = 0;
     t->open[task] = row;
@@ -207,8 +207,11 @@ EXPORT void fly_timed(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
             state_of(f, t->period_state);
             t->solved = 0;
             t->solve_ms = 0.0;
+            int64_t at_ns = k * t->control_period_ns;
             for (int64_t task = 0; task < t->n_tasks; ++task) {
-                release(t, task, k * t->control_period_ns, k, t->period_state);
+                if (at_ns % t->period_ns[task] == 0) { /* the tasks due at t_k */
+                    release(t, task, at_ns, k, t->period_state);
+                }
             }
             t->released_step = k;
         }

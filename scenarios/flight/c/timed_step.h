@@ -20,8 +20,9 @@ enum { J_TASK, J_RELEASE, J_DEADLINE, J_START, J_FINISH, J_PREEMPTIONS, J_COST, 
 enum { SEGMENT_FIELDS = 4, SKIP_FIELDS = 2 }; /* task, release, start, end; task, at [ns] */
 
 typedef struct {
-    /* the task table, in priority order (0 the highest); every task of the control period */
-    int64_t n_tasks, kind[MAX_TASKS];
+    /* the task table, in priority order (0 the highest): each released every period_ns (a
+     * whole number of control periods), due a period later */
+    int64_t n_tasks, kind[MAX_TASKS], period_ns[MAX_TASKS];
     int64_t cost_ns[MAX_TASKS][2]; /* a task's fixed cost: [the mixer fits, it saturates] */
     int64_t nothing_ns;            /* an activation that found nothing to do */
     int64_t control_period_ns, grid_ns, grid_steps, held_steps;

@@ -40,9 +40,9 @@ static int64_t start_position(const PidParams *c, PidState *s, MpcChannelState *
  * chain (each at its last cost) */
 static int64_t budget_ns(const Timed *t, int64_t task) {
     const int64_t *job = &t->jobs[t->open[task] * JOB_FIELDS];
-    int64_t start = job[J_START], deadline = job[J_DEADLINE], period = t->control_period_ns;
-    int64_t demand = 0;
-    for (int64_t higher = 0; higher < task; ++higher) { /* every task of the control period */
+    int64_t start = job[J_START], deadline = job[J_DEADLINE], demand = 0;
+    for (int64_t higher = 0; higher < task; ++higher) { /* every task is clocked */
+        int64_t period = t->period_ns[higher];
         int64_t releases = (deadline - 1) / period - start / period;
         demand += (releases > 0 ? releases : 0) * t->last_cost_ns[higher];
     }

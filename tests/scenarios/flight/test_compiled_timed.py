@@ -27,25 +27,27 @@ from quadcosim.timing.targets import SHIPPED_FOLDER
 DURATION_S = 4.0
 """Long enough for the pure MPC to diverge on stm32f405 (step 313: a flight that ends early)."""
 FLIGHTS = (
-    ("pid", "stm32f405", "skip"),
-    ("parallel", "stm32f405", "skip"),
-    ("parallel", "paper", "cap"),
-    ("mpc", "stm32f405", "skip"),
-    ("mpc", "stm32f405", "cap"),
-    ("cascade", "stm32h743", "skip"),
+    ("pid", "stm32f405", "skip", "inline"),
+    ("parallel", "stm32f405", "skip", "inline"),
+    ("parallel", "paper", "cap", "inline"),
+    ("mpc", "stm32f405", "skip", "inline"),
+    ("mpc", "stm32f405", "cap", "inline"),
+    ("cascade", "stm32h743", "skip", "inline"),
+    ("cascade", "stm32f405", "skip", "async"),
 )
-"""(controller, target, overrun policy): every compiled task program, every shipped target,
-both policies compiled; parallel on stm32f405 overruns (its MPC skips releases, preempted by
-the position task), the pure MPC there diverges unless its iterations are capped."""
+"""(controller, target, overrun policy, MPC task): every compiled task program, every shipped
+target, both policies and the cascade's async MPC compiled; parallel on stm32f405 overruns
+(its MPC skips releases, preempted by the position task), the pure MPC there diverges unless
+its iterations are capped, the cascade's async MPC misses deadlines there."""
 STEPS = (PYTHON_STEP, COMPILED_STEP)
 CHANGED_FIGURE = ("position_pid", 1.01)
 """The negative control: one kernel's cycles 1 % higher."""
 
 
-def _flight(controller: str, target, step: str, scenario=None, overrun: str = "skip"):
+def _flight(controller: str, target, step: str, scenario=None, overrun: str = "skip", mpc="inline"):
     scenario = (scenario or load_scenario("figure8").with_duration(DURATION_S)).with_step(step)
     config = controller_config(scenario)
-    computer = Deployment(target, overrun=overrun)
+    computer = Deployment(target, overrun=overrun, mpc=mpc)
     transport = make_transport(INPROC, controller, config, computer=computer)
     result = fly(scenario, transport, controller)
     return result, transport
@@ -61,7 +63,7 @@ def _timing(result) -> str:
 @pytest.fixture(scope="module")
 def flights():
     return {
-        flight: {step: _flight(*flight[:2], step, overrun=flight[2]) for step in STEPS}
+        flight: {step: _flight(*flight[:2], step, None, *flight[2:]) for step in STEPS}
         for flight in FLIGHTS
     }
 
