@@ -13,23 +13,25 @@ executive adopts the C's tallies (Executive.adopt), so the timing report and the
 the executive's own.
 
 It applies to pid, parallel, mpc and cascade (the paper's MPC channel, not the offset-free
-ones) in process on any flight computer, with every task clocked at a whole number of control
-periods (the MPC inline, or the cascade's async MPC; not a fast attitude task, not the
-parallel controller's async MPC, which its position task releases) and the `skip` or `cap`
-overrun policy (a solver task's budget computed in C as the executive does, its iteration
-cap in Python); elsewhere compiled_timed_flight returns None and the executive flies every
-period in Python (docs/scheduling.md, "The compiled step").
+ones) in process on any flight computer, with the MPC inline or async (the parallel
+controller's a sporadic task its position task releases), every task at a whole number of
+control periods (not a fast attitude task) and the `skip` or `cap` overrun policy (a solver
+task's budget computed in C as the executive does, its iteration cap in Python); elsewhere
+compiled_timed_flight returns None and the executive flies every period in Python
+(docs/scheduling.md, "The compiled step").
 """
 
 from __future__ import annotations
 
 import ctypes
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.controller.mpc_task_programs import CascadeProgram, ParallelProgram
+from quadcosim.controller.position_loop import tracking_error_m
 from quadcosim.controller.task_programs import MpcProgram, PidProgram
 from quadcosim.controller.task_work import NOTHING
 from quadcosim.fmu.plant import Plant
@@ -62,6 +64,9 @@ from quadcosim.timing.executive import Executive
 from quadcosim.timing.programs import Sample
 from quadcosim.timing.tasks import CAP, SKIP
 from quadcosim.units import NS_PER_US
+
+if TYPE_CHECKING:  # OSQP loads only for a controller that has an MPC
+    from quadcosim.controller.mpc import MpcPlan
 
 KINDS = {"position": TASK_POSITION, "mpc": TASK_MPC, "attitude": TASK_ATTITUDE}
 """The tasks the compiled task programs run (timed_tasks.c), by their declared names."""
@@ -123,6 +128,12 @@ class CompiledTimedFlight(CompiledFlight):
         timed.cap = int(executive.computer.overrun == CAP)
         if isinstance(program, ParallelProgram):
             timed.equilibrium_u[:] = program.controller.mpc.mpc.equilibrium_input.tolist()
+            timed.asynchronous = int(program.asynchronous)
+        timed.request = timed.mpc_task = -1
+        for index, task in enumerate(executive.tasks):
+            timed.sporadic[index] = int(task.decl.sporadic)
+            if task.name == "mpc":
+                timed.mpc_task = index
         timed.last, timed.released_step, timed.solve_task, timed.effect_response = -1, -1, -1, -1
         initial = executive.initial
         effect = [*initial.command.thrust_torque, *initial.rotor_thrusts_n]
@@ -175,7 +186,16 @@ class CompiledTimedFlight(CompiledFlight):
         step, state = self._sample(timed.solve_task)
         t_s, reference = step * self.period_s, self.preview(step)
         budget_us = timed.solve_budget_ns / NS_PER_US if timed.cap else None  # _budget_us's
-        if isinstance(program, ParallelProgram):
+        if timed.asynchronous:  # ParallelProgram._run_mpc, asynchronous
+            self._note_applied()
+            mpc = program.controller.mpc
+            timed.solve_error_m = tracking_error_m(state, reference)
+            in_use = mpc.planned_estimate
+            plan = mpc.plan(t_s, state, reference, program.work.cap(budget_us, cost))
+            mpc.planned_estimate = in_use
+            self._hand_plan(plan)
+            timed.solve_cost_ns = cost_ns(cost, program.work.plan_work(plan))
+        elif isinstance(program, ParallelProgram):
             cap = program.work.cap(budget_us, cost)
             timed.solve_given_ms = self.pid.solve(t_s, state, reference, cap)
             timed.solve_cost_ns = cost_ns(cost, program.work.plan_work(self.pid.last_plan))
@@ -193,24 +213,39 @@ class CompiledTimedFlight(CompiledFlight):
             if not program.asynchronous:
                 channel.observe(state)
             plan = channel.plan(t_s, state, reference, program.work.cap(budget_us, cost))
-            inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
-            plan_id = timed.solve_plan_id + 1
-            self._plans = {i: p for i, p in self._plans.items() if i >= timed.plan_out_id}
-            self._plans[plan_id] = inputs
-            timed.solve_plan, timed.solve_plan_rows = inputs.ctypes.data, len(inputs)
-            timed.solve_plan_id = plan_id
-            timed.solve_given_ms = plan.solve_ms
+            self._hand_plan(plan)
             timed.solve_cost_ns = cost_ns(cost, program.work.plan_work(plan))
         timed.solve_ready = 1
 
-    def _note_applied(self) -> None:
-        """The cascade's channel told the plan input its attitude task applied last
-        (MpcChannel.note_applied: the next plan starts from it), as CascadeProgram tells it."""
+    def _hand_plan(self, plan: MpcPlan) -> None:
+        """A plan (the cascade's, the async parallel's) to the C under a new id, kept alive
+        here with the plans the C may still read."""
         timed = self.timed
+        inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
+        plan_id = timed.solve_plan_id + 1
+        self._plans = {i: p for i, p in self._plans.items() if i >= timed.plan_out_id}
+        self._plans[plan_id] = (inputs, plan)
+        timed.solve_plan, timed.solve_plan_rows = inputs.ctypes.data, len(inputs)
+        timed.solve_plan_id = plan_id
+        timed.solve_given_ms = plan.solve_ms
+
+    def _note_applied(self) -> None:
+        """The MPC channel told the plan input the attitude task applied last
+        (MpcChannel.note_applied: the next plan starts from it), as CascadeProgram and the
+        async ParallelProgram tell it; the async parallel's trigger given the plan it adopted
+        (the C's EventTrigger.adopt), so that a chunk starts from it (CompiledParallel.load)."""
+        timed, controller = self.timed, self.executive.program.controller
+        channel = controller.mpc if timed.asynchronous else getattr(controller, "channel", None)
         if timed.applied_row >= 0:
-            inputs = self._plans[timed.applied_id]
-            self.executive.program.controller.channel.note_applied(inputs[timed.applied_row])
+            inputs, _ = self._plans[timed.applied_id]
+            channel.note_applied(inputs[timed.applied_row])
             timed.applied_row = -1
+        if timed.asynchronous and timed.has_plan_out:
+            trigger = controller.trigger
+            trigger.plan = self._plans[timed.plan_out_id][1]
+            trigger.error_at_solve_m = self.pid.parallel.error_at_solve_m
+            trigger.solves += timed.adopted
+            timed.adopted = 0
 
     def _raise_controller_error(self) -> None:
         """The position task raised at its start (a NaN fuzzy input, time not moving on): its
@@ -254,16 +289,14 @@ def compiled_timed_flight(
         return None
     executive = transport.executive
     program = executive.program
-    if type(program) is ParallelProgram and program.asynchronous:
-        return None  # its MPC is sporadic, released by the position task's request
     if type(program) not in PROGRAMS or executive.computer.overrun not in (SKIP, CAP):
         return None
     tasks = executive.tasks
     if len(tasks) > MAX_TASKS or any(task.name not in KINDS for task in tasks):
         return None
     period_ns = executive.control_period_ns
-    if any(t.period_ns % period_ns or t.decl.sporadic for t in tasks):
-        return None  # a fast attitude task, a sporadic one
+    if any(t.period_ns % period_ns for t in tasks):
+        return None  # a fast attitude task
     library = load_library()
     if library is None:
         return None

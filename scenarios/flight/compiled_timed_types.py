@@ -31,6 +31,8 @@ class Timed(ctypes.Structure):
         ("n_tasks", I64),
         ("kind", I64 * MAX_TASKS),
         ("period_ns", I64 * MAX_TASKS),
+        ("sporadic", I64 * MAX_TASKS),
+        ("asynchronous", I64), ("mpc_task", I64), ("request", I64),
         ("cost_ns", (I64 * 2) * MAX_TASKS),
         ("nothing_ns", I64),
         *((name, I64) for name in (
@@ -79,4 +81,6 @@ class Timed(ctypes.Structure):
             "plan_pending_rows", "plan_out_rows", "plan_pending_step", "plan_out_step",
             "plan_pending_id", "plan_out_id", "has_plan_out", "applied_row", "applied_id",
         )),
+        ("solve_error_m", F64), ("plan_pending_error_m", F64),
+        ("adopted", I64),
     ]  # fmt: skip

@@ -102,6 +102,11 @@ static int run_until(const PidParams *c, PidState *s, MpcChannelState *p, Flight
         t->open[task] = -1;
         t->last = -1;
         finish_task(t, p, task, row, end);
+        if (t->request >= 0) { /* released at the finish, on the requester's sample */
+            int64_t requested = t->request;
+            t->request = -1;
+            release(t, requested, end, t->sample_step[task], t->sample[task]);
+        }
     }
     t->now_ns = now > until_ns ? now : until_ns;
     return 1;
@@ -209,7 +214,7 @@ EXPORT void fly_timed(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
             t->solve_ms = 0.0;
             int64_t at_ns = k * t->control_period_ns;
             for (int64_t task = 0; task < t->n_tasks; ++task) {
-                if (at_ns % t->period_ns[task] == 0) { /* the tasks due at t_k */
+                if (!t->sporadic[task] && at_ns % t->period_ns[task] == 0) { /* due at t_k */
                     release(t, task, at_ns, k, t->period_state);
                 }
             }

@@ -23,6 +23,9 @@ typedef struct {
     /* the task table, in priority order (0 the highest): each released every period_ns (a
      * whole number of control periods), due a period later */
     int64_t n_tasks, kind[MAX_TASKS], period_ns[MAX_TASKS];
+    int64_t sporadic[MAX_TASKS]; /* released by another task's request, not the clock */
+    int64_t asynchronous, mpc_task; /* the parallel controller's async MPC, and its task */
+    int64_t request; /* the task a finished job requests (-1: none) */
     int64_t cost_ns[MAX_TASKS][2]; /* a task's fixed cost: [the mixer fits, it saturates] */
     int64_t nothing_ns;            /* an activation that found nothing to do */
     int64_t control_period_ns, grid_ns, grid_steps, held_steps;
@@ -60,6 +63,8 @@ typedef struct {
     const double *plan_pending, *plan_out;
     int64_t plan_pending_rows, plan_out_rows, plan_pending_step, plan_out_step;
     int64_t plan_pending_id, plan_out_id, has_plan_out, applied_row, applied_id;
+    double solve_error_m, plan_pending_error_m; /* the async parallel's |e| at its state */
+    int64_t adopted; /* plans the async parallel's trigger adopted (EventTrigger.adopt) */
 } Timed;
 
 /* timed_tasks.c: the cost [ns] of task `task`'s job as it starts (what it computes kept
@@ -68,7 +73,7 @@ typedef struct {
 int64_t start_task(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f, Timed *t,
                    int64_t task);
 /* timed_tasks.c: the job of `task` finished at finish_ns: publish, queue its command */
-void finish_task(Timed *t, const MpcChannelState *p, int64_t task, int64_t row,
+void finish_task(Timed *t, MpcChannelState *p, int64_t task, int64_t row,
                  int64_t finish_ns);
 
 #endif

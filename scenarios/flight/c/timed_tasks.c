@@ -59,7 +59,7 @@ static int64_t budget_ns(const Timed *t, int64_t task) {
  * MPC: its whole activation, MpcProgram.run; the cascade: its plan) or where the parallel
  * controller's trigger fired; else the parallel's stored plan replayed (EventTrigger.replay) */
 static int64_t start_mpc(MpcChannelState *p, Timed *t, int64_t task) {
-    if (p->kind != KIND_PARALLEL) {
+    if (p->kind != KIND_PARALLEL || t->asynchronous) {
         if (!t->solve_ready) {
             t->solve_task = task;
             t->solve_budget_ns = t->cap ? budget_ns(t, task) : 0;
@@ -71,7 +71,8 @@ static int64_t start_mpc(MpcChannelState *p, Timed *t, int64_t task) {
         if (p->kind == KIND_MPC) {
             copy(t->attitude_pending, t->solve_command, COMMAND_VALUES);
             t->attitude_writes = 1;
-        } else {
+        } else { /* the cascade's plan, the async parallel's (at its |e|) */
+            t->plan_pending_error_m = t->solve_error_m;
             t->plan_pending = t->solve_plan;
             t->plan_pending_rows = t->solve_plan_rows;
             t->plan_pending_id = t->solve_plan_id;
@@ -123,7 +124,22 @@ static int64_t start_cascade_attitude(const PidParams *c, const MpcChannelState 
 
 /* The attitude task: the PD's torques for the published setpoint from its own sample, the
  * blend with the MPC channel's input (parallel), the mixer: the command it will write */
-static int64_t start_attitude(const PidParams *c, const PidState *s, const MpcChannelState *p,
+/* The async parallel's MPC input at the attitude task's step (ParallelProgram._mpc_input): the
+ * plan in use at its age (EventTrigger.replay_at), the equilibrium before the first lands */
+static const double *async_mpc_input(MpcChannelState *p, Timed *t, int64_t task) {
+    if (!t->has_plan_out) {
+        return t->equilibrium_u;
+    }
+    int64_t age = t->sample_step[task] - t->plan_out_step, last = t->plan_out_rows - 1;
+    int64_t row = age < last ? age : last;
+    row = row < 0 ? row + t->plan_out_rows : row; /* Python's index from the end */
+    p->age_steps = age + 1;
+    t->applied_row = row;
+    t->applied_id = t->plan_out_id;
+    return &t->plan_out[4 * row];
+}
+
+static int64_t start_attitude(const PidParams *c, const PidState *s, MpcChannelState *p,
                               Timed *t, int64_t task) {
     if (p != NULL && p->kind == KIND_CASCADE) {
         return start_cascade_attitude(c, p, t, task);
@@ -138,7 +154,8 @@ static int64_t start_attitude(const PidParams *c, const PidState *s, const MpcCh
         copy(out, u_pid, 4);
         out[8] = NAN;
     } else {
-        const double *u_mpc = t->has_mpc ? t->mpc_out : t->equilibrium_u;
+        const double *u_mpc = t->asynchronous ? async_mpc_input(p, t, task)
+                                              : (t->has_mpc ? t->mpc_out : t->equilibrium_u);
         double alpha = t->position_out[SETPOINT_VALUES + 1], keep = 1.0 - alpha;
         for (int i = 0; i < 4; ++i) {
             out[i] = alpha * u_mpc[i] + keep * u_pid[i];
@@ -169,24 +186,33 @@ int64_t start_task(const PidParams *c, PidState *s, MpcChannelState *p, Flight *
     return cost;
 }
 
-void finish_task(Timed *t, const MpcChannelState *p, int64_t task, int64_t row,
+void finish_task(Timed *t, MpcChannelState *p, int64_t task, int64_t row,
                  int64_t finish_ns) {
     int64_t *job = &t->jobs[row * JOB_FIELDS];
     if (t->kind[task] == TASK_POSITION) {
         copy(t->position_out, t->position_pending, POSITION_VALUES);
         t->has_position = 1;
+        if (t->asynchronous && t->position_out[SETPOINT_VALUES + 2] != 0.0) {
+            t->request = t->mpc_task; /* the trigger fired: the async MPC is released */
+        }
         return;
     }
     if (t->kind[task] == TASK_MPC) {
-        if (p->kind == KIND_PARALLEL) {
+        if (p->kind == KIND_PARALLEL && !t->asynchronous) {
             copy(t->mpc_out, t->mpc_pending, 4);
             t->has_mpc = 1;
-        } else if (p->kind == KIND_CASCADE) {
+        } else if (p->kind != KIND_MPC) {
             t->plan_out = t->plan_pending;
             t->plan_out_rows = t->plan_pending_rows;
             t->plan_out_step = t->plan_pending_step;
             t->plan_out_id = t->plan_pending_id;
             t->has_plan_out = 1;
+            if (t->asynchronous) { /* EventTrigger.adopt */
+                p->has_plan = 1;
+                p->age_steps = 0;
+                p->error_at_solve_m = t->plan_pending_error_m;
+                t->adopted += 1;
+            }
         }
         if (t->mpc_pending_solved) {
             t->solved = 1;

@@ -2,9 +2,9 @@
 against the executive in Python: the same modelled times and counters (the timing block and the
 timeline, exactly) and trajectories within the cross-machine pin's tolerance, for every
 controller it flies, on the three shipped targets; the comparison catches a 1 % change of one
-cost figure; what it does not fly (another policy, an async MPC, the Python step asked for)
-falls back to the executive; observers see the same steps; and the C's structure is the one
-Python mirrors."""
+cost figure; what it does not fly (the late policy, a fast attitude task, an offset-free
+controller, the Python step asked for) falls back to the executive; observers see the same
+steps; and the C's structure is the one Python mirrors."""
 
 from __future__ import annotations
 
@@ -34,11 +34,13 @@ FLIGHTS = (
     ("mpc", "stm32f405", "cap", "inline"),
     ("cascade", "stm32h743", "skip", "inline"),
     ("cascade", "stm32f405", "skip", "async"),
+    ("parallel", "stm32f405", "skip", "async"),
 )
 """(controller, target, overrun policy, MPC task): every compiled task program, every shipped
-target, both policies and the cascade's async MPC compiled; parallel on stm32f405 overruns
-(its MPC skips releases, preempted by the position task), the pure MPC there diverges unless
-its iterations are capped, the cascade's async MPC misses deadlines there."""
+target, both policies and both async MPCs compiled (the parallel's a sporadic task its
+position task releases); parallel on stm32f405 overruns (its MPC skips releases, preempted by
+the position task), the pure MPC there diverges unless its iterations are capped, the async
+MPCs miss deadlines there."""
 STEPS = (PYTHON_STEP, COMPILED_STEP)
 CHANGED_FIGURE = ("position_pid", 1.01)
 """The negative control: one kernel's cycles 1 % higher."""
@@ -118,7 +120,7 @@ def test_the_comparison_catches_a_one_percent_cost_change(flights, tmp_path, fac
     ("controller", "computer", "step"),
     [
         ("pid", Deployment("stm32f405", overrun="late"), COMPILED_STEP),
-        ("parallel", Deployment("stm32f405", mpc="async"), COMPILED_STEP),
+        ("parallel-of", Deployment("stm32f405"), COMPILED_STEP),
         ("pid", Deployment("stm32f405", attitude_period_s=0.002), COMPILED_STEP),
         ("pid", Deployment("stm32f405"), PYTHON_STEP),
     ],
