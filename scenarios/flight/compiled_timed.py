@@ -14,9 +14,10 @@ the executive's own.
 
 It applies to pid, parallel, mpc and cascade (the paper's MPC channel, not the offset-free
 ones) in process on any flight computer, with the MPC inline or async (the parallel
-controller's a sporadic task its position task releases), every task at a whole number of
-control periods (not a fast attitude task) and the `skip` or `cap` overrun policy (a solver
-task's budget computed in C as the executive does, its iteration cap in Python); elsewhere
+controller's a sporadic task its position task releases), a fast attitude task or not (at its
+releases within the period the C samples the plant's state there, as Executive.resume is given
+it) and the `skip` or `cap` overrun policy (a solver task's budget computed in C as the
+executive does, its iteration cap in Python); elsewhere (the `late` policy)
 compiled_timed_flight returns None and the executive flies every period in Python
 (docs/scheduling.md, "The compiled step").
 """
@@ -90,13 +91,15 @@ class CompiledTimedFlight(CompiledFlight):
     ) -> None:
         super().__init__(pid, plant, table, wind_n, record, bound_sq_m2, math.nan)
         self.executive = executive
-        steps, tasks = record.steps, executive.tasks
-        jobs = len(tasks) * steps
+        steps, period_ns = record.steps, executive.control_period_ns
+        per_period = [max(1, period_ns // task.period_ns) for task in executive.tasks]
+        jobs = sum(per_period) * steps  # releases (or skips) at most, each task its own rate
+        slices = max(per_period) * steps  # release instants: where a running job is cut
         self.jobs = np.full((jobs, len(JOB_COLUMNS)), -1, dtype=np.int64)
-        self.segments = np.zeros((jobs + steps + 1, SEGMENT_FIELDS), dtype=np.int64)
+        self.segments = np.zeros((jobs + slices + 1, SEGMENT_FIELDS), dtype=np.int64)
         self.skips = np.zeros((jobs, SKIP_FIELDS), dtype=np.int64)
-        self.solves = np.zeros(steps, dtype=np.int64)
-        self.responses = np.zeros(steps + 1, dtype=np.int64)
+        self.solves = np.zeros(jobs, dtype=np.int64)
+        self.responses = np.zeros(jobs, dtype=np.int64)
         self.start_costs = np.zeros((jobs, 2), dtype=np.int64)
         self.timed = self._timed(executive, self.interface.held_steps)
         self._timed_args = (*self._args, ctypes.byref(self.timed))
@@ -124,6 +127,8 @@ class CompiledTimedFlight(CompiledFlight):
         timed.applied_row = timed.applied_id = -1
         timed.control_period_ns = executive.control_period_ns
         timed.grid_ns, timed.grid_steps = executive.grid_ns, executive.grid_steps
+        shortest_ns = min(task.period_ns for task in executive.tasks)
+        timed.slice_steps = min(shortest_ns // executive.grid_ns, executive.grid_steps)
         timed.held_steps = int(held_steps)
         timed.cap = int(executive.computer.overrun == CAP)
         if isinstance(program, ParallelProgram):
@@ -140,6 +145,7 @@ class CompiledTimedFlight(CompiledFlight):
         timed.effect[:] = [*effect, initial.command.alpha, *initial.command.gains]
         for name in ("jobs", "segments", "skips", "solves", "responses", "start_costs"):
             setattr(timed, name, getattr(self, name).ctypes.data)
+        # the skips, solves and responses are at most as many as the releases
         timed.jobs_capacity, timed.segments_capacity = len(self.jobs), len(self.segments)
         return timed
 
@@ -294,9 +300,12 @@ def compiled_timed_flight(
     tasks = executive.tasks
     if len(tasks) > MAX_TASKS or any(task.name not in KINDS for task in tasks):
         return None
-    period_ns = executive.control_period_ns
-    if any(t.period_ns % period_ns for t in tasks):
-        return None  # a fast attitude task
+    period_ns, grid_ns = executive.control_period_ns, executive.grid_ns
+    fast = {t.period_ns for t in tasks if t.period_ns < period_ns}
+    if len(fast) > 1 or any(period_ns % p or p % grid_ns for p in fast):
+        return None  # release instants other than a fast attitude task's
+    if any(t.period_ns % period_ns for t in tasks if t.period_ns >= period_ns):
+        return None
     library = load_library()
     if library is None:
         return None

@@ -66,6 +66,7 @@ class Timed(ctypes.Structure):
         ("effect", F64 * COMMAND_VALUES),
         ("effect_response", I64),
         *((name, I64) for name in ("released_step", "solved", "desktop_ns", "period_begin_ns")),
+        *((name, I64) for name in ("slice_steps", "offset", "slice_released")),
         ("solve_ms", F64),
         ("period_state", F64 * STATE_VALUES),
         *((name, I64) for name in (

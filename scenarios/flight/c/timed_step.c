@@ -12,14 +12,14 @@
 /* Executive._release: a job of `task` released at at_ns on the state of step k, due a period
  * later, or (its last job unfinished: the skip and cap policies) the release skipped */
 static void release(Timed *t, int64_t task, int64_t at_ns, int64_t k, const double *state) {
+    if (t->n_jobs + t->n_skips == t->jobs_capacity) { /* skips share the releases' room */
+        t->full = 1;
+        return;
+    }
     if (t->open[task] >= 0) {
         int64_t *skip = &t->skips[t->n_skips++ * SKIP_FIELDS];
         skip[0] = task;
         skip[1] = at_ns;
-        return;
-    }
-    if (t->n_jobs == t->jobs_capacity) {
-        t->full = 1;
         return;
     }
     int64_t row = t->n_jobs++, *job = &t->jobs[row * JOB_FIELDS];
@@ -127,15 +127,15 @@ static int held_run(Flight *f, const Timed *t, const double *rotors, const doubl
     return 0;
 }
 
-/* The commands taking effect in grid steps [first, first + grid_steps) (Executive._slice),
- * the record's row of step k, then the plant's grid steps (_step_grid): 0, or the failed FMI
- * function */
-static int step_period(const PidParams *c, Flight *f, Timed *t, int64_t k) {
-    int64_t first = k * t->grid_steps, end = first + t->grid_steps, at[MAX_WRITES + 1];
+/* The commands taking effect in grid steps [first + offset, first + stop) of step k's period
+ * (Executive._slice's changes), then the plant's grid steps over them (_step_grid): 0, or the
+ * failed FMI function */
+static int step_slice(Flight *f, Timed *t, int64_t k, int64_t offset, int64_t stop) {
+    int64_t first = k * t->grid_steps, end = first + stop, at[MAX_WRITES + 1];
     double thrusts[MAX_WRITES + 1][4];
     int n = 0;
-    if (!(t->w_count && t->w_grid[t->w_head] <= first)) { /* the thrusts held from before */
-        at[0] = 0;
+    if (!(t->w_count && t->w_grid[t->w_head] <= first + offset)) { /* the thrusts held */
+        at[0] = offset;
         for (int i = 0; i < 4; ++i) {
             thrusts[0][i] = t->effect[4 + i];
         }
@@ -156,6 +156,32 @@ static int step_period(const PidParams *c, Flight *f, Timed *t, int64_t k) {
         t->w_count -= 1;
         ++n;
     }
+    const double *wind = &f->wind[3 * k];
+    int64_t from = offset;
+    if (k == 0 && offset == 0) { /* the flight's first grid step alone (a plant that refuses it:
+                                  * Python says) */
+        int failed = plant_step(f, thrusts[0], wind, 1, 1);
+        if (failed) {
+            return failed;
+        }
+        from = 1;
+    }
+    for (int i = 0; i < n; ++i) {
+        int64_t until = i + 1 < n ? at[i + 1] : stop;
+        int64_t held = until - (at[i] > from ? at[i] : from);
+        if (held > 0) {
+            int failed = held_run(f, t, thrusts[i], wind, held, i == n - 1);
+            if (failed) {
+                return failed;
+            }
+        }
+    }
+    return 0;
+}
+
+/* The record's row of step k: the state sampled at t_k, the command in effect at the period's
+ * end, whether a solve completed in it, the desktop time, the command's response time */
+static void record_row(const PidParams *c, Flight *f, const Timed *t, int64_t k) {
     const double *wind = &f->wind[3 * k], *e = t->effect, *state = t->period_state;
     double *row = f->table + k * f->width;
     const int64_t *col = f->offset;
@@ -178,25 +204,45 @@ static int step_period(const PidParams *c, Flight *f, Timed *t, int64_t k) {
     row[col[COL_SOLVE_MS]] = t->solve_ms;
     row[col[COL_CONTROLLER_MS]] = (double)t->desktop_ns / 1e6;
     row[col[COL_RESPONSE_MS]] = t->effect_response < 0 ? NAN : (double)t->effect_response / 1e6;
-    int64_t from = 0;
-    if (k == 0) { /* the flight's first grid step alone (a plant that refuses it: Python says) */
-        int failed = plant_step(f, thrusts[0], wind, 1, 1);
-        if (failed) {
-            return failed;
-        }
-        from = 1;
-    }
-    for (int i = 0; i < n; ++i) {
-        int64_t stop = i + 1 < n ? at[i + 1] : t->grid_steps;
-        int64_t held = stop - (at[i] > from ? at[i] : from);
-        if (held > 0) {
-            int failed = held_run(f, t, thrusts[i], wind, held, i == n - 1);
-            if (failed) {
-                return failed;
+}
+
+/* Executive.period and resume: the tasks due at grid offset t->offset of step k's period
+ * released on the state sampled there (t_k's at offset 0), the core run to the next release
+ * instant, the plant stepped to it; 0 where the core waits for Python or the plant refused
+ * (f->stop says which), else 1 once the period is flown */
+static int fly_period(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f, Timed *t,
+                      int64_t k) {
+    while (t->offset < t->grid_steps) {
+        int64_t offset = t->offset, stop = offset + t->slice_steps;
+        stop = stop < t->grid_steps ? stop : t->grid_steps;
+        int64_t first = k * t->grid_steps;
+        if (!t->slice_released) {
+            double sampled[STATE_VALUES];
+            const double *state = t->period_state;
+            if (offset > 0) { /* a fast attitude task's release within the period */
+                state_of(f, sampled);
+                state = sampled;
             }
+            int64_t at_ns = (first + offset) * t->grid_ns;
+            for (int64_t task = 0; task < t->n_tasks; ++task) {
+                if (!t->sporadic[task] && at_ns % t->period_ns[task] == 0) { /* due now */
+                    release(t, task, at_ns, k, state);
+                }
+            }
+            t->slice_released = 1;
         }
+        if (!run_until(c, s, p, f, t, (first + stop) * t->grid_ns) || t->full) {
+            f->stop = f->stop == STOP_DONE && !t->full ? STOP_SOLVE : STOP_PYTHON;
+            return 0;
+        }
+        int failed = step_slice(f, t, k, offset, stop);
+        if (failed) {
+            return step_flown(f, k, failed);
+        }
+        t->offset = stop;
+        t->slice_released = 0;
     }
-    return 0;
+    return 1;
 }
 
 /* Fly control steps start..stop-1 on the flight computer `t` (the pid controller, p NULL, or
@@ -207,26 +253,20 @@ EXPORT void fly_timed(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
                       int64_t start, int64_t stop) {
     f->stop = STOP_DONE;
     for (int64_t k = start; k < stop; ++k) {
-        if (t->released_step != k) { /* the period's start: the state sampled, the releases */
+        if (t->released_step != k) { /* the period's start: the state sampled at t_k */
             t->period_begin_ns = now_ns();
             state_of(f, t->period_state);
             t->solved = 0;
             t->solve_ms = 0.0;
-            int64_t at_ns = k * t->control_period_ns;
-            for (int64_t task = 0; task < t->n_tasks; ++task) {
-                if (!t->sporadic[task] && at_ns % t->period_ns[task] == 0) { /* due at t_k */
-                    release(t, task, at_ns, k, t->period_state);
-                }
-            }
+            t->offset = t->slice_released = 0;
             t->released_step = k;
         }
-        int64_t end_ns = (k + 1) * t->grid_steps * t->grid_ns;
-        if (!run_until(c, s, p, f, t, end_ns) || t->full) {
-            f->stop = f->stop == STOP_DONE && !t->full ? STOP_SOLVE : STOP_PYTHON;
+        if (!fly_period(c, s, p, f, t, k)) {
             return;
         }
         t->desktop_ns = now_ns() - t->period_begin_ns; /* the tasks and the core, solves too */
-        if (!step_flown(f, k, step_period(c, f, t, k))) {
+        record_row(c, f, t, k);
+        if (!step_flown(f, k, 0)) {
             return;
         }
     }

@@ -52,6 +52,8 @@ typedef struct {
     int64_t effect_response;
     /* the period */
     int64_t released_step, solved, desktop_ns, period_begin_ns; /* the desktop's clock [ns] */
+    int64_t slice_steps, offset, slice_released; /* release instants every slice_steps grid
+                                                    steps (a fast attitude task's period) */
     double solve_ms, period_state[STATE_VALUES];
     /* a solve Python does: the task that waits (its sample), and what Python gave */
     int64_t solve_task, solve_ready, solve_cost_ns, solve_budget_ns;

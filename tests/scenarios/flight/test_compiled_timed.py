@@ -2,8 +2,8 @@
 against the executive in Python: the same modelled times and counters (the timing block and the
 timeline, exactly) and trajectories within the cross-machine pin's tolerance, for every
 controller it flies, on the three shipped targets; the comparison catches a 1 % change of one
-cost figure; what it does not fly (the late policy, a fast attitude task, an offset-free
-controller, the Python step asked for) falls back to the executive; observers see the same
+cost figure; what it does not fly (the late policy, an offset-free controller, the Python
+step asked for) falls back to the executive; observers see the same
 steps; and the C's structure is the one Python mirrors."""
 
 from __future__ import annotations
@@ -35,21 +35,30 @@ FLIGHTS = (
     ("cascade", "stm32h743", "skip", "inline"),
     ("cascade", "stm32f405", "skip", "async"),
     ("parallel", "stm32f405", "skip", "async"),
+    ("parallel", "stm32h743", "skip", "inline", 0.002),
 )
-"""(controller, target, overrun policy, MPC task): every compiled task program, every shipped
-target, both policies and both async MPCs compiled (the parallel's a sporadic task its
-position task releases); parallel on stm32f405 overruns (its MPC skips releases, preempted by
-the position task), the pure MPC there diverges unless its iterations are capped, the async
-MPCs miss deadlines there."""
+"""(controller, target, overrun policy, MPC task[, attitude period s]): every compiled task
+program, every shipped target, both policies, both async MPCs and a fast attitude task compiled
+(the parallel's a sporadic task its position task releases); parallel on stm32f405 overruns (its
+MPC skips releases, preempted by the position task), the pure MPC there diverges unless its
+iterations are capped, the async MPCs miss deadlines there."""
 STEPS = (PYTHON_STEP, COMPILED_STEP)
 CHANGED_FIGURE = ("position_pid", 1.01)
 """The negative control: one kernel's cycles 1 % higher."""
 
 
-def _flight(controller: str, target, step: str, scenario=None, overrun: str = "skip", mpc="inline"):
+def _flight(
+    controller: str,
+    target,
+    step: str,
+    scenario=None,
+    overrun: str = "skip",
+    mpc: str = "inline",
+    attitude_period_s: float | None = None,
+):
     scenario = (scenario or load_scenario("figure8").with_duration(DURATION_S)).with_step(step)
     config = controller_config(scenario)
-    computer = Deployment(target, overrun=overrun, mpc=mpc)
+    computer = Deployment(target, overrun=overrun, mpc=mpc, attitude_period_s=attitude_period_s)
     transport = make_transport(INPROC, controller, config, computer=computer)
     result = fly(scenario, transport, controller)
     return result, transport
@@ -121,7 +130,6 @@ def test_the_comparison_catches_a_one_percent_cost_change(flights, tmp_path, fac
     [
         ("pid", Deployment("stm32f405", overrun="late"), COMPILED_STEP),
         ("parallel-of", Deployment("stm32f405"), COMPILED_STEP),
-        ("pid", Deployment("stm32f405", attitude_period_s=0.002), COMPILED_STEP),
         ("pid", Deployment("stm32f405"), PYTHON_STEP),
     ],
 )
