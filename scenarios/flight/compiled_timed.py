@@ -42,6 +42,7 @@ from quadcosim.scenarios.flight.compiled_library import load_library
 from quadcosim.scenarios.flight.compiled_mpc import CompiledMpc, compiled_mpc
 from quadcosim.scenarios.flight.compiled_pid import CompiledPid, compiled_controller
 from quadcosim.scenarios.flight.compiled_timed_types import (
+    COMMAND_VALUES,
     JOB_COLUMNS,
     MAX_TASKS,
     SEGMENT_FIELDS,
@@ -49,6 +50,7 @@ from quadcosim.scenarios.flight.compiled_timed_types import (
     TASK_ATTITUDE,
     TASK_MPC,
     TASK_POSITION,
+    WAITING_FIELDS,
     Timed,
 )
 from quadcosim.scenarios.flight.compiled_types import (
@@ -63,7 +65,7 @@ from quadcosim.scenarios.spec.wind import WindModel
 from quadcosim.timing.activation_cost import cost_ns
 from quadcosim.timing.executive import Executive
 from quadcosim.timing.programs import Sample
-from quadcosim.timing.tasks import CAP, SKIP
+from quadcosim.timing.tasks import CAP, LATE
 from quadcosim.units import NS_PER_US
 
 if TYPE_CHECKING:  # OSQP loads only for a controller that has an MPC
@@ -101,6 +103,14 @@ class CompiledTimedFlight(CompiledFlight):
         self.solves = np.zeros(jobs, dtype=np.int64)
         self.responses = np.zeros(jobs, dtype=np.int64)
         self.start_costs = np.zeros((jobs, 2), dtype=np.int64)
+        late = executive.computer.overrun == LATE
+        self.queue_next = np.full(jobs if late else 1, -1, dtype=np.int64)
+        self.waiting = np.zeros((jobs if late else 1, WAITING_FIELDS))
+        self.w_grid = np.zeros(jobs, dtype=np.int64)  # the commands, one at most a release
+        self.w_response = np.zeros(jobs, dtype=np.int64)
+        self.w_command = np.zeros((jobs, COMMAND_VALUES))
+        self.slice_at = np.zeros(jobs + 1, dtype=np.int64)
+        self.slice_thrusts = np.zeros((jobs + 1, 4))
         self.timed = self._timed(executive, self.interface.held_steps)
         self._timed_args = (*self._args, ctypes.byref(self.timed))
         self._fly_timed = pid.library.fly_timed
@@ -131,6 +141,7 @@ class CompiledTimedFlight(CompiledFlight):
         timed.slice_steps = min(shortest_ns // executive.grid_ns, executive.grid_steps)
         timed.held_steps = int(held_steps)
         timed.cap = int(executive.computer.overrun == CAP)
+        timed.late = int(executive.computer.overrun == LATE)
         if isinstance(program, ParallelProgram):
             timed.equilibrium_u[:] = program.controller.mpc.mpc.equilibrium_input.tolist()
             timed.asynchronous = int(program.asynchronous)
@@ -143,10 +154,13 @@ class CompiledTimedFlight(CompiledFlight):
         initial = executive.initial
         effect = [*initial.command.thrust_torque, *initial.rotor_thrusts_n]
         timed.effect[:] = [*effect, initial.command.alpha, *initial.command.gains]
-        for name in ("jobs", "segments", "skips", "solves", "responses", "start_costs"):
+        names = ("jobs", "segments", "skips", "solves", "responses", "start_costs")
+        scratch = ("w_grid", "w_response", "w_command", "slice_at", "slice_thrusts")
+        for name in (*names, "queue_next", "waiting", *scratch):
             setattr(timed, name, getattr(self, name).ctypes.data)
         # the skips, solves and responses are at most as many as the releases
         timed.jobs_capacity, timed.segments_capacity = len(self.jobs), len(self.segments)
+        timed.w_capacity = len(self.w_grid)
         return timed
 
     def fly(self, start: int) -> int:
@@ -295,7 +309,7 @@ def compiled_timed_flight(
         return None
     executive = transport.executive
     program = executive.program
-    if type(program) not in PROGRAMS or executive.computer.overrun not in (SKIP, CAP):
+    if type(program) not in PROGRAMS:
         return None
     tasks = executive.tasks
     if len(tasks) > MAX_TASKS or any(task.name not in KINDS for task in tasks):

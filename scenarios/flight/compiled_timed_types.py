@@ -9,7 +9,6 @@ import ctypes
 TASK_POSITION, TASK_MPC, TASK_ATTITUDE = range(3)
 """timed_step.h's TASK_*: what a task of the table does."""
 MAX_TASKS = 3
-MAX_WRITES = 16
 STATE_VALUES = 12
 COMMAND_VALUES = 12
 SETPOINT_VALUES = 10
@@ -17,6 +16,8 @@ POSITION_VALUES = SETPOINT_VALUES + 3
 JOB_COLUMNS = ("task", "release", "deadline", "start", "finish", "preemptions", "cost")
 """A row of the job table (timed_step.h J_*; times [ns], -1: not reached)."""
 SEGMENT_FIELDS, SKIP_FIELDS = 4, 2
+WAITING_FIELDS = 1 + STATE_VALUES
+"""A waiting job's row of Timed.waiting: its control step, its sampled state."""
 
 I64 = ctypes.c_int64
 F64 = ctypes.c_double
@@ -36,8 +37,9 @@ class Timed(ctypes.Structure):
         ("cost_ns", (I64 * 2) * MAX_TASKS),
         ("nothing_ns", I64),
         *((name, I64) for name in (
-            "control_period_ns", "grid_ns", "grid_steps", "held_steps", "cap",
+            "control_period_ns", "grid_ns", "grid_steps", "held_steps", "cap", "late",
         )),
+        ("queue_next", PTR), ("tail", I64 * MAX_TASKS), ("waiting", PTR),
         ("equilibrium_u", F64 * 4),
         ("now_ns", I64),
         ("last", I64),
@@ -60,9 +62,9 @@ class Timed(ctypes.Structure):
         *((name, I64) for name in (
             "has_position", "has_mpc", "mpc_pending_solved", "attitude_writes",
         )),
-        ("w_head", I64), ("w_count", I64),
-        ("w_grid", I64 * MAX_WRITES), ("w_response", I64 * MAX_WRITES),
-        ("w_command", (F64 * COMMAND_VALUES) * MAX_WRITES),
+        ("w_head", I64), ("w_queued", I64), ("w_capacity", I64),
+        ("w_grid", PTR), ("w_response", PTR), ("slice_at", PTR),
+        ("w_command", PTR), ("slice_thrusts", PTR),
         ("effect", F64 * COMMAND_VALUES),
         ("effect_response", I64),
         *((name, I64) for name in ("released_step", "solved", "desktop_ns", "period_begin_ns")),

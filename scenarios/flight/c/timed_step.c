@@ -16,7 +16,7 @@ static void release(Timed *t, int64_t task, int64_t at_ns, int64_t k, const doub
         t->full = 1;
         return;
     }
-    if (t->open[task] >= 0) {
+    if (t->open[task] >= 0 && !t->late) {
         int64_t *skip = &t->skips[t->n_skips++ * SKIP_FIELDS];
         skip[0] = task;
         skip[1] = at_ns;
@@ -28,10 +28,33 @@ static void release(Timed *t, int64_t task, int64_t at_ns, int64_t k, const doub
     job[J_DEADLINE] = at_ns + t->period_ns[task];
     job[J_START] = job[J_FINISH] = job[J_COST] = -1;
     job[J_PREEMPTIONS] = 0;
-    t->open[task] = row;
+    if (t->open[task] >= 0) { /* late: it waits behind its task's open jobs */
+        double *waiting = &t->waiting[row * (1 + STATE_VALUES)];
+        waiting[0] = (double)k;
+        for (int i = 0; i < STATE_VALUES; ++i) {
+            waiting[1 + i] = state[i];
+        }
+        t->queue_next[t->tail[task]] = row;
+        t->tail[task] = row;
+        return;
+    }
+    t->open[task] = t->tail[task] = row;
     t->sample_step[task] = k;
     for (int i = 0; i < STATE_VALUES; ++i) {
         t->sample[task][i] = state[i];
+    }
+}
+
+/* The late policy's next job of `task` after its open one `row` finished, its sample loaded */
+static void next_in_queue(Timed *t, int64_t task, int64_t row) {
+    int64_t next = t->late ? t->queue_next[row] : -1;
+    t->open[task] = next;
+    if (next >= 0) {
+        const double *waiting = &t->waiting[next * (1 + STATE_VALUES)];
+        t->sample_step[task] = (int64_t)waiting[0];
+        for (int i = 0; i < STATE_VALUES; ++i) {
+            t->sample[task][i] = waiting[1 + i];
+        }
     }
 }
 
@@ -99,13 +122,18 @@ static int run_until(const PidParams *c, PidState *s, MpcChannelState *p, Flight
         segment(t, task, job[J_RELEASE], now, end);
         t->remaining_ns[task] = 0;
         job[J_FINISH] = now = end;
-        t->open[task] = -1;
         t->last = -1;
+        int64_t finished_step = t->sample_step[task];
+        double finished_sample[STATE_VALUES];
+        for (int i = 0; i < STATE_VALUES; ++i) {
+            finished_sample[i] = t->sample[task][i];
+        }
+        next_in_queue(t, task, row);
         finish_task(t, p, task, row, end);
         if (t->request >= 0) { /* released at the finish, on the requester's sample */
             int64_t requested = t->request;
             t->request = -1;
-            release(t, requested, end, t->sample_step[task], t->sample[task]);
+            release(t, requested, end, finished_step, finished_sample);
         }
     }
     t->now_ns = now > until_ns ? now : until_ns;
@@ -131,46 +159,44 @@ static int held_run(Flight *f, const Timed *t, const double *rotors, const doubl
  * (Executive._slice's changes), then the plant's grid steps over them (_step_grid): 0, or the
  * failed FMI function */
 static int step_slice(Flight *f, Timed *t, int64_t k, int64_t offset, int64_t stop) {
-    int64_t first = k * t->grid_steps, end = first + stop, at[MAX_WRITES + 1];
-    double thrusts[MAX_WRITES + 1][4];
-    int n = 0;
-    if (!(t->w_count && t->w_grid[t->w_head] <= first + offset)) { /* the thrusts held */
+    int64_t first = k * t->grid_steps, end = first + stop, *at = t->slice_at, n = 0;
+    double *thrusts = t->slice_thrusts;
+    int64_t waiting = t->w_queued - t->w_head;
+    if (!(waiting && t->w_grid[t->w_head] <= first + offset)) { /* the thrusts held */
         at[0] = offset;
         for (int i = 0; i < 4; ++i) {
-            thrusts[0][i] = t->effect[4 + i];
+            thrusts[i] = t->effect[4 + i];
         }
         n = 1;
     }
-    while (t->w_count && t->w_grid[t->w_head] < end) {
-        int64_t h = t->w_head;
+    while (t->w_head < t->w_queued && t->w_grid[t->w_head] < end) {
+        int64_t h = t->w_head++;
         at[n] = t->w_grid[h] - first;
         for (int i = 0; i < COMMAND_VALUES; ++i) {
-            t->effect[i] = t->w_command[h][i];
+            t->effect[i] = t->w_command[h * COMMAND_VALUES + i];
         }
         for (int i = 0; i < 4; ++i) {
-            thrusts[n][i] = t->effect[4 + i];
+            thrusts[4 * n + i] = t->effect[4 + i];
         }
         t->effect_response = t->w_response[h];
         t->responses[t->n_responses++] = t->w_response[h];
-        t->w_head = (h + 1) % MAX_WRITES;
-        t->w_count -= 1;
         ++n;
     }
     const double *wind = &f->wind[3 * k];
     int64_t from = offset;
     if (k == 0 && offset == 0) { /* the flight's first grid step alone (a plant that refuses it:
                                   * Python says) */
-        int failed = plant_step(f, thrusts[0], wind, 1, 1);
+        int failed = plant_step(f, thrusts, wind, 1, 1);
         if (failed) {
             return failed;
         }
         from = 1;
     }
-    for (int i = 0; i < n; ++i) {
+    for (int64_t i = 0; i < n; ++i) {
         int64_t until = i + 1 < n ? at[i + 1] : stop;
         int64_t held = until - (at[i] > from ? at[i] : from);
         if (held > 0) {
-            int failed = held_run(f, t, thrusts[i], wind, held, i == n - 1);
+            int failed = held_run(f, t, &thrusts[4 * i], wind, held, i == n - 1);
             if (failed) {
                 return failed;
             }

@@ -11,7 +11,6 @@
 /* What a task of the table does (controller/task_programs.py, mpc_task_programs.py) */
 enum { TASK_POSITION = 0, TASK_MPC = 1, TASK_ATTITUDE = 2 };
 #define MAX_TASKS 3
-#define MAX_WRITES 16
 #define STATE_VALUES 12
 #define COMMAND_VALUES 12 /* U1..U4, f1..f4 [N], alpha, the mean gains (Kp, Ki, Kd) */
 #define POSITION_VALUES (SETPOINT_VALUES + 3) /* the setpoint, |e| [m], alpha, triggered */
@@ -30,6 +29,9 @@ typedef struct {
     int64_t nothing_ns;            /* an activation that found nothing to do */
     int64_t control_period_ns, grid_ns, grid_steps, held_steps;
     int64_t cap; /* the `cap` policy: a solver task's budget (solve_budget_ns) goes to Python */
+    int64_t late; /* the `late` policy: a release behind an open job waits in its task's queue */
+    int64_t *queue_next, tail[MAX_TASKS]; /* per job: the next of its task's queue (-1) */
+    double *waiting; /* per job: its control step and sampled state while it waits */
     double equilibrium_u[4];
     /* the core */
     int64_t now_ns, last; /* last: the job (row) the core ran last, until it finishes; -1 */
@@ -47,8 +49,10 @@ typedef struct {
     double mpc_pending[4], mpc_out[4], mpc_pending_solve_ms, attitude_pending[COMMAND_VALUES];
     int64_t has_position, has_mpc, mpc_pending_solved, attitude_writes;
     /* the commands to take effect (a ring), and the one in effect */
-    int64_t w_head, w_count, w_grid[MAX_WRITES], w_response[MAX_WRITES];
-    double w_command[MAX_WRITES][COMMAND_VALUES], effect[COMMAND_VALUES];
+    /* (arrays Python allocates, as many as the releases: w_queued queued, w_head taken effect;
+     * slice_at and slice_thrusts a slice's changes, one more) */
+    int64_t w_head, w_queued, w_capacity, *w_grid, *w_response, *slice_at;
+    double *w_command, *slice_thrusts, effect[COMMAND_VALUES];
     int64_t effect_response;
     /* the period */
     int64_t released_step, solved, desktop_ns, period_begin_ns; /* the desktop's clock [ns] */

@@ -226,14 +226,13 @@ void finish_task(Timed *t, MpcChannelState *p, int64_t task, int64_t row,
     if (!t->attitude_writes) { /* the task that writes the motors found nothing to do */
         return;
     }
-    if (t->w_count == MAX_WRITES) { /* never with the tables compiled: said, not dropped */
+    if (t->w_queued == t->w_capacity) { /* never with Python's sizes: said, not dropped */
         t->full = 1;
         return;
     }
     int64_t grid = (finish_ns + t->grid_ns - 1) / t->grid_ns; /* the first grid point at or after */
-    int64_t at = (t->w_head + t->w_count) % MAX_WRITES;
+    int64_t at = t->w_queued++;
     t->w_grid[at] = grid;
     t->w_response[at] = grid * t->grid_ns - job[J_RELEASE]; /* from its state's sample */
-    copy(t->w_command[at], t->attitude_pending, COMMAND_VALUES);
-    t->w_count += 1;
+    copy(&t->w_command[at * COMMAND_VALUES], t->attitude_pending, COMMAND_VALUES);
 }
