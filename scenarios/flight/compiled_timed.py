@@ -16,10 +16,10 @@ It applies to pid, parallel, mpc and cascade (the paper's MPC channel, not the o
 ones) in process on any flight computer, with the MPC inline or async (the parallel
 controller's a sporadic task its position task releases), a fast attitude task or not (at its
 releases within the period the C samples the plant's state there, as Executive.resume is given
-it) and the `skip` or `cap` overrun policy (a solver task's budget computed in C as the
-executive does, its iteration cap in Python); elsewhere (the `late` policy)
-compiled_timed_flight returns None and the executive flies every period in Python
-(docs/scheduling.md, "The compiled step").
+it) and every overrun policy (under `cap` a solver task's budget computed in C as the executive
+does, its iteration cap in Python; under `late` a release behind an open job waits in its
+task's queue); elsewhere (the offset-free controllers) compiled_timed_flight returns None and
+the executive flies every period in Python (docs/scheduling.md, "The compiled step").
 """
 
 from __future__ import annotations

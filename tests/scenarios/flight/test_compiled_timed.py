@@ -2,8 +2,8 @@
 against the executive in Python: the same modelled times and counters (the timing block and the
 timeline, exactly) and trajectories within the cross-machine pin's tolerance, for every
 controller it flies, on the three shipped targets; the comparison catches a 1 % change of one
-cost figure; what it does not fly (the late policy, an offset-free controller, the Python
-step asked for) falls back to the executive; observers see the same
+cost figure; what it does not fly (an offset-free controller, the Python step asked for)
+falls back to the executive; observers see the same
 steps; and the C's structure is the one Python mirrors."""
 
 from __future__ import annotations
@@ -36,12 +36,14 @@ FLIGHTS = (
     ("cascade", "stm32f405", "skip", "async"),
     ("parallel", "stm32f405", "skip", "async"),
     ("parallel", "stm32h743", "skip", "inline", 0.002),
+    ("parallel", "stm32f405", "late", "inline"),
 )
 """(controller, target, overrun policy, MPC task[, attitude period s]): every compiled task
-program, every shipped target, both policies, both async MPCs and a fast attitude task compiled
-(the parallel's a sporadic task its position task releases); parallel on stm32f405 overruns (its
-MPC skips releases, preempted by the position task), the pure MPC there diverges unless its
-iterations are capped, the async MPCs miss deadlines there."""
+program, every shipped target, the three policies, both async MPCs (the parallel's a sporadic
+task its position task releases) and a fast attitude task; parallel on stm32f405 overruns (its
+MPC skips releases, preempted by the position task; under `late` its jobs queue until it
+diverges), the pure MPC there diverges unless its iterations are capped, the async MPCs miss
+deadlines there."""
 STEPS = (PYTHON_STEP, COMPILED_STEP)
 CHANGED_FIGURE = ("position_pid", 1.01)
 """The negative control: one kernel's cycles 1 % higher."""
@@ -128,7 +130,6 @@ def test_the_comparison_catches_a_one_percent_cost_change(flights, tmp_path, fac
 @pytest.mark.parametrize(
     ("controller", "computer", "step"),
     [
-        ("pid", Deployment("stm32f405", overrun="late"), COMPILED_STEP),
         ("parallel-of", Deployment("stm32f405"), COMPILED_STEP),
         ("pid", Deployment("stm32f405"), PYTHON_STEP),
     ],
