@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from time import perf_counter_ns
 from typing import Any
@@ -28,6 +29,7 @@ from quadcosim.timing.activation_cost import ActivationCost, cost_ns
 from quadcosim.timing.deployment import Deployment, to_ns
 from quadcosim.timing.programs import Sample, TaskProgram
 from quadcosim.timing.scheduler import Core, Job, Segment
+from quadcosim.timing.table_rows import TableRows
 from quadcosim.timing.task_stats import (
     TaskCounts,
     demand_warning,
@@ -44,11 +46,12 @@ class Timeline:
     """What the timing figures draw: every execution segment (task, release, start, end
     [ns]), every job (task, release, deadline, start, finish [ns, None: not reached],
     preemptions), every skipped release (task, release [ns]), the tasks in priority order, and
-    the instants [ns] at which an MPC solve completed."""
+    the instants [ns] at which an MPC solve completed. A compiled flight's segments and jobs are
+    TableRows (made into tuples when first read), equal to the tuples the executive makes."""
 
     tasks: tuple[str, ...]
-    segments: tuple[Segment, ...]
-    jobs: tuple[tuple[str, int, int, int | None, int | None, int], ...]
+    segments: Sequence[Segment]
+    jobs: Sequence[tuple[str, int, int, int | None, int | None, int]]
     skips: tuple[tuple[str, int], ...]
     solves_ns: tuple[int, ...]
     control_period_ns: int
@@ -128,9 +131,13 @@ class Executive:
         """Commands to take effect: (grid index, rotor thrusts, command, response [ns])."""
         self._in_effect = (self.initial.rotor_thrusts_n, self.initial.command, -1)
         self._jobs: list[Job] = []
+        self._job_rows: TableRows | None = None
+        self._segment_rows: TableRows | None = None
+        """The jobs and segments of a flight the executive adopted (adopt), else None: those of
+        self._jobs and self.core."""
         self._skips: list[tuple[str, int]] = []
         self._solves_ns: list[int] = []
-        self._command_response_ns: list[int] = []
+        self._command_response_ns: list[int] | np.ndarray = []
         self._desktop_ns, self._solve_ms, self._solved = 0, 0.0, False
         self._period: Sample | None = None
 
@@ -267,6 +274,59 @@ class Executive:
                 demand += self.counts[other.task.name].last_cost_ns
         return (deadline - start - demand) / NS_PER_US
 
+    def adopt(
+        self,
+        jobs: np.ndarray,
+        segments: np.ndarray,
+        skips: np.ndarray,
+        solves_ns: np.ndarray,
+        responses_ns: np.ndarray,
+        start_costs_ns: np.ndarray,
+        now_ns: int,
+    ) -> None:
+        """Take the tallies of a flight the compiled step flew with this executive's tasks
+        (scenarios/flight/compiled_timed.py), so report() and timeline() say what they would
+        had the executive flown it: the job table (rows: the task's index in priority order,
+        release, deadline, start, finish, preemptions, cost [ns; -1: not reached]), the
+        segments (task index, release, start, end [ns]), the skipped releases (task index, at
+        [ns]), the solves' completions [ns], the applied commands' response times [ns] in the
+        order they took effect, each job's (task index, cost [ns]) in the order the jobs
+        started, and the core's time."""
+        tasks = self.tasks
+        names = [task.name for task in tasks]
+        self._jobs = []
+        self._job_rows = TableRows(
+            (jobs[:, 0], *(jobs[:, i] for i in (1, 2, 3, 4, 5))), names, nullable=(3, 4)
+        )
+        unfinished = []
+        for task_index, release, deadline, start, _, preemptions, cost in jobs[
+            jobs[:, 4] < 0
+        ].tolist():
+            job = Job(tasks[task_index], release, deadline, preemptions=preemptions)
+            if start >= 0:
+                job.start_ns, job.cost_ns = start, cost
+            unfinished.append(job)
+        task_of, finish, deadline = jobs[:, 0], jobs[:, 4], jobs[:, 2]
+        done, late = finish >= 0, finish > deadline
+        released = np.bincount(task_of, minlength=len(tasks))
+        skipped = np.bincount(skips[:, 0], minlength=len(tasks))
+        self.counts = {}
+        for index, task in enumerate(tasks):
+            counts = self.counts[task.name] = TaskCounts(task)
+            mine = done & (task_of == index)
+            cost = start_costs_ns[start_costs_ns[:, 0] == index, 1]
+            counts.released, counts.skipped = int(released[index]), int(skipped[index])
+            counts.completed = int(np.count_nonzero(mine))
+            counts.late = int(np.count_nonzero(mine & late))
+            counts.preemptions = int(jobs[mine, 5].sum())
+            counts.cost_ns, counts.busy_ns = cost, int(cost.sum())  # arrays: task_stats reads
+            counts.response_ns = finish[mine] - jobs[mine, 1]  # them as they are
+        self._skips = [(tasks[index].name, at) for index, at in skips.tolist()]
+        self._solves_ns = solves_ns.tolist()
+        self._command_response_ns = responses_ns.copy()
+        self._segment_rows = TableRows(tuple(segments.T), names)
+        self.core.adopt(now_ns, [], unfinished)
+
     # ---- what the flight reports ----------------------------------------------------------
     def report(self, steps: int) -> dict[str, Any]:
         """result.json's timing block after `steps` control periods (docs/scheduling.md)."""
@@ -299,11 +359,15 @@ class Executive:
         """Everything the core did this flight, for the figures."""
         return Timeline(
             tasks=tuple(task.name for task in self.tasks),
-            segments=tuple(self.core.segments),
+            segments=tuple(self.core.segments)
+            if self._segment_rows is None
+            else self._segment_rows,
             jobs=tuple(
                 (j.task.name, j.release_ns, j.deadline_ns, j.start_ns, j.finish_ns, j.preemptions)
                 for j in self._jobs
-            ),
+            )
+            if self._job_rows is None
+            else self._job_rows,
             skips=tuple(self._skips),
             solves_ns=tuple(self._solves_ns),
             control_period_ns=self.control_period_ns,

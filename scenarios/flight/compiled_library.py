@@ -1,8 +1,10 @@
 """The compiled step's library (c/compiled_step.c, the flight loop, with c/compiled_controllers.c,
-the controllers, and their shared c/compiled_step.h): compiled at first use with the system C
-compiler into quadcosim's cache, as the plant FMU is (fmu/build.py: $CC, the cache, a checksum
-beside the entry), and loaded with ctypes. A machine where it cannot be built or loaded flies
-the Python reference instead, after a one-line notice (load_library returns None)."""
+the controllers, and their shared c/compiled_step.h; on a flight computer c/timed_step.c, the
+core and the grid, with c/timed_tasks.c, the task programs, and c/timed_step.h): compiled at
+first use with the system C compiler into quadcosim's cache, as the plant FMU is (fmu/build.py:
+$CC, the cache, a checksum beside the entry), and loaded with ctypes. A machine where it cannot
+be built or loaded flies the Python reference instead, after a one-line notice (load_library
+returns None)."""
 
 from __future__ import annotations
 
@@ -16,8 +18,8 @@ from quadcosim.c_library import LIBRARY_FLAGS, CLibraryUnavailable
 from quadcosim.c_library import build_library as build_c_library
 from quadcosim.c_library import library_path as c_library_path
 
-SOURCE_NAMES = ("compiled_step.c", "compiled_controllers.c")
-HEADER_NAME = "compiled_step.h"
+SOURCE_NAMES = ("compiled_step.c", "compiled_controllers.c", "timed_step.c", "timed_tasks.c")
+HEADER_NAMES = ("compiled_step.h", "timed_step.h")
 LIBRARY_PREFIX = "compiled_step-"
 COMPILE_FLAGS = (*LIBRARY_FLAGS, "-ffp-contract=off")
 """As the FMU's (fmu/build.py), and -ffp-contract=off: no fused multiply-add where the Python
@@ -36,15 +38,19 @@ def _sources() -> list[Path]:
     return [source_path(name) for name in SOURCE_NAMES]
 
 
+def _headers() -> list[Path]:
+    return [source_path(name) for name in HEADER_NAMES]
+
+
 def library_path() -> Path:
     """The cache entry of the library for these sources, compiler command and machine."""
-    return c_library_path(LIBRARY_PREFIX, [*_sources(), source_path(HEADER_NAME)], COMPILE_FLAGS)
+    return c_library_path(LIBRARY_PREFIX, [*_sources(), *_headers()], COMPILE_FLAGS)
 
 
 def build_library() -> Path:
     """The cached library, compiled first if missing or corrupt; CompiledStepUnavailable naming
     the compiler command and its output when it cannot be."""
-    return build_c_library(LIBRARY_PREFIX, _sources(), [source_path(HEADER_NAME)], COMPILE_FLAGS)
+    return build_c_library(LIBRARY_PREFIX, _sources(), _headers(), COMPILE_FLAGS)
 
 
 @lru_cache(maxsize=1)
@@ -61,4 +67,6 @@ def load_library() -> ctypes.CDLL | None:
         return None
     library.fly_chunk.restype = None
     library.controller_update.restype = ctypes.c_int
+    library.fly_timed.restype = None
+    library.timed_size.restype = ctypes.c_size_t
     return library
