@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-from multiprocessing.connection import wait as connection_wait
 
 import numpy as np
 import pytest
@@ -227,8 +226,10 @@ def test_no_worker_outlives_the_pool_when_the_parent_fails() -> None:
     with pytest.raises(OSError, match="disk full"):
         fly_plan(plan, workers=2, on_run=fail)
     assert len(workers) == 2
-    for worker in workers:  # ended before fly_plan raised, its flight stopped
-        assert connection_wait([worker.sentinel], timeout=0) == [worker.sentinel]
+    for worker in workers:  # ended (joined, its exit code known) before fly_plan raised
+        # not its sentinel: a fork server's worker reports its exit code on it and the pool's
+        # join has read that; the fork server closes it only a moment later
+        assert worker.exitcode is not None
 
 
 def _plan_pairs() -> list[tuple[str, str]]:
