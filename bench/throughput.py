@@ -1,7 +1,7 @@
 """Benchmark: throughput as ratios measured in one run (issue 23, points 1, 3 and 4).
 
 Run: PYTHONPATH=. python bench/throughput.py [--rounds R] [--no-rotorpy] [--no-dask]
-[--baseline DIR]. Each
+[--baseline DIR] [--plots-only]. Each
 round measures, interleaved (so a busy moment of the machine falls on every ratio alike):
 
 - the two-core ceiling c = 2 · t_one / t_pair: one CPU-bound Python loop (bench_results'
@@ -21,7 +21,9 @@ round measures, interleaved (so a busy moment of the machine falls on every rati
   own SE3Control on its circular trajectory (100 Hz, 20 s, no wind), in sim-s per wall-s.
 
 With --baseline DIR (a checkout of the code before, e.g. `git archive`d), the 2-worker campaign
-and the `run` with and without plots are also run by its quadcosim, in the same rounds. Each
+and the `run` with and without plots are also run by its quadcosim, in the same rounds. With
+--plots-only, each round runs only the `run` commands (and the baseline's): plots' share alone
+(written to bench/results/throughput_plots.json, the full run's file left alone). Each
 ratio is taken per round and reported as median (min–max) over the rounds; the load
 average is recorded at the start and the end of the run (5 helpers share these 2 cores).
 Writes bench/results/throughput.json.
@@ -59,6 +61,32 @@ ALONE_FLIGHTS = 10
 SCALING_GOAL, LONG_GOAL, PLOTS_GOAL, ROTORPY_GOAL = 0.9, 0.9, 0.25, 50.0
 FLIGHT_S = 20.0
 SHARE = "plots' share"
+GOALS = (
+    (
+        "2 workers / 1, 40 × 5 s flights, as a fraction of c",
+        "2 workers / 1, of c",
+        SCALING_GOAL,
+        False,
+        2,
+    ),
+    (
+        "100 × 20 s on 2 workers / (c × one flight alone)",
+        "100 × 20 s on 2 / (c × alone)",
+        LONG_GOAL,
+        False,
+        2,
+    ),
+    ("plots' share of a figure-8 `run`", SHARE, PLOTS_GOAL, True, 2),
+    (
+        "our pid flight / rotorpy's, sim-s per wall-s",
+        "ours / rotorpy, sim-s per wall-s",
+        ROTORPY_GOAL,
+        False,
+        1,
+    ),
+)
+"""(goal, the ratio it reads, target, whether lower is better, digits shown): each goal whose
+ratio this run measured."""
 
 
 def loops_s(count: int) -> float:
@@ -191,6 +219,11 @@ def main() -> None:
     parser.add_argument("--no-rotorpy", action="store_true")
     parser.add_argument("--no-dask", action="store_true")
     parser.add_argument(
+        "--plots-only",
+        action="store_true",
+        help="only the `run` with and without plots (and the baseline's), each round",
+    )
+    parser.add_argument(
         "--baseline",
         type=Path,
         help="a checkout of the code before (e.g. `git archive`d): its 2-worker campaign and "
@@ -198,6 +231,14 @@ def main() -> None:
     )
     args = parser.parse_args()
     load_start = os.getloadavg()
+    if args.plots_only:
+        m, r = Rounds(), Rounds()
+        with tempfile.TemporaryDirectory(prefix="quadcosim-bench-plots-") as name:
+            run_command_s(Path(name) / "warm", True)  # warm-up: FMU, fuzzy table, font cache
+            for _ in range(args.rounds):
+                _plots_round(args, Path(name), m, r)
+        _report(args, m.values, r.values, load_start)
+        return
     from quadcosim.scenarios.executor.flight_worker import FlightWorker
     from quadcosim.scenarios.executor.worker_kit import WorkerKit
 
@@ -233,19 +274,7 @@ def main() -> None:
                 alone = m.add("one 20 s flight alone (mean of 10)", alone_s(worker, alone_flights))
                 many = m.add("100 × 20 s, 2 workers", campaign_s(folder, 100, LONG_S, workers=2))
                 r.add("100 × 20 s on 2 / (c × alone)", (LONG_FLIGHTS / many) / (c / alone))
-                with_plots = m.add("run, plots", run_command_s(folder / "plots", True))
-                without = m.add("run, --no-plots", run_command_s(folder / "bare", False))
-                r.add(SHARE, (with_plots - without) / with_plots)
-                if args.baseline is not None:
-                    before_plots = m.add(
-                        "run, plots, baseline",
-                        run_command_s(folder / "plots-before", True, args.baseline),
-                    )
-                    before_bare = m.add(
-                        "run, --no-plots, baseline",
-                        run_command_s(folder / "bare-before", False, args.baseline),
-                    )
-                    r.add(f"{SHARE}, baseline", (before_plots - before_bare) / before_plots)
+                _plots_round(args, folder, m, r)
                 ours = m.add(
                     "our pid flight, 20 s",
                     one_flight_s(worker, "figure8", "pid", FLIGHT_S),
@@ -258,6 +287,22 @@ def main() -> None:
         if cluster is not None:
             cluster.close()
     _report(args, m.values, r.values, load_start)
+
+
+def _plots_round(args, folder: Path, m: Rounds, r: Rounds) -> None:
+    """One round of the `run` with and without plots (and the baseline's): plots' share."""
+    with_plots = m.add("run, plots", run_command_s(folder / "plots", True))
+    without = m.add("run, --no-plots", run_command_s(folder / "bare", False))
+    r.add(SHARE, (with_plots - without) / with_plots)
+    if args.baseline is not None:
+        before_plots = m.add(
+            "run, plots, baseline", run_command_s(folder / "plots-before", True, args.baseline)
+        )
+        before_bare = m.add(
+            "run, --no-plots, baseline",
+            run_command_s(folder / "bare-before", False, args.baseline),
+        )
+        r.add(f"{SHARE}, baseline", (before_plots - before_bare) / before_plots)
 
 
 def _local_cluster():
@@ -285,41 +330,13 @@ def _report(args, measured: dict, ratios: dict, load_start: tuple) -> None:
     ]
     median = {name: statistics.median(values) for name, values in ratios.items()}
     goals = [
-        goal(
-            "2 workers / 1, 40 × 5 s flights, as a fraction of c",
-            median["2 workers / 1, of c"],
-            SCALING_GOAL,
-            f"{median['2 workers / 1, of c']:.2f}",
-            lower=False,
-        ),
-        goal(
-            "100 × 20 s on 2 workers / (c × one flight alone)",
-            median["100 × 20 s on 2 / (c × alone)"],
-            LONG_GOAL,
-            f"{median['100 × 20 s on 2 / (c × alone)']:.2f}",
-            lower=False,
-        ),
-        goal(
-            "plots' share of a figure-8 `run`",
-            median[SHARE],
-            PLOTS_GOAL,
-            f"{median[SHARE]:.2f}",
-        ),
+        goal(title, median[key], target, f"{median[key]:.{digits}f}", lower=lower)
+        for title, key, target, lower, digits in GOALS
+        if key in median
     ]
-    if "ours / rotorpy, sim-s per wall-s" in median:
-        value = median["ours / rotorpy, sim-s per wall-s"]
-        goals.append(
-            goal(
-                "our pid flight / rotorpy's, sim-s per wall-s",
-                value,
-                ROTORPY_GOAL,
-                f"{value:.1f}",
-                lower=False,
-            )
-        )
     print_report(tables, goals)
     write_results(
-        "throughput",
+        "throughput_plots" if args.plots_only else "throughput",
         {
             "rounds": args.rounds,
             "load_average_start": load_start,

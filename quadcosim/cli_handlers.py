@@ -52,6 +52,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from quadcosim.scenarios.output.figure_drawer import FigureDrawer
+
+    # The figures' drawing processes start first: they import matplotlib and sketch the figures
+    # while this process imports the flight's modules and flies.
+    with FigureDrawer(None if args.plots else 0) as drawer:
+        return _run(args, drawer)
+
+
+def _run(args: argparse.Namespace, drawer: Any) -> int:
     from quadcosim.scenarios.experiments.run import RunRequest, run_and_write
     from quadcosim.scenarios.output.run_text import format_run
 
@@ -67,7 +76,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     if request.transport != INPROC:
         log_to_stderr()
-    result, files = run_and_write(request)
+    result, files = run_and_write(request, drawer=drawer)
     print(format_run(result, files))
     if not result.completed:
         raise FlightFailed(

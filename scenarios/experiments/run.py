@@ -11,6 +11,7 @@ function behind `quadcosim run` and `quadcosim sim`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -96,10 +97,10 @@ def write_run(
 
     jobs = []
     if plots and result.steps > 1:
-        from quadcosim.scenarios.output import plots as run_plots
+        from quadcosim.scenarios.output import flight_plots
 
         title = f"{result.scenario} / {result.controller}"
-        jobs += run_plots.run_figures(result.record, claim, title)
+        jobs += flight_plots.run_figures(result.record, claim, title)
         if result.timeline is not None:
             from quadcosim.scenarios.output.timing_plots import timing_figures
 
@@ -230,10 +231,12 @@ def transport_options(request: RunRequest) -> TransportOptions:
 
 
 def run_and_write(
-    request: RunRequest, stream: TextIO | None = None
+    request: RunRequest, stream: TextIO | None = None, drawer: FigureDrawer | None = None
 ) -> tuple[RunResult, list[Path]]:
     """Fly the request with a progress bar on `stream` (default stderr) and write its files;
-    returns the result and the files written.
+    returns the result and the files written. drawer: the drawing processes of its figures,
+    started by the caller (who closes them), e.g. before importing this module; None: started
+    here, before the flight.
 
     Bad input fails before anything is written. The out_dir is then owned (ResultFolder:
     locked, checked writable, our earlier files removed), result.json says "running" while the
@@ -270,7 +273,14 @@ def run_and_write(
             if used is not None
         ]
         write_running(request, scenario, folder)
-        with FigureDrawer(None if request.plots else 0) as drawer:
+        with contextlib.ExitStack() as stack:
+            if drawer is None:
+                drawer = stack.enter_context(FigureDrawer(None if request.plots else 0))
+            if request.plots and not __import__("os").environ.get("QC_NOSKETCH"):  # TEMP
+                from quadcosim.scenarios.output.flight_plots import run_sketches
+
+                title = f"{scenario.name} / {request.controller}"  # write_run's
+                drawer.sketch(run_sketches(request.controller, title))
             return _fly_and_write(request, scenario, options, folder, drawer, link_files, stream)
 
 

@@ -1,18 +1,22 @@
-"""Figures drawn beside the flight: processes started before it import the plotting code while
-it flies, then draw the run's figures while this process writes its other files.
+"""Figures drawn beside the flight: processes started before it import the plotting code and
+sketch the figures while it flies, then fill them while this process writes its other files.
 
 A run's figures are FigureJobs (figure_job.py). `FigureDrawer.start()` starts the drawing
-processes before the flight, forked where the platform forks and this process runs one thread
-(they then share the modules imported already: matplotlib, about 0.3 s of CPU here, is all they
-import), else spawned (a fresh interpreter: about 0.6 s). Each imports the plot modules, draws
-a small figure to load Agg and the fonts, and waits. `draw_later(jobs)` hands each process its
-share, split by expected cost so that all end together; this process draws a share only if it
-has imported matplotlib already, or has no drawing process (importing it here would repeat
-what they did meanwhile). The function it returns waits until every file is written: the
-command still exits only after every figure. A figure is drawn by the same function from the
-same data whichever process draws it, so its PNG is the same pixel for pixel. A drawing
-process that dies leaves its share to this process; an error in a plot is raised here. The
-processes are daemons that end with `close()` (or with this process).
+processes, as early as the command can (`quadcosim run` starts them before it imports the
+flight's modules). Where the platform forks and this process runs one thread, one process is
+forked; it imports the plot modules and matplotlib (about 0.25 s of CPU), draws a small figure
+to load Agg and the fonts, and only then forks the other drawing processes from itself, so
+matplotlib is imported once however many draw. Elsewhere each is spawned (a fresh interpreter
+each: about 0.6 s). `sketch(plans)` hands each process the figures expected of the run
+(FigurePlan: the figure, axes, labels, legend: flight_plots.py), which it builds and renders
+once while the flight flies; `draw_later(jobs)` hands each process its jobs, a sketched one to
+the process holding its sketch, the rest split by expected cost so that all end together; this
+process draws a share only if it has imported matplotlib already, or has no drawing process.
+The function it returns waits until every file is written: the command still exits only after
+every figure. A figure is drawn by the same calls from the same data whichever process draws
+it, sketched or not, so its PNG is the same pixel for pixel. A drawing process that dies leaves
+its share to this process; an error in a plot is raised here. The processes end with `close()`
+(or with this process).
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from quadcosim.errors import picklable
-from quadcosim.scenarios.output.figure_job import FigureJob
+from quadcosim.scenarios.output.figure_job import FigureJob, FigurePlan
 from quadcosim.threads import usable_cores
 
 MAX_PROCESSES = 3
@@ -37,16 +41,19 @@ MAX_PROCESSES = 3
 
 
 class FigureDrawer:
-    """Drawing processes for a run's figures (processes: how many; None: idle_cores();
+    """Drawing processes for a run's figures (processes: how many; None: default_processes();
     method: how they start, "fork" or "spawn"; None: start_method()). A `with` starts and
     closes them."""
 
     def __init__(self, processes: int | None = None, method: str | None = None) -> None:
         if processes is not None and processes < 0:
             raise ValueError(f"processes must be >= 0, got {processes!r}")
-        self.processes = processes if processes is not None else idle_cores()
-        self.method = method
-        self._workers: list[tuple[multiprocessing.process.BaseProcess, Connection]] = []
+        self.method = method or start_method()
+        self.processes = processes if processes is not None else default_processes(self.method)
+        self._workers: list[tuple[multiprocessing.process.BaseProcess | None, Connection]] = []
+        """(the process, or None for one forked by the first; this end of its pipe)"""
+        self._sketched: dict[tuple[str, str], int] = {}
+        """A sketched figure's key -> the index of the drawing process holding it."""
 
     def __enter__(self) -> FigureDrawer:
         self.start()
@@ -57,17 +64,34 @@ class FigureDrawer:
 
     def start(self) -> None:
         """Start the drawing processes (they import the plotting code and wait)."""
-        context = multiprocessing.get_context(self.method or start_method())
+        if self._workers or not self.processes:
+            return
+        context = multiprocessing.get_context(self.method)
         sys.stdout.flush()  # a forked child flushes what it inherited when it ends
         sys.stderr.flush()
-        for _ in range(self.processes - len(self._workers)):
-            parent, child = context.Pipe()
+        forks = self.method == "fork"
+        for _ in range(1 if forks else self.processes):
+            pipes = [context.Pipe() for _ in range(self.processes if forks else 1)]
             process = context.Process(
-                target=_serve, args=(child,), name="quadcosim-figure-drawer", daemon=True
+                target=_serve,
+                args=([child for _, child in pipes],),
+                name="quadcosim-figure-drawer",
+                daemon=True,
             )
             process.start()
-            child.close()
-            self._workers.append((process, parent))
+            for index, (parent, child) in enumerate(pipes):
+                child.close()
+                self._workers.append((process if index == 0 else None, parent))
+
+    def sketch(self, plans: Sequence[FigurePlan]) -> None:
+        """Hand the drawing processes the figures expected (each builds and renders its share
+        while this process flies); without drawing processes, nothing."""
+        if not self._workers:
+            return
+        shares = split_by_cost(plans, len(self._workers), here=False)[1:]
+        for index, ((_, connection), share) in enumerate(zip(self._workers, shares, strict=True)):
+            if share and _send(connection, ("sketch", [plans[i] for i in share])):
+                self._sketched.update((plans[i].key, index) for i in share)
 
     def draw(self, jobs: Sequence[FigureJob]) -> list[Path]:
         """Draw every job, in the drawing processes and here; the paths, in the jobs' order,
@@ -82,25 +106,34 @@ class FigureDrawer:
         # This process draws a share only if it has matplotlib already: importing it here
         # (0.25 s of CPU) would repeat what the drawing processes did while the flight flew.
         here = "matplotlib.figure" in sys.modules or not drawers
-        shares = split_by_cost(jobs, drawers, here)
+        placed = {
+            i: self._sketched[job.key] + 1
+            for i, job in enumerate(jobs)
+            if job.key in self._sketched
+        }
+        shares = split_by_cost(jobs, drawers, here, placed)
         sent: list[tuple[Connection, list[int]]] = []
         for (_, connection), share in zip(self._workers, shares[1:], strict=True):
-            if share and _send(connection, [jobs[i] for i in share]):
+            if share and _send(connection, ("draw", [jobs[i] for i in share])):
                 sent.append((connection, share))
             else:
                 shares[0] += share  # nothing to send, or it died: drawn here
         return lambda: _finish(jobs, shares[0], sent)
 
     def close(self) -> None:
-        """End the drawing processes."""
-        for process, connection in self._workers:
+        """End the drawing processes (one forked by another ends when its pipe says so or
+        closes; the first waits for them)."""
+        for _, connection in self._workers:
             _send(connection, None)
-            process.join(timeout=5.0)
-            if process.is_alive():
-                process.kill()
-                process.join()
+        for process, connection in self._workers:
+            if process is not None:
+                process.join(timeout=5.0)
+                if process.is_alive():
+                    process.kill()
+                    process.join()
             connection.close()
         self._workers.clear()
+        self._sketched.clear()
 
 
 def _finish(
@@ -123,11 +156,22 @@ def _finish(
     return [paths[i] for i in range(len(jobs))]
 
 
+def default_processes(method: str) -> int:
+    """Forked: one per usable core, at most MAX_PROCESSES (the others are forked from the first
+    once it has imported matplotlib, so another costs a fork, not an import). Spawned:
+    idle_cores() (each imports matplotlib itself)."""
+    if method == "fork":
+        if os.environ.get("QC_DRAWERS"):  # TEMP
+            return int(os.environ["QC_DRAWERS"])
+        return max(1, min(MAX_PROCESSES, usable_cores()))
+    return idle_cores()
+
+
 def idle_cores() -> int:
     """The cores no one else keeps busy (usable cores less the 1-minute load average, rounded),
     at least 1 and at most MAX_PROCESSES: this process only waits for them after the flight. A
-    second drawing process imports matplotlib a second time (0.25 s of CPU): on a machine whose
-    cores are busy that is a loss, on an idle one it halves the drawing."""
+    second spawned drawing process imports matplotlib a second time (0.25 s of CPU): on a
+    machine whose cores are busy that is a loss, on an idle one it halves the drawing."""
     idle = round(usable_cores() - os.getloadavg()[0])
     return max(1, min(MAX_PROCESSES, idle))
 
@@ -140,12 +184,22 @@ def start_method() -> str:
     return "spawn"
 
 
-def split_by_cost(jobs: Sequence[FigureJob], processes: int, here: bool) -> list[list[int]]:
+def split_by_cost(
+    jobs: Sequence[FigureJob | FigurePlan],
+    processes: int,
+    here: bool,
+    placed: dict[int, int] | None = None,
+) -> list[list[int]]:
     """The jobs' indices for this process (first; none unless `here`) and each drawing
-    process: the costliest job first to whichever share is the cheapest so far."""
+    process: those `placed` (job index -> share index) where placed, then the costliest job
+    first to whichever share is the cheapest so far."""
+    placed = placed or {}
     loads = [0.0 if here else math.inf] + [0.0] * processes
     shares: list[list[int]] = [[] for _ in loads]
-    for index in sorted(range(len(jobs)), key=lambda i: -jobs[i].cost):
+    for index, share in placed.items():
+        shares[share].append(index)
+        loads[share] += jobs[index].cost
+    for index in sorted(set(range(len(jobs))) - set(placed), key=lambda i: -jobs[i].cost):
         least = min(range(len(loads)), key=loads.__getitem__)
         shares[least].append(index)
         loads[least] += jobs[index].cost
@@ -161,23 +215,69 @@ def _send(connection: Connection, message: Any) -> bool:
 
 
 # ---- in a drawing process --------------------------------------------------------------------
-def _serve(connection: Connection) -> None:
-    """Import the plotting code, then draw each list of jobs received, answering with their
-    paths (or the error one raised), until None or the parent going away."""
+def _serve(connections: list[Connection]) -> None:
+    """Import the plotting code, fork a drawing process for each connection but the first
+    (they share the import), then serve this process's own."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle
-    import quadcosim.scenarios.output.plots  # noqa: F401 - the imports are the point
-    import quadcosim.scenarios.output.timing_plots  # noqa: F401
+    # The imports are the point (the timing figures' modules come with a job that needs them).
+    import quadcosim.scenarios.output.flight_plots  # noqa: F401
 
     _warm_up()
-    try:
-        while (jobs := connection.recv()) is not None:
+    children = []
+    for index, connection in enumerate(connections[1:], start=1):
+        try:
+            pid = os.fork()
+        except OSError:  # this one's parent then sees its pipe closed: it draws that share
+            connection.close()
+            continue
+        if pid == 0:  # the new process holds only its own pipe: a dead one reads as closed
+            for other in connections[:index] + connections[index + 1 :]:
+                other.close()
             try:
-                answer: Any = [job.draw() for job in jobs]
+                _answer(connection)
+            finally:
+                os._exit(0)
+        children.append(pid)
+        connection.close()
+    _answer(connections[0])
+    for pid in children:
+        os.waitpid(pid, 0)
+
+
+def _answer(connection: Connection) -> None:
+    """Sketch each FigurePlan received until the next message arrives, draw each list of jobs
+    received (filling its sketch if there is one), answering with their paths (or the error one
+    raised), until None or the parent going away."""
+    sketched: dict[tuple[str, str], Any] = {}
+    try:
+        while (message := connection.recv()) is not None:
+            verb, items = message
+            if verb == "sketch":  # the costliest first, until the jobs arrive
+                for plan in sorted(items, key=lambda plan: -plan.cost):
+                    if connection.poll():
+                        break  # the rest are drawn whole: a sketch would only add its time
+                    sketched[plan.key] = _rehearsed(plan)
+                continue
+            try:
+                answer: Any = [job.draw(sketched.pop(job.key, None)) for job in items]
             except Exception as error:  # noqa: BLE001 - raised in the parent
                 answer = picklable(error)
             connection.send(answer)
     except EOFError:
         pass  # the parent went away
+
+
+def _rehearsed(plan: FigurePlan) -> Any:
+    """The plan's sketch, rendered once on the Agg canvas its PNG will be drawn on (its ticks
+    created, its text laid out), or None if sketching failed (the job then draws it whole)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    try:
+        sketched = plan.sketch(plan.title)
+        FigureCanvasAgg(sketched.figure).draw()
+    except Exception:  # noqa: BLE001 - drawn whole by its job, which raises if it must
+        return None
+    return sketched
 
 
 def _warm_up() -> None:
