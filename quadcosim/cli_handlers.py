@@ -54,8 +54,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from quadcosim.scenarios.output.figure_drawer import FigureDrawer
 
-    # The figures' drawing processes start first: they import matplotlib and sketch the figures
-    # while this process imports the flight's modules and flies.
+    # The figures' drawing processes start first: they import matplotlib while this process
+    # imports the flight's modules and flies.
     with FigureDrawer(None if args.plots else 0) as drawer:
         return _run(args, drawer)
 

@@ -97,10 +97,10 @@ def write_run(
 
     jobs = []
     if plots and result.steps > 1:
-        from quadcosim.scenarios.output import flight_plots
+        from quadcosim.scenarios.output import plots as run_plots
 
         title = f"{result.scenario} / {result.controller}"
-        jobs += flight_plots.run_figures(result.record, claim, title)
+        jobs += run_plots.run_figures(result.record, claim, title)
         if result.timeline is not None:
             from quadcosim.scenarios.output.timing_plots import timing_figures
 
@@ -276,11 +276,6 @@ def run_and_write(
         with contextlib.ExitStack() as stack:
             if drawer is None:
                 drawer = stack.enter_context(FigureDrawer(None if request.plots else 0))
-            if request.plots and not __import__("os").environ.get("QC_NOSKETCH"):  # TEMP
-                from quadcosim.scenarios.output.flight_plots import run_sketches
-
-                title = f"{scenario.name} / {request.controller}"  # write_run's
-                drawer.sketch(run_sketches(request.controller, title))
             return _fly_and_write(request, scenario, options, folder, drawer, link_files, stream)
 
 

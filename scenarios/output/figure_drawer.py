@@ -1,22 +1,20 @@
-"""Figures drawn beside the flight: processes started before it import the plotting code and
-sketch the figures while it flies, then fill them while this process writes its other files.
+"""Figures drawn beside the flight: processes started before it import the plotting code while
+it flies, then draw the run's figures while this process writes its other files.
 
 A run's figures are FigureJobs (figure_job.py). `FigureDrawer.start()` starts the drawing
 processes, as early as the command can (`quadcosim run` starts them before it imports the
-flight's modules). Where the platform forks and this process runs one thread, one process is
-forked; it imports the plot modules and matplotlib (about 0.25 s of CPU), draws a small figure
-to load Agg and the fonts, and only then forks the other drawing processes from itself, so
-matplotlib is imported once however many draw. Elsewhere each is spawned (a fresh interpreter
-each: about 0.6 s). `sketch(plans)` hands each process the figures expected of the run
-(FigurePlan: the figure, axes, labels, legend: flight_plots.py), which it builds and renders
-once while the flight flies; `draw_later(jobs)` hands each process its jobs, a sketched one to
-the process holding its sketch, the rest split by expected cost so that all end together; this
-process draws a share only if it has imported matplotlib already, or has no drawing process.
-The function it returns waits until every file is written: the command still exits only after
-every figure. A figure is drawn by the same calls from the same data whichever process draws
-it, sketched or not, so its PNG is the same pixel for pixel. A drawing process that dies leaves
-its share to this process; an error in a plot is raised here. The processes end with `close()`
-(or with this process).
+flight's modules, so that matplotlib's import overlaps the flight's on the other core). Where
+the platform forks and this process runs one thread, one process is forked; it imports the plot
+modules and matplotlib (about 0.25 s of CPU), draws a small figure to load Agg and the fonts,
+and only then forks the other drawing processes from itself: matplotlib is imported once
+however many draw. Elsewhere each is spawned (a fresh interpreter each: about 0.6 s).
+`draw_later(jobs)` hands each process its share, split by expected cost so that all end
+together; this process draws a share only if it has imported matplotlib already, or has no
+drawing process (importing it here would repeat what they did meanwhile). The function it
+returns waits until every file is written: the command still exits only after every figure. A
+figure is drawn by the same function from the same data whichever process draws it, so its PNG
+is the same pixel for pixel. A drawing process that dies leaves its share to this process; an
+error in a plot is raised here. The processes end with `close()` (or with this process).
 """
 
 from __future__ import annotations
@@ -33,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from quadcosim.errors import picklable
-from quadcosim.scenarios.output.figure_job import FigureJob, FigurePlan
+from quadcosim.scenarios.output.figure_job import FigureJob
 from quadcosim.threads import usable_cores
 
 MAX_PROCESSES = 3
@@ -52,8 +50,6 @@ class FigureDrawer:
         self.processes = processes if processes is not None else default_processes(self.method)
         self._workers: list[tuple[multiprocessing.process.BaseProcess | None, Connection]] = []
         """(the process, or None for one forked by the first; this end of its pipe)"""
-        self._sketched: dict[tuple[str, str], int] = {}
-        """A sketched figure's key -> the index of the drawing process holding it."""
 
     def __enter__(self) -> FigureDrawer:
         self.start()
@@ -72,9 +68,12 @@ class FigureDrawer:
         forks = self.method == "fork"
         for _ in range(1 if forks else self.processes):
             pipes = [context.Pipe() for _ in range(self.processes if forks else 1)]
+            # A forked child holds copies of this end too: it closes them, so that it reads
+            # the end of its pipe when this process dies.
+            inherited = [parent for parent, _ in pipes] if forks else []
             process = context.Process(
                 target=_serve,
-                args=([child for _, child in pipes],),
+                args=([child for _, child in pipes], inherited),
                 name="quadcosim-figure-drawer",
                 daemon=True,
             )
@@ -82,16 +81,6 @@ class FigureDrawer:
             for index, (parent, child) in enumerate(pipes):
                 child.close()
                 self._workers.append((process if index == 0 else None, parent))
-
-    def sketch(self, plans: Sequence[FigurePlan]) -> None:
-        """Hand the drawing processes the figures expected (each builds and renders its share
-        while this process flies); without drawing processes, nothing."""
-        if not self._workers:
-            return
-        shares = split_by_cost(plans, len(self._workers), here=False)[1:]
-        for index, ((_, connection), share) in enumerate(zip(self._workers, shares, strict=True)):
-            if share and _send(connection, ("sketch", [plans[i] for i in share])):
-                self._sketched.update((plans[i].key, index) for i in share)
 
     def draw(self, jobs: Sequence[FigureJob]) -> list[Path]:
         """Draw every job, in the drawing processes and here; the paths, in the jobs' order,
@@ -106,15 +95,10 @@ class FigureDrawer:
         # This process draws a share only if it has matplotlib already: importing it here
         # (0.25 s of CPU) would repeat what the drawing processes did while the flight flew.
         here = "matplotlib.figure" in sys.modules or not drawers
-        placed = {
-            i: self._sketched[job.key] + 1
-            for i, job in enumerate(jobs)
-            if job.key in self._sketched
-        }
-        shares = split_by_cost(jobs, drawers, here, placed)
+        shares = split_by_cost(jobs, drawers, here)
         sent: list[tuple[Connection, list[int]]] = []
         for (_, connection), share in zip(self._workers, shares[1:], strict=True):
-            if share and _send(connection, ("draw", [jobs[i] for i in share])):
+            if share and _send(connection, [jobs[i] for i in share]):
                 sent.append((connection, share))
             else:
                 shares[0] += share  # nothing to send, or it died: drawn here
@@ -133,7 +117,6 @@ class FigureDrawer:
                     process.join()
             connection.close()
         self._workers.clear()
-        self._sketched.clear()
 
 
 def _finish(
@@ -161,8 +144,6 @@ def default_processes(method: str) -> int:
     once it has imported matplotlib, so another costs a fork, not an import). Spawned:
     idle_cores() (each imports matplotlib itself)."""
     if method == "fork":
-        if os.environ.get("QC_DRAWERS"):  # TEMP
-            return int(os.environ["QC_DRAWERS"])
         return max(1, min(MAX_PROCESSES, usable_cores()))
     return idle_cores()
 
@@ -184,22 +165,12 @@ def start_method() -> str:
     return "spawn"
 
 
-def split_by_cost(
-    jobs: Sequence[FigureJob | FigurePlan],
-    processes: int,
-    here: bool,
-    placed: dict[int, int] | None = None,
-) -> list[list[int]]:
+def split_by_cost(jobs: Sequence[FigureJob], processes: int, here: bool) -> list[list[int]]:
     """The jobs' indices for this process (first; none unless `here`) and each drawing
-    process: those `placed` (job index -> share index) where placed, then the costliest job
-    first to whichever share is the cheapest so far."""
-    placed = placed or {}
+    process: the costliest job first to whichever share is the cheapest so far."""
     loads = [0.0 if here else math.inf] + [0.0] * processes
     shares: list[list[int]] = [[] for _ in loads]
-    for index, share in placed.items():
-        shares[share].append(index)
-        loads[share] += jobs[index].cost
-    for index in sorted(set(range(len(jobs))) - set(placed), key=lambda i: -jobs[i].cost):
+    for index in sorted(range(len(jobs)), key=lambda i: -jobs[i].cost):
         least = min(range(len(loads)), key=loads.__getitem__)
         shares[least].append(index)
         loads[least] += jobs[index].cost
@@ -215,12 +186,15 @@ def _send(connection: Connection, message: Any) -> bool:
 
 
 # ---- in a drawing process --------------------------------------------------------------------
-def _serve(connections: list[Connection]) -> None:
-    """Import the plotting code, fork a drawing process for each connection but the first
-    (they share the import), then serve this process's own."""
+def _serve(connections: list[Connection], inherited: list[Connection]) -> None:
+    """Close the parent's ends `inherited` by the fork, import the plotting code, fork a
+    drawing process for each connection but the first (they share the import), then serve
+    this process's own."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle
+    for connection in inherited:
+        connection.close()
     # The imports are the point (the timing figures' modules come with a job that needs them).
-    import quadcosim.scenarios.output.flight_plots  # noqa: F401
+    import quadcosim.scenarios.output.plots  # noqa: F401
 
     _warm_up()
     children = []
@@ -245,39 +219,17 @@ def _serve(connections: list[Connection]) -> None:
 
 
 def _answer(connection: Connection) -> None:
-    """Sketch each FigurePlan received until the next message arrives, draw each list of jobs
-    received (filling its sketch if there is one), answering with their paths (or the error one
-    raised), until None or the parent going away."""
-    sketched: dict[tuple[str, str], Any] = {}
+    """Draw each list of jobs received, answering with their paths (or the error one raised),
+    until None or the parent going away."""
     try:
-        while (message := connection.recv()) is not None:
-            verb, items = message
-            if verb == "sketch":  # the costliest first, until the jobs arrive
-                for plan in sorted(items, key=lambda plan: -plan.cost):
-                    if connection.poll():
-                        break  # the rest are drawn whole: a sketch would only add its time
-                    sketched[plan.key] = _rehearsed(plan)
-                continue
+        while (jobs := connection.recv()) is not None:
             try:
-                answer: Any = [job.draw(sketched.pop(job.key, None)) for job in items]
+                answer: Any = [job.draw() for job in jobs]
             except Exception as error:  # noqa: BLE001 - raised in the parent
                 answer = picklable(error)
             connection.send(answer)
     except EOFError:
         pass  # the parent went away
-
-
-def _rehearsed(plan: FigurePlan) -> Any:
-    """The plan's sketch, rendered once on the Agg canvas its PNG will be drawn on (its ticks
-    created, its text laid out), or None if sketching failed (the job then draws it whole)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    try:
-        sketched = plan.sketch(plan.title)
-        FigureCanvasAgg(sketched.figure).draw()
-    except Exception:  # noqa: BLE001 - drawn whole by its job, which raises if it must
-        return None
-    return sketched
 
 
 def _warm_up() -> None:

@@ -1,5 +1,4 @@
-"""PNG figures: their shared look (sizes, margins, the reference's style, saving), and the
-paper's figures redrawn from a comparison (a run's own figures are in flight_plots.py).
+"""PNG figures of runs: per-run plots, and the paper's figures redrawn from a comparison.
 
 Figures are built on matplotlib's object API (`matplotlib.figure.Figure`, rendered by Agg on
 save): no pyplot, no backend switch, no global figure registry, so it works headless and leaves
@@ -9,7 +8,7 @@ figure has a title and a legend.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -17,6 +16,7 @@ import numpy as np
 
 from quadcosim.scenarios.flight.flight_record import FlightRecord
 from quadcosim.scenarios.output.controller_looks import line_keywords
+from quadcosim.scenarios.output.figure_job import FigureJob
 from quadcosim.scenarios.output.outputs import write_atomically
 
 if TYPE_CHECKING:
@@ -43,19 +43,18 @@ MAX_POINTS_PER_LINE = 2 * int(PANEL_SIZE_IN[0] * DPI)
 """Two points per pixel of the widest panel: more cannot be seen."""
 
 
-def new_figure(rows: int = 1, cols: int = 1, size_in: tuple[float, float] | None = None):
+def _figure(rows: int = 1, cols: int = 1, size_in: tuple[float, float] | None = None):
     """A figure with fixed margins (in inches, MARGINS_IN): a layout engine (constrained or
     tight) measured half of each figure's drawing time, for no visible gain here."""
     from matplotlib.figure import Figure
 
     width, height = size_in or (PANEL_SIZE_IN[0], max(PANEL_SIZE_IN[1] * rows, MIN_HEIGHT_IN))
     figure = Figure(figsize=(width, height), dpi=DPI)
-    set_margins(figure)
+    _set_margins(figure)
     return figure
 
 
-def set_margins(figure, legend_rows: int = 0) -> None:
-    """MARGINS_IN around the panels, plus LEGEND_ROW_IN per row of a legend below them."""
+def _set_margins(figure, legend_rows: int = 0) -> None:
     width, height = figure.get_size_inches()
     left, right, top, bottom = MARGINS_IN
     bottom += LEGEND_ROW_IN * legend_rows
@@ -76,16 +75,15 @@ def shown(record: FlightRecord) -> FlightRecord:
     return record if stride <= 1 else record.every(stride)
 
 
-def new_panels(rows: int, title: str):
-    """A figure of `rows` time-series panels sharing the time axis, titled: (figure, axes)."""
-    figure = new_figure(rows)
+def _panels(rows: int, title: str):
+    figure = _figure(rows)
     axes = figure.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     figure.suptitle(title)
     axes[-1].set_xlabel("time t [s]")
     return figure, axes
 
 
-def save_figure(figure, path: Path) -> Path:
+def _save(figure, path: Path) -> Path:
     """Render with Agg (the Figure's own canvas: no pyplot, no backend) and write atomically."""
     return write_atomically(Path(path), lambda tmp: save_png(figure, tmp))
 
@@ -95,7 +93,7 @@ def save_png(figure, path: Path) -> None:
     figure.savefig(path, format="png", pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
 
 
-def figure_legend(figure, axes_list) -> None:
+def _figure_legend(figure, axes_list) -> None:
     """One legend for the whole figure, below it, each label once, in as many columns of the
     longest label as fit across the figure."""
     entries: dict[str, object] = {}
@@ -105,7 +103,7 @@ def figure_legend(figure, axes_list) -> None:
             entries.setdefault(label, handle)
     entry_in = LEGEND_ENTRY_IN + LEGEND_CHAR_IN * max(map(len, entries))
     columns = max(1, min(len(entries), int(figure.get_size_inches()[0] // entry_in)))
-    set_margins(figure, legend_rows=-(-len(entries) // columns))
+    _set_margins(figure, legend_rows=-(-len(entries) // columns))
     figure.legend(
         list(entries.values()), list(entries), loc="lower center", ncol=columns, fontsize="small"
     )
@@ -130,7 +128,7 @@ def has_alpha(record: FlightRecord) -> bool:
     return bool(np.any(np.isfinite(record.alpha)))
 
 
-def draw_3d(
+def _draw_3d(
     axes,
     paths: list[tuple[np.ndarray, dict[str, str]]],
     reference_m: np.ndarray,
@@ -147,8 +145,63 @@ def draw_3d(
         axes.legend(loc="upper left", fontsize="small")
 
 
-def draw_triggers(axes, record: FlightRecord) -> None:
-    """The MPC's solves as events against time, their count in the panel's title."""
+def plot_trajectory_3d(record: FlightRecord, path: Path, title: str) -> Path:
+    """3-D flown path against the reference."""
+    figure = _figure(size_in=SQUARE_SIZE_IN)
+    axes = figure.add_subplot(projection="3d")
+    flown = {"label": "flown", "color": "tab:red"}
+    _draw_3d(axes, [(record.position_m, flown)], record.reference_m)
+    axes.set_title(f"{title}: 3-D trajectory")
+    return _save(figure, path)
+
+
+def plot_position(record: FlightRecord, path: Path, title: str) -> Path:
+    """x, y, z against time, each with its reference dashed."""
+    figure, axes = _panels(3, f"{title}: position")
+    for i, ax in enumerate(axes):
+        ax.plot(record.time_s, record.reference_m[:, i], **REFERENCE_STYLE)
+        ax.plot(record.time_s, record.position_m[:, i], color="tab:red", label="flown")
+        ax.set_ylabel(f"{AXIS_NAMES[i]} [m]")
+        ax.legend(loc="upper right", fontsize="small")
+    return _save(figure, path)
+
+
+def plot_error(record: FlightRecord, path: Path, title: str) -> Path:
+    """Per-axis error and the 3-D error norm against time."""
+    figure, axes = _panels(2, f"{title}: tracking error")
+    error = record.position_m - record.reference_m
+    for i, name in enumerate(AXIS_NAMES):
+        axes[0].plot(record.time_s, error[:, i], label=f"{name} − {name}_ref")
+    axes[0].axhline(0.0, **{**REFERENCE_STYLE, "label": "zero error"})
+    axes[0].set_ylabel("error [m]")
+    axes[1].plot(record.time_s, error_norm_m(record), color="tab:purple", label="|p − p_ref|")
+    axes[1].set_ylabel("3-D error [m]")
+    for ax in axes:
+        ax.legend(loc="upper right", fontsize="small")
+    return _save(figure, path)
+
+
+def plot_inputs(record: FlightRecord, path: Path, title: str) -> Path:
+    """U1, U2..U4, rotor thrusts f1..f4 and the external (wind) force against time."""
+    figure, axes = _panels(4, f"{title}: inputs")
+    t = record.time_s
+    axes[0].plot(t, record.thrust_torque[:, 0], label="U1 total thrust")
+    axes[0].set_ylabel("U1 [N]")
+    for i, name in enumerate(("U2 roll", "U3 pitch", "U4 yaw"), start=1):
+        axes[1].plot(t, record.thrust_torque[:, i], label=f"{name} torque")
+    axes[1].set_ylabel("torque [N·m]")
+    for i in range(4):
+        axes[2].plot(t, record.rotor_thrusts_n[:, i], label=f"f{i + 1}")
+    axes[2].set_ylabel("rotor thrust [N]")
+    for i, name in enumerate(AXIS_NAMES):
+        axes[3].plot(t, record.wind_force_n[:, i], label=f"F{name}")
+    axes[3].set_ylabel("external force [N]")
+    for ax in axes:
+        ax.legend(loc="upper right", fontsize="small", ncol=4)
+    return _save(figure, path)
+
+
+def _draw_triggers(axes, record: FlightRecord) -> None:
     times = record.time_s[record.mpc_triggered]
     steps = len(record.mpc_triggered)
     axes.eventplot(
@@ -168,8 +221,7 @@ def draw_triggers(axes, record: FlightRecord) -> None:
     axes.legend(loc="upper right", fontsize="small")
 
 
-def draw_error_with_triggers(axes, record: FlightRecord, label: str) -> None:
-    """|p - p_ref| [m] against time, the steps the MPC solved marked."""
+def _draw_error_with_triggers(axes, record: FlightRecord, label: str) -> None:
     error = error_norm_m(record)
     axes.plot(record.time_s, error, color="tab:purple", label=label)
     axes.plot(
@@ -184,19 +236,81 @@ def draw_error_with_triggers(axes, record: FlightRecord, label: str) -> None:
     axes.legend(loc="upper right", fontsize="small")
 
 
+def plot_mpc_triggers(record: FlightRecord, path: Path, title: str) -> Path:
+    """When the MPC solved, how long each solve took, and the 3-D error."""
+    figure, axes = _panels(3, f"{title}: MPC solves")
+    _draw_triggers(axes[0], record)
+    solved = record.mpc_triggered
+    axes[1].plot(
+        record.time_s[solved],
+        record.mpc_solve_ms[solved],
+        ".",
+        markersize=3,
+        color="tab:orange",
+        label="solve time",
+    )
+    axes[1].set_ylabel("solve [ms]")
+    axes[1].legend(loc="upper right", fontsize="small")
+    _draw_error_with_triggers(axes[2], record, "|p − p_ref|")
+    return _save(figure, path)
+
+
+def plot_alpha(record: FlightRecord, path: Path, title: str) -> Path:
+    """Fusion weight alpha and the position-loop gains against time."""
+    figure, axes = _panels(2, f"{title}: fusion weight and PID gains")
+    axes[0].plot(record.time_s, record.alpha, color="tab:red", label="α (MPC share)")
+    axes[0].set_ylabel("α [-]")
+    axes[0].set_ylim(-0.02, 1.02)
+    for i, name in enumerate(("Kp [1/s²]", "Ki [1/s³]", "Kd [1/s]")):
+        axes[1].plot(record.time_s, record.gains[:, i], label=name)
+    axes[1].set_ylabel("gain")
+    for ax in axes:
+        ax.legend(loc="upper right", fontsize="small")
+    return _save(figure, path)
+
+
+def plot_run(record: FlightRecord, place: Path | Callable[[str], Path], title: str) -> list[Path]:
+    """All per-run PNGs, drawn here (run_figures says which)."""
+    return [job.draw() for job in run_figures(record, place, title)]
+
+
+def run_figures(
+    record: FlightRecord, place: Path | Callable[[str], Path], title: str
+) -> list[FigureJob]:
+    """The per-run PNGs as FigureJobs (a FigureDrawer draws them beside this process);
+    mpc_triggers.png and alpha.png only where they apply. `place` is the folder, or a function
+    giving each file's path from its name (ResultFolder.claim). Lines are drawn from
+    `shown(record)`; the MPC solves, which a stride could skip, from the whole. Each job's cost
+    is its panels (the 3-D one counts two), as measured: a figure's time is its axes' ticks and
+    text, not its points."""
+    path_of = (lambda name: Path(place) / name) if isinstance(place, str | Path) else place
+    lines = shown(record)
+    plots = [
+        (plot_trajectory_3d, lines, "trajectory_3d.png", 2),
+        (plot_position, lines, "position.png", 3),
+        (plot_error, lines, "error.png", 2),
+        (plot_inputs, lines, "inputs.png", 4),
+    ]
+    if has_mpc(record):
+        plots.append((plot_mpc_triggers, record, "mpc_triggers.png", 3))
+    if has_alpha(record):
+        plots.append((plot_alpha, lines, "alpha.png", 2))
+    return [FigureJob(plot, data, path_of(name), title, cost) for plot, data, name, cost in plots]
+
+
 # ---- the paper's figures, from a comparison ---------------------------------------------------
 def plot_fig3(records: Mapping[str, FlightRecord], path: Path) -> Path:
     """Fig. 3: the controllers' 3-D figure-8 paths (controller -> record) and the reference."""
-    return save_figure(fig3_figure(records), path)
+    return _save(fig3_figure(records), path)
 
 
 def fig3_figure(records: Mapping[str, FlightRecord]) -> Figure:
     """The Figure of plot_fig3, unsaved."""
-    figure = new_figure(1, 2, WIDE_SIZE_IN)
+    figure = _figure(1, 2, WIDE_SIZE_IN)
     reference = next(iter(records.values())).reference_m
     paths = [(r.position_m, line_keywords(c)) for c, r in records.items()]
     view = figure.add_subplot(1, 2, 1, projection="3d")
-    draw_3d(view, paths, reference, legend=False)
+    _draw_3d(view, paths, reference, legend=False)
     top = figure.add_subplot(1, 2, 2)
     top.plot(reference[:, 0], reference[:, 1], **REFERENCE_STYLE)
     for position, look in paths:
@@ -205,7 +319,7 @@ def fig3_figure(records: Mapping[str, FlightRecord]) -> Figure:
     top.set_ylabel("y [m]")
     top.set_aspect("equal", adjustable="datalim")
     top.set_title("top view", fontsize="medium")
-    figure_legend(figure, [top])
+    _figure_legend(figure, [top])
     figure.suptitle(f"Fig. 3: 3-D figure-8 tracking of {_count(len(records), 'controller')}")
     return figure
 
@@ -217,7 +331,7 @@ def plot_fig4(
     pulse_interval_s: tuple[float, float] | None,
 ) -> Path:
     """Fig. 4: altitude z(t) under pulse wind (interval shaded) and under continuous wind."""
-    return save_figure(fig4_figure(pulse, continuous, pulse_interval_s), path)
+    return _save(fig4_figure(pulse, continuous, pulse_interval_s), path)
 
 
 def fig4_figure(
@@ -231,7 +345,7 @@ def fig4_figure(
         for name, records in (("pulse wind", pulse), ("continuous wind", continuous))
         if records
     ]
-    figure, axes = new_panels(len(panels), "Fig. 4: altitude under wind disturbances")
+    figure, axes = _panels(len(panels), "Fig. 4: altitude under wind disturbances")
     for ax, (name, records) in zip(axes, panels, strict=True):
         first = next(iter(records.values()))
         ax.plot(first.time_s, first.reference_m[:, 2], **REFERENCE_STYLE)
@@ -243,7 +357,7 @@ def fig4_figure(
         ax.set_title(name, fontsize="medium")
         if name == "pulse wind" and pulse_interval_s is not None:
             _shade_pulse(ax, pulse_interval_s, flown_until_s=float(first.time_s[-1]))
-    figure_legend(figure, axes)
+    _figure_legend(figure, axes)
     return figure
 
 
@@ -262,18 +376,18 @@ def _shade_pulse(axes, interval_s: tuple[float, float], flown_until_s: float) ->
 
 def plot_fig5(record: FlightRecord, path: Path) -> Path:
     """Fig. 5: the parallel controller's MPC solves over time and its 3-D tracking error."""
-    figure, axes = new_panels(2, "Fig. 5: event-triggered MPC on the nominal figure-8 (parallel)")
-    draw_triggers(axes[0], record)
-    draw_error_with_triggers(axes[1], record, "|p − p_ref| (parallel)")
-    return save_figure(figure, path)
+    figure, axes = _panels(2, "Fig. 5: event-triggered MPC on the nominal figure-8 (parallel)")
+    _draw_triggers(axes[0], record)
+    _draw_error_with_triggers(axes[1], record, "|p − p_ref| (parallel)")
+    return _save(figure, path)
 
 
 def plot_alpha_by_scenario(records: Mapping[str, FlightRecord], path: Path) -> Path:
     """α(t) of the parallel controller, one line per scenario (scenario -> record)."""
-    figure, axes = new_panels(1, "Fusion weight α of the parallel controller")
+    figure, axes = _panels(1, "Fusion weight α of the parallel controller")
     for scenario, record in records.items():
         axes[0].plot(record.time_s, record.alpha, label=scenario, linewidth=1.0)
     axes[0].set_ylabel("α [-]")
     axes[0].set_ylim(-0.02, 1.02)
-    figure_legend(figure, axes)
-    return save_figure(figure, path)
+    _figure_legend(figure, axes)
+    return _save(figure, path)

@@ -15,7 +15,7 @@ from quadcosim.fmu.build import MODEL_IDENTIFIER, binary_folder, ensure_fmu
 from quadcosim.scenarios.executor import flight_worker
 from quadcosim.scenarios.experiments.run import RunRequest, prepare_scenario, write_unflown
 from quadcosim.scenarios.flight.metrics import METRIC_NAMES
-from quadcosim.scenarios.output import flight_plots
+from quadcosim.scenarios.output import plots
 from quadcosim.scenarios.output.outputs import read_trajectory_csv
 from quadcosim.scenarios.output.result_folder import ResultFolder
 
@@ -261,7 +261,7 @@ def test_a_run_whose_plots_fail_keeps_the_flight_in_result_json(tmp_path, monkey
     def failing_plot(*_args: object) -> list[Path]:
         raise RuntimeError("the plot failed")
 
-    monkeypatch.setattr(flight_plots, "run_figures", failing_plot)
+    monkeypatch.setattr(plots, "run_figures", failing_plot)
     with pytest.raises(RuntimeError, match="the plot failed"):
         cli.main([*"run --scenario hover --controller pid --duration 0.1 --out".split(),
                   str(tmp_path)])  # fmt: skip

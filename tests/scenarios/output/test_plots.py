@@ -1,9 +1,11 @@
-"""The compare figures: every controller in a look of its own, titles that say what is drawn."""
+"""The figures: every controller in a look of its own, titles that say what is drawn, and a run's
+figures pinned (panels, series, pixel size)."""
 
 import colorsys
 
 import pytest
 from matplotlib.colors import to_hex, to_rgb
+from PIL import Image
 
 from quadcosim.registry import (
     ALL_CONTROLLER_NAMES,
@@ -11,7 +13,10 @@ from quadcosim.registry import (
     OFFSET_FREE_CONTROLLER_NAMES,
     OFFSET_FREE_SUFFIX,
 )
+from quadcosim.scenarios.executor.flight_worker import run_flight
 from quadcosim.scenarios.experiments.compare import run_compare
+from quadcosim.scenarios.experiments.run import prepare_scenario
+from quadcosim.scenarios.output import plots
 from quadcosim.scenarios.output.controller_looks import CONTROLLER_COLORS, CONTROLLER_LOOKS
 from quadcosim.scenarios.output.plots import fig3_figure, fig4_figure
 
@@ -99,3 +104,53 @@ def test_fig4_names_a_pulse_after_the_flight_instead_of_shading_it(comparison) -
     during = fig4_figure(pulse, {}, pulse_interval_s=(0.0, 0.1))
     assert during.axes[0].get_title() == "pulse wind"
     assert "pulse on" in during.axes[0].get_legend_handles_labels()[1]
+
+
+RUN_FIGURES = {
+    "trajectory_3d.png": ((720, 900), [["reference", "flown"]]),
+    "position.png": ((936, 1080), [["reference", "flown"]] * 3),
+    "error.png": (
+        (624, 1080),
+        [["x − x_ref", "y − y_ref", "z − z_ref", "zero error"], ["|p − p_ref|"]],
+    ),
+    "inputs.png": (
+        (1248, 1080),
+        [
+            ["U1 total thrust"],
+            ["U2 roll torque", "U3 pitch torque", "U4 yaw torque"],
+            ["f1", "f2", "f3", "f4"],
+            ["Fx", "Fy", "Fz"],
+        ],
+    ),
+    "mpc_triggers.png": (
+        (936, 1080),
+        [["MPC solved"], ["solve time"], ["|p − p_ref|", "MPC solved"]],
+    ),
+    "alpha.png": ((624, 1080), [["α (MPC share)"], ["Kp [1/s²]", "Ki [1/s³]", "Kd [1/s]"]]),
+}
+"""Each per-run figure of a parallel flight: its pixel size (height, width) and, per panel, the
+series its legend names (what `quadcosim run` has drawn since the figures were made; a change
+here is a change users see)."""
+
+
+def test_a_runs_figures_keep_their_panels_series_and_pixel_size(tmp_path, monkeypatch) -> None:
+    """Each PNG's size, and each figure's panels and their legends' series, as pinned. The
+    Figure is caught on its way to the file (the real save runs)."""
+    record = run_flight(prepare_scenario("figure8", duration_s=0.5), "parallel").record
+    drawn, save = {}, plots._save
+
+    def keep_and_save(figure, path):
+        drawn[path.name] = figure
+        return save(figure, path)
+
+    monkeypatch.setattr(plots, "_save", keep_and_save)
+    paths = plots.plot_run(record, tmp_path, "t")
+    assert [p.name for p in paths] == list(RUN_FIGURES)
+    for path in paths:
+        size, series = RUN_FIGURES[path.name]
+        with Image.open(path) as image:
+            assert (image.height, image.width) == size, path.name
+        legends = [axes.get_legend() for axes in drawn[path.name].axes]
+        assert [[t.get_text() for t in legend.get_texts()] for legend in legends] == series, (
+            path.name
+        )
