@@ -17,7 +17,6 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import NoReturn
 
-from quadcosim import __version__
 from quadcosim.cli_flags import (
     add_campaign_commands,
     add_controller_command,
@@ -43,9 +42,26 @@ class _Parser(argparse.ArgumentParser):
         )
 
 
+class _Version(argparse.Action):
+    """--version: quadcosim's version, looked up only when asked (importlib.metadata takes about
+    40 ms, which every command would otherwise pay before it starts its work: `run` starts its
+    figures' drawing processes first)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **_: object) -> None:
+        super().__init__(
+            option_strings, dest, nargs=0, default=argparse.SUPPRESS, help="show the version"
+        )
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> NoReturn:
+        import quadcosim
+
+        print(f"quadcosim {quadcosim.__version__}")  # on stdout, as argparse's own action
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="quadcosim", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"quadcosim {__version__}")
+    parser.add_argument("--version", action=_Version)
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     fmu = commands.add_parser("fmu", help="the plant FMU")

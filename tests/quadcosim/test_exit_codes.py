@@ -48,6 +48,16 @@ def test_completed_is_0(tmp_path, capsys) -> None:
     assert json.loads((tmp_path / "result.json").read_text())["status"] == "completed"
 
 
+def test_version_is_0_on_stdout(capsys) -> None:
+    """--version (looked up only when asked) prints the installed version, like argparse's."""
+    import quadcosim
+
+    with pytest.raises(SystemExit) as exited:
+        cli.main(["--version"])
+    assert exited.value.code == 0
+    assert capsys.readouterr().out == f"quadcosim {quadcosim.__version__}\n"
+
+
 def test_a_bug_is_1_with_its_traceback(tmp_path) -> None:
     done = _python(
         f"""
