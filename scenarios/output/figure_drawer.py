@@ -19,6 +19,7 @@ error in a plot is raised here. The processes end with `close()` (or with this p
 
 from __future__ import annotations
 
+import gc
 import math
 import multiprocessing
 import os
@@ -141,8 +142,9 @@ def _finish(
 
 def default_processes(method: str) -> int:
     """Forked: one per usable core, at most MAX_PROCESSES (the others are forked from the first
-    once it has imported matplotlib, so another costs a fork, not an import). Spawned:
-    idle_cores() (each imports matplotlib itself)."""
+    once it has imported matplotlib, so another costs a fork, not an import: about 0.1 s of CPU
+    in copied pages, against half of the drawing when a core is free; docs/benchmarks.md).
+    Spawned: idle_cores() (each imports matplotlib itself)."""
     if method == "fork":
         return max(1, min(MAX_PROCESSES, usable_cores()))
     return idle_cores()
@@ -197,6 +199,12 @@ def _serve(connections: list[Connection], inherited: list[Connection]) -> None:
     import quadcosim.scenarios.output.plots  # noqa: F401
 
     _warm_up()
+    # What is imported now lives as long as the process: frozen, the collector neither scans
+    # it nor writes to it (a forked drawing process then copies fewer pages). Collecting is
+    # left to _answer, between lists of jobs: while drawing, the collector took 16 % of a run's
+    # figures' CPU, for 2.5 MB of memory left to the end of the list.
+    gc.freeze()
+    gc.disable()
     children = []
     for index, connection in enumerate(connections[1:], start=1):
         try:
@@ -220,9 +228,14 @@ def _serve(connections: list[Connection], inherited: list[Connection]) -> None:
 
 def _answer(connection: Connection) -> None:
     """Draw each list of jobs received, answering with their paths (or the error one raised),
-    until None or the parent going away."""
+    until None or the parent going away; the garbage of one list is collected when the next
+    arrives."""
+    drawn = False
     try:
         while (jobs := connection.recv()) is not None:
+            if drawn:
+                gc.collect()  # the figures of the list before (a run sends one list)
+            drawn = True
             try:
                 answer: Any = [job.draw() for job in jobs]
             except Exception as error:  # noqa: BLE001 - raised in the parent
