@@ -52,11 +52,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from quadcosim.scenarios.output.figure_drawer import FigureDrawer
+    from quadcosim.scenarios.output.figure_drawer import FigureDrawer, start_method
 
-    # The figures' drawing processes start first: they import matplotlib while this process
-    # imports the flight's modules and flies.
-    with FigureDrawer(None if args.plots else 0) as drawer:
+    # Where they are forked, the figures' drawing processes start first: they import matplotlib
+    # while this process imports the flight's modules and flies (a bad input kills them at once).
+    # Spawned ones cost a whole interpreter each: run_and_write starts those once the input is
+    # checked.
+    if not args.plots or start_method() != "fork":
+        return _run(args, None)
+    with FigureDrawer(method="fork") as drawer:
         return _run(args, drawer)
 
 

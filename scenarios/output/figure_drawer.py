@@ -51,6 +51,8 @@ class FigureDrawer:
         self.processes = processes if processes is not None else default_processes(self.method)
         self._workers: list[tuple[multiprocessing.process.BaseProcess | None, Connection]] = []
         """(the process, or None for one forked by the first; this end of its pipe)"""
+        self._drew = False
+        """Whether a drawing process was handed figures."""
 
     def __enter__(self) -> FigureDrawer:
         self.start()
@@ -101,17 +103,21 @@ class FigureDrawer:
         for (_, connection), share in zip(self._workers, shares[1:], strict=True):
             if share and _send(connection, [jobs[i] for i in share]):
                 sent.append((connection, share))
+                self._drew = True
             else:
                 shares[0] += share  # nothing to send, or it died: drawn here
         return lambda: _finish(jobs, shares[0], sent)
 
     def close(self) -> None:
         """End the drawing processes (one forked by another ends when its pipe says so or
-        closes; the first waits for them)."""
+        closes; the first waits for them). Processes never handed a figure (the command failed
+        before its flight ended) are killed rather than waited for: they may be importing."""
         for _, connection in self._workers:
             _send(connection, None)
         for process, connection in self._workers:
             if process is not None:
+                if not self._drew:
+                    process.kill()
                 process.join(timeout=5.0)
                 if process.is_alive():
                     process.kill()
