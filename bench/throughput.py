@@ -38,6 +38,7 @@ limit_blas_threads()
 import argparse
 import io
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -153,12 +154,22 @@ def one_flight_s(worker, scenario: str, controller: str, duration_s: float) -> f
 def run_command_s(out: Path, plots: bool, checkout: Path = ROOT) -> float:
     """Wall time [s] of `quadcosim run` of the figure-8 with the parallel controller, the
     quadcosim of `checkout` (default: this one)."""
+    return run_command_times(out, plots, checkout)[0]
+
+
+def run_command_times(out: Path, plots: bool, checkout: Path = ROOT) -> tuple[float, float]:
+    """(wall [s], CPU [s]) of run_command_s's command, the CPU (user + system) of the command
+    and of every process it waited for (its drawing processes, and those they waited for)."""
     command = [sys.executable, "-m", "quadcosim.cli", "run", "--scenario", "figure8"]
     command += ["--controller", "parallel", "--out", str(out)]
     command += [] if plots else ["--no-plots"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run(command, check=True, capture_output=True, cwd=checkout, env=_env(checkout))
-    return time.perf_counter() - start
+    wall_s = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_s = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    return wall_s, cpu_s
 
 
 def baseline_campaign_s(checkout: Path, folder: Path, samples: int, duration_s: float) -> float:
@@ -290,19 +301,19 @@ def main() -> None:
 
 
 def _plots_round(args, folder: Path, m: Rounds, r: Rounds) -> None:
-    """One round of the `run` with and without plots (and the baseline's): plots' share."""
-    with_plots = m.add("run, plots", run_command_s(folder / "plots", True))
-    without = m.add("run, --no-plots", run_command_s(folder / "bare", False))
-    r.add(SHARE, (with_plots - without) / with_plots)
-    if args.baseline is not None:
-        before_plots = m.add(
-            "run, plots, baseline", run_command_s(folder / "plots-before", True, args.baseline)
-        )
-        before_bare = m.add(
-            "run, --no-plots, baseline",
-            run_command_s(folder / "bare-before", False, args.baseline),
-        )
-        r.add(f"{SHARE}, baseline", (before_plots - before_bare) / before_plots)
+    """One round of the `run` with and without plots (and the baseline's): plots' share of
+    the wall time, and of the CPU time (what the share tends to when other work keeps every
+    core busy: the kernel then shares the CPUs between sessions, not processes)."""
+    for suffix, checkout in [("", ROOT)] + [(", baseline", args.baseline)] * bool(args.baseline):
+        tag = "before" if suffix else ""
+        wall, cpu = run_command_times(folder / f"plots{tag}", True, checkout)
+        bare_wall, bare_cpu = run_command_times(folder / f"bare{tag}", False, checkout)
+        m.add(f"run, plots{suffix}", wall)
+        m.add(f"run, --no-plots{suffix}", bare_wall)
+        m.add(f"run, plots, CPU{suffix}", cpu)
+        m.add(f"run, --no-plots, CPU{suffix}", bare_cpu)
+        r.add(f"{SHARE}{suffix}", (wall - bare_wall) / wall)
+        r.add(f"{SHARE} of the CPU{suffix}", (cpu - bare_cpu) / cpu)
 
 
 def _local_cluster():
