@@ -11,6 +11,7 @@ function behind `quadcosim run` and `quadcosim sim`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -230,10 +231,12 @@ def transport_options(request: RunRequest) -> TransportOptions:
 
 
 def run_and_write(
-    request: RunRequest, stream: TextIO | None = None
+    request: RunRequest, stream: TextIO | None = None, drawer: FigureDrawer | None = None
 ) -> tuple[RunResult, list[Path]]:
     """Fly the request with a progress bar on `stream` (default stderr) and write its files;
-    returns the result and the files written.
+    returns the result and the files written. drawer: the drawing processes of its figures,
+    started by the caller (who closes them), e.g. before importing this module; None: started
+    here, before the flight.
 
     Bad input fails before anything is written. The out_dir is then owned (ResultFolder:
     locked, checked writable, our earlier files removed), result.json says "running" while the
@@ -270,7 +273,9 @@ def run_and_write(
             if used is not None
         ]
         write_running(request, scenario, folder)
-        with FigureDrawer(None if request.plots else 0) as drawer:
+        with contextlib.ExitStack() as stack:
+            if drawer is None:
+                drawer = stack.enter_context(FigureDrawer(None if request.plots else 0))
             return _fly_and_write(request, scenario, options, folder, drawer, link_files, stream)
 
 

@@ -2,21 +2,24 @@
 it flies, then draw the run's figures while this process writes its other files.
 
 A run's figures are FigureJobs (figure_job.py). `FigureDrawer.start()` starts the drawing
-processes before the flight, forked where the platform forks and this process runs one thread
-(they then share the modules imported already: matplotlib, about 0.3 s of CPU here, is all they
-import), else spawned (a fresh interpreter: about 0.6 s). Each imports the plot modules, draws
-a small figure to load Agg and the fonts, and waits. `draw_later(jobs)` hands each process its
-share, split by expected cost so that all end together; this process draws a share only if it
-has imported matplotlib already, or has no drawing process (importing it here would repeat
-what they did meanwhile). The function it returns waits until every file is written: the
-command still exits only after every figure. A figure is drawn by the same function from the
-same data whichever process draws it, so its PNG is the same pixel for pixel. A drawing
-process that dies leaves its share to this process; an error in a plot is raised here. The
-processes are daemons that end with `close()` (or with this process).
+processes, as early as the command can (`quadcosim run` starts them before it imports the
+flight's modules, so that matplotlib's import overlaps the flight's on the other core). Where
+the platform forks and this process runs one thread, one process is forked; it imports the plot
+modules and matplotlib (about 0.25 s of CPU), draws a small figure to load Agg and the fonts,
+and only then forks the other drawing processes from itself: matplotlib is imported once
+however many draw. Elsewhere each is spawned (a fresh interpreter each: about 0.6 s).
+`draw_later(jobs)` hands each process its share, split by expected cost so that all end
+together; this process draws a share only if it has imported matplotlib already, or has no
+drawing process (importing it here would repeat what they did meanwhile). The function it
+returns waits until every file is written: the command still exits only after every figure. A
+figure is drawn by the same function from the same data whichever process draws it, so its PNG
+is the same pixel for pixel. A drawing process that dies leaves its share to this process; an
+error in a plot is raised here. The processes end with `close()` (or with this process).
 """
 
 from __future__ import annotations
 
+import gc
 import math
 import multiprocessing
 import os
@@ -37,16 +40,19 @@ MAX_PROCESSES = 3
 
 
 class FigureDrawer:
-    """Drawing processes for a run's figures (processes: how many; None: idle_cores();
+    """Drawing processes for a run's figures (processes: how many; None: default_processes();
     method: how they start, "fork" or "spawn"; None: start_method()). A `with` starts and
     closes them."""
 
     def __init__(self, processes: int | None = None, method: str | None = None) -> None:
         if processes is not None and processes < 0:
             raise ValueError(f"processes must be >= 0, got {processes!r}")
-        self.processes = processes if processes is not None else idle_cores()
-        self.method = method
-        self._workers: list[tuple[multiprocessing.process.BaseProcess, Connection]] = []
+        self.method = method or start_method()
+        self.processes = processes if processes is not None else default_processes(self.method)
+        self._workers: list[tuple[multiprocessing.process.BaseProcess | None, Connection]] = []
+        """(the process, or None for one forked by the first; this end of its pipe)"""
+        self._drew = False
+        """Whether a drawing process was handed figures."""
 
     def __enter__(self) -> FigureDrawer:
         self.start()
@@ -57,17 +63,27 @@ class FigureDrawer:
 
     def start(self) -> None:
         """Start the drawing processes (they import the plotting code and wait)."""
-        context = multiprocessing.get_context(self.method or start_method())
+        if self._workers or not self.processes:
+            return
+        context = multiprocessing.get_context(self.method)
         sys.stdout.flush()  # a forked child flushes what it inherited when it ends
         sys.stderr.flush()
-        for _ in range(self.processes - len(self._workers)):
-            parent, child = context.Pipe()
+        forks = self.method == "fork"
+        for _ in range(1 if forks else self.processes):
+            pipes = [context.Pipe() for _ in range(self.processes if forks else 1)]
+            # A forked child holds copies of this end too: it closes them, so that it reads
+            # the end of its pipe when this process dies.
+            inherited = [parent for parent, _ in pipes] if forks else []
             process = context.Process(
-                target=_serve, args=(child,), name="quadcosim-figure-drawer", daemon=True
+                target=_serve,
+                args=([child for _, child in pipes], inherited),
+                name="quadcosim-figure-drawer",
+                daemon=True,
             )
             process.start()
-            child.close()
-            self._workers.append((process, parent))
+            for index, (parent, child) in enumerate(pipes):
+                child.close()
+                self._workers.append((process if index == 0 else None, parent))
 
     def draw(self, jobs: Sequence[FigureJob]) -> list[Path]:
         """Draw every job, in the drawing processes and here; the paths, in the jobs' order,
@@ -87,18 +103,25 @@ class FigureDrawer:
         for (_, connection), share in zip(self._workers, shares[1:], strict=True):
             if share and _send(connection, [jobs[i] for i in share]):
                 sent.append((connection, share))
+                self._drew = True
             else:
                 shares[0] += share  # nothing to send, or it died: drawn here
         return lambda: _finish(jobs, shares[0], sent)
 
     def close(self) -> None:
-        """End the drawing processes."""
-        for process, connection in self._workers:
+        """End the drawing processes (one forked by another ends when its pipe says so or
+        closes; the first waits for them). Processes never handed a figure (the command failed
+        before its flight ended) are killed rather than waited for: they may be importing."""
+        for _, connection in self._workers:
             _send(connection, None)
-            process.join(timeout=5.0)
-            if process.is_alive():
-                process.kill()
-                process.join()
+        for process, connection in self._workers:
+            if process is not None:
+                if not self._drew:
+                    process.kill()
+                process.join(timeout=5.0)
+                if process.is_alive():
+                    process.kill()
+                    process.join()
             connection.close()
         self._workers.clear()
 
@@ -123,11 +146,21 @@ def _finish(
     return [paths[i] for i in range(len(jobs))]
 
 
+def default_processes(method: str) -> int:
+    """Forked: one per usable core, at most MAX_PROCESSES (the others are forked from the first
+    once it has imported matplotlib, so another costs a fork, not an import: about 0.1 s of CPU
+    in copied pages, against half of the drawing when a core is free; docs/benchmarks.md).
+    Spawned: idle_cores() (each imports matplotlib itself)."""
+    if method == "fork":
+        return max(1, min(MAX_PROCESSES, usable_cores()))
+    return idle_cores()
+
+
 def idle_cores() -> int:
     """The cores no one else keeps busy (usable cores less the 1-minute load average, rounded),
     at least 1 and at most MAX_PROCESSES: this process only waits for them after the flight. A
-    second drawing process imports matplotlib a second time (0.25 s of CPU): on a machine whose
-    cores are busy that is a loss, on an idle one it halves the drawing."""
+    second spawned drawing process imports matplotlib a second time (0.25 s of CPU): on a
+    machine whose cores are busy that is a loss, on an idle one it halves the drawing."""
     idle = round(usable_cores() - os.getloadavg()[0])
     return max(1, min(MAX_PROCESSES, idle))
 
@@ -161,16 +194,54 @@ def _send(connection: Connection, message: Any) -> bool:
 
 
 # ---- in a drawing process --------------------------------------------------------------------
-def _serve(connection: Connection) -> None:
-    """Import the plotting code, then draw each list of jobs received, answering with their
-    paths (or the error one raised), until None or the parent going away."""
+def _serve(connections: list[Connection], inherited: list[Connection]) -> None:
+    """Close the parent's ends `inherited` by the fork, import the plotting code, fork a
+    drawing process for each connection but the first (they share the import), then serve
+    this process's own."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle
-    import quadcosim.scenarios.output.plots  # noqa: F401 - the imports are the point
-    import quadcosim.scenarios.output.timing_plots  # noqa: F401
+    for connection in inherited:
+        connection.close()
+    # The imports are the point (the timing figures' modules come with a job that needs them).
+    import quadcosim.scenarios.output.plots  # noqa: F401
 
     _warm_up()
+    # What is imported now lives as long as the process: frozen, the collector neither scans
+    # it nor writes to it (a forked drawing process then copies fewer pages). Collecting is
+    # left to _answer, between lists of jobs: while drawing, the collector took 16 % of a run's
+    # figures' CPU, for 2.5 MB of memory left to the end of the list.
+    gc.freeze()
+    gc.disable()
+    children = []
+    for index, connection in enumerate(connections[1:], start=1):
+        try:
+            pid = os.fork()
+        except OSError:  # this one's parent then sees its pipe closed: it draws that share
+            connection.close()
+            continue
+        if pid == 0:  # the new process holds only its own pipe: a dead one reads as closed
+            for other in connections[:index] + connections[index + 1 :]:
+                other.close()
+            try:
+                _answer(connection)
+            finally:
+                os._exit(0)
+        children.append(pid)
+        connection.close()
+    _answer(connections[0])
+    for pid in children:
+        os.waitpid(pid, 0)
+
+
+def _answer(connection: Connection) -> None:
+    """Draw each list of jobs received, answering with their paths (or the error one raised),
+    until None or the parent going away; the garbage of one list is collected when the next
+    arrives."""
+    drawn = False
     try:
         while (jobs := connection.recv()) is not None:
+            if drawn:
+                gc.collect()  # the figures of the list before (a run sends one list)
+            drawn = True
             try:
                 answer: Any = [job.draw() for job in jobs]
             except Exception as error:  # noqa: BLE001 - raised in the parent

@@ -31,14 +31,16 @@ def pixels(path: Path) -> np.ndarray:
 
 
 @pytest.mark.filterwarnings("ignore:This process .* is multi-threaded:DeprecationWarning")
-@pytest.mark.parametrize("method", ["fork", "spawn"])
-def test_the_drawn_figures_are_todays_pixel_for_pixel(record, tmp_path, method) -> None:
-    """Drawn in a forked or a spawned process, each figure is the PNG plot_run draws here:
-    same size, same panels, same series, every pixel."""
+@pytest.mark.parametrize(("method", "processes"), [("fork", 2), ("spawn", 1)])
+def test_the_drawn_figures_are_todays_pixel_for_pixel(record, tmp_path, method, processes) -> None:
+    """Drawn in forked processes (the second forked from the first: one child of this
+    process) or in a spawned one, each figure is the PNG plot_run draws here: same size, same
+    panels, same series, every pixel."""
     (tmp_path / "here").mkdir()
     (tmp_path / "beside").mkdir()
     here = plots.plot_run(record, tmp_path / "here", "t")
-    with FigureDrawer(processes=1, method=method) as drawer:
+    with FigureDrawer(processes=processes, method=method) as drawer:
+        assert len(multiprocessing.active_children()) == 1
         beside = drawer.draw(plots.run_figures(record, tmp_path / "beside", "t"))
     assert [p.name for p in beside] == [p.name for p in here]
     assert {p.name for p in here} == {
@@ -82,6 +84,27 @@ def test_a_drawing_process_that_died_leaves_its_share_to_this_one(record, tmp_pa
         process.join()
         paths = drawer.draw(plots.run_figures(record, tmp_path, "t"))
     assert all(path.exists() for path in paths) and len(paths) == 6
+
+
+def _dies_beside(data, path, title):
+    """A plot that ends any process but the test's own (there it writes its file)."""
+    if os.getpid() != data:
+        os._exit(1)
+    path.write_bytes(b"drawn here")
+    return path
+
+
+def test_drawing_processes_that_die_forked_from_another_leave_their_shares_here(tmp_path):
+    """Three jobs that kill whichever drawing process draws them: the first process's and the
+    one it forked; each share is drawn here instead, nothing lost."""
+    jobs = [
+        FigureJob(_dies_beside, os.getpid(), tmp_path / f"{i}.png", "t", cost=10.0)
+        for i in range(3)
+    ]
+    with FigureDrawer(processes=2, method="fork") as drawer:
+        paths = drawer.draw(jobs)
+    assert [p.read_bytes() for p in paths] == [b"drawn here"] * 3
+    assert multiprocessing.active_children() == []
 
 
 def test_without_drawing_processes_this_one_draws_them_all(record, tmp_path) -> None:
