@@ -13,7 +13,10 @@
  *   state packet has been taken in whole (its thread is back waiting for the next one) and the
  *   RC packet of the same timestamp is in (its thread back waiting too); a main thread that
  *   sends nothing stops HORIZON_NS of simulated time after it was let go;
- * - the packets' threads write what they read only while the main thread is stopped.
+ * - the packets' threads write what they read only while the main thread is stopped, each
+ *   thread one packet per stop: a packet that comes while the main thread runs, or a second
+ *   one in the same stop, waits for its next stop (a release ends the stop at once, before the
+ *   main thread wakes), so a bench one packet ahead cannot fold two packets into one stop.
  *
  * So what the main loop does between two packets depends on the packets alone, not on the
  * wall clock or on how the three threads happen to be scheduled. Other clocks, and every other
@@ -56,6 +59,7 @@ static pthread_cond_t changed = PTHREAD_COND_INITIALIZER;
 static long long main_ns = 0;               /* the main thread's simulated time */
 static long long horizon_ns = BOOT_HORIZON_NS;
 static int main_stopped = 0;
+static unsigned long long stops = 0;        /* how often the main thread stopped */
 static unsigned long long releases = 0;     /* how often the main thread was let go */
 static int state_seen = 0;                  /* a state packet came */
 static double rc_done_stamp = -1.0;         /* the newest RC packet taken in whole */
@@ -70,6 +74,7 @@ static __thread int is_main = -1;
 static __thread double packet_stamp = 0.0;  /* the packet this thread took in last */
 static __thread int release_due = 0;        /* the state thread owes the main thread a release */
 static __thread int rc_due = 0;
+static __thread unsigned long long taken_stop = 0; /* the stop this thread's last packet came in */
 
 static int (*real_clock_gettime)(clockid_t, struct timespec *);
 static int (*real_nanosleep)(const struct timespec *, struct timespec *);
@@ -135,6 +140,7 @@ static struct timespec wait_deadline(void) {
 /* The main thread (lock held) stops until it is let go (or SIGUSR1 comes). */
 static void stop_main(void) {
     unsigned long long seen = releases;
+    stops++;
     main_stopped = 1;
     pthread_cond_broadcast(&changed);
     while (releases == seen && !free_running) {
@@ -167,15 +173,17 @@ static void advance(long long step_ns) {
     if (!free_running) main_ns = target;
 }
 
-/* A packet's thread (lock held) waits for the main thread to stop: then what it writes
- * lands between two of the main loop's steps, the same ones every run. */
+/* A packet's thread (lock held) waits for a stop of the main thread it took no packet in
+ * yet: then what it writes lands between two of the main loop's steps, the same ones every
+ * run, however early the packet came. */
 static void wait_main_stopped(void) {
     struct timespec until = wait_deadline();
-    while (!main_stopped && !free_running)
+    while (!(main_stopped && stops != taken_stop) && !free_running)
         if (!wait_changed(&until)) {
             fprintf(stderr, "[lockstep_clock] the main thread did not stop within %d s\n", WAIT_S);
             return;
         }
+    taken_stop = stops;
 }
 
 int clock_gettime(clockid_t clock, struct timespec *time) {
@@ -265,6 +273,7 @@ int select(int count, fd_set *reads, fd_set *writes, fd_set *errors, struct time
             if (!wait_changed(&until)) break; /* no RC packet of this time: go on without */
         release_due = 0;
         releases++;
+        main_stopped = 0; /* the stop ends now, not when the main thread wakes */
         horizon_ns = main_ns + HORIZON_NS;
         pthread_cond_broadcast(&changed);
         pthread_mutex_unlock(&lock);
