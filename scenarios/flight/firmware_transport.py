@@ -243,9 +243,18 @@ class FirmwareTransport:
 
     def _arm(self, state: VehicleState) -> None:
         """Hold the plant at `state`, throttle low, flicking AUX1 (ARM_TOGGLE_PACKETS) until
-        every motor spins at idle or more. FirmwareDisarmed if it never does."""
+        every motor spins at idle or more. FirmwareDisarmed if it never does.
+
+        Lockstep: first the motor socket is emptied. The SITL that was configured (before
+        `save`, on the real clock, without state packets) may have sent one motor packet from
+        its first PID loop, or none, as it happened to run. Taken as the answer to the first
+        state packet, it put the bench one packet ahead of the firmware for the whole arming,
+        so the AUX1 flicks reached the firmware a packet earlier or later, and a bench ahead
+        sent packets while the main loop ran (docs/firmware.md, "Reproducibility")."""
         sitl = self.sitl
         assert sitl is not None
+        if self.pace is None:
+            sitl.drain()  # the configuring SITL's motor packet (see the docstring)
         low = (1500, 1500, RC_LOW_US, 1500)
         deadline_s = time.monotonic() + ARM_TIMEOUT_S
         heard_s = time.monotonic()
