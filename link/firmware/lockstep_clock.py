@@ -8,7 +8,8 @@ between two packets, and how long an answer takes, changed with the machine's lo
 (LD_PRELOAD) into the flight's SITL process, the library replaces the C library's
 clock_gettime, nanosleep, sendto, recvfrom and select there: the main loop's time moves only
 as it runs, it stops after each motor packet until the next state packet (and the RC packet of
-its time) is taken in whole, and those are written only while it is stopped. Two flights are
+its time) is taken in whole, and those are written only while it is stopped, one of each per
+stop (a bench ahead cannot fold two packets into one PID loop). Two flights are
 then the same bit for bit, and no answer waits on a sleep (docs/firmware.md, "Lockstep").
 
 It is quadcosim's code (no line of Betaflight's), like libfaketime a library of C-library

@@ -50,8 +50,9 @@ STAMP_STEP_S = FIRMWARE_PERIOD_S
 clock (link/firmware/lockstep_clock.py) the firmware's clock is these timestamps."""
 ARM_TIMEOUT_PACKETS = 4000
 """Lockstep: state packets (of 1 ms flight time) the firmware gets to arm and spin the motors
-before the flight fails (it arms after 2,751: its CALIB flag clears after 2.4-2.7 s of its
-clock)."""
+before the flight fails (it arms after 2,751, every time: its CALIB flag clears on packet
+2,748, when its barometer's calibration ends, and AUX1's sixth flick comes with packet 2,751;
+docs/firmware.md, "Reproducibility")."""
 ARM_TIMEOUT_S = 60.0
 """...and wall time [s]; in real time the only bound (the firmware's own clock runs then)."""
 SILENT_RESTART_S = 10.0

@@ -74,7 +74,8 @@ def test_figure8_tracks_without_divergence(flights):
 def test_two_lockstep_flights_are_bit_identical(flights):
     """The lockstep clock (link/firmware/lockstep_clock.py): the firmware's main loop runs on
     the packets' time, so the same flight twice is the same bit for bit (without it two
-    hovers parted at step 3, by up to 0.15 mm)."""
+    hovers parted at step 3, by up to 0.15 mm), and it arms on the same packet (once 500
+    packets apart, one AUX1 flick cycle: docs/firmware.md, "Reproducibility")."""
     first, again = flights["hover"].record, flights["hover again"].record
     steps = first.completed_steps
     assert again.completed_steps == steps == round(HOVER_S / (first.time_s[1] - first.time_s[0]))
@@ -84,7 +85,8 @@ def test_two_lockstep_flights_are_bit_identical(flights):
         assert np.array_equal(
             np.asarray(getattr(first, field))[:steps], np.asarray(getattr(again, field))[:steps]
         ), field
-    assert flights["hover"].timing["packets"] == flights["hover again"].timing["packets"]
+    for key in ("packets_to_arm", "packets"):
+        assert flights["hover"].timing[key] == flights["hover again"].timing[key], key
 
 
 def test_every_state_packet_is_answered_once(flights):
