@@ -85,8 +85,9 @@ def test_two_lockstep_flights_are_bit_identical(flights):
         assert np.array_equal(
             np.asarray(getattr(first, field))[:steps], np.asarray(getattr(again, field))[:steps]
         ), field
-    for key in ("packets_to_arm", "packets"):
-        assert flights["hover"].timing[key] == flights["hover again"].timing[key], key
+    timings = flights["hover"].timing, flights["hover again"].timing
+    for key in ("packets_to_arm", "packets"):  # the whole timings: restarts_before_arming too
+        assert timings[0][key] == timings[1][key], (key, timings)
 
 
 def test_every_state_packet_is_answered_once(flights):
