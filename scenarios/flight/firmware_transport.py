@@ -251,11 +251,13 @@ class FirmwareTransport:
         its first PID loop, or none, as it happened to run. Taken as the answer to the first
         state packet, it put the bench one packet ahead of the firmware for the whole arming,
         so the AUX1 flicks reached the firmware a packet earlier or later, and a bench ahead
-        sent packets while the main loop ran (docs/firmware.md, "Reproducibility")."""
+        sent packets while the main loop ran (docs/firmware.md, "Reproducibility"). A start
+        made again (silent for SILENT_RESTART_S) gets the packets a first start gets: its
+        stamps and AUX1's flicks begin again, and its packets are counted from there."""
         sitl = self.sitl
         assert sitl is not None
-        if self.pace is None:
-            sitl.drain()  # the configuring SITL's motor packet (see the docstring)
+        self._fresh_start()
+        started = 0  # the packet the firmware that arms was started at
         low = (1500, 1500, RC_LOW_US, 1500)
         deadline_s = time.monotonic() + ARM_TIMEOUT_S
         heard_s = time.monotonic()
@@ -270,7 +272,9 @@ class FirmwareTransport:
                 sitl.restart()
                 self.restarts += 1
                 heard_s = time.monotonic()
-            armed = (packet // ARM_TOGGLE_PACKETS) % 2 == 1
+                if self._fresh_start():
+                    started = packet
+            armed = ((packet - started) // ARM_TOGGLE_PACKETS) % 2 == 1
             outputs = self._exchange(state, (*low, 1800 if armed else RC_LOW_US), flying=False)
             if outputs is not None:
                 heard_s = time.monotonic()
@@ -286,6 +290,18 @@ class FirmwareTransport:
             f"(AUX1 high, throttle low; {self._flags()}); "
             f"log: {self._log()}"
         )
+
+    def _fresh_start(self) -> bool:
+        """Lockstep, before a (re)started firmware's first state packet: no motor packet of
+        an earlier process is taken as an answer, and the packets (their stamps, the IMU's
+        last velocity) begin as for any start. Whether it applied (real time: no)."""
+        if self.pace is not None:
+            return False
+        assert self.sitl is not None
+        self.sitl.drain()
+        self._packets = 0
+        self.imu.reset()
+        return True
 
     def _flown_s(self, offset: int) -> float:
         """Flight time [s] of this period's grid offset (for messages)."""

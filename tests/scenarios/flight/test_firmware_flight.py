@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import socket
+import time
 
 import numpy as np
 import pytest
@@ -131,6 +132,43 @@ def test_a_motor_packet_left_from_configuring_is_never_an_answer(firmware, monke
         transport.close()
     assert len(answers) == HELD_PACKETS
     assert all(answer is not None and np.all(answer == 0.0) for answer in answers), answers
+
+
+SILENT_S = 0.5
+"""The silence the arming takes for a hung start, here (the bench's is 10 s)."""
+SILENT_ANSWER = 5
+"""The answer that comes too late: the firmware's calibration ends 3 packets before the flick
+it arms on, so a start made again after more than 3 packets misses that flick if the count
+goes on."""
+
+
+def test_a_start_made_again_while_arming_arms_as_a_first_start_does(flights, monkeypatch):
+    """A firmware silent for SILENT_RESTART_S is started again. Its stamps, AUX1's flicks and
+    the count begin again with it, so it arms on the same packet as a first start (the count
+    went on before: its calibration began again SILENT_ANSWER packets in, ended after the
+    sixth flick, and it armed 500 packets later). The answer the hung start sent late is
+    dropped (taken, it would count one packet more)."""
+    monkeypatch.setattr(firmware_transport, "SILENT_RESTART_S", SILENT_S)
+    transport = FirmwareTransport(FIRMWARE, ControllerConfig())
+    transport.start()
+    try:
+        sitl, calls = transport.sitl, []
+        receive = sitl.receive
+
+        def silent_once(timeout_s: float):  # one answer comes too late
+            calls.append(timeout_s)
+            if len(calls) == SILENT_ANSWER:
+                time.sleep(SILENT_S * 1.2)
+                return None
+            return receive(timeout_s)
+
+        monkeypatch.setattr(sitl, "receive", silent_once)
+        transport._arm(VehicleState.hover_at(np.array([0.0, 0.0, 1.0])))
+    finally:
+        transport.close()
+    first_start = flights["hover"].timing
+    assert transport.restarts >= 1 and first_start["restarts_before_arming"] == 0
+    assert transport._armed_after == first_start["packets_to_arm"]
 
 
 def test_the_firmware_does_not_fly_in_process():
