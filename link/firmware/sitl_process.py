@@ -82,6 +82,12 @@ class SitlProcess:
         self.silent_starts = 0
         """Starts whose CLI nobody served, made again (SILENT_START_RESTARTS)."""
 
+    @property
+    def pid(self) -> int:
+        """The running firmware's process id."""
+        assert self._process is not None
+        return self._process.pid
+
     def start(self) -> None:
         """Take the ports, bind the motor socket, start the process."""
         self.folder.mkdir(parents=True, exist_ok=True)

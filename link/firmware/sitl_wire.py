@@ -24,6 +24,10 @@ PORT_RC = 9004
 PORT_CLI = 5761
 """UART1 over TCP: CLI and MSP."""
 FIRMWARE_PORTS = (PORT_MOTORS, PORT_STATE, PORT_RC, PORT_CLI)
+PAUSE_REPLY_S = 0.5
+"""sitl.c's packets' thread itself answers a state packet that comes more than this long [s]
+of wall time after the last one (or after the firmware's start) with the last outputs, and
+does not use it: an answer that does not show the firmware's PID loop runs."""
 RC_CHANNELS = 16
 STATE = struct.Struct("<d3d3d4d3d3dd")
 """fdm_packet: timestamp [s]; imu_angular_velocity_rpy [rad/s] (x, -y, -z of the FC's FLU

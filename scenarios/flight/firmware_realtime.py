@@ -17,6 +17,10 @@ uptime 9 s after 4.7 s of wall time). The bench steps the stamps by REALTIME_STA
 that 20 ms, so sitl.c keeps its initial rate of exactly 1 and its clock is the wall clock; the
 timestamp is used for nothing else in the realtime build but dropping a packet older than the
 last.
+
+Start: about one start in four on a busy machine never runs its scheduler's gyro task, and so
+never answers (link/firmware/sitl_stall.py). Before the flight, until_live paces held packets
+until the firmware's PID loop answers one and starts a stalled firmware again.
 """
 
 from __future__ import annotations
@@ -29,7 +33,14 @@ import numpy as np
 
 from quadcosim.contract import VehicleState
 from quadcosim.link.firmware.sitl_process import FirmwareError, SitlProcess
-from quadcosim.link.firmware.sitl_wire import HOST, PORT_MOTORS, StatePacket, pack_rc
+from quadcosim.link.firmware.sitl_stall import STALL_CPU_S, main_thread_cpu_s
+from quadcosim.link.firmware.sitl_wire import (
+    HOST,
+    PAUSE_REPLY_S,
+    PORT_MOTORS,
+    StatePacket,
+    pack_rc,
+)
 from quadcosim.link.simulator.link_stats import summary_ms
 
 FAILSAFE_S = 0.5
@@ -37,6 +48,9 @@ FAILSAFE_S = 0.5
 REALTIME_STAMP_STEP_S = 0.05
 """The timestamp step between real-time state packets [s]: above sitl.c's 20 ms, below which
 it would re-estimate its clock's rate from each pair of packets (see the module's docstring)."""
+STALLED_START_RESTARTS = 8
+"""A firmware whose scheduler stalled at start is started again this often before the flight
+fails (one start in four stalled at load 7-9 here: nine stalls in a row, about 1 in 10^5)."""
 NS_PER_S = 1e9
 
 
@@ -58,6 +72,8 @@ class RealtimePace:
         self.flight_ticks = 0
         self._sent_s: float | None = None
         """When the newest state packet went out, None once a motor packet answered it."""
+        self._last_sent_s: float | None = None
+        """When the newest state packet went out [perf_counter s]."""
         self._fresh = False
         """A motor packet came since the last tick."""
         self._measuring = False
@@ -101,10 +117,82 @@ class RealtimePace:
         self.ticks += 1
         sitl.send_rc(pack_rc(stamp_s, channels))
         sitl.send_state(packet_of(stamp_s, state).pack())
-        self._sent_s = time.perf_counter()
+        self._sent_s = self._last_sent_s = time.perf_counter()
         if flying:
             return self.last
         return self.last if fresh else None
+
+    def until_live(
+        self,
+        sitl: SitlProcess,
+        packet_of: Callable[[float, VehicleState], StatePacket],
+        state: VehicleState,
+        channels: tuple[int, ...],
+        timeout_s: float,
+        restarts: int = STALLED_START_RESTARTS,
+    ) -> int:
+        """Pace held packets (not flying) until the firmware's PID loop answers one, so its
+        scheduler runs; return how often a firmware whose scheduler stalled (its main thread ran
+        STALL_CPU_S of CPU with no answer: link/firmware/sitl_stall.py) was started again.
+        An answer counts once the answers outnumber the packets sitl.c answers itself (the
+        first, and one after PAUSE_REPLY_S without any). FirmwareError after `restarts`
+        restarts, or after timeout_s [s] of wall time (a firmware that gets no core does not
+        run: it is not restarted)."""
+        deadline_s = time.monotonic() + timeout_s
+        for made in range(restarts + 1):
+            if made:
+                sitl.restart()
+                self.restarted()
+            if self._answers_or_stalls(sitl, packet_of, state, channels, deadline_s):
+                return made
+        raise FirmwareError(
+            f"the firmware's scheduler never ran its PID loop in {restarts + 1} "
+            f"starts (each answered no state packet while its main thread ran {STALL_CPU_S:g} s "
+            f"of CPU: Betaflight's scheduler stalls when its main thread waits for a core for "
+            f"more than a gyro period as it starts, docs/firmware.md); log: {sitl.log_path}"
+            f"\n{sitl.log_tail()}"
+        )
+
+    def _answers_or_stalls(
+        self,
+        sitl: SitlProcess,
+        packet_of: Callable[[float, VehicleState], StatePacket],
+        state: VehicleState,
+        channels: tuple[int, ...],
+        deadline_s: float,
+    ) -> bool:
+        """Pace held packets to this start of the firmware until its PID loop answers one
+        (True) or its scheduler stalled (False); FirmwareError past deadline_s [monotonic s]."""
+        cpu_s = main_thread_cpu_s(sitl.pid)
+        answered = own_replies = packets = 0
+        sent_s: float | None = None
+        while answered <= own_replies:
+            if time.monotonic() > deadline_s:
+                raise FirmwareError(
+                    f"the firmware answered none of {packets} state packets to UDP "
+                    f"{PORT_MOTORS} in time (its main thread ran "
+                    f"{main_thread_cpu_s(sitl.pid) - cpu_s:.3f} s of CPU); log: "
+                    f"{sitl.log_path}\n{sitl.log_tail()}"
+                )
+            fresh = self.exchange(sitl, packet_of, state, channels, flying=False) is not None
+            answered += fresh
+            packets += 1
+            assert self._last_sent_s is not None
+            if sent_s is None or self._last_sent_s - sent_s > PAUSE_REPLY_S:
+                own_replies += 1  # sitl.c's packets' thread may answer this one itself
+            sent_s = self._last_sent_s
+            if not fresh and main_thread_cpu_s(sitl.pid) - cpu_s > STALL_CPU_S:
+                return False
+        return True
+
+    def restarted(self) -> None:
+        """After the firmware was started again: the ticks go on from now (no burst of the
+        ticks its start took)."""
+        now = time.perf_counter()
+        self.start_s = now - self.ticks * self.period_s
+        self.last_heard_s = now
+        self._sent_s = self._last_sent_s = None
+        self._fresh = False
 
     def _take_in(self, sitl: SitlProcess, until_s: float) -> None:
         """Motor packets until until_s [perf_counter s] (and any already queued), each timed

@@ -248,10 +248,14 @@ class FirmwareTransport:
         assert sitl is not None
         low = (1500, 1500, RC_LOW_US, 1500)
         deadline_s = time.monotonic() + ARM_TIMEOUT_S
-        heard_s = time.monotonic()
         bound = (
             ARM_TIMEOUT_PACKETS if self.pace is None else round(ARM_TIMEOUT_S / FIRMWARE_PERIOD_S)
         )
+        if self.pace is not None:  # its scheduler runs first (a stalled start is made again)
+            self.restarts += self.pace.until_live(
+                sitl, self.imu.packet, state, (*low, RC_LOW_US), ARM_TIMEOUT_S
+            )
+        heard_s = time.monotonic()
         for packet in range(bound):
             now_s = time.monotonic()
             if now_s > deadline_s:
@@ -259,6 +263,8 @@ class FirmwareTransport:
             if now_s - heard_s > SILENT_RESTART_S:  # hung at start (seen once): start again
                 sitl.restart()
                 self.restarts += 1
+                if self.pace is not None:
+                    self.pace.restarted()
                 heard_s = time.monotonic()
             armed = (packet // ARM_TOGGLE_PACKETS) % 2 == 1
             outputs = self._exchange(state, (*low, 1800 if armed else RC_LOW_US), flying=False)

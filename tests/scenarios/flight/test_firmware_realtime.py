@@ -7,18 +7,24 @@ but every tick is a miss or has the latency of the motor packet that answered it
 lies within the wait it was timed in, and the jitter is never negative. The SITL is the lockstep
 build run without the lockstep clock (CI builds that one): on the wall clock it free-runs, its
 PID loop gated on each state packet, and answers each with one motor packet (disarmed: zeros).
+Its scheduler must run first: RealtimePace.until_live paces held packets until its PID loop
+answers, and starts again a firmware whose scheduler stalled at start (about one start in four
+at load 4-9 here, link/firmware/sitl_stall.py); that is the precondition of the counts.
 """
 
 from __future__ import annotations
 
+import os
+import signal
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from quadcosim.contract import VehicleState
 from quadcosim.link.firmware.imu import Imu
 from quadcosim.link.firmware.sitl_config import FIRMWARE_PERIOD_S
-from quadcosim.link.firmware.sitl_process import TIMER_SLACK_NS, SitlProcess
+from quadcosim.link.firmware.sitl_process import TIMER_SLACK_NS, FirmwareError, SitlProcess
 from quadcosim.scenarios.flight.firmware_realtime import RealtimePace
 from quadcosim.vehicle import VehicleParams
 
@@ -26,6 +32,10 @@ ANSWERS = 50
 """Motor packets to time before the counts are checked."""
 MAX_TICKS = 20_000
 """A bound on the loop (20 s of ticks), never reached unless the firmware stops answering."""
+LIVE_TIMEOUT_S = 20.0
+"""A bound on until_live, reached only if the firmware's main thread gets no 50 ms of CPU."""
+STOPPED_TIMEOUT_S = 0.3
+"""How long a stopped firmware is paced: it runs no CPU however long it is."""
 NO_FAILSAFE_S = 3600.0
 """A starved firmware is a miss here, not the flight's end: this test checks the counts."""
 CHANNELS = (1500, 1500, 1000, 1500, 1000)
@@ -43,8 +53,9 @@ def test_the_paced_counts_add_up_on_a_free_running_firmware(firmware, tmp_path) 
     sitl = SitlProcess(firmware, tmp_path)
     sitl.start()
     try:
-        slack_ns = _slack_ns(sitl._process.pid)
-        pace.exchange(sitl, imu.packet, rest, CHANNELS, flying=False)  # the tick before
+        slack_ns = _slack_ns(sitl.pid)
+        pace.until_live(sitl, imu.packet, rest, CHANNELS, LIVE_TIMEOUT_S)
+        before = pace.ticks
         while len(pace.latency_ns) < ANSWERS and pace.ticks < MAX_TICKS:
             pace.exchange(sitl, imu.packet, rest, CHANNELS, flying=True)
     finally:
@@ -53,7 +64,8 @@ def test_the_paced_counts_add_up_on_a_free_running_firmware(firmware, tmp_path) 
     assert slack_ns == TIMER_SLACK_NS
     assert _slack_ns("self") != TIMER_SLACK_NS  # the control: the bench's own is not changed
     assert report["state_to_motor_latency_ms"]["count"] >= ANSWERS
-    assert report["packets"] == report["flight_ticks"] + 1
+    assert before >= 2  # the first packet's answer may be sitl.c's own: not proof of a PID loop
+    assert report["packets"] == report["flight_ticks"] + before
     assert report["state_to_motor_latency_ms"]["count"] == (
         report["flight_ticks"] - report["motor_misses"]
     )
@@ -64,3 +76,35 @@ def test_the_paced_counts_add_up_on_a_free_running_firmware(firmware, tmp_path) 
     assert max(pace.latency_ns) <= FIRMWARE_PERIOD_S * 1e9 + max(pace.tick_jitter_ns)
     assert min(pace.tick_jitter_ns) >= 0.0
     assert len(pace.tick_jitter_ns) == report["flight_ticks"]
+
+
+def test_a_firmware_that_runs_unanswering_is_started_again_one_without_a_core_is_not(
+    firmware, tmp_path
+) -> None:
+    """until_live's two cases on a real SITL. Stopped (SIGSTOP: no core, as a starved one), it
+    runs no CPU and is not started again: the bound's error says so. Running but never
+    answering, it is started again and then fails naming the stall: stamps going backwards make
+    sitl.c drop every packet ("don't use old packet"), so its PID loop stays locked while its
+    main thread runs, as a stalled scheduler's does."""
+    vehicle = VehicleParams()
+    imu = Imu(vehicle.gravity_m_s2, FIRMWARE_PERIOD_S)
+    rest = VehicleState.hover_at(np.zeros(3))
+    pace = RealtimePace(FIRMWARE_PERIOD_S, failsafe_s=NO_FAILSAFE_S)
+    sitl = SitlProcess(firmware, tmp_path)
+    sitl.start()
+    try:
+        os.kill(sitl.pid, signal.SIGSTOP)
+        with pytest.raises(FirmwareError, match=r"in time \(its main thread ran 0\.000 s"):
+            pace.until_live(sitl, imu.packet, rest, CHANNELS, STOPPED_TIMEOUT_S)
+        os.kill(sitl.pid, signal.SIGCONT)
+        pid = sitl.pid
+
+        def backwards(stamp_s: float, state: VehicleState):
+            return imu.packet(-1.0 - stamp_s, state)
+
+        with pytest.raises(FirmwareError, match="scheduler never ran its PID loop in 2 starts"):
+            pace.until_live(sitl, backwards, rest, CHANNELS, LIVE_TIMEOUT_S, restarts=1)
+        assert sitl.pid != pid  # started again
+    finally:
+        sitl.close()
+    assert pace.latency_ns == []
