@@ -51,6 +51,11 @@ it would re-estimate its clock's rate from each pair of packets (see the module'
 STALLED_START_RESTARTS = 8
 """A firmware whose scheduler stalled at start is started again this often before the flight
 fails (one start in four stalled at load 7-9 here: nine stalls in a row, about 1 in 10^5)."""
+OWN_REPLIES_MARGIN = 2
+"""Answers beyond the packets sitl.c answers itself that show its PID loop runs: one more
+for a gap of PAUSE_REPLY_S the bench did not see (its packets' thread without a core that
+long, or stopped), the other the proof. (A live start's first PID loop also sends one motor
+packet unasked: a live start shows it in 2-3 ticks here.)"""
 NS_PER_S = 1e9
 
 
@@ -134,8 +139,8 @@ class RealtimePace:
         """Pace held packets (not flying) until the firmware's PID loop answers one, so its
         scheduler runs; return how often a firmware whose scheduler stalled (its main thread ran
         STALL_CPU_S of CPU with no answer: link/firmware/sitl_stall.py) was started again.
-        An answer counts once the answers outnumber the packets sitl.c answers itself (the
-        first, and one after PAUSE_REPLY_S without any). FirmwareError after `restarts`
+        Live: OWN_REPLIES_MARGIN more answers than packets sitl.c may answer itself (the first,
+        and each sent PAUSE_REPLY_S after the last). FirmwareError after `restarts`
         restarts, or after timeout_s [s] of wall time (a firmware that gets no core does not
         run: it is not restarted)."""
         deadline_s = time.monotonic() + timeout_s
@@ -166,7 +171,7 @@ class RealtimePace:
         cpu_s = main_thread_cpu_s(sitl.pid)
         answered = own_replies = packets = 0
         sent_s: float | None = None
-        while answered <= own_replies:
+        while answered < own_replies + OWN_REPLIES_MARGIN:
             if time.monotonic() > deadline_s:
                 raise FirmwareError(
                     f"the firmware answered none of {packets} state packets to UDP "

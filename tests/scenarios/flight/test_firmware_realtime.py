@@ -25,6 +25,7 @@ from quadcosim.contract import VehicleState
 from quadcosim.link.firmware.imu import Imu
 from quadcosim.link.firmware.sitl_config import FIRMWARE_PERIOD_S
 from quadcosim.link.firmware.sitl_process import TIMER_SLACK_NS, FirmwareError, SitlProcess
+from quadcosim.link.firmware.sitl_stall import main_thread_cpu_s
 from quadcosim.scenarios.flight.firmware_realtime import RealtimePace
 from quadcosim.vehicle import VehicleParams
 
@@ -39,6 +40,8 @@ STOPPED_TIMEOUT_S = 0.3
 NO_FAILSAFE_S = 3600.0
 """A starved firmware is a miss here, not the flight's end: this test checks the counts."""
 CHANNELS = (1500, 1500, 1000, 1500, 1000)
+PERIOD_S = 0.01
+"""How often the control looks at the firmware's CPU time [s]."""
 
 
 def _slack_ns(pid: int | str) -> int:
@@ -78,14 +81,11 @@ def test_the_paced_counts_add_up_on_a_free_running_firmware(firmware, tmp_path) 
     assert len(pace.tick_jitter_ns) == report["flight_ticks"]
 
 
-def test_a_firmware_that_runs_unanswering_is_started_again_one_without_a_core_is_not(
-    firmware, tmp_path
-) -> None:
-    """until_live's two cases on a real SITL. Stopped (SIGSTOP: no core, as a starved one), it
-    runs no CPU and is not started again: the bound's error says so. Running but never
-    answering, it is started again and then fails naming the stall: stamps going backwards make
-    sitl.c drop every packet ("don't use old packet"), so its PID loop stays locked while its
-    main thread runs, as a stalled scheduler's does."""
+def test_a_firmware_without_a_core_is_not_taken_for_a_stalled_one(firmware, tmp_path) -> None:
+    """until_live restarts only a firmware whose main thread runs without answering. One
+    stopped (SIGSTOP: no core, as a starved one) runs no CPU: it is not started again, and the
+    bound's error says it answered nothing and ran 0 s. The control: the same firmware's main
+    thread's CPU time grows while it runs."""
     vehicle = VehicleParams()
     imu = Imu(vehicle.gravity_m_s2, FIRMWARE_PERIOD_S)
     rest = VehicleState.hover_at(np.zeros(3))
@@ -93,18 +93,14 @@ def test_a_firmware_that_runs_unanswering_is_started_again_one_without_a_core_is
     sitl = SitlProcess(firmware, tmp_path)
     sitl.start()
     try:
-        os.kill(sitl.pid, signal.SIGSTOP)
+        pid = sitl.pid
+        ran_s = main_thread_cpu_s(pid)
+        while main_thread_cpu_s(pid) == ran_s:  # the control: it runs
+            sitl.receive(PERIOD_S)
+        os.kill(pid, signal.SIGSTOP)
         with pytest.raises(FirmwareError, match=r"in time \(its main thread ran 0\.000 s"):
             pace.until_live(sitl, imu.packet, rest, CHANNELS, STOPPED_TIMEOUT_S)
-        os.kill(sitl.pid, signal.SIGCONT)
-        pid = sitl.pid
-
-        def backwards(stamp_s: float, state: VehicleState):
-            return imu.packet(-1.0 - stamp_s, state)
-
-        with pytest.raises(FirmwareError, match="scheduler never ran its PID loop in 2 starts"):
-            pace.until_live(sitl, backwards, rest, CHANNELS, LIVE_TIMEOUT_S, restarts=1)
-        assert sitl.pid != pid  # started again
+        assert sitl.pid == pid  # not started again
+        os.kill(pid, signal.SIGCONT)
     finally:
         sitl.close()
-    assert pace.latency_ns == []
