@@ -1,25 +1,27 @@
 """A Betaflight SITL whose scheduler never runs its gyro task, told from one that waits for a
 core (docs/firmware.md, "Real time"): by the CPU time its main thread spends without an answer.
 
-Off the lockstep clock, on a busy machine, about one start in three (two busy loops on 2 cores,
-load 7-9) never runs its gyro, filter, PID or RX check: its `tasks` show them at 0 Hz while the
-other tasks and the CLI run, and no state packet is ever answered. The cause is Betaflight's
-scheduler (scheduler.c, `scheduler()`). It runs the gyro task on a pass that comes at most
-one gyro period (125 us) after its slot, or within `schedLoopStartCycles` before it. A pass
-later than that moves its target by whole periods past now, so the time left before the slot
-is 1-125 us. lastTargetCycles, that target's base, changes only when the gyro runs, so every
-later pass is moved the same way. `schedLoopStartCycles` starts at 1 us and grows by 1 us per
-gyro run (to 12 us). A main thread that gets no core for more than 125 us between
-schedulerInit() and its first gyro run therefore never runs the gyro again: the window it waits
-for, under 1 us before the slot, cannot be hit. Seen here on every stalled start: its gdb shows
-lastTargetCycles still at schedulerInit's time, schedLoopStartCycles 1, pidUpdateCounter 0.
+Off the lockstep clock, on a busy machine, about one start in four (34 of 129 with two busy
+loops on 2 cores, load 4.2-9.4) never runs its gyro, filter, PID or RX check: its `tasks` show
+them at 0 Hz while the other tasks and the CLI run, and no state packet is ever answered.
 
-The bench cannot revive it (only the firmware's clock moves that target), so it starts the
-firmware again. A firmware starved of a core also answers nothing, for as long as it waits;
-what a starved one does not do is run. A stalled main thread keeps running its other tasks and
-50 us sleeps: 75-175 ms of CPU per second of wall time here. A live one answers a state packet
-within 1.1 ms of its main thread's CPU time, from the first paced packet (3.8 ms the largest
-gap between two answers, 15 starts at load 7-8).
+The cause is Betaflight's scheduler (scheduler.c, `scheduler()`). It runs the gyro task on a
+pass that comes at most one gyro period (125 us) after its slot, or within
+`schedLoopStartCycles` before it. A later pass moves its target by whole periods past now, so
+1-125 us are left before the slot; the target's base, lastTargetCycles, moves only when the
+gyro runs, so every later pass is moved the same way. `schedLoopStartCycles` starts at 1 us
+and grows by 1 us per gyro run (to 12 us). A main thread that waits for a core more than
+125 us between schedulerInit() and its first gyro run therefore never runs the gyro again: the
+window it waits for, under 1 us before the slot, cannot be hit. gdb on every stalled start here
+showed lastTargetCycles still at schedulerInit's time, schedLoopStartCycles 1 and
+pidUpdateCounter 0.
+
+Nothing from outside moves that base, so the bench starts the firmware again. A firmware
+waiting for a core answers nothing either, for as long as it waits; what it does not do is
+run. A stalled main thread keeps running its other tasks and 50 us sleeps: 75-175 ms of CPU
+per second of wall time here. A live one answered a state packet within 1.1 ms of its main
+thread's CPU time from the first paced packet, and 3.8 ms was the largest gap between two
+answers (15 starts at load 7-8).
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ REALTIME_STAMP_STEP_S = 0.05
 it would re-estimate its clock's rate from each pair of packets (see the module's docstring)."""
 STALLED_START_RESTARTS = 8
 """A firmware whose scheduler stalled at start is started again this often before the flight
-fails (one start in four stalled at load 7-9 here: nine stalls in a row, about 1 in 10^5)."""
+fails (34 of 129 starts stalled at load 4.2-9.4 here: nine in a row, about 1 in 10^5)."""
 OWN_REPLIES_MARGIN = 2
 """Answers beyond the packets sitl.c answers itself that show its PID loop runs: one more
 for a gap of PAUSE_REPLY_S the bench did not see (its packets' thread without a core that

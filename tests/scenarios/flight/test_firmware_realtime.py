@@ -9,7 +9,7 @@ build run without the lockstep clock (CI builds that one): on the wall clock it 
 PID loop gated on each state packet, and answers each with one motor packet (disarmed: zeros).
 Its scheduler must run first: RealtimePace.until_live paces held packets until its PID loop
 answers, and starts again a firmware whose scheduler stalled at start (about one start in four
-at load 4-9 here, link/firmware/sitl_stall.py); that is the precondition of the counts.
+at load 4.2-9.4 here, link/firmware/sitl_stall.py); that is the precondition of the counts.
 """
 
 from __future__ import annotations
@@ -48,13 +48,17 @@ def _slack_ns(pid: int | str) -> int:
     return int(Path(f"/proc/{pid}/timerslack_ns").read_text())
 
 
-def test_the_paced_counts_add_up_on_a_free_running_firmware(firmware, tmp_path) -> None:
-    vehicle = VehicleParams()
-    imu = Imu(vehicle.gravity_m_s2, FIRMWARE_PERIOD_S)
-    rest = VehicleState.hover_at(np.zeros(3))
+def _held(firmware, folder: Path) -> tuple[Imu, VehicleState, RealtimePace, SitlProcess]:
+    """The IMU, the held state, a pace and a started SITL in `folder`."""
+    imu = Imu(VehicleParams().gravity_m_s2, FIRMWARE_PERIOD_S)
     pace = RealtimePace(FIRMWARE_PERIOD_S, failsafe_s=NO_FAILSAFE_S)
-    sitl = SitlProcess(firmware, tmp_path)
+    sitl = SitlProcess(firmware, folder)
     sitl.start()
+    return imu, VehicleState.hover_at(np.zeros(3)), pace, sitl
+
+
+def test_the_paced_counts_add_up_on_a_free_running_firmware(firmware, tmp_path) -> None:
+    imu, rest, pace, sitl = _held(firmware, tmp_path)
     try:
         slack_ns = _slack_ns(sitl.pid)
         pace.until_live(sitl, imu.packet, rest, CHANNELS, LIVE_TIMEOUT_S)
@@ -86,12 +90,7 @@ def test_a_firmware_without_a_core_is_not_taken_for_a_stalled_one(firmware, tmp_
     stopped (SIGSTOP: no core, as a starved one) runs no CPU: it is not started again, and the
     bound's error says it answered nothing and ran 0 s. The control: the same firmware's main
     thread's CPU time grows while it runs."""
-    vehicle = VehicleParams()
-    imu = Imu(vehicle.gravity_m_s2, FIRMWARE_PERIOD_S)
-    rest = VehicleState.hover_at(np.zeros(3))
-    pace = RealtimePace(FIRMWARE_PERIOD_S, failsafe_s=NO_FAILSAFE_S)
-    sitl = SitlProcess(firmware, tmp_path)
-    sitl.start()
+    imu, rest, pace, sitl = _held(firmware, tmp_path)
     try:
         pid = sitl.pid
         ran_s = main_thread_cpu_s(pid)
