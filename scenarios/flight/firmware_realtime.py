@@ -174,8 +174,9 @@ class RealtimePace:
         while answered < own_replies + OWN_REPLIES_MARGIN:
             if time.monotonic() > deadline_s:
                 raise FirmwareError(
-                    f"the firmware answered none of {packets} state packets to UDP "
-                    f"{PORT_MOTORS} in time (its main thread ran "
+                    f"the firmware's PID loop answered none of {packets} state packets (to "
+                    f"UDP {PORT_MOTORS}: {answered}, sitl.c's own at most) in time (its main "
+                    f"thread ran "
                     f"{main_thread_cpu_s(sitl.pid) - cpu_s:.3f} s of CPU); log: "
                     f"{sitl.log_path}\n{sitl.log_tail()}"
                 )
