@@ -12,7 +12,7 @@ pass that comes at most one gyro period (125 us) after its slot, or within
 gyro runs, so every later pass is moved the same way. `schedLoopStartCycles` starts at 1 us
 and grows by 1 us per gyro run (to 12 us). A main thread that waits for a core more than
 125 us between schedulerInit() and its first gyro run therefore never runs the gyro again: the
-window it waits for, under 1 us before the slot, cannot be hit. gdb on every stalled start here
+window it waits for, under 1 us before the slot, cannot be hit. gdb on 15 stalled starts here
 showed lastTargetCycles still at schedulerInit's time, schedLoopStartCycles 1 and
 pidUpdateCounter 0.
 
