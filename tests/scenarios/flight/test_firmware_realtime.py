@@ -53,7 +53,11 @@ def _held(firmware, folder: Path) -> tuple[Imu, VehicleState, RealtimePace, Sitl
     imu = Imu(VehicleParams().gravity_m_s2, FIRMWARE_PERIOD_S)
     pace = RealtimePace(FIRMWARE_PERIOD_S, failsafe_s=NO_FAILSAFE_S)
     sitl = SitlProcess(firmware, folder)
-    sitl.start()
+    try:
+        sitl.start()
+    except BaseException:
+        sitl.close()  # frees the ports: a failed start must not hold them for the next test
+        raise
     return imu, VehicleState.hover_at(np.zeros(3)), pace, sitl
 
 
