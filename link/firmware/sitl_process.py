@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.errors import SetupError
-from quadcosim.link.firmware.ports_lock import take_ports
-from quadcosim.link.firmware.sitl_build import SitlBuild, firmware_cache
+from quadcosim.link.firmware.ports_lock import ports_lock_path, take_ports
+from quadcosim.link.firmware.sitl_build import SitlBuild
 from quadcosim.link.firmware.sitl_wire import (
     FIRMWARE_PORTS,
     HOST,
@@ -343,7 +343,7 @@ class SitlProcess:
 
     def _take_ports(self) -> None:
         """Hold the SITL's ports (ports_lock.py): firmware flights fly one at a time."""
-        self._lock = take_ports(firmware_cache() / "ports.lock", FIRMWARE_PORTS)
+        self._lock = take_ports(ports_lock_path(), FIRMWARE_PORTS)
 
 
 def _line_buffered() -> list[str]:

@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from quadcosim.link.firmware.ports_lock import PortsBusy, take_ports
+from quadcosim.link.firmware.ports_lock import PortsBusy, ports_lock_path, take_ports
 
 PORTS = (9002, 9003)
 HOLDER = (
@@ -61,3 +61,14 @@ def test_a_process_that_left_its_own_flight_open_is_told_so(tmp_path):
     finally:
         os.close(first)
     os.close(take_ports(path, PORTS, wait_s=0.2))  # freed: taken at once
+
+
+def test_every_cache_of_the_machine_takes_the_same_lock(monkeypatch, tmp_path):
+    """The ports are the machine's: a flight with another QUADCOSIM_CACHE_DIR (a CI run's
+    beside a user's) must wait for the same lock, or its SITL fails to bind them."""
+    paths = set()
+    for cache in ("a", "b"):
+        monkeypatch.setenv("QUADCOSIM_CACHE_DIR", str(tmp_path / cache))
+        paths.add(ports_lock_path())
+    assert len(paths) == 1
+    assert not ports_lock_path().is_relative_to(tmp_path)
