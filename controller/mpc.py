@@ -17,6 +17,7 @@ better conditioned H; the cost is the same).
 
 from __future__ import annotations
 
+import signal
 import time
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -305,7 +306,9 @@ class LinearMpc:
         solve_ms = (time.perf_counter_ns() - start_ns) / NS_PER_MS
         info = solver.info
         if info.status_val == _INTERRUPTED or self._interrupted():  # osqp_extension.py
-            raise KeyboardInterrupt(f"during the MPC solve at t = {t_s:.3f} s")
+            signal.raise_signal(signal.SIGINT)  # again, now to the caller's own disposition
+            if info.status_val == _INTERRUPTED:  # the caller ignores it: solve in full
+                solver.solve()
         if info.status_val != _SOLVED and not (max_iter is not None and info.status_val in _CAPPED):
             raise MpcSolveError(
                 f"OSQP status '{info.status}' after {info.iter} iterations "
@@ -391,5 +394,7 @@ _CAPPED = frozenset(
 reports that at the limit when its iterate meets the looser inaccurate tolerances); its last
 iterate is used either way."""
 _INTERRUPTED = int(osqp.SolverStatus.OSQP_SIGINT)
-"""OSQP listens for SIGINT while it solves and ends the solve with this status: the user's
-Ctrl-C, passed on as KeyboardInterrupt (else a flight would abort and the command go on)."""
+"""OSQP listens for SIGINT while it solves (its own handler, whatever the caller's) and may end
+the solve with this status. The signal is raised again once the solve is over, so the caller's
+disposition decides: Python's default raises KeyboardInterrupt (else a flight would abort and
+the command go on), an ignored SIGINT (nohup, a background job) stays ignored."""

@@ -164,21 +164,52 @@ INTERRUPT_TRIALS = 100
 and were lost."""
 
 
-def test_a_ctrl_c_during_a_solve_is_never_lost() -> None:
+def _with_sigint(handler):
+    """Run the test body with SIGINT's disposition set to `handler` (whatever the suite was
+    started with: a background job inherits it ignored), restored after."""
     if threading.current_thread() is not threading.main_thread():
         pytest.skip("Python runs signal handlers in the main thread only")
+    return signal.signal(signal.SIGINT, handler)
+
+
+def _sigint_timer(trial: int) -> threading.Timer:
+    """A timer (to start) that sends this process SIGINT 0-0.4 ms after it starts."""
+    return threading.Timer(0.0001 * (trial % 5), os.kill, (os.getpid(), signal.SIGINT))
+
+
+def test_a_ctrl_c_during_a_solve_is_never_lost() -> None:
     mpc, _ = make_mpc()
     x0, u_prev, reference = random_problem(np.random.default_rng(7), 0.1)
-    lost = 0
-    for trial in range(INTERRUPT_TRIALS):
-        timer = threading.Timer(0.0001 * (trial % 5), os.kill, (os.getpid(), signal.SIGINT))
-        try:
-            timer.start()
-            for _ in range(20_000):  # a few seconds at most: far past the timer
-                mpc.solve(x0, u_prev, reference)
-            lost += 1
-        except KeyboardInterrupt:
-            pass
-        finally:
-            timer.join()
+    lost, before = 0, _with_sigint(signal.default_int_handler)
+    try:
+        for trial in range(INTERRUPT_TRIALS):
+            timer = _sigint_timer(trial)
+            try:
+                timer.start()  # the Ctrl-C may come before the first solve, even here
+                for _ in range(20_000):  # a few seconds at most: far past the timer
+                    mpc.solve(x0, u_prev, reference)
+                lost += 1
+            except KeyboardInterrupt:
+                pass
+            finally:
+                timer.join()
+    finally:
+        signal.signal(signal.SIGINT, before)
     assert lost == 0
+
+
+def test_an_ignored_sigint_during_a_solve_stays_ignored() -> None:
+    """OSQP's own handler catches it while solving; the caller (nohup, a background job)
+    ignores it, so the solves go on and each still reaches 'solved'."""
+    mpc, _ = make_mpc()
+    x0, u_prev, reference = random_problem(np.random.default_rng(7), 0.1)
+    before = _with_sigint(signal.SIG_IGN)
+    try:
+        for trial in range(20):
+            timer = _sigint_timer(trial)
+            timer.start()
+            plans = [mpc.solve(x0, u_prev, reference) for _ in range(50)]
+            timer.join()
+            assert all(np.all(np.isfinite(plan.inputs)) for plan in plans)
+    finally:
+        signal.signal(signal.SIGINT, before)
