@@ -256,6 +256,7 @@ def test_replayed_packets_of_an_older_session_are_dropped_mid_flight(tmp_path):
     key.write_bytes(KEY)
     reference, _ = _fly(signing_key=key)
     earlier = _tlog_packets_of_flight(tmp_path, key)
+    assert earlier, "the earlier flight's tlog holds none of the simulator's packets"
     scenario, transport = _transport(signing_key=key)
 
     def replay(step, steps):  # through the simulator's own socket: the controller's peer
@@ -266,7 +267,7 @@ def test_replayed_packets_of_an_older_session_are_dropped_mid_flight(tmp_path):
     record = simulate(scenario, transport, progress=replay)
     np.testing.assert_array_equal(record.position_m, reference.position_m)
     summary = transport.report()["controller_process"]["summary"]
-    assert summary["link"]["other_session"] > 0
+    assert summary["link"]["other_session"] > 0, (len(earlier), summary["link"])  # once 0, loaded
 
 
 def _tlog_packets_of_flight(tmp_path, key):
