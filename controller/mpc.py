@@ -309,6 +309,7 @@ class LinearMpc:
             signal.raise_signal(signal.SIGINT)  # again, now to the caller's own disposition
             if info.status_val == _INTERRUPTED:  # the caller ignores it: solve in full
                 solver.solve()
+                info = solver.info
         if info.status_val != _SOLVED and not (max_iter is not None and info.status_val in _CAPPED):
             raise MpcSolveError(
                 f"OSQP status '{info.status}' after {info.iter} iterations "
@@ -394,7 +395,6 @@ _CAPPED = frozenset(
 reports that at the limit when its iterate meets the looser inaccurate tolerances); its last
 iterate is used either way."""
 _INTERRUPTED = int(osqp.SolverStatus.OSQP_SIGINT)
-"""OSQP listens for SIGINT while it solves (its own handler, whatever the caller's) and may end
-the solve with this status. The signal is raised again once the solve is over, so the caller's
-disposition decides: Python's default raises KeyboardInterrupt (else a flight would abort and
-the command go on), an ignored SIGINT (nohup, a background job) stays ignored."""
+"""OSQP catches SIGINT with its own handler while it solves, and may end the solve with this
+status; raised again after the solve, the caller's disposition decides: KeyboardInterrupt under
+Python's default, nothing where SIGINT is ignored (nohup, a background job)."""
