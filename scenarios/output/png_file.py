@@ -1,0 +1,50 @@
+"""A figure's pixels as a PNG file, written without Pillow's row filters.
+
+matplotlib's savefig hands Agg's RGBA buffer to Pillow, which tries the PNG row filters on every
+row before it compresses: two fifths of a run figure's PNG time, for a file a quarter smaller.
+Here the rows go to zlib unfiltered (filter type 0), at compression level 1. The pixels a reader
+decodes are Agg's, the same as savefig's; only the file's bytes differ (larger).
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+ZLIB_LEVEL = 1
+"""zlib's fastest level: a figure is mostly flat colour, which every level packs well."""
+METRES_PER_INCH = 0.0254
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+RGBA_8BIT = (8, 6)
+"""PNG's bit depth and colour type (6: RGBA), as savefig writes a figure."""
+
+
+def png_bytes(rgba: np.ndarray, dpi: float, software: str = "") -> bytes:
+    """A PNG of an (height, width, 4) uint8 RGBA image: its pixels, its resolution (dpi, in a
+    pHYs chunk, as savefig writes it) and, if given, a tEXt "Software" entry."""
+    if rgba.ndim != 3 or rgba.shape[2] != 4 or rgba.dtype != np.uint8:
+        raise ValueError(f"rgba must be (height, width, 4) uint8, got {rgba.shape} {rgba.dtype}")
+    height, width = rgba.shape[:2]
+    rows = np.zeros((height, 1 + 4 * width), dtype=np.uint8)  # column 0: filter type 0 (none)
+    rows[:, 1:] = rgba.reshape(height, 4 * width)
+    per_metre = round(dpi / METRES_PER_INCH)
+    chunks = [
+        _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, *RGBA_8BIT, 0, 0, 0)),
+        _chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
+    ]
+    if software:
+        chunks.append(_chunk(b"tEXt", b"Software\0" + software.encode("latin-1")))
+    chunks += [_chunk(b"IDAT", zlib.compress(rows.data, ZLIB_LEVEL)), _chunk(b"IEND", b"")]
+    return PNG_SIGNATURE + b"".join(chunks)
+
+
+def write_png(path: Path, rgba: np.ndarray, dpi: float, software: str = "") -> None:
+    """Write png_bytes(rgba, dpi, software) to path."""
+    Path(path).write_bytes(png_bytes(rgba, dpi, software))
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
