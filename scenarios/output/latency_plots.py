@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.scenarios.output.outputs import write_atomically
-from quadcosim.scenarios.output.plots import save_png
+from quadcosim.scenarios.output.png_file import save_png
 
 DPI = 120
 SIZE_IN = (8.0, 4.5)

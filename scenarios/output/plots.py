@@ -18,7 +18,7 @@ from quadcosim.scenarios.flight.flight_record import FlightRecord
 from quadcosim.scenarios.output.controller_looks import line_keywords
 from quadcosim.scenarios.output.figure_job import FigureJob
 from quadcosim.scenarios.output.outputs import write_atomically
-from quadcosim.scenarios.output.png_file import write_png
+from quadcosim.scenarios.output.png_file import save_png
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -40,6 +40,7 @@ LEGEND_CHAR_IN, LEGEND_ENTRY_IN = 0.06, 0.6
 gaps [in]: how many columns fit across a figure."""
 PANEL_GAP_FRACTION = 0.35
 PNG_COMPRESS_LEVEL = 1
+"""zlib level of the PNGs Pillow writes (the campaign report's figures)."""
 MAX_POINTS_PER_LINE = 2 * int(PANEL_SIZE_IN[0] * DPI)
 """Two points per pixel of the widest panel: more cannot be seen."""
 
@@ -87,19 +88,6 @@ def _panels(rows: int, title: str):
 def _save(figure, path: Path) -> Path:
     """Render with Agg (the Figure's own canvas: no pyplot, no backend) and write atomically."""
     return write_atomically(Path(path), lambda tmp: save_png(figure, tmp))
-
-
-def save_png(figure, path: Path) -> None:
-    """Render the figure with Agg (its own canvas, as savefig does with its defaults: the
-    figure's dpi, face colour and size) and write its RGBA pixels with png_file (unfiltered
-    rows: 8 instead of 20 ms a figure; the same pixels as savefig's PNG, a larger file)."""
-    import matplotlib
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    canvas = FigureCanvasAgg(figure)
-    canvas.draw()
-    software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
-    write_png(path, np.asarray(canvas.buffer_rgba()), figure.dpi, software)
 
 
 def _figure_legend(figure, axes_list) -> None:

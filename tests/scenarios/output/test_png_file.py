@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from quadcosim.scenarios.output.plots import DPI, save_png
-from quadcosim.scenarios.output.png_file import png_bytes
+from quadcosim.scenarios.output.plots import DPI
+from quadcosim.scenarios.output.png_file import png_bytes, save_png
 
 
 def decoded(data: bytes) -> tuple[np.ndarray, dict]:
