@@ -69,14 +69,14 @@ class FigureDrawer:
         sys.stdout.flush()  # a forked child flushes what it inherited when it ends
         sys.stderr.flush()
         forks = self.method == "fork"
-        for _ in range(1 if forks else self.processes):
+        for first in range(1 if forks else self.processes):
             pipes = [context.Pipe() for _ in range(self.processes if forks else 1)]
             # A forked child holds copies of this end too: it closes them, so that it reads
             # the end of its pipe when this process dies.
             inherited = [parent for parent, _ in pipes] if forks else []
             process = context.Process(
                 target=_serve,
-                args=([child for _, child in pipes], inherited),
+                args=([child for _, child in pipes], inherited, first, self.processes),
                 name="quadcosim-figure-drawer",
                 daemon=True,
             )
@@ -194,10 +194,13 @@ def _send(connection: Connection, message: Any) -> bool:
 
 
 # ---- in a drawing process --------------------------------------------------------------------
-def _serve(connections: list[Connection], inherited: list[Connection]) -> None:
+def _serve(
+    connections: list[Connection], inherited: list[Connection], first: int, processes: int
+) -> None:
     """Close the parent's ends `inherited` by the fork, import the plotting code, fork a
     drawing process for each connection but the first (they share the import), then serve
-    this process's own."""
+    this process's own. Each sketches its figures until its data come (drawing processes
+    first .. first + len(connections) - 1 of `processes`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle
     for connection in inherited:
         connection.close()
@@ -222,20 +225,29 @@ def _serve(connections: list[Connection], inherited: list[Connection]) -> None:
             for other in connections[:index] + connections[index + 1 :]:
                 other.close()
             try:
-                _answer(connection)
+                _answer(connection, _sketch(first + index, processes, connection))
             finally:
                 os._exit(0)
         children.append(pid)
         connection.close()
-    _answer(connections[0])
+    _answer(connections[0], _sketch(first, processes, connections[0]))
     for pid in children:
         os.waitpid(pid, 0)
 
 
-def _answer(connection: Connection) -> None:
+def _sketch(index: int, processes: int, connection: Connection) -> dict[Any, Any]:
+    """The figures drawing process `index` of `processes` would draw if a run drew all of them
+    (split as draw_later splits), sketched until its data come (figure_blanks.py)."""
+    from quadcosim.scenarios.output import figure_blanks
+
+    share = split_by_cost(figure_blanks.sketch_jobs(), processes, here=False)[1 + index]
+    return figure_blanks.sketch(share, connection)
+
+
+def _answer(connection: Connection, blanks: dict[Any, Any]) -> None:
     """Draw each list of jobs received, answering with their paths (or the error one raised),
     until None or the parent going away; the garbage of one list is collected when the next
-    arrives."""
+    arrives. blanks: figures sketched for the first list (plot -> blank), each used once."""
     drawn = False
     try:
         while (jobs := connection.recv()) is not None:
@@ -243,7 +255,7 @@ def _answer(connection: Connection) -> None:
                 gc.collect()  # the figures of the list before (a run sends one list)
             drawn = True
             try:
-                answer: Any = [job.draw() for job in jobs]
+                answer: Any = [job.draw(blanks.pop(job.plot, None)) for job in jobs]
             except Exception as error:  # noqa: BLE001 - raised in the parent
                 answer = picklable(error)
             connection.send(answer)

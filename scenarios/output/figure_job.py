@@ -19,5 +19,8 @@ class FigureJob:
     title: str
     cost: float = 1.0
 
-    def draw(self) -> Path:
-        return self.plot(self.data, self.path, self.title)
+    def draw(self, blank: Any = None) -> Path:
+        """Write the figure; blank: its figure sketched before the data (figure_blanks.py)."""
+        if blank is None:
+            return self.plot(self.data, self.path, self.title)
+        return self.plot(self.data, self.path, self.title, blank=blank)

@@ -77,12 +77,23 @@ def shown(record: FlightRecord) -> FlightRecord:
     return record if stride <= 1 else record.every(stride)
 
 
-def _panels(rows: int, title: str):
+def _panels(rows: int, title: str, blank=None):
+    figure, axes = blank or blank_panels(rows)
+    figure.suptitle(title)
+    return figure, axes
+
+
+def blank_panels(rows: int):
+    """(figure, axes) of `rows` time-series panels before their data: shared time axis, labelled."""
     figure = _figure(rows)
     axes = figure.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
-    figure.suptitle(title)
     axes[-1].set_xlabel("time t [s]")
     return figure, axes
+
+
+def blank_3d():
+    """(figure, 3-D axes) of plot_trajectory_3d before its data."""
+    return (figure := _figure(size_in=SQUARE_SIZE_IN)), figure.add_subplot(projection="3d")
 
 
 def _save(figure, path: Path) -> Path:
@@ -142,19 +153,18 @@ def _draw_3d(
         axes.legend(loc="upper left", fontsize="small")
 
 
-def plot_trajectory_3d(record: FlightRecord, path: Path, title: str) -> Path:
-    """3-D flown path against the reference."""
-    figure = _figure(size_in=SQUARE_SIZE_IN)
-    axes = figure.add_subplot(projection="3d")
+def plot_trajectory_3d(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
+    """3-D flown path against the reference (blank: blank_3d()'s, or built here)."""
+    figure, axes = blank or blank_3d()
     flown = {"label": "flown", "color": "tab:red"}
     _draw_3d(axes, [(record.position_m, flown)], record.reference_m)
     axes.set_title(f"{title}: 3-D trajectory")
     return _save(figure, path)
 
 
-def plot_position(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_position(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """x, y, z against time, each with its reference dashed."""
-    figure, axes = _panels(3, f"{title}: position")
+    figure, axes = _panels(3, f"{title}: position", blank)
     for i, ax in enumerate(axes):
         ax.plot(record.time_s, record.reference_m[:, i], **REFERENCE_STYLE)
         ax.plot(record.time_s, record.position_m[:, i], color="tab:red", label="flown")
@@ -163,9 +173,9 @@ def plot_position(record: FlightRecord, path: Path, title: str) -> Path:
     return _save(figure, path)
 
 
-def plot_error(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_error(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """Per-axis error and the 3-D error norm against time."""
-    figure, axes = _panels(2, f"{title}: tracking error")
+    figure, axes = _panels(2, f"{title}: tracking error", blank)
     error = record.position_m - record.reference_m
     for i, name in enumerate(AXIS_NAMES):
         axes[0].plot(record.time_s, error[:, i], label=f"{name} − {name}_ref")
@@ -178,9 +188,9 @@ def plot_error(record: FlightRecord, path: Path, title: str) -> Path:
     return _save(figure, path)
 
 
-def plot_inputs(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_inputs(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """U1, U2..U4, rotor thrusts f1..f4 and the external (wind) force against time."""
-    figure, axes = _panels(4, f"{title}: inputs")
+    figure, axes = _panels(4, f"{title}: inputs", blank)
     t = record.time_s
     axes[0].plot(t, record.thrust_torque[:, 0], label="U1 total thrust")
     axes[0].set_ylabel("U1 [N]")
@@ -233,9 +243,9 @@ def _draw_error_with_triggers(axes, record: FlightRecord, label: str) -> None:
     axes.legend(loc="upper right", fontsize="small")
 
 
-def plot_mpc_triggers(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_mpc_triggers(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """When the MPC solved, how long each solve took, and the 3-D error."""
-    figure, axes = _panels(3, f"{title}: MPC solves")
+    figure, axes = _panels(3, f"{title}: MPC solves", blank)
     _draw_triggers(axes[0], record)
     solved = record.mpc_triggered
     axes[1].plot(
@@ -252,9 +262,9 @@ def plot_mpc_triggers(record: FlightRecord, path: Path, title: str) -> Path:
     return _save(figure, path)
 
 
-def plot_alpha(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_alpha(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """Fusion weight alpha and the position-loop gains against time."""
-    figure, axes = _panels(2, f"{title}: fusion weight and PID gains")
+    figure, axes = _panels(2, f"{title}: fusion weight and PID gains", blank)
     axes[0].plot(record.time_s, record.alpha, color="tab:red", label="α (MPC share)")
     axes[0].set_ylabel("α [-]")
     axes[0].set_ylim(-0.02, 1.02)
