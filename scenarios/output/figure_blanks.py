@@ -10,7 +10,6 @@ not sketched by then is built after, as without sketches.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
@@ -22,32 +21,22 @@ TICKS_MADE = (11, 8, 1)
 """Major ticks made on a panel's x (time) and y axes, and minor ticks on each, before the data:
 what a 20 s flight's panels draw (11 on the time axis, 5-8 on a value axis; a 3-D axis 11).
 A tick is one of a figure's costliest objects (0.4 ms); one made and not drawn costs only that."""
-RUN_SKETCHES: tuple[tuple[Callable[..., Any], Callable[[], Any], float], ...] = (
-    (plots.plot_trajectory_3d, plots.blank_3d, 2),
-    (plots.plot_position, lambda: plots.blank_panels(3), 3),
-    (plots.plot_error, lambda: plots.blank_panels(2), 2),
-    (plots.plot_inputs, lambda: plots.blank_panels(4), 4),
-    (plots.plot_mpc_triggers, lambda: plots.blank_panels(3), 3),
-    (plots.plot_alpha, lambda: plots.blank_panels(2), 2),
-)
-"""(plot function, its blank's builder, its cost) of each figure a run may draw, the costs
-run_figures gives them."""
 
 
 def sketch_jobs() -> list[FigureJob]:
-    """RUN_SKETCHES as FigureJobs without data: what split_by_cost splits to say which
+    """plots.RUN_FIGURES as FigureJobs without data: what split_by_cost splits to say which
     figures a drawing process sketches."""
-    return [FigureJob(plot, None, Path(), "", cost) for plot, _, cost in RUN_SKETCHES]
+    return [FigureJob(plot, None, Path(), "", cost) for plot, _, cost, _ in plots.RUN_FIGURES]
 
 
 def sketch(indices: list[int], connection: Connection) -> dict[Any, Any]:
-    """The blanks of RUN_SKETCHES[i] for i in indices, built in that order until `connection`
+    """The blanks of plots.RUN_FIGURES[i] for i in indices, built in that order until `connection`
     has data (plot -> blank)."""
     blanks: dict[Any, Any] = {}
     for index in indices:
         if connection.poll():
             break
-        plot, build, _ = RUN_SKETCHES[index]
+        plot, _, _, build = plots.RUN_FIGURES[index]
         blank = build()
         make_ticks(blank[0])
         blanks[plot] = blank

@@ -9,6 +9,7 @@ figure has a title and a legend.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,6 +17,15 @@ import numpy as np
 
 from quadcosim.scenarios.flight.flight_record import FlightRecord
 from quadcosim.scenarios.output.controller_looks import line_keywords
+from quadcosim.scenarios.output.figure_frames import (
+    DPI,
+    PANEL_SIZE_IN,
+    WIDE_SIZE_IN,
+    blank_3d,
+    blank_panels,
+    new_figure,
+    set_margins,
+)
 from quadcosim.scenarios.output.figure_job import FigureJob
 from quadcosim.scenarios.output.outputs import write_atomically
 from quadcosim.scenarios.output.png_file import save_png
@@ -23,51 +33,16 @@ from quadcosim.scenarios.output.png_file import save_png
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-DPI = 120
-PANEL_SIZE_IN = (9.0, 2.6)
-MIN_HEIGHT_IN = 3.6
-SQUARE_SIZE_IN = (7.5, 6.0)
-WIDE_SIZE_IN = (12.0, 5.5)
 REFERENCE_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.2, "label": "reference"}
 AXIS_NAMES = ("x", "y", "z")
 PULSE_SHADE = {"color": "tab:gray", "alpha": 0.25}
-MARGINS_IN = (0.9, 0.25, 0.6, 0.55)
-"""Left, right, top (title) and bottom (x label) margins of every figure [in]."""
-LEGEND_ROW_IN = 0.22
-"""Extra bottom margin per row of a figure-wide legend below the panels [in]."""
 LEGEND_CHAR_IN, LEGEND_ENTRY_IN = 0.06, 0.6
 """Width of a legend label's character at fontsize "small", and of an entry's line sample and
 gaps [in]: how many columns fit across a figure."""
-PANEL_GAP_FRACTION = 0.35
 PNG_COMPRESS_LEVEL = 1
 """zlib level of the PNGs Pillow writes (the campaign report's figures)."""
 MAX_POINTS_PER_LINE = 2 * int(PANEL_SIZE_IN[0] * DPI)
 """Two points per pixel of the widest panel: more cannot be seen."""
-
-
-def _figure(rows: int = 1, cols: int = 1, size_in: tuple[float, float] | None = None):
-    """A figure with fixed margins (in inches, MARGINS_IN): a layout engine (constrained or
-    tight) measured half of each figure's drawing time, for no visible gain here."""
-    from matplotlib.figure import Figure
-
-    width, height = size_in or (PANEL_SIZE_IN[0], max(PANEL_SIZE_IN[1] * rows, MIN_HEIGHT_IN))
-    figure = Figure(figsize=(width, height), dpi=DPI)
-    _set_margins(figure)
-    return figure
-
-
-def _set_margins(figure, legend_rows: int = 0) -> None:
-    width, height = figure.get_size_inches()
-    left, right, top, bottom = MARGINS_IN
-    bottom += LEGEND_ROW_IN * legend_rows
-    figure.subplots_adjust(
-        left=left / width,
-        right=1.0 - right / width,
-        top=1.0 - top / height,
-        bottom=bottom / height,
-        hspace=PANEL_GAP_FRACTION,
-        wspace=PANEL_GAP_FRACTION,
-    )
 
 
 def shown(record: FlightRecord) -> FlightRecord:
@@ -78,22 +53,10 @@ def shown(record: FlightRecord) -> FlightRecord:
 
 
 def _panels(rows: int, title: str, blank=None):
+    """(figure, axes) of `rows` time-series panels titled `title` (blank: blank_panels's)."""
     figure, axes = blank or blank_panels(rows)
     figure.suptitle(title)
     return figure, axes
-
-
-def blank_panels(rows: int):
-    """(figure, axes) of `rows` time-series panels before their data: shared time axis, labelled."""
-    figure = _figure(rows)
-    axes = figure.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
-    axes[-1].set_xlabel("time t [s]")
-    return figure, axes
-
-
-def blank_3d():
-    """(figure, 3-D axes) of plot_trajectory_3d before its data."""
-    return (figure := _figure(size_in=SQUARE_SIZE_IN)), figure.add_subplot(projection="3d")
 
 
 def _save(figure, path: Path) -> Path:
@@ -111,7 +74,7 @@ def _figure_legend(figure, axes_list) -> None:
             entries.setdefault(label, handle)
     entry_in = LEGEND_ENTRY_IN + LEGEND_CHAR_IN * max(map(len, entries))
     columns = max(1, min(len(entries), int(figure.get_size_inches()[0] // entry_in)))
-    _set_margins(figure, legend_rows=-(-len(entries) // columns))
+    set_margins(figure, legend_rows=-(-len(entries) // columns))
     figure.legend(
         list(entries.values()), list(entries), loc="lower center", ncol=columns, fontsize="small"
     )
@@ -281,28 +244,35 @@ def plot_run(record: FlightRecord, place: Path | Callable[[str], Path], title: s
     return [job.draw() for job in run_figures(record, place, title)]
 
 
+RUN_FIGURES = (
+    (plot_trajectory_3d, "trajectory_3d.png", 2, blank_3d),
+    (plot_position, "position.png", 3, partial(blank_panels, 3)),
+    (plot_error, "error.png", 2, partial(blank_panels, 2)),
+    (plot_inputs, "inputs.png", 4, partial(blank_panels, 4)),
+    (plot_mpc_triggers, "mpc_triggers.png", 3, partial(blank_panels, 3)),
+    (plot_alpha, "alpha.png", 2, partial(blank_panels, 2)),
+)
+"""Each per-run figure, in their order: plot function, file, cost (its panels, the 3-D one
+counts two, as measured: a figure's time is its axes' ticks and text, not its points) and the
+builder of its blank (the figure before its data: figure_blanks.py)."""
+
+
 def run_figures(
     record: FlightRecord, place: Path | Callable[[str], Path], title: str
 ) -> list[FigureJob]:
-    """The per-run PNGs as FigureJobs (a FigureDrawer draws them beside this process);
-    mpc_triggers.png and alpha.png only where they apply. `place` is the folder, or a function
-    giving each file's path from its name (ResultFolder.claim). Lines are drawn from
-    `shown(record)`; the MPC solves, which a stride could skip, from the whole. Each job's cost
-    is its panels (the 3-D one counts two), as measured: a figure's time is its axes' ticks and
-    text, not its points."""
+    """The per-run PNGs of RUN_FIGURES as FigureJobs (a FigureDrawer draws them beside this
+    process); mpc_triggers.png and alpha.png only where they apply. `place` is the folder, or a
+    function giving each file's path from its name (ResultFolder.claim). Lines are drawn from
+    `shown(record)`; the MPC solves, which a stride could skip, from the whole."""
     path_of = (lambda name: Path(place) / name) if isinstance(place, str | Path) else place
+    applies = {plot_mpc_triggers: has_mpc(record), plot_alpha: has_alpha(record)}
+    data = {plot_mpc_triggers: record}
     lines = shown(record)
-    plots = [
-        (plot_trajectory_3d, lines, "trajectory_3d.png", 2),
-        (plot_position, lines, "position.png", 3),
-        (plot_error, lines, "error.png", 2),
-        (plot_inputs, lines, "inputs.png", 4),
+    return [
+        FigureJob(plot, data.get(plot, lines), path_of(name), title, cost)
+        for plot, name, cost, _ in RUN_FIGURES
+        if applies.get(plot, True)
     ]
-    if has_mpc(record):
-        plots.append((plot_mpc_triggers, record, "mpc_triggers.png", 3))
-    if has_alpha(record):
-        plots.append((plot_alpha, lines, "alpha.png", 2))
-    return [FigureJob(plot, data, path_of(name), title, cost) for plot, data, name, cost in plots]
 
 
 # ---- the paper's figures, from a comparison ---------------------------------------------------
@@ -313,7 +283,7 @@ def plot_fig3(records: Mapping[str, FlightRecord], path: Path) -> Path:
 
 def fig3_figure(records: Mapping[str, FlightRecord]) -> Figure:
     """The Figure of plot_fig3, unsaved."""
-    figure = _figure(1, 2, WIDE_SIZE_IN)
+    figure = new_figure(1, 2, WIDE_SIZE_IN)
     reference = next(iter(records.values())).reference_m
     paths = [(r.position_m, line_keywords(c)) for c, r in records.items()]
     view = figure.add_subplot(1, 2, 1, projection="3d")

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from quadcosim.scenarios.flight.flight_record import FlightRecord
+from quadcosim.scenarios.output.figure_frames import DPI
 from quadcosim.scenarios.output.figure_job import FigureJob
 from quadcosim.scenarios.output.outputs import write_atomically
-from quadcosim.scenarios.output.plots import DPI
 from quadcosim.scenarios.output.png_file import save_png
 from quadcosim.timing.executive import Timeline
 from quadcosim.units import NS_PER_MS
