@@ -7,7 +7,9 @@ flight's modules, so that matplotlib's import overlaps the flight's on the other
 the platform forks and this process runs one thread, one process is forked; it imports the plot
 modules and matplotlib (about 0.25 s of CPU), draws a small figure to load Agg and the fonts,
 and only then forks the other drawing processes from itself: matplotlib is imported once
-however many draw. Elsewhere each is spawned (a fresh interpreter each: about 0.6 s).
+however many draw. Elsewhere each is spawned (a fresh interpreter each: about 0.6 s). Until
+its data come, each sketches the figures it would be given if the run drew all of a run's
+figures (figure_blanks.py: figure, axes, ticks; the same pixels, built earlier).
 `draw_later(jobs)` hands each process its share, split by expected cost so that all end
 together; this process draws a share only if it has imported matplotlib already, or has no
 drawing process (importing it here would repeat what they did meanwhile). The function it
