@@ -29,12 +29,12 @@ def sketch_jobs() -> list[FigureJob]:
     return [FigureJob(plot, None, Path(), "", cost) for plot, _, cost, _ in plots.RUN_FIGURES]
 
 
-def sketch(indices: list[int], connection: Connection) -> dict[Any, Any]:
-    """The blanks of plots.RUN_FIGURES[i] for i in indices, built in that order until `connection`
-    has data (plot -> blank)."""
+def sketch(indices: list[int], connections: list[Connection]) -> dict[Any, Any]:
+    """The blanks of plots.RUN_FIGURES[i] for i in indices, built in that order until one of
+    `connections` has data (plot -> blank)."""
     blanks: dict[Any, Any] = {}
     for index in indices:
-        if connection.poll():
+        if any(connection.poll() for connection in connections):
             break
         plot, _, _, build = plots.RUN_FIGURES[index]
         blank = build()

@@ -8,8 +8,9 @@ the platform forks and this process runs one thread, one process is forked; it i
 modules and matplotlib (about 0.25 s of CPU), draws a small figure to load Agg and the fonts,
 and only then forks the other drawing processes from itself: matplotlib is imported once
 however many draw. Elsewhere each is spawned (a fresh interpreter each: about 0.6 s). Until
-its data come, each sketches the figures it would be given if the run drew all of a run's
-figures (figure_blanks.py: figure, axes, ticks; the same pixels, built earlier).
+the data come, the first (before it forks the others) or each spawned one sketches the figures
+they would be given if the run drew all of a run's figures (figure_blanks.py: figure, axes,
+ticks; the same pixels, built earlier).
 `draw_later(jobs)` hands each process its share, split by expected cost so that all end
 together; this process draws a share only if it has imported matplotlib already, or has no
 drawing process (importing it here would repeat what they did meanwhile). The function it
@@ -201,8 +202,10 @@ def _serve(
 ) -> None:
     """Close the parent's ends `inherited` by the fork, import the plotting code, fork a
     drawing process for each connection but the first (they share the import), then serve
-    this process's own. Each sketches its figures until its data come (drawing processes
-    first .. first + len(connections) - 1 of `processes`)."""
+    this process's own. Before forking, it sketches the figures of all of them (drawing
+    processes first .. first + len(connections) - 1 of `processes`) until data come: while
+    the command flies, one process sketches on the core the flight leaves, and each forked
+    one inherits its share."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle
     for connection in inherited:
         connection.close()
@@ -216,6 +219,7 @@ def _serve(
     # figures' CPU, for 2.5 MB of memory left to the end of the list.
     gc.freeze()
     gc.disable()
+    blanks = _sketch(first, processes, connections)
     children = []
     for index, connection in enumerate(connections[1:], start=1):
         try:
@@ -227,23 +231,27 @@ def _serve(
             for other in connections[:index] + connections[index + 1 :]:
                 other.close()
             try:
-                _answer(connection, _sketch(first + index, processes, connection))
+                _answer(connection, blanks)
             finally:
                 os._exit(0)
         children.append(pid)
         connection.close()
-    _answer(connections[0], _sketch(first, processes, connections[0]))
+    _answer(connections[0], blanks)
     for pid in children:
         os.waitpid(pid, 0)
 
 
-def _sketch(index: int, processes: int, connection: Connection) -> dict[Any, Any]:
-    """The figures drawing process `index` of `processes` would draw if a run drew all of them
-    (split as draw_later splits), sketched until its data come (figure_blanks.py)."""
+def _sketch(first: int, processes: int, connections: list[Connection]) -> dict[Any, Any]:
+    """The figures drawing processes first .. first + len(connections) - 1 of `processes`
+    would draw if a run drew all of them (split as draw_later splits), sketched until data
+    come on any of `connections` (figure_blanks.py); one of each share in turn, so that each
+    has some if the data come early."""
     from quadcosim.scenarios.output import figure_blanks
 
-    share = split_by_cost(figure_blanks.sketch_jobs(), processes, here=False)[1 + index]
-    return figure_blanks.sketch(share, connection)
+    shares = split_by_cost(figure_blanks.sketch_jobs(), processes, here=False)
+    mine = shares[1 + first : 1 + first + len(connections)]
+    turns = [share[i] for i in range(max(map(len, mine))) for share in mine if i < len(share)]
+    return figure_blanks.sketch(turns, connections)
 
 
 def _answer(connection: Connection, blanks: dict[Any, Any]) -> None:

@@ -30,7 +30,7 @@ def test_a_figure_drawn_on_its_blank_is_the_one_drawn_without(record, tmp_path) 
     (tmp_path / "sketched").mkdir()
     plain = plots.plot_run(record, tmp_path / "plain", "t")
     reader, writer = multiprocessing.Pipe(duplex=False)  # writer held open: no EOF to read
-    blanks = figure_blanks.sketch(list(range(len(plots.RUN_FIGURES))), reader)
+    blanks = figure_blanks.sketch(list(range(len(plots.RUN_FIGURES))), [reader])
     assert set(blanks) == {plot for plot, *_ in plots.RUN_FIGURES}
     jobs = plots.run_figures(record, tmp_path / "sketched", "t")
     sketched = [job.draw(blanks.pop(job.plot)) for job in jobs]
@@ -48,10 +48,11 @@ def test_the_comparison_sees_a_blank_drawn_differently(record, tmp_path) -> None
     assert not np.array_equal(pixels(a), pixels(b))
 
 
-def test_sketching_stops_when_data_wait_in_the_pipe() -> None:
+def test_sketching_stops_when_data_wait_in_one_of_the_pipes() -> None:
+    quiet, _held = multiprocessing.Pipe(duplex=False)
     reader, writer = multiprocessing.Pipe(duplex=False)
     writer.send(["the jobs"])
-    assert figure_blanks.sketch([0, 1], reader) == {}
+    assert figure_blanks.sketch([0, 1], [quiet, reader]) == {}
 
 
 def test_each_drawing_process_sketches_the_figures_a_run_of_all_would_give_it() -> None:
