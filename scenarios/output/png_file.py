@@ -1,10 +1,11 @@
 """A figure as a PNG file: rendered by Agg, its pixels written without Pillow's row filters.
 
 matplotlib's savefig hands Agg's RGBA buffer to Pillow, which tries the PNG row filters on every
-row before it compresses: most of a run figure's PNG time (20 ms a figure at zlib level 1),
-for no smaller a file. Here the rows go to zlib unfiltered (filter type 0), at level 1: about
-8 ms. The pixels a reader decodes are Agg's, the same as savefig's; only the file's bytes differ
-(a run's six figures: 568 kB against savefig's 584 kB).
+row before it compresses: most of a run figure's PNG time, for no smaller a file. Here the
+rows go to zlib unfiltered (filter type 0), at level 1: a run's six figures in about a third of
+Pillow's time (95 against 279 ms on a busy 2-core VM, docs/benchmarks.md). The pixels a reader
+decodes are Agg's, the same as savefig's; only the file's bytes differ (a run's six figures:
+568 kB against savefig's 584 kB).
 """
 
 from __future__ import annotations
