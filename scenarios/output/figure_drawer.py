@@ -7,7 +7,10 @@ flight's modules, so that matplotlib's import overlaps the flight's on the other
 the platform forks and this process runs one thread, one process is forked; it imports the plot
 modules and matplotlib (about 0.25 s of CPU), draws a small figure to load Agg and the fonts,
 and only then forks the other drawing processes from itself: matplotlib is imported once
-however many draw. Elsewhere each is spawned (a fresh interpreter each: about 0.6 s).
+however many draw. Elsewhere each is spawned (a fresh interpreter each: about 0.6 s). Until
+the data come, the first (before it forks the others) or each spawned one sketches the figures
+they would be given if the run drew all of a run's figures (figure_blanks.py: figure, axes,
+ticks; the same pixels, built earlier).
 `draw_later(jobs)` hands each process its share, split by expected cost so that all end
 together; this process draws a share only if it has imported matplotlib already, or has no
 drawing process (importing it here would repeat what they did meanwhile). The function it
@@ -69,14 +72,14 @@ class FigureDrawer:
         sys.stdout.flush()  # a forked child flushes what it inherited when it ends
         sys.stderr.flush()
         forks = self.method == "fork"
-        for _ in range(1 if forks else self.processes):
+        for first in range(1 if forks else self.processes):
             pipes = [context.Pipe() for _ in range(self.processes if forks else 1)]
             # A forked child holds copies of this end too: it closes them, so that it reads
             # the end of its pipe when this process dies.
             inherited = [parent for parent, _ in pipes] if forks else []
             process = context.Process(
                 target=_serve,
-                args=([child for _, child in pipes], inherited),
+                args=([child for _, child in pipes], inherited, first, self.processes),
                 name="quadcosim-figure-drawer",
                 daemon=True,
             )
@@ -194,10 +197,15 @@ def _send(connection: Connection, message: Any) -> bool:
 
 
 # ---- in a drawing process --------------------------------------------------------------------
-def _serve(connections: list[Connection], inherited: list[Connection]) -> None:
+def _serve(
+    connections: list[Connection], inherited: list[Connection], first: int, processes: int
+) -> None:
     """Close the parent's ends `inherited` by the fork, import the plotting code, fork a
     drawing process for each connection but the first (they share the import), then serve
-    this process's own."""
+    this process's own. Before forking, it sketches the figures of all of them (drawing
+    processes first .. first + len(connections) - 1 of `processes`) until data come: while
+    the command flies, one process sketches on the core the flight leaves, and each forked
+    one inherits its share."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle
     for connection in inherited:
         connection.close()
@@ -211,6 +219,7 @@ def _serve(connections: list[Connection], inherited: list[Connection]) -> None:
     # figures' CPU, for 2.5 MB of memory left to the end of the list.
     gc.freeze()
     gc.disable()
+    blanks = _sketch(first, processes, connections)
     children = []
     for index, connection in enumerate(connections[1:], start=1):
         try:
@@ -222,20 +231,33 @@ def _serve(connections: list[Connection], inherited: list[Connection]) -> None:
             for other in connections[:index] + connections[index + 1 :]:
                 other.close()
             try:
-                _answer(connection)
+                _answer(connection, blanks)
             finally:
                 os._exit(0)
         children.append(pid)
         connection.close()
-    _answer(connections[0])
+    _answer(connections[0], blanks)
     for pid in children:
         os.waitpid(pid, 0)
 
 
-def _answer(connection: Connection) -> None:
+def _sketch(first: int, processes: int, connections: list[Connection]) -> dict[Any, Any]:
+    """The figures drawing processes first .. first + len(connections) - 1 of `processes`
+    would draw if a run drew all of them (split as draw_later splits), sketched until data
+    come on any of `connections` (figure_blanks.py); one of each share in turn, so that each
+    has some if the data come early."""
+    from quadcosim.scenarios.output import figure_blanks
+
+    shares = split_by_cost(figure_blanks.sketch_jobs(), processes, here=False)
+    mine = shares[1 + first : 1 + first + len(connections)]
+    turns = [share[i] for i in range(max(map(len, mine))) for share in mine if i < len(share)]
+    return figure_blanks.sketch(turns, connections)
+
+
+def _answer(connection: Connection, blanks: dict[Any, Any]) -> None:
     """Draw each list of jobs received, answering with their paths (or the error one raised),
     until None or the parent going away; the garbage of one list is collected when the next
-    arrives."""
+    arrives. blanks: figures sketched for the first list (plot -> blank), each used once."""
     drawn = False
     try:
         while (jobs := connection.recv()) is not None:
@@ -243,7 +265,7 @@ def _answer(connection: Connection) -> None:
                 gc.collect()  # the figures of the list before (a run sends one list)
             drawn = True
             try:
-                answer: Any = [job.draw() for job in jobs]
+                answer: Any = [job.draw(blanks.pop(job.plot, None)) for job in jobs]
             except Exception as error:  # noqa: BLE001 - raised in the parent
                 answer = picklable(error)
             connection.send(answer)

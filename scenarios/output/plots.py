@@ -9,6 +9,7 @@ figure has a title and a legend.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,56 +17,32 @@ import numpy as np
 
 from quadcosim.scenarios.flight.flight_record import FlightRecord
 from quadcosim.scenarios.output.controller_looks import line_keywords
+from quadcosim.scenarios.output.figure_frames import (
+    DPI,
+    PANEL_SIZE_IN,
+    WIDE_SIZE_IN,
+    blank_3d,
+    blank_panels,
+    new_figure,
+    set_margins,
+)
 from quadcosim.scenarios.output.figure_job import FigureJob
 from quadcosim.scenarios.output.outputs import write_atomically
+from quadcosim.scenarios.output.png_file import save_png
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-DPI = 120
-PANEL_SIZE_IN = (9.0, 2.6)
-MIN_HEIGHT_IN = 3.6
-SQUARE_SIZE_IN = (7.5, 6.0)
-WIDE_SIZE_IN = (12.0, 5.5)
 REFERENCE_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.2, "label": "reference"}
 AXIS_NAMES = ("x", "y", "z")
 PULSE_SHADE = {"color": "tab:gray", "alpha": 0.25}
-MARGINS_IN = (0.9, 0.25, 0.6, 0.55)
-"""Left, right, top (title) and bottom (x label) margins of every figure [in]."""
-LEGEND_ROW_IN = 0.22
-"""Extra bottom margin per row of a figure-wide legend below the panels [in]."""
 LEGEND_CHAR_IN, LEGEND_ENTRY_IN = 0.06, 0.6
 """Width of a legend label's character at fontsize "small", and of an entry's line sample and
 gaps [in]: how many columns fit across a figure."""
-PANEL_GAP_FRACTION = 0.35
 PNG_COMPRESS_LEVEL = 1
+"""zlib level of the PNGs Pillow writes (the campaign report's figures)."""
 MAX_POINTS_PER_LINE = 2 * int(PANEL_SIZE_IN[0] * DPI)
 """Two points per pixel of the widest panel: more cannot be seen."""
-
-
-def _figure(rows: int = 1, cols: int = 1, size_in: tuple[float, float] | None = None):
-    """A figure with fixed margins (in inches, MARGINS_IN): a layout engine (constrained or
-    tight) measured half of each figure's drawing time, for no visible gain here."""
-    from matplotlib.figure import Figure
-
-    width, height = size_in or (PANEL_SIZE_IN[0], max(PANEL_SIZE_IN[1] * rows, MIN_HEIGHT_IN))
-    figure = Figure(figsize=(width, height), dpi=DPI)
-    _set_margins(figure)
-    return figure
-
-
-def _set_margins(figure, legend_rows: int = 0) -> None:
-    width, height = figure.get_size_inches()
-    left, right, top, bottom = MARGINS_IN
-    bottom += LEGEND_ROW_IN * legend_rows
-    figure.subplots_adjust(
-        left=left / width,
-        right=1.0 - right / width,
-        top=1.0 - top / height,
-        bottom=bottom / height,
-        hspace=PANEL_GAP_FRACTION,
-        wspace=PANEL_GAP_FRACTION,
-    )
 
 
 def shown(record: FlightRecord) -> FlightRecord:
@@ -75,22 +52,16 @@ def shown(record: FlightRecord) -> FlightRecord:
     return record if stride <= 1 else record.every(stride)
 
 
-def _panels(rows: int, title: str):
-    figure = _figure(rows)
-    axes = figure.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
+def _panels(rows: int, title: str, blank=None):
+    """(figure, axes) of `rows` time-series panels titled `title` (blank: blank_panels's)."""
+    figure, axes = blank or blank_panels(rows)
     figure.suptitle(title)
-    axes[-1].set_xlabel("time t [s]")
     return figure, axes
 
 
 def _save(figure, path: Path) -> Path:
     """Render with Agg (the Figure's own canvas: no pyplot, no backend) and write atomically."""
     return write_atomically(Path(path), lambda tmp: save_png(figure, tmp))
-
-
-def save_png(figure, path: Path) -> None:
-    """PNG with light compression: ~20 % faster to write than the default, ~25 % larger."""
-    figure.savefig(path, format="png", pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
 
 
 def _figure_legend(figure, axes_list) -> None:
@@ -103,7 +74,7 @@ def _figure_legend(figure, axes_list) -> None:
             entries.setdefault(label, handle)
     entry_in = LEGEND_ENTRY_IN + LEGEND_CHAR_IN * max(map(len, entries))
     columns = max(1, min(len(entries), int(figure.get_size_inches()[0] // entry_in)))
-    _set_margins(figure, legend_rows=-(-len(entries) // columns))
+    set_margins(figure, legend_rows=-(-len(entries) // columns))
     figure.legend(
         list(entries.values()), list(entries), loc="lower center", ncol=columns, fontsize="small"
     )
@@ -145,19 +116,18 @@ def _draw_3d(
         axes.legend(loc="upper left", fontsize="small")
 
 
-def plot_trajectory_3d(record: FlightRecord, path: Path, title: str) -> Path:
-    """3-D flown path against the reference."""
-    figure = _figure(size_in=SQUARE_SIZE_IN)
-    axes = figure.add_subplot(projection="3d")
+def plot_trajectory_3d(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
+    """3-D flown path against the reference (blank: blank_3d()'s, or built here)."""
+    figure, axes = blank or blank_3d()
     flown = {"label": "flown", "color": "tab:red"}
     _draw_3d(axes, [(record.position_m, flown)], record.reference_m)
     axes.set_title(f"{title}: 3-D trajectory")
     return _save(figure, path)
 
 
-def plot_position(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_position(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """x, y, z against time, each with its reference dashed."""
-    figure, axes = _panels(3, f"{title}: position")
+    figure, axes = _panels(3, f"{title}: position", blank)
     for i, ax in enumerate(axes):
         ax.plot(record.time_s, record.reference_m[:, i], **REFERENCE_STYLE)
         ax.plot(record.time_s, record.position_m[:, i], color="tab:red", label="flown")
@@ -166,9 +136,9 @@ def plot_position(record: FlightRecord, path: Path, title: str) -> Path:
     return _save(figure, path)
 
 
-def plot_error(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_error(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """Per-axis error and the 3-D error norm against time."""
-    figure, axes = _panels(2, f"{title}: tracking error")
+    figure, axes = _panels(2, f"{title}: tracking error", blank)
     error = record.position_m - record.reference_m
     for i, name in enumerate(AXIS_NAMES):
         axes[0].plot(record.time_s, error[:, i], label=f"{name} − {name}_ref")
@@ -181,9 +151,9 @@ def plot_error(record: FlightRecord, path: Path, title: str) -> Path:
     return _save(figure, path)
 
 
-def plot_inputs(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_inputs(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """U1, U2..U4, rotor thrusts f1..f4 and the external (wind) force against time."""
-    figure, axes = _panels(4, f"{title}: inputs")
+    figure, axes = _panels(4, f"{title}: inputs", blank)
     t = record.time_s
     axes[0].plot(t, record.thrust_torque[:, 0], label="U1 total thrust")
     axes[0].set_ylabel("U1 [N]")
@@ -236,9 +206,9 @@ def _draw_error_with_triggers(axes, record: FlightRecord, label: str) -> None:
     axes.legend(loc="upper right", fontsize="small")
 
 
-def plot_mpc_triggers(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_mpc_triggers(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """When the MPC solved, how long each solve took, and the 3-D error."""
-    figure, axes = _panels(3, f"{title}: MPC solves")
+    figure, axes = _panels(3, f"{title}: MPC solves", blank)
     _draw_triggers(axes[0], record)
     solved = record.mpc_triggered
     axes[1].plot(
@@ -255,9 +225,9 @@ def plot_mpc_triggers(record: FlightRecord, path: Path, title: str) -> Path:
     return _save(figure, path)
 
 
-def plot_alpha(record: FlightRecord, path: Path, title: str) -> Path:
+def plot_alpha(record: FlightRecord, path: Path, title: str, blank=None) -> Path:
     """Fusion weight alpha and the position-loop gains against time."""
-    figure, axes = _panels(2, f"{title}: fusion weight and PID gains")
+    figure, axes = _panels(2, f"{title}: fusion weight and PID gains", blank)
     axes[0].plot(record.time_s, record.alpha, color="tab:red", label="α (MPC share)")
     axes[0].set_ylabel("α [-]")
     axes[0].set_ylim(-0.02, 1.02)
@@ -274,28 +244,35 @@ def plot_run(record: FlightRecord, place: Path | Callable[[str], Path], title: s
     return [job.draw() for job in run_figures(record, place, title)]
 
 
+RUN_FIGURES = (
+    (plot_trajectory_3d, "trajectory_3d.png", 2, blank_3d),
+    (plot_position, "position.png", 3, partial(blank_panels, 3)),
+    (plot_error, "error.png", 2, partial(blank_panels, 2)),
+    (plot_inputs, "inputs.png", 4, partial(blank_panels, 4)),
+    (plot_mpc_triggers, "mpc_triggers.png", 3, partial(blank_panels, 3)),
+    (plot_alpha, "alpha.png", 2, partial(blank_panels, 2)),
+)
+"""Each per-run figure, in their order: plot function, file, cost (its panels, the 3-D one
+counts two, as measured: a figure's time is its axes' ticks and text, not its points) and the
+builder of its blank (the figure before its data: figure_blanks.py)."""
+
+
 def run_figures(
     record: FlightRecord, place: Path | Callable[[str], Path], title: str
 ) -> list[FigureJob]:
-    """The per-run PNGs as FigureJobs (a FigureDrawer draws them beside this process);
-    mpc_triggers.png and alpha.png only where they apply. `place` is the folder, or a function
-    giving each file's path from its name (ResultFolder.claim). Lines are drawn from
-    `shown(record)`; the MPC solves, which a stride could skip, from the whole. Each job's cost
-    is its panels (the 3-D one counts two), as measured: a figure's time is its axes' ticks and
-    text, not its points."""
+    """The per-run PNGs of RUN_FIGURES as FigureJobs (a FigureDrawer draws them beside this
+    process); mpc_triggers.png and alpha.png only where they apply. `place` is the folder, or a
+    function giving each file's path from its name (ResultFolder.claim). Lines are drawn from
+    `shown(record)`; the MPC solves, which a stride could skip, from the whole."""
     path_of = (lambda name: Path(place) / name) if isinstance(place, str | Path) else place
+    applies = {plot_mpc_triggers: has_mpc(record), plot_alpha: has_alpha(record)}
+    data = {plot_mpc_triggers: record}
     lines = shown(record)
-    plots = [
-        (plot_trajectory_3d, lines, "trajectory_3d.png", 2),
-        (plot_position, lines, "position.png", 3),
-        (plot_error, lines, "error.png", 2),
-        (plot_inputs, lines, "inputs.png", 4),
+    return [
+        FigureJob(plot, data.get(plot, lines), path_of(name), title, cost)
+        for plot, name, cost, _ in RUN_FIGURES
+        if applies.get(plot, True)
     ]
-    if has_mpc(record):
-        plots.append((plot_mpc_triggers, record, "mpc_triggers.png", 3))
-    if has_alpha(record):
-        plots.append((plot_alpha, lines, "alpha.png", 2))
-    return [FigureJob(plot, data, path_of(name), title, cost) for plot, data, name, cost in plots]
 
 
 # ---- the paper's figures, from a comparison ---------------------------------------------------
@@ -306,7 +283,7 @@ def plot_fig3(records: Mapping[str, FlightRecord], path: Path) -> Path:
 
 def fig3_figure(records: Mapping[str, FlightRecord]) -> Figure:
     """The Figure of plot_fig3, unsaved."""
-    figure = _figure(1, 2, WIDE_SIZE_IN)
+    figure = new_figure(1, 2, WIDE_SIZE_IN)
     reference = next(iter(records.values())).reference_m
     paths = [(r.position_m, line_keywords(c)) for c, r in records.items()]
     view = figure.add_subplot(1, 2, 1, projection="3d")
