@@ -29,14 +29,18 @@ from quadcosim.contract import (
     VehicleState,
 )
 from quadcosim.controller.cascade import CascadeController
+from quadcosim.controller.compiled_twins import (
+    CompiledMpc,
+    CompiledPid,
+    compiled_controller,
+    compiled_mpc,
+)
 from quadcosim.controller.mpc_controller import MpcController
 from quadcosim.controller.parallel import ParallelController
 from quadcosim.controller.pid_controller import PidController
 from quadcosim.fmu.plant import Plant
 from quadcosim.registry import COMPILED_STEP
 from quadcosim.scenarios.flight.compiled_library import load_library
-from quadcosim.scenarios.flight.compiled_mpc import CompiledMpc, compiled_mpc
-from quadcosim.scenarios.flight.compiled_pid import CompiledPid, compiled_controller
 from quadcosim.scenarios.flight.compiled_types import (
     RECORD_COLUMNS,
     STOP_DIVERGED,

@@ -1,5 +1,5 @@
-"""The compiled step's library (c/compiled_step.c, the flight loop, with c/compiled_controllers.c,
-the controllers, and their shared c/compiled_step.h; on a flight computer c/timed_step.c, the
+"""The compiled step's library (c/compiled_step.c, the flight loop, with the controllers of
+controller/c/compiled_controllers.c, and c/compiled_step.h; on a flight computer c/timed_step.c, the
 core and the grid, with c/timed_tasks.c, the task programs, and c/timed_step.h): compiled at
 first use with the system C compiler into quadcosim's cache, as the plant FMU is (fmu/build.py:
 $CC, the cache, a checksum beside the entry), and loaded with ctypes. A machine where it cannot
@@ -14,16 +14,17 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
-from quadcosim.c_library import LIBRARY_FLAGS, CLibraryUnavailable
+from quadcosim.c_library import CLibraryUnavailable
 from quadcosim.c_library import build_library as build_c_library
 from quadcosim.c_library import library_path as c_library_path
+from quadcosim.controller import controller_library as controllers
+from quadcosim.controller.controller_library import COMPILE_FLAGS, HEADER_NAME, SOURCE_NAME
 
-SOURCE_NAMES = ("compiled_step.c", "compiled_controllers.c", "timed_step.c", "timed_tasks.c")
+SOURCE_NAMES = ("compiled_step.c", "timed_step.c", "timed_tasks.c")
 HEADER_NAMES = ("compiled_step.h", "timed_step.h")
+"""Of this package's c/; the controllers' source and header are controller/c/'s (one source
+for both libraries, controller/controller_library.py)."""
 LIBRARY_PREFIX = "compiled_step-"
-COMPILE_FLAGS = (*LIBRARY_FLAGS, "-ffp-contract=off")
-"""As the FMU's (fmu/build.py), and -ffp-contract=off: no fused multiply-add where the Python
-reference rounds twice, so both steps compute the same numbers."""
 NOTICE = "quadcosim: the compiled step is not available ({why}); flying the Python step"
 CompiledStepUnavailable = CLibraryUnavailable
 """The compiled step's library could not be built; the message says why."""
@@ -35,11 +36,11 @@ def source_path(name: str) -> Path:
 
 
 def _sources() -> list[Path]:
-    return [source_path(name) for name in SOURCE_NAMES]
+    return [*(source_path(name) for name in SOURCE_NAMES), controllers.source_path(SOURCE_NAME)]
 
 
 def _headers() -> list[Path]:
-    return [source_path(name) for name in HEADER_NAMES]
+    return [*(source_path(name) for name in HEADER_NAMES), controllers.source_path(HEADER_NAME)]
 
 
 def library_path() -> Path:

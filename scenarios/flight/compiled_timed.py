@@ -31,6 +31,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from quadcosim.contract import ReferencePreview, VehicleState
+from quadcosim.controller.compiled_twins import (
+    CompiledMpc,
+    CompiledPid,
+    compiled_controller,
+    compiled_mpc,
+)
 from quadcosim.controller.mpc_task_programs import CascadeProgram, ParallelProgram
 from quadcosim.controller.position_loop import tracking_error_m
 from quadcosim.controller.task_programs import MpcProgram, PidProgram
@@ -39,8 +45,6 @@ from quadcosim.fmu.plant import Plant
 from quadcosim.registry import COMPILED_STEP
 from quadcosim.scenarios.flight.compiled_flight import CHUNK_STEPS, CompiledFlight, wind_table
 from quadcosim.scenarios.flight.compiled_library import load_library
-from quadcosim.scenarios.flight.compiled_mpc import CompiledMpc, compiled_mpc
-from quadcosim.scenarios.flight.compiled_pid import CompiledPid, compiled_controller
 from quadcosim.scenarios.flight.compiled_timed_types import (
     COMMAND_VALUES,
     JOB_COLUMNS,

@@ -1,11 +1,12 @@
-"""The C structures of the compiled step (c/compiled_step.c), field for field: the pid
-controller's constants (PidParams) and state (PidState), the parallel controller's MPC channel
-between solves (MpcChannelState), and one flight (Flight). A field
-changed there is changed here."""
+"""The C structure of the compiled step (c/compiled_step.h), field for field: one flight
+(Flight), its record's columns and why a chunk stopped. A field changed there is changed here;
+the controllers' structures are controller/compiled_structs.py's."""
 
 from __future__ import annotations
 
 import ctypes
+
+from quadcosim.controller.compiled_structs import I64, PTR
 
 RECORD_COLUMNS = (
     "time_s",
@@ -30,67 +31,6 @@ STOP_DONE, STOP_DIVERGED, STOP_FMI, STOP_PYTHON, STOP_TERMINATED, STOP_SOLVE = r
 """Why a chunk stopped (compiled_step.c): flown to its end; the position error passed the
 bound; a step function refused; Python flies the next step (it raises there); the FMU asked
 to terminate; the parallel controller's trigger fired (Python solves, the chunk goes on)."""
-
-D3 = ctypes.c_double * 3
-PTR = ctypes.c_void_p
-I64 = ctypes.c_int64
-
-
-class PidParams(ctypes.Structure):
-    """compiled_step.c's PidParams: the pid controller's and the mixer's constants."""
-
-    _fields_ = [
-        *((name, ctypes.c_double) for name in (
-            "mass_kg", "gravity_m_s2", "max_tilt_rad", "control_period_s",
-            "min_thrust_fraction", "arm_length_m", "torque_coeff_m", "max_rotor_thrust_n",
-        )),
-        *((name, D3) for name in (
-            "inertia", "attitude_kp", "attitude_kd", "integral_limit", "output_limit",
-        )),
-        *((name, I64) for name in (
-            "acceleration_feedforward", "attitude_feedforward", "fuzzy", "fusion_weight",
-        )),
-        *((name, PTR) for name in ("nodes", "inv_width", "values", "bucket_cell")),
-        *((name, I64) for name in ("n_nodes", "buckets_per_unit", "cells_per_interval")),
-        ("inv_error_scale", ctypes.c_double),
-        ("inv_rate_scale", ctypes.c_double),
-    ]  # fmt: skip
-
-
-class PidState(ctypes.Structure):
-    """compiled_step.c's PidState: what the controller carries from step to step."""
-
-    _fields_ = [
-        *((name, D3) for name in (
-            "integral", "k0", "kp", "ki", "kd", "last_error", "last_error_rate",
-        )),
-        ("error_norm_m", ctypes.c_double),
-        ("alpha", ctypes.c_double),
-        ("last_s", ctypes.c_double),
-    ]  # fmt: skip
-
-
-KIND_PARALLEL, KIND_MPC, KIND_CASCADE = range(3)
-"""compiled_step.c's KIND_*: whose MPC channel an MpcChannelState is."""
-
-
-class MpcChannelState(ctypes.Structure):
-    """compiled_step.c's MpcChannelState: the MPC channel of the parallel (between solves), the
-    mpc or the cascade controller (`kind`)."""
-
-    _fields_ = [
-        ("kind", I64),
-        ("plan_inputs", PTR),
-        *((name, I64) for name in (
-            "plan_rows", "has_plan", "age_steps", "control_horizon", "steps", "last_row",
-            "defer_solves",
-        )),
-        *((name, ctypes.c_double) for name in ("error_at_solve_m", "delta_m", "sigma")),
-        ("pending_u_pid", ctypes.c_double * 4),
-        ("pending_alpha", ctypes.c_double),
-        ("pending_error_m", ctypes.c_double),
-        ("pending_begin_ns", I64),
-    ]  # fmt: skip
 
 
 class Flight(ctypes.Structure):

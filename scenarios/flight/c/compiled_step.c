@@ -99,7 +99,7 @@ int step_flown(Flight *f, int64_t k, int failed) {
     }
     f->completed_steps = k + 1;
     const double *at_m = &f->outputs[f->state_index[0]];
-    const double *r = &f->ref_position[3 * (k + 1)];
+    const double *r = &f->reference.ref_position[3 * (k + 1)];
     double ex = at_m[0] - r[0], ey = at_m[1] - r[1], ez = at_m[2] - r[2];
     if (!(ex * ex + ey * ey + ez * ez <= f->bound_sq_m2)) {
         f->stop = STOP_DIVERGED;
@@ -131,8 +131,8 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
             f->stop = STOP_SOLVE;
             return;
         } else {
-            int ok = p == NULL ? pid_thrust_torque(c, s, f, k, t, state, u)
-                               : parallel_thrust_torque(c, s, p, f, k, t, state, u);
+            int ok = p == NULL ? pid_thrust_torque(c, s, &f->reference, k, t, state, u)
+                               : parallel_thrust_torque(c, s, p, &f->reference, k, t, state, u);
             if (ok == 2) {
                 p->pending_begin_ns = begin;
                 f->stop = STOP_SOLVE;
@@ -152,8 +152,8 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
         for (int g = 0; g < 4; ++g) {
             put3(&row[at[COL_POSITION + g]], &state[3 * g]);
         }
-        put3(&row[at[COL_REFERENCE]], &f->ref_position[3 * k]);
-        put3(&row[at[COL_REF_VELOCITY]], &f->ref_velocity[3 * k]);
+        put3(&row[at[COL_REFERENCE]], &f->reference.ref_position[3 * k]);
+        put3(&row[at[COL_REF_VELOCITY]], &f->reference.ref_velocity[3 * k]);
         put3(&row[at[COL_WIND]], wind);
         for (int i = 0; i < 4; ++i) {
             row[at[COL_THRUST_TORQUE] + i] = u[i];
@@ -176,18 +176,4 @@ EXPORT void fly_chunk(const PidParams *c, PidState *s, MpcChannelState *p, Fligh
             return;
         }
     }
-}
-
-/* One controller step (pid, or parallel p) and its mixer alone, for the step-by-step check
- * against Python:
- * `state` the 12 values of a VehicleState, the reference rows at `ref_*` (row 0 the step's);
- * writes U1..U4 and f1..f4; 0 where Python raises */
-EXPORT int controller_update(const PidParams *c, PidState *s, MpcChannelState *p, Flight *f,
-                             double t_s, const double *state, double *u, double *rotors) {
-    int ok = p == NULL ? pid_thrust_torque(c, s, f, 0, t_s, state, u)
-                       : parallel_thrust_torque(c, s, p, f, 0, t_s, state, u);
-    if (ok) {
-        mix(c, u, rotors);
-    }
-    return ok;
 }

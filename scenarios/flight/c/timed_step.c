@@ -216,8 +216,8 @@ static void record_row(const PidParams *c, Flight *f, const Timed *t, int64_t k)
         row[col[COL_POSITION + i / 3] + i % 3] = state[i];
     }
     for (int i = 0; i < 3; ++i) {
-        row[col[COL_REFERENCE] + i] = f->ref_position[3 * k + i];
-        row[col[COL_REF_VELOCITY] + i] = f->ref_velocity[3 * k + i];
+        row[col[COL_REFERENCE] + i] = f->reference.ref_position[3 * k + i];
+        row[col[COL_REF_VELOCITY] + i] = f->reference.ref_velocity[3 * k + i];
         row[col[COL_WIND] + i] = wind[i];
         row[col[COL_GAINS] + i] = e[9 + i];
     }

@@ -18,7 +18,7 @@ static int64_t start_position(const PidParams *c, PidState *s, MpcChannelState *
                               Timed *t, int64_t task) {
     int64_t k = t->sample_step[task];
     double *out = t->position_pending;
-    if (!pid_setpoint(c, s, f, k, (double)k * c->control_period_s, t->sample[task], out)) {
+    if (!pid_setpoint(c, s, &f->reference, k, (double)k * c->control_period_s, t->sample[task], out)) {
         f->stop = STOP_PYTHON;
         return -1;
     }

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from quadcosim.contract import ReferencePreview, VehicleState
+from quadcosim.controller.compiled_twins import CompiledParallel, CompiledPid
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
@@ -26,7 +27,6 @@ from quadcosim.fmu.plant_errors import CLOSED_MESSAGE
 from quadcosim.registry import COMPILED_STEP, INPROC, PAPER_SCENARIOS, PYTHON_STEP
 from quadcosim.scenarios.experiments.run import prepare_scenario
 from quadcosim.scenarios.flight import compiled_flight, compiled_library
-from quadcosim.scenarios.flight.compiled_pid import CompiledParallel, CompiledPid
 from quadcosim.scenarios.flight.compiled_types import RECORD_COLUMNS
 from quadcosim.scenarios.flight.flight_record import (
     ABORTED,

@@ -1,11 +1,12 @@
-/* The compiled step's controllers (docs/architecture.md): the in-process pid controller, the
- * MPC channel's trigger and blend of the parallel one, the attitude loop and the mixer, each
- * function in double precision with the same operations in the same order as its Python twin
- * (named above it), so that a flight flies bit for bit alike. Compiled with compiled_step.c
- * (scenarios/flight/compiled_library.py). */
+/* The compiled controllers (docs/architecture.md): the pid controller, the MPC channel's
+ * trigger and blend of the parallel one, the attitude loop and the mixer, each function in
+ * double precision with the same operations in the same order as its Python twin (named above
+ * it), so that a flight flies bit for bit alike. One source, compiled into the in-process
+ * compiled step (scenarios/flight/compiled_library.py, with c/compiled_step.c) and into the
+ * controller process's library (controller/controller_library.py). */
 #include <math.h>
 
-#include "compiled_step.h"
+#include "compiled_controllers.h"
 
 #define PI 3.141592653589793
 
@@ -192,14 +193,14 @@ static void thrust_and_attitude(const PidParams *c, const double *accel, double 
 }
 
 /* controller/pid_controller.py PidController._attitude_feedforward: rates_ff, accel_ff */
-static void attitude_feedforward(const PidParams *c, const Flight *f, int64_t k, double *rates,
+static void attitude_feedforward(const PidParams *c, const Reference *ref, int64_t k, double *rates,
                                  double *accels) {
     rates[0] = rates[1] = accels[0] = accels[1] = accels[2] = 0.0;
-    rates[2] = f->ref_yaw_rate[k];
-    if (!c->attitude_feedforward || f->preview_rows < 3) {
+    rates[2] = ref->ref_yaw_rate[k];
+    if (!c->attitude_feedforward || ref->preview_rows < 3) {
         return;
     }
-    const double *a0 = &f->ref_acceleration[3 * k], *a1 = a0 + 3, *a2 = a0 + 6;
+    const double *a0 = &ref->ref_acceleration[3 * k], *a1 = a0 + 3, *a2 = a0 + 6;
     double ts = c->control_period_s, g = c->gravity_m_s2, two_ts = 2.0 * ts, ts_sq = ts * ts;
     double jerk_x = (-3.0 * a0[0] + 4.0 * a1[0] - a2[0]) / two_ts;
     double jerk_y = (-3.0 * a0[1] + 4.0 * a1[1] - a2[1]) / two_ts;
@@ -264,21 +265,21 @@ int mix(const PidParams *c, const double *u, double *f) {
 /* controller/pid_controller.py PidController.attitude_setpoint at time t_s of step k (the
  * position task): thrust U1, desired roll, pitch, yaw, the feed-forward Euler rates and
  * accelerations into sp[SETPOINT_VALUES]; 0 where Python raises (nothing changed then) */
-int pid_setpoint(const PidParams *c, PidState *s, const Flight *f, int64_t k, double t_s,
+int pid_setpoint(const PidParams *c, PidState *s, const Reference *ref, int64_t k, double t_s,
                  const double *state, double *sp) {
     double dt = s->last_s != s->last_s ? c->control_period_s : t_s - s->last_s;
     if (!(dt > 0.0)) {
         return 0;
     }
     double accel[3], setpoint[3];
-    if (!position_acceleration(c, s, state, state + 3, &f->ref_position[3 * k],
-                               &f->ref_velocity[3 * k], &f->ref_acceleration[3 * k], dt, accel)) {
+    if (!position_acceleration(c, s, state, state + 3, &ref->ref_position[3 * k],
+                               &ref->ref_velocity[3 * k], &ref->ref_acceleration[3 * k], dt, accel)) {
         return 0;
     }
     s->last_s = t_s;
-    double yaw = f->ref_yaw[k];
+    double yaw = ref->ref_yaw[k];
     thrust_and_attitude(c, accel, yaw, state + 6, setpoint);
-    attitude_feedforward(c, f, k, &sp[4], &sp[7]);
+    attitude_feedforward(c, ref, k, &sp[4], &sp[7]);
     sp[0] = setpoint[0];
     sp[1] = setpoint[1];
     sp[2] = setpoint[2];
@@ -299,10 +300,10 @@ void pid_setpoint_torques(const PidParams *c, const double *sp, const double *st
 
 /* controller/pid_controller.py PidController.thrust_torque at time t_s of step k: U1..U4 into
  * u; 0 where Python raises (nothing changed then) */
-int pid_thrust_torque(const PidParams *c, PidState *s, const Flight *f, int64_t k, double t_s,
+int pid_thrust_torque(const PidParams *c, PidState *s, const Reference *ref, int64_t k, double t_s,
                       const double *state, double *u) {
     double sp[SETPOINT_VALUES];
-    if (!pid_setpoint(c, s, f, k, t_s, state, sp)) {
+    if (!pid_setpoint(c, s, ref, k, t_s, state, sp)) {
         return 0;
     }
     pid_setpoint_torques(c, sp, state, u);
@@ -314,9 +315,9 @@ int pid_thrust_torque(const PidParams *c, PidState *s, const Flight *f, int64_t 
  * defer_solves the PID channel's part kept in p and 2 (Python solves), else 0; 0 where Python
  * raises. Nothing is changed where it returns 0. */
 int parallel_thrust_torque(const PidParams *c, PidState *s, MpcChannelState *p,
-                                  const Flight *f, int64_t k, double t_s, const double *state,
+                                  const Reference *ref, int64_t k, double t_s, const double *state,
                                   double *u) {
-    const double *r = &f->ref_position[3 * k];
+    const double *r = &ref->ref_position[3 * k];
     double ex = r[0] - state[0], ey = r[1] - state[1], ez = r[2] - state[2];
     double error_norm_m = sqrt(ex * ex + ey * ey + ez * ez);
     int solve = !p->has_plan || p->age_steps >= p->control_horizon ||
@@ -325,7 +326,7 @@ int parallel_thrust_torque(const PidParams *c, PidState *s, MpcChannelState *p,
         return 0;
     }
     double u_pid[4];
-    if (!pid_thrust_torque(c, s, f, k, t_s, state, u_pid)) {
+    if (!pid_thrust_torque(c, s, ref, k, t_s, state, u_pid)) {
         return 0;
     }
     if (solve) {
@@ -374,3 +375,20 @@ void finish_solved_step(const PidParams *c, const MpcChannelState *p, const doub
     }
 }
 
+
+/* One controller step (pid, or parallel p) and its mixer, state kept in s (and p) between
+ * calls: the step-by-step check against Python, and the controller process's step
+ * (controller/compiled_twins.py). `state` the 12 values of a VehicleState, the reference rows
+ * at ref (row 0 the step's); writes U1..U4 and f1..f4 and returns 1; 2 where the parallel
+ * controller's trigger fires with defer_solves (its PID channel's part kept in p); 0 where
+ * Python raises, or (without defer_solves) its trigger fires: nothing changed then. */
+EXPORT int controller_update(const PidParams *c, PidState *s, MpcChannelState *p,
+                             const Reference *ref, double t_s, const double *state, double *u,
+                             double *rotors) {
+    int ok = p == NULL ? pid_thrust_torque(c, s, ref, 0, t_s, state, u)
+                       : parallel_thrust_torque(c, s, p, ref, 0, t_s, state, u);
+    if (ok == 1) {
+        mix(c, u, rotors);
+    }
+    return ok;
+}

@@ -1,8 +1,15 @@
-"""The pid and parallel controllers in compiled form (c/compiled_step.c): their constants and
-state as the C structures hold them, taken from and given back to the Python controllers, which
-stay the reference (controller/pid_controller.py, controller/parallel.py). Between chunks of
-compiled steps the controller objects hold exactly what they would hold had Python flown them,
-so Python may fly any step: the parallel controller's steps that solve the MPC are Python's."""
+"""The compiled twins of the controllers (c/compiled_controllers.c): their constants and state
+as the C structures hold them, taken from and given back to the Python controllers, which stay
+the reference (controller/pid_controller.py, parallel.py, mpc_controller.py, cascade.py). The
+in-process compiled step (scenarios/flight/compiled_flight.py) and the controller process
+(link/flight_controller/compiled_session_step.py) fly them.
+
+The pid and parallel controllers (CompiledPid, CompiledParallel): between compiled steps the C
+carries the state; `store()` gives the Python objects exactly what they would hold had Python
+flown those steps, so Python may fly any step (the parallel controller's steps that solve the
+MPC are Python's), and `load()` takes it back. The pure MPC and the cascade (CompiledMpc): every
+step solves its QP, Python plans with OSQP exactly as the controller does (plan_every_step) and
+the C finishes the step; the solve stays Python's."""
 
 from __future__ import annotations
 
@@ -13,18 +20,21 @@ import numpy as np
 
 from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.controller import attitude
-from quadcosim.controller.mixer import Mixer
-from quadcosim.controller.mpc_controller import MpcChannel
-from quadcosim.controller.parallel import ParallelController
-from quadcosim.controller.pid_controller import PidController
-from quadcosim.scenarios.flight.compiled_types import (
+from quadcosim.controller.cascade import CascadeController
+from quadcosim.controller.compiled_structs import (
     D3,
+    KIND_CASCADE,
+    KIND_MPC,
     PTR,
-    Flight,
     MpcChannelState,
     PidParams,
     PidState,
+    Reference,
 )
+from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.mpc_controller import MpcChannel, MpcController, plan_every_step
+from quadcosim.controller.parallel import ParallelController
+from quadcosim.controller.pid_controller import PidController
 
 if TYPE_CHECKING:  # OSQP loads only for a controller that has an MPC
     from quadcosim.controller.mpc import MpcPlan
@@ -110,13 +120,8 @@ class CompiledPid:
         """One compiled step at t_s [s] from the Python controller's state, left in it: U1..U4
         (4,) and the mixer's f1..f4 (4,) [N]; None where the Python step raises (a NaN fuzzy
         input, time not moving forward)."""
-        flight = Flight()
         rows = [np.ascontiguousarray(a, dtype=np.float64) for a in _reference_arrays(reference)]
-        flight.ref_position, flight.ref_velocity, flight.ref_acceleration = (
-            a.ctypes.data for a in rows[:3]
-        )
-        flight.ref_yaw, flight.ref_yaw_rate = rows[3].ctypes.data, rows[4].ctypes.data
-        flight.preview_rows = len(reference)
+        preview = Reference(*(a.ctypes.data for a in rows), len(reference))
         vector = np.ascontiguousarray(np.concatenate(state), dtype=np.float64)
         u, rotors = np.zeros(4), np.zeros(4)
         self.load()
@@ -124,7 +129,7 @@ class CompiledPid:
             ctypes.byref(self.params),
             ctypes.byref(self.state),
             None if self.parallel is None else ctypes.byref(self.parallel),
-            ctypes.byref(flight),
+            ctypes.byref(preview),
             ctypes.c_double(t_s),
             PTR(vector.ctypes.data),
             PTR(u.ctypes.data),
@@ -226,4 +231,57 @@ def compiled_controller(
         return CompiledPid(library, controller, mixer)
     if type(controller) is ParallelController and type(controller.mpc) is MpcChannel:
         return CompiledParallel(library, controller, mixer)
+    return None
+
+
+class CompiledMpc:
+    """The compiled twin of an MpcController or a CascadeController with the paper's MPC
+    channel (not the offset-free one): the constants the C needs (the mixer's; the cascade's
+    attitude loop), and `solve()`, the step's plan."""
+
+    def __init__(
+        self, library: ctypes.CDLL, controller: MpcController | CascadeController, mixer: Mixer
+    ) -> None:
+        self.library = library
+        self.controller = controller
+        config = controller.channel.config
+        params = PidParams(
+            control_period_s=config.control_period_s,
+            arm_length_m=mixer.arm_length_m,
+            torque_coeff_m=mixer.torque_coeff_m,
+            max_rotor_thrust_n=mixer.max_rotor_thrust_n,
+        )
+        if isinstance(controller, CascadeController):
+            inner = controller.attitude
+            params.inertia = D3(*inner.inertia)
+            params.attitude_kp, params.attitude_kd = D3(*inner.kp), D3(*inner.kd)
+        self.params = params
+        self.state = PidState()
+        """No PID: the C's PID state, unused."""
+        kind = KIND_CASCADE if isinstance(controller, CascadeController) else KIND_MPC
+        self.parallel = MpcChannelState(kind=kind)
+        self.first_input = np.zeros(4)
+        """The last solve's first input (U1..U4, or thrust, roll, pitch, yaw), which the C
+        finishes the step with."""
+
+    def load(self) -> None:
+        """Nothing moves between chunks: the channel is Python's, solved every step."""
+
+    def store(self) -> None:
+        """Nothing moves between chunks (see load)."""
+
+    def solve(self, t_s: float, state: VehicleState, reference: ReferencePreview) -> float:
+        """This step's plan, as the controller's update makes it (OSQP); its first input in
+        `first_input`, the solve's time [ms] returned."""
+        plan = plan_every_step(self.controller.channel, t_s, state, reference)
+        self.first_input = np.ascontiguousarray(plan.inputs[0], dtype=np.float64)
+        return plan.solve_ms
+
+
+def compiled_mpc(library: ctypes.CDLL, controller: object, mixer: Mixer) -> CompiledMpc | None:
+    """The compiled twin of a pure MPC or cascade controller with the paper's MPC channel;
+    None for any other controller."""
+    if type(controller) in (MpcController, CascadeController):
+        if type(controller.channel) is MpcChannel:
+            return CompiledMpc(library, controller, mixer)
     return None
