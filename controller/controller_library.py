@@ -29,16 +29,21 @@ def source_path(name: str) -> Path:
     return Path(str(resources.files("quadcosim.controller").joinpath("c", name)))
 
 
+def built_library() -> Path:
+    """The cached library, compiled first if missing or corrupt; CLibraryUnavailable naming the
+    compiler command and its output when it cannot be."""
+    return build_library(
+        LIBRARY_PREFIX, [source_path(SOURCE_NAME)], [source_path(HEADER_NAME)], COMPILE_FLAGS
+    )
+
+
 @lru_cache(maxsize=1)
 def load_library() -> ctypes.CDLL | None:
     """The compiled controllers' library, built and loaded once per process; None after
     printing NOTICE on stderr when it cannot be (no C compiler, a failed build, a library that
     will not load)."""
     try:
-        path = build_library(
-            LIBRARY_PREFIX, [source_path(SOURCE_NAME)], [source_path(HEADER_NAME)], COMPILE_FLAGS
-        )
-        library = ctypes.CDLL(str(path))
+        library = ctypes.CDLL(str(built_library()))
     except (CLibraryUnavailable, OSError) as error:
         print(NOTICE.format(why=error), file=sys.stderr)
         return None

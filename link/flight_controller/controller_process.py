@@ -95,6 +95,7 @@ class ControllerProcess:
             state_timeout_s=options.state_timeout_s,
             timed=timed_answers(controller, mixer, options.flight_computer, options.config),
             config=options.config,
+            step=options.step,
         )
         for task in self.side_tasks:  # a ground-station socket serves the gains in effect
             follow = getattr(task, "follow_gains", None)
@@ -377,6 +378,7 @@ class ControllerProcess:
             "handler_errors": self.handler_errors,
             "blas_threads": blas_threads(),
             "timing": None if self.session.timed is None else self.session.timed.summary(),
+            "compiled_steps": getattr(self.session.stepper, "compiled_steps", None),
         }
 
     def _housekeeping(self) -> None:

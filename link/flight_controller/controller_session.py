@@ -36,6 +36,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Controller
+from quadcosim.controller.compiled_stepper import compiled_stepper
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.mixer import Mixer
 from quadcosim.controller.step import timed_step
@@ -46,7 +47,7 @@ from quadcosim.link.flight_controller.setpoint_buffer import SetpointBuffer
 from quadcosim.link.flight_controller.timed_answers import TimedAnswers
 from quadcosim.link.wire import codec, housekeeping, setpoints
 from quadcosim.link.wire.step_packets import Outgoing
-from quadcosim.registry import LOCKSTEP
+from quadcosim.registry import LOCKSTEP, PYTHON_STEP
 from quadcosim.units import NS_PER_S, NS_PER_US, US_PER_MS, US_PER_S
 
 LOG = logging.getLogger("quadcosim.link.controller")
@@ -98,6 +99,7 @@ class ControllerSession:
         state_timeout_s: float = DEFAULT_STATE_TIMEOUT_S,
         timed: TimedAnswers | None = None,
         config: ControllerConfig | None = None,
+        step: str = PYTHON_STEP,
     ) -> None:
         if not state_timeout_s > 0.0:
             raise InputError(f"state_timeout_s must be > 0, got {state_timeout_s!r}")
@@ -107,6 +109,10 @@ class ControllerSession:
         self.mixer = mixer
         self.timed = timed
         """On a modelled flight computer: the executive that answers (timed_answers.py)."""
+        self.stepper = None if timed is not None else compiled_stepper(controller, mixer, step)
+        """`step` compiled (registry.STEP_IMPLEMENTATIONS; an ideal flight computer, a
+        controller with a compiled twin): the compiled step, its controller state in C between
+        steps, released before anything else touches the controller. None: timed_step."""
         self.hold_ns = 0
         """Real time on a flight computer: how long after its state's arrival the last
         computed answer is due [ns] (0: at once)."""
@@ -154,6 +160,7 @@ class ControllerSession:
         flagged as the process was told); control_period_us, start_time_us: the flight's
         period and the time of its first step [µs].
         """
+        self._release()
         self.gains.restore()
         self.controller.reset()
         if self.timed is not None:
@@ -325,7 +332,13 @@ class ControllerSession:
     def set_gain(self, name: str, value: float) -> list[mav.MAVLink_message]:
         """A gain the simulator forwards in flight (flight_gains.FlightGains.set): the
         answers (refused in a lockstep flight)."""
+        self._release()
         return self.gains.set(name, value, self.lockstep)
+
+    def _release(self) -> None:
+        """The controller's state back from the compiled step (before Python touches it)."""
+        if self.stepper is not None:
+            self.stepper.release()
 
     def _leave_failsafe(self, time_us: int) -> None:
         if not self.in_failsafe:
@@ -334,6 +347,7 @@ class ControllerSession:
         gap_s = (time_us - self._answered_us) / US_PER_S
         reset = gap_s > self.state_timeout_s
         if reset:
+            self._release()
             self.controller.reset()
         LOG.warning(
             "failsafe ended: ODOMETRY again at t = %.3f s (%.3f s of simulation time "
@@ -351,7 +365,10 @@ class ControllerSession:
                 answer = self.timed.answer(odo.time_us, odo.state, preview, self.lockstep)
                 self.hold_ns = 0 if self.lockstep else answer.hold_ns
                 return answer.messages
-            step = timed_step(self.controller, self.mixer, t_s, odo.state, preview)
+            if self.stepper is not None:
+                step = self.stepper.step(t_s, odo.state, preview)
+            else:
+                step = timed_step(self.controller, self.mixer, t_s, odo.state, preview)
             fractions = np.clip(
                 codec.rotor_fractions(step.rotor_thrusts_n, self.mixer.max_rotor_thrust_n), 0.0, 1.0
             )

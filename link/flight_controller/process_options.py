@@ -11,6 +11,7 @@ from typing import Protocol
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
 from quadcosim.link.wire.udp import Address
+from quadcosim.registry import COMPILED_STEP, STEP_IMPLEMENTATIONS
 from quadcosim.timing.deployment import Deployment
 from quadcosim.units import NS_PER_S
 
@@ -36,7 +37,9 @@ class ControllerProcessOptions:
     long before blocking [s] (in a real-time flight from SPIN_LEAD_S before the next state is
     due); exit_with_parent: stop when the parent process goes away (for a
     spawned controller); flight_computer: the modelled flight computer its tasks run on
-    (docs/scheduling.md; None: ideal, the controller answers each state at once).
+    (docs/scheduling.md; None: ideal, the controller answers each state at once); step: how
+    its steps run (registry.STEP_IMPLEMENTATIONS, `--step`): compiled (the default: the pid
+    and parallel controllers' C twins, controller/compiled_stepper.py) or python.
     """
 
     controller: str
@@ -50,12 +53,17 @@ class ControllerProcessOptions:
     tlog_path: Path | None = None
     exit_with_parent: bool = False
     flight_computer: Deployment | None = None
+    step: str = COMPILED_STEP
 
     def __post_init__(self) -> None:
         if (self.listen is None) == (self.connect is None):
             raise InputError(
                 "the controller needs exactly one of listen=HOST:PORT or "
                 f"connect=HOST:PORT, got listen={self.listen} connect={self.connect}"
+            )
+        if self.step not in STEP_IMPLEMENTATIONS:
+            raise InputError(
+                f"step must be one of {', '.join(STEP_IMPLEMENTATIONS)}, got {self.step!r}"
             )
         if not self.spin_s >= 0.0:
             raise InputError(f"spin_s must be >= 0, got {self.spin_s!r}")

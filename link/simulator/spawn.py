@@ -17,6 +17,7 @@ from quadcosim.controller.config import ControllerConfig
 from quadcosim.link.flight_controller.config_json import config_to_json, deployment_to_json
 from quadcosim.link.flight_controller.process_options import SUMMARY_PREFIX
 from quadcosim.link.wire.udp import Address, format_address
+from quadcosim.registry import COMPILED_STEP
 from quadcosim.timing.deployment import Deployment
 from quadcosim.units import US_PER_S
 
@@ -39,12 +40,14 @@ def controller_arguments(
     lockstep: bool,
     signing_key: Path | None,
     flight_computer: Deployment | None = None,
+    step: str = COMPILED_STEP,
 ) -> list[str]:
     """The flags of a spawned controller: it connects to us, dies with us, gets config as JSON.
 
     state_timeout_s: its failsafe on state loss [s]; spin_s: its busy-poll before blocking [s];
     lockstep: it sets the LOCKSTEP flag; signing_key: 32-byte key file, or None;
-    flight_computer: the modelled flight computer it runs on (None or ideal: none).
+    flight_computer: the modelled flight computer it runs on (None or ideal: none); step: how
+    its steps run (registry.STEP_IMPLEMENTATIONS, its --step).
     """
     arguments = [
         "--controller",
@@ -58,6 +61,8 @@ def controller_arguments(
         str(round(spin_s * US_PER_S)),
         "--config-json",
         config_to_json(config),
+        "--step",
+        step,
     ]
     if lockstep:
         arguments.append("--lockstep")

@@ -12,14 +12,17 @@ offending values (wire/rejections.py).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mav
 
+from quadcosim.c_library import CLibraryUnavailable
 from quadcosim.contract import ActuatorOutput, FlightObserver, ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
+from quadcosim.controller.controller_library import built_library
 from quadcosim.controller.fuzzy_table import FuzzyTable, needed_by
 from quadcosim.errors import InputError
 from quadcosim.link.relay.relay_process import RelayProcess
@@ -38,7 +41,7 @@ from quadcosim.link.wire.rejections import Rejections
 from quadcosim.link.wire.signing import SigningConfig
 from quadcosim.link.wire.tlog import TlogWriter
 from quadcosim.link.wire.udp import Address, parse_address
-from quadcosim.registry import LOCKSTEP, REALTIME
+from quadcosim.registry import COMPILED_STEP, LOCKSTEP, REALTIME
 from quadcosim.timing.deployment import Deployment
 from quadcosim.units import NS_PER_S, US_PER_S
 
@@ -230,6 +233,9 @@ class UdpSimulatorTransport:
         if needed_by(self.controller_name, self.config.fuzzy_adaptive):
             FuzzyTable.load_or_build()
         options = self.options
+        if options.controller_step == COMPILED_STEP:  # and its compiled controllers
+            with contextlib.suppress(CLibraryUnavailable):  # the child says why, and flies Python
+                built_library()
         arguments = controller_arguments(
             self.controller_name,
             target,
@@ -239,6 +245,7 @@ class UdpSimulatorTransport:
             lockstep=self.pacing.lockstep_flag,
             signing_key=options.signing_key,
             flight_computer=self.computer,
+            step=options.controller_step,
         )
         self.child = ControllerChild(controller_command(arguments), self.controller_log_path)
         self.child.start()

@@ -154,7 +154,9 @@ class FlightWorker:
     def _transport(self, spec: FlightSpec, config: ControllerConfig) -> Transport:
         computer = spec.scenario.flight_computer
         if spec.transport != INPROC or spec.controller in FIRMWARE_CONTROLLER_NAMES:
-            options = spec.options or TransportOptions()
+            options = dataclasses.replace(
+                spec.options or TransportOptions(), controller_step=spec.scenario.step
+            )
             transport = make_transport(
                 spec.transport, spec.controller, config, options, spec.link, computer
             )
