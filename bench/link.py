@@ -35,6 +35,7 @@ import select
 import subprocess
 import time
 from contextlib import contextmanager
+from dataclasses import replace
 
 import numpy as np
 from bench_results import goal, print_report, spread, spread_text, write_results
@@ -57,17 +58,20 @@ RATES_HZ = (100.0, 250.0, 1000.0)
 BLOCKING = LinkTiming(spin_s=0.0, controller_spin_s=0.0)
 """Both sides block in recvfrom instead of busy-polling first."""
 SPEED_KINDS = {"inproc": ("inproc", None), "inproc-python": ("inproc", None),
-               "lockstep": ("lockstep", None), "lockstep-python-codec": ("lockstep", None),
+               "lockstep": ("lockstep", None), "lockstep-python-step": ("lockstep", None),
+               "lockstep-python-codec": ("lockstep", None),
                "lockstep-block": ("lockstep", BLOCKING)}  # fmt: skip
 """Name -> (transport, timing). inproc flies the default (compiled) step, inproc-python the
-Python reference step; lockstep-python-codec both link sides with the Python codec
-(QUADCOSIM_LINK_CODEC=python), the others with the compiled one (link/wire/step_codec.py)."""
+Python reference step; lockstep's controller process the compiled controllers (pid, parallel:
+controller/compiled_stepper.py), lockstep-python-step its Python controllers (--step python);
+lockstep-python-codec both link sides with the Python codec (QUADCOSIM_LINK_CODEC=python), the
+others with the compiled one (link/wire/step_codec.py)."""
 
 
 @contextmanager
 def variant(name: str, scenario):
     """The scenario and environment of SPEED_KINDS' name, for the flight inside the block."""
-    if name == "inproc-python":
+    if name in ("inproc-python", "lockstep-python-step"):
         yield scenario.with_step(PYTHON_STEP)
         return
     if name != "lockstep-python-codec":
@@ -86,9 +90,9 @@ def fly(kind: str, controller: str, scenario, endpoint: str | None = None, timin
     """One flight (against the controller at endpoint, else a spawned one); loop wall time from
     the first to the last step callback. timing: the link's LinkTiming (None: the default)."""
     marks: list[tuple[int, float]] = []
-    options = TransportOptions(controller_endpoint=endpoint)
+    options = TransportOptions(controller_endpoint=endpoint, controller_step=scenario.step)
     if timing is not None:
-        options = TransportOptions(controller_endpoint=endpoint, timing=timing)
+        options = replace(options, timing=timing)
     transport = make_transport(kind, controller, controller_config(scenario), options)
     start = time.perf_counter()
     record = simulate(
@@ -221,14 +225,16 @@ def speed_table(runs: dict[str, list[dict]], controller: str) -> tuple[dict, lis
     floor = {  # per round: in-process step + ping-pong, over the lockstep step
         lock: [(inproc + ping) / steps for inproc, ping, steps in
                zip(step["inproc"], step[f"ping-pong {wait}"], step[lock], strict=True)]
-        for lock, wait in (("lockstep", "spin"), ("lockstep-python-codec", "spin"),
-                           ("lockstep-block", "block"))
+        for lock, wait in (("lockstep", "spin"), ("lockstep-python-step", "spin"),
+                           ("lockstep-python-codec", "spin"), ("lockstep-block", "block"))
     }  # fmt: skip
     python_floor = [(inproc + ping) / steps for inproc, ping, steps in
                     zip(step["inproc-python"], step["ping-pong spin"], step["lockstep"],
                         strict=True)]  # fmt: skip
     codec_ratio = [c / p for c, p in zip(step["lockstep"], step["lockstep-python-codec"],
                                           strict=True)]  # fmt: skip
+    step_ratio = [c / p for c, p in zip(step["lockstep"], step["lockstep-python-step"],
+                                         strict=True)]  # fmt: skip
     lockstep, inproc = runs["lockstep"][-1], runs["inproc"][-1]
     difference_m = float(np.max(np.abs(lockstep["position_m"] - inproc["position_m"])))
     rows = []
@@ -245,6 +251,8 @@ def speed_table(runs: dict[str, list[dict]], controller: str) -> tuple[dict, lis
         f"(min–max); lockstep ÷ in-process of the same round {spread_text(ratios, 2)}; largest "
         f"position difference lockstep vs in-process {difference_m:.1e} m; lockstep step with "
         f"the compiled codec ÷ with the Python codec, same round {spread_text(codec_ratio, 2)}; "
+        "with the compiled controllers ÷ with the Python ones, same round "
+        f"{spread_text(step_ratio, 2)}; "
         "floor with the Python in-process step ÷ lockstep step "
         f"{spread_text(python_floor, 2)}; ping-pong: one round trip between two Python "
         "processes (udp_pingpong.py)",
