@@ -18,7 +18,7 @@ class StepClock:
     @property
     def last_s(self) -> float:
         """The time [s] of the previous call (NaN: none since reset); settable, for compiled code
-        that advances the clock for the controller (scenarios/flight/compiled_pid.py)."""
+        that advances the clock for the controller (controller/compiled_twins.py)."""
         return self._last_s
 
     @last_s.setter

@@ -1,5 +1,7 @@
 """The controller process's compiled step: timed_step (controller/step.py) through the
-controller's compiled twin (compiled_twins.py), its state kept in C from step to step.
+controller's compiled twin (compiled_twins.py, compiled_mpc_twins.py), its state kept in C from
+step to step; and which controllers have a twin (compiled_controller, which the in-process
+compiled step asks too).
 
 The twin is built, and the Python controller's state loaded into it, at the first compiled step
 after `release()`; release() gives the Python controller its state back (store) and drops the
@@ -26,9 +28,10 @@ from quadcosim.contract import (
     VehicleState,
 )
 from quadcosim.controller.compiled_structs import PTR, Reference
-from quadcosim.controller.compiled_twins import CompiledParallel, CompiledPid, compiled_controller
+from quadcosim.controller.compiled_twins import CompiledPid
 from quadcosim.controller.controller_library import load_library
 from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.pid_controller import PidController
 from quadcosim.controller.step import timed_step
 from quadcosim.registry import COMPILED_STEP, STEP_IMPLEMENTATIONS
 from quadcosim.units import NS_PER_MS
@@ -92,7 +95,7 @@ class CompiledStepper:
             (ki[0] + ki[1] + ki[2]) / 3.0,
             (kd[0] + kd[1] + kd[2]) / 3.0,
         )
-        alpha = twin.alpha if isinstance(self._twin, CompiledParallel) else math.nan
+        alpha = math.nan if self._twin.parallel is None else twin.alpha
         command = Command(self._u.copy(), alpha, False, 0.0, gains)
         rotors = self._rotors.copy()
         self.compiled_steps += 1
@@ -142,3 +145,19 @@ def compiled_stepper(controller: Controller, mixer: Mixer, step: str) -> Compile
     if compiled_controller(library, controller, mixer) is None:  # no twin: Python's step
         return None
     return CompiledStepper(controller, mixer, library)
+
+
+def compiled_controller(
+    library: ctypes.CDLL, controller: object, mixer: Mixer
+) -> CompiledPid | None:
+    """The compiled twin of a controller the compiled step flies (the pid controller, the
+    parallel controller with the paper's MPC channel); None for any other."""
+    if type(controller) is PidController:
+        if controller.position.fusion_weight:
+            return None
+        return CompiledPid(library, controller, mixer)
+    if getattr(controller, "mpc", None) is None:  # no MPC: OSQP need not load
+        return None
+    from quadcosim.controller.compiled_mpc_twins import compiled_parallel
+
+    return compiled_parallel(library, controller, mixer)

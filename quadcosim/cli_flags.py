@@ -67,10 +67,9 @@ def add_flight_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def add_step_flag(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--step", choices=STEP_IMPLEMENTATIONS, help="how steps run: "
-        "compiled C where it applies (in process pid, parallel, mpc, cascade; in a spawned "
-        "controller process pid, parallel; the default) or the python reference, the same "
-        "flight; instead of the scenario's `step`")  # fmt: skip
+    parser.add_argument("--step", choices=STEP_IMPLEMENTATIONS, help="how steps run: compiled "
+        "C where it applies (default; in process pid, parallel, mpc, cascade; in a controller "
+        "process pid, parallel) or the python reference, the same flight")  # fmt: skip
 
 
 def add_flight_computer_flag(parser: argparse.ArgumentParser) -> None:
@@ -263,8 +262,7 @@ def add_controller_command(commands: argparse._SubParsersAction) -> None:
         help="period the MPC is discretised at (default: %(default)s)",
     )
     ctl.add_argument("--tlog", type=file_path, metavar="FILE", help="record this side's packets")
-    ctl.add_argument("--step", choices=STEP_IMPLEMENTATIONS, help="how the controller's steps "
-        "run: compiled C (pid, parallel; the default) or the python reference")  # fmt: skip
+    add_step_flag(ctl)
     ctl.add_argument("--config-json", help=argparse.SUPPRESS)
     ctl.add_argument("--flight-computer-json", help=argparse.SUPPRESS)
     ctl.add_argument("--exit-with-parent", action="store_true", help=argparse.SUPPRESS)

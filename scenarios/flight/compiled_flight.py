@@ -7,10 +7,10 @@ The compiled step applies to the pid, parallel, mpc and cascade controllers (not
 offset-free ones) in process (InProcessTransport, no impaired link, the ideal flight computer)
 on any plant FMU of the plant interface, FMI 2.0 or 3.0.
 Between chunks the controller object and the Plant hold what Python would have left them
-(compiled_pid.py, fmu/c_interface.py), so a step Python must fly (one where it raises) is
-flown by Python; where an MPC solves (the parallel controller's trigger fired, every step of
-mpc and cascade) the chunk stops, Python solves with OSQP as the controller does, and the next
-call finishes the step; and interrupts, observers and progress are served between chunks.
+(controller/compiled_twins.py, fmu/c_interface.py), so a step Python must fly (one where it
+raises) is flown by Python; where an MPC solves (the parallel controller's trigger fired, every
+step of mpc and cascade) the chunk stops, Python solves with OSQP as the controller does, and the
+next call finishes the step; and interrupts, observers and progress are served between chunks.
 """
 
 from __future__ import annotations
@@ -29,12 +29,9 @@ from quadcosim.contract import (
     VehicleState,
 )
 from quadcosim.controller.cascade import CascadeController
-from quadcosim.controller.compiled_twins import (
-    CompiledMpc,
-    CompiledPid,
-    compiled_controller,
-    compiled_mpc,
-)
+from quadcosim.controller.compiled_mpc_twins import CompiledMpc, compiled_mpc
+from quadcosim.controller.compiled_stepper import compiled_controller
+from quadcosim.controller.compiled_twins import CompiledPid
 from quadcosim.controller.mpc_controller import MpcController
 from quadcosim.controller.parallel import ParallelController
 from quadcosim.controller.pid_controller import PidController

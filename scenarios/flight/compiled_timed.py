@@ -31,12 +31,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from quadcosim.contract import ReferencePreview, VehicleState
-from quadcosim.controller.compiled_twins import (
-    CompiledMpc,
-    CompiledPid,
-    compiled_controller,
-    compiled_mpc,
-)
+from quadcosim.controller.compiled_mpc_twins import CompiledMpc, compiled_mpc
+from quadcosim.controller.compiled_stepper import compiled_controller
+from quadcosim.controller.compiled_twins import CompiledPid
 from quadcosim.controller.mpc_task_programs import CascadeProgram, ParallelProgram
 from quadcosim.controller.position_loop import tracking_error_m
 from quadcosim.controller.task_programs import MpcProgram, PidProgram

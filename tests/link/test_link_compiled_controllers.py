@@ -59,11 +59,24 @@ def _tlog_messages(path) -> list[tuple]:
     return out
 
 
+CLOCK_DRIVEN = {
+    "session": ("timesync_answered",),
+    "link": ("packets_sent", "packets_accepted"),
+}
+SIMULATOR_CLOCK_DRIVEN = ("sent", "accepted")
+"""The simulator side's packet counts that TIMESYNC and HEARTBEAT are among."""
+"""Counters of what the wall clock drives (TIMESYNC every second or so, HEARTBEAT at 1 Hz),
+which two flights of different wall time need not share; the step's packets are the tlogs'."""
+
+
 def _summary(report: dict) -> dict:
-    """The controller process's counters, but how many steps the C flew."""
+    """The controller process's counters but how many steps the C flew, its socket's datagram
+    counts and CLOCK_DRIVEN."""
     summary = dict(report["controller_process"]["summary"])
     summary.pop("compiled_steps")
-    summary.pop("udp")  # datagram counts of its socket: HEARTBEAT and TIMESYNC run on the clock
+    summary.pop("udp")
+    for layer, names in CLOCK_DRIVEN.items():
+        summary[layer] = {k: v for k, v in summary[layer].items() if k not in names}
     return summary
 
 
@@ -105,8 +118,11 @@ def test_counters_stats_and_tlogs_are_the_python_paths(flights, controller):
         flights[controller, PYTHON_STEP],
     )
     assert _summary(compiled) == _summary(python)
-    for key in ("packets", "answered_steps", "internals_missing", "deadline_misses"):
+    for key in ("answered_steps", "internals_missing", "deadline_misses"):
         assert compiled[key] == python[key], key
+    packets = [{k: v for k, v in r["packets"].items() if k not in SIMULATOR_CLOCK_DRIVEN}
+               for r in (compiled, python)]  # fmt: skip
+    assert packets[0] == packets[1]
     assert _tlog_messages(compiled_tlog) == _tlog_messages(python_tlog)
 
 

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from quadcosim.contract import ReferencePreview, VehicleState
-from quadcosim.controller.compiled_twins import CompiledParallel, CompiledPid
+from quadcosim.controller.compiled_mpc_twins import CompiledParallel
+from quadcosim.controller.compiled_twins import CompiledPid
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.controller.factory import make_controller
 from quadcosim.controller.mixer import Mixer
