@@ -1,33 +1,32 @@
-"""The pid and parallel controllers in compiled form (c/compiled_step.c): their constants and
-state as the C structures hold them, taken from and given back to the Python controllers, which
-stay the reference (controller/pid_controller.py, controller/parallel.py). Between chunks of
-compiled steps the controller objects hold exactly what they would hold had Python flown them,
-so Python may fly any step: the parallel controller's steps that solve the MPC are Python's."""
+"""The compiled twins of the pid controller (c/compiled_controllers.c): its constants and state
+as the C structures hold them, taken from and given back to the Python controller, which stays
+the reference (controller/pid_controller.py). The in-process compiled step
+(scenarios/flight/compiled_flight.py) and the controller process (controller/compiled_stepper.py)
+fly them (compiled_stepper.compiled_controller picks the twin); the twins of the controllers
+with an MPC are compiled_mpc_twins.py's (OSQP loads only for a controller that has an MPC).
+
+Between compiled steps the C carries the state; `store()` gives the Python objects exactly what
+they would hold had Python flown those steps, so Python may fly any step, and `load()` takes it
+back."""
 
 from __future__ import annotations
 
 import ctypes
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.controller import attitude
-from quadcosim.controller.mixer import Mixer
-from quadcosim.controller.mpc_controller import MpcChannel
-from quadcosim.controller.parallel import ParallelController
-from quadcosim.controller.pid_controller import PidController
-from quadcosim.scenarios.flight.compiled_types import (
+from quadcosim.controller.compiled_structs import (
     D3,
     PTR,
-    Flight,
     MpcChannelState,
     PidParams,
     PidState,
+    Reference,
 )
-
-if TYPE_CHECKING:  # OSQP loads only for a controller that has an MPC
-    from quadcosim.controller.mpc import MpcPlan
+from quadcosim.controller.mixer import Mixer
+from quadcosim.controller.pid_controller import PidController
 
 
 class CompiledPid:
@@ -110,13 +109,8 @@ class CompiledPid:
         """One compiled step at t_s [s] from the Python controller's state, left in it: U1..U4
         (4,) and the mixer's f1..f4 (4,) [N]; None where the Python step raises (a NaN fuzzy
         input, time not moving forward)."""
-        flight = Flight()
         rows = [np.ascontiguousarray(a, dtype=np.float64) for a in _reference_arrays(reference)]
-        flight.ref_position, flight.ref_velocity, flight.ref_acceleration = (
-            a.ctypes.data for a in rows[:3]
-        )
-        flight.ref_yaw, flight.ref_yaw_rate = rows[3].ctypes.data, rows[4].ctypes.data
-        flight.preview_rows = len(reference)
+        preview = Reference(*(a.ctypes.data for a in rows), len(reference))
         vector = np.ascontiguousarray(np.concatenate(state), dtype=np.float64)
         u, rotors = np.zeros(4), np.zeros(4)
         self.load()
@@ -124,7 +118,7 @@ class CompiledPid:
             ctypes.byref(self.params),
             ctypes.byref(self.state),
             None if self.parallel is None else ctypes.byref(self.parallel),
-            ctypes.byref(flight),
+            ctypes.byref(preview),
             ctypes.c_double(t_s),
             PTR(vector.ctypes.data),
             PTR(u.ctypes.data),
@@ -144,86 +138,3 @@ def _reference_arrays(reference: ReferencePreview) -> tuple[np.ndarray, ...]:
         reference.yaw_rad,
         reference.yaw_rate_rad_s,
     )
-
-
-class CompiledParallel(CompiledPid):
-    """The compiled twin of a ParallelController (its plain MPC channel, not parallel-of's): its
-    PID channel as CompiledPid, and its event trigger and MPC channel between solves."""
-
-    def __init__(self, library: ctypes.CDLL, controller: ParallelController, mixer: Mixer) -> None:
-        super().__init__(library, controller.pid, mixer)
-        self.parallel_controller = controller
-        trigger = controller.trigger
-        self.parallel = MpcChannelState(
-            control_horizon=trigger.control_horizon, delta_m=trigger.delta_m, sigma=trigger.sigma
-        )
-        self._plan_inputs: np.ndarray | None = None
-        """The stored plan's inputs the C reads (kept alive here)."""
-        self.first_input = np.zeros(4)
-        """The last solve's first input U1..U4 (solve), which the C blends."""
-        self.last_plan: MpcPlan | None = None
-        """The last solve's plan (its work prices a flight computer's MPC task)."""
-
-    def load(self) -> None:
-        super().load()
-        trigger, parallel = self.parallel_controller.trigger, self.parallel
-        plan = trigger.plan
-        parallel.has_plan = int(plan is not None)
-        if plan is not None:
-            self._plan_inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
-            parallel.plan_inputs = self._plan_inputs.ctypes.data
-            parallel.plan_rows = len(self._plan_inputs)
-        parallel.age_steps, parallel.steps = trigger.age_steps, trigger.steps
-        parallel.error_at_solve_m = trigger.error_at_solve_m
-        parallel.last_row = -1
-
-    def store(self) -> None:
-        super().store()
-        trigger, parallel = self.parallel_controller.trigger, self.parallel
-        trigger.age_steps, trigger.steps = parallel.age_steps, parallel.steps
-        self._note_replayed()
-
-    def _note_replayed(self) -> None:
-        """The channel's last input, after steps that replayed the plan (note_applied)."""
-        controller, parallel = self.parallel_controller, self.parallel
-        if parallel.last_row >= 0:
-            controller.mpc.note_applied(controller.trigger.plan.inputs[parallel.last_row])
-            parallel.last_row = -1
-
-    def solve(
-        self,
-        t_s: float,
-        state: VehicleState,
-        reference: ReferencePreview,
-        max_iter: int | None = None,
-    ) -> float:
-        """The MPC's part of a step whose trigger fired (the chunk stopped at it: the PID
-        channel's part is done in C), as ParallelController.update does it: observe, plan
-        (OSQP; max_iter: a flight computer's `cap`), store the plan in the trigger, which the C
-        then replays. Returns the solve's time [ms]; the plan's first input is
-        `first_input`."""
-        self._note_replayed()
-        controller, parallel = self.parallel_controller, self.parallel
-        mpc, trigger = controller.mpc, controller.trigger
-        mpc.observe(state)
-        plan = self.last_plan = mpc.plan(t_s, state, reference, max_iter)
-        self.first_input = np.ascontiguousarray(trigger.store(plan, parallel.pending_error_m))
-        self._plan_inputs = np.ascontiguousarray(plan.inputs, dtype=np.float64)
-        parallel.plan_inputs = self._plan_inputs.ctypes.data
-        parallel.plan_rows = len(self._plan_inputs)
-        parallel.has_plan = 1
-        parallel.age_steps = trigger.age_steps
-        parallel.error_at_solve_m = trigger.error_at_solve_m
-        return plan.solve_ms
-
-
-def compiled_controller(
-    library: ctypes.CDLL, controller: object, mixer: Mixer
-) -> CompiledPid | None:
-    """The compiled twin of a controller the compiled step flies (the pid controller, the
-    parallel controller with the paper's MPC channel); None for any other."""
-    if type(controller) is PidController and not controller.position.fusion_weight:
-        return CompiledPid(library, controller, mixer)
-    if type(controller) is ParallelController and type(controller.mpc) is MpcChannel:
-        return CompiledParallel(library, controller, mixer)
-    return None
