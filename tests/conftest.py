@@ -6,6 +6,7 @@ import dataclasses
 import importlib.util
 import os
 import signal
+import sys
 from pathlib import Path
 
 import pytest
@@ -104,8 +105,15 @@ def firmware():
 
 @pytest.fixture(scope="session")
 def results_tool():
-    """tools/results.py (the pinned compare table, its tolerance, `moved`), loaded as a module."""
-    path = Path(__file__).resolve().parents[1] / "tools" / "results.py"
+    """tools/results.py (the pinned compare table, its tolerance, `moved`), loaded as a module.
+
+    It imports its sibling tools/marked_blocks.py as `python tools/results.py` would find it, so
+    tools/ goes on sys.path here too (not only in tests/tools/conftest.py, which a run of
+    tests/scenarios alone never imports)."""
+    tools = Path(__file__).resolve().parents[1] / "tools"
+    if str(tools) not in sys.path:
+        sys.path.insert(0, str(tools))
+    path = tools / "results.py"
     spec = importlib.util.spec_from_file_location("results_tool", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
