@@ -113,28 +113,39 @@ def test_gyroscopic_coupling_matches_euler_equations(make_plant) -> None:
     np.testing.assert_allclose(omega_dot, (torque - gyroscopic) / inertia, rtol=1e-6)
 
 
-def _reference_case(
-    params: VehicleParams, initial: np.ndarray, step_s: float, steps: int, **tolerances: float
-):
-    """Sinusoidal inputs for `steps` steps and the scipy reference run from `initial` (12,)."""
-    commands, force = sinusoidal_inputs(params, np.arange(steps) * step_s)
-    reference = simulate(
-        params,
-        initial,
-        commands,
-        force,
-        step_s,
-        initial_commands_n=np.full(4, HOVER_N),
-        **tolerances,
-    )  # XML start: hover
-    return commands, force, reference
+@pytest.fixture(scope="module")
+def reference_case():
+    """reference_case(params, initial, step_s, steps, **tolerances) -> (commands, force, the scipy
+    reference run from `initial` (12,)) for sinusoidal inputs of `steps` steps, integrated once per
+    case: it does not depend on the FMI version the test runs on (fmi2 and fmi3 share it)."""
+    cases = {}
+
+    def case(params: VehicleParams, initial: np.ndarray, step_s: float, steps: int, **tolerances):
+        key = (params, initial.tobytes(), step_s, steps, tuple(sorted(tolerances.items())))
+        if key not in cases:
+            commands, force = sinusoidal_inputs(params, np.arange(steps) * step_s)
+            reference = simulate(
+                params,
+                initial,
+                commands,
+                force,
+                step_s,
+                initial_commands_n=np.full(4, HOVER_N),
+                **tolerances,
+            )  # XML start: hover
+            cases[key] = commands, force, reference
+        return cases[key]
+
+    return case
 
 
 @pytest.mark.parametrize("tau_motor_s", [0.0, 0.05])
-def test_fmu_agrees_with_the_independent_scipy_model(make_plant, tau_motor_s) -> None:
+def test_fmu_agrees_with_the_independent_scipy_model(
+    make_plant, reference_case, tau_motor_s
+) -> None:
     params = replace(ASYMMETRIC, motor_time_constant_s=tau_motor_s)
     step_s, steps = 0.01, 500
-    commands, force, reference = _reference_case(params, REFERENCE_INITIAL, step_s, steps)
+    commands, force, reference = reference_case(params, REFERENCE_INITIAL, step_s, steps)
     plant = make_plant(params, step_s=step_s)
     plant.reset(state_from_vector(REFERENCE_INITIAL))
     run = run_plant(plant, commands, force)
@@ -146,13 +157,15 @@ def test_fmu_agrees_with_the_independent_scipy_model(make_plant, tau_motor_s) ->
 
 
 @pytest.mark.parametrize("tau_motor_s", [0.0, 0.02])
-def test_halving_the_internal_step_cuts_the_error_16_fold(make_plant, tau_motor_s) -> None:
+def test_halving_the_internal_step_cuts_the_error_16_fold(
+    make_plant, reference_case, tau_motor_s
+) -> None:
     """Classic RK4 is fourth order: error(h) / error(h/2) ~ 2^4."""
     params = replace(ASYMMETRIC, motor_time_constant_s=tau_motor_s)
     step_s, steps = 0.008, 125
     fast_initial = REFERENCE_INITIAL.copy()
     fast_initial[9:12] = [1.0, -2.0, 0.5]  # brisk body rates make the truncation error visible
-    commands, force, reference = _reference_case(
+    commands, force, reference = reference_case(
         params, fast_initial, step_s, steps, rtol=1e-12, atol=1e-14
     )
     names = (*POSITION, *EULER, *RATES)
