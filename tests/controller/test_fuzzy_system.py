@@ -12,6 +12,7 @@ from quadcosim.controller.fuzzy import (
     OUTPUT_LABELS,
     SET_NAMES,
     FuzzyConfig,
+    FuzzyGains,
     evaluate_reference,
     rule_count,
 )
@@ -41,6 +42,47 @@ def _small_steady_points(rng, n):
     return e, edot
 
 
+def _point_sets() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The inputs (e_n, edot_n) the tests below hold the reference to, by name."""
+    plus = np.random.default_rng(5).uniform(-1.0, 1.0, (2, 40))
+    norm = np.linspace(0.0, 1.0, 21)
+    return {
+        "large error": _large_error_points(np.random.default_rng(1), 60),
+        "small steady error": _small_steady_points(np.random.default_rng(2), 40),
+        "error norm": (norm, np.zeros_like(norm)),
+        "growing": (np.array([0.2, 0.5]), np.array([0.6, 0.6])),
+        "shrinking": (np.array([0.2, 0.5]), np.array([-0.6, -0.6])),
+        "large growing error": _large_error_points(np.random.default_rng(3), 40, growing_only=True),
+        "small steady error again": _small_steady_points(np.random.default_rng(4), 20),
+        "closing": (np.array([0.3, -0.3]), np.array([-1.0, 1.0])),
+        "crossing": (np.array([0.0, 0.0]), np.array([-0.9, 0.9])),
+        "plus": (plus[0], plus[1]),
+        "minus": (-plus[0], -plus[1]),
+        "anywhere": tuple(np.random.default_rng(6).uniform(-1.0, 1.0, (2, 150))),
+    }
+
+
+@pytest.fixture(scope="module")
+def reference(system) -> dict[str, FuzzyGains]:
+    """evaluate_reference at each of _point_sets, by name, in one call: a scikit-fuzzy compute
+    costs ~0.1 s CPU whatever the points (it derives its rule order again each time), and
+    evaluates an array point by point, so a set's values are bit for bit those of a call of its
+    own (checked when this fixture was written). evaluate_reference itself (shapes, scalars,
+    clipping, NaN) is tested by calls of its own below."""
+    sets = _point_sets()
+    gains = evaluate_reference(
+        system,
+        np.concatenate([e_n for e_n, _ in sets.values()]),
+        np.concatenate([edot_n for _, edot_n in sets.values()]),
+    )
+    by_name, start = {}, 0
+    for name, (e_n, _) in sets.items():
+        stop = start + len(e_n)
+        by_name[name] = FuzzyGains(*(values[start:stop] for values in gains))
+        start = stop
+    return by_name
+
+
 def test_exactly_49_rules_one_per_input_pair_setting_all_outputs(system):
     assert rule_count(system) == 49
     pairs = set()
@@ -58,64 +100,55 @@ def test_every_variable_has_the_seven_named_sets(system):
         assert tuple(variable.terms) == SET_NAMES, variable.label
 
 
-def test_alpha_is_070_to_080_at_large_error(system):
-    e, edot = _large_error_points(np.random.default_rng(1), 60)
-    alpha = evaluate_reference(system, e, edot).alpha
+def test_alpha_is_070_to_080_at_large_error(reference):
+    alpha = reference["large error"].alpha
     assert alpha.min() >= 0.70
     assert alpha.max() <= 0.80
 
 
-def test_alpha_is_030_to_040_at_small_steady_error(system):
-    e, edot = _small_steady_points(np.random.default_rng(2), 40)
-    alpha = evaluate_reference(system, e, edot).alpha
+def test_alpha_is_030_to_040_at_small_steady_error(reference):
+    alpha = reference["small steady error"].alpha
     assert alpha.min() >= 0.30
     assert alpha.max() <= 0.40
 
 
-def test_alpha_of_the_error_norm_rises_with_the_error_and_with_its_growth(system):
-    norm = np.linspace(0.0, 1.0, 21)
-    alpha = evaluate_reference(system, norm, 0.0).alpha
+def test_alpha_of_the_error_norm_rises_with_the_error_and_with_its_growth(reference):
+    alpha = reference["error norm"].alpha  # norm 0 ... 1, rate 0
     assert np.all(np.diff(alpha) >= 0.0)
     assert alpha[-1] - alpha[0] > 0.4
-    growing = evaluate_reference(system, [0.2, 0.5], [0.6, 0.6]).alpha
-    shrinking = evaluate_reference(system, [0.2, 0.5], [-0.6, -0.6]).alpha
+    growing, shrinking = reference["growing"].alpha, reference["shrinking"].alpha
     assert np.all(growing > shrinking)
 
 
-def test_gain_increments_at_large_error_raise_kp_lower_ki_and_kd(system):
-    e, edot = _large_error_points(np.random.default_rng(3), 40, growing_only=True)
-    gains = evaluate_reference(system, e, edot)
+def test_gain_increments_at_large_error_raise_kp_lower_ki_and_kd(reference):
+    gains = reference["large growing error"]
     assert gains.delta_kp.min() > 0.0
     assert gains.delta_ki.max() < 0.0
     assert gains.delta_kd.max() < 0.0
 
 
-def test_gain_increments_at_small_steady_error_raise_ki_and_keep_kp_kd_near_baseline(system):
-    e, edot = _small_steady_points(np.random.default_rng(4), 20)
-    gains = evaluate_reference(system, e, edot)
+def test_gain_increments_at_small_steady_error_raise_ki_and_keep_kp_kd_near_baseline(reference):
+    gains = reference["small steady error again"]
     assert gains.delta_ki.min() > 0.0
     assert np.abs(gains.delta_kp).max() < 0.05 * 3.0
     assert np.abs(gains.delta_kd).max() < 0.05 * 1.4
 
 
-def test_fast_closing_small_error_lowers_kp_and_fast_zero_crossing_raises_kd(system):
-    closing = evaluate_reference(system, [0.3, -0.3], [-1.0, 1.0])
+def test_fast_closing_small_error_lowers_kp_and_fast_zero_crossing_raises_kd(reference):
+    closing = reference["closing"]  # e 0.3, -0.3; edot -1, 1
     assert np.all(closing.delta_kp < 0.0)
-    crossing = evaluate_reference(system, [0.0, 0.0], [-0.9, 0.9])
+    crossing = reference["crossing"]  # e 0, 0; edot -0.9, 0.9
     assert np.all(crossing.delta_kd > 0.0)
 
 
-def test_surfaces_are_point_symmetric_so_they_depend_on_abs_error(system):
-    e, edot = np.random.default_rng(5).uniform(-1.0, 1.0, (2, 40))
-    plus = evaluate_reference(system, e, edot)
-    minus = evaluate_reference(system, -e, -edot)
+def test_surfaces_are_point_symmetric_so_they_depend_on_abs_error(reference):
+    plus, minus = reference["plus"], reference["minus"]  # at (e, edot) and (-e, -edot)
     for label in OUTPUT_LABELS:
         np.testing.assert_allclose(getattr(plus, label), getattr(minus, label), atol=1e-9)
 
 
-def test_outputs_stay_in_the_reachable_part_of_their_universe(system, config):
-    e, edot = np.random.default_rng(6).uniform(-1.0, 1.0, (2, 150))
-    gains = evaluate_reference(system, e, edot)
+def test_outputs_stay_in_the_reachable_part_of_their_universe(reference, config):
+    gains = reference["anywhere"]
     for label in OUTPUT_LABELS:
         low, high = config.output_range(label)
         margin = (high - low) / 18  # an edge set's centroid sits a third of a set width inside
