@@ -176,15 +176,30 @@ def _flight(name: str, step: str, controller: str = "pid", config=None, **kwargs
     return fly(scenario, transport, controller, **kwargs)
 
 
+@pytest.fixture(scope="module")
+def unchanged_cell(results_tool):
+    """unchanged_cell(scenario, step, controller) -> the pinned metrics of that flight with its
+    scenario's own config, flown once in this module: the comparison of whole flights and its
+    negative control below both hold a flight to the same Python-step figure-8 flights."""
+    cells = {}
+
+    def cell(name: str, step: str, controller: str) -> dict:
+        if (name, step, controller) not in cells:
+            metrics = _flight(name, step, controller).metrics
+            cells[name, step, controller] = results_tool.table_cell(metrics)
+        return cells[name, step, controller]
+
+    return cell
+
+
 @pytest.mark.parametrize("controller", ["pid", "parallel", "mpc", "cascade"])
-def test_whole_flights_match_within_the_pins_tolerance(library, results_tool, controller):
+def test_whole_flights_match_within_the_pins_tolerance(
+    library, results_tool, unchanged_cell, controller
+):
     tool = results_tool
     tolerance = tool.read_pin()["tolerance"]
     flown = {
-        step: {
-            n: {controller: tool.table_cell(_flight(n, step, controller).metrics)}
-            for n in PAPER_SCENARIOS
-        }
+        step: {n: {controller: unchanged_cell(n, step, controller)} for n in PAPER_SCENARIOS}
         for step in (PYTHON_STEP, COMPILED_STEP)
     }
     assert not tool.moved(flown[PYTHON_STEP], flown[COMPILED_STEP], tolerance)
@@ -200,12 +215,13 @@ CHANGES = {"pid": _kp_changed, "parallel": _kp_changed, "mpc": _q_x_changed}
 
 
 @pytest.mark.parametrize("controller", ["pid", "parallel", "mpc"])
-def test_a_changed_gain_moves_a_flight_beyond_the_pins_tolerance(library, results_tool, controller):
+def test_a_changed_gain_moves_a_flight_beyond_the_pins_tolerance(
+    library, results_tool, unchanged_cell, controller
+):
     """The negative control of the flight comparison: the same check catches a 1 % kp change."""
     tool = results_tool
     changed = _flight("figure8", COMPILED_STEP, controller, CHANGES[controller])
-    python = _flight("figure8", PYTHON_STEP, controller)
-    reference = {"figure8": {controller: tool.table_cell(python.metrics)}}
+    reference = {"figure8": {controller: unchanged_cell("figure8", PYTHON_STEP, controller)}}
     flown = {"figure8": {controller: tool.table_cell(changed.metrics)}}
     assert tool.moved(reference, flown, tool.read_pin()["tolerance"])
 
