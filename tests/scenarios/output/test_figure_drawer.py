@@ -25,6 +25,13 @@ def record():
     return run_flight(prepare_scenario("figure8", duration_s=2.0), "parallel").record
 
 
+@pytest.fixture(scope="module")
+def here(record, tmp_path_factory) -> list[Path]:
+    """The record's figures as plot_run draws them in this process: the PNGs each drawing
+    process's figures are compared with, drawn once for both (read only)."""
+    return plots.plot_run(record, tmp_path_factory.mktemp("here"), "t")
+
+
 def pixels(path: Path) -> np.ndarray:
     with Image.open(path) as image:
         return np.asarray(image.convert("RGBA"))
@@ -32,13 +39,13 @@ def pixels(path: Path) -> np.ndarray:
 
 @pytest.mark.filterwarnings("ignore:This process .* is multi-threaded:DeprecationWarning")
 @pytest.mark.parametrize(("method", "processes"), [("fork", 2), ("spawn", 1)])
-def test_the_drawn_figures_are_todays_pixel_for_pixel(record, tmp_path, method, processes) -> None:
+def test_the_drawn_figures_are_todays_pixel_for_pixel(
+    record, here, tmp_path, method, processes
+) -> None:
     """Drawn in forked processes (the second forked from the first: one child of this
     process) or in a spawned one, each figure is the PNG plot_run draws here: same size, same
     panels, same series, every pixel."""
-    (tmp_path / "here").mkdir()
     (tmp_path / "beside").mkdir()
-    here = plots.plot_run(record, tmp_path / "here", "t")
     with FigureDrawer(processes=processes, method=method) as drawer:
         assert len(multiprocessing.active_children()) == 1
         beside = drawer.draw(plots.run_figures(record, tmp_path / "beside", "t"))
