@@ -11,6 +11,7 @@ from quadcosim.controller import fuzzy_table, mamdani
 from quadcosim.controller.fuzzy import (
     OUTPUT_LABELS,
     FuzzyConfig,
+    FuzzyGains,
     evaluate_reference,
     set_feet,
 )
@@ -43,29 +44,58 @@ def small_cache_bytes(small_table, tmp_path_factory):
     return path.read_bytes()
 
 
-def _assert_within_one_percent_of_span(table, system, e_n, edot_n):
+def _point_sets() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The inputs (e_n, edot_n) the tests below hold the table and mamdani.evaluate to, by name."""
+    random = np.random.default_rng(2024).uniform(-1.0, 1.0, (2, 500))
+    rng = np.random.default_rng(7)
+    near = np.clip(rng.choice(np.arange(-3, 4) / 3.0, 150) + rng.uniform(-0.03, 0.03, 150), -1, 1)
+    anywhere = rng.uniform(-1.0, 1.0, 150)
+    rng = np.random.default_rng(11)
+    peaks = np.clip(rng.choice(np.arange(-3, 4) / 3.0, 100) + rng.normal(0, 1e-3, 100), -1, 1)
+    beyond_e = np.concatenate([rng.uniform(-1.2, 1.2, 200), peaks, [0.0, 1.0, -1.0]])
+    beyond_edot = np.concatenate([rng.uniform(-1.2, 1.2, 200), rng.permutation(peaks), [0, 1, 1]])
+    return {
+        "random": (random[0], random[1]),
+        "next to peaks": (np.concatenate([near, anywhere]), np.concatenate([anywhere, near])),
+        "beyond and next to peaks": (beyond_e, beyond_edot),
+    }
+
+
+@pytest.fixture(scope="module")
+def reference(system) -> dict[str, tuple[np.ndarray, np.ndarray, FuzzyGains]]:
+    """name -> (e_n, edot_n, scikit-fuzzy's values there) for each of _point_sets, in one
+    compute: one costs ~0.1 s CPU whatever the points (scikit-fuzzy derives its rule order again
+    each time) and evaluates an array point by point, so each set's values are bit for bit those
+    of a call of its own (checked when this fixture was written)."""
+    sets = _point_sets()
+    gains = evaluate_reference(
+        system,
+        np.concatenate([e_n for e_n, _ in sets.values()]),
+        np.concatenate([edot_n for _, edot_n in sets.values()]),
+    )
+    by_name, start = {}, 0
+    for name, (e_n, edot_n) in sets.items():
+        stop = start + len(e_n)
+        by_name[name] = e_n, edot_n, FuzzyGains(*(values[start:stop] for values in gains))
+        start = stop
+    return by_name
+
+
+def _assert_within_one_percent_of_span(table, e_n, edot_n, want):
     got = table.lookup_many(e_n, edot_n)
-    want = evaluate_reference(system, e_n, edot_n)
     for label in OUTPUT_LABELS:
         low, high = table.config.output_range(label)
         error = np.abs(getattr(got, label) - getattr(want, label)).max()
         assert error <= 0.01 * (high - low), f"{label}: {error:.4g}"
 
 
-def test_table_matches_skfuzzy_at_500_random_points(table, system):
-    e_n, edot_n = np.random.default_rng(2024).uniform(-1.0, 1.0, (2, 500))
-    _assert_within_one_percent_of_span(table, system, e_n, edot_n)
+def test_table_matches_skfuzzy_at_500_random_points(table, reference):
+    _assert_within_one_percent_of_span(table, *reference["random"])
 
 
-def test_table_matches_skfuzzy_next_to_set_peaks_where_the_surface_bends_most(table, system):
-    rng = np.random.default_rng(7)
-    near_peak = np.clip(
-        rng.choice(np.arange(-3, 4) / 3.0, 150) + rng.uniform(-0.03, 0.03, 150), -1.0, 1.0
-    )
-    anywhere = rng.uniform(-1.0, 1.0, 150)
-    _assert_within_one_percent_of_span(
-        table, system, np.concatenate([near_peak, anywhere]), np.concatenate([anywhere, near_peak])
-    )
+def test_table_matches_skfuzzy_next_to_set_peaks_where_the_surface_bends_most(table, reference):
+    """Half the points within 0.03 of a set peak (e_n, then edot_n), the other input anywhere."""
+    _assert_within_one_percent_of_span(table, *reference["next to peaks"])
 
 
 SMALL_SHIFTED = FuzzyConfig(
@@ -88,13 +118,10 @@ def test_numpy_build_equals_skfuzzy_at_every_grid_node_bit_for_bit(config):
     np.testing.assert_array_equal(FuzzyTable.build(config).values, want)
 
 
-def test_numpy_evaluation_equals_skfuzzy_at_random_points_and_next_to_peaks(system):
-    rng = np.random.default_rng(11)
-    near_peak = np.clip(rng.choice(np.arange(-3, 4) / 3.0, 100) + rng.normal(0, 1e-3, 100), -1, 1)
-    e_n = np.concatenate([rng.uniform(-1.2, 1.2, 200), near_peak, [0.0, 1.0, -1.0]])
-    edot_n = np.concatenate([rng.uniform(-1.2, 1.2, 200), rng.permutation(near_peak), [0, 1, 1]])
+def test_numpy_evaluation_equals_skfuzzy_at_random_points_and_next_to_peaks(reference):
+    """Inputs beyond [-1, 1] (clipped), within 1e-3 of a set peak, and at 0 and +-1."""
+    e_n, edot_n, want = reference["beyond and next to peaks"]
     got = mamdani.evaluate(FuzzyConfig(), e_n, edot_n)
-    want = evaluate_reference(system, e_n, edot_n)
     for label in OUTPUT_LABELS:
         np.testing.assert_array_equal(getattr(got, label), getattr(want, label), err_msg=label)
 
