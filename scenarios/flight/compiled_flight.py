@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,15 +29,10 @@ from quadcosim.contract import (
     Transport,
     VehicleState,
 )
-from quadcosim.controller.cascade import CascadeController
-from quadcosim.controller.mpc_controller import MpcController
-from quadcosim.controller.parallel import ParallelController
-from quadcosim.controller.pid_controller import PidController
 from quadcosim.fmu.plant import Plant
 from quadcosim.registry import COMPILED_STEP
 from quadcosim.scenarios.flight.compiled_library import load_library
-from quadcosim.scenarios.flight.compiled_mpc import CompiledMpc, compiled_mpc
-from quadcosim.scenarios.flight.compiled_pid import CompiledPid, compiled_controller
+from quadcosim.scenarios.flight.compiled_pid import CompiledPid, compiled_controller, loaded_class
 from quadcosim.scenarios.flight.compiled_types import (
     RECORD_COLUMNS,
     STOP_DIVERGED,
@@ -57,9 +53,18 @@ from quadcosim.scenarios.spec.wind import (
     WindModel,
 )
 
-COMPILED_CONTROLLERS = (PidController, ParallelController, MpcController, CascadeController)
-"""The controllers the compiled step may fly (the offset-free ones and parallel's fusion PID
-alone are refused by compiled_controller and compiled_mpc)."""
+if TYPE_CHECKING:  # OSQP loads only for a controller that has an MPC
+    from quadcosim.scenarios.flight.compiled_mpc import CompiledMpc
+
+COMPILED_CONTROLLERS = (
+    ("quadcosim.controller.pid_controller", "PidController"),
+    ("quadcosim.controller.parallel", "ParallelController"),
+    ("quadcosim.controller.mpc_controller", "MpcController"),
+    ("quadcosim.controller.cascade", "CascadeController"),
+)
+"""The controllers the compiled step may fly, (module, class): tested without importing them
+(compiled_pid.loaded_class), so a PID flight loads no MPC (the offset-free ones and parallel's
+fusion PID alone are refused by compiled_controller and compiled_mpc)."""
 NO_SOLVE = ctypes.c_double(0.0)
 CHUNK_STEPS = 200
 """Control steps per ctypes call: the Python around a call (~20 µs) costs ~0.1 µs a step, and
@@ -228,14 +233,18 @@ def compiled_flight(
     if transport.link is not None and transport.link.impaired:
         return None
     controller = transport.controller
-    if type(controller) not in COMPILED_CONTROLLERS:
+    if not any(type(controller) is loaded_class(*named) for named in COMPILED_CONTROLLERS):
         return None
     library = load_library()
     if library is None:
         return None
-    pid = compiled_controller(library, controller, transport.mixer) or compiled_mpc(
+    pid: CompiledPid | CompiledMpc | None = compiled_controller(
         library, controller, transport.mixer
     )
+    if pid is None:
+        from quadcosim.scenarios.flight.compiled_mpc import compiled_mpc  # an MPC is loaded
+
+        pid = compiled_mpc(library, controller, transport.mixer)
     if pid is None:
         return None
     steps, period_s = record.steps, pid.params.control_period_s

@@ -7,6 +7,7 @@ so Python may fly any step: the parallel controller's steps that solve the MPC a
 from __future__ import annotations
 
 import ctypes
+import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -14,8 +15,6 @@ import numpy as np
 from quadcosim.contract import ReferencePreview, VehicleState
 from quadcosim.controller import attitude
 from quadcosim.controller.mixer import Mixer
-from quadcosim.controller.mpc_controller import MpcChannel
-from quadcosim.controller.parallel import ParallelController
 from quadcosim.controller.pid_controller import PidController
 from quadcosim.scenarios.flight.compiled_types import (
     D3,
@@ -28,6 +27,7 @@ from quadcosim.scenarios.flight.compiled_types import (
 
 if TYPE_CHECKING:  # OSQP loads only for a controller that has an MPC
     from quadcosim.controller.mpc import MpcPlan
+    from quadcosim.controller.parallel import ParallelController
 
 
 class CompiledPid:
@@ -222,8 +222,27 @@ def compiled_controller(
 ) -> CompiledPid | None:
     """The compiled twin of a controller the compiled step flies (the pid controller, the
     parallel controller with the paper's MPC channel); None for any other."""
-    if type(controller) is PidController and not controller.position.fusion_weight:
-        return CompiledPid(library, controller, mixer)
-    if type(controller) is ParallelController and type(controller.mpc) is MpcChannel:
+    if type(controller) is PidController:
+        return (
+            None if controller.position.fusion_weight else CompiledPid(library, controller, mixer)
+        )
+    parallel = loaded_class("quadcosim.controller.parallel", "ParallelController")
+    if type(controller) is parallel and type(controller.mpc) is _mpc_channel():
         return CompiledParallel(library, controller, mixer)
     return None
+
+
+def loaded_class(module: str, name: str) -> type | None:
+    """Class `name` of `module` if that module is loaded, else None (importing nothing).
+
+    An object is an instance of a class only once the class's module is loaded, so a type test
+    against it never needs the import: a PID flight never loads the MPC's modules (OSQP and
+    scipy, about 0.25 s of CPU at each start of a process that flies one)."""
+    loaded = sys.modules.get(module)
+    return None if loaded is None else getattr(loaded, name)
+
+
+def _mpc_channel() -> type:
+    from quadcosim.controller.mpc_controller import MpcChannel  # loaded: a parallel is flying
+
+    return MpcChannel

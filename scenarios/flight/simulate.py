@@ -23,7 +23,6 @@ from quadcosim.fmu.integration import DEFAULT_INTEGRATION_STEP_S
 from quadcosim.fmu.plant import Plant, PlantDiverged, PlantError
 from quadcosim.registry import LOCKSTEP
 from quadcosim.scenarios.flight.compiled_flight import compiled_flight, replay_steps
-from quadcosim.scenarios.flight.compiled_timed import compiled_timed_flight
 from quadcosim.scenarios.flight.flight_record import (
     ABORTED,
     BYTES_PER_VALUE,
@@ -141,6 +140,9 @@ def simulate(
     wind = scenario.build_wind()
     record = FlightRecord(steps)
     grid_steps = getattr(transport, "grid_steps", None)  # a TimedTransport's
+    if grid_steps is not None:  # loaded here, not in the flight's wall time: a flight on a
+        # flight computer only (its task programs load every controller's modules)
+        from quadcosim.scenarios.flight.compiled_timed import compiled_timed_flight
     response_ms = getattr(transport, "response_ms", 0.0 if transport.name == LOCKSTEP else math.nan)
     plant_step_s = ts if grid_steps is None else ts / grid_steps
     with _flight_plant(plant, scenario, fmu_path, plant_step_s) as plant:
