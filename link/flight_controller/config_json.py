@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
-from quadcosim.timing.deployment import Deployment
+
+if TYPE_CHECKING:  # loaded only for a flight computer: an ideal controller process does without
+    from quadcosim.timing.deployment import Deployment
 
 
 def config_to_json(config: ControllerConfig) -> str:
@@ -66,6 +68,8 @@ def deployment_to_json(computer: Deployment) -> str:
 
 def deployment_from_json(text: str) -> Deployment:
     """The Deployment deployment_to_json wrote; InputError naming what is wrong."""
+    from quadcosim.timing.deployment import Deployment
+
     try:
         data = json.loads(text)
         return Deployment(**data)

@@ -6,13 +6,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from quadcosim.controller.config import ControllerConfig
 from quadcosim.errors import InputError
 from quadcosim.link.wire.udp import Address
-from quadcosim.timing.deployment import Deployment
 from quadcosim.units import NS_PER_S
+
+if TYPE_CHECKING:  # a flight computer's modules load only where one is given (config_json)
+    from quadcosim.timing.deployment import Deployment
 
 DEFAULT_STATE_TIMEOUT_S = 0.5
 DEFAULT_SPIN_S = 0.002

@@ -14,21 +14,20 @@ the target's timing. The period's task statistics and timeline go to the exit su
 from __future__ import annotations
 
 import heapq
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import Controller, ReferencePreview, VehicleState
 from quadcosim.controller.config import ControllerConfig
-from quadcosim.controller.deployed_executive import deployed_executive
 from quadcosim.controller.mixer import Mixer
 from quadcosim.link.wire import codec, timing_message
-from quadcosim.timing.deployment import Deployment
-from quadcosim.timing.executive import Executive
-from quadcosim.timing.programs import Sample
-from quadcosim.timing.timeline_json import timeline_document
 from quadcosim.units import NS_PER_S, NS_PER_US, US_PER_S
+
+if TYPE_CHECKING:  # the executive's modules load only on a flight computer (timed_answers)
+    from quadcosim.timing.deployment import Deployment
+    from quadcosim.timing.executive import Executive
 
 
 class TimedAnswer(NamedTuple):
@@ -83,6 +82,8 @@ class TimedAnswers:
                 )
             timed = self.executive.resume(rest // self.grid_us, state)
         else:
+            from quadcosim.timing.programs import Sample  # loaded with the executive
+
             sample = Sample(step, step * self.control_period_s, state, preview)
             timed = self.executive.period(sample)
             self.periods = max(self.periods, step + 1)
@@ -118,6 +119,8 @@ class TimedAnswers:
 
     def summary(self) -> dict[str, Any]:
         """result.json's timing block of the periods run, and the timeline for the figures."""
+        from quadcosim.timing.timeline_json import timeline_document
+
         return {
             "report": self.executive.report(self.periods),
             "timeline": timeline_document(self.executive.timeline()),
@@ -130,6 +133,9 @@ def timed_answers(
     """The answers of `controller` on `computer` under `config` (None: ideal, no executive)."""
     if computer is None or computer.ideal:
         return None
+    # Imported here: an ideal controller process (most) never loads the executive's modules.
+    from quadcosim.controller.deployed_executive import deployed_executive
+
     period_s = config.control_period_s
     executive = deployed_executive(controller, mixer, computer, period_s, config.vehicle)
     return TimedAnswers(executive, period_s, mixer.max_rotor_thrust_n)

@@ -49,9 +49,13 @@ from quadcosim.scenarios.executor.stop_flag import StopFlag, WorkerStop
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
 from quadcosim.threads import usable_cores
 
-WORKER_MODULES = ["quadcosim.scenarios.executor.flight_worker"]
+WORKER_MODULES = [
+    "quadcosim.scenarios.executor.flight_worker",
+    "quadcosim.scenarios.flight.compiled_timed",
+]
 """What the fork server imports before it forks any worker (the first pool of a process starts
-it; later pools reuse it)."""
+it; later pools reuse it): the flight worker, and every controller's modules (compiled_timed
+imports them all; the flight worker alone imports no MPC: a PID flight does without OSQP)."""
 DEFAULT_MAX_ATTEMPTS = 3
 STOP_TIMEOUT_S = 5.0
 AHEAD_STEPS = 1000
