@@ -8,6 +8,8 @@ grace period, and always reaps the child, so no process outlives the transport.
 from __future__ import annotations
 
 import json
+import os
+import select
 import subprocess
 import sys
 import tempfile
@@ -131,7 +133,7 @@ class ControllerChild:
         if process is not None and process.poll() is None:
             process.terminate()
             try:
-                process.wait(STOP_GRACE_S)
+                wait_for_exit(process, STOP_GRACE_S)
             except subprocess.TimeoutExpired:
                 process.kill()
                 process.wait()
@@ -142,3 +144,19 @@ class ControllerChild:
             if self.log_path is not None and self.log_text:
                 self.log_path.parent.mkdir(parents=True, exist_ok=True)
                 self.log_path.write_text(self.log_text)
+
+
+def wait_for_exit(process: subprocess.Popen, timeout_s: float) -> int:
+    """process.wait(timeout_s), woken the instant the child exits where the platform has pidfds
+    (Linux; Popen.wait polls, sleeping up to 50 ms between looks); its exit code, or
+    subprocess.TimeoutExpired as from Popen.wait."""
+    try:
+        exited = os.pidfd_open(process.pid)
+    except (AttributeError, OSError):  # no pidfd here, or it has been reaped: Popen.wait's way
+        return process.wait(timeout_s)
+    try:
+        if not select.select([exited], [], [], timeout_s)[0]:  # readable once it has exited
+            raise subprocess.TimeoutExpired(process.args, timeout_s)
+    finally:
+        os.close(exited)
+    return process.wait()
