@@ -237,9 +237,9 @@ def loaded_class(module: str, name: str) -> type | None:
 
     An object is an instance of a class only once the class's module is loaded, so a type test
     against it never needs the import: a PID flight never loads the MPC's modules (OSQP and
-    scipy, about 0.25 s of CPU at each start of a process that flies one)."""
+    scipy, about 0.2 s of CPU at each start of a process that flies one)."""
     loaded = sys.modules.get(module)
-    return None if loaded is None else getattr(loaded, name)
+    return None if loaded is None else getattr(loaded, name, None)
 
 
 def _mpc_channel() -> type:
