@@ -122,7 +122,10 @@ def cmd_controller(args: argparse.Namespace) -> int:
         config_from_json,
         deployment_from_json,
     )
-    from quadcosim.link.flight_controller.controller_command import run_controller_process
+    from quadcosim.link.flight_controller.controller_command import (
+        exit_at_once,
+        run_controller_process,
+    )
     from quadcosim.link.flight_controller.process_options import ControllerProcessOptions
 
     log_to_stderr()
@@ -147,7 +150,10 @@ def cmd_controller(args: argparse.Namespace) -> int:
         from quadcosim.link.wire.parameters import vehicle_parameters
 
         side_tasks.append(ControllerStation(args.gcs_listen, vehicle_parameters(config, None)))
-    return run_controller_process(options, side_tasks)
+    code = run_controller_process(options, side_tasks)
+    if options.exit_with_parent:  # a spawned controller: nothing else runs in this process
+        exit_at_once(code)
+    return code
 
 
 def cmd_latency(args: argparse.Namespace) -> int:

@@ -4,10 +4,12 @@ its parent is gone, the ready line on stdout first and the summary on stderr las
 from __future__ import annotations
 
 import json
+import logging
 import os
 import signal
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from quadcosim.link.flight_controller.controller_process import ControllerProcess
 from quadcosim.link.flight_controller.process_options import (
@@ -39,3 +41,15 @@ def run_controller_process(
         process.close()
         print(SUMMARY_PREFIX + json.dumps(process.summary()), file=sys.stderr, flush=True)
     return 0
+
+
+def exit_at_once(code: int) -> NoReturn:
+    """End this process now with exit code `code`: its output flushed and its logging shut down,
+    without the interpreter freeing every module and object one by one (a fifth of a spawned
+    controller process's CPU: numpy's, pymavlink's and OSQP's). Only for a process that exists
+    for the command and has closed what it opened (run_controller_process closes the socket,
+    the side tasks and the tlog): a spawned controller (`--exit-with-parent`)."""
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
