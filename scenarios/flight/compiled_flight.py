@@ -16,7 +16,9 @@ next call finishes the step; and interrupts, observers and progress are served b
 from __future__ import annotations
 
 import ctypes
+import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,13 +30,8 @@ from quadcosim.contract import (
     Transport,
     VehicleState,
 )
-from quadcosim.controller.cascade import CascadeController
-from quadcosim.controller.compiled_mpc_twins import CompiledMpc, compiled_mpc
 from quadcosim.controller.compiled_stepper import compiled_controller
 from quadcosim.controller.compiled_twins import CompiledPid
-from quadcosim.controller.mpc_controller import MpcController
-from quadcosim.controller.parallel import ParallelController
-from quadcosim.controller.pid_controller import PidController
 from quadcosim.fmu.plant import Plant
 from quadcosim.registry import COMPILED_STEP
 from quadcosim.scenarios.flight.compiled_library import load_library
@@ -58,9 +55,18 @@ from quadcosim.scenarios.spec.wind import (
     WindModel,
 )
 
-COMPILED_CONTROLLERS = (PidController, ParallelController, MpcController, CascadeController)
-"""The controllers the compiled step may fly (the offset-free ones and parallel's fusion PID
-alone are refused by compiled_controller and compiled_mpc)."""
+if TYPE_CHECKING:  # OSQP loads only for a controller that has an MPC
+    from quadcosim.controller.compiled_mpc_twins import CompiledMpc
+
+COMPILED_CONTROLLERS = (
+    ("quadcosim.controller.pid_controller", "PidController"),
+    ("quadcosim.controller.parallel", "ParallelController"),
+    ("quadcosim.controller.mpc_controller", "MpcController"),
+    ("quadcosim.controller.cascade", "CascadeController"),
+)
+"""The controllers the compiled step may fly, (module, class): tested without importing them
+(loaded_class), so a PID flight loads no MPC (the offset-free ones and parallel's
+fusion PID alone are refused by compiled_controller and compiled_mpc)."""
 NO_SOLVE = ctypes.c_double(0.0)
 CHUNK_STEPS = 200
 """Control steps per ctypes call: the Python around a call (~20 µs) costs ~0.1 µs a step, and
@@ -229,19 +235,33 @@ def compiled_flight(
     if transport.link is not None and transport.link.impaired:
         return None
     controller = transport.controller
-    if type(controller) not in COMPILED_CONTROLLERS:
+    if not any(type(controller) is loaded_class(*named) for named in COMPILED_CONTROLLERS):
         return None
     library = load_library()
     if library is None:
         return None
-    pid = compiled_controller(library, controller, transport.mixer) or compiled_mpc(
+    pid: CompiledPid | CompiledMpc | None = compiled_controller(
         library, controller, transport.mixer
     )
+    if pid is None:
+        from quadcosim.controller.compiled_mpc_twins import compiled_mpc  # an MPC is loaded
+
+        pid = compiled_mpc(library, controller, transport.mixer)
     if pid is None:
         return None
     steps, period_s = record.steps, pid.params.control_period_s
     wind_n = np.ascontiguousarray(wind_table(wind, steps, period_s))
     return CompiledFlight(pid, plant, table, wind_n, record, bound_sq_m2, response_ms)
+
+
+def loaded_class(module: str, name: str) -> type | None:
+    """Class `name` of `module` if that module is loaded, else None (importing nothing).
+
+    An object is an instance of a class only once the class's module is loaded, so a type test
+    against it never needs the import: a PID flight never loads the MPC's modules (OSQP and
+    scipy, about 0.2 s of CPU at each start of a process that flies one)."""
+    loaded = sys.modules.get(module)
+    return None if loaded is None else getattr(loaded, name, None)
 
 
 def replay_steps(
