@@ -154,18 +154,28 @@ def test_the_foreign_plant_flies_in_lockstep(foreign_fmus, tmp_path, version) ->
         assert float(np.max(np.abs(difference))) < AGREEMENT_M
 
 
-def test_the_cli_flies_a_foreign_fmu_given_by_flag(foreign_fmus, tmp_path) -> None:
-    """quadcosim run --plant-fmu: the FMU of the flag, the mapping of the scenario."""
+def test_the_cli_flies_a_foreign_fmu_given_by_flag(foreign_fmus, tmp_path, quadcosim_here) -> None:
+    """quadcosim run --plant-fmu: the FMU of the flag, the mapping of the scenario. The command
+    line in this process: the flag is parsed and flown the same (tests/scenarios/experiments
+    starts the real executable)."""
     path = tmp_path / "mapped.toml"
     base = Path(load_scenario("figure8").source).read_text().split("[plant]")[0]
     path.write_text(f"{base}\n{MAPPING}")
     out = tmp_path / "run"
-    done = subprocess.run(
-        [sys.executable, "-m", "quadcosim.cli", "run", "--scenario", str(path), "--controller",
-         "parallel", "--plant-fmu", str(foreign_fmus["3.0"]), "--duration", "1", "--no-plots",
-         "--out", str(out)],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+    done = quadcosim_here(
+        "run",
+        "--scenario",
+        path,
+        "--controller",
+        "parallel",
+        "--plant-fmu",
+        foreign_fmus["3.0"],
+        "--duration",
+        "1",
+        "--no-plots",
+        "--out",
+        out,
+    )
     assert done.returncode == 0, done.stderr
     plant = json.loads((out / "result.json").read_text(encoding="utf-8"))["plant"]
     sha256 = hashlib.sha256(foreign_fmus["3.0"].read_bytes()).hexdigest()
@@ -401,9 +411,12 @@ def test_check_interface_checks_the_mapping_as_a_scenario_does(foreign_fmus, var
     assert check_interface(fmu, _mapping()).names["x"] == "body.r[1]"
 
 
-def test_a_campaign_flies_every_scenario_on_the_plant_fmu_of_the_flag(foreign_fmus, tmp_path):
+def test_a_campaign_flies_every_scenario_on_the_plant_fmu_of_the_flag(
+    foreign_fmus, tmp_path, quadcosim_here
+):
     """quadcosim campaign run --plant-fmu: the scenarios' mapping, the flag's FMU; the flight
-    keys hash the FMU's bytes, so a resume never mixes two plants."""
+    keys hash the FMU's bytes, so a resume never mixes two plants. The command line in this
+    process (tests/scenarios/campaign starts the real executable)."""
     from quadcosim.scenarios.campaign.journal import read_table
 
     mapped = tmp_path / "mapped.toml"
@@ -417,11 +430,18 @@ def test_a_campaign_flies_every_scenario_on_the_plant_fmu_of_the_flag(foreign_fm
     keys = {}
     for version in ("2.0", "3.0"):
         out = tmp_path / f"campaign-{version}"
-        done = subprocess.run(
-            [sys.executable, "-m", "quadcosim.cli", "campaign", "run", str(campaign), "--out",
-             str(out), "--workers", "1", "--no-report", "--plant-fmu", str(foreign_fmus[version])],
-            capture_output=True, text=True, timeout=120,
-        )  # fmt: skip
+        done = quadcosim_here(
+            "campaign",
+            "run",
+            campaign,
+            "--out",
+            out,
+            "--workers",
+            "1",
+            "--no-report",
+            "--plant-fmu",
+            foreign_fmus[version],
+        )
         assert done.returncode == 0, done.stderr
         table = read_table(out)
         assert table.column("status").to_pylist() == ["completed"] * 4

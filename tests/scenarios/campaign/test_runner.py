@@ -68,9 +68,11 @@ def write_campaign(tmp_path, samples: int):
     return path
 
 
-def test_the_smoke_campaign_writes_its_table_stats_and_report(tmp_path) -> None:
+def test_the_smoke_campaign_writes_its_table_stats_and_report(tmp_path, quadcosim_here) -> None:
+    """In this process: the files and the summary line are the campaign's, not the process
+    boundary's (the kill and Ctrl-C tests below start the real executable)."""
     out = tmp_path / "smoke"
-    done = quadcosim("campaign", "run", "smoke", "--out", str(out), "--workers", "1")
+    done = quadcosim_here("campaign", "run", "smoke", "--out", str(out), "--workers", "1")
     assert done.returncode == 0, done.stderr
     assert "12 flights flown (12 completed)" in done.stdout
     table = read_table(out)

@@ -88,8 +88,12 @@ def test_full_comparison_at_one_second(tmp_path) -> None:
     assert "Goals:" in done.stdout and "ours / paper" in done.stdout
 
 
-def test_reduced_comparison_sees_the_pulse_and_reports_missing_goals(tmp_path) -> None:
-    done = quadcosim(
+def test_reduced_comparison_sees_the_pulse_and_reports_missing_goals(
+    tmp_path, quadcosim_here
+) -> None:
+    """In this process (the test above starts the real executable): what is asserted is the
+    summary's content, not the process boundary."""
+    done = quadcosim_here(
         *"compare --duration 9 --controllers pid,parallel".split(),
         *"--scenarios pulse-wind,figure8 --out".split(),
         str(tmp_path),

@@ -77,8 +77,10 @@ def test_run_writes_result_trajectory_and_plots(tmp_path) -> None:
     assert "rmse_m" in done.stdout and str(out) in done.stdout
 
 
-def test_run_of_the_pid_has_no_mpc_or_alpha_plot(tmp_path) -> None:
-    done = quadcosim(
+def test_run_of_the_pid_has_no_mpc_or_alpha_plot(tmp_path, quadcosim_here) -> None:
+    """In this process: the plots a run draws are its own choice, not the process boundary's
+    (the test above starts the real executable)."""
+    done = quadcosim_here(
         *"run --scenario figure8 --controller pid --duration 0.5 --out".split(),
         str(tmp_path),
     )
