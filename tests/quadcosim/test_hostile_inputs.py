@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -19,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from quadcosim import cli
-from quadcosim.cache import CACHE_ENV_VAR, is_intact
+from quadcosim.cache import CACHE_ENV_VAR, checksum_path, is_intact
 from quadcosim.errors import BAD_INPUT_EXIT_CODE, FLIGHT_FAILED_EXIT_CODE
 from quadcosim.scenarios.output.result_folder import MANIFEST_FILE, ResultFolder
 
@@ -155,7 +156,9 @@ def test_a_second_run_into_a_folder_in_use_fails_at_once(tmp_path) -> None:
 
 def test_a_rerun_removes_what_the_last_run_wrote_and_nothing_else(tmp_path, capsys) -> None:
     out = tmp_path / "out"
-    assert cli.main([*_run(tmp_path, "figure8", controller="parallel"), "--out", str(out)]) == 0
+    # 1 s: the plots of a parallel flight are drawn for any length
+    first = [*_run(tmp_path, "figure8", "--duration", "1", controller="parallel")]
+    assert cli.main([*first, "--out", str(out)]) == 0
     assert (out / "alpha.png").exists() and (out / "mpc_triggers.png").exists()
     (out / "notes.txt").write_text("the user's own file", encoding="utf-8")
     assert cli.main([*_run(tmp_path, "hover", "--duration", "0.5"), "--out", str(out)]) == 0
@@ -245,10 +248,16 @@ def _interrupt_at_flight(flight: int, argv: list[str]) -> str:
 
 
 def test_a_corrupt_fmu_in_the_cache_is_rebuilt(tmp_path, monkeypatch) -> None:
+    """A cache of its own holding an intact copy of the suite's FMU (copied, not built: the one
+    build this test needs is the rebuild), then truncated."""
     from quadcosim.fmu.build import ensure_fmu
 
+    built = ensure_fmu()  # the suite's cache
+    for entry in (built, checksum_path(built)):
+        shutil.copy2(entry, tmp_path / entry.name)
     monkeypatch.setenv(CACHE_ENV_VAR, str(tmp_path))
     fmu = ensure_fmu()
+    assert fmu == tmp_path / built.name and is_intact(fmu)  # the copy, taken as it is
     fmu.write_bytes(fmu.read_bytes()[:1000])  # truncated: a broken zip under the right name
     assert not is_intact(fmu)
     assert ensure_fmu() == fmu and is_intact(fmu)

@@ -88,13 +88,30 @@ class LoopbackCluster:
 
 
 @pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
-    loopback = LoopbackCluster(tmp_path_factory.mktemp("dask"))
+def clusters(tmp_path_factory):
+    """current() -> (LoopbackCluster, address): the module's cluster of two workers, started
+    again only when a test has killed its scheduler. The test that kills it comes last in the
+    file, so the module starts one cluster (a scheduler and two workers: 3 Dask processes)."""
+    started: list[tuple[LoopbackCluster, str]] = []
+
+    def current() -> tuple[LoopbackCluster, str]:
+        if not started or started[-1][0].processes[0].poll() is not None:
+            loopback = LoopbackCluster(tmp_path_factory.mktemp("dask"))
+            started.append((loopback, ""))
+            started[-1] = (loopback, loopback.start(workers=2))
+        return started[-1]
+
     try:
-        address = loopback.start(workers=2)
-        yield loopback, address
+        yield current
     finally:
-        loopback.stop()
+        for loopback, _ in started:
+            loopback.stop()
+
+
+@pytest.fixture
+def cluster(clusters):
+    """The module's live cluster: (LoopbackCluster, address)."""
+    return clusters()
 
 
 def test_the_cluster_gives_the_serial_rows_bit_for_bit(cluster, kit, flights, serial_rows):
@@ -130,12 +147,13 @@ def test_no_scheduler_is_a_setup_error(kit, flights) -> None:
         )
 
 
-HANDSHAKE_TIMEOUT_S = 2.0
-"""The handshake timeout of the tests against listeners that are not Dask. A real scheduler on
-loopback answers the same check (connect, handshake, identity) in 7.6 ms median and 23 ms at
-worst over 30 checks with both cores loaded (load average 7); the cluster tests above pass it
-with the default 30 s. 2 s is over 80 times the worst, so a listener that has not answered by
-then does not speak Dask; a longer wait would only slow the test."""
+HANDSHAKE_TIMEOUT_S = 0.5
+"""The handshake timeout of the tests against listeners that are not Dask. They never answer,
+so the wait always runs out and its length changes nothing the tests assert: the one deadline
+covers the TCP connect too, and Dask's inner connect timeout starts after it, so the message is
+"did not answer" however long either step takes. (A real scheduler on loopback answers the same
+check in 7.6 ms median and 23 ms at worst over 30 checks with both cores loaded, load average 7;
+the cluster tests pass it with the default 30 s.) 0.5 s, not 2: each such test waits it out."""
 NOT_FLOWN_EXIT_CODE = 4  # README, "Exit codes"
 
 
@@ -159,38 +177,6 @@ ONE_SCENARIO = CAMPAIGN.replace('"figure8", "continuous-wind"', '"figure8"').rep
 )
 """12 of CAMPAIGN's flights: a flight's key is its own (scenario, sample, seed, factors, link,
 controller), so these have the keys, and the serial rows, of the module's flights."""
-
-
-def test_a_scheduler_killed_mid_campaign_leaves_its_flights_to_resume(
-    tmp_path, monkeypatch, capsys, serial_rows
-) -> None:
-    """Issue 24, 2: the flights the lost scheduler never flew are not stored as `failed` rows;
-    the campaign ends with exit code 4, and --resume flies exactly them, each stored once."""
-    campaign = tmp_path / "c.toml"
-    campaign.write_text(ONE_SCENARIO, encoding="utf-8")
-    planned = 12
-    out = tmp_path / "out"
-    loopback = LoopbackCluster(tmp_path)
-    try:
-        address = loopback.start(workers=1)
-        monkeypatch.setattr(sys, "stderr", SchedulerKiller(loopback.processes[0]))
-        run = ["campaign", "run", str(campaign), "--out", str(out), "--no-report"]
-        assert cli.main([*run, "--scheduler", address]) == NOT_FLOWN_EXIT_CODE
-        monkeypatch.undo()
-    finally:
-        loopback.stop()
-    summary = capsys.readouterr().out
-    stored = read_table(out).to_pylist()
-    assert 0 < len(stored) < planned, summary
-    assert {row["status"] for row in stored} == {"completed"}
-    assert f"{planned - len(stored)} not flown" in summary
-    assert cli.main([*run, "--resume", "--workers", "1"]) == 0
-    resumed = capsys.readouterr().out
-    assert f"{planned - len(stored)} flights flown" in resumed
-    assert f"{len(stored)} already stored" in resumed
-    rows = read_table(out).to_pylist()
-    assert len({row["key"] for row in rows}) == len(rows) == planned  # each exactly once
-    assert all(same_outcome(row, serial_rows[row["key"]]) for row in rows)
 
 
 def test_an_http_server_is_not_a_scheduler(kit, flights) -> None:
@@ -217,7 +203,8 @@ def test_a_silent_listener_is_not_a_scheduler(tmp_path, capsys) -> None:
         code = cli.main(["campaign", "run", "smoke", "--out", str(tmp_path / "out"), *flags])
     assert code == 2
     error = capsys.readouterr().err
-    assert f"{address} did not answer as a Dask scheduler within 2 s" in error, error
+    expected = f"{address} did not answer as a Dask scheduler within {HANDSHAKE_TIMEOUT_S:g} s"
+    assert expected in error, error
 
 
 def test_a_dask_worker_is_not_a_scheduler(cluster, kit, flights) -> None:
@@ -226,3 +213,36 @@ def test_a_dask_worker_is_not_a_scheduler(cluster, kit, flights) -> None:
         worker = next(iter(client.scheduler_info()["workers"]))
     with pytest.raises(SetupError, match=f"{worker} is a Dask Worker, not a scheduler"):
         DaskCluster(worker, kit).run(flights[:1], finish_row, print)
+
+
+def test_a_scheduler_killed_mid_campaign_leaves_its_flights_to_resume(
+    tmp_path, monkeypatch, capsys, serial_rows, cluster
+) -> None:
+    """Issue 24, 2: the flights the lost scheduler never flew are not stored as `failed` rows;
+    the campaign ends with exit code 4, and --resume flies exactly them, each stored once.
+    On the module's cluster, whose scheduler it kills: last in the file (after it, a test of
+    the cluster would start another)."""
+    campaign = tmp_path / "c.toml"
+    campaign.write_text(ONE_SCENARIO, encoding="utf-8")
+    planned = 12
+    out = tmp_path / "out"
+    loopback, address = cluster
+    try:
+        monkeypatch.setattr(sys, "stderr", SchedulerKiller(loopback.processes[0]))
+        run = ["campaign", "run", str(campaign), "--out", str(out), "--no-report"]
+        assert cli.main([*run, "--scheduler", address]) == NOT_FLOWN_EXIT_CODE
+        monkeypatch.undo()
+    finally:
+        loopback.stop()
+    summary = capsys.readouterr().out
+    stored = read_table(out).to_pylist()
+    assert 0 < len(stored) < planned, summary
+    assert {row["status"] for row in stored} == {"completed"}
+    assert f"{planned - len(stored)} not flown" in summary
+    assert cli.main([*run, "--resume", "--workers", "1"]) == 0
+    resumed = capsys.readouterr().out
+    assert f"{planned - len(stored)} flights flown" in resumed
+    assert f"{len(stored)} already stored" in resumed
+    rows = read_table(out).to_pylist()
+    assert len({row["key"] for row in rows}) == len(rows) == planned  # each exactly once
+    assert all(same_outcome(row, serial_rows[row["key"]]) for row in rows)
