@@ -251,14 +251,15 @@ def _fly(
 
     def store(landed: Landed) -> None:
         row = landed.value
-        progress.row(row)
         if row["status"] == NOT_FLOWN:
             outcome.not_flown[row["message"]] = outcome.not_flown.get(row["message"], 0) + 1
-            return
-        table.append([row])
-        stored.add(row["key"])
-        outcome.flown += 1
-        outcome.statuses[row["status"]] = outcome.statuses.get(row["status"], 0) + 1
+        else:
+            table.append([row])
+            stored.add(row["key"])
+            outcome.flown += 1
+            outcome.statuses[row["status"]] = outcome.statuses.get(row["status"], 0) + 1
+        # shown once kept: a Ctrl-C at the line saying a flight landed does not lose that flight
+        progress.row(row)
 
     try:
         _executor(request, kit, progress, outcome).run(flights, finish_row, store)

@@ -5,6 +5,7 @@ import json
 import math
 import os
 import random
+import select
 import signal
 import subprocess
 import sys
@@ -35,16 +36,6 @@ duration_s = 1.0
 "plant.mass_scale" = {{ uniform = [0.9, 1.1] }}
 """
 KILL_TIMEOUT_S = 120
-
-
-def quadcosim(*args: str, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "quadcosim.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=KILL_TIMEOUT_S,
-        **kwargs,
-    )
 
 
 def rows_by_flight(folder) -> dict:
@@ -202,8 +193,10 @@ def test_ctrl_c_keeps_every_finished_flight(tmp_path, interruptible) -> None:
     """Pure MPC flights, so the SIGINT often lands inside an OSQP solve, whose own handler turns
     it into a solver status: the campaign must stop all the same (exit 130), not abort one
     flight and fly on. The campaign is far longer than the interrupt's wait (4,000 flights, a
-    minute or more on any machine; the interrupt comes at its first flush, after 2 s): at 160
-    flights a fast machine finished it first."""
+    minute or more on any machine): at 160 flights a fast machine finished it first. The
+    interrupt comes once the first flight has landed (its progress line, written at the first
+    row), so the rows stored are the ones the interrupted campaign itself writes out (before,
+    the test waited for the journal's first timed flush, 2 s of flights)."""
     campaign = write_campaign(tmp_path, samples=CAMPAIGN_MAX_SAMPLES)
     campaign.write_text(
         campaign.read_text(encoding="utf-8").replace('["pid", "mpc"]', '["mpc", "mpc-of"]'),
@@ -229,11 +222,17 @@ def test_ctrl_c_keeps_every_finished_flight(tmp_path, interruptible) -> None:
         text=True,
         **interruptible,
     )
-    deadline = time.monotonic() + KILL_TIMEOUT_S
-    while not (out / TABLE_FOLDER).exists() and time.monotonic() < deadline:
-        time.sleep(0.05)  # the first part: a flush every 2 s
+    deadline, before = time.monotonic() + KILL_TIMEOUT_S, []
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([process.stderr], [], [], 1.0)
+        line = process.stderr.readline() if ready else None
+        if line is not None:
+            before.append(line)
+        if line == "" or (line and "flights" in line):
+            break  # landed (or ended without a progress line: the asserts below say how)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=KILL_TIMEOUT_S)
+    stderr = "".join(before) + stderr
     assert process.returncode == 130, stderr
     assert "--resume" in stderr
     stored = read_table(out)
