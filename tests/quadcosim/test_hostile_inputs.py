@@ -156,9 +156,7 @@ def test_a_second_run_into_a_folder_in_use_fails_at_once(tmp_path) -> None:
 
 def test_a_rerun_removes_what_the_last_run_wrote_and_nothing_else(tmp_path, capsys) -> None:
     out = tmp_path / "out"
-    # 1 s: the plots of a parallel flight are drawn for any length
-    first = [*_run(tmp_path, "figure8", "--duration", "1", controller="parallel")]
-    assert cli.main([*first, "--out", str(out)]) == 0
+    assert cli.main([*_run(tmp_path, "figure8", controller="parallel"), "--out", str(out)]) == 0
     assert (out / "alpha.png").exists() and (out / "mpc_triggers.png").exists()
     (out / "notes.txt").write_text("the user's own file", encoding="utf-8")
     assert cli.main([*_run(tmp_path, "hover", "--duration", "0.5"), "--out", str(out)]) == 0
