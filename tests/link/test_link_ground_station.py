@@ -345,7 +345,7 @@ def test_run_and_sim_take_gcs(tmp_path, capsys):
     out = tmp_path / "run"
     code = main(
         [
-            *"run --scenario hover --controller pid --duration 1 --gcs".split(),
+            *"run --scenario hover --controller pid --duration 1 --no-plots --gcs".split(),
             address,
             "--out",
             str(out),

@@ -21,7 +21,10 @@ from quadcosim.errors import (
 )
 from quadcosim.scenarios.flight.compiled_flight import CHUNK_STEPS
 
-HOVER_RUN = ["run", "--scenario", "hover", "--controller", "pid", "--duration", "0.2"]
+HOVER_RUN = ["run", "--scenario", "hover", "--controller", "pid", "--duration", "0.2", "--no-plots"]
+"""--no-plots here and in the failed flight's run: these tests are about the exit code and the
+result; drawing the figures (~1 CPU-s a run) is tested, exit code included, in
+tests/scenarios/experiments/test_run_cli.py."""
 DIVERGING_SCENARIO = """\
 duration_s = 1.0
 control_period_s = 0.01
@@ -114,7 +117,8 @@ def test_a_failed_flight_is_3_with_its_partial_results(tmp_path, capsys) -> None
     scenario = tmp_path / "diverging.toml"
     scenario.write_text(DIVERGING_SCENARIO, encoding="utf-8")
     out = tmp_path / "out"
-    code = cli.main(["run", "--scenario", str(scenario), "--controller", "pid", "--out", str(out)])
+    argv = ["run", "--scenario", str(scenario), "--controller", "pid", "--no-plots"]
+    code = cli.main([*argv, "--out", str(out)])
     assert code == FLIGHT_FAILED_EXIT_CODE
     errors = capsys.readouterr().err.splitlines()
     assert len(errors) == 1 and "flight diverged at step" in errors[0] and str(out) in errors[0]

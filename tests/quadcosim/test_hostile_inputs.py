@@ -178,7 +178,7 @@ def test_a_diverging_flight_is_named_in_lockstep_too(tmp_path, capsys) -> None:
         encoding="utf-8",
     )
     out = tmp_path / "out"
-    argv = [*_run(tmp_path, str(path)), "--transport", "lockstep", "--out", str(out)]
+    argv = [*_run(tmp_path, str(path), "--transport", "lockstep", "--no-plots"), "--out", str(out)]
     assert cli.main(argv) == FLIGHT_FAILED_EXIT_CODE
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert "flight diverged at step" in line and "position error" in line
@@ -260,7 +260,7 @@ def test_a_corrupt_fmu_in_the_cache_is_rebuilt(tmp_path, monkeypatch) -> None:
     assert not is_intact(fmu)
     assert ensure_fmu() == fmu and is_intact(fmu)
     assert cli.main(["run", "--scenario", "hover", "--controller", "pid", "--duration", "0.2",
-                     "--out", str(tmp_path / "out")]) == 0  # fmt: skip
+                     "--no-plots", "--out", str(tmp_path / "out")]) == 0  # fmt: skip
 
 
 def test_fmu_build_into_a_folder_leaves_nothing_behind(tmp_path, capsys) -> None:
