@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -19,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from quadcosim import cli
-from quadcosim.cache import CACHE_ENV_VAR, is_intact
+from quadcosim.cache import CACHE_ENV_VAR, checksum_path, is_intact
 from quadcosim.errors import BAD_INPUT_EXIT_CODE, FLIGHT_FAILED_EXIT_CODE
 from quadcosim.scenarios.output.result_folder import MANIFEST_FILE, ResultFolder
 
@@ -177,7 +178,7 @@ def test_a_diverging_flight_is_named_in_lockstep_too(tmp_path, capsys) -> None:
         encoding="utf-8",
     )
     out = tmp_path / "out"
-    argv = [*_run(tmp_path, str(path)), "--transport", "lockstep", "--out", str(out)]
+    argv = [*_run(tmp_path, str(path), "--transport", "lockstep", "--no-plots"), "--out", str(out)]
     assert cli.main(argv) == FLIGHT_FAILED_EXIT_CODE
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert "flight diverged at step" in line and "position error" in line
@@ -245,15 +246,21 @@ def _interrupt_at_flight(flight: int, argv: list[str]) -> str:
 
 
 def test_a_corrupt_fmu_in_the_cache_is_rebuilt(tmp_path, monkeypatch) -> None:
+    """A cache of its own holding an intact copy of the suite's FMU (copied, not built: the one
+    build this test needs is the rebuild), then truncated."""
     from quadcosim.fmu.build import ensure_fmu
 
+    built = ensure_fmu()  # the suite's cache
+    for entry in (built, checksum_path(built)):
+        shutil.copy2(entry, tmp_path / entry.name)
     monkeypatch.setenv(CACHE_ENV_VAR, str(tmp_path))
     fmu = ensure_fmu()
+    assert fmu == tmp_path / built.name and is_intact(fmu)  # the copy, taken as it is
     fmu.write_bytes(fmu.read_bytes()[:1000])  # truncated: a broken zip under the right name
     assert not is_intact(fmu)
     assert ensure_fmu() == fmu and is_intact(fmu)
     assert cli.main(["run", "--scenario", "hover", "--controller", "pid", "--duration", "0.2",
-                     "--out", str(tmp_path / "out")]) == 0  # fmt: skip
+                     "--no-plots", "--out", str(tmp_path / "out")]) == 0  # fmt: skip
 
 
 def test_fmu_build_into_a_folder_leaves_nothing_behind(tmp_path, capsys) -> None:
