@@ -4,9 +4,15 @@ import fcntl
 import os
 import pickle
 
+import numpy as np
 import pytest
 
-from quadcosim.controller.fuzzy import FuzzyConfig, build_control_system
+from quadcosim.controller.fuzzy import (
+    FuzzyConfig,
+    FuzzyGains,
+    build_control_system,
+    evaluate_reference,
+)
 from quadcosim.controller.fuzzy_table import cache_path
 
 
@@ -33,3 +39,26 @@ def system(tmp_path_factory):
         partial.write_bytes(pickle.dumps(built))
         partial.replace(shared)  # whole or absent, should this worker die writing it
         return built
+
+
+@pytest.fixture(scope="session")
+def reference_at_sets():
+    """f(system, {name: (e_n, edot_n)}) -> {name: scikit-fuzzy's FuzzyGains there}, in one
+    compute: one costs ~0.1 s CPU whatever the points (scikit-fuzzy derives its rule order again
+    each time) and evaluates an array point by point, so each set's values are bit for bit those
+    of a call of its own (checked when this was written)."""
+
+    def reference(system, sets):
+        gains = evaluate_reference(
+            system,
+            np.concatenate([e_n for e_n, _ in sets.values()]),
+            np.concatenate([edot_n for _, edot_n in sets.values()]),
+        )
+        by_name, start = {}, 0
+        for name, (e_n, _) in sets.items():
+            stop = start + len(e_n)
+            by_name[name] = FuzzyGains(*(values[start:stop] for values in gains))
+            start = stop
+        return by_name
+
+    return reference

@@ -63,24 +63,11 @@ def _point_sets() -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 @pytest.fixture(scope="module")
-def reference(system) -> dict[str, FuzzyGains]:
-    """evaluate_reference at each of _point_sets, by name, in one call: a scikit-fuzzy compute
-    costs ~0.1 s CPU whatever the points (it derives its rule order again each time), and
-    evaluates an array point by point, so a set's values are bit for bit those of a call of its
-    own (checked when this fixture was written). evaluate_reference itself (shapes, scalars,
-    clipping, NaN) is tested by calls of its own below."""
-    sets = _point_sets()
-    gains = evaluate_reference(
-        system,
-        np.concatenate([e_n for e_n, _ in sets.values()]),
-        np.concatenate([edot_n for _, edot_n in sets.values()]),
-    )
-    by_name, start = {}, 0
-    for name, (e_n, _) in sets.items():
-        stop = start + len(e_n)
-        by_name[name] = FuzzyGains(*(values[start:stop] for values in gains))
-        start = stop
-    return by_name
+def reference(system, reference_at_sets) -> dict[str, FuzzyGains]:
+    """evaluate_reference at each of _point_sets, by name, in one call (reference_at_sets);
+    evaluate_reference itself (shapes, scalars, clipping, NaN) is tested by calls of its own
+    below."""
+    return reference_at_sets(system, _point_sets())
 
 
 def test_exactly_49_rules_one_per_input_pair_setting_all_outputs(system):

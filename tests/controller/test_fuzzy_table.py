@@ -62,23 +62,12 @@ def _point_sets() -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 @pytest.fixture(scope="module")
-def reference(system) -> dict[str, tuple[np.ndarray, np.ndarray, FuzzyGains]]:
+def reference(system, reference_at_sets) -> dict[str, tuple[np.ndarray, np.ndarray, FuzzyGains]]:
     """name -> (e_n, edot_n, scikit-fuzzy's values there) for each of _point_sets, in one
-    compute: one costs ~0.1 s CPU whatever the points (scikit-fuzzy derives its rule order again
-    each time) and evaluates an array point by point, so each set's values are bit for bit those
-    of a call of its own (checked when this fixture was written)."""
+    compute (reference_at_sets)."""
     sets = _point_sets()
-    gains = evaluate_reference(
-        system,
-        np.concatenate([e_n for e_n, _ in sets.values()]),
-        np.concatenate([edot_n for _, edot_n in sets.values()]),
-    )
-    by_name, start = {}, 0
-    for name, (e_n, edot_n) in sets.items():
-        stop = start + len(e_n)
-        by_name[name] = e_n, edot_n, FuzzyGains(*(values[start:stop] for values in gains))
-        start = stop
-    return by_name
+    gains = reference_at_sets(system, sets)
+    return {name: (e_n, edot_n, gains[name]) for name, (e_n, edot_n) in sets.items()}
 
 
 def _assert_within_one_percent_of_span(table, e_n, edot_n, want):
