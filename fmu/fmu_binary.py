@@ -14,8 +14,6 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-import fmpy
-
 from quadcosim.errors import InputError
 from quadcosim.fmu.plant_errors import PlantLoadError
 
@@ -40,6 +38,8 @@ def check_model_identifier(fmu_path: Path, identifier: str | None) -> None:
 
 def library_member(platform_folder: str, identifier: str) -> str:
     """The library's path in the FMU: binaries/<platform_folder>/<identifier><suffix>."""
+    import fmpy  # here: checking a scenario's FMU name needs no fmpy
+
     return f"binaries/{platform_folder}/{identifier}{fmpy.sharedLibraryExtension}"
 
 

@@ -9,8 +9,6 @@ from functools import lru_cache
 from pathlib import Path
 from xml.etree import ElementTree
 
-from fmpy import read_model_description
-
 from quadcosim.errors import InputError
 from quadcosim.fmu.fmu_archive import check_archive, read_member
 from quadcosim.fmu.fmu_binary import check_model_identifier
@@ -116,6 +114,8 @@ def _check(
         raise InputError(
             f"{fmu_path} is an FMI {version} FMU; the Plant drives FMI {' and '.join(FMI_VERSIONS)}"
         )
+    from fmpy import read_model_description  # here: loading a scenario file needs no fmpy
+
     try:
         description = read_model_description(str(fmu_path), validate=False)
     except Exception as error:  # fmpy raises whatever the zip or XML parser raises

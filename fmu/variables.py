@@ -6,8 +6,6 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from fmpy import read_model_description
-
 
 @dataclass(frozen=True)
 class FmuVariables:
@@ -46,6 +44,8 @@ def read_variables(fmu_or_xml: Path) -> FmuVariables:
     """Float64 (FMI 2.0: Real) variables of an .fmu file (or of a bare modelDescription.xml); a
     foreign FMU is checked against the plant interface (fmu/interface.py), not by fmpy's
     validation."""
+    from fmpy import read_model_description  # here: importing this module needs no fmpy
+
     description = read_model_description(str(fmu_or_xml), validate=False)
     groups: dict[str, dict[str, int]] = {"input": {}, "parameter": {}, "output": {}}
     for variable in description.modelVariables:

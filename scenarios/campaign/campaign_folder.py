@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
-
-import pyarrow as pa
+from typing import TYPE_CHECKING, Any
 
 from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign.journal import TABLE_FOLDER, joined, read_parts
@@ -22,6 +20,9 @@ from quadcosim.scenarios.campaign.rows import row_columns
 from quadcosim.scenarios.campaign.sampling import salib_problem
 from quadcosim.scenarios.campaign.spec import CampaignSpec
 from quadcosim.small_file import read_small_file
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 CAMPAIGN_FILE = "campaign.json"
 MAX_CAMPAIGN_FILE_BYTES = 16 << 20

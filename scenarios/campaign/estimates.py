@@ -13,7 +13,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import scipy.stats
 
 CONFIDENCE = 0.95
 BOOTSTRAP_RESAMPLES = 2000
@@ -49,6 +48,8 @@ def bootstrap_ci(
         return None
     if np.all(data == data[0]):
         return (float(data[0]), float(data[0]))
+    import scipy.stats  # here: only a test or a CI needs scipy (~0.3 s of CPU to import)
+
     result = scipy.stats.bootstrap(
         (data,),
         statistic,

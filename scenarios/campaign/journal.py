@@ -14,14 +14,14 @@ import time
 import uuid
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any
-
-import pyarrow as pa
-import pyarrow.parquet as pq
+from typing import TYPE_CHECKING, Any
 
 from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign.row_check import Part, check_unique, checked_part
 from quadcosim.scenarios.campaign.rows import RowColumn, factor_keys_of, row_columns
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 TABLE_FOLDER = "flights.parquet"
 PART_GLOB = "part-*.parquet"
@@ -31,6 +31,8 @@ DEFAULT_FLUSH_S = 2.0
 
 def arrow_schema(columns: Sequence[RowColumn]) -> pa.Schema:
     """The parquet schema of flights.parquet with these columns (rows.row_columns)."""
+    import pyarrow as pa  # here: a command that stops at a bad input never loads pyarrow
+
     return pa.schema([pa.field(c.name, pa.type_for_alias(c.dtype)) for c in columns])
 
 
@@ -45,6 +47,9 @@ def read_parts(folder: Path, columns: Sequence[RowColumn] | None = None) -> list
     every part the same factors.
 
     Raises InputError naming the part file that is not a readable, valid part of the table."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     parts = []
     for path in part_paths(folder):
         try:
@@ -73,6 +78,8 @@ def joined(parts: Sequence[Part], columns: Sequence[RowColumn] | None = None) ->
     """The rows of the parts as one table (no parts: an empty table of `columns`)."""
     if not parts:
         return arrow_schema(columns or row_columns(())).empty_table()
+    import pyarrow as pa
+
     return pa.concat_tables([table for _, table in parts])
 
 
@@ -106,6 +113,9 @@ class FlightTable:
         self._last_flush = time.monotonic()
         if not self._pending:
             return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
         table = pa.Table.from_pylist(self._pending, schema=self.schema)
         self.path.mkdir(parents=True, exist_ok=True)
         name = f"part-{time.time_ns():020d}-{uuid.uuid4().hex[:8]}.parquet"

@@ -13,7 +13,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import scipy.stats
 
 from quadcosim.scenarios.campaign.estimates import bootstrap_ci, finite_values
 
@@ -57,6 +56,8 @@ def signed_rank_p(differences: Any) -> float:
     sign-flip permutation p-value, which it computes one sign pattern at a time (seconds per
     test); here the same null distribution is computed over all 2^n patterns at once.
     """
+    import scipy.stats  # here: only a test or a CI needs scipy (~0.3 s of CPU to import)
+
     diff = finite_values(differences)
     nonzero = diff[diff != 0.0]
     if len(nonzero) == 0:

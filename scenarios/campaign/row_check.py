@@ -12,10 +12,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.compute as pc
 
 from quadcosim.errors import InputError
 from quadcosim.scenarios.campaign.rows import (
@@ -26,7 +25,10 @@ from quadcosim.scenarios.campaign.rows import (
     RowColumn,
 )
 
-Part = tuple[Path, pa.Table]
+if TYPE_CHECKING:
+    import pyarrow as pa
+
+Part = tuple[Path, "pa.Table"]
 """A part file and its rows."""
 
 
@@ -49,6 +51,8 @@ def checked_part(path: Path, table: pa.Table, columns: Sequence[RowColumn]) -> p
 
 def _with_deployment_columns(table: pa.Table) -> pa.Table:
     """A part written before the deployment columns existed (none of them) with them as NaN."""
+    import pyarrow as pa  # here: a command that stops at a bad input never loads pyarrow
+
     names = [column.name for column in DEPLOYMENT_COLUMNS]
     if any(name in table.column_names for name in names):
         return table
@@ -75,6 +79,8 @@ def check_unique(parts: Sequence[Part], names: Sequence[str], what: str) -> None
 
 
 def _check_column(path: Path, column: RowColumn, values: pa.ChunkedArray) -> None:
+    import pyarrow as pa
+
     expected = pa.type_for_alias(column.dtype)
     if values.type != expected:
         raise InputError(
@@ -93,6 +99,9 @@ def _check_column(path: Path, column: RowColumn, values: pa.ChunkedArray) -> Non
 
 def _breaks(column: RowColumn, values: pa.ChunkedArray) -> np.ndarray:
     """Which values break the column's rule (a boolean mask)."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
     if column.dtype == STRING:
         allowed = np.ones(len(values), dtype=bool)
         if column.choices:
