@@ -13,7 +13,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import nnls
 
 
 @dataclass(frozen=True)
@@ -48,6 +47,8 @@ class FitResult:
 def fit(keys: tuple[str, ...], points: Sequence[Point]) -> FitResult:
     """Non-negative figures for `keys` fitted on the points not held out (ValueError when a
     term is never counted on them: its figure would be undetermined)."""
+    from scipy.optimize import nnls  # here: importing the calibration code needs no scipy
+
     fitted = [p for p in points if not p.held_out]
     design = np.array([p.counts for p in fitted], float)
     measured = np.array([p.cycles for p in fitted], float)
