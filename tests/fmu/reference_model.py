@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from quadcosim.vehicle import VehicleParams
 
@@ -156,6 +155,8 @@ def simulate(
     initial_commands_n (4,) the commands set at initialisation (start the motor states and give
     U at t_0; default: the first step's).
     """
+    from scipy.integrate import solve_ivp  # here: scipy.integrate costs collection ~0.15 s
+
     commands_n = np.asarray(commands_n, float)
     external_force_n = np.asarray(external_force_n, float)
     first = commands_n[0] if initial_commands_n is None else np.asarray(initial_commands_n, float)

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from fmu_helpers import PlantRun, constant_commands, run_plant, state_from_vector
 from reference_model import rotation_body_to_world, simulate
-from scipy.spatial.transform import Rotation
 
 from quadcosim.contract import VehicleState
 from quadcosim.vehicle import VehicleParams
@@ -43,6 +42,8 @@ FLIPS = [
 
 def _rotations(run: PlantRun) -> np.ndarray:
     """(N+1, 3, 3) R body -> world of the FMU's quaternion output."""
+    from scipy.spatial.transform import Rotation  # here: scipy.spatial costs collection ~0.06 s
+
     return Rotation.from_quat(run.columns(*QUATERNION), scalar_first=True).as_matrix()
 
 
@@ -130,6 +131,8 @@ def test_at_gimbal_lock_phi_is_zero_and_psi_holds_the_combined_angle(make_plant,
     assert outputs["theta_dot"] == pytest.approx(rates[1], abs=1e-12)
     assert outputs["psi_dot"] == pytest.approx(-sign * rates[0], abs=1e-12)
     quaternion = np.array([outputs[name] for name in QUATERNION])
+    from scipy.spatial.transform import Rotation
+
     expected = Rotation.from_euler("ZYX", [psi0, sign * math.pi / 2, phi0])
     np.testing.assert_allclose(
         Rotation.from_quat(quaternion, scalar_first=True).as_matrix(),

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from fmu_helpers import constant_commands, run_plant, state_from_vector
 from reference_model import rotation_body_to_world, simulate, sinusoidal_inputs, thrust_and_torque
-from scipy.spatial.transform import Rotation
 
 from quadcosim.contract import VehicleState
 from quadcosim.vehicle import VehicleParams
@@ -225,6 +224,8 @@ def test_quaternion_output_is_the_zyx_euler_rotation(make_plant) -> None:
     run = run_plant(plant, commands, force)
     quaternion = run.columns("qw", "qx", "qy", "qz")
     euler = run.columns(*EULER)
+    from scipy.spatial.transform import Rotation  # here: scipy.spatial costs collection ~0.06 s
+
     expected = Rotation.from_euler("ZYX", euler[:, ::-1]).as_quat(scalar_first=True)
     same_sign = np.sign(np.sum(quaternion * expected, axis=1))[:, None]
     np.testing.assert_allclose(quaternion, same_sign * expected, rtol=0, atol=1e-12)

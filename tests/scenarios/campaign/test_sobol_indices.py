@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from SALib.sample import sobol as saltelli
 
 from quadcosim.scenarios.campaign import sobol_indices as sobol
 from quadcosim.scenarios.campaign import stats_document as stats
@@ -24,6 +23,8 @@ def ishigami(x: np.ndarray) -> np.ndarray:
 
 
 def design(problem: dict, n: int) -> np.ndarray:
+    from SALib.sample import sobol as saltelli  # here: SALib costs collection ~0.5 s of CPU
+
     return saltelli.sample(problem, n, calc_second_order=False, seed=3)
 
 

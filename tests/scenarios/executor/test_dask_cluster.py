@@ -2,6 +2,7 @@
 killed scheduler's flights left to --resume, and what is not a scheduler refused in time."""
 
 import http.server
+import importlib.util
 import io
 import json
 import os
@@ -14,13 +15,29 @@ import time
 
 import pytest
 
-distributed = pytest.importorskip("distributed")
+if importlib.util.find_spec("distributed") is None:  # found, not imported: see DaskCluster
+    pytest.skip("could not import 'distributed': not installed", allow_module_level=True)
 
 from quadcosim import cli  # noqa: E402
 from quadcosim.errors import SetupError  # noqa: E402
 from quadcosim.scenarios.campaign.journal import read_table  # noqa: E402
 from quadcosim.scenarios.campaign.rows import finish_row, same_outcome  # noqa: E402
-from quadcosim.scenarios.executor.dask_cluster import DaskCluster  # noqa: E402
+
+
+def DaskCluster(*args, **kwargs):  # noqa: N802 (the class it stands for)
+    """scenarios/executor/dask_cluster.py's DaskCluster, imported when a test first builds one:
+    distributed costs every test collection about 0.25 s of CPU, on workers that never run these."""
+    from quadcosim.scenarios.executor.dask_cluster import DaskCluster as cluster_class
+
+    return cluster_class(*args, **kwargs)
+
+
+def _client(address: str, timeout_s: float):
+    """A distributed.Client of the scheduler at `address` (imported here, as DaskCluster)."""
+    import distributed
+
+    return distributed.Client(address, timeout=timeout_s)
+
 
 CAMPAIGN = """
 [campaign]
@@ -56,7 +73,7 @@ class LoopbackCluster:
         for index in range(workers):
             self._spawn("worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
                         "--memory-limit", "0", "--name", f"w{index}")  # fmt: skip
-        with distributed.Client(address, timeout=START_TIMEOUT_S) as client:
+        with _client(address, START_TIMEOUT_S) as client:
             client.wait_for_workers(workers, timeout=START_TIMEOUT_S)
         return address
 
@@ -209,7 +226,7 @@ def test_a_silent_listener_is_not_a_scheduler(tmp_path, capsys) -> None:
 
 def test_a_dask_worker_is_not_a_scheduler(cluster, kit, flights) -> None:
     _, address = cluster
-    with distributed.Client(address, timeout=START_TIMEOUT_S) as client:
+    with _client(address, START_TIMEOUT_S) as client:
         worker = next(iter(client.scheduler_info()["workers"]))
     with pytest.raises(SetupError, match=f"{worker} is a Dask Worker, not a scheduler"):
         DaskCluster(worker, kit).run(flights[:1], finish_row, print)

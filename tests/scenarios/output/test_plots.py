@@ -4,7 +4,6 @@ figures pinned (panels, series, pixel size)."""
 import colorsys
 
 import pytest
-from matplotlib.colors import to_hex, to_rgb
 from PIL import Image
 
 from quadcosim.registry import (
@@ -34,12 +33,16 @@ def comparison():
 
 def hue_distance(a: str, b: str) -> float:
     """How far apart two colours' hues lie on the hue circle [0, 0.5]."""
+    from matplotlib.colors import to_rgb  # here, in each helper: collection needs no matplotlib
+
     turn = abs(colorsys.rgb_to_hsv(*to_rgb(a))[0] - colorsys.rgb_to_hsv(*to_rgb(b))[0])
     return min(turn, 1.0 - turn)
 
 
 def drawn_looks(axes) -> dict[str, tuple[str, str]]:
     """Legend label -> (colour #rrggbb, line style) of each labelled line but the reference."""
+    from matplotlib.colors import to_hex
+
     return {
         line.get_label(): (to_hex(line.get_color()), line.get_linestyle())
         for line in axes.get_lines()
@@ -48,11 +51,15 @@ def drawn_looks(axes) -> dict[str, tuple[str, str]]:
 
 
 def expected_looks(controllers) -> dict[str, tuple[str, str]]:
+    from matplotlib.colors import to_hex
+
     looks = (CONTROLLER_LOOKS[c] for c in controllers)
     return {look.label: (to_hex(look.color), look.linestyle) for look in looks}
 
 
 def test_every_controller_has_a_colour_of_its_own() -> None:
+    from matplotlib.colors import to_hex
+
     assert tuple(CONTROLLER_LOOKS) == ALL_CONTROLLER_NAMES
     colors = [to_hex(CONTROLLER_COLORS[c]) for c in ALL_CONTROLLER_NAMES]
     assert len(set(colors)) == len(ALL_CONTROLLER_NAMES), colors

@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.signal import ss2tf
 
 from quadcosim.scenarios.spec import dryden
 from quadcosim.scenarios.spec.dryden import (
@@ -118,6 +117,8 @@ def test_force_is_held_over_each_step() -> None:
 
 
 def test_filters_are_the_mil_f_8785c_transfer_functions() -> None:
+    from scipy.signal import ss2tf  # here, as lfilter below: scipy.signal costs collection ~0.07 s
+
     t = 0.7
     num, den = ss2tf(*shaping_filter(1, t), np.zeros((1, 1)))
     np.testing.assert_allclose(num[0][-1] / den[-1], 1.0)  # DC gain 1, pole at −1/T
