@@ -34,13 +34,11 @@ from quadcosim.scenarios.campaign.progress import CampaignProgress
 from quadcosim.scenarios.campaign.rows import NOT_FLOWN, finish_row, row_columns
 from quadcosim.scenarios.campaign.sampling import draw_samples, salib_problem
 from quadcosim.scenarios.campaign.spec import CampaignSpec, load_campaign
-from quadcosim.scenarios.executor.in_process import InProcess
 from quadcosim.scenarios.executor.landed import Executor, FlightsInterrupted, Landed
 from quadcosim.scenarios.executor.process_pool import ProcessPool
 from quadcosim.scenarios.executor.scheduler_address import SCHEDULER_TIMEOUT_S
 from quadcosim.scenarios.executor.worker_kit import WorkerKit
 from quadcosim.scenarios.flight.flight_record import COMPLETED
-from quadcosim.scenarios.flight.simulate import new_plant
 from quadcosim.scenarios.output.result_folder import ResultFolder
 
 
@@ -110,6 +108,8 @@ def _check_plants(spec: CampaignSpec) -> None:
     """Open each plant FMU given to the campaign's scenarios once, before anything is written
     or flown: one that will not load or instantiate is the campaign's bad input (PlantLoadError,
     exit code 2), not a failed row for every flight (which --resume would keep)."""
+    from quadcosim.scenarios.flight.simulate import new_plant  # here, as InProcess: see _executor
+
     for name in spec.scenarios:
         scenario = spec.load_scenario(name)
         if scenario.plant_fmu is not None:
@@ -290,6 +290,10 @@ def _executor(
 
         return DaskCluster(request.scheduler, kit, request.scheduler_timeout, on_connect=connected)
     if request.workers == 1:
+        # Imported here: the plant and flight modules (fmpy among them) load when flights are
+        # about to fly, not before a bad campaign file is reported.
+        from quadcosim.scenarios.executor.in_process import InProcess
+
         return InProcess(kit)
     return ProcessPool(kit, request.workers, fly_here=True)
 

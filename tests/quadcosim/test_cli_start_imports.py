@@ -1,6 +1,7 @@
 """A command that stops at a bad input, or only prints its help, loads none of the heavy analysis
 stack: `campaign run` of a missing file, `run --scenario nope` and `compare --help` start
-without scipy, pyarrow, dask or SALib (together about 1 s of CPU to import here); the control,
+without scipy, pyarrow, dask or SALib (together about 1 s of CPU to import here), and
+`campaign run` without fmpy either (the plant loads when flights are about to fly); the control,
 the same process then computing a CI and a flights table's schema, loads scipy and pyarrow."""
 
 import json
@@ -33,9 +34,11 @@ print(json.dumps([code, loaded]))
 """
 
 
-def _start(argv: list[str], control: bool = False) -> tuple[int, list[str]]:
-    """(exit code, which of ANALYSIS_STACK the process loaded) of `quadcosim argv`."""
-    code = START.format(argv=argv, stack=ANALYSIS_STACK, control=control)
+def _start(
+    argv: list[str], stack: tuple[str, ...] = ANALYSIS_STACK, control: bool = False
+) -> tuple[int, list[str]]:
+    """(exit code, which modules of `stack` the process loaded) of `quadcosim argv`."""
+    code = START.format(argv=argv, stack=stack, control=control)
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
     )
@@ -44,17 +47,27 @@ def _start(argv: list[str], control: bool = False) -> tuple[int, list[str]]:
 
 
 @pytest.mark.parametrize(
-    ("argv", "expected_exit"),
+    ("argv", "stack", "expected_exit"),
     [
-        (["campaign", "run", "{tmp}/missing.toml", "--out", "{tmp}/out"], 2),
-        (["run", "--scenario", "nope", "--controller", "pid", "--out", "{tmp}/out"], 2),
-        (["compare", "--help"], 0),
+        (
+            ["campaign", "run", "{tmp}/missing.toml", "--out", "{tmp}/out"],
+            (*ANALYSIS_STACK, "fmpy"),
+            2,
+        ),
+        (
+            ["run", "--scenario", "nope", "--controller", "pid", "--out", "{tmp}/out"],
+            ANALYSIS_STACK,
+            2,
+        ),
+        (["compare", "--help"], ANALYSIS_STACK, 0),
     ],
     ids=["campaign-run-missing-file", "run-unknown-scenario", "compare-help"],
 )
-def test_a_command_stopped_by_bad_input_loads_no_analysis_stack(tmp_path, argv, expected_exit):
+def test_a_command_stopped_by_bad_input_loads_no_analysis_stack(
+    tmp_path, argv, stack, expected_exit
+):
     argv = [part.format(tmp=tmp_path) for part in argv]
-    assert _start(argv) == (expected_exit, [])
+    assert _start(argv, stack) == (expected_exit, [])
 
 
 def test_a_ci_and_a_flights_schema_load_scipy_and_pyarrow_the_control(tmp_path):
