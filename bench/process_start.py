@@ -127,6 +127,12 @@ def _cases(work: Path) -> dict[str, tuple]:
             + ["--workers", "1", "--no-plots", "--out", str(work / "compare")],
             0,
         ),
+        "run, a scenario name that does not exist (exit 2)": (
+            "command",
+            [*cli, "run", "--scenario", "nope", "--controller", "pid", "--out", str(work)],
+            2,
+        ),
+        "compare --help": ("command", [*cli, "compare", "--help"], 0),
         "campaign run, a campaign file that does not exist (exit 2)": (
             "command",
             [*cli, "campaign", "run", str(work / "none.toml"), "--out", str(work / "c")],
