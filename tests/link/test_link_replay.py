@@ -11,13 +11,14 @@ import threading
 import time
 
 import numpy as np
+import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
 from quadcosim.contract import VehicleState
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
-from quadcosim.link.wire.endpoint import MavlinkEndpoint
+from quadcosim.link.wire.endpoint import SESSION_EXEMPT_TYPES, MavlinkEndpoint
 from quadcosim.link.wire.udp import parse_address
 from quadcosim.scenarios.flight.fly import controller_config
 from quadcosim.scenarios.flight.simulate import simulate
@@ -31,11 +32,16 @@ RESTART_STEP = 40
 KEY = bytes(range(32))
 
 
-def _fly(progress=None, duration_s=FLIGHT_S, **options):
+def _transport(duration_s=FLIGHT_S, **options):
     scenario = load_scenario("figure8").with_duration(duration_s)
     transport = make_transport(
         "lockstep", "pid", controller_config(scenario), TransportOptions(**options)
     )
+    return scenario, transport
+
+
+def _fly(progress=None, duration_s=FLIGHT_S, **options):
+    scenario, transport = _transport(duration_s, **options)
     return simulate(scenario, transport, progress=progress), transport
 
 
@@ -248,3 +254,47 @@ def test_a_signed_controller_restarted_on_its_port_is_detected(
     _assert_restart_detected(record, transport)
     _, summary = stop_controller(second)
     assert summary["gate"]["sessions_accepted"] == 1
+
+
+@pytest.fixture(scope="module")
+def earlier_signed_flight(tmp_path_factory):
+    """A signed flight (its record) and the simulator's last 60 packets of another one."""
+    folder = tmp_path_factory.mktemp("earlier")
+    key = folder / "link.key"
+    key.write_bytes(KEY)
+    reference, _ = _fly(signing_key=key)
+    tlog = folder / "earlier.tlog"
+    _fly(signing_key=key, tlog_path=tlog)
+    earlier = [raw for _, raw in _recorded(tlog, 255)][-60:]
+    assert earlier, "the earlier flight's tlog holds none of the simulator's packets"
+    return key, reference, earlier
+
+
+@pytest.mark.parametrize("link_id", ["another", "the same"])
+def test_replayed_packets_of_an_older_session_are_dropped_mid_flight(
+    earlier_signed_flight, link_id, monkeypatch
+):
+    """With signing, packets of an earlier session (its timestamps) replayed into a flight from
+    the simulator's own side change nothing. Under another link id they are other_session; a
+    new session draws the earlier's link id 1 time in 255 (it failed this test once), and then
+    the signature's stream timestamps reject them first, as bad_signature."""
+    key, reference, earlier = earlier_signed_flight
+    earlier_link_id = earlier[-1][-mav.MAVLINK_SIGNATURE_BLOCK_LEN]
+    drawn = earlier_link_id if link_id == "the same" else earlier_link_id % 255 + 1
+    monkeypatch.setattr(session_messages, "new_link_id", lambda: drawn)
+    scenario, transport = _transport(signing_key=key)
+
+    def replay(step, steps):  # through the simulator's own socket: the controller's peer
+        if step == 20:
+            for packet in earlier:
+                transport.link.socket.send(packet)
+
+    record = simulate(scenario, transport, progress=replay)
+    np.testing.assert_array_equal(record.position_m, reference.position_m)
+    counters = transport.report()["controller_process"]["summary"]["link"]
+    if link_id == "the same":
+        assert counters["bad_signature"] == len(earlier), (len(earlier), counters)
+    else:  # a HEARTBEAT or COMMAND_LONG passes the session filter, to be judged by the gate
+        exempt_ids = {getattr(mav, f"MAVLINK_MSG_ID_{name}") for name in SESSION_EXEMPT_TYPES}
+        exempt = sum(int.from_bytes(p[7:10], "little") in exempt_ids for p in earlier)
+        assert counters["other_session"] == len(earlier) - exempt, (len(earlier), counters)

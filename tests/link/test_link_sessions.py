@@ -19,11 +19,7 @@ from quadcosim.cli import main
 from quadcosim.contract import VehicleState
 from quadcosim.link.simulator.timing import LinkTiming
 from quadcosim.link.wire import codec, housekeeping, session_messages, setpoints
-from quadcosim.link.wire.endpoint import (
-    CONTRACT_MESSAGE_TYPES,
-    SESSION_EXEMPT_TYPES,
-    MavlinkEndpoint,
-)
+from quadcosim.link.wire.endpoint import CONTRACT_MESSAGE_TYPES, MavlinkEndpoint
 from quadcosim.link.wire.signing import SIGNING_TICKS_PER_S, SigningConfig, signing_timestamp_now
 from quadcosim.link.wire.udp import format_address, parse_address
 from quadcosim.scenarios.flight.fly import controller_config
@@ -251,50 +247,6 @@ def test_a_stale_signed_session_start_is_refused(listen_controller, stop_control
             assert "a replay" in said, said
     _, summary = stop_controller(process)
     assert summary["gate"]["sessions_refused"] == 1 and summary["gate"]["sessions_accepted"] == 1
-
-
-@pytest.fixture(scope="module")
-def earlier_signed_flight(tmp_path_factory):
-    """A signed flight (its record) and the simulator's last 60 packets of another one."""
-    folder = tmp_path_factory.mktemp("earlier")
-    key = folder / "link.key"
-    key.write_bytes(KEY)
-    reference, _ = _fly(signing_key=key)
-    tlog = folder / "earlier.tlog"
-    _fly(signing_key=key, tlog_path=tlog)
-    earlier = [p for p in _tlog_packets(tlog) if p[5] == 255][-60:]
-    assert earlier, "the earlier flight's tlog holds none of the simulator's packets"
-    return key, reference, earlier
-
-
-@pytest.mark.parametrize("link_id", ["another", "the same"])
-def test_replayed_packets_of_an_older_session_are_dropped_mid_flight(
-    earlier_signed_flight, link_id, monkeypatch
-):
-    """With signing, packets of an earlier session (its timestamps) replayed into a flight from
-    the simulator's own side change nothing. Under another link id they are other_session; a
-    new session draws the earlier's link id 1 time in 255 (it failed this test once), and then
-    the signature's stream timestamps reject them first, as bad_signature."""
-    key, reference, earlier = earlier_signed_flight
-    earlier_link_id = earlier[-1][-mav.MAVLINK_SIGNATURE_BLOCK_LEN]
-    drawn = earlier_link_id if link_id == "the same" else earlier_link_id % 255 + 1
-    monkeypatch.setattr(session_messages, "new_link_id", lambda: drawn)
-    scenario, transport = _transport(signing_key=key)
-
-    def replay(step, steps):  # through the simulator's own socket: the controller's peer
-        if step == 20:
-            for packet in earlier:
-                transport.link.socket.send(packet)
-
-    record = simulate(scenario, transport, progress=replay)
-    np.testing.assert_array_equal(record.position_m, reference.position_m)
-    counters = transport.report()["controller_process"]["summary"]["link"]
-    if link_id == "the same":
-        assert counters["bad_signature"] == len(earlier), (len(earlier), counters)
-    else:  # a HEARTBEAT or COMMAND_LONG passes the session filter, to be judged by the gate
-        exempt_ids = {getattr(mav, f"MAVLINK_MSG_ID_{name}") for name in SESSION_EXEMPT_TYPES}
-        exempt = sum(int.from_bytes(p[7:10], "little") in exempt_ids for p in earlier)
-        assert counters["other_session"] == len(earlier) - exempt, (len(earlier), counters)
 
 
 def test_a_heartbeat_flood_never_moves_the_reply_address(
