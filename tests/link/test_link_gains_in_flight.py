@@ -8,6 +8,8 @@ Four 4 s figure-8 flights (pid, parallel, mpc on OSQP, mpc-of on DAQP), the chan
 into each.
 """
 
+import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +42,9 @@ def _fly(controller, out, scenario="figure8"):
     client = [str(CLIENT), str(WAIT_S), str(AT_MS), *CHANGES[controller]]
     seen, columns, events = fly_with_client(client, run, out, WAIT_S)
     gains = {e["message"].split()[0]: e for e in events if e["kind"] == "gain"}
-    return {"seen": seen, "columns": columns, "gains": gains, "text": "".join(seen["statustexts"])}
+    latency = json.loads((out / "link.json").read_text())["state_to_actuator_latency_ms"]
+    text = "".join(seen["statustexts"])
+    return {"seen": seen, "columns": columns, "gains": gains, "text": text, "latency": latency}
 
 
 @pytest.fixture(scope="module")
@@ -92,16 +96,50 @@ def test_what_cannot_change_in_flight_is_refused_saying_why(flights):
     assert flights["mpc"]["seen"]["answers"][1] == ["OF_TAU", np.float32(0.05)]
 
 
+def delay_tolerance_s(wn_rad_s: float, zeta: float) -> float:
+    """The loop delay [s] a PD attitude loop (kp = wn^2, kd = 2 zeta wn on a double integrator)
+    tolerates before it goes unstable: its phase margin over its crossover frequency."""
+    crossover_sq = (4 * zeta**2 + math.sqrt(16 * zeta**4 + 4)) / 2  # (w_c / wn)^2: |L| = 1
+    phase_margin_rad = math.atan(2 * zeta * math.sqrt(crossover_sq))
+    return phase_margin_rad / (wn_rad_s * math.sqrt(crossover_sq))
+
+
 def test_the_attitude_gain_stiffens_the_yaw_loop(flights):
     """ATT_WN_3 10 -> 50 rad/s (kp 25 times): the yaw error the figure-8 excites falls by more
     than 10 times after the change; before it, it did not (the flight's own negative control).
     Judged on the median: on a slow machine a late answer adds a spike (seen on the emulated
     reference machine: 1.0e-3 rad after the change, where the errors were ~1e-6), which the
-    largest error would count and the gain has nothing to do with."""
+    largest error would count and the gain has nothing to do with.
+
+    That holds while the loop keeps at least half its phase margin: then it is still damped
+    (zeta ~0.35) and the error falls ~25 / 1.5 times. The 50 rad/s loop tolerates 13.7 ms of
+    delay (delay_tolerance_s); quiet, a real-time answer takes 0.6 ms at the median, plus half
+    a period's hold. A machine that cannot keep real time (the emulated reference machine's
+    CPU quota: answers 10 ms late at the median, 31 ms at p95) makes the stiffer loop
+    oscillate, as it would a real vehicle: there the flight must still complete (asserted by
+    _fly) with the yaw bounded, and the test says which case it judged."""
     flight = flights["pid"]
     after, before = _after(flight, "ATT_WN_3")
     psi = np.abs(flight["columns"]["psi_rad"])
-    assert np.median(psi[after]) < 0.1 * np.median(psi[before])
+    zeta = ControllerConfig().attitude.damping_ratio[2]
+    delay_s = flight["latency"]["p50"] / 1000 + 0.5 * ControllerConfig().control_period_s
+    if delay_s <= 0.5 * delay_tolerance_s(50.0, zeta):
+        assert np.median(psi[after]) < 0.1 * np.median(psi[before]), delay_s
+    else:
+        print(f"answers {delay_s * 1e3:.1f} ms late: the 50 rad/s loop's margin is spent")
+        assert psi[after].max() < 0.2, delay_s  # bounded (0.05 rad there; before, 0.005 rad)
+
+
+def test_a_late_loop_loses_its_margin():
+    """delay_tolerance_s against the loop's own numbers: its phase margin is spent at that delay
+    (|L| = 1 and the phase at -pi there), and a stiffer loop tolerates less."""
+    wn, zeta = 50.0, 0.9
+    delay_s = delay_tolerance_s(wn, zeta)
+    w = wn * math.sqrt((4 * zeta**2 + math.sqrt(16 * zeta**4 + 4)) / 2)
+    loop = (wn**2 + 2j * zeta * wn * w) / (1j * w) ** 2 * np.exp(-1j * w * delay_s)
+    assert abs(abs(loop) - 1) < 1e-12 and abs(abs(np.angle(loop)) - math.pi) < 1e-9
+    assert delay_tolerance_s(10.0, zeta) == pytest.approx(5 * delay_s)
+    assert 0.0136 < delay_s < 0.0138
 
 
 def test_the_trigger_threshold_leaves_only_the_plan_s_end_to_trigger(flights):
