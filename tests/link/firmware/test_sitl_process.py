@@ -89,14 +89,14 @@ def test_a_cli_port_nobody_accepts_on_is_not_served(firmware, tmp_path) -> None:
     # what a start that lost Betaflight's race leaves: the port listens, nobody accepts
     sitl = SitlProcess(firmware, tmp_path)
     sitl._take_ports()
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as listener:
-        listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        listener.bind((HOST, PORT_CLI))
-        listener.listen(1)
-        try:
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as listener:
+            listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            listener.bind((HOST, PORT_CLI))
+            listener.listen(1)
             unserved = sitl._cli_served(UNSERVED_WAIT_S)
-        finally:
-            sitl.close()
+    finally:  # the ports freed only once the listener is closed: a firmware flight of the
+        sitl.close()  # other worker, let in at once, failed to bind it ("bind port 5761 failed")
     served = _configured(firmware, tmp_path)  # control: a real start's CLI is served
     try:
         assert served._cli_served()
