@@ -8,11 +8,9 @@ a lock file in the cache says who holds them, and a second flight waits for it, 
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import os
 import select
-import shutil
 import signal
 import socket
 import subprocess
@@ -24,6 +22,7 @@ import numpy as np
 from quadcosim.errors import SetupError
 from quadcosim.link.firmware.ports_lock import ports_lock_path, take_ports
 from quadcosim.link.firmware.sitl_build import SitlBuild
+from quadcosim.link.firmware.sitl_launch import die_with_parent, line_buffered
 from quadcosim.link.firmware.sitl_wire import (
     FIRMWARE_PORTS,
     HOST,
@@ -42,26 +41,13 @@ STOP_TIMEOUT_S = 3.0
 SILENT_START_RESTARTS = 2
 """A firmware whose CLI nobody serves at start (SitlProcess._cli_served) is started again this
 often."""
-PR_SET_PDEATHSIG = 1
-PR_SET_TIMERSLACK = 29
-TIMER_SLACK_NS = 1000
-"""The firmware's timer slack [ns]: its main loop's 50 us sleep (main.c) is 50 us, not the
-Linux default's 50 us more (docs/firmware.md, "Real time")."""
 LOG_TAIL_LINES = 15
+CLI_UNBOUND = f"bind port {PORT_CLI} for UART1 failed"  # a start that lost _cli_served's race
 LOG = logging.getLogger("quadcosim.link.firmware")
 
 
 class FirmwareError(SetupError):
     """The firmware would not start, configure or answer; the message names the port and log."""
-
-
-def _die_with_parent() -> None:
-    """In the child before exec: SIGTERM when the bench dies; SIGINT's default back; a timer
-    slack of TIMER_SLACK_NS (its threads inherit it, across exec too)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    libc.prctl(PR_SET_TIMERSLACK, TIMER_SLACK_NS)
 
 
 class SitlProcess:
@@ -81,6 +67,7 @@ class SitlProcess:
         self._sender: socket.socket | None = None
         self.silent_starts = 0
         """Starts whose CLI nobody served, made again (SILENT_START_RESTARTS)."""
+        self._log_start = 0  # the log's size when the running process started
 
     @property
     def pid(self) -> int:
@@ -106,11 +93,12 @@ class SitlProcess:
 
     def _launch(self) -> None:
         """Start the process; one whose CLI nobody serves (_cli_served) starts again."""
-        env, command = None, [*_line_buffered(), str(self.build.executable), HOST]
+        env, command = None, [*line_buffered(), str(self.build.executable), HOST]
         if self._configured and self.preload is not None:  # it line-buffers stdout itself
             env, command = {**os.environ, "LD_PRELOAD": str(self.preload)}, command[-2:]
         for restarts_left in range(SILENT_START_RESTARTS, -1, -1):
             with open(self.log_path, "ab") as log:
+                self._log_start = log.tell()
                 self._process = subprocess.Popen(
                     command,
                     cwd=self.folder,
@@ -118,7 +106,7 @@ class SitlProcess:
                     stdin=subprocess.DEVNULL,
                     stdout=log,
                     stderr=subprocess.STDOUT,
-                    preexec_fn=_die_with_parent,
+                    preexec_fn=die_with_parent,
                 )
             if self._cli_served():  # its UART1 listens once its init is done
                 return
@@ -136,7 +124,13 @@ class SitlProcess:
         it at start (dyad is not thread-safe): the main thread adds the CLI's stream to dyad's
         list CLOSED, resolves its address, listens; a dyad_update() in between frees it. The
         kernel takes connections, nobody accepts: the CLI is dead (log ends `unusedPinsInit`)."""
-        with self._cli() as cli:
+        try:
+            cli = self._cli()
+        except FirmwareError:  # the race before listen: a dyad_update() freed the stream
+            if self._cli_unbound():  # between its socket and its bind (CLI_UNBOUND)
+                return False
+            raise
+        with cli:
             cli.shutdown(socket.SHUT_WR)
             cli.settimeout(timeout_s)
             try:
@@ -214,7 +208,7 @@ class SitlProcess:
             try:
                 return socket.create_connection((HOST, PORT_CLI), timeout=CLI_TIMEOUT_S)
             except OSError as error:
-                if time.monotonic() > deadline:
+                if time.monotonic() > deadline or self._cli_unbound():
                     raise FirmwareError(
                         f"the firmware's CLI never listened on TCP {HOST}:{PORT_CLI} "
                         f"({error}); log: {self.log_path}\n{self.log_tail()}"
@@ -311,6 +305,12 @@ class SitlProcess:
                 f"{PORT_MOTORS}; log: {self.log_path}\n{self.log_tail()}"
             )
 
+    def _cli_unbound(self) -> bool:
+        """Whether the running process printed CLI_UNBOUND."""
+        with open(self.log_path, "rb") as log:
+            log.seek(self._log_start)
+            return CLI_UNBOUND.encode() in log.read()
+
     def log_tail(self, lines: int = LOG_TAIL_LINES) -> str:
         try:
             text = self.log_path.read_text(encoding="utf-8", errors="replace")
@@ -346,17 +346,11 @@ class SitlProcess:
         self._lock = take_ports(ports_lock_path(), FIRMWARE_PORTS)
 
 
-def _line_buffered() -> list[str]:
-    """`stdbuf -oL` where there is one: the firmware's log is whole up to its last line."""
-    path = shutil.which("stdbuf")
-    return [] if path is None else [path, "-oL"]
-
-
 def _enter_cli(cli: socket.socket, owner: SitlProcess) -> None:
-    """Send `#` until the CLI's prompt answers (the serial port comes up after the accept).
-    The first `#` the firmware reads enters its CLI; the CLI takes those after it as the start
-    of the next line, which a `#` makes a comment (the next command would be dropped without a
-    word): one DEL per `#` after the first erases them (a DEL on an empty line does nothing)."""
+    """Send `#` until the CLI's prompt answers (the serial port comes up after the accept). The
+    first `#` enters the CLI; the CLI takes those after it as a comment line, which would drop
+    the next command: one DEL per `#` after the first erases them (a DEL on an empty line does
+    nothing)."""
     deadline = time.monotonic() + CLI_TIMEOUT_S
     data, sent = b"", 0
     while time.monotonic() < deadline:

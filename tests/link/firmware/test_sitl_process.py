@@ -10,6 +10,7 @@ from quadcosim.link.firmware.lockstep_clock import clock_library
 from quadcosim.link.firmware.motors import EscModel
 from quadcosim.link.firmware.sitl_config import cli_script
 from quadcosim.link.firmware.sitl_process import (
+    CLI_UNBOUND,
     SitlProcess,
     _enter_cli,
     _read_until,
@@ -103,3 +104,18 @@ def test_a_cli_port_nobody_accepts_on_is_not_served(firmware, tmp_path) -> None:
     finally:
         served.close()
     assert not unserved
+
+
+def test_a_start_whose_cli_never_bound_is_told_from_its_own_log(tmp_path) -> None:
+    """Betaflight's start race can free the CLI's stream before its bind: that start prints
+    CLI_UNBOUND and never listens, and is started again. Only the running start's lines count:
+    the same line from a start before it (the log is appended to) is not this start's."""
+    sitl = SitlProcess(None, tmp_path)
+    sitl.log_path.write_text(f"[system]Init...\n{CLI_UNBOUND}!!\nunusedPinsInit\n")
+    sitl._log_start = 0
+    assert sitl._cli_unbound()
+    sitl._log_start = sitl.log_path.stat().st_size  # a new start, nothing printed yet
+    assert not sitl._cli_unbound()
+    with sitl.log_path.open("a") as log:
+        log.write("[system]Init...\nbind port 5761 for UART1\n")
+    assert not sitl._cli_unbound()

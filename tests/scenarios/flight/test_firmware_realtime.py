@@ -24,7 +24,8 @@ import pytest
 from quadcosim.contract import VehicleState
 from quadcosim.link.firmware.imu import Imu
 from quadcosim.link.firmware.sitl_config import FIRMWARE_PERIOD_S
-from quadcosim.link.firmware.sitl_process import TIMER_SLACK_NS, FirmwareError, SitlProcess
+from quadcosim.link.firmware.sitl_launch import TIMER_SLACK_NS
+from quadcosim.link.firmware.sitl_process import FirmwareError, SitlProcess
 from quadcosim.link.firmware.sitl_stall import main_thread_cpu_s
 from quadcosim.scenarios.flight.firmware_realtime import RealtimePace
 from quadcosim.vehicle import VehicleParams
