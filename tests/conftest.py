@@ -19,6 +19,13 @@ from quadcosim.threads import limit_blas_threads
 # CPU time -37 %). Children inherit it; a test of the product's own limit removes it.
 limit_blas_threads()
 
+# The tools under tools/ import their shared module (marked_blocks.py) as a script's sibling; the
+# tests load them by path (tests/tools, results_tool), so tools/ goes on sys.path as
+# `python tools/NAME.py` puts it, whichever folders a run collects.
+TOOLS = str(Path(__file__).resolve().parents[1] / "tools")
+if TOOLS not in sys.path:
+    sys.path.insert(0, TOOLS)
+
 
 def _restore_default_sigint() -> None:
     """In the child, before exec: SIGINT back to its default disposition. A suite started with
@@ -105,15 +112,8 @@ def firmware():
 
 @pytest.fixture(scope="session")
 def results_tool():
-    """tools/results.py (the pinned compare table, its tolerance, `moved`), loaded as a module.
-
-    It imports its sibling tools/marked_blocks.py as `python tools/results.py` would find it, so
-    tools/ goes on sys.path here too (not only in tests/tools/conftest.py, which a run of
-    tests/scenarios alone never imports)."""
-    tools = Path(__file__).resolve().parents[1] / "tools"
-    if str(tools) not in sys.path:
-        sys.path.insert(0, str(tools))
-    path = tools / "results.py"
+    """tools/results.py (the pinned compare table, its tolerance, `moved`), loaded as a module."""
+    path = Path(TOOLS) / "results.py"
     spec = importlib.util.spec_from_file_location("results_tool", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
